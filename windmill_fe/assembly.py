@@ -1,0 +1,297 @@
+"""Model -> LinearSystem: sparse global matrices assembled from COO triplets in one pass.
+
+Equation of motion (ARCHITECTURE.md):  M q'' + (C + sum_s Omega_s G_s) q' + K q = f_u(t) + f_0,
+with Omega_s = ratio_s * Omega the speed of spool s and Omega the reference speed [rad/s].
+Arrays over time are time-last: forces have shape (n_dof, n_t).
+"""
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from .element import AssemblyContext, BatchMatrices, LinearElement
+from .errors import ModelError, Problem
+from .model import DOF_NAMES, Dof, Model
+
+_CODE = {n: i for i, n in enumerate(DOF_NAMES)}
+
+
+def _dof_keys(dofs) -> np.ndarray:
+    """Integer key node*8 + code of DOF tuples (vectorized lookups)."""
+    return np.fromiter((n * 8 + _CODE[d] for n, d in dofs), dtype=np.int64, count=len(dofs))
+
+
+@dataclass
+class DofMap:
+    """Bijection between kept DOFs (node, name) and global indices 0..n-1 (sorted by node, DOF)."""
+
+    keys: np.ndarray  # sorted int64 keys node*8 + code
+
+    @property
+    def n(self) -> int:
+        return len(self.keys)
+
+    @property
+    def dofs(self) -> list[Dof]:
+        return [(int(k // 8), DOF_NAMES[int(k % 8)]) for k in self.keys]
+
+    def index(self, node: int, dof: str) -> int:
+        """Global index of (node, dof); KeyError if the DOF is not kept."""
+        k = int(node) * 8 + _CODE[dof]
+        i = int(np.searchsorted(self.keys, k))
+        if i >= len(self.keys) or self.keys[i] != k:
+            raise KeyError(f"DOF {dof} of node {node} is not in the system (unused or constrained)")
+        return i
+
+    def lookup(self, keys: np.ndarray) -> np.ndarray:
+        """Indices of integer keys; -1 where the key is not kept (constrained)."""
+        i = np.searchsorted(self.keys, keys)
+        i = np.minimum(i, len(self.keys) - 1)
+        return np.where(self.keys[i] == keys, i, -1)
+
+    def nodes(self) -> np.ndarray:
+        return np.unique(self.keys // 8)
+
+    def has(self, node: int, dof: str) -> bool:
+        try:
+            self.index(node, dof)
+            return True
+        except KeyError:
+            return False
+
+
+@dataclass
+class UnbalanceDofs:
+    iy: int
+    iz: int
+    me: float
+    phase: float
+    spool: str
+    ratio: float
+
+
+@dataclass
+class LinearSystem:
+    """Assembled linear system.
+
+    ``M, C, K``: constant sparse parts (CSR); ``G[spool]``: gyroscopic matrix per unit spin speed
+    of that spool; ``spool_ratio[spool]``: its speed ratio. Speed-dependent elements (bearing
+    tables) are re-evaluated by :meth:`K_at` / :meth:`C_at`.
+    """
+
+    dof_map: DofMap
+    M: sp.csr_matrix
+    C: sp.csr_matrix
+    K: sp.csr_matrix
+    G: dict[str, sp.csr_matrix]
+    spool_ratio: dict[str, float]
+    unbalances: list[UnbalanceDofs] = field(default_factory=list)
+    f0: np.ndarray | None = None  # constant force (side loads, gravity) [N]
+    outputs: dict[str, tuple[int, ...]] = field(default_factory=dict)
+    model: Model | None = None
+    _speed_elements: list = field(default_factory=list, repr=False)
+    _ctx: AssemblyContext | None = field(default=None, repr=False)
+
+    @property
+    def n(self) -> int:
+        return self.dof_map.n
+
+    @property
+    def dofs(self) -> list[Dof]:
+        return self.dof_map.dofs
+
+    @property
+    def speed_dependent(self) -> bool:
+        return bool(self._speed_elements)
+
+    # --- speed-dependent parts -------------------------------------------------------------
+    def _speed_part(self, speed: float):
+        if not self._speed_elements:
+            return None
+        ctx = AssemblyContext(self._ctx.coords, self._ctx.spool_ratio, float(speed))
+        parts = _assemble_elements(self._speed_elements, ctx, self.dof_map, self.spool_ratio)
+        return parts
+
+    def matrices_at(self, speed: float = 0.0):
+        """(M, C(Ω), K(Ω), G_Ω) at reference speed Ω [rad/s], with G_Ω = sum_s ratio_s G_s so
+        that the velocity term is (C + Ω G_Ω)."""
+        M, C, K = self.M, self.C, self.K
+        part = self._speed_part(speed)
+        if part is not None:
+            M, C, K = M + part["M"], C + part["C"], K + part["K"]
+        return M, C, K, self.G_total()
+
+    def K_at(self, speed: float) -> sp.csr_matrix:
+        return self.matrices_at(speed)[2]
+
+    def C_at(self, speed: float) -> sp.csr_matrix:
+        return self.matrices_at(speed)[1]
+
+    def G_total(self) -> sp.csr_matrix:
+        """sum_s ratio_s G_s: gyroscopic matrix per unit *reference* speed."""
+        out = sp.csr_matrix((self.n, self.n))
+        for s, g in self.G.items():
+            out = out + self.spool_ratio[s] * g
+        return out
+
+    def dynamic_stiffness(self, omega: float, speed: float) -> sp.csc_matrix:
+        """Z(ω) = K(Ω) − ω² M + iω (C(Ω) + Ω G) at excitation frequency ω and speed Ω [rad/s]."""
+        M, C, K, G = self.matrices_at(speed)
+        return (K - omega ** 2 * M + 1j * omega * (C + speed * G)).tocsc()
+
+    # --- excitation -----------------------------------------------------------------------
+    def unbalance_force(self, phi, omega, omega_dot=0.0, spool: str | None = None) -> np.ndarray:
+        """Unbalance force f_u [N], shape (n_dof, n_t), for reference angle φ [rad], speed Ω
+        [rad/s] and acceleration Ω̇ [rad/s²] (arrays of n_t samples, or scalars).
+
+        Each unbalance on spool s at angle θ_s = ratio_s φ + phase acts on its node with
+        (seed eq. 2.12 generalised to Ω̇ ≠ 0)  F_y + i F_z = m e (Ω_s² − i Ω̇_s) e^{i θ_s}.
+        If ``spool`` is given, only that spool's unbalances are included.
+        """
+        phi, omega, omega_dot = np.broadcast_arrays(np.atleast_1d(np.asarray(phi, float)),
+                                                    np.atleast_1d(np.asarray(omega, float)),
+                                                    np.atleast_1d(np.asarray(omega_dot, float)))
+        f = np.zeros((self.n, phi.shape[0]))
+        for u in self.unbalances:
+            if spool is not None and u.spool != spool:
+                continue
+            th = u.ratio * phi + u.phase
+            w2, wd = (u.ratio * omega) ** 2, u.ratio * omega_dot
+            f[u.iy] += u.me * (w2 * np.cos(th) + wd * np.sin(th))
+            f[u.iz] += u.me * (w2 * np.sin(th) - wd * np.cos(th))
+        return f
+
+    def unbalance_amplitude(self, speed: float, spool: str | None = None) -> np.ndarray:
+        """Complex amplitude F with f_u(t) = Re(F e^{iΩ_s t}) at constant reference speed
+        ``speed`` (φ = Ω t) for the unbalances of one spool (default: all, assumed to share
+        one ratio). F_y = m e Ω_s² e^{iθ}, F_z = −i m e Ω_s² e^{iθ}."""
+        F = np.zeros(self.n, complex)
+        for u in self.unbalances:
+            if spool is not None and u.spool != spool:
+                continue
+            a = u.me * (u.ratio * speed) ** 2 * np.exp(1j * u.phase)
+            F[u.iy] += a
+            F[u.iz] += -1j * a
+        return F
+
+    def index(self, node: int, dof: str) -> int:
+        return self.dof_map.index(node, dof)
+
+
+# ------------------------------------------------------------------------------- assembly
+
+def _assemble_elements(elements, ctx, dof_map: DofMap, spool_ratio) -> dict:
+    """Sum the matrices of ``elements`` into sparse (n, n) matrices: one COO pass per kind."""
+    rows = defaultdict(list)
+    cols = defaultdict(list)
+    vals = defaultdict(list)
+    by_class: dict[tuple[type, str | None], list[LinearElement]] = defaultdict(list)
+    for el in elements:
+        by_class[(type(el), el.spool)].append(el)
+    for (cls, spool), els in by_class.items():
+        for bm in cls.matrices_batch(els, ctx):
+            _scatter(bm, dof_map, spool, rows, cols, vals)
+    n = dof_map.n
+    out = {}
+    for key in set(rows) | {"M", "C", "K"}:
+        if key in rows:
+            r = np.concatenate(rows[key]); c = np.concatenate(cols[key]); v = np.concatenate(vals[key])
+            out[key] = sp.csr_matrix(sp.coo_matrix((v, (r, c)), shape=(n, n)))
+        else:
+            out[key] = sp.csr_matrix((n, n))
+    return out
+
+
+def _scatter(bm: BatchMatrices, dof_map: DofMap, spool, rows, cols, vals) -> None:
+    n_el = len(bm.dofs)
+    if n_el == 0:
+        return
+    nloc = len(bm.dofs[0])
+    keys = _dof_keys([d for dd in bm.dofs for d in dd]).reshape(n_el, nloc)
+    idx = dof_map.lookup(keys)  # (n_el, nloc), -1 = constrained
+    R = np.broadcast_to(idx[:, :, None], (n_el, nloc, nloc))
+    Cc = np.broadcast_to(idx[:, None, :], (n_el, nloc, nloc))
+    keep = (R >= 0) & (Cc >= 0)
+    for name, mat in (("M", bm.M), ("C", bm.C), ("K", bm.K), ("G", bm.G)):
+        if mat is None:
+            continue
+        key = name if name != "G" else ("G", spool)
+        if name == "G" and spool is None:
+            continue  # a non-spinning element has no gyroscopic effect
+        m = np.asarray(mat, float)
+        sel = keep & (m != 0.0)
+        rows[key].append(R[sel]); cols[key].append(Cc[sel]); vals[key].append(m[sel])
+
+
+def assemble(model: Model) -> LinearSystem:
+    """Assemble ``model`` into a :class:`LinearSystem`.
+
+    Keeps only the DOFs some element uses, removes constrained DOFs (zero displacement), and
+    builds the unbalance and constant-force data. Raises :class:`ModelError` for a model that
+    cannot be assembled (no elements, no mass, excitation on a DOF no element has).
+    """
+    problems: list[Problem] = []
+    if not model.elements:
+        raise ModelError([Problem("the model has no elements", path="elements",
+                                  file=model.source)])
+    ctx = AssemblyContext(coords=model.coords, spool_ratio=model.spool_ratio, speed=0.0)
+    all_dofs = set()
+    for el in model.elements:
+        all_dofs.update(el.dofs())
+    used = np.unique(_dof_keys(list(all_dofs)))
+    constrained = _dof_keys([(int(n), d) for n, d in model.constraints]) if model.constraints \
+        else np.zeros(0, np.int64)
+    kept = np.setdiff1d(used, constrained)
+    if kept.size == 0:
+        raise ModelError([Problem("every DOF of the model is constrained", path="constraints",
+                                  file=model.source)])
+    dof_map = DofMap(kept)
+    spool_ratio = {s.name: s.speed_ratio for s in model.spools.values()}
+
+    const = [e for e in model.elements if not getattr(e, "speed_dependent", False)]
+    speedy = [e for e in model.elements if getattr(e, "speed_dependent", False)]
+    parts = _assemble_elements(const, ctx, dof_map, spool_ratio)
+    G = {key[1]: mat for key, mat in parts.items() if isinstance(key, tuple)}
+    system = LinearSystem(dof_map, parts["M"], parts["C"], parts["K"], G, spool_ratio,
+                          model=model, _speed_elements=speedy, _ctx=ctx)
+
+    M_ref = system.matrices_at(model.reference_speed)[0]
+    if M_ref.nnz == 0 or not np.any(M_ref.diagonal() > 0):
+        problems.append(Problem("the model has no mass (every mass matrix entry is zero)",
+                                path="elements", file=model.source))
+
+    for i, u in enumerate(model.unbalances):
+        try:
+            iy, iz = dof_map.index(u.node, "uy"), dof_map.index(u.node, "uz")
+        except KeyError as exc:
+            problems.append(Problem(f"unbalance at node {u.node}: {exc.args[0]}",
+                                    path=f"excitation.unbalance[{i}]", file=model.source))
+            continue
+        system.unbalances.append(UnbalanceDofs(iy, iz, u.me, u.phase, u.spool,
+                                               spool_ratio.get(u.spool, 1.0)))
+    f0 = np.zeros(dof_map.n)
+    for i, f in enumerate(model.forces):
+        try:
+            f0[dof_map.index(f.node, f.dof)] += f.value
+        except KeyError as exc:
+            problems.append(Problem(f"force at node {f.node}: {exc.args[0]}",
+                                    path=f"excitation.forces[{i}]", file=model.source))
+    if model.gravity is not None:
+        r = np.zeros(dof_map.n)
+        codes = dof_map.keys % 8
+        for c, g in enumerate(model.gravity):
+            r[codes == c] = g
+        f0 += system.M @ r
+    system.f0 = f0
+    for name, out in model.outputs.items():
+        try:
+            system.outputs[name] = tuple(dof_map.index(out.node, d) for d in out.dofs)
+        except KeyError as exc:
+            problems.append(Problem(f"output {name!r}: {exc.args[0]}", path=f"outputs.{name}",
+                                    file=model.source))
+    if problems:
+        raise ModelError(problems)
+    return system

@@ -1,0 +1,182 @@
+"""The element protocol: what the core knows about any element.
+
+A concrete element (in the ``windmill_fe_elements`` plugin package or a third-party package)
+subclasses :class:`LinearElement`, declares its YAML schema in ``fields`` and returns local
+matrices in global axes on its own DOFs. Assembly groups elements by class and calls
+``matrices_batch`` once per class, so an element type may vectorize over all its instances.
+
+Conventions: matrices are in global axes (x = spin axis), SI units; ``G`` is the gyroscopic
+matrix *per unit spin speed of the element's spool* [kg m^2 / rad] so that the damping term of
+the equation of motion is ``C + sum_s Omega_s G_s``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, ClassVar, Sequence
+
+import numpy as np
+
+from .model import DOF_NAMES, Dof, Material
+
+# --------------------------------------------------------------------------- schema
+
+FIELD_KINDS = (
+    "float",  # a real number (SI, or with a unit marker when ``unit`` is set)
+    "int",
+    "bool",
+    "str",
+    "choice",  # one of ``choices``
+    "node",  # a node id
+    "nodes",  # a list of node ids (length ``length`` if given)
+    "material",  # a material name, resolved to a Material
+    "floats",  # a list of reals (length ``length`` if given)
+    "table",  # a list of rows, each a list of reals (``length`` columns if given)
+    "dofs",  # a list of DOF names (ux .. rz)
+    "mapping",  # a free mapping of str -> float (e.g. named coefficients)
+)
+
+
+@dataclass(frozen=True)
+class Field:
+    """One key of an element's YAML schema.
+
+    ``unit`` names the quantity for unit markers in YAML strings ('length', 'speed', 'angle',
+    'frequency', 'mass'); ``check`` is 'positive' or 'nonnegative' for reals; ``doc`` documents it.
+    """
+
+    kind: str
+    required: bool = False
+    default: Any = None
+    unit: str | None = None
+    check: str | None = None
+    choices: tuple[str, ...] = ()
+    length: int | None = None
+    doc: str = ""
+
+
+# Keys every element accepts, handled by the loader (not declared in each schema).
+COMMON_FIELDS: dict[str, Field] = {
+    "type": Field("str", required=True, doc="registered element type"),
+    "name": Field("str", doc="element name (default: type and index)"),
+    "spool": Field("str", doc="spool the element spins with (gyroscopic terms, unbalance)"),
+    "group": Field("str", doc="group label, e.g. for model updating parameters"),
+}
+
+
+# --------------------------------------------------------------------------- matrices
+
+@dataclass
+class ElementMatrices:
+    """Local matrices of one element on its DOFs, in global axes. Any matrix may be None."""
+
+    dofs: tuple[Dof, ...]
+    M: np.ndarray | None = None
+    C: np.ndarray | None = None
+    K: np.ndarray | None = None
+    G: np.ndarray | None = None
+
+
+@dataclass
+class BatchMatrices:
+    """Matrices of ``n_el`` elements of one class with the same local size ``n``.
+
+    ``dofs`` is a list of ``n_el`` DOF tuples; M, C, K, G are arrays (n_el, n, n) or None.
+    """
+
+    dofs: list[tuple[Dof, ...]]
+    M: np.ndarray | None = None
+    C: np.ndarray | None = None
+    K: np.ndarray | None = None
+    G: np.ndarray | None = None
+
+
+@dataclass
+class AssemblyContext:
+    """What an element may ask while computing matrices.
+
+    ``coords(ids)`` -> (n, 3) node coordinates [m]; ``speed`` is the reference speed [rad/s] used by
+    speed-dependent coefficients (each element scales it by its own spool's ratio if it needs to).
+    """
+
+    coords: Callable[[Sequence[int]], np.ndarray]
+    spool_ratio: Callable[[str | None], float]
+    speed: float = 0.0
+
+
+# --------------------------------------------------------------------------- protocol
+
+class LinearElement:
+    """Base of every linear element.
+
+    Subclasses set ``type_name`` (the YAML ``type:``), ``fields`` (their schema), and implement
+    :meth:`dofs` and :meth:`matrices`. ``params`` holds the validated values: SI floats, node ids
+    (int), :class:`Material` objects for 'material' fields.
+    """
+
+    type_name: ClassVar[str] = ""
+    fields: ClassVar[dict[str, Field]] = {}
+    #: True if the matrices depend on speed (then assembly re-evaluates them per speed).
+    speed_dependent: ClassVar[bool] = False
+    #: a one-line description for the YAML reference
+    summary: ClassVar[str] = ""
+
+    def __init__(self, params: dict[str, Any], name: str = "", spool: str | None = None,
+                 group: str | None = None):
+        self.params = dict(params)
+        self.name = name or self.type_name
+        self.spool = spool
+        self.group = group
+
+    # --- to implement -------------------------------------------------------------------
+    @property
+    def nodes(self) -> tuple[int, ...]:
+        """The node ids the element connects (ground is not a node)."""
+        raise NotImplementedError
+
+    def dofs(self) -> tuple[Dof, ...]:
+        raise NotImplementedError
+
+    def matrices(self, ctx: AssemblyContext) -> ElementMatrices:
+        raise NotImplementedError
+
+    # --- optional -----------------------------------------------------------------------
+    def check(self, ctx: AssemblyContext) -> list[tuple[str, str]]:
+        """Problems found once the node coordinates are known: a list of (key, message)."""
+        return []
+
+    @classmethod
+    def cross_check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
+        """Problems between several keys of one element (e.g. inner >= outer diameter)."""
+        return []
+
+    @classmethod
+    def matrices_batch(cls, elements: Sequence["LinearElement"], ctx: AssemblyContext
+                       ) -> list[BatchMatrices]:
+        """Matrices of many elements of this class. The default loops over :meth:`matrices`
+        and groups by local size; vectorized element types override it."""
+        by_size: dict[int, list[ElementMatrices]] = {}
+        for el in elements:
+            em = el.matrices(ctx)
+            by_size.setdefault(len(em.dofs), []).append(em)
+        out = []
+        for n, ems in by_size.items():
+            def stack(attr):
+                mats = [getattr(e, attr) for e in ems]
+                if all(m is None for m in mats):
+                    return None
+                return np.stack([np.zeros((n, n)) if m is None else np.asarray(m, float)
+                                 for m in mats])
+            out.append(BatchMatrices([e.dofs for e in ems], stack("M"), stack("C"),
+                                     stack("K"), stack("G")))
+        return out
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name!r} nodes={self.nodes}>"
+
+
+def node_dofs(node: int, names: Sequence[str] = DOF_NAMES) -> tuple[Dof, ...]:
+    return tuple((int(node), n) for n in names)
+
+
+__all__ = ["Field", "FIELD_KINDS", "COMMON_FIELDS", "ElementMatrices", "BatchMatrices",
+           "AssemblyContext", "LinearElement", "node_dofs", "Material"]

@@ -1,0 +1,103 @@
+"""Pure model data: nodes, materials, spools, constraints, excitation, outputs.
+
+Axes: x is the spin axis; y, z span the radial plane. Every node carries up to six DOFs
+``ux, uy, uz, rx, ry, rz`` (SI units: m and rad). A DOF is the pair ``(node_id, name)``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+DOF_NAMES: tuple[str, ...] = ("ux", "uy", "uz", "rx", "ry", "rz")
+LATERAL_DOFS: tuple[str, ...] = ("uy", "uz", "ry", "rz")
+Dof = tuple[int, str]
+
+
+@dataclass(frozen=True)
+class Material:
+    """Isotropic linear-elastic material. E, G in Pa; rho in kg/m^3; nu dimensionless."""
+
+    name: str
+    E: float
+    rho: float
+    nu: float = 0.3
+    G_given: float | None = None
+
+    @property
+    def G(self) -> float:
+        """Shear modulus [Pa]: given explicitly, else E / (2 (1 + nu))."""
+        return self.G_given if self.G_given is not None else self.E / (2.0 * (1.0 + self.nu))
+
+
+@dataclass(frozen=True)
+class Node:
+    id: int
+    xyz: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Spool:
+    """A set of elements spinning together at ``speed_ratio`` times the reference speed."""
+
+    name: str
+    speed_ratio: float = 1.0
+
+
+@dataclass(frozen=True)
+class Unbalance:
+    """Unbalance m·e [kg m] at ``node`` on ``spool``, angular position ``phase`` [rad] at φ = 0."""
+
+    node: int
+    spool: str
+    me: float
+    phase: float = 0.0
+
+
+@dataclass(frozen=True)
+class NodalForce:
+    """Constant force [N] / moment [N m] on one DOF (side load, weight)."""
+
+    node: int
+    dof: str
+    value: float
+
+
+@dataclass(frozen=True)
+class Output:
+    """A named output: a lateral pair (radial whirl r = uy + i uz) or a single DOF."""
+
+    name: str
+    node: int
+    dofs: tuple[str, ...]  # ("uy", "uz") for radial, or one DOF name
+
+
+@dataclass
+class Model:
+    """Everything an FE model is, before assembly. Built by :func:`windmill_fe.io.load_model`
+    or directly in Python."""
+
+    name: str = "model"
+    nodes: dict[int, Node] = field(default_factory=dict)
+    materials: dict[str, Material] = field(default_factory=dict)
+    elements: list[Any] = field(default_factory=list)
+    spools: dict[str, Spool] = field(default_factory=dict)
+    constraints: list[Dof] = field(default_factory=list)
+    unbalances: list[Unbalance] = field(default_factory=list)
+    forces: list[NodalForce] = field(default_factory=list)
+    gravity: tuple[float, float, float] | None = None
+    outputs: dict[str, Output] = field(default_factory=dict)
+    reference_speed: float = 0.0  # rad/s, the default speed of analyses
+    speed_range: tuple[float, float] | None = None  # rad/s, default sweep of campbell/response
+    source: str | None = None  # the file it came from, if any
+    raw: dict | None = None  # the validated YAML document (for write-back)
+
+    def coords(self, node_ids) -> np.ndarray:
+        """Coordinates [m] of the given node ids, shape (n, 3)."""
+        return np.array([self.nodes[int(i)].xyz for i in np.atleast_1d(node_ids)], dtype=float)
+
+    def spool_ratio(self, spool: str | None) -> float:
+        if spool is None:
+            return 0.0
+        return self.spools[spool].speed_ratio
