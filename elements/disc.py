@@ -1,0 +1,69 @@
+"""Rigid disc on one node (spin axis x): mass m, polar inertia Ip, diametral inertia Id.
+
+M = diag(m, m, m, Ip, Id, Id) on (ux, uy, uz, rx, ry, rz); gyroscopic matrix per unit spin speed
+on (ry, rz): [[0, Ip], [−Ip, 0]] (angular momentum Ip Ω along the tilted axis). From geometry
+and material: m = ρπw(d_o² − d_i²)/4, Ip = m(d_o² + d_i²)/8, Id = Ip/2 + m w²/12.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from windmill_fe.element import ElementMatrices, Field, LinearElement, node_dofs
+
+
+class Disc(LinearElement):
+    """Rigid disc from (mass, Ip, Id) or from (outer_diameter, inner_diameter, width, material)."""
+
+    type_name = "disc"
+    summary = "rigid disc on one node: mass, polar and diametral inertia, gyroscopic term"
+    fields = {
+        "node": Field("node", required=True, doc="node id"),
+        "mass": Field("float", unit="mass", check="nonnegative", doc="mass m [kg]"),
+        "Ip": Field("float", check="nonnegative", doc="polar moment of inertia [kg m²]"),
+        "Id": Field("float", check="nonnegative", doc="diametral moment of inertia [kg m²]"),
+        "material": Field("material", doc="material (geometry form)"),
+        "outer_diameter": Field("float", unit="length", check="positive", doc="[m]"),
+        "inner_diameter": Field("float", unit="length", check="nonnegative", default=0.0,
+                                doc="[m]"),
+        "width": Field("float", unit="length", check="positive", doc="axial width [m]"),
+    }
+
+    @property
+    def nodes(self):
+        return (int(self.params["node"]),)
+
+    def dofs(self):
+        return node_dofs(self.nodes[0])
+
+    @classmethod
+    def cross_check(cls, p):
+        geo = [k for k in ("material", "outer_diameter", "width") if p.get(k) is not None]
+        inert = [k for k in ("mass", "Ip", "Id") if p.get(k) is not None]
+        if geo and inert:
+            return [(geo[0], "give either mass, Ip, Id or the geometry (material, "
+                     "outer_diameter, inner_diameter, width), not both")]
+        if geo:
+            missing = [k for k in ("material", "outer_diameter", "width") if p.get(k) is None]
+            out = [(k, f"a disc from geometry needs {k}") for k in missing]
+            if not missing and p.get("inner_diameter", 0.0) >= p["outer_diameter"]:
+                out.append(("inner_diameter", "inner diameter must be smaller than the outer"))
+            return out
+        if p.get("mass") is None:
+            return [("mass", "a disc needs mass (and Ip, Id) or its geometry")]
+        return []
+
+    def inertia(self):
+        """(m [kg], Ip, Id [kg m²])."""
+        p = self.params
+        if p.get("mass") is not None:
+            return p["mass"], p.get("Ip") or 0.0, p.get("Id") or 0.0
+        do, di, w = p["outer_diameter"], p.get("inner_diameter") or 0.0, p["width"]
+        m = p["material"].rho * np.pi * w * (do ** 2 - di ** 2) / 4
+        Ip = m * (do ** 2 + di ** 2) / 8
+        return m, Ip, Ip / 2 + m * w ** 2 / 12
+
+    def matrices(self, ctx):
+        m, Ip, Id = self.inertia()
+        G = np.zeros((6, 6))
+        G[4, 5], G[5, 4] = Ip, -Ip
+        return ElementMatrices(self.dofs(), M=np.diag([m, m, m, Ip, Id, Id]), G=G)
