@@ -1,0 +1,304 @@
+"""The ``windmill`` command.
+
+Sub-commands: ``run`` (the main job), ``modal``, ``campbell``, ``response``, ``check``, ``types``.
+Every sub-command that reads a model takes ``--set PATH=VALUE`` (repeatable; validated like the
+file); analysis commands take ``--json`` for machine-readable output on stdout (stable keys).
+Exit codes: 0 success, 2 bad model or arguments, 3 solver failure.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ConvergenceError, ModelError
+
+DEFAULT_MODEL = "rig_setup_A"
+
+_SPEED_UNITS = {"rad/s": 1.0, "rpm": 2 * np.pi / 60, "hz": 2 * np.pi}
+
+
+def parse_speed(text: str) -> float:
+    """A speed from the command line: '120', '120 rad/s', '3000rpm', '50 Hz' -> rad/s."""
+    s = str(text).strip().lower().replace(" ", "")
+    for unit, factor in sorted(_SPEED_UNITS.items(), key=lambda kv: -len(kv[0])):
+        if s.endswith(unit):
+            return float(s[: -len(unit)]) * factor
+    return float(s)
+
+
+def parse_speeds(items: list[str] | None) -> list[float] | None:
+    """Speeds: a list of values, or 'start:stop:n' (n evenly spaced, units allowed on both)."""
+    if not items:
+        return None
+    out: list[float] = []
+    for it in items:
+        if ":" in it:
+            a, b, n = it.split(":")
+            out.extend(np.linspace(parse_speed(a), parse_speed(b), int(n)).tolist())
+        else:
+            out.append(parse_speed(it))
+    return out
+
+
+def _speed_arg(text):
+    try:
+        parse_speeds([text])
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"not a speed: {text!r} (expected e.g. 120, '3000 rpm', '50 Hz' or start:stop:n)")
+    return text
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def _load(args):
+    from . import io
+    from .assembly import assemble
+    model = io.load_model(args.model, overrides=args.set or None)
+    return model, assemble(model)
+
+
+def _default_speeds(model, n=41):
+    if model.speed_range is not None:
+        return np.linspace(model.speed_range[0], model.speed_range[1], n).tolist()
+    top = model.reference_speed * 2 if model.reference_speed > 0 else 1000.0
+    return np.linspace(0.0, top, n).tolist()
+
+
+def _mode_rows(modes):
+    return [{"frequency_hz": float(f), "damping_ratio": float(z), "log_dec": float(d),
+             "whirl": str(w)}
+            for f, z, d, w in zip(modes.frequency_hz, modes.damping_ratio, modes.log_dec,
+                                  modes.whirl)]
+
+
+def _critical_rows(camp):
+    return [{k: (float(v) if isinstance(v, (float, np.floating)) else
+                 int(v) if isinstance(v, (int, np.integer)) else v) for k, v in c.items()}
+            for c in camp.critical_speeds]
+
+
+def _emit(args, payload, text_lines):
+    if args.json:
+        json.dump(payload, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+    else:
+        print("\n".join(text_lines))
+
+
+# ----------------------------------------------------------------------------- commands
+
+def cmd_modal(args):
+    from .linear import modal
+    model, system = _load(args)
+    speeds = parse_speeds(args.speed) or [model.reference_speed]
+    per_speed = [modal(system, speed=s, n_modes=args.modes) for s in speeds]
+    payload = {"model": model.name, "speeds_rad_s": speeds,
+               "modes": [_mode_rows(m) for m in per_speed]}
+    lines = [f"model {model.name}: {system.n} DOFs"]
+    for s, m in zip(speeds, per_speed):
+        lines.append(f"\nspeed {s:.4g} rad/s ({s * 30 / np.pi:.1f} rpm)")
+        lines.append("  mode  frequency [Hz]  damping ratio   log dec  whirl")
+        for i, r in enumerate(_mode_rows(m), 1):
+            lines.append(f"  {i:4d}  {r['frequency_hz']:14.5g}  {r['damping_ratio']:13.4g}  "
+                         f"{r['log_dec']:8.4g}  {r['whirl']}")
+    _emit(args, payload, lines)
+
+
+def cmd_campbell(args):
+    from .linear import campbell
+    model, system = _load(args)
+    speeds = parse_speeds(args.speeds) or _default_speeds(model)
+    camp = campbell(system, speeds, n_modes=args.modes, engine_orders=tuple(args.orders))
+    payload = {"model": model.name, "speeds_rad_s": [float(s) for s in camp.speeds],
+               "modes": [[{"frequency_hz": float(camp.frequencies[i, k]),
+                           "damping_ratio": float(camp.damping_ratios[i, k]),
+                           "log_dec": float(camp.log_decs[i, k]),
+                           "whirl": str(camp.whirl[i][k])}
+                          for k in range(camp.frequencies.shape[1])]
+                         for i in range(len(camp.speeds))],
+               "critical_speeds": _critical_rows(camp)}
+    lines = [f"model {model.name}: Campbell over {len(camp.speeds)} speeds, "
+             f"{camp.frequencies.shape[1]} modes", "critical speeds:"]
+    for c in payload["critical_speeds"]:
+        lines.append(f"  mode {c['mode']}  {c['engine_order']:g}x  {c['speed_rpm']:10.1f} rpm  "
+                     f"({c['frequency_hz']:.4g} Hz, {c['whirl']})")
+    if args.plot:
+        camp.plot().savefig(args.plot, dpi=120)
+        lines.append(f"plot written to {args.plot}")
+    _emit(args, payload, lines)
+
+
+def cmd_response(args):
+    from .linear import unbalance_response
+    model, system = _load(args)
+    speeds = parse_speeds(args.speeds) or _default_speeds(model)
+    resp = unbalance_response(system, speeds, outputs=args.outputs or None)
+    payload = {"model": model.name, "speeds_rad_s": [float(s) for s in resp.speeds],
+               "outputs": {}}
+    lines = [f"model {model.name}: unbalance response over {len(resp.speeds)} speeds"]
+    for name in resp.output_names:
+        amp = np.asarray(resp.amplitude(name))
+        payload["outputs"][name] = {
+            "amplitude_m": amp.tolist(),
+            "phase_deg": np.degrees(np.asarray(resp.phase(name))).tolist()}
+        k = int(np.argmax(amp))
+        lines.append(f"  {name}: peak {amp[k]:.4g} m at {resp.speeds[k]:.4g} rad/s")
+    if args.plot:
+        resp.plot().savefig(args.plot, dpi=120)
+        lines.append(f"plot written to {args.plot}")
+    _emit(args, payload, lines)
+
+
+def cmd_run(args):
+    """The main job: model summary, natural frequencies, critical speeds, Campbell and
+    unbalance plots (and result files) into the output folder."""
+    from .linear import campbell, modal, unbalance_response
+    model, system = _load(args)
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    lines = [f"windmill_fe run: model {model.name} ({model.source})",
+             f"  {len(model.nodes)} nodes, {len(model.elements)} elements, {system.n} DOFs, "
+             f"spools: {', '.join(f'{s.name} (x{s.speed_ratio:g})' for s in model.spools.values()) or 'none'}"]
+    modes0 = modal(system, speed=0.0, n_modes=args.modes)
+    lines.append("  natural frequencies at standstill [Hz]: "
+                 + ", ".join(f"{f:.4g}" for f in modes0.frequency_hz))
+    modes0.save(out / "modes_0.npz")
+    speeds = _default_speeds(model)
+    camp = campbell(system, speeds, n_modes=args.modes, engine_orders=(1.0, 0.5))
+    camp.save(out / "campbell.npz")
+    camp.plot().savefig(out / "campbell.png", dpi=120)
+    lines.append("  critical speeds:")
+    for c in _critical_rows(camp):
+        lines.append(f"    mode {c['mode']}  {c['engine_order']:g}x  {c['speed_rpm']:.1f} rpm "
+                     f"({c['speed_rad_s']:.4g} rad/s, {c['whirl']})")
+    if system.unbalances:
+        resp = unbalance_response(system, np.linspace(speeds[0], speeds[-1], 201))
+        resp.save(out / "unbalance.npz")
+        resp.plot().savefig(out / "unbalance.png", dpi=120)
+        for name in resp.output_names:
+            amp = np.asarray(resp.amplitude(name))
+            k = int(np.argmax(amp))
+            lines.append(f"  unbalance response {name}: peak {amp[k]:.4g} m at "
+                         f"{resp.speeds[k] * 30 / np.pi:.1f} rpm")
+    summary = out / "summary.txt"
+    summary.write_text("\n".join(lines) + "\n")
+    lines.append(f"  results in {out}/: summary.txt, campbell.png, unbalance.png, *.npz")
+    print("\n".join(lines))
+
+
+def cmd_check(args):
+    model, system = _load(args)
+    print(f"{model.source}: ok — {len(model.nodes)} nodes, {len(model.elements)} elements, "
+          f"{system.n} DOFs")
+
+
+def element_reference_markdown() -> str:
+    """The element-type section of the YAML reference, generated from the registered schemas."""
+    from . import registry
+    from .element import COMMON_FIELDS
+    out = ["Common keys of every element: " + ", ".join(f"`{k}` ({f.doc})"
+                                                         for k, f in COMMON_FIELDS.items()) + "."]
+    for name in registry.available():
+        cls = registry.get(name)
+        out += ["", f"**`{name}`** — {cls.summary}", "", "| key | kind | default | meaning |",
+                "|---|---|---|---|"]
+        for key, f in cls.fields.items():
+            default = "required" if f.required else ("" if f.default is None else f"`{f.default}`")
+            kind = f.kind + (f" ({f.unit})" if f.unit else "")
+            out.append(f"| `{key}` | {kind} | {default} | {f.doc} |")
+    return "\n".join(out) + "\n"
+
+
+def cmd_types(args):
+    from . import registry
+    from .element import COMMON_FIELDS
+    if args.markdown:
+        print(element_reference_markdown(), end="")
+        return
+    for name in registry.available():
+        cls = registry.get(name)
+        print(f"{name}: {cls.summary}")
+        for key, f in cls.fields.items():
+            req = "required" if f.required else f"default {f.default!r}" if f.default is not None \
+                else "optional"
+            print(f"    {key:18s} {f.kind:9s} {req:18s} {f.doc}")
+    print("common keys: " + ", ".join(COMMON_FIELDS))
+
+
+# ----------------------------------------------------------------------------- parser
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="windmill", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def model_cmd(name, help_, default=None):
+        sp = sub.add_parser(name, help=help_)
+        if default is None:
+            sp.add_argument("model", help="YAML model file, or the name of a shipped model")
+        else:
+            sp.add_argument("model", nargs="?", default=default,
+                            help=f"YAML model file or shipped model name (default: {default})")
+        sp.add_argument("--set", action="append", metavar="PATH=VALUE",
+                        help="override a YAML value by its path, e.g. elements[2].k=1e7")
+        return sp
+
+    sp = model_cmd("modal", "damped natural frequencies, damping and whirl at given speeds")
+    sp.add_argument("--speed", action="append", type=_speed_arg,
+                    help="speed (rad/s, or '3000rpm', '50Hz'; repeatable or start:stop:n)")
+    sp.add_argument("--modes", type=int, default=6, help="number of modes (default 6)")
+    sp.add_argument("--json", action="store_true", help="machine-readable output")
+    sp.set_defaults(func=cmd_modal)
+
+    sp = model_cmd("campbell", "Campbell diagram with MAC tracking and critical speeds")
+    sp.add_argument("--speeds", action="append", type=_speed_arg, help="start:stop:n or values")
+    sp.add_argument("--modes", type=int, default=6)
+    sp.add_argument("--orders", type=float, nargs="+", default=[1.0],
+                    help="engine orders for critical speeds (default 1)")
+    sp.add_argument("--plot", help="write the Campbell plot to this file")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=cmd_campbell)
+
+    sp = model_cmd("response", "linear unbalance response over speed")
+    sp.add_argument("--speeds", action="append", type=_speed_arg)
+    sp.add_argument("--outputs", nargs="+", help="named outputs (default: all)")
+    sp.add_argument("--plot", help="write the response plot to this file")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=cmd_response)
+
+    sp = model_cmd("run", "the main job: summary, frequencies, critical speeds, plots",
+                   default=DEFAULT_MODEL)
+    sp.add_argument("-o", "--output", default="windmill_out", help="output folder")
+    sp.add_argument("--modes", type=int, default=6)
+    sp.set_defaults(func=cmd_run)
+
+    sp = model_cmd("check", "validate a model and report every problem")
+    sp.set_defaults(func=cmd_check)
+
+    sp = sub.add_parser("types", help="list the registered element types and their keys")
+    sp.add_argument("--markdown", action="store_true", help="as the README's reference tables")
+    sp.set_defaults(func=cmd_types)
+    return p
+
+
+def main(argv=None) -> int:
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except ModelError as exc:
+        print(f"windmill: {exc}", file=sys.stderr)
+        return 2
+    except ConvergenceError as exc:
+        print(f"windmill: solver failed: {exc}", file=sys.stderr)
+        return 3
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
