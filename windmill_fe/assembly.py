@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .element import AssemblyContext, BatchMatrices, LinearElement
+from .element import AssemblyContext, BatchMatrices, LinearElement, is_nonlinear
 from .errors import ModelError, Problem
 from .model import DOF_NAMES, Dof, Model
 
@@ -251,8 +251,9 @@ def assemble(model: Model) -> LinearSystem:
     dof_map = DofMap(kept)
     spool_ratio = {s.name: s.speed_ratio for s in model.spools.values()}
 
-    const = [e for e in model.elements if not getattr(e, "speed_dependent", False)]
-    speedy = [e for e in model.elements if getattr(e, "speed_dependent", False)]
+    linear = [e for e in model.elements if not is_nonlinear(e)]  # contact elements add forces
+    const = [e for e in linear if not getattr(e, "speed_dependent", False)]
+    speedy = [e for e in linear if getattr(e, "speed_dependent", False)]
     parts = _assemble_elements(const, ctx, dof_map, spool_ratio)
     G = {key[1]: mat for key, mat in parts.items() if isinstance(key, tuple)}
     system = LinearSystem(dof_map, parts["M"], parts["C"], parts["K"], G, spool_ratio,

@@ -33,6 +33,7 @@ FIELD_KINDS = (
     "table",  # a list of rows, each a list of reals (``length`` columns if given)
     "dofs",  # a list of DOF names (ux .. rz)
     "mapping",  # a free mapping of str -> float (e.g. named coefficients)
+    "coef",  # a real, or a list of reals (one per entry of the element's ``speeds`` table)
 )
 
 
@@ -179,4 +180,67 @@ def node_dofs(node: int, names: Sequence[str] = DOF_NAMES) -> tuple[Dof, ...]:
 
 
 __all__ = ["Field", "FIELD_KINDS", "COMMON_FIELDS", "ElementMatrices", "BatchMatrices",
-           "AssemblyContext", "LinearElement", "node_dofs", "Material"]
+           "AssemblyContext", "LinearElement", "NonlinearElement", "is_nonlinear", "node_dofs",
+           "Material"]
+
+
+# --------------------------------------------------------------------------- nonlinear
+
+class NonlinearElement:
+    """Base of every nonlinear (contact) element.
+
+    Array convention, held everywhere: **time last**. ``u``, ``v`` are the element's local
+    displacements and velocities, shape (n_loc, n_t) in the order of :meth:`dofs`; ``phase`` maps
+    each spool name to its angle φ_s = ∫Ω_s dt [rad], shape (n_t,). ``force`` returns the force
+    *on the structure* (right-hand side of M q'' + … = f_u + f_nl), shape (n_loc, n_t);
+    ``jacobian`` returns (∂f/∂u, ∂f/∂v), each (n_loc, n_loc, n_t). Implementations vectorize
+    over samples (and contact points): no Python loop over n_t.
+    """
+
+    type_name: ClassVar[str] = ""
+    fields: ClassVar[dict[str, Field]] = {}
+    summary: ClassVar[str] = ""
+    nonlinear: ClassVar[bool] = True
+
+    def __init__(self, params: dict[str, Any], name: str = "", spool: str | None = None,
+                 group: str | None = None):
+        self.params = dict(params)
+        self.name = name or self.type_name
+        self.spool = spool
+        self.group = group
+
+    @property
+    def nodes(self) -> tuple[int, ...]:
+        raise NotImplementedError
+
+    def dofs(self) -> tuple[Dof, ...]:
+        raise NotImplementedError
+
+    def force(self, u: np.ndarray, v: np.ndarray, phase: dict[str, np.ndarray]) -> np.ndarray:
+        raise NotImplementedError
+
+    def jacobian(self, u: np.ndarray, v: np.ndarray, phase: dict[str, np.ndarray]
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def evaluate(self, u, v, phase, jacobian: bool = True):
+        """(f, ∂f/∂u, ∂f/∂v) in one call; override to share work between force and Jacobian."""
+        f = self.force(u, v, phase)
+        if not jacobian:
+            return f, None, None
+        return (f, *self.jacobian(u, v, phase))
+
+    def check(self, ctx: AssemblyContext) -> list[tuple[str, str]]:
+        return []
+
+    @classmethod
+    def cross_check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
+        return []
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name!r} nodes={self.nodes}>"
+
+
+def is_nonlinear(element) -> bool:
+    """True for elements that contribute forces f_nl(u, v, φ) rather than matrices."""
+    return bool(getattr(element, "nonlinear", False))

@@ -10,7 +10,6 @@ from __future__ import annotations
 import warnings
 from importlib.metadata import entry_points
 
-from .element import LinearElement
 
 GROUP = "windmill_fe.elements"
 
@@ -80,5 +79,3 @@ def classes() -> dict[str, type]:
     return dict(_classes)
 
 
-def is_nonlinear(cls: type) -> bool:
-    return not issubclass(cls, LinearElement) and hasattr(cls, "force")

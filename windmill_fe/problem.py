@@ -1,0 +1,178 @@
+"""NonlinearProblem: linear system + nonlinear elements + excitation — what every solver consumes.
+
+Equation of motion (seed 3.1):  M q'' + (C + Ω G) q' + K q = f_u(φ, Ω, Ω̇) + f_0 + f_nl(q, q', φ)
+with φ the reference spool angle (each spool turns at ratio_s·φ). Arrays are time-last.
+
+The nonlinear DOFs (the union of every nonlinear element's DOFs) are numbered once: ``nl_index``
+holds their global indices; :meth:`evaluate_nl` works on that subset (the shape solvers and the
+exact condensation want), :meth:`force` on full vectors.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .assembly import LinearSystem, _dof_keys
+from .element import is_nonlinear
+from .errors import ModelError, Problem
+
+
+@dataclass(frozen=True)
+class SpeedLaw:
+    """Reference speed Ω(t) [rad/s], angle φ(t) = ∫Ω dt [rad] and Ω̇(t) [rad/s²]."""
+
+    omega: Callable[[np.ndarray], np.ndarray]
+    phi: Callable[[np.ndarray], np.ndarray]
+    omega_dot: Callable[[np.ndarray], np.ndarray]
+
+    @classmethod
+    def constant(cls, speed: float, phi0: float = 0.0) -> "SpeedLaw":
+        s = float(speed)
+        return cls(lambda t: np.full_like(np.asarray(t, float), s),
+                   lambda t: phi0 + s * np.asarray(t, float),
+                   lambda t: np.zeros_like(np.asarray(t, float)))
+
+    @classmethod
+    def ramp(cls, speed0: float, accel: float, phi0: float = 0.0) -> "SpeedLaw":
+        """Run-up (accel > 0) or run-down (accel < 0): Ω = Ω0 + Ω̇ t, φ = φ0 + Ω0 t + Ω̇ t²/2."""
+        w0, a = float(speed0), float(accel)
+        return cls(lambda t: w0 + a * np.asarray(t, float),
+                   lambda t: phi0 + w0 * np.asarray(t, float) + 0.5 * a * np.asarray(t, float) ** 2,
+                   lambda t: np.full_like(np.asarray(t, float), a))
+
+
+class NonlinearProblem:
+    """The linear system, its nonlinear elements and the excitation at a given speed law."""
+
+    def __init__(self, system: LinearSystem, elements: Sequence | None = None,
+                 speed: float | SpeedLaw | None = None):
+        if elements is None:
+            elements = [e for e in (system.model.elements if system.model else []) if
+                        is_nonlinear(e)]
+        self.system = system
+        self.elements = list(elements)
+        self.spool_names = list(system.spool_ratio)
+        self.speed_law = speed if isinstance(speed, SpeedLaw) else SpeedLaw.constant(
+            speed if speed is not None else (system.model.reference_speed if system.model else 0.0))
+        locs = []
+        for el in self.elements:
+            keys = _dof_keys(list(el.dofs()))
+            g = system.dof_map.lookup(keys)
+            locs.append(g)
+        allg = np.concatenate(locs) if locs else np.zeros(0, np.int64)
+        self.nl_index = np.unique(allg[allg >= 0])
+        # per element: positions of its DOFs in nl_index (-1 for constrained DOFs: held at 0)
+        self._pos = [np.where(g >= 0, np.searchsorted(self.nl_index, np.maximum(g, 0)), -1)
+                     for g in locs]
+        self._mass_lu = None
+
+    @classmethod
+    def from_model(cls, model, speed=None) -> "NonlinearProblem":
+        from .assembly import assemble
+        return cls(assemble(model), speed=speed)
+
+    @property
+    def n(self) -> int:
+        return self.system.n
+
+    @property
+    def n_nl(self) -> int:
+        return len(self.nl_index)
+
+    def phases(self, phi) -> dict[str, np.ndarray]:
+        """Each spool's angle for reference angle(s) φ: {spool: ratio_s φ}."""
+        phi = np.atleast_1d(np.asarray(phi, float))
+        return {s: r * phi for s, r in self.system.spool_ratio.items()}
+
+    # --- nonlinear forces ---------------------------------------------------------------
+    def evaluate_nl(self, q_nl, v_nl, phi, jacobian: bool = True):
+        """Forces on the nonlinear DOFs: f (n_nl, n_t) and, if asked, ∂f/∂q, ∂f/∂v
+        (n_nl, n_nl, n_t), for states on the nonlinear DOFs (n_nl, n_t) and reference angle φ."""
+        q_nl = np.atleast_2d(np.asarray(q_nl, float))
+        v_nl = np.atleast_2d(np.asarray(v_nl, float))
+        nt = q_nl.shape[1]
+        phase = self.phases(np.broadcast_to(np.asarray(phi, float), (nt,)))
+        f = np.zeros((self.n_nl, nt))
+        Ju = np.zeros((self.n_nl, self.n_nl, nt)) if jacobian else None
+        Jv = np.zeros((self.n_nl, self.n_nl, nt)) if jacobian else None
+        for el, pos in zip(self.elements, self._pos):
+            ok = pos >= 0
+            u = np.zeros((len(pos), nt)); v = np.zeros((len(pos), nt))
+            u[ok] = q_nl[pos[ok]]; v[ok] = v_nl[pos[ok]]
+            fe, ju, jv = el.evaluate(u, v, phase, jacobian=jacobian)
+            np.add.at(f, pos[ok], fe[ok])
+            if jacobian:
+                p = pos[ok]
+                Ju[np.ix_(p, p)] += ju[np.ix_(ok, ok)]
+                Jv[np.ix_(p, p)] += jv[np.ix_(ok, ok)]
+        return f, Ju, Jv
+
+    def force(self, q, v, phi) -> np.ndarray:
+        """Nonlinear force on all DOFs, (n, n_t), for full states q, v (n, n_t)."""
+        q = np.asarray(q, float).reshape(self.n, -1)
+        v = np.asarray(v, float).reshape(self.n, -1)
+        f = np.zeros_like(q)
+        if self.n_nl:
+            f[self.nl_index] = self.evaluate_nl(q[self.nl_index], v[self.nl_index], phi,
+                                                jacobian=False)[0]
+        return f
+
+    def external_force(self, t) -> np.ndarray:
+        """f_u(t) + f_0, (n, n_t), along the speed law."""
+        t = np.atleast_1d(np.asarray(t, float))
+        law = self.speed_law
+        f = self.system.unbalance_force(law.phi(t), law.omega(t), law.omega_dot(t))
+        if self.system.f0 is not None:
+            f += self.system.f0[:, None]
+        return f
+
+    # --- first-order form for ODE solvers ------------------------------------------------
+    def _mass_solve(self, b):
+        if self._mass_lu is None:
+            M = self.system.M.tocsc()
+            if np.any(np.abs(M.diagonal()) == 0):
+                raise ModelError([Problem("the mass matrix is singular (massless DOFs): the "
+                                          "first-order form needs a reduction that condenses "
+                                          "them (windmill_fe.reduction)", path="elements")])
+            self._mass_lu = spla.splu(M)
+        return self._mass_lu.solve(b)
+
+    def _linear_at(self, t: float):
+        speed = float(self.speed_law.omega(np.array([t]))[0])
+        M, C, K, G = self.system.matrices_at(speed) if self.system.speed_dependent else \
+            (self.system.M, self.system.C, self.system.K, self.system.G_total())
+        return speed, C + speed * G, K
+
+    def rhs(self, t: float, x: np.ndarray) -> np.ndarray:
+        """x' for x = [q, q'] (2n,), SciPy's ``fun(t, y)``."""
+        n = self.n
+        q, v = x[:n], x[n:]
+        speed, D, K = self._linear_at(t)
+        phi = self.speed_law.phi(np.array([t]))
+        f = self.external_force(t)[:, 0] - D @ v - K @ q
+        if self.n_nl:
+            f[self.nl_index] += self.evaluate_nl(q[self.nl_index, None], v[self.nl_index, None],
+                                                 phi, jacobian=False)[0][:, 0]
+        return np.concatenate([v, self._mass_solve(f)])
+
+    def rhs_jacobian(self, t: float, x: np.ndarray) -> sp.csr_matrix:
+        """∂x'/∂x as a sparse (2n, 2n) matrix (SciPy's ``jac``)."""
+        n = self.n
+        q, v = x[:n], x[n:]
+        speed, D, K = self._linear_at(t)
+        Kt, Dt = -K.tocsc(), -D.tocsc()
+        if self.n_nl:
+            phi = self.speed_law.phi(np.array([t]))
+            _, ju, jv = self.evaluate_nl(q[self.nl_index, None], v[self.nl_index, None], phi)
+            P = sp.csr_matrix((np.ones(self.n_nl), (self.nl_index, np.arange(self.n_nl))),
+                              shape=(n, self.n_nl))
+            Kt = Kt + P @ sp.csr_matrix(ju[:, :, 0]) @ P.T
+            Dt = Dt + P @ sp.csr_matrix(jv[:, :, 0]) @ P.T
+        # M⁻¹[∂f/∂q, ∂f/∂v]: dense columns (first-order form is for small or reduced systems)
+        lower = sp.csc_matrix(self._mass_solve(sp.hstack([Kt, Dt]).toarray()))
+        upper = sp.hstack([sp.csr_matrix((n, n)), sp.identity(n, format="csr")])
+        return sp.vstack([upper, lower]).tocsr()
