@@ -1,0 +1,259 @@
+"""Contact laws shared by every contact element: normal laws f_n(δ, δ̇) ≥ 0 with analytic
+derivatives, Coulomb friction and tangential contact damping.
+
+Everything is elementwise and vectorized (any array shape, broadcasting); nothing here knows
+about geometry. ``δ`` is the *signed* gap function (penetration depth, > 0 in contact, < 0 the
+remaining clearance), ``δ̇`` its rate.
+
+Normal laws (seed eqs 2.2–2.4, 4.1–4.7)
+-----------------------------------------
+Every law is written with the same three ingredients so the element code never branches on the
+law:
+
+* the (regularized) penetration ``p(δ)`` — δ₊ = max(δ, 0) for the non-smooth laws,
+  ε·softplus(δ/ε) for the smooth one;
+* the elastic force ``f_k(δ)`` — k p (``linear``, ``smooth_linear``) or k p^{3/2}
+  (``hunt_crossley``);
+* the damping gate ``g(δ)`` that multiplies every contact damping coefficient, normal *and*
+  tangential (seed 4.3/4.4 use the same gate for c_n and c_t): H(δ) for ``linear``,
+  σ(δ/ε) = p'(δ) for ``smooth_linear`` and (3/2) k p^{3/2} for ``hunt_crossley``.
+
+The normal force is then ``f_n = S(f_k(δ) + c g(δ) δ̇)`` where S is the safeguard of eq. 4.7:
+S(x) = max(x, 0) (``safeguard=True``, the default) — the damping force of a separating contact
+(δ̇ < 0) may cancel the elastic force but never exceed it, so the law never attracts. For
+Hunt–Crossley this is exactly seed 4.7, f = k δ^{3/2} (1 − min(3/2 c |δ̇|, 1)); for the linear
+law it removes the negative force of seed Fig. 2.3(a). The Jacobian is consistent: zero where
+the safeguard is active. ``safeguard=False`` gives the raw law (2.2 as written).
+
+``linear`` (2.2)            f_n = k δ + c δ̇ for δ > 0, else 0.  [k] = N/m, [c] = N s/m.
+                            C⁰ at δ = 0 (a kink; a jump when c δ̇ ≠ 0).
+``hunt_crossley`` (2.3)     f_n = k δ^{3/2} (1 + 3/2 c δ̇) for δ > 0, else 0.
+                            [k] = N/m^{3/2}, [c] = s/m; restitution ε = 1 − c δ̇₀ (2.4).
+                            C¹ in δ (f, f' → 0 at δ = 0), not C².
+``smooth_linear``           f_n = k ε sp(δ/ε) + c σ(δ/ε) δ̇ with sp(x) = ln(1 + eˣ) (softplus),
+                            σ(x) = 1/(1 + e⁻ˣ) = sp'(x); ε [m] is the regularization length.
+                            C^∞ in (δ, δ̇) (with c = 0 the safeguard never acts: f > 0 always;
+                            with c > 0 only the set f_raw = 0 of a strongly damped separation
+                            is C⁰). Convex elastic potential, tangent stiffness k σ ∈ (0, k).
+                            Error bound against ``linear`` with the same k, c:
+                              |f_k,ε − k δ₊| = k ε ln(1 + e^{−|δ|/ε}) ≤ k ε min(ln 2, e^{−|δ|/ε}),
+                            i.e. O(ε) uniformly (worst at δ = 0) and exponentially small a few ε
+                            away from first contact; the damping term differs by
+                            c |δ̇| σ(−|δ|/ε) ≤ c |δ̇| e^{−|δ|/ε} (pointwise → 0 for δ ≠ 0; the
+                            linear law itself jumps at δ = 0 when c ≠ 0). Far from contact
+                            (δ ≪ −ε) f → 0 like k ε e^{δ/ε}.
+
+Friction (2.10) and tangential contact damping (4.4, 4.6)
+---------------------------------------------------------
+:func:`coulomb` gives the friction force on a body sliding with relative velocity v_t against the
+other body: f_t = −μ f_n s(v_t), opposing the slip. ``s`` is sign(v) (``v_reg = 0``, stick is not
+modelled — seed 2.11 argues it is unlikely) or the regularized direction tanh(v/v_reg) for
+solvers that need a smooth friction law at low slip velocity (|s − sign| ≤ 2 e^{−2|v|/v_reg}).
+Any odd non-decreasing s makes the friction power −μ f_n s(v) v ≤ 0.
+:meth:`NormalLaw.tangential` gives the tangential damping force c_t g(δ) v (same gate as the
+normal damping, seed 4.4).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+__all__ = ["NormalLaw", "Linear", "HuntCrossley", "SmoothLinear", "normal_law", "LAWS",
+           "friction_direction", "coulomb", "softplus", "sigmoid"]
+
+
+# --------------------------------------------------------------------------- helpers
+
+def softplus(x):
+    """ln(1 + eˣ), overflow-free."""
+    return np.logaddexp(0.0, x)
+
+
+def sigmoid(x):
+    """1 / (1 + e⁻ˣ), overflow-free."""
+    x = np.asarray(x, float)
+    e = np.exp(-np.abs(x))
+    return np.where(x >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
+
+
+# --------------------------------------------------------------------------- normal laws
+
+@dataclass(frozen=True)
+class NormalLaw:
+    """Base of the normal laws. ``k`` contact stiffness, ``c`` normal contact damping (units
+    depend on the law, see the module doc), ``safeguard``: clip f_n at 0 (seed 4.7)."""
+
+    k: float
+    c: float = 0.0
+    safeguard: bool = True
+
+    name: ClassVar[str] = ""
+    smooth: ClassVar[bool] = False  # C¹ or better in δ (FD-checkable everywhere)
+
+    def __post_init__(self):
+        if not (np.isfinite(self.k) and self.k > 0):
+            raise ValueError(f"{self.name}: contact stiffness k must be > 0, got {self.k!r}")
+        if not (np.isfinite(self.c) and self.c >= 0):
+            raise ValueError(f"{self.name}: contact damping c must be >= 0, got {self.c!r}")
+
+    # --- ingredients (override) ------------------------------------------------------
+    def penetration(self, delta):
+        """(p, dp/dδ): the (regularized) penetration δ₊."""
+        d = np.asarray(delta, float)
+        on = d > 0
+        return np.where(on, d, 0.0), on.astype(float)
+
+    def elastic(self, delta):
+        """(f_k, df_k/dδ)."""
+        raise NotImplementedError
+
+    def gate(self, delta):
+        """(g, dg/dδ): the factor multiplying every damping coefficient."""
+        raise NotImplementedError
+
+    # --- the law ------------------------------------------------------------------------
+    def raw(self, delta, delta_dot):
+        """(f_raw, ∂/∂δ, ∂/∂δ̇) before the safeguard."""
+        fk, dfk = self.elastic(delta)
+        if self.c == 0.0:
+            z = np.zeros_like(fk)
+            return fk, dfk, z + np.zeros_like(np.asarray(delta_dot, float))
+        g, dg = self.gate(delta)
+        dd = np.asarray(delta_dot, float)
+        return fk + self.c * g * dd, dfk + self.c * dg * dd, self.c * g + 0.0 * dd
+
+    def evaluate(self, delta, delta_dot):
+        """(f_n, ∂f_n/∂δ, ∂f_n/∂δ̇) with the safeguard applied consistently."""
+        f, fd, fv = self.raw(delta, delta_dot)
+        f, fd, fv = np.broadcast_arrays(f, fd, fv)
+        if self.safeguard:
+            on = f > 0
+            f, fd, fv = np.where(on, f, 0.0), np.where(on, fd, 0.0), np.where(on, fv, 0.0)
+        return f, fd, fv
+
+    def __call__(self, delta, delta_dot=0.0):
+        return self.evaluate(delta, delta_dot)[0]
+
+    def tangential(self, delta, v, c_t: float):
+        """Tangential contact damping (seed 4.4): f = c_t g(δ) v with (f, ∂f/∂δ, ∂f/∂v)."""
+        g, dg = self.gate(delta)
+        v = np.asarray(v, float)
+        return c_t * g * v, c_t * dg * v, c_t * g + 0.0 * v
+
+    def describe(self) -> str:
+        return f"{self.name}(k={self.k:g}, c={self.c:g})"
+
+
+@dataclass(frozen=True)
+class Linear(NormalLaw):
+    """Seed 2.2: f_n = k δ + c δ̇ for δ > 0, else 0 (non-smooth at first contact)."""
+
+    name: ClassVar[str] = "linear"
+    smooth: ClassVar[bool] = False
+
+    def elastic(self, delta):
+        p, dp = self.penetration(delta)
+        return self.k * p, self.k * dp
+
+    def gate(self, delta):
+        d = np.asarray(delta, float)
+        return (d > 0).astype(float), np.zeros_like(d)
+
+
+@dataclass(frozen=True)
+class HuntCrossley(NormalLaw):
+    """Seed 2.3: f_n = k δ^{3/2} (1 + 3/2 c δ̇) for δ > 0, else 0; [k] = N/m^{3/2}, [c] = s/m."""
+
+    name: ClassVar[str] = "hunt_crossley"
+    smooth: ClassVar[bool] = True  # C¹ (f' = 3/2 k δ^{1/2} → 0)
+
+    def elastic(self, delta):
+        p, _ = self.penetration(delta)
+        s = np.sqrt(p)
+        return self.k * p * s, 1.5 * self.k * s
+
+    def gate(self, delta):
+        p, _ = self.penetration(delta)
+        s = np.sqrt(p)
+        return 1.5 * self.k * p * s, 2.25 * self.k * s
+
+    def restitution(self, delta_dot_impact):
+        """Coefficient of restitution ε = 1 − c δ̇₀ (seed 2.4)."""
+        return 1.0 - self.c * np.asarray(delta_dot_impact, float)
+
+
+@dataclass(frozen=True)
+class SmoothLinear(NormalLaw):
+    """Softplus-regularized linear law: f_n = k ε sp(δ/ε) + c σ(δ/ε) δ̇ (C^∞, → ``linear`` as
+    ε → 0 with |f_k − k δ₊| ≤ k ε ln 2). ``eps`` [m] is the regularization length."""
+
+    eps: float = 1e-3
+    name: ClassVar[str] = "smooth_linear"
+    smooth: ClassVar[bool] = True
+
+    def __post_init__(self):
+        super().__post_init__()
+        if not (np.isfinite(self.eps) and self.eps > 0):
+            raise ValueError(f"smooth_linear: eps must be > 0, got {self.eps!r}")
+
+    def penetration(self, delta):
+        x = np.asarray(delta, float) / self.eps
+        return self.eps * softplus(x), sigmoid(x)
+
+    def elastic(self, delta):
+        p, dp = self.penetration(delta)
+        return self.k * p, self.k * dp
+
+    def gate(self, delta):
+        x = np.asarray(delta, float) / self.eps
+        s = sigmoid(x)
+        return s, s * (1.0 - s) / self.eps
+
+    def error_bound(self, delta=0.0):
+        """Upper bound of |f_k,ε(δ) − k δ₊| (elastic part)."""
+        x = np.abs(np.asarray(delta, float)) / self.eps
+        return self.k * self.eps * np.minimum(np.log(2.0), np.exp(-x))
+
+    def describe(self) -> str:
+        return f"{self.name}(k={self.k:g}, c={self.c:g}, eps={self.eps:g})"
+
+
+LAWS: dict[str, type[NormalLaw]] = {cls.name: cls for cls in (Linear, HuntCrossley, SmoothLinear)}
+
+
+def normal_law(name: str, **params) -> NormalLaw:
+    """Build a normal law by name: ``normal_law('linear', k=20.0, c=0.0)``,
+    ``normal_law('hunt_crossley', k=1e10, c=0.01)``, ``normal_law('smooth_linear', k=20, eps=1e-3)``.
+    Parameters: k, c (default 0), safeguard (default True), eps (smooth_linear only)."""
+    try:
+        cls = LAWS[name]
+    except KeyError:
+        raise ValueError(f"unknown contact law {name!r}; available: {', '.join(LAWS)}") from None
+    eps = params.pop("eps", None)
+    if eps is not None:
+        if cls is not SmoothLinear:
+            raise ValueError(f"contact law {name!r} takes no eps (only smooth_linear does)")
+        params["eps"] = eps
+    return cls(**params)
+
+
+# --------------------------------------------------------------------------- friction
+
+def friction_direction(v, v_reg: float = 0.0):
+    """(s, ds/dv): sign(v) for ``v_reg = 0`` (derivative 0 away from v = 0, s(0) = 0), else
+    the regularized direction tanh(v / v_reg)."""
+    v = np.asarray(v, float)
+    if not v_reg:
+        return np.sign(v), np.zeros_like(v)
+    s = np.tanh(v / v_reg)
+    return s, (1.0 - s * s) / v_reg
+
+
+def coulomb(f_n, v, mu: float, v_reg: float = 0.0):
+    """Coulomb friction on a body sliding at relative tangential velocity ``v`` (seed 2.10):
+    f_t = −μ f_n s(v). Returns (f_t, ∂f_t/∂f_n, ∂f_t/∂v)."""
+    s, ds = friction_direction(v, v_reg)
+    f_n = np.asarray(f_n, float)
+    return -mu * f_n * s, -mu * s, -mu * f_n * ds
