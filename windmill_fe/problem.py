@@ -28,21 +28,67 @@ class SpeedLaw:
     omega: Callable[[np.ndarray], np.ndarray]
     phi: Callable[[np.ndarray], np.ndarray]
     omega_dot: Callable[[np.ndarray], np.ndarray]
+    #: Ω as a function of φ (for solvers that evaluate forces at angles, not times: HBM/AFT);
+    #: None if the law does not define it (then pass ``speed=`` explicitly).
+    omega_of_phi: Callable[[np.ndarray], np.ndarray] | None = None
 
     @classmethod
     def constant(cls, speed: float, phi0: float = 0.0) -> "SpeedLaw":
         s = float(speed)
         return cls(lambda t: np.full_like(np.asarray(t, float), s),
                    lambda t: phi0 + s * np.asarray(t, float),
-                   lambda t: np.zeros_like(np.asarray(t, float)))
+                   lambda t: np.zeros_like(np.asarray(t, float)),
+                   lambda p: np.full_like(np.asarray(p, float), s))
 
     @classmethod
     def ramp(cls, speed0: float, accel: float, phi0: float = 0.0) -> "SpeedLaw":
         """Run-up (accel > 0) or run-down (accel < 0): Ω = Ω0 + Ω̇ t, φ = φ0 + Ω0 t + Ω̇ t²/2."""
         w0, a = float(speed0), float(accel)
+        def omega_of_phi(p):  # Ω² = Ω0² + 2 Ω̇ (φ − φ0), on the branch with the sign of Ω0
+            w2 = np.maximum(w0 * w0 + 2.0 * a * (np.asarray(p, float) - phi0), 0.0)
+            return np.copysign(np.sqrt(w2), w0 if w0 else a)
         return cls(lambda t: w0 + a * np.asarray(t, float),
                    lambda t: phi0 + w0 * np.asarray(t, float) + 0.5 * a * np.asarray(t, float) ** 2,
-                   lambda t: np.full_like(np.asarray(t, float), a))
+                   lambda t: np.full_like(np.asarray(t, float), a), omega_of_phi)
+
+
+class SpoolState(dict):
+    """What a nonlinear element receives as ``phase``: a dict {spool: angle φ_s (n_t,)} [rad]
+    (so plain-dict code keeps working) that also carries the spin speeds.
+
+    ``speed`` {spool: Ω_s (n_t,)} [rad/s]; ``reference_phase`` / ``reference_speed`` (n_t,): the
+    reference spool's φ and Ω (ratio 1), for elements that name no spool. Elements that need
+    speeds (rotating offsets, friction direction, rotating contact points) read them with
+    ``getattr(phase, "speed", None)`` and raise a clear error when given a plain dict.
+    """
+
+    def __init__(self, phase: dict, speed: dict, reference_phase=None, reference_speed=None):
+        super().__init__(phase)
+        self.speed = dict(speed)
+        self.reference_phase = reference_phase
+        self.reference_speed = reference_speed
+
+    @classmethod
+    def make(cls, phi, omega=0.0, ratios: dict | None = None) -> "SpoolState":
+        """From a reference angle φ and speed Ω (scalars or (n_t,)) and spool ratios
+        (default: one spool per key of ``ratios``; none -> only the reference)."""
+        phi, omega = np.broadcast_arrays(np.atleast_1d(np.asarray(phi, float)),
+                                         np.atleast_1d(np.asarray(omega, float)))
+        ratios = ratios or {}
+        return cls({s: r * phi for s, r in ratios.items()},
+                   {s: r * omega for s, r in ratios.items()}, phi.copy(), omega.copy())
+
+    def angle(self, spool: str | None) -> np.ndarray:
+        """φ of ``spool`` (None: the reference)."""
+        if spool is None:
+            return self.reference_phase
+        return self[spool]
+
+    def spin(self, spool: str | None) -> np.ndarray:
+        """Ω of ``spool`` (None: the reference)."""
+        if spool is None:
+            return self.reference_speed
+        return self.speed[spool]
 
 
 class NonlinearProblem:
@@ -83,19 +129,32 @@ class NonlinearProblem:
     def n_nl(self) -> int:
         return len(self.nl_index)
 
-    def phases(self, phi) -> dict[str, np.ndarray]:
-        """Each spool's angle for reference angle(s) φ: {spool: ratio_s φ}."""
+    def speed_at(self, phi) -> np.ndarray:
+        """Reference speed Ω at reference angle(s) φ, from the speed law."""
+        law = self.speed_law
+        if law.omega_of_phi is None:
+            raise ValueError("this speed law does not give Ω(φ): pass speed= explicitly")
+        return np.asarray(law.omega_of_phi(np.atleast_1d(np.asarray(phi, float))), float)
+
+    def phases(self, phi, speed=None) -> SpoolState:
+        """Each spool's angle and speed for reference angle(s) φ and reference speed(s) Ω
+        (default: Ω(φ) of the speed law): {spool: ratio_s φ} with ``.speed`` {spool: ratio_s Ω}."""
         phi = np.atleast_1d(np.asarray(phi, float))
-        return {s: r * phi for s, r in self.system.spool_ratio.items()}
+        omega = self.speed_at(phi) if speed is None else np.broadcast_to(
+            np.asarray(speed, float), phi.shape)
+        return SpoolState.make(phi, omega, self.system.spool_ratio)
 
     # --- nonlinear forces ---------------------------------------------------------------
-    def evaluate_nl(self, q_nl, v_nl, phi, jacobian: bool = True):
+    def evaluate_nl(self, q_nl, v_nl, phi, jacobian: bool = True, speed=None):
         """Forces on the nonlinear DOFs: f (n_nl, n_t) and, if asked, ∂f/∂q, ∂f/∂v
-        (n_nl, n_nl, n_t), for states on the nonlinear DOFs (n_nl, n_t) and reference angle φ."""
+        (n_nl, n_nl, n_t), for states on the nonlinear DOFs (n_nl, n_t), reference angle φ and
+        reference speed Ω (scalar or (n_t,); default: Ω(φ) of the speed law)."""
         q_nl = np.atleast_2d(np.asarray(q_nl, float))
         v_nl = np.atleast_2d(np.asarray(v_nl, float))
         nt = q_nl.shape[1]
-        phase = self.phases(np.broadcast_to(np.asarray(phi, float), (nt,)))
+        phase = self.phases(np.broadcast_to(np.asarray(phi, float), (nt,)),
+                            None if speed is None else np.broadcast_to(
+                                np.asarray(speed, float), (nt,)))
         f = np.zeros((self.n_nl, nt))
         Ju = np.zeros((self.n_nl, self.n_nl, nt)) if jacobian else None
         Jv = np.zeros((self.n_nl, self.n_nl, nt)) if jacobian else None
@@ -111,14 +170,14 @@ class NonlinearProblem:
                 Jv[np.ix_(p, p)] += jv[np.ix_(ok, ok)]
         return f, Ju, Jv
 
-    def force(self, q, v, phi) -> np.ndarray:
+    def force(self, q, v, phi, speed=None) -> np.ndarray:
         """Nonlinear force on all DOFs, (n, n_t), for full states q, v (n, n_t)."""
         q = np.asarray(q, float).reshape(self.n, -1)
         v = np.asarray(v, float).reshape(self.n, -1)
         f = np.zeros_like(q)
         if self.n_nl:
             f[self.nl_index] = self.evaluate_nl(q[self.nl_index], v[self.nl_index], phi,
-                                                jacobian=False)[0]
+                                                jacobian=False, speed=speed)[0]
         return f
 
     def external_force(self, t) -> np.ndarray:
@@ -156,7 +215,7 @@ class NonlinearProblem:
         f = self.external_force(t)[:, 0] - D @ v - K @ q
         if self.n_nl:
             f[self.nl_index] += self.evaluate_nl(q[self.nl_index, None], v[self.nl_index, None],
-                                                 phi, jacobian=False)[0][:, 0]
+                                                 phi, jacobian=False, speed=speed)[0][:, 0]
         return np.concatenate([v, self._mass_solve(f)])
 
     def rhs_jacobian(self, t: float, x: np.ndarray) -> sp.csr_matrix:
@@ -167,7 +226,8 @@ class NonlinearProblem:
         Kt, Dt = -K.tocsc(), -D.tocsc()
         if self.n_nl:
             phi = self.speed_law.phi(np.array([t]))
-            _, ju, jv = self.evaluate_nl(q[self.nl_index, None], v[self.nl_index, None], phi)
+            _, ju, jv = self.evaluate_nl(q[self.nl_index, None], v[self.nl_index, None], phi,
+                                         speed=speed)
             P = sp.csr_matrix((np.ones(self.n_nl), (self.nl_index, np.arange(self.n_nl))),
                               shape=(n, self.n_nl))
             Kt = Kt + P @ sp.csr_matrix(ju[:, :, 0]) @ P.T
