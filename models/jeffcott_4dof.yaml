@@ -17,7 +17,8 @@
 # (a later issue): linear law (seed 2.2) with gamma_c = k_c/k_r = 20 (k_c = 20), contact damping
 # c_c = 0, Coulomb friction mu = 0.1 (2.10), clearance h = 2, no offsets eps_r = eps_s = 0,
 # sweep rate Omega' = 0.001 rad/s^2. In full annular rub the in-phase frequency tends to
-# omega_rs = omega_r sqrt((1 + gamma_k)/(1 + gamma_m)) = sqrt(2) rad/s (eq 2.17, gamma_c -> inf).
+# omega_rs = omega_r sqrt((1 + gamma_k)/(1 + gamma_m)) = sqrt(2) rad/s (eq 2.17, gamma_c -> inf);
+# with gamma_c = 20 as a linear spring (no friction, undamped) it is 1.40258 rad/s, 0.82 % lower.
 name: jeffcott_4dof
 description: >-
   Seed 4-DOF Jeffcott rotor + stator (eqs 2.12-2.15, Table 4.1), linear part, nondimensional:

@@ -30,8 +30,12 @@
 #   - disc: rigid, mass tuned so that the 1st bending frequency is omega_r; Ip, Id of a solid
 #     steel disc 200 mm in diameter, 11.7 mm wide (base disc + added weights).
 #   - damping: the seed measured modal damping (7.2) but prints no value; Table 4.1's defaults
-#     are used: zeta_r = 0.05 for the 1st rotor mode (shaft beta = 2 zeta_r / omega_r) and
-#     zeta_s = 0.07 on the stator's own mode (c_s = 2 zeta_s sqrt(k_s m_s)).
+#     are used, as in the seed's 4-DOF model (2.12-2.13): a rotor damper c_r at the disc
+#     giving zeta_r = 0.05 on the 1st rotor mode (c_r = 2 zeta_r omega_r m_modal), and
+#     zeta_s = 0.07 on the stator's own mode (c_s = 2 zeta_s sqrt(k_s m_s)). The higher shaft
+#     modes are left undamped (stiffness-proportional shaft damping, beta = 2 zeta_r/omega_r,
+#     would put real eigenvalues near -beta omega_max^2 ~ -1e9 rad/s into the model, against
+#     1e6 rad/s for its highest undamped mode: a needlessly stiff system).
 #   - lateral model, as the seed's 84-DOF rig FE model: ux and rx held at every shaft node.
 #   - unbalance m e = 1e-3 kg m (10 g at 100 mm; the seed gives no value): eccentricity
 #     0.30 mm, i.e. a free-rotor resonance amplitude e/(2 zeta_r) of 3.0 mm against the
@@ -64,9 +68,10 @@ elements:
     chain: {first: 1, last: 41}
     material: steel
     outer_diameter: 12 mm
-    beta: 9.31e-4                # [s], zeta = 0.05 at omega_r
     spool: shaft
   - {type: disc, name: disc, node: 19, mass: 2.878, Ip: 0.01439, Id: 0.007228, spool: shaft}
+  # rotor damping c_r of eq 2.12 (non-rotating, to ground): zeta_r = 0.05 on the 1st mode
+  - {type: bearing, name: rotor_damping, nodes: [19], c: 34.88}
   - {type: bearing, name: roller_bearing, nodes: [6], k: 1.0e7}
   - {type: bearing, name: ball_bearing, nodes: [32], k: 1.0e7}
   # stator: m_s = 6.6 kg on k_s = m_s (2 pi 24.0 Hz)^2 (for scale: four 10 mm steel bars,

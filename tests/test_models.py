@@ -7,9 +7,9 @@
 - ``rig_shaft_free_free``: the 1 m × 12 mm shaft of 5.2/7.2 against Euler–Bernoulli and ROSS;
 - ``rig_setup_A`` … ``F``: ω_r, ω_s and ω_rs against Tables 6.1 and 6.2.
 
-Eigenvalues come from ``windmill_fe.linear.modal`` when it exists (cross-checked), and from a
-dense state-space eigen-solution of the assembled matrices here, which also gives the mode
-shapes used to tell rotor from stator modes.
+Eigenvalues and mode shapes (used to tell rotor from stator modes) come from
+``windmill_fe.linear.modal``, cross-checked against a dense state-space eigen-solution of the
+assembled matrices (the fallback while ``linear`` is absent).
 """
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ TWO_PI = 2 * math.pi
 
 def load(name: str, extra_element: str | None = None, overrides=None):
     """Load models/<name>.yaml, optionally with one more element (a YAML flow mapping)
-    appended to its ``elements:`` list, and assemble it."""
+    inserted as ``elements[0]``, and assemble it."""
     path = MODELS / f"{name}.yaml"
     text = path.read_text()
     if extra_element is not None:
@@ -42,19 +42,43 @@ def load(name: str, extra_element: str | None = None, overrides=None):
     return model, wf.assemble(model)
 
 
-def eigen(system, speed: float = 0.0):
+def dense_eigen(system, speed: float = 0.0):
     """Dense state-space modes at ``speed``: natural frequencies |λ| [rad/s], damping ratios
-    −Re λ/|λ| and displacement shapes (columns), one per complex-conjugate pair (Im λ > 0),
-    sorted by frequency; rigid-body (|λ| ≈ 0) modes dropped."""
+    −Re λ/|λ| and displacement shapes (columns, rows = system DOFs), one per complex-conjugate
+    pair (Im λ > 0), sorted by |λ|; rigid-body (|λ| ≈ 0) modes dropped."""
     M, C, K, G = (m.toarray() for m in system.matrices_at(speed))
     n = M.shape[0]
     I, Z = np.eye(n), np.zeros((n, n))
-    A = np.block([[Z, I], [-K, -(C + speed * G)]])
-    B = np.block([[I, Z], [Z, M]])
-    lam, V = sl.eig(A, B)
+    Minv = np.linalg.inv(M)  # every DOF of the shipped models carries mass
+    lam, V = sl.eig(np.block([[Z, I], [-Minv @ K, -Minv @ (C + speed * G)]]))
     scale = np.sqrt(np.abs(np.diag(K)).max() / np.diag(M)[np.diag(M) > 0].max())
     keep = (lam.imag > 0) & (np.abs(lam) > 1e-6 * scale)
     lam, V = lam[keep], V[:n, keep]
+    order = np.argsort(np.abs(lam))
+    lam, V = lam[order], V[:, order]
+    return np.abs(lam), -lam.real / np.abs(lam), V
+
+
+def _modal():
+    try:
+        from windmill_fe.linear import modal
+    except ImportError:
+        return None
+    return modal
+
+
+def eigen(system, speed: float = 0.0, n_modes: int = 12):
+    """The lowest ``n_modes`` modes as (|λ| [rad/s], ζ, shapes with rows = system DOFs), sorted
+    by |λ|: from ``windmill_fe.linear.modal`` when it exists (checked against
+    :func:`dense_eigen` in :func:`test_modal_matches_dense`), else from :func:`dense_eigen`."""
+    modal = _modal()
+    if modal is None:
+        w, z, V = dense_eigen(system, speed)
+        return w[:n_modes], z[:n_modes], V[:, :n_modes]
+    modes = modal(system, speed=speed, n_modes=min(n_modes, system.n))
+    lam = np.asarray(modes.eigenvalues)
+    V = np.zeros((system.n, len(lam)), complex)
+    V[[system.index(n, d) for n, d in modes.dofs]] = modes.shapes
     order = np.argsort(np.abs(lam))
     lam, V = lam[order], V[:, order]
     return np.abs(lam), -lam.real / np.abs(lam), V
@@ -75,20 +99,6 @@ def participation(V, system, node):
     ref = np.abs(V[trans]).max(axis=0)
     iy, iz = system.index(node, "uy"), system.index(node, "uz")
     return np.hypot(np.abs(V[iy]), np.abs(V[iz])) / ref
-
-
-def cross_check_modal(system, freqs_rad_s, speed=0.0):
-    """If windmill_fe.linear.modal exists, the frequencies found here must be among its own."""
-    try:
-        from windmill_fe.linear import modal
-    except ImportError:
-        return
-    n = int(max(10, 2 * len(freqs_rad_s) + 4))
-    modes = modal(system, speed=speed, n_modes=min(n, system.n - 1))
-    f_hz = np.asarray(modes.frequency_hz, float)
-    for w in np.atleast_1d(freqs_rad_s):
-        # 1e-7: the same eigenproblem solved by another (possibly sparse, shift-invert) method
-        assert np.min(np.abs(f_hz - w / TWO_PI)) <= 1e-7 * w / TWO_PI, (w / TWO_PI, f_hz)
 
 
 def in_phase_2dof(gm, gk, gc):
@@ -114,12 +124,31 @@ def test_model_loads_and_assembles(name):
     assert model.name == name
     assert model.raw.get("description")
     assert system.n > 0 and system.M.shape == (system.n, system.n)
-    # M symmetric positive semi-definite, K symmetric: 1e-12 relative, round-off of assembly
+    # M and K symmetric (no cross-coupled bearings in these models): 1e-12 relative, the
+    # round-off of assembly
     M, K = system.M.toarray(), system.K.toarray()
     assert np.abs(M - M.T).max() <= 1e-12 * np.abs(M).max()
     assert np.abs(K - K.T).max() <= 1e-12 * np.abs(K).max()
     # also by its shipped name, as `windmill run` and users load it
     assert wf.load_model(name).name == name
+
+
+@pytest.mark.parametrize("name", ["jeffcott_4dof", "rig_setup_A", "rig_setup_D"])
+def test_modal_matches_dense(name):
+    """windmill_fe.linear.modal against a plain dense eigen-solution of the same matrices."""
+    modal = _modal()
+    if modal is None:
+        pytest.skip("windmill_fe.linear not available")
+    _, s = load(name)
+    w, z, _ = eigen(s)
+    w_d, z_d, _ = dense_eigen(s)
+    # 1e-6: the same eigenproblem solved twice; plain eig of the unscaled first-order matrix
+    # splits the degenerate y/z pairs by ~3e-8 relative
+    np.testing.assert_allclose(w, w_d[:len(w)], rtol=1e-6)
+    # ζ = −Re λ/|λ| carries the same ~3e-8 error absolutely (visible on lightly damped modes)
+    np.testing.assert_allclose(z, z_d[:len(w)], rtol=1e-6, atol=1e-7)
+    modes = modal(s, n_modes=len(w))
+    np.testing.assert_allclose(np.sort(modes.natural_frequency_hz) * TWO_PI, w, rtol=1e-12)
 
 
 # ------------------------------------------------------------------------------- Jeffcott
@@ -173,7 +202,6 @@ def test_jeffcott_uncoupled_modes():
     # which is which: rotor modes have no stator motion and vice versa (1e-12: exactly 0)
     assert np.all(participation(V[:, :2], s, 2) < 1e-12)
     assert np.all(participation(V[:, 2:], s, 1) < 1e-12)
-    cross_check_modal(s, w)
 
 
 def _jeffcott_linked(gc, damped=False):
@@ -194,6 +222,7 @@ def test_jeffcott_contact_in_phase_mode():
     # 1e-10: a 2×2 eigenproblem against its closed form
     assert math.isclose(w[0], exact, rel_tol=1e-10)
     # in phase: the stator follows the rotor, (1 + γ_c − ω²)/γ_c = 0.95 of its motion
+    # (1e-8: eigenvector accuracy, an undamped mode has a real shape)
     ratio = follow_ratio(V, s, 1, 2)
     assert math.isclose(ratio.real, (1 + GAMMA_C - exact ** 2) / GAMMA_C, rel_tol=1e-8)
     assert abs(ratio.imag) < 1e-8
@@ -201,8 +230,7 @@ def test_jeffcott_contact_in_phase_mode():
     diff = 1 - w[0] / w_rs
     # the finite contact stiffness lowers ω_rs by 0.82 % (1e-12: the same closed form)
     assert math.isclose(diff, 1 - exact / w_rs, abs_tol=1e-12)
-    assert 0.0081 < diff < 0.0083
-    cross_check_modal(s, w[:2])
+    assert 0.0081 < diff < 0.0083  # 0.822 %: what the model files and the report quote
 
 
 @pytest.mark.parametrize("gc, tol", [(1e3, 1e-3), (1e6, 1e-5)])
@@ -210,8 +238,10 @@ def test_jeffcott_stiff_contact_tends_to_eq_2_17(gc, tol):
     """γ_c → ∞: the in-phase frequency tends to eq 2.17's ω_rs = sqrt(2) like 1/γ_c."""
     s = _jeffcott_linked(gc)
     w, _, _ = eigen(s)
+    # 1e-9: closed form vs eigen-solver with the contact mode 1e3 times stiffer
     assert math.isclose(w[0], in_phase_2dof(GAMMA_M, GAMMA_K, gc), rel_tol=1e-9)
-    # tol: the O(1/γ_c) gap to the rigid-contact limit (0.8 % at γ_c = 20, ≈ 2e-7 at 1e6)
+    # tol: the O(1/γ_c) gap to the rigid-contact limit (0.82 % at γ_c = 20, 1.7e-4 at 1e3,
+    # 1.7e-7 at 1e6)
     assert abs(w[0] / math.sqrt(2.0) - 1) < tol
 
 
@@ -253,7 +283,6 @@ def test_free_free_shaft():
     # shaft mass 0.883 kg (seed 7.2: density from the weighed shaft)
     trans = [i for i, (_, d) in enumerate(s.dofs) if d == "uy"]
     assert math.isclose(M[np.ix_(trans, trans)].sum(), 7810 * A * 1.0, rel_tol=1e-12)
-    cross_check_modal(s, TWO_PI * fb[:3])
 
 
 # ------------------------------------------------------------------------------- rig set-ups
@@ -319,9 +348,9 @@ def test_rig_uncoupled(setup):
     np.testing.assert_allclose(f_rotor, f_r, rtol=1e-3)
     np.testing.assert_allclose(f_stator, f_s, rtol=1e-5)
     # the rotor's 1st mode is its lowest bending mode, and damped as Table 4.1's ζ_r = 0.05
-    # (5 %: β rounded to 3 digits; ~0.2 % of the strain energy sits in the bearings)
+    # (1 %: c_r = 2 ζ_r ω_r m_modal rounded to 4 digits)
     assert set(range(j_r[0])) <= set(stator)  # below it only the stator (D-F)
-    np.testing.assert_allclose(zeta[j_r], 0.05, rtol=5e-2)
+    np.testing.assert_allclose(zeta[j_r], 0.05, rtol=1e-2)
     np.testing.assert_allclose(zeta[stator], 0.07, rtol=1e-3)  # c_s rounded to 4 digits
     # modal mass at the disc: undamped y-plane rotor mode normalised to 1 at the disc
     ip = [i for i, (n, d) in enumerate(s.dofs) if d in ("uy", "rz") and n != STATOR]
@@ -329,13 +358,12 @@ def test_rig_uncoupled(setup):
     w2, Vp = sl.eigh(Kp, Mp)
     phi = Vp[:, 0] / Vp[ip.index(s.index(DISC, "uy")), 0]
     m_modal = phi @ Mp @ phi
-    # 1e-4: |λ| of the damped mode vs the undamped one; β K damps the shaft but not the
-    # bearings, so the damping is not exactly proportional
+    # 1e-4: |λ| of the damped mode vs the undamped one (the disc damper is not proportional
+    # damping; the shift is of order ζ² times the mode's coupling to the shaft's other modes)
     assert math.isclose(math.sqrt(w2[0]) / TWO_PI, f_rotor[0], rel_tol=1e-4)
     # 3 %: the 650 mm span (on the 25 mm mesh) gives k_r = 37.4 kN/m against the tables'
     # 37.7-38.1 kN/m, so the modal mass is 0.7-1.7 % below m_r
     assert abs(m_modal / m_r - 1) < 0.03, m_modal
-    cross_check_modal(s, [w[j_r[0]], w[stator[0]]])
 
 
 @pytest.mark.parametrize("setup", sorted(RIG))
@@ -356,4 +384,3 @@ def test_rig_joint_frequency(setup):
     k_r, k_s = m_r * (TWO_PI * f_r) ** 2, m_s * (TWO_PI * f_s) ** 2
     f_217 = math.sqrt((k_r + k_s) / (m_r + m_s)) / TWO_PI
     assert abs(f0 / f_217 - 1) < 0.01, (f0, f_217)
-    cross_check_modal(s, w[:1])
