@@ -24,6 +24,7 @@ import numpy as np
 
 from windmill_fe.element import (AssemblyContext, BatchMatrices, ElementMatrices, Field,
                                  LinearElement, node_dofs)
+from windmill_fe.model import Material
 
 _XY = np.array([1, 5, 7, 11])  # v1, θz1, v2, θz2
 _XZ = np.array([2, 4, 8, 10])  # w1, θy1, w2, θy2
@@ -229,7 +230,8 @@ class TimoshenkoBeam(LinearElement):
         beta = np.array([e.params.get("beta") or 0.0 for e in elements])
         ids = np.array([e.nodes for e in elements])
         xyz = ctx.coords(ids.ravel()).reshape(n, 2, 3)
-        ref = np.array([e.params.get("orientation") or (0.0, 0.0, 0.0) for e in elements], float)
+        ref = np.array([(0.0, 0.0, 0.0) if e.params.get("orientation") is None
+                        else e.params["orientation"] for e in elements], float)
         lam, L, _ = _frames(xyz[:, 0], xyz[:, 1], ref)
 
         kGA = kappa * Gm * A
@@ -273,3 +275,45 @@ class TimoshenkoBeam(LinearElement):
             C = alpha[:, None, None] * Mg + beta[:, None, None] * Kg
         dofs = [e.dofs() for e in elements]
         return [BatchMatrices(dofs, Mg, C, Kg, Gg)]
+
+    # --- contract-test examples ----------------------------------------------------------
+    @classmethod
+    def contract_examples(cls):
+        steel = Material("steel", E=211e9, rho=7810.0, nu=0.3)
+        alu = Material("alu", E=70e9, rho=2700.0, nu=0.33, G_given=26e9)
+        solid = {"material": steel, "outer_diameter": 0.05}
+        return [
+            # solid circular shaft spinning about x
+            ({1: (0.0, 0.0, 0.0), 2: (0.1, 0.0, 0.0)}, {"nodes": [1, 2], **solid}, "rotor"),
+            # hollow circular, non-spinning, Rayleigh damping
+            ({1: (0.2, 0.0, 0.0), 2: (0.45, 0.0, 0.0)},
+             {"nodes": [1, 2], "material": steel, "outer_diameter": 0.08,
+              "inner_diameter": 0.05, "alpha": 2.0, "beta": 1e-5}, None),
+            # hollow spinning (the usual rotor tube)
+            ({3: (0.0, 0.0, 0.0), 7: (0.3, 0.0, 0.0)},
+             {"nodes": [3, 7], "material": steel, "outer_diameter": 0.08,
+              "inner_diameter": 0.06}, "rotor"),
+            # rectangular along x, default orientation (y' = global y)
+            ({1: (0.0, 0.0, 0.0), 2: (0.2, 0.0, 0.0)},
+             {"nodes": [1, 2], "material": alu, "width": 0.03, "height": 0.01}, None),
+            # rectangular spinning about x, section turned by 30 degrees about x (Iy != Iz)
+            ({1: (0.0, 0.0, 0.0), 2: (0.15, 0.0, 0.0)},
+             {"nodes": [1, 2], "material": steel, "width": 0.04, "height": 0.015,
+              "orientation": [0.0, np.cos(np.pi / 6), np.sin(np.pi / 6)]}, "rotor"),
+            # rectangular at an arbitrary orientation in space
+            ({4: (0.1, -0.2, 0.3), 9: (0.35, 0.05, 0.12)},
+             {"nodes": [4, 9], "material": steel, "width": 0.02, "height": 0.05,
+              "orientation": [1.0, -1.0, 2.0], "beta": 2e-5}, None),
+            # general section at an arbitrary orientation, explicit shear coefficient
+            ({1: (-0.1, 0.4, 0.2), 2: (0.2, 0.1, -0.3)},
+             {"nodes": [1, 2], "material": alu, "area": 3e-4, "Iy": 2e-8, "Iz": 5e-8,
+              "J": 4e-8, "shear_coefficient": 0.6, "orientation": [0.0, 0.0, 1.0]}, None),
+            # general section without shear deformation (no shear coefficient needed)
+            ({1: (0.0, 0.0, 0.0), 2: (0.0, 0.0, 0.4)},
+             {"nodes": [1, 2], "material": steel, "area": 1e-4, "Iy": 1e-9, "Iz": 3e-9,
+              "J": 2e-9, "shear_deformation": False}, None),
+            # Euler-Bernoulli beam along y (default orientation switches to global z)
+            ({1: (0.0, 0.0, 0.0), 2: (0.0, 0.25, 0.0)},
+             {"nodes": [1, 2], **solid, "shear_deformation": False, "rotary_inertia": False},
+             None),
+        ]

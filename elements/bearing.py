@@ -124,3 +124,28 @@ class Bearing(LinearElement):
             pair = np.array([[1.0, -1.0], [-1.0, 1.0]])
             Kb, Cb = np.kron(pair, Kb), np.kron(pair, Cb)
         return ElementMatrices(self.dofs(), K=Kb, C=Cb)
+
+    @classmethod
+    def contract_examples(cls):
+        cross = {"kyy": 2e7, "kyz": 5e6, "kzy": -8e6, "kzz": 3e7,
+                 "cyy": 1e3, "cyz": 50.0, "czy": 80.0, "czz": 2e3}
+        at = {1: (0.2, 0.0, 0.0)}
+        pair = {1: (0.2, 0.0, 0.0), 2: (0.2, 0.0, 0.0)}  # rotor and stator node at one station
+        return [
+            (at, {"nodes": [1], "k": 1e7, "c": 500.0}, None),  # isotropic, to ground
+            (at, {"nodes": [1], **cross}, None),  # cross-coupled, to ground
+            (pair, {"nodes": [1, 2], "k": 1e7, "c": 500.0}, None),  # isotropic, two nodes
+            (pair, {"nodes": [1, 2], **cross}, None),  # cross-coupled, two nodes
+            (at, {"nodes": [1], "kyy": 1e7, "kzz": 2e7, "cyy": 100.0, "czz": 200.0,
+                  "kxx": 5e6, "cxx": 50.0, "k_tilt": 1e4, "c_tilt": 2.0}, None),  # axial + tilt
+            (pair, {"nodes": [1, 2], "k": 1e7, "kxx": 5e6, "k_tilt": 1e4, "c_tilt": 2.0},
+             None),  # axial + tilt between two nodes
+            # speed table, cross-coupled (fluid-film like)
+            (at, {"nodes": [1], "speeds": [0.0, 100.0, 300.0],
+                  "kyy": [1e7, 2e7, 4e7], "kzz": [1.5e7, 2.5e7, 5e7],
+                  "kyz": [0.0, 1e6, 3e6], "kzy": [0.0, -1e6, -3e6],
+                  "cyy": [300.0, 400.0, 600.0], "czz": [300.0, 400.0, 600.0]}, None),
+            # speed table, symmetric, two nodes, referred to a spool
+            (pair, {"nodes": [1, 2], "speeds": [50.0, 150.0], "kyy": [1e6, 3e6],
+                    "kzz": [2e6, 2e6], "c": 80.0, "speed_spool": "hp"}, None),
+        ]

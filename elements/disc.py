@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from windmill_fe.element import ElementMatrices, Field, LinearElement, node_dofs
+from windmill_fe.model import Material
 
 
 class Disc(LinearElement):
@@ -67,3 +68,17 @@ class Disc(LinearElement):
         G = np.zeros((6, 6))
         G[4, 5], G[5, 4] = Ip, -Ip
         return ElementMatrices(self.dofs(), M=np.diag([m, m, m, Ip, Id, Id]), G=G)
+
+    @classmethod
+    def contract_examples(cls):
+        steel = Material("steel", E=211e9, rho=7810.0, nu=0.3)
+        return [
+            # inertia form, spinning
+            ({1: (0.5, 0.0, 0.0)}, {"node": 1, "mass": 12.0, "Ip": 0.3, "Id": 0.16}, "rotor"),
+            # geometry form (hollow), spinning
+            ({2: (0.0, 0.0, 0.0)}, {"node": 2, "material": steel, "outer_diameter": 0.3,
+                                    "inner_diameter": 0.05, "width": 0.04}, "rotor"),
+            # geometry form (solid, inner diameter defaulted), not spinning
+            ({5: (0.1, 0.0, 0.0)}, {"node": 5, "material": steel, "outer_diameter": 0.2,
+                                    "width": 0.1}, None),
+        ]

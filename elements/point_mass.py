@@ -51,3 +51,12 @@ class PointMass(LinearElement):
     def matrices(self, ctx):
         diag = self._diag()
         return ElementMatrices(tuple(d for d, _ in diag), M=np.diag([v for _, v in diag]))
+
+    @classmethod
+    def contract_examples(cls):
+        return [
+            ({1: (0.0, 0.0, 0.0)}, {"node": 1, "mass": 2.0}, None),  # no inertia, all 3 DOFs
+            ({4: (0.3, 0.0, 0.0)}, {"node": 4, "mass": 0.5, "dofs": ["uy", "uz"]}, None),
+            ({2: (0.1, 0.2, 0.0)}, {"node": 2, "mass": 1.5, "Ix": 0.01, "Iy": 0.02, "Iz": 0.03},
+             None),
+        ]

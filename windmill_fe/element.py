@@ -151,6 +151,18 @@ class LinearElement:
         return []
 
     @classmethod
+    def contract_examples(cls) -> list[tuple[dict[int, tuple[float, float, float]],
+                                             dict[str, Any], str | None]]:
+        """Representative instances covering the element's variants, for the contract tests
+        (``tests/test_elements_contract.py`` fails for a registered type without them).
+
+        Each entry is ``(nodes, params, spool)``: node id -> (x, y, z) [m], validated params
+        (a 'material' field holds a :class:`Material`), and the spool name or None.
+        """
+        raise NotImplementedError(f"{cls.__name__} ({cls.type_name!r}) defines no "
+                                  "contract_examples")
+
+    @classmethod
     def matrices_batch(cls, elements: Sequence["LinearElement"], ctx: AssemblyContext
                        ) -> list[BatchMatrices]:
         """Matrices of many elements of this class. The default loops over :meth:`matrices`
