@@ -90,6 +90,7 @@ class Model:
     outputs: dict[str, Output] = field(default_factory=dict)
     reference_speed: float = 0.0  # rad/s, the default speed of analyses
     speed_range: tuple[float, float] | None = None  # rad/s, default sweep of campbell/response
+    analysis: dict[str, Any] = field(default_factory=dict)  # YAML `analysis:` (SI), CLI defaults
     source: str | None = None  # the file it came from, if any
     raw: dict | None = None  # the validated YAML document (for write-back)
 

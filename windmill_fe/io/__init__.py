@@ -1,0 +1,19 @@
+"""YAML model input with located errors, and mesh import.
+
+- :func:`load_model` — a YAML file, a shipped model name or YAML text -> :class:`Model`;
+  every problem is reported together in one :class:`~windmill_fe.errors.ModelError`, each as
+  ``file:line:column: yaml.path: message``.
+- :func:`apply_overrides` — ``PATH=VALUE`` edits (the CLI's ``--set``) of a composed tree.
+- :func:`shipped_models` — names of the models that ship with the package.
+- :func:`compose` — YAML text -> (plain values, :class:`Locator` of their positions).
+- :func:`to_si` — ``"3000 rpm"`` and other unit-marked values -> SI floats.
+"""
+from .loader import load_model, shipped_models
+from .mesh import MeshData, MeshError, read_mesh
+from .overrides import apply_overrides, parse_override
+from .units import UNITS, UnitError, to_si
+from .yamlnodes import Loc, Locator, compose, format_path
+
+__all__ = ["load_model", "apply_overrides", "parse_override", "shipped_models", "compose",
+           "Loc", "Locator", "format_path", "to_si", "UNITS", "UnitError", "read_mesh",
+           "MeshData", "MeshError"]

@@ -1,0 +1,1042 @@
+"""YAML model file -> :class:`~windmill_fe.model.Model`, with located errors.
+
+The document (see ``docs/model-format.md``) is composed into plain values with a path -> location
+lookup (:mod:`.yamlnodes`), overrides are applied (:mod:`.overrides`), then every section is
+validated against its schema. Element entries are validated against their class's ``fields``
+plus :data:`~windmill_fe.element.COMMON_FIELDS`. All problems are collected and raised together
+as one :class:`~windmill_fe.errors.ModelError`; values depending on a broken one are skipped
+rather than reported again.
+"""
+from __future__ import annotations
+
+import copy
+import difflib
+from contextlib import contextmanager
+from importlib import resources
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+from .. import registry
+from ..element import COMMON_FIELDS, AssemblyContext, Field
+from ..errors import ModelError, Problem
+from ..model import DOF_NAMES, Material, Model, NodalForce, Node, Output, Spool, Unbalance
+from .mesh import MeshError, read_mesh
+from .overrides import apply_overrides
+from .units import UnitError, describe, to_si
+from .yamlnodes import INVALID, LocatedProblem, Locator, compose_located, format_path
+
+TOP_KEYS = ("name", "description", "reference_speed", "speed_range", "materials", "nodes",
+            "spools", "elements", "constraints", "excitation", "outputs", "analysis")
+REQUIRED_TOP = ("nodes", "elements")
+
+MATERIAL_FIELDS = {
+    "E": Field("float", required=True, check="positive", doc="Young's modulus [Pa]"),
+    "rho": Field("float", required=True, check="nonnegative", doc="density [kg/m^3]"),
+    "nu": Field("float", doc="Poisson's ratio"),
+    "G": Field("float", check="positive", doc="shear modulus [Pa]"),
+}
+SPOOL_FIELDS = {"speed_ratio": Field("float", default=1.0, doc="speed / reference speed")}
+NODE_FIELDS = {
+    "id": Field("int", required=True),
+    "x": Field("float", required=True, unit="length"),
+    "y": Field("float", default=0.0, unit="length"),
+    "z": Field("float", default=0.0, unit="length"),
+}
+LINE_FIELDS = {
+    "first_id": Field("int", required=True),
+    "count": Field("int", required=True),
+    "start": Field("floats", required=True, unit="length", length=3),
+    "end": Field("floats", required=True, unit="length", length=3),
+}
+MESH_FIELDS = {"file": Field("str", required=True), "first_id": Field("int", required=True)}
+CHAIN_FIELDS = {"first": Field("int", required=True), "last": Field("int", required=True)}
+CELLS_FIELDS = {"file": Field("str", required=True), "cell_type": Field("str", required=True)}
+CONSTRAINT_FIELDS = {"node": Field("node"), "nodes": Field("nodes")}
+EXCITATION_KEYS = ("unbalance", "forces", "gravity")
+UNBALANCE_FIELDS = {
+    "node": Field("node", required=True),
+    "spool": Field("str"),
+    "me": Field("float", required=True, check="nonnegative", doc="m e [kg m]"),
+    "phase": Field("float", unit="angle", default=0.0),
+}
+FORCE_FIELDS = {
+    "node": Field("node", required=True),
+    "dof": Field("choice", required=True, choices=DOF_NAMES),
+    "value": Field("float", required=True),
+}
+OUTPUT_FIELDS = {"node": Field("node", required=True),
+                 "dofs": Field("dofs", default=["uy", "uz"])}
+ANALYSIS_FIELDS = {
+    "modes": Field("int", check="positive", doc="number of modes"),
+    "speeds": Field("floats", unit="speed", check="nonnegative", doc="speeds [rad/s]"),
+    "frequencies": Field("floats", unit="frequency", check="nonnegative",
+                         doc="excitation frequencies [rad/s]"),
+}
+_OUTPUT_PAIRS = (("uy", "uz"), ("ry", "rz"))
+_EXPANSIONS = ("chain", "cells")
+
+
+def _a(word: str) -> str:
+    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
+
+
+def _hint(word: Any, choices: Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``choices``, or ''."""
+    close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _ranges(ids: Iterable[int], limit: int = 8) -> str:
+    """``[1, 2, 3, 7, 10, 11]`` -> ``'1-3, 7, 10-11'`` (shortened after ``limit`` runs)."""
+    ids = sorted(set(ids))
+    runs: list[str] = []
+    i = 0
+    while i < len(ids):
+        j = i
+        while j + 1 < len(ids) and ids[j + 1] == ids[j] + 1:
+            j += 1
+        runs.append(str(ids[i]) if i == j else f"{ids[i]}-{ids[j]}")
+        i = j + 1
+    if len(runs) > limit:
+        runs = runs[:limit] + ["..."]
+    return ", ".join(runs) or "none"
+
+
+def _copy_value(v):
+    """Copy lists (nested) so that elements of one expanded entry share no mutable state."""
+    return [_copy_value(x) for x in v] if isinstance(v, list) else v
+
+
+class _Reader:
+    """Validates a plain model tree section by section, filling a :class:`Model`."""
+
+    def __init__(self, tree: Any, locator: Locator, base_dir: Path):
+        self.tree = tree
+        self.loc = locator
+        self.base_dir = base_dir
+        self.problems: list[Problem] = []
+        self.model = Model()
+        self.current: tuple = ()
+        self.nodes_ok = True  # node ids are all known: existence checks are meaningful
+        self.node_where: dict[int, tuple] = {}
+        self.materials_ok = True
+        self.bad_materials: set = set()
+        self.spools_ok = True
+        self.bad_spools: set = set()
+        self.meshes: dict[Path, tuple[int, Any]] = {}
+        self.bad_meshes: set[Path] = set()
+        self.built: list[tuple] = []  # (element, path, entry, expanded)
+
+    # --- reporting ----------------------------------------------------------------------
+    def error(self, path: tuple, message: str, at_key: bool = False) -> None:
+        self.problems.append(self.loc.problem(path, message, at_key))
+
+    def where(self, path: tuple) -> str:
+        """``file:line:col`` of ``path`` as text."""
+        loc = self.loc.value(path)
+        if loc.line is None:
+            return loc.file
+        return f"{loc.file}:{loc.line}:{loc.column}"
+
+    @contextmanager
+    def guard(self, path: tuple):
+        """Turn an unexpected exception while reading ``path`` into a located problem."""
+        outer, self.current = self.current, tuple(path)
+        try:
+            yield
+        except ModelError as exc:
+            self.problems.extend(exc.problems)
+        except Exception as exc:  # a bug, or an element class raising on odd input
+            self.error(path, f"internal error while reading this entry: "
+                             f"{type(exc).__name__}: {exc}")
+        finally:
+            self.current = outer
+
+    def unknown_key(self, path: tuple, key, allowed: Iterable[str], what: str) -> None:
+        allowed = list(allowed)
+        self.error(path + (key,), f"unknown key {key!r}{_hint(key, allowed)}; {what} takes: "
+                   f"{', '.join(allowed)}", at_key=True)
+
+    # --- scalar kinds -------------------------------------------------------------------
+    def number(self, path, value, unit=None, check=None):
+        """An SI float, or INVALID (reported)."""
+        if value is INVALID:
+            return INVALID
+        try:
+            x = to_si(value, unit)
+        except UnitError as exc:
+            self.error(path, str(exc))
+            return INVALID
+        if check == "positive" and not x > 0:
+            self.error(path, f"expected a positive number, found {describe(value)}")
+            return INVALID
+        if check == "nonnegative" and not x >= 0:
+            self.error(path, f"expected a number >= 0, found {describe(value)}")
+            return INVALID
+        return x
+
+    def integer(self, path, value, check=None):
+        if value is INVALID:
+            return INVALID
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.error(path, f"expected an integer, found {describe(value)}")
+            return INVALID
+        if check == "positive" and not value > 0:
+            self.error(path, f"expected a positive integer, found {value}")
+            return INVALID
+        if check == "nonnegative" and not value >= 0:
+            self.error(path, f"expected an integer >= 0, found {value}")
+            return INVALID
+        return value
+
+    def string(self, path, value, what="a string"):
+        if value is INVALID:
+            return INVALID
+        if not isinstance(value, str):
+            self.error(path, f"expected {what}, found {describe(value)}")
+            return INVALID
+        return value
+
+    def node_id(self, path, value):
+        """A defined node id (existence checked only when every node entry was valid)."""
+        nid = self.integer(path, value)
+        if nid is INVALID:
+            return INVALID
+        if self.nodes_ok and nid not in self.model.nodes:
+            self.error(path, f"node {nid} is not defined (defined nodes: "
+                             f"{_ranges(self.model.nodes)})")
+            return INVALID
+        return nid
+
+    def items(self, path, value, length, what):
+        """``value`` as a list (of ``length`` items if given), or INVALID."""
+        if value is INVALID:
+            return INVALID
+        if not isinstance(value, list):
+            n = f"{length} " if length else ""
+            self.error(path, f"expected a list of {n}{what}, found {describe(value)}")
+            return INVALID
+        if length is not None and len(value) != length:
+            self.error(path, f"expected a list of {length} {what}, found {describe(value)}")
+            return INVALID
+        return value
+
+    def dof_names(self, path, value, length=None):
+        lst = self.items(path, value, length, "DOF names (ux, uy, uz, rx, ry, rz)")
+        if lst is INVALID:
+            return INVALID
+        out = []
+        for j, d in enumerate(lst):
+            if not isinstance(d, str) or d not in DOF_NAMES:
+                self.error(path + (j,), f"expected a DOF name ({', '.join(DOF_NAMES)}), found "
+                           f"{describe(d)}{_hint(d, DOF_NAMES) if isinstance(d, str) else ''}")
+                return INVALID
+            if d in out:
+                self.error(path + (j,), f"DOF {d!r} is listed twice")
+                return INVALID
+            out.append(d)
+        return out
+
+    def material(self, path, value):
+        name = self.string(path, value, "a material name")
+        if name is INVALID or not self.materials_ok or name in self.bad_materials:
+            return INVALID
+        if name not in self.model.materials:
+            known = list(self.model.materials)
+            if known:
+                self.error(path, f"material {name!r} is not defined{_hint(name, known)}; "
+                                 f"defined materials: {', '.join(known)}")
+            else:
+                self.error(path, f"material {name!r} is not defined (the model has no "
+                                 "materials: section)")
+            return INVALID
+        return self.model.materials[name]
+
+    def convert(self, path: tuple, f: Field, value):
+        """``value`` of a key of kind ``f.kind`` converted (SI floats, ids, Material)."""
+        kind = f.kind
+        if value is INVALID:
+            return INVALID
+        if kind == "float":
+            return self.number(path, value, f.unit, f.check)
+        if kind == "int":
+            return self.integer(path, value, f.check)
+        if kind == "bool":
+            if not isinstance(value, bool):
+                self.error(path, f"expected true or false, found {describe(value)}")
+                return INVALID
+            return value
+        if kind == "str":
+            return self.string(path, value)
+        if kind == "choice":
+            s = self.string(path, value, f"one of {', '.join(f.choices)}")
+            if s is not INVALID and s not in f.choices:
+                self.error(path, f"expected one of {', '.join(f.choices)}, found "
+                                 f"{describe(s)}{_hint(s, f.choices)}")
+                return INVALID
+            return s
+        if kind == "node":
+            return self.node_id(path, value)
+        if kind == "nodes":
+            lst = self.items(path, value, f.length, "node ids")
+            if lst is INVALID:
+                return INVALID
+            ids = [self.node_id(path + (j,), v) for j, v in enumerate(lst)]
+            return INVALID if any(i is INVALID for i in ids) else ids
+        if kind == "material":
+            return self.material(path, value)
+        if kind == "floats":
+            return self.floats(path, value, f.length, f.unit, f.check)
+        if kind == "table":
+            rows = self.items(path, value, None, "rows")
+            if rows is INVALID:
+                return INVALID
+            out = [self.floats(path + (j,), r, f.length, f.unit, f.check, "numbers (a row)")
+                   for j, r in enumerate(rows)]
+            return INVALID if any(r is INVALID for r in out) else out
+        if kind == "dofs":
+            return self.dof_names(path, value, f.length)
+        if kind == "mapping":
+            if not isinstance(value, dict):
+                self.error(path, f"expected a mapping of names to numbers, found "
+                                 f"{describe(value)}")
+                return INVALID
+            out = {}
+            for k, v in value.items():
+                out[str(k)] = self.number(path + (k,), v, f.unit, f.check)
+            return INVALID if any(v is INVALID for v in out.values()) else out
+        if kind == "coef":
+            if isinstance(value, list):
+                return self.floats(path, value, f.length, f.unit, f.check)
+            return self.number(path, value, f.unit, f.check)
+        raise TypeError(f"schema key of unknown kind {kind!r} (known: float, int, bool, str, "
+                        "choice, node, nodes, material, floats, table, dofs, mapping, coef)")
+
+    def floats(self, path, value, length, unit=None, check=None, what="numbers"):
+        lst = self.items(path, value, length, what)
+        if lst is INVALID:
+            return INVALID
+        out = [self.number(path + (j,), v, unit, check) for j, v in enumerate(lst)]
+        return INVALID if any(v is INVALID for v in out) else out
+
+    def fields(self, path: tuple, entry, schema: dict[str, Field], what: str,
+               extra: Iterable[str] = (), not_required: Iterable[str] = ()):
+        """Validate a mapping against ``schema``: unknown keys, required keys, conversion,
+        defaults. Returns {key: value or INVALID} or None if ``entry`` is not a mapping."""
+        if entry is INVALID:
+            return None
+        if not isinstance(entry, dict):
+            self.error(path, f"expected a mapping ({what}), found {describe(entry)}")
+            return None
+        allowed = list(schema) + [k for k in extra if k not in schema]
+        suggested = set()  # keys an unknown key probably means: not reported missing again
+        for key in entry:
+            if key not in allowed:
+                self.unknown_key(path, key, allowed, what)
+                suggested.update(difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6))
+        out: dict[str, Any] = {}
+        for key, f in schema.items():
+            value = entry.get(key)
+            if value is INVALID:
+                out[key] = INVALID
+            elif value is None:
+                if f.required and key not in not_required:
+                    if key in entry:
+                        self.error(path + (key,), f"key {key!r} needs a value ({what})")
+                    elif key not in suggested:
+                        self.error(path, f"missing required key {key!r} ({what})")
+                    out[key] = INVALID
+                else:
+                    out[key] = copy.deepcopy(f.default)
+            else:
+                out[key] = self.convert(path + (key,), f, value)
+        return out
+
+    # --- sections -----------------------------------------------------------------------
+    def read(self) -> None:
+        tree = self.tree
+        if tree is None:
+            self.error((), "the model is empty: expected a mapping with at least nodes: and "
+                           "elements:")
+            return
+        if not isinstance(tree, dict):
+            self.error((), f"expected a mapping of model keys ({', '.join(TOP_KEYS)}), found "
+                           f"{describe(tree)}")
+            return
+        suggested = set()
+        for key in tree:
+            if key not in TOP_KEYS:
+                self.unknown_key((), key, TOP_KEYS, "a model")
+                suggested.update(difflib.get_close_matches(str(key), TOP_KEYS, n=1))
+        for key in suggested:  # probably a misspelt section: skip checks that need it
+            if key not in tree:
+                self.flag_broken(key)
+        for key in REQUIRED_TOP:
+            if key not in tree:
+                self.flag_broken(key)
+                if key not in suggested:
+                    self.error((), f"missing required key {key!r} (a model needs "
+                                   f"{' and '.join(REQUIRED_TOP)})")
+        with self.guard(()):
+            self.scalars(tree)
+        for key, reader in (("materials", self.materials), ("spools", self.spools),
+                            ("nodes", self.nodes), ("elements", self.elements),
+                            ("constraints", self.constraints), ("excitation", self.excitation),
+                            ("outputs", self.outputs), ("analysis", self.analysis)):
+            value = tree.get(key)
+            if value is INVALID:
+                self.flag_broken(key)
+            elif value is not None:
+                with self.guard((key,)):
+                    try:
+                        reader((key,), value)
+                    except Exception:
+                        self.flag_broken(key)
+                        raise
+            elif key == "nodes" and key in tree:
+                self.error((key,), "nodes: is empty")
+                self.flag_broken(key)
+        with self.guard(("elements",)):
+            self.check_elements()
+
+    def flag_broken(self, key: str) -> None:
+        """A whole section is unusable: skip the checks that depend on it."""
+        if key == "nodes":
+            self.nodes_ok = False
+        elif key == "materials":
+            self.materials_ok = False
+        elif key == "spools":
+            self.spools_ok = False
+
+    def scalars(self, tree: dict) -> None:
+        m = self.model
+        for key in ("name", "description"):
+            if tree.get(key) is not None:
+                v = self.string((key,), tree[key])
+                if key == "name" and v is not INVALID:
+                    m.name = v
+        if tree.get("reference_speed") is not None:
+            v = self.number(("reference_speed",), tree["reference_speed"], "speed",
+                            "nonnegative")
+            if v is not INVALID:
+                m.reference_speed = v
+        if tree.get("speed_range") is not None:
+            v = self.floats(("speed_range",), tree["speed_range"], 2, "speed", "nonnegative",
+                            "speeds [low, high]")
+            if v is not INVALID:
+                if not v[0] < v[1]:
+                    raw = ", ".join(map(str, tree["speed_range"]))
+                    self.error(("speed_range",), f"expected [low, high] with low < high, found "
+                                                 f"[{raw}]")
+                else:
+                    m.speed_range = (v[0], v[1])
+
+    def named_entries(self, path, value, what):
+        """A mapping of name -> entry; yields (name, entry) pairs with string names."""
+        if not isinstance(value, dict):
+            self.error(path, f"expected a mapping of {what} names to {what} entries, found "
+                             f"{describe(value)}")
+            self.flag_broken(path[0])
+            return
+        for name, entry in value.items():
+            if not isinstance(name, str):
+                self.error(path + (name,), f"{what} names must be strings, found "
+                           f"{describe(name)}", at_key=True)
+                continue
+            yield name, entry
+
+    def materials(self, path, value) -> None:
+        for name, entry in self.named_entries(path, value, "material"):
+            p = path + (name,)
+            self.bad_materials.add(name)  # until proven good
+            with self.guard(p):
+                conv = self.fields(p, entry, MATERIAL_FIELDS, f"material {name!r}")
+                if conv is None or any(v is INVALID for v in conv.values()):
+                    continue
+                if conv["nu"] is None and conv["G"] is None:
+                    self.error(p, f"material {name!r} needs nu or G (or both)")
+                    continue
+                nu = 0.3 if conv["nu"] is None else conv["nu"]
+                if conv["G"] is None and not -1.0 < nu <= 0.5:
+                    self.error(p + ("nu",), f"expected a Poisson's ratio in (-1, 0.5], found "
+                                            f"{nu:g}")
+                    continue
+                self.model.materials[name] = Material(name, conv["E"], conv["rho"], nu,
+                                                      G_given=conv["G"])
+                self.bad_materials.discard(name)
+
+    def spools(self, path, value) -> None:
+        for name, entry in self.named_entries(path, value, "spool"):
+            p = path + (name,)
+            self.bad_spools.add(name)
+            conv = self.fields(p, {} if entry is None else entry, SPOOL_FIELDS,
+                               f"spool {name!r}")
+            if conv is None or conv["speed_ratio"] is INVALID:
+                continue
+            self.model.spools[name] = Spool(name, conv["speed_ratio"])
+            self.bad_spools.discard(name)
+
+    # --- nodes --------------------------------------------------------------------------
+    def nodes(self, path, value) -> None:
+        if not isinstance(value, list):
+            self.error(path, f"expected a list of node entries, found {describe(value)}")
+            self.nodes_ok = False
+            return
+        for i, entry in enumerate(value):
+            p = path + (i,)
+            ok = False
+            with self.guard(p):
+                ok = self.node_entry(p, entry)
+            if not ok:
+                self.nodes_ok = False
+
+    def node_entry(self, p, entry) -> bool:
+        """One entry of nodes:; False if it is broken (node ids may be missing)."""
+        forms = "{id, x, y, z}, {line: {...}} or {mesh: {...}}"
+        if entry is INVALID:
+            return False
+        if not isinstance(entry, dict):
+            self.error(p, f"expected a node entry {forms}, found {describe(entry)}")
+            return False
+        kinds = [k for k in ("line", "mesh") if k in entry]
+        if kinds:
+            others = [k for k in entry if k != kinds[0]]
+            if others:
+                self.error(p, f"a nodes entry is one of {forms}; found keys "
+                              f"{', '.join(map(str, entry))}")
+                return False
+            sub = p + (kinds[0],)
+            return self.line_nodes(sub, entry["line"]) if kinds[0] == "line" else \
+                self.mesh_nodes(sub, entry["mesh"])
+        conv = self.fields(p, entry, NODE_FIELDS, "a node entry",
+                           extra=("line", "mesh"))
+        if conv is None or any(v is INVALID for v in conv.values()):
+            return False
+        return self.add_nodes(p, [conv["id"]], [(conv["x"], conv["y"], conv["z"])])
+
+    def line_nodes(self, p, value) -> bool:
+        conv = self.fields(p, value, LINE_FIELDS, "a line of nodes")
+        if conv is None or any(v is INVALID for v in conv.values()):
+            return False
+        n = conv["count"]
+        if n < 2:
+            self.error(p + ("count",), f"expected a count >= 2, found {n}")
+            return False
+        xyz = np.linspace(conv["start"], conv["end"], n)
+        return self.add_nodes(p, [conv["first_id"] + k for k in range(n)],
+                              [tuple(float(c) for c in row) for row in xyz])
+
+    def mesh_nodes(self, p, value) -> bool:
+        conv = self.fields(p, value, MESH_FIELDS, "a mesh import")
+        if conv is None or any(v is INVALID for v in conv.values()):
+            return False
+        file = self.resolve(conv["file"])
+        try:
+            mesh = read_mesh(file)
+        except MeshError as exc:
+            self.error(p + ("file",), str(exc))
+            self.bad_meshes.add(file)
+            return False
+        first = conv["first_id"]
+        ok = self.add_nodes(p, [first + k for k in range(len(mesh.points))],
+                            [tuple(float(c) for c in row) for row in mesh.points])
+        if file in self.meshes:
+            self.error(p + ("file",), f"mesh file {conv['file']!r} is imported twice")
+            return False
+        self.meshes[file] = (first, mesh)
+        return ok
+
+    def resolve(self, name: str) -> Path:
+        path = Path(name).expanduser()
+        return (path if path.is_absolute() else self.base_dir / path).resolve()
+
+    def add_nodes(self, p, ids: list[int], coords: list[tuple]) -> bool:
+        """Add nodes defined by the entry at ``p``; duplicates are reported with both places."""
+        clashes: dict[tuple, list[int]] = {}
+        for nid, xyz in zip(ids, coords):
+            if nid in self.node_where:
+                clashes.setdefault(self.node_where[nid], []).append(nid)
+                continue
+            self.node_where[nid] = p
+            self.model.nodes[nid] = Node(int(nid), xyz)
+        for other, dup in clashes.items():
+            what = f"node id {dup[0]}" if len(dup) == 1 else f"node ids {_ranges(dup)}"
+            self.error(p, f"duplicate {what}: already defined by {format_path(other)} at "
+                          f"{self.where(other)}")
+        return not clashes
+
+    # --- elements -----------------------------------------------------------------------
+    def elements(self, path, value) -> None:
+        if not isinstance(value, list):
+            self.error(path, f"expected a list of element entries, found {describe(value)}")
+            return
+        pending = []
+        for i, entry in enumerate(value):
+            p = path + (i,)
+            with self.guard(p):
+                pending.extend(self.element_entry(p, i, entry))
+        self.build_elements(pending)
+
+    def element_entry(self, p, i: int, entry) -> list[tuple]:
+        """Validate one entry; a list of (cls, params, name, explicit, spool, group, path,
+        entry, expanded) to build, one per generated element.
+
+        Names: the given ``name`` (``name_k`` for the k-th element of a chain/cells entry),
+        else ``type_i`` (``type_i_k``) with ``i`` the entry's index in ``elements``."""
+        if entry is INVALID:
+            return []
+        if not isinstance(entry, dict):
+            self.error(p, f"expected an element mapping with a type: key, found "
+                          f"{describe(entry)}")
+            return []
+        avail = registry.available()
+        if "type" not in entry:
+            self.error(p, f"missing required key 'type' (registered element types: "
+                          f"{', '.join(avail)})")
+            return []
+        t = entry["type"]
+        if t is INVALID:
+            return []
+        if not isinstance(t, str):
+            self.error(p + ("type",), f"expected an element type name, found {describe(t)}; "
+                                      f"registered types: {', '.join(avail)}")
+            return []
+        try:
+            cls = registry.get(t)
+        except KeyError as exc:
+            msg = str(exc.args[0]) if exc.args else ""
+            if t in avail or "failed to load" in msg:
+                self.error(p + ("type",), msg)
+            else:
+                self.error(p + ("type",), f"unknown element type {t!r}{_hint(t, avail)}; "
+                                          f"available: {', '.join(avail)}")
+            return []
+        schema = {**dict(getattr(cls, "fields", {}) or {}), **COMMON_FIELDS}
+        node_field = schema.get("nodes")
+        supported = []
+        if node_field is not None and node_field.kind == "nodes":
+            if node_field.length == 2:
+                supported.append("chain")
+            supported.append("cells")
+        what = f"{_a(t)} element"
+        broken = False
+        exp = [k for k in _EXPANSIONS if k in entry]
+        for k in exp:
+            if k not in supported:
+                need = "a two-node" if k == "chain" else "a"
+                self.error(p + (k,), f"{k}: is only for element types with {need} 'nodes' key "
+                                     f"(a list of node ids); {t} has none", at_key=True)
+                broken = True
+        if any(k not in schema and k not in _EXPANSIONS for k in entry):
+            broken = True  # a misspelt key: cross-checks would only report its absence
+        if len(exp) > 1 or (exp and "nodes" in entry):
+            given = [k for k in ("nodes",) + _EXPANSIONS if k in entry]
+            self.error(p, f"give only one of nodes, chain, cells (found {', '.join(given)})")
+            broken = True
+        conv = self.fields(p, entry, schema, what, extra=exp,
+                           not_required=("nodes",) if exp else ())
+        if conv is None:
+            return []
+        node_lists: list = [None]
+        if exp and not broken:
+            k = exp[0]
+            node_lists = self.chain(p + (k,), entry[k]) if k == "chain" else \
+                self.cells(p + (k,), entry[k], node_field)
+        spool = conv.get("spool")
+        if isinstance(spool, str):
+            conv["spool"] = self.spool_ref(p + ("spool",), spool)
+        if broken or node_lists is INVALID or any(v is INVALID for v in conv.values()):
+            return []
+        params = {k: v for k, v in conv.items() if k not in COMMON_FIELDS}
+        name = conv.get("name")
+        out, seen = [], set()
+        for sub, nodes in enumerate(node_lists):
+            ps = {k: _copy_value(v) for k, v in params.items()}
+            if nodes is not None:
+                ps["nodes"] = list(nodes)
+            issues = self.cross_check(cls, ps)
+            for key, msg in issues:
+                if (key, msg) not in seen:
+                    seen.add((key, msg))
+                    self.error(self.key_path(p, entry, key), msg)
+            if issues:
+                continue
+            expanded = nodes is not None
+            if name is not None:
+                el_name, explicit = (f"{name}_{sub}" if expanded else name), True
+            else:
+                el_name, explicit = (f"{t}_{i}_{sub}" if expanded else f"{t}_{i}"), False
+            out.append((cls, ps, el_name, explicit, conv["spool"], conv.get("group"), p, entry,
+                        expanded))
+        return out
+
+    @staticmethod
+    def key_path(p, entry, key) -> tuple:
+        """Path of ``key`` of an entry; an expanded entry's nodes are at its chain/cells."""
+        if key == "nodes" and "nodes" not in entry:
+            for k in _EXPANSIONS:
+                if k in entry:
+                    return p + (k,)
+        return p + (key,) if key else p
+
+    def cross_check(self, cls, params) -> list[tuple[str, str]]:
+        try:
+            issues = cls.cross_check(params) or []
+            return [(str(k) if k is not None else "", str(m)) for k, m in issues]
+        except Exception as exc:
+            raise RuntimeError(f"{cls.__name__}.cross_check failed: {type(exc).__name__}: "
+                               f"{exc}") from exc
+
+    def spool_ref(self, path, name: str):
+        if not self.spools_ok or name in self.bad_spools:
+            return INVALID
+        if name not in self.model.spools:
+            known = list(self.model.spools)
+            if known:
+                self.error(path, f"spool {name!r} is not defined{_hint(name, known)}; "
+                                 f"defined spools: {', '.join(known)}")
+            else:
+                self.error(path, f"spool {name!r} is not defined (the model has no spools: "
+                                 "section)")
+            return INVALID
+        return name
+
+    def chain(self, p, value):
+        """Consecutive node pairs of ``chain: {first, last}`` or ``chain: [ids]``."""
+        if isinstance(value, dict):
+            conv = self.fields(p, value, CHAIN_FIELDS, "a chain: {first, last}")
+            if any(v is INVALID for v in conv.values()):
+                return INVALID
+            first, last = conv["first"], conv["last"]
+            if first == last:
+                self.error(p, f"a chain needs first != last, found {first} twice")
+                return INVALID
+            step = 1 if last > first else -1
+            ids = list(range(first, last + step, step))
+            missing = [n for n in ids if n not in self.model.nodes]
+            if self.nodes_ok and missing:
+                self.error(p, f"chain from node {first} to {last}: node"
+                              f"{'s' * (len(missing) > 1)} {_ranges(missing)} not defined")
+                return INVALID
+        elif isinstance(value, list):
+            if len(value) < 2:
+                self.error(p, f"expected a list of at least 2 node ids, found {describe(value)}")
+                return INVALID
+            ids = [self.node_id(p + (j,), v) for j, v in enumerate(value)]
+            if any(n is INVALID for n in ids):
+                return INVALID
+        else:
+            self.error(p, f"expected {{first: <id>, last: <id>}} or a list of node ids, found "
+                          f"{describe(value)}")
+            return INVALID
+        return list(zip(ids[:-1], ids[1:]))
+
+    def cells(self, p, value, node_field: Field):
+        """Node tuples of the cells of a mesh imported under nodes:."""
+        conv = self.fields(p, value, CELLS_FIELDS, "cells: {file, cell_type}")
+        if conv is None or any(v is INVALID for v in conv.values()):
+            return INVALID
+        file = self.resolve(conv["file"])
+        if file in self.bad_meshes:
+            return INVALID
+        if file not in self.meshes:
+            if self.nodes_ok:
+                self.error(p + ("file",), f"mesh file {conv['file']!r} is not imported under "
+                           f"nodes: (add '- mesh: {{file: {conv['file']}, first_id: ...}}' "
+                           "there)")
+            return INVALID
+        first, mesh = self.meshes[file]
+        ctype = conv["cell_type"]
+        if ctype not in mesh.cells:
+            have = list(mesh.cells)
+            self.error(p + ("cell_type",), f"no {ctype!r} cells in {conv['file']!r}"
+                       f"{_hint(ctype, have)}; it has: {', '.join(have) or 'no cells'}")
+            return INVALID
+        data = mesh.cells[ctype]
+        if node_field.length is not None and data.shape[1] != node_field.length:
+            self.error(p + ("cell_type",), f"{ctype!r} cells have {data.shape[1]} nodes; this "
+                       f"element type connects {node_field.length}")
+            return INVALID
+        return [tuple(int(first + c) for c in row) for row in data]
+
+    def build_elements(self, pending: list[tuple]) -> None:
+        explicit: dict[str, tuple] = {}
+        for cls, ps, name, is_explicit, spool, group, p, entry, expanded in pending:
+            if is_explicit:
+                if name in explicit:
+                    other = explicit[name]
+                    self.error(p + ("name",), f"duplicate element name {name!r}: also used by "
+                               f"{format_path(other)} at {self.where(other + ('name',))}")
+                    continue
+                explicit[name] = p
+        taken = set(explicit)
+        for cls, ps, name, is_explicit, spool, group, p, entry, expanded in pending:
+            if not is_explicit:
+                base, k = name, 1
+                while name in taken:
+                    name, k = f"{base}.{k}", k + 1
+            elif explicit.get(name) != p:
+                continue  # a reported duplicate
+            taken.add(name)
+            with self.guard(p):
+                try:
+                    el = cls(ps, name=name, spool=spool, group=group)
+                except Exception as exc:
+                    self.error(p, f"cannot build the {cls.type_name or cls.__name__} element: "
+                                  f"{type(exc).__name__}: {exc}")
+                    continue
+                self.model.elements.append(el)
+                self.built.append((el, p, entry, expanded))
+
+    def check_elements(self) -> None:
+        """Each element's own checks, once node coordinates are known."""
+        if not self.nodes_ok or not self.built:
+            return
+        ctx = AssemblyContext(coords=self.model.coords, spool_ratio=self.model.spool_ratio,
+                              speed=self.model.reference_speed)
+        for el, p, entry, expanded in self.built:
+            with self.guard(p):
+                try:
+                    issues = list(el.check(ctx) or [])
+                except Exception as exc:
+                    raise RuntimeError(f"{type(el).__name__}.check failed: "
+                                       f"{type(exc).__name__}: {exc}") from exc
+                for key, msg in issues:
+                    prefix = f"element {el.name!r}: " if expanded else ""
+                    self.error(self.key_path(p, entry, key), prefix + str(msg))
+
+    # --- constraints, excitation, outputs, analysis ------------------------------------
+    def constraints(self, path, value) -> None:
+        if not isinstance(value, list):
+            self.error(path, f"expected a list of constraints {{node or nodes, dofs}}, found "
+                             f"{describe(value)}")
+            return
+        out = []
+        for i, entry in enumerate(value):
+            p = path + (i,)
+            with self.guard(p):
+                conv = self.fields(p, entry, CONSTRAINT_FIELDS, "a constraint: node or nodes, "
+                                   "dofs", extra=("dofs",))
+                if conv is None:
+                    continue
+                given = [k for k in ("node", "nodes") if entry.get(k) is not None]
+                if len(given) != 1:
+                    self.error(p, "a constraint needs exactly one of node, nodes (found "
+                                  f"{' and '.join(given) or 'neither'})")
+                    continue
+                dofs = entry.get("dofs")
+                if dofs is None:
+                    self.error(p, "missing required key 'dofs' (all, or a list of DOF names)")
+                    continue
+                if dofs == "all":
+                    dofs = list(DOF_NAMES)
+                elif isinstance(dofs, list):
+                    dofs = self.dof_names(p + ("dofs",), dofs)
+                elif dofs is not INVALID:
+                    self.error(p + ("dofs",), f"expected all or a list of DOF names, found "
+                                              f"{describe(dofs)}")
+                    continue
+                nodes = conv[given[0]]
+                if nodes is INVALID or dofs is INVALID:
+                    continue
+                for n in ([nodes] if given[0] == "node" else nodes):
+                    out.extend((n, d) for d in dofs)
+        self.model.constraints = list(dict.fromkeys(out))
+
+    def excitation(self, path, value) -> None:
+        if not isinstance(value, dict):
+            self.error(path, f"expected a mapping with {', '.join(EXCITATION_KEYS)}, found "
+                             f"{describe(value)}")
+            return
+        for key in value:
+            if key not in EXCITATION_KEYS:
+                self.unknown_key(path, key, EXCITATION_KEYS, "excitation")
+        for key, fields, what in (("unbalance", UNBALANCE_FIELDS, "an unbalance"),
+                                  ("forces", FORCE_FIELDS, "a force")):
+            entries = value.get(key)
+            if entries is None or entries is INVALID:
+                continue
+            p = path + (key,)
+            if not isinstance(entries, list):
+                self.error(p, f"expected a list of {key} entries, found {describe(entries)}")
+                continue
+            for i, entry in enumerate(entries):
+                with self.guard(p + (i,)):
+                    conv = self.fields(p + (i,), entry, fields, what)
+                    if conv is None:
+                        continue
+                    if key == "unbalance":
+                        self.unbalance(p + (i,), conv)
+                    elif not any(v is INVALID for v in conv.values()):
+                        self.model.forces.append(NodalForce(conv["node"], conv["dof"],
+                                                            conv["value"]))
+        g = value.get("gravity")
+        if g is not None and g is not INVALID:
+            v = self.floats(path + ("gravity",), g, 3, None, None, "numbers [gx, gy, gz]")
+            if v is not INVALID:
+                self.model.gravity = (v[0], v[1], v[2])
+
+    def unbalance(self, p, conv) -> None:
+        spool = conv["spool"]
+        if spool is None:
+            spools = list(self.model.spools)
+            if not self.spools_ok or self.bad_spools:
+                return
+            if len(spools) == 1:
+                spool = spools[0]
+            elif not spools:
+                self.error(p, "an unbalance needs a spool, and the model has no spools: "
+                              "section")
+                return
+            else:
+                self.error(p, f"missing key 'spool': the model has several spools "
+                              f"({', '.join(spools)})")
+                return
+        elif spool is not INVALID:
+            spool = self.spool_ref(p + ("spool",), spool)
+        if spool is INVALID or any(v is INVALID for v in conv.values()):
+            return
+        self.model.unbalances.append(Unbalance(conv["node"], spool, conv["me"], conv["phase"]))
+
+    def outputs(self, path, value) -> None:
+        for name, entry in self.named_entries(path, value, "output"):
+            p = path + (name,)
+            with self.guard(p):
+                conv = self.fields(p, entry, OUTPUT_FIELDS, f"output {name!r}")
+                if conv is None or any(v is INVALID for v in conv.values()):
+                    continue
+                dofs = tuple(conv["dofs"])
+                if len(dofs) != 1 and dofs not in _OUTPUT_PAIRS:
+                    self.error(p + ("dofs",), f"expected one DOF or a lateral pair [uy, uz] or "
+                                              f"[ry, rz], found [{', '.join(dofs)}]")
+                    continue
+                self.model.outputs[name] = Output(name, conv["node"], dofs)
+
+    def analysis(self, path, value) -> None:
+        conv = self.fields(path, value, ANALYSIS_FIELDS, "analysis")
+        if conv is None:
+            return
+        self.model.analysis = {k: v for k, v in conv.items()
+                               if v is not None and v is not INVALID}
+
+
+# ----------------------------------------------------------------------------- sources
+
+def shipped_models() -> list[str]:
+    """Names of the models shipped in ``windmill_fe.models`` (load them by bare name)."""
+    try:
+        root = resources.files("windmill_fe.models")
+        return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".yaml"))
+    except (ModuleNotFoundError, FileNotFoundError, NotADirectoryError):
+        return []
+
+
+def _shipped_path(name: str) -> Path | None:
+    if not name or "/" in name or "\\" in name:
+        return None
+    stem = name[:-5] if name.endswith(".yaml") else name
+    if stem not in shipped_models():
+        return None
+    return Path(str(resources.files("windmill_fe.models") / f"{stem}.yaml"))
+
+
+def _read_source(path_or_text, text) -> tuple[str, str, Path, str | None, str]:
+    """(YAML text, file label, base directory for relative paths, source, default name)."""
+    if text is None and isinstance(path_or_text, str) and "\n" in path_or_text:
+        text, path_or_text = path_or_text, None
+    if text is not None:
+        if not isinstance(text, str):
+            raise ModelError(Problem(f"text= must be a string, found {type(text).__name__}"))
+        if path_or_text is None:
+            return text, "<string>", Path.cwd(), None, "model"
+        p = Path(path_or_text)
+        return text, str(p), p.parent, str(p), p.stem
+    if path_or_text is None:
+        raise ModelError(Problem("load_model needs a file path, a shipped model name or text="))
+    p = Path(path_or_text)
+    if not p.is_file():
+        shipped = _shipped_path(str(path_or_text))
+        if shipped is None:
+            names = shipped_models()
+            why = "is a directory" if p.is_dir() else "no such file"
+            hint = _hint(p.stem, names) if p.parent == Path(".") else ""
+            raise ModelError(LocatedProblem(
+                f"cannot read the model: {why}{hint}; shipped models: "
+                f"{', '.join(names) or 'none'}", file=str(p)))
+        p = shipped
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise ModelError(LocatedProblem(f"cannot read the model: {exc.strerror or exc}",
+                                        file=str(p))) from None
+    try:
+        src = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise ModelError(Problem(f"the file is not UTF-8 text ({exc.reason} at byte "
+                                 f"{exc.start})", file=str(p), line=line, column=1)) from None
+    return src, str(p), p.parent, str(p), p.stem
+
+
+def load_model(path_or_text=None, overrides=None, *, text: str | None = None) -> Model:
+    """Load a YAML model into a :class:`~windmill_fe.model.Model`.
+
+    Parameters
+    ----------
+    path_or_text
+        A file path, the bare name of a shipped model (see :func:`shipped_models`), or YAML text
+        (a string containing a newline). With ``text=``, an optional path naming the text in
+        messages and anchoring relative mesh paths.
+    overrides
+        ``PATH=VALUE`` strings applied before validation (see :func:`apply_overrides`).
+    text
+        YAML text to load instead of a file (reported as ``<string>``).
+
+    Raises
+    ------
+    ModelError
+        Listing every problem found, each with ``file:line:column``, the YAML path, and what was
+        expected and found. Nothing else escapes for bad input.
+
+    Examples
+    --------
+    >>> m = load_model(text="nodes: [{id: 1, x: 0}]\\nelements: []\\n")
+    >>> sorted(m.nodes)
+    [1]
+    """
+    src, label, base_dir, source, stem = _read_source(path_or_text, text)
+    reader = None
+    try:
+        tree, locator, problems = compose_located(src, label)
+        if tree is INVALID:  # a syntax error: nothing else can be checked
+            raise ModelError(problems)
+        if overrides:
+            if isinstance(overrides, str):
+                overrides = [overrides]
+            try:
+                apply_overrides(tree, overrides, locator)
+            except ModelError as exc:
+                raise ModelError(problems + exc.problems) from None
+        reader = _Reader(tree, locator, base_dir)
+        reader.read()
+        problems += reader.problems
+    except ModelError:
+        raise
+    except Exception as exc:  # a bug: still a ModelError naming the file and the place
+        where = format_path(reader.current) if reader is not None else ""
+        raise ModelError(LocatedProblem(
+            f"internal error while reading the model: {type(exc).__name__}: {exc}",
+            path=where, file=label)) from exc
+    if problems:
+        raise ModelError(problems)
+    model = reader.model
+    if not (isinstance(tree, dict) and isinstance(tree.get("name"), str)):
+        model.name = stem
+    model.source = source
+    model.raw = copy.deepcopy(tree)
+    return model
+
+
+__all__ = ["load_model", "apply_overrides", "shipped_models", "TOP_KEYS"]
