@@ -6,10 +6,11 @@ from .assembly import LinearSystem, assemble
 __version__ = "0.1.0"
 
 
-def load_model(path, overrides=None):
-    """Load a YAML model (see :func:`windmill_fe.io.load_model`)."""
+def load_model(path_or_text=None, overrides=None, *, text=None):
+    """Load a YAML model: a path, a shipped model name or YAML text (see
+    :func:`windmill_fe.io.load_model`)."""
     from .io import load_model as _load
-    return _load(path, overrides=overrides)
+    return _load(path_or_text, overrides=overrides, text=text)
 
 
 __all__ = ["ConvergenceError", "ModelError", "Problem", "Material", "Model", "Node", "Spool",

@@ -13,7 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .element import AssemblyContext, BatchMatrices, LinearElement, is_nonlinear
-from .errors import ModelError, Problem
+from .errors import ModelError
 from .model import DOF_NAMES, Dof, Model
 
 _CODE = {n: i for i, n in enumerate(DOF_NAMES)}
@@ -233,10 +233,9 @@ def assemble(model: Model) -> LinearSystem:
     builds the unbalance and constant-force data. Raises :class:`ModelError` for a model that
     cannot be assembled (no elements, no mass, excitation on a DOF no element has).
     """
-    problems: list[Problem] = []
+    problems = []
     if not model.elements:
-        raise ModelError([Problem("the model has no elements", path="elements",
-                                  file=model.source)])
+        raise ModelError([model.problem("elements", "the model has no elements")])
     ctx = AssemblyContext(coords=model.coords, spool_ratio=model.spool_ratio, speed=0.0)
     all_dofs = set()
     for el in model.elements:
@@ -246,8 +245,7 @@ def assemble(model: Model) -> LinearSystem:
         else np.zeros(0, np.int64)
     kept = np.setdiff1d(used, constrained)
     if kept.size == 0:
-        raise ModelError([Problem("every DOF of the model is constrained", path="constraints",
-                                  file=model.source)])
+        raise ModelError([model.problem("constraints", "every DOF of the model is constrained")])
     dof_map = DofMap(kept)
     spool_ratio = {s.name: s.speed_ratio for s in model.spools.values()}
 
@@ -261,15 +259,15 @@ def assemble(model: Model) -> LinearSystem:
 
     M_ref = system.matrices_at(model.reference_speed)[0]
     if M_ref.nnz == 0 or not np.any(M_ref.diagonal() > 0):
-        problems.append(Problem("the model has no mass (every mass matrix entry is zero)",
-                                path="elements", file=model.source))
+        problems.append(model.problem("elements", "the model has no mass (every mass matrix "
+                                      "entry is zero): add discs, point masses or a density"))
 
     for i, u in enumerate(model.unbalances):
         try:
             iy, iz = dof_map.index(u.node, "uy"), dof_map.index(u.node, "uz")
         except KeyError as exc:
-            problems.append(Problem(f"unbalance at node {u.node}: {exc.args[0]}",
-                                    path=f"excitation.unbalance[{i}]", file=model.source))
+            problems.append(model.problem(f"excitation.unbalance[{i}]",
+                                          f"unbalance at node {u.node}: {exc.args[0]}"))
             continue
         system.unbalances.append(UnbalanceDofs(iy, iz, u.me, u.phase, u.spool,
                                                spool_ratio.get(u.spool, 1.0)))
@@ -278,8 +276,8 @@ def assemble(model: Model) -> LinearSystem:
         try:
             f0[dof_map.index(f.node, f.dof)] += f.value
         except KeyError as exc:
-            problems.append(Problem(f"force at node {f.node}: {exc.args[0]}",
-                                    path=f"excitation.forces[{i}]", file=model.source))
+            problems.append(model.problem(f"excitation.forces[{i}]",
+                                          f"force at node {f.node}: {exc.args[0]}"))
     if model.gravity is not None:
         r = np.zeros(dof_map.n)
         codes = dof_map.keys % 8
@@ -291,8 +289,7 @@ def assemble(model: Model) -> LinearSystem:
         try:
             system.outputs[name] = tuple(dof_map.index(out.node, d) for d in out.dofs)
         except KeyError as exc:
-            problems.append(Problem(f"output {name!r}: {exc.args[0]}", path=f"outputs.{name}",
-                                    file=model.source))
+            problems.append(model.problem(f"outputs.{name}", f"output {name!r}: {exc.args[0]}"))
     if problems:
         raise ModelError(problems)
     return system

@@ -21,8 +21,10 @@ class Problem:
 
     def __str__(self) -> str:
         loc = ""
-        if self.file is not None:
-            loc = f"{self.file}:{self.line or '?'}:{self.column or '?'}: "
+        if self.file is not None and self.line is None:
+            loc = f"{self.file}: "
+        elif self.file is not None:
+            loc = f"{self.file}:{self.line}:{self.column or '?'}: "
         elif self.line is not None:
             loc = f"<string>:{self.line}:{self.column}: "
         where = f"{self.path}: " if self.path else ""

@@ -6,9 +6,11 @@ Axes: x is the spin axis; y, z span the radial plane. Every node carries up to s
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
+
+from .errors import Problem
 
 DOF_NAMES: tuple[str, ...] = ("ux", "uy", "uz", "rx", "ry", "rz")
 LATERAL_DOFS: tuple[str, ...] = ("uy", "uz", "ry", "rz")
@@ -93,6 +95,16 @@ class Model:
     analysis: dict[str, Any] = field(default_factory=dict)  # YAML `analysis:` (SI), CLI defaults
     source: str | None = None  # the file it came from, if any
     raw: dict | None = None  # the validated YAML document (for write-back)
+    description: str = ""
+    #: YAML path string -> (file, line, column); set by the loader so later stages (assembly)
+    #: can locate their problems in the file
+    locate: Callable[[str], tuple[str | None, int | None, int | None]] | None = field(
+        default=None, repr=False, compare=False)
+
+    def problem(self, path: str, message: str) -> Problem:
+        """A :class:`Problem` at YAML ``path``, located in the source file when known."""
+        file, line, col = self.locate(path) if self.locate else (self.source, None, None)
+        return Problem(message, path=path, file=file, line=line, column=col)
 
     def coords(self, node_ids) -> np.ndarray:
         """Coordinates [m] of the given node ids, shape (n, 3)."""

@@ -23,7 +23,7 @@ from ..element import COMMON_FIELDS, AssemblyContext, Field
 from ..errors import ModelError, Problem
 from ..model import DOF_NAMES, Material, Model, NodalForce, Node, Output, Spool, Unbalance
 from .mesh import MeshError, read_mesh
-from .overrides import apply_overrides
+from .overrides import apply_overrides, parse_override
 from .units import UnitError, describe, to_si
 from .yamlnodes import INVALID, LocatedProblem, Locator, compose_located, format_path
 
@@ -1036,7 +1036,22 @@ def load_model(path_or_text=None, overrides=None, *, text: str | None = None) ->
         model.name = stem
     model.source = source
     model.raw = copy.deepcopy(tree)
+    if isinstance(tree, dict) and isinstance(tree.get("description"), str):
+        model.description = tree["description"]
+    model.locate = _locator_function(locator)
     return model
+
+
+def _locator_function(locator: Locator):
+    """YAML path string ('excitation.unbalance[0]') -> (file, line, column) of that value."""
+    def locate(path: str):
+        try:
+            parts = parse_override(path + "=0")[0] if path else ()
+        except ValueError:
+            parts = ()
+        loc = locator.value(parts)
+        return loc.file, loc.line, loc.column
+    return locate
 
 
 __all__ = ["load_model", "apply_overrides", "shipped_models", "TOP_KEYS"]
