@@ -133,8 +133,17 @@ class NormalLaw:
             f, fd, fv = np.where(on, f, 0.0), np.where(on, fd, 0.0), np.where(on, fv, 0.0)
         return f, fd, fv
 
+    def value(self, delta, delta_dot):
+        """f_n only (safeguard applied), without the derivatives."""
+        fk = self.elastic(delta)[0]
+        if self.c:
+            fk = fk + self.c * self.gate(delta)[0] * np.asarray(delta_dot, float)
+        else:
+            fk = fk + np.zeros_like(np.asarray(delta_dot, float))
+        return np.maximum(fk, 0.0) if self.safeguard else fk
+
     def __call__(self, delta, delta_dot=0.0):
-        return self.evaluate(delta, delta_dot)[0]
+        return self.value(delta, delta_dot)
 
     def tangential(self, delta, v, c_t: float):
         """Tangential contact damping (seed 4.4): f = c_t g(δ) v with (f, ∂f/∂δ, ∂f/∂v)."""

@@ -115,6 +115,7 @@ class NonlinearProblem:
         self._pos = [np.where(g >= 0, np.searchsorted(self.nl_index, np.maximum(g, 0)), -1)
                      for g in locs]
         self._mass_lu = None
+        self._lin_cache: dict = {}  # speed -> (C + Ω G, K) as CSR (a few entries at most)
 
     @classmethod
     def from_model(cls, model, speed=None) -> "NonlinearProblem":
@@ -202,9 +203,15 @@ class NonlinearProblem:
 
     def _linear_at(self, t: float):
         speed = float(self.speed_law.omega(np.array([t]))[0])
-        M, C, K, G = self.system.matrices_at(speed) if self.system.speed_dependent else \
-            (self.system.M, self.system.C, self.system.K, self.system.G_total())
-        return speed, C + speed * G, K
+        hit = self._lin_cache.get(speed)
+        if hit is None:  # cached per speed: a constant-speed run assembles C + Ω G once
+            M, C, K, G = self.system.matrices_at(speed) if self.system.speed_dependent else \
+                (self.system.M, self.system.C, self.system.K, self.system.G_total())
+            hit = (sp.csr_matrix(C + speed * G), sp.csr_matrix(K))
+            if len(self._lin_cache) > 8:
+                self._lin_cache.clear()
+            self._lin_cache[speed] = hit
+        return speed, hit[0], hit[1]
 
     def rhs(self, t: float, x: np.ndarray) -> np.ndarray:
         """x' for x = [q, q'] (2n,), SciPy's ``fun(t, y)``."""

@@ -1,0 +1,129 @@
+"""Contact-element benchmark: µs per sample (per contact point) of the vectorized force/Jacobian
+against a straightforward per-sample Python loop, in the same run (not a test).
+
+    python benchmarks/contact.py            # every bench_* section
+    python benchmarks/contact.py --quick    # fewer repeats
+    python benchmarks/contact.py ring       # only the sections whose name contains 'ring'
+
+Each element has one ``bench_<name>(args)`` function; ``__main__`` calls every ``bench_*``
+function defined in this module (add a section by adding a function).
+
+Timings: wall clock (time.perf_counter), best of several runs, each run long enough (≥ 20 ms)
+to be above timer noise; inputs are built before timing.
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import time
+
+import numpy as np
+
+from windmill_fe.problem import SpoolState
+
+BATCHES = (1, 4, 16, 64, 256, 1024, 4096)
+
+
+def best_time(fn, repeat: int = 5, min_time: float = 0.02) -> float:
+    """Best wall time [s] of one call of ``fn`` (calls batched so a run lasts ≥ min_time)."""
+    fn()  # warm up
+    n = 1
+    while True:
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        dt = time.perf_counter() - t0
+        if dt >= min_time or n >= 1 << 20:
+            break
+        n *= 2
+    best = dt / n
+    for _ in range(repeat - 1):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / n)
+    return best
+
+
+def _row(cells, widths):
+    return "  ".join(str(c).rjust(w) for c, w in zip(cells, widths))
+
+
+# ------------------------------------------------------------------------------ ring_contact
+
+def bench_ring(args) -> dict:
+    """ring_contact (1 contact point): rotor vs suspended stator, linear law with normal and
+    tangential damping, friction from the surface slip velocity, rotor and stator offsets.
+
+    Columns: vectorized force, vectorized force + analytic Jacobians (∂f/∂u, ∂f/∂v), the
+    per-sample Python loop in complex arithmetic (``RingContact.force_reference``, force only)
+    and a per-sample loop calling the element with one sample (force + Jacobians); ratios are
+    loop / vectorized for the same output."""
+    from windmill_fe_elements.ring_contact import RingContact
+
+    el = RingContact(dict(rotor_node=1, stator_node=2, clearance=2.0, law="linear", k_c=20.0,
+                          c_c=0.05, c_t=0.02, mu=0.1, rotor_radius=10.0, rotor_offset=0.1,
+                          stator_offset=0.05), name="bench", spool="shaft")
+    rng = np.random.default_rng(0)
+    print("\n== ring_contact: µs per sample (1 contact point per sample) ==")
+    widths = (6, 11, 13, 12, 13, 10, 10)
+    print(_row(("n_t", "vec force", "vec f+jac", "loop force", "loop f+jac", "ratio f",
+                "ratio f+J"), widths))
+    out = {}
+    repeat = 2 if args.quick else 5
+    for nt in BATCHES:
+        psi = rng.uniform(0, 2 * np.pi, nt)
+        rs = rng.normal(size=nt) + 1j * rng.normal(size=nt)
+        rr = rs + (2.0 + rng.uniform(-0.3, 0.5, nt)) * np.exp(1j * psi)  # ~60 % in contact
+        u = np.stack([rr.real, rr.imag, rs.real, rs.imag])
+        v = rng.normal(size=(4, nt))
+        ph = SpoolState.make(rng.uniform(0, 2 * np.pi, nt), 1.0, {"shaft": 1.0})
+        t_f = best_time(lambda: el.evaluate(u, v, ph, jacobian=False), repeat)
+        t_fj = best_time(lambda: el.evaluate(u, v, ph, jacobian=True), repeat)
+        t_ref = best_time(lambda: el.force_reference(u, v, ph), max(2, repeat // 2))
+        singles = [(u[:, j:j + 1], v[:, j:j + 1],
+                    SpoolState.make(ph.reference_phase[j], 1.0, {"shaft": 1.0}))
+                   for j in range(nt)]
+
+        def loop_fj():
+            for uj, vj, pj in singles:
+                el.evaluate(uj, vj, pj, jacobian=True)
+        t_loop = best_time(loop_fj, max(2, repeat // 2))
+        us = 1e6 / nt
+        r_f, r_fj = t_ref / t_f, t_loop / t_fj
+        out[nt] = dict(vec_force=t_f * us, vec_fj=t_fj * us, loop_force=t_ref * us,
+                       loop_fj=t_loop * us, ratio_force=r_f, ratio_fj=r_fj)
+        print(_row((nt, f"{t_f * us:.3f}", f"{t_fj * us:.3f}", f"{t_ref * us:.2f}",
+                    f"{t_loop * us:.2f}", f"{r_f:.1f}x", f"{r_fj:.1f}x"), widths))
+    # the forces agree (the benchmark compares like with like)
+    f = el.force(u, v, ph)
+    assert np.allclose(f, el.force_reference(u, v, ph), rtol=1e-12, atol=1e-12)
+    r = out[1024]
+    verdict = "meets" if min(r["ratio_force"], r["ratio_fj"]) >= 50 else "MISSES"
+    print(f"at 1024 samples: {r['ratio_force']:.0f}x (force) and {r['ratio_fj']:.0f}x "
+          f"(force + Jacobians) faster than the per-sample loop — {verdict} the 50x target")
+    return out
+
+
+# ------------------------------------------------------------------------------ main
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("only", nargs="*", help="run only sections whose name contains these")
+    ap.add_argument("--quick", action="store_true", help="fewer repeats")
+    args = ap.parse_args(argv)
+    print(f"python {platform.python_version()}, numpy {np.__version__}, "
+          f"{platform.machine()} {platform.system()}")
+    mod = sys.modules[__name__]
+    benches = [(name, fn) for name, fn in vars(mod).items()
+               if name.startswith("bench_") and callable(fn)]
+    for name, fn in benches:
+        if args.only and not any(s in name for s in args.only):
+            continue
+        fn(args)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,426 @@
+"""Rigid-ring rub: a rigid circular rotor ring inside a rigid circular stator ring (seed 2.1–2.11,
+2.19–2.20, 4.1–4.7).
+
+Geometry (complex notation r = y + i z, seed Fig. 2.1). The rotor ring centre is
+c_r = r_r + ε_r e^{iφ_r}, the stator ring centre c_s = r_s + ε_s e^{iφ_s}, where r_r, r_s are the
+(uy, uz) displacements of ``rotor_node`` and ``stator_node`` (0 for a grounded stator), ε_r the
+rotor offset (magnitude ``rotor_offset``, angle ``rotor_offset_phase`` at φ = 0) turning with the
+rotor spool angle φ_r (the element's ``spool``; none: the reference angle), ε_s the stator offset
+(fixed, or turning with ``stator_spool`` for an inter-shaft contact between two rigid rings).
+With a = c_r − c_s = |a| e^{iψ} (2.5), n = e^{iψ} the contact normal (from the stator centre to the
+rotor centre) and t = i n the tangent (counter-clockwise):
+
+    δ  = |a| − h                         signed penetration depth (2.1), > 0 in contact
+    ȧ  = ṙ_r + iΩ_r ε_r e^{iφ_r} − ṙ_s − iΩ_s ε_s e^{iφ_s}                        (2.6)
+    δ̇  = Re(ȧ e^{−iψ}),   ψ̇ = Im(ȧ e^{−iψ}) / |a|                                (2.8, 2.9)
+
+δ̇ is the normal component of the seed's 2.9 (δ̇ = δ̇_n n + δ ψ̇ t), computed analytically.
+
+Forces. The normal force f_n = law(δ, δ̇) ≥ 0 (``linear`` 2.2, ``hunt_crossley`` 2.3,
+``smooth_linear``; safeguard 4.7 — see ``contact_laws``). The contact force *on the stator*
+(the seed's perspective, 2.10) is
+
+    F_s = f_n n + (μ f_n s + f_ct) t,        the force on the rotor F_r = −(f_n n + (μ f_n s + f_ct) t)
+
+so with s = +1 this is f_c = (1 + iμ) f_n e^{iψ} of eq. 2.10: friction on the stator leads the
+normal force by 90°. With ``friction_on_stator: false`` (seed 2.20, Isaksson's variant) the μ term
+is dropped from F_s only (the rotor still feels it; the pair is then not action–reaction).
+
+Friction direction. Friction opposes the slip of the rotor surface relative to the stator surface
+at the contact point. If ``rotor_radius`` R_r is given, the slip velocity is computed from the
+material velocities of the two contact points (rotor ring spinning at Ω_r about its centre, stator
+ring at Ω_s with radius R_r + h):
+
+    v_t = Im(ȧ e^{−iψ}) + Ω_r R_r − Ω_s (R_r + h) = |a| ψ̇ + Ω_r R_r − Ω_s R_s,
+
+s = sign(v_t) (or tanh(v_t / ``slip_regularization``)); sliding stops only at the whirl speed
+ψ̇ = −Ω R/h of seed 2.11. Without ``rotor_radius`` the seed's simplification R ≫ h holds:
+s = sign(Ω_r − Ω_s), the spin alone sets the direction (rotor at +Ω counter-clockwise ⇒ s = +1).
+
+Tangential contact damping (4.4, 4.6): f_ct = c_t g(δ) v_d with the law's damping gate g (the same
+as for the normal damping c_c) and v_d the seed's δ̇_t = δ₊ ψ̇ (``tangential_velocity:
+penetration``, default; δ₊ is the law's regularized penetration) or the relative whirl velocity of
+the ring centres |a| ψ̇ (``whirl``). It acts on rotor and stator (action–reaction).
+
+Jacobians ∂f/∂u, ∂f/∂v are analytic and vectorized over samples (time last, as every element).
+Local DOFs: (rotor uy, rotor uz[, stator uy, stator uz]).
+"""
+from __future__ import annotations
+
+import cmath
+import math
+
+import numpy as np
+
+from windmill_fe.element import Field, NonlinearElement
+
+from .contact_laws import LAWS, friction_direction, normal_law
+
+_TINY = 1e-300
+
+
+class RingContact(NonlinearElement):
+    type_name = "ring_contact"
+    summary = "rigid rotor ring in a rigid stator ring (or ground): clearance rub with friction"
+    fields = {
+        "rotor_node": Field("node", required=True, doc="node of the rotor ring centre (uy, uz)"),
+        "stator_node": Field("node", doc="node of the stator ring centre; omitted: a rigid "
+                             "grounded stator (bearing clearance)"),
+        "clearance": Field("float", required=True, unit="length", check="positive",
+                           doc="radial gap h between the concentric rings [m]"),
+        "law": Field("choice", default="linear", choices=tuple(LAWS),
+                     doc="normal contact law: linear (2.2), hunt_crossley (2.3), smooth_linear "
+                     "(softplus-regularized linear, for Newton-based solvers)"),
+        "k_c": Field("float", required=True, check="positive",
+                     doc="contact stiffness [N/m] (linear, smooth_linear) or [N/m^1.5] "
+                     "(hunt_crossley)"),
+        "c_c": Field("float", default=0.0, check="nonnegative",
+                     doc="normal contact damping c_n: [N s/m] (linear, smooth_linear) or [s/m] "
+                     "(hunt_crossley, f = k δ^1.5 (1 + 1.5 c δ̇))"),
+        "c_t": Field("float", default=0.0, check="nonnegative",
+                     doc="tangential contact damping (seed 4.4), same units as c_c"),
+        "tangential_velocity": Field("choice", default="penetration",
+                                     choices=("penetration", "whirl"),
+                                     doc="velocity of the tangential damping: the seed's "
+                                     "δ̇_t = δ ψ̇ (4.6) or the whirl velocity |a| ψ̇"),
+        "epsilon": Field("float", unit="length", check="positive",
+                         doc="regularization length of smooth_linear [m] (default 1e-3 h)"),
+        "safeguard": Field("bool", default=True,
+                           doc="clip the normal force at zero: no attracting force (seed 4.7)"),
+        "mu": Field("float", default=0.0, check="nonnegative", doc="Coulomb friction coefficient"),
+        "friction_on_stator": Field("bool", default=True,
+                                    doc="friction acts on rotor and stator (2.19); false: ignored "
+                                    "on the stator (2.20)"),
+        "rotor_radius": Field("float", unit="length", check="positive",
+                              doc="rotor ring outer radius R_r [m]: friction direction from the "
+                              "surface slip velocity; omitted: from the sign of the spin (R ≫ h)"),
+        "slip_regularization": Field("float", default=0.0, check="nonnegative",
+                                     doc="slip velocity [m/s] of the regularized friction "
+                                     "direction tanh(v/v_reg); 0: sign(v) (needs rotor_radius)"),
+        "rotor_offset": Field("float", default=0.0, unit="length", check="nonnegative",
+                              doc="|ε_r|: rotor ring centre offset from the rotor node [m], "
+                              "turning with the spool angle"),
+        "rotor_offset_phase": Field("float", default=0.0, unit="angle",
+                                    doc="angle of ε_r at φ = 0 [rad]"),
+        "stator_offset": Field("float", default=0.0, unit="length", check="nonnegative",
+                               doc="|ε_s|: stator ring centre offset from the stator node [m]"),
+        "stator_offset_phase": Field("float", default=0.0, unit="angle",
+                                     doc="angle of ε_s [rad]"),
+        "stator_spool": Field("str", doc="spool the stator ring spins with (inter-shaft contact); "
+                              "omitted: the stator does not spin"),
+    }
+
+    def __init__(self, params, name="", spool=None, group=None):
+        defaults = {k: f.default for k, f in self.fields.items() if f.default is not None}
+        params = {**defaults, **{k: v for k, v in params.items() if v is not None}}
+        missing = [k for k, f in self.fields.items() if f.required and k not in params]
+        if missing:
+            raise ValueError(f"ring_contact: missing {', '.join(missing)}")
+        problems = self.cross_check(params)
+        if problems:
+            raise ValueError("ring_contact: " + "; ".join(f"{k}: {m}" for k, m in problems))
+        super().__init__(params, name, spool, group)
+        p = self.params
+        self.h = float(p["clearance"])
+        law_params = dict(k=float(p["k_c"]), c=float(p["c_c"]), safeguard=bool(p["safeguard"]))
+        if p["law"] == "smooth_linear":
+            law_params["eps"] = float(p.get("epsilon") or 1e-3 * self.h)
+        self.law = normal_law(p["law"], **law_params)
+        self.mu = float(p["mu"])
+        self.c_t = float(p["c_t"])
+        self.radius = None if p.get("rotor_radius") is None else float(p["rotor_radius"])
+        self.v_reg = float(p["slip_regularization"])
+        self.er = float(p["rotor_offset"]) * cmath.exp(1j * float(p["rotor_offset_phase"]))
+        self.es = float(p["stator_offset"]) * cmath.exp(1j * float(p["stator_offset_phase"]))
+        self.grounded = p.get("stator_node") is None
+
+    @classmethod
+    def cross_check(cls, p):
+        out = []
+        if p.get("stator_node") is not None and p.get("stator_node") == p.get("rotor_node"):
+            out.append(("stator_node", "the stator node must differ from the rotor node"))
+        if p.get("epsilon") is not None and p.get("law", "linear") != "smooth_linear":
+            out.append(("epsilon", "epsilon is the regularization length of law smooth_linear "
+                        f"only (law is {p.get('law', 'linear')})"))
+        if p.get("slip_regularization") and p.get("rotor_radius") is None:
+            out.append(("slip_regularization", "a regularized slip direction needs rotor_radius "
+                        "(without it the direction is the sign of the spin)"))
+        if p.get("stator_spool") is not None and p.get("stator_node") is None:
+            out.append(("stator_spool", "a grounded stator cannot spin (give stator_node)"))
+        return out
+
+    def check(self, ctx):
+        out = []
+        for key, name in (("spool", self.spool), ("stator_spool", self.params.get("stator_spool"))):
+            if name is None:
+                continue
+            try:
+                ctx.spool_ratio(name)
+            except (KeyError, AttributeError):
+                out.append((key, f"unknown spool {name!r}"))
+        return out
+
+    # --- protocol ---------------------------------------------------------------------
+    @property
+    def nodes(self):
+        r = (int(self.params["rotor_node"]),)
+        return r if self.grounded else r + (int(self.params["stator_node"]),)
+
+    def dofs(self):
+        return tuple((n, d) for n in self.nodes for d in ("uy", "uz"))
+
+    def force(self, u, v, phase):
+        return self.evaluate(u, v, phase, jacobian=False)[0]
+
+    def jacobian(self, u, v, phase):
+        return self.evaluate(u, v, phase, jacobian=True)[1:]
+
+    # --- spool angles and speeds ---------------------------------------------------------
+    def _spin(self, phase, spool, nt, needed: bool):
+        """(φ, Ω) of ``spool`` (None: reference) as (n_t,) arrays."""
+        if hasattr(phase, "angle") and hasattr(phase, "spin"):
+            ang, spd = phase.angle(spool), phase.spin(spool)
+        else:  # a plain dict of angles: no speeds
+            if spool is not None:
+                ang = phase[spool]
+            elif len(phase) == 1:
+                ang = next(iter(phase.values()))
+            else:
+                ang = None
+            spd = None
+        if ang is None:
+            ang = np.zeros(nt)
+        if spd is None:
+            if needed:
+                raise ValueError(f"{self.name}: ring_contact needs the spool speeds (offset "
+                                 "velocity, friction direction): pass a SpoolState "
+                                 "(windmill_fe.problem), not a plain dict of angles")
+            spd = np.zeros(nt)
+        return (np.broadcast_to(np.asarray(ang, float), (nt,)),
+                np.broadcast_to(np.asarray(spd, float), (nt,)))
+
+    def _centres(self, u, v, phase):
+        """a = c_r − c_s and ȧ as (y, z) pairs of (n_t,) arrays, and Ω_r, Ω_s."""
+        nt = u.shape[1]
+        rotor_needs = self.er != 0 or self.mu > 0
+        phr, wr = self._spin(phase, self.spool, nt, rotor_needs)
+        ay, az = u[0].copy(), u[1].copy()
+        vy, vz = v[0].copy(), v[1].copy()
+        if not self.grounded:
+            ay -= u[2]; az -= u[3]
+            vy -= v[2]; vz -= v[3]
+        if self.er != 0:
+            e = self.er * np.exp(1j * phr)
+            ay += e.real; az += e.imag
+            vy -= wr * e.imag; vz += wr * e.real  # iΩ e
+        ss = self.params.get("stator_spool")
+        if ss is not None:
+            phs, ws = self._spin(phase, ss, nt, True)
+        else:
+            phs, ws = np.zeros(nt), np.zeros(nt)
+        if self.es != 0:
+            e = self.es * np.exp(1j * phs)
+            ay -= e.real; az -= e.imag
+            vy += ws * e.imag; vz -= ws * e.real
+        return (ay, az), (vy, vz), wr, ws
+
+    # --- the element ----------------------------------------------------------------------
+    def kinematics(self, u, v, phase):
+        """Contact state per sample, for post-processing: dict of (n_t,) arrays ``delta``
+        (signed penetration), ``delta_dot``, ``psi``, ``psi_dot``, ``slip`` (v_t, or the relative
+        spin without rotor_radius), ``f_n`` (normal force), ``f_t`` (tangential force on the
+        stator along t), ``f_raw`` (normal law before the safeguard)."""
+        return self._evaluate(np.atleast_2d(np.asarray(u, float)),
+                              np.atleast_2d(np.asarray(v, float)), phase, False, True)
+
+    def evaluate(self, u, v, phase, jacobian: bool = True):
+        u = np.asarray(u, float)
+        v = np.asarray(v, float)
+        if u.ndim == 1:
+            out = self._evaluate(u[:, None], v[:, None], phase, jacobian)
+            return tuple(None if x is None else x[..., 0] for x in out)
+        return self._evaluate(u, v, phase, jacobian)
+
+    def _evaluate(self, u, v, phase, jacobian, want_state=False):
+        (ay, az), (vy, vz), wr, ws = self._centres(u, v, phase)
+        nt = ay.shape[0]
+        d = np.hypot(ay, az)
+        if np.all(d > _TINY):
+            dd = d
+            ny, nz = ay / d, az / d
+        else:  # exactly concentric rings: any normal will do (the force is 0 or ~k ε e^{−h/ε})
+            pos = d > _TINY
+            dd = np.where(pos, d, 1.0)
+            ny, nz = np.where(pos, ay / dd, 1.0), np.where(pos, az / dd, 0.0)
+        # t = i n = (−nz, ny)
+        delta = d - self.h
+        ddot = ny * vy + nz * vz                     # δ̇ = n·ȧ
+        w = ny * vz - nz * vy                        # |a| ψ̇ = t·ȧ
+        law = self.law
+        if jacobian:
+            N, Nd, Nv = law.evaluate(delta, ddot)
+        else:
+            N = law.value(delta, ddot)
+        mu, ct = self.mu, self.c_t
+        slip = None
+        Tf = Td = 0.0
+        if mu > 0:
+            if self.radius is not None:
+                slip = w + (wr * self.radius - ws * (self.radius + self.h))
+                s, ds = friction_direction(slip, self.v_reg)
+            else:  # the seed's simplification R >> h: the direction of the relative spin
+                slip = wr - ws
+                s, ds = np.sign(slip), None
+            Tf = mu * N * s                          # friction on the stator along t
+        if ct > 0:
+            whirl = self.params["tangential_velocity"] == "whirl"
+            if whirl:
+                vd = w
+            else:
+                p, dp = law.penetration(delta)
+                vd = w * (p / dd)                    # δ̇_t = δ₊ ψ̇ (4.6)
+            Td, Tdd, Tdv = law.tangential(delta, vd, ct)
+        on_stator = bool(self.params["friction_on_stator"])
+        T_rot = Tf + Td
+        T_sta = T_rot if on_stator else Td
+        if want_state:
+            return dict(delta=delta, delta_dot=ddot, psi=np.arctan2(nz, ny), psi_dot=w / dd,
+                        slip=slip, f_n=N, f_t=T_rot + np.zeros(nt),
+                        f_raw=law.raw(delta, ddot)[0] + np.zeros(nt))
+        nloc = 2 if self.grounded else 4
+        f = np.empty((nloc, nt))
+        f[0] = -(N * ny - T_rot * nz)
+        f[1] = -(N * nz + T_rot * ny)
+        if not self.grounded:
+            f[2] = N * ny - T_sta * nz
+            f[3] = N * nz + T_sta * ny
+        if not jacobian:
+            return f, None, None
+
+        # gradients wrt a and ȧ as (y, z) component pairs
+        c1 = Nv * w / dd
+        gNa = (Nd * ny - c1 * nz, Nd * nz + c1 * ny)  # ∇_a N = N_δ n + N_δ̇ (w/d) t
+        gNv = (Nv * ny, Nv * nz)
+        zero = np.zeros(nt)
+        gTfa = gTfv = (zero, zero)
+        if mu > 0:
+            gTfa = (mu * s * gNa[0], mu * s * gNa[1])
+            gTfv = (mu * s * gNv[0], mu * s * gNv[1])
+            if ds is not None and self.v_reg:
+                c2 = mu * N * ds
+                c3 = c2 * ddot / dd                   # ∇_a v_t = ∇_a w = −(δ̇/d) t
+                gTfa = (gTfa[0] + c3 * nz, gTfa[1] - c3 * ny)
+                gTfv = (gTfv[0] - c2 * nz, gTfv[1] + c2 * ny)  # ∇_ȧ v_t = t
+        gTda = gTdv = (zero, zero)
+        if ct > 0:
+            if whirl:   # ∇_a w = −(δ̇/d) t, ∇_ȧ w = t
+                ka, kn, kv = -ddot / dd, 0.0, 1.0
+            else:       # ∇(w p/d) = (p/d) ∇w + w (p' − p/d)/d n
+                r = p / dd
+                ka, kn, kv = -r * ddot / dd, w * (dp - r) / dd, r
+            # ∇_a T_d = T_dδ n + T_dv (ka t + kn n), ∇_ȧ T_d = T_dv kv t
+            an, at = Tdd + Tdv * kn, Tdv * ka
+            gTda = (an * ny - at * nz, an * nz + at * ny)
+            gTdv = (-Tdv * kv * nz, Tdv * kv * ny)
+
+        def jac_a(T, gTa):
+            # ∂(N n + T t)/∂a = n⊗∇N + (N/d) t⊗t + t⊗∇T − (T/d) n⊗t
+            Nd_, Td_ = N / dd, T / dd
+            J = np.empty((2, 2, nt))
+            ty, tz = -nz, ny
+            J[0, 0] = ny * gNa[0] + Nd_ * ty * ty + ty * gTa[0] - Td_ * ny * ty
+            J[0, 1] = ny * gNa[1] + Nd_ * ty * tz + ty * gTa[1] - Td_ * ny * tz
+            J[1, 0] = nz * gNa[0] + Nd_ * tz * ty + tz * gTa[0] - Td_ * nz * ty
+            J[1, 1] = nz * gNa[1] + Nd_ * tz * tz + tz * gTa[1] - Td_ * nz * tz
+            return J
+
+        def jac_v(gTv):
+            J = np.empty((2, 2, nt))
+            J[0, 0] = ny * gNv[0] - nz * gTv[0]
+            J[0, 1] = ny * gNv[1] - nz * gTv[1]
+            J[1, 0] = nz * gNv[0] + ny * gTv[0]
+            J[1, 1] = nz * gNv[1] + ny * gTv[1]
+            return J
+
+        gTa = (gTfa[0] + gTda[0], gTfa[1] + gTda[1])
+        gTv = (gTfv[0] + gTdv[0], gTfv[1] + gTdv[1])
+        Ar, Br = jac_a(T_rot, gTa), jac_v(gTv)
+        if self.grounded:
+            return f, -Ar, -Br
+        if on_stator:
+            As, Bs = Ar, Br
+        else:  # friction ignored on the stator: only the tangential damping there
+            As, Bs = jac_a(T_sta, gTda), jac_v(gTdv)
+        Ju = np.empty((4, 4, nt)); Jv = np.empty((4, 4, nt))
+        for J, X, Y in ((Ju, Ar, As), (Jv, Br, Bs)):
+            J[0:2, 0:2] = -X; J[0:2, 2:4] = X
+            J[2:4, 0:2] = Y;  J[2:4, 2:4] = -Y
+        return f, Ju, Jv
+
+    # --- reference ------------------------------------------------------------------------
+    def force_reference(self, u, v, phase):
+        """The same force by a straightforward per-sample loop in complex arithmetic, following
+        the seed's formulas literally (2.5–2.10, 4.4, 4.6). An independent oracle for tests and
+        the baseline of ``benchmarks/contact.py`` — not for production use."""
+        u = np.atleast_2d(np.asarray(u, float)); v = np.atleast_2d(np.asarray(v, float))
+        nt = u.shape[1]
+        phr, wr = self._spin(phase, self.spool, nt, self.er != 0 or self.mu > 0)
+        ss = self.params.get("stator_spool")
+        phs, ws = self._spin(phase, ss, nt, True) if ss is not None else (np.zeros(nt),) * 2
+        law, h, mu, ct = self.law, self.h, self.mu, self.c_t
+        kind = law.name
+        k, c = law.k, law.c
+        eps = getattr(law, "eps", None)
+        R = self.radius
+        out = np.zeros((2 if self.grounded else 4, nt))
+        for j in range(nt):
+            rr = complex(u[0, j], u[1, j]); vr = complex(v[0, j], v[1, j])
+            rs = vs = 0j
+            if not self.grounded:
+                rs = complex(u[2, j], u[3, j]); vs = complex(v[2, j], v[3, j])
+            Wr, Ws = float(wr[j]), float(ws[j])
+            er = self.er * cmath.exp(1j * float(phr[j]))
+            es = self.es * cmath.exp(1j * float(phs[j]))
+            a = rr + er - rs - es                                   # 2.5
+            adot = vr + 1j * Wr * er - vs - 1j * Ws * es            # 2.6
+            da = abs(a)
+            e = a / da if da > 0 else 1.0 + 0j                      # e^{iψ}
+            psidot = (adot.imag * a.real - a.imag * adot.real) / da ** 2 if da > 0 else 0.0  # 2.8
+            delta = da - h
+            ddot_c = adot - 1j * psidot * h * e                     # 2.9 (complex δ̇)
+            ddn = (ddot_c * e.conjugate()).real                     # δ̇_n (4.5)
+            # normal law, scalar
+            if kind == "linear":
+                pen, gate = max(delta, 0.0), (1.0 if delta > 0 else 0.0)
+                fraw = (k * pen + c * gate * ddn) if delta > 0 else 0.0
+            elif kind == "hunt_crossley":
+                pen = max(delta, 0.0)
+                gate = 1.5 * k * pen ** 1.5
+                fraw = k * pen ** 1.5 * (1.0 + 1.5 * c * ddn)
+            else:
+                x = delta / eps
+                sp = x + math.log1p(math.exp(-x)) if x > 0 else math.log1p(math.exp(x))
+                pen, gate = eps * sp, 1.0 / (1.0 + math.exp(-x)) if x > -700 else 0.0
+                fraw = k * pen + c * gate * ddn
+            fn = max(fraw, 0.0) if law.safeguard else fraw
+            # friction direction
+            if R is not None:
+                slip = (adot * e.conjugate()).imag + Wr * R - Ws * (R + h)
+                s = math.tanh(slip / self.v_reg) if self.v_reg else math.copysign(1.0, slip) \
+                    if slip != 0 else 0.0
+            else:
+                dW = Wr - Ws
+                s = math.copysign(1.0, dW) if dW != 0 else 0.0
+            # tangential damping velocity
+            if self.params["tangential_velocity"] == "penetration":
+                vd = pen * psidot
+            else:
+                vd = da * psidot
+            fct = ct * gate * vd
+            f_rotor_side = fn * e * (1 + 1j * mu * s) + 1j * e * fct   # on the stator, 2.10
+            f_stator = f_rotor_side if self.params["friction_on_stator"] else \
+                fn * e + 1j * e * fct
+            out[0, j], out[1, j] = -f_rotor_side.real, -f_rotor_side.imag
+            if not self.grounded:
+                out[2, j], out[3, j] = f_stator.real, f_stator.imag
+        return out
