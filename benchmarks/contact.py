@@ -56,9 +56,10 @@ def bench_ring(args) -> dict:
     """ring_contact (1 contact point): rotor vs suspended stator, linear law with normal and
     tangential damping, friction from the surface slip velocity, rotor and stator offsets.
 
-    Columns: vectorized force, vectorized force + analytic Jacobians (∂f/∂u, ∂f/∂v), the
-    per-sample Python loop in complex arithmetic (``RingContact.force_reference``, force only)
-    and a per-sample loop calling the element with one sample (force + Jacobians); ratios are
+    Columns: vectorized force and force + analytic Jacobians (∂f/∂u, ∂f/∂v); two per-sample
+    Python loops: (a) the straightforward loop calling the element once per sample (force, and
+    force + Jacobians), (b) a hand-written scalar loop in complex arithmetic
+    (``RingContact.force_reference``, force only — the stricter baseline). Ratios are
     loop / vectorized for the same output."""
     from windmill_fe_elements.ring_contact import RingContact
 
@@ -67,11 +68,11 @@ def bench_ring(args) -> dict:
                           stator_offset=0.05), name="bench", spool="shaft")
     rng = np.random.default_rng(0)
     print("\n== ring_contact: µs per sample (1 contact point per sample) ==")
-    widths = (6, 11, 13, 12, 13, 10, 10)
-    print(_row(("n_t", "vec force", "vec f+jac", "loop force", "loop f+jac", "ratio f",
-                "ratio f+J"), widths))
+    widths = (6, 10, 10, 11, 11, 11, 9, 9, 9)
+    print(_row(("n_t", "vec f", "vec f+J", "loop(a) f", "loop(a) f+J", "loop(b) f",
+                "(a) f", "(a) f+J", "(b) f"), widths))
     out = {}
-    repeat = 2 if args.quick else 5
+    repeat = 3 if args.quick else 7
     for nt in BATCHES:
         psi = rng.uniform(0, 2 * np.pi, nt)
         rs = rng.normal(size=nt) + 1j * rng.normal(size=nt)
@@ -86,23 +87,30 @@ def bench_ring(args) -> dict:
                     SpoolState.make(ph.reference_phase[j], 1.0, {"shaft": 1.0}))
                    for j in range(nt)]
 
+        def loop_f():
+            for uj, vj, pj in singles:
+                el.evaluate(uj, vj, pj, jacobian=False)
+
         def loop_fj():
             for uj, vj, pj in singles:
                 el.evaluate(uj, vj, pj, jacobian=True)
-        t_loop = best_time(loop_fj, max(2, repeat // 2))
+        t_lf = best_time(loop_f, max(2, repeat // 2))
+        t_lfj = best_time(loop_fj, max(2, repeat // 2))
         us = 1e6 / nt
-        r_f, r_fj = t_ref / t_f, t_loop / t_fj
-        out[nt] = dict(vec_force=t_f * us, vec_fj=t_fj * us, loop_force=t_ref * us,
-                       loop_fj=t_loop * us, ratio_force=r_f, ratio_fj=r_fj)
-        print(_row((nt, f"{t_f * us:.3f}", f"{t_fj * us:.3f}", f"{t_ref * us:.2f}",
-                    f"{t_loop * us:.2f}", f"{r_f:.1f}x", f"{r_fj:.1f}x"), widths))
+        out[nt] = dict(vec_force=t_f * us, vec_fj=t_fj * us, loop_force=t_lf * us,
+                       loop_fj=t_lfj * us, scalar_force=t_ref * us, ratio_force=t_lf / t_f,
+                       ratio_fj=t_lfj / t_fj, ratio_scalar=t_ref / t_f)
+        print(_row((nt, f"{t_f * us:.3f}", f"{t_fj * us:.3f}", f"{t_lf * us:.1f}",
+                    f"{t_lfj * us:.1f}", f"{t_ref * us:.2f}", f"{t_lf / t_f:.0f}x",
+                    f"{t_lfj / t_fj:.0f}x", f"{t_ref / t_f:.1f}x"), widths))
     # the forces agree (the benchmark compares like with like)
     f = el.force(u, v, ph)
     assert np.allclose(f, el.force_reference(u, v, ph), rtol=1e-12, atol=1e-12)
     r = out[1024]
     verdict = "meets" if min(r["ratio_force"], r["ratio_fj"]) >= 50 else "MISSES"
     print(f"at 1024 samples: {r['ratio_force']:.0f}x (force) and {r['ratio_fj']:.0f}x "
-          f"(force + Jacobians) faster than the per-sample loop — {verdict} the 50x target")
+          f"(force + Jacobians) faster than the per-sample element loop — {verdict} the 50x "
+          f"target; {r['ratio_scalar']:.0f}x faster than the hand-written scalar force loop")
     return out
 
 

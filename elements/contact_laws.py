@@ -170,6 +170,16 @@ class Linear(NormalLaw):
         d = np.asarray(delta, float)
         return (d > 0).astype(float), np.zeros_like(d)
 
+    def value(self, delta, delta_dot):
+        d = np.asarray(delta, float)
+        f = self.k * d
+        if self.c:
+            f = f + self.c * np.asarray(delta_dot, float)
+        else:
+            f = f + np.zeros_like(np.asarray(delta_dot, float))
+        f = np.where(d > 0, f, 0.0)
+        return np.maximum(f, 0.0) if self.safeguard else f
+
 
 @dataclass(frozen=True)
 class HuntCrossley(NormalLaw):

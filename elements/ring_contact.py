@@ -132,6 +132,8 @@ class RingContact(NonlinearElement):
         self.v_reg = float(p["slip_regularization"])
         self.er = float(p["rotor_offset"]) * cmath.exp(1j * float(p["rotor_offset_phase"]))
         self.es = float(p["stator_offset"]) * cmath.exp(1j * float(p["stator_offset_phase"]))
+        self._er_abs, self._er_phase = abs(self.er), cmath.phase(self.er)
+        self._es_abs, self._es_phase = abs(self.es), cmath.phase(self.es)
         self.grounded = p.get("stator_node") is None
 
     @classmethod
@@ -204,24 +206,28 @@ class RingContact(NonlinearElement):
         nt = u.shape[1]
         rotor_needs = self.er != 0 or self.mu > 0
         phr, wr = self._spin(phase, self.spool, nt, rotor_needs)
-        ay, az = u[0].copy(), u[1].copy()
-        vy, vz = v[0].copy(), v[1].copy()
-        if not self.grounded:
-            ay -= u[2]; az -= u[3]
-            vy -= v[2]; vz -= v[3]
+        if self.grounded:
+            ay, az, vy, vz = u[0].copy(), u[1].copy(), v[0].copy(), v[1].copy()
+        else:
+            ay, az, vy, vz = u[0] - u[2], u[1] - u[3], v[0] - v[2], v[1] - v[3]
         if self.er != 0:
-            e = self.er * np.exp(1j * phr)
-            ay += e.real; az += e.imag
-            vy -= wr * e.imag; vz += wr * e.real  # iΩ e
+            th = phr + self._er_phase
+            ey, ez = self._er_abs * np.cos(th), self._er_abs * np.sin(th)
+            ay += ey; az += ez
+            vy -= wr * ez; vz += wr * ey  # iΩ ε_r e^{iφ}
         ss = self.params.get("stator_spool")
         if ss is not None:
             phs, ws = self._spin(phase, ss, nt, True)
         else:
-            phs, ws = np.zeros(nt), np.zeros(nt)
+            phs, ws = None, np.zeros(nt)
         if self.es != 0:
-            e = self.es * np.exp(1j * phs)
-            ay -= e.real; az -= e.imag
-            vy += ws * e.imag; vz -= ws * e.real
+            if phs is None:
+                ay -= self.es.real; az -= self.es.imag
+            else:
+                th = phs + self._es_phase
+                ey, ez = self._es_abs * np.cos(th), self._es_abs * np.sin(th)
+                ay -= ey; az -= ez
+                vy += ws * ez; vz -= ws * ey
         return (ay, az), (vy, vz), wr, ws
 
     # --- the element ----------------------------------------------------------------------
@@ -244,7 +250,7 @@ class RingContact(NonlinearElement):
     def _evaluate(self, u, v, phase, jacobian, want_state=False):
         (ay, az), (vy, vz), wr, ws = self._centres(u, v, phase)
         nt = ay.shape[0]
-        d = np.hypot(ay, az)
+        d = np.sqrt(ay * ay + az * az)
         if np.all(d > _TINY):
             dd = d
             ny, nz = ay / d, az / d
