@@ -114,6 +114,130 @@ def bench_ring(args) -> dict:
     return out
 
 
+# ------------------------------------------------------------------------------ flexible rings
+
+def _blas_one_thread():
+    """Single-threaded BLAS for both sides of a comparison (stable numbers on a shared
+    machine); a no-op context when threadpoolctl is not installed."""
+    try:
+        from threadpoolctl import threadpool_limits
+        return threadpool_limits(limits=1, user_api="blas")
+    except Exception:  # pragma: no cover
+        import contextlib
+        return contextlib.nullcontext()
+
+
+def _loop_times(el, u, v, ph, spools, repeat, n_max):
+    """Per-sample loop (a): the element called once per sample, timed on the first
+    min(n_t, n_max) samples (its cost per sample does not depend on n_t). Returns s/sample."""
+    m = min(u.shape[1], n_max)
+    singles = [(u[:, j:j + 1], v[:, j:j + 1],
+                SpoolState({s: ph[s][j:j + 1] for s in spools},
+                           {s: ph.speed[s][j:j + 1] for s in spools}))
+               for j in range(m)]
+
+    def loop_f():
+        for uj, vj, pj in singles:
+            el.evaluate(uj, vj, pj, jacobian=False)
+
+    def loop_fj():
+        for uj, vj, pj in singles:
+            el.evaluate(uj, vj, pj, jacobian=True)
+    return (best_time(loop_f, repeat) / m, best_time(loop_fj, repeat) / m)
+
+
+def _contact_table(title, el, make_state, n_points, spools, args, ref_samples):
+    repeat = 2 if args.quick else 5
+    print(f"\n== {title}: µs per sample per contact point ({n_points} points) ==")
+    print("   loops (a): the element called once per sample, timed on ≤ 64 samples; "
+          f"(b): force_reference (explicit interpolation + scalar pair loop), timed on "
+          f"{ref_samples} samples; BLAS single-threaded on both sides")
+    widths = (6, 9, 9, 10, 11, 10, 8, 8, 8)
+    print(_row(("n_t", "vec f", "vec f+J", "loop(a) f", "loop(a) f+J", "loop(b) f",
+                "(a) f", "(a) f+J", "(b) f"), widths))
+    out = {}
+    ub, vb, phb = make_state(ref_samples)
+    t_ref = best_time(lambda: el.force_reference(ub, vb, phb), 1, 0.0) / ref_samples
+    for nt in BATCHES:
+        u, v, ph = make_state(nt)
+        t_f = best_time(lambda: el.evaluate(u, v, ph, jacobian=False), repeat) / nt
+        t_fj = best_time(lambda: el.evaluate(u, v, ph, jacobian=True), repeat) / nt
+        t_lf, t_lfj = _loop_times(el, u, v, ph, spools, max(2, repeat // 2), 64)
+        k = 1e6 / n_points
+        out[nt] = dict(vec_force=t_f * k, vec_fj=t_fj * k, loop_force=t_lf * k,
+                       loop_fj=t_lfj * k, scalar_force=t_ref * k, ratio_force=t_lf / t_f,
+                       ratio_fj=t_lfj / t_fj, ratio_scalar=t_ref / t_f)
+        print(_row((nt, f"{t_f * k:.4f}", f"{t_fj * k:.4f}", f"{t_lf * k:.3f}",
+                    f"{t_lfj * k:.3f}", f"{t_ref * k:.2f}", f"{t_lf / t_f:.0f}x",
+                    f"{t_lfj / t_fj:.0f}x", f"{t_ref / t_f:.0f}x"), widths))
+    f = el.force(ub, vb, phb)
+    fr = el.force_reference(ub, vb, phb)
+    assert np.allclose(f, fr, rtol=0, atol=1e-10 * np.abs(f).max())
+    r = out[1024]
+    verdict = "meets" if min(r["ratio_force"], r["ratio_fj"]) >= 50 else "MISSES"
+    print(f"at 1024 samples: {r['ratio_force']:.0f}x (force) and {r['ratio_fj']:.0f}x "
+          f"(force + Jacobians) faster than the per-sample element loop — {verdict} the 50x "
+          f"target; {r['ratio_scalar']:.0f}x faster than the scalar reference loop (force)")
+    return out
+
+
+def bench_flexible_ring(args) -> dict:
+    """flexible_ring_contact with 1024 contact points: two coaxial 16-node rings, the inner
+    one spinning, linear law with normal damping, Coulomb friction (surface slip velocity)."""
+    from windmill_fe_elements.flexible_ring import FlexibleRingContact
+
+    xyz = {}
+    for j in range(16):
+        a = 2 * np.pi * j / 16
+        xyz[1 + j] = (0.0, 0.05 * np.cos(a), 0.05 * np.sin(a))
+        xyz[101 + j] = (0.0, 0.0502 * np.cos(a + 0.1), 0.0502 * np.sin(a + 0.1))
+    el = FlexibleRingContact(dict(inner=list(range(1, 17)), outer=list(range(101, 117)),
+                                  points=1024, law="linear", k_c=1e9, c_c=2e3, mu=0.1),
+                             name="bench", spool="lp")
+    assert el.bind(xyz) == []
+    rng = np.random.default_rng(0)
+
+    def make_state(nt):
+        u = rng.normal(size=(64, nt)) * 1.2e-4            # ~ half the pairs in contact
+        v = rng.normal(size=(64, nt)) * 0.05
+        ph = SpoolState({"lp": rng.uniform(0, 2 * np.pi, nt)}, {"lp": np.full(nt, 100.0)})
+        return u, v, ph
+    with _blas_one_thread():
+        return _contact_table("flexible_ring_contact (16 + 16 nodes)", el, make_state, 1024,
+                              ("lp",), args, 2)
+
+
+def bench_blade_casing(args) -> dict:
+    """blade_casing_contact: 24 blade slots (one missing: 23 contact points) on a disc in a
+    32-node casing ring, linear shape functions, linear law with damping, friction."""
+    from windmill_fe_elements.blade_casing import BladeCasingContact
+
+    xyz = {1: (0.5, 0.0, 0.0)}
+    for j in range(32):
+        a = 2 * np.pi * j / 32
+        xyz[10 + j] = (0.5, 0.2 * np.cos(a), 0.2 * np.sin(a))
+    out = {}
+    for interp in ("linear", "fourier"):
+        el = BladeCasingContact(dict(disc_node=1, blades=24, missing=[7], blade_length=0.1995,
+                                     casing=list(range(10, 42)), interpolation=interp,
+                                     law="linear", k_c=1e6, c_c=30.0, mu=0.15),
+                                name="bench", spool="rotor")
+        assert el.bind(xyz) == []
+        rng = np.random.default_rng(1)
+
+        def make_state(nt):
+            u = rng.normal(size=(66, nt)) * 4.5e-4
+            v = rng.normal(size=(66, nt)) * 0.05
+            ph = SpoolState({"rotor": rng.uniform(0, 2 * np.pi, nt)},
+                            {"rotor": np.full(nt, 100.0)})
+            return u, v, ph
+        with _blas_one_thread():
+            out[interp] = _contact_table(f"blade_casing_contact (23 blades, 32-node casing, "
+                                         f"{interp} interpolation)", el, make_state, 23,
+                                         ("rotor",), args, 16)
+    return out
+
+
 # ------------------------------------------------------------------------------ main
 
 def main(argv=None) -> int:

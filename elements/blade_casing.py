@@ -1,0 +1,797 @@
+"""Blade-tip / casing rub: the blades of a rotating disc against a (flexible) casing ring
+(seed 2.3: "the contact load on the blade can then be distributed among the two neighbouring
+casing nodes, be they interpolated … or actual nodes"; section 4.6: blades of irregular lengths).
+
+Blades. ``blades`` B blades on the disc node ``disc_node``, blade b at angle β_b at φ = 0
+(``blade_angles``, default 2πb/B) with tip radius ρ_b = ``hub_radius`` + L_b (``blade_length``,
+or per blade ``blade_lengths`` for mistuning / wear); ``missing`` lists blade indices that are
+absent (a lost blade). The tips turn with the element's spool angle φ (none: the reference):
+
+    p_b = X_d + r_d + ρ_b e_r(ψ_b),     ψ_b = β_b + φ [+ r_x if ``torsion``]
+
+with X_d the disc node's position and r_d its (uy, uz) displacement. With ``torsion: true`` the
+disc node's rx is a DOF: it twists the tip angle and receives the friction (and normal) moment.
+
+Casing. ``casing`` is a ring of FE nodes (angular order; centre, angles, radii from the
+coordinates) — or, without nodes, a rigid grounded circle of ``casing_radius`` about the disc
+node's axis (``casing_centre`` to offset it). The casing moves rigidly with the a_0 (mean)
+translation U_c of its nodes and deforms with the radial field w_r = e_r·(u − U_c) interpolated
+in angle by ``interpolation``: ``linear`` shape functions between the two neighbouring casing
+nodes (the seed's default) or ``fourier`` — the exact Fourier interpolant of the ring
+(``points: N`` snaps the contact to the nearest of N interpolated points instead).
+
+Contact per blade (exact geometry, no small-angle pairing): a = p_b − (c_c + U_c) = |a| n,
+t = e_x × n, θ = ∠a the contact angle about the (moving) casing centre,
+
+    δ_b = |a| − ρ_c(θ),     ρ_c(θ) = Σ_j N_j(θ) (R_j + w_r,j)      (penetration, > 0 in contact)
+
+so a rigid casing gives the closed form δ = |tip − centre| − R_casing, and a rigid translation of
+disc and casing together leaves δ unchanged (objectivity). δ̇ is the exact time derivative
+(tip velocity ṙ_d + ρ_b ψ̇ e_t(ψ), ψ̇ = Ω + ṙ_x, casing velocities); the slip velocity of the tip
+over the casing is v_s = t·(ȧ) − Σ_j N_j ẇ_t,j. Normal law and friction from ``contact_laws``
+(same keys as ``ring_contact``); ``k_blade`` puts the blade's radial stiffness in series with the
+contact (k_eff = 1/(1/k_c + 1/k_blade); linear and smooth_linear laws).
+
+Forces. The generalized force is f = −f_n ∇δ + F_t ∇v_s with F_t = −μ f_n s(v_s) − c_t g(δ) v_s:
+on the blade (disc node) the force −f_n n + F_t t at the tip — plus its moment about x on rx
+with ``torsion`` — and on the casing nodes the reaction distributed by the shape functions N_j
+(and the rigid-translation part by the a_0 row). Using ∇δ (which includes the casing surface
+slope ρ_c′(θ)) makes a frictionless elastic contact exactly conservative. ``friction_on_casing:
+false`` drops the Coulomb force from the casing (the seed's 2.20 variant).
+
+Jacobians are analytic (Hessian of δ and derivative of ∇v_s included), vectorized over samples ×
+blades and summed over blades by one batched matrix product per block of samples. With
+``interpolation: linear`` the casing shape functions have kinks at the node angles (the Jacobian
+is exact away from them).
+
+Local DOFs: disc (uy, uz[, rx]) then every casing node's (uy, uz).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from windmill_fe.element import Field, NonlinearElement
+
+from .contact_laws import coulomb
+from .flexible_ring import (_coords_callable, build_law, contact_law_fields, law_cross_check,
+                            law_tangential, with_defaults)
+from .fourier_ring import FourierRing, ring_geometry
+
+_BLOCK = 128
+
+
+class _DenseShape:
+    """Casing shape functions N, N', N'' at the contact angles as dense (T, B, n_c) arrays
+    (Fourier interpolation)."""
+
+    def __init__(self, N, Np, Npp, ca, sa):
+        self.M = (N, Np, Npp)
+        self.ca, self.sa = ca, sa
+
+    def dot(self, k, field):
+        """Σ_j N⁽ᵏ⁾_j field_j: field (T, n_c) -> (T, B)."""
+        return np.einsum("tbc,tc->tb", self.M[k], field)
+
+    def proj(self, k):
+        """(Σ_j N⁽ᵏ⁾_j cos α_j, Σ_j N⁽ᵏ⁾_j sin α_j), each (T, B)."""
+        return self.M[k] @ self.ca, self.M[k] @ self.sa
+
+    def scatter(self, k, w):
+        """Σ_b w_b N⁽ᵏ⁾_b: w (T, B) -> (T, n_c)."""
+        return np.einsum("tb,tbc->tc", w, self.M[k])
+
+    def fields(self):
+        """The four casing field vectors E_rᵀN, E_rᵀN', E_tᵀN, E_tᵀN' per blade, dense
+        (T, B, 4, 2 n_c)."""
+        N, Np = self.M[0], self.M[1]
+        T, B, nc = N.shape
+        P = np.empty((T, B, 4, 2 * nc))
+        for k, (M_, radial) in enumerate(((N, True), (Np, True), (N, False), (Np, False))):
+            if radial:
+                P[:, :, k, 0::2], P[:, :, k, 1::2] = M_ * self.ca, M_ * self.sa
+            else:
+                P[:, :, k, 0::2], P[:, :, k, 1::2] = -M_ * self.sa, M_ * self.ca
+        return P
+
+
+class _FourierShape(_DenseShape):
+    """Fourier interpolation evaluated in coefficient space: N⁽ᵏ⁾(θ) = S⁽ᵏ⁾(θ) A, so sums
+    against nodal fields go through their n_q coefficients and the dense (T, B, n_c) shape
+    arrays are only built for the Jacobian's field vectors."""
+
+    def __init__(self, S, A, ca, sa):
+        self.S, self.A = S, A                         # S: (S, S', S'') each (T, B, n_q)
+        self.ca, self.sa = ca, sa
+        self.Aca, self.Asa = A @ ca, A @ sa
+        self._M = None
+
+    @property
+    def M(self):
+        if self._M is None:
+            self._M = tuple(Sk @ self.A for Sk in self.S)
+        return self._M
+
+    def dot(self, k, field):
+        return np.einsum("tbq,tq->tb", self.S[k], field @ self.A.T)
+
+    def proj(self, k):
+        return self.S[k] @ self.Aca, self.S[k] @ self.Asa
+
+    def scatter(self, k, w):
+        return np.einsum("tb,tbq->tq", w, self.S[k]) @ self.A
+
+
+class _LinearShape:
+    """Linear shape functions in angle: per blade two casing nodes j0, j1 with N = (1 − ξ, ξ),
+    N' = (−1, 1)/Δα, N'' = 0 — stored sparse (no (T, B, n_c) arrays)."""
+
+    def __init__(self, j0, j1, xi, width, nc, ca, sa):
+        self.j = (j0, j1)
+        self.w = ((1.0 - xi, xi), (-1.0 / width, 1.0 / width))
+        self.nc, self.ca, self.sa = nc, ca, sa
+
+    def dot(self, k, field):
+        if k == 2:
+            return np.zeros(self.j[0].shape)
+        (w0, w1), (j0, j1) = self.w[k], self.j
+        return (w0 * np.take_along_axis(field, j0, axis=1)
+                + w1 * np.take_along_axis(field, j1, axis=1))
+
+    def proj(self, k):
+        (w0, w1), (j0, j1) = self.w[k], self.j
+        return (w0 * self.ca[j0] + w1 * self.ca[j1], w0 * self.sa[j0] + w1 * self.sa[j1])
+
+    def scatter(self, k, w):
+        (w0, w1), (j0, j1) = self.w[k], self.j
+        T = w.shape[0]
+        base = np.arange(T)[:, None] * self.nc
+        idx = np.concatenate([(base + j0).ravel(), (base + j1).ravel()])
+        return np.bincount(idx, np.concatenate([(w * w0).ravel(), (w * w1).ravel()]),
+                           T * self.nc).reshape(T, self.nc)
+
+    def fields(self):
+        """(values (T, B, 4 fields, 4 entries), local casing indices (T, B, 4)) of the four
+        field vectors on the entries (j0 y, j0 z, j1 y, j1 z)."""
+        j0, j1 = self.j
+        c0, s0, c1, s1 = self.ca[j0], self.sa[j0], self.ca[j1], self.sa[j1]
+        vals = np.empty(j0.shape + (4, 4))
+        for k, (v0, v1) in enumerate(self.w):
+            vals[:, :, k] = np.stack([v0 * c0, v0 * s0, v1 * c1, v1 * s1], -1)
+            vals[:, :, k + 2] = np.stack([-v0 * s0, v0 * c0, -v1 * s1, v1 * c1], -1)
+        idx = np.stack([2 * j0, 2 * j0 + 1, 2 * j1, 2 * j1 + 1], -1)
+        return vals, idx
+
+
+class BladeCasingContact(NonlinearElement):
+    type_name = "blade_casing_contact"
+    summary = ("blade tips of a rotating disc against a casing ring (mistuning, missing blades, "
+               "flexible casing, friction)")
+    fields = {
+        "disc_node": Field("node", required=True, doc="node of the disc centre carrying the "
+                           "blades (uy, uz; rx with torsion)"),
+        "blades": Field("int", required=True, check="positive", doc="number of blade slots B"),
+        "blade_angles": Field("floats", unit="angle",
+                              doc="angle of each blade at φ = 0 [rad] (default 2πb/B)"),
+        "hub_radius": Field("float", default=0.0, unit="length", check="nonnegative",
+                            doc="radius of the blade roots [m] (tip radius = hub + length)"),
+        "blade_length": Field("float", unit="length", check="positive",
+                              doc="nominal blade length [m]"),
+        "blade_lengths": Field("floats", unit="length",
+                               doc="length of each blade [m] (mistuning, wear)"),
+        "missing": Field("floats", doc="indices (0-based) of absent blades"),
+        "casing": Field("nodes", doc="casing ring nodes, in angular order; omitted: a rigid "
+                        "grounded circle of casing_radius"),
+        "casing_radius": Field("float", unit="length", check="positive",
+                               doc="radius of a rigid grounded casing [m] (no casing nodes)"),
+        "casing_centre": Field("floats", length=2, unit="length",
+                               doc="(y, z) of the rigid casing centre [m] (default: the disc "
+                               "node's axis)"),
+        "interpolation": Field("choice", default="linear", choices=("linear", "fourier"),
+                               doc="distribution to the casing nodes: linear shape functions "
+                               "between the two neighbouring nodes, or the Fourier interpolant"),
+        "points": Field("int", check="positive",
+                        doc="with fourier: snap the contact to the nearest of N interpolated "
+                        "points (default: the exact contact angle)"),
+        "k_blade": Field("float", check="positive",
+                         doc="radial blade stiffness in series with the contact [N/m]"),
+        "torsion": Field("bool", default=False,
+                         doc="the disc node's rx is a DOF: twists the tips, takes the moment"),
+        "friction_on_casing": Field("bool", default=True,
+                                    doc="friction acts on blade and casing; false: ignored on the "
+                                    "casing (seed 2.20)"),
+        **contact_law_fields(),
+        "block": Field("int", default=_BLOCK, check="positive",
+                       doc="samples evaluated together (memory bound)"),
+    }
+
+    def __init__(self, params, name="", spool=None, group=None):
+        params = with_defaults(type(self), params)
+        super().__init__(params, name, spool, group)
+        p = self.params
+        B = int(p["blades"])
+        ang = (np.asarray(p["blade_angles"], float) if p.get("blade_angles") is not None
+               else 2 * np.pi * np.arange(B) / B)
+        if p.get("blade_lengths") is not None:
+            L = np.asarray(p["blade_lengths"], float)
+        else:
+            L = np.full(B, float(p["blade_length"]))
+        missing = sorted({int(round(m)) for m in (p.get("missing") or [])})
+        keep = np.setdiff1d(np.arange(B), missing)
+        self.blade_index = keep
+        self.beta = ang[keep]
+        self.rho = float(p["hub_radius"]) + L[keep]
+        self.mu = float(p["mu"])
+        self.c_t = float(p["c_t"])
+        self.v_reg = float(p["slip_regularization"])
+        self.torsion = bool(p["torsion"])
+        self.rigid = p.get("casing") is None
+        self._bound = False
+
+    @classmethod
+    def cross_check(cls, p):
+        out = law_cross_check(p)
+        B = p.get("blades")
+        if B is None:
+            return out
+        for key in ("blade_angles", "blade_lengths"):
+            if p.get(key) is not None and len(p[key]) != B:
+                out.append((key, f"{len(p[key])} values given for {B} blades"))
+        if p.get("blade_lengths") is not None:
+            if any(x <= 0 for x in p["blade_lengths"]):
+                out.append(("blade_lengths", "blade lengths must be > 0"))
+            if p.get("blade_length") is not None:
+                out.append(("blade_length", "give blade_length or blade_lengths, not both"))
+        elif p.get("blade_length") is None:
+            out.append(("blade_length", "give blade_length (or blade_lengths per blade)"))
+        miss = p.get("missing") or []
+        bad = [m for m in miss if float(m) != int(round(float(m))) or not 0 <= m < B]
+        if bad:
+            out.append(("missing", f"blade indices must be integers in 0..{B - 1}, found {bad}"))
+        elif len({int(m) for m in miss}) >= B:
+            out.append(("missing", "every blade is missing"))
+        if (p.get("casing") is None) == (p.get("casing_radius") is None):
+            out.append(("casing", "give casing (ring nodes) or casing_radius (rigid grounded "
+                        "casing), exactly one"))
+        if p.get("casing") is not None:
+            cas = list(p["casing"])
+            if len(cas) < 3:
+                out.append(("casing", f"a casing ring needs at least 3 nodes, found {len(cas)}"))
+            elif len(set(cas)) != len(cas):
+                out.append(("casing", "the casing lists a node twice"))
+            if p.get("disc_node") in cas:
+                out.append(("casing", "the disc node cannot be a casing node"))
+            if p.get("casing_centre") is not None:
+                out.append(("casing_centre", "casing_centre is for a rigid casing_radius casing "
+                            "(a casing ring's centre comes from its nodes)"))
+        if p.get("interpolation", "linear") == "fourier" and p.get("casing") is None:
+            out.append(("interpolation", "fourier interpolation needs casing nodes"))
+        if p.get("points") is not None and p.get("interpolation", "linear") != "fourier":
+            out.append(("points", "points is for interpolation: fourier"))
+        if p.get("k_blade") is not None and p.get("law", "linear") == "hunt_crossley":
+            out.append(("k_blade", "a blade stiffness in series needs a linear law (linear, "
+                        "smooth_linear)"))
+        return out
+
+    # --- protocol ---------------------------------------------------------------------
+    @property
+    def nodes(self):
+        d = (int(self.params["disc_node"]),)
+        return d if self.rigid else d + tuple(int(n) for n in self.params["casing"])
+
+    def dofs(self):
+        d = int(self.params["disc_node"])
+        out = [(d, "uy"), (d, "uz")] + ([(d, "rx")] if self.torsion else [])
+        if not self.rigid:
+            out += [(int(n), c) for n in self.params["casing"] for c in ("uy", "uz")]
+        return tuple(out)
+
+    def check(self, ctx):
+        return self.bind(ctx.coords)
+
+    def force(self, u, v, phase):
+        return self.evaluate(u, v, phase, jacobian=False)[0]
+
+    def jacobian(self, u, v, phase):
+        return self.evaluate(u, v, phase, jacobian=True)[1:]
+
+    # --- geometry -------------------------------------------------------------------------
+    def bind(self, coords) -> list[tuple[str, str]]:
+        """Geometry from node coordinates (callable ids -> (n, 3), a Model or a dict)."""
+        coords = _coords_callable(coords)
+        p = self.params
+        xd = coords([p["disc_node"]])[0]
+        self.disc_xyz = xd
+        problems = []
+        if self.rigid:
+            cc = (np.asarray(p["casing_centre"], float) if p.get("casing_centre") is not None
+                  else xd[1:].copy())
+            self.cc = cc
+            self.nc = 0
+            self.Rc = float(p["casing_radius"])
+            scale = self.Rc
+        else:
+            geo = ring_geometry(coords(p["casing"]))
+            problems += [("casing", m) for m in geo.problems]
+            if problems:
+                return problems
+            self.geo = geo
+            self.cc = geo.centre
+            self.nc = geo.n
+            self.F = FourierRing(geo.angles, uniform=geo.uniform)
+            self.Cw = self.F.A[0].copy()                     # a_0 row: rigid translation
+            self.ca, self.sa = np.cos(geo.angles), np.sin(geo.angles)
+            self.Rn = geo.radii
+            self.Rc = geo.mean_radius
+            scale = self.Rc
+            if abs(geo.x - xd[0]) > 1e-6 * scale:
+                problems.append(("casing", f"the casing ring (x = {geo.x:g}) is not in the disc "
+                                 f"node's plane (x = {xd[0]:g})"))
+            order = np.argsort(np.mod(geo.angles, 2 * np.pi))
+            self._order = order
+            self._sorted = np.mod(geo.angles, 2 * np.pi)[order]
+        self.c0 = xd[1:] - self.cc                                # disc axis − casing centre
+        tip = np.hypot(*(self.c0[:, None] + self.rho * np.stack([np.cos(self.beta),
+                                                                   np.sin(self.beta)])))
+        clear = float(np.mean(self.Rc - tip))
+        if np.any(self.rho >= 2 * self.Rc):
+            problems.append(("blade_length", "blade tips reach beyond the casing diameter"))
+        if problems:
+            return problems
+        self.clearance = clear
+        kb = p.get("k_blade")
+        kscale = 1.0 if kb is None else float(kb) / (float(kb) + float(p["k_c"]))
+        self.law = build_law(p, max(abs(clear), 1e-6 * scale), k_scale=kscale)
+        self._bound = True
+        return []
+
+    def _require_bound(self):
+        if not self._bound:
+            raise RuntimeError(f"{self.name}: blade_casing_contact needs its node coordinates: "
+                               "load the model with windmill_fe.io (which calls check(ctx)) or "
+                               "call element.bind(model)")
+
+    # --- spool ----------------------------------------------------------------------------
+    def _needs_speed(self):
+        return self.mu > 0 or self.c_t > 0 or self.law.c > 0
+
+    def _spin(self, phase, nt):
+        spool = self.spool
+        if hasattr(phase, "angle") and hasattr(phase, "spin"):
+            ang, spd = phase.angle(spool), phase.spin(spool)
+        else:
+            if spool is not None:
+                ang = phase[spool]
+            elif len(phase) == 1:
+                ang = next(iter(phase.values()))
+            else:
+                ang = None
+            spd = None
+        if ang is None:
+            ang = 0.0
+        if spd is None:
+            if self._needs_speed():
+                raise ValueError(f"{self.name}: blade_casing_contact needs the spool speed "
+                                 "(friction, contact damping): pass a SpoolState "
+                                 "(windmill_fe.problem), not a plain dict of angles")
+            spd = 0.0
+        return (np.broadcast_to(np.asarray(ang, float), (nt,)).copy(),
+                np.broadcast_to(np.asarray(spd, float), (nt,)).copy())
+
+    # --- casing shape functions -----------------------------------------------------------
+    def _shape(self, theta, second: bool = True):
+        """Shape-function evaluator at contact angles θ (T, B): linear (sparse) or Fourier
+        (dense; N'' only if ``second``; ``points`` snaps θ to the interpolation grid)."""
+        nc = self.nc
+        if self.params["interpolation"] == "fourier":
+            F = self.F
+            K = self.params.get("points")
+            if K:
+                a0 = float(self.geo.angles[0])
+                step = 2 * np.pi / int(K)
+                th = a0 + np.round((theta - a0) / step) * step
+                S0 = F.basis(th)
+                z = np.zeros_like(S0)
+                return _FourierShape((S0, z, z), F.A, self.ca, self.sa)
+            b = F.bases(theta, 2 if second else 1)
+            if not second:
+                b.append(np.zeros_like(b[0]))
+            return _FourierShape(tuple(b), F.A, self.ca, self.sa)
+        s = self._sorted
+        th = np.mod(theta, 2 * np.pi)
+        k = np.searchsorted(s, th, side="right") - 1          # −1: below the first node
+        kk = np.where(k < 0, nc - 1, k)                        # interval start (sorted index)
+        k1 = (kk + 1) % nc
+        lo = s[kk] - np.where(k < 0, 2 * np.pi, 0.0)
+        hi = s[k1] + np.where(k == nc - 1, 2 * np.pi, 0.0)
+        width = hi - lo
+        return _LinearShape(self._order[kk], self._order[k1], (th - lo) / width, width, nc,
+                            self.ca, self.sa)
+
+    # --- evaluation ---------------------------------------------------------------------
+    def evaluate(self, u, v, phase, jacobian: bool = True):
+        u = np.asarray(u, float)
+        v = np.asarray(v, float)
+        if u.ndim == 1:
+            out = self.evaluate(u[:, None], v[:, None], phase, jacobian)
+            return tuple(None if x is None else x[..., 0] for x in out)
+        self._require_bound()
+        nt = u.shape[1]
+        phi, om = self._spin(phase, nt)
+        n = u.shape[0]
+        ut, vt = np.ascontiguousarray(u.T), np.ascontiguousarray(v.T)
+        f = np.empty((nt, n))
+        Ju = np.empty((nt, n, n)) if jacobian else None
+        Jv = np.empty((nt, n, n)) if jacobian else None
+        block = int(self.params["block"])
+        for s0 in range(0, nt, block):   # blocks of samples bound the memory, not a sample loop
+            sl = slice(s0, min(nt, s0 + block))
+            r = self._block(ut[sl], vt[sl], phi[sl], om[sl], jacobian,
+                            out=(Ju[sl], Jv[sl]) if jacobian else None)
+            f[sl] = r[0]
+        if not jacobian:
+            return f.T, None, None
+        return f.T, np.moveaxis(Ju, 0, -1), np.moveaxis(Jv, 0, -1)
+
+    def kinematics(self, u, v, phase):
+        """Per-blade state, each (B_present, n_t): ``delta`` (penetration), ``delta_dot``,
+        ``slip`` (v_s), ``f_n``, ``f_t`` (tangential force on the blade along t), ``theta``
+        (contact angle about the casing centre), ``tip_radius`` |a|; plus ``blade`` (indices
+        of the blades present)."""
+        self._require_bound()
+        u, v = np.asarray(u, float), np.asarray(v, float)
+        if u.ndim == 1:
+            u, v = u[:, None], v[:, None]
+        phi, om = self._spin(phase, u.shape[1])
+        st = self._block(u.T, v.T, phi, om, False, state=True)
+        out = {k: x.T for k, x in st.items()}
+        out["blade"] = self.blade_index
+        return out
+
+    def _block(self, u, v, phi, om, jacobian, state=False, out=None):
+        T = u.shape[0]
+        nd = 3 if self.torsion else 2
+        nc = self.nc
+        rho = self.rho[None, :]
+        psi = self.beta[None, :] + phi[:, None]
+        zpsi = np.broadcast_to(om[:, None], psi.shape).copy()         # ψ̇
+        if self.torsion:
+            psi = psi + u[:, 2:3]
+            zpsi = zpsi + v[:, 2:3]
+        cp, sp = np.cos(psi), np.sin(psi)
+        ay = self.c0[0] + u[:, 0:1] + rho * cp
+        az = self.c0[1] + u[:, 1:2] + rho * sp
+        ady = v[:, 0:1] - rho * zpsi * sp
+        adz = v[:, 1:2] + rho * zpsi * cp
+        if nc:
+            uc, vc = u[:, nd:], v[:, nd:]
+            Uy, Uz = uc[:, 0::2] @ self.Cw, uc[:, 1::2] @ self.Cw
+            Vy, Vz = vc[:, 0::2] @ self.Cw, vc[:, 1::2] @ self.Cw
+            ay = ay - Uy[:, None]; az = az - Uz[:, None]
+            ady = ady - Vy[:, None]; adz = adz - Vz[:, None]
+            dy, dz = uc[:, 0::2] - Uy[:, None], uc[:, 1::2] - Uz[:, None]
+            wr = self.ca * dy + self.sa * dz                          # (T, n_c)
+            dvy, dvz = vc[:, 0::2] - Vy[:, None], vc[:, 1::2] - Vz[:, None]
+            wrd = self.ca * dvy + self.sa * dvz
+            wtd = -self.sa * dvy + self.ca * dvz
+        d = np.hypot(ay, az)
+        ny, nz = ay / d, az / d
+        ty, tz = -nz, ny
+        theta = np.arctan2(az, ay)
+        if nc:
+            S = self._shape(theta, second=jacobian)
+            rv = self.Rn[None, :] + wr
+            h, hp = S.dot(0, rv), S.dot(1, rv)
+            hpp = S.dot(2, rv) if jacobian else None
+            Nwr, Nwt = S.dot(0, wrd), S.dot(0, wtd)
+        else:
+            h = np.full_like(d, self.Rc)
+            hp = hpp = Nwr = Nwt = np.zeros_like(d)
+        delta = d - h
+        gay, gaz = ny - hp / d * ty, nz - hp / d * tz                  # ∂δ/∂a
+        adn = ady * ny + adz * nz
+        adt = ady * ty + adz * tz
+        ddot = gay * ady + gaz * adz - Nwr
+        vs = adt - Nwt
+        law, mu = self.law, self.mu
+        if jacobian:
+            fn, fnd, fndd = law.evaluate(delta, ddot)
+        else:   # force only: no derivatives
+            fn = law.value(delta, ddot)
+        Ftc = Ftc_fn = Ftc_v = 0.0
+        if mu > 0:
+            Ftc, Ftc_fn, Ftc_v = coulomb(fn, vs, mu, self.v_reg)
+        Ftd, Ftd_d, Ftd_v = law_tangential(law, delta, vs, self.c_t)
+        if state:
+            return dict(delta=delta, delta_dot=ddot, slip=vs, f_n=fn, f_t=Ftc + Ftd,
+                        theta=theta, tip_radius=d)
+        on_c = bool(self.params["friction_on_casing"])
+        Ft = Ftc + Ftd
+        Ft_cas = Ft if on_c else Ftd + 0.0 * fn
+        # --- force: f = −f_n ∇δ + F_t ∇v_s, summed over blades -------------------------
+        x2y = -fn * gay + Ft * ty
+        x2z = -fn * gaz + Ft * tz
+        f = np.zeros((T, nd + 2 * nc))
+        f[:, 0] = x2y.sum(axis=1)
+        f[:, 1] = x2z.sum(axis=1)
+        if self.torsion:   # ψ component: ρ t_ψ·x2 (moment about x)
+            f[:, 2] = (rho * (-sp * x2y + cp * x2z)).sum(axis=1)
+        if nc:
+            cy = (-fn * gay + Ft_cas * ty).sum(axis=1)
+            cz = (-fn * gaz + Ft_cas * tz).sum(axis=1)
+            yr = S.scatter(0, fn)                                      # −f_n·(−N)
+            yt = S.scatter(0, -Ft_cas)
+            f[:, nd:] = self._casing_part(cy, cz, yr, yt)
+        if not jacobian:
+            return f, None, None
+        # --- Jacobian: Σ_blades of outer products, in a compact basis per blade -----------
+        # every z-space vector is D s + Σ_i γ_i P_i: s = (x_y, x_z, ψ, X_y, X_z) on the shared
+        # directions (disc, ψ, casing rigid translation −C), γ on the blade's casing fields
+        # P = (E_rᵀN, E_rᵀN', E_tᵀN, E_tᵀN') — so Σ_b is a 9×9 product per blade.
+        if nc:
+            (pc, ps), (pcp, psp) = S.proj(0), S.proj(1)
+            ErN = np.stack([pc, ps], -1)                            # Σ_k e_r(α_k) N_k
+            ErNp = np.stack([pcp, psp], -1)
+            EtN = np.stack([-ps, pc], -1)
+            EtNp = np.stack([-psp, pcp], -1)
+        mtp = (-sp, cp)
+
+        def cv(x=None, psi=None, ar=None, br=None, at=None, bt=None, masked=False):
+            out = np.zeros((T, d.shape[1], 9))
+            X = np.zeros((T, d.shape[1], 2))
+            if x is not None:
+                out[..., 0], out[..., 1] = x
+                out[..., 2] = rho * (mtp[0] * x[0] + mtp[1] * x[1])
+                X[..., 0], X[..., 1] = x
+            if psi is not None:
+                out[..., 2] += psi
+            if nc and not masked:
+                for k, (c, E) in enumerate(((ar, ErN), (br, ErNp), (at, EtN), (bt, EtNp))):
+                    if c is not None:
+                        c = np.broadcast_to(np.asarray(c, float), d.shape)
+                        out[..., 5 + k] = c
+                        X += c[..., None] * E
+                out[..., 3:5] = X
+            return out
+
+        G_d = cv(x=(gay, gaz), ar=-1.0)                          # ∇δ
+        J_t = cv(x=(ty, tz), at=-1.0)                            # ∇v_s
+        A_n = cv(x=(ny, nz))
+        A_t = cv(x=(ty, tz))
+        E_p = cv(psi=1.0)
+        c1 = (1.0 - hpp / d) / d
+        c2 = hp / d ** 2
+        cpsi = -rho * (gay * cp + gaz * sp)
+        Hy = c1 * adt * ty + c2 * (adt * ny + adn * ty)          # ∇²δ ż
+        Hz = c1 * adt * tz + c2 * (adt * nz + adn * tz)
+        if nc:
+            Npwr, Npwt = S.dot(1, wrd), S.dot(1, wtd)
+        else:
+            Npwr = Npwt = np.zeros_like(d)
+        Hy = Hy - ty * Npwr / d
+        Hz = Hz - tz * Npwr / d
+        Hd = cv(x=(Hy, Hz), br=-adt / d, psi=cpsi * zpsi)
+        ect = -rho * (cp * ty + sp * tz)                         # −ρ e_ψ·t
+        Vz = cv(x=(-ty * (adn + Npwt) / d, -tz * (adn + Npwt) / d), psi=ect * zpsi)
+        B_r = cv(br=1.0)
+        B_t = cv(bt=1.0)
+        dFn_z = fnd[..., None] * G_d + fndd[..., None] * Hd
+        sc = lambda w, X: np.asarray(w)[..., None] * X
+        Ku = np.einsum("tbi,tbj->tbij", G_d, -dFn_z)
+        Ku += np.einsum("tbi,tbj->tbij", A_t, sc(-fn * c1, A_t) + sc(-fn * c2, A_n)
+                        + sc(fn / d, B_r))
+        Kn_right = sc(-fn * c2, A_t)
+        Ke_right = sc(-fn * cpsi, E_p)
+        Ku += np.einsum("tbi,tbj->tbij", B_r, sc(fn / d, A_t))
+        Kv = np.einsum("tbi,tbj->tbij", G_d, sc(-fndd, G_d))
+        parts = []
+        if mu > 0:
+            parts.append((Ftc, Ftc_fn, 0.0, Ftc_v, on_c))
+        if self.c_t > 0:
+            parts.append((Ftd, 0.0, Ftd_d, Ftd_v, True))
+        for Fv, F_fn, F_d, F_v, on_casing in parts:
+            F_fn, F_d, F_v = (np.broadcast_to(np.asarray(x_, float), fn.shape)
+                              for x_ in (F_fn, F_d, F_v))
+            masked = not on_casing
+            Jl = J_t if not masked else cv(x=(ty, tz), masked=True)
+            An_l = A_n if not masked else cv(x=(ny, nz), masked=True)
+            dFt = sc(F_fn, dFn_z) + sc(F_d, G_d) + sc(F_v, Vz)
+            Ku += np.einsum("tbi,tbj->tbij", Jl, dFt)
+            if masked:
+                Ku += np.einsum("tbi,tbj->tbij", An_l, sc(-Fv / d, A_t))
+                Ku += np.einsum("tbi,tbj->tbij", E_p, sc(Fv * ect, E_p))
+            else:
+                Kn_right = Kn_right + sc(-Fv / d, A_t)
+                Ke_right = Ke_right + sc(Fv * ect, E_p)
+            if nc and not masked:
+                Ku += np.einsum("tbi,tbj->tbij", B_t, sc(-Fv / d, A_t))
+            Kv += np.einsum("tbi,tbj->tbij", Jl, sc(F_fn * fndd, G_d) + sc(F_v, J_t))
+        Ku += np.einsum("tbi,tbj->tbij", A_n, Kn_right)
+        Ku += np.einsum("tbi,tbj->tbij", E_p, Ke_right)
+        Pc = S.fields() if nc else None
+        if out is None:
+            out = (np.empty((T, f.shape[1], f.shape[1])), np.empty((T, f.shape[1], f.shape[1])))
+        self._expand(Ku, Pc, out[0])
+        self._expand(Kv, Pc, out[1])
+        return f, out[0], out[1]
+
+    def _expand(self, K, Pc, J):
+        """Local-DOF matrix Σ_b (D s + P γ)(D s' + P γ')ᵀ from per-blade compact K (T, B, 9, 9),
+        written into J (T, n_loc, n_loc). Shared directions D: disc uy, uz, ψ (= rx with
+        torsion, else dropped), casing rigid translation y, z (−C on the casing y / z
+        entries); P: the blades' casing fields."""
+        nc = self.nc
+        nd = 3 if self.torsion else 2
+        sh = [0, 1, 2] if self.torsion else [0, 1]
+        Ks = K[:, :, :5, :5].sum(axis=1)
+        J[:, :nd, :nd] = Ks[:, sh][:, :, sh]
+        if not nc:
+            return J
+        C = self.Cw
+        T, B = K.shape[:2]
+        n2 = 2 * nc
+        Ksg, Kgs, Kgg = K[:, :, :5, 5:], K[:, :, 5:, :5], K[:, :, 5:, 5:]
+        if isinstance(Pc, tuple):      # linear shape functions: 2 nodes per blade (scatter)
+            vals, idx = Pc                                        # (T, B, 4, 4), (T, B, 4)
+            tt = np.arange(T)[:, None, None, None]
+            SPb = np.matmul(Ksg, vals)                            # (T, B, 5, 4 entries)
+            PSb = np.matmul(np.swapaxes(vals, 2, 3), Kgs)         # (T, B, 4 entries, 5)
+            CCb = np.matmul(np.swapaxes(vals, 2, 3), np.matmul(Kgg, vals))
+            ss = np.arange(5)[None, None, :, None]
+            SP = np.bincount((tt * 5 * n2 + ss * n2 + idx[:, :, None, :]).ravel(),
+                             SPb.ravel(), T * 5 * n2).reshape(T, 5, n2)
+            PS = np.bincount((tt * n2 * 5 + idx[:, :, :, None] * 5 + ss.swapaxes(2, 3)).ravel(),
+                             PSb.ravel(), T * n2 * 5).reshape(T, n2, 5)
+            Jcc = J[:, nd:, nd:]
+            Jcc[...] = np.bincount((tt * n2 * n2 + idx[:, :, :, None] * n2
+                                    + idx[:, :, None, :]).ravel(), CCb.ravel(),
+                                   T * n2 * n2).reshape(T, n2, n2)
+        else:
+            P2 = Pc.reshape(T, B * 4, n2)
+            P2T = np.ascontiguousarray(np.swapaxes(P2, 1, 2))
+            SP = np.matmul(np.ascontiguousarray(np.moveaxis(Ksg, 2, 1).reshape(T, 5, B * 4)),
+                           P2)
+            PS = np.matmul(P2T, Kgs.reshape(T, B * 4, 5))
+            Jcc = J[:, nd:, nd:]
+            np.matmul(P2T, np.matmul(Kgg, Pc).reshape(T, B * 4, n2), out=Jcc)
+        # rigid directions: Cm (2, 2 n_c) with −C on the y / z entries
+        Cm = np.zeros((2, n2))
+        Cm[0, 0::2] = -C
+        Cm[1, 1::2] = -C
+        # shared disc/ψ rows and columns
+        J[:, :nd, nd:] = SP[:, sh] + Ks[:, sh][:, :, 3:5] @ Cm
+        J[:, nd:, :nd] = PS[:, :, sh] + Cm.T @ Ks[:, 3:5][:, :, sh]
+        # casing block: nodal fields + rigid × (rigid, fields)
+        X = Ks[:, 3:5, 3:5] @ Cm + SP[:, 3:5]                     # (T, 2, 2 n_c)
+        Jcc += np.matmul(Cm.T, X)
+        Jcc += np.matmul(PS[:, :, 3:5], Cm)
+        return J
+
+    # --- helpers ----------------------------------------------------------------------
+    def _casing_part(self, cy, cz, yr, yt):
+        """Casing nodal forces (T, 2 n_c) of blade-summed compact parts (x = (cy, cz), radial
+        and tangential nodal fields yr, yt (T, n_c))."""
+        Xy = cy + yr @ self.ca - yt @ self.sa
+        Xz = cz + yr @ self.sa + yt @ self.ca
+        out = np.empty((cy.shape[0], 2 * self.nc))
+        out[:, 0::2] = -Xy[:, None] * self.Cw + self.ca * yr - self.sa * yt
+        out[:, 1::2] = -Xz[:, None] * self.Cw + self.sa * yr + self.ca * yt
+        return out
+
+    # --- reference ----------------------------------------------------------------------
+    def force_reference(self, u, v, phase):
+        """The same force by a straightforward loop over samples and blades in complex
+        arithmetic (explicit shape functions per blade) — an independent oracle for tests and
+        the baseline of ``benchmarks/contact.py``."""
+        self._require_bound()
+        u, v = np.asarray(u, float), np.asarray(v, float)
+        if u.ndim == 1:
+            u, v = u[:, None], v[:, None]
+        nt = u.shape[1]
+        phi, om = self._spin(phase, nt)
+        nd = 3 if self.torsion else 2
+        nc = self.nc
+        law, mu, ct, vreg = self.law, self.mu, self.c_t, self.v_reg
+        on_c = bool(self.params["friction_on_casing"])
+        out = np.zeros_like(u)
+        c0 = complex(*self.c0)
+        for j in range(nt):
+            rd = complex(u[0, j], u[1, j]); vd = complex(v[0, j], v[1, j])
+            tw, twd = (u[2, j], v[2, j]) if self.torsion else (0.0, 0.0)
+            if nc:
+                ucj = u[nd:, j].reshape(-1, 2); vcj = v[nd:, j].reshape(-1, 2)
+                U = complex(*(self.Cw @ ucj)); V = complex(*(self.Cw @ vcj))
+                wr = [self.ca[k] * (ucj[k, 0] - U.real) + self.sa[k] * (ucj[k, 1] - U.imag)
+                      for k in range(nc)]
+                wrd = [self.ca[k] * (vcj[k, 0] - V.real) + self.sa[k] * (vcj[k, 1] - V.imag)
+                       for k in range(nc)]
+                wtd = [-self.sa[k] * (vcj[k, 0] - V.real) + self.ca[k] * (vcj[k, 1] - V.imag)
+                       for k in range(nc)]
+            else:
+                U = V = 0j
+            fdisc = 0j
+            mom = 0.0
+            fcas = np.zeros((max(nc, 1), 2))
+            for b in range(len(self.rho)):
+                rho = float(self.rho[b])
+                psi = float(self.beta[b]) + float(phi[j]) + tw
+                ep = complex(math.cos(psi), math.sin(psi))
+                psid = float(om[j]) + twd
+                a = c0 + rd + rho * ep - U
+                ad = vd + 1j * rho * psid * ep - V
+                d = abs(a)
+                n = a / d
+                t = 1j * n
+                th = math.atan2(a.imag, a.real)
+                if nc:
+                    Nr, Nrp = self._shape_scalar(th)
+                    h = sum(Nr[k] * (self.Rn[k] + wr[k]) for k in range(nc))
+                    hp = sum(Nrp[k] * (self.Rn[k] + wr[k]) for k in range(nc))
+                    Nwr = sum(Nr[k] * wrd[k] for k in range(nc))
+                    Nwt = sum(Nr[k] * wtd[k] for k in range(nc))
+                else:
+                    Nr = []; h = self.Rc; hp = 0.0; Nwr = Nwt = 0.0
+                delta = d - h
+                ga = n - hp / d * t
+                ddot = (ad * ga.conjugate()).real - Nwr
+                vs = (ad * t.conjugate()).real - Nwt
+                fn = float(law.evaluate(np.array(delta), np.array(ddot))[0])
+                ftc = 0.0
+                if mu > 0:
+                    s = math.tanh(vs / vreg) if vreg else (math.copysign(1.0, vs) if vs else 0.0)
+                    ftc = -mu * fn * s
+                ftd = -ct * float(law.gate(np.array(delta))[0]) * vs if ct else 0.0
+                ft = ftc + ftd
+                F = -fn * ga + ft * t                   # force on the blade tip (complex)
+                fdisc += F
+                mom += rho * ((1j * ep).conjugate() * F).real
+                if nc:
+                    ftcas = ft if on_c else ftd
+                    # casing: radial field load f_n N_k, tangential −F_t N_k, and the rigid
+                    # translation (a_0 row C) takes the rest: −C_k X
+                    X = -fn * ga + ftcas * t
+                    for k in range(nc):
+                        er = complex(self.ca[k], self.sa[k])
+                        loc = er * (fn * Nr[k]) + 1j * er * (-ftcas * Nr[k])
+                        fcas[k, 0] += loc.real
+                        fcas[k, 1] += loc.imag
+                        X += loc
+                    for k in range(nc):
+                        fcas[k, 0] -= self.Cw[k] * X.real
+                        fcas[k, 1] -= self.Cw[k] * X.imag
+            out[0, j], out[1, j] = fdisc.real, fdisc.imag
+            if self.torsion:
+                out[2, j] = mom
+            if nc:
+                out[nd:, j] = fcas.ravel()
+        return out
+
+    def _shape_scalar(self, th):
+        """N, N' at one angle (lists), for the reference loop."""
+        nc = self.nc
+        if self.params["interpolation"] == "fourier":
+            K = self.params.get("points")
+            if K:
+                a0 = float(self.geo.angles[0])
+                step = 2 * math.pi / int(K)
+                th = a0 + round((th - a0) / step) * step
+                return list(self.F.basis(np.array(th)) @ self.F.A), [0.0] * nc
+            return (list(self.F.basis(np.array(th)) @ self.F.A),
+                    list(self.F.basis(np.array(th), 1) @ self.F.A))
+        a = [x % (2 * math.pi) for x in self.geo.angles]
+        t = th % (2 * math.pi)
+        order = sorted(range(nc), key=lambda k: a[k])
+        N = [0.0] * nc
+        Np = [0.0] * nc
+        for i in range(nc):
+            j0, j1 = order[i], order[(i + 1) % nc]
+            lo, hi = a[j0], a[j1] + (2 * math.pi if i == nc - 1 else 0.0)
+            tt = t if t >= lo else t + 2 * math.pi
+            if lo <= tt < hi:
+                w = hi - lo
+                xi = (tt - lo) / w
+                N[j0], N[j1] = 1 - xi, xi
+                Np[j0], Np[j1] = -1 / w, 1 / w
+                break
+        return N, Np
