@@ -111,14 +111,20 @@ SMOOTH = {
                                     k_blade=3e6, mu=0.15, slip_regularization=0.05),
     "out_of_round_casing": dict(interpolation="fourier", mu=0.2, slip_regularization=0.05,
                                 c_c=20.0, xyz=casing_xyz(16, wobble=1e-3)),
+    # slow spin: slip velocities ~ v_reg, so the regularized friction direction is not
+    # saturated and its derivative is exercised
+    "slow_spin_regularized_friction": dict(interpolation="fourier", torsion=True, mu=0.3,
+                                           slip_regularization=0.05, om=(0.0, 0.3)),
 }
 
 
 @pytest.mark.parametrize("case", list(SMOOTH))
 def test_jacobian_vs_finite_differences_smooth(case):
-    el, _ = make(**SMOOTH[case])
+    params = dict(SMOOTH[case])
+    om = params.pop("om", (50.0, 120.0))
+    el, _ = make(**params)
     nt = 1100
-    u, v, ph = state(el, nt)
+    u, v, ph = state(el, nt, om=om)
     # a quarter of the states: the most penetrating blade moved to within 1e-6 c of contact
     # by a radial shift of the disc along its contact normal
     idx = np.arange(0, nt, 4)
@@ -146,6 +152,10 @@ def test_jacobian_vs_finite_differences_smooth(case):
     eu, ev = rel_err(Ju, Ju_fd)[ok], rel_err(Jv, Jv_fd)[ok]
     assert eu.max() < 1e-6, eu.max()
     assert ev.max() < 1e-6, ev.max()
+    if case.startswith("slow_spin"):   # the friction direction's slope is really there
+        kin = el.kinematics(u, v, ph)
+        assert (np.abs(kin["slip"][kin["f_n"] > 0]) < 2 * 0.05).mean() > 0.2
+        assert np.abs(Jv).max() > 0
 
 
 def test_jacobian_linear_law_linear_shape_functions_away_from_kinks():
