@@ -14,6 +14,8 @@ series; the shipped model loads.
 """
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -22,6 +24,15 @@ from windmill_fe.problem import SpoolState
 from windmill_fe_elements.blade_casing import BladeCasingContact
 
 RNG = np.random.default_rng(71)
+
+
+@pytest.fixture(autouse=True)
+def _own_random_states(request):
+    """Each test draws its random states from its own generator (seeded by its id), so no
+    test depends on which tests ran before it."""
+    global RNG
+    RNG = np.random.default_rng(zlib.crc32(request.node.nodeid.encode()))
+    yield
 RC = 0.2          # casing radius
 DISC = 1
 
@@ -314,7 +325,7 @@ def test_action_reaction_and_two_node_distribution(interp):
     # node of a uniform casing) plus the tip load on the two nodes bracketing the contact
     # angle θ, by linear shape functions: radial f_n N_j, tangential −F_t N_j
     el1, _ = make(interpolation="linear", blades=1, mu=0.3)
-    u, v, ph = state(el1, 60)
+    u, v, ph = state(el1, 300)
     f = el1.force(u, v, ph)
     kin = el1.kinematics(u, v, ph)
     a = np.mod(el1.geo.angles, 2 * np.pi)
@@ -341,7 +352,7 @@ def test_action_reaction_and_two_node_distribution(interp):
             assert_allclose([extra @ er, extra @ et], [fn * N, -ft * N], rtol=0,
                             atol=1e-10 * fn)
         checked += 1
-    assert checked >= 10
+    assert checked >= 20
 
 
 def test_frictionless_virtual_work_and_closed_path():
@@ -370,16 +381,19 @@ def test_frictionless_virtual_work_and_closed_path():
     assert_allclose(Ju, Ju.T, rtol=0, atol=1e-11 * np.abs(Ju).max())
     # virtual work against the potential (linear law: V = k δ₊²/2 per blade)
     el2, _ = make(interpolation="linear", law="linear", k_c=1e6, mu=0.0, torsion=True)
-    du = RNG.normal(size=n) * 1e-4
+    rng = np.random.default_rng(4)      # own generator: independent of the test order
+    u0 = rng.normal(size=n) * 3e-4
+    u0[2] *= 1e-3
+    du = rng.normal(size=n) * 1e-4
     du[2] *= 1e-3
 
     def V(x):
         d = el2.kinematics(x, np.zeros(n), ph)["delta"]
         return 0.5 * 1e6 * (np.maximum(d, 0.0) ** 2).sum()
     u1 = u0.copy()
-    u1[0] += 9e-4 * np.cos(0.9)         # push towards blade 0 (at ψ = 0.9): in contact
-    u1[1] += 9e-4 * np.sin(0.9)
-    h = 1e-7
+    u1[0] += 1.1e-3 * np.cos(0.9)       # push towards blade 0 (at ψ = 0.9): in contact
+    u1[1] += 1.1e-3 * np.sin(0.9)
+    h = 1e-5   # V is piecewise quadratic in δ: the step is limited by round-off of δ (~|a| ε)
     dV = (V(u1 + h * du) - V(u1 - h * du)) / (2 * h)
     fw = el2.force(u1, np.zeros(n), ph) @ du
     assert abs(V(u1)) > 0

@@ -14,6 +14,8 @@ the closed-form resultant; the shipped model loads.
 """
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -23,6 +25,15 @@ from windmill_fe_elements.fourier_ring import FourierRing, ring_geometry, unifor
 from windmill_fe_elements.flexible_ring import FlexibleRingContact
 
 RNG = np.random.default_rng(20261213)
+
+
+@pytest.fixture(autouse=True)
+def _own_random_states(request):
+    """Each test draws its random states from its own generator (seeded by its id), so no
+    test depends on which tests ran before it."""
+    global RNG
+    RNG = np.random.default_rng(zlib.crc32(request.node.nodeid.encode()))
+    yield
 
 
 def ring_xyz(n, R, a0=0.0, first=1, x=0.2, centre=(0.0, 0.0), profile=None):
