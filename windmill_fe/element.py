@@ -243,6 +243,8 @@ class NonlinearElement:
         return (f, *self.jacobian(u, v, phase))
 
     def check(self, ctx: AssemblyContext) -> list[tuple[str, str]]:
+        """Called once node coordinates are known (by the loader and by NonlinearProblem):
+        return problems as (key, message); an element may cache its geometry here."""
         return []
 
     @classmethod

@@ -17,7 +17,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .assembly import LinearSystem, _dof_keys
-from .element import is_nonlinear
+from .element import AssemblyContext, is_nonlinear
 from .errors import ModelError, Problem
 
 
@@ -104,6 +104,13 @@ class NonlinearProblem:
         self.spool_names = list(system.spool_ratio)
         self.speed_law = speed if isinstance(speed, SpeedLaw) else SpeedLaw.constant(
             speed if speed is not None else (system.model.reference_speed if system.model else 0.0))
+        if system.model is not None:  # elements cache their geometry once coordinates are known
+            ctx = AssemblyContext(system.model.coords, system.model.spool_ratio)
+            problems = [system.model.problem(getattr(el, "yaml_path", "elements"),
+                                             f"{el.name}: {key}: {msg}")
+                        for el in self.elements for key, msg in el.check(ctx)]
+            if problems:
+                raise ModelError(problems)
         locs = []
         for el in self.elements:
             keys = _dof_keys(list(el.dofs()))

@@ -787,6 +787,7 @@ class _Reader:
                     self.error(p, f"cannot build the {cls.type_name or cls.__name__} element: "
                                   f"{type(exc).__name__}: {exc}")
                     continue
+                el.yaml_path = format_path(p)  # lets later stages locate their problems
                 self.model.elements.append(el)
                 self.built.append((el, p, entry, expanded))
 
