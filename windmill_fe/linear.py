@@ -1,0 +1,1379 @@
+"""Linear analyses of a :class:`~windmill_fe.assembly.LinearSystem`: damped modes, Campbell
+diagrams with MAC tracking and critical speeds, unbalance response and FRFs.
+
+Equation of motion at reference speed Ω [rad/s] (ARCHITECTURE.md):
+M q'' + (C(Ω) + Ω G_Ω) q' + K(Ω) q = f, with D = C + Ω G_Ω the velocity matrix.
+
+Eigenproblem. λ² M φ + λ D φ + K φ = 0 is solved as the first-order pencil A z = λ B z with
+z = [φ; λφ], A = [[0, I], [−K, −D]], B = blkdiag(I, M).
+
+* dense (n ≤ 600 DOFs by default; Campbell: n ≤ 150): DOFs with neither mass nor damping (a
+  stator DOF with only a spring) are condensed statically first (exact: their rows of M and D
+  are zero), the rest is diagonally equilibrated (M_ii → 1) and the spectrum scaled by
+  ω_s = sqrt(max K_ii / M_ii). With M regular, the standard eigenproblem of B⁻¹A
+  (``numpy.linalg.eig``, several times faster than QZ; left vectors from the inverse of the
+  right ones); otherwise QZ (``scipy.linalg.eig(A, B)``), where the infinite eigenvalues of
+  massless damped DOFs come out as |λ/ω_s| > 1e8 and are dropped.
+* sparse: shift-invert on (A − σB)⁻¹B with a real shift σ < 0, λ = σ + 1/ν. Only the n × n
+  matrix K + σD + σ²M is factorised (sparse LU, SuperLU): (A − σB)⁻¹ is applied by block
+  elimination. The eigen-solver is a Krylov–Schur restarted Arnoldi written here
+  (:func:`_krylov_schur`) rather than ARPACK: SciPy's ARPACK spent ~0.3 s per call just
+  extracting eigenvectors for 2000 DOFs, and a single-vector Krylov method (ARPACK too) can
+  silently return only one copy of an exactly repeated eigenvalue (every y/z pair of an
+  isotropic rotor at standstill); ours verifies the converged set from a fresh direction. The
+  state is scaled as [q; v/ω0] (ω0 ~ the wanted |λ|) to keep the operator far from
+  non-normal. Infinite eigenvalues are ν = 0 and never found. For a speed-independent system
+  the sparsity pattern of K, C, G, M is merged once and only the numbers change with speed.
+  σ starts at −1 rad/s and adapts to −0.05 |λ₁| (λ₁ the lowest flexible eigenvalue) when
+  rigid-body modes are present or σ is too large: small enough that the lowest modes
+  converge first, large enough that rigid-body modes do not make the factor ill-conditioned.
+* uncoupled components (e.g. rotor and stator without contact) are solved separately, so that
+  a mode of one is exactly zero on the other.
+
+Mode selection. Modes with Im λ > 0 (one of each conjugate pair): the ``n_modes`` of lowest
+|λ| (undamped natural frequency; so heavily damped high modes with a small Im λ do not crowd
+out the lower ones, and dense and sparse solvers select alike), listed by Im λ; overdamped
+(real) modes only with ``include_overdamped`` (competing for the same places, listed last);
+rigid-body modes |λ| < rigid_tol · ω_ref are dropped and counted (ω_ref: the largest |λ|
+computed, at least |σ|), ``n_rigid`` = their number of eigenvalues / 2.
+
+Whirl. At nodes carrying both uy and uz: S_f = Σ|φ_uy + iφ_uz|², S_b = Σ|φ_uy − iφ_uz|² (the
+squared forward / backward circular amplitudes, i.e. weighted by magnitude²); whirl index
+w = (S_f − S_b)/(S_f + S_b); "forward" if w > whirl_tol, "backward" if w < −whirl_tol, else
+"none" (planar, or no lateral motion). ``whirl_tol`` = 1e-3 by default: an elliptic orbit with
+semi-axes a ≥ b has w = 2ab/(a² + b²), so only orbits flatter than b/a ≈ 5e-4 count as planar.
+Modes without lateral translation (pure disc tilting) use the slopes (rz, −ry) instead.
+Degenerate modes (|Δλ| ≤ 1e-8 |λ|, e.g. an isotropic rotor at standstill) are rotated within
+their eigenspace into pure forward / backward circular modes (backward first), so that shapes
+and whirl are well defined and Campbell tracking can start at Ω = 0.
+
+Normalisation. Largest |translational component| = 1 and that component real positive (first
+one within 1e-6 of the maximum, so that ties break by DOF order); rotations only if the mode
+has no translation (translations below 1e-6 of the largest component).
+"""
+from __future__ import annotations
+
+import contextlib
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.optimize import linear_sum_assignment
+
+from .errors import ConvergenceError
+from .results import FRF, Campbell, Modes, UnbalanceResponse
+
+DENSE_MAX_DOFS = 600  # modal / FRF: dense QZ up to this many DOFs, sparse above
+CAMPBELL_DENSE_MAX_DOFS = 150  # Campbell: one solve per speed (+ refinements), so lower
+
+
+def _one_blas_thread():
+    """Context limiting BLAS to one thread (if threadpoolctl is installed). The sparse solver's
+    dense work is many small vector products, which a multi-threaded BLAS only slows down; the
+    dense eigen-solvers of ≤ 600 DOFs gain little from threads and, measured on a busy 2-core
+    machine, ran 10× slower with two BLAS threads than with one."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # optional
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+_INF_CUT = 1e8  # |λ / ω_s| above this is an infinite eigenvalue of the equilibrated pencil
+_CLUSTER_RTOL = 1e-8
+_REAL_RTOL = 1e-10  # |Im λ| ≤ this · |λ|: a real (overdamped) eigenvalue
+_KINDS = ("receptance", "mobility", "accelerance")
+
+
+# ============================================================================ matrices
+
+class _Pattern:
+    """Union sparsity pattern (CSC) of several n × n matrices with their values aligned to it,
+    so that any linear combination is one vector operation plus a CSC constructor."""
+
+    def __init__(self, mats: dict, n: int):
+        self.n = n
+        keys, parts = [], {}
+        for name, A in mats.items():
+            A = sp.coo_matrix(A)
+            A.sum_duplicates()
+            k = A.col.astype(np.int64) * n + A.row
+            parts[name] = (k, A.data)
+            keys.append(k)
+        union = np.unique(np.concatenate(keys)) if keys else np.zeros(0, np.int64)
+        # keep the diagonal in the pattern (shifts, regularisation)
+        diag = np.arange(n, dtype=np.int64) * (n + 1)
+        union = np.union1d(union, diag)
+        self.indices = (union % n).astype(np.int32)
+        cols = union // n
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=n))]).astype(np.int32)
+        self.data = {}
+        for name, (k, v) in parts.items():
+            d = np.zeros(len(union), dtype=v.dtype if v.size else float)
+            d[np.searchsorted(union, k)] = v
+            self.data[name] = d
+
+    def csc(self, data) -> sp.csc_matrix:
+        # own copies of the index arrays: consumers may compact a matrix in place
+        A = sp.csc_matrix((data, self.indices.copy(), self.indptr.copy()),
+                          shape=(self.n, self.n), copy=False)
+        A.has_sorted_indices = True
+        return A
+
+
+class _Ops:
+    """Matrices of a system at a speed: aligned data of M, D = C + ΩG, K on one pattern."""
+
+    def __init__(self, system):
+        self.system = system
+        self.n = system.n
+        self._fixed = None
+        if not system.speed_dependent:
+            M, C, K, G = system.matrices_at(0.0)
+            self._fixed = _Pattern({"M": M, "C": C, "K": K, "G": G}, self.n)
+
+    def parts(self, speed: float):
+        """(pattern, M data, D data, K data) at reference speed ``speed``."""
+        if self._fixed is not None:
+            p = self._fixed
+            return p, p.data["M"], p.data["C"] + speed * p.data["G"], p.data["K"]
+        M, C, K, G = self.system.matrices_at(speed)
+        p = _Pattern({"M": M, "D": C + speed * G, "K": K}, self.n)
+        return p, p.data["M"], p.data["D"], p.data["K"]
+
+    def matrices(self, speed: float):
+        p, m, d, k = self.parts(speed)
+        return p.csc(m), p.csc(d), p.csc(k)
+
+
+def _splu(A, where: str):
+    try:
+        return spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
+                         options={"SymmetricMode": True})
+    except RuntimeError as exc:
+        raise _Singular(f"{where}: {exc}") from None
+
+
+class _Singular(RuntimeError):
+    pass
+
+
+@dataclass
+class _Geometry:
+    """Where the lateral DOF pairs are, which DOFs translate, axial position of each DOF."""
+
+    iy: np.ndarray
+    iz: np.ndarray
+    iry: np.ndarray
+    irz: np.ndarray
+    trans: np.ndarray  # bool per DOF
+    node_x: np.ndarray | None
+
+    @classmethod
+    def of(cls, system):
+        dofs = system.dofs
+        pos = {d: i for i, d in enumerate(dofs)}
+        nodes = sorted({n for n, _ in dofs})
+
+        def pairs(a, b):
+            both = [n for n in nodes if (n, a) in pos and (n, b) in pos]
+            return (np.array([pos[(n, a)] for n in both], dtype=int),
+                    np.array([pos[(n, b)] for n in both], dtype=int))
+
+        iy, iz = pairs("uy", "uz")
+        iry, irz = pairs("ry", "rz")
+        trans = np.array([d in ("ux", "uy", "uz") for _, d in dofs], dtype=bool)
+        node_x = None
+        model = getattr(system, "model", None)
+        if model is not None and getattr(model, "nodes", None):
+            try:
+                node_x = np.array([model.nodes[n].xyz[0] for n, _ in dofs], dtype=float)
+            except (KeyError, AttributeError, IndexError):
+                node_x = None
+        return cls(iy, iz, iry, irz, trans, node_x)
+
+
+# ============================================================================ eigen-solvers
+
+@dataclass
+class _Eig:
+    """Raw finite eigenpairs: λ (m,), right displacement vectors Q (n, m), left vectors U of
+    the quadratic problem (u^H (λ²M + λD + K) = 0) or None; ω_ref for the rigid-body test."""
+
+    lam: np.ndarray
+    Q: np.ndarray
+    U: np.ndarray | None
+    omega_ref: float
+    method: str
+    sigma: float | complex | None = None
+
+
+def _massless_static(M, D):
+    """Boolean mask of DOFs whose rows and columns of M and D are all zero."""
+    nz = lambda A: (np.abs(A) > 0)
+    return ~(nz(M).any(0) | nz(M).any(1) | nz(D).any(0) | nz(D).any(1))
+
+
+def _massless_static_sparse(M, D):
+    """:func:`_massless_static` for sparse matrices (explicit zeros do not count)."""
+    tot = np.zeros(M.shape[0])
+    for A in (M, D):
+        a = abs(sp.csr_matrix(A))
+        tot += np.asarray(a.sum(axis=0)).ravel() + np.asarray(a.sum(axis=1)).ravel()
+    return tot == 0
+
+
+def _dense_qep(M, D, K, want_left: bool) -> tuple:
+    """All finite eigenpairs of λ²M + λD + K (dense arrays). Returns (λ, Q, U or None, ω_ref,
+    static) where ``static`` = (mask, K_bb LU) of the statically condensed massless DOFs."""
+    n = M.shape[0]
+    b0 = _massless_static(M, D)
+    r = ~b0
+    lu_bb = None
+    if b0.any():
+        Kbb = K[np.ix_(b0, b0)]
+        try:
+            lu_bb = sla.lu_factor(Kbb, check_finite=False)
+        except (sla.LinAlgError, ValueError):
+            lu_bb = None
+        if lu_bb is None or np.linalg.cond(Kbb) > 1e14:
+            idx = np.flatnonzero(b0)
+            raise ValueError(f"DOFs {idx[:10].tolist()}{' …' if len(idx) > 10 else ''} have "
+                             "no mass, no damping and a singular stiffness: the model is "
+                             "indeterminate there")
+        Kc = K[np.ix_(r, r)] - K[np.ix_(r, b0)] @ sla.lu_solve(lu_bb, K[np.ix_(b0, r)])
+        Mr, Dr = M[np.ix_(r, r)], D[np.ix_(r, r)]
+    else:
+        Kc, Mr, Dr = K, M, D
+    nr = Mr.shape[0]
+    if nr == 0:
+        return np.zeros(0, complex), np.zeros((n, 0), complex), None, 1.0, (b0, lu_bb)
+
+    # diagonal equilibration and spectral scaling
+    m = np.diag(Mr).real.copy()
+    k = np.abs(np.diag(Kc))
+    c = np.abs(np.diag(Dr))
+    massive = m > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w2 = np.where(massive, k / np.where(massive, m, 1.0), 0.0)
+    ws = np.sqrt(w2.max()) if w2.size and w2.max() > 0 else 0.0
+    if ws == 0.0:
+        cm = np.where(massive, c / np.where(massive, m, 1.0), 0.0)
+        ws = cm.max() if cm.size and cm.max() > 0 else 1.0
+    d = np.ones(nr)
+    d[massive] = 1.0 / np.sqrt(m[massive])
+    other = ~massive
+    kk = other & (k > 0)
+    d[kk] = ws / np.sqrt(k[kk])
+    cc = other & ~kk & (c > 0)
+    d[cc] = 1.0 / np.sqrt(c[cc] * ws)
+    Mh = d[:, None] * Mr * d[None, :]
+    Dh = d[:, None] * Dr * d[None, :] / ws
+    Kh = d[:, None] * Kc * d[None, :] / ws ** 2
+    I = np.eye(nr)
+    Z = np.zeros((nr, nr))
+    lu_m = None
+    if massive.all():
+        # M regular: standard eigenproblem of B⁻¹A (several times faster than QZ)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", sla.LinAlgWarning)
+            lu_m = sla.lu_factor(Mh, check_finite=False)
+        if not np.all(np.isfinite(lu_m[0])) or \
+                np.abs(np.diag(lu_m[0])).min() <= 1e-10 * np.abs(np.diag(lu_m[0])).max():
+            lu_m = None
+    if lu_m is not None:
+        A = np.block([[Z, I], [-sla.lu_solve(lu_m, Kh), -sla.lu_solve(lu_m, Dh)]])
+        lt, vr = np.linalg.eig(A)
+        finite = np.ones(len(lt), bool)
+        vl = None
+        if want_left:
+            # rows of X⁻¹ are the left eigenvectors of B⁻¹A; y = B^{-H} ỹ for the pencil
+            Yt = np.linalg.inv(vr).conj().T
+            vl = np.vstack([Yt[:nr], sla.lu_solve(lu_m, Yt[nr:], trans=2)])
+    else:
+        A = np.block([[Z, I], [-Kh, -Dh]])
+        B = np.block([[I, Z], [Z, Mh]])
+        out = sla.eig(A, B, left=want_left, right=True, homogeneous_eigvals=True,
+                      check_finite=False, overwrite_a=True, overwrite_b=True)
+        if want_left:
+            w, vl, vr = out
+        else:
+            (w, vr), vl = out, None
+        alpha, beta = w
+        finite = np.abs(beta) * _INF_CUT > np.abs(alpha)
+        lt = alpha[finite] / beta[finite]
+    lam = ws * lt
+    zr = vr[:, finite]
+    q = np.where(np.abs(lt)[None, :] > 1.0, zr[nr:] / np.where(lt == 0, 1, lt)[None, :], zr[:nr])
+    Qr = d[:, None] * q
+    Q = np.zeros((n, Qr.shape[1]), complex)
+    Q[r] = Qr
+    U = None
+    if want_left:
+        Ur = d[:, None] * vl[nr:, finite]
+        U = np.zeros((n, Ur.shape[1]), complex)
+        U[r] = Ur
+    if b0.any():
+        Q[b0] = -sla.lu_solve(lu_bb, K[np.ix_(b0, r)] @ Qr)
+        if want_left:
+            U[b0] = -sla.lu_solve(lu_bb, K[np.ix_(r, b0)].T @ U[r], trans=1)
+    omega_ref = float(np.abs(lam).max()) if lam.size else 1.0
+    return lam, Q, U, omega_ref, (b0, lu_bb)
+
+
+def _krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=None):
+    """The ``k`` eigenpairs of largest modulus of the linear map ``apply`` (N-vectors), by
+    Krylov–Schur restarted Arnoldi (Stewart 2002), classical Gram–Schmidt with DGKS
+    re-orthogonalisation.
+
+    Convergence: ‖A x − θ x‖ ≤ tol·|θ| + 64 ε max|θ| for each of the k wanted Ritz pairs
+    (‖x‖ = 1). A single-vector Krylov space holds only one copy of an exactly repeated
+    eigenvalue (isotropic rotors: y/z pairs), so a converged set is verified once: the wanted
+    Schur vectors are locked and the iteration continues from a random vector orthogonal to
+    them; new members of the wanted set (missed copies) restart the cycle. The subspace size
+    (default 2k + 10) grows when the residuals stagnate (clustered spectra); at most 300k + 1000
+    applications of the map, then ConvergenceError. Real maps run in
+    real arithmetic with the real Schur form (conjugate pairs stay together). Returns
+    (θ (k,), X (N, k)) complex.
+    """
+    rng = np.random.default_rng(0) if rng is None else rng
+    real = np.dtype(dtype).kind == "f"
+    k = int(min(k, N))
+    m = int(min(N, max(2 * k + 10, 24) if m is None else max(m, k + 2)))
+    m_cap = int(min(N, max(4 * k + 40, 2 * m)))
+    if real:
+        proj = lambda B, w: B @ w
+    else:
+        proj = lambda B, w: np.conj(B @ np.conj(w))  # V^H w without copying V
+    # basis stored by rows (Vt[j] = v_j): contiguous BLAS products in the Gram–Schmidt steps
+    Vt = np.zeros((m + 1, N), dtype)
+    H = np.zeros((m + 1, m), dtype)
+
+    def random_orthogonal(B):
+        if len(B) >= N:
+            return np.zeros(N, dtype)  # the basis spans the whole space
+        for _ in range(5):
+            w = rng.standard_normal(N).astype(dtype)
+            if len(B):
+                w = w - proj(B, w) @ B
+                w = w - proj(B, w) @ B
+            nw = np.linalg.norm(w)
+            if nw > 1e-8:
+                return w / nw
+        raise ConvergenceError("cannot extend the Krylov basis", where=where)
+
+    def reorder(Hm, thr):
+        """Schur form of Hm with the Ritz values |θ| ≥ thr first; (T, Z, count) or None."""
+        try:
+            if real:
+                T, Zs, sdim = sla.schur(Hm, output="real", sort=lambda x, y: np.hypot(x, y) >= thr)
+            else:
+                T, Zs, sdim = sla.schur(Hm, output="complex", sort=lambda x: abs(x) >= thr)
+        except (sla.LinAlgError, ValueError):
+            return None
+        return (T, Zs, int(sdim)) if 0 < sdim < Hm.shape[0] else None
+
+    v = np.asarray(v0, dtype).ravel() if v0 is not None else np.zeros(N, dtype)
+    nv = np.linalg.norm(v)
+    Vt[0] = v / nv if np.isfinite(nv) and nv > 0 else random_orthogonal(Vt[:0])
+    p = 0
+    stop = m  # the expansion runs to column ``stop`` (< m in a verification pass)
+    verified_with = None  # wanted Ritz values locked at the last verification
+    verifying = False
+    n_verify = 0
+    best, stall = np.inf, 0
+    applied, max_applied = 0, 300 * k + 1000
+    for it in range(maxit):
+        if applied > max_applied:
+            break
+        for j in range(p, stop):
+            applied += 1
+            w = np.asarray(apply(Vt[j]), dtype)
+            B = Vt[:j + 1]
+            n0 = np.linalg.norm(w)
+            h = proj(B, w)
+            w = w - h @ B
+            beta = np.linalg.norm(w)
+            if beta < 0.7071 * n0:  # DGKS: a second pass only when cancellation occurred
+                h2 = proj(B, w)
+                w = w - h2 @ B
+                h += h2
+                beta = np.linalg.norm(w)
+            H[:j + 1, j] = h
+            if beta <= 1e-13 * max(np.linalg.norm(h), 1e-300):
+                H[j + 1, j] = 0.0  # invariant subspace: go on in a new direction
+                Vt[j + 1] = random_orthogonal(B)
+            else:
+                H[j + 1, j] = beta
+                Vt[j + 1] = w / beta
+        mm = stop
+        Hm = H[:mm, :mm]
+        theta, Y = np.linalg.eig(Hm)
+        Y = Y / np.linalg.norm(Y, axis=0)
+        order = np.argsort(-np.abs(theta), kind="stable")
+        res = np.abs(H[mm, :mm] @ Y)
+        want = order[:k]
+        tw = theta[want]
+        floor = 64 * np.finfo(float).eps * np.abs(theta[order[0]])
+        converged = not np.any(res[want] > tol * np.abs(tw) + floor) or mm >= N
+        if verifying:
+            verifying = False
+            # new: not a locked value, and clearly inside the wanted set (not the edge of it,
+            # where unconverged Ritz values of the fresh direction come and go)
+            edge = np.abs(verified_with).min() * (1 + 1e-3)
+            new = any(np.min(np.abs(verified_with - t)) > 1e-8 * abs(t) and abs(t) > edge
+                      for t in tw)
+            if not new:
+                return saved
+            if mm < m:  # a missed copy showed up: go on expanding, no restart
+                p, stop = mm, m
+                continue
+        if converged:
+            if mm >= N or n_verify >= 4:
+                return tw, Vt[:mm].T @ Y[:, want]
+            # verify: lock the wanted Schur vectors, then a short run from a random vector
+            # orthogonal to them; a missed copy of a wanted eigenvalue dominates there
+            r = reorder(Hm, np.abs(tw).min() * (1 - 1e-10))
+            if r is None or r[2] >= m - 2:
+                return tw, Vt[:mm].T @ Y[:, want]
+            saved = (tw, Vt[:mm].T @ Y[:, want])
+            T, Zs, p = r
+            Vt[:p] = Zs[:, :p].T @ Vt[:mm]
+            H[:] = 0
+            H[:p, :p] = T[:p, :p]
+            Vt[p] = random_orthogonal(Vt[:p])
+            Vt[p + 1:] = 0
+            verified_with, verifying = tw, True
+            n_verify += 1
+            stop = min(m, p + max(8, k // 3))
+            continue
+        # stagnation: grow the subspace (clustered eigenvalues)
+        worst = float(np.max(res[want] / np.abs(theta[want])))
+        if worst < 0.5 * best:
+            best, stall = worst, 0
+        else:
+            stall += 1
+        if stall >= 3 and m < m_cap:
+            m_new = min(m_cap, 2 * m)
+            Vt = np.vstack([Vt, np.zeros((m_new - m, N), dtype)])
+            H2 = np.zeros((m_new + 1, m_new), dtype)
+            H2[:m + 1, :m] = H
+            H = H2
+            p, m = m, m_new  # continue the Arnoldi relation from column m
+            stop = m
+            stall = 0
+            continue
+        keep = k + (m - k) // 2
+        r = reorder(Hm, np.abs(theta[order[keep - 1]]) * (1 - 1e-10))
+        if r is None:
+            # reordering failed: explicit restart from the wanted Ritz vectors
+            x = Vt[:m].T @ Y[:, want].sum(1)
+            x = (x.real + x.imag) if real else x
+            Vt[:] = 0
+            H[:] = 0
+            Vt[0] = x / np.linalg.norm(x)
+            p, stop = 0, m
+            continue
+        T, Zs, p = r
+        stop = m
+        b = H[m, :m] @ Zs[:, :p]
+        Vt[:p] = Zs[:, :p].T @ Vt[:m]
+        Vt[p] = Vt[m]
+        Vt[p + 1:] = 0
+        H[:] = 0
+        H[:p, :p] = T[:p, :p]
+        H[p, :p] = b
+    raise ConvergenceError(f"Krylov–Schur shift-invert did not converge {k} eigenpairs in "
+                           f"{it + 1} restarts, {applied} operator applications (subspace {m}); "
+                           "the wanted eigenvalues are probably tightly clustered",
+                           where=where)
+
+
+class _SubSystem:
+    """The rows/columns ``idx`` of a system, with the interface :class:`_Ops` and
+    :class:`_Geometry` use (an uncoupled component)."""
+
+    def __init__(self, system, idx):
+        self.parent, self.idx = system, np.asarray(idx)
+        self.n = len(idx)
+        self.dofs = [system.dofs[i] for i in idx]
+        self.speed_dependent = system.speed_dependent
+        self.model = None
+
+    def matrices_at(self, speed):
+        ix = self.idx
+        return tuple(sp.csr_matrix(A)[ix][:, ix] for A in self.parent.matrices_at(speed))
+
+
+class _Solver:
+    """Eigen-solutions of one system at many speeds (keeps the pattern and the shift)."""
+
+    def __init__(self, system, *, sparse=None, rigid_tol=1e-6, sigma=None, tol=0.0,
+                 whirl_tol=1e-3, dense_max=DENSE_MAX_DOFS):
+        n = system.n
+        if n == 0:
+            raise ValueError("the system has no DOFs")
+        self.system = system
+        self.n = n
+        self.sparse = (n > dense_max) if sparse is None else bool(sparse)
+        if rigid_tol < 0:
+            raise ValueError(f"rigid_tol must be ≥ 0, got {rigid_tol}")
+        if sigma is not None:
+            sigma = float(np.real(sigma)) if np.isreal(sigma) else complex(sigma)
+        self.rigid_tol = float(rigid_tol)
+        self.user_sigma = sigma
+        self.sigma = sigma if sigma is not None else -1.0
+        self.tol = float(tol)
+        self.whirl_tol = float(whirl_tol)
+        self.ops = _Ops(system)
+        self.geom = _Geometry.of(system)
+        self._rng = np.random.default_rng(12345)
+        self.omega0 = None  # state scaling of the sparse solver (set on first use)
+        self._kw = dict(sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
+                        whirl_tol=whirl_tol, dense_max=dense_max)
+        self._parts = None  # sub-solvers of uncoupled components (see eig)
+        self._comps = None
+
+    def components(self, speed: float = 0.0):
+        """Index arrays of the uncoupled parts of the system (connected components of the
+        graph of |M| + |C| + |G| + |K|), e.g. a rotor and a stator without contact. For a
+        speed-dependent system the graph is that of the matrices at ``speed``."""
+        if self._comps is None or self.system.speed_dependent:
+            from scipy.sparse.csgraph import connected_components
+            M, C, K, G = self.system.matrices_at(speed)
+            A = sp.csr_matrix(abs(sp.csr_matrix(M)) + abs(sp.csr_matrix(C))
+                              + abs(sp.csr_matrix(K)) + abs(sp.csr_matrix(G)))
+            A.eliminate_zeros()
+            nc, lab = connected_components(A, directed=False)
+            comps = [np.flatnonzero(lab == c) for c in range(nc)]
+            if self._comps is not None and (len(comps) != len(self._comps) or any(
+                    not np.array_equal(a, b) for a, b in zip(comps, self._comps))):
+                self._parts = None  # the partition changed with speed: new sub-solvers
+            self._comps = comps
+        return self._comps
+
+    def threads(self):
+        """BLAS thread limit for the solvers (see :func:`_one_blas_thread`)."""
+        return _one_blas_thread()
+
+    # ---------------------------------------------------------------- raw eigenpairs
+    def eig(self, speed: float, n_want: int, want_left: bool = False, v0=None) -> _Eig:
+        """Finite eigenpairs at ``speed``: all (dense) or at least the ``n_want`` lowest
+        oscillating ones (sparse). Uncoupled components are solved separately, so that their
+        shapes are exactly zero on each other (and dense solves are smaller)."""
+        comps = self.components(speed)
+        if len(comps) > 1:
+            return self._eig_parts(speed, n_want, want_left, v0, comps)
+        if not self.sparse:
+            M, D, K = (A.toarray() for A in self.ops.matrices(speed))
+            lam, Q, U, wref, _ = _dense_qep(M, D, K, want_left)
+            return _Eig(lam, Q, U, wref, "dense")
+        e = self._eig_sparse(speed, n_want, v0)
+        if want_left:
+            e.U = self.left_vectors(speed, e.lam)
+        return e
+
+    def _eig_parts(self, speed, n_want, want_left, v0, comps):
+        if self._parts is None:
+            self._parts = [_Solver(_SubSystem(self.system, idx), **self._kw) for idx in comps]
+        lams, Qs, Us, wref, methods = [], [], [], 0.0, set()
+        n = self.n
+        for idx, sub in zip(comps, self._parts):
+            sv0 = None if v0 is None else np.concatenate([v0[idx], v0[n + idx]])
+            e = sub.eig(speed, n_want, want_left, sv0)
+            Q = np.zeros((n, len(e.lam)), complex)
+            Q[idx] = e.Q
+            lams.append(e.lam)
+            Qs.append(Q)
+            if want_left:
+                U = np.zeros((n, len(e.lam)), complex)
+                U[idx] = e.U
+                Us.append(U)
+            wref = max(wref, e.omega_ref)
+            methods.add(e.method)
+        return _Eig(np.concatenate(lams), np.hstack(Qs), np.hstack(Us) if want_left else None,
+                    wref, "sparse" if "sparse" in methods else "dense")
+
+    def _eig_sparse(self, speed, n_want, v0=None) -> _Eig:
+        N = 2 * self.n
+        kmax = N
+        k = min(2 * n_want + 4, kmax)
+        if 2 * k >= N:
+            # more than half of the spectrum wanted: the dense solver is cheaper and robust
+            M, D, K = (A.toarray() for A in self.ops.matrices(speed))
+            lam, Q, _, wref, _ = _dense_qep(M, D, K, False)
+            return _Eig(lam, Q, None, wref, "dense")
+        adapted = False
+        while True:
+            lam, Q = self._arnoldi(speed, self.sigma, k, v0)
+            wref = max(float(np.abs(lam).max()) if lam.size else 0.0, abs(self.sigma))
+            rigid = np.abs(lam) < self.rigid_tol * wref
+            flex = lam[~rigid]
+            if self.user_sigma is None and flex.size and not adapted:
+                # re-shift once if σ is far too small for a free-free system (rigid-body
+                # modes dominate the factor) or too large for the lowest modes to come first
+                l1 = float(np.abs(flex).min())
+                s = abs(self.sigma)
+                if l1 > 0 and ((rigid.any() and s < 0.01 * l1) or s > 0.5 * l1):
+                    self.sigma = -0.05 * l1
+                    adapted = True
+                    continue
+            n_cplx = int(np.sum(flex.imag > _REAL_RTOL * np.abs(flex)))
+            if n_cplx >= n_want or k >= kmax:
+                return _Eig(lam, Q, None, wref, "sparse", self.sigma)
+            k = min(2 * k, kmax)
+
+    def _arnoldi(self, speed, sigma, k, v0=None, which="LM"):
+        """k eigenpairs nearest ``sigma`` (shift-invert); (λ, displacement vectors)."""
+        n = self.n
+        pat, dm, dd, dk = self.ops.parts(speed)
+        cplx = isinstance(sigma, complex) or np.iscomplexobj(sigma)
+        for attempt in range(4):
+            try:
+                lu = _splu(pat.csc(dk + sigma * dd + sigma * sigma * dm),
+                           f"speed {speed:g} rad/s")
+                break
+            except _Singular:
+                sigma = sigma * 1.0173 + (1e-3 if sigma == 0 else 0)
+        else:
+            raise ConvergenceError("K + σD + σ²M is singular for every shift tried",
+                                   where=f"modal at speed {speed:g} rad/s")
+        Mm, Dm = pat.csc(dm).tocsr(), pat.csc(dd).tocsr()
+        if self.omega0 is None:
+            # state scaling z = [q; v/ω0] with ω0 ~ the wanted |λ|, from the Rayleigh
+            # quotient of two inverse iterates (it keeps the operator far less non-normal
+            # than [q; v] with v ~ λq)
+            x = self._rng.standard_normal(n)
+            for _ in range(2):
+                x = np.real(lu.solve(np.asarray(Mm @ x)))
+                x /= max(np.linalg.norm(x), 1e-300)
+            Km = pat.csc(dk)
+            rq = abs(x @ (Km @ x)) / max(abs(x @ (Mm @ x)), 1e-300)
+            self.omega0 = max(np.sqrt(rq), abs(sigma), 1e-12) if np.isfinite(rq) else 1.0
+        w0 = float(self.omega0)
+
+        def mv(z):
+            z = np.ravel(z)
+            q, v = z[:n], w0 * z[n:]
+            wq = -lu.solve(np.asarray(Mm @ (v + sigma * q) + Dm @ q))
+            return np.concatenate([wq, (q + sigma * wq) / w0])
+
+        dtype = complex if cplx else float
+        if v0 is None:
+            v0 = self._rng.standard_normal(2 * n)
+        else:
+            v0 = np.concatenate([v0[:n], v0[n:] / w0])
+        where = f"modal at speed {speed:g} rad/s"
+        nu, Z = _krylov_schur(mv, 2 * n, k, dtype, np.asarray(v0), max(self.tol, 1e-13),
+                              where=where, rng=self._rng)
+        ok = np.abs(nu) > 1e-12 * np.abs(nu).max()  # ν ≈ 0: infinite eigenvalues
+        nu, Z = nu[ok], Z[:, ok]
+        lam = sigma + 1.0 / nu
+        # displacement part: from v/λ where |λ| > ω0 (there the v part is the larger one)
+        big = np.abs(lam) > w0
+        Q = np.where(big[None, :], w0 * Z[n:] / np.where(big, lam, 1.0)[None, :], Z[:n])
+        flex = np.abs(lam)[np.abs(lam) > self.rigid_tol * max(np.abs(lam).max(), abs(sigma))]
+        if flex.size:
+            self.omega0 = float(np.sqrt(flex.min() * flex.max()))
+        return lam, Q
+
+    def near(self, speed: float, target: complex, starts=()) -> _Eig:
+        """Eigenpairs nearest the complex ``target`` at ``speed``, for critical-speed
+        refinement: block inverse iteration on (A − σB)⁻¹B with σ = target (one complex LU),
+        started from the pencil vectors [φ; λφ] of ``starts`` = [(φ, λ), …] plus two random
+        vectors, Rayleigh–Ritz every step, until the Ritz pairs nearest σ have relative
+        residuals ≤ 1e-11 (at most 12 steps). Dense systems: a full dense solve."""
+        if not self.sparse:
+            return self.eig(speed, 0)
+        n = self.n
+        sigma = complex(target)
+        pat, dm, dd, dk = self.ops.parts(speed)
+        for attempt in range(4):
+            try:
+                lu = _splu(pat.csc(dk + sigma * dd + sigma * sigma * dm), f"speed {speed:g}")
+                break
+            except _Singular:
+                sigma = sigma * (1 + 1e-7 * (attempt + 1))
+        else:
+            raise ConvergenceError("K + σD + σ²M is singular near the target eigenvalue",
+                                   where=f"critical-speed refinement at {speed:g} rad/s")
+        Mm, Dm = pat.csc(dm).tocsr(), pat.csc(dd).tocsr()
+
+        w0 = max(abs(sigma), 1e-12)  # state scaling [q; v/ω0] (see _arnoldi)
+
+        def S(Z):
+            q, v = Z[:n], w0 * Z[n:]
+            wq = -lu.solve(np.asarray(Mm @ (v + sigma * q) + Dm @ q))
+            return np.vstack([wq, (q + sigma * wq) / w0])
+
+        cols = [np.concatenate([phi, lam * phi / w0]) for phi, lam in starts]
+        cols += [self._rng.standard_normal(2 * n) + 1j * self._rng.standard_normal(2 * n)
+                 for _ in range(2)]
+        X, _ = np.linalg.qr(np.column_stack(cols))
+        for it in range(12):
+            Y = S(X)
+            theta, W = np.linalg.eig(X.conj().T @ Y)
+            W = W / np.linalg.norm(W, axis=0)
+            R = np.linalg.norm(Y @ W - (X @ W) * theta[None, :], axis=0)
+            top = np.abs(theta) >= 0.5 * np.abs(theta).max()
+            if np.all(R[top] <= 1e-11 * np.abs(theta[top])):
+                break
+            X, _ = np.linalg.qr(Y)
+        Z = X @ W
+        lam = sigma + 1.0 / theta
+        big = np.abs(lam) > w0
+        Q = np.where(big[None, :], w0 * Z[n:] / np.where(big, lam, 1.0)[None, :], Z[:n])
+        wref = max(float(np.abs(lam).max()), abs(self.sigma))
+        return _Eig(lam, Q, None, wref, "sparse")
+
+    def left_vectors(self, speed: float, lam: np.ndarray) -> np.ndarray:
+        """Left eigenvectors u (u^H(λ²M + λD + K) = 0) for given λ by inverse iteration on
+        (λ²M + λD + K)^T, one LU per cluster of equal λ (a cluster gets a basis)."""
+        pat, dm, dd, dk = self.ops.parts(speed)
+        U = np.zeros((self.n, len(lam)), complex)
+        for c in _clusters(lam):
+            lc = lam[c].mean()
+            shift = lc + 1e-9 * abs(lc) * (1 + 1j) + (1e-12 if lc == 0 else 0)
+            lu = _splu(pat.csc(dk + shift * dd + shift * shift * dm), f"speed {speed:g}")
+            W = self._rng.standard_normal((self.n, len(c))) + 0j
+            for _ in range(3):
+                W = lu.solve(W, trans="T")
+                W, _ = np.linalg.qr(W)
+            U[:, c] = np.conj(W)
+        return U
+
+    # ---------------------------------------------------------------- processed modes
+    def select(self, e: _Eig, n_modes: int | None, include_overdamped: bool = False):
+        """(λ, Q, n_rigid, is_real mask) of the kept modes, raw shapes."""
+        lam = e.lam
+        a = np.abs(lam)
+        rigid = a < self.rigid_tol * e.omega_ref
+        n_rigid = int(round(rigid.sum() / 2))
+        real = np.abs(lam.imag) <= _REAL_RTOL * a
+        cplx = ~rigid & ~real & (lam.imag > 0)
+        pool = np.flatnonzero(cplx | (~rigid & real)) if include_overdamped \
+            else np.flatnonzero(cplx)
+        if n_modes is not None:
+            # the n_modes of lowest |λ| (what shift-invert finds first; excludes heavily
+            # damped high modes whose Im λ is small), then listed by damped frequency
+            pool = pool[np.argsort(a[pool], kind="stable")][:n_modes]
+        ci = pool[cplx[pool]]
+        ci = ci[np.argsort(lam.imag[ci], kind="stable")]
+        ri = pool[~cplx[pool]]
+        ri = ri[np.argsort(a[ri], kind="stable")]
+        idx = list(ci) + list(ri)
+        idx = np.array(idx, dtype=int)
+        return lam[idx], e.Q[:, idx], n_rigid, real[idx], idx
+
+    def finish(self, lam, Q, is_real):
+        """Circularise degenerate complex clusters, normalise, classify whirl."""
+        Q = Q.astype(complex, copy=True)
+        lam = lam.copy()
+        cx = np.flatnonzero(~is_real)
+        for c in _clusters(lam[cx]):
+            if len(c) > 1:
+                cols = cx[c]
+                Q[:, cols] = self._circularise(Q[:, cols])
+        Q, rot_only = _normalise(Q, self.geom.trans)
+        windex = self._whirl_index(Q, rot_only)
+        whirl = ["forward" if w > self.whirl_tol else "backward" if w < -self.whirl_tol
+                 else "none" for w in np.nan_to_num(windex, nan=0.0)]
+        for i in np.flatnonzero(is_real):
+            whirl[i] = "none"
+        return lam, Q, whirl, windex
+
+    def _fb(self, Q, rotations=False):
+        g = self.geom
+        if rotations:
+            a, b = Q[g.irz], -Q[g.iry]  # slopes (duy/dx, duz/dx) = (rz, −ry)
+        else:
+            a, b = Q[g.iy], Q[g.iz]
+        return a + 1j * b, a - 1j * b
+
+    def _circularise(self, Phi):
+        for rot in (False, True):
+            if (self.geom.iry.size if rot else self.geom.iy.size) == 0:
+                continue
+            F, B = self._fb(Phi, rot)
+            W = F.conj().T @ F - B.conj().T @ B
+            G = F.conj().T @ F + B.conj().T @ B
+            ev = np.linalg.eigvalsh(G)
+            # every combination must move the pairs (not just solver noise, 1e-6 in amplitude)
+            if ev.min() <= 1e-12 * np.linalg.norm(Phi, 2) ** 2:
+                continue
+            _, V = sla.eigh(W, G)
+            return Phi @ V
+        return Phi
+
+    def _whirl_index(self, Q, rot_only):
+        m = Q.shape[1]
+        out = np.full(m, np.nan)
+        for rot in (False, True):
+            pairs = self.geom.iry if rot else self.geom.iy
+            if pairs.size == 0:
+                continue
+            F, B = self._fb(Q, rot)
+            sf, sb = np.sum(np.abs(F) ** 2, 0), np.sum(np.abs(B) ** 2, 0)
+            tot = sf + sb
+            ref = np.sum(np.abs(Q) ** 2, 0)
+            ok = (tot > 1e-12 * ref) & (rot_only == rot)
+            out[ok] = ((sf - sb) / np.where(tot > 0, tot, 1.0))[ok]
+        return out
+
+    def modes(self, speed, n_modes, include_overdamped=False, e: _Eig | None = None) -> Modes:
+        if e is None:
+            e = self.eig(speed, n_modes)
+        lam, Q, n_rigid, is_real, _ = self.select(e, n_modes, include_overdamped)
+        lam, Q, whirl, windex = self.finish(lam, Q, is_real)
+        return Modes(speed=float(speed), eigenvalues=lam, shapes=Q,
+                     dofs=[(int(a), str(b)) for a, b in self.system.dofs], whirl=whirl,
+                     whirl_index=windex, n_rigid=n_rigid, node_x=self.geom.node_x,
+                     method=e.method)
+
+
+def _clusters(lam, rtol=_CLUSTER_RTOL):
+    """Groups (index arrays) of eigenvalues equal within rtol·|λ| (chained)."""
+    lam = np.asarray(lam)
+    if lam.size == 0:
+        return []
+    o = np.lexsort((lam.real, lam.imag))
+    groups, cur = [], [o[0]]
+    for i, j in zip(o[:-1], o[1:]):
+        if abs(lam[j] - lam[i]) <= rtol * max(abs(lam[i]), abs(lam[j]), 1e-300):
+            cur.append(j)
+        else:
+            groups.append(np.sort(cur))
+            cur = [j]
+    groups.append(np.sort(cur))
+    return groups
+
+
+def _normalise(Q, trans):
+    """Scale each column: largest translational |component| = 1 and real positive (rotations
+    if the mode has no translation). Returns (Q, rotation-only mask)."""
+    if Q.shape[1] == 0:
+        return Q, np.zeros(0, bool)
+    A = np.abs(Q)
+    at = A[trans].max(0) if trans.any() else np.zeros(Q.shape[1])
+    aa = A.max(0)
+    rot_only = ~(at > 1e-6 * aa)
+    mask = trans[:, None] | rot_only[None, :]
+    Am = np.where(mask, A, 0.0)
+    mx = Am.max(0)
+    mx = np.where(mx > 0, mx, 1.0)
+    p = np.argmax(Am >= (1 - 1e-6) * mx[None, :], axis=0)
+    qp = Q[p, np.arange(Q.shape[1])]
+    ph = np.where(np.abs(qp) > 0, np.conj(qp) / np.where(np.abs(qp) > 0, np.abs(qp), 1), 1)
+    return Q * (ph / mx)[None, :], rot_only
+
+
+def mac(A, B) -> np.ndarray:
+    """Modal assurance criterion |a^H b|² / (|a|² |b|²) between the columns of A and B."""
+    A = np.asarray(A)
+    B = np.asarray(B)
+    num = np.abs(A.conj().T @ B) ** 2
+    den = np.outer(np.sum(np.abs(A) ** 2, 0), np.sum(np.abs(B) ** 2, 0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+
+
+# ============================================================================ argument checks
+
+def _speeds(speeds, what="speeds") -> np.ndarray:
+    s = np.atleast_1d(np.asarray(speeds, dtype=float))
+    if s.ndim != 1 or s.size == 0:
+        raise ValueError(f"{what} must be a non-empty 1-D sequence of speeds [rad/s]")
+    if not np.all(np.isfinite(s)):
+        raise ValueError(f"{what} must be finite, got {s}")
+    return s
+
+
+def _positive_int(v, what):
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+        raise ValueError(f"{what} must be a positive integer, got {v!r}")
+    return int(v)
+
+
+def _dof_list(system, items, what) -> tuple[np.ndarray, list]:
+    """Indices and (node, DOF) labels of ``items``: (node, dof) pairs, global indices, or names
+    of ``system.outputs`` (expanded to their DOFs)."""
+    if isinstance(items, (str, int, np.integer)) or (
+            isinstance(items, tuple) and len(items) == 2 and isinstance(items[1], str)):
+        items = [items]
+    idx = []
+    dofs = system.dofs
+    for it in items:
+        if isinstance(it, str):
+            if it not in system.outputs:
+                raise ValueError(f"unknown {what} {it!r}; named outputs: "
+                                 f"{', '.join(system.outputs) or 'none'}")
+            idx.extend(system.outputs[it])
+        elif isinstance(it, (int, np.integer)) and not isinstance(it, bool):
+            if not 0 <= int(it) < system.n:
+                raise ValueError(f"{what} index {it} out of range 0..{system.n - 1}")
+            idx.append(int(it))
+        elif isinstance(it, (tuple, list)) and len(it) == 2:
+            try:
+                idx.append(system.dof_map.index(int(it[0]), str(it[1])))
+            except KeyError as exc:
+                raise ValueError(f"{what} {tuple(it)}: {exc.args[0]}") from None
+        else:
+            raise ValueError(f"{what} {it!r}: expected a (node, dof) pair, a DOF index or an "
+                             "output name")
+    if not idx:
+        raise ValueError(f"no {what} given")
+    idx = np.array(idx, dtype=int)
+    return idx, [(int(dofs[i][0]), str(dofs[i][1])) for i in idx]
+
+
+# ============================================================================ modal
+
+def modal(system, speed: float = 0.0, n_modes: int = 10, *, sparse: bool | None = None,
+          rigid_tol: float = 1e-6, include_overdamped: bool = False,
+          sigma: float | None = None, whirl_tol: float = 1e-3, tol: float = 0.0) -> Modes:
+    """Damped modes of ``system`` at reference speed ``speed`` [rad/s].
+
+    Parameters
+    ----------
+    n_modes : the number of modes with Im λ > 0 to return (lowest damped frequency first);
+        fewer if the system has fewer.
+    sparse : force the sparse shift-invert (True) or dense QZ (False) solver; default: sparse
+        above 600 DOFs.
+    rigid_tol : rigid-body threshold, relative to the largest |λ| computed (see module doc).
+    include_overdamped : let overdamped (real λ) modes compete for the ``n_modes`` places
+        (lowest |λ| first); they are listed after the oscillating ones.
+    sigma : real shift [rad/s] for the sparse solver (default: automatic, negative).
+    whirl_tol : whirl-index threshold between forward/backward and "none".
+    tol : relative residual tolerance of the sparse eigen-solver (0: 1e-13).
+
+    Raises ConvergenceError if the sparse eigen-solver fails (with the speed and why),
+    ValueError for bad arguments.
+
+    Examples
+    --------
+    >>> modes = modal(system, speed=100.0, n_modes=6)       # doctest: +SKIP
+    >>> modes.frequency_hz, modes.log_dec, modes.whirl      # doctest: +SKIP
+    """
+    speed = float(_speeds(speed, "speed")[0])
+    n_modes = _positive_int(n_modes, "n_modes")
+    s = _Solver(system, sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
+                whirl_tol=whirl_tol)
+    with s.threads():
+        return s.modes(speed, n_modes, include_overdamped)
+
+
+# ============================================================================ Campbell
+
+def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
+             sparse: bool | None = None, n_extra: int | None = None, refine: int = 2,
+             rigid_tol: float = 1e-6, whirl_tol: float = 1e-3, sigma: float | None = None,
+             tol: float = 1e-12) -> Campbell:
+    """Campbell diagram over ``speeds`` [rad/s] with MAC mode tracking and critical speeds.
+
+    The lowest ``n_modes`` modes at the first speed are followed from speed to speed by the
+    MAC of their shapes against ``n_modes + n_extra`` candidates computed at the next speed
+    (optimal one-to-one assignment, ``scipy.optimize.linear_sum_assignment``, on
+    1 − MAC + 1e-3 |Δf|/f_max: the small frequency term only breaks ties between equal MACs),
+    not by sorting, so crossing modes keep their identity. ``n_extra`` (default max(4, n_modes // 2)) keeps a tracked mode in the candidate
+    window when others cross it.
+
+    Critical speeds: for every tracked mode k and engine order e, each sign change of
+    f_k(Ω) − e Ω / 2π between neighbouring speeds is located by linear interpolation and then
+    refined by ``refine`` steps (default 2), each a modal solve at the current estimate (the
+    tracked mode found again by MAC; sparse systems: block inverse iteration at the
+    interpolated eigenvalue, one complex LU) followed by the root of the quadratic through the
+    last three points — ~1e-10 relative after two steps on the tested rotors. ``tol`` is the
+    sparse solver's residual tolerance (1e-12: far below plotting or critical-speed accuracy).
+    Dense solves up to 150 DOFs (:data:`CAMPBELL_DENSE_MAX_DOFS`), sparse above.
+
+    Returns a :class:`~windmill_fe.results.Campbell`; ``mac`` holds the MAC of each tracked
+    shape with its predecessor (low values flag uncertain tracking, e.g. at veering).
+    """
+    speeds = _speeds(speeds)
+    n_modes = _positive_int(n_modes, "n_modes")
+    orders = [float(e) for e in np.atleast_1d(np.asarray(engine_orders, dtype=float))]
+    if n_extra is None:
+        n_extra = max(4, n_modes // 2)
+    if isinstance(n_extra, bool) or int(n_extra) < 0:
+        raise ValueError(f"n_extra must be ≥ 0, got {n_extra!r}")
+    if int(refine) < 0:
+        raise ValueError(f"refine must be ≥ 0, got {refine!r}")
+    n_cand = n_modes + int(n_extra)
+    s = _Solver(system, sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
+                whirl_tol=whirl_tol, dense_max=CAMPBELL_DENSE_MAX_DOFS)
+    with s.threads():
+        return _campbell(s, speeds, n_modes, n_cand, orders, int(refine))
+
+
+def _campbell(s, speeds, n_modes, n_cand, orders, refine):
+    def candidates(speed, v0=None):
+        e = s.eig(speed, n_cand, v0=v0)
+        lam, Q, _, real, _ = s.select(e, n_cand)
+        return s.finish(lam, Q, real)[:3]
+
+    ns = len(speeds)
+    lam0, Q0, w0 = candidates(speeds[0])
+    m = min(n_modes, len(lam0))
+    if m == 0:
+        raise ValueError(f"the system has no oscillating modes at {speeds[0]:g} rad/s")
+    LAM = np.full((ns, m), np.nan + 0j)
+    WH = np.full((ns, m), "none", dtype="<U8")
+    MAC = np.zeros((ns, m))
+    SH = [None] * ns
+    LAM[0], WH[0], MAC[0] = lam0[:m], w0[:m], 1.0
+    prev = Q0[:, :m]
+    SH[0] = prev.copy()
+    for i in range(1, ns):
+        v0 = _start_vector(prev, LAM[i - 1]) if s.sparse else None
+        lam, Q, wh = candidates(speeds[i], v0)
+        rows, cols, macs = _assign(prev, LAM[i - 1], Q, lam)
+        for r, c, mv in zip(rows, cols, macs):
+            LAM[i, r], WH[i, r], MAC[i, r] = lam[c], wh[c], mv
+            prev[:, r] = Q[:, c]
+        SH[i] = prev.copy()
+
+    crit = []
+    f = LAM.imag / (2 * np.pi)
+    for e in orders:
+        g = f - e * speeds[:, None] / (2 * np.pi)
+        for k in range(m):
+            for i in range(ns):
+                gi = g[i, k]
+                if not np.isfinite(gi):
+                    continue
+                if gi == 0.0:
+                    crit.append(_crit(k, e, speeds[i], f[i, k], WH[i, k]))
+                    continue
+                if i + 1 < ns and np.isfinite(g[i + 1, k]) and gi * g[i + 1, k] < 0:
+                    crit.append(_refine_critical(s, k, e, speeds[i], speeds[i + 1], gi,
+                                                 g[i + 1, k], SH[i][:, k], SH[i + 1][:, k],
+                                                 LAM[i, k], LAM[i + 1, k], WH[i, k],
+                                                 WH[i + 1, k], n_cand, refine))
+    crit.sort(key=lambda c: (c["speed_rad_s"], c["mode"]))
+    return Campbell(speeds=speeds, eigenvalues=LAM, whirl=WH, mac=MAC, engine_orders=orders,
+                    critical_speeds=crit)
+
+
+def _start_vector(Q, lam):
+    """Real Krylov start vector in the span of the previous speed's modes z = [φ; λφ]."""
+    ok = np.isfinite(lam)
+    z = np.vstack([Q[:, ok], Q[:, ok] * lam[ok][None, :]])
+    scale = np.linalg.norm(z, axis=0)
+    v = (z / np.where(scale > 0, scale, 1)).sum(1)
+    v = v.real + v.imag
+    return v if np.linalg.norm(v) > 0 else None
+
+
+def _assign(prev, lam_prev, Q, lam):
+    """Rows (tracked modes), columns (candidates) and MACs of the optimal assignment."""
+    M = mac(prev, Q)
+    fp = np.abs(lam_prev.imag)[:, None]
+    fc = np.abs(lam.imag)[None, :]
+    scale = max(np.nanmax(np.abs(lam.imag)) if lam.size else 1.0, 1e-300)
+    cost = 1.0 - M + 1e-3 * np.abs(np.nan_to_num(fp, nan=0.0) - fc) / scale
+    rows, cols = linear_sum_assignment(cost)
+    return rows, cols, M[rows, cols]
+
+
+def _root_in(pts, a, b, fallback):
+    """Root inside [a, b] of the quadratic through three (x, g) points, else ``fallback``."""
+    if len(pts) < 3:
+        return fallback
+    x = np.array([p[0] for p in pts], float)
+    g = np.array([p[1] for p in pts], float)
+    lo, hi = min(a, b), max(a, b)
+    x0, h = x.mean(), max(np.ptp(x), 1e-300)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            co = np.polyfit((x - x0) / h, g, 2)
+        r = np.roots(co)
+    except (np.linalg.LinAlgError, ValueError):
+        return fallback
+    r = x0 + h * r[np.isreal(r)].real
+    r = r[(r >= lo) & (r <= hi)]
+    if r.size == 0:
+        return fallback
+    return float(r[np.argmin(np.abs(r - fallback))])
+
+
+def _crit(k, e, speed, f, whirl):
+    return {"mode": int(k), "engine_order": float(e), "speed_rad_s": float(speed),
+            "speed_rpm": float(speed * 30 / np.pi), "frequency_hz": float(f),
+            "whirl": str(whirl)}
+
+
+def _refine_critical(s, k, e, a, b, ga, gb, sha, shb, la, lb, wa, wb, n_cand, refine):
+    """Critical speed of tracked mode k on engine order e in [a, b], g(a) g(b) < 0 with
+    g(Ω) = f_k(Ω) − eΩ/2π: linear interpolation, then ``refine`` steps, each evaluating g by
+    a modal solve at the current estimate (the mode found again by MAC) and moving to the root
+    of the quadratic through the last three points (secant on the bracket if that root
+    leaves it)."""
+    def secant(a, ga, b, gb):
+        return (a * gb - b * ga) / (gb - ga)
+
+    c = secant(a, ga, b, gb)
+    whirl = wa if abs(c - a) <= abs(b - c) else wb
+    pts = [(a, ga), (b, gb)]
+    for _ in range(refine):
+        t = (c - a) / (b - a)
+        target = (1 - t) * la + t * lb
+        if s.sparse:
+            lam, Q, _, real, _ = s.select(s.near(c, target, starts=[(sha, la), (shb, lb)]),
+                                          None)
+        else:
+            lam, Q, _, real, _ = s.select(s.eig(c, n_cand), n_cand)
+        lam, Q, wh = s.finish(lam, Q, real)[:3]
+        if lam.size == 0:
+            break
+        M = np.maximum(mac(sha[:, None], Q)[0], mac(shb[:, None], Q)[0])
+        df = np.abs(lam - target) / max(abs(target), 1e-300)
+        j = int(np.argmax(M - 0.1 * df))
+        if M[j] < 0.5:
+            break  # the mode was not found again: keep the current estimate
+        gc = lam[j].imag / (2 * np.pi) - e * c / (2 * np.pi)
+        whirl = wh[j]
+        if gc == 0.0:
+            break
+        pts.append((c, gc))
+        if gc * ga < 0:  # root in [a, c]
+            b, gb, lb, shb = c, gc, lam[j], Q[:, j]
+        else:  # root in [c, b]
+            a, ga, la, sha = c, gc, lam[j], Q[:, j]
+        c_new = _root_in(pts[-3:], a, b, secant(a, ga, b, gb))
+        done = abs(c_new - c) <= 1e-13 * max(abs(c), 1e-300)
+        c = c_new
+        if done:
+            break
+    t = (c - a) / (b - a)
+    fc = ((1 - t) * la.imag + t * lb.imag) / (2 * np.pi)
+    if e != 0:
+        fc = e * c / (2 * np.pi)  # on the engine-order line (= the mode at the crossing)
+    return _crit(k, e, c, fc, whirl)
+
+
+# ============================================================================ unbalance
+
+def unbalance_response(system, speeds, outputs=None, spool: str | None = None
+                       ) -> UnbalanceResponse:
+    """Steady-state unbalance response over ``speeds`` [rad/s].
+
+    At every speed Ω solves Z(ω, Ω) X = F(Ω) with Z = K − ω²M + iω(C + ΩG)
+    (:meth:`LinearSystem.dynamic_stiffness`), ω = ratio · Ω the excitation frequency of the
+    unbalances' spool, and F from :meth:`LinearSystem.unbalance_amplitude` (forward rotating,
+    F_y = m e ω² e^{iθ}, F_z = −i F_y). ``spool`` restricts to one spool's unbalances; without
+    it all unbalances must share one speed ratio.
+
+    ``outputs``: names of ``system.outputs``, node ids (their uy, uz pair) or (node, dof)
+    pairs; default: every named output, else every node with uy and uz.
+    """
+    speeds = _speeds(speeds)
+    if spool is not None and spool not in system.spool_ratio:
+        raise ValueError(f"unknown spool {spool!r}; spools: {', '.join(system.spool_ratio) or 'none'}")
+    ubs = [u for u in system.unbalances if spool is None or u.spool == spool]
+    if not ubs:
+        raise ValueError("the system has no unbalance" + (f" on spool {spool!r}" if spool else ""))
+    ratios = sorted({float(u.ratio) for u in ubs})
+    if len(ratios) > 1:
+        raise ValueError(f"unbalances on spools with different speed ratios {ratios}: pass "
+                         f"spool= (one of {', '.join(sorted({u.spool for u in ubs}))})")
+    ratio = ratios[0]
+    names, groups, idx = _response_outputs(system, outputs)
+    ops = _Ops(system)
+    n = system.n
+    X = np.zeros((len(speeds), len(idx)), complex)
+    F = np.stack([system.unbalance_amplitude(float(S), spool) for S in speeds])
+    for i, S in enumerate(speeds):
+        if not np.any(F[i]):
+            continue
+        w = ratio * S
+        pat, dm, dd, dk = ops.parts(S)
+        Zm = pat.csc(dk - w * w * dm + 1j * w * dd)
+        try:
+            lu = _splu(Zm, f"speed {S:g}")
+        except _Singular:
+            raise ConvergenceError("the dynamic stiffness is singular (undamped resonance or "
+                                   "an unsupported rigid-body motion)",
+                                   where=f"unbalance response at {S:g} rad/s") from None
+        X[i] = lu.solve(F[i])[idx]
+    cols_y, cols_z = [], []
+    pos = 0
+    Y = np.zeros((len(speeds), len(groups)), complex)
+    Zc = np.full((len(speeds), len(groups)), np.nan + 1j * np.nan)
+    for j, g in enumerate(groups):
+        Y[:, j] = X[:, pos]
+        if len(g) == 2:
+            Zc[:, j] = X[:, pos + 1]
+        pos += len(g)
+    return UnbalanceResponse(speeds=speeds, Y=Y, Z=Zc, output_names=names, output_dofs=groups,
+                             ratio=ratio, spool=spool)
+
+
+def _response_outputs(system, outputs):
+    dofs = system.dofs
+    if outputs is None:
+        if system.outputs:
+            outputs = list(system.outputs)
+        else:
+            g = _Geometry.of(system)
+            outputs = [int(dofs[i][0]) for i in g.iy]
+            if not outputs:
+                raise ValueError("the system has no named outputs and no node with uy and uz; "
+                                 "pass outputs=")
+    elif isinstance(outputs, (str, int, np.integer)) or (
+            isinstance(outputs, tuple) and len(outputs) == 2 and isinstance(outputs[1], str)):
+        outputs = [outputs]
+    names, groups, idx = [], [], []
+    for o in outputs:
+        if isinstance(o, str):
+            if o not in system.outputs:
+                raise ValueError(f"unknown output {o!r}; named outputs: "
+                                 f"{', '.join(system.outputs) or 'none'}")
+            ii = list(system.outputs[o])
+            name = o
+        elif isinstance(o, (int, np.integer)) and not isinstance(o, bool):
+            try:
+                ii = [system.dof_map.index(int(o), "uy"), system.dof_map.index(int(o), "uz")]
+            except KeyError as exc:
+                raise ValueError(f"output node {o}: {exc.args[0]} (a node output needs uy and "
+                                 "uz)") from None
+            name = f"node {int(o)}"
+        elif isinstance(o, (tuple, list)) and len(o) == 2:
+            try:
+                ii = [system.dof_map.index(int(o[0]), str(o[1]))]
+            except KeyError as exc:
+                raise ValueError(f"output {tuple(o)}: {exc.args[0]}") from None
+            name = f"{int(o[0])}.{o[1]}"
+        else:
+            raise ValueError(f"output {o!r}: expected an output name, a node id or a "
+                             "(node, dof) pair")
+        if len(ii) not in (1, 2):
+            raise ValueError(f"output {name!r} has {len(ii)} DOFs; expected 1 or a (uy, uz) pair")
+        names.append(name)
+        groups.append([(int(dofs[i][0]), str(dofs[i][1])) for i in ii])
+        idx.extend(ii)
+    return names, groups, np.array(idx, dtype=int)
+
+
+# ============================================================================ FRF
+
+def frf(system, inputs, outputs, frequencies_hz, speed: float = 0.0, kind: str = "receptance",
+        method: str = "direct", n_modes: int | None = None, *, sparse: bool | None = None,
+        rigid_tol: float = 1e-6) -> FRF:
+    """Frequency response functions H[f, out, in] at ``frequencies_hz`` [Hz], rotor speed
+    ``speed`` [rad/s].
+
+    ``inputs`` / ``outputs``: (node, dof) pairs, global DOF indices or output names.
+    ``kind``: receptance (m/N), mobility (iω H) or accelerance (−ω² H).
+
+    * ``method="direct"``: Z(ω) = K − ω²M + iω(C + ΩG) factorised (sparse LU) per frequency,
+      solved for the input columns only.
+    * ``method="modal"``: H(ω) = Σ_k x_k y_k^H [0; f] / (iω − λ_k) over λ_k and conj(λ_k)
+      (plus real modes), right/left eigenvectors of the first-order pencil biorthonormalised
+      (Y^H B X = I, degenerate clusters included), truncated to the lowest ``n_modes`` modes
+      (default: all with the dense solver, 20 with the sparse one). DOFs with neither mass nor
+      damping add their static compliance (the infinite-eigenvalue part) exactly. Rigid-body
+      modes are not included (use the direct method for free-free systems). Vectorised over
+      frequencies.
+    """
+    if kind not in _KINDS:
+        raise ValueError(f"unknown FRF kind {kind!r}; expected one of {', '.join(_KINDS)}")
+    if method not in ("direct", "modal"):
+        raise ValueError(f"unknown FRF method {method!r}; expected 'direct' or 'modal'")
+    fr = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
+    if fr.ndim != 1 or fr.size == 0 or not np.all(np.isfinite(fr)):
+        raise ValueError("frequencies_hz must be a non-empty 1-D sequence of finite values [Hz]")
+    speed = float(_speeds(speed, "speed")[0])
+    ii, in_lab = _dof_list(system, inputs, "input")
+    oi, out_lab = _dof_list(system, outputs, "output")
+    w = 2 * np.pi * fr
+    if method == "direct":
+        H = _frf_direct(system, ii, oi, w, speed)
+    else:
+        if n_modes is not None:
+            n_modes = _positive_int(n_modes, "n_modes")
+        H = _frf_modal(system, ii, oi, w, speed, n_modes, sparse, rigid_tol)
+    res = FRF(frequencies=fr, H=H, kind="receptance", inputs=in_lab, outputs=out_lab,
+              method=method, speed=speed)
+    return res if kind == "receptance" else res.to(kind)
+
+
+def _frf_direct(system, ii, oi, w, speed):
+    ops = _Ops(system)
+    pat, dm, dd, dk = ops.parts(speed)
+    n = system.n
+    E = np.zeros((n, len(ii)), complex)
+    E[ii, np.arange(len(ii))] = 1.0
+    H = np.empty((len(w), len(oi), len(ii)), complex)
+    if n <= 64:  # batched dense solves
+        Mm, Dm, Km = (pat.csc(x).toarray() for x in (dm, dd, dk))
+        for s0 in range(0, len(w), 256):
+            ww = w[s0:s0 + 256][:, None, None]
+            Z = Km[None] - ww ** 2 * Mm[None] + 1j * ww * Dm[None]
+            try:
+                X = np.linalg.solve(Z, np.broadcast_to(E, (len(ww), n, len(ii))))
+            except np.linalg.LinAlgError:
+                raise ConvergenceError("the dynamic stiffness is singular at some frequency "
+                                       "(free-free system at 0 Hz, or an undamped resonance)",
+                                       where="FRF (direct)") from None
+            H[s0:s0 + 256] = X[:, oi, :]
+        return H
+    for j, wj in enumerate(w):
+        try:
+            lu = _splu(pat.csc(dk - wj * wj * dm + 1j * wj * dd), f"{wj / 2 / np.pi:g} Hz")
+        except _Singular:
+            raise ConvergenceError("the dynamic stiffness is singular (free-free system at 0 Hz, "
+                                   "or an undamped resonance)",
+                                   where=f"FRF (direct) at {wj / 2 / np.pi:g} Hz") from None
+        H[j] = lu.solve(E)[oi]
+    return H
+
+
+def _frf_modal(system, ii, oi, w, speed, n_modes, sparse, rigid_tol):
+    s = _Solver(system, sparse=sparse, rigid_tol=rigid_tol)
+    if n_modes is None and s.sparse:
+        n_modes = 20
+    with s.threads():
+        e = s.eig(speed, n_modes or 0, want_left=True)
+    lam, Q, n_rigid, real, sel = s.select(e, n_modes, include_overdamped=True)
+    U = e.U[:, sel]
+    if n_rigid:
+        warnings.warn(f"modal FRF: {n_rigid} rigid-body mode(s) are not included; use "
+                      "method='direct' for free-free systems", RuntimeWarning, stacklevel=3)
+    M, D, K = s.ops.matrices(speed)
+    # biorthonormalisation: P_jk = y_j^H B x_k = −u_j^H K q_k / λ_j + λ_k u_j^H M q_k
+    Uh = U.conj().T
+    P = -(Uh @ (K @ Q)) / lam[:, None] + (Uh @ (M @ Q)) * lam[None, :]
+    try:
+        Wm = np.linalg.solve(P, Uh[:, ii])  # (m, n_in): P⁻¹ U^H [unit forces]
+    except np.linalg.LinAlgError:
+        raise ConvergenceError("left and right eigenvectors could not be biorthonormalised "
+                               "(defective eigenvalue?)", where=f"modal FRF at {speed:g} rad/s") \
+            from None
+    Qo = Q[oi]
+    s_ = 1j * w[:, None]
+    R = 1.0 / (s_ - lam[None, :])
+    H = np.einsum("ok,fk,ki->foi", Qo, R, Wm)
+    cx = ~real
+    if cx.any():
+        Rc = 1.0 / (s_ - np.conj(lam[cx])[None, :])
+        H += np.einsum("ok,fk,ki->foi", np.conj(Qo[:, cx]), Rc, np.conj(Wm[cx]))
+    # static compliance of DOFs with neither mass nor damping (the infinite eigenvalues)
+    b0 = _massless_static_sparse(M, D)
+    if b0.any():
+        bi = np.flatnonzero(b0)
+        Kbb = K.tocsr()[bi][:, bi].toarray()
+        Cbb = np.linalg.inv(Kbb)
+        pos = {g: j for j, g in enumerate(bi)}
+        for a, o in enumerate(oi):
+            for c, i in enumerate(ii):
+                if o in pos and i in pos:
+                    H[:, a, c] += Cbb[pos[o], pos[i]]
+    return H
+
+
+__all__ = ["modal", "campbell", "unbalance_response", "frf", "mac", "DENSE_MAX_DOFS",
+           "CAMPBELL_DENSE_MAX_DOFS"]

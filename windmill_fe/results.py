@@ -1,0 +1,646 @@
+"""Result types of the linear analyses, with exact save/load and plotting.
+
+Every result is a dataclass holding plain values (numpy arrays, floats, strings, lists). Units
+are SI except where a name says otherwise (``frequency_hz``, ``speed_rpm``); speeds are in rad/s.
+
+Files. ``result.save(path)`` writes one numpy ``.npz`` archive (no pickle): every array field
+as its own entry (complex arrays included) and one ``__meta__`` entry, a UTF-8 JSON document
+with the format name, the format version (:data:`FORMAT_VERSION`), the result type and the
+non-array fields. ``Type.load(path)`` and :func:`load_result` read it back; the round trip is
+exact (arrays bit for bit, floats through their shortest round-trip repr), and ``==`` between
+two results compares every field exactly (NaN equal to NaN).
+
+Plots. ``result.plot(ax=None, **kw)`` draws with matplotlib's object API on an Agg canvas (no
+``pyplot``, no window, no global state) and returns the :class:`matplotlib.figure.Figure`;
+pass ``ax`` to draw into an existing axes (then its figure is returned). matplotlib is imported
+only inside ``plot``.
+
+Conventions (ARCHITECTURE.md): x is the spin axis; a lateral displacement is r = uy + i uz.
+Eigenvalues λ [rad/s] are those of λ²M + λ(C + ΩG) + K = 0; a mode is
+q(t) = Re(φ e^{λt}). A harmonic amplitude X means x(t) = Re(X e^{iωt}).
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, ClassVar, Sequence
+
+import numpy as np
+
+FORMAT = "windmill_fe.result"
+FORMAT_VERSION = 1
+
+_TYPES: dict[str, type] = {}
+
+WHIRL_COLORS = {"forward": "tab:blue", "backward": "tab:red", "none": "0.45"}
+
+
+# ============================================================================ base
+
+def _to_json(value):
+    """Plain JSON value of a non-array field (tuples become lists; numpy scalars Python)."""
+    if isinstance(value, dict):
+        return {str(k): _to_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_to_json(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return value
+
+
+def _dofs_from_json(v):
+    return [(int(n), str(d)) for n, d in v]
+
+
+def _eq(a, b) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        a, b = np.asarray(a), np.asarray(b)
+        if a.shape != b.shape or a.dtype.kind != b.dtype.kind:
+            return False
+        if a.dtype.kind in "fc":
+            return bool(np.array_equal(a, b, equal_nan=True))
+        return bool(np.array_equal(a, b))
+    if isinstance(a, float) and isinstance(b, float):
+        return a == b or (np.isnan(a) and np.isnan(b))
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_eq(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_eq(a[k], b[k]) for k in a)
+    return a == b
+
+
+class Result:
+    """Base of the result types: save/load, exact equality, figure helper."""
+
+    #: fields stored as npz arrays (everything else goes into the JSON metadata)
+    _arrays: ClassVar[tuple[str, ...]] = ()
+    #: JSON -> value converters for fields that need one (e.g. lists of DOF tuples)
+    _decode: ClassVar[dict[str, Any]] = {}
+
+    def __init_subclass__(cls, **kw):
+        super().__init_subclass__(**kw)
+        _TYPES[cls.__name__] = cls
+
+    # ------------------------------------------------------------------ save / load
+    def save(self, path) -> Path:
+        """Write the result to ``path`` (an ``.npz`` archive, used exactly as given)."""
+        path = Path(path)
+        arrays, meta = {}, {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in self._arrays:
+                if v is None:
+                    meta[f.name] = None
+                else:
+                    arrays["a_" + f.name] = np.asarray(v)
+            else:
+                meta[f.name] = _to_json(v)
+        doc = {"format": FORMAT, "format_version": FORMAT_VERSION,
+               "type": type(self).__name__, "package_version": _package_version(),
+               "fields": meta}
+        text = json.dumps(doc, allow_nan=True)
+        arrays["__meta__"] = np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
+        with open(path, "wb") as fh:
+            np.savez(fh, **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path):
+        """Read a result written by :meth:`save`. ``Result.load`` (or :func:`load_result`)
+        returns whatever type is stored; ``Modes.load`` insists on a Modes file."""
+        doc, arrays = _read(path)
+        name = doc["type"]
+        if name not in _TYPES:
+            raise ValueError(f"{path}: unknown result type {name!r}; known: {', '.join(_TYPES)}")
+        kind = _TYPES[name]
+        if cls is not Result and not issubclass(kind, cls):
+            raise ValueError(f"{path} holds a {name} result, not a {cls.__name__}")
+        kw = {}
+        meta = doc["fields"]
+        for f in fields(kind):
+            if f.name in kind._arrays:
+                key = "a_" + f.name
+                kw[f.name] = arrays[key] if key in arrays else meta.get(f.name)
+            elif f.name in meta:
+                v = meta[f.name]
+                dec = kind._decode.get(f.name)
+                kw[f.name] = dec(v) if (dec is not None and v is not None) else v
+        return kind(**kw)
+
+    # ------------------------------------------------------------------ equality
+    def __eq__(self, other):
+        if type(other) is not type(self):
+            return NotImplemented
+        return all(_eq(getattr(self, f.name), getattr(other, f.name)) for f in fields(self))
+
+    __hash__ = None
+
+
+def _package_version() -> str:
+    try:
+        from . import __version__
+        return __version__
+    except Exception:  # pragma: no cover - partial installs
+        return "unknown"
+
+
+def _read(path):
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{path}: not a windmill_fe result file ({exc})") from None
+    if "__meta__" not in arrays:
+        raise ValueError(f"{path}: not a windmill_fe result file (no __meta__ entry)")
+    doc = json.loads(arrays.pop("__meta__").tobytes().decode("utf-8"))
+    if doc.get("format") != FORMAT:
+        raise ValueError(f"{path}: format {doc.get('format')!r} is not {FORMAT!r}")
+    if int(doc.get("format_version", 0)) > FORMAT_VERSION:
+        raise ValueError(f"{path}: result format version {doc['format_version']} is newer than "
+                         f"this windmill_fe reads ({FORMAT_VERSION}); upgrade windmill_fe")
+    return doc, arrays
+
+
+def load_result(path) -> Result:
+    """Load any result file written by ``.save``; the type comes from the file."""
+    return Result.load(path)
+
+
+def _figure(ax, nrows=1, sharex=True, figsize=(7.0, 4.5)):
+    """(figure, list of axes): new Agg figure with ``nrows`` stacked axes, or ``ax``'s figure.
+    ``ax`` may be one axes or a sequence of ``nrows`` axes."""
+    if ax is not None:
+        axes = list(ax) if isinstance(ax, (list, tuple, np.ndarray)) else [ax]
+        return axes[0].figure, axes
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    axs = fig.subplots(nrows, 1, sharex=sharex, squeeze=False)[:, 0]
+    return fig, list(axs)
+
+
+# ============================================================================ modal quantities
+
+def frequency_hz(lam) -> np.ndarray:
+    """Damped natural frequency Im λ / 2π [Hz]."""
+    return np.asarray(lam).imag / (2 * np.pi)
+
+
+def natural_frequency_hz(lam) -> np.ndarray:
+    """Undamped natural frequency |λ| / 2π [Hz]."""
+    return np.abs(np.asarray(lam)) / (2 * np.pi)
+
+
+def damping_ratio(lam) -> np.ndarray:
+    """ζ = −Re λ / |λ| (NaN for λ = 0)."""
+    lam = np.asarray(lam)
+    a = np.abs(lam)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(a > 0, -lam.real / np.where(a > 0, a, 1.0), np.nan)
+
+
+def log_dec(lam) -> np.ndarray:
+    """Logarithmic decrement δ = 2πζ / sqrt(1 − ζ²) = −2π Re λ / Im λ (inf for |ζ| ≥ 1)."""
+    z = damping_ratio(lam)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.sqrt(np.clip(1 - z * z, 0.0, None))
+        return np.where(s > 0, 2 * np.pi * z / np.where(s > 0, s, 1.0), np.copysign(np.inf, z))
+
+
+# ============================================================================ Modes
+
+@dataclass(eq=False)
+class Modes(Result):
+    """Damped modes at one speed.
+
+    ``eigenvalues`` λ_k [rad/s] (Im λ > 0 first, sorted by Im λ; overdamped real ones after,
+    only when asked for); ``shapes`` (n_dof, n_modes) complex displacement parts φ_k,
+    normalised so that the largest translational component is 1 (real); ``dofs`` the (node,
+    DOF) of each row; ``whirl`` "forward" | "backward" | "none" per mode and ``whirl_index``
+    (S_f − S_b)/(S_f + S_b) ∈ [−1, 1] with S_f = Σ|φ_uy + iφ_uz|², S_b = Σ|φ_uy − iφ_uz|²
+    over the nodes (NaN if no lateral pair moves); ``n_rigid`` rigid-body modes dropped;
+    ``node_x`` the axial coordinate [m] of each row's node (for plots; node ids if unknown).
+    """
+
+    speed: float
+    eigenvalues: np.ndarray
+    shapes: np.ndarray
+    dofs: list
+    whirl: list
+    whirl_index: np.ndarray
+    n_rigid: int = 0
+    node_x: np.ndarray | None = None
+    method: str = "dense"
+
+    _arrays: ClassVar = ("eigenvalues", "shapes", "whirl_index", "node_x")
+    _decode: ClassVar = {"dofs": _dofs_from_json}
+
+    @property
+    def n_modes(self) -> int:
+        return len(self.eigenvalues)
+
+    def __len__(self) -> int:
+        return self.n_modes
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        """Damped natural frequencies Im λ / 2π [Hz]."""
+        return frequency_hz(self.eigenvalues)
+
+    @property
+    def natural_frequency_hz(self) -> np.ndarray:
+        """Undamped natural frequencies |λ| / 2π [Hz]."""
+        return natural_frequency_hz(self.eigenvalues)
+
+    @property
+    def damping_ratio(self) -> np.ndarray:
+        return damping_ratio(self.eigenvalues)
+
+    @property
+    def log_dec(self) -> np.ndarray:
+        return log_dec(self.eigenvalues)
+
+    def to_dict(self) -> dict:
+        """``{"frequency_hz": [...], "damping_ratio": [...], "log_dec": [...], "whirl": [...]}``,
+        one entry per mode (plain Python values, JSON-ready)."""
+        return {"frequency_hz": [float(v) for v in self.frequency_hz],
+                "damping_ratio": [float(v) for v in self.damping_ratio],
+                "log_dec": [float(v) for v in self.log_dec],
+                "whirl": [str(w) for w in self.whirl]}
+
+    def shape(self, k: int, dof: str) -> tuple[np.ndarray, np.ndarray]:
+        """(node_x, φ) of mode ``k`` on one DOF name, sorted by x (then node id)."""
+        rows = np.array([i for i, (_, d) in enumerate(self.dofs) if d == dof], dtype=int)
+        x = (np.asarray(self.node_x, float)[rows] if self.node_x is not None
+             else np.array([self.dofs[i][0] for i in rows], float))
+        o = np.argsort(x, kind="stable")  # rows are in node order: ties keep node order
+        return x[o], self.shapes[rows[o], k]
+
+    def plot(self, ax=None, modes: Sequence[int] | None = None, part: str = "real", **kw):
+        """Mode shapes: uy (solid) and uz (dashed) along x for ``modes`` (default: the first
+        six). ``part``: "real", "imag" or "abs" of the normalised complex shape."""
+        fig, (ax,) = _figure(ax)
+        take = {"real": np.real, "imag": np.imag, "abs": np.abs}[part]
+        modes = range(min(self.n_modes, 6)) if modes is None else modes
+        for k in modes:
+            color = f"C{k % 10}"
+            lab = f"{k + 1}: {self.frequency_hz[k]:.4g} Hz {self.whirl[k]}"
+            for dof, ls in (("uy", "-"), ("uz", "--")):
+                x, phi = self.shape(k, dof)
+                if not len(x):
+                    continue
+                # one line through the first node at each axial position (the rotor, say);
+                # further nodes at an x already taken (stator, casing) as separate markers
+                first = np.r_[True, np.diff(x) > 0]
+                ax.plot(x[first], take(phi[first]), ls, color=color, marker=".", ms=3,
+                        label=lab if dof == "uy" else None, **kw)
+                if not first.all():
+                    ax.plot(x[~first], take(phi[~first]), "s" if dof == "uy" else "D",
+                            mfc="none", color=color, ms=5, ls="none")
+        ax.axhline(0.0, color="0.7", lw=0.6)
+        ax.set_xlabel("x [m]" if self.node_x is not None else "node")
+        ax.set_ylabel(f"normalised displacement ({part}; uy solid, uz dashed)")
+        ax.set_title(f"Mode shapes at {self.speed:.4g} rad/s ({self.speed * 30 / np.pi:.4g} rpm)")
+        if self.n_modes:
+            ax.legend(fontsize="small")
+        return fig
+
+
+# ============================================================================ Campbell
+
+@dataclass(eq=False)
+class Campbell(Result):
+    """Campbell diagram: modes tracked over speed by MAC.
+
+    ``eigenvalues`` (n_speeds, n_modes): column k follows one mode (tracked, not sorted);
+    ``whirl`` (n_speeds, n_modes) strings; ``mac`` (n_speeds, n_modes) the MAC of each tracked
+    shape with the previous speed's (1 at the first speed); ``critical_speeds`` a list of dicts
+    ``{mode, engine_order, speed_rad_s, speed_rpm, frequency_hz, whirl}`` where the damped
+    frequency of tracked mode ``mode`` (0-based column) meets the engine-order line
+    f = e Ω / 2π.
+    """
+
+    speeds: np.ndarray
+    eigenvalues: np.ndarray
+    whirl: np.ndarray
+    mac: np.ndarray
+    engine_orders: list = field(default_factory=lambda: [1.0])
+    critical_speeds: list = field(default_factory=list)
+
+    _arrays: ClassVar = ("speeds", "eigenvalues", "whirl", "mac")
+
+    @property
+    def n_modes(self) -> int:
+        return self.eigenvalues.shape[1]
+
+    @property
+    def frequencies(self) -> np.ndarray:
+        """Damped natural frequencies [Hz], (n_speeds, n_modes)."""
+        return frequency_hz(self.eigenvalues)
+
+    frequency_hz = frequencies
+
+    @property
+    def natural_frequencies(self) -> np.ndarray:
+        return natural_frequency_hz(self.eigenvalues)
+
+    @property
+    def damping_ratios(self) -> np.ndarray:
+        return damping_ratio(self.eigenvalues)
+
+    @property
+    def log_decs(self) -> np.ndarray:
+        return log_dec(self.eigenvalues)
+
+    @property
+    def speeds_rpm(self) -> np.ndarray:
+        return np.asarray(self.speeds) * 30 / np.pi
+
+    def plot(self, ax=None, engine_orders=None, critical=True, **kw):
+        """Frequency [Hz] against speed [rpm], each tracked mode a line coloured by its whirl
+        (forward blue, backward red, none grey) sample by sample; engine-order lines dashed;
+        critical speeds as black circles."""
+        from matplotlib.collections import LineCollection
+        from matplotlib.lines import Line2D
+
+        fig, (ax,) = _figure(ax)
+        rpm = self.speeds_rpm
+        f = self.frequencies
+        for k in range(self.n_modes):
+            pts = np.column_stack([rpm, f[:, k]])
+            if len(rpm) > 1:
+                segs = np.stack([pts[:-1], pts[1:]], axis=1)
+                cols = [WHIRL_COLORS.get(str(w), "0.45") for w in self.whirl[1:, k]]
+                ax.add_collection(LineCollection(segs, colors=cols, linewidths=1.5, **kw))
+            ax.scatter(rpm, f[:, k], s=6, c=[WHIRL_COLORS.get(str(w), "0.45")
+                                             for w in self.whirl[:, k]], zorder=3)
+        orders = self.engine_orders if engine_orders is None else engine_orders
+        top = np.nanmax(f) * 1.1 if f.size and np.isfinite(np.nanmax(f)) else 1.0
+        for e in orders:
+            fe = e * np.asarray(self.speeds) / (2 * np.pi)
+            ax.plot(rpm, fe, "k--", lw=0.8)
+            if len(rpm) and fe[-1] > 0:
+                i = np.searchsorted(fe, top) - 1 if fe[-1] > top else len(fe) - 1
+                i = max(int(i), 0)
+                ax.annotate(f"{e:g}x", (rpm[i], fe[i]), fontsize="small",
+                            xytext=(2, 2), textcoords="offset points")
+        if critical and self.critical_speeds:
+            ax.plot([c["speed_rpm"] for c in self.critical_speeds],
+                    [c["frequency_hz"] for c in self.critical_speeds], "o", mfc="none",
+                    mec="k", ms=7, zorder=4)
+        if len(rpm):
+            ax.set_xlim(rpm.min(), rpm.max() if rpm.max() > rpm.min() else rpm.min() + 1)
+        ax.set_ylim(0, top)
+        ax.set_xlabel("Speed [rpm]")
+        ax.set_ylabel("Frequency [Hz]")
+        ax.set_title("Campbell diagram")
+        handles = [Line2D([], [], color=c, label=w) for w, c in WHIRL_COLORS.items()]
+        handles.append(Line2D([], [], color="k", ls="--", label="engine order"))
+        if self.critical_speeds:
+            handles.append(Line2D([], [], color="k", marker="o", mfc="none", ls="",
+                                  label="critical speed"))
+        ax.legend(handles=handles, fontsize="small")
+        return fig
+
+
+# ============================================================================ unbalance
+
+def _dof_groups_from_json(v):
+    return [[(int(n), str(d)) for n, d in g] for g in v]
+
+
+@dataclass(eq=False)
+class UnbalanceResponse(Result):
+    """Steady unbalance response over speed.
+
+    ``Y``, ``Z`` (n_speeds, n_outputs) complex amplitudes [m] of uy and uz of each output:
+    uy(t) = Re(Y e^{iωt}), ω = ``ratio`` · Ω the excitation frequency. For a single-DOF output
+    ``Y`` holds that DOF and ``Z`` is NaN. ``output_names`` labels the columns and
+    ``output_dofs`` lists each output's (node, DOF) pairs.
+
+    Orbit (for lateral pairs): r = uy + i uz = r₊ e^{iωt} + r₋ e^{−iωt} with
+    r₊ = (Y + iZ)/2 (forward circle), r₋ = conj((Y − iZ)/2) (backward circle); semi-major axis
+    |r₊| + |r₋|, semi-minor ||r₊| − |r₋||, inclination of the major axis from +y
+    (arg r₊ + arg r₋)/2 (mod π), whirl forward if |r₊| > |r₋|.
+    """
+
+    speeds: np.ndarray
+    Y: np.ndarray
+    Z: np.ndarray
+    output_names: list
+    output_dofs: list
+    ratio: float = 1.0
+    spool: str | None = None
+
+    _arrays: ClassVar = ("speeds", "Y", "Z")
+    _decode: ClassVar = {"output_dofs": _dof_groups_from_json}
+
+    def _col(self, name) -> int:
+        if isinstance(name, (int, np.integer)):
+            return int(name)
+        try:
+            return self.output_names.index(name)
+        except ValueError:
+            raise ValueError(f"unknown output {name!r}; this response has "
+                             f"{', '.join(map(str, self.output_names))}") from None
+
+    def is_pair(self, name) -> bool:
+        return len(self.output_dofs[self._col(name)]) == 2
+
+    @property
+    def excitation_frequency(self) -> np.ndarray:
+        """ω = ratio · Ω [rad/s] per speed."""
+        return self.ratio * np.asarray(self.speeds)
+
+    @property
+    def forward(self) -> np.ndarray:
+        """r₊ = (Y + iZ)/2, (n_speeds, n_outputs)."""
+        return (self.Y + 1j * self.Z) / 2
+
+    @property
+    def backward(self) -> np.ndarray:
+        """r₋ = conj((Y − iZ)/2), (n_speeds, n_outputs)."""
+        return np.conj((self.Y - 1j * self.Z) / 2)
+
+    @property
+    def semi_major(self) -> np.ndarray:
+        return np.abs(self.forward) + np.abs(self.backward)
+
+    @property
+    def semi_minor(self) -> np.ndarray:
+        return np.abs(np.abs(self.forward) - np.abs(self.backward))
+
+    @property
+    def inclination(self) -> np.ndarray:
+        """Angle of the major axis from +y towards +z [rad], in [0, π)."""
+        return np.mod((np.angle(self.forward) + np.angle(self.backward)) / 2, np.pi)
+
+    @property
+    def whirl(self) -> np.ndarray:
+        """"forward" / "backward" / "none" per speed and output."""
+        fw, bw = np.abs(self.forward), np.abs(self.backward)
+        out = np.where(fw > bw, "forward", np.where(bw > fw, "backward", "none"))
+        return np.where(np.isnan(fw + bw), "none", out)
+
+    def complex_amplitude(self, name) -> np.ndarray:
+        """Complex amplitudes of one output, shape (n_dofs_of_output, n_speeds): [Y; Z] for a
+        lateral pair, [X] for a single DOF."""
+        k = self._col(name)
+        if self.is_pair(k):
+            return np.vstack([self.Y[:, k], self.Z[:, k]])
+        return self.Y[:, k][None, :]
+
+    complex = complex_amplitude
+
+    def amplitude(self, name, which: str = "major") -> np.ndarray:
+        """Amplitude [m] per speed: for a lateral pair the orbit's semi-major axis ("major",
+        the largest radial excursion), "minor", "y" (|Y|) or "z" (|Z|); for a single DOF |X|."""
+        k = self._col(name)
+        if not self.is_pair(k):
+            return np.abs(self.Y[:, k])
+        return {"major": self.semi_major[:, k], "minor": self.semi_minor[:, k],
+                "y": np.abs(self.Y[:, k]), "z": np.abs(self.Z[:, k])}[which]
+
+    def phase(self, name, which: str = "y") -> np.ndarray:
+        """Phase [rad] per speed: arg Y ("y") or arg Z ("z"); for a single DOF arg X."""
+        k = self._col(name)
+        if not self.is_pair(k) or which == "y":
+            return np.angle(self.Y[:, k])
+        return np.angle(self.Z[:, k])
+
+    def orbit(self, name, n: int = 73) -> tuple[np.ndarray, np.ndarray]:
+        """(uy, uz) [m] of one period of the orbit at every speed, shape (n_speeds, n)."""
+        k = self._col(name)
+        t = np.linspace(0, 2 * np.pi, n)
+        e = np.exp(1j * t)
+        return ((self.Y[:, k][:, None] * e).real, (self.Z[:, k][:, None] * e).real)
+
+    def plot(self, ax=None, outputs=None, **kw):
+        """Amplitude (log scale; orbit semi-major axis for lateral pairs) and phase of uy
+        [deg] against speed [rpm]. ``ax``: two axes (amplitude, phase) or None."""
+        fig, axes = _figure(ax, nrows=2, figsize=(7.0, 6.0))
+        a_ax, p_ax = axes[0], axes[-1]
+        rpm = np.asarray(self.speeds) * 30 / np.pi
+        names = self.output_names if outputs is None else outputs
+        for i, name in enumerate(names):
+            amp = self.amplitude(name)
+            a_ax.semilogy(rpm, np.where(amp > 0, amp, np.nan), color=f"C{i % 10}",
+                          label=str(name), **kw)
+            if p_ax is not a_ax:
+                k = self._col(name)
+                ph = np.where(np.abs(self.Y[:, k]) > 0, np.degrees(self.phase(name)), np.nan)
+                p_ax.plot(rpm, ph, color=f"C{i % 10}", **kw)
+        a_ax.set_ylabel("amplitude [m]")
+        a_ax.set_title("Unbalance response")
+        if names:
+            a_ax.legend(fontsize="small")
+        if p_ax is not a_ax:
+            p_ax.set_ylabel("phase of uy [deg]")
+            p_ax.set_yticks([-180, -90, 0, 90, 180])
+        p_ax.set_xlabel("Speed [rpm]")
+        return fig
+
+
+# ============================================================================ FRF
+
+_KIND_POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
+
+
+@dataclass(eq=False)
+class FRF(Result):
+    """Frequency response functions H[f, out, in] (complex) at ``frequencies`` [Hz].
+
+    ``kind``: "receptance" (displacement/force), "mobility" (velocity/force = iω H) or
+    "accelerance" (acceleration/force = −ω² H); :meth:`to` converts. ``inputs`` / ``outputs``
+    label the columns / rows by (node, DOF); ``method`` is "direct" or "modal"; ``speed`` the
+    rotor speed [rad/s] at which the FRF holds.
+    """
+
+    frequencies: np.ndarray
+    H: np.ndarray
+    kind: str
+    inputs: list
+    outputs: list
+    method: str = "direct"
+    speed: float = 0.0
+
+    _arrays: ClassVar = ("frequencies", "H")
+    _decode: ClassVar = {"inputs": _dofs_from_json, "outputs": _dofs_from_json}
+
+    @property
+    def omega(self) -> np.ndarray:
+        return 2 * np.pi * np.asarray(self.frequencies, float)
+
+    def to(self, kind: str) -> "FRF":
+        """The same FRF as another kind (iω per step receptance → mobility → accelerance). At
+        0 Hz, converting down (e.g. mobility → receptance) gives inf/NaN."""
+        if kind not in _KIND_POWER:
+            raise ValueError(f"unknown FRF kind {kind!r}; expected one of "
+                             f"{', '.join(_KIND_POWER)}")
+        p = _KIND_POWER[kind] - _KIND_POWER[self.kind]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            factor = (1j * self.omega) ** p
+        H = self.H * factor[:, None, None]
+        return FRF(self.frequencies.copy(), H, kind, list(self.inputs), list(self.outputs),
+                   self.method, self.speed)
+
+    def receptance(self) -> "FRF":
+        return self.to("receptance")
+
+    def mobility(self) -> "FRF":
+        return self.to("mobility")
+
+    def accelerance(self) -> "FRF":
+        return self.to("accelerance")
+
+    def __call__(self, output, input) -> np.ndarray:
+        """H over frequency for one (output, input) pair, given as (node, DOF) or index."""
+        def idx(lab, labels, what):
+            if isinstance(lab, (int, np.integer)):
+                return int(lab)
+            lab = (int(lab[0]), str(lab[1]))
+            if lab not in labels:
+                raise ValueError(f"{what} {lab} not in this FRF ({labels})")
+            return labels.index(lab)
+        return self.H[:, idx(output, self.outputs, "output"), idx(input, self.inputs, "input")]
+
+    def plot(self, ax=None, db: bool = False, pairs=None, **kw):
+        """Magnitude (log scale, or dB re 1 with ``db``) and phase [deg] against frequency
+        [Hz] for every (output, input) pair (or ``pairs`` of indices)."""
+        fig, axes = _figure(ax, nrows=2, figsize=(7.0, 6.0))
+        m_ax, p_ax = axes[0], axes[-1]
+        f = np.asarray(self.frequencies)
+        unit = {"receptance": "m/N", "mobility": "m/(N s)", "accelerance": "m/(N s²)"}[self.kind]
+        if pairs is None:
+            pairs = [(o, i) for o in range(len(self.outputs)) for i in range(len(self.inputs))]
+        for j, (o, i) in enumerate(pairs):
+            h = self.H[:, o, i]
+            lab = f"{self.outputs[o][0]}.{self.outputs[o][1]} / {self.inputs[i][0]}.{self.inputs[i][1]}"
+            mag = np.abs(h)
+            if db:
+                with np.errstate(divide="ignore"):
+                    m_ax.plot(f, 20 * np.log10(mag), color=f"C{j % 10}", label=lab, **kw)
+            else:
+                m_ax.semilogy(f, np.where(mag > 0, mag, np.nan), color=f"C{j % 10}", label=lab,
+                              **kw)
+            if p_ax is not m_ax:
+                p_ax.plot(f, np.where(mag > 0, np.degrees(np.angle(h)), np.nan),
+                          color=f"C{j % 10}", **kw)
+        m_ax.set_ylabel(f"|H| [dB re 1 {unit}]" if db else f"|H| [{unit}]")
+        m_ax.set_title(f"FRF ({self.kind}, {self.method}) at {self.speed:.4g} rad/s")
+        if pairs:
+            m_ax.legend(fontsize="small")
+        if p_ax is not m_ax:
+            p_ax.set_ylabel("phase [deg]")
+            p_ax.set_yticks([-180, -90, 0, 90, 180])
+        p_ax.set_xlabel("Frequency [Hz]")
+        return fig
+
+
+__all__ = ["Result", "Modes", "Campbell", "UnbalanceResponse", "FRF", "load_result",
+           "FORMAT_VERSION", "frequency_hz", "natural_frequency_hz", "damping_ratio", "log_dec"]
