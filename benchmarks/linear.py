@@ -1,0 +1,399 @@
+"""Linear-analysis benchmark: prints a table of measured times and ratios (not a test).
+
+    python benchmarks/linear.py                  # everything (~5 min: ROSS's 500-element modal
+                                                 #   alone takes 15-40 s)
+    python benchmarks/linear.py --skip-ross-500  # no ROSS run on the 500-element rotor
+    python benchmarks/linear.py --skip-ross      # ours only
+    python benchmarks/linear.py --quick          # 1k and 10k DOF only, 1 repeat
+    python benchmarks/linear.py --blas-threads 1 # limit OpenBLAS threads (shared machines)
+
+Parts, all in one process:
+
+1. scaling: YAML load, assembly and a 10-mode modal analysis of ~1k, 10k and 100k-DOF
+   lateral models (ux, rx held; 4 DOFs per node), two families generated as YAML:
+   a. "rotor": the Campbell rotor of part 2 (1.5 m, Ø50 mm, two discs, two bearings) meshed
+      with 250, 2 500 and 25 000 elements — a well-separated spectrum;
+   b. "line shaft": 12 and 125 identical 1 m spans of 20 elements (Ø50 mm), a damped
+      bearing at every span end — a clustered spectrum (n_spans nearly equal modes per band),
+      the hard case for a Krylov eigen-solver (1 250 spans = 100k DOFs only with
+      ``--line-shaft-100k``: its 10-mode solve takes minutes, 2 500 modes in 98–105 Hz);
+2. Campbell diagram, 20 speeds 0…1000 rad/s, 6 modes, of a 50-element rotor (1.5 m × Ø50 mm,
+   two discs, anisotropic cross-coupled damped bearings) in ours and in ROSS, same rotor, same
+   process, and the ratio; the lowest frequencies of both at the top speed are printed as a
+   check that the two runs compute the same thing;
+3. the same rotor meshed with 500 elements: our Campbell, and ROSS's time for ONE modal at one
+   speed (one Campbell step; ROSS's 20-speed Campbell of this rotor took ~6 min in earlier
+   runs, so it is estimated as 20 × one step and marked as such). That modal runs in a forked
+   child process (warm ROSS inherited) and is stopped after ``--ross-timeout`` (180 s).
+
+Timings: wall clock (time.perf_counter), best of ``--repeat`` runs for ours (default 3; a run
+over 5 s is not repeated), best of 2 for ROSS's 50-element runs, one run for ROSS's
+500-element modal. ROSS caches ``run_modal`` per rotor instance (``methodtools.lru_cache``),
+so every timed ROSS run gets a freshly built rotor (construction not timed). Both codes are warmed up first (ROSS's first
+modal compiles numba kernels, ~5-9 s; our first calls import SciPy's sparse solvers), so no
+one-off start-up cost is counted. The load average is printed before and after: on a shared
+machine, other processes inflate dense-LAPACK times (ROSS) the most.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import platform
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from windmill_fe import assemble, load_model
+from windmill_fe import linear
+
+# ROSS's steel (ross.materials.steel): E, G_s given; Poisson = E / (2 G_s) - 1
+STEEL = {"E": 2.11e11, "G": 8.12e10, "rho": 7810.0}
+STEEL["nu"] = STEEL["E"] / (2 * STEEL["G"]) - 1
+
+CAMPBELL_SPEEDS = np.linspace(0.0, 1000.0, 20)  # rad/s
+CAMPBELL_MODES = 6
+
+# the Campbell rotor: 1.5 m × Ø50 mm; discs at 0.45 m and 1.05 m; bearings at both ends
+ROTOR_LENGTH = 1.5
+ROTOR_OD = 0.05
+DISCS = [(0.45, 15.0, 0.12, 0.07), (1.05, 25.0, 0.25, 0.14)]  # x [m], m [kg], Ip, Id [kg m²]
+# ROSS names (its x, y = our y, z): kxx -> kyy, kyy -> kzz, kxy -> kyz, kyx -> kzy
+BEARING = {"kxx": 1.5e7, "kyy": 1.0e7, "kxy": 5e5, "kyx": -5e5,
+           "cxx": 3000.0, "cyy": 2500.0, "cxy": 100.0, "cyx": -80.0}
+_OURS = {"xx": "yy", "yy": "zz", "xy": "yz", "yx": "zy"}
+
+
+def _material_yaml():
+    return ("materials:\n  steel: {E: %r, G: %r, nu: %r, rho: %r}\n"
+            % (STEEL["E"], STEEL["G"], STEEL["nu"], STEEL["rho"]))
+
+
+def _constraint_yaml(n_nodes):
+    return ("constraints:\n  - {nodes: [" + ", ".join(str(i) for i in range(n_nodes))
+            + "], dofs: [ux, rx]}\n")
+
+
+def line_shaft_yaml(n_spans, el_per_span=20, span=1.0):
+    """Multi-span line shaft: n_spans × el_per_span elements, bearing at every span end."""
+    n_el = n_spans * el_per_span
+    n_nodes = n_el + 1
+    bearing_nodes = list(range(0, n_nodes, el_per_span))
+    s = [f"name: line_shaft_{n_spans}\n", "spools:\n  rotor: {speed_ratio: 1.0}\n",
+         _material_yaml(),
+         "nodes:\n  - line: {first_id: 0, count: %d, start: [0, 0, 0], end: [%r, 0, 0]}\n"
+         % (n_nodes, n_spans * span),
+         "elements:\n",
+         "  - {type: timoshenko_beam, chain: {first: 0, last: %d}, material: steel, "
+         "outer_diameter: 0.05, spool: rotor}\n" % (n_nodes - 1)]
+    s += ["  - {type: bearing, nodes: [%d], k: 1.0e7, c: 500.0}\n" % n for n in bearing_nodes]
+    s.append(_constraint_yaml(n_nodes))
+    return "".join(s)
+
+
+def campbell_rotor_nodes(n_el):
+    x = np.linspace(0.0, ROTOR_LENGTH, n_el + 1)
+    disc_nodes = [int(round(xd / ROTOR_LENGTH * n_el)) for xd, *_ in DISCS]
+    for (xd, *_), n in zip(DISCS, disc_nodes):
+        assert abs(x[n] - xd) < 1e-12, "disc positions must fall on nodes"
+    return x, disc_nodes
+
+
+def campbell_rotor_yaml(n_el):
+    """The Campbell rotor (1.5 m × Ø50 mm, two discs, two bearings) with ``n_el`` elements."""
+    x, disc_nodes = campbell_rotor_nodes(n_el)
+    s = [f"name: campbell_rotor_{n_el}\n", "spools:\n  rotor: {speed_ratio: 1.0}\n",
+         _material_yaml(),
+         "nodes:\n  - line: {first_id: 0, count: %d, start: [0, 0, 0], end: [%r, 0, 0]}\n"
+         % (n_el + 1, ROTOR_LENGTH),
+         "elements:\n",
+         "  - {type: timoshenko_beam, chain: {first: 0, last: %d}, material: steel, "
+         "outer_diameter: %r, spool: rotor}\n" % (n_el, ROTOR_OD)]
+    for n, (_, m, ip, id_) in zip(disc_nodes, DISCS):
+        s.append("  - {type: disc, node: %d, mass: %r, Ip: %r, Id: %r, spool: rotor}\n"
+                 % (n, m, ip, id_))
+    coefs = ", ".join(f"{k[0]}{_OURS[k[1:]]}: {v!r}" for k, v in BEARING.items())
+    for n in (0, n_el):
+        s.append("  - {type: bearing, nodes: [%d], %s}\n" % (n, coefs))
+    s.append(_constraint_yaml(n_el + 1))
+    return "".join(s)
+
+
+def campbell_rotor_ross(rs, n_el):
+    x, disc_nodes = campbell_rotor_nodes(n_el)
+    L = ROTOR_LENGTH / n_el
+    shaft = [rs.ShaftElement(L, idl=0.0, odl=ROTOR_OD, material=rs.materials.steel,
+                             shear_effects=True, rotary_inertia=True, gyroscopic=True)
+             for _ in range(n_el)]
+    discs = [rs.DiskElement(n, m=m, Ip=ip, Id=id_) for n, (_, m, ip, id_) in
+             zip(disc_nodes, DISCS)]
+    bearings = [rs.BearingElement(n, **BEARING) for n in (0, n_el)]
+    return rs.Rotor(shaft, discs, bearings)
+
+
+# ------------------------------------------------------------------------- timing helpers
+
+def best_of(fn, repeat, single_above=5.0):
+    """(best wall time of ``repeat`` runs, last result); a run longer than ``single_above``
+    seconds is not repeated."""
+    best, out = np.inf, None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+        if best > single_above:
+            break
+    return best, out
+
+
+def load_yaml_text(text, tmp, name):
+    path = Path(tmp) / f"{name}.yaml"
+    path.write_text(text)
+    return path
+
+
+@contextlib.contextmanager
+def quiet_fd():
+    """Silence C-level stdout/stderr (CoolProp's REFPROP banner on `import ross`)."""
+    sys.stdout.flush(), sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1), os.dup2(null, 2)
+        yield
+    finally:
+        sys.stdout.flush(), sys.stderr.flush()
+        os.dup2(saved[0], 1), os.dup2(saved[1], 2)
+        os.close(null), os.close(saved[0]), os.close(saved[1])
+
+
+def import_ross():
+    t0 = time.perf_counter()
+    try:
+        with quiet_fd(), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            import ross as rs
+    except Exception as exc:
+        print(f"ROSS not importable ({type(exc).__name__}: {exc}); ROSS columns skipped")
+        return None, 0.0
+    return rs, time.perf_counter() - t0
+
+
+def fmt_t(t):
+    if t is None:
+        return "—"
+    return f"{t * 1e3:.1f} ms" if t < 1 else f"{t:.2f} s"
+
+
+def load_avg():
+    try:
+        return "load average %.2f %.2f %.2f" % os.getloadavg()
+    except OSError:
+        return "load average n/a"
+
+
+def campbell_frequencies_hz(camp):
+    """(n_speeds, n_modes) damped frequencies [Hz] of our Campbell result."""
+    for attr in ("frequency_hz", "frequencies_hz", "frequency"):
+        if hasattr(camp, attr):
+            return np.asarray(getattr(camp, attr))
+    raise AttributeError("Campbell result without frequencies")
+
+
+def _ross_500_child(conn):
+    rotor = campbell_rotor_ross(_ROSS, 500)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        t0 = time.perf_counter()
+        rotor.run_modal(CAMPBELL_SPEEDS[-1], num_modes=2 * (CAMPBELL_MODES + 2))
+        conn.send((time.perf_counter() - t0, rotor.ndof))
+    conn.close()
+
+
+_ROSS = None
+
+
+def ross_modal_500(rs, timeout):
+    """Time one ROSS modal of the 500-element rotor in a forked child (which inherits the
+    warm, numba-compiled ROSS of this process), stopping it after ``timeout`` seconds.
+    Returns (seconds or None, ndof)."""
+    import multiprocessing as mp
+
+    global _ROSS
+    _ROSS = rs
+    ctx = mp.get_context("fork")
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_ross_500_child, args=(child,), daemon=True)
+    proc.start()
+    child.close()
+    out = (None, None)
+    if parent.poll(timeout):
+        out = parent.recv()
+    proc.join(5.0)
+    if proc.is_alive():
+        proc.terminate()  # our own child, by its handle
+        proc.join()
+    return out
+
+
+# ------------------------------------------------------------------------- main
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--skip-ross", action="store_true", help="ours only")
+    ap.add_argument("--skip-ross-500", action="store_true",
+                    help="no ROSS modal on the 500-element rotor")
+    ap.add_argument("--quick", action="store_true", help="1k and 10k DOF only, 1 repeat")
+    ap.add_argument("--repeat", type=int, default=3, help="repeats of our timings (best of)")
+    ap.add_argument("--ross-timeout", type=float, default=180.0,
+                    help="stop ROSS's 500-element modal after this many seconds [180]")
+    ap.add_argument("--line-shaft-100k", action="store_true",
+                    help="also the 100k-DOF line shaft (clustered spectrum: minutes)")
+    ap.add_argument("--blas-threads", type=int, default=None,
+                    help="limit BLAS/OpenMP threads (threadpoolctl) for both codes")
+    args = ap.parse_args(argv)
+    repeat = 1 if args.quick else args.repeat
+    if args.blas_threads:
+        from threadpoolctl import threadpool_limits
+        threadpool_limits(args.blas_threads)
+
+    print(f"windmill_fe linear benchmark — {time.strftime('%Y-%m-%d %H:%M')} — "
+          f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"Python {platform.python_version()}, NumPy {np.__version__}, "
+          f"BLAS threads {args.blas_threads or 'default'}; {load_avg()}")
+
+    rs, t_import = (None, 0.0) if args.skip_ross else import_ross()
+    # ROSS's results module divides 0/0 for modes without lateral, axial or torsional content
+    warnings.filterwarnings("ignore", category=RuntimeWarning, module=r"ross(\.|$)")
+    if rs is not None:
+        print(f"ROSS {rs.__version__} imported in {t_import:.1f} s")
+
+    with tempfile.TemporaryDirectory() as tmp:
+        # warm-up (imports of sparse solvers, first-call overheads) on a tiny model
+        sys0 = assemble(load_model(load_yaml_text(line_shaft_yaml(2), tmp, "warm")))
+        linear.modal(sys0, 0.0, 10)
+        linear.campbell(sys0, [0.0, 100.0], 4, (1.0,))
+
+        # ---- 1. scaling ------------------------------------------------------------------
+        targets = (1_000, 10_000) if args.quick else (1_000, 10_000, 100_000)
+        print("\n1. Scaling (lateral models, 4 DOF/node; load = YAML → Model, assemble = "
+              "Model → sparse system, modal = 10 lowest modes at 0 rad/s)")
+        print(f"   {'model':<11} {'DOFs':>7} {'nnz(K)':>8} {'load YAML':>10} {'assemble':>10} "
+              f"{'modal(10)':>10}  modes [Hz]")
+        t_asm_100k = None
+        for family in ("rotor", "line shaft"):
+            for target in targets:
+                if family == "line shaft" and target == 100_000 and not args.line_shaft_100k:
+                    print(f"   {family:<11} {'100k':>7}  skipped (clustered spectrum, minutes; "
+                          "--line-shaft-100k)")
+                    continue
+                if family == "rotor":
+                    text = campbell_rotor_yaml(int(round(target / 4 / 10)) * 10)
+                else:
+                    text = line_shaft_yaml(max(1, int(round(target / 4 / 20))))
+                path = load_yaml_text(text, tmp, f"scale_{target}")
+                t_load, model = best_of(lambda: load_model(path), repeat)
+                t_asm, system = best_of(lambda: assemble(model), repeat)
+                t_mod, modes = best_of(lambda: linear.modal(system, 0.0, 10), repeat)
+                f = np.asarray(modes.frequency_hz)
+                print(f"   {family:<11} {system.n:>7} {system.K.nnz:>8} {fmt_t(t_load):>10} "
+                      f"{fmt_t(t_asm):>10} {fmt_t(t_mod):>10}  {f[0]:.2f} … {f[-1]:.2f}")
+                if target == 100_000:
+                    t_asm_100k = max(t_asm, t_asm_100k or 0.0)
+        if t_asm_100k is not None:
+            ok = "meets" if t_asm_100k < 5.0 else "MISSES"
+            print(f"   100k-DOF assembly ≤ {fmt_t(t_asm_100k)}: {ok} the < 5 s target")
+
+        # ---- 2. 50-element Campbell ------------------------------------------------------
+        print(f"\n2. Campbell, 50-element rotor, {len(CAMPBELL_SPEEDS)} speeds "
+              f"0…{CAMPBELL_SPEEDS[-1]:g} rad/s, {CAMPBELL_MODES} modes")
+        sys50 = assemble(load_model(load_yaml_text(campbell_rotor_yaml(50), tmp, "r50")))
+        t_m50, _ = best_of(lambda: linear.modal(sys50, CAMPBELL_SPEEDS[-1], CAMPBELL_MODES),
+                           repeat)
+        t_c50, camp50 = best_of(lambda: linear.campbell(sys50, CAMPBELL_SPEEDS, CAMPBELL_MODES,
+                                                        (1.0,)), repeat)
+        t_m50s, _ = best_of(lambda: linear.modal(sys50, CAMPBELL_SPEEDS[-1], CAMPBELL_MODES,
+                                                 sparse=True), repeat)
+        t_c50r, _ = best_of(lambda: linear.campbell(sys50, CAMPBELL_SPEEDS, CAMPBELL_MODES,
+                                                    (1.0,), refine=0), repeat)
+        print(f"   ours: {sys50.n} DOFs, modal {fmt_t(t_m50)} (default solver; sparse=True: "
+              f"{fmt_t(t_m50s)}), Campbell {fmt_t(t_c50)} with critical speeds refined "
+              f"({fmt_t(t_c50r)} with refine=0, as ROSS: no critical speeds)")
+        t_rc50 = t_rm50 = None
+        if rs is not None:
+            with quiet_fd():  # warm-up: numba compilation, first-call imports
+                rs.rotor_assembly.rotor_example().run_modal(0.0)
+                campbell_rotor_ross(rs, 10).run_campbell(CAMPBELL_SPEEDS[:3], frequencies=4)
+            # run_modal is cached per rotor instance: a fresh rotor for every timed run
+            t_rm50 = t_rc50 = np.inf
+            for _ in range(2):
+                r50 = campbell_rotor_ross(rs, 50)
+                t0 = time.perf_counter()
+                r50.run_modal(CAMPBELL_SPEEDS[-1], num_modes=2 * (CAMPBELL_MODES + 2))
+                t_rm50 = min(t_rm50, time.perf_counter() - t0)
+                r50 = campbell_rotor_ross(rs, 50)
+                t0 = time.perf_counter()
+                rc = r50.run_campbell(CAMPBELL_SPEEDS, frequencies=CAMPBELL_MODES)
+                t_rc50 = min(t_rc50, time.perf_counter() - t0)
+            print(f"   ROSS: {r50.ndof} DOFs, modal {fmt_t(t_rm50)}, Campbell {fmt_t(t_rc50)}")
+            print(f"   ratio ROSS/ours: modal {t_rm50 / t_m50:.0f}×, Campbell "
+                  f"{t_rc50 / t_c50:.0f}× (target ≥ 100×)")
+            # check: the same modes (lowest four at the top speed, sorted)
+            f_ours = np.sort(campbell_frequencies_hz(camp50)[-1])[:4]
+            f_ross = np.sort(np.asarray(rc.wd)[-1])[:4] / (2 * np.pi)
+            print(f"   check @ {CAMPBELL_SPEEDS[-1]:g} rad/s: ours "
+                  f"{np.array2string(f_ours, precision=3)} Hz, ROSS "
+                  f"{np.array2string(f_ross, precision=3)} Hz, max rel. diff "
+                  f"{np.max(np.abs(f_ours / f_ross - 1)):.1e}")
+
+        # ---- 3. 500-element rotor --------------------------------------------------------
+        print(f"\n3. The same rotor with 500 elements")
+        sys500 = assemble(load_model(load_yaml_text(campbell_rotor_yaml(500), tmp, "r500")))
+        t_m500, _ = best_of(lambda: linear.modal(sys500, CAMPBELL_SPEEDS[-1], CAMPBELL_MODES),
+                            repeat)
+        t_c500, camp500 = best_of(lambda: linear.campbell(sys500, CAMPBELL_SPEEDS,
+                                                          CAMPBELL_MODES, (1.0,)), repeat)
+        ok = "meets" if t_c500 < 2.0 else "MISSES"
+        print(f"   ours: {sys500.n} DOFs, modal {fmt_t(t_m500)}, Campbell {fmt_t(t_c500)} "
+              f"({ok} the < 2 s target)")
+        f50 = np.sort(campbell_frequencies_hz(camp50)[-1])[:4]
+        f500 = np.sort(campbell_frequencies_hz(camp500)[-1])[:4]
+        print(f"   mesh check @ {CAMPBELL_SPEEDS[-1]:g} rad/s: 50 el "
+              f"{np.array2string(f50, precision=3)} Hz, 500 el "
+              f"{np.array2string(f500, precision=3)} Hz")
+        t_rm500 = None
+        if rs is not None and not args.skip_ross_500:
+            t_rm500, ndof = ross_modal_500(rs, args.ross_timeout)
+            if t_rm500 is None:
+                print(f"   ROSS: one modal of the 500-element rotor did not finish in "
+                      f"{args.ross_timeout:g} s: stopped, skipped")
+            else:
+                print(f"   ROSS: {ndof} DOFs, one modal (one Campbell step) "
+                      f"{fmt_t(t_rm500)}; ratio to our modal {t_rm500 / t_m500:.0f}×; ROSS "
+                      f"Campbell estimated 20 × {fmt_t(t_rm500)} = {fmt_t(20 * t_rm500)}, "
+                      f"{20 * t_rm500 / t_c500:.0f}× our Campbell")
+        elif rs is not None:
+            print("   ROSS: skipped (--skip-ross-500)")
+
+    print(f"\nSummary ({load_avg()})")
+    print(f"   {'case':<28} {'ours':>10} {'ROSS':>10} {'ratio':>8}")
+    print(f"   {'Campbell 50 el (20 speeds)':<28} {fmt_t(t_c50):>10} {fmt_t(t_rc50):>10} "
+          f"{(f'{t_rc50 / t_c50:.0f}×' if t_rc50 else '—'):>8}")
+    print(f"   {'modal 50 el (1 speed)':<28} {fmt_t(t_m50):>10} {fmt_t(t_rm50):>10} "
+          f"{(f'{t_rm50 / t_m50:.0f}×' if t_rm50 else '—'):>8}")
+    print(f"   {'modal 500 el (1 speed)':<28} {fmt_t(t_m500):>10} {fmt_t(t_rm500):>10} "
+          f"{(f'{t_rm500 / t_m500:.0f}×' if t_rm500 else '—'):>8}")
+    print(f"   {'Campbell 500 el (20 speeds)':<28} {fmt_t(t_c500):>10} "
+          f"{(fmt_t(20 * t_rm500) + '*' if t_rm500 else '—'):>10} "
+          f"{(f'{20 * t_rm500 / t_c500:.0f}×*' if t_rm500 else '—'):>8}")
+    if t_rm500:
+        print("   * estimated as 20 × one ROSS modal")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
