@@ -126,7 +126,7 @@ def cmd_campbell(args):
     lines = [f"model {model.name}: Campbell over {len(camp.speeds)} speeds, "
              f"{camp.frequencies.shape[1]} modes", "critical speeds:"]
     for c in payload["critical_speeds"]:
-        lines.append(f"  mode {c['mode']}  {c['engine_order']:g}x  {c['speed_rpm']:10.1f} rpm  "
+        lines.append(f"  mode {c['mode'] + 1}  {c['engine_order']:g}x  {c['speed_rpm']:10.1f} rpm  "
                      f"({c['frequency_hz']:.4g} Hz, {c['whirl']})")
     if args.plot:
         camp.plot().savefig(args.plot, dpi=120)
@@ -175,7 +175,7 @@ def cmd_run(args):
     camp.plot().savefig(out / "campbell.png", dpi=120)
     lines.append("  critical speeds:")
     for c in _critical_rows(camp):
-        lines.append(f"    mode {c['mode']}  {c['engine_order']:g}x  {c['speed_rpm']:.1f} rpm "
+        lines.append(f"    mode {c['mode'] + 1}  {c['engine_order']:g}x  {c['speed_rpm']:.1f} rpm "
                      f"({c['speed_rad_s']:.4g} rad/s, {c['whirl']})")
     if system.unbalances:
         resp = unbalance_response(system, np.linspace(speeds[0], speeds[-1], 201))
@@ -185,7 +185,9 @@ def cmd_run(args):
             amp = np.asarray(resp.amplitude(name))
             k = int(np.argmax(amp))
             lines.append(f"  unbalance response {name}: peak {amp[k]:.4g} m at "
-                         f"{resp.speeds[k] * 30 / np.pi:.1f} rpm")
+                         f"{resp.speeds[k] * 30 / np.pi:.1f} rpm" if amp[k] > 0 else
+                         f"  unbalance response {name}: not excited (no linear coupling to the "
+                         "unbalance)")
     summary = out / "summary.txt"
     summary.write_text("\n".join(lines) + "\n")
     lines.append(f"  results in {out}/: summary.txt, campbell.png, unbalance.png, *.npz")
