@@ -206,7 +206,7 @@ def element_reference_markdown() -> str:
     from .element import COMMON_FIELDS
     out = ["Common keys of every element: " + ", ".join(f"`{k}` ({f.doc})"
                                                          for k, f in COMMON_FIELDS.items()) + "."]
-    for name in registry.available():
+    for name in registry.installed():
         cls = registry.get(name)
         out += ["", f"**`{name}`** — {cls.summary}", "", "| key | kind | default | meaning |",
                 "|---|---|---|---|"]

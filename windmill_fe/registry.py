@@ -74,6 +74,13 @@ def available() -> list[str]:
     return sorted(_classes)
 
 
+def installed() -> list[str]:
+    """Sorted names of the types that came from installed entry points (not registered by
+    code at run time, e.g. in a test)."""
+    _scan()
+    return sorted(n for n, src in _sources.items() if src.startswith("entry point"))
+
+
 def classes() -> dict[str, type]:
     _scan()
     return dict(_classes)
