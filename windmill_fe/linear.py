@@ -24,6 +24,9 @@ z = [φ; λφ], A = [[0, I], [−K, −D]], B = blkdiag(I, M).
   state is scaled as [q; v/ω0] (ω0 ~ the wanted |λ|) to keep the operator far from
   non-normal. Infinite eigenvalues are ν = 0 and never found. For a speed-independent system
   the sparsity pattern of K, C, G, M is merged once and only the numbers change with speed.
+  Campbell diagrams factorise narrowly banded matrices (rotors numbered node by node) with
+  LAPACK's band LU instead of SuperLU (:class:`_BandLU`), and the operator applies one sparse
+  product [D + σM, ω0 M] z per step.
   σ starts at −1 rad/s and adapts to −0.05 |λ₁| (λ₁ the lowest flexible eigenvalue) when
   rigid-body modes are present or σ is too large: small enough that the lowest modes
   converge first, large enough that rigid-body modes do not make the factor ill-conditioned.
@@ -116,6 +119,17 @@ class _Pattern:
             d[np.searchsorted(union, k)] = v
             self.data[name] = d
 
+    @property
+    def band(self):
+        """(kl, ku, row index in LAPACK band storage, column) of every stored entry."""
+        if not hasattr(self, "_band"):
+            cols = np.repeat(np.arange(self.n), np.diff(self.indptr))
+            rows = self.indices.astype(np.int64)
+            kl = int(max((rows - cols).max(initial=0), 0))
+            ku = int(max((cols - rows).max(initial=0), 0))
+            self._band = (kl, ku, kl + ku + rows - cols, cols)
+        return self._band
+
     def csc(self, data) -> sp.csc_matrix:
         # own copies of the index arrays: consumers may compact a matrix in place
         A = sp.csc_matrix((data, self.indices.copy(), self.indptr.copy()),
@@ -159,6 +173,52 @@ def _splu(A, where: str):
 
 class _Singular(RuntimeError):
     pass
+
+
+BAND_MAX = 64  # LAPACK band LU when kl + ku ≤ this (and the band is < 1/4 of the matrix)
+
+
+class _BandLU:
+    """LU factorisation with partial pivoting of a banded matrix (LAPACK ?gbtrf/?gbtrs),
+    the interface of SuperLU's ``solve`` (vector or matrix right-hand sides, ``trans``).
+    Rotor models numbered node by node are banded (kl = ku = 7 for 4 DOFs per node). Used by
+    the Campbell solver only (``_Solver(band=True)``): measured at 2 004 DOFs the factor is
+    ~0.9 ms instead of SuperLU's ~2.2 ms and a solve ~0.15 ms instead of ~0.22 ms. Not used by
+    :func:`modal`: the clustered 10k-DOF line shaft (~1 000 solves per call) measured 6.4 s
+    with it against 4.1 s with SuperLU (one run, loaded machine), so modal keeps SuperLU."""
+
+    def __init__(self, pat, data, where):
+        from scipy.linalg import lapack
+        kl, ku, brow, bcol = pat.band
+        cplx = np.iscomplexobj(data)
+        ab = np.zeros((2 * kl + ku + 1, pat.n), complex if cplx else float, order="F")
+        ab[brow, bcol] = data
+        trf = lapack.zgbtrf if cplx else lapack.dgbtrf
+        self._trs = lapack.zgbtrs if cplx else lapack.dgbtrs
+        lu, ipiv, info = trf(ab, kl, ku, overwrite_ab=1)
+        if info != 0 or not np.all(np.isfinite(lu[kl + ku])):
+            raise _Singular(f"{where}: singular matrix (band LU, info {info})")
+        self._lu, self._ipiv, self._kl, self._ku, self._cplx = lu, ipiv, kl, ku, cplx
+
+    def solve(self, b, trans="N"):
+        b = np.asarray(b)
+        if np.iscomplexobj(b) and not self._cplx:
+            return self.solve(b.real, trans) + 1j * self.solve(b.imag, trans)
+        t = {"N": 0, "T": 1, "H": 2}[trans]
+        if not self._cplx and t == 2:
+            t = 1
+        x, info = self._trs(self._lu, self._kl, self._ku, b.reshape(len(b), -1), self._ipiv,
+                            trans=t)
+        return x.reshape(b.shape)
+
+
+def _factor(pat, data, where: str):
+    """LU of the matrix with ``data`` on pattern ``pat``: band LU if the pattern is
+    narrowly banded, else SuperLU (:func:`_splu`)."""
+    kl, ku = pat.band[:2]
+    if kl + ku <= BAND_MAX and 4 * (2 * kl + ku + 1) <= pat.n:
+        return _BandLU(pat, data, where)
+    return _splu(pat.csc(data), where)
 
 
 @dataclass
@@ -346,8 +406,10 @@ def _krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=
     m_cap = int(min(N, max(4 * k + 40, 2 * m)))
     if real:
         proj = lambda B, w: B @ w
+        nrm = lambda x: np.sqrt(x @ x)  # a dot product: far less call overhead than norm()
     else:
         proj = lambda B, w: np.conj(B @ np.conj(w))  # V^H w without copying V
+        nrm = lambda x: np.sqrt(np.vdot(x, x).real)
     # basis stored by rows (Vt[j] = v_j): contiguous BLAS products in the Gram–Schmidt steps
     Vt = np.zeros((m + 1, N), dtype)
     H = np.zeros((m + 1, m), dtype)
@@ -393,17 +455,17 @@ def _krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=
             applied += 1
             w = np.asarray(apply(Vt[j]), dtype)
             B = Vt[:j + 1]
-            n0 = np.linalg.norm(w)
+            n0 = nrm(w)
             h = proj(B, w)
-            w = w - h @ B
-            beta = np.linalg.norm(w)
+            w -= h @ B
+            beta = nrm(w)
             if beta < 0.7071 * n0:  # DGKS: a second pass only when cancellation occurred
                 h2 = proj(B, w)
-                w = w - h2 @ B
+                w -= h2 @ B
                 h += h2
-                beta = np.linalg.norm(w)
+                beta = nrm(w)
             H[:j + 1, j] = h
-            if beta <= 1e-13 * max(np.linalg.norm(h), 1e-300):
+            if beta <= 1e-13 * max(nrm(h), 1e-300):
                 H[j + 1, j] = 0.0  # invariant subspace: go on in a new direction
                 Vt[j + 1] = random_orthogonal(B)
             else:
@@ -512,7 +574,7 @@ class _Solver:
     """Eigen-solutions of one system at many speeds (keeps the pattern and the shift)."""
 
     def __init__(self, system, *, sparse=None, rigid_tol=1e-6, sigma=None, tol=0.0,
-                 whirl_tol=1e-3, dense_max=DENSE_MAX_DOFS):
+                 whirl_tol=1e-3, dense_max=DENSE_MAX_DOFS, band=False):
         n = system.n
         if n == 0:
             raise ValueError("the system has no DOFs")
@@ -533,7 +595,8 @@ class _Solver:
         self._rng = np.random.default_rng(12345)
         self.omega0 = None  # state scaling of the sparse solver (set on first use)
         self._kw = dict(sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
-                        whirl_tol=whirl_tol, dense_max=dense_max)
+                        whirl_tol=whirl_tol, dense_max=dense_max, band=band)
+        self.band = bool(band)  # band LU (see _factor) for the shift-invert factors
         self._parts = None  # sub-solvers of uncoupled components (see eig)
         self._comps = None
 
@@ -554,6 +617,9 @@ class _Solver:
                 self._parts = None  # the partition changed with speed: new sub-solvers
             self._comps = comps
         return self._comps
+
+    def _factor(self, pat, data, where):
+        return _factor(pat, data, where) if self.band else _splu(pat.csc(data), where)
 
     def threads(self):
         """BLAS thread limit for the solvers (see :func:`_one_blas_thread`)."""
@@ -633,8 +699,8 @@ class _Solver:
         cplx = isinstance(sigma, complex) or np.iscomplexobj(sigma)
         for attempt in range(4):
             try:
-                lu = _splu(pat.csc(dk + sigma * dd + sigma * sigma * dm),
-                           f"speed {speed:g} rad/s")
+                lu = self._factor(pat, dk + sigma * dd + sigma * sigma * dm,
+                                  f"speed {speed:g} rad/s")
                 break
             except _Singular:
                 sigma = sigma * 1.0173 + (1e-3 if sigma == 0 else 0)
@@ -655,11 +721,15 @@ class _Solver:
             self.omega0 = max(np.sqrt(rq), abs(sigma), 1e-12) if np.isfinite(rq) else 1.0
         w0 = float(self.omega0)
 
+        # M(v + σq) + Dq = [D + σM, ω0 M] z for z = [q; v/ω0]: one sparse product per step
+        MD = sp.hstack([Dm + sigma * Mm, w0 * Mm], format="csr")
+        out = np.empty(2 * n, dtype=complex if cplx else float)
+
         def mv(z):
-            z = np.ravel(z)
-            q, v = z[:n], w0 * z[n:]
-            wq = -lu.solve(np.asarray(Mm @ (v + sigma * q) + Dm @ q))
-            return np.concatenate([wq, (q + sigma * wq) / w0])
+            wq = lu.solve(MD @ z)  # = −(displacement part)
+            out[:n] = -wq
+            out[n:] = (z[:n] - sigma * wq) * (1.0 / w0)
+            return out
 
         dtype = complex if cplx else float
         if v0 is None:
@@ -693,7 +763,7 @@ class _Solver:
         pat, dm, dd, dk = self.ops.parts(speed)
         for attempt in range(4):
             try:
-                lu = _splu(pat.csc(dk + sigma * dd + sigma * sigma * dm), f"speed {speed:g}")
+                lu = self._factor(pat, dk + sigma * dd + sigma * sigma * dm, f"speed {speed:g}")
                 break
             except _Singular:
                 sigma = sigma * (1 + 1e-7 * (attempt + 1))
@@ -1003,7 +1073,7 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
         raise ValueError(f"refine must be ≥ 0, got {refine!r}")
     n_cand = n_modes + int(n_extra)
     s = _Solver(system, sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
-                whirl_tol=whirl_tol, dense_max=CAMPBELL_DENSE_MAX_DOFS)
+                whirl_tol=whirl_tol, dense_max=CAMPBELL_DENSE_MAX_DOFS, band=True)
     with s.threads():
         return _campbell(s, speeds, n_modes, n_cand, orders, int(refine))
 
