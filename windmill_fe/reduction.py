@@ -1,0 +1,1044 @@
+"""Model reduction of a :class:`~windmill_fe.assembly.LinearSystem` for the nonlinear solvers
+(seed 3.1–3.2, 3.14–3.17).
+
+Three reductions, all keeping the physical nonlinear DOFs (``problem.nl_index``) reachable:
+
+* :func:`modal_truncation` — keep the lowest ``n`` modes of the non-rotating, undamped system
+  K φ = ω² M φ (sparse shift-invert Lanczos, ``eigsh``, with a negative shift so that free-free
+  systems with rigid-body modes factorise), mass-normalised; M, C, G, K are projected,
+  q = Φ η, and the contact forces are evaluated at the physical nonlinear DOFs
+  q_nl = Φ_nl η and projected back with Φ_nlᵀ (seed 3.2: "integrate in modal space, keep the
+  low modes, expand to the physical DOFs for the contact forces").
+* :func:`craig_bampton` — the nonlinear DOFs (plus any ``boundary`` DOFs) are the boundary:
+  static constraint modes Ψ = −K_ii⁻¹ K_ib and ``n`` fixed-interface modes of the interior.
+  Exact for static loads on the boundary DOFs, and the boundary coordinates stay physical.
+* :class:`HarmonicCondensation` — for each harmonic frequency ω_k the dynamic stiffness
+  Z(ω_k) = K − ω_k² M + iω_k (C + Ω G) is condensed onto the master (nonlinear) DOFs:
+  Ẑ = Z_mm − Z_ms Z_ss⁻¹ Z_sm (3.15), F̂ = F_m − Z_ms Z_ss⁻¹ F_s (3.16), Ẑ R_m = F_c + F̂ (3.17).
+
+When the harmonic condensation is exact. Ẑ_k R_m = F_c,k + F̂_k is not an approximation: it is
+the elimination of the slave unknowns from the harmonic-balance equations of the full model,
+valid when (i) the nonlinear forces act only on the master DOFs (every DOF a nonlinear element
+touches is a master), and (ii) the linear part is time-invariant over the period (constant
+speed, so that each harmonic of the linear part is decoupled from the others: no Ω̇, no
+time-periodic stiffness). Then the condensed HBM solution equals the full-DOF HBM solution for
+the same harmonic set to round-off, and :meth:`HarmonicCondensation.recover` returns the slave
+harmonics exactly. It is *not* a time-domain reduction: it holds frequency by frequency.
+
+Massless DOFs (the seed's γ_m = 0 stator). A DOF whose row of M is zero:
+
+* harmonic condensation — nothing special: Z_ss = K_ss + iω C_ss on such DOFs is a regular
+  matrix (the slave block only needs to be nonsingular).
+* modal truncation / Craig–Bampton — the eigenproblem is solved after a *static (Guyan)
+  condensation of the massless DOFs*: q_s = −K_ss⁻¹ K_sa q_a. This is exact for the undamped
+  eigenproblem (a massless row of (K − ω²M)φ = 0 is the static relation), so the mode shapes
+  carry their massless components. Massless DOFs that carry no nonlinear force then have no
+  coordinate of their own (their damping, if any, is projected: exact for undamped massless
+  DOFs, an approximation of a damped one's first-order lag — documented, and avoided by making
+  such DOFs nonlinear/boundary DOFs). Massless DOFs *with* nonlinear forces (a massless stator
+  in contact) are kept as physical coordinates next to the modal ones: the reduced mass matrix
+  then has zero rows for them (a damped massless DOF is a first-order DOF, which
+  :mod:`windmill_fe.solvers.time` integrates as such).
+
+:class:`ReducedProblem` wraps a :class:`~windmill_fe.problem.NonlinearProblem` and a
+:class:`ReducedSystem` and offers the NonlinearProblem interface (``rhs``, ``rhs_jacobian``,
+``evaluate_nl``, ``force``, ``external_force``, ``speed_law``) in the reduced coordinates, so
+that the time integrators (and any solver using that interface) run in modal coordinates.
+:func:`full_coordinates` gives the same interface for the unreduced problem (identity basis;
+dense matrices up to ``DENSE_MAX`` = 300 DOFs, sparse above), which is how the time integrators
+treat every problem alike.
+"""
+from __future__ import annotations
+
+import contextlib
+import functools
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .errors import ConvergenceError, ModelError, Problem
+from .problem import SpoolState
+
+__all__ = ["ReducedSystem", "ReducedProblem", "HarmonicCondensation", "modal_truncation",
+           "craig_bampton", "guyan", "identity", "reduce", "condense", "full_coordinates",
+           "lowest_modes", "massless_dofs"]
+
+_DENSE_EIG_MAX = 400  # dense eigh below this many (condensed) DOFs
+
+
+# ============================================================================ helpers
+
+def one_blas_thread():
+    """Context limiting BLAS to one thread (if threadpoolctl is installed). The dense work of
+    these solvers is many small factorisations and products; measured here on a busy 2-core
+    machine, a 332 × 332 complex LU took 200 ms with two OpenBLAS threads and 6.5 ms with
+    one."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # optional
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+def _single_blas(fn):
+    @functools.wraps(fn)
+    def wrapper(*a, **kw):
+        with one_blas_thread():
+            return fn(*a, **kw)
+    return wrapper
+
+
+def massless_dofs(M) -> np.ndarray:
+    """Indices of the DOFs whose row of M is identically zero."""
+    M = sp.csr_matrix(M)
+    rowsum = np.asarray(abs(M).sum(axis=1)).ravel()
+    return np.flatnonzero(rowsum == 0)
+
+
+def _sym(A):
+    return 0.5 * (A + A.T)
+
+
+def _as_index(idx, n) -> np.ndarray:
+    idx = np.unique(np.asarray(idx if idx is not None else [], dtype=np.int64).ravel())
+    if idx.size and (idx[0] < 0 or idx[-1] >= n):
+        raise ValueError(f"DOF indices must lie in [0, {n}); got {idx[0]}..{idx[-1]}")
+    return idx
+
+
+class _LU:
+    """One interface over a sparse (SuperLU) or dense LU factorisation."""
+
+    def __init__(self, A, where: str = ""):
+        self.sparse = sp.issparse(A)
+        try:
+            if self.sparse:
+                A = sp.csc_matrix(A)
+                A = sp.csc_matrix((np.ascontiguousarray(A.data), A.indices.copy(),
+                                   A.indptr.copy()), shape=A.shape)
+                self._lu = spla.splu(A)
+            else:
+                A = np.asarray(A)
+                self._lu = sla.lu_factor(A, check_finite=False)
+                d = np.abs(np.diag(self._lu[0]))
+                if d.size and (not np.all(np.isfinite(d)) or d.min() <= 1e-14 * d.max()):
+                    raise RuntimeError("singular matrix")
+        except RuntimeError as exc:
+            raise np.linalg.LinAlgError(f"{where}: {exc}") from None
+
+    def solve(self, b):
+        if self.sparse:
+            b = np.asarray(b)
+            if b.dtype.kind == "c" and self._lu.U.dtype.kind != "c":
+                return self._lu.solve(np.ascontiguousarray(b.real)) + \
+                    1j * self._lu.solve(np.ascontiguousarray(b.imag))
+            return self._lu.solve(b)
+        return sla.lu_solve(self._lu, b, check_finite=False)
+
+    def solve_t(self, b):
+        """Solve Aᵀ x = b."""
+        if self.sparse:
+            return self._lu.solve(np.asarray(b), trans="T")
+        return sla.lu_solve(self._lu, b, trans=1, check_finite=False)
+
+
+def _static_condensation(K, M, cond: np.ndarray):
+    """Guyan transformation eliminating the DOFs ``cond`` statically: q = T q_r with
+    q_cond = −K_cc⁻¹ K_cr q_r. Returns (T (n × n_r) sparse CSR, kept indices)."""
+    n = K.shape[0]
+    keep = np.setdiff1d(np.arange(n), cond)
+    if cond.size == 0:
+        return sp.identity(n, format="csr"), keep
+    K = sp.csr_matrix(K)
+    Kcc = K[cond][:, cond]
+    Kcr = K[cond][:, keep]
+    try:
+        if cond.size <= 200:
+            X = -np.linalg.solve(Kcc.toarray(), Kcr.toarray())
+        else:
+            X = -_LU(Kcc, "static condensation").solve(Kcr.toarray())
+    except np.linalg.LinAlgError:
+        raise ModelError([Problem("massless DOFs without stiffness to hold them: the static "
+                                  "(Guyan) condensation of the massless DOFs needs K_ss "
+                                  "nonsingular", path="elements")]) from None
+    X[np.abs(X) < 1e-15 * max(np.abs(X).max(initial=0.0), 1e-300)] = 0.0
+    rows = np.concatenate([keep, cond])
+    top = sp.identity(len(keep), format="csr")
+    T = sp.vstack([top, sp.csr_matrix(X)]).tocsr()
+    P = sp.csr_matrix((np.ones(n), (rows, np.arange(n))), shape=(n, n))
+    return (P @ T).tocsr(), keep
+
+
+def lowest_modes(K, M, n_modes: int, shift: float | None = None):
+    """Lowest ``n_modes`` eigenpairs of K φ = ω² M φ (K, M symmetric, M ⪰ 0 with possibly
+    massless DOFs, which are condensed statically first — exact for this undamped problem).
+
+    Returns (ω² (k,), Φ (n, k)) with Φᵀ M Φ = I (mass-normalised). Sparse shift-invert Lanczos
+    (``eigsh`` with a negative shift σ: K − σM is positive definite even for free-free systems,
+    and the modes nearest σ are the lowest); dense ``eigh`` for small systems. The default σ
+    is −1e-6 · tr(K)/tr(M), far below the lowest flexible eigenvalue of any realistic model
+    and still a well-conditioned factorisation (κ ≲ 1e6 · λ_max / λ_typ).
+    """
+    K = sp.csr_matrix(K)
+    M = sp.csr_matrix(M)
+    n = K.shape[0]
+    ml = massless_dofs(M)
+    T, keep = _static_condensation(K, M, ml)
+    Kr = _sym((T.T @ K @ T).tocsr())
+    Mr = _sym(M[keep][:, keep].tocsr())
+    nr = Kr.shape[0]
+    k = int(n_modes)
+    if k < 1:
+        raise ValueError(f"n_modes must be ≥ 1 (got {n_modes})")
+    if k > nr:
+        raise ValueError(f"n_modes = {k} exceeds the {nr} DOFs with mass")
+    if nr <= _DENSE_EIG_MAX or k >= nr - 1:
+        w2, V = sla.eigh(Kr.toarray(), Mr.toarray(), subset_by_index=[0, k - 1])
+    else:
+        if shift is None:
+            tm = Mr.diagonal().sum()
+            shift = -1e-6 * Kr.diagonal().sum() / tm if tm > 0 else -1.0
+        v0 = np.random.default_rng(12345).standard_normal(nr)
+        try:
+            w2, V = spla.eigsh(Kr.tocsc(), k=k, M=Mr.tocsc(), sigma=float(shift), which="LM",
+                               v0=v0, tol=1e-12)
+        except spla.ArpackNoConvergence as exc:
+            raise ConvergenceError(f"eigsh did not converge ({exc})", "modal truncation") from None
+        o = np.argsort(w2)
+        w2, V = w2[o], V[:, o]
+    # mass-normalise (eigh/eigsh already do it; renormalise against round-off)
+    mn = np.sqrt(np.einsum("ij,ij->j", V, Mr @ V))
+    V = V / mn
+    return np.maximum(w2, 0.0), np.asarray(T @ V)
+
+
+# ============================================================================ ReducedSystem
+
+@dataclass(eq=False)
+class ReducedSystem:
+    """A linear system in generalized coordinates: q = Φ η.
+
+    ``basis`` Φ (n_phys, n) (dense, or sparse for the identity / Guyan transformations);
+    ``M, C, K`` the projected constant parts and ``G`` the projected Σ_s ratio_s G_s (per unit
+    reference speed), so the velocity term is C + Ω G as in :class:`LinearSystem`; ``kind``
+    'modal' | 'craig_bampton' | 'guyan' | 'identity'; ``nl_index`` the physical DOFs the basis
+    keeps reachable (nonlinear/boundary DOFs); ``frequencies`` ω [rad/s] of the kept modes;
+    ``labels`` one string per coordinate; ``massless`` coordinates with a zero row of M.
+    ``matrices_at(speed)`` re-projects speed-dependent parts (bearing tables).
+    """
+
+    system: object
+    basis: object
+    M: object
+    C: object
+    K: object
+    G: object
+    kind: str
+    nl_index: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    frequencies: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    labels: list = field(default_factory=list)
+    basis_speed: float = 0.0
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    # --- shape ------------------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return self.basis.shape[1]
+
+    @property
+    def n_phys(self) -> int:
+        return self.basis.shape[0]
+
+    @property
+    def sparse(self) -> bool:
+        return sp.issparse(self.M)
+
+    @property
+    def massless(self) -> np.ndarray:
+        return massless_dofs(self.M)
+
+    @property
+    def speed_dependent(self) -> bool:
+        return bool(getattr(self.system, "speed_dependent", False))
+
+    @property
+    def spool_ratio(self) -> dict:
+        return self.system.spool_ratio
+
+    @property
+    def outputs(self) -> dict:
+        return self.system.outputs
+
+    @property
+    def f0(self):
+        f0 = getattr(self.system, "f0", None)
+        return None if f0 is None else np.asarray(self.project(f0))
+
+    def G_total(self):
+        return self.G
+
+    # --- matrices ---------------------------------------------------------------------
+    def _project(self, A):
+        P = self.basis
+        out = P.T @ A @ P
+        if sp.issparse(out) and not self.sparse:
+            out = out.toarray()
+        return np.asarray(out) if not sp.issparse(out) else out.tocsr()
+
+    def matrices_at(self, speed: float = 0.0):
+        """(M, C(Ω), K(Ω), G) in the reduced coordinates at reference speed Ω [rad/s]."""
+        if not self.speed_dependent:
+            return self.M, self.C, self.K, self.G
+        key = float(speed)
+        hit = self._cache.get(key)
+        if hit is None:
+            M, C, K, _ = self.system.matrices_at(key)
+            hit = (self._project(M), self._project(C), self._project(K), self.G)
+            if len(self._cache) > 16:
+                self._cache.clear()
+            self._cache[key] = hit
+        return hit
+
+    def dynamic_stiffness(self, omega: float, speed: float):
+        """Z(ω) = K(Ω) − ω² M + iω (C(Ω) + Ω G) in the reduced coordinates."""
+        M, C, K, G = self.matrices_at(speed)
+        return K - omega ** 2 * M + 1j * omega * (C + speed * G)
+
+    # --- coordinates ------------------------------------------------------------------
+    def expand(self, eta, rows=None) -> np.ndarray:
+        """Physical displacements Φ η, (n_phys, ...) or only ``rows``."""
+        P = self.basis if rows is None else self.basis[np.asarray(rows)]
+        out = P @ np.asarray(eta)
+        return np.asarray(out)
+
+    def project(self, f) -> np.ndarray:
+        """Generalized forces Φᵀ f for physical forces f (n_phys, ...)."""
+        return np.asarray(self.basis.T @ np.asarray(f))
+
+    def coordinates(self, q) -> np.ndarray:
+        """Generalized coordinates of physical displacements q (least squares in the
+        Euclidean norm; exact when q lies in the span of Φ)."""
+        q = np.asarray(q, float)
+        P = self.basis.toarray() if sp.issparse(self.basis) else self.basis
+        if self.kind == "identity":
+            return q.copy()
+        return np.linalg.lstsq(P, q, rcond=None)[0]
+
+    # --- excitation (projected) ------------------------------------------------------
+    def unbalance_force(self, phi, omega, omega_dot=0.0, spool=None) -> np.ndarray:
+        return self.project(self.system.unbalance_force(phi, omega, omega_dot, spool))
+
+    def unbalance_amplitude(self, speed: float, spool=None) -> np.ndarray:
+        return self.project(self.system.unbalance_amplitude(speed, spool))
+
+
+def _make(system, T, kind, nl_index, freqs=None, labels=None, speed=0.0) -> ReducedSystem:
+    M, C, K, _ = system.matrices_at(speed) if system.speed_dependent else \
+        (system.M, system.C, system.K, None)
+    G = system.G_total()
+    sparse_basis = sp.issparse(T)
+    if not sparse_basis:
+        T = np.asarray(T)
+
+    def proj(A):
+        out = T.T @ A @ T
+        if sparse_basis:
+            return sp.csr_matrix(out)
+        return _clean(np.asarray(out))
+
+    red = ReducedSystem(system, T, proj(M), proj(C), proj(K), proj(G), kind,
+                        nl_index=np.asarray(nl_index, np.int64),
+                        frequencies=np.zeros(0) if freqs is None else np.asarray(freqs, float),
+                        labels=list(labels or []), basis_speed=float(speed))
+    if not sparse_basis:  # exact symmetry / skew-symmetry against round-off
+        red.M, red.K, red.C = _sym(red.M), _sym(red.K), red.C
+        red.G = 0.5 * (red.G - red.G.T) if np.allclose(red.G, -red.G.T, atol=1e-12 * (
+            np.abs(red.G).max(initial=0) + 1e-300)) else red.G
+    return red
+
+
+def _clean(A):
+    """Zero entries below 1e-14 of the largest (projections of exact zeros)."""
+    A = np.array(A)
+    m = np.abs(A).max(initial=0.0)
+    if m > 0:
+        A[np.abs(A) < 1e-14 * m] = 0.0
+    return A
+
+
+DENSE_MAX = 300  # identity / Guyan forms use dense matrices up to this many coordinates
+
+
+def identity(system, nl_index=None, dense: bool | None = None) -> ReducedSystem:
+    """The unreduced system as a ReducedSystem (identity basis; dense matrices up to
+    ``DENSE_MAX`` DOFs — faster per time step — sparse above, or as ``dense`` says)."""
+    n = system.n
+    lab = [f"{node}.{d}" for node, d in system.dofs] if hasattr(system, "dofs") else []
+    dense = n <= DENSE_MAX if dense is None else dense
+    T = np.eye(n) if dense else sp.identity(n, format="csr")
+    return _make(system, T, "identity", _as_index(nl_index, n), labels=lab)
+
+
+@_single_blas
+def guyan(system, condensed, nl_index=None, speed: float = 0.0) -> ReducedSystem:
+    """Static (Guyan) condensation of the DOFs ``condensed``: q_c = −K_cc⁻¹ K_cr q_r. Exact for
+    DOFs without mass, damping, gyroscopic coupling and external or nonlinear forces."""
+    n = system.n
+    cond = _as_index(condensed, n)
+    nl = _as_index(nl_index, n)
+    if np.intersect1d(cond, nl).size:
+        raise ValueError("a nonlinear DOF cannot be condensed statically")
+    K = system.matrices_at(speed)[2] if system.speed_dependent else system.K
+    T, keep = _static_condensation(K, None, cond)
+    if len(keep) <= DENSE_MAX:
+        T = T.toarray()
+    lab = [f"{node}.{d}" for node, d in np.asarray(system.dofs, dtype=object)[keep]] \
+        if hasattr(system, "dofs") else []
+    return _make(system, T, "guyan", nl, labels=lab, speed=speed)
+
+
+@_single_blas
+def modal_truncation(system, n_modes: int, nl_index=None, *, speed: float = 0.0,
+                     shift: float | None = None) -> ReducedSystem:
+    """Keep the lowest ``n_modes`` modes of the non-rotating, undamped system (K at ``speed``
+    for speed-dependent bearings; no G, no C).
+
+    Coordinates: η (mass-normalised modal amplitudes) and, if some nonlinear DOFs are
+    massless, those DOFs as physical coordinates (appended, with zero mass rows). Massless
+    DOFs are condensed statically before the eigen-solution (see the module docstring).
+    """
+    n = system.n
+    nl = _as_index(nl_index, n)
+    M = system.M if not system.speed_dependent else system.matrices_at(speed)[0]
+    K = system.K if not system.speed_dependent else system.matrices_at(speed)[2]
+    ml = massless_dofs(M)
+    w2, Phi = lowest_modes(K, M, n_modes, shift)
+    keep_b = np.intersect1d(ml, nl)  # massless nonlinear DOFs: kept physically
+    cols = [Phi]
+    labels = [f"mode {k + 1} ({np.sqrt(w):.6g} rad/s)" for k, w in enumerate(w2)]
+    if keep_b.size:
+        s = np.setdiff1d(ml, keep_b)
+        # columns e_b with the static response of the other massless DOFs to a unit q_b;
+        # the modes' own b-rows are zeroed so that the b coordinates are the physical q_b
+        T, kept = _static_condensation(K, None, s)
+        pos = np.searchsorted(kept, keep_b)
+        E = np.asarray(T[:, pos].toarray())
+        Phi = Phi.copy()
+        # keep Φ's s-rows consistent with q_b = 0: subtract the b-part of the static response
+        Phi -= E @ Phi[keep_b]
+        cols = [Phi, E]
+        dofs = system.dofs if hasattr(system, "dofs") else [(i, "?") for i in range(n)]
+        labels += [f"{dofs[i][0]}.{dofs[i][1]} (massless)" for i in keep_b]
+    T = np.hstack(cols)
+    return _make(system, T, "modal", nl, freqs=np.sqrt(w2), labels=labels, speed=speed)
+
+
+@_single_blas
+def craig_bampton(system, n_modes: int, nl_index=None, *, boundary=None, speed: float = 0.0,
+                  shift: float | None = None) -> ReducedSystem:
+    """Craig–Bampton: boundary DOFs b = nonlinear DOFs ∪ ``boundary``, static constraint modes
+    Ψ = −K_ii⁻¹ K_ib and the lowest ``n_modes`` fixed-interface modes of the interior.
+
+    Coordinates: [q_b (physical boundary DOFs, in index order), η (interior modal
+    amplitudes)]. Exact for static loads applied at the boundary DOFs; ``n_modes = 0`` is the
+    Guyan reduction onto the boundary.
+    """
+    n = system.n
+    nl = _as_index(nl_index, n)
+    b = np.union1d(nl, _as_index(boundary, n))
+    if b.size == 0:
+        raise ValueError("Craig–Bampton needs boundary DOFs (nl_index or boundary)")
+    i = np.setdiff1d(np.arange(n), b)
+    M = system.M if not system.speed_dependent else system.matrices_at(speed)[0]
+    K = system.K if not system.speed_dependent else system.matrices_at(speed)[2]
+    K = sp.csr_matrix(K)
+    M = sp.csr_matrix(M)
+    Kii = K[i][:, i]
+    Kib = K[i][:, b]
+    try:
+        Psi = -_LU(Kii.tocsc(), "Craig–Bampton K_ii").solve(Kib.toarray()) if i.size else \
+            np.zeros((0, b.size))
+    except np.linalg.LinAlgError:
+        raise ModelError([Problem("Craig–Bampton: the interior is not held by the boundary "
+                                  "DOFs (K_ii singular); add boundary DOFs", path="elements")]) \
+            from None
+    T = np.zeros((n, b.size + int(n_modes)))
+    T[b, np.arange(b.size)] = 1.0
+    T[i, :b.size] = Psi
+    freqs = np.zeros(0)
+    dofs = system.dofs if hasattr(system, "dofs") else [(k, "?") for k in range(n)]
+    labels = [f"{dofs[k][0]}.{dofs[k][1]}" for k in b]
+    if n_modes:
+        w2, Phi = lowest_modes(Kii, M[i][:, i], n_modes, shift)
+        T[i, b.size:] = Phi
+        freqs = np.sqrt(w2)
+        labels += [f"fixed-interface mode {k + 1} ({w:.6g} rad/s)" for k, w in enumerate(freqs)]
+    return _make(system, T, "craig_bampton", nl, freqs=freqs, labels=labels, speed=speed)
+
+
+def reduce(system, method: str = "modal", n_modes: int = 10, nl_index=None, **kw) -> ReducedSystem:
+    """Dispatch: ``method`` 'modal' | 'craig_bampton' | 'identity'."""
+    if method == "modal":
+        return modal_truncation(system, n_modes, nl_index, **kw)
+    if method in ("craig_bampton", "cb"):
+        return craig_bampton(system, n_modes, nl_index, **kw)
+    if method in ("identity", "full"):
+        return identity(system, nl_index)
+    raise ValueError(f"unknown reduction {method!r}: expected 'modal', 'craig_bampton' or "
+                     "'identity'")
+
+
+# ============================================================================ harmonic condensation
+
+class HarmonicCondensation:
+    """Exact condensation of the dynamic stiffness of each harmonic onto the master DOFs
+    (seed 3.14–3.17), for one speed and one set of harmonic frequencies.
+
+    ``Z[k]`` (n_m × n_m complex) is Ẑ(ω_k) = Z_mm − Z_ms Z_ss⁻¹ Z_sm with
+    Z(ω) = K(Ω) − ω²M + iω(C(Ω) + ΩG). A sparse LU of every Z_ss(ω_k) is computed once here and
+    kept: :meth:`force` (3.16), :meth:`recover` and :meth:`speed_derivative` reuse it, so a
+    Newton/continuation corrector at fixed speed never refactorises. Amplitudes are complex
+    with x(t) = Re(X e^{iωt}); :meth:`real_blocks` gives the equivalent real matrices for
+    cos/sin coefficients. Exact under the conditions stated in the module docstring.
+
+    Use :func:`condense` to get a cached instance per (system, masters, speed, frequencies).
+    """
+
+    @_single_blas
+    def __init__(self, system, master, speed: float, frequencies):
+        self.system = system
+        n = system.n
+        self.master = _as_index(master, n)
+        if self.master.size == 0:
+            raise ValueError("harmonic condensation needs master DOFs")
+        self.slave = np.setdiff1d(np.arange(n), self.master)
+        self.speed = float(speed)
+        self.frequencies = np.atleast_1d(np.asarray(frequencies, float)).copy()
+        M, C, K, G = system.matrices_at(self.speed)
+        self._mats = tuple(sp.csc_matrix(A) for A in (M, C, K, G))
+        m, s = self.master, self.slave
+        nh, nm = len(self.frequencies), len(m)
+        self.Z = np.empty((nh, nm, nm), complex)
+        self._lu, self._X, self._Zms = [], [], []
+        for k, w in enumerate(self.frequencies):
+            Z = self._Zfull(w)
+            Zmm = Z[m][:, m].toarray()
+            if s.size:
+                Zss = Z[s][:, s].tocsc()
+                Zsm = Z[s][:, m].toarray()
+                Zms = Z[m][:, s].tocsr()
+                try:
+                    lu = _LU(Zss if w != 0 else Zss.real.tocsc(), "Z_ss")
+                except np.linalg.LinAlgError:
+                    raise ConvergenceError(
+                        f"the slave block Z_ss(ω = {w:.6g} rad/s) is singular (a resonance of "
+                        "the system with the masters held, or free rigid-body motion of the "
+                        "slaves at ω = 0): choose other masters or frequencies",
+                        f"harmonic condensation at speed {self.speed:.6g}") from None
+                X = lu.solve(Zsm)  # Z_ss⁻¹ Z_sm
+                self.Z[k] = Zmm - Zms @ X
+            else:
+                lu, X, Zms = None, np.zeros((0, nm)), sp.csr_matrix((nm, 0))
+                self.Z[k] = Zmm
+            self._lu.append(lu); self._X.append(X); self._Zms.append(Zms)
+
+    def _Zfull(self, w):
+        M, C, K, G = self._mats
+        return (K - w * w * M + 1j * w * (C + self.speed * G)).tocsc()
+
+    @property
+    def n_master(self) -> int:
+        return len(self.master)
+
+    def force(self, F) -> np.ndarray:
+        """F̂_k = F_m − Z_ms Z_ss⁻¹ F_s (3.16) for full complex force amplitudes F (n, n_h)
+        (or (n,) for every harmonic alike) → (n_m, n_h)."""
+        F = self._forces(F)
+        out = F[self.master].astype(complex)
+        for k, lu in enumerate(self._lu):
+            if lu is not None:
+                out[:, k] -= self._Zms[k] @ lu.solve(F[self.slave, k])
+        return out
+
+    def _forces(self, F):
+        F = np.asarray(F, complex)
+        nh = len(self.frequencies)
+        if F.ndim == 1:
+            F = np.repeat(F[:, None], nh, axis=1)
+        if F.shape != (self.system.n, nh):
+            raise ValueError(f"forces must be (n = {self.system.n}, n_h = {nh}); got {F.shape}")
+        return F
+
+    def solve(self, F, Fc=None) -> np.ndarray:
+        """Master amplitudes of the linear problem Ẑ R_m = F̂ (+ Fc on the masters)."""
+        rhs = self.force(F)
+        if Fc is not None:
+            rhs = rhs + np.asarray(Fc, complex)
+        return np.stack([np.linalg.solve(self.Z[k], rhs[:, k])
+                         for k in range(len(self.frequencies))], axis=1)
+
+    def recover(self, R_m, F=None) -> np.ndarray:
+        """Full amplitudes (n, n_h): masters R_m (n_m, n_h), slaves
+        R_s = Z_ss⁻¹ (F_s − Z_sm R_m) for the linear forces F (default none)."""
+        R_m = np.asarray(R_m, complex)
+        nh = len(self.frequencies)
+        R = np.zeros((self.system.n, nh), complex)
+        R[self.master] = R_m
+        Fs = None if F is None else self._forces(F)[self.slave]
+        for k, lu in enumerate(self._lu):
+            if lu is None:
+                continue
+            rs = -self._X[k] @ R_m[:, k]
+            if Fs is not None:
+                rs = rs + lu.solve(Fs[:, k])
+            R[self.slave, k] = rs
+        return R
+
+    def derivative(self, dZ, dF=None, F=None):
+        """Derivatives of Ẑ_k and F̂_k for given derivatives of the full matrices: ``dZ`` a
+        list of n × n (sparse) matrices (one per harmonic) d Z(ω_k)/dλ, ``dF`` (n, n_h) and
+        ``F`` (n, n_h) the force amplitudes and their derivatives. Returns (dẐ (n_h, n_m, n_m),
+        dF̂ (n_m, n_h) or None):
+        dẐ = dZ_mm − dZ_ms X − Y dZ_sm + Y dZ_ss X (X = Z_ss⁻¹Z_sm, Y = Z_ms Z_ss⁻¹),
+        dF̂ = dF_m − Y dF_s − (dZ_ms − Y dZ_ss) Z_ss⁻¹ F_s."""
+        m, s = self.master, self.slave
+        nh = len(self.frequencies)
+        dZh = np.empty_like(self.Z)
+        dFh = None
+        if F is not None or dF is not None:
+            F = np.zeros((self.system.n, nh), complex) if F is None else self._forces(F)
+            dF = np.zeros((self.system.n, nh), complex) if dF is None else self._forces(dF)
+            dFh = dF[m].copy()
+        for k in range(nh):
+            D = sp.csc_matrix(dZ[k])
+            Dmm = D[m][:, m].toarray()
+            lu = self._lu[k]
+            if lu is None:
+                dZh[k] = Dmm
+                continue
+            X = self._X[k]
+            Zms = self._Zms[k]
+            # Y = Z_ms Z_ss⁻¹  ->  Yᵀ = Z_ss⁻ᵀ Z_msᵀ
+            Y = lu.solve_t(Zms.T.toarray()).T
+            Dms, Dsm, Dss = D[m][:, s], D[s][:, m].toarray(), D[s][:, s]
+            dZh[k] = Dmm - Dms @ X - Y @ Dsm + Y @ (Dss @ X)
+            if dFh is not None:
+                W = lu.solve(F[s, k])
+                dFh[:, k] += -Y @ dF[s, k] - (Dms @ W - Y @ (Dss @ W))
+        return dZh, dFh
+
+    def speed_derivative(self, F=None, dF=None):
+        """dẐ_k/dΩ (and dF̂_k/dΩ) when the harmonic frequencies are proportional to the speed,
+        ω_k = o_k Ω (o_k = ω_k/Ω): dZ/dΩ = dK/dΩ − 2 o_k ω_k M + i o_k (C + ΩG) + iω_k (dC/dΩ + G).
+        Speed-dependent matrices are differentiated by central differences (relative step
+        1e-6)."""
+        if self.speed == 0:
+            raise ValueError("speed_derivative needs a nonzero speed (ω_k = o_k Ω)")
+        o = self.frequencies / self.speed
+        M, C, K, G = self._mats
+        if self.system.speed_dependent:
+            h = 1e-6 * max(abs(self.speed), 1.0)
+            _, Cp, Kp, _ = self.system.matrices_at(self.speed + h)
+            _, Cm, Km, _ = self.system.matrices_at(self.speed - h)
+            dC, dK = (Cp - Cm) / (2 * h), (Kp - Km) / (2 * h)
+        else:
+            dC = dK = sp.csc_matrix(M.shape)
+        dZ = [dK - 2 * o[k] * w * M + 1j * o[k] * (C + self.speed * G) + 1j * w * (dC + G)
+              for k, w in enumerate(self.frequencies)]
+        return self.derivative(dZ, dF, F)
+
+    def real_blocks(self) -> np.ndarray:
+        """(n_h, 2n_m, 2n_m) real matrices acting on [a; b] for x = a cos ωt + b sin ωt
+        (X = a − i b): [[Re Ẑ, Im Ẑ], [−Im Ẑ, Re Ẑ]], so that the cos and sin balances of
+        Ẑ X = F read  blk @ [a; b] = [F_cos; F_sin]."""
+        Zr, Zi = self.Z.real, self.Z.imag
+        top = np.concatenate([Zr, Zi], axis=2)
+        bot = np.concatenate([-Zi, Zr], axis=2)
+        return np.concatenate([top, bot], axis=1)
+
+
+_COND_CACHE: dict = {}
+
+
+def condense(system, master, speed: float, frequencies, cache: bool = True) -> HarmonicCondensation:
+    """A :class:`HarmonicCondensation`, cached per (system, masters, speed, frequencies) (the
+    last 32), so that repeated calls at one speed (Newton iterations, Jacobians) reuse the
+    factorisations."""
+    freqs = tuple(np.round(np.atleast_1d(np.asarray(frequencies, float)), 15).tolist())
+    key = (id(system), tuple(_as_index(master, system.n).tolist()), float(speed), freqs)
+    if cache:
+        hit = _COND_CACHE.get(key)
+        if hit is not None and hit.system is system:
+            return hit
+    out = HarmonicCondensation(system, master, speed, frequencies)
+    if cache:
+        if len(_COND_CACHE) >= 32:
+            _COND_CACHE.pop(next(iter(_COND_CACHE)))
+        _COND_CACHE[key] = out
+    return out
+
+
+# ============================================================================ ReducedProblem
+
+class ReducedProblem:
+    """A NonlinearProblem in the generalized coordinates of a :class:`ReducedSystem`.
+
+    Equation of motion: M_r η'' + (C_r + Ω G_r) η' + K_r η = Φᵀ f_u(t) + Φᵀ f_0 +
+    Φ_nlᵀ f_nl(Φ_nl η, Φ_nl η', φ), with Φ_nl the rows of Φ at the physical nonlinear DOFs
+    (``nl_basis``). ``evaluate_nl`` takes states on the *physical* nonlinear DOFs, exactly as
+    :meth:`NonlinearProblem.evaluate_nl`; ``force`` returns generalized forces.
+
+    First-order form (``rhs``/``rhs_jacobian``): x = [η; η'_a] where a are the coordinates with
+    mass. Massless coordinates b (zero rows of M_r) with damping are first-order DOFs: their
+    velocity solves D_bb η'_b = f_b − K_b η − D_ba η'_a (+ nonlinear forces, by Newton when these
+    depend on velocity). Without massless coordinates x = [η; η'] as usual. Massless undamped
+    coordinates with nonlinear forces make an algebraic system: use the fixed-step implicit
+    integrators (``method='newmark'|'generalized_alpha'``), which handle any massless DOF.
+    """
+
+    def __init__(self, problem, reduced: ReducedSystem):
+        self.problem = problem
+        self.reduced = reduced
+        self.system = reduced
+        self.elements = problem.elements
+        self.spool_names = problem.spool_names
+        self.speed_law = problem.speed_law
+        if len(reduced.nl_index) and not np.array_equal(
+                np.intersect1d(reduced.nl_index, problem.nl_index), problem.nl_index):
+            pass  # a basis built for other DOFs still works (Φ_nl below), just less exactly
+        self.nl_index = problem.nl_index  # physical nonlinear DOFs
+        B = reduced.basis[problem.nl_index] if problem.n_nl else \
+            (sp.csr_matrix((0, reduced.n)) if reduced.sparse else np.zeros((0, reduced.n)))
+        if sp.issparse(B):
+            B = sp.csr_matrix(B)
+            B.eliminate_zeros()
+        self.nl_basis = B
+        self._single = None
+        els = list(problem.elements)
+        if len(els) == 1 and problem.n_nl and hasattr(els[0], "evaluate"):
+            try:
+                idx = np.array([problem.system.index(nd, d) for nd, d in els[0].dofs()])
+            except KeyError:  # a constrained DOF: the general path holds it at zero
+                idx = None
+            if idx is not None and np.array_equal(idx, problem.nl_index):
+                self._single = els[0]
+        self._dense = not reduced.sparse
+        self._setup_mass()
+        self._lin = None  # (speed, D, K)
+        self._unb = None
+        self.nfev = 0
+        self.njev = 0
+        self.nlu = 0
+
+    # --- basics -----------------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return self.reduced.n
+
+    @property
+    def n_nl(self) -> int:
+        return self.problem.n_nl
+
+    @property
+    def n_state(self) -> int:
+        return self.n + len(self.mass_idx)
+
+    def speed_at(self, phi):
+        law = self.speed_law
+        if law.omega_of_phi is None:
+            raise ValueError("this speed law does not give Ω(φ): pass speed= explicitly")
+        return np.asarray(law.omega_of_phi(np.atleast_1d(np.asarray(phi, float))), float)
+
+    def phases(self, phi, speed=None):
+        phi = np.atleast_1d(np.asarray(phi, float))
+        omega = self.speed_at(phi) if speed is None else speed
+        return self.problem.phases(phi, omega)
+
+    def nl_state(self, q) -> np.ndarray:
+        """Physical nonlinear-DOF values Φ_nl q, (n_nl, n_t)."""
+        return np.asarray(self.nl_basis @ np.asarray(q).reshape(self.n, -1))
+
+    def expand(self, q, rows=None) -> np.ndarray:
+        return self.reduced.expand(q, rows)
+
+    def coordinates(self, q) -> np.ndarray:
+        return self.reduced.coordinates(q)
+
+    # --- forces -----------------------------------------------------------------------
+    def evaluate_nl(self, q_nl, v_nl, phi, jacobian: bool = True, speed=None):
+        """Forces on the physical nonlinear DOFs (see NonlinearProblem.evaluate_nl)."""
+        if speed is None:
+            speed = self.speed_at(np.broadcast_to(np.asarray(phi, float),
+                                                  (np.atleast_2d(q_nl).shape[1],)))
+        return self.problem.evaluate_nl(q_nl, v_nl, phi, jacobian=jacobian, speed=speed)
+
+    def force(self, q, v, phi, speed=None) -> np.ndarray:
+        """Generalized nonlinear force Φ_nlᵀ f_nl(Φ_nl q, Φ_nl v), (n, n_t)."""
+        q = np.asarray(q, float).reshape(self.n, -1)
+        v = np.asarray(v, float).reshape(self.n, -1)
+        if not self.n_nl:
+            return np.zeros_like(q)
+        f = self.evaluate_nl(self.nl_state(q), self.nl_state(v), phi, jacobian=False,
+                             speed=speed)[0]
+        return np.asarray(self.nl_basis.T @ f)
+
+    def external_force(self, t) -> np.ndarray:
+        """Φᵀ (f_u(t) + f_0), (n, n_t), along this problem's speed law.
+
+        Per unbalance on spool s (ratio r, angle θ = r φ + phase): F_y + i F_z =
+        m e (Ω_s² − i Ω̇_s) e^{iθ} (LinearSystem.unbalance_force), applied through the
+        precomputed rows Φ_y, Φ_z of the basis (no full-length vector per call)."""
+        t = np.atleast_1d(np.asarray(t, float))
+        law = self.speed_law
+        if self._unb is None:
+            self._setup_unbalance()
+        phi, om, od = law.phi(t), law.omega(t), law.omega_dot(t)
+        f = np.zeros((self.n, t.size)) + self._f0[:, None]
+        for (ratio, phase, me), Py, Pz in zip(*self._unb):
+            th = ratio * phi + phase
+            w2, wd = (ratio * om) ** 2, ratio * od
+            c, s_ = np.cos(th), np.sin(th)
+            f += np.outer(Py, me * (w2 * c + wd * s_)) + np.outer(Pz, me * (w2 * s_ - wd * c))
+        return f
+
+    def _setup_unbalance(self):
+        sysm = self.reduced.system
+        P = self.reduced.basis
+        rows = lambda i: np.asarray(_dense(P[[i]])).ravel()  # noqa: E731
+        unb = getattr(sysm, "unbalances", [])
+        self._unb = ([(u.ratio, u.phase, u.me) for u in unb], [rows(u.iy) for u in unb],
+                     [rows(u.iz) for u in unb])
+        f0 = getattr(sysm, "f0", None)
+        self._f0 = np.zeros(self.n) if f0 is None else np.asarray(self.reduced.project(f0)).ravel()
+
+    # --- linear part ------------------------------------------------------------------
+    def linear_at(self, speed: float):
+        """(D = C + ΩG, K) at reference speed Ω (last one cached)."""
+        if self._lin is not None and self._lin[0] == speed:
+            return self._lin[1], self._lin[2]
+        M, C, K, G = self.reduced.matrices_at(speed)
+        D = C + speed * G
+        if sp.issparse(D):
+            D, K = sp.csr_matrix(D), sp.csr_matrix(K)
+        self._lin = (speed, D, K)
+        self._mblocks = None
+        return D, K
+
+    def _massless_blocks(self):
+        """(D_bb, D_ba dense, K_b rows) of the massless coordinates at the cached speed."""
+        if getattr(self, "_mblocks", None) is None:
+            _, D, K = self._lin
+            b, a = self.massless_idx, self.mass_idx
+            self._mblocks = (_block(D, b, b), _block(D, b, a), _rows(K, b))
+        return self._mblocks
+
+    def _setup_mass(self):
+        M = self.reduced.M
+        n = self.n
+        b = massless_dofs(M) if sp.issparse(M) else np.flatnonzero(np.all(M == 0, axis=1))
+        a = np.setdiff1d(np.arange(n), b)
+        self.mass_idx, self.massless_idx = a, b
+        Maa = M[a][:, a] if sp.issparse(M) else M[np.ix_(a, a)]
+        self._M = M
+        self._diag_mass = False
+        if sp.issparse(Maa):
+            Maa = sp.csc_matrix(Maa)
+            off = Maa - sp.diags(Maa.diagonal())
+            self._diag_mass = off.nnz == 0 or abs(off).max() == 0
+        else:
+            self._diag_mass = np.count_nonzero(Maa - np.diag(np.diag(Maa))) == 0
+        if self._diag_mass:
+            d = np.asarray(Maa.diagonal()).ravel()
+            self._minv_diag = 1.0 / d
+            self._mass_lu = None
+        else:
+            self._minv_diag = None
+            self._mass_lu = _LU(Maa, "mass matrix")
+
+    def mass_solve(self, b):
+        """M_aa⁻¹ b on the coordinates with mass."""
+        if self._diag_mass:
+            b = np.asarray(b)
+            return self._minv_diag.reshape((-1,) + (1,) * (b.ndim - 1)) * b
+        return self._mass_lu.solve(b)
+
+    # --- first-order form ----------------------------------------------------------------
+    def _nl_eval(self, q, v, phi, speed, jacobian):
+        """Nonlinear forces and Jacobians on the physical nonlinear DOFs for one state. A
+        single element covering every nonlinear DOF in order (the common case) is called
+        directly; otherwise through ``problem.evaluate_nl`` (same result)."""
+        self.nfev += 1
+        qn = np.asarray(self.nl_basis @ q).reshape(-1, 1)
+        vn = np.asarray(self.nl_basis @ v).reshape(-1, 1)
+        if self._single is not None:
+            phase = SpoolState.make(phi, speed, self.problem.system.spool_ratio)
+            f, Ju, Jv = self._single.evaluate(qn, vn, phase, jacobian=jacobian)
+        else:
+            f, Ju, Jv = self.problem.evaluate_nl(qn, vn, phi, jacobian=jacobian, speed=speed)
+        return f[:, 0], (None if Ju is None else Ju[:, :, 0]), (None if Jv is None else Jv[:, :, 0])
+
+    def _project_jac(self, J):
+        """Φ_nlᵀ J Φ_nl (n × n), sparse for a sparse basis."""
+        B = self.nl_basis
+        if sp.issparse(B):
+            return (B.T @ sp.csr_matrix(J) @ B).tocsr()
+        return B.T @ J @ B
+
+    def split_state(self, x):
+        """(q, v_a) of a first-order state."""
+        return x[:self.n], x[self.n:]
+
+    def velocities(self, t, q, va, f_ext=None):
+        """Full generalized velocity for (q, v_a): v_b of the massless damped coordinates from
+        their first-order equations (Newton if the nonlinear forces depend on velocity)."""
+        return self._velocities(t, q, va, f_ext)[0]
+
+    def _velocities(self, t, q, va, f_ext=None):
+        """(v, Φ_nlᵀ f_nl(q, v)): the velocities and the generalized nonlinear force at them.
+        Warm-started from the last v_b; when the forces do not depend on v_b (∂f/∂v_b = 0 at
+        the state, e.g. no contact damping), one evaluation gives both exactly."""
+        b, a = self.massless_idx, self.mass_idx
+        v = np.zeros(self.n)
+        v[a] = va
+        law = self.speed_law
+        tt = np.array([t])
+        speed = float(law.omega(tt)[0])
+        phi = law.phi(tt)
+        if not b.size:
+            fnl = np.asarray(self.nl_basis.T @ self._nl_eval(q, v, phi, speed, False)[0]).ravel() \
+                if self.n_nl else np.zeros(self.n)
+            return v, fnl
+        D, K = self.linear_at(speed)
+        if f_ext is None:
+            f_ext = self.external_force(t)[:, 0]
+        Dbb, Dba, Kb = self._massless_blocks()
+        base = f_ext[b] - Kb @ q - Dba @ va
+        vb_last = getattr(self, "_vb_last", None)
+        if vb_last is not None and vb_last.shape == (b.size,):
+            v[b] = vb_last
+        fnl = np.zeros(self.n)
+        for it in range(30):
+            dep = False
+            Jvb = 0.0
+            if self.n_nl:
+                f, Ju, Jv = self._nl_eval(q, v, phi, speed, jacobian=True)
+                fnl = np.asarray(self.nl_basis.T @ f).ravel()
+                Jvp = _dense(self._project_jac(Jv))
+                dep = bool(np.any(Jvp[:, b]))
+                Jvb = Jvp[np.ix_(b, b)]
+            res = base + fnl[b] - Dbb @ v[b]
+            try:
+                dv = np.linalg.solve(Dbb - Jvb, res)
+            except np.linalg.LinAlgError:
+                raise ValueError("massless coordinates without damping: the first-order form "
+                                 "is a differential-algebraic system; use "
+                                 "method='newmark' or 'generalized_alpha'") from None
+            v[b] += dv
+            if not dep:  # f does not change with v_b: fnl is the force at the new v
+                break
+            if np.linalg.norm(dv) <= 1e-13 * (np.linalg.norm(v[b]) + 1e-300):
+                break
+        else:
+            raise ConvergenceError("the velocities of the massless DOFs did not converge "
+                                   "(velocity-dependent forces on massless DOFs)",
+                                   f"t = {t:.9g} s")
+        self._vb_last = v[b].copy()
+        return v, fnl
+
+    def rhs(self, t: float, x: np.ndarray) -> np.ndarray:
+        """x' for x = [q; v_a] (SciPy's ``fun(t, y)``)."""
+        n = self.n
+        q, va = x[:n], x[n:]
+        law = self.speed_law
+        speed = float(law.omega(np.array([t]))[0])
+        D, K = self.linear_at(speed)
+        f = self.external_force(t)[:, 0]
+        v, fnl = self._velocities(t, q, va, f)
+        r = f - D @ v - K @ q + fnl
+        acc = self.mass_solve(r[self.mass_idx] if self.massless_idx.size else r)
+        return np.concatenate([v, acc])
+
+    def rhs_jacobian(self, t: float, x: np.ndarray):
+        """∂x'/∂x: dense for dense (reduced) coordinates or a non-diagonal mass matrix, else
+        sparse CSR."""
+        self.njev += 1
+        n = self.n
+        q, va = x[:n], x[n:]
+        law = self.speed_law
+        tt = np.array([t])
+        speed = float(law.omega(tt)[0])
+        phi = law.phi(tt)
+        D, K = self.linear_at(speed)
+        b, a = self.massless_idx, self.mass_idx
+        v = self.velocities(t, q, va) if b.size else va
+        Kt, Dt = -K, -D
+        if self.n_nl:
+            _, Ju, Jv = self._nl_eval(q, v, phi, speed, jacobian=True)
+            Kt = Kt + self._project_jac(Ju)
+            Dt = Dt + self._project_jac(Jv)
+        sparse_out = sp.issparse(Kt) and self._diag_mass
+        if not b.size:
+            if sparse_out:
+                Minv = sp.diags(self._minv_diag)
+                lower = sp.hstack([Minv @ Kt, Minv @ Dt])
+                upper = sp.hstack([sp.csr_matrix((n, n)), sp.identity(n, format="csr")])
+                return sp.vstack([upper, lower]).tocsr()
+            lower = self.mass_solve(np.hstack([_dense(Kt), _dense(Dt)]))
+            J = np.zeros((2 * n, 2 * n))
+            J[:n, n:] = np.eye(n)
+            J[n:] = lower
+            return J
+        # massless damped coordinates: v_b = V(q, v_a) with E ∂v_b = ∂(rhs_b)
+        Ktd, Dtd = _dense(Kt), _dense(Dt)
+        E = -Dtd[np.ix_(b, b)]  # = D_bb − Jv_bb
+        Vq = np.linalg.solve(E, Ktd[b])              # ∂v_b/∂q
+        Vva = np.linalg.solve(E, Dtd[np.ix_(b, a)])  # ∂v_b/∂v_a
+        na = len(a)
+        J = np.zeros((n + na, n + na))
+        J[a, n:] = np.eye(na)
+        J[b, :n] = Vq
+        J[b, n:] = Vva
+        J[n:, :n] = self.mass_solve(Ktd[a] + Dtd[np.ix_(a, b)] @ Vq)
+        J[n:, n:] = self.mass_solve(Dtd[np.ix_(a, a)] + Dtd[np.ix_(a, b)] @ Vva)
+        return J
+
+    def state(self, q, v) -> np.ndarray:
+        """First-order state [q; v_a] from generalized q, v."""
+        return np.concatenate([np.asarray(q, float), np.asarray(v, float)[self.mass_idx]])
+
+
+def _dense(A):
+    return A.toarray() if sp.issparse(A) else np.asarray(A)
+
+
+def _rows(A, r):
+    return A[r] if sp.issparse(A) else A[r]
+
+
+def _block(A, r, c):
+    if sp.issparse(A):
+        return A[r][:, c].toarray()
+    return A[np.ix_(r, c)]
+
+
+def full_coordinates(problem) -> ReducedProblem:
+    """The unreduced problem behind the ReducedProblem interface (identity basis).
+    Massless DOFs without damping, gyroscopic coupling and nonlinear forces are condensed
+    statically (exact for them), so that the first-order form exists."""
+    system = problem.system
+    M = system.M
+    ml = massless_dofs(M)
+    if ml.size:
+        D = abs(sp.csr_matrix(system.C)) + abs(sp.csr_matrix(system.G_total()))
+        undamped = ml[np.asarray(D[ml].sum(axis=1)).ravel() == 0]
+        cond = np.setdiff1d(undamped, problem.nl_index)
+        f_on = np.zeros(system.n, bool)
+        for u in getattr(system, "unbalances", []):
+            f_on[[u.iy, u.iz]] = True
+        cond = cond[~f_on[cond]]
+        if cond.size:
+            return ReducedProblem(problem, guyan(system, cond, problem.nl_index))
+    return ReducedProblem(problem, identity(system, problem.nl_index))
