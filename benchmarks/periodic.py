@@ -1,0 +1,232 @@
+"""Periodic-response benchmarks: branches traced by continuation, timed (printed, not tested).
+
+    python benchmarks/periodic.py            # every bench_* section
+    python benchmarks/periodic.py --quick    # smaller variants where a section has one
+    python benchmarks/periodic.py branch     # only the sections whose name contains 'branch'
+
+Every section is a function ``bench_<name>(args)``; ``__main__`` calls every ``bench_*`` function
+defined in this module, in order (add a section by adding a function). Timings are wall clock
+(time.perf_counter) of one run, inputs built before timing.
+
+Sections here:
+
+* ``bench_branch_4dof_hbm`` / ``bench_branch_4dof_shooting``: the seed's 4-DOF rotor/stator
+  (Table 4.1, smooth_linear contact law) over Ω ∈ [0.2, 3] — the full branch with stability at
+  every point by HBM (H = 10, Hill) and by shooting (fixed-step Radau IIA, Floquet); folds and
+  points printed. Target (issue 4): the branch with stability < 1 s.
+* ``bench_branch_seed_cases``: case A (γ_m = 0, h = 2) and the Fig. 4.41 case (h = 3,
+  γ_m = 0.1): folds by HBM and by shooting side by side.
+* ``bench_branch_peer_2dof``: the NLvib / pyHarm peer case (2-DOF chain, unilateral spring,
+  HBM H = 21, Ω from 0.8 down to 0.5), printed beside their measured figures.
+* ``bench_hbm_peer``: the same peer case with the cosine force as the HBM's linear harmonic
+  excitation (condensed onto the one nonlinear DOF), regularized and kinked gap laws.
+* ``bench_hbm_condensation``: condensed vs full-DOF HBM on the rig FE model at 166 and 1606
+  DOFs (target: condensation ≥ 10× faster at ≥ 1000 DOFs).
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import time
+import warnings
+
+import numpy as np
+
+from windmill_fe.assembly import assemble
+from windmill_fe.element import NonlinearElement
+from windmill_fe.io import load_model
+from windmill_fe.model import Model, Node, Output, Spool
+from windmill_fe.problem import NonlinearProblem
+from windmill_fe.solvers.continuation import continue_branch
+from windmill_fe.solvers.shooting import Shooting
+from windmill_fe_elements.contact_laws import SmoothLinear
+from windmill_fe_elements.ring_contact import RingContact
+from windmill_fe_elements.suspension import StatorSuspension
+
+# peer figures measured on this kind of machine (issue 4)
+NLVIB = {"points": 127, "wall_s": 29.7, "cpu_s": 11.3, "reached": 0.58}
+PYHARM = {"points": 178, "wall_s": 117.0, "cpu_s": 77.0, "reached": 0.5}
+
+
+def _hbm():
+    from windmill_fe.solvers.hbm import HarmonicBalance
+    return HarmonicBalance
+
+
+def jeffcott(gamma_m=0.5, h=2.0, law="smooth_linear", speed=0.2):
+    """The shipped 4-DOF model with the ring contact of Table 4.1 (γ_c = 20, μ = 0.1)."""
+    model = load_model("jeffcott_4dof", [f"elements[2].mass={gamma_m}"])
+    model.elements.append(RingContact(dict(rotor_node=1, stator_node=2, clearance=h, law=law,
+                                           k_c=20.0, mu=0.1), name="rub", spool="shaft"))
+    return NonlinearProblem(assemble(model), speed=speed)
+
+
+def _summary(name, br, t):
+    folds = ", ".join(f"{f['parameter']:.6f}" for f in br.folds) or "none"
+    st = ""
+    if br.stability_known:
+        st = f", {int((~br.stable).sum())} unstable"
+    print(f"  {name:34s} {t:8.2f} s  {br.n_points:4d} points ({1e3 * t / max(br.n_points, 1):6.1f}"
+          f" ms/point){st}; folds at {folds}; {br.n_evaluations} evaluations; {br.status}")
+
+
+def bench_branch_4dof_hbm(args):
+    """Table 4.1 (γ_m = 0.5, h = 2): HBM H = 10 with Hill stability at every point."""
+    HB = _hbm()
+    print("4-DOF rotor/stator, Table 4.1, Ω ∈ [0.2, 3], HBM")
+    prob = jeffcott()
+    for H, stab in ((10, False), (10, True)) if not args.quick else ((10, False),):
+        hb = HB(prob, harmonics=H)
+        t = time.perf_counter()
+        br = continue_branch(hb, 0.2, 3.0, progress=False, stability=stab)
+        _summary(f"HBM H={H} {'+ Hill' if stab else '(no stability)'}", br,
+                 time.perf_counter() - t)
+
+
+def bench_branch_4dof_shooting(args):
+    """Table 4.1: shooting (Radau IIA, 128 steps/period) with Floquet at every point."""
+    print("4-DOF rotor/stator, Table 4.1, Ω ∈ [0.2, 3], shooting + Floquet")
+    prob = jeffcott()
+    variants = ((8,), (4,)) if not args.quick else ((8,),)
+    for (m,) in variants:
+        sh = Shooting(prob, method="radau_iia", steps=128, segments=m)
+        t = time.perf_counter()
+        br = continue_branch(sh, 0.2, 3.0, progress=False)
+        _summary(f"shooting, {m} arcs + Floquet", br, time.perf_counter() - t)
+
+
+def bench_branch_seed_cases(args):
+    """Case A and Fig. 4.41: fold speeds by HBM (H = 1: exact for the circular rub orbit) and by
+    shooting."""
+    HB = _hbm()
+    print("seed cases: folds by HBM (H = 1) and shooting (Floquet)")
+    for name, gm, h in (("case A (γ_m = 0, h = 2)", 0.0, 2.0),
+                        ("Fig. 4.41 (γ_m = 0.1, h = 3)", 0.1, 3.0)):
+        prob = jeffcott(gm, h)
+        t = time.perf_counter()
+        br = continue_branch(HB(prob, harmonics=[1]), 0.2, 3.0, progress=False, stability=False)
+        _summary(f"{name}: HBM", br, time.perf_counter() - t)
+        if args.quick:
+            continue
+        t = time.perf_counter()
+        br = continue_branch(Shooting(prob, method="radau_iia", segments=8), 0.2, 3.0,
+                             progress=False)
+        _summary(f"{name}: shooting", br, time.perf_counter() - t)
+
+
+# ------------------------------------------------------------------ peer case elements
+
+class _UnilateralSpring(NonlinearElement):
+    """f = −k p(u − g) on one DOF against ground, p the softplus-regularized penetration
+    (smooth_linear law, ε = 1e-3 g)."""
+
+    type_name = "bench_unilateral_spring"
+
+    def __init__(self, node, k, gap, eps):
+        super().__init__({"node": node}, name="unilateral")
+        self.node, self.law, self.gap = node, SmoothLinear(k=k, eps=eps), gap
+
+    @property
+    def nodes(self):
+        return (self.node,)
+
+    def dofs(self):
+        return ((self.node, "uy"),)
+
+    def evaluate(self, u, v, phase, jacobian=True):
+        f, fd, _ = self.law.evaluate(u - self.gap, 0.0 * v)
+        if not jacobian:
+            return -f, None, None
+        return -f, -fd[None], np.zeros((1, 1, u.shape[1]))
+
+
+class _CosineForce(NonlinearElement):
+    """External force F cos φ on one DOF (φ the reference angle: F cos Ωt at constant speed)."""
+
+    type_name = "bench_cosine_force"
+
+    def __init__(self, node, amplitude):
+        super().__init__({"node": node}, name="force")
+        self.node, self.F = node, amplitude
+
+    @property
+    def nodes(self):
+        return (self.node,)
+
+    def dofs(self):
+        return ((self.node, "uy"),)
+
+    def evaluate(self, u, v, phase, jacobian=True):
+        phi = phase.angle(None)
+        f = self.F * np.cos(phi)[None, :] + 0.0 * u
+        if not jacobian:
+            return f, None, None
+        z = np.zeros((1, 1, u.shape[1]))
+        return f, z, z.copy()
+
+
+def peer_problem(eps=1e-3):
+    """ground–m1–m2–ground, m = [1, 1], springs [0, 1, 1] (K = [[1, −1], [−1, 2]]), D = 0.03 K,
+    0.1 cos Ωt on DOF 2, unilateral spring k = 100, gap 1, on DOF 1 against ground."""
+    nodes = {1: Node(1, (0.0, 0.0, 0.0)), 2: Node(2, (1.0, 0.0, 0.0))}
+    els = [StatorSuspension({"node": 1, "directions": ["uy"], "ky": 0.0, "cy": 0.0,
+                             "mass": 1.0}, name="m1"),
+           StatorSuspension({"node": 1, "to_node": 2, "directions": ["uy"], "ky": 1.0,
+                             "cy": 0.03}, name="k12"),
+           StatorSuspension({"node": 2, "directions": ["uy"], "ky": 1.0, "cy": 0.03,
+                             "mass": 1.0}, name="m2")]
+    model = Model(name="peer_2dof", nodes=nodes, elements=els,
+                  spools={"shaft": Spool("shaft", 1.0)}, reference_speed=0.8,
+                  outputs={"q1": Output("q1", 1, ("uy",)), "q2": Output("q2", 2, ("uy",))})
+    nl = [_UnilateralSpring(1, 100.0, 1.0, eps), _CosineForce(2, 0.1)]
+    return NonlinearProblem(assemble(model), elements=nl, speed=0.8)
+
+
+def bench_branch_peer_2dof(args):
+    """The NLvib / pyHarm peer case: HBM H = 21 over Ω from 0.8 down to 0.5."""
+    HB = _hbm()
+    print("peer case: 2-DOF chain with a unilateral spring, HBM H = 21, Ω 0.8 -> 0.5")
+    prob = peer_problem()
+    variants = [(1024, None), (1024, 0.1)]
+    if args.quick:
+        variants = variants[:1]
+    for n_time, ds_max in variants:
+        hb = HB(prob, harmonics=21, n_time=n_time)
+        t0, c0 = time.perf_counter(), time.process_time()
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            br = continue_branch(hb, 0.8, 0.5, progress=False, stability=False,
+                                 **({} if ds_max is None else {"ds_max": ds_max}))
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        amp = br.amplitude("q1")
+        step = "default steps" if ds_max is None else f"ds_max = {ds_max}"
+        print(f"  windmill_fe (N = {n_time:4d}, {step:13s}): {br.n_points:4d} points, "
+              f"{wall:6.2f} s wall ({cpu:.2f} s CPU), reached Ω = {br.parameters[-1]:.4f} "
+              f"({br.status}); max |q1| = {amp.max():.4f}; max ‖R‖ = "
+              f"{br.residual_norms.max():.1e}; {len(br.folds)} folds, "
+              f"{len(br.minor_events)} ripple events; {len(w)} warnings")
+        print(f"      {NLVIB['wall_s'] / wall:6.1f}x faster than NLvib ({NLVIB['points']} "
+              f"points, {NLVIB['wall_s']} s wall, stopped at Ω ≈ {NLVIB['reached']}), "
+              f"{PYHARM['wall_s'] / wall:6.1f}x faster than pyHarm ({PYHARM['points']} points, "
+              f"{PYHARM['wall_s']} s)")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("only", nargs="*", help="run only sections whose name contains these")
+    ap.add_argument("--quick", action="store_true", help="smaller variants")
+    args = ap.parse_args(argv)
+    print(f"python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}")
+    benches = [(n, f) for n, f in globals().items() if n.startswith("bench_") and callable(f)]
+    for name, fn in benches:
+        if args.only and not any(s in name for s in args.only):
+            continue
+        t = time.perf_counter()
+        fn(args)
+        print(f"[{name}: {time.perf_counter() - t:.1f} s]\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

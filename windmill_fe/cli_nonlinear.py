@@ -1,0 +1,258 @@
+"""The nonlinear sub-commands of ``windmill``: ``continue`` and ``search``.
+
+``windmill_fe.cli`` wires them in with :func:`add_commands`; ``python -m windmill_fe.cli_nonlinear``
+runs them standalone (same arguments, same exit codes: 0 success, 2 bad model or arguments,
+3 solver failure).
+
+    windmill continue MODEL --method hbm|shooting --param speed --from A --to B
+                      [--harmonics H] [--subharmonic NU] [--set PATH=VALUE ...] [--json]
+    windmill search MODEL --speed S --starts N [--json]
+
+``continue`` traces the periodic-response branch by pseudo-arclength continuation
+(:func:`windmill_fe.solvers.continuation.continue_branch`) with harmonic balance or shooting;
+``--param`` is ``speed`` (values with units: '3000rpm', '50Hz', rad/s by default) or
+``ELEMENT.KEY`` for a parameter of a nonlinear element (e.g. ``rub.mu``; the speed is then
+``--speed`` or the model's reference speed). ``--json`` prints :meth:`Branch.to_dict` plus the
+model name: stable keys ``points`` [{parameter, amplitudes {output: max radial amplitude},
+stable, residual_norm, …}] and ``events`` [{kind: fold | branch_point | stability_change,
+parameter, …}]. ``search`` runs :func:`windmill_fe.solvers.search.multi_start` at one speed and
+prints the distinct solutions (JSON: ``solutions`` [{amplitudes, stable, residual_norm, count}]).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+from .errors import ConvergenceError, ModelError
+
+__all__ = ["add_commands", "cmd_continue", "cmd_search", "main"]
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def _speed(text):
+    from .cli import parse_speed
+    return parse_speed(text)
+
+
+def _speed_arg(text):
+    try:
+        _speed(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"not a speed: {text!r} (expected e.g. 120, '3000 rpm' or '50 Hz')") from None
+    return text
+
+
+def _problem(args):
+    from . import io
+    from .assembly import assemble
+    from .problem import NonlinearProblem
+    model = io.load_model(args.model, overrides=args.set or None)
+    system = assemble(model)
+    speed = _speed(args.speed) if getattr(args, "speed", None) else model.reference_speed
+    return model, NonlinearProblem(system, speed=speed)
+
+
+def _parameter(args, problem):
+    from .solvers.base import Parameter
+    p = args.param
+    if p == "speed":
+        return Parameter.speed()
+    if "." not in p:
+        raise ModelError(f"--param must be 'speed' or ELEMENT.KEY, got {p!r}")
+    name, key = p.split(".", 1)
+    names = [getattr(e, "name", "") for e in problem.elements]
+    if name not in names:
+        raise ModelError(f"--param {p}: no nonlinear element named {name!r} "
+                         f"(nonlinear elements: {', '.join(names) or 'none'})")
+    el = problem.elements[names.index(name)]
+    if key not in getattr(el, "params", {}):
+        raise ModelError(f"--param {p}: element {name!r} has no parameter {key!r} "
+                         f"(has: {', '.join(sorted(el.params))})")
+    return Parameter.element(name, key)
+
+
+def _value(args, text):
+    return _speed(text) if args.param == "speed" else float(text)
+
+
+def _formulation(args, problem, parameter, speed=None):
+    nu = int(args.subharmonic)
+    if args.method == "hbm":
+        from .solvers.hbm import HarmonicBalance
+        kw = {} if speed is None else {"speed": speed}
+        return HarmonicBalance(problem, harmonics=int(args.harmonics), nu=nu,
+                               parameter=parameter, **kw)
+    from .solvers.shooting import Shooting
+    kw = {} if speed is None else {"speed": speed}
+    return Shooting(problem, nu=nu, parameter=parameter, method=args.integrator,
+                    segments=int(args.segments), steps=int(args.steps),
+                    warmup_periods=int(args.warmup), **kw)
+
+
+def _emit(args, payload, lines):
+    if args.json:
+        json.dump(payload, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+    else:
+        print("\n".join(lines))
+
+
+def _amp_text(amps):
+    return ", ".join(f"{k} {v:.5g}" for k, v in amps.items())
+
+
+# ----------------------------------------------------------------------------- commands
+
+def cmd_continue(args):
+    from .solvers.continuation import continue_branch
+    model, problem = _problem(args)
+    par = _parameter(args, problem)
+    fixed_speed = None if par.kind == "speed" else problem.speed_law.omega(np.array([0.0]))[0]
+    form = _formulation(args, problem, par, None if fixed_speed is None else float(fixed_speed))
+    lam0, lam1 = _value(args, args.start), _value(args, args.stop)
+    kw = {}
+    if args.max_points:
+        kw["max_points"] = int(args.max_points)
+    if args.ds:
+        kw["ds"] = float(args.ds)
+    if args.ds_max:
+        kw["ds_max"] = float(args.ds_max)
+    br = continue_branch(form, lam0, lam1, stability=not args.no_stability,
+                         progress=None if not args.json else False, **kw)
+    if args.output:
+        br.save(args.output)
+    payload = {"model": model.name, **br.to_dict()}
+    lines = [f"model {model.name}: {br.method} branch in {br.parameter_name} from {lam0:.6g} "
+             f"to {lam1:.6g}: {br.n_points} points, status {br.status} ({br.message})",
+             f"  {br.n_evaluations} residual/Jacobian evaluations in {br.elapsed:.2f} s"]
+    for e in br.events:
+        amps = e.get("amplitudes")
+        lines.append(f"  {e['kind']:17s} at {br.parameter_name} = {e['parameter']:.8g}"
+                     + (f"  ({_amp_text(amps)})" if amps else "")
+                     + (f"  {e['detail']}" if e.get("detail") and e["kind"] != "fold" else ""))
+    if br.n_points:
+        for i in (0, br.n_points - 1):
+            d = payload["points"][i]
+            st = {True: "stable", False: "unstable", None: "stability not computed"}[d["stable"]]
+            lines.append(f"  point {i}: {br.parameter_name} = {d['parameter']:.6g}: "
+                         f"{_amp_text(d['amplitudes'])}, {st}, |R| = {d['residual_norm']:.1e}")
+    if args.plot:
+        out = args.plot_output or (br.output_names[0] if br.output_names else None)
+        br.plot(out).savefig(args.plot, dpi=120)
+        lines.append(f"plot written to {args.plot}")
+    if args.output:
+        lines.append(f"branch saved to {args.output}")
+    _emit(args, payload, lines)
+
+
+def cmd_search(args):
+    from .solvers.base import Parameter
+    from .solvers.search import multi_start
+    model, problem = _problem(args)
+    speed = _speed(args.speed)
+    form = _formulation(args, problem, Parameter.speed())
+    executor = None
+    if args.workers and int(args.workers) > 1:
+        from concurrent.futures import ThreadPoolExecutor
+        executor = ThreadPoolExecutor(int(args.workers))
+    try:
+        sols = multi_start(form, speed, int(args.starts), seed=args.seed,
+                           spread=float(args.spread), executor=executor)
+    finally:
+        if executor is not None:
+            executor.shutdown()
+    payload = {"model": model.name, "method": args.method, **sols.to_dict()}
+    lines = [f"model {model.name}: {len(sols)} distinct periodic solutions at {speed:.6g} rad/s "
+             f"from {sols.n_starts} starts ({sols.n_failed} did not converge)"]
+    for i, d in enumerate(payload["solutions"]):
+        st = {True: "stable", False: "unstable", None: "?"}[d["stable"]]
+        lines.append(f"  {i + 1}: {_amp_text(d['amplitudes'])}  {st}  "
+                     f"(found {d['count']}x, |R| = {d['residual_norm']:.1e})")
+    _emit(args, payload, lines)
+
+
+# ----------------------------------------------------------------------------- parser
+
+def _common(sp):
+    sp.add_argument("model", help="YAML model file, or the name of a shipped model")
+    sp.add_argument("--set", action="append", metavar="PATH=VALUE",
+                    help="override a YAML value by its path, e.g. elements[3].mu=0.2")
+    sp.add_argument("--method", choices=("hbm", "shooting"), default="hbm",
+                    help="harmonic balance (default) or shooting")
+    sp.add_argument("--harmonics", type=int, default=5,
+                    help="HBM: harmonics k = 0..H of Ω/ν (default 5)")
+    sp.add_argument("--subharmonic", type=int, default=1, metavar="NU",
+                    help="sub-harmonic index ν: period 2πν/Ω (default 1)")
+    sp.add_argument("--integrator", default="radau_iia",
+                    help="shooting: 'radau_iia' (fixed-step, default) or a SciPy method "
+                    "(DOP853, Radau, BDF, ...)")
+    sp.add_argument("--segments", type=int, default=4,
+                    help="shooting: arcs of multiple shooting (1: single shooting; default 4)")
+    sp.add_argument("--steps", type=int, default=128,
+                    help="shooting: fixed steps per period (default 128)")
+    sp.add_argument("--warmup", type=int, default=0, metavar="PERIODS",
+                    help="shooting: march this many periods from the linear response before "
+                    "the first Newton solve (default 0)")
+    sp.add_argument("--json", action="store_true", help="machine-readable output")
+
+
+def add_commands(subparsers) -> None:
+    """Add the ``continue`` and ``search`` sub-commands to an argparse sub-parser set."""
+    sp = subparsers.add_parser("continue", help="trace a periodic-response branch by "
+                               "arclength continuation (folds, stability)")
+    _common(sp)
+    sp.add_argument("--param", default="speed",
+                    help="continuation parameter: 'speed' (default) or ELEMENT.KEY")
+    sp.add_argument("--from", dest="start", required=True, type=_speed_arg,
+                    help="start value (speeds: rad/s, or '3000rpm', '50Hz')")
+    sp.add_argument("--to", dest="stop", required=True, type=_speed_arg, help="target value")
+    sp.add_argument("--speed", type=_speed_arg,
+                    help="fixed speed when --param is not the speed (default: the model's)")
+    sp.add_argument("--max-points", type=int, help="largest number of branch points")
+    sp.add_argument("--ds", type=float, help="initial arclength step")
+    sp.add_argument("--ds-max", type=float, help="largest arclength step")
+    sp.add_argument("--no-stability", action="store_true",
+                    help="skip the stability analysis (Hill / Floquet) of each point")
+    sp.add_argument("--plot", help="write the branch plot to this file")
+    sp.add_argument("--plot-output", help="output plotted (default: the first)")
+    sp.add_argument("-o", "--output", help="save the Branch result (.npz)")
+    sp.set_defaults(func=cmd_continue)
+
+    sp = subparsers.add_parser("search", help="multi-start search for multiple periodic "
+                               "solutions at one speed")
+    _common(sp)
+    sp.add_argument("--speed", required=True, type=_speed_arg, help="speed (rad/s, rpm, Hz)")
+    sp.add_argument("--starts", type=int, default=50, help="random starts (default 50)")
+    sp.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sp.add_argument("--spread", type=float, default=1.0,
+                    help="size of the random perturbations (default 1)")
+    sp.add_argument("--workers", type=int, default=1, help="parallel workers (threads)")
+    sp.set_defaults(func=cmd_search)
+
+
+def main(argv=None) -> int:
+    """Standalone entry point (the same sub-commands as ``windmill continue|search``)."""
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    p = argparse.ArgumentParser(prog="windmill", description="nonlinear periodic response")
+    sub = p.add_subparsers(dest="command", required=True)
+    add_commands(sub)
+    args = p.parse_args(argv)
+    try:
+        args.func(args)
+    except ModelError as exc:
+        print(f"windmill: {exc}", file=sys.stderr)
+        return 2
+    except ConvergenceError as exc:
+        print(f"windmill: solver failed: {exc}", file=sys.stderr)
+        return 3
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,871 @@
+"""Pseudo-arclength continuation of periodic solutions F(y, λ) = 0 (seed 3.18–3.23).
+
+Works on any :class:`~windmill_fe.solvers.base.PeriodicFormulation` — harmonic balance or
+shooting alike — and any :class:`~windmill_fe.solvers.base.Parameter` λ (the reference speed, a
+friction coefficient, a gap, …).
+
+Algorithm (Seydel; Allgower & Georg). Variables are scaled, u = y / ``y_scale``,
+μ = λ / ``lam_scale``, and the arclength s is measured in (u, μ).
+
+* Tangent. The unit null vector t of A = [F_u F_μ] from the bordered system
+  [[A], [t_prevᵀ]] t = [0, 1]: its orientation follows the previous tangent (t·t_prev > 0), so
+  the path direction comes from the tangent alone and is *never* flipped because a fold was
+  detected (the trap pyHarm fell into). The first tangent points towards ``lam1``.
+* Predictor: z_pred = z + ds t.
+* Corrector: Newton on the augmented system [F(z); t·(z − z_pred)] = 0 (pseudo-arclength, the
+  linearised form of the seed's sphere 3.22), at least one update per point. A point is
+  accepted only when ‖F‖₂ ≤ ``tol`` (the residual norm itself, evaluated at the accepted point
+  — never a solver's own claim of success), within
+  ``max_iterations``, and when the new tangent turns by less than ``max_angle`` (else the step is
+  cut: it might have jumped to another branch or skipped a sharp fold).
+* Step control aims at ``target_iterations`` corrector iterations (seed 3.23: α_{k+1} = α_k + p/q
+  with q ≈ 4–6; here as ratio control ds_{k+1} = ds_k · q_target/q_k, the ratio clipped to
+  [1/2, 2], ds within [ds_min, ds_max]); a failed corrector halves the step; a step below
+  ``ds_min`` stops the continuation with status ``'ds_min'``, a message naming the parameter
+  value, and a :class:`ContinuationWarning` (never silently).
+* Events, between consecutive accepted points:
+  - ``fold``: sign change of dλ/ds (the tangent's λ component), located by a secant/false-position
+    search for dλ/ds = 0 on the branch (``refine_events=True``; else cubic Hermite interpolation);
+  - ``branch_point``: sign change of det [[F_u F_μ], [tᵀ]] with the oriented tangent (constant
+    along regular branches and through folds, it changes sign at simple bifurcation points);
+    located by linear interpolation;
+  - ``stability_change``: the stable flag of the formulation's own stability analysis (Floquet or
+    Hill) changes; ``detail`` says whether the critical multiplier left through +1 (fold /
+    symmetry-breaking), −1 (period doubling) or as a complex pair (Neimark–Sacker).
+* Stopping: λ leaves [min(λ0, λ1), max(λ0, λ1)] (or ``lam_bounds``) — the last point is then
+  solved exactly on the bound —, ``max_points``, the branch closes on itself (an isola), a user
+  ``stop(point) -> bool`` rule, or ``ds_min``.
+
+Progress: a one-line progress display on a terminal (stderr), quiet otherwise or with
+``progress=False``.
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Callable, ClassVar
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..errors import ConvergenceError
+from ..results import Result, _figure
+
+__all__ = ["continue_branch", "solve_point", "Branch", "ContinuationWarning"]
+
+
+class ContinuationWarning(UserWarning):
+    """The continuation stopped before reaching its target (e.g. the step fell below ds_min)."""
+
+
+# ============================================================================ linear algebra
+
+def _solve(A, b):
+    """A x = b for dense or sparse A (b may be 2-D)."""
+    if sp.issparse(A):
+        lu = spla.splu(sp.csc_matrix(A))
+        return lu.solve(np.asarray(b, float))
+    try:
+        return np.linalg.solve(A, b)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(A, b, rcond=None)[0]
+
+
+def _det_sign(A) -> float:
+    """sign(det A) (0 if singular), dense or sparse."""
+    if sp.issparse(A):
+        try:
+            lu = spla.splu(sp.csc_matrix(A), permc_spec="NATURAL", diag_pivot_thresh=1.0,
+                           options={"SymmetricMode": False})
+        except RuntimeError:
+            return 0.0
+        d = lu.U.diagonal()
+        s = np.prod(np.sign(d))
+        s *= _perm_sign(lu.perm_r) * _perm_sign(lu.perm_c)
+        return float(s)
+    s, _ = np.linalg.slogdet(A)
+    return float(s)
+
+
+def _perm_sign(p) -> int:
+    p = np.asarray(p)
+    seen = np.zeros(len(p), bool)
+    sign = 1
+    for i in range(len(p)):
+        if seen[i]:
+            continue
+        j, L = i, 0
+        while not seen[j]:
+            seen[j] = True
+            j = p[j]
+            L += 1
+        if L % 2 == 0:
+            sign = -sign
+    return sign
+
+
+def _evaluate(form, y, lam, jacobian=True):
+    """(R, ∂R/∂y, ∂R/∂λ) — one call when the formulation offers
+    ``residual_and_jacobian(y, lam, dlam=True)`` (HBM and shooting do)."""
+    if not jacobian:
+        return np.asarray(form.residual(y, lam), float), None, None
+    rj = getattr(form, "residual_and_jacobian", None)
+    if rj is not None:
+        try:
+            out = rj(y, lam, dlam=True)
+        except TypeError:  # an implementation without the dlam keyword
+            out = rj(y, lam)
+        if len(out) == 3:
+            R, Jy, Jl = out
+            return np.asarray(R, float), Jy, np.asarray(Jl, float).ravel()
+    R = form.residual(y, lam)
+    Jy, Jl = form.jacobian(y, lam)
+    return np.asarray(R, float), Jy, np.asarray(Jl, float).ravel()
+
+
+def _default_tol(form) -> float:
+    return float(getattr(form, "default_tol", 1e-8))
+
+
+# ============================================================================ Newton at fixed λ
+
+def solve_point(formulation, lam: float, y0=None, *, tol: float | None = None,
+                max_iter: int = 40, max_forced: int = 3):
+    """Newton with backtracking (Armijo) line search on F(y, λ) = 0 at fixed λ.
+
+    When no step length along the Newton direction decreases ‖F‖₂, the full step is taken
+    anyway (non-monotone), at most ``max_forced`` times (non-smooth contact laws). Returns
+    (y, info) with info = {iterations, residual_norm}; raises
+    :class:`~windmill_fe.errors.ConvergenceError` (with λ and the residual norm) when ‖F‖₂ does
+    not fall below ``tol`` (default: the formulation's ``default_tol`` or 1e-8).
+    """
+    tol = _default_tol(formulation) if tol is None else float(tol)
+    where = (f"{getattr(getattr(formulation, 'parameter', None), 'name', 'λ')} = "
+             f"{float(lam):.8g}")
+    y = np.asarray(formulation.initial_guess(lam) if y0 is None else y0, float).copy()
+    try:
+        R, J, _ = _evaluate(formulation, y, lam)
+    except ConvergenceError as exc:
+        raise ConvergenceError(f"the residual cannot be evaluated at the initial guess "
+                               f"({exc})", where) from None
+    r = float(np.linalg.norm(R))
+    forced = 0
+    it = 0
+    for it in range(max_iter + 1):
+        if not np.isfinite(r):
+            break
+        if r <= tol:
+            return y, {"iterations": it, "residual_norm": r}
+        if it == max_iter:
+            break
+        dy = -_solve(J, R)
+        if not np.all(np.isfinite(dy)):
+            break
+        a, accepted = 1.0, False
+        for _ in range(10):
+            yt = y + a * dy
+            try:
+                rt = float(np.linalg.norm(formulation.residual(yt, lam)))
+            except ConvergenceError:
+                rt = np.inf
+            if np.isfinite(rt) and rt <= (1 - 1e-4 * a) * r:
+                accepted = True
+                break
+            a *= 0.5
+        if not accepted:
+            forced += 1
+            if forced > max_forced:
+                break
+            yt = y + dy
+        y = yt
+        try:
+            R, J, _ = _evaluate(formulation, y, lam)
+        except ConvergenceError:
+            break
+        r = float(np.linalg.norm(R))
+    raise ConvergenceError(f"Newton did not converge (‖R‖ = {r:.3e} > tol = {tol:.1e} after "
+                           f"{it} iterations)", where)
+
+
+# ============================================================================ Branch
+
+@dataclass(eq=False)
+class Branch(Result):
+    """A solution branch traced by :func:`continue_branch`.
+
+    Per point (arrays of length n_points, in path order): ``parameters`` λ, ``speeds`` Ω [rad/s],
+    ``states`` y (n_points, n_unknowns) of the formulation, ``amplitudes`` (n_points, n_outputs)
+    the maximum radial amplitude of each named output (``output_names``) over the period,
+    ``stable`` (bool; meaningful only if ``stability_known``), ``spectral_radius`` max |μ| of the
+    Floquet multipliers (from Hill exponents μ = e^{ηT} for HBM; NaN when not computed),
+    ``residual_norms`` ‖F‖₂ of the accepted point, ``iterations`` of its corrector,
+    ``arclength`` s and ``dlam_ds`` dλ/ds of the unit tangent (scaled variables).
+
+    ``events``: list of dicts {kind: 'fold' | 'branch_point' | 'stability_change', parameter,
+    index (first point after the event), arclength, detail, amplitudes (where evaluated)}.
+    ``status``: 'completed' (reached the target bound), 'bounds' (left through the other bound),
+    'max_points', 'ds_min', 'closed_loop', 'stopped' (user rule); ``message`` says more.
+    ``gap``: the contact clearance if the problem has one (for plots). ``minor_events``: fold
+    pairs closer than ``fold_tol`` in λ (ripples of the discretized problem, e.g. the AFT of a
+    sharp contact near a vertical branch) and the stability changes at them, kept out of
+    ``events``.
+    """
+
+    parameter_name: str
+    parameters: np.ndarray
+    speeds: np.ndarray
+    states: np.ndarray
+    output_names: list
+    amplitudes: np.ndarray
+    stable: np.ndarray
+    stability_known: bool
+    spectral_radius: np.ndarray
+    residual_norms: np.ndarray
+    iterations: np.ndarray
+    arclength: np.ndarray
+    dlam_ds: np.ndarray
+    events: list = field(default_factory=list)
+    method: str = ""
+    nu: int = 1
+    gap: float | None = None
+    status: str = ""
+    message: str = ""
+    elapsed: float = float("nan")
+    n_evaluations: int = 0
+    minor_events: list = field(default_factory=list)
+
+    _arrays: ClassVar = ("parameters", "speeds", "states", "amplitudes", "stable",
+                         "spectral_radius", "residual_norms", "iterations", "arclength",
+                         "dlam_ds")
+
+    def __len__(self) -> int:
+        return len(self.parameters)
+
+    @property
+    def n_points(self) -> int:
+        return len(self.parameters)
+
+    def amplitude(self, output: str | None = None) -> np.ndarray:
+        """Maximum radial amplitude of one output along the branch (default: the first)."""
+        j = 0 if output is None else self.output_names.index(output)
+        return self.amplitudes[:, j]
+
+    def events_of(self, kind: str) -> list[dict]:
+        return [e for e in self.events if e["kind"] == kind]
+
+    @property
+    def folds(self) -> list[dict]:
+        return self.events_of("fold")
+
+    def to_dict(self) -> dict:
+        """The CLI's JSON document (stable keys): {"points": [{"parameter", "amplitudes":
+        {name: max radial amplitude}, "stable", "residual_norm"}], "events": [{"kind",
+        "parameter"}]} plus descriptive keys (parameter_name, method, status, message, …)."""
+        pts = []
+        for i in range(self.n_points):
+            pts.append({
+                "parameter": float(self.parameters[i]),
+                "speed": float(self.speeds[i]),
+                "amplitudes": {name: float(self.amplitudes[i, j])
+                               for j, name in enumerate(self.output_names)},
+                "stable": bool(self.stable[i]) if self.stability_known else None,
+                "residual_norm": float(self.residual_norms[i]),
+                "spectral_radius": _num(self.spectral_radius[i]),
+                "iterations": int(self.iterations[i]),
+            })
+        evs = []
+        for e in self.events:
+            d = {"kind": e["kind"], "parameter": float(e["parameter"]),
+                 "index": int(e.get("index", -1))}
+            if e.get("detail"):
+                d["detail"] = e["detail"]
+            if e.get("amplitudes"):
+                d["amplitudes"] = {k: float(v) for k, v in e["amplitudes"].items()}
+            evs.append(d)
+        return {"parameter_name": self.parameter_name, "method": self.method, "nu": self.nu,
+                "status": self.status, "message": self.message, "gap": self.gap,
+                "points": pts, "events": evs}
+
+    def to_json(self, **kw) -> str:
+        return json.dumps(self.to_dict(), **kw)
+
+    def plot(self, output: str | None = None, ax=None, **kw):
+        """Amplitude of ``output`` against λ: stable points '+', unstable 'o' (the seed's
+        Fig. 4.41 style), the path as a thin line, folds as black diamonds, branch points as
+        squares, the gap as a dashed line when known."""
+        fig, (ax,) = _figure(ax)
+        amp = self.amplitude(output)
+        lam = self.parameters
+        ax.plot(lam, amp, "-", color="0.6", lw=0.8, zorder=1)
+        if self.stability_known:
+            st = self.stable.astype(bool)
+            ax.plot(lam[st], amp[st], "+", color="tab:blue", ms=6, label="stable", **kw)
+            ax.plot(lam[~st], amp[~st], "o", mfc="none", color="tab:red", ms=5,
+                    label="unstable", **kw)
+        else:
+            ax.plot(lam, amp, ".", color="tab:blue", ms=4, **kw)
+        name = output or (self.output_names[0] if self.output_names else "")
+        for kind, mk, lab in (("fold", "D", "fold"), ("branch_point", "s", "branch point")):
+            evs = self.events_of(kind)
+            if not evs:
+                continue
+            xs, ys = [], []
+            for e in evs:
+                xs.append(e["parameter"])
+                a = (e.get("amplitudes") or {}).get(name)
+                if a is None:
+                    i = int(e.get("index", 1))
+                    i = min(max(i, 1), self.n_points - 1)
+                    a = 0.5 * (amp[i - 1] + amp[i])
+                ys.append(a)
+            ax.plot(xs, ys, mk, color="k", mfc="none", ms=8, label=lab)
+        if self.gap is not None:
+            ax.axhline(self.gap, ls="--", color="0.3", lw=0.8, label=f"gap {self.gap:g}")
+        unit = " [rad/s]" if self.parameter_name == "speed" else ""
+        ax.set_xlabel(f"{self.parameter_name}{unit}")
+        ax.set_ylabel(f"max |{name}|")
+        ax.set_title(f"branch ({self.method}, {self.n_points} points, {len(self.folds)} folds)")
+        ax.legend(fontsize="small")
+        return fig
+
+
+def _num(x):
+    x = float(x)
+    return None if not np.isfinite(x) else x
+
+
+# ============================================================================ progress
+
+class _Progress:
+    def __init__(self, enabled, lam0, lam1, name):
+        if enabled is None:
+            enabled = hasattr(sys.stderr, "isatty") and sys.stderr.isatty()
+        self.on = bool(enabled)
+        self.lam0, self.lam1, self.name = lam0, lam1, name
+        self._t = 0.0
+
+    def update(self, lam, n, ds, force=False):
+        if not self.on:
+            return
+        now = time.perf_counter()
+        if not force and now - self._t < 0.1:
+            return
+        self._t = now
+        span = self.lam1 - self.lam0
+        frac = (lam - self.lam0) / span if span else 1.0
+        frac = min(max(frac, 0.0), 1.0)
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\rcontinuation [{bar:<30s}] {self.name} = {lam:.6g}  points {n}  "
+                         f"ds {ds:.2e}   ")
+        sys.stderr.flush()
+
+    def close(self):
+        if self.on:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+# ============================================================================ continuation
+
+@dataclass
+class _Point:
+    z: np.ndarray  # scaled (u, μ)
+    t: np.ndarray  # unit tangent (scaled)
+    det: float  # sign of det [[A], [tᵀ]]
+    R: float  # residual norm
+    it: int
+    s: float
+    sol: Any = None
+
+
+class _Tracer:
+    """The pieces of the continuation that work in scaled variables."""
+
+    def __init__(self, form, ys, ls, tol, max_it):
+        self.form = form
+        self.ys = ys  # scalar or (n,)
+        self.ls = ls
+        self.tol = tol
+        self.max_it = max_it
+        self.min_it = 1  # at least one Newton update per point (accuracy beyond tol)
+        self.nev = 0
+
+    def y(self, z):
+        return z[:-1] * self.ys
+
+    def lam(self, z):
+        return float(z[-1] * self.ls)
+
+    def eval(self, z):
+        self.nev += 1
+        R, Jy, Jl = _evaluate(self.form, self.y(z), self.lam(z))
+        if sp.issparse(Jy):
+            Au = Jy @ sp.diags(np.broadcast_to(self.ys, (Jy.shape[1],)).astype(float))
+            A = sp.hstack([Au, sp.csr_matrix((Jl * self.ls)[:, None])]).tocsr()
+        else:
+            Au = np.asarray(Jy) * np.broadcast_to(self.ys, (Jy.shape[1],))[None, :]
+            A = np.hstack([Au, (Jl * self.ls)[:, None]])
+        return R, A
+
+    @staticmethod
+    def bordered(A, t):
+        if sp.issparse(A):
+            return sp.vstack([A, sp.csr_matrix(t[None, :])]).tocsc()
+        return np.vstack([A, t[None, :]])
+
+    def tangent(self, A, t_prev):
+        """Unit null vector of A oriented along t_prev, and sign det [[A], [tᵀ]]."""
+        n = A.shape[0]
+        rhs = np.zeros(n + 1)
+        rhs[-1] = 1.0
+        Bm = self.bordered(A, t_prev)
+        t = _solve(Bm, rhs)
+        if not np.all(np.isfinite(t)) or np.linalg.norm(t) == 0:
+            Ad = A.toarray() if sp.issparse(A) else A
+            t = np.linalg.svd(Ad)[2][-1]
+        t = t / np.linalg.norm(t)
+        if t @ t_prev < 0:
+            t = -t
+        return t, _det_sign(self.bordered(A, t))
+
+    def correct(self, z_pred, t):
+        """Newton on [F; t·(z − z_pred)] = 0. Returns (z, R_norm, iterations, A) or None."""
+        z = z_pred.copy()
+        prev = np.inf
+        grow = 0
+        for it in range(self.max_it + 1):
+            try:
+                R, A = self.eval(z)
+            except ConvergenceError:
+                return None
+            r = float(np.linalg.norm(R))
+            if not np.isfinite(r):
+                return None
+            if r <= self.tol and it >= self.min_it:
+                return z, r, it, A
+            if it == self.max_it:
+                return None
+            if r > prev:
+                grow += 1
+                if grow >= 2 or r > 1e3 * prev:
+                    return None
+            prev = r
+            G = np.append(R, t @ (z - z_pred))
+            dz = -_solve(self.bordered(A, t), G)
+            if not np.all(np.isfinite(dz)):
+                return None
+            z = z + dz
+        return None
+
+
+def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float | None = None,
+                    ds_min: float | None = None, ds_max: float | None = None,
+                    target_iterations: int = 5, max_iterations: int | None = None,
+                    max_points: int = 1000, tol: float | None = None, stability: bool = True,
+                    progress: bool | None = None, lam_bounds: tuple[float, float] | None = None,
+                    y_scale=None, lam_scale: float = 1.0, max_angle: float = 30.0,
+                    refine_events: bool = True, stop: Callable[[dict], bool] | None = None,
+                    gap: float | None = None, fold_tol: float | None = None) -> Branch:
+    """Trace the branch of F(y, λ) = 0 from λ0 towards λ1 by pseudo-arclength continuation.
+
+    Parameters
+    ----------
+    formulation
+        A PeriodicFormulation (HBM, shooting, …).
+    lam0, lam1
+        Start and target values of λ; the branch is followed from λ0 in the direction of λ1 and
+        stops on leaving [min, max] of the two (or ``lam_bounds``).
+    y0
+        Start guess at λ0 (default ``formulation.initial_guess(lam0)``); solved by Newton first.
+    ds, ds_min, ds_max
+        Initial, smallest and largest arclength steps in scaled variables (defaults: 1/100,
+        1e-6 and 1/10 of |λ1 − λ0|/lam_scale).
+    target_iterations
+        Corrector iterations the step control aims at (seed: q ≈ 4–6).
+    max_iterations
+        Corrector iterations before a step counts as failed (default 2·target + 2).
+    tol
+        Acceptance threshold on ‖F(y, λ)‖₂ (default: the formulation's ``default_tol`` or 1e-8).
+    stability
+        Compute each point's stability with the formulation's own method.
+    progress
+        Progress line on stderr: None = on a terminal only.
+    y_scale, lam_scale
+        Scaling of the unknowns and of λ in the arclength (y_scale default: the
+        formulation's ``default_y_scale`` if it has one — √m for m-arc shooting, so that the
+        arclength sees one state, not m — else 1).
+    max_angle
+        Largest turn of the tangent between accepted points [degrees]; larger turns cut the step.
+    refine_events
+        Locate folds by a secant search on the branch (else by interpolation).
+    stop
+        ``stop(point) -> bool`` with point = {parameter, amplitudes, stable, residual_norm}:
+        stop after a point for which it returns True.
+    gap
+        Clearance drawn by ``Branch.plot`` (default: the problem's contact clearance, if any).
+    fold_tol
+        Two successive folds closer than this in λ are a ripple, not a physical turning point
+        (default 1e-4 |λ1 − λ0|; 0 keeps every fold): they go to ``Branch.minor_events`` and
+        the message says how many.
+    """
+    t_start = time.perf_counter()
+    lam0, lam1 = float(lam0), float(lam1)
+    if lam0 == lam1:
+        raise ValueError("lam0 and lam1 must differ")
+    direction = 1.0 if lam1 > lam0 else -1.0
+    lo, hi = (min(lam0, lam1), max(lam0, lam1)) if lam_bounds is None else (
+        float(min(lam_bounds)), float(max(lam_bounds)))
+    span = abs(lam1 - lam0) / lam_scale
+    ds = 0.01 * span if ds is None else float(ds)
+    ds_min = 1e-6 * span if ds_min is None else float(ds_min)
+    ds_max = 0.1 * span if ds_max is None else float(ds_max)
+    ds = min(max(ds, ds_min), ds_max)
+    max_it = 2 * target_iterations + 2 if max_iterations is None else int(max_iterations)
+    tol = _default_tol(formulation) if tol is None else float(tol)
+    n_y = formulation.n_unknowns
+    if y_scale is None:
+        y_scale = getattr(formulation, "default_y_scale", 1.0)
+    ys = np.asarray(y_scale, float) if np.ndim(y_scale) else float(y_scale)
+    tr = _Tracer(formulation, ys, float(lam_scale), tol, max_it)
+    cos_max = math.cos(math.radians(max_angle))
+    pname = getattr(formulation.parameter, "name", "λ")
+    prog = _Progress(progress, lam0, lam1, pname)
+    hook = getattr(formulation, "update_reference", None)
+
+    # ---------------------------------------------------------------- first point
+    y, info = solve_point(formulation, lam0, y0, tol=tol, max_iter=max(40, max_it))
+    if hook is not None:
+        hook(y, lam0)
+    z = np.append(y / ys, lam0 / lam_scale)
+    R, A = tr.eval(z)
+    t_prev = np.zeros(n_y + 1)
+    t_prev[-1] = direction
+    t, det = tr.tangent(A, t_prev)
+    if t[-1] * direction < 0:
+        t = -t
+        det = _det_sign(tr.bordered(A, t))
+    first = _Point(z, t, det, float(np.linalg.norm(R)), info["iterations"], 0.0)
+
+    recs: list[dict] = []
+    events: list[dict] = []
+
+    def record(p: _Point):
+        lam = tr.lam(p.z)
+        sol = formulation.solution(tr.y(p.z), lam, stability)
+        p.sol = sol
+        amps = sol.amplitudes() if hasattr(sol, "amplitudes") else {}
+        rec = {"parameter": lam, "speed": float(getattr(sol, "speed", lam)), "y": tr.y(p.z),
+               "amplitudes": amps, "stable": sol.stable, "rho": _spectral_radius(sol),
+               "mu": _critical_multiplier(sol), "residual_norm": p.R, "iterations": p.it,
+               "s": p.s, "dlam": p.t[-1]}
+        recs.append(rec)
+        return rec
+
+    record(first)
+    pts = [first]
+    status, message = "max_points", f"stopped after max_points = {max_points} points"
+    prog.update(lam0, 1, ds, force=True)
+    stability_known = bool(stability)
+
+    while len(pts) < max_points:
+        p = pts[-1]
+        z_pred = p.z + ds * p.t
+        res = tr.correct(z_pred, p.t)
+        ok = res is not None
+        if ok:
+            z_new, rn, it, A_new = res
+            t_new, det_new = tr.tangent(A_new, p.t)
+            cosang = float(t_new @ p.t)
+            dist = float(np.linalg.norm(z_new - p.z))
+            if (cosang < cos_max or dist > 2.0 * ds) and ds > 4 * ds_min:
+                ok = False  # too sharp a turn or a jump: resolve with a smaller step
+        if not ok:
+            ds *= 0.5
+            if ds < ds_min:
+                status = "ds_min"
+                message = (f"step size fell below ds_min = {ds_min:.3g} at {pname} = "
+                           f"{tr.lam(p.z):.8g} (corrector failed to converge to ‖F‖ ≤ "
+                           f"{tol:.1e}); the branch ends there")
+                warnings.warn(message, ContinuationWarning, stacklevel=2)
+                break
+            continue
+        s_new = p.s + float(np.linalg.norm(z_new - p.z))
+        q = _Point(z_new, t_new, det_new, rn, it, s_new)
+        lam_new = tr.lam(z_new)
+        # ------------------------------------------------------------ bounds
+        crossed = None
+        if lam_new > hi or lam_new < lo:
+            crossed = hi if lam_new > hi else lo
+            landed = _land(tr, formulation, p, q, crossed, tol, max_it)
+            if landed is not None:
+                q = landed
+                lam_new = tr.lam(q.z)
+        if hook is not None:
+            hook(tr.y(q.z), lam_new)
+        # ------------------------------------------------------------ events
+        rec = record(q)
+        _detect_events(tr, formulation, pts[-1], q, recs, events, len(pts), refine_events,
+                       stability, hook)
+        if hook is not None:  # events refinement may have moved the reference
+            hook(tr.y(q.z), lam_new)
+        pts.append(q)
+        prog.update(lam_new, len(pts), ds)
+        if crossed is not None:
+            if (crossed - lam0) * direction > 0 or (lam_bounds is not None and crossed == (
+                    hi if direction > 0 else lo)):
+                status, message = "completed", f"reached {pname} = {crossed:.8g}"
+            else:
+                status, message = "bounds", (f"the branch turned back and left the range "
+                                             f"through {pname} = {crossed:.8g}")
+            break
+        if stop is not None and stop(_public(rec)):
+            status, message = "stopped", f"stop rule met at {pname} = {lam_new:.8g}"
+            break
+        if len(pts) > 10 and np.linalg.norm(q.z - first.z) < 0.9 * ds and q.t @ first.t > 0:
+            status, message = "closed_loop", "the branch closed on itself (an isola)"
+            break
+        # ------------------------------------------------------------ step control
+        factor = target_iterations / max(it, 1)
+        factor = min(max(factor, 0.5), 2.0)
+        ds = min(max(ds * factor, ds_min), ds_max)
+    prog.close()
+
+    fold_tol = 1e-4 * abs(lam1 - lam0) if fold_tol is None else float(fold_tol)
+    events, minor = _split_minor_folds(events, fold_tol)
+    if minor:
+        n_pairs = sum(e["kind"] == "fold" for e in minor) // 2
+        message += (f"; {n_pairs} pair(s) of folds closer than fold_tol = {fold_tol:.3g} in "
+                    f"{pname} ignored as ripples of the discretization (Branch.minor_events)")
+    gap_v = gap if gap is not None else _clearance(formulation)
+    names = list(recs[0]["amplitudes"].keys()) if recs else []
+    return Branch(
+        parameter_name=pname,
+        parameters=np.array([r["parameter"] for r in recs]),
+        speeds=np.array([r["speed"] for r in recs]),
+        states=np.array([r["y"] for r in recs]),
+        output_names=names,
+        amplitudes=np.array([[r["amplitudes"].get(k, np.nan) for k in names] for r in recs]
+                            ).reshape(len(recs), len(names)),
+        stable=np.array([bool(r["stable"]) if r["stable"] is not None else False
+                         for r in recs]),
+        stability_known=stability_known and all(r["stable"] is not None for r in recs),
+        spectral_radius=np.array([r["rho"] for r in recs], float),
+        residual_norms=np.array([r["residual_norm"] for r in recs], float),
+        iterations=np.array([r["iterations"] for r in recs], int),
+        arclength=np.array([r["s"] for r in recs], float),
+        dlam_ds=np.array([r["dlam"] for r in recs], float),
+        events=events,
+        method=str(getattr(formulation, "method_name", None) or getattr(
+            formulation, "method", None) or type(formulation).__name__),
+        nu=int(getattr(formulation, "nu", 1)),
+        gap=None if gap_v is None else float(gap_v),
+        status=status, message=message, elapsed=time.perf_counter() - t_start,
+        n_evaluations=tr.nev, minor_events=minor)
+
+
+def _split_minor_folds(events, fold_tol):
+    """(events, minor): successive fold pairs closer than fold_tol in λ, and the stability
+    changes located at those folds, move to ``minor``."""
+    if fold_tol <= 0:
+        return events, []
+    folds = [e for e in events if e["kind"] == "fold"]
+    drop = set()
+    i = 0
+    while i < len(folds) - 1:
+        a, b = folds[i], folds[i + 1]
+        if abs(a["parameter"] - b["parameter"]) < fold_tol:
+            drop.update({id(a), id(b)})
+            i += 2
+        else:
+            i += 1
+    if not drop:
+        return events, []
+    idx = {e["index"] for e in folds if id(e) in drop}
+    keep, minor = [], []
+    for e in events:
+        if id(e) in drop or (e["kind"] == "stability_change" and e["index"] in idx
+                             and "at the fold" in e.get("detail", "")):
+            minor.append(e)
+        else:
+            keep.append(e)
+    return keep, minor
+
+
+def _public(rec):
+    return {"parameter": rec["parameter"], "amplitudes": rec["amplitudes"],
+            "stable": rec["stable"], "residual_norm": rec["residual_norm"]}
+
+
+def _clearance(form):
+    prob = getattr(form, "problem", None)
+    hs = []
+    for el in getattr(prob, "elements", []) or []:
+        c = getattr(el, "params", {}).get("clearance") if hasattr(el, "params") else None
+        if c is not None:
+            hs.append(float(c))
+    return hs[0] if len(set(hs)) == 1 else None
+
+
+def _spectral_radius(sol) -> float:
+    mu = _multipliers(sol)
+    return float(np.max(np.abs(mu))) if mu is not None and len(mu) else float("nan")
+
+
+def _multipliers(sol):
+    mu = getattr(sol, "multipliers", None)
+    if mu is not None:
+        return np.asarray(mu, complex)
+    ex = getattr(sol, "exponents", None)
+    if ex is not None:
+        T = getattr(sol, "period", None)
+        if T and np.isfinite(T):
+            return np.exp(np.asarray(ex, complex) * T)
+    return None
+
+
+def _critical_multiplier(sol):
+    mu = _multipliers(sol)
+    if mu is None or not len(mu):
+        return None
+    return complex(mu[int(np.argmax(np.abs(mu)))])
+
+
+def _land(tr, form, p, q, lam_b, tol, max_it):
+    """Solve exactly on λ = lam_b between accepted point p and the overshooting point q."""
+    lp, lq = tr.lam(p.z), tr.lam(q.z)
+    w = (lam_b - lp) / (lq - lp) if lq != lp else 1.0
+    y_guess = tr.y(p.z + w * (q.z - p.z))
+    try:
+        y, info = solve_point(form, lam_b, y_guess, tol=tol, max_iter=max_it)
+    except ConvergenceError:
+        return None
+    z = np.append(y / tr.ys, lam_b / tr.ls)
+    R, A = tr.eval(z)
+    t, det = tr.tangent(A, p.t)
+    return _Point(z, t, det, float(np.linalg.norm(R)), info["iterations"],
+                  p.s + float(np.linalg.norm(z - p.z)))
+
+
+def _hermite_fold(p, q):
+    """(w, λ) at the extremum of λ(s) by cubic Hermite interpolation on [p, q], w ∈ (0, 1)."""
+    h = q.s - p.s
+    l0, l1 = p.z[-1], q.z[-1]
+    d0, d1 = p.t[-1] * h, q.t[-1] * h
+    # λ(w) = h00 l0 + h10 d0 + h01 l1 + h11 d1; derivative quadratic a w² + b w + c
+    a = 6 * l0 + 3 * d0 - 6 * l1 + 3 * d1
+    b = -6 * l0 - 4 * d0 + 6 * l1 - 2 * d1
+    c = d0
+    roots = np.roots([a, b, c]) if abs(a) > 1e-300 else (np.array([-c / b]) if b else [])
+    roots = [float(r.real) for r in np.atleast_1d(roots) if abs(np.imag(r)) < 1e-12
+             and 0 <= r.real <= 1]
+    w = roots[0] if roots else 0.5
+    lam = ((2 * w ** 3 - 3 * w ** 2 + 1) * l0 + (w ** 3 - 2 * w ** 2 + w) * d0
+           + (-2 * w ** 3 + 3 * w ** 2) * l1 + (w ** 3 - w ** 2) * d1)
+    return w, lam
+
+
+def _refine_fold(tr, p, q, max_iter=8):
+    """Point with dλ/ds = 0 between p and q by false position (Illinois) on the projected
+    arclength along p's tangent; None if a corrector fails."""
+    s1 = float(p.t @ (q.z - p.z))
+    if s1 <= 0:
+        return None
+    a, fa = 0.0, p.t[-1]
+    b, fb = s1, q.t[-1]
+    w, _ = _hermite_fold(p, q)
+    s = w * s1
+    best = None
+    side = 0
+    for _ in range(max_iter):
+        res = tr.correct(p.z + s * p.t, p.t)
+        if res is None:
+            return best
+        z, rn, it, A = res
+        t, det = tr.tangent(A, p.t)
+        f = t[-1]
+        best = (z, t, det, rn, it)
+        if abs(f) < 1e-7:
+            break
+        if np.sign(f) == np.sign(fa):
+            a, fa = s, f
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            b, fb = s, f
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        s = (a * fb - b * fa) / (fb - fa)
+        if abs(b - a) < 1e-12 * max(1.0, s1):
+            break
+    return best
+
+
+def _detect_events(tr, form, p: _Point, q: _Point, recs, events, index, refine, stability,
+                   hook):
+    rp, rq = recs[-2], recs[-1]
+    lp, lq = tr.lam(p.z), tr.lam(q.z)
+    # ---------------------------------------------------------------- fold
+    if np.sign(p.t[-1]) != np.sign(q.t[-1]) and p.t[-1] != 0:
+        ev = {"kind": "fold", "index": index, "detail": "dλ/ds changes sign"}
+        w, lam_h = _hermite_fold(p, q)
+        ev["parameter"] = float(lam_h * tr.ls)
+        ev["arclength"] = float(p.s + w * (q.s - p.s))
+        ev["located"] = "hermite"
+        if refine:
+            best = _refine_fold(tr, p, q)
+            if best is not None and abs(best[1][-1]) < 0.1 * max(abs(p.t[-1]), abs(q.t[-1])):
+                z, t, det, rn, it = best
+                ev["parameter"] = tr.lam(z)
+                ev["arclength"] = float(p.s + np.linalg.norm(z - p.z))
+                ev["located"] = "secant"
+                ev["residual_norm"] = rn
+                try:
+                    sol = form.solution(tr.y(z), tr.lam(z), False)
+                    ev["amplitudes"] = sol.amplitudes()
+                except Exception:  # amplitudes are a convenience
+                    pass
+        events.append(ev)
+    # ---------------------------------------------------------------- branch point
+    if p.det != 0 and q.det != 0 and p.det != q.det:
+        events.append({"kind": "branch_point", "index": index,
+                       "parameter": float(0.5 * (lp + lq)), "arclength": 0.5 * (p.s + q.s),
+                       "detail": "det [[F_y F_λ], [tᵀ]] changes sign"})
+    # ---------------------------------------------------------------- stability change
+    if stability and rp["stable"] is not None and rq["stable"] is not None and \
+            bool(rp["stable"]) != bool(rq["stable"]):
+        ra, rb = rp["rho"], rq["rho"]
+        if np.isfinite(ra) and np.isfinite(rb) and ra > 0 and rb > 0 and \
+                math.log(ra) != math.log(rb):
+            w = min(max(-math.log(ra) / (math.log(rb) - math.log(ra)), 0.0), 1.0)
+        else:
+            w = 0.5
+        mu = rq["mu"] if not rq["stable"] else rp["mu"]
+        if mu is None:
+            detail = "stability changes"
+        else:
+            ang = abs(np.angle(mu))
+            if ang < 1e-3 or abs(mu.imag) < 1e-9 * abs(mu) and mu.real > 0:
+                detail = "a real multiplier crosses +1 (fold or branch point)"
+            elif abs(ang - np.pi) < 1e-3 or (abs(mu.imag) < 1e-9 * abs(mu) and mu.real < 0):
+                detail = "a real multiplier crosses -1 (period doubling)"
+            else:
+                detail = (f"a complex pair crosses the unit circle at angle {ang:.4g} rad "
+                          "(Neimark-Sacker)")
+        lam_sc = float(lp + w * (lq - lp))
+        folds_here = [e for e in events if e["kind"] == "fold" and e["index"] == index]
+        if folds_here and mu is not None and mu.real > 0 and abs(np.angle(mu)) < 1e-3:
+            lam_sc = folds_here[-1]["parameter"]  # the multiplier +1 crossing is the fold
+            w = (lam_sc - lp) / (lq - lp) if lq != lp else 0.5
+            detail = "a real multiplier crosses +1 at the fold"
+        events.append({"kind": "stability_change", "index": index,
+                       "parameter": lam_sc,
+                       "arclength": float(p.s + w * (q.s - p.s)),
+                       "detail": detail,
+                       "to": "stable" if rq["stable"] else "unstable"})

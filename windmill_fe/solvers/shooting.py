@@ -1,0 +1,1137 @@
+"""Shooting for periodic solutions with Floquet multipliers (seed 3.7–3.8).
+
+Unknowns and residual. For a period T = 2πν/Ω (ν the sub-harmonic index, seed 3.9) the unknowns
+are the first-order state x₀ at t = 0 and the residual is (seed 3.8)
+
+    R(x₀, λ) = x₀ − x(T; x₀, λ).
+
+With ``segments = m > 1`` (multiple shooting) the period is cut into m equal arcs, the unknowns
+are the states x_j at t_j = jT/m and R_j = x_{j+1} − x(t_{j+1}; x_j) with x_m ≡ x₀; the m arcs
+are integrated *simultaneously* as one batched ODE (one element evaluation per right-hand side
+for all arcs), which is the main speed lever of this module: the number of sequential integrator
+steps drops roughly m-fold. ``segments = 1`` is the seed's single shooting.
+
+Forced systems (unbalance, rotating offsets: anything depending on the spool angle φ) have no
+phase freedom and need no phase condition. ``autonomous=True`` (e.g. a self-excited backward whirl
+without unbalance) adds the period T as an unknown and the phase condition
+g(x_ref)·(x₀ − x_ref) = 0 (a Poincaré plane through a reference point, updated to each accepted
+continuation point by :meth:`Shooting.update_reference`).
+
+First-order form. The state is x = [q; v_a]: all (generalized) displacements and the velocities
+of the DOFs with mass. DOFs whose row of M is zero (the seed's γ_m = 0 stator) are first-order
+DOFs when damped: their velocity solves D_bb v_b + D_ba v_a + K_b q = f_b(q, v) (directly when the
+forces do not depend on v_b, else by Newton) — the same form as
+:class:`windmill_fe.reduction.ReducedProblem`, which may be passed instead of a NonlinearProblem
+(then the shooting runs in its modal / Craig–Bampton coordinates and the solutions are expanded to
+physical DOFs). Massless *undamped* DOFs make an algebraic system: a ValueError says so.
+
+Time is normalised, τ = t/T ∈ [0, 1], so dx/dτ = T g(Tτ, x) and the spool angle is φ = 2πντ
+whatever the speed: a change of Ω changes the integrand, not the interval.
+
+Monodromy matrix (``monodromy='variational'``, default): Φ' = T J(τ, x) Φ, Φ(0) = I, integrated
+alongside the state with the analytic Jacobian J = ∂g/∂x assembled from the elements' Jacobians
+(vectorized over arcs). ``monodromy='fd'``: central differences of the flow, all 2N perturbed
+trajectories integrated in the same batched ODE (so they share the step sequence and the
+difference quotient is free of step-size noise).
+
+∂R/∂λ. For λ = the reference speed: central finite differences with step ε = ``fd_step``·max(1, |Ω|)
+on trajectories at Ω ± ε integrated *in the same batched ODE* as the nominal one (same steps:
+noise-free difference quotient; error O(ε²)). For a custom parameter (``Parameter.element``): two
+extra state-only integrations at λ ± ε after ``parameter.apply`` (the integrator's step-size noise,
+≈ rtol/ε relative, then enters ∂R/∂λ — harmless for the predictor and the corrector's convergence).
+
+Integrators. Any SciPy ``solve_ivp`` method by name ('DOP853' default — explicit, 8th order, the
+fastest at the tight tolerances periodic solutions need for the seed's small non-stiff systems;
+'Radau' / 'BDF' for stiff FE models, given the block-diagonal Jacobian of the augmented system).
+Tolerances: ``rtol`` (default 1e-10) and ``atol`` (default ``rtol`` times the largest state
+magnitude of the initial states; the monodromy columns get ``rtol``), tight as seed 4.7.1 urges.
+
+Stability: Floquet multipliers μ = eig(Φ(T)) (for m arcs the product Φ_{m−1}⋯Φ₀); the solution is
+stable iff max |μ| < 1 + ``stability_tol`` (default 1e-6: multipliers that close to the unit
+circle are numerically neutral); for an autonomous system the trivial multiplier closest to 1 is
+left out. Non-smooth contact (the kinked linear law) needs no saltation matrix: its force is
+continuous in the state, so the flow is C¹ across transversal contact switches and the variational
+equations hold piecewise (the adaptive integrator resolves the kinks by step-size control).
+"""
+from __future__ import annotations
+
+import math
+import pickle
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.integrate import solve_ivp
+
+from ..errors import ConvergenceError, ModelError, Problem
+from .base import Parameter, PeriodicSolution
+
+__all__ = ["Shooting", "StateSpace", "floquet_stable", "SCIPY_METHODS"]
+
+SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+FIXED_METHODS = ("radau_iia",)
+_S6 = math.sqrt(6.0)
+_RADAU_C = np.array([(4 - _S6) / 10, (4 + _S6) / 10, 1.0])
+_RADAU_A = np.array([[(88 - 7 * _S6) / 360, (296 - 169 * _S6) / 1800, (-2 + 3 * _S6) / 225],
+                     [(296 + 169 * _S6) / 1800, (88 + 7 * _S6) / 360, (-2 - 3 * _S6) / 225],
+                     [(16 - _S6) / 36, (16 + _S6) / 36, 1.0 / 9.0]])
+
+
+def _extrapolation_matrix():
+    """L with P(1 + c_j) = Σ_i L_ji Z_i for the cubic P through (0, 0), (c_i, Z_i)."""
+    nodes = np.concatenate([[0.0], _RADAU_C])
+    L = np.zeros((3, 3))
+    for j, x in enumerate(1.0 + _RADAU_C):
+        for i in range(1, 4):
+            others = [nodes[m] for m in range(4) if m != i]
+            L[j, i - 1] = np.prod([(x - o) / (nodes[i] - o) for o in others])
+    return L
+
+
+_RADAU_EXTRAP = _extrapolation_matrix()
+_IMPLICIT = ("Radau", "BDF", "LSODA")
+
+
+def _dense(A) -> np.ndarray:
+    if A is None:
+        return None
+    return A.toarray() if sp.issparse(A) else np.asarray(A, float)
+
+
+def floquet_stable(multipliers, tol: float = 1e-6, autonomous: bool = False) -> bool:
+    """True iff every Floquet multiplier lies inside the unit circle (max |μ| < 1 + tol); for an
+    autonomous system the trivial multiplier (the one closest to +1) is ignored."""
+    mu = np.asarray(multipliers, complex)
+    if autonomous and mu.size:
+        mu = np.delete(mu, int(np.argmin(np.abs(mu - 1.0))))
+    return bool(mu.size == 0 or np.max(np.abs(mu)) < 1.0 + tol)
+
+
+# ============================================================================ nonlinear forces
+
+class _NLForces:
+    """problem.evaluate_nl without its per-call overhead: the element DOF positions are found
+    once (as NonlinearProblem does) and one element covering all nonlinear DOFs in order is
+    called directly. Anything unusual falls back to ``problem.evaluate_nl``."""
+
+    def __init__(self, problem):
+        self.problem = problem
+        phys = getattr(problem, "problem", None) if hasattr(problem, "nl_basis") else problem
+        self.fallback = True
+        try:
+            from ..assembly import _dof_keys
+            from ..problem import SpoolState
+            self._make = SpoolState.make
+            dof_map = phys.system.dof_map
+            nl = np.asarray(phys.nl_index)
+            self.ratios = dict(phys.system.spool_ratio)
+            self.n_nl = len(nl)
+            self.items = []
+            for el in phys.elements:
+                g = dof_map.lookup(_dof_keys(list(el.dofs())))
+                pos = np.where(g >= 0, np.searchsorted(nl, np.maximum(g, 0)), -1)
+                ok = pos >= 0
+                full = bool(ok.all() and len(pos) == self.n_nl and
+                            np.array_equal(pos, np.arange(self.n_nl)))
+                self.items.append((el, pos, ok, full))
+            self.fallback = False
+        except Exception:  # pragma: no cover - exotic problem objects
+            self.fallback = True
+
+    def __call__(self, qn, vn, phi, speed, jacobian):
+        if self.fallback:
+            return self.problem.evaluate_nl(qn, vn, phi, jacobian=jacobian, speed=speed)
+        nt = qn.shape[1]
+        phase = self._make(np.broadcast_to(np.asarray(phi, float), (nt,)),
+                           np.broadcast_to(np.asarray(speed, float), (nt,)), self.ratios)
+        if len(self.items) == 1 and self.items[0][3]:
+            el = self.items[0][0]
+            f, Ju, Jv = el.evaluate(qn, vn, phase, jacobian=jacobian)
+            return f, Ju, Jv
+        f = np.zeros((self.n_nl, nt))
+        Ju = np.zeros((self.n_nl, self.n_nl, nt)) if jacobian else None
+        Jv = np.zeros((self.n_nl, self.n_nl, nt)) if jacobian else None
+        for el, pos, ok, full in self.items:
+            u = np.zeros((len(pos), nt))
+            v = np.zeros((len(pos), nt))
+            u[ok] = qn[pos[ok]]
+            v[ok] = vn[pos[ok]]
+            fe, ju, jv = el.evaluate(u, v, phase, jacobian=jacobian)
+            np.add.at(f, pos[ok], fe[ok])
+            if jacobian:
+                p = pos[ok]
+                Ju[np.ix_(p, p)] += ju[np.ix_(ok, ok)]
+                Jv[np.ix_(p, p)] += jv[np.ix_(ok, ok)]
+        return f, Ju, Jv
+
+
+# ============================================================================ state space
+
+class StateSpace:
+    """First-order form x' = g(t, x), x = [q; v_a], of a (reduced) NonlinearProblem at one
+    constant reference speed, evaluated on batches of states (batch first: X (k, N)).
+
+    ``problem`` is a :class:`~windmill_fe.problem.NonlinearProblem` or a
+    :class:`~windmill_fe.reduction.ReducedProblem` (generalized coordinates; the nonlinear
+    elements see Φ_nl q). Dense matrices: the first-order form is meant for small or reduced
+    systems.
+    """
+
+    def __init__(self, problem, speed: float):
+        self.problem = problem
+        self.speed = float(speed)
+        sysm = problem.system
+        M, C, K, G = sysm.matrices_at(self.speed)
+        M, C, K = _dense(M), _dense(C), _dense(K)
+        G = _dense(G if G is not None else sysm.G_total())
+        D = C + self.speed * G
+        n = M.shape[0]
+        self.n = n
+        b = np.flatnonzero(np.all(M == 0.0, axis=1))
+        a = np.setdiff1d(np.arange(n), b)
+        self.a, self.b = a, b
+        self.na = len(a)
+        self.N = n + self.na
+        if b.size and np.any(M[np.ix_(a, b)] != 0.0):
+            raise ModelError([Problem("a massless DOF is coupled through the mass matrix to a "
+                                      "DOF with mass: no first-order form", path="elements")])
+        self.M, self.D, self.K = M, D, K
+        self.Minv = np.linalg.inv(M[np.ix_(a, a)]) if self.na else np.zeros((0, 0))
+        if b.size:
+            Dbb = D[np.ix_(b, b)]
+            if np.linalg.cond(Dbb) > 1e13:
+                raise ValueError(
+                    "massless DOFs without damping (zero rows of M and of C + ΩG): the "
+                    "first-order form is a differential-algebraic system that shooting does not "
+                    "integrate; condense them (windmill_fe.reduction.guyan) or give them damping "
+                    "or mass")
+            self.Dbb_inv = np.linalg.inv(Dbb)
+        # nonlinear DOFs: q_nl = B q (selection for a physical problem, Φ_nl for a reduced one)
+        if hasattr(problem, "nl_basis"):
+            self.B = _dense(problem.nl_basis)
+        else:
+            nl = np.asarray(problem.nl_index, int)
+            self.B = np.zeros((len(nl), n))
+            self.B[np.arange(len(nl)), nl] = 1.0
+        self.n_nl = self.B.shape[0]
+        self.nl_forces = _NLForces(problem)
+        f0 = getattr(sysm, "f0", None)
+        self.f0 = np.zeros(n) if f0 is None else np.asarray(f0, float).ravel()
+        self.sysm = sysm
+        self.has_f0 = bool(np.any(self.f0))
+
+        self._setup_forcing()
+        # index helpers
+        self.nl_sel = None  # physical problem: q_nl = q[nl_sel]
+        if not hasattr(problem, "nl_basis"):
+            self.nl_sel = np.asarray(problem.nl_index, int)
+        self.Dab = D[np.ix_(a, b)] if b.size else None
+        self.Dbb = D[np.ix_(b, b)] if b.size else None
+        self.DaT = D[:, a].T.copy()
+        self.KT = K.T.copy()
+        self.MinvT = self.Minv.T.copy()
+
+    # ------------------------------------------------------------------ forcing
+    def _setup_forcing(self):
+        """f_u(φ) = Σ_r Re(F_r e^{i r φ}) at this constant speed (per spool ratio r), from the
+        system's unbalances; checked against ``unbalance_force``, else that is called as is."""
+        sysm = self.sysm
+        base = getattr(sysm, "system", sysm)  # a ReducedSystem wraps the physical system
+        unb = getattr(base, "unbalances", None)
+        self._harm = None
+        if unb is None:
+            return
+        n_phys = base.n if hasattr(base, "n") else self.n
+        harm: dict[float, np.ndarray] = {}
+        for u in unb:
+            F = harm.setdefault(float(u.ratio), np.zeros(n_phys, complex))
+            a = u.me * (u.ratio * self.speed) ** 2 * np.exp(1j * u.phase)
+            F[u.iy] += a
+            F[u.iz] += -1j * a
+        if base is not sysm:  # project onto the generalized coordinates
+            harm = {r: np.asarray(sysm.project(F.real)) + 1j * np.asarray(sysm.project(F.imag))
+                    for r, F in harm.items()}
+        self._harm = [(r, F) for r, F in harm.items() if np.any(F)]
+        phi = np.array([0.37, 2.1])
+        ref = np.asarray(sysm.unbalance_force(phi, self.speed, 0.0)).T
+        if not np.allclose(self._external_harm(phi), ref, rtol=1e-12,
+                           atol=1e-12 * (1 + np.abs(ref).max())):
+            self._harm = None  # an unbalance model this shortcut does not know
+
+    def _external_harm(self, phi):
+        f = np.zeros((len(phi), self.n))
+        for r, F in self._harm:
+            e = np.exp(1j * r * phi)
+            f += np.real(e[:, None] * F[None, :])
+        return f
+
+    def external(self, phi: np.ndarray, speed: float | None = None) -> np.ndarray:
+        """f_u(φ, Ω) + f_0 at this kernel's constant speed, (k, n)."""
+        phi = np.atleast_1d(np.asarray(phi, float))
+        if self._harm is not None:
+            f = self._external_harm(phi)
+        else:
+            f = np.asarray(self.sysm.unbalance_force(phi, self.speed, 0.0)).T
+        if self.has_f0:
+            f = f + self.f0[None, :]
+        return f
+
+
+    def state(self, q, v) -> np.ndarray:
+        """[q; v_a] from full q, v (n,) or (n, k) -> (N,) or (N, k)."""
+        q, v = np.asarray(q, float), np.asarray(v, float)
+        return np.concatenate([q, v[self.a]], axis=0)
+
+    def to_nl(self, x):
+        """Nonlinear-DOF values of generalized vectors x (k, n) -> (n_nl, k)."""
+        if self.nl_sel is not None:
+            return x[:, self.nl_sel].T
+        return self.B @ x.T
+
+    def gen_force(self, f):
+        """Generalized force of nonlinear-DOF forces f (n_nl, k) -> (k, n)."""
+        if self.nl_sel is not None:
+            out = np.zeros((f.shape[1], self.n))
+            out[:, self.nl_sel] = f.T
+            return out
+        return f.T @ self.B
+
+    def gen_jac(self, J):
+        """Generalized Jacobian Bᵀ J B of (n_nl, n_nl, k) -> (k, n, n)."""
+        Jk = J.transpose(2, 0, 1)
+        if self.nl_sel is not None:
+            out = np.zeros((J.shape[2], self.n, self.n))
+            s = self.nl_sel
+            out[:, s[:, None], s[None, :]] = Jk
+            return out
+        return self.B.T[None] @ Jk @ self.B[None]
+
+
+def _groups(kidx, n_kernels):
+    """Contiguous column slices per kernel (kidx must be non-decreasing)."""
+    if n_kernels == 1:
+        return [(0, slice(0, len(kidx)))]
+    out = []
+    for i in range(n_kernels):
+        lo, hi = np.searchsorted(kidx, i, "left"), np.searchsorted(kidx, i, "right")
+        if hi > lo:
+            out.append((i, slice(int(lo), int(hi))))
+    return out
+
+
+def _evaluate(kernels: Sequence[StateSpace], kidx: np.ndarray, phi: np.ndarray, X: np.ndarray,
+              n_jac: int = 0, speeds=None):
+    """Vector field g (k, N) for states X (k, N) at spool angles φ (k,), column j on kernel
+    ``kernels[kidx[j]]`` (same problem, other speeds; kidx non-decreasing), and the Jacobians
+    ∂g/∂x (n_jac, N, N) of the first ``n_jac`` columns. One element evaluation for all columns
+    (plus Newton iterations for massless DOFs with velocity-dependent forces)."""
+    k0 = kernels[0]
+    n, a, b = k0.n, k0.a, k0.b
+    nb = b.size
+    problem = k0.problem
+    k = X.shape[0]
+    q, va = X[:, :n], X[:, n:]
+    groups = [(kernels[i], sl) for i, sl in _groups(kidx, len(kernels))]
+    if speeds is None:
+        speeds = k0.speed if len(kernels) == 1 else np.array([kk.speed for kk in kernels])[kidx]
+    lin = np.empty((k, n))  # f_ext − K q − D_·a v_a (before the nonlinear and v_b terms)
+    for kern, sl in groups:
+        lin[sl] = kern.external(phi[sl]) - q[sl] @ kern.KT - va[sl] @ kern.DaT
+    if nb:
+        v = np.empty((k, n))
+        v[:, a] = va
+        for kern, sl in groups:
+            v[sl, b] = lin[sl][:, b] @ kern.Dbb_inv.T  # linear guess
+    else:
+        v = va
+    want_jac = n_jac > 0 or nb > 0
+    fg = 0.0
+    Jq = Jv = None
+    if k0.n_nl:
+        qn = k0.to_nl(q)
+
+        def nl(vv):
+            f, Ju, Jvv = k0.nl_forces(qn, k0.to_nl(vv), phi, speeds, want_jac)
+            if not want_jac:
+                return k0.gen_force(f), None, None
+            return k0.gen_force(f), k0.gen_jac(Ju), k0.gen_jac(Jvv)
+
+        fg, Jq, Jv = nl(v)
+        if nb:
+            dep = np.any(Jv[:, :, b] != 0.0)  # forces depend on v_b
+            for kern, sl in groups:  # exact where the forces do not depend on v_b
+                v[sl, b] = (lin[sl][:, b] + fg[sl][:, b]) @ kern.Dbb_inv.T
+            if dep:
+                for it in range(30):
+                    fg, Jq, Jv = nl(v)
+                    res = np.empty((k, nb))
+                    S = np.empty((k, nb, nb))
+                    for kern, sl in groups:
+                        res[sl] = lin[sl][:, b] + fg[sl][:, b] - v[sl][:, b] @ kern.Dbb.T
+                        S[sl] = kern.Dbb[None] - Jv[sl][:, b][:, :, b]
+                    dv = np.linalg.solve(S, res[:, :, None])[:, :, 0]
+                    v[:, b] += dv
+                    if np.max(np.abs(dv)) <= 1e-13 * (1.0 + np.max(np.abs(v[:, b]))):
+                        break
+                else:
+                    raise ConvergenceError("velocities of the massless DOFs did not converge "
+                                           "(velocity-dependent contact on massless DOFs)",
+                                           "shooting first-order form")
+                fg, Jq, Jv = nl(v)
+    r = lin + fg
+    acc = np.empty((k, k0.na))
+    for kern, sl in groups:
+        ra = r[sl][:, a] if nb else r[sl]
+        if nb:
+            ra = ra - v[sl][:, b] @ kern.Dab.T
+        acc[sl] = ra @ kern.MinvT
+    g = np.concatenate([v, acc], axis=1)
+    if not n_jac:
+        return g, None
+    # Jacobian of the first n_jac columns
+    N, na = k0.N, k0.na
+    J = np.zeros((n_jac, N, N))
+    for kern, sl in groups:
+        lo, hi = sl.start, min(sl.stop, n_jac)
+        if hi <= lo:
+            continue
+        c = slice(lo, hi)
+        if Jq is None:
+            Aqq = np.repeat(-kern.K[None], hi - lo, axis=0)
+            Aqv = np.repeat(-kern.D[None], hi - lo, axis=0)
+        else:
+            Aqq = Jq[c] - kern.K[None]
+            Aqv = Jv[c] - kern.D[None]
+        Jc = J[c]
+        if nb:
+            Jc[:, a, n:] = np.eye(na)[None]
+            S = -Aqv[:, b][:, :, b]  # D_bb − Jv_bb
+            dvb_dq = np.linalg.solve(S, Aqq[:, b, :])
+            dvb_dva = np.linalg.solve(S, Aqv[:, b][:, :, a])
+            Jc[:, b, :n] = dvb_dq
+            Jc[:, b, n:] = dvb_dva
+            Aab = Aqv[:, a][:, :, b]
+            dFa_dq = Aqq[:, a, :] + Aab @ dvb_dq
+            dFa_dva = Aqv[:, a][:, :, a] + Aab @ dvb_dva
+        else:
+            Jc[:, :n, n:] = np.eye(n)[None]
+            dFa_dq, dFa_dva = Aqq, Aqv
+        Jc[:, n:, :n] = kern.Minv[None] @ dFa_dq
+        Jc[:, n:, n:] = kern.Minv[None] @ dFa_dva
+    return g, J
+
+
+# ============================================================================ shooting
+
+@dataclass
+class _Flow:
+    """One evaluation of the shooting map at (y, λ)."""
+
+    y: np.ndarray
+    lam: float
+    R: np.ndarray
+    J: Any = None  # ∂R/∂y
+    Rlam: np.ndarray | None = None  # ∂R/∂λ
+    Phi: list | None = None  # monodromy of each arc
+    nfev: int = 0
+
+
+class Shooting:
+    """Shooting formulation F(y, λ) = 0 of periodic solutions (implements PeriodicFormulation).
+
+    Parameters
+    ----------
+    problem
+        A NonlinearProblem (or a ReducedProblem) at constant speed.
+    nu
+        Sub-harmonic index: period T = 2πν/Ω.
+    parameter
+        The continuation parameter λ (default: the reference speed).
+    method
+        A SciPy ``solve_ivp`` method: 'DOP853' (default), 'RK45', 'Radau', 'BDF', 'LSODA'.
+    rtol, atol
+        Integrator tolerances (atol default: rtol × the largest initial state magnitude).
+    monodromy
+        'variational' (default; variational equations integrated alongside) or 'fd'.
+    segments
+        Number of shooting arcs m (1: single shooting, seed 3.8).
+    speed
+        The reference speed when λ is not the speed (default: the problem's speed law at t = 0).
+    n_samples
+        Samples per period of the orbits returned by :meth:`solution`.
+    autonomous
+        Add the period as an unknown and a phase condition (self-excited systems only).
+    fd_step
+        Relative step of the finite differences (∂R/∂λ, and the monodromy with 'fd').
+    stability_tol
+        Multipliers with |μ| < 1 + stability_tol count as inside the unit circle.
+    steps
+        'radau_iia': fixed steps per period (default 128; the error of the 5th-order scheme
+        falls like steps⁻⁵ on smooth orbits: ~1e-10 relative at 128 steps for the seed's
+        4-DOF system; kinks of a non-smooth contact law reduce the order).
+    warmup_periods
+        :meth:`initial_guess` marches this many periods from the linear response before
+        shooting (default 0): a start near an attracting orbit when the linear response is far
+        from it (deep in a contact range).
+    """
+
+    method_name = "shooting"
+
+    def __init__(self, problem, nu: int = 1, parameter: Parameter | None = None, *,
+                 method: str = "DOP853", rtol: float = 1e-10, atol: float | None = None,
+                 monodromy: str = "variational", segments: int = 1, speed: float | None = None,
+                 n_samples: int = 256, autonomous: bool = False, period: float | None = None,
+                 fd_step: float = 1e-6, stability_tol: float = 1e-6, max_step: float = np.inf,
+                 steps: int = 128, warmup_periods: int = 0):
+        if method not in SCIPY_METHODS + FIXED_METHODS:
+            raise ValueError(f"unknown integration method {method!r}; available: "
+                             f"{', '.join(FIXED_METHODS + SCIPY_METHODS)}")
+        if monodromy not in ("variational", "fd"):
+            raise ValueError(f"monodromy must be 'variational' or 'fd', got {monodromy!r}")
+        if int(nu) < 1 or int(segments) < 1:
+            raise ValueError("nu and segments must be positive integers")
+        self.problem = problem
+        self.nu = int(nu)
+        self.parameter = parameter if parameter is not None else Parameter.speed()
+        self.method = method
+        self.rtol = float(rtol)
+        self.atol = atol
+        self.monodromy = monodromy
+        self.segments = int(segments)
+        self.n_samples = int(n_samples)
+        self.autonomous = bool(autonomous)
+        self.fd_step = float(fd_step)
+        self.stability_tol = float(stability_tol)
+        self.max_step = max_step
+        self.steps = int(steps)
+        self.warmup_periods = int(warmup_periods)
+        self.fixed_step = method in FIXED_METHODS
+        law = problem.speed_law
+        self.fixed_speed = float(speed) if speed is not None else float(
+            np.asarray(law.omega(np.array([0.0])))[0])
+        if self.parameter.kind != "speed" and np.any(np.asarray(law.omega_dot(
+                np.array([0.0, 1.0]))) != 0):
+            raise ValueError("periodic solutions need a constant speed (the problem's speed law "
+                             "accelerates)")
+        self._kernels: dict[float, StateSpace] = {}
+        k0 = self._kernel(self.fixed_speed if self.parameter.kind != "speed" else
+                          max(self.fixed_speed, 1e-3))
+        self.n_state = k0.N
+        self.n_unknowns = self.segments * k0.N + (1 if self.autonomous else 0)
+        self._period0 = period
+        self._ref = None  # phase-condition reference (x_ref, g(x_ref)) of autonomous systems
+        self._applied = None
+        self._last: _Flow | None = None
+        self.nfev = 0  # right-hand-side evaluations (batched)
+        self.n_integrations = 0
+        #: acceptance ‖R‖₂ for Newton and continuation: the fixed-step map is deterministic
+        #: (its Newton floor is ~1e-13); adaptive steps add noise of ~rtol × |x| to R
+        self.default_tol = 1e-10 if self.fixed_step else max(1e-9, 100 * self.rtol)
+        #: arclength scaling for continuation: the RMS over the arcs of the state norm
+        self.default_y_scale = math.sqrt(self.segments)
+
+    # ------------------------------------------------------------------ parameter handling
+    def _kernel(self, speed: float) -> StateSpace:
+        key = float(speed)
+        kern = self._kernels.get(key)
+        if kern is None:
+            if len(self._kernels) > 12:
+                self._kernels.clear()
+            kern = StateSpace(self.problem, key)
+            self._kernels[key] = kern
+        return kern
+
+    def _set(self, lam: float) -> float:
+        """Apply λ (custom parameters) and return the speed Ω."""
+        if self.parameter.kind == "speed":
+            return float(lam)
+        if self._applied != lam:
+            self.parameter.apply(self.problem, float(lam))
+            self._applied = float(lam)
+            self._kernels.clear()  # a model parameter may change the linear part too
+        return self.fixed_speed
+
+    def speed_of(self, lam: float) -> float:
+        return float(lam) if self.parameter.kind == "speed" else self.fixed_speed
+
+    def period(self, lam: float, y=None) -> float:
+        if self.autonomous:
+            if y is not None:
+                return float(y[-1])
+            return float(self._period0) if self._period0 else 2 * np.pi * self.nu / max(
+                abs(self.speed_of(lam)), 1e-12)
+        Om = self.speed_of(lam)
+        if Om <= 0:
+            raise ValueError(f"shooting needs a positive speed (period 2πν/Ω), got Ω = {Om}")
+        return 2 * np.pi * self.nu / Om
+
+    # ------------------------------------------------------------------ unknowns
+    def split(self, y) -> tuple[np.ndarray, float | None]:
+        """(X (m, N) arc start states, period or None)."""
+        y = np.asarray(y, float)
+        m, N = self.segments, self.n_state
+        X = y[:m * N].reshape(m, N)
+        return X, (float(y[-1]) if self.autonomous else None)
+
+    def initial_guess(self, lam: float) -> np.ndarray:
+        """The linear steady state (nonlinear forces left out) sampled at the arc starts."""
+        Om = self._set(lam)
+        kern = self._kernel(Om)
+        T = self.period(lam)
+        n = kern.n
+        t = np.arange(self.segments) * T / self.segments
+        q = np.zeros((n, len(t)))
+        v = np.zeros((n, len(t)))
+        sysm = kern.sysm
+        # unbalance harmonics, one per spool ratio
+        ratios = {}
+        for u in getattr(getattr(sysm, "system", sysm), "unbalances", []) or []:
+            ratios.setdefault(u.ratio, None)
+        if not ratios and hasattr(sysm, "unbalance_amplitude"):
+            ratios = {1.0: None}
+        for r in ratios:
+            w = r * Om
+            if w == 0:
+                continue
+            # amplitude F with f(t) = Re(F e^{iwt}): from samples of the force
+            ph = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+            fs = np.asarray(sysm.unbalance_force(ph / r, Om, 0.0)) if r else 0
+            if np.ndim(fs) < 2 or not np.any(fs):
+                continue
+            F = (fs @ np.exp(-1j * ph)) * 2 / len(ph)
+            Z = kern.K - w ** 2 * kern.M + 1j * w * kern.D
+            try:
+                Q = np.linalg.solve(Z, F)
+            except np.linalg.LinAlgError:
+                Q = np.linalg.lstsq(Z, F, rcond=None)[0]
+            e = np.exp(1j * w * t)
+            q += np.real(Q[:, None] * e)
+            v += np.real(1j * w * Q[:, None] * e)
+        if np.any(kern.f0):
+            q += np.linalg.lstsq(kern.K, kern.f0, rcond=None)[0][:, None]
+        X = kern.state(q, v).T  # (m, N)
+        if self.warmup_periods > 0:
+            X = self._warmup(kern, X, T)
+        y = X.ravel()
+        if self.autonomous:
+            y = np.append(y, self.period(lam))
+        return y
+
+    def _warmup(self, kern, X, T):
+        """March ``warmup_periods`` periods from the first arc start (the transient decays
+        towards an attracting orbit), then take the arc starts along one more period."""
+        m = self.segments
+        run = self._integrate_fixed if self.fixed_step else self._integrate
+        one = np.zeros(1, int)
+        x = X[:1].copy()
+        for _ in range(self.warmup_periods):
+            x = run([kern], one, np.full(1, T), x, 0, 1.0, np.zeros(1))[0]
+        out = np.empty_like(X)
+        for j in range(m):
+            out[j] = x[0]
+            if j < m - 1:
+                x = run([kern], one, np.full(1, T), x, 0, 1.0 / m, np.full(1, j / m))[0]
+        return out
+
+    def random_guess(self, lam: float, rng, spread: float = 1.0, scale: float | None = None
+                     ) -> np.ndarray:
+        """A random start for multi-start searches: the linear guess plus normally distributed
+        displacements (std ``spread``·scale) and velocities (std ``spread``·scale·Ω/ν) on every
+        DOF, scale = ``scale`` or the linear response's largest displacement (at least the
+        largest contact clearance)."""
+        y = self.initial_guess(lam)
+        X, T = self.split(y)
+        kern = self._kernel(self.speed_of(lam))
+        n = kern.n
+        if scale is None:
+            scale = max(float(np.max(np.abs(X[:, :n]))) if X.size else 0.0,
+                        _largest_clearance(self.problem), 1e-12)
+        w = 2 * np.pi / self.period(lam, y)
+        X = X.copy()
+        if self.segments > 1:  # one random circular-ish orbit sampled at the arc starts
+            q0 = rng.normal(size=(n,)) + 1j * rng.normal(size=(n,))
+            t = np.arange(self.segments) * self.period(lam, y) / self.segments
+            e = np.exp(1j * w * t)
+            qq = spread * scale * np.real(q0[None] * e[:, None])
+            vv = spread * scale * np.real(1j * w * q0[None] * e[:, None])
+            X[:, :n] += qq
+            X[:, n:] += vv[:, kern.a]
+        else:
+            X[:, :n] += spread * scale * rng.normal(size=(1, n))
+            X[:, n:] += spread * scale * w * rng.normal(size=(1, kern.na))
+        out = X.ravel()
+        return np.append(out, T) if self.autonomous else out
+
+    # ------------------------------------------------------------------ integration
+    def _atol(self, X0: np.ndarray) -> float:
+        if self.atol is not None:
+            return float(self.atol)
+        return self.rtol * max(float(np.max(np.abs(X0))) if X0.size else 1.0, 1e-300)
+
+    def _integrate(self, kernels, kidx, periods, X0, n_var, span, tau0, t_eval=None):
+        """Integrate the batch X0 (k, N) over local time σ ∈ [0, span] (τ = τ0 + σ); column j on
+        kernel kidx[j] with period periods[j]; the first n_var columns carry Φ (N × N).
+        Returns (X_end (k, N), Φ_end (n_var, N, N), samples (k, N, n_eval) or None, nfev)."""
+        k, N = X0.shape
+        nu = self.nu
+        count = [0]
+        auto = self.autonomous
+        speeds = np.array([kk.speed for kk in kernels])[kidx]
+
+        def phases(s):
+            tau = tau0 + s
+            if auto:  # φ = Ω t = Ω T τ
+                return speeds * periods * tau
+            return 2 * np.pi * nu * tau
+
+        def fun(s, z):
+            count[0] += 1
+            X = z[:k * N].reshape(k, N)
+            g, J = _evaluate(kernels, kidx, phases(s), X, n_var)
+            out = (g * periods[:, None]).ravel()
+            if not n_var:
+                return out
+            P = z[k * N:].reshape(n_var, N, N)
+            dP = (periods[:n_var, None, None] * J) @ P
+            return np.concatenate([out, dP.ravel()])
+
+        z0 = X0.ravel()
+        if n_var:
+            z0 = np.concatenate([z0, np.broadcast_to(np.eye(N), (n_var, N, N)).ravel()])
+        atol = np.full(z0.shape, self.rtol)
+        atol[:k * N] = self._atol(X0)
+        kw = {}
+        if self.method in _IMPLICIT:
+            def jac(s, z):
+                X = z[:k * N].reshape(k, N)
+                _, J = _evaluate(kernels, kidx, phases(s), X, k)
+                blocks = [sp.csr_matrix(periods[j] * J[j]) for j in range(k)]
+                eye = sp.identity(N, format="csr")
+                blocks += [sp.kron(sp.csr_matrix(periods[j] * J[j]), eye, format="csr")
+                           for j in range(n_var)]
+                return sp.block_diag(blocks, format="csc")
+            kw["jac"] = jac
+        sol = solve_ivp(fun, (0.0, span), z0, method=self.method, rtol=self.rtol, atol=atol,
+                        t_eval=t_eval, max_step=self.max_step, **kw)
+        self.nfev += count[0]
+        self.n_integrations += 1
+        if sol.status != 0:
+            raise ConvergenceError(f"time integration failed: {sol.message}",
+                                   f"shooting at Ω = {kernels[0].speed:.6g}")
+        zT = sol.y[:, -1] if t_eval is None or t_eval[-1] == span else None
+        if zT is None:
+            raise RuntimeError("t_eval must end at the arc end")
+        XT = zT[:k * N].reshape(k, N)
+        PT = zT[k * N:].reshape(n_var, N, N) if n_var else None
+        samples = sol.y[:k * N].reshape(k, N, -1) if t_eval is not None else None
+        return XT, PT, samples, count[0]
+
+    def _integrate_fixed(self, kernels, kidx, periods, X0, n_var, span, tau0, n_out=False,
+                         n_steps=None):
+        """Fixed-step 3-stage Radau IIA (order 5, L-stable, stiffly accurate) over σ ∈ [0, span]
+        in ``self.steps`` / m equal steps, batched over the columns of X0 (k, N). The stage
+        equations are solved by Newton with the exact stage Jacobians (one element evaluation per
+        iteration for all columns and stages); the sensitivity Φ of the first n_var columns is
+        the exact derivative of the discrete map (the same matrix as Newton's, at the converged
+        stages). A step whose Newton iteration does not converge is split in two (recursively).
+        Returns (X_end, Φ_end, samples (k, N, n_steps + 1) if n_out, element evaluations)."""
+        k, N = X0.shape
+        nu, auto = self.nu, self.autonomous
+        if n_steps is None:
+            n_steps = max(1, int(math.ceil(self.steps * span)))
+        h0 = span / n_steps
+        A, c = _RADAU_A, _RADAU_C
+        speeds = np.array([kk.speed for kk in kernels])[kidx]
+        kidx3 = np.repeat(kidx, 3)
+        per3 = np.repeat(periods, 3)
+        tau03 = np.repeat(tau0, 3)
+        count = [0]
+
+        def phases(s, tz):
+            if auto:
+                return np.repeat(speeds * periods, 3 if tz is tau03 else 1) * (tz + s)
+            return 2 * np.pi * nu * (tz + s)
+
+        def field(s_arr, X, tz, kk, per, n_jac):
+            count[0] += 1
+            phi = phases(s_arr, tz)
+            g, J = _evaluate(kernels, kk, phi, X, n_jac)
+            g = g * per[:, None]
+            if J is not None:
+                J = J * per[:n_jac, None, None]
+            return g, J
+
+        X = X0.copy()
+        S = np.broadcast_to(np.eye(N), (n_var, N, N)).copy() if n_var else None
+        f_n, _ = field(np.zeros(k), X, tau0, kidx, periods, 0)
+        samples = [X.copy()] if n_out else None
+        eye3 = np.eye(3 * N)
+        tol = 1e-13
+
+        def step(s0, h, X, f_n, S, depth=0, Zp=None):
+            if Zp is None:
+                Z = (c[None, :, None] * h) * f_n[:, None, :]
+            else:  # extrapolated collocation polynomial of the previous (equal) step
+                Z = np.einsum("ij,kjn->kin", _RADAU_EXTRAP, Zp) - Zp[:, 2:3, :]
+            scale = 1.0 + np.max(np.abs(X))
+            conv = False
+            for it in range(10):
+                Xs = (X[:, None, :] + Z).reshape(3 * k, N)
+                sarr = s0 + np.tile(c * h, k)
+                F, J = field(sarr, Xs, tau03, kidx3, per3, 3 * k)
+                F = F.reshape(k, 3, N)
+                J = J.reshape(k, 3, N, N)
+                G = Z - h * np.einsum("ij,kjn->kin", A, F)
+                err = np.max(np.abs(G))
+                if not np.isfinite(err):
+                    break
+                if err <= tol * scale and it > 0:
+                    conv = True
+                    break
+                W = eye3[None] - h * np.einsum("ij,kjab->kiajb", A, J).reshape(k, 3 * N, 3 * N)
+                try:
+                    dZ = np.linalg.solve(W, -G.reshape(k, 3 * N, 1))[:, :, 0]
+                except np.linalg.LinAlgError:
+                    break
+                Z = Z + dZ.reshape(k, 3, N)
+                if np.max(np.abs(dZ)) <= tol * scale:
+                    # one more evaluation below gives the Jacobians at the converged stages
+                    continue
+            if not conv:
+                if depth >= 6:
+                    raise ConvergenceError("Radau IIA stage equations did not converge",
+                                           f"shooting at Ω = {kernels[0].speed:.6g}")
+                X1, f1, S1, _ = step(s0, h / 2, X, f_n, S, depth + 1)
+                return step(s0 + h / 2, h / 2, X1, f1, S1, depth + 1)
+            Xn = X + Z[:, 2, :]
+            Sn = None
+            if n_var:
+                Jv = J[:n_var]
+                W = eye3[None] - h * np.einsum("ij,kjab->kiajb", A, Jv).reshape(
+                    n_var, 3 * N, 3 * N)
+                JS = np.einsum("kjab,kbc->kjac", Jv, S)  # J_j S, (n_var, 3, N, N)
+                rhs = h * np.einsum("ij,kjac->kiac", A, JS).reshape(n_var, 3 * N, N)
+                Y = np.linalg.solve(W, rhs)
+                Sn = S + Y[:, 2 * N:, :]
+            return Xn, F[:, 2, :], Sn, (Z if depth == 0 else None)
+
+        Zp = None
+        for i in range(n_steps):
+            X, f_n, S, Zp = step(i * h0, h0, X, f_n, S, 0, Zp)
+            if n_out:
+                samples.append(X.copy())
+        self.nfev += count[0]
+        self.n_integrations += 1
+        smp = np.stack(samples, axis=2) if n_out else None
+        return X, S, smp, count[0]
+
+    def _flow(self, y, lam, jacobian: bool = True) -> _Flow:
+        y = np.asarray(y, float)
+        last = self._last
+        if last is not None and last.lam == lam and np.array_equal(last.y, y) and (
+                last.J is not None or not jacobian):
+            return last
+        m, N = self.segments, self.n_state
+        X, Tfree = self.split(y)
+        Om = self._set(lam)
+        T = self.period(lam, y)
+        tau0 = np.arange(m) / m
+        span = 1.0 / m
+        speed_param = self.parameter.kind == "speed"
+        kernels = [self._kernel(Om)]
+        cols_X = [X]
+        kidx = [np.zeros(m, int)]
+        per = [np.full(m, T)]
+        t0 = [tau0]
+        n_var = m if (jacobian and self.monodromy == "variational") else 0
+        epsl = self.fd_step * max(1.0, abs(lam))
+        fd_pert = None
+        if jacobian and self.monodromy == "fd":
+            h = self.fd_step * np.maximum(1.0, np.abs(X))  # (m, N)
+            fd_pert = h
+            Xp = X[:, None, :] + np.eye(N)[None] * h[:, None, :]  # (m, N, N): arc, direction
+            Xm = X[:, None, :] - np.eye(N)[None] * h[:, None, :]
+            cols_X += [Xp.reshape(m * N, N), Xm.reshape(m * N, N)]
+            kidx += [np.zeros(2 * m * N, int)]
+            per += [np.full(2 * m * N, T)]
+            t0 += [np.tile(np.repeat(tau0, N), 2)]
+        if jacobian and speed_param and not self.autonomous:
+            kernels += [self._kernel(Om + epsl), self._kernel(Om - epsl)]
+            cols_X += [X, X]
+            kidx += [np.ones(m, int), np.full(m, 2)]
+            per += [np.full(m, self.period(lam + epsl)), np.full(m, self.period(lam - epsl))]
+            t0 += [tau0, tau0]
+        Xall = np.concatenate(cols_X)
+        run = self._integrate_fixed if self.fixed_step else self._integrate
+        XT, PT, _, nfev = run(kernels, np.concatenate(kidx), np.concatenate(per), Xall, n_var,
+                              span, np.concatenate(t0))
+        ends = XT[:m]
+        nxt = np.roll(X, -1, axis=0)
+        R = (nxt - ends).ravel()
+        flow = _Flow(y.copy(), float(lam), R, nfev=nfev)
+        if self.autonomous:
+            xr, gr = self._reference(lam, X)
+            R = np.append(R, gr @ (X[0] - xr))
+            flow.R = R
+        if not jacobian:
+            self._last = flow if last is None or not (last.lam == lam and np.array_equal(
+                last.y, y)) else last
+            return flow
+        pos = m
+        if self.monodromy == "variational":
+            Phi = [PT[j] for j in range(m)]
+        else:
+            Xp_end = XT[pos:pos + m * N].reshape(m, N, N)
+            Xm_end = XT[pos + m * N:pos + 2 * m * N].reshape(m, N, N)
+            pos += 2 * m * N
+            Phi = [((Xp_end[j] - Xm_end[j]) / (2 * fd_pert[j][:, None])).T for j in range(m)]
+        if speed_param and not self.autonomous:
+            ep, em = XT[pos:pos + m], XT[pos + m:pos + 2 * m]
+            dends = (ep - em) / (2 * epsl)
+            Rlam = -dends.ravel()
+        elif self.autonomous:
+            Rlam = self._fd_lambda(y, lam, epsl, pos_end=None)
+        else:
+            Rlam = self._fd_lambda(y, lam, epsl)
+        Jy = self._assemble_jacobian(Phi, X, ends, T, lam)
+        flow.J, flow.Rlam, flow.Phi = Jy, Rlam, Phi
+        self._last = flow
+        return flow
+
+    def _fd_lambda(self, y, lam, eps, pos_end=None) -> np.ndarray:
+        """∂R/∂λ by central differences of two state-only shooting maps (custom parameters and
+        autonomous systems)."""
+        saved = self._last
+        try:
+            Rp = self._flow_plain(y, lam + eps)
+            Rm = self._flow_plain(y, lam - eps)
+        finally:
+            self._set(lam)
+            self._last = saved
+        return (Rp - Rm) / (2 * eps)
+
+    def _flow_plain(self, y, lam) -> np.ndarray:
+        self._last = None
+        return self._flow(y, lam, jacobian=False).R
+
+    def _assemble_jacobian(self, Phi, X, ends, T, lam):
+        m, N = self.segments, self.n_state
+        n_u = self.n_unknowns
+        J = np.zeros((n_u, n_u))
+        for j in range(m):
+            r = slice(j * N, (j + 1) * N)
+            J[r, j * N:(j + 1) * N] -= Phi[j]
+            jn = (j + 1) % m
+            J[r, jn * N:(jn + 1) * N] += np.eye(N)
+        if self.autonomous:
+            # ∂R_j/∂T = −(1/m) g(x_end) for an autonomous field (no explicit time dependence)
+            kern = self._kernel(self.speed_of(lam))
+            phi = np.zeros(m)
+            g, _ = _evaluate([kern], np.zeros(m, int), phi, ends, 0)
+            J[:m * N, -1] = -(g / m).ravel()
+            xr, gr = self._reference(lam, X)
+            J[-1, :N] = gr
+        return J
+
+    def _reference(self, lam, X):
+        if self._ref is None:
+            self.update_reference(X.ravel(), lam)
+        return self._ref
+
+    def update_reference(self, y, lam=None):
+        """Phase-condition reference of autonomous systems: the plane through x₀ of ``y``
+        normal to the vector field there."""
+        if not self.autonomous:
+            return
+        y = np.asarray(y, float)
+        x0 = y[:self.n_state].copy()
+        lam = self.fixed_speed if lam is None else lam
+        kern = self._kernel(self.speed_of(lam))
+        g, _ = _evaluate([kern], np.zeros(1, int), np.zeros(1), x0[None], 0)
+        gn = g[0] / max(np.linalg.norm(g[0]), 1e-300)
+        self._ref = (x0, gn)
+
+    # ------------------------------------------------------------------ protocol
+    def residual(self, y, lam) -> np.ndarray:
+        return self._flow(y, lam, jacobian=False).R.copy()
+
+    def jacobian(self, y, lam):
+        f = self._flow(y, lam, jacobian=True)
+        return f.J, f.Rlam
+
+    def residual_and_jacobian(self, y, lam, dlam: bool = False):
+        """(R, ∂R/∂y[, ∂R/∂λ]) from one batched integration (the HBM convention)."""
+        f = self._flow(y, lam, jacobian=True)
+        return (f.R.copy(), f.J, f.Rlam) if dlam else (f.R.copy(), f.J)
+
+    def state_from_solution(self, sol, lam=None) -> np.ndarray:
+        """Unknowns y of this formulation from a PeriodicSolution of any method (e.g. an HBM
+        point, to check its stability by Floquet multipliers): the arc start states from the
+        solution's harmonics (or, without them, from its samples by FFT), on the same DOFs."""
+        lam = sol.parameter if lam is None else lam
+        Om = self._set(lam)
+        kern = self._kernel(Om)
+        T = self.period(lam)
+        m = self.segments
+        t = np.arange(m) * T / m
+        sysm = self.problem.system
+        if sol.harmonics is not None and sol.frequencies is not None:
+            X = np.asarray(sol.harmonics, complex)
+            w = np.asarray(sol.frequencies, float)
+        else:
+            nt = sol.q.shape[1]
+            X = np.fft.rfft(sol.q, axis=1) / nt
+            X[:, 1:] *= 2
+            if nt % 2 == 0:
+                X[:, -1] /= 2
+            w = 2 * np.pi * np.arange(X.shape[1]) / sol.period
+        E = np.exp(1j * np.outer(w, t))
+        q = np.real(X @ E)
+        v = np.real((X * (1j * w)[None, :]) @ E)
+        if hasattr(sysm, "coordinates") and hasattr(sysm, "basis"):
+            q, v = sysm.coordinates(q), sysm.coordinates(v)
+        Xs = kern.state(q, v).T
+        y = Xs.ravel()
+        return np.append(y, sol.period) if self.autonomous else y
+
+    def monodromy_matrix(self, y, lam) -> np.ndarray:
+        """Φ(T) = Φ_{m−1} ⋯ Φ₀ at (y, λ)."""
+        f = self._flow(y, lam, jacobian=True)
+        P = np.eye(self.n_state)
+        for Pj in f.Phi:
+            P = Pj @ P
+        return P
+
+    def multipliers(self, y, lam) -> np.ndarray:
+        """Floquet multipliers, sorted by decreasing modulus."""
+        mu = np.linalg.eigvals(self.monodromy_matrix(y, lam))
+        return mu[np.argsort(-np.abs(mu), kind="stable")]
+
+    def _outputs(self) -> dict:
+        sysm = self.problem.system
+        outs = getattr(sysm, "outputs", None) or {}
+        return {name: [int(i) for i in idx] for name, idx in outs.items()}
+
+    def solution(self, y, lam, stability: bool = True, *, iterations: int = 0
+                 ) -> PeriodicSolution:
+        """The periodic solution at (y, λ): the orbit sampled at ``n_samples`` points of one
+        period (physical DOFs), Floquet multipliers and stability when asked."""
+        y = np.asarray(y, float)
+        Om = self._set(lam)
+        kern = self._kernel(Om)
+        m, N = self.segments, self.n_state
+        X, _ = self.split(y)
+        T = self.period(lam, y)
+        if self.fixed_step:
+            XT, _, samples, _ = self._integrate_fixed([kern], np.zeros(m, int), np.full(m, T), X,
+                                                      0, 1.0 / m, np.arange(m) / m, n_out=True)
+            ns = m * (samples.shape[2] - 1)
+        else:
+            ns = int(math.ceil(self.n_samples / m)) * m
+            per_arc = ns // m
+            sig = np.arange(per_arc) / ns
+            t_eval = np.append(sig, 1.0 / m)
+            XT, _, samples, _ = self._integrate([kern], np.zeros(m, int), np.full(m, T), X, 0,
+                                                1.0 / m, np.arange(m) / m, t_eval=t_eval)
+        R = (np.roll(X, -1, axis=0) - XT).ravel()
+        if self.autonomous:
+            xr, gr = self._reference(lam, X)
+            R = np.append(R, gr @ (X[0] - xr))
+        qs = samples[:, :kern.n, :-1]  # (m, n, per_arc)
+        q = np.concatenate(list(qs), axis=1)  # (n, ns)
+        sysm = self.problem.system
+        if hasattr(sysm, "expand") and hasattr(sysm, "basis"):
+            q = np.asarray(sysm.expand(q))
+        t = np.arange(ns) * T / ns
+        mult = None
+        stable = None
+        if stability:
+            mult = self.multipliers(y, lam)
+            stable = floquet_stable(mult, self.stability_tol, self.autonomous)
+        return PeriodicSolution(parameter=float(lam), speed=float(Om), nu=self.nu,
+                                method=f"shooting/{self.method}", t=t, q=q, stable=stable,
+                                multipliers=mult, residual_norm=float(np.linalg.norm(R)),
+                                iterations=int(iterations), outputs=self._outputs(),
+                                parameter_name=self.parameter.name)
+
+    # ------------------------------------------------------------------ standalone solve
+    def solve(self, lam: float, y0=None, *, tol: float | None = None, max_iter: int = 40,
+              stability: bool = True) -> PeriodicSolution:
+        """Newton (with backtracking) on R(y, λ) = 0 at fixed λ; raises ConvergenceError."""
+        from .continuation import solve_point
+        y, info = solve_point(self, lam, y0, tol=tol, max_iter=max_iter)
+        sol = self.solution(y, lam, stability, iterations=info["iterations"])
+        sol.residual_norm = info["residual_norm"]
+        self.last_y = y
+        return sol
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self):
+        """Picklable for process executors: the problem (whose speed law and YAML locator are
+        closures) travels through cloudpickle when installed, else through pickle with its
+        constant speed law stored as a number."""
+        d = self.__dict__.copy()
+        d["_kernels"] = {}
+        d["_last"] = None
+        try:
+            import cloudpickle
+            d["problem"] = ("cloudpickle", cloudpickle.dumps(self.problem))
+        except ImportError:  # pragma: no cover - cloudpickle ships with most environments
+            d["problem"] = ("pickle", pickle.dumps(_PicklableProblem.wrap(self.problem)))
+        return d
+
+    def __setstate__(self, d):
+        kind, blob = d["problem"]
+        p = pickle.loads(blob)
+        d["problem"] = _PicklableProblem.unwrap(p) if kind == "pickle" else p
+        self.__dict__.update(d)
+
+
+def _largest_clearance(problem) -> float:
+    h = 0.0
+    for el in getattr(problem, "elements", []) or []:
+        c = getattr(el, "params", {}).get("clearance") if hasattr(el, "params") else None
+        if c is not None:
+            h = max(h, float(c))
+    return h
+
+
+class _PicklableProblem:
+    """Pickle support for NonlinearProblem objects whose constant speed law holds lambdas: the
+    law is stored as its constant speed and rebuilt on unpickling."""
+
+    def __init__(self, problem, speed):
+        self.problem, self.speed = problem, speed
+
+    @classmethod
+    def wrap(cls, problem):
+        law = getattr(problem, "speed_law", None)
+        if law is None:
+            return problem
+        t = np.array([0.0, 1.0])
+        if np.any(np.asarray(law.omega_dot(t)) != 0):
+            return problem  # leave it to pickle (fails loudly if it cannot)
+        speed = float(np.asarray(law.omega(t))[0])
+        import copy
+        p = copy.copy(problem)
+        p.speed_law = None
+        for attr in ("_mass_lu",):
+            if hasattr(p, attr):
+                setattr(p, attr, None)
+        if hasattr(p, "_lin_cache"):
+            p._lin_cache = {}
+        if hasattr(p, "problem") and getattr(p, "problem", None) is not None:  # ReducedProblem
+            p.problem = cls.wrap(p.problem)
+        return cls(p, speed)
+
+    @classmethod
+    def unwrap(cls, obj):
+        if not isinstance(obj, cls):
+            return obj
+        from ..problem import SpeedLaw
+        p = obj.problem
+        if hasattr(p, "problem") and isinstance(p.problem, cls):
+            p.problem = cls.unwrap(p.problem)
+        p.speed_law = SpeedLaw.constant(obj.speed)
+        return p
