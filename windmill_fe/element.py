@@ -106,18 +106,16 @@ class AssemblyContext:
 
 # --------------------------------------------------------------------------- protocol
 
-class LinearElement:
-    """Base of every linear element.
+class ElementBase:
+    """What linear and nonlinear elements share: schema, identity, checks.
 
-    Subclasses set ``type_name`` (the YAML ``type:``), ``fields`` (their schema), and implement
-    :meth:`dofs` and :meth:`matrices`. ``params`` holds the validated values: SI floats, node ids
-    (int), :class:`Material` objects for 'material' fields.
+    Subclasses set ``type_name`` (the YAML ``type:``), ``fields`` (their schema) and
+    ``summary``; ``params`` holds the validated values: SI floats, node ids (int),
+    :class:`Material` objects for 'material' fields.
     """
 
     type_name: ClassVar[str] = ""
     fields: ClassVar[dict[str, Field]] = {}
-    #: True if the matrices depend on speed (then assembly re-evaluates them per speed).
-    speed_dependent: ClassVar[bool] = False
     #: a one-line description for the YAML reference
     summary: ClassVar[str] = ""
 
@@ -128,7 +126,6 @@ class LinearElement:
         self.spool = spool
         self.group = group
 
-    # --- to implement -------------------------------------------------------------------
     @property
     def nodes(self) -> tuple[int, ...]:
         """The node ids the element connects (ground is not a node)."""
@@ -137,18 +134,28 @@ class LinearElement:
     def dofs(self) -> tuple[Dof, ...]:
         raise NotImplementedError
 
-    def matrices(self, ctx: AssemblyContext) -> ElementMatrices:
-        raise NotImplementedError
-
-    # --- optional -----------------------------------------------------------------------
     def check(self, ctx: AssemblyContext) -> list[tuple[str, str]]:
-        """Problems found once the node coordinates are known: a list of (key, message)."""
+        """Called once node coordinates are known (by the loader and by NonlinearProblem):
+        return problems as (key, message); an element may cache its geometry here."""
         return []
 
     @classmethod
     def cross_check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
         """Problems between several keys of one element (e.g. inner >= outer diameter)."""
         return []
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name!r} nodes={self.nodes}>"
+
+
+class LinearElement(ElementBase):
+    """Base of every linear element: implement :meth:`dofs` and :meth:`matrices`."""
+
+    #: True if the matrices depend on speed (then assembly re-evaluates them per speed).
+    speed_dependent: ClassVar[bool] = False
+
+    def matrices(self, ctx: AssemblyContext) -> ElementMatrices:
+        raise NotImplementedError
 
     @classmethod
     def contract_examples(cls) -> list[tuple[dict[int, tuple[float, float, float]],
@@ -183,22 +190,19 @@ class LinearElement:
                                      stack("K"), stack("G")))
         return out
 
-    def __repr__(self) -> str:
-        return f"<{type(self).__name__} {self.name!r} nodes={self.nodes}>"
-
 
 def node_dofs(node: int, names: Sequence[str] = DOF_NAMES) -> tuple[Dof, ...]:
     return tuple((int(node), n) for n in names)
 
 
 __all__ = ["Field", "FIELD_KINDS", "COMMON_FIELDS", "ElementMatrices", "BatchMatrices",
-           "AssemblyContext", "LinearElement", "NonlinearElement", "is_nonlinear", "node_dofs",
-           "Material"]
+           "AssemblyContext", "ElementBase", "LinearElement", "NonlinearElement", "is_nonlinear",
+           "node_dofs", "Material"]
 
 
 # --------------------------------------------------------------------------- nonlinear
 
-class NonlinearElement:
+class NonlinearElement(ElementBase):
     """Base of every nonlinear (contact) element.
 
     Array convention, held everywhere: **time last**. ``u``, ``v`` are the element's local
@@ -209,24 +213,7 @@ class NonlinearElement:
     over samples (and contact points): no Python loop over n_t.
     """
 
-    type_name: ClassVar[str] = ""
-    fields: ClassVar[dict[str, Field]] = {}
-    summary: ClassVar[str] = ""
     nonlinear: ClassVar[bool] = True
-
-    def __init__(self, params: dict[str, Any], name: str = "", spool: str | None = None,
-                 group: str | None = None):
-        self.params = dict(params)
-        self.name = name or self.type_name
-        self.spool = spool
-        self.group = group
-
-    @property
-    def nodes(self) -> tuple[int, ...]:
-        raise NotImplementedError
-
-    def dofs(self) -> tuple[Dof, ...]:
-        raise NotImplementedError
 
     def force(self, u: np.ndarray, v: np.ndarray, phase: dict[str, np.ndarray]) -> np.ndarray:
         raise NotImplementedError
@@ -242,17 +229,6 @@ class NonlinearElement:
             return f, None, None
         return (f, *self.jacobian(u, v, phase))
 
-    def check(self, ctx: AssemblyContext) -> list[tuple[str, str]]:
-        """Called once node coordinates are known (by the loader and by NonlinearProblem):
-        return problems as (key, message); an element may cache its geometry here."""
-        return []
-
-    @classmethod
-    def cross_check(cls, params: dict[str, Any]) -> list[tuple[str, str]]:
-        return []
-
-    def __repr__(self) -> str:
-        return f"<{type(self).__name__} {self.name!r} nodes={self.nodes}>"
 
 
 def is_nonlinear(element) -> bool:
