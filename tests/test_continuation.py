@@ -403,3 +403,70 @@ def test_seed_cases_shooting_continuation_with_floquet(case):
     i0, i1 = folds[0]["index"], folds[1]["index"]
     assert not np.any(br.stable[i0:i1]) and np.all(br.stable[:i0]) and np.all(br.stable[i1:])
     assert len(br.events_of("stability_change")) == 2
+
+
+# ============================================================================ CLI
+
+RUB_YAML = """  - {type: ring_contact, name: rub, rotor_node: 1, stator_node: 2, clearance: 3.0,
+     law: smooth_linear, k_c: 20.0, mu: 0.1, spool: shaft}
+"""
+
+
+@pytest.fixture
+def rub_model(tmp_path):
+    """The shipped jeffcott_4dof.yaml with the ring contact added in YAML (h = 3)."""
+    import os
+    import windmill_fe.models as shipped
+    src = open(os.path.join(os.path.dirname(shipped.__file__), "jeffcott_4dof.yaml")).read()
+    i = src.index("excitation:")
+    path = tmp_path / "jeffcott_rub.yaml"
+    path.write_text(src[:i] + RUB_YAML + "\n" + src[i:])
+    return str(path)
+
+
+def _cli(argv, capsys):
+    from windmill_fe.cli_nonlinear import main
+    rc = main(argv)
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+def test_cli_continue_json_keys(rub_model, capsys):
+    rc, out, err = _cli(["continue", rub_model, "--method", "hbm", "--param", "speed",
+                         "--from", "0.2", "--to", "3", "--harmonics", "1", "--no-stability",
+                         "--set", "elements[2].mass=0.1", "--json"], capsys)
+    assert rc == 0, err
+    doc = json.loads(out)
+    assert set(doc) >= {"points", "events"}
+    p = doc["points"][0]
+    assert set(p) >= {"parameter", "amplitudes", "stable", "residual_norm"}
+    assert set(p["amplitudes"]) == {"rotor", "stator"} and p["parameter"] == 0.2
+    assert doc["points"][-1]["parameter"] == pytest.approx(3.0)
+    folds = [e for e in doc["events"] if e["kind"] == "fold"]
+    assert [round(e["parameter"], 5) for e in folds] == [1.44127, 1.21673]
+    assert all(set(e) >= {"kind", "parameter"} for e in doc["events"])
+
+
+def test_cli_continue_text_with_stability_and_shooting(rub_model, capsys, tmp_path):
+    rc, out, err = _cli(["continue", rub_model, "--method", "shooting", "--from", "0.5",
+                         "--to", "0.7", "--set", "elements[2].mass=0.1", "--max-points", "4",
+                         "-o", str(tmp_path / "b.npz"), "--plot", str(tmp_path / "b.png")],
+                        capsys)
+    assert rc == 0, err
+    assert "shooting branch in speed" in out and "stable" in out
+    assert (tmp_path / "b.npz").exists() and (tmp_path / "b.png").exists()
+    assert Branch.load(tmp_path / "b.npz").n_points == 4
+
+
+def test_cli_search_and_errors(rub_model, capsys):
+    rc, out, err = _cli(["search", rub_model, "--speed", "7", "--starts", "8", "--harmonics",
+                         "1", "--set", "elements[2].mass=0.1", "--json"], capsys)
+    assert rc == 0, err
+    doc = json.loads(out)
+    assert doc["parameter"] == 7.0 and doc["n_starts"] == 9
+    assert any(s["amplitudes"]["stator"] == 0.0 for s in doc["solutions"])
+    assert all(set(s) >= {"amplitudes", "stable", "residual_norm", "count"}
+               for s in doc["solutions"])
+    rc, out, err = _cli(["continue", rub_model, "--param", "rub.nope", "--from", "0.1",
+                         "--to", "0.2"], capsys)
+    assert rc == 2 and "no parameter 'nope'" in err
