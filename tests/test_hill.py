@@ -1,0 +1,298 @@
+"""Hill's method (seed 3.24–3.30): exponents of linear systems, agreement with Floquet
+multipliers from an independently integrated monodromy matrix (and from the shooting solver),
+stability change exactly at folds, and the selection of the physical exponents."""
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from scipy.integrate import solve_ivp
+
+import windmill_fe as wf
+from windmill_fe.problem import NonlinearProblem
+from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
+from windmill_fe.solvers.hbm import HarmonicBalance
+from windmill_fe.solvers.stability import hill_stability
+from windmill_fe_elements.ring_contact import RingContact
+
+
+def jeffcott(gamma_m=None, h=2.0, **ring):
+    """models/jeffcott_4dof.yaml (Table 4.1) + ring_contact; optional γ_m and gap."""
+    model = wf.load_model("jeffcott_4dof")
+    if gamma_m is not None:
+        for i, e in enumerate(model.elements):
+            if e.name == "stator":
+                prm = dict(e.params)
+                prm["mass"] = gamma_m
+                model.elements[i] = type(e)(prm, name="stator")
+    rp = dict(rotor_node=1, stator_node=2, clearance=h, law="linear", k_c=20.0, mu=0.1)
+    rp.update(ring)
+    model.elements.append(RingContact(rp, name="rub", spool="shaft"))
+    return NonlinearProblem(wf.assemble(model), speed=1.0)
+
+
+def rub_state(prob, hb, s, tol=1e-12):
+    """HBM solution started on the forward-whirl equilibrium s (converges in 1–2 steps)."""
+    X = np.zeros((prob.n, len(hb.harmonics)), complex)
+    for node, r in ((1, s.rotor), (2, s.stator)):
+        X[prob.system.index(node, "uy"), 1] = r
+        X[prob.system.index(node, "uz"), 1] = -1j * r
+    y, _, _ = hb.newton(s.speed, hb.pack(X), tol=tol)
+    return y
+
+
+def monodromy_multipliers(prob, hb, y, W):
+    """Eigenvalues of the monodromy matrix of the variational equations along the HBM orbit,
+    integrated with DOP853 (rtol 1e-11) — independent of Hill's method (nonsingular M)."""
+    X = hb.harmonics_of(y, W)
+    k = hb.harmonics
+    n = prob.n
+    M, C, K, G = prob.system.matrices_at(W)
+    Mi = np.linalg.inv(M.toarray())
+    D, K = (C + W * G).toarray(), K.toarray()
+    nl = prob.nl_index
+
+    def rhs(t, z):
+        e = np.exp(1j * k * W * t)
+        q, v = (X @ e).real, (X @ (1j * k * W * e)).real
+        _, Ju, Jv = prob.evaluate_nl(q[nl, None], v[nl, None], W * t, speed=W)
+        Kt, Dt = K.copy(), D.copy()
+        Kt[np.ix_(nl, nl)] -= Ju[:, :, 0]
+        Dt[np.ix_(nl, nl)] -= Jv[:, :, 0]
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ Kt, -Mi @ Dt]])
+        return (A @ z.reshape(2 * n, 2 * n)).ravel()
+
+    r = solve_ivp(rhs, (0, 2 * np.pi / W), np.eye(2 * n).ravel(), method="DOP853",
+                  rtol=1e-11, atol=1e-12)
+    return np.linalg.eigvals(r.y[:, -1].reshape(2 * n, 2 * n))
+
+
+def match(a, b):
+    """Largest distance from an element of a to its nearest in b (and vice versa)."""
+    d = np.abs(np.asarray(a)[:, None] - np.asarray(b)[None, :])
+    return max(d.min(axis=1).max(), d.min(axis=0).max())
+
+
+# ------------------------------------------------------------------------------ linear
+
+@pytest.mark.parametrize("gamma_m", [0.5, 0.0])
+def test_linear_system_exponents_are_its_eigenvalues(gamma_m):
+    """Without contact (gap 100) the selected exponents are the eigenvalues of
+    λ²M + λ(C + ΩG) + K (to 1e-8; observed ~1e-14: the Hill matrix is block diagonal and each
+    block's eigenvalues are λ_j − inω exactly). Massless stator (γ_m = 0): the generalized
+    eigenproblem drops the infinite eigenvalues and keeps the 2·2 + 2 finite ones (first-order
+    stator DOFs). The 'imag' rule returns the copies λ_j + imω of smallest |Im| that the
+    truncation holds instead: the same real parts, but not the eigenvalues whenever
+    |Im λ_j| > ω/2."""
+    prob = jeffcott(gamma_m=gamma_m, h=100.0)
+    for W in (0.3, 1.0, 2.5):
+        hb = HarmonicBalance(prob, 4)
+        y, _, _ = hb.newton(W)
+        M, C, K, G = (A.toarray() for A in prob.system.matrices_at(W))
+        D = C + W * G
+        n = prob.n
+        A = np.block([[np.zeros((n, n)), np.eye(n)], [-K, -D]])
+        B = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), M]])
+        ev = sla.eigvals(A, B)
+        ev = ev[np.isfinite(ev) & (np.abs(ev) < 1e8)]
+        assert len(ev) == (8 if gamma_m else 6)
+        for sel in ("centre", "weight"):
+            hr = hill_stability(hb, y, W, selection=sel)
+            assert len(hr.exponents) == len(ev) and hr.stable
+            assert match(hr.exponents, ev) < 1e-8
+        hi = hill_stability(hb, y, W, selection="imag")
+        np.testing.assert_allclose(np.sort(hi.exponents.real), np.sort(ev.real), atol=1e-8)
+        if np.abs(ev.imag).max() > W / 2:
+            assert match(hi.exponents, ev) > 0.1
+
+
+# ------------------------------------------------------------------------------ Floquet
+
+def test_hill_matches_floquet_multipliers_of_the_monodromy_matrix():
+    """Table 4.1 rub orbits (stable ones at 0.9…1.4 and both states of the unstable fold pair
+    at 2.5): the multipliers e^{λT} of the selected Hill exponents (default H = 6) equal the
+    eigenvalues of the integrated monodromy matrix to 1e-7 (observed ~3e-11; the integrator's
+    rtol 1e-11 bounds the reference), and the verdicts agree."""
+    prob = jeffcott()
+    p = JeffcottParameters.from_problem(prob)
+    hb = HarmonicBalance(prob, 3)
+    verdicts = []
+    for W in (0.9, 1.1, 1.3, 1.4, 2.5):
+        for s in forward_whirl(p, W, include_free=False):
+            y = rub_state(prob, hb, s)
+            hr = hill_stability(hb, y, W)
+            mu = monodromy_multipliers(prob, hb, y, W)
+            assert match(hr.multipliers, mu) < 1e-7
+            assert hr.stable == bool(np.abs(mu).max() < 1)
+            verdicts.append(hr.stable)
+    assert any(verdicts) and not all(verdicts)
+
+
+def test_velocity_jacobian_enters_the_hill_damping_matrix():
+    """With contact damping (c_c > 0, and regularized slip friction) the force depends on the
+    velocity; the C̃ term −Ĵv (omitted in the seed's 3.30, whose model has none) makes Hill
+    agree with the monodromy matrix (1e-7)."""
+    prob = jeffcott(law="smooth_linear", epsilon=0.02, c_c=0.5, c_t=0.2)
+    hb = HarmonicBalance(prob, 6, n_time=128)
+    y = None
+    for W in np.linspace(0.85, 1.2, 8):
+        y, _, _ = hb.newton(W, y, tol=1e-12)
+    hr = hill_stability(hb, y, W, harmonics=12)
+    mu = monodromy_multipliers(prob, hb, y, W)
+    assert match(hr.multipliers, mu) < 1e-7
+
+
+# ------------------------------------------------------------------------------ folds
+
+def fold_speed(p, guess):
+    """The fold of the forward-whirl rub branch: where the two contact roots merge
+    (bisection on the number of roots, to 1e-15)."""
+    a, b = guess - 0.02, guess + 0.02
+    n = lambda W: sum(s.in_contact for s in forward_whirl(p, W))  # noqa: E731
+    assert n(a) == 2 and n(b) == 0
+    for _ in range(60):
+        c = 0.5 * (a + b)
+        a, b = (c, b) if n(c) == 2 else (a, c)
+    return a
+
+
+@pytest.mark.parametrize("gamma_m,h,guess", [(0.0, 2.0, 1.579), (0.1, 3.0, 1.442)])
+def test_stability_changes_exactly_at_the_fold(gamma_m, h, guess):
+    """Case A (γ_m = 0, Table 4.1) and the Fig. 4.41 case (h = 3, γ_m = 0.1): on the two rub
+    branches that meet at the fold Ω_f, at Ω_f − d for d = 1e-1 … 1e-6, the upper branch is
+    stable and the middle (overhang) branch unstable by Hill's method, det(∂R/∂Y) has opposite
+    signs on the two, and the critical exponent ±c√d tends to zero at the fold from both sides
+    (|max Re λ| falls by √10 per decade of d within 10 % once d ≤ 1e-3): the stability changes
+    exactly where the branch turns."""
+    prob = jeffcott(gamma_m=gamma_m, h=h)
+    p = JeffcottParameters.from_problem(prob)
+    Wf = fold_speed(p, guess)
+    hb = HarmonicBalance(prob, 3)
+    prev = None
+    for d in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6):
+        W = Wf - d
+        lo, up = forward_whirl(p, W, include_free=False)      # sorted by amplitude
+        res = []
+        for s in (lo, up):
+            y = rub_state(prob, hb, s)
+            J, _ = hb.jacobian(y, W)
+            hr = hill_stability(hb, y, W)
+            res.append((np.linalg.slogdet(J)[0], hr.stable, hr.max_real))
+        (dl, sl, rl), (du, su, ru) = res
+        assert su and not sl and dl == -du
+        assert rl > 0 > ru
+        if prev is not None and d <= 1e-4:     # asymptotic regime of the fold
+            assert abs(rl) / prev[0] == pytest.approx(10 ** -0.5, rel=0.1)
+            assert abs(ru) / prev[1] == pytest.approx(10 ** -0.5, rel=0.1)
+        prev = (abs(rl), abs(ru))
+
+
+# ------------------------------------------------------------------------------ selection
+
+def test_selection_rules_compared():
+    """The rub orbit at Ω = 1.3 (Table 4.1, stable: Floquet multipliers inside the circle).
+    Rule 'centre' (smallest RMS harmonic index of the eigenvector, shifted copies skipped)
+    gives the Floquet multipliers (to 1e-6; observed 4e-11) from H = 3 on, 'weight' (largest
+    central-block weight) from H = 2 on. The usual 'smallest |Im λ|' rule picks, at H = 4…6, a
+    spurious eigenvalue from the truncation edge (eigenvector centred on an outer block) with
+    Re λ > 0 and calls the orbit unstable; at H = 10 and 20 it picks valid copies. H = 1 is too
+    small a Hill basis even for this exact one-harmonic orbit (its linearization couples n with
+    n ± 2): 'centre' then reports a spurious unstable exponent — hence the default Hill H ≥ 6
+    whatever the HBM truncation."""
+    prob = jeffcott()
+    p = JeffcottParameters.from_problem(prob)
+    hb = HarmonicBalance(prob, 3, n_time=256)
+    (s,) = forward_whirl(p, 1.3, include_free=False)
+    y = rub_state(prob, hb, s)
+    mu = monodromy_multipliers(prob, hb, y, 1.3)
+    assert np.abs(mu).max() < 1
+    for H in (3, 6, 10, 20):
+        for sel in ("centre", "weight"):
+            hr = hill_stability(hb, y, 1.3, harmonics=H, selection=sel)
+            assert hr.stable and match(hr.multipliers, mu) < 1e-6, (H, sel)
+    for H in (4, 5, 6):
+        bad = hill_stability(hb, y, 1.3, harmonics=H, selection="imag")
+        assert not bad.stable
+        worst = bad.selected[np.argmax(bad.eigenvalues[bad.selected].real)]
+        assert abs(bad.centroid[worst]) > H - 1.5          # an edge eigenvector
+    for H in (10, 20):
+        good = hill_stability(hb, y, 1.3, harmonics=H, selection="imag")
+        assert good.stable and match(good.multipliers, mu) < 1e-6
+    assert not hill_stability(hb, y, 1.3, harmonics=1, selection="centre").stable
+
+
+# ------------------------------------------------------------------------------ shooting
+
+def shooting_multipliers(prob, hb, y, W):
+    shooting = pytest.importorskip("windmill_fe.solvers.shooting")
+    sh = shooting.Shooting(prob)
+    X = hb.harmonics_of(y, W)
+    k = hb.harmonics
+    q0, v0 = X.sum(axis=1).real, (X @ (1j * k * W)).real
+    M = prob.system.matrices_at(W)[0].toarray()
+    a = np.flatnonzero(np.any(M != 0, axis=1))
+    sol = sh.solve(W, np.concatenate([q0, v0[a]]))
+    return sol.multipliers, sol.stable
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("gamma_m,h,guess", [(0.0, 2.0, 1.579), (0.1, 3.0, 1.442)])
+def test_hill_agrees_with_shooting_floquet(gamma_m, h, guess):
+    """Jointly with the shooting solver: case A (γ_m = 0: massless stator, first-order DOFs in
+    shooting, generalized eigenproblem in Hill) and the Fig. 4.41 case, ≥ 12 points per case
+    (≥ 24 in all) across the contact range, both branches near each fold: Hill's verdict
+    equals Floquet's at every point, and the multipliers agree to 1e-6 (shooting's rtol 1e-10
+    bounds the reference)."""
+    prob = jeffcott(gamma_m=gamma_m, h=h)
+    p = JeffcottParameters.from_problem(prob)
+    Wf = fold_speed(p, guess)
+    hb = HarmonicBalance(prob, 3)
+    speeds = (0.9, 0.95, 1.05, 1.15, 1.25, 1.35, Wf - 0.1, Wf - 0.05, Wf - 1e-2, Wf - 1e-3)
+    pts = [s for W in speeds for s in forward_whirl(p, W, include_free=False)]
+    assert len(pts) >= 12
+    n = 0
+    for s in pts:
+        y = rub_state(prob, hb, s)
+        hr = hill_stability(hb, y, s.speed)
+        mu, stable = shooting_multipliers(prob, hb, y, s.speed)
+        assert hr.stable == stable
+        big = np.abs(mu) > 1e-6        # shooting's massless-DOF multipliers are ~e^{-kT/c}
+        assert match(hr.multipliers[np.abs(hr.multipliers) > 1e-6], mu[big]) < 1e-6
+        n += 1
+    assert n >= 12
+
+
+# ------------------------------------------------------------------------------ FE / CB
+
+@pytest.mark.slow
+def test_craig_bampton_hill_converges_on_the_fe_model():
+    """rig_setup_A + contact (166 DOFs, full annular rub at 16.75 Hz): Hill (H = 3) on the
+    Craig–Bampton reduced linearization (the 4 nonlinear DOFs + n fixed-interface modes)
+    converges as modes are added — the 16 exponents below 1500 rad/s (the contact-coupled rotor
+    and stator modes) of 10 / 20 / 40 modes approach those of 60 modes, to < 1e-6 relative with
+    40 — and the verdict is stable throughout. (The full-DOF Hill, 166 × 7 unknowns, gives the
+    same verdict; its least damped exponents are the undamped high shaft modes at ~1e6 rad/s,
+    Re λ ≈ −3e-7: it took 375 s on the shared test machine, too long for a test.)"""
+    model = wf.load_model("rig_setup_A")
+    model.elements.append(RingContact(dict(rotor_node=19, stator_node=101, clearance=2e-3,
+                                           law="smooth_linear", k_c=7.5e5, mu=0.1,
+                                           epsilon=2e-5), name="rub", spool="shaft"))
+    prob = NonlinearProblem(wf.assemble(model), speed=2 * np.pi * 17)
+    hb = HarmonicBalance(prob, 2)
+    y = None
+    for f in np.arange(15.5, 16.76, 0.25):
+        y, _, _ = hb.newton(2 * np.pi * f, y, tol=1e-11)
+    W = 2 * np.pi * f
+
+    def low_band(nm):
+        hr = hill_stability(hb, y, W, harmonics=3, method="craig_bampton", n_modes=nm)
+        assert hr.method == "craig_bampton" and hr.stable
+        ex = hr.exponents
+        return ex[np.abs(ex.imag) < 1500]
+
+    ref = low_band(60)
+    assert len(ref) == 16
+    errs = []
+    for nm in (10, 20, 40):
+        ex = low_band(nm)
+        assert len(ex) == len(ref)
+        errs.append(max(np.min(np.abs(ref - e)) / abs(e) for e in ex))
+    assert errs[0] > errs[1] > errs[2] and errs[2] < 1e-6

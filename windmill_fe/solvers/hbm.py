@@ -1,0 +1,948 @@
+"""Harmonic balance with alternating frequency/time evaluation (seed 3.9–3.17).
+
+Unknowns. A periodic response of period T = 2πν/Ω (sub-harmonic index ν, seed 3.9) is written in
+the fundamental angle θ = ωt, ω = Ω/ν, over a selectable set of harmonics k (frequencies kω =
+kΩ/ν; the set may skip orders, e.g. k ∈ {1, 3, 5} or, with ν = 2, every ½ EO)::
+
+    q(t) = a_0 + Σ_{k>0} a_k cos kθ + b_k sin kθ        (complex form X_k = a_k − i b_k,
+                                                          q = Re Σ X_k e^{ikθ})
+
+The real coefficient vector is ordered harmonic-major: y = [a_0, a_{k1}, b_{k1}, a_{k2}, b_{k2}, …]
+with each block the n_u values of the unknown DOFs — all DOFs (``condensed=False``) or only the
+nonlinear DOFs ``problem.nl_index`` (``condensed=True``, the default). Unknowns and residual are
+scaled (see *Scaling*).
+
+Residual (3.10–3.12). Per harmonic the linear part is the dynamic stiffness
+Z_k = K(Ω) − (kω)² M + ikω (C(Ω) + Ω G), in real form [[P, Q], [−Q, P]] on (a_k, b_k) with
+P = Re Z_k, Q = Im Z_k::
+
+    R(y, λ) = Λ(Ω) Y − F_ext(Ω) − F_nl(Y, Ω)                          (3.11)
+
+F_ext: the unbalance of each spool s at harmonic k = ν |ratio_s| (``system.unbalance_amplitude``;
+that k must be in the set) and the constant forces f_0 at k = 0.
+
+Exact condensation (3.14–3.17). The linear DOFs carry no nonlinear force, so per harmonic
+Ẑ_k = Z_mm − Z_ms Z_ss⁻¹ Z_sm and F̂_k = F_m − Z_ms Z_ss⁻¹ F_s reduce the balance *exactly* to the
+nonlinear (master) DOFs: the condensed and the full HBM have the same solutions for any
+truncation, provided every Z_ss is nonsingular (no undamped resonance of the structure with the
+nonlinear DOFs held fixed at a retained frequency kω — near one the condensation is
+ill-conditioned, as is the full problem if that mode is undamped there too). Each Z_ss is
+factorized once per speed (sparse LU; dense or batched for a few linear DOFs; cached for the
+last few speeds) and reused by every residual, Jacobian and Newton iteration at that speed, and
+by the expansion of the linear DOFs X_s = Z_ss⁻¹ (F_s − Z_sm X_m). (In a pseudo-arclength
+corrector the speed changes every iteration, and so does the factorization.) The condensation
+is implemented here (:class:`_Condensation`, vectorized over harmonics, matrices partitioned
+once) rather than taken from ``windmill_fe.reduction.HarmonicCondensation`` (the same algebra,
+written in parallel; tests/test_hbm.py checks that both give the same Ẑ): that one slices the
+sparse matrices per harmonic and costs ~16 ms per speed on the 2-DOF peer case against ~0.1 ms
+here, which continuation pays at every corrector iteration.
+
+AFT. q_nl(θ_j), v_nl(θ_j) = ω dq/dθ on N equally spaced angles (inverse real DFT as a matrix
+product Γ⁻¹ Y), the element forces and Jacobians on the whole batch in one call of
+``problem.evaluate_nl`` (reference angle φ = νθ, speed Ω), and back by the forward real DFT
+(projection Γ, exact for trigonometric polynomials of degree < N/2). The Jacobian of the
+nonlinear force is analytic through the AFT:
+
+    ∂F_a/∂Y_b = Σ_j Γ_aj [∂f/∂q(θ_j) Γ⁻¹_jb + ω ∂f/∂v(θ_j) Γ'⁻¹_jb]
+
+(Γ'⁻¹ the θ-derivative of the synthesis), assembled without forming that triple product: one
+FFT of the sampled Jacobians gives their Fourier coefficients Ĵ_l, and the real cos/sin blocks
+are Re/Im of Ĵ_{k−j} ± Ĵ_{k+j} gathered by index arrays (Toeplitz + Hankel structure), the
+velocity term by the derivative map on the input coefficients — O(n_nl² (N log N + n_b²)), no
+Python loop over harmonics or samples, identical to the matrix form to round-off
+(tests/test_hbm.py). N ≥ 2 k_max + 1 is required; the
+default is the smallest power of 2 ≥ ``oversample`` · (2 k_max + 1) (``oversample`` = 4). A
+non-smooth contact law (kinks at grazing) needs heavy oversampling — NLvib uses N = 1024 for
+H = 21 — and the regularized ``smooth_linear`` law for Newton to converge at grazing.
+
+∂R/∂λ. For λ = speed it is analytic in the linear part (d/dΩ of ω_k = kΩ/ν, of Ω G and of the
+Ω² unbalance; a speed-dependent K(Ω), C(Ω) by a central difference of ``matrices_at``), analytic
+in the velocity dependence of the nonlinear forces (v = ω dq/dθ) and by a central finite
+difference (step 1e-6 max(1, |Ω|)) of the element forces in their *explicit* speed argument
+(rotating offsets, friction direction) at frozen q, v, φ. For the condensed form it is the
+derivative of the condensed residual, dR_m = r'_m − Z_ms Z_ss⁻¹ r'_s with r' = ∂_Ω(Z X − F)
+on the expanded solution (one more solve with the cached factorization). For any other
+parameter (``Parameter.element``) it is a central finite difference of the residual with step
+1e-6 max(1, |λ|) (the parameter is restored afterwards).
+
+Scaling. ``y = Y / L`` and ``R = R_phys / (L k_ref)`` with a length L and a stiffness k_ref, so
+that unknowns and residual are O(1) and tolerances are relative: ``scaling='auto'`` takes L =
+the smallest clearance of the nonlinear elements (attribute ``h`` or parameter
+``clearance``/``gap``), else the largest linear response on the nonlinear DOFs at the reference
+speed, else 1; k_ref = the largest diagonal entry of the static stiffness condensed onto the
+nonlinear DOFs (K on them if that fails). ``scaling=None``
+works in physical units (L = k_ref = 1); a float sets L; a pair sets (L, k_ref).
+
+Newton. :meth:`HarmonicBalance.solve` runs Newton with a backtracking (Armijo) line search on
+‖R‖₂ and accepts a point only when ‖R‖∞ ≤ ``tol`` (scaled units) — or, within 100 × tol, when
+‖R‖∞ is at the rounding-error level of its own evaluation (:meth:`roundoff_floor`, reached on
+fine FE meshes whose stiffness entries dwarf the contact's); otherwise it raises
+:class:`windmill_fe.ConvergenceError` with where and why. Initial guess: the linear response
+(the nonlinear forces left out). Deep in a contact range that guess can sit in the basin of a
+local minimum of ‖R‖ near grazing, where Newton (and trust-region least squares alike, as
+tried) stalls: start from a neighbouring solution (continuation) instead.
+
+Excitation beyond the model's unbalance and f0: ``harmonic_forces={k: F}`` adds fixed-amplitude
+harmonic forces Re(F e^{ikθ}) (a shaker, the peer benchmark's cosine force).
+"""
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from fractions import Fraction
+from typing import Sequence
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..errors import ConvergenceError
+from .base import Parameter, PeriodicSolution
+
+__all__ = ["HarmonicBalance"]
+
+_CACHE_SPEEDS = 4           # linear operators / factorizations kept for this many speeds
+_DENSE_SLAVES = 48          # condensation with dense LU up to this many linear DOFs (FE
+                            # structures are banded: sparse LU wins beyond)
+_SMALL_SLAVES = 24          # ... and with batched inverses (no loop over harmonics) up to this
+
+
+def _partition(A, m, s, dense: bool):
+    """(A_mm, A_ms, A_sm, A_ss) of a sparse matrix: A_mm, A_sm dense; A_ms, A_ss dense if
+    ``dense`` else sparse (CSR, CSC)."""
+    if dense:
+        Ad = A.toarray() if sp.issparse(A) else np.asarray(A)
+        return (Ad[np.ix_(m, m)], Ad[np.ix_(m, s)], Ad[np.ix_(s, m)], Ad[np.ix_(s, s)])
+    A = sp.csr_matrix(A)
+    Am, As = A[m], A[s]
+    return (Am[:, m].toarray(), Am[:, s].tocsr(), As[:, m].toarray(), As[:, s].tocsc())
+
+
+class _Condensation:
+    """Exact per-harmonic condensation onto the master DOFs m at one speed (3.14–3.17).
+
+    ``Z[k]`` = Ẑ(ω_k) = Z_mm − Z_ms Z_ss⁻¹ Z_sm (n_h, n_m, n_m), Z(ω) = K − ω²M + iωD; one sparse
+    LU of Z_ss(ω_k) per harmonic (dense LU up to _DENSE_SLAVES linear DOFs; up to _SMALL_SLAVES,
+    batched inverses with one step of iterative refinement, free of per-harmonic Python
+    overhead), computed once per speed and reused (force, recover, condense_rows).
+    Arrays are harmonic-first: (n_h, n) complex amplitudes, x(t) = Re(X e^{iωt}).
+    """
+
+    def __init__(self, blocks, master, slave, freqs, speed):
+        """``blocks`` {'M', 'D', 'K': (A_mm, A_ms, A_sm, A_ss)} from :func:`_partition`."""
+        self.m, self.s = master, slave
+        m, s = self.m, self.s
+        nh, nm = len(freqs), len(m)
+        self.dense = s.size <= _DENSE_SLAVES
+        self.small = s.size <= _SMALL_SLAVES
+        w = np.asarray(freqs, float)
+        (Mmm, Mms, Msm, Mss), (Dmm, Dms, Dsm, Dss), (Kmm, Kms, Ksm, Kss) = \
+            blocks["M"], blocks["D"], blocks["K"]
+        Zmm = Kmm[None] - (w ** 2)[:, None, None] * Mmm[None] + 1j * w[:, None, None] * Dmm[None]
+        self.Z = Zmm
+        self.lu, self.Zms, self.Zsm = [None] * nh, [None] * nh, [None] * nh
+        if not s.size:
+            return
+        Zsm = Ksm[None] - (w ** 2)[:, None, None] * Msm[None] + 1j * w[:, None, None] * Dsm[None]
+        self.Zsm_all = Zsm
+        if self.dense:
+            W2, W1 = (w ** 2)[:, None, None], 1j * w[:, None, None]
+            Zss = Kss[None] - W2 * Mss[None] + W1 * Dss[None]
+            Zms = Kms[None] - W2 * Mms[None] + W1 * Dms[None]
+            self.Zss_all, self.Zms_all = Zss, Zms
+        if self.dense and not self.small:
+            # one dense LU per harmonic (set-up, once per speed)
+            X = np.empty_like(Zsm)
+            for i in range(nh):
+                lu = sla.lu_factor(Zss[i], check_finite=False)
+                if not np.all(np.isfinite(lu[0])) or np.min(np.abs(np.diag(lu[0]))) == 0:
+                    raise ConvergenceError(self._singular_msg(w[i:i + 1], "zero pivot"),
+                                           f"speed {speed:.6g} rad/s")
+                self.lu[i] = lu
+                X[i] = sla.lu_solve(lu, Zsm[i], check_finite=False)
+            self.Z = Zmm - Zms @ X
+            return
+        if self.small:
+            # every harmonic at once (batched LAPACK, no Python loop over harmonics)
+            try:
+                X = np.linalg.solve(Zss, Zsm)
+                inv = np.linalg.inv(Zss)
+            except np.linalg.LinAlgError as exc:
+                raise ConvergenceError(self._singular_msg(w, exc), f"speed {speed:.6g} rad/s") \
+                    from exc
+            if not (np.all(np.isfinite(X)) and np.all(np.isfinite(inv))):
+                raise ConvergenceError(self._singular_msg(w, "non-finite solve"),
+                                       f"speed {speed:.6g} rad/s")
+            self.inv = inv
+            self.Z = Zmm - Zms @ X
+            return
+        out = np.empty_like(Zmm)
+        for i, wk in enumerate(w):  # set-up, once per speed: one sparse LU per harmonic
+            if wk == 0:   # the static harmonic: a real factorization
+                Zss, Zms = sp.csc_matrix(Kss), sp.csr_matrix(Kms).astype(complex)
+            else:
+                Zss = (Kss - wk * wk * Mss + 1j * wk * Dss).tocsc()
+                Zms = (Kms - wk * wk * Mms + 1j * wk * Dms).tocsr()
+            try:
+                # minimum-degree ordering on the structure of Z + Zᵀ (FE matrices are
+                # structurally symmetric): ~30 % faster than COLAMD on a beam mesh
+                lu = spla.splu(Zss, permc_spec="MMD_AT_PLUS_A")
+            except RuntimeError as exc:
+                raise ConvergenceError(self._singular_msg(w[i:i + 1], exc),
+                                       f"speed {speed:.6g} rad/s") from exc
+            Zs = Zsm[i]
+            X = lu.solve(np.ascontiguousarray(Zs.real)) + 1j * lu.solve(
+                np.ascontiguousarray(Zs.imag)) if wk == 0 else lu.solve(Zs)
+            out[i] = Zmm[i] - Zms @ X
+            self.lu[i], self.Zms[i], self.Zsm[i] = lu, Zms, Zsm[i]
+        self.Z = out
+
+    @staticmethod
+    def _singular_msg(w, exc):
+        return (f"the linear-DOF dynamic stiffness Z_ss is singular at a frequency among "
+                f"{np.round(np.asarray(w), 6).tolist()} rad/s ({exc}): the exact condensation "
+                f"needs no undamped resonance of the structure with the nonlinear DOFs held "
+                f"fixed (and, at k = 0, a static stiffness without rigid-body modes); use "
+                f"condensed=False")
+
+    def _solve_all(self, B):
+        """Z_ss(ω_k)⁻¹ B_k for every harmonic, B (n_h, n_s, c)."""
+        B = np.asarray(B, complex)
+        if self.small:   # explicit inverse + one step of iterative refinement
+            x = self.inv @ B
+            return x + self.inv @ (B - self.Zss_all @ x)
+        if self.dense:
+            return np.stack([sla.lu_solve(lu, B[i], check_finite=False)
+                             for i, lu in enumerate(self.lu)])
+        out = np.empty(B.shape, complex)
+        for i, lu in enumerate(self.lu):   # a real LU (static harmonic) solves Re and Im apart
+            b = np.ascontiguousarray(B[i])
+            if lu.L.dtype.kind == "f":
+                out[i] = lu.solve(np.ascontiguousarray(b.real)) + \
+                    1j * lu.solve(np.ascontiguousarray(b.imag))
+            else:
+                out[i] = lu.solve(b)
+        return out
+
+    def condense_rows(self, r):
+        """r_m − Z_ms Z_ss⁻¹ r_s for full complex rows r (n_h, n) → (n_h, n_m) (e.g. F̂, 3.16)."""
+        out = np.array(r[:, self.m], complex)
+        if self.s.size:
+            y = self._solve_all(r[:, self.s, None])[..., 0]                # (n_h, n_s)
+            if self.dense:
+                out -= np.einsum("kms,ks->km", self.Zms_all, y)
+            else:
+                out -= np.stack([self.Zms[i] @ y[i] for i in range(len(self.lu))])
+        return out
+
+    def force(self, F):
+        return self.condense_rows(F)
+
+    def recover(self, Xm, F):
+        """Full amplitudes (n_h, n): masters Xm (n_h, n_m), X_s = Z_ss⁻¹ (F_s − Z_sm X_m)."""
+        nh = Xm.shape[0]
+        X = np.zeros((nh, self.m.size + self.s.size), complex)
+        X[:, self.m] = Xm
+        if self.s.size:
+            rhs = F[:, self.s] - np.einsum("ksm,km->ks", self.Zsm_all, Xm)
+            X[:, self.s] = self._solve_all(rhs[:, :, None])[..., 0]
+        return X
+
+
+class HarmonicBalance:
+    """HBM–AFT formulation of a :class:`~windmill_fe.problem.NonlinearProblem` (implements
+    :class:`~windmill_fe.solvers.base.PeriodicFormulation`).
+
+    Parameters
+    ----------
+    problem : NonlinearProblem
+    harmonics : int or sequence of int
+        H (harmonics k = 0..H) or an explicit set of k ≥ 0; frequencies are kΩ/ν.
+    nu : int
+        Sub-harmonic index ν: period T = 2πν/Ω.
+    engine_orders : sequence of float, optional
+        Alternative to ``harmonics``/``nu``: the engine orders to keep (e.g. [0, 0.5, 1, 1.5]);
+        ν becomes the least common denominator.
+    n_time : int, optional
+        AFT samples N per period (≥ 2 k_max + 1). Default: smallest power of 2 ≥
+        ``oversample`` · (2 k_max + 1).
+    condensed : bool
+        Unknowns on the nonlinear DOFs only (exact condensation) or on all DOFs.
+    parameter : Parameter
+        The continuation parameter λ (default: the reference speed).
+    speed : float, optional
+        The speed [rad/s] for a non-speed parameter (default: the problem's speed law at t = 0).
+    scaling : 'auto', None, float or (float, float)
+        See the module doc.
+    tol, max_iter :
+        Newton tolerance on ‖R‖∞ (scaled) and iteration limit of :meth:`solve`.
+    harmonic_forces : dict, optional
+        Extra fixed-amplitude excitation {k: F (n,) complex}: f(t) = Re(F e^{ikΩt/ν}) on all DOFs
+        (a harmonic shaker force, independent of the speed), besides the unbalance and f0.
+    """
+
+    method = "hbm"
+
+    def __init__(self, problem, harmonics: int | Sequence[int] = 5, nu: int = 1, *,
+                 engine_orders: Sequence[float] | None = None, n_time: int | None = None,
+                 oversample: float = 4.0, condensed: bool = True,
+                 parameter: Parameter | None = None, speed: float | None = None,
+                 scaling="auto", tol: float = 1e-10, max_iter: int = 50,
+                 harmonic_forces: dict | None = None):
+        self.problem = problem
+        self.system = problem.system
+        if engine_orders is not None:
+            fr = [Fraction(o).limit_denominator(1000) for o in engine_orders]
+            nu = math.lcm(*[f.denominator for f in fr]) if fr else 1
+            harmonics = sorted({int(f * nu) for f in fr})
+        if int(nu) != nu or nu < 1:
+            raise ValueError(f"nu must be a positive integer, got {nu!r}")
+        self.nu = int(nu)
+        if np.isscalar(harmonics):
+            H = int(harmonics)
+            if H < 0:
+                raise ValueError(f"harmonics must be >= 0, got {harmonics!r}")
+            ks = np.arange(H + 1)
+        else:
+            ks = np.asarray(sorted(set(int(k) for k in harmonics)), dtype=np.int64)
+            if ks.size == 0 or ks[0] < 0 or not np.all(np.asarray(harmonics) == np.round(
+                    np.asarray(harmonics, float))):
+                raise ValueError(f"harmonics must be non-negative integers, got {harmonics!r}")
+        self.harmonics = ks
+        kmax = int(ks.max())
+        # real blocks: k = 0 -> one (constant) block; k > 0 -> cos and sin blocks
+        bk, bs = [], []
+        for k in ks:
+            if k == 0:
+                bk.append(0); bs.append(False)
+            else:
+                bk += [k, k]; bs += [False, True]
+        self._bk = np.asarray(bk, np.int64)
+        self._bsin = np.asarray(bs, bool)
+        self.n_blocks = len(bk)
+        # AFT grid
+        nmin = 2 * kmax + 1
+        if n_time is None:
+            n_time = 1 << max(2, math.ceil(math.log2(max(oversample, 1.0) * nmin)))
+        if n_time < nmin:
+            raise ValueError(f"n_time = {n_time} < 2 k_max + 1 = {nmin}: the AFT would alias")
+        self.n_time = int(n_time)
+        th = 2 * np.pi * np.arange(self.n_time) / self.n_time
+        self.theta = th
+        kt = self._bk[None, :] * th[:, None]
+        self._Gi = np.where(self._bsin, np.sin(kt), np.cos(kt))               # (N, n_b)
+        self._Gd = np.where(self._bsin, self._bk * np.cos(kt), -self._bk * np.sin(kt))
+        w = np.where(self._bk == 0, 1.0, 2.0) / self.n_time
+        self._Gf = np.ascontiguousarray((self._Gi * w).T)                     # (n_b, N)
+        # gather maps of the harmonic (Toeplitz + Hankel) operator of a time-varying matrix,
+        # see _harmonic_operator; and the derivative map d/dθ on the input coefficients
+        ka = self._bk
+        self._idx_d = (ka[:, None] - ka[None, :]) % self.n_time
+        self._idx_s = (ka[:, None] + ka[None, :]) % self.n_time
+        so, si = self._bsin[:, None], self._bsin[None, :]
+        self._row_half = np.where(ka == 0, 0.5, 1.0)[:, None]
+        self._case = (so.astype(int) * 2 + si.astype(int))          # 0 cc, 1 cs, 2 sc, 3 ss
+        partner = np.arange(self.n_blocks)
+        partner[~self._bsin & (ka > 0)] += 1    # cos_k -> sin_k
+        partner[self._bsin] -= 1                # sin_k -> cos_k
+        self._dpartner = partner
+        # d/dθ: cos kθ -> −k sin kθ, sin kθ -> k cos kθ
+        self._dfactor = np.where(self._bsin, ka, -ka).astype(float)
+        # DOFs
+        self.n = self.system.n
+        self.nl_index = np.asarray(problem.nl_index, np.int64)
+        self.n_nl = len(self.nl_index)
+        self.condensed = bool(condensed) and self.n_nl > 0
+        self.n_u = self.n_nl if self.condensed else self.n
+        self.n_unknowns = self.n_blocks * self.n_u
+        mask = np.ones(self.n, bool)
+        mask[self.nl_index] = False
+        self._slave = np.nonzero(mask)[0]
+        self._nl_u = np.arange(self.n_nl) if self.condensed else self.nl_index
+        self.parameter = parameter if parameter is not None else Parameter.speed()
+        if speed is None:
+            speed = float(problem.speed_law.omega(np.array([0.0]))[0])
+        self.speed = float(speed)
+        self.tol = float(tol)
+        self.max_iter = int(max_iter)
+        self._cache: OrderedDict = OrderedDict()
+        self._parts = None
+        self._mats = None
+        self._spools = self._unbalance_spools()
+        self._hforces = {}
+        for k, F in (harmonic_forces or {}).items():
+            F = np.asarray(F, complex).ravel()
+            if int(k) not in set(self.harmonics.tolist()):
+                raise ValueError(f"harmonic_forces: k = {k} is not a retained harmonic "
+                                 f"{self.harmonics.tolist()}")
+            if F.shape != (self.n,):
+                raise ValueError(f"harmonic_forces[{k}] must have {self.n} entries, got "
+                                 f"{F.shape}")
+            self._hforces[int(k)] = F
+        self.length_scale, self.stiffness_scale = self._scales(scaling)
+        self.force_scale = self.length_scale * self.stiffness_scale
+
+    # ------------------------------------------------------------------ descriptors
+    @property
+    def engine_orders(self) -> np.ndarray:
+        """The retained frequencies in engine orders, k/ν."""
+        return self.harmonics / self.nu
+
+    def frequencies(self, speed: float) -> np.ndarray:
+        """Retained frequencies kΩ/ν [rad/s]."""
+        return self.harmonics * (speed / self.nu)
+
+    def __repr__(self) -> str:
+        return (f"<HarmonicBalance k={self.harmonics.tolist()} nu={self.nu} N={self.n_time} "
+                f"{'condensed' if self.condensed else 'full'} n_unknowns={self.n_unknowns}>")
+
+    def _speed_of(self, lam: float) -> float:
+        return float(lam) if self.parameter.kind == "speed" else self.speed
+
+    def _apply(self, lam: float) -> None:
+        if self.parameter.kind != "speed":
+            self.parameter.apply(self.problem, float(lam))
+
+    # ------------------------------------------------------------------ set-up helpers
+    def _unbalance_spools(self):
+        """[(spool, k, conj)] for the unbalanced spools: harmonic k = ν |ratio|."""
+        out = []
+        ratios = {}
+        for u in self.system.unbalances:
+            ratios[u.spool] = u.ratio
+        for spool, r in ratios.items():
+            kf = self.nu * abs(r)
+            k = int(round(kf))
+            if abs(kf - k) > 1e-9 or k not in set(self.harmonics.tolist()):
+                raise ValueError(f"the unbalance of spool {spool!r} (ratio {r}) excites "
+                                 f"harmonic k = nu |ratio| = {kf:g}, which is not in the "
+                                 f"retained set {self.harmonics.tolist()} (nu = {self.nu})")
+            out.append((spool, k, r < 0))
+        f0 = self.system.f0
+        if f0 is not None and np.any(f0 != 0) and 0 not in set(self.harmonics.tolist()):
+            raise ValueError("the model has constant forces (f0) but harmonic k = 0 is not in "
+                             "the retained set")
+        return out
+
+    def _stiffness_scale(self) -> float:
+        """k_ref: the largest diagonal entry of the static stiffness condensed onto the
+        nonlinear DOFs, K̂ = K_mm − K_ms K_ss⁻¹ K_sm (the stiffness the contact sees — the same
+        for the full and the condensed form; a fine FE mesh has local diagonal entries orders
+        above it), else of K on the nonlinear DOFs, else of K."""
+        K = sp.csr_matrix(self.system.matrices_at(self.speed)[2])
+        d = np.abs(K.diagonal())
+        m, s = self.nl_index, self._slave
+        if self.n_nl:
+            try:
+                Kmm = K[m][:, m].toarray()
+                if s.size:
+                    lu = spla.splu(sp.csc_matrix(K[s][:, s]))
+                    Kmm = Kmm - K[m][:, s] @ lu.solve(K[s][:, m].toarray())
+                k = float(np.abs(np.diag(Kmm)).max())
+                if np.isfinite(k) and k > 0:
+                    return k
+            except (RuntimeError, ValueError):   # K_ss singular (free slaves)
+                pass
+            if d[m].max() > 0:
+                return float(d[m].max())
+        return float(d.max()) if d.max() > 0 else 1.0
+
+    def _scales(self, scaling):
+        if scaling is None:
+            return 1.0, 1.0
+        if isinstance(scaling, (tuple, list)):
+            return float(scaling[0]), float(scaling[1])
+        kref = self._stiffness_scale()
+        if isinstance(scaling, (int, float)) and not isinstance(scaling, bool):
+            return float(scaling), kref
+        if scaling != "auto":
+            raise ValueError(f"scaling must be 'auto', None, a length or (length, stiffness), "
+                             f"got {scaling!r}")
+        gaps = []
+        for el in self.problem.elements:
+            h = getattr(el, "h", None)
+            if h is None:
+                prm = getattr(el, "params", {}) or {}
+                h = prm.get("clearance", prm.get("gap"))
+            try:
+                if h is not None and float(h) > 0:
+                    gaps.append(float(h))
+            except (TypeError, ValueError):
+                pass
+        if gaps:
+            return min(gaps), kref
+        self.length_scale, self.stiffness_scale = 1.0, kref
+        self.force_scale = kref
+        try:
+            Y = self._linear_response(self.speed)
+            amp = np.abs(Y[:, self.nl_index]).max() if self.n_nl else np.abs(Y).max()
+        except Exception:  # singular static stiffness etc.: fall back to 1
+            amp = 0.0
+        return (float(amp) if amp > 0 else 1.0), kref
+
+    # ------------------------------------------------------------------ linear part
+    def _blocks(self, speed, M, K, G, speedy):
+        """Partitions (m/s) of M, D = C + ΩG, K at ``speed``; the constant ones partitioned once."""
+        dense = self._slave.size <= _DENSE_SLAVES
+        m, s = self.nl_index, self._slave
+        if speedy or self._parts is None:
+            Mx, Cx, Kx, _ = self.system.matrices_at(speed)
+            parts = {n: _partition(A, m, s, dense) for n, A in
+                     (("M", Mx), ("C", Cx), ("K", Kx), ("G", G))}
+            if not speedy:
+                self._parts = parts
+        else:
+            parts = self._parts
+        D = tuple(c + speed * g for c, g in zip(parts["C"], parts["G"]))
+        return {"M": parts["M"], "D": D, "K": parts["K"]}
+
+    def _matrices(self, speed):
+        """(M, D = C + ΩG, K, G) at ``speed`` as CSR (the constant parts converted once)."""
+        if self.system.speed_dependent or self._mats is None:
+            M, C, K, G = (A.tocsr() for A in self.system.matrices_at(speed))
+            if not self.system.speed_dependent:
+                self._mats = (M, C, K, G)
+        else:
+            M, C, K, G = self._mats
+        return M, (C + speed * G).tocsr() if G.nnz else C, K, G
+
+    def _matrix_speed_derivative(self, speed):
+        """(dM, dC, dK)/dΩ of the speed-dependent parts (central difference), or None."""
+        if not self.system.speed_dependent:
+            return None
+        h = 1e-6 * max(1.0, abs(speed))
+        Mp, Cp, Kp, _ = self.system.matrices_at(speed + h)
+        Mm, Cm, Km, _ = self.system.matrices_at(speed - h)
+        return ((Mp - Mm) / (2 * h)).tocsr(), ((Cp - Cm) / (2 * h)).tocsr(), \
+            ((Kp - Km) / (2 * h)).tocsr()
+
+    def _external(self, speed):
+        """Complex F_k (n_h, n) and dF_k/dΩ at the retained harmonics."""
+        F = np.zeros((len(self.harmonics), self.n), complex)
+        dF = np.zeros_like(F)
+        kpos = {int(k): i for i, k in enumerate(self.harmonics)}
+        for spool, k, conj in self._spools:
+            a1 = self.system.unbalance_amplitude(1.0, spool=spool)  # F(Ω) = Ω² F(1)
+            if conj:
+                a1 = a1.conj()
+            F[kpos[k]] += speed ** 2 * a1
+            dF[kpos[k]] += 2 * speed * a1
+        if self.system.f0 is not None and 0 in kpos:
+            F[kpos[0]] += self.system.f0
+        for k, Fk in self._hforces.items():
+            F[kpos[k]] += Fk
+        return F, dF
+
+    def _to_real(self, Fc):
+        """Complex per-harmonic (n_h, m) -> real blocks (n_b, m): cos = Re, sin = −Im."""
+        idx = np.searchsorted(self.harmonics, self._bk)
+        return np.where(self._bsin[:, None], -Fc[idx].imag, Fc[idx].real)
+
+    def _to_complex(self, Yr):
+        """Real blocks (n_b, m) -> complex X_k = a_k − i b_k, (n_h, m)."""
+        X = np.zeros((len(self.harmonics), Yr.shape[1]), complex)
+        idx = np.searchsorted(self.harmonics, self._bk)
+        cos = ~self._bsin
+        X[idx[cos]] += Yr[cos]
+        X[idx[self._bsin]] -= 1j * Yr[self._bsin]
+        return X
+
+    def _linear(self, speed):
+        """Per-speed linear data (cached): the real operator, F_ext, and for the condensed
+        form the factorized Z_ss of every harmonic."""
+        key = float(speed)
+        hit = self._cache.get(key)
+        if hit is not None:
+            self._cache.move_to_end(key)
+            return hit
+        M, D, K, G = self._matrices(speed)
+        dmat = self._matrix_speed_derivative(speed)
+        Fc, dFc = self._external(speed)
+        ws = self.frequencies(speed)
+        kn = self.harmonics / self.nu
+        data = dict(M=M, D=D, K=K, G=G, dmat=dmat, Fc=Fc, dFc=dFc)
+        if not self.condensed:
+            blocks, dblocks = [], []
+            for k, w, dw in zip(self.harmonics, ws, kn):
+                P = (K - w * w * M).tocsr()
+                dP = -2 * w * dw * M
+                dQ = dw * D + w * G
+                if dmat is not None:
+                    dP = dP + dmat[2] - w * w * dmat[0]
+                    dQ = dQ + w * dmat[1]
+                if k == 0:
+                    blocks.append(P)
+                    dblocks.append(sp.csr_matrix(dP) if dmat is not None else
+                                   sp.csr_matrix(P.shape))
+                else:
+                    Q = w * D
+                    blocks.append(sp.bmat([[P, Q], [-Q, P]]))
+                    dblocks.append(sp.bmat([[dP, dQ], [-dQ, dP]]))
+            data["L"] = sp.block_diag(blocks, format="csr")
+            data["dL"] = sp.block_diag(dblocks, format="csr")
+            data["F"] = self._to_real(Fc).ravel()
+            data["dF"] = self._to_real(dFc).ravel()
+        else:
+            # exact condensation per harmonic: the sparse LU of every Z_ss(kω) is computed
+            # once here (per speed) and reused by every residual, Jacobian, Newton iteration,
+            # expansion and speed derivative at this speed
+            hc = _Condensation(self._blocks(speed, M, K, G, dmat is not None), self.nl_index,
+                               self._slave, ws, speed)
+            Fhat = hc.force(Fc)                                   # (n_h, n_nl)
+            data.update(hc=hc, Zhat=hc.Z, Fhat=Fhat)
+            data["L"] = self._real_operator(hc.Z)
+            data["F"] = self._to_real(Fhat).ravel()
+        self._cache[key] = data
+        while len(self._cache) > _CACHE_SPEEDS:
+            self._cache.popitem(last=False)
+        return data
+
+    def _real_operator(self, Zc):
+        """Dense real block operator (n_b m, n_b m) from complex per-harmonic (n_h, m, m):
+        [[P, Q], [−Q, P]] on (a_k, b_k) with P = Re Ẑ_k, Q = Im Ẑ_k (k = 0: P)."""
+        m = Zc.shape[1]
+        nb = self.n_blocks
+        hi = np.searchsorted(self.harmonics, self._bk)              # harmonic of each block
+        L = np.zeros((nb, m, nb, m))
+        b = np.arange(nb)
+        L[b, :, b, :] = Zc[hi].real                                 # P on the diagonal
+        c = np.nonzero(~self._bsin & (self._bk > 0))[0]             # cos blocks, k > 0
+        L[c, :, c + 1, :] = Zc[hi[c]].imag                          # Q
+        L[c + 1, :, c, :] = -Zc[hi[c]].imag                         # −Q
+        return L.reshape(nb * m, nb * m)
+
+    def _linear_response(self, speed):
+        """Physical coefficient blocks (n_b, n_u) of the response without nonlinear forces."""
+        d = self._linear(speed)
+        if self.condensed:
+            Y = np.linalg.solve(d["L"], d["F"])
+        else:
+            Y = spla.splu(d["L"].tocsc()).solve(d["F"])
+        return Y.reshape(self.n_blocks, self.n_u)
+
+    # ------------------------------------------------------------------ AFT
+    def _nl_time(self, Ynl, speed):
+        """q_nl, v_nl (n_nl, N) and φ (N,) for physical nonlinear-DOF blocks (n_b, n_nl)."""
+        w = speed / self.nu
+        q = (self._Gi @ Ynl).T
+        v = w * (self._Gd @ Ynl).T
+        return q, v, self.nu * self.theta
+
+    def _aft(self, Ynl, speed, jacobian: bool, dspeed: bool = False):
+        q, v, phi = self._nl_time(Ynl, speed)
+        f, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=jacobian or dspeed,
+                                             speed=speed)
+        F = (f @ self._Gf.T).T                                   # (n_b, n_nl)
+        E = None
+        if jacobian:
+            E = self._aft_jacobian(Ju, Jv, speed / self.nu)
+        dF = None
+        if dspeed:
+            # velocity dependence: v = (Ω/ν) dq/dθ  ->  ∂v/∂Ω = v/Ω = (1/ν) dq/dθ
+            dvdw = (self._Gd @ Ynl).T / self.nu
+            g = np.einsum("ijt,jt->it", Jv, dvdw)
+            h = 1e-6 * max(1.0, abs(speed))
+            fp = self.problem.evaluate_nl(q, v, phi, jacobian=False, speed=speed + h)[0]
+            fm = self.problem.evaluate_nl(q, v, phi, jacobian=False, speed=speed - h)[0]
+            g = g + (fp - fm) / (2 * h)
+            dF = (g @ self._Gf.T).T
+        return F, E, dF
+
+    def _harmonic_operator(self, J):
+        """Real harmonic operator of a time-varying matrix J(θ_j) (n_nl, n_nl, N): the exact
+        AFT product Γ J Γ⁻¹ as (n_nl, n_nl, n_b, n_b), assembled from the DFT coefficients
+        Ĵ_l = (1/N) Σ_j J(θ_j) e^{−ilθ_j} (one FFT, then a gather: O(n_nl² (N log N + n_b²))).
+
+        With J = Σ_l Ĵ_l e^{ilθ}: J cos jθ has cos-kθ coefficient Re(Ĵ_{k−j} + Ĵ_{k+j}) and
+        sin-kθ coefficient −Im(Ĵ_{k−j} + Ĵ_{k+j}); J sin jθ has Im(Ĵ_{k−j} − Ĵ_{k+j}) and
+        Re(Ĵ_{k−j} − Ĵ_{k+j}); the k = 0 row takes half of these (indices mod N: the same
+        aliasing as the matrix form Σ_j Γ_aj J(θ_j) Γ⁻¹_jb, to round-off)."""
+        Jh = np.fft.fft(J, axis=-1) / self.n_time
+        Jd = Jh[:, :, self._idx_d]
+        Js = Jh[:, :, self._idx_s]
+        P, Q = Jd + Js, Jd - Js
+        out = np.where(self._case == 0, P.real,
+                       np.where(self._case == 2, -P.imag,
+                                np.where(self._case == 1, Q.imag, Q.real)))
+        return out * self._row_half
+
+    def _aft_jacobian(self, Ju, Jv, w):
+        """∂F/∂Y as a dense (n_b n_nl, n_b n_nl) matrix, ordered (block, DOF):
+        T(∂f/∂q) + ω T(∂f/∂v) ∇ with ∇ the θ-derivative on the input coefficients."""
+        nl, nb = self.n_nl, self.n_blocks
+        E = self._harmonic_operator(Ju)
+        if np.any(Jv):
+            Tv = self._harmonic_operator(Jv)
+            E = E + (w * self._dfactor) * Tv[:, :, :, self._dpartner]
+        return E.transpose(2, 0, 3, 1).reshape(nb * nl, nb * nl)
+
+    # ------------------------------------------------------------------ protocol
+    def _phys(self, y):
+        y = np.asarray(y, float)
+        if y.shape != (self.n_unknowns,):
+            raise ValueError(f"y must have shape ({self.n_unknowns},), got {y.shape}")
+        return (y * self.length_scale).reshape(self.n_blocks, self.n_u)
+
+    def _evaluate(self, y, lam, jacobian: bool, dlam: bool):
+        """Scaled residual and, if asked, dR/dy and dR/dλ."""
+        self._apply(lam)
+        speed = self._speed_of(lam)
+        Y = self._phys(y)
+        d = self._linear(speed)
+        Ynl = Y[:, self._nl_u]
+        want_ds = dlam and self.parameter.kind == "speed"
+        if self.n_nl:
+            Fnl, E, dFnl = self._aft(Ynl, speed, jacobian, want_ds)
+        else:
+            Fnl, E, dFnl = np.zeros((self.n_blocks, 0)), None, None
+        yv = Y.ravel()
+        Rb = (d["L"] @ yv - d["F"]).reshape(self.n_blocks, self.n_u)
+        Rb[:, self._nl_u] -= Fnl
+        R = Rb.ravel() / self.force_scale
+        J = dR = None
+        if jacobian:
+            J = self._jacobian_matrix(d, E) * (self.length_scale / self.force_scale)
+        if dlam:
+            if self.parameter.kind == "speed":
+                dR = self._dR_dspeed(d, Y, dFnl, speed) / self.force_scale
+            else:
+                dR = self._dR_dparam_fd(y, lam)
+        return R, J, dR
+
+    def _jacobian_matrix(self, d, E):
+        if self.condensed:
+            return d["L"] - (E if E is not None else 0.0)
+        if E is None:
+            return d["L"]
+        nb, nl, n = self.n_blocks, self.n_nl, self.n
+        g = (np.arange(nb)[:, None] * n + self.nl_index[None, :]).ravel()
+        r = np.repeat(g, g.size)
+        c = np.tile(g, g.size)
+        return (d["L"] - sp.csr_matrix((E.ravel(), (r, c)), shape=d["L"].shape)).tocsr()
+
+    def _dR_dspeed(self, d, Y, dFnl, speed):
+        nb = self.n_blocks
+        if not self.condensed:
+            out = (d["dL"] @ Y.ravel() - d["dF"]).reshape(nb, self.n)
+        else:
+            # r' = ∂_Ω(Z X − F) on the expanded solution, condensed: r'_m − Z_ms Z_ss⁻¹ r'_s
+            hc = d["hc"]
+            X = hc.recover(self._to_complex(Y), d["Fc"])          # (n_h, n)
+            M, D, G, dmat = d["M"], d["D"], d["G"], d["dmat"]
+            kn = self.harmonics / self.nu
+            ws = self.frequencies(speed)
+            MX, DX, GX = ((A @ X.T).T for A in (M, D, G))         # rows: A x_k
+            r = (-2 * (ws * kn))[:, None] * MX + 1j * (kn[:, None] * DX + ws[:, None] * GX)
+            if dmat is not None:
+                r = r + (dmat[2] @ X.T).T - (ws ** 2)[:, None] * (dmat[0] @ X.T).T + \
+                    1j * ws[:, None] * (dmat[1] @ X.T).T
+            out = self._to_real(hc.condense_rows(r - d["dFc"]))
+        if dFnl is not None:
+            out[:, self._nl_u] -= dFnl
+        return out.ravel()
+
+    def _dR_dparam_fd(self, y, lam):
+        h = 1e-6 * max(1.0, abs(lam))
+        try:
+            Rp = self._evaluate(y, lam + h, False, False)[0]
+            Rm = self._evaluate(y, lam - h, False, False)[0]
+        finally:
+            self._apply(lam)
+        return (Rp - Rm) / (2 * h)
+
+    @property
+    def default_tol(self) -> float:
+        """Acceptance threshold on ‖R‖₂ for drivers that use the 2-norm (continuation):
+        ``tol`` · √n_unknowns, the 2-norm of a residual at ``tol`` in every entry."""
+        return self.tol * math.sqrt(max(self.n_unknowns, 1))
+
+    def residual(self, y, lam) -> np.ndarray:
+        """Scaled HBM residual R(y, λ) (3.11), shape (n_unknowns,)."""
+        return self._evaluate(y, lam, False, False)[0]
+
+    def jacobian(self, y, lam):
+        """(∂R/∂y, ∂R/∂λ): dense (condensed) or sparse CSR (full), and (n_unknowns,)."""
+        _, J, dR = self._evaluate(y, lam, True, True)
+        return J, dR
+
+    def residual_and_jacobian(self, y, lam, dlam: bool = False):
+        """(R, ∂R/∂y[, ∂R/∂λ]) from one AFT pass."""
+        R, J, dR = self._evaluate(y, lam, True, dlam)
+        return (R, J, dR) if dlam else (R, J)
+
+    def initial_guess(self, lam) -> np.ndarray:
+        """The linear response (nonlinear forces left out), scaled."""
+        self._apply(lam)
+        return self._linear_response(self._speed_of(lam)).ravel() / self.length_scale
+
+    def roundoff_floor(self, y, lam) -> float:
+        """The rounding-error level of the scaled residual at y: 2 ε max_i (|Λ| |Y| + |F|)_i
+        / (L k_ref). Newton accepts a point whose ‖R‖∞ is at this floor when it is within
+        100 × tol (a fine FE mesh has stiffness entries far above k_ref: its residual cannot be
+        evaluated more accurately than this)."""
+        self._apply(lam)
+        d = self._linear(self._speed_of(lam))
+        if "absL" not in d:
+            d["absL"] = abs(d["L"])
+        Y = np.abs(self._phys(y).ravel())
+        return float(2 * np.finfo(float).eps * np.max(d["absL"] @ Y + np.abs(d["F"])) /
+                     self.force_scale)
+
+    def residual_norm(self, y, lam) -> float:
+        return float(np.abs(self.residual(y, lam)).max())
+
+    # ------------------------------------------------------------------ coordinates
+    def _expand_complex(self, d, Y):
+        """Complex harmonics X_k (n_h, n) on all DOFs from physical blocks (n_b, n_u)."""
+        Xu = self._to_complex(Y)
+        if not self.condensed:
+            return Xu
+        return d["hc"].recover(Xu, d["Fc"])
+
+    def harmonics_of(self, y, lam) -> np.ndarray:
+        """Complex coefficients X_k (n, n_h) on all DOFs, q(t) = Re Σ X_k e^{ikωt}."""
+        self._apply(lam)
+        d = self._linear(self._speed_of(lam))
+        return self._expand_complex(d, self._phys(y)).T
+
+    def pack(self, X: np.ndarray) -> np.ndarray:
+        """Scaled unknowns y from complex coefficients X (n, n_h) on all DOFs (or n_u)."""
+        X = np.asarray(X, complex)
+        if X.shape[0] == self.n and self.condensed:
+            X = X[self.nl_index]
+        if X.shape != (self.n_u, len(self.harmonics)):
+            raise ValueError(f"X must have shape ({self.n_u} or {self.n}, "
+                             f"{len(self.harmonics)}), got {X.shape}")
+        Yr = self._to_real(X.T)
+        return Yr.ravel() / self.length_scale
+
+    def time_response(self, y, lam, n_t: int | None = None):
+        """(t (n_t,), q (n, n_t)) over one period on all DOFs."""
+        speed = self._speed_of(lam)
+        X = self.harmonics_of(y, lam)
+        n_t = self.n_time if n_t is None else int(n_t)
+        th = 2 * np.pi * np.arange(n_t) / n_t
+        q = (X @ np.exp(1j * np.outer(self.harmonics, th))).real
+        w = speed / self.nu
+        t = th / w if w else th * np.nan
+        return t, q
+
+    def linearization(self, y, lam, n_time: int | None = None) -> dict:
+        """What Hill's method needs at a solution: speed, base frequency ω = Ω/ν, the angles θ,
+        the element Jacobians ∂f/∂q, ∂f/∂v on the nonlinear DOFs (n_nl, n_nl, N) along the
+        orbit, ``nl_index`` and the linear matrices M, D = C + ΩG, K at that speed (sparse).
+        ``n_time``: sample the orbit on N = n_time angles (default: the AFT grid)."""
+        self._apply(lam)
+        speed = self._speed_of(lam)
+        Y = self._phys(y)
+        d = self._linear(speed)
+        N = self.n_time if n_time is None else int(n_time)
+        th = 2 * np.pi * np.arange(N) / N
+        if self.n_nl:
+            if N == self.n_time:
+                q, v, phi = self._nl_time(Y[:, self._nl_u], speed)
+            else:
+                X = self._to_complex(Y[:, self._nl_u])            # (n_h, n_nl)
+                E = np.exp(1j * np.outer(self.harmonics, th))     # (n_h, N)
+                q = (X.T @ E).real
+                v = (X.T @ (1j * (speed / self.nu) * self.harmonics[:, None] * E)).real
+                phi = self.nu * th
+            _, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=True, speed=speed)
+        else:
+            Ju = Jv = np.zeros((0, 0, N))
+        return dict(speed=speed, omega=speed / self.nu, theta=th, Ju=Ju, Jv=Jv,
+                    nl_index=self.nl_index, M=d["M"], D=d["D"], K=d["K"], nu=self.nu)
+
+    # ------------------------------------------------------------------ solutions
+    def solution(self, y, lam, stability: bool = True, iterations: int = 0,
+                 **hill_options) -> PeriodicSolution:
+        """The :class:`PeriodicSolution` of unknowns y at λ (q on all DOFs over one period on
+        the AFT grid; harmonics X_k; Hill exponents and ``stable`` if ``stability``)."""
+        lam = float(lam)
+        speed = self._speed_of(lam)
+        X = self.harmonics_of(y, lam)
+        th = self.theta
+        q = (X @ np.exp(1j * np.outer(self.harmonics, th))).real
+        w = speed / self.nu
+        t = th / w if w else th * np.nan
+        stable = exps = None
+        if stability:
+            from .stability import hill_stability
+            hr = hill_stability(self, y, lam, **hill_options)
+            stable, exps = hr.stable, hr.exponents
+        outputs = {k: list(v) for k, v in self.system.outputs.items()}
+        return PeriodicSolution(parameter=lam, speed=speed, nu=self.nu, method="hbm", t=t, q=q,
+                                harmonics=X, frequencies=self.frequencies(speed), stable=stable,
+                                exponents=exps, residual_norm=self.residual_norm(y, lam),
+                                iterations=int(iterations), outputs=outputs,
+                                parameter_name=self.parameter.name)
+
+    def newton(self, lam, y0=None, tol: float | None = None, max_iter: int | None = None):
+        """Newton with a backtracking line search at fixed λ: (y, iterations, ‖R‖∞).
+        Raises ConvergenceError unless ‖R‖∞ ≤ tol."""
+        tol = self.tol if tol is None else float(tol)
+        max_iter = self.max_iter if max_iter is None else int(max_iter)
+        lam = float(lam)
+        where = f"{self.parameter.name} = {lam:.10g}"
+        y = self.initial_guess(lam) if y0 is None else np.array(y0, float)
+        R, J = self.residual_and_jacobian(y, lam)
+        if not np.all(np.isfinite(R)):
+            raise ConvergenceError("the residual is not finite at the initial guess", where)
+        nr = float(np.linalg.norm(R))
+        ninf = float(np.abs(R).max()) if R.size else 0.0
+        forced = 0
+        for it in range(max_iter + 1):
+            if ninf <= tol or (ninf <= 100 * tol and ninf <= self.roundoff_floor(y, lam)):
+                return y, it, ninf
+            if it == max_iter:
+                break
+            try:
+                if sp.issparse(J):
+                    dy = spla.splu(J.tocsc()).solve(-R)
+                else:
+                    dy = sla.solve(J, -R, check_finite=False)
+            except (RuntimeError, np.linalg.LinAlgError, ValueError) as exc:
+                raise ConvergenceError(f"singular HBM Jacobian at Newton iteration {it} "
+                                       f"(‖R‖∞ = {ninf:.3e}): {exc}", where) from exc
+            if not np.all(np.isfinite(dy)):
+                raise ConvergenceError(f"non-finite Newton step at iteration {it} "
+                                       f"(‖R‖∞ = {ninf:.3e})", where)
+            alpha, accepted = 1.0, False
+            for _ in range(12):
+                yt = y + alpha * dy
+                Rt = self.residual(yt, lam)
+                nt = float(np.linalg.norm(Rt))
+                if np.isfinite(nt) and nt <= (1 - 1e-4 * alpha) * nr:
+                    accepted = True
+                    break
+                alpha *= 0.5
+            if not accepted:
+                # no decrease along the Newton direction: take the full step (non-monotone),
+                # a few times at most (non-smooth contact laws)
+                forced += 1
+                if forced > 3:
+                    raise ConvergenceError(
+                        f"line search failed repeatedly (‖R‖∞ = {ninf:.3e} after {it} "
+                        f"iterations, tolerance {tol:.1e}): no descent along the Newton "
+                        f"direction — a non-smooth contact law near grazing (use "
+                        f"law smooth_linear), too few AFT samples, or no solution nearby",
+                        where)
+                yt = y + dy
+            y = yt
+            R, J = self.residual_and_jacobian(y, lam)
+            if not np.all(np.isfinite(R)):
+                raise ConvergenceError(f"the residual became non-finite at iteration {it + 1}",
+                                       where)
+            nr = float(np.linalg.norm(R))
+            ninf = float(np.abs(R).max())
+        raise ConvergenceError(f"no convergence in {max_iter} Newton iterations: ‖R‖∞ = "
+                               f"{ninf:.3e} > tolerance {tol:.1e} (scaled units)", where)
+
+    def solve(self, lam, y0=None, *, stability: bool = True, tol: float | None = None,
+              max_iter: int | None = None, **hill_options) -> PeriodicSolution:
+        """Newton solve at λ from ``y0`` (default: the linear response) → PeriodicSolution.
+        Raises :class:`windmill_fe.ConvergenceError` if ‖R‖∞ does not reach ``tol``.
+        ``pack(solution.harmonics)`` gives the unknowns y back (e.g. to restart)."""
+        y, it, _ = self.newton(lam, y0, tol, max_iter)
+        return self.solution(y, lam, stability=stability, iterations=it, **hill_options)

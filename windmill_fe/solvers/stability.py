@@ -1,0 +1,335 @@
+"""Stability of periodic solutions: Hill's method for harmonic-balance solutions (seed 3.24–3.30).
+
+(Floquet multipliers from the monodromy matrix belong to ``solvers/shooting.py``; the two must
+agree — see tests/test_hill.py for a check against a directly integrated monodromy matrix.)
+
+Hill's method
+-------------
+A perturbation p(t) = e^{λt} s(t) of a periodic solution q*(t) with s(t) = Σ_{n=−H}^{H} S_n e^{inωt}
+(ω = Ω/ν, 3.24) satisfies, to first order (3.25–3.27),
+
+    M p'' + D p' + K p = J_q(t) p + J_v(t) p'          D = C + ΩG, J = ∂f_nl/∂(q, q') along q*
+
+Balancing the harmonics of e^{λt} s(t) gives the quadratic eigenproblem (3.30)
+
+    (λ² M̃ + λ C̃ + Ẽ) S = 0,       M̃_nm = δ_nm M
+    C̃_nm = δ_nm (D + 2inω M) − Ĵv_{n−m}
+    Ẽ_nm = δ_nm (K − n²ω² M + inω D) − Ĵq_{n−m} − imω Ĵv_{n−m}
+
+in the complex-exponential basis, with Ĵ_l = (1/N) Σ_j J(θ_j) e^{−ilθ_j} the Fourier coefficients of
+the element Jacobians on the AFT grid (N ≥ 4H + 1 keeps them alias-free for |l| ≤ 2H). Ẽ is the HBM
+Jacobian (3.11) in this basis. The −Ĵv term of C̃ is the exact linearization of velocity-dependent
+contact forces (contact damping, regularized friction); the seed's 3.30 omits it (its examples
+have none). It is solved as a linear eigenproblem of twice the size (companion form; the
+generalized form when M is singular, e.g. a massless stator, whose infinite eigenvalues are
+dropped).
+
+Which exponents are physical. The truncated Hill matrix has (2H+1)·n_e finite eigenvalues (n_e =
+2n for a nonsingular M). In the untruncated problem they are the n_e Floquet exponents repeated
+as λ + imω for every integer m, copy m having the eigenvector S_n ↦ S_{n+m} (shifted by m
+blocks); truncation spoils the copies whose eigenvectors reach the outer blocks. Rule used here
+(``selection='centre'``, the default), "the eigenvector centred on the fundamental block": for
+every eigenvector take the weights w_n = ‖S_n‖² / ‖S‖² of its harmonic blocks, and rank the
+eigenvalues by the RMS block index ρ = (Σ n² w_n)^{1/2} = (n̄² + σ²)^{1/2} (centroid n̄, spread
+σ; ties: larger central weight w_0 first); take them in that order, skipping any that is a
+shifted copy of one already taken — eigenvalue equal to it plus imω (m ≠ 0, within
+DEDUPE_TOL·ω) *and* eigenvector parallel to it after the m-block shift (|cos| > DEDUPE_ALIGN) —
+until n_e are taken. Why these ingredients: (i) among the copies of one exponent σ is the same
+and n̄ shifts by m, so ρ picks the copy nearest the centre; (ii) ρ rather than n̄ alone because
+every *real* eigenvalue has a conjugate-symmetric eigenvector (n̄ = 0 exactly), including the
+spurious ones truncation produces — for a massless stator with intermittent contact (case D) a
+whole cluster of spread-out real eigenvalues between −k_s/c_s and −(k_s + k_c)/c_s — which σ
+ranks last; (iii) ρ rather than w_0 alone because an exponent's eigenvector need not peak at
+n = 0 (the forward-whirl rub orbit of an isotropic rotor puts it on n = ±1); (iv) the
+eigenvector test in the copy check keeps two distinct exponents that happen to be close
+modulo iω (a nearly real multiplier pair: λ and λ̄ differ by 2i Im λ ≪ ω). Alternatives:
+``selection='weight'`` ranks by w_0 only (same copy check); ``selection='imag'`` is the usual
+"smallest |Im λ|" rule (no copy check). tests/test_hill.py verifies the rule against Floquet
+multipliers of independently integrated monodromy matrices (4-DOF rub orbits: 4e-11 from
+H = 3 on; case D: the two weakly damped pairs to ~1e-3 at H = 32, the slow convergence of the
+kinked contact law) and shows the 'imag' rule returning a spurious unstable exponent from the
+truncation edge at H = 4…6 on a stable orbit. The Hill basis H defaults to at least
+DEFAULT_MIN_H = 6 whatever the HBM truncation: with H = 1 even the exact one-harmonic rub orbit
+gets a spurious unstable exponent (its linearization couples n with n ± 2). Known limitation:
+strongly damped exponents of first-order (massless) DOFs under intermittent contact are not
+resolved (the kinked Jacobian's Fourier series converges slowly); they are far from the
+stability boundary and do not affect the verdict.
+
+Stability: stable iff max Re λ over the selected exponents < ``tol``; default tol = 1e-7 ω. A
+Floquet multiplier e^{λT} then satisfies |μ| < e^{2πν·1e-7}: far above the round-off of the
+eigenvalues (~1e-13 of the matrix norm), far below any physically meaningful growth; it only
+decides points within ~1e-7 (relative) of a fold or a Neimark–Sacker / period-doubling boundary.
+
+Full or reduced linearization. Hill needs the linearization on all DOFs; it depends only on the
+orbit of the nonlinear DOFs (J along q*_nl) and the linear matrices, so it works the same for full
+and condensed HBM solutions. ``method='full'`` uses every DOF ((2H+1) n unknowns, dense eigen-
+solution: small models); ``method='craig_bampton'`` first reduces the linear part onto the
+nonlinear DOFs plus ``n_modes`` fixed-interface modes (Craig–Bampton, at the solution's speed),
+which approximates the exponents and converges as modes are added — the route for FE models.
+``method='auto'`` picks full when (2H+1)·n ≤ ``max_size`` (default 800), else Craig–Bampton.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+__all__ = ["HillResult", "hill_stability", "hill_matrices", "select_exponents"]
+
+#: smallest Hill truncation used by default (see the module doc: H = 1 is too small even for
+#: the exact single-harmonic rub orbit, whose linearization couples n with n ± 2)
+DEFAULT_MIN_H = 6
+#: two Hill eigenpairs are copies of one exponent if |λ_j − λ_i − imω| ≤ DEDUPE_TOL ω + 1e-9 |λ_i|
+#: for an integer m ≠ 0 (loose enough for the slow Hill convergence of non-smooth contact, where
+#: the copies' real parts differ by ~1e-3) ...
+DEDUPE_TOL = 1e-2
+#: ... and if the eigenvector of j is parallel to that of i shifted by m blocks (|cos| above this)
+DEDUPE_ALIGN = 0.9
+
+
+@dataclass
+class HillResult:
+    """Hill stability of one periodic solution.
+
+    ``exponents`` the selected characteristic exponents λ [1/s] (sorted by decreasing real part);
+    ``stable`` max Re λ < ``tol``; ``eigenvalues`` every finite Hill eigenvalue, with per
+    eigenvalue ``centroid`` n̄ and central weight ``weight0`` of its eigenvector; ``selected``
+    indices of the chosen ones; ``omega`` = Ω/ν; ``H`` the truncation; ``method`` 'full' or
+    'craig_bampton' (``n_modes`` kept); ``selection`` the rule.
+    """
+
+    exponents: np.ndarray
+    stable: bool
+    max_real: float
+    tol: float
+    eigenvalues: np.ndarray
+    centroid: np.ndarray
+    weight0: np.ndarray
+    selected: np.ndarray
+    omega: float
+    H: int
+    method: str
+    selection: str
+    n_modes: int = 0
+
+    @property
+    def multipliers(self) -> np.ndarray:
+        """Floquet multipliers e^{λT}, T = 2π/ω, of the selected exponents."""
+        return np.exp(self.exponents * 2 * np.pi / self.omega)
+
+
+# ------------------------------------------------------------------------------ reduction
+
+def _craig_bampton(M, D, K, m, n_modes):
+    """T (n, n_m + n_modes) of a Craig–Bampton basis with masters m (static constraint modes
+    from K(Ω), fixed-interface modes of (K_ss, M_ss))."""
+    n = M.shape[0]
+    s = np.setdiff1d(np.arange(n), m)
+    K = sp.csr_matrix(K); M = sp.csr_matrix(M)
+    Kss = K[s][:, s].tocsc()
+    Msm = M[s][:, s]
+    lu = spla.splu(Kss)
+    Psi = -lu.solve(K[s][:, m].toarray())
+    k = min(int(n_modes), s.size)
+    if k <= 0:
+        Phi = np.zeros((s.size, 0))
+    elif s.size <= 600 or k >= s.size - 1:
+        # eigenvalues of (M_ss, K_ss): 1/ω² (M may be singular: massless DOFs give 0)
+        mu, V = sla.eigh(Msm.toarray(), Kss.toarray())
+        order = np.argsort(-mu)[:k]
+        Phi = V[:, order]
+    else:
+        Kinv = spla.LinearOperator(Kss.shape, matvec=lu.solve, dtype=float)
+        mu, Phi = spla.eigsh(Msm.tocsc(), k=k, M=Kss, Minv=Kinv, which="LA")
+    T = np.zeros((n, m.size + Phi.shape[1]))
+    T[m, np.arange(m.size)] = 1.0
+    T[np.ix_(s, np.arange(m.size))] = Psi
+    T[np.ix_(s, m.size + np.arange(Phi.shape[1]))] = Phi
+    return T
+
+
+# ------------------------------------------------------------------------------ matrices
+
+def hill_matrices(lin: dict, H: int, method: str = "full", n_modes: int = 30):
+    """(M̃, C̃, Ẽ) of Hill's quadratic eigenproblem in the complex basis n = −H..H (block-major,
+    blocks of the (possibly reduced) DOFs), and the (reduced) mass matrix of one block."""
+    M, D, K = lin["M"], lin["D"], lin["K"]
+    nl = np.asarray(lin["nl_index"], np.int64)
+    w = float(lin["omega"])
+    Ju, Jv = lin["Ju"], lin["Jv"]
+    if method == "craig_bampton" and nl.size:
+        T = _craig_bampton(M, D, K, nl, n_modes)
+        Md, Dd, Kd = (T.T @ (A @ T) for A in (sp.csr_matrix(M), sp.csr_matrix(D),
+                                                sp.csr_matrix(K)))
+        pos = np.arange(nl.size)
+    else:
+        Md, Dd, Kd = (np.asarray(A.toarray() if sp.issparse(A) else A, float)
+                      for A in (M, D, K))
+        pos = nl
+    nd = Md.shape[0]
+    nvec = np.arange(-H, H + 1)
+    nb = nvec.size
+    Mt = np.zeros((nb, nd, nb, nd), complex)
+    Ct = np.zeros_like(Mt)
+    Et = np.zeros_like(Mt)
+    ii = np.arange(nb)
+    Mt[ii, :, ii, :] = Md
+    Ct[ii, :, ii, :] = Dd[None] + 2j * (nvec * w)[:, None, None] * Md[None]
+    Et[ii, :, ii, :] = (Kd[None] - ((nvec * w) ** 2)[:, None, None] * Md[None]
+                        + 1j * (nvec * w)[:, None, None] * Dd[None])
+    if nl.size:
+        N = Ju.shape[-1]
+        Jqh = np.fft.fft(Ju, axis=-1) / N
+        Jvh = np.fft.fft(Jv, axis=-1) / N
+        L = (nvec[:, None] - nvec[None, :]) % N
+        Tq = Jqh[:, :, L].transpose(2, 0, 3, 1)      # (nb, n_nl, nb, n_nl), [n, i, m, j]
+        Tv = Jvh[:, :, L].transpose(2, 0, 3, 1)
+        sel = np.ix_(ii, pos, ii, pos)
+        Ct[sel] -= Tv
+        Et[sel] -= Tq + 1j * w * nvec[None, None, :, None] * Tv
+    sz = nb * nd
+    return Mt.reshape(sz, sz), Ct.reshape(sz, sz), Et.reshape(sz, sz), Md
+
+
+def _finite_mask(alpha, beta, scale):
+    return np.isfinite(alpha) & (np.abs(alpha) <= 1e8 * scale * np.abs(beta))
+
+
+def _solve_qep(Mt, Ct, Et, scale, Md):
+    """Eigenvalues and the S-part of the eigenvectors of λ²M + λC + E (finite ones only);
+    M̃ = I ⊗ Md."""
+    sz = Mt.shape[0]
+    nd = Md.shape[0]
+    I = np.eye(sz)
+    Z = np.zeros((sz, sz))
+    try:
+        cM = np.linalg.cond(Md)
+    except np.linalg.LinAlgError:
+        cM = np.inf
+    if cM < 1e12:
+        Mi = np.linalg.inv(Md)
+        nb = sz // nd
+
+        def apply(X):   # (I ⊗ Md⁻¹) X
+            return np.einsum("ab,nbc->nac", Mi, X.reshape(nb, nd, sz)).reshape(sz, sz)
+        A = np.block([[Z, I], [-apply(Et), -apply(Ct)]])
+        lam, V = sla.eig(A, check_finite=False)
+        keep = np.isfinite(lam)
+    else:
+        A = np.block([[Z, I], [-Et, -Ct]])
+        B = np.block([[I, Z], [Z, Mt]])
+        ab, V = sla.eig(A, B, homogeneous_eigvals=True, check_finite=False)
+        alpha, beta = ab
+        keep = _finite_mask(alpha, beta, scale)
+        lam = np.where(keep, alpha / np.where(keep, beta, 1.0), np.inf)
+    return lam[keep], V[:sz, keep], V[sz:, keep]
+
+
+def _is_copy(lam, Sb, i, j, omega) -> bool:
+    """Is eigenpair j a shifted copy of eigenpair i (λ_j = λ_i + imω, S_j,n = S_i,n+m, m ≠ 0)?
+    Eigenvalues within DEDUPE_TOL ω (+ round-off) modulo iω *and* eigenvectors parallel after
+    the shift (|cos| > DEDUPE_ALIGN on the overlapping blocks): two distinct
+    exponents that happen to be close modulo iω (e.g. a nearly real multiplier pair) have
+    different eigenvectors and are both kept."""
+    if omega <= 0:
+        return False
+    d = lam[j] - lam[i]
+    m = int(np.round(d.imag / omega))
+    if m == 0 or abs(d - 1j * m * omega) > DEDUPE_TOL * omega + 1e-9 * abs(lam[i]):
+        return False
+    nb = Sb.shape[0]
+    if abs(m) >= nb:
+        return False
+    # e^{λ_j t} Σ S_j,n e^{inθ} = e^{λ_i t} Σ S_j,n e^{i(n+m)θ}: a copy has S_j,n = S_i,n+m
+    a = Sb[m:, :, i] if m > 0 else Sb[:nb + m, :, i]      # S_i at blocks n + m ...
+    b = Sb[:nb - m, :, j] if m > 0 else Sb[-m:, :, j]     # ... against S_j at blocks n
+    num = abs(np.vdot(a, b))
+    den = np.sqrt(np.vdot(a, a).real * np.vdot(b, b).real)
+    return den > 0 and num / den > DEDUPE_ALIGN
+
+
+def select_exponents(lam, S, n_phys, nb, omega, selection="centre"):
+    """Indices of the n_phys physically meaningful exponents among Hill eigenvalues ``lam``
+    with eigenvector S-parts (sz, n_eig) of nb harmonic blocks; also centroid and w_0."""
+    H = (nb - 1) // 2
+    nvec = np.arange(-H, H + 1)
+    P = np.abs(S.reshape(nb, -1, S.shape[1])) ** 2
+    wb = P.sum(axis=1)
+    wb = wb / np.maximum(wb.sum(axis=0), 1e-300)           # (nb, n_eig)
+    centroid = nvec @ wb
+    w0 = wb[H]
+    if selection == "imag":
+        order = np.argsort(np.abs(lam.imag), kind="stable")
+        return order[:n_phys], centroid, w0
+    if selection == "centre":
+        rms = np.sqrt((nvec ** 2) @ wb)          # = sqrt(centroid² + spread²)
+        order = np.lexsort((-w0, np.round(rms, 9)))
+    elif selection == "weight":
+        order = np.argsort(-w0, kind="stable")
+    else:
+        raise ValueError(f"selection must be 'centre', 'weight' or 'imag', got {selection!r}")
+    Sb = S.reshape(nb, -1, S.shape[1])                     # (nb, n_d, n_eig)
+    taken: list[int] = []
+    for j in order:
+        if len(taken) == n_phys:
+            break
+        if not any(_is_copy(lam, Sb, i, j, omega) for i in taken):
+            taken.append(j)
+    if len(taken) < n_phys:  # not enough distinct ones: fill in rank order
+        rest = [j for j in order if j not in taken]
+        taken += rest[:n_phys - len(taken)]
+    return np.asarray(taken, int), centroid, w0
+
+
+def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
+                   selection: str = "centre", tol: float | None = None, method: str = "auto",
+                   n_modes: int | None = None, max_size: int = 800) -> HillResult:
+    """Hill stability of the harmonic-balance solution y at λ of ``formulation`` (a
+    :class:`~windmill_fe.solvers.hbm.HarmonicBalance`, or anything with a ``linearization(y,
+    lam, n_time)`` giving the same dict). ``harmonics`` H of the Hill basis −H..H (default: the
+    largest retained harmonic k, whatever the HBM set skips, but at least
+    :data:`DEFAULT_MIN_H`); the element Jacobians are sampled on the HBM grid, or on a finer
+    one when it has fewer than 4H + 1 angles. See the module doc for ``selection``, ``tol``,
+    ``method``, ``n_modes`` and ``max_size``."""
+    if harmonics is None:
+        harmonics = max(int(np.max(getattr(formulation, "harmonics", [1]))), DEFAULT_MIN_H)
+    H = max(int(harmonics), 0)
+    nb = 2 * H + 1
+    n_grid = getattr(formulation, "n_time", None)
+    if n_grid is None or n_grid < 4 * H + 1:
+        n_grid = 1 << max(2, int(np.ceil(np.log2(4 * (2 * H + 1)))))
+    lin = formulation.linearization(y, lam, n_time=n_grid)
+    n = lin["M"].shape[0]
+    nl = np.asarray(lin["nl_index"])
+    if method == "auto":
+        method = "full" if nb * n <= max_size or nl.size == 0 else "craig_bampton"
+    if method not in ("full", "craig_bampton"):
+        raise ValueError(f"method must be 'auto', 'full' or 'craig_bampton', got {method!r}")
+    if n_modes is None:
+        n_modes = 30
+    if method == "craig_bampton":
+        n_modes = int(min(n_modes, n - nl.size))
+    w = float(lin["omega"])
+    Mt, Ct, Et, Md = hill_matrices(lin, H, method, n_modes)
+    # a magnitude bound for physical eigenvalues (to drop the infinite ones of a singular M)
+    dM = np.abs(np.diag(Mt)).real
+    pos = dM[dM > 0]
+    mref = pos.min() if pos.size else 1.0
+    scale = (H + 1) * w + np.sqrt(np.abs(np.diag(Et)).max() / mref) + \
+        np.abs(np.diag(Ct)).max() / mref + 1.0
+    lam_all, S, _ = _solve_qep(Mt, Ct, Et, scale, np.asarray(Md))
+    n_phys = int(round(lam_all.size / nb))
+    idx, centroid, w0 = select_exponents(lam_all, S, n_phys, nb, w, selection)
+    ex = lam_all[idx]
+    order = np.argsort(-ex.real, kind="stable")
+    ex, idx = ex[order], idx[order]
+    if tol is None:
+        tol = 1e-7 * (w if w > 0 else 1.0)
+    mr = float(ex.real.max()) if ex.size else -np.inf
+    return HillResult(exponents=ex, stable=bool(mr < tol), max_real=mr, tol=float(tol),
+                      eigenvalues=lam_all, centroid=centroid, weight0=w0, selected=idx,
+                      omega=w, H=H, method=method, selection=selection,
+                      n_modes=n_modes if method == "craig_bampton" else 0)
