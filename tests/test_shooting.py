@@ -90,7 +90,7 @@ def test_linear_jeffcott_equals_closed_form_steady_state(gamma_m, method, kw):
 def test_floquet_multipliers_of_linear_system_are_exp_lambda_T(gamma_m):
     speed = 0.8
     prob = jeffcott_problem(gamma_m, contact=False, speed=speed)
-    sh = Shooting(prob, rtol=1e-12)
+    sh = Shooting(prob, method="DOP853", rtol=1e-12)
     sh.solve(speed)
     mu = sh.multipliers(sh.last_y, speed)
     lam = finite_eigenvalues(prob, speed)
@@ -215,7 +215,7 @@ def test_autonomous_van_der_pol_period_and_trivial_multiplier():
     model.unbalances = []
     model.outputs = {k: v for k, v in model.outputs.items() if k == "rotor"}
     prob = NonlinearProblem(assemble(model), elements=[VanDerPol()], speed=1.0)
-    sh = Shooting(prob, autonomous=True, period=6.0, rtol=1e-11, segments=2)
+    sh = Shooting(prob, autonomous=True, period=6.0, method="DOP853", rtol=1e-11, segments=2)
     y0 = sh.initial_guess(1.0)
     X, _ = sh.split(y0)
     X[:] = 0.0

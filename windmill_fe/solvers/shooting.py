@@ -40,11 +40,18 @@ noise-free difference quotient; error O(ε²)). For a custom parameter (``Parame
 extra state-only integrations at λ ± ε after ``parameter.apply`` (the integrator's step-size noise,
 ≈ rtol/ε relative, then enters ∂R/∂λ — harmless for the predictor and the corrector's convergence).
 
-Integrators. Any SciPy ``solve_ivp`` method by name ('DOP853' default — explicit, 8th order, the
-fastest at the tight tolerances periodic solutions need for the seed's small non-stiff systems;
-'Radau' / 'BDF' for stiff FE models, given the block-diagonal Jacobian of the augmented system).
-Tolerances: ``rtol`` (default 1e-10) and ``atol`` (default ``rtol`` times the largest state
-magnitude of the initial states; the monodromy columns get ``rtol``), tight as seed 4.7.1 urges.
+Integrators. ``method='radau_iia'`` (recommended for continuation; the default is the adaptive
+'DOP853' below, whose accuracy is set by a tolerance rather than a step count): fixed-step 3-stage Radau IIA (order 5, L-stable,
+so stiff FE modes and the γ_m = 0 stator's fast first-order mode cost nothing) with ``steps``
+steps per period, the stage equations solved by Newton with the elements' Jacobians, and the
+monodromy as the *exact* derivative of the discrete map (so Newton on R converges to ~1e-13 and
+FD and variational monodromies agree to round-off); ~1e-10 relative on the seed's smooth rub
+orbits at 128 steps, less across the kinks of partial contact (use more steps or an adaptive
+method there). Or any SciPy ``solve_ivp`` method by name ('DOP853' — explicit, 8th order, best
+for tight tolerances on non-stiff systems with kinks; 'Radau' / 'BDF' for stiff FE models, given
+the block-diagonal Jacobian of the augmented system) with ``rtol`` (default 1e-10) and ``atol``
+(default ``rtol`` times the largest state magnitude of the initial states; the monodromy columns
+get ``rtol``), tight as seed 4.7.1 urges.
 
 Stability: Floquet multipliers μ = eig(Φ(T)) (for m arcs the product Φ_{m−1}⋯Φ₀); the solution is
 stable iff max |μ| < 1 + ``stability_tol`` (default 1e-6: multipliers that close to the unit
@@ -449,9 +456,12 @@ class Shooting:
     parameter
         The continuation parameter λ (default: the reference speed).
     method
-        A SciPy ``solve_ivp`` method: 'DOP853' (default), 'RK45', 'Radau', 'BDF', 'LSODA'.
+        A SciPy ``solve_ivp`` method — 'DOP853' (default: adaptive, accuracy set by ``rtol``),
+        'RK45', 'Radau', 'BDF', 'LSODA' — or 'radau_iia' (fixed-step implicit; 10–100× faster
+        on the seed's systems, the choice for continuation; accuracy set by ``steps``).
     rtol, atol
-        Integrator tolerances (atol default: rtol × the largest initial state magnitude).
+        Tolerances of the SciPy integrators (atol default: rtol × the largest initial state
+        magnitude).
     monodromy
         'variational' (default; variational equations integrated alongside) or 'fd'.
     segments
