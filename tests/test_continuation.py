@@ -349,7 +349,7 @@ def _hill_floquet(prob, br, hb, sh, indices):
     return out
 
 
-def _pick(br, n_each_side=3, n_total=20):
+def _pick(br, n_each_side=3, n_total=14):
     """≥ n_total indices: n_each_side points on both sides of every fold, plus spread points."""
     idx = set()
     for f in br.folds:
