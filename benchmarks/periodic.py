@@ -212,6 +212,134 @@ def bench_branch_peer_2dof(args):
               f"{PYHARM['wall_s']} s)")
 
 
+# ------------------------------------------------------------------ HBM sections (hbm.py owner)
+
+def _peer_linear_force(eps):
+    """The peer case with the cosine force as a linear harmonic excitation
+    (``HarmonicBalance(harmonic_forces=…)``): only DOF 1 is nonlinear, so the condensed HBM has
+    43 unknowns for H = 21. ``eps`` > 0: softplus-regularized gap law (ε = eps·gap), 0: the
+    kinked law max(q − g, 0) of NLvib/pyHarm."""
+    from windmill_fe.element import NonlinearElement as _NE
+
+    class Unilateral(_NE):
+        type_name = "bench_unilateral_spring_kinked"
+
+        def __init__(self):
+            super().__init__({"node": 1}, name="unilateral")
+            self.h = 1.0   # the gap: also the HBM's length scale
+
+        @property
+        def nodes(self):
+            return (1,)
+
+        def dofs(self):
+            return ((1, "uy"),)
+
+        def evaluate(self, u, v, phase, jacobian=True):
+            x = u[0] - 1.0
+            if eps:
+                z = x / eps
+                p, dp = eps * np.logaddexp(0.0, z), 0.5 * (1.0 + np.tanh(0.5 * z))
+            else:
+                p, dp = np.maximum(x, 0.0), (x > 0).astype(float)
+            f = (-100.0 * p)[None]
+            if not jacobian:
+                return f, None, None
+            return f, (-100.0 * dp)[None, None], np.zeros((1, 1, u.shape[1]))
+
+    base = peer_problem()
+    prob = NonlinearProblem(base.system, elements=[Unilateral()], speed=0.8)
+    F = np.zeros(prob.n, complex)
+    F[prob.system.index(2, "uy")] = 0.1
+    return prob, F
+
+
+def bench_hbm_peer(args):
+    """The NLvib / pyHarm peer case with the HBM's own excitation (cosine force as a linear
+    harmonic force, condensed onto the one nonlinear DOF, 43 unknowns), H = 21, N = 1024 (as
+    NLvib), continuation Ω 0.8 -> 0.5 by ``continue_branch``, no stability (as the peers):
+    regularized gap law ε = 1e-2 and 1e-3 of the gap, and the kinked law."""
+    HB = _hbm()
+    print("peer case (HBM, linear cosine force, condensed, H = 21, N = 1024), Ω 0.8 -> 0.5")
+    variants = [1e-2, 1e-3, 0.0] if not args.quick else [1e-2]
+    for eps in variants:
+        prob, F = _peer_linear_force(eps)
+        hb = HB(prob, harmonics=21, n_time=1024, harmonic_forces={1: F})
+        t0, c0 = time.perf_counter(), time.process_time()
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            br = continue_branch(hb, 0.8, 0.5, progress=False, stability=False)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        law = f"softplus ε = {eps:g}" if eps else "kinked max(q-g, 0)"
+        print(f"  {law:22s}: {br.n_points:4d} points, {wall:6.2f} s wall ({cpu:.2f} s CPU), "
+              f"reached Ω = {br.parameters[-1]:.4f} ({br.status}); max |q1| = "
+              f"{br.amplitude('q1').max():.4f}; max ‖R‖ = {br.residual_norms.max():.1e}; "
+              f"{len(br.folds)} folds; {len(w)} warnings")
+        print(f"      {NLVIB['wall_s'] / wall:6.1f}x NLvib's {NLVIB['wall_s']} s "
+              f"({NLVIB['points']} points, stopped at Ω ≈ {NLVIB['reached']}), "
+              f"{PYHARM['wall_s'] / wall:6.1f}x pyHarm's {PYHARM['wall_s']} s "
+              f"({PYHARM['points']} points)")
+
+
+def _rig_refined(count=401):
+    """rig_setup_A with the shaft meshed by ``count`` nodes (401: 2.5 mm elements, 1606 DOFs),
+    a ring contact disc–stator (gap 2 mm, stator offset 0.2 mm, smooth_linear)."""
+    import re
+    from importlib import resources
+    text = resources.files("windmill_fe.models").joinpath("rig_setup_A.yaml").read_text()
+    dx = 1.0 / (count - 1)
+    node = lambda x: int(round(x / dx)) + 1  # noqa: E731
+    s = text.replace("count: 41", f"count: {count}")
+    s = s.replace("{id: 101, x: 0.45}", "{id: 100001, x: 0.45}")
+    s = s.replace("node: 101", "node: 100001").replace("last: 41", f"last: {count}")
+    s = s.replace("node: 19", f"node: {node(0.45)}").replace("nodes: [19]",
+                                                            f"nodes: [{node(0.45)}]")
+    s = s.replace("nodes: [6]", f"nodes: [{node(0.125)}]").replace(
+        "nodes: [32]", f"nodes: [{node(0.775)}]")
+    s = re.sub(r"nodes: \[1, 2, 3,[^\]]*\]", f"nodes: [{', '.join(map(str, range(1, count + 1)))}]",
+               s, flags=re.S)
+    model = load_model(text=s)
+    model.elements.append(RingContact(dict(rotor_node=node(0.45), stator_node=100001,
+                                           clearance=2e-3, law="smooth_linear", k_c=7.5e5,
+                                           mu=0.1, epsilon=2e-5, stator_offset=2e-4),
+                                      name="rub", spool="shaft"))
+    return NonlinearProblem(assemble(model), speed=2 * np.pi * 16)
+
+
+def bench_hbm_condensation(args):
+    """Exact harmonic condensation vs full-DOF HBM on the rig FE model (set-up A + disc/stator
+    rub): 166 DOFs (shipped mesh) and 1606 DOFs (shaft refined to 2.5 mm), H = 8, the same 15
+    Newton solves 15.5…17.25 Hz (natural continuation through the onset of rub); wall and CPU
+    time (the CPU ratio is the speed-up: wall time on a shared machine includes waiting) and
+    the largest difference between the two solutions. Target (issue 4): condensation ≥ 10× faster
+    than full HBM at ≥ 1000 DOFs."""
+    HB = _hbm()
+    print("rig FE model + ring contact, HBM H = 8, 15 speeds 15.5 -> 17.25 Hz: condensed vs full")
+    sizes = [41, 401] if not args.quick else [41]
+    for count in sizes:
+        prob = _rig_refined(count)
+        times, sols = {}, {}
+        for cond in (True, False):
+            hb = HB(prob, harmonics=8, condensed=cond)
+            y, out = None, []
+            t0, c0 = time.perf_counter(), time.process_time()
+            for f in np.arange(15.5, 17.26, 0.125):
+                sol = hb.solve(2 * np.pi * f, y, stability=False, tol=1e-12)
+                y = hb.pack(sol.harmonics)
+                out.append(sol)
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            times[cond], sols[cond] = cpu, out
+            n_unk = hb.n_unknowns
+            print(f"  {prob.n:5d} DOFs, {'condensed' if cond else 'full     '} "
+                  f"({n_unk:6d} unknowns): {wall:7.2f} s wall, {cpu:7.2f} s CPU "
+                  f"({1e3 * cpu / len(out):7.1f} ms CPU/speed, "
+                  f"{sum(s.iterations for s in out)} Newton iterations)")
+        diff = max(np.abs(a.harmonics - b.harmonics).max() / np.abs(b.harmonics).max()
+                   for a, b in zip(sols[True], sols[False]))
+        print(f"      speed-up (CPU) {times[False] / times[True]:5.1f}x; max relative difference "
+              f"{diff:.1e}; max rotor amplitude {1e3 * sols[True][-1].amplitude('rotor'):.3f} mm")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("only", nargs="*", help="run only sections whose name contains these")
