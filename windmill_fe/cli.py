@@ -1,6 +1,7 @@
 """The ``windmill`` command.
 
-Sub-commands: ``run`` (the main job), ``modal``, ``campbell``, ``response``, ``check``, ``types``.
+Sub-commands: ``run`` (the main job), ``modal``, ``campbell``, ``response``, ``check``, ``types``,
+and the nonlinear ``continue`` and ``search`` (windmill_fe/cli_nonlinear.py).
 Every sub-command that reads a model takes ``--set PATH=VALUE`` (repeatable; validated like the
 file); analysis commands take ``--json`` for machine-readable output on stdout (stable keys).
 Exit codes: 0 success, 2 bad model or arguments, 3 solver failure.
@@ -238,6 +239,8 @@ def cmd_types(args):
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="windmill", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
+    from .cli_nonlinear import add_commands  # continue, search (the nonlinear solvers)
+    add_commands(sub)
 
     def model_cmd(name, help_, default=None):
         sp = sub.add_parser(name, help=help_)

@@ -113,6 +113,14 @@ class Result:
         returns whatever type is stored; ``Modes.load`` insists on a Modes file."""
         doc, arrays = _read(path)
         name = doc["type"]
+        if name not in _TYPES:  # result types defined by the solver modules register on import
+            import importlib
+            for mod in ("windmill_fe.solvers.base", "windmill_fe.solvers.time",
+                        "windmill_fe.solvers.continuation", "windmill_fe.solvers.search"):
+                try:
+                    importlib.import_module(mod)
+                except ImportError:
+                    pass
         if name not in _TYPES:
             raise ValueError(f"{path}: unknown result type {name!r}; known: {', '.join(_TYPES)}")
         kind = _TYPES[name]
