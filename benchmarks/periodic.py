@@ -212,6 +212,61 @@ def bench_branch_peer_2dof(args):
               f"{PYHARM['wall_s']} s)")
 
 
+def bench_time_sweep(args):
+    """Time-marching run-up and run-down over the branch's range (Ω ∈ [0.2, 3], Ω̇ = ±0.001,
+    Table 4.1's rate; ~713 revolutions each), the seed's 4-DOF model with smooth_linear
+    contact: γ_m = 0.5 (Table 4.1) and case A (γ_m = 0, massless stator). Default
+    ``time.sweep`` settings (LSODA, rtol 1e-4, atol 1e-6, 64 samples/rev); generalized-α at 64
+    steps/rev for comparison. Prints wall and CPU time, revolutions, and the jump speeds
+    detected in the envelopes (compare with the continuation's folds above). Then the rig FE
+    model (set-up A, 166 DOFs, disc/stator ring contact) run up 12 → 22 Hz at 2 Hz/s with 16
+    modes (modal-reduced) and in physical coordinates (generalized-α, 128 steps/rev)."""
+    from windmill_fe.solvers.time import sweep
+
+    print("time-marching sweeps, Ω 0.2 <-> 3 at |Ω̇| = 0.001 (4-DOF, smooth_linear contact)")
+
+    def run(label, prob, a, b, **kw):
+        t0, c0 = time.perf_counter(), time.process_time()
+        th = sweep(prob, a, b, 0.001, progress=False, **kw)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        jumps = ", ".join(f"{j:.4f}" for j in th.jump_speeds("rotor")) or "none"
+        print(f"  {label:44s} {wall:7.2f} s wall ({cpu:6.2f} s CPU), {th.env_speed.size:4d} rev, "
+              f"{th.nfev:7d} f-evals; jumps at Ω = {jumps}; max rotor amplitude "
+              f"{th.env_amplitude[th.env_names.index('rotor')].max():.4f}")
+        return wall
+
+    cases = [("Table 4.1 (γ_m = 0.5)", 0.5), ("case A (γ_m = 0)", 0.0)]
+    if args.quick:
+        cases = cases[:1]
+    total = 0.0
+    for name, gm in cases:
+        prob = jeffcott(gamma_m=gm)
+        total += run(f"{name}: run-up, LSODA", prob, 0.2, 3.0)
+        total += run(f"{name}: run-down, LSODA", prob, 3.0, 0.2)
+        if not args.quick and gm == 0.5:
+            run(f"{name}: run-up, generalized-α 64/rev", prob, 0.2, 3.0,
+                method="generalized_alpha", steps_per_rev=64)
+    print(f"  sweeps covering the branch range (LSODA, up + down): {total:.2f} s wall")
+    if args.quick:
+        return
+    from windmill_fe.problem import SpeedLaw
+    from windmill_fe.solvers.time import integrate
+    s = assemble(load_model("rig_setup_A"))
+    rub = RingContact(dict(rotor_node=19, stator_node=101, clearance=2e-3, law="smooth_linear",
+                           k_c=7.6e5, mu=0.1), name="rub", spool="shaft")
+    prob = NonlinearProblem(s, [rub], speed=2 * np.pi * 12)
+    w0, acc = 2 * np.pi * 12, 2 * np.pi * 2.0
+    law = SpeedLaw.ramp(w0, acc)
+    print("rig set-up A (166 DOFs), run-up 12 -> 22 Hz at 2 Hz/s, generalized-α 128 steps/rev")
+    for label, red in (("16 modes", 16), ("physical (166 DOFs)", None)):
+        t0 = time.perf_counter()
+        th = integrate(prob, (0.0, 5.0), "linear", speed_law=law, method="generalized_alpha",
+                       reduced=red, dofs="outputs", progress=False)
+        wall = time.perf_counter() - t0
+        print(f"  {label:20s} {wall:7.2f} s wall, {th.n_steps} steps, {th.env_speed.size} rev, "
+              f"max disc amplitude {1e3 * th.env_amplitude[0].max():.3f} mm")
+
+
 # ------------------------------------------------------------------ HBM sections (hbm.py owner)
 
 def _peer_linear_force(eps):
