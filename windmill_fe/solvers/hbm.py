@@ -280,6 +280,10 @@ class HarmonicBalance:
     harmonic_forces : dict, optional
         Extra fixed-amplitude excitation {k: F (n,) complex}: f(t) = Re(F e^{ikΩt/ν}) on all DOFs
         (a harmonic shaker force, independent of the speed), besides the unbalance and f0.
+    hill : dict, optional
+        Default options of :func:`~windmill_fe.solvers.stability.hill_stability` used by
+        :meth:`solution` (e.g. ``{"harmonics": 6}`` for a cheaper Hill basis than the default
+        max(k_max, 6), ``{"method": "craig_bampton", "n_modes": 40}``).
     """
 
     method = "hbm"
@@ -289,7 +293,7 @@ class HarmonicBalance:
                  oversample: float = 4.0, condensed: bool = True,
                  parameter: Parameter | None = None, speed: float | None = None,
                  scaling="auto", tol: float = 1e-10, max_iter: int = 50,
-                 harmonic_forces: dict | None = None):
+                 harmonic_forces: dict | None = None, hill: dict | None = None):
         self.problem = problem
         self.system = problem.system
         if engine_orders is not None:
@@ -370,6 +374,7 @@ class HarmonicBalance:
         self._parts = None
         self._mats = None
         self._spools = self._unbalance_spools()
+        self.hill_options = dict(hill or {})
         self._hforces = {}
         for k, F in (harmonic_forces or {}).items():
             F = np.asarray(F, complex).ravel()
@@ -869,7 +874,7 @@ class HarmonicBalance:
         stable = exps = None
         if stability:
             from .stability import hill_stability
-            hr = hill_stability(self, y, lam, **hill_options)
+            hr = hill_stability(self, y, lam, **{**self.hill_options, **hill_options})
             stable, exps = hr.stable, hr.exponents
         outputs = {k: list(v) for k, v in self.system.outputs.items()}
         return PeriodicSolution(parameter=lam, speed=speed, nu=self.nu, method="hbm", t=t, q=q,

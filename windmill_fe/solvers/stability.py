@@ -70,6 +70,7 @@ which approximates the exponents and converges as modes are added — the route 
 """
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,6 +79,18 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 __all__ = ["HillResult", "hill_stability", "hill_matrices", "select_exponents"]
+
+
+def _one_blas_thread():
+    """Context limiting BLAS to one thread (threadpoolctl, as windmill_fe.linear does): the dense
+    eigen-solution of a Hill matrix of a few hundred unknowns ran ~100× slower with two OpenBLAS
+    threads than with one on the busy 2-core test machine (6 s vs 0.06 s for 168 × 168
+    complex)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # optional
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
 
 #: smallest Hill truncation used by default (see the module doc: H = 1 is too small even for
 #: the exact single-harmonic rub orbit, whose linearization couples n with n ± 2)
@@ -192,6 +205,27 @@ def hill_matrices(lin: dict, H: int, method: str = "full", n_modes: int = 30):
         Et[sel] -= Tq + 1j * w * nvec[None, None, :, None] * Tv
     sz = nb * nd
     return Mt.reshape(sz, sz), Ct.reshape(sz, sz), Et.reshape(sz, sz), Md
+
+
+def _real_basis(H):
+    """T (nb, nb): exponential-basis coefficients c_n (n = −H..H) from real ones
+    [a_0, a_1, b_1, …, a_H, b_H] of s = a_0 + Σ a_k cos kθ + b_k sin kθ (c_0 = a_0,
+    c_{±k} = (a_k ∓ i b_k)/2), and its inverse."""
+    nb = 2 * H + 1
+    T = np.zeros((nb, nb), complex)
+    T[H, 0] = 1.0
+    for k in range(1, H + 1):  # set-up of a (2H+1)² matrix
+        T[H + k, 2 * k - 1], T[H + k, 2 * k] = 0.5, -0.5j
+        T[H - k, 2 * k - 1], T[H - k, 2 * k] = 0.5, 0.5j
+    return T, np.linalg.inv(T)
+
+
+def _to_real_basis(A, T, Ti, nb, nd):
+    """(T⁻¹ ⊗ I) A (T ⊗ I) for a Hill block matrix A in the exponential basis: real for a
+    real system (the imaginary part, round-off, is dropped)."""
+    A4 = A.reshape(nb, nd, nb, nd)
+    R = np.einsum("an,nimj,mb->aibj", Ti, A4, T, optimize=True)
+    return np.ascontiguousarray(R.real.reshape(nb * nd, nb * nd))
 
 
 def _finite_mask(alpha, beta, scale):
@@ -312,7 +346,11 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
         n_modes = 30
     if method == "craig_bampton":
         n_modes = int(min(n_modes, n - nl.size))
-    w = float(lin["omega"])
+    with _one_blas_thread():
+        return _hill(lin, H, nb, float(lin["omega"]), method, n_modes, selection, tol)
+
+
+def _hill(lin, H, nb, w, method, n_modes, selection, tol) -> HillResult:
     Mt, Ct, Et, Md = hill_matrices(lin, H, method, n_modes)
     # a magnitude bound for physical eigenvalues (to drop the infinite ones of a singular M)
     dM = np.abs(np.diag(Mt)).real
@@ -320,7 +358,13 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
     mref = pos.min() if pos.size else 1.0
     scale = (H + 1) * w + np.sqrt(np.abs(np.diag(Et)).max() / mref) + \
         np.abs(np.diag(Ct)).max() / mref + 1.0
-    lam_all, S, _ = _solve_qep(Mt, Ct, Et, scale, np.asarray(Md))
+    # solve in the real cos/sin basis (real matrices: a real eigen-solution, ~3× cheaper than
+    # the complex one), eigenvectors mapped back to the exponential basis for the selection
+    T, Ti = _real_basis(H)
+    nd = Md.shape[0]
+    Cr, Er = (_to_real_basis(A, T, Ti, nb, nd) for A in (Ct, Et))
+    lam_all, Sr, _ = _solve_qep(np.real(Mt), Cr, Er, scale, np.asarray(Md))
+    S = np.einsum("nm,mik->nik", T, Sr.reshape(nb, nd, -1)).reshape(nb * nd, -1)
     n_phys = int(round(lam_all.size / nb))
     idx, centroid, w0 = select_exponents(lam_all, S, n_phys, nb, w, selection)
     ex = lam_all[idx]
