@@ -22,12 +22,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 
 import numpy as np
 
-from .errors import ConvergenceError, ModelError
+from .errors import ModelError
 
 __all__ = ["add_commands", "cmd_continue", "cmd_search", "main"]
 
@@ -237,21 +236,9 @@ def add_commands(subparsers) -> None:
 
 
 def main(argv=None) -> int:
-    """Standalone entry point (the same sub-commands as ``windmill continue|search``)."""
-    os.environ.setdefault("MPLBACKEND", "Agg")
-    p = argparse.ArgumentParser(prog="windmill", description="nonlinear periodic response")
-    sub = p.add_subparsers(dest="command", required=True)
-    add_commands(sub)
-    args = p.parse_args(argv)
-    try:
-        args.func(args)
-    except ModelError as exc:
-        print(f"windmill: {exc}", file=sys.stderr)
-        return 2
-    except ConvergenceError as exc:
-        print(f"windmill: solver failed: {exc}", file=sys.stderr)
-        return 3
-    return 0
+    """Standalone entry point: the ``windmill`` command (which includes continue|search)."""
+    from .cli import main as windmill_main
+    return windmill_main(argv)
 
 
 if __name__ == "__main__":
