@@ -189,6 +189,8 @@ def cmd_run(args):
                          f"{resp.speeds[k] * 30 / np.pi:.1f} rpm" if amp[k] > 0 else
                          f"  unbalance response {name}: not excited (no linear coupling to the "
                          "unbalance)")
+    from .cli_render import run_outputs  # mode-shape renders and a contact animation
+    lines += run_outputs(model, system, modes0, out)
     summary = out / "summary.txt"
     summary.write_text("\n".join(lines) + "\n")
     lines.append(f"  results in {out}/: summary.txt, campbell.png, unbalance.png, *.npz")
@@ -239,8 +241,11 @@ def cmd_types(args):
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="windmill", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
-    from .cli_nonlinear import add_commands  # continue, search (the nonlinear solvers)
-    add_commands(sub)
+    from . import cli_nonlinear, cli_plot, cli_render, cli_update
+    cli_nonlinear.add_commands(sub)  # continue, search (the nonlinear solvers)
+    cli_plot.add_commands(sub)       # plot (result files → PNG)
+    cli_render.add_commands(sub)     # render, animate, export (off-screen 3D, ParaView)
+    cli_update.add_commands(sub)     # update (FE model updating against measured FRFs)
 
     def model_cmd(name, help_, default=None):
         sp = sub.add_parser(name, help=help_)

@@ -1,0 +1,1 @@
+"""FE model updating against measured FRFs: import, modal extraction, correlation, updating."""

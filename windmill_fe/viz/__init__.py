@@ -1,0 +1,1 @@
+"""Plots (matplotlib, headless) and off-screen 3D rendering (pyvista)."""
