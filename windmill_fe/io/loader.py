@@ -11,10 +11,9 @@ from __future__ import annotations
 
 import copy
 import difflib
-from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 
@@ -24,7 +23,8 @@ from ..errors import ModelError, Problem
 from ..model import DOF_NAMES, Material, Model, NodalForce, Node, Output, Spool, Unbalance
 from .mesh import MeshError, read_mesh
 from .overrides import apply_overrides, parse_override
-from .units import UnitError, describe, to_si
+from .units import describe
+from .values import ValueReader, _a, _hint, _ranges
 from .yamlnodes import INVALID, LocatedProblem, Locator, compose_located, format_path
 
 TOP_KEYS = ("name", "description", "reference_speed", "speed_range", "materials", "nodes",
@@ -78,38 +78,12 @@ _OUTPUT_PAIRS = (("uy", "uz"), ("ry", "rz"))
 _EXPANSIONS = ("chain", "cells")
 
 
-def _a(word: str) -> str:
-    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
-
-
-def _hint(word: Any, choices: Iterable[str]) -> str:
-    """`` (did you mean 'x'?)`` for the closest of ``choices``, or ''."""
-    close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)
-    return f" (did you mean {close[0]!r}?)" if close else ""
-
-
-def _ranges(ids: Iterable[int], limit: int = 8) -> str:
-    """``[1, 2, 3, 7, 10, 11]`` -> ``'1-3, 7, 10-11'`` (shortened after ``limit`` runs)."""
-    ids = sorted(set(ids))
-    runs: list[str] = []
-    i = 0
-    while i < len(ids):
-        j = i
-        while j + 1 < len(ids) and ids[j + 1] == ids[j] + 1:
-            j += 1
-        runs.append(str(ids[i]) if i == j else f"{ids[i]}-{ids[j]}")
-        i = j + 1
-    if len(runs) > limit:
-        runs = runs[:limit] + ["..."]
-    return ", ".join(runs) or "none"
-
-
 def _copy_value(v):
     """Copy lists (nested) so that elements of one expanded entry share no mutable state."""
     return [_copy_value(x) for x in v] if isinstance(v, list) else v
 
 
-class _Reader:
+class _Reader(ValueReader):
     """Validates a plain model tree section by section, filling a :class:`Model`."""
 
     def __init__(self, tree: Any, locator: Locator, base_dir: Path):
@@ -128,231 +102,6 @@ class _Reader:
         self.meshes: dict[Path, tuple[int, Any]] = {}
         self.bad_meshes: set[Path] = set()
         self.built: list[tuple] = []  # (element, path, entry, expanded)
-
-    # --- reporting ----------------------------------------------------------------------
-    def error(self, path: tuple, message: str, at_key: bool = False) -> None:
-        self.problems.append(self.loc.problem(path, message, at_key))
-
-    def where(self, path: tuple) -> str:
-        """``file:line:col`` of ``path`` as text."""
-        loc = self.loc.value(path)
-        if loc.line is None:
-            return loc.file
-        return f"{loc.file}:{loc.line}:{loc.column}"
-
-    @contextmanager
-    def guard(self, path: tuple):
-        """Turn an unexpected exception while reading ``path`` into a located problem."""
-        outer, self.current = self.current, tuple(path)
-        try:
-            yield
-        except ModelError as exc:
-            self.problems.extend(exc.problems)
-        except Exception as exc:  # a bug, or an element class raising on odd input
-            self.error(path, f"internal error while reading this entry: "
-                             f"{type(exc).__name__}: {exc}")
-        finally:
-            self.current = outer
-
-    def unknown_key(self, path: tuple, key, allowed: Iterable[str], what: str) -> None:
-        allowed = list(allowed)
-        self.error(path + (key,), f"unknown key {key!r}{_hint(key, allowed)}; {what} takes: "
-                   f"{', '.join(allowed)}", at_key=True)
-
-    # --- scalar kinds -------------------------------------------------------------------
-    def number(self, path, value, unit=None, check=None):
-        """An SI float, or INVALID (reported)."""
-        if value is INVALID:
-            return INVALID
-        try:
-            x = to_si(value, unit)
-        except UnitError as exc:
-            self.error(path, str(exc))
-            return INVALID
-        if check == "positive" and not x > 0:
-            self.error(path, f"expected a positive number, found {describe(value)}")
-            return INVALID
-        if check == "nonnegative" and not x >= 0:
-            self.error(path, f"expected a number >= 0, found {describe(value)}")
-            return INVALID
-        return x
-
-    def integer(self, path, value, check=None):
-        if value is INVALID:
-            return INVALID
-        if isinstance(value, bool) or not isinstance(value, int):
-            self.error(path, f"expected an integer, found {describe(value)}")
-            return INVALID
-        if check == "positive" and not value > 0:
-            self.error(path, f"expected a positive integer, found {value}")
-            return INVALID
-        if check == "nonnegative" and not value >= 0:
-            self.error(path, f"expected an integer >= 0, found {value}")
-            return INVALID
-        return value
-
-    def string(self, path, value, what="a string"):
-        if value is INVALID:
-            return INVALID
-        if not isinstance(value, str):
-            self.error(path, f"expected {what}, found {describe(value)}")
-            return INVALID
-        return value
-
-    def node_id(self, path, value):
-        """A defined node id (existence checked only when every node entry was valid)."""
-        nid = self.integer(path, value)
-        if nid is INVALID:
-            return INVALID
-        if self.nodes_ok and nid not in self.model.nodes:
-            self.error(path, f"node {nid} is not defined (defined nodes: "
-                             f"{_ranges(self.model.nodes)})")
-            return INVALID
-        return nid
-
-    def items(self, path, value, length, what):
-        """``value`` as a list (of ``length`` items if given), or INVALID."""
-        if value is INVALID:
-            return INVALID
-        if not isinstance(value, list):
-            n = f"{length} " if length else ""
-            self.error(path, f"expected a list of {n}{what}, found {describe(value)}")
-            return INVALID
-        if length is not None and len(value) != length:
-            self.error(path, f"expected a list of {length} {what}, found {describe(value)}")
-            return INVALID
-        return value
-
-    def dof_names(self, path, value, length=None):
-        lst = self.items(path, value, length, "DOF names (ux, uy, uz, rx, ry, rz)")
-        if lst is INVALID:
-            return INVALID
-        out = []
-        for j, d in enumerate(lst):
-            if not isinstance(d, str) or d not in DOF_NAMES:
-                self.error(path + (j,), f"expected a DOF name ({', '.join(DOF_NAMES)}), found "
-                           f"{describe(d)}{_hint(d, DOF_NAMES) if isinstance(d, str) else ''}")
-                return INVALID
-            if d in out:
-                self.error(path + (j,), f"DOF {d!r} is listed twice")
-                return INVALID
-            out.append(d)
-        return out
-
-    def material(self, path, value):
-        name = self.string(path, value, "a material name")
-        if name is INVALID or not self.materials_ok or name in self.bad_materials:
-            return INVALID
-        if name not in self.model.materials:
-            known = list(self.model.materials)
-            if known:
-                self.error(path, f"material {name!r} is not defined{_hint(name, known)}; "
-                                 f"defined materials: {', '.join(known)}")
-            else:
-                self.error(path, f"material {name!r} is not defined (the model has no "
-                                 "materials: section)")
-            return INVALID
-        return self.model.materials[name]
-
-    def convert(self, path: tuple, f: Field, value):
-        """``value`` of a key of kind ``f.kind`` converted (SI floats, ids, Material)."""
-        kind = f.kind
-        if value is INVALID:
-            return INVALID
-        if kind == "float":
-            return self.number(path, value, f.unit, f.check)
-        if kind == "int":
-            return self.integer(path, value, f.check)
-        if kind == "bool":
-            if not isinstance(value, bool):
-                self.error(path, f"expected true or false, found {describe(value)}")
-                return INVALID
-            return value
-        if kind == "str":
-            return self.string(path, value)
-        if kind == "choice":
-            s = self.string(path, value, f"one of {', '.join(f.choices)}")
-            if s is not INVALID and s not in f.choices:
-                self.error(path, f"expected one of {', '.join(f.choices)}, found "
-                                 f"{describe(s)}{_hint(s, f.choices)}")
-                return INVALID
-            return s
-        if kind == "node":
-            return self.node_id(path, value)
-        if kind == "nodes":
-            lst = self.items(path, value, f.length, "node ids")
-            if lst is INVALID:
-                return INVALID
-            ids = [self.node_id(path + (j,), v) for j, v in enumerate(lst)]
-            return INVALID if any(i is INVALID for i in ids) else ids
-        if kind == "material":
-            return self.material(path, value)
-        if kind == "floats":
-            return self.floats(path, value, f.length, f.unit, f.check)
-        if kind == "table":
-            rows = self.items(path, value, None, "rows")
-            if rows is INVALID:
-                return INVALID
-            out = [self.floats(path + (j,), r, f.length, f.unit, f.check, "numbers (a row)")
-                   for j, r in enumerate(rows)]
-            return INVALID if any(r is INVALID for r in out) else out
-        if kind == "dofs":
-            return self.dof_names(path, value, f.length)
-        if kind == "mapping":
-            if not isinstance(value, dict):
-                self.error(path, f"expected a mapping of names to numbers, found "
-                                 f"{describe(value)}")
-                return INVALID
-            out = {}
-            for k, v in value.items():
-                out[str(k)] = self.number(path + (k,), v, f.unit, f.check)
-            return INVALID if any(v is INVALID for v in out.values()) else out
-        if kind == "coef":
-            if isinstance(value, list):
-                return self.floats(path, value, f.length, f.unit, f.check)
-            return self.number(path, value, f.unit, f.check)
-        raise TypeError(f"schema key of unknown kind {kind!r} (known: float, int, bool, str, "
-                        "choice, node, nodes, material, floats, table, dofs, mapping, coef)")
-
-    def floats(self, path, value, length, unit=None, check=None, what="numbers"):
-        lst = self.items(path, value, length, what)
-        if lst is INVALID:
-            return INVALID
-        out = [self.number(path + (j,), v, unit, check) for j, v in enumerate(lst)]
-        return INVALID if any(v is INVALID for v in out) else out
-
-    def fields(self, path: tuple, entry, schema: dict[str, Field], what: str,
-               extra: Iterable[str] = (), not_required: Iterable[str] = ()):
-        """Validate a mapping against ``schema``: unknown keys, required keys, conversion,
-        defaults. Returns {key: value or INVALID} or None if ``entry`` is not a mapping."""
-        if entry is INVALID:
-            return None
-        if not isinstance(entry, dict):
-            self.error(path, f"expected a mapping ({what}), found {describe(entry)}")
-            return None
-        allowed = list(schema) + [k for k in extra if k not in schema]
-        suggested = set()  # keys an unknown key probably means: not reported missing again
-        for key in entry:
-            if key not in allowed:
-                self.unknown_key(path, key, allowed, what)
-                suggested.update(difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6))
-        out: dict[str, Any] = {}
-        for key, f in schema.items():
-            value = entry.get(key)
-            if value is INVALID:
-                out[key] = INVALID
-            elif value is None:
-                if f.required and key not in not_required:
-                    if key in entry:
-                        self.error(path + (key,), f"key {key!r} needs a value ({what})")
-                    elif key not in suggested:
-                        self.error(path, f"missing required key {key!r} ({what})")
-                    out[key] = INVALID
-                else:
-                    out[key] = copy.deepcopy(f.default)
-            else:
-                out[key] = self.convert(path + (key,), f, value)
-        return out
 
     # --- sections -----------------------------------------------------------------------
     def read(self) -> None:
