@@ -53,10 +53,11 @@ import math
 import numpy as np
 
 from windmill_fe.element import Field, NonlinearElement
+from windmill_fe.problem import spool_motion
 
-from .contact_laws import coulomb
-from .flexible_ring import (_coords_callable, build_law, contact_law_fields, law_cross_check,
-                            law_tangential, with_defaults)
+from .contact_laws import (build_law, contact_law_fields, coulomb, law_cross_check,
+                           law_tangential, with_defaults)
+from .flexible_ring import _coords_callable
 from .fourier_ring import FourierRing, ring_geometry
 
 _BLOCK = 128
@@ -207,8 +208,17 @@ class BladeCasingContact(NonlinearElement):
     }
 
     def __init__(self, params, name="", spool=None, group=None):
-        params = with_defaults(type(self), params)
-        super().__init__(params, name, spool, group)
+        super().__init__(with_defaults(type(self), params), name, spool, group)
+        self._bound = False
+        self._coords = None
+        self.refresh()
+
+    def refresh(self):
+        """Re-read ``params`` after a change (continuation in μ, k_c, blade length …):
+        validates them as the constructor does (ValueError) and rebuilds the cached blades and
+        friction data, and — for an element already bound to its node coordinates — the
+        casing geometry and law."""
+        self.params = with_defaults(type(self), self.params)
         p = self.params
         B = int(p["blades"])
         ang = (np.asarray(p["blade_angles"], float) if p.get("blade_angles") is not None
@@ -227,7 +237,11 @@ class BladeCasingContact(NonlinearElement):
         self.v_reg = float(p["slip_regularization"])
         self.torsion = bool(p["torsion"])
         self.rigid = p.get("casing") is None
-        self._bound = False
+        if self._bound:
+            self._bound = False
+            problems = self.bind(self._coords)
+            if problems:
+                raise ValueError(f"{self.name}: " + "; ".join(f"{k}: {m}" for k, m in problems))
 
     @classmethod
     def cross_check(cls, p):
@@ -299,6 +313,7 @@ class BladeCasingContact(NonlinearElement):
     # --- geometry -------------------------------------------------------------------------
     def bind(self, coords) -> list[tuple[str, str]]:
         """Geometry from node coordinates (callable ids -> (n, 3), a Model or a dict)."""
+        self._coords = coords  # as given: a dict or a Model method pickles, a lambda may not
         coords = _coords_callable(coords)
         p = self.params
         xd = coords([p["disc_node"]])[0]
@@ -357,27 +372,9 @@ class BladeCasingContact(NonlinearElement):
         return self.mu > 0 or self.c_t > 0 or self.law.c > 0
 
     def _spin(self, phase, nt):
-        spool = self.spool
-        if hasattr(phase, "angle") and hasattr(phase, "spin"):
-            ang, spd = phase.angle(spool), phase.spin(spool)
-        else:
-            if spool is not None:
-                ang = phase[spool]
-            elif len(phase) == 1:
-                ang = next(iter(phase.values()))
-            else:
-                ang = None
-            spd = None
-        if ang is None:
-            ang = 0.0
-        if spd is None:
-            if self._needs_speed():
-                raise ValueError(f"{self.name}: blade_casing_contact needs the spool speed "
-                                 "(friction, contact damping): pass a SpoolState "
-                                 "(windmill_fe.problem), not a plain dict of angles")
-            spd = 0.0
-        return (np.broadcast_to(np.asarray(ang, float), (nt,)).copy(),
-                np.broadcast_to(np.asarray(spd, float), (nt,)).copy())
+        return spool_motion(phase, self.spool, nt, need_speed=self._needs_speed(),
+                            who=f"{self.name}: blade_casing_contact",
+                            why="friction, contact damping")
 
     # --- casing shape functions -----------------------------------------------------------
     def _shape(self, theta, second: bool = True):

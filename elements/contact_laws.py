@@ -52,16 +52,27 @@ solvers that need a smooth friction law at low slip velocity (|s − sign| ≤ 2
 Any odd non-decreasing s makes the friction power −μ f_n s(v) v ≤ 0.
 :meth:`NormalLaw.tangential` gives the tangential damping force c_t g(δ) v (same gate as the
 normal damping, seed 4.4).
+
+Schema helpers (shared by the contact elements)
+-----------------------------------------------
+:func:`contact_law_fields` (the YAML keys of the law: ``law``, ``k_c``, ``c_c``, ``c_t``,
+``epsilon``, ``safeguard``, ``mu``, ``slip_regularization``), :func:`with_defaults` (defaults,
+required keys, ranges and cross-checks of any element's ``params``, for its constructor and
+``refresh()``), :func:`law_cross_check` and :func:`build_law` (the law of those keys).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
+from windmill_fe.element import Field
+
 __all__ = ["NormalLaw", "Linear", "HuntCrossley", "SmoothLinear", "normal_law", "LAWS",
-           "friction_direction", "coulomb", "softplus", "sigmoid"]
+           "friction_direction", "coulomb", "softplus", "sigmoid", "contact_law_fields",
+           "with_defaults", "law_cross_check", "build_law", "law_tangential"]
 
 
 # --------------------------------------------------------------------------- helpers
@@ -276,3 +287,95 @@ def coulomb(f_n, v, mu: float, v_reg: float = 0.0):
     s, ds = friction_direction(v, v_reg)
     f_n = np.asarray(f_n, float)
     return -mu * f_n * s, -mu * s, -mu * f_n * ds
+
+
+# --------------------------------------------------------------------------- schema helpers
+
+def contact_law_fields(length_unit_doc: str = "") -> dict[str, Field]:
+    """The contact-law keys shared by the contact elements (same names and meaning as
+    ``ring_contact``'s); ``length_unit_doc`` is appended to the units of k_c and c_c."""
+    return {
+        "law": Field("choice", default="linear", choices=tuple(LAWS),
+                     doc="normal contact law: linear (2.2), hunt_crossley (2.3), smooth_linear "
+                     "(softplus-regularized linear, for Newton-based solvers)"),
+        "k_c": Field("float", required=True, check="positive",
+                     doc="contact stiffness [N/m] (linear, smooth_linear) or [N/m^1.5] "
+                     f"(hunt_crossley){length_unit_doc}"),
+        "c_c": Field("float", default=0.0, check="nonnegative",
+                     doc="normal contact damping: [N s/m] (linear, smooth_linear) or [s/m] "
+                     f"(hunt_crossley){length_unit_doc}"),
+        "c_t": Field("float", default=0.0, check="nonnegative",
+                     doc="tangential contact damping (seed 4.4) on the slip velocity, same "
+                     "units as c_c"),
+        "epsilon": Field("float", unit="length", check="positive",
+                         doc="regularization length of smooth_linear [m] (default 1e-3 of the "
+                         "mean clearance)"),
+        "safeguard": Field("bool", default=True,
+                           doc="clip the normal force at zero: no attracting force (seed 4.7)"),
+        "mu": Field("float", default=0.0, check="nonnegative", doc="Coulomb friction coefficient"),
+        "slip_regularization": Field("float", default=0.0, check="nonnegative",
+                                     doc="slip velocity [m/s] of the regularized friction "
+                                     "direction tanh(v/v_reg); 0: sign(v)"),
+    }
+
+
+def _range_problem(field: Field, value) -> str | None:
+    """What is wrong with a real ``value`` for a 'positive' / 'nonnegative' float field."""
+    if field.kind != "float" or field.check is None or isinstance(value, bool):
+        return None
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        return f"expected a real number, found {value!r}"
+    if not math.isfinite(x):
+        return f"expected a finite real number, found {value!r}"
+    if field.check == "positive" and not x > 0:
+        return f"must be > 0, found {value!r}"
+    if field.check == "nonnegative" and not x >= 0:
+        return f"must be >= 0, found {value!r}"
+    return None
+
+
+def with_defaults(cls, params: dict[str, Any]) -> dict[str, Any]:
+    """``params`` of element class ``cls`` with its schema defaults filled in (None values
+    dropped); required keys, the ranges of 'positive' / 'nonnegative' reals and
+    ``cls.cross_check`` enforced (ValueError naming the element type and the keys)."""
+    defaults = {k: f.default for k, f in cls.fields.items() if f.default is not None}
+    params = {**defaults, **{k: v for k, v in params.items() if v is not None}}
+    missing = [k for k, f in cls.fields.items() if f.required and k not in params]
+    if missing:
+        raise ValueError(f"{cls.type_name}: missing {', '.join(missing)}")
+    problems = [(k, m) for k, f in cls.fields.items() if k in params
+                for m in [_range_problem(f, params[k])] if m is not None]
+    problems += cls.cross_check(params)
+    if problems:
+        raise ValueError(f"{cls.type_name}: " + "; ".join(f"{k}: {m}" for k, m in problems))
+    return params
+
+
+def law_cross_check(p) -> list[tuple[str, str]]:
+    """Problems between the law keys: ``epsilon`` belongs to ``smooth_linear`` only."""
+    out = []
+    if p.get("epsilon") is not None and p.get("law", "linear") != "smooth_linear":
+        out.append(("epsilon", "epsilon is the regularization length of law smooth_linear "
+                    f"only (law is {p.get('law', 'linear')})"))
+    return out
+
+
+def build_law(p, clearance_scale: float, k_scale: float = 1.0) -> NormalLaw:
+    """The normal law of the keys of :func:`contact_law_fields`: stiffness k_c · ``k_scale``
+    (e.g. a blade stiffness in series), smooth_linear's ε defaulting to 1e-3 ``clearance_scale``
+    [m]."""
+    kw = dict(k=float(p["k_c"]) * k_scale, c=float(p["c_c"]), safeguard=bool(p["safeguard"]))
+    if p["law"] == "smooth_linear":
+        kw["eps"] = float(p.get("epsilon") or 1e-3 * clearance_scale)
+    return normal_law(p["law"], **kw)
+
+
+def law_tangential(law, delta, v, c_t):
+    """Tangential damping −c_t g(δ) v on the sliding body (seed 4.4): (F, ∂F/∂δ, ∂F/∂v)."""
+    if not c_t:
+        z = np.zeros(np.broadcast_shapes(np.shape(delta), np.shape(v)))
+        return z, z, z
+    f, fd, fv = law.tangential(delta, v, c_t)
+    return -f, -fd, -fv

@@ -57,13 +57,14 @@ Local DOFs: (uy, uz) of every inner node, then of every outer node, node by node
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
 from windmill_fe.element import Field, NonlinearElement
+from windmill_fe.problem import spool_motion
 
-from .contact_laws import LAWS, coulomb, normal_law
+from .contact_laws import (build_law, contact_law_fields, coulomb, law_cross_check,
+                           law_tangential, with_defaults)
 from .fourier_ring import FourierRing, _gram_index, polar_basis, ring_geometry, uniform_gram
 
 _BLOCK = 256
@@ -78,88 +79,6 @@ def _coords_callable(coords):
     if isinstance(coords, dict):
         return lambda ids: np.array([coords[int(i)] for i in np.atleast_1d(ids)], float)
     raise TypeError("coords must be a callable ids -> (n, 3), a Model or a dict id -> xyz")
-
-
-def spool_state(phase, spool, nt, need_speed: bool, who: str):
-    """(φ, Ω) of ``spool`` as (n_t,) arrays from a SpoolState (or a plain dict of angles)."""
-    if spool is None:
-        return np.zeros(nt), np.zeros(nt)
-    if hasattr(phase, "angle") and hasattr(phase, "spin"):
-        ang, spd = phase.angle(spool), phase.spin(spool)
-    else:
-        ang, spd = phase[spool], None
-    if spd is None:
-        if need_speed:
-            raise ValueError(f"{who} needs the spool speeds (spinning contact points with "
-                             "friction or damping): pass a SpoolState (windmill_fe.problem), "
-                             "not a plain dict of angles")
-        spd = 0.0
-    return (np.broadcast_to(np.asarray(ang, float), (nt,)).copy(),
-            np.broadcast_to(np.asarray(spd, float), (nt,)).copy())
-
-
-def contact_law_fields(length_unit_doc: str = "") -> dict[str, Field]:
-    """The contact-law keys shared with ``ring_contact`` (same names and meaning)."""
-    return {
-        "law": Field("choice", default="linear", choices=tuple(LAWS),
-                     doc="normal contact law: linear (2.2), hunt_crossley (2.3), smooth_linear "
-                     "(softplus-regularized linear, for Newton-based solvers)"),
-        "k_c": Field("float", required=True, check="positive",
-                     doc="contact stiffness [N/m] (linear, smooth_linear) or [N/m^1.5] "
-                     f"(hunt_crossley){length_unit_doc}"),
-        "c_c": Field("float", default=0.0, check="nonnegative",
-                     doc="normal contact damping: [N s/m] (linear, smooth_linear) or [s/m] "
-                     f"(hunt_crossley){length_unit_doc}"),
-        "c_t": Field("float", default=0.0, check="nonnegative",
-                     doc="tangential contact damping (seed 4.4) on the slip velocity, same "
-                     "units as c_c"),
-        "epsilon": Field("float", unit="length", check="positive",
-                         doc="regularization length of smooth_linear [m] (default 1e-3 of the "
-                         "mean clearance)"),
-        "safeguard": Field("bool", default=True,
-                           doc="clip the normal force at zero: no attracting force (seed 4.7)"),
-        "mu": Field("float", default=0.0, check="nonnegative", doc="Coulomb friction coefficient"),
-        "slip_regularization": Field("float", default=0.0, check="nonnegative",
-                                     doc="slip velocity [m/s] of the regularized friction "
-                                     "direction tanh(v/v_reg); 0: sign(v)"),
-    }
-
-
-def with_defaults(cls, params: dict[str, Any]) -> dict[str, Any]:
-    """Schema defaults filled in, required keys and cross-checks enforced (ValueError)."""
-    defaults = {k: f.default for k, f in cls.fields.items() if f.default is not None}
-    params = {**defaults, **{k: v for k, v in params.items() if v is not None}}
-    missing = [k for k, f in cls.fields.items() if f.required and k not in params]
-    if missing:
-        raise ValueError(f"{cls.type_name}: missing {', '.join(missing)}")
-    problems = cls.cross_check(params)
-    if problems:
-        raise ValueError(f"{cls.type_name}: " + "; ".join(f"{k}: {m}" for k, m in problems))
-    return params
-
-
-def law_cross_check(p) -> list[tuple[str, str]]:
-    out = []
-    if p.get("epsilon") is not None and p.get("law", "linear") != "smooth_linear":
-        out.append(("epsilon", "epsilon is the regularization length of law smooth_linear "
-                    f"only (law is {p.get('law', 'linear')})"))
-    return out
-
-
-def build_law(p, clearance_scale: float, k_scale: float = 1.0):
-    kw = dict(k=float(p["k_c"]) * k_scale, c=float(p["c_c"]), safeguard=bool(p["safeguard"]))
-    if p["law"] == "smooth_linear":
-        kw["eps"] = float(p.get("epsilon") or 1e-3 * clearance_scale)
-    return normal_law(p["law"], **kw)
-
-
-def law_tangential(law, delta, v, c_t):
-    """Tangential damping −c_t g(δ) v on the sliding body: (F, ∂F/∂δ, ∂F/∂v)."""
-    if not c_t:
-        z = np.zeros(np.broadcast_shapes(np.shape(delta), np.shape(v)))
-        return z, z, z
-    f, fd, fv = law.tangential(delta, v, c_t)
-    return -f, -fd, -fv
 
 
 # --------------------------------------------------------------------------- one ring
@@ -254,14 +173,26 @@ class FlexibleRingContact(NonlinearElement):
     }
 
     def __init__(self, params, name="", spool=None, group=None):
-        params = with_defaults(type(self), params)
-        super().__init__(params, name, spool, group)
+        super().__init__(with_defaults(type(self), params), name, spool, group)
+        self._bound = False
+        self._coords = None
+        self.refresh()
+
+    def refresh(self):
+        """Re-read ``params`` after a change (continuation in μ, k_c, offset …): validates them
+        as the constructor does (ValueError) and rebuilds the cached friction data, and — for
+        an element already bound to its node coordinates — the rings, pairing and law."""
+        self.params = with_defaults(type(self), self.params)
         p = self.params
         self.mu = float(p["mu"])
         self.c_t = float(p["c_t"])
         self.v_reg = float(p["slip_regularization"])
         self.K = int(p["points"])
-        self._bound = False
+        if self._bound:
+            self._bound = False
+            problems = self.bind(self._coords)
+            if problems:
+                raise ValueError(f"{self.name}: " + "; ".join(f"{k}: {m}" for k, m in problems))
 
     @classmethod
     def cross_check(cls, p):
@@ -303,8 +234,11 @@ class FlexibleRingContact(NonlinearElement):
     def bind(self, coords) -> list[tuple[str, str]]:
         """Build the rings and the pairing from node coordinates (a callable ids -> (n, 3), a
         Model or a dict). Returns the problems found (as ``check``); binds only if none."""
+        self._coords = coords  # as given: a dict or a Model method pickles, a lambda may not
         coords = _coords_callable(coords)
         p = self.params
+        if hasattr(self, "_gidx"):
+            del self._gidx
         spin_in = self.spool if p["rotating"] == "inner" else p.get("other_spool")
         spin_out = self.spool if p["rotating"] == "outer" else p.get("other_spool")
         ri = _Ring(p["inner"], coords(p["inner"]), spin_in, p["frame"])
@@ -436,7 +370,9 @@ class FlexibleRingContact(NonlinearElement):
         out = {}
         for key, ring in (("i", self.ring_i), ("o", self.ring_o)):
             if ring.spool is not None:
-                out[key] = spool_state(phase, ring.spool, nt, self._needs_speed(), self.name)
+                out[key] = spool_motion(phase, ring.spool, nt, need_speed=self._needs_speed(),
+                                        who=f"{self.name}: flexible_ring_contact",
+                                        why="spinning contact points with friction or damping")
         return out
 
     def _block(self, u, v, spins, jacobian, state=False):

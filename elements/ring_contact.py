@@ -53,8 +53,9 @@ import math
 import numpy as np
 
 from windmill_fe.element import Field, NonlinearElement
+from windmill_fe.problem import spool_motion
 
-from .contact_laws import LAWS, friction_direction, normal_law
+from .contact_laws import LAWS, friction_direction, normal_law, with_defaults
 
 _TINY = 1e-300
 
@@ -111,15 +112,14 @@ class RingContact(NonlinearElement):
     }
 
     def __init__(self, params, name="", spool=None, group=None):
-        defaults = {k: f.default for k, f in self.fields.items() if f.default is not None}
-        params = {**defaults, **{k: v for k, v in params.items() if v is not None}}
-        missing = [k for k, f in self.fields.items() if f.required and k not in params]
-        if missing:
-            raise ValueError(f"ring_contact: missing {', '.join(missing)}")
-        problems = self.cross_check(params)
-        if problems:
-            raise ValueError("ring_contact: " + "; ".join(f"{k}: {m}" for k, m in problems))
-        super().__init__(params, name, spool, group)
+        super().__init__(with_defaults(type(self), params), name, spool, group)
+        self.refresh()
+
+    def refresh(self):
+        """Re-read ``params`` after a change (``Parameter.element('rub', 'mu')``, continuation
+        in μ, k_c or the clearance h): validates them as the constructor does (ValueError) and
+        rebuilds the cached law, friction data and offsets — no other state is kept."""
+        self.params = with_defaults(type(self), self.params)
         p = self.params
         self.h = float(p["clearance"])
         law_params = dict(k=float(p["k_c"]), c=float(p["c_c"]), safeguard=bool(p["safeguard"]))
@@ -180,26 +180,9 @@ class RingContact(NonlinearElement):
     # --- spool angles and speeds ---------------------------------------------------------
     def _spin(self, phase, spool, nt, needed: bool):
         """(φ, Ω) of ``spool`` (None: reference) as (n_t,) arrays."""
-        if hasattr(phase, "angle") and hasattr(phase, "spin"):
-            ang, spd = phase.angle(spool), phase.spin(spool)
-        else:  # a plain dict of angles: no speeds
-            if spool is not None:
-                ang = phase[spool]
-            elif len(phase) == 1:
-                ang = next(iter(phase.values()))
-            else:
-                ang = None
-            spd = None
-        if ang is None:
-            ang = np.zeros(nt)
-        if spd is None:
-            if needed:
-                raise ValueError(f"{self.name}: ring_contact needs the spool speeds (offset "
-                                 "velocity, friction direction): pass a SpoolState "
-                                 "(windmill_fe.problem), not a plain dict of angles")
-            spd = np.zeros(nt)
-        return (np.broadcast_to(np.asarray(ang, float), (nt,)),
-                np.broadcast_to(np.asarray(spd, float), (nt,)))
+        return spool_motion(phase, spool, nt, need_speed=needed,
+                            who=f"{self.name}: ring_contact",
+                            why="offset velocity, friction direction")
 
     def _centres(self, u, v, phase):
         """a = c_r − c_s and ȧ as (y, z) pairs of (n_t,) arrays, and Ω_r, Ω_s."""

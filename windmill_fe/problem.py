@@ -91,6 +91,30 @@ class SpoolState(dict):
         return self.speed[spool]
 
 
+def spool_motion(phase, spool: str | None, n_t: int, *, need_speed: bool = False,
+                 who: str = "element", why: str = "") -> tuple[np.ndarray, np.ndarray]:
+    """(φ_s [rad], Ω_s [rad/s]) of ``spool`` (None: the reference spool) as writable (n_t,)
+    arrays, from what an element receives as ``phase``: a :class:`SpoolState`, or a plain dict
+    of angles (then Ω is unknown; with ``spool`` None the only key is the reference, if there is
+    one). A missing angle is 0. A missing speed is 0 unless ``need_speed``: then a ValueError
+    names ``who`` and ``why`` the speeds are needed."""
+    if hasattr(phase, "angle") and hasattr(phase, "spin"):
+        ang, spd = phase.angle(spool), phase.spin(spool)
+    else:
+        if spool is not None:
+            ang = phase[spool]
+        elif len(phase) == 1:
+            ang = next(iter(phase.values()))
+        else:
+            ang = None
+        spd = None
+    if spd is None and need_speed:
+        raise ValueError(f"{who} needs the spool speeds{f' ({why})' if why else ''}: pass a "
+                         "SpoolState (windmill_fe.problem), not a plain dict of angles")
+    return (np.array(np.broadcast_to(np.asarray(0.0 if ang is None else ang, float), (n_t,))),
+            np.array(np.broadcast_to(np.asarray(0.0 if spd is None else spd, float), (n_t,))))
+
+
 class NonlinearProblem:
     """The linear system, its nonlinear elements and the excitation at a given speed law."""
 
