@@ -1,0 +1,99 @@
+"""Correlation of measured and model modes and FRFs: MAC, auto-MAC, mode pairing, FRAC.
+
+* MAC_jk = |ψ_jᴴ φ_k|² / (‖ψ_j‖² ‖φ_k‖²) (Allemang & Brown 1982), between the columns of two
+  shape matrices (rows: the same measured DOFs); auto-MAC of one set with itself.
+* Pairing: each measured mode gets one model mode by the assignment (Hungarian,
+  ``scipy.optimize.linear_sum_assignment``) that minimises Σ (1 − MAC) + w_f |ln(f_a/f_m)|;
+  with fewer than two measured DOFs (MAC is 1 for any pair) by frequency alone.
+* Frequency error (f_model − f_measured) / f_measured.
+* FRAC (frequency response assurance criterion) per (output, input) pair:
+  |Σ_ω H_mᴴ H_a|² / (Σ|H_m|² Σ|H_a|²).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from ..linear import mac as _mac
+
+
+def mac(measured, model) -> np.ndarray:
+    """MAC matrix (n_measured, n_model) between shape columns (rows: the same DOFs)."""
+    A, B = np.asarray(measured), np.asarray(model)
+    if A.ndim != 2 or B.ndim != 2 or A.shape[0] != B.shape[0]:
+        raise ValueError(f"MAC needs two shape matrices with the same rows (DOFs), found "
+                         f"{A.shape} and {B.shape}")
+    return _mac(A, B)
+
+
+def auto_mac(shapes) -> np.ndarray:
+    """MAC of a shape set with itself (off-diagonal terms show spatial aliasing)."""
+    return mac(shapes, shapes)
+
+
+@dataclass
+class Pairing:
+    """Measured mode j ↔ model mode ``model_index[j]``; ``mac`` the paired MAC (NaN without
+    shapes), ``error`` the relative frequency error of each pair."""
+
+    model_index: np.ndarray
+    mac: np.ndarray
+    frequency_measured: np.ndarray
+    frequency_model: np.ndarray
+
+    @property
+    def error(self) -> np.ndarray:
+        return (self.frequency_model - self.frequency_measured) / self.frequency_measured
+
+
+def pair_modes(f_measured, f_model, shapes_measured=None, shapes_model=None,
+               frequency_weight: float = 1.0) -> Pairing:
+    """Pair measured modes to model modes (see module docstring). Shapes are (n_dof, n_modes)
+    on the same DOFs, or None to pair by frequency only."""
+    fm = np.asarray(f_measured, float).ravel()
+    fa = np.asarray(f_model, float).ravel()
+    if fa.size < fm.size:
+        raise ValueError(f"{fm.size} measured modes but only {fa.size} model modes to pair "
+                         "them with: compute more model modes")
+    if np.any(fm <= 0) or np.any(fa <= 0):
+        raise ValueError("mode pairing needs positive frequencies")
+    cost = frequency_weight * np.abs(np.log(fa[None, :] / fm[:, None]))
+    M = None
+    if shapes_measured is not None and shapes_model is not None:
+        M = mac(shapes_measured, shapes_model)
+        if np.asarray(shapes_measured).shape[0] >= 2:
+            cost = cost + (1.0 - M)
+    rows, cols = linear_sum_assignment(cost)
+    idx = np.empty(fm.size, int)
+    idx[rows] = cols
+    pm = M[np.arange(fm.size), idx] if M is not None else np.full(fm.size, np.nan)
+    return Pairing(idx, pm, fm, fa[idx])
+
+
+def frac(H_measured, H_model) -> np.ndarray:
+    """FRAC per (output, input) pair of H[f, out, in] arrays (same frequency lines)."""
+    Hm, Ha = np.asarray(H_measured), np.asarray(H_model)
+    if Hm.shape != Ha.shape:
+        raise ValueError(f"FRAC needs FRFs on the same lines and DOFs, found {Hm.shape} and "
+                         f"{Ha.shape}")
+    num = np.abs(np.sum(np.conj(Hm) * Ha, axis=0)) ** 2
+    den = np.sum(np.abs(Hm) ** 2, axis=0) * np.sum(np.abs(Ha) ** 2, axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+
+
+def normalised_shapes(shapes) -> np.ndarray:
+    """Real shapes scaled to unit norm with the largest component positive (for tables)."""
+    S = np.real_if_close(np.asarray(shapes))
+    if np.iscomplexobj(S):  # complex measured shapes: rotate each onto its best real line
+        ang = 0.5 * np.angle(np.sum(S ** 2, axis=0))
+        S = np.real(S * np.exp(-1j * ang)[None, :])
+    S = S / np.linalg.norm(S, axis=0, keepdims=True)
+    k = np.argmax(np.abs(S), axis=0)
+    return S * np.sign(S[k, np.arange(S.shape[1])])[None, :]
+
+
+__all__ = ["mac", "auto_mac", "Pairing", "pair_modes", "frac", "normalised_shapes"]

@@ -1,0 +1,472 @@
+"""Sensitivity-based FE model updating against measured modes or FRFs.
+
+``update(model, measured, params, objective=...)`` minimises ½‖r(p)‖² with
+``scipy.optimize.least_squares`` (trust-region reflective, bounds, parameters scaled by their
+``scale``: x = p / scale):
+
+* ``"frequencies"``: r_k = w_k (f_k(p) − f̃_k) / f̃_k over the paired modes (MAC + frequency
+  assignment, re-paired at every evaluation);
+* ``"frequencies+shapes"``: plus w_s (s_k φ̂_k(p) − ψ̂_k) with φ̂ = φ_o/‖φ_o‖ the model shape at
+  the measured DOFs, ψ̂ the (real-normalised) measured shape, s_k = sign(φ̂_kᵀψ̂_k);
+  dφ̂ = (I − φ̂φ̂ᵀ) dφ_o / ‖φ_o‖;
+* ``"frf"``: r = w (H(p, ω) − H̃(ω)) / |H̃(ω)| (real and imaginary parts) on the lines in
+  [fmin, fmax], H by modal synthesis of all block modes with modal damping ζ_k taken from the
+  measured modes (rigid-body modes: −φφᵀ/ω²); Jacobian by forward differences.
+
+The modal objectives use the analytic Jacobian of :mod:`.sensitivities`. Tikhonov
+regularisation adds √α (x − x₀). The parameter covariance is σ² (JᵀJ)⁻¹ (J in parameter units,
+without the regularisation rows), σ the given noise level of one residual or the estimate
+√(2 cost / (m − n)).
+
+Modal damping: the model format has no modal-damping option; the measured damping ratios are
+fitted by Rayleigh damping ζ(ω) = α/(2ω) + βω/2 (non-negative least squares) and written to
+the ``alpha``/``beta`` keys of the beam elements, the per-mode values as a comment and in the
+result.
+"""
+from __future__ import annotations
+
+import io as _io
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar, Sequence
+
+import numpy as np
+from scipy.optimize import least_squares, nnls
+
+from ..errors import ModelError
+from ..model import Model
+from ..results import FRF, Result
+from .correlation import mac as mac_matrix, normalised_shapes, pair_modes
+from .parameters import ParameterSet, UpdateParameter
+from .sensitivities import BlockModes, ModalModel, frequency_sensitivity
+
+OBJECTIVES = ("frequencies", "frequencies+shapes", "frf")
+_KIND_POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
+
+
+# ============================================================================ measured data
+
+@dataclass
+class ModalData:
+    """Measured modes: ``frequency_hz`` (n,), ``damping_ratio`` (n,) or None, ``shapes``
+    (n_dof, n) real or complex or None, ``dofs`` the (node, dof) of the shape rows."""
+
+    frequency_hz: np.ndarray
+    damping_ratio: np.ndarray | None = None
+    shapes: np.ndarray | None = None
+    dofs: list | None = None
+
+    def __post_init__(self):
+        self.frequency_hz = np.asarray(self.frequency_hz, float).ravel()
+        if self.frequency_hz.size == 0 or np.any(~(self.frequency_hz > 0)):
+            raise ValueError(f"measured frequencies must be positive, found {self.frequency_hz}")
+        n = self.frequency_hz.size
+        if self.damping_ratio is not None:
+            self.damping_ratio = np.asarray(self.damping_ratio, float).ravel()
+            if self.damping_ratio.size != n:
+                raise ValueError(f"{n} measured frequencies but {self.damping_ratio.size} "
+                                 "damping ratios")
+        if self.shapes is not None:
+            self.shapes = np.asarray(self.shapes)
+            if self.shapes.ndim != 2 or self.shapes.shape[1] != n:
+                raise ValueError(f"measured shapes must be (n_dof, {n}), found "
+                                 f"{self.shapes.shape}")
+            if self.dofs is None or len(self.dofs) != self.shapes.shape[0]:
+                raise ValueError("measured shapes need dofs: one (node, dof) label per row")
+            self.dofs = [(int(a), str(b)) for a, b in self.dofs]
+
+
+def as_modal_data(obj, dofs=None) -> ModalData:
+    """ModalData from itself, or from any object with ``frequency_hz``, ``damping_ratio`` and
+    ``shapes`` (e.g. :class:`windmill_fe.updating.extraction.ModalEstimate`), shape rows
+    labelled by ``dofs`` (default: the object's ``dofs`` or ``outputs``)."""
+    if isinstance(obj, ModalData):
+        return obj
+    if not hasattr(obj, "frequency_hz"):
+        raise ValueError(f"measured modes: expected ModalData or an object with frequency_hz, "
+                         f"found {type(obj).__name__}")
+    shapes = getattr(obj, "shapes", None)
+    labels = dofs or getattr(obj, "dofs", None) or getattr(obj, "outputs", None)
+    if shapes is not None and labels is None:
+        shapes = None
+    return ModalData(np.asarray(obj.frequency_hz), getattr(obj, "damping_ratio", None),
+                     shapes, labels)
+
+
+# ============================================================================ model FRF
+
+def modal_frf(modes: BlockModes, inputs: Sequence, outputs: Sequence, frequencies_hz,
+              damping, kind: str = "receptance") -> np.ndarray:
+    """H[f, out, in] by modal synthesis of every block mode:
+    Σ_k φ_ok φ_ik / (λ_k − ω² + 2iζ_k √λ_k ω) (rigid modes: −φφᵀ/ω²); ``damping`` is ζ per
+    flexible mode (or a scalar). ``kind`` as :class:`~windmill_fe.results.FRF`."""
+    w = 2 * np.pi * np.asarray(frequencies_hz, float)
+    if np.any(w <= 0):
+        raise ValueError("modal FRF synthesis needs frequencies > 0 Hz (free-free rigid modes)")
+    ri, ro = modes.rows(inputs), modes.rows(outputs)
+    zeta = np.zeros(len(modes.lam))
+    zeta[modes.n_rigid:] = damping
+    wk = np.sqrt(modes.lam)
+    den = modes.lam[None, :] - w[:, None] ** 2 + 2j * zeta[None, :] * wk[None, :] * w[:, None]
+    H = np.einsum("ok,ik,fk->foi", modes.Phi[ro], modes.Phi[ri], 1.0 / den)
+    return H * ((1j * w) ** _KIND_POWER[kind])[:, None, None]
+
+
+# ============================================================================ result
+
+@dataclass(eq=False)
+class UpdateResult(Result):
+    """Outcome of :func:`update`. Frequencies [Hz] of the measured modes and of their paired
+    model modes before and after updating; MAC of the pairs (NaN without measured shapes);
+    parameter values with their standard deviations from the covariance σ²(JᵀJ)⁻¹; the
+    updated model as YAML text (:meth:`write_model`)."""
+
+    names: list
+    kinds: list
+    initial: np.ndarray
+    values: np.ndarray
+    std: np.ndarray
+    covariance: np.ndarray
+    objective: str
+    success: bool
+    message: str
+    nfev: int
+    cost: float
+    sigma: float
+    f_measured: np.ndarray
+    f_before: np.ndarray
+    f_after: np.ndarray
+    mac_before: np.ndarray
+    mac_after: np.ndarray
+    damping_measured: np.ndarray
+    rayleigh: list
+    model_yaml: str = ""
+    dofs: list = field(default_factory=list)
+
+    _arrays: ClassVar = ("initial", "values", "std", "covariance", "f_measured", "f_before",
+                         "f_after", "mac_before", "mac_after", "damping_measured")
+
+    @property
+    def error_before(self) -> np.ndarray:
+        return (self.f_before - self.f_measured) / self.f_measured
+
+    @property
+    def error_after(self) -> np.ndarray:
+        return (self.f_after - self.f_measured) / self.f_measured
+
+    def parameter(self, name: str) -> float:
+        if name not in self.names:
+            raise ValueError(f"no parameter {name!r}; parameters: {', '.join(self.names)}")
+        return float(self.values[self.names.index(name)])
+
+    def table(self) -> str:
+        """Markdown tables: parameters, then paired modes before/after."""
+        lines = ["| parameter | kind | initial | updated | std | change |",
+                 "|---|---|---|---|---|---|"]
+        for n, k, a, b, s in zip(self.names, self.kinds, self.initial, self.values, self.std):
+            lines.append(f"| {n} | {k} | {a:.6g} | {b:.6g} | {s:.3g} | {100 * (b / a - 1):+.2f} % |")
+        lines += ["", "| mode | measured [Hz] | before [Hz] | error | MAC | after [Hz] | error "
+                      "| MAC | damping ratio |", "|---|---|---|---|---|---|---|---|---|"]
+        for k in range(len(self.f_measured)):
+            z = self.damping_measured[k] if self.damping_measured.size else np.nan
+            lines.append(f"| {k + 1} | {self.f_measured[k]:.5g} | {self.f_before[k]:.5g} | "
+                         f"{100 * self.error_before[k]:+.2f} % | {self.mac_before[k]:.3f} | "
+                         f"{self.f_after[k]:.5g} | {100 * self.error_after[k]:+.2f} % | "
+                         f"{self.mac_after[k]:.3f} | {z:.4g} |")
+        return "\n".join(lines)
+
+    def write_model(self, path) -> Path:
+        """Write the updated model (YAML) to ``path``; it loads with ``load_model``."""
+        if not self.model_yaml:
+            raise ValueError("this result has no model YAML (the model was built in Python)")
+        path = Path(path)
+        path.write_text(self.model_yaml, encoding="utf-8")
+        return path
+
+
+# ============================================================================ update
+
+def _rayleigh(f_hz, zeta) -> list:
+    """[α, β] ≥ 0 of ζ(ω) = α/(2ω) + βω/2 fitted to measured damping (least squares)."""
+    w = 2 * np.pi * np.asarray(f_hz)
+    A = np.column_stack([0.5 / w, 0.5 * w])
+    s = np.array([w.min() * 2, 2 / w.max()])  # column scaling for a well-posed NNLS
+    coef, _ = nnls(A * s, np.asarray(zeta))
+    return [float(coef[0] * s[0]), float(coef[1] * s[1])]
+
+
+def _dump_yaml(raw: dict, header: Sequence[str]) -> str:
+    import yaml
+    buf = _io.StringIO()
+    for h in header:
+        buf.write(f"# {h}\n")
+    yaml.safe_dump(raw, buf, sort_keys=False, default_flow_style=None, width=100)
+    return buf.getvalue()
+
+
+class _Objective:
+    """Residuals and Jacobian in scaled variables x = p / scale, cached per x."""
+
+    def __init__(self, mm: ModalModel, data: ModalData | None, frf: FRF | None, objective,
+                 weights, reg, x0, n_candidates, fmin, fmax, damping):
+        self.mm, self.data, self.frf, self.objective = mm, data, frf, objective
+        self.pset = mm.pset
+        self.scale = self.pset.scale
+        self.reg, self.x0 = reg, x0
+        self.n_cand = n_candidates
+        w = dict(weights or {})
+        unknown = set(w) - {"frequencies", "shapes", "frf"}
+        if unknown:
+            raise ValueError(f"unknown weights {sorted(unknown)}; expected frequencies, shapes, "
+                             "frf (scalars, or per-mode arrays for frequencies/shapes)")
+        self.w_f = np.broadcast_to(np.asarray(w.get("frequencies", 1.0), float),
+                                   (len(data.frequency_hz),)) if data is not None else None
+        self.w_s = float(w.get("shapes", 1.0))
+        self.w_h = float(w.get("frf", 1.0))
+        self.damping = damping
+        if data is not None and objective == "frequencies+shapes":
+            if data.shapes is None:
+                raise ValueError("objective 'frequencies+shapes' needs measured shapes")
+            self.rows = None  # set on first solve (needs the block)
+            self.psi = normalised_shapes(data.shapes)
+        if frf is not None:
+            f = np.asarray(frf.frequencies, float)
+            lo = fmin if fmin is not None else (f[f > 0].min() if np.any(f > 0) else 0)
+            hi = fmax if fmax is not None else f.max()
+            self.lines = np.flatnonzero((f >= lo) & (f <= hi) & (f > 0))
+            if self.lines.size == 0:
+                raise ValueError(f"no FRF line in [{lo:g}, {hi:g}] Hz")
+            self.H_meas = np.asarray(frf.H)[self.lines]
+            self.f_lines = f[self.lines]
+            mag = np.abs(self.H_meas)
+            self.norm = np.where(mag > 0, mag, np.inf)
+        self._x = None
+
+    # ---------------------------------------------------------------- evaluation
+    def evaluate(self, x, need_jac=True):
+        if self._x is not None and np.array_equal(x, self._x) and (self._J is not None
+                                                                   or not need_jac):
+            return self._r, self._J
+        values = x * self.scale
+        model, system, modes = self.mm.solve(values)
+        r, J = [], []
+        if self.objective == "frf":
+            r.append(self._frf_residual(modes))
+            J = None
+        else:
+            rr, JJ = self._modal(values, system, modes, need_jac)
+            r.append(rr)
+            J = JJ
+        if self.reg:
+            r.append(np.sqrt(self.reg) * (x - self.x0))
+            if J is not None:
+                J = np.vstack([J, np.sqrt(self.reg) * np.eye(len(x))])
+        self._x, self._r, self._J = x.copy(), np.concatenate(r), J
+        return self._r, J
+
+    def pairing(self, modes: BlockModes):
+        fa = modes.frequency_hz[:self.n_cand]
+        flex = modes.flexible[:self.n_cand]
+        Sa = Sm = None
+        if self.data.shapes is not None:
+            rows = modes.rows(self.data.dofs)
+            Sa, Sm = modes.Phi[rows][:, flex], self.data.shapes
+        return pair_modes(self.data.frequency_hz, fa, Sm, Sa), flex
+
+    def _modal(self, values, system, modes, need_jac):
+        pr, flex = self.pairing(modes)
+        sel = flex[pr.model_index]
+        fm = self.data.frequency_hz
+        fa = pr.frequency_model
+        r = [self.w_f * (fa - fm) / fm]
+        J = None
+        shapes = self.objective == "frequencies+shapes"
+        if need_jac:
+            dlam, dPhi = self.mm.sensitivities(values, system, modes, sel, vectors=shapes)
+            df = frequency_sensitivity(modes.lam[sel], dlam)  # (n_sel, n_p), Hz per unit p
+            J = [(self.w_f / fm)[:, None] * df * self.scale[None, :]]
+        if shapes:
+            rows = modes.rows(self.data.dofs)
+            phi = modes.Phi[rows][:, sel]
+            nrm = np.linalg.norm(phi, axis=0)
+            ph = phi / nrm
+            s = np.sign(np.sum(ph * self.psi, axis=0))
+            s[s == 0] = 1.0
+            r.append((self.w_s * (s * ph - self.psi)).ravel(order="F"))
+            if need_jac:
+                dpo = dPhi[rows]  # (n_o, n_sel, n_p)
+                proj = dpo - ph[:, :, None] * np.einsum("ok,okp->kp", ph, dpo)[None]
+                dph = proj / nrm[None, :, None] * s[None, :, None]
+                Js = self.w_s * dph * self.scale[None, None, :]
+                J.append(np.transpose(Js, (1, 0, 2)).reshape(-1, len(values)))
+        return np.concatenate(r), (np.vstack(J) if J is not None else None)
+
+    def modal_damping(self, modes: BlockModes) -> np.ndarray:
+        """ζ per flexible block mode: the measured ζ of the paired mode, else their mean."""
+        n_flex = len(modes.lam) - modes.n_rigid
+        if self.data is None or self.data.damping_ratio is None:
+            if self.damping is None:
+                raise ValueError("the FRF objective needs modal damping: measured modes with "
+                                 "damping ratios, or damping=<ζ>")
+            return np.broadcast_to(np.asarray(self.damping, float), (n_flex,)).copy()
+        z = np.full(n_flex, float(np.mean(self.data.damping_ratio)))
+        pr = pair_modes(self.data.frequency_hz, modes.frequency_hz)
+        z[pr.model_index] = self.data.damping_ratio
+        return z
+
+    def _frf_residual(self, modes):
+        z = self.modal_damping(modes)
+        H = modal_frf(modes, self.frf.inputs, self.frf.outputs, self.f_lines, z, self.frf.kind)
+        d = (H - self.H_meas) / self.norm
+        return self.w_h * np.concatenate([d.real.ravel(), d.imag.ravel()])
+
+    def residual(self, x):
+        return self.evaluate(x, need_jac=False)[0]
+
+    def jacobian(self, x):
+        return self.evaluate(x, need_jac=True)[1]
+
+
+def _paired(obj: _Objective, modes):
+    pr, flex = obj.pairing(modes)
+    return pr.frequency_model, pr.mac
+
+
+def update(model: Model, measured, params, *, objective: str = "frequencies",
+           weights: dict | None = None, regularization: float | None = None,
+           dofs: Sequence[str] | None = ("uy", "rz"), frf: FRF | None = None,
+           fmin: float | None = None, fmax: float | None = None, damping=None,
+           start=None, noise_sigma: float | None = None, n_candidates: int | None = None,
+           max_nfev: int = 200, rigid_tol: float = 1e-5,
+           write_damping: bool = True) -> UpdateResult:
+    """Update ``params`` of ``model`` so that it matches ``measured``.
+
+    Parameters
+    ----------
+    model
+        The model to update (a :class:`Model` loaded from YAML for write-back).
+    measured
+        Measured modes (:class:`ModalData` or an extraction result), or an FRF (``H[f, out,
+        in]``, labels (node, dof)) for ``objective="frf"``.
+    params
+        :class:`UpdateParameter` list or a bound :class:`ParameterSet`.
+    objective
+        "frequencies", "frequencies+shapes" or "frf" (see the module docstring).
+    weights
+        ``{"frequencies": w or per-mode array, "shapes": w, "frf": w}``.
+    regularization
+        Tikhonov weight α on ‖x − x₀‖² (x scaled parameters, x₀ the start).
+    dofs
+        DOF names of the decoupled block the modes are computed on (default one bending
+        plane, ``("uy", "rz")``); None for every DOF.
+    frf
+        The measured FRF when ``measured`` holds modes (FRF objective, report overlays).
+    start
+        Start values (default: the parameters' ``initial``).
+    noise_sigma
+        Standard deviation of one residual due to noise, for the covariance (default: estimated
+        from the final residual).
+    """
+    if objective not in OBJECTIVES:
+        raise ValueError(f"unknown objective {objective!r}; expected one of "
+                         f"{', '.join(OBJECTIVES)}")
+    pset = params if isinstance(params, ParameterSet) else ParameterSet(list(params), model)
+    if pset.model is not model:
+        pset = ParameterSet(pset.params, model)
+    data = None
+    if isinstance(measured, FRF):
+        frf = measured if frf is None else frf
+    elif measured is not None:
+        data = as_modal_data(measured)
+    if objective != "frf" and data is None:
+        raise ValueError(f"objective {objective!r} needs measured modes (frequency_hz, ...); "
+                         "got an FRF: extract modes first or use objective='frf'")
+    if objective == "frf" and frf is None:
+        raise ValueError("objective 'frf' needs a measured FRF (measured=FRF or frf=FRF)")
+    mm = ModalModel(pset, dofs, rigid_tol)
+    n_meas = len(data.frequency_hz) if data is not None else 0
+    n_cand = n_candidates or (n_meas + max(4, n_meas))
+    x0 = (pset.initial if start is None else pset.check_values(start)) / pset.scale
+    lb, ub = pset.lower / pset.scale, pset.upper / pset.scale
+    if np.any(x0 < lb) or np.any(x0 > ub):
+        raise ValueError("start values outside the parameter bounds")
+    obj = _Objective(mm, data, frf, objective, weights, regularization or 0.0, x0, n_cand,
+                     fmin, fmax, damping)
+
+    _, sys0, modes0 = mm.solve(x0 * pset.scale)
+    if objective == "frf":
+        sol = least_squares(obj.residual, x0, bounds=(lb, ub), method="trf",
+                            x_scale=1.0, max_nfev=max_nfev, diff_step=1e-7)
+        Jx = sol.jac
+    else:
+        sol = least_squares(obj.residual, x0, jac=obj.jacobian, bounds=(lb, ub),
+                            method="trf", x_scale=1.0, max_nfev=max_nfev,
+                            xtol=1e-12, ftol=1e-12, gtol=1e-12)
+        Jx = obj.jacobian(sol.x)
+    values = sol.x * pset.scale
+    n_reg = len(x0) if regularization else 0
+    r = obj.residual(sol.x)
+    r_data = r[:len(r) - n_reg] if n_reg else r
+    Jd = np.asarray(Jx)[:len(r) - n_reg] if n_reg else np.asarray(Jx)
+    m_, n_ = len(r_data), len(values)
+    if noise_sigma is not None:
+        sigma = float(noise_sigma)
+    else:
+        sigma = float(np.sqrt(np.sum(r_data ** 2) / (m_ - n_))) if m_ > n_ else np.nan
+    Jp = Jd / pset.scale[None, :]
+    try:
+        cov = sigma ** 2 * np.linalg.inv(Jp.T @ Jp)
+    except np.linalg.LinAlgError:
+        cov = np.full((n_, n_), np.inf)
+    std = np.sqrt(np.abs(np.diag(cov)))
+
+    model1, sys1, modes1 = mm.solve(values)
+    if data is not None:
+        fb, mb = _paired(obj, modes0)
+        fa, ma = _paired(obj, modes1)
+        fm = data.frequency_hz
+        zeta = data.damping_ratio if data.damping_ratio is not None else np.zeros(0)
+    else:
+        fm = fb = fa = mb = ma = zeta = np.zeros(0)
+    rayleigh: list = []
+    yaml_text = ""
+    if model.raw is not None:
+        raw = pset.write_back(values)
+        header = [f"updated by windmill_fe.updating.update ({objective}) from "
+                  f"{model.source or model.name}"]
+        header += [f"  {n} = {v:.9g} (std {s:.3g}, initial {a:.9g})"
+                   for n, v, s, a in zip(pset.names, values, std, pset.initial)]
+        if write_damping and zeta.size:
+            rayleigh = _rayleigh(fm, zeta)
+            header.append("measured modal damping (the model format has no modal damping; "
+                          "Rayleigh fit written to the beams' alpha, beta):")
+            header += [f"  mode {k + 1}: {f:.6g} Hz, zeta = {z:.5g}"
+                       for k, (f, z) in enumerate(zip(fm, zeta))]
+            header.append(f"  alpha = {rayleigh[0]:.6g} 1/s, beta = {rayleigh[1]:.6g} s")
+            for i, el in enumerate(model.elements):
+                fields = getattr(type(el), "fields", {})
+                yp = getattr(el, "yaml_path", None)
+                if yp and "alpha" in fields and "beta" in fields:
+                    from ..io.overrides import parse_override
+                    entry = raw["elements"][parse_override(yp + "=0")[0][1]]
+                    entry["alpha"], entry["beta"] = rayleigh
+        yaml_text = _dump_yaml(raw, header)
+    res = UpdateResult(names=pset.names, kinds=[p.kind for p in pset.params],
+                       initial=pset.initial, values=values, std=std, covariance=cov,
+                       objective=objective, success=bool(sol.success), message=str(sol.message),
+                       nfev=int(sol.nfev), cost=float(sol.cost), sigma=sigma,
+                       f_measured=np.asarray(fm, float), f_before=np.asarray(fb, float),
+                       f_after=np.asarray(fa, float), mac_before=np.asarray(mb, float),
+                       mac_after=np.asarray(ma, float), damping_measured=np.asarray(zeta, float),
+                       rayleigh=rayleigh, model_yaml=yaml_text,
+                       dofs=list(dofs) if dofs is not None else [])
+    res.model = model1  # the updated model object (not saved)
+    res.modes = modes1
+    res.modes_before = modes0
+    res.modal_damping = obj.modal_damping(modes1) if (data is not None and data.damping_ratio
+                                                       is not None) or damping is not None \
+        else None
+    return res
+
+
+__all__ = ["update", "UpdateResult", "ModalData", "as_modal_data", "modal_frf", "OBJECTIVES"]
