@@ -116,7 +116,8 @@ class Result:
         if name not in _TYPES:  # result types defined by the solver modules register on import
             import importlib
             for mod in ("windmill_fe.solvers.base", "windmill_fe.solvers.time",
-                        "windmill_fe.solvers.continuation", "windmill_fe.solvers.search"):
+                        "windmill_fe.solvers.continuation", "windmill_fe.solvers.search",
+                        "windmill_fe.updating.measured", "windmill_fe.updating.extraction"):
                 try:
                     importlib.import_module(mod)
                 except ImportError:
