@@ -371,6 +371,7 @@ class HarmonicBalance:
         self.tol = float(tol)
         self.max_iter = int(max_iter)
         self._cache: OrderedDict = OrderedDict()
+        self._last_jac = None   # (λ, Ω, Y_nl, ∂f/∂q, ∂f/∂v) of the last AFT Jacobian
         self._parts = None
         self._mats = None
         self._spools = self._unbalance_spools()
@@ -636,20 +637,28 @@ class HarmonicBalance:
 
     def _aft(self, Ynl, speed, jacobian: bool, dspeed: bool = False):
         q, v, phi = self._nl_time(Ynl, speed)
-        f, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=jacobian or dspeed,
-                                             speed=speed)
+        N = self.n_time
+        if dspeed:
+            # the explicit speed dependence by a central difference at frozen q, v, φ: the
+            # samples at Ω ± h ride along in the same (vectorized) element call, 3N samples
+            h = 1e-6 * max(1.0, abs(speed))
+            sp3 = np.repeat(np.array([speed, speed + h, speed - h]), N)
+            f3, Ju, Jv = self.problem.evaluate_nl(np.tile(q, 3), np.tile(v, 3),
+                                                  np.tile(phi, 3), jacobian=True, speed=sp3)
+            f, fp, fm = f3[:, :N], f3[:, N:2 * N], f3[:, 2 * N:]
+            Ju, Jv = Ju[..., :N], Jv[..., :N]
+        else:
+            f, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=jacobian, speed=speed)
         F = (f @ self._Gf.T).T                                   # (n_b, n_nl)
         E = None
         if jacobian:
             E = self._aft_jacobian(Ju, Jv, speed / self.nu)
+            self._last_jac = (None, speed, Ynl.copy(), Ju, Jv)   # for linearization()
         dF = None
         if dspeed:
             # velocity dependence: v = (Ω/ν) dq/dθ  ->  ∂v/∂Ω = v/Ω = (1/ν) dq/dθ
             dvdw = (self._Gd @ Ynl).T / self.nu
             g = np.einsum("ijt,jt->it", Jv, dvdw)
-            h = 1e-6 * max(1.0, abs(speed))
-            fp = self.problem.evaluate_nl(q, v, phi, jacobian=False, speed=speed + h)[0]
-            fm = self.problem.evaluate_nl(q, v, phi, jacobian=False, speed=speed - h)[0]
             g = g + (fp - fm) / (2 * h)
             dF = (g @ self._Gf.T).T
         return F, E, dF
@@ -698,7 +707,10 @@ class HarmonicBalance:
         Ynl = Y[:, self._nl_u]
         want_ds = dlam and self.parameter.kind == "speed"
         if self.n_nl:
+            self._last_jac = None
             Fnl, E, dFnl = self._aft(Ynl, speed, jacobian, want_ds)
+            if self._last_jac is not None:   # keyed by λ too (a non-speed parameter)
+                self._last_jac = (float(lam),) + self._last_jac[1:]
         else:
             Fnl, E, dFnl = np.zeros((self.n_blocks, 0)), None, None
         yv = Y.ravel()
@@ -845,6 +857,14 @@ class HarmonicBalance:
         N = self.n_time if n_time is None else int(n_time)
         th = 2 * np.pi * np.arange(N) / N
         if self.n_nl:
+            last = getattr(self, "_last_jac", None)
+            if N == self.n_time and last is not None and last[0] == float(lam) and \
+                    last[1] == speed and np.array_equal(last[2], Y[:, self._nl_u]):
+                # the Jacobians of the last AFT evaluation at this very point (continuation's
+                # accepted corrector iterate)
+                Ju, Jv = last[3], last[4]
+                return dict(speed=speed, omega=speed / self.nu, theta=th, Ju=Ju, Jv=Jv,
+                            nl_index=self.nl_index, M=d["M"], D=d["D"], K=d["K"], nu=self.nu)
             if N == self.n_time:
                 q, v, phi = self._nl_time(Y[:, self._nl_u], speed)
             else:

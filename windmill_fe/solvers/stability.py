@@ -81,20 +81,33 @@ import scipy.sparse.linalg as spla
 __all__ = ["HillResult", "hill_stability", "hill_matrices", "select_exponents"]
 
 
+_BLAS_CONTROLLER = []   # one threadpoolctl controller, found once (the library scan: ~1 ms)
+
+
 def _one_blas_thread():
     """Context limiting BLAS to one thread (threadpoolctl, as windmill_fe.linear does): the dense
     eigen-solution of a Hill matrix of a few hundred unknowns ran ~100× slower with two OpenBLAS
     threads than with one on the busy 2-core test machine (6 s vs 0.06 s for 168 × 168
-    complex)."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # optional
+    complex). The controller (which scans the loaded libraries) is built once per process."""
+    if not _BLAS_CONTROLLER:
+        try:
+            from threadpoolctl import ThreadpoolController
+        except ImportError:  # optional
+            _BLAS_CONTROLLER.append(None)
+        else:
+            _BLAS_CONTROLLER.append(ThreadpoolController())
+    ctl = _BLAS_CONTROLLER[0]
+    if ctl is None:
         return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
+    return ctl.limit(limits=1, user_api="blas")
 
 #: smallest Hill truncation used by default (see the module doc: H = 1 is too small even for
 #: the exact single-harmonic rub orbit, whose linearization couples n with n ± 2)
 DEFAULT_MIN_H = 6
+#: the two small Hill bases tried first by default (the convergence check of hill_stability) ...
+ADAPTIVE_H = (3, 5)
+#: ... and the largest distance of their Floquet multipliers accepted as converged
+DEFAULT_CONVERGENCE_TOL = 1e-9
 #: two Hill eigenpairs are copies of one exponent if |λ_j − λ_i − imω| ≤ DEDUPE_TOL ω + 1e-9 |λ_i|
 #: for an integer m ≠ 0 (loose enough for the slow Hill convergence of non-smooth contact, where
 #: the copies' real parts differ by ~1e-3) ...
@@ -166,15 +179,16 @@ def _craig_bampton(M, D, K, m, n_modes):
 
 # ------------------------------------------------------------------------------ matrices
 
-def hill_matrices(lin: dict, H: int, method: str = "full", n_modes: int = 30):
+def hill_matrices(lin: dict, H: int, method: str = "full", n_modes: int = 30, basis=None):
     """(M̃, C̃, Ẽ) of Hill's quadratic eigenproblem in the complex basis n = −H..H (block-major,
-    blocks of the (possibly reduced) DOFs), and the (reduced) mass matrix of one block."""
+    blocks of the (possibly reduced) DOFs), and the (reduced) mass matrix of one block.
+    ``basis``: a precomputed Craig–Bampton basis for ``method='craig_bampton'``."""
     M, D, K = lin["M"], lin["D"], lin["K"]
     nl = np.asarray(lin["nl_index"], np.int64)
     w = float(lin["omega"])
     Ju, Jv = lin["Ju"], lin["Jv"]
     if method == "craig_bampton" and nl.size:
-        T = _craig_bampton(M, D, K, nl, n_modes)
+        T = _craig_bampton(M, D, K, nl, n_modes) if basis is None else basis
         Md, Dd, Kd = (T.T @ (A @ T) for A in (sp.csr_matrix(M), sp.csr_matrix(D),
                                                 sp.csr_matrix(K)))
         pos = np.arange(nl.size)
@@ -234,8 +248,8 @@ def _finite_mask(alpha, beta, scale):
 
 def _solve_qep(Mt, Ct, Et, scale, Md):
     """Eigenvalues and the S-part of the eigenvectors of λ²M + λC + E (finite ones only);
-    M̃ = I ⊗ Md."""
-    sz = Mt.shape[0]
+    M̃ = I ⊗ Md (``Mt`` may be None: formed from Md when needed)."""
+    sz = Et.shape[0]
     nd = Md.shape[0]
     I = np.eye(sz)
     Z = np.zeros((sz, sz))
@@ -253,6 +267,8 @@ def _solve_qep(Mt, Ct, Et, scale, Md):
         lam, V = sla.eig(A, check_finite=False)
         keep = np.isfinite(lam)
     else:
+        if Mt is None:
+            Mt = np.kron(np.eye(sz // nd), Md)
         A = np.block([[Z, I], [-Et, -Ct]])
         B = np.block([[I, Z], [Z, Mt]])
         ab, V = sla.eig(A, B, homogeneous_eigvals=True, check_finite=False)
@@ -285,6 +301,19 @@ def _is_copy(lam, Sb, i, j, omega) -> bool:
     return den > 0 and num / den > DEDUPE_ALIGN
 
 
+def _copy_of_any(lam, Sb, taken, j, omega) -> bool:
+    """Is eigenpair j a shifted copy (:func:`_is_copy`) of any of ``taken``? The eigenvalue test
+    vectorized over ``taken``, the eigenvector test only for those that pass it."""
+    if omega <= 0 or not taken:
+        return False
+    t = np.asarray(taken)
+    d = lam[j] - lam[t]
+    m = np.round(d.imag / omega)
+    near = (m != 0) & (np.abs(m) < Sb.shape[0]) & (
+        np.abs(d - 1j * m * omega) <= DEDUPE_TOL * omega + 1e-9 * np.abs(lam[t]))
+    return any(_is_copy(lam, Sb, i, j, omega) for i in t[near])
+
+
 def select_exponents(lam, S, n_phys, nb, omega, selection="centre"):
     """Indices of the n_phys physically meaningful exponents among Hill eigenvalues ``lam``
     with eigenvector S-parts (sz, n_eig) of nb harmonic blocks; also centroid and w_0."""
@@ -310,7 +339,7 @@ def select_exponents(lam, S, n_phys, nb, omega, selection="centre"):
     for j in order:
         if len(taken) == n_phys:
             break
-        if not any(_is_copy(lam, Sb, i, j, omega) for i in taken):
+        if not _copy_of_any(lam, Sb, taken, j, omega):
             taken.append(j)
     if len(taken) < n_phys:  # not enough distinct ones: fill in rank order
         rest = [j for j in order if j not in taken]
@@ -320,14 +349,25 @@ def select_exponents(lam, S, n_phys, nb, omega, selection="centre"):
 
 def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
                    selection: str = "centre", tol: float | None = None, method: str = "auto",
-                   n_modes: int | None = None, max_size: int = 800) -> HillResult:
+                   n_modes: int | None = None, max_size: int = 800,
+                   convergence_tol: float | None = DEFAULT_CONVERGENCE_TOL) -> HillResult:
     """Hill stability of the harmonic-balance solution y at λ of ``formulation`` (a
     :class:`~windmill_fe.solvers.hbm.HarmonicBalance`, or anything with a ``linearization(y,
     lam, n_time)`` giving the same dict). ``harmonics`` H of the Hill basis −H..H (default: the
     largest retained harmonic k, whatever the HBM set skips, but at least
     :data:`DEFAULT_MIN_H`); the element Jacobians are sampled on the HBM grid, or on a finer
     one when it has fewer than 4H + 1 angles. See the module doc for ``selection``, ``tol``,
-    ``method``, ``n_modes`` and ``max_size``."""
+    ``method``, ``n_modes`` and ``max_size``.
+
+    Default truncation with a convergence check (``harmonics=None``, ``convergence_tol`` > 0):
+    the exponents are first computed in the small bases H = ADAPTIVE_H[0] and ADAPTIVE_H[1];
+    if both give the same number of exponents, the same verdict, and Floquet multipliers
+    e^{λT} that match within ``convergence_tol`` (largest distance of a multiplier of one set
+    to the nearest of the other), the larger one is returned (its error is below that
+    difference for the geometric convergence of a smooth orbit). Otherwise — or with
+    ``convergence_tol=None``, an explicit ``harmonics`` or ``selection='imag'`` (whose choice
+    of copies depends on the truncation by design) — the default basis is solved directly. The eigen-solution costs ~(2H+1)³: at H = 10 the check path is ~5× cheaper."""
+    explicit = harmonics is not None
     if harmonics is None:
         harmonics = max(int(np.max(getattr(formulation, "harmonics", [1]))), DEFAULT_MIN_H)
     H = max(int(harmonics), 0)
@@ -346,24 +386,117 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
         n_modes = 30
     if method == "craig_bampton":
         n_modes = int(min(n_modes, n - nl.size))
+    w = float(lin["omega"])
+    if convergence_tol is not None and convergence_tol < 0:
+        raise ValueError(f"convergence_tol must be >= 0 or None, got {convergence_tol!r}")
+    adaptive = (not explicit and convergence_tol and w > 0 and ADAPTIVE_H[1] < H
+                and selection != "imag")
     with _one_blas_thread():
-        return _hill(lin, H, nb, float(lin["omega"]), method, n_modes, selection, tol)
+        if adaptive:
+            T = None    # one Craig–Bampton basis for both truncations
+            if method == "craig_bampton" and nl.size:
+                T = _craig_bampton(lin["M"], lin["D"], lin["K"], nl, n_modes)
+            small = [_hill(lin, h, 2 * h + 1, w, method, n_modes, selection, tol, basis=T)
+                     for h in ADAPTIVE_H]
+            if _same_exponents(*small, convergence_tol):
+                return small[1]
+        return _hill(lin, H, nb, w, method, n_modes, selection, tol)
 
 
-def _hill(lin, H, nb, w, method, n_modes, selection, tol) -> HillResult:
-    Mt, Ct, Et, Md = hill_matrices(lin, H, method, n_modes)
+def _same_exponents(a: HillResult, b: HillResult, tol: float) -> bool:
+    """Same count, same verdict and Floquet multipliers within ``tol`` of each other."""
+    if a.exponents.size != b.exponents.size or a.stable != b.stable:
+        return False
+    ma, mb = a.multipliers, b.multipliers
+    if not (np.all(np.isfinite(ma)) and np.all(np.isfinite(mb))):
+        return False
+    d = np.abs(ma[:, None] - mb[None, :])
+    return bool(max(d.min(axis=1).max(), d.min(axis=0).max()) <= tol) if d.size else True
+
+
+def _block_matrices(lin, method, n_modes, basis=None):
+    """Dense (M, D, K) of one harmonic block — all DOFs, or Craig–Bampton reduced — and the
+    positions of the nonlinear DOFs in it."""
+    M, D, K = lin["M"], lin["D"], lin["K"]
+    nl = np.asarray(lin["nl_index"], np.int64)
+    if method == "craig_bampton" and nl.size:
+        T = _craig_bampton(M, D, K, nl, n_modes) if basis is None else basis
+        return tuple(T.T @ (sp.csr_matrix(A) @ T) for A in (M, D, K)) + (np.arange(nl.size),)
+    return tuple(np.asarray(A.toarray() if sp.issparse(A) else A, float)
+                 for A in (M, D, K)) + (nl,)
+
+
+def _real_hill_matrices(lin, H, blocks):
+    """(C̃, Ẽ) of Hill's QEP (3.30) built directly in the real basis s = a_0 + Σ a_k cos kθ +
+    b_k sin kθ, blocks [a_0, a_1, b_1, …, a_H, b_H] (M̃ = I ⊗ M): with ∂ the θ-derivative on
+    the coefficients (cos kθ → −k sin kθ, sin kθ → k cos kθ) and T(J) the real harmonic
+    operator of a time-varying Jacobian (the HBM's AFT Jacobian, Re/Im of Ĵ_{k−j} ± Ĵ_{k+j}),
+
+        C̃ = I ⊗ D + 2ω ∂ ⊗ M − T(J_v)
+        Ẽ = I ⊗ K + ω ∂ ⊗ D + ω² ∂² ⊗ M − T(J_q) − ω T(J_v) (∂ ⊗ I)
+
+    — the same matrices as the exponential-basis ones of :func:`hill_matrices` under the real
+    similarity of the cos/sin basis, without forming the complex ones."""
+    Md, Dd, Kd, pos = blocks
+    w = float(lin["omega"])
+    nd, nb = Md.shape[0], 2 * H + 1
+    ka = np.concatenate([[0], np.repeat(np.arange(1, H + 1), 2)])
+    bsin = np.zeros(nb, bool)
+    bsin[2::2] = True
+    dth = np.zeros((nb, nb))                       # ∂ on the coefficient vector
+    kk = np.arange(1, H + 1)
+    dth[2 * kk, 2 * kk - 1] = -kk                  # cos kθ -> −k sin kθ
+    dth[2 * kk - 1, 2 * kk] = kk                   # sin kθ -> k cos kθ
+    # block structure: ∂ couples cos_k and sin_k, ∂² = −k² on both
+    C4, E4 = np.zeros((nb, nd, nb, nd)), np.zeros((nb, nd, nb, nd))
+    ii, k2 = np.arange(nb), (w * ka)[:, None, None] ** 2
+    C4[ii, :, ii, :] = Dd
+    E4[ii, :, ii, :] = Kd[None] - k2 * Md[None]
+    c, s = 2 * kk - 1, 2 * kk                                  # cos_k, sin_k blocks
+    wk = (w * kk)[:, None, None]
+    C4[s, :, c, :] = -2 * wk * Md[None]
+    C4[c, :, s, :] = 2 * wk * Md[None]
+    E4[s, :, c, :] = -wk * Dd[None]
+    E4[c, :, s, :] = wk * Dd[None]
+    Cr, Er = C4.reshape(nb * nd, nb * nd), E4.reshape(nb * nd, nb * nd)
+    Ju, Jv = lin["Ju"], lin["Jv"]
+    if len(pos):
+        N = Ju.shape[-1]
+        idx_d = (ka[:, None] - ka[None, :]) % N
+        idx_s = (ka[:, None] + ka[None, :]) % N
+        case = bsin[:, None].astype(int) * 2 + bsin[None, :].astype(int)  # cc, cs, sc, ss
+        half = np.where(ka == 0, 0.5, 1.0)[:, None]
+
+        def T(J):   # (nb, n_nl, nb, n_nl)
+            Jh = np.fft.fft(J, axis=-1) / N
+            P, Q = Jh[:, :, idx_d] + Jh[:, :, idx_s], Jh[:, :, idx_d] - Jh[:, :, idx_s]
+            op = np.where(case == 0, P.real, np.where(case == 2, -P.imag,
+                                                      np.where(case == 1, Q.imag, Q.real)))
+            return (op * half).transpose(2, 0, 3, 1)
+        sel = np.ix_(ii, pos, ii, pos)
+        E4[sel] -= T(Ju)
+        if np.any(Jv):
+            Tv = T(Jv)
+            C4[sel] -= Tv
+            E4[sel] -= w * np.einsum("aibj,bc->aicj", Tv, dth)
+    return Cr, Er
+
+
+def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None) -> HillResult:
+    blocks = _block_matrices(lin, method, n_modes, basis)
+    Md = blocks[0]
+    Cr, Er = _real_hill_matrices(lin, H, blocks)
     # a magnitude bound for physical eigenvalues (to drop the infinite ones of a singular M)
-    dM = np.abs(np.diag(Mt)).real
-    pos = dM[dM > 0]
+    dMd = np.abs(np.diag(Md))
+    pos = dMd[dMd > 0]
     mref = pos.min() if pos.size else 1.0
-    scale = (H + 1) * w + np.sqrt(np.abs(np.diag(Et)).max() / mref) + \
-        np.abs(np.diag(Ct)).max() / mref + 1.0
-    # solve in the real cos/sin basis (real matrices: a real eigen-solution, ~3× cheaper than
-    # the complex one), eigenvectors mapped back to the exponential basis for the selection
-    T, Ti = _real_basis(H)
+    ediag = np.abs(np.diag(Er)).max() + H * w * np.abs(np.diag(blocks[1])).max()
+    scale = (H + 1) * w + np.sqrt(ediag / mref) + np.abs(np.diag(Cr)).max() / mref + 1.0
+    # real cos/sin basis (real matrices: a real eigen-solution, ~3× cheaper than the complex
+    # one), eigenvectors mapped back to the exponential basis for the selection
+    T, _ = _real_basis(H)
     nd = Md.shape[0]
-    Cr, Er = (_to_real_basis(A, T, Ti, nb, nd) for A in (Ct, Et))
-    lam_all, Sr, _ = _solve_qep(np.real(Mt), Cr, Er, scale, np.asarray(Md))
+    lam_all, Sr, _ = _solve_qep(None, Cr, Er, scale, np.asarray(Md))
     S = np.einsum("nm,mik->nik", T, Sr.reshape(nb, nd, -1)).reshape(nb * nd, -1)
     n_phys = int(round(lam_all.size / nb))
     idx, centroid, w0 = select_exponents(lam_all, S, n_phys, nb, w, selection)
