@@ -292,32 +292,10 @@ class Modes(Result):
 
     def plot(self, ax=None, modes: Sequence[int] | None = None, part: str = "real", **kw):
         """Mode shapes: uy (solid) and uz (dashed) along x for ``modes`` (default: the first
-        six). ``part``: "real", "imag" or "abs" of the normalised complex shape."""
-        fig, (ax,) = _figure(ax)
-        take = {"real": np.real, "imag": np.imag, "abs": np.abs}[part]
-        modes = range(min(self.n_modes, 6)) if modes is None else modes
-        for k in modes:
-            color = f"C{k % 10}"
-            lab = f"{k + 1}: {self.frequency_hz[k]:.4g} Hz {self.whirl[k]}"
-            for dof, ls in (("uy", "-"), ("uz", "--")):
-                x, phi = self.shape(k, dof)
-                if not len(x):
-                    continue
-                # one line through the first node at each axial position (the rotor, say);
-                # further nodes at an x already taken (stator, casing) as separate markers
-                first = np.r_[True, np.diff(x) > 0]
-                ax.plot(x[first], take(phi[first]), ls, color=color, marker=".", ms=3,
-                        label=lab if dof == "uy" else None, **kw)
-                if not first.all():
-                    ax.plot(x[~first], take(phi[~first]), "s" if dof == "uy" else "D",
-                            mfc="none", color=color, ms=5, ls="none")
-        ax.axhline(0.0, color="0.7", lw=0.6)
-        ax.set_xlabel("x [m]" if self.node_x is not None else "node")
-        ax.set_ylabel(f"normalised displacement ({part}; uy solid, uz dashed)")
-        ax.set_title(f"Mode shapes at {self.speed:.4g} rad/s ({self.speed * 30 / np.pi:.4g} rpm)")
-        if self.n_modes:
-            ax.legend(fontsize="small")
-        return fig
+        six). ``part``: "real", "imag" or "abs" of the normalised complex shape
+        (:func:`windmill_fe.viz.plots.mode_shapes`)."""
+        from .viz.plots import mode_shapes
+        return mode_shapes(self, ax=ax, which=modes, part=part, **kw)
 
 
 # ============================================================================ Campbell
@@ -371,50 +349,11 @@ class Campbell(Result):
         return np.asarray(self.speeds) * 30 / np.pi
 
     def plot(self, ax=None, engine_orders=None, critical=True, **kw):
-        """Frequency [Hz] against speed [rpm], each tracked mode a line coloured by its whirl
-        (forward blue, backward red, none grey) sample by sample; engine-order lines dashed;
-        critical speeds as black circles."""
-        from matplotlib.collections import LineCollection
-        from matplotlib.lines import Line2D
-
-        fig, (ax,) = _figure(ax)
-        rpm = self.speeds_rpm
-        f = self.frequencies
-        for k in range(self.n_modes):
-            pts = np.column_stack([rpm, f[:, k]])
-            if len(rpm) > 1:
-                segs = np.stack([pts[:-1], pts[1:]], axis=1)
-                cols = [WHIRL_COLORS.get(str(w), "0.45") for w in self.whirl[1:, k]]
-                ax.add_collection(LineCollection(segs, colors=cols, linewidths=1.5, **kw))
-            ax.scatter(rpm, f[:, k], s=6, c=[WHIRL_COLORS.get(str(w), "0.45")
-                                             for w in self.whirl[:, k]], zorder=3)
-        orders = self.engine_orders if engine_orders is None else engine_orders
-        top = np.nanmax(f) * 1.1 if f.size and np.isfinite(np.nanmax(f)) else 1.0
-        for e in orders:
-            fe = e * np.asarray(self.speeds) / (2 * np.pi)
-            ax.plot(rpm, fe, "k--", lw=0.8)
-            if len(rpm) and fe[-1] > 0:
-                i = np.searchsorted(fe, top) - 1 if fe[-1] > top else len(fe) - 1
-                i = max(int(i), 0)
-                ax.annotate(f"{e:g}x", (rpm[i], fe[i]), fontsize="small",
-                            xytext=(2, 2), textcoords="offset points")
-        if critical and self.critical_speeds:
-            ax.plot([c["speed_rpm"] for c in self.critical_speeds],
-                    [c["frequency_hz"] for c in self.critical_speeds], "o", mfc="none",
-                    mec="k", ms=7, zorder=4)
-        if len(rpm):
-            ax.set_xlim(rpm.min(), rpm.max() if rpm.max() > rpm.min() else rpm.min() + 1)
-        ax.set_ylim(0, top)
-        ax.set_xlabel("Speed [rpm]")
-        ax.set_ylabel("Frequency [Hz]")
-        ax.set_title("Campbell diagram")
-        handles = [Line2D([], [], color=c, label=w) for w, c in WHIRL_COLORS.items()]
-        handles.append(Line2D([], [], color="k", ls="--", label="engine order"))
-        if self.critical_speeds:
-            handles.append(Line2D([], [], color="k", marker="o", mfc="none", ls="",
-                                  label="critical speed"))
-        ax.legend(handles=handles, fontsize="small")
-        return fig
+        """Frequency [Hz] against speed [rpm], each tracked mode coloured by its whirl (forward
+        blue, backward red, none grey); engine-order lines dashed; critical speeds as black
+        circles (:func:`windmill_fe.viz.plots.campbell`)."""
+        from .viz.plots import campbell
+        return campbell(self, ax=ax, engine_orders=engine_orders, critical=critical, **kw)
 
 
 # ============================================================================ unbalance
@@ -531,28 +470,10 @@ class UnbalanceResponse(Result):
 
     def plot(self, ax=None, outputs=None, **kw):
         """Amplitude (log scale; orbit semi-major axis for lateral pairs) and phase of uy
-        [deg] against speed [rpm]. ``ax``: two axes (amplitude, phase) or None."""
-        fig, axes = _figure(ax, nrows=2, figsize=(7.0, 6.0))
-        a_ax, p_ax = axes[0], axes[-1]
-        rpm = np.asarray(self.speeds) * 30 / np.pi
-        names = self.output_names if outputs is None else outputs
-        for i, name in enumerate(names):
-            amp = self.amplitude(name)
-            a_ax.semilogy(rpm, np.where(amp > 0, amp, np.nan), color=f"C{i % 10}",
-                          label=str(name), **kw)
-            if p_ax is not a_ax:
-                k = self._col(name)
-                ph = np.where(np.abs(self.Y[:, k]) > 0, np.degrees(self.phase(name)), np.nan)
-                p_ax.plot(rpm, ph, color=f"C{i % 10}", **kw)
-        a_ax.set_ylabel("amplitude [m]")
-        a_ax.set_title("Unbalance response")
-        if names:
-            a_ax.legend(fontsize="small")
-        if p_ax is not a_ax:
-            p_ax.set_ylabel("phase of uy [deg]")
-            p_ax.set_yticks([-180, -90, 0, 90, 180])
-        p_ax.set_xlabel("Speed [rpm]")
-        return fig
+        [deg] against speed [rpm]. ``ax``: two axes (amplitude, phase) or None
+        (:func:`windmill_fe.viz.plots.unbalance_response`)."""
+        from .viz.plots import unbalance_response
+        return unbalance_response(self, ax=ax, outputs=outputs, **kw)
 
 
 # ============================================================================ FRF
@@ -620,35 +541,10 @@ class FRF(Result):
 
     def plot(self, ax=None, db: bool = False, pairs=None, **kw):
         """Magnitude (log scale, or dB re 1 with ``db``) and phase [deg] against frequency
-        [Hz] for every (output, input) pair (or ``pairs`` of indices)."""
-        fig, axes = _figure(ax, nrows=2, figsize=(7.0, 6.0))
-        m_ax, p_ax = axes[0], axes[-1]
-        f = np.asarray(self.frequencies)
-        unit = {"receptance": "m/N", "mobility": "m/(N s)", "accelerance": "m/(N s²)"}[self.kind]
-        if pairs is None:
-            pairs = [(o, i) for o in range(len(self.outputs)) for i in range(len(self.inputs))]
-        for j, (o, i) in enumerate(pairs):
-            h = self.H[:, o, i]
-            lab = f"{self.outputs[o][0]}.{self.outputs[o][1]} / {self.inputs[i][0]}.{self.inputs[i][1]}"
-            mag = np.abs(h)
-            if db:
-                with np.errstate(divide="ignore"):
-                    m_ax.plot(f, 20 * np.log10(mag), color=f"C{j % 10}", label=lab, **kw)
-            else:
-                m_ax.semilogy(f, np.where(mag > 0, mag, np.nan), color=f"C{j % 10}", label=lab,
-                              **kw)
-            if p_ax is not m_ax:
-                p_ax.plot(f, np.where(mag > 0, np.degrees(np.angle(h)), np.nan),
-                          color=f"C{j % 10}", **kw)
-        m_ax.set_ylabel(f"|H| [dB re 1 {unit}]" if db else f"|H| [{unit}]")
-        m_ax.set_title(f"FRF ({self.kind}, {self.method}) at {self.speed:.4g} rad/s")
-        if pairs:
-            m_ax.legend(fontsize="small")
-        if p_ax is not m_ax:
-            p_ax.set_ylabel("phase [deg]")
-            p_ax.set_yticks([-180, -90, 0, 90, 180])
-        p_ax.set_xlabel("Frequency [Hz]")
-        return fig
+        [Hz] for every (output, input) pair (or ``pairs`` of indices)
+        (:func:`windmill_fe.viz.plots.frf`)."""
+        from .viz.plots import frf
+        return frf(self, ax=ax, db=db, pairs=pairs, **kw)
 
 
 __all__ = ["Result", "Modes", "Campbell", "UnbalanceResponse", "FRF", "load_result",

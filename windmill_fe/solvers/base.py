@@ -120,3 +120,11 @@ class PeriodicSolution(Result):
 
     def amplitudes(self) -> dict[str, float]:
         return {name: self.amplitude(name) for name in self.outputs}
+
+    def plot(self, kind: str = "orbit", ax=None, output=None, **kw):
+        """``kind``: 'orbit' (uy vs uz over the period with the 1/rev strobe, the default),
+        'spectrum' (full spectrum), 'multipliers' (Floquet multipliers), 'compass' / 'depth'
+        (force phasors / contact penetration; pass ``problem=``) —
+        :func:`windmill_fe.viz.plots.plot`."""
+        from ..viz.plots import plot
+        return plot(self, kind, output=output, ax=ax, **kw)

@@ -295,43 +295,12 @@ class Branch(Result):
         return json.dumps(self.to_dict(), **kw)
 
     def plot(self, output: str | None = None, ax=None, **kw):
-        """Amplitude of ``output`` against λ: stable points '+', unstable 'o' (the seed's
-        Fig. 4.41 style), the path as a thin line, folds as black diamonds, branch points as
-        squares, the gap as a dashed line when known."""
-        fig, (ax,) = _figure(ax)
-        amp = self.amplitude(output)
-        lam = self.parameters
-        ax.plot(lam, amp, "-", color="0.6", lw=0.8, zorder=1)
-        if self.stability_known:
-            st = self.stable.astype(bool)
-            ax.plot(lam[st], amp[st], "+", color="tab:blue", ms=6, label="stable", **kw)
-            ax.plot(lam[~st], amp[~st], "o", mfc="none", color="tab:red", ms=5,
-                    label="unstable", **kw)
-        else:
-            ax.plot(lam, amp, ".", color="tab:blue", ms=4, **kw)
-        name = output or (self.output_names[0] if self.output_names else "")
-        for kind, mk, lab in (("fold", "D", "fold"), ("branch_point", "s", "branch point")):
-            evs = self.events_of(kind)
-            if not evs:
-                continue
-            xs, ys = [], []
-            for e in evs:
-                xs.append(e["parameter"])
-                a = (e.get("amplitudes") or {}).get(name)
-                if a is None:
-                    i = int(e.get("index", 1))
-                    i = min(max(i, 1), self.n_points - 1)
-                    a = 0.5 * (amp[i - 1] + amp[i])
-                ys.append(a)
-            ax.plot(xs, ys, mk, color="k", mfc="none", ms=8, label=lab)
-        if self.gap is not None:
-            ax.axhline(self.gap, ls="--", color="0.3", lw=0.8, label=f"gap {self.gap:g}")
-        unit = " [rad/s]" if self.parameter_name == "speed" else ""
-        ax.set_xlabel(f"{self.parameter_name}{unit}")
-        ax.set_ylabel(f"max |{name}|")
-        ax.set_title(f"branch ({self.method}, {self.n_points} points, {len(self.folds)} folds)")
-        ax.legend(fontsize="small")
-        return fig
+        """Amplitude of ``output`` (default: every output) against λ: stable points '+',
+        unstable 'o' (the seed's Fig. 4.41 style), the path as a thin line, folds as black
+        diamonds, branch points as squares, the gap as a dashed line when known
+        (:func:`windmill_fe.viz.plots.envelope`)."""
+        from ..viz.plots import envelope
+        return envelope(self, output, ax=ax, **kw)
 
 
 def _num(x):

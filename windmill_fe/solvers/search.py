@@ -56,6 +56,12 @@ class Solutions(list):
     def n_converged(self) -> int:
         return self.n_starts - self.n_failed
 
+    def plot(self, kind: str = "orbit", ax=None, output=None, **kw):
+        """Orbits of every solution, one panel each ('orbit'), or their Floquet multipliers
+        ('multipliers') — :func:`windmill_fe.viz.plots.plot`."""
+        from ..viz.plots import plot
+        return plot(self, kind, output=output, ax=ax, **kw)
+
     def to_dict(self) -> dict:
         """JSON-ready: {"parameter", "n_starts", "n_converged", "solutions": [{"amplitudes",
         "stable", "residual_norm", "count", "spectral_radius"}]}."""

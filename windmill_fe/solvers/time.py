@@ -204,40 +204,12 @@ class TimeHistory(Result):
     # ------------------------------------------------------------------ plots
     def plot(self, ax=None, kind: str = "auto", outputs=None, **kw):
         """``kind``: 'envelope' (max radial amplitude per revolution vs speed, for sweeps;
-        the default when the speed varies), 'time' (radial amplitude over time; the default at
-        constant speed) or 'orbit' (uy vs uz over the last revolutions)."""
-        fig, (ax,) = _figure(ax)
-        names = list(self.outputs) if outputs is None else list(outputs)
-        if kind == "auto":
-            varying = self.omega.size and np.ptp(self.omega) > 1e-9 * max(
-                np.abs(self.omega).max(), 1e-300)
-            kind = "envelope" if varying else "time"
-        if kind == "envelope":
-            for i, nme in enumerate(n for n in names if n in self.env_names):
-                s, a = self.envelope(nme)
-                ax.plot(s, a, ".-", ms=2, color=f"C{i % 10}", label=nme, **kw)
-            ax.set_xlabel("mean speed of the revolution [rad/s]")
-            ax.set_ylabel("max radial amplitude per revolution")
-        elif kind == "time":
-            for i, nme in enumerate(names):
-                ax.plot(self.t, self.radial(nme), color=f"C{i % 10}", label=nme, **kw)
-            ax.set_xlabel("t [s]")
-            ax.set_ylabel("radial amplitude")
-        elif kind == "orbit":
-            sel = self.t >= self.t[-1] - 5 * (self.env_time[-1] - self.env_time[-2]
-                                              if self.env_time.size > 1 else np.inf)
-            for i, nme in enumerate(n for n in names if len(self.rows(n)) == 2):
-                r = self.rows(nme)
-                ax.plot(self.q[r[0], sel], self.q[r[1], sel], color=f"C{i % 10}", label=nme, **kw)
-            ax.set_aspect("equal", adjustable="datalim")
-            ax.set_xlabel("uy")
-            ax.set_ylabel("uz")
-        else:
-            raise ValueError(f"unknown plot kind {kind!r}: 'envelope', 'time' or 'orbit'")
-        ax.set_title(f"{self.method}, {self.reduction}")
-        if names:
-            ax.legend(fontsize="small")
-        return fig
+        the default when the speed varies), 'time' (radial amplitude over time), 'orbit'
+        (uy vs uz over the last revolutions with the 1/rev strobe; the default at constant
+        speed), 'spectrum' (full spectrum), 'waterfall' (Z-mod of a sweep), 'depth' (contact
+        penetration; pass ``problem=``) — :func:`windmill_fe.viz.plots.plot`."""
+        from ..viz.plots import plot
+        return plot(self, kind, output=outputs, ax=ax, **kw)
 
 
 # ============================================================================ helpers
