@@ -12,11 +12,11 @@ block, which makes it exact, not a truncation):
 * eigenvector dφ_k/dp = Σ_{j≠k} φ_j φ_jᵀ(∂K/∂p − λ_k ∂M/∂p)φ_k / (λ_k − λ_j) − ½ (φ_kᵀ ∂M/∂p φ_k) φ_k
 * frequency   df_k/dp = dλ_k/dp / (8 π² f_k)
 
-∂K/∂p, ∂M/∂p are assembled from the elements the parameter changes only, as the central
-difference of their matrices at p(1 ± h), h = 1e-4: exact up to round-off where the element
-matrices are linear in p (E with G = E/(2(1+ν)), density, point masses, spring stiffnesses),
-second-order accurate (relative error ~h² ≈ 1e-8) otherwise (section dimensions; E with an
-explicit G).
+∂K/∂p, ∂M/∂p are assembled from the elements the parameter changes only: exact (a secant over
+p ± p/2, checked) where the element matrices are affine in p (E with G = E/(2(1+ν)), density,
+point masses, spring stiffnesses); otherwise (section dimensions, E with an explicit G) the
+Richardson-extrapolated central difference of the element matrices, relative error ~h⁴ with
+h = 1e-3.
 """
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ from .parameters import ParameterSet
 
 #: largest block solved dense
 DENSE_MAX = 3000
-_REL_STEP = 1e-4
+_REL_STEP = 1e-3
 
 
 @dataclass
@@ -114,22 +114,42 @@ def block_modes(system, index: np.ndarray, rigid_tol: float = 1e-5) -> BlockMode
 
 def matrix_derivatives(pset: ParameterSet, values, system, index: np.ndarray,
                        rel_step: float = _REL_STEP) -> tuple[list, list]:
-    """∂K/∂p_j, ∂M/∂p_j on the block (dense), from the affected elements only."""
+    """∂K/∂p_j, ∂M/∂p_j on the block (dense), from the affected elements only.
+
+    Each is first taken as the secant over p ± p/2 (exact for matrices affine in p, free of
+    round-off amplification) and checked against the Richardson-extrapolated central
+    difference over steps h, 2h (h = rel_step · p; error O(h⁴)); where they differ by more
+    than 1e-7 (relative) the matrices are not affine in p and the extrapolated difference is
+    used."""
     values = pset.check_values(values)
     model = pset.model
     ctx = AssemblyContext(coords=model.coords, spool_ratio=model.spool_ratio,
                           speed=model.reference_speed)
+
+    def mats(j, x):
+        els = [e for e in pset.perturbed_elements(values, j, x) if not is_nonlinear(e)]
+        part = _assemble_elements(els, ctx, system.dof_map, system.spool_ratio)
+        return (part["K"].tocsr()[index][:, index].toarray(),
+                part["M"].tocsr()[index][:, index].toarray())
+
     dKs, dMs = [], []
     for j, v in enumerate(values):
         h = rel_step * max(abs(v), pset.params[j].scale * 1e-3)
-        parts = []
-        for x in (v + h, v - h):
-            els = [e for e in pset.perturbed_elements(values, j, x) if not is_nonlinear(e)]
-            parts.append(_assemble_elements(els, ctx, system.dof_map, system.spool_ratio))
-        dK = (parts[0]["K"] - parts[1]["K"]).tocsr()[index][:, index].toarray() / (2 * h)
-        dM = (parts[0]["M"] - parts[1]["M"]).tocsr()[index][:, index].toarray() / (2 * h)
-        dKs.append(dK)
-        dMs.append(dM)
+        central = []
+        for step in (h, 2 * h):
+            (Kp, Mp), (Km, Mm) = mats(j, v + step), mats(j, v - step)
+            central.append(((Kp - Km) / (2 * step), (Mp - Mm) / (2 * step)))
+        rich = [(4 * a - b) / 3 for a, b in zip(central[0], central[1])]
+        big = 0.5 * abs(v) if v != 0 else 0.5 * pset.params[j].scale
+        (Kp, Mp), (Km, Mm) = mats(j, v + big), mats(j, v - big)
+        secant = [(Kp - Km) / (2 * big), (Mp - Mm) / (2 * big)]
+        out = []
+        for r_, s_ in zip(rich, secant):
+            ref = max(np.max(np.abs(s_)), np.max(np.abs(r_)))
+            affine = ref == 0 or np.max(np.abs(r_ - s_)) <= 1e-7 * ref
+            out.append(s_ if affine else r_)
+        dKs.append(out[0])
+        dMs.append(out[1])
     return dKs, dMs
 
 

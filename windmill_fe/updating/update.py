@@ -93,6 +93,53 @@ def as_modal_data(obj, dofs=None) -> ModalData:
                      shapes, labels)
 
 
+def peak_pick_modes(frf: FRF, fmin: float | None = None, fmax: float | None = None,
+                    n_modes: int | None = None, prominence: float = 1.0) -> ModalData:
+    """Modes by peak picking (a simple stand-in for a modal extraction): peaks of the summed
+    |H| (prominence in ln|H|) in [fmin, fmax], refined by a parabola through ln|H| at the
+    three lines around each; damping ζ = (f₂ − f₁)/(2 f_r) from the half-power points (linear
+    interpolation); shapes from the quadrature response Im(H_receptance) of the first input at
+    the peak line (rows labelled by the FRF's outputs)."""
+    from scipy.signal import find_peaks
+    f = np.asarray(frf.frequencies, float)
+    lo = fmin if fmin is not None else f[f > 0].min()
+    hi = fmax if fmax is not None else f.max()
+    band = np.flatnonzero((f >= lo) & (f <= hi) & (f > 0))
+    if band.size < 5:
+        raise ValueError(f"peak picking needs at least 5 FRF lines in [{lo:g}, {hi:g}] Hz")
+    rec = frf.to("receptance") if frf.kind != "receptance" else frf
+    S = np.sum(np.abs(np.asarray(frf.H)[band]), axis=(1, 2))
+    lnS = np.log(np.maximum(S, 1e-300))
+    pk, props = find_peaks(lnS, prominence=prominence)
+    pk = pk[(pk > 0) & (pk < band.size - 1)]
+    if n_modes is not None:
+        pk = np.sort(pk[np.argsort(-lnS[pk])[:n_modes]])
+    if pk.size == 0:
+        raise ValueError(f"no resonance peak found in [{lo:g}, {hi:g}] Hz")
+    fb = f[band]
+    a, b, c = lnS[pk - 1], lnS[pk], lnS[pk + 1]
+    den = a - 2 * b + c
+    delta = np.where(den != 0, 0.5 * (a - c) / np.where(den != 0, den, 1.0), 0.0)
+    df = np.gradient(fb)[pk]
+    fr = fb[pk] + delta * df
+    peak = b - 0.25 * (a - c) * delta
+    half = peak - 0.5 * np.log(2.0)
+    zeta = np.full(pk.size, np.nan)
+    for j, k in enumerate(pk):  # per peak: a few lines each side (not a hot path)
+        left = k
+        while left > 0 and lnS[left] > half[j]:
+            left -= 1
+        right = k
+        while right < band.size - 1 and lnS[right] > half[j]:
+            right += 1
+        if lnS[left] <= half[j] and lnS[right] <= half[j]:
+            f1 = np.interp(half[j], [lnS[left], lnS[left + 1]], [fb[left], fb[left + 1]])
+            f2 = np.interp(half[j], [lnS[right], lnS[right - 1]], [fb[right], fb[right - 1]])
+            zeta[j] = (f2 - f1) / (2 * fr[j])
+    shapes = np.imag(np.asarray(rec.H)[band][pk][:, :, 0]).T
+    return ModalData(fr, zeta, shapes, list(frf.outputs))
+
+
 # ============================================================================ model FRF
 
 def modal_frf(modes: BlockModes, inputs: Sequence, outputs: Sequence, frequencies_hz,
@@ -469,4 +516,4 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
     return res
 
 
-__all__ = ["update", "UpdateResult", "ModalData", "as_modal_data", "modal_frf", "OBJECTIVES"]
+__all__ = ["update", "UpdateResult", "ModalData", "as_modal_data", "modal_frf", "peak_pick_modes", "OBJECTIVES"]
