@@ -13,17 +13,23 @@
 # (the stator's own undamped frequency is sqrt(k_s/m_s) = 2 rad/s and its own damping ratio
 #  c_s / (2 sqrt(k_s m_s)) = zeta_s sqrt(m_r/m_s) = 0.0990).
 #
-# Only the LINEAR part is modelled here. The contact of Table 4.1 comes with the contact element
-# (a later issue): linear law (seed 2.2) with gamma_c = k_c/k_r = 20 (k_c = 20), contact damping
-# c_c = 0, Coulomb friction mu = 0.1 (2.10), clearance h = 2, no offsets eps_r = eps_s = 0,
-# sweep rate Omega' = 0.001 rad/s^2. In full annular rub the in-phase frequency tends to
-# omega_rs = omega_r sqrt((1 + gamma_k)/(1 + gamma_m)) = sqrt(2) rad/s (eq 2.17, gamma_c -> inf);
-# with gamma_c = 20 as a linear spring (no friction, undamped) it is 1.40258 rad/s, 0.82 % lower.
+# Contact (Table 4.1; seed 2.1, 2.2, 2.10, 2.14-2.15, 2.19): element `rub`, a ring_contact between
+# the rotor ring (node 1) and the stator ring (node 2) on spool `shaft`: linear law (2.2),
+# gamma_c = k_c/k_r = 20 -> k_c = 20, contact damping c_c = 0, Coulomb friction mu = 0.1 acting on
+# rotor AND stator (the seed's variant 2.19: f_c = (1 + i mu) f_n e^{i psi} on the stator, its
+# opposite on the rotor; `friction_on_stator: false` gives Isaksson's 2.20), clearance h = 2,
+# no offsets eps_r = eps_s = 0; eps_m = 1 e^{i pi/2} is the unbalance below. Not in the model:
+# the sweep rate Omega' = 0.001 rad/s^2 of Table 4.1 (a solver setting, windmill_fe.solvers.time).
+# In full annular rub the in-phase frequency tends to omega_rs = omega_r sqrt((1 + gamma_k)/
+# (1 + gamma_m)) = sqrt(2) rad/s (eq 2.17, gamma_c -> inf); with gamma_c = 20 as a linear spring
+# (no friction, undamped) it is 1.40258 rad/s, 0.82 % lower.
+# Linear analyses (modal, campbell, unbalance) use the linear elements only; the contact enters
+# the nonlinear solvers (windmill_fe.problem.NonlinearProblem), e.g. `--set elements[3].mu=0.2`.
 name: jeffcott_4dof
 description: >-
-  Seed 4-DOF Jeffcott rotor + stator (eqs 2.12-2.15, Table 4.1), linear part, nondimensional:
-  omega_r = 1, zeta_r = 0.05, zeta_s = 0.07, gamma_m = 0.5, gamma_k = 2, eps_m = 1 at 90 deg.
-  Contact (later): gamma_c = 20, c_c = 0, mu = 0.1, h = 2.
+  Seed 4-DOF Jeffcott rotor + stator with ring contact (eqs 2.12-2.15, Table 4.1),
+  nondimensional: omega_r = 1, zeta_r = 0.05, zeta_s = 0.07, gamma_m = 0.5, gamma_k = 2,
+  eps_m = 1 at 90 deg; contact `rub`: gamma_c = 20, c_c = 0, mu = 0.1, h = 2.
 reference_speed: 1.0          # Omega = omega_r [rad/s]
 speed_range: [0.0, 3.0]       # [rad/s], the range of the seed's chapter 4 plots
 
@@ -48,6 +54,21 @@ elements:
     cy: 0.1979898987322333
     cz: 0.1979898987322333
     mass: 0.5
+  # rotor/stator rub (Table 4.1): k_c = gamma_c k_r = 20, c_c = 0, mu = 0.1 on rotor and stator
+  # (2.19), gap h = 2, eps_r = eps_s = 0
+  - type: ring_contact
+    name: rub
+    spool: shaft
+    rotor_node: 1
+    stator_node: 2
+    law: linear
+    k_c: 20.0
+    c_c: 0.0
+    mu: 0.1
+    friction_on_stator: true
+    clearance: 2.0
+    rotor_offset: 0.0
+    stator_offset: 0.0
 
 excitation:
   unbalance:
@@ -55,5 +76,5 @@ excitation:
     - {node: 1, spool: shaft, me: 1.0, phase: 90 deg}
 
 outputs:
-  rotor: {node: 1}            # r_r = uy + i uz
-  stator: {node: 2}           # r_s
+  rotor: {node: 1}            # r_r = uy + i uz (radial displacement |r_r| of the rotor ring)
+  stator: {node: 2}           # r_s (|r_s|: the stator ring centre)

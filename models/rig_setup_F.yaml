@@ -1,5 +1,5 @@
 # Seed test rig, set-up F: rigid disc, soft stator support (von Groll, "Windmilling in
-# Aero-Engines", Table 6.2), as a rotor + stator model (linear part; the contact comes later).
+# Aero-Engines", Table 6.2), as a rotor + stator model with the disc/stator rub.
 #
 # Table 6.2, set-up F:  m_r = 7.5 kg, m_s = 6.6 kg, omega_r = 11.3 Hz, omega_s = 9.2 Hz,
 #                     gamma_m = 0.9, gamma_s = 0.6, omega_rs ~ 10 Hz
@@ -40,8 +40,17 @@
 #   - unbalance m e = 1e-3 kg m (10 g at 100 mm; the seed gives no value): eccentricity
 #     0.13 mm, i.e. a free-rotor resonance amplitude e/(2 zeta_r) of 1.3 mm against the
 #     rig's clearance h = 1.7-2.2 mm (Figures 6.4, 6.5); phase 90 deg as eps_m of Table 4.1.
-# Contact (later issue): disc rim against the stator ring in the plane x = 450 mm, nodes 19 and
-# 101; gap h ~ 2 mm, stator offset eps_s ~ 0.4 mm (Table 6.3), aluminium on aluminium.
+# Contact: element `rub`, a ring_contact between the disc rim (rotor node 19, spool `shaft`) and
+# the stator ring (node 101) in the plane x = 450 mm (Figure 5.3; seed 2.1, 2.2, 2.10, 2.19):
+#   - h = 2.0 mm: ASSUMED; the seed states no gap for set-up F (its runs used
+#     1.7-2.2 mm, Figures 6.4, 6.5; "gap size h ... varied easily", 6.3.1);
+#   - eps_s = 0: no stator offset is stated for set-up F (ASSUMED concentric);
+#   - k_c = 100 k_r = 3.78e+06 N/m with k_r = m_r (2 pi omega_r)^2 = 37807 N/m of Table 6.2:
+#     ASSUMED, the seed prints no rig contact stiffness ("set to orders of magnitude higher than
+#     the rotor shaft" stiffness, 2.2); linear law (2.2), no contact damping (c_c = 0, Table 4.1);
+#   - mu = 0.1: ASSUMED, Table 4.1's default (dry aluminium on aluminium, 6.3.4; the seed calls the
+#     friction coefficient uncertain, 7.4.1), acting on rotor and stator (2.19);
+#   - no rotor offset (eps_r = 0).
 name: rig_setup_F
 description: >-
   Seed rig set-up F (Table 6.2): 1 m x 12 mm steel shaft, rigid disc at mid-span,
@@ -85,6 +94,20 @@ elements:
     cy: 53.41
     cz: 53.41
     mass: 6.6
+  # disc/stator rub (see the header): gap 2.0 mm, stator offset 0, k_c = 100 k_r, mu = 0.1
+  - type: ring_contact
+    name: rub
+    spool: shaft
+    rotor_node: 19
+    stator_node: 101
+    law: linear
+    k_c: 3.7800e+06
+    c_c: 0.0
+    mu: 0.1
+    friction_on_stator: true
+    clearance: 2.0 mm
+    stator_offset: 0
+    stator_offset_phase: 0 deg
 
 constraints:
   - nodes: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
