@@ -55,11 +55,19 @@ def _hbm():
 
 
 def jeffcott(gamma_m=0.5, h=2.0, law="smooth_linear", speed=0.2):
-    """The shipped 4-DOF model with the ring contact of Table 4.1 (γ_c = 20, μ = 0.1)."""
+    """The shipped 4-DOF model with its ring contact of Table 4.1 (γ_c = 20, μ = 0.1), gap and
+    law changed through the element."""
     model = load_model("jeffcott_4dof", [f"elements[2].mass={gamma_m}"])
-    model.elements.append(RingContact(dict(rotor_node=1, stator_node=2, clearance=h, law=law,
-                                           k_c=20.0, mu=0.1), name="rub", spool="shaft"))
+    _set_rub(model, rotor_node=1, stator_node=2, clearance=h, law=law, k_c=20.0, mu=0.1)
     return NonlinearProblem(assemble(model), speed=speed)
+
+
+def _set_rub(model, **params):
+    """Change the shipped contact ``rub`` of ``model`` through the element (params + refresh)."""
+    (rub,) = [e for e in model.elements if e.name == "rub"]
+    rub.params.update(params)
+    rub.refresh()
+    return rub
 
 
 def _summary(name, br, t):
@@ -354,10 +362,8 @@ def _rig_refined(count=401):
     s = re.sub(r"nodes: \[1, 2, 3,[^\]]*\]", f"nodes: [{', '.join(map(str, range(1, count + 1)))}]",
                s, flags=re.S)
     model = load_model(text=s)
-    model.elements.append(RingContact(dict(rotor_node=node(0.45), stator_node=100001,
-                                           clearance=2e-3, law="smooth_linear", k_c=7.5e5,
-                                           mu=0.1, epsilon=2e-5, stator_offset=2e-4),
-                                      name="rub", spool="shaft"))
+    _set_rub(model, rotor_node=node(0.45), stator_node=100001, clearance=2e-3,
+             law="smooth_linear", k_c=7.5e5, mu=0.1, epsilon=2e-5, stator_offset=2e-4)
     return NonlinearProblem(assemble(model), speed=2 * np.pi * 16)
 
 

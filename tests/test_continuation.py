@@ -407,21 +407,15 @@ def test_seed_cases_shooting_continuation_with_floquet(case):
 
 # ============================================================================ CLI
 
-RUB_YAML = """  - {type: ring_contact, name: rub, rotor_node: 1, stator_node: 2, clearance: 3.0,
-     law: smooth_linear, k_c: 20.0, mu: 0.1, spool: shaft}
-"""
+# the shipped contact `rub` (elements[3] of jeffcott_4dof.yaml) via --set: h = 3, smooth law
+RUB_SET = ["--set", "elements[3].clearance=3.0", "--set", "elements[3].law=smooth_linear"]
 
 
 @pytest.fixture
-def rub_model(tmp_path):
-    """The shipped jeffcott_4dof.yaml with the ring contact added in YAML (h = 3)."""
-    import os
-    import windmill_fe.models as shipped
-    src = open(os.path.join(os.path.dirname(shipped.__file__), "jeffcott_4dof.yaml")).read()
-    i = src.index("excitation:")
-    path = tmp_path / "jeffcott_rub.yaml"
-    path.write_text(src[:i] + RUB_YAML + "\n" + src[i:])
-    return str(path)
+def rub_model():
+    """Command-line arguments naming the shipped jeffcott_4dof model with its ring contact
+    ``rub`` at h = 3, smooth_linear law (k_c = 20, μ = 0.1 as shipped)."""
+    return ["jeffcott_4dof", *RUB_SET]
 
 
 def _cli(argv, capsys):
@@ -432,7 +426,7 @@ def _cli(argv, capsys):
 
 
 def test_cli_continue_json_keys(rub_model, capsys):
-    rc, out, err = _cli(["continue", rub_model, "--method", "hbm", "--param", "speed",
+    rc, out, err = _cli(["continue", *rub_model, "--method", "hbm", "--param", "speed",
                          "--from", "0.2", "--to", "3", "--harmonics", "1", "--no-stability",
                          "--set", "elements[2].mass=0.1", "--json"], capsys)
     assert rc == 0, err
@@ -448,7 +442,7 @@ def test_cli_continue_json_keys(rub_model, capsys):
 
 
 def test_cli_continue_text_with_stability_and_shooting(rub_model, capsys, tmp_path):
-    rc, out, err = _cli(["continue", rub_model, "--method", "shooting", "--from", "0.5",
+    rc, out, err = _cli(["continue", *rub_model, "--method", "shooting", "--from", "0.5",
                          "--to", "0.7", "--set", "elements[2].mass=0.1", "--max-points", "4",
                          "-o", str(tmp_path / "b.npz"), "--plot", str(tmp_path / "b.png")],
                         capsys)
@@ -459,7 +453,7 @@ def test_cli_continue_text_with_stability_and_shooting(rub_model, capsys, tmp_pa
 
 
 def test_cli_search_and_errors(rub_model, capsys):
-    rc, out, err = _cli(["search", rub_model, "--speed", "7", "--starts", "8", "--harmonics",
+    rc, out, err = _cli(["search", *rub_model, "--speed", "7", "--starts", "8", "--harmonics",
                          "1", "--set", "elements[2].mass=0.1", "--json"], capsys)
     assert rc == 0, err
     doc = json.loads(out)
@@ -467,6 +461,6 @@ def test_cli_search_and_errors(rub_model, capsys):
     assert any(s["amplitudes"]["stator"] == 0.0 for s in doc["solutions"])
     assert all(set(s) >= {"amplitudes", "stable", "residual_norm", "count"}
                for s in doc["solutions"])
-    rc, out, err = _cli(["continue", rub_model, "--param", "rub.nope", "--from", "0.1",
+    rc, out, err = _cli(["continue", *rub_model, "--param", "rub.nope", "--from", "0.1",
                          "--to", "0.2"], capsys)
     assert rc == 2 and "no parameter 'nope'" in err

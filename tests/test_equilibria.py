@@ -12,20 +12,27 @@ import windmill_fe as wf
 from windmill_fe.problem import NonlinearProblem
 from windmill_fe.solvers.equilibria import (JeffcottParameters, backward_whirl,
                                             backward_whirl_at, forward_whirl)
-from windmill_fe_elements.ring_contact import RingContact
 
 T41 = JeffcottParameters.table_4_1()
 
 
 def jeffcott_problem(mu=0.1, h=2.0, unbalance=True, speed=1.0, **ring):
-    """models/jeffcott_4dof.yaml + a ring_contact appended in Python (Table 4.1 contact)."""
+    """models/jeffcott_4dof.yaml with its ring contact ``rub`` (Table 4.1), μ, h and other
+    contact params changed through the element."""
     model = wf.load_model("jeffcott_4dof")
-    model.elements.append(RingContact(dict(rotor_node=1, stator_node=2, clearance=h,
-                                           law="linear", k_c=20.0, mu=mu, **ring),
-                                      name="rub", spool="shaft"))
+    set_rub(model, rotor_node=1, stator_node=2, clearance=h, law="linear", k_c=20.0, mu=mu,
+            **ring)
     if not unbalance:
         model.unbalances = []
     return NonlinearProblem(wf.assemble(model), speed=speed)
+
+
+def set_rub(model, **params):
+    """Change the shipped contact ``rub`` of ``model`` through the element (params + refresh)."""
+    rub = next(e for e in model.elements if e.name == "rub")
+    rub.params.update(params)
+    rub.refresh()
+    return rub
 
 
 def rhs_residual(prob, rr, rs, w, speed, times=(0.0, 0.41, 3.3)):
@@ -248,9 +255,8 @@ def test_backward_whirl_state_is_exact_for_the_ring_contact_element(name):
         if e.name == "rotor_shaft":
             model.elements[i] = type(e)({"nodes": [1], "k": 1.0, "c": 2 * p.zeta_r},
                                         name="rotor_shaft")
-    model.elements.append(RingContact(dict(rotor_node=1, stator_node=2, clearance=p.h,
-                                           law="linear", k_c=p.k_c, mu=p.mu), name="rub",
-                                      spool="shaft"))
+    set_rub(model, rotor_node=1, stator_node=2, clearance=p.h, law="linear", k_c=p.k_c,
+            mu=p.mu)
     prob = NonlinearProblem(wf.assemble(model), speed=1.0)
     q = JeffcottParameters.from_problem(prob)
     assert q.gamma_k == pytest.approx(p.gamma_k) and q.zeta_s == pytest.approx(p.zeta_s)

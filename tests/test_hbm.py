@@ -12,13 +12,13 @@ from windmill_fe.problem import NonlinearProblem, SpoolState
 from windmill_fe.solvers.base import Parameter, PeriodicFormulation, PeriodicSolution
 from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
 from windmill_fe.solvers.hbm import HarmonicBalance
-from windmill_fe_elements.ring_contact import RingContact
 
 RNG = np.random.default_rng(20261213)
 
 
 def jeffcott(law="linear", gamma_m=None, speed=1.0, **ring):
-    """models/jeffcott_4dof.yaml (Table 4.1) + a ring_contact appended in Python."""
+    """models/jeffcott_4dof.yaml (Table 4.1) with its ring contact ``rub``; ``law`` and
+    ``ring`` change the contact's params through the element."""
     model = wf.load_model("jeffcott_4dof")
     if gamma_m is not None:
         for i, e in enumerate(model.elements):
@@ -28,8 +28,16 @@ def jeffcott(law="linear", gamma_m=None, speed=1.0, **ring):
                 model.elements[i] = type(e)(prm, name="stator")
     rp = dict(rotor_node=1, stator_node=2, clearance=2.0, law=law, k_c=20.0, mu=0.1)
     rp.update(ring)
-    model.elements.append(RingContact(rp, name="rub", spool="shaft"))
+    set_rub(model, **rp)
     return NonlinearProblem(wf.assemble(model), speed=speed)
+
+
+def set_rub(model, **params):
+    """Change the shipped contact ``rub`` of ``model`` through the element (params + refresh)."""
+    rub = next(e for e in model.elements if e.name == "rub")
+    rub.params.update(params)
+    rub.refresh()
+    return rub
 
 
 def equilibrium_harmonics(prob, s, n_h):
@@ -128,24 +136,13 @@ def test_aft_operator_equals_the_matrix_form():
     assert np.abs(T - ref).max() < 1e-13 * np.abs(ref).max()
 
 
-def friction_parameter():
-    """λ = the contact's μ. (``Parameter.element('rub', 'mu')`` only sets ``params['mu']`` and
-    calls ``refresh()`` if the element has one; RingContact caches μ at construction and has
-    none, so the element is rebuilt here.)"""
-    def apply(problem, value):
-        el = problem.elements[0]
-        problem.elements[0] = RingContact({**el.params, "mu": float(value)}, name=el.name,
-                                          spool=el.spool)
-    return Parameter("rub.mu", "custom", apply)
-
-
 def test_custom_parameter_friction():
     """λ = μ: the same solution as λ = speed at that μ, and ∂R/∂μ (documented central
     difference, step 1e-6) against an independent difference with step 1e-4 (agreement to
     1e-6: the residual is smooth in μ, truncation O(h²))."""
     prob = jeffcott()
     ref = HarmonicBalance(prob, 3).solve(0.95, stability=False, tol=1e-12)
-    hb = HarmonicBalance(prob, 3, parameter=friction_parameter(), speed=0.95)
+    hb = HarmonicBalance(prob, 3, parameter=Parameter.element("rub", "mu"), speed=0.95)
     sol = hb.solve(0.1, hb.pack(ref.harmonics), stability=False, tol=1e-12)
     assert sol.parameter_name == "rub.mu" and sol.speed == 0.95
     np.testing.assert_allclose(sol.harmonics, ref.harmonics, atol=1e-10)
@@ -160,16 +157,44 @@ def test_custom_parameter_friction():
     assert abs(s2.amplitude("rotor") - sol.amplitude("rotor")) > 1e-3
 
 
+@pytest.mark.parametrize("key, lam0, lam1", [("mu", 0.05, 0.3), ("clearance", 1.8, 2.3)])
+def test_continuation_in_a_contact_parameter_equals_rebuilding_the_element(key, lam0, lam1):
+    """λ = μ or the clearance h of ``rub`` through ``Parameter.element`` (params + refresh()):
+    at Ω = 0.95 every accepted point equals (i) the algebraic forward-whirl equilibrium of that
+    μ / h (seed 2.21–2.24; 1e-8 relative, the corrector's tolerance 1e-12 on a unit-scale
+    residual) and (ii) the HBM solution of a problem whose contact is built afresh with that
+    value (1e-9 on the harmonics: two converged Newton solutions of the same equations)."""
+    continuation = pytest.importorskip("windmill_fe.solvers.continuation")
+    prob = jeffcott()
+    hb = HarmonicBalance(prob, 3, parameter=Parameter.element("rub", key), speed=0.95,
+                         tol=1e-12)
+    br = continuation.continue_branch(hb, lam0, lam1, stability=False, progress=False,
+                                      max_points=40)
+    assert br.parameters[0] == pytest.approx(lam0) and br.parameters[-1] == pytest.approx(lam1)
+    assert len(br.parameters) >= 4
+    amps = br.amplitude("rotor")
+    assert np.ptp(amps) > 1e-3 * np.abs(amps).max()      # the parameter does change the state
+    seed_key = {"mu": "mu", "clearance": "h"}[key]
+    for lam, amp, y in list(zip(br.parameters, amps, br.states))[::2]:
+        p = JeffcottParameters.table_4_1(**{seed_key: float(lam)})
+        (s,) = [s for s in forward_whirl(p, 0.95) if s.in_contact]
+        assert amp == pytest.approx(s.amplitude, rel=1e-8)
+        fresh = jeffcott(**{key: float(lam)})
+        assert fresh.elements[0].params[key] == float(lam)
+        ref = HarmonicBalance(fresh, 3).solve(0.95, y, stability=False, tol=1e-12)
+        got = hb.solution(y, float(lam), stability=False)
+        np.testing.assert_allclose(got.harmonics, ref.harmonics, rtol=0, atol=1e-9)
+
+
 # ------------------------------------------------------------------------------ FE model
 
 def rig_with_contact():
-    """rig_setup_A (166 DOFs, Timoshenko shaft, disc, stator) + a ring_contact disc–stator,
-    gap 2 mm, stator offset 0.2 mm (intermittent rub with higher harmonics)."""
+    """rig_setup_A (166 DOFs, Timoshenko shaft, disc, stator) with its ring contact disc–stator
+    changed to gap 2 mm, stator offset 0.2 mm, smooth law (intermittent rub with higher
+    harmonics)."""
     model = wf.load_model("rig_setup_A")
-    model.elements.append(RingContact(dict(rotor_node=19, stator_node=101, clearance=2e-3,
-                                           law="smooth_linear", k_c=7.5e5, mu=0.1,
-                                           epsilon=2e-5, stator_offset=2e-4),
-                                      name="rub", spool="shaft"))
+    set_rub(model, rotor_node=19, stator_node=101, clearance=2e-3, law="smooth_linear",
+            k_c=7.5e5, mu=0.1, epsilon=2e-5, stator_offset=2e-4)
     return NonlinearProblem(wf.assemble(model), speed=2 * np.pi * 17)
 
 

@@ -11,11 +11,11 @@ from windmill_fe.problem import NonlinearProblem
 from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
 from windmill_fe.solvers.hbm import HarmonicBalance
 from windmill_fe.solvers.stability import hill_stability
-from windmill_fe_elements.ring_contact import RingContact
 
 
 def jeffcott(gamma_m=None, h=2.0, **ring):
-    """models/jeffcott_4dof.yaml (Table 4.1) + ring_contact; optional γ_m and gap."""
+    """models/jeffcott_4dof.yaml (Table 4.1) with its ring contact ``rub``; optional γ_m, gap
+    and contact params (changed through the element)."""
     model = wf.load_model("jeffcott_4dof")
     if gamma_m is not None:
         for i, e in enumerate(model.elements):
@@ -25,8 +25,16 @@ def jeffcott(gamma_m=None, h=2.0, **ring):
                 model.elements[i] = type(e)(prm, name="stator")
     rp = dict(rotor_node=1, stator_node=2, clearance=h, law="linear", k_c=20.0, mu=0.1)
     rp.update(ring)
-    model.elements.append(RingContact(rp, name="rub", spool="shaft"))
+    set_rub(model, **rp)
     return NonlinearProblem(wf.assemble(model), speed=1.0)
+
+
+def set_rub(model, **params):
+    """Change the shipped contact ``rub`` of ``model`` through the element (params + refresh)."""
+    rub = next(e for e in model.elements if e.name == "rub")
+    rub.params.update(params)
+    rub.refresh()
+    return rub
 
 
 def rub_state(prob, hb, s, tol=1e-12):
@@ -272,9 +280,8 @@ def test_craig_bampton_hill_converges_on_the_fe_model():
     same verdict; its least damped exponents are the undamped high shaft modes at ~1e6 rad/s,
     Re λ ≈ −3e-7: it took 375 s on the shared test machine, too long for a test.)"""
     model = wf.load_model("rig_setup_A")
-    model.elements.append(RingContact(dict(rotor_node=19, stator_node=101, clearance=2e-3,
-                                           law="smooth_linear", k_c=7.5e5, mu=0.1,
-                                           epsilon=2e-5), name="rub", spool="shaft"))
+    set_rub(model, rotor_node=19, stator_node=101, clearance=2e-3, law="smooth_linear",
+            k_c=7.5e5, mu=0.1, epsilon=2e-5)
     prob = NonlinearProblem(wf.assemble(model), speed=2 * np.pi * 17)
     hb = HarmonicBalance(prob, 2)
     y = None

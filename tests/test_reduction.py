@@ -52,11 +52,13 @@ def jeffcott(gm=0.5, h=2.0, mu=0.1, law="linear", **ring):
 
 
 def rig(law="smooth_linear", h=2e-3, k_c=7.6e5, mu=0.1):
-    """Seed rig set-up A (rig_setup_A.yaml, 166 DOFs) with a ring contact between the disc
-    (node 19) and the stator ring (node 101)."""
+    """Seed rig set-up A (rig_setup_A.yaml, 166 DOFs) with its ring contact ``rub`` between the
+    disc (node 19) and the stator ring (node 101), changed through the element to gap ``h``,
+    ``law``, ``k_c``, ``mu``."""
     s = assemble(load_model("rig_setup_A"))
-    c = RingContact(dict(rotor_node=19, stator_node=101, clearance=h, law=law, k_c=k_c, mu=mu),
-                    name="rub", spool="shaft")
+    (c,) = [e for e in s.model.elements if e.name == "rub"]
+    c.params.update(rotor_node=19, stator_node=101, clearance=h, law=law, k_c=k_c, mu=mu)
+    c.refresh()
     return NonlinearProblem(s, [c], speed=s.model.reference_speed)
 
 

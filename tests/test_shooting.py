@@ -3,8 +3,8 @@
 Analytic references: the linear steady state Q = Z(Ω)⁻¹F, the Floquet multipliers of a linear
 system exp(λ_k T) from the eigenvalues of λ²M + λD + K, the period of the van der Pol limit
 cycle; and the algebraic full-annular-rub equilibrium (seed 2.21–2.24) for the nonlinear orbit.
-The model is the shipped ``jeffcott_4dof`` (linear part, Table 4.1) with the ring contact added in
-Python.
+The model is the shipped ``jeffcott_4dof`` (Table 4.1) with its ring contact ``rub`` (gap, law and
+μ changed through the element where a test needs another variant).
 """
 import math
 import pickle
@@ -19,7 +19,6 @@ from windmill_fe.io import load_model
 from windmill_fe.problem import NonlinearProblem
 from windmill_fe.solvers.base import Parameter, PeriodicFormulation
 from windmill_fe.solvers.shooting import Shooting, StateSpace
-from windmill_fe_elements.ring_contact import RingContact
 
 ZETA_S = 0.07
 
@@ -35,10 +34,10 @@ def jeffcott_problem(gamma_m=0.5, h=2.0, *, law="smooth_linear", contact=True, s
     if cs is not None:
         over += [f"elements[2].cy={cs}", f"elements[2].cz={cs}"]
     model = load_model("jeffcott_4dof", over)
-    if contact:
-        model.elements.append(RingContact(dict(rotor_node=1, stator_node=2, clearance=h,
-                                               law=law, k_c=20.0, mu=mu, **ring),
-                                          name="rub", spool="shaft"))
+    if contact:  # the shipped contact `rub` (Table 4.1), its params changed through the element
+        rub = next(e for e in model.elements if e.name == "rub")
+        rub.params.update(clearance=h, law=law, k_c=20.0, mu=mu, **ring)
+        rub.refresh()
     system = assemble(model)
     return NonlinearProblem(system, elements=None if contact else [], speed=speed)
 

@@ -320,9 +320,12 @@ def test_run_down_jumps_up_at_the_fold_and_run_up_lags_it():
 # ------------------------------------------------------------------------------ FE rig
 
 def rig(law="smooth_linear"):
+    """rig_setup_A with its ring contact ``rub`` changed through the element (gap 2 mm,
+    k_c = 7.6e5 N/m = 20 k_r, μ = 0.1, ``law``)."""
     s = assemble(load_model("rig_setup_A"))
-    c = RingContact(dict(rotor_node=19, stator_node=101, clearance=2e-3, law=law, k_c=7.6e5,
-                         mu=0.1), name="rub", spool="shaft")
+    (c,) = [e for e in s.model.elements if e.name == "rub"]
+    c.params.update(rotor_node=19, stator_node=101, clearance=2e-3, law=law, k_c=7.6e5, mu=0.1)
+    c.refresh()
     return NonlinearProblem(s, [c], speed=s.model.reference_speed)
 
 
