@@ -481,8 +481,8 @@ def count_clusters(points, tol: float | None = None) -> int:
     """Number of distinct clusters in a set of points (complex, or (n, 2) real).
 
     Two points belong to one cluster when a chain of points closer than ``tol`` joins them
-    (single linkage; a k-d tree, no n² loop). Default ``tol``: 1e-3 × the largest distance
-    of a point from their mean (1e-300 if they coincide).
+    (single linkage; a k-d tree, no n² loop). Default ``tol``: 1e-3 × the largest |point|
+    (the orbit's size about the origin, i.e. the bearing centre).
     """
     p = np.asarray(points)
     if p.ndim == 1:
@@ -495,8 +495,8 @@ def count_clusters(points, tol: float | None = None) -> int:
     if xy.shape[0] == 0:
         return 0
     if tol is None:
-        spread = float(np.max(np.linalg.norm(xy - xy.mean(axis=0), axis=1)))
-        tol = 1e-3 * spread if spread > 0 else 1e-300
+        scale = float(np.max(np.linalg.norm(xy, axis=1)))
+        tol = 1e-3 * scale if scale > 0 else 1e-300
     tol = _positive(tol, "tol")
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
@@ -581,6 +581,12 @@ class Waterfall:
 
 def _bin_spectra(axes: list, mags: list, speeds: np.ndarray, bins, max_abs, kind, window_name):
     """Put each record's lines onto a common axis (max-hold per bin, vectorized)."""
+    a0 = axes[0]
+    same = all(a.shape == a0.shape and
+               np.allclose(a, a0, rtol=0, atol=1e-12 * np.abs(a0).max()) for a in axes)
+    if bins is None and same:
+        keep = np.ones(a0.size, bool) if max_abs is None else np.abs(a0) <= float(max_abs)
+        return Waterfall(speeds, a0[keep], np.vstack(mags)[:, keep], kind, window_name)
     if bins is None:
         res = max(float(np.median(np.diff(a))) for a in axes)
         top = max(float(np.max(np.abs(a))) for a in axes)
@@ -742,21 +748,42 @@ class Peak:
     fraction_error: float | None = None
 
 
-def _kernel_envelope(window_name: str, w: np.ndarray | None, n: int, oversample: int = 16):
-    """E[d], d = 0..n-1: the largest leakage a tone can put d lines from the line it peaks on,
-    relative to that peak, for this window (from its zero-padded transform)."""
-    ww = np.ones(n) if w is None else w
-    W = np.abs(np.fft.fft(ww, n * oversample))
-    W = W / W[0]
-    h = oversample // 2
-    # a tone δ ∈ [-1/2, 1/2] lines off its peak line: leakage at line d is W(d - δ), the peak W(δ)
-    near = np.concatenate([W[-h:], W[:h + 1]])
-    peak_min = near.min()
-    blocks = np.roll(W, h)[: n * oversample].reshape(n, oversample)
-    blocks = np.concatenate([blocks, np.roll(blocks[:, :1], -1, axis=0)], axis=1)
-    env = blocks.max(axis=1) / peak_min
-    env[0] = np.inf
-    return env
+class _Kernel:
+    """|W(ν)| / |W(0)| of a window's transform against the offset ν in lines (symmetric),
+    tabulated on ``n_kernel`` samples of the window zero-padded ``oversample`` times (the
+    kernel's shape in lines does not depend on N for N ≫ ν) and continued beyond n_kernel/2
+    lines by the 1/ν decay of the rectangular window's sidelobes (an upper bound for tapered
+    windows)."""
+
+    def __init__(self, w: np.ndarray | None, n: int, oversample: int = 64, n_kernel: int = 2048):
+        m = min(n, n_kernel)
+        if w is None:
+            ww = np.ones(m)
+        elif m == n:
+            ww = np.asarray(w, float)
+        else:
+            ww = np.interp(np.linspace(0.0, n - 1.0, m, endpoint=False), np.arange(n), w)
+        W = np.abs(np.fft.fft(ww, m * oversample))
+        half = m * oversample // 2
+        self.nu = np.arange(half + 1) / oversample
+        self.W = W[:half + 1] / W[0]
+        # running maximum from the far end: an envelope that never underestimates
+        self.env = np.maximum.accumulate(self.W[::-1])[::-1]
+        self.top = self.nu[-1]
+
+    def __call__(self, nu: np.ndarray) -> np.ndarray:
+        a = np.abs(nu)
+        inside = np.interp(np.minimum(a, self.top), self.nu, self.W)
+        far = self.env[-1] * self.top / np.maximum(a, self.top)
+        return np.where(a <= self.top, inside, far)
+
+
+def _offsets(mag: np.ndarray, k: np.ndarray, window_name: str) -> np.ndarray:
+    """Refined offsets δ [lines] of peaks k; 0 for a peak alone on its line (neighbours at
+    round-off, 1e-9 of it)."""
+    n = mag.size
+    side = mag[np.clip(k - 1, 0, n - 1)] + mag[np.clip(k + 1, 0, n - 1)]
+    return np.where(side <= 1e-9 * mag[k], 0.0, _refine(mag, k, window_name))
 
 
 def _refine(mag: np.ndarray, k: np.ndarray, window_name: str) -> np.ndarray:
@@ -780,9 +807,12 @@ def _refine(mag: np.ndarray, k: np.ndarray, window_name: str) -> np.ndarray:
     return sgn * d
 
 
-def _peak_indices(spec: FullSpectrum, floor: float, reject_leakage: bool) -> np.ndarray:
-    """Lines that are local maxima above ``floor`` and not explained by a stronger peak's
-    leakage (window kernel envelope, 1.5 margin)."""
+def _peak_indices(spec: FullSpectrum, floor: float, reject_leakage: bool,
+                  offset_margin: float = 0.05, level_margin: float = 1.5) -> np.ndarray:
+    """Lines that are local maxima above ``floor`` and not explained by the leakage of a
+    stronger peak: a tone δ lines off its peak line a (δ refined from the neighbours) with
+    peak |R_a| puts |R_a| |W(b − a − δ)| / |W(δ)| on line b (W the window's kernel, δ
+    widened by ± ``offset_margin`` lines, the level by ``level_margin``)."""
     mag = spec.magnitude
     n = mag.size
     if n < 3:
@@ -792,14 +822,18 @@ def _peak_indices(spec: FullSpectrum, floor: float, reject_leakage: bool) -> np.
     cand = np.flatnonzero((mag >= left) & (mag > right) & (mag >= floor) & (mag > 0))
     if not reject_leakage or cand.size < 2 or spec.one_sided:
         return cand
-    w = None if spec.window == "rectangular" else (
-        _window(spec.window, n)[1] if spec.window in _WINDOWS else None)
-    env = _kernel_envelope(spec.window, w, n)
+    w = None if spec.window in ("rectangular", "custom") else _window(spec.window, n)[1]
+    kern = _Kernel(w, n)
     m = mag[cand]
-    d = np.abs(cand[:, None] - cand[None, :])
-    d = np.minimum(d, n - d)
-    bound = m[:, None] * env[d] * 1.5  # what peak a can leak into b
-    stronger = m[:, None] > m[None, :]
+    top = cand[np.argsort(-m, kind="stable")[:256]]  # the strongest leak the most
+    delta = _offsets(mag, top, spec.window)
+    d = (cand[None, :] - top[:, None]).astype(float)
+    d = (d + n / 2) % n - n / 2  # circular distance of lines
+    shifts = np.linspace(-offset_margin, offset_margin, 5)
+    nu = d[:, :, None] - (delta[:, None, None] + shifts[None, None, :])
+    ratio = kern(nu).max(axis=2) / np.maximum(kern(np.abs(delta) + offset_margin), 1e-300)[:, None]
+    bound = mag[top][:, None] * ratio * level_margin
+    stronger = mag[top][:, None] > m[None, :]
     leaked = np.any(stronger & (bound >= m[None, :]), axis=0)
     return cand[~leaked]
 
@@ -829,9 +863,7 @@ def find_peaks(spectrum: FullSpectrum, *, speed_hz: float | None = None,
         return []
     idx = _peak_indices(spectrum, top * 10 ** (threshold_db / 20), reject_leakage)
     idx = idx[np.argsort(-mag[idx], kind="stable")]
-    delta = _refine(mag, idx, spectrum.window)
-    on_line = mag[np.clip(idx - 1, 0, mag.size - 1)] + mag[np.clip(idx + 1, 0, mag.size - 1)]
-    delta = np.where(on_line <= 1e-9 * mag[idx], 0.0, delta)
+    delta = _offsets(mag, idx, spectrum.window)
     f_line = spectrum.frequency_hz[idx]
     f = f_line + delta * spectrum.resolution_hz
     peaks = []
@@ -892,7 +924,8 @@ def sideband_analysis(spectrum: FullSpectrum, speed_hz: float | None = None, *,
 
     Peaks (:func:`find_peaks`) within ``db_range`` dB of the largest are placed on grids Ω/q,
     q = 1 … ``max_denominator``; the smallest q whose grid holds all of them within
-    ``tolerance_hz`` (default: one line spacing, the spectral resolution) is chosen (if none
+    ``tolerance_hz`` (default: half a line spacing — the resolution: a component lies within
+    half a line of its nearest line) is chosen (if none
     holds all, the one holding most). ``dominant``: its frequency [Hz] if known, else the
     strongest peak that is not an integer EO. Speed [Hz]: argument or the spectrum's.
     """
@@ -901,7 +934,7 @@ def sideband_analysis(spectrum: FullSpectrum, speed_hz: float | None = None, *,
         raise ValueError("speed_hz: the shaft speed [Hz] is needed for the sideband analysis")
     if db_range <= 0:
         raise ValueError(f"db_range: expected a positive range in dB, found {db_range}")
-    tol = spectrum.resolution_hz if tolerance_hz is None else _positive(tolerance_hz,
+    tol = 0.5 * spectrum.resolution_hz if tolerance_hz is None else _positive(tolerance_hz,
                                                                          "tolerance_hz")
     peaks = find_peaks(spectrum, speed_hz=sp, threshold_db=-float(db_range),
                        max_denominator=max_denominator)
