@@ -254,8 +254,9 @@ def _clusters(order, lam, status, cluster_tol, min_count, n_modes):
     reps = np.array(reps, complex)
     o = np.argsort(reps.imag)
     reps, groups = reps[o], groups[o]
-    remap = {int(g): k for k, g in enumerate(groups)}
-    cluster = np.array([remap.get(int(c), -1) if c >= 0 else -1 for c in cluster], int)
+    remap = np.full(n_g + 1, -1)
+    remap[groups] = np.arange(groups.size)
+    cluster = np.where(cluster >= 0, remap[np.where(cluster >= 0, cluster, n_g)], -1)
     return reps, cluster, count[groups]
 
 
