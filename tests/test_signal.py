@@ -18,7 +18,7 @@ from windmill_fe import signal as sg
 from windmill_fe.assembly import assemble
 from windmill_fe.problem import NonlinearProblem
 from windmill_fe.solvers.base import PeriodicSolution
-from windmill_fe.solvers.time import integrate
+from windmill_fe.solvers.time import integrate, sweep
 
 TWO_PI = 2 * np.pi
 # forward +1 EO, backward -1 EO, forward +1/2 EO, backward -3/11 EO (chosen amplitudes, phases)
@@ -187,7 +187,8 @@ def test_trim_by_once_per_rev_digital_and_analog_tacho():
     h = TWO_PI / spr
     # the zero crossing of a sine interpolated linearly errs by ≤ h³/(36√3) rad (≈ 1.5e-5 here),
     # which turns each phasor by o_k times that: Σ|c_k||o_k| ≤ 1.6
-    assert max_amplitude_error(S, shifted) < h ** 3 / (36 * np.sqrt(3)) * 1.6 + 5 / 384 * h ** 4 * 1.6
+    bound = h ** 3 / (36 * np.sqrt(3)) * 1.6 + 5 / 384 * h ** 4 * 1.6
+    assert max_amplitude_error(S, shifted) < bound
 
 
 # ------------------------------------------------------------------------------ Table 6.3
@@ -517,3 +518,33 @@ def test_periodic_solution_whirl_is_exact():
                                atol=MACHINE)
     a = sg.sideband_analysis(S)
     assert a.grid == 2 and a.orders == [-1, 2] and a.fraction == Fraction(-1, 2)
+
+
+def test_waterfall_of_a_real_run_up():
+    """``sweep`` of models/jeffcott_4dof.yaml from Ω = 0.5 to 0.7 at Ω̇ = 0.001 (no contact:
+    amplitude < 0.95 < gap 2): the order map's 1 EO line follows the linear steady state
+    Ω²/|1 − Ω² + 2iζ_rΩ| at each window's mean speed within 0.5 % (the slow sweep's lag and
+    the in-window amplitude growth: measured ≤ 0.16 %); the frequency map peaks within one
+    common bin of each window's speed; the envelope's speeds are the history's own."""
+    p = NonlinearProblem(assemble(load_model("models/jeffcott_4dof.yaml")), speed=0.5)
+    th = sweep(p, 0.5, 0.7, 0.001)
+    Z = sg.waterfall_from_sweep(th, "rotor", window_rev=4, axis="order")
+    w = Z.speed
+    steady = w * w / np.abs(1 - w * w + 2j * 0.05 * w)
+    np.testing.assert_allclose(Z.amplitude[:, np.argmin(np.abs(Z.axis - 1))], steady, rtol=5e-3)
+    assert np.all(Z.axis[np.argmax(Z.amplitude, axis=1)] == 1.0)
+    W = sg.waterfall_from_sweep(th, "rotor", window_rev=4)
+    peak = W.axis[np.argmax(W.amplitude, axis=1)]
+    assert np.all(np.abs(peak - W.speed_hz) <= W.axis[1] - W.axis[0])
+    env = sg.revolution_envelope(*sg.record_of(th, "rotor"))
+    np.testing.assert_allclose(env.speed, th.env_speed, rtol=1e-12)
+
+
+def test_sideband_finder_with_a_hann_window_on_rounded_table_values():
+    """The same rounded Table 6.3 records through a Hann window (less leakage, wider main
+    lobe): same ratios, grids and sideband orders."""
+    for fig, f_shaft, f_rs, ratio, sidebands in TABLE_6_3:
+        t, r = table_record(fig, f_shaft, f_rs, ratio, sidebands, exact=False)
+        a = sg.sideband_analysis(sg.full_spectrum(r, t[1] - t[0], window="hann"), f_shaft)
+        assert (a.fraction, a.grid) == (ratio, GRID[fig]), fig
+        assert a.orders == [Fraction(i).limit_denominator(4) for i in sidebands], fig
