@@ -1,0 +1,128 @@
+"""Least-squares updating on synthetic truth: FRFs of the collet model with parameters
+perturbed by ±20 % and 1 % noise are updated back from the nominal (wrong) start to the true
+values within the noise-implied uncertainty σ²(JᵀJ)⁻¹."""
+import numpy as np
+import pytest
+
+import windmill_fe as wf
+from windmill_fe.results import FRF
+from windmill_fe.updating.correlation import auto_mac, frac, mac, pair_modes
+from windmill_fe.updating.parameters import ParameterSet, parameter
+from windmill_fe.updating.sensitivities import ModalModel
+from windmill_fe.updating.update import ModalData, modal_frf, peak_pick_modes, update
+
+NOISE = 0.01  # relative complex noise on every FRF line
+ZETA = 0.01   # modal damping of the synthetic truth
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    m = wf.load_model("rig_shaft_collets_masses_E")
+    ps = ParameterSet([
+        parameter("E_shaft", "E", {"material": "steel"}, bounds=(100e9, 400e9)),
+        parameter("E_collet", "E", {"material": "collet_steel"}, bounds=(50e9, 2000e9)),
+        parameter("m_collet", "point_mass", {"group": "collet_mass"}, bounds=(0.01, 0.5)),
+    ], m)
+    truth = ps.initial * np.array([1.2, 0.8, 1.2])
+    modes = ModalModel(ps).solve(truth)[2]
+    f = np.arange(10.0, 800.0, 0.5)
+    outs = [(n, "uy") for n in (1, 11, 21, 31, 41)]
+    H = modal_frf(modes, [(1, "uy")], outs, f, ZETA)
+    rng = np.random.default_rng(7)
+    noise = (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape)) / np.sqrt(2)
+    meas = FRF(f, H * (1 + NOISE * noise), "receptance", [(1, "uy")], outs)
+    return m, ps, truth, modes, meas
+
+
+def test_modal_frf_matches_direct_frf():
+    # modal synthesis with all block modes vs the direct solve of K − ω²M + iωC with
+    # proportional damping C = βK: ζ_k = β ω_k / 2 exactly
+    beta = 2e-5
+    m = wf.load_model("rig_shaft_free_free", overrides=[f"elements[0].beta={beta}"])
+    ps = ParameterSet([parameter("E", "E", {"material": "steel"})], m)
+    modes = ModalModel(ps).solve(ps.initial)[2]
+    f = np.linspace(5, 900, 60)
+    zeta = beta * np.sqrt(modes.lam[modes.n_rigid:]) / 2
+    H = modal_frf(modes, [(1, "uy")], [(1, "uy"), (11, "uy")], f, zeta)
+    from windmill_fe.linear import frf
+    ref = frf(wf.assemble(m), [(1, "uy")], [(1, "uy"), (11, "uy")], f).H
+    np.testing.assert_allclose(H, ref, rtol=1e-8, atol=1e-12 * np.abs(ref).max())  # round-off
+
+
+def test_update_recovers_truth_within_noise(synthetic):
+    m, ps, truth, modes_true, meas = synthetic
+    # stage 1: modes picked from the noisy FRF, frequencies + shapes, from the nominal start
+    picked = peak_pick_modes(meas, 20, 780)
+    assert picked.frequency_hz.size == 5
+    np.testing.assert_allclose(picked.frequency_hz, modes_true.frequency_hz[:5], rtol=2e-3)
+    r1 = update(m, picked, ps, objective="frequencies+shapes")
+    assert r1.success
+    assert np.all(np.abs(r1.error_before) > 0.03)       # the start is wrong by > 3 %
+    assert np.all(np.abs(r1.values / truth - 1) < 0.02)  # close (picking accuracy ~1e-3)
+    assert np.all(r1.mac_after > 0.999)
+    # stage 2: the FRFs themselves, known damping and noise level sigma per residual
+    sigma = NOISE / np.sqrt(2)
+    r2 = update(m, ModalData(picked.frequency_hz, np.full(5, ZETA)), ps, objective="frf",
+                frf=meas, start=r1.values, noise_sigma=sigma, fmin=20, fmax=780)
+    assert r2.success
+    z = (r2.values - truth) / r2.std
+    assert np.all(np.abs(z) < 3.5), z          # 3.5 sigma: p ≈ 5e-4 per parameter
+    assert np.all(r2.std / truth < 2e-3), r2.std / truth   # the bound is tight
+    # the covariance is the noise's: residual RMS ≈ sigma (chi-square with ~15000 dof)
+    band = (meas.frequencies >= 20) & (meas.frequencies <= 780)
+    H_fit = modal_frf(r2.modes, meas.inputs, meas.outputs, meas.frequencies[band], ZETA)
+    rel = (H_fit - meas.H[band]) / np.abs(meas.H[band])
+    assert np.sqrt(np.mean(np.abs(rel) ** 2) / 2) == pytest.approx(sigma, rel=0.03)
+
+
+def test_regularization_pulls_towards_start(synthetic):
+    m, ps, truth, _, meas = synthetic
+    picked = peak_pick_modes(meas, 20, 780)
+    free = update(m, picked, ps, objective="frequencies")
+    tied = update(m, picked, ps, objective="frequencies", regularization=1e2)
+    d_free = np.abs(free.values / ps.initial - 1)
+    d_tied = np.abs(tied.values / ps.initial - 1)
+    assert np.all(d_tied < d_free)   # a heavy Tikhonov weight keeps every parameter nearer x0
+
+
+def test_result_roundtrip_and_write_model(synthetic, tmp_path):
+    m, ps, truth, modes_true, meas = synthetic
+    picked = peak_pick_modes(meas, 20, 780)
+    r = update(m, picked, ps, objective="frequencies+shapes")
+    p = r.save(tmp_path / "r.npz")
+    from windmill_fe.results import load_result
+    assert load_result(p) == r
+    r.write_model(tmp_path / "m.yaml")
+    back = wf.load_model(tmp_path / "m.yaml")
+    s = wf.assemble(back)
+    from windmill_fe.updating.sensitivities import block_index, block_modes
+    f = block_modes(s, block_index(s, ("uy", "rz"))).frequency_hz[:5]
+    np.testing.assert_allclose(f, r.f_after, rtol=1e-9)  # written digits: 9 significant
+    assert "| E_collet |" in r.table()
+
+
+def test_correlation_numbers():
+    # MAC of orthogonal / parallel vectors, pairing by MAC against a swapped order, FRAC
+    A = np.eye(3)[:, :2]
+    np.testing.assert_allclose(auto_mac(A), np.eye(2), atol=0)
+    B = np.array([[0.0, 2.0], [1.0, 0.0], [0.0, 0.0]])
+    np.testing.assert_allclose(mac(A, B), [[0, 1], [1, 0]], atol=0)
+    pr = pair_modes([10.0, 11.0], [10.5, 10.4], A, B)
+    assert list(pr.model_index) == [1, 0]
+    np.testing.assert_allclose(pr.error, [0.04, 10.5 / 11 - 1])
+    H = np.random.default_rng(0).standard_normal((50, 2, 1)) + 0j
+    np.testing.assert_allclose(frac(H, 3 * H), 1.0, rtol=1e-14)
+    np.testing.assert_allclose(frac(H, 1j * H), 1.0, rtol=1e-14)  # FRAC ignores a phase
+
+
+def test_bad_arguments():
+    m = wf.load_model("rig_shaft_free_free")
+    ps = [parameter("E", "E", {"material": "steel"})]
+    with pytest.raises(ValueError, match="unknown objective"):
+        update(m, ModalData([55.0]), ps, objective="shapes")
+    with pytest.raises(ValueError, match="needs measured shapes"):
+        update(m, ModalData([55.0]), ps, objective="frequencies+shapes")
+    with pytest.raises(ValueError, match="needs a measured FRF"):
+        update(m, ModalData([55.0]), ps, objective="frf")
+    with pytest.raises(ValueError, match="coupled"):
+        update(m, ModalData([55.0]), ps, dofs=("uy",))
