@@ -1,12 +1,261 @@
-"""``windmill render|animate|export``: off-screen 3D rendering and ParaView export (issue 6)."""
+"""``windmill render|animate|export``: off-screen 3D rendering and ParaView export (issue 6).
+
+    windmill render MODEL --mode K -o FILE.png [--speed S] [--set PATH=VALUE] [--size WxH]
+    windmill animate RESULT.npz -o FILE.gif|FILE.mp4 [--model MODEL] [--mode K] [--frames N]
+    windmill export RESULT.npz|MODEL -o FILE.vtu|FILE.xdmf [--model MODEL]
+
+Mode numbers are 1-based on the command line. Result files (``Result.save``) do not carry their
+model: ``animate`` and ``export`` of a result need ``--model``.
+"""
 from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ModelError, Problem
+
+
+def _size(text: str) -> tuple[int, int]:
+    import argparse
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a window size: {text!r} (expected WxH, e.g. "
+                                         "640x480)") from None
+    if w < 16 or h < 16:
+        raise argparse.ArgumentTypeError(f"window size {text!r} is smaller than 16x16")
+    return w, h
+
+
+def _positive_int(text):
+    import argparse
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1 (got {v})")
+    return v
 
 
 def add_commands(subparsers) -> None:
     """Add the ``render``, ``animate`` and ``export`` sub-commands."""
+    from .cli import _speed_arg
+    sp = subparsers.add_parser("render", help="off-screen 3D render of a mode shape (PNG)")
+    sp.add_argument("model", help="YAML model file, or the name of a shipped model")
+    sp.add_argument("--set", action="append", metavar="PATH=VALUE",
+                    help="override a YAML value by its path, e.g. elements[2].k=1e7")
+    sp.add_argument("--mode", type=_positive_int, default=1, help="mode number (1-based)")
+    sp.add_argument("--speed", type=_speed_arg, default="0",
+                    help="speed of the modal analysis (rad/s, '3000rpm', '50Hz'; default 0)")
+    sp.add_argument("-o", "--output", required=True, help="PNG file")
+    sp.add_argument("--size", type=_size, default=(800, 600), help="WxH pixels (800x600)")
+    sp.add_argument("--scale", type=float, help="displacement scale [m per unit shape]")
+    sp.add_argument("--view", default="iso", choices=("iso", "side", "top", "axial",
+                                                       "axial_oblique"))
+    sp.set_defaults(func=cmd_render)
 
+    sp = subparsers.add_parser("animate", help="animate a result file (modes: one period; "
+                               "time history / periodic solution: the contact) to GIF or MP4")
+    sp.add_argument("result", help="result file written by Result.save (.npz)")
+    sp.add_argument("-o", "--output", required=True, action="append",
+                    help="GIF or MP4 file (repeatable: both from one set of frames)")
+    sp.add_argument("--model", help="the model the result was computed on (required: result "
+                    "files do not carry their model)")
+    sp.add_argument("--set", action="append", metavar="PATH=VALUE",
+                    help="override a YAML value of --model")
+    sp.add_argument("--mode", type=_positive_int, default=1, help="mode number (Modes results)")
+    sp.add_argument("--frames", type=_positive_int, default=None,
+                    help="number of frames (default: 24 for a mode, 48 for a response)")
+    sp.add_argument("--fps", type=float, default=12.0, help="frames per second (12)")
+    sp.add_argument("--size", type=_size, default=(480, 480), help="WxH pixels (480x480)")
+    sp.add_argument("--magnification", type=float,
+                    help="factor on displacements and clearances (responses; default: auto)")
+    sp.add_argument("--scale", type=float, help="displacement scale of a mode shape")
+    sp.add_argument("--view", default=None, choices=("iso", "side", "top", "axial",
+                                                       "axial_oblique"))
+    sp.set_defaults(func=cmd_animate)
+
+    sp = subparsers.add_parser("export", help="export a model, mode shapes or a response time "
+                               "series to VTU / XDMF (ParaView)")
+    sp.add_argument("source", help="result file (.npz) or YAML model / shipped model name")
+    sp.add_argument("-o", "--output", required=True, help=".vtu or .xdmf file")
+    sp.add_argument("--model", help="the model of a result file")
+    sp.add_argument("--set", action="append", metavar="PATH=VALUE",
+                    help="override a YAML value of the model")
+    sp.set_defaults(func=cmd_export)
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def _load_model(name, overrides):
+    from . import io
+    from .assembly import assemble
+    model = io.load_model(name, overrides=overrides or None)
+    return model, assemble(model)
+
+
+def _load_result(path):
+    from .results import load_result
+    p = Path(path)
+    if not p.exists():
+        raise ModelError([Problem(f"result file not found: {p}", file=str(p))])
+    try:
+        return load_result(p)
+    except ValueError as exc:
+        raise ModelError([Problem(str(exc), file=str(p))]) from None
+
+
+def _need_model(args, result):
+    if not args.model:
+        raise ModelError([Problem(
+            f"{type(result).__name__} results do not carry their model: give the model it was "
+            f"computed on with --model MODEL", file=str(args.result if hasattr(args, "result")
+                                                         else args.source))])
+    return _load_model(args.model, args.set)
+
+
+def _suffix_check(path, allowed, what):
+    ext = Path(path).suffix.lower()
+    if ext not in allowed:
+        raise ModelError([Problem(f"{what} must end in {' or '.join(allowed)}; found "
+                                  f"{ext or 'no extension'}", file=str(path))])
+
+
+# ----------------------------------------------------------------------------- commands
+
+def cmd_render(args):
+    from .cli import parse_speed
+    from .linear import modal
+    from .viz.render import render_mode
+    _suffix_check(args.output, (".png",), "the render output")
+    model, system = _load_model(args.model, args.set)
+    speed = parse_speed(args.speed)
+    modes = modal(system, speed=speed, n_modes=max(args.mode, 6))
+    if args.mode > modes.n_modes:
+        raise ModelError([model.problem("elements", f"--mode {args.mode}: the model has only "
+                                        f"{modes.n_modes} modes")])
+    render_mode(modes, args.mode - 1, model=model, system=system, scale=args.scale,
+                window_size=args.size, view=args.view, filename=args.output)
+    k = args.mode - 1
+    print(f"mode {args.mode}: {modes.frequency_hz[k]:.5g} Hz, {modes.whirl[k]} whirl at "
+          f"{speed:.4g} rad/s -> {args.output}")
+
+
+def cmd_animate(args):
+    from .results import Modes
+    from .viz.render import animate_contact, animate_mode
+    for o in args.output:
+        _suffix_check(o, (".gif", ".mp4"), "the animation output")
+    result = _load_result(args.result)
+    model, system = _need_model(args, result)
+    if isinstance(result, Modes):
+        if args.mode > result.n_modes:
+            raise ModelError([Problem(f"--mode {args.mode}: the result holds "
+                                      f"{result.n_modes} modes", file=str(args.result))])
+        paths = animate_mode(result, args.mode - 1, model=model, system=system,
+                             filename=args.output, n_frames=args.frames or 24, fps=args.fps,
+                             scale=args.scale, window_size=args.size, view=args.view or "iso")
+    elif hasattr(result, "q") and hasattr(result, "t"):
+        _check_rows(result, system, args.result)
+        paths = animate_contact(result, model=model, system=system, filename=args.output,
+                                magnification=args.magnification,
+                                n_frames=args.frames or min(48, len(result.t)), fps=args.fps,
+                                window_size=args.size, view=args.view or "axial_oblique")
+    else:
+        raise ModelError([Problem(f"cannot animate a {type(result).__name__} result (expected "
+                                  "Modes, TimeHistory or PeriodicSolution)",
+                                  file=str(args.result))])
+    print("written: " + ", ".join(str(p) for p in paths))
+
+
+def _check_rows(result, system, path):
+    """The result's DOFs must exist in the given model's system."""
+    labels = getattr(result, "dof_labels", None)
+    known = set(system.dofs)
+    if labels is not None:
+        missing = [tuple(x) for x in labels if tuple(x) not in known]
+        if missing:
+            raise ModelError([Problem(f"the result's DOFs do not belong to this --model "
+                                      f"({len(missing)} unknown, e.g. node {missing[0][0]} "
+                                      f"{missing[0][1]})", file=str(path))])
+    elif np.asarray(result.q).shape[0] != system.n:
+        raise ModelError([Problem(f"the result has {np.asarray(result.q).shape[0]} DOF rows, "
+                                  f"the --model's system {system.n}", file=str(path))])
+
+
+def cmd_export(args):
+    from .results import Modes
+    from .viz.export import export_model, export_modes, export_response
+    src = Path(args.source)
+    if src.suffix.lower() == ".npz":
+        result = _load_result(src)
+        args.result = src
+        model, system = _need_model(args, result)
+        if isinstance(result, Modes):
+            _suffix_check(args.output, (".vtu", ".xdmf"), "the export output")
+            path = export_modes(result, model, args.output)
+            what = f"{result.n_modes} mode shapes"
+        elif hasattr(result, "q") and hasattr(result, "t"):
+            _suffix_check(args.output, (".xdmf",), "a response time series export")
+            _check_rows(result, system, src)
+            path = export_response(result, model, args.output, system=system)
+            what = f"time series of {len(result.t)} samples"
+        else:
+            raise ModelError([Problem(f"cannot export a {type(result).__name__} result "
+                                      "(expected Modes, TimeHistory or PeriodicSolution)",
+                                      file=str(src))])
+    else:
+        _suffix_check(args.output, (".vtu", ".xdmf"), "the export output")
+        model, _ = _load_model(args.source, args.set)
+        path = export_model(model, args.output)
+        what = f"model {model.name} ({len(model.nodes)} nodes)"
+    print(f"{what} -> {path}")
+
+
+# ----------------------------------------------------------------------------- windmill run
 
 def run_outputs(model, system, modes, out) -> list[str]:
-    """Extra outputs of ``windmill run`` (mode-shape renders, a contact animation) written into
-    the folder ``out``; returns the summary lines naming them."""
-    return []
+    """Extra outputs of ``windmill run`` written into the folder ``out``: renders of the first
+    three mode shapes (PNG) and, for a model with nonlinear elements, one contact animation
+    (GIF) of a short modal-reduced time integration (6 revolutions at the reference speed from
+    rest, 8 modes, LSODA); returns the summary lines naming them."""
+    from .element import is_nonlinear
+    from .viz.render import animate_contact, render_mode
+    out = Path(out)
+    lines = []
+    t0 = time.perf_counter()
+    names = []
+    for k in range(min(3, modes.n_modes)):
+        fn = out / f"mode_{k + 1}.png"
+        render_mode(modes, k, model=model, system=system, window_size=(640, 480), filename=fn)
+        names.append(fn.name)
+    if names:
+        lines.append(f"  mode-shape renders: {', '.join(names)} ({time.perf_counter() - t0:.1f} s)")
+    nonlinear = [e for e in model.elements if is_nonlinear(e)]
+    if nonlinear:
+        from .problem import NonlinearProblem
+        from .solvers.time import integrate
+        t1 = time.perf_counter()
+        speed = model.reference_speed
+        problem = NonlinearProblem(system, speed=speed)
+        n_modes = min(8, system.n)
+        th = integrate(problem, n_revolutions=6, samples_per_rev=16, method="LSODA",
+                       reduced=n_modes, progress=False)
+        th.save(out / "contact_time.npz")
+        if not th.success:
+            lines.append(f"  contact animation: not written, the time integration stopped "
+                         f"({th.message})")
+            return lines
+        fn = out / "contact.gif"
+        animate_contact(th, model=model, system=system, filename=fn, n_frames=24, fps=8,
+                        window_size=(400, 400), frames_from=1 / 3)
+        amp = {k: th.amplitude(k) for k in th.env_names}
+        amp_txt = ", ".join(f"{k} {v * 1e3:.3g} mm" for k, v in amp.items())
+        lines.append(f"  contact animation: {fn.name} (6 revolutions at {speed:.4g} rad/s from "
+                     f"rest, {n_modes} modes, {', '.join(e.name for e in nonlinear)}; last-"
+                     f"revolution amplitude {amp_txt}; {time.perf_counter() - t1:.1f} s), "
+                     f"time history contact_time.npz")
+    return lines

@@ -7,8 +7,7 @@ Mode shapes (:func:`export_modes`, ``.vtu`` or ``.xdmf``): per mode k (1-based i
 four point-data arrays (n_nodes, 3) in SI units: ``mode{k}_displacement_real`` /
 ``_imag`` (ux, uy, uz) and ``mode{k}_rotation_real`` / ``_imag`` (rx, ry, rz) of the
 normalised complex shape φ_k (q(t) = Re(φ e^{λt})); DOFs the system does not keep
-(constrained, unused) are 0. The VTU file also carries field data ``frequency_hz``,
-``damping_ratio`` and ``speed_rad_s``. ParaView's "Warp By Vector" on a displacement array
+(constrained, unused) are 0 (frequencies and damping stay in the Modes result). ParaView's "Warp By Vector" on a displacement array
 shows the shape.
 
 Time series (:func:`export_response`, ``.xdmf``): a TimeHistory (or the one period of a
@@ -16,7 +15,11 @@ PeriodicSolution) as an XDMF temporal collection with ``displacement`` and ``rot
 data [m, rad] at each stored time [s].
 
 Files are written exactly (VTU: binary float64; XDMF: XML with 17 significant digits, so the
-arrays read back bit for bit; no HDF5 library needed).
+arrays read back bit for bit). XDMF goes through meshio's time-series writer (a static model or
+mode file is one step at t = 0), which needs no HDF5 library (h5py is not installed here;
+meshio's static XDMF reader/writer import it): read it back with :func:`read_xdmf` /
+:func:`read_response` (meshio.xdmf.TimeSeriesReader). XDMF grids carry one cell type: the line
+cells (beams, two-node links), or the vertices when there are no lines.
 """
 from __future__ import annotations
 
@@ -81,12 +84,40 @@ def _suffix(filename, allowed):
     return path, ext
 
 
+def _xdmf_cells(mesh):
+    """The one cell block an XDMF grid gets: the line cells (beams, links), else vertices
+    (meshio's XDMF writers mishandle mixed line/vertex topologies)."""
+    blocks = {c.type: c for c in mesh.cells}
+    return [blocks["line"]] if "line" in blocks else [blocks["vertex"]]
+
+
+def _write_xdmf(path, mesh):
+    """XDMF with XML data through meshio's time-series writer, as one step at t = 0 (meshio's
+    static XDMF writer and reader import h5py even for XML data; the time-series ones do not).
+    Read back with :func:`read_xdmf`."""
+    import meshio
+    with meshio.xdmf.TimeSeriesWriter(path, data_format="XML") as w:
+        w.write_points_cells(np.asarray(mesh.points, float), _xdmf_cells(mesh))
+        w.write_data(0.0, point_data={k: np.ascontiguousarray(v)
+                                      for k, v in mesh.point_data.items()})
+    return path
+
+
+def read_xdmf(filename):
+    """(points, cells, point data of the first step) of an XDMF file written here."""
+    import meshio
+    with meshio.xdmf.TimeSeriesReader(filename) as r:
+        points, cells = r.read_points_cells()
+        _, pd, _ = r.read_data(0)
+    return points, cells, pd
+
+
 def _write(mesh, path, ext):
     import meshio
     if ext == ".vtu":
         meshio.write(path, mesh, file_format="vtu", binary=True)
     else:
-        meshio.write(path, mesh, file_format="xdmf", data_format="XML")
+        _write_xdmf(path, mesh)
     return path
 
 
@@ -118,10 +149,6 @@ def export_modes(modes, model, filename, modes_to_write=None) -> Path:
         for q, sl in (("displacement", slice(0, 3)), ("rotation", slice(3, 6))):
             mesh.point_data[names[f"{q}_real"]] = np.ascontiguousarray(shapes[:, sl, j].real)
             mesh.point_data[names[f"{q}_imag"]] = np.ascontiguousarray(shapes[:, sl, j].imag)
-    if ext == ".vtu":
-        mesh.field_data = {"frequency_hz": np.asarray(modes.frequency_hz, float)[list(ks)],
-                           "damping_ratio": np.asarray(modes.damping_ratio, float)[list(ks)],
-                           "speed_rad_s": np.array([float(modes.speed)])}
     return _write(mesh, path, ext)
 
 
@@ -151,7 +178,7 @@ def export_response(result, model, filename, system=None) -> Path:
     mesh = model_mesh(model)
     per_node = nodal(model, labels, q)                                  # (n, 6, n_t)
     with meshio.xdmf.TimeSeriesWriter(path, data_format="XML") as w:
-        w.write_points_cells(mesh.points, mesh.cells)
+        w.write_points_cells(mesh.points, _xdmf_cells(mesh))
         for j, tj in enumerate(t):
             w.write_data(float(tj), point_data={
                 "displacement": np.ascontiguousarray(per_node[:, 0:3, j]),
@@ -173,4 +200,4 @@ def read_response(filename):
 
 
 __all__ = ["model_mesh", "export_model", "export_modes", "export_response", "read_response",
-           "mode_array_names", "nodal"]
+           "mode_array_names", "nodal", "read_xdmf"]

@@ -277,23 +277,37 @@ def _mode_view(mf: _ModeFrames, window_size, view):
         markers = pv.PolyData(mf.position(0.0))
         view_.plotter.add_mesh(markers, color=col, point_size=10,
                                render_points_as_spheres=True)
-    view_.text(mf.caption)
+    if mf.caption:
+        view_.text(mf.caption)
     return view_, markers
+
+
+def mode_points(modes, k: int = 0, *, model=None, system=None, scale: float | None = None,
+                phase: float = 0.0, resolution: int = 24):
+    """(scene, {kind: deformed points (n_p, 3)}, scale) of mode ``k`` at ``phase``: exactly
+    the mesh points :func:`render_mode` draws."""
+    model = _model_of(model, system)
+    mf = _ModeFrames(modes, k, model, scale, [], resolution)
+    return mf.scene, {kind: mf.points(kind, phase) for kind in mf.scene.parts}, mf.scale
 
 
 def render_mode(modes, k: int = 0, *, model=None, system=None, scale: float | None = None,
                 phase: float = 0.0, window_size=(640, 480), orbit_stations=None,
-                view: str = "iso", filename=None, resolution: int = 24) -> np.ndarray:
+                view: str = "iso", filename=None, resolution: int = 24,
+                caption: bool = True) -> np.ndarray:
     """Render mode ``k`` (0-based) of a :class:`~windmill_fe.results.Modes` off-screen.
 
     The surface shows q = s Re(φ_k e^{i·phase}) on the model geometry (``model``, or
     ``system.model``); ``scale`` s [m per unit of the normalised shape] defaults to 10 % of the
     model size; ``orbit_stations`` node ids whose whirl ellipses are drawn (default: the disc
     nodes, else the output nodes); ``view`` 'iso' | 'side' (looking along +y) | 'top' |
-    'axial' | 'axial_oblique'. Returns the RGB image (h, w, 3); writes a PNG if ``filename``.
+    'axial' | 'axial_oblique'; ``caption`` off leaves the picture alone. Returns the RGB
+    image (h, w, 3); writes a PNG if ``filename``.
     """
     model = _model_of(model, system)
     mf = _ModeFrames(modes, k, model, scale, orbit_stations, resolution)
+    if not caption:
+        mf.caption = ""
     v, markers = _mode_view(mf, window_size, view)
     try:
         for kind in mf.scene.parts:
@@ -552,4 +566,4 @@ def _frame_contacts(contacts, scene, drawn, full_q, j, M):
     return np.vstack([np.atleast_2d(p) for p in P]), np.concatenate(F)
 
 
-__all__ = ["render_mode", "animate_mode", "animate_contact", "write_frames", "save_png"]
+__all__ = ["render_mode", "mode_points", "animate_mode", "animate_contact", "write_frames", "save_png"]
