@@ -243,3 +243,17 @@ def test_against_sdypy_ema_lscf():
     # two least-squares estimators on the same noisy data: ≤ 0.05 % in frequency, ≤ 10 % in ζ
     assert_allclose(me.natural_frequency_hz, model.nat_freq, rtol=5e-4)
     assert_allclose(me.damping_ratio, model.nat_xi, rtol=0.1)
+
+
+@pytest.mark.skipif(not LVM.is_file(), reason=f"{LVM} not present")
+def test_example_script_runs(tmp_path):
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(
+        "update_extract_impact", ROOT / "examples" / "update_extract_impact.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    modes = mod.main(LVM, tmp_path)
+    assert modes.n_modes == 5
+    assert_allclose(modes.frequency_hz[0], 695.7, rtol=1e-3)  # mode 1 of the test above
+    assert {p.name for p in tmp_path.iterdir()} == {"impact_h1.uff", "impact_modes.npz",
+                                                    "impact_stabilization.png"}

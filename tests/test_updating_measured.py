@@ -292,6 +292,15 @@ def test_h1_h2_against_a_known_discrete_system():
     peak = np.argmin(np.abs(frf.frequencies - 400.0))
     assert_allclose(h1.H[peak, 0, 0], h_true[peak], rtol=0.02)  # noise 5 % RMS, peak SNR high
     assert h1.coherence[band].min() < 0.99  # noise is seen somewhere
+    # impacts given by sample index: the same segments as found automatically (pulses start
+    # one sample after the half-sine's zero); n_fft = 2 L halves the line spacing
+    by_index = estimate_frf(force, y, dt, hits=starts + 1, response_kind="receptance")
+    assert np.array_equal(by_index.H, frf.H)
+    padded = estimate_frf(force, y, dt, hits=4, response_kind="receptance", n_fft=2 * L)
+    assert_allclose(padded.frequencies[1::2], frf.frequencies, rtol=1e-15)
+    # same lines; zero padding of decayed data changes nothing where the force has energy
+    # (the half-sine's spectral zeros start at 3.75 kHz)
+    assert_allclose(padded.H[1::2][band], frf.H[band], rtol=1e-8)
 
 
 def test_double_hit_and_overload_are_reported_with_file():

@@ -164,7 +164,8 @@ def check_impact(force, dt: float, *, n_hits: int = 1, source: str = "",
                       f"({abs(peaks[k]):.4g}, {abs(peaks[k]) / abs(peaks[near]):.0%} of the "
                       f"impact), {1e3 * abs(t(starts[k]) - t(starts[near])):.4g} ms "
                       f"{'after' if starts[k] > starts[near] else 'before'} the impact at "
-                      f"t = {t(starts[near]):.6g} s")
+                      f"t = {t(starts[near]):.6g} s (a record of several deliberate impacts: "
+                      "give their number)")
     for k in _flat_top(x, starts[hits], ends[hits], top, n_flat):
         j = hits[k]
         faults.append(f"overload: impact at t = {t(starts[j]):.6g} s is flat-topped at "
