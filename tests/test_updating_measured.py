@@ -246,14 +246,12 @@ def test_lvm_with_nan_sample(tmp_path):
 def _system(dt):
     """A discrete two-mode system (bilinear transform of 2 resonators) as (b, a)."""
     fs = 1 / dt
-    sos = []
     b = np.array([1.0])
     a = np.array([1.0])
     for fn, z in ((400.0, 0.02), (1300.0, 0.01)):
         w = 2 * np.pi * fn
         bb, aa = signal.bilinear([w ** 2], [1, 2 * z * w, w ** 2], fs)
         b, a = np.convolve(b, bb), np.convolve(a, aa)
-        sos.append((bb, aa))
     return b, a
 
 
