@@ -6,6 +6,9 @@
 # (starting values 10 mm and 200 GPa). 30 Timoshenko elements of 10 mm; no supports (the foam
 # blocks are far softer than the bar: free-free). Bending in the x-z plane uses I_y = b h^3 / 12.
 name: impact_bar
+description: >-
+  LADISK hammer-test bar: free-free rectangular steel bar (assumed 300 x 20 mm, 5 g
+  accelerometer at one end); thickness and E to be identified by updating.
 reference_speed: 0.0
 materials:
   steel: {E: 200.0e9, rho: 7850.0, nu: 0.3}

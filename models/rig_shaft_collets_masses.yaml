@@ -7,6 +7,8 @@
 # group: collet (nodes 2-4, 6-8, 38-40).
 # Variant (b) collets as lumped masses only (seed Figure 7.4): too soft above mode 1.
 name: rig_shaft_collets_masses
+description: >-
+  Seed section 7.2: rig shaft 1 m x 12 mm, free-free, with three collets (b) collets as lumped masses.
 reference_speed: 0.0
 materials:
   steel: {E: 211.0e9, rho: 7810.0, nu: 0.3}

@@ -8,6 +8,8 @@
 # Variant (c) lumped masses plus a locally raised Young's modulus of the collet shaft elements
 # (material collet_steel, the updating parameter): matches after updating.
 name: rig_shaft_collets_masses_E
+description: >-
+  Seed section 7.2: rig shaft 1 m x 12 mm, free-free, with three collets (c) collets as lumped masses plus a locally raised E (updating parameter).
 reference_speed: 0.0
 materials:
   steel: {E: 211.0e9, rho: 7810.0, nu: 0.3}

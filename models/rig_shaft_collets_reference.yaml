@@ -11,6 +11,9 @@
 # neither welded nor mass only. "True" material: E = 205 GPa (the nominal 211 GPa of the other
 # models is the updating start), rho = 7810 kg/m^3.
 name: rig_shaft_collets_reference
+description: >-
+  Seed section 7.2 reference: rig shaft with three collet sleeves as separate tubes on
+  interface springs (finer stand-in for the measured shaft with collets), free-free.
 reference_speed: 0.0
 materials:
   steel: {E: 205.0e9, rho: 7810.0, nu: 0.3}

@@ -8,6 +8,8 @@
 # Variant (a) collets as thicker shaft sections: the collet elements get the sleeve's 25 mm outer
 # diameter (taper/collet 'almost welded', seed Figure 7.2): too stiff above mode 2.
 name: rig_shaft_collets_thick
+description: >-
+  Seed section 7.2: rig shaft 1 m x 12 mm, free-free, with three collets (a) collets as thicker (25 mm) shaft sections.
 reference_speed: 0.0
 materials:
   steel: {E: 211.0e9, rho: 7810.0, nu: 0.3}
