@@ -12,7 +12,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy import signal
 
-from windmill_fe.results import load_result
+from windmill_fe.results import damping_ratio, load_result
 from windmill_fe.updating.estimation import estimate_frf
 from windmill_fe.updating.extraction import (ModalEstimate, extract_modes, frf_from_impact_lvm,
                                              modes_from_impact_lvm, peak_frequencies)
@@ -162,7 +162,7 @@ def test_fe_free_free_shaft_with_one_percent_noise():
 def test_exponential_window_damping_bias_is_corrected():
     """Impact test simulated exactly (impulse-invariant response of 2 modes, sampled h(t)
     convolved with a half-sine force); an exponential window of τ = 0.1 s adds
-    1/(τ ω_n) ≈ 0.8 % (first mode: ×3) to ζ, and the extraction takes it back out."""
+    about 1/(τ ω_n) (0.8 % at 200 Hz: ζ ×2.6) to ζ, and the extraction takes it back out."""
     dt = 1 / 8192
     n = 8192                                   # 1 s record: mode 1 has decayed to e^{-6.3}
     fn, zeta = np.array([200.0, 640.0]), np.array([0.005, 0.004])
@@ -178,11 +178,12 @@ def test_exponential_window_damping_bias_is_corrected():
     me = extract_modes(frf, fmin=100.0, fmax=1000.0, max_order=30)
     raw = extract_modes(dataclasses.replace(frf, window_tau=0.0), fmin=100.0, fmax=1000.0,
                         max_order=30)
-    # without the correction ζ is off by 1/(τ ω_n): 160 % and 50 %
-    assert_allclose(raw.damping_ratio, zeta + 1 / (tau * 2 * np.pi * fn), rtol=0.03)
-    # corrected: within 3 % (the residual bias of sampling and truncating h at 1 s)
-    assert_allclose(me.damping_ratio, zeta, rtol=0.03)
-    assert_allclose(me.frequency_hz, lam.imag / (2 * np.pi), rtol=1e-4)
+    # the windowed record is exactly the sampled response of poles λ − 1/τ (h·w sampled), so
+    # only the z-domain fit is left: 1e-4 in ζ and 1e-6 in f are ≫ the observed 1e-7 / 1e-10.
+    # Without the correction ζ is that of λ − 1/τ: +159 % and +62 %
+    assert_allclose(raw.damping_ratio, damping_ratio(lam - 1 / tau), rtol=1e-4)
+    assert_allclose(me.damping_ratio, zeta, rtol=1e-4)
+    assert_allclose(me.frequency_hz, lam.imag / (2 * np.pi), rtol=1e-6)
 
 
 # ============================================================================ results
