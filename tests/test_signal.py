@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from windmill_fe import load_model
+from windmill_fe import ConvergenceError, load_model
 from windmill_fe import signal as sg
 from windmill_fe.assembly import assemble
 from windmill_fe.problem import NonlinearProblem
 from windmill_fe.solvers.base import PeriodicSolution
+from windmill_fe.solvers.hbm import HarmonicBalance
 from windmill_fe.solvers.time import integrate, sweep
 
 TWO_PI = 2 * np.pi
@@ -548,3 +549,61 @@ def test_sideband_finder_with_a_hann_window_on_rounded_table_values():
         a = sg.sideband_analysis(sg.full_spectrum(r, t[1] - t[0], window="hann"), f_shaft)
         assert (a.fraction, a.grid) == (ratio, GRID[fig]), fig
         assert a.orders == [Fraction(i).limit_denominator(4) for i in sidebands], fig
+
+
+def _case_d_half_eo_orbit():
+    """Seed case D (4.5.1, Fig. 4.21; as tests/test_hbm.py): models/jeffcott_4dof.yaml with a
+    massless stator and stator offset 1 e^{iπ/2}, Ω = 2.4; the period-2 (½ EO) HBM orbit
+    (16 components of Ω/2), reached from the period-1 orbit plus a ½-EO perturbation."""
+    model = load_model("jeffcott_4dof")
+    for i, e in enumerate(model.elements):
+        if e.name == "stator":
+            model.elements[i] = type(e)({**e.params, "mass": 0.0}, name="stator")
+    rub = next(e for e in model.elements if e.name == "rub")
+    rub.params.update(stator_offset=1.0, stator_offset_phase=np.pi / 2)
+    rub.refresh()
+    w = 2.4
+    prob = NonlinearProblem(assemble(model), speed=w)
+    s1 = HarmonicBalance(prob, 8, nu=1, n_time=256).solve(w, tol=1e-10, stability=False)
+    h2 = HarmonicBalance(prob, 16, nu=2, n_time=256)
+    X2 = np.zeros((prob.n, 17), complex)
+    X2[:, 0::2] = s1.harmonics[:, :9]
+    rng = np.random.default_rng(3)
+    for _ in range(6):
+        Xp = X2.copy()
+        Xp[:, 1] += rng.uniform(0.5, 3) * (rng.normal(size=prob.n) + 1j * rng.normal(size=prob.n))
+        try:
+            return w, h2.solve(w, h2.pack(Xp), tol=1e-10, stability=False)
+        except ConvergenceError:
+            continue
+    pytest.fail("no period-2 HBM orbit of case D from 6 perturbed starts")
+
+
+def test_half_engine_order_orbit_of_case_d():
+    """The full spectrum of the HBM orbit's samples equals its own harmonics X_y, X_z turned
+    into whirl phasors, forward (X_y + iX_z)/2 at +kΩ/2 and backward (X̄_y + iX̄_z)/2 at −kΩ/2
+    (an independent conversion) to round-off; repeated over 16 periods (32 revolutions), the
+    sideband finder puts every line within 60 dB on the Ω/2 grid with the ½ EO forward line
+    dominant, the record is periodic (no leakage), and the strobe shows 2 clusters."""
+    w, sol = _case_d_half_eo_orbit()
+    t, phi, r = sg.record_of(sol, "rotor")
+    S = sg.full_spectrum(r, t[1] - t[0], speed_hz=w / TWO_PI)
+    iy, iz = sol.outputs["rotor"]
+    Y, Z = sol.harmonics[iy], sol.harmonics[iz]
+    fk = np.arange(17) * (w / 2) / TWO_PI
+    fwd = np.r_[Y[0].real + 1j * Z[0].real, (Y[1:] + 1j * Z[1:]) / 2]
+    bwd = (np.conj(Y[1:]) + 1j * np.conj(Z[1:])) / 2
+    scale = np.abs(r).max()
+    assert np.abs(S.amplitude_at(fk) - fwd).max() < 1e-14 * 10 * scale
+    assert np.abs(S.amplitude_at(-fk[1:]) - bwd).max() < 1e-14 * 10 * scale
+    t16, phi16, r16 = sg.record_of(sol, "rotor", periods=16)
+    S16 = sg.full_spectrum(r16, t16[1] - t16[0], speed_hz=w / TWO_PI)
+    a = sg.sideband_analysis(S16, db_range=60)
+    assert a.grid == 2 and a.fraction == Fraction(1, 2) and not a.unexplained
+    assert a.dominant.direction == "forward" and a.dominant.db == pytest.approx(0, abs=1e-12)
+    big = np.abs(np.r_[fwd, bwd]) >= np.abs(fwd[1]) * 1e-3  # the harmonics within 60 dB
+    assert len(a.peaks) == int(big.sum())
+    qp = sg.is_quasi_periodic(S16, db_range=60)
+    assert not qp.quasi_periodic and qp.leakage < 1e-6  # the energy of harmonics below -60 dB
+    _, rs = sg.strobe(t16, phi16, r16)
+    assert rs.size == 32 and sg.count_clusters(rs) == 2

@@ -134,19 +134,35 @@ def _output_rows(result, output: str) -> list[int]:
     return rows
 
 
-def record_of(result, output: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def record_of(result, output: str, *, periods: int = 1
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t [s], φ [rad], r) of a radial output of a TimeHistory or a PeriodicSolution.
 
-    A PeriodicSolution runs at constant speed with φ = Ω t (its t spans one period
-    2πν/Ω, end point excluded, so its full spectrum is exact as it stands).
+    A PeriodicSolution runs at constant speed with φ = Ω t; its t spans one period T = 2πν/Ω,
+    end point excluded, so its full spectrum is exact as it stands. ``periods`` > 1 repeats
+    it (t + jT, φ + jΩT): the lines between its harmonics are then exactly zero, so every
+    harmonic is a local maximum for :func:`find_peaks`, and the strobe sees ``periods``·ν
+    revolutions.
     """
     rows = _output_rows(result, output)
     t = np.asarray(result.t, dtype=float)
     r = np.asarray(result.q[rows[0]], float) + 1j * np.asarray(result.q[rows[1]], float)
     phi = getattr(result, "phi", None)
-    if phi is None:
+    periodic = phi is None
+    if periodic:
         phi = float(result.speed) * t
-    return t, np.asarray(phi, dtype=float), r
+    phi = np.asarray(phi, dtype=float)
+    if int(periods) != periods or periods < 1:
+        raise ValueError(f"periods: expected a positive integer, found {periods!r}")
+    if periods > 1:
+        if not periodic:
+            raise ValueError("periods: only a PeriodicSolution can be repeated")
+        T = float(result.period)
+        j = np.arange(int(periods))[:, None]
+        t = (t[None, :] + j * T).ravel()
+        phi = (phi[None, :] + j * float(result.speed) * T).ravel()
+        r = np.tile(r, int(periods))
+    return t, phi, r
 
 
 def whirl_of(result, output: str) -> np.ndarray:
@@ -770,6 +786,11 @@ class _Kernel:
         # running maximum from the far end: an envelope that never underestimates
         self.env = np.maximum.accumulate(self.W[::-1])[::-1]
         self.top = self.nu[-1]
+        # single tone δ lines off its peak line: neighbour ratios K(1 − δ)/K(δ), K(1 + δ)/K(δ)
+        self.delta = np.linspace(0.0, 0.5, 257)
+        k0 = self(self.delta)
+        self.alpha = np.maximum.accumulate(self(1.0 - self.delta) / k0)  # kept increasing
+        self.beta = self(1.0 + self.delta) / k0
 
     def __call__(self, nu: np.ndarray) -> np.ndarray:
         a = np.abs(nu)
@@ -778,37 +799,38 @@ class _Kernel:
         return np.where(a <= self.top, inside, far)
 
 
-def _offsets(mag: np.ndarray, k: np.ndarray, window_name: str) -> np.ndarray:
-    """Refined offsets δ [lines] of peaks k; 0 for a peak alone on its line (neighbours at
-    round-off, 1e-9 of it)."""
+def _offsets(mag: np.ndarray, k: np.ndarray, kern: "_Kernel",
+             consistency: float = 0.05) -> np.ndarray:
+    """Offsets δ [lines] of the tones behind peaks k from |R| at k−1, k, k+1 and the window's
+    kernel K: the larger neighbour's ratio α = K(1 − |δ|)/K(|δ|) is inverted for |δ| ≤ 1/2
+    (rectangular: α/(1 + α); Hann: (2α − 1)/(1 + α)), then the other neighbour must match a
+    single tone, |β − K(1 + |δ|)/K(|δ|)| ≤ ``consistency`` + 0.2 of it; otherwise (neighbours
+    that are components of their own, as in a periodic record) and for a peak alone on its
+    line (neighbours below 1e-9 of it) δ = 0."""
     n = mag.size
-    side = mag[np.clip(k - 1, 0, n - 1)] + mag[np.clip(k + 1, 0, n - 1)]
-    return np.where(side <= 1e-9 * mag[k], 0.0, _refine(mag, k, window_name))
-
-
-def _refine(mag: np.ndarray, k: np.ndarray, window_name: str) -> np.ndarray:
-    """Offset δ (in lines) of the true tone from line k, from |R| at k-1, k, k+1."""
-    n = mag.size
-    km, kp = np.clip(k - 1, 0, n - 1), np.clip(k + 1, 0, n - 1)
-    a, b, c = mag[km], mag[k], mag[kp]
+    a, b, c = mag[np.clip(k - 1, 0, n - 1)], mag[k], mag[np.clip(k + 1, 0, n - 1)]
     right = c >= a
-    side = np.where(right, c, a)
-    sgn = np.where(right, 1.0, -1.0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        if window_name == "rectangular":
-            d = side / (b + side)
-        elif window_name == "hann":
-            d = (2 * side - b) / (b + side)
-        else:  # parabola through the log magnitudes
-            la, lb, lc = np.log(a + 1e-300), np.log(b + 1e-300), np.log(c + 1e-300)
-            den = la - 2 * lb + lc
-            return np.where(den < 0, 0.5 * (la - lc) / den, 0.0)
-    d = np.clip(np.nan_to_num(d), 0.0, 0.5)
-    return sgn * d
+        alpha = np.where(right, c, a) / b
+        beta = np.where(right, a, c) / b
+    d = np.interp(alpha, kern.alpha, kern.delta)
+    pred = np.interp(d, kern.delta, kern.beta)
+    ok = (np.abs(beta - pred) <= consistency + 0.2 * pred) & (a + c > 1e-9 * b)
+    return np.where(ok, np.where(right, d, -d), 0.0)
+
+
+def _spectrum_kernel(spec: FullSpectrum) -> _Kernel:
+    """The kernel of the spectrum's window (a custom window is taken as rectangular)."""
+    n = spec.amplitude.size
+    if spec.one_sided:
+        n = max(2 * (n - 1), 2)
+    w = None if spec.window in ("rectangular", "custom") else _window(spec.window, n)[1]
+    return _Kernel(w, n)
 
 
 def _peak_indices(spec: FullSpectrum, floor: float, reject_leakage: bool,
-                  offset_margin: float = 0.05, level_margin: float = 1.5) -> np.ndarray:
+                  kern: "_Kernel | None" = None, offset_margin: float = 0.05,
+                  level_margin: float = 1.5) -> np.ndarray:
     """Lines that are local maxima above ``floor`` and not explained by the leakage of a
     stronger peak: a tone δ lines off its peak line a (δ refined from the neighbours) with
     peak |R_a| puts |R_a| |W(b − a − δ)| / |W(δ)| on line b (W the window's kernel, δ
@@ -822,16 +844,17 @@ def _peak_indices(spec: FullSpectrum, floor: float, reject_leakage: bool,
     cand = np.flatnonzero((mag >= left) & (mag > right) & (mag >= floor) & (mag > 0))
     if not reject_leakage or cand.size < 2 or spec.one_sided:
         return cand
-    w = None if spec.window in ("rectangular", "custom") else _window(spec.window, n)[1]
-    kern = _Kernel(w, n)
+    kern = _spectrum_kernel(spec) if kern is None else kern
     m = mag[cand]
     top = cand[np.argsort(-m, kind="stable")[:256]]  # the strongest leak the most
-    delta = _offsets(mag, top, spec.window)
+    delta = _offsets(mag, top, kern)
     d = (cand[None, :] - top[:, None]).astype(float)
     d = (d + n / 2) % n - n / 2  # circular distance of lines
-    shifts = np.linspace(-offset_margin, offset_margin, 5)
-    nu = d[:, :, None] - (delta[:, None, None] + shifts[None, None, :])
-    ratio = kern(nu).max(axis=2) / np.maximum(kern(np.abs(delta) + offset_margin), 1e-300)[:, None]
+    # a refined offset may err by ± offset_margin; a peak taken as on its line (δ = 0) does not
+    margin = np.where(delta != 0.0, offset_margin, 0.0)
+    shifts = np.linspace(-1.0, 1.0, 5)
+    nu = d[:, :, None] - (delta[:, None, None] + margin[:, None, None] * shifts[None, None, :])
+    ratio = kern(nu).max(axis=2) / np.maximum(kern(np.abs(delta) + margin), 1e-300)[:, None]
     bound = mag[top][:, None] * ratio * level_margin
     stronger = mag[top][:, None] > m[None, :]
     leaked = np.any(stronger & (bound >= m[None, :]), axis=0)
@@ -844,7 +867,8 @@ def find_peaks(spectrum: FullSpectrum, *, speed_hz: float | None = None,
     """Peaks of a full spectrum, largest first: lines that are local maxima of |R| within
     ``threshold_db`` (≤ 0) of the largest, excluding lines that leakage (the window's kernel,
     1.5 margin) of a stronger peak can explain. Each gets its direction, its frequency refined
-    between lines (rectangular: δ = |R±|/(|R|+|R±|); Hann: (2|R±|−|R|)/(|R|+|R±|)), and with
+    between lines when its neighbours are those of a single tone (the window's kernel; a peak
+    whose neighbours are components of their own stays on its line), and with
     a speed [Hz] (argument or the spectrum's) its engine order and nearest fraction p/q
     (``Fraction.limit_denominator(max_denominator)``).
     """
@@ -861,9 +885,10 @@ def find_peaks(spectrum: FullSpectrum, *, speed_hz: float | None = None,
     top = float(mag.max())
     if top == 0.0:
         return []
-    idx = _peak_indices(spectrum, top * 10 ** (threshold_db / 20), reject_leakage)
+    kern = _spectrum_kernel(spectrum)
+    idx = _peak_indices(spectrum, top * 10 ** (threshold_db / 20), reject_leakage, kern)
     idx = idx[np.argsort(-mag[idx], kind="stable")]
-    delta = _offsets(mag, idx, spectrum.window)
+    delta = _offsets(mag, idx, kern)
     f_line = spectrum.frequency_hz[idx]
     f = f_line + delta * spectrum.resolution_hz
     peaks = []
