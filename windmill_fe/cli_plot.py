@@ -1,6 +1,128 @@
-"""``windmill plot RESULT --kind …``: plots of saved result files (filled in by issue 5)."""
+"""``windmill plot RESULT.npz --kind … -o OUT.png``: plots of saved result files.
+
+    windmill plot RESULT.npz [--kind KIND] -o OUT.png [--output NAME ...] [--model MODEL
+                  [--set PATH=VALUE ...]] [--body NAME] [--grid EO] [--speed-unit U]
+                  [--length-unit U] [--dpi N]
+
+The result is read with :func:`windmill_fe.results.load_result` (any type ``.save`` wrote) and
+drawn by :func:`windmill_fe.viz.plots.plot`. ``--kind``: envelope | campbell | orbit | spectrum
+| waterfall | compass | depth | frf | modes | response | time | multipliers | auto (default:
+the natural plot of the result type). ``compass`` (force phasors of a PeriodicSolution, seed
+Figs 4.11–4.16) and ``depth`` (contact penetration) need the model the result was computed
+with (``--model``). A kind that does not fit the result type, an unknown output or a missing
+model is a usage error (exit code 2, message on stderr naming what fits).
+"""
 from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .errors import ModelError
+
+__all__ = ["add_commands", "cmd_plot", "KINDS", "PlotUsageError"]
+
+KINDS = ("auto", "envelope", "campbell", "orbit", "spectrum", "waterfall", "compass", "depth",
+         "frf", "modes", "response", "time", "multipliers")
+
+
+class PlotUsageError(ModelError):
+    """A plot request that does not fit the result (exit code 2 like a bad model), its message
+    without the "invalid model" heading."""
+
+    def __init__(self, message: str):
+        self.problems = []
+        ValueError.__init__(self, f"plot: {message}")
+
+
+def _problem(args):
+    from . import io
+    from .assembly import assemble
+    from .problem import NonlinearProblem
+    model = io.load_model(args.model, overrides=args.set or None)
+    return NonlinearProblem(assemble(model))
+
+
+def cmd_plot(args):
+    from .results import load_result
+    from .viz import plots
+    path = Path(args.result)
+    if not path.is_file():
+        raise PlotUsageError(f"{path}: no such result file")
+    try:
+        result = load_result(path)
+    except ValueError as exc:
+        raise PlotUsageError(str(exc)) from None
+    kw = {}
+    kind = args.kind
+    try:
+        fits = plots.kinds_for(result)
+    except ValueError as exc:
+        raise PlotUsageError(f"{path}: {exc}") from None
+    if kind != "auto" and kind not in fits:
+        raise PlotUsageError(f"{path}: plot kind {kind!r} does not fit a {type(result).__name__} "
+                         f"result (fits: {', '.join(fits)})")
+    problem = None
+    if kind in ("compass", "depth"):
+        if not args.model:
+            raise PlotUsageError(f"--kind {kind} needs the model the result was computed with "
+                             f"(--model MODEL)")
+        problem = _problem(args)
+        if kind == "compass" and args.body:
+            kw["body"] = args.body
+    if args.speed_unit:
+        kw["speed_unit"] = args.speed_unit
+    if args.length_unit:
+        kw["length_unit"] = args.length_unit
+    if args.grid is not None:
+        if kind != "spectrum":
+            raise PlotUsageError("--grid applies to --kind spectrum only")
+        kw["grid"] = float(args.grid)
+    output = None
+    if args.output_name:
+        output = args.output_name[0] if len(args.output_name) == 1 else list(args.output_name)
+    try:
+        fig = plots.plot(result, kind, output=output, problem=problem, **kw)
+    except TypeError as exc:
+        if "unexpected keyword" in str(exc):  # e.g. --length-unit for a Campbell diagram
+            raise PlotUsageError(f"{path}: an option does not apply to this plot ({exc})") from None
+        raise
+    except (ValueError, KeyError) as exc:
+        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+        raise PlotUsageError(f"{path}: {msg}") from None
+    out = Path(args.out)
+    if out.parent and not out.parent.exists():
+        raise PlotUsageError(f"{out}: the folder {out.parent} does not exist")
+    fig.savefig(out, dpi=args.dpi)
+    print(f"{kind if kind != 'auto' else fits[0] + ' (auto)'} plot of the "
+          f"{type(result).__name__} {path} written to {out}")
 
 
 def add_commands(subparsers) -> None:
     """Add the ``plot`` sub-command."""
+    sp = subparsers.add_parser("plot", help="plot a saved result file (.npz) to an image")
+    sp.add_argument("result", help="result file written by .save / --output (.npz)")
+    sp.add_argument("--kind", default="auto", choices=KINDS,
+                    help="plot kind (default: auto, the natural plot of the result type)")
+    sp.add_argument("-o", "--out", required=True, help="image file to write (.png, .pdf, .svg)")
+    sp.add_argument("--output", dest="output_name", action="append", metavar="NAME",
+                    help="named output to plot (repeatable; default all)")
+    sp.add_argument("--model", help="model of the result (needed by compass and depth)")
+    sp.add_argument("--set", action="append", metavar="PATH=VALUE",
+                    help="override a YAML value of --model, e.g. elements[3].mu=0.2")
+    sp.add_argument("--body", help="compass: forces of one body (default: the sums view)")
+    sp.add_argument("--grid", type=float, help="spectrum: grid spacing in engine orders "
+                    "(default 1; 0.5 for a ½ EO grid)")
+    sp.add_argument("--speed-unit", choices=("rad/s", "rpm", "Hz"), help="speed axis unit")
+    sp.add_argument("--length-unit", choices=("m", "mm", "um"), help="displacement unit")
+    sp.add_argument("--dpi", type=float, default=120.0, help="image resolution (default 120)")
+    sp.set_defaults(func=cmd_plot)
+
+
+def main(argv=None) -> int:  # pragma: no cover - thin wrapper
+    from .cli import main as windmill_main
+    return windmill_main(["plot", *(argv or [])])
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import sys
+    sys.exit(main(sys.argv[1:]))
