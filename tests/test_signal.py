@@ -272,6 +272,11 @@ def test_sideband_finder_backward_sidebands_and_given_dominant():
     assert a.orders == [-5, -1, 6, 11]
     b = sg.sideband_analysis(S, dominant=-5 / 11 * f_shaft)
     assert b.fraction == Fraction(-5, 11)
+    # a grid finer than max_denominator allows: the best grid holds what it can (here Ω/1:
+    # the 1 EO line) and the dominant is reported unexplained with its nearest p/q ≤ 8
+    c = sg.sideband_analysis(S, max_denominator=8)
+    assert c.grid == 1 and c.dominant in c.unexplained
+    assert c.fraction == Fraction(4, 7)  # the closest p/q with q ≤ 8 to 0.5455
     peaks = sg.find_peaks(S, threshold_db=-30)
     assert [p.direction for p in peaks] == ["forward", "forward", "backward", "backward"]
     assert peaks[2].fraction == Fraction(-5, 11) and abs(peaks[2].fraction_error) < 1e-13
@@ -311,6 +316,10 @@ def test_strobe_of_quasi_periodic_orbit_traces_a_curve():
     _, rs = sg.strobe(t, phi, r)
     assert rs.size == 200
     assert sg.count_clusters(rs, tol=1e-4) == 200
+    # and its spectrum is flagged: the golden-ratio line is off every p/q ≤ 32 grid line and
+    # leaks (measured 0.27 of the energy off the peak lines)
+    qp = sg.is_quasi_periodic(sg.full_spectrum(r, t[1] - t[0], speed_hz=1.0), 1.0)
+    assert qp.quasi_periodic and qp.leakage > 0.05
 
 
 def test_revolution_envelope_closed_form():

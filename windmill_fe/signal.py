@@ -29,7 +29,7 @@ displacement (m in SI models).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from fractions import Fraction
 from typing import NamedTuple, Sequence
 
@@ -330,7 +330,7 @@ def order_spectrum(t, phi, r, *, window=None) -> FullSpectrum:
     tt = _vector(t, "t", complex_ok=False, min_len=2)
     ph, x = _same_length(tt, "t", [phi, r], ["phi", "r"])
     _increasing(tt, "t")
-    s, u = _monotonic_angle(ph.real)
+    _, u = _monotonic_angle(ph.real)
     if not _uniform(u, 1e-8):
         raise ValueError("phi: order_spectrum needs samples uniform in the spool angle (use "
                          "trim_to_revolutions(..., uniform='angle') to resample)")
@@ -383,7 +383,7 @@ def trim_to_revolutions(t, phi, *signals, n_rev: int | None = None, uniform: str
     ph = _same_length(tt, "t", [phi], ["phi"])[0].real
     sig = _same_length(tt, "t", signals, [f"signals[{i}]" for i in range(len(signals))])
     _increasing(tt, "t")
-    s, u = _monotonic_angle(ph)
+    _, u = _monotonic_angle(ph)
     if uniform not in ("auto", "time", "angle"):
         raise ValueError(f"uniform: expected 'auto', 'time' or 'angle', found {uniform!r}")
     step = float(np.median(np.diff(u)))
@@ -704,7 +704,7 @@ def waterfall_from_sweep(history, output: str, *, window_rev: int = 8, hop_rev: 
     t, phi, r = record_of(history, output)
     _vector(t, "history.t", complex_ok=False, min_len=2)
     _increasing(t, "history.t")
-    s, u = _monotonic_angle(phi)
+    _, u = _monotonic_angle(phi)
     window_rev = int(window_rev)
     hop = window_rev if hop_rev is None else int(hop_rev)
     if window_rev < 1 or hop < 1:
@@ -950,9 +950,11 @@ def sideband_analysis(spectrum: FullSpectrum, speed_hz: float | None = None, *,
     Peaks (:func:`find_peaks`) within ``db_range`` dB of the largest are placed on grids Ω/q,
     q = 1 … ``max_denominator``; the smallest q whose grid holds all of them within
     ``tolerance_hz`` (default: half a line spacing — the resolution: a component lies within
-    half a line of its nearest line) is chosen (if none
-    holds all, the one holding most). ``dominant``: its frequency [Hz] if known, else the
-    strongest peak that is not an integer EO. Speed [Hz]: argument or the spectrum's.
+    half a line of its nearest line) is chosen; if none holds all, the one holding most with
+    the dominant; if none holds the dominant (``max_denominator`` too small), the one holding
+    most, the dominant then in ``unexplained`` and ``fraction`` its nearest p/q.
+    ``dominant``: its frequency [Hz] if known (the nearest peak within a line is taken), else
+    the strongest peak that is not an integer EO. Speed [Hz]: argument or the spectrum's.
     """
     sp = spectrum.speed_hz if speed_hz is None else _positive(speed_hz, "speed_hz")
     if sp is None:
@@ -971,24 +973,27 @@ def sideband_analysis(spectrum: FullSpectrum, speed_hz: float | None = None, *,
     resid = np.abs(o[None, :] * qs[:, None] - np.rint(o[None, :] * qs[:, None])) / qs[:, None]
     fits = resid <= tol_o  # (q, peak)
     if dominant is None:
-        off_int = np.abs(o - np.rint(o)) > tol_o
-        dom = next((p for p, off in zip(peaks, off_int) if off), None)
+        off_int = np.flatnonzero(np.abs(o - np.rint(o)) > tol_o)
+        di = int(off_int[0]) if off_int.size else None  # peaks are sorted, largest first
     else:
         fd = float(dominant)
-        dom = min(peaks, key=lambda p: abs(p.frequency_hz - fd))
-        if abs(dom.frequency_hz - fd) > tol:
-            raise ValueError(f"dominant: no peak within {tol:g} Hz of {fd:g} Hz (nearest "
-                             f"{dom.frequency_hz:g} Hz)")
+        f = np.array([p.frequency_hz for p in peaks])
+        di = int(np.argmin(np.abs(f - fd)))
+        near = max(tol, spectrum.resolution_hz)
+        if abs(f[di] - fd) > near:
+            raise ValueError(f"dominant: no peak within {near:g} Hz of {fd:g} Hz (nearest "
+                             f"{f[di]:g} Hz)")
     n_fit = fits.sum(axis=1)
-    if dom is not None:
-        di = peaks.index(dom)
+    if di is not None and fits[:, di].any():
         n_fit = np.where(fits[:, di], n_fit, -1)  # the grid must hold the dominant
     best = int(np.argmax(n_fit))  # first (smallest q) of the largest count
     q = int(qs[best])
+    dom = None if di is None else peaks[di]
     ratio = frac = None
     if dom is not None:
         ratio = dom.order
-        frac = Fraction(int(np.rint(ratio * q)), q)
+        frac = (Fraction(int(np.rint(ratio * q)), q) if fits[best, di] else
+                Fraction(ratio).limit_denominator(int(max_denominator)))
     den = frac.denominator if frac is not None else q
     grid_orders, sidebands, unexplained = [], [], []
     for p, ok in zip(peaks, fits[best]):
