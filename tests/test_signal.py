@@ -192,6 +192,22 @@ def test_trim_by_once_per_rev_digital_and_analog_tacho():
     assert max_amplitude_error(S, shifted) < bound
 
 
+@pytest.mark.parametrize("window", [None, "hann", "blackman"])
+def test_off_line_tone_is_one_peak_at_its_frequency(window):
+    """A tone δ lines off its line (record not an integer number of its periods): find_peaks
+    returns one peak — none of the leakage lines within 60 dB (a rectangular window's
+    sidelobes at 1/(πd) stay above -60 dB for 300 lines) — at the tone's frequency to 1e-3 of
+    a line (the single-tone inversion of the window's kernel; measured ≤ 3e-4)."""
+    n = 4096
+    for delta in (0.1, 0.3, 0.49, -0.2):
+        k = 700 + delta
+        S = sg.full_spectrum(np.exp(2j * np.pi * k * np.arange(n) / n), 1.0 / n, window=window)
+        peaks = sg.find_peaks(S, threshold_db=-60)
+        assert len(peaks) == 1
+        assert abs(peaks[0].frequency_hz - k) < 1e-3
+        assert sg.is_quasi_periodic(S, 50.0).quasi_periodic  # off every EO fraction line
+
+
 # ------------------------------------------------------------------------------ Table 6.3
 
 # (figure, Ω [Hz], ω_rs [Hz], ≈ ω_rs/Ω, sideband orders i as Table 6.3 lists them (units Ω/q))
