@@ -119,6 +119,74 @@ def _partition(A, m, s, dense: bool):
     return (Am[:, m].toarray(), Am[:, s].tocsr(), As[:, m].toarray(), As[:, s].tocsc())
 
 
+class _SlaveOperator:
+    """Z_ss(ω) = K_ss − ω² M_ss + iω (C_ss + Ω G_ss) of the linear (slave) DOFs of an FE model,
+    for fast repeated factorization: the four matrices are put once on their union sparsity
+    pattern (aligned data, so Z_ss at any ω is one vector operation), in a reverse
+    Cuthill–McKee order of the slave DOFs (computed once). A beam/FE mesh is then narrowly
+    banded, and each Z_ss(ω_k) is factorized by LAPACK's band LU (?gbtrf; when kl + ku ≤
+    ``eigensolvers.BAND_MAX``) instead of SuperLU: on the 1602-slave rig mesh ~0.4 ms instead
+    of ~3.4 ms per complex factorization, a 4-column solve ~0.1 ms instead of ~0.6 ms."""
+
+    def __init__(self, Mss, Css, Gss, Kss):
+        from scipy.sparse.csgraph import reverse_cuthill_mckee
+        from ..eigensolvers import _Pattern
+        n = Kss.shape[0]
+        S = abs(sp.csr_matrix(Mss)) + abs(sp.csr_matrix(Css)) + abs(sp.csr_matrix(Gss)) + \
+            abs(sp.csr_matrix(Kss))
+        S = (S + S.T).tocsr()
+        self.perm = np.asarray(reverse_cuthill_mckee(S, symmetric_mode=True), np.int64)
+        p = self.perm
+        self.pattern = _Pattern({name: sp.csr_matrix(A)[p][:, p] for name, A in
+                                 (("M", Mss), ("C", Css), ("G", Gss), ("K", Kss))}, n)
+        self.n = n
+
+    def factor_all(self, ws, speed, where):
+        """Factorizations of Z_ss(ω) in the RCM order for every frequency in ``ws`` at
+        reference speed ``speed`` (Z_ss data of all of them in one vector operation; a real LU
+        for ω = 0). A singular one raises :class:`_SingularAt` with its index."""
+        from ..eigensolvers import _factor
+        d = self.pattern.data
+        w = np.asarray(ws, float)[:, None]
+        data = np.empty((w.size, d["K"].size), complex)                     # (n_h, nnz)
+        data.real = d["K"][None] - (w * w) * d["M"][None]
+        data.imag = w * (d["C"] + speed * d["G"])[None]
+        lus = []
+        for i, wk in enumerate(w[:, 0]):
+            try:
+                lus.append(_factor(self.pattern, d["K"] if wk == 0 else data[i],
+                                   f"{where} at {wk:.6g} rad/s"))
+            except RuntimeError as exc:
+                raise _SingularAt(i, exc) from exc
+        return lus
+
+    def solve(self, lus, B):
+        """Z_ss(ω_k)⁻¹ B_k for every harmonic, B (n_h, n_s, c) complex in the original slave
+        order (permuted once for all harmonics)."""
+        p = self.perm
+        Bp = np.ascontiguousarray(B[:, p])
+        Xp = np.empty(Bp.shape, complex)
+        for i, lu in enumerate(lus):
+            real = (not lu._cplx) if hasattr(lu, "_cplx") else lu.L.dtype.kind == "f"
+            if real:   # the static harmonic: a real factorization, Re and Im solved together
+                c = Bp.shape[2]
+                x = lu.solve(np.ascontiguousarray(np.concatenate([Bp[i].real, Bp[i].imag], 1)))
+                Xp[i] = x[:, :c] + 1j * x[:, c:]
+            else:
+                Xp[i] = lu.solve(Bp[i])
+        X = np.empty_like(Xp)
+        X[:, p] = Xp
+        return X
+
+
+class _SingularAt(RuntimeError):
+    """A singular Z_ss at harmonic ``index`` (from :meth:`_SlaveOperator.factor_all`)."""
+
+    def __init__(self, index, exc):
+        super().__init__(str(exc))
+        self.index = index
+
+
 class _Condensation:
     """Exact per-harmonic condensation onto the master DOFs m at one speed (3.14–3.17).
 
@@ -129,9 +197,12 @@ class _Condensation:
     Arrays are harmonic-first: (n_h, n) complex amplitudes, x(t) = Re(X e^{iωt}).
     """
 
-    def __init__(self, blocks, master, slave, freqs, speed):
-        """``blocks`` {'M', 'D', 'K': (A_mm, A_ms, A_sm, A_ss)} from :func:`_partition`."""
+    def __init__(self, blocks, master, slave, freqs, speed, F=None):
+        """``blocks`` {'M', 'D', 'K': (A_mm, A_ms, A_sm, A_ss)} from :func:`_partition`;
+        ``F`` (n_h, n) the speed's external force, whose slave part is solved along
+        (Z_ss⁻¹ F_s, kept: :meth:`force` and :meth:`recover` of that F need no further solve)."""
         self.m, self.s = master, slave
+        self._F, self._yF, self._Xsm = F, None, None
         m, s = self.m, self.s
         nh, nm = len(freqs), len(m)
         self.dense = s.size <= _DENSE_SLAVES
@@ -141,7 +212,7 @@ class _Condensation:
             blocks["M"], blocks["D"], blocks["K"]
         Zmm = Kmm[None] - (w ** 2)[:, None, None] * Mmm[None] + 1j * w[:, None, None] * Dmm[None]
         self.Z = Zmm
-        self.lu, self.Zms, self.Zsm = [None] * nh, [None] * nh, [None] * nh
+        self.lu = [None] * nh
         if not s.size:
             return
         Zsm = Ksm[None] - (w ** 2)[:, None, None] * Msm[None] + 1j * w[:, None, None] * Dsm[None]
@@ -177,26 +248,33 @@ class _Condensation:
             self.inv = inv
             self.Z = Zmm - Zms @ X
             return
-        out = np.empty_like(Zmm)
-        for i, wk in enumerate(w):  # set-up, once per speed: one sparse LU per harmonic
-            if wk == 0:   # the static harmonic: a real factorization
-                Zss, Zms = sp.csc_matrix(Kss), sp.csr_matrix(Kms).astype(complex)
-            else:
-                Zss = (Kss - wk * wk * Mss + 1j * wk * Dss).tocsc()
-                Zms = (Kms - wk * wk * Mms + 1j * wk * Dms).tocsr()
-            try:
-                # minimum-degree ordering on the structure of Z + Zᵀ (FE matrices are
-                # structurally symmetric): ~30 % faster than COLAMD on a beam mesh
-                lu = spla.splu(Zss, permc_spec="MMD_AT_PLUS_A")
-            except RuntimeError as exc:
-                raise ConvergenceError(self._singular_msg(w[i:i + 1], exc),
-                                       f"speed {speed:.6g} rad/s") from exc
-            Zs = Zsm[i]
-            X = lu.solve(np.ascontiguousarray(Zs.real)) + 1j * lu.solve(
-                np.ascontiguousarray(Zs.imag)) if wk == 0 else lu.solve(Zs)
-            out[i] = Zmm[i] - Zms @ X
-            self.lu[i], self.Zms[i], self.Zsm[i] = lu, Zms, Zsm[i]
-        self.Z = out
+        # FE-sized: one (band or sparse) LU of Z_ss(ω_k) per harmonic from the slave operator
+        # (aligned sparse data, RCM order), Z_ms dense (n_m × n_s: a few rows)
+        op = blocks["slave_operator"]
+        Dms_ = Dms.toarray() if sp.issparse(Dms) else Dms
+        Mms_ = Mms.toarray() if sp.issparse(Mms) else Mms
+        Kms_ = Kms.toarray() if sp.issparse(Kms) else Kms
+        W2, W1 = (w ** 2)[:, None, None], 1j * w[:, None, None]
+        self.Zms_all = Kms_[None] - W2 * Mms_[None] + W1 * Dms_[None]      # (n_h, n_m, n_s)
+        # right-hand sides [Z_sm | F_s] of every harmonic, solved together
+        # (F_s = 0, e.g. the unbalance on nonlinear DOFs only: Z_ss⁻¹ F_s = 0, not solved)
+        with_F = F is not None and np.any(F[:, s])
+        B = np.concatenate([Zsm, F[:, s, None]], axis=2) if with_F else Zsm
+        try:
+            self.lu = op.factor_all(w, speed, "Z_ss")
+        except _SingularAt as exc:
+            raise ConvergenceError(self._singular_msg(w[exc.index:exc.index + 1], exc),
+                                   f"speed {speed:.6g} rad/s") from exc
+        self._op = op
+        XB = op.solve(self.lu, B)
+        if not np.all(np.isfinite(XB)):
+            raise ConvergenceError(self._singular_msg(w, "non-finite solve"),
+                                   f"speed {speed:.6g} rad/s")
+        X = XB[:, :, :nm]
+        self._Xsm = X                                                  # Z_ss⁻¹ Z_sm
+        if F is not None:                                              # Z_ss⁻¹ F_s
+            self._yF = XB[:, :, nm] if with_F else np.zeros((nh, s.size), complex)
+        self.Z = Zmm - self.Zms_all @ X
 
     @staticmethod
     def _singular_msg(w, exc):
@@ -215,38 +293,34 @@ class _Condensation:
         if self.dense:
             return np.stack([sla.lu_solve(lu, B[i], check_finite=False)
                              for i, lu in enumerate(self.lu)])
-        out = np.empty(B.shape, complex)
-        for i, lu in enumerate(self.lu):   # a real LU (static harmonic) solves Re and Im apart
-            b = np.ascontiguousarray(B[i])
-            if lu.L.dtype.kind == "f":
-                out[i] = lu.solve(np.ascontiguousarray(b.real)) + \
-                    1j * lu.solve(np.ascontiguousarray(b.imag))
-            else:
-                out[i] = lu.solve(b)
-        return out
+        return self._op.solve(self.lu, B)
 
     def condense_rows(self, r):
         """r_m − Z_ms Z_ss⁻¹ r_s for full complex rows r (n_h, n) → (n_h, n_m) (e.g. F̂, 3.16)."""
         out = np.array(r[:, self.m], complex)
         if self.s.size:
             y = self._solve_all(r[:, self.s, None])[..., 0]                # (n_h, n_s)
-            if self.dense:
-                out -= np.einsum("kms,ks->km", self.Zms_all, y)
-            else:
-                out -= np.stack([self.Zms[i] @ y[i] for i in range(len(self.lu))])
+            out -= np.einsum("kms,ks->km", self.Zms_all, y)
         return out
 
     def force(self, F):
+        """F̂ = F_m − Z_ms Z_ss⁻¹ F_s (3.16), (n_h, n_m)."""
+        if F is self._F and self._yF is not None:
+            return F[:, self.m] - np.einsum("kms,ks->km", self.Zms_all, self._yF)
         return self.condense_rows(F)
 
     def recover(self, Xm, F):
-        """Full amplitudes (n_h, n): masters Xm (n_h, n_m), X_s = Z_ss⁻¹ (F_s − Z_sm X_m)."""
+        """Full amplitudes (n_h, n): masters Xm (n_h, n_m), X_s = Z_ss⁻¹ (F_s − Z_sm X_m)
+        (= Z_ss⁻¹ F_s − (Z_ss⁻¹ Z_sm) X_m from the set-up's solves when F is the set-up's)."""
         nh = Xm.shape[0]
         X = np.zeros((nh, self.m.size + self.s.size), complex)
         X[:, self.m] = Xm
         if self.s.size:
-            rhs = F[:, self.s] - np.einsum("ksm,km->ks", self.Zsm_all, Xm)
-            X[:, self.s] = self._solve_all(rhs[:, :, None])[..., 0]
+            if F is self._F and self._yF is not None:
+                X[:, self.s] = self._yF - np.einsum("ksm,km->ks", self._Xsm, Xm)
+            else:
+                rhs = F[:, self.s] - np.einsum("ksm,km->ks", self.Zsm_all, Xm)
+                X[:, self.s] = self._solve_all(rhs[:, :, None])[..., 0]
         return X
 
 
@@ -500,8 +574,16 @@ class HarmonicBalance:
                 self._parts = parts
         else:
             parts = self._parts
-        D = tuple(c + speed * g for c, g in zip(parts["C"], parts["G"]))
-        return {"M": parts["M"], "D": D, "K": parts["K"]}
+        if dense:
+            D = tuple(c + speed * g for c, g in zip(parts["C"], parts["G"]))
+            return {"M": parts["M"], "D": D, "K": parts["K"]}
+        # FE-sized slave block: Z_ss from the slave operator (built once unless speed-dependent)
+        D = tuple(c + speed * g for c, g in zip(parts["C"][:3], parts["G"][:3])) + (None,)
+        if "slave_operator" not in parts:
+            parts["slave_operator"] = _SlaveOperator(parts["M"][3], parts["C"][3],
+                                                     parts["G"][3], parts["K"][3])
+        return {"M": parts["M"], "D": D, "K": parts["K"],
+                "slave_operator": parts["slave_operator"]}
 
     def _matrices(self, speed):
         """(M, D = C + ΩG, K, G) at ``speed`` as CSR (the constant parts converted once)."""
@@ -594,7 +676,7 @@ class HarmonicBalance:
             # once here (per speed) and reused by every residual, Jacobian, Newton iteration,
             # expansion and speed derivative at this speed
             hc = _Condensation(self._blocks(speed, M, K, G, dmat is not None), self.nl_index,
-                               self._slave, ws, speed)
+                               self._slave, ws, speed, F=Fc)
             Fhat = hc.force(Fc)                                   # (n_h, n_nl)
             data.update(hc=hc, Zhat=hc.Z, Fhat=Fhat)
             data["L"] = self._real_operator(hc.Z)
