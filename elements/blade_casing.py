@@ -97,6 +97,18 @@ class _DenseShape:
         return P
 
 
+class _LazyProducts:
+    """``[S_k @ A]`` indexed by k, each product formed when first asked for."""
+
+    def __init__(self, S, A):
+        self.S, self.A, self._done = S, A, {}
+
+    def __getitem__(self, k):
+        if k not in self._done:
+            self._done[k] = self.S[k] @ self.A
+        return self._done[k]
+
+
 class _FourierShape(_DenseShape):
     """Fourier interpolation evaluated in coefficient space: N⁽ᵏ⁾(θ) = S⁽ᵏ⁾(θ) A, so sums
     against nodal fields go through their n_q coefficients and the dense (T, B, n_c) shape
@@ -110,8 +122,9 @@ class _FourierShape(_DenseShape):
 
     @property
     def M(self):
+        """(N, N', N'') as dense (T, B, n_c) arrays, each formed on first use."""
         if self._M is None:
-            self._M = tuple(Sk @ self.A for Sk in self.S)
+            self._M = _LazyProducts(self.S, self.A)
         return self._M
 
     def dot(self, k, field):
@@ -132,13 +145,27 @@ class _LinearShape:
         self.j = (j0, j1)
         self.w = ((1.0 - xi, xi), (-1.0 / width, 1.0 / width))
         self.nc, self.ca, self.sa = nc, ca, sa
+        base = np.arange(j0.shape[0])[:, None] * nc
+        self._flat = (base + j0, base + j1)       # indices into a (T, n_c) field, flattened
+        self._gathered = {}
+
+    def _gather(self, field):
+        """(field at j0, field at j1), each (T, B); cached per field (a field is asked for with
+        N and N')."""
+        key = id(field)
+        hit = self._gathered.get(key)
+        if hit is None or hit[0] is not field:
+            flat = np.ascontiguousarray(field).reshape(-1)
+            hit = (field, flat[self._flat[0]], flat[self._flat[1]])
+            self._gathered[key] = hit
+        return hit[1], hit[2]
 
     def dot(self, k, field):
         if k == 2:
             return np.zeros(self.j[0].shape)
-        (w0, w1), (j0, j1) = self.w[k], self.j
-        return (w0 * np.take_along_axis(field, j0, axis=1)
-                + w1 * np.take_along_axis(field, j1, axis=1))
+        (w0, w1) = self.w[k]
+        g0, g1 = self._gather(field)
+        return w0 * g0 + w1 * g1
 
     def proj(self, k):
         (w0, w1), (j0, j1) = self.w[k], self.j
@@ -314,6 +341,7 @@ class BladeCasingContact(NonlinearElement):
     def bind(self, coords) -> list[tuple[str, str]]:
         """Geometry from node coordinates (callable ids -> (n, 3), a Model or a dict)."""
         self._coords = coords  # as given: a dict or a Model method pickles, a lambda may not
+        self._D_key = None     # the cached shared directions depend on the casing
         coords = _coords_callable(coords)
         p = self.params
         xd = coords([p["disc_node"]])[0]
@@ -396,6 +424,12 @@ class BladeCasingContact(NonlinearElement):
                 b.append(np.zeros_like(b[0]))
             return _FourierShape(tuple(b), F.A, self.ca, self.sa)
         s = self._sorted
+        if self.geo.uniform:   # equally spaced nodes: the interval by division, no search
+            step = 2 * np.pi / nc
+            x = np.mod(theta - s[0], 2 * np.pi) / step
+            k = np.minimum(x.astype(np.intp), nc - 1)
+            return _LinearShape(self._order[k], self._order[(k + 1) % nc], x - k,
+                                np.full(theta.shape, step), nc, self.ca, self.sa)
         th = np.mod(theta, 2 * np.pi)
         k = np.searchsorted(s, th, side="right") - 1          # −1: below the first node
         kk = np.where(k < 0, nc - 1, k)                        # interval start (sorted index)
@@ -575,13 +609,12 @@ class BladeCasingContact(NonlinearElement):
         B_t = cv(bt=1.0)
         dFn_z = fnd[..., None] * G_d + fndd[..., None] * Hd
         sc = lambda w, X: np.asarray(w)[..., None] * X
-        Ku = np.einsum("tbi,tbj->tbij", G_d, -dFn_z)
-        Ku += np.einsum("tbi,tbj->tbij", A_t, sc(-fn * c1, A_t) + sc(-fn * c2, A_n)
-                        + sc(fn / d, B_r))
+        # Ku = Σ_m left_m ⊗ right_m per (sample, blade), summed by one batched matmul
+        ku = [(G_d, -dFn_z), (A_t, sc(-fn * c1, A_t) + sc(-fn * c2, A_n) + sc(fn / d, B_r)),
+              (B_r, sc(fn / d, A_t))]
+        kv = [(G_d, sc(-fndd, G_d))]
         Kn_right = sc(-fn * c2, A_t)
         Ke_right = sc(-fn * cpsi, E_p)
-        Ku += np.einsum("tbi,tbj->tbij", B_r, sc(fn / d, A_t))
-        Kv = np.einsum("tbi,tbj->tbij", G_d, sc(-fndd, G_d))
         parts = []
         if mu > 0:
             parts.append((Ftc, Ftc_fn, 0.0, Ftc_v, on_c))
@@ -594,18 +627,22 @@ class BladeCasingContact(NonlinearElement):
             Jl = J_t if not masked else cv(x=(ty, tz), masked=True)
             An_l = A_n if not masked else cv(x=(ny, nz), masked=True)
             dFt = sc(F_fn, dFn_z) + sc(F_d, G_d) + sc(F_v, Vz)
-            Ku += np.einsum("tbi,tbj->tbij", Jl, dFt)
+            ku.append((Jl, dFt))
             if masked:
-                Ku += np.einsum("tbi,tbj->tbij", An_l, sc(-Fv / d, A_t))
-                Ku += np.einsum("tbi,tbj->tbij", E_p, sc(Fv * ect, E_p))
+                ku.append((An_l, sc(-Fv / d, A_t)))
+                ku.append((E_p, sc(Fv * ect, E_p)))
             else:
                 Kn_right = Kn_right + sc(-Fv / d, A_t)
                 Ke_right = Ke_right + sc(Fv * ect, E_p)
             if nc and not masked:
-                Ku += np.einsum("tbi,tbj->tbij", B_t, sc(-Fv / d, A_t))
-            Kv += np.einsum("tbi,tbj->tbij", Jl, sc(F_fn * fndd, G_d) + sc(F_v, J_t))
-        Ku += np.einsum("tbi,tbj->tbij", A_n, Kn_right)
-        Ku += np.einsum("tbi,tbj->tbij", E_p, Ke_right)
+                ku.append((B_t, sc(-Fv / d, A_t)))
+            kv.append((Jl, sc(F_fn * fndd, G_d) + sc(F_v, J_t)))
+        ku += [(A_n, Kn_right), (E_p, Ke_right)]
+
+        def outer_sum(pairs):   # Σ_m l_m ⊗ r_m: stacked along a new leading axis (cheap)
+            return np.einsum("mtbi,mtbj->tbij", np.stack([l_ for l_, _ in pairs]),
+                             np.stack([r_ for _, r_ in pairs]), optimize=True)
+        Ku, Kv = outer_sum(ku), outer_sum(kv)
         Pc = S.fields() if nc else None
         if out is None:
             out = (np.empty((T, f.shape[1], f.shape[1])), np.empty((T, f.shape[1], f.shape[1])))
@@ -615,55 +652,75 @@ class BladeCasingContact(NonlinearElement):
 
     def _expand(self, K, Pc, J):
         """Local-DOF matrix Σ_b (D s + P γ)(D s' + P γ')ᵀ from per-blade compact K (T, B, 9, 9),
-        written into J (T, n_loc, n_loc). Shared directions D: disc uy, uz, ψ (= rx with
-        torsion, else dropped), casing rigid translation y, z (−C on the casing y / z
-        entries); P: the blades' casing fields."""
+        written into J (T, n_loc, n_loc). Shared directions D (n_loc, 5): disc uy, uz, ψ (= rx
+        with torsion, else dropped), casing rigid translation y, z (−C on the casing y / z
+        entries); P: the blades' casing fields. With the blade sums Ks = Σ_b K_ss,
+        SP = Σ_b K_sγ Pᵀ, PS = Σ_b P K_γs and CC = Σ_b P K_γγ Pᵀ (scattered for linear shape
+        functions, dense products for Fourier ones):
+
+            J = CC + D (Ks Dᵀ + SP) + PS Dᵀ,
+
+        the D products as single GEMMs over all samples (D is constant)."""
         nc = self.nc
         nd = 3 if self.torsion else 2
-        sh = [0, 1, 2] if self.torsion else [0, 1]
-        Ks = K[:, :, :5, :5].sum(axis=1)
-        J[:, :nd, :nd] = Ks[:, sh][:, :, sh]
-        if not nc:
-            return J
-        C = self.Cw
         T, B = K.shape[:2]
+        Ks = K[:, :, :5, :5].sum(axis=1)
+        if not nc:
+            J[...] = Ks[:, :nd, :nd]
+            return J
         n2 = 2 * nc
+        nl = nd + n2
         Ksg, Kgs, Kgg = K[:, :, :5, 5:], K[:, :, 5:, :5], K[:, :, 5:, 5:]
-        if isinstance(Pc, tuple):      # linear shape functions: 2 nodes per blade (scatter)
+        D = self._shared_directions(nd)                           # (n_loc, 5)
+        linear = isinstance(Pc, tuple)
+        SP = np.zeros((T, 5, nl))
+        PS = np.zeros((T, nl, 5))
+        if linear:                     # linear shape functions: 2 nodes per blade (scatter)
             vals, idx = Pc                                        # (T, B, 4, 4), (T, B, 4)
-            tt = np.arange(T)[:, None, None, None]
             SPb = np.matmul(Ksg, vals)                            # (T, B, 5, 4 entries)
             PSb = np.matmul(np.swapaxes(vals, 2, 3), Kgs)         # (T, B, 4 entries, 5)
             CCb = np.matmul(np.swapaxes(vals, 2, 3), np.matmul(Kgg, vals))
-            ss = np.arange(5)[None, None, :, None]
-            SP = np.bincount((tt * 5 * n2 + ss * n2 + idx[:, :, None, :]).ravel(),
-                             SPb.ravel(), T * 5 * n2).reshape(T, 5, n2)
-            PS = np.bincount((tt * n2 * 5 + idx[:, :, :, None] * 5 + ss.swapaxes(2, 3)).ravel(),
-                             PSb.ravel(), T * n2 * 5).reshape(T, n2, 5)
-            Jcc = J[:, nd:, nd:]
-            Jcc[...] = np.bincount((tt * n2 * n2 + idx[:, :, :, None] * n2
-                                    + idx[:, :, None, :]).ravel(), CCb.ravel(),
-                                   T * n2 * n2).reshape(T, n2, n2)
+            tt = np.arange(T)[:, None, None, None]
+            cols = nd + idx[:, :, None, :]                        # (T, B, 1, 4)
+            five = np.arange(5)[:, None]
+            np.add.at(SP.reshape(-1), ((tt * 5 + five) * nl + cols).ravel(), SPb.ravel())
+            np.add.at(PS.reshape(-1), ((tt * nl + np.swapaxes(cols, 2, 3)) * 5
+                                       + five.T).ravel(), PSb.ravel())
         else:
             P2 = Pc.reshape(T, B * 4, n2)
             P2T = np.ascontiguousarray(np.swapaxes(P2, 1, 2))
-            SP = np.matmul(np.ascontiguousarray(np.moveaxis(Ksg, 2, 1).reshape(T, 5, B * 4)),
-                           P2)
-            PS = np.matmul(P2T, Kgs.reshape(T, B * 4, 5))
-            Jcc = J[:, nd:, nd:]
-            np.matmul(P2T, np.matmul(Kgg, Pc).reshape(T, B * 4, n2), out=Jcc)
-        # rigid directions: Cm (2, 2 n_c) with −C on the y / z entries
-        Cm = np.zeros((2, n2))
-        Cm[0, 0::2] = -C
-        Cm[1, 1::2] = -C
-        # shared disc/ψ rows and columns
-        J[:, :nd, nd:] = SP[:, sh] + Ks[:, sh][:, :, 3:5] @ Cm
-        J[:, nd:, :nd] = PS[:, :, sh] + Cm.T @ Ks[:, 3:5][:, :, sh]
-        # casing block: nodal fields + rigid × (rigid, fields)
-        X = Ks[:, 3:5, 3:5] @ Cm + SP[:, 3:5]                     # (T, 2, 2 n_c)
-        Jcc += np.matmul(Cm.T, X)
-        Jcc += np.matmul(PS[:, :, 3:5], Cm)
+            SP[:, :, nd:] = np.matmul(
+                np.ascontiguousarray(np.moveaxis(Ksg, 2, 1).reshape(T, 5, B * 4)), P2)
+            PS[:, nd:] = np.matmul(P2T, Kgs.reshape(T, B * 4, 5))
+        SP += (Ks.reshape(T * 5, 5) @ D.T).reshape(T, 5, nl)      # Y = Ks Dᵀ + SP
+        # J = [D, PS] [Y; Dᵀ] (one batched GEMM writing J) + CC
+        Lm = np.concatenate([np.broadcast_to(D, (T, nl, 5)), PS], axis=2)
+        Rm = np.concatenate([SP, np.broadcast_to(D.T, (T, 5, nl))], axis=1)
+        np.matmul(Lm, Rm, out=J)
+        if linear:
+            rows = (nd + idx) * nl + (np.arange(T) * nl * nl)[:, None, None]
+            flat = J.reshape(-1)           # a view: J is a C-contiguous block of samples
+            assert np.shares_memory(flat, J)
+            np.add.at(flat, (rows[:, :, :, None] + nd + idx[:, :, None, :]).ravel(),
+                      CCb.ravel())
+        else:
+            J[:, nd:, nd:] += np.matmul(P2T, np.matmul(Kgg, Pc).reshape(T, B * 4, n2))
         return J
+
+    def _shared_directions(self, nd):
+        """D (n_loc, 5): disc uy, uz, ψ (rx with torsion; dropped without), and the casing rigid
+        translation y, z (−C on the casing y / z entries)."""
+        nl = nd + 2 * self.nc
+        key = (nd, nl)
+        if getattr(self, "_D_key", None) != key:
+            D = np.zeros((nl, 5))
+            D[0, 0] = D[1, 1] = 1.0
+            if nd == 3:
+                D[2, 2] = 1.0
+            D[nd::2, 3] = -self.Cw
+            D[nd + 1::2, 4] = -self.Cw
+            self._D, self._D_key = D, key
+        return self._D
 
     # --- helpers ----------------------------------------------------------------------
     def _casing_part(self, cy, cz, yr, yt):
