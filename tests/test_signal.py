@@ -249,9 +249,10 @@ def table_record(fig, f_shaft, f_rs, ratio, sidebands, exact: bool):
 @pytest.mark.parametrize("exact", [True, False], ids=["exact", "rounded"])
 def test_sideband_finder_recovers_table_6_3(fig, f_shaft, f_rs, ratio, sidebands, exact):
     """Exact synthesis: ω_rs = p/q·Ω. Rounded: ω_rs as printed (12.00/21.95 = 0.5467 vs
-    6/11 = 0.5455: 0.027 Hz off, 0.42 lines here; 12.63/27.00 is also within a line of 7/15,
-    but 7/15 does not hold the sidebands 2, 13, … of Ω/32). In both, the finder's smallest grid
-    holding every peak within one line (the spectral resolution) gives the table's ratio and
+    6/11 = 0.5455: 0.027 Hz off, 0.44 lines here; 12.63/27.00 is as close to 7/15, 0.39
+    lines, as to 15/32, 0.34 lines, but 7/15 does not hold the sidebands 2, 13, … of Ω/32). In
+    both, the finder's smallest grid holding every peak within half a line (the spectral
+    resolution) gives the table's ratio and
     exactly the sideband orders put in (none missed, none invented: the off-line ω_rs leaks
     over 40 dB, and that leakage must not count as sidebands)."""
     t, r = table_record(fig, f_shaft, f_rs, ratio, sidebands, exact)
@@ -268,7 +269,7 @@ def test_sideband_finder_recovers_table_6_3(fig, f_shaft, f_rs, ratio, sidebands
     tol = 1e-12 if exact else 0.1 * S.resolution_hz / f_shaft
     assert a.ratio == pytest.approx(expected_ratio, abs=tol)
     qp = sg.is_quasi_periodic(S, f_shaft)
-    # exact: periodic; rounded: the off-line ω_rs (0.42, 0.42, 0.33 lines off for 6.8, 6.10,
+    # exact: periodic; rounded: the off-line ω_rs (0.44, 0.42, 0.34 lines off for 6.8, 6.10,
     # 6.11) is flagged; 12.33 Hz is 12/23·23.63 to 0.0013 Hz (0.02 line): periodic at this
     # resolution (leakage 9e-4 < 1e-3)
     assert qp.quasi_periodic == (not exact and fig != "6.9")
