@@ -334,7 +334,7 @@ def test_strobe_of_quasi_periodic_orbit_traces_a_curve():
     assert rs.size == 200
     assert sg.count_clusters(rs, tol=1e-4) == 200
     # and its spectrum is flagged: the golden-ratio line is off every p/q ≤ 32 grid line and
-    # leaks (measured 0.27 of the energy off the peak lines)
+    # leaks (measured 0.083 of the energy off the peak lines)
     qp = sg.is_quasi_periodic(sg.full_spectrum(r, t[1] - t[0], speed_hz=1.0), 1.0)
     assert qp.quasi_periodic and qp.leakage > 0.05
 
