@@ -748,7 +748,8 @@ def waterfall_from_sweep(history, output: str, *, window_rev: int = 8, hop_rev: 
 class Peak:
     """One spectral peak: ``frequency_hz`` (refined between lines) [Hz], ``line_hz`` of its
     line, complex ``amplitude`` R of that line, ``magnitude`` |R|, ``phase`` [rad], ``db``
-    re the largest peak, ``direction`` 'forward' | 'backward' | 'static' (f = 0), ``order`` f/
+    re the largest peak, ``direction`` 'forward' | 'backward' | 'static' (f = 0) | 'none'
+    (one-sided spectrum of a real signal), ``order`` f/
     (Ω/2π) (None without a speed), ``fraction`` its nearest p/q with q ≤ max_denominator
     (``fractions.Fraction``) and ``fraction_error`` = order − p/q [EO]."""
 
