@@ -40,13 +40,15 @@ def test_five_bending_modes_below_10kHz(measured):
 def fits(measured):
     tim = update(wf.load_model("impact_bar"), measured, [
         parameter("h", "section", {"group": "bar"}, "height", bounds=(2e-3, 40e-3)),
-        parameter("E", "E", {"material": "steel"}, bounds=(50e9, 400e9))], dofs=("uz", "ry"))
+        parameter("E", "E", {"material": "steel"}, bounds=(50e9, 400e9))],
+        dofs=("uz", "ry"), pairing="order")  # the x-z bending modes, from the first up
     # Euler–Bernoulli: frequencies ∝ h √E, so h and E are not separately identifiable; E
     # alone (h at its start) spans the same family of frequency sets
     eb_model = wf.load_model("impact_bar", overrides=["elements[0].shear_deformation=false",
                                                       "elements[0].rotary_inertia=false"])
     eb = update(eb_model, measured, [parameter("E", "E", {"material": "steel"},
-                                               bounds=(1e9, 4000e9))], dofs=("uz", "ry"))
+                                               bounds=(1e9, 4000e9))],
+                dofs=("uz", "ry"), pairing="order")
     return tim, eb
 
 

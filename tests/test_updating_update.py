@@ -110,6 +110,13 @@ def test_correlation_numbers():
     pr = pair_modes([10.0, 11.0], [10.5, 10.4], A, B)
     assert list(pr.model_index) == [1, 0]
     np.testing.assert_allclose(pr.error, [0.04, 10.5 / 11 - 1])
+    # one DOF (no usable MAC), a start 16-20 % off: order-preserving frequency pairing, and the
+    # strict k-th with k-th pairing
+    fa = np.array([562.8, 1541.4, 2992.9, 4900.0, 7189.6, 9871.3])
+    fm = np.array([695.7, 1898.0, 3671.3, 5975.0, 8747.2])
+    assert list(pair_modes(fm, fa).model_index) == [0, 1, 2, 4, 5]   # least Σ|ln f_a/f_m|
+    assert list(pair_modes(fm, fa, order=True).model_index) == [0, 1, 2, 3, 4]
+    assert list(pair_modes(fm[::-1], fa, order=True).model_index) == [4, 3, 2, 1, 0]
     H = np.random.default_rng(0).standard_normal((50, 2, 1)) + 0j
     np.testing.assert_allclose(frac(H, 3 * H), 1.0, rtol=1e-14)
     np.testing.assert_allclose(frac(H, 1j * H), 1.0, rtol=1e-14)  # FRAC ignores a phase

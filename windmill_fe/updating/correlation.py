@@ -4,7 +4,12 @@
   shape matrices (rows: the same measured DOFs); auto-MAC of one set with itself.
 * Pairing: each measured mode gets one model mode by the assignment (Hungarian,
   ``scipy.optimize.linear_sum_assignment``) that minimises Σ (1 − MAC) + w_f |ln(f_a/f_m)|;
-  with fewer than two measured DOFs (MAC is 1 for any pair) by frequency alone.
+  with fewer than two measured DOFs (MAC is 1 for any pair: reported as NaN) or no shapes, by
+  frequency alone and order-preserving (the k-th measured mode pairs with a model mode above
+  the one of the (k−1)-th; dynamic programming over Σ |ln(f_a/f_m)|); ``order=True`` pairs the
+  k-th lowest measured mode with the k-th lowest model mode (a block holding one family of
+  modes, e.g. the bending modes of one plane, measured from the first one up), which no
+  frequency offset of the start can confuse.
 * Frequency error (f_model − f_measured) / f_measured.
 * FRAC (frequency response assurance criterion) per (output, input) pair:
   |Σ_ω H_mᴴ H_a|² / (Σ|H_m|² Σ|H_a|²).
@@ -12,8 +17,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
-
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
@@ -50,7 +53,7 @@ class Pairing:
 
 
 def pair_modes(f_measured, f_model, shapes_measured=None, shapes_model=None,
-               frequency_weight: float = 1.0) -> Pairing:
+               frequency_weight: float = 1.0, order: bool = False) -> Pairing:
     """Pair measured modes to model modes (see module docstring). Shapes are (n_dof, n_modes)
     on the same DOFs, or None to pair by frequency only."""
     fm = np.asarray(f_measured, float).ravel()
@@ -62,15 +65,45 @@ def pair_modes(f_measured, f_model, shapes_measured=None, shapes_model=None,
         raise ValueError("mode pairing needs positive frequencies")
     cost = frequency_weight * np.abs(np.log(fa[None, :] / fm[:, None]))
     M = None
-    if shapes_measured is not None and shapes_model is not None:
+    if shapes_measured is not None and shapes_model is not None \
+            and np.asarray(shapes_measured).shape[0] >= 2:
         M = mac(shapes_measured, shapes_model)
-        if np.asarray(shapes_measured).shape[0] >= 2:
-            cost = cost + (1.0 - M)
-    rows, cols = linear_sum_assignment(cost)
-    idx = np.empty(fm.size, int)
-    idx[rows] = cols
+    if order:
+        idx = np.empty(fm.size, int)
+        idx[np.argsort(fm, kind="stable")] = np.argsort(fa, kind="stable")[:fm.size]
+    elif (shapes_measured is not None and shapes_model is not None
+            and np.asarray(shapes_measured).shape[0] >= 2):
+        rows, cols = linear_sum_assignment(cost + (1.0 - M))
+        idx = np.empty(fm.size, int)
+        idx[rows] = cols
+    else:
+        idx = _ordered_assignment(cost, np.argsort(fm, kind="stable"), np.argsort(fa))
     pm = M[np.arange(fm.size), idx] if M is not None else np.full(fm.size, np.nan)
     return Pairing(idx, pm, fm, fa[idx])
+
+
+def _ordered_assignment(cost, order_m, order_a) -> np.ndarray:
+    """Order-preserving assignment of measured to model modes (both in ascending frequency)
+    of least total cost, by dynamic programming over the measured modes."""
+    C = cost[np.ix_(order_m, order_a)]
+    n_m, n_a = C.shape
+    D = np.full((n_m, n_a), np.inf)
+    D[0] = C[0]
+    arg = np.zeros((n_m, n_a), int)
+    for i in range(1, n_m):  # over measured modes (a handful), vectorised over model modes
+        best = np.minimum.accumulate(D[i - 1])
+        pos = np.flatnonzero(np.r_[True, D[i - 1][1:] < best[:-1]])  # positions of new minima
+        where = pos[np.searchsorted(pos, np.arange(n_a), side="right") - 1]
+        D[i, 1:] = C[i, 1:] + best[:-1]
+        arg[i, 1:] = where[:-1]
+    j = int(np.argmin(D[-1]))
+    picked = np.empty(n_m, int)
+    for i in range(n_m - 1, -1, -1):
+        picked[i] = j
+        j = arg[i, j]
+    idx = np.empty(n_m, int)
+    idx[order_m] = order_a[picked]
+    return idx
 
 
 def frac(H_measured, H_model) -> np.ndarray:

@@ -45,7 +45,7 @@ import numpy as np
 
 from ..errors import ModelError, Problem
 from ..io.overrides import parse_override
-from ..io.yamlnodes import INVALID, LocatedProblem, Locator, compose_located, format_path
+from ..io.yamlnodes import INVALID, LocatedProblem, Locator, compose_located
 from ..model import Model
 
 #: kind -> (default element key, keys allowed with ``key:``)
@@ -305,15 +305,15 @@ class ParameterSet:
 # ---------------------------------------------------------------------- reading PARAMS.yaml
 
 def _num(loc: Locator, path, v, problems, what="a number"):
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
+    """``v`` as a float (YAML number, or a numeric string such as '2e11'), else a located
+    problem and INVALID."""
+    if not isinstance(v, bool) and isinstance(v, (int, float)):
+        return float(v)
+    if isinstance(v, str):
         try:
-            return float(v) if isinstance(v, str) else _bad(loc, path, v, problems, what)
+            return float(v)
         except ValueError:
-            return _bad(loc, path, v, problems, what)
-    return float(v)
-
-
-def _bad(loc, path, v, problems, what):
+            pass
     problems.append(loc.problem(path, f"expected {what}, found {v!r}"))
     return INVALID
 
@@ -346,8 +346,9 @@ def read_parameters(path_or_text, *, text: str | None = None) -> list[UpdatePara
                                               "'parameters:' (a list)", at_key=True))
         tree, base = tree.get("parameters"), ("parameters",)
     if not isinstance(tree, list) or not tree:
+        found = type(tree).__name__ if tree is not None else "nothing"
         problems.append(loc.problem(base, f"expected a non-empty list of parameters, found "
-                                          f"{type(tree).__name__ if tree is not None else 'nothing'}"))
+                                          f"{found}"))
         raise ModelError(problems)
     out = []
     for i, entry in enumerate(tree):
@@ -400,8 +401,6 @@ def read_parameters(path_or_text, *, text: str | None = None) -> list[UpdatePara
         init = entry.get("initial")
         init = None if init is None else _num(loc, p + ("initial",), init, problems)
         lower, upper = 0.0, np.inf
-        if kind in ("bearing_k", "joint_k", "suspension_k"):
-            lower = 0.0
         b = entry.get("bounds")
         if b is not None:
             if not isinstance(b, list) or len(b) != 2:

@@ -9,7 +9,8 @@ Sensitivities (Fox & Kapoor; eigenvectors by the modal method with the complete 
 block, which makes it exact, not a truncation):
 
 * eigenvalue  dλ_k/dp = φ_kᵀ (∂K/∂p − λ_k ∂M/∂p) φ_k
-* eigenvector dφ_k/dp = Σ_{j≠k} φ_j φ_jᵀ(∂K/∂p − λ_k ∂M/∂p)φ_k / (λ_k − λ_j) − ½ (φ_kᵀ ∂M/∂p φ_k) φ_k
+* eigenvector dφ_k/dp = Σ_{j≠k} φ_j φ_jᵀ(∂K/∂p − λ_k ∂M/∂p)φ_k / (λ_k − λ_j)
+                        − ½ (φ_kᵀ ∂M/∂p φ_k) φ_k
 * frequency   df_k/dp = dλ_k/dp / (8 π² f_k)
 
 ∂K/∂p, ∂M/∂p are assembled from the elements the parameter changes only: exact (a secant over
@@ -93,8 +94,9 @@ def block_index(system, dofs: Sequence[str] | None) -> np.ndarray:
 
 
 def block_modes(system, index: np.ndarray, rigid_tol: float = 1e-5) -> BlockModes:
-    """Dense undamped modes of the block; rigid-body modes are those with
-    ω < rigid_tol · ω_max^(1/2) ω_1^(1/2)... simply: λ < rigid_tol² · λ_max."""
+    """Dense undamped modes of the block (``scipy.linalg.eigh(K, M)``); rigid-body modes are
+    those with λ < rigid_tol² λ_max (ω below rigid_tol times the block's highest ω), set to
+    exactly 0."""
     if index.size > DENSE_MAX:
         raise ValueError(f"the updating eigen-solution is dense: the block has {index.size} "
                          f"DOFs (> {DENSE_MAX}); select a bending plane with dofs=...")

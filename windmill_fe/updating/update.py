@@ -26,18 +26,19 @@ result.
 from __future__ import annotations
 
 import io as _io
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar, Sequence
+from typing import ClassVar, Sequence
 
 import numpy as np
 from scipy.optimize import least_squares, nnls
 
-from ..errors import ModelError
+from ..io.overrides import parse_override
 from ..model import Model
 from ..results import FRF, Result
-from .correlation import mac as mac_matrix, normalised_shapes, pair_modes
-from .parameters import ParameterSet, UpdateParameter
+from .correlation import normalised_shapes, pair_modes
+from .parameters import ParameterSet
 from .sensitivities import BlockModes, ModalModel, frequency_sensitivity
 
 OBJECTIVES = ("frequencies", "frequencies+shapes", "frf")
@@ -211,7 +212,8 @@ class UpdateResult(Result):
         lines = ["| parameter | kind | initial | updated | std | change |",
                  "|---|---|---|---|---|---|"]
         for n, k, a, b, s in zip(self.names, self.kinds, self.initial, self.values, self.std):
-            lines.append(f"| {n} | {k} | {a:.6g} | {b:.6g} | {s:.3g} | {100 * (b / a - 1):+.2f} % |")
+            lines.append(f"| {n} | {k} | {a:.6g} | {b:.6g} | {s:.3g} | "
+                         f"{100 * (b / a - 1):+.2f} % |")
         lines += ["", "| mode | measured [Hz] | before [Hz] | error | MAC | after [Hz] | error "
                       "| MAC | damping ratio |", "|---|---|---|---|---|---|---|---|---|"]
         for k in range(len(self.f_measured)):
@@ -255,7 +257,7 @@ class _Objective:
     """Residuals and Jacobian in scaled variables x = p / scale, cached per x."""
 
     def __init__(self, mm: ModalModel, data: ModalData | None, frf: FRF | None, objective,
-                 weights, reg, x0, n_candidates, fmin, fmax, damping):
+                 weights, reg, x0, n_candidates, fmin, fmax, damping, pairing="auto"):
         self.mm, self.data, self.frf, self.objective = mm, data, frf, objective
         self.pset = mm.pset
         self.scale = self.pset.scale
@@ -271,6 +273,10 @@ class _Objective:
         self.w_s = float(w.get("shapes", 1.0))
         self.w_h = float(w.get("frf", 1.0))
         self.damping = damping
+        if pairing not in ("auto", "order"):
+            raise ValueError(f"pairing must be 'auto' (MAC, or frequency with < 2 measured "
+                             f"DOFs) or 'order' (k-th with k-th), found {pairing!r}")
+        self.order = pairing == "order"
         if data is not None and objective == "frequencies+shapes":
             if data.shapes is None:
                 raise ValueError("objective 'frequencies+shapes' needs measured shapes")
@@ -309,6 +315,12 @@ class _Objective:
             if J is not None:
                 J = np.vstack([J, np.sqrt(self.reg) * np.eye(len(x))])
         self._x, self._r, self._J = x.copy(), np.concatenate(r), J
+        self.n_eval = getattr(self, "n_eval", 0) + 1
+        if getattr(self, "progress", False):
+            vals = " ".join(f"{n}={v:.6g}" for n, v in zip(self.pset.names, values))
+            sys.stderr.write(f"\rupdate: evaluation {self.n_eval:4d}  cost "
+                             f"{0.5 * float(self._r @ self._r):.6g}  {vals}\033[K")
+            sys.stderr.flush()
         return self._r, J
 
     def pairing(self, modes: BlockModes):
@@ -318,7 +330,7 @@ class _Objective:
         if self.data.shapes is not None:
             rows = modes.rows(self.data.dofs)
             Sa, Sm = modes.Phi[rows][:, flex], self.data.shapes
-        return pair_modes(self.data.frequency_hz, fa, Sm, Sa), flex
+        return pair_modes(self.data.frequency_hz, fa, Sm, Sa, order=self.order), flex
 
     def _modal(self, values, system, modes, need_jac):
         pr, flex = self.pairing(modes)
@@ -357,7 +369,7 @@ class _Objective:
                                  "damping ratios, or damping=<ζ>")
             return np.broadcast_to(np.asarray(self.damping, float), (n_flex,)).copy()
         z = np.full(n_flex, float(np.mean(self.data.damping_ratio)))
-        pr = pair_modes(self.data.frequency_hz, modes.frequency_hz)
+        pr = pair_modes(self.data.frequency_hz, modes.frequency_hz, order=self.order)
         z[pr.model_index] = self.data.damping_ratio
         return z
 
@@ -384,8 +396,8 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
            dofs: Sequence[str] | None = ("uy", "rz"), frf: FRF | None = None,
            fmin: float | None = None, fmax: float | None = None, damping=None,
            start=None, noise_sigma: float | None = None, n_candidates: int | None = None,
-           max_nfev: int = 200, rigid_tol: float = 1e-5,
-           write_damping: bool = True) -> UpdateResult:
+           max_nfev: int = 200, rigid_tol: float = 1e-5, pairing: str = "auto",
+           write_damping: bool = True, progress: bool | None = None) -> UpdateResult:
     """Update ``params`` of ``model`` so that it matches ``measured``.
 
     Parameters
@@ -413,6 +425,11 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
     noise_sigma
         Standard deviation of one residual due to noise, for the covariance (default: estimated
         from the final residual).
+    pairing
+        "auto": MAC assignment (frequency only, order-preserving, with fewer than two measured
+        DOFs); "order": the k-th measured with the k-th model mode of the block.
+    progress
+        One status line per evaluation on stderr (default: when stderr is a terminal).
     """
     if objective not in OBJECTIVES:
         raise ValueError(f"unknown objective {objective!r}; expected one of "
@@ -438,7 +455,8 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
     if np.any(x0 < lb) or np.any(x0 > ub):
         raise ValueError("start values outside the parameter bounds")
     obj = _Objective(mm, data, frf, objective, weights, regularization or 0.0, x0, n_cand,
-                     fmin, fmax, damping)
+                     fmin, fmax, damping, pairing)
+    obj.progress = sys.stderr.isatty() if progress is None else bool(progress)
 
     _, sys0, modes0 = mm.solve(x0 * pset.scale)
     if objective == "frf":
@@ -450,6 +468,8 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
                             method="trf", x_scale=1.0, max_nfev=max_nfev,
                             xtol=1e-12, ftol=1e-12, gtol=1e-12)
         Jx = obj.jacobian(sol.x)
+    if obj.progress:
+        sys.stderr.write("\n")
     values = sol.x * pset.scale
     n_reg = len(x0) if regularization else 0
     r = obj.residual(sol.x)
@@ -494,7 +514,6 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
                 fields = getattr(type(el), "fields", {})
                 yp = getattr(el, "yaml_path", None)
                 if yp and "alpha" in fields and "beta" in fields:
-                    from ..io.overrides import parse_override
                     entry = raw["elements"][parse_override(yp + "=0")[0][1]]
                     entry["alpha"], entry["beta"] = rayleigh
         yaml_text = _dump_yaml(raw, header)
@@ -516,4 +535,5 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
     return res
 
 
-__all__ = ["update", "UpdateResult", "ModalData", "as_modal_data", "modal_frf", "peak_pick_modes", "OBJECTIVES"]
+__all__ = ["update", "UpdateResult", "ModalData", "as_modal_data", "modal_frf",
+           "peak_pick_modes", "OBJECTIVES"]
