@@ -264,19 +264,19 @@ def _spectrum_of(res, name, revolutions=None):
                     f"{_type(res)}")
 
 
-def _draw_spectrum(ax, spec, speed_hz, *, grid, db_ref, dynamic_range, fmax, color, label,
-                   stems):
+def _draw_spectrum(ax, spec, speed_hz, *, grid, db_ref, dynamic_range, fmax, max_order, color,
+                   label, stems):
     f = np.asarray(spec.frequency_hz, float)
     db = np.asarray(spec.db(db_ref), float)
     top = np.nanmax(db[np.isfinite(db)]) if np.any(np.isfinite(db)) else 0.0
     floor = top - float(dynamic_range)
     db = np.where(np.isfinite(db), np.maximum(db, floor), floor)
-    if fmax is None:   # the band holding every line within the dynamic range, plus a margin
-        seen = np.abs(f[db > floor + 0.05 * dynamic_range])
+    if fmax is None:   # the band of the lines within the dynamic range, plus a margin,
+        seen = np.abs(f[db > floor + 0.05 * dynamic_range])   # at most ±max_order EO
         fmax = float(seen.max()) * 1.15 if seen.size and seen.max() > 0 else float(
             np.abs(f).max())
         if speed_hz:
-            fmax = max(fmax, 1.5 * abs(speed_hz))
+            fmax = min(max(fmax, 1.5 * abs(speed_hz)), max_order * abs(speed_hz))
     keep = np.abs(f) <= fmax
     f, db = f[keep], db[keep]
     sparse = stems if stems is not None else f.size <= 129
@@ -288,6 +288,7 @@ def _draw_spectrum(ax, spec, speed_hz, *, grid, db_ref, dynamic_range, fmax, col
         ax.plot(f, db, color=color, lw=0.8, label=label)
     if grid and speed_hz:
         step = float(grid) * abs(speed_hz)
+        step *= max(1, int(np.ceil(2 * fmax / step / 80)))   # at most ~80 grid lines
         k = np.arange(-np.floor(fmax / step), np.floor(fmax / step) + 1)
         for v in k * step:
             ax.axvline(v, ls=":", color="0.6" if v else "0.3", lw=0.6, zorder=0)
@@ -297,8 +298,8 @@ def _draw_spectrum(ax, spec, speed_hz, *, grid, db_ref, dynamic_range, fmax, col
 
 
 def spectrum(source, outputs=None, *, ax=None, speed=None, grid: float = 1.0, db_ref=None,
-             dynamic_range: float = 100.0, fmax=None, revolutions=None, stems=None,
-             length_unit: str = "m", **kw):
+             dynamic_range: float = 100.0, fmax=None, max_order: float = 8.5, revolutions=None,
+             stems=None, length_unit: str = "m"):
     """Full spectrum of the whirl r = uy + i uz in dB (seed 5.4, Figs 6.3, 6.7, 7.8): positive
     frequencies forward whirl, negative backward; dotted grid at multiples of ``grid`` engine
     orders (1: EO grid, 0.5: ½ EO grid).
@@ -308,7 +309,7 @@ def spectrum(source, outputs=None, *, ax=None, speed=None, grid: float = 1.0, db
     given —, no window), a PeriodicSolution, or a sequence of these (one row each). One row
     per radial output (rotor blue, stator green). ``db_ref``: reference amplitude (default 1 in
     ``length_unit``); ``dynamic_range`` [dB] below the peak is shown; ``fmax`` [Hz] limits
-    |f|. Lines are drawn as stems for sparse spectra (periodic solutions) and as a curve for
+    |f| (default: the band of the lines within the dynamic range, at most ±``max_order`` EO). Lines are drawn as stems for sparse spectra (periodic solutions) and as a curve for
     long records (``stems`` forces either)."""
     fl, lname = _length_unit(length_unit)
     items = list(source) if isinstance(source, (list, tuple)) else [source]
@@ -332,7 +333,7 @@ def spectrum(source, outputs=None, *, ax=None, speed=None, grid: float = 1.0, db
     ref = (1.0 / fl) if db_ref is None else float(db_ref)
     for a, (spec, shz, name, color, title) in zip(axes, rows):
         _draw_spectrum(a, spec, shz, grid=grid, db_ref=ref, dynamic_range=dynamic_range,
-                       fmax=fmax, color=color, label=name, stems=stems)
+                       fmax=fmax, max_order=max_order, color=color, label=name, stems=stems)
         a.set_ylabel(f"|R| [dB re 1 {lname}]")
         g = "" if not grid else (f", grid {grid:g} EO" if shz else "")
         a.set_title(title + g, fontsize="medium")
@@ -342,6 +343,7 @@ def spectrum(source, outputs=None, *, ax=None, speed=None, grid: float = 1.0, db
 
 def waterfall(source, output=None, *, ax=None, window_rev: int = 16, orders=(1.0,),
               x: str = "frequency", dynamic_range: float = 80.0, fmax=None,
+              max_order: float = 4.0,
               speed_unit: str = "rad/s", length_unit: str = "m", db_ref=None, **kw):
     """Z-mod (waterfall) plot over speed (seed 5.4, Fig. 4.21): full-spectrum amplitude in dB
     (colour) against frequency [Hz] (or engine order, ``x='order'``) and speed.
@@ -349,7 +351,8 @@ def waterfall(source, output=None, *, ax=None, window_rev: int = 16, orders=(1.0
     ``source``: a sweep TimeHistory (cut into windows of ``window_rev`` revolutions by
     :func:`windmill_fe.signal.waterfall_from_sweep`; ``output`` default the first radial one)
     or a precomputed waterfall of :mod:`windmill_fe.signal`. ``orders``: engine-order lines
-    f = eΩ/2π (both signs) drawn dashed."""
+    f = eΩ/2π (both signs) drawn dashed. The x axis spans ±``max_order`` EO (``x='order'``)
+    or ±``fmax`` [Hz] (default: ``max_order`` EO at the top speed)."""
     from .. import signal
     if x not in ("frequency", "order"):
         raise ValueError(f"x must be 'frequency' or 'order', got {x!r}")
@@ -360,8 +363,11 @@ def waterfall(source, output=None, *, ax=None, window_rev: int = 16, orders=(1.0
         names = _radial_outputs(source.outputs, output)
         if not names:
             raise ValueError("the TimeHistory has no radial (uy, uz) output")
+        if fmax is None:
+            fmax = max_order * float(np.max(np.abs(source.omega))) / (2 * np.pi)
         wf = signal.waterfall_from_sweep(source, names[0], window_rev=window_rev, axis=x,
-                                         max_frequency_hz=fmax if x == "frequency" else None)
+                                         max_frequency_hz=fmax if x == "frequency" else None,
+                                         max_order=max_order if x == "order" else None)
         title = f"Z-mod of {names[0]} ({window_rev} revolutions per spectrum)"
     elif all(hasattr(source, k) for k in ("speed", "axis", "amplitude", "axis_kind")):
         wf, title = source, "Z-mod"
@@ -395,8 +401,12 @@ def waterfall(source, output=None, *, ax=None, window_rev: int = 16, orders=(1.0
         for sgn in (1, -1):
             xe = sgn * e * (np.ones_like(speeds) if x == "order" else shz)
             ax.plot(xe, speeds * fs, "--", color="w", lw=0.7)
-    if fmax is not None and x == "frequency":
+    if x == "frequency":
+        if fmax is None:
+            fmax = max_order * float(np.max(np.abs(speeds))) / (2 * np.pi)
         ax.set_xlim(-fmax, fmax)
+    else:
+        ax.set_xlim(-max_order, max_order)
     ax.set_xlabel(xlab)
     ax.set_ylabel(f"speed [{sname}]")
     ax.set_title(title)

@@ -141,7 +141,9 @@ def _pair_label(frf, o, i):
     return f"{fmt(fo)} / {fmt(fi)}"
 
 
-def _draw_frf(m_ax, p_ax, f, h, *, db, color, label, ls="-", **kw):
+def _draw_frf(m_ax, p_ax, f, h, *, db, color, label, ls="-", phase_top=180.0, **kw):
+    """Magnitude and phase [deg] of one FRF; the phase is wrapped into
+    (phase_top − 360, phase_top]."""
     mag = np.abs(h)
     if db:
         with np.errstate(divide="ignore"):
@@ -149,7 +151,9 @@ def _draw_frf(m_ax, p_ax, f, h, *, db, color, label, ls="-", **kw):
     else:
         m_ax.semilogy(f, np.where(mag > 0, mag, np.nan), ls, color=color, label=label, **kw)
     if p_ax is not None and p_ax is not m_ax:
-        p_ax.plot(f, np.where(mag > 0, np.degrees(np.angle(h)), np.nan), ls, color=color, **kw)
+        ph = np.degrees(np.angle(h))
+        ph = np.where(ph > phase_top, ph - 360.0, ph)
+        p_ax.plot(f, np.where(mag > 0, ph, np.nan), ls, color=color, **kw)
 
 
 def frf(result, *, ax=None, db: bool = False, pairs=None, **kw):
@@ -223,7 +227,9 @@ def frf_overlay(measured, model, *, pairs=None, ax=None, db: bool = False, color
     ``measured``, ``model``: FRF-like objects (``frequencies`` [Hz], ``H[f, out, in]``,
     ``kind``; e.g. :class:`windmill_fe.results.FRF` or the measured FRFs of
     windmill_fe.updating), or sequences / dicts {label: FRF} of them (several models, e.g.
-    before and after updating). ``pairs``: (out, in) indices into the first measured FRF
+    before and after updating). Phases are shown in (−270°, 90°], so that the −180° of a
+    lightly damped receptance does not flicker between ±180° with noise. ``pairs``: (out, in)
+    indices into the first measured FRF
     (default all, at most 6); the other FRFs' pairs are matched by their (node, DOF) labels
     when both have them, else by index. A model of another kind is converted with its ``to``
     method (receptance / mobility / accelerance)."""
@@ -266,12 +272,12 @@ def frf_overlay(measured, model, *, pairs=None, ax=None, db: bool = False, color
                 col = MODEL_COLOR if j == n_meas else _FALLBACK[(j + 1) % len(_FALLBACK)]
             _draw_frf(m_ax, p_ax, np.asarray(obj.frequencies, float), np.asarray(obj.H)[:, oo, ii],
                       db=db, color=col, label=lab if c == 0 else None,
-                      ls="-" if j < n_meas else "--", **kw)
+                      ls="-" if j < n_meas else "--", phase_top=90.0, **kw)
         unit = _FRF_UNITS.get(kind, "?")
         m_ax.set_title(_pair_label(ref, o, i), fontsize="medium")
         m_ax.set_ylabel(f"|H| [dB re 1 {unit}]" if db else f"|H| [{unit}]")
         p_ax.set_ylabel("phase [deg]")
-        p_ax.set_yticks([-180, -90, 0, 90, 180])
+        p_ax.set_yticks([-270, -180, -90, 0, 90])
         p_ax.set_xlabel("Frequency [Hz]")
     axs[0, 0].legend(fontsize="small")
     return fig
