@@ -503,6 +503,23 @@ def test_every_result_type_plots_in_one_call(tmp_path, linear_results, run_up, s
     assert figs["TimeHistory steady"].axes[0].get_xlabel() == "uy [m]"
 
 
+def test_multipliers_plot_shows_the_hill_multipliers(rub_solutions):
+    """HillResult.plot(): the plotted points are the Floquet multipliers e^{λT} of the selected
+    Hill exponents, inside the unit circle for the stable full rub ('+'), none outside."""
+    from windmill_fe.solvers.stability import hill_stability
+    hb, sols = rub_solutions
+    s = sols[4]
+    hr = hill_stability(hb, hb.pack(s.harmonics), s.parameter)
+    ax = hr.plot().axes[0]
+    (inside,) = _lines_labelled(ax, "inside")
+    (outside,) = _lines_labelled(ax, "outside")
+    mu = hr.multipliers
+    assert hr.stable and len(outside.get_xdata()) == 0
+    np.testing.assert_array_equal(inside.get_xdata(), mu.real)
+    np.testing.assert_array_equal(inside.get_ydata(), mu.imag)
+    assert_rendered(ax.figure)
+
+
 def test_plot_kind_that_does_not_fit_is_a_clear_error(branch441, rub_solutions):
     with pytest.raises(ValueError, match=r"'campbell' does not fit a Branch result "
                                          r"\(fits: envelope\)"):

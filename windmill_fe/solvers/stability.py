@@ -146,6 +146,12 @@ class HillResult:
         """Floquet multipliers e^{λT}, T = 2π/ω, of the selected exponents."""
         return np.exp(self.exponents * 2 * np.pi / self.omega)
 
+    def plot(self, ax=None, **kw):
+        """Floquet multipliers in the complex plane with the unit circle
+        (:func:`windmill_fe.viz.plots.multipliers`)."""
+        from ..viz.plots import multipliers
+        return multipliers(self, ax=ax, **kw)
+
 
 # ------------------------------------------------------------------------------ reduction
 

@@ -486,6 +486,7 @@ def compass(phasors, *, ax=None, body=None, component: str = "forward", ncols=No
     unbalance (black); a body name — Figs 4.11–4.13: that body's inertia (solid), stiffness
     (dashed), damping (dotted) forces, the contact force on it (red) and the unbalance (black).
     ``component``: the 'forward' (default) or 'backward' whirl part of each force."""
+    from matplotlib.ticker import MaxNLocator
     items = list(phasors) if isinstance(phasors, (list, tuple)) else [phasors]
     if not items:
         raise ValueError("compass(): no phasors to plot")
@@ -503,6 +504,7 @@ def compass(phasors, *, ax=None, body=None, component: str = "forward", ncols=No
         for label, z, c, ls, text in _compass_items(fb, body, component):
             rmax = max(rmax, _arrow(a, z, c, ls, label, text))
         a.set_rmax(1.12 * rmax if rmax > 0 else 1.0)
+        a.yaxis.set_major_locator(MaxNLocator(4))
         a.set_rlabel_position(112.5)
         a.tick_params(labelsize="x-small")
         a.set_xlabel(f"force [{unit}], phase [deg] (unbalance at 0°)", fontsize="small")
