@@ -235,7 +235,8 @@ class _Builder:
             v = np.concatenate(acc[2]) if acc[2] else np.zeros(0)
             return sp.csr_matrix((v, (r, c)), shape=(3 * self.n_st, n_full))
 
-        cell = {k: np.concatenate(v) for k, v in self.cell.items()}
+        # VTK orders line cells before polygons: cell data only for polygon-only parts
+        cell = {} if self.lines else {k: np.concatenate(v) for k, v in self.cell.items()}
         return Part(self.kind, np.concatenate(self.stations), np.concatenate(self.offsets),
                     np.concatenate(self.centres), mat(self.bt),
                     mat(self.br) if self.rigid else None, np.concatenate(self.ratios),
@@ -308,18 +309,26 @@ def _type(el) -> str:
     return getattr(el, "type_name", "") or type(el).__name__
 
 
-def build_scene(model, system=None, *, gap_magnification: float = 1.0, resolution: int = 24,
-                stations_per_beam: int = 5) -> Scene:
+def build_scene(model, system=None, *, gap_magnification: float = 1.0,
+                resolution: int | None = None, stations_per_beam: int | None = None) -> Scene:
     """The 3D surfaces of ``model`` (a :class:`windmill_fe.model.Model`).
 
-    ``resolution``: points around a circular section or disc; ``stations_per_beam``: sections
-    per beam element (≥ 2, ends included) at which the Hermite interpolant is evaluated;
+    ``resolution``: points around a circular section (discs and rings get twice as many);
+    ``stations_per_beam``: sections per beam element (≥ 2, ends included) at which the Hermite
+    interpolant is evaluated. Defaults scale with the number of beams n_b (the render cost is
+    the triangle count): 24 points and 5 stations up to 300 beams, 16 and 3 up to 1000, then
+    16 and 2 (elements are then short against the model: the nodes alone draw a smooth line);
     ``gap_magnification``: factor on the clearances of contact rings and casings (drawing
     only). ``system`` is accepted for symmetry with the render functions (the DOF space is the
     model's six DOFs per node; constrained DOFs simply stay at zero).
     """
     if model is None:
         raise ValueError("build_scene needs the model (results do not carry their geometry)")
+    n_beams = sum(1 for e in model.elements if _type(e) == "timoshenko_beam")
+    if resolution is None:
+        resolution = 24 if n_beams <= 300 else 16
+    if stations_per_beam is None:
+        stations_per_beam = 5 if n_beams <= 300 else 3 if n_beams <= 1000 else 2
     if stations_per_beam < 2:
         raise ValueError(f"stations_per_beam must be >= 2 (got {stations_per_beam})")
     if resolution < 3:
@@ -375,7 +384,7 @@ def build_scene(model, system=None, *, gap_magnification: float = 1.0, resolutio
         elif t == "flexible_ring_contact":
             scene_contact.append(_flexible_ring_marks(e, draw))
         elif t == "bearing":
-            _add_bearing(builders, e, draw, node_r, radius)
+            _add_bearing(builders, e, draw, node_r, radius, length)
         elif t == "stator_suspension":
             _add_support(builders["support"], e, draw, node_r, radius, disc_geo)
         elif t == "point_mass":
@@ -580,17 +589,18 @@ def _add_box(b, centre, half, rigid_node=None):
     b.add_points(np.full(8, station), corners * hs, cells=quads, cell_data={"stripe": 0.0})
 
 
-def _add_bearing(builders, e, xyz, node_r, radius):
+def _add_bearing(builders, e, xyz, node_r, radius, length):
     nodes = e.nodes
     r = node_r.get(nodes[0], radius)
     if len(nodes) == 1:   # a pedestal to ground (fixed), radially outward (below on the axis)
         c = np.asarray(xyz[nodes[0]], float)
         rad = np.hypot(c[1], c[2])
         d = np.r_[0.0, c[1:] / rad] if rad > 1e-9 * max(abs(c[0]), 1.0) else np.r_[0.0, 0, -1]
-        h = 3 * r
-        centre = c + d * (1.3 * r + h / 2)
-        half = np.array([0.8 * r, 0.8 * r, 0.8 * r])
-        half[1:] += np.abs(d[1:]) * (h / 2 - 0.8 * r)
+        g = min(r, 0.04 * length)               # glyph size: small against the model
+        h = 2 * g
+        centre = c + d * (r + 0.2 * g + h / 2)
+        half = np.array([0.5 * g, 0.5 * g, 0.5 * g])
+        half[1:] += np.abs(d[1:]) * (h / 2 - 0.5 * g)
         _add_box(builders["bearing"], centre, half)
     else:                 # a link between two nodes: a line moving with both
         b = builders["bearing"]

@@ -84,7 +84,7 @@ class _View:
                 self.plotter.add_mesh(mesh, scalars="stripe", cmap=STRIPE_COLORS[kind],
                                       clim=(0, 1), show_scalar_bar=False, lighting=True)
             else:
-                opacity = 0.55 if kind == "stator" else 1.0
+                opacity = {"stator": 0.55, "structure": 0.4}.get(kind, 1.0)
                 self.plotter.add_mesh(mesh, color=COLORS[kind], opacity=opacity)
             self.meshes[kind] = mesh
         self.caption = None
@@ -283,7 +283,7 @@ def _mode_view(mf: _ModeFrames, window_size, view):
 
 
 def mode_points(modes, k: int = 0, *, model=None, system=None, scale: float | None = None,
-                phase: float = 0.0, resolution: int = 24):
+                phase: float = 0.0, resolution: int | None = None):
     """(scene, {kind: deformed points (n_p, 3)}, scale) of mode ``k`` at ``phase``: exactly
     the mesh points :func:`render_mode` draws."""
     model = _model_of(model, system)
@@ -293,7 +293,7 @@ def mode_points(modes, k: int = 0, *, model=None, system=None, scale: float | No
 
 def render_mode(modes, k: int = 0, *, model=None, system=None, scale: float | None = None,
                 phase: float = 0.0, window_size=(640, 480), orbit_stations=None,
-                view: str = "iso", filename=None, resolution: int = 24,
+                view: str = "iso", filename=None, resolution: int | None = None,
                 caption: bool = True) -> np.ndarray:
     """Render mode ``k`` (0-based) of a :class:`~windmill_fe.results.Modes` off-screen.
 
@@ -326,7 +326,7 @@ def render_mode(modes, k: int = 0, *, model=None, system=None, scale: float | No
 def animate_mode(modes, k: int = 0, *, model=None, system=None, filename="mode.gif",
                  n_frames: int = 24, fps: float = 12.0, scale: float | None = None,
                  window_size=(480, 360), orbit_stations=None, view: str = "iso",
-                 resolution: int = 24) -> list[Path]:
+                 resolution: int | None = None) -> list[Path]:
     """Animate mode ``k`` over one period (θ_j = 2π j / n_frames) into ``filename`` (one path
     or a list; .gif and/or .mp4, ``fps`` frames per second). Returns the paths written."""
     model = _model_of(model, system)
@@ -428,7 +428,7 @@ def _node_positions(scene, nodes, full_q, j, M):
 def animate_contact(result, *, model=None, system=None, filename="contact.gif",
                     magnification: float | None = None, n_frames: int | None = 48,
                     fps: float = 12.0, window_size=(480, 480), view: str = "axial_oblique",
-                    resolution: int = 24, frames_from: float = 0.0) -> list[Path]:
+                    resolution: int | None = None, frames_from: float = 0.0) -> list[Path]:
     """Animate a contact response (TimeHistory or PeriodicSolution) into ``filename`` (.gif
     and/or .mp4; one path or a list).
 
