@@ -46,7 +46,21 @@ def _fd(mm, v, j, sel, ref_modes, rel):
     return plain, quotient, (align(P) - align(Q)) / (2 * h)
 
 
-def test_sensitivities_match_finite_differences(collet_set):
+@pytest.fixture(scope="module")
+def rig_set():
+    # rig setup A (bearings, disc, stator suspension): spring and disc parameters
+    m = wf.load_model("rig_setup_A")
+    return ParameterSet([
+        parameter("k_roller", "bearing_k", {"name": "roller_bearing"}),
+        parameter("k_stator", "suspension_k", {"type": "stator_suspension"}, "ky"),
+        parameter("m_disc", "point_mass", {"name": "disc"}),
+        parameter("E", "E", {"type": "timoshenko_beam"}),
+    ], m)
+
+
+@pytest.mark.parametrize("which", ["collet_set", "rig_set"])
+def test_sensitivities_match_finite_differences(which, request):
+    collet_set = request.getfixturevalue(which)
     mm = ModalModel(collet_set, dofs=("uy", "rz"))
     v = collet_set.initial
     _, system, modes = mm.solve(v)
@@ -58,14 +72,22 @@ def test_sensitivities_match_finite_differences(collet_set):
         l1, q1, p1 = _fd(mm, v, j, sel, modes, 2e-3)
         l2, q2, p2 = _fd(mm, v, j, sel, modes, 1e-3)
         lam_q = (4 * q2 - q1) / 3
-        rel_q = np.max(np.abs(lam_q - dlam[:, j]) / np.abs(dlam[:, j]))
+        big = np.max(np.abs(dlam[:, j]))
+        live = np.abs(dlam[:, j]) > 1e-9 * big   # modes the parameter does not touch (a
+        # stator mode and a rotor bearing, uncoupled without contact) have dλ = 0 exactly
+        rel_q = np.max(np.abs(lam_q - dlam[:, j])[live] / np.abs(dlam[live, j]))
         assert rel_q < 1e-6, (collet_set.names[j], rel_q)   # the acceptance bound
-        # plain differences of eigenvalues carry the dense solver's absolute round-off
-        # ~eps·λ_max ≈ 2e-10 λ_1 here, i.e. 2e-10 / (1e-3 · |dλ/dp p/λ|): 1e-6 relative to the
-        # largest sensitivity of the six modes
+        assert np.all(np.abs(lam_q[~live]) < 1e-9 * big)
+        # plain differences λ(p+h) − λ(p−h) carry the dense solver's absolute round-off
+        # ~eps·λ_max (≈ 2e-10 λ_1 here) divided by the step: measured up to 1.1e-6 of the
+        # largest sensitivity of the six modes at these steps, hence 3e-6
         lam_fd = (4 * l2 - l1) / 3
         rel_fd = np.max(np.abs(lam_fd - dlam[:, j]) / np.max(np.abs(dlam[:, j])))
-        assert rel_fd < 1e-6, (collet_set.names[j], rel_fd)
+        assert rel_fd < 3e-6, (collet_set.names[j], rel_fd)
+        # eigenvectors: their round-off (eps / relative gap, ~1e-13) over the step dominates
+        # below steps of ~4e-3 (measured), so steps 8e-3, 4e-3 here (truncation O(h⁴))
+        p1 = _fd(mm, v, j, sel, modes, 8e-3)[2]
+        p2 = _fd(mm, v, j, sel, modes, 4e-3)[2]
         phi_fd = (4 * p2 - p1) / 3
         scale = np.max(np.abs(dPhi[:, :, j]))
         if scale * v[j] > 1e-6 * np.max(np.abs(modes.Phi[:, sel])):  # Φ depends on p at all
