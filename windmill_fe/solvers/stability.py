@@ -50,7 +50,15 @@ H = 3 on; case D: the two weakly damped pairs to ~1e-3 at H = 32, the slow conve
 kinked contact law) and shows the 'imag' rule returning a spurious unstable exponent from the
 truncation edge at H = 4…6 on a stable orbit. The Hill basis H defaults to at least
 DEFAULT_MIN_H = 6 whatever the HBM truncation: with H = 1 even the exact one-harmonic rub orbit
-gets a spurious unstable exponent (its linearization couples n with n ± 2). Known limitation:
+gets a spurious unstable exponent (its linearization couples n with n ± 2). Unless a basis is
+given, the exponents are first computed in the bases H = 3 and H = 5 (ADAPTIVE_H, a step of 2 so
+that both the even and the odd harmonic chains grow: a circular-orbit Jacobian couples n with
+n ± 2 only) and the H = 5 result is returned when the two agree (same count and verdict,
+multipliers within DEFAULT_CONVERGENCE_TOL = 1e-9); otherwise the default basis is solved. The
+eigen-solution costs ~(2H+1)³, so on the 4-DOF rub orbits (converged at H = 3) this is ~5×
+cheaper than H = 10 (tests/test_solver_speedups.py checks it against the full basis). The
+matrices are built directly in the real cos/sin basis (the HBM Jacobian's Toeplitz + Hankel
+gather plus the θ-derivative terms), never in complex form. Known limitation:
 strongly damped exponents of first-order (massless) DOFs under intermittent contact are not
 resolved (the kinked Jacobian's Fourier series converges slowly); they are far from the
 stability boundary and do not affect the verdict.
