@@ -349,3 +349,17 @@ def test_run_outputs_lists_renders_and_animation(rig, tmp_path):
     for name in ("mode_1.png", "mode_2.png", "mode_3.png", "contact.gif"):
         assert name in text and (tmp_path / name).exists()
     assert _gif_frames(tmp_path / "contact.gif")[0] == 24
+
+
+def test_example_render_modes_runs(tmp_path, monkeypatch):
+    """examples/render_modes.py writes its files; the VTU holds the animated mode's arrays."""
+    import runpy
+    from pathlib import Path
+    import meshio
+    script = Path(__file__).resolve().parents[1] / "examples" / "render_modes.py"
+    monkeypatch.setattr(sys, "argv", [str(script), str(tmp_path)])
+    runpy.run_path(str(script), run_name="__main__")
+    for name in ("mode1.png", "mode2.png", "mode3.png", "mode2.gif", "mode2.mp4", "modes.vtu"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert _gif_frames(tmp_path / "mode2.gif")[0] == 24
+    assert "mode2_displacement_real" in meshio.read(tmp_path / "modes.vtu").point_data

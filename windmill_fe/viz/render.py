@@ -472,8 +472,8 @@ def animate_contact(result, *, model=None, system=None, filename="contact.gif",
     if n_cp:
         cmesh = pv.PolyData(np.zeros((n_cp, 3)))
         cmesh.point_data["contact force [N]"] = np.zeros(n_cp)
-        vw.plotter.add_mesh(cmesh, scalars="contact force [N]", cmap="plasma",
-                            clim=(0.0, fmax if fmax > 0 else 1.0), point_size=12,
+        vw.plotter.add_mesh(cmesh, scalars="contact force [N]", cmap="YlOrRd",
+                            clim=(0.0, fmax if fmax > 0 else 1.0), point_size=9,
                             render_points_as_spheres=True,
                             scalar_bar_args={"title": "contact force [N]", "n_labels": 3,
                                              "fmt": "%.3g", "vertical": False,
