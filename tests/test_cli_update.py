@@ -42,7 +42,7 @@ def test_cli_update_end_to_end(case, capsys):
                  "--modes", "5"])
     text = capsys.readouterr().out
     assert code == 0, text
-    for name in ("report.md", "mac.png", "frf_overlay.png", "stabilization.png",
+    for name in ("report.md", "mac.png", "auto_mac.png", "frf_overlay.png", "stabilization.png",
                  "updated_model.yaml", "update_result.npz"):
         assert (out / name).stat().st_size > 100, name
     res = load_result(out / "update_result.npz")

@@ -3,7 +3,8 @@
 Reads the measured FRFs (UFF 58, CSV, npz, npy), extracts the modes in [fmin, fmax] (pLSCF,
 stabilisation diagram), updates the parameters of PARAMS.yaml against them and writes into
 OUT: ``report.md`` (parameter and paired-mode tables, FRAC), ``mac.png``, ``frf_overlay.png``,
-``stabilization.png``, ``updated_model.yaml`` (loads again) and ``update_result.npz``.
+``auto_mac.png``, ``stabilization.png``, ``updated_model.yaml`` (loads again) and
+``update_result.npz``.
 """
 from __future__ import annotations
 
@@ -69,6 +70,7 @@ def cmd_update(args) -> None:
     M = mac(np.asarray(estimate.shapes), res.modes.Phi[rows][:, res.modes.flexible[:n_show]])
     files = write_report(res, args.output, measured_frf=band, model_frfs=frfs,
                          estimate=estimate, mac_after=M,
+                         f_model=res.modes.frequency_hz[:n_show],
                          title=f"Updating {model.name} against {args.frf}")
     print(f"model {model.name}: {len(res.names)} parameters, {len(res.f_measured)} measured "
           f"modes in {fmin:g}-{fmax:g} Hz, objective {res.objective}: "

@@ -16,7 +16,7 @@ from .correlation import frac
 def _figure(figsize=(5.5, 4.5)):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-    fig = Figure(figsize=figsize)
+    fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
     return fig, fig.add_subplot(1, 1, 1)
 
@@ -56,8 +56,10 @@ def paired_table(result) -> str:
 
 
 def write_report(result, out_dir, *, measured_frf=None, model_frfs=None, estimate=None,
-                 mac_after=None, title="Model updating") -> dict:
-    """Write ``report.md`` (tables, FRAC), ``mac.png``, ``frf_overlay.png`` (with FRFs),
+                 mac_after=None, f_model=None, title="Model updating") -> dict:
+    """Write ``report.md`` (tables, FRAC), ``mac.png`` (with ``mac_after``: measured modes
+    against the updated model's at frequencies ``f_model``), ``auto_mac.png`` (the measured
+    shapes of ``estimate``, with two or more DOFs), ``frf_overlay.png`` (with FRFs),
     ``stabilization.png`` (with an extraction ``estimate``), ``updated_model.yaml`` and
     ``update_result.npz`` into ``out_dir``; returns {what: path}."""
     out = Path(out_dir)
@@ -72,10 +74,18 @@ def write_report(result, out_dir, *, measured_frf=None, model_frfs=None, estimat
                   f"{result.rayleigh[0]:.5g} 1/s, beta = {result.rayleigh[1]:.5g} s (the model "
                   "format has no modal-damping option).", ""]
     if mac_after is not None:
-        fig = mac_plot(mac_after, f_measured=result.f_measured,
+        fig = mac_plot(mac_after, f_measured=result.f_measured, f_model=f_model,
                        title="MAC measured vs updated model")
         files["mac"] = out / "mac.png"
         fig.savefig(files["mac"], dpi=110)
+    shapes = getattr(estimate, "shapes", None)
+    if shapes is not None and np.ndim(shapes) == 2 and np.shape(shapes)[0] >= 2:
+        from .correlation import auto_mac
+        fig = mac_plot(auto_mac(shapes), f_measured=result.f_measured,
+                       f_model=result.f_measured, title="auto-MAC of the measured shapes")
+        fig.axes[0].set_xlabel("measured mode")
+        files["auto_mac"] = out / "auto_mac.png"
+        fig.savefig(files["auto_mac"], dpi=110)
     if measured_frf is not None and model_frfs:
         fig = frf_overlay(measured_frf, model_frfs)
         files["frf_overlay"] = out / "frf_overlay.png"
