@@ -97,7 +97,7 @@ def linear_results():
            "Campbell": campbell(sysm, speeds, n_modes=4, engine_orders=(1.0, 0.5)),
            "UnbalanceResponse": unbalance_response(sysm, speeds[1:])}
     f = np.linspace(1.0, 60.0, 120)
-    out["FRF"] = frf(sysm, [(19, "uy")], [(19, "uy"), (101, "uy")], f)
+    out["FRF"] = frf(sysm, [(19, "uy")], [(19, "uy"), (10, "uy")], f)
     return out
 
 
@@ -472,6 +472,12 @@ def test_frf_overlay_matches_pairs_by_label_and_converts_kinds(linear_results):
         assert m_lines[0].get_color() == plots.MEASURED_COLOR
         assert m_lines[1].get_color() == plots.MODEL_COLOR
     assert axs[1, 0].get_ylabel() == "phase [deg]" and axs[1, 1].get_xlabel() == "Frequency [Hz]"
+    # any object with frequencies [Hz], H[f, out, in] and kind (no labels: pairs by index)
+    from types import SimpleNamespace
+    duck = SimpleNamespace(frequencies=model.frequencies, H=2 * model.H, kind="receptance")
+    ax = plots.frf_overlay(duck, model, pairs=[(0, 0)]).axes[0]
+    np.testing.assert_allclose(ax.lines[0].get_ydata(), 2 * np.abs(model.H[:, 0, 0]), rtol=1e-15)
+    np.testing.assert_allclose(ax.lines[1].get_ydata(), np.abs(model.H[:, 0, 0]), rtol=1e-15)
     with pytest.raises(TypeError, match="H"):
         plots.frf_overlay(object(), model)
     with pytest.raises(ValueError, match="no pair"):

@@ -109,8 +109,12 @@ def envelope(source, outputs=None, *, ax=None, gap=None, labels=None, problem=No
             if gap is None and src.gap is not None:
                 gap = src.gap
         elif isinstance(src, TimeHistory):
-            names = [n for n in (src.env_names if outputs is None else (
-                [outputs] if isinstance(outputs, str) else list(outputs)))]
+            names = src.env_names if outputs is None else (
+                [outputs] if isinstance(outputs, str) else list(outputs))
+            missing = [n for n in names if n not in src.env_names]
+            if missing:
+                raise ValueError(f"no envelope of {missing} in the TimeHistory; it has "
+                                 f"{', '.join(src.env_names) or 'none'}")
             for i, name in enumerate(names):
                 s, a = src.envelope(name)
                 ax.plot(np.asarray(s) * fs, np.asarray(a) * fl, ls, color=body_color(name, i),
@@ -120,8 +124,9 @@ def envelope(source, outputs=None, *, ax=None, gap=None, labels=None, problem=No
                 ax.plot(sp * fs, np.maximum(dmax, 0.0) * fl, ls, color=CONTACT_COLOR, lw=1.0,
                         label=lab("contact penetration"))
         elif isinstance(src, UnbalanceResponse):
-            names = src.output_names if outputs is None else (
-                [outputs] if isinstance(outputs, str) else list(outputs))
+            names = src.output_names if outputs is None else [
+                n for n in ([outputs] if isinstance(outputs, str) else list(outputs))
+                if n in src.output_names]   # an overlay may name outputs it lacks
             for i, name in enumerate(names):
                 ax.plot(np.asarray(src.speeds) * fs, src.amplitude(name) * fl, "--",
                         color=body_color(name, i), lw=1.0, label=lab(f"{name} linear"), **kw)
