@@ -191,6 +191,21 @@ class Linear(NormalLaw):
         f = np.where(d > 0, f, 0.0)
         return np.maximum(f, 0.0) if self.safeguard else f
 
+    def evaluate(self, delta, delta_dot):
+        """(f_n, ∂f_n/∂δ, ∂f_n/∂δ̇) as the base class computes them, in fewer array passes
+        (the same arithmetic: f = k δ + c δ̇ where δ > 0; zero where the safeguard acts)."""
+        d = np.asarray(delta, float)
+        f = self.k * d
+        if self.c:
+            f += self.c * np.asarray(delta_dot, float)
+        else:
+            f = f + np.zeros_like(np.asarray(delta_dot, float))
+        on = np.broadcast_to(d > 0, f.shape)
+        if self.safeguard:
+            on = on & (f > 0)
+        f = np.where(on, f, 0.0)
+        return f, np.where(on, self.k, 0.0), np.where(on, float(self.c), 0.0)
+
 
 @dataclass(frozen=True)
 class HuntCrossley(NormalLaw):

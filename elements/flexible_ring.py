@@ -63,9 +63,9 @@ import numpy as np
 from windmill_fe.element import Field, NonlinearElement
 from windmill_fe.problem import spool_motion
 
-from .contact_laws import (build_law, contact_law_fields, coulomb, law_cross_check,
-                           law_tangential, with_defaults)
-from .fourier_ring import FourierRing, _gram_index, polar_basis, ring_geometry, uniform_gram
+from .contact_laws import (build_law, contact_law_fields, friction_direction,
+                           law_cross_check, law_tangential, with_defaults)
+from .fourier_ring import FourierRing, UniformGram, polar_basis, ring_geometry
 
 _BLOCK = 256
 
@@ -237,8 +237,7 @@ class FlexibleRingContact(NonlinearElement):
         self._coords = coords  # as given: a dict or a Model method pickles, a lambda may not
         coords = _coords_callable(coords)
         p = self.params
-        if hasattr(self, "_gidx"):
-            del self._gidx
+        self._gram = None      # the FFT Gram operator of the (re)bound rings
         spin_in = self.spool if p["rotating"] == "inner" else p.get("other_spool")
         spin_out = self.spool if p["rotating"] == "outer" else p.get("other_spool")
         ri = _Ring(p["inner"], coords(p["inner"]), spin_in, p["frame"])
@@ -308,6 +307,10 @@ class FlexibleRingContact(NonlinearElement):
             Ln[:, sri], Ln[:, sro] = -Si, So
             Lt[:, sti], Lt[:, sto] = -Si, So
         self.Ln, self.Lt = Ln, Lt
+        # coaxial rings: L_n = [−S_i, 0, S_o, 0], L_t = [0, −S_i, 0, S_o]; the products with
+        # L are then taken with the synthesis blocks alone (a quarter of the work)
+        self._S = (Si, So) if self.coaxial else None
+        self._same_S = bool(self.coaxial and Si.shape == So.shape and np.array_equal(Si, So))
         self.g0c = dot(n, (co - ci)[:, None]) - float(self.params["offset"])
         if self.params["stiffness_per"] == "length":
             self.ell = np.full(K, np.pi * (ri.geo.mean_radius + ro.geo.mean_radius) / K)
@@ -341,9 +344,10 @@ class FlexibleRingContact(NonlinearElement):
         for s0 in range(0, nt, block):   # blocks of samples bound the memory, not a sample loop
             sl = slice(s0, min(nt, s0 + block))
             sp = {k: (a[sl], w[sl]) for k, (a, w) in spins.items()}
-            r = self._block(ut[sl], vt[sl], sp, jacobian)
+            r = self._block(ut[sl], vt[sl], sp, jacobian,
+                            out=(Ju[sl], Jv[sl]) if jacobian else None)
             f[sl] = r[0]
-            if jacobian:
+            if jacobian and not np.shares_memory(r[1], Ju):
                 Ju[sl], Jv[sl] = r[1], r[2]
         if not jacobian:
             return f.T, None, None
@@ -375,8 +379,9 @@ class FlexibleRingContact(NonlinearElement):
                                         why="spinning contact points with friction or damping")
         return out
 
-    def _block(self, u, v, spins, jacobian, state=False):
-        """Time-first block: u, v (T, n_loc) -> f (T, n_loc), Ju, Jv (T, n_loc, n_loc)."""
+    def _block(self, u, v, spins, jacobian, state=False, out=None):
+        """Time-first block: u, v (T, n_loc) -> f (T, n_loc), Ju, Jv (T, n_loc, n_loc) (written
+        into ``out`` = (Ju, Jv) when given, for coaxial rings)."""
         ri, ro = self.ring_i, self.ring_o
         T = u.shape[0]
         ni2 = 2 * ri.n
@@ -406,28 +411,31 @@ class FlexibleRingContact(NonlinearElement):
         Qall = np.concatenate([parts[0]["Q"], parts[1]["Q"]], axis=1)
         Qdot = np.concatenate([parts[0]["Qdot"], parts[1]["Qdot"]], axis=1)
         Qmat = np.concatenate([parts[0]["Qmat"], parts[1]["Qmat"]], axis=1)
-        g = self.g0c[None, :] + Qall @ self.Ln.T            # (T, K)
-        gd = Qdot @ self.Ln.T
-        delta, ddot = -g, -gd
+        delta = -self._times_L(Qall, "r") - self.g0c[None, :]   # δ = −g = −(g0 + L_n Q)
+        ddot = -self._times_L(Qdot, "r")
         law, ell, mu = self.law, self.ell[None, :], self.mu
         if jacobian:
             lf, ldf, ldv = law.evaluate(delta, ddot)
         else:   # force only: no derivatives
             lf = law.value(delta, ddot)
         fn = ell * lf
-        Ft = np.zeros_like(fn)
+        Ft = None
         vs = None
         if mu > 0 or self.c_t > 0:
-            vs = Qmat @ self.Lt.T
+            vs = self._times_L(Qmat, "t")
             if mu > 0:
-                ft, dft_dfn, dft_dv = coulomb(fn, vs, mu, self.v_reg)
-                Ft = Ft + ft
-            td, tdd, tdv = law_tangential(law, delta, vs, self.c_t)
-            Ft = Ft + ell * td
+                sgn, dsgn = friction_direction(vs, self.v_reg)
+                Ft = -mu * fn * sgn                        # −μ f_n s(v_s) (seed 2.10)
+                if jacobian:
+                    dft_dfn = -mu * sgn                    # ∂F_t/∂f_n; ∂F_t/∂v_s = 0 for sign
+                    dft_dv = -mu * fn * dsgn if self.v_reg else None
+            if self.c_t > 0:
+                td, tdd, tdv = law_tangential(law, delta, vs, self.c_t)
+                Ft = ell * td if Ft is None else Ft + ell * td
         if state:
             return dict(delta=delta, delta_dot=ddot, slip=vs if vs is not None else
-                        np.zeros_like(fn), f_n=fn, f_t=Ft)
-        Fhat = fn @ self.Ln + Ft @ self.Lt                 # (T, nQ)
+                        np.zeros_like(fn), f_n=fn, f_t=np.zeros_like(fn) if Ft is None else Ft)
+        Fhat = self._times_LT(fn, Ft)                      # L_nᵀ f_n + L_tᵀ F_t, (T, nQ)
         nqi2 = 2 * ri.nq
         f = np.concatenate([np.matmul(Fhat[:, None, :nqi2], parts[0]["M"])[:, 0],
                             np.matmul(Fhat[:, None, nqi2:], parts[1]["M"])[:, 0]], axis=1)
@@ -436,17 +444,18 @@ class FlexibleRingContact(NonlinearElement):
         # per-pair derivative weights
         a = -ell * ldf                 # ∂f_n/∂g
         b = -ell * ldv                 # ∂f_n/∂ġ
-        Ftg = np.zeros_like(fn)
-        Ftgd = np.zeros_like(fn)
-        e = np.zeros_like(fn)
-        if mu > 0:
-            Ftg += dft_dfn * a
-            Ftgd += dft_dfn * b
-            e += dft_dv
-        if self.c_t > 0:
-            Ftg += -ell * tdd          # ∂/∂g = −∂/∂δ
-            e += ell * tdv
         has_t = mu > 0 or self.c_t > 0
+        Ftg = Ftgd = e = None          # ∂F_t/∂g, ∂F_t/∂ġ, ∂F_t/∂v_s (None: identically 0)
+        if mu > 0:
+            Ftg, Ftgd, e = dft_dfn * a, dft_dfn * b, dft_dv
+        if self.c_t > 0:
+            Ftg = -ell * tdd if Ftg is None else Ftg - ell * tdd   # ∂/∂g = −∂/∂δ
+            e = ell * tdv if e is None else e + ell * tdv
+        if self.coaxial:
+            return (f, *self._jacobian_coaxial(parts, a, b, Ftg, Ftgd, e, has_t, want_rates, T,
+                                               out))
+        zero = np.zeros_like(fn)
+        Ftg, Ftgd, e = (zero if x is None else x for x in (Ftg, Ftgd, e))
         Gpos = self._gram_nn(a) + (self._gram_tn(Ftg) if has_t else 0.0)
         Grate = self._gram_nn(b) + (self._gram_tn(Ftgd) if has_t else 0.0)
         Gmat = self._gram_tt(e) if has_t else None
@@ -462,6 +471,96 @@ class FlexibleRingContact(NonlinearElement):
                 Nm = self._blockdiag(*(self._scaled(pp, "Nm", T) for pp in parts), T)
                 Ju += MT @ Gmat @ Nm
         return f, Ju, Jv
+
+    def _jacobian_coaxial(self, parts, a, b, Ftg, Ftgd, e, has_t, want_rates, T, out):
+        """∂f/∂u, ∂f/∂v of coaxial rings without forming the (nQ, nQ) Grams: with
+        Δ_r = [−M_i,r, M_o,r], Δ_t = [−M_i,t, M_o,t] (each ring's radial / tangential
+        coefficient rows, zero-padded to the larger ring's harmonics) and K(w) = Sᵀ diag(w) S
+        (one FFT per sample, :class:`fourier_ring.UniformGram`),
+
+            ∂f/∂u = [Δ_r; Δ_t]ᵀ [K(a) Δ_r + K(b) Δ'_r ; K(F_t,g) Δ_r + K(F_t,ġ) Δ'_r + K(e) N_t]
+            ∂f/∂v = [Δ_r; Δ_t]ᵀ [K(b) Δ_r ; K(F_t,ġ) Δ_r + K(e) Δ_t]
+
+        (Δ' and N from Ω M_φ and Ω N, the rate terms of a spinning ring) — the same products
+        as Mᵀ G M of the general path, on the nonzero blocks only."""
+        nq = self._big.nq
+        D = self._delta_maps(parts, "M", T)                       # (2, T, nq, n_loc)
+        left_t = np.ascontiguousarray(np.swapaxes(np.concatenate([D[0], D[1]], axis=1), 1, 2))
+        n_loc = D.shape[-1]
+        # all Grams of nonzero weights from one FFT call and one matrix product
+        weights = {k: w for k, w in (("a", a), ("b", b), ("tg", Ftg), ("tgd", Ftgd), ("e", e))
+                   if w is not None}
+        Kw = dict(zip(weights, self._kernel(np.stack(list(weights.values())))))
+        Ru = np.zeros((T, 2 * nq, n_loc))
+        Rv = np.zeros((T, 2 * nq, n_loc))
+        Ru[:, :nq] = Kw["a"] @ D[0]
+        Rv[:, :nq] = Kw["b"] @ D[0]
+        if "tg" in Kw:
+            Ru[:, nq:] = Kw["tg"] @ D[0]
+        if "tgd" in Kw:
+            Rv[:, nq:] += Kw["tgd"] @ D[0]
+        if "e" in Kw:
+            Rv[:, nq:] += Kw["e"] @ D[1]
+        if want_rates and any(pp["Mp"] is not None for pp in parts):
+            Dp = self._delta_maps(parts, "Mp", T, scaled=True)
+            Ru[:, :nq] += Kw["b"] @ Dp[0]
+            if "tgd" in Kw:
+                Ru[:, nq:] += Kw["tgd"] @ Dp[0]
+            if "e" in Kw and any(pp["Nm"] is not None for pp in parts):
+                Ru[:, nq:] += Kw["e"] @ self._delta_maps(parts, "Nm", T, scaled=True)[1]
+        if out is None:
+            return left_t @ Ru, left_t @ Rv
+        np.matmul(left_t, Ru, out=out[0])
+        np.matmul(left_t, Rv, out=out[1])
+        return out
+
+    def _delta_maps(self, parts, key, T, scaled=False):
+        """(Δ_r, Δ_t) stacked (2, T, nq, n_loc) from the rings' maps ``key`` ('M', 'Mp', 'Nm';
+        ``scaled``: times the ring's Ω), inner ring negated, rows zero-padded to nq."""
+        ri, ro = self.ring_i, self.ring_o
+        n2 = 2 * ri.n
+        out = np.zeros((2, T, self._big.nq, n2 + 2 * ro.n))
+        for sign, part, ring, cols in ((-1.0, parts[0], ri, slice(0, n2)),
+                                       (1.0, parts[1], ro, slice(n2, None))):
+            X = part[key]
+            if X is None:
+                continue
+            w = sign * (part["om"][:, None, None] if scaled else 1.0)
+            q = ring.nq
+            out[0, :, :q, cols] = w * X[:, :q]
+            out[1, :, :q, cols] = w * X[:, q:]
+        return out
+
+    def _times_L(self, Q, kind):
+        """L_n Q or L_t Q (kind 'r' / 't') for coefficient rows Q (T, nQ) -> (T, K)."""
+        if self._S is None:
+            return Q @ (self.Ln if kind == "r" else self.Lt).T
+        sri, sti, sro, sto = self.slots
+        Si, So = self._S
+        qi, qo = (Q[:, sri], Q[:, sro]) if kind == "r" else (Q[:, sti], Q[:, sto])
+        if self._same_S:
+            return (qo - qi) @ So.T
+        return qo @ So.T - qi @ Si.T
+
+    def _times_LT(self, fn, Ft):
+        """L_nᵀ f_n + L_tᵀ F_t for pair forces (T, K) -> (T, nQ) (F_t None: no tangential)."""
+        if self._S is None:
+            out = fn @ self.Ln
+            return out if Ft is None else out + Ft @ self.Lt
+        sri, sti, sro, sto = self.slots
+        Si, So = self._S
+        out = np.zeros((fn.shape[0], self.nQ))
+        if self._same_S:
+            fS = fn @ So
+            out[:, sri], out[:, sro] = -fS, fS
+            if Ft is not None:
+                tS = Ft @ So
+                out[:, sti], out[:, sto] = -tS, tS
+            return out
+        out[:, sri], out[:, sro] = -(fn @ Si), fn @ So
+        if Ft is not None:
+            out[:, sti], out[:, sto] = -(Ft @ Si), Ft @ So
+        return out
 
     @staticmethod
     def _scaled(part, key, T):
@@ -484,10 +583,9 @@ class FlexibleRingContact(NonlinearElement):
     # --- Gram matrices G_xy(w) = L_xᵀ diag(w) L_y, (T, nQ, nQ) ---------------------------
     def _kernel(self, w):
         """Sᵀ diag(w) S on the largest ring's harmonics (coaxial rings), by FFT."""
-        big = self._big
-        if not hasattr(self, "_gidx"):
-            self._gidx = _gram_index(big.F.orders, big.F.kinds, big.F.orders, big.F.kinds)
-        return uniform_gram(w, self.theta0, big.F, big.F, self._gidx)
+        if self._gram is None:
+            self._gram = UniformGram(self.theta0, self.K, self._big.F)
+        return self._gram(w)
 
     def _place(self, Kw, rows, cols):
         """Signed blocks of a coaxial Gram: rows/cols are ('r'|'t') slot kinds."""

@@ -38,7 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FourierRing", "RingGeometry", "ring_geometry", "uniform_gram", "polar_basis"]
+__all__ = ["FourierRing", "RingGeometry", "ring_geometry", "uniform_gram", "UniformGram",
+           "polar_basis"]
 
 _TWO_PI = 2.0 * np.pi
 
@@ -336,3 +337,43 @@ def uniform_gram(w, theta0: float, ring_x: FourierRing, ring_y: FourierRing | No
     Wm = W[..., np.abs(jm)]
     Wm = np.where(jm < 0, np.conj(Wm), Wm)
     return (cp * Wp).real + (cm * Wm).real
+
+
+class UniformGram:
+    """The linear map w ↦ Σ_k w_k S_x(θ_k)ᵀ S_y(θ_k) of :func:`uniform_gram` for one grid
+    θ_k = θ0 + 2πk/N, precomputed: one real FFT of the weights, then one matrix product with a
+    constant (2(J+1), n_qx n_qy) matrix G from the FFT's real and imaginary parts to the Gram
+    entries (no complex gathers per sample). ``gram(w)`` takes weights (..., N), any leading
+    shape (e.g. several weight sets stacked), and returns (..., n_qx, n_qy)."""
+
+    def __init__(self, theta0: float, n_points: int, ring_x: FourierRing,
+                 ring_y: FourierRing | None = None):
+        ring_y = ring_x if ring_y is None else ring_y
+        N = int(n_points)
+        J = ring_x.M + ring_y.M
+        if 2 * J > N:
+            raise ValueError(f"a grid of {N} points cannot resolve harmonic sums up to {J}")
+        jp, jm, cp, cm = _gram_index(ring_x.orders, ring_x.kinds, ring_y.orders, ring_y.kinds)
+        P = np.exp(1j * np.arange(J + 1) * theta0)          # W_j = P_j conj(R_j), j >= 0
+        shape = jp.shape
+        G = np.zeros((2 * (J + 1), shape[0] * shape[1]))
+        col = np.arange(jp.size)
+        # Re(c conj(R)) = Re c Re R + Im c Im R;  Re(c R) = Re c Re R − Im c Im R
+        c1 = (cp * P[jp]).ravel()
+        np.add.at(G, (jp.ravel(), col), c1.real)
+        np.add.at(G, (J + 1 + jp.ravel(), col), c1.imag)
+        am = np.abs(jm).ravel()
+        neg = (jm < 0).ravel()
+        c2 = np.where(neg, cm.ravel() * np.conj(P[am]), cm.ravel() * P[am])
+        np.add.at(G, (am, col), c2.real)
+        np.add.at(G, (J + 1 + am, col), np.where(neg, -c2.imag, c2.imag))
+        self.G, self.J, self.N, self.shape = G, J, N, shape
+
+    def __call__(self, w):
+        w = np.asarray(w, float)
+        if w.shape[-1] != self.N:
+            raise ValueError(f"expected weights on {self.N} points, found {w.shape[-1]}")
+        R = np.fft.rfft(w, axis=-1)[..., :self.J + 1]
+        X = np.concatenate([R.real, R.imag], axis=-1)
+        lead = X.shape[:-1]
+        return (X.reshape(-1, X.shape[-1]) @ self.G).reshape(lead + self.shape)
