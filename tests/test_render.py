@@ -363,3 +363,28 @@ def test_example_render_modes_runs(tmp_path, monkeypatch):
         assert (tmp_path / name).stat().st_size > 0
     assert _gif_frames(tmp_path / "mode2.gif")[0] == 24
     assert "mode2_displacement_real" in meshio.read(tmp_path / "modes.vtu").point_data
+
+
+def test_default_magnification_draws_the_gap_at_8_percent_of_the_rotor_radius(rig):
+    """Rig A: disc r = 0.100 m, h = 2.2 mm -> M = 0.08 r / h = 3.64; bladed_disc_casing:
+    tips 0.25 m, casing node circle 0.2505 m -> gap 0.5 mm, M = 40 (node coordinates are
+    given to 12 digits: 1e-9)."""
+    from windmill_fe.viz.render import _default_magnification
+    model, _, _ = rig
+    r = np.sqrt(2 * 0.01439 / 2.878)
+    assert _default_magnification(build_scene(model), np.zeros(1)) == pytest.approx(
+        0.08 * r / 2.2e-3, rel=1e-12)
+    bd = wf.load_model("bladed_disc_casing")
+    for M in (1.0, 7.0):  # the descriptor's clearance is the model's, whatever the drawing
+        sc = build_scene(bd, gap_magnification=M)
+        assert _default_magnification(sc, np.zeros(1)) == pytest.approx(40.0, rel=1e-9)
+
+
+def test_contact_animation_needs_every_dof(rig, rig_time, tmp_path):
+    from windmill_fe.solvers.time import integrate
+    model, system, _ = rig
+    problem, _ = rig_time
+    th = integrate(problem, n_revolutions=1, samples_per_rev=8, method="LSODA", reduced=4,
+                   dofs="outputs", progress=False)
+    with pytest.raises(ValueError, match="dofs='all'"):
+        animate_contact(th, model=model, system=system, filename=tmp_path / "x.gif")

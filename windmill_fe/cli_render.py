@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ModelError, Problem
+from .errors import ConvergenceError, ModelError, Problem
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -223,7 +223,7 @@ def run_outputs(model, system, modes, out) -> list[str]:
     (GIF) of a short modal-reduced time integration (6 revolutions at the reference speed from
     rest, 8 modes, LSODA); returns the summary lines naming them."""
     from .element import is_nonlinear
-    from .viz.render import animate_contact, render_mode
+    from .viz.render import render_mode
     out = Path(out)
     lines = []
     t0 = time.perf_counter()
@@ -235,27 +235,35 @@ def run_outputs(model, system, modes, out) -> list[str]:
     if names:
         lines.append(f"  mode-shape renders: {', '.join(names)} ({time.perf_counter() - t0:.1f} s)")
     nonlinear = [e for e in model.elements if is_nonlinear(e)]
-    if nonlinear:
-        from .problem import NonlinearProblem
-        from .solvers.time import integrate
-        t1 = time.perf_counter()
-        speed = model.reference_speed
-        problem = NonlinearProblem(system, speed=speed)
-        n_modes = min(8, system.n)
-        th = integrate(problem, n_revolutions=6, samples_per_rev=16, method="LSODA",
-                       reduced=n_modes, progress=False)
-        th.save(out / "contact_time.npz")
-        if not th.success:
-            lines.append(f"  contact animation: not written, the time integration stopped "
-                         f"({th.message})")
-            return lines
-        fn = out / "contact.gif"
-        animate_contact(th, model=model, system=system, filename=fn, n_frames=24, fps=8,
-                        window_size=(400, 400), frames_from=1 / 3)
-        amp = {k: th.amplitude(k) for k in th.env_names}
-        amp_txt = ", ".join(f"{k} {v * 1e3:.3g} mm" for k, v in amp.items())
-        lines.append(f"  contact animation: {fn.name} (6 revolutions at {speed:.4g} rad/s from "
-                     f"rest, {n_modes} modes, {', '.join(e.name for e in nonlinear)}; last-"
-                     f"revolution amplitude {amp_txt}; {time.perf_counter() - t1:.1f} s), "
-                     f"time history contact_time.npz")
+    if nonlinear and not model.reference_speed:
+        lines.append("  contact animation: skipped (the model has no reference speed)")
+    elif nonlinear:
+        try:
+            lines.append(_contact_animation(model, system, nonlinear, out))
+        except (ConvergenceError, ValueError, RuntimeError) as exc:
+            lines.append(f"  contact animation: not written ({type(exc).__name__}: {exc})")
     return lines
+
+
+def _contact_animation(model, system, nonlinear, out) -> str:
+    from .problem import NonlinearProblem
+    from .solvers.time import integrate
+    from .viz.render import animate_contact
+    t1 = time.perf_counter()
+    speed = model.reference_speed
+    problem = NonlinearProblem(system, speed=speed)
+    n_modes = min(8, system.n)
+    th = integrate(problem, n_revolutions=6, samples_per_rev=16, method="LSODA",
+                   reduced=n_modes, progress=False)
+    th.save(out / "contact_time.npz")
+    if not th.success:
+        return (f"  contact animation: not written, the time integration stopped "
+                f"({th.message})")
+    fn = out / "contact.gif"
+    animate_contact(th, model=model, system=system, filename=fn, n_frames=24, fps=8,
+                    window_size=(400, 400), frames_from=1 / 3)
+    amp = ", ".join(f"{k} {th.amplitude(k) * 1e3:.3g} mm" for k in th.env_names)
+    return (f"  contact animation: {fn.name} (6 revolutions at {speed:.4g} rad/s from rest, "
+            f"{n_modes} modes, {', '.join(e.name for e in nonlinear)}; last-revolution "
+            f"amplitude {amp}; {time.perf_counter() - t1:.1f} s), time history "
+            "contact_time.npz")

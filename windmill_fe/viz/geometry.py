@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from ..errors import ModelError, Problem
+from ..errors import ModelError
 from ..model import DOF_NAMES
 
 _CODE = {n: i for i, n in enumerate(DOF_NAMES)}
@@ -382,7 +382,7 @@ def build_scene(model, system=None, *, gap_magnification: float = 1.0,
             scene_contact.append(_add_blades(builders, e, draw, disc_geo, radius, M,
                                              2 * resolution, ratio(e)))
         elif t == "flexible_ring_contact":
-            scene_contact.append(_flexible_ring_marks(e, draw))
+            scene_contact.append(_flexible_ring_marks(e, xyz))
         elif t == "bearing":
             _add_bearing(builders, e, draw, node_r, radius, length)
         elif t == "stator_suspension":
@@ -667,7 +667,8 @@ def _add_ring_contact(builders, e, xyz, disc_geo, node_r, radius, M, n_c, rat):
         _revolve(d, rs[0], xyz[rn], [(-width / 2, 0.0), (-width / 2, Rr), (width / 2, Rr),
                                      (width / 2, 0.0)], n_c, stripes=8 if rat else 0)
     return {"element": e.name, "type": "ring_contact", "stator_centre": centre,
-            "stator_node": None if sn is None else int(sn), "radius": Ri, "x": xyz[rn][0]}
+            "stator_node": None if sn is None else int(sn), "radius": Ri, "x": xyz[rn][0],
+            "rotor_radius": Rr, "clearance": h}
 
 
 def _add_blades(builders, e, xyz, disc_geo, radius, M, n_c, rat):
@@ -695,8 +696,18 @@ def _add_blades(builders, e, xyz, disc_geo, radius, M, n_c, rat):
     quads = np.arange(4 * len(keep)).reshape(-1, 4)
     first = b.add_points(np.full(4 * len(keep), st[0]), off.reshape(-1, 3), cells=quads,
                          cell_data={"stripe": 0.0})
+    tip = float(np.max(r1)) if len(r1) else hub
+    if p.get("casing") is None:
+        gap = float(p["casing_radius"]) - tip
+    else:
+        cas = np.array([xyz[int(n)] for n in p["casing"]])
+        d = cas[:, 1:] - _ring_centre(cas)
+        gap = float(np.min(np.hypot(d[:, 0], d[:, 1]))) - tip
+    if M != 1.0 and p.get("casing") is not None:
+        gap /= M  # the casing nodes were drawn pushed out by the magnified gap
     desc = {"element": e.name, "type": "blade_casing_contact", "blade_points":
-            first.reshape(-1, 4), "blades": keep, "tip_radius": r1}
+            first.reshape(-1, 4), "blades": keep, "tip_radius": r1, "rotor_radius": tip,
+            "clearance": gap}
     if p.get("casing") is None:
         cc = (np.asarray(p["casing_centre"], float) if p.get("casing_centre") is not None
               else np.asarray(xyz[dn][1:], float))
@@ -713,9 +724,17 @@ def _add_blades(builders, e, xyz, disc_geo, radius, M, n_c, rat):
 
 
 def _flexible_ring_marks(e, xyz):
+    """Contact descriptor of a flexible_ring_contact (``xyz``: the model's node positions)."""
     p = e.params
+    inner = np.array([xyz[int(n)] for n in p["inner"]])
+    outer = np.array([xyz[int(n)] for n in p["outer"]])
+    c = _ring_centre(inner)
+    ri = float(np.mean(np.hypot(*(inner[:, 1:] - c).T)))
+    ro = float(np.mean(np.hypot(*(outer[:, 1:] - c).T)))
+    gap = ro - ri - float(p.get("offset") or 0.0)
     return {"element": e.name, "type": "flexible_ring_contact",
-            "inner": [int(n) for n in p["inner"]], "outer": [int(n) for n in p["outer"]]}
+            "inner": [int(n) for n in p["inner"]], "outer": [int(n) for n in p["outer"]],
+            "rotor_radius": ri, "clearance": gap}
 
 
 def model_extent(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
@@ -724,5 +743,4 @@ def model_extent(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
     return pts.min(axis=0), pts.max(axis=0)
 
 
-__all__ = ["Scene", "Part", "build_scene", "hermite_operator", "model_extent", "COLORS",
-           "Problem"]
+__all__ = ["Scene", "Part", "build_scene", "hermite_operator", "model_extent", "COLORS"]

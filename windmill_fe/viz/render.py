@@ -444,6 +444,9 @@ def animate_contact(result, *, model=None, system=None, filename="contact.gif",
     if system is None:
         system = assemble(model)
     labels, q, v, t, phi, omega = _states(result, system)
+    if len(labels) < system.n:
+        raise ValueError(f"the time history stores {len(labels)} of the system's {system.n} "
+                         "DOFs: the surface needs them all (integrate with dofs='all')")
     nt = len(t)
     if nt == 0:
         raise ValueError("the result holds no time samples")
@@ -456,7 +459,7 @@ def animate_contact(result, *, model=None, system=None, filename="contact.gif",
     nonlinear = [e for e in model.elements if is_nonlinear(e)]
     base = build_scene(model, resolution=resolution)
     if magnification is None:
-        magnification = _default_magnification(base, model, q)
+        magnification = _default_magnification(base, q)
     M = float(magnification)
     scene = build_scene(model, gap_magnification=M, resolution=resolution)
     full_q = scene.full(labels, q[:, sel])
@@ -508,26 +511,11 @@ def animate_contact(result, *, model=None, system=None, filename="contact.gif",
     return write_frames(frames, filename, fps)
 
 
-def _default_magnification(scene, model, q) -> float:
-    gaps = []
-    for e in model.elements:
-        p = getattr(e, "params", {})
-        t = getattr(e, "type_name", "")
-        if t == "ring_contact":
-            rn = int(p["rotor_node"])
-            R = p.get("rotor_radius") or next(
-                (0.5 * float(d.params.get("outer_diameter") or 0.0) or
-                 float(np.sqrt(2 * (d.params.get("Ip") or 0.0) / max(d.params.get("mass") or
-                                                                     1e-300, 1e-300)))
-                 for d in model.elements if getattr(d, "type_name", "") == "disc" and
-                 d.nodes[0] == rn), scene.radius)
-            gaps.append((float(p["clearance"]), float(R)))
-        elif t in ("blade_casing_contact", "flexible_ring_contact"):
-            c = getattr(e, "clearance", None)
-            if c is not None:
-                g = float(np.max(np.abs(np.atleast_1d(c))))
-                gaps.append((g, float(p.get("hub_radius") or scene.radius) + 0.1))
-    gaps = [(g, R) for g, R in gaps if g > 0]
+def _default_magnification(scene, q) -> float:
+    """The smallest positive clearance drawn as 8 % of its rotor radius; without contact
+    rings the largest displacement as 5 % of the model size."""
+    gaps = [(d["clearance"], d["rotor_radius"]) for d in scene.contact
+            if d.get("clearance", 0) > 0 and d.get("rotor_radius", 0) > 0]
     if gaps:
         return float(min(0.08 * R / g for g, R in gaps))
     amax = float(np.max(np.abs(q), initial=0.0))
