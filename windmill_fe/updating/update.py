@@ -216,12 +216,13 @@ class UpdateResult(Result):
                          f"{100 * (b / a - 1):+.2f} % |")
         lines += ["", "| mode | measured [Hz] | before [Hz] | error | MAC | after [Hz] | error "
                       "| MAC | damping ratio |", "|---|---|---|---|---|---|---|---|---|"]
+        num = lambda v, fmt: "–" if not np.isfinite(v) else format(v, fmt)  # noqa: E731
         for k in range(len(self.f_measured)):
             z = self.damping_measured[k] if self.damping_measured.size else np.nan
             lines.append(f"| {k + 1} | {self.f_measured[k]:.5g} | {self.f_before[k]:.5g} | "
-                         f"{100 * self.error_before[k]:+.2f} % | {self.mac_before[k]:.3f} | "
-                         f"{self.f_after[k]:.5g} | {100 * self.error_after[k]:+.2f} % | "
-                         f"{self.mac_after[k]:.3f} | {z:.4g} |")
+                         f"{100 * self.error_before[k]:+.2f} % | {num(self.mac_before[k], '.3f')} "
+                         f"| {self.f_after[k]:.5g} | {100 * self.error_after[k]:+.2f} % | "
+                         f"{num(self.mac_after[k], '.3f')} | {num(z, '.4g')} |")
         return "\n".join(lines)
 
     def write_model(self, path) -> Path:
