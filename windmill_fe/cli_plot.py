@@ -14,7 +14,6 @@ model is a usage error (exit code 2, message on stderr naming what fits).
 """
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 from .errors import ModelError

@@ -25,9 +25,15 @@ forces of its nodes — internal forces of an FE body cancel, leaving the forces
 whole. A planar force (F_y, F_z) at one harmonic is the complex signal F_y(t) + i F_z(t) =
 F₊ e^{iωt} + F₋ e^{−iωt} with F₊ = (F_y + iF_z)/2 (forward whirl), F₋ = conj((F_y − iF_z)/2)
 (backward). F₊ is the force seen in the frame whirling forward at ω (an arrow from the origin of
-the seed's compass plots); for the isotropic full annular rub F₋ = 0. Every phasor is finally
-multiplied by e^{−i arg F₊,u}, so that the unbalance force lies at 0° (the seed's reference).
+the seed's compass plots); for the isotropic full annular rub F₋ = 0. The phase reference is a
+shift of the time origin that puts the unbalance force at 0° (the seed's reference): with
+α = arg F₊,u every F₊ is multiplied by e^{−iα} and every F₋ by e^{+iα}.
 Units: those of the model (N for SI models).
+
+Sign convention: the terms are the forces acting on the body (inertia F_I = +ω² M X), so that
+all of them sum to zero and the stator's inertia + stiffness + damping arrows point opposite to
+the contact force on it, as the seed describes; the left-hand-side terms M q'', K q, C q' of
+the equation of motion are their negatives.
 """
 from __future__ import annotations
 

@@ -19,20 +19,19 @@ Spectra, strobes and waterfalls come from :mod:`windmill_fe.signal`.
 """
 from __future__ import annotations
 
-from typing import Sequence
-
 import numpy as np
+
+from .plots_base import (  # noqa: F401 (colours re-exported for callers)
+    CONTACT_COLOR, MEASURED_COLOR, MODEL_COLOR, ROTOR_COLOR, STATOR_COLOR, UNBALANCE_COLOR,
+    WHIRL_COLORS, _FALLBACK, _LINESTYLES, _axes, _contact_gap, _drop_unused, _grid, _legend,
+    _length_unit, _lighter, _radial_outputs, _speed_unit, _type, body_color, figure)
+from .plots_linear import campbell, frf, frf_overlay, mode_shapes, unbalance_response
 
 __all__ = ["figure", "envelope", "campbell", "orbits", "spectrum", "waterfall", "compass",
            "contact_depth", "frf_overlay", "mode_shapes", "unbalance_response", "frf",
            "time_series", "multipliers", "plot", "kinds_for", "body_color",
-           "ROTOR_COLOR", "STATOR_COLOR", "CONTACT_COLOR", "UNBALANCE_COLOR"]
-
-from .plots_base import (CONTACT_COLOR, MEASURED_COLOR, MODEL_COLOR, ROTOR_COLOR,  # noqa: F401
-                         STATOR_COLOR, UNBALANCE_COLOR, WHIRL_COLORS, _FALLBACK, _LINESTYLES,
-                         _axes, _contact_gap, _drop_unused, _grid, _legend, _length_unit, _lighter,
-                         _radial_outputs, _speed_unit, _type, body_color, figure)
-from .plots_linear import campbell, frf, frf_overlay, mode_shapes, unbalance_response  # noqa: F401
+           "ROTOR_COLOR", "STATOR_COLOR", "CONTACT_COLOR", "UNBALANCE_COLOR",
+           "MEASURED_COLOR", "MODEL_COLOR"]
 
 
 # ============================================================================ envelope
@@ -314,7 +313,8 @@ def spectrum(source, outputs=None, *, ax=None, speed=None, grid: float = 1.0, db
     given —, no window), a PeriodicSolution, or a sequence of these (one row each). One row
     per radial output (rotor blue, stator green). ``db_ref``: reference amplitude (default 1 in
     ``length_unit``); ``dynamic_range`` [dB] below the peak is shown; ``fmax`` [Hz] limits
-    |f| (default: the band of the lines within the dynamic range, at most ±``max_order`` EO). Lines are drawn as stems for sparse spectra (periodic solutions) and as a curve for
+    |f| (default: the band of the lines within the dynamic range, at most ±``max_order``
+    EO). Lines are drawn as stems for sparse spectra (periodic solutions) and as a curve for
     long records (``stems`` forces either)."""
     fl, lname = _length_unit(length_unit)
     items = list(source) if isinstance(source, (list, tuple)) else [source]

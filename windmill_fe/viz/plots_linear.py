@@ -6,8 +6,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .plots_base import (MEASURED_COLOR, MODEL_COLOR, WHIRL_COLORS, _FALLBACK, _axes,
-                         _speed_unit, body_color)
+from .plots_base import MEASURED_COLOR, MODEL_COLOR, WHIRL_COLORS, _FALLBACK, _axes, _speed_unit
 
 __all__ = ["campbell", "mode_shapes", "unbalance_response", "frf", "frf_overlay"]
 
@@ -136,9 +135,12 @@ def _pair_label(frf, o, i):
     outs, ins = getattr(frf, "outputs", None), getattr(frf, "inputs", None)
     if outs is None or ins is None:
         return f"H[{o}, {i}]"
-    fo, fi = outs[o], ins[i]
-    fmt = lambda d: f"{d[0]}.{d[1]}" if isinstance(d, (tuple, list)) and len(d) == 2 else str(d)  # noqa: E731
-    return f"{fmt(fo)} / {fmt(fi)}"
+    return f"{_dof_text(outs[o])} / {_dof_text(ins[i])}"
+
+
+def _dof_text(d) -> str:
+    """'19.uy' for a (node, DOF) label, else the label as text."""
+    return f"{d[0]}.{d[1]}" if isinstance(d, (tuple, list)) and len(d) == 2 else str(d)
 
 
 def _draw_frf(m_ax, p_ax, f, h, *, db, color, label, ls="-", phase_top=180.0, **kw):
