@@ -668,7 +668,7 @@ def _add_ring_contact(builders, e, xyz, disc_geo, node_r, radius, M, n_c, rat):
                                      (width / 2, 0.0)], n_c, stripes=8 if rat else 0)
     return {"element": e.name, "type": "ring_contact", "stator_centre": centre,
             "stator_node": None if sn is None else int(sn), "radius": Ri, "x": xyz[rn][0],
-            "rotor_radius": Rr, "clearance": h}
+            "rotor_radius": Rr, "clearance": h, "half_width": width / 2}
 
 
 def _add_blades(builders, e, xyz, disc_geo, radius, M, n_c, rat):

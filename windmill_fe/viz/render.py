@@ -68,7 +68,7 @@ class _View:
     """A plotter with one mesh per scene part, updated in place frame by frame."""
 
     def __init__(self, scene: Scene, window_size, view: str, margin: float = 0.0,
-                 background="white"):
+                 background="white", bounds=None):
         pv = _pyvista()
         self.pv = pv
         self.scene = scene
@@ -88,11 +88,11 @@ class _View:
                 self.plotter.add_mesh(mesh, color=COLORS[kind], opacity=opacity)
             self.meshes[kind] = mesh
         self.caption = None
-        self._camera(view, margin)
+        self._camera(view, margin, bounds)
 
-    def _camera(self, view, margin):
+    def _camera(self, view, margin, bounds=None):
         from .geometry import model_extent
-        lo, hi = model_extent(self.scene)
+        lo, hi = model_extent(self.scene) if bounds is None else map(np.asarray, bounds)
         lo, hi = lo - margin, hi + margin
         centre = 0.5 * (lo + hi)
         diag = float(np.linalg.norm(hi - lo)) or 1.0
@@ -111,7 +111,7 @@ class _View:
         self.plotter.camera.parallel_projection = view in ("side", "top", "axial")
         if view in ("side", "top", "axial"):
             self._fit_parallel(lo, hi, view)
-        else:
+        elif bounds is None:
             cam.zoom(1.5)
 
     def _fit_parallel(self, lo, hi, view):
@@ -468,7 +468,17 @@ def animate_contact(result, *, model=None, system=None, filename="contact.gif",
     contacts = _contact_points(scene, model, system, nonlinear, full_q, full_v, ph, om)
     fmax = max([float(np.max(c[3], initial=0.0)) for c in contacts], default=0.0)
     motion = {kind: part.station_motion(full_q) for kind, part in scene.parts.items()}
-    vw = _View(scene, window_size, view, margin=0.0)
+    focus = None
+    rings = [d for d in scene.contact if d.get("rotor_radius")]
+    if rings:  # frame the first contact plane: its ring and a margin
+        d = rings[0]
+        c = np.asarray(d.get("stator_centre", (d.get("x", 0.0), 0.0, 0.0)), float)
+        if d["type"] != "ring_contact":
+            c = np.r_[scene.node_xyz[d["inner"][0]][0] if "inner" in d else
+                      scene.parts["blades"].centre[0][0], 0.0, 0.0]
+        R = 1.35 * (d["rotor_radius"] + M * d["clearance"])
+        focus = (c - R, c + R)
+    vw = _View(scene, window_size, view, margin=0.0, bounds=focus)
     pv = vw.pv
     cmesh = None
     n_cp = sum(_n_contact(c) for c in contacts)
@@ -476,7 +486,7 @@ def animate_contact(result, *, model=None, system=None, filename="contact.gif",
         cmesh = pv.PolyData(np.zeros((n_cp, 3)))
         cmesh.point_data["contact force [N]"] = np.zeros(n_cp)
         vw.plotter.add_mesh(cmesh, scalars="contact force [N]", cmap="YlOrRd",
-                            clim=(0.0, fmax if fmax > 0 else 1.0), point_size=9,
+                            clim=(0.0, fmax if fmax > 0 else 1.0), point_size=14,
                             render_points_as_spheres=True,
                             scalar_bar_args={"title": "contact force [N]", "n_labels": 3,
                                              "fmt": "%.3g", "vertical": False,
@@ -535,8 +545,9 @@ def _frame_contacts(contacts, scene, drawn, full_q, j, M):
             if d.get("stator_node") is not None:
                 c = _node_positions(scene, [d["stator_node"]], full_q, j, M)[0]
                 c[0] = d["x"]
-            R = d["radius"]
-            P.append(c + R * np.array([0.0, np.cos(ang[j]), np.sin(ang[j])]))
+            R = d["radius"]  # on the ring's face towards +x (the axial views' camera side)
+            P.append(c + np.array([d.get("half_width", 0.0), R * np.cos(ang[j]),
+                                   R * np.sin(ang[j])]))
             F.append(np.atleast_1d(f[j]))
         elif kind == "blades":
             pts = drawn["blades"][d["blade_points"][:, 2:]].mean(axis=1)
