@@ -423,6 +423,25 @@ def test_spectrum_line_of_the_full_rub_is_the_equilibrium_amplitude(table41, rub
     np.testing.assert_allclose(grid, np.array([-1, 0, 1]) * s.speed / (2 * np.pi), atol=1e-12)
 
 
+def test_zmod_colours_are_the_windowed_full_spectra_in_db(run_up):
+    """Z-mod of the Table 4.1 run-up on the order axis: the colour array is 20 log10 |R| of
+    windmill_fe.signal's windowed full spectra (clipped to the dynamic range), and every
+    window's strongest line is +1 EO — the unbalance response is synchronous and forward."""
+    from windmill_fe import signal
+    fig = plots.waterfall(run_up, "rotor", window_rev=4, x="order", dynamic_range=80)
+    mesh = fig.axes[0].collections[0]
+    C = np.asarray(mesh.get_array())
+    wf = signal.waterfall_from_sweep(run_up, "rotor", window_rev=4, axis="order", max_order=4.0)
+    db = 20 * np.log10(wf.amplitude)
+    want = np.clip(db, db.max() - 80, db.max())
+    np.testing.assert_allclose(np.asarray(mesh.get_array()).reshape(want.shape), want,
+                               rtol=0, atol=1e-9)
+    assert C.size == want.size
+    best = wf.axis[np.argmax(wf.amplitude, axis=1)]
+    np.testing.assert_allclose(best, 1.0, atol=1e-9)
+    assert fig.axes[0].get_xlabel().startswith("engine order")
+
+
 def test_contact_depth_of_the_full_rub_is_the_equilibrium_penetration(table41, rub_solutions):
     """Full annular rub: δ(φ) is constant and equals the equilibrium's f_n/k_c (1e-9)."""
     _, sols = rub_solutions
