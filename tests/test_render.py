@@ -388,3 +388,21 @@ def test_contact_animation_needs_every_dof(rig, rig_time, tmp_path):
                    dofs="outputs", progress=False)
     with pytest.raises(ValueError, match="dofs='all'"):
         animate_contact(th, model=model, system=system, filename=tmp_path / "x.gif")
+
+
+def test_casing_nodes_without_beams_drawn_as_a_band_moving_with_them():
+    """bladed_disc_casing without its casing beams: the 32 casing nodes become a band of 64
+    points (2 per node), each pair moving exactly with its node."""
+    model = wf.load_model("bladed_disc_casing")
+    model.elements = [e for e in model.elements if not (
+        getattr(e, "type_name", "") == "timoshenko_beam" and min(e.nodes) >= 201)]
+    scene = build_scene(model)
+    band = scene.parts["stator"]
+    assert band.n_points == 64
+    q = scene.full([(205, "uy"), (205, "uz")], np.array([1e-3, -2e-3]))
+    t, _ = band.station_motion(q[:, None])
+    moved = band.points(t[:, :, 0]) - band.points0
+    at = np.all(np.isclose(band.points0[:, 1:], model.nodes[205].xyz[1:], atol=1e-12), axis=1)
+    assert at.sum() == 2
+    np.testing.assert_array_equal(moved[at], [[0.0, 1e-3, -2e-3]] * 2)
+    assert not np.any(moved[~at])

@@ -373,6 +373,7 @@ def build_scene(model, system=None, *, gap_magnification: float = 1.0,
     for e in discs:
         _add_disc(builders["disc"], e, draw, disc_geo[e.nodes[0]], ratio(e), 2 * resolution)
     scene_contact = []
+    beam_nodes = {n for e in beams for n in e.nodes}
     for e in els:
         t = _type(e)
         if t == "ring_contact":
@@ -381,8 +382,14 @@ def build_scene(model, system=None, *, gap_magnification: float = 1.0,
         elif t == "blade_casing_contact":
             scene_contact.append(_add_blades(builders, e, draw, disc_geo, radius, M,
                                              2 * resolution, ratio(e)))
+            if e.params.get("casing") is not None:
+                _add_node_ring(builders["stator"], e.params["casing"], draw, beam_nodes,
+                               2 * radius)
         elif t == "flexible_ring_contact":
             scene_contact.append(_flexible_ring_marks(e, xyz))
+            for key in ("inner", "outer"):
+                _add_node_ring(builders["stator"], e.params[key], draw, beam_nodes,
+                               2 * radius)
         elif t == "bearing":
             _add_bearing(builders, e, draw, node_r, radius, length)
         elif t == "stator_suspension":
@@ -721,6 +728,26 @@ def _add_blades(builders, e, xyz, disc_geo, radius, M, n_c, rat):
         _revolve(s, cs[0], centre, [(-chord / 2, Ri), (-chord / 2, Ri + t), (chord / 2, Ri + t),
                                     (chord / 2, Ri)], n_c)
     return desc
+
+
+def _add_node_ring(b, nodes, xyz, beam_nodes, width):
+    """A band through ring nodes that no beam draws (a casing or ring given by its contact
+    element only): one translating station per node, a quad between neighbours."""
+    nodes = [int(n) for n in nodes]
+    if not nodes or any(n in beam_nodes for n in nodes):
+        return
+    pts = np.array([xyz[n] for n in nodes])
+    st = b.add_stations(pts, 0.0)
+    comp = np.arange(3)[None, :]
+    cols = b.col(np.repeat(np.array(nodes)[:, None], 3, 1),
+                 np.broadcast_to(np.array(["ux", "uy", "uz"]), (len(nodes), 3)))
+    b.add_operator("t", st[:, None], comp, cols, 1.0)
+    n = len(nodes)
+    off = np.zeros((n, 2, 3))
+    off[:, 0, 0], off[:, 1, 0] = -width / 2, width / 2
+    j = np.arange(n)
+    quads = np.stack([2 * j, 2 * j + 1, 2 * ((j + 1) % n) + 1, 2 * ((j + 1) % n)], -1)
+    b.add_points(np.repeat(st, 2), off.reshape(-1, 3), cells=quads, cell_data={"stripe": 0.0})
 
 
 def _flexible_ring_marks(e, xyz):
