@@ -404,5 +404,6 @@ def test_casing_nodes_without_beams_drawn_as_a_band_moving_with_them():
     moved = band.points(t[:, :, 0]) - band.points0
     at = np.all(np.isclose(band.points0[:, 1:], model.nodes[205].xyz[1:], atol=1e-12), axis=1)
     assert at.sum() == 2
-    np.testing.assert_array_equal(moved[at], [[0.0, 1e-3, -2e-3]] * 2)
+    # round-off of (p0 + u) - p0 at |p0| = 0.25 m: 1e-16 m
+    np.testing.assert_allclose(moved[at], [[0.0, 1e-3, -2e-3]] * 2, rtol=0, atol=1e-16)
     assert not np.any(moved[~at])
