@@ -290,6 +290,8 @@ def test_animation_errors(rig, rig_time, tmp_path):
                      window_size=(32, 32))
     with pytest.raises(ValueError, match="out of range"):
         render_mode(modes, 6, model=model)
+    with pytest.raises(ValueError, match="does not belong to model 'jeffcott_4dof'"):
+        render_mode(modes, 0, model=wf.load_model("jeffcott_4dof"))
     with pytest.raises(ValueError, match="only 3 samples"):
         animate_contact(th, model=model, filename=tmp_path / "x.gif", n_frames=4,
                         frames_from=(len(th.t) - 3) / (len(th.t) - 1))

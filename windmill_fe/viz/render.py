@@ -196,6 +196,11 @@ class _ModeFrames:
                              f"modes (0-based index 0..{modes.n_modes - 1})")
         self.k = k = int(k)
         self.scene = scene = build_scene(model, resolution=resolution)
+        unknown = [tuple(d) for d, i in zip(modes.dofs, scene.index(modes.dofs)) if i < 0]
+        if unknown:
+            raise ValueError(f"the Modes result does not belong to model {model.name!r}: "
+                             f"{len(unknown)} of its DOFs are on nodes the model lacks "
+                             f"(e.g. node {unknown[0][0]} {unknown[0][1]})")
         phi = scene.full(modes.dofs, modes.shapes[:, k])
         trans = (scene.keys % 8) < 3
         amax = float(np.max(np.abs(phi[trans]))) if np.any(trans) else 0.0
@@ -262,7 +267,7 @@ def _default_stations(model) -> list[int]:
 
 def _mode_view(mf: _ModeFrames, window_size, view):
     view_ = _View(mf.scene, window_size, view, margin=mf.scale * float(
-        np.max(np.abs(mf.orbit_u), initial=0.0)) + 0.0)
+        np.max(np.abs(mf.orbit_u), initial=0.0)))
     pv = view_.pv
     ref = mf.scene.polydata("axis") if "axis" in mf.scene.parts else None
     if ref is not None:  # undeformed centreline for reference
