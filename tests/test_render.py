@@ -409,3 +409,19 @@ def test_casing_nodes_without_beams_drawn_as_a_band_moving_with_them():
     # round-off of (p0 + u) - p0 at |p0| = 0.25 m: 1e-16 m
     np.testing.assert_allclose(moved[at], [[0.0, 1e-3, -2e-3]] * 2, rtol=0, atol=1e-16)
     assert not np.any(moved[~at])
+
+
+@pytest.mark.slow
+def test_example_render_contact_runs(tmp_path, monkeypatch):
+    """examples/render_contact.py (10 revolutions of rig A's rub, 60 frames): GIF, MP4 and the
+    XDMF series with one step per stored sample."""
+    import runpy
+    from pathlib import Path
+    script = Path(__file__).resolve().parents[1] / "examples" / "render_contact.py"
+    monkeypatch.setattr(sys, "argv", [str(script), str(tmp_path)])
+    ns = runpy.run_path(str(script), run_name="__main__")
+    assert _gif_frames(tmp_path / "rub.gif")[0] == 60
+    assert _mp4_meta(tmp_path / "rub.mp4")[0] == 60
+    from windmill_fe.viz.export import read_response
+    times, _, _ = read_response(tmp_path / "rub.xdmf")
+    assert np.array_equal(times, ns["history"].t)
