@@ -425,3 +425,33 @@ def test_example_render_contact_runs(tmp_path, monkeypatch):
     from windmill_fe.viz.export import read_response
     times, _, _ = read_response(tmp_path / "rub.xdmf")
     assert np.array_equal(times, ns["history"].t)
+
+
+def test_generic_nonlinear_element_coloured_by_its_nodal_force(rig):
+    """An element without ``kinematics``: its points are its nodes, coloured by |f| per node
+    from its own ``force`` (here f = −k u on (uy, uz) of node 19: |f| = k |u|)."""
+    from windmill_fe.element import NonlinearElement
+    from windmill_fe.viz.render import _contact_points
+
+    class Spring(NonlinearElement):
+        type_name = "test_spring"
+
+        @property
+        def nodes(self):
+            return (19,)
+
+        def dofs(self):
+            return ((19, "uy"), (19, "uz"))
+
+        def force(self, u, v, phase):
+            return -2.0e5 * u
+
+    model, system, _ = rig
+    scene = build_scene(model)
+    rng = np.random.default_rng(3)
+    q = rng.standard_normal((scene.n_full, 5)) * 1e-3
+    (kind, desc, _, mag), = _contact_points(scene, model, system, [Spring({})], q,
+                                            np.zeros_like(q), np.zeros(5), np.full(5, 10.0))
+    i = scene.index([(19, "uy"), (19, "uz")])
+    assert kind == "nodes" and desc["nodes"] == [19]
+    np.testing.assert_allclose(mag[0], 2.0e5 * np.hypot(q[i[0]], q[i[1]]), rtol=1e-14)
