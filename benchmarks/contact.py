@@ -4,12 +4,17 @@ against a straightforward per-sample Python loop, in the same run (not a test).
     python benchmarks/contact.py            # every bench_* section
     python benchmarks/contact.py --quick    # fewer repeats
     python benchmarks/contact.py ring       # only the sections whose name contains 'ring'
+    python benchmarks/contact.py --cpu      # CPU time of this process instead of wall clock
+
+Timings: wall clock (time.perf_counter) by default; ``--cpu`` uses the process's CPU time
+(time.process_time), steadier on a shared machine (every section is single-threaded: BLAS is
+limited to one thread where it matters), so that both sides of a ratio see the same load.
 
 Each element has one ``bench_<name>(args)`` function; ``__main__`` calls every ``bench_*``
 function defined in this module (add a section by adding a function).
 
-Timings: wall clock (time.perf_counter), best of several runs, each run long enough (≥ 20 ms)
-to be above timer noise; inputs are built before timing.
+Best of several runs, each run long enough (≥ 20 ms) to be above timer noise; inputs are built
+before timing.
 """
 from __future__ import annotations
 
@@ -23,6 +28,7 @@ import numpy as np
 from windmill_fe.problem import SpoolState
 
 BATCHES = (1, 4, 16, 64, 256, 1024, 4096)
+CLOCK = time.perf_counter   # --cpu: time.process_time
 
 
 def best_time(fn, repeat: int = 5, min_time: float = 0.02) -> float:
@@ -30,19 +36,19 @@ def best_time(fn, repeat: int = 5, min_time: float = 0.02) -> float:
     fn()  # warm up
     n = 1
     while True:
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         for _ in range(n):
             fn()
-        dt = time.perf_counter() - t0
+        dt = CLOCK() - t0
         if dt >= min_time or n >= 1 << 20:
             break
         n *= 2
     best = dt / n
     for _ in range(repeat - 1):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         for _ in range(n):
             fn()
-        best = min(best, (time.perf_counter() - t0) / n)
+        best = min(best, (CLOCK() - t0) / n)
     return best
 
 
@@ -244,9 +250,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("only", nargs="*", help="run only sections whose name contains these")
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
+    ap.add_argument("--cpu", action="store_true",
+                    help="time with the process's CPU time (steadier on a shared machine)")
     args = ap.parse_args(argv)
+    global CLOCK
+    CLOCK = time.process_time if args.cpu else time.perf_counter
     print(f"python {platform.python_version()}, numpy {np.__version__}, "
-          f"{platform.machine()} {platform.system()}")
+          f"{platform.machine()} {platform.system()}, clock: "
+          f"{'CPU time (process_time)' if args.cpu else 'wall (perf_counter)'}")
     mod = sys.modules[__name__]
     benches = [(name, fn) for name, fn in vars(mod).items()
                if name.startswith("bench_") and callable(fn)]

@@ -47,10 +47,12 @@ projection), g = g0 + L_n Q, v_s = L_t Q_v, f = Mᵀ (L_nᵀ f_n + L_tᵀ F_t) a
     ∂f/∂v = Mᵀ [G_nn(b) + G_tn(∂F_t/∂ġ) + G_tt(e)] M,          G_xy(w) = L_xᵀ diag(w) L_y
 
 (a = ∂f_n/∂g, b = ∂f_n/∂ġ, e = ∂F_t/∂v_s; N the rotating-frame velocity coupling). For coaxial
-rings L_n = [−S, 0, S, 0], L_t = [0, −S, 0, S] on the uniform grid, and every G is assembled from
-Sᵀ diag(w) S computed by one real FFT of w per sample (:func:`fourier_ring.uniform_gram`);
-non-coaxial rings use batched matrix products. No Python loop over samples or points (samples
-are processed in blocks of ``block`` to bound memory).
+rings L_n = [−S, 0, S, 0], L_t = [0, −S, 0, S] on the uniform grid: every G has only the four
+±K(w) blocks of K(w) = Sᵀ diag(w) S, computed by one real FFT of w per sample and a constant
+matrix (:class:`fourier_ring.UniformGram`), so the products are taken on those blocks alone
+(:meth:`FlexibleRingContact._jacobian_coaxial`) and the L products on S alone; non-coaxial rings
+use batched matrix products. No Python loop over samples or points (samples are processed in
+blocks of ``block`` to bound memory).
 
 Local DOFs: (uy, uz) of every inner node, then of every outer node, node by node.
 """
