@@ -133,3 +133,28 @@ def test_bad_arguments():
         update(m, ModalData([55.0]), ps, objective="frf")
     with pytest.raises(ValueError, match="coupled"):
         update(m, ModalData([55.0]), ps, dofs=("uy",))
+
+
+def test_covariance_matches_monte_carlo():
+    # 30 noisy repetitions of five frequencies (σ = 0.2 % each, Gaussian): the scatter of the
+    # updated parameters is the predicted σ²(JᵀJ)⁻¹ (30 samples: a sample std is within ±35 %
+    # of the true one with probability > 0.99)
+    m = wf.load_model("rig_shaft_collets_masses")
+    ps = ParameterSet([parameter("E", "E", {"material": "steel"}, bounds=(100e9, 400e9)),
+                       parameter("m", "point_mass", {"group": "collet_mass"},
+                                 bounds=(0.01, 0.5))], m)
+    truth = ps.initial * np.array([0.9, 1.15])
+    f_true = ModalModel(ps).solve(truth)[2].frequency_hz[:5]
+    rng = np.random.default_rng(3)
+    sig = 2e-3
+    est, std = [], None
+    for _ in range(30):
+        f = f_true * (1 + sig * rng.standard_normal(5))
+        r = update(m, ModalData(f), ps, noise_sigma=sig)
+        est.append(r.values)
+        std = r.std
+    est = np.array(est)
+    ratio = est.std(axis=0, ddof=1) / std
+    assert np.all((ratio > 0.65) & (ratio < 1.35)), ratio
+    # and the estimates are unbiased to their standard error
+    assert np.all(np.abs(est.mean(0) - truth) < 3 * std / np.sqrt(30))

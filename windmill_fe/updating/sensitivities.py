@@ -28,6 +28,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..assembly import _assemble_elements, assemble
+from ..eigensolvers import _one_blas_thread
 from ..element import AssemblyContext, is_nonlinear
 from .parameters import ParameterSet
 
@@ -106,7 +107,8 @@ def block_modes(system, index: np.ndarray, rigid_tol: float = 1e-5) -> BlockMode
         bad = [system.dofs[index[i]] for i in np.flatnonzero(~(np.diag(M) > 0))[:5]]
         raise ValueError(f"DOFs without mass in the updating block: {bad} (the dense "
                          "undamped solver needs M positive definite)")
-    lam, Phi = sla.eigh(K, M, check_finite=False)
+    with _one_blas_thread():  # ~30x faster for these sizes on a busy machine (measured)
+        lam, Phi = sla.eigh(K, M, check_finite=False)
     n_rigid = int(np.sum(lam < rigid_tol ** 2 * lam[-1]))
     lam = lam.copy()
     lam[:n_rigid] = 0.0

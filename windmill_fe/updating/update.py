@@ -39,6 +39,7 @@ from ..model import Model
 from ..results import FRF, Result
 from .correlation import normalised_shapes, pair_modes
 from .parameters import ParameterSet
+from ..eigensolvers import _one_blas_thread
 from .sensitivities import BlockModes, ModalModel, frequency_sensitivity
 
 OBJECTIVES = ("frequencies", "frequencies+shapes", "frf")
@@ -298,31 +299,35 @@ class _Objective:
 
     # ---------------------------------------------------------------- evaluation
     def evaluate(self, x, need_jac=True):
-        if self._x is not None and np.array_equal(x, self._x) and (self._J is not None
-                                                                   or not need_jac):
+        """(r, J or None) at scaled x; the eigen-solution of the last x is reused, so that the
+        Jacobian after a residual at the same point costs the sensitivities only."""
+        if self._x is None or not np.array_equal(x, self._x):
+            values = x * self.scale
+            self._x, self._J = x.copy(), None
+            self._state = (values,) + self.mm.solve(values)[1:]
+            self._r = None
+        values, system, modes = self._state
+        if self._r is not None and (self._J is not None or not need_jac
+                                    or self.objective == "frf"):
             return self._r, self._J
-        values = x * self.scale
-        model, system, modes = self.mm.solve(values)
-        r, J = [], []
         if self.objective == "frf":
-            r.append(self._frf_residual(modes))
-            J = None
+            r, J = self._frf_residual(modes), None
         else:
-            rr, JJ = self._modal(values, system, modes, need_jac)
-            r.append(rr)
-            J = JJ
+            r, J = self._modal(values, system, modes, need_jac)
         if self.reg:
-            r.append(np.sqrt(self.reg) * (x - self.x0))
+            r = np.concatenate([r, np.sqrt(self.reg) * (x - self.x0)])
             if J is not None:
                 J = np.vstack([J, np.sqrt(self.reg) * np.eye(len(x))])
-        self._x, self._r, self._J = x.copy(), np.concatenate(r), J
-        self.n_eval = getattr(self, "n_eval", 0) + 1
-        if getattr(self, "progress", False):
-            vals = " ".join(f"{n}={v:.6g}" for n, v in zip(self.pset.names, values))
-            sys.stderr.write(f"\rupdate: evaluation {self.n_eval:4d}  cost "
-                             f"{0.5 * float(self._r @ self._r):.6g}  {vals}\033[K")
-            sys.stderr.flush()
-        return self._r, J
+        first = self._r is None
+        self._r, self._J = r, J
+        if first:
+            self.n_eval = getattr(self, "n_eval", 0) + 1
+            if getattr(self, "progress", False):
+                vals = " ".join(f"{n}={v:.6g}" for n, v in zip(self.pset.names, values))
+                sys.stderr.write(f"\rupdate: evaluation {self.n_eval:4d}  cost "
+                                 f"{0.5 * float(r @ r):.6g}  {vals}\033[K")
+                sys.stderr.flush()
+        return r, J
 
     def pairing(self, modes: BlockModes):
         fa = modes.frequency_hz[:self.n_cand]
@@ -385,6 +390,14 @@ class _Objective:
 
     def jacobian(self, x):
         return self.evaluate(x, need_jac=True)[1]
+
+
+def _solve(obj: _Objective, objective, x0, lb, ub, max_nfev):
+    if objective == "frf":  # forward differences of the modal synthesis
+        return least_squares(obj.residual, x0, bounds=(lb, ub), method="trf", x_scale=1.0,
+                             max_nfev=max_nfev, diff_step=1e-7)
+    return least_squares(obj.residual, x0, jac=obj.jacobian, bounds=(lb, ub), method="trf",
+                         x_scale=1.0, max_nfev=max_nfev, xtol=1e-12, ftol=1e-12, gtol=1e-12)
 
 
 def _paired(obj: _Objective, modes):
@@ -460,15 +473,9 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
     obj.progress = sys.stderr.isatty() if progress is None else bool(progress)
 
     _, sys0, modes0 = mm.solve(x0 * pset.scale)
-    if objective == "frf":
-        sol = least_squares(obj.residual, x0, bounds=(lb, ub), method="trf",
-                            x_scale=1.0, max_nfev=max_nfev, diff_step=1e-7)
-        Jx = sol.jac
-    else:
-        sol = least_squares(obj.residual, x0, jac=obj.jacobian, bounds=(lb, ub),
-                            method="trf", x_scale=1.0, max_nfev=max_nfev,
-                            xtol=1e-12, ftol=1e-12, gtol=1e-12)
-        Jx = obj.jacobian(sol.x)
+    with _one_blas_thread():
+        sol = _solve(obj, objective, x0, lb, ub, max_nfev)
+        Jx = sol.jac if objective == "frf" else obj.jacobian(sol.x)
     if obj.progress:
         sys.stderr.write("\n")
     values = sol.x * pset.scale
