@@ -221,7 +221,7 @@ def run_outputs(model, system, modes, out) -> list[str]:
     """Extra outputs of ``windmill run`` written into the folder ``out``: renders of the first
     three mode shapes (PNG) and, for a model with nonlinear elements, one contact animation
     (GIF) of a short modal-reduced time integration (6 revolutions at the reference speed from
-    rest, 8 modes, LSODA); returns the summary lines naming them."""
+    rest, 8 modes, RK45); returns the summary lines naming them."""
     from .element import is_nonlinear
     from .viz.render import render_mode
     out = Path(out)
@@ -253,7 +253,9 @@ def _contact_animation(model, system, nonlinear, out) -> str:
     speed = model.reference_speed
     problem = NonlinearProblem(system, speed=speed)
     n_modes = min(8, system.n)
-    th = integrate(problem, n_revolutions=6, samples_per_rev=16, method="LSODA",
+    # explicit RK45 on the modal-reduced problem: 3-4x fewer seconds than LSODA here (its
+    # Jacobians of the contact forces dominate) at the same amplitude within 1 %
+    th = integrate(problem, n_revolutions=6, samples_per_rev=16, method="RK45",
                    reduced=n_modes, progress=False)
     th.save(out / "contact_time.npz")
     if not th.success:
@@ -264,6 +266,6 @@ def _contact_animation(model, system, nonlinear, out) -> str:
                     window_size=(400, 400), frames_from=1 / 3)
     amp = ", ".join(f"{k} {th.amplitude(k) * 1e3:.3g} mm" for k in th.env_names)
     return (f"  contact animation: {fn.name} (6 revolutions at {speed:.4g} rad/s from rest, "
-            f"{n_modes} modes, {', '.join(e.name for e in nonlinear)}; last-revolution "
+            f"{n_modes} modes, RK45, {', '.join(e.name for e in nonlinear)}; last-revolution "
             f"amplitude {amp}; {time.perf_counter() - t1:.1f} s), time history "
             "contact_time.npz")
