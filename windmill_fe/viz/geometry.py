@@ -340,7 +340,11 @@ def build_scene(model, system=None, *, gap_magnification: float = 1.0,
     n_full = len(keys)
     xyz = {int(i): np.asarray(model.nodes[int(i)].xyz, float) for i in ids}
     allxyz = np.array(list(xyz.values()))
-    length = float(max(np.ptp(allxyz, axis=0).max(), 1e-6))
+    clearances = [float(e.params["clearance"]) for e in model.elements
+                  if _type(e) == "ring_contact"]
+    length = float(np.ptp(allxyz, axis=0).max())
+    if not length > 0:  # lumped models with coincident nodes (the seed's 4-DOF Jeffcott)
+        length = 20.0 * max(clearances) if clearances else 1.0
     M = float(gap_magnification)
     if not M > 0:
         raise ValueError(f"gap_magnification must be > 0 (got {gap_magnification})")
@@ -637,11 +641,15 @@ def _add_support(b, e, xyz, node_r, radius, disc_geo):
 
 
 def _rotor_radius(e, node, disc_geo, node_r, radius):
+    """Rotor ring radius [m]: ``rotor_radius``, else the disc's, else the shaft's, else (a
+    lumped rotor) five clearances, which draws the gap at a readable fraction of the ring."""
     if e.params.get("rotor_radius") is not None:
         return float(e.params["rotor_radius"])
     if node in disc_geo:
         return disc_geo[node][0]
-    return node_r.get(node, radius)
+    if node in node_r:
+        return node_r[node]
+    return max(radius, 5.0 * float(e.params["clearance"]))
 
 
 def _add_ring_contact(builders, e, xyz, disc_geo, node_r, radius, M, n_c, rat):
@@ -667,7 +675,8 @@ def _add_ring_contact(builders, e, xyz, disc_geo, node_r, radius, M, n_c, rat):
     t = max(0.12 * Rr, 2 * M * h)
     _revolve(b, st[0], centre, [(-width / 2, Ri), (-width / 2, Ri + t), (width / 2, Ri + t),
                                 (width / 2, Ri)], n_c)
-    if rn not in disc_geo and p.get("rotor_radius") is not None:  # the rotor ring itself
+    if rn not in disc_geo and (p.get("rotor_radius") is not None or rn not in node_r):
+        # the rotor ring itself (no disc or shaft draws it)
         d = builders["disc"]
         rs = d.add_stations([xyz[rn]], rat)
         d.add_rigid(rs, [rn])
