@@ -121,8 +121,8 @@ def test_band_lu_condensation_equals_a_dense_schur_complement():
     hb = HarmonicBalance(prob, 4)
     d = hb._linear(W)
     hc = d["hc"]
-    from windmill_fe.eigensolvers import _BandLU
-    assert all(isinstance(lu, _BandLU) for lu in hc.lu)      # the band path is what is tested
+    assert all(isinstance(lu, tuple) for lu in hc.lu)        # the band LU path is tested
+    assert hc.lu[0][2] and not hc.lu[1][2]                   # real static, complex others
     M, C, K, G = (A.toarray() for A in prob.system.matrices_at(W))
     D = C + W * G
     m, s = hb.nl_index, hb._slave

@@ -121,59 +121,117 @@ def _partition(A, m, s, dense: bool):
 
 class _SlaveOperator:
     """Z_ss(ω) = K_ss − ω² M_ss + iω (C_ss + Ω G_ss) of the linear (slave) DOFs of an FE model,
-    for fast repeated factorization: the four matrices are put once on their union sparsity
-    pattern (aligned data, so Z_ss at any ω is one vector operation), in a reverse
-    Cuthill–McKee order of the slave DOFs (computed once). A beam/FE mesh is then narrowly
-    banded, and each Z_ss(ω_k) is factorized by LAPACK's band LU (?gbtrf; when kl + ku ≤
-    ``eigensolvers.BAND_MAX``) instead of SuperLU: on the 1602-slave rig mesh ~0.4 ms instead
-    of ~3.4 ms per complex factorization, a 4-column solve ~0.1 ms instead of ~0.6 ms."""
+    for fast repeated factorization. The slave DOFs are put once in a reverse Cuthill–McKee
+    order; a beam/FE mesh is then narrowly banded (kl = ku = 7 on the rig meshes) and M, C, G,
+    K are stored once in LAPACK band layout, so that Z_ss(ω_k) is assembled in band storage by
+    two vector operations and factorized by LAPACK's band LU (zgbtrf; dgbtrf for the static
+    harmonic) — on the 1602-slave rig mesh ~0.35 ms instead of SuperLU's ~3 ms per complex
+    factorization. A wider band (kl + ku > ``eigensolvers.BAND_MAX``) falls back to SuperLU on
+    the aligned union sparsity pattern."""
 
-    def __init__(self, Mss, Css, Gss, Kss):
+    def __init__(self, Mss, Css, Gss, Kss, reorder: bool = True):
+        """``reorder=False``: the matrices are already in a band-friendly order (kept)."""
         from scipy.sparse.csgraph import reverse_cuthill_mckee
-        from ..eigensolvers import _Pattern
+        from ..eigensolvers import BAND_MAX, _Pattern
         n = Kss.shape[0]
-        S = abs(sp.csr_matrix(Mss)) + abs(sp.csr_matrix(Css)) + abs(sp.csr_matrix(Gss)) + \
-            abs(sp.csr_matrix(Kss))
-        S = (S + S.T).tocsr()
-        self.perm = np.asarray(reverse_cuthill_mckee(S, symmetric_mode=True), np.int64)
-        p = self.perm
-        self.pattern = _Pattern({name: sp.csr_matrix(A)[p][:, p] for name, A in
-                                 (("M", Mss), ("C", Css), ("G", Gss), ("K", Kss))}, n)
+        if reorder:
+            S = abs(sp.csr_matrix(Mss)) + abs(sp.csr_matrix(Css)) + abs(sp.csr_matrix(Gss)) \
+                + abs(sp.csr_matrix(Kss))
+            S = (S + S.T).tocsr()
+            self.perm = np.asarray(reverse_cuthill_mckee(S, symmetric_mode=True), np.int64)
+            p = self.perm
+            mats = {name: sp.csr_matrix(A)[p][:, p] for name, A in
+                    (("M", Mss), ("C", Css), ("G", Gss), ("K", Kss))}
+        else:
+            self.perm = None
+            mats = {"M": Mss, "C": Css, "G": Gss, "K": Kss}
+        self.pattern = _Pattern(mats, n)
         self.n = n
+        kl, ku, brow, bcol = self.pattern.band
+        self.kl, self.ku = kl, ku
+        self.banded = kl + ku <= BAND_MAX and 4 * (2 * kl + ku + 1) <= n
+        self.band = {}
+        self._static = None       # band LU of K_ss (the static harmonic), kept across speeds
+        self._static_solve = None  # (B, K_ss⁻¹ B) of its last right-hand side
+        if self.banded:   # rows 0..kl-1 stay zero: the LU's fill-in
+            for name in ("M", "C", "G", "K"):
+                ab = np.zeros((2 * kl + ku + 1, n))
+                ab[brow, bcol] = self.pattern.data[name]
+                self.band[name] = ab
 
     def factor_all(self, ws, speed, where):
         """Factorizations of Z_ss(ω) in the RCM order for every frequency in ``ws`` at
-        reference speed ``speed`` (Z_ss data of all of them in one vector operation; a real LU
-        for ω = 0). A singular one raises :class:`_SingularAt` with its index."""
-        from ..eigensolvers import _factor
-        d = self.pattern.data
-        w = np.asarray(ws, float)[:, None]
-        data = np.empty((w.size, d["K"].size), complex)                     # (n_h, nnz)
-        data.real = d["K"][None] - (w * w) * d["M"][None]
-        data.imag = w * (d["C"] + speed * d["G"])[None]
+        reference speed ``speed`` (a real one for ω = 0): band LU triples (lu, ipiv, real) or
+        SuperLU objects. A singular one raises :class:`_SingularAt` with its index."""
+        from scipy.linalg import lapack
         lus = []
-        for i, wk in enumerate(w[:, 0]):
-            try:
-                lus.append(_factor(self.pattern, d["K"] if wk == 0 else data[i],
-                                   f"{where} at {wk:.6g} rad/s"))
-            except RuntimeError as exc:
-                raise _SingularAt(i, exc) from exc
+        if not self.banded:
+            from ..eigensolvers import _factor
+            d = self.pattern.data
+            Dd = d["C"] + speed * d["G"]
+            for i, wk in enumerate(np.asarray(ws, float)):
+                data = d["K"] if wk == 0 else d["K"] - wk * wk * d["M"] + 1j * wk * Dd
+                try:
+                    lus.append(_factor(self.pattern, data, f"{where} at {wk:.6g} rad/s"))
+                except RuntimeError as exc:
+                    raise _SingularAt(i, exc) from exc
+            return lus
+        b, kl, ku = self.band, self.kl, self.ku
+        Db = b["C"] + speed * b["G"]
+        for i, wk in enumerate(np.asarray(ws, float)):
+            if wk == 0 and self._static is not None:   # K_ss: the same at every speed
+                lus.append(self._static)
+                continue
+            if wk == 0:
+                lu, piv, info = lapack.dgbtrf(np.array(b["K"], order="F"), kl, ku,
+                                              overwrite_ab=1)
+            else:
+                ab = np.empty(b["K"].shape, complex, order="F")
+                ab.real = b["K"] - (wk * wk) * b["M"]
+                ab.imag = wk * Db
+                lu, piv, info = lapack.zgbtrf(ab, kl, ku, overwrite_ab=1)
+            if info != 0 or not np.all(np.isfinite(lu[kl + ku])):
+                raise _SingularAt(i, RuntimeError(
+                    f"{where} at {wk:.6g} rad/s: singular matrix (band LU, info {info})"))
+            lus.append((lu, piv, wk == 0))
+            if wk == 0:
+                self._static = lus[-1]
         return lus
+
+    def _solve_one(self, lu, B):
+        """One factorization applied to B (n_s, c) complex (RCM order)."""
+        if not isinstance(lu, tuple):       # SuperLU
+            if lu.L.dtype.kind == "f":
+                return lu.solve(np.ascontiguousarray(B.real)) + 1j * lu.solve(
+                    np.ascontiguousarray(B.imag))
+            return lu.solve(B)
+        from scipy.linalg import lapack
+        f, piv, real = lu
+        if real:   # the static harmonic: a real factorization, Re and Im solved together
+            c = B.shape[1]
+            x, _ = lapack.dgbtrs(f, self.kl, self.ku, np.concatenate([B.real, B.imag], 1), piv)
+            return x[:, :c] + 1j * x[:, c:]
+        return lapack.zgbtrs(f, self.kl, self.ku, B, piv)[0]
 
     def solve(self, lus, B):
         """Z_ss(ω_k)⁻¹ B_k for every harmonic, B (n_h, n_s, c) complex in the original slave
         order (permuted once for all harmonics)."""
         p = self.perm
-        Bp = np.ascontiguousarray(B[:, p])
+        Bp = B if p is None else B[:, p]
         Xp = np.empty(Bp.shape, complex)
         for i, lu in enumerate(lus):
-            real = (not lu._cplx) if hasattr(lu, "_cplx") else lu.L.dtype.kind == "f"
-            if real:   # the static harmonic: a real factorization, Re and Im solved together
-                c = Bp.shape[2]
-                x = lu.solve(np.ascontiguousarray(np.concatenate([Bp[i].real, Bp[i].imag], 1)))
-                Xp[i] = x[:, :c] + 1j * x[:, c:]
-            else:
-                Xp[i] = lu.solve(Bp[i])
+            if lu is self._static and self._static is not None:
+                hit = self._static_solve   # a constant static right-hand side (K_sm, f0_s)
+                if hit is not None and hit[0].shape == Bp[i].shape and \
+                        np.array_equal(hit[0], Bp[i]):
+                    Xp[i] = hit[1]
+                    continue
+                Xp[i] = self._solve_one(lu, Bp[i])
+                self._static_solve = (Bp[i].copy(), Xp[i].copy())
+                continue
+            Xp[i] = self._solve_one(lu, Bp[i])
+        if p is None:
+            return Xp
         X = np.empty_like(Xp)
         X[:, p] = Xp
         return X
@@ -254,8 +312,11 @@ class _Condensation:
         Dms_ = Dms.toarray() if sp.issparse(Dms) else Dms
         Mms_ = Mms.toarray() if sp.issparse(Mms) else Mms
         Kms_ = Kms.toarray() if sp.issparse(Kms) else Kms
+        # only the linear DOFs coupled to the masters (a few) carry Z_ms: kept as columns cs
+        cs = np.flatnonzero(np.any(Kms_ != 0, 0) | np.any(Mms_ != 0, 0) | np.any(Dms_ != 0, 0))
         W2, W1 = (w ** 2)[:, None, None], 1j * w[:, None, None]
-        self.Zms_all = Kms_[None] - W2 * Mms_[None] + W1 * Dms_[None]      # (n_h, n_m, n_s)
+        self._cs = cs
+        self._Zms_c = Kms_[None, :, cs] - W2 * Mms_[None, :, cs] + W1 * Dms_[None, :, cs]
         # right-hand sides [Z_sm | F_s] of every harmonic, solved together
         # (F_s = 0, e.g. the unbalance on nonlinear DOFs only: Z_ss⁻¹ F_s = 0, not solved)
         with_F = F is not None and np.any(F[:, s])
@@ -274,7 +335,7 @@ class _Condensation:
         self._Xsm = X                                                  # Z_ss⁻¹ Z_sm
         if F is not None:                                              # Z_ss⁻¹ F_s
             self._yF = XB[:, :, nm] if with_F else np.zeros((nh, s.size), complex)
-        self.Z = Zmm - self.Zms_all @ X
+        self.Z = Zmm - self._Zms_c @ X[:, cs]
 
     @staticmethod
     def _singular_msg(w, exc):
@@ -300,13 +361,17 @@ class _Condensation:
         out = np.array(r[:, self.m], complex)
         if self.s.size:
             y = self._solve_all(r[:, self.s, None])[..., 0]                # (n_h, n_s)
-            out -= np.einsum("kms,ks->km", self.Zms_all, y)
+            if self.dense:
+                out -= np.einsum("kms,ks->km", self.Zms_all, y)
+            else:
+                out -= np.einsum("kms,ks->km", self._Zms_c, y[:, self._cs])
         return out
 
     def force(self, F):
         """F̂ = F_m − Z_ms Z_ss⁻¹ F_s (3.16), (n_h, n_m)."""
         if F is self._F and self._yF is not None:
-            return F[:, self.m] - np.einsum("kms,ks->km", self.Zms_all, self._yF)
+            return F[:, self.m] - np.einsum("kms,ks->km", self._Zms_c,
+                                            self._yF[:, self._cs])
         return self.condense_rows(F)
 
     def recover(self, Xm, F):
@@ -447,6 +512,7 @@ class HarmonicBalance:
         self._cache: OrderedDict = OrderedDict()
         self._last_jac = None   # (λ, Ω, Y_nl, ∂f/∂q, ∂f/∂v) of the last AFT Jacobian
         self._parts = None
+        self._slave_ordered = False   # linear DOFs put in band (RCM) order on first use
         self._mats = None
         self._spools = self._unbalance_spools()
         self.hill_options = dict(hill or {})
@@ -565,9 +631,20 @@ class HarmonicBalance:
     def _blocks(self, speed, M, K, G, speedy):
         """Partitions (m/s) of M, D = C + ΩG, K at ``speed``; the constant ones partitioned once."""
         dense = self._slave.size <= _DENSE_SLAVES
-        m, s = self.nl_index, self._slave
         if speedy or self._parts is None:
             Mx, Cx, Kx, _ = self.system.matrices_at(speed)
+            if not dense and not self._slave_ordered:
+                # the linear DOFs in a reverse Cuthill–McKee order (once): their dynamic
+                # stiffness is then narrowly banded, and every slave array (rows of Z_sm,
+                # F_s, X_s) is in the band order, with no permutation per solve
+                from scipy.sparse.csgraph import reverse_cuthill_mckee
+                s0 = self._slave
+                S = sum(abs(sp.csr_matrix(A))[s0][:, s0] for A in (Mx, Cx, Kx, G))
+                S = (S + S.T).tocsr()
+                self._slave = s0[reverse_cuthill_mckee(S, symmetric_mode=True)]
+                self._slave_ordered = True
+        m, s = self.nl_index, self._slave
+        if speedy or self._parts is None:
             parts = {n: _partition(A, m, s, dense) for n, A in
                      (("M", Mx), ("C", Cx), ("K", Kx), ("G", G))}
             if not speedy:
@@ -581,7 +658,8 @@ class HarmonicBalance:
         D = tuple(c + speed * g for c, g in zip(parts["C"][:3], parts["G"][:3])) + (None,)
         if "slave_operator" not in parts:
             parts["slave_operator"] = _SlaveOperator(parts["M"][3], parts["C"][3],
-                                                     parts["G"][3], parts["K"][3])
+                                                     parts["G"][3], parts["K"][3],
+                                                     reorder=False)
         return {"M": parts["M"], "D": D, "K": parts["K"],
                 "slave_operator": parts["slave_operator"]}
 
@@ -970,7 +1048,8 @@ class HarmonicBalance:
         speed = self._speed_of(lam)
         X = self.harmonics_of(y, lam)
         th = self.theta
-        q = (X @ np.exp(1j * np.outer(self.harmonics, th))).real
+        kt = np.outer(self.harmonics, th)
+        q = X.real @ np.cos(kt) - X.imag @ np.sin(kt)          # Re Σ X_k e^{ikθ}
         w = speed / self.nu
         t = th / w if w else th * np.nan
         stable = exps = None
@@ -1015,10 +1094,13 @@ class HarmonicBalance:
             if not np.all(np.isfinite(dy)):
                 raise ConvergenceError(f"non-finite Newton step at iteration {it} "
                                        f"(‖R‖∞ = {ninf:.3e})", where)
-            alpha, accepted = 1.0, False
-            for _ in range(12):
+            alpha, accepted, Jt = 1.0, False, None
+            for trial in range(12):
                 yt = y + alpha * dy
-                Rt = self.residual(yt, lam)
+                if trial == 0:   # the full step is usually taken: its Jacobian along
+                    Rt, Jt = self.residual_and_jacobian(yt, lam)
+                else:
+                    Rt, Jt = self.residual(yt, lam), None
                 nt = float(np.linalg.norm(Rt))
                 if np.isfinite(nt) and nt <= (1 - 1e-4 * alpha) * nr:
                     accepted = True
@@ -1035,9 +1117,12 @@ class HarmonicBalance:
                         f"direction — a non-smooth contact law near grazing (use "
                         f"law smooth_linear), too few AFT samples, or no solution nearby",
                         where)
-                yt = y + dy
+                yt, Jt = y + dy, None
             y = yt
-            R, J = self.residual_and_jacobian(y, lam)
+            if Jt is not None:
+                R, J = Rt, Jt
+            else:
+                R, J = self.residual_and_jacobian(y, lam)
             if not np.all(np.isfinite(R)):
                 raise ConvergenceError(f"the residual became non-finite at iteration {it + 1}",
                                        where)
