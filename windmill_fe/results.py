@@ -223,8 +223,41 @@ def log_dec(lam) -> np.ndarray:
 
 # ============================================================================ Modes
 
+class EigenvalueMixin:
+    """Modal quantities of a result holding complex ``eigenvalues`` λ_k [rad/s] (Im λ > 0)."""
+
+    eigenvalues: np.ndarray
+
+    @property
+    def n_modes(self) -> int:
+        return len(self.eigenvalues)
+
+    def __len__(self) -> int:
+        return self.n_modes
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        """Damped natural frequencies Im λ / 2π [Hz]."""
+        return frequency_hz(self.eigenvalues)
+
+    @property
+    def natural_frequency_hz(self) -> np.ndarray:
+        """Undamped natural frequencies |λ| / 2π [Hz]."""
+        return natural_frequency_hz(self.eigenvalues)
+
+    @property
+    def damping_ratio(self) -> np.ndarray:
+        """ζ = −Re λ / |λ|."""
+        return damping_ratio(self.eigenvalues)
+
+    @property
+    def log_dec(self) -> np.ndarray:
+        """Logarithmic decrement 2π ζ / sqrt(1 − ζ²)."""
+        return log_dec(self.eigenvalues)
+
+
 @dataclass(eq=False)
-class Modes(Result):
+class Modes(EigenvalueMixin, Result):
     """Damped modes at one speed.
 
     ``eigenvalues`` λ_k [rad/s] (Im λ > 0 first, sorted by Im λ; overdamped real ones after,
@@ -249,30 +282,6 @@ class Modes(Result):
     _arrays: ClassVar = ("eigenvalues", "shapes", "whirl_index", "node_x")
     _decode: ClassVar = {"dofs": _dofs_from_json}
 
-    @property
-    def n_modes(self) -> int:
-        return len(self.eigenvalues)
-
-    def __len__(self) -> int:
-        return self.n_modes
-
-    @property
-    def frequency_hz(self) -> np.ndarray:
-        """Damped natural frequencies Im λ / 2π [Hz]."""
-        return frequency_hz(self.eigenvalues)
-
-    @property
-    def natural_frequency_hz(self) -> np.ndarray:
-        """Undamped natural frequencies |λ| / 2π [Hz]."""
-        return natural_frequency_hz(self.eigenvalues)
-
-    @property
-    def damping_ratio(self) -> np.ndarray:
-        return damping_ratio(self.eigenvalues)
-
-    @property
-    def log_dec(self) -> np.ndarray:
-        return log_dec(self.eigenvalues)
 
     def to_dict(self) -> dict:
         """``{"frequency_hz": [...], "damping_ratio": [...], "log_dec": [...], "whirl": [...]}``,

@@ -43,8 +43,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..results import (FRF, Result, _KIND_POWER, _dofs_from_json, _figure, damping_ratio,
-                       frequency_hz, natural_frequency_hz)
+from ..results import (FRF, EigenvalueMixin, Result, _KIND_POWER, _dofs_from_json, _figure,
+                       damping_ratio, frequency_hz)
 from .measured import MeasuredFRF, MeasurementError
 
 #: stabilisation status codes of a pole
@@ -308,7 +308,7 @@ def _shapes(R):
 # ============================================================================ ModalEstimate
 
 @dataclass(eq=False)
-class ModalEstimate(Result):
+class ModalEstimate(EigenvalueMixin, Result):
     """Modes identified from measured FRFs.
 
     ``eigenvalues`` λ_r [rad/s] (Im λ > 0, ascending), ``shapes`` (n_out, n_modes) complex,
@@ -348,27 +348,6 @@ class ModalEstimate(Result):
                          "stab_indicator")
     _decode: ClassVar = {"inputs": _dofs_from_json, "outputs": _dofs_from_json}
 
-    @property
-    def n_modes(self) -> int:
-        return len(self.eigenvalues)
-
-    def __len__(self) -> int:
-        return self.n_modes
-
-    @property
-    def frequency_hz(self) -> np.ndarray:
-        """Damped natural frequencies Im λ / 2π [Hz]."""
-        return frequency_hz(self.eigenvalues)
-
-    @property
-    def natural_frequency_hz(self) -> np.ndarray:
-        """Undamped natural frequencies |λ| / 2π [Hz]."""
-        return natural_frequency_hz(self.eigenvalues)
-
-    @property
-    def damping_ratio(self) -> np.ndarray:
-        """ζ = −Re λ / |λ|."""
-        return damping_ratio(self.eigenvalues)
 
     @property
     def real_shapes(self) -> np.ndarray:
