@@ -23,7 +23,7 @@ from typing import Sequence
 import numpy as np
 
 from windmill_fe.element import (AssemblyContext, BatchMatrices, ElementMatrices, Field,
-                                 LinearElement, node_dofs)
+                                 LinearElement, line_frames, node_dofs)
 from windmill_fe.model import Material
 
 _XY = np.array([1, 5, 7, 11])  # v1, θz1, v2, θz2
@@ -80,23 +80,6 @@ def _bending_stiffness(EI, L, Phi):
     k[:, 2] = np.stack([-12 + 0 * L, -6 * L, 12 + 0 * L, -6 * L], -1)
     k[:, 3] = np.stack([6 * L, (2 - Phi) * L2, -6 * L, (4 + Phi) * L2], -1)
     return c[:, None, None] * k
-
-
-def _frames(p1, p2, ref):
-    """Local frames (n_el, 3, 3), rows = x', y', z' in global coordinates; lengths (n_el,)."""
-    d = p2 - p1
-    L = np.linalg.norm(d, axis=1)
-    e1 = d / np.where(L > 0, L, 1.0)[:, None]
-    r = ref.copy()
-    default = np.all(r == 0, axis=1)
-    par_y = np.abs(e1[:, 1]) > 0.99
-    r[default & ~par_y] = (0.0, 1.0, 0.0)
-    r[default & par_y] = (0.0, 0.0, 1.0)
-    e2 = r - np.sum(r * e1, axis=1)[:, None] * e1
-    n2 = np.linalg.norm(e2, axis=1)
-    e2 = e2 / np.where(n2 > 1e-12, n2, 1.0)[:, None]
-    e3 = np.cross(e1, e2)
-    return np.stack([e1, e2, e3], axis=1), L, n2
 
 
 class TimoshenkoBeam(LinearElement):
@@ -232,7 +215,7 @@ class TimoshenkoBeam(LinearElement):
         xyz = ctx.coords(ids.ravel()).reshape(n, 2, 3)
         ref = np.array([(0.0, 0.0, 0.0) if e.params.get("orientation") is None
                         else e.params["orientation"] for e in elements], float)
-        lam, L, _ = _frames(xyz[:, 0], xyz[:, 1], ref)
+        lam, L = line_frames(xyz[:, 0], xyz[:, 1], ref)
 
         kGA = kappa * Gm * A
         Phi_y = np.where(shear, 12 * E * Iz / (kGA * L ** 2), 0.0)  # x'y' plane

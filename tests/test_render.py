@@ -12,7 +12,8 @@ import pytest
 
 import windmill_fe as wf
 from windmill_fe.linear import modal
-from windmill_fe.viz.geometry import _beam_frames, build_scene
+from windmill_fe.element import line_frames
+from windmill_fe.viz.geometry import build_scene
 from windmill_fe.viz.render import (_View, animate_contact, animate_mode, mode_points,
                                     render_mode)
 
@@ -70,7 +71,7 @@ def test_hermite_reproduces_a_cubic_between_nodes(tmp_path, p2):
     p1 = np.zeros(3)
     model = _beam_model(tmp_path, p1, p2)
     scene = build_scene(model, stations_per_beam=7)
-    lam, L = _beam_frames(p1[None], np.asarray(p2, float)[None], np.zeros((1, 3)))
+    lam, L = line_frames(p1[None], np.asarray(p2, float)[None], np.zeros((1, 3)))
     lam, L = lam[0], float(L[0])
     a = np.array([1e-3, -2e-2, 3e-1, -4e-1])     # v = Σ a_k s^k
     b = np.array([-2e-3, 1e-2, -5e-1, 7e-1])     # w

@@ -191,11 +191,31 @@ class LinearElement(ElementBase):
         return out
 
 
+def line_frames(p1, p2, ref):
+    """Local frames of line elements from node i to node j: (n, 3, 3) with rows x' (along the
+    element), y', z' in global coordinates, and lengths (n,) [m]. ``ref`` (n, 3) is the
+    direction y' is taken from (projected normal to x'); a zero row means global y, or global z
+    for elements along y."""
+    p1, p2 = np.asarray(p1, float), np.asarray(p2, float)
+    d = p2 - p1
+    L = np.linalg.norm(d, axis=1)
+    e1 = d / np.where(L > 0, L, 1.0)[:, None]
+    r = np.array(ref, float)
+    default = np.all(r == 0, axis=1)
+    par_y = np.abs(e1[:, 1]) > 0.99
+    r[default & ~par_y] = (0.0, 1.0, 0.0)
+    r[default & par_y] = (0.0, 0.0, 1.0)
+    e2 = r - np.sum(r * e1, axis=1)[:, None] * e1
+    n2 = np.linalg.norm(e2, axis=1)
+    e2 = e2 / np.where(n2 > 1e-12, n2, 1.0)[:, None]
+    return np.stack([e1, e2, np.cross(e1, e2)], axis=1), L
+
+
 def node_dofs(node: int, names: Sequence[str] = DOF_NAMES) -> tuple[Dof, ...]:
     return tuple((int(node), n) for n in names)
 
 
-__all__ = ["Field", "FIELD_KINDS", "COMMON_FIELDS", "ElementMatrices", "BatchMatrices",
+__all__ = ["line_frames", "Field", "FIELD_KINDS", "COMMON_FIELDS", "ElementMatrices", "BatchMatrices",
            "AssemblyContext", "ElementBase", "LinearElement", "NonlinearElement", "is_nonlinear",
            "node_dofs", "Material"]
 

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from ..element import line_frames
 from ..errors import ModelError
 from ..model import DOF_NAMES
 
@@ -263,22 +264,6 @@ def _sweep_cells(n_b, n_pp, n_c, closed_profile: bool):
     return quads, band
 
 
-def _beam_frames(p1, p2, ref):
-    """Local frames as elements/beam.py: rows x', y', z'; default y' = global y (global z for
-    beams along y). Returns (n, 3, 3) and lengths (n,)."""
-    d = p2 - p1
-    L = np.linalg.norm(d, axis=1)
-    e1 = d / np.where(L > 0, L, 1.0)[:, None]
-    r = ref.copy()
-    default = np.all(r == 0, axis=1)
-    par_y = np.abs(e1[:, 1]) > 0.99
-    r[default & ~par_y] = (0.0, 1.0, 0.0)
-    r[default & par_y] = (0.0, 0.0, 1.0)
-    e2 = r - np.sum(r * e1, axis=1)[:, None] * e1
-    e2 = e2 / np.maximum(np.linalg.norm(e2, axis=1), 1e-300)[:, None]
-    return np.stack([e1, e2, np.cross(e1, e2)], axis=1), L
-
-
 def hermite_operator(lam, L, xi):
     """Station displacement operator of beams: A (n_el, n_xi, 3, 12) with the global
     displacement at ξ equal to A @ q_e, q_e = (ux, uy, uz, rx, ry, rz) of node 1 then node 2
@@ -488,7 +473,7 @@ def _add_beams(builders, beams, xyz, ratio, n_c, n_s):
     p2 = np.array([xyz[int(b)] for b in ids[:, 1]])
     ref = np.array([(0.0, 0.0, 0.0) if e.params.get("orientation") is None
                     else e.params["orientation"] for e in beams], float)
-    lam, L = _beam_frames(p1, p2, ref)
+    lam, L = line_frames(p1, p2, ref)
     A = hermite_operator(lam, L, xi)                                    # (n, n_s, 3, 12)
     rat = np.array([ratio(e) for e in beams])
     spinning = rat != 0
