@@ -56,8 +56,8 @@ def match(a, b):
 @pytest.mark.parametrize("gamma_m", [0.5, 0.0])
 def test_default_hill_truncation_with_check_equals_the_full_default_basis(gamma_m):
     """Along the HBM (H = 10) branch over Ω ∈ [0.2, 3] (Table 4.1; case A with its fold pair
-    and unstable overhang): the default Hill result (H = 3 and 5 compared, 5 returned) has the
-    same verdict as the full default basis H = max(k_max, 6) = 10 at every point, and
+    and unstable overhang): the default Hill result (H = 3, checked against the H = 5 spectrum)
+    has the same verdict as the full default basis H = max(k_max, 6) = 10 at every point, and
     multipliers within 1e-8 (the check accepts 1e-9 between H = 3 and 5; observed ~1e-13:
     the circular rub orbit's Jacobian has only harmonics 0, ±2, so the exponents converge at
     H = 3). A check that cannot pass (tolerance 1e-300) or ``convergence_tol=None`` solves
@@ -69,7 +69,7 @@ def test_default_hill_truncation_with_check_equals_the_full_default_basis(gamma_
     for y, lam in zip(br.states[::3], br.parameters[::3]):
         fast = hill_stability(hb, y, lam)
         full = hill_stability(hb, y, lam, harmonics=10)
-        assert fast.H == 5 and full.H == 10
+        assert fast.H == 3 and full.H == 10
         assert fast.stable == full.stable
         assert match(fast.multipliers, full.multipliers) < 1e-8
         verdicts.append(fast.stable)

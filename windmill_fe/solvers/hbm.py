@@ -486,6 +486,16 @@ class HarmonicBalance:
         so, si = self._bsin[:, None], self._bsin[None, :]
         self._row_half = np.where(ka == 0, 0.5, 1.0)[:, None]
         self._case = (so.astype(int) * 2 + si.astype(int))          # 0 cc, 1 cs, 2 sc, 3 ss
+        # the four cases as two signed gathers from [Re Ĵ, Im Ĵ] (length 2N): cc Re(d + s),
+        # cs Im(d − s), sc −Im(d + s), ss Re(d − s); the k = 0 row halved
+        imag = (self._case == 1) | (self._case == 2)
+        off = np.where(imag, self.n_time, 0)
+        self._gather_d = self._idx_d + off
+        self._gather_s = self._idx_s + off
+        sgn_d = np.where(self._case == 2, -1.0, 1.0)
+        sgn_s = np.where(self._case == 0, 1.0, -1.0)
+        self._sign_d = sgn_d * self._row_half
+        self._sign_s = sgn_s * self._row_half
         partner = np.arange(self.n_blocks)
         partner[~self._bsin & (ka > 0)] += 1    # cos_k -> sin_k
         partner[self._bsin] -= 1                # sin_k -> cos_k
@@ -833,13 +843,8 @@ class HarmonicBalance:
         Re(Ĵ_{k−j} − Ĵ_{k+j}); the k = 0 row takes half of these (indices mod N: the same
         aliasing as the matrix form Σ_j Γ_aj J(θ_j) Γ⁻¹_jb, to round-off)."""
         Jh = np.fft.fft(J, axis=-1) / self.n_time
-        Jd = Jh[:, :, self._idx_d]
-        Js = Jh[:, :, self._idx_s]
-        P, Q = Jd + Js, Jd - Js
-        out = np.where(self._case == 0, P.real,
-                       np.where(self._case == 2, -P.imag,
-                                np.where(self._case == 1, Q.imag, Q.real)))
-        return out * self._row_half
+        R = np.concatenate([Jh.real, Jh.imag], axis=-1)          # (n_nl, n_nl, 2N)
+        return R[:, :, self._gather_d] * self._sign_d + R[:, :, self._gather_s] * self._sign_s
 
     def _aft_jacobian(self, Ju, Jv, w):
         """∂F/∂Y as a dense (n_b n_nl, n_b n_nl) matrix, ordered (block, DOF):

@@ -51,12 +51,13 @@ kinked contact law) and shows the 'imag' rule returning a spurious unstable expo
 truncation edge at H = 4…6 on a stable orbit. The Hill basis H defaults to at least
 DEFAULT_MIN_H = 6 whatever the HBM truncation: with H = 1 even the exact one-harmonic rub orbit
 gets a spurious unstable exponent (its linearization couples n with n ± 2). Unless a basis is
-given, the exponents are first computed in the bases H = 3 and H = 5 (ADAPTIVE_H, a step of 2 so
-that both the even and the odd harmonic chains grow: a circular-orbit Jacobian couples n with
-n ± 2 only) and the H = 5 result is returned when the two agree (same count and verdict,
-multipliers within DEFAULT_CONVERGENCE_TOL = 1e-9); otherwise the default basis is solved. The
-eigen-solution costs ~(2H+1)³, so on the 4-DOF rub orbits (converged at H = 3) this is ~5×
-cheaper than H = 10 (tests/test_solver_speedups.py checks it against the full basis). The
+given, the exponents are first computed in the basis H = 3 and checked in H = 5 (ADAPTIVE_H, a
+step of 2 so that both the even and the odd harmonic chains grow: a circular-orbit Jacobian
+couples n with n ± 2 only): the exponents selected at H = 3 are returned when the H = 5
+spectrum (eigenvalues only) confirms them (same count and verdict, multipliers within
+DEFAULT_CONVERGENCE_TOL = 1e-9); otherwise the default basis is solved. The eigen-solution
+costs ~(2H+1)³, so on the 4-DOF rub orbits (converged at H = 3) this is ~5–7× cheaper than
+H = 10 (tests/test_solver_speedups.py checks it against the full basis). The
 matrices are built directly in the real cos/sin basis (the HBM Jacobian's Toeplitz + Hankel
 gather plus the θ-derivative terms), never in complex form. Known limitation:
 strongly damped exponents of first-order (massless) DOFs under intermittent contact are not
@@ -112,9 +113,9 @@ def _one_blas_thread():
 #: smallest Hill truncation used by default (see the module doc: H = 1 is too small even for
 #: the exact single-harmonic rub orbit, whose linearization couples n with n ± 2)
 DEFAULT_MIN_H = 6
-#: the two small Hill bases tried first by default (the convergence check of hill_stability) ...
+#: the small Hill basis tried first by default and the one whose spectrum checks it ...
 ADAPTIVE_H = (3, 5)
-#: ... and the largest distance of their Floquet multipliers accepted as converged
+#: ... and the largest multiplier distance accepted as converged (hill_stability)
 DEFAULT_CONVERGENCE_TOL = 1e-9
 #: two Hill eigenpairs are copies of one exponent if |λ_j − λ_i − imω| ≤ DEDUPE_TOL ω + 1e-9 |λ_i|
 #: for an integer m ≠ 0 (loose enough for the slow Hill convergence of non-smooth contact, where
@@ -260,9 +261,10 @@ def _finite_mask(alpha, beta, scale):
     return np.isfinite(alpha) & (np.abs(alpha) <= 1e8 * scale * np.abs(beta))
 
 
-def _solve_qep(Mt, Ct, Et, scale, Md):
+def _solve_qep(Mt, Ct, Et, scale, Md, vectors: bool = True):
     """Eigenvalues and the S-part of the eigenvectors of λ²M + λC + E (finite ones only);
-    M̃ = I ⊗ Md (``Mt`` may be None: formed from Md when needed)."""
+    M̃ = I ⊗ Md (``Mt`` may be None: formed from Md when needed). ``vectors=False``: the
+    eigenvalues only (None for the vectors; ~40 % cheaper)."""
     sz = Et.shape[0]
     nd = Md.shape[0]
     I = np.eye(sz)
@@ -278,6 +280,9 @@ def _solve_qep(Mt, Ct, Et, scale, Md):
         def apply(X):   # (I ⊗ Md⁻¹) X
             return np.einsum("ab,nbc->nac", Mi, X.reshape(nb, nd, sz)).reshape(sz, sz)
         A = np.block([[Z, I], [-apply(Et), -apply(Ct)]])
+        if not vectors:
+            lam = sla.eigvals(A, check_finite=False, overwrite_a=True)
+            return lam[np.isfinite(lam)], None, None
         lam, V = sla.eig(A, check_finite=False)
         keep = np.isfinite(lam)
     else:
@@ -285,6 +290,10 @@ def _solve_qep(Mt, Ct, Et, scale, Md):
             Mt = np.kron(np.eye(sz // nd), Md)
         A = np.block([[Z, I], [-Et, -Ct]])
         B = np.block([[I, Z], [Z, Mt]])
+        if not vectors:
+            alpha, beta = sla.eigvals(A, B, homogeneous_eigvals=True, check_finite=False)
+            keep = _finite_mask(alpha, beta, scale)
+            return alpha[keep] / beta[keep], None, None
         ab, V = sla.eig(A, B, homogeneous_eigvals=True, check_finite=False)
         alpha, beta = ab
         keep = _finite_mask(alpha, beta, scale)
@@ -374,11 +383,12 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
     ``method``, ``n_modes`` and ``max_size``.
 
     Default truncation with a convergence check (``harmonics=None``, ``convergence_tol`` > 0):
-    the exponents are first computed in the small bases H = ADAPTIVE_H[0] and ADAPTIVE_H[1];
-    if both give the same number of exponents, the same verdict, and Floquet multipliers
-    e^{λT} that match within ``convergence_tol`` (largest distance of a multiplier of one set
-    to the nearest of the other), the larger one is returned (its error is below that
-    difference for the geometric convergence of a smooth orbit). Otherwise — or with
+    the exponents are first computed (and selected) in the small basis H = ADAPTIVE_H[0] = 3
+    and checked against the eigenvalues of H = ADAPTIVE_H[1] = 5: that basis must have as
+    many exponents, contain every selected Floquet multiplier e^{λT} within
+    ``convergence_tol``, and give the same verdict; then the H = 3 result is returned (its
+    exponents persist when the basis grows by two harmonics each way, so they are converged to
+    that tolerance). Otherwise — or with
     ``convergence_tol=None``, an explicit ``harmonics`` or ``selection='imag'`` (whose choice
     of copies depends on the truncation by design) — the default basis is solved directly. The eigen-solution costs ~(2H+1)³: at H = 10 the check path is ~5× cheaper."""
     explicit = harmonics is not None
@@ -410,22 +420,32 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
             T = None    # one Craig–Bampton basis for both truncations
             if method == "craig_bampton" and nl.size:
                 T = _craig_bampton(lin["M"], lin["D"], lin["K"], nl, n_modes)
-            small = [_hill(lin, h, 2 * h + 1, w, method, n_modes, selection, tol, basis=T)
-                     for h in ADAPTIVE_H]
-            if _same_exponents(*small, convergence_tol):
-                return small[1]
+            small = _hill(lin, ADAPTIVE_H[0], 2 * ADAPTIVE_H[0] + 1, w, method, n_modes,
+                          selection, tol, basis=T)
+            check = _hill(lin, ADAPTIVE_H[1], 2 * ADAPTIVE_H[1] + 1, w, method, n_modes,
+                          selection, tol, basis=T, vectors=False)
+            if _confirmed(small, check, 2 * ADAPTIVE_H[1] + 1, convergence_tol):
+                return small
         return _hill(lin, H, nb, w, method, n_modes, selection, tol)
 
 
-def _same_exponents(a: HillResult, b: HillResult, tol: float) -> bool:
-    """Same count, same verdict and Floquet multipliers within ``tol`` of each other."""
-    if a.exponents.size != b.exponents.size or a.stable != b.stable:
+def _confirmed(small: HillResult, lam_big: np.ndarray, nb_big: int, tol: float) -> bool:
+    """Are the selected exponents of the small basis converged? The larger basis (eigenvalues
+    ``lam_big`` of nb_big blocks) must have as many exponents (finite eigenvalues / blocks),
+    hold every selected Floquet multiplier e^{λT} within ``tol`` (multipliers do not see
+    which copy λ + imω was taken), and give the same verdict from the matched eigenvalues."""
+    n = small.exponents.size
+    if lam_big.size != n * nb_big or n == 0:
         return False
-    ma, mb = a.multipliers, b.multipliers
-    if not (np.all(np.isfinite(ma)) and np.all(np.isfinite(mb))):
+    T = 2 * np.pi / small.omega
+    mu, mu_big = small.multipliers, np.exp(lam_big * T)
+    if not (np.all(np.isfinite(mu)) and np.all(np.isfinite(mu_big))):
         return False
-    d = np.abs(ma[:, None] - mb[None, :])
-    return bool(max(d.min(axis=1).max(), d.min(axis=0).max()) <= tol) if d.size else True
+    d = np.abs(mu[:, None] - mu_big[None, :])
+    j = d.argmin(axis=1)
+    if d[np.arange(n), j].max() > tol:
+        return False
+    return bool(lam_big[j].real.max() < small.tol) == small.stable
 
 
 def _block_matrices(lin, method, n_modes, basis=None):
@@ -496,7 +516,8 @@ def _real_hill_matrices(lin, H, blocks):
     return Cr, Er
 
 
-def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None) -> HillResult:
+def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=True):
+    """The HillResult in the basis −H..H (``vectors=False``: only the finite eigenvalues)."""
     blocks = _block_matrices(lin, method, n_modes, basis)
     Md = blocks[0]
     Cr, Er = _real_hill_matrices(lin, H, blocks)
@@ -510,7 +531,9 @@ def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None) -> HillRes
     # one), eigenvectors mapped back to the exponential basis for the selection
     T, _ = _real_basis(H)
     nd = Md.shape[0]
-    lam_all, Sr, _ = _solve_qep(None, Cr, Er, scale, np.asarray(Md))
+    lam_all, Sr, _ = _solve_qep(None, Cr, Er, scale, np.asarray(Md), vectors)
+    if not vectors:
+        return lam_all
     S = np.einsum("nm,mik->nik", T, Sr.reshape(nb, nd, -1)).reshape(nb * nd, -1)
     n_phys = int(round(lam_all.size / nb))
     idx, centroid, w0 = select_exponents(lam_all, S, n_phys, nb, w, selection)
