@@ -27,9 +27,12 @@ nonlinear (master) DOFs: the condensed and the full HBM have the same solutions 
 truncation, provided every Z_ss is nonsingular (no undamped resonance of the structure with the
 nonlinear DOFs held fixed at a retained frequency kω — near one the condensation is
 ill-conditioned, as is the full problem if that mode is undamped there too). Each Z_ss is
-factorized once per speed (sparse LU; dense or batched for a few linear DOFs; cached for the
-last few speeds) and reused by every residual, Jacobian and Newton iteration at that speed, and
-by the expansion of the linear DOFs X_s = Z_ss⁻¹ (F_s − Z_sm X_m). (In a pseudo-arclength
+factorized once per speed (FE-sized: LAPACK band LU in a reverse Cuthill–McKee order of the
+linear DOFs, SuperLU if the band is wide; dense or batched for a few linear DOFs; cached for the
+last few speeds; the static harmonic's K_ss once for all speeds) and reused by every residual,
+Jacobian and Newton iteration at that speed; Z_ss⁻¹ [Z_sm | F_s] is solved once per speed, so
+F̂ and the expansion of the linear DOFs X_s = Z_ss⁻¹ F_s − (Z_ss⁻¹ Z_sm) X_m need no further
+solve. (In a pseudo-arclength
 corrector the speed changes every iteration, and so does the factorization.) The condensation
 is implemented here (:class:`_Condensation`, vectorized over harmonics, matrices partitioned
 once) rather than taken from ``windmill_fe.reduction.HarmonicCondensation`` (the same algebra,
@@ -121,8 +124,8 @@ def _partition(A, m, s, dense: bool):
 
 class _SlaveOperator:
     """Z_ss(ω) = K_ss − ω² M_ss + iω (C_ss + Ω G_ss) of the linear (slave) DOFs of an FE model,
-    for fast repeated factorization. The slave DOFs are put once in a reverse Cuthill–McKee
-    order; a beam/FE mesh is then narrowly banded (kl = ku = 7 on the rig meshes) and M, C, G,
+    for fast repeated factorization. The slave DOFs are in a reverse Cuthill–McKee order (put
+    so by HarmonicBalance, or here with ``reorder=True``); a beam/FE mesh is then narrowly banded (kl = ku = 7 on the rig meshes) and M, C, G,
     K are stored once in LAPACK band layout, so that Z_ss(ω_k) is assembled in band storage by
     two vector operations and factorized by LAPACK's band LU (zgbtrf; dgbtrf for the static
     harmonic) — on the 1602-slave rig mesh ~0.35 ms instead of SuperLU's ~3 ms per complex
