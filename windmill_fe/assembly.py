@@ -10,6 +10,7 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 
 from .element import AssemblyContext, BatchMatrices, LinearElement, is_nonlinear
@@ -92,6 +93,8 @@ class LinearSystem:
     f0: np.ndarray | None = None  # constant force (side loads, gravity) [N]
     outputs: dict[str, tuple[int, ...]] = field(default_factory=dict)
     model: Model | None = None
+    #: the YAML ``modal_damping`` as applied (see :func:`modal_damping_matrix`), else None
+    modal_damping: "ModalDampingTable | None" = None
     _speed_elements: list = field(default_factory=list, repr=False)
     _ctx: AssemblyContext | None = field(default=None, repr=False)
 
@@ -292,4 +295,180 @@ def assemble(model: Model) -> LinearSystem:
             problems.append(model.problem(f"outputs.{name}", f"output {name!r}: {exc.args[0]}"))
     if problems:
         raise ModelError(problems)
+    if model.modal_damping is not None:
+        C_modal, system.modal_damping = modal_damping_matrix(model, system)
+        system.C = sp.csr_matrix(system.C + C_modal)
     return system
+
+
+# ------------------------------------------------------------------------- modal damping
+
+MODAL_DAMPING_MAX_DOFS = 5000  # C_modal is dense over the DOFs with mass: refused above
+MODAL_CLUSTER_RTOL = 1e-6  # modes whose frequencies agree to this (relative) share a ratio
+MODAL_MATCH_RTOL = 0.10  # a `frequency:` entry farther than this from every cluster: error
+MODAL_RIGID_RTOL = 1e-6  # ω < this · (largest ω of the model): rigid-body mode, no damping
+
+
+@dataclass
+class ModalDampingTable:
+    """The flexible mode clusters of the undamped system at speed 0 with the ratio each got:
+    ``frequency_hz`` (n_c,), ``ratio`` (n_c,) (0: none), ``multiplicity`` (n_c,) modes per
+    cluster, ``n_rigid`` rigid-body modes (undamped)."""
+
+    frequency_hz: np.ndarray
+    ratio: np.ndarray
+    multiplicity: np.ndarray
+    n_rigid: int
+
+
+def _undamped_modes(M: sp.spmatrix, K: sp.spmatrix, model: Model):
+    """All undamped modes of (K, M) at speed 0: (ω² (n_m,), M φ on ``rows`` (n_m', n_m),
+    rows, component of each mode), φ mass-normalised (φᵀ M φ = 1).
+
+    DOFs without mass are condensed statically (K_red = K_mm − K_ms K_ss⁻¹ K_sm, exact since
+    their rows of M are zero, and M φ vanishes on them). Each connected component of
+    |M| + |K| is solved apart (dense ``scipy.linalg.eigh``) so that a mode of one is exactly
+    zero on the others, as in :mod:`windmill_fe.linear`. ARPACK (eigsh) is not used: a
+    single-vector Krylov method can return one copy only of an exactly repeated frequency
+    (the y/z pair of an isotropic rotor), which would leave half the pair undamped."""
+    from scipy.sparse.csgraph import connected_components
+    M, K = sp.csr_matrix(M), sp.csr_matrix(K)
+    massy = np.asarray(abs(M).sum(axis=1)).ravel() > 0
+    n_mass = int(massy.sum())
+    if n_mass > MODAL_DAMPING_MAX_DOFS:
+        raise ModelError([model.problem(
+            model.modal_damping.path, f"modal damping is a dense matrix over the DOFs with mass "
+            f"(and needs their dense eigen-solution): the model has {n_mass} DOFs with mass, at "
+            f"most {MODAL_DAMPING_MAX_DOFS} are supported; use Rayleigh damping (the beams' "
+            "alpha, beta) or a reduced model")])
+    graph = sp.csr_matrix(abs(M) + abs(K))
+    graph.eliminate_zeros()
+    nc, label = connected_components(graph, directed=False)
+    lams, blocks, comps = [], [], []
+    for c in range(nc):
+        idx = np.flatnonzero(label == c)
+        m, s = idx[massy[idx]], idx[~massy[idx]]
+        if m.size == 0:
+            continue  # a massless part (springs only): no modes
+        Kmm = K[m][:, m].toarray()
+        if s.size:
+            Ksm = K[s][:, m].toarray()
+            try:
+                Kss = sla.cho_factor(K[s][:, s].toarray())
+            except np.linalg.LinAlgError:
+                raise ModelError([model.problem(
+                    model.modal_damping.path, "modal damping: some DOFs without mass have no "
+                    "stiffness either (the static condensation K_ss is singular); constrain "
+                    "them")]) from None
+            Kmm = Kmm - Ksm.T @ sla.cho_solve(Kss, Ksm)
+        Mmm = M[m][:, m].toarray()
+        try:
+            lam, Phi = sla.eigh(0.5 * (Kmm + Kmm.T), 0.5 * (Mmm + Mmm.T))
+        except np.linalg.LinAlgError:
+            raise ModelError([model.problem(
+                model.modal_damping.path, "modal damping: the mass matrix of the DOFs with mass "
+                "is not positive definite (eigh failed)")]) from None
+        lams.append(lam)
+        blocks.append((m, Mmm @ Phi))
+        comps.append(np.full(lam.size, len(blocks) - 1))
+    return (np.concatenate(lams) if lams else np.zeros(0)), blocks, \
+        (np.concatenate(comps) if comps else np.zeros(0, int))
+
+
+def _flexible_clusters(omega: np.ndarray, rigid: np.ndarray) -> list[np.ndarray]:
+    """Mode indices grouped by frequency (relative agreement MODAL_CLUSTER_RTOL, chained),
+    flexible modes only, lowest first."""
+    flex = np.flatnonzero(~rigid)
+    flex = flex[np.argsort(omega[flex], kind="stable")]
+    if flex.size == 0:
+        return []
+    w = omega[flex]
+    new = np.r_[True, np.diff(w) > MODAL_CLUSTER_RTOL * w[1:]]
+    return np.split(flex, np.flatnonzero(new)[1:])
+
+
+def modal_damping_matrix(model: Model, system: LinearSystem):
+    """(C_modal (n, n) CSR, :class:`ModalDampingTable`) for ``model.modal_damping``.
+
+    C_modal = Σ_k 2 ζ_k ω_k (M φ_k)(M φ_k)ᵀ over the undamped modes φ_k (speed 0, constrained
+    DOFs removed, φᵀMφ = 1) of the clusters given a ratio, so that φ_jᵀ C_modal φ_k =
+    2 ζ_k ω_k δ_jk: each included mode gets damping ratio ζ_k exactly and the others none
+    (the modal-damping form of the seed's viscous damping, chapter 2; rigid-body modes are
+    never damped). A cluster (the y/z pair of an isotropic shaft) gets one ratio, so C_modal
+    does not depend on the basis the eigen-solver picked within it. Raises ModelError located
+    at the offending ``modal_damping`` entry.
+    """
+    md = model.modal_damping
+    M, _, K, _ = system.matrices_at(0.0)
+    lam, blocks, comp = _undamped_modes(M, K, model)
+    omega = np.sqrt(np.maximum(lam, 0.0))
+    w_ref = float(omega.max()) if omega.size else 0.0
+    rigid = omega < MODAL_RIGID_RTOL * w_ref
+    clusters = _flexible_clusters(omega, rigid)
+    f_c = np.array([omega[c].mean() for c in clusters]) / (2 * np.pi)
+    zeta = np.zeros(len(clusters))
+    given: dict[int, str] = {}
+    problems = []
+
+    def listing(k):
+        return f"mode {k + 1} at {f_c[k]:.6g} Hz"
+
+    for r in md.ratios:
+        if r.mode is not None:
+            k = r.mode - 1
+            if k >= len(clusters):
+                problems.append(model.problem(r.path + ".mode", f"mode {r.mode}: the model has "
+                                f"{len(clusters)} flexible mode clusters (distinct undamped "
+                                f"frequencies at speed 0), the highest at "
+                                f"{f_c[-1] if len(f_c) else 0:.6g} Hz"))
+                continue
+        else:
+            f = r.frequency / (2 * np.pi)
+            if not clusters:
+                problems.append(model.problem(r.path + ".frequency", "the model has no "
+                                              "flexible modes to match"))
+                continue
+            k = int(np.argmin(np.abs(f_c - f)))
+            if abs(f_c[k] - f) > MODAL_MATCH_RTOL * f:
+                problems.append(model.problem(
+                    r.path + ".frequency", f"no model mode within {100 * MODAL_MATCH_RTOL:g} % "
+                    f"of {f:.6g} Hz: the nearest is {listing(k)} "
+                    f"({100 * (f_c[k] / f - 1):+.1f} %)"))
+                continue
+        if k in given:
+            problems.append(model.problem(r.path, f"this entry and {given[k]} both give a "
+                                          f"ratio to {listing(k)}"))
+            continue
+        given[k] = r.path
+        zeta[k] = r.ratio
+    if md.default is not None:
+        if md.modes > len(clusters):
+            problems.append(model.problem(md.path + ".modes", f"modes: {md.modes}, but the model "
+                            f"has {len(clusters)} flexible mode clusters"))
+        rest = [k for k in range(min(md.modes, len(clusters))) if k not in given]
+        zeta[rest] = md.default
+    if problems:
+        raise ModelError(problems)
+    # 2 ζ ω per mode, 0 for rigid-body modes and clusters without a ratio
+    d = np.zeros(omega.size)
+    for k, c in enumerate(clusters):
+        d[c] = 2 * zeta[k] * omega[c]
+    n = system.n
+    rows, cols, vals = [], [], []
+    for b, (m, MPhi) in enumerate(blocks):
+        sel = np.flatnonzero((comp == b) & (d > 0))
+        if sel.size == 0:
+            continue
+        local = sel - np.flatnonzero(comp == b)[0]  # columns of this block's M Φ
+        B = MPhi[:, local]
+        Cb = (B * d[sel]) @ B.T
+        Cb = 0.5 * (Cb + Cb.T)
+        rows.append(np.repeat(m, m.size)); cols.append(np.tile(m, m.size)); vals.append(Cb.ravel())
+    if rows:
+        C = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                          shape=(n, n))
+    else:
+        C = sp.csr_matrix((n, n))
+    table = ModalDampingTable(f_c, zeta, np.array([len(c) for c in clusters], int),
+                              int(rigid.sum()))
+    return C, table

@@ -75,6 +75,31 @@ class Output:
     dofs: tuple[str, ...]  # ("uy", "uz") for radial, or one DOF name
 
 
+@dataclass(frozen=True)
+class ModalRatio:
+    """One ``modal_damping.ratios`` entry: damping ratio ``ratio`` (dimensionless) of the
+    undamped flexible mode cluster nearest to ``frequency`` [rad/s], or of cluster ``mode``
+    (1-based, distinct flexible frequencies at speed 0, lowest first). ``path`` locates it."""
+
+    ratio: float
+    frequency: float | None = None
+    mode: int | None = None
+    path: str = ""
+
+
+@dataclass(frozen=True)
+class ModalDamping:
+    """YAML ``modal_damping:``: viscous modal damping C_modal = Σ_k 2 ζ_k ω_k (M φ_k)(M φ_k)ᵀ
+    added to C at assembly (:func:`windmill_fe.assembly.modal_damping_matrix`). ``default`` ζ
+    applies to the other flexible clusters among the lowest ``modes`` (None: only the listed
+    ones)."""
+
+    ratios: tuple[ModalRatio, ...] = ()
+    default: float | None = None
+    modes: int | None = None
+    path: str = "modal_damping"
+
+
 @dataclass
 class Model:
     """Everything an FE model is, before assembly. Built by :func:`windmill_fe.io.load_model`
@@ -93,6 +118,7 @@ class Model:
     reference_speed: float = 0.0  # rad/s, the default speed of analyses
     speed_range: tuple[float, float] | None = None  # rad/s, default sweep of campbell/response
     analysis: dict[str, Any] = field(default_factory=dict)  # YAML `analysis:` (SI), CLI defaults
+    modal_damping: ModalDamping | None = None  # YAML `modal_damping:`, added to C at assembly
     source: str | None = None  # the file it came from, if any
     raw: dict | None = None  # the validated YAML document (for write-back)
     description: str = ""

@@ -20,7 +20,8 @@ import numpy as np
 from .. import registry
 from ..element import COMMON_FIELDS, AssemblyContext, Field
 from ..errors import ModelError, Problem
-from ..model import DOF_NAMES, Material, Model, NodalForce, Node, Output, Spool, Unbalance
+from ..model import (DOF_NAMES, Material, ModalDamping, ModalRatio, Model, NodalForce, Node,
+                     Output, Spool, Unbalance)
 from .mesh import MeshError, read_mesh
 from .overrides import apply_overrides, parse_override
 from .units import describe
@@ -28,7 +29,8 @@ from .values import ValueReader, _a, _hint, _ranges
 from .yamlnodes import INVALID, LocatedProblem, Locator, compose_located, format_path
 
 TOP_KEYS = ("name", "description", "reference_speed", "speed_range", "materials", "nodes",
-            "spools", "elements", "constraints", "excitation", "outputs", "analysis")
+            "spools", "elements", "constraints", "excitation", "outputs", "analysis",
+            "modal_damping")
 REQUIRED_TOP = ("nodes", "elements")
 
 MATERIAL_FIELDS = {
@@ -73,6 +75,18 @@ ANALYSIS_FIELDS = {
     "speeds": Field("floats", unit="speed", check="nonnegative", doc="speeds [rad/s]"),
     "frequencies": Field("floats", unit="frequency", check="nonnegative",
                          doc="excitation frequencies [rad/s]"),
+}
+MODAL_DAMPING_FIELDS = {
+    "default": Field("float", check="nonnegative",
+                     doc="damping ratio of the other flexible modes among the lowest `modes`"),
+    "modes": Field("int", check="positive", doc="number of lowest flexible mode clusters "
+                   "`default` covers"),
+}
+MODAL_RATIO_FIELDS = {
+    "frequency": Field("float", unit="frequency", check="positive",
+                       doc="undamped frequency the entry is matched to (nearest cluster)"),
+    "mode": Field("int", check="positive", doc="1-based index of the flexible mode cluster"),
+    "ratio": Field("float", required=True, check="nonnegative", doc="damping ratio ζ"),
 }
 _OUTPUT_PAIRS = (("uy", "uz"), ("ry", "rz"))
 _EXPANSIONS = ("chain", "cells")
@@ -133,7 +147,8 @@ class _Reader(ValueReader):
         for key, reader in (("materials", self.materials), ("spools", self.spools),
                             ("nodes", self.nodes), ("elements", self.elements),
                             ("constraints", self.constraints), ("excitation", self.excitation),
-                            ("outputs", self.outputs), ("analysis", self.analysis)):
+                            ("outputs", self.outputs), ("analysis", self.analysis),
+                            ("modal_damping", self.modal_damping)):
             value = tree.get(key)
             if value is INVALID:
                 self.flag_broken(key)
@@ -670,6 +685,67 @@ class _Reader(ValueReader):
             return
         self.model.analysis = {k: v for k, v in conv.items()
                                if v is not None and v is not INVALID}
+
+    def modal_damping(self, path, value) -> None:
+        """``modal_damping: {ratios: [{frequency | mode, ratio}, ...], default, modes}``; the
+        entries are matched to the model's modes at assembly."""
+        what = "modal_damping: ratios, default, modes"
+        conv = self.fields(path, value, MODAL_DAMPING_FIELDS, what, extra=("ratios",))
+        if conv is None:
+            return
+        ok = all(v is not INVALID for v in conv.values())
+        if conv["default"] is not None and conv["default"] is not INVALID:
+            ok &= self.ratio_below_one(path + ("default",), conv["default"])
+        if (conv["default"] is None) != (conv["modes"] is None) and ok:
+            given, missing = ("default", "modes") if conv["modes"] is None else \
+                ("modes", "default")
+            self.error(path, f"{given}: needs {missing}: (default: ζ is the damping ratio of "
+                             "the other flexible mode clusters among the lowest modes: N)")
+            ok = False
+        ratios = []
+        entries = value.get("ratios")
+        if entries is INVALID:
+            ok = False
+        elif entries is None:
+            if conv["default"] is None and ok:
+                self.error(path, "modal_damping needs ratios: (a list of {frequency or mode, "
+                                 "ratio}) or default: with modes:")
+                ok = False
+        elif not isinstance(entries, list):
+            self.error(path + ("ratios",), f"expected a list of {{frequency or mode, ratio}} "
+                                           f"entries, found {describe(entries)}")
+            ok = False
+        else:
+            for i, entry in enumerate(entries):
+                p = path + ("ratios", i)
+                with self.guard(p):
+                    r = self.modal_ratio(p, entry)
+                    ok &= r is not INVALID
+                    ratios.append(r)
+        if ok:
+            self.model.modal_damping = ModalDamping(tuple(ratios), conv["default"],
+                                                    conv["modes"], format_path(path))
+
+    def ratio_below_one(self, p, zeta) -> bool:
+        if zeta >= 1.0:
+            self.error(p, f"expected a damping ratio in [0, 1) (an underdamped mode), found "
+                          f"{zeta:g}")
+            return False
+        return True
+
+    def modal_ratio(self, p, entry):
+        conv = self.fields(p, entry, MODAL_RATIO_FIELDS, "a modal damping ratio: frequency or "
+                           "mode, ratio")
+        if conv is None or any(v is INVALID for v in conv.values()):
+            return INVALID
+        given = [k for k in ("frequency", "mode") if conv[k] is not None]
+        if len(given) != 1:
+            self.error(p, "a modal damping ratio needs exactly one of frequency, mode (found "
+                          f"{' and '.join(given) or 'neither'})")
+            return INVALID
+        if not self.ratio_below_one(p + ("ratio",), conv["ratio"]):
+            return INVALID
+        return ModalRatio(conv["ratio"], conv["frequency"], conv["mode"], format_path(p))
 
 
 # ----------------------------------------------------------------------------- sources
