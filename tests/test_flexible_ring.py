@@ -21,7 +21,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from windmill_fe.problem import SpoolState
-from windmill_fe_elements.fourier_ring import FourierRing, ring_geometry, uniform_gram
+from windmill_fe_elements.fourier_ring import (FourierRing, UniformGram, ring_geometry,
+                                               uniform_gram)
 from windmill_fe_elements.flexible_ring import FlexibleRingContact
 
 RNG = np.random.default_rng(20261213)
@@ -156,6 +157,12 @@ def test_uniform_gram_equals_explicit_sum():
         G = uniform_gram(w, 0.4, F1, F2)
         Gr = np.einsum("kp,tk,kq->tpq", F1.basis(tk), w, F2.basis(tk))
         assert_allclose(G, Gr, rtol=0, atol=1e-12 * np.abs(Gr).max())
+        # the precomputed operator (one FFT + one constant matrix), stacked weights too;
+        # round-off of O(K) sums
+        op = UniformGram(0.4, K, F1, F2)
+        assert_allclose(op(w), Gr, rtol=0, atol=1e-12 * np.abs(Gr).max())
+        assert_allclose(op(np.stack([w, 2 * w])), np.stack([Gr, 2 * Gr]), rtol=0,
+                        atol=2e-12 * np.abs(Gr).max())
 
 
 def test_rotation_and_derivative_operators():
