@@ -59,9 +59,13 @@ def test_cli_update_end_to_end(case, capsys):
     from windmill_fe.updating.sensitivities import block_index, block_modes
     f_back = block_modes(s, block_index(s, ("uy", "rz"))).frequency_hz[:5]
     np.testing.assert_allclose(f_back, f_true, rtol=1e-3)  # within the parameter tolerance
-    # the measured damping went into the beams' Rayleigh coefficients
+    # the measured damping went into the model's modal_damping at the paired modes (issue 7)
+    t = s.modal_damping
+    k = [int(np.argmin(np.abs(t.frequency_hz - f))) for f in res.f_after]
+    np.testing.assert_allclose(t.ratio[k], res.damping_measured, rtol=1e-12)  # written repr
+    np.testing.assert_allclose(res.damping_measured, 0.01, rtol=0.05)  # extracted from ζ = 1 %
     beams = [e for e in m.elements if e.type_name == "timoshenko_beam"]
-    assert all(e.params["alpha"] > 0 or e.params["beta"] > 0 for e in beams)
+    assert all(e.params["alpha"] == 0 and e.params["beta"] == 0 for e in beams)
 
 
 def test_cli_update_bad_params_exit_2(case, capsys, tmp_path):

@@ -158,3 +158,51 @@ def test_covariance_matches_monte_carlo():
     assert np.all((ratio > 0.65) & (ratio < 1.35)), ratio
     # and the estimates are unbiased to their standard error
     assert np.all(np.abs(est.mean(0) - truth) < 3 * std / np.sqrt(30))
+
+
+def test_write_model_puts_measured_damping_into_modal_damping(synthetic, tmp_path):
+    # issue 7: exact synthetic modes with a different damping ratio per mode; the written
+    # model's modal_damping gives back exactly those ratios on the paired modes
+    m, ps, truth, modes_true, meas = synthetic
+    # mode 3 (261 Hz) "not measured": it lies between paired modes and gets their mean
+    zeta = np.array([0.01, 0.015, 0.02, 0.005])
+    f_true = modes_true.frequency_hz[[0, 1, 3, 4]]
+    data = ModalData(f_true, zeta)
+    r = update(m, data, ps, objective="frequencies")
+    assert r.success and r.damping_written == "modal"
+    np.testing.assert_allclose(r.f_after, f_true, rtol=1e-6)  # three parameters, four modes
+    path = r.write_model(tmp_path / "damped.yaml")
+    text = path.read_text()
+    assert "modal_damping:" in text and "alpha: 0.0" in text
+    back = wf.load_model(path)
+    s = wf.assemble(back)
+    md = wf.linear.modal(s, 0.0, 14)
+    fz = np.abs(md.eigenvalues) / (2 * np.pi)   # undamped frequency of each damped mode
+    z = -md.eigenvalues.real / np.abs(md.eigenvalues)
+    for f, zk in zip(r.f_after, zeta):
+        near = np.flatnonzero(np.abs(fz / f - 1) < 1e-6)  # the y/z pair of the paired mode
+        assert near.size == 2, (f, fz)
+        # eigen-solver round-off on ζ (measured ~1e-11 relative); 9 digits written for f
+        np.testing.assert_allclose(z[near], zk, rtol=1e-8)
+    # the model's other modes below the highest paired one get the mean (the FRF objective's
+    # convention for unpaired modes); no Rayleigh damping is left in the beams
+    table = s.modal_damping
+    top = np.flatnonzero(table.ratio > 0).max()
+    paired = [int(np.argmin(np.abs(table.frequency_hz - f))) for f in r.f_after]
+    others = [k for k in range(top + 1) if k not in paired]
+    assert others == [2]
+    np.testing.assert_allclose(table.ratio[others], np.mean(zeta), rtol=1e-12)  # written repr
+    near3 = np.flatnonzero(np.abs(fz / table.frequency_hz[2] - 1) < 1e-6)
+    np.testing.assert_allclose(z[near3], np.mean(zeta), rtol=1e-8)
+    assert np.all(table.ratio[top + 1:] == 0)
+    beams = [e for e in back.elements if "alpha" in type(e).fields]
+    assert beams and all(e.params["alpha"] == 0 and e.params["beta"] == 0 for e in beams)
+    # on request, the previous behaviour: a Rayleigh fit in the beams, no modal_damping
+    r2 = update(m, data, ps, objective="frequencies", write_damping="rayleigh")
+    back2 = wf.load_model(r2.write_model(tmp_path / "rayleigh.yaml"))
+    assert r2.damping_written == "rayleigh" and back2.modal_damping is None
+    b2 = [e for e in back2.elements if "alpha" in type(e).fields]
+    np.testing.assert_allclose([b2[0].params["alpha"], b2[0].params["beta"]], r2.rayleigh,
+                               rtol=1e-12)
+    with pytest.raises(ValueError, match="write_damping must be"):
+        update(m, data, ps, objective="frequencies", write_damping="viscous")

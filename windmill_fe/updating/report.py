@@ -69,10 +69,14 @@ def write_report(result, out_dir, *, measured_frf=None, model_frfs=None, estimat
              f"{'converged' if result.success else 'NOT converged'} ({result.message}); "
              f"{result.nfev} evaluations; cost {result.cost:.6g}; residual sigma "
              f"{result.sigma:.3g}", "", result.table(), ""]
-    if result.rayleigh:
+    written = getattr(result, "damping_written", "")
+    if written == "modal":
+        lines += ["Measured modal damping written to the updated model's modal_damping: (one "
+                  "ratio per paired mode at its model frequency; the beams' Rayleigh alpha, "
+                  "beta set to 0).", ""]
+    elif written == "rayleigh" and result.rayleigh:
         lines += [f"Measured modal damping written as Rayleigh damping: alpha = "
-                  f"{result.rayleigh[0]:.5g} 1/s, beta = {result.rayleigh[1]:.5g} s (the model "
-                  "format has no modal-damping option).", ""]
+                  f"{result.rayleigh[0]:.5g} 1/s, beta = {result.rayleigh[1]:.5g} s.", ""]
     if mac_after is not None:
         fig = mac_plot(mac_after, f_measured=result.f_measured, f_model=f_model,
                        title="MAC measured vs updated model")

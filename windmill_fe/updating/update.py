@@ -18,13 +18,19 @@ regularisation adds √α (x − x₀). The parameter covariance is σ² (JᵀJ)
 without the regularisation rows), σ the given noise level of one residual or the estimate
 √(2 cost / (m − n)).
 
-Modal damping: the model format has no modal-damping option; the measured damping ratios are
-fitted by Rayleigh damping ζ(ω) = α/(2ω) + βω/2 (non-negative least squares) and written to
-the ``alpha``/``beta`` keys of the beam elements, the per-mode values as a comment and in the
-result.
+Modal damping (``write_damping``): "modal" (default) writes the measured damping ratios into
+the updated model's ``modal_damping:`` (docs/model-format.md), one entry per paired mode keyed
+by the updated model's paired frequency, plus ``default:`` their mean over the other flexible
+mode clusters up to the highest paired one (as the FRF objective treats unpaired modes); the
+beams' Rayleigh ``alpha``/``beta`` are set to 0 so that the paired modes of the written model
+have exactly the measured ratios (other dampers, e.g. bearings, still add theirs). "rayleigh":
+the previous behaviour, ζ(ω) = α/(2ω) + βω/2 fitted by non-negative least squares and written
+to the beams' ``alpha``/``beta`` (the fit is in ``UpdateResult.rayleigh`` either way). False:
+the damping of the model is left as it is.
 """
 from __future__ import annotations
 
+import copy
 import io as _io
 import sys
 from dataclasses import dataclass, field
@@ -191,6 +197,8 @@ class UpdateResult(Result):
     rayleigh: list
     model_yaml: str = ""
     dofs: list = field(default_factory=list)
+    #: how the measured damping went into ``model_yaml``: "modal", "rayleigh" or ""
+    damping_written: str = ""
 
     _arrays: ClassVar = ("initial", "values", "std", "covariance", "f_measured", "f_before",
                          "f_after", "mac_before", "mac_after", "damping_measured")
@@ -244,6 +252,47 @@ def _rayleigh(f_hz, zeta) -> list:
     s = np.array([w.min() * 2, 2 / w.max()])  # column scaling for a well-posed NNLS
     coef, _ = nnls(A * s, np.asarray(zeta))
     return [float(coef[0] * s[0]), float(coef[1] * s[1])]
+
+
+def _beam_entries(model: Model, raw: dict):
+    """The raw YAML entries of the elements with Rayleigh ``alpha``/``beta`` keys (beams)."""
+    seen = set()
+    for el in model.elements:
+        fields = getattr(type(el), "fields", {})
+        yp = getattr(el, "yaml_path", None)
+        if yp and "alpha" in fields and "beta" in fields:
+            i = parse_override(yp + "=0")[0][1]
+            if i not in seen:
+                seen.add(i)
+                yield raw["elements"][i]
+
+
+def _modal_damping_yaml(model: Model, raw: dict, f_paired, zeta) -> tuple[dict, list]:
+    """``modal_damping:`` of the updated model: the measured ζ of each paired mode keyed by its
+    model frequency [Hz] (9 digits), ``default`` their mean over the other flexible clusters
+    up to the highest paired one; and the header lines. ``raw`` is the written-back tree."""
+    from ..assembly import assemble
+    from ..io.loader import load_model
+    ok = np.isfinite(zeta) & np.isfinite(f_paired)
+    ratios = [{"frequency": f"{f:.9g} Hz", "ratio": float(z)}
+              for f, z in zip(np.asarray(f_paired)[ok], np.asarray(zeta)[ok])]
+    md = {"ratios": ratios}
+    header = ["measured modal damping written to modal_damping (the beams' Rayleigh alpha, "
+              "beta set to 0):"]
+    header += [f"  {r['frequency']}: zeta = {r['ratio']:.5g}" for r in ratios]
+    if not ratios:
+        return md, header
+    # the cluster index of the highest paired mode in the full model (all DOFs, speed 0)
+    probe = copy.deepcopy(raw)
+    probe["modal_damping"] = md
+    table = assemble(load_model(model.source, text=_dump_yaml(probe, []))).modal_damping
+    top = int(np.flatnonzero(table.ratio > 0).max()) + 1 if np.any(table.ratio > 0) else 0
+    if top > int(np.sum(table.ratio > 0)):  # some clusters below the top are not paired
+        md["default"] = float(np.mean([r["ratio"] for r in ratios]))
+        md["modes"] = top
+        header.append(f"  the other flexible modes of the lowest {top} clusters: zeta = "
+                      f"{md['default']:.5g} (the mean)")
+    return md, header
 
 
 def _dump_yaml(raw: dict, header: Sequence[str]) -> str:
@@ -411,7 +460,7 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
            fmin: float | None = None, fmax: float | None = None, damping=None,
            start=None, noise_sigma: float | None = None, n_candidates: int | None = None,
            max_nfev: int = 200, rigid_tol: float = 1e-5, pairing: str = "auto",
-           write_damping: bool = True, progress: bool | None = None) -> UpdateResult:
+           write_damping: bool | str = "modal", progress: bool | None = None) -> UpdateResult:
     """Update ``params`` of ``model`` so that it matches ``measured``.
 
     Parameters
@@ -442,6 +491,10 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
     pairing
         "auto": MAC assignment (frequency only, order-preserving, with fewer than two measured
         DOFs); "order": the k-th measured with the k-th model mode of the block.
+    write_damping
+        How measured damping ratios go into the updated model YAML: "modal" (True, default:
+        ``modal_damping:`` entries at the paired frequencies), "rayleigh" (the beams' alpha,
+        beta) or False (see the module docstring).
     progress
         One status line per evaluation on stderr (default: when stderr is a terminal).
     """
@@ -505,25 +558,36 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
         fm = fb = fa = mb = ma = zeta = np.zeros(0)
     rayleigh: list = []
     yaml_text = ""
+    written = ""
+    mode = "modal" if write_damping is True else (write_damping or "")
+    if mode not in ("", "modal", "rayleigh"):
+        raise ValueError(f"write_damping must be 'modal', 'rayleigh' or False, found "
+                         f"{write_damping!r}")
+    ok = np.isfinite(zeta)
+    if ok.sum() >= 1:
+        rayleigh = _rayleigh(np.asarray(fm)[ok], np.asarray(zeta)[ok])
     if model.raw is not None:
         raw = pset.write_back(values)
         header = [f"updated by windmill_fe.updating.update ({objective}) from "
                   f"{model.source or model.name}"]
         header += [f"  {n} = {v:.9g} (std {s:.3g}, initial {a:.9g})"
                    for n, v, s, a in zip(pset.names, values, std, pset.initial)]
-        if write_damping and zeta.size:
-            rayleigh = _rayleigh(fm, zeta)
-            header.append("measured modal damping (the model format has no modal damping; "
-                          "Rayleigh fit written to the beams' alpha, beta):")
+        if mode == "modal" and ok.any():
+            for entry in _beam_entries(model, raw):
+                entry["alpha"], entry["beta"] = 0.0, 0.0
+            raw.pop("modal_damping", None)
+            raw["modal_damping"], lines = _modal_damping_yaml(model, raw, fa, zeta)
+            header += lines
+            written = "modal"
+        elif mode == "rayleigh" and rayleigh:
+            header.append("measured modal damping (Rayleigh fit written to the beams' alpha, "
+                          "beta):")
             header += [f"  mode {k + 1}: {f:.6g} Hz, zeta = {z:.5g}"
                        for k, (f, z) in enumerate(zip(fm, zeta))]
             header.append(f"  alpha = {rayleigh[0]:.6g} 1/s, beta = {rayleigh[1]:.6g} s")
-            for i, el in enumerate(model.elements):
-                fields = getattr(type(el), "fields", {})
-                yp = getattr(el, "yaml_path", None)
-                if yp and "alpha" in fields and "beta" in fields:
-                    entry = raw["elements"][parse_override(yp + "=0")[0][1]]
-                    entry["alpha"], entry["beta"] = rayleigh
+            for entry in _beam_entries(model, raw):
+                entry["alpha"], entry["beta"] = rayleigh
+            written = "rayleigh"
         yaml_text = _dump_yaml(raw, header)
     res = UpdateResult(names=pset.names, kinds=[p.kind for p in pset.params],
                        initial=pset.initial, values=values, std=std, covariance=cov,
@@ -533,7 +597,7 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
                        f_after=np.asarray(fa, float), mac_before=np.asarray(mb, float),
                        mac_after=np.asarray(ma, float), damping_measured=np.asarray(zeta, float),
                        rayleigh=rayleigh, model_yaml=yaml_text,
-                       dofs=list(dofs) if dofs is not None else [])
+                       dofs=list(dofs) if dofs is not None else [], damping_written=written)
     res.model = model1  # the updated model object (not saved)
     res.modes = modes1
     res.modes_before = modes0
