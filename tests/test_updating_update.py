@@ -197,8 +197,14 @@ def test_write_model_puts_measured_damping_into_modal_damping(synthetic, tmp_pat
     assert np.all(table.ratio[top + 1:] == 0)
     beams = [e for e in back.elements if "alpha" in type(e).fields]
     assert beams and all(e.params["alpha"] == 0 and e.params["beta"] == 0 for e in beams)
+    # updating the written model again (it has modal_damping: not used by the updating itself)
+    # replaces its modal_damping with the new measured one
+    r3 = update(back, data, ps, objective="frequencies")
+    np.testing.assert_allclose(r3.f_after, r.f_after, rtol=1e-6)  # the same optimum
+    t3 = wf.assemble(wf.load_model(r3.write_model(tmp_path / "again.yaml"))).modal_damping
+    np.testing.assert_allclose(t3.ratio[:5], table.ratio[:5], rtol=1e-12)
     # on request, the previous behaviour: a Rayleigh fit in the beams, no modal_damping
-    r2 = update(m, data, ps, objective="frequencies", write_damping="rayleigh")
+    r2 = update(back, data, ps, objective="frequencies", write_damping="rayleigh")
     back2 = wf.load_model(r2.write_model(tmp_path / "rayleigh.yaml"))
     assert r2.damping_written == "rayleigh" and back2.modal_damping is None
     b2 = [e for e in back2.elements if "alpha" in type(e).fields]

@@ -25,12 +25,14 @@ mode clusters up to the highest paired one (as the FRF objective treats unpaired
 beams' Rayleigh ``alpha``/``beta`` are set to 0 so that the paired modes of the written model
 have exactly the measured ratios (other dampers, e.g. bearings, still add theirs). "rayleigh":
 the previous behaviour, ζ(ω) = α/(2ω) + βω/2 fitted by non-negative least squares and written
-to the beams' ``alpha``/``beta`` (the fit is in ``UpdateResult.rayleigh`` either way). False:
-the damping of the model is left as it is.
+to the beams' ``alpha``/``beta`` (the fit is in ``UpdateResult.rayleigh`` either way). Both
+replace a ``modal_damping:`` the model already had. False: the damping of the model is left as
+it is. The model's own ``modal_damping`` plays no part in the updating itself (M and K only).
 """
 from __future__ import annotations
 
 import copy
+import dataclasses
 import io as _io
 import sys
 from dataclasses import dataclass, field
@@ -501,6 +503,11 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
     if objective not in OBJECTIVES:
         raise ValueError(f"unknown objective {objective!r}; expected one of "
                          f"{', '.join(OBJECTIVES)}")
+    if model.modal_damping is not None:
+        # updating uses M and K only (damping comes from the measurements): skip the model's
+        # modal damping, whose assembly needs a full eigen-solution per evaluation and whose
+        # frequency entries need not match the trial models' modes
+        model = dataclasses.replace(model, modal_damping=None)
     pset = params if isinstance(params, ParameterSet) else ParameterSet(list(params), model)
     if pset.model is not model:
         pset = ParameterSet(pset.params, model)
@@ -580,6 +587,7 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
             header += lines
             written = "modal"
         elif mode == "rayleigh" and rayleigh:
+            raw.pop("modal_damping", None)  # replaced by the Rayleigh fit
             header.append("measured modal damping (Rayleigh fit written to the beams' alpha, "
                           "beta):")
             header += [f"  mode {k + 1}: {f:.6g} Hz, zeta = {z:.5g}"
