@@ -186,3 +186,50 @@ def test_too_many_dofs_is_refused(monkeypatch):
     monkeypatch.setattr(assembly, "MODAL_DAMPING_MAX_DOFS", 100)  # the shaft has 126 DOFs
     with pytest.raises(ModelError, match=r"the model has 126 DOFs with mass, at most 100"):
         wf.assemble(m)
+
+
+
+def test_uncoupled_part_with_a_massless_node():
+    # the shaft plus an uncoupled stator: a 0.5 kg mass on two 1e5 N/m springs in series
+    # through a massless node (condensed statically): ω = √(k/2 / m) = 316.23 rad/s (50.33 Hz)
+    text = FREE_FREE.replace("\nelements:\n", """
+  - {id: 30, x: 2.0}
+  - {id: 31, x: 2.0}
+elements:
+  - {type: point_mass, node: 30, mass: 0.5, dofs: [uy, uz]}
+  - {type: bearing, nodes: [30, 31], k: 1.0e5}
+  - {type: bearing, nodes: [31], k: 1.0e5}
+""").replace("\noutputs:", """
+modal_damping:
+  ratios:
+    - {frequency: 50 Hz, ratio: 0.03}
+    - {frequency: 55 Hz, ratio: 0.01}
+outputs:""")
+    s = wf.assemble(wf.load_model("stator.yaml", text=text))
+    f_stator = np.sqrt(0.5e5 / 0.5) / (2 * np.pi)
+    t = s.modal_damping
+    # closed form of the condensed stator mode (round-off of the condensation, ~1e-15)
+    assert_allclose(t.frequency_hz[0], f_stator, rtol=1e-12)
+    assert_allclose(t.ratio[:2], [0.03, 0.01], rtol=0) and list(t.multiplicity[:2]) == [2, 2]
+    z = _zeta(linear.modal(s, 0.0, 4))
+    assert_allclose(z, [0.03, 0.03, 0.01, 0.01], rtol=1e-9)  # eigen-solver round-off
+    # the two parts stay uncoupled (exact zeros), the massless node has no damping at all
+    stator = [s.index(n, d) for n in (30, 31) for d in ("uy", "uz")]
+    shaft = np.setdiff1d(np.arange(s.n), stator)
+    C = s.C.toarray()
+    assert not C[np.ix_(shaft, stator)].any() and not C[stator[2:]].any()
+
+
+def test_python_built_modal_damping():
+    # the dataclasses without a YAML file: same matrix, errors carry the given path
+    import dataclasses
+    from windmill_fe.model import ModalDamping, ModalRatio
+    base = dataclasses.replace(load(""), locate=None, source=None)
+    md = ModalDamping((ModalRatio(0.01, frequency=2 * np.pi * 55.5), ModalRatio(0.02, mode=2),
+                       ModalRatio(0.005, frequency=1881.5)))
+    s = wf.assemble(dataclasses.replace(base, modal_damping=md))
+    ref = wf.assemble(load(DAMPING))
+    assert_allclose(s.C.toarray(), ref.C.toarray(), rtol=0, atol=0)  # same numbers, same path
+    bad = ModalDamping((ModalRatio(0.01, mode=99, path="my.entry"),))
+    with pytest.raises(ModelError, match=r"my\.entry\.mode: mode 99: the model has 80"):
+        wf.assemble(dataclasses.replace(base, modal_damping=bad))
