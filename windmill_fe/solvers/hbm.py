@@ -161,6 +161,9 @@ class _SlaveOperator:
                 ab = np.zeros((2 * kl + ku + 1, n))
                 ab[brow, bcol] = self.pattern.data[name]
                 self.band[name] = ab
+                self.band[name + "t"] = np.ascontiguousarray(ab.T)    # (n, ldab)
+            self._work = np.empty_like(self.band["Kt"])
+            self._work_d = np.empty_like(self.band["Kt"])
 
     def factor_all(self, ws, speed, where):
         """Factorizations of Z_ss(ω) in the RCM order for every frequency in ``ws`` at
@@ -180,8 +183,15 @@ class _SlaveOperator:
                     raise _SingularAt(i, exc) from exc
             return lus
         b, kl, ku = self.band, self.kl, self.ku
-        Db = b["C"] + speed * b["G"]
-        for i, wk in enumerate(np.asarray(ws, float)):
+        w = np.asarray(ws, float)
+        # band storage of Z_ss(ω_k) as an (n, ldab) C-order block whose transpose is the
+        # Fortran-ordered (ldab, n) array LAPACK factorizes in place; built with in-place
+        # operations on a kept work array (fresh temporaries of this size cost more than the
+        # factorization: page faults)
+        tmp = self._work
+        Dt = np.multiply(b["Gt"], speed, out=self._work_d)
+        np.add(Dt, b["Ct"], out=Dt)
+        for i, wk in enumerate(w):
             if wk == 0 and self._static is not None:   # K_ss: the same at every speed
                 lus.append(self._static)
                 continue
@@ -189,10 +199,12 @@ class _SlaveOperator:
                 lu, piv, info = lapack.dgbtrf(np.array(b["K"], order="F"), kl, ku,
                                               overwrite_ab=1)
             else:
-                ab = np.empty(b["K"].shape, complex, order="F")
-                ab.real = b["K"] - (wk * wk) * b["M"]
-                ab.imag = wk * Db
-                lu, piv, info = lapack.zgbtrf(ab, kl, ku, overwrite_ab=1)
+                ab = np.empty(b["Kt"].shape, complex)
+                np.multiply(b["Mt"], -wk * wk, out=tmp)
+                np.add(tmp, b["Kt"], out=tmp)
+                ab.real = tmp
+                np.multiply(Dt, wk, out=ab.imag)
+                lu, piv, info = lapack.zgbtrf(ab.T, kl, ku, overwrite_ab=1)
             if info != 0 or not np.all(np.isfinite(lu[kl + ku])):
                 raise _SingularAt(i, RuntimeError(
                     f"{where} at {wk:.6g} rad/s: singular matrix (band LU, info {info})"))
@@ -1049,7 +1061,7 @@ class HarmonicBalance:
 
     # ------------------------------------------------------------------ solutions
     def solution(self, y, lam, stability: bool = True, iterations: int = 0,
-                 **hill_options) -> PeriodicSolution:
+                 _residual_norm: float | None = None, **hill_options) -> PeriodicSolution:
         """The :class:`PeriodicSolution` of unknowns y at λ (q on all DOFs over one period on
         the AFT grid; harmonics X_k; Hill exponents and ``stable`` if ``stability``)."""
         lam = float(lam)
@@ -1068,7 +1080,9 @@ class HarmonicBalance:
         outputs = {k: list(v) for k, v in self.system.outputs.items()}
         return PeriodicSolution(parameter=lam, speed=speed, nu=self.nu, method="hbm", t=t, q=q,
                                 harmonics=X, frequencies=self.frequencies(speed), stable=stable,
-                                exponents=exps, residual_norm=self.residual_norm(y, lam),
+                                exponents=exps, residual_norm=(self.residual_norm(y, lam)
+                                                          if _residual_norm is None
+                                                          else float(_residual_norm)),
                                 iterations=int(iterations), outputs=outputs,
                                 parameter_name=self.parameter.name)
 
@@ -1144,5 +1158,6 @@ class HarmonicBalance:
         """Newton solve at λ from ``y0`` (default: the linear response) → PeriodicSolution.
         Raises :class:`windmill_fe.ConvergenceError` if ‖R‖∞ does not reach ``tol``.
         ``pack(solution.harmonics)`` gives the unknowns y back (e.g. to restart)."""
-        y, it, _ = self.newton(lam, y0, tol, max_iter)
-        return self.solution(y, lam, stability=stability, iterations=it, **hill_options)
+        y, it, ninf = self.newton(lam, y0, tol, max_iter)
+        return self.solution(y, lam, stability=stability, iterations=it,
+                             _residual_norm=ninf, **hill_options)
