@@ -79,17 +79,44 @@ def _summary(name, br, t):
           f" ms/point){st}; folds at {folds}; {br.n_evaluations} evaluations; {br.status}")
 
 
+def _one_blas_thread():
+    """BLAS limited to one thread (threadpoolctl): on the shared 2-core machine two OpenBLAS
+    threads made even vector norms of the 27 302-unknown HBM ~100× slower (busy waiting), and
+    every solver here is single-threaded at heart (SuperLU, small dense LAPACK)."""
+    from threadpoolctl import threadpool_limits
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def bench_branch_4dof_hbm(args):
-    """Table 4.1 (γ_m = 0.5, h = 2): HBM H = 10 with Hill stability at every point."""
+    """Table 4.1 (γ_m = 0.5, h = 2): HBM H = 10 with Hill stability at every point (target
+    < 1 s). Baselines in the same process: the branch without stability, and with the Hill
+    basis H = 10 given explicitly (no convergence check: the previous default). Best of 3,
+    wall and CPU."""
     HB = _hbm()
-    print("4-DOF rotor/stator, Table 4.1, Ω ∈ [0.2, 3], HBM")
+    print("4-DOF rotor/stator, Table 4.1, Ω ∈ [0.2, 3], HBM H = 10 (best of 3, 1 BLAS thread)")
     prob = jeffcott()
-    for H, stab in ((10, False), (10, True)) if not args.quick else ((10, False),):
-        hb = HB(prob, harmonics=H)
-        t = time.perf_counter()
-        br = continue_branch(hb, 0.2, 3.0, progress=False, stability=stab)
-        _summary(f"HBM H={H} {'+ Hill' if stab else '(no stability)'}", br,
-                 time.perf_counter() - t)
+    variants = [("HBM H=10 (no stability)", False, None),
+                ("HBM H=10 + Hill (default: checked H=3/5)", True, None),
+                ("HBM H=10 + Hill (full basis H=10)", True, {"harmonics": 10})]
+    if args.quick:
+        variants = variants[:2]
+    best = {}
+    with _one_blas_thread():
+        for rep in range(1 if args.quick else 3):
+            for name, stab, hill in variants:
+                hb = HB(prob, harmonics=10, hill=hill)
+                t0, c0 = time.perf_counter(), time.process_time()
+                br = continue_branch(hb, 0.2, 3.0, progress=False, stability=stab)
+                wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+                if name not in best or wall < best[name][0]:
+                    best[name] = (wall, cpu, br)
+    for name, (wall, cpu, br) in best.items():
+        _summary(name, br, wall)
+        print(f"  {'':34s} {cpu:8.2f} s CPU")
+    if len(best) == 3:
+        w = [v[0] for v in best.values()]
+        print(f"  Hill share: {w[1] - w[0]:.2f} s (checked) vs {w[2] - w[0]:.2f} s (full basis): "
+              f"{(w[2] - w[0]) / max(w[1] - w[0], 1e-9):.1f}x; whole branch {w[2] / w[1]:.2f}x")
 
 
 def bench_branch_4dof_shooting(args):
@@ -370,35 +397,97 @@ def _rig_refined(count=401):
 def bench_hbm_condensation(args):
     """Exact harmonic condensation vs full-DOF HBM on the rig FE model (set-up A + disc/stator
     rub): 166 DOFs (shipped mesh) and 1606 DOFs (shaft refined to 2.5 mm), H = 8, the same 15
-    Newton solves 15.5…17.25 Hz (natural continuation through the onset of rub); wall and CPU
-    time (the CPU ratio is the speed-up: wall time on a shared machine includes waiting) and
-    the largest difference between the two solutions. Target (issue 4): condensation ≥ 10× faster
-    than full HBM at ≥ 1000 DOFs."""
+    Newton solves 15.5…17.25 Hz (natural continuation through the onset of rub), BLAS limited
+    to one thread for both (see _one_blas_thread), each timed twice (best kept); wall and CPU
+    time and the largest difference between the two solutions. Then the full form's own
+    resolution at the last speed: the full Newton step from the condensed solution (its
+    residual is at the full form's rounding floor, so the two differ within that). Target
+    (issue 4): condensation ≥ 10× faster than full HBM at ≥ 1000 DOFs."""
     HB = _hbm()
-    print("rig FE model + ring contact, HBM H = 8, 15 speeds 15.5 -> 17.25 Hz: condensed vs full")
+    print("rig FE model + ring contact, HBM H = 8, 15 speeds 15.5 -> 17.25 Hz: condensed vs full"
+          " (1 BLAS thread, best of 2)")
     sizes = [41, 401] if not args.quick else [41]
+    speeds = 2 * np.pi * np.arange(15.5, 17.26, 0.125)
     for count in sizes:
         prob = _rig_refined(count)
         times, sols = {}, {}
-        for cond in (True, False):
-            hb = HB(prob, harmonics=8, condensed=cond)
-            y, out = None, []
-            t0, c0 = time.perf_counter(), time.process_time()
-            for f in np.arange(15.5, 17.26, 0.125):
-                sol = hb.solve(2 * np.pi * f, y, stability=False, tol=1e-12)
-                y = hb.pack(sol.harmonics)
-                out.append(sol)
-            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-            times[cond], sols[cond] = cpu, out
-            n_unk = hb.n_unknowns
-            print(f"  {prob.n:5d} DOFs, {'condensed' if cond else 'full     '} "
-                  f"({n_unk:6d} unknowns): {wall:7.2f} s wall, {cpu:7.2f} s CPU "
-                  f"({1e3 * cpu / len(out):7.1f} ms CPU/speed, "
-                  f"{sum(s.iterations for s in out)} Newton iterations)")
-        diff = max(np.abs(a.harmonics - b.harmonics).max() / np.abs(b.harmonics).max()
-                   for a, b in zip(sols[True], sols[False]))
-        print(f"      speed-up (CPU) {times[False] / times[True]:5.1f}x; max relative difference "
+        with _one_blas_thread():
+            for rep in range(2):
+                for cond in (True, False):
+                    hb = HB(prob, harmonics=8, condensed=cond)
+                    y, out = None, []
+                    t0, c0 = time.perf_counter(), time.process_time()
+                    for w in speeds:
+                        sol = hb.solve(w, y, stability=False, tol=1e-12)
+                        y = hb.pack(sol.harmonics)
+                        out.append(sol)
+                    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+                    if cond not in times or wall < times[cond][0]:
+                        times[cond], sols[cond] = (wall, cpu, hb.n_unknowns), out
+            for cond in (True, False):
+                wall, cpu, n_unk = times[cond]
+                out = sols[cond]
+                print(f"  {prob.n:5d} DOFs, {'condensed' if cond else 'full     '} "
+                      f"({n_unk:6d} unknowns): {wall:7.2f} s wall, {cpu:7.2f} s CPU "
+                      f"({1e3 * wall / len(out):7.1f} ms/speed, "
+                      f"{sum(s.iterations for s in out)} Newton iterations)")
+            diff = max(np.abs(a.harmonics - b.harmonics).max() / np.abs(b.harmonics).max()
+                       for a, b in zip(sols[True], sols[False]))
+            full = HB(prob, harmonics=8, condensed=False)
+            yc = full.pack(sols[True][-1].harmonics)
+            R, J = full.residual_and_jacobian(yc, speeds[-1])
+            import scipy.sparse.linalg as spla
+            step = np.abs(spla.splu(J.tocsc()).solve(-R)).max() / np.abs(yc).max()
+            floor = full.roundoff_floor(yc, speeds[-1])
+        print(f"      speed-up {times[False][0] / times[True][0]:5.1f}x wall, "
+              f"{times[False][1] / times[True][1]:5.1f}x CPU; max relative difference "
               f"{diff:.1e}; max rotor amplitude {1e3 * sols[True][-1].amplitude('rotor'):.3f} mm")
+        print(f"      full form at the condensed solution: ‖R‖∞ = {np.abs(R).max():.1e} (its "
+              f"rounding floor {floor:.1e}), Newton step {step:.1e} relative")
+
+
+def bench_run_up_delay(args):
+    """Case A (Table 4.1, γ_m = 0, smooth_linear): the run-up's jump lags the continuation's
+    fold Ω_f by the slow-passage delay of a saddle-node, ΔΩ ∝ Ω̇^{2/3}. Fold from HBM (H = 3)
+    continuation; sweeps 1.5 → 1.7 from the stable rub branch at Ω̇ = 1e-3 (Table 4.1) and
+    its ½, ¼, ⅛; delay of the jump (TimeHistory.jump_speeds: steepest drop of the envelope),
+    its ratio per halving (2^{-2/3} = 0.63 for the 2/3 law) and the normal form's prediction
+    2.338 (κ²/4)^{-1/3} Ω̇^{2/3} (κ from Hill's critical exponent −κ √(Ω_f − Ω))."""
+    from windmill_fe.solvers.stability import hill_stability
+    from windmill_fe.solvers.time import sweep
+    HB = _hbm()
+    print("case A run-up past the fold (slow-passage delay), HBM fold vs LSODA sweeps")
+    prob = jeffcott(gamma_m=0.0)
+    hb = HB(prob, harmonics=3)
+    br = continue_branch(hb, 0.2, 3.0, progress=False, stability=False)
+    wf = max(f["parameter"] for f in br.folds)
+    near = [i for i in range(br.n_points) if abs(br.parameters[i] - 1.5) < 0.05]
+    i = max(near, key=lambda i: br.amplitude("rotor")[i])
+    y, _, _ = hb.newton(1.5, br.states[i])
+    X = hb.harmonics_of(y, 1.5)
+    x0 = np.concatenate([X.sum(axis=1).real, (X * (1j * hb.harmonics * 1.5)).sum(axis=1).real])
+    yk = y
+    for d in (1e-2, 1e-3, 1e-4, 5e-5):
+        yk, _, _ = hb.newton(wf - d, yk, tol=1e-12)
+    kappa = abs(hill_stability(hb, yk, wf - 5e-5).max_real) / np.sqrt(5e-5)
+    print(f"  fold Ω_f = {wf:.5f} (HBM H = 3); critical exponent −κ √(Ω_f − Ω), κ = {kappa:.4f}")
+    rates = [1e-3, 5e-4, 2.5e-4, 1.25e-4] if not args.quick else [1e-3]
+    prev = None
+    for rate in rates:
+        t0 = time.perf_counter()
+        th = sweep(prob, 1.5, 1.7, rate, x0=x0, progress=False)
+        jumps = th.jump_speeds("rotor")
+        wall = time.perf_counter() - t0
+        if jumps.size != 1:
+            print(f"  Ω̇ = {rate:.3g}: {jumps.size} jumps ({jumps}), {wall:.1f} s")
+            continue
+        d = jumps[0] - wf
+        pred = 2.338 * (kappa ** 2 / 4) ** (-1 / 3) * rate ** (2 / 3)
+        ratio = f", ratio to the previous {d / prev:.3f}" if prev else ""
+        print(f"  Ω̇ = {rate:9.3g}: jump at {jumps[0]:.4f}, delay {d:.4f} ({100 * d / wf:+.2f} % "
+              f"of Ω_f){ratio}; normal form {pred:.4f} (measured/predicted {d / pred:.2f}); "
+              f"{wall:.1f} s")
+        prev = d
 
 
 def main(argv=None) -> int:
