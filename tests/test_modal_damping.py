@@ -233,3 +233,23 @@ def test_python_built_modal_damping():
     bad = ModalDamping((ModalRatio(0.01, mode=99, path="my.entry"),))
     with pytest.raises(ModelError, match=r"my\.entry\.mode: mode 99: the model has 80"):
         wf.assemble(dataclasses.replace(base, modal_damping=bad))
+
+
+def test_subspace_iteration_path_matches_dense(shafts, monkeypatch):
+    # components above MODAL_DENSE_MAX_DOFS DOFs with mass get their lowest modes by block
+    # subspace iteration: forced here on the shaft's four parts (axial, torsion, two planes)
+    _, s_dense = shafts
+    monkeypatch.setattr(assembly, "MODAL_DENSE_MAX_DOFS", 10)
+    s = wf.assemble(load(DAMPING))
+    t = s.modal_damping
+    assert t.frequency_hz.size < s_dense.modal_damping.frequency_hz.size  # only the lowest
+    # same matrix up to the iteration's convergence (backward error 1e-14; measured 2e-11)
+    C, Cd = s.C.toarray(), s_dense.C.toarray()
+    assert np.abs(C - Cd).max() < 1e-9 * np.abs(Cd).max()
+    # dense eigh resolves λ₁ to ~ε λ_max/λ₁ only (measured 3e-11 apart)
+    assert_allclose(t.frequency_hz[:3], s_dense.modal_damping.frequency_hz[:3], rtol=1e-10)
+    assert list(t.multiplicity[:3]) == [2, 2, 2]  # both copies of each pair found
+    z = _zeta(linear.modal(s, 0.0, 8))
+    # measured 1.6e-10 relative (dense: 4e-11)
+    assert_allclose(z[:6], np.repeat(ZETA, 2), rtol=1e-9)
+    assert np.all(np.abs(z[6:]) < 1e-10)

@@ -306,7 +306,8 @@ def assemble(model: Model) -> LinearSystem:
 MODAL_DAMPING_MAX_DOFS = 5000  # C_modal is dense over the DOFs with mass: refused above
 MODAL_CLUSTER_RTOL = 1e-6  # modes whose frequencies agree to this (relative) share a ratio
 MODAL_MATCH_RTOL = 0.10  # a `frequency:` entry farther than this from every cluster: error
-MODAL_RIGID_RTOL = 1e-6  # ω < this · (largest ω of the model): rigid-body mode, no damping
+MODAL_RIGID_RTOL = 1e-6  # ω < this · √max(K_ii/M_ii): a rigid-body mode, no damping
+MODAL_DENSE_MAX_DOFS = 2000  # dense eigh of a component up to this many DOFs with mass
 
 
 @dataclass
@@ -321,58 +322,137 @@ class ModalDampingTable:
     n_rigid: int
 
 
-def _undamped_modes(M: sp.spmatrix, K: sp.spmatrix, model: Model):
-    """All undamped modes of (K, M) at speed 0: (ω² (n_m,), M φ on ``rows`` (n_m', n_m),
-    rows, component of each mode), φ mass-normalised (φᵀ M φ = 1).
+def _md_error(model: Model, message: str) -> ModelError:
+    return ModelError([model.problem(model.modal_damping.path, "modal damping: " + message)])
 
-    DOFs without mass are condensed statically (K_red = K_mm − K_ms K_ss⁻¹ K_sm, exact since
-    their rows of M are zero, and M φ vanishes on them). Each connected component of
-    |M| + |K| is solved apart (dense ``scipy.linalg.eigh``) so that a mode of one is exactly
-    zero on the others, as in :mod:`windmill_fe.linear`. ARPACK (eigsh) is not used: a
-    single-vector Krylov method can return one copy only of an exactly repeated frequency
-    (the y/z pair of an isotropic rotor), which would leave half the pair undamped."""
+
+def _dense_modes(Kc, Mc, mass, model):
+    """All modes of one component, dense: (λ, M φ on the DOFs with mass ``mass``)."""
+    m, s = np.flatnonzero(mass), np.flatnonzero(~mass)
+    Kmm = Kc[m][:, m].toarray()
+    if s.size:  # static condensation of the DOFs without mass
+        Ksm = Kc[s][:, m].toarray()
+        try:
+            Kss = sla.cho_factor(Kc[s][:, s].toarray())
+        except np.linalg.LinAlgError:
+            raise _md_error(model, "some DOFs without mass have no stiffness either (the "
+                            "static condensation K_ss is singular); constrain them") from None
+        Kmm = Kmm - Ksm.T @ sla.cho_solve(Kss, Ksm)
+    Mmm = Mc[m][:, m].toarray()
+    try:
+        lam, Phi = sla.eigh(0.5 * (Kmm + Kmm.T), 0.5 * (Mmm + Mmm.T))
+    except np.linalg.LinAlgError:
+        raise _md_error(model, "the mass matrix of the DOFs with mass is not positive "
+                        "definite (eigh failed)") from None
+    return lam, Mmm @ Phi
+
+
+def _subspace_modes(Kc, Mc, mass, k, shift, model, tol=1e-14, max_iter=500):
+    """The ``k`` lowest modes of one component by block subspace iteration with the shifted
+    inverse (K + s M)⁻¹ M (sparse LU; DOFs without mass are condensed implicitly) and
+    Rayleigh–Ritz on a block of q = max(2k, k + 8) vectors (Bathe). A block method, unlike a
+    single-vector Krylov method, finds every copy of a repeated frequency. Converged: backward
+    error ‖Kφ − λMφ‖ / ((‖K‖₁ + λ‖M‖₁) ‖φ‖) < ``tol`` (what the dense solver attains; the
+    C_modal couplings between modes are first order in the vectors' error). Returns (λ (k,),
+    M φ on ``mass``)."""
+    from scipy.sparse.linalg import splu
+    n = Kc.shape[0]
+    q = min(max(2 * k, k + 8), int(mass.sum()))
+    try:
+        lu = splu(sp.csc_matrix(Kc + shift * Mc))
+    except RuntimeError:
+        raise _md_error(model, "K + s M is singular (DOFs with neither mass nor stiffness); "
+                        "constrain them") from None
+    nK, nM = sp.linalg.norm(Kc, 1), sp.linalg.norm(Mc, 1)
+    rng = np.random.default_rng(20260)
+    Y = Mc @ rng.standard_normal((n, q))
+    best, since, res = np.inf, 0, np.ones(q)
+    for _ in range(max_iter):
+        # orthonormal basis first: the rigid-body directions (amplified by 1/s) would make
+        # the projected mass matrix numerically singular
+        X = np.linalg.qr(lu.solve(Y))[0]
+        KX, MX = Kc @ X, Mc @ X
+        Kr, Mr = X.T @ KX, X.T @ MX
+        lam, Q = sla.eigh(0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T))
+        X, KX, MX = X @ Q, KX @ Q, MX @ Q
+        res = np.linalg.norm(KX - MX * lam, axis=0) / (
+            (nK + np.abs(lam) * nM) * np.linalg.norm(X, axis=0))
+        worst = float(res[:k].max())
+        if worst < best / 2:
+            best, since = worst, 0
+        since += 1
+        # converged, or stagnating at a backward error still far below what matters
+        if worst < tol or (since > 20 and worst < 1e-11):
+            return lam[:k], MX[mass][:, :k]
+        Y = MX
+    raise _md_error(model, f"the subspace iteration for the {k} lowest modes did not converge "
+                    f"in {max_iter} iterations (largest residual {res[:k].max():.2g})")
+
+
+def _undamped_modes(M: sp.spmatrix, K: sp.spmatrix, model: Model, n_need: int,
+                    w_need: float):
+    """Undamped modes of (K, M) at speed 0, φ mass-normalised (φᵀ M φ = 1): at least the
+    ``n_need`` lowest flexible clusters and every mode below ``w_need`` [rad/s]. Returns
+    (ω² (n_modes,), [(DOF indices with mass, M φ there)] per component, component of each
+    mode, ω_ref for the rigid-body test).
+
+    Each connected component of |M| + |K| is solved apart, so that a mode of one is exactly
+    zero on the others (as in :mod:`windmill_fe.linear`): dense ``scipy.linalg.eigh`` of all
+    its modes up to MODAL_DENSE_MAX_DOFS DOFs with mass (DOFs without mass condensed
+    statically: exact, their rows of M are zero and so is M φ there), else the lowest ones by
+    :func:`_subspace_modes`, doubling their number until the wanted clusters are complete
+    in every component. ARPACK (eigsh) is not used: a single-vector Krylov method can return
+    one copy only of an exactly repeated frequency (the y/z pair of an isotropic rotor),
+    which would leave half the pair undamped."""
     from scipy.sparse.csgraph import connected_components
     M, K = sp.csr_matrix(M), sp.csr_matrix(K)
     massy = np.asarray(abs(M).sum(axis=1)).ravel() > 0
     n_mass = int(massy.sum())
     if n_mass > MODAL_DAMPING_MAX_DOFS:
-        raise ModelError([model.problem(
-            model.modal_damping.path, f"modal damping is a dense matrix over the DOFs with mass "
-            f"(and needs their dense eigen-solution): the model has {n_mass} DOFs with mass, at "
-            f"most {MODAL_DAMPING_MAX_DOFS} are supported; use Rayleigh damping (the beams' "
-            "alpha, beta) or a reduced model")])
+        raise _md_error(model, f"C_modal is a dense matrix over the DOFs with mass: the model "
+                        f"has {n_mass} DOFs with mass, at most {MODAL_DAMPING_MAX_DOFS} are "
+                        "supported; use Rayleigh damping (the beams' alpha, beta) or a reduced "
+                        "model")
+    d = M.diagonal()
+    w_ref = float(np.sqrt(np.max(K.diagonal()[d > 0] / d[d > 0]))) if np.any(d > 0) else 0.0
     graph = sp.csr_matrix(abs(M) + abs(K))
     graph.eliminate_zeros()
     nc, label = connected_components(graph, directed=False)
-    lams, blocks, comps = [], [], []
-    for c in range(nc):
-        idx = np.flatnonzero(label == c)
-        m, s = idx[massy[idx]], idx[~massy[idx]]
-        if m.size == 0:
-            continue  # a massless part (springs only): no modes
-        Kmm = K[m][:, m].toarray()
-        if s.size:
-            Ksm = K[s][:, m].toarray()
-            try:
-                Kss = sla.cho_factor(K[s][:, s].toarray())
-            except np.linalg.LinAlgError:
-                raise ModelError([model.problem(
-                    model.modal_damping.path, "modal damping: some DOFs without mass have no "
-                    "stiffness either (the static condensation K_ss is singular); constrain "
-                    "them")]) from None
-            Kmm = Kmm - Ksm.T @ sla.cho_solve(Kss, Ksm)
-        Mmm = M[m][:, m].toarray()
-        try:
-            lam, Phi = sla.eigh(0.5 * (Kmm + Kmm.T), 0.5 * (Mmm + Mmm.T))
-        except np.linalg.LinAlgError:
-            raise ModelError([model.problem(
-                model.modal_damping.path, "modal damping: the mass matrix of the DOFs with mass "
-                "is not positive definite (eigh failed)")]) from None
-        lams.append(lam)
-        blocks.append((m, Mmm @ Phi))
-        comps.append(np.full(lam.size, len(blocks) - 1))
+    comps = [idx for idx in (np.flatnonzero(label == c) for c in range(nc)) if massy[idx].any()]
+
+    def solve(idx, k):
+        """[λ, M φ, complete] of component ``idx``: all modes, or the k lowest."""
+        Kc, Mc, mass = K[idx][:, idx], M[idx][:, idx], massy[idx]
+        if mass.sum() <= MODAL_DENSE_MAX_DOFS or 2 * k >= mass.sum():
+            return [*_dense_modes(Kc, Mc, mass, model), True]
+        # shift s = (1e-4 ω_ref)²: K + sM regular with rigid-body modes, condition ~1e8
+        return [*_subspace_modes(Kc, Mc, mass, k, (1e-4 * w_ref) ** 2, model), False]
+
+    k = 2 * n_need + 4
+    parts = [solve(idx, k) for idx in comps]
+    while True:
+        # modes are trusted below the lowest top frequency of an incomplete component
+        tops = [np.sqrt(max(p[0][-1], 0.0)) for p in parts if not p[2]]
+        w_top = min(tops) * (1 - 2 * MODAL_CLUSTER_RTOL) if tops else np.inf
+        lam = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0)
+        w = np.sqrt(np.maximum(lam, 0.0))
+        ok = w < w_top
+        flex = np.sort(w[ok & (w >= MODAL_RIGID_RTOL * w_ref)])
+        n_clusters = int(np.sum(np.r_[True, np.diff(flex) > MODAL_CLUSTER_RTOL * flex[1:]])) \
+            if flex.size else 0
+        if not tops or (n_clusters > n_need and w_top > w_need):
+            break
+        k *= 2
+        parts = [p if p[2] else solve(idx, k) for p, idx in zip(parts, comps)]
+    lams, blocks, comp = [], [], []
+    for b, (p, idx) in enumerate(zip(parts, comps)):
+        w = np.sqrt(np.maximum(p[0], 0.0))
+        keep = w < w_top
+        lams.append(p[0][keep])
+        blocks.append((idx[massy[idx]], p[1][:, keep]))
+        comp.append(np.full(int(keep.sum()), b))
     return (np.concatenate(lams) if lams else np.zeros(0)), blocks, \
-        (np.concatenate(comps) if comps else np.zeros(0, int))
+        (np.concatenate(comp) if comp else np.zeros(0, int)), w_ref
 
 
 def _flexible_clusters(omega: np.ndarray, rigid: np.ndarray) -> list[np.ndarray]:
@@ -400,9 +480,11 @@ def modal_damping_matrix(model: Model, system: LinearSystem):
     """
     md = model.modal_damping
     M, _, K, _ = system.matrices_at(0.0)
-    lam, blocks, comp = _undamped_modes(M, K, model)
+    n_need = max([r.mode for r in md.ratios if r.mode is not None] + [md.modes or 0, 1])
+    w_need = max([r.frequency for r in md.ratios if r.frequency is not None] + [0.0]) \
+        * (1 + 2 * MODAL_MATCH_RTOL)  # the nearest cluster of an entry may lie above it
+    lam, blocks, comp, w_ref = _undamped_modes(M, K, model, n_need, w_need)
     omega = np.sqrt(np.maximum(lam, 0.0))
-    w_ref = float(omega.max()) if omega.size else 0.0
     rigid = omega < MODAL_RIGID_RTOL * w_ref
     clusters = _flexible_clusters(omega, rigid)
     f_c = np.array([omega[c].mean() for c in clusters]) / (2 * np.pi)
