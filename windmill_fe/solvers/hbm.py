@@ -1069,7 +1069,8 @@ class HarmonicBalance:
         X = self.harmonics_of(y, lam)
         th = self.theta
         kt = np.outer(self.harmonics, th)
-        q = X.real @ np.cos(kt) - X.imag @ np.sin(kt)          # Re Σ X_k e^{ikθ}
+        # Re Σ X_k e^{ikθ} = [Re X, Im X] [cos kθ; −sin kθ]: one real product, one output
+        q = np.hstack([X.real, X.imag]) @ np.vstack([np.cos(kt), -np.sin(kt)])
         w = speed / self.nu
         t = th / w if w else th * np.nan
         stable = exps = None
