@@ -171,7 +171,14 @@ class TimeHistory(Result):
         of an unbalance response (elasticity 2, from m e Ω²) or the flank of a linear
         resonance (≈ 1/(2ζ) = 10 for ζ = 0.05). Returns one speed per jump (the boundary of
         steepest change). The elasticity of a jump scales as 1/Ω̇: lower ``elasticity`` for
-        fast sweeps."""
+        fast sweeps.
+
+        A sweep through a fold of the periodic branch jumps *after* it (run-up past an upper
+        fold, run-down past a lower one) by the slow-passage delay of a saddle-node,
+        ΔΩ ≈ 2.338 (κ²/4)^{-1/3} Ω̇^{2/3} to leading order, κ from the critical exponent
+        λ = −κ √|Ω_f − Ω| on the stable branch: on the seed's case A at Table 4.1's
+        Ω̇ = 0.001, +3.6 % of the fold speed, +1.6 % at Ω̇/4 (benchmarks/README.md,
+        tests/test_solver_speedups.py)."""
         s, a = self.envelope(name)
         k = int(smooth)
         if a.size < 2 * k + 2:
