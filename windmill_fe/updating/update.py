@@ -273,23 +273,36 @@ def _modal_damping_yaml(model: Model, raw: dict, f_paired, zeta) -> tuple[dict, 
     """``modal_damping:`` of the updated model: the measured ζ of each paired mode keyed by its
     model frequency [Hz] (9 digits), ``default`` their mean over the other flexible clusters
     up to the highest paired one; and the header lines. ``raw`` is the written-back tree."""
-    from ..assembly import assemble
+    from ..assembly import MODAL_CLUSTER_RTOL, assemble
     from ..io.loader import load_model
-    ok = np.isfinite(zeta) & np.isfinite(f_paired)
-    ratios = [{"frequency": f"{f:.9g} Hz", "ratio": float(z)}
-              for f, z in zip(np.asarray(f_paired)[ok], np.asarray(zeta)[ok])]
+    zeta, f_paired = np.asarray(zeta, float), np.asarray(f_paired, float)
+    ok = np.isfinite(f_paired) & (zeta >= 0) & (zeta < 1)  # NaN / unphysical: not written
+    f, z = f_paired[ok], zeta[ok]
+    o = np.argsort(f)
+    f, z = f[o], z[o]
+    # measured modes paired with copies of one repeated frequency (y and z of an isotropic
+    # rotor, dofs=None) share one entry: the mean of their ratios
+    group = np.cumsum(np.r_[True, np.diff(f) > MODAL_CLUSTER_RTOL * f[1:]]) - 1 if f.size \
+        else np.zeros(0, int)
+    n_groups = int(group.max(initial=-1)) + 1
+    ratios = [{"frequency": f"{f[group == g].mean():.9g} Hz",
+               "ratio": float(z[group == g].mean())} for g in range(n_groups)]
     md = {"ratios": ratios}
     header = ["measured modal damping written to modal_damping (the beams' Rayleigh alpha, "
               "beta set to 0):"]
     header += [f"  {r['frequency']}: zeta = {r['ratio']:.5g}" for r in ratios]
+    header += [f"  not written (not a damping ratio in [0, 1)): {fk:.6g} Hz, zeta = {zk:.5g}"
+               for fk, zk in zip(f_paired[~ok], zeta[~ok])]
     if not ratios:
         return md, header
     # the cluster index of the highest paired mode in the full model (all DOFs, speed 0)
     probe = copy.deepcopy(raw)
     probe["modal_damping"] = md
     table = assemble(load_model(model.source, text=_dump_yaml(probe, []))).modal_damping
-    top = int(np.flatnonzero(table.ratio > 0).max()) + 1 if np.any(table.ratio > 0) else 0
-    if top > int(np.sum(table.ratio > 0)):  # some clusters below the top are not paired
+    paired = {int(np.argmin(np.abs(table.frequency_hz - float(r["frequency"][:-3]))))
+              for r in ratios}
+    top = max(paired) + 1
+    if top > len(paired):  # some clusters below the top are not paired
         md["default"] = float(np.mean([r["ratio"] for r in ratios]))
         md["modes"] = top
         header.append(f"  the other flexible modes of the lowest {top} clusters: zeta = "
@@ -579,7 +592,7 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
                   f"{model.source or model.name}"]
         header += [f"  {n} = {v:.9g} (std {s:.3g}, initial {a:.9g})"
                    for n, v, s, a in zip(pset.names, values, std, pset.initial)]
-        if mode == "modal" and ok.any():
+        if mode == "modal" and np.any((zeta >= 0) & (zeta < 1)):
             for entry in _beam_entries(model, raw):
                 entry["alpha"], entry["beta"] = 0.0, 0.0
             raw.pop("modal_damping", None)
