@@ -390,7 +390,8 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
     exponents persist when the basis grows by two harmonics each way, so they are converged to
     that tolerance). Otherwise — or with
     ``convergence_tol=None``, an explicit ``harmonics`` or ``selection='imag'`` (whose choice
-    of copies depends on the truncation by design) — the default basis is solved directly. The eigen-solution costs ~(2H+1)³: at H = 10 the check path is ~5× cheaper."""
+    of copies depends on the truncation by design) — the default basis is solved directly.
+    The eigen-solution costs ~(2H+1)³: at H = 10 the check path is ~5–7× cheaper."""
     explicit = harmonics is not None
     if harmonics is None:
         harmonics = max(int(np.max(getattr(formulation, "harmonics", [1]))), DEFAULT_MIN_H)
