@@ -473,8 +473,8 @@ def modal_damping_matrix(model: Model, system: LinearSystem):
     C_modal = Σ_k 2 ζ_k ω_k (M φ_k)(M φ_k)ᵀ over the undamped modes φ_k (speed 0, constrained
     DOFs removed, φᵀMφ = 1) of the clusters given a ratio, so that φ_jᵀ C_modal φ_k =
     2 ζ_k ω_k δ_jk: each included mode gets damping ratio ζ_k exactly and the others none
-    (the modal-damping form of the seed's viscous damping, chapter 2; rigid-body modes are
-    never damped). A cluster (the y/z pair of an isotropic shaft) gets one ratio, so C_modal
+    (rigid-body modes are never damped). Seed section 7.2: damping values of the individual
+    modes, from modal analysis of the measured FRF, are used in the windmill simulations. A cluster (the y/z pair of an isotropic shaft) gets one ratio, so C_modal
     does not depend on the basis the eigen-solver picked within it. Raises ModelError located
     at the offending ``modal_damping`` entry.
     """
