@@ -79,7 +79,7 @@ def test_rigid_body_modes_stay_undamped(shafts):
     assert np.abs(K @ R).max() < 1e-9 * scale  # they are rigid-body motions of this K
     # mass-normalised rigid-body modes: their modal damping coefficients RᵀCR (2ζω of a
     # rigid mode, 1/s) against 2ζ₁ω₁ = 7 1/s of the first bending pair; what is left is the
-    # round-off of φ_kᵀMR = 0 in the flexible modes (measured 3e-12 relative)
+    # round-off of φ_kᵀMR = 0 in the flexible modes (measured 9e-17 relative)
     Mr = R.T @ s.M.toarray() @ R
     Rn = R @ np.linalg.inv(np.linalg.cholesky(Mr)).T
     assert_allclose(Rn.T @ s.M.toarray() @ Rn, np.eye(6), atol=1e-12)  # the normalisation
@@ -96,7 +96,7 @@ def test_c_modal_is_diagonal_in_the_undamped_modes(shafts):
     expect = np.zeros(s.n)
     expect[6:12] = 2 * np.repeat(ZETA, 2) * w[6:12]  # 6 rigid, then the three bending pairs
     # the y/z pairs are exactly degenerate: within a pair Cm is 2ζω·I whatever basis eigh
-    # chose, so the whole matrix is diagonal; round-off relative to max 2ζω (measured 1e-12)
+    # chose, so the whole matrix is diagonal; round-off relative to max 2ζω (measured 1.2e-11)
     assert_allclose(Cm, np.diag(expect), atol=1e-9 * expect.max())
 
 
@@ -116,7 +116,8 @@ def test_frf_matches_the_modal_closed_form(shafts):
     den = w_k[None, :] ** 2 - w[:, None] ** 2 + 2j * zeta * w_k * w[:, None]
     H_ref = (po[:, 6:][None] * pi[6:] / den[:, None, :]).sum(-1) \
         - (po[:, :6] * pi[:6]).sum(-1)[None] / w[:, None] ** 2
-    # exact modal damping: the direct solve equals the modal sum up to round-off (~1e-12)
+    # exact modal damping: the direct solve equals the modal sum up to round-off (6e-10
+    # measured: the conditioning of the low modes, ε λ_max/λ₁)
     assert_allclose(H, H_ref, rtol=1e-8)
     # single-mode closed form at each resonance: H ≈ Σ_pair φ_o φ_i / (2iζω²). Its imaginary
     # part is the resonant pair's alone up to the off-resonance damped pairs (measured
