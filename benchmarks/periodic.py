@@ -396,9 +396,9 @@ def _rig_refined(count=401):
 
 def bench_hbm_condensation(args):
     """Exact harmonic condensation vs full-DOF HBM on the rig FE model (set-up A + disc/stator
-    rub): 166 DOFs (shipped mesh) and 1606 DOFs (shaft refined to 2.5 mm), H = 8, the same 15
-    Newton solves 15.5…17.25 Hz (natural continuation through the onset of rub), BLAS limited
-    to one thread for both (see _one_blas_thread), each timed twice (best kept); wall and CPU
+    rub): 166 DOFs (shipped mesh), 1606 and 3206 DOFs (shaft refined to 2.5 and 1.25 mm),
+    H = 8, the same 15 Newton solves 15.5…17.25 Hz (natural continuation through the onset of
+    rub), BLAS limited to one thread for both (see _one_blas_thread), each timed twice (best kept); wall and CPU
     time and the largest difference between the two solutions. Then the full form's own
     resolution at the last speed: the full Newton step from the condensed solution (its
     residual is at the full form's rounding floor, so the two differ within that). Target
@@ -406,7 +406,7 @@ def bench_hbm_condensation(args):
     HB = _hbm()
     print("rig FE model + ring contact, HBM H = 8, 15 speeds 15.5 -> 17.25 Hz: condensed vs full"
           " (1 BLAS thread, best of 2)")
-    sizes = [41, 401] if not args.quick else [41]
+    sizes = [41, 401, 801] if not args.quick else [41]
     speeds = 2 * np.pi * np.arange(15.5, 17.26, 0.125)
     for count in sizes:
         prob = _rig_refined(count)
