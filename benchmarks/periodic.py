@@ -399,10 +399,10 @@ def bench_hbm_condensation(args):
     rub): 166 DOFs (shipped mesh), 1606 and 3206 DOFs (shaft refined to 2.5 and 1.25 mm),
     H = 8, the same 15 Newton solves 15.5…17.25 Hz (natural continuation through the onset of
     rub), BLAS limited to one thread for both (see _one_blas_thread), each timed twice (best
-    kept); wall and CPU time and the largest difference between the two solutions. Then the full form's own
-    resolution at the last speed: the full Newton step from the condensed solution (its
-    residual is at the full form's rounding floor, so the two differ within that). Target
-    (issue 4): condensation ≥ 10× faster than full HBM at ≥ 1000 DOFs."""
+    kept); wall and CPU time and the largest difference between the two solutions. Then the
+    full form's own resolution at the last speed: the full Newton step from the condensed
+    solution (its residual is at the full form's rounding floor, so the two differ within
+    that). Target (issue 4): condensation ≥ 10× faster than full HBM at ≥ 1000 DOFs."""
     HB = _hbm()
     print("rig FE model + ring contact, HBM H = 8, 15 speeds 15.5 -> 17.25 Hz: condensed vs full"
           " (1 BLAS thread, best of 2)")
