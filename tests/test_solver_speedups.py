@@ -1,8 +1,9 @@
 """The faster paths of the periodic solvers give the same numbers as the direct ones, and the
 run-up jump lag of the time-marching sweep is the slow-passage delay of a saddle-node.
 
-* Hill (seed 3.24–3.30): the default truncation with a convergence check (H = 3 and 5 first)
-  against the full default basis; the real-basis Hill matrices against the similarity transform
+* Hill (seed 3.24–3.30): the default truncation with a convergence check (H = 3, checked by
+  the H = 5 spectrum) against the full default basis, and its fall-back where H = 3 is not
+  converged (case D); the real-basis Hill matrices against the similarity transform
   of the exponential-basis ones (3.30).
 * HBM condensation (3.14–3.17) on an FE model: the band-LU path against a dense Schur
   complement computed independently with numpy.
@@ -81,6 +82,25 @@ def test_default_hill_truncation_with_check_equals_the_full_default_basis(gamma_
     assert hill_stability(hb, y, lam, selection="imag").H == 10
     with pytest.raises(ValueError, match="convergence_tol"):
         hill_stability(hb, y, lam, convergence_tol=-1.0)
+
+
+def test_default_hill_falls_back_to_the_full_basis_when_h3_is_not_converged():
+    """Seed case D (stator offset ε_s = 1 e^{iπ/2}, γ_m = 0, kinked linear law, Ω = 2.4; HBM
+    ν = 1, H = 8): intermittent contact makes the Jacobian's Fourier series converge slowly, the
+    H = 3 multipliers differ from the H = 5 ones by ~1e-2 (measured 8.6e-3), so the check
+    rejects them and the default basis H = 8 is solved: the result is the
+    explicit H = 8 one (flip-unstable, multiplier ≈ −1.34)."""
+    prob = jeffcott(0.0, law="linear", stator_offset=1.0, stator_offset_phase=np.pi / 2)
+    hb = HarmonicBalance(prob, 8, nu=1, n_time=256)
+    y, _, _ = hb.newton(2.4, tol=1e-10)
+    h3 = hill_stability(hb, y, 2.4, harmonics=3)
+    h5 = hill_stability(hb, y, 2.4, harmonics=5)
+    assert match(h3.multipliers, h5.multipliers) > 1e-3
+    fast = hill_stability(hb, y, 2.4)
+    full = hill_stability(hb, y, 2.4, harmonics=8)
+    assert fast.H == 8 and not fast.stable
+    np.testing.assert_array_equal(fast.exponents, full.exponents)
+    assert np.min(fast.multipliers.real) == pytest.approx(-1.338, abs=5e-3)
 
 
 def test_real_basis_hill_matrices_are_the_exponential_ones_transformed():
