@@ -54,7 +54,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import ConvergenceError
-from ..results import Result, _figure
+from ..results import Result
 
 __all__ = ["continue_branch", "solve_point", "Branch", "ContinuationWarning"]
 

@@ -65,7 +65,7 @@ from ..errors import ConvergenceError
 from ..problem import SpeedLaw
 from ..reduction import (ReducedProblem, ReducedSystem, _LU, _dense, _single_blas,
                          full_coordinates, modal_truncation)
-from ..results import Result, _dofs_from_json, _figure
+from ..results import Result, _dofs_from_json
 
 __all__ = ["integrate", "sweep", "TimeHistory", "IVP_METHODS", "FIXED_STEP_METHODS",
            "linear_initial_state", "generalized_alpha_parameters"]
