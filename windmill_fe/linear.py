@@ -118,7 +118,8 @@ class _SubSystem:
     def __init__(self, system, idx):
         self.parent, self.idx = system, np.asarray(idx)
         self.n = len(idx)
-        self.dofs = [system.dofs[i] for i in idx]
+        dofs = system.dofs  # a property that builds the whole list: fetch it once
+        self.dofs = [dofs[i] for i in self.idx]
         self.speed_dependent = system.speed_dependent
         self.model = None
 
