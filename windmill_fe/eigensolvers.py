@@ -35,36 +35,76 @@ _INF_CUT = 1e8  # |λ / ω_s| above this is an infinite eigenvalue of the equili
 
 class _Pattern:
     """Union sparsity pattern (CSC) of several n × n matrices with their values aligned to it,
-    so that any linear combination is one vector operation plus a CSC constructor."""
+    so that any linear combination is one vector operation plus a CSC constructor.
+
+    Built with SciPy's sparse kernels, linear in the number of stored entries: the union is
+    the structure of Σ_i S_i + I (S_i = A_i's structure with ones, explicit zeros included;
+    the diagonal is always kept, for shifts and regularisation), and A_i's entries are placed
+    by the elementwise product of S_i with the union numbered 1…nnz, which lists the union
+    position of every entry of A_i in A_i's canonical order. (Measured: at 2 404 DOFs with a
+    dense modal damping matrix, 2.9 M entries, np.unique on coordinate keys took 6.5 s.)"""
 
     def __init__(self, mats: dict, n: int):
         self.n = n
-        keys, parts = [], {}
+        canon, ones = {}, []
         for name, A in mats.items():
-            A = sp.coo_matrix(A)
-            A.sum_duplicates()
-            k = A.col.astype(np.int64) * n + A.row
-            parts[name] = (k, A.data)
-            keys.append(k)
-        union = np.unique(np.concatenate(keys)) if keys else np.zeros(0, np.int64)
-        # keep the diagonal in the pattern (shifts, regularisation)
-        diag = np.arange(n, dtype=np.int64) * (n + 1)
-        union = np.union1d(union, diag)
-        self.indices = (union % n).astype(np.int32)
-        cols = union // n
-        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=n))]).astype(np.int32)
+            A = sp.csc_matrix(A)
+            if not A.has_canonical_format:
+                A = A.copy()  # sum_duplicates works in place: not on the caller's arrays
+                A.sum_duplicates()
+            canon[name] = A
+            ones.append(sp.csc_matrix((np.ones(A.nnz), A.indices, A.indptr), shape=(n, n)))
+        union = sp.identity(n, format="csc")
+        for S in ones:
+            union = union + S  # all entries ≥ 1: no cancellation, the exact union
+        union = sp.csc_matrix(union)
+        union.sum_duplicates()
+        nnz = union.nnz
+        self.indices = union.indices.astype(np.int32)
+        self.indptr = union.indptr.astype(np.int32)
+        numbered = sp.csc_matrix((np.arange(1, nnz + 1, dtype=float), union.indices,
+                                  union.indptr), shape=(n, n))
         self.data = {}
-        for name, (k, v) in parts.items():
-            d = np.zeros(len(union), dtype=v.dtype if v.size else float)
-            d[np.searchsorted(union, k)] = v
+        for (name, A), S in zip(canon.items(), ones):
+            d = np.zeros(nnz, dtype=A.dtype if A.nnz else float)
+            if A.nnz:
+                pos = sp.csc_matrix(numbered.multiply(S))
+                pos.sum_duplicates()
+                if pos.nnz != A.nnz:  # cannot happen: S ⊆ union, numbers > 0
+                    raise AssertionError("sparsity pattern merge lost entries")
+                d[pos.data.astype(np.int64) - 1] = A.data
             self.data[name] = d
+
+    @property
+    def nnz(self) -> int:
+        return len(self.indices)
+
+    @property
+    def rows_cols(self):
+        """(row, column) int64 arrays of every stored entry, in storage order."""
+        if not hasattr(self, "_rows_cols"):
+            self._rows_cols = (self.indices.astype(np.int64),
+                               np.repeat(np.arange(self.n), np.diff(self.indptr)))
+        return self._rows_cols
+
+    @property
+    def mostly_full(self) -> bool:
+        """True if dense LAPACK beats SuperLU on this pattern (see :class:`_DenseLU`)."""
+        n = self.n
+        return DENSE_LU_MIN_DOFS <= n <= DENSE_LU_MAX_DOFS and self.nnz >= DENSE_LU_FILL * n * n
+
+    def dense(self, data) -> np.ndarray:
+        """The n × n array with ``data`` on the pattern (C order)."""
+        a = np.zeros((self.n, self.n), dtype=data.dtype)
+        rows, cols = self.rows_cols
+        a[rows, cols] = data
+        return a
 
     @property
     def band(self):
         """(kl, ku, row index in LAPACK band storage, column) of every stored entry."""
         if not hasattr(self, "_band"):
-            cols = np.repeat(np.arange(self.n), np.diff(self.indptr))
-            rows = self.indices.astype(np.int64)
+            rows, cols = self.rows_cols
             kl = int(max((rows - cols).max(initial=0), 0))
             ku = int(max((cols - rows).max(initial=0), 0))
             self._band = (kl, ku, kl + ku + rows - cols, cols)
@@ -103,7 +143,38 @@ class _Ops:
         return p.csc(m), p.csc(d), p.csc(k)
 
 
+DENSE_LU_MIN_DOFS = 500  # dense LAPACK LU instead of SuperLU from this many DOFs …
+DENSE_LU_FILL = 0.1  # … when at least this fraction of the n² entries is stored …
+DENSE_LU_MAX_DOFS = 8000  # … and the dense factor fits comfortably (≤ 1 GB complex)
+
+
+class _DenseLU:
+    """LU with partial pivoting of a matrix that is stored sparse but mostly full (LAPACK
+    ?getrf/?getrs), the interface of SuperLU's ``solve``. A modal damping matrix
+    C_modal = Σ 2ζω (Mφ)(Mφ)ᵀ fills K + σD + σ²M over the DOFs with mass; there SuperLU is
+    a slow dense solver: measured at 2 404 DOFs (2.9 M entries) 0.94 s to factor and 6.4 ms
+    per solve, against 0.21 s and 2.0 ms here (one BLAS thread)."""
+
+    def __init__(self, A, where):
+        a = A.toarray() if sp.issparse(A) else A
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", sla.LinAlgWarning)
+            self._lu = sla.lu_factor(a, overwrite_a=True, check_finite=False)
+        u = np.diagonal(self._lu[0])
+        if not (np.all(np.isfinite(u)) and np.all(u != 0)):
+            raise _Singular(f"{where}: singular matrix (dense LU: a zero pivot)")
+
+    def solve(self, b, trans="N"):
+        """A⁻¹ b (``trans`` "T": A⁻ᵀ b, "H": A⁻ᴴ b); b (n,) or (n, m)."""
+        return sla.lu_solve(self._lu, np.asarray(b), trans={"N": 0, "T": 1, "H": 2}[trans],
+                            check_finite=False)
+
+
 def _splu(A, where: str):
+    """LU of the sparse matrix A: SuperLU, or :class:`_DenseLU` if A is mostly full."""
+    n = A.shape[0]
+    if DENSE_LU_MIN_DOFS <= n <= DENSE_LU_MAX_DOFS and A.nnz >= DENSE_LU_FILL * n * n:
+        return _DenseLU(A, where)
     try:
         return spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
                          options={"SymmetricMode": True})
@@ -154,10 +225,18 @@ class _BandLU:
 
 def _factor(pat, data, where: str):
     """LU of the matrix with ``data`` on pattern ``pat``: band LU if the pattern is
-    narrowly banded, else SuperLU (:func:`_splu`)."""
+    narrowly banded, dense LU if it is mostly full, else SuperLU (:func:`_splu`)."""
     kl, ku = pat.band[:2]
     if kl + ku <= BAND_MAX and 4 * (2 * kl + ku + 1) <= pat.n:
         return _BandLU(pat, data, where)
+    return _factor_general(pat, data, where)
+
+
+def _factor_general(pat, data, where: str):
+    """LU of the matrix with ``data`` on pattern ``pat``: dense LAPACK if the pattern is
+    mostly full (built straight from the pattern, no CSC copy), else SuperLU."""
+    if pat.mostly_full:
+        return _DenseLU(pat.dense(data), where)
     return _splu(pat.csc(data), where)
 
 

@@ -64,8 +64,8 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.optimize import linear_sum_assignment
 
-from .eigensolvers import (_Eig, _Ops, _Singular, _dense_qep, _factor, _krylov_schur,
-                           _massless_static_sparse, _one_blas_thread, _splu)
+from .eigensolvers import (_Eig, _Ops, _Singular, _dense_qep, _factor, _factor_general,
+                           _krylov_schur, _massless_static_sparse, _one_blas_thread, _splu)
 from .errors import ConvergenceError
 from .results import FRF, Campbell, Modes, UnbalanceResponse
 
@@ -177,7 +177,7 @@ class _Solver:
         return self._comps
 
     def _factor(self, pat, data, where):
-        return _factor(pat, data, where) if self.band else _splu(pat.csc(data), where)
+        return _factor(pat, data, where) if self.band else _factor_general(pat, data, where)
 
     def threads(self):
         """BLAS thread limit for the solvers (see :func:`_one_blas_thread`)."""
@@ -265,7 +265,13 @@ class _Solver:
         else:
             raise ConvergenceError("K + σD + σ²M is singular for every shift tried",
                                    where=f"modal at speed {speed:g} rad/s")
-        Mm, Dm = pat.csc(dm).tocsr(), pat.csc(dd).tocsr()
+        full = pat.mostly_full  # a dense modal damping matrix: dense products, no CSC copies
+        if full:
+            rows, cols = pat.rows_cols
+            on_m = dm != 0
+            Mm = sp.csr_matrix((dm[on_m], (rows[on_m], cols[on_m])), shape=(n, n))
+        else:
+            Mm, Dm = pat.csc(dm).tocsr(), pat.csc(dd).tocsr()
         if self.omega0 is None:
             # state scaling z = [q; v/ω0] with ω0 ~ the wanted |λ|, from the Rayleigh
             # quotient of two inverse iterates (it keeps the operator far less non-normal
@@ -274,17 +280,27 @@ class _Solver:
             for _ in range(2):
                 x = np.real(lu.solve(np.asarray(Mm @ x)))
                 x /= max(np.linalg.norm(x), 1e-300)
-            Km = pat.csc(dk)
-            rq = abs(x @ (Km @ x)) / max(abs(x @ (Mm @ x)), 1e-300)
+            if full:
+                rows, cols = pat.rows_cols
+                xKx = np.sum(dk * x[rows] * x[cols])  # xᵀ K x on the pattern, no CSC copy
+            else:
+                xKx = x @ (pat.csc(dk) @ x)
+            rq = abs(xKx) / max(abs(x @ (Mm @ x)), 1e-300)
             self.omega0 = max(np.sqrt(rq), abs(sigma), 1e-12) if np.isfinite(rq) else 1.0
         w0 = float(self.omega0)
 
         # M(v + σq) + Dq = [D + σM, ω0 M] z for z = [q; v/ω0]: one sparse product per step
-        MD = sp.hstack([Dm + sigma * Mm, w0 * Mm], format="csr")
+        if full:
+            DsM = pat.dense(dd + sigma * dm)
+            Mw0 = w0 * Mm
+            MDz = lambda z: DsM @ z[:n] + Mw0 @ z[n:]
+        else:
+            MD = sp.hstack([Dm + sigma * Mm, w0 * Mm], format="csr")
+            MDz = lambda z: MD @ z
         out = np.empty(2 * n, dtype=complex if cplx else float)
 
         def mv(z):
-            wq = lu.solve(MD @ z)  # = −(displacement part)
+            wq = lu.solve(MDz(z))  # = −(displacement part)
             out[:n] = -wq
             out[n:] = (z[:n] - sigma * wq) * (1.0 / w0)
             return out
@@ -365,7 +381,7 @@ class _Solver:
         for c in _clusters(lam):
             lc = lam[c].mean()
             shift = lc + 1e-9 * abs(lc) * (1 + 1j) + (1e-12 if lc == 0 else 0)
-            lu = _splu(pat.csc(dk + shift * dd + shift * shift * dm), f"speed {speed:g}")
+            lu = _factor_general(pat, dk + shift * dd + shift * shift * dm, f"speed {speed:g}")
             W = self._rng.standard_normal((self.n, len(c))) + 0j
             for _ in range(3):
                 W = lu.solve(W, trans="T")

@@ -1,0 +1,149 @@
+"""The large-model paths of the linear solver (eigensolvers.py): the union sparsity pattern
+built with sparse kernels, the dense LU taken when the pattern is mostly full (a modal damping
+matrix C_modal = Σ 2ζω (Mφ)(Mφ)ᵀ), and the sparse modal analysis through them, checked
+against dense references and the closed form of modal damping."""
+import numpy as np
+import pytest
+import scipy.linalg as sla
+import scipy.sparse as sp
+from numpy.testing import assert_allclose
+
+import windmill_fe as wf
+from windmill_fe import eigensolvers, linear
+from windmill_fe.eigensolvers import _DenseLU, _Pattern, _Singular
+
+
+def _random_matrices(rng, n, cplx):
+    """M, C, K, G with duplicate entries and explicit zeros, in mixed sparse formats."""
+    mats = {}
+    for i, name in enumerate("MCKG"):
+        m = int(rng.integers(0, 3 * n))
+        r, c = rng.integers(0, n, m), rng.integers(0, n, m)
+        v = rng.standard_normal(m)
+        v[rng.random(m) < 0.2] = 0.0  # explicit zeros stay in the pattern
+        if cplx and name == "C":
+            v = v + 1j * rng.standard_normal(m)
+        A = sp.coo_matrix((v, (r, c)), shape=(n, n))
+        mats[name] = A.asformat(["coo", "csr", "csc", "csr"][i])
+    return mats
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_pattern_is_the_exact_union_with_values_in_place(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 40))
+    mats = _random_matrices(rng, n, cplx=seed % 2 == 1)
+    p = _Pattern(mats, n)
+    # reference: the union of the stored positions (after summing duplicates) and the diagonal
+    want = np.eye(n, dtype=bool)
+    for A in mats.values():
+        a = sp.coo_matrix(A)
+        want[a.row, a.col] = True
+    got = np.zeros((n, n), bool)
+    rows, cols = p.rows_cols
+    got[rows, cols] = True
+    assert np.array_equal(got, want)
+    assert p.nnz == int(want.sum())
+    assert np.all(np.diff(p.indptr) >= 0)
+    for j in range(n):  # CSC columns with sorted rows (SuperLU and the band layout need it)
+        assert np.all(np.diff(p.indices[p.indptr[j]:p.indptr[j + 1]]) > 0)
+    for name, A in mats.items():
+        # exact: every value is copied, duplicates summed by SciPy as in the reference
+        assert np.array_equal(p.dense(p.data[name]), A.toarray())
+        assert np.array_equal(p.csc(p.data[name]).toarray(), A.toarray())
+
+
+@pytest.mark.parametrize("cplx", [False, True])
+def test_dense_lu_solves_like_numpy(cplx):
+    rng = np.random.default_rng(3)
+    n = 40
+    A = rng.standard_normal((n, n)) + (1j * rng.standard_normal((n, n)) if cplx else 0)
+    b = rng.standard_normal((n, 3)) + 1j * rng.standard_normal((n, 3))
+    lu = _DenseLU(sp.csc_matrix(A), "test")
+    # conditioning of a random 40 × 40 matrix ~1e2-1e3: 1e-11 leaves two decades of margin
+    assert_allclose(lu.solve(b), np.linalg.solve(A, b), rtol=0, atol=1e-11 * np.abs(
+        np.linalg.solve(A, b)).max())
+    assert_allclose(lu.solve(b[:, 0], "T"), np.linalg.solve(A.T, b[:, 0]), rtol=1e-11)
+    assert_allclose(lu.solve(b[:, 0], "H"), np.linalg.solve(A.conj().T, b[:, 0]), rtol=1e-11)
+    S = A.copy()
+    S[:, 5] = 0.0
+    with pytest.raises(_Singular, match="here: singular matrix"):
+        _DenseLU(S, "here")
+
+
+def _shaft_with_modal_damping(n_el=150, zeta=0.01, clusters=4):
+    """Ø50 mm × 1.5 m steel shaft on two undamped isotropic bearings, lateral DOFs only
+    (4 n_el + 4 DOFs), modal damping ζ on its lowest ``clusters`` bending pairs."""
+    text = f"""\
+name: damped_shaft
+spools:
+  rotor: {{speed_ratio: 1.0}}
+materials:
+  steel: {{E: 2.11e11, rho: 7810.0, nu: 0.3}}
+nodes:
+  - line: {{first_id: 0, count: {n_el + 1}, start: [0, 0, 0], end: [1.5, 0, 0]}}
+elements:
+  - {{type: timoshenko_beam, chain: {{first: 0, last: {n_el}}}, material: steel,
+      outer_diameter: 0.05, spool: rotor}}
+  - {{type: bearing, nodes: [{n_el // 10}], k: 1.0e7}}
+  - {{type: bearing, nodes: [{n_el - n_el // 10}], k: 1.0e7}}
+constraints:
+  - {{nodes: [{", ".join(str(i) for i in range(n_el + 1))}], dofs: [ux, rx]}}
+modal_damping:
+  default: {zeta}
+  modes: {clusters}
+"""
+    return wf.assemble(wf.load_model("damped_shaft.yaml", text=text))
+
+
+@pytest.fixture(scope="module")
+def damped_shaft():
+    return _shaft_with_modal_damping()
+
+
+def test_modal_damping_pattern_takes_the_dense_lu(damped_shaft):
+    s = damped_shaft
+    assert s.n == 604
+    pat = eigensolvers._Ops(s).parts(0.0)[0]
+    assert pat.nnz > 0.4 * s.n ** 2  # C_modal fills the lateral blocks of y and z
+    assert pat.mostly_full
+    lu = eigensolvers._factor_general(pat, pat.data["K"] + pat.data["M"], "test")
+    assert isinstance(lu, _DenseLU)
+
+
+def test_sparse_modal_with_modal_damping_matches_dense_and_closed_form(damped_shaft):
+    s = damped_shaft
+    sp_modes = linear.modal(s, 0.0, 10, sparse=True)
+    de_modes = linear.modal(s, 0.0, 10, sparse=False)
+    lam_s, lam_d = sp_modes.eigenvalues, de_modes.eigenvalues
+    # two independent solvers (Krylov–Schur shift-invert with a dense LU vs the full dense
+    # eigen-decomposition of B⁻¹A), both listing by Im λ. The dense one splits each exactly
+    # double eigenvalue by up to 7e-10 relative (measured; both are backward stable to
+    # ~1e-16, the sparse pairs agree to ~1e-15): 3e-9
+    assert_allclose(lam_s, lam_d, rtol=3e-9)
+    # closed form: the only damping is C_modal, so the 4 lowest pairs have exactly
+    # λ = ω(−ζ ± i√(1 − ζ²)) with ζ = 0.01 and ω the undamped ones (dense eigh of K, M), the
+    # pair above is undamped. |λ| = ω to 1e-9 (measured 1.4e-10: dense eigh and the modes
+    # behind C_modal resolve the lowest ω only to ~ε ω_max²/ω² relative); ζ to 1e-9 for
+    # the same reason (measured 3.2e-10 on the lowest pair)
+    M, _, K, _ = s.matrices_at(0.0)
+    w = np.sqrt(sla.eigh(K.toarray(), M.toarray(), eigvals_only=True, subset_by_index=[0, 9]))
+    assert_allclose(np.abs(lam_s), w, rtol=1e-9)
+    zeta = -lam_s.real / np.abs(lam_s)
+    assert_allclose(zeta[:8], 0.01, rtol=1e-9)
+    assert_allclose(zeta[8:], 0.0, atol=1e-11)
+    # shapes agree up to the basis chosen within each exactly repeated pair: compare the
+    # subspaces (MAC of the projection), 1e-8: eigenvector accuracy of a double eigenvalue
+    for k in range(0, 10, 2):
+        A, B = sp_modes.shapes[:, k:k + 2], de_modes.shapes[:, k:k + 2]
+        Qa, Qb = np.linalg.qr(A)[0], np.linalg.qr(B)[0]
+        sv = np.linalg.svd(Qa.conj().T @ Qb, compute_uv=False)
+        assert_allclose(sv, 1.0, atol=1e-8)
+
+
+def test_subsystem_dofs_are_the_parents(damped_shaft):
+    # an uncoupled-component view keeps the parent's DOF labels (fetched once, not per DOF)
+    idx = np.arange(3, damped_shaft.n, 7)
+    sub = linear._SubSystem(damped_shaft, idx)
+    full = damped_shaft.dofs
+    assert sub.dofs == [full[i] for i in idx]
