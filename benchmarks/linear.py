@@ -6,6 +6,7 @@
     python benchmarks/linear.py --skip-ross      # ours only
     python benchmarks/linear.py --quick          # 1k and 10k DOF only, 1 repeat
     python benchmarks/linear.py --blas-threads 1 # limit OpenBLAS threads (shared machines)
+    python benchmarks/linear.py --large-only     # part 4 only (~2 min with the old baselines)
 
 Parts, all in one process:
 
@@ -25,6 +26,14 @@ Parts, all in one process:
    speed (one Campbell step; ROSS's 20-speed Campbell of this rotor took ~6 min in earlier
    runs, so it is estimated as 20 × one step and marked as such). That modal runs in a forked
    child process (warm ROSS inherited) and is stopped after ``--ross-timeout`` (180 s).
+
+4. large models (``--large-only`` runs only this part, ``--no-old`` skips its baselines):
+   ``modal(10, sparse=True)`` of the engine-like model of benchmarks/render.py (two spools
+   and a casing, 6 DOFs per node, ~10k DOFs, imported from there) and of the Campbell rotor
+   with 1 200 elements, isotropic bearings and ``modal_damping`` (4 804 DOFs, C_modal dense
+   over them), plus that model's union-pattern merge and LU alone. Each is also run with the
+   code as it was before 2026-12-13 (old functions monkeypatched back in this process) and
+   the ratio printed, with the largest difference of the eigenvalues as a check.
 
 Timings: wall clock (time.perf_counter), best of ``--repeat`` runs for ours (default 3; a run
 over 5 s is not repeated), best of 2 for ROSS's 50-element runs, one run for ROSS's
@@ -240,6 +249,149 @@ def ross_modal_500(rs, timeout):
     return out
 
 
+# ------------------------------------------------------------------------- 4. large models
+
+def modal_damped_rotor_yaml(n_el, zeta=0.01, modes=4):
+    """The Campbell rotor with isotropic bearings (k = 1e7 N/m, c = 2000 N s/m) and
+    ``modal_damping`` ζ on its lowest ``modes`` clusters: C_modal is dense over the DOFs.
+    (Isotropic: the cross-coupled bearings make K non-symmetric, and assembly's subspace
+    iteration for the undamped modes then stalls at a residual ~1e-8 above 2 000 DOFs.)"""
+    text = campbell_rotor_yaml(n_el)
+    lines = [ln.split("],")[0] + "], k: 1.0e7, c: 2000.0}" if "type: bearing" in ln else ln
+             for ln in text.splitlines()]
+    return ("\n".join(lines) + "\n"
+            + f"modal_damping:\n  default: {zeta!r}\n  modes: {modes}\n")
+
+
+def _old_pattern_init(self, mats, n):
+    """The union-pattern merge before 2026-12-13 (np.unique of coordinate keys), kept here
+    as the baseline of part 4."""
+    import scipy.sparse as sp
+    self.n = n
+    keys, parts = [], {}
+    for name, A in mats.items():
+        A = sp.coo_matrix(A)
+        A.sum_duplicates()
+        k = A.col.astype(np.int64) * n + A.row
+        parts[name] = (k, A.data)
+        keys.append(k)
+    union = np.unique(np.concatenate(keys)) if keys else np.zeros(0, np.int64)
+    union = np.union1d(union, np.arange(n, dtype=np.int64) * (n + 1))
+    self.indices = (union % n).astype(np.int32)
+    cols = union // n
+    self.indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=n))]).astype(
+        np.int32)
+    self.data = {}
+    for name, (k, v) in parts.items():
+        d = np.zeros(len(union), dtype=v.dtype if v.size else float)
+        d[np.searchsorted(union, k)] = v
+        self.data[name] = d
+
+
+def _old_subsystem_init(self, system, idx):
+    """linear._SubSystem before 2026-12-13: ``system.dofs`` (a property building the whole
+    list) evaluated once per kept DOF."""
+    self.parent, self.idx = system, np.asarray(idx)
+    self.n = len(idx)
+    self.dofs = [system.dofs[i] for i in idx]
+    self.speed_dependent = system.speed_dependent
+    self.model = None
+
+
+@contextlib.contextmanager
+def old_paths(pattern=False, dense_lu=False, subsystem=False):
+    """Run the code as it was before 2026-12-13 (monkeypatched, restored on exit)."""
+    from windmill_fe import eigensolvers
+    saved = (eigensolvers._Pattern.__init__, eigensolvers.DENSE_LU_MIN_DOFS,
+             linear._SubSystem.__init__)
+    try:
+        if pattern:
+            eigensolvers._Pattern.__init__ = _old_pattern_init
+        if dense_lu:
+            eigensolvers.DENSE_LU_MIN_DOFS = 10 ** 12  # never: SuperLU everywhere
+        if subsystem:
+            linear._SubSystem.__init__ = _old_subsystem_init
+        yield
+    finally:
+        (eigensolvers._Pattern.__init__, eigensolvers.DENSE_LU_MIN_DOFS,
+         linear._SubSystem.__init__) = saved
+
+
+def large_models(tmp, repeat, run_old):
+    """Part 4: the engine-like 10k-DOF model and a 4 804-DOF rotor with modal damping."""
+    from windmill_fe import eigensolvers
+    sys.path.insert(0, str(Path(__file__).parent))
+    from render import engine_like_yaml
+
+    print("\n4. Large models, modal(10, sparse=True) at 0 rad/s, new code vs the code before "
+          "2026-12-13 (monkeypatched back) in this process")
+    eng = assemble(load_model(load_yaml_text(engine_like_yaml(), tmp, "engine")))
+    t_new, m_new = best_of(lambda: linear.modal(eng, 0.0, 10, sparse=True), repeat)
+    line = (f"   engine-like (benchmarks/render.py), {eng.n} DOFs, 6 DOF/node, "
+            f"{len(linear._Solver(eng, sparse=True).components())} uncoupled parts: "
+            f"{fmt_t(t_new)}")
+    if run_old:
+        with old_paths(subsystem=True):
+            t_old, m_old = best_of(lambda: linear.modal(eng, 0.0, 10, sparse=True), 1)
+        same = np.max(np.abs(m_new.eigenvalues / m_old.eigenvalues - 1))
+        line += f"; old {fmt_t(t_old)}; ratio {t_old / t_new:.0f}× (max rel. diff λ {same:.1e})"
+    print(line)
+    f = np.asarray(m_new.frequency_hz)
+    print(f"      modes {f[0]:.2f} … {f[-1]:.2f} Hz (the old code's time: _SubSystem building "
+          "the whole DOF list once per DOF, O(n²), not the eigen-solver)")
+
+    text = modal_damped_rotor_yaml(1200)
+    model = load_model(load_yaml_text(text, tmp, "modal_damped"))
+    t_asm, md = best_of(lambda: assemble(model), 1)
+    M, C, K, G = md.matrices_at(0.0)
+    print(f"   rotor with modal damping: {md.n} DOFs, nnz(C) = {C.nnz} "
+          f"({C.nnz / md.n ** 2:.0%} of n²); assembly {fmt_t(t_asm)}")
+    mats = {"M": M, "C": C, "K": K, "G": G}
+    t_pat, pat = best_of(lambda: eigensolvers._Pattern(mats, md.n), repeat)
+    row = f"      union pattern merge: {fmt_t(t_pat)}"
+    if run_old:
+        with old_paths(pattern=True):
+            t_pat_old, pat_old = best_of(lambda: eigensolvers._Pattern(mats, md.n), 1)
+        ok = all(np.array_equal(pat.data[k], pat_old.data[k]) for k in mats) and \
+            np.array_equal(pat.indices, pat_old.indices)
+        row += (f"; old (np.unique) {fmt_t(t_pat_old)}; ratio {t_pat_old / t_pat:.0f}×"
+                f" ({'identical' if ok else 'DIFFERENT'} pattern and values)")
+    print(row)
+    sigma = -1.0
+    data = pat.data["K"] + sigma * pat.data["C"] + sigma ** 2 * pat.data["M"]
+    with linear._one_blas_thread():
+        t_lu, lu = best_of(lambda: eigensolvers._factor_general(pat, data, "bench"), repeat)
+        b = np.ones(md.n)
+        t_sol, _ = best_of(lambda: [lu.solve(b) for _ in range(10)], repeat)
+        row = (f"      LU of K + σD + σ²M: dense LAPACK {fmt_t(t_lu)}, solve "
+               f"{fmt_t(t_sol / 10)}")
+        if run_old:
+            t_slu, slu = best_of(lambda: _superlu(pat.csc(data)), 1)
+            t_ssol, _ = best_of(lambda: [slu.solve(b) for _ in range(10)], 1)
+            row += (f"; SuperLU {fmt_t(t_slu)}, solve {fmt_t(t_ssol / 10)}; ratios "
+                    f"{t_slu / t_lu:.1f}×, {t_ssol / t_sol:.1f}×")
+    print(row)
+    t_md, mm = best_of(lambda: linear.modal(md, 0.0, 10, sparse=True), 1)
+    row = f"      modal(10): {fmt_t(t_md)}"
+    if run_old:
+        with old_paths(pattern=True, dense_lu=True):
+            t_md_old, mm_old = best_of(lambda: linear.modal(md, 0.0, 10, sparse=True), 1)
+        diff = np.max(np.abs(mm.eigenvalues - mm_old.eigenvalues) / np.abs(mm_old.eigenvalues))
+        row += (f"; old {fmt_t(t_md_old)}; ratio {t_md_old / t_md:.1f}× (max rel. diff λ "
+                f"{diff:.1e})")
+    print(row)
+    z = -mm.eigenvalues.real / np.abs(mm.eigenvalues)
+    print(f"      check: ζ of the 4 damped pairs {np.array2string(z[:8:2], precision=6)} "
+          "(bearing damping adds to the modal 0.01)")
+
+
+def _superlu(A):
+    """SuperLU with the options of eigensolvers._splu (the old path for mostly full A)."""
+    import scipy.sparse.linalg as spla
+    return spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
+                     options={"SymmetricMode": True})
+
+
 # ------------------------------------------------------------------------- main
 
 def main(argv=None):
@@ -253,6 +405,10 @@ def main(argv=None):
                     help="stop ROSS's 500-element modal after this many seconds [180]")
     ap.add_argument("--line-shaft-100k", action="store_true",
                     help="also the 100k-DOF line shaft (clustered spectrum: minutes)")
+    ap.add_argument("--large-only", action="store_true",
+                    help="only part 4 (10k-DOF engine-like model, 4 804-DOF modal damping)")
+    ap.add_argument("--no-old", action="store_true",
+                    help="part 4 without the old-code baselines (they take ~2 min)")
     ap.add_argument("--blas-threads", type=int, default=None,
                     help="limit BLAS/OpenMP threads (threadpoolctl) for both codes")
     args = ap.parse_args(argv)
@@ -265,6 +421,14 @@ def main(argv=None):
           f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}, NumPy {np.__version__}, "
           f"BLAS threads {args.blas_threads or 'default'}; {load_avg()}")
+
+    if args.large_only:
+        with tempfile.TemporaryDirectory() as tmp:
+            sys0 = assemble(load_model(load_yaml_text(line_shaft_yaml(2), tmp, "warm")))
+            linear.modal(sys0, 0.0, 10)  # warm-up
+            large_models(tmp, repeat, not args.no_old)
+        print(f"({load_avg()})")
+        return 0
 
     rs, t_import = (None, 0.0) if args.skip_ross else import_ross()
     # ROSS's results module divides 0/0 for modes without lateral, axial or torsional content
@@ -378,6 +542,8 @@ def main(argv=None):
                       f"{20 * t_rm500 / t_c500:.0f}× our Campbell")
         elif rs is not None:
             print("   ROSS: skipped (--skip-ross-500)")
+
+        large_models(tmp, repeat, not args.no_old)
 
     print(f"\nSummary ({load_avg()})")
     print(f"   {'case':<28} {'ours':>10} {'ROSS':>10} {'ratio':>8}")

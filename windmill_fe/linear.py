@@ -24,6 +24,9 @@ z = [φ; λφ], A = [[0, I], [−K, −D]], B = blkdiag(I, M).
   state is scaled as [q; v/ω0] (ω0 ~ the wanted |λ|) to keep the operator far from
   non-normal. Infinite eigenvalues are ν = 0 and never found. For a speed-independent system
   the sparsity pattern of K, C, G, M is merged once and only the numbers change with speed.
+  A mostly full pattern (≥ 10 % of n², from 500 DOFs: a modal damping matrix
+  C_modal = Σ 2ζω (Mφ)(Mφ)ᵀ is dense over the DOFs with mass) is factorised by LAPACK's dense
+  LU and D + σM applied as a dense product instead (eigensolvers._DenseLU).
   Campbell diagrams factorise narrowly banded matrices (rotors numbered node by node) with
   LAPACK's band LU instead of SuperLU (eigensolvers._BandLU), and the operator applies one sparse
   product [D + σM, ω0 M] z per step.
