@@ -147,3 +147,18 @@ def test_subsystem_dofs_are_the_parents(damped_shaft):
     sub = linear._SubSystem(damped_shaft, idx)
     full = damped_shaft.dofs
     assert sub.dofs == [full[i] for i in idx]
+
+
+def test_direct_frf_through_the_dense_lu_matches_numpy(damped_shaft):
+    s = damped_shaft
+    dofs = s.dofs
+    i_in = dofs.index((75, "uy"))
+    i_out = [dofs.index((40, "uy")), dofs.index((75, "uy")), dofs.index((120, "uz"))]
+    f_hz = np.array([20.0, 65.6, 150.0])  # one line next to the first pair (65.65 Hz)
+    H = linear.frf(s, [i_in], i_out, f_hz).H
+    M, C, K, _ = (A.toarray() for A in s.matrices_at(0.0))
+    for j, w in enumerate(2 * np.pi * f_hz):
+        x = np.linalg.solve(K - w * w * M + 1j * w * C, np.eye(s.n)[:, i_in])
+        # the same LAPACK LU of the same matrix (measured: identical); 1e-10 relative to
+        # max|H| leaves room for another BLAS kernel path (cond(Z) ~1e8 at the resonance)
+        assert_allclose(H[j, :, 0], x[i_out], rtol=0, atol=1e-10 * np.abs(x[i_out]).max())

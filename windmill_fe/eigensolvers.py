@@ -172,15 +172,15 @@ class _DenseLU:
 
     def solve(self, b, trans="N"):
         """A⁻¹ b (``trans`` "T": A⁻ᵀ b, "H": A⁻ᴴ b); b (n,) or (n, m)."""
-        return sla.lu_solve(self._lu, np.asarray(b), trans={"N": 0, "T": 1, "H": 2}[trans],
+        b = np.asarray(b)
+        if np.iscomplexobj(b) and not np.iscomplexobj(self._lu[0]):
+            # real factor: real and imaginary parts apart (no complex copy of the factor)
+            return self.solve(b.real, trans) + 1j * self.solve(b.imag, trans)
+        return sla.lu_solve(self._lu, b, trans={"N": 0, "T": 1, "H": 2}[trans],
                             check_finite=False)
 
 
 def _splu(A, where: str):
-    """LU of the sparse matrix A: SuperLU, or :class:`_DenseLU` if A is mostly full."""
-    n = A.shape[0]
-    if DENSE_LU_MIN_DOFS <= n <= DENSE_LU_MAX_DOFS and A.nnz >= DENSE_LU_FILL * n * n:
-        return _DenseLU(A, where)
     try:
         return spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
                          options={"SymmetricMode": True})
@@ -231,19 +231,21 @@ class _BandLU:
 
 def _factor(pat, data, where: str):
     """LU of the matrix with ``data`` on pattern ``pat``: band LU if the pattern is
-    narrowly banded, dense LU if it is mostly full, else SuperLU (:func:`_splu`)."""
+    narrowly banded, else SuperLU (:func:`_splu`; solvers/hbm.py relies on the SuperLU
+    object)."""
     kl, ku = pat.band[:2]
     if kl + ku <= BAND_MAX and 4 * (2 * kl + ku + 1) <= pat.n:
         return _BandLU(pat, data, where)
-    return _factor_general(pat, data, where)
+    return _splu(pat.csc(data), where)
 
 
-def _factor_general(pat, data, where: str):
-    """LU of the matrix with ``data`` on pattern ``pat``: dense LAPACK if the pattern is
-    mostly full (built straight from the pattern, no CSC copy), else SuperLU."""
+def _factor_general(pat, data, where: str, band: bool = False):
+    """LU of the matrix with ``data`` on pattern ``pat`` for the linear analyses: dense
+    LAPACK (:class:`_DenseLU`, built straight from the pattern) if the pattern is mostly
+    full, else :func:`_factor` (``band``) or SuperLU."""
     if pat.mostly_full:
         return _DenseLU(pat.dense(data), where)
-    return _splu(pat.csc(data), where)
+    return _factor(pat, data, where) if band else _splu(pat.csc(data), where)
 
 
 # ============================================================================ eigen-solvers

@@ -67,8 +67,8 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.optimize import linear_sum_assignment
 
-from .eigensolvers import (_Eig, _Ops, _Singular, _dense_qep, _factor, _factor_general,
-                           _krylov_schur, _massless_static_sparse, _one_blas_thread, _splu)
+from .eigensolvers import (_Eig, _Ops, _Singular, _dense_qep, _factor_general, _krylov_schur,
+                           _massless_static_sparse, _one_blas_thread)
 from .errors import ConvergenceError
 from .results import FRF, Campbell, Modes, UnbalanceResponse
 
@@ -157,7 +157,7 @@ class _Solver:
         self.omega0 = None  # state scaling of the sparse solver (set on first use)
         self._kw = dict(sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
                         whirl_tol=whirl_tol, dense_max=dense_max, band=band)
-        self.band = bool(band)  # band LU (see _factor) for the shift-invert factors
+        self.band = bool(band)  # band LU (eigensolvers._factor) for the shift-invert factors
         self._parts = None  # sub-solvers of uncoupled components (see eig)
         self._comps = None
 
@@ -180,7 +180,7 @@ class _Solver:
         return self._comps
 
     def _factor(self, pat, data, where):
-        return _factor(pat, data, where) if self.band else _factor_general(pat, data, where)
+        return _factor_general(pat, data, where, self.band)
 
     def threads(self):
         """BLAS thread limit for the solvers (see :func:`_one_blas_thread`)."""
@@ -838,9 +838,8 @@ def unbalance_response(system, speeds, outputs=None, spool: str | None = None
             continue
         w = ratio * S
         pat, dm, dd, dk = ops.parts(S)
-        Zm = pat.csc(dk - w * w * dm + 1j * w * dd)
         try:
-            lu = _splu(Zm, f"speed {S:g}")
+            lu = _factor_general(pat, dk - w * w * dm + 1j * w * dd, f"speed {S:g}")
         except _Singular:
             raise ConvergenceError("the dynamic stiffness is singular (undamped resonance or "
                                    "an unsupported rigid-body motion)",
@@ -970,7 +969,7 @@ def _frf_direct(system, ii, oi, w, speed):
         return H
     for j, wj in enumerate(w):
         try:
-            lu = _splu(pat.csc(dk - wj * wj * dm + 1j * wj * dd), f"{wj / 2 / np.pi:g} Hz")
+            lu = _factor_general(pat, dk - wj * wj * dm + 1j * wj * dd, f"{wj / 2 / np.pi:g} Hz")
         except _Singular:
             raise ConvergenceError("the dynamic stiffness is singular (free-free system at 0 Hz, "
                                    "or an undamped resonance)",
