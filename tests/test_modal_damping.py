@@ -254,3 +254,34 @@ def test_subspace_iteration_path_matches_dense(shafts, monkeypatch):
     # measured 1.6e-10 relative (dense: 4e-11)
     assert_allclose(z[:6], np.repeat(ZETA, 2), rtol=1e-9)
     assert np.all(np.abs(z[6:]) < 1e-10)
+
+
+def test_cross_coupled_stiffness_uses_the_conservative_part(monkeypatch):
+    # a bearing with k_yz = −k_zy makes K non-symmetric; the ratios refer to the undamped modes
+    # of the symmetric part, on both paths (the subspace iteration used to stall on the
+    # non-symmetric K: residual 1.6e-8, found by benchmarks/linear.py)
+    from windmill_fe_elements.bearing import Bearing
+    model = load("""
+modal_damping:
+  ratios:
+    - {frequency: 55.5 Hz, ratio: 0.01}
+    - {frequency: 152.9 Hz, ratio: 0.02}
+""")
+    node = min(model.nodes)
+    # soft (a few Hz on the 0.9 kg shaft), so the bending modes stay where they were
+    model.elements.append(Bearing(dict(nodes=[node], kyy=300.0, kzz=300.0, kyz=100.0,
+                                       kzy=-100.0), name="cross"))
+    dense = wf.assemble(model)
+    assert abs(dense.K - dense.K.T).max() > 100  # really non-symmetric
+    monkeypatch.setattr(assembly, "MODAL_DENSE_MAX_DOFS", 10)
+    sub = wf.assemble(model)
+    C, Cd = sub.C.toarray(), dense.C.toarray()
+    # same matrix up to the subspace iteration's convergence (as the symmetric case above)
+    assert np.abs(C - Cd).max() < 1e-9 * np.abs(Cd).max()
+    Ks = 0.5 * (dense.K + dense.K.T).toarray()
+    w2 = sla.eigh(Ks, dense.M.toarray(), eigvals_only=True)
+    w_flex = np.sqrt(w2[w2 > (2 * np.pi * 0.1) ** 2])  # above the rigid-body modes' round-off
+    f_sym = w_flex / (2 * np.pi)
+    # every cluster of the table is a frequency of the symmetric part (eigh to ~1e-10)
+    for f in sub.modal_damping.frequency_hz:
+        assert np.min(np.abs(f_sym - f) / f) < 1e-8

@@ -405,7 +405,11 @@ def _undamped_modes(M: sp.spmatrix, K: sp.spmatrix, model: Model, n_need: int,
     one copy only of an exactly repeated frequency (the y/z pair of an isotropic rotor),
     which would leave half the pair undamped."""
     from scipy.sparse.csgraph import connected_components
+    # the modes of the symmetric parts: cross-coupled bearing terms (k_yz = −k_zy) make K
+    # non-symmetric, and undamped normal modes (the basis the ratios refer to) are those of
+    # the conservative part
     M, K = sp.csr_matrix(M), sp.csr_matrix(K)
+    K, M = 0.5 * (K + K.T).tocsr(), 0.5 * (M + M.T).tocsr()
     massy = np.asarray(abs(M).sum(axis=1)).ravel() > 0
     n_mass = int(massy.sum())
     if n_mass > MODAL_DAMPING_MAX_DOFS:
