@@ -145,6 +145,9 @@ class NonlinearProblem:
         # per element: positions of its DOFs in nl_index (-1 for constrained DOFs: held at 0)
         self._pos = [np.where(g >= 0, np.searchsorted(self.nl_index, np.maximum(g, 0)), -1)
                      for g in locs]
+        # one element whose DOFs are exactly the nonlinear DOFs in order: no gather/scatter
+        self._single = (len(self._pos) == 1 and
+                        np.array_equal(self._pos[0], np.arange(len(self.nl_index))))
         self._mass_lu = None
         self._lin_cache: dict = {}  # speed -> (C + Ω G, K) as CSR (a few entries at most)
 
@@ -187,6 +190,8 @@ class NonlinearProblem:
         phase = self.phases(np.broadcast_to(np.asarray(phi, float), (nt,)),
                             None if speed is None else np.broadcast_to(
                                 np.asarray(speed, float), (nt,)))
+        if self._single:
+            return self.elements[0].evaluate(q_nl, v_nl, phase, jacobian=jacobian)
         f = np.zeros((self.n_nl, nt))
         Ju = np.zeros((self.n_nl, self.n_nl, nt)) if jacobian else None
         Jv = np.zeros((self.n_nl, self.n_nl, nt)) if jacobian else None

@@ -115,64 +115,6 @@ def floquet_stable(multipliers, tol: float = 1e-6, autonomous: bool = False) -> 
     return bool(mu.size == 0 or np.max(np.abs(mu)) < 1.0 + tol)
 
 
-# ============================================================================ nonlinear forces
-
-class _NLForces:
-    """problem.evaluate_nl without its per-call overhead: the element DOF positions are found
-    once (as NonlinearProblem does) and one element covering all nonlinear DOFs in order is
-    called directly. Anything unusual falls back to ``problem.evaluate_nl``."""
-
-    def __init__(self, problem):
-        self.problem = problem
-        phys = getattr(problem, "problem", None) if hasattr(problem, "nl_basis") else problem
-        self.fallback = True
-        try:
-            from ..assembly import _dof_keys
-            from ..problem import SpoolState
-            self._make = SpoolState.make
-            dof_map = phys.system.dof_map
-            nl = np.asarray(phys.nl_index)
-            self.ratios = dict(phys.system.spool_ratio)
-            self.n_nl = len(nl)
-            self.items = []
-            for el in phys.elements:
-                g = dof_map.lookup(_dof_keys(list(el.dofs())))
-                pos = np.where(g >= 0, np.searchsorted(nl, np.maximum(g, 0)), -1)
-                ok = pos >= 0
-                full = bool(ok.all() and len(pos) == self.n_nl and
-                            np.array_equal(pos, np.arange(self.n_nl)))
-                self.items.append((el, pos, ok, full))
-            self.fallback = False
-        except Exception:  # pragma: no cover - exotic problem objects
-            self.fallback = True
-
-    def __call__(self, qn, vn, phi, speed, jacobian):
-        if self.fallback:
-            return self.problem.evaluate_nl(qn, vn, phi, jacobian=jacobian, speed=speed)
-        nt = qn.shape[1]
-        phase = self._make(np.broadcast_to(np.asarray(phi, float), (nt,)),
-                           np.broadcast_to(np.asarray(speed, float), (nt,)), self.ratios)
-        if len(self.items) == 1 and self.items[0][3]:
-            el = self.items[0][0]
-            f, Ju, Jv = el.evaluate(qn, vn, phase, jacobian=jacobian)
-            return f, Ju, Jv
-        f = np.zeros((self.n_nl, nt))
-        Ju = np.zeros((self.n_nl, self.n_nl, nt)) if jacobian else None
-        Jv = np.zeros((self.n_nl, self.n_nl, nt)) if jacobian else None
-        for el, pos, ok, full in self.items:
-            u = np.zeros((len(pos), nt))
-            v = np.zeros((len(pos), nt))
-            u[ok] = qn[pos[ok]]
-            v[ok] = vn[pos[ok]]
-            fe, ju, jv = el.evaluate(u, v, phase, jacobian=jacobian)
-            np.add.at(f, pos[ok], fe[ok])
-            if jacobian:
-                p = pos[ok]
-                Ju[np.ix_(p, p)] += ju[np.ix_(ok, ok)]
-                Jv[np.ix_(p, p)] += jv[np.ix_(ok, ok)]
-        return f, Ju, Jv
-
-
 # ============================================================================ state space
 
 class StateSpace:
@@ -222,7 +164,6 @@ class StateSpace:
             self.B = np.zeros((len(nl), n))
             self.B[np.arange(len(nl)), nl] = 1.0
         self.n_nl = self.B.shape[0]
-        self.nl_forces = _NLForces(problem)
         f0 = getattr(sysm, "f0", None)
         self.f0 = np.zeros(n) if f0 is None else np.asarray(f0, float).ravel()
         self.sysm = sysm
@@ -359,7 +300,8 @@ def _evaluate(kernels: Sequence[StateSpace], kidx: np.ndarray, phi: np.ndarray, 
         qn = k0.to_nl(q)
 
         def nl(vv):
-            f, Ju, Jvv = k0.nl_forces(qn, k0.to_nl(vv), phi, speeds, want_jac)
+            f, Ju, Jvv = k0.problem.evaluate_nl(qn, k0.to_nl(vv), phi, jacobian=want_jac,
+                                                speed=speeds)
             if not want_jac:
                 return k0.gen_force(f), None, None
             return k0.gen_force(f), k0.gen_jac(Ju), k0.gen_jac(Jvv)
