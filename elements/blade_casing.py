@@ -52,12 +52,12 @@ import math
 
 import numpy as np
 
-from windmill_fe.element import Field, NonlinearElement
+from windmill_fe.element import Field
 from windmill_fe.problem import spool_motion
 
+from .bound_contact import CoordinateBoundContact, coords_callable
 from .contact_laws import (build_law, contact_law_fields, coulomb, law_cross_check,
                            law_tangential, with_defaults)
-from .flexible_ring import _coords_callable
 from .fourier_ring import FourierRing, ring_geometry
 
 _BLOCK = 128
@@ -192,7 +192,7 @@ class _LinearShape:
         return vals, idx
 
 
-class BladeCasingContact(NonlinearElement):
+class BladeCasingContact(CoordinateBoundContact):
     type_name = "blade_casing_contact"
     summary = ("blade tips of a rotating disc against a casing ring (mistuning, missing blades, "
                "flexible casing, friction)")
@@ -234,12 +234,6 @@ class BladeCasingContact(NonlinearElement):
                        doc="samples evaluated together (memory bound)"),
     }
 
-    def __init__(self, params, name="", spool=None, group=None):
-        super().__init__(with_defaults(type(self), params), name, spool, group)
-        self._bound = False
-        self._coords = None
-        self.refresh()
-
     def refresh(self):
         """Re-read ``params`` after a change (continuation in μ, k_c, blade length …):
         validates them as the constructor does (ValueError) and rebuilds the cached blades and
@@ -264,11 +258,7 @@ class BladeCasingContact(NonlinearElement):
         self.v_reg = float(p["slip_regularization"])
         self.torsion = bool(p["torsion"])
         self.rigid = p.get("casing") is None
-        if self._bound:
-            self._bound = False
-            problems = self.bind(self._coords)
-            if problems:
-                raise ValueError(f"{self.name}: " + "; ".join(f"{k}: {m}" for k, m in problems))
+        self._rebind()
 
     @classmethod
     def cross_check(cls, p):
@@ -328,21 +318,12 @@ class BladeCasingContact(NonlinearElement):
             out += [(int(n), c) for n in self.params["casing"] for c in ("uy", "uz")]
         return tuple(out)
 
-    def check(self, ctx):
-        return self.bind(ctx.coords)
-
-    def force(self, u, v, phase):
-        return self.evaluate(u, v, phase, jacobian=False)[0]
-
-    def jacobian(self, u, v, phase):
-        return self.evaluate(u, v, phase, jacobian=True)[1:]
-
     # --- geometry -------------------------------------------------------------------------
     def bind(self, coords) -> list[tuple[str, str]]:
         """Geometry from node coordinates (callable ids -> (n, 3), a Model or a dict)."""
         self._coords = coords  # as given: a dict or a Model method pickles, a lambda may not
         self._D_key = None     # the cached shared directions depend on the casing
-        coords = _coords_callable(coords)
+        coords = coords_callable(coords)
         p = self.params
         xd = coords([p["disc_node"]])[0]
         self.disc_xyz = xd
@@ -388,12 +369,6 @@ class BladeCasingContact(NonlinearElement):
         self.law = build_law(p, max(abs(clear), 1e-6 * scale), k_scale=kscale)
         self._bound = True
         return []
-
-    def _require_bound(self):
-        if not self._bound:
-            raise RuntimeError(f"{self.name}: blade_casing_contact needs its node coordinates: "
-                               "load the model with windmill_fe.io (which calls check(ctx)) or "
-                               "call element.bind(model)")
 
     # --- spool ----------------------------------------------------------------------------
     def _needs_speed(self):

@@ -62,25 +62,15 @@ import math
 
 import numpy as np
 
-from windmill_fe.element import Field, NonlinearElement
+from windmill_fe.element import Field
 from windmill_fe.problem import spool_motion
 
+from .bound_contact import CoordinateBoundContact, coords_callable
 from .contact_laws import (build_law, contact_law_fields, friction_direction,
                            law_cross_check, law_tangential, with_defaults)
 from .fourier_ring import FourierRing, UniformGram, polar_basis, ring_geometry
 
 _BLOCK = 256
-
-
-def _coords_callable(coords):
-    """Accept a callable ids -> (n, 3), a Model (``.coords``), or a mapping id -> xyz."""
-    if hasattr(coords, "coords") and callable(coords.coords):
-        return coords.coords
-    if callable(coords):
-        return coords
-    if isinstance(coords, dict):
-        return lambda ids: np.array([coords[int(i)] for i in np.atleast_1d(ids)], float)
-    raise TypeError("coords must be a callable ids -> (n, 3), a Model or a dict id -> xyz")
 
 
 # --------------------------------------------------------------------------- one ring
@@ -145,7 +135,7 @@ class _Ring:
 
 # --------------------------------------------------------------------------- element
 
-class FlexibleRingContact(NonlinearElement):
+class FlexibleRingContact(CoordinateBoundContact):
     type_name = "flexible_ring_contact"
     summary = ("two flexible rings (shaft tubes, casing): Fourier-interpolated line contact "
                "with friction, rotating contact points")
@@ -174,12 +164,6 @@ class FlexibleRingContact(NonlinearElement):
                        doc="samples evaluated together (memory bound)"),
     }
 
-    def __init__(self, params, name="", spool=None, group=None):
-        super().__init__(with_defaults(type(self), params), name, spool, group)
-        self._bound = False
-        self._coords = None
-        self.refresh()
-
     def refresh(self):
         """Re-read ``params`` after a change (continuation in μ, k_c, offset …): validates them
         as the constructor does (ValueError) and rebuilds the cached friction data, and — for
@@ -190,11 +174,7 @@ class FlexibleRingContact(NonlinearElement):
         self.c_t = float(p["c_t"])
         self.v_reg = float(p["slip_regularization"])
         self.K = int(p["points"])
-        if self._bound:
-            self._bound = False
-            problems = self.bind(self._coords)
-            if problems:
-                raise ValueError(f"{self.name}: " + "; ".join(f"{k}: {m}" for k, m in problems))
+        self._rebind()
 
     @classmethod
     def cross_check(cls, p):
@@ -223,21 +203,12 @@ class FlexibleRingContact(NonlinearElement):
     def dofs(self):
         return tuple((n, d) for n in self.nodes for d in ("uy", "uz"))
 
-    def check(self, ctx):
-        return self.bind(ctx.coords)
-
-    def force(self, u, v, phase):
-        return self.evaluate(u, v, phase, jacobian=False)[0]
-
-    def jacobian(self, u, v, phase):
-        return self.evaluate(u, v, phase, jacobian=True)[1:]
-
     # --- geometry -------------------------------------------------------------------------
     def bind(self, coords) -> list[tuple[str, str]]:
         """Build the rings and the pairing from node coordinates (a callable ids -> (n, 3), a
         Model or a dict). Returns the problems found (as ``check``); binds only if none."""
         self._coords = coords  # as given: a dict or a Model method pickles, a lambda may not
-        coords = _coords_callable(coords)
+        coords = coords_callable(coords)
         p = self.params
         self._gram = None      # the FFT Gram operator of the (re)bound rings
         spin_in = self.spool if p["rotating"] == "inner" else p.get("other_spool")
@@ -320,12 +291,6 @@ class FlexibleRingContact(NonlinearElement):
             self.ell = np.ones(K)
         big = ro if ro.nq >= ri.nq else ri
         self._big = big
-
-    def _require_bound(self):
-        if not self._bound:
-            raise RuntimeError(f"{self.name}: flexible_ring_contact needs its node coordinates: "
-                               "load the model with windmill_fe.io (which calls check(ctx)) or "
-                               "call element.bind(model)")
 
     # --- evaluation ---------------------------------------------------------------------
     def evaluate(self, u, v, phase, jacobian: bool = True):
