@@ -13,26 +13,16 @@ from windmill_fe.problem import NonlinearProblem
 from windmill_fe.solvers.equilibria import (JeffcottParameters, backward_whirl,
                                             backward_whirl_at, forward_whirl)
 
+import shipped_contact_models as shipped
+from shipped_contact_models import set_rub
+
 T41 = JeffcottParameters.table_4_1()
 
 
 def jeffcott_problem(mu=0.1, h=2.0, unbalance=True, speed=1.0, **ring):
     """models/jeffcott_4dof.yaml with its ring contact ``rub`` (Table 4.1), μ, h and other
     contact params changed through the element."""
-    model = wf.load_model("jeffcott_4dof")
-    set_rub(model, rotor_node=1, stator_node=2, clearance=h, law="linear", k_c=20.0, mu=mu,
-            **ring)
-    if not unbalance:
-        model.unbalances = []
-    return NonlinearProblem(wf.assemble(model), speed=speed)
-
-
-def set_rub(model, **params):
-    """Change the shipped contact ``rub`` of ``model`` through the element (params + refresh)."""
-    rub = next(e for e in model.elements if e.name == "rub")
-    rub.params.update(params)
-    rub.refresh()
-    return rub
+    return shipped.jeffcott_problem(None, speed, unbalance, mu=mu, clearance=h, **ring)
 
 
 def rhs_residual(prob, rr, rs, w, speed, times=(0.0, 0.41, 3.3)):

@@ -13,31 +13,15 @@ from windmill_fe.solvers.base import Parameter, PeriodicFormulation, PeriodicSol
 from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
 from windmill_fe.solvers.hbm import HarmonicBalance
 
+from shipped_contact_models import jeffcott_problem, set_rub
+
 RNG = np.random.default_rng(20261213)
 
 
 def jeffcott(law="linear", gamma_m=None, speed=1.0, **ring):
     """models/jeffcott_4dof.yaml (Table 4.1) with its ring contact ``rub``; ``law`` and
     ``ring`` change the contact's params through the element."""
-    model = wf.load_model("jeffcott_4dof")
-    if gamma_m is not None:
-        for i, e in enumerate(model.elements):
-            if e.name == "stator":
-                prm = dict(e.params)
-                prm["mass"] = gamma_m
-                model.elements[i] = type(e)(prm, name="stator")
-    rp = dict(rotor_node=1, stator_node=2, clearance=2.0, law=law, k_c=20.0, mu=0.1)
-    rp.update(ring)
-    set_rub(model, **rp)
-    return NonlinearProblem(wf.assemble(model), speed=speed)
-
-
-def set_rub(model, **params):
-    """Change the shipped contact ``rub`` of ``model`` through the element (params + refresh)."""
-    rub = next(e for e in model.elements if e.name == "rub")
-    rub.params.update(params)
-    rub.refresh()
-    return rub
+    return jeffcott_problem(gamma_m, speed, law=law, **ring)
 
 
 def equilibrium_harmonics(prob, s, n_h):
