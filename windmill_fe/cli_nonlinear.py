@@ -21,11 +21,11 @@ prints the distinct solutions (JSON: ``solutions`` [{amplitudes, stable, residua
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import numpy as np
 
+from .cli import _emit  # one output path (--json or text) for every sub-command
 from .errors import ModelError
 
 __all__ = ["add_commands", "cmd_continue", "cmd_search", "main"]
@@ -92,14 +92,6 @@ def _formulation(args, problem, parameter, speed=None):
     return Shooting(problem, nu=nu, parameter=parameter, method=args.integrator,
                     segments=int(args.segments), steps=int(args.steps),
                     warmup_periods=int(args.warmup), **kw)
-
-
-def _emit(args, payload, lines):
-    if args.json:
-        json.dump(payload, sys.stdout, indent=1)
-        sys.stdout.write("\n")
-    else:
-        print("\n".join(lines))
 
 
 def _amp_text(amps):
