@@ -292,17 +292,27 @@ def test_full_coordinates_equal_nonlinear_problem_rhs():
 
 
 @pytest.mark.parametrize("gm", [0.5, 0.0])
-def test_reduced_problem_rhs_jacobian_matches_finite_differences(gm):
-    """Modal-reduced Jeffcott with contact (smooth law, contact damping: velocity-dependent
-    forces, so the massless first-order DOFs need the Newton velocity solve)."""
-    p = jeffcott(gm=gm, law="smooth_linear", c_c=0.3, epsilon=0.05)
+@pytest.mark.parametrize("contact", ["damping", "slip_friction"])
+def test_reduced_problem_rhs_jacobian_matches_finite_differences(gm, contact):
+    """Modal-reduced Jeffcott with contact (smooth law with contact damping, or friction with
+    the regularized slip direction tanh(v_t/v_reg) and tangential damping: velocity-dependent
+    forces, so the massless first-order DOFs need the Newton velocity solve). 40 draws in a
+    row on one problem, so each velocity solve is warm-started from the previous draw's: a
+    start where the clipped damping force is 0 (∂f/∂v = 0 there) once stopped the solve after
+    one step (wrong v_b, ~20 % Jacobian errors on 9 % of draws), and tanh friction made plain
+    Newton cycle (30 % of draws). FD step 1e-5: the tanh case's rhs carries the velocity
+    solve's round-off, amplified by 1/v_reg (FD error at 1e-5 below 2e-6, here 1e-7)."""
+    ring = (dict(c_c=0.3, epsilon=0.05) if contact == "damping" else
+            dict(c_c=0.3, c_t=0.2, epsilon=0.05, rotor_radius=5.0, slip_regularization=0.1))
+    p = jeffcott(gm=gm, law="smooth_linear", **ring)
     rp = ReducedProblem(p, modal_truncation(p.system, 2 if gm == 0 else 4, p.nl_index))
-    for _ in range(4):
-        x = RNG.normal(size=rp.n_state)
+    rng = np.random.default_rng(2718)
+    for _ in range(40):
+        x = rng.normal(size=rp.n_state)
         x[:rp.n] *= 2.5  # in contact for most draws
         J = rp.rhs_jacobian(0.7, x)
-        Jfd = _fd_jacobian(lambda y: rp.rhs(0.7, y), x)
-        np.testing.assert_allclose(J, Jfd, rtol=1e-5, atol=1e-6 * np.abs(Jfd).max())
+        Jfd = _fd_jacobian(lambda y: rp.rhs(0.7, y), x, h=1e-5)
+        np.testing.assert_allclose(J, Jfd, rtol=1e-5, atol=2e-6 * np.abs(Jfd).max())
 
 
 def test_reduced_problem_forces_and_external_force_are_projections():

@@ -235,6 +235,13 @@ class NonlinearElement(ElementBase):
 
     nonlinear: ClassVar[bool] = True
 
+    @property
+    def velocity_dependent(self) -> bool:
+        """False promises f(u, v, φ) = f(u, 0, φ) for every v (no contact damping, no
+        slip-dependent friction), so solvers may skip velocity iterations (massless DOFs).
+        Default True: safe for any element."""
+        return True
+
     def force(self, u: np.ndarray, v: np.ndarray, phase: dict[str, np.ndarray]) -> np.ndarray:
         raise NotImplementedError
 

@@ -898,8 +898,12 @@ class ReducedProblem:
 
     def _velocities(self, t, q, va, f_ext=None):
         """(v, Φ_nlᵀ f_nl(q, v)): the velocities and the generalized nonlinear force at them.
-        Warm-started from the last v_b; when the forces do not depend on v_b (∂f/∂v_b = 0 at
-        the state, e.g. no contact damping), one evaluation gives both exactly."""
+        Warm-started from the last v_b; Newton (backtracking on the residual) on the massless
+        rows until the step is at
+        round-off. When no element's force depends on velocities at all
+        (``velocity_dependent`` False, e.g. no contact damping), one evaluation gives both
+        exactly. (∂f/∂v_b = 0 at one iterate is not enough: a clipped damping force may act
+        at the next one.)"""
         b, a = self.massless_idx, self.mass_idx
         v = np.zeros(self.n)
         v[a] = va
@@ -919,32 +923,50 @@ class ReducedProblem:
         vb_last = getattr(self, "_vb_last", None)
         if vb_last is not None and vb_last.shape == (b.size,):
             v[b] = vb_last
-        fnl = np.zeros(self.n)
-        for it in range(30):
-            dep = False
-            Jvb = 0.0
+        dep = bool(self.n_nl) and any(getattr(e, "velocity_dependent", True)
+                                      for e in self.problem.elements)
+
+        def residual(vb):
+            """(res, fnl, ∂res/∂v_b) of the massless rows at v_b."""
+            v[b] = vb
+            fnl, Jvb = np.zeros(self.n), 0.0
             if self.n_nl:
-                f, Ju, Jv = self._nl_eval(q, v, phi, speed, jacobian=True)
+                f, _, Jv = self._nl_eval(q, v, phi, speed, jacobian=dep)
                 fnl = np.asarray(self.nl_basis.T @ f).ravel()
-                Jvp = _dense(self._project_jac(Jv))
-                dep = bool(np.any(Jvp[:, b]))
-                Jvb = Jvp[np.ix_(b, b)]
-            res = base + fnl[b] - Dbb @ v[b]
+                if dep:
+                    Jvb = _dense(self._project_jac(Jv))[np.ix_(b, b)]
+            return base + fnl[b] - Dbb @ vb, fnl, Jvb - Dbb
+
+        vb = v[b].copy()
+        res, fnl, dres = residual(vb)
+        for it in range(60):
             try:
-                dv = np.linalg.solve(Dbb - Jvb, res)
+                dv = -np.linalg.solve(dres, res)
             except np.linalg.LinAlgError:
                 raise ValueError("massless coordinates without damping: the first-order form "
                                  "is a differential-algebraic system; use "
                                  "method='newmark' or 'generalized_alpha'") from None
-            v[b] += dv
-            if not dep:  # f does not change with v_b: fnl is the force at the new v
+            if not dep:  # f does not depend on velocities: fnl is the force at any v
+                vb = vb + dv
                 break
-            if np.linalg.norm(dv) <= 1e-13 * (np.linalg.norm(v[b]) + 1e-300):
+            if np.linalg.norm(dv) <= 1e-13 * (np.linalg.norm(vb) + 1e-300):
+                vb = vb + dv   # fnl is that of vb to round-off
                 break
+            # backtracking on |res|: Newton alone can cycle on saturating laws (tanh friction)
+            norm0, alpha = np.linalg.norm(res), 1.0
+            while True:
+                trial = residual(vb + alpha * dv)
+                if np.linalg.norm(trial[0]) < (1 - 1e-4 * alpha) * norm0 or alpha < 1e-8:
+                    break
+                alpha *= 0.5
+            vb = vb + alpha * dv
+            res, fnl, dres = trial
         else:
             raise ConvergenceError("the velocities of the massless DOFs did not converge "
-                                   "(velocity-dependent forces on massless DOFs)",
+                                   "(velocity-dependent forces on massless DOFs); give them "
+                                   "a small mass or use method='newmark'",
                                    f"t = {t:.9g} s")
+        v[b] = vb
         self._vb_last = v[b].copy()
         return v, fnl
 
