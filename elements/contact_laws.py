@@ -110,18 +110,18 @@ class NormalLaw:
             raise ValueError(f"{self.name}: contact damping c must be >= 0, got {self.c!r}")
 
     # --- ingredients (override) ------------------------------------------------------
-    def penetration(self, delta):
-        """(p, dp/dδ): the (regularized) penetration δ₊."""
+    def penetration(self, delta, derivative: bool = True):
+        """(p, dp/dδ): the (regularized) penetration δ₊ (``derivative=False``: (p, None))."""
         d = np.asarray(delta, float)
-        on = d > 0
-        return np.where(on, d, 0.0), on.astype(float)
+        return np.maximum(d, 0.0), ((d > 0).astype(float) if derivative else None)
 
     def elastic(self, delta):
         """(f_k, df_k/dδ)."""
         raise NotImplementedError
 
-    def gate(self, delta):
-        """(g, dg/dδ): the factor multiplying every damping coefficient."""
+    def gate(self, delta, derivative: bool = True):
+        """(g, dg/dδ): the factor multiplying every damping coefficient (``derivative=False``:
+        (g, None))."""
         raise NotImplementedError
 
     # --- the law ------------------------------------------------------------------------
@@ -148,7 +148,7 @@ class NormalLaw:
         """f_n only (safeguard applied), without the derivatives."""
         fk = self.elastic(delta)[0]
         if self.c:
-            fk = fk + self.c * self.gate(delta)[0] * np.asarray(delta_dot, float)
+            fk = fk + self.c * self.gate(delta, False)[0] * np.asarray(delta_dot, float)
         else:
             fk = fk + np.zeros_like(np.asarray(delta_dot, float))
         return np.maximum(fk, 0.0) if self.safeguard else fk
@@ -156,10 +156,13 @@ class NormalLaw:
     def __call__(self, delta, delta_dot=0.0):
         return self.value(delta, delta_dot)
 
-    def tangential(self, delta, v, c_t: float):
-        """Tangential contact damping (seed 4.4): f = c_t g(δ) v with (f, ∂f/∂δ, ∂f/∂v)."""
-        g, dg = self.gate(delta)
+    def tangential(self, delta, v, c_t: float, derivatives: bool = True):
+        """Tangential contact damping (seed 4.4): f = c_t g(δ) v with (f, ∂f/∂δ, ∂f/∂v)
+        (``derivatives=False``: f alone)."""
+        g, dg = self.gate(delta, derivatives)
         v = np.asarray(v, float)
+        if not derivatives:
+            return c_t * g * v
         return c_t * g * v, c_t * dg * v, c_t * g + 0.0 * v
 
     def describe(self) -> str:
@@ -177,8 +180,11 @@ class Linear(NormalLaw):
         p, dp = self.penetration(delta)
         return self.k * p, self.k * dp
 
-    def gate(self, delta):
+    def gate(self, delta, derivative: bool = True):
+        """H(δ); with ``derivative=False`` as the boolean mask δ > 0 (it only multiplies)."""
         d = np.asarray(delta, float)
+        if not derivative:
+            return d > 0, None
         return (d > 0).astype(float), np.zeros_like(d)
 
     def value(self, delta, delta_dot):
@@ -188,8 +194,9 @@ class Linear(NormalLaw):
             f = f + self.c * np.asarray(delta_dot, float)
         else:
             f = f + np.zeros_like(np.asarray(delta_dot, float))
-        f = np.where(d > 0, f, 0.0)
-        return np.maximum(f, 0.0) if self.safeguard else f
+        if self.safeguard:
+            f = np.maximum(f, 0.0)   # f ≥ 0, then 0 out of contact (δ ≤ 0)
+        return f * (d > 0)
 
     def evaluate(self, delta, delta_dot):
         """(f_n, ∂f_n/∂δ, ∂f_n/∂δ̇) as the base class computes them, in fewer array passes
@@ -215,14 +222,14 @@ class HuntCrossley(NormalLaw):
     smooth: ClassVar[bool] = True  # C¹ (f' = 3/2 k δ^{1/2} → 0)
 
     def elastic(self, delta):
-        p, _ = self.penetration(delta)
+        p, _ = self.penetration(delta, False)
         s = np.sqrt(p)
         return self.k * p * s, 1.5 * self.k * s
 
-    def gate(self, delta):
-        p, _ = self.penetration(delta)
+    def gate(self, delta, derivative: bool = True):
+        p, _ = self.penetration(delta, False)
         s = np.sqrt(p)
-        return 1.5 * self.k * p * s, 2.25 * self.k * s
+        return 1.5 * self.k * p * s, (2.25 * self.k * s if derivative else None)
 
     def restitution(self, delta_dot_impact):
         """Coefficient of restitution ε = 1 − c δ̇₀ (seed 2.4)."""
@@ -243,18 +250,18 @@ class SmoothLinear(NormalLaw):
         if not (np.isfinite(self.eps) and self.eps > 0):
             raise ValueError(f"smooth_linear: eps must be > 0, got {self.eps!r}")
 
-    def penetration(self, delta):
+    def penetration(self, delta, derivative: bool = True):
         x = np.asarray(delta, float) / self.eps
-        return self.eps * softplus(x), sigmoid(x)
+        return self.eps * softplus(x), (sigmoid(x) if derivative else None)
 
     def elastic(self, delta):
         p, dp = self.penetration(delta)
         return self.k * p, self.k * dp
 
-    def gate(self, delta):
+    def gate(self, delta, derivative: bool = True):
         x = np.asarray(delta, float) / self.eps
         s = sigmoid(x)
-        return s, s * (1.0 - s) / self.eps
+        return s, (s * (1.0 - s) / self.eps if derivative else None)
 
     def error_bound(self, delta=0.0):
         """Upper bound of |f_k,ε(δ) − k δ₊| (elastic part)."""
@@ -286,14 +293,15 @@ def normal_law(name: str, **params) -> NormalLaw:
 
 # --------------------------------------------------------------------------- friction
 
-def friction_direction(v, v_reg: float = 0.0):
+def friction_direction(v, v_reg: float = 0.0, derivative: bool = True):
     """(s, ds/dv): sign(v) for ``v_reg = 0`` (derivative 0 away from v = 0, s(0) = 0), else
-    the regularized direction tanh(v / v_reg)."""
+    the regularized direction tanh(v / v_reg); ``derivative=False``: (s, None)."""
     v = np.asarray(v, float)
     if not v_reg:
-        return np.sign(v), np.zeros_like(v)
+        s = np.sign(v)
+        return s, (np.zeros_like(v) if derivative else None)
     s = np.tanh(v / v_reg)
-    return s, (1.0 - s * s) / v_reg
+    return s, ((1.0 - s * s) / v_reg if derivative else None)
 
 
 def coulomb(f_n, v, mu: float, v_reg: float = 0.0):

@@ -134,6 +134,7 @@ class RingContact(NonlinearElement):
         self.es = float(p["stator_offset"]) * cmath.exp(1j * float(p["stator_offset_phase"]))
         self._er_abs, self._er_phase = abs(self.er), cmath.phase(self.er)
         self._es_abs, self._es_phase = abs(self.es), cmath.phase(self.es)
+        self._es_yz = np.array([[self.es.real], [self.es.imag]])
         self.grounded = p.get("stator_node") is None
 
     @classmethod
@@ -171,6 +172,12 @@ class RingContact(NonlinearElement):
     def dofs(self):
         return tuple((n, d) for n in self.nodes for d in ("uy", "uz"))
 
+    @property
+    def velocity_dependent(self) -> bool:
+        """The force depends on the velocities only through contact damping (c_c, c_t) and
+        the slip direction of friction with ``rotor_radius``."""
+        return bool(self.law.c or self.c_t or (self.mu > 0 and self.radius is not None))
+
     def force(self, u, v, phase):
         return self.evaluate(u, v, phase, jacobian=False)[0]
 
@@ -179,39 +186,46 @@ class RingContact(NonlinearElement):
 
     # --- spool angles and speeds ---------------------------------------------------------
     def _spin(self, phase, spool, nt, needed: bool):
-        """(φ, Ω) of ``spool`` (None: reference) as (n_t,) arrays."""
-        return spool_motion(phase, spool, nt, need_speed=needed,
+        """(φ, Ω) of ``spool`` (None: reference) as read-only (n_t,) arrays."""
+        return spool_motion(phase, spool, nt, need_speed=needed, copy=False,
                             who=f"{self.name}: ring_contact",
                             why="offset velocity, friction direction")
 
     def _centres(self, u, v, phase):
-        """a = c_r − c_s and ȧ as (y, z) pairs of (n_t,) arrays, and Ω_r, Ω_s."""
+        """a = c_r − c_s and ȧ as (2, n_t) arrays of (y, z) rows, and Ω_r, Ω_s ((n_t,) arrays;
+        Ω_s is the scalar 0.0 when the stator does not spin)."""
         nt = u.shape[1]
         rotor_needs = self.er != 0 or self.mu > 0
         phr, wr = self._spin(phase, self.spool, nt, rotor_needs)
         if self.grounded:
-            ay, az, vy, vz = u[0].copy(), u[1].copy(), v[0].copy(), v[1].copy()
+            a, ad = u[0:2].copy(), v[0:2].copy()
         else:
-            ay, az, vy, vz = u[0] - u[2], u[1] - u[3], v[0] - v[2], v[1] - v[3]
+            a, ad = u[0:2] - u[2:4], v[0:2] - v[2:4]
         if self.er != 0:
-            th = phr + self._er_phase
-            ey, ez = self._er_abs * np.cos(th), self._er_abs * np.sin(th)
-            ay += ey; az += ez
-            vy -= wr * ez; vz += wr * ey  # iΩ ε_r e^{iφ}
+            self._add_offset(a, ad, phr, wr, self._er_abs, self._er_phase)   # + ε_r e^{iφ_r}
         ss = self.params.get("stator_spool")
         if ss is not None:
             phs, ws = self._spin(phase, ss, nt, True)
         else:
-            phs, ws = None, np.zeros(nt)
+            phs, ws = None, 0.0
         if self.es != 0:
             if phs is None:
-                ay -= self.es.real; az -= self.es.imag
+                a -= self._es_yz
             else:
-                th = phs + self._es_phase
-                ey, ez = self._es_abs * np.cos(th), self._es_abs * np.sin(th)
-                ay -= ey; az -= ez
-                vy += ws * ez; vz -= ws * ey
-        return (ay, az), (vy, vz), wr, ws
+                self._add_offset(a, ad, phs, ws, -self._es_abs, self._es_phase)
+        return a, ad, wr, ws
+
+    @staticmethod
+    def _add_offset(a, ad, phi, omega, size, angle):
+        """a += ε e^{i(φ + angle)} and ȧ += iΩ ε e^{i(φ + angle)} in place, |ε| = ``size``
+        (negative: subtract), as (y, z) rows."""
+        e = np.empty_like(a)
+        th = phi + angle if angle else phi
+        np.cos(th, out=e[0]); np.sin(th, out=e[1])
+        e *= size
+        a += e
+        e *= omega
+        ad[0] -= e[1]; ad[1] += e[0]
 
     # --- the element ----------------------------------------------------------------------
     def kinematics(self, u, v, phase):
@@ -231,16 +245,20 @@ class RingContact(NonlinearElement):
         return self._evaluate(u, v, phase, jacobian)
 
     def _evaluate(self, u, v, phase, jacobian, want_state=False):
-        (ay, az), (vy, vz), wr, ws = self._centres(u, v, phase)
+        a, ad, wr, ws = self._centres(u, v, phase)
+        (ay, az), (vy, vz) = a, ad
         nt = ay.shape[0]
         d = np.sqrt(ay * ay + az * az)
-        if np.all(d > _TINY):
+        if d.min(initial=np.inf) > _TINY:
             dd = d
-            ny, nz = ay / d, az / d
+            inv = 1.0 / d
+            n = a * inv
+            ny, nz = n
         else:  # exactly concentric rings: any normal will do (the force is 0 or ~k ε e^{−h/ε})
             pos = d > _TINY
             dd = np.where(pos, d, 1.0)
-            ny, nz = np.where(pos, ay / dd, 1.0), np.where(pos, az / dd, 0.0)
+            inv = 1.0 / dd
+            ny, nz = n = np.stack([np.where(pos, ay * inv, 1.0), np.where(pos, az * inv, 0.0)])
         # t = i n = (−nz, ny)
         delta = d - self.h
         ddot = ny * vy + nz * vz                     # δ̇ = n·ȧ
@@ -255,8 +273,10 @@ class RingContact(NonlinearElement):
         Tf = Td = 0.0
         if mu > 0:
             if self.radius is not None:
-                slip = w + (wr * self.radius - ws * (self.radius + self.h))
-                s, ds = friction_direction(slip, self.v_reg)
+                slip = w + wr * self.radius
+                if self.params.get("stator_spool") is not None:
+                    slip -= ws * (self.radius + self.h)
+                s, ds = friction_direction(slip, self.v_reg, derivative=jacobian)
             else:  # the seed's simplification R >> h: the direction of the relative spin
                 slip = wr - ws
                 s, ds = np.sign(slip), None
@@ -266,9 +286,12 @@ class RingContact(NonlinearElement):
             if whirl:
                 vd = w
             else:
-                p, dp = law.penetration(delta)
-                vd = w * (p / dd)                    # δ̇_t = δ₊ ψ̇ (4.6)
-            Td, Tdd, Tdv = law.tangential(delta, vd, ct)
+                p, dp = law.penetration(delta, jacobian)
+                vd = w * (p * inv)                   # δ̇_t = δ₊ ψ̇ (4.6)
+            if jacobian:
+                Td, Tdd, Tdv = law.tangential(delta, vd, ct)
+            else:
+                Td = law.tangential(delta, vd, ct, derivatives=False)
         on_stator = bool(self.params["friction_on_stator"])
         T_rot = Tf + Td
         T_sta = T_rot if on_stator else Td
@@ -276,13 +299,19 @@ class RingContact(NonlinearElement):
             return dict(delta=delta, delta_dot=ddot, psi=np.arctan2(nz, ny), psi_dot=w / dd,
                         slip=slip, f_n=N, f_t=T_rot + np.zeros(nt),
                         f_raw=law.raw(delta, ddot)[0] + np.zeros(nt))
-        nloc = 2 if self.grounded else 4
-        f = np.empty((nloc, nt))
-        f[0] = -(N * ny - T_rot * nz)
-        f[1] = -(N * nz + T_rot * ny)
+        f = np.empty((2 if self.grounded else 4, nt))
+
+        def on_stator_into(T, rows):   # N n + T t into f[rows], t = (−n_z, n_y)
+            fy, fz = f[rows]
+            np.multiply(N, ny, out=fy); fy -= T * nz
+            np.multiply(N, nz, out=fz); fz += T * ny
+        if self.grounded or T_sta is not T_rot:
+            on_stator_into(T_rot, slice(0, 2))
+            np.negative(f[0:2], out=f[0:2])
         if not self.grounded:
-            f[2] = N * ny - T_sta * nz
-            f[3] = N * nz + T_sta * ny
+            on_stator_into(T_sta, slice(2, 4))
+            if T_sta is T_rot:
+                np.negative(f[2:4], out=f[0:2])
         if not jacobian:
             return f, None, None
 

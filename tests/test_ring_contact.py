@@ -238,6 +238,7 @@ def _material_power(el, u, v, ph, f):
     """Power of the contact forces on the material contact points (lateral + spin)."""
     a, ad, wr, ws = el._centres(u, v, ph)
     a, ad = np.stack(a), np.stack(ad)
+    ws = np.broadcast_to(ws, a[0].shape)   # the scalar 0.0 of a non-spinning stator
     n = a / np.hypot(a[0], a[1])
     t = np.stack([-n[1], n[0]])
     R = el.radius
@@ -508,3 +509,21 @@ def test_friction_ignored_on_stator_variant_2_20():
     e = np.exp(1j * kin["psi"])
     np.testing.assert_allclose(f[2] + 1j * f[3], kin["f_n"] * e, atol=1e-13)
     np.testing.assert_allclose(f[0] + 1j * f[1], -(1 + 0.3j) * kin["f_n"] * e, atol=1e-13)
+
+
+@pytest.mark.parametrize("config", sorted(CONFIGS))
+def test_velocity_dependent_flag_keeps_its_promise(config):
+    """``velocity_dependent`` False promises f(u, v) = f(u, 0) (solvers then skip velocity
+    iterations on massless DOFs): it is False exactly when c_c = c_t = 0 and friction takes
+    the spin sign (no rotor_radius), and then any velocities leave the force unchanged; each
+    velocity ingredient alone makes it True, and then velocities do change the force."""
+    quiet = dict(c_c=0.0, c_t=0.0, rotor_radius=None, slip_regularization=0.0)
+    el = make("linear", config, **quiet)
+    assert el.velocity_dependent is False
+    u, v, ph = states(el, n=500)
+    np.testing.assert_array_equal(el.force(u, v, ph), el.force(u, 0 * v, ph))
+    for key, value in (("c_c", 0.3), ("c_t", 0.2), ("rotor_radius", 5.0)):
+        loud = make("linear", config, **{**quiet, key: value})
+        assert loud.velocity_dependent is True
+        # (×10: the inter-shaft slip ~ 10 Ω flips sign only for fast whirl)
+        assert np.abs(loud.force(u, 10 * v, ph) - loud.force(u, 0 * v, ph)).max() > 1e-3

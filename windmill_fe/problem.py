@@ -92,12 +92,14 @@ class SpoolState(dict):
 
 
 def spool_motion(phase, spool: str | None, n_t: int, *, need_speed: bool = False,
-                 who: str = "element", why: str = "") -> tuple[np.ndarray, np.ndarray]:
+                 who: str = "element", why: str = "", copy: bool = True
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """(φ_s [rad], Ω_s [rad/s]) of ``spool`` (None: the reference spool) as writable (n_t,)
     arrays, from what an element receives as ``phase``: a :class:`SpoolState`, or a plain dict
     of angles (then Ω is unknown; with ``spool`` None the only key is the reference, if there is
     one). A missing angle is 0. A missing speed is 0 unless ``need_speed``: then a ValueError
-    names ``who`` and ``why`` the speeds are needed."""
+    names ``who`` and ``why`` the speeds are needed. ``copy=False``: read-only arrays that may
+    be the caller's own (no copy when they already are float (n_t,) arrays; for hot paths)."""
     if hasattr(phase, "angle") and hasattr(phase, "spin"):
         ang, spd = phase.angle(spool), phase.spin(spool)
     else:
@@ -111,8 +113,12 @@ def spool_motion(phase, spool: str | None, n_t: int, *, need_speed: bool = False
     if spd is None and need_speed:
         raise ValueError(f"{who} needs the spool speeds{f' ({why})' if why else ''}: pass a "
                          "SpoolState (windmill_fe.problem), not a plain dict of angles")
-    return (np.array(np.broadcast_to(np.asarray(0.0 if ang is None else ang, float), (n_t,))),
-            np.array(np.broadcast_to(np.asarray(0.0 if spd is None else spd, float), (n_t,))))
+    if (not copy and type(ang) is np.ndarray and type(spd) is np.ndarray
+            and ang.shape == spd.shape == (n_t,) and ang.dtype == spd.dtype == np.float64):
+        return ang, spd
+    out = tuple(np.broadcast_to(np.asarray(0.0 if x is None else x, float), (n_t,))
+                for x in (ang, spd))
+    return out if not copy else (np.array(out[0]), np.array(out[1]))
 
 
 class NonlinearProblem:
