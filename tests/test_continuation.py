@@ -283,6 +283,34 @@ def test_stability_change_events_carry_the_multiplier_type():
     assert "-1" in sc[0]["detail"] and sc[0]["to"] == "unstable"
 
 
+def test_a_kink_of_the_branch_is_stepped_over_not_cut_to_ds_min():
+    """F = y − 2 max(λ − ½, 0): the tangent turns by 63° at λ = ½ whatever the step (a kink,
+    as a non-smooth contact law makes in the AFT residual where a sample enters contact).
+    A turn from curvature shrinks with the step; this one does not, so after one halving the
+    step is accepted instead of being cut to 4 ds_min (which took ~20 corrector calls per
+    kink and then many tiny steps growing back): the branch is exact on both sides and
+    costs a few dozen residual evaluations. A smooth sharp bend (a circle of radius 0.05)
+    is still resolved: every turn between points stays below max_angle = 30°."""
+    toy = Toy(lambda y, l: y - 2 * max(l - 0.5, 0.0),
+              lambda y, l: (np.ones(1), -np.array([2.0 if l > 0.5 else 0.0])),
+              guess=lambda l: [0.0])
+    br = continue_branch(toy, 0.0, 1.0, progress=False, stability=False, ds=0.05, ds_max=0.1,
+                         ds_min=1e-7)
+    assert br.status == "completed"
+    assert np.allclose(br.states[:, 0], 2 * np.maximum(br.parameters - 0.5, 0), atol=1e-12)
+    assert br.n_points < 25 and toy.calls < 120
+    assert np.diff(br.arclength).min() > 1e-3   # no step cut towards ds_min at the kink
+    bend = Toy(lambda y, l: (y[0] - 0.05) ** 2 + (l - 0.5) ** 2 - 0.05 ** 2,
+               lambda y, l: (2 * (y - 0.05), 2 * np.array([l - 0.5])),
+               guess=lambda l: [0.05 - math.sqrt(max(0.05 ** 2 - (l - 0.5) ** 2, 0.0))])
+    br = continue_branch(bend, 0.46, 0.54, progress=False, stability=False, ds=0.05,
+                         ds_max=0.05, lam_bounds=(0.44, 0.56))
+    t = np.stack([np.gradient(br.states[:, 0]), np.gradient(br.parameters)])
+    turns = np.degrees(np.arccos(np.clip(np.sum(t[:, 1:] * t[:, :-1], axis=0) / (
+        np.linalg.norm(t[:, 1:], axis=0) * np.linalg.norm(t[:, :-1], axis=0)), -1, 1)))
+    assert br.n_points > 8 and turns.max() < 30
+
+
 def test_failing_corrector_stops_at_ds_min_with_a_warning():
     def f(y, l):
         if l > 0.5:

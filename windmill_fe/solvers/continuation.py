@@ -541,6 +541,7 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     prog.update(lam0, 1, ds, force=True)
     stability_known = bool(stability)
 
+    turn_probe = None  # (point count, turn angle) of the last step cut for a sharp turn
     while len(pts) < max_points:
         p = pts[-1]
         z_pred = p.z + ds * p.t
@@ -551,8 +552,19 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
             t_new, det_new = tr.tangent(A_new, p.t)
             cosang = float(t_new @ p.t)
             dist = float(np.linalg.norm(z_new - p.z))
+            turn = math.acos(min(max(cosang, -1.0), 1.0))
             if (cosang < cos_max or dist > 2.0 * ds) and ds > 4 * ds_min:
                 ok = False  # too sharp a turn or a jump: resolve with a smaller step
+                # A turn from curvature shrinks with the step (∝ ds). One that stays after a
+                # halving, with the corrector's offset of a corner (dist ≈ ds / cos(turn)),
+                # is a kink of the branch (a non-smooth law: the Jacobian jumps where a sample
+                # enters contact) that no smaller step resolves: accept it.
+                corner = turn < 0.5 * math.pi and abs(dist * math.cos(turn) / ds - 1) < 0.25
+                if (corner and turn_probe is not None and turn_probe[0] == len(pts)
+                        and turn > 0.75 * turn_probe[1]):
+                    ok = True
+                elif corner:
+                    turn_probe = (len(pts), turn)
         if not ok:
             ds *= 0.5
             if ds < ds_min:
