@@ -311,6 +311,23 @@ def test_a_kink_of_the_branch_is_stepped_over_not_cut_to_ds_min():
     assert br.n_points > 8 and turns.max() < 30
 
 
+def test_a_kink_fold_is_located_at_the_corner_in_few_evaluations():
+    """F = λ − 1 + 0.3 |y|: λ(s) turns at a corner (λ = 1, y = 0) where dλ/ds jumps from
+    +0.29 to −0.29 without passing 0 (the folds of a kinked contact law). The secant search
+    on dλ/ds = 0 cannot converge there and the Hermite estimate is off by 2e-3; the search
+    recognises dλ/ds flat on both sides and reports the corner where the two sides' lines
+    meet: λ = 1 to 1e-12, in fewer residual calls than 8 secant iterations take."""
+    toy = Toy(lambda y, l: l - 1 + 0.3 * abs(y[0]),
+              lambda y, l: (0.3 * np.sign(y), np.ones(1)),
+              guess=lambda l: [-(1 - l) / 0.3])
+    br = continue_branch(toy, 0.5, 0.9, progress=False, stability=False, ds=0.05, ds_max=0.1,
+                         lam_bounds=(0.4, 1.2))
+    assert br.status == "bounds" and br.parameters[-1] == pytest.approx(0.4)
+    (fold,) = br.folds
+    assert fold["located"] == "kink" and abs(fold["parameter"] - 1.0) < 1e-12
+    assert toy.calls < 100
+
+
 def test_failing_corrector_stops_at_ds_min_with_a_warning():
     def f(y, l):
         if l > 0.5:

@@ -752,26 +752,56 @@ def _hermite_fold(p, q):
 
 def _refine_fold(tr, p, q, max_iter=8):
     """Point with dλ/ds = 0 between p and q by false position (Illinois) on the projected
-    arclength along p's tangent; None if a corrector fails."""
+    arclength along p's tangent: (point, how) with how "secant" (|dλ/ds| < 1e-7), "kink" or
+    None (not converged; point is the last iterate), or (None, None) if a corrector fails
+    first. At a kink-fold of a non-smooth law dλ/ds jumps through 0 and is flat on either
+    side: two iterates that leave it within 1 % of the bracket end on their side stop the
+    search, and the point is the branch point where the two sides' lines meet (or the
+    iterate with the extreme λ, if that is more extreme): more iterations would only bisect
+    the jump."""
     s1 = float(p.t @ (q.z - p.z))
     if s1 <= 0:
-        return None
+        return None, None
+    up = 1.0 if p.t[-1] > 0 else -1.0   # λ rises to the fold (a maximum) or falls to it
+    extreme = None
+    sides = {}
     a, fa = 0.0, p.t[-1]
     b, fb = s1, q.t[-1]
+    ends = {1.0 if fa > 0 else -1.0: fa, 1.0 if fb > 0 else -1.0: fb}  # unhalved end values
     w, _ = _hermite_fold(p, q)
     s = w * s1
     best = None
     side = 0
+    flat = 0
     for _ in range(max_iter):
         res = tr.correct(p.z + s * p.t, p.t)
         if res is None:
-            return best
+            return best, None
         z, rn, it, A = res
         t, det = tr.tangent(A, p.t)
         f = t[-1]
         best = (z, t, det, rn, it)
+        if extreme is None or up * z[-1] > up * extreme[0][-1]:
+            extreme = best
         if abs(f) < 1e-7:
-            break
+            return best, "secant"
+        sgn = 1.0 if f > 0 else -1.0
+        sides[sgn] = (s, z[-1], f / float(t @ p.t))   # (σ, λ, dλ/dσ) of the last iterate
+        end = ends.get(sgn)
+        if end is not None and abs(f - end) < 0.01 * abs(end):
+            flat += 1
+            if flat >= 2:
+                if len(sides) == 2:   # the corner: where the two sides' lines meet
+                    (sa, la, ma), (sb, lb, mb) = sides[1.0], sides[-1.0]
+                    if ma != mb:
+                        sc = (lb - la + ma * sa - mb * sb) / (ma - mb)
+                        res = tr.correct(p.z + sc * p.t, p.t) if 0 < sc < s1 else None
+                        if res is not None and up * res[0][-1] > up * extreme[0][-1]:
+                            zc, rnc, itc, Ac = res
+                            tc, detc = tr.tangent(Ac, p.t)
+                            extreme = (zc, tc, detc, rnc, itc)
+                return extreme, "kink"
+        ends[1.0 if f > 0 else -1.0] = f
         if np.sign(f) == np.sign(fa):
             a, fa = s, f
             if side == -1:
@@ -785,7 +815,7 @@ def _refine_fold(tr, p, q, max_iter=8):
         s = (a * fb - b * fa) / (fb - fa)
         if abs(b - a) < 1e-12 * max(1.0, s1):
             break
-    return best
+    return best, None
 
 
 def _detect_events(tr, form, p: _Point, q: _Point, recs, events, index, refine, stability,
@@ -800,12 +830,13 @@ def _detect_events(tr, form, p: _Point, q: _Point, recs, events, index, refine, 
         ev["arclength"] = float(p.s + w * (q.s - p.s))
         ev["located"] = "hermite"
         if refine:
-            best = _refine_fold(tr, p, q)
-            if best is not None and abs(best[1][-1]) < 0.1 * max(abs(p.t[-1]), abs(q.t[-1])):
+            best, how = _refine_fold(tr, p, q)
+            if best is not None and (how == "kink" or abs(best[1][-1]) < 0.1 * max(
+                    abs(p.t[-1]), abs(q.t[-1]))):
                 z, t, det, rn, it = best
                 ev["parameter"] = tr.lam(z)
                 ev["arclength"] = float(p.s + np.linalg.norm(z - p.z))
-                ev["located"] = "secant"
+                ev["located"] = "kink" if how == "kink" else "secant"
                 ev["residual_norm"] = rn
                 try:
                     sol = form.solution(tr.y(z), tr.lam(z), False)

@@ -489,6 +489,8 @@ class HarmonicBalance:
         self.n_time = int(n_time)
         th = 2 * np.pi * np.arange(self.n_time) / self.n_time
         self.theta = th
+        self._synthesis = None      # [cos kθ; −sin kθ] of solution(), built on first use
+        self._last_residual = None  # (λ, y, R) of the last evaluation, for residual_norm
         kt = self._bk[None, :] * th[:, None]
         self._Gi = np.where(self._bsin, np.sin(kt), np.cos(kt))               # (N, n_b)
         self._Gd = np.where(self._bsin, self._bk * np.cos(kt), -self._bk * np.sin(kt))
@@ -898,6 +900,7 @@ class HarmonicBalance:
         Rb = (d["L"] @ yv - d["F"]).reshape(self.n_blocks, self.n_u)
         Rb[:, self._nl_u] -= Fnl
         R = Rb.ravel() / self.force_scale
+        self._last_residual = (float(lam), np.array(y, float), R)
         J = dR = None
         if jacobian:
             J = self._jacobian_matrix(d, E) * (self.length_scale / self.force_scale)
@@ -988,7 +991,15 @@ class HarmonicBalance:
                      self.force_scale)
 
     def residual_norm(self, y, lam) -> float:
-        return float(np.abs(self.residual(y, lam)).max())
+        """‖R(y, λ)‖∞ (reusing the last evaluation when it was at this very (y, λ): the
+        corrector's final point, recorded by the continuation)."""
+        last = self._last_residual
+        if (last is not None and last[0] == float(lam) and last[1].shape == np.shape(y)
+                and np.array_equal(last[1], y)):
+            R = last[2]
+        else:
+            R = self.residual(y, lam)
+        return float(np.abs(R).max())
 
     # ------------------------------------------------------------------ coordinates
     def _expand_complex(self, d, Y):
@@ -1069,9 +1080,11 @@ class HarmonicBalance:
         speed = self._speed_of(lam)
         X = self.harmonics_of(y, lam)
         th = self.theta
-        kt = np.outer(self.harmonics, th)
+        if self._synthesis is None:
+            kt = np.outer(self.harmonics, th)
+            self._synthesis = np.vstack([np.cos(kt), -np.sin(kt)])
         # Re Σ X_k e^{ikθ} = [Re X, Im X] [cos kθ; −sin kθ]: one real product, one output
-        q = np.hstack([X.real, X.imag]) @ np.vstack([np.cos(kt), -np.sin(kt)])
+        q = np.hstack([X.real, X.imag]) @ self._synthesis
         w = speed / self.nu
         t = th / w if w else th * np.nan
         stable = exps = None
