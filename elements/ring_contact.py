@@ -53,11 +53,12 @@ import math
 import numpy as np
 
 from windmill_fe.element import Field, NonlinearElement
-from windmill_fe.problem import spool_motion
+from windmill_fe.problem import phase_slice, spool_motion
 
 from .contact_laws import LAWS, friction_direction, normal_law, with_defaults
 
 _TINY = 1e-300
+_CHUNK = 1024   # samples per chunk of a long batch
 
 
 class RingContact(NonlinearElement):
@@ -136,6 +137,9 @@ class RingContact(NonlinearElement):
         self._es_abs, self._es_phase = abs(self.es), cmath.phase(self.es)
         self._es_yz = np.array([[self.es.real], [self.es.imag]])
         self.grounded = p.get("stator_node") is None
+        self._stator_spool = p.get("stator_spool")
+        self._whirl = p["tangential_velocity"] == "whirl"
+        self._on_stator = bool(p["friction_on_stator"])
 
     @classmethod
     def cross_check(cls, p):
@@ -203,7 +207,7 @@ class RingContact(NonlinearElement):
             a, ad = u[0:2] - u[2:4], v[0:2] - v[2:4]
         if self.er != 0:
             self._add_offset(a, ad, phr, wr, self._er_abs, self._er_phase)   # + ε_r e^{iφ_r}
-        ss = self.params.get("stator_spool")
+        ss = self._stator_spool
         if ss is not None:
             phs, ws = self._spin(phase, ss, nt, True)
         else:
@@ -242,7 +246,15 @@ class RingContact(NonlinearElement):
         if u.ndim == 1:
             out = self._evaluate(u[:, None], v[:, None], phase, jacobian)
             return tuple(None if x is None else x[..., 0] for x in out)
-        return self._evaluate(u, v, phase, jacobian)
+        nt = u.shape[1]
+        if nt <= 2 * _CHUNK:
+            return self._evaluate(u, v, phase, jacobian)
+        # long batches in chunks whose ~50 temporaries stay in cache (2x faster at 4096)
+        parts = [self._evaluate(u[:, i:i + _CHUNK], v[:, i:i + _CHUNK],
+                                phase_slice(phase, slice(i, i + _CHUNK)), jacobian)
+                 for i in range(0, nt, _CHUNK)]
+        return tuple(None if parts[0][j] is None else
+                     np.concatenate([p[j] for p in parts], axis=-1) for j in range(3))
 
     def _evaluate(self, u, v, phase, jacobian, want_state=False):
         a, ad, wr, ws = self._centres(u, v, phase)
@@ -274,7 +286,7 @@ class RingContact(NonlinearElement):
         if mu > 0:
             if self.radius is not None:
                 slip = w + wr * self.radius
-                if self.params.get("stator_spool") is not None:
+                if self._stator_spool is not None:
                     slip -= ws * (self.radius + self.h)
                 s, ds = friction_direction(slip, self.v_reg, derivative=jacobian)
             else:  # the seed's simplification R >> h: the direction of the relative spin
@@ -282,7 +294,7 @@ class RingContact(NonlinearElement):
                 s, ds = np.sign(slip), None
             Tf = mu * N * s                          # friction on the stator along t
         if ct > 0:
-            whirl = self.params["tangential_velocity"] == "whirl"
+            whirl = self._whirl
             if whirl:
                 vd = w
             else:
@@ -292,24 +304,24 @@ class RingContact(NonlinearElement):
                 Td, Tdd, Tdv = law.tangential(delta, vd, ct)
             else:
                 Td = law.tangential(delta, vd, ct, derivatives=False)
-        on_stator = bool(self.params["friction_on_stator"])
+        on_stator = self._on_stator
         T_rot = Tf + Td
         T_sta = T_rot if on_stator else Td
         if want_state:
             return dict(delta=delta, delta_dot=ddot, psi=np.arctan2(nz, ny), psi_dot=w / dd,
                         slip=slip, f_n=N, f_t=T_rot + np.zeros(nt),
                         f_raw=law.raw(delta, ddot)[0] + np.zeros(nt))
+        # on the stator N n + T t (t = (−n_z, n_y)); on the rotor −(N n + T_rot t)
         f = np.empty((2 if self.grounded else 4, nt))
-
-        def on_stator_into(T, rows):   # N n + T t into f[rows], t = (−n_z, n_y)
-            fy, fz = f[rows]
-            np.multiply(N, ny, out=fy); fy -= T * nz
-            np.multiply(N, nz, out=fz); fz += T * ny
         if self.grounded or T_sta is not T_rot:
-            on_stator_into(T_rot, slice(0, 2))
+            fy, fz = f[0], f[1]
+            np.multiply(N, ny, out=fy); fy -= T_rot * nz
+            np.multiply(N, nz, out=fz); fz += T_rot * ny
             np.negative(f[0:2], out=f[0:2])
         if not self.grounded:
-            on_stator_into(T_sta, slice(2, 4))
+            fy, fz = f[2], f[3]
+            np.multiply(N, ny, out=fy); fy -= T_sta * nz
+            np.multiply(N, nz, out=fz); fz += T_sta * ny
             if T_sta is T_rot:
                 np.negative(f[2:4], out=f[0:2])
         if not jacobian:

@@ -6,7 +6,7 @@ import pytest
 from scipy.optimize import fsolve
 
 from windmill_fe import registry
-from windmill_fe.problem import SpoolState
+from windmill_fe.problem import SpoolState, phase_slice
 from windmill_fe_elements.ring_contact import RingContact
 
 RNG = np.random.default_rng(31415)
@@ -527,3 +527,22 @@ def test_velocity_dependent_flag_keeps_its_promise(config):
         assert loud.velocity_dependent is True
         # (×10: the inter-shaft slip ~ 10 Ω flips sign only for fast whirl)
         assert np.abs(loud.force(u, 10 * v, ph) - loud.force(u, 0 * v, ph)).max() > 1e-3
+
+
+def test_long_batches_in_chunks_equal_short_batches():
+    """Batches longer than 2048 samples are evaluated in 1024-sample chunks (cache-sized):
+    force and Jacobians equal the unchunked evaluation of short pieces, bit for bit, for a
+    SpoolState and for a plain dict of angles."""
+    el = make("smooth_linear", "intershaft")
+    u, v, ph = states(el, n=4500)
+    full = el.evaluate(u, v, ph)
+    pieces = [el.evaluate(u[:, s], v[:, s], phase_slice(ph, s))
+              for s in (slice(0, 2000), slice(2000, 4000), slice(4000, 4500))]
+    for j in range(3):
+        np.testing.assert_array_equal(full[j], np.concatenate([p[j] for p in pieces], -1))
+    grounded = make("linear", "grounded", mu=0.0, rotor_offset=0.0)
+    ug, vg, phg = states(grounded, n=4500)
+    plain = {"rotor": phg["rotor"]}   # angles only: enough without friction and offsets
+    halves = [grounded.force(ug[:, s], vg[:, s], phase_slice(plain, s))
+              for s in (slice(0, 1000), slice(1000, None))]
+    np.testing.assert_array_equal(grounded.force(ug, vg, plain), np.concatenate(halves, -1))

@@ -91,6 +91,17 @@ class SpoolState(dict):
         return self.speed[spool]
 
 
+def phase_slice(phase, sl: slice):
+    """The samples ``sl`` of what an element receives as ``phase`` (a :class:`SpoolState` or a
+    plain dict of angles), for elements that evaluate long batches in cache-sized chunks."""
+    if isinstance(phase, SpoolState):
+        cut = lambda x: None if x is None else np.asarray(x)[..., sl]  # noqa: E731
+        return SpoolState({k: cut(a) for k, a in phase.items()},
+                          {k: cut(w) for k, w in phase.speed.items()},
+                          cut(phase.reference_phase), cut(phase.reference_speed))
+    return {k: np.asarray(a)[..., sl] for k, a in phase.items()}
+
+
 def spool_motion(phase, spool: str | None, n_t: int, *, need_speed: bool = False,
                  who: str = "element", why: str = "", copy: bool = True
                  ) -> tuple[np.ndarray, np.ndarray]:
