@@ -53,7 +53,7 @@ import math
 import numpy as np
 
 from windmill_fe.element import Field, NonlinearElement
-from windmill_fe.problem import phase_slice, spool_motion
+from windmill_fe.problem import cos_sin, phase_slice, spool_motion
 
 from .contact_laws import LAWS, friction_direction, normal_law, with_defaults
 
@@ -223,9 +223,7 @@ class RingContact(NonlinearElement):
     def _add_offset(a, ad, phi, omega, size, angle):
         """a += ε e^{i(φ + angle)} and ȧ += iΩ ε e^{i(φ + angle)} in place, |ε| = ``size``
         (negative: subtract), as (y, z) rows."""
-        e = np.empty_like(a)
-        th = phi + angle if angle else phi
-        np.cos(th, out=e[0]); np.sin(th, out=e[1])
+        e = cos_sin(phi + angle if angle else phi, out=np.empty_like(a))
         e *= size
         a += e
         e *= omega
