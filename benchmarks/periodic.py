@@ -219,9 +219,13 @@ def peer_problem(eps=1e-3):
 
 
 def bench_branch_peer_2dof(args):
-    """The NLvib / pyHarm peer case: HBM H = 21 over Ω from 0.8 down to 0.5."""
+    """The NLvib / pyHarm peer case: HBM H = 21 over Ω from 0.8 down to 0.5, with the cosine
+    force as a second nonlinear element (both DOFs in the AFT: 86 unknowns, nothing to
+    condense) and the softplus gap law ε = 1e-3. NLvib and pyHarm give the force as a harmonic
+    excitation vector: that identical formulation is ``bench_hbm_peer``."""
     HB = _hbm()
-    print("peer case: 2-DOF chain with a unilateral spring, HBM H = 21, Ω 0.8 -> 0.5")
+    print("peer case: 2-DOF chain with a unilateral spring, HBM H = 21, Ω 0.8 -> 0.5 "
+          "(cosine force as a nonlinear element: both DOFs in the AFT, 86 unknowns)")
     prob = peer_problem()
     variants = [(1024, None), (1024, 0.1)]
     if args.quick:
@@ -345,10 +349,11 @@ def _peer_linear_force(eps):
 
 
 def bench_hbm_peer(args):
-    """The NLvib / pyHarm peer case with the HBM's own excitation (cosine force as a linear
-    harmonic force, condensed onto the one nonlinear DOF, 43 unknowns), H = 21, N = 1024 (as
-    NLvib), continuation Ω 0.8 -> 0.5 by ``continue_branch``, no stability (as the peers):
-    regularized gap law ε = 1e-2 and 1e-3 of the gap, and the kinked law."""
+    """The NLvib / pyHarm peer case as they pose it — the cosine force as a harmonic
+    excitation (here condensed onto the one nonlinear DOF, the default: 43 unknowns), H = 21,
+    N = 1024 (as NLvib), continuation Ω 0.8 -> 0.5 by ``continue_branch`` with its default
+    steps, no stability (as the peers): regularized gap law ε = 1e-2 and 1e-3 of the gap, and
+    the kinked law max(q − g, 0) of NLvib and pyHarm (identical work)."""
     HB = _hbm()
     print("peer case (HBM, linear cosine force, condensed, H = 21, N = 1024), Ω 0.8 -> 0.5")
     variants = [1e-2, 1e-3, 0.0] if not args.quick else [1e-2]

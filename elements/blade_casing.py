@@ -371,9 +371,6 @@ class BladeCasingContact(CoordinateBoundContact):
         return []
 
     # --- spool ----------------------------------------------------------------------------
-    def _needs_speed(self):
-        return self.mu > 0 or self.c_t > 0 or self.law.c > 0
-
     def _spin(self, phase, nt):
         return spool_motion(phase, self.spool, nt, need_speed=self._needs_speed(),
                             who=f"{self.name}: blade_casing_contact",

@@ -334,9 +334,6 @@ class FlexibleRingContact(CoordinateBoundContact):
         out["theta"] = self.theta_inner
         return out
 
-    def _needs_speed(self):
-        return self.mu > 0 or self.c_t > 0 or self.law.c > 0
-
     def _spins(self, phase, nt):
         out = {}
         for key, ring in (("i", self.ring_i), ("o", self.ring_o)):

@@ -540,6 +540,22 @@ def test_speeds_required_with_friction():
     el0.force(u, u, {"lp": np.array([0.0])})   # angles suffice without friction/damping
 
 
+def test_velocity_dependent_flag_keeps_its_promise():
+    """``velocity_dependent`` False (no friction, no contact damping) promises f(u, v) =
+    f(u, 0): the velocities change nothing then; friction or damping alone makes it True and
+    the velocities change the force (the flag of CoordinateBoundContact, blade/casing too)."""
+    quiet, _ = make(mu=0.0, c_c=0.0, c_t=0.0)
+    assert quiet.velocity_dependent is False
+    u, v, ph = state(quiet, 200, amp=3e-4)
+    np.testing.assert_array_equal(quiet.force(u, v, ph), quiet.force(u, 0 * v, ph))
+    # (μ with a regularized direction: the spin's ~10 m/s slip would hide a sign(v_s) change)
+    for extra in ({"mu": 0.2, "slip_regularization": 20.0}, {"c_c": 50.0}, {"c_t": 50.0}):
+        loud, _ = make(**{"mu": 0.0, "c_c": 0.0, "c_t": 0.0, **extra})
+        assert loud.velocity_dependent is True
+        f, f0 = loud.force(u, v, ph), loud.force(u, 0 * v, ph)
+        assert np.abs(f - f0).max() > 1e-6 * np.abs(f0).max()
+
+
 def test_cross_checks():
     base = dict(inner=[1, 2, 3], outer=[4, 5, 6, 7], k_c=1.0, points=16)
     assert FlexibleRingContact.cross_check(base) == []
