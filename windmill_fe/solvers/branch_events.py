@@ -1,0 +1,223 @@
+"""Events between consecutive points of a continuation (used by :mod:`.continuation`).
+
+* fold: dλ/ds changes sign; located by cubic Hermite interpolation, then by false position on
+  dλ/ds = 0 along the branch, or — at a kink-fold of a non-smooth law, where dλ/ds jumps
+  through 0 — where the two sides' lines meet; pairs of folds closer than ``fold_tol`` in λ
+  are ripples of the discretization (``split_minor_folds``);
+* branch point: det [[F_y F_λ], [tᵀ]] changes sign (linear interpolation);
+* stability change: the formulation's stable flag changes; the critical multiplier says how.
+
+Points are the tracer's (z, t, det, R, it, s) records; ``tr`` maps z to (y, λ) and corrects.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["detect_events", "refine_fold", "hermite_fold", "split_minor_folds",
+           "spectral_radius", "critical_multiplier", "multipliers"]
+
+
+def split_minor_folds(events, fold_tol):
+    """(events, minor): successive fold pairs closer than fold_tol in λ, and the stability
+    changes located at those folds, move to ``minor``."""
+    if fold_tol <= 0:
+        return events, []
+    folds = [e for e in events if e["kind"] == "fold"]
+    drop = set()
+    i = 0
+    while i < len(folds) - 1:
+        a, b = folds[i], folds[i + 1]
+        if abs(a["parameter"] - b["parameter"]) < fold_tol:
+            drop.update({id(a), id(b)})
+            i += 2
+        else:
+            i += 1
+    if not drop:
+        return events, []
+    idx = {e["index"] for e in folds if id(e) in drop}
+    keep, minor = [], []
+    for e in events:
+        if id(e) in drop or (e["kind"] == "stability_change" and e["index"] in idx
+                             and "at the fold" in e.get("detail", "")):
+            minor.append(e)
+        else:
+            keep.append(e)
+    return keep, minor
+
+
+def spectral_radius(sol) -> float:
+    mu = multipliers(sol)
+    return float(np.max(np.abs(mu))) if mu is not None and len(mu) else float("nan")
+
+
+def multipliers(sol):
+    mu = getattr(sol, "multipliers", None)
+    if mu is not None:
+        return np.asarray(mu, complex)
+    ex = getattr(sol, "exponents", None)
+    if ex is not None:
+        T = getattr(sol, "period", None)
+        if T and np.isfinite(T):
+            return np.exp(np.asarray(ex, complex) * T)
+    return None
+
+
+def critical_multiplier(sol):
+    mu = multipliers(sol)
+    if mu is None or not len(mu):
+        return None
+    return complex(mu[int(np.argmax(np.abs(mu)))])
+
+
+def hermite_fold(p, q):
+    """(w, λ) at the extremum of λ(s) by cubic Hermite interpolation on [p, q], w ∈ (0, 1)."""
+    h = q.s - p.s
+    l0, l1 = p.z[-1], q.z[-1]
+    d0, d1 = p.t[-1] * h, q.t[-1] * h
+    # λ(w) = h00 l0 + h10 d0 + h01 l1 + h11 d1; derivative quadratic a w² + b w + c
+    a = 6 * l0 + 3 * d0 - 6 * l1 + 3 * d1
+    b = -6 * l0 - 4 * d0 + 6 * l1 - 2 * d1
+    c = d0
+    roots = np.roots([a, b, c]) if abs(a) > 1e-300 else (np.array([-c / b]) if b else [])
+    roots = [float(r.real) for r in np.atleast_1d(roots) if abs(np.imag(r)) < 1e-12
+             and 0 <= r.real <= 1]
+    w = roots[0] if roots else 0.5
+    lam = ((2 * w ** 3 - 3 * w ** 2 + 1) * l0 + (w ** 3 - 2 * w ** 2 + w) * d0
+           + (-2 * w ** 3 + 3 * w ** 2) * l1 + (w ** 3 - w ** 2) * d1)
+    return w, lam
+
+
+def refine_fold(tr, p, q, max_iter=8):
+    """Point with dλ/ds = 0 between p and q by false position (Illinois) on the projected
+    arclength along p's tangent: (point, how) with how "secant" (|dλ/ds| < 1e-7), "kink" or
+    None (not converged; point is the last iterate), or (None, None) if a corrector fails
+    first. At a kink-fold of a non-smooth law dλ/ds jumps through 0 and is flat on either
+    side: two iterates that leave it within 1 % of the bracket end on their side stop the
+    search, and the point is the branch point where the two sides' lines meet (or the
+    iterate with the extreme λ, if that is more extreme): more iterations would only bisect
+    the jump."""
+    s1 = float(p.t @ (q.z - p.z))
+    if s1 <= 0:
+        return None, None
+    up = 1.0 if p.t[-1] > 0 else -1.0   # λ rises to the fold (a maximum) or falls to it
+    extreme = None
+    sides = {}
+    a, fa = 0.0, p.t[-1]
+    b, fb = s1, q.t[-1]
+    ends = {1.0 if fa > 0 else -1.0: fa, 1.0 if fb > 0 else -1.0: fb}  # unhalved end values
+    w, _ = hermite_fold(p, q)
+    s = w * s1
+    best = None
+    side = 0
+    flat = 0
+    for _ in range(max_iter):
+        res = tr.correct(p.z + s * p.t, p.t)
+        if res is None:
+            return best, None
+        z, rn, it, A = res
+        t, det = tr.tangent(A, p.t)
+        f = t[-1]
+        best = (z, t, det, rn, it)
+        if extreme is None or up * z[-1] > up * extreme[0][-1]:
+            extreme = best
+        if abs(f) < 1e-7:
+            return best, "secant"
+        sgn = 1.0 if f > 0 else -1.0
+        sides[sgn] = (s, z[-1], f / float(t @ p.t))   # (σ, λ, dλ/dσ) of the last iterate
+        end = ends.get(sgn)
+        if end is not None and abs(f - end) < 0.01 * abs(end):
+            flat += 1
+            if flat >= 2:
+                if len(sides) == 2:   # the corner: where the two sides' lines meet
+                    (sa, la, ma), (sb, lb, mb) = sides[1.0], sides[-1.0]
+                    if ma != mb:
+                        sc = (lb - la + ma * sa - mb * sb) / (ma - mb)
+                        res = tr.correct(p.z + sc * p.t, p.t) if 0 < sc < s1 else None
+                        if res is not None and up * res[0][-1] > up * extreme[0][-1]:
+                            zc, rnc, itc, Ac = res
+                            tc, detc = tr.tangent(Ac, p.t)
+                            extreme = (zc, tc, detc, rnc, itc)
+                return extreme, "kink"
+        ends[1.0 if f > 0 else -1.0] = f
+        if np.sign(f) == np.sign(fa):
+            a, fa = s, f
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            b, fb = s, f
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        s = (a * fb - b * fa) / (fb - fa)
+        if abs(b - a) < 1e-12 * max(1.0, s1):
+            break
+    return best, None
+
+
+def detect_events(tr, form, p, q, recs, events, index, refine, stability, hook):
+    """Append to ``events`` the fold, branch point and stability change between the accepted
+    points p and q (records ``recs[-2:]``), with ``tr`` the continuation's tracer."""
+    rp, rq = recs[-2], recs[-1]
+    lp, lq = tr.lam(p.z), tr.lam(q.z)
+    # ---------------------------------------------------------------- fold
+    if np.sign(p.t[-1]) != np.sign(q.t[-1]) and p.t[-1] != 0:
+        ev = {"kind": "fold", "index": index, "detail": "dλ/ds changes sign"}
+        w, lam_h = hermite_fold(p, q)
+        ev["parameter"] = float(lam_h * tr.ls)
+        ev["arclength"] = float(p.s + w * (q.s - p.s))
+        ev["located"] = "hermite"
+        if refine:
+            best, how = refine_fold(tr, p, q)
+            if best is not None and (how == "kink" or abs(best[1][-1]) < 0.1 * max(
+                    abs(p.t[-1]), abs(q.t[-1]))):
+                z, t, det, rn, it = best
+                ev["parameter"] = tr.lam(z)
+                ev["arclength"] = float(p.s + np.linalg.norm(z - p.z))
+                ev["located"] = "kink" if how == "kink" else "secant"
+                ev["residual_norm"] = rn
+                try:
+                    sol = form.solution(tr.y(z), tr.lam(z), False)
+                    ev["amplitudes"] = sol.amplitudes()
+                except Exception:  # amplitudes are a convenience
+                    pass
+        events.append(ev)
+    # ---------------------------------------------------------------- branch point
+    if p.det != 0 and q.det != 0 and p.det != q.det:
+        events.append({"kind": "branch_point", "index": index,
+                       "parameter": float(0.5 * (lp + lq)), "arclength": 0.5 * (p.s + q.s),
+                       "detail": "det [[F_y F_λ], [tᵀ]] changes sign"})
+    # ---------------------------------------------------------------- stability change
+    if stability and rp["stable"] is not None and rq["stable"] is not None and \
+            bool(rp["stable"]) != bool(rq["stable"]):
+        ra, rb = rp["rho"], rq["rho"]
+        if np.isfinite(ra) and np.isfinite(rb) and ra > 0 and rb > 0 and \
+                math.log(ra) != math.log(rb):
+            w = min(max(-math.log(ra) / (math.log(rb) - math.log(ra)), 0.0), 1.0)
+        else:
+            w = 0.5
+        mu = rq["mu"] if not rq["stable"] else rp["mu"]
+        if mu is None:
+            detail = "stability changes"
+        else:
+            ang = abs(np.angle(mu))
+            if ang < 1e-3 or abs(mu.imag) < 1e-9 * abs(mu) and mu.real > 0:
+                detail = "a real multiplier crosses +1 (fold or branch point)"
+            elif abs(ang - np.pi) < 1e-3 or (abs(mu.imag) < 1e-9 * abs(mu) and mu.real < 0):
+                detail = "a real multiplier crosses -1 (period doubling)"
+            else:
+                detail = (f"a complex pair crosses the unit circle at angle {ang:.4g} rad "
+                          "(Neimark-Sacker)")
+        lam_sc = float(lp + w * (lq - lp))
+        folds_here = [e for e in events if e["kind"] == "fold" and e["index"] == index]
+        if folds_here and mu is not None and mu.real > 0 and abs(np.angle(mu)) < 1e-3:
+            lam_sc = folds_here[-1]["parameter"]  # the multiplier +1 crossing is the fold
+            w = (lam_sc - lp) / (lq - lp) if lq != lp else 0.5
+            detail = "a real multiplier crosses +1 at the fold"
+        events.append({"kind": "stability_change", "index": index,
+                       "parameter": lam_sc,
+                       "arclength": float(p.s + w * (q.s - p.s)),
+                       "detail": detail,
+                       "to": "stable" if rq["stable"] else "unstable"})
