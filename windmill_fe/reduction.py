@@ -899,8 +899,7 @@ class ReducedProblem:
     def _velocities(self, t, q, va, f_ext=None):
         """(v, Φ_nlᵀ f_nl(q, v)): the velocities and the generalized nonlinear force at them.
         Warm-started from the last v_b; Newton (backtracking on the residual) on the massless
-        rows until the step is at
-        round-off. When no element's force depends on velocities at all
+        rows until the step is at round-off. When no element's force depends on velocities at all
         (``velocity_dependent`` False, e.g. no contact damping), one evaluation gives both
         exactly. (∂f/∂v_b = 0 at one iterate is not enough: a clipped damping force may act
         at the next one.)"""
@@ -956,9 +955,19 @@ class ReducedProblem:
             norm0, alpha = np.linalg.norm(res), 1.0
             while True:
                 trial = residual(vb + alpha * dv)
-                if np.linalg.norm(trial[0]) < (1 - 1e-4 * alpha) * norm0 or alpha < 1e-8:
+                if np.linalg.norm(trial[0]) < (1 - 1e-4 * alpha) * norm0:
+                    break
+                if alpha < 1e-8:
+                    trial = None
                     break
                 alpha *= 0.5
+            if trial is None:   # no descent: converged to the residual's round-off, or stuck
+                scale = np.linalg.norm(base) + np.linalg.norm(Dbb @ vb) + np.linalg.norm(fnl[b])
+                if norm0 <= 1e-10 * (scale + 1e-300):
+                    break
+                raise ConvergenceError("the velocities of the massless DOFs: no descent of "
+                                       f"the residual ({norm0:.3e}) along the Newton step",
+                                       f"t = {t:.9g} s")
             vb = vb + alpha * dv
             res, fnl, dres = trial
         else:

@@ -595,7 +595,7 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
         # ------------------------------------------------------------ events
         rec = record(q)
         detect_events(tr, formulation, pts[-1], q, recs, events, len(pts), refine_events,
-                       stability, hook)
+                      stability, hook)
         if hook is not None:  # events refinement may have moved the reference
             hook(tr.y(q.z), lam_new)
         pts.append(q)
