@@ -9,7 +9,7 @@ from scipy.optimize import fsolve
 
 from windmill_fe.assembly import assemble
 from windmill_fe.model import Model, Node, Spool, Unbalance
-from windmill_fe.problem import NonlinearProblem, SpeedLaw, SpoolState
+from windmill_fe.problem import NonlinearProblem, SpeedLaw, SpoolState, cos_sin
 from windmill_fe_elements.bearing import Bearing
 from windmill_fe_elements.point_mass import PointMass
 from windmill_fe_elements.ring_contact import RingContact
@@ -258,3 +258,22 @@ elements:
     assert el.spool == "shaft" and el.law.name == "linear" and el.params["friction_on_stator"]
     prob = NonlinearProblem.from_model(model, speed=1.0)
     assert prob.n_nl == 4
+
+
+def test_cos_sin_from_the_half_angle_tangent_equals_cos_and_sin():
+    """problem.cos_sin (one tan of θ/2) against np.cos / np.sin: within 4e-16 on angles up to
+    1e9 rad (many revolutions of a long run), at θ = 0 exactly, and at the half-angle pole
+    θ = ±π, 3π (tan(π/2) of a double is finite: cos = −1, sin ~ 1e-16 as np.sin gives)."""
+    rng = np.random.default_rng(7)
+    for scale in (1.0, 1e3, 1e6, 1e9):
+        th = rng.uniform(-scale, scale, 20000)
+        cs = cos_sin(th)
+        assert np.abs(cs[0] - np.cos(th)).max() < 4e-16
+        assert np.abs(cs[1] - np.sin(th)).max() < 4e-16
+    special = np.array([0.0, np.pi, -np.pi, 3 * np.pi, np.nextafter(np.pi, 0)])
+    cs = cos_sin(special)
+    np.testing.assert_allclose(cs[0], np.cos(special), rtol=0, atol=4e-16)
+    np.testing.assert_allclose(cs[1], np.sin(special), rtol=0, atol=4e-16)
+    assert cs[0, 0] == 1.0 and cs[1, 0] == 0.0
+    out = np.empty((2, 3, 4))
+    assert cos_sin(rng.uniform(0, 7, (3, 4)), out=out) is out   # any shape, in place
