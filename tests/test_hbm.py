@@ -355,3 +355,24 @@ def test_condensation_agrees_with_the_reduction_module():
     assert np.abs(d["Zhat"] - ref.Z).max() < 1e-12 * np.abs(ref.Z).max()
     F = ref.force(d["Fc"].T).T
     assert np.abs(d["Fhat"] - F).max() < 1e-12 * np.abs(F).max()
+
+
+def test_solution_state_at_is_the_closed_form_unbalance_response():
+    """PeriodicSolution.state_at(t) on the shipped Jeffcott model below contact (Ω = 0.5:
+    |r| = 0.33 < h = 2): rotor r = uy + i uz equals the closed-form unbalance response
+    Ω² ε_m / (ω_r² − Ω² + 2iζ_rΩ ω_r) e^{iΩt} (ε_m = 1·e^{iπ/2}, Table 4.1) and ṙ = iΩ r, to
+    the HBM tolerance (1e-10 of the amplitude); the same from the samples alone (rFFT path,
+    exact for the band-limited orbit), and state_at(0) is the first sample."""
+    import dataclasses
+    sol = HarmonicBalance(jeffcott_problem(speed=0.5), 3).solve(0.5)
+    W, t = 0.5, np.array([0.0, 1.3, 7.0])
+    r = W ** 2 * 1j / (1 - W ** 2 + 2j * 0.05 * W) * np.exp(1j * W * t)
+    iy, iz = sol.outputs["rotor"]
+    samples_only = dataclasses.replace(sol, harmonics=None, frequencies=None)
+    for s in (sol, samples_only):
+        q, v = s.state_at(t)
+        np.testing.assert_allclose(q[iy] + 1j * q[iz], r, rtol=0, atol=1e-10 * abs(r[0]))
+        np.testing.assert_allclose(v[iy] + 1j * v[iz], 1j * W * r, rtol=0,
+                                   atol=1e-10 * abs(r[0]))
+    q0, v0 = sol.state_at(0.0)
+    assert q0.shape == (4,) and np.abs(q0 - sol.q[:, 0]).max() < 1e-14

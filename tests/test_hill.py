@@ -216,9 +216,7 @@ def test_selection_rules_compared():
 def shooting_multipliers(prob, hb, y, W):
     shooting = pytest.importorskip("windmill_fe.solvers.shooting")
     sh = shooting.Shooting(prob)
-    X = hb.harmonics_of(y, W)
-    k = hb.harmonics
-    q0, v0 = X.sum(axis=1).real, (X @ (1j * k * W)).real
+    q0, v0 = hb.solution(y, W, False).state_at(0.0)
     M = prob.system.matrices_at(W)[0].toarray()
     a = np.flatnonzero(np.any(M != 0, axis=1))
     sol = sh.solve(W, np.concatenate([q0, v0[a]]))

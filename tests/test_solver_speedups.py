@@ -205,8 +205,7 @@ def test_run_up_jump_lags_the_fold_by_the_slow_passage_delay():
     near = [i for i in range(br.n_points) if abs(br.parameters[i] - 1.5) < 0.05]
     i = max(near, key=lambda i: br.amplitude("rotor")[i])
     y, _, _ = hb.newton(1.5, br.states[i])
-    X = hb.harmonics_of(y, 1.5)
-    x0 = np.concatenate([X.sum(axis=1).real, (X * (1j * hb.harmonics * 1.5)).sum(axis=1).real])
+    x0 = np.concatenate(hb.solution(y, 1.5, False).state_at(0.0))
     yk = y
     for d in (1e-2, 1e-3, 1e-4, 5e-5):
         yk, _, _ = hb.newton(wf_ - d, yk, tol=1e-12)

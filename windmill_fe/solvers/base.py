@@ -104,6 +104,23 @@ class PeriodicSolution(Result):
     def period(self) -> float:
         return 2 * np.pi * self.nu / self.speed if self.speed else float("nan")
 
+    def state_at(self, t=0.0) -> tuple[np.ndarray, np.ndarray]:
+        """(q, q') at time(s) ``t`` [s] from the Fourier series of the orbit — the harmonics
+        when the method is spectral, else the rFFT of the samples: (n_dof,) each for a scalar
+        t, (n_dof, n_t) for an array (e.g. an initial state for time marching or shooting)."""
+        if self.harmonics is not None and self.frequencies is not None:
+            X = np.asarray(self.harmonics, complex)
+            w = np.asarray(self.frequencies, float)
+        else:
+            nt = self.q.shape[1]
+            X = np.fft.rfft(self.q, axis=1) / nt
+            X[:, 1:] *= 2
+            if nt % 2 == 0:
+                X[:, -1] /= 2
+            w = 2 * np.pi * np.arange(X.shape[1]) / self.period
+        E = np.exp(1j * np.multiply.outer(w, np.asarray(t, float)))
+        return np.real(np.tensordot(X, E, 1)), np.real(np.tensordot(X * (1j * w), E, 1))
+
     def radial(self, name: str) -> np.ndarray:
         """Radial displacement |uy + i uz| over the period for a (uy, uz) output."""
         idx = self.outputs[name]

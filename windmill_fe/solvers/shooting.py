@@ -928,19 +928,7 @@ class Shooting:
         m = self.segments
         t = np.arange(m) * T / m
         sysm = self.problem.system
-        if sol.harmonics is not None and sol.frequencies is not None:
-            X = np.asarray(sol.harmonics, complex)
-            w = np.asarray(sol.frequencies, float)
-        else:
-            nt = sol.q.shape[1]
-            X = np.fft.rfft(sol.q, axis=1) / nt
-            X[:, 1:] *= 2
-            if nt % 2 == 0:
-                X[:, -1] /= 2
-            w = 2 * np.pi * np.arange(X.shape[1]) / sol.period
-        E = np.exp(1j * np.outer(w, t))
-        q = np.real(X @ E)
-        v = np.real((X * (1j * w)[None, :]) @ E)
+        q, v = sol.state_at(t)
         if hasattr(sysm, "coordinates") and hasattr(sysm, "basis"):
             q, v = sysm.coordinates(q), sysm.coordinates(v)
         Xs = kern.state(q, v).T
