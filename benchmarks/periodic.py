@@ -152,7 +152,18 @@ def bench_branch_seed_cases(args):
 
 # ------------------------------------------------------------------ peer case elements
 
-class _UnilateralSpring(NonlinearElement):
+class _OneDof(NonlinearElement):
+    """A benchmark element on the uy DOF of one node (``self.node``)."""
+
+    @property
+    def nodes(self):
+        return (self.node,)
+
+    def dofs(self):
+        return ((self.node, "uy"),)
+
+
+class _UnilateralSpring(_OneDof):
     """f = −k p(u − g) on one DOF against ground, p the softplus-regularized penetration
     (smooth_linear law, ε = 1e-3 g)."""
 
@@ -162,13 +173,6 @@ class _UnilateralSpring(NonlinearElement):
         super().__init__({"node": node}, name="unilateral")
         self.node, self.law, self.gap = node, SmoothLinear(k=k, eps=eps), gap
 
-    @property
-    def nodes(self):
-        return (self.node,)
-
-    def dofs(self):
-        return ((self.node, "uy"),)
-
     def evaluate(self, u, v, phase, jacobian=True):
         f, fd, _ = self.law.evaluate(u - self.gap, 0.0 * v)
         if not jacobian:
@@ -176,7 +180,7 @@ class _UnilateralSpring(NonlinearElement):
         return -f, -fd[None], np.zeros((1, 1, u.shape[1]))
 
 
-class _CosineForce(NonlinearElement):
+class _CosineForce(_OneDof):
     """External force F cos φ on one DOF (φ the reference angle: F cos Ωt at constant speed)."""
 
     type_name = "bench_cosine_force"
@@ -184,13 +188,6 @@ class _CosineForce(NonlinearElement):
     def __init__(self, node, amplitude):
         super().__init__({"node": node}, name="force")
         self.node, self.F = node, amplitude
-
-    @property
-    def nodes(self):
-        return (self.node,)
-
-    def dofs(self):
-        return ((self.node, "uy"),)
 
     def evaluate(self, u, v, phase, jacobian=True):
         phi = phase.angle(None)
@@ -313,21 +310,14 @@ def _peer_linear_force(eps):
     (``HarmonicBalance(harmonic_forces=…)``): only DOF 1 is nonlinear, so the condensed HBM has
     43 unknowns for H = 21. ``eps`` > 0: softplus-regularized gap law (ε = eps·gap), 0: the
     kinked law max(q − g, 0) of NLvib/pyHarm."""
-    from windmill_fe.element import NonlinearElement as _NE
 
-    class Unilateral(_NE):
+    class Unilateral(_OneDof):
         type_name = "bench_unilateral_spring_kinked"
 
         def __init__(self):
             super().__init__({"node": 1}, name="unilateral")
+            self.node = 1
             self.h = 1.0   # the gap: also the HBM's length scale
-
-        @property
-        def nodes(self):
-            return (1,)
-
-        def dofs(self):
-            return ((1, "uy"),)
 
         def evaluate(self, u, v, phase, jacobian=True):
             x = u[0] - 1.0
@@ -469,8 +459,7 @@ def bench_run_up_delay(args):
     near = [i for i in range(br.n_points) if abs(br.parameters[i] - 1.5) < 0.05]
     i = max(near, key=lambda i: br.amplitude("rotor")[i])
     y, _, _ = hb.newton(1.5, br.states[i])
-    X = hb.harmonics_of(y, 1.5)
-    x0 = np.concatenate([X.sum(axis=1).real, (X * (1j * hb.harmonics * 1.5)).sum(axis=1).real])
+    x0 = np.concatenate(hb.solution(y, 1.5, False).state_at(0.0))
     yk = y
     for d in (1e-2, 1e-3, 1e-4, 5e-5):
         yk, _, _ = hb.newton(wf - d, yk, tol=1e-12)
