@@ -372,7 +372,7 @@ class BladeCasingContact(CoordinateBoundContact):
 
     # --- spool ----------------------------------------------------------------------------
     def _spin(self, phase, nt):
-        return spool_motion(phase, self.spool, nt, need_speed=self._needs_speed(),
+        return spool_motion(phase, self.spool, nt, need_speed=self.velocity_dependent,
                             who=f"{self.name}: blade_casing_contact",
                             why="friction, contact damping")
 

@@ -55,13 +55,11 @@ class CoordinateBoundContact(NonlinearElement):
     def check(self, ctx):
         return self.bind(ctx.coords)
 
-    def _needs_speed(self) -> bool:
-        """Friction, tangential or normal contact damping: the force depends on velocities."""
-        return self.mu > 0 or self.c_t > 0 or self.law.c > 0
-
     @property
     def velocity_dependent(self) -> bool:
-        return self._needs_speed()
+        """Friction, tangential or normal contact damping: the force depends on velocities
+        (and then on the spool speeds: surface slip, rates)."""
+        return self.mu > 0 or self.c_t > 0 or self.law.c > 0
 
     def force(self, u, v, phase):
         return self.evaluate(u, v, phase, jacobian=False)[0]

@@ -338,7 +338,7 @@ class FlexibleRingContact(CoordinateBoundContact):
         out = {}
         for key, ring in (("i", self.ring_i), ("o", self.ring_o)):
             if ring.spool is not None:
-                out[key] = spool_motion(phase, ring.spool, nt, need_speed=self._needs_speed(),
+                out[key] = spool_motion(phase, ring.spool, nt, need_speed=self.velocity_dependent,
                                         who=f"{self.name}: flexible_ring_contact",
                                         why="spinning contact points with friction or damping")
         return out
@@ -349,7 +349,7 @@ class FlexibleRingContact(CoordinateBoundContact):
         ri, ro = self.ring_i, self.ring_o
         T = u.shape[0]
         ni2 = 2 * ri.n
-        want_rates = self._needs_speed()
+        want_rates = self.velocity_dependent
         parts = []
         for key, ring, uu, vv in (("i", ri, u[:, :ni2], v[:, :ni2]),
                                   ("o", ro, u[:, ni2:], v[:, ni2:])):

@@ -262,13 +262,12 @@ class RingContact(NonlinearElement):
         if d.min(initial=np.inf) > _TINY:
             dd = d
             inv = 1.0 / d
-            n = a * inv
-            ny, nz = n
+            ny, nz = a * inv
         else:  # exactly concentric rings: any normal will do (the force is 0 or ~k ε e^{−h/ε})
             pos = d > _TINY
             dd = np.where(pos, d, 1.0)
             inv = 1.0 / dd
-            ny, nz = n = np.stack([np.where(pos, ay * inv, 1.0), np.where(pos, az * inv, 0.0)])
+            ny, nz = np.where(pos, ay * inv, 1.0), np.where(pos, az * inv, 0.0)
         # t = i n = (−nz, ny)
         delta = d - self.h
         ddot = ny * vy + nz * vz                     # δ̇ = n·ȧ
