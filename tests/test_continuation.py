@@ -298,6 +298,9 @@ def test_a_kink_of_the_branch_is_stepped_over_not_cut_to_ds_min():
                          ds_min=1e-7)
     assert br.status == "completed"
     assert np.allclose(br.states[:, 0], 2 * np.maximum(br.parameters - 0.5, 0), atol=1e-12)
+    # steps of ds_max = 0.1 in arclength: ~5 to the kink, 0.5·√5/0.1 ≈ 11 beyond it, plus the
+    # start, one halving at the kink and the landing: 19 points, 44 calls; the previous rule
+    # needed 36 points (cutting to ~1e-6 at the kink and growing back)
     assert br.n_points < 25 and toy.calls < 120
     assert np.diff(br.arclength).min() > 1e-3   # no step cut towards ds_min at the kink
     bend = Toy(lambda y, l: (y[0] - 0.05) ** 2 + (l - 0.5) ** 2 - 0.05 ** 2,
@@ -325,7 +328,7 @@ def test_a_kink_fold_is_located_at_the_corner_in_few_evaluations():
     assert br.status == "bounds" and br.parameters[-1] == pytest.approx(0.4)
     (fold,) = br.folds
     assert fold["located"] == "kink" and abs(fold["parameter"] - 1.0) < 1e-12
-    assert toy.calls < 100
+    assert toy.calls < 100   # 104 with the 8 secant iterations of the previous search
 
 
 def test_failing_corrector_stops_at_ds_min_with_a_warning():

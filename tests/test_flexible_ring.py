@@ -553,6 +553,8 @@ def test_velocity_dependent_flag_keeps_its_promise():
         loud, _ = make(**{"mu": 0.0, "c_c": 0.0, "c_t": 0.0, **extra})
         assert loud.velocity_dependent is True
         f, f0 = loud.force(u, v, ph), loud.force(u, 0 * v, ph)
+        # damping c ~ 50 N s/m × 0.05 m/s against contact forces ~ k_c 1e9 × 1e-4 m: a
+        # relative change ~ 1e-5–1e-3, well above the 1e-6 bound and round-off (1e-16)
         assert np.abs(f - f0).max() > 1e-6 * np.abs(f0).max()
 
 

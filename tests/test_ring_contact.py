@@ -525,7 +525,9 @@ def test_velocity_dependent_flag_keeps_its_promise(config):
     for key, value in (("c_c", 0.3), ("c_t", 0.2), ("rotor_radius", 5.0)):
         loud = make("linear", config, **{**quiet, key: value})
         assert loud.velocity_dependent is True
-        # (×10: the inter-shaft slip ~ 10 Ω flips sign only for fast whirl)
+        # (×10: the inter-shaft slip ~ 10 Ω flips sign only for fast whirl). Bound: c_c = 0.3
+        # or c_t = 0.2 times O(1) velocities, or μ f_n ~ 0.3 × O(1) on a slip sign flip, give
+        # force changes of O(0.1–1); 1e-3 is far below that and far above round-off (1e-15)
         assert np.abs(loud.force(u, 10 * v, ph) - loud.force(u, 0 * v, ph)).max() > 1e-3
 
 
