@@ -21,7 +21,7 @@ First-order form. The state is x = [q; v_a]: all (generalized) displacements and
 of the DOFs with mass. DOFs whose row of M is zero (the seed's γ_m = 0 stator) are first-order
 DOFs when damped: their velocity solves D_bb v_b + D_ba v_a + K_b q = f_b(q, v) (directly when the
 forces do not depend on v_b, else by Newton) — the same form as
-:class:`windmill_fe.reduction.ReducedProblem`, which may be passed instead of a NonlinearProblem
+:class:`windmill_fe.reduced_problem.ReducedProblem`, which may be passed instead of a NonlinearProblem
 (then the shooting runs in its modal / Craig–Bampton coordinates and the solutions are expanded to
 physical DOFs). Massless *undamped* DOFs make an algebraic system: a ValueError says so.
 
@@ -122,7 +122,7 @@ class StateSpace:
     constant reference speed, evaluated on batches of states (batch first: X (k, N)).
 
     ``problem`` is a :class:`~windmill_fe.problem.NonlinearProblem` or a
-    :class:`~windmill_fe.reduction.ReducedProblem` (generalized coordinates; the nonlinear
+    :class:`~windmill_fe.reduced_problem.ReducedProblem` (generalized coordinates; the nonlinear
     elements see Φ_nl q). Dense matrices: the first-order form is meant for small or reduced
     systems.
     """

@@ -63,8 +63,8 @@ from scipy.integrate import solve_ivp
 
 from ..errors import ConvergenceError
 from ..problem import SpeedLaw
-from ..reduction import (ReducedProblem, ReducedSystem, _LU, _dense, _single_blas,
-                         full_coordinates, modal_truncation)
+from ..reduced_problem import ReducedProblem, _dense, full_coordinates
+from ..reduction import ReducedSystem, _LU, _single_blas, modal_truncation
 from ..results import Result, _dofs_from_json
 
 __all__ = ["integrate", "sweep", "TimeHistory", "IVP_METHODS", "FIXED_STEP_METHODS",
