@@ -359,7 +359,7 @@ def large_models(tmp, repeat, run_old):
     print(row)
     sigma = -1.0
     data = pat.data["K"] + sigma * pat.data["C"] + sigma ** 2 * pat.data["M"]
-    with linear._one_blas_thread():
+    with eigensolvers.one_blas_thread():
         t_lu, lu = best_of(lambda: eigensolvers._factor_general(pat, data, "bench"), repeat)
         b = np.ones(md.n)
         t_sol, _ = best_of(lambda: [lu.solve(b) for _ in range(10)], repeat)

@@ -34,6 +34,7 @@ import warnings
 import numpy as np
 
 from windmill_fe.assembly import assemble
+from windmill_fe.eigensolvers import one_blas_thread
 from windmill_fe.element import NonlinearElement
 from windmill_fe.io import load_model
 from windmill_fe.model import Model, Node, Output, Spool
@@ -79,14 +80,6 @@ def _summary(name, br, t):
           f" ms/point){st}; folds at {folds}; {br.n_evaluations} evaluations; {br.status}")
 
 
-def _one_blas_thread():
-    """BLAS limited to one thread (threadpoolctl): on the shared 2-core machine two OpenBLAS
-    threads made even vector norms of the 27 302-unknown HBM ~100× slower (busy waiting), and
-    every solver here is single-threaded at heart (SuperLU, small dense LAPACK)."""
-    from threadpoolctl import threadpool_limits
-    return threadpool_limits(limits=1, user_api="blas")
-
-
 def bench_branch_4dof_hbm(args):
     """Table 4.1 (γ_m = 0.5, h = 2): HBM H = 10 with Hill stability at every point (target
     < 1 s). Baselines in the same process: the branch without stability, and with the Hill
@@ -101,7 +94,7 @@ def bench_branch_4dof_hbm(args):
     if args.quick:
         variants = variants[:2]
     best = {}
-    with _one_blas_thread():
+    with one_blas_thread():
         for rep in range(1 if args.quick else 3):
             for name, stab, hill in variants:
                 hb = HB(prob, harmonics=10, hill=hill)
@@ -393,7 +386,7 @@ def bench_hbm_condensation(args):
     """Exact harmonic condensation vs full-DOF HBM on the rig FE model (set-up A + disc/stator
     rub): 166 DOFs (shipped mesh), 1606 and 3206 DOFs (shaft refined to 2.5 and 1.25 mm),
     H = 8, the same 15 Newton solves 15.5…17.25 Hz (natural continuation through the onset of
-    rub), BLAS limited to one thread for both (see _one_blas_thread), each timed twice (best
+    rub), BLAS limited to one thread for both (see one_blas_thread), each timed twice (best
     kept); wall and CPU time and the largest difference between the two solutions. Then the
     full form's own resolution at the last speed: the full Newton step from the condensed
     solution (its residual is at the full form's rounding floor, so the two differ within
@@ -406,7 +399,7 @@ def bench_hbm_condensation(args):
     for count in sizes:
         prob = _rig_refined(count)
         times, sols = {}, {}
-        with _one_blas_thread():
+        with one_blas_thread():
             for rep in range(2):
                 for cond in (True, False):
                     hb = HB(prob, harmonics=8, condensed=cond)

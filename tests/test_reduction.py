@@ -71,7 +71,6 @@ def random_system(n_nodes=60, massless=(), seed=7):
     keys = np.array([(i + 1) * 8 + c for i in range(n_nodes) for c in (1, 2)], np.int64)
     dm = DofMap(keys)
     k = rng.uniform(0.5, 2.0, n)
-    main = np.zeros(n)
     K = sp.lil_matrix((n, n))
     for i in range(n - 2):  # chain springs between successive nodes, per direction
         K[i, i] += k[i]; K[i + 2, i + 2] += k[i]; K[i, i + 2] -= k[i]; K[i + 2, i] -= k[i]

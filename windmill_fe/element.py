@@ -11,7 +11,7 @@ the equation of motion is ``C + sum_s Omega_s G_s``.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, ClassVar, Sequence
 
 import numpy as np

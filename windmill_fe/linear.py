@@ -68,7 +68,7 @@ import scipy.sparse as sp
 from scipy.optimize import linear_sum_assignment
 
 from .eigensolvers import (_Eig, _Ops, _Singular, _dense_qep, _factor_general, _krylov_schur,
-                           _massless_static_sparse, _one_blas_thread)
+                           _massless_static_sparse, one_blas_thread)
 from .errors import ConvergenceError
 from .results import FRF, Campbell, Modes, UnbalanceResponse
 
@@ -183,8 +183,8 @@ class _Solver:
         return _factor_general(pat, data, where, self.band)
 
     def threads(self):
-        """BLAS thread limit for the solvers (see :func:`_one_blas_thread`)."""
-        return _one_blas_thread()
+        """BLAS thread limit for the solvers (see :func:`eigensolvers.one_blas_thread`)."""
+        return one_blas_thread()
 
     # ---------------------------------------------------------------- raw eigenpairs
     def eig(self, speed: float, n_want: int, want_left: bool = False, v0=None) -> _Eig:
@@ -830,7 +830,6 @@ def unbalance_response(system, speeds, outputs=None, spool: str | None = None
     ratio = ratios[0]
     names, groups, idx = _response_outputs(system, outputs)
     ops = _Ops(system)
-    n = system.n
     X = np.zeros((len(speeds), len(idx)), complex)
     F = np.stack([system.unbalance_amplitude(float(S), spool) for S in speeds])
     for i, S in enumerate(speeds):
@@ -845,7 +844,6 @@ def unbalance_response(system, speeds, outputs=None, spool: str | None = None
                                    "an unsupported rigid-body motion)",
                                    where=f"unbalance response at {S:g} rad/s") from None
         X[i] = lu.solve(F[i])[idx]
-    cols_y, cols_z = [], []
     pos = 0
     Y = np.zeros((len(speeds), len(groups)), complex)
     Zc = np.full((len(speeds), len(groups)), np.nan + 1j * np.nan)

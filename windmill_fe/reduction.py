@@ -46,8 +46,6 @@ live in :mod:`windmill_fe.reduced_problem`; they are re-exported here.
 """
 from __future__ import annotations
 
-import contextlib
-import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -55,6 +53,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .eigensolvers import single_blas
 from .errors import ConvergenceError, ModelError, Problem
 
 __all__ = ["ReducedSystem", "ReducedProblem", "HarmonicCondensation", "modal_truncation",
@@ -65,26 +64,6 @@ _DENSE_EIG_MAX = 400  # dense eigh below this many (condensed) DOFs
 
 
 # ============================================================================ helpers
-
-def one_blas_thread():
-    """Context limiting BLAS to one thread (if threadpoolctl is installed). The dense work of
-    these solvers is many small factorisations and products; measured here on a busy 2-core
-    machine, a 332 × 332 complex LU took 200 ms with two OpenBLAS threads and 6.5 ms with
-    one."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # optional
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
-
-
-def _single_blas(fn):
-    @functools.wraps(fn)
-    def wrapper(*a, **kw):
-        with one_blas_thread():
-            return fn(*a, **kw)
-    return wrapper
-
 
 def massless_dofs(M) -> np.ndarray:
     """Indices of the DOFs whose row of M is identically zero."""
@@ -179,7 +158,6 @@ def lowest_modes(K, M, n_modes: int, shift: float | None = None):
     """
     K = sp.csr_matrix(K)
     M = sp.csr_matrix(M)
-    n = K.shape[0]
     ml = massless_dofs(M)
     T, keep = _static_condensation(K, M, ml)
     Kr = _sym((T.T @ K @ T).tocsr())
@@ -377,7 +355,7 @@ def identity(system, nl_index=None, dense: bool | None = None) -> ReducedSystem:
     return _make(system, T, "identity", _as_index(nl_index, n), labels=lab)
 
 
-@_single_blas
+@single_blas
 def guyan(system, condensed, nl_index=None, speed: float = 0.0) -> ReducedSystem:
     """Static (Guyan) condensation of the DOFs ``condensed``: q_c = −K_cc⁻¹ K_cr q_r. Exact for
     DOFs without mass, damping, gyroscopic coupling and external or nonlinear forces."""
@@ -395,7 +373,7 @@ def guyan(system, condensed, nl_index=None, speed: float = 0.0) -> ReducedSystem
     return _make(system, T, "guyan", nl, labels=lab, speed=speed)
 
 
-@_single_blas
+@single_blas
 def modal_truncation(system, n_modes: int, nl_index=None, *, speed: float = 0.0,
                      shift: float | None = None) -> ReducedSystem:
     """Keep the lowest ``n_modes`` modes of the non-rotating, undamped system (K at ``speed``
@@ -431,7 +409,7 @@ def modal_truncation(system, n_modes: int, nl_index=None, *, speed: float = 0.0,
     return _make(system, T, "modal", nl, freqs=np.sqrt(w2), labels=labels, speed=speed)
 
 
-@_single_blas
+@single_blas
 def craig_bampton(system, n_modes: int, nl_index=None, *, boundary=None, speed: float = 0.0,
                   shift: float | None = None) -> ReducedSystem:
     """Craig–Bampton: boundary DOFs b = nonlinear DOFs ∪ ``boundary``, static constraint modes
@@ -502,7 +480,7 @@ class HarmonicCondensation:
     Use :func:`condense` to get a cached instance per (system, masters, speed, frequencies).
     """
 
-    @_single_blas
+    @single_blas
     def __init__(self, system, master, speed: float, frequencies):
         self.system = system
         n = system.n

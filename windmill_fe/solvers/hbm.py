@@ -618,7 +618,7 @@ class HarmonicBalance:
             return d["L"] - (E if E is not None else 0.0)
         if E is None:
             return d["L"]
-        nb, nl, n = self.n_blocks, self.n_nl, self.n
+        nb, n = self.n_blocks, self.n
         g = (np.arange(nb)[:, None] * n + self.nl_index[None, :]).ravel()
         r = np.repeat(g, g.size)
         c = np.tile(g, g.size)

@@ -277,7 +277,6 @@ def _evaluate(kernels: Sequence[StateSpace], kidx: np.ndarray, phi: np.ndarray, 
     k0 = kernels[0]
     n, a, b = k0.n, k0.a, k0.b
     nb = b.size
-    problem = k0.problem
     k = X.shape[0]
     q, va = X[:, :n], X[:, n:]
     groups = [(kernels[i], sl) for i, sl in _groups(kidx, len(kernels))]
@@ -960,7 +959,7 @@ class Shooting:
         y = np.asarray(y, float)
         Om = self._set(lam)
         kern = self._kernel(Om)
-        m, N = self.segments, self.n_state
+        m = self.segments
         X, _ = self.split(y)
         T = self.period(lam, y)
         if self.fixed_step:

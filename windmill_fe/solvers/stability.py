@@ -79,7 +79,6 @@ which approximates the exponents and converges as modes are added — the route 
 """
 from __future__ import annotations
 
-import contextlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,28 +86,10 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ..eigensolvers import one_blas_thread
+
 __all__ = ["HillResult", "hill_stability", "hill_matrices", "select_exponents"]
 
-
-_BLAS_CONTROLLER = []   # one threadpoolctl controller, found once (the library scan: ~1 ms)
-
-
-def _one_blas_thread():
-    """Context limiting BLAS to one thread (threadpoolctl, as windmill_fe.linear does): the dense
-    eigen-solution of a Hill matrix of a few hundred unknowns ran ~100× slower with two OpenBLAS
-    threads than with one on the busy 2-core test machine (6 s vs 0.06 s for 168 × 168
-    complex). The controller (which scans the loaded libraries) is built once per process."""
-    if not _BLAS_CONTROLLER:
-        try:
-            from threadpoolctl import ThreadpoolController
-        except ImportError:  # optional
-            _BLAS_CONTROLLER.append(None)
-        else:
-            _BLAS_CONTROLLER.append(ThreadpoolController())
-    ctl = _BLAS_CONTROLLER[0]
-    if ctl is None:
-        return contextlib.nullcontext()
-    return ctl.limit(limits=1, user_api="blas")
 
 #: smallest Hill truncation used by default (see the module doc: H = 1 is too small even for
 #: the exact single-harmonic rub orbit, whose linearization couples n with n ± 2)
@@ -416,7 +397,7 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
         raise ValueError(f"convergence_tol must be >= 0 or None, got {convergence_tol!r}")
     adaptive = (not explicit and convergence_tol and w > 0 and ADAPTIVE_H[1] < H
                 and selection != "imag")
-    with _one_blas_thread():
+    with one_blas_thread():
         if adaptive:
             T = None    # one Craig–Bampton basis for both truncations
             if method == "craig_bampton" and nl.size:

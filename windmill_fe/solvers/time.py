@@ -64,7 +64,8 @@ from scipy.integrate import solve_ivp
 from ..errors import ConvergenceError
 from ..problem import SpeedLaw
 from ..reduced_problem import ReducedProblem, _dense, full_coordinates
-from ..reduction import ReducedSystem, _LU, _single_blas, modal_truncation
+from ..eigensolvers import single_blas
+from ..reduction import ReducedSystem, _LU, modal_truncation
 from ..results import Result, _dofs_from_json
 
 __all__ = ["integrate", "sweep", "TimeHistory", "IVP_METHODS", "FIXED_STEP_METHODS",
@@ -497,7 +498,7 @@ def _residual(form, t, q, v, speed, phi, D, K, jac, f_ext=None):
 
 # ============================================================================ integrate
 
-@_single_blas
+@single_blas
 def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = None,
               speed_law=None, method: str = "Radau", rtol: float = 1e-4, atol: float = 1e-6,
               max_step: float | None = None, first_step: float | None = None,

@@ -28,7 +28,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..assembly import _assemble_elements, assemble
-from ..eigensolvers import _one_blas_thread
+from ..eigensolvers import one_blas_thread
 from ..element import AssemblyContext, is_nonlinear
 from .parameters import ParameterSet
 
@@ -107,7 +107,7 @@ def block_modes(system, index: np.ndarray, rigid_tol: float = 1e-5) -> BlockMode
         bad = [system.dofs[index[i]] for i in np.flatnonzero(~(np.diag(M) > 0))[:5]]
         raise ValueError(f"DOFs without mass in the updating block: {bad} (the dense "
                          "undamped solver needs M positive definite)")
-    with _one_blas_thread():  # ~30x faster for these sizes on a busy machine (measured)
+    with one_blas_thread():  # ~30x faster for these sizes on a busy machine (measured)
         lam, Phi = sla.eigh(K, M, check_finite=False)
     n_rigid = int(np.sum(lam < rigid_tol ** 2 * lam[-1]))
     lam = lam.copy()

@@ -47,7 +47,7 @@ from ..model import Model
 from ..results import FRF, Result
 from .correlation import normalised_shapes, pair_modes
 from .parameters import ParameterSet
-from ..eigensolvers import _one_blas_thread
+from ..eigensolvers import one_blas_thread
 from .sensitivities import BlockModes, ModalModel, frequency_sensitivity
 
 OBJECTIVES = ("frequencies", "frequencies+shapes", "frf")
@@ -546,7 +546,7 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
     obj.progress = sys.stderr.isatty() if progress is None else bool(progress)
 
     _, sys0, modes0 = mm.solve(x0 * pset.scale)
-    with _one_blas_thread():
+    with one_blas_thread():
         sol = _solve(obj, objective, x0, lb, ub, max_nfev)
         Jx = sol.jac if objective == "frf" else obj.jacobian(sol.x)
     if obj.progress:
