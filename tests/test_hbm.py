@@ -342,21 +342,6 @@ def test_linear_limit_and_solution_round_trip(tmp_path):
     assert back == sol
 
 
-def test_condensation_agrees_with_the_reduction_module():
-    """The HBM's private condensation (vectorized over harmonics) and
-    windmill_fe.reduction.HarmonicCondensation (written in parallel) give the same Ẑ_k and
-    F̂_k on the FE model (1e-12 relative: the same algebra, different operation order)."""
-    reduction = pytest.importorskip("windmill_fe.reduction")
-    prob = rig_with_contact()
-    hb = HarmonicBalance(prob, 4)
-    W = 2 * np.pi * 16
-    d = hb._linear(W)
-    ref = reduction.HarmonicCondensation(prob.system, prob.nl_index, W, hb.frequencies(W))
-    assert np.abs(d["Zhat"] - ref.Z).max() < 1e-12 * np.abs(ref.Z).max()
-    F = ref.force(d["Fc"].T).T
-    assert np.abs(d["Fhat"] - F).max() < 1e-12 * np.abs(F).max()
-
-
 def test_solution_state_at_is_the_closed_form_unbalance_response():
     """PeriodicSolution.state_at(t) on the shipped Jeffcott model below contact (Ω = 0.5:
     |r| = 0.33 < h = 2): rotor r = uy + i uz equals the closed-form unbalance response

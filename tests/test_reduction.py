@@ -210,6 +210,65 @@ def test_condensation_speed_derivative_matches_finite_differences():
     np.testing.assert_allclose(dF, fdF, rtol=1e-6, atol=1e-6 * np.abs(fdF).max())
 
 
+def _condensation_case(path):
+    """(system, masters, speed) whose slaves take the named solver path of
+    windmill_fe.condensation.Condensation: 'small' (≤ 24 slaves, batched inverses), 'dense'
+    (≤ 48, one dense LU per harmonic), 'sparse' (random couplings: SuperLU), 'band' (the rig
+    FE mesh: LAPACK band LU in reverse Cuthill–McKee order)."""
+    if path == "band":
+        p = rig()
+        return p.system, p.nl_index, 2 * np.pi * 16
+    n_nodes = {"small": 12, "dense": 20, "sparse": 60}[path]
+    return random_system(n_nodes=n_nodes), [3, 4, 17], 0.9
+
+
+@pytest.mark.parametrize("path", ["small", "dense", "sparse", "band"])
+def test_condensation_on_every_solver_path(path):
+    """Each backend of the one condensation (HBM and HarmonicCondensation share it): Ẑ_k, F̂_k
+    and the recovered slaves equal a dense Schur complement (numpy solves of the full
+    matrices) to 1e-10 relative (exact algebra; cond(Z_ss) ≲ 1e5 on the rig, so round-off
+    ~1e-11), and the speed derivative — which needs the transposed solves Y = Z_ms Z_ss⁻¹ —
+    equals 4th-order central differences of Ẑ and F̂ to 1e-6 of their largest entry (step
+    1e-4 relative: a 2nd-order difference is truncation-limited at ~1e-4 on the lightly damped
+    random systems, and at a step of 1e-6 the rig's F̂ difference is round-off-limited at
+    ~1e-5)."""
+    s, master, W = _condensation_case(path)
+    orders = np.array([0.0, 0.5, 1.0, 2.0])
+    hc = HarmonicCondensation(s, master, W, orders * W)
+    core = hc._core
+    expected = {"small": (True, True), "dense": (True, False), "sparse": (False, False),
+                "band": (False, False)}[path]
+    assert (core.dense, core.small) == expected
+    if path in ("sparse", "band"):
+        assert isinstance(core.lu[1], tuple) == (path == "band")
+    m = np.asarray(master)
+    sl = np.setdiff1d(np.arange(s.n), m)
+    F = RNG.normal(size=(s.n, orders.size)) + 1j * RNG.normal(size=(s.n, orders.size))
+    Rm = RNG.normal(size=(m.size, orders.size)) + 1j * RNG.normal(size=(m.size, orders.size))
+    R = hc.recover(Rm, F)
+    for k, w in enumerate(orders * W):
+        Z = s.dynamic_stiffness(w, W).toarray()
+        Zss = Z[np.ix_(sl, sl)]
+        Zhat = Z[np.ix_(m, m)] - Z[np.ix_(m, sl)] @ np.linalg.solve(Zss, Z[np.ix_(sl, m)])
+        Fhat = F[m, k] - Z[np.ix_(m, sl)] @ np.linalg.solve(Zss, F[sl, k])
+        Rs = np.linalg.solve(Zss, F[sl, k] - Z[np.ix_(sl, m)] @ Rm[:, k])
+        assert np.abs(hc.Z[k] - Zhat).max() <= 1e-10 * np.abs(Zhat).max()
+        assert np.abs(hc.force(F)[:, k] - Fhat).max() <= 1e-10 * np.abs(F).max()
+        assert np.abs(R[sl, k] - Rs).max() <= 1e-10 * np.abs(Rs).max()
+        assert np.array_equal(R[m, k], Rm[:, k])
+    dZ, dF = hc.speed_derivative(F=F)
+    h = 1e-4 * W
+    z2p, zp, zm, z2m = (HarmonicCondensation(s, master, W + d, orders * (W + d))
+                        for d in (2 * h, h, -h, -2 * h))
+
+    def diff(f):
+        return (8 * (f(zp) - f(zm)) - (f(z2p) - f(z2m))) / (12 * h)
+    fd = diff(lambda c: c.Z)
+    assert np.abs(dZ - fd).max() <= 1e-6 * np.abs(fd).max()
+    fdF = diff(lambda c: c.force(F))
+    assert np.abs(dF - fdF).max() <= 1e-6 * np.abs(fdF).max()
+
+
 def test_condensation_massless_stator_jeffcott():
     """γ_m = 0 (seed case A): the massless stator DOFs as slaves (masters: rotor), and as
     masters (the contact DOFs): the condensed response equals the full one."""

@@ -53,6 +53,8 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from .condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
+                           partition_all)
 from .eigensolvers import single_blas
 from .errors import ConvergenceError, ModelError, Problem
 
@@ -111,12 +113,6 @@ class _LU:
                     1j * self._lu.solve(np.ascontiguousarray(b.imag))
             return self._lu.solve(b)
         return sla.lu_solve(self._lu, b, check_finite=False)
-
-    def solve_t(self, b):
-        """Solve Aᵀ x = b."""
-        if self.sparse:
-            return self._lu.solve(np.asarray(b), trans="T")
-        return sla.lu_solve(self._lu, b, trans=1, check_finite=False)
 
 
 def _static_condensation(K, M, cond: np.ndarray):
@@ -471,11 +467,14 @@ class HarmonicCondensation:
     (seed 3.14–3.17), for one speed and one set of harmonic frequencies.
 
     ``Z[k]`` (n_m × n_m complex) is Ẑ(ω_k) = Z_mm − Z_ms Z_ss⁻¹ Z_sm with
-    Z(ω) = K(Ω) − ω²M + iω(C(Ω) + ΩG). A sparse LU of every Z_ss(ω_k) is computed once here and
-    kept: :meth:`force` (3.16), :meth:`recover` and :meth:`speed_derivative` reuse it, so a
-    Newton/continuation corrector at fixed speed never refactorises. Amplitudes are complex
-    with x(t) = Re(X e^{iωt}); :meth:`real_blocks` gives the equivalent real matrices for
-    cos/sin coefficients. Exact under the conditions stated in the module docstring.
+    Z(ω) = K(Ω) − ω²M + iω(C(Ω) + ΩG). Every Z_ss(ω_k) is factorized once here (by
+    :class:`windmill_fe.condensation.Condensation`, the HBM's own: dense or batched for a few
+    slaves, LAPACK band LU in reverse Cuthill–McKee order for FE-sized ones) and kept:
+    :meth:`force` (3.16), :meth:`recover`, :meth:`derivative` and :meth:`speed_derivative`
+    reuse it, so a Newton/continuation corrector at fixed speed never refactorises.
+    Amplitudes are complex with x(t) = Re(X e^{iωt}), arrays DOF-first ((n, n_h));
+    :meth:`real_blocks` gives the equivalent real matrices for cos/sin coefficients. Exact
+    under the conditions stated in the module docstring.
 
     Use :func:`condense` to get a cached instance per (system, masters, speed, frequencies).
     """
@@ -490,37 +489,16 @@ class HarmonicCondensation:
         self.slave = np.setdiff1d(np.arange(n), self.master)
         self.speed = float(speed)
         self.frequencies = np.atleast_1d(np.asarray(frequencies, float)).copy()
-        M, C, K, G = system.matrices_at(self.speed)
-        self._mats = tuple(sp.csc_matrix(A) for A in (M, C, K, G))
-        m, s = self.master, self.slave
-        nh, nm = len(self.frequencies), len(m)
-        self.Z = np.empty((nh, nm, nm), complex)
-        self._lu, self._X, self._Zms = [], [], []
-        for k, w in enumerate(self.frequencies):
-            Z = self._Zfull(w)
-            Zmm = Z[m][:, m].toarray()
-            if s.size:
-                Zss = Z[s][:, s].tocsc()
-                Zsm = Z[s][:, m].toarray()
-                Zms = Z[m][:, s].tocsr()
-                try:
-                    lu = _LU(Zss if w != 0 else Zss.real.tocsc(), "Z_ss")
-                except np.linalg.LinAlgError:
-                    raise ConvergenceError(
-                        f"the slave block Z_ss(ω = {w:.6g} rad/s) is singular (a resonance of "
-                        "the system with the masters held, or free rigid-body motion of the "
-                        "slaves at ω = 0): choose other masters or frequencies",
-                        f"harmonic condensation at speed {self.speed:.6g}") from None
-                X = lu.solve(Zsm)  # Z_ss⁻¹ Z_sm
-                self.Z[k] = Zmm - Zms @ X
-            else:
-                lu, X, Zms = None, np.zeros((0, nm)), sp.csr_matrix((nm, 0))
-                self.Z[k] = Zmm
-            self._lu.append(lu); self._X.append(X); self._Zms.append(Zms)
-
-    def _Zfull(self, w):
-        M, C, K, G = self._mats
-        return (K - w * w * M + 1j * w * (C + self.speed * G)).tocsc()
+        mats = tuple(sp.csc_matrix(A) for A in system.matrices_at(self.speed))
+        self._mats = mats
+        dense = self.slave.size <= DENSE_SLAVES
+        order = self.slave if dense or not self.slave.size else band_order(mats, self.slave)
+        self._core = Condensation(
+            condensation_blocks(partition_all(mats, self.master, order, dense), self.speed,
+                                dense),
+            self.master, order, self.frequencies, self.speed,
+            remedy="choose other masters or frequencies")
+        self.Z = self._core.Z
 
     @property
     def n_master(self) -> int:
@@ -529,12 +507,7 @@ class HarmonicCondensation:
     def force(self, F) -> np.ndarray:
         """F̂_k = F_m − Z_ms Z_ss⁻¹ F_s (3.16) for full complex force amplitudes F (n, n_h)
         (or (n,) for every harmonic alike) → (n_m, n_h)."""
-        F = self._forces(F)
-        out = F[self.master].astype(complex)
-        for k, lu in enumerate(self._lu):
-            if lu is not None:
-                out[:, k] -= self._Zms[k] @ lu.solve(F[self.slave, k])
-        return out
+        return self._core.condense_rows(self._forces(F).T).T
 
     def _forces(self, F):
         F = np.asarray(F, complex)
@@ -550,25 +523,13 @@ class HarmonicCondensation:
         rhs = self.force(F)
         if Fc is not None:
             rhs = rhs + np.asarray(Fc, complex)
-        return np.stack([np.linalg.solve(self.Z[k], rhs[:, k])
-                         for k in range(len(self.frequencies))], axis=1)
+        return np.linalg.solve(self.Z, rhs.T[..., None])[..., 0].T
 
     def recover(self, R_m, F=None) -> np.ndarray:
         """Full amplitudes (n, n_h): masters R_m (n_m, n_h), slaves
         R_s = Z_ss⁻¹ (F_s − Z_sm R_m) for the linear forces F (default none)."""
-        R_m = np.asarray(R_m, complex)
-        nh = len(self.frequencies)
-        R = np.zeros((self.system.n, nh), complex)
-        R[self.master] = R_m
-        Fs = None if F is None else self._forces(F)[self.slave]
-        for k, lu in enumerate(self._lu):
-            if lu is None:
-                continue
-            rs = -self._X[k] @ R_m[:, k]
-            if Fs is not None:
-                rs = rs + lu.solve(Fs[:, k])
-            R[self.slave, k] = rs
-        return R
+        R_m = np.asarray(R_m, complex).T
+        return self._core.recover(R_m, None if F is None else self._forces(F).T).T
 
     def derivative(self, dZ, dF=None, F=None):
         """Derivatives of Ẑ_k and F̂_k for given derivatives of the full matrices: ``dZ`` a
@@ -577,30 +538,32 @@ class HarmonicCondensation:
         dF̂ (n_m, n_h) or None):
         dẐ = dZ_mm − dZ_ms X − Y dZ_sm + Y dZ_ss X (X = Z_ss⁻¹Z_sm, Y = Z_ms Z_ss⁻¹),
         dF̂ = dF_m − Y dF_s − (dZ_ms − Y dZ_ss) Z_ss⁻¹ F_s."""
-        m, s = self.master, self.slave
+        core = self._core
+        m, s = self.master, core.s
         nh = len(self.frequencies)
         dZh = np.empty_like(self.Z)
-        dFh = None
+        dFh = W = None
         if F is not None or dF is not None:
             F = np.zeros((self.system.n, nh), complex) if F is None else self._forces(F)
             dF = np.zeros((self.system.n, nh), complex) if dF is None else self._forces(dF)
             dFh = dF[m].copy()
+        if s.size:
+            X = core.slave_solution                                   # (n_h, n_s, n_m)
+            Y = core.solve_t(core.Zms().transpose(0, 2, 1)).transpose(0, 2, 1)  # Z_ms Z_ss⁻¹
+            if dFh is not None:
+                W = core._solve_all(F[s].T[:, :, None])[..., 0]       # Z_ss⁻¹ F_s, (n_h, n_s)
         for k in range(nh):
-            D = sp.csc_matrix(dZ[k])
-            Dmm = D[m][:, m].toarray()
-            lu = self._lu[k]
-            if lu is None:
+            D = sp.csr_matrix(dZ[k])
+            Dm = D[m]
+            Dmm = Dm[:, m].toarray()
+            if not s.size:
                 dZh[k] = Dmm
                 continue
-            X = self._X[k]
-            Zms = self._Zms[k]
-            # Y = Z_ms Z_ss⁻¹  ->  Yᵀ = Z_ss⁻ᵀ Z_msᵀ
-            Y = lu.solve_t(Zms.T.toarray()).T
-            Dms, Dsm, Dss = D[m][:, s], D[s][:, m].toarray(), D[s][:, s]
-            dZh[k] = Dmm - Dms @ X - Y @ Dsm + Y @ (Dss @ X)
+            Ds = D[s]
+            Dms, Dsm, Dss = Dm[:, s], Ds[:, m].toarray(), Ds[:, s]
+            dZh[k] = Dmm - Dms @ X[k] - Y[k] @ Dsm + Y[k] @ (Dss @ X[k])
             if dFh is not None:
-                W = lu.solve(F[s, k])
-                dFh[:, k] += -Y @ dF[s, k] - (Dms @ W - Y @ (Dss @ W))
+                dFh[:, k] += -Y[k] @ dF[s, k] - (Dms @ W[k] - Y[k] @ (Dss @ W[k]))
         return dZh, dFh
 
     def speed_derivative(self, F=None, dF=None):

@@ -34,11 +34,9 @@ Jacobian and Newton iteration at that speed; Z_ss⁻¹ [Z_sm | F_s] is solved on
 F̂ and the expansion of the linear DOFs X_s = Z_ss⁻¹ F_s − (Z_ss⁻¹ Z_sm) X_m need no further
 solve. (In a pseudo-arclength
 corrector the speed changes every iteration, and so does the factorization.) The condensation
-is implemented here (:class:`Condensation`, vectorized over harmonics, matrices partitioned
-once) rather than taken from ``windmill_fe.reduction.HarmonicCondensation`` (the same algebra,
-written in parallel; tests/test_hbm.py checks that both give the same Ẑ): that one slices the
-sparse matrices per harmonic and costs ~16 ms per speed on the 2-DOF peer case against ~0.1 ms
-here, which continuation pays at every corrector iteration.
+is :class:`windmill_fe.condensation.Condensation` (vectorized over harmonics, matrices
+partitioned once per model), the same one ``windmill_fe.reduction.HarmonicCondensation``
+wraps.
 
 AFT. q_nl(θ_j), v_nl(θ_j) = ω dq/dθ on N equally spaced angles (inverse real DFT as a matrix
 product Γ⁻¹ Y), the element forces and Jacobians on the whole batch in one call of
@@ -102,7 +100,8 @@ import scipy.sparse.linalg as spla
 
 from ..errors import ConvergenceError
 from .base import Parameter, PeriodicSolution
-from .condensation import DENSE_SLAVES, Condensation, SlaveOperator, partition
+from ..condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
+                            partition_all)
 
 __all__ = ["HarmonicBalance"]
 
@@ -362,36 +361,17 @@ class HarmonicBalance:
         """Partitions (m/s) of M, D = C + ΩG, K at ``speed``; the constant ones partitioned once."""
         dense = self._slave.size <= DENSE_SLAVES
         if speedy or self._parts is None:
-            Mx, Cx, Kx, _ = self.system.matrices_at(speed)
+            mats = self.system.matrices_at(speed)
             if not dense and not self._slave_ordered:
-                # the linear DOFs in a reverse Cuthill–McKee order (once): their dynamic
-                # stiffness is then narrowly banded, and every slave array (rows of Z_sm,
-                # F_s, X_s) is in the band order, with no permutation per solve
-                from scipy.sparse.csgraph import reverse_cuthill_mckee
-                s0 = self._slave
-                S = sum(abs(sp.csr_matrix(A))[s0][:, s0] for A in (Mx, Cx, Kx, G))
-                S = (S + S.T).tocsr()
-                self._slave = s0[reverse_cuthill_mckee(S, symmetric_mode=True)]
+                # the linear DOFs in band order, once (condensation.band_order)
+                self._slave = band_order(mats, self._slave)
                 self._slave_ordered = True
-        m, s = self.nl_index, self._slave
-        if speedy or self._parts is None:
-            parts = {n: partition(A, m, s, dense) for n, A in
-                     (("M", Mx), ("C", Cx), ("K", Kx), ("G", G))}
+            parts = partition_all(mats, self.nl_index, self._slave, dense)
             if not speedy:
                 self._parts = parts
         else:
             parts = self._parts
-        if dense:
-            D = tuple(c + speed * g for c, g in zip(parts["C"], parts["G"]))
-            return {"M": parts["M"], "D": D, "K": parts["K"]}
-        # FE-sized slave block: Z_ss from the slave operator (built once unless speed-dependent)
-        D = tuple(c + speed * g for c, g in zip(parts["C"][:3], parts["G"][:3])) + (None,)
-        if "slave_operator" not in parts:
-            parts["slave_operator"] = SlaveOperator(parts["M"][3], parts["C"][3],
-                                                     parts["G"][3], parts["K"][3],
-                                                     reorder=False)
-        return {"M": parts["M"], "D": D, "K": parts["K"],
-                "slave_operator": parts["slave_operator"]}
+        return condensation_blocks(parts, speed, dense)
 
     def _matrices(self, speed):
         """(M, D = C + ΩG, K, G) at ``speed`` as CSR (the constant parts converted once)."""

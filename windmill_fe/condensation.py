@@ -1,12 +1,16 @@
-"""Exact per-harmonic condensation of the HBM's linear DOFs onto the nonlinear ones (seed
-3.14–3.17), used by :class:`~windmill_fe.solvers.hbm.HarmonicBalance` (``condensed=True``).
+"""Exact per-harmonic condensation of a linear structure onto a few master DOFs (seed
+3.14–3.17): the one implementation behind the HBM's condensed form
+(:class:`~windmill_fe.solvers.hbm.HarmonicBalance`, ``condensed=True``) and the public
+:class:`~windmill_fe.reduction.HarmonicCondensation`.
 
 For every harmonic ω_k the dynamic stiffness Z(ω_k) = K − ω_k² M + iω_k D of the linear part is
 partitioned into master (nonlinear) DOFs m and slave (linear) DOFs s, and the slaves are
 eliminated exactly: Ẑ = Z_mm − Z_ms Z_ss⁻¹ Z_sm, F̂ = F_m − Z_ms Z_ss⁻¹ F_s. Exact whenever
-the linear part is linear and time-invariant at the given speed. :class:`SlaveOperator` keeps
-M, C, G, K on the slave DOFs in banded (reverse Cuthill–McKee) form and factorizes each Z_ss;
-:class:`Condensation` holds one speed's factorizations, reused across Newton iterations.
+the linear part is linear and time-invariant at the given speed. :func:`partition_all` splits
+M, C, K, G once, :func:`condensation_blocks` forms D = C + ΩG for one speed;
+:class:`SlaveOperator` keeps the slave matrices in banded (reverse Cuthill–McKee,
+:func:`band_order`) form and factorizes each Z_ss; :class:`Condensation` holds one speed's
+factorizations, reused across Newton iterations, with plain and transposed solves.
 """
 from __future__ import annotations
 
@@ -14,9 +18,10 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from ..errors import ConvergenceError
+from .errors import ConvergenceError
 
-__all__ = ["Condensation", "SlaveOperator", "partition", "DENSE_SLAVES", "SMALL_SLAVES"]
+__all__ = ["Condensation", "SlaveOperator", "partition", "partition_all", "condensation_blocks",
+           "band_order", "DENSE_SLAVES", "SMALL_SLAVES"]
 
 DENSE_SLAVES = 48          # condensation with dense LU up to this many linear DOFs (FE
                             # structures are banded: sparse LU wins beyond)
@@ -34,33 +39,52 @@ def partition(A, m, s, dense: bool):
     return (Am[:, m].toarray(), Am[:, s].tocsr(), As[:, m].toarray(), As[:, s].tocsc())
 
 
+def partition_all(mats, m, s, dense: bool) -> dict:
+    """{'M', 'C', 'K', 'G': :func:`partition`} of ``mats`` = (M, C, K, G)."""
+    return {name: partition(A, m, s, dense) for name, A in zip("MCKG", mats)}
+
+
+def condensation_blocks(parts: dict, speed: float, dense: bool) -> dict:
+    """The {'M', 'D', 'K'} blocks :class:`Condensation` takes, D = C + ΩG at ``speed``, from
+    :func:`partition_all`'s ``parts``; FE-sized (not ``dense``) also the 'slave_operator',
+    built on the first call and kept in ``parts`` (so constant matrices factorize from the
+    same band storage at every speed)."""
+    if dense:
+        D = tuple(c + speed * g for c, g in zip(parts["C"], parts["G"]))
+        return {"M": parts["M"], "D": D, "K": parts["K"]}
+    D = tuple(c + speed * g for c, g in zip(parts["C"][:3], parts["G"][:3])) + (None,)
+    if "slave_operator" not in parts:
+        parts["slave_operator"] = SlaveOperator(parts["M"][3], parts["C"][3], parts["G"][3],
+                                                parts["K"][3])
+    return {"M": parts["M"], "D": D, "K": parts["K"], "slave_operator": parts["slave_operator"]}
+
+
+def band_order(mats, slave) -> np.ndarray:
+    """``slave`` in the reverse Cuthill–McKee order of the union pattern of ``mats`` on those
+    DOFs: a beam/FE mesh's Z_ss is then narrowly banded and every slave array (rows of Z_sm,
+    F_s, X_s) is in band order, with no permutation per solve."""
+    from scipy.sparse.csgraph import reverse_cuthill_mckee
+    slave = np.asarray(slave)
+    S = sum(abs(sp.csr_matrix(A))[slave][:, slave] for A in mats)
+    S = (S + S.T).tocsr()
+    return slave[reverse_cuthill_mckee(S, symmetric_mode=True)]
+
+
 class SlaveOperator:
     """Z_ss(ω) = K_ss − ω² M_ss + iω (C_ss + Ω G_ss) of the linear (slave) DOFs of an FE model,
-    for fast repeated factorization. The slave DOFs are in a reverse Cuthill–McKee order (put
-    so by HarmonicBalance, or here with ``reorder=True``); a beam/FE mesh is then narrowly
-    banded (kl = ku = 7 on the rig meshes) and M, C, G, K are stored once in LAPACK band
+    for fast repeated factorization. The slave DOFs are in a reverse Cuthill–McKee order
+    (:func:`band_order`); a beam/FE mesh is then narrowly banded (kl = ku = 7 on the rig meshes) and M, C, G, K are stored once in LAPACK band
     layout, so that Z_ss(ω_k) is assembled in band storage by in-place vector operations and
     factorized by LAPACK's band LU (zgbtrf; dgbtrf for the static harmonic, once for all
     speeds) — on the 1602-slave rig mesh ~0.2 ms instead of SuperLU's ~3 ms per complex
     factorization. A wider band (kl + ku > ``eigensolvers.BAND_MAX``) falls back to SuperLU on
     the aligned union sparsity pattern."""
 
-    def __init__(self, Mss, Css, Gss, Kss, reorder: bool = True):
-        """``reorder=False``: the matrices are already in a band-friendly order (kept)."""
-        from scipy.sparse.csgraph import reverse_cuthill_mckee
-        from ..eigensolvers import BAND_MAX, _Pattern
+    def __init__(self, Mss, Css, Gss, Kss):
+        """The slave matrices in the band-friendly order they come in (:func:`band_order`)."""
+        from .eigensolvers import BAND_MAX, _Pattern
         n = Kss.shape[0]
-        if reorder:
-            S = abs(sp.csr_matrix(Mss)) + abs(sp.csr_matrix(Css)) + abs(sp.csr_matrix(Gss)) \
-                + abs(sp.csr_matrix(Kss))
-            S = (S + S.T).tocsr()
-            self.perm = np.asarray(reverse_cuthill_mckee(S, symmetric_mode=True), np.int64)
-            p = self.perm
-            mats = {name: sp.csr_matrix(A)[p][:, p] for name, A in
-                    (("M", Mss), ("C", Css), ("G", Gss), ("K", Kss))}
-        else:
-            self.perm = None
-            mats = {"M": Mss, "C": Css, "G": Gss, "K": Kss}
+        mats = {"M": Mss, "C": Css, "G": Gss, "K": Kss}
         self.pattern = _Pattern(mats, n)
         self.n = n
         kl, ku, brow, bcol = self.pattern.band
@@ -85,7 +109,7 @@ class SlaveOperator:
         from scipy.linalg import lapack
         lus = []
         if not self.banded:
-            from ..eigensolvers import _factor
+            from .eigensolvers import _factor
             d = self.pattern.data
             Dd = d["C"] + speed * d["G"]
             for i, wk in enumerate(np.asarray(ws, float)):
@@ -126,42 +150,39 @@ class SlaveOperator:
                 self._static = lus[-1]
         return lus
 
-    def _solve_one(self, lu, B):
-        """One factorization applied to B (n_s, c) complex (RCM order)."""
+    def _solve_one(self, lu, B, trans: bool = False):
+        """One factorization applied to B (n_s, c) complex: Z_ss⁻¹ B, or Z_ss⁻ᵀ B (the plain
+        transpose) with ``trans``."""
         if not isinstance(lu, tuple):       # SuperLU
+            t = "T" if trans else "N"
             if lu.L.dtype.kind == "f":
-                return lu.solve(np.ascontiguousarray(B.real)) + 1j * lu.solve(
-                    np.ascontiguousarray(B.imag))
-            return lu.solve(B)
+                return lu.solve(np.ascontiguousarray(B.real), trans=t) + 1j * lu.solve(
+                    np.ascontiguousarray(B.imag), trans=t)
+            return lu.solve(np.ascontiguousarray(B), trans=t)
         from scipy.linalg import lapack
         f, piv, real = lu
         if real:   # the static harmonic: a real factorization, Re and Im solved together
             c = B.shape[1]
-            x, _ = lapack.dgbtrs(f, self.kl, self.ku, np.concatenate([B.real, B.imag], 1), piv)
+            x, _ = lapack.dgbtrs(f, self.kl, self.ku, np.concatenate([B.real, B.imag], 1), piv,
+                                 trans=int(trans))
             return x[:, :c] + 1j * x[:, c:]
-        return lapack.zgbtrs(f, self.kl, self.ku, B, piv)[0]
+        return lapack.zgbtrs(f, self.kl, self.ku, B, piv, trans=int(trans))[0]
 
-    def solve(self, lus, B):
-        """Z_ss(ω_k)⁻¹ B_k for every harmonic, B (n_h, n_s, c) complex in the original slave
-        order (permuted once for all harmonics)."""
-        p = self.perm
-        Bp = B if p is None else B[:, p]
-        Xp = np.empty(Bp.shape, complex)
+    def solve(self, lus, B, trans: bool = False):
+        """Z_ss(ω_k)⁻¹ B_k (or Z_ss(ω_k)⁻ᵀ B_k with ``trans``) for every harmonic, B
+        (n_h, n_s, c) complex."""
+        X = np.empty(B.shape, complex)
         for i, lu in enumerate(lus):
-            if lu is self._static and self._static is not None:
+            if lu is self._static and self._static is not None and not trans:
                 hit = self._static_solve   # a constant static right-hand side (K_sm, f0_s)
-                if hit is not None and hit[0].shape == Bp[i].shape and \
-                        np.array_equal(hit[0], Bp[i]):
-                    Xp[i] = hit[1]
+                if hit is not None and hit[0].shape == B[i].shape and \
+                        np.array_equal(hit[0], B[i]):
+                    X[i] = hit[1]
                     continue
-                Xp[i] = self._solve_one(lu, Bp[i])
-                self._static_solve = (Bp[i].copy(), Xp[i].copy())
+                X[i] = self._solve_one(lu, B[i])
+                self._static_solve = (B[i].copy(), X[i].copy())
                 continue
-            Xp[i] = self._solve_one(lu, Bp[i])
-        if p is None:
-            return Xp
-        X = np.empty_like(Xp)
-        X[:, p] = Xp
+            X[i] = self._solve_one(lu, B[i], trans)
         return X
 
 
@@ -179,15 +200,19 @@ class Condensation:
     ``Z[k]`` = Ẑ(ω_k) = Z_mm − Z_ms Z_ss⁻¹ Z_sm (n_h, n_m, n_m), Z(ω) = K − ω²M + iωD; one sparse
     LU of Z_ss(ω_k) per harmonic (dense LU up to DENSE_SLAVES linear DOFs; up to SMALL_SLAVES,
     batched inverses with one step of iterative refinement, free of per-harmonic Python
-    overhead), computed once per speed and reused (force, recover, condense_rows).
+    overhead), computed once per speed and reused (force, recover, condense_rows, and the
+    transposed solves of :meth:`solve_t` that derivatives of Ẑ need).
     Arrays are harmonic-first: (n_h, n) complex amplitudes, x(t) = Re(X e^{iωt}).
     """
 
-    def __init__(self, blocks, master, slave, freqs, speed, F=None):
-        """``blocks`` {'M', 'D', 'K': (A_mm, A_ms, A_sm, A_ss)} from :func:`partition`;
-        ``F`` (n_h, n) the speed's external force, whose slave part is solved along
-        (Z_ss⁻¹ F_s, kept: :meth:`force` and :meth:`recover` of that F need no further solve)."""
+    def __init__(self, blocks, master, slave, freqs, speed, F=None,
+                 remedy: str = "use condensed=False"):
+        """``blocks`` from :func:`condensation_blocks`; ``slave`` in the order the blocks were
+        partitioned in; ``F`` (n_h, n) the speed's external force, whose slave part is solved
+        along (Z_ss⁻¹ F_s, kept: :meth:`force` and :meth:`recover` of that F need no further
+        solve); ``remedy`` ends the message of a singular Z_ss."""
         self.m, self.s = master, slave
+        self.remedy = remedy
         self._F, self._yF, self._Xsm = F, None, None
         m, s = self.m, self.s
         nh, nm = len(freqs), len(m)
@@ -218,6 +243,7 @@ class Condensation:
                                            f"speed {speed:.6g} rad/s")
                 self.lu[i] = lu
                 X[i] = sla.lu_solve(lu, Zsm[i], check_finite=False)
+            self._Xsm = X
             self.Z = Zmm - Zms @ X
             return
         if self.small:
@@ -232,6 +258,7 @@ class Condensation:
                 raise ConvergenceError(self._singular_msg(w, "non-finite solve"),
                                        f"speed {speed:.6g} rad/s")
             self.inv = inv
+            self._Xsm = X
             self.Z = Zmm - Zms @ X
             return
         # FE-sized: one (band or sparse) LU of Z_ss(ω_k) per harmonic from the slave operator
@@ -265,24 +292,42 @@ class Condensation:
             self._yF = XB[:, :, nm] if with_F else np.zeros((nh, s.size), complex)
         self.Z = Zmm - self._Zms_c @ X[:, cs]
 
-    @staticmethod
-    def _singular_msg(w, exc):
-        return (f"the linear-DOF dynamic stiffness Z_ss is singular at a frequency among "
+    def _singular_msg(self, w, exc):
+        return (f"the slave-DOF dynamic stiffness Z_ss is singular at a frequency among "
                 f"{np.round(np.asarray(w), 6).tolist()} rad/s ({exc}): the exact condensation "
-                f"needs no undamped resonance of the structure with the nonlinear DOFs held "
-                f"fixed (and, at k = 0, a static stiffness without rigid-body modes); use "
-                f"condensed=False")
+                f"needs no undamped resonance of the structure with the master DOFs held "
+                f"fixed (and, at k = 0, a static stiffness without rigid-body modes); "
+                f"{self.remedy}")
 
-    def _solve_all(self, B):
-        """Z_ss(ω_k)⁻¹ B_k for every harmonic, B (n_h, n_s, c)."""
+    def _solve_all(self, B, trans: bool = False):
+        """Z_ss(ω_k)⁻¹ B_k (Z_ss(ω_k)⁻ᵀ B_k with ``trans``) for every harmonic, B (n_h, n_s, c)."""
         B = np.asarray(B, complex)
         if self.small:   # explicit inverse + one step of iterative refinement
-            x = self.inv @ B
-            return x + self.inv @ (B - self.Zss_all @ x)
+            inv = self.inv.transpose(0, 2, 1) if trans else self.inv
+            Z = self.Zss_all.transpose(0, 2, 1) if trans else self.Zss_all
+            x = inv @ B
+            return x + inv @ (B - Z @ x)
         if self.dense:
-            return np.stack([sla.lu_solve(lu, B[i], check_finite=False)
+            return np.stack([sla.lu_solve(lu, B[i], trans=int(trans), check_finite=False)
                              for i, lu in enumerate(self.lu)])
-        return self._op.solve(self.lu, B)
+        return self._op.solve(self.lu, B, trans)
+
+    def solve_t(self, B):
+        """Z_ss(ω_k)⁻ᵀ B_k for every harmonic (the plain transpose), B (n_h, n_s, c)."""
+        return self._solve_all(B, trans=True)
+
+    @property
+    def slave_solution(self):
+        """Z_ss(ω_k)⁻¹ Z_sm(ω_k), (n_h, n_s, n_m)."""
+        return self._Xsm
+
+    def Zms(self):
+        """Z_ms(ω_k), (n_h, n_m, n_s) dense."""
+        if self.dense:
+            return self.Zms_all
+        out = np.zeros((self._Zms_c.shape[0], self.m.size, self.s.size), complex)
+        out[:, :, self._cs] = self._Zms_c
+        return out
 
     def condense_rows(self, r):
         """r_m − Z_ms Z_ss⁻¹ r_s for full complex rows r (n_h, n) → (n_h, n_m) (e.g. F̂, 3.16)."""
@@ -302,14 +347,17 @@ class Condensation:
                                             self._yF[:, self._cs])
         return self.condense_rows(F)
 
-    def recover(self, Xm, F):
+    def recover(self, Xm, F=None):
         """Full amplitudes (n_h, n): masters Xm (n_h, n_m), X_s = Z_ss⁻¹ (F_s − Z_sm X_m)
-        (= Z_ss⁻¹ F_s − (Z_ss⁻¹ Z_sm) X_m from the set-up's solves when F is the set-up's)."""
+        (= Z_ss⁻¹ F_s − (Z_ss⁻¹ Z_sm) X_m from the set-up's solves when F is the set-up's;
+        no force: F = None)."""
         nh = Xm.shape[0]
         X = np.zeros((nh, self.m.size + self.s.size), complex)
         X[:, self.m] = Xm
         if self.s.size:
-            if F is self._F and self._yF is not None:
+            if F is None:
+                X[:, self.s] = -np.einsum("ksm,km->ks", self._Xsm, Xm)
+            elif F is self._F and self._yF is not None:
                 X[:, self.s] = self._yF - np.einsum("ksm,km->ks", self._Xsm, Xm)
             else:
                 rhs = F[:, self.s] - np.einsum("ksm,km->ks", self.Zsm_all, Xm)
