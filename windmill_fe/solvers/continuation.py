@@ -59,6 +59,7 @@ import scipy.sparse.linalg as spla
 from ..errors import ConvergenceError
 from ..results import Result
 from .branch_events import critical_multiplier, detect_events, spectral_radius, split_minor_folds
+from .newton import damped_newton
 
 __all__ = ["continue_branch", "solve_point", "Branch", "ContinuationWarning"]
 
@@ -113,22 +114,28 @@ def _perm_sign(p) -> int:
     return sign
 
 
-def _evaluate(form, y, lam, jacobian=True):
+def _evaluate(form, y, lam, jacobian=True, dlam=True):
     """(R, ∂R/∂y, ∂R/∂λ) — one call when the formulation offers
-    ``residual_and_jacobian(y, lam, dlam=True)`` (HBM and shooting do)."""
+    ``residual_and_jacobian(y, lam, dlam=True)`` (HBM and shooting do). ``dlam=False``:
+    (R, ∂R/∂y) only (a corrector at fixed λ; shooting then integrates no speed-perturbed
+    trajectories)."""
     if not jacobian:
         return np.asarray(form.residual(y, lam), float), None, None
     rj = getattr(form, "residual_and_jacobian", None)
     if rj is not None:
         try:
-            out = rj(y, lam, dlam=True)
+            out = rj(y, lam, dlam=dlam)
         except TypeError:  # an implementation without the dlam keyword
             out = rj(y, lam)
-        if len(out) == 3:
+        if len(out) == 3 and dlam:
             R, Jy, Jl = out
             return np.asarray(R, float), Jy, np.asarray(Jl, float).ravel()
+        if not dlam:
+            return np.asarray(out[0], float), out[1]
     R = form.residual(y, lam)
     Jy, Jl = form.jacobian(y, lam)
+    if not dlam:
+        return np.asarray(R, float), Jy
     return np.asarray(R, float), Jy, np.asarray(Jl, float).ravel()
 
 
@@ -140,60 +147,20 @@ def _default_tol(form) -> float:
 
 def solve_point(formulation, lam: float, y0=None, *, tol: float | None = None,
                 max_iter: int = 40, max_forced: int = 3):
-    """Newton with backtracking (Armijo) line search on F(y, λ) = 0 at fixed λ.
-
-    When no step length along the Newton direction decreases ‖F‖₂, the full step is taken
-    anyway (non-monotone), at most ``max_forced`` times (non-smooth contact laws). Returns
-    (y, info) with info = {iterations, residual_norm}; raises
+    """Damped Newton (:func:`windmill_fe.solvers.newton.damped_newton`: backtracking Armijo
+    line search, at most ``max_forced`` non-monotone full steps) on F(y, λ) = 0 at fixed λ.
+    Returns (y, info) with info = {iterations, residual_norm}; raises
     :class:`~windmill_fe.errors.ConvergenceError` (with λ and the residual norm) when ‖F‖₂ does
     not fall below ``tol`` (default: the formulation's ``default_tol`` or 1e-8).
     """
     tol = _default_tol(formulation) if tol is None else float(tol)
     where = (f"{getattr(getattr(formulation, 'parameter', None), 'name', 'λ')} = "
              f"{float(lam):.8g}")
-    y = np.asarray(formulation.initial_guess(lam) if y0 is None else y0, float).copy()
-    try:
-        R, J, _ = _evaluate(formulation, y, lam)
-    except ConvergenceError as exc:
-        raise ConvergenceError(f"the residual cannot be evaluated at the initial guess "
-                               f"({exc})", where) from None
-    r = float(np.linalg.norm(R))
-    forced = 0
-    it = 0
-    for it in range(max_iter + 1):
-        if not np.isfinite(r):
-            break
-        if r <= tol:
-            return y, {"iterations": it, "residual_norm": r}
-        if it == max_iter:
-            break
-        dy = -_solve(J, R)
-        if not np.all(np.isfinite(dy)):
-            break
-        a, accepted = 1.0, False
-        for _ in range(10):
-            yt = y + a * dy
-            try:
-                rt = float(np.linalg.norm(formulation.residual(yt, lam)))
-            except ConvergenceError:
-                rt = np.inf
-            if np.isfinite(rt) and rt <= (1 - 1e-4 * a) * r:
-                accepted = True
-                break
-            a *= 0.5
-        if not accepted:
-            forced += 1
-            if forced > max_forced:
-                break
-            yt = y + dy
-        y = yt
-        try:
-            R, J, _ = _evaluate(formulation, y, lam)
-        except ConvergenceError:
-            break
-        r = float(np.linalg.norm(R))
-    raise ConvergenceError(f"Newton did not converge (‖R‖ = {r:.3e} > tol = {tol:.1e} after "
-                           f"{it} iterations)", where)
+    y0 = formulation.initial_guess(lam) if y0 is None else y0
+    y, it, r = damped_newton(lambda u: _evaluate(formulation, u, lam, dlam=False),
+                             lambda u: formulation.residual(u, lam), y0, tol=tol,
+                             max_iter=max_iter, max_forced=max_forced, where=where)
+    return y, {"iterations": it, "residual_norm": r}
 
 
 # ============================================================================ Branch

@@ -94,14 +94,13 @@ from fractions import Fraction
 from typing import Sequence
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..errors import ConvergenceError
-from .base import Parameter, PeriodicSolution
 from ..condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
                             partition_all)
+from .base import Parameter, PeriodicSolution
+from .newton import damped_newton
 
 __all__ = ["HarmonicBalance"]
 
@@ -784,71 +783,19 @@ class HarmonicBalance:
                                 parameter_name=self.parameter.name)
 
     def newton(self, lam, y0=None, tol: float | None = None, max_iter: int | None = None):
-        """Newton with a backtracking line search at fixed λ: (y, iterations, ‖R‖∞).
-        Raises ConvergenceError unless ‖R‖∞ ≤ tol."""
-        tol = self.tol if tol is None else float(tol)
-        max_iter = self.max_iter if max_iter is None else int(max_iter)
+        """Damped Newton (:func:`windmill_fe.solvers.newton.damped_newton`) at fixed λ:
+        (y, iterations, ‖R‖∞). Converged when ‖R‖∞ ≤ tol (scaled units), or within 100 tol at
+        the residual's rounding floor; raises ConvergenceError otherwise."""
         lam = float(lam)
-        where = f"{self.parameter.name} = {lam:.10g}"
         y = self.initial_guess(lam) if y0 is None else np.array(y0, float)
-        R, J = self.residual_and_jacobian(y, lam)
-        if not np.all(np.isfinite(R)):
-            raise ConvergenceError("the residual is not finite at the initial guess", where)
-        nr = float(np.linalg.norm(R))
-        ninf = float(np.abs(R).max()) if R.size else 0.0
-        forced = 0
-        for it in range(max_iter + 1):
-            if ninf <= tol or (ninf <= 100 * tol and ninf <= self.roundoff_floor(y, lam)):
-                return y, it, ninf
-            if it == max_iter:
-                break
-            try:
-                if sp.issparse(J):
-                    dy = spla.splu(J.tocsc()).solve(-R)
-                else:
-                    dy = sla.solve(J, -R, check_finite=False)
-            except (RuntimeError, np.linalg.LinAlgError, ValueError) as exc:
-                raise ConvergenceError(f"singular HBM Jacobian at Newton iteration {it} "
-                                       f"(‖R‖∞ = {ninf:.3e}): {exc}", where) from exc
-            if not np.all(np.isfinite(dy)):
-                raise ConvergenceError(f"non-finite Newton step at iteration {it} "
-                                       f"(‖R‖∞ = {ninf:.3e})", where)
-            alpha, accepted, Jt = 1.0, False, None
-            for trial in range(12):
-                yt = y + alpha * dy
-                if trial == 0:   # the full step is usually taken: its Jacobian along
-                    Rt, Jt = self.residual_and_jacobian(yt, lam)
-                else:
-                    Rt, Jt = self.residual(yt, lam), None
-                nt = float(np.linalg.norm(Rt))
-                if np.isfinite(nt) and nt <= (1 - 1e-4 * alpha) * nr:
-                    accepted = True
-                    break
-                alpha *= 0.5
-            if not accepted:
-                # no decrease along the Newton direction: take the full step (non-monotone),
-                # a few times at most (non-smooth contact laws)
-                forced += 1
-                if forced > 3:
-                    raise ConvergenceError(
-                        f"line search failed repeatedly (‖R‖∞ = {ninf:.3e} after {it} "
-                        f"iterations, tolerance {tol:.1e}): no descent along the Newton "
-                        f"direction — a non-smooth contact law near grazing (use "
-                        f"law smooth_linear), too few AFT samples, or no solution nearby",
-                        where)
-                yt, Jt = y + dy, None
-            y = yt
-            if Jt is not None:
-                R, J = Rt, Jt
-            else:
-                R, J = self.residual_and_jacobian(y, lam)
-            if not np.all(np.isfinite(R)):
-                raise ConvergenceError(f"the residual became non-finite at iteration {it + 1}",
-                                       where)
-            nr = float(np.linalg.norm(R))
-            ninf = float(np.abs(R).max())
-        raise ConvergenceError(f"no convergence in {max_iter} Newton iterations: ‖R‖∞ = "
-                               f"{ninf:.3e} > tolerance {tol:.1e} (scaled units)", where)
+        return damped_newton(
+            lambda u: self.residual_and_jacobian(u, lam), lambda u: self.residual(u, lam), y,
+            tol=self.tol if tol is None else float(tol),
+            max_iter=self.max_iter if max_iter is None else int(max_iter), norm=np.inf,
+            roundoff_floor=lambda u: self.roundoff_floor(u, lam),
+            where=f"{self.parameter.name} = {lam:.10g}",
+            hint="a non-smooth contact law near grazing (use law smooth_linear), too few AFT "
+                 "samples, or no solution nearby")
 
     def solve(self, lam, y0=None, *, stability: bool = True, tol: float | None = None,
               max_iter: int | None = None, **hill_options) -> PeriodicSolution:
