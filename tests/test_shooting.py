@@ -370,13 +370,13 @@ def test_case_d_hbm_without_half_orders_finds_a_different_unstable_orbit(case_d)
 def test_case_d_long_time_integration_reproduces_the_orbit(case_d):
     """windmill_fe.solvers.time.integrate (independent code) from the orbit perturbed by 2 %,
     30 periods (60 revolutions): the last period equals the shooting orbit to 1e-4."""
-    from windmill_fe.solvers.shooting import _evaluate
+    from windmill_fe.solvers.state_space import evaluate_batch
     from windmill_fe.solvers.time import integrate
     prob, sh, sol = case_d
     T2 = sol.period
     kern = StateSpace(prob, CASE_D_SPEED)
     x0 = sh.last_y[:kern.N]
-    g, _ = _evaluate([kern], np.zeros(1, int), np.zeros(1), x0[None], 0)
+    g, _ = evaluate_batch([kern], np.zeros(1, int), np.zeros(1), x0[None], 0)
     xx = 1.02 * np.concatenate([x0[:kern.n], g[0, :kern.n]])
     n = 30
     th = integrate(prob, t_span=(0.0, n * T2), x0=xx, method="DOP853", rtol=1e-10,

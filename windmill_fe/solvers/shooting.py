@@ -17,8 +17,8 @@ without unbalance) adds the period T as an unknown and the phase condition
 g(x_ref)·(x₀ − x_ref) = 0 (a Poincaré plane through a reference point, updated to each accepted
 continuation point by :meth:`Shooting.update_reference`).
 
-First-order form. The state is x = [q; v_a]: all (generalized) displacements and the velocities
-of the DOFs with mass. DOFs whose row of M is zero (the seed's γ_m = 0 stator) are first-order
+First-order form (:mod:`windmill_fe.solvers.state_space`). The state is x = [q; v_a]: all
+(generalized) displacements and the velocities of the DOFs with mass. DOFs whose row of M is zero (the seed's γ_m = 0 stator) are first-order
 DOFs when damped: their velocity solves D_bb v_b + D_ba v_a + K_b q = f_b(q, v) (directly when the
 forces do not depend on v_b, else by Newton) — the same form as
 :class:`windmill_fe.reduced_problem.ReducedProblem`, which may be passed instead of a NonlinearProblem
@@ -65,14 +65,15 @@ from __future__ import annotations
 import math
 import pickle
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.integrate import solve_ivp
 
-from ..errors import ConvergenceError, ModelError, Problem
+from ..errors import ConvergenceError
 from .base import Parameter, PeriodicSolution
+from .state_space import StateSpace, evaluate_batch
 
 __all__ = ["Shooting", "StateSpace", "floquet_stable", "SCIPY_METHODS"]
 
@@ -100,12 +101,6 @@ _RADAU_EXTRAP = _extrapolation_matrix()
 _IMPLICIT = ("Radau", "BDF", "LSODA")
 
 
-def _dense(A) -> np.ndarray:
-    if A is None:
-        return None
-    return A.toarray() if sp.issparse(A) else np.asarray(A, float)
-
-
 def floquet_stable(multipliers, tol: float = 1e-6, autonomous: bool = False) -> bool:
     """True iff every Floquet multiplier lies inside the unit circle (max |μ| < 1 + tol); for an
     autonomous system the trivial multiplier (the one closest to +1) is ignored."""
@@ -113,261 +108,6 @@ def floquet_stable(multipliers, tol: float = 1e-6, autonomous: bool = False) -> 
     if autonomous and mu.size:
         mu = np.delete(mu, int(np.argmin(np.abs(mu - 1.0))))
     return bool(mu.size == 0 or np.max(np.abs(mu)) < 1.0 + tol)
-
-
-# ============================================================================ state space
-
-class StateSpace:
-    """First-order form x' = g(t, x), x = [q; v_a], of a (reduced) NonlinearProblem at one
-    constant reference speed, evaluated on batches of states (batch first: X (k, N)).
-
-    ``problem`` is a :class:`~windmill_fe.problem.NonlinearProblem` or a
-    :class:`~windmill_fe.reduced_problem.ReducedProblem` (generalized coordinates; the nonlinear
-    elements see Φ_nl q). Dense matrices: the first-order form is meant for small or reduced
-    systems.
-    """
-
-    def __init__(self, problem, speed: float):
-        self.problem = problem
-        self.speed = float(speed)
-        sysm = problem.system
-        M, C, K, G = sysm.matrices_at(self.speed)
-        M, C, K = _dense(M), _dense(C), _dense(K)
-        G = _dense(G if G is not None else sysm.G_total())
-        D = C + self.speed * G
-        n = M.shape[0]
-        self.n = n
-        b = np.flatnonzero(np.all(M == 0.0, axis=1))
-        a = np.setdiff1d(np.arange(n), b)
-        self.a, self.b = a, b
-        self.na = len(a)
-        self.N = n + self.na
-        if b.size and np.any(M[np.ix_(a, b)] != 0.0):
-            raise ModelError([Problem("a massless DOF is coupled through the mass matrix to a "
-                                      "DOF with mass: no first-order form", path="elements")])
-        self.M, self.D, self.K = M, D, K
-        self.Minv = np.linalg.inv(M[np.ix_(a, a)]) if self.na else np.zeros((0, 0))
-        if b.size:
-            Dbb = D[np.ix_(b, b)]
-            if np.linalg.cond(Dbb) > 1e13:
-                raise ValueError(
-                    "massless DOFs without damping (zero rows of M and of C + ΩG): the "
-                    "first-order form is a differential-algebraic system that shooting does not "
-                    "integrate; condense them (windmill_fe.reduction.guyan) or give them damping "
-                    "or mass")
-            self.Dbb_inv = np.linalg.inv(Dbb)
-        # nonlinear DOFs: q_nl = B q (selection for a physical problem, Φ_nl for a reduced one)
-        if hasattr(problem, "nl_basis"):
-            self.B = _dense(problem.nl_basis)
-        else:
-            nl = np.asarray(problem.nl_index, int)
-            self.B = np.zeros((len(nl), n))
-            self.B[np.arange(len(nl)), nl] = 1.0
-        self.n_nl = self.B.shape[0]
-        f0 = getattr(sysm, "f0", None)
-        self.f0 = np.zeros(n) if f0 is None else np.asarray(f0, float).ravel()
-        self.sysm = sysm
-        self.has_f0 = bool(np.any(self.f0))
-
-        self._setup_forcing()
-        # index helpers
-        self.nl_sel = None  # physical problem: q_nl = q[nl_sel]
-        if not hasattr(problem, "nl_basis"):
-            self.nl_sel = np.asarray(problem.nl_index, int)
-        self.Dab = D[np.ix_(a, b)] if b.size else None
-        self.Dbb = D[np.ix_(b, b)] if b.size else None
-        self.DaT = D[:, a].T.copy()
-        self.KT = K.T.copy()
-        self.MinvT = self.Minv.T.copy()
-
-    # ------------------------------------------------------------------ forcing
-    def _setup_forcing(self):
-        """f_u(φ) = Σ_r Re(F_r e^{i r φ}) at this constant speed (per spool ratio r), from the
-        system's unbalances; checked against ``unbalance_force``, else that is called as is."""
-        sysm = self.sysm
-        base = getattr(sysm, "system", sysm)  # a ReducedSystem wraps the physical system
-        unb = getattr(base, "unbalances", None)
-        self._harm = None
-        if unb is None:
-            return
-        n_phys = base.n if hasattr(base, "n") else self.n
-        harm: dict[float, np.ndarray] = {}
-        for u in unb:
-            F = harm.setdefault(float(u.ratio), np.zeros(n_phys, complex))
-            a = u.me * (u.ratio * self.speed) ** 2 * np.exp(1j * u.phase)
-            F[u.iy] += a
-            F[u.iz] += -1j * a
-        if base is not sysm:  # project onto the generalized coordinates
-            harm = {r: np.asarray(sysm.project(F.real)) + 1j * np.asarray(sysm.project(F.imag))
-                    for r, F in harm.items()}
-        self._harm = [(r, F) for r, F in harm.items() if np.any(F)]
-        phi = np.array([0.37, 2.1])
-        ref = np.asarray(sysm.unbalance_force(phi, self.speed, 0.0)).T
-        if not np.allclose(self._external_harm(phi), ref, rtol=1e-12,
-                           atol=1e-12 * (1 + np.abs(ref).max())):
-            self._harm = None  # an unbalance model this shortcut does not know
-
-    def _external_harm(self, phi):
-        f = np.zeros((len(phi), self.n))
-        for r, F in self._harm:
-            e = np.exp(1j * r * phi)
-            f += np.real(e[:, None] * F[None, :])
-        return f
-
-    def external(self, phi: np.ndarray, speed: float | None = None) -> np.ndarray:
-        """f_u(φ, Ω) + f_0 at this kernel's constant speed, (k, n)."""
-        phi = np.atleast_1d(np.asarray(phi, float))
-        if self._harm is not None:
-            f = self._external_harm(phi)
-        else:
-            f = np.asarray(self.sysm.unbalance_force(phi, self.speed, 0.0)).T
-        if self.has_f0:
-            f = f + self.f0[None, :]
-        return f
-
-
-    def state(self, q, v) -> np.ndarray:
-        """[q; v_a] from full q, v (n,) or (n, k) -> (N,) or (N, k)."""
-        q, v = np.asarray(q, float), np.asarray(v, float)
-        return np.concatenate([q, v[self.a]], axis=0)
-
-    def to_nl(self, x):
-        """Nonlinear-DOF values of generalized vectors x (k, n) -> (n_nl, k)."""
-        if self.nl_sel is not None:
-            return x[:, self.nl_sel].T
-        return self.B @ x.T
-
-    def gen_force(self, f):
-        """Generalized force of nonlinear-DOF forces f (n_nl, k) -> (k, n)."""
-        if self.nl_sel is not None:
-            out = np.zeros((f.shape[1], self.n))
-            out[:, self.nl_sel] = f.T
-            return out
-        return f.T @ self.B
-
-    def gen_jac(self, J):
-        """Generalized Jacobian Bᵀ J B of (n_nl, n_nl, k) -> (k, n, n)."""
-        Jk = J.transpose(2, 0, 1)
-        if self.nl_sel is not None:
-            out = np.zeros((J.shape[2], self.n, self.n))
-            s = self.nl_sel
-            out[:, s[:, None], s[None, :]] = Jk
-            return out
-        return self.B.T[None] @ Jk @ self.B[None]
-
-
-def _groups(kidx, n_kernels):
-    """Contiguous column slices per kernel (kidx must be non-decreasing)."""
-    if n_kernels == 1:
-        return [(0, slice(0, len(kidx)))]
-    out = []
-    for i in range(n_kernels):
-        lo, hi = np.searchsorted(kidx, i, "left"), np.searchsorted(kidx, i, "right")
-        if hi > lo:
-            out.append((i, slice(int(lo), int(hi))))
-    return out
-
-
-def _evaluate(kernels: Sequence[StateSpace], kidx: np.ndarray, phi: np.ndarray, X: np.ndarray,
-              n_jac: int = 0, speeds=None):
-    """Vector field g (k, N) for states X (k, N) at spool angles φ (k,), column j on kernel
-    ``kernels[kidx[j]]`` (same problem, other speeds; kidx non-decreasing), and the Jacobians
-    ∂g/∂x (n_jac, N, N) of the first ``n_jac`` columns. One element evaluation for all columns
-    (plus Newton iterations for massless DOFs with velocity-dependent forces)."""
-    k0 = kernels[0]
-    n, a, b = k0.n, k0.a, k0.b
-    nb = b.size
-    k = X.shape[0]
-    q, va = X[:, :n], X[:, n:]
-    groups = [(kernels[i], sl) for i, sl in _groups(kidx, len(kernels))]
-    if speeds is None:
-        speeds = k0.speed if len(kernels) == 1 else np.array([kk.speed for kk in kernels])[kidx]
-    lin = np.empty((k, n))  # f_ext − K q − D_·a v_a (before the nonlinear and v_b terms)
-    for kern, sl in groups:
-        lin[sl] = kern.external(phi[sl]) - q[sl] @ kern.KT - va[sl] @ kern.DaT
-    if nb:
-        v = np.empty((k, n))
-        v[:, a] = va
-        for kern, sl in groups:
-            v[sl, b] = lin[sl][:, b] @ kern.Dbb_inv.T  # linear guess
-    else:
-        v = va
-    want_jac = n_jac > 0 or nb > 0
-    fg = 0.0
-    Jq = Jv = None
-    if k0.n_nl:
-        qn = k0.to_nl(q)
-
-        def nl(vv):
-            f, Ju, Jvv = k0.problem.evaluate_nl(qn, k0.to_nl(vv), phi, jacobian=want_jac,
-                                                speed=speeds)
-            if not want_jac:
-                return k0.gen_force(f), None, None
-            return k0.gen_force(f), k0.gen_jac(Ju), k0.gen_jac(Jvv)
-
-        fg, Jq, Jv = nl(v)
-        if nb:
-            dep = np.any(Jv[:, :, b] != 0.0)  # forces depend on v_b
-            for kern, sl in groups:  # exact where the forces do not depend on v_b
-                v[sl, b] = (lin[sl][:, b] + fg[sl][:, b]) @ kern.Dbb_inv.T
-            if dep:
-                for it in range(30):
-                    fg, Jq, Jv = nl(v)
-                    res = np.empty((k, nb))
-                    S = np.empty((k, nb, nb))
-                    for kern, sl in groups:
-                        res[sl] = lin[sl][:, b] + fg[sl][:, b] - v[sl][:, b] @ kern.Dbb.T
-                        S[sl] = kern.Dbb[None] - Jv[sl][:, b][:, :, b]
-                    dv = np.linalg.solve(S, res[:, :, None])[:, :, 0]
-                    v[:, b] += dv
-                    if np.max(np.abs(dv)) <= 1e-13 * (1.0 + np.max(np.abs(v[:, b]))):
-                        break
-                else:
-                    raise ConvergenceError("velocities of the massless DOFs did not converge "
-                                           "(velocity-dependent contact on massless DOFs)",
-                                           "shooting first-order form")
-                fg, Jq, Jv = nl(v)
-    r = lin + fg
-    acc = np.empty((k, k0.na))
-    for kern, sl in groups:
-        ra = r[sl][:, a] if nb else r[sl]
-        if nb:
-            ra = ra - v[sl][:, b] @ kern.Dab.T
-        acc[sl] = ra @ kern.MinvT
-    g = np.concatenate([v, acc], axis=1)
-    if not n_jac:
-        return g, None
-    # Jacobian of the first n_jac columns
-    N, na = k0.N, k0.na
-    J = np.zeros((n_jac, N, N))
-    for kern, sl in groups:
-        lo, hi = sl.start, min(sl.stop, n_jac)
-        if hi <= lo:
-            continue
-        c = slice(lo, hi)
-        if Jq is None:
-            Aqq = np.repeat(-kern.K[None], hi - lo, axis=0)
-            Aqv = np.repeat(-kern.D[None], hi - lo, axis=0)
-        else:
-            Aqq = Jq[c] - kern.K[None]
-            Aqv = Jv[c] - kern.D[None]
-        Jc = J[c]
-        if nb:
-            Jc[:, a, n:] = np.eye(na)[None]
-            S = -Aqv[:, b][:, :, b]  # D_bb − Jv_bb
-            dvb_dq = np.linalg.solve(S, Aqq[:, b, :])
-            dvb_dva = np.linalg.solve(S, Aqv[:, b][:, :, a])
-            Jc[:, b, :n] = dvb_dq
-            Jc[:, b, n:] = dvb_dva
-            Aab = Aqv[:, a][:, :, b]
-            dFa_dq = Aqq[:, a, :] + Aab @ dvb_dq
-            dFa_dva = Aqv[:, a][:, :, a] + Aab @ dvb_dva
-        else:
-            Jc[:, :n, n:] = np.eye(n)[None]
-            dFa_dq, dFa_dva = Aqq, Aqv
-        Jc[:, n:, :n] = kern.Minv[None] @ dFa_dq
-        Jc[:, n:, n:] = kern.Minv[None] @ dFa_dva
-    return g, J
 
 
 # ============================================================================ shooting
@@ -639,7 +379,7 @@ class Shooting:
         def fun(s, z):
             count[0] += 1
             X = z[:k * N].reshape(k, N)
-            g, J = _evaluate(kernels, kidx, phases(s), X, n_var)
+            g, J = evaluate_batch(kernels, kidx, phases(s), X, n_var)
             out = (g * periods[:, None]).ravel()
             if not n_var:
                 return out
@@ -656,7 +396,7 @@ class Shooting:
         if self.method in _IMPLICIT:
             def jac(s, z):
                 X = z[:k * N].reshape(k, N)
-                _, J = _evaluate(kernels, kidx, phases(s), X, k)
+                _, J = evaluate_batch(kernels, kidx, phases(s), X, k)
                 blocks = [sp.csr_matrix(periods[j] * J[j]) for j in range(k)]
                 eye = sp.identity(N, format="csr")
                 blocks += [sp.kron(sp.csr_matrix(periods[j] * J[j]), eye, format="csr")
@@ -707,7 +447,7 @@ class Shooting:
         def field(s_arr, X, tz, kk, per, n_jac):
             count[0] += 1
             phi = phases(s_arr, tz)
-            g, J = _evaluate(kernels, kk, phi, X, n_jac)
+            g, J = evaluate_batch(kernels, kk, phi, X, n_jac)
             g = g * per[:, None]
             if J is not None:
                 J = J * per[:n_jac, None, None]
@@ -879,7 +619,7 @@ class Shooting:
             # ∂R_j/∂T = −(1/m) g(x_end) for an autonomous field (no explicit time dependence)
             kern = self._kernel(self.speed_of(lam))
             phi = np.zeros(m)
-            g, _ = _evaluate([kern], np.zeros(m, int), phi, ends, 0)
+            g, _ = evaluate_batch([kern], np.zeros(m, int), phi, ends, 0)
             J[:m * N, -1] = -(g / m).ravel()
             xr, gr = self._reference(lam, X)
             J[-1, :N] = gr
@@ -899,7 +639,7 @@ class Shooting:
         x0 = y[:self.n_state].copy()
         lam = self.fixed_speed if lam is None else lam
         kern = self._kernel(self.speed_of(lam))
-        g, _ = _evaluate([kern], np.zeros(1, int), np.zeros(1), x0[None], 0)
+        g, _ = evaluate_batch([kern], np.zeros(1, int), np.zeros(1), x0[None], 0)
         gn = g[0] / max(np.linalg.norm(g[0]), 1e-300)
         self._ref = (x0, gn)
 
