@@ -356,7 +356,7 @@ class HarmonicBalance:
         return (float(amp) if amp > 0 else 1.0), kref
 
     # ------------------------------------------------------------------ linear part
-    def _blocks(self, speed, M, K, G, speedy):
+    def _blocks(self, speed, speedy):
         """Partitions (m/s) of M, D = C + ΩG, K at ``speed``; the constant ones partitioned once."""
         dense = self._slave.size <= DENSE_SLAVES
         if speedy or self._parts is None:
@@ -462,7 +462,7 @@ class HarmonicBalance:
             # exact condensation per harmonic: the sparse LU of every Z_ss(kω) is computed
             # once here (per speed) and reused by every residual, Jacobian, Newton iteration,
             # expansion and speed derivative at this speed
-            hc = Condensation(self._blocks(speed, M, K, G, dmat is not None), self.nl_index,
+            hc = Condensation(self._blocks(speed, dmat is not None), self.nl_index,
                                self._slave, ws, speed, F=Fc)
             Fhat = hc.force(Fc)                                   # (n_h, n_nl)
             data.update(hc=hc, Zhat=hc.Z, Fhat=Fhat)
