@@ -22,11 +22,13 @@ def jeffcott(gamma_m=None, h=2.0, **ring):
 
 
 def rub_state(prob, hb, s, tol=1e-12):
-    """HBM solution started on the forward-whirl equilibrium s (converges in 1–2 steps)."""
+    """HBM solution started on the forward-whirl equilibrium s (converges in 1–2 steps); the
+    1 EO is harmonic k = ν of a sub-harmonic formulation."""
     X = np.zeros((prob.n, len(hb.harmonics)), complex)
+    k1 = int(np.flatnonzero(hb.harmonics == hb.nu)[0])
     for node, r in ((1, s.rotor), (2, s.stator)):
-        X[prob.system.index(node, "uy"), 1] = r
-        X[prob.system.index(node, "uz"), 1] = -1j * r
+        X[prob.system.index(node, "uy"), k1] = r
+        X[prob.system.index(node, "uz"), k1] = -1j * r
     y, _, _ = hb.newton(s.speed, hb.pack(X), tol=tol)
     return y
 
@@ -133,6 +135,29 @@ def test_velocity_jacobian_enters_the_hill_damping_matrix():
 
 
 # ------------------------------------------------------------------------------ folds
+
+@pytest.mark.parametrize("nu", [2, 3])
+def test_sub_harmonic_formulation_of_a_periodic_orbit_keeps_its_stability(nu):
+    """The Table 4.1 rub orbits (stable at 1.1 and 1.4, the unstable/stable fold pair at 2.5)
+    solved as 2πν/Ω-periodic (HBM with harmonics 0..3ν of Ω/ν): with the default Hill basis
+    the verdict is the one of the T-periodic formulation and the multipliers are its
+    multipliers to the power ν (the period is ν times longer) to 1e-8 (both converged to
+    ~1e-11). With the basis counted in harmonics of Ω/ν instead of engine orders (H = 3/5
+    for any ν) the stable orbit at 1.1 came out unstable (a spurious multiplier 3.9 at ν = 2
+    confirmed by an equally truncated check basis)."""
+    prob = jeffcott()
+    p = JeffcottParameters.from_problem(prob)
+    hb1, hbn = HarmonicBalance(prob, 3), HarmonicBalance(prob, 3 * nu, nu=nu)
+    verdicts = []
+    for W in (1.1, 1.4, 2.5):
+        for s in forward_whirl(p, W, include_free=False):
+            ref = hill_stability(hb1, rub_state(prob, hb1, s), W)
+            hr = hill_stability(hbn, rub_state(prob, hbn, s), W)
+            assert hr.stable == ref.stable
+            assert match(hr.multipliers, ref.multipliers ** nu) < 1e-8
+            verdicts.append(hr.stable)
+    assert any(verdicts) and not all(verdicts)
+
 
 def fold_speed(p, guess):
     """The fold of the forward-whirl rub branch: where the two contact roots merge

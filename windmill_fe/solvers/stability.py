@@ -48,12 +48,14 @@ modulo iω (a nearly real multiplier pair: λ and λ̄ differ by 2i Im λ ≪ ω
 multipliers of independently integrated monodromy matrices (4-DOF rub orbits: 4e-11 from
 H = 3 on; case D: the two weakly damped pairs to ~1e-3 at H = 32, the slow convergence of the
 kinked contact law) and shows the 'imag' rule returning a spurious unstable exponent from the
-truncation edge at H = 4…6 on a stable orbit. The Hill basis H defaults to at least
-DEFAULT_MIN_H = 6 whatever the HBM truncation: with H = 1 even the exact one-harmonic rub orbit
-gets a spurious unstable exponent (its linearization couples n with n ± 2). Unless a basis is
-given, the exponents are first computed in the basis H = 3 and checked in H = 5 (ADAPTIVE_H, a
-step of 2 so that both the even and the odd harmonic chains grow: a circular-orbit Jacobian
-couples n with n ± 2 only): the exponents selected at H = 3 are returned when the H = 5
+truncation edge at H = 4…6 on a stable orbit. The Hill basis H (harmonics of the HBM's
+fundamental ω = Ω/ν) defaults to at least DEFAULT_MIN_H·ν = 6ν whatever the HBM truncation:
+with H = 1 even the exact one-harmonic rub orbit gets a spurious unstable exponent (its
+linearization couples n with n ± 2). Unless a basis is given, the exponents are first computed
+in the basis H = 3ν and checked in H = 5ν (ADAPTIVE_H in engine orders, a step of 2 EO so that
+every harmonic chain grows: a circular-orbit Jacobian couples n with n ± 2ν only; without the
+factor ν a sub-harmonic formulation of a T-periodic orbit had chains that did not grow, and a
+spurious exponent of the too small basis was "confirmed"): the exponents selected at H = 3 are returned when the H = 5
 spectrum (eigenvalues only) confirms them (same count and verdict, multipliers within
 DEFAULT_CONVERGENCE_TOL = 1e-9); otherwise the default basis is solved. The eigen-solution
 costs ~(2H+1)³, so on the 4-DOF rub orbits (converged at H = 3) this is ~5–7× cheaper than
@@ -359,13 +361,13 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
     :class:`~windmill_fe.solvers.hbm.HarmonicBalance`, or anything with a ``linearization(y,
     lam, n_time)`` giving the same dict). ``harmonics`` H of the Hill basis −H..H (default: the
     largest retained harmonic k, whatever the HBM set skips, but at least
-    :data:`DEFAULT_MIN_H`); the element Jacobians are sampled on the HBM grid, or on a finer
+    :data:`DEFAULT_MIN_H`·ν); the element Jacobians are sampled on the HBM grid, or on a finer
     one when it has fewer than 4H + 1 angles. See the module doc for ``selection``, ``tol``,
     ``method``, ``n_modes`` and ``max_size``.
 
     Default truncation with a convergence check (``harmonics=None``, ``convergence_tol`` > 0):
-    the exponents are first computed (and selected) in the small basis H = ADAPTIVE_H[0] = 3
-    and checked against the eigenvalues of H = ADAPTIVE_H[1] = 5: that basis must have as
+    the exponents are first computed (and selected) in the small basis H = ADAPTIVE_H[0]·ν = 3ν
+    and checked against the eigenvalues of H = ADAPTIVE_H[1]·ν = 5ν: that basis must have as
     many exponents, contain every selected Floquet multiplier e^{λT} within
     ``convergence_tol``, and give the same verdict; then the H = 3 result is returned (its
     exponents persist when the basis grows by two harmonics each way, so they are converged to
@@ -374,8 +376,12 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
     of copies depends on the truncation by design) — the default basis is solved directly.
     The eigen-solution costs ~(2H+1)³: at H = 10 the check path is ~5–7× cheaper."""
     explicit = harmonics is not None
+    # bases count harmonics of the HBM's fundamental ω = Ω/ν: the defaults are in engine
+    # orders (a sub-harmonic formulation of a T-periodic orbit needs ν times the harmonics)
+    nu = max(int(getattr(formulation, "nu", 1) or 1), 1)
     if harmonics is None:
-        harmonics = max(int(np.max(getattr(formulation, "harmonics", [1]))), DEFAULT_MIN_H)
+        harmonics = max(int(np.max(getattr(formulation, "harmonics", [1]))),
+                        DEFAULT_MIN_H * nu)
     H = max(int(harmonics), 0)
     nb = 2 * H + 1
     n_grid = getattr(formulation, "n_time", None)
@@ -395,18 +401,19 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
     w = float(lin["omega"])
     if convergence_tol is not None and convergence_tol < 0:
         raise ValueError(f"convergence_tol must be >= 0 or None, got {convergence_tol!r}")
-    adaptive = (not explicit and convergence_tol and w > 0 and ADAPTIVE_H[1] < H
+    h_small, h_check = ADAPTIVE_H[0] * nu, ADAPTIVE_H[1] * nu
+    adaptive = (not explicit and convergence_tol and w > 0 and h_check < H
                 and selection != "imag")
     with one_blas_thread():
         if adaptive:
             T = None    # one Craig–Bampton basis for both truncations
             if method == "craig_bampton" and nl.size:
                 T = _craig_bampton(lin["M"], lin["D"], lin["K"], nl, n_modes)
-            small = _hill(lin, ADAPTIVE_H[0], 2 * ADAPTIVE_H[0] + 1, w, method, n_modes,
-                          selection, tol, basis=T)
-            check = _hill(lin, ADAPTIVE_H[1], 2 * ADAPTIVE_H[1] + 1, w, method, n_modes,
-                          selection, tol, basis=T, vectors=False)
-            if _confirmed(small, check, 2 * ADAPTIVE_H[1] + 1, convergence_tol):
+            small = _hill(lin, h_small, 2 * h_small + 1, w, method, n_modes, selection, tol,
+                          basis=T)
+            check = _hill(lin, h_check, 2 * h_check + 1, w, method, n_modes, selection, tol,
+                          basis=T, vectors=False)
+            if _confirmed(small, check, 2 * h_check + 1, convergence_tol):
                 return small
         return _hill(lin, H, nb, w, method, n_modes, selection, tol)
 
