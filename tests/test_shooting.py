@@ -105,7 +105,7 @@ def test_sub_harmonic_period_nu_2():
     multipliers are exp(λ 2T)."""
     speed = 1.1
     prob = jeffcott_problem(0.5, contact=False, speed=speed)
-    sh = Shooting(prob, nu=2, method="radau_iia", steps=256)
+    sh = Shooting(prob, nu=2, method="radau_iia", steps=128)
     sol = sh.solve(speed)
     assert sol.period == pytest.approx(4 * np.pi / speed)
     Q = linear_steady_state(prob, speed)
@@ -114,6 +114,34 @@ def test_sub_harmonic_period_nu_2():
     lam = finite_eigenvalues(prob, speed)
     for m in np.exp(lam * 4 * np.pi / speed):
         assert np.min(np.abs(sol.multipliers - m)) < 1e-8
+
+
+def test_radau_steps_are_per_revolution_whatever_nu():
+    """The Table 4.1 rub orbit at Ω = 1.2 (T-periodic) shot as a ν = 2 orbit with the default
+    Radau IIA steps: 2·128 steps per period of 4π/Ω, i.e. the same steps per revolution as
+    ν = 1, so the discrete 2T map is the T map applied twice — the same orbit and multipliers
+    equal to the ν = 1 ones squared, to round-off of the Newton solve (1e-9). (With the steps
+    counted per period, ν = 2 halved the resolution: multiplier errors of 0.4 % here.)"""
+    speed = 1.2
+    prob = jeffcott_problem(0.5, 2.0, law="linear", speed=speed)
+    one = Shooting(prob, method="radau_iia", segments=4)
+    two = Shooting(prob, nu=2, method="radau_iia", segments=8)
+    assert two.steps_per_period == 2 * one.steps_per_period == 256
+    sol1 = one.solve(speed, one.state_from_solution(_rub_orbit_hbm(prob, speed)))
+    sol2 = two.solve(speed, two.state_from_solution(sol1))
+    assert sol2.amplitude("rotor") == pytest.approx(sol1.amplitude("rotor"), rel=1e-9)
+    mu1 = np.sort_complex(sol1.multipliers ** 2)
+    mu2 = np.sort_complex(sol2.multipliers)
+    assert np.abs(mu2 - mu1).max() < 1e-9
+
+
+def _rub_orbit_hbm(prob, speed):
+    """The HBM rub orbit (H = 5) at ``speed``, continued from below contact (Ω = 0.8)."""
+    from windmill_fe.solvers.continuation import continue_branch
+    from windmill_fe.solvers.hbm import HarmonicBalance
+    hb = HarmonicBalance(prob, 5)
+    br = continue_branch(hb, 0.8, speed, progress=False, stability=False)
+    return hb.solution(br.states[-1], br.parameters[-1], stability=False)
 
 
 # ------------------------------------------------------------------ nonlinear: monodromy
@@ -293,7 +321,7 @@ def case_d():
     the partial contact resolved by step control)."""
     W = CASE_D_SPEED
     prob = jeffcott_problem(0.0, 2.0, law="linear", speed=W, stator_offset=1.0)
-    rough = Shooting(prob, nu=2, method="radau_iia", steps=256, segments=8, warmup_periods=10)
+    rough = Shooting(prob, nu=2, method="radau_iia", steps=128, segments=8, warmup_periods=10)
     rough.solve(W, stability=False)
     sh = Shooting(prob, nu=2, method="DOP853", rtol=1e-11, segments=8, n_samples=1024)
     sol = sh.solve(W, rough.last_y)

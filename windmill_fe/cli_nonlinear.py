@@ -186,7 +186,8 @@ def _common(sp):
     sp.add_argument("--segments", type=int, default=4,
                     help="shooting: arcs of multiple shooting (1: single shooting; default 4)")
     sp.add_argument("--steps", type=int, default=128,
-                    help="shooting: fixed steps per period (default 128)")
+                    help="shooting: radau_iia steps per revolution, ν times as many per "
+                    "period (default 128)")
     sp.add_argument("--warmup", type=int, default=0, metavar="PERIODS",
                     help="shooting: march this many periods from the linear response before "
                     "the first Newton solve (default 0)")

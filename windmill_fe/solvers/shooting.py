@@ -41,9 +41,11 @@ extra state-only integrations at λ ± ε after ``parameter.apply`` (the integra
 ≈ rtol/ε relative, then enters ∂R/∂λ — harmless for the predictor and the corrector's convergence).
 
 Integrators. ``method='radau_iia'`` (recommended for continuation; the default is the adaptive
-'DOP853' below, whose accuracy is set by a tolerance rather than a step count): fixed-step 3-stage Radau IIA (order 5, L-stable,
-so stiff FE modes and the γ_m = 0 stator's fast first-order mode cost nothing) with ``steps``
-steps per period, the stage equations solved by Newton with the elements' Jacobians, and the
+'DOP853' below, whose accuracy is set by a tolerance rather than a step count): fixed-step
+3-stage Radau IIA (order 5, L-stable, so stiff FE modes and the γ_m = 0 stator's fast
+first-order mode cost nothing) with ``steps`` steps per revolution (ν·steps per period of a
+ν-sub-harmonic orbit, so that its resolution does not fall with ν; per period for an autonomous
+system), the stage equations solved by Newton with the elements' Jacobians, and the
 monodromy as the *exact* derivative of the discrete map (so Newton on R converges to ~1e-13 and
 FD and variational monodromies agree to round-off); ~1e-10 relative on the seed's smooth rub
 orbits at 128 steps, less across the kinks of partial contact (use more steps or an adaptive
@@ -158,7 +160,8 @@ class Shooting:
     stability_tol
         Multipliers with |μ| < 1 + stability_tol count as inside the unit circle.
     steps
-        'radau_iia': fixed steps per period (default 128; the error of the 5th-order scheme
+        'radau_iia': fixed steps per revolution, ν·steps per period (per period if autonomous;
+        default 128; the error of the 5th-order scheme
         falls like steps⁻⁵ on smooth orbits: ~1e-10 relative at 128 steps for the seed's
         4-DOF system; kinks of a non-smooth contact law reduce the order).
     warmup_periods
@@ -196,6 +199,8 @@ class Shooting:
         self.stability_tol = float(stability_tol)
         self.max_step = max_step
         self.steps = int(steps)
+        #: Radau IIA steps per period: ``steps`` per revolution of the reference spool
+        self.steps_per_period = self.steps * (1 if autonomous else self.nu)
         self.warmup_periods = int(warmup_periods)
         self.fixed_step = method in FIXED_METHODS
         law = problem.speed_law
@@ -430,7 +435,7 @@ class Shooting:
         k, N = X0.shape
         nu, auto = self.nu, self.autonomous
         if n_steps is None:
-            n_steps = max(1, int(math.ceil(self.steps * span)))
+            n_steps = max(1, int(math.ceil(self.steps_per_period * span)))
         h0 = span / n_steps
         A, c = _RADAU_A, _RADAU_C
         speeds = np.array([kk.speed for kk in kernels])[kidx]
