@@ -512,3 +512,26 @@ def test_cli_search_and_errors(rub_model, capsys):
     rc, out, err = _cli(["continue", *rub_model, "--param", "rub.nope", "--from", "0.1",
                          "--to", "0.2"], capsys)
     assert rc == 2 and "no parameter 'nope'" in err
+
+
+def test_cli_subharmonic_defaults_and_inconsistent_harmonics(capsys):
+    """`continue --subharmonic NU` keeps 5 engine orders by default (harmonics 0..5ν of Ω/ν),
+    so the unbalance's k = ν is retained and the T-periodic Table 4.1 rub orbit comes out as
+    with ν = 1 (same amplitudes to 1e-8, stable — the Hill basis counts engine orders); a
+    harmonic set without k = ν is refused with exit code 2 naming the options (no
+    traceback)."""
+    base = ["continue", "jeffcott_4dof", "--from", "1.0", "--to", "1.02", "--max-points", "3",
+            "--json"]
+    rc, out, err = _cli(base, capsys)
+    assert rc == 0, err
+    one = json.loads(out)["points"]
+    rc, out, err = _cli(base + ["--subharmonic", "2"], capsys)
+    assert rc == 0, err
+    two = json.loads(out)["points"]
+    assert [p["stable"] for p in two] == [p["stable"] for p in one] == [True] * 3
+    for a, b in zip(one, two):
+        assert b["parameter"] == pytest.approx(a["parameter"], rel=1e-12)
+        assert b["amplitudes"]["rotor"] == pytest.approx(a["amplitudes"]["rotor"], rel=1e-8)
+    rc, out, err = _cli(base + ["--subharmonic", "4", "--harmonics", "3"], capsys)
+    assert rc == 2 and "--harmonics/--subharmonic" in err and "k = nu |ratio| = 4" in err
+    assert "Traceback" not in err

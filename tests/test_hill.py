@@ -159,6 +159,38 @@ def test_sub_harmonic_formulation_of_a_periodic_orbit_keeps_its_stability(nu):
     assert any(verdicts) and not all(verdicts)
 
 
+def test_monodromy_route_for_long_periods_agrees_with_hill():
+    """ν ≥ MONODROMY_MIN_NU = 8: the default stability of an HBM solution integrates the
+    monodromy matrix of its linearization (4th-order Magnus, 256 steps per revolution) instead
+    of solving a Hill basis of 6ν harmonics. On the Table 4.1 rub orbits at 1.1 and 1.4 (stable)
+    and the fold pair at 2.5, solved 16π/Ω-periodic (ν = 8, HBM harmonics 0..24 of Ω/8): the
+    verdict and the largest real part of the exponents equal Hill's on the T-periodic
+    formulation to 1e-6 ω (Magnus error ~1e-7 at 256 steps: 3e-5 / 2e-6 / 1e-7 at 64 / 128 /
+    256 steps on these orbits, 4th order), and the dominant multiplier is Hill's to the power 8.
+    On ν = 1, where Hill stays the default, the route gives the same exponents (1e-6)."""
+    from windmill_fe.solvers.stability import MONODROMY_MIN_NU, monodromy_stability
+    prob = jeffcott()
+    p = JeffcottParameters.from_problem(prob)
+    nu = MONODROMY_MIN_NU
+    hb1, hbn = HarmonicBalance(prob, 3), HarmonicBalance(prob, 3 * nu, nu=nu)
+    verdicts = []
+    for W in (1.1, 1.4, 2.5):
+        for s in forward_whirl(p, W, include_free=False):
+            y1 = rub_state(prob, hb1, s)
+            ref = hill_stability(hb1, y1, W)
+            hr = hill_stability(hbn, rub_state(prob, hbn, s), W)
+            assert hr.method == "monodromy" and hr.stable == ref.stable
+            assert abs(hr.max_real - ref.max_real) < 1e-6 * W
+            top = np.argmax(np.abs(ref.multipliers))
+            assert np.max(np.abs(hr.multipliers)) == pytest.approx(
+                np.abs(ref.multipliers[top]) ** nu, rel=1e-4)
+            one = monodromy_stability(hb1, y1, W)
+            assert np.abs(np.sort(one.exponents.real) - np.sort(ref.exponents.real)).max() \
+                < 1e-6
+            verdicts.append(hr.stable)
+    assert any(verdicts) and not all(verdicts)
+
+
 def fold_speed(p, guess):
     """The fold of the forward-whirl rub branch: where the two contact roots merge
     (bisection on the number of roots, to 1e-15)."""

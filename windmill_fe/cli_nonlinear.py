@@ -81,17 +81,23 @@ def _value(args, text):
 
 
 def _formulation(args, problem, parameter, speed=None):
+    """The HBM or shooting formulation the options ask for; an inconsistent choice (e.g. a
+    harmonic set without the unbalance's k = ν) is a ModelError naming the options."""
     nu = int(args.subharmonic)
-    if args.method == "hbm":
-        from .solvers.hbm import HarmonicBalance
-        kw = {} if speed is None else {"speed": speed}
-        return HarmonicBalance(problem, harmonics=int(args.harmonics), nu=nu,
-                               parameter=parameter, **kw)
-    from .solvers.shooting import Shooting
     kw = {} if speed is None else {"speed": speed}
-    return Shooting(problem, nu=nu, parameter=parameter, method=args.integrator,
-                    segments=int(args.segments), steps=int(args.steps),
-                    warmup_periods=int(args.warmup), **kw)
+    try:
+        if args.method == "hbm":
+            from .solvers.hbm import HarmonicBalance
+            H = 5 * nu if args.harmonics is None else int(args.harmonics)
+            return HarmonicBalance(problem, harmonics=H, nu=nu, parameter=parameter, **kw)
+        from .solvers.shooting import Shooting
+        return Shooting(problem, nu=nu, parameter=parameter, method=args.integrator,
+                        segments=int(args.segments), steps=int(args.steps),
+                        warmup_periods=int(args.warmup), **kw)
+    except ValueError as exc:
+        opts = ("--harmonics/--subharmonic" if args.method == "hbm" else
+                "--subharmonic/--integrator/--segments/--steps/--warmup")
+        raise ModelError(f"{opts}: {exc}") from None
 
 
 def _amp_text(amps):
@@ -176,8 +182,8 @@ def _common(sp):
                     help="override a YAML value by its path, e.g. elements[3].mu=0.2")
     sp.add_argument("--method", choices=("hbm", "shooting"), default="hbm",
                     help="harmonic balance (default) or shooting")
-    sp.add_argument("--harmonics", type=int, default=5,
-                    help="HBM: harmonics k = 0..H of Ω/ν (default 5)")
+    sp.add_argument("--harmonics", type=int, default=None,
+                    help="HBM: harmonics k = 0..H of Ω/ν (default 5ν: up to 5 engine orders)")
     sp.add_argument("--subharmonic", type=int, default=1, metavar="NU",
                     help="sub-harmonic index ν: period 2πν/Ω (default 1)")
     sp.add_argument("--integrator", default="radau_iia",
