@@ -22,6 +22,8 @@ Sections here:
   excitation (condensed onto the one nonlinear DOF), regularized and kinked gap laws.
 * ``bench_hbm_condensation``: condensed vs full-DOF HBM on the rig FE model at 166 and 1606
   DOFs (target: condensation ≥ 10× faster at ≥ 1000 DOFs).
+* ``bench_subharmonic_stability``: Hill vs the monodromy route on sub-harmonic (ν = 8, 16,
+  32) formulations of one orbit.
 """
 from __future__ import annotations
 
@@ -476,6 +478,38 @@ def bench_run_up_delay(args):
               f"{wall:.1f} s")
         prev = d
 
+
+
+def bench_subharmonic_stability(args):
+    """Stability of the Table 4.1 rub orbit at Ω = 1 posed as a 2πν/Ω-periodic HBM solution
+    (harmonics 0..5ν of Ω/ν): Hill's method in its default basis (6ν harmonics, checked
+    3ν/5ν) against the monodromy route the default takes from ν = 8 on (4th-order Magnus, 256
+    steps per revolution). Both in one process, 1 BLAS thread; the largest real part of the
+    exponents printed beside the T-periodic (ν = 1) Hill value they must equal."""
+    from windmill_fe.solvers.stability import hill_stability, monodromy_stability
+    HB = _hbm()
+    prob = jeffcott()
+    ref = hill_stability(*_solved(HB(prob, harmonics=5), 1.0), 1.0)
+    print(f"sub-harmonic formulations of the Table 4.1 rub orbit at Ω = 1 (ν = 1 Hill: "
+          f"max Re λ = {ref.max_real:.9f})")
+    for nu in ((8,) if args.quick else (8, 16, 32)):
+        hb, y = _solved(HB(prob, harmonics=5 * nu, nu=nu), 1.0)
+        with one_blas_thread():
+            t = time.perf_counter()
+            hill = hill_stability(hb, y, 1.0, method="full")
+            t_hill = time.perf_counter() - t
+            t = time.perf_counter()
+            mono = monodromy_stability(hb, y, 1.0)
+            t_mono = time.perf_counter() - t
+        print(f"  ν = {nu:2d}: Hill (H = {hill.H}) {t_hill:6.2f} s, max Re λ = "
+              f"{hill.max_real:.9f}; monodromy {t_mono:5.2f} s, max Re λ = "
+              f"{mono.max_real:.9f}; {t_hill / t_mono:5.1f}x")
+
+
+def _solved(hb, speed):
+    """(formulation, converged unknowns) at ``speed``."""
+    y, _, _ = hb.newton(speed)
+    return hb, y
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
