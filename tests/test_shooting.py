@@ -235,6 +235,28 @@ class VanDerPol(NonlinearElement):
         return self.evaluate(u, v, phase)[1:]
 
 
+def test_deep_in_contact_solve_falls_back_to_the_hbm_start():
+    """The shipped Table 4.1 model at Ω = 1 (linear response 10 × the gap 2): Newton from the
+    linear response fails, and marching from it does not help (with μ = 0.1 the first deep
+    penetration starts a growing backward whirl: |x| ~ 5e7 after 10 periods, by Radau IIA and
+    DOP853 alike), so solve() retries from the HBM solution (fallback_guess) and returns the
+    stable forward-whirl rub orbit: its amplitude is the algebraic equilibrium's (seed
+    2.21–2.24, exact for the linear law) to 1e-9 (Radau IIA at 128 steps: ~1e-10)."""
+    from windmill_fe.errors import ConvergenceError
+    from windmill_fe.solvers.continuation import FIRST_START_ITERATIONS
+    from windmill_fe.solvers.newton import damped_newton
+    from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
+    prob = NonlinearProblem(assemble(load_model("jeffcott_4dof")), speed=1.0)
+    sh = Shooting(prob, method="radau_iia", segments=4)
+    with pytest.raises(ConvergenceError):   # the first start's budget in solve_point
+        damped_newton(lambda u: sh.residual_and_jacobian(u, 1.0), lambda u: sh.residual(u, 1.0),
+                      sh.initial_guess(1.0), tol=1e-10, max_iter=FIRST_START_ITERATIONS)
+    sol = sh.solve(1.0)
+    eq = [e for e in forward_whirl(JeffcottParameters.from_problem(prob), 1.0) if e.in_contact]
+    best = min(abs(abs(e.rotor) - sol.amplitude("rotor")) for e in eq)
+    assert best <= 1e-9 * sol.amplitude("rotor") and sol.stable
+
+
 def test_autonomous_van_der_pol_period_and_trivial_multiplier():
     """Autonomous: period as unknown plus a phase condition. μ = 1: T = 6.6632868593."""
     model = load_model("jeffcott_4dof", ["elements[1].c=0"])

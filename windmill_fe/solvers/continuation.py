@@ -63,6 +63,8 @@ from .newton import damped_newton
 
 __all__ = ["continue_branch", "solve_point", "Branch", "ContinuationWarning"]
 
+FIRST_START_ITERATIONS = 15   # solve_point: Newton budget of the first start when a fallback exists
+
 
 class ContinuationWarning(UserWarning):
     """The continuation stopped before reaching its target (e.g. the step fell below ds_min)."""
@@ -148,19 +150,44 @@ def _default_tol(form) -> float:
 def solve_point(formulation, lam: float, y0=None, *, tol: float | None = None,
                 max_iter: int = 40, max_forced: int = 3):
     """Damped Newton (:func:`windmill_fe.solvers.newton.damped_newton`: backtracking Armijo
-    line search, at most ``max_forced`` non-monotone full steps) on F(y, λ) = 0 at fixed λ.
-    Returns (y, info) with info = {iterations, residual_norm}; raises
+    line search, at most ``max_forced`` non-monotone full steps) on F(y, λ) = 0 at fixed λ,
+    from ``y0`` or else the formulation's ``initial_guess(λ)`` — and, when that fails and the
+    formulation has one, from its ``fallback_guess(λ)``. Returns (y, info) with info = {iterations, residual_norm}; raises
     :class:`~windmill_fe.errors.ConvergenceError` (with λ and the residual norm) when ‖F‖₂ does
     not fall below ``tol`` (default: the formulation's ``default_tol`` or 1e-8).
     """
     tol = _default_tol(formulation) if tol is None else float(tol)
     where = (f"{getattr(getattr(formulation, 'parameter', None), 'name', 'λ')} = "
              f"{float(lam):.8g}")
-    y0 = formulation.initial_guess(lam) if y0 is None else y0
-    y, it, r = damped_newton(lambda u: _evaluate(formulation, u, lam, dlam=False),
-                             lambda u: formulation.residual(u, lam), y0, tol=tol,
-                             max_iter=max_iter, max_forced=max_forced, where=where)
-    return y, {"iterations": it, "residual_norm": r}
+
+    def newton(start, iterations=max_iter):
+        y, it, r = damped_newton(lambda u: _evaluate(formulation, u, lam, dlam=False),
+                                 lambda u: formulation.residual(u, lam), start, tol=tol,
+                                 max_iter=iterations, max_forced=max_forced, where=where)
+        return y, {"iterations": it, "residual_norm": r}
+
+    if y0 is not None:
+        return newton(y0)
+    fallback = getattr(formulation, "fallback_guess", None)
+    try:
+        # with a second start at hand, a first start that has not converged in
+        # FIRST_START_ITERATIONS (quadratic convergence needs far fewer) is given up
+        return newton(formulation.initial_guess(lam),
+                      max_iter if fallback is None else min(max_iter, FIRST_START_ITERATIONS))
+    except ConvergenceError as first:
+        # a formulation may offer a second, costlier start (shooting: the linear response
+        # marched towards an attracting orbit)
+        if fallback is None:
+            raise
+        try:
+            start = fallback(lam)
+        except Exception as exc:   # best effort: the first failure is the one to report
+            raise ConvergenceError(f"{first.why} (no fallback start: {exc})", where) from None
+        try:
+            return newton(start)
+        except ConvergenceError as second:
+            raise ConvergenceError(f"from the initial guess: {first.why}; from the fallback "
+                                   f"guess: {second.why}", where) from None
 
 
 # ============================================================================ Branch

@@ -314,6 +314,21 @@ class Shooting:
             y = np.append(y, self.period(lam))
         return y
 
+    def fallback_guess(self, lam: float) -> np.ndarray:
+        """The start tried when Newton from :meth:`initial_guess` fails (deep in a contact
+        range the linear response is far from the orbit, and marching from it need not help:
+        on Table 4.1 at Ω = 1 the large first penetration with friction starts a growing
+        backward whirl): the harmonic-balance solution at λ (harmonics 0..5ν of Ω/ν,
+        converged from its own linear guess), sampled at the arc starts."""
+        from .hbm import HarmonicBalance
+        if self.autonomous:
+            raise ConvergenceError("no fallback start for an autonomous system",
+                                   f"shooting at λ = {lam:.8g}")
+        kw = {} if self.parameter.kind == "speed" else {"speed": self.fixed_speed}
+        hb = HarmonicBalance(self.problem, 5 * self.nu, nu=self.nu, parameter=self.parameter,
+                             **kw)
+        return self.state_from_solution(hb.solve(lam, stability=False), lam)
+
     def _warmup(self, kern, X, T):
         """March ``warmup_periods`` periods from the first arc start (the transient decays
         towards an attracting orbit), then take the arc starts along one more period."""
