@@ -274,6 +274,11 @@ class HarmonicBalance:
     def _speed_of(self, lam: float) -> float:
         return float(lam) if self.parameter.kind == "speed" else self.speed
 
+    def speed_of(self, lam: float) -> float:
+        """The reference speed Ω [rad/s] at parameter value λ (λ itself for speed
+        continuation, else the fixed speed) — as :meth:`Shooting.speed_of`."""
+        return self._speed_of(lam)
+
     def _apply(self, lam: float) -> None:
         if self.parameter.kind != "speed":
             self.parameter.apply(self.problem, float(lam))

@@ -466,7 +466,7 @@ def monodromy_stability(formulation, y, lam, *, steps: int = MONODROMY_STEPS,
     λ = log(μ)/T (principal branch; equal to Hill's modulo iω) and H = 0; stable iff
     max Re λ < ``tol`` (default 1e-7 ω, as Hill)."""
     from .state_space import StateSpace, evaluate_batch
-    speed = formulation._speed_of(lam)
+    speed = formulation.speed_of(lam)
     X = formulation.harmonics_of(y, lam)                 # applies λ; (n, n_h) on all DOFs
     nu = int(formulation.nu)
     w = speed / nu
