@@ -191,6 +191,22 @@ def test_monodromy_route_for_long_periods_agrees_with_hill():
     assert any(verdicts) and not all(verdicts)
 
 
+def test_monodromy_batches_do_not_change_the_product(monkeypatch):
+    """The monodromy route evaluates the Jacobians in memory-bounded batches of Magnus steps:
+    batches of 125 steps instead of one batch for the whole period give the same multipliers
+    to round-off (1e-13)."""
+    import windmill_fe.solvers.stability as st
+    prob = jeffcott()
+    hb = HarmonicBalance(prob, 24, nu=8)
+    y = rub_state(prob, hb, forward_whirl(JeffcottParameters.from_problem(prob), 1.1,
+                                          include_free=False)[0])
+    whole = st.monodromy_stability(hb, y, 1.1)
+    monkeypatch.setattr(st, "MONODROMY_CHUNK_ENTRIES", 2 * 125 * 8 * 8)
+    parts = st.monodromy_stability(hb, y, 1.1)
+    assert np.abs(np.sort_complex(whole.multipliers) - np.sort_complex(parts.multipliers)).max() \
+        < 1e-13
+
+
 def fold_speed(p, guess):
     """The fold of the forward-whirl rub branch: where the two contact roots merge
     (bisection on the number of roots, to 1e-15)."""

@@ -152,10 +152,10 @@ def solve_point(formulation, lam: float, y0=None, *, tol: float | None = None,
     """Damped Newton (:func:`windmill_fe.solvers.newton.damped_newton`: backtracking Armijo
     line search, at most ``max_forced`` non-monotone full steps) on F(y, λ) = 0 at fixed λ,
     from ``y0`` or else the formulation's ``initial_guess(λ)`` — and, when that fails and the
-    formulation has one, from its ``fallback_guess(λ)``. Returns (y, info) with info = {iterations, residual_norm}; raises
-    :class:`~windmill_fe.errors.ConvergenceError` (with λ and the residual norm) when ‖F‖₂ does
-    not fall below ``tol`` (default: the formulation's ``default_tol`` or 1e-8).
-    """
+    formulation has one, from its ``fallback_guess(λ)``. Returns (y, info) with
+    info = {iterations, residual_norm}; raises :class:`~windmill_fe.errors.ConvergenceError`
+    (with λ and the residual norm) when ‖F‖₂ does not fall below ``tol`` (default: the
+    formulation's ``default_tol`` or 1e-8)."""
     tol = _default_tol(formulation) if tol is None else float(tol)
     where = (f"{getattr(getattr(formulation, 'parameter', None), 'name', 'λ')} = "
              f"{float(lam):.8g}")
@@ -175,8 +175,7 @@ def solve_point(formulation, lam: float, y0=None, *, tol: float | None = None,
         return newton(formulation.initial_guess(lam),
                       max_iter if fallback is None else min(max_iter, FIRST_START_ITERATIONS))
     except ConvergenceError as first:
-        # a formulation may offer a second, costlier start (shooting: the linear response
-        # marched towards an attracting orbit)
+        # a formulation may offer a second, costlier start (shooting: the HBM solution)
         if fallback is None:
             raise
         try:

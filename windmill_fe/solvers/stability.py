@@ -111,6 +111,8 @@ MONODROMY_MIN_NU = 8
 MONODROMY_MAX_STATES = 200
 #: Magnus steps per revolution of the monodromy route
 MONODROMY_STEPS = 256
+#: ... evaluated in batches of at most this many Jacobian entries (32 MB)
+MONODROMY_CHUNK_ENTRIES = 4_000_000
 
 #: smallest Hill truncation used by default (see the module doc: H = 1 is too small even for
 #: the exact single-harmonic rub orbit, whose linearization couples n with n ± 2)
@@ -460,9 +462,9 @@ def monodromy_stability(formulation, y, lam, *, steps: int = MONODROMY_STEPS,
     q*(t), q̇*(t) is synthesized from the HBM harmonics at t_j = jh/2 (h = T/(ν·steps),
     T = 2πν/Ω), the first-order Jacobian A(t) = ∂g/∂x of x' = g(t, x), x = [q; v_a] (massless
     damped DOFs eliminated as in shooting, :mod:`windmill_fe.solvers.state_space`) evaluated
-    there in one batch, and Φ(T) = Π exp(Ω_i) with 4th-order Magnus steps
-    Ω_i = h/6 (A_0 + 4 A_½ + A_1) + h²/12 [A_1, A_0] (batched expm, product by pairwise
-    reduction). Returns a :class:`HillResult` with ``method='monodromy'``, the exponents
+    there in batches (of at most MONODROMY_CHUNK_ENTRIES Jacobian entries), and
+    Φ(T) = Π exp(Ω_i) with 4th-order Magnus steps Ω_i = h/6 (A_0 + 4 A_½ + A_1) + h²/12 [A_1, A_0]
+    (batched expm, each batch's product by pairwise reduction). Returns a :class:`HillResult` with ``method='monodromy'``, the exponents
     λ = log(μ)/T (principal branch; equal to Hill's modulo iω) and H = 0; stable iff
     max Re λ < ``tol`` (default 1e-7 ω, as Hill)."""
     from .state_space import StateSpace, evaluate_batch
@@ -475,22 +477,28 @@ def monodromy_stability(formulation, y, lam, *, steps: int = MONODROMY_STEPS,
     T = 2 * np.pi / w
     n_steps = int(steps) * nu
     h = T / n_steps
-    t = 0.5 * h * np.arange(2 * n_steps + 1)
     kw = formulation.harmonics * w
-    E = np.exp(1j * np.outer(kw, t))
-    q, v = (X @ E).real, (X @ (1j * kw[:, None] * E)).real
     kern = StateSpace(formulation.problem, speed)
-    xs = kern.state(q, v).T                              # (n_t, N)
-    _, A = evaluate_batch([kern], np.zeros(t.size, int), speed * t, xs, t.size)
-    A0, Am, A1 = A[0:-1:2], A[1::2], A[2::2]
-    Om = (h / 6) * (A0 + 4 * Am + A1) + (h * h / 12) * (A1 @ A0 - A0 @ A1)
-    P = sla.expm(Om)
-    eye = np.eye(P.shape[1])[None]
-    while P.shape[0] > 1:                                # Φ = E_{n−1} ⋯ E_1 E_0
-        if P.shape[0] % 2:
-            P = np.concatenate([P, eye])
-        P = P[1::2] @ P[0::2]
-    mu = np.linalg.eigvals(P[0])
+    N = kern.N
+    chunk = max(1, MONODROMY_CHUNK_ENTRIES // (2 * N * N))   # steps per batch (memory bound)
+    eye = np.eye(N)[None]
+    Phi = np.eye(N)
+    for first in range(0, n_steps, chunk):
+        c = min(chunk, n_steps - first)
+        t = h * (first + 0.5 * np.arange(2 * c + 1))
+        E = np.exp(1j * np.outer(kw, t))
+        q, v = (X @ E).real, (X @ (1j * kw[:, None] * E)).real
+        xs = kern.state(q, v).T                          # (2c + 1, N)
+        _, A = evaluate_batch([kern], np.zeros(t.size, int), speed * t, xs, t.size)
+        A0, Am, A1 = A[0:-1:2], A[1::2], A[2::2]
+        Om = (h / 6) * (A0 + 4 * Am + A1) + (h * h / 12) * (A1 @ A0 - A0 @ A1)
+        P = sla.expm(Om)
+        while P.shape[0] > 1:                            # E_{c−1} ⋯ E_1 E_0
+            if P.shape[0] % 2:
+                P = np.concatenate([P, eye])
+            P = P[1::2] @ P[0::2]
+        Phi = P[0] @ Phi
+    mu = np.linalg.eigvals(Phi)
     with np.errstate(divide="ignore"):
         ex = np.log(mu.astype(complex)) / T
     order = np.argsort(-ex.real, kind="stable")
@@ -502,6 +510,7 @@ def monodromy_stability(formulation, y, lam, *, steps: int = MONODROMY_STEPS,
                       eigenvalues=ex.copy(), centroid=np.zeros(ex.size),
                       weight0=np.ones(ex.size), selected=np.arange(ex.size), omega=w, H=0,
                       method="monodromy", selection="none")
+
 
 def _confirmed(small: HillResult, lam_big: np.ndarray, nb_big: int, tol: float) -> bool:
     """Are the selected exponents of the small basis converged? The larger basis (eigenvalues
