@@ -408,14 +408,14 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
     n_grid = getattr(formulation, "n_time", None)
     if n_grid is None or n_grid < 4 * H + 1:
         n_grid = 1 << max(2, int(np.ceil(np.log2(4 * (2 * H + 1)))))
+    if method == "auto" and not explicit and nu >= MONODROMY_MIN_NU and \
+            _state_size(formulation.system.M) <= MONODROMY_MAX_STATES:
+        method = "monodromy"
+    if method == "monodromy":   # (before the linearization: it builds what it needs)
+        return monodromy_stability(formulation, y, lam, tol=tol)
     lin = formulation.linearization(y, lam, n_time=n_grid)
     n = lin["M"].shape[0]
     nl = np.asarray(lin["nl_index"])
-    if method == "auto" and not explicit and nu >= MONODROMY_MIN_NU and \
-            _state_size(lin) <= MONODROMY_MAX_STATES:
-        method = "monodromy"
-    if method == "monodromy":
-        return monodromy_stability(formulation, y, lam, tol=tol)
     if method == "auto":
         method = "full" if nb * n <= max_size or nl.size == 0 else "craig_bampton"
     if method not in ("full", "craig_bampton"):
@@ -446,10 +446,9 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
 
 
 
-def _state_size(lin) -> int:
-    """Entries of the first-order state [q; v_a] of a linearization (DOFs with mass count
+def _state_size(M) -> int:
+    """Entries of the first-order state [q; v_a] for mass matrix M (DOFs with mass count
     twice)."""
-    M = lin["M"]
     rows = np.asarray(abs(M).sum(axis=1)).ravel() if sp.issparse(M) else np.abs(M).sum(axis=1)
     return int(M.shape[0] + np.count_nonzero(rows))
 
@@ -469,7 +468,7 @@ def monodromy_stability(formulation, y, lam, *, steps: int = MONODROMY_STEPS,
     max Re λ < ``tol`` (default 1e-7 ω, as Hill)."""
     from .state_space import StateSpace, evaluate_batch
     speed = formulation.speed_of(lam)
-    X = formulation.harmonics_of(y, lam)                 # applies λ; (n, n_h) on all DOFs
+    orbit = formulation.solution(y, lam, stability=False)   # applies λ
     nu = int(formulation.nu)
     w = speed / nu
     if w <= 0:
@@ -477,7 +476,6 @@ def monodromy_stability(formulation, y, lam, *, steps: int = MONODROMY_STEPS,
     T = 2 * np.pi / w
     n_steps = int(steps) * nu
     h = T / n_steps
-    kw = formulation.harmonics * w
     kern = StateSpace(formulation.problem, speed)
     N = kern.N
     chunk = max(1, MONODROMY_CHUNK_ENTRIES // (2 * N * N))   # steps per batch (memory bound)
@@ -486,9 +484,7 @@ def monodromy_stability(formulation, y, lam, *, steps: int = MONODROMY_STEPS,
     for first in range(0, n_steps, chunk):
         c = min(chunk, n_steps - first)
         t = h * (first + 0.5 * np.arange(2 * c + 1))
-        E = np.exp(1j * np.outer(kw, t))
-        q, v = (X @ E).real, (X @ (1j * kw[:, None] * E)).real
-        xs = kern.state(q, v).T                          # (2c + 1, N)
+        xs = kern.state(*orbit.state_at(t)).T            # (2c + 1, N)
         _, A = evaluate_batch([kern], np.zeros(t.size, int), speed * t, xs, t.size)
         A0, Am, A1 = A[0:-1:2], A[1::2], A[2::2]
         Om = (h / 6) * (A0 + 4 * Am + A1) + (h * h / 12) * (A1 @ A0 - A0 @ A1)
