@@ -317,6 +317,66 @@ def test_run_down_jumps_up_at_the_fold_and_run_up_lags_it():
     assert np.all(np.abs(a[sel] / exact - 1) < lag + 1e-3)
 
 
+def hand_written_case_a_run_up(x0, w0, w1, rate):
+    """Seed 2.12–2.13 for case A written out by hand (complex r = uy + i uz, scipy only, no
+    package code): rotor r'' + c_r r' + r = −f_c + m e (Ω² − iΩ̇) e^{iφ} e^{iπ/2} (the unbalance
+    of φ = ∫Ω dt), massless stator c_s r_s' + k_s r_s = f_c (first order), linear contact with
+    friction on the stator, f_c = (1 + iμ) k_c ⟨|r_r − r_s| − h⟩ (r_r − r_s)/|r_r − r_s|.
+    Returns (revolution mean speeds, per-revolution max |r_r|)."""
+    from scipy.integrate import solve_ivp
+
+    def rhs(t, x):
+        rr, vr, rs = x[0] + 1j * x[1], x[2] + 1j * x[3], x[4] + 1j * x[5]
+        w, phi = w0 + rate * t, w0 * t + 0.5 * rate * t * t
+        d = rr - rs
+        fc = (1 + 1j * MU) * GC * max(abs(d) - H, 0.0) * d / abs(d)
+        acc = -2 * ZR * vr - rr - fc + (w * w - 1j * rate) * 1j * np.exp(1j * phi)
+        vs = (fc - GK * rs) / CS
+        return [vr.real, vr.imag, acc.real, acc.imag, vs.real, vs.imag]
+
+    t_end = (w1 - w0) / rate
+    t = np.linspace(0.0, t_end, int(t_end / 0.01) + 1)
+    sol = solve_ivp(rhs, (0.0, t_end), x0, method="LSODA", rtol=1e-9, atol=1e-10,
+                    max_step=0.05, t_eval=t)
+    assert sol.success
+    rev = np.floor((w0 * t + 0.5 * rate * t * t) / (2 * np.pi)).astype(int)
+    r, w = np.hypot(sol.y[0], sol.y[1]), w0 + rate * t
+    n = rev.max()  # complete revolutions only
+    return (np.array([w[rev == k].mean() for k in range(n)]),
+            np.array([r[rev == k].max() for k in range(n)]))
+
+
+def test_run_up_lag_past_the_fold_is_in_the_equations_not_in_the_package():
+    """The +3.6 % run-up jump of case A at Ω̇ = 0.001 (previous test, and the issue's 2 %
+    criterion it misses) reproduced without any package code: the hand-written equations above
+    give the same per-revolution envelope on the same output samples (1e-4 relative: both
+    integrators at rtol 1e-9, the post-jump transient amplifying their difference) and the
+    same jump speed (within 0.01, about one revolution's change of Ω: the package smooths
+    over 3 revolutions, the hand check takes the steepest single-revolution drop). Both jumps
+    lie 3–5 % above the algebraic fold (measured +3.6 % and +3.5 %)."""
+    gm, w0, w1, rate = 0.0, 1.5, 1.7, 0.001
+    grid = np.arange(1.575, 1.582, 1e-5)
+    fold = grid[np.flatnonzero([len(rub_depths(w, gm, dmax=8.0, n=8001)) == 0
+                                for w in grid])[0]]
+    p = jeffcott(gm=gm)
+    x0 = rub_x0(p, w0, gm)
+    idx = [p.system.index(nd, d) for nd in (1, 2) for d in ("uy", "uz")]
+    n = p.n
+    x_hand = [x0[idx[0]], x0[idx[1]], x0[n + idx[0]], x0[n + idx[1]], x0[idx[2]], x0[idx[3]]]
+    s_hand, a_hand = hand_written_case_a_run_up(x_hand, w0, w1, rate)
+    t_end = (w1 - w0) / rate
+    up = sweep(p, w0, w1, rate, x0=x0, method="LSODA", rtol=1e-9,
+               t_eval=np.linspace(0.0, t_end, int(t_end / 0.01) + 1))  # the hand run's samples
+    s, a = up.envelope("node1")
+    assert s.size == s_hand.size and np.abs(s - s_hand).max() < 1e-5  # revolution means
+    assert np.abs(a / a_hand - 1).max() < 1e-4  # measured 3.5e-5 (3e-6 before the jump)
+    k = np.argmax(np.abs(np.diff(np.log(a_hand))))  # steepest drop between two revolutions
+    jump_hand = 0.5 * (s_hand[k] + s_hand[k + 1])
+    (jump,) = up.jump_speeds("node1")
+    assert abs(jump - jump_hand) < 1e-2
+    assert 0.03 < jump / fold - 1 < 0.05 and 0.03 < jump_hand / fold - 1 < 0.05
+
+
 # ------------------------------------------------------------------------------ FE rig
 
 def rig(law="smooth_linear"):
