@@ -299,15 +299,37 @@ def test_case_d_needs_the_half_engine_order():
 # ------------------------------------------------------------------------------ contract
 
 def test_never_returns_an_unconverged_point():
-    """From the linear response deep in the contact range Newton stalls at a local minimum of
-    ‖R‖ near grazing (trust-region solvers too — start by continuation): ConvergenceError with
-    where (the speed) and why (the residual norm), never a PeriodicSolution."""
+    """From the linear response deep in the contact range (Ω = 1.2: the linear orbit 1.6 × the
+    gap) Newton stalls at a local minimum of ‖R‖: given that start explicitly, solve() raises
+    ConvergenceError with where (the speed) and why (the residual norm), never a
+    PeriodicSolution; likewise with too small an iteration budget."""
     hb = HarmonicBalance(jeffcott(), 3)
     with pytest.raises(ConvergenceError) as exc:
-        hb.solve(1.2, stability=False)
+        hb.solve(1.2, hb.initial_guess(1.2), stability=False)
     assert "speed = 1.2" in exc.value.where and "‖R‖∞" in exc.value.why
     with pytest.raises(ConvergenceError):
         hb.solve(1.2, hb.initial_guess(1.2), max_iter=2, stability=False)
+
+
+@pytest.mark.parametrize("gamma_m", [0.5, 0.0])
+def test_cold_start_deep_in_contact_by_newton_homotopy(gamma_m):
+    """Without a start, solve() falls back on the Newton homotopy from the linear response
+    (F(y) − (1 − s) F(y_lin) = 0 followed from s = 0 to 1) where Newton from the linear
+    response fails (asserted first): at Ω = 1.2 and 1.3 (Table 4.1, and case A) it returns a
+    full-annular-rub state of the algebraic equilibrium (2.21–2.24, exact for H = 1 and the
+    linear law) to 1e-9 — the stable in-contact one, the state the linear response leads to."""
+    prob = jeffcott(gamma_m=gamma_m)
+    hb = HarmonicBalance(prob, 1)
+    for W in (1.2, 1.3):
+        with pytest.raises(ConvergenceError):
+            hb.newton(W, hb.initial_guess(W))
+        sol = hb.solve(W)
+        eq = [e for e in forward_whirl(JeffcottParameters.from_problem(prob), W)
+              if e.in_contact]
+        a = sol.amplitude("rotor")
+        best = min(eq, key=lambda e: abs(abs(e.rotor) - a))
+        assert abs(abs(best.rotor) - a) <= 1e-9 * a
+        assert sol.stable and sol.residual_norm <= 1e-10
 
 
 def test_options_and_validation():

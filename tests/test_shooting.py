@@ -243,18 +243,56 @@ def test_deep_in_contact_solve_falls_back_to_the_hbm_start():
     stable forward-whirl rub orbit: its amplitude is the algebraic equilibrium's (seed
     2.21–2.24, exact for the linear law) to 1e-9 (Radau IIA at 128 steps: ~1e-10)."""
     from windmill_fe.errors import ConvergenceError
-    from windmill_fe.solvers.continuation import FIRST_START_ITERATIONS
     from windmill_fe.solvers.newton import damped_newton
     from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
     prob = NonlinearProblem(assemble(load_model("jeffcott_4dof")), speed=1.0)
     sh = Shooting(prob, method="radau_iia", segments=4)
     with pytest.raises(ConvergenceError):   # the first start's budget in solve_point
         damped_newton(lambda u: sh.residual_and_jacobian(u, 1.0), lambda u: sh.residual(u, 1.0),
-                      sh.initial_guess(1.0), tol=1e-10, max_iter=FIRST_START_ITERATIONS)
+                      sh.initial_guess(1.0), tol=1e-10, max_iter=sh.first_start_iterations)
     sol = sh.solve(1.0)
     eq = [e for e in forward_whirl(JeffcottParameters.from_problem(prob), 1.0) if e.in_contact]
     best = min(abs(abs(e.rotor) - sol.amplitude("rotor")) for e in eq)
     assert best <= 1e-9 * sol.amplitude("rotor") and sol.stable
+
+
+class _NoRestart(Shooting):
+    restart_guess = None    # the continuation's corrector gets no second start
+
+
+def test_continuation_passes_grazing_of_the_kinked_law_by_the_hbm_restart():
+    """The shipped Table 4.1 model (linear law: stiffness kinked at the gap) over Ω 0.8 → 0.85:
+    at grazing (Ω ≈ 0.8206) the orbit is a circle of radius h, every instant at the kink at
+    once, and Newton from the continuation's predictor cycles between contact states (the
+    perturbed flow spirals in and out of contact) — without a second start the branch ends
+    there (status ds_min, asserted). With the corrector's restart from the HBM solution
+    (Shooting.restart_guess) the branch completes, and every point equals the algebraic
+    equilibrium (2.21–2.24, exact for the linear law) in contact, the linear response out
+    of it, to 1e-8 (measured 5e-11: Radau IIA at 128 steps per revolution, the
+    continuation's ‖F‖ ≤ 1e-10)."""
+    import warnings
+
+    from windmill_fe.solvers.continuation import continue_branch
+    from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
+    prob = NonlinearProblem(assemble(load_model("jeffcott_4dof")), speed=0.7)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        stuck = continue_branch(_NoRestart(prob, method="radau_iia", segments=4), 0.8, 0.85,
+                                progress=False, stability=False, ds=0.01, ds_max=0.05,
+                                ds_min=1e-3)
+    assert stuck.status == "ds_min" and abs(stuck.parameters[-1] - 0.8206) < 1e-3
+    br = continue_branch(Shooting(prob, method="radau_iia", segments=4), 0.8, 0.85,
+                         progress=False, stability=False, ds=0.01, ds_max=0.05)
+    assert br.status == "completed" and br.n_points > 10
+    jp = JeffcottParameters.from_problem(prob)
+    errors = []
+    for W, a in zip(br.parameters, br.amplitude("rotor")):
+        ref = [abs(e.rotor) for e in forward_whirl(jp, W) if e.in_contact]
+        if not ref:   # out of contact: the linear unbalance response m e Ω² |H_r(Ω)|
+            ref = [W * W / abs(1 - W * W + 0.1j * W)]
+        errors.append(min(abs(r - a) for r in ref) / a)
+    assert max(errors) < 1e-8
+    assert np.count_nonzero(br.amplitude("rotor") > 2.0 + 1e-6) >= 5   # points in contact
 
 
 def test_autonomous_van_der_pol_period_and_trivial_multiplier():

@@ -20,6 +20,14 @@ Algorithm (Seydel; Allgower & Georg). Variables are scaled, u = y / ``y_scale``,
   cut: it might have jumped to another branch or skipped a sharp fold) — unless the turn does
   not shrink when the step is halved and the corrector moved as around a corner: that is a kink
   of the branch (a non-smooth law in the residual), which no smaller step resolves.
+* Restart: when the corrector fails and the formulation offers ``restart_guess(λ)`` (shooting:
+  the HBM solution), Newton at fixed λ_pred from that guess is tried before the step is cut;
+  its point is accepted if it lies within ds of the predictor (the same branch), whatever the
+  turn there (the corner that made the corrector fail: a circular orbit grazing a kinked
+  contact law).
+* First point: Newton from ``y0`` or the formulation's initial guess, then from its
+  ``fallback_guess(λ)`` (HBM: the end of a Newton homotopy from the linear response,
+  :func:`newton_homotopy`; shooting: the HBM solution) — :func:`solve_point`.
 * Step control aims at ``target_iterations`` corrector iterations (seed 3.23: α_{k+1} = α_k + p/q
   with q ≈ 4–6; here as ratio control ds_{k+1} = ds_k · q_target/q_k, the ratio clipped to
   [1/2, 2], ds within [ds_min, ds_max]); a failed corrector halves the step; a step below
@@ -61,9 +69,11 @@ from ..results import Result
 from .branch_events import critical_multiplier, detect_events, spectral_radius, split_minor_folds
 from .newton import damped_newton
 
-__all__ = ["continue_branch", "solve_point", "Branch", "ContinuationWarning"]
+__all__ = ["continue_branch", "solve_point", "newton_homotopy", "Branch",
+           "ContinuationWarning"]
 
-FIRST_START_ITERATIONS = 15   # solve_point: Newton budget of the first start when a fallback exists
+#: newton_homotopy: largest number of arclength steps, smallest step, largest step (in s)
+HOMOTOPY_MAX_STEPS, HOMOTOPY_DS_MIN, HOMOTOPY_DS_MAX = 400, 1e-7, 0.25
 
 
 class ContinuationWarning(UserWarning):
@@ -169,11 +179,12 @@ def solve_point(formulation, lam: float, y0=None, *, tol: float | None = None,
     if y0 is not None:
         return newton(y0)
     fallback = getattr(formulation, "fallback_guess", None)
+    cap = getattr(formulation, "first_start_iterations", None)
     try:
-        # with a second start at hand, a first start that has not converged in
-        # FIRST_START_ITERATIONS (quadratic convergence needs far fewer) is given up
+        # with a costlier second start at hand, a first start that has not converged in
+        # ``first_start_iterations`` (quadratic convergence needs far fewer) is given up
         return newton(formulation.initial_guess(lam),
-                      max_iter if fallback is None else min(max_iter, FIRST_START_ITERATIONS))
+                      max_iter if fallback is None or cap is None else min(max_iter, cap))
     except ConvergenceError as first:
         # a formulation may offer a second, costlier start (shooting: the HBM solution)
         if fallback is None:
@@ -187,6 +198,69 @@ def solve_point(formulation, lam: float, y0=None, *, tol: float | None = None,
         except ConvergenceError as second:
             raise ConvergenceError(f"from the initial guess: {first.why}; from the fallback "
                                    f"guess: {second.why}", where) from None
+
+
+class _NewtonHomotopy:
+    """H(y, s) = F(y, λ) − (1 − s) F(y₀, λ) at fixed λ, in the shape of a formulation with the
+    homotopy parameter s in place of λ: ∂H/∂y = ∂F/∂y, ∂H/∂s = F(y₀, λ)."""
+
+    def __init__(self, form, lam, y0):
+        self.form, self.lam = form, float(lam)
+        self.R0 = np.asarray(_evaluate(form, y0, self.lam, jacobian=False)[0], float)
+
+    def residual(self, y, s):
+        return np.asarray(self.form.residual(y, self.lam), float) - (1.0 - s) * self.R0
+
+    def residual_and_jacobian(self, y, s, dlam=True):
+        R, J = _evaluate(self.form, y, self.lam, dlam=False)
+        R = R - (1.0 - s) * self.R0
+        return (R, J, self.R0) if dlam else (R, J)
+
+
+def newton_homotopy(formulation, lam: float, y0=None, *, tol: float | None = None,
+                    max_steps: int = HOMOTOPY_MAX_STEPS) -> np.ndarray:
+    """A start for Newton at fixed λ when Newton from ``y0`` (default: the formulation's
+    ``initial_guess(λ)``, e.g. the linear response) fails: the Newton (global) homotopy
+    H(y, s) = F(y, λ) − (1 − s) F(y₀, λ) = 0, whose s = 0 solution is y₀ and whose s = 1
+    solution solves F = 0, followed from s = 0 to s = 1 by pseudo-arclength in (y/c, s)
+    (c the RMS of y₀; tangent predictor, the continuation's corrector, step doubled after ≤ 3
+    corrector iterations and halved on failure). Turning points in s are passed like folds;
+    the path is the one through y₀, so the solution found is the one connected to the start
+    (deep in a contact range: the orbit the linear response leads to as the contact force
+    is phased in). Returns y on s = 1 (interpolated between the two points around it — the
+    caller's Newton polishes it); raises ConvergenceError (at λ, with the s reached) when the
+    step falls below HOMOTOPY_DS_MIN or ``max_steps`` pass."""
+    lam = float(lam)
+    tol = _default_tol(formulation) if tol is None else float(tol)
+    pname = getattr(getattr(formulation, "parameter", None), "name", "λ")
+    where = f"{pname} = {lam:.8g} (Newton homotopy from the initial guess)"
+    y0 = np.asarray(formulation.initial_guess(lam) if y0 is None else y0, float)
+    hom = _NewtonHomotopy(formulation, lam, y0)
+    scale = float(np.linalg.norm(y0)) / math.sqrt(max(y0.size, 1))
+    tr = _Tracer(hom, scale if scale > 0 else 1.0, 1.0, tol, 10)
+    z = np.append(y0 / tr.ys, 0.0)
+    _, A = tr.eval(z)
+    ahead = np.zeros(z.size)
+    ahead[-1] = 1.0
+    t, _ = tr.tangent(A, ahead)
+    ds = 0.05
+    for _ in range(int(max_steps)):
+        res = tr.correct(z + ds * t, t)
+        if res is None:
+            ds *= 0.5
+            if ds < HOMOTOPY_DS_MIN:
+                raise ConvergenceError(f"the homotopy path stalled at s = {z[-1]:.4g} (step "
+                                       f"below {HOMOTOPY_DS_MIN:g})", where)
+            continue
+        z_new, _, it, A = res
+        if z_new[-1] >= 1.0:
+            w = (1.0 - z[-1]) / (z_new[-1] - z[-1])
+            return tr.y(z + w * (z_new - z))
+        t, _ = tr.tangent(A, t)
+        z = z_new
+        ds = min(ds * (2.0 if it <= 3 else 1.0 if it <= 6 else 0.5), HOMOTOPY_DS_MAX)
+    raise ConvergenceError(f"the homotopy path did not reach s = 1 in {int(max_steps)} steps "
+                           f"(s = {z[-1]:.4g})", where)
 
 
 # ============================================================================ Branch
@@ -539,10 +613,14 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     stability_known = bool(stability)
 
     turn_probe = None  # (point count, turn angle) of the last step cut for a sharp turn
+    restart = getattr(formulation, "restart_guess", None)
     while len(pts) < max_points:
         p = pts[-1]
         z_pred = p.z + ds * p.t
         res = tr.correct(z_pred, p.t)
+        restarted = res is None and restart is not None
+        if restarted:
+            res = _restart(tr, formulation, restart, z_pred, ds, tol, max_it)
         ok = res is not None
         if ok:
             z_new, rn, it, A_new = res
@@ -550,7 +628,9 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
             cosang = float(t_new @ p.t)
             dist = float(np.linalg.norm(z_new - p.z))
             turn = math.acos(min(max(cosang, -1.0), 1.0))
-            if (cosang < cos_max or dist > 2.0 * ds) and ds > 4 * ds_min:
+            # (a restart's point is on the branch within ds of the predictor: a turn there is
+            # the corner that made the corrector fail, not a step too long for the curvature)
+            if ((cosang < cos_max and not restarted) or dist > 2.0 * ds) and ds > 4 * ds_min:
                 ok = False  # too sharp a turn or a jump: resolve with a smaller step
                 # A turn from curvature shrinks with the step (∝ ds). One that stays after a
                 # halving, with the corrector's offset of a corner (dist ≈ ds / cos(turn)),
@@ -659,6 +739,27 @@ def _clearance(form):
         if c is not None:
             hs.append(float(c))
     return hs[0] if len(set(hs)) == 1 else None
+
+
+def _restart(tr, form, restart_guess, z_pred, ds, tol, max_it):
+    """The corrector's second chance, for formulations with a ``restart_guess(λ)`` (shooting:
+    the HBM solution): Newton at fixed λ = λ_pred from that guess, accepted when it lands
+    within ``ds`` of the predicted point (the branch the predictor aimed at, not another).
+    Where the shooting map is only piecewise smooth — a circular orbit grazing a kinked
+    contact law, every revolution at the kink at once — Newton from the predictor cycles
+    between the contact states while the HBM solution, whose unknowns stay on circular
+    orbits, is exact to a Newton step. Returns the corrector's (z, ‖F‖, iterations, A) or
+    None."""
+    lam = tr.lam(z_pred)
+    try:
+        y, info = solve_point(form, lam, restart_guess(lam), tol=tol, max_iter=max_it)
+    except ConvergenceError:
+        return None
+    z = np.append(y / tr.ys, lam / tr.ls)
+    if not np.linalg.norm(z - z_pred) <= ds:
+        return None
+    R, A = tr.eval(z)
+    return z, float(np.linalg.norm(R)), info["iterations"], A
 
 
 def _land(tr, form, p, q, lam_b, tol, max_it):

@@ -99,6 +99,7 @@ import scipy.sparse.linalg as spla
 
 from ..condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
                             partition_all)
+from ..errors import ConvergenceError
 from .base import Parameter, PeriodicSolution
 from .newton import damped_newton
 
@@ -792,15 +793,40 @@ class HarmonicBalance:
         (y, iterations, ‖R‖∞). Converged when ‖R‖∞ ≤ tol (scaled units), or within 100 tol at
         the residual's rounding floor; raises ConvergenceError otherwise."""
         lam = float(lam)
-        y = self.initial_guess(lam) if y0 is None else np.array(y0, float)
-        return damped_newton(
-            lambda u: self.residual_and_jacobian(u, lam), lambda u: self.residual(u, lam), y,
-            tol=self.tol if tol is None else float(tol),
-            max_iter=self.max_iter if max_iter is None else int(max_iter), norm=np.inf,
-            roundoff_floor=lambda u: self.roundoff_floor(u, lam),
-            where=f"{self.parameter.name} = {lam:.10g}",
-            hint="a non-smooth contact law near grazing (use law smooth_linear), too few AFT "
-                 "samples, or no solution nearby")
+        where = f"{self.parameter.name} = {lam:.10g}"
+
+        def run(start):
+            return damped_newton(
+                lambda u: self.residual_and_jacobian(u, lam), lambda u: self.residual(u, lam),
+                start, tol=self.tol if tol is None else float(tol),
+                max_iter=self.max_iter if max_iter is None else int(max_iter), norm=np.inf,
+                roundoff_floor=lambda u: self.roundoff_floor(u, lam), where=where,
+                hint="a non-smooth contact law near grazing (use law smooth_linear), too few "
+                     "AFT samples, or no solution nearby")
+        if y0 is not None:
+            return run(np.array(y0, float))
+        try:
+            return run(self.initial_guess(lam))
+        except ConvergenceError as first:
+            try:
+                start = self.fallback_guess(lam)
+            except ConvergenceError as exc:
+                raise ConvergenceError(f"from the linear response: {first.why}; {exc.why}",
+                                       where) from None
+            try:
+                return run(start)
+            except ConvergenceError as second:
+                raise ConvergenceError(f"from the linear response: {first.why}; from the "
+                                       f"homotopy's end: {second.why}", where) from None
+
+    def fallback_guess(self, lam) -> np.ndarray:
+        """The start tried when Newton from the linear response fails (deep in a contact
+        range, where the linear orbit penetrates the stator by a multiple of the gap): the
+        end of the Newton homotopy from the linear response
+        (:func:`windmill_fe.solvers.continuation.newton_homotopy`), i.e. the solution that
+        the linear response leads to; ~0.03 s on the 4-DOF model."""
+        from .continuation import newton_homotopy
+        return newton_homotopy(self, float(lam))
 
     def solve(self, lam, y0=None, *, stability: bool = True, tol: float | None = None,
               max_iter: int | None = None, **hill_options) -> PeriodicSolution:

@@ -171,6 +171,8 @@ class Shooting:
     """
 
     method_name = "shooting"
+    #: Newton budget of the start from the linear response before the (costlier) HBM start
+    first_start_iterations = 15
 
     def __init__(self, problem, nu: int = 1, parameter: Parameter | None = None, *,
                  method: str = "DOP853", rtol: float = 1e-10, atol: float | None = None,
@@ -328,6 +330,11 @@ class Shooting:
         hb = HarmonicBalance(self.problem, 5 * self.nu, nu=self.nu, parameter=self.parameter,
                              **kw)
         return self.state_from_solution(hb.solve(lam, stability=False), lam)
+
+    def restart_guess(self, lam: float) -> np.ndarray:
+        """The continuation corrector's second start (:func:`continuation._restart`): the HBM
+        solution at λ, as :meth:`fallback_guess`."""
+        return self.fallback_guess(lam)
 
     def _warmup(self, kern, X, T):
         """March ``warmup_periods`` periods from the first arc start (the transient decays
