@@ -535,3 +535,37 @@ def test_cli_subharmonic_defaults_and_inconsistent_harmonics(capsys):
     rc, out, err = _cli(base + ["--subharmonic", "4", "--harmonics", "3"], capsys)
     assert rc == 2 and "--harmonics/--subharmonic" in err and "k = nu |ratio| = 4" in err
     assert "Traceback" not in err
+
+
+def test_cli_shooting_reduces_an_fe_model_and_starts_deep_in_contact(capsys):
+    """`continue --method shooting` on the 166-DOF rig reduces it by default (Craig–Bampton:
+    the 4 contact DOFs + 20 fixed-interface modes; the physical model's fixed Radau IIA steps
+    stall on its stiff high modes) and says so in the JSON (`coordinates`); the amplitudes
+    equal the physical HBM's (condensed: exact) to the basis truncation (1e-6, measured
+    ~2e-7) at a start in contact (17.5 Hz, 2.35 mm > the 2.2 mm gap). `--modes` with HBM
+    exits 2. `continue jeffcott_4dof --from 1.2` (the linear orbit 1.6 gaps wide) starts by
+    the HBM homotopy instead of failing."""
+    from windmill_fe.assembly import assemble
+    from windmill_fe.io import load_model
+    from windmill_fe.problem import NonlinearProblem
+    from windmill_fe.solvers.hbm import HarmonicBalance
+    rc, out, err = _cli(["continue", "rig_setup_A", "--method", "shooting", "--from", "17.5Hz",
+                         "--to", "17.6Hz", "--max-points", "2", "--no-stability", "--json"],
+                        capsys)
+    assert rc == 0, err
+    doc = json.loads(out)
+    assert doc["coordinates"] == "Craig–Bampton (20 modes + 4 boundary DOFs)"
+    prob = NonlinearProblem(assemble(load_model("rig_setup_A")), speed=100.0)
+    hb = HarmonicBalance(prob, 5)
+    for p in doc["points"]:
+        ref = hb.solve(p["parameter"], stability=False).amplitude("rotor")
+        assert ref > 2.2e-3 and abs(p["amplitudes"]["rotor"] / ref - 1) < 1e-6
+    rc, out, err = _cli(["continue", "rig_setup_A", "--modes", "10", "--from", "15Hz", "--to",
+                         "16Hz"], capsys)
+    assert rc == 2 and "--modes applies to --method shooting" in err
+    rc, out, err = _cli(["continue", "jeffcott_4dof", "--from", "1.2", "--to", "1.21",
+                         "--json"], capsys)
+    assert rc == 0, err
+    # the stable full-annular-rub state of the algebraic equilibrium (test_hbm's cold start)
+    assert json.loads(out)["points"][0]["amplitudes"]["rotor"] == pytest.approx(4.50675,
+                                                                                 rel=1e-5)

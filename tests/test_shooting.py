@@ -239,21 +239,42 @@ def test_deep_in_contact_solve_falls_back_to_the_hbm_start():
     """The shipped Table 4.1 model at Ω = 1 (linear response 10 × the gap 2): Newton from the
     linear response fails, and marching from it does not help (with μ = 0.1 the first deep
     penetration starts a growing backward whirl: |x| ~ 5e7 after 10 periods, by Radau IIA and
-    DOP853 alike), so solve() retries from the HBM solution (fallback_guess) and returns the
-    stable forward-whirl rub orbit: its amplitude is the algebraic equilibrium's (seed
-    2.21–2.24, exact for the linear law) to 1e-9 (Radau IIA at 128 steps: ~1e-10)."""
+    DOP853 alike), so solve() starts from the HBM solution (fallback_first; the linear
+    response second) and returns the stable forward-whirl rub orbit: its amplitude is the
+    algebraic equilibrium's (seed 2.21–2.24, exact for the linear law) to 1e-9 (Radau IIA at
+    128 steps: ~1e-10)."""
     from windmill_fe.errors import ConvergenceError
     from windmill_fe.solvers.newton import damped_newton
     from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
     prob = NonlinearProblem(assemble(load_model("jeffcott_4dof")), speed=1.0)
     sh = Shooting(prob, method="radau_iia", segments=4)
-    with pytest.raises(ConvergenceError):   # the first start's budget in solve_point
+    assert sh.fallback_first
+    with pytest.raises(ConvergenceError):   # (with the budget a first start gets)
         damped_newton(lambda u: sh.residual_and_jacobian(u, 1.0), lambda u: sh.residual(u, 1.0),
                       sh.initial_guess(1.0), tol=1e-10, max_iter=sh.first_start_iterations)
     sol = sh.solve(1.0)
     eq = [e for e in forward_whirl(JeffcottParameters.from_problem(prob), 1.0) if e.in_contact]
     best = min(abs(abs(e.rotor) - sol.amplitude("rotor")) for e in eq)
     assert best <= 1e-9 * sol.amplitude("rotor") and sol.stable
+
+
+def test_reduced_fe_model_in_contact_starts_from_the_physical_hbm_orbit():
+    """rig_setup_A (166 DOFs) on a Craig–Bampton basis (the 4 contact DOFs + 20 fixed-interface
+    modes) at 17.5 Hz, in contact: the HBM start is computed on the physical problem
+    (condensed: exact) and projected onto the basis; shooting converges from it in a few
+    iterations to the physical HBM amplitude within the truncation of the basis (1e-6,
+    measured 1.7e-7; 1.5e-6 with 10 modes, 4.6e-9 with 40)."""
+    from windmill_fe.reduction import ReducedProblem, craig_bampton
+    from windmill_fe.solvers.hbm import HarmonicBalance
+    prob = NonlinearProblem(assemble(load_model("rig_setup_A")), speed=100.0)
+    W = 2 * np.pi * 17.5
+    ref = HarmonicBalance(prob, 5).solve(W, stability=False).amplitude("rotor")
+    assert ref > 2.2e-3    # beyond the gap: in contact
+    rp = ReducedProblem(prob, craig_bampton(prob.system, 20, prob.nl_index))
+    sh = Shooting(rp, method="radau_iia")
+    sol = sh.solve(W, stability=False)
+    assert sh.n_integrations <= 8
+    assert abs(sol.amplitude("rotor") / ref - 1) < 1e-6
 
 
 class _NoRestart(Shooting):

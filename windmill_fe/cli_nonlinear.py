@@ -12,7 +12,8 @@ runs them standalone (same arguments, same exit codes: 0 success, 2 bad model or
 (:func:`windmill_fe.solvers.continuation.continue_branch`) with harmonic balance or shooting;
 ``--param`` is ``speed`` (values with units: '3000rpm', '50Hz', rad/s by default) or
 ``ELEMENT.KEY`` for a parameter of a nonlinear element (e.g. ``rub.mu``; the speed is then
-``--speed`` or the model's reference speed). ``--json`` prints :meth:`Branch.to_dict` plus the
+``--speed`` or the model's reference speed). Shooting runs on a Craig–Bampton reduction of
+models with more than SHOOTING_REDUCE_ABOVE_DOFS DOFs (``--modes``). ``--json`` prints :meth:`Branch.to_dict` plus the
 model name: stable keys ``points`` [{parameter, amplitudes {output: max radial amplitude},
 stable, residual_norm, …}] and ``events`` [{kind: fold | branch_point | stability_change,
 parameter, …}]. ``search`` runs :func:`windmill_fe.solvers.search.multi_start` at one speed and
@@ -80,17 +81,51 @@ def _value(args, text):
     return _speed(text) if args.param == "speed" else float(text)
 
 
+#: shooting: models with more DOFs than this are reduced by default (Craig–Bampton) ...
+SHOOTING_REDUCE_ABOVE_DOFS = 40
+#: ... onto their contact DOFs plus this many fixed-interface modes
+SHOOTING_DEFAULT_MODES = 20
+
+
+def _shooting_problem(args, problem):
+    """The problem shooting integrates: the physical one, or (``--modes N``, by default
+    SHOOTING_DEFAULT_MODES above SHOOTING_REDUCE_ABOVE_DOFS DOFs) its Craig–Bampton reduction
+    with the contact DOFs as boundary DOFs — an FE model's stiff high modes would otherwise
+    make every fixed Radau IIA step a dense solve of 3 × the state."""
+    modes = args.modes
+    if modes is None:
+        modes = SHOOTING_DEFAULT_MODES if problem.n > SHOOTING_REDUCE_ABOVE_DOFS else 0
+    if modes < 0:
+        raise ModelError(f"--modes must be >= 0, got {modes}")
+    if modes == 0:
+        return problem
+    from .reduction import ReducedProblem, craig_bampton
+    modes = min(int(modes), problem.n - len(problem.nl_index))
+    return ReducedProblem(problem, craig_bampton(problem.system, modes, problem.nl_index))
+
+
+def _coordinates(form) -> str:
+    """'physical' or the reduced basis a formulation works in (e.g. 'Craig–Bampton (20 modes
+    + 4 boundary DOFs)')."""
+    reduced = getattr(form.problem, "reduced", None)
+    return "physical" if reduced is None else reduced.describe()
+
+
 def _formulation(args, problem, parameter, speed=None):
     """The HBM or shooting formulation the options ask for; an inconsistent choice (e.g. a
     harmonic set without the unbalance's k = ν) is a ModelError naming the options."""
     nu = int(args.subharmonic)
     kw = {} if speed is None else {"speed": speed}
+    if args.method == "hbm" and args.modes is not None:
+        raise ModelError("--modes applies to --method shooting (HBM condenses the linear part "
+                         "onto the contact DOFs exactly)")
     try:
         if args.method == "hbm":
             from .solvers.hbm import HarmonicBalance
             H = 5 * nu if args.harmonics is None else int(args.harmonics)
             return HarmonicBalance(problem, harmonics=H, nu=nu, parameter=parameter, **kw)
         from .solvers.shooting import Shooting
+        problem = _shooting_problem(args, problem)
         return Shooting(problem, nu=nu, parameter=parameter, method=args.integrator,
                         segments=int(args.segments), steps=int(args.steps),
                         warmup_periods=int(args.warmup), **kw)
@@ -124,10 +159,13 @@ def cmd_continue(args):
                          progress=None if not args.json else False, **kw)
     if args.output:
         br.save(args.output)
-    payload = {"model": model.name, **br.to_dict()}
+    payload = {"model": model.name, "coordinates": _coordinates(form), **br.to_dict()}
     lines = [f"model {model.name}: {br.method} branch in {br.parameter_name} from {lam0:.6g} "
              f"to {lam1:.6g}: {br.n_points} points, status {br.status} ({br.message})",
              f"  {br.n_evaluations} residual/Jacobian evaluations in {br.elapsed:.2f} s"]
+    if payload["coordinates"] != "physical":
+        lines.append(f"  shooting on a {payload['coordinates']} basis of the "
+                     f"{problem.n}-DOF model (--modes)")
     for e in br.events:
         amps = e.get("amplitudes")
         lines.append(f"  {e['kind']:17s} at {br.parameter_name} = {e['parameter']:.8g}"
@@ -164,9 +202,13 @@ def cmd_search(args):
     finally:
         if executor is not None:
             executor.shutdown()
-    payload = {"model": model.name, "method": args.method, **sols.to_dict()}
+    payload = {"model": model.name, "method": args.method, "coordinates": _coordinates(form),
+               **sols.to_dict()}
     lines = [f"model {model.name}: {len(sols)} distinct periodic solutions at {speed:.6g} rad/s "
              f"from {sols.n_starts} starts ({sols.n_failed} did not converge)"]
+    if payload["coordinates"] != "physical":
+        lines.append(f"  shooting on a {payload['coordinates']} basis of the "
+                     f"{problem.n}-DOF model (--modes)")
     for i, d in enumerate(payload["solutions"]):
         st = {True: "stable", False: "unstable", None: "?"}[d["stable"]]
         lines.append(f"  {i + 1}: {_amp_text(d['amplitudes'])}  {st}  "
@@ -194,6 +236,11 @@ def _common(sp):
     sp.add_argument("--steps", type=int, default=128,
                     help="shooting: radau_iia steps per revolution, ν times as many per "
                     "period (default 128)")
+    sp.add_argument("--modes", type=int, default=None, metavar="N",
+                    help="shooting: Craig-Bampton reduction onto the contact DOFs plus N "
+                    f"fixed-interface modes (default {SHOOTING_DEFAULT_MODES} for models with "
+                    f"more than {SHOOTING_REDUCE_ABOVE_DOFS} DOFs, else none; 0: the physical "
+                    "DOFs)")
     sp.add_argument("--warmup", type=int, default=0, metavar="PERIODS",
                     help="shooting: march this many periods from the linear response before "
                     "the first Newton solve (default 0)")

@@ -249,6 +249,21 @@ class ReducedSystem:
     def G_total(self):
         return self.G
 
+    def describe(self) -> str:
+        """What the coordinates are, for reports: 'physical', 'modal (8 modes + 2 massless
+        DOFs)', 'Craig–Bampton (20 modes + 4 boundary DOFs)', …"""
+        if self.kind == "identity":
+            return "physical"
+        if self.kind == "guyan":
+            return f"physical (massless DOFs condensed statically, {self.n} coordinates)"
+        if self.kind == "modal":
+            nb = len(self.massless)
+            return f"modal ({self.n - nb} modes" + (f" + {nb} massless DOFs)" if nb else ")")
+        if self.kind == "craig_bampton":
+            nm = len(self.frequencies)
+            return f"Craig–Bampton ({nm} modes + {self.n - nm} boundary DOFs)"
+        return self.kind
+
     # --- matrices ---------------------------------------------------------------------
     def _project(self, A):
         P = self.basis

@@ -161,8 +161,11 @@ def solve_point(formulation, lam: float, y0=None, *, tol: float | None = None,
                 max_iter: int = 40, max_forced: int = 3):
     """Damped Newton (:func:`windmill_fe.solvers.newton.damped_newton`: backtracking Armijo
     line search, at most ``max_forced`` non-monotone full steps) on F(y, λ) = 0 at fixed λ,
-    from ``y0`` or else the formulation's ``initial_guess(λ)`` — and, when that fails and the
-    formulation has one, from its ``fallback_guess(λ)``. Returns (y, info) with
+    from ``y0`` or else from the formulation's two starts: ``initial_guess(λ)`` and, when that
+    fails and the formulation has one, its ``fallback_guess(λ)`` — in the opposite order when
+    the formulation sets ``fallback_first`` (shooting: the HBM orbit, exact out of contact
+    too and cheaper than one shooting integration). The first of two starts gets at most the
+    formulation's ``first_start_iterations`` when it sets them. Returns (y, info) with
     info = {iterations, residual_norm}; raises :class:`~windmill_fe.errors.ConvergenceError`
     (with λ and the residual norm) when ‖F‖₂ does not fall below ``tol`` (default: the
     formulation's ``default_tol`` or 1e-8)."""
@@ -178,26 +181,29 @@ def solve_point(formulation, lam: float, y0=None, *, tol: float | None = None,
 
     if y0 is not None:
         return newton(y0)
+    starts = [("the initial guess", formulation.initial_guess)]
     fallback = getattr(formulation, "fallback_guess", None)
+    if fallback is not None:
+        second = ("the fallback guess", fallback)
+        starts = [second] + starts if getattr(formulation, "fallback_first", False) else \
+            starts + [second]
     cap = getattr(formulation, "first_start_iterations", None)
-    try:
-        # with a costlier second start at hand, a first start that has not converged in
-        # ``first_start_iterations`` (quadratic convergence needs far fewer) is given up
-        return newton(formulation.initial_guess(lam),
-                      max_iter if fallback is None or cap is None else min(max_iter, cap))
-    except ConvergenceError as first:
-        # a formulation may offer a second, costlier start (shooting: the HBM solution)
-        if fallback is None:
-            raise
+    failures = []
+    for k, (name, guess) in enumerate(starts):
+        budget = max_iter if cap is None or k == len(starts) - 1 else min(max_iter, cap)
+        if guess is fallback:
+            try:
+                start = guess(lam)
+            except Exception as exc:   # best effort: a fallback that cannot be built is skipped
+                failures.append(f"no start from {name} ({exc})")
+                continue
+        else:
+            start = guess(lam)
         try:
-            start = fallback(lam)
-        except Exception as exc:   # best effort: the first failure is the one to report
-            raise ConvergenceError(f"{first.why} (no fallback start: {exc})", where) from None
-        try:
-            return newton(start)
-        except ConvergenceError as second:
-            raise ConvergenceError(f"from the initial guess: {first.why}; from the fallback "
-                                   f"guess: {second.why}", where) from None
+            return newton(start, budget)
+        except ConvergenceError as exc:
+            failures.append(f"from {name}: {exc.why}")
+    raise ConvergenceError("; ".join(failures), where)
 
 
 class _NewtonHomotopy:

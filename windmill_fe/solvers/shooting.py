@@ -171,8 +171,8 @@ class Shooting:
     """
 
     method_name = "shooting"
-    #: Newton budget of the start from the linear response before the (costlier) HBM start
-    first_start_iterations = 15
+    #: Newton budget of the first of the two starts (:func:`continuation.solve_point`)
+    first_start_iterations = 8
 
     def __init__(self, problem, nu: int = 1, parameter: Parameter | None = None, *,
                  method: str = "DOP853", rtol: float = 1e-10, atol: float | None = None,
@@ -316,18 +316,31 @@ class Shooting:
             y = np.append(y, self.period(lam))
         return y
 
+    @property
+    def fallback_first(self) -> bool:
+        """Start Newton from the HBM orbit (:meth:`fallback_guess`) before the linear
+        response: it is the linear response out of contact and far better in contact (on the
+        rig's Craig–Bampton model at 17.5 Hz, 0.4 s against 5 s through the failed linear
+        start). Not with ``warmup_periods`` (the user asked for the marched start) nor for an
+        autonomous system (no HBM start)."""
+        return self.warmup_periods == 0 and not self.autonomous
+
     def fallback_guess(self, lam: float) -> np.ndarray:
         """The start tried when Newton from :meth:`initial_guess` fails (deep in a contact
         range the linear response is far from the orbit, and marching from it need not help:
         on Table 4.1 at Ω = 1 the large first penetration with friction starts a growing
         backward whirl): the harmonic-balance solution at λ (harmonics 0..5ν of Ω/ν,
-        converged from its own linear guess), sampled at the arc starts."""
+        converged from its own linear guess), sampled at the arc starts. For a problem in
+        reduced coordinates (ReducedProblem) the HBM runs on the physical problem behind it
+        (condensed onto the contact DOFs: exact, and as cheap) and its orbit is projected
+        onto the reduced basis."""
         from .hbm import HarmonicBalance
         if self.autonomous:
             raise ConvergenceError("no fallback start for an autonomous system",
                                    f"shooting at λ = {lam:.8g}")
         kw = {} if self.parameter.kind == "speed" else {"speed": self.fixed_speed}
-        hb = HarmonicBalance(self.problem, 5 * self.nu, nu=self.nu, parameter=self.parameter,
+        physical = getattr(self.problem, "problem", self.problem)
+        hb = HarmonicBalance(physical, 5 * self.nu, nu=self.nu, parameter=self.parameter,
                              **kw)
         return self.state_from_solution(hb.solve(lam, stability=False), lam)
 

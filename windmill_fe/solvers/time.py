@@ -285,22 +285,6 @@ def _form(problem, reduced, speed_law) -> ReducedProblem:
     return form
 
 
-def _reduction_name(form: ReducedProblem) -> str:
-    r = form.reduced
-    if r.kind == "identity":
-        return "physical"
-    if r.kind == "guyan":
-        return f"physical (massless DOFs condensed statically, {r.n} coordinates)"
-    extra = ""
-    nb = len(r.massless)
-    if r.kind == "modal":
-        return f"modal ({r.n - nb} modes" + (f" + {nb} massless DOFs)" if nb else ")")
-    if r.kind == "craig_bampton":
-        return f"Craig–Bampton ({len(r.frequencies)} modes + {r.n - len(r.frequencies)} " \
-               f"boundary DOFs){extra}"
-    return r.kind
-
-
 def _t_end_for_revolutions(law: SpeedLaw, t0: float, n_rev: float) -> float:
     target = law.phi(np.array([t0]))[0] + 2 * np.pi * float(n_rev)
     w0 = abs(float(law.omega(np.array([t0]))[0]))
@@ -608,7 +592,7 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
                        v=v_phys, method=method, nfev=int(stats["nfev"]),
                        njev=int(stats["njev"]), nlu=int(stats["nlu"]),
                        n_steps=int(stats["n_steps"]), success=bool(success),
-                       message=str(message), reduction=_reduction_name(form),
+                       message=str(message), reduction=form.reduced.describe(),
                        rtol=float(rtol), atol=float(atol), step=float(step),
                        wall_time=_time.perf_counter() - wall0)
 
