@@ -71,7 +71,8 @@ def match(a, b):
 def test_linear_system_exponents_are_its_eigenvalues(gamma_m):
     """Without contact (gap 100) the selected exponents are the eigenvalues of
     λ²M + λ(C + ΩG) + K (to 1e-8; observed ~1e-14: the Hill matrix is block diagonal and each
-    block's eigenvalues are λ_j − inω exactly). Massless stator (γ_m = 0): the generalized
+    block's eigenvalues are λ_j − inω exactly) — and by default (no explicit basis) they come
+    from that one block directly (the time-invariant shortcut, to 1e-10). Massless stator (γ_m = 0): the generalized
     eigenproblem drops the infinite eigenvalues and keeps the 2·2 + 2 finite ones (first-order
     stator DOFs). The 'imag' rule returns the copies λ_j + imω of smallest |Im| that the
     truncation holds instead: the same real parts, but not the eigenvalues whenever
@@ -89,9 +90,13 @@ def test_linear_system_exponents_are_its_eigenvalues(gamma_m):
         ev = ev[np.isfinite(ev) & (np.abs(ev) < 1e8)]
         assert len(ev) == (8 if gamma_m else 6)
         for sel in ("centre", "weight"):
-            hr = hill_stability(hb, y, W, selection=sel)
-            assert len(hr.exponents) == len(ev) and hr.stable
+            hr = hill_stability(hb, y, W, selection=sel, harmonics=6)   # the Hill matrix
+            assert len(hr.exponents) == len(ev) and hr.stable and hr.H == 6
             assert match(hr.exponents, ev) < 1e-8
+        # by default a time-invariant linearization skips the Hill matrix: one block's QEP
+        hd = hill_stability(hb, y, W)
+        assert hd.selection == "time-invariant" and hd.H == 0 and hd.stable
+        assert len(hd.exponents) == len(ev) and match(hd.exponents, ev) < 1e-10
         hi = hill_stability(hb, y, W, selection="imag")
         np.testing.assert_allclose(np.sort(hi.exponents.real), np.sort(ev.real), atol=1e-8)
         if np.abs(ev.imag).max() > W / 2:
@@ -326,6 +331,27 @@ def test_hill_agrees_with_shooting_floquet(gamma_m, h, guess):
 # ------------------------------------------------------------------------------ FE / CB
 
 @pytest.mark.slow
+def test_time_invariant_shortcut_only_out_of_contact_on_the_fe_model():
+    """rig_setup_A (166 DOFs, Hill on its Craig–Bampton basis by default): out of contact
+    (15 Hz, 1.0 mm < the 2.2 mm gap) the default takes the time-invariant shortcut and its
+    exponents equal those of the Hill matrix (H = 3) on the same basis to 1e-9 relative (the
+    eigenvalues of one block against the centre copies of 7 blocks); in contact (17.5 Hz)
+    the Jacobians vary over the orbit and the Hill matrix is solved (H > 0)."""
+    prob = NonlinearProblem(wf.assemble(wf.load_model("rig_setup_A")), speed=100.0)
+    hb = HarmonicBalance(prob, 5)
+    W = 2 * np.pi * 15
+    y, _, _ = hb.newton(W)
+    short = hill_stability(hb, y, W)
+    full = hill_stability(hb, y, W, harmonics=3)
+    assert short.selection == "time-invariant" and full.H == 3
+    assert short.method == full.method == "craig_bampton" and short.stable == full.stable
+    assert len(short.exponents) == len(full.exponents)
+    assert max(np.min(np.abs(full.exponents - e)) / abs(e) for e in short.exponents) < 1e-9
+    W = 2 * np.pi * 17.5
+    y, _, _ = hb.newton(W)
+    assert hill_stability(hb, y, W).H > 0
+
+
 def test_craig_bampton_hill_converges_on_the_fe_model():
     """rig_setup_A + contact (166 DOFs, full annular rub at 16.75 Hz): Hill (H = 3) on the
     Craig–Bampton reduced linearization (the 4 nonlinear DOFs + n fixed-interface modes)

@@ -61,22 +61,30 @@ def test_default_hill_truncation_with_check_equals_the_full_default_basis(gamma_
     has the same verdict as the full default basis H = max(k_max, 6) = 10 at every point, and
     multipliers within 1e-8 (the check accepts 1e-9 between H = 3 and 5; observed ~1e-13:
     the circular rub orbit's Jacobian has only harmonics 0, ±2, so the exponents converge at
-    H = 3). A check that cannot pass (tolerance 1e-300) or ``convergence_tol=None`` solves
-    the full default basis."""
+    H = 3). Out of contact the default takes the time-invariant shortcut (one block, H = 0,
+    the same multipliers). At a point in contact, a check that cannot pass (tolerance
+    1e-300) or ``convergence_tol=None`` solves the full default basis."""
     prob = jeffcott(gamma_m)
     hb = HarmonicBalance(prob, 10)
     br = continue_branch(hb, 0.2, 3.0, progress=False, stability=False)
-    verdicts = []
-    for y, lam in zip(br.states[::3], br.parameters[::3]):
+    verdicts, shortcut = [], []
+    amps = br.amplitude("rotor")
+    for y, lam, a in zip(br.states[::3], br.parameters[::3], amps[::3]):
         fast = hill_stability(hb, y, lam)
         full = hill_stability(hb, y, lam, harmonics=10)
-        assert fast.H == 3 and full.H == 10
+        # out of contact the linearization is time-invariant: one block, H = 0 (test_hill)
+        assert fast.H == (0 if fast.selection == "time-invariant" else 3) and full.H == 10
+        if a > 2.0 + 1e-6:
+            assert fast.H == 3          # in contact: the Jacobians vary over the orbit
+        shortcut.append(fast.H == 0)
         assert fast.stable == full.stable
         assert match(fast.multipliers, full.multipliers) < 1e-8
         verdicts.append(fast.stable)
+    assert any(shortcut) and not all(shortcut)
     if gamma_m == 0.0:
         assert any(verdicts) and not all(verdicts)       # the overhang is unstable
-    y, lam = br.states[5], br.parameters[5]
+    i = int(np.argmax(amps))            # a point in contact
+    y, lam = br.states[i], br.parameters[i]
     assert hill_stability(hb, y, lam, convergence_tol=1e-300).H == 10
     assert hill_stability(hb, y, lam, convergence_tol=None).H == 10
     assert hill_stability(hb, y, lam, selection="imag").H == 10

@@ -484,16 +484,23 @@ class _Tracer:
         z = z_pred.copy()
         prev = np.inf
         grow = 0
+        within = None   # an iterate already within tol before the update min_it asks for
         for it in range(self.max_it + 1):
             try:
                 R, A = self.eval(z)
             except ConvergenceError:
-                return None
+                return within
             r = float(np.linalg.norm(R))
             if not np.isfinite(r):
-                return None
-            if r <= self.tol and it >= self.min_it:
-                return z, r, it, A
+                return within
+            if r <= self.tol:
+                if it >= self.min_it:
+                    return z, r, it, A
+                within = (z, r, it, A)
+            elif within is not None:
+                # the extra update left tol (Newton cycling at a residual floor near tol, e.g.
+                # a kinked law near a bifurcation): the iterate within tol is the point
+                return within
             if it == self.max_it:
                 return None
             if r > prev:

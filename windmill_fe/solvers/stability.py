@@ -66,6 +66,13 @@ strongly damped exponents of first-order (massless) DOFs under intermittent cont
 resolved (the kinked Jacobian's Fourier series converges slowly); they are far from the
 stability boundary and do not affect the verdict.
 
+Time-invariant linearizations. Where the element Jacobians are constant over the orbit to
+round-off (out of contact they are zero: most of a run-up), Hill's matrix is block diagonal and
+its centre copies are the eigenvalues of the single n-DOF QEP λ²M + λ(D − J̄_v) + (K − J̄_q):
+without an explicit basis that one block is solved instead (exact; 54 s → 3 s for the
+14-point out-of-contact branch of the 96-DOF two_rings model; result H = 0, selection
+'time-invariant').
+
 Stability: stable iff max Re λ over the selected exponents < ``tol``; default tol = 1e-7 ω. A
 Floquet multiplier e^{λT} then satisfies |μ| < e^{2πν·1e-7}: far above the round-off of the
 eigenvalues (~1e-13 of the matrix norm), far below any physically meaningful growth; it only
@@ -432,6 +439,8 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
     adaptive = (not explicit and convergence_tol and w > 0 and h_check < H
                 and selection != "imag")
     with one_blas_thread():
+        if not explicit and selection != "imag" and _time_invariant(lin):
+            return _time_invariant_result(lin, method, n_modes, w, tol)
         if adaptive:
             T = None    # one Craig–Bampton basis for both truncations
             if method == "craig_bampton" and nl.size:
@@ -444,6 +453,45 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
                 return small
         return _hill(lin, H, nb, w, method, n_modes, selection, tol)
 
+
+
+def _time_invariant(lin) -> bool:
+    """Is the linearization along the orbit time-invariant — the element Jacobians constant
+    over the period to round-off (out of contact: zero), so that Hill's matrix is block
+    diagonal?"""
+    Ju, Jv = lin["Ju"], lin["Jv"]
+    if Ju.size == 0:
+        return True
+    K = lin["K"]
+    kmax = float(abs(K).max()) if sp.issparse(K) else float(np.abs(K).max())
+    floor = 64 * np.finfo(float).eps * max(kmax, float(np.abs(Ju).max()), 1e-300)
+    return all(float(np.ptp(J, axis=-1).max()) <= floor for J in (Ju, Jv) if J.size)
+
+
+def _time_invariant_result(lin, method, n_modes, w, tol) -> HillResult:
+    """Exponents of a time-invariant linearization (:func:`_time_invariant`): Hill's matrix is
+    block diagonal, every block the QEP λ²M + λ(D − J̄_v) + (K − J̄_q) shifted by inω, so the
+    exponents are the finite eigenvalues of that one n-DOF QEP (the copy n = 0 — what the
+    centre rule selects) — exact, at the cost of one block. Same DOFs (all, or the
+    Craig–Bampton basis) as the Hill solve it replaces; H = 0 in the result."""
+    Md, Dd, Kd, pos = _block_matrices(lin, method, n_modes)
+    Dd, Kd = np.array(Dd, float), np.array(Kd, float)
+    if len(pos):
+        Kd[np.ix_(pos, pos)] -= lin["Ju"].mean(axis=-1)
+        Dd[np.ix_(pos, pos)] -= lin["Jv"].mean(axis=-1)
+    dMd = np.abs(np.diag(Md))
+    mref = dMd[dMd > 0].min() if np.any(dMd > 0) else 1.0
+    scale = np.sqrt(np.abs(np.diag(Kd)).max() / mref) + np.abs(np.diag(Dd)).max() / mref + 1.0
+    ex, _, _ = _solve_qep(None, Dd, Kd, scale, np.asarray(Md), vectors=False)
+    ex = ex[np.argsort(-ex.real, kind="stable")]
+    if tol is None:
+        tol = 1e-7 * (w if w > 0 else 1.0)
+    mr = float(ex.real.max()) if ex.size else -np.inf
+    return HillResult(exponents=ex, stable=bool(mr < tol), max_real=mr, tol=float(tol),
+                      eigenvalues=ex.copy(), centroid=np.zeros(ex.size),
+                      weight0=np.ones(ex.size), selected=np.arange(ex.size), omega=w, H=0,
+                      method=method, selection="time-invariant",
+                      n_modes=n_modes if method == "craig_bampton" else 0)
 
 
 def _state_size(M) -> int:
