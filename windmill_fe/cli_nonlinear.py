@@ -13,10 +13,10 @@ runs them standalone (same arguments, same exit codes: 0 success, 2 bad model or
 ``--param`` is ``speed`` (values with units: '3000rpm', '50Hz', rad/s by default) or
 ``ELEMENT.KEY`` for a parameter of a nonlinear element (e.g. ``rub.mu``; the speed is then
 ``--speed`` or the model's reference speed). Shooting runs on a Craig–Bampton reduction of
-models with more than SHOOTING_REDUCE_ABOVE_DOFS DOFs (``--modes``). ``--json`` prints :meth:`Branch.to_dict` plus the
-model name: stable keys ``points`` [{parameter, amplitudes {output: max radial amplitude},
-stable, residual_norm, …}] and ``events`` [{kind: fold | branch_point | stability_change,
-parameter, …}]. ``search`` runs :func:`windmill_fe.solvers.search.multi_start` at one speed and
+models with more than SHOOTING_REDUCE_ABOVE_DOFS DOFs (``--modes``). ``--json`` prints
+:meth:`Branch.to_dict` plus the model name and ``coordinates``: stable keys ``points``
+[{parameter, amplitudes {output: max radial amplitude}, stable, residual_norm, …}] and
+``events`` [{kind: fold | branch_point | stability_change, parameter, …}]. ``search`` runs :func:`windmill_fe.solvers.search.multi_start` at one speed and
 prints the distinct solutions (JSON: ``solutions`` [{amplitudes, stable, residual_norm, count}]).
 """
 from __future__ import annotations

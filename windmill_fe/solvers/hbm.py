@@ -790,8 +790,10 @@ class HarmonicBalance:
 
     def newton(self, lam, y0=None, tol: float | None = None, max_iter: int | None = None):
         """Damped Newton (:func:`windmill_fe.solvers.newton.damped_newton`) at fixed λ:
-        (y, iterations, ‖R‖∞). Converged when ‖R‖∞ ≤ tol (scaled units), or within 100 tol at
-        the residual's rounding floor; raises ConvergenceError otherwise."""
+        (y, iterations, ‖R‖∞), from ``y0`` or else from the linear response and, when that
+        fails, from :meth:`fallback_guess` (the end of a Newton homotopy). Converged when
+        ‖R‖∞ ≤ tol (scaled units), or within 100 tol at the residual's rounding floor; raises
+        ConvergenceError otherwise."""
         lam = float(lam)
         where = f"{self.parameter.name} = {lam:.10g}"
 
@@ -830,7 +832,8 @@ class HarmonicBalance:
 
     def solve(self, lam, y0=None, *, stability: bool = True, tol: float | None = None,
               max_iter: int | None = None, **hill_options) -> PeriodicSolution:
-        """Newton solve at λ from ``y0`` (default: the linear response) → PeriodicSolution.
+        """Newton solve at λ from ``y0`` (default: the linear response, then the Newton
+        homotopy from it, :meth:`newton`) → PeriodicSolution.
         Raises :class:`windmill_fe.ConvergenceError` if ‖R‖∞ does not reach ``tol``.
         ``pack(solution.harmonics)`` gives the unknowns y back (e.g. to restart)."""
         y, it, ninf = self.newton(lam, y0, tol, max_iter)
