@@ -72,9 +72,9 @@ def test_linear_system_exponents_are_its_eigenvalues(gamma_m):
     """Without contact (gap 100) the selected exponents are the eigenvalues of
     λ²M + λ(C + ΩG) + K (to 1e-8; observed ~1e-14: the Hill matrix is block diagonal and each
     block's eigenvalues are λ_j − inω exactly) — and by default (no explicit basis) they come
-    from that one block directly (the time-invariant shortcut, to 1e-10). Massless stator (γ_m = 0): the generalized
-    eigenproblem drops the infinite eigenvalues and keeps the 2·2 + 2 finite ones (first-order
-    stator DOFs). The 'imag' rule returns the copies λ_j + imω of smallest |Im| that the
+    from that one block directly (the time-invariant shortcut, to 1e-10). Massless stator
+    (γ_m = 0): the generalized eigenproblem drops the infinite eigenvalues and keeps the
+    2·2 + 2 finite ones (first-order stator DOFs). The 'imag' rule returns the copies λ_j + imω of smallest |Im| that the
     truncation holds instead: the same real parts, but not the eigenvalues whenever
     |Im λ_j| > ω/2."""
     prob = jeffcott(gamma_m=gamma_m, h=100.0)

@@ -16,8 +16,9 @@ runs them standalone (same arguments, same exit codes: 0 success, 2 bad model or
 models with more than SHOOTING_REDUCE_ABOVE_DOFS DOFs (``--modes``). ``--json`` prints
 :meth:`Branch.to_dict` plus the model name and ``coordinates``: stable keys ``points``
 [{parameter, amplitudes {output: max radial amplitude}, stable, residual_norm, …}] and
-``events`` [{kind: fold | branch_point | stability_change, parameter, …}]. ``search`` runs :func:`windmill_fe.solvers.search.multi_start` at one speed and
-prints the distinct solutions (JSON: ``solutions`` [{amplitudes, stable, residual_norm, count}]).
+``events`` [{kind: fold | branch_point | stability_change, parameter, …}]. ``search`` runs
+:func:`windmill_fe.solvers.search.multi_start` at one speed and prints the distinct solutions
+(JSON: ``solutions`` [{amplitudes, stable, residual_norm, count}]).
 """
 from __future__ import annotations
 
