@@ -74,9 +74,9 @@ def test_linear_system_exponents_are_its_eigenvalues(gamma_m):
     block's eigenvalues are λ_j − inω exactly) — and by default (no explicit basis) they come
     from that one block directly (the time-invariant shortcut, to 1e-10). Massless stator
     (γ_m = 0): the generalized eigenproblem drops the infinite eigenvalues and keeps the
-    2·2 + 2 finite ones (first-order stator DOFs). The 'imag' rule returns the copies λ_j + imω of smallest |Im| that the
-    truncation holds instead: the same real parts, but not the eigenvalues whenever
-    |Im λ_j| > ω/2."""
+    2·2 + 2 finite ones (first-order stator DOFs). The 'imag' rule returns the copies
+    λ_j + imω of smallest |Im| that the truncation holds instead: the same real parts, but
+    not the eigenvalues whenever |Im λ_j| > ω/2."""
     prob = jeffcott(gamma_m=gamma_m, h=100.0)
     for W in (0.3, 1.0, 2.5):
         hb = HarmonicBalance(prob, 4)
