@@ -383,3 +383,18 @@ def test_solution_state_at_is_the_closed_form_unbalance_response():
                                    atol=1e-10 * abs(r[0]))
     q0, v0 = sol.state_at(0.0)
     assert q0.shape == (4,) and np.abs(q0 - sol.q[:, 0]).max() < 1e-14
+
+
+def test_automatic_length_scale_is_the_same_condensed_or_full():
+    """Without a declared clearance (bladed_disc_casing: the tip gap is geometry) the length
+    scale is the largest linear response amplitude on the nonlinear DOFs at the reference
+    speed — the same for the condensed and the full formulation (the condensed one used to
+    index its condensed response with physical DOF numbers, fail, and fall back to 1 m:
+    a tolerance 760 × looser than the full form's)."""
+    prob = NonlinearProblem(wf.assemble(wf.load_model("bladed_disc_casing")), speed=150.0)
+    cond = HarmonicBalance(prob, 3, condensed=True)
+    full = HarmonicBalance(prob, 3, condensed=False)
+    Y = full._linear_response(150.0)
+    assert cond.length_scale == pytest.approx(full.length_scale, rel=1e-12)
+    assert full.length_scale == pytest.approx(np.abs(Y[:, prob.nl_index]).max(), rel=1e-12)
+    assert 1e-3 < cond.length_scale < 2e-3
