@@ -357,7 +357,7 @@ class HarmonicBalance:
         try:
             Y = self._linear_response(self.speed)
             amp = np.abs(Y[:, self._nl_u]).max() if self.n_nl else np.abs(Y).max()
-        except Exception:  # singular static stiffness etc.: fall back to 1
+        except (np.linalg.LinAlgError, RuntimeError):  # singular static stiffness: 1
             amp = 0.0
         return (float(amp) if amp > 0 else 1.0), kref
 
