@@ -181,10 +181,11 @@ def test_duffing_rotor_folds_agree_between_hbm_and_shooting(duffing_shooting_bra
 
 def test_classical_duffing_one_harmonic_response():
     """f = −k₃u³ on uy only: HBM with the fundamental alone solves exactly the one-harmonic
-    equation (1 − Ω² + ¾k₃a²)² + (cΩ)² = (meΩ²/a)²."""
+    equation (1 − Ω² + ¾k₃a²)² + (cΩ)² = (meΩ²/a)² (to 1e-9: points accepted at ‖R‖₂ ≤ 1e-12
+    here; the default 2e-10 allows ~2e-9 in that equation)."""
     prob, _ = duffing_problem(radial=False, k3=4.0 / 3.0)
     hb = HarmonicBalance(prob, harmonics=[1])
-    br = continue_branch(hb, 0.5, 2.0, progress=False, stability=False)
+    br = continue_branch(hb, 0.5, 2.0, progress=False, stability=False, tol=1e-12)
     X = np.array([hb.harmonics_of(y, lam)[0, 0] for y, lam in zip(br.states, br.parameters)])
     ay = np.abs(X)
     w = br.parameters ** 2

@@ -536,8 +536,9 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     y0
         Start guess at λ0 (default ``formulation.initial_guess(lam0)``); solved by Newton first.
     ds, ds_min, ds_max
-        Initial, smallest and largest arclength steps in scaled variables (defaults: 1/100,
-        1e-6 and 1/10 of |λ1 − λ0|/lam_scale).
+        Initial, smallest and largest arclength steps in scaled variables (defaults: 1/100
+        and 1e-6 of |λ1 − λ0|/lam_scale; ds_max 1/10 of the branch length estimated from
+        the first tangent, |λ1 − λ0| / (lam_scale |dμ/ds|), at most that of 10 |λ1 − λ0|).
     target_iterations
         Corrector iterations the step control aims at (seed: q ≈ 4–6).
     max_iterations
@@ -576,6 +577,7 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     span = abs(lam1 - lam0) / lam_scale
     ds = 0.01 * span if ds is None else float(ds)
     ds_min = 1e-6 * span if ds_min is None else float(ds_min)
+    ds_max_given = ds_max is not None
     ds_max = 0.1 * span if ds_max is None else float(ds_max)
     ds = min(max(ds, ds_min), ds_max)
     max_it = 2 * target_iterations + 2 if max_iterations is None else int(max_iterations)
@@ -602,6 +604,11 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     if t[-1] * direction < 0:
         t = -t
         det = _det_sign(tr.bordered(A, t))
+    if not ds_max_given:
+        # ~10 points along the branch's length, estimated from the first tangent as
+        # span / |dμ/ds| (a steep start, e.g. deep in contact, needs more arclength than the
+        # span of λ alone), at most 10 × span
+        ds_max = 0.1 * span / max(abs(float(t[-1])), 0.1)
     first = _Point(z, t, det, float(np.linalg.norm(R)), info["iterations"], 0.0)
 
     recs: list[dict] = []
