@@ -179,6 +179,23 @@ def test_duffing_rotor_folds_agree_between_hbm_and_shooting(duffing_shooting_bra
     np.testing.assert_allclose(fs, fh, rtol=1e-7)
 
 
+def test_a_steep_start_deep_in_contact_takes_tens_of_points_not_hundreds():
+    """The shipped Table 4.1 model over Ω 1.2 → 1.3, HBM H = 1 (exact for the circular rub):
+    the start (Newton homotopy from the linear response) is deep in contact, where the
+    amplitude grows 17× faster than Ω; the default largest step is a tenth of the branch
+    length estimated from that first tangent (with a tenth of the Ω span, as before: 331
+    points), so the branch takes < 60 points, each the algebraic equilibrium's (2.21–2.24)
+    to 1e-8."""
+    from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
+    prob = NonlinearProblem(assemble(load_model("jeffcott_4dof")), speed=1.2)
+    br = continue_branch(HarmonicBalance(prob, 1), 1.2, 1.3, progress=False, stability=False)
+    assert br.status == "completed" and 10 < br.n_points < 60
+    jp = JeffcottParameters.from_problem(prob)
+    for W, a in zip(br.parameters, br.amplitude("rotor")):
+        ref = [abs(e.rotor) for e in forward_whirl(jp, W) if e.in_contact]
+        assert min(abs(r - a) for r in ref) < 1e-8 * a
+
+
 def test_classical_duffing_one_harmonic_response():
     """f = −k₃u³ on uy only: HBM with the fundamental alone solves exactly the one-harmonic
     equation (1 − Ω² + ¾k₃a²)² + (cΩ)² = (meΩ²/a)² (to 1e-9: points accepted at ‖R‖₂ ≤ 1e-12
