@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from windmill_fe.errors import ConvergenceError
-from windmill_fe.solvers.newton import damped_newton
+from windmill_fe.solvers.newton import damped_newton, first_converged
 
 
 class Counted:
@@ -58,3 +58,31 @@ def test_round_off_floor_accepts_only_within_a_hundred_tolerances():
     with pytest.raises(ConvergenceError):
         damped_newton(ev, lambda y: ev(y)[0], [1.0], tol=1e-11, norm=np.inf,
                       roundoff_floor=lambda y: 1e-8, max_iter=0)
+
+
+def test_first_converged_tries_the_starts_in_turn_and_names_every_failure():
+    """Starts in order: one that cannot be built (ConvergenceError) is skipped, one whose
+    Newton fails (budget 1 from far away) is recorded, the next converging start's root is
+    returned — √2 to 1e-12. When all fail, the error names each start and its reason; an
+    unexpected error while building a start that is not best-effort propagates."""
+    c = Counted()
+
+    def run(y0, budget):
+        return damped_newton(c.evaluate, c.residual, y0, tol=1e-12, max_iter=budget)
+
+    def cannot():
+        raise ConvergenceError("no homotopy path", "test")
+
+    y, _, _ = first_converged([("a", cannot, 40, False), ("b", lambda: [50.0, 1.0], 1, False),
+                               ("c", lambda: [1.0, 1.0], 40, False)], run, "here")
+    assert abs(y[0] - np.sqrt(2)) < 1e-12
+    with pytest.raises(ConvergenceError) as exc:
+        first_converged([("a", cannot, 40, False), ("b", lambda: [50.0, 1.0], 1, False)], run,
+                        "here")
+    assert exc.value.where == "here"
+    assert "no start from a (no homotopy path)" in exc.value.why
+    assert "from b: Newton did not converge in 1 iterations" in exc.value.why
+    with pytest.raises(KeyError):
+        first_converged([("a", lambda: {}["x"], 40, False)], run, "here")
+    with pytest.raises(ConvergenceError, match="no start from a"):
+        first_converged([("a", lambda: {}["x"], 40, True)], run, "here")

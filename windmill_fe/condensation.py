@@ -74,10 +74,10 @@ class SlaveOperator:
     """Z_ss(ω) = K_ss − ω² M_ss + iω (C_ss + Ω G_ss) of the linear (slave) DOFs of an FE model,
     for fast repeated factorization. The slave DOFs are in a reverse Cuthill–McKee order
     (:func:`band_order`); a beam/FE mesh is then narrowly banded (kl = ku = 7 on the rig
-    meshes) and M, C, G, K are stored once in LAPACK band layout, so that Z_ss(ω_k) is assembled in band storage by in-place vector operations and
-    factorized by LAPACK's band LU (zgbtrf; dgbtrf for the static harmonic, once for all
-    speeds) — on the 1602-slave rig mesh ~0.2 ms instead of SuperLU's ~3 ms per complex
-    factorization. A wider band (kl + ku > ``eigensolvers.BAND_MAX``) falls back to SuperLU on
+    meshes) and M, C, G, K are stored once in LAPACK band layout, so that Z_ss(ω_k) is
+    assembled in band storage by in-place vector operations and factorized by LAPACK's band
+    LU (zgbtrf; dgbtrf for the static harmonic, once for all speeds) — on the 1602-slave rig
+    mesh ~0.2 ms instead of SuperLU's ~3 ms per complex factorization. A wider band (kl + ku > ``eigensolvers.BAND_MAX``) falls back to SuperLU on
     the aligned union sparsity pattern."""
 
     def __init__(self, Mss, Css, Gss, Kss):

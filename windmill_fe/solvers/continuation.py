@@ -67,7 +67,7 @@ import scipy.sparse.linalg as spla
 from ..errors import ConvergenceError
 from ..results import Result
 from .branch_events import critical_multiplier, detect_events, spectral_radius, split_minor_folds
-from .newton import damped_newton
+from .newton import damped_newton, first_converged
 
 __all__ = ["continue_branch", "solve_point", "newton_homotopy", "Branch",
            "ContinuationWarning"]
@@ -181,29 +181,18 @@ def solve_point(formulation, lam: float, y0=None, *, tol: float | None = None,
 
     if y0 is not None:
         return newton(y0)
-    starts = [("the initial guess", formulation.initial_guess)]
     fallback = getattr(formulation, "fallback_guess", None)
-    if fallback is not None:
-        second = ("the fallback guess", fallback)
-        starts = [second] + starts if getattr(formulation, "fallback_first", False) else \
-            starts + [second]
+    if fallback is None:
+        return first_converged([("the initial guess", lambda: formulation.initial_guess(lam),
+                                 max_iter, False)], newton, where)
     cap = getattr(formulation, "first_start_iterations", None)
-    failures = []
-    for k, (name, guess) in enumerate(starts):
-        budget = max_iter if cap is None or k == len(starts) - 1 else min(max_iter, cap)
-        if guess is fallback:
-            try:
-                start = guess(lam)
-            except Exception as exc:   # best effort: a fallback that cannot be built is skipped
-                failures.append(f"no start from {name} ({exc})")
-                continue
-        else:
-            start = guess(lam)
-        try:
-            return newton(start, budget)
-        except ConvergenceError as exc:
-            failures.append(f"from {name}: {exc.why}")
-    raise ConvergenceError("; ".join(failures), where)
+    first_budget = max_iter if cap is None else min(max_iter, cap)
+    fallback_first = getattr(formulation, "fallback_first", False)
+    starts = [("the initial guess", lambda: formulation.initial_guess(lam),
+               max_iter if fallback_first else first_budget, False),
+              ("the fallback guess", lambda: fallback(lam),
+               first_budget if fallback_first else max_iter, True)]
+    return first_converged(starts[::-1] if fallback_first else starts, newton, where)
 
 
 class _NewtonHomotopy:

@@ -99,9 +99,8 @@ import scipy.sparse.linalg as spla
 
 from ..condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
                             partition_all)
-from ..errors import ConvergenceError
 from .base import Parameter, PeriodicSolution
-from .newton import damped_newton
+from .newton import damped_newton, first_converged
 
 __all__ = ["HarmonicBalance"]
 
@@ -797,29 +796,20 @@ class HarmonicBalance:
         lam = float(lam)
         where = f"{self.parameter.name} = {lam:.10g}"
 
-        def run(start):
+        def run(start, budget):
             return damped_newton(
                 lambda u: self.residual_and_jacobian(u, lam), lambda u: self.residual(u, lam),
-                start, tol=self.tol if tol is None else float(tol),
-                max_iter=self.max_iter if max_iter is None else int(max_iter), norm=np.inf,
-                roundoff_floor=lambda u: self.roundoff_floor(u, lam), where=where,
+                start, tol=self.tol if tol is None else float(tol), max_iter=budget,
+                norm=np.inf, roundoff_floor=lambda u: self.roundoff_floor(u, lam), where=where,
                 hint="a non-smooth contact law near grazing (use law smooth_linear), too few "
                      "AFT samples, or no solution nearby")
+        budget = self.max_iter if max_iter is None else int(max_iter)
         if y0 is not None:
-            return run(np.array(y0, float))
-        try:
-            return run(self.initial_guess(lam))
-        except ConvergenceError as first:
-            try:
-                start = self.fallback_guess(lam)
-            except ConvergenceError as exc:
-                raise ConvergenceError(f"from the linear response: {first.why}; {exc.why}",
-                                       where) from None
-            try:
-                return run(start)
-            except ConvergenceError as second:
-                raise ConvergenceError(f"from the linear response: {first.why}; from the "
-                                       f"homotopy's end: {second.why}", where) from None
+            return run(np.array(y0, float), budget)
+        return first_converged(
+            [("the linear response", lambda: self.initial_guess(lam), budget, False),
+             ("the homotopy's end", lambda: self.fallback_guess(lam), budget, False)],
+            run, where)
 
     def fallback_guess(self, lam) -> np.ndarray:
         """The start tried when Newton from the linear response fails (deep in a contact

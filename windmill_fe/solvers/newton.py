@@ -25,7 +25,7 @@ import scipy.sparse.linalg as spla
 
 from ..errors import ConvergenceError
 
-__all__ = ["damped_newton", "newton_step"]
+__all__ = ["damped_newton", "newton_step", "first_converged"]
 
 
 def newton_step(J, R) -> tuple[np.ndarray, bool]:
@@ -121,3 +121,28 @@ def damped_newton(evaluate: Callable, residual: Callable, y0, *, tol: float,
     raise ConvergenceError(f"Newton did not converge in {max_iter} iterations: {nm} = "
                            f"{nc:.3e} > tolerance {tol:.1e}{why}" + (f" — {hint}" if hint else ""),
                            where)
+
+
+def first_converged(starts, run: Callable, where: str):
+    """Newton from several starts in turn: ``starts`` = [(name, build, budget, best_effort)],
+    ``build()`` → y0 (a ConvergenceError from it — or any error when ``best_effort`` — skips the
+    start), ``run(y0, budget)`` → the result of a converged Newton, or ConvergenceError. Returns
+    the first converged result; otherwise raises ConvergenceError at ``where`` naming every
+    start and why it failed."""
+    failures = []
+    for name, build, budget, best_effort in starts:
+        try:
+            y0 = build()
+        except ConvergenceError as exc:
+            failures.append(f"no start from {name} ({exc.why})")
+            continue
+        except Exception as exc:   # noqa: BLE001 — a best-effort start that cannot be built
+            if not best_effort:
+                raise
+            failures.append(f"no start from {name} ({exc})")
+            continue
+        try:
+            return run(y0, budget)
+        except ConvergenceError as exc:
+            failures.append(f"from {name}: {exc.why}")
+    raise ConvergenceError("; ".join(failures), where)

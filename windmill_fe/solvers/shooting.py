@@ -18,12 +18,12 @@ g(x_ref)·(x₀ − x_ref) = 0 (a Poincaré plane through a reference point, upd
 continuation point by :meth:`Shooting.update_reference`).
 
 First-order form (:mod:`windmill_fe.solvers.state_space`). The state is x = [q; v_a]: all
-(generalized) displacements and the velocities of the DOFs with mass. DOFs whose row of M is zero (the seed's γ_m = 0 stator) are first-order
-DOFs when damped: their velocity solves D_bb v_b + D_ba v_a + K_b q = f_b(q, v) (directly when the
-forces do not depend on v_b, else by Newton) — the same form as
-:class:`windmill_fe.reduced_problem.ReducedProblem`, which may be passed instead of a NonlinearProblem
-(then the shooting runs in its modal / Craig–Bampton coordinates and the solutions are expanded to
-physical DOFs). Massless *undamped* DOFs make an algebraic system: a ValueError says so.
+(generalized) displacements and the velocities of the DOFs with mass. DOFs whose row of M is
+zero (the seed's γ_m = 0 stator) are first-order DOFs when damped: their velocity solves
+D_bb v_b + D_ba v_a + K_b q = f_b(q, v) (directly when the forces do not depend on v_b, else by
+Newton) — the same form as :class:`windmill_fe.reduced_problem.ReducedProblem`, which may be
+passed instead of a NonlinearProblem (then the shooting runs in its modal / Craig–Bampton
+coordinates and the solutions are expanded to physical DOFs). Massless *undamped* DOFs make an algebraic system: a ValueError says so.
 
 Time is normalised, τ = t/T ∈ [0, 1], so dx/dτ = T g(Tτ, x) and the spool angle is φ = 2πντ
 whatever the speed: a change of Ω changes the integrand, not the interval.
@@ -344,10 +344,8 @@ class Shooting:
                              **kw)
         return self.state_from_solution(hb.solve(lam, stability=False), lam)
 
-    def restart_guess(self, lam: float) -> np.ndarray:
-        """The continuation corrector's second start (:func:`continuation._restart`): the HBM
-        solution at λ, as :meth:`fallback_guess`."""
-        return self.fallback_guess(lam)
+    #: the continuation corrector's second start (:func:`continuation._restart`): the HBM orbit
+    restart_guess = fallback_guess
 
     def _warmup(self, kern, X, T):
         """March ``warmup_periods`` periods from the first arc start (the transient decays

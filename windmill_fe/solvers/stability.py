@@ -55,11 +55,11 @@ linearization couples n with n ± 2). Unless a basis is given, the exponents are
 in the basis H = 3ν and checked in H = 5ν (ADAPTIVE_H in engine orders, a step of 2 EO so that
 every harmonic chain grows: a circular-orbit Jacobian couples n with n ± 2ν only; without the
 factor ν a sub-harmonic formulation of a T-periodic orbit had chains that did not grow, and a
-spurious exponent of the too small basis was "confirmed"): the exponents selected at H = 3 are returned when the H = 5
-spectrum (eigenvalues only) confirms them (same count and verdict, multipliers within
-DEFAULT_CONVERGENCE_TOL = 1e-9); otherwise the default basis is solved. The eigen-solution
-costs ~(2H+1)³, so on the 4-DOF rub orbits (converged at H = 3) this is ~5–7× cheaper than
-H = 10 (tests/test_solver_speedups.py checks it against the full basis). The
+spurious exponent of the too small basis was "confirmed"): the exponents selected at H = 3 are
+returned when the H = 5 spectrum (eigenvalues only) confirms them (same count and verdict,
+multipliers within DEFAULT_CONVERGENCE_TOL = 1e-9); otherwise the default basis is solved. The
+eigen-solution costs ~(2H+1)³, so on the 4-DOF rub orbits (converged at H = 3) this is ~5–7×
+cheaper than H = 10 (tests/test_solver_speedups.py checks it against the full basis). The
 matrices are built directly in the real cos/sin basis (the HBM Jacobian's Toeplitz + Hankel
 gather plus the θ-derivative terms), never in complex form. Known limitation:
 strongly damped exponents of first-order (massless) DOFs under intermittent contact are not
@@ -454,6 +454,22 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
         return _hill(lin, H, nb, w, method, n_modes, selection, tol)
 
 
+def _stability_tol(tol, w) -> float:
+    """``tol``, or the default 1e-7 ω (module doc)."""
+    return float(tol) if tol is not None else 1e-7 * (w if w > 0 else 1.0)
+
+
+def _all_exponents_result(ex, w, tol, method, selection, n_modes=0) -> HillResult:
+    """A HillResult whose every exponent is physical (no copies to select: one block, or
+    logarithms of Floquet multipliers), sorted by decreasing real part."""
+    ex = ex[np.argsort(-ex.real, kind="stable")]
+    tol = _stability_tol(tol, w)
+    mr = float(ex.real.max()) if ex.size else -np.inf
+    return HillResult(exponents=ex, stable=bool(mr < tol), max_real=mr, tol=tol,
+                      eigenvalues=ex.copy(), centroid=np.zeros(ex.size),
+                      weight0=np.ones(ex.size), selected=np.arange(ex.size), omega=w, H=0,
+                      method=method, selection=selection, n_modes=n_modes)
+
 
 def _time_invariant(lin) -> bool:
     """Is the linearization along the orbit time-invariant — the element Jacobians constant
@@ -483,15 +499,8 @@ def _time_invariant_result(lin, method, n_modes, w, tol) -> HillResult:
     mref = dMd[dMd > 0].min() if np.any(dMd > 0) else 1.0
     scale = np.sqrt(np.abs(np.diag(Kd)).max() / mref) + np.abs(np.diag(Dd)).max() / mref + 1.0
     ex, _, _ = _solve_qep(None, Dd, Kd, scale, np.asarray(Md), vectors=False)
-    ex = ex[np.argsort(-ex.real, kind="stable")]
-    if tol is None:
-        tol = 1e-7 * (w if w > 0 else 1.0)
-    mr = float(ex.real.max()) if ex.size else -np.inf
-    return HillResult(exponents=ex, stable=bool(mr < tol), max_real=mr, tol=float(tol),
-                      eigenvalues=ex.copy(), centroid=np.zeros(ex.size),
-                      weight0=np.ones(ex.size), selected=np.arange(ex.size), omega=w, H=0,
-                      method=method, selection="time-invariant",
-                      n_modes=n_modes if method == "craig_bampton" else 0)
+    return _all_exponents_result(ex, w, tol, method, "time-invariant",
+                                 n_modes if method == "craig_bampton" else 0)
 
 
 def _state_size(M) -> int:
@@ -510,9 +519,10 @@ def monodromy_stability(formulation, y, lam, *, steps: int = MONODROMY_STEPS,
     T = 2πν/Ω), the first-order Jacobian A(t) = ∂g/∂x of x' = g(t, x), x = [q; v_a] (massless
     damped DOFs eliminated as in shooting, :mod:`windmill_fe.solvers.state_space`) evaluated
     there in batches (of at most MONODROMY_CHUNK_ENTRIES Jacobian entries), and
-    Φ(T) = Π exp(Ω_i) with 4th-order Magnus steps Ω_i = h/6 (A_0 + 4 A_½ + A_1) + h²/12 [A_1, A_0]
-    (batched expm, each batch's product by pairwise reduction). Returns a :class:`HillResult` with ``method='monodromy'``, the exponents
-    λ = log(μ)/T (principal branch; equal to Hill's modulo iω) and H = 0; stable iff
+    Φ(T) = Π exp(Ω_i) with 4th-order Magnus steps
+    Ω_i = h/6 (A_0 + 4 A_½ + A_1) + h²/12 [A_1, A_0] (batched expm, each batch's product by
+    pairwise reduction). Returns a :class:`HillResult` with ``method='monodromy'``, the
+    exponents λ = log(μ)/T (principal branch; equal to Hill's modulo iω) and H = 0; stable iff
     max Re λ < ``tol`` (default 1e-7 ω, as Hill)."""
     from .state_space import StateSpace, evaluate_batch
     speed = formulation.speed_of(lam)
@@ -545,15 +555,7 @@ def monodromy_stability(formulation, y, lam, *, steps: int = MONODROMY_STEPS,
     mu = np.linalg.eigvals(Phi)
     with np.errstate(divide="ignore"):
         ex = np.log(mu.astype(complex)) / T
-    order = np.argsort(-ex.real, kind="stable")
-    ex = ex[order]
-    if tol is None:
-        tol = 1e-7 * w
-    mr = float(ex.real.max()) if ex.size else -np.inf
-    return HillResult(exponents=ex, stable=bool(mr < tol), max_real=mr, tol=float(tol),
-                      eigenvalues=ex.copy(), centroid=np.zeros(ex.size),
-                      weight0=np.ones(ex.size), selected=np.arange(ex.size), omega=w, H=0,
-                      method="monodromy", selection="none")
+    return _all_exponents_result(ex, w, tol, "monodromy", "none")
 
 
 def _confirmed(small: HillResult, lam_big: np.ndarray, nb_big: int, tol: float) -> bool:
@@ -667,10 +669,9 @@ def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=Tr
     ex = lam_all[idx]
     order = np.argsort(-ex.real, kind="stable")
     ex, idx = ex[order], idx[order]
-    if tol is None:
-        tol = 1e-7 * (w if w > 0 else 1.0)
+    tol = _stability_tol(tol, w)
     mr = float(ex.real.max()) if ex.size else -np.inf
-    return HillResult(exponents=ex, stable=bool(mr < tol), max_real=mr, tol=float(tol),
+    return HillResult(exponents=ex, stable=bool(mr < tol), max_real=mr, tol=tol,
                       eigenvalues=lam_all, centroid=centroid, weight0=w0, selected=idx,
                       omega=w, H=H, method=method, selection=selection,
                       n_modes=n_modes if method == "craig_bampton" else 0)
