@@ -158,42 +158,49 @@ def cmd_response(args):
 
 def cmd_run(args):
     """The main job: model summary, natural frequencies, critical speeds, Campbell and
-    unbalance plots (and result files) into the output folder."""
+    unbalance plots (and result files) into the output folder. Every file is written
+    atomically and ``manifest.json`` last (windmill_fe/io/runfolder.py): an old folder's
+    manifest and outputs are removed first, an interrupted run is marked "interrupted"."""
+    from .io.atomic import save_figure, write_text
+    from .io.runfolder import RunFolder
     from .linear import campbell, modal, unbalance_response
     model, system = _load(args)
     out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
-    lines = [f"windmill_fe run: model {model.name} ({model.source})",
-             f"  {len(model.nodes)} nodes, {len(model.elements)} elements, {system.n} DOFs, "
-             f"spools: {', '.join(f'{s.name} (x{s.speed_ratio:g})' for s in model.spools.values()) or 'none'}"]
-    modes0 = modal(system, speed=0.0, n_modes=args.modes)
-    lines.append("  natural frequencies at standstill [Hz]: "
-                 + ", ".join(f"{f:.4g}" for f in modes0.frequency_hz))
-    modes0.save(out / "modes_0.npz")
     speeds = _default_speeds(model)
-    camp = campbell(system, speeds, n_modes=args.modes, engine_orders=(1.0, 0.5))
-    camp.save(out / "campbell.npz")
-    camp.plot().savefig(out / "campbell.png", dpi=120)
-    lines.append("  critical speeds:")
-    for c in _critical_rows(camp):
-        lines.append(f"    mode {c['mode'] + 1}  {c['engine_order']:g}x  {c['speed_rpm']:.1f} rpm "
-                     f"({c['speed_rad_s']:.4g} rad/s, {c['whirl']})")
-    if system.unbalances:
-        resp = unbalance_response(system, np.linspace(speeds[0], speeds[-1], 201))
-        resp.save(out / "unbalance.npz")
-        resp.plot().savefig(out / "unbalance.png", dpi=120)
-        for name in resp.output_names:
-            amp = np.asarray(resp.amplitude(name))
-            k = int(np.argmax(amp))
-            lines.append(f"  unbalance response {name}: peak {amp[k]:.4g} m at "
-                         f"{resp.speeds[k] * 30 / np.pi:.1f} rpm" if amp[k] > 0 else
-                         f"  unbalance response {name}: not excited (no linear coupling to the "
-                         "unbalance)")
-    from .cli_render import run_outputs  # mode-shape renders and a contact animation
-    lines += run_outputs(model, system, modes0, out)
-    summary = out / "summary.txt"
-    summary.write_text("\n".join(lines) + "\n")
-    lines.append(f"  results in {out}/: summary.txt, campbell.png, unbalance.png, *.npz")
+    settings = {"modes": args.modes, "overrides": list(args.set or []),
+                "speeds_rad_s": {"start": speeds[0], "stop": speeds[-1], "n": len(speeds)},
+                "engine_orders": [1.0, 0.5]}
+    with RunFolder(out, model, settings):
+        lines = [f"windmill_fe run: model {model.name} ({model.source})",
+                 f"  {len(model.nodes)} nodes, {len(model.elements)} elements, {system.n} DOFs, "
+                 f"spools: {', '.join(f'{s.name} (x{s.speed_ratio:g})' for s in model.spools.values()) or 'none'}"]
+        modes0 = modal(system, speed=0.0, n_modes=args.modes)
+        lines.append("  natural frequencies at standstill [Hz]: "
+                     + ", ".join(f"{f:.4g}" for f in modes0.frequency_hz))
+        modes0.save(out / "modes_0.npz", model=model)
+        camp = campbell(system, speeds, n_modes=args.modes, engine_orders=(1.0, 0.5))
+        camp.save(out / "campbell.npz", model=model)
+        save_figure(camp.plot(), out / "campbell.png", dpi=120)
+        lines.append("  critical speeds:")
+        for c in _critical_rows(camp):
+            lines.append(f"    mode {c['mode'] + 1}  {c['engine_order']:g}x  {c['speed_rpm']:.1f} rpm "
+                         f"({c['speed_rad_s']:.4g} rad/s, {c['whirl']})")
+        if system.unbalances:
+            resp = unbalance_response(system, np.linspace(speeds[0], speeds[-1], 201))
+            resp.save(out / "unbalance.npz", model=model)
+            save_figure(resp.plot(), out / "unbalance.png", dpi=120)
+            for name in resp.output_names:
+                amp = np.asarray(resp.amplitude(name))
+                k = int(np.argmax(amp))
+                lines.append(f"  unbalance response {name}: peak {amp[k]:.4g} m at "
+                             f"{resp.speeds[k] * 30 / np.pi:.1f} rpm" if amp[k] > 0 else
+                             f"  unbalance response {name}: not excited (no linear coupling to the "
+                             "unbalance)")
+        from .cli_render import run_outputs  # mode-shape renders and a contact animation
+        lines += run_outputs(model, system, modes0, out)
+        write_text(out / "summary.txt", "\n".join(lines) + "\n")
+    lines.append(f"  results in {out}/: summary.txt, campbell.png, unbalance.png, *.npz, "
+                 "manifest.json")
     print("\n".join(lines))
 
 

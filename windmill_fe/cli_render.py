@@ -257,7 +257,7 @@ def _contact_animation(model, system, nonlinear, out) -> str:
     # Jacobians of the contact forces dominate) at the same amplitude within 1 %
     th = integrate(problem, n_revolutions=6, samples_per_rev=16, method="RK45",
                    reduced=n_modes, progress=False)
-    th.save(out / "contact_time.npz")
+    th.save(out / "contact_time.npz", model=model)
     if not th.success:
         return (f"  contact animation: not written, the time integration stopped "
                 f"({th.message})")

@@ -50,3 +50,14 @@ class ConvergenceError(RuntimeError):
     def __init__(self, why: str, where: str = ""):
         self.why, self.where = why, where
         super().__init__(f"{where}: {why}" if where else why)
+
+
+class ResultFileError(ModelError):
+    """A result file (``.npz`` written by ``Result.save``) that cannot be read: missing,
+    truncated, corrupted, forged, of another type or too large. ``path`` names the file; the
+    message says what is wrong. A :class:`ModelError` (bad input: exit 2 in the CLI)."""
+
+    def __init__(self, path, why: str):
+        self.path, self.why = str(path), why
+        self.problems = [Problem(why, file=str(path))]
+        ValueError.__init__(self, f"{path}: {why}")

@@ -140,3 +140,55 @@ class Model:
         if spool is None:
             return 0.0
         return self.spools[spool].speed_ratio
+
+
+# ----------------------------------------------------------------------------- content hash
+
+def _canonical(value):
+    """A JSON-ready canonical form of a model value: dicts with sorted string keys, floats by
+    their shortest round-trip repr (``float.hex`` would also do), arrays as nested lists,
+    dataclasses (Material, Node, ...) as their fields, elements as type, name, spool, group
+    and params."""
+    from dataclasses import fields as dc_fields, is_dataclass
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        return repr(v) if not np.isfinite(v) else v
+    if isinstance(value, complex):
+        return [_canonical(value.real), _canonical(value.imag)]
+    if isinstance(value, np.ndarray):
+        return _canonical(value.tolist())
+    if isinstance(value, dict):
+        return [[_canonical(k), _canonical(v)]
+                for k, v in sorted(value.items(), key=lambda kv: repr(kv[0]))]
+    if isinstance(value, (list, tuple, set, frozenset)):
+        items = sorted(value, key=repr) if isinstance(value, (set, frozenset)) else value
+        return [_canonical(v) for v in items]
+    if is_dataclass(value) and not isinstance(value, type):
+        return {"__class__": type(value).__name__,
+                **{f.name: _canonical(getattr(value, f.name)) for f in dc_fields(value)
+                   if f.compare}}
+    if hasattr(value, "params") and hasattr(value, "type_name"):  # an element
+        return {"type": value.type_name or type(value).__name__, "class": type(value).__name__,
+                "name": value.name, "spool": value.spool, "group": value.group,
+                "params": _canonical(value.params)}
+    return repr(value)
+
+
+def model_hash(model: Model) -> str:
+    """A stable content hash of ``model``: the hex SHA-256 of a canonical JSON of its nodes,
+    materials, elements (type, name, spool, params), spools, constraints, excitation, outputs,
+    speeds, analysis and modal damping. Independent of the file it came from, its description
+    and of dict order; equal for two loads of the same model, different after any change of a
+    value that enters the equations (e.g. a ``--set`` override). Results record it so that a
+    result is not used with another model."""
+    import hashlib
+    import json
+    doc = {f: _canonical(getattr(model, f)) for f in (
+        "nodes", "materials", "elements", "spools", "constraints", "unbalances", "forces",
+        "gravity", "outputs", "reference_speed", "speed_range", "analysis", "modal_damping")}
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()

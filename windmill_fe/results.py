@@ -22,11 +22,16 @@ q(t) = Re(φ e^{λt}). A harmonic amplitude X means x(t) = Re(X e^{iωt}).
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field, fields
+import os
+import zipfile
+import zlib
+from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any, ClassVar, Sequence
 
 import numpy as np
+
+from .errors import ResultFileError
 
 FORMAT = "windmill_fe.result"
 FORMAT_VERSION = 1
@@ -85,8 +90,25 @@ class Result:
         _TYPES[cls.__name__] = cls
 
     # ------------------------------------------------------------------ save / load
-    def save(self, path) -> Path:
-        """Write the result to ``path`` (an ``.npz`` archive, used exactly as given)."""
+    #: fields stored as text arrays (numpy unicode); every other array field must be numeric
+    _text_arrays: ClassVar[tuple[str, ...]] = ()
+    #: sha256 content hash of the model the result was computed on
+    #: (:func:`windmill_fe.model.model_hash`), None if unknown; saved and loaded with the file
+    model_hash: ClassVar[str | None] = None
+    #: windmill_fe version that wrote a loaded result (None for a result not read from a file)
+    package_version: ClassVar[str | None] = None
+
+    def save(self, path, *, model=None) -> Path:
+        """Write the result to ``path`` (an ``.npz`` archive, used exactly as given), atomically:
+        the archive is written to a temporary file in the same folder and renamed onto
+        ``path`` when complete (:func:`windmill_fe.io.atomic.atomic_path`), so ``path`` is
+        never left truncated. With ``model``, the result first records
+        ``model_hash(model)``. The metadata declare every array's dtype and shape (checked
+        on load before any array is read) and record the model hash and package version."""
+        from .io.atomic import atomic_open
+        if model is not None:
+            from .model import model_hash
+            self.model_hash = model_hash(model)
         path = Path(path)
         arrays, meta = {}, {}
         for f in fields(self):
@@ -100,44 +122,79 @@ class Result:
                 meta[f.name] = _to_json(v)
         doc = {"format": FORMAT, "format_version": FORMAT_VERSION,
                "type": type(self).__name__, "package_version": _package_version(),
+               "model_hash": self.model_hash,
+               "arrays": {k: [a.dtype.str, list(a.shape)] for k, a in arrays.items()},
                "fields": meta}
         text = json.dumps(doc, allow_nan=True)
         arrays["__meta__"] = np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
-        with open(path, "wb") as fh:
+        with atomic_open(path, "wb") as fh:
             np.savez(fh, **arrays)
         return path
 
     @classmethod
     def load(cls, path):
         """Read a result written by :meth:`save`. ``Result.load`` (or :func:`load_result`)
-        returns whatever type is stored; ``Modes.load`` insists on a Modes file."""
+        returns whatever type is stored; ``Modes.load`` insists on a Modes file. A file that
+        is missing, truncated, corrupted, forged, too large (:data:`MAX_RESULT_BYTES`) or of
+        another type raises :class:`~windmill_fe.errors.ResultFileError` (a ValueError)
+        naming the file and what is wrong; nothing is allocated beyond what the archive's
+        metadata declare."""
         doc, arrays = _read(path)
         name = doc["type"]
         if name not in _TYPES:  # result types defined by the solver modules register on import
             import importlib
             for mod in ("windmill_fe.solvers.base", "windmill_fe.solvers.time",
                         "windmill_fe.solvers.continuation", "windmill_fe.solvers.search",
-                        "windmill_fe.updating.measured", "windmill_fe.updating.extraction"):
+                        "windmill_fe.updating.measured", "windmill_fe.updating.extraction",
+                        "windmill_fe.updating.update"):
                 try:
                     importlib.import_module(mod)
                 except ImportError:
                     pass
         if name not in _TYPES:
-            raise ValueError(f"{path}: unknown result type {name!r}; known: {', '.join(_TYPES)}")
+            raise ResultFileError(path, f"unknown result type {name!r}; known: "
+                                        f"{', '.join(_TYPES)}")
         kind = _TYPES[name]
         if cls is not Result and not issubclass(kind, cls):
-            raise ValueError(f"{path} holds a {name} result, not a {cls.__name__}")
+            raise ResultFileError(path, f"holds a {name} result, not a {cls.__name__}")
         kw = {}
         meta = doc["fields"]
         for f in fields(kind):
             if f.name in kind._arrays:
                 key = "a_" + f.name
-                kw[f.name] = arrays[key] if key in arrays else meta.get(f.name)
+                if key in arrays:
+                    a = arrays[key]
+                    text = f.name in kind._text_arrays
+                    if a.size and not (a.dtype.kind == "U" if text else
+                                       a.dtype.kind in "biufc"):
+                        raise ResultFileError(path, f"field {f.name!r}: expected "
+                                              f"{'text' if text else 'numbers'}, found an "
+                                              f"array of dtype {a.dtype}")
+                    kw[f.name] = a
+                else:
+                    kw[f.name] = meta.get(f.name)
             elif f.name in meta:
                 v = meta[f.name]
                 dec = kind._decode.get(f.name)
-                kw[f.name] = dec(v) if (dec is not None and v is not None) else v
-        return kind(**kw)
+                try:
+                    kw[f.name] = dec(v) if (dec is not None and v is not None) else v
+                except (TypeError, ValueError, KeyError, AttributeError, IndexError) as exc:
+                    raise ResultFileError(path, f"field {f.name!r} is malformed "
+                                          f"({type(exc).__name__}: {exc})") from None
+        missing = [f.name for f in fields(kind) if f.name not in kw
+                   and f.default is MISSING and f.default_factory is MISSING]
+        if missing:
+            raise ResultFileError(path, f"the {name} result lacks the field"
+                                  f"{'s' * (len(missing) > 1)} {', '.join(missing)}")
+        try:
+            out = kind(**kw)
+        except (TypeError, ValueError, KeyError, AttributeError, IndexError) as exc:
+            raise ResultFileError(path, f"malformed {name} result "
+                                  f"({type(exc).__name__}: {exc})") from None
+        h, v = doc.get("model_hash"), doc.get("package_version")
+        out.model_hash = h if isinstance(h, str) else None
+        out.package_version = v if isinstance(v, str) else None
+        return out
 
     # ------------------------------------------------------------------ equality
     def __eq__(self, other):
@@ -156,22 +213,164 @@ def _package_version() -> str:
         return "unknown"
 
 
+#: largest total uncompressed size [bytes] of a result file's arrays that load reads; the
+#: environment variable WINDMILL_MAX_RESULT_BYTES overrides it
+MAX_RESULT_BYTES = 4 * 2**30
+#: largest ``__meta__`` JSON document [bytes]
+MAX_META_BYTES = 64 * 2**20
+#: largest uncompressed / compressed size ratio of a deflated member (a zip bomb is ~1000)
+MAX_COMPRESSION_RATIO = 100
+
+
+def _max_result_bytes() -> int:
+    text = os.environ.get("WINDMILL_MAX_RESULT_BYTES")
+    try:
+        return int(float(text)) if text else MAX_RESULT_BYTES
+    except ValueError:
+        return MAX_RESULT_BYTES
+
+
+def _npy_header(fh):
+    """(shape, fortran_order, dtype, header bytes) of an open .npy member, reading only its
+    header (numpy's own parser, refusing object dtypes)."""
+    fmt = np.lib.format
+    version = fmt.read_magic(fh)
+    if version == (1, 0):
+        shape, fortran, dtype = fmt.read_array_header_1_0(fh, max_header_size=10000)
+    elif version in ((2, 0), (3, 0)):
+        shape, fortran, dtype = fmt.read_array_header_2_0(fh, max_header_size=10000)
+    else:
+        raise ValueError(f"unsupported .npy version {version}")
+    return shape, fortran, dtype, fh.tell()
+
+
 def _read(path):
+    """(metadata document, {name: array}) of a result file, checked before any array is read:
+    every member an .npy whose header (dtype × shape) accounts exactly for the member's size
+    in the zip directory and matches the metadata's declaration, no object dtypes, the total
+    below :data:`MAX_RESULT_BYTES`, no zip bomb. Every failure is a ResultFileError."""
     path = Path(path)
     try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"{path}: not a windmill_fe result file ({exc})") from None
-    if "__meta__" not in arrays:
-        raise ValueError(f"{path}: not a windmill_fe result file (no __meta__ entry)")
-    doc = json.loads(arrays.pop("__meta__").tobytes().decode("utf-8"))
-    if doc.get("format") != FORMAT:
-        raise ValueError(f"{path}: format {doc.get('format')!r} is not {FORMAT!r}")
-    if int(doc.get("format_version", 0)) > FORMAT_VERSION:
-        raise ValueError(f"{path}: result format version {doc['format_version']} is newer than "
-                         f"this windmill_fe reads ({FORMAT_VERSION}); upgrade windmill_fe")
+        zf = zipfile.ZipFile(path)
+    except FileNotFoundError:
+        raise ResultFileError(path, "result file not found") from None
+    except IsADirectoryError:
+        raise ResultFileError(path, "is a directory, not a result file") from None
+    except (zipfile.BadZipFile, EOFError, ValueError) as exc:
+        raise ResultFileError(path, f"not a windmill_fe result file: not a valid .npz archive "
+                                    f"({exc or type(exc).__name__}; truncated or "
+                                    "corrupted?)") from None
+    except OSError as exc:
+        raise ResultFileError(path, f"cannot read the result file: "
+                                    f"{exc.strerror or exc}") from None
+    member = None
+    try:
+        with zf:
+            infos = {}
+            for info in zf.infolist():
+                if not info.filename.endswith(".npy") or info.filename in infos:
+                    raise ResultFileError(path, f"not a windmill_fe result file: unexpected "
+                                                f"archive member {info.filename!r}")
+                infos[info.filename] = info
+            if "__meta__.npy" not in infos:
+                raise ResultFileError(path, "not a windmill_fe result file (no __meta__ entry)")
+            limit = _max_result_bytes()
+            total = sum(i.file_size for i in infos.values())
+            if total > limit:
+                raise ResultFileError(path, f"the archive declares {total} bytes of arrays, more "
+                                            f"than the limit of {limit} bytes "
+                                            "(WINDMILL_MAX_RESULT_BYTES)")
+            for info in infos.values():
+                if (info.compress_type != zipfile.ZIP_STORED and info.file_size >
+                        MAX_COMPRESSION_RATIO * max(info.compress_size, 1) + 2**20):
+                    raise ResultFileError(path, f"member {info.filename!r} expands "
+                                          f"{info.compress_size} to {info.file_size} bytes "
+                                          "(a zip bomb?); refused")
+            headers = {}
+            for fn, info in infos.items():
+                member = fn
+                with zf.open(info) as fh:
+                    shape, fortran, dtype, head = _npy_header(fh)
+                if dtype.hasobject:
+                    raise ResultFileError(path, f"member {fn!r} holds Python objects "
+                                                "(pickles are not read)")
+                nbytes = int(np.prod(shape, dtype=object)) * dtype.itemsize
+                if nbytes != info.file_size - head:
+                    raise ResultFileError(path, f"member {fn!r}: its header declares a "
+                                          f"{dtype} array of shape {shape} ({nbytes} bytes) but "
+                                          f"the archive holds {info.file_size - head} bytes "
+                                          "(truncated or forged)")
+                headers[fn[:-4]] = (dtype, shape)
+            dtype, shape = headers["__meta__"]
+            if dtype != np.uint8 or len(shape) != 1 or shape[0] > MAX_META_BYTES:
+                raise ResultFileError(path, f"__meta__ must be UTF-8 bytes (at most "
+                                            f"{MAX_META_BYTES}), found {dtype} {shape}")
+            member = "__meta__.npy"
+            with zf.open(infos[member]) as fh:
+                raw = np.lib.format.read_array(fh, allow_pickle=False)
+            doc = _meta_document(path, raw)
+            declared = doc.get("arrays")
+            if declared is not None:
+                _check_declared(path, declared, headers)
+            arrays = {}
+            for fn, info in infos.items():
+                if fn == "__meta__.npy":
+                    continue
+                member = fn
+                with zf.open(info) as fh:
+                    arrays[fn[:-4]] = np.lib.format.read_array(fh, allow_pickle=False)
+    except ResultFileError:
+        raise
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, TypeError, KeyError,
+            zlib.error, NotImplementedError, RuntimeError, MemoryError) as exc:
+        where = f" (member {member!r})" if member else ""
+        raise ResultFileError(path, f"corrupted result file{where}: {type(exc).__name__}: "
+                                    f"{exc}") from None
     return doc, arrays
+
+
+def _meta_document(path, raw) -> dict:
+    """The checked ``__meta__`` JSON document of a result file."""
+    try:
+        doc = json.loads(raw.tobytes().decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise ResultFileError(path, f"the __meta__ entry is not UTF-8 JSON ({exc})") from None
+    if not isinstance(doc, dict):
+        raise ResultFileError(path, "not a windmill_fe result file (__meta__ is not a JSON "
+                                    "object)")
+    if doc.get("format") != FORMAT:
+        raise ResultFileError(path, f"format {doc.get('format')!r} is not {FORMAT!r}")
+    version = doc.get("format_version", 0)
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise ResultFileError(path, f"format_version must be an integer, found {version!r}")
+    if version > FORMAT_VERSION:
+        raise ResultFileError(path, f"result format version {version} is newer than this "
+                                    f"windmill_fe reads ({FORMAT_VERSION}); upgrade windmill_fe")
+    if not isinstance(doc.get("type"), str):
+        raise ResultFileError(path, "the metadata name no result type")
+    if not isinstance(doc.get("fields"), dict):
+        raise ResultFileError(path, "the metadata hold no fields mapping")
+    return doc
+
+
+def _check_declared(path, declared, headers) -> None:
+    """The arrays the metadata declare (name -> [dtype, shape]) are the archive's."""
+    if not isinstance(declared, dict):
+        raise ResultFileError(path, "the metadata's arrays entry is not a mapping")
+    have = {k for k in headers if k != "__meta__"}
+    if set(declared) != have:
+        diff = sorted(set(declared) ^ have)
+        raise ResultFileError(path, f"the archive's arrays differ from those the metadata "
+                                    f"declare ({', '.join(diff)})")
+    for name, spec in declared.items():
+        dtype, shape = headers[name]
+        try:
+            ok = np.dtype(spec[0]) == dtype and tuple(spec[1]) == tuple(shape)
+        except (TypeError, ValueError, IndexError, KeyError):
+            ok = False
+        if not ok:
+            raise ResultFileError(path, f"array {name!r}: the metadata declare {spec!r}, the "
+                                        f"archive holds {dtype.str} {list(shape)}")
 
 
 def load_result(path) -> Result:
@@ -329,6 +528,7 @@ class Campbell(Result):
     critical_speeds: list = field(default_factory=list)
 
     _arrays: ClassVar = ("speeds", "eigenvalues", "whirl", "mac")
+    _text_arrays: ClassVar = ("whirl",)
 
     @property
     def n_modes(self) -> int:

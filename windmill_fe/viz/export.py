@@ -113,11 +113,15 @@ def read_xdmf(filename):
 
 
 def _write(mesh, path, ext):
+    """Write ``mesh`` to ``path`` (.vtu or XML .xdmf, one self-contained file) atomically."""
     import meshio
-    if ext == ".vtu":
-        meshio.write(path, mesh, file_format="vtu", binary=True)
-    else:
-        _write_xdmf(path, mesh)
+
+    from ..io.atomic import atomic_path
+    with atomic_path(path) as tmp:
+        if ext == ".vtu":
+            meshio.write(tmp, mesh, file_format="vtu", binary=True)
+        else:
+            _write_xdmf(tmp, mesh)
     return path
 
 
@@ -177,7 +181,8 @@ def export_response(result, model, filename, system=None) -> Path:
     labels, t, q = response_states(result, system)
     mesh = model_mesh(model)
     per_node = nodal(model, labels, q)                                  # (n, 6, n_t)
-    with meshio.xdmf.TimeSeriesWriter(path, data_format="XML") as w:
+    from ..io.atomic import atomic_path
+    with atomic_path(path) as tmp, meshio.xdmf.TimeSeriesWriter(tmp, data_format="XML") as w:
         w.write_points_cells(mesh.points, _xdmf_cells(mesh))
         for j, tj in enumerate(t):
             w.write_data(float(tj), point_data={

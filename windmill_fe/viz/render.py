@@ -149,38 +149,44 @@ def write_frames(frames, filenames, fps: float) -> list[Path]:
         filenames = [filenames]
     if not fps > 0:
         raise ValueError(f"fps must be > 0 (got {fps})")
+    from ..io.atomic import atomic_path
     out = []
     for fn in filenames:
         path = Path(fn)
         ext = path.suffix.lower()
-        if ext == ".gif":
-            from PIL import Image
-            imgs = [Image.fromarray(np.ascontiguousarray(f)) for f in frames]
-            imgs[0].save(path, save_all=True, append_images=imgs[1:],
-                         duration=int(round(1000.0 / fps)), loop=0, optimize=False,
-                         disposal=1)
-        elif ext in (".mp4", ".m4v", ".mov"):
-            import imageio_ffmpeg
-            h, w = frames[0].shape[:2]
-            we, he = w - w % 2, h - h % 2  # yuv420p needs even sizes
-            writer = imageio_ffmpeg.write_frames(str(path), (we, he), fps=float(fps),
-                                                 codec="libx264", macro_block_size=1,
-                                                 quality=7, ffmpeg_log_level="error")
-            writer.send(None)
-            for f in frames:
-                writer.send(np.ascontiguousarray(f[:he, :we, :3]))
-            writer.close()
-        else:
+        if ext not in (".gif", ".mp4", ".m4v", ".mov"):
             raise ValueError(f"{path}: unknown animation format {ext!r} (expected .gif or "
                              ".mp4)")
+        with atomic_path(path) as tmp:  # never a half-written animation
+            if ext == ".gif":
+                from PIL import Image
+                imgs = [Image.fromarray(np.ascontiguousarray(f)) for f in frames]
+                imgs[0].save(tmp, format="GIF", save_all=True, append_images=imgs[1:],
+                             duration=int(round(1000.0 / fps)), loop=0, optimize=False,
+                             disposal=1)
+            else:
+                import imageio_ffmpeg
+                h, w = frames[0].shape[:2]
+                we, he = w - w % 2, h - h % 2  # yuv420p needs even sizes
+                writer = imageio_ffmpeg.write_frames(str(tmp), (we, he), fps=float(fps),
+                                                     codec="libx264", macro_block_size=1,
+                                                     quality=7, ffmpeg_log_level="error")
+                writer.send(None)
+                for f in frames:
+                    writer.send(np.ascontiguousarray(f[:he, :we, :3]))
+                writer.close()
         out.append(path)
     return out
 
 
 def save_png(img, filename) -> Path:
+    """Write an RGB image (h, w, 3) uint8 to the PNG ``filename`` atomically."""
     from PIL import Image
+
+    from ..io.atomic import atomic_path
     path = Path(filename)
-    Image.fromarray(np.ascontiguousarray(img)).save(path)
+    with atomic_path(path) as tmp:
+        Image.fromarray(np.ascontiguousarray(img)).save(tmp, format="PNG")
     return path
 
 
