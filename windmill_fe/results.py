@@ -171,8 +171,8 @@ class Result:
                                               f"{'text' if text else 'numbers'}, found an "
                                               f"array of dtype {a.dtype}")
                     kw[f.name] = a
-                else:
-                    kw[f.name] = meta.get(f.name)
+                elif f.name in meta:  # an array field saved as None
+                    kw[f.name] = meta[f.name]
             elif f.name in meta:
                 v = meta[f.name]
                 dec = kind._decode.get(f.name)
