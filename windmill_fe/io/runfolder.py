@@ -4,9 +4,9 @@ A run folder is complete only if its ``manifest.json`` says ``"status": "complet
 manifest is written LAST, atomically, and lists every file of the run (name, bytes, sha256),
 the model (name, source, :func:`~windmill_fe.model.model_hash`), the package version and the
 settings. On start, :class:`RunFolder` first removes the old manifest (so an old folder is never
-mistaken for a complete run of the new model), then the files the old manifest listed, the
-fixed output names of a run and the temporary files of killed writers, and writes a
-``"running"`` manifest naming the new model. A run that is interrupted (KeyboardInterrupt:
+mistaken for a complete run of the new model) and the old ``summary.txt``, writes a
+``"running"`` manifest naming the new model, then removes the files the old manifest listed,
+the fixed output names of a run and the temporary files of killed writers. A run that is interrupted (KeyboardInterrupt:
 Ctrl-C, SIGTERM) or fails ends with the manifest ``"interrupted"`` / ``"failed"`` listing the
 files written so far; a run killed outright (SIGKILL) leaves ``"running"``. Every file itself is
 written atomically (:mod:`.atomic`), so each one present is complete.
@@ -69,13 +69,16 @@ class RunFolder:
         self.version = __version__
         self.started = _now()
         self.folder.mkdir(parents=True, exist_ok=True)
-        self._invalidate_old()
+        old = read_manifest(self.folder)
+        # first the old manifest (the folder no longer claims to be complete), then the old
+        # report, then a "running" manifest naming the new model, then the old outputs
+        (self.folder / MANIFEST).unlink(missing_ok=True)
+        (self.folder / "summary.txt").unlink(missing_ok=True)
         self.write("running", "the run has started; files are incomplete until status is "
                               "complete")
+        self._remove_old_outputs(old)
 
-    def _invalidate_old(self) -> None:
-        old = read_manifest(self.folder)
-        (self.folder / MANIFEST).unlink(missing_ok=True)  # first: the folder is no longer "complete"
+    def _remove_old_outputs(self, old: dict | None) -> None:
         names = set()
         if old is not None:
             for entry in old.get("files", []) or []:
