@@ -115,7 +115,8 @@ class LinearSystem:
         if not self._speed_elements:
             return None
         ctx = AssemblyContext(self._ctx.coords, self._ctx.spool_ratio, float(speed))
-        parts = _assemble_elements(self._speed_elements, ctx, self.dof_map, self.spool_ratio)
+        parts = _assemble_elements(self._speed_elements, ctx, self.dof_map, self.spool_ratio,
+                                   self.model)
         return parts
 
     def matrices_at(self, speed: float = 0.0):
@@ -186,8 +187,50 @@ class LinearSystem:
 
 # ------------------------------------------------------------------------------- assembly
 
-def _assemble_elements(elements, ctx, dof_map: DofMap, spool_ratio) -> dict:
-    """Sum the matrices of ``elements`` into sparse (n, n) matrices: one COO pass per kind."""
+#: magnitudes an element matrix entry may have (SI): beyond, the squares and ratios the solvers
+#: form (ω² = K/M, K − ω²M) under- or overflow float64 -- an input such as an outer diameter of
+#: 1e-100 m (I = πd⁴/64 underflows to 0) or E = 1e300 Pa, refused at assembly with its place
+MATRIX_ENTRY_RANGE = (1e-150, 1e150)
+
+
+def _implausible(bm: BatchMatrices) -> str | None:
+    """Why the matrices of a batch cannot be used (non-finite or out-of-range entries), or None."""
+    lo, hi = MATRIX_ENTRY_RANGE
+    for name in ("M", "C", "K", "G"):
+        m = getattr(bm, name)
+        if m is None:
+            continue
+        a = np.abs(np.asarray(m, float))
+        if not np.isfinite(a).all():
+            return f"its {name} matrix has non-finite entries (an input overflows)"
+        nz = a[a != 0]
+        if nz.size and (nz.min() < lo or nz.max() > hi):
+            x = nz.min() if nz.min() < lo else nz.max()
+            return (f"its {name} matrix has an entry of magnitude {x:.3g}, outside "
+                    f"[{lo:g}, {hi:g}]: an input value under- or overflows (a section, "
+                    "modulus, density, length or coefficient far outside physical values)")
+    return None
+
+
+def _check_batches(cls, els, bms, ctx, model) -> None:
+    """ModelError locating every element of ``els`` whose matrices are implausible."""
+    if all(_implausible(bm) is None for bm in bms):
+        return
+    problems = []
+    for el in els:  # only on the error path: find the culprits one by one
+        why = next((w for bm in cls.matrices_batch([el], ctx) if (w := _implausible(bm))), None)
+        if why is None:
+            continue
+        msg = f"element {el.name!r} ({el.type_name}): {why}"
+        path = getattr(el, "yaml_path", None) or "elements"
+        problems.append(model.problem(path, msg) if model is not None else msg)
+    raise ModelError(problems or [f"{cls.__name__} matrices are not finite or out of range"])
+
+
+def _assemble_elements(elements, ctx, dof_map: DofMap, spool_ratio, model=None) -> dict:
+    """Sum the matrices of ``elements`` into sparse (n, n) matrices: one COO pass per kind.
+    Matrices with non-finite or out-of-range entries (:data:`MATRIX_ENTRY_RANGE`) raise a
+    ModelError located at the element (via ``model``)."""
     rows = defaultdict(list)
     cols = defaultdict(list)
     vals = defaultdict(list)
@@ -195,7 +238,10 @@ def _assemble_elements(elements, ctx, dof_map: DofMap, spool_ratio) -> dict:
     for el in elements:
         by_class[(type(el), el.spool)].append(el)
     for (cls, spool), els in by_class.items():
-        for bm in cls.matrices_batch(els, ctx):
+        with np.errstate(over="ignore", under="ignore", invalid="ignore", divide="ignore"):
+            bms = cls.matrices_batch(els, ctx)  # overflows are reported below, located
+            _check_batches(cls, els, bms, ctx, model)
+        for bm in bms:
             _scatter(bm, dof_map, spool, rows, cols, vals)
     n = dof_map.n
     out = {}
@@ -255,7 +301,7 @@ def assemble(model: Model) -> LinearSystem:
     linear = [e for e in model.elements if not is_nonlinear(e)]  # contact elements add forces
     const = [e for e in linear if not getattr(e, "speed_dependent", False)]
     speedy = [e for e in linear if getattr(e, "speed_dependent", False)]
-    parts = _assemble_elements(const, ctx, dof_map, spool_ratio)
+    parts = _assemble_elements(const, ctx, dof_map, spool_ratio, model)
     G = {key[1]: mat for key, mat in parts.items() if isinstance(key, tuple)}
     system = LinearSystem(dof_map, parts["M"], parts["C"], parts["K"], G, spool_ratio,
                           model=model, _speed_elements=speedy, _ctx=ctx)

@@ -145,36 +145,26 @@ class Model:
 # ----------------------------------------------------------------------------- content hash
 
 def _canonical(value):
-    """A JSON-ready canonical form of a model value: dicts with sorted string keys, floats by
-    their shortest round-trip repr (``float.hex`` would also do), arrays as nested lists,
-    dataclasses (Material, Node, ...) as their fields, elements as type, name, spool, group
-    and params."""
+    """JSON form of a value ``json`` cannot write itself (the ``default`` hook of
+    :func:`model_hash`): numpy arrays and scalars as lists / numbers, dataclasses (Material,
+    Output, ...) as their class name and compared fields, sets sorted, elements as type,
+    class, name, spool, group and params, anything else by its repr."""
     from dataclasses import fields as dc_fields, is_dataclass
-    if value is None or isinstance(value, (bool, str)):
-        return value
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        v = float(value)
-        return repr(v) if not np.isfinite(v) else v
-    if isinstance(value, complex):
-        return [_canonical(value.real), _canonical(value.imag)]
     if isinstance(value, np.ndarray):
-        return _canonical(value.tolist())
-    if isinstance(value, dict):
-        return [[_canonical(k), _canonical(v)]
-                for k, v in sorted(value.items(), key=lambda kv: repr(kv[0]))]
-    if isinstance(value, (list, tuple, set, frozenset)):
-        items = sorted(value, key=repr) if isinstance(value, (set, frozenset)) else value
-        return [_canonical(v) for v in items]
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, complex):
+        return [value.real, value.imag]
     if is_dataclass(value) and not isinstance(value, type):
         return {"__class__": type(value).__name__,
-                **{f.name: _canonical(getattr(value, f.name)) for f in dc_fields(value)
-                   if f.compare}}
+                **{f.name: getattr(value, f.name) for f in dc_fields(value) if f.compare}}
+    if isinstance(value, (set, frozenset)):
+        return sorted(value, key=repr)
     if hasattr(value, "params") and hasattr(value, "type_name"):  # an element
         return {"type": value.type_name or type(value).__name__, "class": type(value).__name__,
                 "name": value.name, "spool": value.spool, "group": value.group,
-                "params": _canonical(value.params)}
+                "params": value.params}
     return repr(value)
 
 
@@ -187,8 +177,10 @@ def model_hash(model: Model) -> str:
     result is not used with another model."""
     import hashlib
     import json
-    doc = {f: _canonical(getattr(model, f)) for f in (
-        "nodes", "materials", "elements", "spools", "constraints", "unbalances", "forces",
+    doc = {f: getattr(model, f) for f in (
+        "materials", "elements", "spools", "constraints", "unbalances", "forces",
         "gravity", "outputs", "reference_speed", "speed_range", "analysis", "modal_damping")}
-    text = json.dumps(doc, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    doc["nodes"] = [(int(i), n.xyz) for i, n in sorted(model.nodes.items())]
+    # floats are written by their shortest round-trip repr (exact); NaN/inf as NaN/Infinity
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"), default=_canonical)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()

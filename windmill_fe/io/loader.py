@@ -9,7 +9,6 @@ rather than reported again.
 """
 from __future__ import annotations
 
-import copy
 import difflib
 from importlib import resources
 from pathlib import Path
@@ -25,7 +24,7 @@ from ..model import (DOF_NAMES, Material, ModalDamping, ModalRatio, Model, Nodal
 from .mesh import MeshError, read_mesh
 from .overrides import apply_overrides, parse_override
 from .units import describe
-from .values import ValueReader, _a, _hint, _ranges
+from .values import MAX_COUNT, ValueReader, _a, _hint, _ranges
 from .yamlnodes import INVALID, LocatedProblem, Locator, compose_located, format_path
 
 TOP_KEYS = ("name", "description", "reference_speed", "speed_range", "materials", "nodes",
@@ -217,7 +216,7 @@ class _Reader(ValueReader):
             self.bad_materials.add(name)  # until proven good
             with self.guard(p):
                 conv = self.fields(p, entry, MATERIAL_FIELDS, f"material {name!r}")
-                if conv is None or any(v is INVALID for v in conv.values()):
+                if conv is None or INVALID in conv.values():
                     continue
                 if conv["nu"] is None and conv["G"] is None:
                     self.error(p, f"material {name!r} needs nu or G (or both)")
@@ -276,17 +275,26 @@ class _Reader(ValueReader):
                 self.mesh_nodes(sub, entry["mesh"])
         conv = self.fields(p, entry, NODE_FIELDS, "a node entry",
                            extra=("line", "mesh"))
-        if conv is None or any(v is INVALID for v in conv.values()):
+        if conv is None or INVALID in conv.values():
+            return False
+        if not self.node_ids_in_range(p + ("id",), conv["id"]):
             return False
         return self.add_nodes(p, [conv["id"]], [(conv["x"], conv["y"], conv["z"])])
 
     def line_nodes(self, p, value) -> bool:
         conv = self.fields(p, value, LINE_FIELDS, "a line of nodes")
-        if conv is None or any(v is INVALID for v in conv.values()):
+        if conv is None or INVALID in conv.values():
             return False
         n = conv["count"]
         if n < 2:
             self.error(p + ("count",), f"expected a count >= 2, found {n}")
+            return False
+        if n > MAX_COUNT:
+            self.error(p + ("count",), f"expected a count of at most {MAX_COUNT} nodes per line "
+                       f"(the limit of generated nodes), found {n}; import large meshes from a "
+                       "mesh file")
+            return False
+        if not self.node_ids_in_range(p + ("first_id",), conv["first_id"], n):
             return False
         xyz = np.linspace(conv["start"], conv["end"], n)
         return self.add_nodes(p, [conv["first_id"] + k for k in range(n)],
@@ -294,7 +302,7 @@ class _Reader(ValueReader):
 
     def mesh_nodes(self, p, value) -> bool:
         conv = self.fields(p, value, MESH_FIELDS, "a mesh import")
-        if conv is None or any(v is INVALID for v in conv.values()):
+        if conv is None or INVALID in conv.values():
             return False
         file = self.resolve(conv["file"])
         try:
@@ -304,6 +312,8 @@ class _Reader(ValueReader):
             self.bad_meshes.add(file)
             return False
         first = conv["first_id"]
+        if not self.node_ids_in_range(p + ("first_id",), first, max(len(mesh.points), 1)):
+            return False
         ok = self.add_nodes(p, [first + k for k in range(len(mesh.points))],
                             [tuple(float(c) for c in row) for row in mesh.points])
         if file in self.meshes:
@@ -411,13 +421,14 @@ class _Reader(ValueReader):
         spool = conv.get("spool")
         if isinstance(spool, str):
             conv["spool"] = self.spool_ref(p + ("spool",), spool)
-        if broken or node_lists is INVALID or any(v is INVALID for v in conv.values()):
+        if broken or node_lists is INVALID or INVALID in conv.values():
             return []
         params = {k: v for k, v in conv.items() if k not in COMMON_FIELDS}
         name = conv.get("name")
         out, seen = [], set()
+        shared = len(node_lists) > 1  # one entry, several elements: no shared lists
         for sub, nodes in enumerate(node_lists):
-            ps = {k: _copy_value(v) for k, v in params.items()}
+            ps = {k: _copy_value(v) for k, v in params.items()} if shared else dict(params)
             if nodes is not None:
                 ps["nodes"] = list(nodes)
             issues = self.cross_check(cls, ps)
@@ -447,8 +458,12 @@ class _Reader(ValueReader):
 
     def cross_check(self, cls, params) -> list[tuple[str, str]]:
         try:
-            issues = cls.cross_check(params) or []
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                issues = cls.cross_check(params) or []
             return [(str(k) if k is not None else "", str(m)) for k, m in issues]
+        except ArithmeticError as exc:  # an input value overflows the element's checks
+            return [("", f"its values are out of the numeric range ({type(exc).__name__} in "
+                         f"{cls.__name__}.cross_check: {exc})")]
         except Exception as exc:
             raise RuntimeError(f"{cls.__name__}.cross_check failed: {type(exc).__name__}: "
                                f"{exc}") from exc
@@ -471,11 +486,15 @@ class _Reader(ValueReader):
         """Consecutive node pairs of ``chain: {first, last}`` or ``chain: [ids]``."""
         if isinstance(value, dict):
             conv = self.fields(p, value, CHAIN_FIELDS, "a chain: {first, last}")
-            if any(v is INVALID for v in conv.values()):
+            if INVALID in conv.values():
                 return INVALID
             first, last = conv["first"], conv["last"]
             if first == last:
                 self.error(p, f"a chain needs first != last, found {first} twice")
+                return INVALID
+            if abs(last - first) + 1 > MAX_COUNT:
+                self.error(p, f"a chain of at most {MAX_COUNT} nodes (the limit of generated "
+                              f"elements), found {abs(last - first) + 1} from {first} to {last}")
                 return INVALID
             step = 1 if last > first else -1
             ids = list(range(first, last + step, step))
@@ -500,7 +519,7 @@ class _Reader(ValueReader):
     def cells(self, p, value, node_field: Field):
         """Node tuples of the cells of a mesh imported under nodes:."""
         conv = self.fields(p, value, CELLS_FIELDS, "cells: {file, cell_type}")
-        if conv is None or any(v is INVALID for v in conv.values()):
+        if conv is None or INVALID in conv.values():
             return INVALID
         file = self.resolve(conv["file"])
         if file in self.bad_meshes:
@@ -522,6 +541,13 @@ class _Reader(ValueReader):
         if node_field.length is not None and data.shape[1] != node_field.length:
             self.error(p + ("cell_type",), f"{ctype!r} cells have {data.shape[1]} nodes; this "
                        f"element type connects {node_field.length}")
+            return INVALID
+        bad = (data < 0) | (data >= len(mesh.points))
+        if bad.any():
+            row = int(np.argwhere(bad)[0][0])
+            self.error(p + ("file",), f"mesh file {conv['file']!r}: {ctype!r} cell {row} "
+                       f"refers to point {int(data[bad][0])}, the mesh has points 0 .. "
+                       f"{len(mesh.points) - 1}")
             return INVALID
         return [tuple(int(first + c) for c in row) for row in data]
 
@@ -564,7 +590,15 @@ class _Reader(ValueReader):
         for el, p, entry, expanded in self.built:
             with self.guard(p):
                 try:
-                    issues = list(el.check(ctx) or [])
+                    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                        issues = list(el.check(ctx) or [])
+                except ArithmeticError as exc:  # an input value overflows the element's checks
+                    prefix = f"element {el.name!r}: " if expanded else ""
+                    self.error(p, f"{prefix}its values are out of the numeric range "
+                                  f"({type(exc).__name__} in {type(el).__name__}.check: {exc}); "
+                                  "check the magnitudes of its sizes, coordinates and "
+                                  "coefficients")
+                    continue
                 except Exception as exc:
                     raise RuntimeError(f"{type(el).__name__}.check failed: "
                                        f"{type(exc).__name__}: {exc}") from exc
@@ -634,7 +668,7 @@ class _Reader(ValueReader):
                         continue
                     if key == "unbalance":
                         self.unbalance(p + (i,), conv)
-                    elif not any(v is INVALID for v in conv.values()):
+                    elif not INVALID in conv.values():
                         self.model.forces.append(NodalForce(conv["node"], conv["dof"],
                                                             conv["value"]))
         g = value.get("gravity")
@@ -661,7 +695,7 @@ class _Reader(ValueReader):
                 return
         elif spool is not INVALID:
             spool = self.spool_ref(p + ("spool",), spool)
-        if spool is INVALID or any(v is INVALID for v in conv.values()):
+        if spool is INVALID or INVALID in conv.values():
             return
         self.model.unbalances.append(Unbalance(conv["node"], spool, conv["me"], conv["phase"]))
 
@@ -670,7 +704,7 @@ class _Reader(ValueReader):
             p = path + (name,)
             with self.guard(p):
                 conv = self.fields(p, entry, OUTPUT_FIELDS, f"output {name!r}")
-                if conv is None or any(v is INVALID for v in conv.values()):
+                if conv is None or INVALID in conv.values():
                     continue
                 dofs = tuple(conv["dofs"])
                 if len(dofs) != 1 and dofs not in _OUTPUT_PAIRS:
@@ -736,7 +770,7 @@ class _Reader(ValueReader):
     def modal_ratio(self, p, entry):
         conv = self.fields(p, entry, MODAL_RATIO_FIELDS, "a modal damping ratio: frequency or "
                            "mode, ratio")
-        if conv is None or any(v is INVALID for v in conv.values()):
+        if conv is None or INVALID in conv.values():
             return INVALID
         given = [k for k in ("frequency", "mode") if conv[k] is not None]
         if len(given) != 1:
@@ -861,7 +895,7 @@ def load_model(path_or_text=None, overrides=None, *, text: str | None = None) ->
     if not (isinstance(tree, dict) and isinstance(tree.get("name"), str)):
         model.name = stem
     model.source = source
-    model.raw = copy.deepcopy(tree)
+    model.raw = tree  # built fresh by the converter: nothing else refers to it
     if isinstance(tree, dict) and isinstance(tree.get("description"), str):
         model.description = tree["description"]
     model.locate = _locator_function(locator)

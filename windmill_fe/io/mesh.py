@@ -48,6 +48,10 @@ def read_mesh(path: str | Path) -> MeshData:
         raise MeshError(f"mesh file {str(path)!r}: points of shape {pts.shape} (expected "
                         "(n, 1..3))")
     pts = np.hstack([pts, np.zeros((len(pts), 3 - pts.shape[1]))])
+    if not np.isfinite(pts).all():
+        row = int(np.argwhere(~np.isfinite(pts))[0][0])
+        raise MeshError(f"mesh file {str(path)!r}: point {row} has a non-finite coordinate "
+                        f"{pts[row].tolist()}")
     cells: dict[str, list[np.ndarray]] = {}
     for block in mesh.cells:
         cells.setdefault(block.type, []).append(np.asarray(block.data, dtype=np.int64))

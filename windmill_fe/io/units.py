@@ -16,6 +16,7 @@ from __future__ import annotations
 import difflib
 import math
 import re
+import sys
 
 #: kind -> marker -> (numerator, denominator): SI value = number * numerator / denominator
 UNITS: dict[str, dict[str, tuple[float, float]]] = {
@@ -88,9 +89,16 @@ def to_si(value, kind: str | None = None) -> float:
         if marker is not None:
             number = _convert(number, marker, kind, value)
         value = number
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # an integer beyond the float range
+        raise UnitError(f"expected a finite number, found an integer of {len(str(value))} "
+                        "digits") from None
     if not math.isfinite(value):
         raise UnitError(f"expected a finite number, found {value!r}")
+    if value != 0.0 and abs(value) < sys.float_info.min:
+        raise UnitError(f"expected a number of normal magnitude, found {value!r} (below "
+                        f"{sys.float_info.min:.4g}: it underflows)")
     return value
 
 

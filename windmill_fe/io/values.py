@@ -16,6 +16,15 @@ from ..model import DOF_NAMES
 from .units import UnitError, describe, to_si
 from .yamlnodes import INVALID, Locator
 
+#: node ids are integers 0 .. MAX_NODE_ID: exact in float64 (result files, exports) and far
+#: from the int64 overflow of the DOF keys node * 8 + code
+MAX_NODE_ID = 2**53 - 1
+#: the largest count a YAML model may ask for (a counted or positive integer key such as a
+#: line's ``count``, a chain's length, ``points``, ``blades``, ``modes``): generators are refused
+#: beyond it before anything is allocated
+MAX_COUNT = 1_000_000
+
+
 def _a(word: str) -> str:
     return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
 
@@ -112,7 +121,20 @@ class ValueReader:
         if check == "nonnegative" and not value >= 0:
             self.error(path, f"expected an integer >= 0, found {value}")
             return INVALID
+        if check in ("positive", "nonnegative", "count") and value > MAX_COUNT:
+            self.error(path, f"expected at most {MAX_COUNT} (the limit of counts in a model), "
+                             f"found {value}")
+            return INVALID
         return value
+
+    def node_ids_in_range(self, path, first: int, n: int = 1) -> bool:
+        """True if node ids first .. first + n - 1 are within 0 .. MAX_NODE_ID (else reported)."""
+        if first < 0 or first + n - 1 > MAX_NODE_ID:
+            what = f"node id {first}" if n == 1 else f"node ids {first} .. {first + n - 1}"
+            self.error(path, f"{what} out of range: node ids are integers from 0 to 2**53 - 1 "
+                             f"= {MAX_NODE_ID}")
+            return False
+        return True
 
     def string(self, path, value, what="a string"):
         if value is INVALID:
@@ -207,7 +229,7 @@ class ValueReader:
             if lst is INVALID:
                 return INVALID
             ids = [self.node_id(path + (j,), v) for j, v in enumerate(lst)]
-            return INVALID if any(i is INVALID for i in ids) else ids
+            return INVALID if INVALID in ids else ids
         if kind == "material":
             return self.material(path, value)
         if kind == "floats":
@@ -218,7 +240,7 @@ class ValueReader:
                 return INVALID
             out = [self.floats(path + (j,), r, f.length, f.unit, f.check, "numbers (a row)")
                    for j, r in enumerate(rows)]
-            return INVALID if any(r is INVALID for r in out) else out
+            return INVALID if INVALID in out else out
         if kind == "dofs":
             return self.dof_names(path, value, f.length)
         if kind == "mapping":
@@ -229,7 +251,7 @@ class ValueReader:
             out = {}
             for k, v in value.items():
                 out[str(k)] = self.number(path + (k,), v, f.unit, f.check)
-            return INVALID if any(v is INVALID for v in out.values()) else out
+            return INVALID if INVALID in out.values() else out
         if kind == "coef":
             if isinstance(value, list):
                 return self.floats(path, value, f.length, f.unit, f.check)
@@ -242,7 +264,7 @@ class ValueReader:
         if lst is INVALID:
             return INVALID
         out = [self.number(path + (j,), v, unit, check) for j, v in enumerate(lst)]
-        return INVALID if any(v is INVALID for v in out) else out
+        return INVALID if INVALID in out else out
 
     def fields(self, path: tuple, entry, schema: dict[str, Field], what: str,
                extra: Iterable[str] = (), not_required: Iterable[str] = ()):
@@ -272,7 +294,8 @@ class ValueReader:
                         self.error(path, f"missing required key {key!r} ({what})")
                     out[key] = INVALID
                 else:
-                    out[key] = copy.deepcopy(f.default)
+                    d = f.default
+                    out[key] = copy.deepcopy(d) if isinstance(d, (list, dict)) else d
             else:
                 out[key] = self.convert(path + (key,), f, value)
         return out

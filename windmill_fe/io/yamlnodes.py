@@ -25,7 +25,9 @@ Path = tuple  # of str (mapping keys) and int (list indices)
 INVALID = type("Invalid", (), {"__repr__": lambda self: "<invalid>",
                                "__bool__": lambda self: False})()
 
-_MAX_NODES = 1_000_000  # alias expansion guard ("billion laughs")
+#: alias expansion guard ("billion laughs"): the most values aliases may add to a document
+#: beyond the values written in it (an alias-free document of any size is not limited here)
+MAX_ALIAS_EXPANSION = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -70,17 +72,24 @@ class Locator:
         self.values: dict[Path, Loc] = {}
         self.keys: dict[Path, Loc] = {}
 
+    def _loc(self, entry) -> Loc:
+        """A stored entry as a Loc: the converter stores YAML marks (0-based), made into Locs
+        only when asked for (a Loc per value would cost time and memory on large files)."""
+        if entry is None or isinstance(entry, Loc):
+            return entry
+        return Loc(self.file, entry.line + 1, entry.column + 1)
+
     def value(self, path: Path) -> Loc:
         path = tuple(path)
         while path:
             if path in self.values:
-                return self.values[path]
+                return self._loc(self.values[path])
             path = path[:-1]
-        return self.values.get((), Loc(self.file))
+        return self._loc(self.values.get(())) or Loc(self.file)
 
     def key(self, path: Path) -> Loc:
         path = tuple(path)
-        return self.keys.get(path) or self.value(path)
+        return self._loc(self.keys.get(path)) or self.value(path)
 
     def set_label(self, path: Path, label: str) -> None:
         """Locate ``path`` and everything below it at ``label`` (a value set by an override)."""
@@ -130,6 +139,27 @@ _NODE_OF_EVENT = {yaml.ScalarEvent: yaml.ScalarNode, yaml.SequenceStartEvent: ya
 # PyYAML's YAML 1.1 float regex needs a dot and a signed exponent: "211e9" would be a string.
 _Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
 
+if yaml.__with_libyaml__:
+    class _CLoader(yaml.CSafeLoader):
+        """libyaml's C parser and composer (~10x faster than PyYAML's Python ones) with the same
+        resolver (YAML 1.2 floats) and constructors. Used only for texts in which no explicit
+        tag can occur (no '!') and that the Python reader accepts; on any error the text is
+        composed again by :class:`_Loader` so that messages are exactly the same."""
+
+        def tag_of(self, node) -> None:
+            return None
+
+    _CLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12,
+                                   list("-+0123456789."))
+else:  # pragma: no cover - PyYAML built without libyaml
+    _CLoader = None
+
+
+def _fast_loader_ok(text: str) -> bool:
+    """True if the C composer gives the same tree as :class:`_Loader` for ``text``."""
+    return (_CLoader is not None and "!" not in text and "\ufeff" not in text
+            and yaml.reader.Reader.NON_PRINTABLE.search(text) is None)
+
 
 def _mark_loc(file: str, mark) -> Loc:
     if mark is None:
@@ -137,10 +167,18 @@ def _mark_loc(file: str, mark) -> Loc:
     return Loc(file, mark.line + 1, mark.column + 1)
 
 
-def _syntax_problem(file: str, exc: yaml.YAMLError, path: Path = ()) -> Problem:
+def _syntax_problem(file: str, exc: yaml.YAMLError, path: Path = (), text: str = "") -> Problem:
     mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
     what = getattr(exc, "problem", None) or str(exc)
     ctx = getattr(exc, "context", None)
+    if isinstance(exc, yaml.reader.ReaderError):  # a character YAML does not allow
+        code = exc.character if isinstance(exc.character, int) else ord(exc.character)
+        what = (f"unacceptable character {chr(code)!r} (#x{code:04x}): control characters "
+                "are not allowed in YAML")
+        line = text.count("\n", 0, exc.position) + 1
+        column = exc.position - (text.rfind("\n", 0, exc.position) + 1) + 1
+        return LocatedProblem(f"YAML syntax error: {what}", path=format_path(path), file=file,
+                              line=line, column=column)
     msg = f"YAML syntax error: {what}"
     if ctx:
         msg += f" ({ctx})"
@@ -149,6 +187,10 @@ def _syntax_problem(file: str, exc: yaml.YAMLError, path: Path = ()) -> Problem:
     loc = _mark_loc(file, mark)
     return LocatedProblem(msg, path=format_path(path), file=loc.file, line=loc.line,
                           column=loc.column)
+
+
+_STR, _INT, _FLOAT = ("tag:yaml.org,2002:str", "tag:yaml.org,2002:int",
+                      "tag:yaml.org,2002:float")
 
 
 class _Converter:
@@ -160,19 +202,12 @@ class _Converter:
         self.base = tuple(base)
         self.problems: list[Problem] = []
         self._active: set[int] = set()
-        self._count = 0
 
     def _error(self, path: Path, msg: str, at_key: bool = False) -> None:
         self.problems.append(self.loc.problem(path, msg, at_key))
 
     def convert(self, node, path: Path):
-        self._count += 1
-        if self._count > _MAX_NODES:
-            if self._count == _MAX_NODES + 1:
-                self._error(path, f"the document expands to more than {_MAX_NODES} values "
-                                  "(aliases nested too deep)")
-            return INVALID
-        self.loc.values[path] = _mark_loc(self.loc.file, node.start_mark)
+        self.loc.values[path] = node.start_mark
         tag = self.loader.tag_of(node)
         if tag is not None:
             self._error(path, f"explicit YAML tags are not allowed, found tag {tag!r}")
@@ -191,7 +226,18 @@ class _Converter:
             self._active.discard(id(node))
 
     def _scalar(self, node, path: Path):
-        if node.tag in ("tag:yaml.org,2002:timestamp", "tag:yaml.org,2002:value"):
+        tag, text = node.tag, node.value
+        # fast paths giving exactly what SafeConstructor gives for the common scalars
+        if tag == _STR:
+            return text
+        if tag == _FLOAT and "_" not in text and ":" not in text and "n" not in text.lower():
+            try:
+                return float(text)
+            except ValueError:
+                pass
+        elif tag == _INT and text.isdigit() and (text[0] != "0" or text == "0"):
+            return int(text)
+        if tag in ("tag:yaml.org,2002:timestamp", "tag:yaml.org,2002:value"):
             return node.value  # dates and a bare '=' stay text
         try:
             return self.loader.construct_object(node, deep=True)
@@ -230,16 +276,16 @@ class _Converter:
             if key == "<<" and key_node.tag == "tag:yaml.org,2002:merge":
                 merges.append(value_node)
                 continue
-            kloc = _mark_loc(self.loc.file, key_node.start_mark)
+            kmark = key_node.start_mark
             dup = (type(key), key) if not isinstance(key, (int, float)) else ("num", key)
             if dup in seen:
-                first = seen[dup]
-                self.loc.keys[path + (key,)] = kloc
+                first = _mark_loc(self.loc.file, seen[dup])
+                self.loc.keys[path + (key,)] = kmark
                 self._error(path + (key,), f"duplicate key {key!r} (first given at line "
                             f"{first.line}, column {first.column})", at_key=True)
                 continue
-            seen[dup] = kloc
-            self.loc.keys[path + (key,)] = kloc
+            seen[dup] = kmark
+            self.loc.keys[path + (key,)] = kmark
             out[key] = self.convert(value_node, path + (key,))
         for merge in merges:  # explicit keys win over merged ones
             sources = merge.value if isinstance(merge, yaml.SequenceNode) else [merge]
@@ -256,6 +302,54 @@ class _Converter:
                     self.loc.keys[path + (key,)] = _mark_loc(self.loc.file, key_node.start_mark)
                     out[key] = self.convert(value_node, path + (key,))
         return out
+
+
+def _expanded_size(root) -> tuple[int, int]:
+    """(number of values the node tree expands to, number of distinct nodes): aliases make
+    one node appear several times; its subtree size is computed once (memoized), so a bomb is
+    measured in time proportional to the document, not to its expansion. A node that contains
+    itself counts once (the converter reports it)."""
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+
+    def size(node) -> int:
+        key = id(node)
+        if key in sizes:
+            return sizes[key]
+        if key in active or isinstance(node, yaml.ScalarNode):
+            return 1
+        active.add(key)
+        if isinstance(node, yaml.SequenceNode):
+            n = 1 + sum(size(c) for c in node.value)
+        else:
+            n = 1 + sum(size(k) + size(v) for k, v in node.value)
+        active.discard(key)
+        sizes[key] = n
+        return n
+
+    total = size(root)
+    distinct = len(sizes) + _count_scalars(root)
+    return total, distinct
+
+
+def _count_scalars(root) -> int:
+    """Distinct scalar nodes of a node tree (each node visited once)."""
+    seen: set[int] = set()
+    stack, n = [root], 0
+    while stack:
+        node = stack.pop()
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        if isinstance(node, yaml.ScalarNode):
+            n += 1
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend(node.value)
+        else:
+            for k, v in node.value:
+                stack.append(k)
+                stack.append(v)
+    return n
 
 
 def compose(text: str, file: str) -> tuple[Any, Locator]:
@@ -284,18 +378,42 @@ def _compose_into(text: str, locator: Locator, base: Path) -> tuple[Any, list[Pr
     """Compose ``text`` recording locations under ``base`` in ``locator``."""
     too_deep = LocatedProblem("the document is nested too deeply", path=format_path(base),
                               file=locator.file)
-    loader = _Loader(text)
-    try:
+    node = loader = None
+    if _fast_loader_ok(text):
+        loader = _CLoader(text)
         try:
             node = loader.get_single_node()
+        except (yaml.YAMLError, RecursionError):
+            loader = None  # composed again below for the exact message
+        finally:
+            if loader is not None:
+                loader.dispose()
+    if loader is None:
+        try:
+            loader = _Loader(text)  # the reader refuses control characters here
         except yaml.YAMLError as exc:
-            return INVALID, [_syntax_problem(locator.file, exc, base)]
-        except RecursionError:
-            return INVALID, [too_deep]
-    finally:
-        loader.dispose()
+            return INVALID, [_syntax_problem(locator.file, exc, base, text)]
+        try:
+            try:
+                node = loader.get_single_node()
+            except yaml.YAMLError as exc:
+                return INVALID, [_syntax_problem(locator.file, exc, base, text)]
+            except RecursionError:
+                return INVALID, [too_deep]
+        finally:
+            loader.dispose()
     if node is None:
         return None, []
+    try:
+        values, distinct = _expanded_size(node)
+    except RecursionError:
+        return INVALID, [too_deep]
+    if values - distinct > MAX_ALIAS_EXPANSION:
+        loc = _mark_loc(locator.file, node.start_mark)
+        return INVALID, [LocatedProblem(
+            f"aliases expand the document's {distinct} values to {values}, more than the limit "
+            f"of {MAX_ALIAS_EXPANSION} values added by aliases (an alias bomb?)",
+            path=format_path(base), file=loc.file, line=loc.line, column=loc.column)]
     conv = _Converter(loader, locator, base)
     try:
         value = conv.convert(node, base)

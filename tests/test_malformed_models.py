@@ -1,0 +1,135 @@
+"""The malformed-model corpus (tests/malformed_models.py, issue 15): every case gives a
+ModelError -- never another exception, never an "internal error" -- whose message names the
+place (YAML path or file:line:column, or the --set expression), within a few seconds, and
+``windmill check`` exits 2 on it. One test runs the whole corpus in-process."""
+from __future__ import annotations
+
+import re
+import time
+from pathlib import Path
+
+import pytest
+
+from malformed_models import BASE, CASES
+from windmill_fe import assemble, load_model
+from windmill_fe.cli import main
+from windmill_fe.errors import ModelError
+from windmill_fe.io.values import MAX_COUNT
+from windmill_fe.io.yamlnodes import MAX_ALIAS_EXPANSION
+
+_LOCATED = re.compile(r"^(?P<file>.+?):(?P<line>\d+):(?P<col>\d+): ")
+
+
+def _write_case(case, folder: Path) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, content in case.files.items():
+        p = folder / name
+        if content == "dir":
+            p.mkdir()
+        elif callable(content):
+            content(p)
+        else:
+            p.write_bytes(content)
+    path = folder / "model.yaml"
+    path.write_bytes(case.source())
+    return path
+
+
+def test_corpus_is_large_and_covers_every_category():
+    assert len(CASES) >= 150
+    assert len({c.id for c in CASES}) == len(CASES)
+    cats = {c.category for c in CASES}
+    assert cats >= {"wrong type", "missing key", "unknown key", "bad unit", "non-physical value",
+                    "underflow/overflow", "node id", "dangling node", "bad mesh file",
+                    "YAML syntax", "YAML tag", "alias", "not UTF-8", "huge generator",
+                    "bad --set"}
+    assert all(sum(c.category == k for c in CASES) >= 5 for k in cats)
+    # the base model itself is valid: each case is refused for its own mistake
+    model = load_model(text=BASE)
+    assert len(assemble(model).dofs) > 0
+
+
+def test_every_malformed_model_gives_a_located_model_error(tmp_path, capsys):
+    failures, slowest = [], (0.0, "")
+    for case in CASES:
+        path = _write_case(case, tmp_path / case.id)
+        t0 = time.perf_counter()
+        try:
+            assemble(load_model(str(path), overrides=case.overrides or None))
+            failures.append(f"{case.id}: accepted")
+            continue
+        except ModelError as exc:
+            err = exc
+        except BaseException as exc:  # noqa: BLE001 -- exactly what the corpus must not see
+            failures.append(f"{case.id}: {type(exc).__name__}: {exc}")
+            continue
+        dt = time.perf_counter() - t0
+        slowest = max(slowest, (dt, case.id))
+        msg = str(err)
+        if not any(w in msg for w in case.where.split("|")):
+            failures.append(f"{case.id}: {case.where!r} not in {msg!r}")
+        if "internal error" in msg:
+            failures.append(f"{case.id}: {msg!r}")
+        for p in err.problems:  # each problem names its file (or the --set expression)
+            text = str(p)
+            m = _LOCATED.match(text)
+            if not (text.startswith(str(path)) or text.startswith("--set ")
+                    or (m and Path(m["file"]).parent == path.parent)):
+                failures.append(f"{case.id}: problem not located in the file: {text!r}")
+        if dt > 10:  # the issue's bound is 30 s per case; in-process each takes milliseconds
+            failures.append(f"{case.id}: {dt:.1f} s")
+        # windmill check: exit 2, the message on stderr, no traceback
+        args = ["check", str(path)] + [a for o in case.overrides for a in ("--set", o)]
+        code = main(args)
+        out = capsys.readouterr()
+        if code != 2 or "Traceback" in out.err or not out.err.startswith("windmill: "):
+            failures.append(f"{case.id}: windmill check exit {code}: {out.err[:200]!r}")
+    assert not failures, f"{len(failures)} of {len(CASES)} cases:\n" + "\n".join(failures)
+    assert slowest[0] < 10, slowest
+
+
+def test_alias_free_document_beyond_a_million_values_is_not_an_alias_bomb(tmp_path):
+    """The alias guard counts values added by aliases, not every value: an explicit model with
+    more than 10**6 YAML values loads (the old guard refused it as 'aliases nested too
+    deep')."""
+    n = 210_000  # nodes of 5 values each (id, x, y, z, mapping) -> 1.05e6 values
+    lines = ["materials: {steel: {E: 2.0e11, rho: 7800.0, nu: 0.3}}", "nodes:"]
+    lines += [f"  - {{id: {i}, x: {i * 1e-3!r}, y: 0, z: 0}}" for i in range(1, n + 1)]
+    lines += ["elements:", "  - {type: timoshenko_beam, chain: {first: 1, last: 3}, "
+              "material: steel, outer_diameter: 0.01}"]
+    path = tmp_path / "big.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    model = load_model(str(path))
+    assert len(model.nodes) == n and model.nodes[n].xyz == (n * 1e-3, 0.0, 0.0)
+
+
+def test_alias_bomb_refused_before_expanding(tmp_path):
+    laughs = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{c}: &{c} [" + ", ".join([f"*{p}"] * 10) + "]\n" for p, c in zip("abcdefgh",
+                                                                          "bcdefghi"))
+    t0 = time.perf_counter()
+    with pytest.raises(ModelError, match=f"more than the limit of {MAX_ALIAS_EXPANSION}"):
+        load_model(text=laughs + "nodes: *i\nelements: []\n")
+    assert time.perf_counter() - t0 < 5  # measured, not expanded: ~1e9 values were asked for
+    # a modest use of aliases and merge keys is fine
+    m = load_model(text=BASE.replace("steel: {E: 211.0e9, rho: 7810.0, nu: 0.3}",
+                                     "steel: &s {E: 211.0e9, rho: 7810.0, nu: 0.3}\n"
+                                     "  soft: {<<: *s, E: 1.0e9}"))
+    assert m.materials["soft"].E == 1.0e9 and m.materials["soft"].rho == 7810.0
+
+
+def test_generator_limits_are_stated_and_checked_before_allocation():
+    for text, where in [
+        (BASE.replace("count: 5", f"count: {MAX_COUNT + 1}"), "nodes[0].line.count"),
+        (BASE.replace("chain: {first: 1, last: 5}", f"chain: {{first: 1, last: {MAX_COUNT + 1}}}"),
+         "elements[0].chain"),
+        (BASE.replace("modes: 6", f"modes: {MAX_COUNT + 1}"), "analysis.modes"),
+    ]:
+        with pytest.raises(ModelError, match=re.escape(where) + f".*at most {MAX_COUNT}"):
+            load_model(text=text)
+    # at the limit, a line is fine
+    m = load_model(text=BASE.replace("{id: 10, x: 0.2}", "{id: 5000, x: 0.2}").replace(
+        "node: 10", "node: 5000").replace("stator_node: 10", "stator_node: 5000").replace(
+        "count: 5", "count: 1000").replace(
+        "chain: {first: 1, last: 5}", "chain: {first: 1, last: 1000}"))
+    assert len(m.nodes) == 1001
