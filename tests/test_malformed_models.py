@@ -88,19 +88,42 @@ def test_every_malformed_model_gives_a_located_model_error(tmp_path, capsys):
     assert slowest[0] < 10, slowest
 
 
-def test_alias_free_document_beyond_a_million_values_is_not_an_alias_bomb(tmp_path):
-    """The alias guard counts values added by aliases, not every value: an explicit model with
-    more than 10**6 YAML values loads (the old guard refused it as 'aliases nested too
-    deep')."""
-    n = 210_000  # nodes of 5 values each (id, x, y, z, mapping) -> 1.05e6 values
+def _explicit_model(n_elements: int) -> str:
+    """A chain of ``n_elements`` beams written out explicitly (no line/chain generators)."""
     lines = ["materials: {steel: {E: 2.0e11, rho: 7800.0, nu: 0.3}}", "nodes:"]
-    lines += [f"  - {{id: {i}, x: {i * 1e-3!r}, y: 0, z: 0}}" for i in range(1, n + 1)]
-    lines += ["elements:", "  - {type: timoshenko_beam, chain: {first: 1, last: 3}, "
-              "material: steel, outer_diameter: 0.01}"]
+    lines += [f"  - {{id: {i}, x: {i * 1e-3!r}}}" for i in range(1, n_elements + 2)]
+    lines += ["elements:"]
+    lines += [f"  - {{type: timoshenko_beam, nodes: [{i}, {i + 1}], material: steel, "
+              "outer_diameter: 0.01}" for i in range(1, n_elements + 1)]
+    return "\n".join(lines) + "\n"
+
+
+def test_alias_guard_counts_alias_expansions_not_values(monkeypatch):
+    """The alias guard counts values added by aliases, not every value: an alias-free model
+    with more values than the limit loads (the old guard counted every value and refused a
+    valid explicit model of > 10**6 values as 'aliases nested too deep'); aliases adding more
+    than the limit are refused."""
+    import windmill_fe.io.yamlnodes as yn
+    monkeypatch.setattr(yn, "MAX_ALIAS_EXPANSION", 1000)  # the same logic, a small document
+    text = _explicit_model(1000)  # ~9000 values, no alias
+    model = load_model(text=text)
+    assert len(model.elements) == 1000 and model.nodes[1001].xyz == (1001 * 1e-3, 0.0, 0.0)
+    bomb = text + "description: &d [" + ", ".join(["0"] * 40) + "]\nanalysis: {x: [" + \
+        ", ".join(["*d"] * 30) + "]}\n"
+    with pytest.raises(ModelError, match="more than the limit of 1000 values added by aliases"):
+        load_model(text=bomb)
+
+
+@pytest.mark.slow
+def test_100k_element_explicit_yaml_loads(tmp_path):
+    """A 100 000-element explicit YAML model (12 MB, ~1.6e6 YAML values) loads and assembles.
+    Measured (benchmarks): 6.9 s CPU to load on the shared 2-core machine (the cyclic GC
+    had made it 18.6 s; the pure-Python composer 60+ s)."""
     path = tmp_path / "big.yaml"
-    path.write_text("\n".join(lines) + "\n")
+    path.write_text(_explicit_model(100_000))
     model = load_model(str(path))
-    assert len(model.nodes) == n and model.nodes[n].xyz == (n * 1e-3, 0.0, 0.0)
+    assert len(model.elements) == 100_000 and len(model.nodes) == 100_001
+    assert model.elements[-1].params["nodes"] == [100_000, 100_001]
 
 
 def test_alias_bomb_refused_before_expanding(tmp_path):

@@ -10,6 +10,8 @@ rather than reported again.
 from __future__ import annotations
 
 import difflib
+import gc
+from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -866,6 +868,25 @@ def load_model(path_or_text=None, overrides=None, *, text: str | None = None) ->
     >>> sorted(m.nodes)
     [1]
     """
+    with _gc_paused():
+        return _load_model(path_or_text, overrides, text)
+
+
+@contextmanager
+def _gc_paused():
+    """Pause Python's cyclic garbage collector: a large model is millions of small objects,
+    and the collections their allocation triggers made loading superlinear (a 100 000-element
+    YAML: 12 s of 14 s composing were collections). The loader makes no reference cycles."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
+def _load_model(path_or_text, overrides, text) -> Model:
     src, label, base_dir, source, stem = _read_source(path_or_text, text)
     reader = None
     try:

@@ -405,7 +405,7 @@ def _compose_into(text: str, locator: Locator, base: Path) -> tuple[Any, list[Pr
     if node is None:
         return None, []
     try:
-        values, distinct = _expanded_size(node)
+        values, distinct = _expanded_size(node) if "*" in text else (0, 0)  # '*': an alias
     except RecursionError:
         return INVALID, [too_deep]
     if values - distinct > MAX_ALIAS_EXPANSION:
