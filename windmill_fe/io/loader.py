@@ -828,18 +828,27 @@ def _read_source(path_or_text, text) -> tuple[str, str, Path, str | None, str]:
                 f"cannot read the model: {why}{hint}; shipped models: "
                 f"{', '.join(names) or 'none'}", file=str(p)))
         p = shipped
+    return read_text_file(p, "the model"), str(p), p.parent, str(p), p.stem
+
+
+def read_text_file(path, what: str = "the file") -> str:
+    """The UTF-8 text of ``path`` (a BOM is dropped); a ModelError naming the file (and the line
+    of the first byte that is not UTF-8) if it cannot be read or decoded. For every YAML input
+    file (models, updating parameter files)."""
+    p = Path(path)
     try:
         data = p.read_bytes()
     except OSError as exc:
-        raise ModelError(LocatedProblem(f"cannot read the model: {exc.strerror or exc}",
+        raise ModelError(LocatedProblem(f"cannot read {what}: {exc.strerror or exc}",
                                         file=str(p))) from None
     try:
-        src = data.decode("utf-8-sig")
+        return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         line = data[:exc.start].count(b"\n") + 1
+        column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
         raise ModelError(Problem(f"the file is not UTF-8 text ({exc.reason} at byte "
-                                 f"{exc.start})", file=str(p), line=line, column=1)) from None
-    return src, str(p), p.parent, str(p), p.stem
+                                 f"{exc.start}); save it as UTF-8", file=str(p), line=line,
+                                 column=column)) from None
 
 
 def load_model(path_or_text=None, overrides=None, *, text: str | None = None) -> Model:
@@ -935,4 +944,4 @@ def _locator_function(locator: Locator):
     return locate
 
 
-__all__ = ["load_model", "apply_overrides", "shipped_models", "TOP_KEYS"]
+__all__ = ["load_model", "apply_overrides", "shipped_models", "read_text_file", "TOP_KEYS"]
