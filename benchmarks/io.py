@@ -18,14 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-
-def explicit_model(n_elements: int) -> str:
-    lines = ["materials: {steel: {E: 2.0e11, rho: 7800.0, nu: 0.3}}", "nodes:"]
-    lines += [f"  - {{id: {i}, x: {i * 1e-3!r}}}" for i in range(1, n_elements + 2)]
-    lines += ["elements:"]
-    lines += [f"  - {{type: timoshenko_beam, nodes: [{i}, {i + 1}], material: steel, "
-              "outer_diameter: 0.01}" for i in range(1, n_elements + 1)]
-    return "\n".join(lines) + "\n"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from malformed_models import explicit_model  # noqa: E402  (the test corpus's generator)
 
 
 def timed(f):

@@ -600,3 +600,14 @@ def _cases() -> list[Case]:
 
 
 CASES = _cases()
+
+
+def explicit_model(n_elements: int) -> str:
+    """A valid chain of ``n_elements`` beams with every node and element written out (no
+    line/chain generators): ~10 YAML values per element (tests and benchmarks/io.py)."""
+    lines = ["materials: {steel: {E: 2.0e11, rho: 7800.0, nu: 0.3}}", "nodes:"]
+    lines += [f"  - {{id: {i}, x: {i * 1e-3!r}}}" for i in range(1, n_elements + 2)]
+    lines += ["elements:"]
+    lines += [f"  - {{type: timoshenko_beam, nodes: [{i}, {i + 1}], material: steel, "
+              "outer_diameter: 0.01}" for i in range(1, n_elements + 1)]
+    return "\n".join(lines) + "\n"

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from malformed_models import BASE, CASES
+from malformed_models import BASE, CASES, explicit_model
 from windmill_fe import assemble, load_model
 from windmill_fe.cli import main
 from windmill_fe.errors import ModelError
@@ -88,16 +88,6 @@ def test_every_malformed_model_gives_a_located_model_error(tmp_path, capsys):
     assert slowest[0] < 10, slowest
 
 
-def _explicit_model(n_elements: int) -> str:
-    """A chain of ``n_elements`` beams written out explicitly (no line/chain generators)."""
-    lines = ["materials: {steel: {E: 2.0e11, rho: 7800.0, nu: 0.3}}", "nodes:"]
-    lines += [f"  - {{id: {i}, x: {i * 1e-3!r}}}" for i in range(1, n_elements + 2)]
-    lines += ["elements:"]
-    lines += [f"  - {{type: timoshenko_beam, nodes: [{i}, {i + 1}], material: steel, "
-              "outer_diameter: 0.01}" for i in range(1, n_elements + 1)]
-    return "\n".join(lines) + "\n"
-
-
 def test_alias_guard_counts_alias_expansions_not_values(monkeypatch):
     """The alias guard counts values added by aliases, not every value: an alias-free model
     with more values than the limit loads (the old guard counted every value and refused a
@@ -105,7 +95,7 @@ def test_alias_guard_counts_alias_expansions_not_values(monkeypatch):
     than the limit are refused."""
     import windmill_fe.io.yamlnodes as yn
     monkeypatch.setattr(yn, "MAX_ALIAS_EXPANSION", 1000)  # the same logic, a small document
-    text = _explicit_model(1000)  # ~9000 values, no alias
+    text = explicit_model(1000)  # ~9000 values, no alias
     model = load_model(text=text)
     assert len(model.elements) == 1000 and model.nodes[1001].xyz == (1001 * 1e-3, 0.0, 0.0)
     bomb = text + "description: &d [" + ", ".join(["0"] * 40) + "]\nanalysis: {x: [" + \
@@ -120,7 +110,7 @@ def test_100k_element_explicit_yaml_loads(tmp_path):
     Measured (benchmarks): 6.9 s CPU to load on the shared 2-core machine (the cyclic GC
     had made it 18.6 s; the pure-Python composer 60+ s)."""
     path = tmp_path / "big.yaml"
-    path.write_text(_explicit_model(100_000))
+    path.write_text(explicit_model(100_000))
     model = load_model(str(path))
     assert len(model.elements) == 100_000 and len(model.nodes) == 100_001
     assert model.elements[-1].params["nodes"] == [100_000, 100_001]
