@@ -19,7 +19,6 @@ import pytest
 
 from windmill_fe import load_model
 from windmill_fe.cli import main
-from windmill_fe.errors import ResultFileError
 from windmill_fe.io.atomic import atomic_path, is_partial, save_figure, write_json, write_text
 from windmill_fe.io.runfolder import read_manifest
 from windmill_fe.model import model_hash
@@ -238,3 +237,18 @@ def test_run_manifest_complete_and_interrupted(tmp_path, monkeypatch):
     assert [f["name"] for f in man["files"]] == ["modes_0.npz"]
     assert not (out / "summary.txt").exists() and not (out / "campbell.npz").exists()
     assert load_result(out / "modes_0.npz").model_hash == model_hash(load_model("jeffcott_4dof"))
+
+
+def test_run_into_an_unwritable_place_is_bad_input_before_computing(tmp_path, capsys,
+                                                                     monkeypatch):
+    import windmill_fe.linear as linear
+
+    def never(*a, **k):
+        raise AssertionError("an analysis ran before the output folder was checked")
+    monkeypatch.setattr(linear, "modal", never)
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["run", "rig_shaft_free_free", "-o", str(blocker / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "cannot write the output folder" in err and str(blocker / "out") in err
+    assert blocker.read_text() == "x"

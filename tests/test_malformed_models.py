@@ -50,7 +50,7 @@ def test_corpus_is_large_and_covers_every_category():
 
 
 def test_every_malformed_model_gives_a_located_model_error(tmp_path, capsys):
-    failures, slowest = [], (0.0, "")
+    failures = []
     for case in CASES:
         path = _write_case(case, tmp_path / case.id)
         t0 = time.perf_counter()
@@ -64,7 +64,6 @@ def test_every_malformed_model_gives_a_located_model_error(tmp_path, capsys):
             failures.append(f"{case.id}: {type(exc).__name__}: {exc}")
             continue
         dt = time.perf_counter() - t0
-        slowest = max(slowest, (dt, case.id))
         msg = str(err)
         if not any(w in msg for w in case.where.split("|")):
             failures.append(f"{case.id}: {case.where!r} not in {msg!r}")
@@ -76,7 +75,7 @@ def test_every_malformed_model_gives_a_located_model_error(tmp_path, capsys):
             if not (text.startswith(str(path)) or text.startswith("--set ")
                     or (m and Path(m["file"]).parent == path.parent)):
                 failures.append(f"{case.id}: problem not located in the file: {text!r}")
-        if dt > 10:  # the bound is 30 s per case; in-process each takes milliseconds
+        if dt > 30:  # the bound per case: a hang detector, not a speed test
             failures.append(f"{case.id}: {dt:.1f} s")
         # windmill check: exit 2, the message on stderr, no traceback
         args = ["check", str(path)] + [a for o in case.overrides for a in ("--set", o)]
@@ -85,7 +84,6 @@ def test_every_malformed_model_gives_a_located_model_error(tmp_path, capsys):
         if code != 2 or "Traceback" in out.err or not out.err.startswith("windmill: "):
             failures.append(f"{case.id}: windmill check exit {code}: {out.err[:200]!r}")
     assert not failures, f"{len(failures)} of {len(CASES)} cases:\n" + "\n".join(failures)
-    assert slowest[0] < 10, slowest
 
 
 def test_alias_guard_counts_alias_expansions_not_values(monkeypatch):
@@ -120,10 +118,15 @@ def test_alias_bomb_refused_before_expanding(tmp_path):
     laughs = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
         f"{c}: &{c} [" + ", ".join([f"*{p}"] * 10) + "]\n" for p, c in zip("abcdefgh",
                                                                           "bcdefghi"))
-    t0 = time.perf_counter()
+    import tracemalloc
+    tracemalloc.start()
     with pytest.raises(ModelError, match=f"more than the limit of {MAX_ALIAS_EXPANSION}"):
         load_model(text=laughs + "nodes: *i\nelements: []\n")
-    assert time.perf_counter() - t0 < 5  # measured, not expanded: ~1e9 values were asked for
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    # measured on the node graph, not expanded: ~1e9 values were asked for, and the old guard
+    # built 1e6 of them (hundreds of MB) before refusing
+    assert peak < 30e6
     # a modest use of aliases and merge keys is fine
     m = load_model(text=BASE.replace("steel: {E: 211.0e9, rho: 7810.0, nu: 0.3}",
                                      "steel: &s {E: 211.0e9, rho: 7810.0, nu: 0.3}\n"

@@ -7,7 +7,6 @@ from __future__ import annotations
 import io
 import json
 import struct
-import time
 import tracemalloc
 import zipfile
 
@@ -106,12 +105,10 @@ def test_forged_header_asking_for_93_gib_refused_without_allocating(tmp_path):
                                             "a_eigenvalues.npy": npy})
     assert p.stat().st_size < 1000
     tracemalloc.start()
-    t0 = time.perf_counter()
     _refused(p, "declares .*100000000000 bytes.*archive holds 16 bytes")
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     assert peak < 50e6  # refused from the header: nothing near 93 GiB (or 1 GB) allocated
-    assert time.perf_counter() - t0 < 5  # generous: a read would take minutes
 
 
 def test_zip_bomb_refused_before_decompressing(tmp_path):

@@ -68,15 +68,20 @@ class RunFolder:
         self.settings = dict(settings or {})
         self.version = __version__
         self.started = _now()
-        self.folder.mkdir(parents=True, exist_ok=True)
-        old = read_manifest(self.folder)
-        # first the old manifest (the folder no longer claims to be complete), then the old
-        # report, then a "running" manifest naming the new model, then the old outputs
-        (self.folder / MANIFEST).unlink(missing_ok=True)
-        (self.folder / "summary.txt").unlink(missing_ok=True)
-        self.write("running", "the run has started; files are incomplete until status is "
-                              "complete")
-        self._remove_old_outputs(old)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            old = read_manifest(self.folder)
+            # first the old manifest (the folder no longer claims to be complete), then the
+            # old report, then a "running" manifest naming the new model, then the old outputs
+            (self.folder / MANIFEST).unlink(missing_ok=True)
+            (self.folder / "summary.txt").unlink(missing_ok=True)
+            self.write("running", "the run has started; files are incomplete until status "
+                                  "is complete")
+            self._remove_old_outputs(old)
+        except OSError as exc:  # before any computation: bad output location = bad input
+            from ..errors import ModelError, Problem
+            raise ModelError([Problem(f"cannot write the output folder: "
+                                      f"{exc.strerror or exc}", file=str(self.folder))]) from None
 
     def _remove_old_outputs(self, old: dict | None) -> None:
         names = set()
