@@ -196,12 +196,14 @@ _STR, _INT, _FLOAT = ("tag:yaml.org,2002:str", "tag:yaml.org,2002:int",
 class _Converter:
     """Node tree -> plain values, filling a :class:`Locator` and a list of problems."""
 
-    def __init__(self, loader: _Loader, locator: Locator, base: Path = ()):
+    def __init__(self, loader: _Loader, locator: Locator, base: Path = (), text: str = ""):
         self.loader = loader
         self.loc = locator
         self.base = tuple(base)
         self.problems: list[Problem] = []
         self._active: set[int] = set()
+        self._text = text
+        self._lines: list[str] | None = None
 
     def _error(self, path: Path, msg: str, at_key: bool = False) -> None:
         self.problems.append(self.loc.problem(path, msg, at_key))
@@ -224,6 +226,18 @@ class _Converter:
             return self._mapping(node, path)
         finally:
             self._active.discard(id(node))
+
+    def _python_empty_mark(self, path: Path, key_node) -> None:
+        """Locate an empty value of a flow mapping (``{a: , b: 1}``) where PyYAML's Python
+        parser does -- right after the ':' -- rather than at the next token as libyaml does,
+        so that both composers give the same messages."""
+        if self._lines is None:
+            self._lines = self._text.split("\n")
+        line = key_node.end_mark.line
+        if line < len(self._lines):
+            col = self._lines[line].find(":", key_node.end_mark.column)
+            if col >= 0:
+                self.loc.values[path] = Loc(self.loc.file, line + 1, col + 2)
 
     def _scalar(self, node, path: Path):
         tag, text = node.tag, node.value
@@ -287,6 +301,9 @@ class _Converter:
             seen[dup] = kmark
             self.loc.keys[path + (key,)] = kmark
             out[key] = self.convert(value_node, path + (key,))
+            if (node.flow_style and _CLoader is not None and isinstance(self.loader, _CLoader)
+                    and isinstance(value_node, yaml.ScalarNode) and value_node.value == ""):
+                self._python_empty_mark(path + (key,), key_node)
         for merge in merges:  # explicit keys win over merged ones
             sources = merge.value if isinstance(merge, yaml.SequenceNode) else [merge]
             for src in sources:
@@ -414,7 +431,7 @@ def _compose_into(text: str, locator: Locator, base: Path) -> tuple[Any, list[Pr
             f"aliases expand the document's {distinct} values to {values}, more than the limit "
             f"of {MAX_ALIAS_EXPANSION} values added by aliases (an alias bomb?)",
             path=format_path(base), file=loc.file, line=loc.line, column=loc.column)]
-    conv = _Converter(loader, locator, base)
+    conv = _Converter(loader, locator, base, text)
     try:
         value = conv.convert(node, base)
     except RecursionError:
