@@ -496,7 +496,8 @@ def write_csv(frf: FRF, path, *, polar: bool = False) -> Path:
                 header.append(key + ":coh")
                 cols.append(np.asarray(coh[:, o, i], float))
     table = np.column_stack(cols)
-    with open(path, "w", encoding="utf-8", newline="") as fh:
+    from ..io.atomic import atomic_open
+    with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
         fh.write(f"# kind: {frf.kind}\n")
         fh.write(",".join(header) + "\n")
         for row in table:

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.atomic import save_figure, write_text
+
 from .correlation import frac
 
 
@@ -81,7 +83,7 @@ def write_report(result, out_dir, *, measured_frf=None, model_frfs=None, estimat
         fig = mac_plot(mac_after, f_measured=result.f_measured, f_model=f_model,
                        title="MAC measured vs updated model")
         files["mac"] = out / "mac.png"
-        fig.savefig(files["mac"], dpi=110)
+        save_figure(fig, files["mac"], dpi=110)
     shapes = getattr(estimate, "shapes", None)
     if shapes is not None and np.ndim(shapes) == 2 and np.shape(shapes)[0] >= 2:
         from .correlation import auto_mac
@@ -89,11 +91,11 @@ def write_report(result, out_dir, *, measured_frf=None, model_frfs=None, estimat
                        f_model=result.f_measured, title="auto-MAC of the measured shapes")
         fig.axes[0].set_xlabel("measured mode")
         files["auto_mac"] = out / "auto_mac.png"
-        fig.savefig(files["auto_mac"], dpi=110)
+        save_figure(fig, files["auto_mac"], dpi=110)
     if measured_frf is not None and model_frfs:
         fig = frf_overlay(measured_frf, model_frfs)
         files["frf_overlay"] = out / "frf_overlay.png"
-        fig.savefig(files["frf_overlay"], dpi=110)
+        save_figure(fig, files["frf_overlay"], dpi=110)
         lines += ["| FRF | " + " | ".join(f"FRAC {k}" for k in model_frfs) + " |",
                   "|---|" + "---|" * len(model_frfs)]
         Hm = np.asarray(measured_frf.H)
@@ -106,13 +108,13 @@ def write_report(result, out_dir, *, measured_frf=None, model_frfs=None, estimat
     if estimate is not None and hasattr(estimate, "plot"):
         fig = estimate.plot()
         files["stabilization"] = out / "stabilization.png"
-        fig.savefig(files["stabilization"], dpi=110)
+        save_figure(fig, files["stabilization"], dpi=110)
     if result.model_yaml:
         files["model"] = result.write_model(out / "updated_model.yaml")
     files["result"] = result.save(out / "update_result.npz")
     lines += ["Files: " + ", ".join(p.name for p in files.values()), ""]
     files["report"] = out / "report.md"
-    files["report"].write_text("\n".join(lines), encoding="utf-8")
+    write_text(files["report"], "\n".join(lines))
     return files
 
 

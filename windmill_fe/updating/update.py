@@ -240,9 +240,8 @@ class UpdateResult(Result):
         """Write the updated model (YAML) to ``path``; it loads with ``load_model``."""
         if not self.model_yaml:
             raise ValueError("this result has no model YAML (the model was built in Python)")
-        path = Path(path)
-        path.write_text(self.model_yaml, encoding="utf-8")
-        return path
+        from ..io.atomic import write_text
+        return write_text(Path(path), self.model_yaml)
 
 
 # ============================================================================ update
