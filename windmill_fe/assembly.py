@@ -301,6 +301,56 @@ def assemble(model: Model) -> LinearSystem:
     return system
 
 
+def free_dof_problems(model: Model, system: LinearSystem, rtol: float = 1e-13) -> list:
+    """The DOFs with neither mass nor stiffness (their rows of M and of K at the reference
+    speed vanish, |row| ≤ ``rtol`` × the largest diagonal entry): their static and dynamic
+    stiffness K − ω²M is singular, so every linear response, condensation and Newton step
+    would fail. One located :class:`~windmill_fe.errors.Problem` per node, naming its DOFs and
+    the YAML entry of the node (``nodes[i]``) when the model came from a file."""
+    M, _, K, _ = system.matrices_at(model.reference_speed)
+    M, K = sp.csr_matrix(M), sp.csr_matrix(K)
+    row_m = np.asarray(abs(M).sum(axis=1)).ravel()
+    row_k = np.asarray(abs(K).sum(axis=1)).ravel()
+    tol_m = rtol * max(float(np.abs(M.diagonal()).max(initial=0.0)), np.finfo(float).tiny)
+    tol_k = rtol * max(float(np.abs(K.diagonal()).max(initial=0.0)), np.finfo(float).tiny)
+    free = np.flatnonzero((row_m <= tol_m) & (row_k <= tol_k))
+    if free.size == 0:
+        return []
+    dofs = system.dofs
+    by_node: dict[int, list[str]] = {}
+    for i in free:
+        node, dof = dofs[int(i)]
+        by_node.setdefault(int(node), []).append(dof)
+    out = []
+    for node, names in by_node.items():
+        out.append(model.problem(_node_path(model, node),
+                                 f"node {node}: DOF {', '.join(names)} with neither mass nor "
+                                 f"stiffness (a free, massless DOF: every solve of K − ω²M is "
+                                 f"singular) — give it a mass, a support or hold it "
+                                 f"(constraints)"))
+    return out
+
+
+def _node_path(model: Model, node: int) -> str:
+    """YAML path of the ``nodes`` entry that defines ``node`` (an explicit id, or a line/mesh
+    generator whose range holds it); 'nodes' when unknown."""
+    raw = getattr(model, "raw", None)
+    entries = raw.get("nodes") if isinstance(raw, dict) else None
+    if not isinstance(entries, list):
+        return "nodes"
+    for i, e in enumerate(entries):
+        if not isinstance(e, dict):
+            continue
+        if e.get("id") == node:
+            return f"nodes[{i}]"
+        gen = e.get("line") or e.get("mesh")
+        if isinstance(gen, dict) and isinstance(gen.get("first_id"), int):
+            count = gen.get("count")
+            if isinstance(count, int) and gen["first_id"] <= node < gen["first_id"] + count:
+                return f"nodes[{i}]"
+    return "nodes"
+
+
 # ------------------------------------------------------------------------- modal damping
 
 MODAL_DAMPING_MAX_DOFS = 5000  # C_modal is dense over the DOFs with mass: refused above

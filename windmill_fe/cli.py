@@ -198,7 +198,11 @@ def cmd_run(args):
 
 
 def cmd_check(args):
+    from .assembly import free_dof_problems
     model, system = _load(args)
+    free = free_dof_problems(model, system)
+    if free:
+        raise ModelError(free)
     print(f"{model.source}: ok — {len(model.nodes)} nodes, {len(model.elements)} elements, "
           f"{system.n} DOFs")
 

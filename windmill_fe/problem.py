@@ -35,21 +35,39 @@ class SpeedLaw:
     @classmethod
     def constant(cls, speed: float, phi0: float = 0.0) -> "SpeedLaw":
         s = float(speed)
-        return cls(lambda t: np.full_like(np.asarray(t, float), s),
-                   lambda t: phi0 + s * np.asarray(t, float),
-                   lambda t: np.zeros_like(np.asarray(t, float)),
-                   lambda p: np.full_like(np.asarray(p, float), s))
+        return cls(_Ramp(s, 0.0, phi0, "omega"), _Ramp(s, 0.0, phi0, "phi"),
+                   _Ramp(s, 0.0, phi0, "omega_dot"), _Ramp(s, 0.0, phi0, "omega_of_phi"))
 
     @classmethod
     def ramp(cls, speed0: float, accel: float, phi0: float = 0.0) -> "SpeedLaw":
         """Run-up (accel > 0) or run-down (accel < 0): Ω = Ω0 + Ω̇ t, φ = φ0 + Ω0 t + Ω̇ t²/2."""
         w0, a = float(speed0), float(accel)
-        def omega_of_phi(p):  # Ω² = Ω0² + 2 Ω̇ (φ − φ0), on the branch with the sign of Ω0
-            w2 = np.maximum(w0 * w0 + 2.0 * a * (np.asarray(p, float) - phi0), 0.0)
-            return np.copysign(np.sqrt(w2), w0 if w0 else a)
-        return cls(lambda t: w0 + a * np.asarray(t, float),
-                   lambda t: phi0 + w0 * np.asarray(t, float) + 0.5 * a * np.asarray(t, float) ** 2,
-                   lambda t: np.full_like(np.asarray(t, float), a), omega_of_phi)
+        return cls(_Ramp(w0, a, phi0, "omega"), _Ramp(w0, a, phi0, "phi"),
+                   _Ramp(w0, a, phi0, "omega_dot"), _Ramp(w0, a, phi0, "omega_of_phi"))
+
+
+class _Ramp:
+    """One function of the law Ω = Ω0 + Ω̇ t (Ω̇ = 0: constant speed) — ``omega`` Ω(t),
+    ``phi`` φ(t) = φ0 + Ω0 t + Ω̇ t²/2, ``omega_dot`` Ω̇(t), ``omega_of_phi`` Ω(φ) from
+    Ω² = Ω0² + 2 Ω̇ (φ − φ0) on the branch with the sign of Ω0. A module-level class rather than
+    a lambda, so that problems pickle for process-based executors."""
+
+    def __init__(self, w0: float, accel: float, phi0: float, kind: str):
+        self.w0, self.a, self.phi0, self.kind = float(w0), float(accel), float(phi0), kind
+
+    def __call__(self, x):
+        x = np.asarray(x, float)
+        w0, a = self.w0, self.a
+        if self.kind == "omega":
+            return np.full_like(x, w0) if a == 0 else w0 + a * x
+        if self.kind == "phi":
+            return self.phi0 + w0 * x + 0.5 * a * x ** 2 if a else self.phi0 + w0 * x
+        if self.kind == "omega_dot":
+            return np.full_like(x, a)
+        if a == 0:
+            return np.full_like(x, w0)
+        w2 = np.maximum(w0 * w0 + 2.0 * a * (x - self.phi0), 0.0)
+        return np.copysign(np.sqrt(w2), w0 if w0 else a)
 
 
 class SpoolState(dict):

@@ -868,16 +868,26 @@ def load_model(path_or_text=None, overrides=None, *, text: str | None = None) ->
     return model
 
 
-def _locator_function(locator: Locator):
-    """YAML path string ('excitation.unbalance[0]') -> (file, line, column) of that value."""
-    def locate(path: str):
+class _Locate:
+    """YAML path string ('excitation.unbalance[0]') -> (file, line, column) of that value.
+    A module-level class rather than a closure, so that a model (and every problem and
+    formulation built on it) pickles for process-based executors."""
+
+    def __init__(self, locator: Locator):
+        self.locator = locator
+
+    def __call__(self, path: str):
         try:
             parts = parse_override(path + "=0")[0] if path else ()
         except ValueError:
             parts = ()
-        loc = locator.value(parts)
+        loc = self.locator.value(parts)
         return loc.file, loc.line, loc.column
-    return locate
+
+
+def _locator_function(locator: Locator):
+    """The model's ``locate`` function (a picklable :class:`_Locate`)."""
+    return _Locate(locator)
 
 
 __all__ = ["load_model", "apply_overrides", "shipped_models", "TOP_KEYS"]

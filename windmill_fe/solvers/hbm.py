@@ -100,7 +100,7 @@ import scipy.sparse.linalg as spla
 from ..condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
                             partition_all)
 from .base import Parameter, PeriodicSolution
-from .newton import damped_newton, first_converged
+from .newton import damped_newton, first_converged, linear_algebra_stage
 
 __all__ = ["HarmonicBalance"]
 
@@ -495,10 +495,12 @@ class HarmonicBalance:
     def _linear_response(self, speed):
         """Physical coefficient blocks (n_b, n_u) of the response without nonlinear forces."""
         d = self._linear(speed)
-        if self.condensed:
-            Y = np.linalg.solve(d["L"], d["F"])
-        else:
-            Y = spla.splu(d["L"].tocsc()).solve(d["F"])
+        with linear_algebra_stage("the linear response (nonlinear forces left out, the start "
+                                  "of Newton)", f"speed {speed:.6g} rad/s"):
+            if self.condensed:
+                Y = np.linalg.solve(d["L"], d["F"])
+            else:
+                Y = spla.splu(d["L"].tocsc()).solve(d["F"])
         return Y.reshape(self.n_blocks, self.n_u)
 
     # ------------------------------------------------------------------ AFT

@@ -13,9 +13,16 @@ piecewise smooth, and one such step usually crosses the kink. Convergence: ‖R�
 the chosen norm, or (``roundoff_floor`` given) ‖R‖ ≤ 100 tol and at the residual's own
 rounding floor at y. An unconverged point is never returned: :class:`ConvergenceError` says
 where, after how many iterations, at which residual norm, and why.
+
+Linear-algebra failures. A singular matrix met while evaluating the residual or the Jacobian
+(a LAPACK ``LinAlgError``, SuperLU's "exactly singular"), while solving for the Newton step or
+while building a start (the linear response of a model with a free, massless DOF) is turned into
+a :class:`ConvergenceError` that names the stage (:func:`linear_algebra_stage`), never passed on
+as a bare ``LinAlgError``.
 """
 from __future__ import annotations
 
+import contextlib
 from typing import Callable
 
 import numpy as np
@@ -25,7 +32,32 @@ import scipy.sparse.linalg as spla
 
 from ..errors import ConvergenceError
 
-__all__ = ["damped_newton", "newton_step", "first_converged"]
+__all__ = ["damped_newton", "newton_step", "first_converged", "is_linear_algebra_failure",
+           "linear_algebra_stage"]
+
+
+def is_linear_algebra_failure(exc: BaseException) -> bool:
+    """True for the errors of a singular or non-finite linear solve: numpy/SciPy's
+    ``LinAlgError`` and SuperLU's RuntimeError ("Factor is exactly singular") — not a
+    ConvergenceError (itself a RuntimeError)."""
+    if isinstance(exc, np.linalg.LinAlgError):
+        return True
+    return type(exc) is RuntimeError and "singular" in str(exc).lower()
+
+
+@contextlib.contextmanager
+def linear_algebra_stage(stage: str, where: str = ""):
+    """``with linear_algebra_stage("the linear response", "speed = 1.2"):`` turns a
+    linear-algebra failure inside the block into ConvergenceError("singular matrix in
+    <stage>: …", where)."""
+    try:
+        yield
+    except (np.linalg.LinAlgError, RuntimeError) as exc:
+        if not is_linear_algebra_failure(exc):
+            raise
+        raise ConvergenceError(f"singular matrix in {stage} ({exc}): a DOF with neither mass "
+                               f"nor stiffness, or an undamped resonance? (`windmill check` "
+                               f"lists free DOFs)", where) from exc
 
 
 def newton_step(J, R) -> tuple[np.ndarray, bool]:
@@ -38,6 +70,7 @@ def newton_step(J, R) -> tuple[np.ndarray, bool]:
     try:
         return sla.solve(J, -R, check_finite=False), False
     except (np.linalg.LinAlgError, ValueError):
+        # (a LinAlgError of lstsq itself — SVD not converged — is the caller's to report)
         return np.linalg.lstsq(J, -R, rcond=None)[0], True
 
 
@@ -52,7 +85,8 @@ def damped_newton(evaluate: Callable, residual: Callable, y0, *, tol: float,
     of a failure. Returns (y, iterations, ‖R‖)."""
     y = np.array(y0, float)
     try:
-        R, J = evaluate(y)
+        with linear_algebra_stage("the residual/Jacobian at the initial guess", where):
+            R, J = evaluate(y)
     except ConvergenceError as exc:
         raise ConvergenceError(f"the residual cannot be evaluated at the initial guess ({exc})",
                                where) from None
@@ -72,7 +106,9 @@ def damped_newton(evaluate: Callable, residual: Callable, y0, *, tol: float,
             return y, it, nc
         if it == max_iter:
             break
-        dy, sing = newton_step(J, R)
+        with linear_algebra_stage(f"the Newton step at iteration {it} (singular Jacobian)",
+                                  where):
+            dy, sing = newton_step(J, R)
         if sing and singular is None:
             singular = it
         if not np.all(np.isfinite(dy)):
@@ -88,7 +124,9 @@ def damped_newton(evaluate: Callable, residual: Callable, y0, *, tol: float,
                     Rt, Jt = residual(yt), None
                 Rt = np.asarray(Rt, float)
                 nt = float(np.linalg.norm(Rt))
-            except ConvergenceError:
+            except (ConvergenceError, np.linalg.LinAlgError, RuntimeError) as exc:
+                if not (isinstance(exc, ConvergenceError) or is_linear_algebra_failure(exc)):
+                    raise
                 nt, Jt = np.inf, None
             if np.isfinite(nt) and nt <= (1 - 1e-4 * alpha) * nr:
                 accepted = True
@@ -107,7 +145,8 @@ def damped_newton(evaluate: Callable, residual: Callable, y0, *, tol: float,
             if Jt is not None:
                 R, J = Rt, Jt
             else:
-                R, J = evaluate(y)
+                with linear_algebra_stage(f"the residual/Jacobian at iteration {it + 1}", where):
+                    R, J = evaluate(y)
             R = np.asarray(R, float)
         except ConvergenceError as exc:
             raise ConvergenceError(f"the residual cannot be evaluated at iteration {it + 1} "
