@@ -6,7 +6,7 @@ runs them standalone (same arguments, same exit codes: 0 success, 2 bad model or
 
     windmill continue MODEL --method hbm|shooting --param speed --from A --to B
                       [--harmonics H] [--subharmonic NU] [--set PATH=VALUE ...] [--json]
-    windmill search MODEL --speed S --starts N [--json]
+    windmill search MODEL --speed S --starts N [--workers P] [-o FILE.npz] [--json]
 
 ``continue`` traces the periodic-response branch by pseudo-arclength continuation
 (:func:`windmill_fe.solvers.continuation.continue_branch`) with harmonic balance or shooting;
@@ -17,8 +17,11 @@ models with more than SHOOTING_REDUCE_ABOVE_DOFS DOFs (``--modes``). ``--json`` 
 :meth:`Branch.to_dict` plus the model name and ``coordinates``: stable keys ``points``
 [{parameter, amplitudes {output: max radial amplitude}, stable, residual_norm, …}] and
 ``events`` [{kind: fold | branch_point | stability_change, parameter, …}]. ``search`` runs
-:func:`windmill_fe.solvers.search.multi_start` at one speed and prints the distinct solutions
-(JSON: ``solutions`` [{amplitudes, stable, residual_norm, count}]).
+:func:`windmill_fe.solvers.search.multi_start` at one speed (the linear response, the seeds and
+N random starts, each with the Newton homotopy of ``continue`` as its fallback; ``--workers P``
+processes) and prints the distinct solutions (JSON: ``status``, ``message``, ``solutions``
+[{amplitudes, stable, residual_norm, count, found_from, file}]); ``-o FILE.npz`` saves each as a
+PeriodicSolution file FILE_i.npz; no converged start is exit 3.
 """
 from __future__ import annotations
 
@@ -188,33 +191,55 @@ def cmd_continue(args):
 
 
 def cmd_search(args):
+    """Multi-start search at one speed. Exit 3 (ConvergenceError, after the output) when no
+    start converged; on Ctrl-C the solutions found so far are printed and saved, then the
+    KeyboardInterrupt goes on (exit 130)."""
+    from .errors import ConvergenceError
     from .solvers.base import Parameter
     from .solvers.search import multi_start
     model, problem = _problem(args)
     speed = _speed(args.speed)
     form = _formulation(args, problem, Parameter.speed())
+    if int(args.workers) < 1:
+        raise ModelError(f"--workers must be >= 1, got {args.workers}")
+    if int(args.starts) < 0:
+        raise ModelError(f"--starts must be >= 0, got {args.starts}")
     executor = None
-    if args.workers and int(args.workers) > 1:
-        from concurrent.futures import ThreadPoolExecutor
-        executor = ThreadPoolExecutor(int(args.workers))
+    if int(args.workers) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+        executor = ProcessPoolExecutor(int(args.workers))
     try:
         sols = multi_start(form, speed, int(args.starts), seed=args.seed,
-                           spread=float(args.spread), executor=executor)
+                           spread=float(args.spread), executor=executor,
+                           stability=not args.no_stability)
     finally:
         if executor is not None:
-            executor.shutdown()
+            executor.shutdown(wait=True, cancel_futures=True)
+    files = sols.save(args.output) if args.output and len(sols) else []
     payload = {"model": model.name, "method": args.method, "coordinates": _coordinates(form),
                **sols.to_dict()}
+    for d, f in zip(payload["solutions"], files):
+        d["file"] = str(f)
     lines = [f"model {model.name}: {len(sols)} distinct periodic solutions at {speed:.6g} rad/s "
-             f"from {sols.n_starts} starts ({sols.n_failed} did not converge)"]
+             f"from {sols.n_starts} starts ({sols.n_failed} did not converge)"
+             + (f" — {sols.message}" if sols.status != "complete" else "")]
     if payload["coordinates"] != "physical":
         lines.append(f"  shooting on a {payload['coordinates']} basis of the "
                      f"{problem.n}-DOF model (--modes)")
     for i, d in enumerate(payload["solutions"]):
         st = {True: "stable", False: "unstable", None: "?"}[d["stable"]]
         lines.append(f"  {i + 1}: {_amp_text(d['amplitudes'])}  {st}  "
-                     f"(found {d['count']}x, |R| = {d['residual_norm']:.1e})")
+                     f"(found {d['count']}x, first from {d['found_from']}, "
+                     f"|R| = {d['residual_norm']:.1e})" + (f" -> {d['file']}" if "file" in d
+                                                          else ""))
     _emit(args, payload, lines)
+    if sols.status == "interrupted":
+        raise KeyboardInterrupt
+    if not len(sols):
+        why = "; ".join(sols.failures[:3]) + (" …" if len(sols.failures) > 3 else "")
+        raise ConvergenceError(f"no periodic solution found: none of the {sols.n_starts} "
+                               f"starts converged ({why})",
+                               f"search on {model.name} at {speed:.6g} rad/s")
 
 
 # ----------------------------------------------------------------------------- parser
@@ -278,7 +303,13 @@ def add_commands(subparsers) -> None:
     sp.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sp.add_argument("--spread", type=float, default=1.0,
                     help="size of the random perturbations (default 1)")
-    sp.add_argument("--workers", type=int, default=1, help="parallel workers (threads)")
+    sp.add_argument("--workers", type=int, default=1,
+                    help="parallel worker processes (default 1: in turn)")
+    sp.add_argument("--no-stability", action="store_true",
+                    help="skip the stability analysis (Hill / Floquet) of each solution")
+    sp.add_argument("-o", "--output", metavar="FILE.npz",
+                    help="save each solution as a PeriodicSolution file FILE_1.npz, "
+                    "FILE_2.npz, ... (for windmill plot / animate / export)")
     sp.set_defaults(func=cmd_search)
 
 

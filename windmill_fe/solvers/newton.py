@@ -167,11 +167,13 @@ def first_converged(starts, run: Callable, where: str):
     ``build()`` → y0 (a ConvergenceError from it — or any error when ``best_effort`` — skips the
     start), ``run(y0, budget)`` → the result of a converged Newton, or ConvergenceError. Returns
     the first converged result; otherwise raises ConvergenceError at ``where`` naming every
-    start and why it failed."""
+    start and why it failed. A singular matrix while building a start or running Newton from
+    it counts as that start's failure (named), whatever ``best_effort``."""
     failures = []
     for name, build, budget, best_effort in starts:
         try:
-            y0 = build()
+            with linear_algebra_stage(f"building the start from {name}"):
+                y0 = build()
         except ConvergenceError as exc:
             failures.append(f"no start from {name} ({exc.why})")
             continue
@@ -181,7 +183,8 @@ def first_converged(starts, run: Callable, where: str):
             failures.append(f"no start from {name} ({exc})")
             continue
         try:
-            return run(y0, budget)
+            with linear_algebra_stage(f"Newton from {name}"):
+                return run(y0, budget)
         except ConvergenceError as exc:
             failures.append(f"from {name}: {exc.why}")
     raise ConvergenceError("; ".join(failures), where)
