@@ -523,7 +523,9 @@ def test_cli_search_and_errors(rub_model, capsys):
                          "1", "--set", "elements[2].mass=0.1", "--json"], capsys)
     assert rc == 0, err
     doc = json.loads(out)
-    assert doc["parameter"] == 7.0 and doc["n_starts"] == 9
+    # 8 random starts + the linear response + the seeds (equilibria, clearance-scaled orbits)
+    assert doc["parameter"] == 7.0 and doc["n_starts"] > 9
+    assert doc["n_converged"] + doc["n_failed"] == doc["n_starts"]
     assert any(s["amplitudes"]["stator"] == 0.0 for s in doc["solutions"])
     assert all(set(s) >= {"amplitudes", "stable", "residual_norm", "count"}
                for s in doc["solutions"])
