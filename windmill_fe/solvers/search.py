@@ -65,7 +65,7 @@ RANDOM_RANGE = 4.0
 #: random starts: share of backward circular whirls
 BACKWARD_SHARE = 0.2
 #: starts per task handed to an executor: about this many tasks per worker
-TASKS_PER_WORKER = 2
+TASKS_PER_WORKER = 4
 
 
 class Solutions(list):
