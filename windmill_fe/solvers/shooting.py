@@ -127,6 +127,12 @@ class _Flow:
     nfev: int = 0
 
 
+class NonPositiveSpeed(ConvergenceError, ValueError):
+    """Shooting asked for at Ω ≤ 0 (no period): a ValueError for a caller's bad speed, and a
+    ConvergenceError for a corrector that strayed there (a continuation step on a singular
+    branch), which then cuts its step instead of crashing."""
+
+
 class Shooting:
     """Shooting formulation F(y, λ) = 0 of periodic solutions (implements PeriodicFormulation).
 
@@ -261,7 +267,8 @@ class Shooting:
                 abs(self.speed_of(lam)), 1e-12)
         Om = self.speed_of(lam)
         if Om <= 0:
-            raise ValueError(f"shooting needs a positive speed (period 2πν/Ω), got Ω = {Om}")
+            raise NonPositiveSpeed(f"shooting needs a positive speed (period 2πν/Ω), got "
+                                   f"Ω = {Om}", f"shooting at λ = {float(lam):.8g}")
         return 2 * np.pi * self.nu / Om
 
     # ------------------------------------------------------------------ unknowns
