@@ -267,3 +267,31 @@ def test_a_start_that_cannot_be_built_is_named_in_the_failure():
                         lambda y0, budget: y0, "speed = 2")
     assert "no start from the linear response" in str(info.value)
     assert "singular matrix in building the start" in str(info.value)
+
+
+def test_shooting_starts_are_the_same_orbits_sampled_at_the_arc_starts():
+    """Shooting gets the seeds as arc start states: the equilibria are periodic orbits of the
+    shooting map up to its integration error (Radau IIA, 64 steps: 2e-9 out of contact, 1e-7
+    in contact on these circular orbits, whose penetration is constant so the kinked law is
+    smooth along them; the bound 1e-6 relative leaves a factor 30)."""
+    from windmill_fe.solvers.shooting import Shooting
+    speed = 2.5
+    hb = shipped_hbm(speed)
+    sh = Shooting(hb.problem, method="radau_iia", steps=64, segments=2)
+    named = search.start_guesses(sh, speed, 3, rng=0)
+    eq = [y for n, y in named if n.startswith("the forward-whirl equilibrium")]
+    assert len(eq) == 3 and all(y.shape == (sh.n_unknowns,) for _, y in named)
+    for y in eq:
+        assert np.linalg.norm(sh.residual(y, speed)) < 1e-6 * max(1.0, np.abs(y).max())
+
+
+def test_shooting_at_a_non_positive_speed_is_a_solver_failure():
+    """A continuation corrector that strays to Ω ≤ 0 (a singular branch) gets a
+    ConvergenceError (it cuts its step) — still a ValueError for a caller's bad speed."""
+    from windmill_fe.solvers.shooting import Shooting
+    hb = shipped_hbm(1.0)
+    sh = Shooting(hb.problem, method="radau_iia", steps=32)
+    y = sh.initial_guess(1.0)
+    for exc in (ConvergenceError, ValueError):
+        with pytest.raises(exc, match="positive speed"):
+            sh.residual(y, -4.3)
