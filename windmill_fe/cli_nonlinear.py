@@ -208,12 +208,15 @@ def cmd_search(args):
     if int(args.workers) > 1:
         from concurrent.futures import ProcessPoolExecutor
         executor = ProcessPoolExecutor(int(args.workers))
+    sols = None
     try:
         sols = multi_start(form, speed, int(args.starts), seed=args.seed,
                            spread=float(args.spread), executor=executor,
                            stability=not args.no_stability)
     finally:
         if executor is not None:
+            if sols is None or sols.status == "interrupted":
+                _stop_workers(executor)
             executor.shutdown(wait=True, cancel_futures=True)
     files = sols.save(args.output) if args.output and len(sols) else []
     payload = {"model": model.name, "method": args.method, "coordinates": _coordinates(form),
@@ -240,6 +243,14 @@ def cmd_search(args):
         raise ConvergenceError(f"no periodic solution found: none of the {sols.n_starts} "
                                f"starts converged ({why})",
                                f"search on {model.name} at {speed:.6g} rad/s")
+
+
+def _stop_workers(executor) -> None:
+    """Terminate the worker processes of an interrupted search's ProcessPoolExecutor (a
+    signal sent to this process only would leave them solving their chunks)."""
+    for proc in list((getattr(executor, "_processes", None) or {}).values()):
+        if proc.is_alive():
+            proc.terminate()
 
 
 # ----------------------------------------------------------------------------- parser
