@@ -16,7 +16,9 @@ from windmill_fe.updating.extraction import (extract_modes, frf_from_impact_lvm,
                                              peak_frequencies)
 from windmill_fe.updating.measured import write_uff
 
-LVM = Path("/work/shared/data/ladisk-beam-impact/acceleration.lvm")
+#: the shipped LADISK record, beside the repository
+LVM = (Path(__file__).resolve().parents[2] / "shared" / "data" / "ladisk-beam-impact"
+       / "acceleration.lvm")
 
 
 def main(path=LVM, out_dir="."):

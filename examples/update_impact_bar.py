@@ -21,8 +21,10 @@ from windmill_fe.updating.parameters import parameter
 from windmill_fe.updating.report import write_report
 from windmill_fe.updating.update import modal_frf, update
 
+#: the shipped LADISK record, beside the repository (or the path given)
 LVM = Path(sys.argv[1] if len(sys.argv) > 1 else
-           "/work/shared/data/ladisk-beam-impact/acceleration.lvm")
+           Path(__file__).resolve().parents[2] / "shared" / "data" / "ladisk-beam-impact"
+           / "acceleration.lvm")
 OUT = Path("update_impact_bar")
 
 

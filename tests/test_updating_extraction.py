@@ -18,8 +18,9 @@ from windmill_fe.updating.extraction import (ModalEstimate, extract_modes, frf_f
                                              modes_from_impact_lvm, peak_frequencies)
 from windmill_fe.updating.measured import MeasuredFRF, MeasurementError
 
-LVM = Path("/work/shared/data/ladisk-beam-impact/acceleration.lvm")
 ROOT = Path(__file__).resolve().parents[1]
+#: the shipped LADISK hammer test, beside the repository (a missing file fails the tests)
+LVM = ROOT.parent / "shared" / "data" / "ladisk-beam-impact" / "acceleration.lvm"
 
 FN = np.array([120.0, 310.0, 505.0, 730.0])          # [Hz]
 ZETA = np.array([0.01, 0.02, 0.005, 0.015])
@@ -208,7 +209,6 @@ def test_modal_estimate_save_load_and_stabilization_plot(tmp_path):
 
 # ============================================================================ real data
 
-@pytest.mark.skipif(not LVM.is_file(), reason=f"{LVM} not present")
 def test_real_hammer_test_five_bending_modes():
     frf = frf_from_impact_lvm(LVM)
     assert frf.kind == "accelerance" and frf.estimator == "H1" and frf.source == str(LVM)
@@ -246,7 +246,6 @@ def test_against_sdypy_ema_lscf():
     assert_allclose(me.damping_ratio, model.nat_xi, rtol=0.1)
 
 
-@pytest.mark.skipif(not LVM.is_file(), reason=f"{LVM} not present")
 def test_example_script_runs(tmp_path):
     import importlib.util
     spec = importlib.util.spec_from_file_location(

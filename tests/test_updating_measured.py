@@ -18,8 +18,9 @@ from windmill_fe.updating.extraction import frf_from_impact_lvm
 from windmill_fe.updating.measured import (MeasuredFRF, MeasurementError, read_frf, read_lvm,
                                            write_csv, write_uff)
 
-LVM = Path("/work/shared/data/ladisk-beam-impact/acceleration.lvm")
-needs_lvm = pytest.mark.skipif(not LVM.is_file(), reason=f"{LVM} not present")
+#: the shipped LADISK hammer test, beside the repository (a missing file fails the tests)
+LVM = (Path(__file__).resolve().parents[2] / "shared" / "data" / "ladisk-beam-impact"
+       / "acceleration.lvm")
 
 
 def _mimo(n_f=201, seed=0):
@@ -204,7 +205,6 @@ def test_npz_and_npy_readers(tmp_path):
 
 # ============================================================================ lvm
 
-@needs_lvm
 def test_read_lvm_real_file_decimal_comma():
     rec = read_lvm(LVM)
     assert rec.dt == 2e-5 and rec.n_samples == 50030
@@ -220,7 +220,68 @@ def test_read_lvm_real_file_decimal_comma():
     assert_allclose(rec.si("acc")[:3], raw[:3, 0] * 9.80665, rtol=1e-15)  # g → m/s²
 
 
-@needs_lvm
+def test_read_lvm_ignores_a_hostile_pickle_beside_the_file(tmp_path):
+    """Issue 15.1: lvm_read.read unpickled ``<file>.pkl`` even with read_from_pickle=False.
+    A pickle whose loading creates a file sits beside a copy of the real record (written
+    after it, so lvm_read's "cache is newer" test passes): reading must not create the file,
+    and the data must be those of lvm_read's own text parser (read_str, no cache)."""
+    import pickle
+    import shutil
+
+    import lvm_read  # the former reader (test extra): the reference for the parse
+
+    lvm = tmp_path / "x.lvm"
+    shutil.copyfile(LVM, lvm)
+    marker = tmp_path / "pwned"
+
+    class Payload:
+        def __reduce__(self):
+            return open, (str(marker), "w")
+
+    (tmp_path / "x.lvm.pkl").write_bytes(pickle.dumps(Payload()))
+    rec = read_lvm(lvm)
+    assert not marker.exists(), "read_lvm executed the pickle beside the .lvm"
+    frf_from_impact_lvm(lvm)
+    assert not marker.exists(), "frf_from_impact_lvm executed the pickle beside the .lvm"
+    ref = lvm_read.read_str(LVM.read_text(encoding="utf-8"))
+    seg = ref[0]
+    assert seg["Channel names"][:2] == list(rec.channels)
+    for k, name in enumerate(rec.channels):     # bit for bit: both parse the same decimals
+        assert np.array_equal(rec.channels[name], seg["data"][:, k])
+    assert rec.dt == seg["Delta_X"][0] and rec.t0 == seg["X0"][0]
+    assert list(rec.units.values()) == seg["Y_Unit_Label"][:2]
+
+
+def test_read_lvm_formats_agree_with_lvm_read(tmp_path):
+    """Comma separator, decimal point, one shared X column, two segments: the same channels,
+    samples and Δt as lvm_read's text parser; segment 1 is the second block."""
+    import lvm_read
+
+    head = ("LabVIEW Measurement,\nWriter_Version,2\nReader_Version,2\nSeparator,Comma\n"
+            "Decimal_Separator,.\nMulti_Headings,Yes\nX_Columns,One\nTime_Pref,Relative\n"
+            "***End_of_Header***,\n,\n")
+    seg = ("Channels,2,\nSamples,3,3,\nY_Unit_Label,m/s^2,N,\nX_Dimension,Time,Time,\n"
+           "X0,0.5,0.5,\nDelta_X,0.25,0.25,\n***End_of_Header***,,,\nX_Value,acc,force,Comment\n")
+    rows0 = "0.5,1.5,-2.0\n0.75,1e-3,3.25\n1.0,-4.5,7\n"
+    rows1 = "1.25,9.0,8.0\n1.5,7.0,6.0\n1.75,5.0,4.0\n"
+    text = head + seg + rows0 + "\n" + seg + rows1
+    p = tmp_path / "multi.lvm"
+    p.write_text(text)
+    ref = lvm_read.read_str(text)
+    for k in (0, 1):
+        rec = read_lvm(p, segment=k)
+        assert list(rec.channels) == ["acc", "force"] and rec.dt == 0.25 and rec.t0 == 0.5
+        assert np.array_equal(np.column_stack(list(rec.channels.values())),
+                              ref[k]["data"][:, 1:3])
+    with pytest.raises(MeasurementError, match=r"multi\.lvm: segment 2 missing; the file has "
+                                               r"2 segment\(s\)"):
+        read_lvm(p, segment=2)
+    bad = tmp_path / "bad.lvm"
+    bad.write_text("Some other text\n1,2\n")
+    with pytest.raises(MeasurementError, match=r"bad\.lvm: line 1: not a LabVIEW measurement"):
+        read_lvm(bad)
+
+
 def test_lvm_channel_missing_names_file_and_channels():
     with pytest.raises(MeasurementError, match=r"acceleration\.lvm: channel 'velocity' missing; "
                                                r"the record has 'Acceleration \(Trigger\)', "
@@ -323,7 +384,6 @@ def test_double_hit_and_overload_are_reported_with_file():
                        name="accelerometer", on_fault="warn")
 
 
-@needs_lvm
 def test_real_record_impact_is_clean_and_its_faults_are_caught(tmp_path):
     rec = read_lvm(LVM)
     force = rec.si("force")

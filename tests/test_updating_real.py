@@ -13,10 +13,10 @@ import windmill_fe as wf
 from windmill_fe.updating.parameters import parameter
 from windmill_fe.updating.update import as_modal_data, update
 
-LVM = Path("/work/shared/data/ladisk-beam-impact/acceleration.lvm")
+#: the shipped LADISK hammer test, beside the repository (a missing file fails the tests)
+LVM = (Path(__file__).resolve().parents[2] / "shared" / "data" / "ladisk-beam-impact"
+       / "acceleration.lvm")
 EB_RATIOS = np.array([1.0, 2.757, 5.404, 8.933, 13.344])  # free-free Euler–Bernoulli (README)
-
-pytestmark = pytest.mark.skipif(not LVM.is_file(), reason="LADISK data set not present")
 
 
 @pytest.fixture(scope="module")

@@ -646,55 +646,196 @@ class TimeRecord:
         return np.asarray(self.channels[key], float) * factor
 
 
+#: separator names of the LabVIEW header ("Separator" line) → the character
+_LVM_SEPARATORS = {"tab": "\t", "comma": ",", "semicolon": ";", "space": " "}
+_LVM_END = "***End_of_Header***"
+
+
+def _lvm_text(path) -> str:
+    """The file's text: UTF-8 (with or without BOM), else Windows-1252 (LabVIEW's code page
+    on Windows, e.g. a unit "µm"), which decodes any byte sequence."""
+    raw = Path(path).read_bytes()
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        return raw.decode("cp1252", errors="replace")
+
+
+def _lvm_numbers(path, block, sep, dec, cols, first_line):
+    """Columns ``cols`` of the data rows ``block`` (list of str) as a float array (n_rows,
+    len(cols)); an empty or non-numeric field becomes NaN. Fast path: ``numpy.loadtxt`` on the
+    whole block; a block it refuses is parsed field by field (to locate the bad values)."""
+    import io as _io
+    text = "\n".join(block)
+    if dec != ".":
+        text = text.replace(dec, ".")
+    try:
+        a = np.loadtxt(_io.StringIO(text), delimiter=sep, usecols=cols, ndmin=2, dtype=float,
+                       comments=None)
+        if a.shape == (len(block), len(cols)):
+            return a
+    except ValueError:
+        pass
+    out = np.full((len(block), len(cols)), np.nan)
+    for r, line in enumerate(block):  # fallback only, to put NaN where a field is bad
+        fields = (line.replace(dec, ".") if dec != "." else line).split(sep)
+        for j, c in enumerate(cols):
+            if c < len(fields):
+                try:
+                    out[r, j] = float(fields[c])
+                except ValueError:
+                    pass
+    return out
+
+
+def _lvm_segments(path, lines):
+    """Parse the text of an .lvm file (LabVIEW Measurement, text format, see
+    https://www.ni.com/tutorial/4139/en/): the file header and each segment's header, channel
+    names and data rows. Returns (file header dict, separator, decimal separator, segments);
+    each segment a dict of its header fields (lists of strings per channel), ``names`` and
+    ``rows`` (the data lines, unparsed) with ``first_line`` (1-based line number)."""
+    if not lines or not lines[0].startswith("LabVIEW Measurement"):
+        first = lines[0][:40] if lines else ""
+        raise MeasurementError(path, f"line 1: not a LabVIEW measurement file (expected "
+                               f"'LabVIEW Measurement', found {first!r})")
+    sep = "\t"
+    for line in lines[1:40]:
+        if line.startswith("Separator") and len(line) > 9:
+            sep = line[9]
+            break
+    header, k = {}, 1
+    while k < len(lines) and not lines[k].startswith(_LVM_END):
+        parts = lines[k].split(sep)
+        if len(parts) >= 2 and parts[0]:
+            header[parts[0]] = parts[1]
+        k += 1
+    if k == len(lines):
+        raise MeasurementError(path, f"no '{_LVM_END}' line after the file header")
+    named = _LVM_SEPARATORS.get(header.get("Separator", "").strip().lower())
+    if named is not None and named != sep:
+        raise MeasurementError(path, f"the header's Separator {header['Separator']!r} is not "
+                               f"the character after 'Separator' ({sep!r})")
+    dec = header.get("Decimal_Separator", ".").strip() or "."
+    if dec == sep:
+        raise MeasurementError(path, f"decimal separator {dec!r} equals the column separator")
+    k += 1
+    segments = []
+    n = len(lines)
+
+    def blank(line):
+        return not line.strip(sep + " \r\n")
+
+    while k < n:
+        while k < n and blank(lines[k]):
+            k += 1
+        if k >= n:
+            break
+        seg, start = {}, k
+        while k < n and not lines[k].startswith(_LVM_END):
+            parts = lines[k].split(sep)
+            if parts[0]:
+                seg[parts[0]] = parts[1:]
+            k += 1
+        if k >= n:
+            raise MeasurementError(path, f"line {start + 1}: segment {len(segments)} header has "
+                                   f"no '{_LVM_END}' line")
+        k += 1
+        if "Channels" not in seg:
+            raise MeasurementError(path, f"line {start + 1}: segment {len(segments)} header has "
+                                   "no 'Channels' line")
+        seg["names"] = None
+        if k < n and lines[k].split(sep)[0] == "X_Value":
+            seg["names"] = lines[k].split(sep)
+            k += 1
+        first = k
+        while k < n and not blank(lines[k]):
+            k += 1
+        seg["rows"], seg["first_line"] = lines[first:k], first + 1
+        segments.append(seg)
+    return header, sep, dec, segments
+
+
+def _lvm_values(path, seg, key, n_ch, dec, where):
+    """The per-channel numbers of segment header line ``key`` (Delta_X, X0, Samples) as
+    floats (n_ch,); an absent or empty field is NaN."""
+    vals = [v.strip() for v in list(seg.get(key, []))[:n_ch]]
+    out = np.full(n_ch, np.nan)
+    for j, v in enumerate(vals):  # one value per channel
+        if v:
+            try:
+                out[j] = float(v.replace(dec, ".") if dec != "." else v)
+            except ValueError:
+                raise MeasurementError(path, f"{where}: {key} value {v!r} is not a "
+                                       "number") from None
+    return out
+
+
 def read_lvm(path, *, segment: int = 0) -> TimeRecord:
     """A LabVIEW measurement file (``.lvm``, text; any separator and decimal comma or point,
-    as the header says) read with ``lvm_read``: segment ``segment`` as a :class:`TimeRecord`.
-    Every channel must share one Δt; NaNs, empty records or mismatched lengths raise."""
-    import lvm_read
+    as the header says): segment ``segment`` as a :class:`TimeRecord`.
 
+    Parsed here with numpy (:func:`numpy.loadtxt` on the data rows): the file's text is the
+    only thing read — never a cache beside it (``lvm_read.read`` unpickles any ``<file>.pkl``
+    it finds, even with ``read_from_pickle=False``: code execution from a data file, issue 15).
+    X columns (``X_Columns`` One or Multi) are dropped; a trailing ``Comment`` column is
+    ignored. Every channel must share one Δt; NaNs, empty records or mismatched lengths
+    raise :class:`MeasurementError` naming the file (and the line or channel)."""
     path = Path(path)
     if not path.is_file():
         raise MeasurementError(path, "file not found")
     try:
-        d = lvm_read.read(str(path), read_from_pickle=False, dump_file=False)
-    except Exception as exc:
-        raise MeasurementError(path, f"not a readable LabVIEW .lvm file ({type(exc).__name__}: "
-                               f"{exc})") from None
-    if segment not in d:
+        text = _lvm_text(path)
+    except OSError as exc:
+        raise MeasurementError(path, f"cannot read the file ({exc.strerror or exc})") from None
+    header, sep, dec, segments = _lvm_segments(path, text.splitlines())
+    if not 0 <= segment < len(segments):
         raise MeasurementError(path, f"segment {segment} missing; the file has "
-                               f"{d.get('Segments', 0)} segment(s)")
-    s = d[segment]
-    data = np.asarray(s.get("data"), float)
-    names = [str(c) for c in s.get("Channel names", [])]
-    n_ch = int(s.get("Channels", data.shape[1] if data.ndim == 2 else 0))
-    if data.ndim != 2 or data.shape[0] < 2 or n_ch < 1:
-        raise MeasurementError(path, f"segment {segment}: no sampled data (shape {data.shape})")
-    x_columns = str(d.get("X_Columns", "No")).lower()
-    if x_columns != "no":
-        # an X column before each channel (or one shared): keep the channel columns only
-        data = data[:, 1::2] if x_columns == "multi" else data[:, 1:]
-        names = [c for c in names if c.lower() not in ("x_value",)]
-    names = [c for c in names if c.lower() != "x_value"][:n_ch]
-    if data.shape[1] < n_ch:
-        raise MeasurementError(path, f"header announces {n_ch} channels, the data has "
-                               f"{data.shape[1]} columns")
-    data = data[:, :n_ch]
-    dts = np.asarray(s.get("Delta_X", [np.nan] * n_ch), float)[:n_ch]
+                               f"{len(segments)} segment(s)")
+    s = segments[segment]
+    where = f"segment {segment}"
+    try:
+        n_ch = int(str(s["Channels"][0]).strip())
+    except (IndexError, ValueError):
+        raise MeasurementError(path, f"{where}: 'Channels' is not a count "
+                               f"({s['Channels'][:1]})") from None
+    if n_ch < 1 or not s["rows"]:
+        raise MeasurementError(path, f"{where}: no sampled data ({n_ch} channels, "
+                               f"{len(s['rows'])} rows)")
+    x_columns = str(header.get("X_Columns", "No")).strip().lower()
+    cols = ([2 * c + 1 for c in range(n_ch)] if x_columns == "multi"
+            else [1 + c for c in range(n_ch)])  # "No" still writes an empty first column
+    width = len(s["rows"][0].split(sep))
+    if width <= cols[-1]:
+        raise MeasurementError(path, f"line {s['first_line']}: header announces {n_ch} "
+                               f"channels, the data row has {max(width - 1, 0)} value column(s)")
+    names = s["names"]
+    names = ([names[c].strip() for c in cols] if names is not None and len(names) > cols[-1]
+             else [f"channel {c + 1}" for c in range(n_ch)])
+    if len(set(names)) != len(names):
+        dup = next(a for a in names if names.count(a) > 1)
+        raise MeasurementError(path, f"{where}: channel name {dup!r} appears twice")
+    data = _lvm_numbers(path, s["rows"], sep, dec, cols, s["first_line"])
+    dts = _lvm_values(path, s, "Delta_X", n_ch, dec, where)
     if not np.all(np.isfinite(dts)) or np.any(dts <= 0) or np.ptp(dts) > 1e-12 * dts.max():
         raise MeasurementError(path, f"channels need one positive Delta_X; found {dts.tolist()}")
-    samples = np.asarray(s.get("Samples", [data.shape[0]] * n_ch), float)[:n_ch]
+    samples = _lvm_values(path, s, "Samples", n_ch, dec, where)
+    samples = np.where(np.isfinite(samples), samples, data.shape[0])
     if np.any(samples != data.shape[0]):
         raise MeasurementError(path, f"header announces {samples.astype(int).tolist()} samples "
-                               f"per channel; {data.shape[0]} rows were read")
+                               f"per channel; {data.shape[0]} rows were read (line "
+                               f"{s['first_line']} on)")
     bad = ~np.isfinite(data)
     if bad.any():
         r, c = np.argwhere(bad)[0]
         raise MeasurementError(path, f"channel {names[c]!r}: {int(bad[:, c].sum())} missing or "
-                               f"non-numeric samples; first at sample {int(r)}")
-    units = [str(u) for u in s.get("Y_Unit_Label", [""] * n_ch)][:n_ch]
-    x0 = np.asarray(s.get("X0", [0.0] * n_ch), float)[:n_ch]
+                               f"non-numeric samples; first at sample {int(r)} (line "
+                               f"{s['first_line'] + int(r)})")
+    units = [str(u).strip() for u in list(s.get("Y_Unit_Label", []))[:n_ch]]
+    units += [""] * (n_ch - len(units))
+    x0 = _lvm_values(path, s, "X0", n_ch, dec, where)
     return TimeRecord(dt=float(dts[0]), channels={n: data[:, k].copy() for k, n in enumerate(names)},
-                      units=dict(zip(names, units)), t0=float(x0[0]) if x0.size else 0.0,
+                      units=dict(zip(names, units)),
+                      t0=float(x0[0]) if x0.size and np.isfinite(x0[0]) else 0.0,
                       source=str(path))
 
 
