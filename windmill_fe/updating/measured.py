@@ -229,6 +229,36 @@ def _uff_dof(code, path, where):
     return _UFF_DOF[abs(c)], (1.0 if c > 0 else -1.0)
 
 
+def _check_uff_complete(path):
+    """A universal file is a sequence of datasets, each between two lines ``-1``: an odd
+    number of delimiters or data after the last one is a truncated file (pyuff silently drops
+    the incomplete last dataset, e.g. 2 of 5 channels from a half-written file, issue 15.4).
+    MeasurementError naming the file, the incomplete dataset (its number, type and first
+    line) and how many complete ones precede it."""
+    try:
+        lines = path.read_bytes().split(b"\n")
+    except OSError as exc:
+        raise MeasurementError(path, f"cannot read the file ({exc.strerror or exc})") from None
+    delim = [k for k, ln in enumerate(lines) if ln.strip() == b"-1"]
+    last = max((k for k, ln in enumerate(lines) if ln.strip()), default=-1)
+    if len(delim) % 2 == 0 and (not delim or last == delim[-1]):
+        return
+    if len(delim) % 2 == 0:     # text after the last closing delimiter: a dataset without "-1"
+        opening = delim[-1] + 1 if delim else 0
+        while opening < len(lines) and not lines[opening].strip():
+            opening += 1
+        kind_line = lines[opening].strip() if opening < len(lines) else b""
+    else:                       # an opening delimiter without its closing one
+        opening = delim[-1]
+        kind_line = lines[opening + 1].strip() if opening + 1 < len(lines) else b""
+    n_complete = len(delim) // 2
+    kind = kind_line.decode("latin-1")[:6] or "?"
+    raise MeasurementError(path, f"truncated universal file: dataset #{n_complete + 1} (type "
+                           f"{kind}, from line {opening + 1}) has no closing '-1' line; the "
+                           f"file holds {n_complete} complete dataset(s) before it — a partial "
+                           "file (interrupted copy or export?) is not used")
+
+
 def read_uff(path, *, kind: str | None = None) -> MeasuredFRF:
     """FRFs from a universal file: every dataset 58 with function type 4 (FRF) becomes one
     (response node/direction, reference node/direction) entry of H; datasets 58 of type 6
@@ -241,6 +271,7 @@ def read_uff(path, *, kind: str | None = None) -> MeasuredFRF:
     import pyuff
 
     path = Path(path)
+    _check_uff_complete(path)
     try:
         uff = pyuff.UFF(str(path))
         types = [int(t) for t in uff.get_set_types()]
@@ -267,6 +298,10 @@ def read_uff(path, *, kind: str | None = None) -> MeasuredFRF:
         if t != 58:
             continue
         where = f"dataset 58 #{n + 1} (response node {s.get('rsp_node')})"
+        n_pts, n_read = s.get("num_pts"), len(np.atleast_1d(s.get("data", [])))
+        if n_pts is not None and int(n_pts) != n_read:
+            raise MeasurementError(path, f"{where}: incomplete: its header announces "
+                                   f"{int(n_pts)} values, {n_read} were read")
         ftype = int(s.get("func_type", -1))
         if ftype not in (4, 6):
             names = {0: "general", 1: "time response", 2: "auto spectrum", 3: "cross spectrum",
