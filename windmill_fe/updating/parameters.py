@@ -62,6 +62,12 @@ KINDS: dict[str, tuple[str | None, tuple[str, ...]]] = {
 MATERIAL_KINDS = ("E", "joint_E", "density")
 SELECT_KEYS = ("group", "material", "type", "name", "path", "paths")
 PARAM_KEYS = ("name", "kind", "select", "key", "initial", "bounds", "scale")
+#: top-level keys of a parameter file
+FILE_KEYS = ("parameters", "measurement")
+#: keys of the ``measurement:`` section and of one of its channels
+MEASUREMENT_KEYS = ("input", "outputs", "hits", "force_window", "exponential_tau")
+CHANNEL_KEYS = ("node", "dof", "channel")
+_DOF_NAMES = ("ux", "uy", "uz", "rx", "ry", "rz")
 
 
 @dataclass
@@ -318,12 +324,9 @@ def _num(loc: Locator, path, v, problems, what="a number"):
     return INVALID
 
 
-def read_parameters(path_or_text, *, text: str | None = None) -> list[UpdateParameter]:
-    """Parse a parameter file (see the module docstring) into :class:`UpdateParameter` s.
-
-    Accepts ``parameters: [...]`` or a bare list. Every problem (unknown keys with a hint,
-    missing name/kind/select, bad numbers, unknown kind, bad key for a kind) is reported in one
-    :class:`ModelError` at ``file:line:column``."""
+def _compose_file(path_or_text, text):
+    """(tree, locator, problems) of a parameter file given by path, or of ``text``; an
+    unreadable or non-UTF-8 file is a located ModelError (byte offset, line and column)."""
     if text is None and isinstance(path_or_text, str) and "\n" in path_or_text:
         text, label = path_or_text, "<string>"
     elif text is not None:
@@ -331,19 +334,41 @@ def read_parameters(path_or_text, *, text: str | None = None) -> list[UpdatePara
     else:
         label = str(path_or_text)
         try:
-            text = Path(path_or_text).read_text(encoding="utf-8")
+            raw = Path(path_or_text).read_bytes()
         except OSError as exc:
             raise ModelError(LocatedProblem(f"cannot read the parameter file: "
                                             f"{exc.strerror or exc}", file=label)) from None
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            line = raw.count(b"\n", 0, exc.start) + 1
+            col = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
+            raise ModelError(LocatedProblem(
+                f"not UTF-8 text: byte 0x{raw[exc.start]:02x} at offset {exc.start} cannot be "
+                "decoded (a Latin-1 / Windows-1252 file? save it as UTF-8)", file=label,
+                line=line, column=col)) from None
     tree, loc, problems = compose_located(text, label)
     if tree is INVALID:
         raise ModelError(problems)
+    return tree, loc, problems
+
+
+def read_parameters(path_or_text, *, text: str | None = None) -> list[UpdateParameter]:
+    """Parse a parameter file (see the module docstring) into :class:`UpdateParameter` s.
+
+    Accepts ``parameters: [...]`` or a bare list. Every problem (unknown keys with a hint,
+    missing name/kind/select, bad numbers, unknown kind, bad key for a kind) is reported in one
+    :class:`ModelError` at ``file:line:column``."""
+    tree, loc, problems = _compose_file(path_or_text, text)
     base: tuple = ()
     if isinstance(tree, dict):
-        extra = [k for k in tree if k != "parameters"]
+        extra = [k for k in tree if k not in FILE_KEYS]
         for k in extra:
-            problems.append(loc.problem((k,), f"unknown key {k!r}; a parameter file has "
-                                              "'parameters:' (a list)", at_key=True))
+            close = difflib.get_close_matches(str(k), FILE_KEYS, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            problems.append(loc.problem((k,), f"unknown key {k!r}{hint}; a parameter file has "
+                                              "'parameters:' (a list) and optionally "
+                                              "'measurement:'", at_key=True))
         tree, base = tree.get("parameters"), ("parameters",)
     if not isinstance(tree, list) or not tree:
         found = type(tree).__name__ if tree is not None else "nothing"
@@ -430,6 +455,149 @@ def read_parameters(path_or_text, *, text: str | None = None) -> list[UpdatePara
     return out
 
 
+@dataclass(frozen=True)
+class MeasuredChannel:
+    """Where one measured signal sits on the model: ``node``, ``dof`` ("ux" … "rz" in the
+    model's global axes), ``sign`` (+1, or −1 when the sensor / hammer points along −dof),
+    and for time data the record's ``channel`` name (matched as
+    :meth:`~windmill_fe.updating.measured.TimeRecord.channel_name`); ``where`` its place in
+    the file."""
+
+    node: int
+    dof: str
+    sign: float = 1.0
+    channel: str | None = None
+    where: str = ""
+
+    @property
+    def label(self) -> tuple:
+        return (self.node, self.dof)
+
+
+@dataclass(frozen=True)
+class MeasurementMap:
+    """The ``measurement:`` section of a parameter file: the ``input`` (force) and the
+    ``outputs`` (responses, in the file's order) as :class:`MeasuredChannel`; for time data
+    also ``hits`` (number of impacts, None: one), ``force_window`` and ``exponential_tau``
+    [s] (see :func:`~windmill_fe.updating.estimation.estimate_frf`)."""
+
+    input: MeasuredChannel
+    outputs: tuple
+    hits: int | None = None
+    force_window: bool = True
+    exponential_tau: float | None = None
+    where: str = ""
+
+
+def _channel(loc, path, entry, problems):
+    """One ``{node, dof, channel}`` mapping → MeasuredChannel (dof may carry a sign: -uz)."""
+    if not isinstance(entry, dict):
+        problems.append(loc.problem(path, f"expected a mapping {{node, dof, channel}}, found "
+                                          f"{entry!r}"))
+        return None
+    n0 = len(problems)
+    for k in entry:
+        if k not in CHANNEL_KEYS:
+            close = difflib.get_close_matches(str(k), CHANNEL_KEYS, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            problems.append(loc.problem(path + (k,), f"unknown key {k!r}{hint}; a channel "
+                                        f"takes: {', '.join(CHANNEL_KEYS)}", at_key=True))
+    for k in ("node", "dof"):
+        if k not in entry:
+            problems.append(loc.problem(path, f"missing required key {k!r}"))
+    node, dof, ch = entry.get("node"), entry.get("dof"), entry.get("channel")
+    if node is not None and (isinstance(node, bool) or not isinstance(node, int)):
+        problems.append(loc.problem(path + ("node",), f"expected a node id (integer), found "
+                                                      f"{node!r}"))
+    sign = 1.0
+    if dof is not None:
+        d = str(dof).strip().lower()
+        if d[:1] in "+-":
+            sign, d = (-1.0 if d[0] == "-" else 1.0), d[1:]
+        if d not in _DOF_NAMES:
+            problems.append(loc.problem(path + ("dof",), f"expected a DOF {', '.join(_DOF_NAMES)}"
+                                        f" (optionally signed, e.g. -uz), found {dof!r}"))
+        dof = d
+    if ch is not None and not isinstance(ch, str):
+        problems.append(loc.problem(path + ("channel",), f"expected a channel name, found "
+                                                         f"{ch!r}"))
+    if len(problems) > n0:
+        return None
+    l_ = loc.value(path)
+    return MeasuredChannel(int(node), dof, sign, ch,
+                           f"{l_.file}:{l_.line}:{l_.column}" if l_.line else l_.file)
+
+
+def read_measurement(path_or_text, *, text: str | None = None) -> MeasurementMap | None:
+    """The ``measurement:`` section of a parameter file (None when there is none)::
+
+        measurement:
+          input: {node: 1, dof: uz, channel: force}        # the hammer (force) DOF
+          outputs:                                         # one per response, file order
+            - {node: 1, dof: -uz, channel: acceleration}   # a sign: sensor along -z
+          hits: 1                # time data: number of impacts in the record
+          force_window: true     # time data: force window (default true)
+          exponential_tau: 0.1   # time data: exponential window [s] (default none)
+
+    It says which model DOF each measured signal is: a file's own labels (a UFF's node and
+    direction, the default (1, uz) of a time record) are replaced by it, the sign folded into
+    H. ``channel`` names the time record's channels (required for .lvm input, ignored for FRF
+    files). Every problem is reported together, located (ModelError)."""
+    tree, loc, problems = _compose_file(path_or_text, text)
+    if not isinstance(tree, dict) or tree.get("measurement") is None:
+        if problems:
+            raise ModelError(problems)
+        return None
+    m, base = tree["measurement"], ("measurement",)
+    if not isinstance(m, dict):
+        problems.append(loc.problem(base, f"expected a mapping ({', '.join(MEASUREMENT_KEYS)}), "
+                                          f"found {m!r}"))
+        raise ModelError(problems)
+    for k in m:
+        if k not in MEASUREMENT_KEYS:
+            close = difflib.get_close_matches(str(k), MEASUREMENT_KEYS, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            problems.append(loc.problem(base + (k,), f"unknown key {k!r}{hint}; measurement "
+                                        f"takes: {', '.join(MEASUREMENT_KEYS)}", at_key=True))
+    for k in ("input", "outputs"):
+        if k not in m:
+            problems.append(loc.problem(base, f"missing required key {k!r}"))
+    inp = _channel(loc, base + ("input",), m["input"], problems) if "input" in m else None
+    outs = m.get("outputs")
+    outputs = []
+    if outs is not None:
+        if not isinstance(outs, list) or not outs:
+            problems.append(loc.problem(base + ("outputs",), f"expected a non-empty list of "
+                                        f"channels, found {outs!r}"))
+        else:
+            outputs = [_channel(loc, base + ("outputs", k), e, problems)
+                       for k, e in enumerate(outs)]
+            labels = [o.label for o in outputs if o is not None]
+            for k, lab in enumerate(labels):
+                if lab in labels[:k]:
+                    problems.append(loc.problem(base + ("outputs", k), f"DOF {lab[0]}:{lab[1]} "
+                                                "is given twice"))
+    hits = m.get("hits")
+    if hits is not None and (isinstance(hits, bool) or not isinstance(hits, int) or hits < 1):
+        problems.append(loc.problem(base + ("hits",), f"expected a number of impacts ≥ 1, "
+                                                      f"found {hits!r}"))
+    fw = m.get("force_window", True)
+    if not isinstance(fw, bool):
+        problems.append(loc.problem(base + ("force_window",), f"expected true or false, found "
+                                                              f"{fw!r}"))
+    tau = m.get("exponential_tau")
+    if tau is not None:
+        tau = _num(loc, base + ("exponential_tau",), tau, problems, "a time constant [s] > 0")
+        if tau is not INVALID and not (np.isfinite(tau) and tau > 0):
+            problems.append(loc.problem(base + ("exponential_tau",), f"expected a time "
+                                        f"constant [s] > 0, found {tau:g}"))
+    if problems:
+        raise ModelError(problems)
+    l_ = loc.value(base)
+    return MeasurementMap(inp, tuple(outputs), hits, fw, tau,
+                          f"{l_.file}:{l_.line}:{l_.column}" if l_.line else l_.file)
+
+
 def parameter(name: str, kind: str, select: dict, key: str | None = None, *,
               initial: float | None = None, bounds=(0.0, np.inf),
               scale: float | None = None) -> UpdateParameter:
@@ -448,4 +616,5 @@ def parameter(name: str, kind: str, select: dict, key: str | None = None, *,
                            float(bounds[1]), scale)
 
 
-__all__ = ["UpdateParameter", "ParameterSet", "read_parameters", "parameter", "KINDS"]
+__all__ = ["UpdateParameter", "ParameterSet", "read_parameters", "parameter", "KINDS",
+           "MeasuredChannel", "MeasurementMap", "read_measurement"]
