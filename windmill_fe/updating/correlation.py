@@ -10,6 +10,13 @@
   k-th lowest measured mode with the k-th lowest model mode (a block holding one family of
   modes, e.g. the bending modes of one plane, measured from the first one up), which no
   frequency offset of the start can confuse.
+* Confidence of a pairing (:func:`pairing_confidence`): c_j = 1 − d_j / r_j with d_j the
+  log-frequency distance |ln(f_a/f_m)| of the pair and r_j that of its nearest rival (another
+  model mode to the measured one, or another measured mode to the model one); 1 for an exact
+  and isolated match, 0 for a measured mode half-way between two model modes. With measured
+  shapes on ≥ 2 DOFs the shape can resolve what frequency cannot: c_j is the larger of that
+  and 1 − MAC_rival / MAC_pair (the best MAC of another model mode); a pair whose MAC is low
+  is weak whatever its confidence.
 * Frequency error (f_model − f_measured) / f_measured.
 * FRAC (frequency response assurance criterion) per (output, input) pair:
   |Σ_ω H_mᴴ H_a|² / (Σ|H_m|² Σ|H_a|²).
@@ -82,6 +89,33 @@ def pair_modes(f_measured, f_model, shapes_measured=None, shapes_model=None,
     return Pairing(idx, pm, fm, fa[idx])
 
 
+def pairing_confidence(f_measured, f_model, model_index, shapes_measured=None,
+                       shapes_model=None) -> np.ndarray:
+    """Confidence in [0, 1] of each pair measured j ↔ model ``model_index[j]`` (module
+    notes); frequencies [Hz] > 0, shapes (n_dof, n) on the same DOFs or None."""
+    lm = np.log(np.asarray(f_measured, float).ravel())
+    la = np.log(np.asarray(f_model, float).ravel())
+    idx = np.asarray(model_index, int).ravel()
+    j = np.arange(lm.size)
+    d = np.abs(la[idx] - lm)
+    D = np.abs(la[None, :] - lm[:, None])                 # measured × model
+    D[j, idx] = np.inf
+    Dm = np.abs(lm[None, :] - la[idx][:, None])           # pair's model mode × measured
+    Dm[j, j] = np.inf
+    rival = np.minimum(D.min(axis=1, initial=np.inf), Dm.min(axis=1, initial=np.inf))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = np.where(d == 0, 1.0, np.clip(1.0 - d / rival, 0.0, 1.0))
+    if shapes_measured is not None and shapes_model is not None \
+            and np.asarray(shapes_measured).shape[0] >= 2 and la.size > 1:
+        M = mac(shapes_measured, shapes_model)
+        pm = M[j, idx]
+        M[j, idx] = -np.inf
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cm = np.where(pm > 0, np.clip(1.0 - M.max(axis=1) / pm, 0.0, 1.0), 0.0)
+        c = np.maximum(c, cm)
+    return c
+
+
 def _ordered_assignment(cost, order_m, order_a) -> np.ndarray:
     """Order-preserving assignment of measured to model modes (both in ascending frequency)
     of least total cost, by dynamic programming over the measured modes."""
@@ -129,4 +163,5 @@ def normalised_shapes(shapes) -> np.ndarray:
     return S * np.sign(S[k, np.arange(S.shape[1])])[None, :]
 
 
-__all__ = ["mac", "auto_mac", "Pairing", "pair_modes", "frac", "normalised_shapes"]
+__all__ = ["mac", "auto_mac", "Pairing", "pair_modes", "pairing_confidence", "frac",
+           "normalised_shapes"]

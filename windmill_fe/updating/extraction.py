@@ -407,6 +407,23 @@ class ModalEstimate(EigenvalueMixin, Result):
                                     indicator=self.stab_indicator, selected=self.eigenvalues,
                                     fmin=self.fmin, fmax=self.fmax)
 
+    def strength(self) -> np.ndarray:
+        """Relative strength of each mode (n_modes,) in (0, 1]: the height of its resonance
+        peak in the fitted FRFs, |R_r| |λ_r|^q / |Re λ_r| (q of the FRF kind, Re λ as
+        measured, i.e. with the window's shift), summed over the FRF pairs each scaled by its
+        strongest mode, over the strongest mode's. A weak pole (e.g. a mode of another plane
+        seen by a slightly tilted sensor, or a spurious pole) has a strength of a few 1e-3;
+        :func:`~windmill_fe.updating.update.update` leaves such modes unpaired."""
+        shift = 1.0 / self.window_tau if self.window_tau > 0 else 0.0
+        R = np.asarray(self.residues)
+        if R.size == 0:
+            return np.ones(len(self.eigenvalues))
+        peak = _peak_contribution(R, np.asarray(self.eigenvalues), shift, self.kind,
+                                  np.ones(R.shape[1:]))
+        peak = peak / np.maximum(peak.max(axis=0, keepdims=True), 1e-300)
+        s = peak.sum(axis=(1, 2))
+        return s / s.max()
+
     def to_dict(self) -> dict:
         """JSON-ready ``{"frequency_hz": [...], "damping_ratio": [...]}`` per mode."""
         return {"frequency_hz": [float(v) for v in self.frequency_hz],
@@ -415,6 +432,15 @@ class ModalEstimate(EigenvalueMixin, Result):
     def plot(self, ax=None, **kw):
         """The stabilisation diagram (see :meth:`StabilizationDiagram.plot`)."""
         return self.stabilization.plot(ax=ax, **kw)
+
+
+def _peak_contribution(R, lam, shift, kind, scale):
+    """|R_r| |λ_r|^q / |Re λ_r − shift| per mode and FRF pair (n_modes, n_out, n_in): the
+    height of mode r's resonance peak in the FRF of ``kind`` (q = 0, 1, 2), as measured (the
+    window's −1/τ shift included), divided by ``scale`` (n_out, n_in) of each pair."""
+    q = _KIND_POWER[kind]
+    return (np.abs(R) * (np.abs(lam) ** q / np.abs(lam.real - shift))[:, None, None]
+            / np.where(scale > 0, scale, 1.0)[None])
 
 
 def extract_modes(frf: FRF, *, fmin: float, fmax: float, n_modes: int | None = None,
@@ -444,12 +470,9 @@ def extract_modes(frf: FRF, *, fmin: float, fmax: float, n_modes: int | None = N
     if n_modes is not None and sel.size > n_modes:
         # the n most significant persistent modes: largest peak contribution to the FRFs
         R, _, _ = lsfd(frf, sel - shift, fmin, fmax, residuals=residuals)
-        q = _KIND_POWER[frf.kind]
         _, Hb = _band(frf, fmin, fmax)
         rms = np.sqrt(np.mean(np.abs(Hb) ** 2, axis=0))                # (n_o, n_in)
-        peak = (np.abs(R) * (np.abs(sel) ** q / np.abs(sel.real - shift))[:, None, None]
-                / np.where(rms > 0, rms, 1.0)[None])
-        score = peak.sum(axis=(1, 2))
+        score = _peak_contribution(R, sel, shift, frf.kind, rms).sum(axis=(1, 2))
         keep = np.sort(np.argsort(-score, kind="stable")[:n_modes])
         remap = np.full(sel.size, -1)
         remap[keep] = np.arange(keep.size)
@@ -509,23 +532,41 @@ def frf_from_impact_lvm(path, *, force_channel: str = "force",
     """H1 accelerance [m/s²/N] of a LabVIEW impact record: force and response channels (names
     matched as in :meth:`TimeRecord.channel_name`) converted to SI, impacts checked (double
     hit, overload → MeasurementError naming the file), force window on by default."""
+    from .parameters import MeasuredChannel
+
+    out = response_label or label
+    return frf_from_lvm(path, MeasuredChannel(int(label[0]), str(label[1]), 1.0, force_channel),
+                        [MeasuredChannel(int(out[0]), str(out[1]), 1.0, response_channel)],
+                        hits=hits, force_window=force_window, exponential_tau=exponential_tau)
+
+
+def frf_from_lvm(path, input, outputs, *, hits=None, force_window: bool = True,
+                 exponential_tau: float | None = None) -> MeasuredFRF:
+    """H1 FRFs of a LabVIEW impact record (:func:`~.measured.read_lvm`) with the library's
+    estimator (:func:`~.estimation.estimate_frf`): ``input`` and ``outputs`` are
+    :class:`~.parameters.MeasuredChannel` (record channel, model node, DOF and sign; e.g. a
+    PARAMS.yaml ``measurement:`` section), signals in SI, signs folded into H. The FRF kind
+    follows the response unit (all responses must share it)."""
     from .estimation import estimate_frf
     from .measured import read_lvm
 
     rec = read_lvm(path)
-    fk, rk = rec.channel_name(force_channel), rec.channel_name(response_channel)
-    units = str(rec.units.get(rk, "")).strip().lower()
-    kind = {"g": "accelerance", "m/s^2": "accelerance", "m/s2": "accelerance",
-            "m/s²": "accelerance", "mm/s^2": "accelerance", "m/s": "mobility",
-            "mm/s": "mobility", "m": "receptance", "mm": "receptance",
-            "um": "receptance", "µm": "receptance"}.get(units)
-    if kind is None:
-        raise MeasurementError(path, f"channel {rk!r}: unit {rec.units.get(rk)!r} is not an "
-                               "acceleration, velocity or displacement unit")
-    return estimate_frf(rec.si(fk), rec.si(rk), rec.dt, estimator="H1", hits=hits,
+    names = [c.channel for c in (input, *outputs)]
+    if any(n is None for n in names):
+        raise MeasurementError(path, "time data need the record's channel of the input and of "
+                               "every output (measurement: ... channel: <name>)")
+    kinds = {c.channel: rec.response_kind(c.channel) for c in outputs}
+    if len(set(kinds.values())) > 1:
+        raise MeasurementError(path, "responses of different kinds in one record: "
+                               + ", ".join(f"{k!r} {v}" for k, v in kinds.items()))
+    force = rec.si(input.channel) * float(input.sign)
+    resp = np.array([rec.si(c.channel) * float(c.sign) for c in outputs])
+    return estimate_frf(force, resp, rec.dt, estimator="H1", hits=hits,
                         force_window=force_window, exponential_tau=exponential_tau,
-                        response_kind=kind, input_label=label,
-                        output_labels=[response_label or label], source=str(path))
+                        response_kind=kinds[outputs[0].channel],
+                        input_label=(int(input.node), str(input.dof)),
+                        output_labels=[(int(c.node), str(c.dof)) for c in outputs],
+                        source=str(path))
 
 
 def modes_from_impact_lvm(path, *, fmin: float = 300.0, fmax: float = 10000.0,
@@ -537,4 +578,4 @@ def modes_from_impact_lvm(path, *, fmin: float = 300.0, fmax: float = 10000.0,
 
 
 __all__ = ["ModalEstimate", "StabilizationDiagram", "extract_modes", "lscf_poles", "lsfd",
-           "peak_frequencies", "frf_from_impact_lvm", "modes_from_impact_lvm"]
+           "peak_frequencies", "frf_from_impact_lvm", "frf_from_lvm", "modes_from_impact_lvm"]

@@ -148,6 +148,31 @@ class MeasuredFRF(FRF):
         return self._with(frequencies=f[keep], H=self.H[keep], coherence=coh)
 
 
+def relabel(frf: FRF, outputs, inputs) -> "MeasuredFRF":
+    """``frf`` with its k-th output (input) placed on the model DOF of ``outputs[k]``
+    (``inputs[k]``): objects with ``node``, ``dof``, ``sign`` (a
+    :class:`~windmill_fe.updating.parameters.MeasuredChannel`), the signs folded into H
+    (H_model = s_out s_in H_file), ``directions`` the positive model DOFs. The counts must
+    match the file's (MeasurementError naming both)."""
+    m = frf if isinstance(frf, MeasuredFRF) else MeasuredFRF.from_frf(frf)
+    outputs, inputs = list(outputs), list(inputs)
+    if len(outputs) != len(m.outputs) or len(inputs) != len(m.inputs):
+        raise MeasurementError(m.source, f"the measurement map gives {len(outputs)} output(s) "
+                               f"and {len(inputs)} input(s); the file has {len(m.outputs)} "
+                               f"output(s) ({_names(m.outputs)}) and {len(m.inputs)} input(s) "
+                               f"({_names(m.inputs)})")
+    so = np.array([float(c.sign) for c in outputs])
+    si = np.array([float(c.sign) for c in inputs])
+    H = np.asarray(m.H) * so[None, :, None] * si[None, None, :]
+    return m._with(H=H, outputs=[(int(c.node), str(c.dof)) for c in outputs],
+                   inputs=[(int(c.node), str(c.dof)) for c in inputs],
+                   directions=[f"+{c.dof}" for c in outputs])
+
+
+def _names(labels):
+    return ", ".join(f"{n}:{d}" for n, d in labels)
+
+
 def _check_finite(freq, H, source, what=""):
     """NaN/inf in the frequency axis or H → MeasurementError naming the first bad entry."""
     if not np.all(np.isfinite(freq)):
@@ -670,6 +695,21 @@ class TimeRecord:
         raise MeasurementError(self.source, f"channel {name!r} missing; the record has "
                                f"{', '.join(map(repr, self.channels)) or 'no channels'}")
 
+    def response_kind(self, name: str) -> str:
+        """The FRF kind a response channel gives by its unit: acceleration → "accelerance",
+        velocity → "mobility", displacement → "receptance"; other units → MeasurementError."""
+        key = self.channel_name(name)
+        unit = str(self.units.get(key, "")).strip().lower()
+        kind = {"g": "accelerance", "m/s^2": "accelerance", "m/s2": "accelerance",
+                "m/s²": "accelerance", "mm/s^2": "accelerance", "m/s": "mobility",
+                "mm/s": "mobility", "m": "receptance", "mm": "receptance",
+                "um": "receptance", "µm": "receptance"}.get(unit)
+        if kind is None:
+            raise MeasurementError(self.source, f"channel {key!r}: unit "
+                                   f"{self.units.get(key)!r} is not an acceleration, velocity "
+                                   "or displacement unit")
+        return kind
+
     def si(self, name: str) -> np.ndarray:
         """Channel ``name`` converted to SI (g → m/s², kN → N, mm → m …)."""
         key = self.channel_name(name)
@@ -875,4 +915,5 @@ def read_lvm(path, *, segment: int = 0) -> TimeRecord:
 
 
 __all__ = ["MeasuredFRF", "MeasurementError", "TimeRecord", "read_frf", "read_uff", "write_uff",
+           "relabel",
            "read_csv", "write_csv", "read_npz", "read_npy", "read_lvm"]

@@ -45,7 +45,7 @@ from scipy.optimize import least_squares, nnls
 from ..io.overrides import parse_override
 from ..model import Model
 from ..results import FRF, Result
-from .correlation import normalised_shapes, pair_modes
+from .correlation import normalised_shapes, pair_modes, pairing_confidence
 from .parameters import ParameterSet
 from ..eigensolvers import one_blas_thread
 from .sensitivities import BlockModes, ModalModel, frequency_sensitivity
@@ -65,6 +65,17 @@ class ModalData:
     damping_ratio: np.ndarray | None = None
     shapes: np.ndarray | None = None
     dofs: list | None = None
+    #: relative strength of each mode in (0, 1] (its resonance peak over the strongest one's,
+    #: :meth:`~windmill_fe.updating.extraction.ModalEstimate.strength`), or None: unknown
+    strength: np.ndarray | None = None
+
+    def subset(self, keep) -> "ModalData":
+        """The modes where the boolean mask ``keep`` is true."""
+        keep = np.asarray(keep, bool)
+        pick = lambda a: None if a is None else np.asarray(a)[keep]  # noqa: E731
+        return ModalData(self.frequency_hz[keep], pick(self.damping_ratio),
+                         None if self.shapes is None else self.shapes[:, keep], self.dofs,
+                         pick(self.strength))
 
     def __post_init__(self):
         self.frequency_hz = np.asarray(self.frequency_hz, float).ravel()
@@ -84,6 +95,11 @@ class ModalData:
             if self.dofs is None or len(self.dofs) != self.shapes.shape[0]:
                 raise ValueError("measured shapes need dofs: one (node, dof) label per row")
             self.dofs = [(int(a), str(b)) for a, b in self.dofs]
+        if self.strength is not None:
+            self.strength = np.asarray(self.strength, float).ravel()
+            if self.strength.size != n:
+                raise ValueError(f"{n} measured frequencies but {self.strength.size} "
+                                 "strengths")
 
 
 def as_modal_data(obj, dofs=None) -> ModalData:
@@ -99,8 +115,10 @@ def as_modal_data(obj, dofs=None) -> ModalData:
     labels = dofs or getattr(obj, "dofs", None) or getattr(obj, "outputs", None)
     if shapes is not None and labels is None:
         shapes = None
+    strength = getattr(obj, "strength", None)
+    strength = strength() if callable(strength) else strength
     return ModalData(np.asarray(obj.frequency_hz), getattr(obj, "damping_ratio", None),
-                     shapes, labels)
+                     shapes, labels, strength)
 
 
 def peak_pick_modes(frf: FRF, fmin: float | None = None, fmax: float | None = None,
@@ -201,9 +219,16 @@ class UpdateResult(Result):
     dofs: list = field(default_factory=list)
     #: how the measured damping went into ``model_yaml``: "modal", "rayleigh" or ""
     damping_written: str = ""
+    #: confidence in [0, 1] of each final pair (correlation.pairing_confidence), None: old file
+    confidence: np.ndarray | None = None
+    #: measured modes left out before pairing: one message each (frequency, reason)
+    excluded: list = field(default_factory=list)
+    #: False when a final pair is ambiguous or weak (then ``success`` is False too)
+    pairing_ok: bool = True
 
     _arrays: ClassVar = ("initial", "values", "std", "covariance", "f_measured", "f_before",
-                         "f_after", "mac_before", "mac_after", "damping_measured")
+                         "f_after", "mac_before", "mac_after", "damping_measured",
+                         "confidence")
 
     @property
     def error_before(self) -> np.ndarray:
@@ -226,14 +251,21 @@ class UpdateResult(Result):
             lines.append(f"| {n} | {k} | {a:.6g} | {b:.6g} | {s:.3g} | "
                          f"{100 * (b / a - 1):+.2f} % |")
         lines += ["", "| mode | measured [Hz] | before [Hz] | error | MAC | after [Hz] | error "
-                      "| MAC | damping ratio |", "|---|---|---|---|---|---|---|---|---|"]
+                      "| MAC | damping ratio | pairing confidence |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         num = lambda v, fmt: "–" if not np.isfinite(v) else format(v, fmt)  # noqa: E731
+        conf = (np.asarray(self.confidence, float) if self.confidence is not None
+                else np.full(len(self.f_measured), np.nan))
         for k in range(len(self.f_measured)):
             z = self.damping_measured[k] if self.damping_measured.size else np.nan
+            c = conf[k] if k < conf.size else np.nan
             lines.append(f"| {k + 1} | {self.f_measured[k]:.5g} | {self.f_before[k]:.5g} | "
                          f"{100 * self.error_before[k]:+.2f} % | {num(self.mac_before[k], '.3f')} "
                          f"| {self.f_after[k]:.5g} | {100 * self.error_after[k]:+.2f} % | "
-                         f"{num(self.mac_after[k], '.3f')} | {num(z, '.4g')} |")
+                         f"{num(self.mac_after[k], '.3f')} | {num(z, '.4g')} | "
+                         f"{num(c, '.2f')} |")
+        if self.excluded:
+            lines += ["", "Measured modes not paired:"] + [f"- {e}" for e in self.excluded]
         return "\n".join(lines)
 
     def write_model(self, path) -> Path:
@@ -402,6 +434,15 @@ class _Objective:
             Sa, Sm = modes.Phi[rows][:, flex], self.data.shapes
         return pair_modes(self.data.frequency_hz, fa, Sm, Sa, order=self.order), flex
 
+    def confidence(self, modes: BlockModes, pr) -> np.ndarray:
+        """:func:`~.correlation.pairing_confidence` of the pairing ``pr`` on ``modes``."""
+        fa = modes.frequency_hz[:self.n_cand]
+        Sa = Sm = None
+        if self.data.shapes is not None:
+            flex = modes.flexible[:self.n_cand]
+            Sa, Sm = modes.Phi[modes.rows(self.data.dofs)][:, flex], self.data.shapes
+        return pairing_confidence(self.data.frequency_hz, fa, pr.model_index, Sm, Sa)
+
     def _modal(self, values, system, modes, need_jac):
         pr, flex = self.pairing(modes)
         sel = flex[pr.model_index]
@@ -475,7 +516,9 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
            fmin: float | None = None, fmax: float | None = None, damping=None,
            start=None, noise_sigma: float | None = None, n_candidates: int | None = None,
            max_nfev: int = 200, rigid_tol: float = 1e-5, pairing: str = "auto",
-           write_damping: bool | str = "modal", progress: bool | None = None) -> UpdateResult:
+           write_damping: bool | str = "modal", progress: bool | None = None,
+           min_strength: float = 0.01, min_confidence: float = 0.5,
+           min_mac: float = 0.6) -> UpdateResult:
     """Update ``params`` of ``model`` so that it matches ``measured``.
 
     Parameters
@@ -512,6 +555,14 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
         beta) or False (see the module docstring).
     progress
         One status line per evaluation on stderr (default: when stderr is a terminal).
+    min_strength
+        Measured modes with a known relative strength (``ModalData.strength``, e.g. from an
+        extraction) below this are left unpaired before the update (weak or spurious poles;
+        listed in ``UpdateResult.excluded``); 0 keeps all.
+    min_confidence, min_mac
+        The final pairing is refused (``success`` and ``pairing_ok`` False, the reason in
+        ``message``) when a pair's confidence (:func:`~.correlation.pairing_confidence`) is
+        below ``min_confidence`` or its MAC (≥ 2 measured DOFs) below ``min_mac``.
     """
     if objective not in OBJECTIVES:
         raise ValueError(f"unknown objective {objective!r}; expected one of "
@@ -529,6 +580,20 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
         frf = measured if frf is None else frf
     elif measured is not None:
         data = as_modal_data(measured)
+    excluded = []
+    if data is not None and data.strength is not None and min_strength > 0:
+        weak = data.strength < min_strength
+        excluded = [f"{f:.6g} Hz: strength {v:.2g} of the strongest mode < {min_strength:g} "
+                    "(a weak or spurious pole: not paired)"
+                    for f, v in zip(data.frequency_hz[weak], data.strength[weak])]
+        if weak.all():
+            raise ValueError(f"every measured mode is weaker than min_strength = "
+                             f"{min_strength:g}: {'; '.join(excluded)}")
+        if weak.any():
+            data = data.subset(~weak)
+            wf_ = (weights or {}).get("frequencies")
+            if wf_ is not None and np.ndim(wf_) > 0:
+                weights = {**weights, "frequencies": np.asarray(wf_, float)[~weak]}
     if objective != "frf" and data is None:
         raise ValueError(f"objective {objective!r} needs measured modes (frequency_hz, ...); "
                          "got an FRF: extract modes first or use objective='frf'")
@@ -569,13 +634,31 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
     std = np.sqrt(np.abs(np.diag(cov)))
 
     model1, sys1, modes1 = mm.solve(values)
+    confidence, refused = None, []
     if data is not None:
         fb, mb = _paired(obj, modes0)
         fa, ma = _paired(obj, modes1)
         fm = data.frequency_hz
         zeta = data.damping_ratio if data.damping_ratio is not None else np.zeros(0)
+        pr1, _ = obj.pairing(modes1)
+        confidence = obj.confidence(modes1, pr1)
+        f_all = modes1.frequency_hz[:obj.n_cand]
+        for j in range(fm.size):   # a handful of modes
+            k = int(pr1.model_index[j])
+            near = ", ".join(f"{f_all[i]:.6g}" for i in (k - 1, k + 1) if 0 <= i < f_all.size)
+            if confidence[j] < min_confidence:
+                refused.append(f"measured mode {j + 1} ({fm[j]:.6g} Hz) ↔ model mode "
+                               f"{fa[j]:.6g} Hz: confidence {confidence[j]:.2f} < "
+                               f"{min_confidence:g} (model neighbours {near} Hz)")
+            elif np.isfinite(ma[j]) and ma[j] < min_mac:
+                refused.append(f"measured mode {j + 1} ({fm[j]:.6g} Hz) ↔ model mode "
+                               f"{fa[j]:.6g} Hz: MAC {ma[j]:.2f} < {min_mac:g}")
     else:
         fm = fb = fa = mb = ma = zeta = np.zeros(0)
+    message = str(sol.message)
+    if refused:
+        message = ("pairing refused (ambiguous or weak): " + "; ".join(refused)
+                   + f" [optimiser: {message}]")
     rayleigh: list = []
     yaml_text = ""
     written = ""
@@ -612,13 +695,15 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
         yaml_text = _dump_yaml(raw, header)
     res = UpdateResult(names=pset.names, kinds=[p.kind for p in pset.params],
                        initial=pset.initial, values=values, std=std, covariance=cov,
-                       objective=objective, success=bool(sol.success), message=str(sol.message),
+                       objective=objective, success=bool(sol.success) and not refused,
+                       message=message,
                        nfev=int(sol.nfev), cost=float(sol.cost), sigma=sigma,
                        f_measured=np.asarray(fm, float), f_before=np.asarray(fb, float),
                        f_after=np.asarray(fa, float), mac_before=np.asarray(mb, float),
                        mac_after=np.asarray(ma, float), damping_measured=np.asarray(zeta, float),
                        rayleigh=rayleigh, model_yaml=yaml_text,
-                       dofs=list(dofs) if dofs is not None else [], damping_written=written)
+                       dofs=list(dofs) if dofs is not None else [], damping_written=written,
+                       confidence=confidence, excluded=excluded, pairing_ok=not refused)
     res.model = model1  # the updated model object (not saved)
     res.modes = modes1
     res.modes_before = modes0
