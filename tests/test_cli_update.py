@@ -1,5 +1,9 @@
 """``windmill update`` end to end on a synthetic case: FRFs of the seed shaft with known
-"true" parameters written as a UFF file, updated back from the nominal model."""
+"true" parameters written as a UFF file, updated back from the nominal model; the real LADISK
+record (.lvm) through the PARAMS measurement map; file and argument checks (issues 14.9,
+15)."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -83,3 +87,143 @@ def test_cli_update_missing_frf_exit_2(case, capsys, tmp_path):
     code = main(["update", "rig_shaft_collets_masses", "--frf", str(tmp_path / "none.uff"),
                  "--params", str(d / "PARAMS.yaml"), "-o", str(tmp_path / "o")])
     assert code == 2 and "none.uff" in capsys.readouterr().err
+
+
+# ============================================================================ issue 14.9 / 15
+
+ROOT = Path(__file__).resolve().parents[1]
+#: the shipped LADISK hammer test, beside the repository (a missing file fails the tests)
+LVM = ROOT.parent / "shared" / "data" / "ladisk-beam-impact" / "acceleration.lvm"
+EXAMPLE_PARAMS = ROOT / "examples" / "update_impact_bar_params.yaml"
+BAR_PARAMS = """parameters:
+  - {name: h, kind: section, key: height, select: {group: bar}, bounds: [2.0e-3, 40.0e-3]}
+  - {name: E, kind: E, select: {material: steel}, bounds: [50.0e9, 400.0e9]}
+"""
+BAND = ["--fmin", "300", "--fmax", "10000"]
+
+
+def _run(argv):
+    """Exit code of ``windmill ARGV`` (main's return value, or a SystemExit's code)."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+
+
+@pytest.fixture(scope="module")
+def bar(tmp_path_factory):
+    """The LADISK record as the UFF route sees it: its H1 FRF written as a UFF (5 g
+    accelerometer and hammer on node 1, +z), PARAMS without a measurement section, and the
+    CLI's result on that UFF (the reference of the .lvm route)."""
+    from windmill_fe.updating.extraction import frf_from_impact_lvm
+    d = tmp_path_factory.mktemp("bar")
+    frf = frf_from_impact_lvm(LVM)
+    write_uff(frf, d / "h1.uff")
+    (d / "P.yaml").write_text(BAR_PARAMS)
+    code = _run(["update", "impact_bar", "--frf", str(d / "h1.uff"), "--params",
+                 str(d / "P.yaml"), "-o", str(d / "uff_out"), "--modes", "5", *BAND])
+    assert code == 0
+    return d, frf, load_result(d / "uff_out" / "update_result.npz")
+
+
+def test_cli_update_from_lvm_recovers_the_uff_route(bar, tmp_path, capsys):
+    """14.9: the shipped .lvm goes straight in (H1 by the library's estimator, channels and
+    DOFs from the shipped PARAMS example) and gives the parameters the UFF route gives. The
+    UFF stores the frequency axis to 6 digits and H to 12: 1e-5 relative on h and E (observed
+    ~1e-7)."""
+    d, _, ref = bar
+    code = _run(["update", "impact_bar", "--frf", str(LVM), "--params", str(EXAMPLE_PARAMS),
+                 "-o", str(tmp_path / "o"), "--modes", "5", *BAND])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    res = load_result(tmp_path / "o" / "update_result.npz")
+    np.testing.assert_allclose(res.values, ref.values, rtol=1e-5)
+    # a steel bar: h ≈ 11.6 mm, E ≈ 226 GPa, all five modes within 0.1 %, confident pairs
+    assert 11e-3 < res.values[0] < 12.2e-3 and 200e9 < res.values[1] < 250e9
+    assert np.max(np.abs(res.error_after)) < 1e-3
+    assert np.all(res.confidence > 0.99) and res.pairing_ok
+    assert "pairing confidence" in out
+
+
+def test_cli_update_weak_pole_is_not_paired(bar, tmp_path, capsys):
+    """14.9: without --modes the extraction also returns the weak pole at 2777 Hz (strength
+    0.003 of the strongest mode; the five bending modes have ≥ 0.049): it is left unpaired
+    and reported, and the update equals the five-mode one (the five frequencies are the same
+    poles: 1e-6)."""
+    d, _, ref = bar
+    code = _run(["update", "impact_bar", "--frf", str(LVM), "--params", str(EXAMPLE_PARAMS),
+                 "-o", str(tmp_path / "o"), *BAND])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    res = load_result(tmp_path / "o" / "update_result.npz")
+    assert len(res.f_measured) == 5 and len(res.excluded) == 1
+    assert res.excluded[0].startswith("2777") and "not paired" in res.excluded[0]
+    assert "Measured modes not paired" in out
+    np.testing.assert_allclose(res.values, ref.values, rtol=1e-6)
+
+
+def test_cli_update_direction_map_changes_the_dof(bar, tmp_path, capsys):
+    """14.9: a foreign UFF whose response is +X in its own axes reads as the bar's axial DOF
+    ux: refused (exit 2, not one bending plane); the PARAMS measurement map puts it on uz and
+    the update is the reference one (same H: 1e-9); a map with -uz flips the sign of H."""
+    from windmill_fe.updating.measured import read_uff, relabel
+    from windmill_fe.updating.parameters import read_measurement
+    d, frf, ref = bar
+    foreign = tmp_path / "foreign.uff"
+    write_uff(FRF(frf.frequencies, frf.H, frf.kind, [(1, "uz")], [(1, "ux")]), foreign)
+    plain = tmp_path / "P.yaml"
+    plain.write_text(BAR_PARAMS)
+    code = _run(["update", "impact_bar", "--frf", str(foreign), "--params", str(plain),
+                 "-o", str(tmp_path / "o0"), "--modes", "5", *BAND])
+    assert code == 2 and "ux" in capsys.readouterr().err
+    mapped = tmp_path / "M.yaml"
+    mapped.write_text(BAR_PARAMS + "measurement:\n  input: {node: 1, dof: uz}\n"
+                      "  outputs:\n    - {node: 1, dof: uz}\n")
+    code = _run(["update", "impact_bar", "--frf", str(foreign), "--params", str(mapped),
+                 "-o", str(tmp_path / "o1"), "--modes", "5", *BAND])
+    assert code == 0, capsys.readouterr()
+    res = load_result(tmp_path / "o1" / "update_result.npz")
+    np.testing.assert_allclose(res.values, ref.values, rtol=1e-9)
+    flipped = tmp_path / "F.yaml"
+    flipped.write_text(mapped.read_text().replace("- {node: 1, dof: uz}", "- {node: 1, dof: -uz}"))
+    m = read_measurement(flipped)
+    raw = read_uff(foreign)
+    again = relabel(raw, m.outputs, [m.input])
+    assert again.outputs == [(1, "uz")] and again.inputs == [(1, "uz")]
+    assert np.array_equal(again.H, -np.asarray(raw.H))
+
+
+def test_cli_update_truncated_uff_is_an_error(case, tmp_path, capsys):
+    """15.4: half of a 5-channel UFF used to give 2 channels and "converged": now exit 2 naming
+    the file and the incomplete dataset."""
+    d, _ = case
+    text = (d / "measured.uff").read_text()
+    half = tmp_path / "half.uff"
+    half.write_text(text[:len(text) // 2])
+    code = _run(["update", "rig_shaft_collets_masses", "--frf", str(half), "--params",
+                 str(d / "PARAMS.yaml"), "-o", str(tmp_path / "o"), "--fmax", "780"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "half.uff" in err and "truncated universal file: dataset #3" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_update_validates_files_first(case, tmp_path, capsys):
+    """15: a Latin-1 PARAMS.yaml, an output folder under a file, a missing FRF: exit 2 with
+    the file named, before any computation (nothing written)."""
+    d, _ = case
+    latin = tmp_path / "latin.yaml"
+    latin.write_bytes(PARAMS.replace("steel", "st\xe4hl").encode("latin-1"))
+    args = ["update", "rig_shaft_collets_masses", "--frf", str(d / "measured.uff")]
+    code = _run(args + ["--params", str(latin), "-o", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and f"{latin}:2:" in err and "not UTF-8" in err
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    code = _run(args + ["--params", str(d / "PARAMS.yaml"), "-o", str(blocker / "sub")])
+    err = capsys.readouterr().err
+    assert code == 2 and "is a file" in err
+    code = _run(args + ["--params", str(d / "PARAMS.yaml"), "-o", str(tmp_path / "o"),
+                        "--fmin", "500", "--fmax", "100"])
+    assert code == 2 and "--fmin 500 must be below --fmax 100" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

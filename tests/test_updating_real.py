@@ -73,3 +73,30 @@ def test_euler_bernoulli_does_measurably_worse(fits, measured):
     r_eb = eb.f_after / eb.f_after[0]
     assert np.max(np.abs(r_tim / r_meas - 1)) < 3e-3
     assert r_eb[-1] / r_meas[-1] - 1 > 0.04
+
+
+def test_weak_pole_is_left_out_and_a_wrong_pairing_is_refused(fits):
+    """14.9: the six strongest stable poles include the weak one at 2777 Hz (strength 0.003;
+    the bending modes ≥ 0.049). By default it is left unpaired and the update is the
+    five-mode one (same five poles: 1e-6). Forced in (min_strength=0) and paired by order it
+    used to "converge" with h far off: now the final pairing is refused (confidence < 0.5),
+    success False."""
+    from windmill_fe.updating.extraction import modes_from_impact_lvm
+    tim, _ = fits
+    six = as_modal_data(modes_from_impact_lvm(LVM, fmin=300.0, fmax=10000.0, n_modes=6))
+    assert six.frequency_hz.size == 6 and np.sum(six.strength < 0.01) == 1
+
+    def params():
+        return [parameter("h", "section", {"group": "bar"}, "height", bounds=(2e-3, 40e-3)),
+                parameter("E", "E", {"material": "steel"}, bounds=(50e9, 400e9))]
+
+    ok = update(wf.load_model("impact_bar"), six, params(), dofs=("uz", "ry"),
+                pairing="order")
+    assert ok.success and ok.pairing_ok and len(ok.excluded) == 1
+    np.testing.assert_allclose(ok.values, tim.values, rtol=1e-6)
+    assert np.all(ok.confidence > 0.99)
+    bad = update(wf.load_model("impact_bar"), six, params(), dofs=("uz", "ry"),
+                 pairing="order", min_strength=0.0)
+    assert not bad.success and not bad.pairing_ok
+    assert "pairing refused" in bad.message and np.min(bad.confidence) < 0.5
+    assert abs(bad.values[0] / tim.values[0] - 1) > 0.05  # what it would have returned

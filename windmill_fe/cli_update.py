@@ -1,7 +1,12 @@
-"""``windmill update MODEL --frf FILE --params PARAMS.yaml -o OUT`` (issue 7).
+"""``windmill update MODEL --frf FILE --params PARAMS.yaml -o OUT`` (issue 7, 14.9).
 
-Reads the measured FRFs (UFF 58, CSV, npz, npy), extracts the modes in [fmin, fmax] (pLSCF,
-stabilisation diagram), updates the parameters of PARAMS.yaml against them and writes into
+Reads the measured FRFs (UFF 58, CSV, npz, npy) or a LabVIEW ``.lvm`` impact record (force and
+response channels → H1 by :func:`~windmill_fe.updating.estimation.estimate_frf`), places every
+measured signal on the model DOF the ``measurement:`` section of PARAMS.yaml gives (node,
+signed DOF, record channel), extracts the modes in [fmin, fmax] (pLSCF, stabilisation
+diagram), pairs them with the model's (weak poles left out, a pairing confidence per mode,
+refusal with exit 3 when a pair is ambiguous or weak), updates the parameters of PARAMS.yaml
+against them and writes into
 OUT: ``report.md`` (parameter and paired-mode tables, FRAC), ``mac.png``, ``frf_overlay.png``,
 ``auto_mac.png``, ``stabilization.png``, ``updated_model.yaml`` (loads again) and
 ``update_result.npz``.
@@ -15,22 +20,96 @@ import numpy as np
 _PLANES = {"uy": ("uy", "rz"), "uz": ("uz", "ry"), "ry": ("uz", "ry"), "rz": ("uy", "rz")}
 
 
+def _check_arguments(args) -> None:
+    """Every file and number of the command checked before any computation (exit 2):
+    FRF and PARAMS files exist and are readable files, the output folder is (or can be
+    created as) a writable folder, the numbers are finite and in range."""
+    import math
+    import os
+    from pathlib import Path
+
+    from .errors import ModelError, Problem
+
+    problems = []
+    for opt, name in (("--frf", args.frf), ("--params", args.params)):
+        p = Path(name)
+        if not p.exists():
+            problems.append(Problem(f"{opt}: file not found", file=name))
+        elif not p.is_file():
+            problems.append(Problem(f"{opt}: not a file (a folder?)", file=name))
+        elif not os.access(p, os.R_OK):
+            problems.append(Problem(f"{opt}: file not readable (permissions)", file=name))
+    out = Path(args.output)
+    if out.exists():
+        if not out.is_dir():
+            problems.append(Problem("-o: exists and is not a folder", file=args.output))
+        elif not os.access(out, os.W_OK | os.X_OK):
+            problems.append(Problem("-o: folder not writable", file=args.output))
+    else:
+        parent = out.absolute().parent
+        while not parent.exists():
+            parent = parent.parent
+        if not parent.is_dir():
+            problems.append(Problem(f"-o: cannot create the folder: {parent} is a file",
+                                    file=args.output))
+        elif not os.access(parent, os.W_OK | os.X_OK):
+            problems.append(Problem(f"-o: cannot create the folder: {parent} is not "
+                                    "writable", file=args.output))
+    for opt, v, lo in (("--fmin", args.fmin, 0.0), ("--fmax", args.fmax, 0.0),
+                       ("--regularization", args.regularization, 0.0)):
+        if v is not None and not (math.isfinite(v) and v >= lo):
+            problems.append(Problem(f"{opt}: expected a finite number ≥ {lo:g}, found {v!r}"))
+    if args.fmin is not None and args.fmax is not None and not args.fmin < args.fmax:
+        problems.append(Problem(f"--fmin {args.fmin:g} must be below --fmax {args.fmax:g}"))
+    for opt, v in (("--modes", args.modes), ("--max-order", args.max_order)):
+        if v is not None and v < 1:
+            problems.append(Problem(f"{opt}: expected an integer ≥ 1, found {v}"))
+    if problems:
+        raise ModelError(problems)
+
+
+def _measured_frf(args, mmap):
+    """The measured FRF of ``--frf``, on the model DOFs of the measurement map."""
+    from pathlib import Path
+
+    from .errors import ModelError, Problem
+    from .updating.extraction import frf_from_lvm
+    from .updating.measured import read_frf, relabel
+
+    path = Path(args.frf)
+    try:
+        if path.suffix.lower() == ".lvm":
+            if mmap is None:
+                raise ModelError(Problem(
+                    "a time record (.lvm) needs a 'measurement:' section in the parameter file "
+                    "naming the force and response channels and their model DOFs, e.g. "
+                    "measurement: {input: {node: 1, dof: uz, channel: force}, outputs: "
+                    "[{node: 1, dof: uz, channel: acceleration}]}", file=args.params))
+            return frf_from_lvm(path, mmap.input, mmap.outputs, hits=mmap.hits,
+                                force_window=mmap.force_window,
+                                exponential_tau=mmap.exponential_tau)
+        measured = read_frf(path)
+        return measured if mmap is None else relabel(measured, mmap.outputs, [mmap.input])
+    except ModelError:
+        raise
+    except ValueError as exc:
+        raise ModelError(Problem(f"cannot use the FRF file: {exc}", file=args.frf)) from None
+
+
 def cmd_update(args) -> None:
     from .errors import ModelError, Problem
     from .io import load_model
     from .results import FRF
     from .updating.correlation import mac
-    from .updating.measured import read_frf
-    from .updating.parameters import read_parameters
+    from .updating.parameters import read_measurement, read_parameters
     from .updating.report import write_report
     from .updating.update import modal_frf, update
 
+    _check_arguments(args)
     model = load_model(args.model, overrides=args.set or None)
     params = read_parameters(args.params)
-    try:
-        measured = read_frf(args.frf)
-    except ValueError as exc:
-        raise ModelError(Problem(f"cannot use the FRF file: {exc}", file=args.frf)) from None
+    mmap = read_measurement(args.params)
+    measured = _measured_frf(args, mmap)
     f = np.asarray(measured.frequencies)
     fmin = args.fmin if args.fmin is not None else float(f[f > 0].min())
     fmax = args.fmax if args.fmax is not None else float(f.max())
@@ -51,7 +130,7 @@ def cmd_update(args) -> None:
         raise ModelError(Problem(f"modal extraction failed: {exc}", file=args.frf)) from None
     try:
         res = update(model, estimate, params, objective=args.objective, frf=measured,
-                     dofs=dofs, fmin=fmin, fmax=fmax,
+                     dofs=dofs, fmin=fmin, fmax=fmax, pairing=args.pairing,
                      regularization=args.regularization)
     except ValueError as exc:
         if isinstance(exc, ModelError):
@@ -67,17 +146,20 @@ def cmd_update(args) -> None:
     band = measured.band(fmin, fmax) if hasattr(measured, "band") else measured
     rows = res.modes.rows(estimate.outputs)
     n_show = min(len(res.modes.lam) - res.modes.n_rigid, len(res.f_measured) + 3)
-    M = mac(np.asarray(estimate.shapes), res.modes.Phi[rows][:, res.modes.flexible[:n_show]])
+    paired = np.isin(estimate.frequency_hz, res.f_measured)   # weak poles left out
+    M = mac(np.asarray(estimate.shapes)[:, paired],
+            res.modes.Phi[rows][:, res.modes.flexible[:n_show]])
     files = write_report(res, args.output, measured_frf=band, model_frfs=frfs,
                          estimate=estimate, mac_after=M,
                          f_model=res.modes.frequency_hz[:n_show],
                          title=f"Updating {model.name} against {args.frf}")
     print(f"model {model.name}: {len(res.names)} parameters, {len(res.f_measured)} measured "
           f"modes in {fmin:g}-{fmax:g} Hz, objective {res.objective}: "
-          f"{'converged' if res.success else 'NOT converged'}")
+          f"{'converged' if res.success else 'pairing REFUSED' if not res.pairing_ok else 'NOT converged'}")
     print(res.table())
     print("written: " + ", ".join(str(p) for p in files.values()))
     if not res.success:
+        print(f"windmill update: {res.message}", file=sys.stderr)
         sys.exit(3)
 
 
@@ -86,8 +168,15 @@ def add_commands(subparsers) -> None:
     sp = subparsers.add_parser("update", help="update model parameters against measured FRFs "
                                "(modal extraction, MAC, report, updated YAML model)")
     sp.add_argument("model", help="YAML model file, or the name of a shipped model")
-    sp.add_argument("--frf", required=True, help="measured FRFs (.uff/.unv, .csv, .npz, .npy)")
-    sp.add_argument("--params", required=True, help="PARAMS.yaml: the updating parameters")
+    sp.add_argument("--frf", required=True, help="measured FRFs (.uff/.unv, .csv, .npz, .npy) "
+                    "or a LabVIEW impact record (.lvm: force + responses, H1 estimate)")
+    sp.add_argument("--params", required=True, help="PARAMS.yaml: the updating parameters and "
+                    "(optional; required for .lvm) the 'measurement:' map of the measured "
+                    "signals to model node, signed DOF and record channel")
+    sp.add_argument("--pairing", default="auto", choices=("auto", "order"),
+                    help="measured ↔ model modes: 'auto' MAC and frequency (frequency alone "
+                    "with one measured DOF), 'order' k-th with k-th of the block; weak poles "
+                    "are left out and an ambiguous or weak final pair is refused (exit 3)")
     sp.add_argument("-o", "--output", default="update_out", help="output folder")
     sp.add_argument("--objective", default="frequencies+shapes",
                     choices=("frequencies", "frequencies+shapes", "frf"))
