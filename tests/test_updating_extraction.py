@@ -232,7 +232,7 @@ def test_real_hammer_test_five_bending_modes():
 def test_against_sdypy_ema_lscf():
     """sdypy-EMA's LSCF (its own implementation) with its closest-stable-pole selection near
     the true frequencies, on the 1 %-noise single-input data: both estimates agree."""
-    EMA = pytest.importorskip("sdypy.EMA")
+    import sdypy.EMA as EMA  # the peer (test extra)
     frf, lam, _, _ = _synthetic(6, 1, noise=0.01, seed=0)
     me = extract_modes(frf, fmin=60.0, fmax=850.0, max_order=40)
     model = EMA.Model(frf=frf.H[:, :, 0].T, freq=frf.frequencies, lower=60.0, upper=850.0,
@@ -244,6 +244,25 @@ def test_against_sdypy_ema_lscf():
     # two least-squares estimators on the same noisy data: ≤ 0.05 % in frequency, ≤ 10 % in ζ
     assert_allclose(me.natural_frequency_hz, model.nat_freq, rtol=5e-4)
     assert_allclose(me.damping_ratio, model.nat_xi, rtol=0.1)
+
+
+def test_ladisk_modes_against_sdypy_ema_lscf():
+    """The real record (issue 15.8, the comparison in docs/updating.md): sdypy-EMA's LSCF
+    (order ≤ 60, its closest stable poles to ours) and our automatic extraction agree on the
+    five bending frequencies to 2e-4 (two LSCF estimators on one noisy record: 7e-5 observed)
+    and on the damping ratios to 15 % (observed ≤ 11.5 %, modes 3 and 5; ≤ 1 % for the
+    others)."""
+    import sdypy.EMA as EMA
+    frf = frf_from_impact_lvm(LVM)
+    me = extract_modes(frf, fmin=300.0, fmax=10000.0, n_modes=5, max_order=60)
+    model = EMA.Model(frf=frf.H[:, :, 0].T, freq=frf.frequencies, lower=300.0, upper=10000.0,
+                      pol_order_high=60, frf_form="accelerance")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model.get_poles(method="lscf", show_progress=False)
+        model.select_closest_poles(me.frequency_hz, f_window=50)
+    assert_allclose(model.nat_freq, me.frequency_hz, rtol=2e-4)
+    assert_allclose(model.nat_xi, me.damping_ratio, rtol=0.15)
 
 
 def test_example_script_runs(tmp_path):
