@@ -324,6 +324,20 @@ def _num(loc: Locator, path, v, problems, what="a number"):
     return INVALID
 
 
+def _check_keys(loc: Locator, path, mapping: dict, allowed, required, owner, problems):
+    """Located problems for the keys of ``mapping`` not in ``allowed`` (with a did-you-mean
+    hint; skipped when ``owner`` is None) and for the ``required`` keys it lacks."""
+    for k in mapping if owner is not None else ():
+        if k not in allowed:
+            close = difflib.get_close_matches(str(k), allowed, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            problems.append(loc.problem(path + (k,), f"unknown key {k!r}{hint}; {owner} "
+                                        f"takes: {', '.join(allowed)}", at_key=True))
+    for k in required:
+        if k not in mapping:
+            problems.append(loc.problem(path, f"missing required key {k!r}"))
+
+
 def _compose_file(path_or_text, text):
     """(tree, locator, problems) of a parameter file given by path, or of ``text``; an
     unreadable or non-UTF-8 file is a located ModelError (byte offset, line and column)."""
@@ -382,16 +396,9 @@ def read_parameters(path_or_text, *, text: str | None = None) -> list[UpdatePara
             problems.append(loc.problem(p, f"expected a mapping (name, kind, select, ...), "
                                            f"found {entry!r}"))
             continue
-        for k in entry:
-            if k not in PARAM_KEYS:
-                close = difflib.get_close_matches(str(k), PARAM_KEYS, n=1)
-                hint = f" (did you mean {close[0]!r}?)" if close else ""
-                problems.append(loc.problem(p + (k,), f"unknown key {k!r}{hint}; a parameter "
-                                            f"takes: {', '.join(PARAM_KEYS)}", at_key=True))
+        _check_keys(loc, p, entry, PARAM_KEYS, (), "a parameter", problems)
         n0 = len(problems)
-        for k in ("name", "kind", "select"):
-            if k not in entry:
-                problems.append(loc.problem(p, f"missing required key {k!r}"))
+        _check_keys(loc, p, entry, PARAM_KEYS, ("name", "kind", "select"), None, problems)
         name, kind = entry.get("name"), entry.get("kind")
         if name is not None and not isinstance(name, str):
             problems.append(loc.problem(p + ("name",), f"expected a name, found {name!r}"))
@@ -496,15 +503,7 @@ def _channel(loc, path, entry, problems):
                                           f"{entry!r}"))
         return None
     n0 = len(problems)
-    for k in entry:
-        if k not in CHANNEL_KEYS:
-            close = difflib.get_close_matches(str(k), CHANNEL_KEYS, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            problems.append(loc.problem(path + (k,), f"unknown key {k!r}{hint}; a channel "
-                                        f"takes: {', '.join(CHANNEL_KEYS)}", at_key=True))
-    for k in ("node", "dof"):
-        if k not in entry:
-            problems.append(loc.problem(path, f"missing required key {k!r}"))
+    _check_keys(loc, path, entry, CHANNEL_KEYS, ("node", "dof"), "a channel", problems)
     node, dof, ch = entry.get("node"), entry.get("dof"), entry.get("channel")
     if node is not None and (isinstance(node, bool) or not isinstance(node, int)):
         problems.append(loc.problem(path + ("node",), f"expected a node id (integer), found "
@@ -553,15 +552,7 @@ def read_measurement(path_or_text, *, text: str | None = None) -> MeasurementMap
         problems.append(loc.problem(base, f"expected a mapping ({', '.join(MEASUREMENT_KEYS)}), "
                                           f"found {m!r}"))
         raise ModelError(problems)
-    for k in m:
-        if k not in MEASUREMENT_KEYS:
-            close = difflib.get_close_matches(str(k), MEASUREMENT_KEYS, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            problems.append(loc.problem(base + (k,), f"unknown key {k!r}{hint}; measurement "
-                                        f"takes: {', '.join(MEASUREMENT_KEYS)}", at_key=True))
-    for k in ("input", "outputs"):
-        if k not in m:
-            problems.append(loc.problem(base, f"missing required key {k!r}"))
+    _check_keys(loc, base, m, MEASUREMENT_KEYS, ("input", "outputs"), "measurement", problems)
     inp = _channel(loc, base + ("input",), m["input"], problems) if "input" in m else None
     outs = m.get("outputs")
     outputs = []
