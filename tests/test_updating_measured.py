@@ -403,3 +403,51 @@ def test_estimate_frf_input_faults():
         estimate_frf(f, y, dt, source="run.lvm")
     with pytest.raises(MeasurementError, match=r"must share n samples"):
         estimate_frf(f, y[:10], dt)
+
+
+# ============================================================================ measurement map
+
+def test_measurement_map_is_read_checked_and_located():
+    """The PARAMS ``measurement:`` section: signed DOFs, channels, impact options; every fault
+    reported together at file:line:column (issue 14.9)."""
+    from windmill_fe.errors import ModelError
+    from windmill_fe.updating.parameters import read_measurement
+    good = ("parameters:\n  - {name: E, kind: E, select: {material: steel}}\n"
+            "measurement:\n  input: {node: 3, dof: uy, channel: hammer}\n  outputs:\n"
+            "    - {node: 11, dof: -uz, channel: acc}\n    - {node: 12, dof: +uz}\n"
+            "  hits: 2\n  exponential_tau: 0.05\n")
+    m = read_measurement(good)
+    assert m.input.label == (3, "uy") and m.input.channel == "hammer" and m.input.sign == 1
+    assert [(o.label, o.sign, o.channel) for o in m.outputs] == [((11, "uz"), -1.0, "acc"),
+                                                                 ((12, "uz"), 1.0, None)]
+    assert m.hits == 2 and m.force_window is True and m.exponential_tau == 0.05
+    assert read_measurement("parameters:\n  - {name: E, kind: E, select: {group: a}}\n") is None
+    bad = good.replace("dof: uy", "dof: axial").replace("hits: 2", "hitz: 2").replace(
+        "{node: 12, dof: +uz}", "{node: 11, dof: -uz}").replace("0.05", "-1")
+    with pytest.raises(ModelError) as e:
+        read_measurement(bad)
+    text = str(e.value)
+    assert "4 problems" in text
+    assert "<string>:4:25: measurement.input.dof: expected a DOF" in text
+    assert "<string>:8:3: measurement.hitz: unknown key 'hitz' (did you mean 'hits'?)" in text
+    assert "<string>:7:7: measurement.outputs[1]: DOF 11:uz is given twice" in text
+    assert "measurement.exponential_tau: expected a time constant [s] > 0" in text
+
+
+def test_lvm_channels_on_signed_model_dofs():
+    """frf_from_lvm puts the record's channels on the mapped DOFs; a sensor along −z flips H
+    exactly; a map with more outputs than a file has is refused naming both counts."""
+    from windmill_fe.updating.extraction import frf_from_lvm
+    from windmill_fe.updating.measured import relabel
+    from windmill_fe.updating.parameters import MeasuredChannel
+    hammer = MeasuredChannel(1, "uz", 1.0, "force")
+    plus = frf_from_lvm(LVM, hammer, [MeasuredChannel(7, "uz", 1.0, "acc")])
+    minus = frf_from_lvm(LVM, hammer, [MeasuredChannel(7, "uz", -1.0, "acc")])
+    assert plus.outputs == [(7, "uz")] and plus.inputs == [(1, "uz")]
+    assert np.array_equal(minus.H, -plus.H)
+    assert np.array_equal(plus.H, frf_from_impact_lvm(LVM, response_label=(7, "uz")).H)
+    with pytest.raises(MeasurementError, match=r"the measurement map gives 2 output\(s\) and 1 "
+                                               r"input\(s\); the file has 1 output\(s\) \(7:uz\)"):
+        relabel(plus, [MeasuredChannel(7, "uz"), MeasuredChannel(8, "uz")], [hammer])
+    with pytest.raises(MeasurementError, match=r"time data need the record's channel"):
+        frf_from_lvm(LVM, MeasuredChannel(1, "uz"), [MeasuredChannel(7, "uz", 1.0, "acc")])
