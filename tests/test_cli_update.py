@@ -227,3 +227,30 @@ def test_cli_update_validates_files_first(case, tmp_path, capsys):
                         "--fmin", "500", "--fmax", "100"])
     assert code == 2 and "--fmin 500 must be below --fmax 100" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_cli_update_refused_pairing_exits_3_with_the_report(tmp_path, capsys):
+    """14.9: the weak 2777 Hz pole forced in (--min-strength 0) and paired by order pulled the
+    thickness 73 % off with exit 0; now the final pairing is refused: exit 3, the reason on
+    stderr, the report and result still written (success False)."""
+    out = tmp_path / "o"
+    code = _run(["update", "impact_bar", "--frf", str(LVM), "--params", str(EXAMPLE_PARAMS),
+                 "-o", str(out), "--modes", "6", "--pairing", "order", "--min-strength", "0",
+                 *BAND])
+    cap = capsys.readouterr()
+    assert code == 3, cap.out
+    assert "pairing refused (ambiguous or weak): measured mode" in cap.err
+    assert "pairing REFUSED" in cap.out
+    res = load_result(out / "update_result.npz")
+    assert not res.success and not res.pairing_ok and np.min(res.confidence) < 0.5
+    assert (out / "report.md").is_file()
+
+
+def test_cli_update_lvm_needs_the_measurement_map(tmp_path, capsys):
+    """A time record without a PARAMS measurement section: exit 2, saying what to add."""
+    plain = tmp_path / "P.yaml"
+    plain.write_text(BAR_PARAMS)
+    code = _run(["update", "impact_bar", "--frf", str(LVM), "--params", str(plain), "-o",
+                 str(tmp_path / "o"), *BAND])
+    err = capsys.readouterr().err
+    assert code == 2 and "needs a 'measurement:' section" in err and str(plain) in err

@@ -61,6 +61,10 @@ def _check_arguments(args) -> None:
             problems.append(Problem(f"{opt}: expected a finite number ≥ {lo:g}, found {v!r}"))
     if args.fmin is not None and args.fmax is not None and not args.fmin < args.fmax:
         problems.append(Problem(f"--fmin {args.fmin:g} must be below --fmax {args.fmax:g}"))
+    for opt, v in (("--min-strength", args.min_strength),
+                   ("--min-confidence", args.min_confidence)):
+        if not (math.isfinite(v) and 0.0 <= v <= 1.0):
+            problems.append(Problem(f"{opt}: expected a number in [0, 1], found {v!r}"))
     for opt, v in (("--modes", args.modes), ("--max-order", args.max_order)):
         if v is not None and v < 1:
             problems.append(Problem(f"{opt}: expected an integer ≥ 1, found {v}"))
@@ -131,7 +135,8 @@ def cmd_update(args) -> None:
     try:
         res = update(model, estimate, params, objective=args.objective, frf=measured,
                      dofs=dofs, fmin=fmin, fmax=fmax, pairing=args.pairing,
-                     regularization=args.regularization)
+                     regularization=args.regularization, min_strength=args.min_strength,
+                     min_confidence=args.min_confidence)
     except ValueError as exc:
         if isinstance(exc, ModelError):
             raise
@@ -153,9 +158,10 @@ def cmd_update(args) -> None:
                          estimate=estimate, mac_after=M,
                          f_model=res.modes.frequency_hz[:n_show],
                          title=f"Updating {model.name} against {args.frf}")
+    status = ("converged" if res.success else "pairing REFUSED" if not res.pairing_ok
+              else "NOT converged")
     print(f"model {model.name}: {len(res.names)} parameters, {len(res.f_measured)} measured "
-          f"modes in {fmin:g}-{fmax:g} Hz, objective {res.objective}: "
-          f"{'converged' if res.success else 'pairing REFUSED' if not res.pairing_ok else 'NOT converged'}")
+          f"modes in {fmin:g}-{fmax:g} Hz, objective {res.objective}: {status}")
     print(res.table())
     print("written: " + ", ".join(str(p) for p in files.values()))
     if not res.success:
@@ -182,6 +188,11 @@ def add_commands(subparsers) -> None:
                     choices=("frequencies", "frequencies+shapes", "frf"))
     sp.add_argument("--dofs", nargs="+", help="DOF names of the decoupled block the modes are "
                     "computed on (default: the bending plane of the FRF's DOFs)")
+    sp.add_argument("--min-strength", type=float, default=0.01, help="measured modes whose "
+                    "resonance peak is below this fraction of the strongest one's are not "
+                    "paired (weak or spurious poles; default 0.01, 0 keeps all)")
+    sp.add_argument("--min-confidence", type=float, default=0.5, help="refuse the update "
+                    "(exit 3) when a final pair's confidence is below this (default 0.5)")
     sp.add_argument("--fmin", type=float, help="lowest frequency used [Hz]")
     sp.add_argument("--fmax", type=float, help="highest frequency used [Hz]")
     sp.add_argument("--modes", type=int, help="number of modes to extract (default: all "

@@ -278,10 +278,17 @@ def _check_uff_complete(path):
         kind_line = lines[opening + 1].strip() if opening + 1 < len(lines) else b""
     n_complete = len(delim) // 2
     kind = kind_line.decode("latin-1")[:6] or "?"
+    rec6 = lines[opening + 7].decode("latin-1") if opening + 7 < len(lines) else ""
+    channel = ""
+    if kind.startswith("58") and len(rec6) >= 55:   # record 6: response node (I10) and dir (I4)
+        try:
+            channel = f", response node {int(rec6[41:51])} direction {int(rec6[51:55])}"
+        except ValueError:
+            pass
     raise MeasurementError(path, f"truncated universal file: dataset #{n_complete + 1} (type "
-                           f"{kind}, from line {opening + 1}) has no closing '-1' line; the "
-                           f"file holds {n_complete} complete dataset(s) before it — a partial "
-                           "file (interrupted copy or export?) is not used")
+                           f"{kind}{channel}, from line {opening + 1}) has no closing '-1' "
+                           f"line; the file holds {n_complete} complete dataset(s) before "
+                           "it — a partial file (interrupted copy or export?) is not used")
 
 
 def read_uff(path, *, kind: str | None = None) -> MeasuredFRF:
@@ -908,7 +915,8 @@ def read_lvm(path, *, segment: int = 0) -> TimeRecord:
     units = [str(u).strip() for u in list(s.get("Y_Unit_Label", []))[:n_ch]]
     units += [""] * (n_ch - len(units))
     x0 = _lvm_values(path, s, "X0", n_ch, dec, where)
-    return TimeRecord(dt=float(dts[0]), channels={n: data[:, k].copy() for k, n in enumerate(names)},
+    return TimeRecord(dt=float(dts[0]),
+                      channels={n: data[:, k].copy() for k, n in enumerate(names)},
                       units=dict(zip(names, units)),
                       t0=float(x0[0]) if x0.size and np.isfinite(x0[0]) else 0.0,
                       source=str(path))
