@@ -200,6 +200,10 @@ def read_frf(path, **kw) -> MeasuredFRF:
     readers = {".uff": read_uff, ".unv": read_uff, ".csv": read_csv, ".npz": read_npz,
                ".npy": read_npy}
     suffix = path.suffix.lower()
+    if suffix == ".lvm":
+        raise MeasurementError(path, "a LabVIEW .lvm file holds time records, not FRFs: "
+                               "estimate them with updating.extraction.frf_from_lvm (force "
+                               "and response channels on model DOFs) or frf_from_impact_lvm")
     if suffix not in readers:
         raise MeasurementError(path, f"unknown FRF file type {path.suffix!r}; expected one of "
                                f"{', '.join(readers)}")
