@@ -130,7 +130,7 @@ def test_cli_update_from_lvm_recovers_the_uff_route(bar, tmp_path, capsys):
     """14.9: the shipped .lvm goes straight in (H1 by the library's estimator, channels and
     DOFs from the shipped PARAMS example) and gives the parameters the UFF route gives. The
     UFF stores the frequency axis to 6 digits and H to 12: 1e-5 relative on h and E (observed
-    ~1e-7)."""
+    1.6e-9 on h, 7e-7 on E)."""
     d, _, ref = bar
     code = _run(["update", "impact_bar", "--frf", str(LVM), "--params", str(EXAMPLE_PARAMS),
                  "-o", str(tmp_path / "o"), "--modes", "5", *BAND])
