@@ -100,32 +100,17 @@ class Solutions(list):
         from ..viz.plots import plot
         return plot(self, kind, output=output, ax=ax, **kw)
 
-    def save(self, path) -> list:
+    def save(self, path, *, model=None) -> list:
         """Write every solution as its own PeriodicSolution file (what ``windmill plot``,
         ``animate`` and ``export`` read): ``path`` = 'DIR/NAME.npz' gives 'DIR/NAME_1.npz',
-        'DIR/NAME_2.npz', … in the order of the list. Each file is written to a temporary
-        name in the same folder and renamed into place (no half-written file). Returns the
-        paths."""
-        import os
-        import tempfile
+        'DIR/NAME_2.npz', … in the order of the list. Each file is written atomically
+        (:meth:`Result.save <windmill_fe.results.Result.save>`: no half-written file) and, with
+        ``model``, records its hash. Returns the paths."""
         from pathlib import Path
         path = Path(path)
         stem, suffix = (path.stem, path.suffix) if path.suffix else (path.name, ".npz")
-        out = []
-        for i, sol in enumerate(self, 1):
-            target = path.with_name(f"{stem}_{i}{suffix}")
-            fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
-                                       dir=str(target.parent))
-            os.close(fd)
-            try:
-                sol.save(tmp)
-                os.replace(tmp, target)
-            except BaseException:
-                if os.path.exists(tmp):
-                    os.unlink(tmp)
-                raise
-            out.append(target)
-        return out
+        return [sol.save(path.with_name(f"{stem}_{i}{suffix}"), model=model)
+                for i, sol in enumerate(self, 1)]
 
     def to_dict(self) -> dict:
         """JSON-ready: {"parameter", "n_starts", "n_converged", "n_failed", "status",
