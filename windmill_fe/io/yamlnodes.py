@@ -73,11 +73,12 @@ class Locator:
         self.keys: dict[Path, Loc] = {}
 
     def _loc(self, entry) -> Loc:
-        """A stored entry as a Loc: the converter stores YAML marks (0-based), made into Locs
-        only when asked for (a Loc per value would cost time and memory on large files)."""
+        """A stored entry as a Loc: the converter stores a packed int (:func:`_pack`), made
+        into a Loc only when asked for (a Loc or a YAML mark per value would cost time and
+        ~200 bytes each on large files)."""
         if entry is None or isinstance(entry, Loc):
             return entry
-        return Loc(self.file, entry.line + 1, entry.column + 1)
+        return Loc(self.file, (entry >> 32) + 1, (entry & 0xFFFFFFFF) + 1)
 
     def value(self, path: Path) -> Loc:
         path = tuple(path)
@@ -161,6 +162,11 @@ def _fast_loader_ok(text: str) -> bool:
             and yaml.reader.Reader.NON_PRINTABLE.search(text) is None)
 
 
+def _pack(mark) -> int:
+    """The 0-based line and column of a YAML mark as one int (line << 32 | column)."""
+    return (mark.line << 32) | mark.column
+
+
 def _mark_loc(file: str, mark) -> Loc:
     if mark is None:
         return Loc(file)
@@ -209,7 +215,7 @@ class _Converter:
         self.problems.append(self.loc.problem(path, msg, at_key))
 
     def convert(self, node, path: Path):
-        self.loc.values[path] = node.start_mark
+        self.loc.values[path] = _pack(node.start_mark)
         tag = self.loader.tag_of(node)
         if tag is not None:
             self._error(path, f"explicit YAML tags are not allowed, found tag {tag!r}")
@@ -290,10 +296,10 @@ class _Converter:
             if key == "<<" and key_node.tag == "tag:yaml.org,2002:merge":
                 merges.append(value_node)
                 continue
-            kmark = key_node.start_mark
+            kmark = _pack(key_node.start_mark)
             dup = (type(key), key) if not isinstance(key, (int, float)) else ("num", key)
             if dup in seen:
-                first = _mark_loc(self.loc.file, seen[dup])
+                first = self.loc._loc(seen[dup])
                 self.loc.keys[path + (key,)] = kmark
                 self._error(path + (key,), f"duplicate key {key!r} (first given at line "
                             f"{first.line}, column {first.column})", at_key=True)
