@@ -149,3 +149,14 @@ def test_generator_limits_are_stated_and_checked_before_allocation():
         "count: 5", "count: 1000").replace(
         "chain: {first: 1, last: 5}", "chain: {first: 1, last: 1000}"))
     assert len(m.nodes) == 1001
+
+
+def test_model_size_limit_is_stated_and_checked_before_reading(tmp_path, monkeypatch):
+    path = tmp_path / "m.yaml"
+    path.write_text(explicit_model(200))
+    monkeypatch.setenv("WINDMILL_MAX_MODEL_BYTES", "1000")
+    for call in (lambda: load_model(str(path)), lambda: load_model(text=path.read_text())):
+        with pytest.raises(ModelError, match="more than the limit of 1000 .*mesh file"):
+            call()
+    monkeypatch.delenv("WINDMILL_MAX_MODEL_BYTES")
+    assert len(load_model(str(path)).elements) == 200

@@ -811,6 +811,11 @@ def _read_source(path_or_text, text) -> tuple[str, str, Path, str | None, str]:
     if text is not None:
         if not isinstance(text, str):
             raise ModelError(Problem(f"text= must be a string, found {type(text).__name__}"))
+        if len(text) > max_model_bytes():
+            raise ModelError(Problem(f"the model text has {len(text)} characters, more than the "
+                                     f"limit of {max_model_bytes()} (WINDMILL_MAX_MODEL_BYTES); "
+                                     "put large meshes in a mesh file",
+                                     file=str(path_or_text) if path_or_text else None))
         if path_or_text is None:
             return text, "<string>", Path.cwd(), None, "model"
         p = Path(path_or_text)
@@ -831,12 +836,35 @@ def _read_source(path_or_text, text) -> tuple[str, str, Path, str | None, str]:
     return read_text_file(p, "the model"), str(p), p.parent, str(p), p.stem
 
 
+#: largest YAML input file [bytes] (environment variable WINDMILL_MAX_MODEL_BYTES overrides):
+#: ~270 000 explicit elements, ~3 GB while loading; mesh files are not limited by it
+MAX_MODEL_BYTES = 32 * 2**20
+
+
+def max_model_bytes() -> int:
+    """The stated YAML size limit: :data:`MAX_MODEL_BYTES` or WINDMILL_MAX_MODEL_BYTES."""
+    import os
+    text = os.environ.get("WINDMILL_MAX_MODEL_BYTES")
+    try:
+        return int(float(text)) if text else MAX_MODEL_BYTES
+    except ValueError:
+        return MAX_MODEL_BYTES
+
+
 def read_text_file(path, what: str = "the file") -> str:
     """The UTF-8 text of ``path`` (a BOM is dropped); a ModelError naming the file (and the line
     of the first byte that is not UTF-8) if it cannot be read or decoded. For every YAML input
     file (models, updating parameter files)."""
     p = Path(path)
+    limit = max_model_bytes()
     try:
+        size = p.stat().st_size
+        if size > limit:
+            raise ModelError(LocatedProblem(
+                f"{what} is {size} bytes, more than the limit of {limit} bytes "
+                f"(WINDMILL_MAX_MODEL_BYTES); a YAML value costs ~1 kB of memory when loading: "
+                "put large meshes in a mesh file (nodes: - mesh: {file: ...}, elements: - "
+                "cells: {...})", file=str(p)))
         data = p.read_bytes()
     except OSError as exc:
         raise ModelError(LocatedProblem(f"cannot read {what}: {exc.strerror or exc}",
