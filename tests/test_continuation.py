@@ -134,7 +134,7 @@ def test_duffing_rotor_hbm_passes_both_folds_on_the_analytic_curve():
     prob, _ = duffing_problem()
     hb = HarmonicBalance(prob, harmonics=[1])
     br = continue_branch(hb, 0.5, 2.0, progress=False, stability=False)
-    assert br.status == "completed" and br.parameters[-1] == pytest.approx(2.0)
+    assert br.status == "complete" and br.stop_reason == "completed" and br.parameters[-1] == pytest.approx(2.0)
     folds = _check_duffing_branch(br)
     # path order: up the resonance, turn back at the upper fold, forward again at the lower
     upper, lower = folds
@@ -156,7 +156,7 @@ def duffing_shooting_branch():
 def test_duffing_rotor_shooting_with_floquet_marks_the_overhang_unstable(
         duffing_shooting_branch):
     br = duffing_shooting_branch
-    assert br.status == "completed"
+    assert br.status == "complete" and br.stop_reason == "completed"
     upper, lower = _check_duffing_branch(br, tol=1e-8)
     i0, i1 = upper["index"], lower["index"]
     assert br.stability_known
@@ -189,7 +189,7 @@ def test_a_steep_start_deep_in_contact_takes_tens_of_points_not_hundreds():
     from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
     prob = NonlinearProblem(assemble(load_model("jeffcott_4dof")), speed=1.2)
     br = continue_branch(HarmonicBalance(prob, 1), 1.2, 1.3, progress=False, stability=False)
-    assert br.status == "completed" and 10 < br.n_points < 60
+    assert br.status == "complete" and br.stop_reason == "completed" and 10 < br.n_points < 60
     jp = JeffcottParameters.from_problem(prob)
     for W, a in zip(br.parameters, br.amplitude("rotor")):
         ref = [abs(e.rotor) for e in forward_whirl(jp, W) if e.in_contact]
@@ -218,7 +218,7 @@ def test_custom_parameter_continuation_in_the_cubic_stiffness():
     par = Parameter.element("cubic", "k3")
     hb = HarmonicBalance(prob, harmonics=[1], parameter=par, speed=1.2)
     br = continue_branch(hb, 0.1, 2.0, progress=False, stability=False)
-    assert br.status == "completed" and br.parameter_name == "cubic.k3"
+    assert br.status == "complete" and br.stop_reason == "completed" and br.parameter_name == "cubic.k3"
     a = br.amplitude("rotor")
     for k3, ai in zip(br.parameters, a):
         assert abs(G(ai, 1.44, k3=k3)) / (1 + k3 * ai * ai) ** 2 < 1e-9
@@ -270,7 +270,7 @@ def circle():
 def test_closed_loop_passes_both_folds_without_reversing():
     br = continue_branch(circle(), 0.0, 0.9, progress=False, stability=False, ds=0.05,
                          ds_max=0.1, lam_bounds=(-2, 2))
-    assert br.status == "closed_loop"
+    assert br.status == "complete" and br.stop_reason == "closed_loop"
     folds = br.folds
     assert len(folds) == 2
     assert sorted(f["parameter"] for f in folds) == pytest.approx([-1.0, 1.0], abs=1e-8)
@@ -284,7 +284,7 @@ def test_pitchfork_branch_point_on_the_trivial_branch():
     toy = Toy(lambda y, l: l * y - y ** 3, lambda y, l: (l - 3 * y ** 2, y),
               guess=lambda l: [0.0])
     br = continue_branch(toy, -1.0, 1.0, progress=False, stability=False, ds=0.07, ds_max=0.1)
-    assert br.status == "completed"
+    assert br.status == "complete" and br.stop_reason == "completed"
     bps = br.events_of("branch_point")
     assert len(bps) == 1 and bps[0]["parameter"] == pytest.approx(0.0, abs=0.1)
     assert not br.folds
@@ -314,7 +314,7 @@ def test_a_kink_of_the_branch_is_stepped_over_not_cut_to_ds_min():
               guess=lambda l: [0.0])
     br = continue_branch(toy, 0.0, 1.0, progress=False, stability=False, ds=0.05, ds_max=0.1,
                          ds_min=1e-7)
-    assert br.status == "completed"
+    assert br.status == "complete" and br.stop_reason == "completed"
     assert np.allclose(br.states[:, 0], 2 * np.maximum(br.parameters - 0.5, 0), atol=1e-12)
     # steps of ds_max = 0.1 in arclength: ~5 to the kink, 0.5·√5/0.1 ≈ 11 beyond it, plus the
     # start, one halving at the kink and the landing: 19 points, 44 calls; the previous rule
@@ -343,7 +343,7 @@ def test_a_kink_fold_is_located_at_the_corner_in_few_evaluations():
               guess=lambda l: [-(1 - l) / 0.3])
     br = continue_branch(toy, 0.5, 0.9, progress=False, stability=False, ds=0.05, ds_max=0.1,
                          lam_bounds=(0.4, 1.2))
-    assert br.status == "bounds" and br.parameters[-1] == pytest.approx(0.4)
+    assert br.status == "complete" and br.stop_reason == "bounds" and br.parameters[-1] == pytest.approx(0.4)
     (fold,) = br.folds
     assert fold["located"] == "kink" and abs(fold["parameter"] - 1.0) < 1e-12
     assert toy.calls < 100   # 104 with the 8 secant iterations of the previous search
@@ -366,7 +366,7 @@ def test_bounds_landing_and_reverse_direction():
     toy = Toy(lambda y, l: y - l ** 2, lambda y, l: (np.ones(1), -2 * np.array([l])),
               guess=lambda l: [l * l])
     br = continue_branch(toy, 2.0, 0.25, progress=False, stability=False)
-    assert br.status == "completed"
+    assert br.status == "complete" and br.stop_reason == "completed"
     assert br.parameters[0] == 2.0 and br.parameters[-1] == 0.25  # landed exactly
     assert np.all(np.diff(br.parameters) < 0)
 
@@ -435,7 +435,7 @@ def test_seed_cases_folds_overhang_and_hill_vs_floquet(case):
     prob = jeffcott_problem(case["gamma_m"], case["h"], law="smooth_linear", speed=0.2)
     hb = HarmonicBalance(prob, harmonics=[1])
     br = continue_branch(hb, 0.2, 3.0, progress=False, stability=False)
-    assert br.status == "completed" and np.all(br.residual_norms <= 1e-8)
+    assert br.status == "complete" and br.stop_reason == "completed" and np.all(br.residual_norms <= 1e-8)
     folds = br.folds
     assert len(folds) == 2
     np.testing.assert_allclose([f["parameter"] for f in folds], case["folds"], atol=2e-6)
@@ -463,7 +463,7 @@ def test_seed_cases_shooting_continuation_with_floquet(case):
     prob = jeffcott_problem(case["gamma_m"], case["h"], law="smooth_linear", speed=0.2)
     sh = Shooting(prob, method="radau_iia", steps=128, segments=8)
     br = continue_branch(sh, 0.2, 3.0, progress=False)
-    assert br.status == "completed"
+    assert br.status == "complete" and br.stop_reason == "completed"
     folds = br.folds
     np.testing.assert_allclose([f["parameter"] for f in folds], case["folds"], atol=2e-6)
     i0, i1 = folds[0]["index"], folds[1]["index"]

@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 __all__ = ["detect_events", "refine_fold", "hermite_fold", "split_minor_folds",
+           "turning_points", "confirm_folds", "mark_grazing",
            "spectral_radius", "critical_multiplier", "multipliers"]
 
 
@@ -45,6 +46,90 @@ def split_minor_folds(events, fold_tol):
         else:
             keep.append(e)
     return keep, minor
+
+
+def turning_points(lam, fold_tol) -> list[tuple[int, float, int, int]]:
+    """Where a path λ_0, λ_1, … (the accepted points in order) really turns back: the extrema
+    of λ from which λ retreats by more than ``fold_tol`` before the path turns again
+    (hysteresis: a wiggle smaller than fold_tol is no turn, a turn is confirmed by the points
+    after it, not by one tangent). Returns [(k, direction, first, confirm)]: the extremal
+    point k, +1 for a maximum of λ (−1 a minimum), the first point of the monotone run that
+    ends at k and the point that confirmed the turn."""
+    lam = np.asarray(lam, float)
+    out = []
+    if lam.size < 3:
+        return out
+    moved = np.flatnonzero(np.abs(lam - lam[0]) > fold_tol)
+    if not moved.size:
+        return out
+    direction = 1.0 if lam[moved[0]] > lam[0] else -1.0
+    ext, first = 0, 0
+    for i in range(1, lam.size):
+        if direction * (lam[i] - lam[ext]) > 0:
+            ext = i
+        elif direction * (lam[ext] - lam[i]) > fold_tol:
+            out.append((ext, direction, first, i))
+            direction, first, ext = -direction, ext, i
+    return out
+
+
+def confirm_folds(events, lam, dlam, fold_tol, kink_jump=0.1):
+    """(events, minor): keep one fold per real turning point of the path (``turning_points``
+    of the accepted points' λ with hysteresis ``fold_tol``) — of the candidate folds (sign
+    changes of the tangent's dλ/ds) between the run's start and the point that confirmed the
+    turn, the one with the extreme λ (none: the extremal point itself, ``located`` 'extremum')
+    —, and move every other candidate fold to ``minor`` with the stability changes located at
+    them (on a kinked contact law the tangent's dλ/ds flips sign at points where the branch
+    does not turn back: the Jacobian jumps where a sample enters contact). A kept fold whose
+    located at a corner (``located`` 'kink' by :func:`refine_fold`, or reached by the
+    continuation's corner crossing, ``corner``) where the tangent's dλ/ds jumps by more than
+    ``kink_jump`` between the points around it (``dlam``) gets ``grazing`` = True
+    (:func:`mark_grazing`): the turn of a kinked law where a contact starts or ends, not a
+    smooth fold (``grazing`` = False; through a smooth fold dλ/ds passes 0 continuously, and
+    the AFT's sample-by-sample kinks near it jump dλ/ds by a few 1e-2 at most on the peer
+    case of :mod:`benchmarks.periodic`, the grazing corner by 0.3 there and ~2 on the rig)."""
+    folds = [e for e in events if e["kind"] == "fold"]
+    keep_ids = set()
+    for k, direction, first, confirm in turning_points(lam, fold_tol):
+        cands = [e for e in folds if first < e["index"] <= confirm]
+        if cands:
+            best = max(cands, key=lambda e: direction * e["parameter"])
+            if direction * (lam[k] - best["parameter"]) > 0:   # the point is beyond it
+                best["parameter"] = float(lam[k])
+                best["located"] = "extremum"
+        else:
+            best = {"kind": "fold", "index": k + 1, "parameter": float(lam[k]),
+                    "detail": "λ turns back", "located": "extremum"}
+            events.append(best)
+            folds.append(best)
+        keep_ids.add(id(best))
+        i = min(max(int(best["index"]), 1), len(dlam) - 1)
+        if best.get("located") == "kink" or best.get("corner"):
+            mark_grazing(best, dlam[i - 1], dlam[i], kink_jump)
+        else:
+            best["grazing"] = False
+    drop = {id(e) for e in folds if id(e) not in keep_ids}
+    idx = {e["index"] for e in folds if id(e) in drop}
+    keep, minor = [], []
+    for e in events:
+        if id(e) in drop or (e["kind"] == "stability_change" and e["index"] in idx
+                             and "at the fold" in e.get("detail", "")):
+            minor.append(e)
+        else:
+            keep.append(e)
+    keep.sort(key=lambda e: (e["index"], e.get("arclength", 0.0)))
+    return keep, minor
+
+
+def mark_grazing(fold, dlam_before, dlam_after, kink_jump=0.1):
+    """Label a fold ``grazing`` when dλ/ds changes sign with a jump larger than ``kink_jump``
+    between the points on its two sides (a corner of the branch: the tangent jumps)."""
+    g = bool(dlam_before * dlam_after < 0 and abs(dlam_after - dlam_before) > kink_jump)
+    fold["grazing"] = g
+    if g:
+        fold["detail"] = ("the branch turns back at a corner (a kinked law: a contact starts "
+                          "or ends, grazing)")
+    return g
 
 
 def spectral_radius(sol) -> float:

@@ -66,7 +66,7 @@ import scipy.sparse.linalg as spla
 
 from ..errors import ConvergenceError
 from ..results import Result
-from .branch_events import critical_multiplier, detect_events, spectral_radius, split_minor_folds
+from .branch_events import confirm_folds, critical_multiplier, detect_events, spectral_radius
 from .newton import damped_newton, first_converged
 
 __all__ = ["continue_branch", "solve_point", "newton_homotopy", "Branch",
@@ -274,8 +274,14 @@ class Branch(Result):
 
     ``events``: list of dicts {kind: 'fold' | 'branch_point' | 'stability_change', parameter,
     index (first point after the event), arclength, detail, amplitudes (where evaluated)}.
-    ``status``: 'completed' (reached the target bound), 'bounds' (left through the other bound),
-    'max_points', 'ds_min', 'closed_loop', 'stopped' (user rule); ``message`` says more.
+    ``status`` (the contract the CLI's exit code follows): 'complete' (the branch ended where
+    it should: ``stop_reason`` 'completed' = reached the target bound, 'bounds' = turned back
+    and left through the other bound, 'closed_loop' = an isola closed on itself, 'stopped' =
+    the user's stop rule), 'ds_min' (the step fell below ds_min), 'max_points', 'interrupted'
+    (KeyboardInterrupt: the partial branch), 'failed' (a solver error after the first point:
+    the partial branch); ``stop_reason`` repeats the last four. ``message`` names where and why
+    it stopped. Files written before ``status`` had these values load as 'complete' (their
+    old status becomes ``stop_reason``).
     ``gap``: the contact clearance if the problem has one (for plots). ``minor_events``: fold
     pairs closer than ``fold_tol`` in λ (ripples of the discretized problem, e.g. the AFT of a
     sharp contact near a vertical branch) and the stability changes at them, kept out of
@@ -299,15 +305,39 @@ class Branch(Result):
     method: str = ""
     nu: int = 1
     gap: float | None = None
-    status: str = ""
+    status: str = "complete"
     message: str = ""
     elapsed: float = float("nan")
     n_evaluations: int = 0
     minor_events: list = field(default_factory=list)
+    stop_reason: str = ""
+
+    #: every value of ``status``; the CLI exits 3 on the INCOMPLETE ones, 130 on 'interrupted'
+    STATUSES: ClassVar = ("complete", "ds_min", "max_points", "interrupted", "failed")
+    INCOMPLETE: ClassVar = ("ds_min", "max_points", "failed")
+    #: ``stop_reason`` values of a complete branch (also the ``status`` of older files)
+    COMPLETE_REASONS: ClassVar = ("completed", "bounds", "closed_loop", "stopped")
 
     _arrays: ClassVar = ("parameters", "speeds", "states", "amplitudes", "stable",
                          "spectral_radius", "residual_norms", "iterations", "arclength",
                          "dlam_ds")
+
+    def __post_init__(self):
+        status = str(self.status or "complete")
+        if status in self.COMPLETE_REASONS:   # a file written before the status contract
+            self.stop_reason = self.stop_reason or status
+            status = "complete"
+        if status not in self.STATUSES:
+            raise ValueError(f"Branch.status must be one of {', '.join(self.STATUSES)}, "
+                             f"got {status!r}")
+        self.status = status
+        self.stop_reason = str(self.stop_reason or (
+            "completed" if status == "complete" else status))
+
+    @property
+    def complete(self) -> bool:
+        """True when the branch ended where it should (status 'complete')."""
+        return self.status == "complete"
 
     def __len__(self) -> int:
         return len(self.parameters)
@@ -354,7 +384,8 @@ class Branch(Result):
                 d["amplitudes"] = {k: float(v) for k, v in e["amplitudes"].items()}
             evs.append(d)
         return {"parameter_name": self.parameter_name, "method": self.method, "nu": self.nu,
-                "status": self.status, "message": self.message, "gap": self.gap,
+                "status": self.status, "message": self.message,
+                "stop_reason": self.stop_reason, "gap": self.gap,
                 "points": pts, "events": evs}
 
     def to_json(self, **kw) -> str:
@@ -557,20 +588,38 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
         the message says how many.
     """
     t_start = time.perf_counter()
-    lam0, lam1 = float(lam0), float(lam1)
+    lam0, lam1 = _finite("lam0", lam0), _finite("lam1", lam1)
     if lam0 == lam1:
-        raise ValueError("lam0 and lam1 must differ")
+        raise ValueError(f"lam0 and lam1 must differ (both {lam0:g})")
+    lam_scale = _finite("lam_scale", lam_scale, positive=True)
     direction = 1.0 if lam1 > lam0 else -1.0
+    if lam_bounds is not None:
+        b = [_finite("lam_bounds", v) for v in np.ravel(np.asarray(lam_bounds, float))]
+        if len(b) != 2 or b[0] == b[1]:
+            raise ValueError(f"lam_bounds must be two different values, got {lam_bounds!r}")
+        lam_bounds = (b[0], b[1])
     lo, hi = (min(lam0, lam1), max(lam0, lam1)) if lam_bounds is None else (
         float(min(lam_bounds)), float(max(lam_bounds)))
     span = abs(lam1 - lam0) / lam_scale
-    ds = 0.01 * span if ds is None else float(ds)
-    ds_min = 1e-6 * span if ds_min is None else float(ds_min)
+    if not math.isfinite(span) or span == 0:
+        raise ValueError(f"|lam1 - lam0| / lam_scale = {span:g} must be finite and nonzero")
+    ds = 0.01 * span if ds is None else _finite("ds", ds, positive=True)
+    ds_min = 1e-6 * span if ds_min is None else _finite("ds_min", ds_min, positive=True)
     ds_max_given = ds_max is not None
-    ds_max = 0.1 * span if ds_max is None else float(ds_max)
+    ds_max = 0.1 * span if ds_max is None else _finite("ds_max", ds_max, positive=True)
+    if ds_min > ds_max:
+        raise ValueError(f"ds_min = {ds_min:g} must not exceed ds_max = {ds_max:g}")
     ds = min(max(ds, ds_min), ds_max)
-    max_it = 2 * target_iterations + 2 if max_iterations is None else int(max_iterations)
-    tol = _default_tol(formulation) if tol is None else float(tol)
+    max_points = _count("max_points", max_points, 1)
+    target_iterations = _count("target_iterations", target_iterations, 1)
+    max_it = 2 * target_iterations + 2 if max_iterations is None else _count(
+        "max_iterations", max_iterations, 1)
+    tol = _default_tol(formulation) if tol is None else _finite("tol", tol, positive=True)
+    max_angle = _finite("max_angle", max_angle, positive=True)
+    if max_angle > 180:
+        raise ValueError(f"max_angle must be in (0, 180] degrees, got {max_angle:g}")
+    if fold_tol is not None and not (math.isfinite(float(fold_tol)) and float(fold_tol) >= 0):
+        raise ValueError(f"fold_tol must be finite and >= 0, got {fold_tol!r}")
     n_y = formulation.n_unknowns
     if y_scale is None:
         y_scale = getattr(formulation, "default_y_scale", 1.0)
@@ -622,92 +671,134 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     stability_known = bool(stability)
 
     turn_probe = None  # (point count, turn angle) of the last step cut for a sharp turn
+    corner_tried = None  # the point from which a corner crossing was last tried
     restart = getattr(formulation, "restart_guess", None)
-    while len(pts) < max_points:
-        p = pts[-1]
-        z_pred = p.z + ds * p.t
-        res = tr.correct(z_pred, p.t)
-        restarted = res is None and restart is not None
-        if restarted:
-            res = _restart(tr, formulation, restart, z_pred, ds, tol, max_it)
-        ok = res is not None
-        if ok:
-            z_new, rn, it, A_new = res
-            t_new, det_new = tr.tangent(A_new, p.t)
-            cosang = float(t_new @ p.t)
-            dist = float(np.linalg.norm(z_new - p.z))
-            turn = math.acos(min(max(cosang, -1.0), 1.0))
-            # (a restart's point is on the branch within ds of the predictor: a turn there is
-            # the corner that made the corrector fail, not a step too long for the curvature)
-            if ((cosang < cos_max and not restarted) or dist > 2.0 * ds) and ds > 4 * ds_min:
-                ok = False  # too sharp a turn or a jump: resolve with a smaller step
-                # A turn from curvature shrinks with the step (∝ ds). One that stays after a
-                # halving, with the corrector's offset of a corner (dist ≈ ds / cos(turn)),
-                # is a kink of the branch (a non-smooth law: the Jacobian jumps where a sample
-                # enters contact) that no smaller step resolves: accept it.
-                corner = turn < 0.5 * math.pi and abs(dist * math.cos(turn) / ds - 1) < 0.25
-                if (corner and turn_probe is not None and turn_probe[0] == len(pts)
-                        and turn > 0.75 * turn_probe[1]):
-                    ok = True
-                elif corner:
-                    turn_probe = (len(pts), turn)
-        if not ok:
-            ds *= 0.5
-            if ds < ds_min:
-                status = "ds_min"
-                message = (f"step size fell below ds_min = {ds_min:.3g} at {pname} = "
-                           f"{tr.lam(p.z):.8g} (corrector failed to converge to ‖F‖ ≤ "
-                           f"{tol:.1e}); the branch ends there")
-                warnings.warn(message, ContinuationWarning, stacklevel=2)
+    # every pass either accepts a point or halves ds (at most log2(ds_max/ds_min) times
+    # in a row): the bound below is never reached by a working continuation
+    attempts, max_attempts = 0, max_points * (int(math.log2(ds_max / ds_min)) + 3)
+    try:
+        while len(pts) < max_points and attempts < max_attempts:
+            attempts += 1
+            p = pts[-1]
+            z_pred = p.z + ds * p.t
+            res = tr.correct(z_pred, p.t)
+            restarted = res is None and restart is not None
+            if restarted:
+                res = _restart(tr, formulation, restart, z_pred, ds, tol, max_it)
+            ok = res is not None
+            corner_crossed = False
+            if ok:
+                z_new, rn, it, A_new = res
+                t_new, det_new = tr.tangent(A_new, p.t)
+                cosang = float(t_new @ p.t)
+                dist = float(np.linalg.norm(z_new - p.z))
+                turn = math.acos(min(max(cosang, -1.0), 1.0))
+                # (a restart's point is on the branch within ds of the predictor: a turn there is
+                # the corner that made the corrector fail, not a step too long for the curvature)
+                if ((cosang < cos_max and not restarted) or dist > 2.0 * ds) and ds > 4 * ds_min:
+                    ok = False  # too sharp a turn or a jump: resolve with a smaller step
+                    # A turn from curvature shrinks with the step (∝ ds). One that stays after a
+                    # halving, with the corrector's offset of a corner (dist ≈ ds / cos(turn)),
+                    # is a kink of the branch (a non-smooth law: the Jacobian jumps where a sample
+                    # enters contact) that no smaller step resolves: accept it.
+                    corner = turn < 0.5 * math.pi and abs(dist * math.cos(turn) / ds - 1) < 0.25
+                    if (corner and turn_probe is not None and turn_probe[0] == len(pts)
+                            and turn > 0.75 * turn_probe[1]):
+                        ok = True
+                    elif corner:
+                        turn_probe = (len(pts), turn)
+            if not ok:
+                ds *= 0.5
+                if ds < ds_min and corner_tried is not p:
+                    # the step fell to ds_min at a corner the hyperplane corrector cannot turn
+                    # (a kink-fold: a circular orbit grazing a kinked law turns back in λ):
+                    # step onto the branch's other smooth piece instead
+                    corner_tried = p
+                    res = _cross_corner(tr, p, ds_min)
+                    if res is not None:
+                        z_new, rn, it, A_new, t_new, det_new = res
+                        ds = max(float(np.linalg.norm(z_new - p.z)), ds_min)
+                        ok = corner_crossed = True
+                if not ok and ds < ds_min:
+                    status = "ds_min"
+                    message = (f"step size fell below ds_min = {ds_min:.3g} at {pname} = "
+                               f"{tr.lam(p.z):.8g} (corrector failed to converge to ‖F‖ ≤ "
+                               f"{tol:.1e}); the branch ends there")
+                    warnings.warn(message, ContinuationWarning, stacklevel=2)
+                    break
+                if not ok:
+                    continue
+            s_new = p.s + float(np.linalg.norm(z_new - p.z))
+            q = _Point(z_new, t_new, det_new, rn, it, s_new)
+            lam_new = tr.lam(z_new)
+            # ------------------------------------------------------------ bounds
+            crossed = None
+            if lam_new > hi or lam_new < lo:
+                crossed = hi if lam_new > hi else lo
+                landed = _land(tr, formulation, p, q, crossed, tol, max_it)
+                if landed is not None:
+                    q = landed
+                    lam_new = tr.lam(q.z)
+            if hook is not None:
+                hook(tr.y(q.z), lam_new)
+            # ------------------------------------------------------------ events
+            rec = record(q)
+            n_events = len(events)
+            detect_events(tr, formulation, pts[-1], q, recs, events, len(pts), refine_events,
+                          stability, hook)
+            if corner_crossed:
+                for e in events[n_events:]:
+                    if e["kind"] == "fold":
+                        e["corner"] = True
+            if hook is not None:  # events refinement may have moved the reference
+                hook(tr.y(q.z), lam_new)
+            pts.append(q)
+            prog.update(lam_new, len(pts), ds)
+            if crossed is not None:
+                if (crossed - lam0) * direction > 0 or (lam_bounds is not None and crossed == (
+                        hi if direction > 0 else lo)):
+                    status, message = "completed", f"reached {pname} = {crossed:.8g}"
+                else:
+                    status, message = "bounds", (f"the branch turned back and left the range "
+                                                 f"through {pname} = {crossed:.8g}")
                 break
-            continue
-        s_new = p.s + float(np.linalg.norm(z_new - p.z))
-        q = _Point(z_new, t_new, det_new, rn, it, s_new)
-        lam_new = tr.lam(z_new)
-        # ------------------------------------------------------------ bounds
-        crossed = None
-        if lam_new > hi or lam_new < lo:
-            crossed = hi if lam_new > hi else lo
-            landed = _land(tr, formulation, p, q, crossed, tol, max_it)
-            if landed is not None:
-                q = landed
-                lam_new = tr.lam(q.z)
-        if hook is not None:
-            hook(tr.y(q.z), lam_new)
-        # ------------------------------------------------------------ events
-        rec = record(q)
-        detect_events(tr, formulation, pts[-1], q, recs, events, len(pts), refine_events,
-                      stability, hook)
-        if hook is not None:  # events refinement may have moved the reference
-            hook(tr.y(q.z), lam_new)
-        pts.append(q)
-        prog.update(lam_new, len(pts), ds)
-        if crossed is not None:
-            if (crossed - lam0) * direction > 0 or (lam_bounds is not None and crossed == (
-                    hi if direction > 0 else lo)):
-                status, message = "completed", f"reached {pname} = {crossed:.8g}"
-            else:
-                status, message = "bounds", (f"the branch turned back and left the range "
-                                             f"through {pname} = {crossed:.8g}")
-            break
-        if stop is not None and stop(_public(rec)):
-            status, message = "stopped", f"stop rule met at {pname} = {lam_new:.8g}"
-            break
-        if len(pts) > 10 and np.linalg.norm(q.z - first.z) < 0.9 * ds and q.t @ first.t > 0:
-            status, message = "closed_loop", "the branch closed on itself (an isola)"
-            break
-        # ------------------------------------------------------------ step control
-        factor = target_iterations / max(it, 1)
-        factor = min(max(factor, 0.5), 2.0)
-        ds = min(max(ds * factor, ds_min), ds_max)
+            if stop is not None and stop(_public(rec)):
+                status, message = "stopped", f"stop rule met at {pname} = {lam_new:.8g}"
+                break
+            if len(pts) > 10 and np.linalg.norm(q.z - first.z) < 0.9 * ds and q.t @ first.t > 0:
+                status, message = "closed_loop", "the branch closed on itself (an isola)"
+                break
+            # ------------------------------------------------------------ step control
+            factor = target_iterations / max(it, 1)
+            factor = min(max(factor, 0.5), 2.0)
+            ds = min(max(ds * factor, ds_min), ds_max)
+    except KeyboardInterrupt:
+        status = "interrupted"
+        message = (f"interrupted after {len(recs)} points at {pname} = "
+                   f"{recs[-1]['parameter']:.8g}; the branch ends there")
+    except (RuntimeError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        # (ConvergenceError is a RuntimeError; a singular factorization is one too)
+        status = "failed"
+        message = (f"the solver failed after {len(recs)} points, beyond {pname} = "
+                   f"{recs[-1]['parameter']:.8g}: {type(exc).__name__}: {exc}")
+        warnings.warn(message, ContinuationWarning, stacklevel=2)
+    if status == "max_points":
+        bound = (f"max_points = {max_points} points" if attempts < max_attempts else
+                 f"{attempts} step attempts (the bound on attempts for max_points = "
+                 f"{max_points})")
+        message = (f"stopped after {bound} at {pname} = {recs[-1]['parameter']:.8g}, "
+                   f"before reaching {pname} = {lam1:.8g}")
+        warnings.warn(message, ContinuationWarning, stacklevel=2)
     prog.close()
 
     fold_tol = 1e-4 * abs(lam1 - lam0) if fold_tol is None else float(fold_tol)
-    events, minor = split_minor_folds(events, fold_tol)
-    if minor:
-        n_pairs = sum(e["kind"] == "fold" for e in minor) // 2
-        message += (f"; {n_pairs} pair(s) of folds closer than fold_tol = {fold_tol:.3g} in "
-                    f"{pname} ignored as ripples of the discretization (Branch.minor_events)")
+    events, minor = confirm_folds(events, [r["parameter"] for r in recs],
+                                  [r["dlam"] for r in recs], fold_tol)
+    n_minor = sum(e["kind"] == "fold" for e in minor)
+    if n_minor:
+        message += (f"; {n_minor} sign change(s) of dλ/ds where {pname} does not turn back by "
+                    f"fold_tol = {fold_tol:.3g} ignored as ripples of the discretization "
+                    f"(Branch.minor_events)")
     gap_v = gap if gap is not None else _clearance(formulation)
     names = list(recs[0]["amplitudes"].keys()) if recs else []
     return Branch(
@@ -733,6 +824,30 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
         gap=None if gap_v is None else float(gap_v),
         status=status, message=message, elapsed=time.perf_counter() - t_start,
         n_evaluations=tr.nev, minor_events=minor)
+
+
+def _finite(name, value, positive=False) -> float:
+    """float(value), refused with a ValueError naming the argument when it is not a finite
+    number (or, with ``positive``, not > 0): an inf/NaN end or step would never end the loop."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v) or (positive and v <= 0):
+        raise ValueError(f"{name} must be a finite{' positive' if positive else ''} number, "
+                         f"got {value!r}")
+    return v
+
+
+def _count(name, value, least) -> int:
+    """int(value) >= least, refused with a ValueError naming the argument otherwise."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an integer, got {value!r}") from None
+    if not math.isfinite(v) or v != int(v) or v < least:
+        raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+    return int(v)
 
 
 def _public(rec):
@@ -769,6 +884,63 @@ def _restart(tr, form, restart_guess, z_pred, ds, tol, max_it):
         return None
     R, A = tr.eval(z)
     return z, float(np.linalg.norm(R)), info["iterations"], A
+
+
+def _cross_corner(tr, p, ds_min, max_tries=3):
+    """Step across a corner of the branch that the pseudo-arclength corrector cannot turn:
+    where the residual is only piecewise smooth (a kinked contact law) and the branch's two
+    smooth pieces meet at a large angle — at worst turning back in λ (a kink-fold: a circular
+    orbit grazing the linear law), where the hyperplane through the predictor meets no
+    solution beyond the corner, Newton cycles between the two pieces' Jacobians and the step
+    falls to ``ds_min`` at the corner p.
+
+    The other piece's tangent t₂: the null vector of the Jacobian least aligned with p's
+    tangent among those of the plain corrector's iterates from p + 16 ds_min t (the cycle
+    visits both pieces) and of the residual just beyond the corner (8 ds_min ahead). Both
+    orientations ±t₂ are tried with steps h = 16, 64, 256 ds_min; a point is accepted when
+    the corrector converges within h/2 of its predictor p + h(±t₂), at least h/2 from p, and
+    is not the incoming branch's own point at that distance (farther than 1e-3 h from the
+    corrector's point from p − h t: the incoming branch's curvature moves that point by
+    O(κh²), a second piece by h times the angle between the pieces). Returns
+    (z, ‖F‖, iterations, A, t, det) with t oriented along the step taken, or None."""
+    t2, best = None, 1.0
+    try:
+        h0 = 16.0 * ds_min
+        z_pred = p.z + h0 * p.t
+        z = z_pred.copy()
+        Js = [tr.eval(p.z + 8.0 * ds_min * p.t)[1]]
+        for _ in range(4):   # a few plain corrector iterates: they visit both pieces
+            R, A = tr.eval(z)
+            Js.append(A)
+            dz = -_solve(tr.bordered(A, p.t), np.append(R, p.t @ (z - z_pred)))
+            if not np.all(np.isfinite(dz)):
+                break
+            z = z + dz
+        for A in Js:
+            t, _ = tr.tangent(A, p.t)
+            c = abs(float(t @ p.t))
+            if c < best:
+                t2, best = t, c
+    except (RuntimeError, ArithmeticError, np.linalg.LinAlgError):
+        return None
+    if t2 is None or best > 1.0 - 1e-10:   # no corner: the same piece on both sides
+        return None
+    for k in range(max_tries):
+        h = 16.0 * 4.0 ** k * ds_min
+        back = tr.correct(p.z - h * p.t, -p.t)   # the incoming branch at distance h
+        for d in (t2, -t2):
+            z_pred = p.z + h * d
+            res = tr.correct(z_pred, d)
+            if res is None:
+                continue
+            z, rn, it, A = res
+            if np.linalg.norm(z - z_pred) > 0.5 * h or np.linalg.norm(z - p.z) < 0.5 * h:
+                continue
+            if back is not None and np.linalg.norm(z - back[0]) < 1e-3 * h:
+                continue   # back on the incoming piece
+            t, det = tr.tangent(A, d)
+            return z, rn, it, A, t, det
+    return None
 
 
 def _land(tr, form, p, q, lam_b, tol, max_it):
