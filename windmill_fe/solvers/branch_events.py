@@ -16,7 +16,8 @@ import math
 import numpy as np
 
 __all__ = ["detect_events", "refine_fold", "hermite_fold", "split_minor_folds",
-           "turning_points", "confirm_folds", "mark_grazing",
+           "turning_points", "confirm_folds", "mark_grazing", "classify_multiplier",
+           "refine_stability_change",
            "spectral_radius", "critical_multiplier", "multipliers"]
 
 
@@ -283,26 +284,136 @@ def detect_events(tr, form, p, q, recs, events, index, refine, stability, hook):
             w = min(max(-math.log(ra) / (math.log(rb) - math.log(ra)), 0.0), 1.0)
         else:
             w = 0.5
-        mu = rq["mu"] if not rq["stable"] else rp["mu"]
-        if mu is None:
-            detail = "stability changes"
-        else:
-            ang = abs(np.angle(mu))
-            if ang < 1e-3 or abs(mu.imag) < 1e-9 * abs(mu) and mu.real > 0:
-                detail = "a real multiplier crosses +1 (fold or branch point)"
-            elif abs(ang - np.pi) < 1e-3 or (abs(mu.imag) < 1e-9 * abs(mu) and mu.real < 0):
-                detail = "a real multiplier crosses -1 (period doubling)"
-            else:
-                detail = (f"a complex pair crosses the unit circle at angle {ang:.4g} rad "
-                          "(Neimark-Sacker)")
         lam_sc = float(lp + w * (lq - lp))
+        s_sc = float(p.s + w * (q.s - p.s))
+        located = "interpolated"
+        crit = rq if not rq["stable"] else rp   # the unstable side's multipliers
+        mu, mults = crit["mu"], crit.get("mults")
         folds_here = [e for e in events if e["kind"] == "fold" and e["index"] == index]
-        if folds_here and mu is not None and mu.real > 0 and abs(np.angle(mu)) < 1e-3:
+        kind_c = None if mu is None else classify_multiplier(mu, mults)
+        if folds_here and kind_c == "real_plus_one":
             lam_sc = folds_here[-1]["parameter"]  # the multiplier +1 crossing is the fold
             w = (lam_sc - lp) / (lq - lp) if lq != lp else 0.5
+            s_sc = float(p.s + w * (q.s - p.s))
             detail = "a real multiplier crosses +1 at the fold"
-        events.append({"kind": "stability_change", "index": index,
-                       "parameter": lam_sc,
-                       "arclength": float(p.s + w * (q.s - p.s)),
-                       "detail": detail,
-                       "to": "stable" if rq["stable"] else "unstable"})
+            located = "fold"
+        else:
+            if refine and np.isfinite(ra) and np.isfinite(rb):
+                found = refine_stability_change(tr, form, p, q, ra, rb)
+                if found is not None:
+                    z, sigma, sol_c = found
+                    lam_sc = tr.lam(z)
+                    s_sc = float(p.s + np.linalg.norm(z - p.z))
+                    located = "secant"
+                    m_c = critical_multiplier(sol_c)
+                    if m_c is not None:   # classify where the multiplier crosses
+                        mu, mults = m_c, multipliers(sol_c)
+                        kind_c = classify_multiplier(mu, mults)
+            detail = _multiplier_detail(mu, kind_c)
+        ev = {"kind": "stability_change", "index": index, "parameter": lam_sc,
+              "arclength": s_sc, "detail": detail,
+              "to": "stable" if rq["stable"] else "unstable", "located": located}
+        if kind_c is not None:
+            ev["bifurcation"] = kind_c
+            if mu is not None:
+                ev["multiplier"] = [float(mu.real), float(mu.imag)]
+        events.append(ev)
+
+
+#: a conjugate partner of the critical multiplier μ is a multiplier closer to μ̄ than
+#: PAIR_FRACTION |μ − μ̄| (and μ is not real to REAL_TOL |μ|): a complex pair (Neimark–Sacker);
+#: otherwise μ is a real multiplier whose small imaginary part is truncation (Hill on a
+#: kinked law: angle 3.07–3.14 rad for a multiplier through −1)
+PAIR_FRACTION = 0.25
+REAL_TOL = 1e-9
+
+
+def classify_multiplier(mu, mults=None) -> str:
+    """'real_plus_one' (a real multiplier through +1: fold or symmetry-breaking branch point),
+    'period_doubling' (a real multiplier through −1) or 'neimark_sacker' (a complex pair),
+    from the critical multiplier ``mu`` and all multipliers ``mults`` of the point: by the
+    pair structure — a complex multiplier of a real system has its conjugate among the
+    multipliers, a real one has none (Hill's exponent of a multiplier through −1, λ = σ + iω/2,
+    is its own conjugate modulo iω: one exponent, one multiplier, with an imaginary part only
+    from the truncation) —, not by its angle alone."""
+    mu = complex(mu)
+    a = abs(mu)
+    if a == 0 or abs(mu.imag) <= REAL_TOL * a:
+        return "real_plus_one" if mu.real >= 0 else "period_doubling"
+    if mults is not None and len(mults):
+        m = np.asarray(mults, complex)
+        gap = abs(mu - mu.conjugate())
+        d = np.abs(m - mu.conjugate())
+        partner = np.any(d < PAIR_FRACTION * gap)
+        if not partner:
+            return "real_plus_one" if mu.real >= 0 else "period_doubling"
+        return "neimark_sacker"
+    # no multiplier set to check the pair: by the angle (within 1e-3 rad of the real axis)
+    ang = abs(np.angle(mu))
+    if ang < 1e-3:
+        return "real_plus_one"
+    if abs(ang - np.pi) < 1e-3:
+        return "period_doubling"
+    return "neimark_sacker"
+
+
+def _multiplier_detail(mu, kind) -> str:
+    if mu is None:
+        return "stability changes"
+    if kind == "real_plus_one":
+        return "a real multiplier crosses +1 (fold or branch point)"
+    if kind == "period_doubling":
+        return "a real multiplier crosses -1 (period doubling)"
+    return (f"a complex pair crosses the unit circle at angle {abs(np.angle(mu)):.4g} rad "
+            "(Neimark-Sacker)")
+
+
+def refine_stability_change(tr, form, p, q, ra, rb, max_iter=8, rtol=1e-6):
+    """Where the spectral radius ρ of the multipliers crosses 1 between the accepted points p
+    (ρ = ra) and q (ρ = rb): false position (Illinois) on g(σ) = log ρ along p's tangent
+    (σ the projected arclength, each iterate corrected onto the branch and its stability
+    computed by the formulation's own method), stopped when |g| ≤ ``rtol`` or the bracket is
+    below 1e-9 of the step; ``max_iter`` stability evaluations at most. Returns
+    (z, σ, solution) of the best iterate, or None when a corrector or a stability
+    evaluation fails first (the caller then interpolates)."""
+    s1 = float(p.t @ (q.z - p.z))
+    if s1 <= 0 or ra <= 0 or rb <= 0:
+        return None
+    a, fa = 0.0, math.log(ra)
+    b, fb = s1, math.log(rb)
+    if fa * fb > 0:
+        return None
+    best, side = None, 0
+    for _ in range(int(max_iter)):
+        s = (a * fb - b * fa) / (fb - fa) if fb != fa else 0.5 * (a + b)
+        if not a < s < b:
+            s = 0.5 * (a + b)
+        res = tr.correct(p.z + s * p.t, p.t)
+        if res is None:
+            return best
+        z = res[0]
+        try:
+            sol = form.solution(tr.y(z), tr.lam(z), True)
+        except (RuntimeError, ArithmeticError, np.linalg.LinAlgError, ValueError):
+            return best
+        rho = spectral_radius(sol)
+        if not np.isfinite(rho) or rho <= 0:
+            return best
+        f = math.log(rho)
+        if best is None or abs(f) < abs(best[3]):
+            best = (z, s, sol, f)
+        if abs(f) <= rtol:
+            break
+        if (f > 0) == (fb > 0):
+            b, fb = s, f
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        else:
+            a, fa = s, f
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        if b - a <= 1e-9 * s1:
+            break
+    return None if best is None else best[:3]

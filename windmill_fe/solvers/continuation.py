@@ -66,7 +66,8 @@ import scipy.sparse.linalg as spla
 
 from ..errors import ConvergenceError
 from ..results import Result
-from .branch_events import confirm_folds, critical_multiplier, detect_events, spectral_radius
+from .branch_events import (confirm_folds, critical_multiplier, detect_events, multipliers,
+                            spectral_radius)
 from .newton import damped_newton, first_converged
 
 __all__ = ["continue_branch", "solve_point", "newton_homotopy", "Branch",
@@ -380,6 +381,9 @@ class Branch(Result):
                  "index": int(e.get("index", -1))}
             if e.get("detail"):
                 d["detail"] = e["detail"]
+            for key in ("located", "grazing", "bifurcation"):
+                if key in e:
+                    d[key] = e[key]
             if e.get("amplitudes"):
                 d["amplitudes"] = {k: float(v) for k, v in e["amplitudes"].items()}
             evs.append(d)
@@ -659,7 +663,8 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
         amps = sol.amplitudes() if hasattr(sol, "amplitudes") else {}
         rec = {"parameter": lam, "speed": float(getattr(sol, "speed", lam)), "y": tr.y(p.z),
                "amplitudes": amps, "stable": sol.stable, "rho": spectral_radius(sol),
-               "mu": critical_multiplier(sol), "residual_norm": p.R, "iterations": p.it,
+               "mu": critical_multiplier(sol), "mults": multipliers(sol),
+               "residual_norm": p.R, "iterations": p.it,
                "s": p.s, "dlam": p.t[-1]}
         recs.append(rec)
         return rec

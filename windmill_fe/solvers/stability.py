@@ -451,7 +451,63 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
                           basis=T, vectors=False)
             if _confirmed(small, check, 2 * h_check + 1, convergence_tol):
                 return small
-        return _hill(lin, H, nb, w, method, n_modes, selection, tol)
+        result = _hill(lin, H, nb, w, method, n_modes, selection, tol)
+        if adaptive and _near_unit_circle(result):
+            # not converged in the small bases (a kinked law: the Jacobian's Fourier series
+            # converges slowly) and the verdict is near the unit circle: settle it
+            return _settled_near_unit_circle(formulation, y, lam, lin, result, H, w, method,
+                                             n_modes, selection, tol, max_size)
+        return result
+
+
+#: a Hill verdict is "near the unit circle" when its largest multiplier modulus lies within
+#: e^{±NEAR_UNIT_LOG} of 1 (Hill at the default basis put case D's period-1 orbit at
+#: |μ| = 0.89, stable, where the converged multiplier is −1.009, unstable)
+NEAR_UNIT_LOG = 0.25
+#: ... then the basis is doubled until the critical multiplier moves by less than this ...
+NEAR_UNIT_CONVERGENCE = 1e-3
+#: ... at most this many times (or until (2H+1) n exceeds 8 max_size)
+NEAR_UNIT_DOUBLINGS = 3
+
+
+def _near_unit_circle(hr: HillResult) -> bool:
+    mu = hr.multipliers
+    if mu.size == 0 or not np.all(np.isfinite(mu)):
+        return False
+    return abs(float(np.log(np.abs(mu).max()))) < NEAR_UNIT_LOG
+
+
+def _settled_near_unit_circle(formulation, y, lam, lin, result, H, w, method, n_modes,
+                              selection, tol, max_size) -> HillResult:
+    """The stability of an orbit whose Hill exponents did not converge in the small bases and
+    whose verdict lies near the unit circle: the monodromy route when the first-order state
+    is small enough (MONODROMY_MAX_STATES: exact for the HBM orbit up to the Magnus steps,
+    whatever Hill's truncation), else Hill's basis doubled until the critical multiplier
+    moves by less than NEAR_UNIT_CONVERGENCE (at most NEAR_UNIT_DOUBLINGS times)."""
+    if _state_size(lin["M"]) <= MONODROMY_MAX_STATES and w > 0:
+        try:
+            return monodromy_stability(formulation, y, lam, tol=tol)
+        except (ValueError, np.linalg.LinAlgError):
+            pass
+    n = lin["M"].shape[0]
+
+    def critical(hr):
+        mu = hr.multipliers
+        return mu[int(np.argmax(np.abs(mu)))]
+    prev = critical(result)
+    for _ in range(NEAR_UNIT_DOUBLINGS):
+        H = 2 * H
+        if (2 * H + 1) * n > 8 * max_size and method == "full":
+            break
+        n_grid = 1 << max(2, int(np.ceil(np.log2(4 * (2 * H + 1)))))
+        lin_h = lin if lin["theta"].size >= 4 * H + 1 else formulation.linearization(
+            y, lam, n_time=max(n_grid, lin["theta"].size))
+        result = _hill(lin_h, H, 2 * H + 1, w, method, n_modes, selection, tol)
+        mu = critical(result)
+        if abs(mu - prev) <= NEAR_UNIT_CONVERGENCE * max(abs(mu), 1.0):
+            break
+        prev = mu
+    return result
 
 
 def _stability_tol(tol, w) -> float:
