@@ -24,13 +24,12 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from windmill_fe.errors import ConvergenceError
 from windmill_fe.results import load_result
 from windmill_fe.solvers import branch_events
 from windmill_fe.solvers.continuation import Branch, ContinuationWarning, continue_branch
 from windmill_fe.solvers.hbm import HarmonicBalance
 
-from test_continuation import Toy
+from test_continuation import Toy, ends_at_half
 from test_shooting import jeffcott_problem
 
 REPO = Path(__file__).resolve().parents[1]
@@ -77,13 +76,8 @@ def test_max_points_stop_says_where_and_warns():
 
 
 def test_ds_min_stop_keeps_the_partial_branch(tmp_path):
-    def f(y, l):
-        if l > 0.5:
-            raise ConvergenceError("no solution beyond 0.5", f"lam = {l}")
-        return y - l
-    toy = Toy(f, lambda y, l: (np.ones(1), -np.ones(1)), guess=lambda l: [l])
     with pytest.warns(ContinuationWarning, match="ds_min"):
-        br = continue_branch(toy, 0.0, 1.0, progress=False, stability=False, ds=0.1,
+        br = continue_branch(ends_at_half(), 0.0, 1.0, progress=False, stability=False, ds=0.1,
                              ds_min=1e-4)
     assert br.status == "ds_min" and br.n_points > 3
     assert json.loads(br.to_json())["status"] == "ds_min"
@@ -142,8 +136,8 @@ def test_arguments_that_would_never_end_are_refused_up_front(kw, name):
 
 def test_turning_points_need_a_retreat_larger_than_the_tolerance():
     lam = np.array([0.0, 1.0, 2.0, 1.99, 2.01, 3.0, 2.0, 1.0, 1.5, 0.5])
-    assert [(k, d) for k, d, _, _ in branch_events.turning_points(lam, 0.1)] == [(5, 1.0), (7, -1.0),
-                                                                 (8, 1.0)]
+    turns = branch_events.turning_points(lam, 0.1)
+    assert [(k, d) for k, d, _, _ in turns] == [(5, 1.0), (7, -1.0), (8, 1.0)]
     assert len(branch_events.turning_points(lam, 0.005)) == 5
 
 
@@ -189,8 +183,8 @@ def test_peer_case_kinked_law_has_exactly_the_two_physical_folds():
     # every dropped sign flip is kept for inspection, none is a turning point
     assert len(br.minor_events) >= 10 and "minor_events" in br.message
     doc = json.loads(br.to_json())
-    assert [e.get("grazing") for e in doc["events"] if e["kind"] == "fold"] == [True, False] \
-        or [e.get("grazing") for e in doc["events"] if e["kind"] == "fold"] == [False, True]
+    # in path order (Ω from 0.8 down): the grazing corner first, then the smooth fold
+    assert [e.get("grazing") for e in doc["events"] if e["kind"] == "fold"] == [True, False]
 
 
 def test_smooth_law_peer_case_keeps_two_smooth_folds():

@@ -134,7 +134,8 @@ def test_duffing_rotor_hbm_passes_both_folds_on_the_analytic_curve():
     prob, _ = duffing_problem()
     hb = HarmonicBalance(prob, harmonics=[1])
     br = continue_branch(hb, 0.5, 2.0, progress=False, stability=False)
-    assert br.status == "complete" and br.stop_reason == "completed" and br.parameters[-1] == pytest.approx(2.0)
+    assert br.status == "complete" and br.stop_reason == "completed"
+    assert br.parameters[-1] == pytest.approx(2.0)
     folds = _check_duffing_branch(br)
     # path order: up the resonance, turn back at the upper fold, forward again at the lower
     upper, lower = folds
@@ -189,7 +190,8 @@ def test_a_steep_start_deep_in_contact_takes_tens_of_points_not_hundreds():
     from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
     prob = NonlinearProblem(assemble(load_model("jeffcott_4dof")), speed=1.2)
     br = continue_branch(HarmonicBalance(prob, 1), 1.2, 1.3, progress=False, stability=False)
-    assert br.status == "complete" and br.stop_reason == "completed" and 10 < br.n_points < 60
+    assert br.status == "complete" and br.stop_reason == "completed"
+    assert 10 < br.n_points < 60
     jp = JeffcottParameters.from_problem(prob)
     for W, a in zip(br.parameters, br.amplitude("rotor")):
         ref = [abs(e.rotor) for e in forward_whirl(jp, W) if e.in_contact]
@@ -218,7 +220,8 @@ def test_custom_parameter_continuation_in_the_cubic_stiffness():
     par = Parameter.element("cubic", "k3")
     hb = HarmonicBalance(prob, harmonics=[1], parameter=par, speed=1.2)
     br = continue_branch(hb, 0.1, 2.0, progress=False, stability=False)
-    assert br.status == "complete" and br.stop_reason == "completed" and br.parameter_name == "cubic.k3"
+    assert br.status == "complete" and br.stop_reason == "completed"
+    assert br.parameter_name == "cubic.k3"
     a = br.amplitude("rotor")
     for k3, ai in zip(br.parameters, a):
         assert abs(G(ai, 1.44, k3=k3)) / (1 + k3 * ai * ai) ** 2 < 1e-9
@@ -343,18 +346,24 @@ def test_a_kink_fold_is_located_at_the_corner_in_few_evaluations():
               guess=lambda l: [-(1 - l) / 0.3])
     br = continue_branch(toy, 0.5, 0.9, progress=False, stability=False, ds=0.05, ds_max=0.1,
                          lam_bounds=(0.4, 1.2))
-    assert br.status == "complete" and br.stop_reason == "bounds" and br.parameters[-1] == pytest.approx(0.4)
+    assert br.status == "complete" and br.stop_reason == "bounds"
+    assert br.parameters[-1] == pytest.approx(0.4)
     (fold,) = br.folds
     assert fold["located"] == "kink" and abs(fold["parameter"] - 1.0) < 1e-12
     assert toy.calls < 100   # 104 with the 8 secant iterations of the previous search
 
 
-def test_failing_corrector_stops_at_ds_min_with_a_warning():
+def ends_at_half():
+    """y = λ up to λ = ½; the residual raises ConvergenceError beyond (no solution there)."""
     def f(y, l):
         if l > 0.5:
             raise ConvergenceError("no solution beyond 0.5", f"lam = {l}")
         return y - l
-    toy = Toy(f, lambda y, l: (np.ones(1), -np.ones(1)), guess=lambda l: [l])
+    return Toy(f, lambda y, l: (np.ones(1), -np.ones(1)), guess=lambda l: [l])
+
+
+def test_failing_corrector_stops_at_ds_min_with_a_warning():
+    toy = ends_at_half()
     with pytest.warns(ContinuationWarning, match="ds_min"):
         br = continue_branch(toy, 0.0, 1.0, progress=False, stability=False, ds=0.1,
                              ds_min=1e-4)
@@ -435,7 +444,8 @@ def test_seed_cases_folds_overhang_and_hill_vs_floquet(case):
     prob = jeffcott_problem(case["gamma_m"], case["h"], law="smooth_linear", speed=0.2)
     hb = HarmonicBalance(prob, harmonics=[1])
     br = continue_branch(hb, 0.2, 3.0, progress=False, stability=False)
-    assert br.status == "complete" and br.stop_reason == "completed" and np.all(br.residual_norms <= 1e-8)
+    assert br.status == "complete" and br.stop_reason == "completed"
+    assert np.all(br.residual_norms <= 1e-8)
     folds = br.folds
     assert len(folds) == 2
     np.testing.assert_allclose([f["parameter"] for f in folds], case["folds"], atol=2e-6)

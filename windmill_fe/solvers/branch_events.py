@@ -2,10 +2,14 @@
 
 * fold: dλ/ds changes sign; located by cubic Hermite interpolation, then by false position on
   dλ/ds = 0 along the branch, or — at a kink-fold of a non-smooth law, where dλ/ds jumps
-  through 0 — where the two sides' lines meet; pairs of folds closer than ``fold_tol`` in λ
-  are ripples of the discretization (``split_minor_folds``);
+  through 0 — where the two sides' lines meet; at the end of the branch only one fold per
+  real turning point of λ is kept (``confirm_folds``, hysteresis ``fold_tol``), a corner one
+  marked ``grazing`` (``mark_grazing``); (``split_minor_folds``, the earlier rule: pairs of
+  folds closer than ``fold_tol`` in λ);
 * branch point: det [[F_y F_λ], [tᵀ]] changes sign (linear interpolation);
-* stability change: the formulation's stable flag changes; the critical multiplier says how.
+* stability change: the formulation's stable flag changes; located by false position on the
+  spectral radius along the branch (``refine_stability_change``); the critical multiplier's
+  kind by the pair structure of the multipliers (``classify_multiplier``).
 
 Points are the tracer's (z, t, det, R, it, s) records; ``tr`` maps z to (y, λ) and corrects.
 """
@@ -38,6 +42,12 @@ def split_minor_folds(events, fold_tol):
             i += 1
     if not drop:
         return events, []
+    return _split_off(events, folds, drop)
+
+
+def _split_off(events, folds, drop):
+    """(kept, minor): the folds whose id is in ``drop`` and the stability changes located at
+    them move to minor."""
     idx = {e["index"] for e in folds if id(e) in drop}
     keep, minor = [], []
     for e in events:
@@ -90,7 +100,7 @@ def confirm_folds(events, lam, dlam, fold_tol, kink_jump=0.1):
     the AFT's sample-by-sample kinks near it jump dλ/ds by a few 1e-2 at most on the peer
     case of :mod:`benchmarks.periodic`, the grazing corner by 0.3 there and ~2 on the rig)."""
     folds = [e for e in events if e["kind"] == "fold"]
-    keep_ids = set()
+    keep_ids, added = set(), False
     for k, direction, first, confirm in turning_points(lam, fold_tol):
         cands = [e for e in folds if first < e["index"] <= confirm]
         if cands:
@@ -103,22 +113,16 @@ def confirm_folds(events, lam, dlam, fold_tol, kink_jump=0.1):
                     "detail": "λ turns back", "located": "extremum"}
             events.append(best)
             folds.append(best)
+            added = True
         keep_ids.add(id(best))
         i = min(max(int(best["index"]), 1), len(dlam) - 1)
         if best.get("located") == "kink" or best.get("corner"):
             mark_grazing(best, dlam[i - 1], dlam[i], kink_jump)
         else:
             best["grazing"] = False
-    drop = {id(e) for e in folds if id(e) not in keep_ids}
-    idx = {e["index"] for e in folds if id(e) in drop}
-    keep, minor = [], []
-    for e in events:
-        if id(e) in drop or (e["kind"] == "stability_change" and e["index"] in idx
-                             and "at the fold" in e.get("detail", "")):
-            minor.append(e)
-        else:
-            keep.append(e)
-    keep.sort(key=lambda e: (e["index"], e.get("arclength", 0.0)))
+    keep, minor = _split_off(events, folds, {id(e) for e in folds if id(e) not in keep_ids})
+    if added:   # a fold placed at an extremum was appended: back into path order
+        keep.sort(key=lambda e: e["index"])
     return keep, minor
 
 
@@ -368,7 +372,7 @@ def _multiplier_detail(mu, kind) -> str:
             "(Neimark-Sacker)")
 
 
-def refine_stability_change(tr, form, p, q, ra, rb, max_iter=8, rtol=1e-6):
+def refine_stability_change(tr, form, p, q, ra, rb, max_iter=6, rtol=1e-6):
     """Where the spectral radius ρ of the multipliers crosses 1 between the accepted points p
     (ρ = ra) and q (ρ = rb): false position (Illinois) on g(σ) = log ρ along p's tangent
     (σ the projected arclength, each iterate corrected onto the branch and its stability

@@ -30,22 +30,38 @@ Algorithm (Seydel; Allgower & Georg). Variables are scaled, u = y / ``y_scale``,
   :func:`newton_homotopy`; shooting: the HBM solution) — :func:`solve_point`.
 * Step control aims at ``target_iterations`` corrector iterations (seed 3.23: α_{k+1} = α_k + p/q
   with q ≈ 4–6; here as ratio control ds_{k+1} = ds_k · q_target/q_k, the ratio clipped to
-  [1/2, 2], ds within [ds_min, ds_max]); a failed corrector halves the step; a step below
-  ``ds_min`` stops the continuation with status ``'ds_min'``, a message naming the parameter
-  value, and a :class:`ContinuationWarning` (never silently).
+  [1/2, 2], ds within [ds_min, ds_max]); a failed corrector halves the step. When the step
+  falls below ``ds_min`` at a point, a corner crossing is tried once (:func:`_corner_step`:
+  at a kink-fold of a kinked contact law — a circular orbit grazing the linear law turns the
+  branch back in λ — no hyperplane corrector converges beyond the corner; the other smooth
+  piece's tangent is taken from the Jacobians the cycling corrector visits); if it fails
+  the continuation stops with status ``'ds_min'``, a message naming the parameter value,
+  and a :class:`ContinuationWarning` (never silently).
 * Events, between consecutive accepted points:
   - ``fold``: sign change of dλ/ds (the tangent's λ component), located by a secant/false-position
     search for dλ/ds = 0 on the branch (``refine_events=True``; else cubic Hermite interpolation)
-    or, at a kink-fold, where the two sides meet (:mod:`.branch_events`);
+    or, at a kink-fold, where the two sides meet (:mod:`.branch_events`). At the end only the
+    folds where λ really turns back are kept (:func:`.branch_events.confirm_folds`: turning
+    points of the accepted points' λ with hysteresis ``fold_tol``, one fold each — on a
+    kinked law dλ/ds flips sign where the Jacobian jumps, not only at turns); the others go
+    to ``Branch.minor_events``. A fold at a corner is marked ``grazing``;
   - ``branch_point``: sign change of det [[F_u F_μ], [tᵀ]] with the oriented tangent (constant
     along regular branches and through folds, it changes sign at simple bifurcation points);
     located by linear interpolation;
   - ``stability_change``: the stable flag of the formulation's own stability analysis (Floquet or
-    Hill) changes; ``detail`` says whether the critical multiplier left through +1 (fold /
-    symmetry-breaking), −1 (period doubling) or as a complex pair (Neimark–Sacker).
+    Hill) changes; located by false position on log ρ (ρ the spectral radius of the
+    multipliers) along the branch (``refine_events``), else interpolated; ``bifurcation``
+    says whether the critical multiplier left through +1 ('real_plus_one': fold /
+    symmetry-breaking), −1 ('period_doubling') or as a complex pair ('neimark_sacker'),
+    classified by the multipliers' pair structure (:func:`.branch_events.classify_multiplier`).
 * Stopping: λ leaves [min(λ0, λ1), max(λ0, λ1)] (or ``lam_bounds``) — the last point is then
   solved exactly on the bound —, ``max_points``, the branch closes on itself (an isola), a user
-  ``stop(point) -> bool`` rule, or ``ds_min``.
+  ``stop(point) -> bool`` rule, ``ds_min``, a KeyboardInterrupt (the partial branch, status
+  'interrupted') or a solver error after the first point (the partial branch, status
+  'failed'). Every pass of the loop accepts a point or halves the step, and the passes are
+  bounded (max_points × (log₂(ds_max/ds_min) + 3)); arguments that would make it endless
+  (inf/NaN ends or steps, ds_max ≤ 0, …) are refused up front with a ValueError naming them.
+  ``Branch.status`` is 'complete' for the first four ends (``stop_reason`` says which).
 
 Progress: a one-line progress display on a terminal (stderr), quiet otherwise or with
 ``progress=False``.
@@ -274,7 +290,11 @@ class Branch(Result):
     ``arclength`` s and ``dlam_ds`` dλ/ds of the unit tangent (scaled variables).
 
     ``events``: list of dicts {kind: 'fold' | 'branch_point' | 'stability_change', parameter,
-    index (first point after the event), arclength, detail, amplitudes (where evaluated)}.
+    index (first point after the event), arclength, detail, amplitudes (where evaluated),
+    located (how: 'secant', 'kink', 'hermite', 'extremum', 'interpolated', 'fold')}; folds
+    also carry ``grazing`` (a corner of a kinked law, not a smooth fold), stability changes
+    ``bifurcation`` ('real_plus_one' | 'period_doubling' | 'neimark_sacker'), ``multiplier``
+    [re, im] and ``to``.
     ``status`` (the contract the CLI's exit code follows): 'complete' (the branch ended where
     it should: ``stop_reason`` 'completed' = reached the target bound, 'bounds' = turned back
     and left through the other bound, 'closed_loop' = an isola closed on itself, 'stopped' =
@@ -283,10 +303,10 @@ class Branch(Result):
     the partial branch); ``stop_reason`` repeats the last four. ``message`` names where and why
     it stopped. Files written before ``status`` had these values load as 'complete' (their
     old status becomes ``stop_reason``).
-    ``gap``: the contact clearance if the problem has one (for plots). ``minor_events``: fold
-    pairs closer than ``fold_tol`` in λ (ripples of the discretized problem, e.g. the AFT of a
-    sharp contact near a vertical branch) and the stability changes at them, kept out of
-    ``events``.
+    ``gap``: the contact clearance if the problem has one (for plots). ``minor_events``: sign
+    changes of dλ/ds where λ does not turn back by ``fold_tol`` (ripples of the discretized
+    problem, e.g. the AFT of a kinked contact law) and the stability changes at them, kept
+    out of ``events``.
     """
 
     parameter_name: str
@@ -587,9 +607,9 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     gap
         Clearance drawn by ``Branch.plot`` (default: the problem's contact clearance, if any).
     fold_tol
-        Two successive folds closer than this in λ are a ripple, not a physical turning point
-        (default 1e-4 |λ1 − λ0|; 0 keeps every fold): they go to ``Branch.minor_events`` and
-        the message says how many.
+        λ must retreat by more than this from an extremum for a fold to be reported there
+        (default 1e-4 |λ1 − λ0|): one fold per such turning point; the other sign changes of
+        dλ/ds go to ``Branch.minor_events`` and the message says how many.
     """
     t_start = time.perf_counter()
     lam0, lam1 = _finite("lam0", lam0), _finite("lam1", lam1)
@@ -892,6 +912,15 @@ def _restart(tr, form, restart_guess, z_pred, ds, tol, max_it):
 
 
 def _cross_corner(tr, p, ds_min, max_tries=3):
+    """:func:`_corner_step`, None when an evaluation on the way fails (an iterate outside the
+    formulation's domain, e.g. a negative speed, or a singular factorization)."""
+    try:
+        return _corner_step(tr, p, ds_min, max_tries)
+    except (RuntimeError, ArithmeticError, ValueError, np.linalg.LinAlgError):
+        return None
+
+
+def _corner_step(tr, p, ds_min, max_tries):
     """Step across a corner of the branch that the pseudo-arclength corrector cannot turn:
     where the residual is only piecewise smooth (a kinked contact law) and the branch's two
     smooth pieces meet at a large angle — at worst turning back in λ (a kink-fold: a circular
@@ -909,25 +938,22 @@ def _cross_corner(tr, p, ds_min, max_tries=3):
     O(κh²), a second piece by h times the angle between the pieces). Returns
     (z, ‖F‖, iterations, A, t, det) with t oriented along the step taken, or None."""
     t2, best = None, 1.0
-    try:
-        h0 = 16.0 * ds_min
-        z_pred = p.z + h0 * p.t
-        z = z_pred.copy()
-        Js = [tr.eval(p.z + 8.0 * ds_min * p.t)[1]]
-        for _ in range(4):   # a few plain corrector iterates: they visit both pieces
-            R, A = tr.eval(z)
-            Js.append(A)
-            dz = -_solve(tr.bordered(A, p.t), np.append(R, p.t @ (z - z_pred)))
-            if not np.all(np.isfinite(dz)):
-                break
-            z = z + dz
-        for A in Js:
-            t, _ = tr.tangent(A, p.t)
-            c = abs(float(t @ p.t))
-            if c < best:
-                t2, best = t, c
-    except (RuntimeError, ArithmeticError, np.linalg.LinAlgError):
-        return None
+    h0 = 16.0 * ds_min
+    z_pred = p.z + h0 * p.t
+    z = z_pred.copy()
+    Js = [tr.eval(p.z + 8.0 * ds_min * p.t)[1]]
+    for _ in range(4):   # a few plain corrector iterates: they visit both pieces
+        R, A = tr.eval(z)
+        Js.append(A)
+        dz = -_solve(tr.bordered(A, p.t), np.append(R, p.t @ (z - z_pred)))
+        if not np.all(np.isfinite(dz)):
+            break
+        z = z + dz
+    for A in Js:
+        t, _ = tr.tangent(A, p.t)
+        c = abs(float(t @ p.t))
+        if c < best:
+            t2, best = t, c
     if t2 is None or best > 1.0 - 1e-10:   # no corner: the same piece on both sides
         return None
     for k in range(max_tries):

@@ -64,7 +64,14 @@ matrices are built directly in the real cos/sin basis (the HBM Jacobian's Toepli
 gather plus the θ-derivative terms), never in complex form. Known limitation:
 strongly damped exponents of first-order (massless) DOFs under intermittent contact are not
 resolved (the kinked Jacobian's Fourier series converges slowly); they are far from the
-stability boundary and do not affect the verdict.
+stability boundary and do not affect the verdict. Where they are near it — the small bases'
+multipliers differ by more than NEAR_UNIT_CONVERGENCE = 1e-3 and the default basis puts the
+largest |μ| within e^{±NEAR_UNIT_LOG} = e^{±0.25} of 1 — the verdict is settled by the
+monodromy route (first-order state ≤ MONODROMY_MAX_STATES) or else by doubling Hill's basis
+until the critical multiplier moves by less than 1e-3 (at most NEAR_UNIT_DOUBLINGS times,
+within ``max_size``; beyond it, e.g. on FE models, the default basis's verdict stands):
+case D's period-1 orbit at Ω = 2.64 (HBM H = 5) was "stable" at the default basis (|μ| =
+0.89) where the monodromy of the same orbit gives −1.009 and shooting's Floquet −1.075.
 
 Time-invariant linearizations. Where the element Jacobians are constant over the orbit to
 round-off (out of contact they are zero: most of a run-up), Hill's matrix is block diagonal and
@@ -451,8 +458,10 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
                           basis=T, vectors=False)
             if _confirmed(small, check, 2 * h_check + 1, convergence_tol):
                 return small
+            unconverged = not (_multiplier_distance(small, check, 2 * h_check + 1)[0]
+                               <= NEAR_UNIT_CONVERGENCE)
         result = _hill(lin, H, nb, w, method, n_modes, selection, tol)
-        if adaptive and _near_unit_circle(result):
+        if adaptive and unconverged and _near_unit_circle(result):
             # not converged in the small bases (a kinked law: the Jacobian's Fourier series
             # converges slowly) and the verdict is near the unit circle: settle it
             return _settled_near_unit_circle(formulation, y, lam, lin, result, H, w, method,
@@ -464,9 +473,12 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
 #: e^{±NEAR_UNIT_LOG} of 1 (Hill at the default basis put case D's period-1 orbit at
 #: |μ| = 0.89, stable, where the converged multiplier is −1.009, unstable)
 NEAR_UNIT_LOG = 0.25
-#: ... then the basis is doubled until the critical multiplier moves by less than this ...
+#: ... and the small bases' multipliers (H = 3ν against 5ν) differ by more than this, or the
+#: basis is doubled until the critical multiplier moves by less than this ...
 NEAR_UNIT_CONVERGENCE = 1e-3
-#: ... at most this many times (or until (2H+1) n exceeds 8 max_size)
+#: ... at most this many times, and while the Hill matrix (2H+1) n stays within
+#: hill_stability's ``max_size`` (800: ~1 s; an FE model's Craig–Bampton basis of 34 DOFs at
+#: H = 6 already costs 1.7 s a point, every doubling 8×)
 NEAR_UNIT_DOUBLINGS = 3
 
 
@@ -483,13 +495,16 @@ def _settled_near_unit_circle(formulation, y, lam, lin, result, H, w, method, n_
     whose verdict lies near the unit circle: the monodromy route when the first-order state
     is small enough (MONODROMY_MAX_STATES: exact for the HBM orbit up to the Magnus steps,
     whatever Hill's truncation), else Hill's basis doubled until the critical multiplier
-    moves by less than NEAR_UNIT_CONVERGENCE (at most NEAR_UNIT_DOUBLINGS times)."""
+    moves by less than NEAR_UNIT_CONVERGENCE (at most NEAR_UNIT_DOUBLINGS times, while
+    (2H+1)·n ≤ ``max_size``)."""
     if _state_size(lin["M"]) <= MONODROMY_MAX_STATES and w > 0:
         try:
             return monodromy_stability(formulation, y, lam, tol=tol)
         except (ValueError, np.linalg.LinAlgError):
             pass
     n = lin["M"].shape[0]
+    if method == "craig_bampton":
+        n = int(np.asarray(lin["nl_index"]).size + n_modes)
 
     def critical(hr):
         mu = hr.multipliers
@@ -497,7 +512,7 @@ def _settled_near_unit_circle(formulation, y, lam, lin, result, H, w, method, n_
     prev = critical(result)
     for _ in range(NEAR_UNIT_DOUBLINGS):
         H = 2 * H
-        if (2 * H + 1) * n > 8 * max_size and method == "full":
+        if (2 * H + 1) * n > max_size:   # the dense eigen-solution's size class (auto: full)
             break
         n_grid = 1 << max(2, int(np.ceil(np.log2(4 * (2 * H + 1)))))
         lin_h = lin if lin["theta"].size >= 4 * H + 1 else formulation.linearization(
@@ -619,18 +634,26 @@ def _confirmed(small: HillResult, lam_big: np.ndarray, nb_big: int, tol: float) 
     ``lam_big`` of nb_big blocks) must have as many exponents (finite eigenvalues / blocks),
     hold every selected Floquet multiplier e^{λT} within ``tol`` (multipliers do not see
     which copy λ + imω was taken), and give the same verdict from the matched eigenvalues."""
+    dist, j = _multiplier_distance(small, lam_big, nb_big)
+    if not dist <= tol:
+        return False
+    return bool(lam_big[j].real.max() < small.tol) == small.stable
+
+
+def _multiplier_distance(small: HillResult, lam_big: np.ndarray, nb_big: int):
+    """(largest distance of a selected multiplier of ``small`` to the nearest multiplier of
+    the larger basis's eigenvalues ``lam_big``, the matched indices); inf when the larger
+    basis has another number of exponents or a multiplier is not finite."""
     n = small.exponents.size
     if lam_big.size != n * nb_big or n == 0:
-        return False
+        return np.inf, None
     T = 2 * np.pi / small.omega
     mu, mu_big = small.multipliers, np.exp(lam_big * T)
     if not (np.all(np.isfinite(mu)) and np.all(np.isfinite(mu_big))):
-        return False
+        return np.inf, None
     d = np.abs(mu[:, None] - mu_big[None, :])
     j = d.argmin(axis=1)
-    if d[np.arange(n), j].max() > tol:
-        return False
-    return bool(lam_big[j].real.max() < small.tol) == small.stable
+    return float(d[np.arange(n), j].max()), j
 
 
 def _block_matrices(lin, method, n_modes, basis=None):
