@@ -372,12 +372,14 @@ def _multiplier_detail(mu, kind) -> str:
             "(Neimark-Sacker)")
 
 
-def refine_stability_change(tr, form, p, q, ra, rb, max_iter=6, rtol=1e-6):
+def refine_stability_change(tr, form, p, q, ra, rb, max_iter=3, rtol=1e-6, stol=1e-3):
     """Where the spectral radius ρ of the multipliers crosses 1 between the accepted points p
     (ρ = ra) and q (ρ = rb): false position (Illinois) on g(σ) = log ρ along p's tangent
     (σ the projected arclength, each iterate corrected onto the branch and its stability
     computed by the formulation's own method), stopped when |g| ≤ ``rtol`` or the bracket is
-    below 1e-9 of the step; ``max_iter`` stability evaluations at most. Returns
+    below ``stol`` of the step; ``max_iter`` stability evaluations at most (each is a Hill or
+    Floquet solve: on a kinked law ρ is rough along the branch and the bracket, not g,
+    ends the search; smooth g converges superlinearly well within the budget). Returns
     (z, σ, solution) of the best iterate, or None when a corrector or a stability
     evaluation fails first (the caller then interpolates)."""
     s1 = float(p.t @ (q.z - p.z))
@@ -418,6 +420,6 @@ def refine_stability_change(tr, form, p, q, ra, rb, max_iter=6, rtol=1e-6):
             if side == -1:
                 fb *= 0.5
             side = -1
-        if b - a <= 1e-9 * s1:
+        if b - a <= stol * s1:
             break
     return None if best is None else best[:3]
