@@ -261,13 +261,14 @@ def test_case_d_period_doubling_by_hbm_agrees_with_shooting_floquet(case_d1):
 
 # ============================================================================ rig set-ups
 
-def _rig_branch(name, f0, f1):
+def _rig_branch(name, f0, f1, stability=True):
     import windmill_fe as wf
     from windmill_fe.problem import NonlinearProblem
     model = wf.load_model(name)
     prob = NonlinearProblem(wf.assemble(model), speed=model.reference_speed)
     hb = HarmonicBalance(prob, harmonics=5)   # the CLI's default for ν = 1
-    return continue_branch(hb, 2 * np.pi * f0, 2 * np.pi * f1, progress=False)
+    return continue_branch(hb, 2 * np.pi * f0, 2 * np.pi * f1, progress=False,
+                           stability=stability)
 
 
 @pytest.mark.slow
@@ -298,7 +299,11 @@ def test_rig_setup_d_gets_past_16_3_hz():
     the branch where intermittent contact starts; they are crossed now. The branch then
     rises to a cusp-like fold at 18.10 Hz and comes back to 12 Hz (status complete, left
     through the start bound): the out-of-contact branch above the resonance is not
-    connected to it in this HBM (H = 5)."""
-    br = _rig_branch("rig_setup_D", 12.0, 30.0)
-    assert br.status == "complete"
+    connected to it in this HBM (H = 5). Without stability: Hill on the FE model's
+    Craig–Bampton basis (1.8 s a point) would make this 5 minutes; the corners do not depend
+    on it."""
+    br = _rig_branch("rig_setup_D", 12.0, 30.0, stability=False)
+    assert br.status == "complete" and br.stop_reason == "bounds"
     assert br.parameters.max() / (2 * np.pi) > 18.0
+    corners = [f["parameter"] / (2 * np.pi) for f in br.folds if f["grazing"]]
+    assert sum(16.3 < f < 16.33 for f in corners) == 2 and any(18.0 < f < 18.2 for f in corners)
