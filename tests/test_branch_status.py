@@ -307,3 +307,16 @@ def test_rig_setup_d_gets_past_16_3_hz():
     assert br.parameters.max() / (2 * np.pi) > 18.0
     corners = [f["parameter"] / (2 * np.pi) for f in br.folds if f["grazing"]]
     assert sum(16.3 < f < 16.33 for f in corners) == 2 and any(18.0 < f < 18.2 for f in corners)
+
+
+def test_close_turning_points_each_get_their_own_fold():
+    """Two turns a few points apart (λ up to 1, down to 0.9, up to 2) and a candidate fold
+    (a sign change of dλ/ds) only at the first: that fold is not taken again for the second
+    turn (which would move it to λ = 0.9); the second gets its own fold at its extremal
+    point."""
+    lam = [0.0, 0.5, 1.0, 0.95, 0.9, 1.5, 2.0]
+    dlam = [1.0, 1.0, 0.1, -1.0, -0.5, 1.0, 1.0]
+    events = [{"kind": "fold", "index": 3, "parameter": 1.001, "located": "secant"}]
+    keep, minor = branch_events.confirm_folds(events, lam, dlam, 0.01)
+    assert [e["parameter"] for e in keep] == [1.001, 0.9] and not minor
+    assert keep[1]["located"] == "extremum" and keep[1]["index"] == 5

@@ -102,7 +102,7 @@ def confirm_folds(events, lam, dlam, fold_tol, kink_jump=0.1):
     folds = [e for e in events if e["kind"] == "fold"]
     keep_ids, added = set(), False
     for k, direction, first, confirm in turning_points(lam, fold_tol):
-        cands = [e for e in folds if first < e["index"] <= confirm]
+        cands = [e for e in folds if first < e["index"] <= confirm and id(e) not in keep_ids]
         if cands:
             best = max(cands, key=lambda e: direction * e["parameter"])
             if direction * (lam[k] - best["parameter"]) > 0:   # the point is beyond it
