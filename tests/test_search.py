@@ -105,7 +105,7 @@ def test_continuation_follows_the_inverted_branch_through_its_fold(found):
     i = max(range(len(sols)), key=lambda k: sols[k].amplitude("stator"))
     br = continue_branch(hb, SPEED, 5.0, sols.states[i], progress=False, stability=False)
     # down to the fold near Ω ≈ 6, back up on the second in-contact root, out through Ω = 7
-    assert br.status == "bounds" and br.parameters[-1] == pytest.approx(SPEED)
+    assert br.stop_reason == "bounds" and br.parameters[-1] == pytest.approx(SPEED)
     folds = br.folds
     assert len(folds) == 1
     # the fold where the two roots merge (a quadratic's double root: locate by bisection

@@ -304,7 +304,7 @@ def test_continuation_passes_grazing_of_the_kinked_law_by_the_hbm_restart():
     assert stuck.status == "ds_min" and abs(stuck.parameters[-1] - 0.8206) < 1e-3
     br = continue_branch(Shooting(prob, method="radau_iia", segments=4), 0.8, 0.85,
                          progress=False, stability=False, ds=0.01, ds_max=0.05)
-    assert br.status == "completed" and br.n_points > 10
+    assert br.status == "complete" and br.n_points > 10
     jp = JeffcottParameters.from_problem(prob)
     errors = []
     for W, a in zip(br.parameters, br.amplitude("rotor")):
