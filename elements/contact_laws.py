@@ -402,3 +402,99 @@ def law_tangential(law, delta, v, c_t):
         return z, z, z
     f, fd, fv = law.tangential(delta, v, c_t)
     return -f, -fd, -fv
+
+
+# --------------------------------------------------------------------------- scalar kernels
+# One-sample versions of the laws above for the compiled element kernels
+# (windmill_fe.kernels): the same arithmetic in the same order, so that a kernel reproduces
+# ``evaluate`` to round-off. ``kind`` is LAW_CODES[law.name].
+
+from windmill_fe.kernels import jitted  # noqa: E402
+
+LAW_CODES = {"linear": 0, "hunt_crossley": 1, "smooth_linear": 2}
+
+
+def law_kernel_parameters(law: NormalLaw) -> tuple[list[float], list[int]]:
+    """([k, c, eps], [kind, safeguard]) of a normal law for the scalar kernels."""
+    return ([float(law.k), float(law.c), float(getattr(law, "eps", 0.0))],
+            [LAW_CODES[law.name], int(bool(law.safeguard))])
+
+
+@jitted
+def _softplus_scalar(x):
+    """ln(1 + eˣ) as numpy's logaddexp(0, x)."""
+    if x == 0.0:
+        return math.log(2.0)
+    if -x > 0.0:
+        return math.log1p(math.exp(x))
+    return x + math.log1p(math.exp(-x))
+
+
+@jitted
+def _sigmoid_scalar(x):
+    e = math.exp(-abs(x))
+    return 1.0 / (1.0 + e) if x >= 0 else e / (1.0 + e)
+
+
+@jitted
+def penetration_scalar(kind, eps, delta):
+    """(p, dp/dδ) of :meth:`NormalLaw.penetration` for one sample."""
+    if kind == 2:
+        x = delta / eps
+        return eps * _softplus_scalar(x), _sigmoid_scalar(x)
+    return max(delta, 0.0), (1.0 if delta > 0 else 0.0)
+
+
+@jitted
+def gate_scalar(kind, k, eps, delta):
+    """(g, dg/dδ) of :meth:`NormalLaw.gate` for one sample."""
+    if kind == 0:
+        return (1.0 if delta > 0 else 0.0), 0.0
+    if kind == 1:
+        p = max(delta, 0.0)
+        s = math.sqrt(p)
+        return 1.5 * k * p * s, 2.25 * k * s
+    s = _sigmoid_scalar(delta / eps)
+    return s, s * (1.0 - s) / eps
+
+
+@jitted
+def normal_law_scalar(kind, k, c, eps, safeguard, delta, ddot):
+    """(f_n, ∂f_n/∂δ, ∂f_n/∂δ̇) of :meth:`NormalLaw.evaluate` (and its ``value``) for one
+    sample (``kind`` from LAW_CODES, ``safeguard`` 0/1)."""
+    if kind == 0:   # Linear.evaluate
+        f = k * delta
+        if c:
+            f += c * ddot
+        else:
+            f = f + 0.0
+        on = delta > 0
+        if safeguard:
+            on = on and f > 0
+        if on:
+            return f, k, c
+        return 0.0, 0.0, 0.0
+    if kind == 1:   # HuntCrossley: elastic k p^{3/2}
+        p = max(delta, 0.0)
+        s = math.sqrt(p)
+        fk, dfk = k * p * s, 1.5 * k * s
+    else:           # SmoothLinear: k ε sp(δ/ε)
+        p, dp = penetration_scalar(kind, eps, delta)
+        fk, dfk = k * p, k * dp
+    if c == 0.0:
+        f, fd, fv = fk, dfk, 0.0
+    else:
+        g, dg = gate_scalar(kind, k, eps, delta)
+        f, fd, fv = fk + c * g * ddot, dfk + c * dg * ddot, c * g + 0.0 * ddot
+    if safeguard and not f > 0:
+        return 0.0, 0.0, 0.0
+    return f, fd, fv
+
+
+@jitted
+def friction_direction_scalar(v, v_reg):
+    """(s, ds/dv) of :func:`friction_direction` for one sample."""
+    if not v_reg:
+        return (1.0 if v > 0 else (-1.0 if v < 0 else (0.0 if v == 0 else v))), 0.0
+    s = math.tanh(v / v_reg)
+    return s, (1.0 - s * s) / v_reg

@@ -55,7 +55,11 @@ import numpy as np
 from windmill_fe.element import Field, NonlinearElement
 from windmill_fe.problem import cos_sin, phase_slice, spool_motion
 
-from .contact_laws import LAWS, friction_direction, normal_law, with_defaults
+from windmill_fe.kernels import ElementKernel, jitted
+
+from .contact_laws import (LAWS, friction_direction, friction_direction_scalar, gate_scalar,
+                           law_kernel_parameters, normal_law, normal_law_scalar,
+                           penetration_scalar, with_defaults)
 
 _TINY = 1e-300
 _CHUNK = 1024   # samples per chunk of a long batch
@@ -451,3 +455,168 @@ class RingContact(NonlinearElement):
             if not self.grounded:
                 out[2, j], out[3, j] = f_stator.real, f_stator.imag
         return out
+
+
+# --------------------------------------------------------------------------- compiled kernel
+# fp: [h, k, c, eps, mu, c_t, R, v_reg, |ε_r|, ∠ε_r, |ε_s|, ∠ε_s, Re ε_s, Im ε_s, r_rotor, r_stator]
+# ip: [law kind, safeguard, grounded, has stator spool, whirl, friction on stator, has R]
+
+def _ring_kernel_parameters(el: "RingContact", spool_ratio) -> ElementKernel:
+    ratio = lambda s: 1.0 if s is None else float(spool_ratio(s))  # noqa: E731
+    (k, c, eps), (kind, safe) = law_kernel_parameters(el.law)
+    fp = [el.h, k, c, eps, el.mu, el.c_t, 0.0 if el.radius is None else el.radius, el.v_reg,
+          el._er_abs, el._er_phase, el._es_abs, el._es_phase, el.es.real, el.es.imag,
+          ratio(el.spool), ratio(el._stator_spool) if el._stator_spool is not None else 0.0]
+    ip = [kind, safe, int(el.grounded), int(el._stator_spool is not None), int(el._whirl),
+          int(el._on_stator), int(el.radius is not None)]
+    return ElementKernel(ring_contact_kernel, np.array(fp), np.array(ip, np.int64))
+
+
+RingContact.compiled_kernel = _ring_kernel_parameters
+
+
+@jitted
+def _half_angle_cos_sin(theta):
+    """(cos θ, sin θ) as :func:`windmill_fe.problem.cos_sin` computes them."""
+    t = math.tan(0.5 * theta)
+    r = 1.0 / (1.0 + t * t)
+    return r * 2.0 - 1.0, t * (2.0 * r)
+
+
+@jitted
+def _ring_jac_a(N, T, dd, ny, nz, gNa0, gNa1, gTa0, gTa1, sign, J, r0, c0):
+    """J[r0:r0+2, c0:c0+2] = sign · ∂(N n + T t)/∂a (see RingContact._evaluate)."""
+    Nd_, Td_ = N / dd, T / dd
+    ty, tz = -nz, ny
+    J[r0, c0] = sign * (ny * gNa0 + Nd_ * ty * ty + ty * gTa0 - Td_ * ny * ty)
+    J[r0, c0 + 1] = sign * (ny * gNa1 + Nd_ * ty * tz + ty * gTa1 - Td_ * ny * tz)
+    J[r0 + 1, c0] = sign * (nz * gNa0 + Nd_ * tz * ty + tz * gTa0 - Td_ * nz * ty)
+    J[r0 + 1, c0 + 1] = sign * (nz * gNa1 + Nd_ * tz * tz + tz * gTa1 - Td_ * nz * tz)
+
+
+@jitted
+def _ring_jac_v(ny, nz, gNv0, gNv1, gTv0, gTv1, sign, J, r0, c0):
+    J[r0, c0] = sign * (ny * gNv0 - nz * gTv0)
+    J[r0, c0 + 1] = sign * (ny * gNv1 - nz * gTv1)
+    J[r0 + 1, c0] = sign * (nz * gNv0 + ny * gTv0)
+    J[r0 + 1, c0 + 1] = sign * (nz * gNv1 + ny * gTv1)
+
+
+@jitted
+def ring_contact_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
+    """One sample of :meth:`RingContact.evaluate` (same formulas, same order of operations)."""
+    h, k, c, eps, mu, ct, R, v_reg = fp[0], fp[1], fp[2], fp[3], fp[4], fp[5], fp[6], fp[7]
+    er_abs, er_ph, es_abs, es_ph, es_y, es_z = fp[8], fp[9], fp[10], fp[11], fp[12], fp[13]
+    kind, safe, grounded, spins, whirl, on_stator, has_r = (ip[0], ip[1], ip[2], ip[3], ip[4],
+                                                            ip[5], ip[6])
+    phr, wr = fp[14] * phi, fp[14] * omega
+    if grounded:
+        ay, az, vy, vz = u[0], u[1], v[0], v[1]
+    else:
+        ay, az, vy, vz = u[0] - u[2], u[1] - u[3], v[0] - v[2], v[1] - v[3]
+    if er_abs != 0:
+        cy, cz = _half_angle_cos_sin(phr + er_ph if er_ph else phr)
+        ey, ez = cy * er_abs, cz * er_abs
+        ay += ey
+        az += ez
+        vy -= ez * wr
+        vz += ey * wr
+    phs = ws = 0.0
+    if spins:
+        phs, ws = fp[15] * phi, fp[15] * omega
+    if es_abs != 0:
+        if not spins:
+            ay -= es_y
+            az -= es_z
+        else:
+            cy, cz = _half_angle_cos_sin(phs + es_ph if es_ph else phs)
+            ey, ez = cy * -es_abs, cz * -es_abs
+            ay += ey
+            az += ez
+            vy -= ez * ws
+            vz += ey * ws
+    d = math.sqrt(ay * ay + az * az)
+    if d > 1e-300:
+        dd = d
+        inv = 1.0 / d
+        ny, nz = ay * inv, az * inv
+    else:
+        dd, inv, ny, nz = 1.0, 1.0, 1.0, 0.0
+    delta = d - h
+    ddot = ny * vy + nz * vz
+    w = ny * vz - nz * vy
+    N, Nd, Nv = normal_law_scalar(kind, k, c, eps, safe, delta, ddot)
+    Tf = Td = 0.0
+    s = ds = 0.0
+    if mu > 0:
+        if has_r:
+            slip = w + wr * R
+            if spins:
+                slip -= ws * (R + h)
+            s, ds = friction_direction_scalar(slip, v_reg)
+        else:
+            s, ds = friction_direction_scalar(wr - ws, 0.0)
+        Tf = mu * N * s
+    p = dp = 0.0
+    Tdd = Tdv = 0.0
+    if ct > 0:
+        if whirl:
+            vd = w
+        else:
+            p, dp = penetration_scalar(kind, eps, delta)
+            vd = w * (p * inv)
+        g, dg = gate_scalar(kind, k, eps, delta)
+        Td, Tdd, Tdv = ct * g * vd, ct * dg * vd, ct * g + 0.0 * vd
+    T_rot = Tf + Td
+    T_sta = T_rot if on_stator else Td
+    f[0] = -(N * ny - T_rot * nz)
+    f[1] = -(N * nz + T_rot * ny)
+    if not grounded:
+        f[2] = N * ny - T_sta * nz
+        f[3] = N * nz + T_sta * ny
+    if not jac:
+        return
+    c1 = Nv * w / dd
+    gNa0, gNa1 = Nd * ny - c1 * nz, Nd * nz + c1 * ny
+    gNv0, gNv1 = Nv * ny, Nv * nz
+    gTfa0 = gTfa1 = gTfv0 = gTfv1 = 0.0
+    if mu > 0:
+        gTfa0, gTfa1 = mu * s * gNa0, mu * s * gNa1
+        gTfv0, gTfv1 = mu * s * gNv0, mu * s * gNv1
+        if has_r and v_reg:
+            c2 = mu * N * ds
+            c3 = c2 * ddot / dd
+            gTfa0, gTfa1 = gTfa0 + c3 * nz, gTfa1 - c3 * ny
+            gTfv0, gTfv1 = gTfv0 - c2 * nz, gTfv1 + c2 * ny
+    gTda0 = gTda1 = gTdv0 = gTdv1 = 0.0
+    if ct > 0:
+        if whirl:
+            ka, kn, kv = -ddot / dd, 0.0, 1.0
+        else:
+            r = p / dd
+            ka, kn, kv = -r * ddot / dd, w * (dp - r) / dd, r
+        an, at = Tdd + Tdv * kn, Tdv * ka
+        gTda0, gTda1 = an * ny - at * nz, an * nz + at * ny
+        gTdv0, gTdv1 = -Tdv * kv * nz, Tdv * kv * ny
+    gTa0, gTa1 = gTfa0 + gTda0, gTfa1 + gTda1
+    gTv0, gTv1 = gTfv0 + gTdv0, gTfv1 + gTdv1
+    _ring_jac_a(N, T_rot, dd, ny, nz, gNa0, gNa1, gTa0, gTa1, -1.0, Ju, 0, 0)
+    _ring_jac_v(ny, nz, gNv0, gNv1, gTv0, gTv1, -1.0, Jv, 0, 0)
+    if grounded:
+        return
+    for i in range(2):
+        for j in range(2):
+            Ju[i, j + 2] = -Ju[i, j]
+            Jv[i, j + 2] = -Jv[i, j]
+    if on_stator:
+        for i in range(2):
+            for j in range(2):
+                Ju[i + 2, j] = -Ju[i, j]
+                Jv[i + 2, j] = -Jv[i, j]
+    else:
+        _ring_jac_a(N, T_sta, dd, ny, nz, gNa0, gNa1, gTda0, gTda1, 1.0, Ju, 2, 0)
+        _ring_jac_v(ny, nz, gNv0, gNv1, gTdv0, gTdv1, 1.0, Jv, 2, 0)
+    for i in range(2):
+        for j in range(2):
+            Ju[i + 2, j + 2] = -Ju[i + 2, j]
+            Jv[i + 2, j + 2] = -Jv[i + 2, j]

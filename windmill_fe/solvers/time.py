@@ -490,7 +490,7 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
               steps_per_rev: int = 128, rho_inf: float = 0.8, newton_tol: float = 1e-3,
               max_newton: int = 12, max_cuts: int = 10, reduced=None, dofs="all",
               store_velocity: bool = False, progress: bool | None = None,
-              raise_on_failure: bool = False) -> TimeHistory:
+              raise_on_failure: bool = False, compiled: bool | None = None) -> TimeHistory:
     """Integrate ``problem`` (a NonlinearProblem or ReducedProblem) in time.
 
     Parameters
@@ -516,6 +516,11 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
     progress : progress bar (None: only on a terminal).
     raise_on_failure : raise ConvergenceError instead of returning ``success=False`` when an
         adaptive solver stops early (the fixed-step methods always raise).
+    compiled : the numba-compiled step loop / right-hand side with the elements' compiled
+        kernels (:mod:`windmill_fe.solvers.marching`; same results to round-off): None (default)
+        where it applies, False never (the vectorized NumPy path), True required (ValueError
+        where it does not apply: no numba, an element without a kernel, sparse or
+        speed-dependent matrices).
     """
     wall0 = _time.perf_counter()
     form = _form(problem, reduced, speed_law)
@@ -562,12 +567,23 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
     try:
         if method in IVP_METHODS:
             Q, V, stats = _run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step,
-                                   first_step, bar, store_velocity)
+                                   first_step, bar, store_velocity, compiled)
             step = float("nan")
         elif method in FIXED_STEP_METHODS:
             h = _fixed_step(law, t0, t1, dt, steps_per_rev)
-            Q, V, stats = _run_fixed(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol,
-                                     atol, newton_tol, max_newton, max_cuts, bar)
+            args = (form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, newton_tol,
+                    max_newton, max_cuts, bar)
+            out = None
+            if compiled is not False:
+                from .marching import fixed_step_compiled
+                out = fixed_step_compiled(*args, python_step=lambda ta, tb, q, v, a, r: _run_fixed(
+                    form, ta, tb, q, v, np.zeros(0), tb - ta, *args[7:14], _NoProgress,
+                    start=(a, r))[2]["state"])
+                if out is None and compiled:
+                    raise ValueError("compiled=True: the compiled path does not apply here (needs "
+                                     "numba, a kernel for every nonlinear element, dense "
+                                     "speed-independent matrices)")
+            Q, V, stats = out if out is not None else _run_fixed(*args)
             step = h
         else:
             raise ValueError(f"unknown method {method!r}: expected one of "
@@ -615,7 +631,7 @@ def _fixed_step(law, t0, t1, dt, steps_per_rev):
 # ---------------------------------------------------------------------------- solve_ivp
 
 def _run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step, first_step, bar,
-             need_v):
+             need_v, compiled=None):
     n = form.n
     y0 = form.state(q0, v0)
 
@@ -689,7 +705,9 @@ class _IterationMatrix:
 
 
 def _run_fixed(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, newton_tol,
-               max_newton, max_cuts, bar):
+               max_newton, max_cuts, bar, start=None):
+    """The step loop (``start``: (a0, r0) of a state carried over instead of the initial
+    acceleration); stats["state"] = (q, v, a, r, njev) at t1."""
     am, af, g, b = (0.0, 0.0, 0.5, 0.25) if method == "newmark" else \
         generalized_alpha_parameters(rho_inf)
     law = form.speed_law
@@ -702,11 +720,13 @@ def _run_fixed(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, new
         D, K = form.linear_at(speed)
         return speed, D, K
 
-    # initial acceleration
-    speed, D, K = lin(t0)
-    r0, _, _ = _residual(form, t0, q0, v0, speed, law.phi(np.array([t0])), D, K, jac=False)
-    a0 = np.zeros(n)
-    a0[mass_idx] = form.mass_solve(-r0[mass_idx]) if ml.size else form.mass_solve(-r0)
+    if start is None:  # initial acceleration
+        speed, D, K = lin(t0)
+        r0, _, _ = _residual(form, t0, q0, v0, speed, law.phi(np.array([t0])), D, K, jac=False)
+        a0 = np.zeros(n)
+        a0[mass_idx] = form.mass_solve(-r0[mass_idx]) if ml.size else form.mass_solve(-r0)
+    else:
+        a0, r0 = start
     mats: dict = {}  # iteration matrices per step size (cuts use smaller ones)
 
     def iteration_matrix(hh, speed):
@@ -808,8 +828,15 @@ def _run_fixed(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, new
         if k % 64 == 0:
             bar.update(t)
     stats.update(nfev=form.nfev, nlu=form.nlu, success=True,
-                 message=f"{stats['n_steps']} steps of {h:.4g} s")
+                 message=f"{stats['n_steps']} steps of {h:.4g} s",
+                 state=(q, v, a, r, stats["njev"]))
     return Q[:, :j], V[:, :j], stats
+
+
+class _NoProgress:
+    @staticmethod
+    def update(t):
+        pass
 
 
 class _StepFail(Exception):
