@@ -74,6 +74,25 @@ def compiled_kernels(form):
     return _Kernels(form, kernels)
 
 
+def _law_parameters(law):
+    """[kind, Ω0, Ω̇, φ0] of a :meth:`SpeedLaw.constant` (kind 0) or :meth:`SpeedLaw.ramp`
+    (kind 1) — recognised by their code, the values read from their closures — or None (any
+    other law: the compiled right-hand side does not apply)."""
+    from ..problem import SpeedLaw
+
+    def cells(fn):
+        return {k: c.cell_contents for k, c in zip(fn.__code__.co_freevars, fn.__closure__ or ())}
+
+    for kind, ref in ((0, SpeedLaw.constant(1.0)), (1, SpeedLaw.ramp(1.0, 1.0))):
+        if all(getattr(getattr(law, k), "__code__", None) is getattr(ref, k).__code__
+               for k in ("omega", "phi", "omega_dot")):
+            c = cells(law.phi)
+            if kind == 0:
+                return np.array([0.0, c["s"], 0.0, c["phi0"]])
+            return np.array([1.0, c["w0"], c["a"], c["phi0"]])
+    return None
+
+
 def _dense_linear(form):
     """(M, C, K, G, B) dense float arrays, or None for sparse or speed-dependent matrices."""
     red = form.reduced
@@ -96,14 +115,21 @@ def _signature(functions, args):
                              *[numba.typeof(a) for a in args])
 
 
-def _call(dispatcher, functions, *args):
+def _entry(dispatcher, functions, args):
+    """The compiled overload of ``dispatcher`` for the kernels and these arguments' types."""
     import numba
     sig = _signature(functions, args)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", numba.core.errors.NumbaExperimentalFeatureWarning)
-        if sig.args not in dispatcher.signatures:
+        if sig.args not in dispatcher.overloads:
             dispatcher.compile(sig)
-        return dispatcher(functions, *args)
+    # the overload itself: calling the dispatcher would compile another specialization for
+    # the kernels' dispatcher types instead of converting them to function types
+    return dispatcher.overloads[sig.args].entry_point
+
+
+def _call(dispatcher, functions, *args):
+    return _entry(dispatcher, functions, args)(functions, *args)
 
 
 # ============================================================================ compiled pieces
@@ -506,3 +532,142 @@ def fixed_step_compiled(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, 
     stats = dict(nfev=form.nfev, njev=int(counts[1]) + njev_py, nlu=form.nlu, n_steps=n_steps,
                  success=True, message=f"{n_steps} steps of {h:.4g} s")
     return Q[:, :j], V[:, :j], stats
+
+
+# ============================================================================ first-order form
+
+@jitted
+def _law_at(law, t):
+    """(φ, Ω, Ω̇) of a constant or ramp speed law (see :func:`_law_parameters`)."""
+    if law[0] == 0.0:
+        return law[3] + law[1] * t, law[1], 0.0
+    return law[3] + law[1] * t + 0.5 * law[2] * t ** 2, law[1] + law[2] * t, law[2]
+
+
+@jitted
+def _external_force(law, t, unb, Py, Pz, f0, f):
+    """f = Φᵀ(f_u(t) + f_0) as ReducedProblem.external_force; returns (φ, Ω)."""
+    phi, om, od = _law_at(law, t)
+    for i in range(f.size):
+        f[i] = f0[i]
+    for u in range(unb.shape[0]):
+        ratio, phase, me = unb[u, 0], unb[u, 1], unb[u, 2]
+        th = ratio * phi + phase
+        w2, wd = (ratio * om) ** 2, ratio * od
+        c, s = math.cos(th), math.sin(th)
+        fy, fz = me * (w2 * c + wd * s), me * (w2 * s - wd * c)
+        for i in range(f.size):
+            f[i] += Py[u, i] * fy + Pz[u, i] * fz
+    return phi, om
+
+
+@jitted
+def _rhs(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, law, unb, Py, Pz,
+         f0, D, D_speed, t, y, jac, out, Jout):
+    """x' = [v; M⁻¹(f − D v − K q + Bᵀ f_nl)] for x = [q; v] (``out``, 2n) and, when ``jac``,
+    ∂x'/∂x (``Jout``, 2n × 2n). ``D`` = C + ΩG at the speed ``D_speed`` [Ω, valid] (cached)."""
+    n = C.shape[0]
+    nn = B.shape[0]
+    q, v = y[:n], y[n:]
+    f = np.empty(n)
+    phi, om = _external_force(law, t, unb, Py, Pz, f0, f)
+    if D_speed[0] != om or D_speed[1] == 0.0:
+        for i in range(n):
+            for j in range(n):
+                D[i, j] = C[i, j] + om * G[i, j]
+        D_speed[0], D_speed[1] = om, 1.0
+    qn = np.empty(nn); vn = np.empty(nn); fn = np.empty(nn)
+    Ju = np.empty((nn, nn)); Jv = np.empty((nn, nn))
+    nlmax = 1
+    for e in range(len(kernels)):
+        nlmax = max(nlmax, poff[e + 1] - poff[e])
+    _matvec(B, q, qn)
+    _matvec(B, v, vn)
+    _nl_forces(kernels, fp, foff, ip, ioff, pos, poff, qn, vn, phi, om, jac, fn, Ju, Jv,
+               np.empty(nlmax), np.empty(nlmax), np.empty(nlmax), np.empty((nlmax, nlmax)),
+               np.empty((nlmax, nlmax)))
+    fnl = np.empty(n)
+    _matvec_t(B, fn, fnl)
+    Dv = np.empty(n); Kq = np.empty(n)
+    _matvec(D, v, Dv)
+    _matvec(K, q, Kq)
+    acc = out[n:]
+    for i in range(n):
+        out[i] = v[i]
+        acc[i] = f[i] - Dv[i] - Kq[i] + fnl[i]
+    _lu_solve(M_lu, M_piv, acc)
+    if not jac:
+        return 0
+    # ∂x'/∂x = [[0, I], M⁻¹[−K + Bᵀ Ju B, −D + Bᵀ Jv B]]
+    BJu = np.zeros((nn, n)); BJv = np.zeros((nn, n))
+    for i in range(nn):
+        for m in range(nn):
+            ju, jv = Ju[i, m], Jv[i, m]
+            for j in range(n):
+                BJu[i, j] += ju * B[m, j]
+                BJv[i, j] += jv * B[m, j]
+    col = np.empty(n)
+    for j in range(2 * n):
+        for i in range(n):
+            Jout[i, j] = 1.0 if j == n + i else 0.0
+        for i in range(n):
+            if j < n:
+                s = -K[i, j]
+                for m in range(nn):
+                    s += B[m, i] * BJu[m, j]
+            else:
+                s = -D[i, j - n]
+                for m in range(nn):
+                    s += B[m, i] * BJv[m, j - n]
+            col[i] = s
+        _lu_solve(M_lu, M_piv, col)
+        for i in range(n):
+            Jout[n + i, j] = col[i]
+    return 0
+
+
+def compiled_rhs(form):
+    """(fun(t, y), jac(t, y)) of the first-order form x = [q; v] by the compiled kernels — the
+    numbers of ``form.rhs`` / ``form.rhs_jacobian`` to round-off — or None when they do not
+    apply (no numba or kernels, sparse or speed-dependent matrices, massless coordinates, a
+    speed law other than constant or ramp)."""
+    if form.massless_idx.size:
+        return None
+    law = _law_parameters(form.speed_law)
+    kern = compiled_kernels(form) if law is not None else None
+    lin = _dense_linear(form) if kern is not None else None
+    if lin is None:
+        return None
+    M, C, K, G, B = lin
+    n = form.n
+    M_lu, M_piv = M.copy(), np.empty(n, np.int64)
+    if not _lu_factor.dispatcher(M_lu, M_piv):
+        return None
+    if form._unb is None:
+        form._setup_unbalance()
+    (unb, Py, Pz) = form._unb
+    unb = np.array(unb, float).reshape(-1, 3)
+    Py = np.array(Py, float).reshape(unb.shape[0], n)
+    Pz = np.array(Pz, float).reshape(unb.shape[0], n)
+    f0 = np.ascontiguousarray(form._f0, dtype=float)
+    static = (kern.fp, kern.foff, kern.ip, kern.ioff, kern.pos, kern.poff, C, G, K, B, M_lu,
+              M_piv, law, unb, Py, Pz, f0, np.zeros((n, n)), np.zeros(2))
+    y0, out0, J0 = np.zeros(2 * n), np.zeros(2 * n), np.zeros((2 * n, 2 * n))
+    entry = _entry(_rhs.dispatcher, kern.functions, static + (0.0, y0, True, out0, J0))
+    fns = kern.functions
+
+    def fun(t, y):
+        out = np.empty(2 * n)
+        form.nfev += 1
+        entry(fns, *static, float(t), np.ascontiguousarray(y, dtype=float), False, out, J0)
+        return out
+
+    def jac(t, y):
+        out = np.empty(2 * n)
+        J = np.empty((2 * n, 2 * n))
+        form.nfev += 1
+        form.njev += 1
+        entry(fns, *static, float(t), np.ascontiguousarray(y, dtype=float), True, out, J)
+        return J
+
+    return fun, jac

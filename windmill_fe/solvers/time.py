@@ -634,10 +634,20 @@ def _run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step, first_s
              need_v, compiled=None):
     n = form.n
     y0 = form.state(q0, v0)
+    fast = None
+    if compiled is not False:
+        from .marching import compiled_rhs
+        fast = compiled_rhs(form)
+        if fast is None and compiled:
+            raise ValueError("compiled=True: the compiled right-hand side does not apply here "
+                             "(needs numba, a kernel for every nonlinear element, dense "
+                             "speed-independent matrices, no massless coordinates, a constant "
+                             "or ramp speed law)")
+    rhs, rhs_jacobian = fast if fast is not None else (form.rhs, form.rhs_jacobian)
 
     def fun(t, y):
         bar.update(t)
-        return form.rhs(t, y)
+        return rhs(t, y)
 
     kw = dict(method=method, t_eval=t_eval, rtol=rtol, atol=atol)
     if max_step is not None:
@@ -646,9 +656,9 @@ def _run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step, first_s
         kw["first_step"] = first_step
     if method in _IMPLICIT:
         if method == "LSODA":
-            kw["jac"] = lambda t, y: _dense(form.rhs_jacobian(t, y))
+            kw["jac"] = lambda t, y: _dense(rhs_jacobian(t, y))
         else:
-            kw["jac"] = form.rhs_jacobian
+            kw["jac"] = rhs_jacobian
     try:
         sol = solve_ivp(fun, (t0, t1), y0, **kw)
     except ValueError as exc:
