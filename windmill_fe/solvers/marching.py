@@ -32,7 +32,7 @@ import scipy.sparse as sp
 
 from ..kernels import compile_kernel, have_numba, jitted
 
-__all__ = ["compiled_kernels", "fixed_step_compiled", "compiled_rhs"]
+__all__ = ["compiled_kernels", "fixed_step_compiled", "compiled_rhs", "run_rk4"]
 
 CHUNK = 2048   # steps per call of the compiled loop (outputs, forcing and progress per chunk)
 
@@ -563,32 +563,35 @@ def _external_force(law, t, unb, Py, Pz, f0, f):
 
 @jitted
 def _rhs(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, law, unb, Py, Pz,
-         f0, D, D_speed, t, y, jac, out, Jout):
+         f0, D, D_speed, w1, w2, t, y, jac, out, Jout):
     """x' = [v; M⁻¹(f − D v − K q + Bᵀ f_nl)] for x = [q; v] (``out``, 2n) and, when ``jac``,
-    ∂x'/∂x (``Jout``, 2n × 2n). ``D`` = C + ΩG at the speed ``D_speed`` [Ω, valid] (cached)."""
+    ∂x'/∂x (``Jout``, 2n × 2n). ``D`` = C + ΩG at the speed ``D_speed`` [Ω, valid] (cached);
+    ``w1``, ``w2`` work space (:func:`_rhs_work`)."""
     n = C.shape[0]
     nn = B.shape[0]
+    nlmax = 1
+    for e in range(len(kernels)):
+        nlmax = max(nlmax, poff[e + 1] - poff[e])
+    mx = max(nn, nlmax)
     q, v = y[:n], y[n:]
-    f = np.empty(n)
+    f, fnl, Dv, Kq = w1[:n], w1[n:2 * n], w1[2 * n:3 * n], w1[3 * n:4 * n]
+    o = 4 * n
+    qn, vn, fn = w1[o:o + nn], w1[o + nn:o + 2 * nn], w1[o + 2 * nn:o + 3 * nn]
+    o += 3 * nn
+    ul, vl, fl = w1[o:o + nlmax], w1[o + nlmax:o + 2 * nlmax], w1[o + 2 * nlmax:o + 3 * nlmax]
+    Ju, Jv = w2[:nn, :nn], w2[mx:mx + nn, :nn]
+    Jul, Jvl = w2[2 * mx:2 * mx + nlmax, :nlmax], w2[3 * mx:3 * mx + nlmax, :nlmax]
     phi, om = _external_force(law, t, unb, Py, Pz, f0, f)
     if D_speed[0] != om or D_speed[1] == 0.0:
         for i in range(n):
             for j in range(n):
                 D[i, j] = C[i, j] + om * G[i, j]
         D_speed[0], D_speed[1] = om, 1.0
-    qn = np.empty(nn); vn = np.empty(nn); fn = np.empty(nn)
-    Ju = np.empty((nn, nn)); Jv = np.empty((nn, nn))
-    nlmax = 1
-    for e in range(len(kernels)):
-        nlmax = max(nlmax, poff[e + 1] - poff[e])
     _matvec(B, q, qn)
     _matvec(B, v, vn)
     _nl_forces(kernels, fp, foff, ip, ioff, pos, poff, qn, vn, phi, om, jac, fn, Ju, Jv,
-               np.empty(nlmax), np.empty(nlmax), np.empty(nlmax), np.empty((nlmax, nlmax)),
-               np.empty((nlmax, nlmax)))
-    fnl = np.empty(n)
+               ul, vl, fl, Jul, Jvl)
     _matvec_t(B, fn, fnl)
-    Dv = np.empty(n); Kq = np.empty(n)
     _matvec(D, v, Dv)
     _matvec(K, q, Kq)
     acc = out[n:]
@@ -626,11 +629,15 @@ def _rhs(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, law, u
     return 0
 
 
-def compiled_rhs(form):
-    """(fun(t, y), jac(t, y)) of the first-order form x = [q; v] by the compiled kernels — the
-    numbers of ``form.rhs`` / ``form.rhs_jacobian`` to round-off — or None when they do not
-    apply (no numba or kernels, sparse or speed-dependent matrices, massless coordinates, a
-    speed law other than constant or ramp)."""
+def _rhs_work(n, nn, nlmax):
+    """Work arrays (w1, w2) of :func:`_rhs`."""
+    mx = max(nn, nlmax)
+    return np.zeros(4 * n + 3 * nn + 3 * nlmax), np.zeros((4 * mx, mx))
+
+
+def _first_order_setup(form):
+    """(kernels, static arguments of :func:`_rhs`) or None where the compiled first-order form
+    does not apply."""
     if form.massless_idx.size:
         return None
     law = _law_parameters(form.speed_law)
@@ -651,7 +658,21 @@ def compiled_rhs(form):
     Pz = np.array(Pz, float).reshape(unb.shape[0], n)
     f0 = np.ascontiguousarray(form._f0, dtype=float)
     static = (kern.fp, kern.foff, kern.ip, kern.ioff, kern.pos, kern.poff, C, G, K, B, M_lu,
-              M_piv, law, unb, Py, Pz, f0, np.zeros((n, n)), np.zeros(2))
+              M_piv, law, unb, Py, Pz, f0, np.zeros((n, n)), np.zeros(2),
+              *_rhs_work(n, B.shape[0], kern.n_loc_max))
+    return kern, static
+
+
+def compiled_rhs(form):
+    """(fun(t, y), jac(t, y)) of the first-order form x = [q; v] by the compiled kernels — the
+    numbers of ``form.rhs`` / ``form.rhs_jacobian`` to round-off — or None when they do not
+    apply (no numba or kernels, sparse or speed-dependent matrices, massless coordinates, a
+    speed law other than constant or ramp)."""
+    setup = _first_order_setup(form)
+    if setup is None:
+        return None
+    kern, static = setup
+    n = form.n
     y0, out0, J0 = np.zeros(2 * n), np.zeros(2 * n), np.zeros((2 * n, 2 * n))
     entry = _entry(_rhs.dispatcher, kern.functions, static + (0.0, y0, True, out0, J0))
     fns = kern.functions
@@ -671,3 +692,123 @@ def compiled_rhs(form):
         return J
 
     return fun, jac
+
+
+# ============================================================================ explicit RK4
+
+@jitted
+def _rk4_march(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, law, unb, Py,
+               Pz, f0, D, D_speed, w1, w2, t_start, ends, y, Yout, J0):
+    """Classical Runge–Kutta (order 4) on x' = rhs(t, x) over the steps ends[0..] from
+    t_start; ``y`` (2n,) updated in place, step-end states into Yout (2n, m)."""
+    m2 = y.size
+    k1 = np.empty(m2); k2 = np.empty(m2); k3 = np.empty(m2); k4 = np.empty(m2)
+    yt = np.empty(m2)
+    t = t_start
+    for k in range(ends.size):
+        t1 = ends[k]
+        h = t1 - t
+        _rhs(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, law, unb, Py, Pz,
+             f0, D, D_speed, w1, w2, t, y, False, k1, J0)
+        for i in range(m2):
+            yt[i] = y[i] + 0.5 * h * k1[i]
+        _rhs(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, law, unb, Py, Pz,
+             f0, D, D_speed, w1, w2, t + 0.5 * h, yt, False, k2, J0)
+        for i in range(m2):
+            yt[i] = y[i] + 0.5 * h * k2[i]
+        _rhs(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, law, unb, Py, Pz,
+             f0, D, D_speed, w1, w2, t + 0.5 * h, yt, False, k3, J0)
+        for i in range(m2):
+            yt[i] = y[i] + h * k3[i]
+        _rhs(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, law, unb, Py, Pz,
+             f0, D, D_speed, w1, w2, t1, yt, False, k4, J0)
+        ok = True
+        for i in range(m2):
+            y[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            Yout[i, k] = y[i]
+            if not math.isfinite(y[i]):
+                ok = False
+        if not ok:
+            return k
+        t = t1
+    return ends.size
+
+
+def _rk4_python_step(rhs, t, y, h):
+    """One classical RK4 step with a Python right-hand side (the same arithmetic)."""
+    k1 = rhs(t, y)
+    k2 = rhs(t + 0.5 * h, y + 0.5 * h * k1)
+    k3 = rhs(t + 0.5 * h, y + 0.5 * h * k2)
+    k4 = rhs(t + h, y + h * k3)
+    return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def run_rk4(form, t0, t1, q0, v0, t_eval, h, bar, compiled=None):
+    """The explicit fixed-step method 'rk4' (classical Runge–Kutta, order 4, on the first-order
+    form; for non-stiff — usually reduced — problems, the counterpart of Exudyn's RK44): the
+    compiled loop where it applies (see :func:`compiled_rhs`), else the same steps with
+    ``form.rhs``. Outputs by cubic Hermite interpolation of (q, v) between steps, as for the
+    implicit fixed-step methods. Returns (Q, V, stats); a non-finite state raises
+    ConvergenceError (the step is too large for the contact stiffness)."""
+    from ..errors import ConvergenceError
+    n = form.n
+    na = form.mass_idx.size
+    fast = None if compiled is False else _rk4_setup(form)
+    if fast is None and compiled:
+        raise ValueError("compiled=True: the compiled 'rk4' does not apply here (needs numba, a "
+                         "kernel for every nonlinear element, dense speed-independent "
+                         "matrices, no massless coordinates, a constant or ramp speed law)")
+    n_steps = int(round((t1 - t0) / h))
+    te = np.asarray(t_eval, float)
+    Q, V = np.empty((n, te.size)), np.empty((n, te.size))
+    j = int(np.searchsorted(te, t0 + 1e-12 * max(abs(t0), 1.0), side="right"))
+    Q[:, :j], V[:, :j] = q0[:, None], v0[:, None]
+    y = np.ascontiguousarray(form.state(q0, v0), dtype=float)
+    vel = (lambda t, yy: yy[n:]) if not form.massless_idx.size else \
+        (lambda t, yy: form.velocities(t, yy[:n], yy[n:]))
+    k, t_prev = 0, t0
+    q_prev, v_prev = q0.copy(), v0.copy()
+    while k < n_steps:
+        ends = t0 + (np.arange(k, min(k + CHUNK, n_steps)) + 1) * h
+        m = ends.size
+        Y = np.empty((n + na, m))
+        if fast is not None:
+            entry, fns, static = fast
+            done = entry(fns, *static, float(t_prev), ends, y, Y, np.zeros((1, 1)))
+            form.nfev += 4 * done
+        else:
+            done, tt = 0, t_prev
+            for i in range(m):
+                y = _rk4_python_step(form.rhs, tt, y, float(ends[i]) - tt)
+                Y[:, i] = y
+                tt = float(ends[i])
+                done += 1
+                if not np.all(np.isfinite(y)):
+                    break
+        if done < m or not np.all(np.isfinite(Y[:, :m])):
+            bad = float(ends[min(done, m - 1)])
+            raise ConvergenceError(f"the explicit RK4 step {h:.3e} s is unstable here (the "
+                                   "state became non-finite): use more steps_per_rev or an "
+                                   "implicit method", f"rk4 at t = {bad:.9g} s")
+        Qs = Y[:n]
+        Vs = Y[n:] if not form.massless_idx.size else np.stack(
+            [vel(float(ends[i]), Y[:, i]) for i in range(m)], axis=1)
+        j = _hermite(Q, V, te, j, t_prev, ends, q_prev, v_prev, Qs, Vs)
+        q_prev, v_prev = Qs[:, -1].copy(), Vs[:, -1].copy()
+        k += m
+        t_prev = float(ends[-1])
+        bar.update(t_prev)
+    stats = dict(nfev=form.nfev, njev=0, nlu=0, n_steps=n_steps, success=True,
+                 message=f"{n_steps} RK4 steps of {h:.4g} s")
+    return Q[:, :j], V[:, :j], stats
+
+
+def _rk4_setup(form):
+    """(entry point, kernels, static arguments) of the compiled RK4 loop, or None."""
+    setup = _first_order_setup(form)
+    if setup is None:
+        return None
+    kern, static = setup
+    n = form.n
+    args = static + (0.0, np.zeros(1), np.zeros(2 * n), np.zeros((2 * n, 1)), np.zeros((1, 1)))
+    return _entry(_rk4_march.dispatcher, kern.functions, args), kern.functions, static

@@ -72,7 +72,7 @@ __all__ = ["integrate", "sweep", "TimeHistory", "IVP_METHODS", "FIXED_STEP_METHO
            "linear_initial_state", "generalized_alpha_parameters"]
 
 IVP_METHODS = ("Radau", "BDF", "LSODA", "RK45", "RK23", "DOP853")
-FIXED_STEP_METHODS = ("newmark", "generalized_alpha")
+FIXED_STEP_METHODS = ("newmark", "generalized_alpha", "rk4")
 _IMPLICIT = ("Radau", "BDF", "LSODA")
 
 
@@ -569,6 +569,11 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
             Q, V, stats = _run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step,
                                    first_step, bar, store_velocity, compiled)
             step = float("nan")
+        elif method == "rk4":
+            from .marching import run_rk4
+            h = _fixed_step(law, t0, t1, dt, steps_per_rev)
+            Q, V, stats = run_rk4(form, t0, t1, q0, v0, t_eval, h, bar, compiled)
+            step = h
         elif method in FIXED_STEP_METHODS:
             h = _fixed_step(law, t0, t1, dt, steps_per_rev)
             args = (form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, newton_tol,
