@@ -1,0 +1,249 @@
+"""The compiled time-marching path (windmill_fe.solvers.marching, windmill_fe.kernels): the
+elements' compiled per-sample kernels against their vectorized ``evaluate``, and the compiled
+step loops / right-hand sides against the vectorized NumPy path of the same methods
+(``integrate(..., compiled=False)``, today's code) — the same algorithm, so the same answers to
+round-off — on the seed's 4-DOF rotor/stator with friction (Table 4.1), on a Craig–Bampton
+reduced rig model over a run-up, with several elements, with an element that offers no kernel,
+and through the step-cut fallback. The new explicit 'rk4' is checked against the closed-form
+steady state of the linear Jeffcott rotor (fourth order) and against Exudyn-independent
+references in benchmarks/time_marching.py.
+"""
+import itertools
+
+import numpy as np
+import pytest
+
+from windmill_fe import load_model
+from windmill_fe.assembly import assemble
+from windmill_fe.element import NonlinearElement
+from windmill_fe.problem import NonlinearProblem, SpeedLaw, SpoolState
+from windmill_fe.reduction import craig_bampton
+from windmill_fe.solvers import time as time_mod
+from windmill_fe.solvers.time import integrate
+from windmill_fe_elements.ring_contact import RingContact
+
+from test_time import H_r, jeffcott, rig
+
+RNG = np.random.default_rng(2718)
+
+
+def table_4_1(speed=1.2):
+    """The shipped 4-DOF model (Table 4.1, μ = 0.1) at a speed of full annular rub."""
+    return NonlinearProblem(assemble(load_model("jeffcott_4dof")), speed=speed)
+
+
+# ------------------------------------------------------------------------------ kernels
+
+RING_VARIANTS = [
+    dict(),
+    dict(mu=0.3),
+    dict(mu=0.3, rotor_radius=0.5),
+    dict(mu=0.3, rotor_radius=0.5, slip_regularization=0.1),
+    dict(mu=0.3, friction_on_stator=False, c_t=0.5),
+    dict(c_c=0.4, c_t=0.5, tangential_velocity="whirl"),
+    dict(c_c=0.4, c_t=0.5, mu=0.2, rotor_radius=0.5, slip_regularization=0.05),
+    dict(rotor_offset=0.3, rotor_offset_phase=0.4, stator_offset=0.2, stator_offset_phase=-1.1,
+         mu=0.2),
+    dict(stator_spool="lp", stator_offset=0.2, stator_offset_phase=0.7, mu=0.2,
+         rotor_radius=0.5, c_t=0.3),
+    dict(safeguard=False, c_c=0.6),
+    dict(grounded=True, mu=0.2, c_c=0.3, rotor_offset=0.1),
+]
+
+
+@pytest.mark.parametrize("law", ["linear", "hunt_crossley", "smooth_linear"])
+def test_ring_contact_kernel_matches_evaluate_on_random_states(law):
+    """Every variant of ring_contact: the kernel's force and Jacobians equal ``evaluate``'s
+    (with and without Jacobians) per sample. Tolerance 1e-12 of (1 + max |entry|): NumPy's
+    vectorized tanh / exp / log1p / cos differ from libm's by a few ulps, and the tanh
+    derivative (1 − s²)/v_reg amplifies them near saturation (measured ≤ 1e-13)."""
+    ratios = {"shaft": 1.0, "lp": -0.7}
+    worst = 0.0
+    for variant in RING_VARIANTS:
+        p = dict(rotor_node=1, stator_node=2, clearance=1.0, law=law, k_c=20.0)
+        p.update(variant)
+        if p.pop("grounded", False):
+            p.pop("stator_node")
+        el = RingContact(p, name="rub", spool="shaft")
+        kern = el.compiled_kernel(ratios.__getitem__)
+        n = 2 if el.grounded else 4
+        nt = 12
+        u = RNG.normal(size=(n, nt)) * 0.8
+        v = RNG.normal(size=(n, nt))
+        u[:, 0] = 0.0   # concentric rings: the kernel's fallback normal
+        phi, om = RNG.uniform(-10, 10, nt), RNG.normal(size=nt) * 2
+        phase = SpoolState.make(phi, om, ratios)
+        f, Ju, Jv = el.evaluate(u, v, phase, jacobian=True)
+        f_only = el.evaluate(u, v, phase, jacobian=False)[0]
+        assert np.any(f) and np.any(Ju)  # in contact at some samples
+        for j in range(nt):
+            fk, Juk, Jvk = kern(u[:, j], v[:, j], phi[j], om[j])
+            fk2 = kern(u[:, j], v[:, j], phi[j], om[j], jacobian=False)[0]
+            for a, b in ((fk, f[:, j]), (fk2, f_only[:, j]), (Juk, Ju[..., j]),
+                         (Jvk, Jv[..., j])):
+                worst = max(worst, np.abs(a - b).max() / (1.0 + np.abs(b).max()))
+    assert worst < 1e-12, worst
+
+
+# ------------------------------------------------------------------------------ fixed step
+
+def _same(a, b, tol):
+    """Largest difference of two time histories relative to the largest amplitude."""
+    assert a.q.shape == b.q.shape
+    return np.abs(a.q - b.q).max() / np.abs(b.q).max()
+
+
+@pytest.mark.parametrize("method", ["generalized_alpha", "newmark"])
+def test_compiled_fixed_step_matches_vectorized_on_the_4dof_rub(method):
+    """Table 4.1 with friction in full annular rub, 60 revolutions at 64 steps/rev from the
+    linear steady state: the compiled step loop reproduces today's vectorized loop (same
+    Newton iterations, same evaluations) — the final state to 1e-10 (the same arithmetic in
+    another order: round-off, measured 0)."""
+    p = table_4_1()
+    kw = dict(n_revolutions=60, x0="linear", method=method, rho_inf=0.8, steps_per_rev=64,
+              store_velocity=True)
+    fast = integrate(p, compiled=True, **kw)
+    ref = integrate(p, compiled=False, **kw)
+    assert fast.amplitude("rotor") > 2.0 + 1.0          # in contact (clearance 2)
+    assert np.abs(fast.q[:, -1] - ref.q[:, -1]).max() < 1e-10
+    assert np.abs(fast.v[:, -1] - ref.v[:, -1]).max() < 1e-10
+    assert _same(fast, ref, 1e-10) < 1e-10
+    assert (fast.nfev, fast.njev, fast.n_steps) == (ref.nfev, ref.njev, ref.n_steps)
+
+
+def test_compiled_matches_vectorized_on_craig_bampton_rig_run_up():
+    """rig_setup_A reduced by Craig–Bampton (8 modes + 4 boundary DOFs), one ring contact
+    (smooth law, μ = 0.1), a run-up at 2 Hz/s from the 1st critical speed (in contact; the
+    unbalance's Ω̇ term, the
+    iteration matrix refreshed along the ramp): compiled vs vectorized to 1e-10 relative
+    (round-off of the 12 × 12 products, measured 1e-13); and at constant speed."""
+    p = rig()
+    cb = craig_bampton(p.system, 8, p.nl_index)
+    law = SpeedLaw.ramp(float(p.speed_law.omega(np.zeros(1))[0]), 2 * np.pi * 2.0)
+    kw = dict(method="generalized_alpha", x0="linear", dofs="outputs", reduced=cb)
+    for extra in (dict(t_span=(0.0, 0.4), speed_law=law), dict(n_revolutions=3)):
+        fast = integrate(p, compiled=True, **kw, **extra)
+        ref = integrate(p, compiled=False, **kw, **extra)
+        assert ref.env_amplitude[1].max() > 1e-4      # the stator moves: contact
+        assert _same(fast, ref, 1e-10) < 1e-10
+        assert (fast.njev, fast.nlu) == (ref.njev, ref.nlu)
+    assert ref.nlu == 1 and fast.nlu == 1   # constant speed: one factorisation
+
+
+class CubicSpring(NonlinearElement):
+    """A third-party-like element without a compiled kernel: an isotropic cubic spring
+    f = −k₃ |r|² r on one node's (uy, uz) (vectorized ``evaluate`` only)."""
+
+    type_name = "test_cubic_spring"
+
+    def __init__(self, node, k3):
+        super().__init__({}, name="cubic")
+        self.node, self.k3 = node, k3
+
+    @property
+    def nodes(self):
+        return (self.node,)
+
+    def dofs(self):
+        return ((self.node, "uy"), (self.node, "uz"))
+
+    def evaluate(self, u, v, phase, jacobian=True):
+        r2 = u[0] ** 2 + u[1] ** 2
+        f = -self.k3 * r2 * u
+        if not jacobian:
+            return f, None, None
+        nt = u.shape[1]
+        Ju = np.empty((2, 2, nt))
+        Ju[0, 0] = -self.k3 * (r2 + 2 * u[0] ** 2)
+        Ju[1, 1] = -self.k3 * (r2 + 2 * u[1] ** 2)
+        Ju[0, 1] = Ju[1, 0] = -self.k3 * 2 * u[0] * u[1]
+        return f, Ju, np.zeros((2, 2, nt))
+
+
+def test_element_without_kernel_keeps_the_vectorized_path():
+    """A problem with an element that offers no kernel integrates through ``evaluate`` by
+    default (identical to ``compiled=False``), and ``compiled=True`` says why it cannot."""
+    base = table_4_1()
+    (rub,) = base.elements
+    p = NonlinearProblem(base.system, [rub, CubicSpring(1, 0.01)], speed=1.2)
+    assert getattr(CubicSpring, "compiled_kernel", None) is None   # the protocol's default
+    kw = dict(n_revolutions=5, x0="linear", method="generalized_alpha")
+    auto = integrate(p, **kw)
+    ref = integrate(p, compiled=False, **kw)
+    assert np.array_equal(auto.q, ref.q)
+    assert np.abs(auto.q - integrate(base, **kw).q).max() > 1e-3   # the spring acts
+    with pytest.raises(ValueError, match="kernel for every nonlinear element"):
+        integrate(p, compiled=True, **kw)
+    with pytest.raises(ValueError, match="kernel for every nonlinear element"):
+        integrate(p, compiled=True, n_revolutions=1, method="DOP853")
+
+
+def test_several_elements_with_kernels_sum_on_shared_dofs():
+    """The rotor/stator rub plus a grounded Hunt–Crossley bumper on the stator (sharing the
+    stator DOFs): compiled sum of both kernels vs the vectorized sum, to 1e-10."""
+    base = table_4_1()
+    (rub,) = base.elements
+    bumper = RingContact(dict(rotor_node=2, clearance=1.5, law="hunt_crossley", k_c=50.0,
+                              c_c=0.05, mu=0.05), name="bumper", spool="shaft")
+    p = NonlinearProblem(base.system, [rub, bumper], speed=1.2)
+    kw = dict(n_revolutions=20, x0="linear", method="generalized_alpha")
+    fast = integrate(p, compiled=True, **kw)
+    ref = integrate(p, compiled=False, **kw)
+    assert fast.amplitude("stator") > 1.5       # the bumper is hit
+    assert _same(fast, ref, 1e-10) < 1e-10
+
+
+def test_step_cuts_of_the_compiled_loop_go_through_the_python_step(monkeypatch):
+    """With at most 2 Newton iterations some steps at contact onset fail and are cut: the
+    compiled loop hands exactly those to the Python step (counted) and still reproduces the
+    vectorized run to 1e-10."""
+    p = jeffcott(speed=1.2)
+    calls = []
+    original = time_mod._run_fixed
+
+    def counting(*a, **k):
+        calls.append(k.get("start") is not None)
+        return original(*a, **k)
+
+    monkeypatch.setattr(time_mod, "_run_fixed", counting)
+    kw = dict(n_revolutions=10, x0=None, method="newmark", max_newton=2, steps_per_rev=32)
+    fast = integrate(p, compiled=True, **kw)
+    n_fallback = len(calls)
+    ref = integrate(p, compiled=False, **kw)
+    assert 10 <= n_fallback < 320 and all(calls[:n_fallback])   # measured 27 of 320 steps
+    assert _same(fast, ref, 1e-10) < 1e-10
+
+
+# ------------------------------------------------------------------------------ first order
+
+@pytest.mark.parametrize("method", ["DOP853", "Radau"])
+def test_compiled_rhs_matches_vectorized_for_scipy_methods(method):
+    """solve_ivp with the compiled right-hand side (and Jacobian for Radau): the same steps,
+    so the same samples to 1e-10 (measured bitwise), at constant speed and on a ramp."""
+    p = table_4_1()
+    for extra in (dict(n_revolutions=8), dict(t_span=(0.0, 40.0),
+                                              speed_law=SpeedLaw.ramp(0.8, 0.01))):
+        kw = dict(x0="linear", method=method, **extra)
+        fast = integrate(p, compiled=True, **kw)
+        ref = integrate(p, compiled=False, **kw)
+        assert fast.nfev == ref.nfev
+        assert _same(fast, ref, 1e-10) < 1e-10
+
+
+def test_rk4_is_fourth_order_on_the_linear_jeffcott_and_compiled_equals_python():
+    """The explicit fixed-step 'rk4' from the exact linear steady state (gap 50: no contact):
+    the error against the closed form R = m e Ω² e^{iπ/2} H_r(Ω) after 10 revolutions falls
+    by 2⁴ per halving of the step (ratio in [12, 20]: asymptotic fourth order); the compiled
+    loop equals the Python steps to 1e-12 relative."""
+    w = 0.8
+    p = jeffcott(h=50.0, speed=w)
+    R = 1j * w * w * H_r(w)
+    errs = []
+    for spr in (32, 64):
+        th = integrate(p, n_revolutions=10, x0="linear", method="rk4", steps_per_rev=spr)
+        z = th.complex("node1")
+        errs.append(np.abs(z - R * np.exp(1j * th.phi)).max() / abs(R))
+    assert 12 < errs[0] / errs[1] < 20, errs
+    fast = integrate(p, n_revolutions=3, x0="linear", method="rk4", compiled=True)
+    slow = integrate(p, n_revolutions=3, x0="linear", method="rk4", compiled=False)
+    assert _same(fast, slow, 1e-12) < 1e-12
