@@ -48,7 +48,11 @@ def have_numba() -> bool:
 
 class jitted:  # noqa: N801 (used as a decorator)
     """A scalar function compiled by numba (``njit(cache=True)``) on first use of
-    :attr:`dispatcher`; calling the object runs the Python function."""
+    :attr:`dispatcher`; calling the object runs the Python function. ``@jitted.inline``:
+    inlined into its compiled callers (numba IR inlining: no call boundary, so no reference
+    counting of array arguments — for small helpers called in hot loops)."""
+
+    _inline = "never"
 
     def __init__(self, pyfunc):
         self.py_func = pyfunc
@@ -75,8 +79,14 @@ class jitted:  # noqa: N801 (used as a decorator)
             g = _pytypes.FunctionType(f.__code__, glb, f.__name__, f.__defaults__,
                                       f.__closure__)
             g.__qualname__, g.__module__ = f.__qualname__, f.__module__
-            self._dispatcher = _NUMBA.njit(cache=True)(g)
+            self._dispatcher = _NUMBA.njit(cache=True, inline=self._inline)(g)
         return self._dispatcher
+
+    @classmethod
+    def inline(cls, pyfunc):
+        obj = cls(pyfunc)
+        obj._inline = "always"
+        return obj
 
 
 def kernel_signature():

@@ -107,12 +107,30 @@ def _dense_linear(form):
 
 
 def _signature(functions, args):
-    """Explicit numba signature with the kernels as first-class functions (cacheable)."""
+    """Explicit numba signature with the kernels as first-class functions (cacheable): a
+    tuple of kernel dispatchers (converted when the loop is entered: ~70 µs, once per chunk of
+    steps) or a typed List of them (:func:`_kernel_list`: ~3 µs, for per-evaluation calls)."""
     import numba
     from ..kernels import kernel_signature
-    fty = numba.types.FunctionType(kernel_signature())
-    return numba.types.int64(numba.types.UniTuple(fty, len(functions)),
-                             *[numba.typeof(a) for a in args])
+    if isinstance(functions, tuple):
+        ktype = numba.types.UniTuple(numba.types.FunctionType(kernel_signature()),
+                                     len(functions))
+    else:
+        ktype = numba.typeof(functions)
+    return numba.types.int64(ktype, *[numba.typeof(a) for a in args])
+
+
+def _kernel_list(functions):
+    """The kernels as a numba typed List of first-class functions (cheap to pass per call)."""
+    import numba
+    from numba.typed import List
+    from ..kernels import kernel_signature
+    out = List.empty_list(numba.types.FunctionType(kernel_signature()))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", numba.core.errors.NumbaExperimentalFeatureWarning)
+        for f in functions:
+            out.append(f)
+    return out
 
 
 def _entry(dispatcher, functions, args):
@@ -216,8 +234,18 @@ def _matvec_t(A, x, out):
 @jitted
 def _nl_forces(kernels, fp, foff, ip, ioff, pos, poff, qn, vn, phi, omega, jac, f, Ju, Jv,
                ul, vl, fl, Jul, Jvl):
-    """Sum of every element's kernel on the nonlinear DOFs (constrained local DOFs held at 0)."""
+    """Sum of every element's kernel on the nonlinear DOFs (constrained local DOFs held at 0).
+    One element on exactly the nonlinear DOFs in order (the common case) writes the outputs
+    directly (no slices: their reference counting costs more than a small kernel)."""
     nn = qn.size
+    if len(kernels) == 1 and poff[1] == nn:
+        direct = True
+        for i in range(nn):
+            if pos[i] != i:
+                direct = False
+        if direct:
+            kernels[0](qn, vn, phi, omega, fp, ip, f, Ju, Jv, jac)
+            return
     for i in range(nn):
         f[i] = 0.0
         if jac:
@@ -573,7 +601,6 @@ def _rhs(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, law, u
     for e in range(len(kernels)):
         nlmax = max(nlmax, poff[e + 1] - poff[e])
     mx = max(nn, nlmax)
-    q, v = y[:n], y[n:]
     f, fnl, Dv, Kq = w1[:n], w1[n:2 * n], w1[2 * n:3 * n], w1[3 * n:4 * n]
     o = 4 * n
     qn, vn, fn = w1[o:o + nn], w1[o + nn:o + 2 * nn], w1[o + 2 * nn:o + 3 * nn]
@@ -581,6 +608,24 @@ def _rhs(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, law, u
     ul, vl, fl = w1[o:o + nlmax], w1[o + nlmax:o + 2 * nlmax], w1[o + 2 * nlmax:o + 3 * nlmax]
     Ju, Jv = w2[:nn, :nn], w2[mx:mx + nn, :nn]
     Jul, Jvl = w2[2 * mx:2 * mx + nlmax, :nlmax], w2[3 * mx:3 * mx + nlmax, :nlmax]
+    return _rhs_core(kernels, (fp, foff, ip, ioff, pos, poff), (C, G, K, B, M_lu, M_piv),
+                     (law, unb, Py, Pz, f0), D, D_speed,
+                     (f, fnl, Dv, Kq, qn, vn, fn, ul, vl, fl, Ju, Jv, Jul, Jvl), t, y, jac, out,
+                     Jout)
+
+
+@jitted.inline
+def _rhs_core(kernels, packed, lin, forcing, D, D_speed, work, t, y, jac, out, Jout):
+    """:func:`_rhs` on separate work arrays, the arguments grouped in tuples (inlined into the
+    step loops; fewer than 30 arguments, else CPython passes them as *args, which numba's
+    inliner refuses)."""
+    fp, foff, ip, ioff, pos, poff = packed
+    C, G, K, B, M_lu, M_piv = lin
+    law, unb, Py, Pz, f0 = forcing
+    f, fnl, Dv, Kq, qn, vn, fn, ul, vl, fl, Ju, Jv, Jul, Jvl = work
+    n = C.shape[0]
+    nn = B.shape[0]
+    q, v = y[:n], y[n:]
     phi, om = _external_force(law, t, unb, Py, Pz, f0, f)
     if D_speed[0] != om or D_speed[1] == 0.0:
         for i in range(n):
@@ -674,8 +719,8 @@ def compiled_rhs(form):
     kern, static = setup
     n = form.n
     y0, out0, J0 = np.zeros(2 * n), np.zeros(2 * n), np.zeros((2 * n, 2 * n))
-    entry = _entry(_rhs.dispatcher, kern.functions, static + (0.0, y0, True, out0, J0))
-    fns = kern.functions
+    fns = _kernel_list(kern.functions)
+    entry = _entry(_rhs.dispatcher, fns, static + (0.0, y0, True, out0, J0))
 
     def fun(t, y):
         out = np.empty(2 * n)
@@ -704,24 +749,34 @@ def _rk4_march(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, 
     m2 = y.size
     k1 = np.empty(m2); k2 = np.empty(m2); k3 = np.empty(m2); k4 = np.empty(m2)
     yt = np.empty(m2)
+    n = C.shape[0]
+    nn = B.shape[0]
+    nlmax = 1
+    for e in range(len(kernels)):
+        nlmax = max(nlmax, poff[e + 1] - poff[e])
+    f, fnl, Dv, Kq = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    qn, vn, fn = np.empty(nn), np.empty(nn), np.empty(nn)
+    ul, vl, fl = np.empty(nlmax), np.empty(nlmax), np.empty(nlmax)
+    Ju, Jv = np.empty((nn, nn)), np.empty((nn, nn))
+    Jul, Jvl = np.empty((nlmax, nlmax)), np.empty((nlmax, nlmax))
+    packed = (fp, foff, ip, ioff, pos, poff)
+    lin = (C, G, K, B, M_lu, M_piv)
+    forcing = (law, unb, Py, Pz, f0)
+    work = (f, fnl, Dv, Kq, qn, vn, fn, ul, vl, fl, Ju, Jv, Jul, Jvl)
     t = t_start
     for k in range(ends.size):
         t1 = ends[k]
         h = t1 - t
-        _rhs(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, law, unb, Py, Pz,
-             f0, D, D_speed, w1, w2, t, y, False, k1, J0)
+        _rhs_core(kernels, packed, lin, forcing, D, D_speed, work, t, y, False, k1, J0)
         for i in range(m2):
             yt[i] = y[i] + 0.5 * h * k1[i]
-        _rhs(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, law, unb, Py, Pz,
-             f0, D, D_speed, w1, w2, t + 0.5 * h, yt, False, k2, J0)
+        _rhs_core(kernels, packed, lin, forcing, D, D_speed, work, t + 0.5 * h, yt, False, k2, J0)
         for i in range(m2):
             yt[i] = y[i] + 0.5 * h * k2[i]
-        _rhs(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, law, unb, Py, Pz,
-             f0, D, D_speed, w1, w2, t + 0.5 * h, yt, False, k3, J0)
+        _rhs_core(kernels, packed, lin, forcing, D, D_speed, work, t + 0.5 * h, yt, False, k3, J0)
         for i in range(m2):
             yt[i] = y[i] + h * k3[i]
-        _rhs(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, law, unb, Py, Pz,
-             f0, D, D_speed, w1, w2, t1, yt, False, k4, J0)
+        _rhs_core(kernels, packed, lin, forcing, D, D_speed, work, t1, yt, False, k4, J0)
         ok = True
         for i in range(m2):
             y[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
