@@ -186,6 +186,11 @@ class RingContact(NonlinearElement):
         the slip direction of friction with ``rotor_radius``."""
         return bool(self.law.c or self.c_t or (self.mu > 0 and self.radius is not None))
 
+    def compiled_kernel(self, spool_ratio):
+        """The compiled per-sample kernel (:func:`ring_contact_kernel`) with this element's
+        parameters (windmill_fe.kernels): every variant of the element."""
+        return _ring_kernel_parameters(self, spool_ratio)
+
     def force(self, u, v, phase):
         return self.evaluate(u, v, phase, jacobian=False)[0]
 
@@ -470,9 +475,6 @@ def _ring_kernel_parameters(el: "RingContact", spool_ratio) -> ElementKernel:
     ip = [kind, safe, int(el.grounded), int(el._stator_spool is not None), int(el._whirl),
           int(el._on_stator), int(el.radius is not None)]
     return ElementKernel(ring_contact_kernel, np.array(fp), np.array(ip, np.int64))
-
-
-RingContact.compiled_kernel = _ring_kernel_parameters
 
 
 @jitted

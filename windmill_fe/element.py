@@ -235,6 +235,14 @@ class NonlinearElement(ElementBase):
 
     nonlinear: ClassVar[bool] = True
 
+    #: Optional compiled per-sample kernel (:mod:`windmill_fe.kernels`): None, or a method
+    #: ``compiled_kernel(spool_ratio) -> ElementKernel | None`` (``spool_ratio(name)`` the
+    #: spools' speed ratios) returning a numba-compilable scalar force/Jacobian of one sample
+    #: with this element's parameters — the numbers of :meth:`evaluate` to round-off. The
+    #: compiled time integrators call it in their step loop; without one (or when it returns
+    #: None for a configuration) every solver uses :meth:`evaluate`.
+    compiled_kernel: ClassVar[Any] = None
+
     @property
     def velocity_dependent(self) -> bool:
         """False promises f(u, v, φ) = f(u, 0, φ) for every v (no contact damping, no

@@ -31,6 +31,17 @@ two half steps, recursively up to ``max_cuts`` times; then :class:`~windmill_fe.
 damped massless DOF is integrated by the trapezoidal rule of its first-order equation); the
 initial state is made consistent on them.
 
+``'rk4'`` (classical Runge–Kutta of order 4 at a fixed step, explicit, on the first-order
+form: the counterpart of Exudyn's RK44 for non-stiff, usually reduced, problems).
+
+Compiled path (``compiled=None``, the default, where it applies): with numba installed and a
+compiled per-sample kernel for every nonlinear element (:mod:`windmill_fe.kernels`; all
+``ring_contact`` variants), dense coordinates and speed-independent matrices, the step loops
+of Newmark / generalized-α / rk4 and the right-hand side (and Jacobian) handed to SciPy run
+compiled (:mod:`windmill_fe.solvers.marching`) — the same algorithm, the same answers to
+round-off, ~100× faster on the 4-DOF rub (benchmarks/time_marching.py); otherwise the
+vectorized NumPy path below runs.
+
 Which method. Small or modal-reduced models: LSODA / Radau (``sweep`` defaults to LSODA,
 the fastest on the seed's sweeps); non-stiff reduced models also RK45 / DOP853. Physical FE
 models keep undamped high modes (10⁵–10⁶ rad/s for the rig shaft) that every contact event
