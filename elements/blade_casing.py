@@ -55,8 +55,12 @@ import numpy as np
 from windmill_fe.element import Field
 from windmill_fe.problem import spool_motion
 
+from windmill_fe.kernels import ElementKernel, jitted
+
 from .bound_contact import CoordinateBoundContact, coords_callable
-from .contact_laws import (build_law, contact_law_fields, coulomb, law_cross_check,
+from .contact_laws import (build_law, contact_law_fields, coulomb, friction_direction_scalar,
+                           gate_scalar, law_cross_check, law_kernel_parameters,
+                           normal_law_scalar,
                            law_tangential, with_defaults)
 from .fourier_ring import FourierRing, ring_geometry
 
@@ -413,6 +417,20 @@ class BladeCasingContact(CoordinateBoundContact):
                             self.ca, self.sa)
 
     # --- evaluation ---------------------------------------------------------------------
+    def compiled_kernel(self, spool_ratio):
+        """The compiled per-sample kernel (:func:`blade_casing_rigid_kernel`, windmill_fe.kernels)
+        for a rigid casing (``casing_radius``); None for a casing ring (then the solvers use
+        :meth:`evaluate`)."""
+        self._require_bound()
+        if not self.rigid:
+            return None
+        ratio = 1.0 if self.spool is None else float(spool_ratio(self.spool))
+        (k, c, eps), (kind, safe) = law_kernel_parameters(self.law)
+        fp = np.concatenate([[self.c0[0], self.c0[1], self.Rc, k, c, eps, self.mu, self.c_t,
+                              self.v_reg, ratio], self.rho, self.beta])
+        ip = [kind, safe, int(self.torsion), len(self.rho)]
+        return ElementKernel(blade_casing_rigid_kernel, fp, np.array(ip, np.int64))
+
     def evaluate(self, u, v, phase, jacobian: bool = True):
         u = np.asarray(u, float)
         v = np.asarray(v, float)
@@ -821,3 +839,128 @@ class BladeCasingContact(CoordinateBoundContact):
                 Np[j0], Np[j1] = -1 / w, 1 / w
                 break
         return N, Np
+
+
+# --------------------------------------------------------------------------- compiled kernel
+# Rigid casing only. fp: [c0y, c0z, R_c, k, c, eps, μ, c_t, v_reg, spool ratio, ρ_b…, β_b…];
+# ip: [law kind, safeguard, torsion, B]. Compact vectors per blade as in _block: (x_y, x_z, ψ)
+# with the ψ entry ρ(−sin ψ x_y + cos ψ x_z) + ψ-part (the casing entries vanish).
+
+@jitted
+def _compact(rho, mtp0, mtp1, x0, x1, p):
+    """(x_y, x_z, ψ entry) of a compact vector: ψ entry ρ(−sin ψ, cos ψ)·x + p."""
+    return x0, x1, rho * (mtp0 * x0 + mtp1 * x1) + p
+
+
+@jitted
+def _outer_add(K, a0, a1, a2, b0, b1, b2):
+    """K += a ⊗ b for compact 3-vectors."""
+    K[0, 0] += a0 * b0; K[0, 1] += a0 * b1; K[0, 2] += a0 * b2
+    K[1, 0] += a1 * b0; K[1, 1] += a1 * b1; K[1, 2] += a1 * b2
+    K[2, 0] += a2 * b0; K[2, 1] += a2 * b1; K[2, 2] += a2 * b2
+
+
+@jitted
+def blade_casing_rigid_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
+    """One sample of :meth:`BladeCasingContact.evaluate` for a rigid casing: the blade sums of
+    the force −f_n ∇δ + F_t ∇v_s and of the Jacobian's outer products (same formulas)."""
+    c0y, c0z, Rc, k, c, eps = fp[0], fp[1], fp[2], fp[3], fp[4], fp[5]
+    mu, ct, v_reg, ratio = fp[6], fp[7], fp[8], fp[9]
+    kind, safe, torsion, nb = ip[0], ip[1], ip[2], ip[3]
+    nd = 3 if torsion else 2
+    ph, om = ratio * phi, ratio * omega
+    Ku = np.zeros((3, 3))
+    Kv = np.zeros((3, 3))
+    for i in range(nd):
+        f[i] = 0.0
+    for bl in range(nb):
+        rho, beta = fp[10 + bl], fp[10 + nb + bl]
+        psi = beta + ph
+        zpsi = om
+        if torsion:
+            psi = psi + u[2]
+            zpsi = zpsi + v[2]
+        cp, sp = math.cos(psi), math.sin(psi)
+        ay = c0y + u[0] + rho * cp
+        az = c0z + u[1] + rho * sp
+        ady = v[0] - rho * zpsi * sp
+        adz = v[1] + rho * zpsi * cp
+        d = math.hypot(ay, az)
+        ny, nz = ay / d, az / d
+        ty, tz = -nz, ny
+        hp = hpp = Nwr = Nwt = Npwr = Npwt = 0.0
+        delta = d - Rc
+        gay, gaz = ny - hp / d * ty, nz - hp / d * tz
+        adn = ady * ny + adz * nz
+        adt = ady * ty + adz * tz
+        ddot = gay * ady + gaz * adz - Nwr
+        vs = adt - Nwt
+        fn, fnd, fndd = normal_law_scalar(kind, k, c, eps, safe, delta, ddot)
+        Ftc = Ftc_fn = Ftc_v = 0.0
+        if mu > 0:
+            s_, ds_ = friction_direction_scalar(vs, v_reg)
+            Ftc, Ftc_fn, Ftc_v = -mu * fn * s_, -mu * s_, -mu * fn * ds_
+        Ftd = Ftd_d = Ftd_v = 0.0
+        if ct:
+            g, dg = gate_scalar(kind, k, eps, delta)
+            Ftd, Ftd_d, Ftd_v = -(ct * g * vs), -(ct * dg * vs), -(ct * g + 0.0 * vs)
+        Ft = Ftc + Ftd
+        x2y = -fn * gay + Ft * ty
+        x2z = -fn * gaz + Ft * tz
+        f[0] += x2y
+        f[1] += x2z
+        if torsion:
+            f[2] += rho * (-sp * x2y + cp * x2z)
+        if not jac:
+            continue
+        mtp0, mtp1 = -sp, cp
+        Gd = _compact(rho, mtp0, mtp1, gay, gaz, 0.0)
+        Jt = _compact(rho, mtp0, mtp1, ty, tz, 0.0)
+        An = _compact(rho, mtp0, mtp1, ny, nz, 0.0)
+        At = Jt
+        c1 = (1.0 - hpp / d) / d
+        c2 = hp / d ** 2
+        cpsi = -rho * (gay * cp + gaz * sp)
+        Hy = c1 * adt * ty + c2 * (adt * ny + adn * ty) - ty * Npwr / d
+        Hz = c1 * adt * tz + c2 * (adt * nz + adn * tz) - tz * Npwr / d
+        Hd = _compact(rho, mtp0, mtp1, Hy, Hz, cpsi * zpsi)
+        ect = -rho * (cp * ty + sp * tz)
+        Vz = _compact(rho, mtp0, mtp1, -ty * (adn + Npwt) / d, -tz * (adn + Npwt) / d,
+                      ect * zpsi)
+        dFn = (fnd * Gd[0] + fndd * Hd[0], fnd * Gd[1] + fndd * Hd[1],
+               fnd * Gd[2] + fndd * Hd[2])
+        _outer_add(Ku, Gd[0], Gd[1], Gd[2], -dFn[0], -dFn[1], -dFn[2])
+        r0 = -fn * c1 * At[0] + -fn * c2 * An[0]
+        r1 = -fn * c1 * At[1] + -fn * c2 * An[1]
+        r2 = -fn * c1 * At[2] + -fn * c2 * An[2]
+        _outer_add(Ku, At[0], At[1], At[2], r0, r1, r2)
+        _outer_add(Kv, Gd[0], Gd[1], Gd[2], -fndd * Gd[0], -fndd * Gd[1], -fndd * Gd[2])
+        kn0, kn1, kn2 = -fn * c2 * At[0], -fn * c2 * At[1], -fn * c2 * At[2]
+        ke = -fn * cpsi                     # E_p = (0, 0, 1)
+        for part in range(2):
+            if part == 0:
+                if not mu > 0:
+                    continue
+                Fv, F_fn, F_d, F_v = Ftc, Ftc_fn, 0.0, Ftc_v
+            else:
+                if not ct > 0:
+                    continue
+                Fv, F_fn, F_d, F_v = Ftd, 0.0, Ftd_d, Ftd_v
+            d0 = F_fn * dFn[0] + F_d * Gd[0] + F_v * Vz[0]
+            d1 = F_fn * dFn[1] + F_d * Gd[1] + F_v * Vz[1]
+            d2 = F_fn * dFn[2] + F_d * Gd[2] + F_v * Vz[2]
+            _outer_add(Ku, Jt[0], Jt[1], Jt[2], d0, d1, d2)
+            kn0 += -Fv / d * At[0]
+            kn1 += -Fv / d * At[1]
+            kn2 += -Fv / d * At[2]
+            ke += Fv * ect
+            w = F_fn * fndd
+            _outer_add(Kv, Jt[0], Jt[1], Jt[2], w * Gd[0] + F_v * Jt[0],
+                       w * Gd[1] + F_v * Jt[1], w * Gd[2] + F_v * Jt[2])
+        _outer_add(Ku, An[0], An[1], An[2], kn0, kn1, kn2)
+        Ku[2, 2] += ke
+    if jac:
+        for i in range(nd):
+            for j in range(nd):
+                Ju[i, j] = Ku[i, j]
+                Jv[i, j] = Kv[i, j]

@@ -247,3 +247,58 @@ def test_rk4_is_fourth_order_on_the_linear_jeffcott_and_compiled_equals_python()
     fast = integrate(p, n_revolutions=3, x0="linear", method="rk4", compiled=True)
     slow = integrate(p, n_revolutions=3, x0="linear", method="rk4", compiled=False)
     assert _same(fast, slow, 1e-12) < 1e-12
+
+
+# ------------------------------------------------------------------------------ blade casing
+
+def _bladed(p_extra=None, **kw):
+    from windmill_fe_elements.blade_casing import BladeCasingContact
+    p = dict(disc_node=1, blades=7, blade_length=0.3, hub_radius=0.1, casing_radius=0.42,
+             k_c=1e4, missing=[2])
+    p.update(p_extra or {})
+    el = BladeCasingContact(p, name="bc", spool="shaft")
+    el.bind({1: (0.0, 0.0, 0.0), 2: (0.0, 0.0, 0.0)})
+    return el
+
+
+@pytest.mark.parametrize("law", ["linear", "hunt_crossley", "smooth_linear"])
+def test_blade_casing_rigid_kernel_matches_evaluate_on_random_states(law):
+    """blade_casing_contact on a rigid casing (7 slots, one blade missing), with and without
+    torsion, friction (sign and tanh), normal and tangential damping: kernel = ``evaluate``
+    per sample; tolerance as for ring_contact (measured ≤ 2e-13). A casing ring has no kernel
+    (None: the vectorized path)."""
+    ratios = {"shaft": 1.3}
+    worst = 0.0
+    for mu, ct, c, torsion, vreg in itertools.product([0, 0.3], [0, 0.2], [0, 0.3],
+                                                       [False, True], [0, 0.05]):
+        el = _bladed(dict(law=law, c_c=c, c_t=ct, mu=mu, torsion=torsion,
+                          slip_regularization=vreg))
+        kern = el.compiled_kernel(ratios.__getitem__)
+        n = 3 if torsion else 2
+        u, v = RNG.normal(size=(n, 8)) * 0.02, RNG.normal(size=(n, 8))
+        phi, om = RNG.uniform(-5, 5, 8), RNG.normal(size=8) * 3
+        f, Ju, Jv = el.evaluate(u, v, SpoolState.make(phi, om, ratios))
+        assert np.any(f)
+        for j in range(8):
+            for a, b in zip(kern(u[:, j], v[:, j], phi[j], om[j]), (f[:, j], Ju[..., j],
+                                                                     Jv[..., j])):
+                worst = max(worst, np.abs(a - b).max() / (1.0 + np.abs(b).max()))
+    assert worst < 1e-12, worst
+    casing = load_model("bladed_disc_casing")
+    (bc,) = [e for e in casing.elements if e.type_name == "blade_casing_contact"]
+    assert bc.compiled_kernel(lambda s: 1.0) is None
+
+
+def test_compiled_march_with_blades_on_a_rigid_casing():
+    """The 4-DOF rotor carrying 5 blades (tips at 1.5) in a rigid casing of radius 3.2 (no
+    ring contact), generalized-α: compiled vs vectorized to 1e-10."""
+    from windmill_fe_elements.blade_casing import BladeCasingContact
+    base = table_4_1()
+    el = BladeCasingContact(dict(disc_node=1, blades=5, blade_length=1.5, casing_radius=3.2,
+                                 k_c=20.0, mu=0.1), name="blades", spool="shaft")
+    p = NonlinearProblem(base.system, [el], speed=1.2)
+    kw = dict(n_revolutions=20, x0="linear", method="generalized_alpha")
+    fast = integrate(p, compiled=True, **kw)
+    ref = integrate(p, compiled=False, **kw)
+    assert fast.amplitude("rotor") > 3.2 - 1.5     # the tips touch
+    assert _same(fast, ref, 1e-10) < 1e-10
