@@ -302,3 +302,23 @@ def test_compiled_march_with_blades_on_a_rigid_casing():
     ref = integrate(p, compiled=False, **kw)
     assert fast.amplitude("rotor") > 3.2 - 1.5     # the tips touch
     assert _same(fast, ref, 1e-10) < 1e-10
+
+
+def test_without_numba_the_vectorized_path_runs(monkeypatch):
+    """numba missing (simulated): the default runs the vectorized path with the same result,
+    ``compiled=True`` says what is missing, and the kernels still run as plain Python."""
+    from windmill_fe import kernels
+    p = table_4_1()
+    kw = dict(n_revolutions=3, x0="linear", method="generalized_alpha")
+    ref = integrate(p, compiled=False, **kw)
+    monkeypatch.setattr(kernels, "_NUMBA", False)
+    assert np.array_equal(integrate(p, **kw).q, ref.q)
+    with pytest.raises(ValueError, match="numba"):
+        integrate(p, compiled=True, **kw)
+    (rub,) = p.elements
+    kern = rub.compiled_kernel(lambda s: 1.0)
+    u, v = np.array([2.5, 0.3, 0.1, 0.0]), np.array([0.1, 1.0, 0.0, 0.2])
+    f_py = kern(u, v, 0.3, 1.2)[0]
+    f_vec = rub.evaluate(u[:, None], v[:, None], SpoolState.make(0.3, 1.2, {"shaft": 1.0}),
+                         jacobian=False)[0][:, 0]
+    assert np.abs(f_py - f_vec).max() < 1e-12
