@@ -322,3 +322,17 @@ def test_without_numba_the_vectorized_path_runs(monkeypatch):
     f_vec = rub.evaluate(u[:, None], v[:, None], SpoolState.make(0.3, 1.2, {"shaft": 1.0}),
                          jacobian=False)[0][:, 0]
     assert np.abs(f_py - f_vec).max() < 1e-12
+
+
+def test_compiled_fixed_step_with_a_massless_damped_stator():
+    """Case A (γ_m = 0: the stator DOFs are massless, damped): the compiled generalized-α
+    handles the zero rows of M as the vectorized loop does (to 1e-10); 'rk4' needs the
+    first-order form, so it runs the Python steps (massless velocities by Newton)."""
+    p = jeffcott(gm=0.0, speed=1.2)
+    kw = dict(n_revolutions=10, x0="linear", method="generalized_alpha")
+    fast = integrate(p, compiled=True, **kw)
+    ref = integrate(p, compiled=False, **kw)
+    assert fast.amplitude("node2") > 0.1        # the stator is pushed
+    assert _same(fast, ref, 1e-10) < 1e-10
+    with pytest.raises(ValueError, match="massless"):
+        integrate(p, n_revolutions=1, method="rk4", compiled=True)
