@@ -498,19 +498,13 @@ def fixed_step_compiled(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, 
     lin = _dense_linear(form) if kern is not None else None
     if lin is None:
         return None
-    from .time import _residual, generalized_alpha_parameters
+    from .time import _initial_acceleration, generalized_alpha_parameters
     M, C, K, G, B = lin
     am, af, g, b = (0.0, 0.0, 0.5, 0.25) if method == "newmark" else \
         generalized_alpha_parameters(rho_inf)
     law = form.speed_law
     n = form.n
-    mass_idx, ml = form.mass_idx, form.massless_idx
-    # initial acceleration (as _run_fixed)
-    speed = float(law.omega(np.array([t0]))[0])
-    D0, K0 = form.linear_at(speed)
-    r0, _, _ = _residual(form, t0, q0, v0, speed, law.phi(np.array([t0])), D0, K0, jac=False)
-    a0 = np.zeros(n)
-    a0[mass_idx] = form.mass_solve(-r0[mass_idx]) if ml.size else form.mass_solve(-r0)
+    a0, r0 = _initial_acceleration(form, t0, q0, v0)
     params = np.array([am, af, g, b, rtol, atol, newton_tol, max_newton], float)
     state = np.ascontiguousarray(np.stack([q0, v0, a0, r0]).astype(float))
     nn = B.shape[0]

@@ -730,6 +730,20 @@ class _IterationMatrix:
         return y + self.W @ np.linalg.solve(A, J @ By)
 
 
+def _initial_acceleration(form, t0, q0, v0):
+    """(a0, r0): the acceleration of the coordinates with mass from the balance at t0 (zero on
+    the massless ones) and the residual r0 = D v + K q − f_ext − f_nl there."""
+    law = form.speed_law
+    speed = float(law.omega(np.array([t0]))[0])
+    D, K = form.linear_at(speed)
+    r0, _, _ = _residual(form, t0, q0, v0, speed, law.phi(np.array([t0])), D, K, jac=False)
+    a0 = np.zeros(form.n)
+    mass_idx = form.mass_idx
+    a0[mass_idx] = form.mass_solve(-r0[mass_idx]) if form.massless_idx.size else \
+        form.mass_solve(-r0)
+    return a0, r0
+
+
 def _run_fixed(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, newton_tol,
                max_newton, max_cuts, bar, start=None):
     """The step loop (``start``: (a0, r0) of a state carried over instead of the initial
@@ -739,20 +753,13 @@ def _run_fixed(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, new
     law = form.speed_law
     n = form.n
     M = form.reduced.M
-    mass_idx, ml = form.mass_idx, form.massless_idx
 
     def lin(t):
         speed = float(law.omega(np.array([t]))[0])
         D, K = form.linear_at(speed)
         return speed, D, K
 
-    if start is None:  # initial acceleration
-        speed, D, K = lin(t0)
-        r0, _, _ = _residual(form, t0, q0, v0, speed, law.phi(np.array([t0])), D, K, jac=False)
-        a0 = np.zeros(n)
-        a0[mass_idx] = form.mass_solve(-r0[mass_idx]) if ml.size else form.mass_solve(-r0)
-    else:
-        a0, r0 = start
+    a0, r0 = _initial_acceleration(form, t0, q0, v0) if start is None else start
     mats: dict = {}  # iteration matrices per step size (cuts use smaller ones)
 
     def iteration_matrix(hh, speed):
