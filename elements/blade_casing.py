@@ -418,18 +418,26 @@ class BladeCasingContact(CoordinateBoundContact):
 
     # --- evaluation ---------------------------------------------------------------------
     def compiled_kernel(self, spool_ratio):
-        """The compiled per-sample kernel (:func:`blade_casing_rigid_kernel`, windmill_fe.kernels)
-        for a rigid casing (``casing_radius``); None for a casing ring (then the solvers use
-        :meth:`evaluate`)."""
+        """The compiled per-sample kernel (windmill_fe.kernels) for a rigid casing
+        (:func:`blade_casing_rigid_kernel`) or a casing ring with linear shape functions
+        (:func:`blade_casing_ring_kernel`); None with Fourier interpolation (then the solvers
+        use :meth:`evaluate`)."""
         self._require_bound()
-        if not self.rigid:
-            return None
         ratio = 1.0 if self.spool is None else float(spool_ratio(self.spool))
         (k, c, eps), (kind, safe) = law_kernel_parameters(self.law)
-        fp = np.concatenate([[self.c0[0], self.c0[1], self.Rc, k, c, eps, self.mu, self.c_t,
-                              self.v_reg, ratio], self.rho, self.beta])
-        ip = [kind, safe, int(self.torsion), len(self.rho)]
-        return ElementKernel(blade_casing_rigid_kernel, fp, np.array(ip, np.int64))
+        head = [self.c0[0], self.c0[1], self.Rc, k, c, eps, self.mu, self.c_t, self.v_reg, ratio]
+        if self.rigid:
+            fp = np.concatenate([head, self.rho, self.beta])
+            ip = [kind, safe, int(self.torsion), len(self.rho)]
+            return ElementKernel(blade_casing_rigid_kernel, fp, np.array(ip, np.int64))
+        if self.params["interpolation"] != "linear":
+            return None
+        fp = np.concatenate([head, self.rho, self.beta, self.Cw, self.ca, self.sa, self.Rn,
+                             self._sorted])
+        ip = np.concatenate([[kind, safe, int(self.torsion), len(self.rho), self.nc,
+                              int(self.geo.uniform), int(bool(self.params["friction_on_casing"]))],
+                             self._order])
+        return ElementKernel(blade_casing_ring_kernel, fp, np.array(ip, np.int64))
 
     def evaluate(self, u, v, phase, jacobian: bool = True):
         u = np.asarray(u, float)
@@ -964,3 +972,278 @@ def blade_casing_rigid_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
             for j in range(nd):
                 Ju[i, j] = Ku[i, j]
                 Jv[i, j] = Kv[i, j]
+
+
+@jitted
+def _cv9(out, rho, mtp0, mtp1, x0, x1, p, c, E, unmasked):
+    """One compact 9-vector of ``_block``'s ``cv``: (x_y, x_z, ψ entry, X_y, X_z, γ_ar, γ_br,
+    γ_at, γ_bt); ``c`` the four γ weights (NaN: absent), ``E`` (4, 2) the fields' projections
+    ΣN e_r, ΣN' e_r, ΣN e_t, ΣN' e_t; X = x + Σ c_k E_k only when ``unmasked``."""
+    out[0], out[1] = x0, x1
+    out[2] = rho * (mtp0 * x0 + mtp1 * x1) + p
+    out[3] = out[4] = 0.0
+    for k in range(4):
+        out[5 + k] = 0.0
+    if unmasked:
+        X0, X1 = x0, x1
+        for k in range(4):
+            if c[k] == c[k]:
+                out[5 + k] = c[k]
+                X0 += c[k] * E[k, 0]
+                X1 += c[k] * E[k, 1]
+        out[3], out[4] = X0, X1
+
+
+@jitted
+def _outer9(K, a, w, b):
+    """K += a ⊗ (w b) for compact 9-vectors."""
+    for i in range(9):
+        ai = a[i]
+        if ai != 0.0:
+            for j in range(9):
+                K[i, j] += ai * (w * b[j])
+
+
+@jitted
+def blade_casing_ring_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
+    """One sample of :meth:`BladeCasingContact.evaluate` for a casing ring with linear shape
+    functions (same formulas as ``_block``: per blade the force −f_n ∇δ + F_t ∇v_s with the
+    reaction on the two neighbouring casing nodes and the rigid translation a_0 row, and the
+    Jacobian Σ_b (D s + P γ)(D s' + P γ')ᵀ of compact 9 × 9 blocks)."""
+    c0y, c0z, k, c, eps = fp[0], fp[1], fp[3], fp[4], fp[5]
+    mu, ct, v_reg, ratio = fp[6], fp[7], fp[8], fp[9]
+    kind, safe, torsion, nb, nc, uniform, on_c = ip[0], ip[1], ip[2], ip[3], ip[4], ip[5], ip[6]
+    o = 10
+    rhos, betas = fp[o:o + nb], fp[o + nb:o + 2 * nb]
+    o += 2 * nb
+    Cw, ca, sa = fp[o:o + nc], fp[o + nc:o + 2 * nc], fp[o + 2 * nc:o + 3 * nc]
+    Rn, srt = fp[o + 3 * nc:o + 4 * nc], fp[o + 4 * nc:o + 5 * nc]
+    order = ip[7:7 + nc]
+    nd = 3 if torsion else 2
+    n_loc = nd + 2 * nc
+    ph, om = ratio * phi, ratio * omega
+    two_pi = 2 * np.pi
+    # casing rigid translation (a_0 row) and the radial / tangential fields
+    Uy = Uz = Vy = Vz = 0.0
+    for j in range(nc):
+        Uy += u[nd + 2 * j] * Cw[j]
+        Uz += u[nd + 2 * j + 1] * Cw[j]
+        Vy += v[nd + 2 * j] * Cw[j]
+        Vz += v[nd + 2 * j + 1] * Cw[j]
+    wr = np.empty(nc); wrd = np.empty(nc); wtd = np.empty(nc)
+    for j in range(nc):
+        dy, dz = u[nd + 2 * j] - Uy, u[nd + 2 * j + 1] - Uz
+        wr[j] = ca[j] * dy + sa[j] * dz
+        dvy, dvz = v[nd + 2 * j] - Vy, v[nd + 2 * j + 1] - Vz
+        wrd[j] = ca[j] * dvy + sa[j] * dvz
+        wtd[j] = -sa[j] * dvy + ca[j] * dvz
+    for i in range(n_loc):
+        f[i] = 0.0
+        if jac:
+            for j in range(n_loc):
+                Ju[i, j] = 0.0
+                Jv[i, j] = 0.0
+    cy_sum = cz_sum = 0.0
+    yr = np.zeros(nc); yt = np.zeros(nc)
+    E = np.empty((4, 2)); cc = np.empty(4); nan = np.nan
+    Gd = np.empty(9); Jt = np.empty(9); An = np.empty(9); At = np.empty(9); Ep = np.empty(9)
+    Hd = np.empty(9); Vz9 = np.empty(9); Br = np.empty(9); Bt = np.empty(9)
+    Jl = np.empty(9); Anl = np.empty(9); dFn = np.empty(9); r9 = np.empty(9)
+    Kn = np.empty(9); Ke = np.empty(9)
+    Ku = np.empty((9, 9)); Kv = np.empty((9, 9))
+    Z = np.zeros((n_loc, 9))
+    ZK = np.empty((n_loc, 9))
+    for bl in range(nb):
+        rho, beta = rhos[bl], betas[bl]
+        psi = beta + ph
+        zpsi = om
+        if torsion:
+            psi = psi + u[2]
+            zpsi = zpsi + v[2]
+        cp, sp = math.cos(psi), math.sin(psi)
+        ay = c0y + u[0] + rho * cp - Uy
+        az = c0z + u[1] + rho * sp - Uz
+        ady = v[0] - rho * zpsi * sp - Vy
+        adz = v[1] + rho * zpsi * cp - Vz
+        d = math.hypot(ay, az)
+        ny, nz = ay / d, az / d
+        ty, tz = -nz, ny
+        theta = math.atan2(az, ay)
+        # linear shape functions: nodes j0, j1, N = (1 − ξ, ξ), N' = (−1, 1)/width
+        if uniform:
+            step = two_pi / nc
+            x = ((theta - srt[0]) % two_pi) / step
+            kk = min(int(x), nc - 1)
+            j0, j1 = order[kk], order[(kk + 1) % nc]
+            xi, width = x - kk, step
+        else:
+            th = theta % two_pi
+            kq = np.searchsorted(srt, th, side="right") - 1
+            ks = nc - 1 if kq < 0 else kq
+            k1 = (ks + 1) % nc
+            lo = srt[ks] - (two_pi if kq < 0 else 0.0)
+            hi = srt[k1] + (two_pi if kq == nc - 1 else 0.0)
+            width = hi - lo
+            xi = (th - lo) / width
+            j0, j1 = order[ks], order[k1]
+        w00, w01 = 1.0 - xi, xi
+        w10, w11 = -1.0 / width, 1.0 / width
+        rv0, rv1 = Rn[j0] + wr[j0], Rn[j1] + wr[j1]
+        h = w00 * rv0 + w01 * rv1
+        hp = w10 * rv0 + w11 * rv1
+        hpp = 0.0
+        Nwr = w00 * wrd[j0] + w01 * wrd[j1]
+        Nwt = w00 * wtd[j0] + w01 * wtd[j1]
+        delta = d - h
+        gay, gaz = ny - hp / d * ty, nz - hp / d * tz
+        adn = ady * ny + adz * nz
+        adt = ady * ty + adz * tz
+        ddot = gay * ady + gaz * adz - Nwr
+        vs = adt - Nwt
+        fn, fnd, fndd = normal_law_scalar(kind, k, c, eps, safe, delta, ddot)
+        Ftc = Ftc_fn = Ftc_v = 0.0
+        if mu > 0:
+            s_, ds_ = friction_direction_scalar(vs, v_reg)
+            Ftc, Ftc_fn, Ftc_v = -mu * fn * s_, -mu * s_, -mu * fn * ds_
+        Ftd = Ftd_d = Ftd_v = 0.0
+        if ct:
+            g, dg = gate_scalar(kind, k, eps, delta)
+            Ftd, Ftd_d, Ftd_v = -(ct * g * vs), -(ct * dg * vs), -(ct * g + 0.0 * vs)
+        Ft = Ftc + Ftd
+        Ft_cas = Ft if on_c else Ftd + 0.0 * fn
+        x2y = -fn * gay + Ft * ty
+        x2z = -fn * gaz + Ft * tz
+        f[0] += x2y
+        f[1] += x2z
+        if torsion:
+            f[2] += rho * (-sp * x2y + cp * x2z)
+        cy_sum += -fn * gay + Ft_cas * ty
+        cz_sum += -fn * gaz + Ft_cas * tz
+        yr[j0] += fn * w00
+        yr[j1] += fn * w01
+        yt[j0] += -Ft_cas * w00
+        yt[j1] += -Ft_cas * w01
+        if not jac:
+            continue
+        # projections Σ_k e_r(α_k) N_k, … of the blade's casing fields
+        pc, ps = w00 * ca[j0] + w01 * ca[j1], w00 * sa[j0] + w01 * sa[j1]
+        pcp, psp = w10 * ca[j0] + w11 * ca[j1], w10 * sa[j0] + w11 * sa[j1]
+        E[0, 0], E[0, 1] = pc, ps
+        E[1, 0], E[1, 1] = pcp, psp
+        E[2, 0], E[2, 1] = -ps, pc
+        E[3, 0], E[3, 1] = -psp, pcp
+        mtp0, mtp1 = -sp, cp
+        cc[:] = nan; cc[0] = -1.0
+        _cv9(Gd, rho, mtp0, mtp1, gay, gaz, 0.0, cc, E, True)
+        cc[:] = nan; cc[2] = -1.0
+        _cv9(Jt, rho, mtp0, mtp1, ty, tz, 0.0, cc, E, True)
+        cc[:] = nan
+        _cv9(An, rho, mtp0, mtp1, ny, nz, 0.0, cc, E, True)
+        _cv9(At, rho, mtp0, mtp1, ty, tz, 0.0, cc, E, True)
+        _cv9(Ep, rho, mtp0, mtp1, 0.0, 0.0, 1.0, cc, E, True)
+        c1 = (1.0 - hpp / d) / d
+        c2 = hp / d ** 2
+        cpsi = -rho * (gay * cp + gaz * sp)
+        Hy = c1 * adt * ty + c2 * (adt * ny + adn * ty)
+        Hz = c1 * adt * tz + c2 * (adt * nz + adn * tz)
+        Npwr = w10 * wrd[j0] + w11 * wrd[j1]
+        Npwt = w10 * wtd[j0] + w11 * wtd[j1]
+        Hy = Hy - ty * Npwr / d
+        Hz = Hz - tz * Npwr / d
+        cc[:] = nan; cc[1] = -adt / d
+        _cv9(Hd, rho, mtp0, mtp1, Hy, Hz, cpsi * zpsi, cc, E, True)
+        ect = -rho * (cp * ty + sp * tz)
+        cc[:] = nan
+        _cv9(Vz9, rho, mtp0, mtp1, -ty * (adn + Npwt) / d, -tz * (adn + Npwt) / d, ect * zpsi,
+             cc, E, True)
+        cc[:] = nan; cc[1] = 1.0
+        _cv9(Br, rho, mtp0, mtp1, 0.0, 0.0, 0.0, cc, E, True)
+        cc[:] = nan; cc[3] = 1.0
+        _cv9(Bt, rho, mtp0, mtp1, 0.0, 0.0, 0.0, cc, E, True)
+        for i in range(9):
+            dFn[i] = fnd * Gd[i] + fndd * Hd[i]
+        Ku[:, :] = 0.0
+        Kv[:, :] = 0.0
+        _outer9(Ku, Gd, -1.0, dFn)
+        for i in range(9):
+            r9[i] = -fn * c1 * At[i] + -fn * c2 * An[i] + fn / d * Br[i]
+        _outer9(Ku, At, 1.0, r9)
+        _outer9(Ku, Br, fn / d, At)
+        _outer9(Kv, Gd, -fndd, Gd)
+        for i in range(9):
+            Kn[i] = -fn * c2 * At[i]
+            Ke[i] = -fn * cpsi * Ep[i]
+        for part in range(2):
+            if part == 0:
+                if not mu > 0:
+                    continue
+                Fv, F_fn, F_d, F_v, on_casing = Ftc, Ftc_fn, 0.0, Ftc_v, on_c
+            else:
+                if not ct > 0:
+                    continue
+                Fv, F_fn, F_d, F_v, on_casing = Ftd, 0.0, Ftd_d, Ftd_v, 1
+            if on_casing:
+                Jl[:] = Jt
+                Anl[:] = An
+            else:
+                cc[:] = nan
+                _cv9(Jl, rho, mtp0, mtp1, ty, tz, 0.0, cc, E, False)
+                _cv9(Anl, rho, mtp0, mtp1, ny, nz, 0.0, cc, E, False)
+            for i in range(9):
+                r9[i] = F_fn * dFn[i] + F_d * Gd[i] + F_v * Vz9[i]
+            _outer9(Ku, Jl, 1.0, r9)
+            if not on_casing:
+                _outer9(Ku, Anl, -Fv / d, At)
+                _outer9(Ku, Ep, Fv * ect, Ep)
+            else:
+                for i in range(9):
+                    Kn[i] = Kn[i] + -Fv / d * At[i]
+                    Ke[i] = Ke[i] + Fv * ect * Ep[i]
+                _outer9(Ku, Bt, -Fv / d, At)
+            for i in range(9):
+                r9[i] = F_fn * fndd * Gd[i] + F_v * Jt[i]
+            _outer9(Kv, Jl, 1.0, r9)
+        _outer9(Ku, An, 1.0, Kn)
+        _outer9(Ku, Ep, 1.0, Ke)
+        # local directions Z = [D, P]: disc uy, uz, ψ, casing translation (−C), the 4 fields
+        Z[:, :] = 0.0
+        Z[0, 0] = Z[1, 1] = 1.0
+        if torsion:
+            Z[2, 2] = 1.0
+        for j in range(nc):
+            Z[nd + 2 * j, 3] = -Cw[j]
+            Z[nd + 2 * j + 1, 4] = -Cw[j]
+        for kf in range(4):
+            w0, w1 = (w00, w01) if kf % 2 == 0 else (w10, w11)
+            col = 5 + kf
+            if kf < 2:   # radial fields E_rᵀ N
+                Z[nd + 2 * j0, col] += w0 * ca[j0]
+                Z[nd + 2 * j0 + 1, col] += w0 * sa[j0]
+                Z[nd + 2 * j1, col] += w1 * ca[j1]
+                Z[nd + 2 * j1 + 1, col] += w1 * sa[j1]
+            else:        # tangential fields E_tᵀ N
+                Z[nd + 2 * j0, col] += -w0 * sa[j0]
+                Z[nd + 2 * j0 + 1, col] += w0 * ca[j0]
+                Z[nd + 2 * j1, col] += -w1 * sa[j1]
+                Z[nd + 2 * j1 + 1, col] += w1 * ca[j1]
+        for KK, JJ in ((Ku, Ju), (Kv, Jv)):
+            for i in range(n_loc):
+                for m in range(9):
+                    s = 0.0
+                    for q in range(9):
+                        s += Z[i, q] * KK[q, m]
+                    ZK[i, m] = s
+            for i in range(n_loc):
+                for j in range(n_loc):
+                    s = 0.0
+                    for m in range(9):
+                        s += ZK[i, m] * Z[j, m]
+                    JJ[i, j] += s
+    # casing nodal forces (as _casing_part)
+    Xy, Xz = cy_sum, cz_sum
+    for j in range(nc):
+        Xy += yr[j] * ca[j] - yt[j] * sa[j]
+        Xz += yr[j] * sa[j] + yt[j] * ca[j]
+    for j in range(nc):
+        f[nd + 2 * j] = -Xy * Cw[j] + ca[j] * yr[j] - sa[j] * yt[j]
+        f[nd + 2 * j + 1] = -Xz * Cw[j] + sa[j] * yr[j] + ca[j] * yt[j]

@@ -265,8 +265,7 @@ def _bladed(p_extra=None, **kw):
 def test_blade_casing_rigid_kernel_matches_evaluate_on_random_states(law):
     """blade_casing_contact on a rigid casing (7 slots, one blade missing), with and without
     torsion, friction (sign and tanh), normal and tangential damping: kernel = ``evaluate``
-    per sample; tolerance as for ring_contact (measured ≤ 2e-13). A casing ring has no kernel
-    (None: the vectorized path)."""
+    per sample; tolerance as for ring_contact (measured ≤ 2e-13)."""
     ratios = {"shaft": 1.3}
     worst = 0.0
     for mu, ct, c, torsion, vreg in itertools.product([0, 0.3], [0, 0.2], [0, 0.3],
@@ -284,9 +283,6 @@ def test_blade_casing_rigid_kernel_matches_evaluate_on_random_states(law):
                                                                      Jv[..., j])):
                 worst = max(worst, np.abs(a - b).max() / (1.0 + np.abs(b).max()))
     assert worst < 1e-12, worst
-    casing = load_model("bladed_disc_casing")
-    (bc,) = [e for e in casing.elements if e.type_name == "blade_casing_contact"]
-    assert bc.compiled_kernel(lambda s: 1.0) is None
 
 
 def test_compiled_march_with_blades_on_a_rigid_casing():
@@ -336,3 +332,55 @@ def test_compiled_fixed_step_with_a_massless_damped_stator():
     assert _same(fast, ref, 1e-10) < 1e-10
     with pytest.raises(ValueError, match="massless"):
         integrate(p, n_revolutions=1, method="rk4", compiled=True)
+
+
+def test_blade_casing_ring_kernel_matches_evaluate_on_random_states():
+    """The shipped bladed disc (23 blades) on its 32-node casing ring with linear shape
+    functions — and the same casing with unevenly spaced nodes — every friction / damping /
+    torsion variant: kernel = ``evaluate`` per sample to 1e-12 of (1 + max |entry|). The
+    regularized friction is taken at v_reg = 20 m/s, where tanh is not saturated: at deep
+    saturation (1 − s²)/v_reg carries no significant digit (NumPy's and libm's tanh differ by
+    an ulp there, and 1 − s² by 25 %); the sign law v_reg = 0 covers the saturated case."""
+    m = load_model("bladed_disc_casing")
+    (bc,) = [e for e in m.elements if e.type_name == "blade_casing_contact"]
+    assert bc.params["interpolation"] == "linear" and bc.geo.uniform
+    ratios = {s: m.spool_ratio(s) for s in m.spools}
+    ids = [int(i) for i in bc.params["casing"]]
+    xyz = m.coords(ids)
+    centre = bc.geo.centre
+    ang = np.arctan2(xyz[:, 2] - centre[1], xyz[:, 1] - centre[0])
+    ang = ang + 0.3 * (2 * np.pi / len(ids)) * np.sin(np.arange(len(ids)))    # uneven
+    r = np.hypot(xyz[:, 1] - centre[0], xyz[:, 2] - centre[1])
+    uneven = {int(bc.params["disc_node"]): tuple(m.coords([bc.params["disc_node"]])[0])}
+    uneven.update({i: (xyz[k, 0], centre[0] + r[k] * np.cos(ang[k]),
+                       centre[1] + r[k] * np.sin(ang[k])) for k, i in enumerate(ids)})
+    sc = 3 * abs(bc.clearance)
+    worst = 0.0
+    for geometry in ("uniform", "uneven"):
+        if geometry == "uneven":
+            assert bc.bind(uneven) == [] and not bc.geo.uniform
+        for mu, ct, c, torsion, vreg, onc in itertools.product(
+                [0, 0.3], [0, 0.2], [0, 0.001], [False, True], [0, 20.0], [True, False]):
+            if onc is False and not mu:
+                continue
+            bc.params.update(mu=mu, c_t=ct, c_c=c, torsion=torsion, slip_regularization=vreg,
+                             friction_on_casing=onc)
+            bc.refresh()
+            kern = bc.compiled_kernel(ratios.__getitem__)
+            n = len(bc.dofs())
+            u, v = RNG.normal(size=(n, 3)) * sc, RNG.normal(size=(n, 3)) * 50 * sc
+            phi, om = RNG.uniform(-5, 5, 3), RNG.normal(size=3) * 100
+            phase = SpoolState.make(phi, om, ratios)
+            f, Ju, Jv = bc.evaluate(u, v, phase)
+            f_only = bc.evaluate(u, v, phase, jacobian=False)[0]
+            assert np.any(f[2:])          # the casing nodes are loaded
+            for j in range(3):
+                fk, Juk, Jvk = kern(u[:, j], v[:, j], phi[j], om[j])
+                fk2 = kern(u[:, j], v[:, j], phi[j], om[j], jacobian=False)[0]
+                for a, b in ((fk, f[:, j]), (fk2, f_only[:, j]), (Juk, Ju[..., j]),
+                             (Jvk, Jv[..., j])):
+                    worst = max(worst, np.abs(a - b).max() / (1.0 + np.abs(b).max()))
+    assert worst < 1e-12, worst
+    bc.params["interpolation"] = "fourier"
+    bc.refresh()
+    assert bc.compiled_kernel(ratios.__getitem__) is None   # Fourier casing: evaluate
