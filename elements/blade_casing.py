@@ -1051,8 +1051,10 @@ def blade_casing_ring_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
     Jl = np.empty(9); Anl = np.empty(9); dFn = np.empty(9); r9 = np.empty(9)
     Kn = np.empty(9); Ke = np.empty(9)
     Ku = np.empty((9, 9)); Kv = np.empty((9, 9))
-    Z = np.zeros((n_loc, 9))
-    ZK = np.empty((n_loc, 9))
+    P4 = np.empty((4, 4))
+    Ks_u = np.zeros((5, 5)); Ks_v = np.zeros((5, 5))
+    SP_u = np.zeros((5, n_loc)); SP_v = np.zeros((5, n_loc))
+    PS_u = np.zeros((n_loc, 5)); PS_v = np.zeros((n_loc, 5))
     for bl in range(nb):
         rho, beta = rhos[bl], betas[bl]
         psi = beta + ph
@@ -1205,40 +1207,62 @@ def blade_casing_ring_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
             _outer9(Kv, Jl, 1.0, r9)
         _outer9(Ku, An, 1.0, Kn)
         _outer9(Ku, Ep, 1.0, Ke)
-        # local directions Z = [D, P]: disc uy, uz, ψ, casing translation (−C), the 4 fields
-        Z[:, :] = 0.0
-        Z[0, 0] = Z[1, 1] = 1.0
-        if torsion:
-            Z[2, 2] = 1.0
-        for j in range(nc):
-            Z[nd + 2 * j, 3] = -Cw[j]
-            Z[nd + 2 * j + 1, 4] = -Cw[j]
+        # J += (D s + P γ)(D s' + P γ')ᵀ: the shared block Σ_b K_ss is expanded once after the
+        # blade loop; the blade's fields P (4 casing entries j0 y, j0 z, j1 y, j1 z) here
+        ent = (nd + 2 * j0, nd + 2 * j0 + 1, nd + 2 * j1, nd + 2 * j1 + 1)
         for kf in range(4):
             w0, w1 = (w00, w01) if kf % 2 == 0 else (w10, w11)
-            col = 5 + kf
             if kf < 2:   # radial fields E_rᵀ N
-                Z[nd + 2 * j0, col] += w0 * ca[j0]
-                Z[nd + 2 * j0 + 1, col] += w0 * sa[j0]
-                Z[nd + 2 * j1, col] += w1 * ca[j1]
-                Z[nd + 2 * j1 + 1, col] += w1 * sa[j1]
+                P4[0, kf], P4[1, kf] = w0 * ca[j0], w0 * sa[j0]
+                P4[2, kf], P4[3, kf] = w1 * ca[j1], w1 * sa[j1]
             else:        # tangential fields E_tᵀ N
-                Z[nd + 2 * j0, col] += -w0 * sa[j0]
-                Z[nd + 2 * j0 + 1, col] += w0 * ca[j0]
-                Z[nd + 2 * j1, col] += -w1 * sa[j1]
-                Z[nd + 2 * j1 + 1, col] += w1 * ca[j1]
-        for KK, JJ in ((Ku, Ju), (Kv, Jv)):
-            for i in range(n_loc):
-                for m in range(9):
-                    s = 0.0
-                    for q in range(9):
-                        s += Z[i, q] * KK[q, m]
-                    ZK[i, m] = s
+                P4[0, kf], P4[1, kf] = -w0 * sa[j0], w0 * ca[j0]
+                P4[2, kf], P4[3, kf] = -w1 * sa[j1], w1 * ca[j1]
+        for KK, Ks, SP, PS, JJ in ((Ku, Ks_u, SP_u, PS_u, Ju), (Kv, Ks_v, SP_v, PS_v, Jv)):
+            for a_ in range(5):
+                for b_ in range(5):
+                    Ks[a_, b_] += KK[a_, b_]
+            for e_ in range(4):       # SP[:, e] += K_sγ P4[e]ᵀ, PS[e, :] += P4[e] K_γs
+                r_ = ent[e_]
+                for a_ in range(5):
+                    s1 = 0.0
+                    s2 = 0.0
+                    for g_ in range(4):
+                        s1 += KK[a_, 5 + g_] * P4[e_, g_]
+                        s2 += P4[e_, g_] * KK[5 + g_, a_]
+                    SP[a_, r_] += s1
+                    PS[r_, a_] += s2
+            for e_ in range(4):       # CC = P4 K_γγ P4ᵀ on the 4 entries
+                for e2 in range(4):
+                    s3 = 0.0
+                    for g_ in range(4):
+                        t_ = 0.0
+                        for g2 in range(4):
+                            t_ += KK[5 + g_, 5 + g2] * P4[e2, g2]
+                        s3 += P4[e_, g_] * t_
+                    JJ[ent[e_], ent[e2]] += s3
+    if jac:   # J += D (Ks Dᵀ + SP) + PS Dᵀ with the shared directions D (n_loc × 5)
+        D5 = np.zeros((n_loc, 5))
+        D5[0, 0] = D5[1, 1] = 1.0
+        if torsion:
+            D5[2, 2] = 1.0
+        for j in range(nc):
+            D5[nd + 2 * j, 3] = -Cw[j]
+            D5[nd + 2 * j + 1, 4] = -Cw[j]
+        for Ks, SP, PS, JJ in ((Ks_u, SP_u, PS_u, Ju), (Ks_v, SP_v, PS_v, Jv)):
+            Y = np.empty((5, n_loc))
+            for a_ in range(5):
+                for i in range(n_loc):
+                    s4 = SP[a_, i]
+                    for b_ in range(5):
+                        s4 += Ks[a_, b_] * D5[i, b_]
+                    Y[a_, i] = s4
             for i in range(n_loc):
                 for j in range(n_loc):
-                    s = 0.0
-                    for m in range(9):
-                        s += ZK[i, m] * Z[j, m]
-                    JJ[i, j] += s
+                    s5 = 0.0
+                    for a_ in range(5):
+                        s5 += D5[i, a_] * Y[a_, j] + PS[i, a_] * D5[j, a_]
+                    JJ[i, j] += s5
     # casing nodal forces (as _casing_part)
     Xy, Xz = cy_sum, cz_sum
     for j in range(nc):
