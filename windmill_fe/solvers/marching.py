@@ -1,6 +1,7 @@
-"""Compiled time marching: the step loop of Newmark / generalized-α and the first-order
-right-hand side of the adaptive SciPy methods, compiled by numba, with the contact forces and
-Jacobians from the elements' compiled per-sample kernels (:mod:`windmill_fe.kernels`).
+"""Compiled time marching: the step loops of Newmark / generalized-α and of the explicit
+fixed-step 'rk4', and the first-order right-hand side (and Jacobian) of the adaptive SciPy
+methods, compiled by numba, with the contact forces and Jacobians from the elements' compiled
+per-sample kernels (:mod:`windmill_fe.kernels`).
 
 The algorithm is that of :mod:`windmill_fe.solvers.time` (seed 3.1–3.2, Chung & Hulbert), step
 for step: the same predictor, Newton iteration with the rank-n_nl Woodbury update of the
@@ -19,8 +20,10 @@ coordinates are dense (reduced models, physical models up to ``reduction.DENSE_M
 matrices do not depend on speed and every nonlinear element offers a kernel; otherwise the
 vectorized path runs, with the same results.
 
-Compile time: the loops and kernels are cached on disk (``cache=True``); the first call in a
-fresh environment compiles them (a few seconds, ``benchmarks/time_marching.py`` reports it).
+Compile time: the loops and kernels are cached on disk (``cache=True``, next to the sources);
+the first call in a fresh environment compiles them once (measured 22 s for generalized-α and
+16 s more for rk4 on a 2-core machine at load 13; ``benchmarks/time_marching.py --cold``), later
+processes load them (0.3–2 s with the numba import).
 """
 from __future__ import annotations
 
