@@ -397,3 +397,79 @@ def test_compiled_march_of_the_shipped_bladed_disc_in_its_casing_ring():
     ref = integrate(p, compiled=False, **kw)
     assert _same(fast, ref, 1e-10) < 1e-10
     assert fast.njev == ref.njev
+
+
+# ------------------------------------------------------------------------------ flexible rings
+
+def _ring_pair(n_in, n_out, r_in=0.05, r_out=0.0525, shift=0.0, **params):
+    """Two coaxial (or shifted) node rings in the plane x = 0 and their contact element."""
+    from windmill_fe_elements.flexible_ring import FlexibleRingContact
+    coords = {}
+    for base, n, r in ((1, n_in, r_in), (101, n_out, r_out)):
+        for k in range(n):
+            a = 2 * np.pi * k / n
+            coords[base + k] = (0.0, (shift if base == 101 else 0.0) + r * np.cos(a),
+                                r * np.sin(a))
+    p = dict(inner=list(range(1, n_in + 1)), outer=list(range(101, 101 + n_out)), points=256,
+             law="linear", k_c=5e9, mu=0.1, offset=0.0)
+    p.update(params)
+    el = FlexibleRingContact(p, name="rings", spool="lp")
+    assert el.bind(coords) == []
+    return el
+
+
+def test_flexible_ring_kernel_matches_evaluate_on_random_states():
+    """flexible_ring_contact (coaxial rings): the shipped two_rings model (16 + 16 nodes, 1024
+    points) and rings of 12 and 16 nodes, each ring spinning or not, inertial or rotating
+    frame, friction (sign, tanh), normal and tangential damping: kernel = ``evaluate`` per
+    sample to 1e-12 of (1 + max |entry|) (measured 8e-15; the Grams by a direct DFT instead of
+    the FFT). Non-coaxial rings have no kernel (None: evaluate)."""
+    m = load_model("two_rings")
+    (shipped,) = [e for e in m.elements if e.type_name == "flexible_ring_contact"]
+    ratios = {"lp": 1.0}
+    worst = 0.0
+    cases = [(shipped, dict(mu=0.1)), (shipped, dict(mu=0.1, c_t=50.0, c_c=20.0,
+                                                    frame="rotating")),
+             (shipped, dict(mu=0.1, slip_regularization=5.0, rotating="outer",
+                            other_spool="lp", c_c=20.0))]
+    pair = _ring_pair(12, 16)
+    cases += [(pair, dict()), (pair, dict(mu=0.2, c_t=30.0, slip_regularization=2.0)),
+              (pair, dict(frame="rotating", c_c=10.0, mu=0.1))]
+    for el, variant in cases:
+        el.params.update(dict(mu=0.0, c_t=0.0, c_c=0.0, slip_regularization=0.0,
+                              frame="inertial", rotating="inner", other_spool=None), **variant)
+        el.refresh()
+        kern = el.compiled_kernel(ratios.__getitem__)
+        n = len(el.dofs())
+        sc = 2 * abs(el.clearance)
+        u, v = RNG.normal(size=(n, 2)) * sc, RNG.normal(size=(n, 2)) * 100 * sc
+        phi, om = RNG.uniform(-5, 5, 2), RNG.normal(size=2) * 50
+        phase = SpoolState.make(phi, om, ratios)
+        f, Ju, Jv = el.evaluate(u, v, phase)
+        f_only = el.evaluate(u, v, phase, jacobian=False)[0]
+        assert np.any(f)
+        for j in range(2):
+            fk, Juk, Jvk = kern(u[:, j], v[:, j], phi[j], om[j])
+            fk2 = kern(u[:, j], v[:, j], phi[j], om[j], jacobian=False)[0]
+            for a, b in ((fk, f[:, j]), (fk2, f_only[:, j]), (Juk, Ju[..., j]),
+                         (Jvk, Jv[..., j])):
+                worst = max(worst, np.abs(a - b).max() / (1.0 + np.abs(b).max()))
+    assert worst < 1e-12, worst
+    assert _ring_pair(12, 16, shift=1e-3).compiled_kernel(ratios.__getitem__) is None
+
+
+def test_compiled_march_of_the_shipped_two_rings():
+    """models/two_rings.yaml (two flexible tubes in line contact, the inner one spinning) in
+    10 modes, one revolution released from the inner ring pushed 0.8 mm along y (gap
+    0.5 mm: in contact), generalized-α 64/rev: compiled vs vectorized to 1e-10 relative."""
+    s = assemble(load_model("two_rings"))
+    p = NonlinearProblem(s)
+    x0 = np.zeros(2 * s.n)
+    x0[[s.index(node, "uy") for node in range(1, 17)]] = 8e-4
+    kw = dict(n_revolutions=1, x0=x0, method="generalized_alpha", reduced=10,
+              steps_per_rev=64, dofs="outputs")
+    fast = integrate(p, compiled=True, **kw)
+    ref = integrate(p, compiled=False, **kw)
+    assert np.abs(ref.q).max() > 1e-4
+    assert _same(fast, ref, 1e-10) < 1e-10
+    assert fast.njev == ref.njev

@@ -354,6 +354,7 @@ def _march(kernels, fp, foff, ip, ioff, pos, poff, M, C, K, G, B, ends, t_start,
             counts[2] += 1
         converged = False
         hard_fail = False
+        nf0, nj0 = counts[0], counts[1]   # a failed step is redone (and counted) in Python
         for attempt in range(2):
             cu, cv = (1 - af), (1 - af) * g / (b * S_info[2])   # c_k, c_d of S's step
             c1 = 1.0 / (b * hh * hh)
@@ -453,6 +454,7 @@ def _march(kernels, fp, foff, ip, ioff, pos, poff, M, C, K, G, B, ends, t_start,
                 continue
             break
         if not converged:
+            counts[0], counts[1] = nf0, nj0
             return k
         for i in range(n):
             q[i] = q1[i]
