@@ -35,8 +35,10 @@ initial state is made consistent on them.
 form: the counterpart of Exudyn's RK44 for non-stiff, usually reduced, problems).
 
 Compiled path (``compiled=None``, the default, where it applies): with numba installed and a
-compiled per-sample kernel for every nonlinear element (:mod:`windmill_fe.kernels`; all
-``ring_contact`` variants), dense coordinates and speed-independent matrices, the step loops
+compiled per-sample kernel for every nonlinear element (:mod:`windmill_fe.kernels`: every
+``ring_contact``, ``blade_casing_contact`` on a rigid casing or a casing ring with linear shape
+functions, coaxial ``flexible_ring_contact``), dense coordinates and speed-independent
+matrices, the step loops
 of Newmark / generalized-α / rk4 and the right-hand side (and Jacobian) handed to SciPy run
 compiled (:mod:`windmill_fe.solvers.marching`) — the same algorithm, the same answers to
 round-off, ~100× faster on the 4-DOF rub (benchmarks/time_marching.py); otherwise the
