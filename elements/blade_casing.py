@@ -418,18 +418,17 @@ class BladeCasingContact(CoordinateBoundContact):
 
     # --- evaluation ---------------------------------------------------------------------
     def compiled_kernel(self, spool_ratio):
-        """The compiled per-sample kernel (windmill_fe.kernels) for a rigid casing
-        (:func:`blade_casing_rigid_kernel`) or a casing ring with linear shape functions
-        (:func:`blade_casing_ring_kernel`); None with Fourier interpolation (then the solvers
-        use :meth:`evaluate`)."""
+        """The compiled per-sample kernel (:func:`blade_casing_kernel`, windmill_fe.kernels) for a
+        rigid casing or a casing ring with linear shape functions; None with Fourier
+        interpolation (then the solvers use :meth:`evaluate`)."""
         self._require_bound()
         ratio = 1.0 if self.spool is None else float(spool_ratio(self.spool))
         (k, c, eps), (kind, safe) = law_kernel_parameters(self.law)
         head = [self.c0[0], self.c0[1], self.Rc, k, c, eps, self.mu, self.c_t, self.v_reg, ratio]
         if self.rigid:
             fp = np.concatenate([head, self.rho, self.beta])
-            ip = [kind, safe, int(self.torsion), len(self.rho)]
-            return ElementKernel(blade_casing_rigid_kernel, fp, np.array(ip, np.int64))
+            ip = [kind, safe, int(self.torsion), len(self.rho), 0, 1, 1]
+            return ElementKernel(blade_casing_kernel, fp, np.array(ip, np.int64))
         if self.params["interpolation"] != "linear":
             return None
         fp = np.concatenate([head, self.rho, self.beta, self.Cw, self.ca, self.sa, self.Rn,
@@ -437,7 +436,7 @@ class BladeCasingContact(CoordinateBoundContact):
         ip = np.concatenate([[kind, safe, int(self.torsion), len(self.rho), self.nc,
                               int(self.geo.uniform), int(bool(self.params["friction_on_casing"]))],
                              self._order])
-        return ElementKernel(blade_casing_ring_kernel, fp, np.array(ip, np.int64))
+        return ElementKernel(blade_casing_kernel, fp, np.array(ip, np.int64))
 
     def evaluate(self, u, v, phase, jacobian: bool = True):
         u = np.asarray(u, float)
@@ -850,129 +849,9 @@ class BladeCasingContact(CoordinateBoundContact):
 
 
 # --------------------------------------------------------------------------- compiled kernel
-# Rigid casing only. fp: [c0y, c0z, R_c, k, c, eps, μ, c_t, v_reg, spool ratio, ρ_b…, β_b…];
-# ip: [law kind, safeguard, torsion, B]. Compact vectors per blade as in _block: (x_y, x_z, ψ)
-# with the ψ entry ρ(−sin ψ x_y + cos ψ x_z) + ψ-part (the casing entries vanish).
-
-@jitted
-def _compact(rho, mtp0, mtp1, x0, x1, p):
-    """(x_y, x_z, ψ entry) of a compact vector: ψ entry ρ(−sin ψ, cos ψ)·x + p."""
-    return x0, x1, rho * (mtp0 * x0 + mtp1 * x1) + p
-
-
-@jitted
-def _outer_add(K, a0, a1, a2, b0, b1, b2):
-    """K += a ⊗ b for compact 3-vectors."""
-    K[0, 0] += a0 * b0; K[0, 1] += a0 * b1; K[0, 2] += a0 * b2
-    K[1, 0] += a1 * b0; K[1, 1] += a1 * b1; K[1, 2] += a1 * b2
-    K[2, 0] += a2 * b0; K[2, 1] += a2 * b1; K[2, 2] += a2 * b2
-
-
-@jitted
-def blade_casing_rigid_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
-    """One sample of :meth:`BladeCasingContact.evaluate` for a rigid casing: the blade sums of
-    the force −f_n ∇δ + F_t ∇v_s and of the Jacobian's outer products (same formulas)."""
-    c0y, c0z, Rc, k, c, eps = fp[0], fp[1], fp[2], fp[3], fp[4], fp[5]
-    mu, ct, v_reg, ratio = fp[6], fp[7], fp[8], fp[9]
-    kind, safe, torsion, nb = ip[0], ip[1], ip[2], ip[3]
-    nd = 3 if torsion else 2
-    ph, om = ratio * phi, ratio * omega
-    Ku = np.zeros((3, 3))
-    Kv = np.zeros((3, 3))
-    for i in range(nd):
-        f[i] = 0.0
-    for bl in range(nb):
-        rho, beta = fp[10 + bl], fp[10 + nb + bl]
-        psi = beta + ph
-        zpsi = om
-        if torsion:
-            psi = psi + u[2]
-            zpsi = zpsi + v[2]
-        cp, sp = math.cos(psi), math.sin(psi)
-        ay = c0y + u[0] + rho * cp
-        az = c0z + u[1] + rho * sp
-        ady = v[0] - rho * zpsi * sp
-        adz = v[1] + rho * zpsi * cp
-        d = math.hypot(ay, az)
-        ny, nz = ay / d, az / d
-        ty, tz = -nz, ny
-        hp = hpp = Nwr = Nwt = Npwr = Npwt = 0.0
-        delta = d - Rc
-        gay, gaz = ny - hp / d * ty, nz - hp / d * tz
-        adn = ady * ny + adz * nz
-        adt = ady * ty + adz * tz
-        ddot = gay * ady + gaz * adz - Nwr
-        vs = adt - Nwt
-        fn, fnd, fndd = normal_law_scalar(kind, k, c, eps, safe, delta, ddot)
-        Ftc = Ftc_fn = Ftc_v = 0.0
-        if mu > 0:
-            s_, ds_ = friction_direction_scalar(vs, v_reg)
-            Ftc, Ftc_fn, Ftc_v = -mu * fn * s_, -mu * s_, -mu * fn * ds_
-        Ftd = Ftd_d = Ftd_v = 0.0
-        if ct:
-            g, dg = gate_scalar(kind, k, eps, delta)
-            Ftd, Ftd_d, Ftd_v = -(ct * g * vs), -(ct * dg * vs), -(ct * g + 0.0 * vs)
-        Ft = Ftc + Ftd
-        x2y = -fn * gay + Ft * ty
-        x2z = -fn * gaz + Ft * tz
-        f[0] += x2y
-        f[1] += x2z
-        if torsion:
-            f[2] += rho * (-sp * x2y + cp * x2z)
-        if not jac:
-            continue
-        mtp0, mtp1 = -sp, cp
-        Gd = _compact(rho, mtp0, mtp1, gay, gaz, 0.0)
-        Jt = _compact(rho, mtp0, mtp1, ty, tz, 0.0)
-        An = _compact(rho, mtp0, mtp1, ny, nz, 0.0)
-        At = Jt
-        c1 = (1.0 - hpp / d) / d
-        c2 = hp / d ** 2
-        cpsi = -rho * (gay * cp + gaz * sp)
-        Hy = c1 * adt * ty + c2 * (adt * ny + adn * ty) - ty * Npwr / d
-        Hz = c1 * adt * tz + c2 * (adt * nz + adn * tz) - tz * Npwr / d
-        Hd = _compact(rho, mtp0, mtp1, Hy, Hz, cpsi * zpsi)
-        ect = -rho * (cp * ty + sp * tz)
-        Vz = _compact(rho, mtp0, mtp1, -ty * (adn + Npwt) / d, -tz * (adn + Npwt) / d,
-                      ect * zpsi)
-        dFn = (fnd * Gd[0] + fndd * Hd[0], fnd * Gd[1] + fndd * Hd[1],
-               fnd * Gd[2] + fndd * Hd[2])
-        _outer_add(Ku, Gd[0], Gd[1], Gd[2], -dFn[0], -dFn[1], -dFn[2])
-        r0 = -fn * c1 * At[0] + -fn * c2 * An[0]
-        r1 = -fn * c1 * At[1] + -fn * c2 * An[1]
-        r2 = -fn * c1 * At[2] + -fn * c2 * An[2]
-        _outer_add(Ku, At[0], At[1], At[2], r0, r1, r2)
-        _outer_add(Kv, Gd[0], Gd[1], Gd[2], -fndd * Gd[0], -fndd * Gd[1], -fndd * Gd[2])
-        kn0, kn1, kn2 = -fn * c2 * At[0], -fn * c2 * At[1], -fn * c2 * At[2]
-        ke = -fn * cpsi                     # E_p = (0, 0, 1)
-        for part in range(2):
-            if part == 0:
-                if not mu > 0:
-                    continue
-                Fv, F_fn, F_d, F_v = Ftc, Ftc_fn, 0.0, Ftc_v
-            else:
-                if not ct > 0:
-                    continue
-                Fv, F_fn, F_d, F_v = Ftd, 0.0, Ftd_d, Ftd_v
-            d0 = F_fn * dFn[0] + F_d * Gd[0] + F_v * Vz[0]
-            d1 = F_fn * dFn[1] + F_d * Gd[1] + F_v * Vz[1]
-            d2 = F_fn * dFn[2] + F_d * Gd[2] + F_v * Vz[2]
-            _outer_add(Ku, Jt[0], Jt[1], Jt[2], d0, d1, d2)
-            kn0 += -Fv / d * At[0]
-            kn1 += -Fv / d * At[1]
-            kn2 += -Fv / d * At[2]
-            ke += Fv * ect
-            w = F_fn * fndd
-            _outer_add(Kv, Jt[0], Jt[1], Jt[2], w * Gd[0] + F_v * Jt[0],
-                       w * Gd[1] + F_v * Jt[1], w * Gd[2] + F_v * Jt[2])
-        _outer_add(Ku, An[0], An[1], An[2], kn0, kn1, kn2)
-        Ku[2, 2] += ke
-    if jac:
-        for i in range(nd):
-            for j in range(nd):
-                Ju[i, j] = Ku[i, j]
-                Jv[i, j] = Kv[i, j]
-
+# fp: [c0y, c0z, R_c, k, c, eps, μ, c_t, v_reg, spool ratio, ρ_b…, β_b…, and for a casing ring
+# C_w, cos α, sin α, R_n, sorted angles]; ip: [law kind, safeguard, torsion, B, n_c (0: rigid),
+# uniform spacing, friction on casing, node order…]. Compact 9-vectors per blade as in _block.
 
 @jitted
 def _cv9(out, rho, mtp0, mtp1, x0, x1, p, c, E, unmasked):
@@ -1005,12 +884,13 @@ def _outer9(K, a, w, b):
 
 
 @jitted
-def blade_casing_ring_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
-    """One sample of :meth:`BladeCasingContact.evaluate` for a casing ring with linear shape
-    functions (same formulas as ``_block``: per blade the force −f_n ∇δ + F_t ∇v_s with the
-    reaction on the two neighbouring casing nodes and the rigid translation a_0 row, and the
-    Jacobian Σ_b (D s + P γ)(D s' + P γ')ᵀ of compact 9 × 9 blocks)."""
-    c0y, c0z, k, c, eps = fp[0], fp[1], fp[3], fp[4], fp[5]
+def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
+    """One sample of :meth:`BladeCasingContact.evaluate` for a rigid casing (n_c = 0) or a
+    casing ring with linear shape functions (same formulas as ``_block``: per blade the force
+    −f_n ∇δ + F_t ∇v_s with the reaction on the two neighbouring casing nodes and the rigid
+    translation a_0 row, and the Jacobian Σ_b (D s + P γ)(D s' + P γ')ᵀ of compact 9 × 9
+    blocks)."""
+    c0y, c0z, Rc, k, c, eps = fp[0], fp[1], fp[2], fp[3], fp[4], fp[5]
     mu, ct, v_reg, ratio = fp[6], fp[7], fp[8], fp[9]
     kind, safe, torsion, nb, nc, uniform, on_c = ip[0], ip[1], ip[2], ip[3], ip[4], ip[5], ip[6]
     o = 10
@@ -1019,6 +899,7 @@ def blade_casing_ring_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
     Cw, ca, sa = fp[o:o + nc], fp[o + nc:o + 2 * nc], fp[o + 2 * nc:o + 3 * nc]
     Rn, srt = fp[o + 3 * nc:o + 4 * nc], fp[o + 4 * nc:o + 5 * nc]
     order = ip[7:7 + nc]
+    cas = nc > 0
     nd = 3 if torsion else 2
     n_loc = nd + 2 * nc
     ph, om = ratio * phi, ratio * omega
@@ -1070,16 +951,21 @@ def blade_casing_ring_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
         d = math.hypot(ay, az)
         ny, nz = ay / d, az / d
         ty, tz = -nz, ny
-        theta = math.atan2(az, ay)
+        j0 = j1 = 0
+        w00 = w01 = w10 = w11 = 0.0
+        xi, width = 0.0, 1.0
+        if not cas:   # rigid circle
+            h, hp, Nwr, Nwt = Rc, 0.0, 0.0, 0.0
         # linear shape functions: nodes j0, j1, N = (1 − ξ, ξ), N' = (−1, 1)/width
-        if uniform:
+        elif uniform:
+            theta = math.atan2(az, ay)
             step = two_pi / nc
             x = ((theta - srt[0]) % two_pi) / step
             kk = min(int(x), nc - 1)
             j0, j1 = order[kk], order[(kk + 1) % nc]
             xi, width = x - kk, step
         else:
-            th = theta % two_pi
+            th = math.atan2(az, ay) % two_pi
             kq = np.searchsorted(srt, th, side="right") - 1
             ks = nc - 1 if kq < 0 else kq
             k1 = (ks + 1) % nc
@@ -1088,14 +974,15 @@ def blade_casing_ring_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
             width = hi - lo
             xi = (th - lo) / width
             j0, j1 = order[ks], order[k1]
-        w00, w01 = 1.0 - xi, xi
-        w10, w11 = -1.0 / width, 1.0 / width
-        rv0, rv1 = Rn[j0] + wr[j0], Rn[j1] + wr[j1]
-        h = w00 * rv0 + w01 * rv1
-        hp = w10 * rv0 + w11 * rv1
+        if cas:
+            w00, w01 = 1.0 - xi, xi
+            w10, w11 = -1.0 / width, 1.0 / width
+            rv0, rv1 = Rn[j0] + wr[j0], Rn[j1] + wr[j1]
+            h = w00 * rv0 + w01 * rv1
+            hp = w10 * rv0 + w11 * rv1
+            Nwr = w00 * wrd[j0] + w01 * wrd[j1]
+            Nwt = w00 * wtd[j0] + w01 * wtd[j1]
         hpp = 0.0
-        Nwr = w00 * wrd[j0] + w01 * wrd[j1]
-        Nwt = w00 * wtd[j0] + w01 * wtd[j1]
         delta = d - h
         gay, gaz = ny - hp / d * ty, nz - hp / d * tz
         adn = ady * ny + adz * nz
@@ -1121,47 +1008,52 @@ def blade_casing_ring_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
             f[2] += rho * (-sp * x2y + cp * x2z)
         cy_sum += -fn * gay + Ft_cas * ty
         cz_sum += -fn * gaz + Ft_cas * tz
-        yr[j0] += fn * w00
-        yr[j1] += fn * w01
-        yt[j0] += -Ft_cas * w00
-        yt[j1] += -Ft_cas * w01
+        if cas:
+            yr[j0] += fn * w00
+            yr[j1] += fn * w01
+            yt[j0] += -Ft_cas * w00
+            yt[j1] += -Ft_cas * w01
         if not jac:
             continue
         # projections Σ_k e_r(α_k) N_k, … of the blade's casing fields
-        pc, ps = w00 * ca[j0] + w01 * ca[j1], w00 * sa[j0] + w01 * sa[j1]
-        pcp, psp = w10 * ca[j0] + w11 * ca[j1], w10 * sa[j0] + w11 * sa[j1]
+        pc = ps = pcp = psp = 0.0
+        if cas:
+            pc, ps = w00 * ca[j0] + w01 * ca[j1], w00 * sa[j0] + w01 * sa[j1]
+            pcp, psp = w10 * ca[j0] + w11 * ca[j1], w10 * sa[j0] + w11 * sa[j1]
         E[0, 0], E[0, 1] = pc, ps
         E[1, 0], E[1, 1] = pcp, psp
         E[2, 0], E[2, 1] = -ps, pc
         E[3, 0], E[3, 1] = -psp, pcp
         mtp0, mtp1 = -sp, cp
         cc[:] = nan; cc[0] = -1.0
-        _cv9(Gd, rho, mtp0, mtp1, gay, gaz, 0.0, cc, E, True)
+        _cv9(Gd, rho, mtp0, mtp1, gay, gaz, 0.0, cc, E, cas)
         cc[:] = nan; cc[2] = -1.0
-        _cv9(Jt, rho, mtp0, mtp1, ty, tz, 0.0, cc, E, True)
+        _cv9(Jt, rho, mtp0, mtp1, ty, tz, 0.0, cc, E, cas)
         cc[:] = nan
-        _cv9(An, rho, mtp0, mtp1, ny, nz, 0.0, cc, E, True)
-        _cv9(At, rho, mtp0, mtp1, ty, tz, 0.0, cc, E, True)
-        _cv9(Ep, rho, mtp0, mtp1, 0.0, 0.0, 1.0, cc, E, True)
+        _cv9(An, rho, mtp0, mtp1, ny, nz, 0.0, cc, E, cas)
+        _cv9(At, rho, mtp0, mtp1, ty, tz, 0.0, cc, E, cas)
+        _cv9(Ep, rho, mtp0, mtp1, 0.0, 0.0, 1.0, cc, E, cas)
         c1 = (1.0 - hpp / d) / d
         c2 = hp / d ** 2
         cpsi = -rho * (gay * cp + gaz * sp)
         Hy = c1 * adt * ty + c2 * (adt * ny + adn * ty)
         Hz = c1 * adt * tz + c2 * (adt * nz + adn * tz)
-        Npwr = w10 * wrd[j0] + w11 * wrd[j1]
-        Npwt = w10 * wtd[j0] + w11 * wtd[j1]
+        Npwr = Npwt = 0.0
+        if cas:
+            Npwr = w10 * wrd[j0] + w11 * wrd[j1]
+            Npwt = w10 * wtd[j0] + w11 * wtd[j1]
         Hy = Hy - ty * Npwr / d
         Hz = Hz - tz * Npwr / d
         cc[:] = nan; cc[1] = -adt / d
-        _cv9(Hd, rho, mtp0, mtp1, Hy, Hz, cpsi * zpsi, cc, E, True)
+        _cv9(Hd, rho, mtp0, mtp1, Hy, Hz, cpsi * zpsi, cc, E, cas)
         ect = -rho * (cp * ty + sp * tz)
         cc[:] = nan
         _cv9(Vz9, rho, mtp0, mtp1, -ty * (adn + Npwt) / d, -tz * (adn + Npwt) / d, ect * zpsi,
              cc, E, True)
         cc[:] = nan; cc[1] = 1.0
-        _cv9(Br, rho, mtp0, mtp1, 0.0, 0.0, 0.0, cc, E, True)
+        _cv9(Br, rho, mtp0, mtp1, 0.0, 0.0, 0.0, cc, E, cas)
         cc[:] = nan; cc[3] = 1.0
-        _cv9(Bt, rho, mtp0, mtp1, 0.0, 0.0, 0.0, cc, E, True)
+        _cv9(Bt, rho, mtp0, mtp1, 0.0, 0.0, 0.0, cc, E, cas)
         for i in range(9):
             dFn[i] = fnd * Gd[i] + fndd * Hd[i]
         Ku[:, :] = 0.0
@@ -1209,6 +1101,12 @@ def blade_casing_ring_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
         _outer9(Ku, Ep, 1.0, Ke)
         # J += (D s + P γ)(D s' + P γ')ᵀ: the shared block Σ_b K_ss is expanded once after the
         # blade loop; the blade's fields P (4 casing entries j0 y, j0 z, j1 y, j1 z) here
+        if not cas:   # rigid: the shared block only
+            for a_ in range(5):
+                for b_ in range(5):
+                    Ks_u[a_, b_] += Ku[a_, b_]
+                    Ks_v[a_, b_] += Kv[a_, b_]
+            continue
         ent = (nd + 2 * j0, nd + 2 * j0 + 1, nd + 2 * j1, nd + 2 * j1 + 1)
         for kf in range(4):
             w0, w1 = (w00, w01) if kf % 2 == 0 else (w10, w11)
