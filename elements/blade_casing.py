@@ -918,12 +918,10 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
         dvy, dvz = v[nd + 2 * j] - Vy, v[nd + 2 * j + 1] - Vz
         wrd[j] = ca[j] * dvy + sa[j] * dvz
         wtd[j] = -sa[j] * dvy + ca[j] * dvz
-    for i in range(n_loc):
-        f[i] = 0.0
-        if jac:
-            for j in range(n_loc):
-                Ju[i, j] = 0.0
-                Jv[i, j] = 0.0
+    f[:n_loc] = 0.0
+    if jac:
+        Ju[:n_loc, :n_loc] = 0.0
+        Jv[:n_loc, :n_loc] = 0.0
     cy_sum = cz_sum = 0.0
     yr = np.zeros(nc); yt = np.zeros(nc)
     E = np.empty((4, 2)); cc = np.empty(4); nan = np.nan

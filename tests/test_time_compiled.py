@@ -34,6 +34,22 @@ def table_4_1(speed=1.2):
 
 # ------------------------------------------------------------------------------ kernels
 
+
+def _kernel_error(el, kern, u, v, phi, om, ratios):
+    """Largest difference, per sample, of the kernel's force (with and without Jacobians) and
+    Jacobians from ``evaluate``'s, relative to 1 + the largest entry of each."""
+    phase = SpoolState.make(phi, om, ratios)
+    f, Ju, Jv = el.evaluate(u, v, phase, jacobian=True)
+    f_only = el.evaluate(u, v, phase, jacobian=False)[0]
+    assert np.any(f) and np.any(Ju)  # in contact at some samples
+    worst = 0.0
+    for j in range(u.shape[1]):
+        fk, Juk, Jvk = kern(u[:, j], v[:, j], phi[j], om[j])
+        fk2 = kern(u[:, j], v[:, j], phi[j], om[j], jacobian=False)[0]
+        for a, b in ((fk, f[:, j]), (fk2, f_only[:, j]), (Juk, Ju[..., j]), (Jvk, Jv[..., j])):
+            worst = max(worst, np.abs(a - b).max() / (1.0 + np.abs(b).max()))
+    return worst, f
+
 RING_VARIANTS = [
     dict(),
     dict(mu=0.3),
@@ -72,16 +88,7 @@ def test_ring_contact_kernel_matches_evaluate_on_random_states(law):
         v = RNG.normal(size=(n, nt))
         u[:, 0] = 0.0   # concentric rings: the kernel's fallback normal
         phi, om = RNG.uniform(-10, 10, nt), RNG.normal(size=nt) * 2
-        phase = SpoolState.make(phi, om, ratios)
-        f, Ju, Jv = el.evaluate(u, v, phase, jacobian=True)
-        f_only = el.evaluate(u, v, phase, jacobian=False)[0]
-        assert np.any(f) and np.any(Ju)  # in contact at some samples
-        for j in range(nt):
-            fk, Juk, Jvk = kern(u[:, j], v[:, j], phi[j], om[j])
-            fk2 = kern(u[:, j], v[:, j], phi[j], om[j], jacobian=False)[0]
-            for a, b in ((fk, f[:, j]), (fk2, f_only[:, j]), (Juk, Ju[..., j]),
-                         (Jvk, Jv[..., j])):
-                worst = max(worst, np.abs(a - b).max() / (1.0 + np.abs(b).max()))
+        worst = max(worst, _kernel_error(el, kern, u, v, phi, om, ratios)[0])
     assert worst < 1e-12, worst
 
 
@@ -276,12 +283,7 @@ def test_blade_casing_rigid_kernel_matches_evaluate_on_random_states(law):
         n = 3 if torsion else 2
         u, v = RNG.normal(size=(n, 8)) * 0.02, RNG.normal(size=(n, 8))
         phi, om = RNG.uniform(-5, 5, 8), RNG.normal(size=8) * 3
-        f, Ju, Jv = el.evaluate(u, v, SpoolState.make(phi, om, ratios))
-        assert np.any(f)
-        for j in range(8):
-            for a, b in zip(kern(u[:, j], v[:, j], phi[j], om[j]), (f[:, j], Ju[..., j],
-                                                                     Jv[..., j])):
-                worst = max(worst, np.abs(a - b).max() / (1.0 + np.abs(b).max()))
+        worst = max(worst, _kernel_error(el, kern, u, v, phi, om, ratios)[0])
     assert worst < 1e-12, worst
 
 
@@ -370,16 +372,9 @@ def test_blade_casing_ring_kernel_matches_evaluate_on_random_states():
             n = len(bc.dofs())
             u, v = RNG.normal(size=(n, 3)) * sc, RNG.normal(size=(n, 3)) * 50 * sc
             phi, om = RNG.uniform(-5, 5, 3), RNG.normal(size=3) * 100
-            phase = SpoolState.make(phi, om, ratios)
-            f, Ju, Jv = bc.evaluate(u, v, phase)
-            f_only = bc.evaluate(u, v, phase, jacobian=False)[0]
+            err, f = _kernel_error(bc, kern, u, v, phi, om, ratios)
             assert np.any(f[2:])          # the casing nodes are loaded
-            for j in range(3):
-                fk, Juk, Jvk = kern(u[:, j], v[:, j], phi[j], om[j])
-                fk2 = kern(u[:, j], v[:, j], phi[j], om[j], jacobian=False)[0]
-                for a, b in ((fk, f[:, j]), (fk2, f_only[:, j]), (Juk, Ju[..., j]),
-                             (Jvk, Jv[..., j])):
-                    worst = max(worst, np.abs(a - b).max() / (1.0 + np.abs(b).max()))
+            worst = max(worst, err)
     assert worst < 1e-12, worst
     bc.params["interpolation"] = "fourier"
     bc.refresh()
@@ -444,16 +439,7 @@ def test_flexible_ring_kernel_matches_evaluate_on_random_states():
         sc = 2 * abs(el.clearance)
         u, v = RNG.normal(size=(n, 2)) * sc, RNG.normal(size=(n, 2)) * 100 * sc
         phi, om = RNG.uniform(-5, 5, 2), RNG.normal(size=2) * 50
-        phase = SpoolState.make(phi, om, ratios)
-        f, Ju, Jv = el.evaluate(u, v, phase)
-        f_only = el.evaluate(u, v, phase, jacobian=False)[0]
-        assert np.any(f)
-        for j in range(2):
-            fk, Juk, Jvk = kern(u[:, j], v[:, j], phi[j], om[j])
-            fk2 = kern(u[:, j], v[:, j], phi[j], om[j], jacobian=False)[0]
-            for a, b in ((fk, f[:, j]), (fk2, f_only[:, j]), (Juk, Ju[..., j]),
-                         (Jvk, Jv[..., j])):
-                worst = max(worst, np.abs(a - b).max() / (1.0 + np.abs(b).max()))
+        worst = max(worst, _kernel_error(el, kern, u, v, phi, om, ratios)[0])
     assert worst < 1e-12, worst
     assert _ring_pair(12, 16, shift=1e-3).compiled_kernel(ratios.__getitem__) is None
 

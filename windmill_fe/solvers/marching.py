@@ -249,12 +249,10 @@ def _nl_forces(kernels, fp, foff, ip, ioff, pos, poff, qn, vn, phi, omega, jac, 
         if direct:
             kernels[0](qn, vn, phi, omega, fp, ip, f, Ju, Jv, jac)
             return
-    for i in range(nn):
-        f[i] = 0.0
-        if jac:
-            for j in range(nn):
-                Ju[i, j] = 0.0
-                Jv[i, j] = 0.0
+    f[:nn] = 0.0
+    if jac:
+        Ju[:nn, :nn] = 0.0
+        Jv[:nn, :nn] = 0.0
     for e in range(len(kernels)):
         p0, p1 = poff[e], poff[e + 1]
         nl = p1 - p0
