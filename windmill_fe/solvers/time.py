@@ -31,6 +31,19 @@ two half steps, recursively up to ``max_cuts`` times; then :class:`~windmill_fe.
 damped massless DOF is integrated by the trapezoidal rule of its first-order equation); the
 initial state is made consistent on them.
 
+``'rk4'`` (classical Runge–Kutta of order 4 at a fixed step, explicit, on the first-order
+form: the counterpart of Exudyn's RK44 for non-stiff, usually reduced, problems).
+
+Compiled path (``compiled=None``, the default, where it applies): with numba installed and a
+compiled per-sample kernel for every nonlinear element (:mod:`windmill_fe.kernels`: every
+``ring_contact``, ``blade_casing_contact`` on a rigid casing or a casing ring with linear shape
+functions, coaxial ``flexible_ring_contact``), dense coordinates and speed-independent
+matrices, the step loops
+of Newmark / generalized-α / rk4 and the right-hand side (and Jacobian) handed to SciPy run
+compiled (:mod:`windmill_fe.solvers.marching`) — the same algorithm, the same answers to
+round-off, ~100× faster on the 4-DOF rub (benchmarks/time_marching.py); otherwise the
+vectorized NumPy path below runs.
+
 Which method. Small or modal-reduced models: LSODA / Radau (``sweep`` defaults to LSODA,
 the fastest on the seed's sweeps); non-stiff reduced models also RK45 / DOP853. Physical FE
 models keep undamped high modes (10⁵–10⁶ rad/s for the rig shaft) that every contact event
@@ -72,7 +85,7 @@ __all__ = ["integrate", "sweep", "TimeHistory", "IVP_METHODS", "FIXED_STEP_METHO
            "linear_initial_state", "generalized_alpha_parameters"]
 
 IVP_METHODS = ("Radau", "BDF", "LSODA", "RK45", "RK23", "DOP853")
-FIXED_STEP_METHODS = ("newmark", "generalized_alpha")
+FIXED_STEP_METHODS = ("newmark", "generalized_alpha", "rk4")
 _IMPLICIT = ("Radau", "BDF", "LSODA")
 
 
@@ -490,7 +503,7 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
               steps_per_rev: int = 128, rho_inf: float = 0.8, newton_tol: float = 1e-3,
               max_newton: int = 12, max_cuts: int = 10, reduced=None, dofs="all",
               store_velocity: bool = False, progress: bool | None = None,
-              raise_on_failure: bool = False) -> TimeHistory:
+              raise_on_failure: bool = False, compiled: bool | None = None) -> TimeHistory:
     """Integrate ``problem`` (a NonlinearProblem or ReducedProblem) in time.
 
     Parameters
@@ -516,6 +529,11 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
     progress : progress bar (None: only on a terminal).
     raise_on_failure : raise ConvergenceError instead of returning ``success=False`` when an
         adaptive solver stops early (the fixed-step methods always raise).
+    compiled : the numba-compiled step loop / right-hand side with the elements' compiled
+        kernels (:mod:`windmill_fe.solvers.marching`; same results to round-off): None (default)
+        where it applies, False never (the vectorized NumPy path), True required (ValueError
+        where it does not apply: no numba, an element without a kernel, sparse or
+        speed-dependent matrices).
     """
     wall0 = _time.perf_counter()
     form = _form(problem, reduced, speed_law)
@@ -562,12 +580,28 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
     try:
         if method in IVP_METHODS:
             Q, V, stats = _run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step,
-                                   first_step, bar, store_velocity)
+                                   first_step, bar, store_velocity, compiled)
             step = float("nan")
+        elif method == "rk4":
+            from .marching import run_rk4
+            h = _fixed_step(law, t0, t1, dt, steps_per_rev)
+            Q, V, stats = run_rk4(form, t0, t1, q0, v0, t_eval, h, bar, compiled)
+            step = h
         elif method in FIXED_STEP_METHODS:
             h = _fixed_step(law, t0, t1, dt, steps_per_rev)
-            Q, V, stats = _run_fixed(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol,
-                                     atol, newton_tol, max_newton, max_cuts, bar)
+            args = (form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, newton_tol,
+                    max_newton, max_cuts, bar)
+            out = None
+            if compiled is not False:
+                from .marching import fixed_step_compiled
+                out = fixed_step_compiled(*args, python_step=lambda ta, tb, q, v, a, r: _run_fixed(
+                    form, ta, tb, q, v, np.zeros(0), tb - ta, *args[7:14], _NoProgress,
+                    start=(a, r))[2]["state"])
+                if out is None and compiled:
+                    raise ValueError("compiled=True: the compiled path does not apply here (needs "
+                                     "numba, a kernel for every nonlinear element, dense "
+                                     "speed-independent matrices)")
+            Q, V, stats = out if out is not None else _run_fixed(*args)
             step = h
         else:
             raise ValueError(f"unknown method {method!r}: expected one of "
@@ -615,13 +649,23 @@ def _fixed_step(law, t0, t1, dt, steps_per_rev):
 # ---------------------------------------------------------------------------- solve_ivp
 
 def _run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step, first_step, bar,
-             need_v):
+             need_v, compiled=None):
     n = form.n
     y0 = form.state(q0, v0)
+    fast = None
+    if compiled is not False:
+        from .marching import compiled_rhs
+        fast = compiled_rhs(form)
+        if fast is None and compiled:
+            raise ValueError("compiled=True: the compiled right-hand side does not apply here "
+                             "(needs numba, a kernel for every nonlinear element, dense "
+                             "speed-independent matrices, no massless coordinates, a constant "
+                             "or ramp speed law)")
+    rhs, rhs_jacobian = fast if fast is not None else (form.rhs, form.rhs_jacobian)
 
     def fun(t, y):
         bar.update(t)
-        return form.rhs(t, y)
+        return rhs(t, y)
 
     kw = dict(method=method, t_eval=t_eval, rtol=rtol, atol=atol)
     if max_step is not None:
@@ -630,9 +674,9 @@ def _run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step, first_s
         kw["first_step"] = first_step
     if method in _IMPLICIT:
         if method == "LSODA":
-            kw["jac"] = lambda t, y: _dense(form.rhs_jacobian(t, y))
+            kw["jac"] = lambda t, y: _dense(rhs_jacobian(t, y))
         else:
-            kw["jac"] = form.rhs_jacobian
+            kw["jac"] = rhs_jacobian
     try:
         sol = solve_ivp(fun, (t0, t1), y0, **kw)
     except ValueError as exc:
@@ -688,25 +732,36 @@ class _IterationMatrix:
         return y + self.W @ np.linalg.solve(A, J @ By)
 
 
+def _initial_acceleration(form, t0, q0, v0):
+    """(a0, r0): the acceleration of the coordinates with mass from the balance at t0 (zero on
+    the massless ones) and the residual r0 = D v + K q − f_ext − f_nl there."""
+    law = form.speed_law
+    speed = float(law.omega(np.array([t0]))[0])
+    D, K = form.linear_at(speed)
+    r0, _, _ = _residual(form, t0, q0, v0, speed, law.phi(np.array([t0])), D, K, jac=False)
+    a0 = np.zeros(form.n)
+    mass_idx = form.mass_idx
+    a0[mass_idx] = form.mass_solve(-r0[mass_idx]) if form.massless_idx.size else \
+        form.mass_solve(-r0)
+    return a0, r0
+
+
 def _run_fixed(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, newton_tol,
-               max_newton, max_cuts, bar):
+               max_newton, max_cuts, bar, start=None):
+    """The step loop (``start``: (a0, r0) of a state carried over instead of the initial
+    acceleration); stats["state"] = (q, v, a, r, njev) at t1."""
     am, af, g, b = (0.0, 0.0, 0.5, 0.25) if method == "newmark" else \
         generalized_alpha_parameters(rho_inf)
     law = form.speed_law
     n = form.n
     M = form.reduced.M
-    mass_idx, ml = form.mass_idx, form.massless_idx
 
     def lin(t):
         speed = float(law.omega(np.array([t]))[0])
         D, K = form.linear_at(speed)
         return speed, D, K
 
-    # initial acceleration
-    speed, D, K = lin(t0)
-    r0, _, _ = _residual(form, t0, q0, v0, speed, law.phi(np.array([t0])), D, K, jac=False)
-    a0 = np.zeros(n)
-    a0[mass_idx] = form.mass_solve(-r0[mass_idx]) if ml.size else form.mass_solve(-r0)
+    a0, r0 = _initial_acceleration(form, t0, q0, v0) if start is None else start
     mats: dict = {}  # iteration matrices per step size (cuts use smaller ones)
 
     def iteration_matrix(hh, speed):
@@ -808,8 +863,15 @@ def _run_fixed(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, new
         if k % 64 == 0:
             bar.update(t)
     stats.update(nfev=form.nfev, nlu=form.nlu, success=True,
-                 message=f"{stats['n_steps']} steps of {h:.4g} s")
+                 message=f"{stats['n_steps']} steps of {h:.4g} s",
+                 state=(q, v, a, r, stats["njev"]))
     return Q[:, :j], V[:, :j], stats
+
+
+class _NoProgress:
+    @staticmethod
+    def update(t):
+        pass
 
 
 class _StepFail(Exception):
