@@ -54,7 +54,9 @@ LINE_FIELDS = {
 }
 MESH_FIELDS = {"file": Field("str", required=True), "first_id": Field("int", required=True)}
 CHAIN_FIELDS = {"first": Field("int", required=True), "last": Field("int", required=True)}
-CELLS_FIELDS = {"file": Field("str", required=True), "cell_type": Field("str", required=True)}
+CELLS_FIELDS = {"file": Field("str", required=True), "cell_type": Field("str", required=True),
+               "cell_set": Field("str", doc="only the cells of this named set (a Gmsh physical "
+                                 "group)")}
 CONSTRAINT_FIELDS = {"node": Field("node"), "nodes": Field("nodes")}
 EXCITATION_KEYS = ("unbalance", "forces", "gravity")
 UNBALANCE_FIELDS = {
@@ -499,7 +501,7 @@ class _Reader(ValueReader):
 
     def cells(self, p, value, node_field: Field):
         """Node tuples of the cells of a mesh imported under nodes:."""
-        conv = self.fields(p, value, CELLS_FIELDS, "cells: {file, cell_type}")
+        conv = self.fields(p, value, CELLS_FIELDS, "cells: {file, cell_type, cell_set}")
         if conv is None or any(v is INVALID for v in conv.values()):
             return INVALID
         file = self.resolve(conv["file"])
@@ -519,6 +521,19 @@ class _Reader(ValueReader):
                        f"{_hint(ctype, have)}; it has: {', '.join(have) or 'no cells'}")
             return INVALID
         data = mesh.cells[ctype]
+        cset = conv.get("cell_set")
+        if cset is not None:
+            if cset not in mesh.cell_sets:
+                have = list(mesh.cell_sets)
+                self.error(p + ("cell_set",), f"no cell set {cset!r} in {conv['file']!r}"
+                           f"{_hint(cset, have)}; it has: {', '.join(have) or 'no cell sets'}")
+                return INVALID
+            rows = mesh.cell_sets[cset].get(ctype)
+            if rows is None or not rows.size:
+                self.error(p + ("cell_set",), f"cell set {cset!r} of {conv['file']!r} has no "
+                           f"{ctype!r} cells (it has: {', '.join(mesh.cell_sets[cset]) or 'none'})")
+                return INVALID
+            data = data[rows]
         if node_field.length is not None and data.shape[1] != node_field.length:
             self.error(p + ("cell_type",), f"{ctype!r} cells have {data.shape[1]} nodes; this "
                        f"element type connects {node_field.length}")

@@ -19,11 +19,14 @@ class MeshError(ValueError):
 
 @dataclass
 class MeshData:
-    """Points (n, 3) [m] and cells by meshio cell type (each an (m, k) int array)."""
+    """Points (n, 3) [m], cells by meshio cell type (each an (m, k) int array) and named cell
+    sets (e.g. Gmsh physical groups): ``cell_sets[name][cell_type]`` are row indices into
+    ``cells[cell_type]``."""
 
     path: Path
     points: np.ndarray
     cells: dict[str, np.ndarray] = field(default_factory=dict)
+    cell_sets: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
 
 
 def read_mesh(path: str | Path) -> MeshData:
@@ -49,9 +52,22 @@ def read_mesh(path: str | Path) -> MeshData:
                         "(n, 1..3))")
     pts = np.hstack([pts, np.zeros((len(pts), 3 - pts.shape[1]))])
     cells: dict[str, list[np.ndarray]] = {}
+    offsets = []                        # first row of each block in its type's concatenation
     for block in mesh.cells:
-        cells.setdefault(block.type, []).append(np.asarray(block.data, dtype=np.int64))
-    return MeshData(path, pts, {k: np.concatenate(v) for k, v in cells.items()})
+        rows = cells.setdefault(block.type, [])
+        offsets.append(sum(len(r) for r in rows))
+        rows.append(np.asarray(block.data, dtype=np.int64))
+    sets: dict[str, dict[str, np.ndarray]] = {}
+    for name, per_block in (getattr(mesh, "cell_sets", None) or {}).items():
+        if name.startswith("gmsh:"):    # meshio's bookkeeping (bounding entities), not cells
+            continue
+        by_type: dict[str, list[np.ndarray]] = {}
+        for block, first, idx in zip(mesh.cells, offsets, per_block):
+            idx = np.asarray(idx, dtype=np.int64).ravel()
+            if idx.size:
+                by_type.setdefault(block.type, []).append(first + idx)
+        sets[str(name)] = {k: np.concatenate(v) for k, v in by_type.items()}
+    return MeshData(path, pts, {k: np.concatenate(v) for k, v in cells.items()}, sets)
 
 
 __all__ = ["MeshData", "MeshError", "read_mesh"]
