@@ -67,11 +67,12 @@ elements:
     blade_length: 1.05
     casing: [28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43]
     interpolation: linear
-    law: linear
+    law: smooth_linear
     k_c: 2.0e7                  # N/m, abradable liner
+    epsilon: 0.0001            # m: 1 % of the clearance
     k_blade: 1.0e9              # N/m, radial blade stiffness in series
     mu: 0.15
-  # contact B: LP shaft tube inside the HP shaft tube (both spinning)
+  # contact B: LP shaft tube inside the HP shaft tube (both spinning), gap 3 mm
   - type: flexible_ring_contact
     name: contact_B
     spool: lp
@@ -80,11 +81,12 @@ elements:
     inner: [60, 61, 62, 63, 64, 65, 66, 67]
     outer: [68, 69, 70, 71, 72, 73, 74, 75]
     points: 256
-    offset: 0.025          # m: half walls; gap 5 mm
-    law: linear
+    offset: 0.027          # m: half walls 0.025 + land 0.002
+    law: smooth_linear
     k_c: 1.0e10                 # N/m per metre of circumference
+    epsilon: 3e-05            # m: 1 % of the gap
     mu: 0.1
-  # contact C: LP shaft tube inside the HP shaft tube (both spinning)
+  # contact C: LP shaft tube inside the HP shaft tube (both spinning), gap 1 mm
   - type: flexible_ring_contact
     name: contact_C
     spool: lp
@@ -93,9 +95,10 @@ elements:
     inner: [76, 77, 78, 79, 80, 81, 82, 83]
     outer: [84, 85, 86, 87, 88, 89, 90, 91]
     points: 256
-    offset: 0.025          # m: half walls; gap 5 mm
-    law: linear
+    offset: 0.029          # m: half walls 0.025 + land 0.004
+    law: smooth_linear
     k_c: 1.0e10                 # N/m per metre of circumference
+    epsilon: 1e-05            # m: 1 % of the gap
     mu: 0.1
   # contact D: LP turbine blade tips on the LPT case ring
   - type: blade_casing_contact
@@ -107,8 +110,9 @@ elements:
     blade_length: 0.3
     casing: [44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59]
     interpolation: linear
-    law: linear
+    law: smooth_linear
     k_c: 1.0e7                  # N/m, honeycomb shroud
+    epsilon: 2e-05            # m: 1 % of the clearance
     k_blade: 5.0e8
     mu: 0.2
 

@@ -91,7 +91,8 @@ HP_SHAFT = (0.22, 0.15)
 CASING = (1.20, 1.17)               # core casing backbone tube
 FAN_TIP, FAN_HUB = 1.50, 0.45       # fan blade tip / root radius
 LPT_TIP, LPT_HUB = 0.90, 0.60
-CLEAR_A, CLEAR_D = 2.0e-3, 1.5e-3   # radial tip clearances
+CLEAR_A, CLEAR_D = 10.0e-3, 2.0e-3  # radial tip clearances (A: liner worn by the FBO event)
+GAP_B, GAP_C = 3.0e-3, 1.0e-3       # inter-shaft radial gaps at the lands B, C
 R_LP_RING = (LP_SHAFT[0] + LP_SHAFT[1]) / 4       # mid-wall radius of the LP tube
 R_HP_RING = (HP_SHAFT[0] + HP_SHAFT[1]) / 4
 LP_HALF_WALL = (LP_SHAFT[0] - LP_SHAFT[1]) / 4
@@ -187,8 +188,11 @@ class _MeshIndex:
     the model loader reads it)."""
 
     def __init__(self, path: Path):
-        sys.path.insert(0, str(HERE.parent.parent))
-        from windmill_fe.io.mesh import read_mesh
+        try:
+            from windmill_fe.io.mesh import read_mesh
+        except ImportError:             # run from a source tree without the package installed
+            sys.path.insert(0, str(HERE.parents[1]))
+            from windmill_fe.io.mesh import read_mesh
         self.mesh = read_mesh(path)
 
     def group_nodes(self, group: str) -> np.ndarray:
@@ -332,12 +336,15 @@ def model_yaml(v: Variant, mesh_path: Path) -> str:
     w(f"    blade_length: {FAN_TIP - FAN_HUB:.6g}")
     w(f"    casing: {_ids(ring_a)}")
     w("    interpolation: linear")
-    w("    law: linear")
+    w("    law: smooth_linear")
     w("    k_c: 2.0e7                  # N/m, abradable liner")
+    w(f"    epsilon: {CLEAR_A / 100:.3g}            # m: 1 % of the clearance")
     w("    k_blade: 1.0e9              # N/m, radial blade stiffness in series")
     w("    mu: 0.15")
-    for tag, x in (("B", X_B), ("C", X_C)):
-        w(f"  # contact {tag}: LP shaft tube inside the HP shaft tube (both spinning)")
+    for tag, x, gap in (("B", X_B, GAP_B), ("C", X_C, GAP_C)):
+        offset = R_HP_RING - R_LP_RING - gap       # half walls + the land's radial height
+        w(f"  # contact {tag}: LP shaft tube inside the HP shaft tube (both spinning), gap "
+          f"{gap * 1e3:g} mm")
         w("  - type: flexible_ring_contact")
         w(f"    name: contact_{tag}")
         w("    spool: lp")
@@ -346,10 +353,11 @@ def model_yaml(v: Variant, mesh_path: Path) -> str:
         w(f"    inner: {_ids(rings[('lp', x)])}")
         w(f"    outer: {_ids(rings[('hp', x)])}")
         w(f"    points: {v.ring_points}")
-        w(f"    offset: {LP_HALF_WALL + HP_HALF_WALL:.6g}          # m: half walls; gap "
-          f"{(R_HP_RING - R_LP_RING - LP_HALF_WALL - HP_HALF_WALL) * 1e3:.3g} mm")
-        w("    law: linear")
+        w(f"    offset: {offset:.6g}          # m: half walls {LP_HALF_WALL + HP_HALF_WALL:g} + "
+          f"land {offset - LP_HALF_WALL - HP_HALF_WALL:.3g}")
+        w("    law: smooth_linear")
         w("    k_c: 1.0e10                 # N/m per metre of circumference")
+        w(f"    epsilon: {gap / 100:.3g}            # m: 1 % of the gap")
         w("    mu: 0.1")
     w("  # contact D: LP turbine blade tips on the LPT case ring")
     w("  - type: blade_casing_contact")
@@ -361,8 +369,9 @@ def model_yaml(v: Variant, mesh_path: Path) -> str:
     w(f"    blade_length: {LPT_TIP - LPT_HUB:.6g}")
     w(f"    casing: {_ids(ring_d)}")
     w("    interpolation: linear")
-    w("    law: linear")
+    w("    law: smooth_linear")
     w("    k_c: 1.0e7                  # N/m, honeycomb shroud")
+    w(f"    epsilon: {CLEAR_D / 100:.3g}            # m: 1 % of the clearance")
     w("    k_blade: 5.0e8")
     w("    mu: 0.2")
     w("")
