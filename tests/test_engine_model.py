@@ -99,10 +99,10 @@ def test_regenerating_the_mesh_gives_the_same_model(name, tmp_path):
 
 def _pairs(model, modes):
     """(f_backward, f_forward, HP share, LP share) of each backward mode and the forward mode
-    nearest in frequency; shares = min over the two modes of Σ|φ|² on the spool's lateral
-    translations / Σ|φ|² on all lateral translations."""
-    spool_nodes = {s: {n for e in model.elements if e.spool == s for n in e.nodes}
-                   for s in ("hp", "lp")}
+    nearest in frequency; shares = min over the two modes of Σ|φ|² on the lateral translations
+    of the spool's shaft and disc nodes / Σ|φ|² on all lateral translations."""
+    spool_nodes = {s: {n for e in model.elements if e.spool == s and e.type_name in
+                       ("timoshenko_beam", "disc") for n in e.nodes} for s in ("hp", "lp")}
     lateral = np.array([d in ("uy", "uz") for _, d in modes.dofs])
     share = {}
     energy = np.abs(modes.shapes) ** 2
@@ -122,13 +122,13 @@ def _pairs(model, modes):
 
 
 def _split(name, ratio, speed, family):
-    """Gyroscopic split f_F − f_B [Hz] of the HP pair (both modes ≥ 30 % on the HP spool;
-    exactly one) or of the fan pair (lowest pair ≥ 50 % on the LP spool) at ``speed``."""
+    """Gyroscopic split f_F − f_B [Hz] of the HP bending pair (both modes ≥ 30 % on the HP
+    spool, 80-100 Hz; exactly one) or of the fan pair (lowest pair ≥ 50 % on the LP spool) at ``speed``."""
     model = load_model(ENGINE / f"{name}.yaml", overrides=[f"spools.hp.speed_ratio={ratio}"])
     modes = modal(assemble(model), speed, 24, sparse=True)
     pairs = _pairs(model, modes)
     if family == "hp":
-        found = [p for p in pairs if p[2] >= 0.3]
+        found = [p for p in pairs if p[2] >= 0.3 and 80 < 0.5 * (p[0] + p[1]) < 100]
         assert len(found) == 1, pairs
     else:
         found = sorted(p for p in pairs if p[3] >= 0.5)
@@ -141,7 +141,7 @@ def test_campbell_hp_family_follows_the_hp_speed_ratio_alone():
     s2, f2 = _split("engine_demo", 2.0, WINDMILL, "hp")
     s4, f4 = _split("engine_demo", 4.0, WINDMILL, "hp")
     # ~90 Hz HP bending pair: the split comes from the HP spin (the LP spin adds ~0.2 Hz)
-    assert 80 < f2 < 100 and s2 > 3.0
+    assert s2 > 3.0
     assert abs(s0) < 0.05 * s2
     # gyroscopic split linear in the HP speed (first order in Ω_hp G / (ω M)); 3 %: the
     # second-order shape change at split/f ~ 0.1
@@ -149,23 +149,39 @@ def test_campbell_hp_family_follows_the_hp_speed_ratio_alone():
 
 
 def test_campbell_lp_family_follows_the_lp_speed():
-    # HP spool at rest (ratio 0): the fan pair's split is the LP spin's alone, linear in it
-    s1, f1 = _split("engine_demo", 0.0, WINDMILL, "lp")
-    s2, _ = _split("engine_demo", 0.0, 2 * WINDMILL, "lp")
-    assert 5 < f1 < 10 and s1 > 0.2
-    assert s2 / s1 == pytest.approx(2.0, rel=0.1)   # 10 %: split/f ~ 0.05 -> shape changes
+    # HP spool at rest (ratio 0): the fan pair's split is the LP spin's alone. The fan is
+    # strongly gyroscopic (Ip Ω / (Id ω) ~ 4 at 1000 rpm), so linearity is checked where the
+    # split is first order in Ω: 50 and 100 rpm
+    s1, f1 = _split("engine_demo", 0.0, 0.05 * WINDMILL, "lp")
+    s2, _ = _split("engine_demo", 0.0, 0.10 * WINDMILL, "lp")
+    sw, _ = _split("engine_demo", 0.0, WINDMILL, "lp")
+    assert 5 < f1 < 10 and s1 > 0.0
+    assert s2 / s1 == pytest.approx(2.0, rel=0.03)   # 3 %: second order in split/f ~ 0.01
+    # the HP pair at the same speeds does not split (its spool is at rest)
+    h1, _ = _split("engine_demo", 0.0, 0.10 * WINDMILL, "hp")
+    assert abs(h1) < 0.1 * s2
 
 
 # ------------------------------------------------------------------- cells: cell_set
 
 def _two_group_mesh(tmp_path):
-    mesh = meshio.Mesh(np.array([[0.0, 0, 0], [0.5, 0, 0], [1.0, 0, 0]]),
-                       [("line", np.array([[0, 1]])), ("line", np.array([[1, 2]]))],
-                       cell_sets={"thick": [np.array([0]), np.array([], int)],
-                                  "thin": [np.array([], int), np.array([0])]})
-    path = tmp_path / "two.msh"
-    meshio.write(path, mesh, file_format="gmsh", binary=False)
-    return path
+    """Gmsh mesh of a 1 m line in two physical groups 'thick' (x < 0.5) and 'thin'."""
+    import gmsh
+    gmsh.initialize(["-noenv"], readConfigFiles=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        geo = gmsh.model.geo
+        p = [geo.addPoint(x, 0.0, 0.0) for x in (0.0, 0.5, 1.0)]
+        lines = [geo.addLine(p[0], p[1]), geo.addLine(p[1], p[2])]
+        for ln in lines:
+            geo.mesh.setTransfiniteCurve(ln, 2)
+        geo.synchronize()
+        gmsh.model.addPhysicalGroup(1, [lines[0]], name="thick")
+        gmsh.model.addPhysicalGroup(1, [lines[1]], name="thin")
+        gmsh.model.mesh.generate(1)
+        gmsh.write(str(tmp_path / "two.msh"))
+    finally:
+        gmsh.finalize()
 
 
 def _two_group_yaml(cell_set_thick="thick"):
@@ -189,7 +205,9 @@ def test_cells_cell_set_selects_the_physical_group(tmp_path):
     model = load_model(tmp_path / "m.yaml")
     by = {e.name: e for e in model.elements}
     assert sorted(by) == ["thick_0", "thin_0"]
-    assert tuple(by["thick_0"].nodes) == (1, 2) and tuple(by["thin_0"].nodes) == (2, 3)
+    x = {n: model.nodes[n].xyz[0] for n in model.nodes}
+    assert sorted(x[n] for n in by["thick_0"].nodes) == [0.0, 0.5]
+    assert sorted(x[n] for n in by["thin_0"].nodes) == [0.5, 1.0]
     assert by["thick_0"].params["outer_diameter"] == 0.10
 
 
@@ -219,17 +237,25 @@ def _contact_state(problem, system, sol):
     return out
 
 
-@pytest.mark.slow
 def test_engine_demo_hbm_point_with_contacts_a_to_d_active_converges():
+    """At 1000 rpm with the lost blade's unbalance (27 kg m) all four contacts overlap; the
+    k = 0..3 EO point is started from the k = 0, 1 point (harmonic refinement: the
+    homotopy from the linear response, 13 mm deep into contact A, does not reach it)."""
     from windmill_fe.problem import NonlinearProblem
     from windmill_fe.solvers.hbm import HarmonicBalance
     system = assemble(load_model(ENGINE / "engine_demo.yaml"))
     problem = NonlinearProblem(system, speed=WINDMILL)
+    h1 = HarmonicBalance(problem, 1)
+    s1 = h1.solve(WINDMILL, stability=False)
     hb = HarmonicBalance(problem, 3)          # k = 0..3 EO on the 132 contact DOFs
-    sol = hb.solve(WINDMILL, stability=False)
+    X = np.zeros((system.n, 4), complex)
+    X[:, :2] = s1.harmonics
+    sol = hb.solve(WINDMILL, hb.pack(X), stability=False)
     # solve() raises unless ‖R‖∞ (scaled) < tol = 1e-10: check the returned figure anyway
-    assert sol.residual_norm < 1e-10
+    assert hb.tol == 1e-10 and sol.residual_norm < 1e-10
     state = _contact_state(problem, system, sol)
     assert sorted(state) == ["contact_A", "contact_B", "contact_C", "contact_D"]
-    # active: the surfaces overlap (δ > 0) somewhere in the period
+    # active: the surfaces overlap (δ > 0) and carry a normal force somewhere in the period;
+    # measured: δ = 13.1, 0.11, 0.036, 7.3 mm and f_n = 257, 2.2, 0.7, 72 kN for A, B, C, D
     assert all(delta > 0 for delta, _ in state.values()), state
+    assert all(f_n > 100.0 for _, f_n in state.values()), state

@@ -43,8 +43,8 @@ elements:
   - {type: timoshenko_beam, name: ring_lpt_case, cells: {file: engine_demo.msh, cell_type: line, cell_set: ring_lpt_case}, material: nickel, width: 0.3, height: 0.03, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
   - {type: timoshenko_beam, name: ring_lp, cells: {file: engine_demo.msh, cell_type: line, cell_set: ring_lp}, material: steel, width: 0.05, height: 0.015, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
   - {type: timoshenko_beam, name: ring_hp, cells: {file: engine_demo.msh, cell_type: line, cell_set: ring_hp}, material: nickel, width: 0.05, height: 0.035, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
-  - {type: timoshenko_beam, name: spokes_fan_case, cells: {file: engine_demo.msh, cell_type: line, cell_set: spokes_fan_case}, material: titanium, outer_diameter: 0.05, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
-  - {type: timoshenko_beam, name: spokes_lpt_case, cells: {file: engine_demo.msh, cell_type: line, cell_set: spokes_lpt_case}, material: nickel, outer_diameter: 0.05, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
+  - {type: timoshenko_beam, name: spokes_fan_case, cells: {file: engine_demo.msh, cell_type: line, cell_set: spokes_fan_case}, material: titanium, outer_diameter: 0.15, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
+  - {type: timoshenko_beam, name: spokes_lpt_case, cells: {file: engine_demo.msh, cell_type: line, cell_set: spokes_lpt_case}, material: nickel, outer_diameter: 0.1, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
   - {type: timoshenko_beam, name: spokes_lp, cells: {file: engine_demo.msh, cell_type: line, cell_set: spokes_lp}, material: steel, outer_diameter: 0.03, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
   - {type: timoshenko_beam, name: spokes_hp, cells: {file: engine_demo.msh, cell_type: line, cell_set: spokes_hp}, material: nickel, outer_diameter: 0.04, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
   # rigid discs: fan without the lost blade, LP turbine, HP compressor, HP turbine
@@ -86,7 +86,7 @@ elements:
     k_c: 1.0e10                 # N/m per metre of circumference
     epsilon: 3e-05            # m: 1 % of the gap
     mu: 0.1
-  # contact C: LP shaft tube inside the HP shaft tube (both spinning), gap 1 mm
+  # contact C: LP shaft tube inside the HP shaft tube (both spinning), gap 0.5 mm
   - type: flexible_ring_contact
     name: contact_C
     spool: lp
@@ -95,10 +95,10 @@ elements:
     inner: [76, 77, 78, 79, 80, 81, 82, 83]
     outer: [84, 85, 86, 87, 88, 89, 90, 91]
     points: 256
-    offset: 0.029          # m: half walls 0.025 + land 0.004
+    offset: 0.0295          # m: half walls 0.025 + land 0.0045
     law: smooth_linear
     k_c: 1.0e10                 # N/m per metre of circumference
-    epsilon: 1e-05            # m: 1 % of the gap
+    epsilon: 5e-06            # m: 1 % of the gap
     mu: 0.1
   # contact D: LP turbine blade tips on the LPT case ring
   - type: blade_casing_contact

@@ -92,7 +92,7 @@ CASING = (1.20, 1.17)               # core casing backbone tube
 FAN_TIP, FAN_HUB = 1.50, 0.45       # fan blade tip / root radius
 LPT_TIP, LPT_HUB = 0.90, 0.60
 CLEAR_A, CLEAR_D = 10.0e-3, 2.0e-3  # radial tip clearances (A: liner worn by the FBO event)
-GAP_B, GAP_C = 3.0e-3, 1.0e-3       # inter-shaft radial gaps at the lands B, C
+GAP_B, GAP_C = 3.0e-3, 0.5e-3       # inter-shaft radial gaps at the lands B, C
 R_LP_RING = (LP_SHAFT[0] + LP_SHAFT[1]) / 4       # mid-wall radius of the LP tube
 R_HP_RING = (HP_SHAFT[0] + HP_SHAFT[1]) / 4
 LP_HALF_WALL = (LP_SHAFT[0] - LP_SHAFT[1]) / 4
@@ -102,7 +102,7 @@ RING_A = (0.40, 0.06)
 RING_D = (0.30, 0.03)
 RING_LP = (0.05, LP_SHAFT[0] / 2 - LP_SHAFT[1] / 2)
 RING_HP = (0.05, HP_SHAFT[0] / 2 - HP_SHAFT[1] / 2)
-SPOKE_D = {"fan_case": 0.05, "lpt_case": 0.05, "lp": 0.03, "hp": 0.04}   # round rods
+SPOKE_D = {"fan_case": 0.15, "lpt_case": 0.10, "lp": 0.03, "hp": 0.04}   # round rods
 
 
 # ------------------------------------------------------------------------------ the mesh

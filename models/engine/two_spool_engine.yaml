@@ -43,8 +43,8 @@ elements:
   - {type: timoshenko_beam, name: ring_lpt_case, cells: {file: two_spool_engine.msh, cell_type: line, cell_set: ring_lpt_case}, material: nickel, width: 0.3, height: 0.03, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
   - {type: timoshenko_beam, name: ring_lp, cells: {file: two_spool_engine.msh, cell_type: line, cell_set: ring_lp}, material: steel, width: 0.05, height: 0.015, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
   - {type: timoshenko_beam, name: ring_hp, cells: {file: two_spool_engine.msh, cell_type: line, cell_set: ring_hp}, material: nickel, width: 0.05, height: 0.035, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
-  - {type: timoshenko_beam, name: spokes_fan_case, cells: {file: two_spool_engine.msh, cell_type: line, cell_set: spokes_fan_case}, material: titanium, outer_diameter: 0.05, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
-  - {type: timoshenko_beam, name: spokes_lpt_case, cells: {file: two_spool_engine.msh, cell_type: line, cell_set: spokes_lpt_case}, material: nickel, outer_diameter: 0.05, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
+  - {type: timoshenko_beam, name: spokes_fan_case, cells: {file: two_spool_engine.msh, cell_type: line, cell_set: spokes_fan_case}, material: titanium, outer_diameter: 0.15, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
+  - {type: timoshenko_beam, name: spokes_lpt_case, cells: {file: two_spool_engine.msh, cell_type: line, cell_set: spokes_lpt_case}, material: nickel, outer_diameter: 0.1, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
   - {type: timoshenko_beam, name: spokes_lp, cells: {file: two_spool_engine.msh, cell_type: line, cell_set: spokes_lp}, material: steel, outer_diameter: 0.03, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
   - {type: timoshenko_beam, name: spokes_hp, cells: {file: two_spool_engine.msh, cell_type: line, cell_set: spokes_hp}, material: nickel, outer_diameter: 0.04, orientation: [1.0, 0.0, 0.0], alpha: 2.0}
   # rigid discs: fan without the lost blade, LP turbine, HP compressor, HP turbine
@@ -86,7 +86,7 @@ elements:
     k_c: 1.0e10                 # N/m per metre of circumference
     epsilon: 3e-05            # m: 1 % of the gap
     mu: 0.1
-  # contact C: LP shaft tube inside the HP shaft tube (both spinning), gap 1 mm
+  # contact C: LP shaft tube inside the HP shaft tube (both spinning), gap 0.5 mm
   - type: flexible_ring_contact
     name: contact_C
     spool: lp
@@ -95,10 +95,10 @@ elements:
     inner: [540, 541, 542, 543, 544, 545, 546, 547, 548, 549, 550, 551, 552, 553, 554, 555, 556, 557, 558, 559, 560, 561, 562, 563, 564, 565, 566, 567, 568, 569, 570, 571, 572, 573, 574, 575, 576, 577, 578, 579, 580, 581, 582, 583, 584, 585, 586, 587, 588, 589, 590, 591, 592, 593, 594, 595, 596, 597, 598, 599, 600, 601, 602, 603]
     outer: [604, 605, 606, 607, 608, 609, 610, 611, 612, 613, 614, 615, 616, 617, 618, 619, 620, 621, 622, 623, 624, 625, 626, 627, 628, 629, 630, 631, 632, 633, 634, 635, 636, 637, 638, 639, 640, 641, 642, 643, 644, 645, 646, 647, 648, 649, 650, 651, 652, 653, 654, 655, 656, 657, 658, 659, 660, 661, 662, 663, 664, 665, 666, 667]
     points: 1024
-    offset: 0.029          # m: half walls 0.025 + land 0.004
+    offset: 0.0295          # m: half walls 0.025 + land 0.0045
     law: smooth_linear
     k_c: 1.0e10                 # N/m per metre of circumference
-    epsilon: 1e-05            # m: 1 % of the gap
+    epsilon: 5e-06            # m: 1 % of the gap
     mu: 0.1
   # contact D: LP turbine blade tips on the LPT case ring
   - type: blade_casing_contact
