@@ -140,3 +140,47 @@ class Model:
         if spool is None:
             return 0.0
         return self.spools[spool].speed_ratio
+
+
+# ----------------------------------------------------------------------------- content hash
+
+def _canonical(value):
+    """JSON form of a value ``json`` cannot write itself (the ``default`` hook of
+    :func:`model_hash`): numpy arrays and scalars as lists / numbers, dataclasses (Material,
+    Output, ...) as their class name and compared fields, sets sorted, elements as type,
+    class, name, spool, group and params, anything else by its repr."""
+    from dataclasses import fields as dc_fields, is_dataclass
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, complex):
+        return [value.real, value.imag]
+    if is_dataclass(value) and not isinstance(value, type):
+        return {"__class__": type(value).__name__,
+                **{f.name: getattr(value, f.name) for f in dc_fields(value) if f.compare}}
+    if isinstance(value, (set, frozenset)):
+        return sorted(value, key=repr)
+    if hasattr(value, "params") and hasattr(value, "type_name"):  # an element
+        return {"type": value.type_name or type(value).__name__, "class": type(value).__name__,
+                "name": value.name, "spool": value.spool, "group": value.group,
+                "params": value.params}
+    return repr(value)
+
+
+def model_hash(model: Model) -> str:
+    """A stable content hash of ``model``: the hex SHA-256 of a canonical JSON of its nodes,
+    materials, elements (type, name, spool, params), spools, constraints, excitation, outputs,
+    speeds, analysis and modal damping. Independent of the file it came from, its description
+    and of dict order; equal for two loads of the same model, different after any change of a
+    value that enters the equations (e.g. a ``--set`` override). Results record it so that a
+    result is not used with another model."""
+    import hashlib
+    import json
+    doc = {f: getattr(model, f) for f in (
+        "materials", "elements", "spools", "constraints", "unbalances", "forces",
+        "gravity", "outputs", "reference_speed", "speed_range", "analysis", "modal_damping")}
+    doc["nodes"] = [(int(i), n.xyz) for i, n in sorted(model.nodes.items())]
+    # floats are written by their shortest round-trip repr (exact); NaN/inf as NaN/Infinity
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"), default=_canonical)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()

@@ -9,8 +9,9 @@ rather than reported again.
 """
 from __future__ import annotations
 
-import copy
 import difflib
+import gc
+from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -25,7 +26,7 @@ from ..model import (DOF_NAMES, Material, ModalDamping, ModalRatio, Model, Nodal
 from .mesh import MeshError, read_mesh
 from .overrides import apply_overrides, parse_override
 from .units import describe
-from .values import ValueReader, _a, _hint, _ranges
+from .values import MAX_COUNT, ValueReader, _a, _hint, _ranges
 from .yamlnodes import INVALID, LocatedProblem, Locator, compose_located, format_path
 
 TOP_KEYS = ("name", "description", "reference_speed", "speed_range", "materials", "nodes",
@@ -219,7 +220,7 @@ class _Reader(ValueReader):
             self.bad_materials.add(name)  # until proven good
             with self.guard(p):
                 conv = self.fields(p, entry, MATERIAL_FIELDS, f"material {name!r}")
-                if conv is None or any(v is INVALID for v in conv.values()):
+                if conv is None or INVALID in conv.values():
                     continue
                 if conv["nu"] is None and conv["G"] is None:
                     self.error(p, f"material {name!r} needs nu or G (or both)")
@@ -278,17 +279,26 @@ class _Reader(ValueReader):
                 self.mesh_nodes(sub, entry["mesh"])
         conv = self.fields(p, entry, NODE_FIELDS, "a node entry",
                            extra=("line", "mesh"))
-        if conv is None or any(v is INVALID for v in conv.values()):
+        if conv is None or INVALID in conv.values():
+            return False
+        if not self.node_ids_in_range(p + ("id",), conv["id"]):
             return False
         return self.add_nodes(p, [conv["id"]], [(conv["x"], conv["y"], conv["z"])])
 
     def line_nodes(self, p, value) -> bool:
         conv = self.fields(p, value, LINE_FIELDS, "a line of nodes")
-        if conv is None or any(v is INVALID for v in conv.values()):
+        if conv is None or INVALID in conv.values():
             return False
         n = conv["count"]
         if n < 2:
             self.error(p + ("count",), f"expected a count >= 2, found {n}")
+            return False
+        if n > MAX_COUNT:
+            self.error(p + ("count",), f"expected a count of at most {MAX_COUNT} nodes per line "
+                       f"(the limit of generated nodes), found {n}; import large meshes from a "
+                       "mesh file")
+            return False
+        if not self.node_ids_in_range(p + ("first_id",), conv["first_id"], n):
             return False
         xyz = np.linspace(conv["start"], conv["end"], n)
         return self.add_nodes(p, [conv["first_id"] + k for k in range(n)],
@@ -296,7 +306,7 @@ class _Reader(ValueReader):
 
     def mesh_nodes(self, p, value) -> bool:
         conv = self.fields(p, value, MESH_FIELDS, "a mesh import")
-        if conv is None or any(v is INVALID for v in conv.values()):
+        if conv is None or INVALID in conv.values():
             return False
         file = self.resolve(conv["file"])
         try:
@@ -306,6 +316,8 @@ class _Reader(ValueReader):
             self.bad_meshes.add(file)
             return False
         first = conv["first_id"]
+        if not self.node_ids_in_range(p + ("first_id",), first, max(len(mesh.points), 1)):
+            return False
         ok = self.add_nodes(p, [first + k for k in range(len(mesh.points))],
                             [tuple(float(c) for c in row) for row in mesh.points])
         if file in self.meshes:
@@ -413,13 +425,14 @@ class _Reader(ValueReader):
         spool = conv.get("spool")
         if isinstance(spool, str):
             conv["spool"] = self.spool_ref(p + ("spool",), spool)
-        if broken or node_lists is INVALID or any(v is INVALID for v in conv.values()):
+        if broken or node_lists is INVALID or INVALID in conv.values():
             return []
         params = {k: v for k, v in conv.items() if k not in COMMON_FIELDS}
         name = conv.get("name")
         out, seen = [], set()
+        shared = len(node_lists) > 1  # one entry, several elements: no shared lists
         for sub, nodes in enumerate(node_lists):
-            ps = {k: _copy_value(v) for k, v in params.items()}
+            ps = {k: _copy_value(v) for k, v in params.items()} if shared else dict(params)
             if nodes is not None:
                 ps["nodes"] = list(nodes)
             issues = self.cross_check(cls, ps)
@@ -449,8 +462,12 @@ class _Reader(ValueReader):
 
     def cross_check(self, cls, params) -> list[tuple[str, str]]:
         try:
-            issues = cls.cross_check(params) or []
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                issues = cls.cross_check(params) or []
             return [(str(k) if k is not None else "", str(m)) for k, m in issues]
+        except ArithmeticError as exc:  # an input value overflows the element's checks
+            return [("", f"its values are out of the numeric range ({type(exc).__name__} in "
+                         f"{cls.__name__}.cross_check: {exc})")]
         except Exception as exc:
             raise RuntimeError(f"{cls.__name__}.cross_check failed: {type(exc).__name__}: "
                                f"{exc}") from exc
@@ -473,11 +490,15 @@ class _Reader(ValueReader):
         """Consecutive node pairs of ``chain: {first, last}`` or ``chain: [ids]``."""
         if isinstance(value, dict):
             conv = self.fields(p, value, CHAIN_FIELDS, "a chain: {first, last}")
-            if any(v is INVALID for v in conv.values()):
+            if INVALID in conv.values():
                 return INVALID
             first, last = conv["first"], conv["last"]
             if first == last:
                 self.error(p, f"a chain needs first != last, found {first} twice")
+                return INVALID
+            if abs(last - first) + 1 > MAX_COUNT:
+                self.error(p, f"a chain of at most {MAX_COUNT} nodes (the limit of generated "
+                              f"elements), found {abs(last - first) + 1} from {first} to {last}")
                 return INVALID
             step = 1 if last > first else -1
             ids = list(range(first, last + step, step))
@@ -502,7 +523,7 @@ class _Reader(ValueReader):
     def cells(self, p, value, node_field: Field):
         """Node tuples of the cells of a mesh imported under nodes:."""
         conv = self.fields(p, value, CELLS_FIELDS, "cells: {file, cell_type, cell_set}")
-        if conv is None or any(v is INVALID for v in conv.values()):
+        if conv is None or INVALID in conv.values():
             return INVALID
         file = self.resolve(conv["file"])
         if file in self.bad_meshes:
@@ -530,13 +551,25 @@ class _Reader(ValueReader):
                 return INVALID
             rows = mesh.cell_sets[cset].get(ctype)
             if rows is None or not rows.size:
+                kinds = ", ".join(mesh.cell_sets[cset]) or "none"
                 self.error(p + ("cell_set",), f"cell set {cset!r} of {conv['file']!r} has no "
-                           f"{ctype!r} cells (it has: {', '.join(mesh.cell_sets[cset]) or 'none'})")
+                           f"{ctype!r} cells (it has: {kinds})")
+                return INVALID
+            if rows.min() < 0 or rows.max() >= len(data):
+                self.error(p + ("cell_set",), f"cell set {cset!r} of {conv['file']!r} refers "
+                           f"to {ctype!r} cell {int(rows.max())}, the mesh has {len(data)}")
                 return INVALID
             data = data[rows]
         if node_field.length is not None and data.shape[1] != node_field.length:
             self.error(p + ("cell_type",), f"{ctype!r} cells have {data.shape[1]} nodes; this "
                        f"element type connects {node_field.length}")
+            return INVALID
+        bad = (data < 0) | (data >= len(mesh.points))
+        if bad.any():
+            row = int(np.argwhere(bad)[0][0])
+            self.error(p + ("file",), f"mesh file {conv['file']!r}: {ctype!r} cell {row} "
+                       f"refers to point {int(data[bad][0])}, the mesh has points 0 .. "
+                       f"{len(mesh.points) - 1}")
             return INVALID
         return [tuple(int(first + c) for c in row) for row in data]
 
@@ -579,7 +612,15 @@ class _Reader(ValueReader):
         for el, p, entry, expanded in self.built:
             with self.guard(p):
                 try:
-                    issues = list(el.check(ctx) or [])
+                    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                        issues = list(el.check(ctx) or [])
+                except ArithmeticError as exc:  # an input value overflows the element's checks
+                    prefix = f"element {el.name!r}: " if expanded else ""
+                    self.error(p, f"{prefix}its values are out of the numeric range "
+                                  f"({type(exc).__name__} in {type(el).__name__}.check: {exc}); "
+                                  "check the magnitudes of its sizes, coordinates and "
+                                  "coefficients")
+                    continue
                 except Exception as exc:
                     raise RuntimeError(f"{type(el).__name__}.check failed: "
                                        f"{type(exc).__name__}: {exc}") from exc
@@ -649,7 +690,7 @@ class _Reader(ValueReader):
                         continue
                     if key == "unbalance":
                         self.unbalance(p + (i,), conv)
-                    elif not any(v is INVALID for v in conv.values()):
+                    elif not INVALID in conv.values():
                         self.model.forces.append(NodalForce(conv["node"], conv["dof"],
                                                             conv["value"]))
         g = value.get("gravity")
@@ -676,7 +717,7 @@ class _Reader(ValueReader):
                 return
         elif spool is not INVALID:
             spool = self.spool_ref(p + ("spool",), spool)
-        if spool is INVALID or any(v is INVALID for v in conv.values()):
+        if spool is INVALID or INVALID in conv.values():
             return
         self.model.unbalances.append(Unbalance(conv["node"], spool, conv["me"], conv["phase"]))
 
@@ -685,7 +726,7 @@ class _Reader(ValueReader):
             p = path + (name,)
             with self.guard(p):
                 conv = self.fields(p, entry, OUTPUT_FIELDS, f"output {name!r}")
-                if conv is None or any(v is INVALID for v in conv.values()):
+                if conv is None or INVALID in conv.values():
                     continue
                 dofs = tuple(conv["dofs"])
                 if len(dofs) != 1 and dofs not in _OUTPUT_PAIRS:
@@ -751,7 +792,7 @@ class _Reader(ValueReader):
     def modal_ratio(self, p, entry):
         conv = self.fields(p, entry, MODAL_RATIO_FIELDS, "a modal damping ratio: frequency or "
                            "mode, ratio")
-        if conv is None or any(v is INVALID for v in conv.values()):
+        if conv is None or INVALID in conv.values():
             return INVALID
         given = [k for k in ("frequency", "mode") if conv[k] is not None]
         if len(given) != 1:
@@ -790,6 +831,11 @@ def _read_source(path_or_text, text) -> tuple[str, str, Path, str | None, str]:
     if text is not None:
         if not isinstance(text, str):
             raise ModelError(Problem(f"text= must be a string, found {type(text).__name__}"))
+        if len(text) > max_model_bytes():
+            raise ModelError(Problem(f"the model text has {len(text)} characters, more than the "
+                                     f"limit of {max_model_bytes()} (WINDMILL_MAX_MODEL_BYTES); "
+                                     "put large meshes in a mesh file",
+                                     file=str(path_or_text) if path_or_text else None))
         if path_or_text is None:
             return text, "<string>", Path.cwd(), None, "model"
         p = Path(path_or_text)
@@ -807,18 +853,50 @@ def _read_source(path_or_text, text) -> tuple[str, str, Path, str | None, str]:
                 f"cannot read the model: {why}{hint}; shipped models: "
                 f"{', '.join(names) or 'none'}", file=str(p)))
         p = shipped
+    return read_text_file(p, "the model"), str(p), p.parent, str(p), p.stem
+
+
+#: largest YAML input file [bytes] (environment variable WINDMILL_MAX_MODEL_BYTES overrides):
+#: ~270 000 explicit elements, ~3 GB while loading; mesh files are not limited by it
+MAX_MODEL_BYTES = 32 * 2**20
+
+
+def max_model_bytes() -> int:
+    """The stated YAML size limit: :data:`MAX_MODEL_BYTES` or WINDMILL_MAX_MODEL_BYTES."""
+    import os
+    text = os.environ.get("WINDMILL_MAX_MODEL_BYTES")
     try:
+        return int(float(text)) if text else MAX_MODEL_BYTES
+    except ValueError:
+        return MAX_MODEL_BYTES
+
+
+def read_text_file(path, what: str = "the file") -> str:
+    """The UTF-8 text of ``path`` (a BOM is dropped); a ModelError naming the file (and the line
+    of the first byte that is not UTF-8) if it cannot be read or decoded. For every YAML input
+    file (models, updating parameter files)."""
+    p = Path(path)
+    limit = max_model_bytes()
+    try:
+        size = p.stat().st_size
+        if size > limit:
+            raise ModelError(LocatedProblem(
+                f"{what} is {size} bytes, more than the limit of {limit} bytes "
+                f"(WINDMILL_MAX_MODEL_BYTES); a YAML value costs ~1 kB of memory when loading: "
+                "put large meshes in a mesh file (nodes: - mesh: {file: ...}, elements: - "
+                "cells: {...})", file=str(p)))
         data = p.read_bytes()
     except OSError as exc:
-        raise ModelError(LocatedProblem(f"cannot read the model: {exc.strerror or exc}",
+        raise ModelError(LocatedProblem(f"cannot read {what}: {exc.strerror or exc}",
                                         file=str(p))) from None
     try:
-        src = data.decode("utf-8-sig")
+        return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         line = data[:exc.start].count(b"\n") + 1
+        column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
         raise ModelError(Problem(f"the file is not UTF-8 text ({exc.reason} at byte "
-                                 f"{exc.start})", file=str(p), line=line, column=1)) from None
-    return src, str(p), p.parent, str(p), p.stem
+                                 f"{exc.start}); save it as UTF-8", file=str(p), line=line,
+                                 column=column)) from None
 
 
 def load_model(path_or_text=None, overrides=None, *, text: str | None = None) -> Model:
@@ -847,6 +925,25 @@ def load_model(path_or_text=None, overrides=None, *, text: str | None = None) ->
     >>> sorted(m.nodes)
     [1]
     """
+    with _gc_paused():
+        return _load_model(path_or_text, overrides, text)
+
+
+@contextmanager
+def _gc_paused():
+    """Pause Python's cyclic garbage collector: a large model is millions of small objects,
+    and the collections their allocation triggers made loading superlinear (a 100 000-element
+    YAML: 12 s of 14 s composing were collections). The loader makes no reference cycles."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
+def _load_model(path_or_text, overrides, text) -> Model:
     src, label, base_dir, source, stem = _read_source(path_or_text, text)
     reader = None
     try:
@@ -876,7 +973,7 @@ def load_model(path_or_text=None, overrides=None, *, text: str | None = None) ->
     if not (isinstance(tree, dict) and isinstance(tree.get("name"), str)):
         model.name = stem
     model.source = source
-    model.raw = copy.deepcopy(tree)
+    model.raw = tree  # built fresh by the converter: nothing else refers to it
     if isinstance(tree, dict) and isinstance(tree.get("description"), str):
         model.description = tree["description"]
     model.locate = _locator_function(locator)
@@ -905,4 +1002,4 @@ def _locator_function(locator: Locator):
     return _Locate(locator)
 
 
-__all__ = ["load_model", "apply_overrides", "shipped_models", "TOP_KEYS"]
+__all__ = ["load_model", "apply_overrides", "shipped_models", "read_text_file", "TOP_KEYS"]

@@ -51,6 +51,10 @@ def read_mesh(path: str | Path) -> MeshData:
         raise MeshError(f"mesh file {str(path)!r}: points of shape {pts.shape} (expected "
                         "(n, 1..3))")
     pts = np.hstack([pts, np.zeros((len(pts), 3 - pts.shape[1]))])
+    if not np.isfinite(pts).all():
+        row = int(np.argwhere(~np.isfinite(pts))[0][0])
+        raise MeshError(f"mesh file {str(path)!r}: point {row} has a non-finite coordinate "
+                        f"{pts[row].tolist()}")
     cells: dict[str, list[np.ndarray]] = {}
     offsets = []                        # first row of each block in its type's concatenation
     for block in mesh.cells:
