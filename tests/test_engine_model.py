@@ -8,7 +8,7 @@
   (LP) pair's split follows the LP speed;
 - ``cells: {cell_set: ...}`` (Gmsh physical groups) selects cells, bad names are located errors;
 - on ``engine_demo`` at the windmill speed one condensed HBM point with contacts A-D all in
-  contact converges (slow: the four contacts' AFT on this loaded machine takes minutes).
+  contact converges (~1 s).
 """
 from __future__ import annotations
 
@@ -123,7 +123,8 @@ def _pairs(model, modes):
 
 def _split(name, ratio, speed, family):
     """Gyroscopic split f_F − f_B [Hz] of the HP bending pair (both modes ≥ 30 % on the HP
-    spool, 80-100 Hz; exactly one) or of the fan pair (lowest pair ≥ 50 % on the LP spool) at ``speed``."""
+    spool, 80-100 Hz; exactly one) or of the fan pair (lowest pair ≥ 50 % on the LP spool)
+    at ``speed``."""
     model = load_model(ENGINE / f"{name}.yaml", overrides=[f"spools.hp.speed_ratio={ratio}"])
     modes = modal(assemble(model), speed, 24, sparse=True)
     pairs = _pairs(model, modes)
