@@ -565,3 +565,96 @@ def _krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=
                            f"{it + 1} restarts, {applied} operator applications (subspace {m}); "
                            "the wanted eigenvalues are probably tightly clustered",
                            where=where)
+
+
+# ============================================================================ checks
+
+def _norm1(A) -> float:
+    """‖A‖₁ (largest absolute column sum) of a sparse or dense matrix."""
+    if sp.issparse(A):
+        return float(abs(A).sum(axis=0).max()) if A.nnz else 0.0
+    return float(np.abs(A).sum(axis=0).max()) if A.size else 0.0
+
+
+def _backward_errors(M, D, K, lam, Q) -> np.ndarray:
+    """Relative residuals (normwise backward errors, Tisseur 2000) of eigenpairs (λ_j, φ_j) of
+    λ²M + λD + K: ‖(λ²M + λD + K)φ‖₁ / ((|λ|²‖M‖₁ + |λ|‖D‖₁ + ‖K‖₁)‖φ‖₁). Round-off level
+    (~1e-15 n) for an exact pair, whatever the conditioning of λ; sparse or dense M, D, K."""
+    lam = np.asarray(lam)
+    if lam.size == 0:
+        return np.zeros(0)
+    R = (M @ Q) * (lam * lam)[None, :] + (D @ Q) * lam[None, :] + K @ Q
+    a = np.abs(lam)
+    den = (a * a * _norm1(M) + a * _norm1(D) + _norm1(K)) * np.abs(Q).sum(0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, np.abs(R).sum(0) / np.where(den > 0, den, 1.0), np.inf)
+
+
+def _negative_count(A, dense_max: int = 1500) -> int | None:
+    """Number of negative eigenvalues of the Hermitian (real symmetric or complex Hermitian)
+    sparse matrix A by Sylvester's law of inertia: A = P L U Pᵀ factorised with symmetric
+    pivoting only (SuperLU, diagonal pivots, fill-reducing ordering of A + Aᵀ), so that
+    U = Δ Lᴴ and the inertia of A is that of diag(U). If SuperLU had to pivot off the diagonal
+    or met a zero pivot: dense Bunch–Kaufman LDLᴴ (scipy.linalg.ldl, eigenvalues of its 1 × 1 /
+    2 × 2 blocks) up to ``dense_max`` rows; else None (undetermined)."""
+    A = sp.csc_matrix(A)
+    n = A.shape[0]
+    try:
+        lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                       options={"SymmetricMode": True})
+        u = lu.U.diagonal()
+        if np.array_equal(lu.perm_r, lu.perm_c) and np.all(np.isfinite(u)) and np.all(u != 0):
+            return int(np.sum(u.real < 0))
+    except RuntimeError:  # exactly singular: let the dense factorisation decide
+        pass
+    if n > dense_max:
+        return None
+    a = A.toarray()
+    herm = np.iscomplexobj(a)
+    _, d, _ = sla.ldl(a, hermitian=herm, check_finite=False)
+    ev = np.linalg.eigvalsh(d) if n else np.zeros(0)  # d block diagonal (1 × 1 and 2 × 2)
+    if np.any(np.abs(ev) <= 1e-14 * max(np.abs(ev).max(initial=0.0), 1e-300)):
+        return None  # singular to working precision: the count is not defined
+    return int(np.sum(ev < 0))
+
+
+def _rayleigh_ritz(M, D, K, lam, Q):
+    """Rayleigh–Ritz refinement of approximate eigenpairs (λ_j, φ_j) of λ²M + λD + K: the
+    quadratic problem projected on V, an orthonormal real basis of span(Re φ_j, Im φ_j),
+    solved dense (:func:`_dense_qep`); each λ_j is replaced by the projected eigenvalue it is
+    assigned to (optimal one-to-one assignment on |Δλ|), φ_j by its Ritz vector. For a
+    symmetric (gyroscopic) problem the eigenvalue error becomes quadratic in the vector error:
+    it resolves the splitting of exactly repeated pairs that an ill-conditioned shift-invert
+    factor (free-free models: K + σ²M nearly singular) leaves at ~1e-7. Returns (λ, Q)."""
+    from scipy.optimize import linear_sum_assignment
+    m = len(lam)
+    if m == 0:
+        return lam, Q
+    B = np.hstack([Q.real, Q.imag])
+    U, sv, _ = np.linalg.svd(B, full_matrices=False)
+    V = U[:, sv > 1e-10 * sv.max()]
+    proj = lambda A: V.T @ (A @ V)
+    lp, qp, _, _, _ = _dense_qep(proj(M), proj(D), proj(K), False)
+    if lp.size < m:
+        return lam, Q
+    cost = np.abs(lam[:, None] - lp[None, :]) / np.maximum(np.abs(lam), 1e-300)[:, None]
+    rows, cols = linear_sum_assignment(cost)
+    out_l, out_q = lam.copy(), Q.copy()
+    out_l[rows] = lp[cols]
+    out_q[:, rows] = V @ qp[:, cols]
+    return out_l, out_q
+
+
+def _local_residuals(M, D, K, lam, Q) -> np.ndarray:
+    """‖(λ²M + λD + K)φ‖ / (|λ|²‖Mφ‖ + |λ|‖Dφ‖ + ‖Kφ‖) per pair: relative to the terms that
+    balance, so (for a well separated symmetric eigenvalue) of the order of its relative
+    error; large for rigid-body pairs, where all terms are round-off."""
+    if len(lam) == 0:
+        return np.zeros(0)
+    MQ, DQ, KQ = M @ Q, D @ Q, K @ Q
+    R = MQ * (lam * lam)[None, :] + DQ * lam[None, :] + KQ
+    a = np.abs(lam)
+    den = (a * a * np.linalg.norm(MQ, axis=0) + a * np.linalg.norm(DQ, axis=0)
+           + np.linalg.norm(KQ, axis=0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, np.linalg.norm(R, axis=0) / np.where(den > 0, den, 1.0), np.inf)

@@ -67,8 +67,10 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.optimize import linear_sum_assignment
 
-from .eigensolvers import (_Eig, _Ops, _Singular, _dense_qep, _factor_general, _krylov_schur,
-                           _massless_static_sparse, one_blas_thread)
+from .eigensolvers import (_Eig, _Ops, _Singular, _backward_errors, _dense_qep,
+                           _factor_general, _krylov_schur, _local_residuals,
+                           _massless_static_sparse, _negative_count, _norm1, _rayleigh_ritz,
+                           one_blas_thread)
 from .errors import ConvergenceError
 from .results import FRF, Campbell, Modes, UnbalanceResponse
 
@@ -76,6 +78,11 @@ DENSE_MAX_DOFS = 600  # modal / FRF: dense QZ up to this many DOFs, sparse above
 CAMPBELL_DENSE_MAX_DOFS = 150  # Campbell: one solve per speed (+ refinements), so lower
 _CLUSTER_RTOL = 1e-8
 _REAL_RTOL = 1e-10  # |Im λ| ≤ this · |λ|: a real (overdamped) eigenvalue
+BACKWARD_ERROR_TOL = 1e-8  # largest accepted relative residual of a returned eigenpair: a
+                           # converged pair has ~1e-15 – 1e-12 (measured on the shipped
+                           # models), an unconverged or spurious one 1e-6 and more
+SPARSE_FALLBACK_DENSE_MAX_DOFS = 2000  # an unverifiable sparse solution is redone dense up to
+                                       # here (2000 DOFs: a 4000 × 4000 eig, ~10 s), else an error
 _KINDS = ("receptance", "mobility", "accelerance")
 
 
@@ -160,6 +167,7 @@ class _Solver:
         self.band = bool(band)  # band LU (eigensolvers._factor) for the shift-invert factors
         self._parts = None  # sub-solvers of uncoupled components (see eig)
         self._comps = None
+        self._scale = None  # spectral_scale of a speed-independent system
 
     def components(self, speed: float = 0.0):
         """Index arrays of the uncoupled parts of the system (connected components of the
@@ -195,9 +203,7 @@ class _Solver:
         if len(comps) > 1:
             return self._eig_parts(speed, n_want, want_left, v0, comps)
         if not self.sparse:
-            M, D, K = (A.toarray() for A in self.ops.matrices(speed))
-            lam, Q, U, wref, _ = _dense_qep(M, D, K, want_left)
-            return _Eig(lam, Q, U, wref, "dense")
+            return self._eig_dense(speed, n_want, want_left)
         e = self._eig_sparse(speed, n_want, v0)
         if want_left:
             e.U = self.left_vectors(speed, e.lam)
@@ -224,32 +230,190 @@ class _Solver:
         return _Eig(np.concatenate(lams), np.hstack(Qs), np.hstack(Us) if want_left else None,
                     wref, "sparse" if "sparse" in methods else "dense")
 
+    def _eig_dense(self, speed, n_want, want_left=False) -> _Eig:
+        """All finite eigenpairs by the dense solver; the lowest 2·n_want + 4 (all if
+        n_want = 0) checked by their backward errors (:meth:`_check_residuals`)."""
+        Ms, Ds, Ks = self.ops.matrices(speed)
+        lam, Q, U, wref, _ = _dense_qep(Ms.toarray(), Ds.toarray(), Ks.toarray(), want_left)
+        low = np.argsort(np.abs(lam), kind="stable")
+        if n_want:
+            low = low[:2 * n_want + 4]
+        self._check_residuals(speed, (Ms, Ds, Ks), lam[low], Q[:, low], "dense")
+        return _Eig(lam, Q, U, wref, "dense")
+
+    def _check_residuals(self, speed, mats, lam, Q, method):
+        """ConvergenceError if an eigenpair's relative residual (normwise backward error,
+        eigensolvers._backward_errors) exceeds :data:`BACKWARD_ERROR_TOL`; returns them."""
+        be = _backward_errors(*mats, lam, Q)
+        bad = ~(be <= BACKWARD_ERROR_TOL)
+        if bad.any():
+            j = int(np.argmax(np.where(np.isfinite(be), be, np.inf)))
+            raise ConvergenceError(
+                f"{method} eigen-solution failed its residual check: {int(bad.sum())} of "
+                f"{len(be)} eigenpairs have relative residuals above {BACKWARD_ERROR_TOL:g} "
+                f"(worst {be[j]:.2e} at {abs(lam[j].imag) / (2 * np.pi):.6g} Hz)",
+                where=f"modal at speed {speed:g} rad/s")
+        return be
+
+    def spectral_scale(self, speed: float) -> float:
+        """ω_s = sqrt(max K_ii / M_ii) [rad/s] over the DOFs with mass: the order of the top
+        of the FE spectrum, the scale of the dense solver's rigid-body test (rigid-body
+        eigenvalues come out at ~sqrt(ε) ω_s whatever the solver)."""
+        if self._scale is not None and not self.system.speed_dependent:
+            return self._scale
+        pat, dm, _, dk = self.ops.parts(speed)
+        m = pat.csc(dm).diagonal().real
+        k = np.abs(pat.csc(dk).diagonal())
+        w2 = k[m > 0] / m[m > 0]
+        self._scale = float(np.sqrt(w2.max())) if w2.size and w2.max() > 0 else 0.0
+        return self._scale
+
     def _eig_sparse(self, speed, n_want, v0=None) -> _Eig:
+        """Shift-invert Krylov–Schur solve, then verified (:meth:`_verify`): relative
+        residuals and completeness of the window. A failed check is retried once (twice the
+        subspace, a fresh start, the shift re-chosen); where the completeness check is not
+        exact (damping, circulatory stiffness) two solves that agree on the window pass.
+        Otherwise: solved dense with a warning (up to :data:`SPARSE_FALLBACK_DENSE_MAX_DOFS`),
+        else ConvergenceError."""
         N = 2 * self.n
-        kmax = N
-        k = min(2 * n_want + 4, kmax)
+        k = min(2 * n_want + 4, N)
         if 2 * k >= N:
             # more than half of the spectrum wanted: the dense solver is cheaper and robust
-            M, D, K = (A.toarray() for A in self.ops.matrices(speed))
-            lam, Q, _, wref, _ = _dense_qep(M, D, K, False)
-            return _Eig(lam, Q, None, wref, "dense")
+            return self._eig_dense(speed, n_want)
+        e = self._eig_krylov(speed, n_want, k, v0)
+        why, exact = self._verify(speed, e, n_want)
+        if why is None:
+            return e
+        if self.user_sigma is None:
+            self.sigma, self.omega0 = -1.0, None
+        e2 = self._eig_krylov(speed, n_want, min(2 * k, N), None)
+        why2, exact2 = self._verify(speed, e2, n_want)
+        if why2 is None or (not exact2 and why2.startswith("window")
+                            and _same_window(e, e2, n_want, self.rigid_tol)):
+            return e2
+        where = f"modal at speed {speed:g} rad/s"
+        if self.n <= SPARSE_FALLBACK_DENSE_MAX_DOFS:
+            warnings.warn(f"{where}: the sparse eigen-solution failed its check ({why2}); "
+                          "solved with the dense solver instead", RuntimeWarning, stacklevel=4)
+            return self._eig_dense(speed, n_want)
+        raise ConvergenceError(f"the sparse eigen-solution failed its check ({why2}); "
+                               f"{self.n} DOFs is too many for the dense solver; try another "
+                               "shift (sigma=) or fewer modes", where=where)
+
+    def _verify(self, speed, e: _Eig, n_want) -> tuple[str | None, bool]:
+        """(None if the sparse solution ``e`` passes, else why not; whether the completeness
+        count is exact).
+
+        * residuals: every eigenpair's relative residual ≤ :data:`BACKWARD_ERROR_TOL`;
+        * completeness ("window"): the number of eigenvalues iω with μ_lo < ω < μ_hi of the
+          conservative part (M, K_s = (K + Kᵀ)/2, D_s = (D − Dᵀ)/2) is the number of negative
+          eigenvalues of the Hermitian Q(μ) = K_s + iμ D_s − μ² M at μ_hi minus that at μ_lo
+          (Sylvester's law of inertia, eigensolvers._negative_count; every crossing of a
+          conservative gyroscopic system with K_s ⪰ 0 is downward:
+          x^H Q'(ω) x = −(ω² x^H M x + x^H K_s x)/ω < 0), compared with the found oscillating
+          eigenvalues with μ_lo < |λ| < μ_hi. μ_hi lies in the widest gap between the top of
+          the wanted window and the last eigenvalue found, μ_lo between the rigid-body
+          threshold and the lowest flexible eigenvalue (0 without rigid-body modes). Exact
+          for an undamped system (D skew, K symmetric); with damping or circulatory
+          stiffness it checks the nearby conservative problem (hence the second solve of
+          :meth:`_eig_sparse` before a mismatch counts)."""
+        Ms, Ds, Ks = self.ops.matrices(speed)
+        lam, Q = e.lam, e.Q
+        be = _backward_errors(Ms, Ds, Ks, lam, Q)
+        if not np.all(be <= BACKWARD_ERROR_TOL):
+            fin = be[np.isfinite(be)]
+            return (f"relative residuals up to {fin.max():.1e}" if fin.size
+                    else "non-finite eigenpairs"), True
+        if not n_want or isinstance(self.sigma, complex):
+            return None, True
+        Ksym = (Ks + Ks.T) * 0.5
+        Dskew = (Ds - Ds.T) * 0.5
+        nK, nD = _norm1(Ks), _norm1(Ds)
+        exact = (_norm1(Ks - Ksym) <= 1e-12 * nK and _norm1(Ds - Dskew) <= 1e-12 * max(nD, 1e-300)
+                 and _norm1(Ms - Ms.T) <= 1e-12 * _norm1(Ms))
+        a = np.abs(lam)
+        thr = self.rigid_tol * e.omega_ref
+        osc = (a >= thr) & (lam.imag > _REAL_RTOL * a)
+        fa = np.sort(a[osc])
+        if fa.size == 0:
+            return None, exact
+        top = fa[min(n_want, fa.size) - 1]
+        above = fa[fa >= top]
+        if above.size >= 2:
+            # the widest relative gap from the top of the window to the last found value
+            g = int(np.argmax(above[1:] / above[:-1]))
+            if above[g + 1] <= above[g] * (1 + 1e-6):
+                mu_hi = top * (1 + 1e-6)
+                top_cut = top
+            else:
+                mu_hi = float(np.sqrt(above[g] * above[g + 1]))
+                top_cut = above[g]
+        else:
+            mu_hi, top_cut = top * (1 + 1e-6), top
+        mu_lo = float(np.sqrt(thr * fa[0])) if np.any(a < thr) else 0.0
+        complex_q = Dskew.nnz and _norm1(Dskew) > 0
+
+        def negatives(mu):
+            if mu == 0.0:
+                A = Ksym
+            elif complex_q:
+                A = Ksym.astype(complex) + (1j * mu) * Dskew - (mu * mu) * Ms
+            else:
+                A = Ksym - (mu * mu) * Ms
+            return _negative_count(A)
+
+        n_lo, n_hi = negatives(mu_lo), negatives(mu_hi)
+        if n_lo is None or n_hi is None:
+            return None, exact  # undetermined (singular shifted matrix): residuals only
+        found = int(np.sum(osc & (a > mu_lo) & (a <= top_cut)))
+        if n_hi - n_lo != found:
+            return (f"window: {found} eigenvalues found between {mu_lo / (2 * np.pi):.4g} and "
+                    f"{mu_hi / (2 * np.pi):.4g} Hz, where the inertia count of the "
+                    f"{'' if exact else 'nearby '}conservative problem gives {n_hi - n_lo}"), exact
+        return None, exact
+
+    def _refine(self, speed, lam, Q):
+        """Rayleigh–Ritz refinement of the Krylov pairs (eigensolvers._rayleigh_ritz), kept
+        pair by pair where it lowers the local residual (eigensolvers._local_residuals)."""
+        mats = self.ops.matrices(speed)
+        lr, Qr = _rayleigh_ritz(*mats, lam, Q)
+        better = _local_residuals(*mats, lr, Qr) < _local_residuals(*mats, lam, Q)
+        return np.where(better, lr, lam), np.where(better[None, :], Qr, Q)
+
+    def _eig_krylov(self, speed, n_want, k, v0=None) -> _Eig:
+        """Eigenpairs nearest the shift, the subspace grown until at least ``n_want``
+        flexible oscillating ones are among them; σ adapted once (see module doc)."""
+        N = 2 * self.n
+        kmax = N
         adapted = False
         while True:
             lam, Q = self._arnoldi(speed, self.sigma, k, v0)
-            wref = max(float(np.abs(lam).max()) if lam.size else 0.0, abs(self.sigma))
+            wref = max(float(np.abs(lam).max()) if lam.size else 0.0, abs(self.sigma),
+                       self.spectral_scale(speed))
             rigid = np.abs(lam) < self.rigid_tol * wref
             flex = lam[~rigid]
             if self.user_sigma is None and flex.size and not adapted:
                 # re-shift once if σ is far too small for a free-free system (rigid-body
-                # modes dominate the factor) or too large for the lowest modes to come first
+                # modes dominate the factor) or too large for the lowest modes to come first.
+                # With rigid-body modes σ = −0.3 |λ₁|: K + σ²M is singular at σ = 0, its
+                # condition ~ (ω_s/σ)² limits the accuracy (measured on the free-free
+                # rig_shaft_collets_reference: 3e-8 relative at −0.05 |λ₁|, 2e-9 at −0.3 |λ₁|),
+                # and σ² ≪ |λ₁|² still orders the modes by |λ| (|λ − σ|² = |λ|² + σ² − 2σRe λ)
+                # A floor 1e-4 ω_s (ω_s: spectral_scale) keeps that condition ≤ ~1e8 when a
+                # mode comes near 0 (the nutation of a free rotor at speed: 0.3 Hz in a
+                # free-free shaft at 500 rad/s, found anyway since it is nearest σ).
                 l1 = float(np.abs(flex).min())
                 s = abs(self.sigma)
-                if l1 > 0 and ((rigid.any() and s < 0.01 * l1) or s > 0.5 * l1):
-                    self.sigma = -0.05 * l1
+                if l1 > 0 and ((rigid.any() and s < 0.1 * l1) or s > 0.5 * l1):
+                    if rigid.any():
+                        self.sigma = -max(0.3 * l1, 1e-4 * self.spectral_scale(speed))
+                    else:
+                        self.sigma = -0.05 * l1
                     adapted = True
                     continue
             n_cplx = int(np.sum(flex.imag > _REAL_RTOL * np.abs(flex)))
             if n_cplx >= n_want or k >= kmax:
+                lam, Q = self._refine(speed, lam, Q)
                 return _Eig(lam, Q, None, wref, "sparse", self.sigma)
             k = min(2 * k, kmax)
 
@@ -373,7 +537,7 @@ class _Solver:
         lam = sigma + 1.0 / theta
         big = np.abs(lam) > w0
         Q = np.where(big[None, :], w0 * Z[n:] / np.where(big, lam, 1.0)[None, :], Z[:n])
-        wref = max(float(np.abs(lam).max()), abs(self.sigma))
+        wref = max(float(np.abs(lam).max()), abs(self.sigma), self.spectral_scale(speed))
         return _Eig(lam, Q, None, wref, "sparse")
 
     def left_vectors(self, speed: float, lam: np.ndarray) -> np.ndarray:
@@ -496,6 +660,21 @@ def _clusters(lam, rtol=_CLUSTER_RTOL):
             cur = [j]
     groups.append(np.sort(cur))
     return groups
+
+
+def _same_window(e1: _Eig, e2: _Eig, n_want: int, rigid_tol: float) -> bool:
+    """True if two eigen-solutions hold the same ``n_want`` lowest oscillating eigenvalues
+    (relative 1e-8: far above the solver's accuracy, far below any physical distinction)."""
+    def window(e):
+        a = np.abs(e.lam)
+        osc = (a >= rigid_tol * e.omega_ref) & (e.lam.imag > _REAL_RTOL * a)
+        lam = e.lam[osc]
+        return lam[np.argsort(np.abs(lam), kind="stable")][:n_want]
+    w1, w2 = window(e1), window(e2)
+    if len(w1) != len(w2):
+        return False
+    w1, w2 = np.sort_complex(w1), np.sort_complex(w2)
+    return bool(np.all(np.abs(w1 - w2) <= 1e-8 * np.abs(w2)))
 
 
 def _normalise(Q, trans):
