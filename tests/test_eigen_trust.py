@@ -290,7 +290,6 @@ def test_a_wrong_eigenpair_is_detected(monkeypatch):
         return lam * (1 + 1e-4), Q
 
     monkeypatch.setattr(linear._Solver, "_arnoldi", bad)
-    monkeypatch.setattr(linear._Solver, "_refine", lambda self, speed, lam, Q: (lam, Q))
     monkeypatch.setattr(linear, "SPARSE_FALLBACK_DENSE_MAX_DOFS", 100)
     with pytest.raises(ConvergenceError, match="relative residuals"):
         linear.modal(free_free_shaft(150), 0.0, 8, sparse=True)

@@ -123,12 +123,16 @@ def test_sparse_modal_with_modal_damping_matches_dense_and_closed_form(damped_sh
     assert_allclose(lam_s, lam_d, rtol=3e-9)
     # closed form: the only damping is C_modal, so the 4 lowest pairs have exactly
     # λ = ω(−ζ ± i√(1 − ζ²)) with ζ = 0.01 and ω the undamped ones (dense eigh of K, M), the
-    # pair above is undamped. |λ| = ω to 1e-9 (measured 1.4e-10: dense eigh and the modes
-    # behind C_modal resolve the lowest ω only to ~ε ω_max²/ω² relative); ζ to 1e-9 for
-    # the same reason (measured 3.2e-10 on the lowest pair)
+    # pair above is undamped. |λ| = ω to 1e-10 + ε ω_max²/ω² relative: dense eigh and the
+    # modes behind C_modal resolve the lowest ω only to ~ε ω_max²/ω² (4.0e-9 on the lowest
+    # pair, 5.8e-11 on the fifth; measured 1.25e-9 and 4e-12 with the LAPACK of this venv,
+    # 1.4e-10 on the lowest pair with an earlier one); ζ to 1e-9 for the same reason
+    # (measured 3.2e-10 on the lowest pair)
     M, _, K, _ = s.matrices_at(0.0)
-    w = np.sqrt(sla.eigh(K.toarray(), M.toarray(), eigvals_only=True, subset_by_index=[0, 9]))
-    assert_allclose(np.abs(lam_s), w, rtol=1e-9)
+    ev = sla.eigh(K.toarray(), M.toarray(), eigvals_only=True)
+    w, w_max = np.sqrt(ev[:10]), np.sqrt(ev[-1])
+    bound = 1e-10 + np.finfo(float).eps * (w_max / w) ** 2
+    assert np.all(np.abs(np.abs(lam_s) / w - 1) <= bound)
     zeta = -lam_s.real / np.abs(lam_s)
     assert_allclose(zeta[:8], 0.01, rtol=1e-9)
     assert_allclose(zeta[8:], 0.0, atol=1e-11)

@@ -137,6 +137,28 @@ class _Pattern:
             self._band = (kl, ku, kl + ku + rows - cols, cols)
         return self._band
 
+    @property
+    def transpose_perm(self):
+        """Index array p with data[p] the data of Aᵀ on this pattern (A with ``data``), or
+        None if the pattern is not structurally symmetric."""
+        if not hasattr(self, "_tperm"):
+            nnz = self.nnz
+            numbered = sp.csc_matrix((np.arange(1, nnz + 1, dtype=float), self.indices,
+                                      self.indptr), shape=(self.n, self.n))
+            T = sp.csc_matrix(numbered.T)
+            T.sort_indices()
+            same = (T.nnz == nnz and np.array_equal(T.indices, self.indices)
+                    and np.array_equal(T.indptr, self.indptr))
+            self._tperm = T.data.astype(np.int64) - 1 if same else None
+        return self._tperm
+
+    def norm1(self, data) -> float:
+        """‖A‖₁ (largest absolute column sum) of the matrix with ``data`` on the pattern
+        (every column holds its diagonal entry, so no column is empty)."""
+        if self.n == 0:
+            return 0.0
+        return float(np.add.reduceat(np.abs(data), self.indptr[:-1].astype(np.int64)).max())
+
     def csc(self, data) -> sp.csc_matrix:
         # own copies of the index arrays: consumers may compact a matrix in place
         A = sp.csc_matrix((data, self.indices.copy(), self.indptr.copy()),
@@ -576,16 +598,18 @@ def _norm1(A) -> float:
     return float(np.abs(A).sum(axis=0).max()) if A.size else 0.0
 
 
-def _backward_errors(M, D, K, lam, Q) -> np.ndarray:
+def _backward_errors(M, D, K, lam, Q, norms=None) -> np.ndarray:
     """Relative residuals (normwise backward errors, Tisseur 2000) of eigenpairs (λ_j, φ_j) of
     λ²M + λD + K: ‖(λ²M + λD + K)φ‖₁ / ((|λ|²‖M‖₁ + |λ|‖D‖₁ + ‖K‖₁)‖φ‖₁). Round-off level
-    (~1e-15 n) for an exact pair, whatever the conditioning of λ; sparse or dense M, D, K."""
+    (~1e-15 n) for an exact pair, whatever the conditioning of λ; sparse or dense M, D, K;
+    ``norms`` (‖M‖₁, ‖D‖₁, ‖K‖₁) if known."""
     lam = np.asarray(lam)
     if lam.size == 0:
         return np.zeros(0)
     R = (M @ Q) * (lam * lam)[None, :] + (D @ Q) * lam[None, :] + K @ Q
     a = np.abs(lam)
-    den = (a * a * _norm1(M) + a * _norm1(D) + _norm1(K)) * np.abs(Q).sum(0)
+    nM, nD, nK = (_norm1(M), _norm1(D), _norm1(K)) if norms is None else norms
+    den = (a * a * nM + a * nD + nK) * np.abs(Q).sum(0)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(den > 0, np.abs(R).sum(0) / np.where(den > 0, den, 1.0), np.inf)
 
@@ -616,45 +640,3 @@ def _negative_count(A, dense_max: int = 1500) -> int | None:
     if np.any(np.abs(ev) <= 1e-14 * max(np.abs(ev).max(initial=0.0), 1e-300)):
         return None  # singular to working precision: the count is not defined
     return int(np.sum(ev < 0))
-
-
-def _rayleigh_ritz(M, D, K, lam, Q):
-    """Rayleigh–Ritz refinement of approximate eigenpairs (λ_j, φ_j) of λ²M + λD + K: the
-    quadratic problem projected on V, an orthonormal real basis of span(Re φ_j, Im φ_j),
-    solved dense (:func:`_dense_qep`); each λ_j is replaced by the projected eigenvalue it is
-    assigned to (optimal one-to-one assignment on |Δλ|), φ_j by its Ritz vector. For a
-    symmetric (gyroscopic) problem the eigenvalue error becomes quadratic in the vector error:
-    it resolves the splitting of exactly repeated pairs that an ill-conditioned shift-invert
-    factor (free-free models: K + σ²M nearly singular) leaves at ~1e-7. Returns (λ, Q)."""
-    from scipy.optimize import linear_sum_assignment
-    m = len(lam)
-    if m == 0:
-        return lam, Q
-    B = np.hstack([Q.real, Q.imag])
-    U, sv, _ = np.linalg.svd(B, full_matrices=False)
-    V = U[:, sv > 1e-10 * sv.max()]
-    proj = lambda A: V.T @ (A @ V)
-    lp, qp, _, _, _ = _dense_qep(proj(M), proj(D), proj(K), False)
-    if lp.size < m:
-        return lam, Q
-    cost = np.abs(lam[:, None] - lp[None, :]) / np.maximum(np.abs(lam), 1e-300)[:, None]
-    rows, cols = linear_sum_assignment(cost)
-    out_l, out_q = lam.copy(), Q.copy()
-    out_l[rows] = lp[cols]
-    out_q[:, rows] = V @ qp[:, cols]
-    return out_l, out_q
-
-
-def _local_residuals(M, D, K, lam, Q) -> np.ndarray:
-    """‖(λ²M + λD + K)φ‖ / (|λ|²‖Mφ‖ + |λ|‖Dφ‖ + ‖Kφ‖) per pair: relative to the terms that
-    balance, so (for a well separated symmetric eigenvalue) of the order of its relative
-    error; large for rigid-body pairs, where all terms are round-off."""
-    if len(lam) == 0:
-        return np.zeros(0)
-    MQ, DQ, KQ = M @ Q, D @ Q, K @ Q
-    R = MQ * (lam * lam)[None, :] + DQ * lam[None, :] + KQ
-    a = np.abs(lam)
-    den = (a * a * np.linalg.norm(MQ, axis=0) + a * np.linalg.norm(DQ, axis=0)
-           + np.linalg.norm(KQ, axis=0))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(den > 0, np.linalg.norm(R, axis=0) / np.where(den > 0, den, 1.0), np.inf)

@@ -68,9 +68,8 @@ import scipy.sparse as sp
 from scipy.optimize import linear_sum_assignment
 
 from .eigensolvers import (_Eig, _Ops, _Singular, _backward_errors, _dense_qep,
-                           _factor_general, _krylov_schur, _local_residuals,
-                           _massless_static_sparse, _negative_count, _norm1, _rayleigh_ritz,
-                           one_blas_thread)
+                           _factor_general, _krylov_schur, _massless_static_sparse,
+                           _negative_count, one_blas_thread)
 from .errors import ConvergenceError
 from .results import FRF, Campbell, Modes, UnbalanceResponse
 
@@ -168,6 +167,7 @@ class _Solver:
         self._parts = None  # sub-solvers of uncoupled components (see eig)
         self._comps = None
         self._scale = None  # spectral_scale of a speed-independent system
+        self._mk = None  # M, K (CSC) and their norms, for the residual checks
 
     def components(self, speed: float = 0.0):
         """Index arrays of the uncoupled parts of the system (connected components of the
@@ -233,18 +233,28 @@ class _Solver:
     def _eig_dense(self, speed, n_want, want_left=False) -> _Eig:
         """All finite eigenpairs by the dense solver; the lowest 2·n_want + 4 (all if
         n_want = 0) checked by their backward errors (:meth:`_check_residuals`)."""
-        Ms, Ds, Ks = self.ops.matrices(speed)
+        pat, dm, dd, dk = self.ops.parts(speed)
+        Ms, Ds, Ks = pat.csc(dm), pat.csc(dd), pat.csc(dk)
         lam, Q, U, wref, _ = _dense_qep(Ms.toarray(), Ds.toarray(), Ks.toarray(), want_left)
         low = np.argsort(np.abs(lam), kind="stable")
         if n_want:
             low = low[:2 * n_want + 4]
-        self._check_residuals(speed, (Ms, Ds, Ks), lam[low], Q[:, low], "dense")
+        self._check_residuals(speed, lam[low], Q[:, low], "dense")
         return _Eig(lam, Q, U, wref, "dense")
 
-    def _check_residuals(self, speed, mats, lam, Q, method):
+    def _residuals(self, speed, lam, Q):
+        """Relative residuals (eigensolvers._backward_errors) of pairs (λ_j, Q[:, j])."""
+        pat, dm, dd, dk = self.ops.parts(speed)
+        if self._mk is None or self.system.speed_dependent:
+            # M, K and their norms: once for a speed-independent system
+            self._mk = (pat.csc(dm), pat.csc(dk), pat.norm1(dm), pat.norm1(dk))
+        Ms, Ks, nM, nK = self._mk
+        return _backward_errors(Ms, pat.csc(dd), Ks, lam, Q, (nM, pat.norm1(dd), nK))
+
+    def _check_residuals(self, speed, lam, Q, method):
         """ConvergenceError if an eigenpair's relative residual (normwise backward error,
         eigensolvers._backward_errors) exceeds :data:`BACKWARD_ERROR_TOL`; returns them."""
-        be = _backward_errors(*mats, lam, Q)
+        be = self._residuals(speed, lam, Q)
         bad = ~(be <= BACKWARD_ERROR_TOL)
         if bad.any():
             j = int(np.argmax(np.where(np.isfinite(be), be, np.inf)))
@@ -317,50 +327,30 @@ class _Solver:
           for an undamped system (D skew, K symmetric); with damping or circulatory
           stiffness it checks the nearby conservative problem (hence the second solve of
           :meth:`_eig_sparse` before a mismatch counts)."""
-        Ms, Ds, Ks = self.ops.matrices(speed)
         lam, Q = e.lam, e.Q
-        be = _backward_errors(Ms, Ds, Ks, lam, Q)
+        be = self._residuals(speed, lam, Q)
         if not np.all(be <= BACKWARD_ERROR_TOL):
             fin = be[np.isfinite(be)]
             return (f"relative residuals up to {fin.max():.1e}" if fin.size
                     else "non-finite eigenpairs"), True
         if not n_want or isinstance(self.sigma, complex):
             return None, True
-        Ksym = (Ks + Ks.T) * 0.5
-        Dskew = (Ds - Ds.T) * 0.5
-        nK, nD = _norm1(Ks), _norm1(Ds)
-        exact = (_norm1(Ks - Ksym) <= 1e-12 * nK and _norm1(Ds - Dskew) <= 1e-12 * max(nD, 1e-300)
-                 and _norm1(Ms - Ms.T) <= 1e-12 * _norm1(Ms))
         a = np.abs(lam)
         thr = self.rigid_tol * e.omega_ref
         osc = (a >= thr) & (lam.imag > _REAL_RTOL * a)
         fa = np.sort(a[osc])
         if fa.size == 0:
-            return None, exact
+            return None, True
         top = fa[min(n_want, fa.size) - 1]
         above = fa[fa >= top]
+        mu_hi, top_cut = top * (1 + 1e-6), top
         if above.size >= 2:
             # the widest relative gap from the top of the window to the last found value
             g = int(np.argmax(above[1:] / above[:-1]))
-            if above[g + 1] <= above[g] * (1 + 1e-6):
-                mu_hi = top * (1 + 1e-6)
-                top_cut = top
-            else:
-                mu_hi = float(np.sqrt(above[g] * above[g + 1]))
-                top_cut = above[g]
-        else:
-            mu_hi, top_cut = top * (1 + 1e-6), top
+            if above[g + 1] > above[g] * (1 + 1e-6):
+                mu_hi, top_cut = float(np.sqrt(above[g] * above[g + 1])), above[g]
         mu_lo = float(np.sqrt(thr * fa[0])) if np.any(a < thr) else 0.0
-        complex_q = Dskew.nnz and _norm1(Dskew) > 0
-
-        def negatives(mu):
-            if mu == 0.0:
-                A = Ksym
-            elif complex_q:
-                A = Ksym.astype(complex) + (1j * mu) * Dskew - (mu * mu) * Ms
-            else:
-                A = Ksym - (mu * mu) * Ms
-            return _negative_count(A)
+        negatives, exact = self._conservative_count(speed)
 
         n_lo, n_hi = negatives(mu_lo), negatives(mu_hi)
         if n_lo is None or n_hi is None:
@@ -372,13 +362,44 @@ class _Solver:
                     f"{'' if exact else 'nearby '}conservative problem gives {n_hi - n_lo}"), exact
         return None, exact
 
-    def _refine(self, speed, lam, Q):
-        """Rayleigh–Ritz refinement of the Krylov pairs (eigensolvers._rayleigh_ritz), kept
-        pair by pair where it lowers the local residual (eigensolvers._local_residuals)."""
-        mats = self.ops.matrices(speed)
-        lr, Qr = _rayleigh_ritz(*mats, lam, Q)
-        better = _local_residuals(*mats, lr, Qr) < _local_residuals(*mats, lam, Q)
-        return np.where(better, lr, lam), np.where(better[None, :], Qr, Q)
+    def _conservative_count(self, speed):
+        """(negatives, exact): negatives(μ) = the number of negative eigenvalues of the
+        Hermitian Q(μ) = K_s + iμ D_s − μ² M (K_s = (K + Kᵀ)/2, D_s = (D − Dᵀ)/2; None if
+        undetermined), and whether Q(μ) is the whole problem (K, M symmetric, D skew to 1e-12),
+        built on the union pattern (its transpose permutation: vector operations only)."""
+        pat, dm, dd, dk = self.ops.parts(speed)
+        p = pat.transpose_perm
+        if p is None:
+            # a structurally unsymmetric pattern: the same with sparse transposes
+            Tm, Td, Tk = (pat.csc(d).T.tocsc() for d in (dm, dd, dk))
+            Ms, Ds, Ks = pat.csc(dm), pat.csc(dd), pat.csc(dk)
+            Ksym, Dskew = (Ks + Tk) * 0.5, (Ds - Td) * 0.5
+            exact = (abs(Ks - Tk).sum(0).max() <= 2e-12 * pat.norm1(dk)
+                     and abs(Ds + Td).sum(0).max() <= 2e-12 * max(pat.norm1(dd), 1e-300)
+                     and abs(Ms - Tm).sum(0).max() <= 2e-12 * pat.norm1(dm))
+            skew = Dskew.nnz > 0 and abs(Dskew).max() > 0
+
+            def negatives(mu):
+                if mu == 0.0:
+                    return _negative_count(Ksym)
+                if skew:
+                    return _negative_count(Ksym.astype(complex) + (1j * mu) * Dskew
+                                           - (mu * mu) * Ms)
+                return _negative_count(Ksym - (mu * mu) * Ms)
+            return negatives, bool(exact)
+        ks = 0.5 * (dk + dk[p])
+        ds = 0.5 * (dd - dd[p])
+        exact = (pat.norm1(dk - ks) <= 1e-12 * pat.norm1(dk)
+                 and pat.norm1(dd - ds) <= 1e-12 * max(pat.norm1(dd), 1e-300)
+                 and pat.norm1(dm - dm[p]) <= 2e-12 * pat.norm1(dm))
+        skew = bool(np.any(ds != 0))
+
+        def negatives(mu):
+            data = ks - (mu * mu) * dm if mu else ks
+            if skew and mu:
+                data = data + (1j * mu) * ds
+            return _negative_count(pat.csc(data))
+        return negatives, bool(exact)
 
     def _eig_krylov(self, speed, n_want, k, v0=None) -> _Eig:
         """Eigenpairs nearest the shift, the subspace grown until at least ``n_want``
@@ -413,7 +434,6 @@ class _Solver:
                     continue
             n_cplx = int(np.sum(flex.imag > _REAL_RTOL * np.abs(flex)))
             if n_cplx >= n_want or k >= kmax:
-                lam, Q = self._refine(speed, lam, Q)
                 return _Eig(lam, Q, None, wref, "sparse", self.sigma)
             k = min(2 * k, kmax)
 
