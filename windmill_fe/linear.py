@@ -827,11 +827,12 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
     window when others cross it.
 
     Critical speeds: for every tracked mode k and engine order e, each sign change of
-    f_k(Ω) − e Ω / 2π between neighbouring speeds is located by linear interpolation and then
-    refined by ``refine`` steps (default 2), each a modal solve at the current estimate (the
-    tracked mode found again by MAC; sparse systems: block inverse iteration at the
-    interpolated eigenvalue, one complex LU) followed by the root of the quadratic through the
-    last three points — ~1e-10 relative after two steps on the tested rotors. ``tol`` is the
+    f_k(Ω) − e Ω / 2π between neighbouring speeds is bracketed there and its root found by
+    Brent's method (``scipy.optimize.brentq``, to 1e-12 relative), each evaluation a modal
+    solve at the current estimate (the tracked mode found again by MAC; sparse systems: block
+    inverse iteration at the interpolated eigenvalue, one complex LU); independent of the
+    speed grid to ~1e-11. ``refine`` = 0: linear interpolation only (any positive value: the
+    root finder; the number of steps it takes is its own). ``tol`` is the
     sparse solver's residual tolerance (1e-12: far below plotting or critical-speed accuracy).
     Dense solves up to 150 DOFs (:data:`CAMPBELL_DENSE_MAX_DOFS`), sparse above.
 
@@ -924,80 +925,84 @@ def _assign(prev, lam_prev, Q, lam):
     return rows, cols, M[rows, cols]
 
 
-def _root_in(pts, a, b, fallback):
-    """Root inside [a, b] of the quadratic through three (x, g) points, else ``fallback``."""
-    if len(pts) < 3:
-        return fallback
-    x = np.array([p[0] for p in pts], float)
-    g = np.array([p[1] for p in pts], float)
-    lo, hi = min(a, b), max(a, b)
-    x0, h = x.mean(), max(np.ptp(x), 1e-300)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            co = np.polyfit((x - x0) / h, g, 2)
-        r = np.roots(co)
-    except (np.linalg.LinAlgError, ValueError):
-        return fallback
-    r = x0 + h * r[np.isreal(r)].real
-    r = r[(r >= lo) & (r <= hi)]
-    if r.size == 0:
-        return fallback
-    return float(r[np.argmin(np.abs(r - fallback))])
-
-
 def _crit(k, e, speed, f, whirl):
     return {"mode": int(k), "engine_order": float(e), "speed_rad_s": float(speed),
             "speed_rpm": float(speed * 30 / np.pi), "frequency_hz": float(f),
             "whirl": str(whirl)}
 
 
+class _LostMode(Exception):
+    """The tracked mode was not found again during critical-speed refinement."""
+
+
+CRITICAL_XTOL = 1e-12  # relative tolerance on a critical speed (Brent's method): far below
+                       # the eigen-solver accuracy's effect on the root (~1e-11 relative)
+
+
 def _refine_critical(s, k, e, a, b, ga, gb, sha, shb, la, lb, wa, wb, n_cand, refine):
     """Critical speed of tracked mode k on engine order e in [a, b], g(a) g(b) < 0 with
-    g(Ω) = f_k(Ω) − eΩ/2π: linear interpolation, then ``refine`` steps, each evaluating g by
-    a modal solve at the current estimate (the mode found again by MAC) and moving to the root
-    of the quadratic through the last three points (secant on the bracket if that root
-    leaves it)."""
-    def secant(a, ga, b, gb):
-        return (a * gb - b * ga) / (gb - ga)
+    g(Ω) = f_k(Ω) − eΩ/2π [Hz]: the root of g by Brent's method (scipy.optimize.brentq, a
+    bracketing root finder: it cannot leave [a, b] nor stall on coincident points), each
+    evaluation a modal solve at Ω (sparse: block inverse iteration at the eigenvalue
+    interpolated from the nearest evaluated speeds, :meth:`_Solver.near`) with the tracked
+    mode found again by its MAC with the shapes at the bracket ends and at the last evaluated
+    speed. ``refine`` = 0: linear interpolation of g only. If the mode is lost (MAC < 0.5),
+    the secant root of the tightest bracket evaluated so far."""
+    from scipy.optimize import brentq
+    two_pi = 2 * np.pi
+    pts = {a: (ga, la, sha, wa), b: (gb, lb, shb, wb)}  # Ω → (g, λ, shape, whirl)
+    refs = [sha, shb]
 
-    c = secant(a, ga, b, gb)
-    whirl = wa if abs(c - a) <= abs(b - c) else wb
-    pts = [(a, ga), (b, gb)]
-    for _ in range(refine):
-        t = (c - a) / (b - a)
-        target = (1 - t) * la + t * lb
+    def evaluate(c):
+        if c in pts:
+            return pts[c][0]
+        lo = max((x for x in pts if x < c), default=a)
+        hi = min((x for x in pts if x > c), default=b)
+        t = (c - lo) / (hi - lo)
+        target = (1 - t) * pts[lo][1] + t * pts[hi][1]
         if s.sparse:
-            lam, Q, _, real, _ = s.select(s.near(c, target, starts=[(sha, la), (shb, lb)]),
-                                          None)
+            lam, Q, _, real, _ = s.select(
+                s.near(c, target, starts=[(pts[lo][2], pts[lo][1]), (pts[hi][2], pts[hi][1])]),
+                None)
         else:
             lam, Q, _, real, _ = s.select(s.eig(c, n_cand), n_cand)
         lam, Q, wh = s.finish(lam, Q, real)[:3]
         if lam.size == 0:
-            break
-        M = np.maximum(mac(sha[:, None], Q)[0], mac(shb[:, None], Q)[0])
+            raise _LostMode
+        M = np.max(mac(np.column_stack(refs), Q), axis=0)
         df = np.abs(lam - target) / max(abs(target), 1e-300)
         j = int(np.argmax(M - 0.1 * df))
         if M[j] < 0.5:
-            break  # the mode was not found again: keep the current estimate
-        gc = lam[j].imag / (2 * np.pi) - e * c / (2 * np.pi)
-        whirl = wh[j]
-        if gc == 0.0:
-            break
-        pts.append((c, gc))
-        if gc * ga < 0:  # root in [a, c]
-            b, gb, lb, shb = c, gc, lam[j], Q[:, j]
-        else:  # root in [c, b]
-            a, ga, la, sha = c, gc, lam[j], Q[:, j]
-        c_new = _root_in(pts[-3:], a, b, secant(a, ga, b, gb))
-        done = abs(c_new - c) <= 1e-13 * max(abs(c), 1e-300)
-        c = c_new
-        if done:
-            break
-    t = (c - a) / (b - a)
-    fc = ((1 - t) * la.imag + t * lb.imag) / (2 * np.pi)
+            raise _LostMode
+        g = float(lam[j].imag / two_pi - e * c / two_pi)
+        pts[c] = (g, lam[j], Q[:, j], wh[j])
+        refs[2:] = [Q[:, j]]
+        return g
+
+    def secant_of_tightest():
+        xs = sorted(pts)
+        pairs = [(x0, x1) for x0, x1 in zip(xs[:-1], xs[1:]) if pts[x0][0] * pts[x1][0] <= 0]
+        x0, x1 = min(pairs, key=lambda p: p[1] - p[0])
+        g0, g1 = pts[x0][0], pts[x1][0]
+        return (x0 * g1 - x1 * g0) / (g1 - g0) if g1 != g0 else 0.5 * (x0 + x1)
+
+    lo_, hi_ = (a, b) if a < b else (b, a)
+    if refine <= 0:
+        c = (a * gb - b * ga) / (gb - ga)
+    else:
+        try:
+            c = brentq(evaluate, a, b, xtol=CRITICAL_XTOL * max(abs(a), abs(b)),
+                       rtol=4 * np.finfo(float).eps, maxiter=60)
+        except (_LostMode, RuntimeError):
+            c = secant_of_tightest()
+    c = float(min(max(c, lo_), hi_))
+    near = min(pts, key=lambda x: abs(x - c))
+    whirl = pts[near][3]
     if e != 0:
-        fc = e * c / (2 * np.pi)  # on the engine-order line (= the mode at the crossing)
+        fc = e * c / two_pi  # on the engine-order line (= the mode at the crossing)
+    else:
+        t = (c - a) / (b - a)
+        fc = ((1 - t) * la.imag + t * lb.imag) / two_pi
     return _crit(k, e, c, fc, whirl)
 
 
