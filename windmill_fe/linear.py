@@ -819,12 +819,18 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
              tol: float = 1e-12) -> Campbell:
     """Campbell diagram over ``speeds`` [rad/s] with MAC mode tracking and critical speeds.
 
-    The lowest ``n_modes`` modes at the first speed are followed from speed to speed by the
-    MAC of their shapes against ``n_modes + n_extra`` candidates computed at the next speed
-    (optimal one-to-one assignment, ``scipy.optimize.linear_sum_assignment``, on
-    1 − MAC + 1e-3 |Δf|/f_max: the small frequency term only breaks ties between equal MACs),
-    not by sorting, so crossing modes keep their identity. ``n_extra`` (default max(4, n_modes // 2)) keeps a tracked mode in the candidate
-    window when others cross it.
+    The ``n_modes`` lowest modes (by |λ|) at EVERY speed are shown, each column of the result
+    one tracked mode: the modes are followed from speed to speed by the MAC of their shapes
+    against ``n_modes + n_extra`` candidates computed at the next speed (optimal one-to-one
+    assignment, ``scipy.optimize.linear_sum_assignment``, on 1 − MAC + 1e-3 |Δf|/f_max: the
+    small frequency term only breaks ties between equal MACs), not by sorting, so crossing
+    modes keep their identity. A tracked mode whose match is no longer among the n_modes
+    lowest leaves (its column is NaN from there on); one of the n_modes lowest that no tracked
+    mode matched (e.g. a backward mode falling into the window as the speed rises) enters as
+    a new column (NaN before). So every row holds exactly the n_modes lowest modes at its
+    speed and there may be more than n_modes columns. ``n_extra`` (default
+    max(4, n_modes // 2)) keeps a tracked mode among the candidates when it leaves the
+    window, so that it is not mistaken for another.
 
     Critical speeds: for every tracked mode k and engine order e, each sign change of
     f_k(Ω) − e Ω / 2π between neighbouring speeds is bracketed there and its root found by
@@ -837,7 +843,8 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
     Dense solves up to 150 DOFs (:data:`CAMPBELL_DENSE_MAX_DOFS`), sparse above.
 
     Returns a :class:`~windmill_fe.results.Campbell`; ``mac`` holds the MAC of each tracked
-    shape with its predecessor (low values flag uncertain tracking, e.g. at veering).
+    shape with its predecessor (low values flag uncertain tracking, e.g. at veering; 1 where
+    a track starts, NaN where it is absent, like its eigenvalues and whirl "none").
     """
     speeds = _speeds(speeds)
     n_modes = _positive_int(n_modes, "n_modes")
@@ -856,37 +863,62 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
 
 
 def _campbell(s, speeds, n_modes, n_cand, orders, refine):
+    """Tracks (columns) of the ``n_modes`` lowest modes at every speed: a tracked mode goes on
+    by the MAC assignment among ``n_cand`` candidates as long as its match is among the
+    n_modes lowest there; it leaves (NaN from then on) when its match is not, and every one of
+    the n_modes lowest that no tracked mode matched starts a new track (NaN before)."""
     def candidates(speed, v0=None):
         e = s.eig(speed, n_cand, v0=v0)
         lam, Q, _, real, _ = s.select(e, n_cand)
-        return s.finish(lam, Q, real)[:3]
+        lam, Q, wh = s.finish(lam, Q, real)[:3]
+        # the n_modes lowest |λ| (select's ranking) form the window, listed by Im λ
+        low = np.sort(np.argsort(np.abs(lam), kind="stable")[:n_modes])
+        return lam, Q, wh, low
 
     ns = len(speeds)
-    lam0, Q0, w0 = candidates(speeds[0])
-    m = min(n_modes, len(lam0))
-    if m == 0:
+    lam0, Q0, w0, win0 = candidates(speeds[0])
+    if win0.size == 0:
         raise ValueError(f"the system has no oscillating modes at {speeds[0]:g} rad/s")
-    LAM = np.full((ns, m), np.nan + 0j)
-    WH = np.full((ns, m), "none", dtype="<U8")
-    MAC = np.zeros((ns, m))
-    SH = [None] * ns
-    LAM[0], WH[0], MAC[0] = lam0[:m], w0[:m], 1.0
-    prev = Q0[:, :m]
-    SH[0] = prev.copy()
+    cols_lam, cols_wh, cols_mac = [], [], []
+    SH = [dict() for _ in range(ns)]  # speed index → {column: shape}
+
+    def new_track(i, lam, Q, wh, c):
+        k = len(cols_lam)
+        cols_lam.append(np.full(ns, complex(np.nan, np.nan)))
+        cols_wh.append(np.full(ns, "none", dtype="<U8"))
+        cols_mac.append(np.full(ns, np.nan))
+        cols_lam[k][i], cols_wh[k][i], cols_mac[k][i] = lam[c], wh[c], 1.0
+        SH[i][k] = Q[:, c]
+        return k
+
+    active = [new_track(0, lam0, Q0, w0, c) for c in win0]
     for i in range(1, ns):
-        v0 = _start_vector(prev, LAM[i - 1]) if s.sparse else None
-        lam, Q, wh = candidates(speeds[i], v0)
-        rows, cols, macs = _assign(prev, LAM[i - 1], Q, lam)
+        prev = np.column_stack([SH[i - 1][k] for k in active])
+        lam_prev = np.array([cols_lam[k][i - 1] for k in active])
+        v0 = _start_vector(prev, lam_prev) if s.sparse else None
+        lam, Q, wh, win = candidates(speeds[i], v0)
+        in_win = np.zeros(len(lam), bool)
+        in_win[win] = True
+        rows, cols, macs = _assign(prev, lam_prev, Q, lam)
+        taken, still = set(), []
         for r, c, mv in zip(rows, cols, macs):
-            LAM[i, r], WH[i, r], MAC[i, r] = lam[c], wh[c], mv
-            prev[:, r] = Q[:, c]
-        SH[i] = prev.copy()
+            if in_win[c]:  # the tracked mode is still among the n lowest
+                k = active[r]
+                cols_lam[k][i], cols_wh[k][i], cols_mac[k][i] = lam[c], wh[c], mv
+                SH[i][k] = Q[:, c]
+                taken.add(int(c))
+                still.append(k)
+        entering = [new_track(i, lam, Q, wh, c) for c in win if int(c) not in taken]
+        active = sorted(still) + entering
+    LAM = np.column_stack(cols_lam)
+    WH = np.column_stack(cols_wh)
+    MAC = np.column_stack(cols_mac)
 
     crit = []
     f = LAM.imag / (2 * np.pi)
     for e in orders:
         g = f - e * speeds[:, None] / (2 * np.pi)
-        for k in range(m):
+        for k in range(LAM.shape[1]):
             for i in range(ns):
                 gi = g[i, k]
                 if not np.isfinite(gi):
@@ -896,7 +928,7 @@ def _campbell(s, speeds, n_modes, n_cand, orders, refine):
                     continue
                 if i + 1 < ns and np.isfinite(g[i + 1, k]) and gi * g[i + 1, k] < 0:
                     crit.append(_refine_critical(s, k, e, speeds[i], speeds[i + 1], gi,
-                                                 g[i + 1, k], SH[i][:, k], SH[i + 1][:, k],
+                                                 g[i + 1, k], SH[i][k], SH[i + 1][k],
                                                  LAM[i, k], LAM[i + 1, k], WH[i, k],
                                                  WH[i + 1, k], n_cand, refine))
     crit.sort(key=lambda c: (c["speed_rad_s"], c["mode"]))
