@@ -18,7 +18,7 @@ Tolerances, and why:
   entry) to 1e-6: eigenvector error ~ eigenvalue error / relative gap.
 * 1e-8 FRF direct vs modal (relative to max |H|): the same linear algebra two ways, each at
   ~1e-12; the margin covers the biorthonormalisation of nearly degenerate pairs.
-* critical speeds 1e-8 relative: quadratic refinement converges to the eigen-solver accuracy
+* critical speeds 1e-8 relative: Brent's method converges to the eigen-solver accuracy
   (measured ~1e-11 on these systems).
 * beam frequencies: the discretisation error of cubic beam elements (measured, stated at the
   test).
