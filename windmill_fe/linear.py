@@ -234,27 +234,30 @@ class _Solver:
         """All finite eigenpairs by the dense solver; the lowest 2·n_want + 4 (all if
         n_want = 0) checked by their backward errors (:meth:`_check_residuals`)."""
         pat, dm, dd, dk = self.ops.parts(speed)
-        Ms, Ds, Ks = pat.csc(dm), pat.csc(dd), pat.csc(dk)
-        lam, Q, U, wref, _ = _dense_qep(Ms.toarray(), Ds.toarray(), Ks.toarray(), want_left)
+        mats = (pat.dense(dm), pat.dense(dd), pat.dense(dk))
+        lam, Q, U, wref, _ = _dense_qep(*mats, want_left)
         low = np.argsort(np.abs(lam), kind="stable")
         if n_want:
             low = low[:2 * n_want + 4]
-        self._check_residuals(speed, lam[low], Q[:, low], "dense")
+        be = _backward_errors(*mats, lam[low], Q[:, low])
+        self._check_residuals(speed, lam[low], be, "dense")
         return _Eig(lam, Q, U, wref, "dense")
 
     def _residuals(self, speed, lam, Q):
         """Relative residuals (eigensolvers._backward_errors) of pairs (λ_j, Q[:, j])."""
         pat, dm, dd, dk = self.ops.parts(speed)
         if self._mk is None or self.system.speed_dependent:
-            # M, K and their norms: once for a speed-independent system
-            self._mk = (pat.csc(dm), pat.csc(dk), pat.norm1(dm), pat.norm1(dk))
+            # M, K (CSR: the fast product with a block of vectors) and their norms, once
+            # for a speed-independent system
+            self._mk = (pat.csc(dm).tocsr(), pat.csc(dk).tocsr(), pat.norm1(dm),
+                        pat.norm1(dk))
         Ms, Ks, nM, nK = self._mk
-        return _backward_errors(Ms, pat.csc(dd), Ks, lam, Q, (nM, pat.norm1(dd), nK))
+        return _backward_errors(Ms, pat.csc(dd).tocsr(), Ks, lam, Q,
+                                (nM, pat.norm1(dd), nK))
 
-    def _check_residuals(self, speed, lam, Q, method):
-        """ConvergenceError if an eigenpair's relative residual (normwise backward error,
-        eigensolvers._backward_errors) exceeds :data:`BACKWARD_ERROR_TOL`; returns them."""
-        be = self._residuals(speed, lam, Q)
+    def _check_residuals(self, speed, lam, be, method):
+        """ConvergenceError if an eigenpair's relative residual ``be`` (normwise backward
+        error, eigensolvers._backward_errors) exceeds :data:`BACKWARD_ERROR_TOL`."""
         bad = ~(be <= BACKWARD_ERROR_TOL)
         if bad.any():
             j = int(np.argmax(np.where(np.isfinite(be), be, np.inf)))
@@ -834,10 +837,10 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
 
     Critical speeds: for every tracked mode k and engine order e, each sign change of
     f_k(Ω) − e Ω / 2π between neighbouring speeds is bracketed there and its root found by
-    Brent's method (``scipy.optimize.brentq``, to 1e-12 relative), each evaluation a modal
+    Brent's method (``scipy.optimize.brentq``, to 1e-10 relative), each evaluation a modal
     solve at the current estimate (the tracked mode found again by MAC; sparse systems: block
     inverse iteration at the interpolated eigenvalue, one complex LU); independent of the
-    speed grid to ~1e-11. ``refine`` = 0: linear interpolation only (any positive value: the
+    speed grid to ~1e-10. ``refine`` = 0: linear interpolation only (any positive value: the
     root finder; the number of steps it takes is its own). ``tol`` is the
     sparse solver's residual tolerance (1e-12: far below plotting or critical-speed accuracy).
     Dense solves up to 150 DOFs (:data:`CAMPBELL_DENSE_MAX_DOFS`), sparse above.
@@ -967,8 +970,13 @@ class _LostMode(Exception):
     """The tracked mode was not found again during critical-speed refinement."""
 
 
-CRITICAL_XTOL = 1e-12  # relative tolerance on a critical speed (Brent's method): far below
-                       # the eigen-solver accuracy's effect on the root (~1e-11 relative)
+class _Converged(Exception):
+    """A critical-speed evaluation landed on the root (within the tolerance)."""
+
+
+CRITICAL_XTOL = 1e-10  # relative tolerance on a critical speed (Brent's method): far below
+                       # any use (the 1e-6 acceptance), ~2-3 solves per critical speed (5 at
+                       # 1e-12, the eigen-solver's own limit ~1e-11)
 
 
 def _refine_critical(s, k, e, a, b, ga, gb, sha, shb, la, lb, wa, wb, n_cand, refine):
@@ -979,10 +987,13 @@ def _refine_critical(s, k, e, a, b, ga, gb, sha, shb, la, lb, wa, wb, n_cand, re
     interpolated from the nearest evaluated speeds, :meth:`_Solver.near`) with the tracked
     mode found again by its MAC with the shapes at the bracket ends and at the last evaluated
     speed. ``refine`` = 0: linear interpolation of g only. If the mode is lost (MAC < 0.5),
-    the secant root of the tightest bracket evaluated so far."""
+    the secant root of the tightest bracket evaluated so far. The search stops early where
+    the Newton step |g/g'| (g' from the bracket around the evaluation) is below a tenth of
+    the tolerance."""
     from scipy.optimize import brentq
     two_pi = 2 * np.pi
     pts = {a: (ga, la, sha, wa), b: (gb, lb, shb, wb)}  # Ω → (g, λ, shape, whirl)
+    xtol = CRITICAL_XTOL * max(abs(a), abs(b))
     refs = [sha, shb]
 
     def evaluate(c):
@@ -1009,6 +1020,11 @@ def _refine_critical(s, k, e, a, b, ga, gb, sha, shb, la, lb, wa, wb, n_cand, re
         g = float(lam[j].imag / two_pi - e * c / two_pi)
         pts[c] = (g, lam[j], Q[:, j], wh[j])
         refs[2:] = [Q[:, j]]
+        # the Newton step from c with the slope of the bracket around it: below the
+        # tolerance, c is the root to within it (saves the bracket-closing evaluations)
+        slope = (pts[hi][0] - pts[lo][0]) / (hi - lo)
+        if slope != 0 and abs(g / slope) <= 0.1 * xtol:
+            raise _Converged(c)
         return g
 
     def secant_of_tightest():
@@ -1023,8 +1039,9 @@ def _refine_critical(s, k, e, a, b, ga, gb, sha, shb, la, lb, wa, wb, n_cand, re
         c = (a * gb - b * ga) / (gb - ga)
     else:
         try:
-            c = brentq(evaluate, a, b, xtol=CRITICAL_XTOL * max(abs(a), abs(b)),
-                       rtol=4 * np.finfo(float).eps, maxiter=60)
+            c = brentq(evaluate, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps, maxiter=60)
+        except _Converged as done:
+            c = done.args[0]
         except (_LostMode, RuntimeError):
             c = secant_of_tightest()
     c = float(min(max(c, lo_), hi_))
