@@ -167,7 +167,8 @@ class _Solver:
         self._parts = None  # sub-solvers of uncoupled components (see eig)
         self._comps = None
         self._scale = None  # spectral_scale of a speed-independent system
-        self._mk = None  # M, K (CSC) and their norms, for the residual checks
+        self._mk = None  # M, K (CSR) and their norms, for the residual checks
+        self._k_negatives = None  # (inertia count of K_s,) of a speed-independent system
 
     def components(self, speed: float = 0.0):
         """Index arrays of the uncoupled parts of the system (connected components of the
@@ -398,6 +399,11 @@ class _Solver:
         skew = bool(np.any(ds != 0))
 
         def negatives(mu):
+            if mu == 0.0 and not self.system.speed_dependent:
+                # the inertia of K_s alone: once for a speed-independent system
+                if self._k_negatives is None:
+                    self._k_negatives = (_negative_count(pat.csc(ks)),)
+                return self._k_negatives[0]
             data = ks - (mu * mu) * dm if mu else ks
             if skew and mu:
                 data = data + (1j * mu) * ds
