@@ -614,18 +614,19 @@ def _backward_errors(M, D, K, lam, Q, norms=None) -> np.ndarray:
         return np.where(den > 0, np.abs(R).sum(0) / np.where(den > 0, den, 1.0), np.inf)
 
 
-def _negative_count(A, dense_max: int = 1500) -> int | None:
+def _negative_count(A, dense_max: int = 1500, banded: bool = False) -> int | None:
     """Number of negative eigenvalues of the Hermitian (real symmetric or complex Hermitian)
     sparse matrix A by Sylvester's law of inertia: A = P L U Pᵀ factorised with symmetric
     pivoting only (SuperLU, diagonal pivots, fill-reducing ordering of A + Aᵀ), so that
     U = Δ Lᴴ and the inertia of A is that of diag(U). If SuperLU had to pivot off the diagonal
     or met a zero pivot: dense Bunch–Kaufman LDLᴴ (scipy.linalg.ldl, eigenvalues of its 1 × 1 /
-    2 × 2 blocks) up to ``dense_max`` rows; else None (undetermined)."""
+    2 × 2 blocks) up to ``dense_max`` rows; else None (undetermined). ``banded``: A is
+    narrowly banded, keep its order (the fill stays in the band; half the time of MMD)."""
     A = sp.csc_matrix(A)
     n = A.shape[0]
     try:
-        lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                       options={"SymmetricMode": True})
+        lu = spla.splu(A, permc_spec="NATURAL" if banded else "MMD_AT_PLUS_A",
+                       diag_pivot_thresh=0.0, options={"SymmetricMode": True})
         u = lu.U.diagonal()
         if np.array_equal(lu.perm_r, lu.perm_c) and np.all(np.isfinite(u)) and np.all(u != 0):
             return int(np.sum(u.real < 0))

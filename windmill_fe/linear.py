@@ -67,7 +67,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.optimize import linear_sum_assignment
 
-from .eigensolvers import (_Eig, _Ops, _Singular, _backward_errors, _dense_qep,
+from .eigensolvers import (BAND_MAX, _Eig, _Ops, _Singular, _backward_errors, _dense_qep,
                            _factor_general, _krylov_schur, _massless_static_sparse,
                            _negative_count, one_blas_thread)
 from .errors import ConvergenceError
@@ -135,6 +135,16 @@ class _SubSystem:
     def matrices_at(self, speed):
         ix = self.idx
         return tuple(sp.csr_matrix(A)[ix][:, ix] for A in self.parent.matrices_at(speed))
+
+
+class _SumOp:
+    """C + Ω G as an operator for products with a block of vectors (no matrix sum formed)."""
+
+    def __init__(self, C, G, speed):
+        self.C, self.G, self.speed = C, G, float(speed)
+
+    def __matmul__(self, X):
+        return self.C @ X + self.speed * (self.G @ X) if self.speed else self.C @ X
 
 
 class _Solver:
@@ -247,14 +257,16 @@ class _Solver:
     def _residuals(self, speed, lam, Q):
         """Relative residuals (eigensolvers._backward_errors) of pairs (λ_j, Q[:, j])."""
         pat, dm, dd, dk = self.ops.parts(speed)
-        if self._mk is None or self.system.speed_dependent:
-            # M, K (CSR: the fast product with a block of vectors) and their norms, once
-            # for a speed-independent system
-            self._mk = (pat.csc(dm).tocsr(), pat.csc(dk).tocsr(), pat.norm1(dm),
-                        pat.norm1(dk))
-        Ms, Ks, nM, nK = self._mk
-        return _backward_errors(Ms, pat.csc(dd).tocsr(), Ks, lam, Q,
-                                (nM, pat.norm1(dd), nK))
+        norms = (pat.norm1(dm), pat.norm1(dd), pat.norm1(dk))
+        csr = lambda d: pat.csc(d).tocsr()  # CSR: the fast product with a block of vectors
+        fixed = self.ops._fixed
+        if fixed is None:
+            return _backward_errors(csr(dm), csr(dd), csr(dk), lam, Q, norms)
+        if self._mk is None:  # M, C, G, K once for a speed-independent system
+            self._mk = tuple(csr(fixed.data[x]) for x in "MCGK")
+        Mr, Cr, Gr, Kr = self._mk
+        D = _SumOp(Cr, Gr, speed)
+        return _backward_errors(Mr, D, Kr, lam, Q, norms)
 
     def _check_residuals(self, speed, lam, be, method):
         """ConvergenceError if an eigenpair's relative residual ``be`` (normwise backward
@@ -332,7 +344,8 @@ class _Solver:
           stiffness it checks the nearby conservative problem (hence the second solve of
           :meth:`_eig_sparse` before a mismatch counts)."""
         lam, Q = e.lam, e.Q
-        be = self._residuals(speed, lam, Q)
+        upper = lam.imag >= 0  # real matrices: a conjugate pair has one residual
+        be = self._residuals(speed, lam[upper], Q[:, upper])
         if not np.all(be <= BACKWARD_ERROR_TOL):
             fin = be[np.isfinite(be)]
             return (f"relative residuals up to {fin.max():.1e}" if fin.size
@@ -397,17 +410,19 @@ class _Solver:
                  and pat.norm1(dd - ds) <= 1e-12 * max(pat.norm1(dd), 1e-300)
                  and pat.norm1(dm - dm[p]) <= 2e-12 * pat.norm1(dm))
         skew = bool(np.any(ds != 0))
+        kl, ku = pat.band[:2]
+        banded = kl + ku <= BAND_MAX and 4 * (2 * kl + ku + 1) <= pat.n
 
         def negatives(mu):
             if mu == 0.0 and not self.system.speed_dependent:
                 # the inertia of K_s alone: once for a speed-independent system
                 if self._k_negatives is None:
-                    self._k_negatives = (_negative_count(pat.csc(ks)),)
+                    self._k_negatives = (_negative_count(pat.csc(ks), banded=banded),)
                 return self._k_negatives[0]
             data = ks - (mu * mu) * dm if mu else ks
             if skew and mu:
                 data = data + (1j * mu) * ds
-            return _negative_count(pat.csc(data))
+            return _negative_count(pat.csc(data), banded=banded)
         return negatives, bool(exact)
 
     def _eig_krylov(self, speed, n_want, k, v0=None) -> _Eig:
@@ -994,8 +1009,8 @@ def _refine_critical(s, k, e, a, b, ga, gb, sha, shb, la, lb, wa, wb, n_cand, re
     mode found again by its MAC with the shapes at the bracket ends and at the last evaluated
     speed. ``refine`` = 0: linear interpolation of g only. If the mode is lost (MAC < 0.5),
     the secant root of the tightest bracket evaluated so far. The search stops early where
-    the Newton step |g/g'| (g' from the bracket around the evaluation) is below a tenth of
-    the tolerance."""
+    the Newton step |g/g'| (g' from the bracket around the evaluation) is below 100 times
+    the tolerance, at the end of that step."""
     from scipy.optimize import brentq
     two_pi = 2 * np.pi
     pts = {a: (ga, la, sha, wa), b: (gb, lb, shb, wb)}  # Ω → (g, λ, shape, whirl)
@@ -1026,11 +1041,12 @@ def _refine_critical(s, k, e, a, b, ga, gb, sha, shb, la, lb, wa, wb, n_cand, re
         g = float(lam[j].imag / two_pi - e * c / two_pi)
         pts[c] = (g, lam[j], Q[:, j], wh[j])
         refs[2:] = [Q[:, j]]
-        # the Newton step from c with the slope of the bracket around it: below the
-        # tolerance, c is the root to within it (saves the bracket-closing evaluations)
+        # the Newton step from c with the slope of the bracket around it: when it is small
+        # (≤ 100 xtol) its end is the root to ~xtol (the slope's error, ≲ 1 %, times the
+        # step), which saves the bracket-closing evaluations
         slope = (pts[hi][0] - pts[lo][0]) / (hi - lo)
-        if slope != 0 and abs(g / slope) <= 0.1 * xtol:
-            raise _Converged(c)
+        if slope != 0 and abs(g / slope) <= 100 * xtol:
+            raise _Converged(c - g / slope)
         return g
 
     def secant_of_tightest():
