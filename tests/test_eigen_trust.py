@@ -196,7 +196,7 @@ def test_campbell_sparse_equals_dense_on_the_free_free_reference():
     """windmill campbell on the reference model (sparse above 150 DOFs): the same diagram as
     the dense solver, no duplicated critical speeds."""
     system = wf.assemble(wf.load_model(ROOT / "models" / "rig_shaft_collets_reference.yaml"))
-    speeds = np.linspace(0.0, 3000.0, 4)
+    speeds = np.linspace(0.0, 3000.0, 3)  # 3 dense 732-DOF solves: the slow side
     cs = linear.campbell(system, speeds, n_modes=6)
     cd = linear.campbell(system, speeds, n_modes=6, sparse=False)
     np.testing.assert_allclose(np.sort(cs.frequencies, axis=1), np.sort(cd.frequencies, axis=1),

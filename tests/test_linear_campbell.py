@@ -20,24 +20,12 @@ import numpy as np
 import pytest
 
 import windmill_fe as wf
-from windmill_fe.linear import campbell, mac, modal
+from windmill_fe.linear import campbell, modal
+from rotor_yaml import disc_rotor_yaml
 
-ROTOR = """\
-name: gyroscopic_overhung
-materials: {steel: {E: 211.0e9, rho: 7810.0, nu: 0.3}}
-spools: {shaft: {speed_ratio: 1.0}}
-nodes:
-  - line: {first_id: 1, count: 21, start: [0, 0, 0], end: [1.0, 0, 0]}
-elements:
-  - {type: timoshenko_beam, chain: {first: 1, last: 21}, material: steel,
-     outer_diameter: 40 mm, spool: shaft}
-  - {type: disc, node: 9, mass: 15.0, Ip: 0.9, Id: 0.45, spool: shaft}
-  - {type: disc, node: 21, mass: 10.0, Ip: 0.6, Id: 0.3, spool: shaft}
-  - {type: bearing, nodes: [1], k: 5.0e6}
-  - {type: bearing, nodes: [15], k: 5.0e6}
-constraints:
-  - {nodes: [%s], dofs: [ux, rx]}
-""" % ", ".join(str(i) for i in range(1, 22))
+ROTOR = disc_rotor_yaml("gyroscopic_overhung", 1.0, 20, 40,
+                        discs=[(9, 15.0, 0.9, 0.45), (21, 10.0, 0.6, 0.3)],
+                        bearings=[(1, 5.0e6), (15, 5.0e6)])
 SPEEDS = np.linspace(0.0, 1500.0, 16)
 
 

@@ -20,22 +20,10 @@ import pytest
 
 import windmill_fe as wf
 from windmill_fe.linear import campbell, modal
+from rotor_yaml import disc_rotor_yaml
 
-ROTOR = """\
-name: midspan_jeffcott
-materials: {steel: {E: 211.0e9, rho: 7810.0, nu: 0.3}}
-spools: {shaft: {speed_ratio: 1.0}}
-nodes:
-  - line: {first_id: 1, count: 11, start: [0, 0, 0], end: [0.8, 0, 0]}
-elements:
-  - {type: timoshenko_beam, chain: {first: 1, last: 11}, material: steel,
-     outer_diameter: 25 mm, spool: shaft}
-  - {type: disc, node: 6, mass: 12.0, Ip: 0.12, Id: 0.065, spool: shaft}
-  - {type: bearing, nodes: [1], k: 5.0e4}
-  - {type: bearing, nodes: [11], k: 5.0e4}
-constraints:
-  - {nodes: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11], dofs: [ux, rx]}
-"""
+ROTOR = disc_rotor_yaml("midspan_jeffcott", 0.8, 10, 25, discs=[(6, 12.0, 0.12, 0.065)],
+                        bearings=[(1, 5.0e4), (11, 5.0e4)])
 GRIDS = [(0.0, 209.43951023931953, 5), (0.0, 209.43951023931953, 6),
          (0.0, 209.43951023931953, 9), (0.0, 300.0, 7), (0.0, 250.0, 13), (10.0, 190.0, 8)]
 RTOL = 1e-6  # see the module docstring
