@@ -198,7 +198,7 @@ def test_campbell_sparse_equals_dense_on_the_free_free_reference():
     system = wf.assemble(wf.load_model(ROOT / "models" / "rig_shaft_collets_reference.yaml"))
     speeds = np.linspace(0.0, 3000.0, 3)  # 3 dense 732-DOF solves: the slow side
     cs = linear.campbell(system, speeds, n_modes=6)
-    cd = linear.campbell(system, speeds, n_modes=6, sparse=False)
+    cd = linear.campbell(system, speeds, n_modes=6, sparse=False, refine=0)  # frequencies
     np.testing.assert_allclose(np.sort(cs.frequencies, axis=1), np.sort(cd.frequencies, axis=1),
                                rtol=RTOL_SPARSE_DENSE)
     key = lambda c: (round(c["speed_rad_s"], 6), round(c["frequency_hz"], 6))
