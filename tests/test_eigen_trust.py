@@ -282,12 +282,14 @@ def test_a_missing_mode_above_the_dense_limit_is_an_error(monkeypatch):
 
 
 def test_a_wrong_eigenpair_is_detected(monkeypatch):
-    """A returned pair with a perturbed eigenvalue fails the residual check."""
+    """Returned vectors off by 1e-3 (what an unconverged solve looks like) fail the residual
+    check; with no dense fallback allowed, a ConvergenceError says so."""
     orig = linear._Solver._arnoldi
+    rng = np.random.default_rng(7)
 
     def bad(self, speed, sigma, k, v0=None, which="LM"):
         lam, Q = orig(self, speed, sigma, k, v0, which)
-        return lam * (1 + 1e-4), Q
+        return lam, Q + 1e-3 * np.abs(Q).max(0) * rng.standard_normal(Q.shape)
 
     monkeypatch.setattr(linear._Solver, "_arnoldi", bad)
     monkeypatch.setattr(linear, "SPARSE_FALLBACK_DENSE_MAX_DOFS", 100)

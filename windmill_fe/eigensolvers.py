@@ -601,17 +601,49 @@ def _norm1(A) -> float:
 def _backward_errors(M, D, K, lam, Q, norms=None) -> np.ndarray:
     """Relative residuals (normwise backward errors, Tisseur 2000) of eigenpairs (λ_j, φ_j) of
     λ²M + λD + K: ‖(λ²M + λD + K)φ‖₁ / ((|λ|²‖M‖₁ + |λ|‖D‖₁ + ‖K‖₁)‖φ‖₁). Round-off level
-    (~1e-15 n) for an exact pair, whatever the conditioning of λ; sparse or dense M, D, K;
-    ``norms`` (‖M‖₁, ‖D‖₁, ‖K‖₁) if known."""
+    (~1e-15 n) for an exact pair, whatever the conditioning of λ; sparse or dense M, D, K
+    (D may be any operator with ``@``); ``norms`` (‖M‖₁, ‖D‖₁, ‖K‖₁) if known."""
     lam = np.asarray(lam)
     if lam.size == 0:
         return np.zeros(0)
-    R = (M @ Q) * (lam * lam)[None, :] + (D @ Q) * lam[None, :] + K @ Q
+    if norms is None:
+        norms = (_norm1(M), _norm1(D), _norm1(K))
+    return _backward_errors_of(M @ Q, D @ Q, K @ Q, lam, np.abs(Q).sum(0), norms)
+
+
+def _backward_errors_of(MQ, DQ, KQ, lam, q1, norms) -> np.ndarray:
+    """:func:`_backward_errors` from the products MQ, DQ, KQ and the ‖φ_j‖₁ ``q1``."""
+    R = MQ * (lam * lam)[None, :] + DQ * lam[None, :] + KQ
     a = np.abs(lam)
-    nM, nD, nK = (_norm1(M), _norm1(D), _norm1(K)) if norms is None else norms
-    den = (a * a * nM + a * nD + nK) * np.abs(Q).sum(0)
+    nM, nD, nK = norms
+    den = (a * a * nM + a * nD + nK) * q1
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(den > 0, np.abs(R).sum(0) / np.where(den > 0, den, 1.0), np.inf)
+
+
+def _rayleigh_polish(M, D, K, lam, Q, norms, conservative: bool):
+    """(λ, backward errors (:func:`_backward_errors`)) of the pairs (λ_j, φ_j), each λ_j of a
+    ``conservative`` problem (M, K symmetric, D skew) replaced by the root nearest it of the
+    quadratic Rayleigh functional φ_j^H (λ²M + λD + K) φ_j = 0. There the functional is
+    stationary at an eigenvector (Q(ω) = K + iωD − ω²M is Hermitian), so the eigenvalue error
+    becomes quadratic in the vector error: Krylov–Schur eigenvalues of a shift-inverted
+    operator dominated by rigid-body modes came out at ~1e-8 relative (an undamped mode with
+    Re λ = −3e-5; measured on rig_shaft_collets_reference at 300 rad/s) with vectors good for
+    1e-10 and better. Otherwise (damping, circulatory terms: a one-sided functional is only
+    first-order accurate) λ is kept."""
+    lam = np.asarray(lam)
+    if lam.size == 0:
+        return lam, np.zeros(0)
+    MQ, DQ, KQ = M @ Q, D @ Q, K @ Q
+    if conservative:
+        Qc = np.conj(Q)
+        a, b, c = ((Qc * X).sum(0) for X in (MQ, DQ, KQ))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            disc = np.sqrt(b * b - 4 * a * c + 0j)
+            r1, r2 = (-b + disc) / (2 * a), (-b - disc) / (2 * a)
+        lr = np.where(np.abs(r1 - lam) <= np.abs(r2 - lam), r1, r2)
+        lam = np.where(np.isfinite(lr), lr, lam)
+    return lam, _backward_errors_of(MQ, DQ, KQ, lam, np.abs(Q).sum(0), norms)
 
 
 def _negative_count(A, dense_max: int = 1500, banded: bool = False) -> int | None:

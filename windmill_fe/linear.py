@@ -69,7 +69,7 @@ from scipy.optimize import linear_sum_assignment
 
 from .eigensolvers import (BAND_MAX, _Eig, _Ops, _Singular, _backward_errors, _dense_qep,
                            _factor_general, _krylov_schur, _massless_static_sparse,
-                           _negative_count, one_blas_thread)
+                           _negative_count, _rayleigh_polish, one_blas_thread)
 from .errors import ConvergenceError
 from .results import FRF, Campbell, Modes, UnbalanceResponse
 
@@ -177,7 +177,7 @@ class _Solver:
         self._parts = None  # sub-solvers of uncoupled components (see eig)
         self._comps = None
         self._scale = None  # spectral_scale of a speed-independent system
-        self._mk = None  # M, K (CSR) and their norms, for the residual checks
+        self._mk = None  # M, C, G, K (CSR) for the residual checks (speed-independent)
         self._k_negatives = None  # (inertia count of K_s,) of a speed-independent system
 
     def components(self, speed: float = 0.0):
@@ -254,19 +254,21 @@ class _Solver:
         self._check_residuals(speed, lam[low], be, "dense")
         return _Eig(lam, Q, U, wref, "dense")
 
-    def _residuals(self, speed, lam, Q):
-        """Relative residuals (eigensolvers._backward_errors) of pairs (λ_j, Q[:, j])."""
+    def _polish(self, speed, lam, Q, conservative):
+        """(λ polished by the quadratic Rayleigh functional if ``conservative``, backward
+        errors): eigensolvers._rayleigh_polish with this system's matrices in CSR (the fast product
+        with a block of vectors); M, C, G, K converted once for a speed-independent system,
+        D = C + ΩG applied as C and G apart."""
         pat, dm, dd, dk = self.ops.parts(speed)
         norms = (pat.norm1(dm), pat.norm1(dd), pat.norm1(dk))
-        csr = lambda d: pat.csc(d).tocsr()  # CSR: the fast product with a block of vectors
+        csr = lambda d: pat.csc(d).tocsr()
         fixed = self.ops._fixed
         if fixed is None:
-            return _backward_errors(csr(dm), csr(dd), csr(dk), lam, Q, norms)
-        if self._mk is None:  # M, C, G, K once for a speed-independent system
+            return _rayleigh_polish(csr(dm), csr(dd), csr(dk), lam, Q, norms, conservative)
+        if self._mk is None:
             self._mk = tuple(csr(fixed.data[x]) for x in "MCGK")
         Mr, Cr, Gr, Kr = self._mk
-        D = _SumOp(Cr, Gr, speed)
-        return _backward_errors(Mr, D, Kr, lam, Q, norms)
+        return _rayleigh_polish(Mr, _SumOp(Cr, Gr, speed), Kr, lam, Q, norms, conservative)
 
     def _check_residuals(self, speed, lam, be, method):
         """ConvergenceError if an eigenpair's relative residual ``be`` (normwise backward
@@ -343,21 +345,21 @@ class _Solver:
           for an undamped system (D skew, K symmetric); with damping or circulatory
           stiffness it checks the nearby conservative problem (hence the second solve of
           :meth:`_eig_sparse` before a mismatch counts)."""
-        lam, Q = e.lam, e.Q
-        upper = lam.imag >= 0  # real matrices: a conjugate pair has one residual
-        be = self._residuals(speed, lam[upper], Q[:, upper])
+        negatives, exact = self._conservative_count(speed)
+        lam, be = self._polish(speed, e.lam, e.Q, exact)
+        e.lam = lam
         if not np.all(be <= BACKWARD_ERROR_TOL):
             fin = be[np.isfinite(be)]
             return (f"relative residuals up to {fin.max():.1e}" if fin.size
                     else "non-finite eigenpairs"), True
         if not n_want or isinstance(self.sigma, complex):
-            return None, True
+            return None, exact
         a = np.abs(lam)
         thr = self.rigid_tol * e.omega_ref
         osc = (a >= thr) & (lam.imag > _REAL_RTOL * a)
         fa = np.sort(a[osc])
         if fa.size == 0:
-            return None, True
+            return None, exact
         top = fa[min(n_want, fa.size) - 1]
         above = fa[fa >= top]
         mu_hi, top_cut = top * (1 + 1e-6), top
@@ -367,7 +369,6 @@ class _Solver:
             if above[g + 1] > above[g] * (1 + 1e-6):
                 mu_hi, top_cut = float(np.sqrt(above[g] * above[g + 1])), above[g]
         mu_lo = float(np.sqrt(thr * fa[0])) if np.any(a < thr) else 0.0
-        negatives, exact = self._conservative_count(speed)
 
         n_lo, n_hi = negatives(mu_lo), negatives(mu_hi)
         if n_lo is None or n_hi is None:
