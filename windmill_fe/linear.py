@@ -541,7 +541,8 @@ class _Solver:
         refinement: block inverse iteration on (A − σB)⁻¹B with σ = target (one complex LU),
         started from the pencil vectors [φ; λφ] of ``starts`` = [(φ, λ), …] plus two random
         vectors, Rayleigh–Ritz every step, until the Ritz pairs nearest σ have relative
-        residuals ≤ 1e-11 (at most 12 steps). Dense systems: a full dense solve."""
+        residuals ≤ 1e-11 (at most 12 steps); pairs failing the residual check of
+        :meth:`_verify` are dropped. Dense systems: a full dense solve."""
         if not self.sparse:
             return self.eig(speed, 0)
         n = self.n
@@ -582,7 +583,13 @@ class _Solver:
         lam = sigma + 1.0 / theta
         big = np.abs(lam) > w0
         Q = np.where(big[None, :], w0 * Z[n:] / np.where(big, lam, 1.0)[None, :], Z[:n])
-        wref = max(float(np.abs(lam).max()), abs(self.sigma), self.spectral_scale(speed))
+        # checked like every sparse result: pairs failing the residual test are dropped (the
+        # critical-speed refinement then does not find its mode and says so by falling back)
+        lam, be = self._polish(speed, lam, Q, self._conservative_count(speed)[1])
+        ok = be <= BACKWARD_ERROR_TOL
+        lam, Q = lam[ok], Q[:, ok]
+        wref = max(float(np.abs(lam).max(initial=0.0)), abs(self.sigma),
+                   self.spectral_scale(speed))
         return _Eig(lam, Q, None, wref, "sparse")
 
     def left_vectors(self, speed: float, lam: np.ndarray) -> np.ndarray:
