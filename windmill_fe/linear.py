@@ -30,9 +30,19 @@ z = [φ; λφ], A = [[0, I], [−K, −D]], B = blkdiag(I, M).
   Campbell diagrams factorise narrowly banded matrices (rotors numbered node by node) with
   LAPACK's band LU instead of SuperLU (eigensolvers._BandLU), and the operator applies one sparse
   product [D + σM, ω0 M] z per step.
-  σ starts at −1 rad/s and adapts to −0.05 |λ₁| (λ₁ the lowest flexible eigenvalue) when
-  rigid-body modes are present or σ is too large: small enough that the lowest modes
-  converge first, large enough that rigid-body modes do not make the factor ill-conditioned.
+  σ starts at −1 rad/s and adapts once: to −max(0.3 |λ₁|, 1e-4 ω_s) when rigid-body modes
+  are present (λ₁ the lowest flexible eigenvalue, ω_s = sqrt(max K_ii/M_ii) the top of the FE
+  spectrum: K + σ²M is singular at σ = 0 and its condition ~ (ω_s/σ)² limits the accuracy),
+  to −0.05 |λ₁| when σ is too large for the lowest modes to come first.
+  Rigid-body modes: |λ| < rigid_tol · max(ω_ref, ω_s), as in the dense solver (they come out
+  at ~sqrt(ε) ω_s from any solver, far above rigid_tol times the largest |λ| a shift-invert
+  solve finds: the free-free rig_shaft_collets_reference then gave 40.8, 42.6, 97.2 … Hz).
+  Every sparse result is checked before it is returned (_Solver._verify): relative residuals
+  (normwise backward errors ≤ 1e-8) and completeness of the window by a Sylvester-inertia
+  count of the conservative part K_s + iμD_s − μ²M (exact for undamped gyroscopic systems);
+  a failure is retried once, then solved dense with a warning (≤ 2000 DOFs) or raised as
+  ConvergenceError. Eigenvalues of conservative problems are polished by the quadratic
+  Rayleigh functional. Dense results have their residuals checked too.
 * uncoupled components (e.g. rotor and stator without contact) are solved separately, so that
   a mode of one is exactly zero on the other.
 
@@ -135,6 +145,11 @@ class _SubSystem:
     def matrices_at(self, speed):
         ix = self.idx
         return tuple(sp.csr_matrix(A)[ix][:, ix] for A in self.parent.matrices_at(speed))
+
+
+def _compact(A):
+    A.eliminate_zeros()
+    return A
 
 
 class _SumOp:
@@ -265,8 +280,8 @@ class _Solver:
         fixed = self.ops._fixed
         if fixed is None:
             return _rayleigh_polish(csr(dm), csr(dd), csr(dk), lam, Q, norms, conservative)
-        if self._mk is None:
-            self._mk = tuple(csr(fixed.data[x]) for x in "MCGK")
+        if self._mk is None:  # without the union pattern's explicit zeros
+            self._mk = tuple(_compact(csr(fixed.data[x])) for x in "MCGK")
         Mr, Cr, Gr, Kr = self._mk
         return _rayleigh_polish(Mr, _SumOp(Cr, Gr, speed), Kr, lam, Q, norms, conservative)
 
