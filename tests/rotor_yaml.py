@@ -3,11 +3,15 @@ only), shared by the linear-analysis tests."""
 from __future__ import annotations
 
 
-def disc_rotor_yaml(name, length, n_el, diameter_mm, discs, bearings):
+STEEL = "{E: 211.0e9, rho: 7810.0, nu: 0.3}"
+ROSS_STEEL = "{E: 2.11e11, G: 8.12e10, nu: 0.29926108374384236, rho: 7810.0}"  # ross.materials.steel
+
+
+def disc_rotor_yaml(name, length, n_el, diameter_mm, discs, bearings, steel=STEEL):
     """``discs``: [(node, mass, Ip, Id)], ``bearings``: [(node, k)]; nodes 1 … n_el + 1
     evenly spaced on [0, length] m; ux and rx held."""
     lines = [f"name: {name}",
-             "materials: {steel: {E: 211.0e9, rho: 7810.0, nu: 0.3}}",
+             f"materials: {{steel: {steel}}}",
              "spools: {shaft: {speed_ratio: 1.0}}",
              "nodes:",
              f"  - line: {{first_id: 1, count: {n_el + 1}, start: [0, 0, 0], "

@@ -337,3 +337,30 @@ def test_unbalance_response(case):
         assert ph.max() <= PHASE_TOL_DEG, f"{name}: phase differs by {ph.max():.3g} deg"
     print(f"\n[{c.name} unbalance] max |Δ|X|/|X|| = {worst_a:.2e}, max |Δphase| = "
           f"{worst_p:.2e} deg over {len(c.response_speeds)} speeds")
+
+
+# ------------------------------------------------------------------------- Campbell window
+
+def test_campbell_lists_the_modes_ross_finds_at_speed(ross):
+    """A rotor whose higher modes fall into the window as the speed rises (the gyroscopic
+    overhung rotor of tests/test_linear_campbell.py, ROSS steel): our Campbell row at
+    1000 rad/s holds the 4 lowest modes that ROSS's modal finds there (0.1 %, FREQ_RTOL).
+    The old tracking kept the standstill set and listed 65.28 Hz for ROSS's 63.79 Hz."""
+    from rotor_yaml import ROSS_STEEL, disc_rotor_yaml
+    from windmill_fe.linear import campbell
+
+    text = disc_rotor_yaml("gyroscopic_overhung", 1.0, 20, 40,
+                           discs=[(9, 15.0, 0.9, 0.45), (21, 10.0, 0.6, 0.3)],
+                           bearings=[(1, 5.0e6), (15, 5.0e6)], steel=ROSS_STEEL)
+    system = assemble(load_model("gyroscopic_overhung.yaml", text=text))
+    rotor = ross.Rotor(_shaft(ross, 20, 0.05, 0.04),
+                       [ross.DiskElement(8, m=15.0, Id=0.45, Ip=0.9),
+                        ross.DiskElement(20, m=10.0, Id=0.3, Ip=0.6)],
+                       [ross.BearingElement(n, kxx=5.0e6, cxx=0.0) for n in (0, 14)])
+    speeds = np.linspace(0.0, 1000.0, 11)
+    camp = campbell(system, speeds, n_modes=4)
+    row = camp.frequencies[-1]
+    ours = np.sort(row[np.isfinite(row)])
+    lam_r = ross_lateral_modes(rotor, 1000.0)[0]
+    theirs = np.sort(lam_r.imag / (2 * np.pi))[:4]
+    np.testing.assert_allclose(ours, theirs, rtol=FREQ_RTOL)
