@@ -137,6 +137,28 @@ class _Pattern:
             self._band = (kl, ku, kl + ku + rows - cols, cols)
         return self._band
 
+    @property
+    def transpose_perm(self):
+        """Index array p with data[p] the data of Aᵀ on this pattern (A with ``data``), or
+        None if the pattern is not structurally symmetric."""
+        if not hasattr(self, "_tperm"):
+            nnz = self.nnz
+            numbered = sp.csc_matrix((np.arange(1, nnz + 1, dtype=float), self.indices,
+                                      self.indptr), shape=(self.n, self.n))
+            T = sp.csc_matrix(numbered.T)
+            T.sort_indices()
+            same = (T.nnz == nnz and np.array_equal(T.indices, self.indices)
+                    and np.array_equal(T.indptr, self.indptr))
+            self._tperm = T.data.astype(np.int64) - 1 if same else None
+        return self._tperm
+
+    def norm1(self, data) -> float:
+        """‖A‖₁ (largest absolute column sum) of the matrix with ``data`` on the pattern
+        (every column holds its diagonal entry, so no column is empty)."""
+        if self.n == 0:
+            return 0.0
+        return float(np.add.reduceat(np.abs(data), self.indptr[:-1].astype(np.int64)).max())
+
     def csc(self, data) -> sp.csc_matrix:
         # own copies of the index arrays: consumers may compact a matrix in place
         A = sp.csc_matrix((data, self.indices.copy(), self.indptr.copy()),
@@ -565,3 +587,89 @@ def _krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=
                            f"{it + 1} restarts, {applied} operator applications (subspace {m}); "
                            "the wanted eigenvalues are probably tightly clustered",
                            where=where)
+
+
+# ============================================================================ checks
+
+def _norm1(A) -> float:
+    """‖A‖₁ (largest absolute column sum) of a sparse or dense matrix."""
+    if sp.issparse(A):
+        return float(abs(A).sum(axis=0).max()) if A.nnz else 0.0
+    return float(np.abs(A).sum(axis=0).max()) if A.size else 0.0
+
+
+def _backward_errors(M, D, K, lam, Q, norms=None) -> np.ndarray:
+    """Relative residuals (normwise backward errors, Tisseur 2000) of eigenpairs (λ_j, φ_j) of
+    λ²M + λD + K: ‖(λ²M + λD + K)φ‖₁ / ((|λ|²‖M‖₁ + |λ|‖D‖₁ + ‖K‖₁)‖φ‖₁). Round-off level
+    (~1e-15 n) for an exact pair, whatever the conditioning of λ; sparse or dense M, D, K
+    (D may be any operator with ``@``); ``norms`` (‖M‖₁, ‖D‖₁, ‖K‖₁) if known."""
+    lam = np.asarray(lam)
+    if lam.size == 0:
+        return np.zeros(0)
+    if norms is None:
+        norms = (_norm1(M), _norm1(D), _norm1(K))
+    return _backward_errors_of(M @ Q, D @ Q, K @ Q, lam, np.abs(Q).sum(0), norms)
+
+
+def _backward_errors_of(MQ, DQ, KQ, lam, q1, norms) -> np.ndarray:
+    """:func:`_backward_errors` from the products MQ, DQ, KQ and the ‖φ_j‖₁ ``q1``."""
+    R = MQ * (lam * lam)[None, :] + DQ * lam[None, :] + KQ
+    a = np.abs(lam)
+    nM, nD, nK = norms
+    den = (a * a * nM + a * nD + nK) * q1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, np.abs(R).sum(0) / np.where(den > 0, den, 1.0), np.inf)
+
+
+def _rayleigh_polish(M, D, K, lam, Q, norms, conservative: bool):
+    """(λ, backward errors (:func:`_backward_errors`)) of the pairs (λ_j, φ_j), each λ_j of a
+    ``conservative`` problem (M, K symmetric, D skew) replaced by the root nearest it of the
+    quadratic Rayleigh functional φ_j^H (λ²M + λD + K) φ_j = 0. There the functional is
+    stationary at an eigenvector (Q(ω) = K + iωD − ω²M is Hermitian), so the eigenvalue error
+    becomes quadratic in the vector error: Krylov–Schur eigenvalues of a shift-inverted
+    operator dominated by rigid-body modes came out at ~1e-8 relative (an undamped mode with
+    Re λ = −3e-5; measured on rig_shaft_collets_reference at 300 rad/s) with vectors good for
+    1e-10 and better. Otherwise (damping, circulatory terms: a one-sided functional is only
+    first-order accurate) λ is kept."""
+    lam = np.asarray(lam)
+    if lam.size == 0:
+        return lam, np.zeros(0)
+    MQ, DQ, KQ = M @ Q, D @ Q, K @ Q
+    if conservative:
+        Qc = np.conj(Q)
+        a, b, c = ((Qc * X).sum(0) for X in (MQ, DQ, KQ))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            disc = np.sqrt(b * b - 4 * a * c + 0j)
+            r1, r2 = (-b + disc) / (2 * a), (-b - disc) / (2 * a)
+        lr = np.where(np.abs(r1 - lam) <= np.abs(r2 - lam), r1, r2)
+        lam = np.where(np.isfinite(lr), lr, lam)
+    return lam, _backward_errors_of(MQ, DQ, KQ, lam, np.abs(Q).sum(0), norms)
+
+
+def _negative_count(A, dense_max: int = 1500, banded: bool = False) -> int | None:
+    """Number of negative eigenvalues of the Hermitian (real symmetric or complex Hermitian)
+    sparse matrix A by Sylvester's law of inertia: A = P L U Pᵀ factorised with symmetric
+    pivoting only (SuperLU, diagonal pivots, fill-reducing ordering of A + Aᵀ), so that
+    U = Δ Lᴴ and the inertia of A is that of diag(U). If SuperLU had to pivot off the diagonal
+    or met a zero pivot: dense Bunch–Kaufman LDLᴴ (scipy.linalg.ldl, eigenvalues of its 1 × 1 /
+    2 × 2 blocks) up to ``dense_max`` rows; else None (undetermined). ``banded``: A is
+    narrowly banded, keep its order (the fill stays in the band; half the time of MMD)."""
+    A = sp.csc_matrix(A)
+    n = A.shape[0]
+    try:
+        lu = spla.splu(A, permc_spec="NATURAL" if banded else "MMD_AT_PLUS_A",
+                       diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+        u = lu.U.diagonal()
+        if np.array_equal(lu.perm_r, lu.perm_c) and np.all(np.isfinite(u)) and np.all(u != 0):
+            return int(np.sum(u.real < 0))
+    except RuntimeError:  # exactly singular: let the dense factorisation decide
+        pass
+    if n > dense_max:
+        return None
+    a = A.toarray()
+    herm = np.iscomplexobj(a)
+    _, d, _ = sla.ldl(a, hermitian=herm, check_finite=False)
+    ev = np.linalg.eigvalsh(d) if n else np.zeros(0)  # d block diagonal (1 × 1 and 2 × 2)
+    if np.any(np.abs(ev) <= 1e-14 * max(np.abs(ev).max(initial=0.0), 1e-300)):
+        return None  # singular to working precision: the count is not defined
+    return int(np.sum(ev < 0))

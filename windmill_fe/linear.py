@@ -30,9 +30,19 @@ z = [φ; λφ], A = [[0, I], [−K, −D]], B = blkdiag(I, M).
   Campbell diagrams factorise narrowly banded matrices (rotors numbered node by node) with
   LAPACK's band LU instead of SuperLU (eigensolvers._BandLU), and the operator applies one sparse
   product [D + σM, ω0 M] z per step.
-  σ starts at −1 rad/s and adapts to −0.05 |λ₁| (λ₁ the lowest flexible eigenvalue) when
-  rigid-body modes are present or σ is too large: small enough that the lowest modes
-  converge first, large enough that rigid-body modes do not make the factor ill-conditioned.
+  σ starts at −1 rad/s and adapts once: to −max(0.3 |λ₁|, 1e-4 ω_s) when rigid-body modes
+  are present (λ₁ the lowest flexible eigenvalue, ω_s = sqrt(max K_ii/M_ii) the top of the FE
+  spectrum: K + σ²M is singular at σ = 0 and its condition ~ (ω_s/σ)² limits the accuracy),
+  to −0.05 |λ₁| when σ is too large for the lowest modes to come first.
+  Rigid-body modes: |λ| < rigid_tol · max(ω_ref, ω_s), as in the dense solver (they come out
+  at ~sqrt(ε) ω_s from any solver, far above rigid_tol times the largest |λ| a shift-invert
+  solve finds: the free-free rig_shaft_collets_reference then gave 40.8, 42.6, 97.2 … Hz).
+  Every sparse result is checked before it is returned (_Solver._verify): relative residuals
+  (normwise backward errors ≤ 1e-8) and completeness of the window by a Sylvester-inertia
+  count of the conservative part K_s + iμD_s − μ²M (exact for undamped gyroscopic systems);
+  a failure is retried once, then solved dense with a warning (≤ 2000 DOFs) or raised as
+  ConvergenceError. Eigenvalues of conservative problems are polished by the quadratic
+  Rayleigh functional. Dense results have their residuals checked too.
 * uncoupled components (e.g. rotor and stator without contact) are solved separately, so that
   a mode of one is exactly zero on the other.
 
@@ -67,8 +77,9 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.optimize import linear_sum_assignment
 
-from .eigensolvers import (_Eig, _Ops, _Singular, _dense_qep, _factor_general, _krylov_schur,
-                           _massless_static_sparse, one_blas_thread)
+from .eigensolvers import (BAND_MAX, _Eig, _Ops, _Singular, _backward_errors, _dense_qep,
+                           _factor_general, _krylov_schur, _massless_static_sparse,
+                           _negative_count, _rayleigh_polish, one_blas_thread)
 from .errors import ConvergenceError
 from .results import FRF, Campbell, Modes, UnbalanceResponse
 
@@ -76,6 +87,11 @@ DENSE_MAX_DOFS = 600  # modal / FRF: dense QZ up to this many DOFs, sparse above
 CAMPBELL_DENSE_MAX_DOFS = 150  # Campbell: one solve per speed (+ refinements), so lower
 _CLUSTER_RTOL = 1e-8
 _REAL_RTOL = 1e-10  # |Im λ| ≤ this · |λ|: a real (overdamped) eigenvalue
+BACKWARD_ERROR_TOL = 1e-8  # largest accepted relative residual of a returned eigenpair: a
+                           # converged pair has ~1e-15 – 1e-12 (measured on the shipped
+                           # models), an unconverged or spurious one 1e-6 and more
+SPARSE_FALLBACK_DENSE_MAX_DOFS = 2000  # an unverifiable sparse solution is redone dense up to
+                                       # here (2000 DOFs: a 4000 × 4000 eig, ~10 s), else an error
 _KINDS = ("receptance", "mobility", "accelerance")
 
 
@@ -131,6 +147,21 @@ class _SubSystem:
         return tuple(sp.csr_matrix(A)[ix][:, ix] for A in self.parent.matrices_at(speed))
 
 
+def _compact(A):
+    A.eliminate_zeros()
+    return A
+
+
+class _SumOp:
+    """C + Ω G as an operator for products with a block of vectors (no matrix sum formed)."""
+
+    def __init__(self, C, G, speed):
+        self.C, self.G, self.speed = C, G, float(speed)
+
+    def __matmul__(self, X):
+        return self.C @ X + self.speed * (self.G @ X) if self.speed else self.C @ X
+
+
 class _Solver:
     """Eigen-solutions of one system at many speeds (keeps the pattern and the shift)."""
 
@@ -160,6 +191,9 @@ class _Solver:
         self.band = bool(band)  # band LU (eigensolvers._factor) for the shift-invert factors
         self._parts = None  # sub-solvers of uncoupled components (see eig)
         self._comps = None
+        self._scale = None  # spectral_scale of a speed-independent system
+        self._mk = None  # M, C, G, K (CSR) for the residual checks (speed-independent)
+        self._k_negatives = None  # (inertia count of K_s,) of a speed-independent system
 
     def components(self, speed: float = 0.0):
         """Index arrays of the uncoupled parts of the system (connected components of the
@@ -195,9 +229,7 @@ class _Solver:
         if len(comps) > 1:
             return self._eig_parts(speed, n_want, want_left, v0, comps)
         if not self.sparse:
-            M, D, K = (A.toarray() for A in self.ops.matrices(speed))
-            lam, Q, U, wref, _ = _dense_qep(M, D, K, want_left)
-            return _Eig(lam, Q, U, wref, "dense")
+            return self._eig_dense(speed, n_want, want_left)
         e = self._eig_sparse(speed, n_want, v0)
         if want_left:
             e.U = self.left_vectors(speed, e.lam)
@@ -224,28 +256,220 @@ class _Solver:
         return _Eig(np.concatenate(lams), np.hstack(Qs), np.hstack(Us) if want_left else None,
                     wref, "sparse" if "sparse" in methods else "dense")
 
+    def _eig_dense(self, speed, n_want, want_left=False) -> _Eig:
+        """All finite eigenpairs by the dense solver; the lowest 2·n_want + 4 (all if
+        n_want = 0) checked by their backward errors (:meth:`_check_residuals`)."""
+        pat, dm, dd, dk = self.ops.parts(speed)
+        mats = (pat.dense(dm), pat.dense(dd), pat.dense(dk))
+        lam, Q, U, wref, _ = _dense_qep(*mats, want_left)
+        low = np.argsort(np.abs(lam), kind="stable")
+        if n_want:
+            low = low[:2 * n_want + 4]
+        be = _backward_errors(*mats, lam[low], Q[:, low])
+        self._check_residuals(speed, lam[low], be, "dense")
+        return _Eig(lam, Q, U, wref, "dense")
+
+    def _polish(self, speed, lam, Q, conservative):
+        """(λ polished by the quadratic Rayleigh functional if ``conservative``, backward
+        errors): eigensolvers._rayleigh_polish with this system's matrices in CSR (the fast product
+        with a block of vectors); M, C, G, K converted once for a speed-independent system,
+        D = C + ΩG applied as C and G apart."""
+        pat, dm, dd, dk = self.ops.parts(speed)
+        norms = (pat.norm1(dm), pat.norm1(dd), pat.norm1(dk))
+        csr = lambda d: pat.csc(d).tocsr()
+        fixed = self.ops._fixed
+        if fixed is None:
+            return _rayleigh_polish(csr(dm), csr(dd), csr(dk), lam, Q, norms, conservative)
+        if self._mk is None:  # without the union pattern's explicit zeros
+            self._mk = tuple(_compact(csr(fixed.data[x])) for x in "MCGK")
+        Mr, Cr, Gr, Kr = self._mk
+        return _rayleigh_polish(Mr, _SumOp(Cr, Gr, speed), Kr, lam, Q, norms, conservative)
+
+    def _check_residuals(self, speed, lam, be, method):
+        """ConvergenceError if an eigenpair's relative residual ``be`` (normwise backward
+        error, eigensolvers._backward_errors) exceeds :data:`BACKWARD_ERROR_TOL`."""
+        bad = ~(be <= BACKWARD_ERROR_TOL)
+        if bad.any():
+            j = int(np.argmax(np.where(np.isfinite(be), be, np.inf)))
+            raise ConvergenceError(
+                f"{method} eigen-solution failed its residual check: {int(bad.sum())} of "
+                f"{len(be)} eigenpairs have relative residuals above {BACKWARD_ERROR_TOL:g} "
+                f"(worst {be[j]:.2e} at {abs(lam[j].imag) / (2 * np.pi):.6g} Hz)",
+                where=f"modal at speed {speed:g} rad/s")
+        return be
+
+    def spectral_scale(self, speed: float) -> float:
+        """ω_s = sqrt(max K_ii / M_ii) [rad/s] over the DOFs with mass: the order of the top
+        of the FE spectrum, the scale of the dense solver's rigid-body test (rigid-body
+        eigenvalues come out at ~sqrt(ε) ω_s whatever the solver)."""
+        if self._scale is not None and not self.system.speed_dependent:
+            return self._scale
+        pat, dm, _, dk = self.ops.parts(speed)
+        m = pat.csc(dm).diagonal().real
+        k = np.abs(pat.csc(dk).diagonal())
+        w2 = k[m > 0] / m[m > 0]
+        self._scale = float(np.sqrt(w2.max())) if w2.size and w2.max() > 0 else 0.0
+        return self._scale
+
     def _eig_sparse(self, speed, n_want, v0=None) -> _Eig:
+        """Shift-invert Krylov–Schur solve, then verified (:meth:`_verify`): relative
+        residuals and completeness of the window. A failed check is retried once (twice the
+        subspace, a fresh start, the shift re-chosen); where the completeness check is not
+        exact (damping, circulatory stiffness) two solves that agree on the window pass.
+        Otherwise: solved dense with a warning (up to :data:`SPARSE_FALLBACK_DENSE_MAX_DOFS`),
+        else ConvergenceError."""
         N = 2 * self.n
-        kmax = N
-        k = min(2 * n_want + 4, kmax)
+        k = min(2 * n_want + 4, N)
         if 2 * k >= N:
             # more than half of the spectrum wanted: the dense solver is cheaper and robust
-            M, D, K = (A.toarray() for A in self.ops.matrices(speed))
-            lam, Q, _, wref, _ = _dense_qep(M, D, K, False)
-            return _Eig(lam, Q, None, wref, "dense")
+            return self._eig_dense(speed, n_want)
+        e = self._eig_krylov(speed, n_want, k, v0)
+        why, exact = self._verify(speed, e, n_want)
+        if why is None:
+            return e
+        if self.user_sigma is None:
+            self.sigma, self.omega0 = -1.0, None
+        e2 = self._eig_krylov(speed, n_want, min(2 * k, N), None)
+        why2, exact2 = self._verify(speed, e2, n_want)
+        if why2 is None or (not exact2 and why2.startswith("window")
+                            and _same_window(e, e2, n_want, self.rigid_tol)):
+            return e2
+        where = f"modal at speed {speed:g} rad/s"
+        if self.n <= SPARSE_FALLBACK_DENSE_MAX_DOFS:
+            warnings.warn(f"{where}: the sparse eigen-solution failed its check ({why2}); "
+                          "solved with the dense solver instead", RuntimeWarning, stacklevel=4)
+            return self._eig_dense(speed, n_want)
+        raise ConvergenceError(f"the sparse eigen-solution failed its check ({why2}); "
+                               f"{self.n} DOFs is too many for the dense solver; try another "
+                               "shift (sigma=) or fewer modes", where=where)
+
+    def _verify(self, speed, e: _Eig, n_want) -> tuple[str | None, bool]:
+        """(None if the sparse solution ``e`` passes, else why not; whether the completeness
+        count is exact).
+
+        * residuals: every eigenpair's relative residual ≤ :data:`BACKWARD_ERROR_TOL`;
+        * completeness ("window"): the number of eigenvalues iω with μ_lo < ω < μ_hi of the
+          conservative part (M, K_s = (K + Kᵀ)/2, D_s = (D − Dᵀ)/2) is the number of negative
+          eigenvalues of the Hermitian Q(μ) = K_s + iμ D_s − μ² M at μ_hi minus that at μ_lo
+          (Sylvester's law of inertia, eigensolvers._negative_count; every crossing of a
+          conservative gyroscopic system with K_s ⪰ 0 is downward:
+          x^H Q'(ω) x = −(ω² x^H M x + x^H K_s x)/ω < 0), compared with the found oscillating
+          eigenvalues with μ_lo < |λ| < μ_hi. μ_hi lies in the widest gap between the top of
+          the wanted window and the last eigenvalue found, μ_lo between the rigid-body
+          threshold and the lowest flexible eigenvalue (0 without rigid-body modes). Exact
+          for an undamped system (D skew, K symmetric); with damping or circulatory
+          stiffness it checks the nearby conservative problem (hence the second solve of
+          :meth:`_eig_sparse` before a mismatch counts)."""
+        negatives, exact = self._conservative_count(speed)
+        lam, be = self._polish(speed, e.lam, e.Q, exact)
+        e.lam = lam
+        if not np.all(be <= BACKWARD_ERROR_TOL):
+            fin = be[np.isfinite(be)]
+            return (f"relative residuals up to {fin.max():.1e}" if fin.size
+                    else "non-finite eigenpairs"), True
+        if not n_want or isinstance(self.sigma, complex):
+            return None, exact
+        a = np.abs(lam)
+        thr = self.rigid_tol * e.omega_ref
+        osc = (a >= thr) & (lam.imag > _REAL_RTOL * a)
+        fa = np.sort(a[osc])
+        if fa.size == 0:
+            return None, exact
+        top = fa[min(n_want, fa.size) - 1]
+        above = fa[fa >= top]
+        mu_hi, top_cut = top * (1 + 1e-6), top
+        if above.size >= 2:
+            # the widest relative gap from the top of the window to the last found value
+            g = int(np.argmax(above[1:] / above[:-1]))
+            if above[g + 1] > above[g] * (1 + 1e-6):
+                mu_hi, top_cut = float(np.sqrt(above[g] * above[g + 1])), above[g]
+        mu_lo = float(np.sqrt(thr * fa[0])) if np.any(a < thr) else 0.0
+
+        n_lo, n_hi = negatives(mu_lo), negatives(mu_hi)
+        if n_lo is None or n_hi is None:
+            return None, exact  # undetermined (singular shifted matrix): residuals only
+        found = int(np.sum(osc & (a > mu_lo) & (a <= top_cut)))
+        if n_hi - n_lo != found:
+            return (f"window: {found} eigenvalues found between {mu_lo / (2 * np.pi):.4g} and "
+                    f"{mu_hi / (2 * np.pi):.4g} Hz, where the inertia count of the "
+                    f"{'' if exact else 'nearby '}conservative problem gives {n_hi - n_lo}"), exact
+        return None, exact
+
+    def _conservative_count(self, speed):
+        """(negatives, exact): negatives(μ) = the number of negative eigenvalues of the
+        Hermitian Q(μ) = K_s + iμ D_s − μ² M (K_s = (K + Kᵀ)/2, D_s = (D − Dᵀ)/2; None if
+        undetermined), and whether Q(μ) is the whole problem (K, M symmetric, D skew to 1e-12),
+        built on the union pattern (its transpose permutation: vector operations only)."""
+        pat, dm, dd, dk = self.ops.parts(speed)
+        p = pat.transpose_perm
+        if p is None:
+            # a structurally unsymmetric pattern: the same with sparse transposes
+            Tm, Td, Tk = (pat.csc(d).T.tocsc() for d in (dm, dd, dk))
+            Ms, Ds, Ks = pat.csc(dm), pat.csc(dd), pat.csc(dk)
+            Ksym, Dskew = (Ks + Tk) * 0.5, (Ds - Td) * 0.5
+            exact = (abs(Ks - Tk).sum(0).max() <= 2e-12 * pat.norm1(dk)
+                     and abs(Ds + Td).sum(0).max() <= 2e-12 * max(pat.norm1(dd), 1e-300)
+                     and abs(Ms - Tm).sum(0).max() <= 2e-12 * pat.norm1(dm))
+            skew = Dskew.nnz > 0 and abs(Dskew).max() > 0
+
+            def negatives(mu):
+                if mu == 0.0:
+                    return _negative_count(Ksym)
+                if skew:
+                    return _negative_count(Ksym.astype(complex) + (1j * mu) * Dskew
+                                           - (mu * mu) * Ms)
+                return _negative_count(Ksym - (mu * mu) * Ms)
+            return negatives, bool(exact)
+        ks = 0.5 * (dk + dk[p])
+        ds = 0.5 * (dd - dd[p])
+        exact = (pat.norm1(dk - ks) <= 1e-12 * pat.norm1(dk)
+                 and pat.norm1(dd - ds) <= 1e-12 * max(pat.norm1(dd), 1e-300)
+                 and pat.norm1(dm - dm[p]) <= 2e-12 * pat.norm1(dm))
+        skew = bool(np.any(ds != 0))
+        kl, ku = pat.band[:2]
+        banded = kl + ku <= BAND_MAX and 4 * (2 * kl + ku + 1) <= pat.n
+
+        def negatives(mu):
+            if mu == 0.0 and not self.system.speed_dependent:
+                # the inertia of K_s alone: once for a speed-independent system
+                if self._k_negatives is None:
+                    self._k_negatives = (_negative_count(pat.csc(ks), banded=banded),)
+                return self._k_negatives[0]
+            data = ks - (mu * mu) * dm if mu else ks
+            if skew and mu:
+                data = data + (1j * mu) * ds
+            return _negative_count(pat.csc(data), banded=banded)
+        return negatives, bool(exact)
+
+    def _eig_krylov(self, speed, n_want, k, v0=None) -> _Eig:
+        """Eigenpairs nearest the shift, the subspace grown until at least ``n_want``
+        flexible oscillating ones are among them; σ adapted once (see module doc)."""
+        N = 2 * self.n
+        kmax = N
         adapted = False
         while True:
             lam, Q = self._arnoldi(speed, self.sigma, k, v0)
-            wref = max(float(np.abs(lam).max()) if lam.size else 0.0, abs(self.sigma))
+            wref = max(float(np.abs(lam).max()) if lam.size else 0.0, abs(self.sigma),
+                       self.spectral_scale(speed))
             rigid = np.abs(lam) < self.rigid_tol * wref
             flex = lam[~rigid]
             if self.user_sigma is None and flex.size and not adapted:
                 # re-shift once if σ is far too small for a free-free system (rigid-body
-                # modes dominate the factor) or too large for the lowest modes to come first
+                # modes dominate the factor) or too large for the lowest modes to come first.
+                # With rigid-body modes σ = −0.3 |λ₁|: K + σ²M is singular at σ = 0, its
+                # condition ~ (ω_s/σ)² limits the accuracy (measured on the free-free
+                # rig_shaft_collets_reference: 3e-8 relative at −0.05 |λ₁|, 2e-9 at −0.3 |λ₁|),
+                # and σ² ≪ |λ₁|² still orders the modes by |λ| (|λ − σ|² = |λ|² + σ² − 2σRe λ)
+                # A floor 1e-4 ω_s (ω_s: spectral_scale) keeps that condition ≤ ~1e8 when a
+                # mode comes near 0 (the nutation of a free rotor at speed: 0.3 Hz in a
+                # free-free shaft at 500 rad/s, found anyway since it is nearest σ).
                 l1 = float(np.abs(flex).min())
                 s = abs(self.sigma)
-                if l1 > 0 and ((rigid.any() and s < 0.01 * l1) or s > 0.5 * l1):
-                    self.sigma = -0.05 * l1
+                if l1 > 0 and ((rigid.any() and s < 0.1 * l1) or s > 0.5 * l1):
+                    if rigid.any():
+                        self.sigma = -max(0.3 * l1, 1e-4 * self.spectral_scale(speed))
+                    else:
+                        self.sigma = -0.05 * l1
                     adapted = True
                     continue
             n_cplx = int(np.sum(flex.imag > _REAL_RTOL * np.abs(flex)))
@@ -332,7 +556,8 @@ class _Solver:
         refinement: block inverse iteration on (A − σB)⁻¹B with σ = target (one complex LU),
         started from the pencil vectors [φ; λφ] of ``starts`` = [(φ, λ), …] plus two random
         vectors, Rayleigh–Ritz every step, until the Ritz pairs nearest σ have relative
-        residuals ≤ 1e-11 (at most 12 steps). Dense systems: a full dense solve."""
+        residuals ≤ 1e-11 (at most 12 steps); pairs failing the residual check of
+        :meth:`_verify` are dropped. Dense systems: a full dense solve."""
         if not self.sparse:
             return self.eig(speed, 0)
         n = self.n
@@ -373,7 +598,13 @@ class _Solver:
         lam = sigma + 1.0 / theta
         big = np.abs(lam) > w0
         Q = np.where(big[None, :], w0 * Z[n:] / np.where(big, lam, 1.0)[None, :], Z[:n])
-        wref = max(float(np.abs(lam).max()), abs(self.sigma))
+        # checked like every sparse result: pairs failing the residual test are dropped (the
+        # critical-speed refinement then does not find its mode and says so by falling back)
+        lam, be = self._polish(speed, lam, Q, self._conservative_count(speed)[1])
+        ok = be <= BACKWARD_ERROR_TOL
+        lam, Q = lam[ok], Q[:, ok]
+        wref = max(float(np.abs(lam).max(initial=0.0)), abs(self.sigma),
+                   self.spectral_scale(speed))
         return _Eig(lam, Q, None, wref, "sparse")
 
     def left_vectors(self, speed: float, lam: np.ndarray) -> np.ndarray:
@@ -498,6 +729,21 @@ def _clusters(lam, rtol=_CLUSTER_RTOL):
     return groups
 
 
+def _same_window(e1: _Eig, e2: _Eig, n_want: int, rigid_tol: float) -> bool:
+    """True if two eigen-solutions hold the same ``n_want`` lowest oscillating eigenvalues
+    (relative 1e-8: far above the solver's accuracy, far below any physical distinction)."""
+    def window(e):
+        a = np.abs(e.lam)
+        osc = (a >= rigid_tol * e.omega_ref) & (e.lam.imag > _REAL_RTOL * a)
+        lam = e.lam[osc]
+        return lam[np.argsort(np.abs(lam), kind="stable")][:n_want]
+    w1, w2 = window(e1), window(e2)
+    if len(w1) != len(w2):
+        return False
+    w1, w2 = np.sort_complex(w1), np.sort_complex(w2)
+    return bool(np.all(np.abs(w1 - w2) <= 1e-8 * np.abs(w2)))
+
+
 def _normalise(Q, trans):
     """Scale each column: largest translational |component| = 1 and real positive (rotations
     if the mode has no translation). Returns (Q, rotation-only mask)."""
@@ -620,24 +866,32 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
              tol: float = 1e-12) -> Campbell:
     """Campbell diagram over ``speeds`` [rad/s] with MAC mode tracking and critical speeds.
 
-    The lowest ``n_modes`` modes at the first speed are followed from speed to speed by the
-    MAC of their shapes against ``n_modes + n_extra`` candidates computed at the next speed
-    (optimal one-to-one assignment, ``scipy.optimize.linear_sum_assignment``, on
-    1 − MAC + 1e-3 |Δf|/f_max: the small frequency term only breaks ties between equal MACs),
-    not by sorting, so crossing modes keep their identity. ``n_extra`` (default max(4, n_modes // 2)) keeps a tracked mode in the candidate
-    window when others cross it.
+    The ``n_modes`` lowest modes (by |λ|) at EVERY speed are shown, each column of the result
+    one tracked mode: the modes are followed from speed to speed by the MAC of their shapes
+    against ``n_modes + n_extra`` candidates computed at the next speed (optimal one-to-one
+    assignment, ``scipy.optimize.linear_sum_assignment``, on 1 − MAC + 1e-3 |Δf|/f_max: the
+    small frequency term only breaks ties between equal MACs), not by sorting, so crossing
+    modes keep their identity. A tracked mode whose match is no longer among the n_modes
+    lowest leaves (its column is NaN from there on); one of the n_modes lowest that no tracked
+    mode matched (e.g. a backward mode falling into the window as the speed rises) enters as
+    a new column (NaN before). So every row holds exactly the n_modes lowest modes at its
+    speed and there may be more than n_modes columns. ``n_extra`` (default
+    max(4, n_modes // 2)) keeps a tracked mode among the candidates when it leaves the
+    window, so that it is not mistaken for another.
 
     Critical speeds: for every tracked mode k and engine order e, each sign change of
-    f_k(Ω) − e Ω / 2π between neighbouring speeds is located by linear interpolation and then
-    refined by ``refine`` steps (default 2), each a modal solve at the current estimate (the
-    tracked mode found again by MAC; sparse systems: block inverse iteration at the
-    interpolated eigenvalue, one complex LU) followed by the root of the quadratic through the
-    last three points — ~1e-10 relative after two steps on the tested rotors. ``tol`` is the
+    f_k(Ω) − e Ω / 2π between neighbouring speeds is bracketed there and its root found by
+    Brent's method (``scipy.optimize.brentq``, to 1e-10 relative), each evaluation a modal
+    solve at the current estimate (the tracked mode found again by MAC; sparse systems: block
+    inverse iteration at the interpolated eigenvalue, one complex LU); independent of the
+    speed grid to ~1e-10. ``refine`` = 0: linear interpolation only (any positive value: the
+    root finder; the number of steps it takes is its own). ``tol`` is the
     sparse solver's residual tolerance (1e-12: far below plotting or critical-speed accuracy).
     Dense solves up to 150 DOFs (:data:`CAMPBELL_DENSE_MAX_DOFS`), sparse above.
 
     Returns a :class:`~windmill_fe.results.Campbell`; ``mac`` holds the MAC of each tracked
-    shape with its predecessor (low values flag uncertain tracking, e.g. at veering).
+    shape with its predecessor (low values flag uncertain tracking, e.g. at veering; 1 where
+    a track starts, NaN where it is absent, like its eigenvalues and whirl "none").
     """
     speeds = _speeds(speeds)
     n_modes = _positive_int(n_modes, "n_modes")
@@ -656,37 +910,62 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
 
 
 def _campbell(s, speeds, n_modes, n_cand, orders, refine):
+    """Tracks (columns) of the ``n_modes`` lowest modes at every speed: a tracked mode goes on
+    by the MAC assignment among ``n_cand`` candidates as long as its match is among the
+    n_modes lowest there; it leaves (NaN from then on) when its match is not, and every one of
+    the n_modes lowest that no tracked mode matched starts a new track (NaN before)."""
     def candidates(speed, v0=None):
         e = s.eig(speed, n_cand, v0=v0)
         lam, Q, _, real, _ = s.select(e, n_cand)
-        return s.finish(lam, Q, real)[:3]
+        lam, Q, wh = s.finish(lam, Q, real)[:3]
+        # the n_modes lowest |λ| (select's ranking) form the window, listed by Im λ
+        low = np.sort(np.argsort(np.abs(lam), kind="stable")[:n_modes])
+        return lam, Q, wh, low
 
     ns = len(speeds)
-    lam0, Q0, w0 = candidates(speeds[0])
-    m = min(n_modes, len(lam0))
-    if m == 0:
+    lam0, Q0, w0, win0 = candidates(speeds[0])
+    if win0.size == 0:
         raise ValueError(f"the system has no oscillating modes at {speeds[0]:g} rad/s")
-    LAM = np.full((ns, m), np.nan + 0j)
-    WH = np.full((ns, m), "none", dtype="<U8")
-    MAC = np.zeros((ns, m))
-    SH = [None] * ns
-    LAM[0], WH[0], MAC[0] = lam0[:m], w0[:m], 1.0
-    prev = Q0[:, :m]
-    SH[0] = prev.copy()
+    cols_lam, cols_wh, cols_mac = [], [], []
+    SH = [dict() for _ in range(ns)]  # speed index → {column: shape}
+
+    def new_track(i, lam, Q, wh, c):
+        k = len(cols_lam)
+        cols_lam.append(np.full(ns, complex(np.nan, np.nan)))
+        cols_wh.append(np.full(ns, "none", dtype="<U8"))
+        cols_mac.append(np.full(ns, np.nan))
+        cols_lam[k][i], cols_wh[k][i], cols_mac[k][i] = lam[c], wh[c], 1.0
+        SH[i][k] = Q[:, c]
+        return k
+
+    active = [new_track(0, lam0, Q0, w0, c) for c in win0]
     for i in range(1, ns):
-        v0 = _start_vector(prev, LAM[i - 1]) if s.sparse else None
-        lam, Q, wh = candidates(speeds[i], v0)
-        rows, cols, macs = _assign(prev, LAM[i - 1], Q, lam)
+        prev = np.column_stack([SH[i - 1][k] for k in active])
+        lam_prev = np.array([cols_lam[k][i - 1] for k in active])
+        v0 = _start_vector(prev, lam_prev) if s.sparse else None
+        lam, Q, wh, win = candidates(speeds[i], v0)
+        in_win = np.zeros(len(lam), bool)
+        in_win[win] = True
+        rows, cols, macs = _assign(prev, lam_prev, Q, lam)
+        taken, still = set(), []
         for r, c, mv in zip(rows, cols, macs):
-            LAM[i, r], WH[i, r], MAC[i, r] = lam[c], wh[c], mv
-            prev[:, r] = Q[:, c]
-        SH[i] = prev.copy()
+            if in_win[c]:  # the tracked mode is still among the n lowest
+                k = active[r]
+                cols_lam[k][i], cols_wh[k][i], cols_mac[k][i] = lam[c], wh[c], mv
+                SH[i][k] = Q[:, c]
+                taken.add(int(c))
+                still.append(k)
+        entering = [new_track(i, lam, Q, wh, c) for c in win if int(c) not in taken]
+        active = sorted(still) + entering
+    LAM = np.column_stack(cols_lam)
+    WH = np.column_stack(cols_wh)
+    MAC = np.column_stack(cols_mac)
 
     crit = []
     f = LAM.imag / (2 * np.pi)
     for e in orders:
         g = f - e * speeds[:, None] / (2 * np.pi)
-        for k in range(m):
+        for k in range(LAM.shape[1]):
             for i in range(ns):
                 gi = g[i, k]
                 if not np.isfinite(gi):
@@ -696,7 +975,7 @@ def _campbell(s, speeds, n_modes, n_cand, orders, refine):
                     continue
                 if i + 1 < ns and np.isfinite(g[i + 1, k]) and gi * g[i + 1, k] < 0:
                     crit.append(_refine_critical(s, k, e, speeds[i], speeds[i + 1], gi,
-                                                 g[i + 1, k], SH[i][:, k], SH[i + 1][:, k],
+                                                 g[i + 1, k], SH[i][k], SH[i + 1][k],
                                                  LAM[i, k], LAM[i + 1, k], WH[i, k],
                                                  WH[i + 1, k], n_cand, refine))
     crit.sort(key=lambda c: (c["speed_rad_s"], c["mode"]))
@@ -725,80 +1004,99 @@ def _assign(prev, lam_prev, Q, lam):
     return rows, cols, M[rows, cols]
 
 
-def _root_in(pts, a, b, fallback):
-    """Root inside [a, b] of the quadratic through three (x, g) points, else ``fallback``."""
-    if len(pts) < 3:
-        return fallback
-    x = np.array([p[0] for p in pts], float)
-    g = np.array([p[1] for p in pts], float)
-    lo, hi = min(a, b), max(a, b)
-    x0, h = x.mean(), max(np.ptp(x), 1e-300)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            co = np.polyfit((x - x0) / h, g, 2)
-        r = np.roots(co)
-    except (np.linalg.LinAlgError, ValueError):
-        return fallback
-    r = x0 + h * r[np.isreal(r)].real
-    r = r[(r >= lo) & (r <= hi)]
-    if r.size == 0:
-        return fallback
-    return float(r[np.argmin(np.abs(r - fallback))])
-
-
 def _crit(k, e, speed, f, whirl):
     return {"mode": int(k), "engine_order": float(e), "speed_rad_s": float(speed),
             "speed_rpm": float(speed * 30 / np.pi), "frequency_hz": float(f),
             "whirl": str(whirl)}
 
 
+class _LostMode(Exception):
+    """The tracked mode was not found again during critical-speed refinement."""
+
+
+class _Converged(Exception):
+    """A critical-speed evaluation landed on the root (within the tolerance)."""
+
+
+CRITICAL_XTOL = 1e-10  # relative tolerance on a critical speed (Brent's method): far below
+                       # any use (the 1e-6 acceptance), ~2-3 solves per critical speed (5 at
+                       # 1e-12, the eigen-solver's own limit ~1e-11)
+
+
 def _refine_critical(s, k, e, a, b, ga, gb, sha, shb, la, lb, wa, wb, n_cand, refine):
     """Critical speed of tracked mode k on engine order e in [a, b], g(a) g(b) < 0 with
-    g(Ω) = f_k(Ω) − eΩ/2π: linear interpolation, then ``refine`` steps, each evaluating g by
-    a modal solve at the current estimate (the mode found again by MAC) and moving to the root
-    of the quadratic through the last three points (secant on the bracket if that root
-    leaves it)."""
-    def secant(a, ga, b, gb):
-        return (a * gb - b * ga) / (gb - ga)
+    g(Ω) = f_k(Ω) − eΩ/2π [Hz]: the root of g by Brent's method (scipy.optimize.brentq, a
+    bracketing root finder: it cannot leave [a, b] nor stall on coincident points), each
+    evaluation a modal solve at Ω (sparse: block inverse iteration at the eigenvalue
+    interpolated from the nearest evaluated speeds, :meth:`_Solver.near`) with the tracked
+    mode found again by its MAC with the shapes at the bracket ends and at the last evaluated
+    speed. ``refine`` = 0: linear interpolation of g only. If the mode is lost (MAC < 0.5),
+    the secant root of the tightest bracket evaluated so far. The search stops early where
+    the Newton step |g/g'| (g' from the bracket around the evaluation) is below 100 times
+    the tolerance, at the end of that step."""
+    from scipy.optimize import brentq
+    two_pi = 2 * np.pi
+    pts = {a: (ga, la, sha, wa), b: (gb, lb, shb, wb)}  # Ω → (g, λ, shape, whirl)
+    xtol = CRITICAL_XTOL * max(abs(a), abs(b))
+    refs = [sha, shb]
 
-    c = secant(a, ga, b, gb)
-    whirl = wa if abs(c - a) <= abs(b - c) else wb
-    pts = [(a, ga), (b, gb)]
-    for _ in range(refine):
-        t = (c - a) / (b - a)
-        target = (1 - t) * la + t * lb
+    def evaluate(c):
+        if c in pts:
+            return pts[c][0]
+        lo = max((x for x in pts if x < c), default=a)
+        hi = min((x for x in pts if x > c), default=b)
+        t = (c - lo) / (hi - lo)
+        target = (1 - t) * pts[lo][1] + t * pts[hi][1]
         if s.sparse:
-            lam, Q, _, real, _ = s.select(s.near(c, target, starts=[(sha, la), (shb, lb)]),
-                                          None)
+            lam, Q, _, real, _ = s.select(
+                s.near(c, target, starts=[(pts[lo][2], pts[lo][1]), (pts[hi][2], pts[hi][1])]),
+                None)
         else:
             lam, Q, _, real, _ = s.select(s.eig(c, n_cand), n_cand)
         lam, Q, wh = s.finish(lam, Q, real)[:3]
         if lam.size == 0:
-            break
-        M = np.maximum(mac(sha[:, None], Q)[0], mac(shb[:, None], Q)[0])
+            raise _LostMode
+        M = np.max(mac(np.column_stack(refs), Q), axis=0)
         df = np.abs(lam - target) / max(abs(target), 1e-300)
         j = int(np.argmax(M - 0.1 * df))
         if M[j] < 0.5:
-            break  # the mode was not found again: keep the current estimate
-        gc = lam[j].imag / (2 * np.pi) - e * c / (2 * np.pi)
-        whirl = wh[j]
-        if gc == 0.0:
-            break
-        pts.append((c, gc))
-        if gc * ga < 0:  # root in [a, c]
-            b, gb, lb, shb = c, gc, lam[j], Q[:, j]
-        else:  # root in [c, b]
-            a, ga, la, sha = c, gc, lam[j], Q[:, j]
-        c_new = _root_in(pts[-3:], a, b, secant(a, ga, b, gb))
-        done = abs(c_new - c) <= 1e-13 * max(abs(c), 1e-300)
-        c = c_new
-        if done:
-            break
-    t = (c - a) / (b - a)
-    fc = ((1 - t) * la.imag + t * lb.imag) / (2 * np.pi)
+            raise _LostMode
+        g = float(lam[j].imag / two_pi - e * c / two_pi)
+        pts[c] = (g, lam[j], Q[:, j], wh[j])
+        refs[2:] = [Q[:, j]]
+        # the Newton step from c with the slope of the bracket around it: when it is small
+        # (≤ 100 xtol) its end is the root to ~xtol (the slope's error, ≲ 1 %, times the
+        # step), which saves the bracket-closing evaluations
+        slope = (pts[hi][0] - pts[lo][0]) / (hi - lo)
+        if slope != 0 and abs(g / slope) <= 100 * xtol:
+            raise _Converged(c - g / slope)
+        return g
+
+    def secant_of_tightest():
+        xs = sorted(pts)
+        pairs = [(x0, x1) for x0, x1 in zip(xs[:-1], xs[1:]) if pts[x0][0] * pts[x1][0] <= 0]
+        x0, x1 = min(pairs, key=lambda p: p[1] - p[0])
+        g0, g1 = pts[x0][0], pts[x1][0]
+        return (x0 * g1 - x1 * g0) / (g1 - g0) if g1 != g0 else 0.5 * (x0 + x1)
+
+    lo_, hi_ = (a, b) if a < b else (b, a)
+    if refine <= 0:
+        c = (a * gb - b * ga) / (gb - ga)
+    else:
+        try:
+            c = brentq(evaluate, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps, maxiter=60)
+        except _Converged as done:
+            c = done.args[0]
+        except (_LostMode, RuntimeError):
+            c = secant_of_tightest()
+    c = float(min(max(c, lo_), hi_))
+    near = min(pts, key=lambda x: abs(x - c))
+    whirl = pts[near][3]
     if e != 0:
-        fc = e * c / (2 * np.pi)  # on the engine-order line (= the mode at the crossing)
+        fc = e * c / two_pi  # on the engine-order line (= the mode at the crossing)
+    else:
+        t = (c - a) / (b - a)
+        fc = ((1 - t) * la.imag + t * lb.imag) / two_pi
     return _crit(k, e, c, fc, whirl)
 
 
