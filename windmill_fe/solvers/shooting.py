@@ -171,6 +171,11 @@ class Shooting:
     """
 
     method_name = "shooting"
+    #: radau_iia: a step whose stage equations fail is halved, at most this many levels deep ...
+    MAX_SPLIT_DEPTH = 6
+    #: ... and at most this many halvings per step of the integration on average (a bound on
+    #: the cost of one trajectory: ≤ ~3× the unsplit work; beyond it a ConvergenceError)
+    MAX_SPLITS_PER_STEP = 1
     #: Newton budget of the first of the two starts (:func:`continuation.solve_point`)
     first_start_iterations = 8
 
@@ -463,7 +468,10 @@ class Shooting:
         equations are solved by Newton with the exact stage Jacobians (one element evaluation per
         iteration for all columns and stages); the sensitivity Φ of the first n_var columns is
         the exact derivative of the discrete map (the same matrix as Newton's, at the converged
-        stages). A step whose Newton iteration does not converge is split in two (recursively).
+        stages). A step whose Newton iteration does not converge is split in two (recursively,
+        at most MAX_SPLIT_DEPTH levels and MAX_SPLITS_PER_STEP splits per step of the
+        integration in all: a contact too stiff for the step, e.g. k_c = 1e6 on the 4-DOF rotor
+        at 128 steps, otherwise cost minutes per trajectory — it is a ConvergenceError).
         Returns (X_end, Φ_end, samples (k, N, n_steps + 1) if n_out, element evaluations)."""
         k, N = X0.shape
         nu, auto = self.nu, self.autonomous
@@ -476,6 +484,8 @@ class Shooting:
         per3 = np.repeat(periods, 3)
         tau03 = np.repeat(tau0, 3)
         count = [0]
+        splits = [0]
+        max_splits = self.MAX_SPLITS_PER_STEP * n_steps
 
         def phases(s, tz):
             if auto:
@@ -528,9 +538,17 @@ class Shooting:
                     # one more evaluation below gives the Jacobians at the converged stages
                     continue
             if not conv:
-                if depth >= 6:
+                if depth >= self.MAX_SPLIT_DEPTH:
                     raise ConvergenceError("Radau IIA stage equations did not converge",
                                            f"shooting at Ω = {kernels[0].speed:.6g}")
+                splits[0] += 1
+                if splits[0] > max_splits:
+                    raise ConvergenceError(
+                        f"Radau IIA stage equations did not converge on more than "
+                        f"{max_splits} step halvings of {n_steps} steps (the system is too "
+                        f"stiff for steps = {self.steps} per revolution, e.g. a stiff contact: "
+                        "raise --steps, or use --method hbm)",
+                        f"shooting at Ω = {kernels[0].speed:.6g}")
                 X1, f1, S1, _ = step(s0, h / 2, X, f_n, S, depth + 1)
                 return step(s0 + h / 2, h / 2, X1, f1, S1, depth + 1)
             Xn = X + Z[:, 2, :]
