@@ -47,8 +47,8 @@ Algorithm (Seydel; Allgower & Georg). Variables are scaled, u = y / ``y_scale``,
   solved exactly on the bound —, ``max_points``, the branch closes on itself (an isola), a user
   ``stop(point) -> bool`` rule, or ``ds_min``.
 
-Progress: a one-line progress display on a terminal (stderr), quiet otherwise or with
-``progress=False``.
+Progress: windmill_fe.progress (a bar on a terminal, a periodic log line on stderr otherwise;
+off with ``progress=False``, ``--quiet`` or WINDMILL_QUIET=1).
 """
 from __future__ import annotations
 
@@ -377,32 +377,17 @@ def _num(x):
 # ============================================================================ progress
 
 class _Progress:
+    """The continuation's report through windmill_fe.progress (one reporter for every solver)."""
+
     def __init__(self, enabled, lam0, lam1, name):
-        if enabled is None:
-            enabled = hasattr(sys.stderr, "isatty") and sys.stderr.isatty()
-        self.on = bool(enabled)
-        self.lam0, self.lam1, self.name = lam0, lam1, name
-        self._t = 0.0
+        from ..progress import Progress
+        self.bar = Progress("continuation", total=lam1, start=lam0, unit=name, enabled=enabled)
 
     def update(self, lam, n, ds, force=False):
-        if not self.on:
-            return
-        now = time.perf_counter()
-        if not force and now - self._t < 0.1:
-            return
-        self._t = now
-        span = self.lam1 - self.lam0
-        frac = (lam - self.lam0) / span if span else 1.0
-        frac = min(max(frac, 0.0), 1.0)
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\rcontinuation [{bar:<30s}] {self.name} = {lam:.6g}  points {n}  "
-                         f"ds {ds:.2e}   ")
-        sys.stderr.flush()
+        self.bar.set(lam, f"points {n}  ds {ds:.2e}")
 
     def close(self):
-        if self.on:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
+        self.bar.close()
 
 
 # ============================================================================ continuation
@@ -537,7 +522,7 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     stability
         Compute each point's stability with the formulation's own method.
     progress
-        Progress line on stderr: None = on a terminal only.
+        Progress report on stderr (windmill_fe.progress): None = on unless silenced.
     y_scale, lam_scale
         Scaling of the unknowns and of λ in the arclength (y_scale default: the
         formulation's ``default_y_scale`` if it has one — √m for m-arc shooting, so that the

@@ -51,7 +51,6 @@ from __future__ import annotations
 
 import copy
 import math
-import sys
 import time as _time
 from dataclasses import dataclass
 from typing import ClassVar
@@ -236,28 +235,21 @@ def generalized_alpha_parameters(rho_inf: float) -> tuple[float, float, float, f
 
 
 class _Progress:
+    """Time marching's report through windmill_fe.progress (simulated time from t0 to t1)."""
+
     def __init__(self, t0, t1, enabled, desc):
-        self.bar = None
-        self.t0, self.last = t0, t0
-        if enabled is None:
-            enabled = sys.stderr.isatty()
-        if enabled:
-            try:
-                from tqdm import tqdm
-                self.bar = tqdm(total=float(t1 - t0), desc=desc, unit="s(sim)", leave=False,
-                                bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s "
-                                           "[{elapsed}<{remaining}]")
-            except ImportError:  # optional
-                self.bar = None
+        from ..progress import Progress
+        self.bar = Progress(desc, total=float(t1), start=float(t0), unit="t [s]",
+                            enabled=enabled)
+        self.last = t0
 
     def update(self, t):
-        if self.bar is not None and t > self.last:
-            self.bar.update(float(t - self.last))
+        if t > self.last:
+            self.bar.set(t)
             self.last = t
 
     def close(self):
-        if self.bar is not None:
-            self.bar.close()
+        self.bar.close()
 
 
 def _form(problem, reduced, speed_law) -> ReducedProblem:
@@ -513,9 +505,14 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
     dofs : 'all', 'outputs' (output and nonlinear DOFs only) or a list of global DOF indices
         to store.
     store_velocity : also store velocities.
-    progress : progress bar (None: only on a terminal).
+    progress : progress report (windmill_fe.progress; None: on unless silenced).
     raise_on_failure : raise ConvergenceError instead of returning ``success=False`` when an
         adaptive solver stops early (the fixed-step methods always raise).
+
+    An interrupt (KeyboardInterrupt: Ctrl-C, or SIGTERM under the ``windmill`` command) of a
+    fixed-step method returns the samples up to there with ``success=False`` and a message
+    starting with 'interrupted' (with ``raise_on_failure`` the KeyboardInterrupt propagates);
+    the adaptive SciPy methods keep nothing and let it propagate.
     """
     wall0 = _time.perf_counter()
     form = _form(problem, reduced, speed_law)
@@ -577,6 +574,8 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
     success, message = stats["success"], stats["message"]
     nt = Q.shape[1]
     te = t_eval[:nt]
+    if stats.get("interrupted") and (raise_on_failure or nt == 0):
+        raise KeyboardInterrupt(message)
     if not success and raise_on_failure:
         raise ConvergenceError(message, f"time integration ({method}) at t = {te[-1]:.6g} s")
     q_phys = form.reduced.expand(Q, rows)
@@ -786,7 +785,13 @@ def _run_fixed(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, new
     t, q, v, a, r = t0, q0, v0, a0, r0
     for k in range(n_steps):
         tn1 = t0 + (k + 1) * h
-        q1, v1, a1, r1 = advance(t, q, v, a, r, tn1 - t, 0)
+        try:
+            q1, v1, a1, r1 = advance(t, q, v, a, r, tn1 - t, 0)
+        except KeyboardInterrupt:  # keep the samples so far (a partial, unsuccessful result)
+            stats.update(nfev=form.nfev, nlu=form.nlu, success=False, interrupted=True,
+                         message=f"interrupted at t = {t:.6g} s after {stats['n_steps']} "
+                         f"steps of {h:.4g} s")
+            return Q[:, :j], V[:, :j], stats
         stats["n_steps"] += 1
         # cubic Hermite interpolation of the samples in (t, tn1]
         jj = j

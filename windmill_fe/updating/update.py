@@ -34,7 +34,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import io as _io
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar, Sequence
@@ -386,11 +385,10 @@ class _Objective:
         self._r, self._J = r, J
         if first:
             self.n_eval = getattr(self, "n_eval", 0) + 1
-            if getattr(self, "progress", False):
+            bar = getattr(self, "progress", None)
+            if bar is not None and bar.on:
                 vals = " ".join(f"{n}={v:.6g}" for n, v in zip(self.pset.names, values))
-                sys.stderr.write(f"\rupdate: evaluation {self.n_eval:4d}  cost "
-                                 f"{0.5 * float(r @ r):.6g}  {vals}\033[K")
-                sys.stderr.flush()
+                bar.set(self.n_eval, f"cost {0.5 * float(r @ r):.6g}  {vals}")
         return r, J
 
     def pairing(self, modes: BlockModes):
@@ -511,7 +509,8 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
         ``modal_damping:`` entries at the paired frequencies), "rayleigh" (the beams' alpha,
         beta) or False (see the module docstring).
     progress
-        One status line per evaluation on stderr (default: when stderr is a terminal).
+        Progress report per evaluation on stderr (windmill_fe.progress; None: on unless
+        silenced by --quiet / WINDMILL_QUIET).
     """
     if objective not in OBJECTIVES:
         raise ValueError(f"unknown objective {objective!r}; expected one of "
@@ -543,14 +542,14 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
         raise ValueError("start values outside the parameter bounds")
     obj = _Objective(mm, data, frf, objective, weights, regularization or 0.0, x0, n_cand,
                      fmin, fmax, damping, pairing)
-    obj.progress = sys.stderr.isatty() if progress is None else bool(progress)
+    from ..progress import Progress  # the one reporter (a bar on a terminal, else a log line)
+    obj.progress = Progress("update", unit="evaluation", enabled=progress)
 
     _, sys0, modes0 = mm.solve(x0 * pset.scale)
     with one_blas_thread():
         sol = _solve(obj, objective, x0, lb, ub, max_nfev)
         Jx = sol.jac if objective == "frf" else obj.jacobian(sol.x)
-    if obj.progress:
-        sys.stderr.write("\n")
+    obj.progress.close()
     values = sol.x * pset.scale
     n_reg = len(x0) if regularization else 0
     r = obj.residual(sol.x)

@@ -1,0 +1,198 @@
+"""The one progress reporter of windmill_fe (continuation, search, shooting, time marching,
+Campbell, response, update, run).
+
+- stderr is a terminal: a tqdm bar (``leave=False``: it disappears when done);
+- stderr is not a terminal (batch jobs, CI, pipes): a plain log line every
+  ``WINDMILL_PROGRESS_INTERVAL`` seconds (default 10; the first one only after that long, so short
+  tasks print nothing), e.g. ``windmill: continuation 42% speed = 1.234 points 57 (31 s)``;
+- silenced by :func:`set_quiet` (the CLI's ``--quiet``) or the environment variable
+  ``WINDMILL_QUIET=1``.
+
+A reporter goes from ``start`` to ``total`` (any monotone or non-monotone value: a parameter, a
+simulated time, a count); ``total=None`` is a task of unknown length (elapsed time only), kept
+alive by a heartbeat thread so that a long single call (e.g. a Campbell diagram) still reports::
+
+    with Progress("campbell", heartbeat=True):
+        camp = campbell(...)
+
+    bar = Progress("continuation", start=lam0, total=lam1, unit="speed")
+    bar.set(lam, f"points {n}")
+    bar.close()
+"""
+from __future__ import annotations
+
+import os
+import sys
+import threading
+import time
+
+__all__ = ["Progress", "set_quiet", "is_quiet", "QUIET_ENV", "INTERVAL_ENV"]
+
+#: environment variable that silences every progress report ("1", "true", "yes")
+QUIET_ENV = "WINDMILL_QUIET"
+#: seconds between two plain log lines when stderr is not a terminal (default 10)
+INTERVAL_ENV = "WINDMILL_PROGRESS_INTERVAL"
+
+_quiet = False
+
+
+def set_quiet(flag: bool = True) -> None:
+    """Silence (or re-enable) every progress report of this process (the CLI's ``--quiet``)."""
+    global _quiet
+    _quiet = bool(flag)
+
+
+def is_quiet() -> bool:
+    """True if progress is silenced by :func:`set_quiet` or ``WINDMILL_QUIET``."""
+    return _quiet or os.environ.get(QUIET_ENV, "").strip().lower() in ("1", "true", "yes", "on")
+
+
+def _interval() -> float:
+    try:
+        v = float(os.environ.get(INTERVAL_ENV, "10"))
+    except ValueError:
+        return 10.0
+    return v if v > 0 and v == v else 10.0
+
+
+def _is_tty(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
+
+
+class Progress:
+    """One progress report on stderr (see the module docstring).
+
+    Parameters
+    ----------
+    desc
+        What runs, e.g. 'continuation' or 'integrate (radau_iia)'.
+    total, start
+        Value at completion and at the start (``total=None``: unknown length).
+    unit
+        Name of the value shown (e.g. 'speed', 's(sim)', 'points').
+    enabled
+        None: on unless quiet; False: off; True: on even when quiet (an explicit request).
+    heartbeat
+        Refresh from a background thread every second (terminal) / interval (log) even without
+        :meth:`set` calls — for a long single call that cannot report itself.
+    """
+
+    def __init__(self, desc: str, total: float | None = None, start: float = 0.0,
+                 unit: str = "", enabled: bool | None = None, heartbeat: bool = False,
+                 stream=None):
+        self.desc, self.unit = desc, unit
+        self.start, self.total = float(start), None if total is None else float(total)
+        self.stream = sys.stderr if stream is None else stream
+        self.on = (not is_quiet()) if enabled is None else bool(enabled)
+        self.value, self.text = self.start, ""
+        self.t0 = time.perf_counter()
+        self._last_line = self.t0
+        self._lines = 0
+        self._bar = None
+        self._lock = threading.Lock()
+        self._stop = None
+        if not self.on:
+            return
+        self.interval = _interval()
+        if _is_tty(self.stream):
+            try:
+                from tqdm import tqdm
+                span = None if self.total is None else abs(self.total - self.start)
+                fmt = ("{desc}: {percentage:3.0f}%|{bar}| {postfix} [{elapsed}<{remaining}]"
+                       if span else "{desc}: {postfix} [{elapsed}]")
+                self._bar = tqdm(total=span or None, desc=desc, leave=False, file=self.stream,
+                                 bar_format=fmt, dynamic_ncols=True, mininterval=0.2)
+            except ImportError:  # pragma: no cover - tqdm is a dependency
+                self._bar = None
+        if heartbeat:
+            self._stop = threading.Event()
+            threading.Thread(target=self._beat, daemon=True).start()
+
+    # ------------------------------------------------------------------ reporting
+    def fraction(self) -> float | None:
+        """Completed fraction in [0, 1] (None for a task of unknown length)."""
+        if self.total is None:
+            return None
+        span = self.total - self.start
+        if span == 0:
+            return 1.0
+        f = (self.value - self.start) / span
+        return min(max(f, 0.0), 1.0) if f == f else 0.0
+
+    def set(self, value: float | None = None, text: str = "") -> None:
+        """Report the current ``value`` (same scale as start/total) and a short status text."""
+        if not self.on:
+            return
+        with self._lock:
+            if value is not None:
+                self.value = float(value)
+            self.text = text
+            self._show(force=False)
+
+    def advance(self, n: float = 1.0, text: str = "") -> None:
+        """Report ``n`` more units done (counts)."""
+        self.set(self.value + n, text)
+
+    def _describe(self) -> str:
+        parts = []
+        if self.unit:
+            parts.append(f"{self.unit} = {self.value:.6g}")
+        if self.text:
+            parts.append(self.text)
+        return "  ".join(parts)
+
+    def _show(self, force: bool) -> None:
+        now = time.perf_counter()
+        if self._bar is not None:
+            f = self.fraction()
+            if f is not None and self._bar.total:
+                self._bar.n = f * self._bar.total
+            self._bar.set_postfix_str(self._describe(), refresh=False)
+            self._bar.refresh()
+            return
+        if not force and now - self._last_line < self.interval:
+            return
+        self._last_line = now
+        f = self.fraction()
+        pct = "" if f is None else f" {100 * f:.0f}%"
+        desc = self._describe()
+        try:
+            self.stream.write(f"windmill: {self.desc}{pct}{'  ' + desc if desc else ''} "
+                              f"({now - self.t0:.0f} s)\n")
+            self.stream.flush()
+        except (OSError, ValueError):  # a closed stream must not stop the computation
+            self.on = False
+        self._lines += 1
+
+    def _beat(self):
+        wait = 1.0 if self._bar is not None else self.interval
+        while not self._stop.wait(wait):
+            with self._lock:
+                if self.on:
+                    self._show(force=False)
+
+    def close(self, text: str | None = None) -> None:
+        """End the report (a final log line if any was printed before)."""
+        if self._stop is not None:
+            self._stop.set()
+        if not self.on:
+            return
+        with self._lock:
+            if self._bar is not None:
+                self._bar.close()
+                self._bar = None
+            elif self._lines:
+                if text is not None:
+                    self.text = text
+                self._show(force=True)
+            self.on = False
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
