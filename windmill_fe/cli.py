@@ -4,18 +4,30 @@ Sub-commands: ``run`` (the main job), ``modal``, ``campbell``, ``response``, ``c
 and the nonlinear ``continue`` and ``search`` (windmill_fe/cli_nonlinear.py).
 Every sub-command that reads a model takes ``--set PATH=VALUE`` (repeatable; validated like the
 file); analysis commands take ``--json`` for machine-readable output on stdout (stable keys).
-Exit codes: 0 success, 2 bad model or arguments, 3 solver failure.
+Global options (before or after the sub-command): ``--quiet`` silences the progress reports
+(windmill_fe.progress), ``--debug`` prints the traceback of a failure.
+Arguments are checked before any computation (finite, in range, output locations writable, a
+stated memory bound: windmill_fe/cli_args.py). Exit codes: 0 success, 2 bad input (model,
+arguments, files), 3 solver failure (ConvergenceError, a branch that stopped before its end,
+singular matrices), 130 interrupted (Ctrl-C / SIGTERM; ``continue`` writes the partial branch
+first), 1 an unexpected internal error (one line; ``--debug`` for the traceback).
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import math
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
 
+from .cli_args import (MAX_SPEEDS, UsageError, check_output_dir, check_output_file, float_in,
+                       int_in, speed_arg, speeds_arg)
 from .errors import ConvergenceError, ModelError
 
 DEFAULT_MODEL = "rig_setup_A"
@@ -28,31 +40,36 @@ def parse_speed(text: str) -> float:
     s = str(text).strip().lower().replace(" ", "")
     for unit, factor in sorted(_SPEED_UNITS.items(), key=lambda kv: -len(kv[0])):
         if s.endswith(unit):
-            return float(s[: -len(unit)]) * factor
-    return float(s)
+            value = float(s[: -len(unit)]) * factor
+            break
+    else:
+        value = float(s)
+    if not math.isfinite(value):
+        raise ValueError(f"speed {text!r} is not finite")
+    return value
 
 
 def parse_speeds(items: list[str] | None) -> list[float] | None:
-    """Speeds: a list of values, or 'start:stop:n' (n evenly spaced, units allowed on both)."""
+    """Speeds: a list of values, or 'start:stop:n' (n >= 2 evenly spaced, units allowed on
+    both); a malformed item is a ValueError (not a silent fallback)."""
     if not items:
         return None
     out: list[float] = []
     for it in items:
         if ":" in it:
             a, b, n = it.split(":")
+            if int(n) < 2:
+                raise ValueError(f"{it!r}: start:stop:n needs n >= 2 (got {n})")
             out.extend(np.linspace(parse_speed(a), parse_speed(b), int(n)).tolist())
         else:
             out.append(parse_speed(it))
+    if len(out) > MAX_SPEEDS:
+        raise ValueError(f"{len(out)} speeds: more than {MAX_SPEEDS}")
     return out
 
 
-def _speed_arg(text):
-    try:
-        parse_speeds([text])
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"not a speed: {text!r} (expected e.g. 120, '3000 rpm', '50 Hz' or start:stop:n)")
-    return text
+#: argparse type of speeds (a value with units, or start:stop:n): windmill_fe.cli_args
+_speed_arg = speeds_arg
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -96,9 +113,15 @@ def _emit(args, payload, text_lines):
 
 def cmd_modal(args):
     from .linear import modal
+    from .progress import Progress
     model, system = _load(args)
     speeds = parse_speeds(args.speed) or [model.reference_speed]
-    per_speed = [modal(system, speed=s, n_modes=args.modes) for s in speeds]
+    bar = Progress("modal", total=len(speeds), unit="speeds done")
+    per_speed = []
+    for s in speeds:
+        per_speed.append(modal(system, speed=s, n_modes=args.modes))
+        bar.advance()
+    bar.close()
     payload = {"model": model.name, "speeds_rad_s": speeds,
                "modes": [_mode_rows(m) for m in per_speed]}
     lines = [f"model {model.name}: {system.n} DOFs"]
@@ -113,9 +136,12 @@ def cmd_modal(args):
 
 def cmd_campbell(args):
     from .linear import campbell
+    from .progress import Progress
+    check_output_file(args.plot, "--plot", image=True)
     model, system = _load(args)
     speeds = parse_speeds(args.speeds) or _default_speeds(model)
-    camp = campbell(system, speeds, n_modes=args.modes, engine_orders=tuple(args.orders))
+    with Progress(f"campbell ({len(speeds)} speeds)", heartbeat=True):
+        camp = campbell(system, speeds, n_modes=args.modes, engine_orders=tuple(args.orders))
     payload = {"model": model.name, "speeds_rad_s": [float(s) for s in camp.speeds],
                "modes": [[{"frequency_hz": float(camp.frequencies[i, k]),
                            "damping_ratio": float(camp.damping_ratios[i, k]),
@@ -137,9 +163,19 @@ def cmd_campbell(args):
 
 def cmd_response(args):
     from .linear import unbalance_response
+    from .progress import Progress
+    check_output_file(args.plot, "--plot", image=True)
     model, system = _load(args)
+    if not system.unbalances:
+        raise UsageError(f"response: model {model.name} ({model.source}) has no unbalance, so "
+                         "nothing excites a linear unbalance response (add an unbalance to the "
+                         "model, e.g. with --set, or use `windmill modal` / `campbell`)")
     speeds = parse_speeds(args.speeds) or _default_speeds(model)
-    resp = unbalance_response(system, speeds, outputs=args.outputs or None)
+    try:
+        with Progress(f"response ({len(speeds)} speeds)", heartbeat=True):
+            resp = unbalance_response(system, speeds, outputs=args.outputs or None)
+    except ValueError as exc:  # the outputs (and speeds) are checked before any solve
+        raise UsageError(f"response --outputs: {exc}") from None
     payload = {"model": model.name, "speeds_rad_s": [float(s) for s in resp.speeds],
                "outputs": {}}
     lines = [f"model {model.name}: unbalance response over {len(resp.speeds)} speeds"]
@@ -160,6 +196,8 @@ def cmd_run(args):
     """The main job: model summary, natural frequencies, critical speeds, Campbell and
     unbalance plots (and result files) into the output folder."""
     from .linear import campbell, modal, unbalance_response
+    from .progress import Progress
+    check_output_dir(args.output, "-o/--output")
     model, system = _load(args)
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
@@ -171,7 +209,8 @@ def cmd_run(args):
                  + ", ".join(f"{f:.4g}" for f in modes0.frequency_hz))
     modes0.save(out / "modes_0.npz")
     speeds = _default_speeds(model)
-    camp = campbell(system, speeds, n_modes=args.modes, engine_orders=(1.0, 0.5))
+    with Progress(f"run: campbell ({len(speeds)} speeds)", heartbeat=True):
+        camp = campbell(system, speeds, n_modes=args.modes, engine_orders=(1.0, 0.5))
     camp.save(out / "campbell.npz")
     camp.plot().savefig(out / "campbell.png", dpi=120)
     lines.append("  critical speeds:")
@@ -190,7 +229,8 @@ def cmd_run(args):
                          f"  unbalance response {name}: not excited (no linear coupling to the "
                          "unbalance)")
     from .cli_render import run_outputs  # mode-shape renders and a contact animation
-    lines += run_outputs(model, system, modes0, out)
+    with Progress("run: renders and contact animation", heartbeat=True):
+        lines += run_outputs(model, system, modes0, out)
     summary = out / "summary.txt"
     summary.write_text("\n".join(lines) + "\n")
     lines.append(f"  results in {out}/: summary.txt, campbell.png, unbalance.png, *.npz")
@@ -238,8 +278,24 @@ def cmd_types(args):
 
 # ----------------------------------------------------------------------------- parser
 
+#: argparse type of --modes of the linear commands
+_N_MODES = int_in(1, 10_000, "a number of modes")
+
+
+def _global_options(parser, default) -> None:
+    """--quiet and --debug, accepted before and after the sub-command."""
+    parser.add_argument("--quiet", action="store_true", default=default,
+                        help="no progress reports on stderr (also WINDMILL_QUIET=1)")
+    parser.add_argument("--debug", action="store_true", default=default,
+                        help="print the traceback of a failure")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="windmill", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(
+        prog="windmill", description=__doc__.split("\n")[0],
+        epilog="exit codes: 0 success, 2 bad input (model, arguments, files), 3 solver failure "
+        "(incl. a branch that stopped early), 130 interrupted, 1 internal error")
+    _global_options(p, False)
     sub = p.add_subparsers(dest="command", required=True)
     from . import cli_nonlinear, cli_plot, cli_render, cli_update
     cli_nonlinear.add_commands(sub)  # continue, search (the nonlinear solvers)
@@ -261,16 +317,18 @@ def build_parser() -> argparse.ArgumentParser:
     sp = model_cmd("modal", "damped natural frequencies, damping and whirl at given speeds")
     sp.add_argument("--speed", action="append", type=_speed_arg,
                     help="speed (rad/s, or '3000rpm', '50Hz'; repeatable or start:stop:n)")
-    sp.add_argument("--modes", type=int, default=6, help="number of modes (default 6)")
+    sp.add_argument("--modes", type=_N_MODES, default=6, help="number of modes (default 6)")
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.set_defaults(func=cmd_modal)
 
     sp = model_cmd("campbell", "Campbell diagram with MAC tracking and critical speeds")
     sp.add_argument("--speeds", action="append", type=_speed_arg, help="start:stop:n or values")
-    sp.add_argument("--modes", type=int, default=6)
-    sp.add_argument("--orders", type=float, nargs="+", default=[1.0],
+    sp.add_argument("--modes", type=_N_MODES, default=6, help="number of modes (default 6)")
+    sp.add_argument("--orders", type=float_in(0.0, 1000.0, lo_open=True, what="an order"),
+                    nargs="+", default=[1.0],
                     help="engine orders for critical speeds (default 1)")
-    sp.add_argument("--plot", help="write the Campbell plot to this file")
+    sp.add_argument("--plot", help="write the Campbell plot to this file (its folder must "
+                    "exist; the format from the suffix: .png, .pdf, .svg, ...)")
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=cmd_campbell)
 
@@ -284,7 +342,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp = model_cmd("run", "the main job: summary, frequencies, critical speeds, plots",
                    default=DEFAULT_MODEL)
     sp.add_argument("-o", "--output", default="windmill_out", help="output folder")
-    sp.add_argument("--modes", type=int, default=6)
+    sp.add_argument("--modes", type=_N_MODES, default=6, help="number of modes (default 6)")
     sp.set_defaults(func=cmd_run)
 
     sp = model_cmd("check", "validate a model and report every problem")
@@ -293,21 +351,81 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("types", help="list the registered element types and their keys")
     sp.add_argument("--markdown", action="store_true", help="as the README's reference tables")
     sp.set_defaults(func=cmd_types)
+    for sp in sub.choices.values():
+        _global_options(sp, argparse.SUPPRESS)
     return p
 
 
+@contextlib.contextmanager
+def _interrupts():
+    """SIGINT and SIGTERM raise KeyboardInterrupt while a command runs (the main thread only;
+    the previous handlers are restored)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+    old = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            old[sig] = signal.signal(sig, handler)
+        except (ValueError, OSError):  # pragma: no cover - not settable here
+            pass
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+
+def _fail(code: int, message: str, debug: bool) -> int:
+    if debug:
+        import traceback
+        traceback.print_exc()
+    print(f"windmill: {message}", file=sys.stderr)
+    return code
+
+
+def _singular(exc) -> bool:
+    return isinstance(exc, np.linalg.LinAlgError) or (
+        isinstance(exc, RuntimeError) and "singular" in str(exc).lower())
+
+
 def main(argv=None) -> int:
+    """Run the ``windmill`` command; returns the exit code (0 success, 2 bad input, 3 solver
+    failure, 130 interrupted, 1 internal error). argparse refuses malformed arguments with
+    SystemExit(2)."""
     os.environ.setdefault("MPLBACKEND", "Agg")
     args = build_parser().parse_args(argv)
+    debug = bool(getattr(args, "debug", False))
+    from . import progress
+    was_quiet = progress.is_quiet()
+    progress.set_quiet(bool(getattr(args, "quiet", False)) or was_quiet)
     try:
-        args.func(args)
-    except ModelError as exc:
-        print(f"windmill: {exc}", file=sys.stderr)
-        return 2
-    except ConvergenceError as exc:
-        print(f"windmill: solver failed: {exc}", file=sys.stderr)
-        return 3
-    return 0
+        with _interrupts():
+            try:
+                return int(args.func(args) or 0)
+            except KeyboardInterrupt as exc:
+                why = f" ({exc})" if str(exc) else ""
+                return _fail(130, f"interrupted{why}", debug)
+            except ModelError as exc:
+                return _fail(2, str(exc), debug)
+            except ConvergenceError as exc:
+                return _fail(3, f"solver failed: {exc}", debug)
+            except MemoryError:
+                return _fail(3, f"{args.command}: out of memory (use a smaller problem: fewer "
+                             "harmonics, modes, segments or speeds)", debug)
+            except Exception as exc:  # noqa: BLE001 - the last-resort handler
+                if _singular(exc):
+                    return _fail(3, f"solver failed in {args.command}: singular matrix "
+                                 f"({exc})", debug)
+                if isinstance(exc, OSError) and exc.filename is not None:
+                    return _fail(2, f"{exc.filename}: {exc.strerror or exc}", debug)
+                return _fail(1, f"internal error in {args.command}: {type(exc).__name__}: "
+                             f"{exc} (run with --debug for the traceback)", debug)
+    finally:
+        progress.set_quiet(was_quiet)
 
 
 if __name__ == "__main__":

@@ -2,7 +2,9 @@
 
 ``windmill_fe.cli`` wires them in with :func:`add_commands`; ``python -m windmill_fe.cli_nonlinear``
 runs them standalone (same arguments, same exit codes: 0 success, 2 bad model or arguments,
-3 solver failure).
+3 solver failure — for ``continue`` also a branch that stopped before its end, ``status``
+'ds_min' / 'max_points' / 'failed', after writing the partial branch —, 130 interrupted: the
+partial branch is written first, ``status`` 'interrupted').
 
     windmill continue MODEL --method hbm|shooting --param speed --from A --to B
                       [--harmonics H] [--subharmonic NU] [--set PATH=VALUE ...] [--json]
@@ -23,11 +25,14 @@ models with more than SHOOTING_REDUCE_ABOVE_DOFS DOFs (``--modes``). ``--json`` 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 import numpy as np
 
 from .cli import _emit  # one output path (--json or text) for every sub-command
+from .cli_args import (MAX_SPEED, UsageError, check_hbm_size, check_output_file,
+                       check_shooting_size, float_in, int_in, speed_arg)
 from .errors import ModelError
 
 __all__ = ["add_commands", "cmd_continue", "cmd_search", "main"]
@@ -40,20 +45,35 @@ def _speed(text):
     return parse_speed(text)
 
 
-def _speed_arg(text):
+#: argparse type of one speed (finite, within ±MAX_SPEED; units allowed)
+_speed_arg = speed_arg
+
+
+def _value_arg(text):
+    """argparse type of --from/--to: a finite number (speeds with units); its range is checked
+    against the parameter in cmd_continue."""
     try:
         _speed(text)
-    except ValueError:
+    except ValueError as exc:
         raise argparse.ArgumentTypeError(
-            f"not a speed: {text!r} (expected e.g. 120, '3000 rpm' or '50 Hz')") from None
+            f"not a value: {text!r} ({exc}; speeds e.g. 120, '3000 rpm' or '50 Hz')") from None
     return text
+
+
+#: statuses of a Branch that did not reach its end (exit code 3), and the interrupted one (130)
+INCOMPLETE_STATUSES = ("ds_min", "max_points", "failed")
 
 
 def _problem(args):
     from . import io
     from .assembly import assemble
     from .problem import NonlinearProblem
+    from .element import is_nonlinear
     model = io.load_model(args.model, overrides=args.set or None)
+    if not any(is_nonlinear(e) for e in model.elements):
+        raise UsageError(f"{args.command}: model {model.name} ({model.source}) has no nonlinear "
+                         "(contact) element: its periodic response is linear (use `windmill "
+                         "response`, `modal` or `campbell`)")
     system = assemble(model)
     speed = _speed(args.speed) if getattr(args, "speed", None) else model.reference_speed
     return model, NonlinearProblem(system, speed=speed)
@@ -65,15 +85,15 @@ def _parameter(args, problem):
     if p == "speed":
         return Parameter.speed()
     if "." not in p:
-        raise ModelError(f"--param must be 'speed' or ELEMENT.KEY, got {p!r}")
+        raise UsageError(f"--param must be 'speed' or ELEMENT.KEY, got {p!r}")
     name, key = p.split(".", 1)
     names = [getattr(e, "name", "") for e in problem.elements]
     if name not in names:
-        raise ModelError(f"--param {p}: no nonlinear element named {name!r} "
+        raise UsageError(f"--param {p}: no nonlinear element named {name!r} "
                          f"(nonlinear elements: {', '.join(names) or 'none'})")
     el = problem.elements[names.index(name)]
     if key not in getattr(el, "params", {}):
-        raise ModelError(f"--param {p}: element {name!r} has no parameter {key!r} "
+        raise UsageError(f"--param {p}: element {name!r} has no parameter {key!r} "
                          f"(has: {', '.join(sorted(el.params))})")
     return Parameter.element(name, key)
 
@@ -82,6 +102,42 @@ def _value(args, text):
     return _speed(text) if args.param == "speed" else float(text)
 
 
+def _check_range(args, problem, lam0, lam1):
+    """--from/--to: different, and inside the parameter's range — |speed| <= MAX_SPEED, an
+    element parameter within its schema's bound (positive / nonnegative) and its element's
+    cross-checks at both ends — before any solve (a parameter leaving its range used to fail
+    mid-branch)."""
+    if lam0 == lam1:
+        raise UsageError(f"--from {args.start} --to {args.stop}: the start and target values "
+                         "are equal (nothing to continue)")
+    if args.param == "speed":
+        for opt, v, txt in (("--from", lam0, args.start), ("--to", lam1, args.stop)):
+            if abs(v) > MAX_SPEED:
+                raise UsageError(f"{opt} {txt}: speed {v:.3g} rad/s is beyond {MAX_SPEED:g} "
+                                 "rad/s")
+        return
+    name, key = args.param.split(".", 1)
+    el = next(e for e in problem.elements if getattr(e, "name", "") == name)
+    field = getattr(type(el), "fields", {}).get(key)
+    if field is not None and field.kind not in ("float", "real", "number"):
+        raise UsageError(f"--param {args.param}: {key!r} is a {field.kind} parameter, not a "
+                         "real number that can be continued")
+    bound = {"positive": (lambda v: v > 0, "> 0"),
+             "nonnegative": (lambda v: v >= 0, ">= 0")}.get(getattr(field, "check", None))
+    for opt, v, txt in (("--from", lam0, args.start), ("--to", lam1, args.stop)):
+        if bound is not None and not bound[0](v):
+            raise UsageError(f"--param {args.param} {opt} {txt}: {name}.{key} must be "
+                             f"{bound[1]} (the branch would leave the element's range)")
+        cross = getattr(type(el), "cross_check", None)
+        problems = cross({**el.params, key: v}) if cross is not None else []
+        if problems:
+            path, msg = problems[0]
+            raise UsageError(f"--param {args.param} {opt} {txt}: element {name!r}: {path}: "
+                             f"{msg}")
+
+
+#: shooting: fewest radau_iia steps per revolution (--steps 0 was silently one step per arc)
+MIN_STEPS = 8
 #: shooting: models with more DOFs than this are reduced by default (Craig–Bampton) ...
 SHOOTING_REDUCE_ABOVE_DOFS = 40
 #: ... onto their contact DOFs plus this many fixed-interface modes
@@ -120,13 +176,16 @@ def _formulation(args, problem, parameter, speed=None):
     if args.method == "hbm" and args.modes is not None:
         raise ModelError("--modes applies to --method shooting (HBM condenses the linear part "
                          "onto the contact DOFs exactly)")
+    stability = not getattr(args, "no_stability", False)
     try:
         if args.method == "hbm":
             from .solvers.hbm import HarmonicBalance
             H = 5 * nu if args.harmonics is None else int(args.harmonics)
+            check_hbm_size(problem.n, len(problem.nl_index), H, nu, stability)
             return HarmonicBalance(problem, harmonics=H, nu=nu, parameter=parameter, **kw)
         from .solvers.shooting import Shooting
         problem = _shooting_problem(args, problem)
+        check_shooting_size(2 * problem.n, int(args.segments), int(args.steps), nu)
         return Shooting(problem, nu=nu, parameter=parameter, method=args.integrator,
                         segments=int(args.segments), steps=int(args.steps),
                         warmup_periods=int(args.warmup), **kw)
@@ -144,20 +203,23 @@ def _amp_text(amps):
 
 def cmd_continue(args):
     from .solvers.continuation import continue_branch
+    check_output_file(args.output, "-o/--output")
+    check_output_file(args.plot, "--plot", image=True)
     model, problem = _problem(args)
     par = _parameter(args, problem)
+    lam0, lam1 = _value(args, args.start), _value(args, args.stop)
+    _check_range(args, problem, lam0, lam1)
     fixed_speed = None if par.kind == "speed" else problem.speed_law.omega(np.array([0.0]))[0]
     form = _formulation(args, problem, par, None if fixed_speed is None else float(fixed_speed))
-    lam0, lam1 = _value(args, args.start), _value(args, args.stop)
     kw = {}
-    if args.max_points:
+    if args.max_points is not None:
         kw["max_points"] = int(args.max_points)
-    if args.ds:
+    if args.ds is not None:
         kw["ds"] = float(args.ds)
-    if args.ds_max:
+    if args.ds_max is not None:
         kw["ds_max"] = float(args.ds_max)
-    br = continue_branch(form, lam0, lam1, stability=not args.no_stability,
-                         progress=None if not args.json else False, **kw)
+    br = continue_branch(form, lam0, lam1, stability=not args.no_stability, **kw)
+    status = getattr(br, "status", "complete") or "complete"
     if args.output:
         br.save(args.output)
     payload = {"model": model.name, "coordinates": _coordinates(form), **br.to_dict()}
@@ -185,6 +247,15 @@ def cmd_continue(args):
     if args.output:
         lines.append(f"branch saved to {args.output}")
     _emit(args, payload, lines)
+    kept = f" (the partial branch is in {args.output})" if args.output else ""
+    if status == "interrupted":
+        print(f"windmill: interrupted: {getattr(br, 'message', '')}{kept}", file=sys.stderr)
+        return 130
+    if status in INCOMPLETE_STATUSES:
+        print(f"windmill: the branch did not reach its end (status {status}): "
+              f"{getattr(br, 'message', '')}{kept}", file=sys.stderr)
+        return 3
+    return 0
 
 
 def cmd_search(args):
@@ -225,24 +296,24 @@ def _common(sp):
                     help="override a YAML value by its path, e.g. elements[3].mu=0.2")
     sp.add_argument("--method", choices=("hbm", "shooting"), default="hbm",
                     help="harmonic balance (default) or shooting")
-    sp.add_argument("--harmonics", type=int, default=None,
+    sp.add_argument("--harmonics", type=int_in(0, 100_000), default=None,
                     help="HBM: harmonics k = 0..H of Ω/ν (default 5ν: up to 5 engine orders)")
-    sp.add_argument("--subharmonic", type=int, default=1, metavar="NU",
+    sp.add_argument("--subharmonic", type=int_in(1, 1000), default=1, metavar="NU",
                     help="sub-harmonic index ν: period 2πν/Ω (default 1)")
     sp.add_argument("--integrator", default="radau_iia",
                     help="shooting: 'radau_iia' (fixed-step, default) or a SciPy method "
                     "(DOP853, Radau, BDF, ...)")
-    sp.add_argument("--segments", type=int, default=4,
+    sp.add_argument("--segments", type=int_in(1, 1000), default=4,
                     help="shooting: arcs of multiple shooting (1: single shooting; default 4)")
-    sp.add_argument("--steps", type=int, default=128,
+    sp.add_argument("--steps", type=int_in(MIN_STEPS, 1_000_000), default=128,
                     help="shooting: radau_iia steps per revolution, ν times as many per "
-                    "period (default 128)")
-    sp.add_argument("--modes", type=int, default=None, metavar="N",
+                    f"period (default 128, at least {MIN_STEPS})")
+    sp.add_argument("--modes", type=int_in(0, 100_000), default=None, metavar="N",
                     help="shooting: Craig-Bampton reduction onto the contact DOFs plus N "
                     f"fixed-interface modes (default {SHOOTING_DEFAULT_MODES} for models with "
                     f"more than {SHOOTING_REDUCE_ABOVE_DOFS} DOFs, else none; 0: the physical "
                     "DOFs)")
-    sp.add_argument("--warmup", type=int, default=0, metavar="PERIODS",
+    sp.add_argument("--warmup", type=int_in(0, 100_000), default=0, metavar="PERIODS",
                     help="shooting: march this many periods from the linear response before "
                     "the first Newton solve (default 0)")
     sp.add_argument("--json", action="store_true", help="machine-readable output")
@@ -255,19 +326,23 @@ def add_commands(subparsers) -> None:
     _common(sp)
     sp.add_argument("--param", default="speed",
                     help="continuation parameter: 'speed' (default) or ELEMENT.KEY")
-    sp.add_argument("--from", dest="start", required=True, type=_speed_arg,
+    sp.add_argument("--from", dest="start", required=True, type=_value_arg,
                     help="start value (speeds: rad/s, or '3000rpm', '50Hz')")
-    sp.add_argument("--to", dest="stop", required=True, type=_speed_arg, help="target value")
+    sp.add_argument("--to", dest="stop", required=True, type=_value_arg,
+                    help="target value (finite, different from --from)")
     sp.add_argument("--speed", type=_speed_arg,
                     help="fixed speed when --param is not the speed (default: the model's)")
-    sp.add_argument("--max-points", type=int, help="largest number of branch points")
-    sp.add_argument("--ds", type=float, help="initial arclength step")
-    sp.add_argument("--ds-max", type=float, help="largest arclength step")
+    sp.add_argument("--max-points", type=int_in(1, 10_000_000),
+                    help="largest number of branch points (reaching it: exit code 3)")
+    sp.add_argument("--ds", type=float_in(0.0, lo_open=True), help="initial arclength step")
+    sp.add_argument("--ds-max", type=float_in(0.0, lo_open=True),
+                    help="largest arclength step")
     sp.add_argument("--no-stability", action="store_true",
                     help="skip the stability analysis (Hill / Floquet) of each point")
-    sp.add_argument("--plot", help="write the branch plot to this file")
+    sp.add_argument("--plot", help="write the branch plot to this file (.png, .pdf, .svg, ...)")
     sp.add_argument("--plot-output", help="output plotted (default: the first)")
-    sp.add_argument("-o", "--output", help="save the Branch result (.npz)")
+    sp.add_argument("-o", "--output", help="save the Branch result (.npz; also the partial "
+                    "branch of a continuation that stopped early or was interrupted)")
     sp.set_defaults(func=cmd_continue)
 
     sp = subparsers.add_parser("search", help="multi-start search for multiple periodic "

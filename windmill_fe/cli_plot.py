@@ -16,7 +16,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import ModelError
+from .cli_args import (UsageError, check_output_file, check_same_model, float_in,
+                       inconsistent_result, read_result)
 
 __all__ = ["add_commands", "cmd_plot", "KINDS", "PlotUsageError"]
 
@@ -24,32 +25,31 @@ KINDS = ("auto", "envelope", "campbell", "orbit", "spectrum", "waterfall", "comp
          "frf", "modes", "response", "time", "multipliers")
 
 
-class PlotUsageError(ModelError):
+class PlotUsageError(UsageError):
     """A plot request that does not fit the result (exit code 2 like a bad model), its message
     without the "invalid model" heading."""
 
     def __init__(self, message: str):
-        self.problems = []
-        ValueError.__init__(self, f"plot: {message}")
+        super().__init__(f"plot: {message}")
 
 
-def _problem(args):
+def _problem(args, result=None):
     from . import io
     from .assembly import assemble
     from .problem import NonlinearProblem
     model = io.load_model(args.model, overrides=args.set or None)
+    if result is not None:
+        check_same_model(result, model, args.result, getattr(args, "force", False))
     return NonlinearProblem(assemble(model))
 
 
 def cmd_plot(args):
-    from .results import load_result
     from .viz import plots
+    check_output_file(args.out, "-o/--out", image=True)
     path = Path(args.result)
-    if not path.is_file():
-        raise PlotUsageError(f"{path}: no such result file")
     try:
-        result = load_result(path)
-    except ValueError as exc:
+        result = read_result(path)
+    except UsageError as exc:
         raise PlotUsageError(str(exc)) from None
     kw = {}
     kind = args.kind
@@ -65,7 +65,7 @@ def cmd_plot(args):
         if not args.model:
             raise PlotUsageError(f"--kind {kind} needs the model the result was computed with "
                              f"(--model MODEL)")
-        problem = _problem(args)
+        problem = _problem(args, result)
         if kind == "compass" and args.body:
             kw["body"] = args.body
     if args.speed_unit:
@@ -84,13 +84,13 @@ def cmd_plot(args):
     except TypeError as exc:
         if "unexpected keyword" in str(exc):  # e.g. --length-unit for a Campbell diagram
             raise PlotUsageError(f"{path}: an option does not apply to this plot ({exc})") from None
-        raise
+        raise PlotUsageError(inconsistent_result(path, exc)) from None
+    except IndexError as exc:
+        raise PlotUsageError(inconsistent_result(path, exc)) from None
     except (ValueError, KeyError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
         raise PlotUsageError(f"{path}: {msg}") from None
     out = Path(args.out)
-    if out.parent and not out.parent.exists():
-        raise PlotUsageError(f"{out}: the folder {out.parent} does not exist")
     fig.savefig(out, dpi=args.dpi)
     print(f"{kind if kind != 'auto' else fits[0] + ' (auto)'} plot of the "
           f"{type(result).__name__} {path} written to {out}")
@@ -109,11 +109,14 @@ def add_commands(subparsers) -> None:
     sp.add_argument("--set", action="append", metavar="PATH=VALUE",
                     help="override a YAML value of --model, e.g. elements[3].mu=0.2")
     sp.add_argument("--body", help="compass: forces of one body (default: the sums view)")
-    sp.add_argument("--grid", type=float, help="spectrum: grid spacing in engine orders "
+    sp.add_argument("--grid", type=float_in(0.0, 1000.0, lo_open=True), help="spectrum: grid spacing in engine orders "
                     "(default 1; 0.5 for a ½ EO grid)")
     sp.add_argument("--speed-unit", choices=("rad/s", "rpm", "Hz"), help="speed axis unit")
     sp.add_argument("--length-unit", choices=("m", "mm", "um"), help="displacement unit")
-    sp.add_argument("--dpi", type=float, default=120.0, help="image resolution (default 120)")
+    sp.add_argument("--dpi", type=float_in(10.0, 1200.0), default=120.0,
+                    help="image resolution (default 120; 10-1200)")
+    sp.add_argument("--force", action="store_true",
+                    help="use --model even if the result records another model's hash")
     sp.set_defaults(func=cmd_plot)
 
 

@@ -5,7 +5,9 @@
     windmill export RESULT.npz|MODEL -o FILE.vtu|FILE.xdmf [--model MODEL]
 
 Mode numbers are 1-based on the command line. Result files (``Result.save``) do not carry their
-model: ``animate`` and ``export`` of a result need ``--model``.
+model: ``animate`` and ``export`` of a result need ``--model``; a result that records another
+model's hash than ``--model`` (with its ``--set`` overrides) is refused unless ``--force``.
+Output files are checked (folder exists and is writable, suffix) before anything is computed.
 """
 from __future__ import annotations
 
@@ -14,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .cli_args import (UsageError, check_output_file, check_same_model, float_in,
+                       inconsistent_result, int_in, read_result, speed_arg)
 from .errors import ConvergenceError, ModelError, Problem
 
 
@@ -26,33 +30,29 @@ def _size(text: str) -> tuple[int, int]:
                                          "640x480)") from None
     if w < 16 or h < 16:
         raise argparse.ArgumentTypeError(f"window size {text!r} is smaller than 16x16")
+    if w > MAX_PIXELS or h > MAX_PIXELS:
+        raise argparse.ArgumentTypeError(f"window size {text!r} is larger than "
+                                         f"{MAX_PIXELS}x{MAX_PIXELS}")
     return w, h
 
 
-def _positive_int(text):
-    import argparse
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1 (got {v})")
-    return v
+#: largest window side [pixels] of a render or animation
+MAX_PIXELS = 8192
 
 
 def add_commands(subparsers) -> None:
     """Add the ``render``, ``animate`` and ``export`` sub-commands."""
-    from .cli import _speed_arg
     sp = subparsers.add_parser("render", help="off-screen 3D render of a mode shape (PNG)")
     sp.add_argument("model", help="YAML model file, or the name of a shipped model")
     sp.add_argument("--set", action="append", metavar="PATH=VALUE",
                     help="override a YAML value by its path, e.g. elements[2].k=1e7")
-    sp.add_argument("--mode", type=_positive_int, default=1, help="mode number (1-based)")
-    sp.add_argument("--speed", type=_speed_arg, default="0",
+    sp.add_argument("--mode", type=int_in(1, 10_000), default=1, help="mode number (1-based)")
+    sp.add_argument("--speed", type=speed_arg, default="0",
                     help="speed of the modal analysis (rad/s, '3000rpm', '50Hz'; default 0)")
     sp.add_argument("-o", "--output", required=True, help="PNG file")
     sp.add_argument("--size", type=_size, default=(800, 600), help="WxH pixels (800x600)")
-    sp.add_argument("--scale", type=float, help="displacement scale [m per unit shape]")
+    sp.add_argument("--scale", type=float_in(0.0, lo_open=True),
+                    help="displacement scale [m per unit shape]")
     sp.add_argument("--view", default="iso", choices=("iso", "side", "top", "axial",
                                                        "axial_oblique"))
     sp.set_defaults(func=cmd_render)
@@ -66,14 +66,19 @@ def add_commands(subparsers) -> None:
                     "files do not carry their model)")
     sp.add_argument("--set", action="append", metavar="PATH=VALUE",
                     help="override a YAML value of --model")
-    sp.add_argument("--mode", type=_positive_int, default=1, help="mode number (Modes results)")
-    sp.add_argument("--frames", type=_positive_int, default=None,
+    sp.add_argument("--mode", type=int_in(1, 10_000), default=1,
+                    help="mode number (Modes results)")
+    sp.add_argument("--frames", type=int_in(1, 10_000), default=None,
                     help="number of frames (default: 24 for a mode, 48 for a response)")
-    sp.add_argument("--fps", type=float, default=12.0, help="frames per second (12)")
+    sp.add_argument("--fps", type=float_in(0.0, 240.0, lo_open=True), default=12.0,
+                    help="frames per second (12)")
     sp.add_argument("--size", type=_size, default=(480, 480), help="WxH pixels (480x480)")
-    sp.add_argument("--magnification", type=float,
+    sp.add_argument("--magnification", type=float_in(0.0, lo_open=True),
                     help="factor on displacements and clearances (responses; default: auto)")
-    sp.add_argument("--scale", type=float, help="displacement scale of a mode shape")
+    sp.add_argument("--scale", type=float_in(0.0, lo_open=True),
+                    help="displacement scale of a mode shape")
+    sp.add_argument("--force", action="store_true",
+                    help="use --model even if the result records another model's hash")
     sp.add_argument("--view", default=None, choices=("iso", "side", "top", "axial",
                                                        "axial_oblique"))
     sp.set_defaults(func=cmd_animate)
@@ -85,6 +90,8 @@ def add_commands(subparsers) -> None:
     sp.add_argument("--model", help="the model of a result file")
     sp.add_argument("--set", action="append", metavar="PATH=VALUE",
                     help="override a YAML value of the model")
+    sp.add_argument("--force", action="store_true",
+                    help="use --model even if the result records another model's hash")
     sp.set_defaults(func=cmd_export)
 
 
@@ -98,23 +105,18 @@ def _load_model(name, overrides):
 
 
 def _load_result(path):
-    from .results import load_result
-    p = Path(path)
-    if not p.exists():
-        raise ModelError([Problem(f"result file not found: {p}", file=str(p))])
-    try:
-        return load_result(p)
-    except ValueError as exc:
-        raise ModelError([Problem(str(exc), file=str(p))]) from None
+    return read_result(path)
 
 
 def _need_model(args, result):
+    path = args.result if hasattr(args, "result") else args.source
     if not args.model:
         raise ModelError([Problem(
             f"{type(result).__name__} results do not carry their model: give the model it was "
-            f"computed on with --model MODEL", file=str(args.result if hasattr(args, "result")
-                                                         else args.source))])
-    return _load_model(args.model, args.set)
+            f"computed on with --model MODEL", file=str(path))])
+    model, system = _load_model(args.model, args.set)
+    check_same_model(result, model, path, getattr(args, "force", False))
+    return model, system
 
 
 def _suffix_check(path, allowed, what):
@@ -122,6 +124,7 @@ def _suffix_check(path, allowed, what):
     if ext not in allowed:
         raise ModelError([Problem(f"{what} must end in {' or '.join(allowed)}; found "
                                   f"{ext or 'no extension'}", file=str(path))])
+    check_output_file(path, f"{what} (-o)")
 
 
 # ----------------------------------------------------------------------------- commands
@@ -144,6 +147,24 @@ def cmd_render(args):
           f"{speed:.4g} rad/s -> {args.output}")
 
 
+def _forged_contents_are_bad_input(cmd):
+    """A TypeError / IndexError while animating or exporting a loaded result means its arrays do
+    not fit its type (a forged or corrupted file): a UsageError naming the file (exit 2)."""
+    import functools
+
+    @functools.wraps(cmd)
+    def run(args):
+        try:
+            return cmd(args)
+        except (TypeError, IndexError) as exc:
+            src = getattr(args, "result", None) or getattr(args, "source", None)
+            if src is None or Path(str(src)).suffix.lower() != ".npz":
+                raise
+            raise UsageError(inconsistent_result(src, exc)) from None
+    return run
+
+
+@_forged_contents_are_bad_input
 def cmd_animate(args):
     from .results import Modes
     from .viz.render import animate_contact, animate_mode
@@ -186,9 +207,11 @@ def _check_rows(result, system, path):
                                   f"the --model's system {system.n}", file=str(path))])
 
 
+@_forged_contents_are_bad_input
 def cmd_export(args):
     from .results import Modes
     from .viz.export import export_model, export_modes, export_response
+    check_output_file(args.output, "-o/--output")
     src = Path(args.source)
     if src.suffix.lower() == ".npz":
         result = _load_result(src)

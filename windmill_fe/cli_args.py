@@ -1,0 +1,306 @@
+"""Checks of ``windmill`` command-line arguments, done before any computation (issue 15).
+
+- argparse types (:func:`int_in`, :func:`float_in`, :func:`speed_arg`, :func:`speeds_arg`):
+  a value that is not finite, out of range or malformed is refused by argparse (exit 2, the
+  argument named in the message);
+- :func:`check_output_file` / :func:`check_output_dir`: an output location that cannot be written
+  (folder missing, not a folder, not writable, the target is a folder, an image format matplotlib
+  does not write) is refused before the model is even loaded, so no computation is lost;
+- :func:`check_hbm_size` / :func:`check_shooting_size`: a stated bound on the memory a
+  harmonic-balance or shooting run asks for (harmonics × sub-harmonic × DOFs), refused before
+  anything is allocated.
+
+Every refusal is a :class:`UsageError` (a ModelError: exit code 2) or an
+``argparse.ArgumentTypeError``.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import tempfile
+from pathlib import Path
+
+from .errors import ModelError
+
+__all__ = ["UsageError", "int_in", "float_in", "speed_arg", "speeds_arg", "check_output_file",
+           "check_output_dir", "check_hbm_size", "check_shooting_size", "read_result",
+           "inconsistent_result", "check_same_model", "model_hash_of", "MAX_SPEED",
+           "MAX_SPEEDS", "MEMORY_LIMIT_BYTES", "IMAGE_SUFFIXES"]
+
+#: largest |speed| accepted on the command line [rad/s] (≈ 9.5 million rpm): larger values are
+#: typing errors (1e300 overflowed the continuation's step arithmetic)
+MAX_SPEED = 1.0e6
+#: largest number of speeds of a sweep (--speeds start:stop:n and lists)
+MAX_SPEEDS = 100_000
+#: memory bound of one nonlinear run [bytes] (default 4 GiB; WINDMILL_MEMORY_LIMIT_GB overrides)
+MEMORY_LIMIT_BYTES = int(float(os.environ.get("WINDMILL_MEMORY_LIMIT_GB", "4")) * 2 ** 30)
+
+
+class UsageError(ModelError):
+    """A command-line request that cannot be honoured (exit code 2 like a bad model); the message
+    names the argument, without the "invalid model" heading."""
+
+    def __init__(self, message: str):
+        self.problems = []
+        ValueError.__init__(self, message)
+
+
+# ----------------------------------------------------------------------------- argparse types
+
+def int_in(lo: int | None = None, hi: int | None = None, what: str = "an integer"):
+    """argparse type: an integer in [lo, hi]."""
+    def parse(text):
+        try:
+            v = int(str(text).strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if lo is not None and v < lo:
+            raise argparse.ArgumentTypeError(f"must be >= {lo} (got {v})")
+        if hi is not None and v > hi:
+            raise argparse.ArgumentTypeError(f"must be <= {hi} (got {v})")
+        return v
+    parse.__name__ = what
+    return parse
+
+
+def float_in(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
+             what: str = "a number"):
+    """argparse type: a finite number in [lo, hi] (or (lo, hi] with ``lo_open``)."""
+    def parse(text):
+        try:
+            v = float(str(text).strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"must be a finite number (got {text!r})")
+        if lo is not None and (v <= lo if lo_open else v < lo):
+            raise argparse.ArgumentTypeError(f"must be {'>' if lo_open else '>='} {lo:g} "
+                                             f"(got {v:g})")
+        if hi is not None and v > hi:
+            raise argparse.ArgumentTypeError(f"must be <= {hi:g} (got {v:g})")
+        return v
+    parse.__name__ = what
+    return parse
+
+
+def _checked_speed(text) -> float:
+    from .cli import parse_speed
+    try:
+        v = parse_speed(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(
+            f"not a speed: {text!r} ({exc}; expected e.g. 120, '3000 rpm' or '50 Hz')") from None
+    if abs(v) > MAX_SPEED:
+        raise argparse.ArgumentTypeError(f"speed {text!r} = {v:.3g} rad/s is beyond "
+                                         f"{MAX_SPEED:g} rad/s")
+    return v
+
+
+def speed_arg(text):
+    """argparse type: one finite speed within ±MAX_SPEED (the text is kept: units are parsed
+    where it is used)."""
+    _checked_speed(text)
+    return text
+
+
+def speeds_arg(text):
+    """argparse type: a speed or 'start:stop:n' (2 <= n <= MAX_SPEEDS, start != stop)."""
+    if ":" not in str(text):
+        return speed_arg(text)
+    parts = str(text).split(":")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"not a speed range: {text!r} (expected start:stop:n, "
+                                         "e.g. 0:3000rpm:31)")
+    a, b = _checked_speed(parts[0]), _checked_speed(parts[1])
+    try:
+        n = int(parts[2])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"speed range {text!r}: the count n must be an "
+                                         f"integer (got {parts[2]!r})") from None
+    if not 2 <= n <= MAX_SPEEDS:
+        raise argparse.ArgumentTypeError(f"speed range {text!r}: the count n must lie in "
+                                         f"[2, {MAX_SPEEDS}] (got {n})")
+    if a == b:
+        raise argparse.ArgumentTypeError(f"speed range {text!r}: start and stop are equal")
+    return text
+
+
+# ----------------------------------------------------------------------------- output locations
+
+def _probe_folder(folder: Path, option: str, target: Path) -> None:
+    """The folder exists, is a folder and a file can be created in it."""
+    if not folder.exists():
+        raise UsageError(f"{option} {target}: the folder {folder} does not exist")
+    if not folder.is_dir():
+        raise UsageError(f"{option} {target}: {folder} is not a folder")
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".windmill-probe-"):
+            pass
+    except OSError as exc:
+        raise UsageError(f"{option} {target}: the folder {folder} is not writable "
+                         f"({exc.strerror or exc})") from None
+
+
+def _image_suffixes() -> tuple[str, ...]:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    return tuple("." + k for k in FigureCanvasAgg(Figure()).get_supported_filetypes())
+
+
+IMAGE_SUFFIXES = None  # filled on first use (matplotlib is imported lazily)
+
+
+def check_output_file(path, option: str, suffixes=None, image: bool = False) -> Path:
+    """Refuse an output file that cannot be written, before any computation: its folder
+    missing / not a folder / not writable, the path itself a folder or a read-only file, a
+    suffix outside ``suffixes`` (``image``: the formats matplotlib writes; no suffix: PNG)."""
+    global IMAGE_SUFFIXES
+    if path is None:
+        return None
+    text = str(path)
+    if not text.strip():
+        raise UsageError(f"{option}: empty file name")
+    p = Path(text)
+    if image:
+        if IMAGE_SUFFIXES is None:
+            IMAGE_SUFFIXES = _image_suffixes()
+        suffixes = IMAGE_SUFFIXES
+    if suffixes is not None and p.suffix and p.suffix.lower() not in suffixes:
+        raise UsageError(f"{option} {p}: unsupported file type {p.suffix!r} (supported: "
+                         f"{', '.join(sorted(suffixes))})")
+    if p.is_dir():
+        raise UsageError(f"{option} {p}: is a folder, not a file")
+    _probe_folder(p.parent if str(p.parent) else Path("."), option, p)
+    if p.exists() and not os.access(p, os.W_OK):
+        raise UsageError(f"{option} {p}: the file exists and is read-only")
+    return p
+
+
+def check_output_dir(path, option: str) -> Path:
+    """Refuse an output folder that cannot be created or written: an existing non-folder, or
+    a nearest existing ancestor that is not a writable folder."""
+    text = str(path)
+    if not text.strip():
+        raise UsageError(f"{option}: empty folder name")
+    p = Path(text)
+    if p.exists():
+        if not p.is_dir():
+            raise UsageError(f"{option} {p}: exists and is not a folder")
+        _probe_folder(p, option, p)
+        return p
+    anc = p.parent
+    while not anc.exists() and anc != anc.parent:
+        anc = anc.parent
+    if not anc.is_dir():
+        raise UsageError(f"{option} {p}: {anc} is a file, not a folder")
+    _probe_folder(anc, option, p)
+    return p
+
+
+# ----------------------------------------------------------------------------- memory bounds
+
+def _gib(b: float) -> str:
+    return f"{b / 2 ** 30:.3g} GiB"
+
+
+def check_hbm_size(n_dof: int, n_nl: int, harmonics: int, nu: int, stability: bool) -> None:
+    """Refuse a harmonic-balance run whose estimated memory exceeds MEMORY_LIMIT_BYTES.
+
+    Estimate [bytes] with n_b = 2H + 1 real coefficient blocks, n_u = n_nl · n_b unknowns (the
+    condensed HBM) and N = 4 n_b AFT samples: the dense Jacobian 8 n_u², the Hill matrix of the
+    stability analysis 16 (2 n_u)² (complex, if computed), the condensation 16 (H + 1) n_dof n_nl
+    (Z_ss⁻¹ Z_sm per harmonic) and the sampled element Jacobians 16 N n_nl²."""
+    H = int(harmonics)
+    n_b = 2 * H + 1
+    n_u = max(int(n_nl), 1) * n_b
+    need = (8.0 * n_u ** 2 + (64.0 * n_u ** 2 if stability else 0.0)
+            + 16.0 * (H + 1) * n_dof * max(n_nl, 1) + 16.0 * 4 * n_b * max(n_nl, 1) ** 2)
+    if need > MEMORY_LIMIT_BYTES:
+        raise UsageError(
+            f"--harmonics {H} --subharmonic {nu}: harmonic balance on {n_nl} contact DOFs "
+            f"({n_dof} DOFs) would need about {_gib(need)} ({n_u} unknowns{', with Hill stability' if stability else ''}), "
+            f"beyond the limit of {_gib(MEMORY_LIMIT_BYTES)} (WINDMILL_MEMORY_LIMIT_GB): use "
+            "fewer harmonics" + ("" if not stability else " or --no-stability"))
+
+
+def check_shooting_size(n_state: int, segments: int, steps: int, nu: int) -> None:
+    """Refuse a shooting run whose estimated memory exceeds MEMORY_LIMIT_BYTES: per Radau IIA
+    step the stage matrices of every arc, 8 · 9 n_s² · segments, the sensitivities
+    8 · n_s² · segments (n_s = 2 × DOFs of the integrated problem), and the stored states of the
+    ν · steps samples per period, 8 n_s ν · steps."""
+    n_s = int(n_state)
+    need = 8.0 * 10 * n_s ** 2 * segments + 8.0 * n_s * nu * steps * 2
+    if need > MEMORY_LIMIT_BYTES:
+        raise UsageError(
+            f"--segments {segments} --steps {steps} --subharmonic {nu}: shooting on {n_s} states "
+            f"would need about {_gib(need)}, beyond the limit of {_gib(MEMORY_LIMIT_BYTES)} "
+            "(WINDMILL_MEMORY_LIMIT_GB): reduce --modes, --segments or --steps")
+
+
+# ----------------------------------------------------------------------------- result files
+
+def read_result(path, option: str = "result file"):
+    """Load a result file for plot / animate / export; anything that keeps it from loading
+    (missing, not a result, truncated, corrupted or forged archive, oversized arrays) is a
+    UsageError naming the file — never a traceback."""
+    import zipfile
+
+    from .results import load_result
+    p = Path(str(path))
+    if not p.exists():
+        raise UsageError(f"{p}: no such result file")
+    if not p.is_file():
+        raise UsageError(f"{p}: not a file")
+    try:
+        return load_result(p)
+    except (ValueError, KeyError, TypeError, AttributeError, IndexError, EOFError, OSError,
+            zipfile.BadZipFile, UnicodeError, MemoryError, OverflowError) as exc:
+        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+        raise UsageError(f"{p}: cannot read this {option} ({type(exc).__name__}: "
+                         f"{msg or 'malformed'})") from None
+
+
+def inconsistent_result(path, exc) -> str:
+    """The message for a result file that loaded but whose arrays do not fit its type (a
+    TypeError / IndexError while using it: forged or corrupted contents)."""
+    return (f"{path}: the result's contents do not fit its type (a corrupted or forged file?): "
+            f"{type(exc).__name__}: {exc}")
+
+
+def _fallback_model_hash(model) -> str:
+    """sha256 of the model's nodes and element parameters (used only until
+    windmill_fe.model.model_hash exists)."""
+    import hashlib
+    import json
+    doc = {"nodes": {str(k): repr(v) for k, v in getattr(model, "nodes", {}).items()},
+           "elements": [[type(e).__name__, getattr(e, "name", ""),
+                         {k: repr(v) for k, v in sorted(getattr(e, "params", {}).items())}]
+                        for e in getattr(model, "elements", [])]}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+def model_hash_of(model) -> str:
+    """The model's content hash (windmill_fe.model.model_hash, the one results record)."""
+    try:
+        from .model import model_hash
+    except ImportError:
+        model_hash = _fallback_model_hash
+    return str(model_hash(model))
+
+
+def check_same_model(result, model, path, force: bool = False) -> None:
+    """Refuse a result computed on another model than ``model`` (the result records the
+    model's hash; results without one, and ``--force``, pass)."""
+    recorded = getattr(result, "model_hash", None)
+    if recorded is None or force:
+        return
+    recorded = str(recorded.item() if hasattr(recorded, "item") else recorded)
+    if not recorded or recorded == "None":
+        return
+    actual = model_hash_of(model)
+    if recorded != actual:
+        raise UsageError(f"{path}: the result was computed on another model (model hash "
+                         f"{recorded[:12]}…) than --model {getattr(model, 'name', '?')} "
+                         f"({actual[:12]}…, with its --set overrides): give the model it was "
+                         "computed on, or --force to use it anyway")
