@@ -331,6 +331,12 @@ def test_progress_plain_log_line_when_not_a_tty(monkeypatch):
     bar.close()
     lines = buf.getvalue().splitlines()
     assert lines and lines[0].startswith("windmill: continuation 50%  speed = 1.5  points 7")
+    # a long single call (Campbell, one shooting point) still reports: the heartbeat
+    buf3 = _io.StringIO()
+    with progress.Progress("campbell (41 speeds)", heartbeat=True, stream=buf3):
+        time.sleep(0.3)  # 0.3 s at a 0.01 s interval (the beat waits the interval): >= 2 lines
+    assert len(buf3.getvalue().splitlines()) >= 2
+    assert buf3.getvalue().startswith("windmill: campbell (41 speeds) (")
     # silenced by --quiet / WINDMILL_QUIET
     monkeypatch.setenv(progress.QUIET_ENV, "1")
     buf2 = _io.StringIO()

@@ -25,6 +25,7 @@ import os
 import sys
 import threading
 import time
+import weakref
 
 __all__ = ["Progress", "set_quiet", "is_quiet", "QUIET_ENV", "INTERVAL_ENV"]
 
@@ -107,9 +108,11 @@ class Progress:
                                  bar_format=fmt, dynamic_ncols=True, mininterval=0.2)
             except ImportError:  # pragma: no cover - tqdm is a dependency
                 self._bar = None
-        if heartbeat:
+        if heartbeat:  # the thread holds only a weak reference: it ends with the reporter
             self._stop = threading.Event()
-            threading.Thread(target=self._beat, daemon=True).start()
+            wait = 1.0 if self._bar is not None else self.interval
+            threading.Thread(target=_beat, args=(weakref.ref(self), self._stop, wait),
+                             daemon=True).start()
 
     # ------------------------------------------------------------------ reporting
     def fraction(self) -> float | None:
@@ -167,13 +170,6 @@ class Progress:
             self.on = False
         self._lines += 1
 
-    def _beat(self):
-        wait = 1.0 if self._bar is not None else self.interval
-        while not self._stop.wait(wait):
-            with self._lock:
-                if self.on:
-                    self._show(force=False)
-
     def close(self, text: str | None = None) -> None:
         """End the report (a final log line if any was printed before)."""
         if self._stop is not None:
@@ -196,3 +192,20 @@ class Progress:
     def __exit__(self, *exc):
         self.close()
         return False
+
+    def __del__(self):
+        if self._stop is not None:
+            self._stop.set()
+
+
+def _beat(ref, stop, wait):
+    """Heartbeat of a reporter (by weak reference: a reporter never closed, e.g. after an
+    exception, is collected and its thread ends)."""
+    while not stop.wait(wait):
+        bar = ref()
+        if bar is None:
+            return
+        with bar._lock:
+            if bar.on:
+                bar._show(force=False)
+        del bar

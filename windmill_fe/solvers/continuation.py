@@ -381,7 +381,8 @@ class _Progress:
 
     def __init__(self, enabled, lam0, lam1, name):
         from ..progress import Progress
-        self.bar = Progress("continuation", total=lam1, start=lam0, unit=name, enabled=enabled)
+        self.bar = Progress("continuation", total=lam1, start=lam0, unit=name, enabled=enabled,
+                            heartbeat=True)  # also while one point takes long (shooting)
 
     def update(self, lam, n, ds, force=False):
         self.bar.set(lam, f"points {n}  ds {ds:.2e}")
