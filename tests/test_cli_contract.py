@@ -209,6 +209,10 @@ def _corpus(d: Path):
     add(2, "GiB", *cont, "--from", "0.5", "--to", "1", "--harmonics", "100000")
     add(2, "GiB", *cont, "--from", "0.5", "--to", "1", "--subharmonic", "1000")
     add(2, "GiB", *cont, "--from", "0.5", "--to", "1", "--harmonics", "3000")
+    add(2, "steps per period", *cont, "--from", "0.5", "--to", "1", "--method", "shooting",
+        "--subharmonic", "1000")
+    add(2, "steps per period", *cont, "--from", "0.5", "--to", "1", "--method", "shooting",
+        "--steps", "100000")
     add(2, "--modes applies to --method shooting", *cont, "--from", "0.5", "--to", "1",
         "--modes", "3")
     add(2, "--subharmonic", *cont, "--from", "0.5", "--to", "1", "--harmonics", "0")

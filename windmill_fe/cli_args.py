@@ -33,6 +33,8 @@ __all__ = ["UsageError", "int_in", "float_in", "speed_arg", "speeds_arg", "check
 MAX_SPEED = 1.0e6
 #: largest number of speeds of a sweep (--speeds start:stop:n and lists)
 MAX_SPEEDS = 100_000
+#: shooting: most Radau IIA steps per period (ν × --steps)
+MAX_STEPS_PER_PERIOD = 65_536
 #: memory bound of one nonlinear run [bytes] (default 4 GiB; WINDMILL_MEMORY_LIMIT_GB overrides)
 MEMORY_LIMIT_BYTES = int(float(os.environ.get("WINDMILL_MEMORY_LIMIT_GB", "4")) * 2 ** 30)
 
@@ -228,8 +230,14 @@ def check_shooting_size(n_state: int, segments: int, steps: int, nu: int) -> Non
     """Refuse a shooting run whose estimated memory exceeds MEMORY_LIMIT_BYTES: per Radau IIA
     step the stage matrices of every arc, 8 · 9 n_s² · segments, the sensitivities
     8 · n_s² · segments (n_s = 2 × DOFs of the integrated problem), and the stored states of the
-    ν · steps samples per period, 8 n_s ν · steps."""
+    ν · steps samples per period, 8 n_s ν · steps; and at most MAX_STEPS_PER_PERIOD steps per
+    period (a bound on the time of one trajectory)."""
     n_s = int(n_state)
+    if nu * steps > MAX_STEPS_PER_PERIOD:
+        raise UsageError(
+            f"--steps {steps} --subharmonic {nu}: {nu * steps} Radau IIA steps per period (ν × "
+            f"steps) is beyond {MAX_STEPS_PER_PERIOD}: every Newton iteration of every point "
+            "would integrate that many implicit steps (use fewer --steps, or --method hbm)")
     need = 8.0 * 10 * n_s ** 2 * segments + 8.0 * n_s * nu * steps * 2
     if need > MEMORY_LIMIT_BYTES:
         raise UsageError(
