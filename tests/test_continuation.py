@@ -512,7 +512,7 @@ def test_cli_continue_text_with_stability_and_shooting(rub_model, capsys, tmp_pa
                          "--to", "0.7", "--set", "elements[2].mass=0.1", "--max-points", "4",
                          "-o", str(tmp_path / "b.npz"), "--plot", str(tmp_path / "b.png")],
                         capsys)
-    assert rc == 0, err
+    assert rc == 3, err  # stopped by --max-points before 0.7: exit 3, the branch still written
     assert "shooting branch in speed" in out and "stable" in out
     assert (tmp_path / "b.npz").exists() and (tmp_path / "b.png").exists()
     assert Branch.load(tmp_path / "b.npz").n_points == 4
@@ -541,10 +541,10 @@ def test_cli_subharmonic_defaults_and_inconsistent_harmonics(capsys):
     base = ["continue", "jeffcott_4dof", "--from", "1.0", "--to", "1.02", "--max-points", "3",
             "--json"]
     rc, out, err = _cli(base, capsys)
-    assert rc == 0, err
+    assert rc == 3, err  # --max-points 3 stops before 1.02: exit 3 with the partial branch
     one = json.loads(out)["points"]
     rc, out, err = _cli(base + ["--subharmonic", "2"], capsys)
-    assert rc == 0, err
+    assert rc == 3, err
     two = json.loads(out)["points"]
     assert [p["stable"] for p in two] == [p["stable"] for p in one] == [True] * 3
     for a, b in zip(one, two):
@@ -570,7 +570,7 @@ def test_cli_shooting_reduces_an_fe_model_and_starts_deep_in_contact(capsys):
     rc, out, err = _cli(["continue", "rig_setup_A", "--method", "shooting", "--from", "17.5Hz",
                          "--to", "17.6Hz", "--max-points", "2", "--no-stability", "--json"],
                         capsys)
-    assert rc == 0, err
+    assert rc == 3, err  # --max-points 2 stops before 17.6 Hz: exit 3 with the partial branch
     doc = json.loads(out)
     assert doc["coordinates"] == "Craig–Bampton (20 modes + 4 boundary DOFs)"
     prob = NonlinearProblem(assemble(load_model("rig_setup_A")), speed=100.0)
