@@ -138,6 +138,11 @@ def _corpus(d: Path):
                       ("--method", ("foo",))):
         for v in vals:
             add(2, opt, *cont, "--from", "0.5", "--to", "1", opt, v)
+    for opt, v in (("--starts", "0"), ("--starts", "-5"), ("--spread", "nan"),
+                   ("--spread", "0"), ("--workers", "0"), ("--seed", "-1"), ("--speed", "inf"),
+                   ("--harmonics", "100000")):
+        add(2, opt, "search", "jeffcott_4dof", "--speed", "1.2", opt, v)
+    add(2, "no nonlinear", "search", "impact_bar", "--speed", "1")
     add(2, "--from", *cont, "--to", "1")                      # --from missing
     add(2, "invalid choice", "frobnicate")                    # unknown command
     add(2, "required", )                                      # no command at all

@@ -349,11 +349,11 @@ def add_commands(subparsers) -> None:
                                "solutions at one speed")
     _common(sp)
     sp.add_argument("--speed", required=True, type=_speed_arg, help="speed (rad/s, rpm, Hz)")
-    sp.add_argument("--starts", type=int, default=50, help="random starts (default 50)")
-    sp.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    sp.add_argument("--spread", type=float, default=1.0,
+    sp.add_argument("--starts", type=int_in(1, 100_000), default=50, help="random starts (default 50)")
+    sp.add_argument("--seed", type=int_in(0, 2 ** 32 - 1), default=0, help="random seed (default 0)")
+    sp.add_argument("--spread", type=float_in(0.0, 1e6, lo_open=True), default=1.0,
                     help="size of the random perturbations (default 1)")
-    sp.add_argument("--workers", type=int, default=1, help="parallel workers (threads)")
+    sp.add_argument("--workers", type=int_in(1, 1024), default=1, help="parallel workers (threads)")
     sp.set_defaults(func=cmd_search)
 
 
