@@ -467,3 +467,30 @@ def test_sigint_mid_continuation_exits_130_with_a_loadable_partial_branch(tmp_pa
     br = load_result(out)
     assert br.status == "interrupted" and br.n_points >= 2
     assert 0.3 <= br.parameters[-1] < 3.0
+
+
+def test_fixed_step_time_marching_keeps_its_samples_on_interrupt(monkeypatch):
+    """An interrupt (Ctrl-C / SIGTERM under the CLI) mid-way through Newmark returns the samples
+    so far, flagged: success False, message 'interrupted …', identical to the first samples of
+    the uninterrupted run (the fixed-step march is deterministic: exact equality)."""
+    from windmill_fe import io
+    from windmill_fe.assembly import assemble
+    from windmill_fe.problem import NonlinearProblem
+    from windmill_fe.solvers import time as tm
+    prob = NonlinearProblem(assemble(io.load_model("jeffcott_4dof")), speed=1.0)
+    kw = dict(n_revolutions=2, method="newmark", samples_per_rev=32, progress=False)
+    full = tm.integrate(prob, **kw)
+    assert full.success
+    t_stop = 0.5 * full.t[-1]
+
+    def interrupt(self, t):
+        if t > t_stop:
+            raise KeyboardInterrupt
+    monkeypatch.setattr(tm._Progress, "update", interrupt)
+    part = tm.integrate(prob, **kw)
+    assert not part.success and part.message.startswith("interrupted at t = ")
+    n = len(part.t)
+    assert 0 < n < len(full.t) and part.t[-1] <= t_stop + 2 * np.pi / 128 * 64
+    assert np.array_equal(part.q, full.q[:, :n]) and np.array_equal(part.t, full.t[:n])
+    with pytest.raises(KeyboardInterrupt):  # raise_on_failure: the interrupt propagates
+        tm.integrate(prob, raise_on_failure=True, **kw)

@@ -783,35 +783,35 @@ def _run_fixed(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, new
         Q[:, j], V[:, j] = q0, v0
         j += 1
     t, q, v, a, r = t0, q0, v0, a0, r0
-    for k in range(n_steps):
-        tn1 = t0 + (k + 1) * h
-        try:
+    try:
+        for k in range(n_steps):
+            tn1 = t0 + (k + 1) * h
             q1, v1, a1, r1 = advance(t, q, v, a, r, tn1 - t, 0)
-        except KeyboardInterrupt:  # keep the samples so far (a partial, unsuccessful result)
-            stats.update(nfev=form.nfev, nlu=form.nlu, success=False, interrupted=True,
-                         message=f"interrupted at t = {t:.6g} s after {stats['n_steps']} "
-                         f"steps of {h:.4g} s")
-            return Q[:, :j], V[:, :j], stats
-        stats["n_steps"] += 1
-        # cubic Hermite interpolation of the samples in (t, tn1]
-        jj = j
-        while jj < te.size and te[jj] <= tn1 + 1e-12 * max(abs(tn1), 1.0):
-            jj += 1
-        if jj > j:
-            hh = tn1 - t
-            s = (te[j:jj] - t) / hh
-            h00 = 2 * s ** 3 - 3 * s ** 2 + 1; h10 = s ** 3 - 2 * s ** 2 + s
-            h01 = -2 * s ** 3 + 3 * s ** 2; h11 = s ** 3 - s ** 2
-            Q[:, j:jj] = (np.outer(q, h00) + np.outer(v, hh * h10) + np.outer(q1, h01)
-                          + np.outer(v1, hh * h11))
-            d00 = (6 * s ** 2 - 6 * s) / hh; d10 = 3 * s ** 2 - 4 * s + 1
-            d01 = (-6 * s ** 2 + 6 * s) / hh; d11 = 3 * s ** 2 - 2 * s
-            V[:, j:jj] = (np.outer(q, d00) + np.outer(v, d10) + np.outer(q1, d01)
-                          + np.outer(v1, d11))
-            j = jj
-        t, q, v, a, r = tn1, q1, v1, a1, r1
-        if k % 64 == 0:
-            bar.update(t)
+            stats["n_steps"] += 1
+            # cubic Hermite interpolation of the samples in (t, tn1]
+            jj = j
+            while jj < te.size and te[jj] <= tn1 + 1e-12 * max(abs(tn1), 1.0):
+                jj += 1
+            if jj > j:
+                hh = tn1 - t
+                s = (te[j:jj] - t) / hh
+                h00 = 2 * s ** 3 - 3 * s ** 2 + 1; h10 = s ** 3 - 2 * s ** 2 + s
+                h01 = -2 * s ** 3 + 3 * s ** 2; h11 = s ** 3 - s ** 2
+                Q[:, j:jj] = (np.outer(q, h00) + np.outer(v, hh * h10) + np.outer(q1, h01)
+                              + np.outer(v1, hh * h11))
+                d00 = (6 * s ** 2 - 6 * s) / hh; d10 = 3 * s ** 2 - 4 * s + 1
+                d01 = (-6 * s ** 2 + 6 * s) / hh; d11 = 3 * s ** 2 - 2 * s
+                V[:, j:jj] = (np.outer(q, d00) + np.outer(v, d10) + np.outer(q1, d01)
+                              + np.outer(v1, d11))
+                j = jj
+            t, q, v, a, r = tn1, q1, v1, a1, r1
+            if k % 64 == 0:
+                bar.update(t)
+    except KeyboardInterrupt:  # keep the samples so far (a partial, unsuccessful result)
+        stats.update(nfev=form.nfev, nlu=form.nlu, success=False, interrupted=True,
+                     message=f"interrupted at t = {t:.6g} s after {stats['n_steps']} steps "
+                     f"of {h:.4g} s")
+        return Q[:, :j], V[:, :j], stats
     stats.update(nfev=form.nfev, nlu=form.nlu, success=True,
                  message=f"{stats['n_steps']} steps of {h:.4g} s")
     return Q[:, :j], V[:, :j], stats
