@@ -394,7 +394,7 @@ def test_stiff_shooting_fails_fast_with_exit_3(capsys):
          "--from", "0.8", "--to", "1.6", "--no-stability"], capsys)
     assert code == 3, err
     assert "ds_min" in err and "speed = 0.82" in err
-    assert secs < 120  # was > 400 s; ~15-60 s on the shared 2-core machine
+    assert secs < 240  # was > 400 s (audit); 15-100 s here on the loaded, shared 2-core machine
 
 
 # ----------------------------------------------------------------------------- subprocesses
