@@ -102,8 +102,8 @@ class Progress:
             try:
                 from tqdm import tqdm
                 span = None if self.total is None else abs(self.total - self.start)
-                fmt = ("{desc}: {percentage:3.0f}%|{bar}| {postfix} [{elapsed}<{remaining}]"
-                       if span else "{desc}: {postfix} [{elapsed}]")
+                fmt = ("{percentage:3.0f}%|{bar}| {desc} [{elapsed}<{remaining}]"
+                       if span else "{desc} [{elapsed}]")
                 self._bar = tqdm(total=span or None, desc=desc, leave=False, file=self.stream,
                                  bar_format=fmt, dynamic_ncols=True, mininterval=0.2)
             except ImportError:  # pragma: no cover - tqdm is a dependency
@@ -153,7 +153,9 @@ class Progress:
             f = self.fraction()
             if f is not None and self._bar.total:
                 self._bar.n = f * self._bar.total
-            self._bar.set_postfix_str(self._describe(), refresh=False)
+            text = self._describe()
+            self._bar.set_description_str(f"{self.desc}: {text}" if text else self.desc,
+                                          refresh=False)
             self._bar.refresh()
             return
         if not force and now - self._last_line < self.interval:
