@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .cli_args import (MAX_SPEEDS, UsageError, check_output_dir, check_output_file, float_in,
-                       int_in, speed_arg, speeds_arg)
+                       int_in, speeds_arg)
 from .errors import ConvergenceError, ModelError
 
 DEFAULT_MODEL = "rig_setup_A"

@@ -25,8 +25,8 @@ models with more than SHOOTING_REDUCE_ABOVE_DOFS DOFs (``--modes``). ``--json`` 
 from __future__ import annotations
 
 import argparse
-import math
 import sys
+import warnings
 
 import numpy as np
 
@@ -202,7 +202,7 @@ def _amp_text(amps):
 # ----------------------------------------------------------------------------- commands
 
 def cmd_continue(args):
-    from .solvers.continuation import continue_branch
+    from .solvers.continuation import ContinuationWarning, continue_branch
     check_output_file(args.output, "-o/--output")
     check_output_file(args.plot, "--plot", image=True)
     model, problem = _problem(args)
@@ -218,7 +218,9 @@ def cmd_continue(args):
         kw["ds"] = float(args.ds)
     if args.ds_max is not None:
         kw["ds_max"] = float(args.ds_max)
-    br = continue_branch(form, lam0, lam1, stability=not args.no_stability, **kw)
+    with warnings.catch_warnings():  # the CLI reports why a branch ended itself (below)
+        warnings.simplefilter("ignore", ContinuationWarning)
+        br = continue_branch(form, lam0, lam1, stability=not args.no_stability, **kw)
     status = getattr(br, "status", "complete") or "complete"
     if args.output:
         br.save(args.output)
