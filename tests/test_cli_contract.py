@@ -494,3 +494,25 @@ def test_fixed_step_time_marching_keeps_its_samples_on_interrupt(monkeypatch):
     assert np.array_equal(part.q, full.q[:, :n]) and np.array_equal(part.t, full.t[:n])
     with pytest.raises(KeyboardInterrupt):  # raise_on_failure: the interrupt propagates
         tm.integrate(prob, raise_on_failure=True, **kw)
+
+
+@pytest.mark.xfail(reason="needs helper 'io': results record model_hash(model) when saved",
+                   strict=False)
+def test_export_of_a_result_on_another_model_is_refused_unless_forced(tmp_path, capsys):
+    """issue 15 item 4: a result exported / animated with another model of the same DOF names
+    was accepted silently."""
+    from windmill_fe import io
+    from windmill_fe.assembly import assemble
+    from windmill_fe.linear import modal
+    res = tmp_path / "modes.npz"
+    modal(assemble(io.load_model("jeffcott_4dof")), 0.0, 4).save(res)
+    other = ["--model", "jeffcott_4dof", "--set", "elements[1].k=4.0"]
+    code, _, err, _ = run_inprocess(["export", str(res), "-o", str(tmp_path / "m.vtu"),
+                                     *other], capsys)
+    assert code == 2 and "another model" in err and not (tmp_path / "m.vtu").exists()
+    code, _, err, _ = run_inprocess(["export", str(res), "-o", str(tmp_path / "m.vtu"),
+                                     *other, "--force"], capsys)
+    assert code == 0, err
+    code, _, err, _ = run_inprocess(["export", str(res), "-o", str(tmp_path / "n.vtu"),
+                                     "--model", "jeffcott_4dof"], capsys)
+    assert code == 0, err
