@@ -97,10 +97,6 @@ def _copy_value(v):
     return [_copy_value(x) for x in v] if isinstance(v, list) else v
 
 
-
-#: node ids lie strictly within ±MAX_NODE_ID (the DOF keys node·8 + code are int64)
-MAX_NODE_ID = 2 ** 60
-
 class _Reader(ValueReader):
     """Validates a plain model tree section by section, filling a :class:`Model`."""
 
@@ -322,11 +318,6 @@ class _Reader(ValueReader):
 
     def add_nodes(self, p, ids: list[int], coords: list[tuple]) -> bool:
         """Add nodes defined by the entry at ``p``; duplicates are reported with both places."""
-        out_of_range = [nid for nid in ids if not -MAX_NODE_ID < nid < MAX_NODE_ID]
-        if out_of_range:  # DOF keys are int64 node·8 + dof code (windmill_fe.assembly)
-            self.error(p, f"node id {out_of_range[0]} out of range: ids must lie strictly "
-                          f"between -2**60 and 2**60")
-            return False
         clashes: dict[tuple, list[int]] = {}
         for nid, xyz in zip(ids, coords):
             if nid in self.node_where:
