@@ -196,7 +196,6 @@ def cmd_run(args):
     """The main job: model summary, natural frequencies, critical speeds, Campbell and
     unbalance plots (and result files) into the output folder."""
     from .linear import campbell, modal, unbalance_response
-    from .progress import Progress
     check_output_dir(args.output, "-o/--output")
     model, system = _load(args)
     out = Path(args.output)
@@ -209,8 +208,7 @@ def cmd_run(args):
                  + ", ".join(f"{f:.4g}" for f in modes0.frequency_hz))
     modes0.save(out / "modes_0.npz")
     speeds = _default_speeds(model)
-    with Progress(f"run: campbell ({len(speeds)} speeds)", heartbeat=True):
-        camp = campbell(system, speeds, n_modes=args.modes, engine_orders=(1.0, 0.5))
+    camp = campbell(system, speeds, n_modes=args.modes, engine_orders=(1.0, 0.5))
     camp.save(out / "campbell.npz")
     camp.plot().savefig(out / "campbell.png", dpi=120)
     lines.append("  critical speeds:")
@@ -229,12 +227,23 @@ def cmd_run(args):
                          f"  unbalance response {name}: not excited (no linear coupling to the "
                          "unbalance)")
     from .cli_render import run_outputs  # mode-shape renders and a contact animation
-    with Progress("run: renders and contact animation", heartbeat=True):
-        lines += run_outputs(model, system, modes0, out)
+    lines += run_outputs(model, system, modes0, out)
     summary = out / "summary.txt"
     summary.write_text("\n".join(lines) + "\n")
     lines.append(f"  results in {out}/: summary.txt, campbell.png, unbalance.png, *.npz")
     print("\n".join(lines))
+
+
+def _reported(desc, cmd):
+    """``cmd`` under a heartbeat progress report (windmill_fe.progress): a long job that cannot
+    report its own steps still shows it is alive (a log line every interval without a
+    terminal)."""
+    def run(args):
+        from .progress import Progress
+        with Progress(desc, heartbeat=True):
+            return cmd(args)
+    run.__doc__ = cmd.__doc__
+    return run
 
 
 def cmd_check(args):
@@ -343,7 +352,7 @@ def build_parser() -> argparse.ArgumentParser:
                    default=DEFAULT_MODEL)
     sp.add_argument("-o", "--output", default="windmill_out", help="output folder")
     sp.add_argument("--modes", type=_N_MODES, default=6, help="number of modes (default 6)")
-    sp.set_defaults(func=cmd_run)
+    sp.set_defaults(func=_reported("run", cmd_run))
 
     sp = model_cmd("check", "validate a model and report every problem")
     sp.set_defaults(func=cmd_check)
