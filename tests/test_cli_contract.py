@@ -431,11 +431,14 @@ def _start_long_continuation(tmp_path, out):
                             cwd=tmp_path, env=env)
 
 
-def _wait_for_progress(proc, timeout=90.0):
+def _wait_for_progress(proc, points=3, timeout=120.0):
+    """Read the continuation's progress log lines until one reports >= ``points`` points."""
+    import re
     t0 = time.time()
     while time.time() - t0 < timeout:
         line = proc.stderr.readline()
-        if "continuation" in line and "points" in line:
+        m = re.search(r"continuation .*points (\d+)", line)
+        if m and int(m.group(1)) >= points:
             return line
         if proc.poll() is not None:
             break
@@ -465,7 +468,7 @@ def test_sigint_mid_continuation_exits_130_with_a_loadable_partial_branch(tmp_pa
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     br = load_result(out)
-    assert br.status == "interrupted" and br.n_points >= 2
+    assert br.status == "interrupted" and br.n_points >= 3
     assert 0.3 <= br.parameters[-1] < 3.0
 
 
@@ -505,7 +508,8 @@ def test_export_of_a_result_on_another_model_is_refused_unless_forced(tmp_path, 
     from windmill_fe.assembly import assemble
     from windmill_fe.linear import modal
     res = tmp_path / "modes.npz"
-    modal(assemble(io.load_model("jeffcott_4dof")), 0.0, 4).save(res)
+    model = io.load_model("jeffcott_4dof")
+    modal(assemble(model), 0.0, 4).save(res, model=model)  # records model_hash(model)
     other = ["--model", "jeffcott_4dof", "--set", "elements[1].k=4.0"]
     code, _, err, _ = run_inprocess(["export", str(res), "-o", str(tmp_path / "m.vtu"),
                                      *other], capsys)

@@ -25,7 +25,7 @@ from .errors import ModelError
 
 __all__ = ["UsageError", "int_in", "float_in", "speed_arg", "speeds_arg", "check_output_file",
            "check_output_dir", "check_hbm_size", "check_shooting_size", "read_result",
-           "inconsistent_result", "check_same_model", "model_hash_of", "MAX_SPEED",
+           "save_result", "inconsistent_result", "check_same_model", "model_hash_of", "MAX_SPEED",
            "MAX_SPEEDS", "MEMORY_LIMIT_BYTES", "IMAGE_SUFFIXES"]
 
 #: largest |speed| accepted on the command line [rad/s] (≈ 9.5 million rpm): larger values are
@@ -267,6 +267,15 @@ def read_result(path, option: str = "result file"):
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
         raise UsageError(f"{p}: cannot read this {option} ({type(exc).__name__}: "
                          f"{msg or 'malformed'})") from None
+
+
+def save_result(result, path, model):
+    """``result.save(path)``, recording the model's hash where Result.save takes ``model``
+    (helper io's results; plain save otherwise)."""
+    import inspect
+    if "model" in inspect.signature(result.save).parameters:
+        return result.save(path, model=model)
+    return result.save(path)
 
 
 def inconsistent_result(path, exc) -> str:

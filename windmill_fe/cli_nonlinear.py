@@ -32,7 +32,7 @@ import numpy as np
 
 from .cli import _emit  # one output path (--json or text) for every sub-command
 from .cli_args import (MAX_SPEED, UsageError, check_hbm_size, check_output_file,
-                       check_shooting_size, float_in, int_in, speed_arg)
+                       check_shooting_size, float_in, int_in, save_result, speed_arg)
 from .errors import ModelError
 
 __all__ = ["add_commands", "cmd_continue", "cmd_search", "main"]
@@ -223,7 +223,7 @@ def cmd_continue(args):
         br = continue_branch(form, lam0, lam1, stability=not args.no_stability, **kw)
     status = getattr(br, "status", "complete") or "complete"
     if args.output:
-        br.save(args.output)
+        save_result(br, args.output, model)  # with the model's hash (animate/export check it)
     payload = {"model": model.name, "coordinates": _coordinates(form), **br.to_dict()}
     lines = [f"model {model.name}: {br.method} branch in {br.parameter_name} from {lam0:.6g} "
              f"to {lam1:.6g}: {br.n_points} points, status {br.status} ({br.message})",
