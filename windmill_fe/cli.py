@@ -29,6 +29,7 @@ import numpy as np
 from .cli_args import (MAX_SPEEDS, UsageError, check_output_dir, check_output_file, float_in,
                        int_in, speeds_arg)
 from .errors import ConvergenceError, ModelError
+from .progress import reported
 
 DEFAULT_MODEL = "rig_setup_A"
 
@@ -234,18 +235,6 @@ def cmd_run(args):
     print("\n".join(lines))
 
 
-def _reported(desc, cmd):
-    """``cmd`` under a heartbeat progress report (windmill_fe.progress): a long job that cannot
-    report its own steps still shows it is alive (a log line every interval without a
-    terminal)."""
-    def run(args):
-        from .progress import Progress
-        with Progress(desc, heartbeat=True):
-            return cmd(args)
-    run.__doc__ = cmd.__doc__
-    return run
-
-
 def cmd_check(args):
     model, system = _load(args)
     print(f"{model.source}: ok — {len(model.nodes)} nodes, {len(model.elements)} elements, "
@@ -352,7 +341,7 @@ def build_parser() -> argparse.ArgumentParser:
                    default=DEFAULT_MODEL)
     sp.add_argument("-o", "--output", default="windmill_out", help="output folder")
     sp.add_argument("--modes", type=_N_MODES, default=6, help="number of modes (default 6)")
-    sp.set_defaults(func=_reported("run", cmd_run))
+    sp.set_defaults(func=reported("run", cmd_run))  # a heartbeat progress report
 
     sp = model_cmd("check", "validate a model and report every problem")
     sp.set_defaults(func=cmd_check)

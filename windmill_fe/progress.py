@@ -27,7 +27,7 @@ import threading
 import time
 import weakref
 
-__all__ = ["Progress", "set_quiet", "is_quiet", "QUIET_ENV", "INTERVAL_ENV"]
+__all__ = ["Progress", "reported", "set_quiet", "is_quiet", "QUIET_ENV", "INTERVAL_ENV"]
 
 #: environment variable that silences every progress report ("1", "true", "yes")
 QUIET_ENV = "WINDMILL_QUIET"
@@ -211,3 +211,16 @@ def _beat(ref, stop, wait):
             if bar.on:
                 bar._show(force=False)
         del bar
+
+
+def reported(desc: str, func):
+    """``func`` (e.g. a CLI command) run under a heartbeat report: a long job that cannot report
+    its own steps still shows that it is alive (a log line every interval without a
+    terminal, elapsed time on a terminal)."""
+    import functools
+
+    @functools.wraps(func)
+    def run(*args, **kw):
+        with Progress(desc, heartbeat=True):
+            return func(*args, **kw)
+    return run
