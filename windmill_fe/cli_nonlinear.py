@@ -325,7 +325,11 @@ def _common(sp):
 def add_commands(subparsers) -> None:
     """Add the ``continue`` and ``search`` sub-commands to an argparse sub-parser set."""
     sp = subparsers.add_parser("continue", help="trace a periodic-response branch by "
-                               "arclength continuation (folds, stability)")
+                               "arclength continuation (folds, stability)",
+                               epilog="exit codes: 0 the branch reached its end, 2 bad input, "
+                               "3 solver failure or a branch that stopped early (JSON status "
+                               "ds_min / max_points / failed; -o still written), 130 "
+                               "interrupted (-o written, status interrupted)")
     _common(sp)
     sp.add_argument("--param", default="speed",
                     help="continuation parameter: 'speed' (default) or ELEMENT.KEY")
