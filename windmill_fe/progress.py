@@ -150,6 +150,9 @@ class Progress:
     def _show(self, force: bool) -> None:
         now = time.perf_counter()
         if self._bar is not None:
+            if not force and now - self._last_line < 0.1:  # at most 10 redraws per second
+                return
+            self._last_line = now
             f = self.fraction()
             if f is not None and self._bar.total:
                 self._bar.n = f * self._bar.total
