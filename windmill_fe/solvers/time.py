@@ -241,12 +241,14 @@ class _Progress:
         from ..progress import Progress
         self.bar = Progress(desc, total=float(t1), start=float(t0), unit="t [s]",
                             enabled=enabled)
-        self.last = t0
+        # report every 1/1000 of the span only: update runs once per right-hand side
+        self.step = (float(t1) - float(t0)) / 1000 if self.bar.on else math.inf
+        self.next = float(t0)
 
     def update(self, t):
-        if t > self.last:
+        if t >= self.next:
             self.bar.set(t)
-            self.last = t
+            self.next = t + self.step
 
     def close(self):
         self.bar.close()
