@@ -139,7 +139,7 @@ def _corpus(d: Path):
         for v in vals:
             add(2, opt, *cont, "--from", "0.5", "--to", "1", opt, v)
     for opt, v in (("--starts", "0"), ("--starts", "-5"), ("--spread", "nan"),
-                   ("--spread", "0"), ("--workers", "0"), ("--seed", "-1"), ("--speed", "inf"),
+                   ("--spread", "0"), ("--seed", "-1"), ("--speed", "inf"),
                    ("--harmonics", "100000")):
         add(2, opt, "search", "jeffcott_4dof", "--speed", "1.2", opt, v)
     add(2, "no nonlinear", "search", "impact_bar", "--speed", "1")

@@ -349,6 +349,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("types", help="list the registered element types and their keys")
     sp.add_argument("--markdown", action="store_true", help="as the README's reference tables")
     sp.set_defaults(func=cmd_types)
+    for name in ("search",):  # heartbeat progress reports of commands defined elsewhere
+        sp = sub.choices[name]
+        sp.set_defaults(func=reported(name, sp.get_default("func")))
     for sp in sub.choices.values():
         _global_options(sp, argparse.SUPPRESS)
     return p

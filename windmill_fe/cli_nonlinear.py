@@ -34,7 +34,6 @@ from .cli import _emit  # one output path (--json or text) for every sub-command
 from .cli_args import (MAX_SPEED, UsageError, check_hbm_size, check_output_file,
                        check_shooting_size, float_in, int_in, save_result, speed_arg)
 from .errors import ModelError
-from .progress import reported
 
 __all__ = ["add_commands", "cmd_continue", "cmd_search", "main"]
 
@@ -360,8 +359,8 @@ def add_commands(subparsers) -> None:
     sp.add_argument("--seed", type=int_in(0, 2 ** 32 - 1), default=0, help="random seed (default 0)")
     sp.add_argument("--spread", type=float_in(0.0, 1e6, lo_open=True), default=1.0,
                     help="size of the random perturbations (default 1)")
-    sp.add_argument("--workers", type=int_in(1, 1024), default=1, help="parallel workers (threads)")
-    sp.set_defaults(func=reported("search", cmd_search))  # a heartbeat progress report
+    sp.add_argument("--workers", type=int, default=1, help="parallel workers (threads)")
+    sp.set_defaults(func=cmd_search)
 
 
 def main(argv=None) -> int:

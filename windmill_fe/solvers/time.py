@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import copy
 import math
+import sys
 import time as _time
 from dataclasses import dataclass
 from typing import ClassVar

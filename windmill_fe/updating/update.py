@@ -34,6 +34,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import io as _io
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar, Sequence
@@ -509,8 +510,7 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
         ``modal_damping:`` entries at the paired frequencies), "rayleigh" (the beams' alpha,
         beta) or False (see the module docstring).
     progress
-        Progress report per evaluation on stderr (windmill_fe.progress; None: on unless
-        silenced by --quiet / WINDMILL_QUIET).
+        One status line per evaluation on stderr (default: when stderr is a terminal).
     """
     if objective not in OBJECTIVES:
         raise ValueError(f"unknown objective {objective!r}; expected one of "
