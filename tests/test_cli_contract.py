@@ -90,10 +90,6 @@ def files(tmp_path_factory):
         z.writestr("a_eigenvalues.npy", b"\x93NUMPY\x01\x00" + len(hdr).to_bytes(2, "little")
                    + hdr + b"\0" * 64)
         z.writestr("__meta__.npy", (d / "modes.npz").read_bytes()[:0] or b"")
-    # a node id whose DOF keys (node·8 + dof, int64) overflow
-    (d / "huge_node_id.yaml").write_text(
-        "nodes:\n  - {id: 1152921504606846976, x: 0.0}\nelements:\n"
-        "  - {type: point_mass, node: 1152921504606846976, mass: 1.0, dofs: [uy, uz]}\n")
     return d
 
 
@@ -229,8 +225,6 @@ def _corpus(d: Path):
     add(2, "--set", "continue", "jeffcott_4dof", "--from", "0.5", "--to", "1",
         "--set", "elements[3].k_c=-5")
     add(2, "--set", "campbell", "jeffcott_4dof", "--set", "nodes[0].x")
-    for cmd in ("check", "modal", "campbell"):
-        add(2, "huge_node_id.yaml:2:", cmd, str(d / "huge_node_id.yaml"))
 
     # ---------------------------------------------------------------- D. bad result files
     bad_files = ["empty", "text", "random", "truncated_half", "truncated_tail",

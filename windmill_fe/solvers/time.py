@@ -488,6 +488,11 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
               raise_on_failure: bool = False) -> TimeHistory:
     """Integrate ``problem`` (a NonlinearProblem or ReducedProblem) in time.
 
+    An interrupt (KeyboardInterrupt: Ctrl-C, or SIGTERM under the ``windmill`` command) of a
+    fixed-step method returns the samples up to there with ``success=False`` and a message
+    starting with 'interrupted' (with ``raise_on_failure`` the KeyboardInterrupt propagates);
+    the adaptive SciPy methods keep nothing and let it propagate.
+
     Parameters
     ----------
     t_span : (t0, t1) [s], or give ``n_revolutions`` (from t0 = 0) instead.
@@ -511,11 +516,6 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
     progress : progress report (windmill_fe.progress; None: on unless silenced).
     raise_on_failure : raise ConvergenceError instead of returning ``success=False`` when an
         adaptive solver stops early (the fixed-step methods always raise).
-
-    An interrupt (KeyboardInterrupt: Ctrl-C, or SIGTERM under the ``windmill`` command) of a
-    fixed-step method returns the samples up to there with ``success=False`` and a message
-    starting with 'interrupted' (with ``raise_on_failure`` the KeyboardInterrupt propagates);
-    the adaptive SciPy methods keep nothing and let it propagate.
     """
     wall0 = _time.perf_counter()
     form = _form(problem, reduced, speed_law)
