@@ -514,3 +514,25 @@ def test_export_of_a_result_on_another_model_is_refused_unless_forced(tmp_path, 
     code, _, err, _ = run_inprocess(["export", str(res), "-o", str(tmp_path / "n.vtu"),
                                      "--model", "jeffcott_4dof"], capsys)
     assert code == 0, err
+
+
+def test_debug_prints_the_traceback_and_the_last_resort_handler_is_one_line(monkeypatch,
+                                                                            capsys):
+    """Without --debug a failure is one 'windmill: ...' line; with it the traceback too. An
+    unexpected exception (a bug) is exit 1 with one line naming it and --debug."""
+    import windmill_fe.cli as cli
+    bad = ["modal", "jeffcott_4dof", "--set", "elements[99].k=1"]
+    code, _, err, _ = run_inprocess(bad, capsys)
+    assert code == 2 and "Traceback" not in err
+    code, _, err, _ = run_inprocess(bad + ["--debug"], capsys)
+    assert code == 2 and "Traceback" in err and "ModelError" in err
+    code, _, err, _ = run_inprocess(["--debug", *bad], capsys)  # before the sub-command too
+    assert code == 2 and "Traceback" in err
+
+    def broken(args):
+        raise TypeError("an unforeseen bug")
+    monkeypatch.setattr(cli, "cmd_check", broken)
+    code, _, err, _ = run_inprocess(["check", "jeffcott_4dof"], capsys)
+    assert code == 1 and "Traceback" not in err
+    assert err.strip() == ("windmill: internal error in check: TypeError: an unforeseen bug "
+                           "(run with --debug for the traceback)")
