@@ -114,6 +114,8 @@ def _corpus(d: Path):
     for v in ("0:1:0", "0:1:1", "0:1:-5", "0:1", "0:1:2:3", "1:1:5", "0:nan:5", "0:inf:5",
               "a:b:3", "0:1:2.5", "0:1:1000000", "nan", "0:1e300:3"):
         add(2, "--speeds", "campbell", "jeffcott_4dof", "--speeds", v)
+    add(2, "more than", "campbell", "jeffcott_4dof", "--speeds", "0:1:60000", "--speeds",
+        "1:2:60000")
     for v in ("0:1:0", "nan", "inf:1:3"):
         add(2, "--speeds", "response", "jeffcott_4dof", "--speeds", v)
     for v in ("0", "-1", "nan", "inf", "x"):

@@ -82,6 +82,15 @@ def _load(args):
     return model, assemble(model)
 
 
+def _arg_speeds(items, option):
+    """parse_speeds of a command's speed options (each item already checked by argparse; the
+    total count is checked here) — a UsageError naming the option."""
+    try:
+        return parse_speeds(items)
+    except ValueError as exc:
+        raise UsageError(f"{option}: {exc}") from None
+
+
 def _default_speeds(model, n=41):
     if model.speed_range is not None:
         return np.linspace(model.speed_range[0], model.speed_range[1], n).tolist()
@@ -116,7 +125,7 @@ def cmd_modal(args):
     from .linear import modal
     from .progress import Progress
     model, system = _load(args)
-    speeds = parse_speeds(args.speed) or [model.reference_speed]
+    speeds = _arg_speeds(args.speed, "--speed") or [model.reference_speed]
     bar = Progress("modal", total=len(speeds), unit="speeds done")
     per_speed = []
     for s in speeds:
@@ -140,7 +149,7 @@ def cmd_campbell(args):
     from .progress import Progress
     check_output_file(args.plot, "--plot", image=True)
     model, system = _load(args)
-    speeds = parse_speeds(args.speeds) or _default_speeds(model)
+    speeds = _arg_speeds(args.speeds, "--speeds") or _default_speeds(model)
     with Progress(f"campbell ({len(speeds)} speeds)", heartbeat=True):
         camp = campbell(system, speeds, n_modes=args.modes, engine_orders=tuple(args.orders))
     payload = {"model": model.name, "speeds_rad_s": [float(s) for s in camp.speeds],
@@ -171,7 +180,7 @@ def cmd_response(args):
         raise UsageError(f"response: model {model.name} ({model.source}) has no unbalance, so "
                          "nothing excites a linear unbalance response (add an unbalance to the "
                          "model, e.g. with --set, or use `windmill modal` / `campbell`)")
-    speeds = parse_speeds(args.speeds) or _default_speeds(model)
+    speeds = _arg_speeds(args.speeds, "--speeds") or _default_speeds(model)
     try:
         with Progress(f"response ({len(speeds)} speeds)", heartbeat=True):
             resp = unbalance_response(system, speeds, outputs=args.outputs or None)
