@@ -115,7 +115,14 @@ def _check_range(args, problem, lam0, lam1):
             if abs(v) > MAX_SPEED:
                 raise UsageError(f"{opt} {txt}: speed {v:.3g} rad/s is beyond {MAX_SPEED:g} "
                                  "rad/s")
+            if args.method == "shooting" and not v > 0:
+                raise UsageError(f"{opt} {txt}: shooting needs a positive speed (its period "
+                                 "is 2πν/Ω)")
         return
+    speed = float(problem.speed_law.omega(np.array([0.0]))[0])
+    if args.method == "shooting" and not speed > 0:
+        raise UsageError(f"--speed {args.speed or speed}: shooting needs a positive speed (its "
+                         "period is 2πν/Ω)")
     name, key = args.param.split(".", 1)
     el = next(e for e in problem.elements if getattr(e, "name", "") == name)
     field = getattr(type(el), "fields", {}).get(key)
@@ -305,7 +312,7 @@ def _common(sp):
     sp.add_argument("--integrator", default="radau_iia",
                     help="shooting: 'radau_iia' (fixed-step, default) or a SciPy method "
                     "(DOP853, Radau, BDF, ...)")
-    sp.add_argument("--segments", type=int_in(1, 1000), default=4,
+    sp.add_argument("--segments", type=int_in(1, 256), default=4,
                     help="shooting: arcs of multiple shooting (1: single shooting; default 4)")
     sp.add_argument("--steps", type=int_in(MIN_STEPS, 1_000_000), default=128,
                     help="shooting: radau_iia steps per revolution, ν times as many per "
@@ -315,7 +322,7 @@ def _common(sp):
                     f"fixed-interface modes (default {SHOOTING_DEFAULT_MODES} for models with "
                     f"more than {SHOOTING_REDUCE_ABOVE_DOFS} DOFs, else none; 0: the physical "
                     "DOFs)")
-    sp.add_argument("--warmup", type=int_in(0, 100_000), default=0, metavar="PERIODS",
+    sp.add_argument("--warmup", type=int_in(0, 1000), default=0, metavar="PERIODS",
                     help="shooting: march this many periods from the linear response before "
                     "the first Newton solve (default 0)")
     sp.add_argument("--json", action="store_true", help="machine-readable output")

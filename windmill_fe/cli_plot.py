@@ -81,7 +81,7 @@ def cmd_plot(args):
         output = args.output_name[0] if len(args.output_name) == 1 else list(args.output_name)
     try:
         fig = plots.plot(result, kind, output=output, problem=problem, **kw)
-    except TypeError as exc:
+    except (TypeError, AttributeError) as exc:
         if "unexpected keyword" in str(exc):  # e.g. --length-unit for a Campbell diagram
             raise PlotUsageError(f"{path}: an option does not apply to this plot ({exc})") from None
         raise PlotUsageError(inconsistent_result(path, exc)) from None

@@ -51,7 +51,7 @@ def add_commands(subparsers) -> None:
                     help="speed of the modal analysis (rad/s, '3000rpm', '50Hz'; default 0)")
     sp.add_argument("-o", "--output", required=True, help="PNG file")
     sp.add_argument("--size", type=_size, default=(800, 600), help="WxH pixels (800x600)")
-    sp.add_argument("--scale", type=float_in(0.0, lo_open=True),
+    sp.add_argument("--scale", type=float_in(0.0, 1e6, lo_open=True),
                     help="displacement scale [m per unit shape]")
     sp.add_argument("--view", default="iso", choices=("iso", "side", "top", "axial",
                                                        "axial_oblique"))
@@ -73,9 +73,9 @@ def add_commands(subparsers) -> None:
     sp.add_argument("--fps", type=float_in(0.0, 240.0, lo_open=True), default=12.0,
                     help="frames per second (12)")
     sp.add_argument("--size", type=_size, default=(480, 480), help="WxH pixels (480x480)")
-    sp.add_argument("--magnification", type=float_in(0.0, lo_open=True),
+    sp.add_argument("--magnification", type=float_in(0.0, 1e9, lo_open=True),
                     help="factor on displacements and clearances (responses; default: auto)")
-    sp.add_argument("--scale", type=float_in(0.0, lo_open=True),
+    sp.add_argument("--scale", type=float_in(0.0, 1e6, lo_open=True),
                     help="displacement scale of a mode shape")
     sp.add_argument("--force", action="store_true",
                     help="use --model even if the result records another model's hash")
