@@ -249,28 +249,23 @@ def generalized_alpha_parameters(rho_inf: float) -> tuple[float, float, float, f
 
 
 class _Progress:
+    """Time marching's report through windmill_fe.progress (simulated time from t0 to t1)."""
+
     def __init__(self, t0, t1, enabled, desc):
-        self.bar = None
-        self.t0, self.last = t0, t0
-        if enabled is None:
-            enabled = sys.stderr.isatty()
-        if enabled:
-            try:
-                from tqdm import tqdm
-                self.bar = tqdm(total=float(t1 - t0), desc=desc, unit="s(sim)", leave=False,
-                                bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s "
-                                           "[{elapsed}<{remaining}]")
-            except ImportError:  # optional
-                self.bar = None
+        from ..progress import Progress
+        self.bar = Progress(desc, total=float(t1), start=float(t0), unit="t [s]",
+                            enabled=enabled)
+        # report every 1/1000 of the span only: update runs once per right-hand side
+        self.step = (float(t1) - float(t0)) / 1000 if self.bar.on else math.inf
+        self.next = float(t0)
 
     def update(self, t):
-        if self.bar is not None and t > self.last:
-            self.bar.update(float(t - self.last))
-            self.last = t
+        if t >= self.next:
+            self.bar.set(t)
+            self.next = t + self.step
 
     def close(self):
-        if self.bar is not None:
-            self.bar.close()
+        self.bar.close()
 
 
 def _form(problem, reduced, speed_law) -> ReducedProblem:
@@ -506,6 +501,11 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
               raise_on_failure: bool = False, compiled: bool | None = None) -> TimeHistory:
     """Integrate ``problem`` (a NonlinearProblem or ReducedProblem) in time.
 
+    An interrupt (KeyboardInterrupt: Ctrl-C, or SIGTERM under the ``windmill`` command) of a
+    fixed-step method returns the samples up to there with ``success=False`` and a message
+    starting with 'interrupted' (with ``raise_on_failure`` the KeyboardInterrupt propagates);
+    the adaptive SciPy methods keep nothing and let it propagate.
+
     Parameters
     ----------
     t_span : (t0, t1) [s], or give ``n_revolutions`` (from t0 = 0) instead.
@@ -526,7 +526,7 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
     dofs : 'all', 'outputs' (output and nonlinear DOFs only) or a list of global DOF indices
         to store.
     store_velocity : also store velocities.
-    progress : progress bar (None: only on a terminal).
+    progress : progress report (windmill_fe.progress; None: on unless silenced).
     raise_on_failure : raise ConvergenceError instead of returning ``success=False`` when an
         adaptive solver stops early (the fixed-step methods always raise).
     compiled : the numba-compiled step loop / right-hand side with the elements' compiled
@@ -611,6 +611,8 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
     success, message = stats["success"], stats["message"]
     nt = Q.shape[1]
     te = t_eval[:nt]
+    if stats.get("interrupted") and (raise_on_failure or nt == 0):
+        raise KeyboardInterrupt(message)
     if not success and raise_on_failure:
         raise ConvergenceError(message, f"time integration ({method}) at t = {te[-1]:.6g} s")
     q_phys = form.reduced.expand(Q, rows)
@@ -839,29 +841,35 @@ def _run_fixed(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, new
         Q[:, j], V[:, j] = q0, v0
         j += 1
     t, q, v, a, r = t0, q0, v0, a0, r0
-    for k in range(n_steps):
-        tn1 = t0 + (k + 1) * h
-        q1, v1, a1, r1 = advance(t, q, v, a, r, tn1 - t, 0)
-        stats["n_steps"] += 1
-        # cubic Hermite interpolation of the samples in (t, tn1]
-        jj = j
-        while jj < te.size and te[jj] <= tn1 + 1e-12 * max(abs(tn1), 1.0):
-            jj += 1
-        if jj > j:
-            hh = tn1 - t
-            s = (te[j:jj] - t) / hh
-            h00 = 2 * s ** 3 - 3 * s ** 2 + 1; h10 = s ** 3 - 2 * s ** 2 + s
-            h01 = -2 * s ** 3 + 3 * s ** 2; h11 = s ** 3 - s ** 2
-            Q[:, j:jj] = (np.outer(q, h00) + np.outer(v, hh * h10) + np.outer(q1, h01)
-                          + np.outer(v1, hh * h11))
-            d00 = (6 * s ** 2 - 6 * s) / hh; d10 = 3 * s ** 2 - 4 * s + 1
-            d01 = (-6 * s ** 2 + 6 * s) / hh; d11 = 3 * s ** 2 - 2 * s
-            V[:, j:jj] = (np.outer(q, d00) + np.outer(v, d10) + np.outer(q1, d01)
-                          + np.outer(v1, d11))
-            j = jj
-        t, q, v, a, r = tn1, q1, v1, a1, r1
-        if k % 64 == 0:
-            bar.update(t)
+    try:
+        for k in range(n_steps):
+            tn1 = t0 + (k + 1) * h
+            q1, v1, a1, r1 = advance(t, q, v, a, r, tn1 - t, 0)
+            stats["n_steps"] += 1
+            # cubic Hermite interpolation of the samples in (t, tn1]
+            jj = j
+            while jj < te.size and te[jj] <= tn1 + 1e-12 * max(abs(tn1), 1.0):
+                jj += 1
+            if jj > j:
+                hh = tn1 - t
+                s = (te[j:jj] - t) / hh
+                h00 = 2 * s ** 3 - 3 * s ** 2 + 1; h10 = s ** 3 - 2 * s ** 2 + s
+                h01 = -2 * s ** 3 + 3 * s ** 2; h11 = s ** 3 - s ** 2
+                Q[:, j:jj] = (np.outer(q, h00) + np.outer(v, hh * h10) + np.outer(q1, h01)
+                              + np.outer(v1, hh * h11))
+                d00 = (6 * s ** 2 - 6 * s) / hh; d10 = 3 * s ** 2 - 4 * s + 1
+                d01 = (-6 * s ** 2 + 6 * s) / hh; d11 = 3 * s ** 2 - 2 * s
+                V[:, j:jj] = (np.outer(q, d00) + np.outer(v, d10) + np.outer(q1, d01)
+                              + np.outer(v1, d11))
+                j = jj
+            t, q, v, a, r = tn1, q1, v1, a1, r1
+            if k % 64 == 0:
+                bar.update(t)
+    except KeyboardInterrupt:  # keep the samples so far (a partial, unsuccessful result)
+        stats.update(nfev=form.nfev, nlu=form.nlu, success=False, interrupted=True,
+                     message=f"interrupted at t = {t:.6g} s after {stats['n_steps']} steps "
+                     f"of {h:.4g} s")
+        return Q[:, :j], V[:, :j], stats
     stats.update(nfev=form.nfev, nlu=form.nlu, success=True,
                  message=f"{stats['n_steps']} steps of {h:.4g} s",
                  state=(q, v, a, r, stats["njev"]))

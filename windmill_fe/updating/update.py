@@ -417,11 +417,10 @@ class _Objective:
         self._r, self._J = r, J
         if first:
             self.n_eval = getattr(self, "n_eval", 0) + 1
-            if getattr(self, "progress", False):
+            bar = getattr(self, "progress", None)
+            if bar is not None and bar.on:
                 vals = " ".join(f"{n}={v:.6g}" for n, v in zip(self.pset.names, values))
-                sys.stderr.write(f"\rupdate: evaluation {self.n_eval:4d}  cost "
-                                 f"{0.5 * float(r @ r):.6g}  {vals}\033[K")
-                sys.stderr.flush()
+                bar.set(self.n_eval, f"cost {0.5 * float(r @ r):.6g}  {vals}")
         return r, J
 
     def pairing(self, modes: BlockModes):
@@ -607,14 +606,14 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
         raise ValueError("start values outside the parameter bounds")
     obj = _Objective(mm, data, frf, objective, weights, regularization or 0.0, x0, n_cand,
                      fmin, fmax, damping, pairing)
-    obj.progress = sys.stderr.isatty() if progress is None else bool(progress)
+    from ..progress import Progress  # the one reporter (a bar on a terminal, else a log line)
+    obj.progress = Progress("update", unit="evaluation", enabled=progress)
 
     _, sys0, modes0 = mm.solve(x0 * pset.scale)
     with one_blas_thread():
         sol = _solve(obj, objective, x0, lb, ub, max_nfev)
         Jx = sol.jac if objective == "frf" else obj.jacobian(sol.x)
-    if obj.progress:
-        sys.stderr.write("\n")
+    obj.progress.close()
     values = sol.x * pset.scale
     n_reg = len(x0) if regularization else 0
     r = obj.residual(sol.x)
