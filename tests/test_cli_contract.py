@@ -474,8 +474,6 @@ def test_sigterm_mid_continuation_exits_130_without_traceback(tmp_path):
     assert "Traceback" not in err and "interrupted" in err
 
 
-@pytest.mark.xfail(reason="needs helper 'branch': continue_branch returns the partial branch "
-                   "(status 'interrupted') on KeyboardInterrupt", strict=False)
 def test_sigint_mid_continuation_exits_130_with_a_loadable_partial_branch(tmp_path):
     from windmill_fe.results import load_result
     out = tmp_path / "b.npz"
@@ -499,7 +497,8 @@ def test_fixed_step_time_marching_keeps_its_samples_on_interrupt(monkeypatch):
     from windmill_fe.problem import NonlinearProblem
     from windmill_fe.solvers import time as tm
     prob = NonlinearProblem(assemble(io.load_model("jeffcott_4dof")), speed=1.0)
-    kw = dict(n_revolutions=2, method="newmark", samples_per_rev=32, progress=False)
+    kw = dict(n_revolutions=2, method="newmark", samples_per_rev=32, progress=False,
+              compiled=False)
     full = tm.integrate(prob, **kw)
     assert full.success
     t_stop = 0.5 * full.t[-1]
@@ -517,8 +516,36 @@ def test_fixed_step_time_marching_keeps_its_samples_on_interrupt(monkeypatch):
         tm.integrate(prob, raise_on_failure=True, **kw)
 
 
-@pytest.mark.xfail(reason="needs helper 'io': results record model_hash(model) when saved",
-                   strict=False)
+@pytest.mark.parametrize("method", ["newmark", "rk4"])
+def test_compiled_time_marching_keeps_its_samples_on_interrupt(monkeypatch, method):
+    """The compiled step loops (numba, chunks of marching.CHUNK steps) are interrupted between
+    chunks: the samples of the chunks done are returned, flagged as in the Python loop, and equal
+    the uninterrupted run's to the last bit (same steps, same arithmetic)."""
+    from windmill_fe import io
+    from windmill_fe.assembly import assemble
+    from windmill_fe.problem import NonlinearProblem
+    from windmill_fe.solvers import marching
+    from windmill_fe.solvers import time as tm
+    prob = NonlinearProblem(assemble(io.load_model("jeffcott_4dof")), speed=1.0)
+    spr = 64
+    n_rev = 3 * marching.CHUNK // spr          # three chunks
+    kw = dict(n_revolutions=n_rev, method=method, steps_per_rev=spr, samples_per_rev=8,
+              progress=False, compiled=True)
+    full = tm.integrate(prob, **kw)
+    assert full.success
+    t_stop = 0.5 * full.t[-1]
+
+    def interrupt(self, t):
+        if t > t_stop:
+            raise KeyboardInterrupt
+    monkeypatch.setattr(tm._Progress, "update", interrupt)
+    part = tm.integrate(prob, **kw)
+    assert not part.success and part.message.startswith("interrupted at t = ")
+    n = len(part.t)
+    assert 0 < n < len(full.t)
+    assert np.array_equal(part.q, full.q[:, :n]) and np.array_equal(part.t, full.t[:n])
+
+
 def test_export_of_a_result_on_another_model_is_refused_unless_forced(tmp_path, capsys):
     """issue 15 item 4: a result exported / animated with another model of the same DOF names
     was accepted silently."""

@@ -521,34 +521,39 @@ def fixed_step_compiled(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, 
     V[:, :j] = v0[:, None]
     njev_py = 0
     k, t_prev = 0, t0
-    while k < n_steps:
-        ends = t0 + (np.arange(k, min(k + CHUNK, n_steps)) + 1) * h
-        m = ends.size
-        speeds = np.ascontiguousarray(law.omega(ends), dtype=float)
-        phis = np.ascontiguousarray(law.phi(ends), dtype=float)
-        F = np.ascontiguousarray(form.external_force(ends), dtype=float)
-        Qs, Vs = np.empty((n, m)), np.empty((n, m))
-        q_start, v_start = state[0].copy(), state[1].copy()
-        done = _call(march, kern.functions, kern.fp, kern.foff, kern.ip, kern.ioff, kern.pos,
-                     kern.poff, M, C, K, G, B, ends, float(t_prev), speeds, phis, F, params,
-                     state, S_lu, S_piv, W, BW, S_info, Qs, Vs, counts)
-        if done < m:
-            if counts[3]:
-                raise np.linalg.LinAlgError(f"Newmark iteration matrix (h = {h:.3g}): "
-                                            "singular matrix")
-            t_a = float(ends[done - 1]) if done else float(t_prev)
-            q, v, a, r, nj = python_step(t_a, float(ends[done]), *(state[i].copy()
-                                                                    for i in range(4)))
-            njev_py += nj
-            state[:] = np.stack([q, v, a, r])
-            Qs[:, done], Vs[:, done] = q, v
-            S_info[0] = 0.0          # the loop refreshes S at the next step
-            m = done + 1
-            ends = ends[:m]
-        j = _hermite(Q, V, te, j, t_prev, ends, q_start, v_start, Qs[:, :m], Vs[:, :m])
-        k += m
-        t_prev = float(ends[-1])
-        bar.update(t_prev)
+    try:
+        while k < n_steps:
+            ends = t0 + (np.arange(k, min(k + CHUNK, n_steps)) + 1) * h
+            m = ends.size
+            speeds = np.ascontiguousarray(law.omega(ends), dtype=float)
+            phis = np.ascontiguousarray(law.phi(ends), dtype=float)
+            F = np.ascontiguousarray(form.external_force(ends), dtype=float)
+            Qs, Vs = np.empty((n, m)), np.empty((n, m))
+            q_start, v_start = state[0].copy(), state[1].copy()
+            done = _call(march, kern.functions, kern.fp, kern.foff, kern.ip, kern.ioff, kern.pos,
+                         kern.poff, M, C, K, G, B, ends, float(t_prev), speeds, phis, F, params,
+                         state, S_lu, S_piv, W, BW, S_info, Qs, Vs, counts)
+            if done < m:
+                if counts[3]:
+                    raise np.linalg.LinAlgError(f"Newmark iteration matrix (h = {h:.3g}): "
+                                                "singular matrix")
+                t_a = float(ends[done - 1]) if done else float(t_prev)
+                q, v, a, r, nj = python_step(t_a, float(ends[done]), *(state[i].copy()
+                                                                        for i in range(4)))
+                njev_py += nj
+                state[:] = np.stack([q, v, a, r])
+                Qs[:, done], Vs[:, done] = q, v
+                S_info[0] = 0.0          # the loop refreshes S at the next step
+                m = done + 1
+                ends = ends[:m]
+            j = _hermite(Q, V, te, j, t_prev, ends, q_start, v_start, Qs[:, :m], Vs[:, :m])
+            k += m
+            t_prev = float(ends[-1])
+            bar.update(t_prev)
+    except KeyboardInterrupt:  # keep the samples so far, as the Python loop does
+        form.nfev += int(counts[0])
+        form.nlu += int(counts[2])
+        return Q[:, :j], V[:, :j], _interrupted(form, t_prev, k, h, int(counts[1]) + njev_py)
     form.nfev += int(counts[0])
     form.nlu += int(counts[2])
     stats = dict(nfev=form.nfev, njev=int(counts[1]) + njev_py, nlu=form.nlu, n_steps=n_steps,
@@ -817,39 +822,51 @@ def run_rk4(form, t0, t1, q0, v0, t_eval, h, bar, compiled=None):
         (lambda t, yy: form.velocities(t, yy[:n], yy[n:]))
     k, t_prev = 0, t0
     q_prev, v_prev = q0.copy(), v0.copy()
-    while k < n_steps:
-        ends = t0 + (np.arange(k, min(k + CHUNK, n_steps)) + 1) * h
-        m = ends.size
-        Y = np.empty((n + na, m))
-        if fast is not None:
-            entry, fns, static = fast
-            done = entry(fns, *static, float(t_prev), ends, y, Y, np.zeros((1, 1)))
-            form.nfev += 4 * done
-        else:
-            done, tt = 0, t_prev
-            for i in range(m):
-                y = _rk4_python_step(form.rhs, tt, y, float(ends[i]) - tt)
-                Y[:, i] = y
-                tt = float(ends[i])
-                done += 1
-                if not np.all(np.isfinite(y)):
-                    break
-        if done < m or not np.all(np.isfinite(Y[:, :m])):
-            bad = float(ends[min(done, m - 1)])
-            raise ConvergenceError(f"the explicit RK4 step {h:.3e} s is unstable here (the "
-                                   "state became non-finite): use more steps_per_rev or an "
-                                   "implicit method", f"rk4 at t = {bad:.9g} s")
-        Qs = Y[:n]
-        Vs = Y[n:] if not form.massless_idx.size else np.stack(
-            [vel(float(ends[i]), Y[:, i]) for i in range(m)], axis=1)
-        j = _hermite(Q, V, te, j, t_prev, ends, q_prev, v_prev, Qs, Vs)
-        q_prev, v_prev = Qs[:, -1].copy(), Vs[:, -1].copy()
-        k += m
-        t_prev = float(ends[-1])
-        bar.update(t_prev)
+    try:
+        while k < n_steps:
+            ends = t0 + (np.arange(k, min(k + CHUNK, n_steps)) + 1) * h
+            m = ends.size
+            Y = np.empty((n + na, m))
+            if fast is not None:
+                entry, fns, static = fast
+                done = entry(fns, *static, float(t_prev), ends, y, Y, np.zeros((1, 1)))
+                form.nfev += 4 * done
+            else:
+                done, tt = 0, t_prev
+                for i in range(m):
+                    y = _rk4_python_step(form.rhs, tt, y, float(ends[i]) - tt)
+                    Y[:, i] = y
+                    tt = float(ends[i])
+                    done += 1
+                    if not np.all(np.isfinite(y)):
+                        break
+            if done < m or not np.all(np.isfinite(Y[:, :m])):
+                bad = float(ends[min(done, m - 1)])
+                raise ConvergenceError(f"the explicit RK4 step {h:.3e} s is unstable here (the "
+                                       "state became non-finite): use more steps_per_rev or an "
+                                       "implicit method", f"rk4 at t = {bad:.9g} s")
+            Qs = Y[:n]
+            Vs = Y[n:] if not form.massless_idx.size else np.stack(
+                [vel(float(ends[i]), Y[:, i]) for i in range(m)], axis=1)
+            j = _hermite(Q, V, te, j, t_prev, ends, q_prev, v_prev, Qs, Vs)
+            q_prev, v_prev = Qs[:, -1].copy(), Vs[:, -1].copy()
+            k += m
+            t_prev = float(ends[-1])
+            bar.update(t_prev)
+    except KeyboardInterrupt:  # keep the samples so far, as the Python loop does
+        return Q[:, :j], V[:, :j], _interrupted(form, t_prev, k, h, 0)
     stats = dict(nfev=form.nfev, njev=0, nlu=0, n_steps=n_steps, success=True,
                  message=f"{n_steps} RK4 steps of {h:.4g} s")
     return Q[:, :j], V[:, :j], stats
+
+
+def _interrupted(form, t, n_steps, h, njev):
+    """Statistics of a march interrupted (KeyboardInterrupt: Ctrl-C, or SIGTERM under the
+    ``windmill`` command) after ``n_steps`` steps of ``h`` [s], at t [s] — the samples so far
+    are kept, flagged unsuccessful (the contract of ``time._run_fixed``)."""
+    return dict(nfev=form.nfev, njev=njev, nlu=form.nlu, n_steps=n_steps, success=False,
+                interrupted=True,
+                message=f"interrupted at t = {t:.6g} s after {n_steps} steps of {h:.4g} s")
 
 
 def _rk4_setup(form):
