@@ -250,6 +250,8 @@ def build_parser() -> argparse.ArgumentParser:
     cli_plot.add_commands(sub)       # plot (result files → PNG)
     cli_render.add_commands(sub)     # render, animate, export (off-screen 3D, ParaView)
     cli_update.add_commands(sub)     # update (FE model updating against measured FRFs)
+    from . import cli_study
+    cli_study.add_commands(sub)      # study (parameter studies on Dask)
 
     def model_cmd(name, help_, default=None):
         sp = sub.add_parser(name, help=help_)

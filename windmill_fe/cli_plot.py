@@ -21,7 +21,7 @@ from .errors import ModelError
 __all__ = ["add_commands", "cmd_plot", "KINDS", "PlotUsageError"]
 
 KINDS = ("auto", "envelope", "campbell", "orbit", "spectrum", "waterfall", "compass", "depth",
-         "frf", "modes", "response", "time", "multipliers")
+         "frf", "modes", "response", "time", "multipliers", "study")
 
 
 class PlotUsageError(ModelError):
@@ -45,6 +45,9 @@ def cmd_plot(args):
     from .results import load_result
     from .viz import plots
     path = Path(args.result)
+    if args.kind == "study" or path.is_dir():  # a study folder (windmill study)
+        from .viz.plots_study import cmd_plot_study
+        return cmd_plot_study(args)
     if not path.is_file():
         raise PlotUsageError(f"{path}: no such result file")
     try:
