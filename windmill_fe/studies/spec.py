@@ -558,7 +558,8 @@ def _check_models(study: Study, ck: _Checker) -> None:
                     continue
                 reported.add((path, msg))
                 ck.bad(where.get(path, ("parameters",)),
-                       f"case {i} ({', '.join(f'{k}={v}' for k, v in case.items())}): {msg}")
+                       f"case {i} ({', '.join(f'{k}={v}' for k, v in case.items())}): {msg}",
+                       at_key=True)
             if len(reported) >= 10:
                 return
 
