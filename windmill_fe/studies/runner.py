@@ -273,7 +273,7 @@ def _dask(specs, workers, scheduler, retries):
                                                 file=f"--scheduler {scheduler}")) from None
         else:
             cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1,
-                                   processes=True, dashboard_address=None,
+                                   processes=True, dashboard_address=":0",
                                    silence_logs=logging.ERROR, env=dict(BLAS_ENV))
             client = Client(cluster)
     try:
