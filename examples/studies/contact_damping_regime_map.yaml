@@ -9,8 +9,8 @@ name: contact_damping_regime_map
 model: seed_4_7_2_model.yaml
 parameters:
   grid:
-    elements[3].c_c: [1.0e-4, 1.0e-3, 1.0e-2, 1.0e-1]
-    elements[3].c_t: [1.0e-4, 1.0e-3, 1.0e-2, 1.0e-1, 1.0]
+    elements[3].c_c: [1.0e-4, 1.0e-2, 1.0e-1]
+    elements[3].c_t: [1.0e-4, 1.0e-2, 1.0e-1, 1.0]
 analysis:
-  time: {speed: 9 Hz, revolutions: 30, method: LSODA, atol: 1.0e-9, tail: 0.3}
+  time: {speed: 9 Hz, revolutions: 12, method: LSODA, atol: 1.0e-9, tail: 0.4}
 extract: [max_amplitude, whirl, stability, subharmonic]
