@@ -312,3 +312,39 @@ def test_shipped_examples_validate():
             continue
         st = load_study(f)
         assert st.cases, f
+
+
+# ----------------------------------------------------------------------------- extraction
+
+def test_nonsynchronous_content_closed_form():
+    from windmill_fe.studies.analysis import nonsynchronous_content
+    phi = np.linspace(0.0, 10 * np.pi, 2000, endpoint=False)   # 5 revolutions
+    sync = (2.0 + 1j) * np.exp(1j * phi) + 0.4 * np.exp(-2j * phi) + 0.1
+    # 0.3 e^{-0.4 i φ} completes 2 cycles: orthogonal to every e^{ikφ} on this record, so the
+    # content is exactly 0.3 / |2 + i| (to rounding)
+    r = sync + 0.3 * np.exp(-0.4j * phi)
+    assert abs(nonsynchronous_content(phi, r, phi) - 0.3 / abs(2 + 1j)) < 1e-12
+    assert nonsynchronous_content(phi, sync, phi) < 1e-13
+
+
+def test_time_case_without_contact_is_the_linear_forward_whirl(tmp_path):
+    text = """\
+model: jeffcott_4dof
+parameters:
+  list:
+    - elements[3].clearance: 100.0
+analysis:
+  time: {speed: 0.5, revolutions: 6, method: LSODA, rtol: 1.0e-6, atol: 1.0e-9, tail: 0.5}
+"""
+    res = run_study(_write(tmp_path, text), tmp_path / "o", workers=0, progress=False)
+    v = res.records[0]["values"]
+    # closed form of the rotor's unbalance response (k = m = 1, c = 0.1, m e = 1, eq 2.12):
+    # |Ω² / (k − Ω² + i c Ω)| — the 'linear' initial state has no transient; rtol 1e-6 of the
+    # integrator and 32 samples per revolution of the max bound the error by 1e-3
+    omega = 0.5
+    ref = omega ** 2 / abs(1 - omega ** 2 + 0.1j * omega)
+    assert abs(v["max_amplitude.rotor"] - ref) < 1e-3 * ref
+    assert v["whirl"] == "forward" and v["regime"] == "stable forward whirl"
+    # the dominant frequency is the 1x forward line, within one FFT bin of 3 revolutions
+    assert abs(v["whirl_frequency"] - omega) < omega / 3
+    assert v["subharmonic"] < 1e-3      # a synchronous orbit: nothing non-synchronous

@@ -135,14 +135,30 @@ def _radial(history, name):
     return history.q[rows[0]] + 1j * history.q[rows[1]]
 
 
+#: engine orders fitted as the synchronous part of a response (forward and backward)
+SYNC_ORDERS = np.arange(-5, 6)
+
+
+def nonsynchronous_content(t, r, phi) -> float:
+    """RMS of what is not a harmonic of the spool speed in the complex response r = uy + i uz
+    (least-squares fit of e^{i k φ}, k = −5..5, φ the spool angle) over the amplitude of its
+    1× forward component: 0 for a periodic (synchronous) orbit, large for sub-harmonic or
+    self-excited (e.g. dry-whip backward) whirl. Independent of windowing and record length."""
+    E = np.exp(1j * np.multiply.outer(np.asarray(phi, float), SYNC_ORDERS))
+    coef, *_ = np.linalg.lstsq(E, np.asarray(r, complex), rcond=None)
+    resid = np.asarray(r) - E @ coef
+    one = abs(coef[list(SYNC_ORDERS).index(1)])
+    return float(np.sqrt(np.mean(np.abs(resid) ** 2)) / one) if one > 0 else float("inf")
+
+
 def extract_time(history, which, opts, gap=None) -> dict:
     """Summary values of a time history over its last ``tail`` fraction: ``max_amplitude.<out>``
     [m]; ``whirl`` ('forward' | 'backward': the sign of the dominant frequency of the first
     radial output r = uy + i uz, seed Figs 4.33–4.38), ``whirl_frequency`` [rad/s, signed];
     ``stability`` ('stable' | 'unstable': the integrator failed, the state is not finite or the
     per-revolution envelope still grows by more than 20 % over the last tenth of the run),
-    ``regime`` (e.g. 'unstable backward whirl'), ``subharmonic`` (largest spectral peak between
-    0.05 Ω and 0.95 Ω over the 1× peak)."""
+    ``regime`` (e.g. 'unstable backward whirl'), ``subharmonic`` (:func:`nonsynchronous_content`
+    of that output)."""
     v: dict = {"time_success": bool(history.success)}
     t = np.asarray(history.t)
     keep = t >= t[0] + (1.0 - float(opts.get("tail", 0.25))) * (t[-1] - t[0]) if t.size \
@@ -168,16 +184,13 @@ def extract_time(history, which, opts, gap=None) -> dict:
         n = tt.size
         r = np.interp(np.linspace(tt[0], tt[-1], n), tt, r.real) + \
             1j * np.interp(np.linspace(tt[0], tt[-1], n), tt, r.imag)
-        spec = np.abs(np.fft.fft((r - r.mean()) * np.hanning(n))) / n
+        spec = np.abs(np.fft.fft((r - r.mean()) * np.hanning(n)))
         w = 2 * np.pi * np.fft.fftfreq(n, d=(tt[-1] - tt[0]) / max(n - 1, 1))
         k = int(np.argmax(spec))
         w_dom = float(w[k])
         whirl = "forward" if w_dom > 0 else "backward"
-        om = float(np.mean(np.asarray(history.omega)[keep]))
-        band = (np.abs(w) > 0.05 * om) & (np.abs(w) < 0.95 * om)
-        one = np.abs(np.abs(w) - om) <= 0.05 * om
-        if band.any() and one.any() and spec[one].max() > 0:
-            sub = float(spec[band].max() / spec[one].max())
+        sub = nonsynchronous_content(tt, _radial(history, radial[0])[keep],
+                                     np.asarray(history.phi)[keep])
     if "whirl" in which:
         v["whirl"] = whirl
         v["whirl_frequency"] = w_dom
