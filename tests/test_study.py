@@ -348,3 +348,22 @@ analysis:
     # the dominant frequency is the 1x forward line, within one FFT bin of 3 revolutions
     assert abs(v["whirl_frequency"] - omega) < omega / 3
     assert v["subharmonic"] < 1e-3      # a synchronous orbit: nothing non-synchronous
+
+
+def test_ctrl_c_keeps_finished_cases_and_marks_the_study_interrupted(twelve_reference,
+                                                                     tmp_path):
+    p, ref = twelve_reference
+    out = tmp_path / "int"
+    proc = subprocess.Popen(_cli(p, out, "--workers", "0"), env=ENV,
+                            stderr=subprocess.DEVNULL)
+    try:
+        assert _wait_for(lambda: len(list((out / "cases").glob("*.json"))) >= 2, 240)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=120)
+    assert proc.returncode in (130, -signal.SIGINT)
+    doc = json.loads((out / "study.json").read_text())
+    n = len(list((out / "cases").glob("*.json")))
+    assert doc["status"] == "interrupted" and 2 <= n < 12
+    assert doc["counts"]["pending"] == 12 - n
+    assert len(list(csv.DictReader(open(out / "summary.csv")))) == 12   # pending rows too

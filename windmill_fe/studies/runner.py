@@ -378,9 +378,9 @@ def run_study(study, out_dir, *, workers: int | None = None, scheduler: str | No
                         else len(keys) - counts["pending"], enabled=progress)
         specs = [study.case_spec(i) for i in todo]
         status, ran = "complete", 0
+        stream = _serial(specs) if (int(workers) == 0 and not scheduler) else \
+            _dask(specs, workers, scheduler, retries)
         try:
-            stream = _serial(specs) if (int(workers) == 0 and not scheduler) else \
-                _dask(specs, workers, scheduler, retries)
             for rec, running in stream:
                 i = rec["index"]
                 if records[i] is not None:   # never stored twice
@@ -392,6 +392,10 @@ def run_study(study, out_dir, *, workers: int | None = None, scheduler: str | No
         except KeyboardInterrupt:
             status = "interrupted"
         finally:
+            try:
+                stream.close()   # stops the cluster / disconnects now, not at garbage collection
+            except KeyboardInterrupt:
+                status = "interrupted"
             bar.close()
             count()
             if counts["pending"] and status == "complete":
