@@ -252,8 +252,8 @@ def _default_workers() -> int:
 
 
 def _serial(specs):
-    for spec in specs:
-        yield run_case(spec), 0
+    for i, spec in enumerate(specs):
+        yield run_case(spec), int(i + 1 < len(specs))
 
 
 def _dask(specs, workers, scheduler, retries):

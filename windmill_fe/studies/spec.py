@@ -5,11 +5,13 @@ A study file (``docs/studies.md``) names a base model, the parameters varied (YA
 
     name: friction_gap
     model: jeffcott_4dof            # shipped name, or a path relative to the study file
-    set: [elements[3].law=linear]    # fixed overrides of every case (optional)
+    set: ["elements[3].law=linear"]  # fixed overrides of every case (optional)
     parameters:                      # blocks combined as a Cartesian product
-      grid: {elements[3].mu: [0.05, 0.1, 0.2], elements[3].clearance: {from: 1.5, to: 2.5, n: 3}}
+      grid:
+        elements[3].mu: [0.05, 0.1, 0.2]
+        elements[3].clearance: {from: 1.5, to: 2.5, n: 3}
       zip:  {PATH: [...], PATH2: [...]}           # equal lengths, varied together
-      list: [{PATH: v, PATH2: w}, ...]            # explicit cases
+      list: [{PATH: v, PATH2: w}, ...]            # explicit cases (quote keys with [ ])
       sample: {method: lhs | sobol | random, n: 16, seed: 1,
                ranges: {PATH: [lo, hi]}, log: [PATH]}   # scipy.stats.qmc
     analysis:                        # any of (options: docs/studies.md)
