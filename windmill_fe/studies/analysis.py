@@ -155,30 +155,36 @@ def extract_time(history, which, opts, gap=None) -> dict:
     """Summary values of a time history over its last ``tail`` fraction: ``max_amplitude.<out>``
     [m]; ``whirl`` ('forward' | 'backward': the sign of the dominant frequency of the first
     radial output r = uy + i uz, seed Figs 4.33–4.38), ``whirl_frequency`` [rad/s, signed];
-    ``stability`` ('stable' | 'unstable': the integrator failed, the state is not finite or the
-    per-revolution envelope still grows by more than 20 % over the last tenth of the run),
+    ``stability`` ('stable' | 'unstable': the integrator failed, the state is not finite, or the
+    per-revolution envelope of the last revolution exceeds that of the first of the tail by
+    more than 20 %); after a blow-up the whirl is that of the tail of the finite part,
     ``regime`` (e.g. 'unstable backward whirl'), ``subharmonic`` (:func:`nonsynchronous_content`
     of that output)."""
     v: dict = {"time_success": bool(history.success)}
     t = np.asarray(history.t)
-    keep = t >= t[0] + (1.0 - float(opts.get("tail", 0.25))) * (t[-1] - t[0]) if t.size \
-        else np.zeros(0, bool)
+    ok = np.all(np.isfinite(history.q), axis=0)
+    finite = bool(ok.all())
+    n_ok = int(np.argmin(ok)) if not finite else t.size   # samples before a blow-up
+    tail = float(opts.get("tail", 0.25))
+    keep = np.zeros(t.size, bool)
+    if n_ok > 1:
+        keep[:n_ok] = t[:n_ok] >= t[0] + (1.0 - tail) * (t[n_ok - 1] - t[0])
     radial = [n for n in history.outputs if len(history.rows(n)) == 2]
     if "max_amplitude" in which:
         for n in history.outputs:
             r = _radial(history, n)
             a = np.abs(r[keep]) if r is not None else np.abs(history.q[history.rows(n)[0]][keep])
-            v[f"max_amplitude.{n}"] = float(np.max(a)) if a.size else float("nan")
-    finite = bool(np.all(np.isfinite(history.q)))
+            v[f"max_amplitude.{n}"] = float(np.max(a)) if (a.size and finite) else float("nan")
     env = np.asarray(history.env_amplitude, float)
+    env_t = np.asarray(history.env_time, float)
     grows = False
-    if env.ndim == 2 and env.shape[1] >= 20:
-        n10 = env.shape[1] // 10
-        last, before = env[:, -n10:].max(axis=1), env[:, -2 * n10:-n10].max(axis=1)
-        grows = bool(np.any(last > 1.2 * np.maximum(before, 1e-300)))
-    stable = history.success and finite and not grows
+    if finite and env.ndim == 2 and env.shape[1] >= 2:
+        in_tail = env[:, env_t >= t[0] + (1.0 - tail) * (t[-1] - t[0])]
+        if in_tail.shape[1] >= 2:
+            grows = bool(np.any(in_tail[:, -1] > 1.2 * np.maximum(in_tail[:, 0], 1e-300)))
+    stable = bool(history.success) and finite and not grows
     whirl, w_dom, sub = "none", float("nan"), float("nan")
-    if radial and np.count_nonzero(keep) > 8 and finite:
+    if radial and np.count_nonzero(keep) > 8:
         r = _radial(history, radial[0])[keep]
         tt = t[keep]
         n = tt.size

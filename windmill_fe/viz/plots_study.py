@@ -156,7 +156,7 @@ def _letter(cat: str) -> str:
     """The seed's labels: F forward, S stable backward, U unstable backward whirl."""
     return {"stable forward whirl": "F", "stable backward whirl": "S",
             "unstable backward whirl": "U", "unstable forward whirl": "UF",
-            "failed": "x"}.get(cat, cat[:2])
+            "unstable": "U", "stable": "S", "failed": "x"}.get(cat, cat[:2])
 
 
 def cmd_plot_study(args) -> str:
