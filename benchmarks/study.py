@@ -73,8 +73,11 @@ def main():
     t0 = time.perf_counter()
     run_study(study, tmp / "inproc", workers=0, progress=False)
     t_in = time.perf_counter() - t0
+    c2 = cpu()
+    cpu_loop = c1[0] - c0[0]
     print(f"  run_study workers=0 {t_in:7.1f} s  {60 * cases / t_in:6.1f} cases/min  "
-          f"(storage + summary: {(t_in - t_loop) / cases * 1e3:+.0f} ms/case)")
+          f"(CPU {c2[0] - c1[0]:.1f} s: storage, hashing, summary "
+          f"{(c2[0] - c1[0] - cpu_loop) / cases * 1e3:+.0f} ms CPU/case)")
     rates = {}
     for w in args.workers:
         from distributed import Client, LocalCluster
@@ -99,8 +102,11 @@ def main():
               f"children CPU {c1[1] - c0[1]:.1f} s; numbers equal to the loop: {same}")
         if w == 1:
             over = (t_w - t_start - t_loop) / cases
+            cpu_over = (c1[0] - c0[0] + c1[1] - c0[1] - cpu_loop) / cases
             print(f"    Dask overhead per case vs the plain loop (1 worker, start-up "
-                  f"excluded): {over * 1e3:+.0f} ms ({100 * over / (t_loop / cases):+.0f} %)")
+                  f"excluded): wall {over * 1e3:+.0f} ms ({100 * over / (t_loop / cases):+.0f} "
+                  f"%), CPU (client + workers, incl. their start) {cpu_over * 1e3:+.0f} ms "
+                  f"({100 * cpu_over / (cpu_loop / cases):+.0f} %)")
     if 1 in rates and 2 in rates:
         print(f"  speed-up 2 workers / 1: {rates[2][0] / rates[1][0]:.2f}x without start-up, "
               f"{rates[2][1] / rates[1][1]:.2f}x with (target >= 1.7x on 2 idle cores)")
