@@ -191,6 +191,12 @@ def test_rerun_skips_done_cases_and_changed_study_refused(twelve_reference, tmp_
     changed = _write(tmp_path, TWELVE.replace("max_points: 60", "max_points: 61"))
     with pytest.raises(ModelError, match="different study file.*--force"):
         run_study(changed, res.out_dir, workers=0, progress=False)
+    # --force with a file whose cases did not change (only the name): nothing runs again
+    renamed = _write(tmp_path, TWELVE.replace("name: twelve", "name: twelve_renamed"), "r.yaml")
+    forced = run_study(renamed, res.out_dir, workers=0, progress=False, force=True)
+    assert forced.ran == 0 and forced.counts["done"] == 12
+    assert json.loads((res.out_dir / "study.json").read_text())["study"] == "twelve_renamed"
+    run_study(p, res.out_dir, workers=0, progress=False, force=True)  # back to the original
 
 
 def test_numerical_failure_recorded_study_goes_on(tmp_path):
