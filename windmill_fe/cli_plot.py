@@ -22,7 +22,7 @@ from .cli_args import (UsageError, check_output_file, check_same_model, float_in
 __all__ = ["add_commands", "cmd_plot", "KINDS", "PlotUsageError"]
 
 KINDS = ("auto", "envelope", "campbell", "orbit", "spectrum", "waterfall", "compass", "depth",
-         "frf", "modes", "response", "time", "multipliers")
+         "frf", "modes", "response", "time", "multipliers", "study")
 
 
 class PlotUsageError(UsageError):
@@ -47,6 +47,9 @@ def cmd_plot(args):
     from .viz import plots
     check_output_file(args.out, "-o/--out", image=True)
     path = Path(args.result)
+    if args.kind == "study" or path.is_dir():  # a study folder (windmill study)
+        from .viz.plots_study import cmd_plot_study
+        return cmd_plot_study(args)
     try:
         result = read_result(path)
     except UsageError as exc:
