@@ -461,3 +461,24 @@ def test_bad_arguments():
         integrate(p)
     with pytest.raises(ValueError, match="x0"):
         integrate(p, n_revolutions=1, x0=np.zeros(3))
+
+
+def test_a_diverged_march_is_a_failure_not_nan_states():
+    """The seed 4.7.2 model with strong normal and weak tangential contact damping
+    (c_c = 0.1, c_t = 1e-4 s/m) blows up within the first revolution under LSODA: SciPy
+    reported success while the samples were NaN. The march must say it failed (non-finite
+    states, or LSODA's own failure), keep only finite samples, and raise with
+    raise_on_failure (no silent wrong answer)."""
+    import warnings
+    from pathlib import Path
+    model = load_model(Path(__file__).resolve().parents[1] / "examples" / "studies"
+                       / "seed_4_7_2_model.yaml",
+                       overrides=["elements[3].c_c=0.1", "elements[3].c_t=1e-4"])
+    prob = NonlinearProblem(assemble(model), speed=9 * 2 * np.pi)
+    kw = dict(n_revolutions=2, x0="linear", method="LSODA", atol=1e-9, progress=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        th = integrate(prob, **kw)
+        assert not th.success and np.isfinite(th.q).all()
+        with pytest.raises(ConvergenceError):
+            integrate(prob, raise_on_failure=True, **kw)

@@ -609,12 +609,24 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
     finally:
         bar.close()
     success, message = stats["success"], stats["message"]
+    finite = np.isfinite(Q).all(axis=0)
+    if V is not None:
+        finite &= np.isfinite(V).all(axis=0)
+    if not finite.all():  # a diverged march is a failure, never a result with NaN states
+        bad = int(np.argmin(finite))
+        success = False
+        message = (f"the state became non-finite at t = {t_eval[bad]:.6g} s (the march "
+                   f"diverged: a step too large for the contact stiffness, or an unbounded "
+                   f"response); samples up to there are kept")
+        Q = Q[:, :bad]
+        V = V[:, :bad] if V is not None else None
     nt = Q.shape[1]
     te = t_eval[:nt]
     if stats.get("interrupted") and (raise_on_failure or nt == 0):
         raise KeyboardInterrupt(message)
     if not success and raise_on_failure:
-        raise ConvergenceError(message, f"time integration ({method}) at t = {te[-1]:.6g} s")
+        t_end = te[-1] if nt else t_eval[0] if len(t_eval) else t0
+        raise ConvergenceError(message, f"time integration ({method}) at t = {t_end:.6g} s")
     q_phys = form.reduced.expand(Q, rows)
     v_phys = form.reduced.expand(V, rows) if (store_velocity and V is not None) else None
     phi = law.phi(te)
