@@ -213,7 +213,8 @@ class _NewtonHomotopy:
 
 
 def newton_homotopy(formulation, lam: float, y0=None, *, tol: float | None = None,
-                    max_steps: int = HOMOTOPY_MAX_STEPS) -> np.ndarray:
+                    max_steps: int = HOMOTOPY_MAX_STEPS,
+                    y_scale: float | None = None) -> np.ndarray:
     """A start for Newton at fixed λ when Newton from ``y0`` (default: the formulation's
     ``initial_guess(λ)``, e.g. the linear response) fails: the Newton (global) homotopy
     H(y, s) = F(y, λ) − (1 − s) F(y₀, λ) = 0, whose s = 0 solution is y₀ and whose s = 1
@@ -224,14 +225,17 @@ def newton_homotopy(formulation, lam: float, y0=None, *, tol: float | None = Non
     (deep in a contact range: the orbit the linear response leads to as the contact force
     is phased in). Returns y on s = 1 (interpolated between the two points around it — the
     caller's Newton polishes it); raises ConvergenceError (at λ, with the s reached) when the
-    step falls below HOMOTOPY_DS_MIN or ``max_steps`` pass."""
+    step falls below HOMOTOPY_DS_MIN or ``max_steps`` pass. ``y_scale``: the scale c of y
+    in the arclength (default: the RMS of y₀; the 2-norm of y₀ makes the path O(1) long
+    whatever the number of unknowns — HBM of many contact DOFs)."""
     lam = float(lam)
     tol = _default_tol(formulation) if tol is None else float(tol)
     pname = getattr(getattr(formulation, "parameter", None), "name", "λ")
     where = f"{pname} = {lam:.8g} (Newton homotopy from the initial guess)"
     y0 = np.asarray(formulation.initial_guess(lam) if y0 is None else y0, float)
     hom = _NewtonHomotopy(formulation, lam, y0)
-    scale = float(np.linalg.norm(y0)) / math.sqrt(max(y0.size, 1))
+    scale = (float(np.linalg.norm(y0)) / math.sqrt(max(y0.size, 1)) if y_scale is None
+             else float(y_scale))
     tr = _Tracer(hom, scale if scale > 0 else 1.0, 1.0, tol, 10)
     z = np.append(y0 / tr.ys, 0.0)
     _, A = tr.eval(z)

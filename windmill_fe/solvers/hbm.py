@@ -105,6 +105,12 @@ from .newton import damped_newton, first_converged
 __all__ = ["HarmonicBalance"]
 
 _CACHE_SPEEDS = 4           # linear operators / factorizations kept for this many speeds
+#: fallback_guess: above this many unknowns the homotopy's arclength scale of y is
+#: HOMOTOPY_Y_SCALE ‖y₀‖₂ (measured on bladed_disc_casing, 726 unknowns, to the same solution:
+#: RMS of y₀ 246 steps, 0.1 ‖y₀‖ 92, 0.3 ‖y₀‖ 31; ‖y₀‖ itself steps over the fold pair near
+#: s = 0.98 and ends off the path); below it the RMS of y₀ as before
+HOMOTOPY_MANY_UNKNOWNS = 200
+HOMOTOPY_Y_SCALE = 0.3
 class HarmonicBalance:
     """HBM–AFT formulation of a :class:`~windmill_fe.problem.NonlinearProblem` (implements
     :class:`~windmill_fe.solvers.base.PeriodicFormulation`).
@@ -816,9 +822,15 @@ class HarmonicBalance:
         range, where the linear orbit penetrates the stator by a multiple of the gap): the
         end of the Newton homotopy from the linear response
         (:func:`windmill_fe.solvers.continuation.newton_homotopy`), i.e. the solution that
-        the linear response leads to; ~0.03 s on the 4-DOF model."""
+        the linear response leads to (~0.03 s on the 4-DOF model). With more than
+        HOMOTOPY_MANY_UNKNOWNS unknowns the arclength measures y in units of
+        HOMOTOPY_Y_SCALE ‖y₀‖₂ instead of the RMS of y₀ (whose path length grows as
+        √n_unknowns): bladed_disc_casing at 150 rad/s, H = 5, 31 steps instead of 246."""
         from .continuation import newton_homotopy
-        return newton_homotopy(self, float(lam))
+        y_scale = None
+        if self.n_unknowns > HOMOTOPY_MANY_UNKNOWNS:
+            y_scale = HOMOTOPY_Y_SCALE * float(np.linalg.norm(self.initial_guess(lam)))
+        return newton_homotopy(self, float(lam), y_scale=y_scale)
 
     def solve(self, lam, y0=None, *, stability: bool = True, tol: float | None = None,
               max_iter: int | None = None, **hill_options) -> PeriodicSolution:

@@ -420,13 +420,18 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
         method = "monodromy"
     if method == "monodromy":   # (before the linearization: it builds what it needs)
         return monodromy_stability(formulation, y, lam, tol=tol)
+    from .stability_reduced import reduced_monodromy_pays, reduced_monodromy_stability
+    if method == "reduced_monodromy" or (method == "auto" and not explicit and
+                                         reduced_monodromy_pays(formulation, lam, max_size)):
+        return reduced_monodromy_stability(formulation, y, lam, n_modes=n_modes, tol=tol)
     lin = formulation.linearization(y, lam, n_time=n_grid)
     n = lin["M"].shape[0]
     nl = np.asarray(lin["nl_index"])
     if method == "auto":
         method = "full" if nb * n <= max_size or nl.size == 0 else "craig_bampton"
     if method not in ("full", "craig_bampton"):
-        raise ValueError(f"method must be 'auto', 'full', 'craig_bampton' or 'monodromy', got "
+        raise ValueError(f"method must be 'auto', 'full', 'craig_bampton', 'monodromy' or "
+                         f"'reduced_monodromy', got "
                          f"{method!r}")
     if n_modes is None:
         n_modes = 30

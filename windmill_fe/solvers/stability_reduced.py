@@ -1,0 +1,216 @@
+"""Stability at scale: Floquet multipliers of a harmonic-balance solution from the monodromy
+matrix of its linearization on a Craig–Bampton basis (seed 3.24–3.30 for the linearization;
+the reduction of :func:`windmill_fe.solvers.stability._craig_bampton`).
+
+Why. Hill's eigenproblem of a model with many contact DOFs is dense and large even on a
+Craig–Bampton basis: the bladed disc in its casing (66 contact DOFs + 30 fixed-interface modes,
+H = 3…6) gives real eigenproblems of 1 344…2 496 unknowns, 36 s per point. The monodromy matrix
+of the same reduced linearization has only 2 (n_nl + m) rows and its cost is linear in the
+number of time steps.
+
+What. With T the Craig–Bampton basis (masters = the nonlinear DOFs, static constraint modes of
+K(Ω) and the m lowest fixed-interface modes of (K_ss, M_ss)), M_r = Tᵀ M T, D_r, K_r alike, and
+the element Jacobians J_q(t), J_v(t) acting on the master coordinates (the first n_nl reduced
+coordinates are the physical nonlinear DOFs), the perturbation p = T η obeys
+
+    M_r η'' + (D_r − J_v(t)) η' + (K_r − J_q(t)) η = 0,      x = [η; η'],  x' = A(t) x
+    A(t) = [[0, I], [−M_r⁻¹ (K_r − J_q(t)), −M_r⁻¹ (D_r − J_v(t))]]
+
+integrated over the period T_p = 2πν/Ω by 4th-order Magnus steps (the scheme of
+:func:`~windmill_fe.solvers.stability.monodromy_stability`): Ω_i = h/6 (A_0 + 4 A_½ + A_1) +
+h²/12 [A_1, A_0], Φ = Π exp(Ω_i), the exponentials batched, the product by pairwise reduction.
+Steps on which every sampled Jacobian is zero (no contact) share one exponential exp(h A_0).
+The Jacobians are sampled by the formulation's ``linearization`` on the 2·steps·ν angles
+t_j = j h / 2. Exponents λ = log(μ)/T_p (principal branch: equal to Hill's modulo iω).
+
+Mode count. Default: every fixed-interface mode whose frequency is below
+``MODE_CUTOFF`` × the highest retained HBM frequency (at least ``MIN_MODES``): the modes above
+it respond quasi-statically at the frequencies the orbit contains, and the static part is exact
+in the constraint modes. ``check_modes=True`` repeats the computation with twice the modes and
+raises the count until the critical multipliers (the largest |μ|) agree within
+``convergence_tol`` — used by the benchmark and the tests to verify the default.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from ..eigensolvers import single_blas
+from ..errors import ConvergenceError
+
+__all__ = ["reduced_monodromy_stability", "default_mode_count", "critical_multipliers",
+           "REDUCED_MONODROMY_MIN_SIZE"]
+
+#: hill_stability(method='auto') takes this route when the Craig–Bampton Hill eigenproblem of
+#: the small adaptive basis (H = 3ν) would have more real unknowns than this (2 (2H+1) n_r)
+REDUCED_MONODROMY_MIN_SIZE = 1000
+#: Magnus steps per revolution
+STEPS = 256
+#: default modes: fixed-interface frequencies up to this multiple of the highest HBM frequency
+MODE_CUTOFF = 20.0
+#: ... but at least this many (when the structure has them)
+MIN_MODES = 8
+#: exponentials evaluated in batches of at most this many matrix entries (32 MB)
+CHUNK_ENTRIES = 4_000_000
+
+
+def default_mode_count(M, K, nl_index, highest_frequency: float) -> int:
+    """Fixed-interface modes with ω_i ≤ MODE_CUTOFF · ``highest_frequency`` [rad/s] (at least
+    MIN_MODES, at most the number of linear DOFs)."""
+    n = M.shape[0]
+    s = np.setdiff1d(np.arange(n), np.asarray(nl_index))
+    if s.size == 0:
+        return 0
+    K = sp.csr_matrix(K)
+    M = sp.csr_matrix(M)
+    Kss, Mss = K[s][:, s].toarray(), M[s][:, s].toarray()
+    # eigenvalues of (M_ss, K_ss) = 1/ω² (a massless DOF gives 0, ω = ∞)
+    mu = sla.eigh(Mss, Kss, eigvals_only=True)
+    with np.errstate(divide="ignore"):
+        w = np.where(mu > 0, 1.0 / np.sqrt(np.abs(mu)), np.inf)
+    k = int(np.count_nonzero(w <= MODE_CUTOFF * highest_frequency))
+    return int(min(max(k, MIN_MODES), s.size))
+
+
+def critical_multipliers(result, count: int = 4) -> np.ndarray:
+    """The ``count`` Floquet multipliers of largest modulus of a HillResult, in decreasing
+    modulus (conjugate pairs adjacent, positive imaginary part first)."""
+    mu = result.multipliers
+    order = np.lexsort((-mu.imag, -np.round(np.abs(mu), 12)))
+    return mu[order[:count]]
+
+
+def _reduced_matrices(lin, n_modes):
+    """Dense (M_r, D_r, K_r) on the Craig–Bampton basis (masters: the nonlinear DOFs)."""
+    from .stability import _craig_bampton
+    nl = np.asarray(lin["nl_index"], np.int64)
+    T = _craig_bampton(lin["M"], lin["D"], lin["K"], nl, n_modes)
+    return tuple(T.T @ (sp.csr_matrix(A) @ T) for A in (lin["M"], lin["D"], lin["K"]))
+
+
+def _monodromy(lin, n_modes, steps_total):
+    """Φ (2 n_r, 2 n_r) of the reduced linearization over one period (module doc)."""
+    Mr, Dr, Kr = _reduced_matrices(lin, n_modes)
+    r = Mr.shape[0]
+    nl = len(lin["nl_index"])
+    try:
+        Mi = np.linalg.inv(Mr)
+    except np.linalg.LinAlgError:
+        raise ConvergenceError("the Craig–Bampton mass matrix is singular (massless DOFs): "
+                               "use hill_stability(method='craig_bampton')",
+                               "reduced monodromy") from None
+    N = 2 * r
+    A0 = np.zeros((N, N))
+    A0[:r, r:] = np.eye(r)
+    A0[r:, :r] = -Mi @ Kr
+    A0[r:, r:] = -Mi @ Dr
+    w = float(lin["omega"])
+    Tp = 2 * np.pi / w
+    h = Tp / steps_total
+    Ju, Jv = lin["Ju"], lin["Jv"]                           # (nl, nl, 2 steps)
+    ns = Ju.shape[-1]
+    # samples of the contact part, lower block rows: G_j = M_r⁻¹[:, :nl] [J_q(t_j), J_v(t_j)]
+    Mnl = Mi[:, :nl]
+    active = (np.abs(Ju).reshape(-1, ns).max(axis=0) > 0) | \
+             (np.abs(Jv).reshape(-1, ns).max(axis=0) > 0)
+    act3 = np.append(active, active[0])                    # sample 2 steps = sample 0
+    step_active = act3[0:-1:2] | act3[1::2] | act3[2::2]
+    E0 = sla.expm(h * A0)
+    E = np.broadcast_to(E0, (steps_total, N, N)).copy()
+    idx = np.nonzero(step_active)[0]
+    chunk = max(1, CHUNK_ENTRIES // (4 * N * N))
+
+    def A_at(j):                                            # (len(j), N, N)
+        j = j % ns
+        A = np.broadcast_to(A0, (j.size, N, N)).copy()
+        A[:, r:, :nl] += np.einsum("ra,abj->jrb", Mnl, Ju[:, :, j], optimize=True)
+        A[:, r:, r:r + nl] += np.einsum("ra,abj->jrb", Mnl, Jv[:, :, j], optimize=True)
+        return A
+    for first in range(0, idx.size, chunk):
+        i = idx[first:first + chunk]
+        Aa, Am, Ab = A_at(2 * i), A_at(2 * i + 1), A_at(2 * i + 2)
+        Om = (h / 6) * (Aa + 4 * Am + Ab) + (h * h / 12) * (Ab @ Aa - Aa @ Ab)
+        E[i] = sla.expm(Om)
+    P = E
+    eye = np.eye(N)[None]
+    while P.shape[0] > 1:                                   # E_{n−1} ⋯ E_1 E_0
+        if P.shape[0] % 2:
+            P = np.concatenate([P, eye])
+        P = P[1::2] @ P[0::2]
+    return P[0], r - nl
+
+
+@single_blas
+def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = None,
+                                steps: int = STEPS, tol: float | None = None,
+                                check_modes: bool = False,
+                                convergence_tol: float = 1e-6, lin: dict | None = None):
+    """Floquet stability of the harmonic-balance solution y at λ from the monodromy matrix of
+    its Craig–Bampton-reduced linearization (module doc). Returns a
+    :class:`~windmill_fe.solvers.stability.HillResult` with ``method='reduced_monodromy'``,
+    ``n_modes`` the fixed-interface modes kept, every exponent λ = log(μ)/T (H = 0); stable iff
+    max Re λ < ``tol`` (default 1e-7 ω, as Hill). A time-invariant linearization (no contact
+    over the orbit) is solved exactly as one QEP on the same basis."""
+    from .stability import _all_exponents_result, _time_invariant, _time_invariant_result
+    nu = max(int(getattr(formulation, "nu", 1) or 1), 1)
+    steps_total = int(steps) * nu
+    if lin is None:
+        lin = formulation.linearization(y, lam, n_time=2 * steps_total)
+    w = float(lin["omega"])
+    if w <= 0:
+        raise ValueError("the monodromy route needs a nonzero speed")
+    nl = np.asarray(lin["nl_index"], np.int64)
+    n = lin["M"].shape[0]
+    if n_modes is None:
+        kmax = float(np.max(getattr(formulation, "harmonics", [1])))
+        n_modes = default_mode_count(lin["M"], lin["K"], nl, max(kmax, 1.0) * w)
+    n_modes = int(min(n_modes, n - nl.size))
+    if _time_invariant(lin):
+        res = _time_invariant_result(lin, "craig_bampton", n_modes, w, tol)
+        res.method = "reduced_monodromy"
+        return res
+    Tp = 2 * np.pi / w
+
+    def result(m):
+        Phi, m = _monodromy(lin, m, steps_total)
+        mu = np.linalg.eigvals(Phi)
+        with np.errstate(divide="ignore"):
+            ex = np.log(mu.astype(complex)) / Tp
+        return _all_exponents_result(ex, w, tol, "reduced_monodromy", "none", n_modes=m)
+    res = result(n_modes)
+    if not check_modes:
+        return res
+    while True:
+        more = min(2 * max(res.n_modes, 1), n - nl.size)
+        if more <= res.n_modes:
+            return res
+        big = result(more)
+        a, b = critical_multipliers(res), critical_multipliers(big)
+        if a.size == b.size and np.max(np.abs(a - b)) <= convergence_tol * max(
+                1.0, float(np.abs(b).max())):
+            return big
+        res = big
+
+
+def reduced_monodromy_pays(formulation, lam, max_size: int = 800) -> bool:
+    """hill_stability(method='auto')'s switch: the Hill route would be Craig–Bampton (more
+    than ``max_size`` unknowns in the full basis) and its small adaptive basis (H = 3ν, 30
+    modes) would still have more than REDUCED_MONODROMY_MIN_SIZE real unknowns, at a nonzero
+    speed (the period must be finite)."""
+    from .stability import ADAPTIVE_H, DEFAULT_MIN_H
+    nl = np.asarray(getattr(formulation, "nl_index", []))
+    system = getattr(formulation, "system", None)
+    if nl.size == 0 or system is None or not hasattr(formulation, "linearization"):
+        return False
+    nu = max(int(getattr(formulation, "nu", 1) or 1), 1)
+    n = int(system.n)
+    H = max(int(np.max(getattr(formulation, "harmonics", [1]))), DEFAULT_MIN_H * nu)
+    if (2 * H + 1) * n <= max_size:
+        return False
+    try:
+        speed = float(formulation.speed_of(lam))
+    except (AttributeError, TypeError):
+        return False
+    nr = nl.size + min(30, n - nl.size)
+    return speed > 0 and 2 * (2 * ADAPTIVE_H[0] * nu + 1) * nr > REDUCED_MONODROMY_MIN_SIZE
