@@ -45,8 +45,11 @@ __all__ = ["reduced_monodromy_stability", "default_mode_count", "critical_multip
 #: hill_stability(method='auto') takes this route when the Craig–Bampton Hill eigenproblem of
 #: the small adaptive basis (H = 3ν) would have more real unknowns than this (2 (2H+1) n_r)
 REDUCED_MONODROMY_MIN_SIZE = 1000
-#: Magnus steps per revolution
+#: Magnus steps per revolution ...
 STEPS = 256
+#: ... and Simpson panels per step for ∫A (the contact Jacobian jumps at every contact onset;
+#: short contacts of near-grazing blades must be seen by the quadrature)
+SUBSTEPS = 4
 #: default modes: fixed-interface frequencies up to this multiple of the highest HBM frequency
 MODE_CUTOFF = 20.0
 #: ... but at least this many (when the structure has them)
@@ -89,7 +92,7 @@ def _reduced_matrices(lin, n_modes):
     return tuple(T.T @ (sp.csr_matrix(A) @ T) for A in (lin["M"], lin["D"], lin["K"]))
 
 
-def _monodromy(lin, n_modes, steps_total):
+def _monodromy(lin, n_modes, steps_total, substeps):
     """Φ (2 n_r, 2 n_r) of the reduced linearization over one period (module doc)."""
     Mr, Dr, Kr = _reduced_matrices(lin, n_modes)
     r = Mr.shape[0]
@@ -106,31 +109,38 @@ def _monodromy(lin, n_modes, steps_total):
     A0[r:, :r] = -Mi @ Kr
     A0[r:, r:] = -Mi @ Dr
     w = float(lin["omega"])
-    Tp = 2 * np.pi / w
-    h = Tp / steps_total
-    Ju, Jv = lin["Ju"], lin["Jv"]                           # (nl, nl, 2 steps)
+    h = 2 * np.pi / w / steps_total
+    q = 2 * int(substeps)                                    # samples per step
+    Ju, Jv = lin["Ju"], lin["Jv"]                           # (nl, nl, q steps)
     ns = Ju.shape[-1]
-    # samples of the contact part, lower block rows: G_j = M_r⁻¹[:, :nl] [J_q(t_j), J_v(t_j)]
+    Ju = np.concatenate([Ju, Ju[..., :1]], axis=-1)         # sample q steps = sample 0
+    Jv = np.concatenate([Jv, Jv[..., :1]], axis=-1)
+    # ∫ A over each step by composite Simpson on its q + 1 samples (weights in units of h)
+    wS = np.ones(q + 1)
+    wS[1:-1:2], wS[2:-1:2] = 4.0, 2.0
+    wS /= 3.0 * q
+    Iu = sum(wS[k] * Ju[..., k:k + ns:q] for k in range(q + 1))   # (nl, nl, steps) ∫J/h
+    Iv = sum(wS[k] * Jv[..., k:k + ns:q] for k in range(q + 1))
+    Ju0, Jv0 = Ju[..., 0:ns + 1:q], Jv[..., 0:ns + 1:q]       # step ends (steps + 1)
+    act = (np.abs(Iu).reshape(-1, steps_total).max(axis=0) > 0) | \
+          (np.abs(Iv).reshape(-1, steps_total).max(axis=0) > 0) | \
+          (np.abs(Ju0[..., :-1]).reshape(-1, steps_total).max(axis=0) > 0) | \
+          (np.abs(Ju0[..., 1:]).reshape(-1, steps_total).max(axis=0) > 0)
     Mnl = Mi[:, :nl]
-    active = (np.abs(Ju).reshape(-1, ns).max(axis=0) > 0) | \
-             (np.abs(Jv).reshape(-1, ns).max(axis=0) > 0)
-    act3 = np.append(active, active[0])                    # sample 2 steps = sample 0
-    step_active = act3[0:-1:2] | act3[1::2] | act3[2::2]
     E0 = sla.expm(h * A0)
     E = np.broadcast_to(E0, (steps_total, N, N)).copy()
-    idx = np.nonzero(step_active)[0]
+    idx = np.nonzero(act)[0]
     chunk = max(1, CHUNK_ENTRIES // (4 * N * N))
 
-    def A_at(j):                                            # (len(j), N, N)
-        j = j % ns
-        A = np.broadcast_to(A0, (j.size, N, N)).copy()
-        A[:, r:, :nl] += np.einsum("ra,abj->jrb", Mnl, Ju[:, :, j], optimize=True)
-        A[:, r:, r:r + nl] += np.einsum("ra,abj->jrb", Mnl, Jv[:, :, j], optimize=True)
+    def A_of(Jq, Jd):                                       # A0 + the contact part (b, N, N)
+        A = np.broadcast_to(A0, (Jq.shape[-1], N, N)).copy()
+        A[:, r:, :nl] += np.einsum("ra,abj->jrb", Mnl, Jq, optimize=True)
+        A[:, r:, r:r + nl] += np.einsum("ra,abj->jrb", Mnl, Jd, optimize=True)
         return A
     for first in range(0, idx.size, chunk):
         i = idx[first:first + chunk]
-        Aa, Am, Ab = A_at(2 * i), A_at(2 * i + 1), A_at(2 * i + 2)
-        Om = (h / 6) * (Aa + 4 * Am + Ab) + (h * h / 12) * (Ab @ Aa - Aa @ Ab)
+        Aa, Ab = A_of(Ju0[..., i], Jv0[..., i]), A_of(Ju0[..., i + 1], Jv0[..., i + 1])
+        Om = h * A_of(Iu[..., i], Iv[..., i]) + (h * h / 12) * (Ab @ Aa - Aa @ Ab)
         E[i] = sla.expm(Om)
     P = E
     eye = np.eye(N)[None]
@@ -143,7 +153,8 @@ def _monodromy(lin, n_modes, steps_total):
 
 @single_blas
 def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = None,
-                                steps: int = STEPS, tol: float | None = None,
+                                steps: int = STEPS, substeps: int = SUBSTEPS,
+                                tol: float | None = None,
                                 check_modes: bool = False,
                                 convergence_tol: float = 1e-6, lin: dict | None = None):
     """Floquet stability of the harmonic-balance solution y at λ from the monodromy matrix of
@@ -156,7 +167,7 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     nu = max(int(getattr(formulation, "nu", 1) or 1), 1)
     steps_total = int(steps) * nu
     if lin is None:
-        lin = formulation.linearization(y, lam, n_time=2 * steps_total)
+        lin = formulation.linearization(y, lam, n_time=2 * int(substeps) * steps_total)
     w = float(lin["omega"])
     if w <= 0:
         raise ValueError("the monodromy route needs a nonzero speed")
@@ -173,7 +184,7 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     Tp = 2 * np.pi / w
 
     def result(m):
-        Phi, m = _monodromy(lin, m, steps_total)
+        Phi, m = _monodromy(lin, m, steps_total, substeps)
         mu = np.linalg.eigvals(Phi)
         with np.errstate(divide="ignore"):
             ex = np.log(mu.astype(complex)) / Tp

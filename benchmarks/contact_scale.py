@@ -1,0 +1,237 @@
+"""Engine-scale blade/casing contact (issue 18): one problem family whose number of contact DOFs
+grows — the shipped bladed_disc_casing (shaft, bearings, disc with one blade missing, flexible
+casing ring on four stiff and many soft mounts, blade_casing_contact, unbalance) generated with
+B blades in a casing of C nodes (12/16, 24/32, 48/64, 96/128) — at H = 5 and H = 10. Not a test:
+it prints.
+
+Per model and H, at 150 rad/s, from the linear response (Newton, then the Newton homotopy when
+it fails, as ``HarmonicBalance.solve``):
+  unknowns, nnz of the HBM Jacobian (dense: the condensed dynamic stiffness and the casing's
+  rigid-translation coupling of the element fill it), time of one residual + Jacobian, of one
+  linear solve, of the point (Newton + homotopy: iterations, homotopy steps), of the stability
+  check (``hill_stability(method='auto')``: the Craig–Bampton monodromy route for these
+  models), its method and critical multiplier.
+Then the branch time over 140 → 160 rad/s with stability at every point (the CLI's
+``windmill continue bladed_disc_casing --from 140 --to 160``) for the shipped model.
+``--old`` adds the previous code in the same run on the smallest sizes: the homotopy with the RMS
+arclength scale and Hill on the Craig–Bampton basis (30 modes, adaptive H = 3/5/6) — the path
+``hill_stability(method='craig_bampton')`` keeps callable.
+``--verify`` compares Hill (Craig–Bampton, the same modes) with the reduced monodromy on three
+points of the shipped model's branch (critical multipliers).
+
+    python benchmarks/contact_scale.py                 # family at H = 5 and 10, the branch
+    python benchmarks/contact_scale.py --sizes 12 24   # a subset (blade counts)
+    python benchmarks/contact_scale.py --old --verify  # with the old-code baseline / Hill check
+
+The cost exponent per point is fitted on log(time) against log(n_contact DOFs) from 24 to 96
+blades and printed. Timings are wall clock on a shared machine (the load is printed).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SIZES = {12: 16, 24: 32, 48: 64, 96: 128}
+
+
+def bladed_model_text(blades: int, casing_nodes: int) -> str:
+    """bladed_disc_casing.yaml with ``blades`` blade slots (blade 7 missing) and a casing of
+    ``casing_nodes`` nodes (stiff mounts at the four quarter nodes, soft ones elsewhere)."""
+    src = (ROOT / "models" / "bladed_disc_casing.yaml").read_text()
+    head, rest = src.split("  # casing ring, node circle", 1)
+    r = 0.2505
+    a = 2 * np.pi * np.arange(casing_nodes) / casing_nodes
+    ids = list(range(1001, 1001 + casing_nodes))
+    nodes = "".join(f"  - {{id: {i}, x: 0.5, y: {r * math.cos(t):.12f}, "
+                    f"z: {r * math.sin(t):.12f}}}\n" for i, t in zip(ids, a))
+    body = rest.split("elements:", 1)[1]
+    shaft = body.split("  - type: timoshenko_beam\n    name: casing_ring", 1)[0]
+    q = casing_nodes // 4
+    mounts = "".join(
+        f"  - {{type: bearing, nodes: [{i}], k: {'5.0e6' if k % q == 0 else '1.0e4'}, "
+        f"c: {'500.0' if k % q == 0 else '5.0'}}}\n" for k, i in enumerate(ids))
+    idl = ", ".join(map(str, ids))
+    text = (head + nodes + "\nelements:" + shaft +
+            "  - type: timoshenko_beam\n    name: casing_ring\n"
+            f"    chain: [{idl}, {ids[0]}]\n    material: steel\n    width: 0.020\n"
+            "    height: 0.008\n    orientation: [1.0, 0.0, 0.0]\n" + mounts +
+            "  - type: blade_casing_contact\n    name: blade_rub\n    spool: rotor\n"
+            f"    disc_node: 6\n    blades: {blades}\n    missing: [7]\n"
+            "    hub_radius: 0.150\n    blade_length: 0.100\n"
+            f"    casing: [{idl}]\n    interpolation: linear\n    law: linear\n"
+            "    k_c: 1.0e7\n    k_blade: 5.0e7\n    mu: 0.15\n\n"
+            "constraints:\n  - {nodes: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11], dofs: [ux, rx]}\n"
+            f"  - {{nodes: [{idl}], dofs: [ux, ry, rz]}}\n\n"
+            "excitation:\n  unbalance:\n    - {node: 6, spool: rotor, me: 0.04, phase: 105 deg}"
+            "\n\noutputs:\n  disc: {node: 6}\n" f"  casing_top: {{node: {ids[0]}}}\n")
+    return text
+
+
+def formulation(blades=None, casing_nodes=None, H=5, speed=150.0):
+    import windmill_fe as wf
+    from windmill_fe.problem import NonlinearProblem
+    from windmill_fe.solvers.hbm import HarmonicBalance
+    model = (wf.load_model("bladed_disc_casing") if blades is None
+             else wf.load_model(text=bladed_model_text(blades, casing_nodes)))
+    return HarmonicBalance(NonlinearProblem(wf.assemble(model), speed=speed), harmonics=H)
+
+
+def best(fn, repeat=3):
+    out = None
+    t = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        t = min(t, time.perf_counter() - t0)
+    return t, out
+
+
+class old_code:
+    """The previous defaults in the same run: the homotopy's RMS arclength scale for every
+    size, Hill on the Craig–Bampton basis."""
+
+    def __enter__(self):
+        import windmill_fe.solvers.hbm as hbm
+        self.hbm, self.saved = hbm, hbm.HOMOTOPY_MANY_UNKNOWNS
+        hbm.HOMOTOPY_MANY_UNKNOWNS = 1 << 60
+        return self
+
+    def __exit__(self, *exc):
+        self.hbm.HOMOTOPY_MANY_UNKNOWNS = self.saved
+
+
+def point(hb, speed=150.0, old=False):
+    """Figures of one HBM point (module doc)."""
+    from windmill_fe.solvers import continuation as cont
+    from windmill_fe.solvers.stability import hill_stability
+    from windmill_fe.solvers.stability_reduced import critical_multipliers
+    row = dict(unknowns=hb.n_unknowns, n_nl=hb.n_nl)
+    y0 = hb.initial_guess(speed)
+    t_rj, (R, J) = best(lambda: hb.residual_and_jacobian(y0, speed))
+    row["nnz"] = int(np.count_nonzero(J))
+    row["t_rj"] = t_rj
+    row["t_solve"] = best(lambda: np.linalg.solve(J, R))[0]
+    steps = [0]
+    orig = cont._Tracer.correct
+
+    def counted(self, *a):
+        steps[0] += 1
+        return orig(self, *a)
+    cont._Tracer.correct = counted
+    try:
+        ctx = old_code() if old else None
+        if ctx:
+            ctx.__enter__()
+        t0 = time.perf_counter()
+        try:
+            y, it, _ = hb.newton(speed)
+        finally:
+            if ctx:
+                ctx.__exit__()
+        row["t_point"] = time.perf_counter() - t0
+    finally:
+        cont._Tracer.correct = orig
+    row["iterations"], row["homotopy_steps"] = it, steps[0]
+    t0 = time.perf_counter()
+    hr = hill_stability(hb, y, speed, method="craig_bampton" if old else "auto")
+    row["t_stab"] = time.perf_counter() - t0
+    row["method"] = hr.method + (f"/{hr.n_modes}" if hr.n_modes else "")
+    row["mu_crit"] = float(np.abs(critical_multipliers(hr, 1)).max())
+    row["stable"] = hr.stable
+    row["y"] = y
+    return row
+
+
+HEAD = ("blades", "casing", "H", "unknowns", "J nnz", "R+J [s]", "solve [s]", "Newton it",
+        "hom. steps", "point [s]", "stab [s]", "method/modes", "|mu|max", "stable")
+W = (6, 6, 3, 8, 9, 8, 9, 9, 10, 9, 8, 20, 9, 6)
+
+
+def show(cells):
+    print("  ".join(str(c).rjust(w) for c, w in zip(cells, W)), flush=True)
+
+
+def fmt(row, blades, casing, H):
+    return (blades, casing, H, row["unknowns"], row["nnz"], f"{row['t_rj']:.3f}",
+            f"{row['t_solve']:.4f}", row["iterations"], row["homotopy_steps"],
+            f"{row['t_point']:.2f}", f"{row['t_stab']:.2f}", row["method"],
+            f"{row['mu_crit']:.6f}", row["stable"])
+
+
+def branch():
+    """windmill continue bladed_disc_casing --from 140 --to 160 (with stability), timed."""
+    from windmill_fe.solvers.continuation import continue_branch
+    hb = formulation()
+    t0 = time.perf_counter()
+    br = continue_branch(hb, 140.0, 160.0, stability=True, progress=False)
+    dt = time.perf_counter() - t0
+    print(f"\nbranch bladed_disc_casing 140 -> 160 rad/s, H = 5, stability at every point: "
+          f"{dt:.1f} s, {br.n_points} points, status {br.status!r}, "
+          f"{int(np.sum(~br.stable))} unstable", flush=True)
+    return br
+
+
+def verify():
+    """Hill (Craig–Bampton, same modes, H = 6) vs reduced monodromy on three branch points."""
+    from windmill_fe.solvers.stability import hill_stability
+    from windmill_fe.solvers.stability_reduced import (critical_multipliers,
+                                                       reduced_monodromy_stability)
+    br = branch()
+    hb = formulation()
+    print("\nHill (Craig-Bampton) vs reduced monodromy, critical multipliers:")
+    for i in np.linspace(0, br.n_points - 1, 3).astype(int):
+        y, lam = br.states[i], float(br.parameters[i])
+        for steps in (256, 1024):
+            mo = reduced_monodromy_stability(hb, y, lam, steps=steps)
+            hi = hill_stability(hb, y, lam, method="craig_bampton", n_modes=mo.n_modes)
+            a, b = critical_multipliers(mo, 2), critical_multipliers(hi, 2)
+            print(f"  speed {lam:8.3f}  steps {steps:5d}  modes {mo.n_modes}  monodromy "
+                  f"{np.abs(a[0]):.6f} ({mo.stable})  Hill H={hi.H} {np.abs(b[0]):.6f} "
+                  f"({hi.stable})  |diff| {np.abs(a[0] - b[0]):.2e}", flush=True)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sizes", type=int, nargs="*", default=list(SIZES))
+    ap.add_argument("--harmonics", type=int, nargs="*", default=[5, 10])
+    ap.add_argument("--old", action="store_true", help="the previous code on the smallest sizes")
+    ap.add_argument("--verify", action="store_true", help="Hill vs monodromy on the branch")
+    ap.add_argument("--no-branch", action="store_true")
+    args = ap.parse_args()
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    print(f"load average {os.getloadavg()[0]:.1f} (2 cores shared)")
+    show(HEAD)
+    times = {}
+    for H in args.harmonics:
+        for B in args.sizes:
+            C = SIZES[B]
+            hb = formulation(B, C, H)
+            row = point(hb)
+            times[(H, B)] = (hb.n_nl, row["t_point"] + row["t_stab"])
+            show(fmt(row, B, C, H))
+            if args.old and B == min(args.sizes) and H == 5:
+                show(fmt(point(formulation(B, C, H), old=True), B, C, f"{H} old"))
+    for H in args.harmonics:
+        pts = [times[(H, B)] for B in (24, 48, 96) if (H, B) in times]
+        if len(pts) >= 2:
+            n, t = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
+            print(f"H = {H}: cost per point (solve + stability) ~ n_contact^"
+                  f"{np.polyfit(n, t, 1)[0]:.2f} from 24 to 96 blades")
+    if args.old:
+        hb = formulation()
+        show(fmt(point(hb), "model", 32, 5))
+        show(fmt(point(formulation(), old=True), "model", 32, "5 old"))
+    if args.verify:
+        verify()
+    elif not args.no_branch:
+        branch()
+
+
+if __name__ == "__main__":
+    main()
