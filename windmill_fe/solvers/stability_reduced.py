@@ -44,7 +44,7 @@ __all__ = ["reduced_monodromy_stability", "default_mode_count", "critical_multip
 
 #: hill_stability(method='auto') takes this route when the Craig–Bampton Hill eigenproblem of
 #: the small adaptive basis (H = 3ν) would have more real unknowns than this (2 (2H+1) n_r)
-REDUCED_MONODROMY_MIN_SIZE = 1000
+REDUCED_MONODROMY_MIN_SIZE = 800
 #: Magnus steps per revolution ...
 STEPS = 256
 #: ... and Simpson panels per step for ∫A (the contact Jacobian jumps at every contact onset;

@@ -1,0 +1,121 @@
+"""Engine-scale blade/casing contact (issue 18): the Craig–Bampton monodromy route of the
+stability check, its automatic choice, and the bounded homotopy start, on the shipped
+bladed_disc_casing (140 DOFs, 66 contact DOFs)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import windmill_fe as wf
+import windmill_fe.solvers.continuation as continuation
+import windmill_fe.solvers.hbm as hbm
+from windmill_fe.problem import NonlinearProblem
+from windmill_fe.solvers.hbm import HarmonicBalance
+from windmill_fe.solvers.stability import hill_stability, monodromy_stability
+from windmill_fe.solvers.stability_reduced import (critical_multipliers,
+                                                   reduced_monodromy_stability)
+
+SPEED = 150.0
+
+
+def bladed(H, **rub):
+    model = wf.load_model("bladed_disc_casing")
+    if rub:
+        el = next(e for e in model.elements if e.name == "blade_rub")
+        el.params.update(rub)
+        el.refresh()
+    return HarmonicBalance(NonlinearProblem(wf.assemble(model), speed=SPEED), harmonics=H)
+
+
+@pytest.fixture(scope="module")
+def h2_point():
+    """H = 2 (330 unknowns): Newton from the linear response converges directly."""
+    hb = bladed(2)
+    y, _, _ = hb.newton(SPEED)
+    return hb, y
+
+
+def count_homotopy_steps(monkeypatch):
+    steps = [0]
+    orig = continuation._Tracer.correct
+
+    def counted(self, *a):
+        steps[0] += 1
+        return orig(self, *a)
+    monkeypatch.setattr(continuation._Tracer, "correct", counted)
+    return steps
+
+
+def test_reduced_monodromy_with_every_mode_is_the_full_monodromy(h2_point):
+    """A Craig–Bampton basis with every fixed-interface mode is a similarity of the full
+    first-order system, and one Simpson panel per step is the scheme of monodromy_stability:
+    the multipliers must be the full model's (independent code path: StateSpace of the whole
+    problem). 1e-8: round-off of 64 products of exponentials of 280 × 280 matrices with
+    |μ| ≤ ~3."""
+    hb, y = h2_point
+    full = monodromy_stability(hb, y, SPEED, steps=64)
+    red = reduced_monodromy_stability(hb, y, SPEED, n_modes=hb.n - hb.n_nl, steps=64,
+                                      substeps=1)
+    assert red.n_modes == hb.n - hb.n_nl == 74
+    a, b = critical_multipliers(red, 6), critical_multipliers(full, 6)
+    assert np.max(np.abs(a - b)) < 1e-8 * np.abs(b).max()
+    assert red.stable == full.stable
+
+
+def test_auto_stability_of_many_contact_dofs_is_the_reduced_monodromy(h2_point):
+    """hill_stability(method='auto') on 66 contact DOFs takes the Craig–Bampton monodromy
+    route (the old code solved Hill's eigenproblem of 1 344–2 496 unknowns, 36 s per point)
+    with the default mode count (fixed-interface modes up to 20 × the highest HBM frequency:
+    1 081 … 12 961 rad/s here, 14 modes at H = 5, 10 at H = 2 — at least 8), and its verdict is
+    the Craig–Bampton Hill verdict of the old route (the kinked linear law makes both converge
+    slowly in their discretization — multipliers 2.24 vs 1.46 at 150 rad/s, H = 5 — so only
+    the verdict is compared here; the multipliers are compared on a smooth law below)."""
+    hb, y = h2_point
+    res = hill_stability(hb, y, SPEED)
+    assert res.method == "reduced_monodromy"
+    assert res.n_modes >= 8
+    old = hill_stability(hb, y, SPEED, method="craig_bampton", n_modes=res.n_modes,
+                         harmonics=3)
+    assert res.stable == old.stable
+
+
+def test_homotopy_start_is_bounded_on_many_contact_dofs(monkeypatch):
+    """At H = 3 (462 unknowns) Newton from the linear response fails and the homotopy takes
+    over; with the RMS arclength scale it took 158 steps (its path length grows as
+    √n_unknowns); with HOMOTOPY_Y_SCALE ‖y₀‖ it must stay within 40 (measured 28–31 at
+    H = 3 and 5)."""
+    hb = bladed(3)
+    steps = count_homotopy_steps(monkeypatch)
+    y, it, r = hb.newton(SPEED)
+    assert 0 < steps[0] <= 40
+    assert r <= hb.tol
+
+
+@pytest.mark.slow
+def test_homotopy_start_finds_the_old_solution(monkeypatch):
+    """The bounded homotopy ends at the same solution as the old (RMS-scaled) one: amplitudes
+    equal to 1e-8 of the largest (both Newton-polished to ‖R‖∞ ≤ 1e-10 in units of the
+    clearance and the condensed stiffness)."""
+    hb = bladed(3)
+    y_new, _, _ = hb.newton(SPEED)
+    monkeypatch.setattr(hbm, "HOMOTOPY_MANY_UNKNOWNS", 1 << 60)
+    steps = count_homotopy_steps(monkeypatch)
+    y_old, _, _ = hb.newton(SPEED)
+    assert steps[0] > 100          # the old path (158 steps) really ran
+    X_new, X_old = hb.harmonics_of(y_new, SPEED), hb.harmonics_of(y_old, SPEED)
+    assert np.max(np.abs(X_new - X_old)) <= 1e-8 * np.abs(X_old).max()
+
+
+@pytest.mark.slow
+def test_hill_and_reduced_monodromy_agree_on_smooth_contact():
+    """With a smooth contact law (smooth_linear, ε = 0.1 mm, no friction) both routes converge
+    fast, and on the same Craig–Bampton basis (10 modes) the critical multipliers of Hill (H = 4)
+    and of the monodromy (128 steps, 2 panels) agree to 1e-4 (measured 1e-8 on the real part
+    of the exponent)."""
+    hb = bladed(3, law="smooth_linear", epsilon=1e-4, mu=0.0)
+    y, _, _ = hb.newton(SPEED)
+    mono = reduced_monodromy_stability(hb, y, SPEED, n_modes=10, steps=128, substeps=2)
+    hill = hill_stability(hb, y, SPEED, method="craig_bampton", n_modes=10, harmonics=4)
+    a, b = critical_multipliers(mono, 2), critical_multipliers(hill, 2)
+    assert np.max(np.abs(a - b)) < 1e-4
+    assert mono.stable == hill.stable
