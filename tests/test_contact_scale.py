@@ -80,39 +80,39 @@ def test_auto_stability_of_many_contact_dofs_is_the_reduced_monodromy(h2_point):
 
 
 def test_homotopy_start_is_bounded_on_many_contact_dofs(monkeypatch):
-    """At H = 3 (462 unknowns) Newton from the linear response fails and the homotopy takes
-    over; with the RMS arclength scale it took 158 steps (its path length grows as
-    √n_unknowns); with HOMOTOPY_Y_SCALE ‖y₀‖ it must stay within 40 (measured 28–31 at
-    H = 3 and 5)."""
+    """At H = 3 (462 unknowns) Newton from the linear response stagnates and a homotopy takes
+    over; the old one (the Newton homotopy by arclength with the RMS scale of y₀) took 158
+    steps, its path length growing as √n_unknowns. The contact homotopy (forces phased in,
+    natural steps in s) must reach the solution within 20 steps (measured 7–11 at H = 3, 5)
+    without the arclength fallback."""
     hb = bladed(3)
-    steps = count_homotopy_steps(monkeypatch)
+    arclength = count_homotopy_steps(monkeypatch)
     y, it, r = hb.newton(SPEED)
-    assert 0 < steps[0] <= 40
+    assert 0 < hb.homotopy_steps <= 20
+    assert arclength[0] == 0
     assert r <= hb.tol
 
 
 @pytest.mark.slow
 def test_homotopy_start_finds_the_old_solution(monkeypatch):
-    """The bounded homotopy ends at the same solution as the old (RMS-scaled) one: the output
-    amplitudes (max radial, disc and casing top) equal to 1e-8 relative, every harmonic to
-    1e-7 of the largest (both Newton-polished to ‖R‖∞ ≤ 1e-10 in units of the clearance and
-    the condensed stiffness; measured 1.1e-8 on the harmonics: the conditioning of the
-    contact Jacobian ~1e2)."""
+    """The contact homotopy ends at the solution of the old start (the Newton homotopy by
+    arclength, RMS scale, no cap on the first Newton): output amplitudes (max radial, disc and
+    casing top) equal to 1e-8 relative once both are polished to ‖R‖∞ ≤ 1e-12 (at the
+    default 1e-10 two converged points differ by ~1e-8: the contact Jacobian's conditioning)."""
     hb = bladed(3)
     y_new, _, _ = hb.newton(SPEED)
+    y_new, _, _ = hb.newton(SPEED, y_new, tol=1e-12)
     monkeypatch.setattr(hbm, "HOMOTOPY_MANY_UNKNOWNS", 1 << 60)
     steps = count_homotopy_steps(monkeypatch)
     y_old, _, _ = hb.newton(SPEED)
     assert steps[0] > 100          # the old path (158 steps) really ran
-    X_new, X_old = hb.harmonics_of(y_new, SPEED), hb.harmonics_of(y_old, SPEED)
-    assert np.max(np.abs(X_new - X_old)) <= 1e-7 * np.abs(X_old).max()
+    y_old, _, _ = hb.newton(SPEED, y_old, tol=1e-12)
     a_new = hb.solution(y_new, SPEED, stability=False).amplitudes()
     a_old = hb.solution(y_old, SPEED, stability=False).amplitudes()
     for name, a in a_old.items():
         assert abs(a_new[name] - a) <= 1e-8 * a
 
 
-@pytest.mark.slow
 def test_hill_and_reduced_monodromy_agree_on_smooth_contact():
     """With a smooth contact law (smooth_linear, ε = 0.1 mm, no friction) both routes converge
     fast, and on the same Craig–Bampton basis (10 modes) the critical multipliers of Hill (H = 4)

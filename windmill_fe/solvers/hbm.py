@@ -101,7 +101,8 @@ import scipy.sparse.linalg as spla
 from ..condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
                             partition_all)
 from .base import Parameter, PeriodicSolution
-from .newton import damped_newton, first_converged
+from ..errors import ConvergenceError
+from .newton import damped_newton, first_converged, newton_step
 
 __all__ = ["HarmonicBalance"]
 
@@ -112,6 +113,11 @@ _CACHE_SPEEDS = 4           # linear operators / factorizations kept for this ma
 #: s = 0.98 and ends off the path); below it the RMS of y₀ as before
 HOMOTOPY_MANY_UNKNOWNS = 200
 HOMOTOPY_Y_SCALE = 0.3
+#: ... where the contact homotopy (HarmonicBalance.contact_homotopy, at most this many steps)
+#: is tried first, and Newton from the linear response gets this many iterations
+CONTACT_HOMOTOPY_MAX_STEPS = 40
+CONTACT_HOMOTOPY_TOL = 1e-6     # ‖H‖∞ (scaled) accepted at the intermediate steps
+FIRST_START_ITERATIONS = 8
 class HarmonicBalance:
     """HBM–AFT formulation of a :class:`~windmill_fe.problem.NonlinearProblem` (implements
     :class:`~windmill_fe.solvers.base.PeriodicFormulation`).
@@ -252,6 +258,7 @@ class HarmonicBalance:
         self._mats = None
         self._spools = self._unbalance_spools()
         self.hill_options = dict(hill or {})
+        self.homotopy_steps = 0     # steps of the last contact_homotopy
         self._hforces = {}
         for k, F in (harmonic_forces or {}).items():
             F = np.asarray(F, complex).ravel()
@@ -822,10 +829,21 @@ class HarmonicBalance:
         budget = self.max_iter if max_iter is None else int(max_iter)
         if y0 is not None:
             return run(np.array(y0, float), budget)
+        cap = self.first_start_iterations
+        first = budget if cap is None else min(budget, cap)
         return first_converged(
-            [("the linear response", lambda: self.initial_guess(lam), budget, False),
+            [("the linear response", lambda: self.initial_guess(lam), first, False),
              ("the homotopy's end", lambda: self.fallback_guess(lam), budget, False)],
             run, where)
+
+    @property
+    def first_start_iterations(self) -> int | None:
+        """Newton iterations granted to the linear response before the homotopy takes over:
+        FIRST_START_ITERATIONS with more than HOMOTOPY_MANY_UNKNOWNS unknowns (where Newton
+        from the linear response either converges in a few iterations or stagnates: 34
+        iterations at ‖R‖∞ ~ 3e-4 on bladed_disc_casing at 150 rad/s), else no cap (also read
+        by :func:`~windmill_fe.solvers.continuation.solve_point`)."""
+        return FIRST_START_ITERATIONS if self.n_unknowns > HOMOTOPY_MANY_UNKNOWNS else None
 
     def fallback_guess(self, lam) -> np.ndarray:
         """The start tried when Newton from the linear response fails (deep in a contact
@@ -837,10 +855,69 @@ class HarmonicBalance:
         HOMOTOPY_Y_SCALE ‖y₀‖₂ instead of the RMS of y₀ (whose path length grows as
         √n_unknowns): bladed_disc_casing at 150 rad/s, H = 5, 31 steps instead of 246."""
         from .continuation import newton_homotopy
-        y_scale = None
-        if self.n_unknowns > HOMOTOPY_MANY_UNKNOWNS:
+        if self.n_unknowns <= HOMOTOPY_MANY_UNKNOWNS:
+            return newton_homotopy(self, float(lam))
+        try:
+            return self.contact_homotopy(lam)
+        except ConvergenceError:   # a fold in s: the arclength-following Newton homotopy
             y_scale = HOMOTOPY_Y_SCALE * float(np.linalg.norm(self.initial_guess(lam)))
-        return newton_homotopy(self, float(lam), y_scale=y_scale)
+            return newton_homotopy(self, float(lam), y_scale=y_scale)
+
+    def contact_homotopy(self, lam, y0=None, *, max_steps: int = CONTACT_HOMOTOPY_MAX_STEPS,
+                         tol: float | None = None) -> np.ndarray:
+        """The nonlinear forces phased in from the linear response: the convex homotopy
+
+            H(y, s) = (1 − s) R_lin(y) + s R(y, λ) = Λ Y − F − s F_nl(Y)      (scaled)
+
+        from y₀ (default: the linear response, the s = 0 solution) to s = 1 in natural steps
+        of s (first 0.25, doubled after ≤ 3 Newton iterations, at most 0.5, halved when Newton
+        does not halve ‖H‖∞ every iteration or needs more than 8), each step's Newton from
+        the last solution, to CONTACT_HOMOTOPY_TOL on the way and to ``tol`` at s = 1; ∂H/∂y = (1 − s) Λ + s ∂R/∂y with Λ the (cached) linear operator.
+        Returns y with ‖R(y, λ)‖∞ ≤ ``tol`` (default the solver's); raises ConvergenceError
+        when the step falls below 1e-4 (a turning point of the path in s — the caller then
+        follows the Newton homotopy by arclength) or after ``max_steps`` steps. On
+        bladed_disc_casing at 150 rad/s, H = 5: 11 steps, 40 evaluations, the same solution as
+        the Newton homotopy (246 arclength steps with the RMS scale, 31 with the
+        HOMOTOPY_Y_SCALE scale). The steps taken (accepted or not) are left in
+        ``homotopy_steps``."""
+        lam = float(lam)
+        tol = self.tol if tol is None else float(tol)
+        where = f"{self.parameter.name} = {lam:.10g} (contact homotopy from the linear response)"
+        self._apply(lam)
+        d = self._linear(self._speed_of(lam))
+        c = self.length_scale / self.force_scale
+        L = d["L"] * c
+        F = d["F"] / self.force_scale
+        y = np.array(self.initial_guess(lam) if y0 is None else y0, float)
+        s, ds = 0.0, 0.25
+        for step in range(int(max_steps)):
+            self.homotopy_steps = step + 1
+            target = min(1.0, s + ds)
+            z, ok, prev = y.copy(), False, np.inf
+            for it in range(9):
+                R, J = self.residual_and_jacobian(z, lam)
+                Hs = (1.0 - target) * (L @ z - F) + target * R
+                r = float(np.abs(Hs).max())
+                if not np.isfinite(r) or r > 0.5 * prev:
+                    break
+                if r <= (tol if target >= 1.0 else max(tol, CONTACT_HOMOTOPY_TOL)):
+                    ok = True
+                    break
+                prev = r
+                dz, _ = newton_step((1.0 - target) * L + target * J, Hs)
+                z = z + dz
+            if ok:
+                y, s = z, target
+                if s >= 1.0:
+                    return y
+                ds = min(2.0 * ds if it <= 3 else ds, 0.5)
+            else:
+                ds *= 0.5
+                if ds < 1e-4:
+                    raise ConvergenceError(f"the contact homotopy stalled at s = {s:.4g} (step "
+                                           f"below 1e-4: a turning point in s)", where)
+        raise ConvergenceError(f"the contact homotopy did not reach s = 1 in {int(max_steps)} "
+                               f"steps (s = {s:.4g})", where)
 
     def solve(self, lam, y0=None, *, stability: bool = True, tol: float | None = None,
               max_iter: int | None = None, **hill_options) -> PeriodicSolution:
