@@ -8,7 +8,8 @@ Per model and H, at 150 rad/s, from the linear response (Newton, then the Newton
 it fails, as ``HarmonicBalance.solve``):
   unknowns, nnz of the HBM Jacobian (dense: the condensed dynamic stiffness and the casing's
   rigid-translation coupling of the element fill it), time of one residual + Jacobian, of one
-  linear solve, of the point (Newton + homotopy: iterations, homotopy steps), of the stability
+  linear solve, of the point (Newton + homotopy: iterations, homotopy steps "contact +
+  arclength"), wall clock and CPU time of this process, of the stability
   check (``hill_stability(method='auto')``: the Craig–Bampton monodromy route for these
   models), its method and critical multiplier.
 Then the branch time over 140 → 160 rad/s with stability at every point (the CLI's
@@ -23,8 +24,9 @@ points of the shipped model's branch (critical multipliers).
     python benchmarks/contact_scale.py --sizes 12 24   # a subset (blade counts)
     python benchmarks/contact_scale.py --old --verify  # with the old-code baseline / Hill check
 
-The cost exponent per point is fitted on log(time) against log(n_contact DOFs) from 24 to 96
-blades and printed. Timings are wall clock on a shared machine (the load is printed).
+The cost exponent per point is fitted on log(CPU time) against log(n_contact DOFs) from 24 to
+96 blades and printed. Timings: wall clock and CPU time of this process (BLAS on one thread:
+the CPU time is the steadier figure on a shared machine; the load is printed).
 """
 from __future__ import annotations
 
@@ -92,18 +94,30 @@ def best(fn, repeat=3):
     return t, out
 
 
+def _old_aft_jacobian(self, Ju, Jv, w):
+    """The previous AFT Jacobian assembly: FFT + Toeplitz/Hankel gather per Jacobian."""
+    nl, nb = self.n_nl, self.n_blocks
+    E = self._harmonic_operator(Ju)
+    if np.any(Jv):
+        E = E + (w * self._dfactor) * self._harmonic_operator(Jv)[:, :, :, self._dpartner]
+    return E.transpose(2, 0, 3, 1).reshape(nb * nl, nb * nl)
+
+
 class old_code:
-    """The previous defaults in the same run: the homotopy's RMS arclength scale for every
-    size, Hill on the Craig–Bampton basis."""
+    """The previous code in the same run: no contact homotopy and no cap on the first Newton
+    (HOMOTOPY_MANY_UNKNOWNS never reached: the arclength Newton homotopy with the RMS scale),
+    the FFT/gather AFT Jacobian; the caller takes Hill on the Craig–Bampton basis."""
 
     def __enter__(self):
         import windmill_fe.solvers.hbm as hbm
-        self.hbm, self.saved = hbm, hbm.HOMOTOPY_MANY_UNKNOWNS
+        self.hbm, self.saved = hbm, (hbm.HOMOTOPY_MANY_UNKNOWNS,
+                                     hbm.HarmonicBalance._aft_jacobian)
         hbm.HOMOTOPY_MANY_UNKNOWNS = 1 << 60
+        hbm.HarmonicBalance._aft_jacobian = _old_aft_jacobian
         return self
 
     def __exit__(self, *exc):
-        self.hbm.HOMOTOPY_MANY_UNKNOWNS = self.saved
+        self.hbm.HOMOTOPY_MANY_UNKNOWNS, self.hbm.HarmonicBalance._aft_jacobian = self.saved
 
 
 def point(hb, speed=150.0, old=False):
@@ -113,7 +127,14 @@ def point(hb, speed=150.0, old=False):
     from windmill_fe.solvers.stability_reduced import critical_multipliers
     row = dict(unknowns=hb.n_unknowns, n_nl=hb.n_nl)
     y0 = hb.initial_guess(speed)
-    t_rj, (R, J) = best(lambda: hb.residual_and_jacobian(y0, speed))
+    ctx = old_code() if old else None
+    if ctx:
+        ctx.__enter__()
+    try:
+        t_rj, (R, J) = best(lambda: hb.residual_and_jacobian(y0, speed))
+    finally:
+        if ctx:
+            ctx.__exit__()
     row["nnz"] = int(np.count_nonzero(J))
     row["t_rj"] = t_rj
     row["t_solve"] = best(lambda: np.linalg.solve(J, R))[0]
@@ -125,22 +146,25 @@ def point(hb, speed=150.0, old=False):
         return orig(self, *a)
     cont._Tracer.correct = counted
     try:
-        ctx = old_code() if old else None
         if ctx:
             ctx.__enter__()
-        t0 = time.perf_counter()
+        hb.homotopy_steps = 0
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             y, it, _ = hb.newton(speed)
         finally:
             if ctx:
                 ctx.__exit__()
         row["t_point"] = time.perf_counter() - t0
+        row["c_point"] = time.process_time() - c0
     finally:
         cont._Tracer.correct = orig
-    row["iterations"], row["homotopy_steps"] = it, steps[0]
-    t0 = time.perf_counter()
+    row["iterations"] = it
+    row["homotopy_steps"] = f"{hb.homotopy_steps}+{steps[0]}"
+    t0, c0 = time.perf_counter(), time.process_time()
     hr = hill_stability(hb, y, speed, method="craig_bampton" if old else "auto")
     row["t_stab"] = time.perf_counter() - t0
+    row["c_stab"] = time.process_time() - c0
     row["method"] = hr.method + (f"/{hr.n_modes}" if hr.n_modes else "")
     row["mu_crit"] = float(np.abs(critical_multipliers(hr, 1)).max())
     row["stable"] = hr.stable
@@ -149,8 +173,9 @@ def point(hb, speed=150.0, old=False):
 
 
 HEAD = ("blades", "casing", "H", "unknowns", "J nnz", "R+J [s]", "solve [s]", "Newton it",
-        "hom. steps", "point [s]", "stab [s]", "method/modes", "|mu|max", "stable")
-W = (6, 6, 3, 8, 9, 8, 9, 9, 10, 9, 8, 20, 9, 6)
+        "hom. steps", "point [s]", "(CPU)", "stab [s]", "(CPU)", "method/modes", "|mu|max",
+        "stable")
+W = (6, 6, 5, 8, 9, 8, 9, 9, 10, 9, 7, 8, 7, 20, 9, 6)
 
 
 def show(cells):
@@ -160,7 +185,8 @@ def show(cells):
 def fmt(row, blades, casing, H):
     return (blades, casing, H, row["unknowns"], row["nnz"], f"{row['t_rj']:.3f}",
             f"{row['t_solve']:.4f}", row["iterations"], row["homotopy_steps"],
-            f"{row['t_point']:.2f}", f"{row['t_stab']:.2f}", row["method"],
+            f"{row['t_point']:.2f}", f"{row['c_point']:.2f}", f"{row['t_stab']:.2f}",
+            f"{row['c_stab']:.2f}", row["method"],
             f"{row['mu_crit']:.6f}", row["stable"])
 
 
@@ -168,11 +194,11 @@ def branch():
     """windmill continue bladed_disc_casing --from 140 --to 160 (with stability), timed."""
     from windmill_fe.solvers.continuation import continue_branch
     hb = formulation()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     br = continue_branch(hb, 140.0, 160.0, stability=True, progress=False)
-    dt = time.perf_counter() - t0
+    dt, dc = time.perf_counter() - t0, time.process_time() - c0
     print(f"\nbranch bladed_disc_casing 140 -> 160 rad/s, H = 5, stability at every point: "
-          f"{dt:.1f} s, {br.n_points} points, status {br.status!r}, "
+          f"{dt:.1f} s ({dc:.1f} s CPU), {br.n_points} points, status {br.status!r}, "
           f"{int(np.sum(~br.stable))} unstable", flush=True)
     return br
 
@@ -213,7 +239,7 @@ def main():
             C = SIZES[B]
             hb = formulation(B, C, H)
             row = point(hb)
-            times[(H, B)] = (hb.n_nl, row["t_point"] + row["t_stab"])
+            times[(H, B)] = (hb.n_nl, row["c_point"] + row["c_stab"])
             show(fmt(row, B, C, H))
             if args.old and B == min(args.sizes) and H == 5:
                 show(fmt(point(formulation(B, C, H), old=True), B, C, f"{H} old"))
@@ -221,7 +247,7 @@ def main():
         pts = [times[(H, B)] for B in (24, 48, 96) if (H, B) in times]
         if len(pts) >= 2:
             n, t = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
-            print(f"H = {H}: cost per point (solve + stability) ~ n_contact^"
+            print(f"H = {H}: CPU cost per point (solve + stability) ~ n_contact^"
                   f"{np.polyfit(n, t, 1)[0]:.2f} from 24 to 96 blades")
     if args.old:
         hb = formulation()
