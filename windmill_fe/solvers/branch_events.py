@@ -2,10 +2,14 @@
 
 * fold: dλ/ds changes sign; located by cubic Hermite interpolation, then by false position on
   dλ/ds = 0 along the branch, or — at a kink-fold of a non-smooth law, where dλ/ds jumps
-  through 0 — where the two sides' lines meet; pairs of folds closer than ``fold_tol`` in λ
-  are ripples of the discretization (``split_minor_folds``);
+  through 0 — where the two sides' lines meet; at the end of the branch only one fold per
+  real turning point of λ is kept (``confirm_folds``, hysteresis ``fold_tol``), a corner one
+  marked ``grazing`` (``mark_grazing``); (``split_minor_folds``, the earlier rule: pairs of
+  folds closer than ``fold_tol`` in λ);
 * branch point: det [[F_y F_λ], [tᵀ]] changes sign (linear interpolation);
-* stability change: the formulation's stable flag changes; the critical multiplier says how.
+* stability change: the formulation's stable flag changes; located by false position on the
+  spectral radius along the branch (``refine_stability_change``); the critical multiplier's
+  kind by the pair structure of the multipliers (``classify_multiplier``).
 
 Points are the tracer's (z, t, det, R, it, s) records; ``tr`` maps z to (y, λ) and corrects.
 """
@@ -16,6 +20,8 @@ import math
 import numpy as np
 
 __all__ = ["detect_events", "refine_fold", "hermite_fold", "split_minor_folds",
+           "turning_points", "confirm_folds", "mark_grazing", "classify_multiplier",
+           "refine_stability_change",
            "spectral_radius", "critical_multiplier", "multipliers"]
 
 
@@ -36,6 +42,12 @@ def split_minor_folds(events, fold_tol):
             i += 1
     if not drop:
         return events, []
+    return _split_off(events, folds, drop)
+
+
+def _split_off(events, folds, drop):
+    """(kept, minor): the folds whose id is in ``drop`` and the stability changes located at
+    them move to minor."""
     idx = {e["index"] for e in folds if id(e) in drop}
     keep, minor = [], []
     for e in events:
@@ -45,6 +57,84 @@ def split_minor_folds(events, fold_tol):
         else:
             keep.append(e)
     return keep, minor
+
+
+def turning_points(lam, fold_tol) -> list[tuple[int, float, int, int]]:
+    """Where a path λ_0, λ_1, … (the accepted points in order) really turns back: the extrema
+    of λ from which λ retreats by more than ``fold_tol`` before the path turns again
+    (hysteresis: a wiggle smaller than fold_tol is no turn, a turn is confirmed by the points
+    after it, not by one tangent). Returns [(k, direction, first, confirm)]: the extremal
+    point k, +1 for a maximum of λ (−1 a minimum), the first point of the monotone run that
+    ends at k and the point that confirmed the turn."""
+    lam = np.asarray(lam, float)
+    out = []
+    if lam.size < 3:
+        return out
+    moved = np.flatnonzero(np.abs(lam - lam[0]) > fold_tol)
+    if not moved.size:
+        return out
+    direction = 1.0 if lam[moved[0]] > lam[0] else -1.0
+    ext, first = 0, 0
+    for i in range(1, lam.size):
+        if direction * (lam[i] - lam[ext]) > 0:
+            ext = i
+        elif direction * (lam[ext] - lam[i]) > fold_tol:
+            out.append((ext, direction, first, i))
+            direction, first, ext = -direction, ext, i
+    return out
+
+
+def confirm_folds(events, lam, dlam, fold_tol, kink_jump=0.1):
+    """(events, minor): keep one fold per real turning point of the path (``turning_points``
+    of the accepted points' λ with hysteresis ``fold_tol``) — of the candidate folds (sign
+    changes of the tangent's dλ/ds) between the run's start and the point that confirmed the
+    turn, the one with the extreme λ (none: the extremal point itself, ``located`` 'extremum')
+    —, and move every other candidate fold to ``minor`` with the stability changes located at
+    them (on a kinked contact law the tangent's dλ/ds flips sign at points where the branch
+    does not turn back: the Jacobian jumps where a sample enters contact). A kept fold whose
+    located at a corner (``located`` 'kink' by :func:`refine_fold`, or reached by the
+    continuation's corner crossing, ``corner``) where the tangent's dλ/ds jumps by more than
+    ``kink_jump`` between the points around it (``dlam``) gets ``grazing`` = True
+    (:func:`mark_grazing`): the turn of a kinked law where a contact starts or ends, not a
+    smooth fold (``grazing`` = False; through a smooth fold dλ/ds passes 0 continuously, and
+    the AFT's sample-by-sample kinks near it jump dλ/ds by a few 1e-2 at most on the peer
+    case of :mod:`benchmarks.periodic`, the grazing corner by 0.3 there and ~2 on the rig)."""
+    folds = [e for e in events if e["kind"] == "fold"]
+    keep_ids, added = set(), False
+    for k, direction, first, confirm in turning_points(lam, fold_tol):
+        cands = [e for e in folds if first < e["index"] <= confirm and id(e) not in keep_ids]
+        if cands:
+            best = max(cands, key=lambda e: direction * e["parameter"])
+            if direction * (lam[k] - best["parameter"]) > 0:   # the point is beyond it
+                best["parameter"] = float(lam[k])
+                best["located"] = "extremum"
+        else:
+            best = {"kind": "fold", "index": k + 1, "parameter": float(lam[k]),
+                    "detail": "λ turns back", "located": "extremum"}
+            events.append(best)
+            folds.append(best)
+            added = True
+        keep_ids.add(id(best))
+        i = min(max(int(best["index"]), 1), len(dlam) - 1)
+        if best.get("located") == "kink" or best.get("corner"):
+            mark_grazing(best, dlam[i - 1], dlam[i], kink_jump)
+        else:
+            best["grazing"] = False
+    keep, minor = _split_off(events, folds, {id(e) for e in folds if id(e) not in keep_ids})
+    if added:   # a fold placed at an extremum was appended: back into path order
+        keep.sort(key=lambda e: e["index"])
+    return keep, minor
+
+
+def mark_grazing(fold, dlam_before, dlam_after, kink_jump=0.1):
+    """Label a fold ``grazing`` when dλ/ds changes sign with a jump larger than ``kink_jump``
+    between the points on its two sides (a corner of the branch: the tangent jumps)."""
+    g = bool(dlam_before * dlam_after < 0 and abs(dlam_after - dlam_before) > kink_jump)
+    fold["grazing"] = g
+    if g:
+        fold["detail"] = ("the branch turns back at a corner (a kinked law: a contact starts "
+                          "or ends, grazing)")
+    return g
 
 
 def spectral_radius(sol) -> float:
@@ -198,26 +288,138 @@ def detect_events(tr, form, p, q, recs, events, index, refine, stability, hook):
             w = min(max(-math.log(ra) / (math.log(rb) - math.log(ra)), 0.0), 1.0)
         else:
             w = 0.5
-        mu = rq["mu"] if not rq["stable"] else rp["mu"]
-        if mu is None:
-            detail = "stability changes"
-        else:
-            ang = abs(np.angle(mu))
-            if ang < 1e-3 or abs(mu.imag) < 1e-9 * abs(mu) and mu.real > 0:
-                detail = "a real multiplier crosses +1 (fold or branch point)"
-            elif abs(ang - np.pi) < 1e-3 or (abs(mu.imag) < 1e-9 * abs(mu) and mu.real < 0):
-                detail = "a real multiplier crosses -1 (period doubling)"
-            else:
-                detail = (f"a complex pair crosses the unit circle at angle {ang:.4g} rad "
-                          "(Neimark-Sacker)")
         lam_sc = float(lp + w * (lq - lp))
+        s_sc = float(p.s + w * (q.s - p.s))
+        located = "interpolated"
+        crit = rq if not rq["stable"] else rp   # the unstable side's multipliers
+        mu, mults = crit["mu"], crit.get("mults")
         folds_here = [e for e in events if e["kind"] == "fold" and e["index"] == index]
-        if folds_here and mu is not None and mu.real > 0 and abs(np.angle(mu)) < 1e-3:
+        kind_c = None if mu is None else classify_multiplier(mu, mults)
+        if folds_here and kind_c == "real_plus_one":
             lam_sc = folds_here[-1]["parameter"]  # the multiplier +1 crossing is the fold
             w = (lam_sc - lp) / (lq - lp) if lq != lp else 0.5
+            s_sc = float(p.s + w * (q.s - p.s))
             detail = "a real multiplier crosses +1 at the fold"
-        events.append({"kind": "stability_change", "index": index,
-                       "parameter": lam_sc,
-                       "arclength": float(p.s + w * (q.s - p.s)),
-                       "detail": detail,
-                       "to": "stable" if rq["stable"] else "unstable"})
+            located = "fold"
+        else:
+            if refine and np.isfinite(ra) and np.isfinite(rb):
+                found = refine_stability_change(tr, form, p, q, ra, rb)
+                if found is not None:
+                    z, sigma, sol_c = found
+                    lam_sc = tr.lam(z)
+                    s_sc = float(p.s + np.linalg.norm(z - p.z))
+                    located = "secant"
+                    m_c = critical_multiplier(sol_c)
+                    if m_c is not None:   # classify where the multiplier crosses
+                        mu, mults = m_c, multipliers(sol_c)
+                        kind_c = classify_multiplier(mu, mults)
+            detail = _multiplier_detail(mu, kind_c)
+        ev = {"kind": "stability_change", "index": index, "parameter": lam_sc,
+              "arclength": s_sc, "detail": detail,
+              "to": "stable" if rq["stable"] else "unstable", "located": located}
+        if kind_c is not None:
+            ev["bifurcation"] = kind_c
+            if mu is not None:
+                ev["multiplier"] = [float(mu.real), float(mu.imag)]
+        events.append(ev)
+
+
+#: a conjugate partner of the critical multiplier μ is a multiplier closer to μ̄ than
+#: PAIR_FRACTION |μ − μ̄| (and μ is not real to REAL_TOL |μ|): a complex pair (Neimark–Sacker);
+#: otherwise μ is a real multiplier whose small imaginary part is truncation (Hill on a
+#: kinked law: angle 3.07–3.14 rad for a multiplier through −1)
+PAIR_FRACTION = 0.25
+REAL_TOL = 1e-9
+
+
+def classify_multiplier(mu, mults=None) -> str:
+    """'real_plus_one' (a real multiplier through +1: fold or symmetry-breaking branch point),
+    'period_doubling' (a real multiplier through −1) or 'neimark_sacker' (a complex pair),
+    from the critical multiplier ``mu`` and all multipliers ``mults`` of the point: by the
+    pair structure — a complex multiplier of a real system has its conjugate among the
+    multipliers, a real one has none (Hill's exponent of a multiplier through −1, λ = σ + iω/2,
+    is its own conjugate modulo iω: one exponent, one multiplier, with an imaginary part only
+    from the truncation) —, not by its angle alone."""
+    mu = complex(mu)
+    a = abs(mu)
+    if a == 0 or abs(mu.imag) <= REAL_TOL * a:
+        return "real_plus_one" if mu.real >= 0 else "period_doubling"
+    if mults is not None and len(mults):
+        m = np.asarray(mults, complex)
+        gap = abs(mu - mu.conjugate())
+        d = np.abs(m - mu.conjugate())
+        partner = np.any(d < PAIR_FRACTION * gap)
+        if not partner:
+            return "real_plus_one" if mu.real >= 0 else "period_doubling"
+        return "neimark_sacker"
+    # no multiplier set to check the pair: by the angle (within 1e-3 rad of the real axis)
+    ang = abs(np.angle(mu))
+    if ang < 1e-3:
+        return "real_plus_one"
+    if abs(ang - np.pi) < 1e-3:
+        return "period_doubling"
+    return "neimark_sacker"
+
+
+def _multiplier_detail(mu, kind) -> str:
+    if mu is None:
+        return "stability changes"
+    if kind == "real_plus_one":
+        return "a real multiplier crosses +1 (fold or branch point)"
+    if kind == "period_doubling":
+        return "a real multiplier crosses -1 (period doubling)"
+    return (f"a complex pair crosses the unit circle at angle {abs(np.angle(mu)):.4g} rad "
+            "(Neimark-Sacker)")
+
+
+def refine_stability_change(tr, form, p, q, ra, rb, max_iter=3, rtol=1e-6, stol=1e-3):
+    """Where the spectral radius ρ of the multipliers crosses 1 between the accepted points p
+    (ρ = ra) and q (ρ = rb): false position (Illinois) on g(σ) = log ρ along p's tangent
+    (σ the projected arclength, each iterate corrected onto the branch and its stability
+    computed by the formulation's own method), stopped when |g| ≤ ``rtol`` or the bracket is
+    below ``stol`` of the step; ``max_iter`` stability evaluations at most (each is a Hill or
+    Floquet solve: on a kinked law ρ is rough along the branch and the bracket, not g,
+    ends the search; smooth g converges superlinearly well within the budget). Returns
+    (z, σ, solution) of the best iterate, or None when a corrector or a stability
+    evaluation fails first (the caller then interpolates)."""
+    s1 = float(p.t @ (q.z - p.z))
+    if s1 <= 0 or ra <= 0 or rb <= 0:
+        return None
+    a, fa = 0.0, math.log(ra)
+    b, fb = s1, math.log(rb)
+    if fa * fb > 0:
+        return None
+    best, side = None, 0
+    for _ in range(int(max_iter)):
+        s = (a * fb - b * fa) / (fb - fa) if fb != fa else 0.5 * (a + b)
+        if not a < s < b:
+            s = 0.5 * (a + b)
+        res = tr.correct(p.z + s * p.t, p.t)
+        if res is None:
+            return best
+        z = res[0]
+        try:
+            sol = form.solution(tr.y(z), tr.lam(z), True)
+        except (RuntimeError, ArithmeticError, np.linalg.LinAlgError, ValueError):
+            return best
+        rho = spectral_radius(sol)
+        if not np.isfinite(rho) or rho <= 0:
+            return best
+        f = math.log(rho)
+        if best is None or abs(f) < abs(best[3]):
+            best = (z, s, sol, f)
+        if abs(f) <= rtol:
+            break
+        if (f > 0) == (fb > 0):
+            b, fb = s, f
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        else:
+            a, fa = s, f
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        if b - a <= stol * s1:
+            break
+    return None if best is None else best[:3]
