@@ -46,12 +46,13 @@ nonlinear force is analytic through the AFT:
 
     ∂F_a/∂Y_b = Σ_j Γ_aj [∂f/∂q(θ_j) Γ⁻¹_jb + ω ∂f/∂v(θ_j) Γ'⁻¹_jb]
 
-(Γ'⁻¹ the θ-derivative of the synthesis), assembled without forming that triple product: one
-FFT of the sampled Jacobians gives their Fourier coefficients Ĵ_l, and the real cos/sin blocks
-are Re/Im of Ĵ_{k−j} ± Ĵ_{k+j} gathered by index arrays (Toeplitz + Hankel structure), the
-velocity term by the derivative map on the input coefficients — O(n_nl² (N log N + n_b²)), no
-Python loop over harmonics or samples, identical to the matrix form to round-off
-(tests/test_hbm.py). N ≥ 2 k_max + 1 is required; the
+(Γ'⁻¹ the θ-derivative of the synthesis), assembled as one GEMM per Jacobian: the weights
+W[(a, b), j] = Γ_aj Γ⁻¹_jb (n_b², N), formed once, times the samples (N, n_nl²) — no Python
+loop over harmonics, samples or contact points; on 66 contact DOFs (bladed_disc_casing, H = 5)
+7× faster than the FFT + Toeplitz/Hankel gather it replaced (Re/Im of Ĵ_{k−j} ± Ĵ_{k+j},
+kept as :meth:`HarmonicBalance._harmonic_operator`; the gather's strided indexing is
+memory-bound), equal to it to round-off (tests/test_hbm.py, tests/test_contact_scale.py).
+N ≥ 2 k_max + 1 is required; the
 default is the smallest power of 2 ≥ ``oversample`` · (2 k_max + 1) (``oversample`` = 4). A
 non-smooth contact law (kinks at grazing) needs heavy oversampling — NLvib uses N = 1024 for
 H = 21 — and the regularized ``smooth_linear`` law for Newton to converge at grazing.
@@ -99,12 +100,24 @@ import scipy.sparse.linalg as spla
 
 from ..condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
                             partition_all)
+from ..errors import ConvergenceError
 from .base import Parameter, PeriodicSolution
-from .newton import damped_newton, first_converged, linear_algebra_stage
+from .newton import damped_newton, first_converged, linear_algebra_stage, newton_step
 
 __all__ = ["HarmonicBalance"]
 
 _CACHE_SPEEDS = 4           # linear operators / factorizations kept for this many speeds
+#: fallback_guess: above this many unknowns the homotopy's arclength scale of y is
+#: HOMOTOPY_Y_SCALE ‖y₀‖₂ (measured on bladed_disc_casing, 726 unknowns, to the same solution:
+#: RMS of y₀ 246 steps, 0.1 ‖y₀‖ 92, 0.3 ‖y₀‖ 31; ‖y₀‖ itself steps over the fold pair near
+#: s = 0.98 and ends off the path); below it the RMS of y₀ as before
+HOMOTOPY_MANY_UNKNOWNS = 200
+HOMOTOPY_Y_SCALE = 0.3
+#: ... where the contact homotopy (HarmonicBalance.contact_homotopy, at most this many steps)
+#: is tried first, and Newton from the linear response gets this many iterations
+CONTACT_HOMOTOPY_MAX_STEPS = 40
+CONTACT_HOMOTOPY_TOL = 1e-6     # ‖H‖∞ (scaled) accepted at the intermediate steps
+FIRST_START_ITERATIONS = 8
 class HarmonicBalance:
     """HBM–AFT formulation of a :class:`~windmill_fe.problem.NonlinearProblem` (implements
     :class:`~windmill_fe.solvers.base.PeriodicFormulation`).
@@ -220,6 +233,7 @@ class HarmonicBalance:
         self._dpartner = partner
         # d/dθ: cos kθ -> −k sin kθ, sin kθ -> k cos kθ
         self._dfactor = np.where(self._bsin, ka, -ka).astype(float)
+        self._W_q = self._W_v = None    # AFT Jacobian projection weights (_aft_jacobian)
         # DOFs
         self.n = self.system.n
         self.nl_index = np.asarray(problem.nl_index, np.int64)
@@ -244,6 +258,7 @@ class HarmonicBalance:
         self._mats = None
         self._spools = self._unbalance_spools()
         self.hill_options = dict(hill or {})
+        self.homotopy_steps = 0     # steps of the last contact_homotopy
         self._hforces = {}
         for k, F in (harmonic_forces or {}).items():
             F = np.asarray(F, complex).ravel()
@@ -554,13 +569,21 @@ class HarmonicBalance:
 
     def _aft_jacobian(self, Ju, Jv, w):
         """∂F/∂Y as a dense (n_b n_nl, n_b n_nl) matrix, ordered (block, DOF):
-        T(∂f/∂q) + ω T(∂f/∂v) ∇ with ∇ the θ-derivative on the input coefficients."""
-        nl, nb = self.n_nl, self.n_blocks
-        E = self._harmonic_operator(Ju)
+        T(∂f/∂q) + ω T(∂f/∂v) ∇ with ∇ the θ-derivative on the input coefficients — the
+        matrix form Σ_j Γ_aj [∂f/∂q(θ_j) Γ⁻¹_jb + ω ∂f/∂v(θ_j) Γ'⁻¹_jb] as one GEMM per
+        Jacobian: W_q (n_b², N) with W_q[(a, b), j] = Γ_aj Γ⁻¹_jb times the samples (N, n_nl²)
+        (W_v alike with Γ'⁻¹), then one transpose to (block, DOF) order. The same numbers as the
+        FFT + gather of :meth:`_harmonic_operator` to round-off (tests/test_hbm.py), 7× faster
+        on bladed_disc_casing (66 contact DOFs, H = 5: 14 ms against 102 ms under load): the
+        gather's strided fancy indexing is memory-bound, the GEMM is not."""
+        nl, nb, N = self.n_nl, self.n_blocks, self.n_time
+        if self._W_q is None:
+            self._W_q = np.einsum("at,tb->abt", self._Gf, self._Gi).reshape(nb * nb, N)
+            self._W_v = np.einsum("at,tb->abt", self._Gf, self._Gd).reshape(nb * nb, N)
+        E = self._W_q @ Ju.reshape(nl * nl, N).T
         if np.any(Jv):
-            Tv = self._harmonic_operator(Jv)
-            E = E + (w * self._dfactor) * Tv[:, :, :, self._dpartner]
-        return E.transpose(2, 0, 3, 1).reshape(nb * nl, nb * nl)
+            E += w * (self._W_v @ Jv.reshape(nl * nl, N).T)
+        return E.reshape(nb, nb, nl, nl).transpose(0, 2, 1, 3).reshape(nb * nl, nb * nl)
 
     # ------------------------------------------------------------------ protocol
     def _phys(self, y):
@@ -808,19 +831,95 @@ class HarmonicBalance:
         budget = self.max_iter if max_iter is None else int(max_iter)
         if y0 is not None:
             return run(np.array(y0, float), budget)
+        cap = self.first_start_iterations
+        first = budget if cap is None else min(budget, cap)
         return first_converged(
-            [("the linear response", lambda: self.initial_guess(lam), budget, False),
+            [("the linear response", lambda: self.initial_guess(lam), first, False),
              ("the homotopy's end", lambda: self.fallback_guess(lam), budget, False)],
             run, where)
+
+    @property
+    def first_start_iterations(self) -> int | None:
+        """Newton iterations granted to the linear response before the homotopy takes over:
+        FIRST_START_ITERATIONS with more than HOMOTOPY_MANY_UNKNOWNS unknowns (where Newton
+        from the linear response either converges in a few iterations or stagnates: 34
+        iterations at ‖R‖∞ ~ 3e-4 on bladed_disc_casing at 150 rad/s), else no cap (also read
+        by :func:`~windmill_fe.solvers.continuation.solve_point`)."""
+        return FIRST_START_ITERATIONS if self.n_unknowns > HOMOTOPY_MANY_UNKNOWNS else None
 
     def fallback_guess(self, lam) -> np.ndarray:
         """The start tried when Newton from the linear response fails (deep in a contact
         range, where the linear orbit penetrates the stator by a multiple of the gap): the
         end of the Newton homotopy from the linear response
         (:func:`windmill_fe.solvers.continuation.newton_homotopy`), i.e. the solution that
-        the linear response leads to; ~0.03 s on the 4-DOF model."""
+        the linear response leads to (~0.03 s on the 4-DOF model). With more than
+        HOMOTOPY_MANY_UNKNOWNS unknowns the arclength measures y in units of
+        HOMOTOPY_Y_SCALE ‖y₀‖₂ instead of the RMS of y₀ (whose path length grows as
+        √n_unknowns): bladed_disc_casing at 150 rad/s, H = 5, 31 steps instead of 246."""
         from .continuation import newton_homotopy
-        return newton_homotopy(self, float(lam))
+        if self.n_unknowns <= HOMOTOPY_MANY_UNKNOWNS:
+            return newton_homotopy(self, float(lam))
+        try:
+            return self.contact_homotopy(lam)
+        except ConvergenceError:   # a fold in s: the arclength-following Newton homotopy
+            y_scale = HOMOTOPY_Y_SCALE * float(np.linalg.norm(self.initial_guess(lam)))
+            return newton_homotopy(self, float(lam), y_scale=y_scale)
+
+    def contact_homotopy(self, lam, y0=None, *, max_steps: int = CONTACT_HOMOTOPY_MAX_STEPS,
+                         tol: float | None = None) -> np.ndarray:
+        """The nonlinear forces phased in from the linear response: the convex homotopy
+
+            H(y, s) = (1 − s) R_lin(y) + s R(y, λ) = Λ Y − F − s F_nl(Y)      (scaled)
+
+        from y₀ (default: the linear response, the s = 0 solution) to s = 1 in natural steps
+        of s (first 0.25, doubled after ≤ 3 Newton iterations, at most 0.5, halved when Newton
+        does not halve ‖H‖∞ every iteration or needs more than 8), each step's Newton from
+        the last solution, to CONTACT_HOMOTOPY_TOL on the way and to ``tol`` at s = 1; ∂H/∂y = (1 − s) Λ + s ∂R/∂y with Λ the (cached) linear operator.
+        Returns y with ‖R(y, λ)‖∞ ≤ ``tol`` (default the solver's); raises ConvergenceError
+        when the step falls below 1e-4 (a turning point of the path in s — the caller then
+        follows the Newton homotopy by arclength) or after ``max_steps`` steps. On
+        bladed_disc_casing at 150 rad/s, H = 5: 11 steps, 40 evaluations, the same solution as
+        the Newton homotopy (246 arclength steps with the RMS scale, 31 with the
+        HOMOTOPY_Y_SCALE scale). The steps taken (accepted or not) are left in
+        ``homotopy_steps``."""
+        lam = float(lam)
+        tol = self.tol if tol is None else float(tol)
+        where = f"{self.parameter.name} = {lam:.10g} (contact homotopy from the linear response)"
+        self._apply(lam)
+        d = self._linear(self._speed_of(lam))
+        c = self.length_scale / self.force_scale
+        L = d["L"] * c
+        F = d["F"] / self.force_scale
+        y = np.array(self.initial_guess(lam) if y0 is None else y0, float)
+        s, ds = 0.0, 0.25
+        for step in range(int(max_steps)):
+            self.homotopy_steps = step + 1
+            target = min(1.0, s + ds)
+            z, ok, prev = y.copy(), False, np.inf
+            for it in range(9):
+                R, J = self.residual_and_jacobian(z, lam)
+                Hs = (1.0 - target) * (L @ z - F) + target * R
+                r = float(np.abs(Hs).max())
+                if not np.isfinite(r) or r > 0.5 * prev:
+                    break
+                if r <= (tol if target >= 1.0 else max(tol, CONTACT_HOMOTOPY_TOL)):
+                    ok = True
+                    break
+                prev = r
+                dz, _ = newton_step((1.0 - target) * L + target * J, Hs)
+                z = z + dz
+            if ok:
+                y, s = z, target
+                if s >= 1.0:
+                    return y
+                ds = min(2.0 * ds if it <= 3 else ds, 0.5)
+            else:
+                ds *= 0.5
+                if ds < 1e-4:
+                    raise ConvergenceError(f"the contact homotopy stalled at s = {s:.4g} (step "
+                                           f"below 1e-4: a turning point in s)", where)
+        raise ConvergenceError(f"the contact homotopy did not reach s = 1 in {int(max_steps)} "
+                               f"steps (s = {s:.4g})", where)
 
     def solve(self, lam, y0=None, *, stability: bool = True, tol: float | None = None,
               max_iter: int | None = None, **hill_options) -> PeriodicSolution:
