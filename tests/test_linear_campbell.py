@@ -83,3 +83,26 @@ def test_critical_speeds_of_entering_modes(rotor):
         m = modal(rotor, x["speed_rad_s"], 8)
         f_line = x["speed_rad_s"] / (2 * np.pi)
         assert np.min(np.abs(m.frequency_hz - f_line)) <= 1e-6 * f_line, x
+
+
+def test_campbell_json_is_strict_when_modes_enter_and_leave(rotor, tmp_path, capsys):
+    """`windmill campbell --json` on this rotor: columns of modes absent at a speed are NaN in
+    the result; the JSON must carry them as null (strict JSON: Python's json writes NaN
+    tokens, which other parsers reject), and the present entries are the result's numbers."""
+    import json
+    from windmill_fe.cli import main
+    path = tmp_path / "gyroscopic_overhung.yaml"
+    path.write_text(ROTOR)
+    rc = main(["campbell", str(path), "--speeds", "0:1500:16", "--modes", "4", "--json",
+               "--quiet"])
+    assert rc in (None, 0)
+    out = capsys.readouterr().out
+
+    def refuse(token):
+        raise AssertionError(f"non-strict JSON token {token}")
+    doc = json.loads(out, parse_constant=refuse)
+    c = campbell(rotor, SPEEDS, n_modes=4)
+    got = np.array([[np.nan if m["frequency_hz"] is None else m["frequency_hz"] for m in row]
+                    for row in doc["modes"]], float)
+    assert got.shape == c.frequencies.shape and np.isnan(got).any()
+    np.testing.assert_allclose(got, c.frequencies, rtol=1e-12)  # same numbers, NaN where absent

@@ -29,6 +29,7 @@ import numpy as np
 from .cli_args import (MAX_SPEEDS, UsageError, check_output_dir, check_output_file, float_in,
                        int_in, speeds_arg)
 from .errors import ConvergenceError, ModelError
+from .io.atomic import save_figure
 from .progress import reported
 
 DEFAULT_MODEL = "rig_setup_A"
@@ -111,9 +112,21 @@ def _critical_rows(camp):
             for c in camp.critical_speeds]
 
 
+def _strict_json(value):
+    """``value`` with every non-finite float (a Campbell mode absent at a speed, an undefined
+    ratio) as None, so that ``--json`` output is strict JSON (null, never NaN / Infinity)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_strict_json(v) for v in value]
+    return value
+
+
 def _emit(args, payload, text_lines):
     if args.json:
-        json.dump(payload, sys.stdout, indent=1)
+        json.dump(_strict_json(payload), sys.stdout, indent=1, allow_nan=False)
         sys.stdout.write("\n")
     else:
         print("\n".join(text_lines))
@@ -166,7 +179,7 @@ def cmd_campbell(args):
         lines.append(f"  mode {c['mode'] + 1}  {c['engine_order']:g}x  {c['speed_rpm']:10.1f} rpm  "
                      f"({c['frequency_hz']:.4g} Hz, {c['whirl']})")
     if args.plot:
-        camp.plot().savefig(args.plot, dpi=120)
+        save_figure(camp.plot(), args.plot, dpi=120)
         lines.append(f"plot written to {args.plot}")
     _emit(args, payload, lines)
 
@@ -197,7 +210,7 @@ def cmd_response(args):
         k = int(np.argmax(amp))
         lines.append(f"  {name}: peak {amp[k]:.4g} m at {resp.speeds[k]:.4g} rad/s")
     if args.plot:
-        resp.plot().savefig(args.plot, dpi=120)
+        save_figure(resp.plot(), args.plot, dpi=120)
         lines.append(f"plot written to {args.plot}")
     _emit(args, payload, lines)
 

@@ -37,6 +37,7 @@ from .cli import _emit  # one output path (--json or text) for every sub-command
 from .cli_args import (MAX_SPEED, UsageError, check_hbm_size, check_output_file,
                        check_shooting_size, float_in, int_in, save_result, speed_arg)
 from .errors import ModelError
+from .io.atomic import save_figure
 
 __all__ = ["add_commands", "cmd_continue", "cmd_search", "main"]
 
@@ -254,7 +255,7 @@ def cmd_continue(args):
                          f"{_amp_text(d['amplitudes'])}, {st}, |R| = {d['residual_norm']:.1e}")
     if args.plot:
         out = args.plot_output or (br.output_names[0] if br.output_names else None)
-        br.plot(out).savefig(args.plot, dpi=120)
+        save_figure(br.plot(out), args.plot, dpi=120)
         lines.append(f"plot written to {args.plot}")
     if args.output:
         lines.append(f"branch saved to {args.output}")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .io.atomic import save_figure
 from .cli_args import (UsageError, check_output_file, check_same_model, float_in,
                        inconsistent_result, read_result)
 
@@ -94,7 +95,7 @@ def cmd_plot(args):
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
         raise PlotUsageError(f"{path}: {msg}") from None
     out = Path(args.out)
-    fig.savefig(out, dpi=args.dpi)
+    save_figure(fig, out, dpi=args.dpi)
     print(f"{kind if kind != 'auto' else fits[0] + ' (auto)'} plot of the "
           f"{type(result).__name__} {path} written to {out}")
 

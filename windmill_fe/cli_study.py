@@ -60,6 +60,5 @@ def add_commands(subparsers) -> None:
                     help="re-runs of a case whose worker died (default 2)")
     sp.add_argument("--force", action="store_true",
                     help="reuse a folder of a changed study file (changed cases run again)")
-    sp.add_argument("--quiet", action="store_true", help="no progress output")
     sp.add_argument("--json", action="store_true", help="machine-readable output")
     sp.set_defaults(func=cmd_study)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..io.atomic import save_figure
 from .plots_base import _axes
 
 __all__ = ["plot_study", "study_table"]
@@ -178,7 +179,7 @@ def cmd_plot_study(args) -> str:
     out = Path(args.out)
     if out.parent and not out.parent.exists():
         raise PlotUsageError(f"{out}: the folder {out.parent} does not exist")
-    fig.savefig(out, dpi=args.dpi)
+    save_figure(fig, out, dpi=args.dpi)
     msg = f"study plot of {path} written to {out}"
     print(msg)
     return msg
