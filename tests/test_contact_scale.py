@@ -127,7 +127,7 @@ def test_hill_and_reduced_monodromy_agree_on_smooth_contact():
     assert mono.stable == hill.stable
 
 
-def test_aft_jacobian_gemm_equals_the_fft_gather():
+def test_aft_jacobian_gemm_equals_the_fft_gather(monkeypatch):
     """The GEMM assembly of the AFT Jacobian equals the FFT + Toeplitz/Hankel gather of
     ``_harmonic_operator`` (the previous assembly, kept) including the velocity term
     ω T(J_v) ∇, on a harmonic set with gaps at ν = 2: 1e-13 relative (round-off of sums of
@@ -142,5 +142,8 @@ def test_aft_jacobian_gemm_equals_the_fft_gather():
     Tq, Tv = hb._harmonic_operator(Ju), hb._harmonic_operator(Jv)
     ref = (Tq + (w * hb._dfactor) * Tv[:, :, :, hb._dpartner]).transpose(2, 0, 3, 1)
     ref = ref.reshape(nb * nl, nb * nl)
+    import windmill_fe.solvers.hbm as hbm_module
+    monkeypatch.setattr(hbm_module, "GEMM_MIN_NL", 1)   # this model's 2 contact DOFs: the GEMM
     E = hb._aft_jacobian(Ju, Jv, w)
+    assert hb._W_q is not None                          # (the GEMM route was taken)
     assert np.abs(E - ref).max() < 1e-13 * np.abs(ref).max()

@@ -118,6 +118,11 @@ HOMOTOPY_Y_SCALE = 0.3
 CONTACT_HOMOTOPY_MAX_STEPS = 40
 CONTACT_HOMOTOPY_TOL = 1e-6     # ‖H‖∞ (scaled) accepted at the intermediate steps
 FIRST_START_ITERATIONS = 8
+#: the AFT Jacobian by one GEMM (HarmonicBalance._aft_jacobian) from this many contact DOFs on,
+#: while its operator W holds at most this many values (32 MB); the FFT + gather otherwise
+GEMM_MIN_NL = 8
+GEMM_MAX_W_VALUES = 4_000_000
+
 class HarmonicBalance:
     """HBM–AFT formulation of a :class:`~windmill_fe.problem.NonlinearProblem` (implements
     :class:`~windmill_fe.solvers.base.PeriodicFormulation`).
@@ -575,8 +580,20 @@ class HarmonicBalance:
         (W_v alike with Γ'⁻¹), then one transpose to (block, DOF) order. The same numbers as the
         FFT + gather of :meth:`_harmonic_operator` to round-off (tests/test_hbm.py), 7× faster
         on bladed_disc_casing (66 contact DOFs, H = 5: 14 ms against 102 ms under load): the
-        gather's strided fancy indexing is memory-bound, the GEMM is not."""
+        gather's strided fancy indexing is memory-bound, the GEMM is not.
+
+        The GEMM costs n_b² N n_nl² flops and holds W (n_b² N values); the FFT + gather
+        n_nl² (N log N + n_b²). So the GEMM is taken only for many contact DOFs
+        (n_nl ≥ :data:`GEMM_MIN_NL`) with W below :data:`GEMM_MAX_W_VALUES` (32 MB): with few
+        contact DOFs, or many harmonics (case D with 400 half orders: W would be 19.6 GiB), the
+        FFT + gather is both cheaper and bounded in memory."""
         nl, nb, N = self.n_nl, self.n_blocks, self.n_time
+        if nl < GEMM_MIN_NL or nb * nb * N > GEMM_MAX_W_VALUES:
+            E = self._harmonic_operator(Ju)
+            if np.any(Jv):
+                Tv = self._harmonic_operator(Jv)
+                E = E + (w * self._dfactor) * Tv[:, :, :, self._dpartner]
+            return E.transpose(2, 0, 3, 1).reshape(nb * nl, nb * nl)
         if self._W_q is None:
             self._W_q = np.einsum("at,tb->abt", self._Gf, self._Gi).reshape(nb * nb, N)
             self._W_v = np.einsum("at,tb->abt", self._Gf, self._Gd).reshape(nb * nb, N)
