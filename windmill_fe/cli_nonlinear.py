@@ -146,7 +146,7 @@ def _amp_text(amps):
 # ----------------------------------------------------------------------------- commands
 
 def cmd_continue(args):
-    from .solvers.continuation import continue_branch
+    from .solvers.coverage import cover_range
     model, problem = _problem(args)
     par = _parameter(args, problem)
     fixed_speed = None if par.kind == "speed" else problem.speed_law.omega(np.array([0.0]))[0]
@@ -159,8 +159,8 @@ def cmd_continue(args):
         kw["ds"] = float(args.ds)
     if args.ds_max:
         kw["ds_max"] = float(args.ds_max)
-    br = continue_branch(form, lam0, lam1, stability=not args.no_stability,
-                         progress=None if not args.json else False, **kw)
+    br = cover_range(form, lam0, lam1, stability=not args.no_stability,
+                     progress=None if not args.json else False, **kw)
     if args.output:
         br.save(args.output)
     payload = {"model": model.name, "coordinates": _coordinates(form), **br.to_dict()}

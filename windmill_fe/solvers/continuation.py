@@ -303,6 +303,13 @@ class Branch(Result):
     the partial branch); ``stop_reason`` repeats the last four. ``message`` names where and why
     it stopped. Files written before ``status`` had these values load as 'complete' (their
     old status becomes ``stop_reason``).
+    Arcs (:func:`windmill_fe.solvers.coverage.cover_range`: a range covered by several
+    continuation arcs where the solution set is not one connected curve): ``arc`` the arc
+    index of each point (all 0 for one arc; arcs are consecutive runs of points, drawn as
+    separate lines), ``arcs`` one report per arc {start, status, stop_reason, message},
+    ``gaps`` the [a, b] intervals of λ no arc reached — then ``status`` is 'gap' (incomplete:
+    the CLI exits 3) and ``stop_reason`` 'gap'; covered by several arcs, 'complete' with
+    ``stop_reason`` 'covered'. Events carry the ``arc`` they were found on.
     ``gap``: the contact clearance if the problem has one (for plots). ``minor_events``: sign
     changes of dλ/ds where λ does not turn back by ``fold_tol`` (ripples of the discretized
     problem, e.g. the AFT of a kinked contact law) and the stability changes at them, kept
@@ -332,16 +339,19 @@ class Branch(Result):
     n_evaluations: int = 0
     minor_events: list = field(default_factory=list)
     stop_reason: str = ""
+    arc: np.ndarray | None = None
+    arcs: list = field(default_factory=list)
+    gaps: list = field(default_factory=list)
 
     #: every value of ``status``; the CLI exits 3 on the INCOMPLETE ones, 130 on 'interrupted'
-    STATUSES: ClassVar = ("complete", "ds_min", "max_points", "interrupted", "failed")
-    INCOMPLETE: ClassVar = ("ds_min", "max_points", "failed")
+    STATUSES: ClassVar = ("complete", "ds_min", "max_points", "interrupted", "failed", "gap")
+    INCOMPLETE: ClassVar = ("ds_min", "max_points", "failed", "gap")
     #: ``stop_reason`` values of a complete branch (also the ``status`` of older files)
-    COMPLETE_REASONS: ClassVar = ("completed", "bounds", "closed_loop", "stopped")
+    COMPLETE_REASONS: ClassVar = ("completed", "bounds", "closed_loop", "stopped", "covered")
 
     _arrays: ClassVar = ("parameters", "speeds", "states", "amplitudes", "stable",
                          "spectral_radius", "residual_norms", "iterations", "arclength",
-                         "dlam_ds")
+                         "dlam_ds", "arc")
 
     def __post_init__(self):
         status = str(self.status or "complete")
@@ -354,6 +364,39 @@ class Branch(Result):
         self.status = status
         self.stop_reason = str(self.stop_reason or (
             "completed" if status == "complete" else status))
+        n = len(self.parameters)
+        self.arc = (np.zeros(n, int) if self.arc is None or (np.size(self.arc) == 0 and n)
+                    else np.asarray(self.arc, int).reshape(-1))
+        if self.arc.shape != (n,):
+            raise ValueError(f"Branch.arc must hold one arc index per point ({n}), got "
+                             f"{self.arc.shape}")
+        self.arcs = [dict(a) for a in (self.arcs or [])]
+        self.gaps = [[float(a), float(b)] for a, b in (self.gaps or [])]
+
+    def arc_slices(self) -> list[slice]:
+        """The points of each arc (consecutive in path order), one slice per arc."""
+        if not self.n_points:
+            return []
+        cut = np.flatnonzero(np.diff(self.arc) != 0) + 1
+        edges = [0, *cut.tolist(), self.n_points]
+        return [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
+
+    def arc_summary(self) -> list[dict]:
+        """[{from, to, n_points, status, stop_reason, message}] per arc: λ at the arc's first
+        and last points (the ``arcs`` reports of :func:`~.coverage.cover_range`, else this
+        branch's own status for its one arc)."""
+        out = []
+        for k, sl in enumerate(self.arc_slices()):
+            d = {"from": float(self.parameters[sl.start]),
+                 "to": float(self.parameters[sl.stop - 1]),
+                 "n_points": int(sl.stop - sl.start)}
+            info = self.arcs[k] if k < len(self.arcs) else {
+                "status": self.status, "stop_reason": self.stop_reason,
+                "message": self.message}
+            d.update({key: info[key] for key in ("status", "stop_reason", "message", "start")
+                      if key in info})
+            out.append(d)
+        return out
 
     @property
     def complete(self) -> bool:
@@ -394,6 +437,7 @@ class Branch(Result):
                 "residual_norm": float(self.residual_norms[i]),
                 "spectral_radius": _num(self.spectral_radius[i]),
                 "iterations": int(self.iterations[i]),
+                "arc": int(self.arc[i]),
             })
         evs = []
         for e in self.events:
@@ -401,7 +445,7 @@ class Branch(Result):
                  "index": int(e.get("index", -1))}
             if e.get("detail"):
                 d["detail"] = e["detail"]
-            for key in ("located", "grazing", "bifurcation"):
+            for key in ("located", "grazing", "bifurcation", "arc"):
                 if key in e:
                     d[key] = e[key]
             if e.get("amplitudes"):
@@ -410,6 +454,7 @@ class Branch(Result):
         return {"parameter_name": self.parameter_name, "method": self.method, "nu": self.nu,
                 "status": self.status, "message": self.message,
                 "stop_reason": self.stop_reason, "gap": self.gap,
+                "arcs": self.arc_summary(), "gaps": [list(g) for g in self.gaps],
                 "points": pts, "events": evs}
 
     def to_json(self, **kw) -> str:

@@ -41,8 +41,8 @@ def envelope(source, outputs=None, *, ax=None, gap=None, labels=None, problem=No
              title: str | None = None, **kw):
     """Response envelope against speed (seed Figs 4.5–4.10, 4.21, 4.41).
 
-    ``source``: a Branch (max radial amplitude per point against λ; stable '+', unstable 'o'
-    hollow, folds black diamonds, branch points squares), a TimeHistory sweep (max radial
+    ``source``: a Branch (max radial amplitude per point against λ, each arc its own line;
+    stable '+', unstable 'o' hollow, folds black diamonds, branch points squares), a TimeHistory sweep (max radial
     amplitude per revolution against the revolution's mean speed), an UnbalanceResponse
     (orbit semi-major axis, dashed: the linear reference), or a sequence of these (e.g. run-up
     and run-down; line styles cycle, ``labels`` name them). ``outputs``: names (default all).
@@ -80,8 +80,10 @@ def envelope(source, outputs=None, *, ax=None, gap=None, labels=None, problem=No
                                      f"{', '.join(src.output_names)}")
                 c = body_color(name, i)
                 a = src.amplitude(name) * fl
-                ax.plot(x, a, ls, color=c, lw=0.8, zorder=1,
-                        label=lab(name) if not (markers and src.stability_known) else None)
+                for k, sl in enumerate(src.arc_slices()):   # each arc its own line
+                    ax.plot(x[sl], a[sl], ls, color=c, lw=0.8, zorder=1,
+                            label=lab(name) if k == 0 and not (
+                                markers and src.stability_known) else None)
                 if markers and src.stability_known:
                     st = np.asarray(src.stable, bool)
                     ax.plot(x[st], a[st], "+", color=c, ms=6, ls="none", zorder=2,

@@ -1,0 +1,195 @@
+"""Cover a requested parameter range with continuation arcs (issue 14, item 7).
+
+A single pseudo-arclength arc (:func:`~.continuation.continue_branch`) from λ0 need not reach
+λ1: the periodic-solution set of a kinked contact law can turn back for good (a kink-fold),
+or consist of pieces that one arc does not connect (rig set-up D: the arc from 12 Hz turns at
+a sharp corner at 18.10 Hz and runs back to 12 Hz, the one from 30 Hz grazes at 18.62 Hz and
+returns to 30 Hz; solutions exist in between). :func:`cover_range` traces
+
+1. the arc from λ0 towards λ1;
+2. if the arcs do not cover [λ0, λ1]: an arc from λ1 traced backward towards λ0 (started like
+   the first, :func:`~.continuation.solve_point`: the linear response, else the Newton
+   homotopy from it);
+3. for every interval still uncovered (a gap): a multi-start search at the gap's midpoint
+   (:func:`~.search.multi_start`); each distinct solution found seeds an arc traced both
+   ways from there (the two halves joined into one arc), until the gaps close or
+   ``max_arcs`` arcs have been traced.
+
+The λ-range of an arc (a connected curve) is covered by it. The result is one
+:class:`~.continuation.Branch` holding every arc (``Branch.arc`` per point, ``Branch.arcs``
+per arc, ``Branch.gaps``): status 'complete' (stop_reason 'covered' for several arcs) when
+the arcs together cover [λ0, λ1], 'gap' when an interval remains uncovered (named in
+``message``; an incomplete status: the CLI exits 3), 'interrupted' on Ctrl-C (the arcs so
+far). A single arc that reaches λ1 is returned exactly as ``continue_branch`` gives it.
+"""
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+
+from ..errors import ConvergenceError
+from .continuation import Branch, ContinuationWarning, continue_branch
+
+__all__ = ["cover_range", "uncovered", "merge_arcs"]
+
+#: relative (to |λ1 − λ0|) slack below which two arcs' λ-ranges count as touching: the arcs
+#: land exactly on the bounds (Newton at fixed λ), so only round-off separates touching ends
+COVER_RTOL = 1e-9
+
+
+def uncovered(intervals, lo: float, hi: float, slack: float = 0.0) -> list[list[float]]:
+    """The parts of [lo, hi] outside the union of ``intervals`` [(a, b), ...] (either order),
+    ignoring pieces not longer than ``slack``: [[a, b], ...] in increasing order."""
+    spans = sorted((min(a, b), max(a, b)) for a, b in intervals)
+    gaps, x = [], float(lo)
+    for a, b in spans:
+        if a > x + slack and x < hi:
+            gaps.append([x, min(a, hi)])
+        x = max(x, b)
+    if x < hi - slack:
+        gaps.append([x, float(hi)])
+    return [g for g in gaps if g[1] - g[0] > slack]
+
+
+def merge_arcs(arcs: list[Branch], reports: list[dict], lam0: float, lam1: float,
+               elapsed: float) -> Branch:
+    """One Branch of the arcs, in the order given (``arc`` = the arc's index), with their
+    events (index shifted, tagged with ``arc``), the gaps of [λ0, λ1] they leave, and the
+    coverage status."""
+    lo, hi = min(lam0, lam1), max(lam0, lam1)
+    slack = COVER_RTOL * (hi - lo)
+    arcs = [a for a in arcs if a.n_points]
+    gaps = uncovered([(a.parameters.min(), a.parameters.max()) for a in arcs], lo, hi, slack)
+    first = arcs[0]
+    cat = {name: np.concatenate([getattr(a, name) for a in arcs])
+           for name in Branch._arrays if name != "arc"}
+    cat["arc"] = np.concatenate([np.full(a.n_points, k, int) for k, a in enumerate(arcs)])
+    events, minor, offset = [], [], 0
+    for k, a in enumerate(arcs):
+        for src, dst in ((a.events, events), (a.minor_events, minor)):
+            for e in src:
+                e = dict(e, arc=k)
+                if "index" in e:
+                    e["index"] = int(e["index"]) + offset
+                dst.append(e)
+        offset += a.n_points
+    pname = first.parameter_name
+    if any(r["status"] == "interrupted" for r in reports):
+        status, stop_reason = "interrupted", "interrupted"
+    elif gaps:
+        status, stop_reason = "gap", "gap"
+    else:
+        status, stop_reason = "complete", "covered" if len(arcs) > 1 else first.stop_reason
+    parts = [f"arc {k} from {pname} = {a.parameters[0]:.8g} to {a.parameters[-1]:.8g} "
+             f"({a.n_points} points, {r['stop_reason']}: {r['message']})"
+             for k, (a, r) in enumerate(zip(arcs, reports))]
+    if status == "gap":
+        head = ("the arcs leave " + ", ".join(f"{pname} in ({a:.8g}, {b:.8g})" for a, b in gaps)
+                + " uncovered")
+    elif status == "interrupted":
+        head = "interrupted before the range was covered"
+    else:
+        head = f"{len(arcs)} arcs cover {pname} in [{lo:.8g}, {hi:.8g}]"
+    return Branch(
+        parameter_name=pname, output_names=list(first.output_names),
+        stability_known=all(a.stability_known for a in arcs), events=events,
+        method=first.method, nu=first.nu, gap=first.gap, status=status,
+        message=head + ": " + "; ".join(parts), elapsed=elapsed,
+        n_evaluations=sum(a.n_evaluations for a in arcs), minor_events=minor,
+        stop_reason=stop_reason, arcs=reports, gaps=gaps, **cat)
+
+
+def _report(branch: Branch, start: str) -> dict:
+    return {"start": start, "status": branch.status, "stop_reason": branch.stop_reason,
+            "message": branch.message}
+
+
+def _two_way(formulation, lam_mid, y0, a, b, lo, hi, kw):
+    """The arc through the solution y0 at lam_mid, traced towards a and towards b within
+    [lo, hi], joined into one path (the a-half reversed)."""
+    back = continue_branch(formulation, lam_mid, a, y0, lam_bounds=(lo, hi), **kw)
+    if back.status == "interrupted":
+        return back
+    ahead = continue_branch(formulation, lam_mid, b, y0, lam_bounds=(lo, hi), **kw)
+    rev = slice(None, None, -1)
+    cat = {name: np.concatenate([getattr(back, name)[rev][:-1], getattr(ahead, name)])
+           for name in Branch._arrays if name not in ("arc", "arclength")}
+    s_back = back.arclength[-1] - back.arclength[rev]
+    cat["arclength"] = np.concatenate([s_back[:-1], s_back[-1] + ahead.arclength])
+    cat["dlam_ds"] = np.concatenate([-back.dlam_ds[rev][:-1], ahead.dlam_ds])
+    nb = back.n_points - 1
+    events = [dict(e, index=nb - int(e.get("index", 0)) + 1) for e in back.events] + [
+        dict(e, index=int(e.get("index", 0)) + nb) for e in ahead.events]
+    minor = [dict(e, index=nb - int(e.get("index", 0)) + 1) for e in back.minor_events] + [
+        dict(e, index=int(e.get("index", 0)) + nb) for e in ahead.minor_events]
+    worst = next((br for br in (ahead, back) if br.status != "complete"), ahead)
+    return Branch(parameter_name=ahead.parameter_name, output_names=ahead.output_names,
+                  stability_known=back.stability_known and ahead.stability_known,
+                  events=events, method=ahead.method, nu=ahead.nu, gap=ahead.gap,
+                  status=worst.status, stop_reason=worst.stop_reason,
+                  message=f"towards {a:.8g}: {back.message}; towards {b:.8g}: "
+                          f"{ahead.message}",
+                  elapsed=back.elapsed + ahead.elapsed,
+                  n_evaluations=back.n_evaluations + ahead.n_evaluations,
+                  minor_events=minor, **cat)
+
+
+def cover_range(formulation, lam0: float, lam1: float, y0=None, *, max_arcs: int = 6,
+                search_starts: int = 12, search_seed: int = 0, **kw) -> Branch:
+    """Continuation arcs that together cover [λ0, λ1] (module doc). ``y0`` starts the first
+    arc; ``kw`` go to every :func:`~.continuation.continue_branch` (ds, ds_max, max_points,
+    stability, progress, tol, …; not ``lam_bounds``); ``max_arcs`` bounds the number of
+    arcs, ``search_starts`` / ``search_seed`` the random starts of the multi-start search
+    in a gap. Returns a :class:`~.continuation.Branch` with status 'complete', 'gap' or
+    'interrupted' (or the first arc's own incomplete status when nothing else could be
+    traced)."""
+    from .search import multi_start
+    t0 = time.perf_counter()
+    lam0, lam1 = float(lam0), float(lam1)
+    lo, hi = min(lam0, lam1), max(lam0, lam1)
+    kw.pop("lam_bounds", None)
+    first = continue_branch(formulation, lam0, lam1, y0, **kw)
+    if first.status == "interrupted" or (first.status == "complete"
+                                         and first.stop_reason == "completed"):
+        return first
+    arcs, reports = [first], [_report(first, f"{lam0:.8g}")]
+    slack = COVER_RTOL * (hi - lo)
+
+    def gaps():
+        return uncovered([(a.parameters.min(), a.parameters.max()) for a in arcs if a.n_points],
+                         lo, hi, slack)
+
+    if gaps() and len(arcs) < max_arcs:
+        try:
+            end = continue_branch(formulation, lam1, lam0, **kw)
+        except ConvergenceError as exc:   # no start at λ1: the gap search may still find one
+            warnings.warn(f"no arc from {lam1:.8g}: {exc}", ContinuationWarning, stacklevel=2)
+        else:
+            arcs.append(end)
+            reports.append(_report(end, f"{lam1:.8g}"))
+    tried = []
+    while len(arcs) < max_arcs and reports[-1]["status"] != "interrupted":
+        todo = [g for g in gaps() if not any(g[0] <= m <= g[1] for m in tried)]
+        if not todo:
+            break
+        a, b = todo[0]
+        mid = 0.5 * (a + b)
+        tried.append(mid)
+        sols = multi_start(formulation, mid, search_starts, seed=search_seed,
+                           stability=False)
+        if sols.status == "interrupted":
+            reports[-1] = dict(reports[-1], status="interrupted")
+            break
+        for y in sols.states:
+            if len(arcs) >= max_arcs:
+                break
+            arc = _two_way(formulation, mid, y, a, b, lo, hi, kw)
+            arcs.append(arc)
+            reports.append(_report(arc, f"{mid:.8g} (multi-start in the gap)"))
+            if arc.status == "interrupted" or not any(g[0] <= mid <= g[1] for g in gaps()):
+                break
+    if len(arcs) == 1 and first.status != "complete":
+        return first   # nothing else traced: the first arc's own (incomplete) status
+    return merge_arcs(arcs, reports, lam0, lam1, time.perf_counter() - t0)
