@@ -382,8 +382,9 @@ class Branch(Result):
         return [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
 
     def arc_summary(self) -> list[dict]:
-        """[{from, to, n_points, status, stop_reason, message}] per arc: λ at the arc's first
-        and last points (the ``arcs`` reports of :func:`~.coverage.cover_range`, else this
+        """[{from, to, n_points, status, stop_reason, message, start, range}] per arc: λ at
+        the arc's first and last points, the λ-interval it covers (``range``, with its folds),
+        where it was started (the ``arcs`` reports of :func:`~.coverage.cover_range`, else this
         branch's own status for its one arc)."""
         out = []
         for k, sl in enumerate(self.arc_slices()):
@@ -393,8 +394,8 @@ class Branch(Result):
             info = self.arcs[k] if k < len(self.arcs) else {
                 "status": self.status, "stop_reason": self.stop_reason,
                 "message": self.message}
-            d.update({key: info[key] for key in ("status", "stop_reason", "message", "start")
-                      if key in info})
+            d.update({key: info[key] for key in ("status", "stop_reason", "message", "start",
+                                                  "range") if key in info})
             out.append(d)
         return out
 

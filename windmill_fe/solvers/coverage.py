@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import ConvergenceError
 from .continuation import Branch, ContinuationWarning, continue_branch
 
-__all__ = ["cover_range", "uncovered", "merge_arcs"]
+__all__ = ["cover_range", "uncovered", "merge_arcs", "arc_span"]
 
 #: relative (to |λ1 − λ0|) slack below which two arcs' λ-ranges count as touching: the arcs
 #: land exactly on the bounds (Newton at fixed λ), so only round-off separates touching ends
@@ -53,6 +53,14 @@ def uncovered(intervals, lo: float, hi: float, slack: float = 0.0) -> list[list[
     return [g for g in gaps if g[1] - g[0] > slack]
 
 
+def arc_span(branch: Branch) -> tuple[float, float]:
+    """The λ-interval one arc covers: its points' and its located folds' λ (a turning point
+    lies between two accepted points, beyond both)."""
+    lam = [float(v) for v in branch.parameters] + [float(e["parameter"]) for e in branch.events
+                                                   if e["kind"] == "fold"]
+    return min(lam), max(lam)
+
+
 def merge_arcs(arcs: list[Branch], reports: list[dict], lam0: float, lam1: float,
                elapsed: float) -> Branch:
     """One Branch of the arcs, in the order given (``arc`` = the arc's index), with their
@@ -61,7 +69,8 @@ def merge_arcs(arcs: list[Branch], reports: list[dict], lam0: float, lam1: float
     lo, hi = min(lam0, lam1), max(lam0, lam1)
     slack = COVER_RTOL * (hi - lo)
     arcs = [a for a in arcs if a.n_points]
-    gaps = uncovered([(a.parameters.min(), a.parameters.max()) for a in arcs], lo, hi, slack)
+    spans = [arc_span(a) for a in arcs]
+    gaps = uncovered(spans, lo, hi, slack)
     first = arcs[0]
     cat = {name: np.concatenate([getattr(a, name) for a in arcs])
            for name in Branch._arrays if name != "arc"}
@@ -82,9 +91,10 @@ def merge_arcs(arcs: list[Branch], reports: list[dict], lam0: float, lam1: float
         status, stop_reason = "gap", "gap"
     else:
         status, stop_reason = "complete", "covered" if len(arcs) > 1 else first.stop_reason
-    parts = [f"arc {k} from {pname} = {a.parameters[0]:.8g} to {a.parameters[-1]:.8g} "
-             f"({a.n_points} points, {r['stop_reason']}: {r['message']})"
-             for k, (a, r) in enumerate(zip(arcs, reports))]
+    parts = [f"arc {k} over {pname} in [{sp[0]:.8g}, {sp[1]:.8g}] ({a.n_points} points, "
+             f"started at {r['start']}, {r['stop_reason']}: {r['message']})"
+             for k, (a, r, sp) in enumerate(zip(arcs, reports, spans))]
+    reports = [dict(r, range=list(sp)) for r, sp in zip(reports, spans)]
     if status == "gap":
         head = ("the arcs leave " + ", ".join(f"{pname} in ({a:.8g}, {b:.8g})" for a, b in gaps)
                 + " uncovered")
@@ -110,8 +120,8 @@ def _two_way(formulation, lam_mid, y0, a, b, lo, hi, kw):
     """The arc through the solution y0 at lam_mid, traced towards a and towards b within
     [lo, hi], joined into one path (the a-half reversed)."""
     back = continue_branch(formulation, lam_mid, a, y0, lam_bounds=(lo, hi), **kw)
-    if back.status == "interrupted":
-        return back
+    if back.status == "interrupted" or back.stop_reason == "closed_loop":
+        return back   # (an isola: the loop from lam_mid is the whole arc)
     ahead = continue_branch(formulation, lam_mid, b, y0, lam_bounds=(lo, hi), **kw)
     rev = slice(None, None, -1)
     cat = {name: np.concatenate([getattr(back, name)[rev][:-1], getattr(ahead, name)])
@@ -158,8 +168,7 @@ def cover_range(formulation, lam0: float, lam1: float, y0=None, *, max_arcs: int
     slack = COVER_RTOL * (hi - lo)
 
     def gaps():
-        return uncovered([(a.parameters.min(), a.parameters.max()) for a in arcs if a.n_points],
-                         lo, hi, slack)
+        return uncovered([arc_span(a) for a in arcs if a.n_points], lo, hi, slack)
 
     if gaps() and len(arcs) < max_arcs:
         try:
