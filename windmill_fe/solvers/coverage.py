@@ -12,8 +12,8 @@ returns to 30 Hz; solutions exist in between). :func:`cover_range` traces
    homotopy from it);
 3. for every interval still uncovered (a gap): a multi-start search at the gap's midpoint
    (:func:`~.search.multi_start`); each distinct solution found seeds an arc traced both
-   ways from there (the two halves joined into one arc), until the gaps close or
-   ``max_arcs`` arcs have been traced.
+   ways from there (the two halves joined into one arc, each followed until it is a gap
+   width beyond the gap or after GAP_ARC_MAX_TURNS folds), until the gaps close or ``max_arcs`` arcs have been traced.
 
 The λ-range of an arc (a connected curve) is covered by it. The result is one
 :class:`~.continuation.Branch` holding every arc (``Branch.arc`` per point, ``Branch.arcs``
@@ -37,6 +37,12 @@ __all__ = ["cover_range", "uncovered", "merge_arcs", "arc_span"]
 #: relative (to |λ1 − λ0|) slack below which two arcs' λ-ranges count as touching: the arcs
 #: land exactly on the bounds (Newton at fixed λ), so only round-off separates touching ends
 COVER_RTOL = 1e-9
+
+
+#: a half of a gap arc stops after this many turns of λ (folds) near the gap: on a kinked
+#: law an arc can wind back and forth through kink-folds over ground already covered
+#: (rig set-up D at 17.7–18.1 Hz) — that fills no gap
+GAP_ARC_MAX_TURNS = 6
 
 
 def uncovered(intervals, lo: float, hi: float, slack: float = 0.0) -> list[list[float]]:
@@ -116,13 +122,38 @@ def _report(branch: Branch, start: str) -> dict:
             "message": branch.message}
 
 
-def _two_way(formulation, lam_mid, y0, a, b, lo, hi, kw):
-    """The arc through the solution y0 at lam_mid, traced towards a and towards b within
-    [lo, hi], joined into one path (the a-half reversed)."""
-    back = continue_branch(formulation, lam_mid, a, y0, lam_bounds=(lo, hi), **kw)
+def _two_way(formulation, lam_mid, y0, lo, hi, gap, margin, kw):
+    """The arc through the solution y0 at lam_mid, traced towards lo and towards hi within
+    [lo, hi], joined into one path (the lo-half reversed). (Aimed at the range's ends, not
+    the gap's: the default steps and fold tolerance scale with the distance to the target.)
+    Each half stops once it is ``margin`` beyond the gap (a stop rule, stop_reason
+    'stopped'): the arc is there to fill the gap, and beyond it, on a kinked law, it may
+    wind through many kink-folds of ground already covered."""
+    a, b = lo, hi
+    user_stop = kw.pop("stop", None)
+    step_tol = 1e-6 * (hi - lo)
+
+    def stopper():
+        # (a fresh rule per half: it counts the half's turns of λ)
+        state = {"last": lam_mid, "dir": 0, "turns": 0}
+
+        def stop(point):
+            lam = point["parameter"]
+            d = lam - state["last"]
+            if abs(d) > step_tol:
+                sign = 1 if d > 0 else -1
+                state["turns"] += state["dir"] != 0 and sign != state["dir"]
+                state["dir"], state["last"] = sign, lam
+            return (lam < gap[0] - margin or lam > gap[1] + margin
+                    or state["turns"] >= GAP_ARC_MAX_TURNS
+                    or (user_stop is not None and user_stop(point)))
+        return stop
+    back = continue_branch(formulation, lam_mid, a, y0, lam_bounds=(lo, hi),
+                           **dict(kw, stop=stopper()))
     if back.status == "interrupted" or back.stop_reason == "closed_loop":
         return back   # (an isola: the loop from lam_mid is the whole arc)
-    ahead = continue_branch(formulation, lam_mid, b, y0, lam_bounds=(lo, hi), **kw)
+    ahead = continue_branch(formulation, lam_mid, b, y0, lam_bounds=(lo, hi),
+                            **dict(kw, stop=stopper()))
     rev = slice(None, None, -1)
     cat = {name: np.concatenate([getattr(back, name)[rev][:-1], getattr(ahead, name)])
            for name in Branch._arrays if name not in ("arc", "arclength")}
@@ -147,12 +178,14 @@ def _two_way(formulation, lam_mid, y0, a, b, lo, hi, kw):
 
 
 def cover_range(formulation, lam0: float, lam1: float, y0=None, *, max_arcs: int = 6,
-                search_starts: int = 12, search_seed: int = 0, **kw) -> Branch:
+                search_starts: int = 12, search_seed: int = 0, gap_margin: float = 1.0,
+                **kw) -> Branch:
     """Continuation arcs that together cover [λ0, λ1] (module doc). ``y0`` starts the first
     arc; ``kw`` go to every :func:`~.continuation.continue_branch` (ds, ds_max, max_points,
     stability, progress, tol, …; not ``lam_bounds``); ``max_arcs`` bounds the number of
     arcs, ``search_starts`` / ``search_seed`` the random starts of the multi-start search
-    in a gap. Returns a :class:`~.continuation.Branch` with status 'complete', 'gap' or
+    in a gap; an arc seeded in a gap of width w is followed until it is
+    ``gap_margin`` · w (at least 1e-3 |λ1 − λ0|) beyond the gap on either side. Returns a :class:`~.continuation.Branch` with status 'complete', 'gap' or
     'interrupted' (or the first arc's own incomplete status when nothing else could be
     traced)."""
     from .search import multi_start
@@ -194,7 +227,8 @@ def cover_range(formulation, lam0: float, lam1: float, y0=None, *, max_arcs: int
         for y in sols.states:
             if len(arcs) >= max_arcs:
                 break
-            arc = _two_way(formulation, mid, y, a, b, lo, hi, kw)
+            arc = _two_way(formulation, mid, y, lo, hi, (a, b),
+                           max(gap_margin * (b - a), 1e-3 * (hi - lo)), dict(kw))
             arcs.append(arc)
             reports.append(_report(arc, f"{mid:.8g} (multi-start in the gap)"))
             if arc.status == "interrupted" or not any(g[0] <= mid <= g[1] for g in gaps()):
