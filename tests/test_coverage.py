@@ -165,3 +165,13 @@ def test_rig_setup_d_12_to_30_hz_is_covered():
     for i in range(0, br.n_points, 7):
         r = np.linalg.norm(hb.residual(br.states[i], br.parameters[i]))
         assert r <= tol
+
+
+def test_an_arc_that_stops_short_for_its_own_reason_keeps_its_status():
+    """max_points (the user's limit) is not overridden by more arcs: the partial arc, its
+    status, its points (the CLI then exits 3 on 'max_points')."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        br = cover_range(pieces(0.5), 0.0, 2.0, progress=False, stability=False,
+                         max_points=3)
+    assert br.status == "max_points" and br.n_points == 3 and len(br.arc_slices()) == 1

@@ -6,7 +6,9 @@ or consist of pieces that one arc does not connect (rig set-up D: the arc from 1
 a sharp corner at 18.10 Hz and runs back to 12 Hz, the one from 30 Hz grazes at 18.62 Hz and
 returns to 30 Hz; solutions exist in between). :func:`cover_range` traces
 
-1. the arc from λ0 towards λ1;
+1. the arc from λ0 towards λ1 — returned as it is unless it turned back for good (left
+   through the start bound, or closed as an isola) before λ1: an arc that stopped short for
+   its own reason (ds_min, max_points, a failure, an interrupt) keeps its status;
 2. if the arcs do not cover [λ0, λ1]: an arc from λ1 traced backward towards λ0 (started like
    the first, :func:`~.continuation.solve_point`: the linear response, else the Newton
    homotopy from it);
@@ -185,17 +187,19 @@ def cover_range(formulation, lam0: float, lam1: float, y0=None, *, max_arcs: int
     stability, progress, tol, …; not ``lam_bounds``); ``max_arcs`` bounds the number of
     arcs, ``search_starts`` / ``search_seed`` the random starts of the multi-start search
     in a gap; an arc seeded in a gap of width w is followed until it is
-    ``gap_margin`` · w (at least 1e-3 |λ1 − λ0|) beyond the gap on either side. Returns a :class:`~.continuation.Branch` with status 'complete', 'gap' or
-    'interrupted' (or the first arc's own incomplete status when nothing else could be
-    traced)."""
+    ``gap_margin`` · w (at least 1e-3 |λ1 − λ0|) beyond the gap on either side. Returns
+    a :class:`~.continuation.Branch` with status 'complete', 'gap' or 'interrupted'; a
+    first arc that does not turn back (reaches λ1, or ends ds_min, max_points, failed,
+    interrupted, stopped) is returned unchanged."""
     from .search import multi_start
     t0 = time.perf_counter()
     lam0, lam1 = float(lam0), float(lam1)
     lo, hi = min(lam0, lam1), max(lam0, lam1)
     kw.pop("lam_bounds", None)
     first = continue_branch(formulation, lam0, lam1, y0, **kw)
-    if first.status == "interrupted" or (first.status == "complete"
-                                         and first.stop_reason == "completed"):
+    if first.status != "complete" or first.stop_reason not in ("bounds", "closed_loop"):
+        # reached λ1, or stopped short for a reason of its own (ds_min, max_points, a
+        # failure, an interrupt, the user's stop rule): that arc's result and status as is
         return first
     arcs, reports = [first], [_report(first, f"{lam0:.8g}")]
     slack = COVER_RTOL * (hi - lo)
@@ -233,6 +237,4 @@ def cover_range(formulation, lam0: float, lam1: float, y0=None, *, max_arcs: int
             reports.append(_report(arc, f"{mid:.8g} (multi-start in the gap)"))
             if arc.status == "interrupted" or not any(g[0] <= mid <= g[1] for g in gaps()):
                 break
-    if len(arcs) == 1 and first.status != "complete":
-        return first   # nothing else traced: the first arc's own (incomplete) status
     return merge_arcs(arcs, reports, lam0, lam1, time.perf_counter() - t0)
