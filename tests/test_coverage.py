@@ -139,8 +139,8 @@ def test_a_single_arc_that_reaches_the_end_is_continue_branchs_own():
     assert np.array_equal(a.parameters, b.parameters)
 
 
-@pytest.mark.slow
 def test_rig_setup_d_12_to_30_hz_is_covered():
+    # (5 s on a quiet machine, ~20 s on a loaded one: not marked slow)
     """rig_setup_D: the arc from 12 Hz turns back at 18.10 Hz and returns to 12 Hz; the arc
     from 30 Hz (out of contact) grazes at 18.62 Hz and returns to 30 Hz; the multi-start at
     the gap's midpoint (18.36 Hz) finds the unstable contact orbit that fills it. Together
