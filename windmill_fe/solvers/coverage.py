@@ -15,7 +15,8 @@ returns to 30 Hz; solutions exist in between). :func:`cover_range` traces
 3. for every interval still uncovered (a gap): a multi-start search at the gap's midpoint
    (:func:`~.search.multi_start`); each distinct solution found seeds an arc traced both
    ways from there (the two halves joined into one arc, each followed until it is a gap
-   width beyond the gap or after GAP_ARC_MAX_TURNS folds), until the gaps close or ``max_arcs`` arcs have been traced.
+   width beyond the gap or after GAP_ARC_MAX_TURNS folds), until the gaps close or
+   ``max_arcs`` arcs have been traced.
 
 The λ-range of an arc (a connected curve) is covered by it. The result is one
 :class:`~.continuation.Branch` holding every arc (``Branch.arc`` per point, ``Branch.arcs``

@@ -42,9 +42,10 @@ def envelope(source, outputs=None, *, ax=None, gap=None, labels=None, problem=No
     """Response envelope against speed (seed Figs 4.5–4.10, 4.21, 4.41).
 
     ``source``: a Branch (max radial amplitude per point against λ, each arc its own line;
-    stable '+', unstable 'o' hollow, folds black diamonds, branch points squares), a TimeHistory sweep (max radial
-    amplitude per revolution against the revolution's mean speed), an UnbalanceResponse
-    (orbit semi-major axis, dashed: the linear reference), or a sequence of these (e.g. run-up
+    stable '+', unstable 'o' hollow, folds black diamonds, branch points squares), a
+    TimeHistory sweep (max radial amplitude per revolution against the revolution's mean
+    speed), an UnbalanceResponse (orbit semi-major axis, dashed: the linear reference), or a
+    sequence of these (e.g. run-up
     and run-down; line styles cycle, ``labels`` name them). ``outputs``: names (default all).
     The gap is a dashed line at the clearance h (``gap``, else the Branch's, else from
     ``problem``); with ``problem`` a TimeHistory also shows its per-revolution maximum contact
