@@ -64,8 +64,10 @@ def _value_arg(text):
     return text
 
 
-#: statuses of a Branch that did not reach its end (exit code 3), and the interrupted one (130)
-INCOMPLETE_STATUSES = ("ds_min", "max_points", "failed")
+#: statuses of a Branch that did not reach its end or left part of the range uncovered
+#: (exit code 3; the same as Branch.INCOMPLETE, not imported here to keep start-up light);
+#: 'interrupted' is exit 130
+INCOMPLETE_STATUSES = ("ds_min", "max_points", "failed", "gap")
 
 
 def _problem(args):
@@ -213,7 +215,8 @@ def _amp_text(amps):
 # ----------------------------------------------------------------------------- commands
 
 def cmd_continue(args):
-    from .solvers.continuation import ContinuationWarning, continue_branch
+    from .solvers.continuation import ContinuationWarning
+    from .solvers.coverage import cover_range
     check_output_file(args.output, "-o/--output")
     check_output_file(args.plot, "--plot", image=True)
     model, problem = _problem(args)
@@ -231,7 +234,7 @@ def cmd_continue(args):
         kw["ds_max"] = float(args.ds_max)
     with warnings.catch_warnings():  # the CLI reports why a branch ended itself (below)
         warnings.simplefilter("ignore", ContinuationWarning)
-        br = continue_branch(form, lam0, lam1, stability=not args.no_stability, **kw)
+        br = cover_range(form, lam0, lam1, stability=not args.no_stability, **kw)
     status = getattr(br, "status", "complete") or "complete"
     if args.output:
         save_result(br, args.output, model)  # with the model's hash (animate/export check it)
