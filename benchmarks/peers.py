@@ -1,0 +1,402 @@
+"""Peer benchmarks side by side (not a test): each peer case run by ours and by the peer code
+IN THE SAME PROCESS, the same model checked identical first, then timed.
+
+    python benchmarks/peers.py                  # every case, ~3-5 min on 2 cores
+    python benchmarks/peers.py rotor pyharm     # only the cases whose name contains these
+    python benchmarks/peers.py --repeat 7
+
+Cases (issue 17, item 4; ``pip install -e '.[bench]'`` installs the peers):
+
+``rotor``   the 50-element rotor of benchmarks/linear.py (1.5 m × Ø50 mm, two discs, two
+            anisotropic cross-coupled damped bearings; ours 204 lateral DOFs, ROSS 306 DOFs)
+            and its ROSS 2.3.0 twin: one modal at 1000 rad/s (6 modes; ours default solver
+            and ``sparse=True``, ROSS ``run_modal`` default ARPACK) and a Campbell diagram of
+            20 speeds 0…1000 rad/s × 6 modes (ours with critical speeds refined, ROSS none).
+            Check: the 6 lowest damped frequencies at 1000 rad/s (ROSS ``sparse=False``, its
+            dense reference, for the modal; its Campbell for the Campbell) at every speed.
+            ROSS caches ``run_modal`` per rotor instance: every timed ROSS run gets a fresh
+            rotor, built outside the timed region. Targets: Campbell ≥ 50×, modal ≥ 5× ROSS.
+``pyharm``  the NLvib 2-DOF unilateral case (ground–m1–m2–ground, K = [[1, −1], [−1, 2]],
+            D = 0.03 K, 0.1 cos Ωt on DOF 2, spring k = 100 beyond the gap 1 on DOF 1, the
+            kinked law max(q − g, 0) in both codes), H = 21, N = 1024, Ω 0.8 → 0.5: ours
+            ``continue_branch`` (condensed HBM, default steps, no stability) against pyHarm
+            1.2.2 (PyPI ``pyharm-os``; ``frf`` study, its ``scipyroot`` solver, ds0 = ds_max =
+            0.05), model building included on both sides. Check: every accepted pyHarm point
+            re-solved by our Newton at its Ω from its own coefficients; the median and max
+            distance of the harmonic coefficients (both DOFs, units of the gap) printed.
+            Target ≥ 5×.
+``exudyn``  the 4-DOF rub (Table 4.1), 200 revolutions, generalized-α ρ∞ 0.8 at 64 steps/rev
+            and RK44 / rk4 at 128/rev, ours compiled vs Exudyn 1.13.6 (the runs of
+            benchmarks/time_marching.py, imported from there); check: final states.
+``hill``    the 4-DOF Table 4.1 branch (smooth_linear law) Ω 0.2 → 3, HBM H = 10, Hill at
+            every point: in-process work, and the same as a command (``windmill continue``
+            in a fresh process) with the process start-up alone (``import windmill_fe.cli``)
+            measured beside it. Target: < 0.3 s of work.
+
+Timing: wall clock; BLAS/OpenMP threads pinned to 1 (threadpoolctl) for every code; each
+case's runs interleaved (A B A B …, ``--repeat`` rounds) after a warm-up run of each (ROSS's
+numba compilation, pyHarm's first call, our numba cache load); min and median printed, every
+ratio computed from the measurements of this run only. The load average is printed before and
+after each case: on a shared machine absolute times are inflated, interleaving keeps the
+ratios comparable.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import linear as linear_bench  # noqa: E402  (benchmarks/linear.py: the rotor and its ROSS twin)
+import periodic as periodic_bench  # noqa: E402  (benchmarks/periodic.py: the peer models)
+import time_marching as tm_bench  # noqa: E402  (benchmarks/time_marching.py: the Exudyn runs)
+
+from windmill_fe import assemble, load_model  # noqa: E402
+from windmill_fe import linear  # noqa: E402
+from windmill_fe.solvers.continuation import continue_branch  # noqa: E402
+from windmill_fe.solvers.hbm import HarmonicBalance  # noqa: E402
+
+SPEEDS = linear_bench.CAMPBELL_SPEEDS      # 20 speeds 0…1000 rad/s
+N_MODES = linear_bench.CAMPBELL_MODES      # 6
+PEER_H, PEER_N = 21, 1024                  # the NLvib case's harmonics and AFT samples
+PEER_RANGE = (0.8, 0.5)                    # Ω from 0.8 down to 0.5 [rad/s]
+
+
+# ------------------------------------------------------------------ harness
+
+def interleaved(runs: dict, repeat: int) -> dict:
+    """{name: [wall times]}, one run of each per round (A B A B …). A run is a callable, or a
+    pair (setup, fn): ``setup()`` untimed, its result passed to the timed ``fn``."""
+    times = {k: [] for k in runs}
+    for _ in range(repeat):
+        for name, run in runs.items():
+            setup, fn = run if isinstance(run, tuple) else (None, run)
+            arg = setup() if setup else None
+            t = time.perf_counter()
+            fn(arg) if setup else fn()
+            times[name].append(time.perf_counter() - t)
+    return times
+
+
+def ratios(times: dict, ours: str, peer: str, target: float | None = None) -> tuple:
+    """Print peer/ours by the min and by the median (this run's measurements) → (min, median)."""
+    lo = min(times[peer]) / min(times[ours])
+    med = statistics.median(times[peer]) / statistics.median(times[ours])
+    verdict = ""
+    if target is not None:
+        verdict = f"  target ≥ {target:g}×: {'met' if lo >= target else 'NOT met'} (by the min)"
+    print(f"  {peer} / {ours}: {lo:.3g}× (min), {med:.3g}× (median){verdict}")
+    return lo, med
+
+
+def load() -> str:
+    return linear_bench.load_avg()
+
+
+# ------------------------------------------------------------------ (1) rotor vs ROSS
+
+def rotor_models(rs, n_el: int, tmp: str):
+    """(our assembled system, a function building a fresh ROSS rotor) of the linear.py rotor."""
+    path = linear_bench.load_yaml_text(linear_bench.campbell_rotor_yaml(n_el), tmp, f"r{n_el}")
+    return assemble(load_model(path)), (lambda: linear_bench.campbell_rotor_ross(rs, n_el))
+
+
+def rotor_check(rs, system, ross_rotor, speed: float = float(SPEEDS[-1])) -> dict:
+    """Same model? The N_MODES lowest damped frequencies [Hz] at ``speed`` (ROSS dense
+    ``sparse=False``) and the Campbell frequencies at every speed, ours vs ROSS."""
+    m_ours = linear.modal(system, speed, N_MODES)
+    with linear_bench.quiet_fd():
+        m_ross = ross_rotor().run_modal(speed, num_modes=2 * (N_MODES + 2), sparse=False)
+    f_ours = np.sort(np.asarray(m_ours.frequency_hz))[:N_MODES]
+    f_ross = np.sort(np.asarray(m_ross.wd))[:N_MODES] / (2 * np.pi)
+    modal_diff = float(np.max(np.abs(f_ours / f_ross - 1)))
+    camp = linear.campbell(system, SPEEDS, N_MODES, (1.0,))
+    with linear_bench.quiet_fd():
+        rc = ross_rotor().run_campbell(SPEEDS, frequencies=N_MODES)
+    c_ours = np.sort(linear_bench.campbell_frequencies_hz(camp), axis=1)[:, :N_MODES]
+    c_ross = np.sort(np.asarray(rc.wd), axis=1)[:, :N_MODES] / (2 * np.pi)
+    camp_diff = float(np.max(np.abs(c_ours / c_ross - 1)))
+    return dict(f_ours=f_ours, f_ross=f_ross, modal_diff=modal_diff, campbell_diff=camp_diff)
+
+
+def warm_ross(rs):
+    """ROSS's first run_modal / run_campbell compile numba kernels (~9 s): not counted."""
+    with linear_bench.quiet_fd():
+        rs.rotor_assembly.rotor_example().run_modal(0.0)
+        linear_bench.campbell_rotor_ross(rs, 10).run_campbell(SPEEDS[:3], frequencies=4)
+
+
+def case_rotor(args):
+    rs, t_imp = linear_bench.import_ross()
+    if rs is None:
+        print("  ROSS not installed (pip install -e '.[bench]'): case skipped")
+        return
+    warnings.filterwarnings("ignore", category=RuntimeWarning, module=r"ross(\.|$)")
+    print(f"(1) 50-element rotor vs ROSS {rs.__version__} (imported in {t_imp:.1f} s); {load()}")
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        warm_ross(rs)
+        print(f"  ROSS warm-up (numba compilation) {time.perf_counter() - t:.1f} s — not counted")
+        system, ross_rotor = rotor_models(rs, 50, tmp)
+        ck = rotor_check(rs, system, ross_rotor)
+        print(f"  same model: ours {system.n} DOFs, ROSS {ross_rotor().ndof} DOFs (+ axial, "
+              f"torsion); {N_MODES} lowest damped frequencies at {SPEEDS[-1]:g} rad/s [Hz]:")
+        print(f"    ours {np.array2string(ck['f_ours'], precision=6)}")
+        print(f"    ROSS {np.array2string(ck['f_ross'], precision=6)} (sparse=False)")
+        print(f"    max relative difference: modal {ck['modal_diff']:.1e}, Campbell (all "
+              f"{len(SPEEDS)} speeds × {N_MODES} modes) {ck['campbell_diff']:.1e}")
+
+        def ross_modal(r):
+            r.run_modal(SPEEDS[-1], num_modes=2 * (N_MODES + 2))
+
+        def ross_campbell(r):
+            r.run_campbell(SPEEDS, frequencies=N_MODES)
+
+        runs = {"ours modal": lambda: linear.modal(system, SPEEDS[-1], N_MODES),
+                "ours modal sparse=True": lambda: linear.modal(system, SPEEDS[-1], N_MODES,
+                                                               sparse=True),
+                "ROSS modal": (ross_rotor, ross_modal),
+                "ours Campbell": lambda: linear.campbell(system, SPEEDS, N_MODES, (1.0,)),
+                "ROSS Campbell": (ross_rotor, ross_campbell)}
+        for name, run in runs.items():  # warm-up of each path
+            interleaved({name: run}, 1)
+        with linear_bench.quiet_fd():
+            times = interleaved(runs, args.repeat)
+    _print_times(times)
+    out = {"modal": ratios(times, "ours modal", "ROSS modal", 5),
+           "modal sparse": ratios(times, "ours modal sparse=True", "ROSS modal", 5),
+           "campbell": ratios(times, "ours Campbell", "ROSS Campbell", 50)}
+    print(f"  ({load()})")
+    return out
+
+
+# ------------------------------------------------------------------ (2) NLvib case vs pyHarm
+
+def ours_peer_branch(H: int = PEER_H, N: int = PEER_N):
+    """Our branch of the NLvib case (kinked law, cosine force as harmonic excitation,
+    condensed onto DOF 1): (formulation, Branch)."""
+    prob, F = periodic_bench._peer_linear_force(0.0)
+    hb = HarmonicBalance(prob, harmonics=H, n_time=N, harmonic_forces={1: F})
+    return hb, continue_branch(hb, *PEER_RANGE, progress=False, stability=False)
+
+
+def pyharm_input(H: int = PEER_H, N: int = PEER_N, ds: float = 0.05) -> dict:
+    """pyHarm's input dictionary of the same case (node 0 = our DOF 1, node 1 = our DOF 2)."""
+    K = np.array([[1.0, -1.0], [-1.0, 2.0]])
+    return {
+        "export": {"status": False},
+        "system": {"type": "Base", "nh": H, "nti": N},
+        "substructures": {"chain": {"type": "substructure", "ndofs": 1,
+                                    "matrix": {"M": np.eye(2), "K": K, "C": 0.03 * K}}},
+        "connectors": {
+            "force": {"type": "CosinusForcing", "amp": 0.1, "connect": {"chain": [1]},
+                      "dirs": [0]},
+            "gap": {"type": "PenaltyUnilateralGap", "k": 100.0, "g": 1.0,
+                    "connect": {"chain": [0]}, "dirs": [0]}},
+        "analysis": {"frf": {"study": "frf", "solver": "scipyroot",
+                             "puls_inf": min(PEER_RANGE), "puls_sup": max(PEER_RANGE),
+                             "sign_ds": -1, "ds0": ds, "ds_max": ds, "verbose": False}},
+    }
+
+
+def pyharm_branch(H: int = PEER_H, N: int = PEER_N):
+    """pyHarm's branch: the accepted points as (Ω (n,), real coefficients (n, 2H+1, 2))
+    with q(t) = a0 + Σ a_k cos kΩt + b_k sin kΩt, rows [a0, a1, b1, a2, b2, …]."""
+    import logging
+    from pyHarm.Maestro import Maestro
+    logging.disable(logging.WARNING)   # its fold warnings: printed per step otherwise
+    try:
+        m = Maestro(pyharm_input(H, N))
+        m.operate()
+    finally:
+        logging.disable(logging.NOTSET)
+    sols = [s for s in m.nls["frf"].SolList if s.flag_accepted]
+    edf = m.system.expl_dofs
+    om = np.array([s.x[-1] for s in sols])
+    x = np.array([s.x[:-1] for s in sols])              # (n, len(edf)) in edf order
+    coef = np.zeros((len(sols), 2 * H + 1, 2))
+    row = np.where(edf["harm"].to_numpy() == 0, 0,
+                   2 * edf["harm"].to_numpy() - (edf["cs"].to_numpy() == "c"))
+    coef[:, row, edf["node_num"].to_numpy()] = x
+    return om, coef
+
+
+def peer_curve_check(hb, om, coef) -> dict:
+    """Re-solve every pyHarm point by our Newton at its Ω from its own coefficients: the
+    distance |X_ours − X_pyHarm|∞ over both DOFs' harmonics (units of the gap, 1) and our
+    residual at pyHarm's point."""
+    H = (coef.shape[1] - 1) // 2
+    dist, res0, failed = [], [], 0
+    for w, c in zip(om, coef):
+        X = np.zeros((2, H + 1), complex)                 # X_k = a_k − i b_k, X_0 = a_0
+        X[:, 0] = c[0]
+        X[:, 1:] = (c[1::2] - 1j * c[2::2]).T
+        y0 = hb.pack(X)
+        res0.append(hb.residual_norm(y0, w))
+        try:
+            y, _, _ = hb.newton(w, y0)
+        except Exception:   # a point our Newton cannot settle at fixed Ω (at a fold): counted
+            failed += 1
+            continue
+        dist.append(np.max(np.abs(hb.harmonics_of(y, w) - X)))
+    dist = np.array(dist)
+    return dict(n=len(om), failed=failed, median=float(np.median(dist)),
+                max=float(dist.max()), residual_median=float(np.median(res0)))
+
+
+def case_pyharm(args):
+    try:
+        import pyHarm
+        version = getattr(pyHarm, "__version__", "?")
+    except ImportError:
+        print("(2) pyHarm not installed (pip install -e '.[bench]' → pyharm-os): case skipped")
+        return
+    print(f"(2) NLvib 2-DOF unilateral case, H = {PEER_H}, N = {PEER_N}, Ω "
+          f"{PEER_RANGE[0]} → {PEER_RANGE[1]}: ours vs pyHarm {version}; {load()}")
+    hb, br = ours_peer_branch()
+    om, coef = pyharm_branch()
+    ck = peer_curve_check(hb, om, coef)
+    print(f"  ours: {br.n_points} points, Ω {br.parameters[0]:.4f} → {br.parameters[-1]:.4f} "
+          f"({br.status}), max |q1| {br.amplitude('q1').max():.6f}; pyHarm: {len(om)} accepted "
+          f"points, Ω {om[0]:.4f} → {om[-1]:.4f}")
+    print(f"  same curve: {ck['n']} pyHarm points re-solved by our Newton at their Ω "
+          f"({ck['failed']} not settled): distance of the harmonic coefficients median "
+          f"{ck['median']:.1e}, max {ck['max']:.1e} (gap = 1); our residual at pyHarm's "
+          f"points median {ck['residual_median']:.1e}")
+    runs = {"ours HBM branch": lambda: ours_peer_branch(),
+            "pyHarm scipyroot ds 0.05": lambda: pyharm_branch()}
+    times = interleaved(runs, args.repeat)
+    _print_times(times)
+    out = ratios(times, "ours HBM branch", "pyHarm scipyroot ds 0.05", 5)
+    print(f"  ({load()})")
+    return out
+
+
+# ------------------------------------------------------------------ (3) time marching vs Exudyn
+
+def case_exudyn(args):
+    try:
+        import exudyn
+    except ImportError:
+        print("(3) Exudyn not installed (pip install -e '.[bench]'): case skipped")
+        return
+    print(f"(3) 4-DOF rub (Table 4.1), Ω = {tm_bench.SPEED}, {tm_bench.N_REV} revolutions: ours "
+          f"compiled vs Exudyn {exudyn.__version__} (runs of benchmarks/time_marching.py); "
+          f"{load()}")
+    prob = tm_bench.problem()
+    m = tm_bench.Model(prob)
+    ga = dict(rho_inf=0.8, steps_per_rev=64)
+    runs = {"ours gen-α 64/rev": lambda: tm_bench.run_ours(prob, "generalized_alpha", True,
+                                                            **ga),
+            "Exudyn gen-α 64/rev": lambda: tm_bench.run_exudyn(m, "genalpha", 64, True),
+            "ours rk4 128/rev": lambda: tm_bench.run_ours(prob, "rk4", True, steps_per_rev=128),
+            "Exudyn RK44 128/rev": lambda: tm_bench.run_exudyn(m, "rk44", 128)}
+    x = {name: run()[0] for name, run in runs.items()}   # also the warm-up (numba cache load)
+    print(f"  same model: final states |x_ours − x_Exudyn|∞ gen-α "
+          f"{np.abs(x['ours gen-α 64/rev'] - x['Exudyn gen-α 64/rev']).max():.1e}, RK 128/rev "
+          f"{np.abs(x['ours rk4 128/rev'] - x['Exudyn RK44 128/rev']).max():.1e} "
+          f"(|x| ≈ {np.abs(x['ours rk4 128/rev']).max():.2f})")
+    times = interleaved(runs, args.repeat)
+    _print_times(times)
+    out = {"genalpha": ratios(times, "ours gen-α 64/rev", "Exudyn gen-α 64/rev"),
+           "rk": ratios(times, "ours rk4 128/rev", "Exudyn RK44 128/rev")}
+    print("  (a ratio < 1: ours slower; issue 17's target: ours within 3× of Exudyn, i.e. "
+          "ratio ≥ 1/3)")
+    print(f"  ({load()})")
+    return out
+
+
+# ------------------------------------------------------------------ (4) 4-DOF branch with Hill
+
+HILL_CMD = ["continue", "jeffcott_4dof", "--set", "elements[3].law=smooth_linear",
+            "--harmonics", "10", "--from", "0.2", "--to", "3", "--json"]
+
+
+def hill_branch():
+    """Table 4.1 (γ_m = 0.5, h = 2, smooth_linear), HBM H = 10, Hill at every point."""
+    hb = HarmonicBalance(periodic_bench.jeffcott(), harmonics=10)
+    return continue_branch(hb, 0.2, 3.0, progress=False, stability=True)
+
+
+def _windmill():
+    exe = Path(sys.executable).with_name("windmill")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "windmill_fe.cli"]
+
+
+def case_hill(args):
+    print(f"(4) 4-DOF Table 4.1 branch Ω 0.2 → 3, HBM H = 10, Hill at every point; {load()}")
+    br = hill_branch()
+    with tempfile.TemporaryDirectory() as tmp:
+        out = str(Path(tmp) / "branch.npz")
+        cmd = _windmill() + HILL_CMD + ["-o", out]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        n_cmd = None
+        if proc.returncode == 0:
+            import json
+            try:
+                n_cmd = json.loads(proc.stdout).get("n_points")
+            except ValueError:
+                pass
+        print(f"  in process: {br.n_points} points, {len(br.folds)} folds, "
+              f"{int((~br.stable).sum())} unstable ({br.status}); as a command "
+              f"(exit {proc.returncode}): {n_cmd} points")
+        startup = [sys.executable, "-c", "import windmill_fe.cli, windmill_fe.solvers.hbm"]
+        runs = {"work (in process)": hill_branch,
+                "command: windmill continue": lambda: subprocess.run(cmd, capture_output=True),
+                "start-up: python -c 'import windmill_fe.cli'":
+                    lambda: subprocess.run(startup, capture_output=True)}
+        times = interleaved(runs, args.repeat)
+    _print_times(times)
+    w = min(times["work (in process)"])
+    print(f"  work {w:.3f} s (min; median {statistics.median(times['work (in process)']):.3f} s): "
+          f"target < 0.3 s {'met' if w < 0.3 else 'NOT met'}; as a command "
+          f"{min(times['command: windmill continue']):.3f} s of which start-up ≈ "
+          f"{min(times[next(k for k in times if k.startswith('start-up'))]):.3f} s (min)")
+    print(f"  ({load()})")
+    return w
+
+
+# ------------------------------------------------------------------ main
+
+def _print_times(times: dict):
+    w = max(len(k) for k in times)
+    for k, ts in times.items():
+        print(f"  {k:{w}s}  min {min(ts):9.4f} s   median {statistics.median(ts):9.4f} s  "
+              f"({len(ts)} runs)")
+
+
+CASES = {"rotor": case_rotor, "pyharm": case_pyharm, "exudyn": case_exudyn, "hill": case_hill}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("only", nargs="*", help=f"only these cases ({', '.join(CASES)})")
+    ap.add_argument("--repeat", type=int, default=5, help="interleaved rounds per case [5]")
+    args = ap.parse_args(argv)
+    from threadpoolctl import threadpool_limits
+    threadpool_limits(limits=1)
+    print(f"windmill_fe peer benchmarks — {time.strftime('%Y-%m-%d %H:%M %Z')} — "
+          f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+          f"NumPy {np.__version__}, BLAS threads 1 (both sides); {load()}")
+    for name, fn in CASES.items():
+        if args.only and not any(s in name for s in args.only):
+            continue
+        t = time.perf_counter()
+        print()
+        fn(args)
+        print(f"[{name}: {time.perf_counter() - t:.1f} s]")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
