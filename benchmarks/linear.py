@@ -505,7 +505,8 @@ def main(argv=None):
                 t_rc50 = min(t_rc50, time.perf_counter() - t0)
             print(f"   ROSS: {r50.ndof} DOFs, modal {fmt_t(t_rm50)}, Campbell {fmt_t(t_rc50)}")
             print(f"   ratio ROSS/ours: modal {t_rm50 / t_m50:.0f}×, Campbell "
-                  f"{t_rc50 / t_c50:.0f}× (target ≥ 100×)")
+                  f"{t_rc50 / t_c50:.0f}× (issue 17 target ≥ 50×; interleaved side by side: "
+                  "benchmarks/peers.py)")
             # check: the same modes (lowest four at the top speed, sorted)
             f_ours = np.sort(campbell_frequencies_hz(camp50)[-1])[:4]
             f_ross = np.sort(np.asarray(rc.wd)[-1])[:4] / (2 * np.pi)

@@ -43,6 +43,7 @@ ratios comparable.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import statistics
@@ -111,22 +112,32 @@ def rotor_models(rs, n_el: int, tmp: str):
     return assemble(load_model(path)), (lambda: linear_bench.campbell_rotor_ross(rs, n_el))
 
 
+def _nearest_rel(f_ours, f_ross):
+    """Per our frequency, the relative distance to the nearest ROSS frequency, and the ROSS
+    frequencies nobody matched (ROSS's torsional / axial modes: it carries those DOFs)."""
+    d = np.abs(f_ours[:, None] / f_ross[None, :] - 1)
+    used = np.argmin(d, axis=1)
+    return d.min(axis=1), np.delete(f_ross, used)
+
+
 def rotor_check(rs, system, ross_rotor, speed: float = float(SPEEDS[-1])) -> dict:
-    """Same model? The N_MODES lowest damped frequencies [Hz] at ``speed`` (ROSS dense
-    ``sparse=False``) and the Campbell frequencies at every speed, ours vs ROSS."""
+    """Same model? Our N_MODES lowest damped frequencies [Hz] against the nearest of ROSS's
+    N_MODES + 2 lowest (ROSS also has torsional and axial modes) at ``speed`` (ROSS dense
+    ``sparse=False``, its reference), and the same for the Campbell at every speed."""
     m_ours = linear.modal(system, speed, N_MODES)
     with linear_bench.quiet_fd():
-        m_ross = ross_rotor().run_modal(speed, num_modes=2 * (N_MODES + 2), sparse=False)
+        m_ross = ross_rotor().run_modal(speed, num_modes=2 * (N_MODES + 4), sparse=False)
     f_ours = np.sort(np.asarray(m_ours.frequency_hz))[:N_MODES]
-    f_ross = np.sort(np.asarray(m_ross.wd))[:N_MODES] / (2 * np.pi)
-    modal_diff = float(np.max(np.abs(f_ours / f_ross - 1)))
+    f_ross = np.sort(np.asarray(m_ross.wd))[:N_MODES + 2] / (2 * np.pi)
+    d_modal, extra = _nearest_rel(f_ours, f_ross)
     camp = linear.campbell(system, SPEEDS, N_MODES, (1.0,))
     with linear_bench.quiet_fd():
-        rc = ross_rotor().run_campbell(SPEEDS, frequencies=N_MODES)
+        rc = ross_rotor().run_campbell(SPEEDS, frequencies=N_MODES + 2)
     c_ours = np.sort(linear_bench.campbell_frequencies_hz(camp), axis=1)[:, :N_MODES]
-    c_ross = np.sort(np.asarray(rc.wd), axis=1)[:, :N_MODES] / (2 * np.pi)
-    camp_diff = float(np.max(np.abs(c_ours / c_ross - 1)))
-    return dict(f_ours=f_ours, f_ross=f_ross, modal_diff=modal_diff, campbell_diff=camp_diff)
+    c_ross = np.sort(np.asarray(rc.wd), axis=1) / (2 * np.pi)
+    d_camp = max(_nearest_rel(a, b)[0].max() for a, b in zip(c_ours, c_ross))
+    return dict(f_ours=f_ours, f_ross=f_ross, extra=extra, modal_diff=float(d_modal.max()),
+                campbell_diff=float(d_camp))
 
 
 def warm_ross(rs):
@@ -152,7 +163,8 @@ def case_rotor(args):
         print(f"  same model: ours {system.n} DOFs, ROSS {ross_rotor().ndof} DOFs (+ axial, "
               f"torsion); {N_MODES} lowest damped frequencies at {SPEEDS[-1]:g} rad/s [Hz]:")
         print(f"    ours {np.array2string(ck['f_ours'], precision=6)}")
-        print(f"    ROSS {np.array2string(ck['f_ross'], precision=6)} (sparse=False)")
+        print(f"    ROSS {np.array2string(ck['f_ross'], precision=6)} (sparse=False; not "
+              f"lateral, no match in ours: {np.array2string(ck['extra'], precision=3)})")
         print(f"    max relative difference: modal {ck['modal_diff']:.1e}, Campbell (all "
               f"{len(SPEEDS)} speeds × {N_MODES} modes) {ck['campbell_diff']:.1e}")
 
@@ -301,12 +313,14 @@ def case_exudyn(args):
             "Exudyn gen-α 64/rev": lambda: tm_bench.run_exudyn(m, "genalpha", 64, True),
             "ours rk4 128/rev": lambda: tm_bench.run_ours(prob, "rk4", True, steps_per_rev=128),
             "Exudyn RK44 128/rev": lambda: tm_bench.run_exudyn(m, "rk44", 128)}
-    x = {name: run()[0] for name, run in runs.items()}   # also the warm-up (numba cache load)
+    with linear_bench.quiet_fd():   # Exudyn's per-run warnings about its Python callbacks
+        x = {name: run()[0] for name, run in runs.items()}   # also the warm-up (numba cache)
     print(f"  same model: final states |x_ours − x_Exudyn|∞ gen-α "
           f"{np.abs(x['ours gen-α 64/rev'] - x['Exudyn gen-α 64/rev']).max():.1e}, RK 128/rev "
           f"{np.abs(x['ours rk4 128/rev'] - x['Exudyn RK44 128/rev']).max():.1e} "
           f"(|x| ≈ {np.abs(x['ours rk4 128/rev']).max():.2f})")
-    times = interleaved(runs, args.repeat)
+    with linear_bench.quiet_fd():
+        times = interleaved(runs, args.repeat)
     _print_times(times)
     out = {"genalpha": ratios(times, "ours gen-α 64/rev", "Exudyn gen-α 64/rev"),
            "rk": ratios(times, "ours rk4 128/rev", "Exudyn RK44 128/rev")}
@@ -340,16 +354,12 @@ def case_hill(args):
         out = str(Path(tmp) / "branch.npz")
         cmd = _windmill() + HILL_CMD + ["-o", out]
         proc = subprocess.run(cmd, capture_output=True, text=True)
-        n_cmd = None
-        if proc.returncode == 0:
-            import json
-            try:
-                n_cmd = json.loads(proc.stdout).get("n_points")
-            except ValueError:
-                pass
-        print(f"  in process: {br.n_points} points, {len(br.folds)} folds, "
-              f"{int((~br.stable).sum())} unstable ({br.status}); as a command "
-              f"(exit {proc.returncode}): {n_cmd} points")
+        pts = json.loads(proc.stdout)["points"] if proc.returncode == 0 else []
+        amp_cmd = max((p["amplitudes"]["rotor"] for p in pts), default=float("nan"))
+        print(f"  same branch: in process {br.n_points} points, {len(br.folds)} folds, "
+              f"{int((~br.stable).sum())} unstable ({br.status}), max rotor amplitude "
+              f"{br.amplitude('rotor').max():.10f}; as a command (exit {proc.returncode}): "
+              f"{len(pts)} points, max rotor amplitude {amp_cmd:.10f}")
         startup = [sys.executable, "-c", "import windmill_fe.cli, windmill_fe.solvers.hbm"]
         runs = {"work (in process)": hill_branch,
                 "command: windmill continue": lambda: subprocess.run(cmd, capture_output=True),

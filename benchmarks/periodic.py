@@ -17,7 +17,8 @@ Sections here:
 * ``bench_branch_seed_cases``: case A (γ_m = 0, h = 2) and the Fig. 4.41 case (h = 3,
   γ_m = 0.1): folds by HBM and by shooting side by side.
 * ``bench_branch_peer_2dof``: the NLvib / pyHarm peer case (2-DOF chain, unilateral spring,
-  HBM H = 21, Ω from 0.8 down to 0.5), printed beside their measured figures.
+  HBM H = 21, Ω from 0.8 down to 0.5); the side-by-side comparison with pyHarm is
+  benchmarks/peers.py (no ratio here: nothing is divided by a figure from another run).
 * ``bench_hbm_peer``: the same peer case with the cosine force as the HBM's linear harmonic
   excitation (condensed onto the one nonlinear DOF), regularized and kinked gap laws.
 * ``bench_hbm_condensation``: condensed vs full-DOF HBM on the rig FE model at 166 and 1606
@@ -47,9 +48,10 @@ from windmill_fe_elements.contact_laws import SmoothLinear
 from windmill_fe_elements.ring_contact import RingContact
 from windmill_fe_elements.suspension import StatorSuspension
 
-# peer figures measured on this kind of machine (issue 4)
-NLVIB = {"points": 127, "wall_s": 29.7, "cpu_s": 11.3, "reached": 0.58}
-PYHARM = {"points": 178, "wall_s": 117.0, "cpu_s": 77.0, "reached": 0.5}
+# Historical note only, never divided by: NLvib in GNU Octave 7.3 traced the peer case once
+# (issue 4, another day, another load; Octave is not installed by the project). pyHarm is
+# measured side by side with ours, in the same run, by benchmarks/peers.py.
+NLVIB_OCTAVE_HISTORICAL = {"points": 127, "wall_s": 29.7, "cpu_s": 11.3, "reached": 0.58}
 
 
 def _hbm():
@@ -210,6 +212,13 @@ def peer_problem(eps=1e-3):
     return NonlinearProblem(assemble(model), elements=nl, speed=0.8)
 
 
+def _historical_note():
+    h = NLVIB_OCTAVE_HISTORICAL
+    print(f"  (historical note, not a ratio: NLvib in Octave once took {h['wall_s']} s wall, "
+          f"{h['points']} points, stopping at Ω ≈ {h['reached']}, on another day; pyHarm side "
+          "by side: benchmarks/peers.py pyharm)")
+
+
 def bench_branch_peer_2dof(args):
     """The NLvib / pyHarm peer case: HBM H = 21 over Ω from 0.8 down to 0.5, with the cosine
     force as a second nonlinear element (both DOFs in the AFT: 86 unknowns, nothing to
@@ -237,10 +246,7 @@ def bench_branch_peer_2dof(args):
               f"({br.status}); max |q1| = {amp.max():.4f}; max ‖R‖ = "
               f"{br.residual_norms.max():.1e}; {len(br.folds)} folds, "
               f"{len(br.minor_events)} ripple events; {len(w)} warnings")
-        print(f"      {NLVIB['wall_s'] / wall:6.1f}x faster than NLvib ({NLVIB['points']} "
-              f"points, {NLVIB['wall_s']} s wall, stopped at Ω ≈ {NLVIB['reached']}), "
-              f"{PYHARM['wall_s'] / wall:6.1f}x faster than pyHarm ({PYHARM['points']} points, "
-              f"{PYHARM['wall_s']} s)")
+    _historical_note()
 
 
 def bench_time_sweep(args):
@@ -355,10 +361,7 @@ def bench_hbm_peer(args):
               f"reached Ω = {br.parameters[-1]:.4f} ({br.status}); max |q1| = "
               f"{br.amplitude('q1').max():.4f}; max ‖R‖ = {br.residual_norms.max():.1e}; "
               f"{len(br.folds)} folds; {len(w)} warnings")
-        print(f"      {NLVIB['wall_s'] / wall:6.1f}x NLvib's {NLVIB['wall_s']} s "
-              f"({NLVIB['points']} points, stopped at Ω ≈ {NLVIB['reached']}), "
-              f"{PYHARM['wall_s'] / wall:6.1f}x pyHarm's {PYHARM['wall_s']} s "
-              f"({PYHARM['points']} points)")
+    _historical_note()
 
 
 def _rig_refined(count=401):
