@@ -45,14 +45,16 @@ def test_rotor_same_model_as_ross(peers, tmp_path):
 
 
 def test_pyharm_same_curve(peers):
-    """H = 5, N = 128: every accepted pyHarm point re-solved by our Newton at its Ω. The two
+    """The benchmark's own size (H = 21, N = 1024: pyHarm at H = 5 wanders back and forth past
+    its false fold detections for minutes): every accepted pyHarm point re-solved by our
+    Newton at its Ω. The two
     codes solve the same discrete HBM equations (kinked law, same AFT grid), so the
     re-solved coefficients differ only by the Newton tolerances (measured at H = 21: median
     1.8e-13, max 5.1e-9): median ≤ 1e-8 (issue 17's acceptance), max ≤ 1e-6 (points next to
     the sharp fold, where the fixed-Ω Newton is ill-conditioned)."""
     pytest.importorskip("pyHarm", reason="pyHarm is a [bench] peer (pip install pyharm-os)")
-    hb, br = peers.ours_peer_branch(H=5, N=128)
-    om, coef = peers.pyharm_branch(H=5, N=128)
+    hb, br = peers.ours_peer_branch()
+    om, coef = peers.pyharm_branch()
     assert br.status == "complete" and len(om) > 20
     ck = peers.peer_curve_check(hb, om, coef)
     assert ck["failed"] == 0
