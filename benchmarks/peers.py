@@ -1,7 +1,7 @@
 """Peer benchmarks side by side (not a test): each peer case run by ours and by the peer code
 IN THE SAME PROCESS, the same model checked identical first, then timed.
 
-    python benchmarks/peers.py                  # every case, ~3-5 min on 2 cores
+    python benchmarks/peers.py                  # every case, ~1-2 min on 2 cores
     python benchmarks/peers.py rotor pyharm     # only the cases whose name contains these
     python benchmarks/peers.py --repeat 7
 
