@@ -516,6 +516,33 @@ def test_fixed_step_time_marching_keeps_its_samples_on_interrupt(monkeypatch):
         tm.integrate(prob, raise_on_failure=True, **kw)
 
 
+@pytest.mark.parametrize("method", ["DOP853", "Radau", "LSODA"])
+def test_adaptive_time_marching_keeps_its_samples_on_interrupt(monkeypatch, method):
+    """SciPy's adaptive solvers are stepped as solve_ivp steps them (the same steps: the
+    uninterrupted run equals solve_ivp's, tests/test_time.py), so an interrupt mid-way keeps
+    the samples of the steps done — identical to the first samples of the full run — flagged
+    unsuccessful with an 'interrupted' message."""
+    from windmill_fe import io
+    from windmill_fe.assembly import assemble
+    from windmill_fe.problem import NonlinearProblem
+    from windmill_fe.solvers import time as tm
+    prob = NonlinearProblem(assemble(io.load_model("jeffcott_4dof")), speed=1.2)
+    kw = dict(n_revolutions=4, x0="linear", method=method, samples_per_rev=32, progress=False)
+    full = tm.integrate(prob, **kw)
+    assert full.success
+    t_stop = 0.5 * full.t[-1]
+
+    def interrupt(self, t):
+        if t > t_stop:
+            raise KeyboardInterrupt
+    monkeypatch.setattr(tm._Progress, "update", interrupt)
+    part = tm.integrate(prob, **kw)
+    assert not part.success and part.message.startswith("interrupted at t = ")
+    n = len(part.t)
+    assert 0 < n < len(full.t) and part.t[-1] <= t_stop
+    assert np.array_equal(part.q, full.q[:, :n]) and np.array_equal(part.t, full.t[:n])
+
+
 @pytest.mark.parametrize("method", ["newmark", "rk4"])
 def test_compiled_time_marching_keeps_its_samples_on_interrupt(monkeypatch, method):
     """The compiled step loops (numba, chunks of marching.CHUNK steps) are interrupted between

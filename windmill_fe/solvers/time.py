@@ -72,7 +72,7 @@ from typing import ClassVar
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.integrate import solve_ivp
+import scipy.integrate as _ivp
 
 from ..errors import ConvergenceError
 from ..problem import SpeedLaw
@@ -681,7 +681,7 @@ def _run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step, first_s
         bar.update(t)
         return rhs(t, y)
 
-    kw = dict(method=method, t_eval=t_eval, rtol=rtol, atol=atol)
+    kw = dict(rtol=rtol, atol=atol)
     if max_step is not None:
         kw["max_step"] = max_step
     if first_step is not None:
@@ -691,24 +691,50 @@ def _run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step, first_s
             kw["jac"] = lambda t, y: _dense(rhs_jacobian(t, y))
         else:
             kw["jac"] = rhs_jacobian
-    try:
-        sol = solve_ivp(fun, (t0, t1), y0, **kw)
-    except ValueError as exc:
-        if "massless" in str(exc):
-            raise
-        raise
-    Y = sol.y
+    ts, Y, stats = _march_ivp(fun, t0, t1, y0, method, np.asarray(t_eval, float), kw)
     Q = Y[:n]
     V = None
     if need_v:
         if form.massless_idx.size:
-            V = np.stack([form.velocities(t, Y[:n, j], Y[n:, j]) for j, t in enumerate(sol.t)],
+            V = np.stack([form.velocities(t, Y[:n, j], Y[n:, j]) for j, t in enumerate(ts)],
                          axis=1) if Y.shape[1] else np.zeros((n, 0))
         else:
             V = Y[n:]
-    stats = dict(success=sol.success, message=sol.message, nfev=sol.nfev, njev=sol.njev,
-                 nlu=sol.nlu, n_steps=0)
     return Q, V, stats
+
+
+def _march_ivp(fun, t0, t1, y0, method, t_eval, options):
+    """SciPy's adaptive solver ``method`` (its OdeSolver class, stepped as ``solve_ivp`` steps
+    it: the same steps and the same dense-output samples at ``t_eval``, ascending in [t0, t1])
+    — with an interrupt (KeyboardInterrupt) keeping the samples of the steps done, flagged
+    unsuccessful, as the fixed-step loops do. Returns (t, y (2n × n_t), stats)."""
+    solver = getattr(_ivp, method)(fun, t0, y0, t1, **options)
+    ts, ys, i = [], [], 0
+    success, message, interrupted = True, "", False
+    try:
+        while True:
+            message = solver.step()
+            if solver.status == "failed":
+                success = False
+                break
+            k = int(np.searchsorted(t_eval, solver.t, side="right"))
+            if k > i:
+                ts.append(t_eval[i:k])
+                ys.append(solver.dense_output()(t_eval[i:k]))
+                i = k
+            if solver.status == "finished":
+                message = "The solver successfully reached the end of the integration interval."
+                break
+    except KeyboardInterrupt:
+        success, interrupted = False, True
+        message = f"interrupted at t = {solver.t:.6g} s"
+    t = np.concatenate(ts) if ts else np.zeros(0)
+    y = np.concatenate(ys, axis=1) if ys else np.zeros((len(y0), 0))
+    stats = dict(success=success, message=message, nfev=solver.nfev, njev=solver.njev,
+                 nlu=solver.nlu, n_steps=0)
+    if interrupted:
+        stats["interrupted"] = True
+    return t, y, stats
 
 
 # ---------------------------------------------------------------------------- Newmark / α
