@@ -519,8 +519,8 @@ def test_fixed_step_time_marching_keeps_its_samples_on_interrupt(monkeypatch):
 @pytest.mark.parametrize("method", ["DOP853", "Radau", "LSODA"])
 def test_adaptive_time_marching_keeps_its_samples_on_interrupt(monkeypatch, method):
     """SciPy's adaptive solvers are stepped as solve_ivp steps them (the same steps: the
-    uninterrupted run equals solve_ivp's, tests/test_time.py), so an interrupt mid-way keeps
-    the samples of the steps done — identical to the first samples of the full run — flagged
+    uninterrupted run equals solve_ivp's: test_time.py::test_adaptive_march_takes_solve_ivps_steps),
+    so an interrupt mid-way keeps the samples of the steps done — identical to the first samples of the full run — flagged
     unsuccessful with an 'interrupted' message."""
     from windmill_fe import io
     from windmill_fe.assembly import assemble
