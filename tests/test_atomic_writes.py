@@ -250,5 +250,6 @@ def test_run_into_an_unwritable_place_is_bad_input_before_computing(tmp_path, ca
     blocker.write_text("x")
     assert main(["run", "rig_shaft_free_free", "-o", str(blocker / "out")]) == 2
     err = capsys.readouterr().err
-    assert "cannot write the output folder" in err and str(blocker / "out") in err
+    # the command-line check (cli_args.check_output_dir) names the option, the folder and why
+    assert "-o/--output" in err and str(blocker / "out") in err and "is a file" in err
     assert blocker.read_text() == "x"

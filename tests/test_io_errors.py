@@ -513,7 +513,17 @@ def test_internal_error_is_a_located_model_error(tmp_path, monkeypatch):
                    "internal error while reading this entry: KeyError: 'oops'")
 
 
-def test_deeply_nested_document(tmp_path):
+@pytest.mark.parametrize("recursion_limit", [None, 100_000])
+def test_deeply_nested_document(tmp_path, recursion_limit):
+    """Refused by the stated nesting limit (yamlnodes.MAX_NESTING), whatever the interpreter's
+    recursion limit (another library in the process may raise it: the full test run did)."""
+    import sys
     text = "nodes: " + "[" * 1200 + "]" * 1200 + "\nelements: []\n"
-    err, file = load_error(text, tmp_path)
+    old = sys.getrecursionlimit()
+    try:
+        if recursion_limit:
+            sys.setrecursionlimit(recursion_limit)
+        err, file = load_error(text, tmp_path)
+    finally:
+        sys.setrecursionlimit(old)
     assert "nested too deeply" in str(err) and file in str(err)

@@ -199,6 +199,11 @@ _STR, _INT, _FLOAT = ("tag:yaml.org,2002:str", "tag:yaml.org,2002:int",
                       "tag:yaml.org,2002:float")
 
 
+#: deepest nesting of mappings / sequences a model may have (models nest ~6 levels; the limit
+#: is stated so that "nested too deeply" does not depend on the interpreter's recursion limit)
+MAX_NESTING = 200
+
+
 class _Converter:
     """Node tree -> plain values, filling a :class:`Locator` and a list of problems."""
 
@@ -225,6 +230,8 @@ class _Converter:
             return INVALID
         if isinstance(node, yaml.ScalarNode):
             return self._scalar(node, path)
+        if len(self._active) >= MAX_NESTING:  # a stated limit, not the interpreter's
+            raise RecursionError(f"nested deeper than {MAX_NESTING} levels")
         self._active.add(id(node))
         try:
             if isinstance(node, yaml.SequenceNode):

@@ -258,6 +258,7 @@ def run_case(spec: dict) -> dict:
                                                     for x in c.critical_speeds]
         if "continuation" in an:
             br, form = run_continuation(system, an["continuation"])
+            _interrupted(br.status == "interrupted")
             rec["values"].update(extract_branch(br, form, which))
             if br.status not in BRANCH_OK:
                 failures.append(f"continuation: branch {br.status}: {br.message}")
@@ -268,9 +269,11 @@ def run_case(spec: dict) -> dict:
             per = [multi_start(form, float(s), int(o["starts"]), seed=int(o["seed"]),
                                spread=float(o["spread"]), stability=bool(o["stability"]))
                    for s in o["speeds"]]
+            _interrupted(any(getattr(r, "status", "") == "interrupted" for r in per))
             rec["values"].update(extract_search(per, which))
         if "time" in an:
             h = run_time(system, an["time"], None)
+            _interrupted(not h.success and str(h.message).startswith("interrupted"))
             rec["values"].update(extract_time(h, which, an["time"]))
     except (ConvergenceError, ModelError, ArithmeticError, np.linalg.LinAlgError,
             ValueError, RuntimeError) as exc:
@@ -284,6 +287,14 @@ def run_case(spec: dict) -> dict:
         rec["message"] = "; ".join(failures)
     rec["elapsed"] = time.perf_counter() - t0
     return rec
+
+
+def _interrupted(flag: bool) -> None:
+    """The solvers answer an interrupt (Ctrl-C, SIGTERM) with their partial result, flagged;
+    for a study that is not a failed case but the end of the run: the interrupt goes on up to
+    the runner, which keeps the finished cases and marks the study interrupted."""
+    if flag:
+        raise KeyboardInterrupt
 
 
 __all__ = ["run_case", "formulation", "run_continuation", "run_time", "extract_branch",

@@ -160,7 +160,7 @@ def _letter(cat: str) -> str:
             "unstable": "U", "stable": "S", "failed": "x"}.get(cat, cat[:2])
 
 
-def cmd_plot_study(args) -> str:
+def cmd_plot_study(args) -> None:
     """``windmill plot DIR --kind study [--output VALUE] -o OUT.png`` (cli_plot dispatch)."""
     from pathlib import Path
 
@@ -182,5 +182,4 @@ def cmd_plot_study(args) -> str:
     save_figure(fig, out, dpi=args.dpi)
     msg = f"study plot of {path} written to {out}"
     print(msg)
-    return msg
 
