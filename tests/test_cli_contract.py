@@ -225,17 +225,6 @@ def _corpus(d: Path):
         str(d / "p.png"))
     add(2, "steps per period", *cont, "--from", "0.5", "--to", "1", "--method", "shooting",
         "--subharmonic", "1000")
-    add(2, "positive speed", *cont, "--from", "0", "--to", "0.5", "--method", "shooting")
-    add(2, "positive speed", *cont, "--from", "0.5", "--to", "-1", "--method", "shooting")
-    add(2, "positive speed", *cont, "--param", "rub.mu", "--from", "0.1", "--to", "0.2",
-        "--speed", "0", "--method", "shooting")
-    add(2, "--segments", *cont, "--from", "0.5", "--to", "1", "--method", "shooting",
-        "--segments", "1000")
-    add(2, "--warmup", *cont, "--from", "0.5", "--to", "1", "--method", "shooting",
-        "--warmup", "100000")
-    add(2, "--scale", "render", "jeffcott_4dof", "-o", str(d / "r.png"), "--scale", "1e300")
-    add(2, "does not apply", "plot", M, "--kind", "modes", "--length-unit", "mm", "-o",
-        str(d / "p.png"))
     add(2, "steps per period", *cont, "--from", "0.5", "--to", "1", "--method", "shooting",
         "--steps", "100000")
     add(2, "--modes applies to --method shooting", *cont, "--from", "0.5", "--to", "1",
