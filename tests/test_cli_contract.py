@@ -477,76 +477,32 @@ def test_sigint_mid_continuation_exits_130_with_a_loadable_partial_branch(tmp_pa
     assert 0.3 <= br.parameters[-1] < 3.0
 
 
-def test_fixed_step_time_marching_keeps_its_samples_on_interrupt(monkeypatch):
-    """An interrupt (Ctrl-C / SIGTERM under the CLI) mid-way through Newmark returns the samples
+#: (method, compiled, revolutions, steps per revolution) of the interrupted marches: the Python
+#: fixed-step loop, SciPy's adaptive solvers (stepped as solve_ivp steps them:
+#: test_time.py::test_adaptive_march_takes_solve_ivps_steps), the compiled loops (numba,
+#: interrupted between chunks of marching.CHUNK steps: three chunks here)
+_MARCHES = [("newmark", False, 2, None), ("DOP853", None, 4, None), ("Radau", None, 4, None),
+            ("LSODA", None, 4, None), ("newmark", True, 96, 64), ("rk4", True, 96, 64)]
+
+
+@pytest.mark.parametrize("method, compiled, n_rev, spr", _MARCHES,
+                         ids=[f"{m[0]}-{m[1]}" for m in _MARCHES])
+def test_time_marching_keeps_its_samples_on_interrupt(monkeypatch, method, compiled, n_rev, spr):
+    """An interrupt (Ctrl-C / SIGTERM under the CLI) mid-way through a march returns the samples
     so far, flagged: success False, message 'interrupted …', identical to the first samples of
-    the uninterrupted run (the fixed-step march is deterministic: exact equality)."""
-    from windmill_fe import io
-    from windmill_fe.assembly import assemble
-    from windmill_fe.problem import NonlinearProblem
-    from windmill_fe.solvers import time as tm
-    prob = NonlinearProblem(assemble(io.load_model("jeffcott_4dof")), speed=1.0)
-    kw = dict(n_revolutions=2, method="newmark", samples_per_rev=32, progress=False,
-              compiled=False)
-    full = tm.integrate(prob, **kw)
-    assert full.success
-    t_stop = 0.5 * full.t[-1]
-
-    def interrupt(self, t):
-        if t > t_stop:
-            raise KeyboardInterrupt
-    monkeypatch.setattr(tm._Progress, "update", interrupt)
-    part = tm.integrate(prob, **kw)
-    assert not part.success and part.message.startswith("interrupted at t = ")
-    n = len(part.t)
-    assert 0 < n < len(full.t) and part.t[-1] <= t_stop + 2 * np.pi / 128 * 64
-    assert np.array_equal(part.q, full.q[:, :n]) and np.array_equal(part.t, full.t[:n])
-    with pytest.raises(KeyboardInterrupt):  # raise_on_failure: the interrupt propagates
-        tm.integrate(prob, raise_on_failure=True, **kw)
-
-
-@pytest.mark.parametrize("method", ["DOP853", "Radau", "LSODA"])
-def test_adaptive_time_marching_keeps_its_samples_on_interrupt(monkeypatch, method):
-    """SciPy's adaptive solvers are stepped as solve_ivp steps them (the same steps: the
-    uninterrupted run equals solve_ivp's: test_time.py::test_adaptive_march_takes_solve_ivps_steps),
-    so an interrupt mid-way keeps the samples of the steps done — identical to the first samples of the full run — flagged
-    unsuccessful with an 'interrupted' message."""
-    from windmill_fe import io
-    from windmill_fe.assembly import assemble
-    from windmill_fe.problem import NonlinearProblem
-    from windmill_fe.solvers import time as tm
-    prob = NonlinearProblem(assemble(io.load_model("jeffcott_4dof")), speed=1.2)
-    kw = dict(n_revolutions=4, x0="linear", method=method, samples_per_rev=32, progress=False)
-    full = tm.integrate(prob, **kw)
-    assert full.success
-    t_stop = 0.5 * full.t[-1]
-
-    def interrupt(self, t):
-        if t > t_stop:
-            raise KeyboardInterrupt
-    monkeypatch.setattr(tm._Progress, "update", interrupt)
-    part = tm.integrate(prob, **kw)
-    assert not part.success and part.message.startswith("interrupted at t = ")
-    n = len(part.t)
-    assert 0 < n < len(full.t) and part.t[-1] <= t_stop
-    assert np.array_equal(part.q, full.q[:, :n]) and np.array_equal(part.t, full.t[:n])
-
-
-@pytest.mark.parametrize("method", ["newmark", "rk4"])
-def test_compiled_time_marching_keeps_its_samples_on_interrupt(monkeypatch, method):
-    """The compiled step loops (numba, chunks of marching.CHUNK steps) are interrupted between
-    chunks: the samples of the chunks done are returned, flagged as in the Python loop, and equal
-    the uninterrupted run's to the last bit (same steps, same arithmetic)."""
+    the uninterrupted run (the same steps and arithmetic: exact equality); with
+    raise_on_failure the interrupt propagates."""
     from windmill_fe import io
     from windmill_fe.assembly import assemble
     from windmill_fe.problem import NonlinearProblem
     from windmill_fe.solvers import marching
     from windmill_fe.solvers import time as tm
-    prob = NonlinearProblem(assemble(io.load_model("jeffcott_4dof")), speed=1.0)
-    spr = 64
-    n_rev = 3 * marching.CHUNK // spr          # three chunks
-    kw = dict(n_revolutions=n_rev, method=method, steps_per_rev=spr, samples_per_rev=8,
-              progress=False, compiled=True)
+    assert spr is None or n_rev * spr == 3 * marching.CHUNK
+    prob = NonlinearProblem(assemble(io.load_model("jeffcott_4dof")), speed=1.2)
+    kw = dict(n_revolutions=n_rev, x0="linear", method=method, progress=False,
+              samples_per_rev=8 if spr else 32, compiled=compiled)
+    if spr:
+        kw["steps_per_rev"] = spr
     full = tm.integrate(prob, **kw)
     assert full.success
     t_stop = 0.5 * full.t[-1]
@@ -560,6 +516,8 @@ def test_compiled_time_marching_keeps_its_samples_on_interrupt(monkeypatch, meth
     n = len(part.t)
     assert 0 < n < len(full.t)
     assert np.array_equal(part.q, full.q[:, :n]) and np.array_equal(part.t, full.t[:n])
+    with pytest.raises(KeyboardInterrupt):
+        tm.integrate(prob, raise_on_failure=True, **kw)
 
 
 def test_export_of_a_result_on_another_model_is_refused_unless_forced(tmp_path, capsys):
