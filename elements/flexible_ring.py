@@ -770,32 +770,30 @@ def _ring_maps(fp, oA, oang, nq, n, phi, spins, inertial, rates, M, Mp, Nm):
     return spins and rates, spins and rates and not inertial
 
 
+@jitted.inline
+def _row_dot(A, p, x, n):
+    """Σ_j<n A[p, j] x[j], summed in order (the kernels' scalar matrix-vector product)."""
+    s = 0.0
+    for j in range(n):
+        s += A[p, j] * x[j]
+    return s
+
+
 @jitted
 def _ring_coefficients(fp, oA, oang, oqR, odqR, nq, n, phi, om, spins, inertial, rates, uu, vv,
                        M, Mp, Nm, Q, Qdot, Qmat):
     """Q = M u + (qR, 0), Q̇ and the material-velocity coefficients of one ring (``_block``)."""
     has_mp, has_nm = _ring_maps(fp, oA, oang, nq, n, phi, spins, inertial, rates, M, Mp, Nm)
     for p in range(2 * nq):
-        s1 = 0.0
-        s2 = 0.0
-        for j in range(2 * n):
-            s1 += M[p, j] * uu[j]
-            s2 += M[p, j] * vv[j]
-        Q[p] = s1
-        Qdot[p] = s2
-        Qmat[p] = s2
+        Q[p] = _row_dot(M, p, uu, 2 * n)
+        Qdot[p] = _row_dot(M, p, vv, 2 * n)
+        Qmat[p] = Qdot[p]
     if has_mp:
         for p in range(2 * nq):
-            s3 = 0.0
-            for j in range(2 * n):
-                s3 += Mp[p, j] * uu[j]
-            Qdot[p] += om * s3
+            Qdot[p] += om * _row_dot(Mp, p, uu, 2 * n)
         if has_nm:
             for p in range(2 * nq):
-                s4 = 0.0
-                for j in range(2 * n):
-                    s4 += Nm[p, j] * uu[j]
-                Qmat[p] += om * s4
+                Qmat[p] += om * _row_dot(Nm, p, uu, 2 * n)
     # rotated reference radius coefficients and their φ-derivative
     for m in range(0, (nq - 1) // 2 + 1):
         if m == 0:
