@@ -270,12 +270,9 @@ def read_result(path, option: str = "result file"):
 
 
 def save_result(result, path, model):
-    """``result.save(path)``, recording the model's hash where Result.save takes ``model``
-    (helper io's results; plain save otherwise)."""
-    import inspect
-    if "model" in inspect.signature(result.save).parameters:
-        return result.save(path, model=model)
-    return result.save(path)
+    """``result.save(path)`` recording the model's hash and the package version (animate /
+    export / plot --model check the hash)."""
+    return result.save(path, model=model)
 
 
 def inconsistent_result(path, exc) -> str:
@@ -285,24 +282,9 @@ def inconsistent_result(path, exc) -> str:
             f"{type(exc).__name__}: {exc}")
 
 
-def _fallback_model_hash(model) -> str:
-    """sha256 of the model's nodes and element parameters (used only until
-    windmill_fe.model.model_hash exists)."""
-    import hashlib
-    import json
-    doc = {"nodes": {str(k): repr(v) for k, v in getattr(model, "nodes", {}).items()},
-           "elements": [[type(e).__name__, getattr(e, "name", ""),
-                         {k: repr(v) for k, v in sorted(getattr(e, "params", {}).items())}]
-                        for e in getattr(model, "elements", [])]}
-    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
-
-
 def model_hash_of(model) -> str:
     """The model's content hash (windmill_fe.model.model_hash, the one results record)."""
-    try:
-        from .model import model_hash
-    except ImportError:
-        model_hash = _fallback_model_hash
+    from .model import model_hash
     return str(model_hash(model))
 
 

@@ -235,7 +235,7 @@ def cmd_continue(args):
     with warnings.catch_warnings():  # the CLI reports why a branch ended itself (below)
         warnings.simplefilter("ignore", ContinuationWarning)
         br = cover_range(form, lam0, lam1, stability=not args.no_stability, **kw)
-    status = getattr(br, "status", "complete") or "complete"
+    status = br.status
     if args.output:
         save_result(br, args.output, model)  # with the model's hash (animate/export check it)
     payload = {"model": model.name, "coordinates": _coordinates(form), **br.to_dict()}

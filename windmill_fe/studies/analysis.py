@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import ConvergenceError, ModelError
 
 #: Branch statuses that count as a finished branch (the others mean the case failed)
-BRANCH_OK = ("complete", "completed")
+BRANCH_OK = ("complete",)
 
 
 # ----------------------------------------------------------------------------- analyses
