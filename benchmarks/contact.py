@@ -32,7 +32,7 @@ import time
 
 import numpy as np
 
-from windmill_fe.problem import SpoolState
+from windmill_fe.problem.nonlinear import SpoolState
 
 BATCHES = (1, 4, 16, 64, 256, 1024, 4096)
 CLOCK = time.perf_counter   # --cpu: time.process_time

@@ -77,7 +77,7 @@ def bladed_model_text(blades: int, casing_nodes: int) -> str:
 
 def formulation(blades=None, casing_nodes=None, H=5, speed=150.0):
     import windmill_fe as wf
-    from windmill_fe.problem import NonlinearProblem
+    from windmill_fe.problem.nonlinear import NonlinearProblem
     from windmill_fe.solvers.hbm import HarmonicBalance
     model = (wf.load_model("bladed_disc_casing") if blades is None
              else wf.load_model(text=bladed_model_text(blades, casing_nodes)))

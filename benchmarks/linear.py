@@ -301,7 +301,7 @@ def _old_subsystem_init(self, system, idx):
 @contextlib.contextmanager
 def old_paths(pattern=False, dense_lu=False, subsystem=False):
     """Run the code as it was before 2026-12-13 (monkeypatched, restored on exit)."""
-    from windmill_fe import eigensolvers
+    from windmill_fe.system import linalg as eigensolvers
     saved = (eigensolvers._Pattern.__init__, eigensolvers.DENSE_LU_MIN_DOFS,
              linear._SubSystem.__init__)
     try:
@@ -319,7 +319,7 @@ def old_paths(pattern=False, dense_lu=False, subsystem=False):
 
 def large_models(tmp, repeat, run_old):
     """Part 4: the engine-like 10k-DOF model and a 4 804-DOF rotor with modal damping."""
-    from windmill_fe import eigensolvers
+    from windmill_fe.system import linalg as eigensolvers
     sys.path.insert(0, str(Path(__file__).parent))
     from render import engine_like_yaml
 

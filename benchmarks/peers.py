@@ -30,7 +30,7 @@ Cases (issue 17, item 4; ``pip install -e '.[bench]'`` installs the peers):
             benchmarks/time_marching.py, imported from there); check: final states.
 ``hill``    the 4-DOF Table 4.1 branch (smooth_linear law) Ω 0.2 → 3, HBM H = 10, Hill at
             every point: in-process work, and the same as a command (``windmill continue``
-            in a fresh process) with the process start-up alone (``import windmill_fe.cli``)
+            in a fresh process) with the process start-up alone (``import windmill_fe.cli.main``)
             measured beside it. Target: < 0.3 s of work.
 
 Timing: wall clock; BLAS/OpenMP threads pinned to 1 (threadpoolctl) for every code; each
@@ -344,7 +344,7 @@ def hill_branch():
 
 def _windmill():
     exe = Path(sys.executable).with_name("windmill")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "windmill_fe.cli"]
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "windmill_fe.cli.main"]
 
 
 def case_hill(args):
@@ -360,10 +360,10 @@ def case_hill(args):
               f"{int((~br.stable).sum())} unstable ({br.status}), max rotor amplitude "
               f"{br.amplitude('rotor').max():.10f}; as a command (exit {proc.returncode}): "
               f"{len(pts)} points, max rotor amplitude {amp_cmd:.10f}")
-        startup = [sys.executable, "-c", "import windmill_fe.cli, windmill_fe.solvers.hbm"]
+        startup = [sys.executable, "-c", "import windmill_fe.cli.main, windmill_fe.solvers.hbm"]
         runs = {"work (in process)": hill_branch,
                 "command: windmill continue": lambda: subprocess.run(cmd, capture_output=True),
-                "start-up: python -c 'import windmill_fe.cli'":
+                "start-up: python -c 'import windmill_fe.cli.main'":
                     lambda: subprocess.run(startup, capture_output=True)}
         times = interleaved(runs, args.repeat)
     _print_times(times)

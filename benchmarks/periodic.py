@@ -36,12 +36,12 @@ import warnings
 
 import numpy as np
 
-from windmill_fe.assembly import assemble
-from windmill_fe.eigensolvers import one_blas_thread
+from windmill_fe.system.assembly import assemble
+from windmill_fe.system.linalg import one_blas_thread
 from windmill_fe.element import NonlinearElement
 from windmill_fe.io import load_model
 from windmill_fe.model import Model, Node, Output, Spool
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.continuation import continue_branch
 from windmill_fe.solvers.shooting import Shooting
 from windmill_fe_elements.contact_laws import SmoothLinear
@@ -286,7 +286,7 @@ def bench_time_sweep(args):
     print(f"  sweeps covering the branch range (LSODA, up + down): {total:.2f} s wall")
     if args.quick:
         return
-    from windmill_fe.problem import SpeedLaw
+    from windmill_fe.problem.nonlinear import SpeedLaw
     from windmill_fe.solvers.time import integrate
     s = assemble(load_model("rig_setup_A"))
     rub = RingContact(dict(rotor_node=19, stator_node=101, clearance=2e-3, law="smooth_linear",

@@ -90,7 +90,7 @@ def _whirl_mode(system):
     """A circular whirl of the lowest bending pair, φ1 + iφ2, as a one-mode Modes result (the
     undamped eigsh of reduction.lowest_modes: the damped gyroscopic ``linear.modal`` of this
     model takes ~30 s on the loaded 2-core machine, and rendering does not depend on it)."""
-    from windmill_fe.reduction import lowest_modes
+    from windmill_fe.system.reduction import lowest_modes
     from windmill_fe.results import Modes
     w2, V = lowest_modes(system.K, system.M, 2)
     shape = V[:, 0] + 1j * V[:, 1]

@@ -18,8 +18,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 from windmill_fe import io
-from windmill_fe.assembly import assemble
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.system.assembly import assemble
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.hbm import HarmonicBalance
 from windmill_fe.solvers.search import multi_start
 from windmill_fe.solvers.shooting import Shooting

@@ -43,7 +43,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from windmill_fe import assemble, load_model
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.time import _form, integrate, linear_initial_state
 
 SPEED = 1.2
@@ -237,7 +237,7 @@ def report(times: dict, base: str, peers: list[str]):
 def cold_start():
     """Seconds of the first compiled call in a fresh process with an empty numba cache."""
     code = ("import time; from windmill_fe import assemble, load_model;"
-            "from windmill_fe.problem import NonlinearProblem;"
+            "from windmill_fe.problem.nonlinear import NonlinearProblem;"
             "from windmill_fe.solvers.time import integrate;"
             "p = NonlinearProblem(assemble(load_model('jeffcott_4dof')), speed=1.2);"
             "t = time.perf_counter();"

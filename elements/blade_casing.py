@@ -53,9 +53,9 @@ import math
 import numpy as np
 
 from windmill_fe.element import Field
-from windmill_fe.problem import spool_motion
+from windmill_fe.element.motion import spool_motion
 
-from windmill_fe.kernels import ElementKernel, jitted
+from windmill_fe.element.kernels import ElementKernel, jitted
 
 from .bound_contact import CoordinateBoundContact, coords_callable
 from .contact_laws import (build_law, contact_law_fields, coulomb, friction_direction_scalar,
@@ -418,7 +418,7 @@ class BladeCasingContact(CoordinateBoundContact):
 
     # --- evaluation ---------------------------------------------------------------------
     def compiled_kernel(self, spool_ratio):
-        """The compiled per-sample kernel (:func:`blade_casing_kernel`, windmill_fe.kernels) for a
+        """The compiled per-sample kernel (:func:`blade_casing_kernel`, windmill_fe.element.kernels) for a
         rigid casing or a casing ring with linear shape functions; None with Fourier
         interpolation (then the solvers use :meth:`evaluate`)."""
         self._require_bound()

@@ -406,10 +406,10 @@ def law_tangential(law, delta, v, c_t):
 
 # --------------------------------------------------------------------------- scalar kernels
 # One-sample versions of the laws above for the compiled element kernels
-# (windmill_fe.kernels): the same arithmetic in the same order, so that a kernel reproduces
+# (windmill_fe.element.kernels): the same arithmetic in the same order, so that a kernel reproduces
 # ``evaluate`` to round-off. ``kind`` is LAW_CODES[law.name].
 
-from windmill_fe.kernels import jitted  # noqa: E402
+from windmill_fe.element.kernels import jitted  # noqa: E402
 
 LAW_CODES = {"linear": 0, "hunt_crossley": 1, "smooth_linear": 2}
 

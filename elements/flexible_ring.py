@@ -63,9 +63,9 @@ import math
 import numpy as np
 
 from windmill_fe.element import Field
-from windmill_fe.problem import spool_motion
+from windmill_fe.element.motion import spool_motion
 
-from windmill_fe.kernels import ElementKernel, jitted
+from windmill_fe.element.kernels import ElementKernel, jitted
 
 from .bound_contact import CoordinateBoundContact, coords_callable
 from .contact_laws import (build_law, contact_law_fields, friction_direction,
@@ -298,7 +298,7 @@ class FlexibleRingContact(CoordinateBoundContact):
 
     # --- evaluation ---------------------------------------------------------------------
     def compiled_kernel(self, spool_ratio):
-        """The compiled per-sample kernel (:func:`flexible_ring_kernel`, windmill_fe.kernels)
+        """The compiled per-sample kernel (:func:`flexible_ring_kernel`, windmill_fe.element.kernels)
         for coaxial rings (the Grams K(w) by a direct DFT of the J + 1 frequencies they need);
         None for non-coaxial rings (then the solvers use :meth:`evaluate`)."""
         self._require_bound()

@@ -53,9 +53,9 @@ import math
 import numpy as np
 
 from windmill_fe.element import Field, NonlinearElement
-from windmill_fe.problem import cos_sin, phase_slice, spool_motion
+from windmill_fe.element.motion import cos_sin, phase_slice, spool_motion
 
-from windmill_fe.kernels import ElementKernel, jitted
+from windmill_fe.element.kernels import ElementKernel, jitted
 
 from .contact_laws import (LAWS, friction_direction, friction_direction_scalar, gate_scalar,
                            law_kernel_parameters, normal_law, normal_law_scalar,
@@ -188,7 +188,7 @@ class RingContact(NonlinearElement):
 
     def compiled_kernel(self, spool_ratio):
         """The compiled per-sample kernel (:func:`ring_contact_kernel`) with this element's
-        parameters (windmill_fe.kernels): every variant of the element."""
+        parameters (windmill_fe.element.kernels): every variant of the element."""
         return _ring_kernel_parameters(self, spool_ratio)
 
     def force(self, u, v, phase):
@@ -479,7 +479,7 @@ def _ring_kernel_parameters(el: "RingContact", spool_ratio) -> ElementKernel:
 
 @jitted
 def _half_angle_cos_sin(theta):
-    """(cos θ, sin θ) as :func:`windmill_fe.problem.cos_sin` computes them."""
+    """(cos θ, sin θ) as :func:`windmill_fe.problem.nonlinear.cos_sin` computes them."""
     t = math.tan(0.5 * theta)
     r = 1.0 / (1.0 + t * t)
     return r * 2.0 - 1.0, t * (2.0 * r)

@@ -3,14 +3,14 @@ Jeffcott rotor/stator (γ_m = 0.5) by harmonic balance at four speeds. Top: the 
 stiffness and damping forces (blue), the contact force on it (red), the unbalance (black, the
 0° reference); bottom: the sums of inertia + stiffness + damping of rotor (blue) and stator
 (green), the contact force on the stator (red), the unbalance. The arrows of each body close
-to zero (windmill_fe.force_balance).
+to zero (windmill_fe.post.force_balance).
 
 Writes compass_rotor.png and compass_sums.png."""
 import numpy as np
 
 import windmill_fe as wf
-from windmill_fe.force_balance import force_balance
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.post.force_balance import force_balance
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.hbm import HarmonicBalance
 from windmill_fe.viz import plots
 

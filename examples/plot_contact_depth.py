@@ -4,7 +4,7 @@ time marching; left the rotor and stator envelopes with the per-revolution maxim
 
 Writes contact_depth.png."""
 import windmill_fe as wf
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.time import sweep
 from windmill_fe.viz import plots
 

@@ -5,7 +5,7 @@ run-up and a run-down by time marching (their per-revolution envelopes jump at t
 
 Writes envelope.png."""
 import windmill_fe as wf
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.continuation import continue_branch
 from windmill_fe.solvers.hbm import HarmonicBalance
 from windmill_fe.solvers.time import sweep

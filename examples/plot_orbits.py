@@ -8,7 +8,7 @@ Writes orbits.png."""
 import numpy as np
 
 import windmill_fe as wf
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.continuation import continue_branch
 from windmill_fe.solvers.hbm import HarmonicBalance
 from windmill_fe.solvers.time import integrate

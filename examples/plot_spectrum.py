@@ -1,14 +1,14 @@
 """Full spectrum in dB with a ½ EO grid (seed 5.4, Figs 6.14, 7.8): the whirl r = uy + i uz of
 the seed's case D (stator offset, massless stator) at Ω = 2.4 rad/s, cut to an integer number
 of revolutions (no window); positive frequencies are forward whirl, negative backward. The
-strongest lines are listed with their engine-order fractions (windmill_fe.signal).
+strongest lines are listed with their engine-order fractions (windmill_fe.post.signals).
 
 Writes spectrum.png."""
 import numpy as np
 
 import windmill_fe as wf
-from windmill_fe import signal
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.post import signals as signal
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.time import integrate
 from windmill_fe.viz import plots
 

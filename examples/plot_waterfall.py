@@ -5,7 +5,7 @@ lines dashed; ½ EO content appears between 2 and 3 rad/s).
 
 Writes waterfall.png."""
 import windmill_fe as wf
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.time import sweep
 from windmill_fe.viz import plots
 

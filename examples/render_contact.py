@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import windmill_fe as wf
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.time import integrate
 from windmill_fe.viz.export import export_response
 from windmill_fe.viz.render import animate_contact

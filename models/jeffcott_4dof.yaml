@@ -24,7 +24,7 @@
 # (1 + gamma_m)) = sqrt(2) rad/s (eq 2.17, gamma_c -> inf); with gamma_c = 20 as a linear spring
 # (no friction, undamped) it is 1.40258 rad/s, 0.82 % lower.
 # Linear analyses (modal, campbell, unbalance) use the linear elements only; the contact enters
-# the nonlinear solvers (windmill_fe.problem.NonlinearProblem), e.g. `--set elements[3].mu=0.2`.
+# the nonlinear solvers (windmill_fe.problem.nonlinear.NonlinearProblem), e.g. `--set elements[3].mu=0.2`.
 name: jeffcott_4dof
 description: >-
   Seed 4-DOF Jeffcott rotor + stator with ring contact (eqs 2.12-2.15, Table 4.1),

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import windmill_fe as wf
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 
 #: models/jeffcott_4dof.yaml's contact (seed Table 4.1)
 TABLE_4_1_RUB = dict(rotor_node=1, stator_node=2, clearance=2.0, law="linear", k_c=20.0, mu=0.1)

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from windmill_fe.problem import SpoolState
+from windmill_fe.problem.nonlinear import SpoolState
 from windmill_fe_elements.blade_casing import BladeCasingContact
 
 RNG = np.random.default_rng(71)
@@ -501,7 +501,7 @@ def test_bladed_disc_casing_model_loads():
     io = pytest.importorskip("windmill_fe.io", reason="the YAML loader (windmill_fe.io) is not "
                              "there yet")
     from windmill_fe import assemble
-    from windmill_fe.problem import NonlinearProblem
+    from windmill_fe.problem.nonlinear import NonlinearProblem
     m = io.load_model("bladed_disc_casing")
     (el,) = [e for e in m.elements if getattr(e, "type_name", "") == "blade_casing_contact"]
     assert el._bound and el.nc == 32 and len(el.rho) == 23 and 7 not in el.blade_index

@@ -263,7 +263,7 @@ def test_case_d_period_doubling_by_hbm_agrees_with_shooting_floquet(case_d1):
 
 def _rig_branch(name, f0, f1, stability=True):
     import windmill_fe as wf
-    from windmill_fe.problem import NonlinearProblem
+    from windmill_fe.problem.nonlinear import NonlinearProblem
     model = wf.load_model(name)
     prob = NonlinearProblem(wf.assemble(model), speed=model.reference_speed)
     hb = HarmonicBalance(prob, harmonics=5)   # the CLI's default for ν = 1

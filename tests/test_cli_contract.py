@@ -3,7 +3,7 @@ file gives exit code 2 (bad input) or 3 (solver failure) with a message naming t
 a traceback, fast; interrupts give 130 and keep the partial work; a branch that stops early is
 exit 3 with its partial result written.
 
-The corpus (>= 150 cases) runs IN-PROCESS through ``windmill_fe.cli.main`` (one test), a handful
+The corpus (>= 150 cases) runs IN-PROCESS through ``windmill_fe.cli.main.main`` (one test), a handful
 through the real ``windmill`` executable."""
 import math
 import os
@@ -18,8 +18,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from windmill_fe import cli_args
-from windmill_fe.cli import main
+from windmill_fe.cli import common as cli_args
+from windmill_fe.cli.main import main
 
 #: each case must be answered within this (issue 15: "within 30 s each")
 CASE_SECONDS = 30.0
@@ -49,7 +49,7 @@ def run_inprocess(argv, capsys):
 def files(tmp_path_factory):
     """A folder with a regular file, a sub-folder, a valid Modes result and bad result files."""
     from windmill_fe import io
-    from windmill_fe.assembly import assemble
+    from windmill_fe.system.assembly import assemble
     from windmill_fe.linear import modal
     d = tmp_path_factory.mktemp("cli_contract")
     (d / "afile").write_text("not a folder\n")
@@ -297,7 +297,7 @@ def test_corpus_in_process(files, capsys):
 # ----------------------------------------------------------------------------- units
 
 def test_speed_parsing_refuses_non_finite_and_empty_ranges():
-    from windmill_fe.cli import parse_speed, parse_speeds
+    from windmill_fe.cli.main import parse_speed, parse_speeds
     for bad in ("nan", "inf", "-inf rpm", "infHz"):
         with pytest.raises(ValueError):
             parse_speed(bad)
@@ -408,7 +408,7 @@ def test_stiff_shooting_fails_fast_with_exit_3(capsys):
 
 def _windmill():
     exe = Path(sys.executable).with_name("windmill")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "windmill_fe.cli"]
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "windmill_fe.cli.main"]
 
 
 @pytest.mark.parametrize("argv,code", [
@@ -493,8 +493,8 @@ def test_time_marching_keeps_its_samples_on_interrupt(monkeypatch, method, compi
     the uninterrupted run (the same steps and arithmetic: exact equality); with
     raise_on_failure the interrupt propagates."""
     from windmill_fe import io
-    from windmill_fe.assembly import assemble
-    from windmill_fe.problem import NonlinearProblem
+    from windmill_fe.system.assembly import assemble
+    from windmill_fe.problem.nonlinear import NonlinearProblem
     from windmill_fe.solvers import marching
     from windmill_fe.solvers import time as tm
     assert spr is None or n_rev * spr == 3 * marching.CHUNK
@@ -524,7 +524,7 @@ def test_export_of_a_result_on_another_model_is_refused_unless_forced(tmp_path, 
     """issue 15 item 4: a result exported / animated with another model of the same DOF names
     was accepted silently."""
     from windmill_fe import io
-    from windmill_fe.assembly import assemble
+    from windmill_fe.system.assembly import assemble
     from windmill_fe.linear import modal
     res = tmp_path / "modes.npz"
     model = io.load_model("jeffcott_4dof")
@@ -545,7 +545,7 @@ def test_debug_prints_the_traceback_and_the_last_resort_handler_is_one_line(monk
                                                                             capsys):
     """Without --debug a failure is one 'windmill: ...' line; with it the traceback too. An
     unexpected exception (a bug) is exit 1 with one line naming it and --debug."""
-    import windmill_fe.cli as cli
+    import windmill_fe.cli.main as cli
     bad = ["modal", "jeffcott_4dof", "--set", "elements[99].k=1"]
     code, _, err, _ = run_inprocess(bad, capsys)
     assert code == 2 and "Traceback" not in err

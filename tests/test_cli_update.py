@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import windmill_fe as wf
-from windmill_fe.cli import main
+from windmill_fe.cli.main import main
 from windmill_fe.results import FRF, load_result
 from windmill_fe.updating.measured import write_uff
 from windmill_fe.updating.parameters import ParameterSet, parameter

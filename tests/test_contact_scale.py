@@ -9,7 +9,7 @@ import pytest
 import windmill_fe as wf
 import windmill_fe.solvers.continuation as continuation
 import windmill_fe.solvers.hbm as hbm
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.hbm import HarmonicBalance
 from windmill_fe.solvers.stability import hill_stability, monodromy_stability
 from windmill_fe.solvers.stability_reduced import (critical_multipliers,

@@ -17,12 +17,12 @@ import math
 import numpy as np
 import pytest
 
-from windmill_fe.assembly import assemble
+from windmill_fe.system.assembly import assemble
 from windmill_fe.element import NonlinearElement
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.io import load_model
 from windmill_fe.model import Unbalance
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.results import load_result
 from windmill_fe.solvers.base import Parameter, PeriodicSolution
 from windmill_fe.solvers.continuation import (Branch, ContinuationWarning, continue_branch,
@@ -495,7 +495,7 @@ def rub_model():
 
 
 def _cli(argv, capsys):
-    from windmill_fe.cli_nonlinear import main
+    from windmill_fe.cli.nonlinear import main
     rc = main(argv)
     out = capsys.readouterr()
     return rc, out.out, out.err
@@ -575,9 +575,9 @@ def test_cli_shooting_reduces_an_fe_model_and_starts_deep_in_contact(capsys):
     ~2e-7) at a start in contact (17.5 Hz, 2.35 mm > the 2.2 mm gap). `--modes` with HBM
     exits 2. `continue jeffcott_4dof --from 1.2` (the linear orbit 1.6 gaps wide) starts by
     the HBM homotopy instead of failing."""
-    from windmill_fe.assembly import assemble
+    from windmill_fe.system.assembly import assemble
     from windmill_fe.io import load_model
-    from windmill_fe.problem import NonlinearProblem
+    from windmill_fe.problem.nonlinear import NonlinearProblem
     from windmill_fe.solvers.hbm import HarmonicBalance
     rc, out, err = _cli(["continue", "rig_setup_A", "--method", "shooting", "--from", "17.5Hz",
                          "--to", "17.6Hz", "--max-points", "2", "--no-stability", "--json"],

@@ -147,7 +147,7 @@ def test_rig_setup_d_12_to_30_hz_is_covered():
     [12, 30] Hz, status complete; every point's residual recomputed here ≤ the
     continuation's tolerance (the HBM's default_tol)."""
     import windmill_fe as wf
-    from windmill_fe.problem import NonlinearProblem
+    from windmill_fe.problem.nonlinear import NonlinearProblem
     model = wf.load_model("rig_setup_D")
     prob = NonlinearProblem(wf.assemble(model), speed=model.reference_speed)
     hb = HarmonicBalance(prob, harmonics=5)   # the CLI's default for ν = 1
@@ -180,6 +180,6 @@ def test_an_arc_that_stops_short_for_its_own_reason_keeps_its_status():
 def test_cli_exit_code_statuses_are_the_branch_contract():
     """The CLI's exit-3 statuses are exactly Branch.INCOMPLETE (a new incomplete status such
     as 'gap' must not exit 0)."""
-    from windmill_fe.cli_nonlinear import INCOMPLETE_STATUSES
+    from windmill_fe.cli.nonlinear import INCOMPLETE_STATUSES
     from windmill_fe.solvers.continuation import Branch
     assert tuple(INCOMPLETE_STATUSES) == tuple(Branch.INCOMPLETE)

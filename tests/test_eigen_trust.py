@@ -33,7 +33,7 @@ import scipy.sparse as sp
 
 import windmill_fe as wf
 from windmill_fe import ConvergenceError, linear
-from windmill_fe.eigensolvers import _backward_errors, _negative_count
+from windmill_fe.system.linalg import _backward_errors, _negative_count
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted((ROOT / "models").glob("*.yaml"))

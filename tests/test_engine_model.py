@@ -24,7 +24,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from windmill_fe.assembly import _dof_keys, assemble
+from windmill_fe.system.assembly import _dof_keys, assemble
 from windmill_fe.errors import ModelError
 from windmill_fe.io import load_model
 from windmill_fe.linear import modal
@@ -242,7 +242,7 @@ def test_engine_demo_hbm_point_with_contacts_a_to_d_active_converges():
     """At 1000 rpm with the lost blade's unbalance (27 kg m) all four contacts overlap; the
     k = 0..3 EO point is started from the k = 0, 1 point (harmonic refinement: the
     homotopy from the linear response, 13 mm deep into contact A, does not reach it)."""
-    from windmill_fe.problem import NonlinearProblem
+    from windmill_fe.problem.nonlinear import NonlinearProblem
     from windmill_fe.solvers.hbm import HarmonicBalance
     system = assemble(load_model(ENGINE / "engine_demo.yaml"))
     problem = NonlinearProblem(system, speed=WINDMILL)

@@ -9,7 +9,7 @@ import pytest
 from scipy.optimize import fsolve
 
 import windmill_fe as wf
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.equilibria import (JeffcottParameters, backward_whirl,
                                             backward_whirl_at, forward_whirl)
 

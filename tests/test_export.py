@@ -109,7 +109,7 @@ def test_export_errors(rig, tmp_path):
 
 
 def test_cli_export(rig, tmp_path, capsys):
-    from windmill_fe.cli import main
+    from windmill_fe.cli.main import main
     model, _, modes = rig
     res = tmp_path / "modes.npz"
     modes.save(res)

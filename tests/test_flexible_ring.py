@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from windmill_fe.problem import SpoolState
+from windmill_fe.problem.nonlinear import SpoolState
 from windmill_fe_elements.fourier_ring import (FourierRing, UniformGram, ring_geometry,
                                                uniform_gram)
 from windmill_fe_elements.flexible_ring import FlexibleRingContact
@@ -580,7 +580,7 @@ def test_two_rings_model_loads_and_evaluates():
     io = pytest.importorskip("windmill_fe.io", reason="the YAML loader (windmill_fe.io) is not "
                              "there yet")
     from windmill_fe import assemble
-    from windmill_fe.problem import NonlinearProblem
+    from windmill_fe.problem.nonlinear import NonlinearProblem
     m = io.load_model("two_rings")
     (el,) = [e for e in m.elements if getattr(e, "type_name", "") == "flexible_ring_contact"]
     assert el._bound and el.K == 1024 and el.coaxial

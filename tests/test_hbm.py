@@ -8,7 +8,7 @@ from scipy.integrate import solve_ivp
 
 import windmill_fe as wf
 from windmill_fe import ConvergenceError
-from windmill_fe.problem import NonlinearProblem, SpoolState
+from windmill_fe.problem.nonlinear import NonlinearProblem, SpoolState
 from windmill_fe.solvers.base import Parameter, PeriodicFormulation, PeriodicSolution
 from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
 from windmill_fe.solvers.hbm import HarmonicBalance

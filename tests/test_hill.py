@@ -7,7 +7,7 @@ import scipy.linalg as sla
 from scipy.integrate import solve_ivp
 
 import windmill_fe as wf
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
 from windmill_fe.solvers.hbm import HarmonicBalance
 from windmill_fe.solvers.stability import hill_stability

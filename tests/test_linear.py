@@ -32,7 +32,7 @@ import pytest
 import scipy.sparse as sp
 
 from windmill_fe import ConvergenceError, registry
-from windmill_fe.assembly import DofMap, LinearSystem, UnbalanceDofs, assemble
+from windmill_fe.system.assembly import DofMap, LinearSystem, UnbalanceDofs, assemble
 from windmill_fe.element import ElementMatrices, LinearElement
 from windmill_fe.linear import (FRF, Campbell, Modes, UnbalanceResponse, _krylov_schur,
                                 campbell, frf, mac, modal, unbalance_response)

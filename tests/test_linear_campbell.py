@@ -90,7 +90,7 @@ def test_campbell_json_is_strict_when_modes_enter_and_leave(rotor, tmp_path, cap
     the result; the JSON must carry them as null (strict JSON: Python's json writes NaN
     tokens, which other parsers reject), and the present entries are the result's numbers."""
     import json
-    from windmill_fe.cli import main
+    from windmill_fe.cli.main import main
     path = tmp_path / "gyroscopic_overhung.yaml"
     path.write_text(ROTOR)
     rc = main(["campbell", str(path), "--speeds", "0:1500:16", "--modes", "4", "--json",

@@ -9,8 +9,9 @@ import scipy.sparse as sp
 from numpy.testing import assert_allclose
 
 import windmill_fe as wf
-from windmill_fe import eigensolvers, linear
-from windmill_fe.eigensolvers import _DenseLU, _Pattern, _Singular
+from windmill_fe import linear
+from windmill_fe.system import linalg as eigensolvers
+from windmill_fe.system.linalg import _DenseLU, _Pattern, _Singular
 
 
 def _random_matrices(rng, n, cplx):

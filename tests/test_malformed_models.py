@@ -12,7 +12,7 @@ import pytest
 
 from malformed_models import BASE, CASES, explicit_model
 from windmill_fe import assemble, load_model
-from windmill_fe.cli import main
+from windmill_fe.cli.main import main
 from windmill_fe.errors import ModelError
 from windmill_fe.io.values import MAX_COUNT
 from windmill_fe.io.yamlnodes import MAX_ALIAS_EXPANSION

@@ -9,7 +9,8 @@ import scipy.linalg as sla
 from numpy.testing import assert_allclose
 
 import windmill_fe as wf
-from windmill_fe import assembly, linear
+from windmill_fe import linear
+from windmill_fe.system import assembly
 from windmill_fe.errors import ModelError
 
 FREE_FREE = (Path(__file__).parents[1] / "models" / "rig_shaft_free_free.yaml").read_text()

@@ -1,4 +1,4 @@
-"""Engineering plots (windmill_fe.viz.plots), force phasors (windmill_fe.force_balance) and the
+"""Engineering plots (windmill_fe.viz.plots), force phasors (windmill_fe.post.force_balance) and the
 ``windmill plot`` command.
 
 * Force phasors of the 4-DOF full annular rub (seed Figs 4.11–4.16) against the algebraic
@@ -25,9 +25,9 @@ import pytest
 from matplotlib.figure import Figure
 
 import windmill_fe as wf
-from windmill_fe.force_balance import force_balance
+from windmill_fe.post.force_balance import force_balance
 from windmill_fe.linear import campbell, frf, modal, unbalance_response
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.results import FRF, load_result
 from windmill_fe.solvers.base import PeriodicSolution
 from windmill_fe.solvers.continuation import Branch, continue_branch
@@ -425,9 +425,9 @@ def test_spectrum_line_of_the_full_rub_is_the_equilibrium_amplitude(table41, rub
 
 def test_zmod_colours_are_the_windowed_full_spectra_in_db(run_up):
     """Z-mod of the Table 4.1 run-up on the order axis: the colour array is 20 log10 |R| of
-    windmill_fe.signal's windowed full spectra (clipped to the dynamic range), and every
+    windmill_fe.post.signals's windowed full spectra (clipped to the dynamic range), and every
     window's strongest line is +1 EO — the unbalance response is synchronous and forward."""
-    from windmill_fe import signal
+    from windmill_fe.post import signals as signal
     fig = plots.waterfall(run_up, "rotor", window_rev=4, x="order", dynamic_range=80)
     mesh = fig.axes[0].collections[0]
     C = np.asarray(mesh.get_array())
@@ -563,7 +563,7 @@ def test_spectrum_of_a_sweep_is_refused(run_up):
 # ============================================================================ CLI
 
 def test_cli_plot_kinds_and_errors(tmp_path, capsys, branch441, rub_solutions):
-    from windmill_fe.cli import main
+    from windmill_fe.cli.main import main
     bfile = branch441.save(tmp_path / "branch.npz")
     sfile = rub_solutions[1][3].save(tmp_path / "sol.npz")
     assert main(["plot", str(bfile), "-o", str(tmp_path / "a.png")]) == 0
@@ -616,7 +616,7 @@ def _synthetic_branch():
 def _synthetic_spectrum():
     """Whirl over 22 revolutions at 20 Hz: +1 EO (1.0), −1 EO (0.1), +½ EO (0.03), −2 EO
     (0.01) and a DC offset 0.2 — all on DFT lines (22 revolutions hold whole ½ EO periods)."""
-    from windmill_fe import signal
+    from windmill_fe.post import signals as signal
     fs_hz, n_rev, spr = 20.0, 22, 32
     n = n_rev * spr
     t = np.arange(n) / (fs_hz * spr)

@@ -7,9 +7,9 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
-from windmill_fe.assembly import assemble
+from windmill_fe.system.assembly import assemble
 from windmill_fe.model import Model, Node, Spool, Unbalance
-from windmill_fe.problem import NonlinearProblem, SpeedLaw, SpoolState, cos_sin
+from windmill_fe.problem.nonlinear import NonlinearProblem, SpeedLaw, SpoolState, cos_sin
 from windmill_fe_elements.bearing import Bearing
 from windmill_fe_elements.point_mass import PointMass
 from windmill_fe_elements.ring_contact import RingContact

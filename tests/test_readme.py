@@ -2,7 +2,7 @@
 .ci/run must run the README's test command."""
 from pathlib import Path
 
-from windmill_fe.cli import element_reference_markdown
+from windmill_fe.cli.main import element_reference_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,4 +1,4 @@
-"""Reductions (windmill_fe.reduction): modal truncation, Craig–Bampton, exact harmonic
+"""Reductions (windmill_fe.system.reduction): modal truncation, Craig–Bampton, exact harmonic
 condensation (seed 3.14–3.17), massless DOFs (γ_m = 0), and the ReducedProblem interface.
 
 Tolerances. Exact operations (condensation, projections with a complete basis) are checked
@@ -13,12 +13,12 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-import windmill_fe.reduction as red
+import windmill_fe.system.reduction as red
 from windmill_fe import load_model
-from windmill_fe.assembly import DofMap, LinearSystem, assemble
+from windmill_fe.system.assembly import DofMap, LinearSystem, assemble
 from windmill_fe.model import Model, Node, Spool, Unbalance
-from windmill_fe.problem import NonlinearProblem
-from windmill_fe.reduction import (HarmonicCondensation, ReducedProblem, condense,
+from windmill_fe.problem.nonlinear import NonlinearProblem
+from windmill_fe.system.reduction import (HarmonicCondensation, ReducedProblem, condense,
                                    craig_bampton, full_coordinates, guyan, lowest_modes,
                                    modal_truncation)
 from windmill_fe_elements.bearing import Bearing
@@ -212,7 +212,7 @@ def test_condensation_speed_derivative_matches_finite_differences():
 
 def _condensation_case(path):
     """(system, masters, speed) whose slaves take the named solver path of
-    windmill_fe.condensation.Condensation: 'small' (≤ 24 slaves, batched inverses), 'dense'
+    windmill_fe.system.condensation.Condensation: 'small' (≤ 24 slaves, batched inverses), 'dense'
     (≤ 48, one dense LU per harmonic), 'sparse' (random couplings: SuperLU), 'band' (the rig
     FE mesh: LAPACK band LU in reverse Cuthill–McKee order)."""
     if path == "band":

@@ -35,7 +35,7 @@ def rig():
 def rig_time(rig):
     """A short modal-reduced rub integration of rig set-up A (6 revolutions from rest: the
     disc reaches the 2.2 mm clearance in the 5th)."""
-    from windmill_fe.problem import NonlinearProblem
+    from windmill_fe.problem.nonlinear import NonlinearProblem
     from windmill_fe.solvers.time import integrate
     model, system, _ = rig
     problem = NonlinearProblem(system, speed=model.reference_speed)
@@ -316,7 +316,7 @@ def test_view_reuses_meshes_in_place(rig):
 # ----------------------------------------------------------------------------- CLI
 
 def run_cli(capsys, *args):
-    from windmill_fe.cli import main
+    from windmill_fe.cli.main import main
     code = main(list(args))
     out, err = capsys.readouterr()
     return code, out, err
@@ -345,7 +345,7 @@ def test_cli_render_animate_export(tmp_path, capsys, rig):
 
 
 def test_run_outputs_lists_renders_and_animation(rig, tmp_path):
-    from windmill_fe.cli_render import run_outputs
+    from windmill_fe.cli.render import run_outputs
     model, system, modes = rig
     lines = run_outputs(model, system, modes, tmp_path)
     text = "\n".join(lines)

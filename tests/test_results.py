@@ -17,7 +17,7 @@ import pytest
 import scipy.sparse as sp
 from matplotlib.figure import Figure
 
-from windmill_fe.assembly import DofMap, LinearSystem, UnbalanceDofs
+from windmill_fe.system.assembly import DofMap, LinearSystem, UnbalanceDofs
 from windmill_fe.linear import campbell, frf, modal, unbalance_response
 from windmill_fe.model import DOF_NAMES
 from windmill_fe.results import (FORMAT_VERSION, FRF, Campbell, Modes, Result,

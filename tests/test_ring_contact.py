@@ -6,7 +6,7 @@ import pytest
 from scipy.optimize import fsolve
 
 from windmill_fe import registry
-from windmill_fe.problem import SpoolState, phase_slice
+from windmill_fe.problem.nonlinear import SpoolState, phase_slice
 from windmill_fe_elements.ring_contact import RingContact
 
 RNG = np.random.default_rng(31415)

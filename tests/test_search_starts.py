@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 
 from windmill_fe import io
-from windmill_fe.assembly import assemble
-from windmill_fe.cli import main
+from windmill_fe.system.assembly import assemble
+from windmill_fe.cli.main import main
 from windmill_fe.errors import ConvergenceError
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.results import Result
 from windmill_fe.solvers import search
 from windmill_fe.solvers.base import PeriodicSolution
@@ -181,7 +181,7 @@ def test_interrupt_returns_the_solutions_found_so_far(monkeypatch, capsys):
     calls.clear()
     with pytest.raises(KeyboardInterrupt):   # the CLI turns it into exit 130
         search_cli = ["search", "jeffcott_4dof", "--speed", "2.5", "--starts", "10", "--json"]
-        from windmill_fe.cli import build_parser
+        from windmill_fe.cli.main import build_parser
         args = build_parser().parse_args(search_cli)
         args.func(args)
     assert json.loads(capsys.readouterr().out)["status"] == "interrupted"

@@ -20,7 +20,7 @@ import pytest
 import scipy.sparse.linalg as spla
 
 import windmill_fe as wf
-from windmill_fe.problem import NonlinearProblem, SpoolState
+from windmill_fe.problem.nonlinear import NonlinearProblem, SpoolState
 from windmill_fe.solvers.base import Parameter
 from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
 from windmill_fe.solvers.hbm import HarmonicBalance

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from windmill_fe.assembly import assemble
+from windmill_fe.system.assembly import assemble
 from windmill_fe.element import NonlinearElement
 from windmill_fe.io import load_model
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.base import Parameter, PeriodicFormulation
 from windmill_fe.solvers.shooting import Shooting, StateSpace
 
@@ -264,7 +264,7 @@ def test_reduced_fe_model_in_contact_starts_from_the_physical_hbm_orbit():
     (condensed: exact) and projected onto the basis; shooting converges from it in a few
     iterations to the physical HBM amplitude within the truncation of the basis (1e-6,
     measured 1.7e-7; 1.5e-6 with 10 modes, 4.6e-9 with 40)."""
-    from windmill_fe.reduction import ReducedProblem, craig_bampton
+    from windmill_fe.system.reduction import ReducedProblem, craig_bampton
     from windmill_fe.solvers.hbm import HarmonicBalance
     prob = NonlinearProblem(assemble(load_model("rig_setup_A")), speed=100.0)
     W = 2 * np.pi * 17.5
@@ -341,7 +341,7 @@ def test_autonomous_van_der_pol_period_and_trivial_multiplier():
 
 
 def test_reduced_problem_in_generalized_coordinates_gives_the_same_orbit():
-    from windmill_fe.reduction import full_coordinates
+    from windmill_fe.system.reduction import full_coordinates
     speed = 1.25
     prob = jeffcott_problem(0.5, 2.0, speed=speed)
     a = Shooting(prob, method="radau_iia", segments=4)
@@ -479,7 +479,7 @@ def test_case_d_hbm_without_half_orders_finds_a_different_unstable_orbit(case_d)
 def test_case_d_long_time_integration_reproduces_the_orbit(case_d):
     """windmill_fe.solvers.time.integrate (independent code) from the orbit perturbed by 2 %,
     30 periods (60 revolutions): the last period equals the shooting orbit to 1e-4."""
-    from windmill_fe.solvers.state_space import evaluate_batch
+    from windmill_fe.problem.first_order import evaluate_batch
     from windmill_fe.solvers.time import integrate
     prob, sh, sol = case_d
     T2 = sol.period

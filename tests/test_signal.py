@@ -1,4 +1,4 @@
-"""Whirl-signal post-processing (windmill_fe.signal): full spectra (seed 5.1-5.2), integer-
+"""Whirl-signal post-processing (windmill_fe.post.signals): full spectra (seed 5.1-5.2), integer-
 revolution records, strobe, envelopes, waterfalls and the Table 6.3 sideband finder.
 
 References are synthetic truths: records built from chosen forward / backward components at
@@ -14,9 +14,9 @@ import pytest
 from scipy.optimize import brentq
 
 from windmill_fe import ConvergenceError, load_model
-from windmill_fe import signal as sg
-from windmill_fe.assembly import assemble
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.post import signals as sg
+from windmill_fe.system.assembly import assemble
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.base import PeriodicSolution
 from windmill_fe.solvers.hbm import HarmonicBalance
 from windmill_fe.solvers.time import integrate, sweep

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import windmill_fe as wf
-from windmill_fe.problem import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers import HarmonicBalance, continue_branch, hill_stability, sweep
 from windmill_fe.solvers import stability as st
 from windmill_fe_elements.ring_contact import RingContact

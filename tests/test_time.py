@@ -18,10 +18,10 @@ import pytest
 from scipy.optimize import brentq
 
 from windmill_fe import ConvergenceError, load_model
-from windmill_fe.assembly import DofMap, LinearSystem, assemble
+from windmill_fe.system.assembly import DofMap, LinearSystem, assemble
 from windmill_fe.model import Model, Node, Spool, Unbalance
-from windmill_fe.problem import NonlinearProblem
-from windmill_fe.reduction import craig_bampton, modal_truncation
+from windmill_fe.problem.nonlinear import NonlinearProblem
+from windmill_fe.system.reduction import craig_bampton, modal_truncation
 from windmill_fe.results import load_result
 from windmill_fe.solvers.time import TimeHistory, integrate, sweep
 from windmill_fe_elements.bearing import Bearing

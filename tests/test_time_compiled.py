@@ -1,4 +1,4 @@
-"""The compiled time-marching path (windmill_fe.solvers.marching, windmill_fe.kernels): the
+"""The compiled time-marching path (windmill_fe.solvers.marching, windmill_fe.element.kernels): the
 elements' compiled per-sample kernels against their vectorized ``evaluate``, and the compiled
 step loops / right-hand sides against the vectorized NumPy path of the same methods
 (``integrate(..., compiled=False)``, today's code) — the same algorithm, so the same answers to
@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from windmill_fe import load_model
-from windmill_fe.assembly import assemble
+from windmill_fe.system.assembly import assemble
 from windmill_fe.element import NonlinearElement
-from windmill_fe.problem import NonlinearProblem, SpeedLaw, SpoolState
-from windmill_fe.reduction import craig_bampton
+from windmill_fe.problem.nonlinear import NonlinearProblem, SpeedLaw, SpoolState
+from windmill_fe.system.reduction import craig_bampton
 from windmill_fe.solvers import time as time_mod
 from windmill_fe.solvers.time import integrate
 from windmill_fe_elements.ring_contact import RingContact
@@ -305,7 +305,7 @@ def test_compiled_march_with_blades_on_a_rigid_casing():
 def test_without_numba_the_vectorized_path_runs(monkeypatch):
     """numba missing (simulated): the default runs the vectorized path with the same result,
     ``compiled=True`` says what is missing, and the kernels still run as plain Python."""
-    from windmill_fe import kernels
+    from windmill_fe.element import kernels
     p = table_4_1()
     kw = dict(n_revolutions=3, x0="linear", method="generalized_alpha")
     ref = integrate(p, compiled=False, **kw)

@@ -134,7 +134,7 @@ def test_fe_free_free_shaft_with_one_percent_noise():
     """linear.frf of models/rig_shaft_free_free.yaml with Rayleigh damping C = αM + βK,
     7 uy responses to a uy force at the free end, 1 % complex noise; truth: linear.modal."""
     from windmill_fe import linear
-    from windmill_fe.assembly import assemble
+    from windmill_fe.system.assembly import assemble
     from windmill_fe.io import load_model
 
     s = assemble(load_model(ROOT / "models" / "rig_shaft_free_free.yaml"))

@@ -1,7 +1,7 @@
 """windmill_fe: nonlinear structural dynamics of rotating machinery (rotor/stator rub)."""
-from .errors import ConvergenceError, ModelError, Problem
-from .model import Material, Model, Node, Spool
-from .assembly import LinearSystem, assemble
+from windmill_fe.errors import ConvergenceError, ModelError, Problem
+from windmill_fe.model import Material, Model, Node, Spool
+from windmill_fe.system.assembly import LinearSystem, assemble
 
 __version__ = "0.1.0"
 
@@ -9,7 +9,7 @@ __version__ = "0.1.0"
 def load_model(path_or_text=None, overrides=None, *, text=None):
     """Load a YAML model: a path, a shipped model name or YAML text (see
     :func:`windmill_fe.io.load_model`)."""
-    from .io import load_model as _load
+    from windmill_fe.io import load_model as _load
     return _load(path_or_text, overrides=overrides, text=text)
 
 

@@ -1,4 +1,4 @@
-"""Linear analyses of a :class:`~windmill_fe.assembly.LinearSystem`: damped modes, Campbell
+"""Linear analyses of a :class:`~windmill_fe.system.assembly.LinearSystem`: damped modes, Campbell
 diagrams with MAC tracking and critical speeds, unbalance response and FRFs.
 
 Equation of motion at reference speed Ω [rad/s] (ARCHITECTURE.md):
@@ -77,11 +77,11 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.optimize import linear_sum_assignment
 
-from .eigensolvers import (BAND_MAX, _Eig, _Ops, _Singular, _backward_errors, _dense_qep,
+from windmill_fe.system.linalg import (BAND_MAX, _Eig, _Ops, _Singular, _backward_errors, _dense_qep,
                            _factor_general, _krylov_schur, _massless_static_sparse,
                            _negative_count, _rayleigh_polish, one_blas_thread)
-from .errors import ConvergenceError
-from .results import FRF, Campbell, Modes, UnbalanceResponse
+from windmill_fe.errors import ConvergenceError
+from windmill_fe.results import FRF, Campbell, Modes, UnbalanceResponse
 
 DENSE_MAX_DOFS = 600  # modal / FRF: dense QZ up to this many DOFs, sparse above
 CAMPBELL_DENSE_MAX_DOFS = 150  # Campbell: one solve per speed (+ refinements), so lower

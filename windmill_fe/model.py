@@ -10,7 +10,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .errors import Problem
+from windmill_fe.errors import Problem
 
 DOF_NAMES: tuple[str, ...] = ("ux", "uy", "uz", "rx", "ry", "rz")
 LATERAL_DOFS: tuple[str, ...] = ("uy", "uz", "ry", "rz")
@@ -90,7 +90,7 @@ class ModalRatio:
 @dataclass(frozen=True)
 class ModalDamping:
     """YAML ``modal_damping:``: viscous modal damping C_modal = Σ_k 2 ζ_k ω_k (M φ_k)(M φ_k)ᵀ
-    added to C at assembly (:func:`windmill_fe.assembly.modal_damping_matrix`). ``default`` ζ
+    added to C at assembly (:func:`windmill_fe.system.assembly.modal_damping_matrix`). ``default`` ζ
     applies to the other flexible clusters among the lowest ``modes`` (None: only the listed
     ones)."""
 

@@ -8,11 +8,11 @@
 - :func:`compose` — YAML text -> (plain values, :class:`Locator` of their positions).
 - :func:`to_si` — ``"3000 rpm"`` and other unit-marked values -> SI floats.
 """
-from .loader import load_model, shipped_models
-from .mesh import MeshData, MeshError, read_mesh
-from .overrides import apply_overrides, parse_override
-from .units import UNITS, UnitError, to_si
-from .yamlnodes import Loc, Locator, compose, format_path
+from windmill_fe.io.loader import load_model, shipped_models
+from windmill_fe.io.mesh import MeshData, MeshError, read_mesh
+from windmill_fe.io.overrides import apply_overrides, parse_override
+from windmill_fe.io.units import UNITS, UnitError, to_si
+from windmill_fe.io.yamlnodes import Loc, Locator, compose, format_path
 
 __all__ = ["load_model", "apply_overrides", "parse_override", "shipped_models", "compose",
            "Loc", "Locator", "format_path", "to_si", "UNITS", "UnitError", "read_mesh",

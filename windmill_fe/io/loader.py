@@ -18,16 +18,16 @@ from typing import Any
 
 import numpy as np
 
-from .. import registry
-from ..element import COMMON_FIELDS, AssemblyContext, Field
-from ..errors import ModelError, Problem
-from ..model import (DOF_NAMES, Material, ModalDamping, ModalRatio, Model, NodalForce, Node,
+from windmill_fe import registry
+from windmill_fe.element import COMMON_FIELDS, AssemblyContext, Field
+from windmill_fe.errors import ModelError, Problem
+from windmill_fe.model import (DOF_NAMES, Material, ModalDamping, ModalRatio, Model, NodalForce, Node,
                      Output, Spool, Unbalance)
-from .mesh import MeshError, read_mesh
-from .overrides import apply_overrides, parse_override
-from .units import describe
-from .values import MAX_COUNT, ValueReader, _a, _hint, _ranges
-from .yamlnodes import INVALID, LocatedProblem, Locator, compose_located, format_path
+from windmill_fe.io.mesh import MeshError, read_mesh
+from windmill_fe.io.overrides import apply_overrides, parse_override
+from windmill_fe.io.units import describe
+from windmill_fe.io.values import MAX_COUNT, ValueReader, _a, _hint, _ranges
+from windmill_fe.io.yamlnodes import INVALID, LocatedProblem, Locator, compose_located, format_path
 
 TOP_KEYS = ("name", "description", "reference_speed", "speed_range", "materials", "nodes",
             "spools", "elements", "constraints", "excitation", "outputs", "analysis",

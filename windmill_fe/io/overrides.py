@@ -12,9 +12,9 @@ import difflib
 import re
 from typing import Any, Iterable
 
-from ..errors import ModelError
-from .units import describe
-from .yamlnodes import LocatedProblem, Locator, format_path, parse_value
+from windmill_fe.errors import ModelError
+from windmill_fe.io.units import describe
+from windmill_fe.io.yamlnodes import LocatedProblem, Locator, format_path, parse_value
 
 _INDEX = re.compile(r"\[(\d+)\]")
 _NEG_INDEX = re.compile(r"\[(-\d+)\]")

@@ -19,7 +19,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from .atomic import is_partial, remove_partials, write_json
+from windmill_fe.io.atomic import is_partial, remove_partials, write_json
 
 MANIFEST = "manifest.json"
 MANIFEST_FORMAT = "windmill_fe.run"
@@ -61,8 +61,8 @@ class RunFolder:
     KeyboardInterrupt, "failed" on any other exception (which propagates)."""
 
     def __init__(self, folder, model, settings: dict[str, Any] | None = None):
-        from .. import __version__
-        from ..model import model_hash
+        from windmill_fe import __version__
+        from windmill_fe.model import model_hash
         self.folder = Path(folder)
         self.model = {"name": model.name, "source": model.source, "hash": model_hash(model)}
         self.settings = dict(settings or {})
@@ -79,7 +79,7 @@ class RunFolder:
                                   "is complete")
             self._remove_old_outputs(old)
         except OSError as exc:  # before any computation: bad output location = bad input
-            from ..errors import ModelError, Problem
+            from windmill_fe.errors import ModelError, Problem
             raise ModelError([Problem(f"cannot write the output folder: "
                                       f"{exc.strerror or exc}", file=str(self.folder))]) from None
 

@@ -10,11 +10,11 @@ import difflib
 from contextlib import contextmanager
 from typing import Any, Iterable
 
-from ..element import Field
-from ..errors import ModelError, Problem
-from ..model import DOF_NAMES
-from .units import UnitError, describe, to_si
-from .yamlnodes import INVALID, Locator
+from windmill_fe.element import Field
+from windmill_fe.errors import ModelError, Problem
+from windmill_fe.model import DOF_NAMES
+from windmill_fe.io.units import UnitError, describe, to_si
+from windmill_fe.io.yamlnodes import INVALID, Locator
 
 #: node ids are integers 0 .. MAX_NODE_ID: exact in float64 (result files, exports) and far
 #: from the int64 overflow of the DOF keys node * 8 + code

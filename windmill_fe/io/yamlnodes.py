@@ -17,7 +17,7 @@ from typing import Any, Iterable
 
 import yaml
 
-from ..errors import ModelError, Problem
+from windmill_fe.errors import ModelError, Problem
 
 Path = tuple  # of str (mapping keys) and int (list indices)
 

@@ -18,7 +18,7 @@ algebraic equilibria       JeffcottParameters, forward_whirl, forward_whirl_bran
 """
 from importlib import import_module
 
-from .base import Parameter, PeriodicFormulation, PeriodicSolution
+from windmill_fe.solvers.base import Parameter, PeriodicFormulation, PeriodicSolution
 
 #: public name -> submodule that defines it
 _LAZY = {

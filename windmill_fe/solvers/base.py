@@ -14,7 +14,9 @@ from typing import Any, Callable, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
-from ..results import Result
+from windmill_fe.results.periodic import PeriodicSolution  # noqa: F401 (re-exported)
+
+from windmill_fe.results import Result
 
 
 @dataclass(frozen=True)
@@ -70,78 +72,3 @@ class PeriodicFormulation(Protocol):
     def initial_guess(self, lam: float) -> np.ndarray: ...
 
 
-@dataclass(eq=False)
-class PeriodicSolution(Result):
-    """One periodic solution.
-
-    ``t`` (n_t,) samples of one period T = 2πν/Ω [s]; ``q`` (n_dof, n_t) displacements at all
-    DOFs of the (physical) system; ``harmonics`` (n_dof, n_h) complex coefficients at
-    frequencies ``frequencies`` [rad/s] when the method is spectral; ``stable`` and the Floquet
-    ``multipliers`` (or Hill exponents in ``exponents``); ``residual_norm`` of the accepted
-    point; ``outputs`` maps output names to DOF indices (a (uy, uz) pair = radial whirl).
-    """
-
-    parameter: float
-    speed: float
-    nu: int
-    method: str
-    t: np.ndarray
-    q: np.ndarray
-    harmonics: np.ndarray | None = None
-    frequencies: np.ndarray | None = None
-    stable: bool | None = None
-    multipliers: np.ndarray | None = None
-    exponents: np.ndarray | None = None
-    residual_norm: float = float("nan")
-    iterations: int = 0
-    outputs: dict[str, list[int]] = field(default_factory=dict)
-    parameter_name: str = "speed"
-
-    _arrays: ClassVar[tuple[str, ...]] = ("t", "q", "harmonics", "frequencies", "multipliers",
-                                          "exponents")
-
-    @property
-    def period(self) -> float:
-        return 2 * np.pi * self.nu / self.speed if self.speed else float("nan")
-
-    def state_at(self, t=0.0) -> tuple[np.ndarray, np.ndarray]:
-        """(q, q') at time(s) ``t`` [s] from the Fourier series of the orbit — the harmonics
-        when the method is spectral, else the rFFT of the samples: (n_dof,) each for a scalar
-        t, (n_dof, n_t) for an array (e.g. an initial state for time marching or shooting)."""
-        if self.harmonics is not None and self.frequencies is not None:
-            X = np.asarray(self.harmonics, complex)
-            w = np.asarray(self.frequencies, float)
-        else:
-            nt = self.q.shape[1]
-            X = np.fft.rfft(self.q, axis=1) / nt
-            X[:, 1:] *= 2
-            if nt % 2 == 0:
-                X[:, -1] /= 2
-            w = 2 * np.pi * np.arange(X.shape[1]) / self.period
-        E = np.exp(1j * np.multiply.outer(w, np.asarray(t, float)))
-        return np.real(np.tensordot(X, E, 1)), np.real(np.tensordot(X * (1j * w), E, 1))
-
-    def radial(self, name: str) -> np.ndarray:
-        """Radial displacement |uy + i uz| over the period for a (uy, uz) output."""
-        idx = self.outputs[name]
-        if len(idx) != 2:
-            raise ValueError(f"output {name!r} is not a radial (uy, uz) pair")
-        return np.hypot(self.q[idx[0]], self.q[idx[1]])
-
-    def amplitude(self, name: str) -> float:
-        """Maximum radial amplitude of an output over the period (single DOF: max |q|)."""
-        idx = self.outputs[name]
-        if len(idx) == 2:
-            return float(np.max(self.radial(name)))
-        return float(np.max(np.abs(self.q[idx[0]])))
-
-    def amplitudes(self) -> dict[str, float]:
-        return {name: self.amplitude(name) for name in self.outputs}
-
-    def plot(self, kind: str = "orbit", ax=None, output=None, **kw):
-        """``kind``: 'orbit' (uy vs uz over the period with the 1/rev strobe, the default),
-        'spectrum' (full spectrum), 'multipliers' (Floquet multipliers), 'compass' / 'depth'
-        (force phasors / contact penetration; pass ``problem=``) —
-        :func:`windmill_fe.viz.plots.plot`."""
-        from ..viz.plots import plot
-        return plot(self, kind, output=output, ax=ax, **kw)

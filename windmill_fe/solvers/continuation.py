@@ -77,14 +77,16 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, ClassVar
 
 import numpy as np
+
+from windmill_fe.results.periodic import Branch
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..errors import ConvergenceError
-from ..results import Result
-from .branch_events import (confirm_folds, critical_multiplier, detect_events, multipliers,
+from windmill_fe.errors import ConvergenceError
+from windmill_fe.results import Result
+from windmill_fe.solvers.branch_events import (confirm_folds, critical_multiplier, detect_events, multipliers,
                             spectral_radius)
-from .newton import damped_newton, first_converged
+from windmill_fe.solvers.newton import damped_newton, first_converged
 
 __all__ = ["continue_branch", "solve_point", "newton_homotopy", "Branch",
            "ContinuationWarning"]
@@ -281,202 +283,8 @@ def newton_homotopy(formulation, lam: float, y0=None, *, tol: float | None = Non
 
 # ============================================================================ Branch
 
-@dataclass(eq=False)
-class Branch(Result):
-    """A solution branch traced by :func:`continue_branch`.
-
-    Per point (arrays of length n_points, in path order): ``parameters`` λ, ``speeds`` Ω [rad/s],
-    ``states`` y (n_points, n_unknowns) of the formulation, ``amplitudes`` (n_points, n_outputs)
-    the maximum radial amplitude of each named output (``output_names``) over the period,
-    ``stable`` (bool; meaningful only if ``stability_known``), ``spectral_radius`` max |μ| of the
-    Floquet multipliers (from Hill exponents μ = e^{ηT} for HBM; NaN when not computed),
-    ``residual_norms`` ‖F‖₂ of the accepted point, ``iterations`` of its corrector,
-    ``arclength`` s and ``dlam_ds`` dλ/ds of the unit tangent (scaled variables).
-
-    ``events``: list of dicts {kind: 'fold' | 'branch_point' | 'stability_change', parameter,
-    index (first point after the event), arclength, detail, amplitudes (where evaluated),
-    located (how: 'secant', 'kink', 'hermite', 'extremum', 'interpolated', 'fold')}; folds
-    also carry ``grazing`` (a corner of a kinked law, not a smooth fold), stability changes
-    ``bifurcation`` ('real_plus_one' | 'period_doubling' | 'neimark_sacker'), ``multiplier``
-    [re, im] and ``to``.
-    ``status`` (the contract the CLI's exit code follows): 'complete' (the branch ended where
-    it should: ``stop_reason`` 'completed' = reached the target bound, 'bounds' = turned back
-    and left through the other bound, 'closed_loop' = an isola closed on itself, 'stopped' =
-    the user's stop rule), 'ds_min' (the step fell below ds_min), 'max_points', 'interrupted'
-    (KeyboardInterrupt: the partial branch), 'failed' (a solver error after the first point:
-    the partial branch); ``stop_reason`` repeats the last four. ``message`` names where and why
-    it stopped. Files written before ``status`` had these values load as 'complete' (their
-    old status becomes ``stop_reason``).
-    Arcs (:func:`windmill_fe.solvers.coverage.cover_range`: a range covered by several
-    continuation arcs where the solution set is not one connected curve): ``arc`` the arc
-    index of each point (all 0 for one arc; arcs are consecutive runs of points, drawn as
-    separate lines), ``arcs`` one report per arc {start, status, stop_reason, message},
-    ``gaps`` the [a, b] intervals of λ no arc reached — then ``status`` is 'gap' (incomplete:
-    the CLI exits 3) and ``stop_reason`` 'gap'; covered by several arcs, 'complete' with
-    ``stop_reason`` 'covered'. Events carry the ``arc`` they were found on.
-    ``gap``: the contact clearance if the problem has one (for plots). ``minor_events``: sign
-    changes of dλ/ds where λ does not turn back by ``fold_tol`` (ripples of the discretized
-    problem, e.g. the AFT of a kinked contact law) and the stability changes at them, kept
-    out of ``events``.
-    """
-
-    parameter_name: str
-    parameters: np.ndarray
-    speeds: np.ndarray
-    states: np.ndarray
-    output_names: list
-    amplitudes: np.ndarray
-    stable: np.ndarray
-    stability_known: bool
-    spectral_radius: np.ndarray
-    residual_norms: np.ndarray
-    iterations: np.ndarray
-    arclength: np.ndarray
-    dlam_ds: np.ndarray
-    events: list = field(default_factory=list)
-    method: str = ""
-    nu: int = 1
-    gap: float | None = None
-    status: str = "complete"
-    message: str = ""
-    elapsed: float = float("nan")
-    n_evaluations: int = 0
-    minor_events: list = field(default_factory=list)
-    stop_reason: str = ""
-    arc: np.ndarray | None = None
-    arcs: list = field(default_factory=list)
-    gaps: list = field(default_factory=list)
-
-    #: every value of ``status``; the CLI exits 3 on the INCOMPLETE ones, 130 on 'interrupted'
-    STATUSES: ClassVar = ("complete", "ds_min", "max_points", "interrupted", "failed", "gap")
-    INCOMPLETE: ClassVar = ("ds_min", "max_points", "failed", "gap")
-    #: ``stop_reason`` values of a complete branch (also the ``status`` of older files)
-    COMPLETE_REASONS: ClassVar = ("completed", "bounds", "closed_loop", "stopped", "covered")
-
-    _arrays: ClassVar = ("parameters", "speeds", "states", "amplitudes", "stable",
-                         "spectral_radius", "residual_norms", "iterations", "arclength",
-                         "dlam_ds", "arc")
-
-    def __post_init__(self):
-        status = str(self.status or "complete")
-        if status in self.COMPLETE_REASONS:   # a file written before the status contract
-            self.stop_reason = self.stop_reason or status
-            status = "complete"
-        if status not in self.STATUSES:
-            raise ValueError(f"Branch.status must be one of {', '.join(self.STATUSES)}, "
-                             f"got {status!r}")
-        self.status = status
-        self.stop_reason = str(self.stop_reason or (
-            "completed" if status == "complete" else status))
-        n = len(self.parameters)
-        self.arc = (np.zeros(n, int) if self.arc is None or (np.size(self.arc) == 0 and n)
-                    else np.asarray(self.arc, int).reshape(-1))
-        if self.arc.shape != (n,):
-            raise ValueError(f"Branch.arc must hold one arc index per point ({n}), got "
-                             f"{self.arc.shape}")
-        self.arcs = [dict(a) for a in (self.arcs or [])]
-        self.gaps = [[float(a), float(b)] for a, b in (self.gaps or [])]
-
-    def arc_slices(self) -> list[slice]:
-        """The points of each arc (consecutive in path order), one slice per arc."""
-        if not self.n_points:
-            return []
-        cut = np.flatnonzero(np.diff(self.arc) != 0) + 1
-        edges = [0, *cut.tolist(), self.n_points]
-        return [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
-
-    def arc_summary(self) -> list[dict]:
-        """[{from, to, n_points, status, stop_reason, message, start, range}] per arc: λ at
-        the arc's first and last points, the λ-interval it covers (``range``, with its folds),
-        where it was started (the ``arcs`` reports of :func:`~.coverage.cover_range`, else this
-        branch's own status for its one arc)."""
-        out = []
-        for k, sl in enumerate(self.arc_slices()):
-            d = {"from": float(self.parameters[sl.start]),
-                 "to": float(self.parameters[sl.stop - 1]),
-                 "n_points": int(sl.stop - sl.start)}
-            info = self.arcs[k] if k < len(self.arcs) else {
-                "status": self.status, "stop_reason": self.stop_reason,
-                "message": self.message}
-            d.update({key: info[key] for key in ("status", "stop_reason", "message", "start",
-                                                  "range") if key in info})
-            out.append(d)
-        return out
-
-    @property
-    def complete(self) -> bool:
-        """True when the branch ended where it should (status 'complete')."""
-        return self.status == "complete"
-
-    def __len__(self) -> int:
-        return len(self.parameters)
-
-    @property
-    def n_points(self) -> int:
-        return len(self.parameters)
-
-    def amplitude(self, output: str | None = None) -> np.ndarray:
-        """Maximum radial amplitude of one output along the branch (default: the first)."""
-        j = 0 if output is None else self.output_names.index(output)
-        return self.amplitudes[:, j]
-
-    def events_of(self, kind: str) -> list[dict]:
-        return [e for e in self.events if e["kind"] == kind]
-
-    @property
-    def folds(self) -> list[dict]:
-        return self.events_of("fold")
-
-    def to_dict(self) -> dict:
-        """The CLI's JSON document (stable keys): {"points": [{"parameter", "amplitudes":
-        {name: max radial amplitude}, "stable", "residual_norm"}], "events": [{"kind",
-        "parameter"}]} plus descriptive keys (parameter_name, method, status, message, …)."""
-        pts = []
-        for i in range(self.n_points):
-            pts.append({
-                "parameter": float(self.parameters[i]),
-                "speed": float(self.speeds[i]),
-                "amplitudes": {name: float(self.amplitudes[i, j])
-                               for j, name in enumerate(self.output_names)},
-                "stable": bool(self.stable[i]) if self.stability_known else None,
-                "residual_norm": float(self.residual_norms[i]),
-                "spectral_radius": _num(self.spectral_radius[i]),
-                "iterations": int(self.iterations[i]),
-                "arc": int(self.arc[i]),
-            })
-        evs = []
-        for e in self.events:
-            d = {"kind": e["kind"], "parameter": float(e["parameter"]),
-                 "index": int(e.get("index", -1))}
-            if e.get("detail"):
-                d["detail"] = e["detail"]
-            for key in ("located", "grazing", "bifurcation", "arc"):
-                if key in e:
-                    d[key] = e[key]
-            if e.get("amplitudes"):
-                d["amplitudes"] = {k: float(v) for k, v in e["amplitudes"].items()}
-            evs.append(d)
-        return {"parameter_name": self.parameter_name, "method": self.method, "nu": self.nu,
-                "status": self.status, "message": self.message,
-                "stop_reason": self.stop_reason, "gap": self.gap,
-                "arcs": self.arc_summary(), "gaps": [list(g) for g in self.gaps],
-                "points": pts, "events": evs}
-
-    def to_json(self, **kw) -> str:
-        return json.dumps(self.to_dict(), **kw)
-
-    def plot(self, output: str | None = None, ax=None, **kw):
-        """Amplitude of ``output`` (default: every output) against λ: stable points '+',
-        unstable 'o' (the seed's Fig. 4.41 style), the path as a thin line, folds as black
-        diamonds, branch points as squares, the gap as a dashed line when known
-        (:func:`windmill_fe.viz.plots.envelope`)."""
-        from ..viz.plots import envelope
-        return envelope(self, output, ax=ax, **kw)
 
 
-def _num(x):
-    x = float(x)
-    return None if not np.isfinite(x) else x
 
 
 # ============================================================================ progress
@@ -485,7 +293,7 @@ class _Progress:
     """The continuation's report through windmill_fe.progress (one reporter for every solver)."""
 
     def __init__(self, enabled, lam0, lam1, name):
-        from ..progress import Progress
+        from windmill_fe.progress import Progress
         self.bar = Progress("continuation", total=lam1, start=lam0, unit=name, enabled=enabled,
                             heartbeat=True)  # also while one point takes long (shooting)
 

@@ -32,8 +32,8 @@ import warnings
 
 import numpy as np
 
-from ..errors import ConvergenceError
-from .continuation import Branch, ContinuationWarning, continue_branch
+from windmill_fe.errors import ConvergenceError
+from windmill_fe.solvers.continuation import Branch, ContinuationWarning, continue_branch
 
 __all__ = ["cover_range", "uncovered", "merge_arcs", "arc_span"]
 
@@ -192,7 +192,7 @@ def cover_range(formulation, lam0: float, lam1: float, y0=None, *, max_arcs: int
     a :class:`~.continuation.Branch` with status 'complete', 'gap' or 'interrupted'; a
     first arc that does not turn back (reaches λ1, or ends ds_min, max_points, failed,
     interrupted, stopped) is returned unchanged."""
-    from .search import multi_start
+    from windmill_fe.solvers.search import multi_start
     t0 = time.perf_counter()
     lam0, lam1 = float(lam0), float(lam1)
     lo, hi = min(lam0, lam1), max(lam0, lam1)

@@ -34,8 +34,8 @@ Jacobian and Newton iteration at that speed; Z_ss⁻¹ [Z_sm | F_s] is solved on
 F̂ and the expansion of the linear DOFs X_s = Z_ss⁻¹ F_s − (Z_ss⁻¹ Z_sm) X_m need no further
 solve. (In a pseudo-arclength
 corrector the speed changes every iteration, and so does the factorization.) The condensation
-is :class:`windmill_fe.condensation.Condensation` (vectorized over harmonics, matrices
-partitioned once per model), the same one ``windmill_fe.reduction.HarmonicCondensation``
+is :class:`windmill_fe.system.condensation.Condensation` (vectorized over harmonics, matrices
+partitioned once per model), the same one ``windmill_fe.system.reduction.HarmonicCondensation``
 wraps.
 
 AFT. q_nl(θ_j), v_nl(θ_j) = ω dq/dθ on N equally spaced angles (inverse real DFT as a matrix
@@ -98,11 +98,11 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
+from windmill_fe.system.condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
                             partition_all)
-from ..errors import ConvergenceError
-from .base import Parameter, PeriodicSolution
-from .newton import damped_newton, first_converged, linear_algebra_stage, newton_step
+from windmill_fe.errors import ConvergenceError
+from windmill_fe.solvers.base import Parameter, PeriodicSolution
+from windmill_fe.solvers.newton import damped_newton, first_converged, linear_algebra_stage, newton_step
 
 __all__ = ["HarmonicBalance"]
 
@@ -124,7 +124,7 @@ GEMM_MIN_NL = 8
 GEMM_MAX_W_VALUES = 4_000_000
 
 class HarmonicBalance:
-    """HBM–AFT formulation of a :class:`~windmill_fe.problem.NonlinearProblem` (implements
+    """HBM–AFT formulation of a :class:`~windmill_fe.problem.nonlinear.NonlinearProblem` (implements
     :class:`~windmill_fe.solvers.base.PeriodicFormulation`).
 
     Parameters
@@ -817,7 +817,7 @@ class HarmonicBalance:
         t = th / w if w else th * np.nan
         stable = exps = None
         if stability:
-            from .stability import hill_stability
+            from windmill_fe.solvers.stability import hill_stability
             hr = hill_stability(self, y, lam, **{**self.hill_options, **hill_options})
             stable, exps = hr.stable, hr.exponents
         outputs = {k: list(v) for k, v in self.system.outputs.items()}
@@ -873,7 +873,7 @@ class HarmonicBalance:
         HOMOTOPY_MANY_UNKNOWNS unknowns the arclength measures y in units of
         HOMOTOPY_Y_SCALE ‖y₀‖₂ instead of the RMS of y₀ (whose path length grows as
         √n_unknowns): bladed_disc_casing at 150 rad/s, H = 5, 31 steps instead of 246."""
-        from .continuation import newton_homotopy
+        from windmill_fe.solvers.continuation import newton_homotopy
         if self.n_unknowns <= HOMOTOPY_MANY_UNKNOWNS:
             return newton_homotopy(self, float(lam))
         try:

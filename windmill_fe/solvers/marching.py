@@ -1,7 +1,7 @@
 """Compiled time marching: the step loops of Newmark / generalized-α and of the explicit
 fixed-step 'rk4', and the first-order right-hand side (and Jacobian) of the adaptive SciPy
 methods, compiled by numba, with the contact forces and Jacobians from the elements' compiled
-per-sample kernels (:mod:`windmill_fe.kernels`).
+per-sample kernels (:mod:`windmill_fe.element.kernels`).
 
 The algorithm is that of :mod:`windmill_fe.solvers.time` (seed 3.1–3.2, Chung & Hulbert), step
 for step: the same predictor, Newton iteration with the rank-n_nl Woodbury update of the
@@ -33,7 +33,7 @@ import warnings
 import numpy as np
 import scipy.sparse as sp
 
-from ..kernels import compile_kernel, have_numba, jitted
+from windmill_fe.element.kernels import compile_kernel, have_numba, jitted
 
 __all__ = ["compiled_kernels", "fixed_step_compiled", "compiled_rhs", "run_rk4"]
 
@@ -81,7 +81,7 @@ def _law_parameters(law):
     """[kind, Ω0, Ω̇, φ0] of a :meth:`SpeedLaw.constant` (kind 0) or :meth:`SpeedLaw.ramp`
     (kind 1) — recognised as the ramp functions those build, their values read from them — or
     None (any other law: the compiled right-hand side does not apply)."""
-    from ..problem import _Ramp
+    from windmill_fe.problem.nonlinear import _Ramp
 
     parts = [getattr(law, k, None) for k in ("omega", "phi", "omega_dot")]
     if not all(isinstance(f, _Ramp) for f in parts):
@@ -111,7 +111,7 @@ def _signature(functions, args):
     tuple of kernel dispatchers (converted when the loop is entered: ~70 µs, once per chunk of
     steps) or a typed List of them (:func:`_kernel_list`: ~3 µs, for per-evaluation calls)."""
     import numba
-    from ..kernels import kernel_signature
+    from windmill_fe.element.kernels import kernel_signature
     if isinstance(functions, tuple):
         ktype = numba.types.UniTuple(numba.types.FunctionType(kernel_signature()),
                                      len(functions))
@@ -124,7 +124,7 @@ def _kernel_list(functions):
     """The kernels as a numba typed List of first-class functions (cheap to pass per call)."""
     import numba
     from numba.typed import List
-    from ..kernels import kernel_signature
+    from windmill_fe.element.kernels import kernel_signature
     out = List.empty_list(numba.types.FunctionType(kernel_signature()))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", numba.core.errors.NumbaExperimentalFeatureWarning)
@@ -498,7 +498,7 @@ def fixed_step_compiled(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, 
     lin = _dense_linear(form) if kern is not None else None
     if lin is None:
         return None
-    from .time import _initial_acceleration, generalized_alpha_parameters
+    from windmill_fe.solvers.time import _initial_acceleration, generalized_alpha_parameters
     M, C, K, G, B = lin
     am, af, g, b = (0.0, 0.0, 0.5, 0.25) if method == "newmark" else \
         generalized_alpha_parameters(rho_inf)
@@ -804,7 +804,7 @@ def run_rk4(form, t0, t1, q0, v0, t_eval, h, bar, compiled=None):
     ``form.rhs``. Outputs by cubic Hermite interpolation of (q, v) between steps, as for the
     implicit fixed-step methods. Returns (Q, V, stats); a non-finite state raises
     ConvergenceError (the step is too large for the contact stiffness)."""
-    from ..errors import ConvergenceError
+    from windmill_fe.errors import ConvergenceError
     n = form.n
     na = form.mass_idx.size
     fast = None if compiled is False else _rk4_setup(form)

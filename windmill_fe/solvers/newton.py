@@ -30,7 +30,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..errors import ConvergenceError
+from windmill_fe.errors import ConvergenceError
 
 __all__ = ["damped_newton", "newton_step", "first_converged", "is_linear_algebra_failure",
            "linear_algebra_stage"]

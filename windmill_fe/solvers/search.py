@@ -50,9 +50,11 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..errors import ConvergenceError
-from .continuation import newton_homotopy, solve_point
-from .newton import is_linear_algebra_failure
+from windmill_fe.results.periodic import Solutions
+
+from windmill_fe.errors import ConvergenceError
+from windmill_fe.solvers.continuation import newton_homotopy, solve_point
+from windmill_fe.solvers.newton import is_linear_algebra_failure
 
 __all__ = ["multi_start", "solve_start", "solve_starts", "start_guesses", "Solutions",
            "GAP_FACTORS", "RANDOM_RANGE", "BACKWARD_SHARE"]
@@ -68,70 +70,6 @@ BACKWARD_SHARE = 0.2
 TASKS_PER_WORKER = 4
 
 
-class Solutions(list):
-    """The distinct solutions of a multi-start search (a list of PeriodicSolution) with
-    ``states`` (unknowns y of each), ``counts`` (how many starts converged to each),
-    ``found_from`` (name of the first start that reached each), ``parameter``, ``n_starts``,
-    ``n_converged``, ``n_failed``, ``failures`` (why each failed start failed), ``status``
-    ('complete', or 'interrupted' when Ctrl-C stopped the search: the solutions found so far)
-    and ``message``."""
-
-    def __init__(self, sols=(), states=(), counts=(), parameter=float("nan"), n_starts=0,
-                 n_failed=0, failures=(), found_from=(), status: str = "complete",
-                 message: str = ""):
-        super().__init__(sols)
-        self.states = list(states)
-        self.counts = list(counts)
-        self.parameter = parameter
-        self.n_starts = n_starts
-        self.n_failed = n_failed
-        self.failures = list(failures)
-        self.found_from = list(found_from)
-        self.status = status
-        self.message = message
-
-    @property
-    def n_converged(self) -> int:
-        return self.n_starts - self.n_failed
-
-    def plot(self, kind: str = "orbit", ax=None, output=None, **kw):
-        """Orbits of every solution, one panel each ('orbit'), or their Floquet multipliers
-        ('multipliers') — :func:`windmill_fe.viz.plots.plot`."""
-        from ..viz.plots import plot
-        return plot(self, kind, output=output, ax=ax, **kw)
-
-    def save(self, path, *, model=None) -> list:
-        """Write every solution as its own PeriodicSolution file (what ``windmill plot``,
-        ``animate`` and ``export`` read): ``path`` = 'DIR/NAME.npz' gives 'DIR/NAME_1.npz',
-        'DIR/NAME_2.npz', … in the order of the list. Each file is written atomically
-        (:meth:`Result.save <windmill_fe.results.Result.save>`: no half-written file) and, with
-        ``model``, records its hash. Returns the paths."""
-        from pathlib import Path
-        path = Path(path)
-        stem, suffix = (path.stem, path.suffix) if path.suffix else (path.name, ".npz")
-        return [sol.save(path.with_name(f"{stem}_{i}{suffix}"), model=model)
-                for i, sol in enumerate(self, 1)]
-
-    def to_dict(self) -> dict:
-        """JSON-ready: {"parameter", "n_starts", "n_converged", "n_failed", "status",
-        "message", "solutions": [{"amplitudes", "stable", "residual_norm", "count",
-        "spectral_radius", "found_from"}]}."""
-        out = []
-        found = self.found_from + [None] * (len(self) - len(self.found_from))
-        for s, c, f in zip(self, self.counts, found):
-            mu = s.multipliers
-            rho = None
-            if mu is not None and len(mu):
-                rho = float(np.max(np.abs(mu)))
-            elif s.exponents is not None and len(s.exponents):
-                rho = float(np.max(np.abs(np.exp(np.asarray(s.exponents) * s.period))))
-            out.append({"amplitudes": {k: float(v) for k, v in s.amplitudes().items()},
-                        "stable": None if s.stable is None else bool(s.stable),
-                        "residual_norm": float(s.residual_norm), "count": int(c),
-                        "spectral_radius": rho, "found_from": f})
-        return {"parameter": float(self.parameter), "n_starts": int(self.n_starts),
-                "n_converged": int(self.n_converged), "n_failed": int(self.n_failed),
-                "status": self.status, "message": self.message, "solutions": out}
 
 
 # ============================================================================ portability
@@ -274,7 +212,7 @@ def _circular(X, iy, iz, col, A, backward=False):
 
 
 def _contact_clearance(problem) -> float:
-    from .shooting import _largest_clearance
+    from windmill_fe.solvers.shooting import _largest_clearance
     return _largest_clearance(getattr(problem, "problem", problem))
 
 
@@ -297,7 +235,7 @@ def _equilibrium_orbits(hb, lam, X_lin, col) -> list:
     """[(name, X)]: the algebraic forward-whirl equilibria (seed 2.21–2.24) as harmonic
     coefficients, when the problem is the 4-DOF Jeffcott rotor + stator with one ring contact
     (:meth:`JeffcottParameters.from_problem`); else []."""
-    from .equilibria import JeffcottParameters, forward_whirl
+    from windmill_fe.solvers.equilibria import JeffcottParameters, forward_whirl
     problem = hb.problem
     try:
         params = JeffcottParameters.from_problem(problem)
@@ -371,7 +309,7 @@ def _shooting_orbit_hbm(formulation):
     builds its seeded and random orbits, or None (autonomous systems)."""
     if getattr(formulation, "autonomous", False):
         return None
-    from .hbm import HarmonicBalance
+    from windmill_fe.solvers.hbm import HarmonicBalance
     kw = {} if formulation.parameter.kind == "speed" else {"speed": formulation.fixed_speed}
     physical = getattr(formulation.problem, "problem", formulation.problem)
     try:

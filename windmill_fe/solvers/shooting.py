@@ -17,11 +17,11 @@ without unbalance) adds the period T as an unknown and the phase condition
 g(x_ref)·(x₀ − x_ref) = 0 (a Poincaré plane through a reference point, updated to each accepted
 continuation point by :meth:`Shooting.update_reference`).
 
-First-order form (:mod:`windmill_fe.solvers.state_space`). The state is x = [q; v_a]: all
+First-order form (:mod:`windmill_fe.problem.first_order`). The state is x = [q; v_a]: all
 (generalized) displacements and the velocities of the DOFs with mass. DOFs whose row of M is
 zero (the seed's γ_m = 0 stator) are first-order DOFs when damped: their velocity solves
 D_bb v_b + D_ba v_a + K_b q = f_b(q, v) (directly when the forces do not depend on v_b, else by
-Newton) — the same form as :class:`windmill_fe.reduced_problem.ReducedProblem`, which may be
+Newton) — the same form as :class:`windmill_fe.problem.reduced.ReducedProblem`, which may be
 passed instead of a NonlinearProblem (then the shooting runs in its modal / Craig–Bampton
 coordinates and the solutions are expanded to physical DOFs). Massless *undamped* DOFs make an algebraic system: a ValueError says so.
 
@@ -73,9 +73,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.integrate import solve_ivp
 
-from ..errors import ConvergenceError
-from .base import Parameter, PeriodicSolution
-from .state_space import StateSpace, evaluate_batch
+from windmill_fe.errors import ConvergenceError
+from windmill_fe.solvers.base import Parameter, PeriodicSolution
+from windmill_fe.problem.first_order import StateSpace, evaluate_batch
 
 __all__ = ["Shooting", "StateSpace", "floquet_stable", "SCIPY_METHODS"]
 
@@ -346,7 +346,7 @@ class Shooting:
         reduced coordinates (ReducedProblem) the HBM runs on the physical problem behind it
         (condensed onto the contact DOFs: exact, and as cheap) and its orbit is projected
         onto the reduced basis."""
-        from .hbm import HarmonicBalance
+        from windmill_fe.solvers.hbm import HarmonicBalance
         if self.autonomous:
             raise ConvergenceError("no fallback start for an autonomous system",
                                    f"shooting at λ = {lam:.8g}")
@@ -801,7 +801,7 @@ class Shooting:
     def solve(self, lam: float, y0=None, *, tol: float | None = None, max_iter: int = 40,
               stability: bool = True) -> PeriodicSolution:
         """Newton (with backtracking) on R(y, λ) = 0 at fixed λ; raises ConvergenceError."""
-        from .continuation import solve_point
+        from windmill_fe.solvers.continuation import solve_point
         y, info = solve_point(self, lam, y0, tol=tol, max_iter=max_iter)
         sol = self.solution(y, lam, stability, iterations=info["iterations"])
         sol.residual_norm = info["residual_norm"]
@@ -871,7 +871,7 @@ class _PicklableProblem:
     def unwrap(cls, obj):
         if not isinstance(obj, cls):
             return obj
-        from ..problem import SpeedLaw
+        from windmill_fe.problem.nonlinear import SpeedLaw
         p = obj.problem
         if hasattr(p, "problem") and isinstance(p.problem, cls):
             p.problem = cls.unwrap(p.problem)

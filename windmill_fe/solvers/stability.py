@@ -107,11 +107,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from windmill_fe.results.periodic import HillResult
 import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..eigensolvers import one_blas_thread, single_blas
+from windmill_fe.system.linalg import one_blas_thread, single_blas
 
 __all__ = ["HillResult", "hill_stability", "hill_matrices", "select_exponents",
            "monodromy_stability"]
@@ -143,41 +145,6 @@ DEDUPE_TOL = 1e-2
 DEDUPE_ALIGN = 0.9
 
 
-@dataclass
-class HillResult:
-    """Hill stability of one periodic solution.
-
-    ``exponents`` the selected characteristic exponents λ [1/s] (sorted by decreasing real part);
-    ``stable`` max Re λ < ``tol``; ``eigenvalues`` every finite Hill eigenvalue, with per
-    eigenvalue ``centroid`` n̄ and central weight ``weight0`` of its eigenvector; ``selected``
-    indices of the chosen ones; ``omega`` = Ω/ν; ``H`` the truncation; ``method`` 'full' or
-    'craig_bampton' (``n_modes`` kept); ``selection`` the rule.
-    """
-
-    exponents: np.ndarray
-    stable: bool
-    max_real: float
-    tol: float
-    eigenvalues: np.ndarray
-    centroid: np.ndarray
-    weight0: np.ndarray
-    selected: np.ndarray
-    omega: float
-    H: int
-    method: str
-    selection: str
-    n_modes: int = 0
-
-    @property
-    def multipliers(self) -> np.ndarray:
-        """Floquet multipliers e^{λT}, T = 2π/ω, of the selected exponents."""
-        return np.exp(self.exponents * 2 * np.pi / self.omega)
-
-    def plot(self, ax=None, **kw):
-        """Floquet multipliers in the complex plane with the unit circle
-        (:func:`windmill_fe.viz.plots.multipliers`)."""
-        from ..viz.plots import multipliers
-        return multipliers(self, ax=ax, **kw)
 
 
 # ------------------------------------------------------------------------------ reduction
@@ -427,7 +394,7 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
         method = "monodromy"
     if method == "monodromy":   # (before the linearization: it builds what it needs)
         return monodromy_stability(formulation, y, lam, tol=tol)
-    from .stability_reduced import reduced_monodromy_pays, reduced_monodromy_stability
+    from windmill_fe.solvers.stability_reduced import reduced_monodromy_pays, reduced_monodromy_stability
     if method == "reduced_monodromy" or (method == "auto" and not explicit and
                                          reduced_monodromy_pays(formulation, lam, max_size)):
         return reduced_monodromy_stability(formulation, y, lam, n_modes=n_modes, tol=tol)
@@ -593,14 +560,14 @@ def monodromy_stability(formulation, y, lam, *, steps: int = MONODROMY_STEPS,
     linearization, the alternative to Hill's method for long periods (large ν). The orbit
     q*(t), q̇*(t) is synthesized from the HBM harmonics at t_j = jh/2 (h = T/(ν·steps),
     T = 2πν/Ω), the first-order Jacobian A(t) = ∂g/∂x of x' = g(t, x), x = [q; v_a] (massless
-    damped DOFs eliminated as in shooting, :mod:`windmill_fe.solvers.state_space`) evaluated
+    damped DOFs eliminated as in shooting, :mod:`windmill_fe.problem.first_order`) evaluated
     there in batches (of at most MONODROMY_CHUNK_ENTRIES Jacobian entries), and
     Φ(T) = Π exp(Ω_i) with 4th-order Magnus steps
     Ω_i = h/6 (A_0 + 4 A_½ + A_1) + h²/12 [A_1, A_0] (batched expm, each batch's product by
     pairwise reduction). Returns a :class:`HillResult` with ``method='monodromy'``, the
     exponents λ = log(μ)/T (principal branch; equal to Hill's modulo iω) and H = 0; stable iff
     max Re λ < ``tol`` (default 1e-7 ω, as Hill)."""
-    from .state_space import StateSpace, evaluate_batch
+    from windmill_fe.problem.first_order import StateSpace, evaluate_batch
     speed = formulation.speed_of(lam)
     orbit = formulation.solution(y, lam, stability=False)   # applies λ
     nu = int(formulation.nu)

@@ -36,8 +36,8 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from ..eigensolvers import single_blas
-from ..errors import ConvergenceError
+from windmill_fe.system.linalg import single_blas
+from windmill_fe.errors import ConvergenceError
 
 __all__ = ["reduced_monodromy_stability", "default_mode_count", "critical_multipliers",
            "REDUCED_MONODROMY_MIN_SIZE"]
@@ -86,7 +86,7 @@ def critical_multipliers(result, count: int = 4) -> np.ndarray:
 
 def _reduced_matrices(lin, n_modes):
     """Dense (M_r, D_r, K_r) on the Craig–Bampton basis (masters: the nonlinear DOFs)."""
-    from .stability import _craig_bampton
+    from windmill_fe.solvers.stability import _craig_bampton
     nl = np.asarray(lin["nl_index"], np.int64)
     T = _craig_bampton(lin["M"], lin["D"], lin["K"], nl, n_modes)
     return tuple(T.T @ (sp.csr_matrix(A) @ T) for A in (lin["M"], lin["D"], lin["K"]))
@@ -163,7 +163,7 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     ``n_modes`` the fixed-interface modes kept, every exponent λ = log(μ)/T (H = 0); stable iff
     max Re λ < ``tol`` (default 1e-7 ω, as Hill). A time-invariant linearization (no contact
     over the orbit) is solved exactly as one QEP on the same basis."""
-    from .stability import _all_exponents_result, _time_invariant, _time_invariant_result
+    from windmill_fe.solvers.stability import _all_exponents_result, _time_invariant, _time_invariant_result
     nu = max(int(getattr(formulation, "nu", 1) or 1), 1)
     steps_total = int(steps) * nu
     if lin is None:
@@ -209,7 +209,7 @@ def reduced_monodromy_pays(formulation, lam, max_size: int = 800) -> bool:
     than ``max_size`` unknowns in the full basis) and its small adaptive basis (H = 3ν, 30
     modes) would still have more than REDUCED_MONODROMY_MIN_SIZE real unknowns, at a nonzero
     speed (the period must be finite)."""
-    from .stability import ADAPTIVE_H, DEFAULT_MIN_H
+    from windmill_fe.solvers.stability import ADAPTIVE_H, DEFAULT_MIN_H
     nl = np.asarray(getattr(formulation, "nl_index", []))
     system = getattr(formulation, "system", None)
     if nl.size == 0 or system is None or not hasattr(formulation, "linearization"):

@@ -9,9 +9,9 @@
 
 See docs/studies.md.
 """
-from .analysis import extract_branch, extract_modal, extract_search, extract_time, run_case
-from .runner import StudyResult, load_study_result, read_records, run_study, write_summary
-from .spec import ANALYSES, EXTRACTORS, Study, load_study, unit_samples
+from windmill_fe.studies.analysis import extract_branch, extract_modal, extract_search, extract_time, run_case
+from windmill_fe.studies.runner import StudyResult, load_study_result, read_records, run_study, write_summary
+from windmill_fe.studies.spec import ANALYSES, EXTRACTORS, Study, load_study, unit_samples
 
 __all__ = ["load_study", "run_study", "run_case", "Study", "StudyResult", "load_study_result",
            "read_records", "write_summary", "unit_samples", "extract_branch", "extract_time",

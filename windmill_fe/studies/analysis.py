@@ -16,7 +16,7 @@ import traceback
 
 import numpy as np
 
-from ..errors import ConvergenceError, ModelError
+from windmill_fe.errors import ConvergenceError, ModelError
 
 #: Branch statuses that count as a finished branch (the others mean the case failed)
 BRANCH_OK = ("complete",)
@@ -25,8 +25,8 @@ BRANCH_OK = ("complete",)
 # ----------------------------------------------------------------------------- analyses
 
 def _problem(model_name, model_text, overrides):
-    from .. import io
-    from ..assembly import assemble
+    from windmill_fe import io
+    from windmill_fe.system.assembly import assemble
     model = io.load_model(model_name, overrides=overrides or None, text=model_text)
     return model, assemble(model)
 
@@ -35,16 +35,16 @@ def formulation(problem, opts: dict, parameter=None):
     """The HBM (default) or shooting formulation of the continuation / search options
     (``harmonics`` default 5ν as ``windmill continue``; shooting on the physical DOFs up to
     40 DOFs, above on a Craig–Bampton basis of the contact DOFs + 20 modes)."""
-    from ..solvers.base import Parameter
+    from windmill_fe.solvers.base import Parameter
     parameter = parameter or Parameter.speed()
     nu = int(opts.get("subharmonic") or 1)
     if opts.get("method", "hbm") == "hbm":
-        from ..solvers.hbm import HarmonicBalance
+        from windmill_fe.solvers.hbm import HarmonicBalance
         H = 5 * nu if opts.get("harmonics") is None else int(opts["harmonics"])
         return HarmonicBalance(problem, harmonics=H, nu=nu, parameter=parameter)
-    from ..solvers.shooting import Shooting
+    from windmill_fe.solvers.shooting import Shooting
     if problem.n > 40:
-        from ..reduction import ReducedProblem, craig_bampton
+        from windmill_fe.system.reduction import ReducedProblem, craig_bampton
         modes = min(20, problem.n - len(problem.nl_index))
         problem = ReducedProblem(problem, craig_bampton(problem.system, modes,
                                                         problem.nl_index))
@@ -53,13 +53,13 @@ def formulation(problem, opts: dict, parameter=None):
 
 
 def _nonlinear(system, speed=None):
-    from ..problem import NonlinearProblem
+    from windmill_fe.problem.nonlinear import NonlinearProblem
     return NonlinearProblem(system) if speed is None else NonlinearProblem(system, speed=speed)
 
 
 def run_continuation(system, opts):
     """HBM / shooting continuation over speed (``from`` -> ``to``): (Branch, formulation)."""
-    from ..solvers.continuation import continue_branch
+    from windmill_fe.solvers.continuation import continue_branch
     problem = _nonlinear(system)
     form = formulation(problem, opts)
     kw = {k: opts[k] for k in ("ds", "ds_max") if opts.get(k) is not None}
@@ -73,7 +73,7 @@ def run_time(system, opts, outputs):
     """Time marching at constant speed (``speed``, ``revolutions``) or a run-up / run-down
     (``from``, ``to``, ``accel``): the TimeHistory (integrator failures are returned with
     success False, not raised: a blow-up is a result of the regime map)."""
-    from ..solvers import time as tm
+    from windmill_fe.solvers import time as tm
     kw = dict(rtol=float(opts["rtol"]), atol=float(opts["atol"]),
               samples_per_rev=int(opts["samples_per_rev"]), dofs="outputs",
               progress=False)
@@ -92,7 +92,7 @@ def run_time(system, opts, outputs):
 def branch_contact(branch, form) -> np.ndarray:
     """Max contact penetration δ = |a| − h (seed 2.1) of each branch point [m] (> 0: contact),
     from the periodic orbit of every point (``formulation.solution``)."""
-    from ..viz.plots import _depth_series
+    from windmill_fe.viz.plots import _depth_series
     out = np.full(branch.n_points, np.nan)
     for i in range(branch.n_points):
         sol = form.solution(branch.states[i], float(branch.parameters[i]), stability=False)
@@ -245,12 +245,12 @@ def run_case(spec: dict) -> dict:
     try:
         model, system = _problem(spec["model_name"], spec["model_text"], spec["overrides"])
         if "modal" in an:
-            from ..linear import modal
+            from windmill_fe.linear import modal
             m = modal(system, speed=float(an["modal"]["speed"]),
                       n_modes=int(an["modal"]["modes"]))
             rec["values"].update(extract_modal(m, which))
         if "campbell" in an:
-            from ..linear import campbell
+            from windmill_fe.linear import campbell
             c = campbell(system, an["campbell"]["speeds"], n_modes=int(an["campbell"]["modes"]),
                          engine_orders=tuple(an["campbell"]["orders"]))
             if "critical_speeds" in which:
@@ -263,7 +263,7 @@ def run_case(spec: dict) -> dict:
             if br.status not in BRANCH_OK:
                 failures.append(f"continuation: branch {br.status}: {br.message}")
         if "search" in an:
-            from ..solvers.search import multi_start
+            from windmill_fe.solvers.search import multi_start
             o = an["search"]
             form = formulation(_nonlinear(system), o)
             per = [multi_start(form, float(s), int(o["starts"]), seed=int(o["seed"]),

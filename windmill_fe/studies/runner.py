@@ -28,10 +28,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import ConvergenceError, ModelError
-from ..io.yamlnodes import LocatedProblem
-from .analysis import run_case
-from .spec import Study, load_study
+from windmill_fe.errors import ConvergenceError, ModelError
+from windmill_fe.io.yamlnodes import LocatedProblem
+from windmill_fe.studies.analysis import run_case
+from windmill_fe.studies.spec import Study, load_study
 
 STUDY_FILE = "study.json"
 SUMMARY_FILE = "summary.csv"

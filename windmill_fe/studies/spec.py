@@ -37,10 +37,10 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ModelError, Problem
-from ..io.overrides import parse_override
-from ..io.units import UnitError, to_si
-from ..io.yamlnodes import INVALID, LocatedProblem, Locator, compose_located, format_path
+from windmill_fe.errors import ModelError, Problem
+from windmill_fe.io.overrides import parse_override
+from windmill_fe.io.units import UnitError, to_si
+from windmill_fe.io.yamlnodes import INVALID, LocatedProblem, Locator, compose_located, format_path
 
 TOP_KEYS = ("name", "description", "model", "set", "parameters", "analysis", "extract")
 PARAMETER_BLOCKS = ("grid", "zip", "list", "sample")
@@ -176,7 +176,7 @@ class _Checker:
 
 
 def _describe(v) -> str:
-    from ..io.units import describe
+    from windmill_fe.io.units import describe
     return describe(v)
 
 
@@ -432,7 +432,7 @@ def load_study(path_or_text, *, text: str | None = None) -> Study:
     """Read and validate a study file (a path, or YAML text with ``text=``): a :class:`Study`
     with every case generated and every case's model checked; ModelError listing every
     problem (located) otherwise."""
-    from .. import io
+    from windmill_fe import io
     if text is None:
         p = Path(path_or_text)
         if not p.is_file():
@@ -539,7 +539,7 @@ def load_study(path_or_text, *, text: str | None = None) -> Study:
 def _check_models(study: Study, ck: _Checker) -> None:
     """Load the base model with every case's overrides (cheap next to any analysis) so that
     a bad path or value is reported before anything runs, at the parameter's line."""
-    from .. import io
+    from windmill_fe import io
     where = {p.path: p.where for p in study.parameters}
     try:
         io.load_model(study.model, overrides=study.fixed or None, text=study.model_text)

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from ..linear import mac as _mac
+from windmill_fe.linear import mac as _mac
 
 
 def mac(measured, model) -> np.ndarray:

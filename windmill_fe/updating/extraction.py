@@ -43,9 +43,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..results import (FRF, EigenvalueMixin, Result, _KIND_POWER, _dofs_from_json, _figure,
+from windmill_fe.results import (FRF, EigenvalueMixin, Result, _KIND_POWER, _dofs_from_json, _figure,
                        damping_ratio, frequency_hz)
-from .measured import MeasuredFRF, MeasurementError
+from windmill_fe.updating.measured import MeasuredFRF, MeasurementError
 
 #: stabilisation status codes of a pole
 NEW, STABLE_F, STABLE_FD, STABLE = 0, 1, 2, 3
@@ -532,7 +532,7 @@ def frf_from_impact_lvm(path, *, force_channel: str = "force",
     """H1 accelerance [m/s²/N] of a LabVIEW impact record: force and response channels (names
     matched as in :meth:`TimeRecord.channel_name`) converted to SI, impacts checked (double
     hit, overload → MeasurementError naming the file), force window on by default."""
-    from .parameters import MeasuredChannel
+    from windmill_fe.updating.parameters import MeasuredChannel
 
     out = response_label or label
     return frf_from_lvm(path, MeasuredChannel(int(label[0]), str(label[1]), 1.0, force_channel),
@@ -547,8 +547,8 @@ def frf_from_lvm(path, input, outputs, *, hits=None, force_window: bool = True,
     :class:`~.parameters.MeasuredChannel` (record channel, model node, DOF and sign; e.g. a
     PARAMS.yaml ``measurement:`` section), signals in SI, signs folded into H. The FRF kind
     follows the response unit (all responses must share it)."""
-    from .estimation import estimate_frf
-    from .measured import read_lvm
+    from windmill_fe.updating.estimation import estimate_frf
+    from windmill_fe.updating.measured import read_lvm
 
     rec = read_lvm(path)
     names = [c.channel for c in (input, *outputs)]

@@ -23,7 +23,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..results import FRF, _KIND_POWER
+from windmill_fe.results import FRF, _KIND_POWER
 
 #: UFF direction code (abs) → DOF name
 _UFF_DOF = {1: "ux", 2: "uy", 3: "uz", 4: "rx", 5: "ry", 6: "rz"}
@@ -567,7 +567,7 @@ def write_csv(frf: FRF, path, *, polar: bool = False) -> Path:
                 header.append(key + ":coh")
                 cols.append(np.asarray(coh[:, o, i], float))
     table = np.column_stack(cols)
-    from ..io.atomic import atomic_open
+    from windmill_fe.io.atomic import atomic_open
     with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
         fh.write(f"# kind: {frf.kind}\n")
         fh.write(",".join(header) + "\n")
@@ -591,7 +591,7 @@ def read_npz(path, *, kind: str | None = None, inputs=None, outputs=None) -> Mea
     except (OSError, ValueError) as exc:
         raise MeasurementError(path, f"not a readable npz archive ({exc})") from None
     if "__meta__" in arrays:
-        from ..results import load_result
+        from windmill_fe.results import load_result
         res = load_result(path)
         if not isinstance(res, FRF):
             raise MeasurementError(path, f"holds a {type(res).__name__} result, not an FRF")

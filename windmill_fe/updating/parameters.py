@@ -43,10 +43,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..errors import ModelError, Problem
-from ..io.overrides import parse_override
-from ..io.yamlnodes import INVALID, LocatedProblem, Locator, compose_located
-from ..model import Model
+from windmill_fe.errors import ModelError, Problem
+from windmill_fe.io.overrides import parse_override
+from windmill_fe.io.yamlnodes import INVALID, LocatedProblem, Locator, compose_located
+from windmill_fe.model import Model
 
 #: kind -> (default element key, keys allowed with ``key:``)
 KINDS: dict[str, tuple[str | None, tuple[str, ...]]] = {

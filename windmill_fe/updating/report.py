@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.atomic import save_figure, write_text
+from windmill_fe.io.atomic import save_figure, write_text
 
-from .correlation import frac
+from windmill_fe.updating.correlation import frac
 
 
 def _figure(figsize=(5.5, 4.5)):
@@ -48,7 +48,7 @@ def mac_plot(mac, *, f_measured=None, f_model=None, ax=None, title="MAC"):
 
 def frf_overlay(measured, model, **kw):
     """Measured vs model FRFs (``model`` one FRF or {label: FRF})."""
-    from ..viz.plots import frf_overlay as _overlay
+    from windmill_fe.viz.plots import frf_overlay as _overlay
     return _overlay(measured, model, **kw)
 
 
@@ -86,7 +86,7 @@ def write_report(result, out_dir, *, measured_frf=None, model_frfs=None, estimat
         save_figure(fig, files["mac"], dpi=110)
     shapes = getattr(estimate, "shapes", None)
     if shapes is not None and np.ndim(shapes) == 2 and np.shape(shapes)[0] >= 2:
-        from .correlation import auto_mac
+        from windmill_fe.updating.correlation import auto_mac
         fig = mac_plot(auto_mac(shapes), f_measured=result.f_measured,
                        f_model=result.f_measured, title="auto-MAC of the measured shapes")
         fig.axes[0].set_xlabel("measured mode")

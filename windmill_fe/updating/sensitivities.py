@@ -27,10 +27,10 @@ from typing import Sequence
 import numpy as np
 import scipy.linalg as sla
 
-from ..assembly import _assemble_elements, assemble
-from ..eigensolvers import one_blas_thread
-from ..element import AssemblyContext, is_nonlinear
-from .parameters import ParameterSet
+from windmill_fe.system.assembly import _assemble_elements, assemble
+from windmill_fe.system.linalg import one_blas_thread
+from windmill_fe.element import AssemblyContext, is_nonlinear
+from windmill_fe.updating.parameters import ParameterSet
 
 #: largest block solved dense
 DENSE_MAX = 3000

@@ -42,13 +42,13 @@ from typing import ClassVar, Sequence
 import numpy as np
 from scipy.optimize import least_squares, nnls
 
-from ..io.overrides import parse_override
-from ..model import Model
-from ..results import FRF, Result
-from .correlation import normalised_shapes, pair_modes, pairing_confidence
-from .parameters import ParameterSet
-from ..eigensolvers import one_blas_thread
-from .sensitivities import BlockModes, ModalModel, frequency_sensitivity
+from windmill_fe.io.overrides import parse_override
+from windmill_fe.model import Model
+from windmill_fe.results import FRF, Result
+from windmill_fe.updating.correlation import normalised_shapes, pair_modes, pairing_confidence
+from windmill_fe.updating.parameters import ParameterSet
+from windmill_fe.system.linalg import one_blas_thread
+from windmill_fe.updating.sensitivities import BlockModes, ModalModel, frequency_sensitivity
 
 OBJECTIVES = ("frequencies", "frequencies+shapes", "frf")
 _KIND_POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
@@ -272,7 +272,7 @@ class UpdateResult(Result):
         """Write the updated model (YAML) to ``path``; it loads with ``load_model``."""
         if not self.model_yaml:
             raise ValueError("this result has no model YAML (the model was built in Python)")
-        from ..io.atomic import write_text
+        from windmill_fe.io.atomic import write_text
         return write_text(Path(path), self.model_yaml)
 
 
@@ -304,8 +304,8 @@ def _modal_damping_yaml(model: Model, raw: dict, f_paired, zeta) -> tuple[dict, 
     """``modal_damping:`` of the updated model: the measured ζ of each paired mode keyed by its
     model frequency [Hz] (9 digits), ``default`` their mean over the other flexible clusters
     up to the highest paired one; and the header lines. ``raw`` is the written-back tree."""
-    from ..assembly import MODAL_CLUSTER_RTOL, assemble
-    from ..io.loader import load_model
+    from windmill_fe.system.assembly import MODAL_CLUSTER_RTOL, assemble
+    from windmill_fe.io.loader import load_model
     zeta, f_paired = np.asarray(zeta, float), np.asarray(f_paired, float)
     ok = np.isfinite(f_paired) & (zeta >= 0) & (zeta < 1)  # NaN / unphysical: not written
     f, z = f_paired[ok], zeta[ok]
@@ -606,7 +606,7 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
         raise ValueError("start values outside the parameter bounds")
     obj = _Objective(mm, data, frf, objective, weights, regularization or 0.0, x0, n_cand,
                      fmin, fmax, damping, pairing)
-    from ..progress import Progress  # the one reporter (a bar on a terminal, else a log line)
+    from windmill_fe.progress import Progress  # the one reporter (a bar on a terminal, else a log line)
     obj.progress = Progress("update", unit="evaluation", enabled=progress)
 
     _, sys0, modes0 = mm.solve(x0 * pset.scale)

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model import DOF_NAMES
+from windmill_fe.model import DOF_NAMES
 
 _CODE = {n: i for i, n in enumerate(DOF_NAMES)}
 
@@ -116,7 +116,7 @@ def _write(mesh, path, ext):
     """Write ``mesh`` to ``path`` (.vtu or XML .xdmf, one self-contained file) atomically."""
     import meshio
 
-    from ..io.atomic import atomic_path
+    from windmill_fe.io.atomic import atomic_path
     with atomic_path(path) as tmp:
         if ext == ".vtu":
             meshio.write(tmp, mesh, file_format="vtu", binary=True)
@@ -176,12 +176,12 @@ def export_response(result, model, filename, system=None) -> Path:
     import meshio
     path, _ = _suffix(filename, (".xdmf",))
     if system is None and not hasattr(result, "dof_labels"):
-        from ..assembly import assemble
+        from windmill_fe.system.assembly import assemble
         system = assemble(model)
     labels, t, q = response_states(result, system)
     mesh = model_mesh(model)
     per_node = nodal(model, labels, q)                                  # (n, 6, n_t)
-    from ..io.atomic import atomic_path
+    from windmill_fe.io.atomic import atomic_path
     with atomic_path(path) as tmp, meshio.xdmf.TimeSeriesWriter(tmp, data_format="XML") as w:
         w.write_points_cells(mesh.points, _xdmf_cells(mesh))
         for j, tj in enumerate(t):

@@ -37,9 +37,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from ..element import line_frames
-from ..errors import ModelError
-from ..model import DOF_NAMES
+from windmill_fe.element import line_frames
+from windmill_fe.errors import ModelError
+from windmill_fe.model import DOF_NAMES
 
 _CODE = {n: i for i, n in enumerate(DOF_NAMES)}
 _EX = np.array([1.0, 0.0, 0.0])

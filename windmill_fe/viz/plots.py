@@ -15,17 +15,17 @@ with an EO grid; negative frequencies = backward whirl), :func:`waterfall` (Z-mo
 :func:`compass` (force phasors, seed Figs 4.11–4.16), :func:`contact_depth` (penetration),
 :func:`frf_overlay` (measured vs model), :func:`mode_shapes`, :func:`unbalance_response`,
 :func:`frf`, :func:`time_series`, :func:`multipliers`; :func:`plot` picks one by kind.
-Spectra, strobes and waterfalls come from :mod:`windmill_fe.signal`.
+Spectra, strobes and waterfalls come from :mod:`windmill_fe.post.signals`.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .plots_base import (  # noqa: F401 (colours re-exported for callers)
+from windmill_fe.viz.plots_base import (  # noqa: F401 (colours re-exported for callers)
     CONTACT_COLOR, MEASURED_COLOR, MODEL_COLOR, ROTOR_COLOR, STATOR_COLOR, UNBALANCE_COLOR,
     WHIRL_COLORS, _FALLBACK, _LINESTYLES, _axes, _contact_gap, _drop_unused, _grid, _legend,
     _length_unit, _lighter, _radial_outputs, _speed_unit, _type, body_color, figure)
-from .plots_linear import campbell, frf, frf_overlay, mode_shapes, unbalance_response
+from windmill_fe.viz.plots_linear import campbell, frf, frf_overlay, mode_shapes, unbalance_response
 
 __all__ = ["figure", "envelope", "campbell", "orbits", "spectrum", "waterfall", "compass",
            "contact_depth", "frf_overlay", "mode_shapes", "unbalance_response", "frf",
@@ -51,9 +51,9 @@ def envelope(source, outputs=None, *, ax=None, gap=None, labels=None, problem=No
     ``problem``); with ``problem`` a TimeHistory also shows its per-revolution maximum contact
     penetration (red, seed Figs 4.8–4.10). Amplitude [length_unit] vs speed [speed_unit]
     (a Branch in a non-speed parameter is plotted against that parameter)."""
-    from ..results import UnbalanceResponse
-    from ..solvers.continuation import Branch
-    from ..solvers.time import TimeHistory
+    from windmill_fe.results import UnbalanceResponse
+    from windmill_fe.solvers.continuation import Branch
+    from windmill_fe.solvers.time import TimeHistory
     srcs = list(source) if isinstance(source, (list, tuple)) else [source]
     if labels is not None and len(labels) != len(srcs):
         raise ValueError(f"{len(labels)} labels for {len(srcs)} sources")
@@ -164,15 +164,15 @@ def _periodic_at(sol, t):
 
 def _orbit_data(res, name, revolutions):
     """(y, z, strobe_y, strobe_z, speed) of one radial output."""
-    from ..solvers.base import PeriodicSolution
-    from ..solvers.time import TimeHistory
+    from windmill_fe.solvers.base import PeriodicSolution
+    from windmill_fe.solvers.time import TimeHistory
     if isinstance(res, TimeHistory):
         rows = res.rows(name)
         phi = np.asarray(res.phi, float)
         n_rev = 20 if revolutions is None else float(revolutions)
         sel = phi >= phi[-1] - 2 * np.pi * n_rev - 1e-12
         y, z = res.q[rows[0], sel], res.q[rows[1], sel]
-        from .. import signal
+        from windmill_fe.post import signals as signal
         t = np.asarray(res.t, float)[sel]
         _, pts = signal.strobe(t, phi[sel], y + 1j * z)
         return y, z, pts.real, pts.imag, float(np.mean(res.omega[sel]))
@@ -242,9 +242,9 @@ def _spectrum_of(res, name, revolutions=None):
     """(FullSpectrum, speed [rad/s]) of one radial output of a constant-speed TimeHistory
     (trimmed to an integer number of revolutions, no window) or of a PeriodicSolution (its
     period sampled from the harmonics: exact lines at kΩ/ν)."""
-    from .. import signal
-    from ..solvers.base import PeriodicSolution
-    from ..solvers.time import TimeHistory
+    from windmill_fe.post import signals as signal
+    from windmill_fe.solvers.base import PeriodicSolution
+    from windmill_fe.solvers.time import TimeHistory
     if isinstance(res, TimeHistory):
         t, phi, r = signal.record_of(res, name)
         if revolutions is not None:
@@ -357,11 +357,11 @@ def waterfall(source, output=None, *, ax=None, window_rev: int = 16, orders=(1.0
     (colour) against frequency [Hz] (or engine order, ``x='order'``) and speed.
 
     ``source``: a sweep TimeHistory (cut into windows of ``window_rev`` revolutions by
-    :func:`windmill_fe.signal.waterfall_from_sweep`; ``output`` default the first radial one)
-    or a precomputed waterfall of :mod:`windmill_fe.signal`. ``orders``: engine-order lines
+    :func:`windmill_fe.post.signals.waterfall_from_sweep`; ``output`` default the first radial one)
+    or a precomputed waterfall of :mod:`windmill_fe.post.signals`. ``orders``: engine-order lines
     f = eΩ/2π (both signs) drawn dashed. The x axis spans ±``max_order`` EO (``x='order'``)
     or ±``fmax`` [Hz] (default: ``max_order`` EO at the top speed)."""
-    from .. import signal
+    from windmill_fe.post import signals as signal
     if x not in ("frequency", "order"):
         raise ValueError(f"x must be 'frequency' or 'order', got {x!r}")
     fig, (ax,) = _axes(ax)
@@ -380,7 +380,7 @@ def waterfall(source, output=None, *, ax=None, window_rev: int = 16, orders=(1.0
     elif all(hasattr(source, k) for k in ("speed", "axis", "amplitude", "axis_kind")):
         wf, title = source, "Z-mod"
     else:
-        raise TypeError(f"waterfall() takes a sweep TimeHistory or a windmill_fe.signal."
+        raise TypeError(f"waterfall() takes a sweep TimeHistory or a windmill_fe.post.signals."
                         f"Waterfall, not {_type(source)}")
     speeds = np.asarray(wf.speed, float)
     axis = np.asarray(wf.axis, float)
@@ -487,7 +487,7 @@ def compass(phasors, *, ax=None, body=None, component: str = "forward", ncols=No
     from the origin in the frame whirling at the harmonic's frequency, the unbalance at 0°;
     each plot has its own radial scale [``unit``].
 
-    ``phasors``: a :class:`~windmill_fe.force_balance.ForceBalance`, a sequence of them (one
+    ``phasors``: a :class:`~windmill_fe.post.force_balance.ForceBalance`, a sequence of them (one
     plot each, e.g. four speeds), or a dict {label: complex phasor} (or a sequence of dicts).
     ``body``: None — the seed's Figs 4.14–4.16: each body's inertia + stiffness + damping sum
     (rotor blue, stator green), the contact force on the body without unbalance (red), the
@@ -539,15 +539,15 @@ def compass(phasors, *, ax=None, body=None, component: str = "forward", ncols=No
 
 def _element_rows(problem, el):
     """Global DOF indices of an element's local DOFs (−1: constrained, held at 0)."""
-    from ..assembly import _dof_keys
+    from windmill_fe.system.assembly import _dof_keys
     return problem.system.dof_map.lookup(_dof_keys(list(el.dofs())))
 
 
 def _depth_series(result, problem, elements=None):
     """(x-data dict, [(element name, δ (n_t,) max over its contact points)]) of a result.
     x-data: t, phi, omega (n_t,) [s, rad, rad/s]."""
-    from ..solvers.base import PeriodicSolution
-    from ..solvers.time import TimeHistory
+    from windmill_fe.solvers.base import PeriodicSolution
+    from windmill_fe.solvers.time import TimeHistory
     els = [e for e in problem.elements if hasattr(e, "kinematics")]
     if elements is not None:
         want = [elements] if isinstance(elements, str) else list(elements)
@@ -625,7 +625,7 @@ def contact_depth(result, problem, *, ax=None, elements=None, against: str = "au
     per revolution against the mean speed of a sweep ('speed', the default when the speed
     varies: seed Figs 4.8–4.10), or over the period of a PeriodicSolution in degrees of the
     spool angle ('angle', its default)."""
-    from ..solvers.base import PeriodicSolution
+    from windmill_fe.solvers.base import PeriodicSolution
     fig, (ax,) = _axes(ax)
     fl, lname = _length_unit(length_unit)
     fs, sname = _speed_unit(speed_unit)
@@ -776,7 +776,7 @@ def plot(result, kind: str = "auto", *, output=None, problem=None, ax=None, **kw
     if kind == "compass":
         if name == "ForceBalance":
             return compass(result, ax=ax, **kw)
-        from ..force_balance import force_balance
+        from windmill_fe.post.force_balance import force_balance
         return compass(force_balance(result, problem), ax=ax, **kw)
     if kind == "depth":
         return contact_depth(result, problem, ax=ax, **kw)

@@ -6,7 +6,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .plots_base import MEASURED_COLOR, MODEL_COLOR, WHIRL_COLORS, _FALLBACK, _axes, _speed_unit
+from windmill_fe.viz.plots_base import MEASURED_COLOR, MODEL_COLOR, WHIRL_COLORS, _FALLBACK, _axes, _speed_unit
 
 __all__ = ["campbell", "mode_shapes", "unbalance_response", "frf", "frf_overlay"]
 
@@ -256,7 +256,7 @@ def frf_overlay(measured, model, *, pairs=None, ax=None, db: bool = False, color
     if n == 0:
         raise ValueError("frf_overlay(): no (output, input) pairs to plot")
     if ax is None:
-        from .plots_base import figure
+        from windmill_fe.viz.plots_base import figure
         fig, axs = figure(2, n, sharex="col", figsize=(min(4.5 * n, 16.0), 6.0))
     else:
         fig, flat = _axes(ax, 2 * n)

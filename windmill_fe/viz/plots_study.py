@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..io.atomic import save_figure
-from .plots_base import _axes
+from windmill_fe.io.atomic import save_figure
+from windmill_fe.viz.plots_base import _axes
 
 __all__ = ["plot_study", "study_table"]
 
@@ -25,7 +25,7 @@ _PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#
 def study_table(out_dir):
     """(parameter names, {value name: list over cases}, parameter columns) of a study folder;
     failed cases carry the category 'failed' and NaN numbers."""
-    from ..studies.runner import load_study_result
+    from windmill_fe.studies.runner import load_study_result
     doc, recs = load_study_result(out_dir)
     names = list(doc["parameters"])
     params = {p: [c["parameters"][p] for c in doc["cases"]] for p in names}
@@ -164,8 +164,8 @@ def cmd_plot_study(args) -> None:
     """``windmill plot DIR --kind study [--output VALUE] -o OUT.png`` (cli_plot dispatch)."""
     from pathlib import Path
 
-    from ..cli_plot import PlotUsageError
-    from ..errors import ModelError
+    from windmill_fe.cli.plot import PlotUsageError
+    from windmill_fe.errors import ModelError
     path = Path(args.result)
     value = args.output_name[0] if args.output_name else None
     xy = list(args.output_name[1:3]) if args.output_name and len(args.output_name) > 1 else []

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .geometry import COLORS, Scene, build_scene
+from windmill_fe.viz.geometry import COLORS, Scene, build_scene
 
 WHIRL_COLORS = {"forward": "#1f77b4", "backward": "#d62728", "none": "#555555"}
 STRIPE_COLORS = {"shaft": ["#8f9aa6", "#5d6670"], "disc": ["#4f7cac", "#2f4f74"]}
@@ -91,7 +91,7 @@ class _View:
         self._camera(view, margin, bounds)
 
     def _camera(self, view, margin, bounds=None):
-        from .geometry import model_extent
+        from windmill_fe.viz.geometry import model_extent
         lo, hi = model_extent(self.scene) if bounds is None else map(np.asarray, bounds)
         lo, hi = lo - margin, hi + margin
         centre = 0.5 * (lo + hi)
@@ -149,7 +149,7 @@ def write_frames(frames, filenames, fps: float) -> list[Path]:
         filenames = [filenames]
     if not fps > 0:
         raise ValueError(f"fps must be > 0 (got {fps})")
-    from ..io.atomic import atomic_path
+    from windmill_fe.io.atomic import atomic_path
     out = []
     for fn in filenames:
         path = Path(fn)
@@ -183,7 +183,7 @@ def save_png(img, filename) -> Path:
     """Write an RGB image (h, w, 3) uint8 to the PNG ``filename`` atomically."""
     from PIL import Image
 
-    from ..io.atomic import atomic_path
+    from windmill_fe.io.atomic import atomic_path
     path = Path(filename)
     with atomic_path(path) as tmp:
         Image.fromarray(np.ascontiguousarray(img)).save(tmp, format="PNG")
@@ -393,8 +393,8 @@ def _states(result, system):
 def _contact_points(scene: Scene, model, system, elements, full_q, full_v, phi, omega):
     """Per nonlinear element a function frame -> (points (n, 3) in the drawing, force (n,)),
     given drawn part points; forces evaluated for all frames at once (vectorized)."""
-    from ..element import AssemblyContext
-    from ..problem import SpoolState
+    from windmill_fe.element import AssemblyContext
+    from windmill_fe.problem.nonlinear import SpoolState
     ratios = dict(system.spool_ratio) if system is not None else {
         s.name: s.speed_ratio for s in model.spools.values()}
     phase = SpoolState.make(phi, omega, ratios)
@@ -449,8 +449,8 @@ def animate_contact(result, *, model=None, system=None, filename="contact.gif",
     after the fraction ``frames_from`` of the record (None: every sample); ``view`` as in
     :func:`render_mode`. Contact points are coloured by the normal contact force [N].
     """
-    from ..assembly import assemble
-    from ..element import is_nonlinear
+    from windmill_fe.system.assembly import assemble
+    from windmill_fe.element import is_nonlinear
     model = _model_of(model, system)
     if system is None:
         system = assemble(model)

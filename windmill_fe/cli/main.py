@@ -1,13 +1,13 @@
 """The ``windmill`` command.
 
 Sub-commands: ``run`` (the main job), ``modal``, ``campbell``, ``response``, ``check``, ``types``,
-and the nonlinear ``continue`` and ``search`` (windmill_fe/cli_nonlinear.py).
+and the nonlinear ``continue`` and ``search`` (windmill_fe/cli/nonlinear.py).
 Every sub-command that reads a model takes ``--set PATH=VALUE`` (repeatable; validated like the
 file); analysis commands take ``--json`` for machine-readable output on stdout (stable keys).
 Global options (before or after the sub-command): ``--quiet`` silences the progress reports
 (windmill_fe.progress), ``--debug`` prints the traceback of a failure.
 Arguments are checked before any computation (finite, in range, output locations writable, a
-stated memory bound: windmill_fe/cli_args.py). Exit codes: 0 success, 2 bad input (model,
+stated memory bound: windmill_fe/cli/common.py). Exit codes: 0 success, 2 bad input (model,
 arguments, files), 3 solver failure (ConvergenceError, a branch that stopped before its end,
 singular matrices), 130 interrupted (Ctrl-C / SIGTERM; ``continue`` writes the partial branch
 first), 1 an unexpected internal error (one line; ``--debug`` for the traceback).
@@ -26,11 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli_args import (MAX_SPEEDS, UsageError, check_output_dir, check_output_file, float_in,
+from windmill_fe.cli.common import (MAX_SPEEDS, UsageError, check_output_dir, check_output_file, float_in,
                        int_in, speeds_arg)
-from .errors import ConvergenceError, ModelError
-from .io.atomic import save_figure
-from .progress import reported
+from windmill_fe.errors import ConvergenceError, ModelError
+from windmill_fe.io.atomic import save_figure
+from windmill_fe.progress import reported
 
 DEFAULT_MODEL = "rig_setup_A"
 
@@ -70,15 +70,15 @@ def parse_speeds(items: list[str] | None) -> list[float] | None:
     return out
 
 
-#: argparse type of speeds (a value with units, or start:stop:n): windmill_fe.cli_args
+#: argparse type of speeds (a value with units, or start:stop:n): windmill_fe.cli.common
 _speed_arg = speeds_arg
 
 
 # ----------------------------------------------------------------------------- helpers
 
 def _load(args):
-    from . import io
-    from .assembly import assemble
+    from windmill_fe import io
+    from windmill_fe.system.assembly import assemble
     model = io.load_model(args.model, overrides=args.set or None)
     return model, assemble(model)
 
@@ -135,8 +135,8 @@ def _emit(args, payload, text_lines):
 # ----------------------------------------------------------------------------- commands
 
 def cmd_modal(args):
-    from .linear import modal
-    from .progress import Progress
+    from windmill_fe.linear import modal
+    from windmill_fe.progress import Progress
     model, system = _load(args)
     speeds = _arg_speeds(args.speed, "--speed") or [model.reference_speed]
     bar = Progress("modal", total=len(speeds), unit="speeds done")
@@ -158,8 +158,8 @@ def cmd_modal(args):
 
 
 def cmd_campbell(args):
-    from .linear import campbell
-    from .progress import Progress
+    from windmill_fe.linear import campbell
+    from windmill_fe.progress import Progress
     check_output_file(args.plot, "--plot", image=True)
     model, system = _load(args)
     speeds = _arg_speeds(args.speeds, "--speeds") or _default_speeds(model)
@@ -185,8 +185,8 @@ def cmd_campbell(args):
 
 
 def cmd_response(args):
-    from .linear import unbalance_response
-    from .progress import Progress
+    from windmill_fe.linear import unbalance_response
+    from windmill_fe.progress import Progress
     check_output_file(args.plot, "--plot", image=True)
     model, system = _load(args)
     if not system.unbalances:
@@ -220,9 +220,9 @@ def cmd_run(args):
     unbalance plots (and result files) into the output folder. Every file is written
     atomically and ``manifest.json`` last (windmill_fe/io/runfolder.py): an old folder's
     manifest and outputs are removed first, an interrupted run is marked "interrupted"."""
-    from .io.atomic import save_figure, write_text
-    from .io.runfolder import RunFolder
-    from .linear import campbell, modal, unbalance_response
+    from windmill_fe.io.atomic import save_figure, write_text
+    from windmill_fe.io.runfolder import RunFolder
+    from windmill_fe.linear import campbell, modal, unbalance_response
     check_output_dir(args.output, "-o/--output")
     model, system = _load(args)
     out = Path(args.output)
@@ -256,7 +256,7 @@ def cmd_run(args):
                              f"{resp.speeds[k] * 30 / np.pi:.1f} rpm" if amp[k] > 0 else
                              f"  unbalance response {name}: not excited (no linear coupling to the "
                              "unbalance)")
-        from .cli_render import run_outputs  # mode-shape renders and a contact animation
+        from windmill_fe.cli.render import run_outputs  # mode-shape renders and a contact animation
         lines += run_outputs(model, system, modes0, out)
         write_text(out / "summary.txt", "\n".join(lines) + "\n")
     lines.append(f"  results in {out}/: summary.txt, campbell.png, unbalance.png, *.npz, "
@@ -265,7 +265,7 @@ def cmd_run(args):
 
 
 def cmd_check(args):
-    from .assembly import free_dof_problems
+    from windmill_fe.system.assembly import free_dof_problems
     model, system = _load(args)
     free = free_dof_problems(model, system)
     if free:
@@ -276,8 +276,8 @@ def cmd_check(args):
 
 def element_reference_markdown() -> str:
     """The element-type section of the YAML reference, generated from the registered schemas."""
-    from . import registry
-    from .element import COMMON_FIELDS
+    from windmill_fe import registry
+    from windmill_fe.element import COMMON_FIELDS
     out = ["Common keys of every element: " + ", ".join(f"`{k}` ({f.doc})"
                                                          for k, f in COMMON_FIELDS.items()) + "."]
     for name in registry.installed():
@@ -292,8 +292,8 @@ def element_reference_markdown() -> str:
 
 
 def cmd_types(args):
-    from . import registry
-    from .element import COMMON_FIELDS
+    from windmill_fe import registry
+    from windmill_fe.element import COMMON_FIELDS
     if args.markdown:
         print(element_reference_markdown(), end="")
         return
@@ -328,12 +328,15 @@ def build_parser() -> argparse.ArgumentParser:
         "(incl. a branch that stopped early), 130 interrupted, 1 internal error")
     _global_options(p, False)
     sub = p.add_subparsers(dest="command", required=True)
-    from . import cli_nonlinear, cli_plot, cli_render, cli_update
+    from windmill_fe.cli import nonlinear as cli_nonlinear
+    from windmill_fe.cli import plot as cli_plot
+    from windmill_fe.cli import render as cli_render
+    from windmill_fe.cli import update as cli_update
     cli_nonlinear.add_commands(sub)  # continue, search (the nonlinear solvers)
     cli_plot.add_commands(sub)       # plot (result files → PNG)
     cli_render.add_commands(sub)     # render, animate, export (off-screen 3D, ParaView)
     cli_update.add_commands(sub)     # update (FE model updating against measured FRFs)
-    from . import cli_study
+    from windmill_fe.cli import study as cli_study
     cli_study.add_commands(sub)      # study (parameter studies on Dask)
 
     def model_cmd(name, help_, default=None):
@@ -435,7 +438,7 @@ def main(argv=None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     args = build_parser().parse_args(argv)
     debug = bool(getattr(args, "debug", False))
-    from . import progress
+    from windmill_fe import progress
     was_quiet = progress.is_quiet()
     progress.set_quiet(bool(getattr(args, "quiet", False)) or was_quiet)
     try:

@@ -1,5 +1,5 @@
 """The nonlinear problem in reduced (generalized) coordinates: :class:`ReducedProblem` wraps a
-:class:`~windmill_fe.problem.NonlinearProblem` and a :class:`~windmill_fe.reduction.ReducedSystem`
+:class:`~windmill_fe.problem.nonlinear.NonlinearProblem` and a :class:`~windmill_fe.system.reduction.ReducedSystem`
 and offers the NonlinearProblem interface (``rhs``, ``rhs_jacobian``, ``evaluate_nl``,
 ``force``, ``external_force``, ``speed_law``) in the reduced coordinates, so that the time
 integrators (and any solver using that interface) run in modal coordinates. Massless
@@ -13,9 +13,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .errors import ConvergenceError
-from .problem import SpoolState
-from .reduction import _LU, ReducedSystem, guyan, identity, massless_dofs
+from windmill_fe.errors import ConvergenceError
+from windmill_fe.problem.nonlinear import SpoolState
+from windmill_fe.system.reduction import _LU, ReducedSystem, guyan, identity, massless_dofs
 
 __all__ = ["ReducedProblem", "full_coordinates"]
 

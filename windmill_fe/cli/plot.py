@@ -16,8 +16,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .io.atomic import save_figure
-from .cli_args import (UsageError, check_output_file, check_same_model, float_in,
+from windmill_fe.io.atomic import save_figure
+from windmill_fe.cli.common import (UsageError, check_output_file, check_same_model, float_in,
                        inconsistent_result, read_result)
 
 __all__ = ["add_commands", "cmd_plot", "KINDS", "PlotUsageError"]
@@ -35,9 +35,9 @@ class PlotUsageError(UsageError):
 
 
 def _problem(args, result=None):
-    from . import io
-    from .assembly import assemble
-    from .problem import NonlinearProblem
+    from windmill_fe import io
+    from windmill_fe.system.assembly import assemble
+    from windmill_fe.problem.nonlinear import NonlinearProblem
     model = io.load_model(args.model, overrides=args.set or None)
     if result is not None:
         check_same_model(result, model, args.result, getattr(args, "force", False))
@@ -45,11 +45,11 @@ def _problem(args, result=None):
 
 
 def cmd_plot(args):
-    from .viz import plots
+    from windmill_fe.viz import plots
     check_output_file(args.out, "-o/--out", image=True)
     path = Path(args.result)
     if args.kind == "study" or path.is_dir():  # a study folder (windmill study)
-        from .viz.plots_study import cmd_plot_study
+        from windmill_fe.viz.plots_study import cmd_plot_study
         return cmd_plot_study(args)
     try:
         result = read_result(path)
@@ -125,7 +125,7 @@ def add_commands(subparsers) -> None:
 
 
 def main(argv=None) -> int:  # pragma: no cover - thin wrapper
-    from .cli import main as windmill_main
+    from windmill_fe.cli.main import main as windmill_main
     return windmill_main(["plot", *(argv or [])])
 
 

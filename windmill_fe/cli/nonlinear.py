@@ -1,6 +1,6 @@
 """The nonlinear sub-commands of ``windmill``: ``continue`` and ``search``.
 
-``windmill_fe.cli`` wires them in with :func:`add_commands`; ``python -m windmill_fe.cli_nonlinear``
+``windmill_fe.cli.main`` wires them in with :func:`add_commands`; ``python -m windmill_fe.cli.nonlinear``
 runs them standalone (same arguments, same exit codes: 0 success, 2 bad model or arguments,
 3 solver failure — for ``continue`` also a branch that stopped before its end, ``status``
 'ds_min' / 'max_points' / 'failed', after writing the partial branch —, 130 interrupted: the
@@ -33,11 +33,11 @@ import warnings
 
 import numpy as np
 
-from .cli import _emit  # one output path (--json or text) for every sub-command
-from .cli_args import (MAX_SPEED, UsageError, check_hbm_size, check_output_file,
+from windmill_fe.cli.main import _emit  # one output path (--json or text) for every sub-command
+from windmill_fe.cli.common import (MAX_SPEED, UsageError, check_hbm_size, check_output_file,
                        check_shooting_size, float_in, int_in, save_result, speed_arg)
-from .errors import ModelError
-from .io.atomic import save_figure
+from windmill_fe.errors import ModelError
+from windmill_fe.io.atomic import save_figure
 
 __all__ = ["add_commands", "cmd_continue", "cmd_search", "main"]
 
@@ -45,7 +45,7 @@ __all__ = ["add_commands", "cmd_continue", "cmd_search", "main"]
 # ----------------------------------------------------------------------------- helpers
 
 def _speed(text):
-    from .cli import parse_speed
+    from windmill_fe.cli.main import parse_speed
     return parse_speed(text)
 
 
@@ -71,10 +71,10 @@ INCOMPLETE_STATUSES = ("ds_min", "max_points", "failed", "gap")
 
 
 def _problem(args):
-    from . import io
-    from .assembly import assemble
-    from .problem import NonlinearProblem
-    from .element import is_nonlinear
+    from windmill_fe import io
+    from windmill_fe.system.assembly import assemble
+    from windmill_fe.problem.nonlinear import NonlinearProblem
+    from windmill_fe.element import is_nonlinear
     model = io.load_model(args.model, overrides=args.set or None)
     if not any(is_nonlinear(e) for e in model.elements):
         raise UsageError(f"{args.command}: model {model.name} ({model.source}) has no nonlinear "
@@ -86,7 +86,7 @@ def _problem(args):
 
 
 def _parameter(args, problem):
-    from .solvers.base import Parameter
+    from windmill_fe.solvers.base import Parameter
     p = args.param
     if p == "speed":
         return Parameter.speed()
@@ -169,7 +169,7 @@ def _shooting_problem(args, problem):
         raise ModelError(f"--modes must be >= 0, got {modes}")
     if modes == 0:
         return problem
-    from .reduction import ReducedProblem, craig_bampton
+    from windmill_fe.system.reduction import ReducedProblem, craig_bampton
     modes = min(int(modes), problem.n - len(problem.nl_index))
     return ReducedProblem(problem, craig_bampton(problem.system, modes, problem.nl_index))
 
@@ -192,11 +192,11 @@ def _formulation(args, problem, parameter, speed=None):
     stability = not getattr(args, "no_stability", False)
     try:
         if args.method == "hbm":
-            from .solvers.hbm import HarmonicBalance
+            from windmill_fe.solvers.hbm import HarmonicBalance
             H = 5 * nu if args.harmonics is None else int(args.harmonics)
             check_hbm_size(problem.n, len(problem.nl_index), H, nu, stability)
             return HarmonicBalance(problem, harmonics=H, nu=nu, parameter=parameter, **kw)
-        from .solvers.shooting import Shooting
+        from windmill_fe.solvers.shooting import Shooting
         problem = _shooting_problem(args, problem)
         check_shooting_size(2 * problem.n, int(args.segments), int(args.steps), nu)
         return Shooting(problem, nu=nu, parameter=parameter, method=args.integrator,
@@ -215,8 +215,8 @@ def _amp_text(amps):
 # ----------------------------------------------------------------------------- commands
 
 def cmd_continue(args):
-    from .solvers.continuation import ContinuationWarning
-    from .solvers.coverage import cover_range
+    from windmill_fe.solvers.continuation import ContinuationWarning
+    from windmill_fe.solvers.coverage import cover_range
     check_output_file(args.output, "-o/--output")
     check_output_file(args.plot, "--plot", image=True)
     model, problem = _problem(args)
@@ -278,9 +278,9 @@ def cmd_search(args):
     """Multi-start search at one speed. Exit 3 (ConvergenceError, after the output) when no
     start converged; on Ctrl-C the solutions found so far are printed and saved, then the
     KeyboardInterrupt goes on (exit 130)."""
-    from .errors import ConvergenceError
-    from .solvers.base import Parameter
-    from .solvers.search import multi_start
+    from windmill_fe.errors import ConvergenceError
+    from windmill_fe.solvers.base import Parameter
+    from windmill_fe.solvers.search import multi_start
     model, problem = _problem(args)
     speed = _speed(args.speed)
     form = _formulation(args, problem, Parameter.speed())
@@ -418,7 +418,7 @@ def add_commands(subparsers) -> None:
 
 def main(argv=None) -> int:
     """Standalone entry point: the ``windmill`` command (which includes continue|search)."""
-    from .cli import main as windmill_main
+    from windmill_fe.cli.main import main as windmill_main
     return windmill_main(argv)
 
 

@@ -8,7 +8,7 @@ An element may offer, besides its vectorized ``evaluate``, a scalar kernel for *
 ``u``, ``v`` (n_loc,) the element's local displacements and velocities (order of ``dofs()``),
 ``phi`` [rad] and ``omega`` [rad/s] the reference spool's angle and speed (the element turns them
 into its own spools' with the ratios it baked into its parameters: φ_s = r_s φ, Ω_s = r_s Ω,
-exactly as :class:`~windmill_fe.problem.SpoolState` does), ``fp`` (float64) / ``ip`` (int64)
+exactly as :class:`~windmill_fe.problem.nonlinear.SpoolState` does), ``fp`` (float64) / ``ip`` (int64)
 its parameters, and outputs written in place: ``f`` (n_loc,) the force on the structure and, when
 ``jac``, ``Ju`` = ∂f/∂u and ``Jv`` = ∂f/∂v (n_loc, n_loc). The numbers are those of
 ``evaluate`` for that sample (to round-off). Kernels are written in plain scalar Python and

@@ -15,7 +15,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .errors import ConvergenceError
+from windmill_fe.errors import ConvergenceError
 
 _BLAS_CONTROLLER: list = []   # one threadpoolctl controller per process (its library scan
                               # costs ~1 ms, too much for a per-call context)

@@ -12,7 +12,7 @@ from typing import Sequence
 import numpy as np
 import scipy.sparse as sp
 
-from ..errors import ConvergenceError, ModelError, Problem
+from windmill_fe.errors import ConvergenceError, ModelError, Problem
 
 __all__ = ["StateSpace", "evaluate_batch"]
 
@@ -27,8 +27,8 @@ class StateSpace:
     """First-order form x' = g(t, x), x = [q; v_a], of a (reduced) NonlinearProblem at one
     constant reference speed, evaluated on batches of states (batch first: X (k, N)).
 
-    ``problem`` is a :class:`~windmill_fe.problem.NonlinearProblem` or a
-    :class:`~windmill_fe.reduced_problem.ReducedProblem` (generalized coordinates; the nonlinear
+    ``problem`` is a :class:`~windmill_fe.problem.nonlinear.NonlinearProblem` or a
+    :class:`~windmill_fe.problem.reduced.ReducedProblem` (generalized coordinates; the nonlinear
     elements see Φ_nl q). Dense matrices: the first-order form is meant for small or reduced
     systems.
     """
@@ -59,7 +59,7 @@ class StateSpace:
                 raise ValueError(
                     "massless DOFs without damping (zero rows of M and of C + ΩG): the "
                     "first-order form is a differential-algebraic system that shooting does not "
-                    "integrate; condense them (windmill_fe.reduction.guyan) or give them damping "
+                    "integrate; condense them (windmill_fe.system.reduction.guyan) or give them damping "
                     "or mass")
             self.Dbb_inv = np.linalg.inv(Dbb)
         # nonlinear DOFs: q_nl = B q (selection for a physical problem, Φ_nl for a reduced one)

@@ -1,4 +1,4 @@
-"""Model reduction of a :class:`~windmill_fe.assembly.LinearSystem` for the nonlinear solvers
+"""Model reduction of a :class:`~windmill_fe.system.assembly.LinearSystem` for the nonlinear solvers
 (seed 3.1–3.2, 3.14–3.17).
 
 Three reductions, all keeping the physical nonlinear DOFs (``problem.nl_index``) reachable:
@@ -40,9 +40,9 @@ Massless DOFs (the seed's γ_m = 0 stator). A DOF whose row of M is zero:
   then has zero rows for them (a damped massless DOF is a first-order DOF, which
   :mod:`windmill_fe.solvers.time` integrates as such).
 
-:class:`~windmill_fe.reduced_problem.ReducedProblem` (the nonlinear problem in these
-coordinates, for the time integrators) and :func:`~windmill_fe.reduced_problem.full_coordinates`
-live in :mod:`windmill_fe.reduced_problem`; they are re-exported here.
+:class:`~windmill_fe.problem.reduced.ReducedProblem` (the nonlinear problem in these
+coordinates, for the time integrators) and :func:`~windmill_fe.problem.reduced.full_coordinates`
+live in :mod:`windmill_fe.problem.reduced`; they are re-exported here.
 """
 from __future__ import annotations
 
@@ -53,10 +53,10 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
+from windmill_fe.system.condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
                            partition_all)
-from .eigensolvers import single_blas
-from .errors import ConvergenceError, ModelError, Problem
+from windmill_fe.system.linalg import single_blas
+from windmill_fe.errors import ConvergenceError, ModelError, Problem
 
 __all__ = ["ReducedSystem", "ReducedProblem", "HarmonicCondensation", "modal_truncation",
            "craig_bampton", "guyan", "identity", "reduce", "condense", "full_coordinates",
@@ -483,7 +483,7 @@ class HarmonicCondensation:
 
     ``Z[k]`` (n_m × n_m complex) is Ẑ(ω_k) = Z_mm − Z_ms Z_ss⁻¹ Z_sm with
     Z(ω) = K(Ω) − ω²M + iω(C(Ω) + ΩG). Every Z_ss(ω_k) is factorized once here (by
-    :class:`windmill_fe.condensation.Condensation`, the HBM's own: dense or batched for a few
+    :class:`windmill_fe.system.condensation.Condensation`, the HBM's own: dense or batched for a few
     slaves, LAPACK band LU in reverse Cuthill–McKee order for FE-sized ones) and kept:
     :meth:`force` (3.16), :meth:`recover`, :meth:`derivative` and :meth:`speed_derivative`
     reuse it, so a Newton/continuation corrector at fixed speed never refactorises.
@@ -635,6 +635,6 @@ def condense(system, master, speed: float, frequencies, cache: bool = True) -> H
 def __getattr__(name):
     # ReducedProblem and full_coordinates live in reduced_problem (which imports this module)
     if name in ("ReducedProblem", "full_coordinates"):
-        from . import reduced_problem
+        from windmill_fe.problem import reduced as reduced_problem
         return getattr(reduced_problem, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

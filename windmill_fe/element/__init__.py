@@ -16,7 +16,7 @@ from typing import Any, Callable, ClassVar, Sequence
 
 import numpy as np
 
-from .model import DOF_NAMES, Dof, Material
+from windmill_fe.model import DOF_NAMES, Dof, Material
 
 # --------------------------------------------------------------------------- schema
 
@@ -235,7 +235,7 @@ class NonlinearElement(ElementBase):
 
     nonlinear: ClassVar[bool] = True
 
-    #: Optional compiled per-sample kernel (:mod:`windmill_fe.kernels`): None, or a method
+    #: Optional compiled per-sample kernel (:mod:`windmill_fe.element.kernels`): None, or a method
     #: ``compiled_kernel(spool_ratio) -> ElementKernel | None`` (``spool_ratio(name)`` the
     #: spools' speed ratios) returning a numba-compilable scalar force/Jacobian of one sample
     #: with this element's parameters — the numbers of :meth:`evaluate` to round-off. The

@@ -1,7 +1,7 @@
 """Exact per-harmonic condensation of a linear structure onto a few master DOFs (seed
 3.14–3.17): the one implementation behind the HBM's condensed form
 (:class:`~windmill_fe.solvers.hbm.HarmonicBalance`, ``condensed=True``) and the public
-:class:`~windmill_fe.reduction.HarmonicCondensation`.
+:class:`~windmill_fe.system.reduction.HarmonicCondensation`.
 
 For every harmonic ω_k the dynamic stiffness Z(ω_k) = K − ω_k² M + iω_k D of the linear part is
 partitioned into master (nonlinear) DOFs m and slave (linear) DOFs s, and the slaves are
@@ -18,7 +18,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from .errors import ConvergenceError
+from windmill_fe.errors import ConvergenceError
 
 __all__ = ["Condensation", "SlaveOperator", "partition", "partition_all", "condensation_blocks",
            "band_order", "DENSE_SLAVES", "SMALL_SLAVES"]
@@ -82,7 +82,7 @@ class SlaveOperator:
 
     def __init__(self, Mss, Css, Gss, Kss):
         """The slave matrices in the band-friendly order they come in (:func:`band_order`)."""
-        from .eigensolvers import BAND_MAX, _Pattern
+        from windmill_fe.system.linalg import BAND_MAX, _Pattern
         n = Kss.shape[0]
         mats = {"M": Mss, "C": Css, "G": Gss, "K": Kss}
         self.pattern = _Pattern(mats, n)
@@ -109,7 +109,7 @@ class SlaveOperator:
         from scipy.linalg import lapack
         lus = []
         if not self.banded:
-            from .eigensolvers import _factor
+            from windmill_fe.system.linalg import _factor
             d = self.pattern.data
             Dd = d["C"] + speed * d["G"]
             for i, wk in enumerate(np.asarray(ws, float)):

@@ -21,7 +21,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from .errors import ModelError
+from windmill_fe.errors import ModelError
 
 __all__ = ["UsageError", "int_in", "float_in", "speed_arg", "speeds_arg", "check_output_file",
            "check_output_dir", "check_hbm_size", "check_shooting_size", "read_result",
@@ -87,7 +87,7 @@ def float_in(lo: float | None = None, hi: float | None = None, *, lo_open: bool 
 
 
 def _checked_speed(text) -> float:
-    from .cli import parse_speed
+    from windmill_fe.cli.main import parse_speed
     try:
         v = parse_speed(text)
     except ValueError as exc:
@@ -254,7 +254,7 @@ def read_result(path, option: str = "result file"):
     UsageError naming the file — never a traceback."""
     import zipfile
 
-    from .results import load_result
+    from windmill_fe.results import load_result
     p = Path(str(path))
     if not p.exists():
         raise UsageError(f"{p}: no such result file")
@@ -284,7 +284,7 @@ def inconsistent_result(path, exc) -> str:
 
 def model_hash_of(model) -> str:
     """The model's content hash (windmill_fe.model.model_hash, the one results record)."""
-    from .model import model_hash
+    from windmill_fe.model import model_hash
     return str(model_hash(model))
 
 

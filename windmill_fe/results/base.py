@@ -1,4 +1,4 @@
-"""Result types of the linear analyses, with exact save/load and plotting.
+"""The result base class: exact save/load of every result type, and plotting by name.
 
 Every result is a dataclass holding plain values (numpy arrays, floats, strings, lists). Units
 are SI except where a name says otherwise (``frequency_hz``, ``speed_rpm``); speeds are in rad/s.
@@ -31,7 +31,7 @@ from typing import Any, ClassVar, Sequence
 
 import numpy as np
 
-from .errors import ResultFileError
+from windmill_fe.errors import ResultFileError
 
 FORMAT = "windmill_fe.result"
 FORMAT_VERSION = 1
@@ -105,9 +105,9 @@ class Result:
         never left truncated. With ``model``, the result first records
         ``model_hash(model)``. The metadata declare every array's dtype and shape (checked
         on load before any array is read) and record the model hash and package version."""
-        from .io.atomic import atomic_open
+        from windmill_fe.io.atomic import atomic_open
         if model is not None:
-            from .model import model_hash
+            from windmill_fe.model import model_hash
             self.model_hash = model_hash(model)
         path = Path(path)
         arrays, meta = {}, {}
@@ -141,16 +141,8 @@ class Result:
         metadata declare."""
         doc, arrays = _read(path)
         name = doc["type"]
-        if name not in _TYPES:  # result types defined by the solver modules register on import
-            import importlib
-            for mod in ("windmill_fe.solvers.base", "windmill_fe.solvers.time",
-                        "windmill_fe.solvers.continuation", "windmill_fe.solvers.search",
-                        "windmill_fe.updating.measured", "windmill_fe.updating.extraction",
-                        "windmill_fe.updating.update"):
-                try:
-                    importlib.import_module(mod)
-                except ImportError:
-                    pass
+        if name not in _TYPES:
+            _register_plugin_types(name)
         if name not in _TYPES:
             raise ResultFileError(path, f"unknown result type {name!r}; known: "
                                         f"{', '.join(_TYPES)}")
@@ -207,7 +199,7 @@ class Result:
 
 def _package_version() -> str:
     try:
-        from . import __version__
+        from windmill_fe import __version__
         return __version__
     except Exception:  # pragma: no cover - partial installs
         return "unknown"
@@ -373,6 +365,21 @@ def _check_declared(path, declared, headers) -> None:
                                         f"archive holds {dtype.str} {list(shape)}")
 
 
+#: entry-point group naming result types defined outside this package (``TypeName =
+#: "module:Class"``); the package's own updating results are registered this way too
+RESULT_TYPES_GROUP = "windmill_fe.results"
+
+
+def _register_plugin_types(name: str) -> None:
+    """Import the class registered under ``name`` in :data:`RESULT_TYPES_GROUP` (it registers
+    itself with :class:`Result` on import). Unknown names are left for the caller to report."""
+    from importlib.metadata import entry_points
+    for ep in entry_points(group=RESULT_TYPES_GROUP):
+        if ep.name == name:
+            ep.load()
+            return
+
+
 def load_result(path) -> Result:
     """Load any result file written by ``.save``; the type comes from the file."""
     return Result.load(path)
@@ -392,369 +399,14 @@ def _figure(ax, nrows=1, sharex=True, figsize=(7.0, 4.5)):
     return fig, list(axs)
 
 
-# ============================================================================ modal quantities
+#: the module holding the plotting functions ``Result.plot`` methods draw with
+PLOTTING_MODULE = "windmill_fe.viz.plots"
 
-def frequency_hz(lam) -> np.ndarray:
-    """Damped natural frequency Im λ / 2π [Hz]."""
-    return np.asarray(lam).imag / (2 * np.pi)
 
+def plotting(name: str):
+    """The plotting function ``name`` of :data:`PLOTTING_MODULE`, resolved at call time.
 
-def natural_frequency_hz(lam) -> np.ndarray:
-    """Undamped natural frequency |λ| / 2π [Hz]."""
-    return np.abs(np.asarray(lam)) / (2 * np.pi)
-
-
-def damping_ratio(lam) -> np.ndarray:
-    """ζ = −Re λ / |λ| (NaN for λ = 0)."""
-    lam = np.asarray(lam)
-    a = np.abs(lam)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(a > 0, -lam.real / np.where(a > 0, a, 1.0), np.nan)
-
-
-def log_dec(lam) -> np.ndarray:
-    """Logarithmic decrement δ = 2πζ / sqrt(1 − ζ²) = −2π Re λ / Im λ (inf for |ζ| ≥ 1)."""
-    z = damping_ratio(lam)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        s = np.sqrt(np.clip(1 - z * z, 0.0, None))
-        return np.where(s > 0, 2 * np.pi * z / np.where(s > 0, s, 1.0), np.copysign(np.inf, z))
-
-
-# ============================================================================ Modes
-
-class EigenvalueMixin:
-    """Modal quantities of a result holding complex ``eigenvalues`` λ_k [rad/s] (Im λ > 0)."""
-
-    eigenvalues: np.ndarray
-
-    @property
-    def n_modes(self) -> int:
-        return len(self.eigenvalues)
-
-    def __len__(self) -> int:
-        return self.n_modes
-
-    @property
-    def frequency_hz(self) -> np.ndarray:
-        """Damped natural frequencies Im λ / 2π [Hz]."""
-        return frequency_hz(self.eigenvalues)
-
-    @property
-    def natural_frequency_hz(self) -> np.ndarray:
-        """Undamped natural frequencies |λ| / 2π [Hz]."""
-        return natural_frequency_hz(self.eigenvalues)
-
-    @property
-    def damping_ratio(self) -> np.ndarray:
-        """ζ = −Re λ / |λ|."""
-        return damping_ratio(self.eigenvalues)
-
-    @property
-    def log_dec(self) -> np.ndarray:
-        """Logarithmic decrement 2π ζ / sqrt(1 − ζ²)."""
-        return log_dec(self.eigenvalues)
-
-
-@dataclass(eq=False)
-class Modes(EigenvalueMixin, Result):
-    """Damped modes at one speed.
-
-    ``eigenvalues`` λ_k [rad/s] (Im λ > 0 first, sorted by Im λ; overdamped real ones after,
-    only when asked for); ``shapes`` (n_dof, n_modes) complex displacement parts φ_k,
-    normalised so that the largest translational component is 1 (real); ``dofs`` the (node,
-    DOF) of each row; ``whirl`` "forward" | "backward" | "none" per mode and ``whirl_index``
-    (S_f − S_b)/(S_f + S_b) ∈ [−1, 1] with S_f = Σ|φ_uy + iφ_uz|², S_b = Σ|φ_uy − iφ_uz|²
-    over the nodes (NaN if no lateral pair moves); ``n_rigid`` rigid-body modes dropped;
-    ``node_x`` the axial coordinate [m] of each row's node (for plots; node ids if unknown).
-    """
-
-    speed: float
-    eigenvalues: np.ndarray
-    shapes: np.ndarray
-    dofs: list
-    whirl: list
-    whirl_index: np.ndarray
-    n_rigid: int = 0
-    node_x: np.ndarray | None = None
-    method: str = "dense"
-
-    _arrays: ClassVar = ("eigenvalues", "shapes", "whirl_index", "node_x")
-    _decode: ClassVar = {"dofs": _dofs_from_json}
-
-
-    def to_dict(self) -> dict:
-        """``{"frequency_hz": [...], "damping_ratio": [...], "log_dec": [...], "whirl": [...]}``,
-        one entry per mode (plain Python values, JSON-ready)."""
-        return {"frequency_hz": [float(v) for v in self.frequency_hz],
-                "damping_ratio": [float(v) for v in self.damping_ratio],
-                "log_dec": [float(v) for v in self.log_dec],
-                "whirl": [str(w) for w in self.whirl]}
-
-    def shape(self, k: int, dof: str) -> tuple[np.ndarray, np.ndarray]:
-        """(node_x, φ) of mode ``k`` on one DOF name, sorted by x (then node id)."""
-        rows = np.array([i for i, (_, d) in enumerate(self.dofs) if d == dof], dtype=int)
-        x = (np.asarray(self.node_x, float)[rows] if self.node_x is not None
-             else np.array([self.dofs[i][0] for i in rows], float))
-        o = np.argsort(x, kind="stable")  # rows are in node order: ties keep node order
-        return x[o], self.shapes[rows[o], k]
-
-    def plot(self, ax=None, modes: Sequence[int] | None = None, part: str = "real", **kw):
-        """Mode shapes: uy (solid) and uz (dashed) along x for ``modes`` (default: the first
-        six). ``part``: "real", "imag" or "abs" of the normalised complex shape
-        (:func:`windmill_fe.viz.plots.mode_shapes`)."""
-        from .viz.plots import mode_shapes
-        return mode_shapes(self, ax=ax, which=modes, part=part, **kw)
-
-
-# ============================================================================ Campbell
-
-@dataclass(eq=False)
-class Campbell(Result):
-    """Campbell diagram: modes tracked over speed by MAC.
-
-    ``eigenvalues`` (n_speeds, n_modes): column k follows one mode (tracked, not sorted);
-    ``whirl`` (n_speeds, n_modes) strings; ``mac`` (n_speeds, n_modes) the MAC of each tracked
-    shape with the previous speed's (1 at the first speed); ``critical_speeds`` a list of dicts
-    ``{mode, engine_order, speed_rad_s, speed_rpm, frequency_hz, whirl}`` where the damped
-    frequency of tracked mode ``mode`` (0-based column) meets the engine-order line
-    f = e Ω / 2π.
-    """
-
-    speeds: np.ndarray
-    eigenvalues: np.ndarray
-    whirl: np.ndarray
-    mac: np.ndarray
-    engine_orders: list = field(default_factory=lambda: [1.0])
-    critical_speeds: list = field(default_factory=list)
-
-    _arrays: ClassVar = ("speeds", "eigenvalues", "whirl", "mac")
-    _text_arrays: ClassVar = ("whirl",)
-
-    @property
-    def n_modes(self) -> int:
-        return self.eigenvalues.shape[1]
-
-    @property
-    def frequencies(self) -> np.ndarray:
-        """Damped natural frequencies [Hz], (n_speeds, n_modes)."""
-        return frequency_hz(self.eigenvalues)
-
-    frequency_hz = frequencies
-
-    @property
-    def natural_frequencies(self) -> np.ndarray:
-        return natural_frequency_hz(self.eigenvalues)
-
-    @property
-    def damping_ratios(self) -> np.ndarray:
-        return damping_ratio(self.eigenvalues)
-
-    @property
-    def log_decs(self) -> np.ndarray:
-        return log_dec(self.eigenvalues)
-
-    @property
-    def speeds_rpm(self) -> np.ndarray:
-        return np.asarray(self.speeds) * 30 / np.pi
-
-    def plot(self, ax=None, engine_orders=None, critical=True, **kw):
-        """Frequency [Hz] against speed [rpm], each tracked mode coloured by its whirl (forward
-        blue, backward red, none grey); engine-order lines dashed; critical speeds as black
-        circles (:func:`windmill_fe.viz.plots.campbell`)."""
-        from .viz.plots import campbell
-        return campbell(self, ax=ax, engine_orders=engine_orders, critical=critical, **kw)
-
-
-# ============================================================================ unbalance
-
-def _dof_groups_from_json(v):
-    return [[(int(n), str(d)) for n, d in g] for g in v]
-
-
-@dataclass(eq=False)
-class UnbalanceResponse(Result):
-    """Steady unbalance response over speed.
-
-    ``Y``, ``Z`` (n_speeds, n_outputs) complex amplitudes [m] of uy and uz of each output:
-    uy(t) = Re(Y e^{iωt}), ω = ``ratio`` · Ω the excitation frequency. For a single-DOF output
-    ``Y`` holds that DOF and ``Z`` is NaN. ``output_names`` labels the columns and
-    ``output_dofs`` lists each output's (node, DOF) pairs.
-
-    Orbit (for lateral pairs): r = uy + i uz = r₊ e^{iωt} + r₋ e^{−iωt} with
-    r₊ = (Y + iZ)/2 (forward circle), r₋ = conj((Y − iZ)/2) (backward circle); semi-major axis
-    |r₊| + |r₋|, semi-minor ||r₊| − |r₋||, inclination of the major axis from +y
-    (arg r₊ + arg r₋)/2 (mod π), whirl forward if |r₊| > |r₋|.
-    """
-
-    speeds: np.ndarray
-    Y: np.ndarray
-    Z: np.ndarray
-    output_names: list
-    output_dofs: list
-    ratio: float = 1.0
-    spool: str | None = None
-
-    _arrays: ClassVar = ("speeds", "Y", "Z")
-    _decode: ClassVar = {"output_dofs": _dof_groups_from_json}
-
-    def _col(self, name) -> int:
-        if isinstance(name, (int, np.integer)):
-            return int(name)
-        try:
-            return self.output_names.index(name)
-        except ValueError:
-            raise ValueError(f"unknown output {name!r}; this response has "
-                             f"{', '.join(map(str, self.output_names))}") from None
-
-    def is_pair(self, name) -> bool:
-        return len(self.output_dofs[self._col(name)]) == 2
-
-    @property
-    def excitation_frequency(self) -> np.ndarray:
-        """ω = ratio · Ω [rad/s] per speed."""
-        return self.ratio * np.asarray(self.speeds)
-
-    @property
-    def forward(self) -> np.ndarray:
-        """r₊ = (Y + iZ)/2, (n_speeds, n_outputs)."""
-        return (self.Y + 1j * self.Z) / 2
-
-    @property
-    def backward(self) -> np.ndarray:
-        """r₋ = conj((Y − iZ)/2), (n_speeds, n_outputs)."""
-        return np.conj((self.Y - 1j * self.Z) / 2)
-
-    @property
-    def semi_major(self) -> np.ndarray:
-        return np.abs(self.forward) + np.abs(self.backward)
-
-    @property
-    def semi_minor(self) -> np.ndarray:
-        return np.abs(np.abs(self.forward) - np.abs(self.backward))
-
-    @property
-    def inclination(self) -> np.ndarray:
-        """Angle of the major axis from +y towards +z [rad], in [0, π)."""
-        return np.mod((np.angle(self.forward) + np.angle(self.backward)) / 2, np.pi)
-
-    @property
-    def whirl(self) -> np.ndarray:
-        """"forward" / "backward" / "none" per speed and output."""
-        fw, bw = np.abs(self.forward), np.abs(self.backward)
-        out = np.where(fw > bw, "forward", np.where(bw > fw, "backward", "none"))
-        return np.where(np.isnan(fw + bw), "none", out)
-
-    def complex_amplitude(self, name) -> np.ndarray:
-        """Complex amplitudes of one output, shape (n_dofs_of_output, n_speeds): [Y; Z] for a
-        lateral pair, [X] for a single DOF."""
-        k = self._col(name)
-        if self.is_pair(k):
-            return np.vstack([self.Y[:, k], self.Z[:, k]])
-        return self.Y[:, k][None, :]
-
-    complex = complex_amplitude
-
-    def amplitude(self, name, which: str = "major") -> np.ndarray:
-        """Amplitude [m] per speed: for a lateral pair the orbit's semi-major axis ("major",
-        the largest radial excursion), "minor", "y" (|Y|) or "z" (|Z|); for a single DOF |X|."""
-        k = self._col(name)
-        if not self.is_pair(k):
-            return np.abs(self.Y[:, k])
-        return {"major": self.semi_major[:, k], "minor": self.semi_minor[:, k],
-                "y": np.abs(self.Y[:, k]), "z": np.abs(self.Z[:, k])}[which]
-
-    def phase(self, name, which: str = "y") -> np.ndarray:
-        """Phase [rad] per speed: arg Y ("y") or arg Z ("z"); for a single DOF arg X."""
-        k = self._col(name)
-        if not self.is_pair(k) or which == "y":
-            return np.angle(self.Y[:, k])
-        return np.angle(self.Z[:, k])
-
-    def orbit(self, name, n: int = 73) -> tuple[np.ndarray, np.ndarray]:
-        """(uy, uz) [m] of one period of the orbit at every speed, shape (n_speeds, n)."""
-        k = self._col(name)
-        t = np.linspace(0, 2 * np.pi, n)
-        e = np.exp(1j * t)
-        return ((self.Y[:, k][:, None] * e).real, (self.Z[:, k][:, None] * e).real)
-
-    def plot(self, ax=None, outputs=None, **kw):
-        """Amplitude (log scale; orbit semi-major axis for lateral pairs) and phase of uy
-        [deg] against speed [rpm]. ``ax``: two axes (amplitude, phase) or None
-        (:func:`windmill_fe.viz.plots.unbalance_response`)."""
-        from .viz.plots import unbalance_response
-        return unbalance_response(self, ax=ax, outputs=outputs, **kw)
-
-
-# ============================================================================ FRF
-
-_KIND_POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
-
-
-@dataclass(eq=False)
-class FRF(Result):
-    """Frequency response functions H[f, out, in] (complex) at ``frequencies`` [Hz].
-
-    ``kind``: "receptance" (displacement/force), "mobility" (velocity/force = iω H) or
-    "accelerance" (acceleration/force = −ω² H); :meth:`to` converts. ``inputs`` / ``outputs``
-    label the columns / rows by (node, DOF); ``method`` is "direct" or "modal"; ``speed`` the
-    rotor speed [rad/s] at which the FRF holds.
-    """
-
-    frequencies: np.ndarray
-    H: np.ndarray
-    kind: str
-    inputs: list
-    outputs: list
-    method: str = "direct"
-    speed: float = 0.0
-
-    _arrays: ClassVar = ("frequencies", "H")
-    _decode: ClassVar = {"inputs": _dofs_from_json, "outputs": _dofs_from_json}
-
-    @property
-    def omega(self) -> np.ndarray:
-        return 2 * np.pi * np.asarray(self.frequencies, float)
-
-    def to(self, kind: str) -> "FRF":
-        """The same FRF as another kind (iω per step receptance → mobility → accelerance). At
-        0 Hz, converting down (e.g. mobility → receptance) gives inf/NaN."""
-        if kind not in _KIND_POWER:
-            raise ValueError(f"unknown FRF kind {kind!r}; expected one of "
-                             f"{', '.join(_KIND_POWER)}")
-        p = _KIND_POWER[kind] - _KIND_POWER[self.kind]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            factor = (1j * self.omega) ** p
-        H = self.H * factor[:, None, None]
-        return FRF(self.frequencies.copy(), H, kind, list(self.inputs), list(self.outputs),
-                   self.method, self.speed)
-
-    def receptance(self) -> "FRF":
-        return self.to("receptance")
-
-    def mobility(self) -> "FRF":
-        return self.to("mobility")
-
-    def accelerance(self) -> "FRF":
-        return self.to("accelerance")
-
-    def __call__(self, output, input) -> np.ndarray:
-        """H over frequency for one (output, input) pair, given as (node, DOF) or index."""
-        def idx(lab, labels, what):
-            if isinstance(lab, (int, np.integer)):
-                return int(lab)
-            lab = (int(lab[0]), str(lab[1]))
-            if lab not in labels:
-                raise ValueError(f"{what} {lab} not in this FRF ({labels})")
-            return labels.index(lab)
-        return self.H[:, idx(output, self.outputs, "output"), idx(input, self.inputs, "input")]
-
-    def plot(self, ax=None, db: bool = False, pairs=None, **kw):
-        """Magnitude (log scale, or dB re 1 with ``db``) and phase [deg] against frequency
-        [Hz] for every (output, input) pair (or ``pairs`` of indices)
-        (:func:`windmill_fe.viz.plots.frf`)."""
-        from .viz.plots import frf
-        return frf(self, ax=ax, db=db, pairs=pairs, **kw)
-
-
-__all__ = ["Result", "Modes", "Campbell", "UnbalanceResponse", "FRF", "load_result",
-           "FORMAT_VERSION", "frequency_hz", "natural_frequency_hz", "damping_ratio", "log_dec"]
+    Results sit below the viz layer and never import it: a ``plot`` method looks its drawing
+    function up by name when it is called (matplotlib and the viz layer load only then)."""
+    import importlib
+    return getattr(importlib.import_module(PLOTTING_MODULE), name)

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli_args import (UsageError, check_output_file, check_same_model, float_in,
+from windmill_fe.cli.common import (UsageError, check_output_file, check_same_model, float_in,
                        inconsistent_result, int_in, read_result, speed_arg)
-from .errors import ConvergenceError, ModelError, Problem
+from windmill_fe.errors import ConvergenceError, ModelError, Problem
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -98,8 +98,8 @@ def add_commands(subparsers) -> None:
 # ----------------------------------------------------------------------------- helpers
 
 def _load_model(name, overrides):
-    from . import io
-    from .assembly import assemble
+    from windmill_fe import io
+    from windmill_fe.system.assembly import assemble
     model = io.load_model(name, overrides=overrides or None)
     return model, assemble(model)
 
@@ -130,9 +130,9 @@ def _suffix_check(path, allowed, what):
 # ----------------------------------------------------------------------------- commands
 
 def cmd_render(args):
-    from .cli import parse_speed
-    from .linear import modal
-    from .viz.render import render_mode
+    from windmill_fe.cli.main import parse_speed
+    from windmill_fe.linear import modal
+    from windmill_fe.viz.render import render_mode
     _suffix_check(args.output, (".png",), "the render output")
     model, system = _load_model(args.model, args.set)
     speed = parse_speed(args.speed)
@@ -166,8 +166,8 @@ def _forged_contents_are_bad_input(cmd):
 
 @_forged_contents_are_bad_input
 def cmd_animate(args):
-    from .results import Modes
-    from .viz.render import animate_contact, animate_mode
+    from windmill_fe.results import Modes
+    from windmill_fe.viz.render import animate_contact, animate_mode
     for o in args.output:
         _suffix_check(o, (".gif", ".mp4"), "the animation output")
     result = _load_result(args.result)
@@ -209,8 +209,8 @@ def _check_rows(result, system, path):
 
 @_forged_contents_are_bad_input
 def cmd_export(args):
-    from .results import Modes
-    from .viz.export import export_model, export_modes, export_response
+    from windmill_fe.results import Modes
+    from windmill_fe.viz.export import export_model, export_modes, export_response
     check_output_file(args.output, "-o/--output")
     src = Path(args.source)
     if src.suffix.lower() == ".npz":
@@ -245,8 +245,8 @@ def run_outputs(model, system, modes, out) -> list[str]:
     three mode shapes (PNG) and, for a model with nonlinear elements, one contact animation
     (GIF) of a short modal-reduced time integration (6 revolutions at the reference speed from
     rest, 8 modes, RK45); returns the summary lines naming them."""
-    from .element import is_nonlinear
-    from .viz.render import render_mode
+    from windmill_fe.element import is_nonlinear
+    from windmill_fe.viz.render import render_mode
     out = Path(out)
     lines = []
     t0 = time.perf_counter()
@@ -269,9 +269,9 @@ def run_outputs(model, system, modes, out) -> list[str]:
 
 
 def _contact_animation(model, system, nonlinear, out) -> str:
-    from .problem import NonlinearProblem
-    from .solvers.time import integrate
-    from .viz.render import animate_contact
+    from windmill_fe.problem.nonlinear import NonlinearProblem
+    from windmill_fe.solvers.time import integrate
+    from windmill_fe.viz.render import animate_contact
     t1 = time.perf_counter()
     speed = model.reference_speed
     problem = NonlinearProblem(system, speed=speed)

@@ -13,9 +13,9 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from .element import AssemblyContext, BatchMatrices, LinearElement, is_nonlinear
-from .errors import ModelError
-from .model import DOF_NAMES, Dof, Model
+from windmill_fe.element import AssemblyContext, BatchMatrices, LinearElement, is_nonlinear
+from windmill_fe.errors import ModelError
+from windmill_fe.model import DOF_NAMES, Dof, Model
 
 _CODE = {n: i for i, n in enumerate(DOF_NAMES)}
 

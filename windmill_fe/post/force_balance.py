@@ -41,6 +41,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from windmill_fe.results.base import plotting
+
 __all__ = ["ForceBalance", "force_balance", "TERMS"]
 
 #: the force terms, in plotting order
@@ -99,7 +101,7 @@ class ForceBalance:
 
     def plot(self, ax=None, **kw):
         """Compass plots (seed Figs 4.11–4.16): :func:`windmill_fe.viz.plots.compass`."""
-        from .viz.plots import compass
+        compass = plotting('compass')
         return compass(self, ax=ax, **kw)
 
 
@@ -152,7 +154,7 @@ def _default_bodies(system) -> dict:
 def force_balance(solution, problem, *, order: float = 1.0, bodies: dict | None = None,
                   n_time: int | None = None, reference="unbalance") -> ForceBalance:
     """Force phasors of a :class:`~windmill_fe.solvers.base.PeriodicSolution` of
-    ``problem`` (a :class:`~windmill_fe.problem.NonlinearProblem`) at engine order ``order``.
+    ``problem`` (a :class:`~windmill_fe.problem.nonlinear.NonlinearProblem`) at engine order ``order``.
 
     ``bodies``: {name: [node, ...]} or {name: output name} (default: one body per radial output).
     ``n_time``: samples of the period for the contact force's Fourier coefficient (default:

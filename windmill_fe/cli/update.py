@@ -28,7 +28,7 @@ def _check_arguments(args) -> None:
     import os
     from pathlib import Path
 
-    from .errors import ModelError, Problem
+    from windmill_fe.errors import ModelError, Problem
 
     problems = []
     for opt, name in (("--frf", args.frf), ("--params", args.params)):
@@ -76,9 +76,9 @@ def _measured_frf(args, mmap):
     """The measured FRF of ``--frf``, on the model DOFs of the measurement map."""
     from pathlib import Path
 
-    from .errors import ModelError, Problem
-    from .updating.extraction import frf_from_lvm
-    from .updating.measured import read_frf, relabel
+    from windmill_fe.errors import ModelError, Problem
+    from windmill_fe.updating.extraction import frf_from_lvm
+    from windmill_fe.updating.measured import read_frf, relabel
 
     path = Path(args.frf)
     try:
@@ -101,13 +101,13 @@ def _measured_frf(args, mmap):
 
 
 def cmd_update(args) -> None:
-    from .errors import ModelError, Problem
-    from .io import load_model
-    from .results import FRF
-    from .updating.correlation import mac
-    from .updating.parameters import read_measurement, read_parameters
-    from .updating.report import write_report
-    from .updating.update import modal_frf, update
+    from windmill_fe.errors import ModelError, Problem
+    from windmill_fe.io import load_model
+    from windmill_fe.results import FRF
+    from windmill_fe.updating.correlation import mac
+    from windmill_fe.updating.parameters import read_measurement, read_parameters
+    from windmill_fe.updating.report import write_report
+    from windmill_fe.updating.update import modal_frf, update
 
     _check_arguments(args)
     model = load_model(args.model, overrides=args.set or None)
@@ -127,7 +127,7 @@ def cmd_update(args) -> None:
                                      "lie in one bending plane: give --dofs", file=args.frf))
         dofs = planes.pop()
     try:
-        from .updating.extraction import extract_modes
+        from windmill_fe.updating.extraction import extract_modes
         estimate = extract_modes(measured, fmin=fmin, fmax=fmax, n_modes=args.modes,
                                  max_order=args.max_order)
     except ValueError as exc:

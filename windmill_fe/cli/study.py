@@ -15,14 +15,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import ConvergenceError
+from windmill_fe.errors import ConvergenceError
 
 __all__ = ["add_commands", "cmd_study"]
 
 
 def cmd_study(args):
-    from .cli import _emit
-    from .studies import load_study, run_study
+    from windmill_fe.cli.main import _emit
+    from windmill_fe.studies import load_study, run_study
     study = load_study(args.study)
     out = Path(args.output or Path(args.study).with_suffix("").name + "_study")
     res = run_study(study, out, workers=args.workers, scheduler=args.scheduler,

@@ -1,0 +1,19 @@
+"""Every value type a windmill_fe analysis returns, with exact save/load (``Result.load`` finds a
+file's type by its registered name) and ``plot``. This layer imports neither the solvers nor
+the viz layer; it sits just above the problem and system layers.
+
+=====================  ==============================================================
+base                   Result, load_result, plotting
+linear                 Modes, Campbell, UnbalanceResponse, FRF (and modal quantities)
+periodic               PeriodicSolution, HillResult, Branch, Solutions
+time                   TimeHistory
+=====================  ==============================================================
+"""
+from windmill_fe.results.base import (FORMAT, FORMAT_VERSION, MAX_COMPRESSION_RATIO,  # noqa: F401
+                                      MAX_META_BYTES, MAX_RESULT_BYTES, WHIRL_COLORS, Result,
+                                      _dofs_from_json, _figure, _to_json, load_result, plotting)
+from windmill_fe.results.linear import (FRF, Campbell, EigenvalueMixin, Modes,  # noqa: F401
+                                        UnbalanceResponse, _KIND_POWER, damping_ratio,
+                                        frequency_hz, log_dec, natural_frequency_hz)
+from windmill_fe.results.periodic import Branch, HillResult, PeriodicSolution, Solutions  # noqa: F401
+from windmill_fe.results.time import TimeHistory  # noqa: F401
