@@ -344,7 +344,7 @@ def hill_branch():
 
 def _windmill():
     exe = Path(sys.executable).with_name("windmill")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "windmill_fe.cli.main"]
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "windmill_fe.cli"]
 
 
 def case_hill(args):

@@ -139,7 +139,7 @@ def test_sigkill_during_repeated_saves_never_leaves_a_broken_file(tmp_path):
 
 def test_sigkill_of_continue_o_never_leaves_a_broken_branch(tmp_path):
     out = tmp_path / "branch.npz"
-    base = [sys.executable, "-m", "windmill_fe.cli.main", "continue", "jeffcott_4dof", "--from",
+    base = [sys.executable, "-m", "windmill_fe.cli", "continue", "jeffcott_4dof", "--from",
             "0.5"]
     t0 = time.perf_counter()
     assert _kill_after(base + ["--to", "0.8", "-o", str(out)], 120, tmp_path) == 0
@@ -194,7 +194,7 @@ def test_sigkill_of_run_over_another_models_folder(tmp_path):
     old_model, new_model = load_model("rig_shaft_free_free"), load_model("jeffcott_4dof")
     man = _check_run_folder(out, old_model)
     assert man["status"] == "complete" and man["model"]["name"] == "rig_shaft_free_free"
-    cmd = [sys.executable, "-m", "windmill_fe.cli.main", "run", "jeffcott_4dof", "-o", str(out)]
+    cmd = [sys.executable, "-m", "windmill_fe.cli", "run", "jeffcott_4dof", "-o", str(out)]
     t0 = time.perf_counter()
     assert _kill_after(cmd, 300, tmp_path) == 0
     full = time.perf_counter() - t0

@@ -86,6 +86,6 @@ def test_bad_override_exits_2(capsys):
 
 
 def test_console_script_entry_point():
-    out = subprocess.run([sys.executable, "-m", "windmill_fe.cli.main", "types"], capture_output=True,
+    out = subprocess.run([sys.executable, "-m", "windmill_fe.cli", "types"], capture_output=True,
                          text=True, check=True).stdout
     assert "timoshenko_beam" in out and "ring_contact" in out

@@ -408,7 +408,7 @@ def test_stiff_shooting_fails_fast_with_exit_3(capsys):
 
 def _windmill():
     exe = Path(sys.executable).with_name("windmill")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "windmill_fe.cli.main"]
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "windmill_fe.cli"]
 
 
 @pytest.mark.parametrize("argv,code", [

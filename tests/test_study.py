@@ -101,7 +101,7 @@ def test_bad_case_value_located_at_the_parameter(tmp_path):
 
 def test_bad_study_file_cli_exit_2(tmp_path):
     p = _write(tmp_path, BAD)
-    r = subprocess.run([sys.executable, "-m", "windmill_fe.cli.main", "study", str(p), "-o",
+    r = subprocess.run([sys.executable, "-m", "windmill_fe.cli", "study", str(p), "-o",
                         str(tmp_path / "o"), "--workers", "0"], capture_output=True, text=True,
                        env=ENV, timeout=120)
     assert r.returncode == 2, r.stderr
@@ -206,7 +206,7 @@ def test_numerical_failure_recorded_study_goes_on(tmp_path):
     res = run_study(_write(tmp_path, text), tmp_path / "o", workers=0, progress=False)
     assert res.counts["failed"] == 1
     assert "max_points" in res.records[0]["message"]
-    r = subprocess.run([sys.executable, "-m", "windmill_fe.cli.main", "study",
+    r = subprocess.run([sys.executable, "-m", "windmill_fe.cli", "study",
                         str(tmp_path / "study.yaml"), "-o", str(tmp_path / "o"),
                         "--workers", "0", "--quiet"], capture_output=True, text=True, env=ENV,
                        timeout=120)
@@ -215,7 +215,7 @@ def test_numerical_failure_recorded_study_goes_on(tmp_path):
 
 
 def _cli(study, out, *extra):
-    return [sys.executable, "-m", "windmill_fe.cli.main", "study", str(study), "-o", str(out),
+    return [sys.executable, "-m", "windmill_fe.cli", "study", str(study), "-o", str(out),
             "--quiet", *extra]
 
 
@@ -304,7 +304,7 @@ def test_study_plot_category_and_heat_map(twelve_reference, tmp_path):
     Z = np.asarray(mesh.get_array()).reshape(3, 4)   # rows: clearance, columns: mu
     assert Z[0, 0] == ref.records[0]["values"]["max_amplitude.rotor"]  # mu 0.05, h 1.5
     assert Z[2, 3] == ref.records[11]["values"]["max_amplitude.rotor"]  # mu 0.2, h 2.5
-    r = subprocess.run([sys.executable, "-m", "windmill_fe.cli.main", "plot", str(ref.out_dir),
+    r = subprocess.run([sys.executable, "-m", "windmill_fe.cli", "plot", str(ref.out_dir),
                         "--kind", "study", "--output", "branch_status", "-o",
                         str(tmp_path / "s.png")], env=ENV, capture_output=True, text=True,
                        timeout=120)

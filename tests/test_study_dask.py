@@ -67,7 +67,7 @@ def test_external_scheduler_same_numbers(serial_grid, tmp_path):
         from distributed import Client
         with Client(address, timeout="30s") as c:
             c.wait_for_workers(2, timeout=90)
-        r = subprocess.run([sys.executable, "-m", "windmill_fe.cli.main", "study", str(GRID), "-o",
+        r = subprocess.run([sys.executable, "-m", "windmill_fe.cli", "study", str(GRID), "-o",
                             str(tmp_path / "remote"), "--scheduler", address, "--quiet",
                             "--json"], env=ENV, capture_output=True, text=True, timeout=300)
         assert r.returncode == 0, r.stderr
@@ -92,7 +92,7 @@ def test_worker_killed_mid_case_is_retried(tmp_path):
     study = tmp_path / "twelve.yaml"
     study.write_text(TWELVE)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "windmill_fe.cli.main", "study", str(study),
+    proc = subprocess.Popen([sys.executable, "-m", "windmill_fe.cli", "study", str(study),
                              "-o", str(out), "--workers", "2", "--retries", "3", "--quiet",
                              "--json"], env=ENV, stdout=subprocess.PIPE, text=True)
     cases = out / "cases"
