@@ -8,7 +8,10 @@
   does not write) is refused before the model is even loaded, so no computation is lost;
 - :func:`check_hbm_size` / :func:`check_shooting_size`: a stated bound on the memory a
   harmonic-balance or shooting run asks for (harmonics × sub-harmonic × DOFs), refused before
-  anything is allocated.
+  anything is allocated;
+- what every sub-command shares: :func:`parse_speed` / :func:`parse_speeds` (speeds with units),
+  :func:`emit` (the one output path, ``--json`` or text), :func:`load_system` (model + system of
+  ``MODEL --set ...``), :func:`model_command` (a sub-command reading a model).
 
 Every refusal is a :class:`UsageError` (a ModelError: exit code 2) or an
 ``argparse.ArgumentTypeError``.
@@ -16,14 +19,19 @@ Every refusal is a :class:`UsageError` (a ModelError: exit code 2) or an
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
+import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from windmill_fe.errors import ModelError
 
-__all__ = ["UsageError", "int_in", "float_in", "speed_arg", "speeds_arg", "check_output_file",
+__all__ = ["UsageError", "parse_speed", "parse_speeds", "arg_speeds", "emit", "strict_json",
+           "load_system", "model_command", "int_in", "float_in", "speed_arg", "speeds_arg", "check_output_file",
            "check_output_dir", "check_hbm_size", "check_shooting_size", "read_result",
            "save_result", "inconsistent_result", "check_same_model", "model_hash_of", "MAX_SPEED",
            "MAX_SPEEDS", "MEMORY_LIMIT_BYTES", "IMAGE_SUFFIXES"]
@@ -46,6 +54,103 @@ class UsageError(ModelError):
     def __init__(self, message: str):
         self.problems = []
         ValueError.__init__(self, message)
+
+
+# ----------------------------------------------------------------------------- speeds
+
+#: rad/s per unit of a speed given on the command line
+SPEED_UNITS = {"rad/s": 1.0, "rpm": 2 * math.pi / 60, "hz": 2 * math.pi}
+
+
+def parse_speed(text: str) -> float:
+    """A speed from the command line: '120', '120 rad/s', '3000rpm', '50 Hz' -> rad/s."""
+    s = str(text).strip().lower().replace(" ", "")
+    for unit, factor in sorted(SPEED_UNITS.items(), key=lambda kv: -len(kv[0])):
+        if s.endswith(unit):
+            value = float(s[: -len(unit)]) * factor
+            break
+    else:
+        value = float(s)
+    if not math.isfinite(value):
+        raise ValueError(f"speed {text!r} is not finite")
+    return value
+
+
+def parse_speeds(items: list[str] | None) -> list[float] | None:
+    """Speeds: a list of values, or 'start:stop:n' (n >= 2 evenly spaced, units allowed on
+    both); a malformed item is a ValueError (not a silent fallback)."""
+    if not items:
+        return None
+    out: list[float] = []
+    for it in items:
+        if ":" in it:
+            a, b, n = it.split(":")
+            if int(n) < 2:
+                raise ValueError(f"{it!r}: start:stop:n needs n >= 2 (got {n})")
+            out.extend(np.linspace(parse_speed(a), parse_speed(b), int(n)).tolist())
+        else:
+            out.append(parse_speed(it))
+    if len(out) > MAX_SPEEDS:
+        raise ValueError(f"{len(out)} speeds: more than {MAX_SPEEDS}")
+    return out
+
+
+def arg_speeds(items, option):
+    """parse_speeds of a command's speed options (each item already checked by argparse; the
+    total count is checked here) — a UsageError naming the option."""
+    try:
+        return parse_speeds(items)
+    except ValueError as exc:
+        raise UsageError(f"{option}: {exc}") from None
+
+
+# ----------------------------------------------------------------------------- output
+
+def strict_json(value):
+    """``value`` with every non-finite float (a Campbell mode absent at a speed, an undefined
+    ratio) as None, so that ``--json`` output is strict JSON (null, never NaN / Infinity)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    return value
+
+
+def emit(args, payload, text_lines):
+    """The one output path of every sub-command: ``payload`` as strict JSON on stdout with
+    ``--json``, else the text lines."""
+    if args.json:
+        json.dump(strict_json(payload), sys.stdout, indent=1, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        print("\n".join(text_lines))
+
+
+# ----------------------------------------------------------------------------- models
+
+def load_system(name, overrides=None):
+    """(model, assembled system) of a model file or shipped model name with ``--set``
+    overrides (a ModelError on bad input: exit 2)."""
+    from windmill_fe import io
+    from windmill_fe.system.assembly import assemble
+    model = io.load_model(name, overrides=overrides or None)
+    return model, assemble(model)
+
+
+def model_command(subparsers, name, help_, default=None):
+    """Add a sub-command taking a model (positional; optional with a ``default``) and
+    ``--set PATH=VALUE`` overrides; returns its parser."""
+    sp = subparsers.add_parser(name, help=help_)
+    if default is None:
+        sp.add_argument("model", help="YAML model file, or the name of a shipped model")
+    else:
+        sp.add_argument("model", nargs="?", default=default,
+                        help=f"YAML model file or shipped model name (default: {default})")
+    sp.add_argument("--set", action="append", metavar="PATH=VALUE",
+                    help="override a YAML value by its path, e.g. elements[2].k=1e7")
+    return sp
 
 
 # ----------------------------------------------------------------------------- argparse types
@@ -87,7 +192,6 @@ def float_in(lo: float | None = None, hi: float | None = None, *, lo_open: bool 
 
 
 def _checked_speed(text) -> float:
-    from windmill_fe.cli.main import parse_speed
     try:
         v = parse_speed(text)
     except ValueError as exc:

@@ -33,21 +33,17 @@ import warnings
 
 import numpy as np
 
-from windmill_fe.cli.main import _emit  # one output path (--json or text) for every sub-command
 from windmill_fe.cli.common import (MAX_SPEED, UsageError, check_hbm_size, check_output_file,
-                       check_shooting_size, float_in, int_in, save_result, speed_arg)
+                                    check_shooting_size, emit, float_in, int_in, parse_speed,
+                                    save_result, speed_arg)
 from windmill_fe.errors import ModelError
 from windmill_fe.io.atomic import save_figure
+from windmill_fe.progress import reported
 
 __all__ = ["add_commands", "cmd_continue", "cmd_search", "main"]
 
 
 # ----------------------------------------------------------------------------- helpers
-
-def _speed(text):
-    from windmill_fe.cli.main import parse_speed
-    return parse_speed(text)
-
 
 #: argparse type of one speed (finite, within ±MAX_SPEED; units allowed)
 _speed_arg = speed_arg
@@ -57,7 +53,7 @@ def _value_arg(text):
     """argparse type of --from/--to: a finite number (speeds with units); its range is checked
     against the parameter in cmd_continue."""
     try:
-        _speed(text)
+        parse_speed(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(
             f"not a value: {text!r} ({exc}; speeds e.g. 120, '3000 rpm' or '50 Hz')") from None
@@ -81,7 +77,7 @@ def _problem(args):
                          "(contact) element: its periodic response is linear (use `windmill "
                          "response`, `modal` or `campbell`)")
     system = assemble(model)
-    speed = _speed(args.speed) if getattr(args, "speed", None) else model.reference_speed
+    speed = parse_speed(args.speed) if getattr(args, "speed", None) else model.reference_speed
     return model, NonlinearProblem(system, speed=speed)
 
 
@@ -105,7 +101,7 @@ def _parameter(args, problem):
 
 
 def _value(args, text):
-    return _speed(text) if args.param == "speed" else float(text)
+    return parse_speed(text) if args.param == "speed" else float(text)
 
 
 def _check_range(args, problem, lam0, lam1):
@@ -262,7 +258,7 @@ def cmd_continue(args):
         lines.append(f"plot written to {args.plot}")
     if args.output:
         lines.append(f"branch saved to {args.output}")
-    _emit(args, payload, lines)
+    emit(args, payload, lines)
     kept = f" (the partial branch is in {args.output})" if args.output else ""
     if status == "interrupted":
         print(f"windmill: interrupted: {getattr(br, 'message', '')}{kept}", file=sys.stderr)
@@ -282,7 +278,7 @@ def cmd_search(args):
     from windmill_fe.solvers.base import Parameter
     from windmill_fe.solvers.search import multi_start
     model, problem = _problem(args)
-    speed = _speed(args.speed)
+    speed = parse_speed(args.speed)
     form = _formulation(args, problem, Parameter.speed())
     if int(args.workers) < 1:
         raise ModelError(f"--workers must be >= 1, got {args.workers}")
@@ -319,7 +315,7 @@ def cmd_search(args):
                      f"(found {d['count']}x, first from {d['found_from']}, "
                      f"|R| = {d['residual_norm']:.1e})" + (f" -> {d['file']}" if "file" in d
                                                           else ""))
-    _emit(args, payload, lines)
+    emit(args, payload, lines)
     if sols.status == "interrupted":
         raise KeyboardInterrupt
     if not len(sols):
@@ -413,13 +409,14 @@ def add_commands(subparsers) -> None:
     sp.add_argument("-o", "--output", metavar="FILE.npz",
                     help="save each solution as a PeriodicSolution file FILE_1.npz, "
                     "FILE_2.npz, ... (for windmill plot / animate / export)")
-    sp.set_defaults(func=cmd_search)
+    sp.set_defaults(func=reported("search", cmd_search))  # a heartbeat progress report
 
 
 def main(argv=None) -> int:
-    """Standalone entry point: the ``windmill`` command (which includes continue|search)."""
-    from windmill_fe.cli.main import main as windmill_main
-    return windmill_main(argv)
+    """Standalone entry point: ``continue`` and ``search`` (the arguments and exit codes of
+    ``windmill continue|search``)."""
+    from windmill_fe.cli.dispatch import standalone
+    return standalone(add_commands, argv, __doc__.split("\n")[0])
 
 
 if __name__ == "__main__":

@@ -16,11 +16,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from windmill_fe.io.atomic import save_figure
 from windmill_fe.cli.common import (UsageError, check_output_file, check_same_model, float_in,
-                       inconsistent_result, read_result)
+                                    inconsistent_result, load_system, read_result)
+from windmill_fe.errors import ModelError
+from windmill_fe.io.atomic import save_figure
 
-__all__ = ["add_commands", "cmd_plot", "KINDS", "PlotUsageError"]
+__all__ = ["add_commands", "cmd_plot", "cmd_plot_study", "KINDS", "PlotUsageError"]
 
 KINDS = ("auto", "envelope", "campbell", "orbit", "spectrum", "waterfall", "compass", "depth",
          "frf", "modes", "response", "time", "multipliers", "study")
@@ -35,13 +36,11 @@ class PlotUsageError(UsageError):
 
 
 def _problem(args, result=None):
-    from windmill_fe import io
-    from windmill_fe.system.assembly import assemble
     from windmill_fe.problem.nonlinear import NonlinearProblem
-    model = io.load_model(args.model, overrides=args.set or None)
+    model, system = load_system(args.model, args.set)
     if result is not None:
         check_same_model(result, model, args.result, getattr(args, "force", False))
-    return NonlinearProblem(assemble(model))
+    return NonlinearProblem(system)
 
 
 def cmd_plot(args):
@@ -49,7 +48,6 @@ def cmd_plot(args):
     check_output_file(args.out, "-o/--out", image=True)
     path = Path(args.result)
     if args.kind == "study" or path.is_dir():  # a study folder (windmill study)
-        from windmill_fe.viz.plots_study import cmd_plot_study
         return cmd_plot_study(args)
     try:
         result = read_result(path)
@@ -100,6 +98,28 @@ def cmd_plot(args):
           f"{type(result).__name__} {path} written to {out}")
 
 
+def cmd_plot_study(args) -> None:
+    """``windmill plot DIR --kind study [--output VALUE [X [Y]]] -o OUT.png``: the table of the
+    study folder (windmill_fe.studies.table) drawn by windmill_fe.viz.plots_study."""
+    from windmill_fe.studies.table import study_table
+    from windmill_fe.viz.plots_study import plot_study
+    path = Path(args.result)
+    value = args.output_name[0] if args.output_name else None
+    xy = list(args.output_name[1:3]) if args.output_name and len(args.output_name) > 1 else []
+    try:
+        fig = plot_study(study_table(path), value, x=xy[0] if xy else None,
+                         y=xy[1] if len(xy) > 1 else None)
+    except ModelError as exc:
+        raise PlotUsageError(f"{path}: not a study folder ({exc.problems[0].message})") from None
+    except ValueError as exc:
+        raise PlotUsageError(f"{path}: {exc}") from None
+    out = Path(args.out)
+    if out.parent and not out.parent.exists():
+        raise PlotUsageError(f"{out}: the folder {out.parent} does not exist")
+    save_figure(fig, out, dpi=args.dpi)
+    print(f"study plot of {path} written to {out}")
+
+
 def add_commands(subparsers) -> None:
     """Add the ``plot`` sub-command."""
     sp = subparsers.add_parser("plot", help="plot a saved result file (.npz) to an image")
@@ -125,8 +145,9 @@ def add_commands(subparsers) -> None:
 
 
 def main(argv=None) -> int:  # pragma: no cover - thin wrapper
-    from windmill_fe.cli.main import main as windmill_main
-    return windmill_main(["plot", *(argv or [])])
+    """Standalone entry point: ``windmill plot`` with the arguments ``argv``."""
+    from windmill_fe.cli.dispatch import standalone
+    return standalone(add_commands, ["plot", *(argv or [])], __doc__.split("\n")[0])
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -11,14 +11,15 @@ Output files are checked (folder exists and is writable, suffix) before anything
 """
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
 
 from windmill_fe.cli.common import (UsageError, check_output_file, check_same_model, float_in,
-                       inconsistent_result, int_in, read_result, speed_arg)
-from windmill_fe.errors import ConvergenceError, ModelError, Problem
+                                    inconsistent_result, int_in, load_system, parse_speed,
+                                    read_result, speed_arg)
+from windmill_fe.errors import ModelError, Problem
+from windmill_fe.jobs import run_outputs  # noqa: F401 - the renders of `windmill run`, kept here
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -97,13 +98,6 @@ def add_commands(subparsers) -> None:
 
 # ----------------------------------------------------------------------------- helpers
 
-def _load_model(name, overrides):
-    from windmill_fe import io
-    from windmill_fe.system.assembly import assemble
-    model = io.load_model(name, overrides=overrides or None)
-    return model, assemble(model)
-
-
 def _load_result(path):
     return read_result(path)
 
@@ -114,7 +108,7 @@ def _need_model(args, result):
         raise ModelError([Problem(
             f"{type(result).__name__} results do not carry their model: give the model it was "
             f"computed on with --model MODEL", file=str(path))])
-    model, system = _load_model(args.model, args.set)
+    model, system = load_system(args.model, args.set)
     check_same_model(result, model, path, getattr(args, "force", False))
     return model, system
 
@@ -130,11 +124,10 @@ def _suffix_check(path, allowed, what):
 # ----------------------------------------------------------------------------- commands
 
 def cmd_render(args):
-    from windmill_fe.cli.main import parse_speed
     from windmill_fe.linear import modal
     from windmill_fe.viz.render import render_mode
     _suffix_check(args.output, (".png",), "the render output")
-    model, system = _load_model(args.model, args.set)
+    model, system = load_system(args.model, args.set)
     speed = parse_speed(args.speed)
     modes = modal(system, speed=speed, n_modes=max(args.mode, 6))
     if args.mode > modes.n_modes:
@@ -232,63 +225,7 @@ def cmd_export(args):
                                       file=str(src))])
     else:
         _suffix_check(args.output, (".vtu", ".xdmf"), "the export output")
-        model, _ = _load_model(args.source, args.set)
+        model, _ = load_system(args.source, args.set)
         path = export_model(model, args.output)
         what = f"model {model.name} ({len(model.nodes)} nodes)"
     print(f"{what} -> {path}")
-
-
-# ----------------------------------------------------------------------------- windmill run
-
-def run_outputs(model, system, modes, out) -> list[str]:
-    """Extra outputs of ``windmill run`` written into the folder ``out``: renders of the first
-    three mode shapes (PNG) and, for a model with nonlinear elements, one contact animation
-    (GIF) of a short modal-reduced time integration (6 revolutions at the reference speed from
-    rest, 8 modes, RK45); returns the summary lines naming them."""
-    from windmill_fe.element import is_nonlinear
-    from windmill_fe.viz.render import render_mode
-    out = Path(out)
-    lines = []
-    t0 = time.perf_counter()
-    names = []
-    for k in range(min(3, modes.n_modes)):
-        fn = out / f"mode_{k + 1}.png"
-        render_mode(modes, k, model=model, system=system, window_size=(640, 480), filename=fn)
-        names.append(fn.name)
-    if names:
-        lines.append(f"  mode-shape renders: {', '.join(names)} ({time.perf_counter() - t0:.1f} s)")
-    nonlinear = [e for e in model.elements if is_nonlinear(e)]
-    if nonlinear and not model.reference_speed:
-        lines.append("  contact animation: skipped (the model has no reference speed)")
-    elif nonlinear:
-        try:
-            lines.append(_contact_animation(model, system, nonlinear, out))
-        except (ConvergenceError, ValueError, RuntimeError) as exc:
-            lines.append(f"  contact animation: not written ({type(exc).__name__}: {exc})")
-    return lines
-
-
-def _contact_animation(model, system, nonlinear, out) -> str:
-    from windmill_fe.problem.nonlinear import NonlinearProblem
-    from windmill_fe.solvers.time import integrate
-    from windmill_fe.viz.render import animate_contact
-    t1 = time.perf_counter()
-    speed = model.reference_speed
-    problem = NonlinearProblem(system, speed=speed)
-    n_modes = min(8, system.n)
-    # explicit RK45 on the modal-reduced problem: 3-4x fewer seconds than LSODA here (its
-    # Jacobians of the contact forces dominate) at the same amplitude within 1 %
-    th = integrate(problem, n_revolutions=6, samples_per_rev=16, method="RK45",
-                   reduced=n_modes, progress=False)
-    th.save(out / "contact_time.npz", model=model)
-    if not th.success:
-        return (f"  contact animation: not written, the time integration stopped "
-                f"({th.message})")
-    fn = out / "contact.gif"
-    animate_contact(th, model=model, system=system, filename=fn, n_frames=24, fps=8,
-                    window_size=(400, 400), frames_from=1 / 3)
-    amp = ", ".join(f"{k} {th.amplitude(k) * 1e3:.3g} mm" for k in th.env_names)
-    return (f"  contact animation: {fn.name} (6 revolutions at {speed:.4g} rad/s from rest, "
-            f"{n_modes} modes, RK45, {', '.join(e.name for e in nonlinear)}; last-revolution "
-            f"amplitude {amp}; {time.perf_counter() - t1:.1f} s), time history "
-            "contact_time.npz")

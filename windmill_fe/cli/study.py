@@ -15,13 +15,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from windmill_fe.cli.common import emit
 from windmill_fe.errors import ConvergenceError
 
 __all__ = ["add_commands", "cmd_study"]
 
 
 def cmd_study(args):
-    from windmill_fe.cli.main import _emit
     from windmill_fe.studies import load_study, run_study
     study = load_study(args.study)
     out = Path(args.output or Path(args.study).with_suffix("").name + "_study")
@@ -40,7 +40,7 @@ def cmd_study(args):
     for r in res.failed[:10]:
         lines.append(f"  failed case {r['index']} ({', '.join(f'{k}={v}' for k, v in r['parameters'].items())}): "
                      f"{r['message']}")
-    _emit(args, payload, lines)
+    emit(args, payload, lines)
     if c["failed"]:
         raise ConvergenceError(f"{c['failed']} of {c['total']} cases failed (see {out}/"
                                "summary.csv)", f"study {study.name}")

@@ -1,4 +1,5 @@
-"""Plots across the cases of a parameter study (``windmill plot DIR --kind study``).
+"""Plots across the cases of a parameter study (``windmill plot DIR --kind study``; the table
+of a study folder: :func:`windmill_fe.studies.table.study_table`).
 
 One varied parameter: a line of each extracted value against it (categories, e.g. the whirl
 type, as labelled points). Two: a heat map of a numeric value, or a category map (e.g. the
@@ -9,10 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from windmill_fe.io.atomic import save_figure
 from windmill_fe.viz.plots_base import _axes
 
-__all__ = ["plot_study", "study_table"]
+__all__ = ["plot_study"]
 
 #: colours of the seed's regime categories (other categories cycle through the palette)
 CATEGORY_COLORS = {"stable forward whirl": "#4c9a2a", "stable backward whirl": "#f2b134",
@@ -20,25 +20,6 @@ CATEGORY_COLORS = {"stable forward whirl": "#4c9a2a", "stable backward whirl": "
                    "stable": "#4c9a2a", "unstable": "#c8102e", "forward": "#4c9a2a",
                    "backward": "#c8102e", "failed": "#9e9e9e"}
 _PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2")
-
-
-def study_table(out_dir):
-    """(parameter names, {value name: list over cases}, parameter columns) of a study folder;
-    failed cases carry the category 'failed' and NaN numbers."""
-    from windmill_fe.studies.runner import load_study_result
-    doc, recs = load_study_result(out_dir)
-    names = list(doc["parameters"])
-    params = {p: [c["parameters"][p] for c in doc["cases"]] for p in names}
-    values: dict[str, list] = {}
-    for r in recs:
-        for k, v in ((r or {}).get("values") or {}).items():
-            if not isinstance(v, list):
-                values.setdefault(k, [])
-    for k in values:
-        values[k] = [None if r is None else
-                     ("failed" if r["status"] == "failed" and k not in r["values"]
-                      else r["values"].get(k)) for r in recs]
-    return names, values, params
 
 
 def _numeric(col) -> bool:
@@ -68,11 +49,14 @@ def _default_value(values):
     return next(iter(values))
 
 
-def plot_study(out_dir, value: str | None = None, *, x: str | None = None,
+def plot_study(table, value: str | None = None, *, x: str | None = None,
                y: str | None = None, ax=None):
     """Figure of extracted ``value`` (default: the regime / whirl / contact_to, else the first
-    numeric one) over the study's parameter ``x`` (and ``y``; default the first two)."""
-    names, values, params = study_table(out_dir)
+    numeric one) over the study's parameter ``x`` (and ``y``; default the first two).
+
+    ``table``: the study summary (parameter names, {value name: list over cases}, {parameter:
+    list over cases}) of :func:`windmill_fe.studies.table.study_table`."""
+    names, values, params = table
     if not names:
         raise ValueError("the study varies no parameter")
     value = value or _default_value(values)
@@ -158,28 +142,3 @@ def _letter(cat: str) -> str:
     return {"stable forward whirl": "F", "stable backward whirl": "S",
             "unstable backward whirl": "U", "unstable forward whirl": "UF",
             "unstable": "U", "stable": "S", "failed": "x"}.get(cat, cat[:2])
-
-
-def cmd_plot_study(args) -> None:
-    """``windmill plot DIR --kind study [--output VALUE] -o OUT.png`` (cli_plot dispatch)."""
-    from pathlib import Path
-
-    from windmill_fe.cli.plot import PlotUsageError
-    from windmill_fe.errors import ModelError
-    path = Path(args.result)
-    value = args.output_name[0] if args.output_name else None
-    xy = list(args.output_name[1:3]) if args.output_name and len(args.output_name) > 1 else []
-    try:
-        fig = plot_study(path, value, x=xy[0] if xy else None,
-                         y=xy[1] if len(xy) > 1 else None)
-    except ModelError as exc:
-        raise PlotUsageError(f"{path}: not a study folder ({exc.problems[0].message})") from None
-    except ValueError as exc:
-        raise PlotUsageError(f"{path}: {exc}") from None
-    out = Path(args.out)
-    if out.parent and not out.parent.exists():
-        raise PlotUsageError(f"{out}: the folder {out.parent} does not exist")
-    save_figure(fig, out, dpi=args.dpi)
-    msg = f"study plot of {path} written to {out}"
-    print(msg)
-
