@@ -545,7 +545,7 @@ def test_debug_prints_the_traceback_and_the_last_resort_handler_is_one_line(monk
                                                                             capsys):
     """Without --debug a failure is one 'windmill: ...' line; with it the traceback too. An
     unexpected exception (a bug) is exit 1 with one line naming it and --debug."""
-    import windmill_fe.cli.main as cli
+    import windmill_fe.cli.run as cli
     bad = ["modal", "jeffcott_4dof", "--set", "elements[99].k=1"]
     code, _, err, _ = run_inprocess(bad, capsys)
     assert code == 2 and "Traceback" not in err

@@ -294,7 +294,7 @@ def test_kill_during_a_case_write_leaves_no_partial_file(twelve_reference, tmp_p
 
 
 def test_study_plot_category_and_heat_map(twelve_reference, tmp_path):
-    from windmill_fe.viz.plots_study import plot_study, study_table
+    from windmill_fe.studies.table import plot_study, study_table
     p, ref = twelve_reference
     names, values, params = study_table(ref.out_dir)
     assert names == ["elements[3].mu", "elements[3].clearance"]

@@ -39,6 +39,8 @@ from windmill_fe.cli.common import (MAX_SPEED, UsageError, check_hbm_size, check
 from windmill_fe.errors import ModelError
 from windmill_fe.io.atomic import save_figure
 from windmill_fe.progress import reported
+from windmill_fe.solvers.policy import (SHOOTING_DEFAULT_MODES, SHOOTING_REDUCE_ABOVE_DOFS,
+                                        shooting_problem)
 
 __all__ = ["add_commands", "cmd_continue", "cmd_search", "main"]
 
@@ -147,27 +149,6 @@ def _check_range(args, problem, lam0, lam1):
 
 #: shooting: fewest radau_iia steps per revolution (--steps 0 was silently one step per arc)
 MIN_STEPS = 8
-#: shooting: models with more DOFs than this are reduced by default (Craig–Bampton) ...
-SHOOTING_REDUCE_ABOVE_DOFS = 40
-#: ... onto their contact DOFs plus this many fixed-interface modes
-SHOOTING_DEFAULT_MODES = 20
-
-
-def _shooting_problem(args, problem):
-    """The problem shooting integrates: the physical one, or (``--modes N``, by default
-    SHOOTING_DEFAULT_MODES above SHOOTING_REDUCE_ABOVE_DOFS DOFs) its Craig–Bampton reduction
-    with the contact DOFs as boundary DOFs — an FE model's stiff high modes would otherwise
-    make every fixed Radau IIA step a dense solve of 3 × the state."""
-    modes = args.modes
-    if modes is None:
-        modes = SHOOTING_DEFAULT_MODES if problem.n > SHOOTING_REDUCE_ABOVE_DOFS else 0
-    if modes < 0:
-        raise ModelError(f"--modes must be >= 0, got {modes}")
-    if modes == 0:
-        return problem
-    from windmill_fe.system.reduction import ReducedProblem, craig_bampton
-    modes = min(int(modes), problem.n - len(problem.nl_index))
-    return ReducedProblem(problem, craig_bampton(problem.system, modes, problem.nl_index))
 
 
 def _coordinates(form) -> str:
@@ -193,7 +174,7 @@ def _formulation(args, problem, parameter, speed=None):
             check_hbm_size(problem.n, len(problem.nl_index), H, nu, stability)
             return HarmonicBalance(problem, harmonics=H, nu=nu, parameter=parameter, **kw)
         from windmill_fe.solvers.shooting import Shooting
-        problem = _shooting_problem(args, problem)
+        problem = shooting_problem(problem, args.modes)
         check_shooting_size(2 * problem.n, int(args.segments), int(args.steps), nu)
         return Shooting(problem, nu=nu, parameter=parameter, method=args.integrator,
                         segments=int(args.segments), steps=int(args.steps),

@@ -42,12 +42,9 @@ def formulation(problem, opts: dict, parameter=None):
         from windmill_fe.solvers.hbm import HarmonicBalance
         H = 5 * nu if opts.get("harmonics") is None else int(opts["harmonics"])
         return HarmonicBalance(problem, harmonics=H, nu=nu, parameter=parameter)
+    from windmill_fe.solvers.policy import shooting_problem
     from windmill_fe.solvers.shooting import Shooting
-    if problem.n > 40:
-        from windmill_fe.system.reduction import ReducedProblem, craig_bampton
-        modes = min(20, problem.n - len(problem.nl_index))
-        problem = ReducedProblem(problem, craig_bampton(problem.system, modes,
-                                                        problem.nl_index))
+    problem = shooting_problem(problem)  # the policy of `windmill continue` (solvers/policy.py)
     return Shooting(problem, nu=nu, parameter=parameter, segments=int(opts.get("segments", 4)),
                     steps=int(opts.get("steps", 128)))
 
