@@ -254,3 +254,30 @@ def test_cli_update_lvm_needs_the_measurement_map(tmp_path, capsys):
                  str(tmp_path / "o"), *BAND])
     err = capsys.readouterr().err
     assert code == 2 and "needs a 'measurement:' section" in err and str(plain) in err
+
+
+def test_run_update_from_python_is_the_cli_job(case, capsys, tmp_path):
+    """windmill_fe.updating.job.run_update (the orchestration `windmill update` calls) from
+    Python: the same parameters bit for bit and the same printed summary as the command, and
+    bad input refused before any computation."""
+    from windmill_fe.updating.job import run_update
+    d, f_true = case
+    job = run_update("rig_shaft_collets_masses", d / "measured.uff", d / "PARAMS.yaml",
+                     tmp_path / "py", fmax=780.0, modes=5)
+    assert job.success and job.status == "converged"
+    code = main(["update", "rig_shaft_collets_masses", "--frf", str(d / "measured.uff"),
+                 "--params", str(d / "PARAMS.yaml"), "-o", str(tmp_path / "cli"), "--fmax",
+                 "780", "--modes", "5"])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    cli = load_result(tmp_path / "cli" / "update_result.npz")
+    # the same computation in the same process: identical numbers (no tolerance)
+    assert np.array_equal(cli.values, job.result.values)
+    assert text == "\n".join(job.summary_lines()).replace(str(tmp_path / "py"),
+                                                          str(tmp_path / "cli")) + "\n"
+    truth = np.array([E_TRUE, M_TRUE])     # the synthetic truth, within 3 std (as above)
+    assert np.all(np.abs(job.result.values - truth) < 3 * job.result.std)
+    with pytest.raises(wf.ModelError, match="--fmin 800 must be below --fmax 780"):
+        run_update("no_such_model", d / "measured.uff", d / "PARAMS.yaml", tmp_path / "x",
+                   fmin=800.0, fmax=780.0)   # checked before the model is even looked up
+    assert not (tmp_path / "x").exists()

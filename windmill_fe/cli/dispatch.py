@@ -19,7 +19,7 @@ import numpy as np
 
 from windmill_fe.errors import ConvergenceError, ModelError
 
-__all__ = ["global_options", "execute", "standalone", "EPILOG"]
+__all__ = ["global_options", "finish_parser", "execute", "standalone", "EPILOG"]
 
 #: the exit codes, as the parsers' epilog
 EPILOG = ("exit codes: 0 success, 2 bad input (model, arguments, files), 3 solver failure "
