@@ -40,7 +40,8 @@ from windmill_fe.errors import ModelError
 from windmill_fe.io.atomic import save_figure
 from windmill_fe.progress import reported
 from windmill_fe.solvers.policy import (SHOOTING_DEFAULT_MODES, SHOOTING_REDUCE_ABOVE_DOFS,
-                                        shooting_problem)
+                                        continuable_field, element_parameter,
+                                        parameter_value_problem, shooting_problem)
 
 __all__ = ["add_commands", "cmd_continue", "cmd_search", "main"]
 
@@ -91,14 +92,10 @@ def _parameter(args, problem):
     if "." not in p:
         raise UsageError(f"--param must be 'speed' or ELEMENT.KEY, got {p!r}")
     name, key = p.split(".", 1)
-    names = [getattr(e, "name", "") for e in problem.elements]
-    if name not in names:
-        raise UsageError(f"--param {p}: no nonlinear element named {name!r} "
-                         f"(nonlinear elements: {', '.join(names) or 'none'})")
-    el = problem.elements[names.index(name)]
-    if key not in getattr(el, "params", {}):
-        raise UsageError(f"--param {p}: element {name!r} has no parameter {key!r} "
-                         f"(has: {', '.join(sorted(el.params))})")
+    try:
+        element_parameter(problem, name, key)
+    except ValueError as exc:
+        raise UsageError(f"--param {p}: {exc}") from None
     return Parameter.element(name, key)
 
 
@@ -109,8 +106,8 @@ def _value(args, text):
 def _check_range(args, problem, lam0, lam1):
     """--from/--to: different, and inside the parameter's range — |speed| <= MAX_SPEED, an
     element parameter within its schema's bound (positive / nonnegative) and its element's
-    cross-checks at both ends — before any solve (a parameter leaving its range used to fail
-    mid-branch)."""
+    cross-checks at both ends (windmill_fe.solvers.policy) — before any solve (a parameter
+    leaving its range used to fail mid-branch)."""
     if lam0 == lam1:
         raise UsageError(f"--from {args.start} --to {args.stop}: the start and target values "
                          "are equal (nothing to continue)")
@@ -128,23 +125,15 @@ def _check_range(args, problem, lam0, lam1):
         raise UsageError(f"--speed {args.speed or speed}: shooting needs a positive speed (its "
                          "period is 2πν/Ω)")
     name, key = args.param.split(".", 1)
-    el = next(e for e in problem.elements if getattr(e, "name", "") == name)
-    field = getattr(type(el), "fields", {}).get(key)
-    if field is not None and field.kind not in ("float", "real", "number"):
-        raise UsageError(f"--param {args.param}: {key!r} is a {field.kind} parameter, not a "
-                         "real number that can be continued")
-    bound = {"positive": (lambda v: v > 0, "> 0"),
-             "nonnegative": (lambda v: v >= 0, ">= 0")}.get(getattr(field, "check", None))
+    el = element_parameter(problem, name, key)
+    try:
+        continuable_field(el, key)
+    except ValueError as exc:
+        raise UsageError(f"--param {args.param}: {exc}") from None
     for opt, v, txt in (("--from", lam0, args.start), ("--to", lam1, args.stop)):
-        if bound is not None and not bound[0](v):
-            raise UsageError(f"--param {args.param} {opt} {txt}: {name}.{key} must be "
-                             f"{bound[1]} (the branch would leave the element's range)")
-        cross = getattr(type(el), "cross_check", None)
-        problems = cross({**el.params, key: v}) if cross is not None else []
-        if problems:
-            path, msg = problems[0]
-            raise UsageError(f"--param {args.param} {opt} {txt}: element {name!r}: {path}: "
-                             f"{msg}")
+        why = parameter_value_problem(el, key, v)
+        if why is not None:
+            raise UsageError(f"--param {args.param} {opt} {txt}: {why}")
 
 
 #: shooting: fewest radau_iia steps per revolution (--steps 0 was silently one step per arc)
