@@ -61,3 +61,27 @@ def test_run_job_refuses_overrides_of_a_model_object():
     from windmill_fe.io import load_model
     with pytest.raises(ValueError, match="overrides"):
         run_job(load_model("jeffcott_4dof"), overrides=["elements[1].k=4.0"])
+
+
+def test_policy_shooting_reduction_and_parameter_checks():
+    """windmill_fe.solvers.policy (out of the CLI): shooting on the physical DOFs up to 40 DOFs
+    (jeffcott_4dof: 4), a Craig–Bampton basis when asked (boundary = the 4 contact DOFs plus
+    the modes left), and the element-parameter checks the CLI words as its messages."""
+    from windmill_fe.cli.common import load_system
+    from windmill_fe.problem.nonlinear import NonlinearProblem
+    from windmill_fe.solvers import policy
+    problem = NonlinearProblem(load_system("jeffcott_4dof")[1])
+    assert problem.n == 4 and policy.SHOOTING_REDUCE_ABOVE_DOFS == 40
+    assert policy.shooting_problem(problem) is problem
+    assert policy.shooting_modes(problem) == 0 and policy.shooting_modes(problem, 3) == 3
+    reduced = policy.shooting_problem(problem, 3)          # at most n - n_contact = 0 modes
+    assert type(reduced).__name__ == "ReducedProblem" and reduced.n == len(problem.nl_index)
+    rub = policy.element_parameter(problem, "rub", "mu")
+    assert policy.parameter_value_problem(rub, "mu", 0.2) is None
+    assert policy.parameter_value_problem(rub, "mu", -0.1) == (
+        "rub.mu must be >= 0 (the branch would leave the element's range)")
+    assert "must be > 0" in policy.parameter_value_problem(rub, "clearance", 0.0)
+    with pytest.raises(ValueError, match="no nonlinear element named 'ring'"):
+        policy.element_parameter(problem, "ring", "mu")
+    with pytest.raises(ValueError, match="is a .* parameter, not a real number"):
+        policy.continuable_field(rub, "law")
