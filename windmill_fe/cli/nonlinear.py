@@ -33,21 +33,20 @@ import warnings
 
 import numpy as np
 
-from windmill_fe.cli.main import _emit  # one output path (--json or text) for every sub-command
 from windmill_fe.cli.common import (MAX_SPEED, UsageError, check_hbm_size, check_output_file,
-                       check_shooting_size, float_in, int_in, save_result, speed_arg)
+                                    check_shooting_size, emit, float_in, int_in, parse_speed,
+                                    save_result, speed_arg)
 from windmill_fe.errors import ModelError
 from windmill_fe.io.atomic import save_figure
+from windmill_fe.progress import reported
+from windmill_fe.solvers.policy import (SHOOTING_DEFAULT_MODES, SHOOTING_REDUCE_ABOVE_DOFS,
+                                        continuable_field, element_parameter,
+                                        parameter_value_problem, shooting_problem)
 
 __all__ = ["add_commands", "cmd_continue", "cmd_search", "main"]
 
 
 # ----------------------------------------------------------------------------- helpers
-
-def _speed(text):
-    from windmill_fe.cli.main import parse_speed
-    return parse_speed(text)
-
 
 #: argparse type of one speed (finite, within ±MAX_SPEED; units allowed)
 _speed_arg = speed_arg
@@ -57,7 +56,7 @@ def _value_arg(text):
     """argparse type of --from/--to: a finite number (speeds with units); its range is checked
     against the parameter in cmd_continue."""
     try:
-        _speed(text)
+        parse_speed(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(
             f"not a value: {text!r} ({exc}; speeds e.g. 120, '3000 rpm' or '50 Hz')") from None
@@ -81,7 +80,7 @@ def _problem(args):
                          "(contact) element: its periodic response is linear (use `windmill "
                          "response`, `modal` or `campbell`)")
     system = assemble(model)
-    speed = _speed(args.speed) if getattr(args, "speed", None) else model.reference_speed
+    speed = parse_speed(args.speed) if getattr(args, "speed", None) else model.reference_speed
     return model, NonlinearProblem(system, speed=speed)
 
 
@@ -93,26 +92,22 @@ def _parameter(args, problem):
     if "." not in p:
         raise UsageError(f"--param must be 'speed' or ELEMENT.KEY, got {p!r}")
     name, key = p.split(".", 1)
-    names = [getattr(e, "name", "") for e in problem.elements]
-    if name not in names:
-        raise UsageError(f"--param {p}: no nonlinear element named {name!r} "
-                         f"(nonlinear elements: {', '.join(names) or 'none'})")
-    el = problem.elements[names.index(name)]
-    if key not in getattr(el, "params", {}):
-        raise UsageError(f"--param {p}: element {name!r} has no parameter {key!r} "
-                         f"(has: {', '.join(sorted(el.params))})")
+    try:
+        element_parameter(problem, name, key)
+    except ValueError as exc:
+        raise UsageError(f"--param {p}: {exc}") from None
     return Parameter.element(name, key)
 
 
 def _value(args, text):
-    return _speed(text) if args.param == "speed" else float(text)
+    return parse_speed(text) if args.param == "speed" else float(text)
 
 
 def _check_range(args, problem, lam0, lam1):
     """--from/--to: different, and inside the parameter's range — |speed| <= MAX_SPEED, an
     element parameter within its schema's bound (positive / nonnegative) and its element's
-    cross-checks at both ends — before any solve (a parameter leaving its range used to fail
-    mid-branch)."""
+    cross-checks at both ends (windmill_fe.solvers.policy) — before any solve (a parameter
+    leaving its range used to fail mid-branch)."""
     if lam0 == lam1:
         raise UsageError(f"--from {args.start} --to {args.stop}: the start and target values "
                          "are equal (nothing to continue)")
@@ -130,48 +125,19 @@ def _check_range(args, problem, lam0, lam1):
         raise UsageError(f"--speed {args.speed or speed}: shooting needs a positive speed (its "
                          "period is 2πν/Ω)")
     name, key = args.param.split(".", 1)
-    el = next(e for e in problem.elements if getattr(e, "name", "") == name)
-    field = getattr(type(el), "fields", {}).get(key)
-    if field is not None and field.kind not in ("float", "real", "number"):
-        raise UsageError(f"--param {args.param}: {key!r} is a {field.kind} parameter, not a "
-                         "real number that can be continued")
-    bound = {"positive": (lambda v: v > 0, "> 0"),
-             "nonnegative": (lambda v: v >= 0, ">= 0")}.get(getattr(field, "check", None))
+    el = element_parameter(problem, name, key)
+    try:
+        continuable_field(el, key)
+    except ValueError as exc:
+        raise UsageError(f"--param {args.param}: {exc}") from None
     for opt, v, txt in (("--from", lam0, args.start), ("--to", lam1, args.stop)):
-        if bound is not None and not bound[0](v):
-            raise UsageError(f"--param {args.param} {opt} {txt}: {name}.{key} must be "
-                             f"{bound[1]} (the branch would leave the element's range)")
-        cross = getattr(type(el), "cross_check", None)
-        problems = cross({**el.params, key: v}) if cross is not None else []
-        if problems:
-            path, msg = problems[0]
-            raise UsageError(f"--param {args.param} {opt} {txt}: element {name!r}: {path}: "
-                             f"{msg}")
+        why = parameter_value_problem(el, key, v)
+        if why is not None:
+            raise UsageError(f"--param {args.param} {opt} {txt}: {why}")
 
 
 #: shooting: fewest radau_iia steps per revolution (--steps 0 was silently one step per arc)
 MIN_STEPS = 8
-#: shooting: models with more DOFs than this are reduced by default (Craig–Bampton) ...
-SHOOTING_REDUCE_ABOVE_DOFS = 40
-#: ... onto their contact DOFs plus this many fixed-interface modes
-SHOOTING_DEFAULT_MODES = 20
-
-
-def _shooting_problem(args, problem):
-    """The problem shooting integrates: the physical one, or (``--modes N``, by default
-    SHOOTING_DEFAULT_MODES above SHOOTING_REDUCE_ABOVE_DOFS DOFs) its Craig–Bampton reduction
-    with the contact DOFs as boundary DOFs — an FE model's stiff high modes would otherwise
-    make every fixed Radau IIA step a dense solve of 3 × the state."""
-    modes = args.modes
-    if modes is None:
-        modes = SHOOTING_DEFAULT_MODES if problem.n > SHOOTING_REDUCE_ABOVE_DOFS else 0
-    if modes < 0:
-        raise ModelError(f"--modes must be >= 0, got {modes}")
-    if modes == 0:
-        return problem
-    from windmill_fe.system.reduction import ReducedProblem, craig_bampton
-    modes = min(int(modes), problem.n - len(problem.nl_index))
-    return ReducedProblem(problem, craig_bampton(problem.system, modes, problem.nl_index))
 
 
 def _coordinates(form) -> str:
@@ -197,7 +163,7 @@ def _formulation(args, problem, parameter, speed=None):
             check_hbm_size(problem.n, len(problem.nl_index), H, nu, stability)
             return HarmonicBalance(problem, harmonics=H, nu=nu, parameter=parameter, **kw)
         from windmill_fe.solvers.shooting import Shooting
-        problem = _shooting_problem(args, problem)
+        problem = shooting_problem(problem, args.modes)
         check_shooting_size(2 * problem.n, int(args.segments), int(args.steps), nu)
         return Shooting(problem, nu=nu, parameter=parameter, method=args.integrator,
                         segments=int(args.segments), steps=int(args.steps),
@@ -262,7 +228,7 @@ def cmd_continue(args):
         lines.append(f"plot written to {args.plot}")
     if args.output:
         lines.append(f"branch saved to {args.output}")
-    _emit(args, payload, lines)
+    emit(args, payload, lines)
     kept = f" (the partial branch is in {args.output})" if args.output else ""
     if status == "interrupted":
         print(f"windmill: interrupted: {getattr(br, 'message', '')}{kept}", file=sys.stderr)
@@ -282,7 +248,7 @@ def cmd_search(args):
     from windmill_fe.solvers.base import Parameter
     from windmill_fe.solvers.search import multi_start
     model, problem = _problem(args)
-    speed = _speed(args.speed)
+    speed = parse_speed(args.speed)
     form = _formulation(args, problem, Parameter.speed())
     if int(args.workers) < 1:
         raise ModelError(f"--workers must be >= 1, got {args.workers}")
@@ -319,7 +285,7 @@ def cmd_search(args):
                      f"(found {d['count']}x, first from {d['found_from']}, "
                      f"|R| = {d['residual_norm']:.1e})" + (f" -> {d['file']}" if "file" in d
                                                           else ""))
-    _emit(args, payload, lines)
+    emit(args, payload, lines)
     if sols.status == "interrupted":
         raise KeyboardInterrupt
     if not len(sols):
@@ -413,13 +379,14 @@ def add_commands(subparsers) -> None:
     sp.add_argument("-o", "--output", metavar="FILE.npz",
                     help="save each solution as a PeriodicSolution file FILE_1.npz, "
                     "FILE_2.npz, ... (for windmill plot / animate / export)")
-    sp.set_defaults(func=cmd_search)
+    sp.set_defaults(func=reported("search", cmd_search))  # a heartbeat progress report
 
 
 def main(argv=None) -> int:
-    """Standalone entry point: the ``windmill`` command (which includes continue|search)."""
-    from windmill_fe.cli.main import main as windmill_main
-    return windmill_main(argv)
+    """Standalone entry point: ``continue`` and ``search`` (the arguments and exit codes of
+    ``windmill continue|search``)."""
+    from windmill_fe.cli.dispatch import standalone
+    return standalone(add_commands, argv, __doc__.split("\n")[0])
 
 
 if __name__ == "__main__":
