@@ -501,12 +501,12 @@ def test_unexpected_values_never_escape(tmp_path):
 
 def test_internal_error_is_a_located_model_error(tmp_path, monkeypatch):
     """A bug inside the loader still surfaces as a ModelError naming the file and the path."""
-    from windmill_fe.io import loader
+    from windmill_fe.io import reader
 
     def broken(self, path, value):
         raise KeyError("oops")
 
-    monkeypatch.setattr(loader._Reader, "outputs", broken)
+    monkeypatch.setattr(reader.ModelReader, "outputs", broken)
     text = BASE + "outputs:\n  a: {node: 1}\n"
     err, file = load_error(text, tmp_path)
     assert_problem(err, file, line_of(text, "a: {node: 1}"), "outputs",

@@ -10,7 +10,7 @@ import pytest
 import windmill_fe.io.yamlnodes as yn
 from malformed_models import CASES, explicit_model
 from windmill_fe.io import shipped_models
-from windmill_fe.io.loader import _shipped_path
+from windmill_fe.io.loader import shipped_model_path
 
 
 def _compose(text, fast: bool, monkeypatch):
@@ -25,7 +25,7 @@ def _compose(text, fast: bool, monkeypatch):
 
 
 def _texts():
-    out = [(n, Path(_shipped_path(n)).read_text(encoding="utf-8")) for n in shipped_models()]
+    out = [(n, Path(shipped_model_path(n)).read_text(encoding="utf-8")) for n in shipped_models()]
     for c in CASES:
         try:
             out.append((c.id, c.source().decode("utf-8")))

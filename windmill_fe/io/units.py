@@ -13,10 +13,11 @@ True
 """
 from __future__ import annotations
 
-import difflib
 import math
 import re
 import sys
+
+from windmill_fe.io.wording import did_you_mean, with_article
 
 #: kind -> marker -> (numerator, denominator): SI value = number * numerator / denominator
 UNITS: dict[str, dict[str, tuple[float, float]]] = {
@@ -51,10 +52,6 @@ def describe(value) -> str:
     if isinstance(value, dict):
         return "a mapping"
     return f"{value!r}"
-
-
-def _a(word: str) -> str:
-    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
 
 
 def markers(kind: str) -> str:
@@ -112,9 +109,9 @@ def _convert(number: float, marker: str, kind: str | None, text: str) -> float:
         return number * num / den if num != 1.0 else number / den
     other = [k for k, t in UNITS.items() if marker in t and k != kind]
     if other:
-        raise UnitError(f"{marker!r} is {_a(other[0])} unit, not {_a(kind)} unit; "
-                        f"{_a(kind)} takes {markers(kind)} (found {text!r})")
-    close = difflib.get_close_matches(marker, list(table), n=1, cutoff=0.5)
-    hint = f" (did you mean {close[0]!r}?)" if close else ""
-    raise UnitError(f"unknown unit marker {marker!r} in {text!r}{hint}; {_a(kind)} takes "
-                    f"{markers(kind)}")
+        raise UnitError(f"{marker!r} is {with_article(other[0])} unit, not "
+                        f"{with_article(kind)} unit; {with_article(kind)} takes {markers(kind)} "
+                        f"(found {text!r})")
+    hint = did_you_mean(marker, table, cutoff=0.5)
+    raise UnitError(f"unknown unit marker {marker!r} in {text!r}{hint}; {with_article(kind)} "
+                    f"takes {markers(kind)}")

@@ -1,19 +1,21 @@
 """Typed, located values for the YAML loader: numbers with units and checks, node ids, DOF names,
 materials and element fields validated against their :class:`~windmill_fe.element.Field` schema.
 Every problem is collected with its file location (:class:`ValueReader`); the section logic lives in
-:mod:`.loader`.
+:mod:`.reader` and :mod:`.element_entries`.
 """
 from __future__ import annotations
 
 import copy
 import difflib
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any, Iterable
 
 from windmill_fe.element import Field
 from windmill_fe.errors import ModelError, Problem
 from windmill_fe.model import DOF_NAMES
 from windmill_fe.io.units import UnitError, describe, to_si
+from windmill_fe.io.wording import did_you_mean, id_ranges
 from windmill_fe.io.yamlnodes import INVALID, Locator
 
 #: node ids are integers 0 .. MAX_NODE_ID: exact in float64 (result files, exports) and far
@@ -23,32 +25,6 @@ MAX_NODE_ID = 2**53 - 1
 #: line's ``count``, a chain's length, ``points``, ``blades``, ``modes``): generators are refused
 #: beyond it before anything is allocated
 MAX_COUNT = 1_000_000
-
-
-def _a(word: str) -> str:
-    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
-
-
-def _hint(word: Any, choices: Iterable[str]) -> str:
-    """`` (did you mean 'x'?)`` for the closest of ``choices``, or ''."""
-    close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)
-    return f" (did you mean {close[0]!r}?)" if close else ""
-
-
-def _ranges(ids: Iterable[int], limit: int = 8) -> str:
-    """``[1, 2, 3, 7, 10, 11]`` -> ``'1-3, 7, 10-11'`` (shortened after ``limit`` runs)."""
-    ids = sorted(set(ids))
-    runs: list[str] = []
-    i = 0
-    while i < len(ids):
-        j = i
-        while j + 1 < len(ids) and ids[j + 1] == ids[j] + 1:
-            j += 1
-        runs.append(str(ids[i]) if i == j else f"{ids[i]}-{ids[j]}")
-        i = j + 1
-    if len(runs) > limit:
-        runs = runs[:limit] + ["..."]
-    return ", ".join(runs) or "none"
 
 
 class ValueReader:
@@ -72,6 +48,12 @@ class ValueReader:
             return loc.file
         return f"{loc.file}:{loc.line}:{loc.column}"
 
+    def resolve(self, name: str) -> Path:
+        """A file named in the model: ``~`` expanded, relative to ``base_dir`` (the model's
+        directory), resolved."""
+        path = Path(name).expanduser()
+        return (path if path.is_absolute() else self.base_dir / path).resolve()
+
     @contextmanager
     def guard(self, path: tuple):
         """Turn an unexpected exception while reading ``path`` into a located problem."""
@@ -88,8 +70,8 @@ class ValueReader:
 
     def unknown_key(self, path: tuple, key, allowed: Iterable[str], what: str) -> None:
         allowed = list(allowed)
-        self.error(path + (key,), f"unknown key {key!r}{_hint(key, allowed)}; {what} takes: "
-                   f"{', '.join(allowed)}", at_key=True)
+        self.error(path + (key,), f"unknown key {key!r}{did_you_mean(key, allowed)}; {what} "
+                   f"takes: {', '.join(allowed)}", at_key=True)
 
     # --- scalar kinds -------------------------------------------------------------------
     def number(self, path, value, unit=None, check=None):
@@ -151,7 +133,7 @@ class ValueReader:
             return INVALID
         if self.nodes_ok and nid not in self.model.nodes:
             self.error(path, f"node {nid} is not defined (defined nodes: "
-                             f"{_ranges(self.model.nodes)})")
+                             f"{id_ranges(self.model.nodes)})")
             return INVALID
         return nid
 
@@ -175,8 +157,9 @@ class ValueReader:
         out = []
         for j, d in enumerate(lst):
             if not isinstance(d, str) or d not in DOF_NAMES:
+                hint = did_you_mean(d, DOF_NAMES) if isinstance(d, str) else ""
                 self.error(path + (j,), f"expected a DOF name ({', '.join(DOF_NAMES)}), found "
-                           f"{describe(d)}{_hint(d, DOF_NAMES) if isinstance(d, str) else ''}")
+                           f"{describe(d)}{hint}")
                 return INVALID
             if d in out:
                 self.error(path + (j,), f"DOF {d!r} is listed twice")
@@ -191,7 +174,7 @@ class ValueReader:
         if name not in self.model.materials:
             known = list(self.model.materials)
             if known:
-                self.error(path, f"material {name!r} is not defined{_hint(name, known)}; "
+                self.error(path, f"material {name!r} is not defined{did_you_mean(name, known)}; "
                                  f"defined materials: {', '.join(known)}")
             else:
                 self.error(path, f"material {name!r} is not defined (the model has no "
@@ -219,7 +202,7 @@ class ValueReader:
             s = self.string(path, value, f"one of {', '.join(f.choices)}")
             if s is not INVALID and s not in f.choices:
                 self.error(path, f"expected one of {', '.join(f.choices)}, found "
-                                 f"{describe(s)}{_hint(s, f.choices)}")
+                                 f"{describe(s)}{did_you_mean(s, f.choices)}")
                 return INVALID
             return s
         if kind == "node":

@@ -474,8 +474,8 @@ def load_study(path_or_text, *, text: str | None = None) -> Study:
             cand = base / m
             if cand.is_file():
                 model_ref = str(cand)
-            elif io.loader._shipped_path(m) is not None:
-                model_ref = str(io.loader._shipped_path(m))
+            elif io.shipped_model_path(m) is not None:
+                model_ref = str(io.shipped_model_path(m))
             else:
                 ck.bad(("model",), f"no model file {str(cand)!r} and no shipped model {m!r} "
                        f"(shipped: {', '.join(io.shipped_models())})")
