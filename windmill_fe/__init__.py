@@ -2,8 +2,7 @@
 from windmill_fe.errors import ConvergenceError, ModelError, Problem
 from windmill_fe.model import Material, Model, Node, Spool
 from windmill_fe.system.assembly import LinearSystem, assemble
-
-__version__ = "0.1.0"
+from windmill_fe.version import __version__
 
 
 def load_model(path_or_text=None, overrides=None, *, text=None):

@@ -61,7 +61,7 @@ class RunFolder:
     KeyboardInterrupt, "failed" on any other exception (which propagates)."""
 
     def __init__(self, folder, model, settings: dict[str, Any] | None = None):
-        from windmill_fe import __version__
+        from windmill_fe.version import __version__
         from windmill_fe.model import model_hash
         self.folder = Path(folder)
         self.model = {"name": model.name, "source": model.source, "hash": model_hash(model)}

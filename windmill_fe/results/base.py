@@ -199,7 +199,7 @@ class Result:
 
 def _package_version() -> str:
     try:
-        from windmill_fe import __version__
+        from windmill_fe.version import __version__
         return __version__
     except Exception:  # pragma: no cover - partial installs
         return "unknown"
