@@ -156,13 +156,7 @@ class ElementSectionReader(ValueReader):
         if not self.spools_ok or name in self.bad_spools:
             return INVALID
         if name not in self.model.spools:
-            known = list(self.model.spools)
-            if known:
-                self.error(path, f"spool {name!r} is not defined{did_you_mean(name, known)}; "
-                                 f"defined spools: {', '.join(known)}")
-            else:
-                self.error(path, f"spool {name!r} is not defined (the model has no spools: "
-                                 "section)")
+            self.undefined_name(path, "spool", name, list(self.model.spools))
             return INVALID
         return name
 

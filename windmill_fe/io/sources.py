@@ -2,6 +2,7 @@
 stated size limit; every failure a :class:`~windmill_fe.errors.ModelError` naming the file."""
 from __future__ import annotations
 
+import os
 from importlib import resources
 from pathlib import Path
 
@@ -66,14 +67,19 @@ def read_source(path_or_text, text) -> tuple[str, str, Path, str | None, str]:
 MAX_MODEL_BYTES = 32 * 2**20
 
 
+def limit_from_environment(variable: str, default: int) -> int:
+    """A size limit: the number in the environment ``variable`` (``"1e6"`` accepted), else
+    ``default`` (also when the variable is not a number)."""
+    text = os.environ.get(variable)
+    try:
+        return int(float(text)) if text else default
+    except ValueError:
+        return default
+
+
 def max_model_bytes() -> int:
     """The stated YAML size limit: :data:`MAX_MODEL_BYTES` or WINDMILL_MAX_MODEL_BYTES."""
-    import os
-    text = os.environ.get("WINDMILL_MAX_MODEL_BYTES")
-    try:
-        return int(float(text)) if text else MAX_MODEL_BYTES
-    except ValueError:
-        return MAX_MODEL_BYTES
+    return limit_from_environment("WINDMILL_MAX_MODEL_BYTES", MAX_MODEL_BYTES)
 
 
 def read_text_file(path, what: str = "the file") -> str:

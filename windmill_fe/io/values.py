@@ -15,7 +15,7 @@ from windmill_fe.element import Field
 from windmill_fe.errors import ModelError, Problem
 from windmill_fe.model import DOF_NAMES
 from windmill_fe.io.units import UnitError, describe, to_si
-from windmill_fe.io.wording import did_you_mean, id_ranges
+from windmill_fe.io.wording import did_you_mean, id_ranges, with_article
 from windmill_fe.io.yamlnodes import INVALID, Locator
 
 #: node ids are integers 0 .. MAX_NODE_ID: exact in float64 (result files, exports) and far
@@ -83,11 +83,7 @@ class ValueReader:
         except UnitError as exc:
             self.error(path, str(exc))
             return INVALID
-        if check == "positive" and not x > 0:
-            self.error(path, f"expected a positive number, found {describe(value)}")
-            return INVALID
-        if check == "nonnegative" and not x >= 0:
-            self.error(path, f"expected a number >= 0, found {describe(value)}")
+        if not self.signed(path, x, check, "number", describe(value)):
             return INVALID
         return x
 
@@ -97,17 +93,34 @@ class ValueReader:
         if isinstance(value, bool) or not isinstance(value, int):
             self.error(path, f"expected an integer, found {describe(value)}")
             return INVALID
-        if check == "positive" and not value > 0:
-            self.error(path, f"expected a positive integer, found {value}")
-            return INVALID
-        if check == "nonnegative" and not value >= 0:
-            self.error(path, f"expected an integer >= 0, found {value}")
+        if not self.signed(path, value, check, "integer", value):
             return INVALID
         if check in ("positive", "nonnegative", "count") and value > MAX_COUNT:
             self.error(path, f"expected at most {MAX_COUNT} (the limit of counts in a model), "
                              f"found {value}")
             return INVALID
         return value
+
+    def signed(self, path, x, check, noun: str, found) -> bool:
+        """False (reported) if ``x`` breaks ``check`` ('positive' or 'nonnegative'; other
+        checks pass); ``noun`` names the kind of value, ``found`` is what the message shows."""
+        if check == "positive" and not x > 0:
+            self.error(path, f"expected a positive {noun}, found {found}")
+            return False
+        if check == "nonnegative" and not x >= 0:
+            self.error(path, f"expected {with_article(noun)} >= 0, found {found}")
+            return False
+        return True
+
+    def undefined_name(self, path, what: str, name: str, known: list) -> None:
+        """Report ``name`` (of a ``what``: 'material', 'spool') missing from the ``known`` ones
+        of its section ``<what>s:``."""
+        if known:
+            self.error(path, f"{what} {name!r} is not defined{did_you_mean(name, known)}; "
+                             f"defined {what}s: {', '.join(known)}")
+        else:
+            self.error(path, f"{what} {name!r} is not defined (the model has no {what}s: "
+                             "section)")
 
     def node_ids_in_range(self, path, first: int, n: int = 1) -> bool:
         """True if node ids first .. first + n - 1 are within 0 .. MAX_NODE_ID (else reported)."""
@@ -172,13 +185,7 @@ class ValueReader:
         if name is INVALID or not self.materials_ok or name in self.bad_materials:
             return INVALID
         if name not in self.model.materials:
-            known = list(self.model.materials)
-            if known:
-                self.error(path, f"material {name!r} is not defined{did_you_mean(name, known)}; "
-                                 f"defined materials: {', '.join(known)}")
-            else:
-                self.error(path, f"material {name!r} is not defined (the model has no "
-                                 "materials: section)")
+            self.undefined_name(path, "material", name, list(self.model.materials))
             return INVALID
         return self.model.materials[name]
 

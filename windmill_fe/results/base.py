@@ -22,7 +22,6 @@ q(t) = Re(φ e^{λt}). A harmonic amplitude X means x(t) = Re(X e^{iωt}).
 from __future__ import annotations
 
 import json
-import os
 import zipfile
 import zlib
 from dataclasses import MISSING, dataclass, field, fields
@@ -215,11 +214,8 @@ MAX_COMPRESSION_RATIO = 100
 
 
 def _max_result_bytes() -> int:
-    text = os.environ.get("WINDMILL_MAX_RESULT_BYTES")
-    try:
-        return int(float(text)) if text else MAX_RESULT_BYTES
-    except ValueError:
-        return MAX_RESULT_BYTES
+    from windmill_fe.io.sources import limit_from_environment
+    return limit_from_environment("WINDMILL_MAX_RESULT_BYTES", MAX_RESULT_BYTES)
 
 
 def _npy_header(fh):
