@@ -83,7 +83,7 @@ class ValueReader:
         except UnitError as exc:
             self.error(path, str(exc))
             return INVALID
-        if not self.signed(path, x, check, "number", describe(value)):
+        if check and not self.signed(path, x, check, "number", value):
             return INVALID
         return x
 
@@ -93,7 +93,7 @@ class ValueReader:
         if isinstance(value, bool) or not isinstance(value, int):
             self.error(path, f"expected an integer, found {describe(value)}")
             return INVALID
-        if not self.signed(path, value, check, "integer", value):
+        if check and not self.signed(path, value, check, "integer", value):
             return INVALID
         if check in ("positive", "nonnegative", "count") and value > MAX_COUNT:
             self.error(path, f"expected at most {MAX_COUNT} (the limit of counts in a model), "
@@ -101,14 +101,14 @@ class ValueReader:
             return INVALID
         return value
 
-    def signed(self, path, x, check, noun: str, found) -> bool:
+    def signed(self, path, x, check, noun: str, value) -> bool:
         """False (reported) if ``x`` breaks ``check`` ('positive' or 'nonnegative'; other
-        checks pass); ``noun`` names the kind of value, ``found`` is what the message shows."""
+        checks pass); ``noun`` names the kind of value, ``value`` is the one found in the file."""
         if check == "positive" and not x > 0:
-            self.error(path, f"expected a positive {noun}, found {found}")
+            self.error(path, f"expected a positive {noun}, found {describe(value)}")
             return False
         if check == "nonnegative" and not x >= 0:
-            self.error(path, f"expected {with_article(noun)} >= 0, found {found}")
+            self.error(path, f"expected {with_article(noun)} >= 0, found {describe(value)}")
             return False
         return True
 
