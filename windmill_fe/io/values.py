@@ -1,19 +1,21 @@
 """Typed, located values for the YAML loader: numbers with units and checks, node ids, DOF names,
 materials and element fields validated against their :class:`~windmill_fe.element.Field` schema.
 Every problem is collected with its file location (:class:`ValueReader`); the section logic lives in
-:mod:`.loader`.
+:mod:`.reader` and :mod:`.element_entries`.
 """
 from __future__ import annotations
 
 import copy
 import difflib
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any, Iterable
 
 from windmill_fe.element import Field
 from windmill_fe.errors import ModelError, Problem
 from windmill_fe.model import DOF_NAMES
 from windmill_fe.io.units import UnitError, describe, to_si
+from windmill_fe.io.wording import did_you_mean, id_ranges, with_article
 from windmill_fe.io.yamlnodes import INVALID, Locator
 
 #: node ids are integers 0 .. MAX_NODE_ID: exact in float64 (result files, exports) and far
@@ -23,32 +25,6 @@ MAX_NODE_ID = 2**53 - 1
 #: line's ``count``, a chain's length, ``points``, ``blades``, ``modes``): generators are refused
 #: beyond it before anything is allocated
 MAX_COUNT = 1_000_000
-
-
-def _a(word: str) -> str:
-    return f"{'an' if word[:1] in 'aeiou' else 'a'} {word}"
-
-
-def _hint(word: Any, choices: Iterable[str]) -> str:
-    """`` (did you mean 'x'?)`` for the closest of ``choices``, or ''."""
-    close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)
-    return f" (did you mean {close[0]!r}?)" if close else ""
-
-
-def _ranges(ids: Iterable[int], limit: int = 8) -> str:
-    """``[1, 2, 3, 7, 10, 11]`` -> ``'1-3, 7, 10-11'`` (shortened after ``limit`` runs)."""
-    ids = sorted(set(ids))
-    runs: list[str] = []
-    i = 0
-    while i < len(ids):
-        j = i
-        while j + 1 < len(ids) and ids[j + 1] == ids[j] + 1:
-            j += 1
-        runs.append(str(ids[i]) if i == j else f"{ids[i]}-{ids[j]}")
-        i = j + 1
-    if len(runs) > limit:
-        runs = runs[:limit] + ["..."]
-    return ", ".join(runs) or "none"
 
 
 class ValueReader:
@@ -72,6 +48,12 @@ class ValueReader:
             return loc.file
         return f"{loc.file}:{loc.line}:{loc.column}"
 
+    def resolve(self, name: str) -> Path:
+        """A file named in the model: ``~`` expanded, relative to ``base_dir`` (the model's
+        directory), resolved."""
+        path = Path(name).expanduser()
+        return (path if path.is_absolute() else self.base_dir / path).resolve()
+
     @contextmanager
     def guard(self, path: tuple):
         """Turn an unexpected exception while reading ``path`` into a located problem."""
@@ -88,8 +70,8 @@ class ValueReader:
 
     def unknown_key(self, path: tuple, key, allowed: Iterable[str], what: str) -> None:
         allowed = list(allowed)
-        self.error(path + (key,), f"unknown key {key!r}{_hint(key, allowed)}; {what} takes: "
-                   f"{', '.join(allowed)}", at_key=True)
+        self.error(path + (key,), f"unknown key {key!r}{did_you_mean(key, allowed)}; {what} "
+                   f"takes: {', '.join(allowed)}", at_key=True)
 
     # --- scalar kinds -------------------------------------------------------------------
     def number(self, path, value, unit=None, check=None):
@@ -101,11 +83,7 @@ class ValueReader:
         except UnitError as exc:
             self.error(path, str(exc))
             return INVALID
-        if check == "positive" and not x > 0:
-            self.error(path, f"expected a positive number, found {describe(value)}")
-            return INVALID
-        if check == "nonnegative" and not x >= 0:
-            self.error(path, f"expected a number >= 0, found {describe(value)}")
+        if check and not self.signed(path, x, check, "number", value):
             return INVALID
         return x
 
@@ -115,17 +93,34 @@ class ValueReader:
         if isinstance(value, bool) or not isinstance(value, int):
             self.error(path, f"expected an integer, found {describe(value)}")
             return INVALID
-        if check == "positive" and not value > 0:
-            self.error(path, f"expected a positive integer, found {value}")
-            return INVALID
-        if check == "nonnegative" and not value >= 0:
-            self.error(path, f"expected an integer >= 0, found {value}")
+        if check and not self.signed(path, value, check, "integer", value):
             return INVALID
         if check in ("positive", "nonnegative", "count") and value > MAX_COUNT:
             self.error(path, f"expected at most {MAX_COUNT} (the limit of counts in a model), "
                              f"found {value}")
             return INVALID
         return value
+
+    def signed(self, path, x, check, noun: str, value) -> bool:
+        """False (reported) if ``x`` breaks ``check`` ('positive' or 'nonnegative'; other
+        checks pass); ``noun`` names the kind of value, ``value`` is the one found in the file."""
+        if check == "positive" and not x > 0:
+            self.error(path, f"expected a positive {noun}, found {describe(value)}")
+            return False
+        if check == "nonnegative" and not x >= 0:
+            self.error(path, f"expected {with_article(noun)} >= 0, found {describe(value)}")
+            return False
+        return True
+
+    def undefined_name(self, path, what: str, name: str, known: list) -> None:
+        """Report ``name`` (of a ``what``: 'material', 'spool') missing from the ``known`` ones
+        of its section ``<what>s:``."""
+        if known:
+            self.error(path, f"{what} {name!r} is not defined{did_you_mean(name, known)}; "
+                             f"defined {what}s: {', '.join(known)}")
+        else:
+            self.error(path, f"{what} {name!r} is not defined (the model has no {what}s: "
+                             "section)")
 
     def node_ids_in_range(self, path, first: int, n: int = 1) -> bool:
         """True if node ids first .. first + n - 1 are within 0 .. MAX_NODE_ID (else reported)."""
@@ -151,7 +146,7 @@ class ValueReader:
             return INVALID
         if self.nodes_ok and nid not in self.model.nodes:
             self.error(path, f"node {nid} is not defined (defined nodes: "
-                             f"{_ranges(self.model.nodes)})")
+                             f"{id_ranges(self.model.nodes)})")
             return INVALID
         return nid
 
@@ -175,8 +170,9 @@ class ValueReader:
         out = []
         for j, d in enumerate(lst):
             if not isinstance(d, str) or d not in DOF_NAMES:
+                hint = did_you_mean(d, DOF_NAMES) if isinstance(d, str) else ""
                 self.error(path + (j,), f"expected a DOF name ({', '.join(DOF_NAMES)}), found "
-                           f"{describe(d)}{_hint(d, DOF_NAMES) if isinstance(d, str) else ''}")
+                           f"{describe(d)}{hint}")
                 return INVALID
             if d in out:
                 self.error(path + (j,), f"DOF {d!r} is listed twice")
@@ -189,13 +185,7 @@ class ValueReader:
         if name is INVALID or not self.materials_ok or name in self.bad_materials:
             return INVALID
         if name not in self.model.materials:
-            known = list(self.model.materials)
-            if known:
-                self.error(path, f"material {name!r} is not defined{_hint(name, known)}; "
-                                 f"defined materials: {', '.join(known)}")
-            else:
-                self.error(path, f"material {name!r} is not defined (the model has no "
-                                 "materials: section)")
+            self.undefined_name(path, "material", name, list(self.model.materials))
             return INVALID
         return self.model.materials[name]
 
@@ -219,7 +209,7 @@ class ValueReader:
             s = self.string(path, value, f"one of {', '.join(f.choices)}")
             if s is not INVALID and s not in f.choices:
                 self.error(path, f"expected one of {', '.join(f.choices)}, found "
-                                 f"{describe(s)}{_hint(s, f.choices)}")
+                                 f"{describe(s)}{did_you_mean(s, f.choices)}")
                 return INVALID
             return s
         if kind == "node":
