@@ -115,10 +115,15 @@ class ParameterSet:
     ``ParameterSet(params, model)`` checks every parameter against the model (selected
     elements exist and carry the field; initial value, bounds and scale consistent) and raises
     one :class:`ModelError` listing every problem.
+
+    Nothing the caller passes is changed: the set binds copies of ``params`` (the defaults of
+    ``initial`` and ``scale`` taken from the model are filled in on the copies, so one parameter
+    list binds to several models), and :meth:`apply` returns a new model — the bound model and
+    its elements are never written to.
     """
 
     def __init__(self, params: Sequence[UpdateParameter], model: Model):
-        self.params = list(params)
+        self.params = [dataclasses.replace(p) for p in params]
         self.model = model
         self.targets: list[list[int]] = []  # element indices per parameter
         problems: list[Problem] = []
