@@ -1,10 +1,12 @@
 """Shared pytest fixtures.
 
 ``ross``: the ROSS rotordynamics package (``ross-rotordynamics``, a peer code used as a reference
-in ``test_vs_ross.py``), imported once per test session: the import takes 6–9 s and the first
-``run_modal`` of a process compiles numba kernels (~5–9 s), so every ROSS test shares one import.
-When ROSS is not importable (not installed, or broken by plotly 7) the tests that use it are
-skipped with the reason; the rest of the suite does not depend on it.
+in ``test_vs_ross.py``, in the test extra), imported once per test session: the import takes
+6–9 s and the first ``run_modal`` of a process compiles numba kernels (~5–9 s), so every ROSS
+test shares one import. It is imported plainly: where ROSS is missing or broken (e.g. by plotly
+7) the tests that use it fail with the import error (``pip install -e '.[test]'``).
+
+The shared measured data (not in the repository) are found by ``shared_data.shared_data``.
 """
 from __future__ import annotations
 
@@ -15,21 +17,14 @@ import warnings
 
 import pytest
 
-
 @pytest.fixture(scope="session")
 def ross():
-    """The ``ross`` module, or skip: ``pip install -e '.[test]'`` (ross-rotordynamics 2.3.0,
-    plotly<7)."""
-    try:
-        # ROSS pulls in ccp/CoolProp, which warns that REFPROP is not configured and prints a
-        # banner from C code (file descriptor level, not sys.stdout)
-        with warnings.catch_warnings(), _quiet_fds():
-            warnings.simplefilter("ignore")
-            import ross as rs
-    except Exception as exc:  # ImportError, or plotly 7 breaking ROSS's theme at import
-        pytest.skip(f"ROSS comparison skipped: `import ross` failed ({type(exc).__name__}: "
-                    f"{exc}); install the test extra: pip install -e '.[test]' "
-                    "(ross-rotordynamics==2.3.0 with plotly<7)")
+    """The ``ross`` module (``pip install -e '.[test]'``: ross-rotordynamics 2.3.0, plotly<7)."""
+    # ROSS pulls in ccp/CoolProp, which warns that REFPROP is not configured and prints a
+    # banner from C code (file descriptor level, not sys.stdout)
+    with warnings.catch_warnings(), _quiet_fds():
+        warnings.simplefilter("ignore")
+        import ross as rs
     return rs
 
 

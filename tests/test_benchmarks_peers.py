@@ -2,9 +2,8 @@
 the peer codes (ROSS, pyHarm, Exudyn) and its command line for the Hill branch runs. No
 timing is asserted (speed is measured by the script itself, never in tests).
 
-ROSS is in the test extra (imported directly, as tests/test_vs_ross.py does); pyHarm
-(``pyharm-os``) and Exudyn are peers of the ``[bench]`` extra only: those two checks are
-skipped where that extra is not installed.
+ROSS, pyHarm (``pyharm-os``) and Exudyn are in the test extra (and the ``[bench]`` one): each
+is imported plainly, so a missing peer fails its check instead of skipping it.
 """
 from __future__ import annotations
 
@@ -52,7 +51,7 @@ def test_pyharm_same_curve(peers):
     re-solved coefficients differ only by the Newton tolerances (measured at H = 21: median
     1.8e-13, max 5.1e-9): median ≤ 1e-8 (issue 17's acceptance), max ≤ 1e-6 (points next to
     the sharp fold, where the fixed-Ω Newton is ill-conditioned)."""
-    pytest.importorskip("pyHarm", reason="pyHarm is a [bench] peer (pip install pyharm-os)")
+    import pyHarm  # noqa: F401  (test extra: pyharm-os)
     hb, br = peers.ours_peer_branch()
     om, coef = peers.pyharm_branch()
     assert br.status == "complete" and len(om) > 20
@@ -68,7 +67,7 @@ def test_exudyn_same_final_state(peers, monkeypatch):
     ours generalized-α vs Exudyn's (the same ρ∞ = 0.8 at 64/rev; their algorithmic variants
     differ at 3e-8 after 200 revolutions); a modelling difference (friction sign, unbalance
     phase) shows at ≥ 1e-3."""
-    pytest.importorskip("exudyn", reason="Exudyn is a [bench] peer")
+    import exudyn  # noqa: F401  (test extra)
     tm = peers.tm_bench
     monkeypatch.setattr(tm, "N_REV", 10)
     prob = tm.problem()

@@ -498,8 +498,7 @@ def test_cross_checks_and_errors():
 
 
 def test_bladed_disc_casing_model_loads():
-    io = pytest.importorskip("windmill_fe.io", reason="the YAML loader (windmill_fe.io) is not "
-                             "there yet")
+    from windmill_fe import io
     from windmill_fe import assemble
     from windmill_fe.problem.nonlinear import NonlinearProblem
     m = io.load_model("bladed_disc_casing")

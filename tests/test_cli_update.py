@@ -14,6 +14,7 @@ from windmill_fe.updating.measured import write_uff
 from windmill_fe.updating.parameters import ParameterSet, parameter
 from windmill_fe.updating.sensitivities import ModalModel
 from windmill_fe.updating.update import modal_frf
+from shared_data import shared_data
 
 E_TRUE, M_TRUE = 0.9 * 211e9, 1.2 * 0.073761
 
@@ -93,7 +94,7 @@ def test_cli_update_missing_frf_exit_2(case, capsys, tmp_path):
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the shipped LADISK hammer test, beside the repository (a missing file fails the tests)
-LVM = ROOT.parent / "shared" / "data" / "ladisk-beam-impact" / "acceleration.lvm"
+LVM = shared_data("ladisk-beam-impact", "acceleration.lvm")
 EXAMPLE_PARAMS = ROOT / "examples" / "update_impact_bar_params.yaml"
 BAR_PARAMS = """parameters:
   - {name: h, kind: section, key: height, select: {group: bar}, bounds: [2.0e-3, 40.0e-3]}

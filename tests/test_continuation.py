@@ -31,7 +31,7 @@ from windmill_fe.solvers.shooting import Shooting
 
 from test_shooting import jeffcott_problem
 
-hbm = pytest.importorskip("windmill_fe.solvers.hbm")
+from windmill_fe.solvers import hbm  # noqa: E402
 HarmonicBalance = hbm.HarmonicBalance
 
 

@@ -577,8 +577,7 @@ def test_cross_checks():
 # ------------------------------------------------------------------------ model
 
 def test_two_rings_model_loads_and_evaluates():
-    io = pytest.importorskip("windmill_fe.io", reason="the YAML loader (windmill_fe.io) is not "
-                             "there yet")
+    from windmill_fe import io
     from windmill_fe import assemble
     from windmill_fe.problem.nonlinear import NonlinearProblem
     m = io.load_model("two_rings")
@@ -597,8 +596,7 @@ def test_two_rings_model_loads_and_evaluates():
 
 
 def test_yaml_geometry_problems_are_located():
-    io = pytest.importorskip("windmill_fe.io", reason="the YAML loader (windmill_fe.io) is not "
-                             "there yet")
+    from windmill_fe import io
     from windmill_fe.errors import ModelError
     ring = lambda first, R: "\n".join(
         f"  - {{id: {first + i}, x: 0.0, y: {float(R * np.cos(a))!r}, "

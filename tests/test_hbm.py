@@ -72,7 +72,7 @@ def test_hbm_equals_forward_whirl_equilibrium(H, condensed):
 def test_hbm_through_continuation_matches_the_equilibrium():
     """The formulation driven by the shared pseudo-arclength continuation (protocol check):
     every accepted point is the algebraic equilibrium to 1e-8."""
-    continuation = pytest.importorskip("windmill_fe.solvers.continuation")
+    from windmill_fe.solvers import continuation
     prob = jeffcott()
     p = JeffcottParameters.from_problem(prob)
     hb = HarmonicBalance(prob, 3, tol=1e-12)
@@ -148,7 +148,7 @@ def test_continuation_in_a_contact_parameter_equals_rebuilding_the_element(key, 
     μ / h (seed 2.21–2.24; 1e-8 relative, the corrector's tolerance 1e-12 on a unit-scale
     residual) and (ii) the HBM solution of a problem whose contact is built afresh with that
     value (1e-9 on the harmonics: two converged Newton solutions of the same equations)."""
-    continuation = pytest.importorskip("windmill_fe.solvers.continuation")
+    from windmill_fe.solvers import continuation
     prob = jeffcott()
     hb = HarmonicBalance(prob, 3, parameter=Parameter.element("rub", key), speed=0.95,
                          tol=1e-12)

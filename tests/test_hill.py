@@ -292,7 +292,7 @@ def test_selection_rules_compared():
 # ------------------------------------------------------------------------------ shooting
 
 def shooting_multipliers(prob, hb, y, W):
-    shooting = pytest.importorskip("windmill_fe.solvers.shooting")
+    from windmill_fe.solvers import shooting
     sh = shooting.Shooting(prob)
     q0, v0 = hb.solution(y, W, False).state_at(0.0)
     M = prob.system.matrices_at(W)[0].toarray()

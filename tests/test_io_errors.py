@@ -447,13 +447,7 @@ def test_no_cascade_from_a_misspelt_section(tmp_path):
     assert_problem(err, file, line_of(text, "nodez"), "nodez", "'nodes'?")
 
 
-def _real(type_name: str):
-    if type_name not in registry.available():
-        pytest.skip(f"element type {type_name!r} is not registered yet")
-
-
 def test_zero_length_timoshenko_beam(tmp_path):
-    _real("timoshenko_beam")
     text = BASE.replace("{id: 3, x: 1.0}", "{id: 3, x: 0.5}") + (
         "  - {type: timoshenko_beam, nodes: [2, 3], material: steel, outer_diameter: 0.05}\n")
     err, file = load_error(text, tmp_path)
@@ -461,7 +455,6 @@ def test_zero_length_timoshenko_beam(tmp_path):
 
 
 def test_timoshenko_beam_inner_ge_outer(tmp_path):
-    _real("timoshenko_beam")
     text = element("  - {type: timoshenko_beam, nodes: [2, 3], material: steel, "
                    "outer_diameter: 50 mm, inner_diameter: 60 mm}")
     err, file = load_error(text, tmp_path)

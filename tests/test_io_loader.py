@@ -338,11 +338,8 @@ def test_units():
 
 def test_shipped_models():
     names = shipped_models()
-    assert isinstance(names, list) and names == sorted(names)
-    if not names:
-        pytest.skip("no model ships yet")
+    assert isinstance(names, list) and names == sorted(names) and names
     needed = {"timoshenko_beam", "disc", "bearing", "stator_suspension", "point_mass"}
-    if not needed <= set(registry.available()):
-        pytest.skip("the built-in element types are not all registered yet")
+    assert needed <= set(registry.available())
     m = load_model(names[0])
     assert m.source.endswith(f"{names[0]}.yaml") and m.elements

@@ -25,7 +25,6 @@ Tolerances, and why:
 """
 from __future__ import annotations
 
-import warnings
 
 import numpy as np
 import pytest
@@ -797,14 +796,6 @@ def test_result_types():
 
 # ============================================================================ real elements
 
-def _have_elements():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        names = set(registry.available())
-    return {"timoshenko_beam", "disc", "bearing"} <= names
-
-
-@pytest.mark.skipif(not _have_elements(), reason="element plugins not installed")
 def test_500_element_beam_rotor_sanity():
     """A 500-element Timoshenko rotor (2004 DOFs, sparse solver): modal and a 20-speed Campbell
     run, agree with the same rotor meshed with 100 elements (mesh convergence: 1e-4 on the

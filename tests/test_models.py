@@ -22,6 +22,7 @@ import scipy.linalg as sl
 
 import windmill_fe as wf
 from windmill_fe.io import load_model
+from windmill_fe.linear import modal
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 SHIPPED = sorted(p.stem for p in MODELS.glob("*.yaml"))
@@ -59,22 +60,10 @@ def dense_eigen(system, speed: float = 0.0):
     return np.abs(lam), -lam.real / np.abs(lam), V
 
 
-def _modal():
-    try:
-        from windmill_fe.linear import modal
-    except ImportError:
-        return None
-    return modal
-
-
 def eigen(system, speed: float = 0.0, n_modes: int = 12):
     """The lowest ``n_modes`` modes as (|λ| [rad/s], ζ, shapes with rows = system DOFs), sorted
-    by |λ|: from ``windmill_fe.linear.modal`` when it exists (checked against
-    :func:`dense_eigen` in :func:`test_modal_matches_dense`), else from :func:`dense_eigen`."""
-    modal = _modal()
-    if modal is None:
-        w, z, V = dense_eigen(system, speed)
-        return w[:n_modes], z[:n_modes], V[:, :n_modes]
+    by |λ|, from ``windmill_fe.linear.modal`` (checked against :func:`dense_eigen` in
+    :func:`test_modal_matches_dense`)."""
     modes = modal(system, speed=speed, n_modes=min(n_modes, system.n))
     lam = np.asarray(modes.eigenvalues)
     V = np.zeros((system.n, len(lam)), complex)
@@ -136,9 +125,6 @@ def test_model_loads_and_assembles(name):
 @pytest.mark.parametrize("name", ["jeffcott_4dof", "rig_setup_A", "rig_setup_D"])
 def test_modal_matches_dense(name):
     """windmill_fe.linear.modal against a plain dense eigen-solution of the same matrices."""
-    modal = _modal()
-    if modal is None:
-        pytest.skip("windmill_fe.linear not available")
     _, s = load(name)
     w, z, _ = eigen(s)
     w_d, z_d, _ = dense_eigen(s)

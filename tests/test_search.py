@@ -24,7 +24,7 @@ from windmill_fe.solvers.shooting import Shooting
 
 from test_shooting import ZETA_S, jeffcott_problem
 
-hbm = pytest.importorskip("windmill_fe.solvers.hbm")
+from windmill_fe.solvers import hbm  # noqa: E402
 HarmonicBalance = hbm.HarmonicBalance
 
 SPEED = 7.0

@@ -17,10 +17,11 @@ from windmill_fe.updating.estimation import estimate_frf
 from windmill_fe.updating.extraction import (ModalEstimate, extract_modes, frf_from_impact_lvm,
                                              modes_from_impact_lvm, peak_frequencies)
 from windmill_fe.updating.measured import MeasuredFRF, MeasurementError
+from shared_data import shared_data
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the shipped LADISK hammer test, beside the repository (a missing file fails the tests)
-LVM = ROOT.parent / "shared" / "data" / "ladisk-beam-impact" / "acceleration.lvm"
+LVM = shared_data("ladisk-beam-impact", "acceleration.lvm")
 
 FN = np.array([120.0, 310.0, 505.0, 730.0])          # [Hz]
 ZETA = np.array([0.01, 0.02, 0.005, 0.015])

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,10 +16,10 @@ from windmill_fe.updating.estimation import check_impact, check_overload, estima
 from windmill_fe.updating.extraction import frf_from_impact_lvm
 from windmill_fe.updating.measured import (MeasuredFRF, MeasurementError, read_frf, read_lvm,
                                            write_csv, write_uff)
+from shared_data import shared_data
 
 #: the shipped LADISK hammer test, beside the repository (a missing file fails the tests)
-LVM = (Path(__file__).resolve().parents[2] / "shared" / "data" / "ladisk-beam-impact"
-       / "acceleration.lvm")
+LVM = shared_data("ladisk-beam-impact", "acceleration.lvm")
 
 
 def _mimo(n_f=201, seed=0):

@@ -4,7 +4,6 @@ Timoshenko bar (models/impact_bar.yaml: assumed length, width, density, accelero
 position; unknown thickness and E) is updated to match all five within 1 %, and an
 Euler–Bernoulli fit (the beam's shear_deformation and rotary_inertia off) does measurably
 worse on the frequency ratios."""
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,10 +11,10 @@ import pytest
 import windmill_fe as wf
 from windmill_fe.updating.parameters import parameter
 from windmill_fe.updating.update import as_modal_data, update
+from shared_data import shared_data
 
 #: the shipped LADISK hammer test, beside the repository (a missing file fails the tests)
-LVM = (Path(__file__).resolve().parents[2] / "shared" / "data" / "ladisk-beam-impact"
-       / "acceleration.lvm")
+LVM = shared_data("ladisk-beam-impact", "acceleration.lvm")
 EB_RATIOS = np.array([1.0, 2.757, 5.404, 8.933, 13.344])  # free-free Euler–Bernoulli (README)
 
 

@@ -309,12 +309,15 @@ def test_modal(case, speed, solver):
 
 
 def test_modal_damped_cases_have_damping(case):
-    """The damped cases exercise log decs well above the absolute floor (guard on the data)."""
-    if not case["c"].damped:
-        pytest.skip("rotor_example() is undamped by definition")
+    """The damped cases exercise log decs well above the absolute floor (guard on the data);
+    the undamped one (rotor_example) has none: ROSS's log decs are round-off, below the 1e-6
+    absolute floor of the comparison."""
     for s in SPEEDS:
-        lam = case["ross_modes"][s][0][:N_MODES]
-        assert np.all(np.abs(_log_dec(lam)) > 1e-3)
+        dec = np.abs(_log_dec(case["ross_modes"][s][0][:N_MODES]))
+        if case["c"].damped:
+            assert np.all(dec > 1e-3)
+        else:
+            assert np.all(dec < 1e-6)
 
 
 def test_unbalance_response(case):

@@ -11,9 +11,10 @@ time                   TimeHistory
 """
 from windmill_fe.results.base import (FORMAT, FORMAT_VERSION, MAX_COMPRESSION_RATIO,  # noqa: F401
                                       MAX_META_BYTES, MAX_RESULT_BYTES, WHIRL_COLORS, Result,
-                                      _dofs_from_json, _figure, _to_json, load_result, plotting)
+                                      _dofs_from_json, _figure, _to_json, dofs_from_json,
+                                      load_result, new_figure, plotting)
 from windmill_fe.results.linear import (FRF, Campbell, EigenvalueMixin, Modes,  # noqa: F401
-                                        UnbalanceResponse, _KIND_POWER, damping_ratio,
+                                        UnbalanceResponse, FRF_KIND_POWER, damping_ratio,
                                         frequency_hz, log_dec, natural_frequency_hz)
 from windmill_fe.results.periodic import Branch, HillResult, PeriodicSolution, Solutions  # noqa: F401
 from windmill_fe.results.time import TimeHistory  # noqa: F401

@@ -56,8 +56,12 @@ def _to_json(value):
     return value
 
 
-def _dofs_from_json(v):
+def dofs_from_json(v):
+    """(node, DOF name) labels from their JSON form (lists of [node, name])."""
     return [(int(n), str(d)) for n, d in v]
+
+
+_dofs_from_json = dofs_from_json  # the former private name (importers not yet moved)
 
 
 def _eq(a, b) -> bool:
@@ -385,7 +389,7 @@ def load_result(path) -> Result:
     return Result.load(path)
 
 
-def _figure(ax, nrows=1, sharex=True, figsize=(7.0, 4.5)):
+def new_figure(ax, nrows=1, sharex=True, figsize=(7.0, 4.5)):
     """(figure, list of axes): new Agg figure with ``nrows`` stacked axes, or ``ax``'s figure.
     ``ax`` may be one axes or a sequence of ``nrows`` axes."""
     if ax is not None:
@@ -397,6 +401,9 @@ def _figure(ax, nrows=1, sharex=True, figsize=(7.0, 4.5)):
     FigureCanvasAgg(fig)
     axs = fig.subplots(nrows, 1, sharex=sharex, squeeze=False)[:, 0]
     return fig, list(axs)
+
+
+_figure = new_figure  # the former private name (importers not yet moved)
 
 
 #: the module holding the plotting functions ``Result.plot`` methods draw with

@@ -309,7 +309,8 @@ class UnbalanceResponse(Result):
 
 # ============================================================================ FRF
 
-_KIND_POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
+#: power p of iω per FRF kind: H_kind = (iω)^p H_receptance
+FRF_KIND_POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
 
 
 @dataclass(eq=False)
@@ -340,10 +341,10 @@ class FRF(Result):
     def to(self, kind: str) -> "FRF":
         """The same FRF as another kind (iω per step receptance → mobility → accelerance). At
         0 Hz, converting down (e.g. mobility → receptance) gives inf/NaN."""
-        if kind not in _KIND_POWER:
+        if kind not in FRF_KIND_POWER:
             raise ValueError(f"unknown FRF kind {kind!r}; expected one of "
-                             f"{', '.join(_KIND_POWER)}")
-        p = _KIND_POWER[kind] - _KIND_POWER[self.kind]
+                             f"{', '.join(FRF_KIND_POWER)}")
+        p = FRF_KIND_POWER[kind] - FRF_KIND_POWER[self.kind]
         with np.errstate(divide="ignore", invalid="ignore"):
             factor = (1j * self.omega) ** p
         H = self.H * factor[:, None, None]
@@ -378,5 +379,6 @@ class FRF(Result):
         return frf(self, ax=ax, db=db, pairs=pairs, **kw)
 
 
-__all__ = ["Modes", "Campbell", "UnbalanceResponse", "FRF", "EigenvalueMixin", "frequency_hz",
+__all__ = ["Modes", "Campbell", "UnbalanceResponse", "FRF", "FRF_KIND_POWER", "EigenvalueMixin",
+           "frequency_hz",
            "natural_frequency_hz", "damping_ratio", "log_dec"]

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from windmill_fe.updating.measured import MeasuredFRF, MeasurementError
+from windmill_fe.updating.measured_frf import MeasuredFRF, MeasurementError
 
 
 # ============================================================================ impact check

@@ -43,9 +43,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from windmill_fe.results import (FRF, EigenvalueMixin, Result, _KIND_POWER, _dofs_from_json, _figure,
-                       damping_ratio, frequency_hz)
-from windmill_fe.updating.measured import MeasuredFRF, MeasurementError
+from windmill_fe.results import (FRF, FRF_KIND_POWER, EigenvalueMixin, Result, damping_ratio,
+                                 dofs_from_json, frequency_hz, new_figure)
+from windmill_fe.updating.measured_frf import MeasuredFRF, MeasurementError
 
 #: stabilisation status codes of a pole
 NEW, STABLE_F, STABLE_FD, STABLE = 0, 1, 2, 3
@@ -163,7 +163,7 @@ class StabilizationDiagram:
         """Stabilisation diagram: model order against pole frequency [Hz] (markers by
         status), the selected modes as vertical lines, the mode indicator (log, right axis).
         Returns the matplotlib Figure."""
-        fig, (ax,) = _figure(ax, figsize=(8.0, 5.0))
+        fig, (ax,) = new_figure(ax, figsize=(8.0, 5.0))
         f = self.frequency_hz
         styles = {NEW: dict(marker=".", color="0.6", label="new"),
                   STABLE_F: dict(marker="x", color="tab:orange", label="stable f"),
@@ -268,7 +268,7 @@ def lsfd(frf: FRF, poles, fmin: float, fmax: float, *, residuals: bool = True):
     f, H = _band(frf, fmin, fmax)
     n_f, n_o, m = H.shape
     lam = np.asarray(poles, complex)
-    q = _KIND_POWER[frf.kind]
+    q = FRF_KIND_POWER[frf.kind]
     iw = 1j * 2 * np.pi * f
     g = iw ** q
     Pp = g[:, None] / (iw[:, None] - lam[None, :])                    # (n_f, n)
@@ -346,7 +346,7 @@ class ModalEstimate(EigenvalueMixin, Result):
                          "lower_residuals", "upper_residuals", "coordinates", "stab_order",
                          "stab_eigenvalues", "stab_status", "stab_cluster", "stab_frequencies",
                          "stab_indicator")
-    _decode: ClassVar = {"inputs": _dofs_from_json, "outputs": _dofs_from_json}
+    _decode: ClassVar = {"inputs": dofs_from_json, "outputs": dofs_from_json}
 
 
     @property
@@ -438,7 +438,7 @@ def _peak_contribution(R, lam, shift, kind, scale):
     """|R_r| |λ_r|^q / |Re λ_r − shift| per mode and FRF pair (n_modes, n_out, n_in): the
     height of mode r's resonance peak in the FRF of ``kind`` (q = 0, 1, 2), as measured (the
     window's −1/τ shift included), divided by ``scale`` (n_out, n_in) of each pair."""
-    q = _KIND_POWER[kind]
+    q = FRF_KIND_POWER[kind]
     return (np.abs(R) * (np.abs(lam) ** q / np.abs(lam.real - shift))[:, None, None]
             / np.where(scale > 0, scale, 1.0)[None])
 
@@ -548,7 +548,7 @@ def frf_from_lvm(path, input, outputs, *, hits=None, force_window: bool = True,
     PARAMS.yaml ``measurement:`` section), signals in SI, signs folded into H. The FRF kind
     follows the response unit (all responses must share it)."""
     from windmill_fe.updating.estimation import estimate_frf
-    from windmill_fe.updating.measured import read_lvm
+    from windmill_fe.updating.time_records import read_lvm
 
     rec = read_lvm(path)
     names = [c.channel for c in (input, *outputs)]

@@ -472,7 +472,7 @@ class MeasuredChannel:
     """Where one measured signal sits on the model: ``node``, ``dof`` ("ux" … "rz" in the
     model's global axes), ``sign`` (+1, or −1 when the sensor / hammer points along −dof),
     and for time data the record's ``channel`` name (matched as
-    :meth:`~windmill_fe.updating.measured.TimeRecord.channel_name`); ``where`` its place in
+    :meth:`~windmill_fe.updating.time_records.TimeRecord.channel_name`); ``where`` its place in
     the file."""
 
     node: int

@@ -34,7 +34,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import io as _io
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar, Sequence
@@ -44,14 +43,14 @@ from scipy.optimize import least_squares, nnls
 
 from windmill_fe.io.overrides import parse_override
 from windmill_fe.model import Model
-from windmill_fe.results import FRF, Result
+from windmill_fe.progress import Progress
+from windmill_fe.results import FRF, FRF_KIND_POWER, Result
 from windmill_fe.updating.correlation import normalised_shapes, pair_modes, pairing_confidence
 from windmill_fe.updating.parameters import ParameterSet
 from windmill_fe.system.linalg import one_blas_thread
 from windmill_fe.updating.sensitivities import BlockModes, ModalModel, frequency_sensitivity
 
 OBJECTIVES = ("frequencies", "frequencies+shapes", "frf")
-_KIND_POWER = {"receptance": 0, "mobility": 1, "accelerance": 2}
 
 
 # ============================================================================ measured data
@@ -184,7 +183,7 @@ def modal_frf(modes: BlockModes, inputs: Sequence, outputs: Sequence, frequencie
     wk = np.sqrt(modes.lam)
     den = modes.lam[None, :] - w[:, None] ** 2 + 2j * zeta[None, :] * wk[None, :] * w[:, None]
     H = np.einsum("ok,ik,fk->foi", modes.Phi[ro], modes.Phi[ri], 1.0 / den)
-    return H * ((1j * w) ** _KIND_POWER[kind])[:, None, None]
+    return H * ((1j * w) ** FRF_KIND_POWER[kind])[:, None, None]
 
 
 # ============================================================================ result
@@ -354,8 +353,11 @@ class _Objective:
     """Residuals and Jacobian in scaled variables x = p / scale, cached per x."""
 
     def __init__(self, mm: ModalModel, data: ModalData | None, frf: FRF | None, objective,
-                 weights, reg, x0, n_candidates, fmin, fmax, damping, pairing="auto"):
+                 weights, reg, x0, n_candidates, fmin, fmax, damping, pairing="auto",
+                 progress: Progress | None = None):
         self.mm, self.data, self.frf, self.objective = mm, data, frf, objective
+        self.progress = progress  # reports each new evaluation (windmill_fe.progress)
+        self.n_eval = 0
         self.pset = mm.pset
         self.scale = self.pset.scale
         self.reg, self.x0 = reg, x0
@@ -416,8 +418,8 @@ class _Objective:
         first = self._r is None
         self._r, self._J = r, J
         if first:
-            self.n_eval = getattr(self, "n_eval", 0) + 1
-            bar = getattr(self, "progress", None)
+            self.n_eval += 1
+            bar = self.progress
             if bar is not None and bar.on:
                 vals = " ".join(f"{n}={v:.6g}" for n, v in zip(self.pset.names, values))
                 bar.set(self.n_eval, f"cost {0.5 * float(r @ r):.6g}  {vals}")
@@ -552,7 +554,9 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
         ``modal_damping:`` entries at the paired frequencies), "rayleigh" (the beams' alpha,
         beta) or False (see the module docstring).
     progress
-        One status line per evaluation on stderr (default: when stderr is a terminal).
+        Report the evaluations (cost and parameter values) with :mod:`windmill_fe.progress`:
+        None (default) on unless silenced (``--quiet``, ``WINDMILL_QUIET``), False off, True
+        on even then.
     min_strength
         Measured modes with a known relative strength (``ModalData.strength``, e.g. from an
         extraction) below this are left unpaired before the update (weak or spurious poles;
@@ -606,14 +610,11 @@ def update(model: Model, measured, params, *, objective: str = "frequencies",
         raise ValueError("start values outside the parameter bounds")
     obj = _Objective(mm, data, frf, objective, weights, regularization or 0.0, x0, n_cand,
                      fmin, fmax, damping, pairing)
-    from windmill_fe.progress import Progress  # the one reporter (a bar on a terminal, else a log line)
-    obj.progress = Progress("update", unit="evaluation", enabled=progress)
-
     _, sys0, modes0 = mm.solve(x0 * pset.scale)
-    with one_blas_thread():
+    with Progress("update", unit="evaluation", enabled=progress) as bar, one_blas_thread():
+        obj.progress = bar
         sol = _solve(obj, objective, x0, lb, ub, max_nfev)
         Jx = sol.jac if objective == "frf" else obj.jacobian(sol.x)
-    obj.progress.close()
     values = sol.x * pset.scale
     n_reg = len(x0) if regularization else 0
     r = obj.residual(sol.x)
