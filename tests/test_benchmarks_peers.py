@@ -43,6 +43,7 @@ def test_rotor_same_model_as_ross(peers, tmp_path):
     assert ck["extra"].size == 2
 
 
+@pytest.mark.slow  # 1-3 min on the shared machine (were skipped without the peers)
 def test_pyharm_same_curve(peers):
     """The benchmark's own size (H = 21, N = 1024: pyHarm at H = 5 wanders back and forth past
     its false fold detections for minutes): every accepted pyHarm point re-solved by our
@@ -61,6 +62,7 @@ def test_pyharm_same_curve(peers):
     assert ck["max"] <= 1e-6
 
 
+@pytest.mark.slow  # 1-3 min on the shared machine (were skipped without the peers)
 def test_exudyn_same_final_state(peers, monkeypatch):
     """10 revolutions of the 4-DOF rub: ours rk4 128/rev vs Exudyn RK44 128/rev are the same
     classical Runge–Kutta on the same model (round-off only: 8.7e-11 after 200 revolutions),
