@@ -4,14 +4,7 @@ Data flow: a test file (UFF/UNV dataset 58, CSV, npz/npy, or a LabVIEW ``.lvm`` 
 → :class:`MeasuredFRF` (H[f, out, in], as :class:`windmill_fe.results.FRF`) → modal
 extraction (:mod:`.extraction`) and correlation/updating.
 
-Conventions. ``outputs`` / ``inputs`` are (node, DOF) labels exactly like an FE
-:class:`~windmill_fe.results.FRF` (DOF ``"ux" … "rz"`` in the global axes), so a measured and
-a computed FRF can be compared entry by entry. A file's direction sign (UFF ``-3`` = −Z) is
-folded into H on reading, so H is always per positive DOF; ``directions`` keeps what the file
-said for each output (``"+uz"``, ``"-uz"`` …) and :func:`write_uff` writes it back.
-
-Every fault in a file raises :class:`MeasurementError` (a ValueError) naming the file and the
-fault: what was expected and what was found.
+Conventions (labels, direction signs, errors): :mod:`.measured_frf`.
 
 Modules: :mod:`.measured_frf` (the :class:`MeasuredFRF` type, :class:`MeasurementError`,
 :func:`relabel`), :mod:`.frf_files` (FRF file readers and writers), :mod:`.time_records`
