@@ -1,8 +1,12 @@
-"""Contract of every registered linear element, parametrized over the registry × each type's
-``contract_examples()`` (never a hand-kept list: a newly registered type without examples fails
-``test_every_registered_type_has_contract_examples``).
+"""Contract of every registered element, parametrized over the registry (never a hand-kept list).
 
-Checked for every example: valid parameters; ``dofs()`` equal to ``ElementMatrices.dofs``;
+Linear elements: over each type's ``contract_examples()`` (a newly registered type without
+examples fails ``test_every_registered_type_has_contract_examples``); each property test is
+generated only for the examples it applies to (no skips). Nonlinear elements: see the
+"nonlinear" section below (Jacobians against finite differences, batch against per-sample
+evaluation, time-last shapes, ``velocity_dependent = False`` honoured).
+
+Checked for every linear example: valid parameters; ``dofs()`` equal to ``ElementMatrices.dofs``;
 M symmetric positive semi-definite; K and C symmetric PSD unless the example has cross-coupled
 (kyz ≠ kzy, cyz ≠ czy) coefficients, which must then appear in K and C exactly as given; G
 skew-symmetric and nonzero for spinning examples; rigid-body translations (and, for elements
