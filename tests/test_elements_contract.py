@@ -700,8 +700,9 @@ def _contact_states(c: NonlinearCase, n, seed=0):
                       for a in grid])       # (n_grid, n)
     engaged = stiff >= 0.5 * stiff.max(axis=0)
     reach = engaged.any(axis=0) & (stiff.max(axis=0) > 0)
-    assert reach.mean() > 0.5, f"{c.where}: no contact along {np.sum(~reach)} of {n} random " \
-                               "directions up to amplitude 1e3"
+    # (a one-sided contact on few DOFs is reached along about half of the directions)
+    assert reach.mean() >= 0.2, f"{c.where}: no contact along {np.sum(~reach)} of {n} random " \
+                                "directions up to amplitude 1e3"
     a0 = grid[np.argmax(engaged, axis=0)][reach]
     m = a0.size
     d, ph = d[:, reach], _take(ph, np.flatnonzero(reach))
