@@ -115,10 +115,15 @@ class ParameterSet:
     ``ParameterSet(params, model)`` checks every parameter against the model (selected
     elements exist and carry the field; initial value, bounds and scale consistent) and raises
     one :class:`ModelError` listing every problem.
+
+    Nothing the caller passes is changed: the set binds copies of ``params`` (the defaults of
+    ``initial`` and ``scale`` taken from the model are filled in on the copies, so one parameter
+    list binds to several models), and :meth:`apply` returns a new model — the bound model and
+    its elements are never written to.
     """
 
     def __init__(self, params: Sequence[UpdateParameter], model: Model):
-        self.params = list(params)
+        self.params = [dataclasses.replace(p) for p in params]
         self.model = model
         self.targets: list[list[int]] = []  # element indices per parameter
         problems: list[Problem] = []
@@ -467,7 +472,7 @@ class MeasuredChannel:
     """Where one measured signal sits on the model: ``node``, ``dof`` ("ux" … "rz" in the
     model's global axes), ``sign`` (+1, or −1 when the sensor / hammer points along −dof),
     and for time data the record's ``channel`` name (matched as
-    :meth:`~windmill_fe.updating.measured.TimeRecord.channel_name`); ``where`` its place in
+    :meth:`~windmill_fe.updating.time_records.TimeRecord.channel_name`); ``where`` its place in
     the file."""
 
     node: int
