@@ -24,6 +24,7 @@ import numpy as np
 
 from windmill_fe.element import (AssemblyContext, BatchMatrices, ElementMatrices, Field,
                                  LinearElement, line_frames, node_dofs)
+from windmill_fe.element.glyphs import Tube
 from windmill_fe.model import Material
 
 _XY = np.array([1, 5, 7, 11])  # v1, θz1, v2, θz2
@@ -121,6 +122,18 @@ class TimoshenkoBeam(LinearElement):
     def dofs(self):
         n1, n2 = self.nodes
         return node_dofs(n1) + node_dofs(n2)
+
+    def glyphs(self, coords):
+        """A tube of the section along the element (general sections: the circle of area A)."""
+        p = self.params
+        ori = p.get("orientation")
+        if p.get("outer_diameter") is not None:
+            return [Tube(self.nodes, 0.5 * float(p["outer_diameter"]),
+                         0.5 * float(p.get("inner_diameter") or 0.0), orientation=ori)]
+        if p.get("width") is not None:
+            return [Tube(self.nodes, 0.5 * float(max(p["width"], p["height"])),
+                         width=float(p["width"]), height=float(p["height"]), orientation=ori)]
+        return [Tube(self.nodes, float(np.sqrt(float(p["area"]) / np.pi)), orientation=ori)]
 
     # --- section -----------------------------------------------------------------------
     @classmethod

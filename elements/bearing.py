@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from windmill_fe.element import ElementMatrices, Field, LinearElement
+from windmill_fe.element.glyphs import Spring
 
 _RADIAL = ("kyy", "kyz", "kzy", "kzz", "cyy", "cyz", "czy", "czz")
 
@@ -74,6 +75,9 @@ class Bearing(LinearElement):
     @property
     def nodes(self):
         return tuple(int(n) for n in self.params["nodes"])
+
+    def glyphs(self, coords):
+        return [Spring(self.nodes)]
 
     def _local_dofs(self):
         p = self.params

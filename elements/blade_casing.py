@@ -53,6 +53,7 @@ import math
 import numpy as np
 
 from windmill_fe.element import Field
+from windmill_fe.element.glyphs import Blades, ContactMarkers, GapNodes, NodeBand
 from windmill_fe.element.motion import spool_motion
 
 from windmill_fe.element.kernels import ElementKernel, jitted
@@ -322,6 +323,36 @@ class BladeCasingContact(CoordinateBoundContact):
             out += [(int(n), c) for n in self.params["casing"] for c in ("uy", "uz")]
         return tuple(out)
 
+    def clearance(self):
+        """The mean tip clearance R_c − |a_b| [m] at rest (None before binding)."""
+        return self._clearance if self._bound else None
+
+    def glyphs(self, coords):
+        """The blades on the disc node; the rigid casing ring, or the band through the casing
+        nodes, which stand their gap (node radius − largest tip radius) off the tips."""
+        p = self.params
+        dn = int(p["disc_node"])
+        xd = np.asarray(coords([dn])[0], float)
+        tip = float(np.max(self.rho)) if len(self.rho) else float(p.get("hub_radius") or 0.0)
+        hub = float(p.get("hub_radius") or 0.0)
+        if self.rigid:
+            cc = (np.asarray(p["casing_centre"], float) if p.get("casing_centre") is not None
+                  else xd[1:])
+            Rc = float(p["casing_radius"])
+            return [Blades(dn, self.beta, hub, self.rho, Rc - tip, (cc, Rc), self.blade_index)]
+        cas = [int(n) for n in p["casing"]]
+        pts = np.asarray(coords(cas), float)
+        d = pts[:, 1:] - pts[:, 1:].mean(axis=0)
+        R = np.hypot(d[:, 0], d[:, 1])
+        dirs = np.column_stack([np.zeros(len(R)), d / R[:, None]])
+        return [Blades(dn, self.beta, hub, self.rho, float(np.min(R)) - tip,
+                       index=self.blade_index),
+                NodeBand(tuple(cas)), GapNodes(tuple(cas), dirs, R - tip)]
+
+    def contact_markers(self, u, v, phase):
+        """One contact point per blade present (at its tip), normal force f_n (B, n_t)."""
+        return ContactMarkers(np.asarray(self.kinematics(u, v, phase)["f_n"]))
+
     # --- geometry -------------------------------------------------------------------------
     def bind(self, coords) -> list[tuple[str, str]]:
         """Geometry from node coordinates (callable ids -> (n, 3), a Model or a dict)."""
@@ -367,7 +398,7 @@ class BladeCasingContact(CoordinateBoundContact):
             problems.append(("blade_length", "blade tips reach beyond the casing diameter"))
         if problems:
             return problems
-        self.clearance = clear
+        self._clearance = clear
         kb = p.get("k_blade")
         kscale = 1.0 if kb is None else float(kb) / (float(kb) + float(p["k_c"]))
         self.law = build_law(p, max(abs(clear), 1e-6 * scale), k_scale=kscale)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from windmill_fe.element import ElementMatrices, Field, LinearElement, node_dofs
+from windmill_fe.element.glyphs import Disc as DiscGlyph
 from windmill_fe.model import Material
 
 
@@ -35,6 +36,26 @@ class Disc(LinearElement):
 
     def dofs(self):
         return node_dofs(self.nodes[0])
+
+    def glyphs(self, coords):
+        """The disc from its geometry fields, else the solid disc with its m, Ip, Id:
+        r = sqrt(2 Ip / m), w = sqrt(12 (Id − Ip/2) / m) (a steel cylinder of width r/5
+        without Ip); thin discs get a visible width (4 % of r)."""
+        p = self.params
+        if p.get("outer_diameter") is not None:
+            return [DiscGlyph(self.nodes[0], 0.5 * float(p["outer_diameter"]),
+                              0.5 * float(p.get("inner_diameter") or 0.0), float(p["width"]))]
+        m, Ip, Id = (float(p.get("mass") or 0.0), float(p.get("Ip") or 0.0),
+                     float(p.get("Id") or 0.0))
+        if m > 0 and Ip > 0:
+            ro = np.sqrt(2 * Ip / m)
+            w = np.sqrt(max(12 * (Id - Ip / 2) / m, 0.0))
+        elif m > 0:  # a steel cylinder of width r/5
+            ro = (5 * m / (7800.0 * np.pi)) ** (1 / 3)
+            w = ro / 5
+        else:        # no size: the viewer fits it to the shaft
+            return [DiscGlyph(self.nodes[0], None)]
+        return [DiscGlyph(self.nodes[0], float(ro), 0.0, float(max(w, 0.04 * ro)))]
 
     @classmethod
     def cross_check(cls, p):

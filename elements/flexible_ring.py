@@ -63,6 +63,7 @@ import math
 import numpy as np
 
 from windmill_fe.element import Field
+from windmill_fe.element.glyphs import ContactMarkers, GapNodes, NodeBand, NodeRingContact
 from windmill_fe.element.motion import spool_motion
 
 from windmill_fe.element.kernels import ElementKernel, jitted
@@ -207,6 +208,33 @@ class FlexibleRingContact(CoordinateBoundContact):
     def dofs(self):
         return tuple((n, d) for n in self.nodes for d in ("uy", "uz"))
 
+    def clearance(self):
+        """The mean radial gap between the rings [m] at rest (None before binding)."""
+        return self._clearance if self._bound else None
+
+    def glyphs(self, coords):
+        """Bands through both rings; the outer nodes stand their gap R_o − r̄_i − offset off
+        the inner ring (radii about the inner ring's centre); markers on the inner ring."""
+        p = self.params
+        inner_ids = tuple(int(n) for n in p["inner"])
+        outer_ids = tuple(int(n) for n in p["outer"])
+        inner = np.asarray(coords(inner_ids), float)
+        outer = np.asarray(coords(outer_ids), float)
+        c = inner[:, 1:].mean(axis=0)
+        ri = float(np.mean(np.hypot(*(inner[:, 1:] - c).T)))
+        d = outer[:, 1:] - c
+        R = np.hypot(d[:, 0], d[:, 1])
+        offset = float(p.get("offset") or 0.0)
+        ro = float(np.mean(R))
+        dirs = np.column_stack([np.zeros(len(R)), d / R[:, None]])
+        return [NodeRingContact(inner_ids, ri, ro - ri - offset), NodeBand(inner_ids),
+                NodeBand(outer_ids), GapNodes(outer_ids, dirs, R - ri - offset)]
+
+    def contact_markers(self, u, v, phase):
+        """One contact point per pair, at its angle θ on the inner ring, normal force f_n."""
+        st = self.kinematics(u, v, phase)
+        return ContactMarkers(np.asarray(st["f_n"]), np.asarray(st["theta"]))
+
     # --- geometry -------------------------------------------------------------------------
     def bind(self, coords) -> list[tuple[str, str]]:
         """Build the rings and the pairing from node coordinates (a callable ids -> (n, 3), a
@@ -233,7 +261,7 @@ class FlexibleRingContact(CoordinateBoundContact):
         self.ring_i, self.ring_o = ri, ro
         self._pairing()
         clear = float(np.mean(self.g0c + self.Ln @ self._QR_static()))
-        self.clearance = clear
+        self._clearance = clear
         self.law = build_law(p, max(abs(clear), 1e-6 * scale))
         self._bound = True
         return []

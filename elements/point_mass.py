@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from windmill_fe.element import ElementMatrices, Field, LinearElement
+from windmill_fe.element.glyphs import Mass
 
 _TRANS = ("ux", "uy", "uz")
 
@@ -36,6 +37,9 @@ class PointMass(LinearElement):
     @property
     def nodes(self):
         return (int(self.params["node"]),)
+
+    def glyphs(self, coords):
+        return [Mass(self.nodes[0])]
 
     def _diag(self):
         p = self.params

@@ -53,6 +53,7 @@ import math
 import numpy as np
 
 from windmill_fe.element import Field, NonlinearElement
+from windmill_fe.element.glyphs import ContactMarkers, ContactRing
 from windmill_fe.element.motion import cos_sin, phase_slice, spool_motion
 
 from windmill_fe.element.kernels import ElementKernel, jitted
@@ -179,6 +180,24 @@ class RingContact(NonlinearElement):
 
     def dofs(self):
         return tuple((n, d) for n in self.nodes for d in ("uy", "uz"))
+
+    def clearance(self):
+        """The radial clearance h [m]."""
+        return self.h
+
+    def glyphs(self, coords):
+        """The stator ring at clearance h around the rotor node, offset by ε_s."""
+        p = self.params
+        es = float(p.get("stator_offset") or 0.0) * np.exp(
+            1j * float(p.get("stator_offset_phase") or 0.0))
+        sn = p.get("stator_node")
+        return [ContactRing(int(p["rotor_node"]), self.h, None if sn is None else int(sn),
+                            (es.real, es.imag), self.radius)]
+
+    def contact_markers(self, u, v, phase):
+        """The contact point at the angle ψ of the rotor–stator offset, normal force f_n."""
+        st = self.kinematics(u, v, phase)
+        return ContactMarkers(np.asarray(st["f_n"]), np.asarray(st["psi"]))
 
     @property
     def velocity_dependent(self) -> bool:

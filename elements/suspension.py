@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from windmill_fe.element import ElementMatrices, Field, LinearElement
+from windmill_fe.element.glyphs import Support
 
 _DIRS = ("ux", "uy", "uz")
 
@@ -53,6 +54,9 @@ class StatorSuspension(LinearElement):
     def nodes(self):
         n = (int(self.params["node"]),)
         return n + ((int(self.params["to_node"]),) if self.params.get("to_node") is not None else ())
+
+    def glyphs(self, coords):
+        return [Support(self.nodes[0], tuple(self.params.get("directions") or ("uy", "uz")))]
 
     def _value(self, key):
         """params[key], or the schema default when the key is absent (elements built in Python

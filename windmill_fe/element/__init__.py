@@ -144,6 +144,13 @@ class ElementBase:
         """Problems between several keys of one element (e.g. inner >= outer diameter)."""
         return []
 
+    def glyphs(self, coords: Callable[[Sequence[int]], np.ndarray]) -> list:
+        """What the viewer draws for this element: a list of glyphs of
+        :mod:`windmill_fe.element.glyphs` (tubes, discs, rings, bands, patches ...) in model
+        coordinates, ``coords(ids)`` -> (n, 3) the undeformed node coordinates [m]. The viewer
+        knows no element type: an element it should draw says so here. Default: nothing."""
+        return []
+
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.name!r} nodes={self.nodes}>"
 
@@ -217,7 +224,7 @@ def node_dofs(node: int, names: Sequence[str] = DOF_NAMES) -> tuple[Dof, ...]:
 
 __all__ = ["line_frames", "Field", "FIELD_KINDS", "COMMON_FIELDS", "ElementMatrices", "BatchMatrices",
            "AssemblyContext", "ElementBase", "LinearElement", "NonlinearElement", "is_nonlinear",
-           "node_dofs", "Material"]
+           "node_dofs", "Material", "problem_clearance"]
 
 
 # --------------------------------------------------------------------------- nonlinear
@@ -231,6 +238,23 @@ class NonlinearElement(ElementBase):
     *on the structure* (right-hand side of M q'' + … = f_u + f_nl), shape (n_loc, n_t);
     ``jacobian`` returns (∂f/∂u, ∂f/∂v), each (n_loc, n_loc, n_t). Implementations vectorize
     over samples (and contact points): no Python loop over n_t.
+
+    Required: ``type_name``, ``fields``, :attr:`nodes`, :meth:`dofs`, and :meth:`evaluate`
+    (or :meth:`force` and :meth:`jacobian`). Optional hooks, each with a safe default:
+
+    - :meth:`check` (base): bind to node coordinates, return located problems;
+    - :meth:`refresh`: re-read ``params`` after a change (continuation in an element parameter,
+      model updating); default nothing cached, nothing to do;
+    - :meth:`clearance`: the radial gap [m] this contact closes (HBM length scale, the
+      clearance line of plots, branch ``gap``); default None (no gap);
+    - :attr:`velocity_dependent`: default True;
+    - :meth:`glyphs` (base): what the viewer draws; default nothing;
+    - :meth:`contact_markers`: contact points and normal forces for renders; default the
+      element's nodes with the magnitude of its nodal forces;
+    - ``kinematics(u, v, phase) -> dict``: the contact state per contact point, at least
+      ``delta`` (signed penetration [m], > 0 in contact) and ``f_n`` (normal force [N]), each
+      (n_c, n_t) or (n_t,); the contact-depth plots use it; default absent (no such plot);
+    - ``compiled_kernel``: a numba kernel for the compiled time integrators; default None.
     """
 
     nonlinear: ClassVar[bool] = True
@@ -263,6 +287,41 @@ class NonlinearElement(ElementBase):
         if not jacobian:
             return f, None, None
         return (f, *self.jacobian(u, v, phase))
+
+    def refresh(self) -> None:
+        """Re-read ``params`` after they changed (validating them as the constructor does,
+        ValueError) and rebuild whatever the element caches from them. Called before a new
+        evaluation series with changed parameters. Default: nothing is cached."""
+
+    def clearance(self) -> float | None:
+        """The radial gap [m] this contact closes at rest (None: no gap). Solvers take the
+        HBM length scale from it, plots their clearance line (:func:`problem_clearance`)."""
+        return None
+
+    def contact_markers(self, u, v, phase):
+        """:class:`~windmill_fe.element.glyphs.ContactMarkers` of the samples (u, v, phase)
+        (arrays as for :meth:`force`): the normal force per contact point and where the points
+        are. Default: one point per node of the element, with |f| of its nodal forces [N]."""
+        from windmill_fe.element.glyphs import ContactMarkers
+        f = np.asarray(self.force(u, v, phase))
+        nodes = np.array([n for n, _ in self.dofs()])
+        uniq, row = np.unique(nodes, return_inverse=True)
+        sq = np.zeros((len(uniq),) + f.shape[1:])
+        np.add.at(sq, row, f * f)
+        return ContactMarkers(np.sqrt(sq))
+
+
+def problem_clearance(elements, combine=min) -> float | None:
+    """``combine`` (default min: the first gap to close) of the positive clearances [m] the
+    elements declare through their :meth:`NonlinearElement.clearance` hook; None if none does.
+    The one rule every solver and plot reads the contact gap by."""
+    gaps = []
+    for el in elements or ():
+        hook = getattr(el, "clearance", None)
+        h = hook() if callable(hook) else None
+        if h is not None and float(h) > 0:
+            gaps.append(float(h))
+    return combine(gaps) if gaps else None
 
 
 

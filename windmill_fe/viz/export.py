@@ -1,7 +1,8 @@
 """ParaView export through meshio: the FE model, mode shapes and response time series.
 
 Mesh. Points are the model's nodes (sorted by id, point data ``node_id``); cells are ``line``
-cells for beams and ``vertex`` cells for one-node elements (discs, point masses, supports).
+cells for two-node elements (beams, links) and ``vertex`` cells for one-node elements (discs,
+point masses, supports).
 
 Mode shapes (:func:`export_modes`, ``.vtu`` or ``.xdmf``): per mode k (1-based in the names)
 four point-data arrays (n_nodes, 3) in SI units: ``mode{k}_displacement_real`` /
@@ -43,9 +44,7 @@ def model_mesh(model):
     lines, verts = [], []
     for el in model.elements:
         nodes = [n for n in getattr(el, "nodes", ()) if n in pos]
-        if getattr(el, "type_name", "") == "timoshenko_beam" and len(nodes) == 2:
-            lines.append([pos[nodes[0]], pos[nodes[1]]])
-        elif len(nodes) == 1:
+        if len(nodes) == 1:
             verts.append([pos[nodes[0]]])
         elif len(nodes) == 2:
             lines.append([pos[nodes[0]], pos[nodes[1]]])

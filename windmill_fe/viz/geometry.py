@@ -38,6 +38,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from windmill_fe.element import line_frames
+from windmill_fe.element.glyphs import (Blades, ContactRing, GapNodes, Mass, NodeBand,
+                                        NodeRingContact, Patch, Spring, Support, Tube)
+from windmill_fe.element.glyphs import Disc as DiscGlyph
 from windmill_fe.errors import ModelError
 from windmill_fe.model import DOF_NAMES
 
@@ -121,6 +124,8 @@ class Scene:
     gap_magnification: float = 1.0
     node_xyz: dict = field(default_factory=dict)   # drawn node positions [m]
     contact: list = field(default_factory=list)    # contact-point descriptors (see render)
+    disc_nodes: list = field(default_factory=list)  # nodes carrying a disc glyph
+    tube_nodes: list = field(default_factory=list)  # nodes on tubes (beams)
 
     @property
     def n_full(self) -> int:
@@ -290,26 +295,27 @@ def hermite_operator(lam, L, xi):
     return np.einsum("nia,nmibj,njc->nmabc", lam, S4, lam, optimize=True).reshape(n, m, 3, 12)
 
 
-def _type(el) -> str:
-    return getattr(el, "type_name", "") or type(el).__name__
-
-
 def build_scene(model, system=None, *, gap_magnification: float = 1.0,
                 resolution: int | None = None, stations_per_beam: int | None = None) -> Scene:
-    """The 3D surfaces of ``model`` (a :class:`windmill_fe.model.Model`).
+    """The 3D surfaces of ``model`` (a :class:`windmill_fe.model.Model`): the glyphs its
+    elements declare (:meth:`~windmill_fe.element.ElementBase.glyphs`), drawn by kind.
 
     ``resolution``: points around a circular section (discs and rings get twice as many);
-    ``stations_per_beam``: sections per beam element (≥ 2, ends included) at which the Hermite
-    interpolant is evaluated. Defaults scale with the number of beams n_b (the render cost is
-    the triangle count): 24 points and 5 stations up to 300 beams, 16 and 3 up to 1000, then
+    ``stations_per_beam``: sections per tube (≥ 2, ends included) at which the Hermite
+    interpolant is evaluated. Defaults scale with the number of tubes n_b (the render cost is
+    the triangle count): 24 points and 5 stations up to 300 tubes, 16 and 3 up to 1000, then
     16 and 2 (elements are then short against the model: the nodes alone draw a smooth line);
-    ``gap_magnification``: factor on the clearances of contact rings and casings (drawing
-    only). ``system`` is accepted for symmetry with the render functions (the DOF space is the
+    ``gap_magnification``: factor on the drawn clearances of contact glyphs (drawing only).
+    ``system`` is accepted for symmetry with the render functions (the DOF space is the
     model's six DOFs per node; constrained DOFs simply stay at zero).
     """
     if model is None:
         raise ValueError("build_scene needs the model (results do not carry their geometry)")
-    n_beams = sum(1 for e in model.elements if _type(e) == "timoshenko_beam")
+    els = list(model.elements)
+    declared = [(e, list(e.glyphs(model.coords))) for e in els]
+    tubes = [(e, g) for e, gs in declared for g in gs if isinstance(g, Tube)]
+    discs = [(e, g) for e, gs in declared for g in gs if isinstance(g, DiscGlyph)]
+    n_beams = len(tubes)
     if resolution is None:
         resolution = 24 if n_beams <= 300 else 16
     if stations_per_beam is None:
@@ -325,8 +331,8 @@ def build_scene(model, system=None, *, gap_magnification: float = 1.0,
     n_full = len(keys)
     xyz = {int(i): np.asarray(model.nodes[int(i)].xyz, float) for i in ids}
     allxyz = np.array(list(xyz.values()))
-    clearances = [float(e.params["clearance"]) for e in model.elements
-                  if _type(e) == "ring_contact"]
+    clearances = [float(g.clearance) for _, gs in declared for g in gs
+                  if isinstance(g, ContactRing)]
     length = float(np.ptp(allxyz, axis=0).max())
     if not length > 0:  # lumped models with coincident nodes (the seed's 4-DOF Jeffcott)
         length = 20.0 * max(clearances) if clearances else 1.0
@@ -334,58 +340,44 @@ def build_scene(model, system=None, *, gap_magnification: float = 1.0,
     if not M > 0:
         raise ValueError(f"gap_magnification must be > 0 (got {gap_magnification})")
 
-    els = list(model.elements)
-    beams = [e for e in els if _type(e) == "timoshenko_beam"]
-    discs = [e for e in els if _type(e) == "disc"]
-
     # --- section radius at each node (for glyph sizes and rotor radii)
     node_r: dict[int, float] = {}
-    for e in beams:
-        r = _beam_radius(e)
-        for n in e.nodes:
-            node_r[n] = max(node_r.get(n, 0.0), r)
+    for _, g in tubes:
+        for n in g.nodes:
+            node_r[n] = max(node_r.get(n, 0.0), g.radius)
     radius = float(np.median(list(node_r.values()))) if node_r else 0.01 * length
-    disc_geo = {e.nodes[0]: _disc_geometry(e, radius) for e in discs}
+    disc_geo = {g.node: _disc_size(g, radius) for _, g in discs}
 
-    # --- drawn node positions: casing / outer-ring nodes pushed out by the magnified gap
+    # --- drawn node positions: nodes standing a gap off a contact pushed out by the magnified gap
     draw = dict(xyz)
     if M != 1.0:
-        for e in els:
-            for n, shift in _gap_shifts(e, xyz, M).items():
-                draw[n] = draw[n] + shift
+        for _, gs in declared:
+            for g in gs:
+                if isinstance(g, GapNodes):
+                    dirs, gaps = np.asarray(g.directions, float), np.asarray(g.gaps, float)
+                    for n, d, h in zip(g.nodes, dirs, gaps):
+                        draw[int(n)] = draw[int(n)] + d * (M - 1) * h
 
     def ratio(el):
         return model.spool_ratio(el.spool) if el.spool is not None else 0.0
 
+    sizes = _Sizes(node_r, radius, disc_geo, length, M, {n for _, g in tubes for n in g.nodes})
     builders = {k: _Builder(k, keys) for k in COLORS}
-    _add_beams(builders, beams, draw, ratio, resolution, stations_per_beam)
-    for e in discs:
-        _add_disc(builders["disc"], e, draw, disc_geo[e.nodes[0]], ratio(e), 2 * resolution)
+    _add_beams(builders, tubes, draw, ratio, resolution, stations_per_beam)
+    for e, g in discs:
+        _add_disc(builders[g.part], g.node, draw, disc_geo[g.node], ratio(e), 2 * resolution)
     scene_contact = []
-    beam_nodes = {n for e in beams for n in e.nodes}
-    for e in els:
-        t = _type(e)
-        if t == "ring_contact":
-            scene_contact.append(_add_ring_contact(builders, e, draw, disc_geo, node_r, radius,
-                                                   M, 2 * resolution, ratio(e)))
-        elif t == "blade_casing_contact":
-            scene_contact.append(_add_blades(builders, e, draw, disc_geo, radius, M,
-                                             2 * resolution, ratio(e)))
-            if e.params.get("casing") is not None:
-                _add_node_ring(builders["stator"], e.params["casing"], draw, beam_nodes,
-                               2 * radius)
-        elif t == "flexible_ring_contact":
-            scene_contact.append(_flexible_ring_marks(e, xyz))
-            for key in ("inner", "outer"):
-                _add_node_ring(builders["stator"], e.params[key], draw, beam_nodes,
-                               2 * radius)
-        elif t == "bearing":
-            _add_bearing(builders, e, draw, node_r, radius, length)
-        elif t == "stator_suspension":
-            _add_support(builders["support"], e, draw, node_r, radius, disc_geo)
-        elif t == "point_mass":
-            _add_box(builders["mass"], draw[e.nodes[0]], 0.8 * node_r.get(e.nodes[0], radius),
-                     rigid_node=e.nodes[0])
+    for e, gs in declared:
+        for g in gs:
+            if isinstance(g, (Tube, DiscGlyph, GapNodes)):
+                continue
+            add = _DRAW.get(type(g))
+            if add is None:
+                raise ValueError(f"element {e.name!r} declares a glyph the viewer does not "
+                                 f"know: {type(g).__name__} (windmill_fe.element.glyphs)")
+            desc = add(builders, g, e, draw, sizes, 2 * resolution, ratio(e))
+            if desc:
+                scene_contact.append(desc)
     parts = {}
     for k, b in builders.items():
         part = b.build(n_full)
@@ -394,99 +386,54 @@ def build_scene(model, system=None, *, gap_magnification: float = 1.0,
     if not parts:
         raise ModelError([model.problem("elements", "nothing to draw: the model has no beams, "
                                         "discs, contact rings or supports")])
-    return Scene(parts, keys, length, radius, M, draw, [c for c in scene_contact if c])
+    return Scene(parts, keys, length, radius, M, draw, scene_contact,
+                 sorted({g.node for _, g in discs}), sorted(sizes.tube_nodes))
 
 
-# ----------------------------------------------------------------------------- sizes
+@dataclass
+class _Sizes:
+    """What the glyphs drawn so far put at the nodes, for glyphs sized to fit them."""
 
-def _beam_radius(e) -> float:
-    p = e.params
-    if p.get("outer_diameter") is not None:
-        return 0.5 * float(p["outer_diameter"])
-    if p.get("width") is not None:
-        return 0.5 * float(max(p["width"], p["height"]))
-    return float(np.sqrt(float(p["area"]) / np.pi))
+    node_r: dict          # node -> largest tube radius there [m]
+    radius: float         # characteristic section radius [m]
+    disc_geo: dict        # node -> (outer radius, inner radius, width) [m] of its disc
+    length: float         # model size [m]
+    M: float              # gap magnification
+    tube_nodes: set
 
 
-def _disc_geometry(e, shaft_radius) -> tuple[float, float, float]:
-    """(outer radius, inner radius, width) [m] from the geometry fields, else the solid disc
-    with the element's m, Ip, Id (module docstring); thin discs get a visible width."""
-    p = e.params
-    if p.get("outer_diameter") is not None:
-        return (0.5 * float(p["outer_diameter"]), 0.5 * float(p.get("inner_diameter") or 0.0),
-                float(p["width"]))
-    m, Ip, Id = (float(p.get("mass") or 0.0), float(p.get("Ip") or 0.0),
-                 float(p.get("Id") or 0.0))
-    if m > 0 and Ip > 0:
-        ro = np.sqrt(2 * Ip / m)
-        w = np.sqrt(max(12 * (Id - Ip / 2) / m, 0.0))
-    elif m > 0:  # a steel cylinder of width r/5
-        ro = (5 * m / (7800.0 * np.pi)) ** (1 / 3)
-        w = ro / 5
-    else:
-        ro, w = 4 * shaft_radius, shaft_radius
+def _disc_size(g, shaft_radius) -> tuple[float, float, float]:
+    """(outer radius, inner radius, width) [m] of a disc glyph; one of unknown size is 4 shaft
+    radii wide and one thick."""
+    if g.outer_radius is not None:
+        return float(g.outer_radius), float(g.inner_radius), float(g.width)
+    ro, w = 4 * shaft_radius, shaft_radius
     return float(ro), 0.0, float(max(w, 0.04 * ro))
 
 
-def _ring_centre(pts):
-    yz = pts[:, 1:]
-    return yz.mean(axis=0)
+# ----------------------------------------------------------------------------- tubes
 
-
-def _gap_shifts(e, xyz, M) -> dict:
-    """Node shifts that draw a contact clearance M times wider (outer rings, casings)."""
-    t = _type(e)
-    p = e.params
-    out = {}
-    if t == "blade_casing_contact" and p.get("casing") is not None:
-        cas = [int(n) for n in p["casing"]]
-        pts = np.array([xyz[n] for n in cas])
-        c = _ring_centre(pts)
-        d = pts[:, 1:] - c
-        R = np.hypot(d[:, 0], d[:, 1])
-        tip = float(np.max(getattr(e, "rho", [float(p["hub_radius"]) + float(
-            p.get("blade_length") or max(p.get("blade_lengths") or [0.0]))])))
-        for n, dd, r in zip(cas, d, R):
-            out[n] = np.r_[0.0, dd / r * (M - 1) * (r - tip)]
-    elif t == "flexible_ring_contact":
-        inner = np.array([xyz[int(n)] for n in p["inner"]])
-        outer_ids = [int(n) for n in p["outer"]]
-        outer = np.array([xyz[n] for n in outer_ids])
-        c = _ring_centre(inner)
-        ri = float(np.mean(np.hypot(*(inner[:, 1:] - c).T)))
-        d = outer[:, 1:] - c
-        R = np.hypot(d[:, 0], d[:, 1])
-        gap = R - ri - float(p.get("offset") or 0.0)
-        for n, dd, r, g in zip(outer_ids, d, R, gap):
-            out[n] = np.r_[0.0, dd / r * (M - 1) * g]
-    return out
-
-
-# ----------------------------------------------------------------------------- beams
-
-def _add_beams(builders, beams, xyz, ratio, n_c, n_s):
-    if not beams:
+def _add_beams(builders, tubes, xyz, ratio, n_c, n_s):
+    if not tubes:
         return
     xi = np.linspace(0.0, 1.0, n_s)
-    ids = np.array([e.nodes for e in beams], np.int64)
+    ids = np.array([g.nodes for _, g in tubes], np.int64)
     p1 = np.array([xyz[int(a)] for a in ids[:, 0]])
     p2 = np.array([xyz[int(b)] for b in ids[:, 1]])
-    ref = np.array([(0.0, 0.0, 0.0) if e.params.get("orientation") is None
-                    else e.params["orientation"] for e in beams], float)
+    ref = np.array([(0.0, 0.0, 0.0) if g.orientation is None else g.orientation
+                    for _, g in tubes], float)
     lam, L = line_frames(p1, p2, ref)
     A = hermite_operator(lam, L, xi)                                    # (n, n_s, 3, 12)
-    rat = np.array([ratio(e) for e in beams])
+    rat = np.array([ratio(e) for e, _ in tubes])
     spinning = rat != 0
     names = np.array(DOF_NAMES)
     kind_of = np.where(spinning, "shaft", "structure")
-    circ = np.array([e.params.get("outer_diameter") is not None or
-                     e.params.get("width") is None for e in beams])
-    ro = np.array([_beam_radius(e) for e in beams])
-    ri = np.array([0.5 * float(e.params.get("inner_diameter") or 0.0)
-                   if e.params.get("outer_diameter") is not None else 0.0 for e in beams])
+    circ = np.array([not g.rectangular for _, g in tubes])
+    ro = np.array([g.radius for _, g in tubes])
+    ri = np.array([g.inner_radius if not g.rectangular else 0.0 for _, g in tubes])
     # axis (centrelines): one station per (element, ξ)
     for kind in ("shaft", "structure", "axis"):
-        sel = np.ones(len(beams), bool) if kind == "axis" else (kind_of == kind)
+        sel = np.ones(len(tubes), bool) if kind == "axis" else (kind_of == kind)
         if not sel.any():
             continue
         for shape in ((None,) if kind == "axis" else ("circle", "rect")):
@@ -516,8 +463,8 @@ def _add_beams(builders, beams, xyz, ratio, n_c, n_s):
                 sec = ro[idx, None, None] * unit[None]                    # (n, n_c, 2)
                 rel = ri[idx] / ro[idx]
             else:
-                w = np.array([float(beams[i].params["width"]) for i in idx])
-                h = np.array([float(beams[i].params["height"]) for i in idx])
+                w = np.array([float(tubes[i][1].width) for i in idx])
+                h = np.array([float(tubes[i][1].height) for i in idx])
                 corners = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], float) / 2
                 sec = corners[None] * np.stack([w, h], -1)[:, None, :]   # (n, 4, 2)
                 rel = np.zeros(n)
@@ -563,9 +510,8 @@ def _revolve(b, station, centre, profile, n_c, rigid_node=None, stripes=0):
                         cell_data={"stripe": stripe.astype(float)})
 
 
-def _add_disc(b, e, xyz, geo, rat, n_c):
+def _add_disc(b, node, xyz, geo, rat, n_c):
     ro, ri, w = geo
-    node = e.nodes[0]
     st = b.add_stations([xyz[node]], rat)
     b.add_rigid(st, [node])
     prof = [(-w / 2, ri), (-w / 2, ro), (w / 2, ro), (w / 2, ri)]
@@ -585,21 +531,22 @@ def _add_box(b, centre, half, rigid_node=None):
     b.add_points(np.full(8, station), corners * hs, cells=quads, cell_data={"stripe": 0.0})
 
 
-def _add_bearing(builders, e, xyz, node_r, radius, length):
-    nodes = e.nodes
-    r = node_r.get(nodes[0], radius)
+def _add_spring(builders, g, e, xyz, sz, n_c, rat):
+    """A pedestal to ground (one node) or a link line between two nodes."""
+    nodes = g.nodes
+    r = sz.node_r.get(nodes[0], sz.radius)
+    b = builders[g.part]
     if len(nodes) == 1:   # a pedestal to ground (fixed), radially outward (below on the axis)
         c = np.asarray(xyz[nodes[0]], float)
         rad = np.hypot(c[1], c[2])
         d = np.r_[0.0, c[1:] / rad] if rad > 1e-9 * max(abs(c[0]), 1.0) else np.r_[0.0, 0, -1]
-        g = min(r, 0.04 * length)               # glyph size: small against the model
-        h = 2 * g
-        centre = c + d * (r + 0.2 * g + h / 2)
-        half = np.array([0.5 * g, 0.5 * g, 0.5 * g])
-        half[1:] += np.abs(d[1:]) * (h / 2 - 0.5 * g)
-        _add_box(builders["bearing"], centre, half)
+        s = min(r, 0.04 * sz.length)            # glyph size: small against the model
+        h = 2 * s
+        centre = c + d * (r + 0.2 * s + h / 2)
+        half = np.array([0.5 * s, 0.5 * s, 0.5 * s])
+        half[1:] += np.abs(d[1:]) * (h / 2 - 0.5 * s)
+        _add_box(b, centre, half)
     else:                 # a link between two nodes: a line moving with both
-        b = builders["bearing"]
         a, c = nodes
         st = b.add_stations([xyz[a], xyz[c]], 0.0)
         b.add_rigid(st, [a, c])
@@ -607,52 +554,54 @@ def _add_bearing(builders, e, xyz, node_r, radius, length):
             b.add_points(st, np.zeros((2, 3)), lines=np.array([[0, 1]]))
 
 
-def _add_support(b, e, xyz, node_r, radius, disc_geo):
-    """Stator suspension: fixed blocks on the supported directions, outside the stator."""
-    node = e.nodes[0]
+def _add_support(builders, g, e, xyz, sz, n_c, rat):
+    """Fixed blocks on the supported directions, outside the stator."""
+    node = g.node
     c = xyz[node]
-    r = 1.5 * max(node_r.get(node, radius), max((g[0] for g in disc_geo.values()),
-                                                default=radius))
-    dirs = e.params.get("directions") or ["uy", "uz"]
+    r = 1.5 * max(sz.node_r.get(node, sz.radius), max((d[0] for d in sz.disc_geo.values()),
+                                                      default=sz.radius))
     for d, axis in (("uy", 1), ("uz", 2)):
-        if d not in dirs:
+        if d not in g.directions:
             continue
         for sgn in (-1.0, 1.0):
             centre = c.copy()
             centre[axis] += sgn * r
             half = np.full(3, 0.08 * r)
             half[axis] = 0.2 * r
-            _add_box(b, centre, half)
+            _add_box(builders[g.part], centre, half)
 
 
-def _rotor_radius(e, node, disc_geo, node_r, radius):
-    """Rotor ring radius [m]: ``rotor_radius``, else the disc's, else the shaft's, else (a
+def _add_mass(builders, g, e, xyz, sz, n_c, rat):
+    _add_box(builders[g.part], xyz[g.node], 0.8 * sz.node_r.get(g.node, sz.radius),
+             rigid_node=g.node)
+
+
+def _rotor_radius(g, sz):
+    """Rotor radius [m] of a contact ring: its own, else the disc's, else the tube's, else (a
     lumped rotor) five clearances, which draws the gap at a readable fraction of the ring."""
-    if e.params.get("rotor_radius") is not None:
-        return float(e.params["rotor_radius"])
-    if node in disc_geo:
-        return disc_geo[node][0]
-    if node in node_r:
-        return node_r[node]
-    return max(radius, 5.0 * float(e.params["clearance"]))
+    node = g.rotor_node
+    if g.rotor_radius is not None:
+        return float(g.rotor_radius)
+    if node in sz.disc_geo:
+        return sz.disc_geo[node][0]
+    if node in sz.node_r:
+        return sz.node_r[node]
+    return max(sz.radius, 5.0 * float(g.clearance))
 
 
-def _add_ring_contact(builders, e, xyz, disc_geo, node_r, radius, M, n_c, rat):
-    """Stator ring of a ring_contact: inner radius R_r + M h about the stator node (or the
-    rotor node's axis when grounded), shifted by M ε_s; a rotor ring when no disc is there."""
-    p = e.params
-    rn = int(p["rotor_node"])
-    Rr = _rotor_radius(e, rn, disc_geo, node_r, radius)
-    h = float(p["clearance"])
-    width = disc_geo[rn][2] if rn in disc_geo else 2 * node_r.get(rn, radius)
-    sn = p.get("stator_node")
-    es = float(p.get("stator_offset") or 0.0) * np.exp(1j * float(p.get("stator_offset_phase")
-                                                                  or 0.0))
-    b = builders["stator"]
+def _add_contact_ring(builders, g, e, xyz, sz, n_c, rat):
+    """Stator ring: inner radius R_r + M h about the stator node (or the rotor node's axis
+    when grounded), shifted by M ε_s; a rotor ring where nothing draws the rotor."""
+    rn, M = int(g.rotor_node), sz.M
+    Rr = _rotor_radius(g, sz)
+    h = float(g.clearance)
+    width = sz.disc_geo[rn][2] if rn in sz.disc_geo else 2 * sz.node_r.get(rn, sz.radius)
+    sn = g.stator_node
+    b = builders[g.part]
     centre = np.array(xyz[rn], float) if sn is None else np.array(xyz[int(sn)], float)
     centre = centre.copy()
     centre[0] = xyz[rn][0]
-    centre[1:] += M * np.array([es.real, es.imag])
+    centre[1:] += M * np.array(g.stator_offset, float)
     st = b.add_stations([centre], 0.0)
     if sn is not None:
         b.add_rigid(st, [int(sn)])
@@ -660,59 +609,46 @@ def _add_ring_contact(builders, e, xyz, disc_geo, node_r, radius, M, n_c, rat):
     t = max(0.12 * Rr, 2 * M * h)
     _revolve(b, st[0], centre, [(-width / 2, Ri), (-width / 2, Ri + t), (width / 2, Ri + t),
                                 (width / 2, Ri)], n_c)
-    if rn not in disc_geo and (p.get("rotor_radius") is not None or rn not in node_r):
+    if rn not in sz.disc_geo and (g.rotor_radius is not None or rn not in sz.node_r):
         # the rotor ring itself (no disc or shaft draws it)
         d = builders["disc"]
         rs = d.add_stations([xyz[rn]], rat)
         d.add_rigid(rs, [rn])
         _revolve(d, rs[0], xyz[rn], [(-width / 2, 0.0), (-width / 2, Rr), (width / 2, Rr),
                                      (width / 2, 0.0)], n_c, stripes=8 if rat else 0)
-    return {"element": e.name, "type": "ring_contact", "stator_centre": centre,
+    return {"element": e.name, "type": e.type_name, "placement": "ring",
+            "stator_centre": centre, "centre": centre,
             "stator_node": None if sn is None else int(sn), "radius": Ri, "x": xyz[rn][0],
             "rotor_radius": Rr, "clearance": h, "half_width": width / 2}
 
 
-def _add_blades(builders, e, xyz, disc_geo, radius, M, n_c, rat):
+def _add_blades(builders, g, e, xyz, sz, n_c, rat):
     """Blades as thin radial plates on the disc node (turning with it); a rigid casing ring
-    for ``casing_radius``. Returns the contact descriptor with the blade-tip point indices."""
-    p = e.params
-    dn = int(p["disc_node"])
-    B = int(p["blades"])
-    ang = (np.asarray(p["blade_angles"], float) if p.get("blade_angles") is not None
-           else 2 * np.pi * np.arange(B) / B)
-    L = (np.asarray(p["blade_lengths"], float) if p.get("blade_lengths") is not None
-         else np.full(B, float(p["blade_length"])))
-    keep = np.setdiff1d(np.arange(B), sorted({int(round(m)) for m in (p.get("missing") or [])}))
-    hub = float(p.get("hub_radius") or 0.0)
-    chord = max(disc_geo[dn][2] if dn in disc_geo else 0.0, 0.3 * float(np.mean(L)))
-    b = builders["blades"]
+    when the glyph has one. Returns the contact descriptor with the blade-tip point indices."""
+    dn, M = int(g.node), sz.M
+    a = np.asarray(g.angles, float)
+    r1 = np.asarray(g.tip_radii, float)
+    hub = float(g.hub_radius)
+    chord = max(sz.disc_geo[dn][2] if dn in sz.disc_geo else 0.0, 0.3 * float(np.mean(r1 - hub)))
+    b = builders[g.part]
     st = b.add_stations([xyz[dn]], rat)
     b.add_rigid(st, [dn])
-    a = ang[keep]
-    r0, r1 = np.full(len(keep), hub), hub + L[keep]
+    r0 = np.full(len(a), hub)
     er = np.stack([np.zeros_like(a), np.cos(a), np.sin(a)], -1)      # (nb, 3)
     x = np.array([-chord / 2, chord / 2, chord / 2, -chord / 2])
     rr = np.stack([r0, r0, r1, r1], -1)                                # (nb, 4)
     off = x[None, :, None] * _EX[None, None, :] + rr[:, :, None] * er[:, None, :]
-    quads = np.arange(4 * len(keep)).reshape(-1, 4)
-    first = b.add_points(np.full(4 * len(keep), st[0]), off.reshape(-1, 3), cells=quads,
+    quads = np.arange(4 * len(a)).reshape(-1, 4)
+    first = b.add_points(np.full(4 * len(a), st[0]), off.reshape(-1, 3), cells=quads,
                          cell_data={"stripe": 0.0})
     tip = float(np.max(r1)) if len(r1) else hub
-    if p.get("casing") is None:
-        gap = float(p["casing_radius"]) - tip
-    else:
-        cas = np.array([xyz[int(n)] for n in p["casing"]])
-        d = cas[:, 1:] - _ring_centre(cas)
-        gap = float(np.min(np.hypot(d[:, 0], d[:, 1]))) - tip
-    if M != 1.0 and p.get("casing") is not None:
-        gap /= M  # the casing nodes were drawn pushed out by the magnified gap
-    desc = {"element": e.name, "type": "blade_casing_contact", "blade_points":
-            first.reshape(-1, 4), "blades": keep, "tip_radius": r1, "rotor_radius": tip,
-            "clearance": gap}
-    if p.get("casing") is None:
-        cc = (np.asarray(p["casing_centre"], float) if p.get("casing_centre") is not None
-              else np.asarray(xyz[dn][1:], float))
-        Rc = float(p["casing_radius"])
+    index = np.arange(len(a)) if g.index is None else np.asarray(g.index)
+    desc = {"element": e.name, "type": e.type_name, "placement": "tips",
+            "centre": np.r_[xyz[dn][0], 0.0, 0.0], "blade_points": first.reshape(-1, 4),
+            "blades": index, "tip_radius": r1, "rotor_radius": tip,
+            "clearance": float(g.clearance)}
+    if g.casing is not None:
+        cc, Rc = np.asarray(g.casing[0], float), float(g.casing[1])
         tip = float(np.max(r1)) if len(r1) else Rc
         Ri = tip + M * (Rc - tip)
         s = builders["stator"]
@@ -724,12 +660,14 @@ def _add_blades(builders, e, xyz, disc_geo, radius, M, n_c, rat):
     return desc
 
 
-def _add_node_ring(b, nodes, xyz, beam_nodes, width):
-    """A band through ring nodes that no beam draws (a casing or ring given by its contact
+def _add_node_band(builders, g, e, xyz, sz, n_c, rat):
+    """A band through ring nodes that no tube draws (a casing or ring given by its contact
     element only): one translating station per node, a quad between neighbours."""
-    nodes = [int(n) for n in nodes]
-    if not nodes or any(n in beam_nodes for n in nodes):
-        return
+    nodes = [int(n) for n in g.nodes]
+    if not nodes or any(n in sz.tube_nodes for n in nodes):
+        return None
+    b = builders[g.part]
+    width = 2 * sz.radius
     pts = np.array([xyz[n] for n in nodes])
     st = b.add_stations(pts, 0.0)
     comp = np.arange(3)[None, :]
@@ -742,20 +680,38 @@ def _add_node_ring(b, nodes, xyz, beam_nodes, width):
     j = np.arange(n)
     quads = np.stack([2 * j, 2 * j + 1, 2 * ((j + 1) % n) + 1, 2 * ((j + 1) % n)], -1)
     b.add_points(np.repeat(st, 2), off.reshape(-1, 3), cells=quads, cell_data={"stripe": 0.0})
+    return None
 
 
-def _flexible_ring_marks(e, xyz):
-    """Contact descriptor of a flexible_ring_contact (``xyz``: the model's node positions)."""
-    p = e.params
-    inner = np.array([xyz[int(n)] for n in p["inner"]])
-    outer = np.array([xyz[int(n)] for n in p["outer"]])
-    c = _ring_centre(inner)
-    ri = float(np.mean(np.hypot(*(inner[:, 1:] - c).T)))
-    ro = float(np.mean(np.hypot(*(outer[:, 1:] - c).T)))
-    gap = ro - ri - float(p.get("offset") or 0.0)
-    return {"element": e.name, "type": "flexible_ring_contact",
-            "inner": [int(n) for n in p["inner"]], "outer": [int(n) for n in p["outer"]],
-            "rotor_radius": ri, "clearance": gap}
+def _node_ring_contact(builders, g, e, xyz, sz, n_c, rat):
+    """Contact descriptor of contact points on the ring through nodes (drawn by bands)."""
+    nodes = [int(n) for n in g.nodes]
+    return {"element": e.name, "type": e.type_name, "placement": "node_ring",
+            "centre": np.r_[xyz[nodes[0]][0], 0.0, 0.0], "inner": nodes,
+            "rotor_radius": float(g.rotor_radius), "clearance": float(g.clearance)}
+
+
+def _add_patch(builders, g, e, xyz, sz, n_c, rat):
+    """A flat polygon, fixed or translating with its node, moved by (M − 1) times its shift."""
+    pts = np.asarray(g.points, float).reshape(-1, 3)
+    if g.shift is not None:
+        pts = pts + (sz.M - 1) * np.asarray(g.shift, float)
+    b = builders[g.part]
+    centre = pts.mean(axis=0)
+    st = b.add_stations([centre], 0.0)
+    if g.node is not None:
+        n = int(g.node)
+        cols = b.col(np.full((1, 3), n), np.array([["ux", "uy", "uz"]]))
+        b.add_operator("t", st[:, None], np.arange(3)[None, :], cols, 1.0)
+    b.add_points(np.full(len(pts), st[0]), pts - centre, cells=np.arange(len(pts))[None, :],
+                 cell_data={"stripe": 0.0})
+    return None
+
+
+#: how each glyph type is drawn (tubes, discs and gap nodes are drawn first, see build_scene)
+_DRAW = {ContactRing: _add_contact_ring, Blades: _add_blades, NodeBand: _add_node_band,
+         NodeRingContact: _node_ring_contact, Spring: _add_spring, Support: _add_support,
+         Mass: _add_mass, Patch: _add_patch}
 
 
 def model_extent(scene: Scene) -> tuple[np.ndarray, np.ndarray]:

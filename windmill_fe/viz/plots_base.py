@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from windmill_fe.element import problem_clearance
+
 ROTOR_COLOR = "tab:blue"
 STATOR_COLOR = "tab:green"
 CONTACT_COLOR = "tab:red"
@@ -119,11 +121,6 @@ def _legend(ax, **kw):
 
 
 def _contact_gap(problem):
-    """Smallest clearance h of the problem's nonlinear elements (None if none has one)."""
-    hs = []
-    for el in getattr(problem, "elements", []):
-        for key in ("clearance", "gap"):
-            v = getattr(el, "params", {}).get(key)
-            if v is not None:
-                hs.append(float(v))
-    return min(hs) if hs else None
+    """Smallest clearance h [m] the problem's nonlinear elements declare (None if none has
+    one): :func:`windmill_fe.element.problem_clearance`."""
+    return problem_clearance(getattr(problem, "elements", []))

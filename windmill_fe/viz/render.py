@@ -14,9 +14,9 @@ functions.
   (solvers/base.py): the rotor orbiting inside its stator/casing with displacements and
   clearances both multiplied by ``magnification`` (so contact in the picture is contact in the
   model), spinning parts turned by their spool angle, contact points coloured by the normal
-  contact force evaluated by the nonlinear elements on the recorded states
-  (``kinematics`` of ring_contact / blade_casing_contact / flexible_ring_contact; other
-  nonlinear elements: the magnitude of their nodal forces), a time / revolution caption.
+  contact force evaluated by the nonlinear elements on the recorded states (their
+  ``contact_markers`` hook: by default the magnitude of their nodal forces at their nodes;
+  placed on the contact glyph they declare), a time / revolution caption.
 
 Every frame moves the points of the meshes in place (one sparse product per part and a few
 array operations); the plotter, actors and camera are made once per animation.
@@ -217,7 +217,7 @@ class _ModeFrames:
                        for kind, part in scene.parts.items()}
         # orbits: node positions + s Re(u e^{iθ})
         if orbit_stations is None:
-            orbit_stations = _default_stations(model)
+            orbit_stations = _default_stations(model, scene)
         nodes = [int(n) for n in orbit_stations]
         bad = [n for n in nodes if n not in scene.node_xyz]
         if bad:
@@ -256,16 +256,14 @@ class _ModeFrames:
         return self.orbit_x0 + self.scale * np.real(self.orbit_u * np.exp(1j * theta))
 
 
-def _default_stations(model) -> list[int]:
-    """Disc nodes, else the output nodes, else up to three nodes along the beams."""
-    discs = [e.nodes[0] for e in model.elements if getattr(e, "type_name", "") == "disc"]
-    if discs:
-        return sorted(set(discs))
+def _default_stations(model, scene) -> list[int]:
+    """Disc nodes, else the output nodes, else up to three nodes along the tubes (beams)."""
+    if scene.disc_nodes:
+        return list(scene.disc_nodes)
     outs = [o.node for o in model.outputs.values()]
     if outs:
         return sorted(set(outs))
-    nodes = sorted({n for e in model.elements if getattr(e, "type_name", "") ==
-                    "timoshenko_beam" for n in e.nodes})
+    nodes = scene.tube_nodes
     if not nodes:
         return []
     return sorted({nodes[len(nodes) // 4], nodes[len(nodes) // 2], nodes[3 * len(nodes) // 4]})
@@ -407,26 +405,16 @@ def _contact_points(scene: Scene, model, system, elements, full_q, full_v, phi, 
         idx = scene.index(list(el.dofs()))
         u = np.where(idx[:, None] >= 0, full_q[np.maximum(idx, 0)], 0.0)
         v = np.where(idx[:, None] >= 0, full_v[np.maximum(idx, 0)], 0.0)
-        d = desc.get(el.name, {})
-        kind = getattr(el, "type_name", "")
-        if kind == "ring_contact" and hasattr(el, "kinematics"):
-            st = el.kinematics(u, v, phase)
-            out.append(("ring", d, np.asarray(st["psi"]), np.asarray(st["f_n"])))
-        elif kind == "blade_casing_contact" and hasattr(el, "kinematics") and d:
-            st = el.kinematics(u, v, phase)
-            out.append(("blades", d, None, np.asarray(st["f_n"])))
-        elif kind == "flexible_ring_contact" and hasattr(el, "kinematics"):
-            st = el.kinematics(u, v, phase)
-            out.append(("flex", d, np.asarray(st["theta"]), np.asarray(st["f_n"])))
-        else:  # generic: nodal force magnitudes at the element's nodes
-            f = np.asarray(el.force(u, v, phase))
-            nodes = [n for n, _ in el.dofs()]
-            uniq = sorted(set(nodes))
-            mag = np.zeros((len(uniq), f.shape[1]))
-            for j, n in enumerate(uniq):
-                rows = [i for i, nn in enumerate(nodes) if nn == n]
-                mag[j] = np.sqrt(np.sum(f[rows] ** 2, axis=0))
-            out.append(("nodes", {"nodes": uniq}, None, mag))
+        markers = el.contact_markers(u, v, phase)
+        d = desc.get(el.name)
+        placement = d["placement"] if d else "nodes"
+        if placement in ("ring", "node_ring") and markers.angle is None:
+            raise ValueError(f"{el.name}: contact_markers gives no angles for the contact "
+                             f"points on its {placement.replace('_', ' ')} glyph")
+        if placement == "nodes":  # the element's nodes, in sorted order
+            d = {"nodes": sorted({n for n, _ in el.dofs()})}
+        ang = None if markers.angle is None else np.asarray(markers.angle)
+        out.append((placement, d, ang, np.asarray(markers.force)))
     return out
 
 
@@ -483,10 +471,7 @@ def animate_contact(result, *, model=None, system=None, filename="contact.gif",
     rings = [d for d in scene.contact if d.get("rotor_radius")]
     if rings:  # frame the first contact plane: its ring and a margin
         d = rings[0]
-        c = np.asarray(d.get("stator_centre", (d.get("x", 0.0), 0.0, 0.0)), float)
-        if d["type"] != "ring_contact":
-            c = np.r_[scene.node_xyz[d["inner"][0]][0] if "inner" in d else
-                      scene.parts["blades"].centre[0][0], 0.0, 0.0]
+        c = np.asarray(d["centre"], float)
         R = 1.35 * (d["rotor_radius"] + M * d["clearance"])
         focus = (c - R, c + R)
     vw = _View(scene, window_size, view, margin=0.0, bounds=focus)
@@ -560,11 +545,11 @@ def _frame_contacts(contacts, scene, drawn, full_q, j, M):
             P.append(c + np.array([d.get("half_width", 0.0), R * np.cos(ang[j]),
                                    R * np.sin(ang[j])]))
             F.append(np.atleast_1d(f[j]))
-        elif kind == "blades":
+        elif kind == "tips":
             pts = drawn["blades"][d["blade_points"][:, 2:]].mean(axis=1)
             P.append(pts)
             F.append(f[:, j])
-        elif kind == "flex":
+        elif kind == "node_ring":
             inner = _node_positions(scene, d["inner"], full_q, j, M)
             c = inner.mean(axis=0)
             r = float(np.mean(np.linalg.norm(inner[:, 1:] - c[1:], axis=1)))
