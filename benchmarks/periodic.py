@@ -318,7 +318,9 @@ def _peer_linear_force(eps):
         def __init__(self):
             super().__init__({"node": 1}, name="unilateral")
             self.node = 1
-            self.h = 1.0   # the gap: also the HBM's length scale
+
+        def clearance(self):
+            return 1.0     # the gap: also the HBM's length scale
 
         def evaluate(self, u, v, phase, jacobian=True):
             x = u[0] - 1.0

@@ -143,13 +143,13 @@ def test_jacobian_vs_finite_differences_smooth(case):
         k = el.kinematics(u[:, idx], v[:, idx], sub(ph, idx))
         b = k["delta"].argmax(axis=0)
         cols = np.arange(idx.size)
-        target = RNG.uniform(-1e-6, 1e-6, idx.size) * el.clearance if _ == 0 else target
+        target = RNG.uniform(-1e-6, 1e-6, idx.size) * el.clearance() if _ == 0 else target
         d = k["delta"][b, cols] - target
         th = k["theta"][b, cols]
         u[0, idx] -= d * np.cos(th)
         u[1, idx] -= d * np.sin(th)
     k = el.kinematics(u[:, idx], v[:, idx], sub(ph, idx))
-    assert np.all(np.abs(k["delta"][b, cols] - target) <= 1e-7 * el.clearance)
+    assert np.all(np.abs(k["delta"][b, cols] - target) <= 1e-7 * el.clearance())
     kin = el.kinematics(u, v, ph)
     assert (kin["delta"].max(axis=0) > 10 * el.law.eps).mean() > 0.3
     f, Ju, Jv = el.evaluate(u, v, ph)
@@ -505,7 +505,7 @@ def test_bladed_disc_casing_model_loads():
     m = io.load_model("bladed_disc_casing")
     (el,) = [e for e in m.elements if getattr(e, "type_name", "") == "blade_casing_contact"]
     assert el._bound and el.nc == 32 and len(el.rho) == 23 and 7 not in el.blade_index
-    assert_allclose(el.clearance, 0.5e-3, rtol=1e-6)
+    assert_allclose(el.clearance(), 0.5e-3, rtol=1e-6)
     pb = NonlinearProblem(assemble(m))
     assert pb.n_nl == 2 + 64
     # push the disc by 0.8 mm towards +y and turn through a revolution: 23 rubs, one gap

@@ -141,7 +141,7 @@ def test_fourier_ring_deflection_radial_tangential():
     u[2 * n::2], u[2 * n + 1::2] = uy, uz
     k = el.kinematics(u, np.zeros_like(u), SpoolState({"lp": [0.0]}, {"lp": [0.0]}))
     th = el.theta_inner
-    gap0 = el.clearance
+    gap0 = el.clearance()
     # δ = −(g0 + u_r,outer(θ))
     # round-off of the reference geometry (radii 0.05 m): ~1e-17 m
     assert_allclose(-k["delta"][:, 0] - gap0, ur(th), rtol=0, atol=1e-15)
@@ -219,7 +219,7 @@ def test_jacobian_vs_finite_differences_smooth(case):
     k = el.kinematics(u, v, ph)
     idx = np.arange(0, nt, 4)
     worst = k["delta"][:, idx].max(axis=0)
-    target = RNG.uniform(-1e-6, 1e-6, idx.size) * el.clearance
+    target = RNG.uniform(-1e-6, 1e-6, idx.size) * el.clearance()
     shift = np.zeros((len(el.dofs()), idx.size))
     # a rigid shift of one ring along the worst pair's normal moves δ by ∓s there (a ring
     # with inertial components: the inner one unless it spins with co-rotating DOFs)
@@ -249,7 +249,7 @@ def test_jacobian_vs_finite_differences_smooth(case):
     # the first-contact states are really there: the chosen pair is within 1e-6 c of δ = 0
     d_sel = el.kinematics(u[:, idx], v[:, idx], SpoolState(
         {s: a[idx] for s, a in ph.items()}, {s: a[idx] for s, a in ph.speed.items()}))["delta"]
-    assert np.all(np.abs(d_sel[kw, np.arange(idx.size)]) <= 2e-6 * el.clearance)
+    assert np.all(np.abs(d_sel[kw, np.arange(idx.size)]) <= 2e-6 * el.clearance())
     # and most states are in contact somewhere (not only the law's smooth tail)
     assert (el.kinematics(u, v, ph)["delta"].max(axis=0) > 10 * el.law.eps).mean() > 0.5
 
@@ -370,7 +370,7 @@ def test_rigid_offset_resultant_matches_closed_form():
     """Inner ring displaced rigidly by e > clearance c (linear law, per unit length k):
     F = k R̄ [e(θ0 + sin θ0 cos θ0) − 2 c sin θ0], θ0 = arccos(c/e) (pairing at equal angle)."""
     el, _ = make(ni=16, no=16, points=1024, law="linear", k_c=1e9, epsilon=None, spool=None)
-    c = el.clearance
+    c = el.clearance()
     e = 1.7 * c
     u = np.zeros(64)
     u[0:32:2] = e   # uy of every inner node
@@ -584,7 +584,7 @@ def test_two_rings_model_loads_and_evaluates():
     m = io.load_model("two_rings")
     (el,) = [e for e in m.elements if getattr(e, "type_name", "") == "flexible_ring_contact"]
     assert el._bound and el.K == 1024 and el.coaxial
-    assert_allclose(el.clearance, 0.5e-3, rtol=1e-6)
+    assert_allclose(el.clearance(), 0.5e-3, rtol=1e-6)
     assert el.ring_i.spool == "lp" and el.ring_o.spool is None
     pb = NonlinearProblem(assemble(m))
     assert pb.n_nl == 64

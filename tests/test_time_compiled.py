@@ -356,7 +356,7 @@ def test_blade_casing_ring_kernel_matches_evaluate_on_random_states():
     uneven = {int(bc.params["disc_node"]): tuple(m.coords([bc.params["disc_node"]])[0])}
     uneven.update({i: (xyz[k, 0], centre[0] + r[k] * np.cos(ang[k]),
                        centre[1] + r[k] * np.sin(ang[k])) for k, i in enumerate(ids)})
-    sc = 3 * abs(bc.clearance)
+    sc = 3 * abs(bc.clearance())
     worst = 0.0
     for geometry in ("uniform", "uneven"):
         if geometry == "uneven":
@@ -436,7 +436,7 @@ def test_flexible_ring_kernel_matches_evaluate_on_random_states():
         el.refresh()
         kern = el.compiled_kernel(ratios.__getitem__)
         n = len(el.dofs())
-        sc = 2 * abs(el.clearance)
+        sc = 2 * abs(el.clearance())
         u, v = RNG.normal(size=(n, 2)) * sc, RNG.normal(size=(n, 2)) * 100 * sc
         phi, om = RNG.uniform(-5, 5, 2), RNG.normal(size=2) * 50
         worst = max(worst, _kernel_error(el, kern, u, v, phi, om, ratios)[0])

@@ -82,6 +82,7 @@ from windmill_fe.results.periodic import Branch
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from windmill_fe.element import problem_clearance
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.results import Result
 from windmill_fe.solvers.branch_events import (confirm_folds, critical_multiplier, detect_events, multipliers,
@@ -725,13 +726,7 @@ def _public(rec):
 
 
 def _clearance(form):
-    prob = getattr(form, "problem", None)
-    hs = []
-    for el in getattr(prob, "elements", []) or []:
-        c = getattr(el, "params", {}).get("clearance") if hasattr(el, "params") else None
-        if c is not None:
-            hs.append(float(c))
-    return hs[0] if len(set(hs)) == 1 else None
+    return problem_clearance(getattr(getattr(form, "problem", None), "elements", None))
 
 
 def _restart(tr, form, restart_guess, z_pred, ds, tol, max_it):

@@ -100,6 +100,7 @@ import scipy.sparse.linalg as spla
 
 from windmill_fe.system.condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
                             partition_all)
+from windmill_fe.element import problem_clearance
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.solvers.base import Parameter, PeriodicSolution
 from windmill_fe.solvers.newton import damped_newton, first_converged, linear_algebra_stage, newton_step
@@ -358,19 +359,9 @@ class HarmonicBalance:
         if scaling != "auto":
             raise ValueError(f"scaling must be 'auto', None, a length or (length, stiffness), "
                              f"got {scaling!r}")
-        gaps = []
-        for el in self.problem.elements:
-            h = getattr(el, "h", None)
-            if h is None:
-                prm = getattr(el, "params", {}) or {}
-                h = prm.get("clearance", prm.get("gap"))
-            try:
-                if h is not None and float(h) > 0:
-                    gaps.append(float(h))
-            except (TypeError, ValueError):
-                pass
-        if gaps:
-            return min(gaps), kref
+        gap = problem_clearance(self.problem.elements)
+        if gap is not None:
+            return gap, kref
         self.length_scale, self.stiffness_scale = 1.0, kref
         self.force_scale = kref
         try:

@@ -73,6 +73,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.integrate import solve_ivp
 
+from windmill_fe.element import problem_clearance
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.solvers.base import Parameter, PeriodicSolution
 from windmill_fe.problem.first_order import StateSpace, evaluate_batch
@@ -831,12 +832,7 @@ class Shooting:
 
 
 def _largest_clearance(problem) -> float:
-    h = 0.0
-    for el in getattr(problem, "elements", []) or []:
-        c = getattr(el, "params", {}).get("clearance") if hasattr(el, "params") else None
-        if c is not None:
-            h = max(h, float(c))
-    return h
+    return problem_clearance(getattr(problem, "elements", None), max) or 0.0
 
 
 class _PicklableProblem:
