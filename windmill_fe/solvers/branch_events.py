@@ -305,7 +305,7 @@ def detect_events(tr, form, p, q, recs, events, index, refine, stability, hook):
             if refine and np.isfinite(ra) and np.isfinite(rb):
                 found = refine_stability_change(tr, form, p, q, ra, rb)
                 if found is not None:
-                    z, sigma, sol_c = found
+                    z, sigma, sol_c = found[:3]   # (z, σ, solution, log ρ)
                     lam_sc = tr.lam(z)
                     s_sc = float(p.s + np.linalg.norm(z - p.z))
                     located = "secant"
