@@ -150,11 +150,14 @@ class NodeRingContact:
 class Patch:
     """A flat polygon through ``points`` (k, 3) [m] in model coordinates, fixed, or
     translating with ``node``; ``shift`` (3,) [m]: the clearance vector it stands off the
-    contact by, drawn magnified (the polygon moves by (M − 1) shift)."""
+    contact by, drawn magnified (the polygon moves by (M − 1) shift). ``standoff``: a node
+    whose drawn body the polygon faces (a stop against a disc rim): it is drawn further out
+    along ``shift`` by that body's radius (the disc's, else the tube section's)."""
 
     points: Any
     node: int | None = None
     shift: Any = None
+    standoff: int | None = None
     part: str = "stator"
 
 

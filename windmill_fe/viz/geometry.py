@@ -692,10 +692,16 @@ def _node_ring_contact(builders, g, e, xyz, sz, n_c, rat):
 
 
 def _add_patch(builders, g, e, xyz, sz, n_c, rat):
-    """A flat polygon, fixed or translating with its node, moved by (M − 1) times its shift."""
+    """A flat polygon, fixed or translating with its node, moved by (M − 1) times its shift
+    (and by the radius of the body it stands off)."""
     pts = np.asarray(g.points, float).reshape(-1, 3)
     if g.shift is not None:
-        pts = pts + (sz.M - 1) * np.asarray(g.shift, float)
+        shift = np.asarray(g.shift, float)
+        pts = pts + (sz.M - 1) * shift
+        if g.standoff is not None:
+            n = int(g.standoff)
+            r = sz.disc_geo[n][0] if n in sz.disc_geo else sz.node_r.get(n, 0.0)
+            pts = pts + r * shift / np.linalg.norm(shift)
     b = builders[g.part]
     centre = pts.mean(axis=0)
     st = b.add_stations([centre], 0.0)

@@ -95,7 +95,8 @@ class PointPlaneContact(NonlinearElement):
 
     def glyphs(self, coords):
         """The plane as a square plate centred at the node's foot on it (x0 + g n); it stands
-        the gap g n off the node, which the viewer draws magnified."""
+        the gap g n off the body drawn at the node (the viewer adds that body's radius and
+        draws the gap magnified)."""
         x0 = np.asarray(coords([self.nodes[0]])[0], float)
         a = np.cross(self.n, (1.0, 0.0, 0.0))
         if np.linalg.norm(a) < 1e-6:
@@ -105,7 +106,7 @@ class PointPlaneContact(NonlinearElement):
         half = 0.5 * float(self.params.get("plate") or 40.0 * self.g)
         foot = x0 + self.g * self.n
         corners = foot + half * np.array([a + b, -a + b, -a - b, a - b])
-        return [Patch(corners, shift=self.g * self.n)]
+        return [Patch(corners, shift=self.g * self.n, standoff=self.nodes[0])]
 
     @classmethod
     def contract_examples(cls):
