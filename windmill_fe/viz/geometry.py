@@ -1,10 +1,14 @@
 """FE model -> 3D surface with a linear deformation operator, for off-screen renders and export.
 
-A :class:`Scene` holds one :class:`Part` per kind of surface ("shaft": spinning beams as tubes
-or boxes, "structure": non-spinning beams (casings, stator tubes), "disc", "blades", "stator":
-contact rings and rigid casings, "bearing" / "support" / "mass": glyphs, "axis": the beam
-centrelines as lines). Every part is a set of *stations* (a beam cross-section at one axial
-position, a rigid body's reference node) and surface points attached to them:
+What is drawn comes from the elements: each declares glyphs
+(:meth:`~windmill_fe.element.ElementBase.glyphs`, :mod:`windmill_fe.element.glyphs`) and this
+module draws every glyph type one way, whatever element declared it; it knows no element type
+and reads no element parameter. A :class:`Scene` holds one :class:`Part` per kind of surface
+(the glyphs' ``part`` hint: "shaft": spinning tubes, "structure": non-spinning tubes (casings,
+stator tubes), "disc", "blades", "stator": contact rings, casings and stops, "bearing" /
+"support" / "mass": symbols; "axis": the tube centrelines as lines). Every part is a set of
+*stations* (a tube cross-section at one axial position, a rigid body's reference node) and
+surface points attached to them:
 
     p = c_st + R_x(ratio_st φ) r0 + s (t_st + rigid · θ_st × R_x(ratio_st φ) r0)
 
@@ -14,7 +18,7 @@ scale, and the station translation t_st and rotation θ_st linear in the DOF vec
 (t, θ) = (B_t q, B_r q) with sparse B built once. A frame is then one sparse product per part
 and a few vectorized array operations: no loop over points, elements or frames.
 
-Beams (elements/beam.py convention). In the element's local frame (x' along the axis, y', z')
+Tubes (beams; elements/beam.py convention). In the element's local frame (x' along the axis, y', z')
 the bending displacements between the nodes are the cubic Hermite interpolants of the nodal
 deflections and rotations, v(ξ) = H1 v1 + H2 L θz1 + H3 v2 + H4 L θz2 (θz = dv/dx') and
 w(ξ) = H1 w1 − H2 L θy1 + H3 w2 − H4 L θy2 (θy = −dw/dx'), with H1 = 1 − 3ξ² + 2ξ³,
@@ -25,10 +29,10 @@ centreline (translated, not tilted), so at a node every surface point of a beam 
 node's displacement exactly.
 
 Rigid bodies (discs, blades on their disc node, point masses) translate and rotate with their
-node (small rotations θ × r). Discs come from their geometry fields or, given mass, Ip, Id only,
-as the solid disc with those values: r = sqrt(2 Ip / m), w = sqrt(12 (Id − Ip/2) / m).
-Contact rings are drawn with the clearance multiplied by ``gap_magnification`` (so that, with
-displacements magnified by the same factor, touching in the picture is touching in the model).
+node (small rotations θ × r). Contact glyphs are drawn with their clearance multiplied by
+``gap_magnification`` (so that, with displacements magnified by the same factor, touching in
+the picture is touching in the model); glyphs of unstated size are fitted to the discs and
+tube sections drawn at their nodes (the rules are in :mod:`windmill_fe.element.glyphs`).
 """
 from __future__ import annotations
 
