@@ -52,8 +52,8 @@ def envelope(source, outputs=None, *, ax=None, gap=None, labels=None, problem=No
     penetration (red, seed Figs 4.8–4.10). Amplitude [length_unit] vs speed [speed_unit]
     (a Branch in a non-speed parameter is plotted against that parameter)."""
     from windmill_fe.results import UnbalanceResponse
-    from windmill_fe.solvers.continuation import Branch
-    from windmill_fe.solvers.time import TimeHistory
+    from windmill_fe.results.periodic import Branch
+    from windmill_fe.results.time import TimeHistory
     srcs = list(source) if isinstance(source, (list, tuple)) else [source]
     if labels is not None and len(labels) != len(srcs):
         raise ValueError(f"{len(labels)} labels for {len(srcs)} sources")
@@ -164,8 +164,8 @@ def _periodic_at(sol, t):
 
 def _orbit_data(res, name, revolutions):
     """(y, z, strobe_y, strobe_z, speed) of one radial output."""
-    from windmill_fe.solvers.base import PeriodicSolution
-    from windmill_fe.solvers.time import TimeHistory
+    from windmill_fe.results.periodic import PeriodicSolution
+    from windmill_fe.results.time import TimeHistory
     if isinstance(res, TimeHistory):
         rows = res.rows(name)
         phi = np.asarray(res.phi, float)
@@ -243,8 +243,8 @@ def _spectrum_of(res, name, revolutions=None):
     (trimmed to an integer number of revolutions, no window) or of a PeriodicSolution (its
     period sampled from the harmonics: exact lines at kΩ/ν)."""
     from windmill_fe.post import signals as signal
-    from windmill_fe.solvers.base import PeriodicSolution
-    from windmill_fe.solvers.time import TimeHistory
+    from windmill_fe.results.periodic import PeriodicSolution
+    from windmill_fe.results.time import TimeHistory
     if isinstance(res, TimeHistory):
         t, phi, r = signal.record_of(res, name)
         if revolutions is not None:
@@ -546,8 +546,8 @@ def _element_rows(problem, el):
 def _depth_series(result, problem, elements=None):
     """(x-data dict, [(element name, δ (n_t,) max over its contact points)]) of a result.
     x-data: t, phi, omega (n_t,) [s, rad, rad/s]."""
-    from windmill_fe.solvers.base import PeriodicSolution
-    from windmill_fe.solvers.time import TimeHistory
+    from windmill_fe.results.periodic import PeriodicSolution
+    from windmill_fe.results.time import TimeHistory
     els = [e for e in problem.elements if hasattr(e, "kinematics")]
     if elements is not None:
         want = [elements] if isinstance(elements, str) else list(elements)
@@ -625,7 +625,7 @@ def contact_depth(result, problem, *, ax=None, elements=None, against: str = "au
     per revolution against the mean speed of a sweep ('speed', the default when the speed
     varies: seed Figs 4.8–4.10), or over the period of a PeriodicSolution in degrees of the
     spool angle ('angle', its default)."""
-    from windmill_fe.solvers.base import PeriodicSolution
+    from windmill_fe.results.periodic import PeriodicSolution
     fig, (ax,) = _axes(ax)
     fl, lname = _length_unit(length_unit)
     fs, sname = _speed_unit(speed_unit)

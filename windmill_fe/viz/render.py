@@ -392,7 +392,7 @@ def _contact_points(scene: Scene, model, system, elements, full_q, full_v, phi, 
     """Per nonlinear element a function frame -> (points (n, 3) in the drawing, force (n,)),
     given drawn part points; forces evaluated for all frames at once (vectorized)."""
     from windmill_fe.element import AssemblyContext
-    from windmill_fe.problem.nonlinear import SpoolState
+    from windmill_fe.element.motion import SpoolState
     ratios = dict(system.spool_ratio) if system is not None else {
         s.name: s.speed_ratio for s in model.spools.values()}
     phase = SpoolState.make(phi, omega, ratios)
