@@ -515,3 +515,28 @@ def test_bladed_disc_casing_model_loads():
     f = pb.force(q, np.zeros_like(q), phi, speed=150.0)
     fy = f[pb.system.dof_map.index(6, "uy")]
     assert np.all(fy <= 0) and np.any(fy < 0)
+
+
+def test_clearance_hook_is_the_gap_solvers_and_plots_read():
+    """bladed_disc_casing (32 casing nodes on a circle about the disc axis, equal tips at
+    hub + length = 0.25 m): the element's clearance() is the casing radius minus the tip
+    radius, and it is what the HBM length scale, the branch gap and the plots' clearance line
+    read (one rule: windmill_fe.element.problem_clearance)."""
+    import windmill_fe as wf
+    from windmill_fe.element import problem_clearance
+    from windmill_fe.problem.nonlinear import NonlinearProblem
+    from windmill_fe.solvers.continuation import _clearance
+    from windmill_fe.solvers.hbm import HarmonicBalance
+    from windmill_fe.viz.plots_base import _contact_gap
+    model = wf.load_model("bladed_disc_casing")
+    problem = NonlinearProblem.from_model(model, speed=100.0)
+    (el,) = problem.elements
+    cas = np.array([model.nodes[int(n)].xyz for n in el.params["casing"]])
+    disc = np.array(model.nodes[int(el.params["disc_node"])].xyz)
+    R_c = np.mean(np.hypot(cas[:, 1] - disc[1], cas[:, 2] - disc[2]))
+    tips = float(el.params["hub_radius"]) + float(el.params["blade_length"])
+    assert el.clearance() == pytest.approx(R_c - tips, rel=1e-9)   # round-off of R_c − tips
+    assert problem_clearance(problem.elements) == el.clearance() > 0
+    hb = HarmonicBalance(problem, 1)
+    assert hb.length_scale == el.clearance()
+    assert _clearance(hb) == el.clearance() == _contact_gap(problem)

@@ -456,3 +456,22 @@ def test_generic_nonlinear_element_coloured_by_its_nodal_force(rig):
     i = scene.index([(19, "uy"), (19, "uz")])
     assert kind == "nodes" and desc["nodes"] == [19]
     np.testing.assert_allclose(mag[0], 2.0e5 * np.hypot(q[i[0]], q[i[1]]), rtol=1e-14)
+
+
+def test_viz_names_no_element_type():
+    """The viewer draws the glyphs elements declare: no module of windmill_fe/viz spells a
+    registered element type (but for the glyphs' part names, 'disc', 'bearing', ...), compares
+    an element's type_name, or reads an element's params."""
+    import re
+    from pathlib import Path
+
+    from windmill_fe import registry
+    from windmill_fe.element.glyphs import PARTS
+    viz = Path(__file__).resolve().parent.parent / "windmill_fe" / "viz"
+    names = set(registry.available()) - set(PARTS)
+    for path in sorted(viz.glob("*.py")):
+        text = path.read_text(encoding="utf-8")
+        found = sorted(n for n in names if f'"{n}"' in text or f"'{n}'" in text)
+        assert found == [], f"{path.name} names element types {found}"
+        assert not re.search(r"type_name[\"')]*\s*(==|!=|in\b)", text), path.name
+        assert ".params" not in text, f"{path.name} reads element params"
