@@ -386,12 +386,13 @@ def test_solution_state_at_is_the_closed_form_unbalance_response():
 
 
 def test_automatic_length_scale_is_the_same_condensed_or_full():
-    """Without a declared clearance (bladed_disc_casing: the tip gap is geometry) the length
+    """Without a declared clearance (bladed_disc_casing with its clearance hook hidden) the length
     scale is the largest linear response amplitude on the nonlinear DOFs at the reference
     speed — the same for the condensed and the full formulation (the condensed one used to
     index its condensed response with physical DOF numbers, fail, and fall back to 1 m:
     a tolerance 760 × looser than the full form's)."""
     prob = NonlinearProblem(wf.assemble(wf.load_model("bladed_disc_casing")), speed=150.0)
+    prob.elements[0].clearance = lambda: None   # hide the declared tip gap: the fallback rule
     cond = HarmonicBalance(prob, 3, condensed=True)
     full = HarmonicBalance(prob, 3, condensed=False)
     Y = full._linear_response(150.0)
