@@ -16,6 +16,7 @@ from typing import Any, Callable, ClassVar, Sequence
 
 import numpy as np
 
+from windmill_fe.element.glyphs import ContactMarkers
 from windmill_fe.model import DOF_NAMES, Dof, Material
 
 # --------------------------------------------------------------------------- schema
@@ -302,7 +303,6 @@ class NonlinearElement(ElementBase):
         """:class:`~windmill_fe.element.glyphs.ContactMarkers` of the samples (u, v, phase)
         (arrays as for :meth:`force`): the normal force per contact point and where the points
         are. Default: one point per node of the element, with |f| of its nodal forces [N]."""
-        from windmill_fe.element.glyphs import ContactMarkers
         f = np.asarray(self.force(u, v, phase))
         nodes = np.array([n for n, _ in self.dofs()])
         uniq, row = np.unique(nodes, return_inverse=True)
