@@ -303,7 +303,7 @@ class NonlinearElement(ElementBase):
         """:class:`~windmill_fe.element.glyphs.ContactMarkers` of the samples (u, v, phase)
         (arrays as for :meth:`force`): the normal force per contact point and where the points
         are. Default: one point per node of the element, with |f| of its nodal forces [N]."""
-        f = np.asarray(self.force(u, v, phase))
+        f = np.asarray(self.evaluate(u, v, phase, jacobian=False)[0])
         nodes = np.array([n for n, _ in self.dofs()])
         uniq, row = np.unique(nodes, return_inverse=True)
         sq = np.zeros((len(uniq),) + f.shape[1:])
