@@ -53,147 +53,18 @@ import math
 import numpy as np
 
 from windmill_fe.element import Field
+from windmill_fe.element.glyphs import Blades, ContactMarkers, GapNodes, NodeBand
+from windmill_fe.element.kernels import ElementKernel
 from windmill_fe.element.motion import spool_motion
 
-from windmill_fe.element.kernels import ElementKernel, jitted
-
+from .blade_casing_kernel import blade_casing_kernel
 from .bound_contact import CoordinateBoundContact, coords_callable
-from .contact_laws import (build_law, contact_law_fields, coulomb, friction_direction_scalar,
-                           gate_scalar, law_cross_check, law_kernel_parameters,
-                           normal_law_scalar,
-                           law_tangential, with_defaults)
+from .casing_shapes import FourierShape, LinearShape
+from .contact_laws import (build_law, contact_law_fields, coulomb, law_cross_check,
+                           law_kernel_parameters, law_tangential, with_defaults)
 from .fourier_ring import FourierRing, ring_geometry
 
 _BLOCK = 128
-
-
-class _DenseShape:
-    """Casing shape functions N, N', N'' at the contact angles as dense (T, B, n_c) arrays
-    (Fourier interpolation)."""
-
-    def __init__(self, N, Np, Npp, ca, sa):
-        self.M = (N, Np, Npp)
-        self.ca, self.sa = ca, sa
-
-    def dot(self, k, field):
-        """Σ_j N⁽ᵏ⁾_j field_j: field (T, n_c) -> (T, B)."""
-        return np.einsum("tbc,tc->tb", self.M[k], field)
-
-    def proj(self, k):
-        """(Σ_j N⁽ᵏ⁾_j cos α_j, Σ_j N⁽ᵏ⁾_j sin α_j), each (T, B)."""
-        return self.M[k] @ self.ca, self.M[k] @ self.sa
-
-    def scatter(self, k, w):
-        """Σ_b w_b N⁽ᵏ⁾_b: w (T, B) -> (T, n_c)."""
-        return np.einsum("tb,tbc->tc", w, self.M[k])
-
-    def fields(self):
-        """The four casing field vectors E_rᵀN, E_rᵀN', E_tᵀN, E_tᵀN' per blade, dense
-        (T, B, 4, 2 n_c)."""
-        N, Np = self.M[0], self.M[1]
-        T, B, nc = N.shape
-        P = np.empty((T, B, 4, 2 * nc))
-        for k, (M_, radial) in enumerate(((N, True), (Np, True), (N, False), (Np, False))):
-            if radial:
-                P[:, :, k, 0::2], P[:, :, k, 1::2] = M_ * self.ca, M_ * self.sa
-            else:
-                P[:, :, k, 0::2], P[:, :, k, 1::2] = -M_ * self.sa, M_ * self.ca
-        return P
-
-
-class _LazyProducts:
-    """``[S_k @ A]`` indexed by k, each product formed when first asked for."""
-
-    def __init__(self, S, A):
-        self.S, self.A, self._done = S, A, {}
-
-    def __getitem__(self, k):
-        if k not in self._done:
-            self._done[k] = self.S[k] @ self.A
-        return self._done[k]
-
-
-class _FourierShape(_DenseShape):
-    """Fourier interpolation evaluated in coefficient space: N⁽ᵏ⁾(θ) = S⁽ᵏ⁾(θ) A, so sums
-    against nodal fields go through their n_q coefficients and the dense (T, B, n_c) shape
-    arrays are only built for the Jacobian's field vectors."""
-
-    def __init__(self, S, A, ca, sa):
-        self.S, self.A = S, A                         # S: (S, S', S'') each (T, B, n_q)
-        self.ca, self.sa = ca, sa
-        self.Aca, self.Asa = A @ ca, A @ sa
-        self._M = None
-
-    @property
-    def M(self):
-        """(N, N', N'') as dense (T, B, n_c) arrays, each formed on first use."""
-        if self._M is None:
-            self._M = _LazyProducts(self.S, self.A)
-        return self._M
-
-    def dot(self, k, field):
-        return np.einsum("tbq,tq->tb", self.S[k], field @ self.A.T)
-
-    def proj(self, k):
-        return self.S[k] @ self.Aca, self.S[k] @ self.Asa
-
-    def scatter(self, k, w):
-        return np.einsum("tb,tbq->tq", w, self.S[k]) @ self.A
-
-
-class _LinearShape:
-    """Linear shape functions in angle: per blade two casing nodes j0, j1 with N = (1 − ξ, ξ),
-    N' = (−1, 1)/Δα, N'' = 0 — stored sparse (no (T, B, n_c) arrays)."""
-
-    def __init__(self, j0, j1, xi, width, nc, ca, sa):
-        self.j = (j0, j1)
-        self.w = ((1.0 - xi, xi), (-1.0 / width, 1.0 / width))
-        self.nc, self.ca, self.sa = nc, ca, sa
-        base = np.arange(j0.shape[0])[:, None] * nc
-        self._flat = (base + j0, base + j1)       # indices into a (T, n_c) field, flattened
-        self._gathered = {}
-
-    def _gather(self, field):
-        """(field at j0, field at j1), each (T, B); cached per field (a field is asked for with
-        N and N')."""
-        key = id(field)
-        hit = self._gathered.get(key)
-        if hit is None or hit[0] is not field:
-            flat = np.ascontiguousarray(field).reshape(-1)
-            hit = (field, flat[self._flat[0]], flat[self._flat[1]])
-            self._gathered[key] = hit
-        return hit[1], hit[2]
-
-    def dot(self, k, field):
-        if k == 2:
-            return np.zeros(self.j[0].shape)
-        (w0, w1) = self.w[k]
-        g0, g1 = self._gather(field)
-        return w0 * g0 + w1 * g1
-
-    def proj(self, k):
-        (w0, w1), (j0, j1) = self.w[k], self.j
-        return (w0 * self.ca[j0] + w1 * self.ca[j1], w0 * self.sa[j0] + w1 * self.sa[j1])
-
-    def scatter(self, k, w):
-        (w0, w1), (j0, j1) = self.w[k], self.j
-        T = w.shape[0]
-        base = np.arange(T)[:, None] * self.nc
-        idx = np.concatenate([(base + j0).ravel(), (base + j1).ravel()])
-        return np.bincount(idx, np.concatenate([(w * w0).ravel(), (w * w1).ravel()]),
-                           T * self.nc).reshape(T, self.nc)
-
-    def fields(self):
-        """(values (T, B, 4 fields, 4 entries), local casing indices (T, B, 4)) of the four
-        field vectors on the entries (j0 y, j0 z, j1 y, j1 z)."""
-        j0, j1 = self.j
-        c0, s0, c1, s1 = self.ca[j0], self.sa[j0], self.ca[j1], self.sa[j1]
-        vals = np.empty(j0.shape + (4, 4))
-        for k, (v0, v1) in enumerate(self.w):
-            vals[:, :, k] = np.stack([v0 * c0, v0 * s0, v1 * c1, v1 * s1], -1)
-            vals[:, :, k + 2] = np.stack([-v0 * s0, v0 * c0, -v1 * s1, v1 * c1], -1)
-        idx = np.stack([2 * j0, 2 * j0 + 1, 2 * j1, 2 * j1 + 1], -1)
-        return vals, idx
 
 
 class BladeCasingContact(CoordinateBoundContact):
@@ -322,6 +193,36 @@ class BladeCasingContact(CoordinateBoundContact):
             out += [(int(n), c) for n in self.params["casing"] for c in ("uy", "uz")]
         return tuple(out)
 
+    def clearance(self):
+        """The mean tip clearance R_c − |a_b| [m] at rest (None before binding)."""
+        return self._clearance if self._bound else None
+
+    def glyphs(self, coords):
+        """The blades on the disc node; the rigid casing ring, or the band through the casing
+        nodes, which stand their gap (node radius − largest tip radius) off the tips."""
+        p = self.params
+        dn = int(p["disc_node"])
+        xd = np.asarray(coords([dn])[0], float)
+        tip = float(np.max(self.rho)) if len(self.rho) else float(p.get("hub_radius") or 0.0)
+        hub = float(p.get("hub_radius") or 0.0)
+        if self.rigid:
+            cc = (np.asarray(p["casing_centre"], float) if p.get("casing_centre") is not None
+                  else xd[1:])
+            Rc = float(p["casing_radius"])
+            return [Blades(dn, self.beta, hub, self.rho, Rc - tip, (cc, Rc), self.blade_index)]
+        cas = [int(n) for n in p["casing"]]
+        pts = np.asarray(coords(cas), float)
+        d = pts[:, 1:] - pts[:, 1:].mean(axis=0)
+        R = np.hypot(d[:, 0], d[:, 1])
+        dirs = np.column_stack([np.zeros(len(R)), d / R[:, None]])
+        return [Blades(dn, self.beta, hub, self.rho, float(np.min(R)) - tip,
+                       index=self.blade_index),
+                NodeBand(tuple(cas)), GapNodes(tuple(cas), dirs, R - tip)]
+
+    def contact_markers(self, u, v, phase):
+        """One contact point per blade present (at its tip), normal force f_n (B, n_t)."""
+        return ContactMarkers(np.asarray(self.kinematics(u, v, phase)["f_n"]))
+
     # --- geometry -------------------------------------------------------------------------
     def bind(self, coords) -> list[tuple[str, str]]:
         """Geometry from node coordinates (callable ids -> (n, 3), a Model or a dict)."""
@@ -367,7 +268,7 @@ class BladeCasingContact(CoordinateBoundContact):
             problems.append(("blade_length", "blade tips reach beyond the casing diameter"))
         if problems:
             return problems
-        self.clearance = clear
+        self._clearance = clear
         kb = p.get("k_blade")
         kscale = 1.0 if kb is None else float(kb) / (float(kb) + float(p["k_c"]))
         self.law = build_law(p, max(abs(clear), 1e-6 * scale), k_scale=kscale)
@@ -394,17 +295,17 @@ class BladeCasingContact(CoordinateBoundContact):
                 th = a0 + np.round((theta - a0) / step) * step
                 S0 = F.basis(th)
                 z = np.zeros_like(S0)
-                return _FourierShape((S0, z, z), F.A, self.ca, self.sa)
+                return FourierShape((S0, z, z), F.A, self.ca, self.sa)
             b = F.bases(theta, 2 if second else 1)
             if not second:
                 b.append(np.zeros_like(b[0]))
-            return _FourierShape(tuple(b), F.A, self.ca, self.sa)
+            return FourierShape(tuple(b), F.A, self.ca, self.sa)
         s = self._sorted
         if self.geo.uniform:   # equally spaced nodes: the interval by division, no search
             step = 2 * np.pi / nc
             x = np.mod(theta - s[0], 2 * np.pi) / step
             k = np.minimum(x.astype(np.intp), nc - 1)
-            return _LinearShape(self._order[k], self._order[(k + 1) % nc], x - k,
+            return LinearShape(self._order[k], self._order[(k + 1) % nc], x - k,
                                 np.full(theta.shape, step), nc, self.ca, self.sa)
         th = np.mod(theta, 2 * np.pi)
         k = np.searchsorted(s, th, side="right") - 1          # −1: below the first node
@@ -413,7 +314,7 @@ class BladeCasingContact(CoordinateBoundContact):
         lo = s[kk] - np.where(k < 0, 2 * np.pi, 0.0)
         hi = s[k1] + np.where(k == nc - 1, 2 * np.pi, 0.0)
         width = hi - lo
-        return _LinearShape(self._order[kk], self._order[k1], (th - lo) / width, width, nc,
+        return LinearShape(self._order[kk], self._order[k1], (th - lo) / width, width, nc,
                             self.ca, self.sa)
 
     # --- evaluation ---------------------------------------------------------------------
@@ -846,324 +747,3 @@ class BladeCasingContact(CoordinateBoundContact):
                 Np[j0], Np[j1] = -1 / w, 1 / w
                 break
         return N, Np
-
-
-# --------------------------------------------------------------------------- compiled kernel
-# fp: [c0y, c0z, R_c, k, c, eps, μ, c_t, v_reg, spool ratio, ρ_b…, β_b…, and for a casing ring
-# C_w, cos α, sin α, R_n, sorted angles]; ip: [law kind, safeguard, torsion, B, n_c (0: rigid),
-# uniform spacing, friction on casing, node order…]. Compact 9-vectors per blade as in _block.
-
-@jitted
-def _cv9(out, rho, mtp0, mtp1, x0, x1, p, c, E, unmasked):
-    """One compact 9-vector of ``_block``'s ``cv``: (x_y, x_z, ψ entry, X_y, X_z, γ_ar, γ_br,
-    γ_at, γ_bt); ``c`` the four γ weights (NaN: absent), ``E`` (4, 2) the fields' projections
-    ΣN e_r, ΣN' e_r, ΣN e_t, ΣN' e_t; X = x + Σ c_k E_k only when ``unmasked``."""
-    out[0], out[1] = x0, x1
-    out[2] = rho * (mtp0 * x0 + mtp1 * x1) + p
-    out[3] = out[4] = 0.0
-    for k in range(4):
-        out[5 + k] = 0.0
-    if unmasked:
-        X0, X1 = x0, x1
-        for k in range(4):
-            if c[k] == c[k]:
-                out[5 + k] = c[k]
-                X0 += c[k] * E[k, 0]
-                X1 += c[k] * E[k, 1]
-        out[3], out[4] = X0, X1
-
-
-@jitted
-def _outer9(K, a, w, b):
-    """K += a ⊗ (w b) for compact 9-vectors."""
-    for i in range(9):
-        ai = a[i]
-        if ai != 0.0:
-            for j in range(9):
-                K[i, j] += ai * (w * b[j])
-
-
-@jitted
-def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
-    """One sample of :meth:`BladeCasingContact.evaluate` for a rigid casing (n_c = 0) or a
-    casing ring with linear shape functions (same formulas as ``_block``: per blade the force
-    −f_n ∇δ + F_t ∇v_s with the reaction on the two neighbouring casing nodes and the rigid
-    translation a_0 row, and the Jacobian Σ_b (D s + P γ)(D s' + P γ')ᵀ of compact 9 × 9
-    blocks)."""
-    c0y, c0z, Rc, k, c, eps = fp[0], fp[1], fp[2], fp[3], fp[4], fp[5]
-    mu, ct, v_reg, ratio = fp[6], fp[7], fp[8], fp[9]
-    kind, safe, torsion, nb, nc, uniform, on_c = ip[0], ip[1], ip[2], ip[3], ip[4], ip[5], ip[6]
-    o = 10
-    rhos, betas = fp[o:o + nb], fp[o + nb:o + 2 * nb]
-    o += 2 * nb
-    Cw, ca, sa = fp[o:o + nc], fp[o + nc:o + 2 * nc], fp[o + 2 * nc:o + 3 * nc]
-    Rn, srt = fp[o + 3 * nc:o + 4 * nc], fp[o + 4 * nc:o + 5 * nc]
-    order = ip[7:7 + nc]
-    cas = nc > 0
-    nd = 3 if torsion else 2
-    n_loc = nd + 2 * nc
-    ph, om = ratio * phi, ratio * omega
-    two_pi = 2 * np.pi
-    # casing rigid translation (a_0 row) and the radial / tangential fields
-    Uy = Uz = Vy = Vz = 0.0
-    for j in range(nc):
-        Uy += u[nd + 2 * j] * Cw[j]
-        Uz += u[nd + 2 * j + 1] * Cw[j]
-        Vy += v[nd + 2 * j] * Cw[j]
-        Vz += v[nd + 2 * j + 1] * Cw[j]
-    wr = np.empty(nc); wrd = np.empty(nc); wtd = np.empty(nc)
-    for j in range(nc):
-        dy, dz = u[nd + 2 * j] - Uy, u[nd + 2 * j + 1] - Uz
-        wr[j] = ca[j] * dy + sa[j] * dz
-        dvy, dvz = v[nd + 2 * j] - Vy, v[nd + 2 * j + 1] - Vz
-        wrd[j] = ca[j] * dvy + sa[j] * dvz
-        wtd[j] = -sa[j] * dvy + ca[j] * dvz
-    f[:n_loc] = 0.0
-    if jac:
-        Ju[:n_loc, :n_loc] = 0.0
-        Jv[:n_loc, :n_loc] = 0.0
-    cy_sum = cz_sum = 0.0
-    yr = np.zeros(nc); yt = np.zeros(nc)
-    E = np.empty((4, 2)); cc = np.empty(4); nan = np.nan
-    Gd = np.empty(9); Jt = np.empty(9); An = np.empty(9); At = np.empty(9); Ep = np.empty(9)
-    Hd = np.empty(9); Vz9 = np.empty(9); Br = np.empty(9); Bt = np.empty(9)
-    Jl = np.empty(9); Anl = np.empty(9); dFn = np.empty(9); r9 = np.empty(9)
-    Kn = np.empty(9); Ke = np.empty(9)
-    Ku = np.empty((9, 9)); Kv = np.empty((9, 9))
-    P4 = np.empty((4, 4))
-    Ks_u = np.zeros((5, 5)); Ks_v = np.zeros((5, 5))
-    SP_u = np.zeros((5, n_loc)); SP_v = np.zeros((5, n_loc))
-    PS_u = np.zeros((n_loc, 5)); PS_v = np.zeros((n_loc, 5))
-    for bl in range(nb):
-        rho, beta = rhos[bl], betas[bl]
-        psi = beta + ph
-        zpsi = om
-        if torsion:
-            psi = psi + u[2]
-            zpsi = zpsi + v[2]
-        cp, sp = math.cos(psi), math.sin(psi)
-        ay = c0y + u[0] + rho * cp - Uy
-        az = c0z + u[1] + rho * sp - Uz
-        ady = v[0] - rho * zpsi * sp - Vy
-        adz = v[1] + rho * zpsi * cp - Vz
-        d = math.hypot(ay, az)
-        ny, nz = ay / d, az / d
-        ty, tz = -nz, ny
-        j0 = j1 = 0
-        w00 = w01 = w10 = w11 = 0.0
-        xi, width = 0.0, 1.0
-        if not cas:   # rigid circle
-            h, hp, Nwr, Nwt = Rc, 0.0, 0.0, 0.0
-        # linear shape functions: nodes j0, j1, N = (1 − ξ, ξ), N' = (−1, 1)/width
-        elif uniform:
-            theta = math.atan2(az, ay)
-            step = two_pi / nc
-            x = ((theta - srt[0]) % two_pi) / step
-            kk = min(int(x), nc - 1)
-            j0, j1 = order[kk], order[(kk + 1) % nc]
-            xi, width = x - kk, step
-        else:
-            th = math.atan2(az, ay) % two_pi
-            kq = np.searchsorted(srt, th, side="right") - 1
-            ks = nc - 1 if kq < 0 else kq
-            k1 = (ks + 1) % nc
-            lo = srt[ks] - (two_pi if kq < 0 else 0.0)
-            hi = srt[k1] + (two_pi if kq == nc - 1 else 0.0)
-            width = hi - lo
-            xi = (th - lo) / width
-            j0, j1 = order[ks], order[k1]
-        if cas:
-            w00, w01 = 1.0 - xi, xi
-            w10, w11 = -1.0 / width, 1.0 / width
-            rv0, rv1 = Rn[j0] + wr[j0], Rn[j1] + wr[j1]
-            h = w00 * rv0 + w01 * rv1
-            hp = w10 * rv0 + w11 * rv1
-            Nwr = w00 * wrd[j0] + w01 * wrd[j1]
-            Nwt = w00 * wtd[j0] + w01 * wtd[j1]
-        hpp = 0.0
-        delta = d - h
-        gay, gaz = ny - hp / d * ty, nz - hp / d * tz
-        adn = ady * ny + adz * nz
-        adt = ady * ty + adz * tz
-        ddot = gay * ady + gaz * adz - Nwr
-        vs = adt - Nwt
-        fn, fnd, fndd = normal_law_scalar(kind, k, c, eps, safe, delta, ddot)
-        Ftc = Ftc_fn = Ftc_v = 0.0
-        if mu > 0:
-            s_, ds_ = friction_direction_scalar(vs, v_reg)
-            Ftc, Ftc_fn, Ftc_v = -mu * fn * s_, -mu * s_, -mu * fn * ds_
-        Ftd = Ftd_d = Ftd_v = 0.0
-        if ct:
-            g, dg = gate_scalar(kind, k, eps, delta)
-            Ftd, Ftd_d, Ftd_v = -(ct * g * vs), -(ct * dg * vs), -(ct * g + 0.0 * vs)
-        Ft = Ftc + Ftd
-        Ft_cas = Ft if on_c else Ftd + 0.0 * fn
-        x2y = -fn * gay + Ft * ty
-        x2z = -fn * gaz + Ft * tz
-        f[0] += x2y
-        f[1] += x2z
-        if torsion:
-            f[2] += rho * (-sp * x2y + cp * x2z)
-        cy_sum += -fn * gay + Ft_cas * ty
-        cz_sum += -fn * gaz + Ft_cas * tz
-        if cas:
-            yr[j0] += fn * w00
-            yr[j1] += fn * w01
-            yt[j0] += -Ft_cas * w00
-            yt[j1] += -Ft_cas * w01
-        if not jac:
-            continue
-        # projections Σ_k e_r(α_k) N_k, … of the blade's casing fields
-        pc = ps = pcp = psp = 0.0
-        if cas:
-            pc, ps = w00 * ca[j0] + w01 * ca[j1], w00 * sa[j0] + w01 * sa[j1]
-            pcp, psp = w10 * ca[j0] + w11 * ca[j1], w10 * sa[j0] + w11 * sa[j1]
-        E[0, 0], E[0, 1] = pc, ps
-        E[1, 0], E[1, 1] = pcp, psp
-        E[2, 0], E[2, 1] = -ps, pc
-        E[3, 0], E[3, 1] = -psp, pcp
-        mtp0, mtp1 = -sp, cp
-        cc[:] = nan; cc[0] = -1.0
-        _cv9(Gd, rho, mtp0, mtp1, gay, gaz, 0.0, cc, E, cas)
-        cc[:] = nan; cc[2] = -1.0
-        _cv9(Jt, rho, mtp0, mtp1, ty, tz, 0.0, cc, E, cas)
-        cc[:] = nan
-        _cv9(An, rho, mtp0, mtp1, ny, nz, 0.0, cc, E, cas)
-        _cv9(At, rho, mtp0, mtp1, ty, tz, 0.0, cc, E, cas)
-        _cv9(Ep, rho, mtp0, mtp1, 0.0, 0.0, 1.0, cc, E, cas)
-        c1 = (1.0 - hpp / d) / d
-        c2 = hp / d ** 2
-        cpsi = -rho * (gay * cp + gaz * sp)
-        Hy = c1 * adt * ty + c2 * (adt * ny + adn * ty)
-        Hz = c1 * adt * tz + c2 * (adt * nz + adn * tz)
-        Npwr = Npwt = 0.0
-        if cas:
-            Npwr = w10 * wrd[j0] + w11 * wrd[j1]
-            Npwt = w10 * wtd[j0] + w11 * wtd[j1]
-        Hy = Hy - ty * Npwr / d
-        Hz = Hz - tz * Npwr / d
-        cc[:] = nan; cc[1] = -adt / d
-        _cv9(Hd, rho, mtp0, mtp1, Hy, Hz, cpsi * zpsi, cc, E, cas)
-        ect = -rho * (cp * ty + sp * tz)
-        cc[:] = nan
-        _cv9(Vz9, rho, mtp0, mtp1, -ty * (adn + Npwt) / d, -tz * (adn + Npwt) / d, ect * zpsi,
-             cc, E, True)
-        cc[:] = nan; cc[1] = 1.0
-        _cv9(Br, rho, mtp0, mtp1, 0.0, 0.0, 0.0, cc, E, cas)
-        cc[:] = nan; cc[3] = 1.0
-        _cv9(Bt, rho, mtp0, mtp1, 0.0, 0.0, 0.0, cc, E, cas)
-        for i in range(9):
-            dFn[i] = fnd * Gd[i] + fndd * Hd[i]
-        Ku[:, :] = 0.0
-        Kv[:, :] = 0.0
-        _outer9(Ku, Gd, -1.0, dFn)
-        for i in range(9):
-            r9[i] = -fn * c1 * At[i] + -fn * c2 * An[i] + fn / d * Br[i]
-        _outer9(Ku, At, 1.0, r9)
-        _outer9(Ku, Br, fn / d, At)
-        _outer9(Kv, Gd, -fndd, Gd)
-        for i in range(9):
-            Kn[i] = -fn * c2 * At[i]
-            Ke[i] = -fn * cpsi * Ep[i]
-        for part in range(2):
-            if part == 0:
-                if not mu > 0:
-                    continue
-                Fv, F_fn, F_d, F_v, on_casing = Ftc, Ftc_fn, 0.0, Ftc_v, on_c
-            else:
-                if not ct > 0:
-                    continue
-                Fv, F_fn, F_d, F_v, on_casing = Ftd, 0.0, Ftd_d, Ftd_v, 1
-            if on_casing:
-                Jl[:] = Jt
-                Anl[:] = An
-            else:
-                cc[:] = nan
-                _cv9(Jl, rho, mtp0, mtp1, ty, tz, 0.0, cc, E, False)
-                _cv9(Anl, rho, mtp0, mtp1, ny, nz, 0.0, cc, E, False)
-            for i in range(9):
-                r9[i] = F_fn * dFn[i] + F_d * Gd[i] + F_v * Vz9[i]
-            _outer9(Ku, Jl, 1.0, r9)
-            if not on_casing:
-                _outer9(Ku, Anl, -Fv / d, At)
-                _outer9(Ku, Ep, Fv * ect, Ep)
-            else:
-                for i in range(9):
-                    Kn[i] = Kn[i] + -Fv / d * At[i]
-                    Ke[i] = Ke[i] + Fv * ect * Ep[i]
-                _outer9(Ku, Bt, -Fv / d, At)
-            for i in range(9):
-                r9[i] = F_fn * fndd * Gd[i] + F_v * Jt[i]
-            _outer9(Kv, Jl, 1.0, r9)
-        _outer9(Ku, An, 1.0, Kn)
-        _outer9(Ku, Ep, 1.0, Ke)
-        # J += (D s + P γ)(D s' + P γ')ᵀ: the shared block Σ_b K_ss is expanded once after the
-        # blade loop; the blade's fields P (4 casing entries j0 y, j0 z, j1 y, j1 z) here
-        if not cas:   # rigid: the shared block only
-            for a_ in range(5):
-                for b_ in range(5):
-                    Ks_u[a_, b_] += Ku[a_, b_]
-                    Ks_v[a_, b_] += Kv[a_, b_]
-            continue
-        ent = (nd + 2 * j0, nd + 2 * j0 + 1, nd + 2 * j1, nd + 2 * j1 + 1)
-        for kf in range(4):
-            w0, w1 = (w00, w01) if kf % 2 == 0 else (w10, w11)
-            if kf < 2:   # radial fields E_rᵀ N
-                P4[0, kf], P4[1, kf] = w0 * ca[j0], w0 * sa[j0]
-                P4[2, kf], P4[3, kf] = w1 * ca[j1], w1 * sa[j1]
-            else:        # tangential fields E_tᵀ N
-                P4[0, kf], P4[1, kf] = -w0 * sa[j0], w0 * ca[j0]
-                P4[2, kf], P4[3, kf] = -w1 * sa[j1], w1 * ca[j1]
-        for KK, Ks, SP, PS, JJ in ((Ku, Ks_u, SP_u, PS_u, Ju), (Kv, Ks_v, SP_v, PS_v, Jv)):
-            for a_ in range(5):
-                for b_ in range(5):
-                    Ks[a_, b_] += KK[a_, b_]
-            for e_ in range(4):       # SP[:, e] += K_sγ P4[e]ᵀ, PS[e, :] += P4[e] K_γs
-                r_ = ent[e_]
-                for a_ in range(5):
-                    s1 = 0.0
-                    s2 = 0.0
-                    for g_ in range(4):
-                        s1 += KK[a_, 5 + g_] * P4[e_, g_]
-                        s2 += P4[e_, g_] * KK[5 + g_, a_]
-                    SP[a_, r_] += s1
-                    PS[r_, a_] += s2
-            for e_ in range(4):       # CC = P4 K_γγ P4ᵀ on the 4 entries
-                for e2 in range(4):
-                    s3 = 0.0
-                    for g_ in range(4):
-                        t_ = 0.0
-                        for g2 in range(4):
-                            t_ += KK[5 + g_, 5 + g2] * P4[e2, g2]
-                        s3 += P4[e_, g_] * t_
-                    JJ[ent[e_], ent[e2]] += s3
-    if jac:   # J += D (Ks Dᵀ + SP) + PS Dᵀ with the shared directions D (n_loc × 5)
-        D5 = np.zeros((n_loc, 5))
-        D5[0, 0] = D5[1, 1] = 1.0
-        if torsion:
-            D5[2, 2] = 1.0
-        for j in range(nc):
-            D5[nd + 2 * j, 3] = -Cw[j]
-            D5[nd + 2 * j + 1, 4] = -Cw[j]
-        for Ks, SP, PS, JJ in ((Ks_u, SP_u, PS_u, Ju), (Ks_v, SP_v, PS_v, Jv)):
-            Y = np.empty((5, n_loc))
-            for a_ in range(5):
-                for i in range(n_loc):
-                    s4 = SP[a_, i]
-                    for b_ in range(5):
-                        s4 += Ks[a_, b_] * D5[i, b_]
-                    Y[a_, i] = s4
-            for i in range(n_loc):
-                for j in range(n_loc):
-                    s5 = 0.0
-                    for a_ in range(5):
-                        s5 += D5[i, a_] * Y[a_, j] + PS[i, a_] * D5[j, a_]
-                    JJ[i, j] += s5
-    # casing nodal forces (as _casing_part)
-    Xy, Xz = cy_sum, cz_sum
-    for j in range(nc):
-        Xy += yr[j] * ca[j] - yt[j] * sa[j]
-        Xz += yr[j] * sa[j] + yt[j] * ca[j]
-    for j in range(nc):
-        f[nd + 2 * j] = -Xy * Cw[j] + ca[j] * yr[j] - sa[j] * yt[j]
-        f[nd + 2 * j + 1] = -Xz * Cw[j] + sa[j] * yr[j] + ca[j] * yt[j]

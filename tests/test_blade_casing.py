@@ -143,13 +143,13 @@ def test_jacobian_vs_finite_differences_smooth(case):
         k = el.kinematics(u[:, idx], v[:, idx], sub(ph, idx))
         b = k["delta"].argmax(axis=0)
         cols = np.arange(idx.size)
-        target = RNG.uniform(-1e-6, 1e-6, idx.size) * el.clearance if _ == 0 else target
+        target = RNG.uniform(-1e-6, 1e-6, idx.size) * el.clearance() if _ == 0 else target
         d = k["delta"][b, cols] - target
         th = k["theta"][b, cols]
         u[0, idx] -= d * np.cos(th)
         u[1, idx] -= d * np.sin(th)
     k = el.kinematics(u[:, idx], v[:, idx], sub(ph, idx))
-    assert np.all(np.abs(k["delta"][b, cols] - target) <= 1e-7 * el.clearance)
+    assert np.all(np.abs(k["delta"][b, cols] - target) <= 1e-7 * el.clearance())
     kin = el.kinematics(u, v, ph)
     assert (kin["delta"].max(axis=0) > 10 * el.law.eps).mean() > 0.3
     f, Ju, Jv = el.evaluate(u, v, ph)
@@ -504,7 +504,7 @@ def test_bladed_disc_casing_model_loads():
     m = io.load_model("bladed_disc_casing")
     (el,) = [e for e in m.elements if getattr(e, "type_name", "") == "blade_casing_contact"]
     assert el._bound and el.nc == 32 and len(el.rho) == 23 and 7 not in el.blade_index
-    assert_allclose(el.clearance, 0.5e-3, rtol=1e-6)
+    assert_allclose(el.clearance(), 0.5e-3, rtol=1e-6)
     pb = NonlinearProblem(assemble(m))
     assert pb.n_nl == 2 + 64
     # push the disc by 0.8 mm towards +y and turn through a revolution: 23 rubs, one gap
@@ -514,3 +514,28 @@ def test_bladed_disc_casing_model_loads():
     f = pb.force(q, np.zeros_like(q), phi, speed=150.0)
     fy = f[pb.system.dof_map.index(6, "uy")]
     assert np.all(fy <= 0) and np.any(fy < 0)
+
+
+def test_clearance_hook_is_the_gap_solvers_and_plots_read():
+    """bladed_disc_casing (32 casing nodes on a circle about the disc axis, equal tips at
+    hub + length = 0.25 m): the element's clearance() is the casing radius minus the tip
+    radius, and it is what the HBM length scale, the branch gap and the plots' clearance line
+    read (one rule: windmill_fe.element.problem_clearance)."""
+    import windmill_fe as wf
+    from windmill_fe.element import problem_clearance
+    from windmill_fe.problem.nonlinear import NonlinearProblem
+    from windmill_fe.solvers.continuation import _clearance
+    from windmill_fe.solvers.hbm import HarmonicBalance
+    from windmill_fe.viz.plots_base import _contact_gap
+    model = wf.load_model("bladed_disc_casing")
+    problem = NonlinearProblem.from_model(model, speed=100.0)
+    (el,) = problem.elements
+    cas = np.array([model.nodes[int(n)].xyz for n in el.params["casing"]])
+    disc = np.array(model.nodes[int(el.params["disc_node"])].xyz)
+    R_c = np.mean(np.hypot(cas[:, 1] - disc[1], cas[:, 2] - disc[2]))
+    tips = float(el.params["hub_radius"]) + float(el.params["blade_length"])
+    assert el.clearance() == pytest.approx(R_c - tips, rel=1e-9)   # round-off of R_c − tips
+    assert problem_clearance(problem.elements) == el.clearance() > 0
+    hb = HarmonicBalance(problem, 1)
+    assert hb.length_scale == el.clearance()
+    assert _clearance(hb) == el.clearance() == _contact_gap(problem)
