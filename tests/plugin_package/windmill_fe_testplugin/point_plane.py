@@ -41,6 +41,13 @@ class PointPlaneContact(NonlinearElement):
         self.refresh()
 
     @classmethod
+    def contract_examples(cls):
+        """Configurations for the element contract tests: [(nodes, params, spool)]."""
+        at = {1: (0.3, 0.0, 0.0)}
+        return [(at, {"node": 1, "normal": [0.0, 1.0, 0.0], "gap": 1e-3, "k": 1e7}, None),
+                (at, {"node": 1, "normal": [0.2, -0.6, 0.8], "gap": 5e-4, "k": 3e8}, None)]
+
+    @classmethod
     def cross_check(cls, p):
         n = p.get("normal")
         if n is not None and not np.linalg.norm(np.asarray(n, float)) > 0:
