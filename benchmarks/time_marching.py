@@ -44,7 +44,8 @@ from scipy.integrate import solve_ivp
 
 from windmill_fe import assemble, load_model
 from windmill_fe.problem.nonlinear import NonlinearProblem
-from windmill_fe.solvers.time import _form, integrate, linear_initial_state
+from windmill_fe.solvers.integration_common import integration_form
+from windmill_fe.solvers.time import integrate, linear_initial_state
 
 SPEED = 1.2
 N_REV = 200
@@ -67,7 +68,7 @@ class Model:
         self.h, self.kc, self.mu = rub.h, rub.law.k, rub.mu
         self.r = [s.index(1, "uy"), s.index(1, "uz")]
         self.s = [s.index(2, "uy"), s.index(2, "uz")]
-        q0, v0 = linear_initial_state(_form(prob, None, None), 0.0)
+        q0, v0 = linear_initial_state(integration_form(prob), 0.0)
         self.x0 = np.concatenate([q0, v0])
         self.T = 2 * np.pi * N_REV / SPEED
         self.Minv = np.linalg.inv(self.M)
@@ -86,7 +87,7 @@ _X0 = {}
 
 def prob_x0(prob):
     if id(prob) not in _X0:
-        q0, v0 = linear_initial_state(_form(prob, None, None), 0.0)
+        q0, v0 = linear_initial_state(integration_form(prob), 0.0)
         _X0[id(prob)] = np.concatenate([q0, v0])
     return _X0[id(prob)]
 

@@ -510,7 +510,7 @@ def test_time_marching_keeps_its_samples_on_interrupt(monkeypatch, method, compi
     def interrupt(self, t):
         if t > t_stop:
             raise KeyboardInterrupt
-    monkeypatch.setattr(tm._Progress, "update", interrupt)
+    monkeypatch.setattr(tm.Progress, "update", interrupt)
     part = tm.integrate(prob, **kw)
     assert not part.success and part.message.startswith("interrupted at t = ")
     n = len(part.t)

@@ -486,11 +486,11 @@ def test_a_diverged_march_is_a_failure_not_nan_states():
 
 @pytest.mark.parametrize("method", ["DOP853", "RK45", "Radau", "BDF", "LSODA"])
 def test_adaptive_march_takes_solve_ivps_steps(method):
-    """time._march_ivp steps SciPy's solver class itself (so that an interrupt keeps the
+    """ivp.march_ivp steps SciPy's solver class itself (so that an interrupt keeps the
     samples so far): on a forced Duffing oscillator it must give solve_ivp's samples and
     counters to the last bit (the same solver, options and dense output)."""
     from scipy.integrate import solve_ivp
-    from windmill_fe.solvers.time import _march_ivp
+    from windmill_fe.solvers.ivp import march_ivp
 
     def f(t, y):
         return np.array([y[1], -0.05 * y[1] - y[0] - 0.5 * y[0] ** 3 + 0.3 * np.cos(1.2 * t)])
@@ -501,7 +501,7 @@ def test_adaptive_march_takes_solve_ivps_steps(method):
     opts = dict(rtol=1e-7, atol=1e-9, **({"jac": jac} if method in ("Radau", "BDF", "LSODA")
                                          else {}))
     ref = solve_ivp(f, (0.0, 60.0), [0.1, 0.0], method=method, t_eval=t_eval, **opts)
-    t, y, stats = _march_ivp(f, 0.0, 60.0, np.array([0.1, 0.0]), method, t_eval, opts)
+    t, y, stats = march_ivp(f, 0.0, 60.0, np.array([0.1, 0.0]), method, t_eval, opts)
     assert ref.success and stats["success"]
     assert np.array_equal(t, ref.t) and np.array_equal(y, ref.y)
     assert (stats["nfev"], stats["njev"], stats["nlu"]) == (ref.nfev, ref.njev, ref.nlu)

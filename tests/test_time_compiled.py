@@ -18,7 +18,7 @@ from windmill_fe.system.assembly import assemble
 from windmill_fe.element import NonlinearElement
 from windmill_fe.problem.nonlinear import NonlinearProblem, SpeedLaw, SpoolState
 from windmill_fe.system.reduction import craig_bampton
-from windmill_fe.solvers import time as time_mod
+from windmill_fe.solvers import fixed_step
 from windmill_fe.solvers.time import integrate
 from windmill_fe_elements.ring_contact import RingContact
 
@@ -206,13 +206,13 @@ def test_step_cuts_of_the_compiled_loop_go_through_the_python_step(monkeypatch):
     vectorized run to 1e-10."""
     p = jeffcott(speed=1.2)
     calls = []
-    original = time_mod._run_fixed
+    original = fixed_step.run_fixed
 
     def counting(*a, **k):
         calls.append(k.get("start") is not None)
         return original(*a, **k)
 
-    monkeypatch.setattr(time_mod, "_run_fixed", counting)
+    monkeypatch.setattr(fixed_step, "run_fixed", counting)
     kw = dict(n_revolutions=10, x0=None, method="newmark", max_newton=2, steps_per_rev=32)
     fast = integrate(p, compiled=True, **kw)
     n_fallback = len(calls)

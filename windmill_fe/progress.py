@@ -18,9 +18,13 @@ alive by a heartbeat thread so that a long single call (e.g. a Campbell diagram)
     bar = Progress("continuation", start=lam0, total=lam1, unit="speed")
     bar.set(lam, f"points {n}")
     bar.close()
+
+From a hot loop (once per right-hand side of an integrator) call :meth:`Progress.update`
+instead of :meth:`Progress.set`: it passes a value on only every 1/1000 of the span.
 """
 from __future__ import annotations
 
+import math
 import os
 import sys
 import threading
@@ -81,6 +85,9 @@ class Progress:
         :meth:`set` calls — for a long single call that cannot report itself.
     """
 
+    #: fraction of the span |total − start| between two values :meth:`update` passes on
+    UPDATE_RESOLUTION = 1e-3
+
     def __init__(self, desc: str, total: float | None = None, start: float = 0.0,
                  unit: str = "", enabled: bool | None = None, heartbeat: bool = False,
                  stream=None):
@@ -95,6 +102,11 @@ class Progress:
         self._bar = None
         self._lock = threading.Lock()
         self._stop = None
+        span = None if self.total is None else self.total - self.start
+        self._sign = -1.0 if span is not None and span < 0 else 1.0
+        self._every = (abs(span) * self.UPDATE_RESOLUTION if span is not None else 0.0) \
+            if self.on else math.inf
+        self._next = self._sign * self.start
         if not self.on:
             return
         self.interval = _interval()
@@ -134,6 +146,15 @@ class Progress:
                 self.value = float(value)
             self.text = text
             self._show(force=False)
+
+    def update(self, value: float) -> None:
+        """Report ``value`` from a hot loop (e.g. once per right-hand side of an integrator):
+        passed on to :meth:`set` only once it has moved past the last value passed on by
+        UPDATE_RESOLUTION of the span towards ``total`` (otherwise one comparison)."""
+        v = self._sign * value
+        if v >= self._next:
+            self.set(value)
+            self._next = v + self._every
 
     def advance(self, n: float = 1.0, text: str = "") -> None:
         """Report ``n`` more units done (counts)."""

@@ -1,24 +1,26 @@
-"""Compiled time marching: the step loops of Newmark / generalized-α and of the explicit
+"""Compiled time-marching kernels: the step loops of Newmark / generalized-α and of the explicit
 fixed-step 'rk4', and the first-order right-hand side (and Jacobian) of the adaptive SciPy
 methods, compiled by numba, with the contact forces and Jacobians from the elements' compiled
-per-sample kernels (:mod:`windmill_fe.element.kernels`).
+per-sample kernels (:mod:`windmill_fe.element.kernels`). Their drivers (chunks of steps, output
+sampling, progress, the fall-back to Python) are in :mod:`windmill_fe.solvers.fixed_step` and
+:mod:`windmill_fe.solvers.ivp`.
 
-The algorithm is that of :mod:`windmill_fe.solvers.time` (seed 3.1–3.2, Chung & Hulbert), step
-for step: the same predictor, Newton iteration with the rank-n_nl Woodbury update of the
-factorised linear iteration matrix S = c_m M + c_d (C + ΩG) + c_k K, the same convergence test,
-the same refresh rules of S along a speed law (stale by more than 1e-3 relative, slow
-convergence, a failed iteration retried once with a fresh S), the same r_{n+1} from the balance
-and the same cubic Hermite output sampling — so it gives today's answers to round-off. Only the
-arithmetic moved: per step a few small dense matrix-vector products and one call of each
-element kernel per Newton iteration, instead of ~40 NumPy calls on arrays of a few elements.
+The algorithm is that of the Python path (:func:`windmill_fe.solvers.fixed_step.run_fixed`; seed
+3.1–3.2, Chung & Hulbert), step for step: the same predictor, Newton iteration with the
+rank-n_nl Woodbury update of the factorised linear iteration matrix S = c_m M + c_d (C + ΩG) +
+c_k K, the same convergence test, the same refresh rules of S along a speed law (stale by more
+than 1e-3 relative, slow convergence, a failed iteration retried once with a fresh S), the same
+r_{n+1} from the balance — so it gives today's answers to round-off. Only the arithmetic moved:
+per step a few small dense matrix-vector products and one call of each element kernel per
+Newton iteration, instead of ~40 NumPy calls on arrays of a few elements.
 
 What stays in Python: the speed law and the unbalance forcing f_u(t) + f_0 (evaluated vectorized
 for a chunk of steps before the compiled loop runs over it), output interpolation (vectorized per
-chunk), and the rare step whose Newton iteration fails — handed back to the Python step of
-``time._run_fixed``, which cuts it. The compiled path applies when numba is installed, the
-coordinates are dense (reduced models, physical models up to ``reduction.DENSE_MAX`` DOFs), the
-matrices do not depend on speed and every nonlinear element offers a kernel; otherwise the
-vectorized path runs, with the same results.
+chunk), and the rare step whose Newton iteration fails — handed back to the Python step, which
+cuts it. The compiled path applies when numba is installed, the coordinates are dense (reduced
+models, physical models up to ``reduction.DENSE_MAX`` DOFs), the matrices do not depend on speed
+and every nonlinear element offers a kernel; otherwise the vectorized path runs, with the same
+results.
 
 Compile time: the loops and kernels are cached on disk (``cache=True``, next to the sources);
 the first call in a fresh environment compiles them once (measured 22 s for generalized-α and
@@ -35,9 +37,13 @@ import scipy.sparse as sp
 
 from windmill_fe.element.kernels import compile_kernel, have_numba, jitted
 
-__all__ = ["compiled_kernels", "fixed_step_compiled", "compiled_rhs", "run_rk4"]
+__all__ = ["CHUNK", "REQUIREMENTS", "compiled_kernels", "dense_linear", "call_compiled",
+           "newmark_march", "compiled_rhs", "rk4_setup"]
 
 CHUNK = 2048   # steps per call of the compiled loop (outputs, forcing and progress per chunk)
+#: when the compiled path applies (the message of ``compiled=True`` where it does not)
+REQUIREMENTS = ("needs numba, a kernel for every nonlinear element, dense speed-independent "
+                "matrices")
 
 
 # ============================================================================ set-up
@@ -93,7 +99,7 @@ def _law_parameters(law):
     return np.array([kind, ref.w0, ref.a, ref.phi0])
 
 
-def _dense_linear(form):
+def dense_linear(form):
     """(M, C, K, G, B) dense float arrays, or None for sparse or speed-dependent matrices."""
     red = form.reduced
     if red.sparse or red.speed_dependent:
@@ -146,7 +152,7 @@ def _entry(dispatcher, functions, args):
     return dispatcher.overloads[sig.args].entry_point
 
 
-def _call(dispatcher, functions, *args):
+def call_compiled(dispatcher, functions, *args):
     return _entry(dispatcher, functions, args)(functions, *args)
 
 
@@ -304,8 +310,8 @@ def _build_iteration_matrix(M, C, K, G, B, speed, hh, am, af, g, b, LU, piv, W, 
 
 
 @jitted
-def _march(kernels, fp, foff, ip, ioff, pos, poff, M, C, K, G, B, ends, t_start, speeds, phis,
-           F, params, state, S_lu, S_piv, W, BW, S_info, Qout, Vout, counts):
+def newmark_march(kernels, fp, foff, ip, ioff, pos, poff, M, C, K, G, B, ends, t_start, speeds,
+                  phis, F, params, state, S_lu, S_piv, W, BW, S_info, Qout, Vout, counts):
     """Newmark / generalized-α over the steps ends[0..] from t_start (state rows q, v, a, r
     updated in place); step-end states into Qout, Vout. Returns the number of steps done (a
     smaller number than len(ends): the next step's Newton iteration failed, or S was
@@ -461,106 +467,6 @@ def _march(kernels, fp, foff, ip, ioff, pos, poff, M, C, K, G, B, ends, t_start,
     return ends.size
 
 
-# ============================================================================ drivers
-
-def _hermite(Q, V, te, j, t_start, ends, q_start, v_start, Qs, Vs):
-    """Cubic Hermite samples te[j:] that fall in the steps (t_start, ends[0]], (ends[0],
-    ends[1]], … (the rule of ``time._run_fixed``: a sample belongs to the first step whose end
-    it does not pass by more than 1e-12 relative); returns the next sample index."""
-    tol = 1e-12 * np.maximum(np.abs(ends), 1.0)
-    jj = j + int(np.searchsorted(te[j:], ends[-1] + tol[-1], side="right"))
-    if jj == j:
-        return j
-    ts = te[j:jj]
-    k = np.searchsorted(ends + tol, ts, side="left")
-    starts = np.concatenate([[t_start], ends[:-1]])
-    q0 = np.concatenate([q_start[:, None], Qs[:, :-1]], axis=1)[:, k]
-    v0 = np.concatenate([v_start[:, None], Vs[:, :-1]], axis=1)[:, k]
-    q1, v1 = Qs[:, k], Vs[:, k]
-    hh = ends[k] - starts[k]
-    s = (ts - starts[k]) / hh
-    h00 = 2 * s ** 3 - 3 * s ** 2 + 1; h10 = s ** 3 - 2 * s ** 2 + s
-    h01 = -2 * s ** 3 + 3 * s ** 2; h11 = s ** 3 - s ** 2
-    Q[:, j:jj] = q0 * h00 + v0 * (hh * h10) + q1 * h01 + v1 * (hh * h11)
-    d00 = (6 * s ** 2 - 6 * s) / hh; d10 = 3 * s ** 2 - 4 * s + 1
-    d01 = (-6 * s ** 2 + 6 * s) / hh; d11 = 3 * s ** 2 - 2 * s
-    V[:, j:jj] = q0 * d00 + v0 * d10 + q1 * d01 + v1 * d11
-    return jj
-
-
-def fixed_step_compiled(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol,
-                        newton_tol, max_newton, max_cuts, bar, python_step):
-    """``time._run_fixed`` by the compiled step loop: (Q, V, stats), or None when the compiled
-    path does not apply (then the caller runs the vectorized path). ``python_step(t_a, t_b,
-    q, v, a, r) -> (q, v, a, r, njev)`` takes over a step whose Newton iteration failed (it
-    cuts the step, or raises ConvergenceError as the vectorized path does)."""
-    kern = compiled_kernels(form)
-    lin = _dense_linear(form) if kern is not None else None
-    if lin is None:
-        return None
-    from windmill_fe.solvers.time import _initial_acceleration, generalized_alpha_parameters
-    M, C, K, G, B = lin
-    am, af, g, b = (0.0, 0.0, 0.5, 0.25) if method == "newmark" else \
-        generalized_alpha_parameters(rho_inf)
-    law = form.speed_law
-    n = form.n
-    a0, r0 = _initial_acceleration(form, t0, q0, v0)
-    params = np.array([am, af, g, b, rtol, atol, newton_tol, max_newton], float)
-    state = np.ascontiguousarray(np.stack([q0, v0, a0, r0]).astype(float))
-    nn = B.shape[0]
-    S_lu, S_piv = np.empty((n, n)), np.empty(n, np.int64)
-    W, BW, S_info = np.empty((n, nn)), np.empty((nn, nn)), np.zeros(3)
-    counts = np.zeros(4, np.int64)
-    march = _march.dispatcher
-    n_steps = int(round((t1 - t0) / h))
-    te = np.asarray(t_eval, float)
-    Q = np.empty((n, te.size))
-    V = np.empty((n, te.size))
-    j = int(np.searchsorted(te, t0 + 1e-12 * max(abs(t0), 1.0), side="right"))
-    Q[:, :j] = q0[:, None]
-    V[:, :j] = v0[:, None]
-    njev_py = 0
-    k, t_prev = 0, t0
-    try:
-        while k < n_steps:
-            ends = t0 + (np.arange(k, min(k + CHUNK, n_steps)) + 1) * h
-            m = ends.size
-            speeds = np.ascontiguousarray(law.omega(ends), dtype=float)
-            phis = np.ascontiguousarray(law.phi(ends), dtype=float)
-            F = np.ascontiguousarray(form.external_force(ends), dtype=float)
-            Qs, Vs = np.empty((n, m)), np.empty((n, m))
-            q_start, v_start = state[0].copy(), state[1].copy()
-            done = _call(march, kern.functions, kern.fp, kern.foff, kern.ip, kern.ioff, kern.pos,
-                         kern.poff, M, C, K, G, B, ends, float(t_prev), speeds, phis, F, params,
-                         state, S_lu, S_piv, W, BW, S_info, Qs, Vs, counts)
-            if done < m:
-                if counts[3]:
-                    raise np.linalg.LinAlgError(f"Newmark iteration matrix (h = {h:.3g}): "
-                                                "singular matrix")
-                t_a = float(ends[done - 1]) if done else float(t_prev)
-                q, v, a, r, nj = python_step(t_a, float(ends[done]), *(state[i].copy()
-                                                                        for i in range(4)))
-                njev_py += nj
-                state[:] = np.stack([q, v, a, r])
-                Qs[:, done], Vs[:, done] = q, v
-                S_info[0] = 0.0          # the loop refreshes S at the next step
-                m = done + 1
-                ends = ends[:m]
-            j = _hermite(Q, V, te, j, t_prev, ends, q_start, v_start, Qs[:, :m], Vs[:, :m])
-            k += m
-            t_prev = float(ends[-1])
-            bar.update(t_prev)
-    except KeyboardInterrupt:  # keep the samples so far, as the Python loop does
-        form.nfev += int(counts[0])
-        form.nlu += int(counts[2])
-        return Q[:, :j], V[:, :j], _interrupted(form, t_prev, k, h, int(counts[1]) + njev_py)
-    form.nfev += int(counts[0])
-    form.nlu += int(counts[2])
-    stats = dict(nfev=form.nfev, njev=int(counts[1]) + njev_py, nlu=form.nlu, n_steps=n_steps,
-                 success=True, message=f"{n_steps} steps of {h:.4g} s")
-    return Q[:, :j], V[:, :j], stats
-
-
 # ============================================================================ first-order form
 
 @jitted
@@ -686,7 +592,7 @@ def _first_order_setup(form):
         return None
     law = _law_parameters(form.speed_law)
     kern = compiled_kernels(form) if law is not None else None
-    lin = _dense_linear(form) if kern is not None else None
+    lin = dense_linear(form) if kern is not None else None
     if lin is None:
         return None
     M, C, K, G, B = lin
@@ -788,88 +694,7 @@ def _rk4_march(kernels, fp, foff, ip, ioff, pos, poff, C, G, K, B, M_lu, M_piv, 
     return ends.size
 
 
-def _rk4_python_step(rhs, t, y, h):
-    """One classical RK4 step with a Python right-hand side (the same arithmetic)."""
-    k1 = rhs(t, y)
-    k2 = rhs(t + 0.5 * h, y + 0.5 * h * k1)
-    k3 = rhs(t + 0.5 * h, y + 0.5 * h * k2)
-    k4 = rhs(t + h, y + h * k3)
-    return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-
-
-def run_rk4(form, t0, t1, q0, v0, t_eval, h, bar, compiled=None):
-    """The explicit fixed-step method 'rk4' (classical Runge–Kutta, order 4, on the first-order
-    form; for non-stiff — usually reduced — problems, the counterpart of Exudyn's RK44): the
-    compiled loop where it applies (see :func:`compiled_rhs`), else the same steps with
-    ``form.rhs``. Outputs by cubic Hermite interpolation of (q, v) between steps, as for the
-    implicit fixed-step methods. Returns (Q, V, stats); a non-finite state raises
-    ConvergenceError (the step is too large for the contact stiffness)."""
-    from windmill_fe.errors import ConvergenceError
-    n = form.n
-    na = form.mass_idx.size
-    fast = None if compiled is False else _rk4_setup(form)
-    if fast is None and compiled:
-        raise ValueError("compiled=True: the compiled 'rk4' does not apply here (needs numba, a "
-                         "kernel for every nonlinear element, dense speed-independent "
-                         "matrices, no massless coordinates, a constant or ramp speed law)")
-    n_steps = int(round((t1 - t0) / h))
-    te = np.asarray(t_eval, float)
-    Q, V = np.empty((n, te.size)), np.empty((n, te.size))
-    j = int(np.searchsorted(te, t0 + 1e-12 * max(abs(t0), 1.0), side="right"))
-    Q[:, :j], V[:, :j] = q0[:, None], v0[:, None]
-    y = np.ascontiguousarray(form.state(q0, v0), dtype=float)
-    vel = (lambda t, yy: yy[n:]) if not form.massless_idx.size else \
-        (lambda t, yy: form.velocities(t, yy[:n], yy[n:]))
-    k, t_prev = 0, t0
-    q_prev, v_prev = q0.copy(), v0.copy()
-    try:
-        while k < n_steps:
-            ends = t0 + (np.arange(k, min(k + CHUNK, n_steps)) + 1) * h
-            m = ends.size
-            Y = np.empty((n + na, m))
-            if fast is not None:
-                entry, fns, static = fast
-                done = entry(fns, *static, float(t_prev), ends, y, Y, np.zeros((1, 1)))
-                form.nfev += 4 * done
-            else:
-                done, tt = 0, t_prev
-                for i in range(m):
-                    y = _rk4_python_step(form.rhs, tt, y, float(ends[i]) - tt)
-                    Y[:, i] = y
-                    tt = float(ends[i])
-                    done += 1
-                    if not np.all(np.isfinite(y)):
-                        break
-            if done < m or not np.all(np.isfinite(Y[:, :m])):
-                bad = float(ends[min(done, m - 1)])
-                raise ConvergenceError(f"the explicit RK4 step {h:.3e} s is unstable here (the "
-                                       "state became non-finite): use more steps_per_rev or an "
-                                       "implicit method", f"rk4 at t = {bad:.9g} s")
-            Qs = Y[:n]
-            Vs = Y[n:] if not form.massless_idx.size else np.stack(
-                [vel(float(ends[i]), Y[:, i]) for i in range(m)], axis=1)
-            j = _hermite(Q, V, te, j, t_prev, ends, q_prev, v_prev, Qs, Vs)
-            q_prev, v_prev = Qs[:, -1].copy(), Vs[:, -1].copy()
-            k += m
-            t_prev = float(ends[-1])
-            bar.update(t_prev)
-    except KeyboardInterrupt:  # keep the samples so far, as the Python loop does
-        return Q[:, :j], V[:, :j], _interrupted(form, t_prev, k, h, 0)
-    stats = dict(nfev=form.nfev, njev=0, nlu=0, n_steps=n_steps, success=True,
-                 message=f"{n_steps} RK4 steps of {h:.4g} s")
-    return Q[:, :j], V[:, :j], stats
-
-
-def _interrupted(form, t, n_steps, h, njev):
-    """Statistics of a march interrupted (KeyboardInterrupt: Ctrl-C, or SIGTERM under the
-    ``windmill`` command) after ``n_steps`` steps of ``h`` [s], at t [s] — the samples so far
-    are kept, flagged unsuccessful (the contract of ``time._run_fixed``)."""
-    return dict(nfev=form.nfev, njev=njev, nlu=form.nlu, n_steps=n_steps, success=False,
-                interrupted=True,
-                message=f"interrupted at t = {t:.6g} s after {n_steps} steps of {h:.4g} s")
-
-
-def _rk4_setup(form):
+def rk4_setup(form):
     """(entry point, kernels, static arguments) of the compiled RK4 loop, or None."""
     setup = _first_order_setup(form)
     if setup is None:

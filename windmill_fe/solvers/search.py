@@ -212,8 +212,8 @@ def _circular(X, iy, iz, col, A, backward=False):
 
 
 def _contact_clearance(problem) -> float:
-    from windmill_fe.solvers.shooting import _largest_clearance
-    return _largest_clearance(getattr(problem, "problem", problem))
+    from windmill_fe.solvers.shooting import largest_clearance
+    return largest_clearance(getattr(problem, "problem", problem))
 
 
 def _nl_layout(system, nl_index):

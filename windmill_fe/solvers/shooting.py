@@ -66,41 +66,19 @@ from __future__ import annotations
 
 import math
 import pickle
+import threading
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.integrate import solve_ivp
 
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.solvers.base import Parameter, PeriodicSolution
 from windmill_fe.problem.first_order import StateSpace, evaluate_batch
+from windmill_fe.solvers.shooting_integrators import (FIXED_METHODS, SCIPY_METHODS,
+                                                      integrate_adaptive, integrate_radau_iia)
 
-__all__ = ["Shooting", "StateSpace", "floquet_stable", "SCIPY_METHODS"]
-
-SCIPY_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
-FIXED_METHODS = ("radau_iia",)
-_S6 = math.sqrt(6.0)
-_RADAU_C = np.array([(4 - _S6) / 10, (4 + _S6) / 10, 1.0])
-_RADAU_A = np.array([[(88 - 7 * _S6) / 360, (296 - 169 * _S6) / 1800, (-2 + 3 * _S6) / 225],
-                     [(296 + 169 * _S6) / 1800, (88 + 7 * _S6) / 360, (-2 - 3 * _S6) / 225],
-                     [(16 - _S6) / 36, (16 + _S6) / 36, 1.0 / 9.0]])
-
-
-def _extrapolation_matrix():
-    """L with P(1 + c_j) = Σ_i L_ji Z_i for the cubic P through (0, 0), (c_i, Z_i)."""
-    nodes = np.concatenate([[0.0], _RADAU_C])
-    L = np.zeros((3, 3))
-    for j, x in enumerate(1.0 + _RADAU_C):
-        for i in range(1, 4):
-            others = [nodes[m] for m in range(4) if m != i]
-            L[j, i - 1] = np.prod([(x - o) / (nodes[i] - o) for o in others])
-    return L
-
-
-_RADAU_EXTRAP = _extrapolation_matrix()
-_IMPLICIT = ("Radau", "BDF", "LSODA")
+__all__ = ["Shooting", "StateSpace", "floquet_stable", "largest_clearance", "SCIPY_METHODS"]
 
 
 def floquet_stable(multipliers, tol: float = 1e-6, autonomous: bool = False) -> bool:
@@ -232,6 +210,7 @@ class Shooting:
         self._ref = None  # phase-condition reference (x_ref, g(x_ref)) of autonomous systems
         self._applied = None
         self._last: _Flow | None = None
+        self._fallback_hbm: dict = {}  # thread id -> HarmonicBalance of fallback_guess
         self.nfev = 0  # right-hand-side evaluations (batched)
         self.n_integrations = 0
         #: acceptance ‖R‖₂ for Newton and continuation: the fixed-step map is deterministic
@@ -346,15 +325,30 @@ class Shooting:
         reduced coordinates (ReducedProblem) the HBM runs on the physical problem behind it
         (condensed onto the contact DOFs: exact, and as cheap) and its orbit is projected
         onto the reduced basis."""
-        from windmill_fe.solvers.hbm import HarmonicBalance
         if self.autonomous:
             raise ConvergenceError("no fallback start for an autonomous system",
                                    f"shooting at λ = {lam:.8g}")
-        kw = {} if self.parameter.kind == "speed" else {"speed": self.fixed_speed}
-        physical = getattr(self.problem, "problem", self.problem)
-        hb = HarmonicBalance(physical, 5 * self.nu, nu=self.nu, parameter=self.parameter,
-                             **kw)
+        hb = self._fallback_formulation()
         return self.state_from_solution(hb.solve(lam, stability=False), lam)
+
+    def _fallback_formulation(self):
+        """The HarmonicBalance of :meth:`fallback_guess`: built once per thread and kept when λ
+        is the speed of a speed-independent model (its per-speed caches then stay valid and
+        it answers as a new one would, bit for bit); a new one per call otherwise (a model
+        parameter changes the matrices it caches)."""
+        from windmill_fe.solvers.hbm import HarmonicBalance
+        physical = getattr(self.problem, "problem", self.problem)
+        speed_only = self.parameter.kind == "speed" and not getattr(
+            getattr(physical, "system", None), "speed_dependent", True)
+        key = threading.get_ident()
+        hb = self._fallback_hbm.get(key) if speed_only else None
+        if hb is None:
+            kw = {} if self.parameter.kind == "speed" else {"speed": self.fixed_speed}
+            hb = HarmonicBalance(physical, 5 * self.nu, nu=self.nu, parameter=self.parameter,
+                                 **kw)
+            if speed_only:
+                self._fallback_hbm[key] = hb
+        return hb
 
     #: the continuation corrector's second start (:func:`continuation._restart`): the HBM orbit
     restart_guess = fallback_guess
@@ -387,7 +381,7 @@ class Shooting:
         n = kern.n
         if scale is None:
             scale = max(float(np.max(np.abs(X[:, :n]))) if X.size else 0.0,
-                        _largest_clearance(self.problem), 1e-12)
+                        largest_clearance(self.problem), 1e-12)
         w = 2 * np.pi / self.period(lam, y)
         X = X.copy()
         if self.segments > 1:  # one random circular-ish orbit sampled at the arc starts
@@ -411,174 +405,30 @@ class Shooting:
         return self.rtol * max(float(np.max(np.abs(X0))) if X0.size else 1.0, 1e-300)
 
     def _integrate(self, kernels, kidx, periods, X0, n_var, span, tau0, t_eval=None):
-        """Integrate the batch X0 (k, N) over local time σ ∈ [0, span] (τ = τ0 + σ); column j on
-        kernel kidx[j] with period periods[j]; the first n_var columns carry Φ (N × N).
-        Returns (X_end (k, N), Φ_end (n_var, N, N), samples (k, N, n_eval) or None, nfev)."""
-        k, N = X0.shape
-        nu = self.nu
-        count = [0]
-        auto = self.autonomous
-        speeds = np.array([kk.speed for kk in kernels])[kidx]
-
-        def phases(s):
-            tau = tau0 + s
-            if auto:  # φ = Ω t = Ω T τ
-                return speeds * periods * tau
-            return 2 * np.pi * nu * tau
-
-        def fun(s, z):
-            count[0] += 1
-            X = z[:k * N].reshape(k, N)
-            g, J = evaluate_batch(kernels, kidx, phases(s), X, n_var)
-            out = (g * periods[:, None]).ravel()
-            if not n_var:
-                return out
-            P = z[k * N:].reshape(n_var, N, N)
-            dP = (periods[:n_var, None, None] * J) @ P
-            return np.concatenate([out, dP.ravel()])
-
-        z0 = X0.ravel()
-        if n_var:
-            z0 = np.concatenate([z0, np.broadcast_to(np.eye(N), (n_var, N, N)).ravel()])
-        atol = np.full(z0.shape, self.rtol)
-        atol[:k * N] = self._atol(X0)
-        kw = {}
-        if self.method in _IMPLICIT:
-            def jac(s, z):
-                X = z[:k * N].reshape(k, N)
-                _, J = evaluate_batch(kernels, kidx, phases(s), X, k)
-                blocks = [sp.csr_matrix(periods[j] * J[j]) for j in range(k)]
-                eye = sp.identity(N, format="csr")
-                blocks += [sp.kron(sp.csr_matrix(periods[j] * J[j]), eye, format="csr")
-                           for j in range(n_var)]
-                return sp.block_diag(blocks, format="csc")
-            kw["jac"] = jac
-        sol = solve_ivp(fun, (0.0, span), z0, method=self.method, rtol=self.rtol, atol=atol,
-                        t_eval=t_eval, max_step=self.max_step, **kw)
-        self.nfev += count[0]
-        self.n_integrations += 1
-        if sol.status != 0:
-            raise ConvergenceError(f"time integration failed: {sol.message}",
-                                   f"shooting at Ω = {kernels[0].speed:.6g}")
-        zT = sol.y[:, -1] if t_eval is None or t_eval[-1] == span else None
-        if zT is None:
-            raise RuntimeError("t_eval must end at the arc end")
-        XT = zT[:k * N].reshape(k, N)
-        PT = zT[k * N:].reshape(n_var, N, N) if n_var else None
-        samples = sol.y[:k * N].reshape(k, N, -1) if t_eval is not None else None
-        return XT, PT, samples, count[0]
+        """:func:`~windmill_fe.solvers.shooting_integrators.integrate_adaptive` with this
+        formulation's method and tolerances (counted in nfev, n_integrations)."""
+        return integrate_adaptive(kernels, kidx, periods, X0, n_var, span, tau0, nu=self.nu,
+                                  autonomous=self.autonomous, method=self.method,
+                                  rtol=self.rtol, atol=self._atol(X0), max_step=self.max_step,
+                                  t_eval=t_eval, tally=self._tally)
 
     def _integrate_fixed(self, kernels, kidx, periods, X0, n_var, span, tau0, n_out=False,
                          n_steps=None):
-        """Fixed-step 3-stage Radau IIA (order 5, L-stable, stiffly accurate) over σ ∈ [0, span]
-        in ``self.steps`` / m equal steps, batched over the columns of X0 (k, N). The stage
-        equations are solved by Newton with the exact stage Jacobians (one element evaluation per
-        iteration for all columns and stages); the sensitivity Φ of the first n_var columns is
-        the exact derivative of the discrete map (the same matrix as Newton's, at the converged
-        stages). A step whose Newton iteration does not converge is split in two (recursively,
-        at most MAX_SPLIT_DEPTH levels and MAX_SPLITS_PER_STEP splits per step of the
-        integration in all: a contact too stiff for the step, e.g. k_c = 1e6 on the 4-DOF rotor
-        at 128 steps, otherwise cost minutes per trajectory — it is a ConvergenceError).
-        Returns (X_end, Φ_end, samples (k, N, n_steps + 1) if n_out, element evaluations)."""
-        k, N = X0.shape
-        nu, auto = self.nu, self.autonomous
-        if n_steps is None:
-            n_steps = max(1, int(math.ceil(self.steps_per_period * span)))
-        h0 = span / n_steps
-        A, c = _RADAU_A, _RADAU_C
-        speeds = np.array([kk.speed for kk in kernels])[kidx]
-        kidx3 = np.repeat(kidx, 3)
-        per3 = np.repeat(periods, 3)
-        tau03 = np.repeat(tau0, 3)
-        count = [0]
-        splits = [0]
-        max_splits = self.MAX_SPLITS_PER_STEP * n_steps
+        """:func:`~windmill_fe.solvers.shooting_integrators.integrate_radau_iia` with this
+        formulation's steps (``steps_per_period``) and split limits (counted in nfev,
+        n_integrations)."""
+        out = integrate_radau_iia(kernels, kidx, periods, X0, n_var, span, tau0, nu=self.nu,
+                                  autonomous=self.autonomous,
+                                  steps_per_period=self.steps_per_period, steps=self.steps,
+                                  max_split_depth=self.MAX_SPLIT_DEPTH,
+                                  max_splits_per_step=self.MAX_SPLITS_PER_STEP, n_out=n_out,
+                                  n_steps=n_steps)
+        self._tally(out[3])
+        return out
 
-        def phases(s, tz):
-            if auto:
-                return np.repeat(speeds * periods, 3 if tz is tau03 else 1) * (tz + s)
-            return 2 * np.pi * nu * (tz + s)
-
-        def field(s_arr, X, tz, kk, per, n_jac):
-            count[0] += 1
-            phi = phases(s_arr, tz)
-            g, J = evaluate_batch(kernels, kk, phi, X, n_jac)
-            g = g * per[:, None]
-            if J is not None:
-                J = J * per[:n_jac, None, None]
-            return g, J
-
-        X = X0.copy()
-        S = np.broadcast_to(np.eye(N), (n_var, N, N)).copy() if n_var else None
-        f_n, _ = field(np.zeros(k), X, tau0, kidx, periods, 0)
-        samples = [X.copy()] if n_out else None
-        eye3 = np.eye(3 * N)
-        tol = 1e-13
-
-        def step(s0, h, X, f_n, S, depth=0, Zp=None):
-            if Zp is None:
-                Z = (c[None, :, None] * h) * f_n[:, None, :]
-            else:  # extrapolated collocation polynomial of the previous (equal) step
-                Z = np.einsum("ij,kjn->kin", _RADAU_EXTRAP, Zp) - Zp[:, 2:3, :]
-            scale = 1.0 + np.max(np.abs(X))
-            conv = False
-            for it in range(10):
-                Xs = (X[:, None, :] + Z).reshape(3 * k, N)
-                sarr = s0 + np.tile(c * h, k)
-                F, J = field(sarr, Xs, tau03, kidx3, per3, 3 * k)
-                F = F.reshape(k, 3, N)
-                J = J.reshape(k, 3, N, N)
-                G = Z - h * np.einsum("ij,kjn->kin", A, F)
-                err = np.max(np.abs(G))
-                if not np.isfinite(err):
-                    break
-                if err <= tol * scale and it > 0:
-                    conv = True
-                    break
-                W = eye3[None] - h * np.einsum("ij,kjab->kiajb", A, J).reshape(k, 3 * N, 3 * N)
-                try:
-                    dZ = np.linalg.solve(W, -G.reshape(k, 3 * N, 1))[:, :, 0]
-                except np.linalg.LinAlgError:
-                    break
-                Z = Z + dZ.reshape(k, 3, N)
-                if np.max(np.abs(dZ)) <= tol * scale:
-                    # one more evaluation below gives the Jacobians at the converged stages
-                    continue
-            if not conv:
-                if depth >= self.MAX_SPLIT_DEPTH:
-                    raise ConvergenceError("Radau IIA stage equations did not converge",
-                                           f"shooting at Ω = {kernels[0].speed:.6g}")
-                splits[0] += 1
-                if splits[0] > max_splits:
-                    raise ConvergenceError(
-                        f"Radau IIA stage equations did not converge on more than "
-                        f"{max_splits} step halvings of {n_steps} steps (the system is too "
-                        f"stiff for steps = {self.steps} per revolution, e.g. a stiff contact: "
-                        "raise --steps, or use --method hbm)",
-                        f"shooting at Ω = {kernels[0].speed:.6g}")
-                X1, f1, S1, _ = step(s0, h / 2, X, f_n, S, depth + 1)
-                return step(s0 + h / 2, h / 2, X1, f1, S1, depth + 1)
-            Xn = X + Z[:, 2, :]
-            Sn = None
-            if n_var:
-                Jv = J[:n_var]
-                W = eye3[None] - h * np.einsum("ij,kjab->kiajb", A, Jv).reshape(
-                    n_var, 3 * N, 3 * N)
-                JS = np.einsum("kjab,kbc->kjac", Jv, S)  # J_j S, (n_var, 3, N, N)
-                rhs = h * np.einsum("ij,kjac->kiac", A, JS).reshape(n_var, 3 * N, N)
-                Y = np.linalg.solve(W, rhs)
-                Sn = S + Y[:, 2 * N:, :]
-            return Xn, F[:, 2, :], Sn, (Z if depth == 0 else None)
-
-        Zp = None
-        for i in range(n_steps):
-            X, f_n, S, Zp = step(i * h0, h0, X, f_n, S, 0, Zp)
-            if n_out:
-                samples.append(X.copy())
-        self.nfev += count[0]
+    def _tally(self, nfev: int) -> None:
+        self.nfev += nfev
         self.n_integrations += 1
-        smp = np.stack(samples, axis=2) if n_out else None
-        return X, S, smp, count[0]
 
     def _flow(self, y, lam, jacobian: bool = True) -> _Flow:
         y = np.asarray(y, float)
@@ -816,6 +666,7 @@ class Shooting:
         d = self.__dict__.copy()
         d["_kernels"] = {}
         d["_last"] = None
+        d["_fallback_hbm"] = {}
         try:
             import cloudpickle
             d["problem"] = ("cloudpickle", cloudpickle.dumps(self.problem))
@@ -830,7 +681,8 @@ class Shooting:
         self.__dict__.update(d)
 
 
-def _largest_clearance(problem) -> float:
+def largest_clearance(problem) -> float:
+    """The largest ``clearance`` parameter of the problem's nonlinear elements (0 without)."""
     h = 0.0
     for el in getattr(problem, "elements", []) or []:
         c = getattr(el, "params", {}).get("clearance") if hasattr(el, "params") else None

@@ -62,98 +62,29 @@ that revolution (2π / its duration).
 """
 from __future__ import annotations
 
-import copy
 import math
-import sys
 import time as _time
-from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 
-from windmill_fe.results.time import TimeHistory
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
-import scipy.integrate as _ivp
-
-from windmill_fe.errors import ConvergenceError
 from windmill_fe.problem.nonlinear import SpeedLaw
-from windmill_fe.problem.reduced import ReducedProblem, _dense, full_coordinates
+from windmill_fe.progress import Progress
+from windmill_fe.results.time import TimeHistory
+from windmill_fe.solvers import methods
+from windmill_fe.solvers.fixed_step import FIXED_STEP_METHODS, run_newmark, run_rk4
+from windmill_fe.solvers.integration_common import (consistent_state,
+                                                    generalized_alpha_parameters,
+                                                    initial_state, integration_form,
+                                                    linear_initial_state)
+from windmill_fe.solvers.ivp import IVP_METHODS, run_ivp
 from windmill_fe.system.linalg import single_blas
-from windmill_fe.system.reduction import ReducedSystem, _LU, modal_truncation
-from windmill_fe.results import Result, _dofs_from_json
+from windmill_fe.errors import ConvergenceError
 
 __all__ = ["integrate", "sweep", "TimeHistory", "IVP_METHODS", "FIXED_STEP_METHODS",
            "linear_initial_state", "generalized_alpha_parameters"]
 
-IVP_METHODS = ("Radau", "BDF", "LSODA", "RK45", "RK23", "DOP853")
-FIXED_STEP_METHODS = ("newmark", "generalized_alpha", "rk4")
-_IMPLICIT = ("Radau", "BDF", "LSODA")
 
-
-# ============================================================================ result
-
-
-
-# ============================================================================ helpers
-
-def generalized_alpha_parameters(rho_inf: float) -> tuple[float, float, float, float]:
-    """(α_m, α_f, γ, β) of Chung & Hulbert's generalized-α for spectral radius ρ∞ ∈ [0, 1]
-    (ρ∞ = 1: Newmark's average acceleration)."""
-    r = float(rho_inf)
-    if not 0.0 <= r <= 1.0:
-        raise ValueError(f"rho_inf must lie in [0, 1] (got {rho_inf})")
-    am = (2 * r - 1) / (r + 1)
-    af = r / (r + 1)
-    g = 0.5 - am + af
-    b = 0.25 * (1 - am + af) ** 2
-    return am, af, g, b
-
-
-class _Progress:
-    """Time marching's report through windmill_fe.progress (simulated time from t0 to t1)."""
-
-    def __init__(self, t0, t1, enabled, desc):
-        from windmill_fe.progress import Progress
-        self.bar = Progress(desc, total=float(t1), start=float(t0), unit="t [s]",
-                            enabled=enabled)
-        # report every 1/1000 of the span only: update runs once per right-hand side
-        self.step = (float(t1) - float(t0)) / 1000 if self.bar.on else math.inf
-        self.next = float(t0)
-
-    def update(self, t):
-        if t >= self.next:
-            self.bar.set(t)
-            self.next = t + self.step
-
-    def close(self):
-        self.bar.close()
-
-
-def _form(problem, reduced, speed_law) -> ReducedProblem:
-    """The problem in the coordinates to integrate (a ReducedProblem in every case)."""
-    if isinstance(problem, ReducedProblem):
-        if reduced is not None:
-            raise ValueError("the problem is already reduced: pass reduced=None")
-        form = copy.copy(problem)
-    elif reduced is None:
-        form = full_coordinates(problem)
-    elif isinstance(reduced, ReducedSystem):
-        form = ReducedProblem(problem, reduced)
-    elif isinstance(reduced, (int, np.integer)):
-        form = ReducedProblem(problem, modal_truncation(problem.system, int(reduced),
-                                                        problem.nl_index))
-    else:
-        raise ValueError(f"reduced must be None, a number of modes or a ReducedSystem "
-                         f"(got {reduced!r})")
-    if speed_law is not None:
-        if not isinstance(speed_law, SpeedLaw):
-            speed_law = SpeedLaw.constant(float(speed_law))
-        form.speed_law = speed_law
-    form._lin = None
-    form.nfev = form.njev = form.nlu = 0
-    return form
-
+# ============================================================================ sampling
 
 def _t_end_for_revolutions(law: SpeedLaw, t0: float, n_rev: float) -> float:
     target = law.phi(np.array([t0]))[0] + 2 * np.pi * float(n_rev)
@@ -250,106 +181,6 @@ def _envelopes(t, phi, q_rows: dict, q):
     return names, speed, tb[:-1], amp
 
 
-def linear_initial_state(form: ReducedProblem, t0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """(q, v) in the form's coordinates of the linear steady state at the speed of t0: the
-    unbalance response Re(X e^{i r φ}) per spool (ratio r) plus the static response to f_0
-    (if K is nonsingular). The Ω̇ term and the nonlinear forces are ignored."""
-    law = form.speed_law
-    tt = np.array([t0])
-    speed = float(law.omega(tt)[0])
-    phi0 = float(law.phi(tt)[0])
-    red = form.reduced
-    n = red.n
-    q = np.zeros(n)
-    v = np.zeros(n)
-    sysm = red.system
-    spools = {}
-    for u in getattr(sysm, "unbalances", []):
-        spools.setdefault(u.spool, u.ratio)
-    for spool, ratio in spools.items():
-        F = red.unbalance_amplitude(speed, spool=spool)
-        if not np.any(F):
-            continue
-        w = ratio * speed
-        Z = red.dynamic_stiffness(w, speed)
-        X = spla.spsolve(sp.csc_matrix(Z), F) if sp.issparse(Z) else np.linalg.solve(Z, F)
-        e = np.exp(1j * ratio * phi0)
-        q += (X * e).real
-        v += (1j * w * X * e).real
-    f0 = red.f0
-    if f0 is not None and np.any(f0):
-        K = red.matrices_at(speed)[2]
-        try:
-            q += _LU(sp.csc_matrix(K) if sp.issparse(K) else K, "K").solve(f0)
-        except np.linalg.LinAlgError:
-            pass  # free-free: no static state
-    return q, v
-
-
-def _initial(form: ReducedProblem, x0, t0):
-    n, red = form.n, form.reduced
-    if x0 is None:
-        return np.zeros(n), np.zeros(n)
-    if isinstance(x0, str):
-        if x0 != "linear":
-            raise ValueError(f"x0 must be None, 'linear' or a state vector (got {x0!r})")
-        return linear_initial_state(form, t0)
-    x0 = np.asarray(x0, float).ravel()
-    if x0.size == 2 * n:
-        return x0[:n].copy(), x0[n:].copy()
-    if x0.size == 2 * red.n_phys:
-        m = red.n_phys
-        return red.coordinates(x0[:m]), red.coordinates(x0[m:])
-    raise ValueError(f"x0 must have 2·{n} (generalized) or 2·{red.n_phys} (physical) "
-                     f"entries; got {x0.size}")
-
-
-def _consistent(form: ReducedProblem, t, q, v):
-    """Make v (damped) or q (undamped) consistent on the massless coordinates."""
-    b = form.massless_idx
-    if not b.size:
-        return q, v
-    D, K = form.linear_at(float(form.speed_law.omega(np.array([t]))[0]))
-    Dbb = _dense(D[b][:, b]) if sp.issparse(D) else D[np.ix_(b, b)]
-    damped = np.abs(np.diag(Dbb)) > 0
-    if damped.all():
-        v = form.velocities(t, q, v[form.mass_idx])
-        return q, v
-    # undamped massless coordinates: Newton on r_b(q_b) = 0 (algebraic), then the damped ones
-    law = form.speed_law
-    tt = np.array([t])
-    speed = float(law.omega(tt)[0]); phi = law.phi(tt)
-    ub = b[~damped]
-    for _ in range(30):
-        r, Kt, _ = _residual(form, t, q, v, speed, phi, D, K, jac=True)
-        Kb = _dense(Kt)[np.ix_(ub, ub)]
-        dq = np.linalg.solve(Kb, -r[ub])
-        q = q.copy(); q[ub] += dq
-        if np.linalg.norm(dq) <= 1e-13 * (np.linalg.norm(q[ub]) + 1e-300):
-            break
-    if damped.any():
-        v = form.velocities(t, q, v[form.mass_idx])
-    return q, v
-
-
-def _residual(form, t, q, v, speed, phi, D, K, jac, f_ext=None):
-    """r = D v + K q − f_ext − f_nl and (if jac) its ∂/∂q = K − Ju, ∂/∂v = D − Jv (n × n)."""
-    if f_ext is None:
-        f_ext = form.external_force(t)[:, 0]
-    r = D @ v + K @ q - f_ext
-    Ju = Jv = None
-    if form.n_nl:
-        f, Ju, Jv = form._nl_eval(q, v, phi, speed, jacobian=jac)
-        r = r - np.asarray(form.nl_basis.T @ f).ravel()
-    if not jac:
-        return r, None, None
-    Kt, Dt = K, D
-    if form.n_nl:
-        Kt = Kt - form._project_jac(Ju)
-        Dt = Dt - form._project_jac(Jv)
-    return r, Kt, Dt
-
-
 # ============================================================================ integrate
 
 @single_blas
@@ -363,10 +194,9 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
               raise_on_failure: bool = False, compiled: bool | None = None) -> TimeHistory:
     """Integrate ``problem`` (a NonlinearProblem or ReducedProblem) in time.
 
-    An interrupt (KeyboardInterrupt: Ctrl-C, or SIGTERM under the ``windmill`` command) of a
-    fixed-step method returns the samples up to there with ``success=False`` and a message
-    starting with 'interrupted' (with ``raise_on_failure`` the KeyboardInterrupt propagates);
-    the adaptive SciPy methods keep nothing and let it propagate.
+    An interrupt (KeyboardInterrupt: Ctrl-C, or SIGTERM under the ``windmill`` command)
+    returns the samples up to there with ``success=False`` and a message starting with
+    'interrupted' (with ``raise_on_failure`` the KeyboardInterrupt propagates).
 
     Parameters
     ----------
@@ -375,7 +205,10 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
         transients), or [q; v] in physical (2·n_dof) or generalized (2·n) coordinates.
     speed_law : a SpeedLaw or a constant speed; default the problem's.
     method : 'Radau' | 'BDF' | 'LSODA' | 'RK45' | 'RK23' | 'DOP853' | 'newmark' |
-        'generalized_alpha'.
+        'generalized_alpha' | 'rk4', or the name of a plugin integrator (entry-point group
+        ``windmill_fe.integrators``, :mod:`windmill_fe.solvers.methods`, e.g. 'exudyn-rk44'):
+        then ``methods.integrator(method)(problem, t_span, x0, **every other keyword)``
+        returns the TimeHistory.
     rtol, atol : tolerances (seed 4.7.1 defaults); for the fixed-step methods they weight the
         Newton convergence test.
     max_step, first_step : passed to solve_ivp.
@@ -397,8 +230,11 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
         where it does not apply: no numba, an element without a kernel, sparse or
         speed-dependent matrices).
     """
+    if method not in IVP_METHODS + FIXED_STEP_METHODS:
+        options = {k: v for k, v in locals().items() if k not in ("problem", "t_span", "x0")}
+        return _plugin_integrate(method, problem, t_span, x0, options)
     wall0 = _time.perf_counter()
-    form = _form(problem, reduced, speed_law)
+    form = integration_form(problem, reduced, speed_law)
     law = form.speed_law
     if t_span is None:
         if n_revolutions is None:
@@ -417,8 +253,8 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
         t_eval = np.asarray(t_eval, float)
         if t_eval.ndim != 1 or np.any(np.diff(t_eval) <= 0) or t_eval[0] < t0 or t_eval[-1] > t1:
             raise ValueError("t_eval must be increasing and lie within t_span")
-    q0, v0 = _initial(form, x0, t0)
-    q0, v0 = _consistent(form, t0, q0, v0)
+    q0, v0 = initial_state(form, x0, t0)
+    q0, v0 = consistent_state(form, t0, q0, v0)
 
     system = form.reduced.system
     outputs_global = _default_outputs(system, form.nl_index)
@@ -438,36 +274,20 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
         if np.all(pos < rows.size) and np.all(rows[np.minimum(pos, rows.size - 1)] == g):
             outs[k] = [int(p) for p in pos]
 
-    bar = _Progress(t0, t1, progress, f"integrate ({method})")
+    bar = Progress(f"integrate ({method})", total=float(t1), start=float(t0), unit="t [s]",
+                   enabled=progress)
     try:
         if method in IVP_METHODS:
-            Q, V, stats = _run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step,
-                                   first_step, bar, store_velocity, compiled)
+            Q, V, stats = run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step,
+                                  first_step, bar, store_velocity, compiled)
             step = float("nan")
         elif method == "rk4":
-            from windmill_fe.solvers.marching import run_rk4
-            h = _fixed_step(law, t0, t1, dt, steps_per_rev)
-            Q, V, stats = run_rk4(form, t0, t1, q0, v0, t_eval, h, bar, compiled)
-            step = h
-        elif method in FIXED_STEP_METHODS:
-            h = _fixed_step(law, t0, t1, dt, steps_per_rev)
-            args = (form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, newton_tol,
-                    max_newton, max_cuts, bar)
-            out = None
-            if compiled is not False:
-                from windmill_fe.solvers.marching import fixed_step_compiled
-                out = fixed_step_compiled(*args, python_step=lambda ta, tb, q, v, a, r: _run_fixed(
-                    form, ta, tb, q, v, np.zeros(0), tb - ta, *args[7:14], _NoProgress,
-                    start=(a, r))[2]["state"])
-                if out is None and compiled:
-                    raise ValueError("compiled=True: the compiled path does not apply here (needs "
-                                     "numba, a kernel for every nonlinear element, dense "
-                                     "speed-independent matrices)")
-            Q, V, stats = out if out is not None else _run_fixed(*args)
-            step = h
+            step = _fixed_step(law, t0, t1, dt, steps_per_rev)
+            Q, V, stats = run_rk4(form, t0, t1, q0, v0, t_eval, step, bar, compiled)
         else:
-            raise ValueError(f"unknown method {method!r}: expected one of "
-                             f"{', '.join(IVP_METHODS + FIXED_STEP_METHODS)}")
+            step = _fixed_step(law, t0, t1, dt, steps_per_rev)
+            Q, V, stats = run_newmark(form, t0, t1, q0, v0, t_eval, step, method, rho_inf, rtol,
+                                      atol, newton_tol, max_newton, max_cuts, bar, compiled)
     finally:
         bar.close()
     success, message = stats["success"], stats["message"]
@@ -507,7 +327,9 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
                        wall_time=_time.perf_counter() - wall0)
 
 
-def _fixed_step(law, t0, t1, dt, steps_per_rev):
+def _fixed_step(law, t0, t1, dt, steps_per_rev) -> float:
+    """The step [s] of a fixed-step method: ``dt``, or 2π / (|Ω|max · steps_per_rev), rounded
+    down to a whole number of steps in [t0, t1]."""
     if dt is not None:
         h = float(dt)
     else:
@@ -522,279 +344,22 @@ def _fixed_step(law, t0, t1, dt, steps_per_rev):
     return (t1 - t0) / n
 
 
-# ---------------------------------------------------------------------------- solve_ivp
-
-def _run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step, first_step, bar,
-             need_v, compiled=None):
-    n = form.n
-    y0 = form.state(q0, v0)
-    fast = None
-    if compiled is not False:
-        from windmill_fe.solvers.marching import compiled_rhs
-        fast = compiled_rhs(form)
-        if fast is None and compiled:
-            raise ValueError("compiled=True: the compiled right-hand side does not apply here "
-                             "(needs numba, a kernel for every nonlinear element, dense "
-                             "speed-independent matrices, no massless coordinates, a constant "
-                             "or ramp speed law)")
-    rhs, rhs_jacobian = fast if fast is not None else (form.rhs, form.rhs_jacobian)
-
-    def fun(t, y):
-        bar.update(t)
-        return rhs(t, y)
-
-    kw = dict(rtol=rtol, atol=atol)
-    if max_step is not None:
-        kw["max_step"] = max_step
-    if first_step is not None:
-        kw["first_step"] = first_step
-    if method in _IMPLICIT:
-        if method == "LSODA":
-            kw["jac"] = lambda t, y: _dense(rhs_jacobian(t, y))
-        else:
-            kw["jac"] = rhs_jacobian
-    ts, Y, stats = _march_ivp(fun, t0, t1, y0, method, np.asarray(t_eval, float), kw)
-    Q = Y[:n]
-    V = None
-    if need_v:
-        if form.massless_idx.size:
-            V = np.stack([form.velocities(t, Y[:n, j], Y[n:, j]) for j, t in enumerate(ts)],
-                         axis=1) if Y.shape[1] else np.zeros((n, 0))
-        else:
-            V = Y[n:]
-    return Q, V, stats
-
-
-def _march_ivp(fun, t0, t1, y0, method, t_eval, options):
-    """SciPy's adaptive solver ``method`` (its OdeSolver class, stepped as ``solve_ivp`` steps
-    it: the same steps and the same dense-output samples at ``t_eval``, ascending in [t0, t1])
-    — with an interrupt (KeyboardInterrupt) keeping the samples of the steps done, flagged
-    unsuccessful, as the fixed-step loops do. Returns (t, y (2n × n_t), stats)."""
-    solver = getattr(_ivp, method)(fun, t0, y0, t1, **options)
-    ts, ys, i = [], [], 0
-    success, message, interrupted = True, "", False
+def _plugin_integrate(method, problem, t_span, x0, options) -> TimeHistory:
+    """A plugin integrator (:func:`windmill_fe.solvers.methods.integrator`) called with every
+    keyword of :func:`integrate`; ValueError naming the native and the plugin names if there
+    is none of that name."""
     try:
-        while True:
-            message = solver.step()
-            if solver.status == "failed":
-                success = False
-                break
-            k = int(np.searchsorted(t_eval, solver.t, side="right"))
-            if k > i:
-                ts.append(t_eval[i:k])
-                ys.append(solver.dense_output()(t_eval[i:k]))
-                i = k
-            if solver.status == "finished":
-                message = "The solver successfully reached the end of the integration interval."
-                break
-    except KeyboardInterrupt:
-        success, interrupted = False, True
-        message = f"interrupted at t = {solver.t:.6g} s"
-    t = np.concatenate(ts) if ts else np.zeros(0)
-    y = np.concatenate(ys, axis=1) if ys else np.zeros((len(y0), 0))
-    stats = dict(success=success, message=message, nfev=solver.nfev, njev=solver.njev,
-                 nlu=solver.nlu, n_steps=0)
-    if interrupted:
-        stats["interrupted"] = True
-    return t, y, stats
-
-
-# ---------------------------------------------------------------------------- Newmark / α
-
-class _IterationMatrix:
-    """S = c_m M + c_d D + c_k K (factorised) and the Woodbury data for the rank-n_nl update
-    S − Φ_nlᵀ J Φ_nl."""
-
-    def __init__(self, form, h, am, af, g, b, speed):
-        self.h, self.speed = h, speed
-        D, K = form.linear_at(speed)
-        M = form.reduced.M if not form.reduced.speed_dependent else \
-            form.reduced.matrices_at(speed)[0]
-        cm, cd, ck = (1 - am) / (b * h * h), (1 - af) * g / (b * h), (1 - af)
-        S = cm * M + cd * D + ck * K
-        self.lu = _LU(sp.csc_matrix(S) if sp.issparse(S) else S,
-                      f"Newmark iteration matrix (h = {h:.3g})")
-        form.nlu += 1
-        B = form.nl_basis
-        if form.n_nl:
-            Bt = _dense(B.T) if sp.issparse(B) else B.T
-            self.W = self.lu.solve(Bt)                   # S⁻¹ Φ_nlᵀ  (n × n_nl)
-            self.BW = np.asarray(B @ self.W)             # Φ_nl S⁻¹ Φ_nlᵀ
-        self.cu, self.cv = ck, cd  # J_eff = c_k Ju + c_d Jv
-
-    def solve(self, form, rhs, Ju, Jv):
-        y = self.lu.solve(rhs)
-        if not form.n_nl:
-            return y
-        J = self.cu * Ju + self.cv * Jv
-        if not np.any(J):
-            return y
-        By = np.asarray(form.nl_basis @ y).ravel()
-        A = np.eye(J.shape[0]) - J @ self.BW
-        return y + self.W @ np.linalg.solve(A, J @ By)
-
-
-def _initial_acceleration(form, t0, q0, v0):
-    """(a0, r0): the acceleration of the coordinates with mass from the balance at t0 (zero on
-    the massless ones) and the residual r0 = D v + K q − f_ext − f_nl there."""
-    law = form.speed_law
-    speed = float(law.omega(np.array([t0]))[0])
-    D, K = form.linear_at(speed)
-    r0, _, _ = _residual(form, t0, q0, v0, speed, law.phi(np.array([t0])), D, K, jac=False)
-    a0 = np.zeros(form.n)
-    mass_idx = form.mass_idx
-    a0[mass_idx] = form.mass_solve(-r0[mass_idx]) if form.massless_idx.size else \
-        form.mass_solve(-r0)
-    return a0, r0
-
-
-def _run_fixed(form, t0, t1, q0, v0, t_eval, h, method, rho_inf, rtol, atol, newton_tol,
-               max_newton, max_cuts, bar, start=None):
-    """The step loop (``start``: (a0, r0) of a state carried over instead of the initial
-    acceleration); stats["state"] = (q, v, a, r, njev) at t1."""
-    am, af, g, b = (0.0, 0.0, 0.5, 0.25) if method == "newmark" else \
-        generalized_alpha_parameters(rho_inf)
-    law = form.speed_law
-    n = form.n
-    M = form.reduced.M
-
-    def lin(t):
-        speed = float(law.omega(np.array([t]))[0])
-        D, K = form.linear_at(speed)
-        return speed, D, K
-
-    a0, r0 = _initial_acceleration(form, t0, q0, v0) if start is None else start
-    mats: dict = {}  # iteration matrices per step size (cuts use smaller ones)
-
-    def iteration_matrix(hh, speed):
-        key = float(f"{hh:.10g}")
-        S = mats.get(key)
-        stale = S is not None and abs(S.speed - speed) > 1e-3 * max(abs(speed), 1e-300)
-        if S is None or stale:
-            S = _IterationMatrix(form, hh, am, af, g, b, speed)
-            mats[key] = S
-        return S
-
-    stats = dict(nfev=0, njev=0, nlu=0, n_steps=0)
-
-    def step(t, q, v, a, r, hh, retry=True):
-        """One step of size hh from t; returns (q1, v1, a1, r1) or raises _StepFail."""
-        t1_ = t + hh
-        speed1, D1, K1 = lin(t1_)
-        tt = np.array([t1_])
-        phi1 = law.phi(tt)
-        fext = form.external_force(t1_)[:, 0]
-        S = iteration_matrix(hh, speed1)
-        q1 = q + hh * v + 0.5 * hh * hh * a
-        c1 = 1.0 / (b * hh * hh)
-        base_a = -(q + hh * v) * c1 - (0.5 / b - 1.0) * a
-        last = np.inf
-        for it in range(max_newton):
-            a1 = q1 * c1 + base_a
-            v1 = v + hh * ((1 - g) * a + g * a1)
-            rn, Ju, Jv = _residual_nl(form, t1_, q1, v1, speed1, phi1, D1, K1, fext)
-            R = M @ ((1 - am) * a1 + am * a) + (1 - af) * rn + af * r
-            if not np.all(np.isfinite(R)):
-                raise _StepFail(t1_, np.inf)
-            dq = S.solve(form, -R, Ju, Jv)
-            stats["njev"] += 1
-            q1 = q1 + dq
-            err = np.sqrt(np.mean((dq / (atol + rtol * np.abs(q1))) ** 2))
-            rate = err / last if it else 1.0
-            if err <= newton_tol or not form.n_nl or (
-                    it and rate < 0.5 and rate / (1 - rate) * err <= newton_tol):
-                a1 = q1 * c1 + base_a
-                v1 = v + hh * ((1 - g) * a + g * a1)
-                # r_{n+1} from the balance itself (no extra force evaluation)
-                r1 = -(M @ ((1 - am) * a1 + am * a) + af * r) / (1 - af)
-                if it >= 4 and S.speed != speed1:  # slow convergence: refresh the matrix
-                    mats.pop(float(f"{hh:.10g}"), None)
-                return q1, v1, a1, r1
-            if not np.isfinite(err) or (it > 3 and err > 1e3 * last):
-                break
-            last = err
-        if S.speed != speed1 and retry:  # stale iteration matrix: refresh and retry once
-            mats.pop(float(f"{hh:.10g}"), None)
-            return step(t, q, v, a, r, hh, retry=False)
-        raise _StepFail(t1_, float(np.linalg.norm(R)))
-
-    def advance(t, q, v, a, r, hh, depth):
-        try:
-            return step(t, q, v, a, r, hh)
-        except _StepFail as fail:
-            if depth >= max_cuts:
-                raise ConvergenceError(
-                    f"Newton did not converge (residual norm {fail.residual:.3e}) after "
-                    f"{max_cuts} step cuts (step {hh:.3e} s)",
-                    f"{method} at t = {fail.t:.9g} s") from None
-            half = 0.5 * hh
-            s1 = advance(t, q, v, a, r, half, depth + 1)
-            return advance(t + half, *s1, half, depth + 1)
-
-    # the step loop (the only Python loop over time)
-    n_steps = int(round((t1 - t0) / h))
-    te = np.asarray(t_eval)
-    Q = np.empty((n, te.size))
-    V = np.empty((n, te.size))
-    j = 0
-    while j < te.size and te[j] <= t0 + 1e-12 * max(abs(t0), 1.0):
-        Q[:, j], V[:, j] = q0, v0
-        j += 1
-    t, q, v, a, r = t0, q0, v0, a0, r0
-    try:
-        for k in range(n_steps):
-            tn1 = t0 + (k + 1) * h
-            q1, v1, a1, r1 = advance(t, q, v, a, r, tn1 - t, 0)
-            stats["n_steps"] += 1
-            # cubic Hermite interpolation of the samples in (t, tn1]
-            jj = j
-            while jj < te.size and te[jj] <= tn1 + 1e-12 * max(abs(tn1), 1.0):
-                jj += 1
-            if jj > j:
-                hh = tn1 - t
-                s = (te[j:jj] - t) / hh
-                h00 = 2 * s ** 3 - 3 * s ** 2 + 1; h10 = s ** 3 - 2 * s ** 2 + s
-                h01 = -2 * s ** 3 + 3 * s ** 2; h11 = s ** 3 - s ** 2
-                Q[:, j:jj] = (np.outer(q, h00) + np.outer(v, hh * h10) + np.outer(q1, h01)
-                              + np.outer(v1, hh * h11))
-                d00 = (6 * s ** 2 - 6 * s) / hh; d10 = 3 * s ** 2 - 4 * s + 1
-                d01 = (-6 * s ** 2 + 6 * s) / hh; d11 = 3 * s ** 2 - 2 * s
-                V[:, j:jj] = (np.outer(q, d00) + np.outer(v, d10) + np.outer(q1, d01)
-                              + np.outer(v1, d11))
-                j = jj
-            t, q, v, a, r = tn1, q1, v1, a1, r1
-            if k % 64 == 0:
-                bar.update(t)
-    except KeyboardInterrupt:  # keep the samples so far (a partial, unsuccessful result)
-        stats.update(nfev=form.nfev, nlu=form.nlu, success=False, interrupted=True,
-                     message=f"interrupted at t = {t:.6g} s after {stats['n_steps']} steps "
-                     f"of {h:.4g} s")
-        return Q[:, :j], V[:, :j], stats
-    stats.update(nfev=form.nfev, nlu=form.nlu, success=True,
-                 message=f"{stats['n_steps']} steps of {h:.4g} s",
-                 state=(q, v, a, r, stats["njev"]))
-    return Q[:, :j], V[:, :j], stats
-
-
-class _NoProgress:
-    @staticmethod
-    def update(t):
-        pass
-
-
-class _StepFail(Exception):
-    def __init__(self, t, residual):
-        self.t, self.residual = t, residual
-
-
-def _residual_nl(form, t, q, v, speed, phi, D, K, fext):
-    """(r, Ju, Jv) with r = D v + K q − f_ext − Φ_nlᵀ f_nl; Ju, Jv on the nonlinear DOFs."""
-    r = D @ v + K @ q - fext
-    Ju = Jv = None
-    if form.n_nl:
-        f, Ju, Jv = form._nl_eval(q, v, phi, speed, jacobian=True)
-        r = r - np.asarray(form.nl_basis.T @ f).ravel()
-    return r, Ju, Jv
+        integrator = methods.integrator(method)
+    except KeyError:
+        plugins = ", ".join(methods.integrator_names()) or "none installed"
+        raise ValueError(f"unknown method {method!r}: expected one of "
+                         f"{', '.join(IVP_METHODS + FIXED_STEP_METHODS)} or a plugin integrator "
+                         f"({plugins})") from None
+    out = integrator(problem, t_span, x0, **options)
+    if not isinstance(out, TimeHistory):
+        raise TypeError(f"the plugin integrator {method!r} returned {type(out).__name__}, "
+                        f"not a TimeHistory")
+    return out
 
 
 # ============================================================================ sweep
