@@ -493,3 +493,31 @@ def test_case_d_long_time_integration_reproduces_the_orbit(case_d):
     assert th.success
     er, es = _orbit_errors(th.q, sol.q)
     assert max(er, es) < 1e-4, (er, es)
+
+
+def test_fallback_guess_builds_its_harmonic_balance_once_per_thread(monkeypatch):
+    """Shooting.fallback_guess (the HBM start) built a new HarmonicBalance per call: now one
+    per Shooting and thread for the speed parameter — answering bit for bit as a new one
+    (its per-speed caches hold what a new one computes), and another thread builds its own."""
+    import threading
+    from windmill_fe.solvers import hbm
+    built = []
+    init = hbm.HarmonicBalance.__init__
+
+    def counting(self, *a, **k):
+        built.append(threading.get_ident())
+        init(self, *a, **k)
+
+    speeds = (1.2, 1.3, 1.2)
+    fresh = [Shooting(jeffcott_problem(speed=s), method="radau_iia").fallback_guess(s)
+             for s in speeds]
+    monkeypatch.setattr(hbm.HarmonicBalance, "__init__", counting)
+    sh = Shooting(jeffcott_problem(speed=1.2), method="radau_iia")
+    got = [sh.fallback_guess(s) for s in speeds]
+    assert len(built) == 1
+    for a, b in zip(got, fresh):
+        assert np.array_equal(a, b)
+    other = []
+    t = threading.Thread(target=lambda: other.append(sh.fallback_guess(1.3)))
+    t.start(); t.join()
+    assert len(built) == 2 and built[1] != built[0] and np.array_equal(other[0], fresh[1])

@@ -505,3 +505,96 @@ def test_adaptive_march_takes_solve_ivps_steps(method):
     assert ref.success and stats["success"]
     assert np.array_equal(t, ref.t) and np.array_equal(y, ref.y)
     assert (stats["nfev"], stats["njev"], stats["nlu"]) == (ref.nfev, ref.njev, ref.nlu)
+
+
+# ------------------------------------------------------------------------------ plugin integrators
+
+def test_a_non_native_method_name_delegates_to_the_plugin_integrator(monkeypatch):
+    """issue 16: integrate(..., method=NAME) with NAME not native calls
+    methods.integrator(NAME)(problem, t_span, x0, **every other keyword of integrate) and
+    returns its TimeHistory (the contract of the Exudyn backend); sweep goes the same way."""
+    import inspect
+    from windmill_fe.solvers import methods
+    p = jeffcott(speed=1.2)
+    calls = []
+
+    def fake(problem, t_span, x0, **kw):  # a plugin that marches with the native 'rk4'
+        calls.append((problem, t_span, x0, kw))
+        return integrate(problem, t_span, x0, **{**kw, "method": "rk4"})
+
+    monkeypatch.setattr(methods, "integrator", lambda name: {"fake-rk4": fake}[name])
+    th = integrate(p, (0.0, 10.0), "linear", method="fake-rk4", samples_per_rev=16,
+                   progress=False)
+    ref = integrate(p, (0.0, 10.0), "linear", method="rk4", samples_per_rev=16, progress=False)
+    (problem, t_span, x0, kw), = calls
+    assert problem is p and t_span == (0.0, 10.0) and x0 == "linear"
+    every = set(inspect.signature(integrate).parameters) - {"problem", "t_span", "x0"}
+    assert set(kw) == every and kw["method"] == "fake-rk4" and kw["samples_per_rev"] == 16
+    assert kw["progress"] is False and kw["steps_per_rev"] == 128   # defaults passed on
+    assert np.array_equal(th.q, ref.q)   # the same native march: identical samples
+    sweep(p, 1.0, 1.1, 0.05, method="fake-rk4", progress=False)
+    assert len(calls) == 2 and calls[1][3]["speed_law"] is not None
+
+
+def test_an_unknown_method_name_lists_the_native_and_the_plugin_names(monkeypatch):
+    """An unknown name is a ValueError naming every native method and every plugin
+    integrator installed; a plugin returning something else than a TimeHistory is refused."""
+    from windmill_fe.solvers import methods
+    monkeypatch.setattr(methods, "integrator_names", lambda: ["exudyn-rk44", "exudyn-genalpha"])
+
+    def lookup(name):
+        if name == "bad-plugin":
+            return lambda problem, t_span, x0, **kw: {"t": [0.0]}
+        raise KeyError(name)
+    monkeypatch.setattr(methods, "integrator", lookup)
+    p = jeffcott(speed=1.2)
+    with pytest.raises(ValueError) as err:
+        integrate(p, (0.0, 1.0), method="no-such-method", progress=False)
+    msg = str(err.value)
+    assert "'no-such-method'" in msg
+    for name in ("Radau", "LSODA", "DOP853", "newmark", "generalized_alpha", "rk4",
+                 "exudyn-rk44", "exudyn-genalpha"):
+        assert name in msg
+    with pytest.raises(TypeError, match="bad-plugin"):
+        integrate(p, (0.0, 1.0), method="bad-plugin", progress=False)
+
+
+# ------------------------------------------------------------------------------ progress
+
+def test_integrate_reports_through_the_one_progress_reporter(monkeypatch, capsys):
+    """Time marching reports through windmill_fe.progress.Progress (log lines when stderr is
+    not a terminal) in the format 'windmill: integrate (<method>) <pct>%  t [s] = <t>', at
+    most once per 1/1000 of the simulated span however many right-hand sides run."""
+    monkeypatch.setenv("WINDMILL_PROGRESS_INTERVAL", "1e-9")   # every value passed on prints
+    monkeypatch.delenv("WINDMILL_QUIET", raising=False)
+    p = jeffcott(speed=1.2)
+    th = integrate(p, n_revolutions=5, x0="linear", method="RK45", progress=True)
+    lines = capsys.readouterr().err.strip().split("\n")
+    assert th.nfev > 1500                       # far more right-hand sides than reports
+    assert 100 < len(lines) <= 1002             # ≤ one per 1/1000 of the span, + the last one
+    assert all(ln.startswith("windmill: integrate (RK45) ") and "%  t [s] = " in ln
+               for ln in lines)
+
+
+def test_progress_update_passes_a_value_on_every_thousandth_of_the_span():
+    """Progress.update (the hot-loop report): a value is passed on to set() once it has moved
+    1/1000 of the span past the last one passed on, towards total, in either direction."""
+    from windmill_fe.progress import Progress
+    for start, total in ((0.0, 2.0), (5.0, 3.0)):
+        bar = Progress("t", total=total, start=start, enabled=True, stream=open("/dev/null", "w"))
+        seen = []
+        bar.set = lambda value=None, text="": seen.append(value)
+        values = np.linspace(start, total, 20001)
+        for v in values:
+            bar.update(v)
+        bar.close()
+        # 1000 steps of the span, a few lost to round-off of the 1e-4 grid against the 1e-3 step
+        assert 950 <= len(seen) <= 1001 and seen[0] == start
+        steps = np.abs(np.diff(seen))
+        assert np.all(steps >= 1e-3 * abs(total - start) * (1 - 1e-9))
+    off = Progress("t", total=1.0, enabled=False)
+    calls = []
+    off.set = lambda value=None, text="": calls.append(value)
+    for v in np.linspace(0, 1, 100):
+        off.update(v)
+    assert len(calls) == 1   # off: one comparison per call after the first

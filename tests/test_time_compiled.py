@@ -459,3 +459,31 @@ def test_compiled_march_of_the_shipped_two_rings():
     assert np.abs(ref.q).max() > 1e-4
     assert _same(fast, ref, 1e-10) < 1e-10
     assert fast.njev == ref.njev
+
+
+def test_an_interrupt_during_a_python_step_cut_keeps_the_samples(monkeypatch):
+    """An interrupt (Ctrl-C) while the compiled loop's failed step is cut by the Python step
+    returned a KeyError ('state': the Python step's partial statistics) instead of the samples
+    so far: now the march stops there, success False, 'interrupted …', its samples those of
+    the uninterrupted run (the same steps: exact equality)."""
+    from windmill_fe.problem.reduced import ReducedProblem
+    p = jeffcott(speed=1.2)
+    kw = dict(n_revolutions=10, x0=None, method="newmark", max_newton=2, steps_per_rev=32,
+              progress=False, compiled=True)
+    full = integrate(p, **kw)
+    original = ReducedProblem._nl_eval
+    calls = []
+
+    def evaluate(self, *a, **k):   # Python force evaluations: the initial acceleration, cuts
+        calls.append(1)
+        if len(calls) == 40:
+            raise KeyboardInterrupt
+        return original(self, *a, **k)
+
+    monkeypatch.setattr(ReducedProblem, "_nl_eval", evaluate)
+    part = integrate(p, **kw)
+    assert len(calls) == 40   # interrupted inside a step cut
+    assert not part.success and part.message.startswith("interrupted at t = ")
+    n = len(part.t)
+    assert 0 < n < len(full.t)
+    assert np.array_equal(part.q, full.q[:, :n]) and np.array_equal(part.t, full.t[:n])
