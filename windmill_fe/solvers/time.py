@@ -42,7 +42,19 @@ matrices, the step loops
 of Newmark / generalized-α / rk4 and the right-hand side (and Jacobian) handed to SciPy run
 compiled (:mod:`windmill_fe.solvers.marching`) — the same algorithm, the same answers to
 round-off, ~100× faster on the 4-DOF rub (benchmarks/time_marching.py); otherwise the
-vectorized NumPy path below runs.
+vectorized NumPy path runs.
+
+Plugin integrators: any other ``method`` name is looked up among the integrators registered in
+the entry-point group ``windmill_fe.integrators`` (:mod:`windmill_fe.solvers.methods`, e.g. the
+Exudyn backend's 'exudyn-rk44', 'exudyn-dopri5', 'exudyn-genalpha'), which receive every keyword
+of :func:`integrate`.
+
+Where the code is: this module is the API (:func:`integrate`, :func:`sweep`, output sampling
+and envelopes); :mod:`~windmill_fe.solvers.ivp` steps the SciPy methods,
+:mod:`~windmill_fe.solvers.fixed_step` runs Newmark / generalized-α / rk4,
+:mod:`~windmill_fe.solvers.marching` holds their compiled kernels and
+:mod:`~windmill_fe.solvers.integration_common` what they share (coordinates, initial state,
+residual, Hermite sampling).
 
 Which method. Small or modal-reduced models: LSODA / Radau (``sweep`` defaults to LSODA,
 the fastest on the seed's sweeps); non-stiff reduced models also RK45 / DOP853. Physical FE
