@@ -42,6 +42,15 @@ def jeffcott_problem(gamma_m=0.5, h=2.0, *, law="smooth_linear", contact=True, s
     return NonlinearProblem(system, elements=None if contact else [], speed=speed)
 
 
+def assert_dlam_matches_central_differences(sh, lam, e, rel):
+    """∂R/∂λ of ``sh`` at its initial guess against central differences of R with step e,
+    to ``rel`` of its largest entry."""
+    y = sh.initial_guess(lam)
+    _, _, dR = sh.residual_and_jacobian(y, lam, dlam=True)
+    fd = (sh.residual(y, lam + e) - sh.residual(y, lam - e)) / (2 * e)
+    np.testing.assert_allclose(dR, fd, atol=rel * np.abs(dR).max())
+
+
 def linear_steady_state(problem, speed):
     """Closed-form unbalance response Q (n,) with q(t) = Re(Q e^{iΩt})."""
     sysm = problem.system
@@ -168,11 +177,7 @@ def test_speed_derivative_matches_central_difference_of_residual():
     speed = 1.25
     prob = jeffcott_problem(0.1, 3.0, speed=speed, zeta_s_own_mass=True)
     sh = Shooting(prob, method="radau_iia", steps=96, segments=4)
-    y = sh.initial_guess(speed)
-    _, _, dR = sh.residual_and_jacobian(y, speed, dlam=True)
-    e = 1e-5
-    fd = (sh.residual(y, speed + e) - sh.residual(y, speed - e)) / (2 * e)
-    np.testing.assert_allclose(dR, fd, atol=1e-6 * np.abs(dR).max())
+    assert_dlam_matches_central_differences(sh, speed, 1e-5, 1e-6)
 
 
 def test_full_annular_rub_orbit_matches_algebraic_equilibrium():
@@ -365,11 +370,7 @@ def test_custom_parameter_derivative_by_finite_differences():
     par = Parameter("stator_damping", "custom", set_cs)
     sh = Shooting(prob, parameter=par, speed=speed, method="radau_iia", segments=4)
     lam = 0.2
-    y = sh.initial_guess(lam)
-    _, _, dR = sh.residual_and_jacobian(y, lam, dlam=True)
-    e = 1e-4
-    fd = (sh.residual(y, lam + e) - sh.residual(y, lam - e)) / (2 * e)
-    np.testing.assert_allclose(dR, fd, atol=1e-5 * np.abs(dR).max())
+    assert_dlam_matches_central_differences(sh, lam, 1e-4, 1e-5)
 
 
 def test_massless_undamped_dofs_are_refused_with_a_clear_message():

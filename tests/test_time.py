@@ -115,11 +115,9 @@ def test_linear_jeffcott_converges_to_closed_form_steady_state(method):
     assert abs(th.amplitude("node1") / abs(R) - 1) < 50 * th.rtol
 
 
-@pytest.mark.parametrize("method", ["Radau", "DOP853"])
-def test_adaptive_error_falls_with_the_tolerance(method):
-    """Started on the closed-form orbit, 3 revolutions: tightening rtol, atol by 1e4 lowers
-    the error by more than 100 (the error is controlled, not lucky)."""
-    w = 0.7
+def linear_orbit_start(w):
+    """(problem, R, x0): the linear Jeffcott (gap 1000: no contact) at Ω = w, the closed-form
+    rotor orbit amplitude R and the state [q; v] on that orbit at t = 0."""
     p = jeffcott(h=1000.0, speed=w)
     R = w * w * 1j * H_r(w)
     s, n = p.system, p.n
@@ -127,6 +125,15 @@ def test_adaptive_error_falls_with_the_tolerance(method):
     iy, iz = s.index(1, "uy"), s.index(1, "uz")
     x0[[iy, iz]] = R.real, R.imag
     x0[[n + iy, n + iz]] = (1j * w * R).real, (1j * w * R).imag
+    return p, R, x0
+
+
+@pytest.mark.parametrize("method", ["Radau", "DOP853"])
+def test_adaptive_error_falls_with_the_tolerance(method):
+    """Started on the closed-form orbit, 3 revolutions: tightening rtol, atol by 1e4 lowers
+    the error by more than 100 (the error is controlled, not lucky)."""
+    w = 0.7
+    p, R, x0 = linear_orbit_start(w)
     errs = []
     for rtol, atol in ((1e-4, 1e-6), (1e-8, 1e-10)):
         th = integrate(p, n_revolutions=3, x0=x0, method=method, rtol=rtol, atol=atol)
@@ -140,13 +147,7 @@ def test_fixed_step_linear_steady_state_second_order(method):
     closed form (the discrete steady state's O(h²) offset plus the decaying O(h²) transient it
     starts) falls 4× per halving of the step (order 2)."""
     w = 0.7
-    p = jeffcott(h=1000.0, speed=w)
-    R = w * w * 1j * H_r(w)
-    s, n = p.system, p.n
-    x0 = np.zeros(2 * n)
-    iy, iz = s.index(1, "uy"), s.index(1, "uz")
-    x0[[iy, iz]] = R.real, R.imag
-    x0[[n + iy, n + iz]] = (1j * w * R).real, (1j * w * R).imag
+    p, R, x0 = linear_orbit_start(w)
     errs = []
     for spr in (32, 64, 128):
         th = integrate(p, n_revolutions=10, x0=x0, method=method, steps_per_rev=spr)
