@@ -79,6 +79,7 @@ import time as _time
 
 import numpy as np
 
+from windmill_fe.errors import ConvergenceError
 from windmill_fe.problem.nonlinear import SpeedLaw
 from windmill_fe.progress import Progress
 from windmill_fe.results.time import TimeHistory
@@ -90,7 +91,6 @@ from windmill_fe.solvers.integration_common import (consistent_state,
                                                     linear_initial_state)
 from windmill_fe.solvers.ivp import IVP_METHODS, run_ivp
 from windmill_fe.system.linalg import single_blas
-from windmill_fe.errors import ConvergenceError
 
 __all__ = ["integrate", "sweep", "TimeHistory", "IVP_METHODS", "FIXED_STEP_METHODS",
            "linear_initial_state", "generalized_alpha_parameters"]
