@@ -42,6 +42,15 @@ def jeffcott_problem(gamma_m=0.5, h=2.0, *, law="smooth_linear", contact=True, s
     return NonlinearProblem(system, elements=None if contact else [], speed=speed)
 
 
+def assert_dlam_matches_central_differences(sh, lam, e, rel):
+    """∂R/∂λ of ``sh`` at its initial guess against central differences of R with step e,
+    to ``rel`` of its largest entry."""
+    y = sh.initial_guess(lam)
+    _, _, dR = sh.residual_and_jacobian(y, lam, dlam=True)
+    fd = (sh.residual(y, lam + e) - sh.residual(y, lam - e)) / (2 * e)
+    np.testing.assert_allclose(dR, fd, atol=rel * np.abs(dR).max())
+
+
 def linear_steady_state(problem, speed):
     """Closed-form unbalance response Q (n,) with q(t) = Re(Q e^{iΩt})."""
     sysm = problem.system
@@ -168,11 +177,7 @@ def test_speed_derivative_matches_central_difference_of_residual():
     speed = 1.25
     prob = jeffcott_problem(0.1, 3.0, speed=speed, zeta_s_own_mass=True)
     sh = Shooting(prob, method="radau_iia", steps=96, segments=4)
-    y = sh.initial_guess(speed)
-    _, _, dR = sh.residual_and_jacobian(y, speed, dlam=True)
-    e = 1e-5
-    fd = (sh.residual(y, speed + e) - sh.residual(y, speed - e)) / (2 * e)
-    np.testing.assert_allclose(dR, fd, atol=1e-6 * np.abs(dR).max())
+    assert_dlam_matches_central_differences(sh, speed, 1e-5, 1e-6)
 
 
 def test_full_annular_rub_orbit_matches_algebraic_equilibrium():
@@ -365,11 +370,7 @@ def test_custom_parameter_derivative_by_finite_differences():
     par = Parameter("stator_damping", "custom", set_cs)
     sh = Shooting(prob, parameter=par, speed=speed, method="radau_iia", segments=4)
     lam = 0.2
-    y = sh.initial_guess(lam)
-    _, _, dR = sh.residual_and_jacobian(y, lam, dlam=True)
-    e = 1e-4
-    fd = (sh.residual(y, lam + e) - sh.residual(y, lam - e)) / (2 * e)
-    np.testing.assert_allclose(dR, fd, atol=1e-5 * np.abs(dR).max())
+    assert_dlam_matches_central_differences(sh, lam, 1e-4, 1e-5)
 
 
 def test_massless_undamped_dofs_are_refused_with_a_clear_message():
@@ -493,3 +494,31 @@ def test_case_d_long_time_integration_reproduces_the_orbit(case_d):
     assert th.success
     er, es = _orbit_errors(th.q, sol.q)
     assert max(er, es) < 1e-4, (er, es)
+
+
+def test_fallback_guess_builds_its_harmonic_balance_once_per_thread(monkeypatch):
+    """Shooting.fallback_guess (the HBM start) built a new HarmonicBalance per call: now one
+    per Shooting and thread for the speed parameter — answering bit for bit as a new one
+    (its per-speed caches hold what a new one computes), and another thread builds its own."""
+    import threading
+    from windmill_fe.solvers import hbm
+    built = []
+    init = hbm.HarmonicBalance.__init__
+
+    def counting(self, *a, **k):
+        built.append(threading.get_ident())
+        init(self, *a, **k)
+
+    speeds = (1.2, 1.3, 1.2)
+    fresh = [Shooting(jeffcott_problem(speed=s), method="radau_iia").fallback_guess(s)
+             for s in speeds]
+    monkeypatch.setattr(hbm.HarmonicBalance, "__init__", counting)
+    sh = Shooting(jeffcott_problem(speed=1.2), method="radau_iia")
+    got = [sh.fallback_guess(s) for s in speeds]
+    assert len(built) == 1
+    for a, b in zip(got, fresh):
+        assert np.array_equal(a, b)
+    other = []
+    t = threading.Thread(target=lambda: other.append(sh.fallback_guess(1.3)))
+    t.start(); t.join()
+    assert len(built) == 2 and built[1] != built[0] and np.array_equal(other[0], fresh[1])

@@ -115,11 +115,9 @@ def test_linear_jeffcott_converges_to_closed_form_steady_state(method):
     assert abs(th.amplitude("node1") / abs(R) - 1) < 50 * th.rtol
 
 
-@pytest.mark.parametrize("method", ["Radau", "DOP853"])
-def test_adaptive_error_falls_with_the_tolerance(method):
-    """Started on the closed-form orbit, 3 revolutions: tightening rtol, atol by 1e4 lowers
-    the error by more than 100 (the error is controlled, not lucky)."""
-    w = 0.7
+def linear_orbit_start(w):
+    """(problem, R, x0): the linear Jeffcott (gap 1000: no contact) at Ω = w, the closed-form
+    rotor orbit amplitude R and the state [q; v] on that orbit at t = 0."""
     p = jeffcott(h=1000.0, speed=w)
     R = w * w * 1j * H_r(w)
     s, n = p.system, p.n
@@ -127,6 +125,15 @@ def test_adaptive_error_falls_with_the_tolerance(method):
     iy, iz = s.index(1, "uy"), s.index(1, "uz")
     x0[[iy, iz]] = R.real, R.imag
     x0[[n + iy, n + iz]] = (1j * w * R).real, (1j * w * R).imag
+    return p, R, x0
+
+
+@pytest.mark.parametrize("method", ["Radau", "DOP853"])
+def test_adaptive_error_falls_with_the_tolerance(method):
+    """Started on the closed-form orbit, 3 revolutions: tightening rtol, atol by 1e4 lowers
+    the error by more than 100 (the error is controlled, not lucky)."""
+    w = 0.7
+    p, R, x0 = linear_orbit_start(w)
     errs = []
     for rtol, atol in ((1e-4, 1e-6), (1e-8, 1e-10)):
         th = integrate(p, n_revolutions=3, x0=x0, method=method, rtol=rtol, atol=atol)
@@ -140,13 +147,7 @@ def test_fixed_step_linear_steady_state_second_order(method):
     closed form (the discrete steady state's O(h²) offset plus the decaying O(h²) transient it
     starts) falls 4× per halving of the step (order 2)."""
     w = 0.7
-    p = jeffcott(h=1000.0, speed=w)
-    R = w * w * 1j * H_r(w)
-    s, n = p.system, p.n
-    x0 = np.zeros(2 * n)
-    iy, iz = s.index(1, "uy"), s.index(1, "uz")
-    x0[[iy, iz]] = R.real, R.imag
-    x0[[n + iy, n + iz]] = (1j * w * R).real, (1j * w * R).imag
+    p, R, x0 = linear_orbit_start(w)
     errs = []
     for spr in (32, 64, 128):
         th = integrate(p, n_revolutions=10, x0=x0, method=method, steps_per_rev=spr)
@@ -486,11 +487,11 @@ def test_a_diverged_march_is_a_failure_not_nan_states():
 
 @pytest.mark.parametrize("method", ["DOP853", "RK45", "Radau", "BDF", "LSODA"])
 def test_adaptive_march_takes_solve_ivps_steps(method):
-    """time._march_ivp steps SciPy's solver class itself (so that an interrupt keeps the
+    """ivp.march_ivp steps SciPy's solver class itself (so that an interrupt keeps the
     samples so far): on a forced Duffing oscillator it must give solve_ivp's samples and
     counters to the last bit (the same solver, options and dense output)."""
     from scipy.integrate import solve_ivp
-    from windmill_fe.solvers.time import _march_ivp
+    from windmill_fe.solvers.ivp import march_ivp
 
     def f(t, y):
         return np.array([y[1], -0.05 * y[1] - y[0] - 0.5 * y[0] ** 3 + 0.3 * np.cos(1.2 * t)])
@@ -501,7 +502,100 @@ def test_adaptive_march_takes_solve_ivps_steps(method):
     opts = dict(rtol=1e-7, atol=1e-9, **({"jac": jac} if method in ("Radau", "BDF", "LSODA")
                                          else {}))
     ref = solve_ivp(f, (0.0, 60.0), [0.1, 0.0], method=method, t_eval=t_eval, **opts)
-    t, y, stats = _march_ivp(f, 0.0, 60.0, np.array([0.1, 0.0]), method, t_eval, opts)
+    t, y, stats = march_ivp(f, 0.0, 60.0, np.array([0.1, 0.0]), method, t_eval, opts)
     assert ref.success and stats["success"]
     assert np.array_equal(t, ref.t) and np.array_equal(y, ref.y)
     assert (stats["nfev"], stats["njev"], stats["nlu"]) == (ref.nfev, ref.njev, ref.nlu)
+
+
+# ------------------------------------------------------------------------------ plugin integrators
+
+def test_a_non_native_method_name_delegates_to_the_plugin_integrator(monkeypatch):
+    """issue 16: integrate(..., method=NAME) with NAME not native calls
+    methods.integrator(NAME)(problem, t_span, x0, **every other keyword of integrate) and
+    returns its TimeHistory (the contract of the Exudyn backend); sweep goes the same way."""
+    import inspect
+    from windmill_fe.solvers import methods
+    p = jeffcott(speed=1.2)
+    calls = []
+
+    def fake(problem, t_span, x0, **kw):  # a plugin that marches with the native 'rk4'
+        calls.append((problem, t_span, x0, kw))
+        return integrate(problem, t_span, x0, **{**kw, "method": "rk4"})
+
+    monkeypatch.setattr(methods, "integrator", lambda name: {"fake-rk4": fake}[name])
+    th = integrate(p, (0.0, 10.0), "linear", method="fake-rk4", samples_per_rev=16,
+                   progress=False)
+    ref = integrate(p, (0.0, 10.0), "linear", method="rk4", samples_per_rev=16, progress=False)
+    (problem, t_span, x0, kw), = calls
+    assert problem is p and t_span == (0.0, 10.0) and x0 == "linear"
+    every = set(inspect.signature(integrate).parameters) - {"problem", "t_span", "x0"}
+    assert set(kw) == every and kw["method"] == "fake-rk4" and kw["samples_per_rev"] == 16
+    assert kw["progress"] is False and kw["steps_per_rev"] == 128   # defaults passed on
+    assert np.array_equal(th.q, ref.q)   # the same native march: identical samples
+    sweep(p, 1.0, 1.1, 0.05, method="fake-rk4", progress=False)
+    assert len(calls) == 2 and calls[1][3]["speed_law"] is not None
+
+
+def test_an_unknown_method_name_lists_the_native_and_the_plugin_names(monkeypatch):
+    """An unknown name is a ValueError naming every native method and every plugin
+    integrator installed; a plugin returning something else than a TimeHistory is refused."""
+    from windmill_fe.solvers import methods
+    monkeypatch.setattr(methods, "integrator_names", lambda: ["exudyn-rk44", "exudyn-genalpha"])
+
+    def lookup(name):
+        if name == "bad-plugin":
+            return lambda problem, t_span, x0, **kw: {"t": [0.0]}
+        raise KeyError(name)
+    monkeypatch.setattr(methods, "integrator", lookup)
+    p = jeffcott(speed=1.2)
+    with pytest.raises(ValueError) as err:
+        integrate(p, (0.0, 1.0), method="no-such-method", progress=False)
+    msg = str(err.value)
+    assert "'no-such-method'" in msg
+    for name in ("Radau", "LSODA", "DOP853", "newmark", "generalized_alpha", "rk4",
+                 "exudyn-rk44", "exudyn-genalpha"):
+        assert name in msg
+    with pytest.raises(TypeError, match="bad-plugin"):
+        integrate(p, (0.0, 1.0), method="bad-plugin", progress=False)
+
+
+# ------------------------------------------------------------------------------ progress
+
+def test_integrate_reports_through_the_one_progress_reporter(monkeypatch, capsys):
+    """Time marching reports through windmill_fe.progress.Progress (log lines when stderr is
+    not a terminal) in the format 'windmill: integrate (<method>) <pct>%  t [s] = <t>', at
+    most once per 1/1000 of the simulated span however many right-hand sides run."""
+    monkeypatch.setenv("WINDMILL_PROGRESS_INTERVAL", "1e-9")   # every value passed on prints
+    monkeypatch.delenv("WINDMILL_QUIET", raising=False)
+    p = jeffcott(speed=1.2)
+    th = integrate(p, n_revolutions=5, x0="linear", method="RK45", progress=True)
+    lines = capsys.readouterr().err.strip().split("\n")
+    assert th.nfev > 1500                       # far more right-hand sides than reports
+    assert 100 < len(lines) <= 1002             # ≤ one per 1/1000 of the span, + the last one
+    assert all(ln.startswith("windmill: integrate (RK45) ") and "%  t [s] = " in ln
+               for ln in lines)
+
+
+def test_progress_update_passes_a_value_on_every_thousandth_of_the_span():
+    """Progress.update (the hot-loop report): a value is passed on to set() once it has moved
+    1/1000 of the span past the last one passed on, towards total, in either direction."""
+    from windmill_fe.progress import Progress
+    for start, total in ((0.0, 2.0), (5.0, 3.0)):
+        bar = Progress("t", total=total, start=start, enabled=True, stream=open("/dev/null", "w"))
+        seen = []
+        bar.set = lambda value=None, text="": seen.append(value)
+        values = np.linspace(start, total, 20001)
+        for v in values:
+            bar.update(v)
+        bar.close()
+        # 1000 steps of the span, a few lost to round-off of the 1e-4 grid against the 1e-3 step
+        assert 950 <= len(seen) <= 1001 and seen[0] == start
+        steps = np.abs(np.diff(seen))
+        assert np.all(steps >= 1e-3 * abs(total - start) * (1 - 1e-9))
+    off = Progress("t", total=1.0, enabled=False)
+    calls = []
+    off.set = lambda value=None, text="": calls.append(value)
+    for v in np.linspace(0, 1, 100):
+        off.update(v)
+    assert len(calls) == 1   # off: one comparison per call after the first
