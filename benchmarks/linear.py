@@ -302,18 +302,18 @@ def _old_subsystem_init(self, system, idx):
 def old_paths(pattern=False, dense_lu=False, subsystem=False):
     """Run the code as it was before 2026-12-13 (monkeypatched, restored on exit)."""
     from windmill_fe.system import linalg as eigensolvers
-    saved = (eigensolvers._Pattern.__init__, eigensolvers.DENSE_LU_MIN_DOFS,
+    saved = (eigensolvers.Pattern.__init__, eigensolvers.DENSE_LU_MIN_DOFS,
              linear._SubSystem.__init__)
     try:
         if pattern:
-            eigensolvers._Pattern.__init__ = _old_pattern_init
+            eigensolvers.Pattern.__init__ = _old_pattern_init
         if dense_lu:
             eigensolvers.DENSE_LU_MIN_DOFS = 10 ** 12  # never: SuperLU everywhere
         if subsystem:
             linear._SubSystem.__init__ = _old_subsystem_init
         yield
     finally:
-        (eigensolvers._Pattern.__init__, eigensolvers.DENSE_LU_MIN_DOFS,
+        (eigensolvers.Pattern.__init__, eigensolvers.DENSE_LU_MIN_DOFS,
          linear._SubSystem.__init__) = saved
 
 
@@ -347,11 +347,11 @@ def large_models(tmp, repeat, run_old):
     print(f"   rotor with modal damping: {md.n} DOFs, nnz(C) = {C.nnz} "
           f"({C.nnz / md.n ** 2:.0%} of n²); assembly {fmt_t(t_asm)}")
     mats = {"M": M, "C": C, "K": K, "G": G}
-    t_pat, pat = best_of(lambda: eigensolvers._Pattern(mats, md.n), repeat)
+    t_pat, pat = best_of(lambda: eigensolvers.Pattern(mats, md.n), repeat)
     row = f"      union pattern merge: {fmt_t(t_pat)}"
     if run_old:
         with old_paths(pattern=True):
-            t_pat_old, pat_old = best_of(lambda: eigensolvers._Pattern(mats, md.n), 1)
+            t_pat_old, pat_old = best_of(lambda: eigensolvers.Pattern(mats, md.n), 1)
         ok = all(np.array_equal(pat.data[k], pat_old.data[k]) for k in mats) and \
             np.array_equal(pat.indices, pat_old.indices)
         row += (f"; old (np.unique) {fmt_t(t_pat_old)}; ratio {t_pat_old / t_pat:.0f}×"
@@ -360,7 +360,7 @@ def large_models(tmp, repeat, run_old):
     sigma = -1.0
     data = pat.data["K"] + sigma * pat.data["C"] + sigma ** 2 * pat.data["M"]
     with eigensolvers.one_blas_thread():
-        t_lu, lu = best_of(lambda: eigensolvers._factor_general(pat, data, "bench"), repeat)
+        t_lu, lu = best_of(lambda: eigensolvers.factor_general(pat, data, "bench"), repeat)
         b = np.ones(md.n)
         t_sol, _ = best_of(lambda: [lu.solve(b) for _ in range(10)], repeat)
         row = (f"      LU of K + σD + σ²M: dense LAPACK {fmt_t(t_lu)}, solve "
@@ -386,7 +386,7 @@ def large_models(tmp, repeat, run_old):
 
 
 def _superlu(A):
-    """SuperLU with the options of eigensolvers._splu (the old path for mostly full A)."""
+    """SuperLU with the options of eigensolvers.splu_factor (the old path for mostly full A)."""
     import scipy.sparse.linalg as spla
     return spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
                      options={"SymmetricMode": True})

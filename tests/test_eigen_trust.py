@@ -33,7 +33,7 @@ import scipy.sparse as sp
 
 import windmill_fe as wf
 from windmill_fe import ConvergenceError, linear
-from windmill_fe.system.linalg import _backward_errors, _negative_count
+from windmill_fe.system.linalg import backward_errors, negative_count
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted((ROOT / "models").glob("*.yaml"))
@@ -214,7 +214,7 @@ def test_residuals_of_returned_modes_are_round_off():
     M, C, K, G = system.matrices_at(300.0)
     for sparse in (True, False):
         m = linear.modal(system, 300.0, 8, sparse=sparse)
-        be = _backward_errors(M, C + 300.0 * G, K, m.eigenvalues, m.shapes)
+        be = backward_errors(M, C + 300.0 * G, K, m.eigenvalues, m.shapes)
         assert np.all(be < 1e-11), (sparse, be)
 
 
@@ -234,9 +234,9 @@ def test_negative_count_is_the_inertia(cplx):
     for mu in (0.0, 0.5 * ev.min(), np.median(ev), 2 * ev.max()):
         A = (K - mu * Mm).tocsc()
         expect = int(np.sum(np.linalg.eigvalsh(A.toarray()) < 0))
-        assert _negative_count(A) == expect
+        assert negative_count(A) == expect
     J = sp.csc_matrix(np.array([[0.0, 1.0], [1.0, 0.0]]))  # needs a 2 × 2 pivot
-    assert _negative_count(J) == 1
+    assert negative_count(J) == 1
 
 
 def _drop_one_pair(monkeypatch, which):

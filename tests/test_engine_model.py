@@ -24,7 +24,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from windmill_fe.system.assembly import _dof_keys, assemble
+from windmill_fe.system.assembly import dof_keys, assemble
 from windmill_fe.errors import ModelError
 from windmill_fe.io import load_model
 from windmill_fe.linear import modal
@@ -230,7 +230,7 @@ def _contact_state(problem, system, sol):
     phase = problem.phases(sol.speed * sol.t, speed=sol.speed)
     out = {}
     for el in problem.elements:
-        g = system.dof_map.lookup(_dof_keys(list(el.dofs())))
+        g = system.dof_map.lookup(dof_keys(list(el.dofs())))
         u = np.where(g[:, None] >= 0, q[np.maximum(g, 0)], 0.0)
         w = np.where(g[:, None] >= 0, v[np.maximum(g, 0)], 0.0)
         st = el.kinematics(u, w, phase)

@@ -34,9 +34,10 @@ import scipy.sparse as sp
 from windmill_fe import ConvergenceError, registry
 from windmill_fe.system.assembly import DofMap, LinearSystem, UnbalanceDofs, assemble
 from windmill_fe.element import ElementMatrices, LinearElement
-from windmill_fe.linear import (FRF, Campbell, Modes, UnbalanceResponse, _krylov_schur,
-                                campbell, frf, mac, modal, unbalance_response)
+from windmill_fe.linear import (FRF, Campbell, Modes, UnbalanceResponse, campbell, frf, mac,
+                                modal, unbalance_response)
 from windmill_fe.model import DOF_NAMES, Model, Node, Output, Spool, Unbalance
+from windmill_fe.system.linalg import krylov_schur
 
 TWO_PI = 2 * np.pi
 _CODE = {n: i for i, n in enumerate(DOF_NAMES)}
@@ -776,7 +777,7 @@ def test_krylov_failure_is_a_convergence_error():
     rng = np.random.default_rng(1)
     A = rng.standard_normal((200, 200))
     with pytest.raises(ConvergenceError, match="speed 42.*did not converge"):
-        _krylov_schur(lambda v: A @ v, 200, 10, float, rng.standard_normal(200), 1e-30,
+        krylov_schur(lambda v: A @ v, 200, 10, float, rng.standard_normal(200), 1e-30,
                       where="modal at speed 42 rad/s", maxit=1)
 
 

@@ -1,4 +1,4 @@
-"""The large-model paths of the linear solver (eigensolvers.py): the union sparsity pattern
+"""The large-model paths of the linear solver (system/linalg.py): the union sparsity pattern
 built with sparse kernels, the dense LU taken when the pattern is mostly full (a modal damping
 matrix C_modal = Σ 2ζω (Mφ)(Mφ)ᵀ), and the sparse modal analysis through them, checked
 against dense references and the closed form of modal damping."""
@@ -10,8 +10,8 @@ from numpy.testing import assert_allclose
 
 import windmill_fe as wf
 from windmill_fe import linear
-from windmill_fe.system import linalg as eigensolvers
-from windmill_fe.system.linalg import _DenseLU, _Pattern, _Singular
+from windmill_fe.system import linalg
+from windmill_fe.system.linalg import DenseLU, Pattern, SingularMatrixError
 
 
 def _random_matrices(rng, n, cplx):
@@ -34,7 +34,7 @@ def test_pattern_is_the_exact_union_with_values_in_place(seed):
     rng = np.random.default_rng(seed)
     n = int(rng.integers(1, 40))
     mats = _random_matrices(rng, n, cplx=seed % 2 == 1)
-    p = _Pattern(mats, n)
+    p = Pattern(mats, n)
     # reference: the union of the stored positions (after summing duplicates) and the diagonal
     want = np.eye(n, dtype=bool)
     for A in mats.values():
@@ -60,7 +60,7 @@ def test_dense_lu_solves_like_numpy(cplx):
     n = 40
     A = rng.standard_normal((n, n)) + (1j * rng.standard_normal((n, n)) if cplx else 0)
     b = rng.standard_normal((n, 3)) + 1j * rng.standard_normal((n, 3))
-    lu = _DenseLU(sp.csc_matrix(A), "test")
+    lu = DenseLU(sp.csc_matrix(A), "test")
     # conditioning of a random 40 × 40 matrix ~1e2-1e3: 1e-11 leaves two decades of margin
     assert_allclose(lu.solve(b), np.linalg.solve(A, b), rtol=0, atol=1e-11 * np.abs(
         np.linalg.solve(A, b)).max())
@@ -68,8 +68,8 @@ def test_dense_lu_solves_like_numpy(cplx):
     assert_allclose(lu.solve(b[:, 0], "H"), np.linalg.solve(A.conj().T, b[:, 0]), rtol=1e-11)
     S = A.copy()
     S[:, 5] = 0.0
-    with pytest.raises(_Singular, match="here: singular matrix"):
-        _DenseLU(S, "here")
+    with pytest.raises(SingularMatrixError, match="here: singular matrix"):
+        DenseLU(S, "here")
 
 
 def _shaft_with_modal_damping(n_el=150, zeta=0.01, clusters=4):
@@ -105,11 +105,11 @@ def damped_shaft():
 def test_modal_damping_pattern_takes_the_dense_lu(damped_shaft):
     s = damped_shaft
     assert s.n == 604
-    pat = eigensolvers._Ops(s).parts(0.0)[0]
+    pat = linalg.SpeedMatrices(s).parts(0.0)[0]
     assert pat.nnz > 0.4 * s.n ** 2  # C_modal fills the lateral blocks of y and z
     assert pat.mostly_full
-    lu = eigensolvers._factor_general(pat, pat.data["K"] + pat.data["M"], "test")
-    assert isinstance(lu, _DenseLU)
+    lu = linalg.factor_general(pat, pat.data["K"] + pat.data["M"], "test")
+    assert isinstance(lu, DenseLU)
 
 
 def test_sparse_modal_with_modal_damping_matches_dense_and_closed_form(damped_shaft):

@@ -13,14 +13,14 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-import windmill_fe.system.reduction as red
+import windmill_fe.system.linalg as system_linalg
 from windmill_fe import load_model
 from windmill_fe.system.assembly import DofMap, LinearSystem, assemble
 from windmill_fe.model import Model, Node, Spool, Unbalance
 from windmill_fe.problem.nonlinear import NonlinearProblem
-from windmill_fe.system.reduction import (HarmonicCondensation, ReducedProblem, condense,
-                                   craig_bampton, full_coordinates, guyan, lowest_modes,
-                                   modal_truncation)
+from windmill_fe.problem.reduced import ReducedProblem, full_coordinates
+from windmill_fe.system.reduction import (HarmonicCondensation, condense, craig_bampton, guyan,
+                                          lowest_modes, modal_truncation)
 from windmill_fe_elements.bearing import Bearing
 from windmill_fe_elements.point_mass import PointMass
 from windmill_fe_elements.ring_contact import RingContact
@@ -112,7 +112,7 @@ def test_sparse_shift_invert_handles_free_free(monkeypatch):
     LAPACK on the flexible modes."""
     s = assemble(load_model("rig_shaft_free_free"))
     w_ref = np.sqrt(np.abs(sla.eigh(s.K.toarray(), s.M.toarray(), eigvals_only=True)[:10]))
-    monkeypatch.setattr(red, "_DENSE_EIG_MAX", 10)
+    monkeypatch.setattr(system_linalg, "DENSE_EIG_MAX", 10)
     w2, Phi = lowest_modes(s.K, s.M, 10)
     w = np.sqrt(w2)
     assert np.all(w[:6] < 1e-5 * w[6])

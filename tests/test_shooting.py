@@ -264,7 +264,8 @@ def test_reduced_fe_model_in_contact_starts_from_the_physical_hbm_orbit():
     (condensed: exact) and projected onto the basis; shooting converges from it in a few
     iterations to the physical HBM amplitude within the truncation of the basis (1e-6,
     measured 1.7e-7; 1.5e-6 with 10 modes, 4.6e-9 with 40)."""
-    from windmill_fe.system.reduction import ReducedProblem, craig_bampton
+    from windmill_fe.problem.reduced import ReducedProblem
+    from windmill_fe.system.reduction import craig_bampton
     from windmill_fe.solvers.hbm import HarmonicBalance
     prob = NonlinearProblem(assemble(load_model("rig_setup_A")), speed=100.0)
     W = 2 * np.pi * 17.5
@@ -341,7 +342,7 @@ def test_autonomous_van_der_pol_period_and_trivial_multiplier():
 
 
 def test_reduced_problem_in_generalized_coordinates_gives_the_same_orbit():
-    from windmill_fe.system.reduction import full_coordinates
+    from windmill_fe.problem.reduced import full_coordinates
     speed = 1.25
     prob = jeffcott_problem(0.5, 2.0, speed=speed)
     a = Shooting(prob, method="radau_iia", segments=4)

@@ -16,8 +16,8 @@ z = [φ; λφ], A = [[0, I], [−K, −D]], B = blkdiag(I, M).
   massless damped DOFs come out as |λ/ω_s| > 1e8 and are dropped.
 * sparse: shift-invert on (A − σB)⁻¹B with a real shift σ < 0, λ = σ + 1/ν. Only the n × n
   matrix K + σD + σ²M is factorised (sparse LU, SuperLU): (A − σB)⁻¹ is applied by block
-  elimination. The eigen-solver is a Krylov–Schur restarted Arnoldi (eigensolvers.py)
-  (:func:`_krylov_schur`) rather than ARPACK: SciPy's ARPACK spent ~0.3 s per call just
+  elimination. The eigen-solver is a Krylov–Schur restarted Arnoldi (system/linalg.py)
+  (:func:`krylov_schur`) rather than ARPACK: SciPy's ARPACK spent ~0.3 s per call just
   extracting eigenvectors for 2000 DOFs, and a single-vector Krylov method (ARPACK too) can
   silently return only one copy of an exactly repeated eigenvalue (every y/z pair of an
   isotropic rotor at standstill); ours verifies the converged set from a fresh direction. The
@@ -26,9 +26,9 @@ z = [φ; λφ], A = [[0, I], [−K, −D]], B = blkdiag(I, M).
   the sparsity pattern of K, C, G, M is merged once and only the numbers change with speed.
   A mostly full pattern (≥ 10 % of n², from 500 DOFs: a modal damping matrix
   C_modal = Σ 2ζω (Mφ)(Mφ)ᵀ is dense over the DOFs with mass) is factorised by LAPACK's dense
-  LU and D + σM applied as a dense product instead (eigensolvers._DenseLU).
+  LU and D + σM applied as a dense product instead (linalg.DenseLU).
   Campbell diagrams factorise narrowly banded matrices (rotors numbered node by node) with
-  LAPACK's band LU instead of SuperLU (eigensolvers._BandLU), and the operator applies one sparse
+  LAPACK's band LU instead of SuperLU (linalg.BandLU), and the operator applies one sparse
   product [D + σM, ω0 M] z per step.
   σ starts at −1 rad/s and adapts once: to −max(0.3 |λ₁|, 1e-4 ω_s) when rigid-body modes
   are present (λ₁ the lowest flexible eigenvalue, ω_s = sqrt(max K_ii/M_ii) the top of the FE
@@ -77,9 +77,9 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.optimize import linear_sum_assignment
 
-from windmill_fe.system.linalg import (BAND_MAX, _Eig, _Ops, _Singular, _backward_errors, _dense_qep,
-                           _factor_general, _krylov_schur, _massless_static_sparse,
-                           _negative_count, _rayleigh_polish, one_blas_thread)
+from windmill_fe.system.linalg import (BAND_MAX, EigenPairs, SpeedMatrices, SingularMatrixError, backward_errors, dense_qep,
+                           factor_general, krylov_schur, massless_static_sparse,
+                           negative_count, rayleigh_polish, one_blas_thread)
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.results import FRF, Campbell, Modes, UnbalanceResponse
 
@@ -131,7 +131,7 @@ class _Geometry:
 
 
 class _SubSystem:
-    """The rows/columns ``idx`` of a system, with the interface :class:`_Ops` and
+    """The rows/columns ``idx`` of a system, with the interface :class:`SpeedMatrices` and
     :class:`_Geometry` use (an uncoupled component)."""
 
     def __init__(self, system, idx):
@@ -182,13 +182,13 @@ class _Solver:
         self.sigma = sigma if sigma is not None else -1.0
         self.tol = float(tol)
         self.whirl_tol = float(whirl_tol)
-        self.ops = _Ops(system)
+        self.ops = SpeedMatrices(system)
         self.geom = _Geometry.of(system)
         self._rng = np.random.default_rng(12345)
         self.omega0 = None  # state scaling of the sparse solver (set on first use)
         self._kw = dict(sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
                         whirl_tol=whirl_tol, dense_max=dense_max, band=band)
-        self.band = bool(band)  # band LU (eigensolvers._factor) for the shift-invert factors
+        self.band = bool(band)  # band LU (linalg.factor) for the shift-invert factors
         self._parts = None  # sub-solvers of uncoupled components (see eig)
         self._comps = None
         self._scale = None  # spectral_scale of a speed-independent system
@@ -214,14 +214,14 @@ class _Solver:
         return self._comps
 
     def _factor(self, pat, data, where):
-        return _factor_general(pat, data, where, self.band)
+        return factor_general(pat, data, where, self.band)
 
     def threads(self):
-        """BLAS thread limit for the solvers (see :func:`eigensolvers.one_blas_thread`)."""
+        """BLAS thread limit for the solvers (see :func:`linalg.one_blas_thread`)."""
         return one_blas_thread()
 
     # ---------------------------------------------------------------- raw eigenpairs
-    def eig(self, speed: float, n_want: int, want_left: bool = False, v0=None) -> _Eig:
+    def eig(self, speed: float, n_want: int, want_left: bool = False, v0=None) -> EigenPairs:
         """Finite eigenpairs at ``speed``: all (dense) or at least the ``n_want`` lowest
         oscillating ones (sparse). Uncoupled components are solved separately, so that their
         shapes are exactly zero on each other (and dense solves are smaller)."""
@@ -253,25 +253,25 @@ class _Solver:
                 Us.append(U)
             wref = max(wref, e.omega_ref)
             methods.add(e.method)
-        return _Eig(np.concatenate(lams), np.hstack(Qs), np.hstack(Us) if want_left else None,
+        return EigenPairs(np.concatenate(lams), np.hstack(Qs), np.hstack(Us) if want_left else None,
                     wref, "sparse" if "sparse" in methods else "dense")
 
-    def _eig_dense(self, speed, n_want, want_left=False) -> _Eig:
+    def _eig_dense(self, speed, n_want, want_left=False) -> EigenPairs:
         """All finite eigenpairs by the dense solver; the lowest 2·n_want + 4 (all if
         n_want = 0) checked by their backward errors (:meth:`_check_residuals`)."""
         pat, dm, dd, dk = self.ops.parts(speed)
         mats = (pat.dense(dm), pat.dense(dd), pat.dense(dk))
-        lam, Q, U, wref, _ = _dense_qep(*mats, want_left)
+        lam, Q, U, wref, _ = dense_qep(*mats, want_left)
         low = np.argsort(np.abs(lam), kind="stable")
         if n_want:
             low = low[:2 * n_want + 4]
-        be = _backward_errors(*mats, lam[low], Q[:, low])
+        be = backward_errors(*mats, lam[low], Q[:, low])
         self._check_residuals(speed, lam[low], be, "dense")
-        return _Eig(lam, Q, U, wref, "dense")
+        return EigenPairs(lam, Q, U, wref, "dense")
 
     def _polish(self, speed, lam, Q, conservative):
         """(λ polished by the quadratic Rayleigh functional if ``conservative``, backward
-        errors): eigensolvers._rayleigh_polish with this system's matrices in CSR (the fast product
+        errors): linalg.rayleigh_polish with this system's matrices in CSR (the fast product
         with a block of vectors); M, C, G, K converted once for a speed-independent system,
         D = C + ΩG applied as C and G apart."""
         pat, dm, dd, dk = self.ops.parts(speed)
@@ -279,15 +279,15 @@ class _Solver:
         csr = lambda d: pat.csc(d).tocsr()
         fixed = self.ops._fixed
         if fixed is None:
-            return _rayleigh_polish(csr(dm), csr(dd), csr(dk), lam, Q, norms, conservative)
+            return rayleigh_polish(csr(dm), csr(dd), csr(dk), lam, Q, norms, conservative)
         if self._mk is None:  # without the union pattern's explicit zeros
             self._mk = tuple(_compact(csr(fixed.data[x])) for x in "MCGK")
         Mr, Cr, Gr, Kr = self._mk
-        return _rayleigh_polish(Mr, _SumOp(Cr, Gr, speed), Kr, lam, Q, norms, conservative)
+        return rayleigh_polish(Mr, _SumOp(Cr, Gr, speed), Kr, lam, Q, norms, conservative)
 
     def _check_residuals(self, speed, lam, be, method):
         """ConvergenceError if an eigenpair's relative residual ``be`` (normwise backward
-        error, eigensolvers._backward_errors) exceeds :data:`BACKWARD_ERROR_TOL`."""
+        error, linalg.backward_errors) exceeds :data:`BACKWARD_ERROR_TOL`."""
         bad = ~(be <= BACKWARD_ERROR_TOL)
         if bad.any():
             j = int(np.argmax(np.where(np.isfinite(be), be, np.inf)))
@@ -311,7 +311,7 @@ class _Solver:
         self._scale = float(np.sqrt(w2.max())) if w2.size and w2.max() > 0 else 0.0
         return self._scale
 
-    def _eig_sparse(self, speed, n_want, v0=None) -> _Eig:
+    def _eig_sparse(self, speed, n_want, v0=None) -> EigenPairs:
         """Shift-invert Krylov–Schur solve, then verified (:meth:`_verify`): relative
         residuals and completeness of the window. A failed check is retried once (twice the
         subspace, a fresh start, the shift re-chosen); where the completeness check is not
@@ -343,7 +343,7 @@ class _Solver:
                                f"{self.n} DOFs is too many for the dense solver; try another "
                                "shift (sigma=) or fewer modes", where=where)
 
-    def _verify(self, speed, e: _Eig, n_want) -> tuple[str | None, bool]:
+    def _verify(self, speed, e: EigenPairs, n_want) -> tuple[str | None, bool]:
         """(None if the sparse solution ``e`` passes, else why not; whether the completeness
         count is exact).
 
@@ -351,7 +351,7 @@ class _Solver:
         * completeness ("window"): the number of eigenvalues iω with μ_lo < ω < μ_hi of the
           conservative part (M, K_s = (K + Kᵀ)/2, D_s = (D − Dᵀ)/2) is the number of negative
           eigenvalues of the Hermitian Q(μ) = K_s + iμ D_s − μ² M at μ_hi minus that at μ_lo
-          (Sylvester's law of inertia, eigensolvers._negative_count; every crossing of a
+          (Sylvester's law of inertia, linalg.negative_count; every crossing of a
           conservative gyroscopic system with K_s ⪰ 0 is downward:
           x^H Q'(ω) x = −(ω² x^H M x + x^H K_s x)/ω < 0), compared with the found oscillating
           eigenvalues with μ_lo < |λ| < μ_hi. μ_hi lies in the widest gap between the top of
@@ -414,11 +414,11 @@ class _Solver:
 
             def negatives(mu):
                 if mu == 0.0:
-                    return _negative_count(Ksym)
+                    return negative_count(Ksym)
                 if skew:
-                    return _negative_count(Ksym.astype(complex) + (1j * mu) * Dskew
+                    return negative_count(Ksym.astype(complex) + (1j * mu) * Dskew
                                            - (mu * mu) * Ms)
-                return _negative_count(Ksym - (mu * mu) * Ms)
+                return negative_count(Ksym - (mu * mu) * Ms)
             return negatives, bool(exact)
         ks = 0.5 * (dk + dk[p])
         ds = 0.5 * (dd - dd[p])
@@ -433,15 +433,15 @@ class _Solver:
             if mu == 0.0 and not self.system.speed_dependent:
                 # the inertia of K_s alone: once for a speed-independent system
                 if self._k_negatives is None:
-                    self._k_negatives = (_negative_count(pat.csc(ks), banded=banded),)
+                    self._k_negatives = (negative_count(pat.csc(ks), banded=banded),)
                 return self._k_negatives[0]
             data = ks - (mu * mu) * dm if mu else ks
             if skew and mu:
                 data = data + (1j * mu) * ds
-            return _negative_count(pat.csc(data), banded=banded)
+            return negative_count(pat.csc(data), banded=banded)
         return negatives, bool(exact)
 
-    def _eig_krylov(self, speed, n_want, k, v0=None) -> _Eig:
+    def _eig_krylov(self, speed, n_want, k, v0=None) -> EigenPairs:
         """Eigenpairs nearest the shift, the subspace grown until at least ``n_want``
         flexible oscillating ones are among them; σ adapted once (see module doc)."""
         N = 2 * self.n
@@ -474,7 +474,7 @@ class _Solver:
                     continue
             n_cplx = int(np.sum(flex.imag > _REAL_RTOL * np.abs(flex)))
             if n_cplx >= n_want or k >= kmax:
-                return _Eig(lam, Q, None, wref, "sparse", self.sigma)
+                return EigenPairs(lam, Q, None, wref, "sparse", self.sigma)
             k = min(2 * k, kmax)
 
     def _arnoldi(self, speed, sigma, k, v0=None, which="LM"):
@@ -487,7 +487,7 @@ class _Solver:
                 lu = self._factor(pat, dk + sigma * dd + sigma * sigma * dm,
                                   f"speed {speed:g} rad/s")
                 break
-            except _Singular:
+            except SingularMatrixError:
                 sigma = sigma * 1.0173 + (1e-3 if sigma == 0 else 0)
         else:
             raise ConvergenceError("K + σD + σ²M is singular for every shift tried",
@@ -538,7 +538,7 @@ class _Solver:
         else:
             v0 = np.concatenate([v0[:n], v0[n:] / w0])
         where = f"modal at speed {speed:g} rad/s"
-        nu, Z = _krylov_schur(mv, 2 * n, k, dtype, np.asarray(v0), max(self.tol, 1e-13),
+        nu, Z = krylov_schur(mv, 2 * n, k, dtype, np.asarray(v0), max(self.tol, 1e-13),
                               where=where, rng=self._rng)
         ok = np.abs(nu) > 1e-12 * np.abs(nu).max()  # ν ≈ 0: infinite eigenvalues
         nu, Z = nu[ok], Z[:, ok]
@@ -551,7 +551,7 @@ class _Solver:
             self.omega0 = float(np.sqrt(flex.min() * flex.max()))
         return lam, Q
 
-    def near(self, speed: float, target: complex, starts=()) -> _Eig:
+    def near(self, speed: float, target: complex, starts=()) -> EigenPairs:
         """Eigenpairs nearest the complex ``target`` at ``speed``, for critical-speed
         refinement: block inverse iteration on (A − σB)⁻¹B with σ = target (one complex LU),
         started from the pencil vectors [φ; λφ] of ``starts`` = [(φ, λ), …] plus two random
@@ -567,7 +567,7 @@ class _Solver:
             try:
                 lu = self._factor(pat, dk + sigma * dd + sigma * sigma * dm, f"speed {speed:g}")
                 break
-            except _Singular:
+            except SingularMatrixError:
                 sigma = sigma * (1 + 1e-7 * (attempt + 1))
         else:
             raise ConvergenceError("K + σD + σ²M is singular near the target eigenvalue",
@@ -605,7 +605,7 @@ class _Solver:
         lam, Q = lam[ok], Q[:, ok]
         wref = max(float(np.abs(lam).max(initial=0.0)), abs(self.sigma),
                    self.spectral_scale(speed))
-        return _Eig(lam, Q, None, wref, "sparse")
+        return EigenPairs(lam, Q, None, wref, "sparse")
 
     def left_vectors(self, speed: float, lam: np.ndarray) -> np.ndarray:
         """Left eigenvectors u (u^H(λ²M + λD + K) = 0) for given λ by inverse iteration on
@@ -615,7 +615,7 @@ class _Solver:
         for c in _clusters(lam):
             lc = lam[c].mean()
             shift = lc + 1e-9 * abs(lc) * (1 + 1j) + (1e-12 if lc == 0 else 0)
-            lu = _factor_general(pat, dk + shift * dd + shift * shift * dm, f"speed {speed:g}")
+            lu = factor_general(pat, dk + shift * dd + shift * shift * dm, f"speed {speed:g}")
             W = self._rng.standard_normal((self.n, len(c))) + 0j
             for _ in range(3):
                 W = lu.solve(W, trans="T")
@@ -624,7 +624,7 @@ class _Solver:
         return U
 
     # ---------------------------------------------------------------- processed modes
-    def select(self, e: _Eig, n_modes: int | None, include_overdamped: bool = False):
+    def select(self, e: EigenPairs, n_modes: int | None, include_overdamped: bool = False):
         """(λ, Q, n_rigid, is_real mask) of the kept modes, raw shapes."""
         lam = e.lam
         a = np.abs(lam)
@@ -701,7 +701,7 @@ class _Solver:
             out[ok] = ((sf - sb) / np.where(tot > 0, tot, 1.0))[ok]
         return out
 
-    def modes(self, speed, n_modes, include_overdamped=False, e: _Eig | None = None) -> Modes:
+    def modes(self, speed, n_modes, include_overdamped=False, e: EigenPairs | None = None) -> Modes:
         if e is None:
             e = self.eig(speed, n_modes)
         lam, Q, n_rigid, is_real, _ = self.select(e, n_modes, include_overdamped)
@@ -729,7 +729,7 @@ def _clusters(lam, rtol=_CLUSTER_RTOL):
     return groups
 
 
-def _same_window(e1: _Eig, e2: _Eig, n_want: int, rigid_tol: float) -> bool:
+def _same_window(e1: EigenPairs, e2: EigenPairs, n_want: int, rigid_tol: float) -> bool:
     """True if two eigen-solutions hold the same ``n_want`` lowest oscillating eigenvalues
     (relative 1e-8: far above the solver's accuracy, far below any physical distinction)."""
     def window(e):
@@ -1127,7 +1127,7 @@ def unbalance_response(system, speeds, outputs=None, spool: str | None = None
                          f"spool= (one of {', '.join(sorted({u.spool for u in ubs}))})")
     ratio = ratios[0]
     names, groups, idx = _response_outputs(system, outputs)
-    ops = _Ops(system)
+    ops = SpeedMatrices(system)
     X = np.zeros((len(speeds), len(idx)), complex)
     F = np.stack([system.unbalance_amplitude(float(S), spool) for S in speeds])
     for i, S in enumerate(speeds):
@@ -1136,8 +1136,8 @@ def unbalance_response(system, speeds, outputs=None, spool: str | None = None
         w = ratio * S
         pat, dm, dd, dk = ops.parts(S)
         try:
-            lu = _factor_general(pat, dk - w * w * dm + 1j * w * dd, f"speed {S:g}")
-        except _Singular:
+            lu = factor_general(pat, dk - w * w * dm + 1j * w * dd, f"speed {S:g}")
+        except SingularMatrixError:
             raise ConvergenceError("the dynamic stiffness is singular (undamped resonance or "
                                    "an unsupported rigid-body motion)",
                                    where=f"unbalance response at {S:g} rad/s") from None
@@ -1244,7 +1244,7 @@ def frf(system, inputs, outputs, frequencies_hz, speed: float = 0.0, kind: str =
 
 
 def _frf_direct(system, ii, oi, w, speed):
-    ops = _Ops(system)
+    ops = SpeedMatrices(system)
     pat, dm, dd, dk = ops.parts(speed)
     n = system.n
     E = np.zeros((n, len(ii)), complex)
@@ -1265,8 +1265,8 @@ def _frf_direct(system, ii, oi, w, speed):
         return H
     for j, wj in enumerate(w):
         try:
-            lu = _factor_general(pat, dk - wj * wj * dm + 1j * wj * dd, f"{wj / 2 / np.pi:g} Hz")
-        except _Singular:
+            lu = factor_general(pat, dk - wj * wj * dm + 1j * wj * dd, f"{wj / 2 / np.pi:g} Hz")
+        except SingularMatrixError:
             raise ConvergenceError("the dynamic stiffness is singular (free-free system at 0 Hz, "
                                    "or an undamped resonance)",
                                    where=f"FRF (direct) at {wj / 2 / np.pi:g} Hz") from None
@@ -1304,7 +1304,7 @@ def _frf_modal(system, ii, oi, w, speed, n_modes, sparse, rigid_tol):
         Rc = 1.0 / (s_ - np.conj(lam[cx])[None, :])
         H += np.einsum("ok,fk,ki->foi", np.conj(Qo[:, cx]), Rc, np.conj(Wm[cx]))
     # static compliance of DOFs with neither mass nor damping (the infinite eigenvalues)
-    b0 = _massless_static_sparse(M, D)
+    b0 = massless_static_sparse(M, D)
     if b0.any():
         bi = np.flatnonzero(b0)
         Kbb = K.tocsr()[bi][:, bi].toarray()

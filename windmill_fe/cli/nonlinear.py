@@ -169,7 +169,8 @@ def _shooting_problem(args, problem):
         raise ModelError(f"--modes must be >= 0, got {modes}")
     if modes == 0:
         return problem
-    from windmill_fe.system.reduction import ReducedProblem, craig_bampton
+    from windmill_fe.problem.reduced import ReducedProblem
+    from windmill_fe.system.reduction import craig_bampton
     modes = min(int(modes), problem.n - len(problem.nl_index))
     return ReducedProblem(problem, craig_bampton(problem.system, modes, problem.nl_index))
 

@@ -10,17 +10,11 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
-import scipy.sparse as sp
 
 from windmill_fe.errors import ConvergenceError, ModelError, Problem
+from windmill_fe.system.linalg import as_dense
 
 __all__ = ["StateSpace", "evaluate_batch"]
-
-
-def _dense(A) -> np.ndarray:
-    if A is None:
-        return None
-    return A.toarray() if sp.issparse(A) else np.asarray(A, float)
 
 
 class StateSpace:
@@ -38,8 +32,8 @@ class StateSpace:
         self.speed = float(speed)
         sysm = problem.system
         M, C, K, G = sysm.matrices_at(self.speed)
-        M, C, K = _dense(M), _dense(C), _dense(K)
-        G = _dense(G if G is not None else sysm.G_total())
+        M, C, K = as_dense(M), as_dense(C), as_dense(K)
+        G = as_dense(G if G is not None else sysm.G_total())
         D = C + self.speed * G
         n = M.shape[0]
         self.n = n
@@ -64,7 +58,7 @@ class StateSpace:
             self.Dbb_inv = np.linalg.inv(Dbb)
         # nonlinear DOFs: q_nl = B q (selection for a physical problem, Φ_nl for a reduced one)
         if hasattr(problem, "nl_basis"):
-            self.B = _dense(problem.nl_basis)
+            self.B = as_dense(problem.nl_basis)
         else:
             nl = np.asarray(problem.nl_index, int)
             self.B = np.zeros((len(nl), n))

@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from windmill_fe.system.assembly import LinearSystem, _dof_keys
+from windmill_fe.system.assembly import LinearSystem, dof_keys
 from windmill_fe.element import AssemblyContext, is_nonlinear
 from windmill_fe.element.motion import SpoolState, cos_sin, phase_slice, spool_motion  # noqa: F401 (re-exported)
 from windmill_fe.errors import ModelError, Problem
@@ -36,18 +36,18 @@ class SpeedLaw:
     @classmethod
     def constant(cls, speed: float, phi0: float = 0.0) -> "SpeedLaw":
         s = float(speed)
-        return cls(_Ramp(s, 0.0, phi0, "omega"), _Ramp(s, 0.0, phi0, "phi"),
-                   _Ramp(s, 0.0, phi0, "omega_dot"), _Ramp(s, 0.0, phi0, "omega_of_phi"))
+        return cls(Ramp(s, 0.0, phi0, "omega"), Ramp(s, 0.0, phi0, "phi"),
+                   Ramp(s, 0.0, phi0, "omega_dot"), Ramp(s, 0.0, phi0, "omega_of_phi"))
 
     @classmethod
     def ramp(cls, speed0: float, accel: float, phi0: float = 0.0) -> "SpeedLaw":
         """Run-up (accel > 0) or run-down (accel < 0): Ω = Ω0 + Ω̇ t, φ = φ0 + Ω0 t + Ω̇ t²/2."""
         w0, a = float(speed0), float(accel)
-        return cls(_Ramp(w0, a, phi0, "omega"), _Ramp(w0, a, phi0, "phi"),
-                   _Ramp(w0, a, phi0, "omega_dot"), _Ramp(w0, a, phi0, "omega_of_phi"))
+        return cls(Ramp(w0, a, phi0, "omega"), Ramp(w0, a, phi0, "phi"),
+                   Ramp(w0, a, phi0, "omega_dot"), Ramp(w0, a, phi0, "omega_of_phi"))
 
 
-class _Ramp:
+class Ramp:
     """One function of the law Ω = Ω0 + Ω̇ t (Ω̇ = 0: constant speed) — ``omega`` Ω(t),
     ``phi`` φ(t) = φ0 + Ω0 t + Ω̇ t²/2, ``omega_dot`` Ω̇(t), ``omega_of_phi`` Ω(φ) from
     Ω² = Ω0² + 2 Ω̇ (φ − φ0) on the branch with the sign of Ω0. A module-level class rather than
@@ -93,7 +93,7 @@ class NonlinearProblem:
                 raise ModelError(problems)
         locs = []
         for el in self.elements:
-            keys = _dof_keys(list(el.dofs()))
+            keys = dof_keys(list(el.dofs()))
             g = system.dof_map.lookup(keys)
             locs.append(g)
         allg = np.concatenate(locs) if locs else np.zeros(0, np.int64)

@@ -15,7 +15,8 @@ import scipy.sparse as sp
 
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.problem.nonlinear import SpoolState
-from windmill_fe.system.reduction import _LU, ReducedSystem, guyan, identity, massless_dofs
+from windmill_fe.system.linalg import LU, as_dense, massless_dofs
+from windmill_fe.system.reduction import ReducedSystem, guyan, identity
 
 __all__ = ["ReducedProblem", "full_coordinates"]
 
@@ -144,7 +145,7 @@ class ReducedProblem:
     def _setup_unbalance(self):
         sysm = self.reduced.system
         P = self.reduced.basis
-        rows = lambda i: np.asarray(_dense(P[[i]])).ravel()  # noqa: E731
+        rows = lambda i: np.asarray(as_dense(P[[i]])).ravel()  # noqa: E731
         unb = getattr(sysm, "unbalances", [])
         self._unb = ([(u.ratio, u.phase, u.me) for u in unb], [rows(u.iy) for u in unb],
                      [rows(u.iz) for u in unb])
@@ -193,7 +194,7 @@ class ReducedProblem:
             self._mass_lu = None
         else:
             self._minv_diag = None
-            self._mass_lu = _LU(Maa, "mass matrix")
+            self._mass_lu = LU(Maa, "mass matrix")
 
     def mass_solve(self, b):
         """M_aa⁻¹ b on the coordinates with mass."""
@@ -270,7 +271,7 @@ class ReducedProblem:
                 f, _, Jv = self._nl_eval(q, v, phi, speed, jacobian=dep)
                 fnl = np.asarray(self.nl_basis.T @ f).ravel()
                 if dep:
-                    Jvb = _dense(self._project_jac(Jv))[np.ix_(b, b)]
+                    Jvb = as_dense(self._project_jac(Jv))[np.ix_(b, b)]
             return base + fnl[b] - Dbb @ vb, fnl, Jvb - Dbb
 
         vb = v[b].copy()
@@ -354,13 +355,13 @@ class ReducedProblem:
                 lower = sp.hstack([Minv @ Kt, Minv @ Dt])
                 upper = sp.hstack([sp.csr_matrix((n, n)), sp.identity(n, format="csr")])
                 return sp.vstack([upper, lower]).tocsr()
-            lower = self.mass_solve(np.hstack([_dense(Kt), _dense(Dt)]))
+            lower = self.mass_solve(np.hstack([as_dense(Kt), as_dense(Dt)]))
             J = np.zeros((2 * n, 2 * n))
             J[:n, n:] = np.eye(n)
             J[n:] = lower
             return J
         # massless damped coordinates: v_b = V(q, v_a) with E ∂v_b = ∂(rhs_b)
-        Ktd, Dtd = _dense(Kt), _dense(Dt)
+        Ktd, Dtd = as_dense(Kt), as_dense(Dt)
         E = -Dtd[np.ix_(b, b)]  # = D_bb − Jv_bb
         Vq = np.linalg.solve(E, Ktd[b])              # ∂v_b/∂q
         Vva = np.linalg.solve(E, Dtd[np.ix_(b, a)])  # ∂v_b/∂v_a
@@ -376,10 +377,6 @@ class ReducedProblem:
     def state(self, q, v) -> np.ndarray:
         """First-order state [q; v_a] from generalized q, v."""
         return np.concatenate([np.asarray(q, float), np.asarray(v, float)[self.mass_idx]])
-
-
-def _dense(A):
-    return A.toarray() if sp.issparse(A) else np.asarray(A)
 
 
 def _rows(A, r):

@@ -81,10 +81,10 @@ def _law_parameters(law):
     """[kind, Ω0, Ω̇, φ0] of a :meth:`SpeedLaw.constant` (kind 0) or :meth:`SpeedLaw.ramp`
     (kind 1) — recognised as the ramp functions those build, their values read from them — or
     None (any other law: the compiled right-hand side does not apply)."""
-    from windmill_fe.problem.nonlinear import _Ramp
+    from windmill_fe.problem.nonlinear import Ramp
 
     parts = [getattr(law, k, None) for k in ("omega", "phi", "omega_dot")]
-    if not all(isinstance(f, _Ramp) for f in parts):
+    if not all(isinstance(f, Ramp) for f in parts):
         return None
     ref = parts[0]
     if any((f.w0, f.a, f.phi0) != (ref.w0, ref.a, ref.phi0) for f in parts):

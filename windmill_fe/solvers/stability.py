@@ -104,15 +104,16 @@ in the round-off of the product, so their real parts are not resolved by this ro
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
-
-from windmill_fe.results.periodic import HillResult
 import scipy.linalg as sla
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
+from windmill_fe.results.periodic import HillResult
+from windmill_fe.solvers.exponents import (ADAPTIVE_H, DEFAULT_MIN_H, all_exponents_result,  # noqa: F401
+                                           block_matrices, craig_bampton_of, is_time_invariant,
+                                           solve_qep, stability_tol, time_invariant_result)
+from windmill_fe.solvers.stability_reduced import (reduced_monodromy_pays,
+                                                   reduced_monodromy_stability)
 from windmill_fe.system.linalg import one_blas_thread, single_blas
 
 __all__ = ["HillResult", "hill_stability", "hill_matrices", "select_exponents",
@@ -130,12 +131,8 @@ MONODROMY_STEPS = 256
 #: ... evaluated in batches of at most this many Jacobian entries (32 MB)
 MONODROMY_CHUNK_ENTRIES = 4_000_000
 
-#: smallest Hill truncation used by default (see the module doc: H = 1 is too small even for
-#: the exact single-harmonic rub orbit, whose linearization couples n with n ± 2)
-DEFAULT_MIN_H = 6
-#: the small Hill basis tried first by default and the one whose spectrum checks it ...
-ADAPTIVE_H = (3, 5)
-#: ... and the largest multiplier distance accepted as converged (hill_stability)
+#: DEFAULT_MIN_H (smallest default Hill truncation) and ADAPTIVE_H (the small Hill basis tried
+#: first and the one whose spectrum checks it) live in solvers/exponents.py; the largest multiplier distance accepted as converged (hill_stability)
 DEFAULT_CONVERGENCE_TOL = 1e-9
 #: two Hill eigenpairs are copies of one exponent if |λ_j − λ_i − imω| ≤ DEDUPE_TOL ω + 1e-9 |λ_i|
 #: for an integer m ≠ 0 (loose enough for the slow Hill convergence of non-smooth contact, where
@@ -149,32 +146,6 @@ DEDUPE_ALIGN = 0.9
 
 # ------------------------------------------------------------------------------ reduction
 
-def _craig_bampton(M, D, K, m, n_modes):
-    """T (n, n_m + n_modes) of a Craig–Bampton basis with masters m (static constraint modes
-    from K(Ω), fixed-interface modes of (K_ss, M_ss))."""
-    n = M.shape[0]
-    s = np.setdiff1d(np.arange(n), m)
-    K = sp.csr_matrix(K); M = sp.csr_matrix(M)
-    Kss = K[s][:, s].tocsc()
-    Msm = M[s][:, s]
-    lu = spla.splu(Kss)
-    Psi = -lu.solve(K[s][:, m].toarray())
-    k = min(int(n_modes), s.size)
-    if k <= 0:
-        Phi = np.zeros((s.size, 0))
-    elif s.size <= 600 or k >= s.size - 1:
-        # eigenvalues of (M_ss, K_ss): 1/ω² (M may be singular: massless DOFs give 0)
-        mu, V = sla.eigh(Msm.toarray(), Kss.toarray())
-        order = np.argsort(-mu)[:k]
-        Phi = V[:, order]
-    else:
-        Kinv = spla.LinearOperator(Kss.shape, matvec=lu.solve, dtype=float)
-        mu, Phi = spla.eigsh(Msm.tocsc(), k=k, M=Kss, Minv=Kinv, which="LA")
-    T = np.zeros((n, m.size + Phi.shape[1]))
-    T[m, np.arange(m.size)] = 1.0
-    T[np.ix_(s, np.arange(m.size))] = Psi
-    T[np.ix_(s, m.size + np.arange(Phi.shape[1]))] = Phi
-    return T
 
 
 # ------------------------------------------------------------------------------ matrices
@@ -188,7 +159,7 @@ def hill_matrices(lin: dict, H: int, method: str = "full", n_modes: int = 30, ba
     w = float(lin["omega"])
     Ju, Jv = lin["Ju"], lin["Jv"]
     if method == "craig_bampton" and nl.size:
-        T = _craig_bampton(M, D, K, nl, n_modes) if basis is None else basis
+        T = craig_bampton_of(lin, n_modes) if basis is None else basis
         Md, Dd, Kd = (T.T @ (A @ T) for A in (sp.csr_matrix(M), sp.csr_matrix(D),
                                                 sp.csr_matrix(K)))
         pos = np.arange(nl.size)
@@ -242,48 +213,8 @@ def _to_real_basis(A, T, Ti, nb, nd):
     return np.ascontiguousarray(R.real.reshape(nb * nd, nb * nd))
 
 
-def _finite_mask(alpha, beta, scale):
-    return np.isfinite(alpha) & (np.abs(alpha) <= 1e8 * scale * np.abs(beta))
 
 
-def _solve_qep(Mt, Ct, Et, scale, Md, vectors: bool = True):
-    """Eigenvalues and the S-part of the eigenvectors of λ²M + λC + E (finite ones only);
-    M̃ = I ⊗ Md (``Mt`` may be None: formed from Md when needed). ``vectors=False``: the
-    eigenvalues only (None for the vectors; ~40 % cheaper)."""
-    sz = Et.shape[0]
-    nd = Md.shape[0]
-    I = np.eye(sz)
-    Z = np.zeros((sz, sz))
-    try:
-        cM = np.linalg.cond(Md)
-    except np.linalg.LinAlgError:
-        cM = np.inf
-    if cM < 1e12:
-        Mi = np.linalg.inv(Md)
-        nb = sz // nd
-
-        def apply(X):   # (I ⊗ Md⁻¹) X
-            return np.einsum("ab,nbc->nac", Mi, X.reshape(nb, nd, sz)).reshape(sz, sz)
-        A = np.block([[Z, I], [-apply(Et), -apply(Ct)]])
-        if not vectors:
-            lam = sla.eigvals(A, check_finite=False, overwrite_a=True)
-            return lam[np.isfinite(lam)], None, None
-        lam, V = sla.eig(A, check_finite=False)
-        keep = np.isfinite(lam)
-    else:
-        if Mt is None:
-            Mt = np.kron(np.eye(sz // nd), Md)
-        A = np.block([[Z, I], [-Et, -Ct]])
-        B = np.block([[I, Z], [Z, Mt]])
-        if not vectors:
-            alpha, beta = sla.eigvals(A, B, homogeneous_eigvals=True, check_finite=False)
-            keep = _finite_mask(alpha, beta, scale)
-            return alpha[keep] / beta[keep], None, None
-        ab, V = sla.eig(A, B, homogeneous_eigvals=True, check_finite=False)
-        alpha, beta = ab
-        keep = _finite_mask(alpha, beta, scale)
-        lam = np.where(keep, alpha / np.where(keep, beta, 1.0), np.inf)
-    return lam[keep], V[:sz, keep], V[sz:, keep]
 
 
 def _is_copy(lam, Sb, i, j, omega) -> bool:
@@ -394,7 +325,6 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
         method = "monodromy"
     if method == "monodromy":   # (before the linearization: it builds what it needs)
         return monodromy_stability(formulation, y, lam, tol=tol)
-    from windmill_fe.solvers.stability_reduced import reduced_monodromy_pays, reduced_monodromy_stability
     if method == "reduced_monodromy" or (method == "auto" and not explicit and
                                          reduced_monodromy_pays(formulation, lam, max_size)):
         return reduced_monodromy_stability(formulation, y, lam, n_modes=n_modes, tol=tol)
@@ -418,12 +348,12 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
     adaptive = (not explicit and convergence_tol and w > 0 and h_check < H
                 and selection != "imag")
     with one_blas_thread():
-        if not explicit and selection != "imag" and _time_invariant(lin):
-            return _time_invariant_result(lin, method, n_modes, w, tol)
+        if not explicit and selection != "imag" and is_time_invariant(lin):
+            return time_invariant_result(lin, method, n_modes, w, tol)
         if adaptive:
             T = None    # one Craig–Bampton basis for both truncations
             if method == "craig_bampton" and nl.size:
-                T = _craig_bampton(lin["M"], lin["D"], lin["K"], nl, n_modes)
+                T = craig_bampton_of(lin, n_modes)
             small = _hill(lin, h_small, 2 * h_small + 1, w, method, n_modes, selection, tol,
                           basis=T)
             check = _hill(lin, h_check, 2 * h_check + 1, w, method, n_modes, selection, tol,
@@ -497,53 +427,12 @@ def _settled_near_unit_circle(formulation, y, lam, lin, result, H, w, method, n_
     return result
 
 
-def _stability_tol(tol, w) -> float:
-    """``tol``, or the default 1e-7 ω (module doc)."""
-    return float(tol) if tol is not None else 1e-7 * (w if w > 0 else 1.0)
 
 
-def _all_exponents_result(ex, w, tol, method, selection, n_modes=0) -> HillResult:
-    """A HillResult whose every exponent is physical (no copies to select: one block, or
-    logarithms of Floquet multipliers), sorted by decreasing real part."""
-    ex = ex[np.argsort(-ex.real, kind="stable")]
-    tol = _stability_tol(tol, w)
-    mr = float(ex.real.max()) if ex.size else -np.inf
-    return HillResult(exponents=ex, stable=bool(mr < tol), max_real=mr, tol=tol,
-                      eigenvalues=ex.copy(), centroid=np.zeros(ex.size),
-                      weight0=np.ones(ex.size), selected=np.arange(ex.size), omega=w, H=0,
-                      method=method, selection=selection, n_modes=n_modes)
 
 
-def _time_invariant(lin) -> bool:
-    """Is the linearization along the orbit time-invariant — the element Jacobians constant
-    over the period to round-off (out of contact: zero), so that Hill's matrix is block
-    diagonal?"""
-    Ju, Jv = lin["Ju"], lin["Jv"]
-    if Ju.size == 0:
-        return True
-    K = lin["K"]
-    kmax = float(abs(K).max()) if sp.issparse(K) else float(np.abs(K).max())
-    floor = 64 * np.finfo(float).eps * max(kmax, float(np.abs(Ju).max()), 1e-300)
-    return all(float(np.ptp(J, axis=-1).max()) <= floor for J in (Ju, Jv) if J.size)
 
 
-def _time_invariant_result(lin, method, n_modes, w, tol) -> HillResult:
-    """Exponents of a time-invariant linearization (:func:`_time_invariant`): Hill's matrix is
-    block diagonal, every block the QEP λ²M + λ(D − J̄_v) + (K − J̄_q) shifted by inω, so the
-    exponents are the finite eigenvalues of that one n-DOF QEP (the copy n = 0 — what the
-    centre rule selects) — exact, at the cost of one block. Same DOFs (all, or the
-    Craig–Bampton basis) as the Hill solve it replaces; H = 0 in the result."""
-    Md, Dd, Kd, pos = _block_matrices(lin, method, n_modes)
-    Dd, Kd = np.array(Dd, float), np.array(Kd, float)
-    if len(pos):
-        Kd[np.ix_(pos, pos)] -= lin["Ju"].mean(axis=-1)
-        Dd[np.ix_(pos, pos)] -= lin["Jv"].mean(axis=-1)
-    dMd = np.abs(np.diag(Md))
-    mref = dMd[dMd > 0].min() if np.any(dMd > 0) else 1.0
-    scale = np.sqrt(np.abs(np.diag(Kd)).max() / mref) + np.abs(np.diag(Dd)).max() / mref + 1.0
-    ex, _, _ = _solve_qep(None, Dd, Kd, scale, np.asarray(Md), vectors=False)
-    return _all_exponents_result(ex, w, tol, method, "time-invariant",
-                                 n_modes if method == "craig_bampton" else 0)
 
 
 def _state_size(M) -> int:
@@ -598,7 +487,7 @@ def monodromy_stability(formulation, y, lam, *, steps: int = MONODROMY_STEPS,
     mu = np.linalg.eigvals(Phi)
     with np.errstate(divide="ignore"):
         ex = np.log(mu.astype(complex)) / T
-    return _all_exponents_result(ex, w, tol, "monodromy", "none")
+    return all_exponents_result(ex, w, tol, "monodromy", "none")
 
 
 def _confirmed(small: HillResult, lam_big: np.ndarray, nb_big: int, tol: float) -> bool:
@@ -628,16 +517,6 @@ def _multiplier_distance(small: HillResult, lam_big: np.ndarray, nb_big: int):
     return float(d[np.arange(n), j].max()), j
 
 
-def _block_matrices(lin, method, n_modes, basis=None):
-    """Dense (M, D, K) of one harmonic block — all DOFs, or Craig–Bampton reduced — and the
-    positions of the nonlinear DOFs in it."""
-    M, D, K = lin["M"], lin["D"], lin["K"]
-    nl = np.asarray(lin["nl_index"], np.int64)
-    if method == "craig_bampton" and nl.size:
-        T = _craig_bampton(M, D, K, nl, n_modes) if basis is None else basis
-        return tuple(T.T @ (sp.csr_matrix(A) @ T) for A in (M, D, K)) + (np.arange(nl.size),)
-    return tuple(np.asarray(A.toarray() if sp.issparse(A) else A, float)
-                 for A in (M, D, K)) + (nl,)
 
 
 def _real_hill_matrices(lin, H, blocks):
@@ -698,7 +577,7 @@ def _real_hill_matrices(lin, H, blocks):
 
 def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=True):
     """The HillResult in the basis −H..H (``vectors=False``: only the finite eigenvalues)."""
-    blocks = _block_matrices(lin, method, n_modes, basis)
+    blocks = block_matrices(lin, method, n_modes, basis)
     Md = blocks[0]
     Cr, Er = _real_hill_matrices(lin, H, blocks)
     # a magnitude bound for physical eigenvalues (to drop the infinite ones of a singular M)
@@ -711,7 +590,7 @@ def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=Tr
     # one), eigenvectors mapped back to the exponential basis for the selection
     T, _ = _real_basis(H)
     nd = Md.shape[0]
-    lam_all, Sr, _ = _solve_qep(None, Cr, Er, scale, np.asarray(Md), vectors)
+    lam_all, Sr, _ = solve_qep(None, Cr, Er, scale, np.asarray(Md), vectors)
     if not vectors:
         return lam_all
     S = np.einsum("nm,mik->nik", T, Sr.reshape(nb, nd, -1)).reshape(nb * nd, -1)
@@ -720,7 +599,7 @@ def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=Tr
     ex = lam_all[idx]
     order = np.argsort(-ex.real, kind="stable")
     ex, idx = ex[order], idx[order]
-    tol = _stability_tol(tol, w)
+    tol = stability_tol(tol, w)
     mr = float(ex.real.max()) if ex.size else -np.inf
     return HillResult(exponents=ex, stable=bool(mr < tol), max_real=mr, tol=tol,
                       eigenvalues=lam_all, centroid=centroid, weight0=w0, selected=idx,

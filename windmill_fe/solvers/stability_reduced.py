@@ -1,6 +1,6 @@
 """Stability at scale: Floquet multipliers of a harmonic-balance solution from the monodromy
 matrix of its linearization on a Craig–Bampton basis (seed 3.24–3.30 for the linearization;
-the reduction of :func:`windmill_fe.solvers.stability._craig_bampton`).
+the reduction of :func:`windmill_fe.system.reduction.craig_bampton_basis`).
 
 Why. Hill's eigenproblem of a model with many contact DOFs is dense and large even on a
 Craig–Bampton basis: the bladed disc in its casing (66 contact DOFs + 30 fixed-interface modes,
@@ -36,8 +36,11 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from windmill_fe.system.linalg import single_blas
 from windmill_fe.errors import ConvergenceError
+from windmill_fe.solvers.exponents import (ADAPTIVE_H, DEFAULT_MIN_H, all_exponents_result,
+                                           craig_bampton_of, is_time_invariant,
+                                           time_invariant_result)
+from windmill_fe.system.linalg import single_blas
 
 __all__ = ["reduced_monodromy_stability", "default_mode_count", "critical_multipliers",
            "REDUCED_MONODROMY_MIN_SIZE"]
@@ -86,9 +89,7 @@ def critical_multipliers(result, count: int = 4) -> np.ndarray:
 
 def _reduced_matrices(lin, n_modes):
     """Dense (M_r, D_r, K_r) on the Craig–Bampton basis (masters: the nonlinear DOFs)."""
-    from windmill_fe.solvers.stability import _craig_bampton
-    nl = np.asarray(lin["nl_index"], np.int64)
-    T = _craig_bampton(lin["M"], lin["D"], lin["K"], nl, n_modes)
+    T = craig_bampton_of(lin, n_modes)
     return tuple(T.T @ (sp.csr_matrix(A) @ T) for A in (lin["M"], lin["D"], lin["K"]))
 
 
@@ -163,7 +164,6 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     ``n_modes`` the fixed-interface modes kept, every exponent λ = log(μ)/T (H = 0); stable iff
     max Re λ < ``tol`` (default 1e-7 ω, as Hill). A time-invariant linearization (no contact
     over the orbit) is solved exactly as one QEP on the same basis."""
-    from windmill_fe.solvers.stability import _all_exponents_result, _time_invariant, _time_invariant_result
     nu = max(int(getattr(formulation, "nu", 1) or 1), 1)
     steps_total = int(steps) * nu
     if lin is None:
@@ -177,8 +177,8 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
         kmax = float(np.max(getattr(formulation, "harmonics", [1])))
         n_modes = default_mode_count(lin["M"], lin["K"], nl, max(kmax, 1.0) * w)
     n_modes = int(min(n_modes, n - nl.size))
-    if _time_invariant(lin):
-        res = _time_invariant_result(lin, "craig_bampton", n_modes, w, tol)
+    if is_time_invariant(lin):
+        res = time_invariant_result(lin, "craig_bampton", n_modes, w, tol)
         res.method = "reduced_monodromy"
         return res
     Tp = 2 * np.pi / w
@@ -188,7 +188,7 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
         mu = np.linalg.eigvals(Phi)
         with np.errstate(divide="ignore"):
             ex = np.log(mu.astype(complex)) / Tp
-        return _all_exponents_result(ex, w, tol, "reduced_monodromy", "none", n_modes=m)
+        return all_exponents_result(ex, w, tol, "reduced_monodromy", "none", n_modes=m)
     res = result(n_modes)
     if not check_modes:
         return res
@@ -209,7 +209,6 @@ def reduced_monodromy_pays(formulation, lam, max_size: int = 800) -> bool:
     than ``max_size`` unknowns in the full basis) and its small adaptive basis (H = 3ν, 30
     modes) would still have more than REDUCED_MONODROMY_MIN_SIZE real unknowns, at a nonzero
     speed (the period must be finite)."""
-    from windmill_fe.solvers.stability import ADAPTIVE_H, DEFAULT_MIN_H
     nl = np.asarray(getattr(formulation, "nl_index", []))
     system = getattr(formulation, "system", None)
     if nl.size == 0 or system is None or not hasattr(formulation, "linearization"):

@@ -78,9 +78,9 @@ import scipy.integrate as _ivp
 
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.problem.nonlinear import SpeedLaw
-from windmill_fe.problem.reduced import ReducedProblem, _dense, full_coordinates
-from windmill_fe.system.linalg import single_blas
-from windmill_fe.system.reduction import ReducedSystem, _LU, modal_truncation
+from windmill_fe.problem.reduced import ReducedProblem, full_coordinates
+from windmill_fe.system.linalg import LU, as_dense, single_blas
+from windmill_fe.system.reduction import ReducedSystem, modal_truncation
 from windmill_fe.results import Result, _dofs_from_json
 
 __all__ = ["integrate", "sweep", "TimeHistory", "IVP_METHODS", "FIXED_STEP_METHODS",
@@ -280,7 +280,7 @@ def linear_initial_state(form: ReducedProblem, t0: float = 0.0) -> tuple[np.ndar
     if f0 is not None and np.any(f0):
         K = red.matrices_at(speed)[2]
         try:
-            q += _LU(sp.csc_matrix(K) if sp.issparse(K) else K, "K").solve(f0)
+            q += LU(sp.csc_matrix(K) if sp.issparse(K) else K, "K").solve(f0)
         except np.linalg.LinAlgError:
             pass  # free-free: no static state
     return q, v
@@ -310,7 +310,7 @@ def _consistent(form: ReducedProblem, t, q, v):
     if not b.size:
         return q, v
     D, K = form.linear_at(float(form.speed_law.omega(np.array([t]))[0]))
-    Dbb = _dense(D[b][:, b]) if sp.issparse(D) else D[np.ix_(b, b)]
+    Dbb = as_dense(D[b][:, b]) if sp.issparse(D) else D[np.ix_(b, b)]
     damped = np.abs(np.diag(Dbb)) > 0
     if damped.all():
         v = form.velocities(t, q, v[form.mass_idx])
@@ -322,7 +322,7 @@ def _consistent(form: ReducedProblem, t, q, v):
     ub = b[~damped]
     for _ in range(30):
         r, Kt, _ = _residual(form, t, q, v, speed, phi, D, K, jac=True)
-        Kb = _dense(Kt)[np.ix_(ub, ub)]
+        Kb = as_dense(Kt)[np.ix_(ub, ub)]
         dq = np.linalg.solve(Kb, -r[ub])
         q = q.copy(); q[ub] += dq
         if np.linalg.norm(dq) <= 1e-13 * (np.linalg.norm(q[ub]) + 1e-300):
@@ -550,7 +550,7 @@ def _run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step, first_s
         kw["first_step"] = first_step
     if method in _IMPLICIT:
         if method == "LSODA":
-            kw["jac"] = lambda t, y: _dense(rhs_jacobian(t, y))
+            kw["jac"] = lambda t, y: as_dense(rhs_jacobian(t, y))
         else:
             kw["jac"] = rhs_jacobian
     ts, Y, stats = _march_ivp(fun, t0, t1, y0, method, np.asarray(t_eval, float), kw)
@@ -612,12 +612,12 @@ class _IterationMatrix:
             form.reduced.matrices_at(speed)[0]
         cm, cd, ck = (1 - am) / (b * h * h), (1 - af) * g / (b * h), (1 - af)
         S = cm * M + cd * D + ck * K
-        self.lu = _LU(sp.csc_matrix(S) if sp.issparse(S) else S,
+        self.lu = LU(sp.csc_matrix(S) if sp.issparse(S) else S,
                       f"Newmark iteration matrix (h = {h:.3g})")
         form.nlu += 1
         B = form.nl_basis
         if form.n_nl:
-            Bt = _dense(B.T) if sp.issparse(B) else B.T
+            Bt = as_dense(B.T) if sp.issparse(B) else B.T
             self.W = self.lu.solve(Bt)                   # S⁻¹ Φ_nlᵀ  (n × n_nl)
             self.BW = np.asarray(B @ self.W)             # Φ_nl S⁻¹ Φ_nlᵀ
         self.cu, self.cv = ck, cd  # J_eff = c_k Ju + c_d Jv

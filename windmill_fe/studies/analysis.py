@@ -44,7 +44,8 @@ def formulation(problem, opts: dict, parameter=None):
         return HarmonicBalance(problem, harmonics=H, nu=nu, parameter=parameter)
     from windmill_fe.solvers.shooting import Shooting
     if problem.n > 40:
-        from windmill_fe.system.reduction import ReducedProblem, craig_bampton
+        from windmill_fe.problem.reduced import ReducedProblem
+        from windmill_fe.system.reduction import craig_bampton
         modes = min(20, problem.n - len(problem.nl_index))
         problem = ReducedProblem(problem, craig_bampton(problem.system, modes,
                                                         problem.nl_index))

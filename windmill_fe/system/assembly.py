@@ -20,7 +20,7 @@ from windmill_fe.model import DOF_NAMES, Dof, Model
 _CODE = {n: i for i, n in enumerate(DOF_NAMES)}
 
 
-def _dof_keys(dofs) -> np.ndarray:
+def dof_keys(dofs) -> np.ndarray:
     """Integer key node*8 + code of DOF tuples (vectorized lookups)."""
     return np.fromiter((n * 8 + _CODE[d] for n, d in dofs), dtype=np.int64, count=len(dofs))
 
@@ -115,7 +115,7 @@ class LinearSystem:
         if not self._speed_elements:
             return None
         ctx = AssemblyContext(self._ctx.coords, self._ctx.spool_ratio, float(speed))
-        parts = _assemble_elements(self._speed_elements, ctx, self.dof_map, self.spool_ratio,
+        parts = assemble_elements(self._speed_elements, ctx, self.dof_map, self.spool_ratio,
                                    self.model)
         return parts
 
@@ -227,7 +227,7 @@ def _check_batches(cls, els, bms, ctx, model) -> None:
     raise ModelError(problems or [f"{cls.__name__} matrices are not finite or out of range"])
 
 
-def _assemble_elements(elements, ctx, dof_map: DofMap, spool_ratio, model=None) -> dict:
+def assemble_elements(elements, ctx, dof_map: DofMap, spool_ratio, model=None) -> dict:
     """Sum the matrices of ``elements`` into sparse (n, n) matrices: one COO pass per kind.
     Matrices with non-finite or out-of-range entries (:data:`MATRIX_ENTRY_RANGE`) raise a
     ModelError located at the element (via ``model``)."""
@@ -259,7 +259,7 @@ def _scatter(bm: BatchMatrices, dof_map: DofMap, spool, rows, cols, vals) -> Non
     if n_el == 0:
         return
     nloc = len(bm.dofs[0])
-    keys = _dof_keys([d for dd in bm.dofs for d in dd]).reshape(n_el, nloc)
+    keys = dof_keys([d for dd in bm.dofs for d in dd]).reshape(n_el, nloc)
     idx = dof_map.lookup(keys)  # (n_el, nloc), -1 = constrained
     R = np.broadcast_to(idx[:, :, None], (n_el, nloc, nloc))
     Cc = np.broadcast_to(idx[:, None, :], (n_el, nloc, nloc))
@@ -289,8 +289,8 @@ def assemble(model: Model) -> LinearSystem:
     all_dofs = set()
     for el in model.elements:
         all_dofs.update(el.dofs())
-    used = np.unique(_dof_keys(list(all_dofs)))
-    constrained = _dof_keys([(int(n), d) for n, d in model.constraints]) if model.constraints \
+    used = np.unique(dof_keys(list(all_dofs)))
+    constrained = dof_keys([(int(n), d) for n, d in model.constraints]) if model.constraints \
         else np.zeros(0, np.int64)
     kept = np.setdiff1d(used, constrained)
     if kept.size == 0:
@@ -301,7 +301,7 @@ def assemble(model: Model) -> LinearSystem:
     linear = [e for e in model.elements if not is_nonlinear(e)]  # contact elements add forces
     const = [e for e in linear if not getattr(e, "speed_dependent", False)]
     speedy = [e for e in linear if getattr(e, "speed_dependent", False)]
-    parts = _assemble_elements(const, ctx, dof_map, spool_ratio, model)
+    parts = assemble_elements(const, ctx, dof_map, spool_ratio, model)
     G = {key[1]: mat for key, mat in parts.items() if isinstance(key, tuple)}
     system = LinearSystem(dof_map, parts["M"], parts["C"], parts["K"], G, spool_ratio,
                           model=model, _speed_elements=speedy, _ctx=ctx)

@@ -77,15 +77,15 @@ class SlaveOperator:
     meshes) and M, C, G, K are stored once in LAPACK band layout, so that Z_ss(ω_k) is
     assembled in band storage by in-place vector operations and factorized by LAPACK's band
     LU (zgbtrf; dgbtrf for the static harmonic, once for all speeds) — on the 1602-slave rig
-    mesh ~0.2 ms instead of SuperLU's ~3 ms per complex factorization. A wider band (kl + ku > ``eigensolvers.BAND_MAX``) falls back to SuperLU on
+    mesh ~0.2 ms instead of SuperLU's ~3 ms per complex factorization. A wider band (kl + ku > ``linalg.BAND_MAX``) falls back to SuperLU on
     the aligned union sparsity pattern."""
 
     def __init__(self, Mss, Css, Gss, Kss):
         """The slave matrices in the band-friendly order they come in (:func:`band_order`)."""
-        from windmill_fe.system.linalg import BAND_MAX, _Pattern
+        from windmill_fe.system.linalg import BAND_MAX, Pattern
         n = Kss.shape[0]
         mats = {"M": Mss, "C": Css, "G": Gss, "K": Kss}
-        self.pattern = _Pattern(mats, n)
+        self.pattern = Pattern(mats, n)
         self.n = n
         kl, ku, brow, bcol = self.pattern.band
         self.kl, self.ku = kl, ku
@@ -109,13 +109,13 @@ class SlaveOperator:
         from scipy.linalg import lapack
         lus = []
         if not self.banded:
-            from windmill_fe.system.linalg import _factor
+            from windmill_fe.system.linalg import factor
             d = self.pattern.data
             Dd = d["C"] + speed * d["G"]
             for i, wk in enumerate(np.asarray(ws, float)):
                 data = d["K"] if wk == 0 else d["K"] - wk * wk * d["M"] + 1j * wk * Dd
                 try:
-                    lus.append(_factor(self.pattern, data, f"{where} at {wk:.6g} rad/s"))
+                    lus.append(factor(self.pattern, data, f"{where} at {wk:.6g} rad/s"))
                 except RuntimeError as exc:
                     raise SingularAt(i, exc) from exc
             return lus

@@ -15,7 +15,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from windmill_fe.errors import ConvergenceError
+from windmill_fe.errors import ConvergenceError, ModelError, Problem
 
 _BLAS_CONTROLLER: list = []   # one threadpoolctl controller per process (its library scan
                               # costs ~1 ms, too much for a per-call context)
@@ -49,12 +49,13 @@ def single_blas(fn):
     return wrapper
 
 
+DENSE_EIG_MAX = 400  # lowest_modes: dense eigh below this many (condensed) DOFs
 _INF_CUT = 1e8  # |λ / ω_s| above this is an infinite eigenvalue of the equilibrated pencil
 
 
 # ============================================================================ matrices
 
-class _Pattern:
+class Pattern:
     """Union sparsity pattern (CSC) of several n × n matrices with their values aligned to it,
     so that any linear combination is one vector operation plus a CSC constructor.
 
@@ -112,7 +113,7 @@ class _Pattern:
 
     @property
     def mostly_full(self) -> bool:
-        """True if dense LAPACK beats SuperLU on this pattern (see :class:`_DenseLU`)."""
+        """True if dense LAPACK beats SuperLU on this pattern (see :class:`DenseLU`)."""
         n = self.n
         return DENSE_LU_MIN_DOFS <= n <= DENSE_LU_MAX_DOFS and self.nnz >= DENSE_LU_FILL * n * n
 
@@ -167,7 +168,7 @@ class _Pattern:
         return A
 
 
-class _Ops:
+class SpeedMatrices:
     """Matrices of a system at a speed: aligned data of M, D = C + ΩG, K on one pattern."""
 
     def __init__(self, system):
@@ -176,7 +177,7 @@ class _Ops:
         self._fixed = None
         if not system.speed_dependent:
             M, C, K, G = system.matrices_at(0.0)
-            self._fixed = _Pattern({"M": M, "C": C, "K": K, "G": G}, self.n)
+            self._fixed = Pattern({"M": M, "C": C, "K": K, "G": G}, self.n)
 
     def parts(self, speed: float):
         """(pattern, M data, D data, K data) at reference speed ``speed``."""
@@ -184,7 +185,7 @@ class _Ops:
             p = self._fixed
             return p, p.data["M"], p.data["C"] + speed * p.data["G"], p.data["K"]
         M, C, K, G = self.system.matrices_at(speed)
-        p = _Pattern({"M": M, "D": C + speed * G, "K": K}, self.n)
+        p = Pattern({"M": M, "D": C + speed * G, "K": K}, self.n)
         return p, p.data["M"], p.data["D"], p.data["K"]
 
     def matrices(self, speed: float):
@@ -197,7 +198,7 @@ DENSE_LU_FILL = 0.1  # … when at least this fraction of the n² entries is sto
 DENSE_LU_MAX_DOFS = 8000  # … and the dense factor fits comfortably (≤ 1 GB complex)
 
 
-class _DenseLU:
+class DenseLU:
     """LU with partial pivoting of a matrix that is stored sparse but mostly full (LAPACK
     ?getrf/?getrs), the interface of SuperLU's ``solve``. A modal damping matrix
     C_modal = Σ 2ζω (Mφ)(Mφ)ᵀ fills K + σD + σ²M over the DOFs with mass; there SuperLU is
@@ -211,7 +212,7 @@ class _DenseLU:
             self._lu = sla.lu_factor(a, overwrite_a=True, check_finite=False)
         u = np.diagonal(self._lu[0])
         if not (np.all(np.isfinite(u)) and np.all(u != 0)):
-            raise _Singular(f"{where}: singular matrix (dense LU: a zero pivot)")
+            raise SingularMatrixError(f"{where}: singular matrix (dense LU: a zero pivot)")
 
     def solve(self, b, trans="N"):
         """A⁻¹ b (``trans`` "T": A⁻ᵀ b, "H": A⁻ᴴ b); b (n,) or (n, m)."""
@@ -223,22 +224,22 @@ class _DenseLU:
                             check_finite=False)
 
 
-def _splu(A, where: str):
+def splu_factor(A, where: str):
     try:
         return spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
                          options={"SymmetricMode": True})
     except RuntimeError as exc:
-        raise _Singular(f"{where}: {exc}") from None
+        raise SingularMatrixError(f"{where}: {exc}") from None
 
 
-class _Singular(RuntimeError):
+class SingularMatrixError(RuntimeError):
     pass
 
 
 BAND_MAX = 64  # LAPACK band LU when kl + ku ≤ this (and the band is < 1/4 of the matrix)
 
 
-class _BandLU:
+class BandLU:
     """LU factorisation with partial pivoting of a banded matrix (LAPACK ?gbtrf/?gbtrs),
     the interface of SuperLU's ``solve`` (vector or matrix right-hand sides, ``trans``).
     Rotor models numbered node by node are banded (kl = ku = 7 for 4 DOFs per node). Used by
@@ -257,7 +258,7 @@ class _BandLU:
         self._trs = lapack.zgbtrs if cplx else lapack.dgbtrs
         lu, ipiv, info = trf(ab, kl, ku, overwrite_ab=1)
         if info != 0 or not np.all(np.isfinite(lu[kl + ku])):
-            raise _Singular(f"{where}: singular matrix (band LU, info {info})")
+            raise SingularMatrixError(f"{where}: singular matrix (band LU, info {info})")
         self._lu, self._ipiv, self._kl, self._ku, self._cplx = lu, ipiv, kl, ku, cplx
 
     def solve(self, b, trans="N"):
@@ -272,29 +273,29 @@ class _BandLU:
         return x.reshape(b.shape)
 
 
-def _factor(pat, data, where: str):
+def factor(pat, data, where: str):
     """LU of the matrix with ``data`` on pattern ``pat``: band LU if the pattern is
-    narrowly banded, else SuperLU (:func:`_splu`; solvers/hbm.py relies on the SuperLU
+    narrowly banded, else SuperLU (:func:`splu_factor`; solvers/hbm.py relies on the SuperLU
     object)."""
     kl, ku = pat.band[:2]
     if kl + ku <= BAND_MAX and 4 * (2 * kl + ku + 1) <= pat.n:
-        return _BandLU(pat, data, where)
-    return _splu(pat.csc(data), where)
+        return BandLU(pat, data, where)
+    return splu_factor(pat.csc(data), where)
 
 
-def _factor_general(pat, data, where: str, band: bool = False):
+def factor_general(pat, data, where: str, band: bool = False):
     """LU of the matrix with ``data`` on pattern ``pat`` for the linear analyses: dense
-    LAPACK (:class:`_DenseLU`, built straight from the pattern) if the pattern is mostly
-    full, else :func:`_factor` (``band``) or SuperLU."""
+    LAPACK (:class:`DenseLU`, built straight from the pattern) if the pattern is mostly
+    full, else :func:`factor` (``band``) or SuperLU."""
     if pat.mostly_full:
-        return _DenseLU(pat.dense(data), where)
-    return _factor(pat, data, where) if band else _splu(pat.csc(data), where)
+        return DenseLU(pat.dense(data), where)
+    return factor(pat, data, where) if band else splu_factor(pat.csc(data), where)
 
 
 # ============================================================================ eigen-solvers
 
 @dataclass
-class _Eig:
+class EigenPairs:
     """Raw finite eigenpairs: λ (m,), right displacement vectors Q (n, m), left vectors U of
     the quadratic problem (u^H (λ²M + λD + K) = 0) or None; ω_ref for the rigid-body test."""
 
@@ -306,14 +307,14 @@ class _Eig:
     sigma: float | complex | None = None
 
 
-def _massless_static(M, D):
+def massless_static(M, D):
     """Boolean mask of DOFs whose rows and columns of M and D are all zero."""
     nz = lambda A: (np.abs(A) > 0)
     return ~(nz(M).any(0) | nz(M).any(1) | nz(D).any(0) | nz(D).any(1))
 
 
-def _massless_static_sparse(M, D):
-    """:func:`_massless_static` for sparse matrices (explicit zeros do not count)."""
+def massless_static_sparse(M, D):
+    """:func:`massless_static` for sparse matrices (explicit zeros do not count)."""
     tot = np.zeros(M.shape[0])
     for A in (M, D):
         a = abs(sp.csr_matrix(A))
@@ -321,11 +322,11 @@ def _massless_static_sparse(M, D):
     return tot == 0
 
 
-def _dense_qep(M, D, K, want_left: bool) -> tuple:
+def dense_qep(M, D, K, want_left: bool) -> tuple:
     """All finite eigenpairs of λ²M + λD + K (dense arrays). Returns (λ, Q, U or None, ω_ref,
     static) where ``static`` = (mask, K_bb LU) of the statically condensed massless DOFs."""
     n = M.shape[0]
-    b0 = _massless_static(M, D)
+    b0 = massless_static(M, D)
     r = ~b0
     lu_bb = None
     if b0.any():
@@ -419,7 +420,7 @@ def _dense_qep(M, D, K, want_left: bool) -> tuple:
     return lam, Q, U, omega_ref, (b0, lu_bb)
 
 
-def _krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=None):
+def krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=None):
     """The ``k`` eigenpairs of largest modulus of the linear map ``apply`` (N-vectors), by
     Krylov–Schur restarted Arnoldi (Stewart 2002), classical Gram–Schmidt with DGKS
     re-orthogonalisation.
@@ -591,14 +592,14 @@ def _krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=
 
 # ============================================================================ checks
 
-def _norm1(A) -> float:
+def norm1(A) -> float:
     """‖A‖₁ (largest absolute column sum) of a sparse or dense matrix."""
     if sp.issparse(A):
         return float(abs(A).sum(axis=0).max()) if A.nnz else 0.0
     return float(np.abs(A).sum(axis=0).max()) if A.size else 0.0
 
 
-def _backward_errors(M, D, K, lam, Q, norms=None) -> np.ndarray:
+def backward_errors(M, D, K, lam, Q, norms=None) -> np.ndarray:
     """Relative residuals (normwise backward errors, Tisseur 2000) of eigenpairs (λ_j, φ_j) of
     λ²M + λD + K: ‖(λ²M + λD + K)φ‖₁ / ((|λ|²‖M‖₁ + |λ|‖D‖₁ + ‖K‖₁)‖φ‖₁). Round-off level
     (~1e-15 n) for an exact pair, whatever the conditioning of λ; sparse or dense M, D, K
@@ -607,12 +608,12 @@ def _backward_errors(M, D, K, lam, Q, norms=None) -> np.ndarray:
     if lam.size == 0:
         return np.zeros(0)
     if norms is None:
-        norms = (_norm1(M), _norm1(D), _norm1(K))
-    return _backward_errors_of(M @ Q, D @ Q, K @ Q, lam, np.abs(Q).sum(0), norms)
+        norms = (norm1(M), norm1(D), norm1(K))
+    return backward_errors_of(M @ Q, D @ Q, K @ Q, lam, np.abs(Q).sum(0), norms)
 
 
-def _backward_errors_of(MQ, DQ, KQ, lam, q1, norms) -> np.ndarray:
-    """:func:`_backward_errors` from the products MQ, DQ, KQ and the ‖φ_j‖₁ ``q1``."""
+def backward_errors_of(MQ, DQ, KQ, lam, q1, norms) -> np.ndarray:
+    """:func:`backward_errors` from the products MQ, DQ, KQ and the ‖φ_j‖₁ ``q1``."""
     R = MQ * (lam * lam)[None, :] + DQ * lam[None, :] + KQ
     a = np.abs(lam)
     nM, nD, nK = norms
@@ -621,8 +622,8 @@ def _backward_errors_of(MQ, DQ, KQ, lam, q1, norms) -> np.ndarray:
         return np.where(den > 0, np.abs(R).sum(0) / np.where(den > 0, den, 1.0), np.inf)
 
 
-def _rayleigh_polish(M, D, K, lam, Q, norms, conservative: bool):
-    """(λ, backward errors (:func:`_backward_errors`)) of the pairs (λ_j, φ_j), each λ_j of a
+def rayleigh_polish(M, D, K, lam, Q, norms, conservative: bool):
+    """(λ, backward errors (:func:`backward_errors`)) of the pairs (λ_j, φ_j), each λ_j of a
     ``conservative`` problem (M, K symmetric, D skew) replaced by the root nearest it of the
     quadratic Rayleigh functional φ_j^H (λ²M + λD + K) φ_j = 0. There the functional is
     stationary at an eigenvector (Q(ω) = K + iωD − ω²M is Hermitian), so the eigenvalue error
@@ -643,10 +644,10 @@ def _rayleigh_polish(M, D, K, lam, Q, norms, conservative: bool):
             r1, r2 = (-b + disc) / (2 * a), (-b - disc) / (2 * a)
         lr = np.where(np.abs(r1 - lam) <= np.abs(r2 - lam), r1, r2)
         lam = np.where(np.isfinite(lr), lr, lam)
-    return lam, _backward_errors_of(MQ, DQ, KQ, lam, np.abs(Q).sum(0), norms)
+    return lam, backward_errors_of(MQ, DQ, KQ, lam, np.abs(Q).sum(0), norms)
 
 
-def _negative_count(A, dense_max: int = 1500, banded: bool = False) -> int | None:
+def negative_count(A, dense_max: int = 1500, banded: bool = False) -> int | None:
     """Number of negative eigenvalues of the Hermitian (real symmetric or complex Hermitian)
     sparse matrix A by Sylvester's law of inertia: A = P L U Pᵀ factorised with symmetric
     pivoting only (SuperLU, diagonal pivots, fill-reducing ordering of A + Aᵀ), so that
@@ -673,3 +674,121 @@ def _negative_count(A, dense_max: int = 1500, banded: bool = False) -> int | Non
     if np.any(np.abs(ev) <= 1e-14 * max(np.abs(ev).max(initial=0.0), 1e-300)):
         return None  # singular to working precision: the count is not defined
     return int(np.sum(ev < 0))
+
+
+# ============================================================================ undamped modes
+
+def massless_dofs(M) -> np.ndarray:
+    """Indices of the DOFs whose row of M is identically zero."""
+    M = sp.csr_matrix(M)
+    rowsum = np.asarray(abs(M).sum(axis=1)).ravel()
+    return np.flatnonzero(rowsum == 0)
+
+
+def as_dense(A) -> np.ndarray:
+    """A sparse or dense matrix as a dense ndarray (no copy if it is one)."""
+    return A.toarray() if sp.issparse(A) else np.asarray(A)
+
+
+def symmetric_part(A):
+    """(A + Aᵀ)/2."""
+    return 0.5 * (A + A.T)
+
+
+class LU:
+    """One interface over a sparse (SuperLU) or dense LU factorisation."""
+
+    def __init__(self, A, where: str = ""):
+        self.sparse = sp.issparse(A)
+        try:
+            if self.sparse:
+                A = sp.csc_matrix(A)
+                A = sp.csc_matrix((np.ascontiguousarray(A.data), A.indices.copy(),
+                                   A.indptr.copy()), shape=A.shape)
+                self._lu = spla.splu(A)
+            else:
+                A = np.asarray(A)
+                self._lu = sla.lu_factor(A, check_finite=False)
+                d = np.abs(np.diag(self._lu[0]))
+                if d.size and (not np.all(np.isfinite(d)) or d.min() <= 1e-14 * d.max()):
+                    raise RuntimeError("singular matrix")
+        except RuntimeError as exc:
+            raise np.linalg.LinAlgError(f"{where}: {exc}") from None
+
+    def solve(self, b):
+        if self.sparse:
+            b = np.asarray(b)
+            if b.dtype.kind == "c" and self._lu.U.dtype.kind != "c":
+                return self._lu.solve(np.ascontiguousarray(b.real)) + \
+                    1j * self._lu.solve(np.ascontiguousarray(b.imag))
+            return self._lu.solve(b)
+        return sla.lu_solve(self._lu, b, check_finite=False)
+
+
+def static_condensation(K, M, cond: np.ndarray):
+    """Guyan transformation eliminating the DOFs ``cond`` statically: q = T q_r with
+    q_cond = −K_cc⁻¹ K_cr q_r. Returns (T (n × n_r) sparse CSR, kept indices)."""
+    n = K.shape[0]
+    keep = np.setdiff1d(np.arange(n), cond)
+    if cond.size == 0:
+        return sp.identity(n, format="csr"), keep
+    K = sp.csr_matrix(K)
+    Kcc = K[cond][:, cond]
+    Kcr = K[cond][:, keep]
+    try:
+        if cond.size <= 200:
+            X = -np.linalg.solve(Kcc.toarray(), Kcr.toarray())
+        else:
+            X = -LU(Kcc, "static condensation").solve(Kcr.toarray())
+    except np.linalg.LinAlgError:
+        raise ModelError([Problem("massless DOFs without stiffness to hold them: the static "
+                                  "(Guyan) condensation of the massless DOFs needs K_ss "
+                                  "nonsingular", path="elements")]) from None
+    X[np.abs(X) < 1e-15 * max(np.abs(X).max(initial=0.0), 1e-300)] = 0.0
+    rows = np.concatenate([keep, cond])
+    top = sp.identity(len(keep), format="csr")
+    T = sp.vstack([top, sp.csr_matrix(X)]).tocsr()
+    P = sp.csr_matrix((np.ones(n), (rows, np.arange(n))), shape=(n, n))
+    return (P @ T).tocsr(), keep
+
+
+def lowest_modes(K, M, n_modes: int, shift: float | None = None):
+    """Lowest ``n_modes`` eigenpairs of K φ = ω² M φ (K, M symmetric, M ⪰ 0 with possibly
+    massless DOFs, which are condensed statically first — exact for this undamped problem).
+
+    Returns (ω² (k,), Φ (n, k)) with Φᵀ M Φ = I (mass-normalised). Sparse shift-invert Lanczos
+    (``eigsh`` with a negative shift σ: K − σM is positive definite even for free-free systems,
+    and the modes nearest σ are the lowest); dense ``eigh`` for small systems. The default σ
+    is −1e-6 · tr(K)/tr(M), far below the lowest flexible eigenvalue of any realistic model
+    and still a well-conditioned factorisation (κ ≲ 1e6 · λ_max / λ_typ).
+    """
+    K = sp.csr_matrix(K)
+    M = sp.csr_matrix(M)
+    ml = massless_dofs(M)
+    T, keep = static_condensation(K, M, ml)
+    Kr = symmetric_part((T.T @ K @ T).tocsr())
+    Mr = symmetric_part(M[keep][:, keep].tocsr())
+    nr = Kr.shape[0]
+    k = int(n_modes)
+    if k < 1:
+        raise ValueError(f"n_modes must be ≥ 1 (got {n_modes})")
+    if k > nr:
+        raise ValueError(f"n_modes = {k} exceeds the {nr} DOFs with mass")
+    if nr <= DENSE_EIG_MAX or k >= nr - 1:
+        w2, V = sla.eigh(Kr.toarray(), Mr.toarray(), subset_by_index=[0, k - 1])
+    else:
+        if shift is None:
+            tm = Mr.diagonal().sum()
+            shift = -1e-6 * Kr.diagonal().sum() / tm if tm > 0 else -1.0
+        v0 = np.random.default_rng(12345).standard_normal(nr)
+        try:
+            w2, V = spla.eigsh(Kr.tocsc(), k=k, M=Mr.tocsc(), sigma=float(shift), which="LM",
+                               v0=v0, tol=1e-12)
+        except spla.ArpackNoConvergence as exc:
+            raise ConvergenceError(f"eigsh did not converge ({exc})", "modal truncation") from None
+        o = np.argsort(w2)
+        w2, V = w2[o], V[:, o]
+    # mass-normalise (eigh/eigsh already do it; renormalise against round-off)
+    mn = np.sqrt(np.einsum("ij,ij->j", V, Mr @ V))
+    V = V / mn
+    return np.maximum(w2, 0.0), np.asarray(T @ V)

@@ -42,41 +42,29 @@ Massless DOFs (the seed's γ_m = 0 stator). A DOF whose row of M is zero:
 
 :class:`~windmill_fe.problem.reduced.ReducedProblem` (the nonlinear problem in these
 coordinates, for the time integrators) and :func:`~windmill_fe.problem.reduced.full_coordinates`
-live in :mod:`windmill_fe.problem.reduced`; they are re-exported here.
+live one layer up, in :mod:`windmill_fe.problem.reduced` (the system layer does not import the
+problem layer). The LU and undamped-eigen kernels (:class:`~windmill_fe.system.linalg.LU`,
+:func:`~windmill_fe.system.linalg.lowest_modes`, ...) live in :mod:`windmill_fe.system.linalg`.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from windmill_fe.system.condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
                            partition_all)
-from windmill_fe.system.linalg import single_blas
-from windmill_fe.errors import ConvergenceError, ModelError, Problem
+from windmill_fe.system.linalg import (LU, lowest_modes, massless_dofs, single_blas,  # noqa: F401
+                                       static_condensation, symmetric_part)
+from windmill_fe.errors import ModelError, Problem
 
-__all__ = ["ReducedSystem", "ReducedProblem", "HarmonicCondensation", "modal_truncation",
-           "craig_bampton", "guyan", "identity", "reduce", "condense", "full_coordinates",
-           "lowest_modes", "massless_dofs"]
-
-_DENSE_EIG_MAX = 400  # dense eigh below this many (condensed) DOFs
+__all__ = ["ReducedSystem", "HarmonicCondensation", "modal_truncation", "craig_bampton",
+           "craig_bampton_basis", "guyan", "identity", "reduce", "condense", "lowest_modes",
+           "massless_dofs"]
 
 
 # ============================================================================ helpers
-
-def massless_dofs(M) -> np.ndarray:
-    """Indices of the DOFs whose row of M is identically zero."""
-    M = sp.csr_matrix(M)
-    rowsum = np.asarray(abs(M).sum(axis=1)).ravel()
-    return np.flatnonzero(rowsum == 0)
-
-
-def _sym(A):
-    return 0.5 * (A + A.T)
-
 
 def _as_index(idx, n) -> np.ndarray:
     idx = np.unique(np.asarray(idx if idx is not None else [], dtype=np.int64).ravel())
@@ -84,104 +72,6 @@ def _as_index(idx, n) -> np.ndarray:
         raise ValueError(f"DOF indices must lie in [0, {n}); got {idx[0]}..{idx[-1]}")
     return idx
 
-
-class _LU:
-    """One interface over a sparse (SuperLU) or dense LU factorisation."""
-
-    def __init__(self, A, where: str = ""):
-        self.sparse = sp.issparse(A)
-        try:
-            if self.sparse:
-                A = sp.csc_matrix(A)
-                A = sp.csc_matrix((np.ascontiguousarray(A.data), A.indices.copy(),
-                                   A.indptr.copy()), shape=A.shape)
-                self._lu = spla.splu(A)
-            else:
-                A = np.asarray(A)
-                self._lu = sla.lu_factor(A, check_finite=False)
-                d = np.abs(np.diag(self._lu[0]))
-                if d.size and (not np.all(np.isfinite(d)) or d.min() <= 1e-14 * d.max()):
-                    raise RuntimeError("singular matrix")
-        except RuntimeError as exc:
-            raise np.linalg.LinAlgError(f"{where}: {exc}") from None
-
-    def solve(self, b):
-        if self.sparse:
-            b = np.asarray(b)
-            if b.dtype.kind == "c" and self._lu.U.dtype.kind != "c":
-                return self._lu.solve(np.ascontiguousarray(b.real)) + \
-                    1j * self._lu.solve(np.ascontiguousarray(b.imag))
-            return self._lu.solve(b)
-        return sla.lu_solve(self._lu, b, check_finite=False)
-
-
-def _static_condensation(K, M, cond: np.ndarray):
-    """Guyan transformation eliminating the DOFs ``cond`` statically: q = T q_r with
-    q_cond = −K_cc⁻¹ K_cr q_r. Returns (T (n × n_r) sparse CSR, kept indices)."""
-    n = K.shape[0]
-    keep = np.setdiff1d(np.arange(n), cond)
-    if cond.size == 0:
-        return sp.identity(n, format="csr"), keep
-    K = sp.csr_matrix(K)
-    Kcc = K[cond][:, cond]
-    Kcr = K[cond][:, keep]
-    try:
-        if cond.size <= 200:
-            X = -np.linalg.solve(Kcc.toarray(), Kcr.toarray())
-        else:
-            X = -_LU(Kcc, "static condensation").solve(Kcr.toarray())
-    except np.linalg.LinAlgError:
-        raise ModelError([Problem("massless DOFs without stiffness to hold them: the static "
-                                  "(Guyan) condensation of the massless DOFs needs K_ss "
-                                  "nonsingular", path="elements")]) from None
-    X[np.abs(X) < 1e-15 * max(np.abs(X).max(initial=0.0), 1e-300)] = 0.0
-    rows = np.concatenate([keep, cond])
-    top = sp.identity(len(keep), format="csr")
-    T = sp.vstack([top, sp.csr_matrix(X)]).tocsr()
-    P = sp.csr_matrix((np.ones(n), (rows, np.arange(n))), shape=(n, n))
-    return (P @ T).tocsr(), keep
-
-
-def lowest_modes(K, M, n_modes: int, shift: float | None = None):
-    """Lowest ``n_modes`` eigenpairs of K φ = ω² M φ (K, M symmetric, M ⪰ 0 with possibly
-    massless DOFs, which are condensed statically first — exact for this undamped problem).
-
-    Returns (ω² (k,), Φ (n, k)) with Φᵀ M Φ = I (mass-normalised). Sparse shift-invert Lanczos
-    (``eigsh`` with a negative shift σ: K − σM is positive definite even for free-free systems,
-    and the modes nearest σ are the lowest); dense ``eigh`` for small systems. The default σ
-    is −1e-6 · tr(K)/tr(M), far below the lowest flexible eigenvalue of any realistic model
-    and still a well-conditioned factorisation (κ ≲ 1e6 · λ_max / λ_typ).
-    """
-    K = sp.csr_matrix(K)
-    M = sp.csr_matrix(M)
-    ml = massless_dofs(M)
-    T, keep = _static_condensation(K, M, ml)
-    Kr = _sym((T.T @ K @ T).tocsr())
-    Mr = _sym(M[keep][:, keep].tocsr())
-    nr = Kr.shape[0]
-    k = int(n_modes)
-    if k < 1:
-        raise ValueError(f"n_modes must be ≥ 1 (got {n_modes})")
-    if k > nr:
-        raise ValueError(f"n_modes = {k} exceeds the {nr} DOFs with mass")
-    if nr <= _DENSE_EIG_MAX or k >= nr - 1:
-        w2, V = sla.eigh(Kr.toarray(), Mr.toarray(), subset_by_index=[0, k - 1])
-    else:
-        if shift is None:
-            tm = Mr.diagonal().sum()
-            shift = -1e-6 * Kr.diagonal().sum() / tm if tm > 0 else -1.0
-        v0 = np.random.default_rng(12345).standard_normal(nr)
-        try:
-            w2, V = spla.eigsh(Kr.tocsc(), k=k, M=Mr.tocsc(), sigma=float(shift), which="LM",
-                               v0=v0, tol=1e-12)
-        except spla.ArpackNoConvergence as exc:
-            raise ConvergenceError(f"eigsh did not converge ({exc})", "modal truncation") from None
-        o = np.argsort(w2)
-        w2, V = w2[o], V[:, o]
-    # mass-normalise (eigh/eigsh already do it; renormalise against round-off)
-    mn = np.sqrt(np.einsum("ij,ij->j", V, Mr @ V))
-    V = V / mn
-    return np.maximum(w2, 0.0), np.asarray(T @ V)
 
 
 # ============================================================================ ReducedSystem
@@ -338,7 +228,7 @@ def _make(system, T, kind, nl_index, freqs=None, labels=None, speed=0.0) -> Redu
                         frequencies=np.zeros(0) if freqs is None else np.asarray(freqs, float),
                         labels=list(labels or []), basis_speed=float(speed))
     if not sparse_basis:  # exact symmetry / skew-symmetry against round-off
-        red.M, red.K, red.C = _sym(red.M), _sym(red.K), red.C
+        red.M, red.K, red.C = symmetric_part(red.M), symmetric_part(red.K), red.C
         red.G = 0.5 * (red.G - red.G.T) if np.allclose(red.G, -red.G.T, atol=1e-12 * (
             np.abs(red.G).max(initial=0) + 1e-300)) else red.G
     return red
@@ -376,7 +266,7 @@ def guyan(system, condensed, nl_index=None, speed: float = 0.0) -> ReducedSystem
     if np.intersect1d(cond, nl).size:
         raise ValueError("a nonlinear DOF cannot be condensed statically")
     K = system.matrices_at(speed)[2] if system.speed_dependent else system.K
-    T, keep = _static_condensation(K, None, cond)
+    T, keep = static_condensation(K, None, cond)
     if len(keep) <= DENSE_MAX:
         T = T.toarray()
     lab = [f"{node}.{d}" for node, d in np.asarray(system.dofs, dtype=object)[keep]] \
@@ -407,7 +297,7 @@ def modal_truncation(system, n_modes: int, nl_index=None, *, speed: float = 0.0,
         s = np.setdiff1d(ml, keep_b)
         # columns e_b with the static response of the other massless DOFs to a unit q_b;
         # the modes' own b-rows are zeroed so that the b coordinates are the physical q_b
-        T, kept = _static_condensation(K, None, s)
+        T, kept = static_condensation(K, None, s)
         pos = np.searchsorted(kept, keep_b)
         E = np.asarray(T[:, pos].toarray())
         Phi = Phi.copy()
@@ -435,32 +325,52 @@ def craig_bampton(system, n_modes: int, nl_index=None, *, boundary=None, speed: 
     b = np.union1d(nl, _as_index(boundary, n))
     if b.size == 0:
         raise ValueError("Craig–Bampton needs boundary DOFs (nl_index or boundary)")
-    i = np.setdiff1d(np.arange(n), b)
     M = system.M if not system.speed_dependent else system.matrices_at(speed)[0]
     K = system.K if not system.speed_dependent else system.matrices_at(speed)[2]
+    T, freqs = craig_bampton_basis(K, M, b, n_modes, shift)
+    dofs = system.dofs if hasattr(system, "dofs") else [(k, "?") for k in range(n)]
+    labels = [f"{dofs[k][0]}.{dofs[k][1]}" for k in b]
+    labels += [f"fixed-interface mode {k + 1} ({w:.6g} rad/s)" for k, w in enumerate(freqs)]
+    return _make(system, T, "craig_bampton", nl, freqs=freqs, labels=labels, speed=speed)
+
+
+def craig_bampton_basis(K, M, boundary, n_modes: int, shift: float | None = None, *,
+                        clip: bool = False):
+    """The Craig–Bampton basis of (K, M) (sparse or dense n × n) with boundary DOFs
+    ``boundary`` (sorted indices): T (n, n_b + n_modes) dense, columns [unit boundary
+    displacements with their static constraint modes Ψ = −K_ii⁻¹ K_ib on the interior i; the
+    lowest ``n_modes`` fixed-interface modes of (K_ii, M_ii), mass-normalised
+    (:func:`~windmill_fe.system.linalg.lowest_modes`)], and the fixed-interface frequencies ω
+    [rad/s]. ``clip``: at most as many modes as the interior has DOFs with mass (else more is
+    a ValueError). The one Craig–Bampton of the package (:func:`craig_bampton`, and Hill's
+    ``method='craig_bampton'`` on the linearization's matrices)."""
     K = sp.csr_matrix(K)
     M = sp.csr_matrix(M)
+    n = K.shape[0]
+    b = np.asarray(boundary, np.int64)
+    i = np.setdiff1d(np.arange(n), b)
     Kii = K[i][:, i]
     Kib = K[i][:, b]
     try:
-        Psi = -_LU(Kii.tocsc(), "Craig–Bampton K_ii").solve(Kib.toarray()) if i.size else \
+        Psi = -LU(Kii.tocsc(), "Craig–Bampton K_ii").solve(Kib.toarray()) if i.size else \
             np.zeros((0, b.size))
     except np.linalg.LinAlgError:
         raise ModelError([Problem("Craig–Bampton: the interior is not held by the boundary "
                                   "DOFs (K_ii singular); add boundary DOFs", path="elements")]) \
             from None
-    T = np.zeros((n, b.size + int(n_modes)))
+    Mii = M[i][:, i]
+    k = int(n_modes)
+    if clip:
+        k = max(min(k, i.size - massless_dofs(Mii).size), 0)
+    T = np.zeros((n, b.size + k))
     T[b, np.arange(b.size)] = 1.0
     T[i, :b.size] = Psi
     freqs = np.zeros(0)
-    dofs = system.dofs if hasattr(system, "dofs") else [(k, "?") for k in range(n)]
-    labels = [f"{dofs[k][0]}.{dofs[k][1]}" for k in b]
-    if n_modes:
-        w2, Phi = lowest_modes(Kii, M[i][:, i], n_modes, shift)
+    if k:
+        w2, Phi = lowest_modes(Kii, Mii, k, shift)
         T[i, b.size:] = Phi
         freqs = np.sqrt(w2)
-        labels += [f"fixed-interface mode {k + 1} ({w:.6g} rad/s)" for k, w in enumerate(freqs)]
-    return _make(system, T, "craig_bampton", nl, freqs=freqs, labels=labels, speed=speed)
+    return T, freqs
 
 
 def reduce(system, method: str = "modal", n_modes: int = 10, nl_index=None, **kw) -> ReducedSystem:
@@ -630,11 +540,3 @@ def condense(system, master, speed: float, frequencies, cache: bool = True) -> H
             _COND_CACHE.pop(next(iter(_COND_CACHE)))
         _COND_CACHE[key] = out
     return out
-
-
-def __getattr__(name):
-    # ReducedProblem and full_coordinates live in reduced_problem (which imports this module)
-    if name in ("ReducedProblem", "full_coordinates"):
-        from windmill_fe.problem import reduced as reduced_problem
-        return getattr(reduced_problem, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

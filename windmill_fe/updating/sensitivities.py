@@ -27,7 +27,7 @@ from typing import Sequence
 import numpy as np
 import scipy.linalg as sla
 
-from windmill_fe.system.assembly import _assemble_elements, assemble
+from windmill_fe.system.assembly import assemble_elements, assemble
 from windmill_fe.system.linalg import one_blas_thread
 from windmill_fe.element import AssemblyContext, is_nonlinear
 from windmill_fe.updating.parameters import ParameterSet
@@ -132,7 +132,7 @@ def matrix_derivatives(pset: ParameterSet, values, system, index: np.ndarray,
 
     def mats(j, x):
         els = [e for e in pset.perturbed_elements(values, j, x) if not is_nonlinear(e)]
-        part = _assemble_elements(els, ctx, system.dof_map, system.spool_ratio)
+        part = assemble_elements(els, ctx, system.dof_map, system.spool_ratio)
         return (part["K"].tocsr()[index][:, index].toarray(),
                 part["M"].tocsr()[index][:, index].toarray())
 

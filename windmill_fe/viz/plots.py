@@ -539,8 +539,8 @@ def compass(phasors, *, ax=None, body=None, component: str = "forward", ncols=No
 
 def _element_rows(problem, el):
     """Global DOF indices of an element's local DOFs (−1: constrained, held at 0)."""
-    from windmill_fe.system.assembly import _dof_keys
-    return problem.system.dof_map.lookup(_dof_keys(list(el.dofs())))
+    from windmill_fe.system.assembly import dof_keys
+    return problem.system.dof_map.lookup(dof_keys(list(el.dofs())))
 
 
 def _depth_series(result, problem, elements=None):
