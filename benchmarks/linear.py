@@ -289,7 +289,7 @@ def _old_pattern_init(self, mats, n):
 
 
 def _old_subsystem_init(self, system, idx):
-    """linear._SubSystem before 2026-12-13: ``system.dofs`` (a property building the whole
+    """linear.SubSystem before 2026-12-13: ``system.dofs`` (a property building the whole
     list) evaluated once per kept DOF."""
     self.parent, self.idx = system, np.asarray(idx)
     self.n = len(idx)
@@ -303,18 +303,18 @@ def old_paths(pattern=False, dense_lu=False, subsystem=False):
     """Run the code as it was before 2026-12-13 (monkeypatched, restored on exit)."""
     from windmill_fe.system import linalg as eigensolvers
     saved = (eigensolvers.Pattern.__init__, eigensolvers.DENSE_LU_MIN_DOFS,
-             linear._SubSystem.__init__)
+             linear.SubSystem.__init__)
     try:
         if pattern:
             eigensolvers.Pattern.__init__ = _old_pattern_init
         if dense_lu:
             eigensolvers.DENSE_LU_MIN_DOFS = 10 ** 12  # never: SuperLU everywhere
         if subsystem:
-            linear._SubSystem.__init__ = _old_subsystem_init
+            linear.SubSystem.__init__ = _old_subsystem_init
         yield
     finally:
         (eigensolvers.Pattern.__init__, eigensolvers.DENSE_LU_MIN_DOFS,
-         linear._SubSystem.__init__) = saved
+         linear.SubSystem.__init__) = saved
 
 
 def large_models(tmp, repeat, run_old):
@@ -328,7 +328,7 @@ def large_models(tmp, repeat, run_old):
     eng = assemble(load_model(load_yaml_text(engine_like_yaml(), tmp, "engine")))
     t_new, m_new = best_of(lambda: linear.modal(eng, 0.0, 10, sparse=True), repeat)
     line = (f"   engine-like (benchmarks/render.py), {eng.n} DOFs, 6 DOF/node, "
-            f"{len(linear._Solver(eng, sparse=True).components())} uncoupled parts: "
+            f"{len(linear.EigenSolver(eng, sparse=True).components())} uncoupled parts: "
             f"{fmt_t(t_new)}")
     if run_old:
         with old_paths(subsystem=True):

@@ -59,7 +59,7 @@ def _compare(system, speed, n_modes=8):
     d = linear.modal(system, speed, n_modes, sparse=False)
     assert s.method == "sparse" or system.n <= 4 * n_modes + 8  # tiny: dense by design
     assert s.n_modes == d.n_modes and s.n_rigid == d.n_rigid
-    w_s = linear._Solver(system).spectral_scale(speed)
+    w_s = linear.EigenSolver(system).spectral_scale(speed)
     a = np.abs(d.eigenvalues)
     allowed = RTOL_SPARSE_DENSE + 100 * np.finfo(float).eps * (w_s / a) ** 2
     rel = np.maximum(np.abs(s.eigenvalues - d.eigenvalues) / a,
@@ -242,7 +242,7 @@ def test_negative_count_is_the_inertia(cplx):
 def _drop_one_pair(monkeypatch, which):
     """Make the Krylov solver lose the conjugate pair of its ``which``-th lowest flexible
     eigenvalue (what a failed convergence looks like from outside)."""
-    orig = linear._Solver._arnoldi
+    orig = linear.EigenSolver._arnoldi
     calls = []
 
     def lossy(self, speed, sigma, k, v0=None, which_="LM"):
@@ -255,7 +255,7 @@ def _drop_one_pair(monkeypatch, which):
         keep &= np.abs(lam - np.conj(lam[j])) > 1e-9 * a[j]
         return lam[keep], Q[:, keep]
 
-    monkeypatch.setattr(linear._Solver, "_arnoldi", lossy)
+    monkeypatch.setattr(linear.EigenSolver, "_arnoldi", lossy)
     return calls
 
 
@@ -284,14 +284,14 @@ def test_a_missing_mode_above_the_dense_limit_is_an_error(monkeypatch):
 def test_a_wrong_eigenpair_is_detected(monkeypatch):
     """Returned vectors off by 1e-3 (what an unconverged solve looks like) fail the residual
     check; with no dense fallback allowed, a ConvergenceError says so."""
-    orig = linear._Solver._arnoldi
+    orig = linear.EigenSolver._arnoldi
     rng = np.random.default_rng(7)
 
     def bad(self, speed, sigma, k, v0=None, which="LM"):
         lam, Q = orig(self, speed, sigma, k, v0, which)
         return lam, Q + 1e-3 * np.abs(Q).max(0) * rng.standard_normal(Q.shape)
 
-    monkeypatch.setattr(linear._Solver, "_arnoldi", bad)
+    monkeypatch.setattr(linear.EigenSolver, "_arnoldi", bad)
     monkeypatch.setattr(linear, "SPARSE_FALLBACK_DENSE_MAX_DOFS", 100)
     with pytest.raises(ConvergenceError, match="relative residuals"):
         linear.modal(free_free_shaft(150), 0.0, 8, sparse=True)

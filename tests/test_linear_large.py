@@ -149,7 +149,7 @@ def test_sparse_modal_with_modal_damping_matches_dense_and_closed_form(damped_sh
 def test_subsystem_dofs_are_the_parents(damped_shaft):
     # an uncoupled-component view keeps the parent's DOF labels (fetched once, not per DOF)
     idx = np.arange(3, damped_shaft.n, 7)
-    sub = linear._SubSystem(damped_shaft, idx)
+    sub = linear.SubSystem(damped_shaft, idx)
     full = damped_shaft.dofs
     assert sub.dofs == [full[i] for i in idx]
 

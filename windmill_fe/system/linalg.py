@@ -1,7 +1,11 @@
-"""Numerical kernels of the linear analyses (windmill_fe/linear.py): the union sparsity pattern
-of M, C, G, K and the shifted operators, sparse and band LU factorisations with located
-failures, the dense quadratic eigen-solver (equilibrated, massless DOFs condensed) and the
-Krylov–Schur shift-invert eigen-solver. linear.py's module docstring describes the methods.
+"""Every LU and eigen kernel of the package: the union sparsity pattern of M, C, G, K and the
+shifted operators, sparse, band and dense LU factorisations with located failures (and the
+plain sparse-or-dense :class:`LU` of the reductions and time integrators), the dense quadratic
+eigen-solver (equilibrated, massless DOFs condensed), the Krylov–Schur shift-invert
+eigen-solver, residual checks and inertia counts, and the one undamped-eigen path
+(:func:`lowest_modes`, K φ = ω² M φ with massless DOFs condensed statically) used by the modal
+truncation and every Craig–Bampton basis. windmill_fe/linear/__init__.py's module docstring
+describes the methods of the linear analyses.
 """
 from __future__ import annotations
 
@@ -243,7 +247,7 @@ class BandLU:
     """LU factorisation with partial pivoting of a banded matrix (LAPACK ?gbtrf/?gbtrs),
     the interface of SuperLU's ``solve`` (vector or matrix right-hand sides, ``trans``).
     Rotor models numbered node by node are banded (kl = ku = 7 for 4 DOFs per node). Used by
-    the Campbell solver only (``_Solver(band=True)``): measured at 2 004 DOFs the factor is
+    the Campbell solver only (``EigenSolver(band=True)``): measured at 2 004 DOFs the factor is
     ~0.9 ms instead of SuperLU's ~2.2 ms and a solve ~0.15 ms instead of ~0.22 ms. Not used by
     :func:`modal`: the clustered 10k-DOF line shaft (~1 000 solves per call) measured 6.4 s
     with it against 4.1 s with SuperLU (one run, loaded machine), so modal keeps SuperLU."""

@@ -1,71 +1,7 @@
-"""Linear analyses of a :class:`~windmill_fe.system.assembly.LinearSystem`: damped modes, Campbell
-diagrams with MAC tracking and critical speeds, unbalance response and FRFs.
-
-Equation of motion at reference speed Ω [rad/s] (ARCHITECTURE.md):
-M q'' + (C(Ω) + Ω G_Ω) q' + K(Ω) q = f, with D = C + Ω G_Ω the velocity matrix.
-
-Eigenproblem. λ² M φ + λ D φ + K φ = 0 is solved as the first-order pencil A z = λ B z with
-z = [φ; λφ], A = [[0, I], [−K, −D]], B = blkdiag(I, M).
-
-* dense (n ≤ 600 DOFs by default; Campbell: n ≤ 150): DOFs with neither mass nor damping (a
-  stator DOF with only a spring) are condensed statically first (exact: their rows of M and D
-  are zero), the rest is diagonally equilibrated (M_ii → 1) and the spectrum scaled by
-  ω_s = sqrt(max K_ii / M_ii). With M regular, the standard eigenproblem of B⁻¹A
-  (``numpy.linalg.eig``, several times faster than QZ; left vectors from the inverse of the
-  right ones); otherwise QZ (``scipy.linalg.eig(A, B)``), where the infinite eigenvalues of
-  massless damped DOFs come out as |λ/ω_s| > 1e8 and are dropped.
-* sparse: shift-invert on (A − σB)⁻¹B with a real shift σ < 0, λ = σ + 1/ν. Only the n × n
-  matrix K + σD + σ²M is factorised (sparse LU, SuperLU): (A − σB)⁻¹ is applied by block
-  elimination. The eigen-solver is a Krylov–Schur restarted Arnoldi (system/linalg.py)
-  (:func:`krylov_schur`) rather than ARPACK: SciPy's ARPACK spent ~0.3 s per call just
-  extracting eigenvectors for 2000 DOFs, and a single-vector Krylov method (ARPACK too) can
-  silently return only one copy of an exactly repeated eigenvalue (every y/z pair of an
-  isotropic rotor at standstill); ours verifies the converged set from a fresh direction. The
-  state is scaled as [q; v/ω0] (ω0 ~ the wanted |λ|) to keep the operator far from
-  non-normal. Infinite eigenvalues are ν = 0 and never found. For a speed-independent system
-  the sparsity pattern of K, C, G, M is merged once and only the numbers change with speed.
-  A mostly full pattern (≥ 10 % of n², from 500 DOFs: a modal damping matrix
-  C_modal = Σ 2ζω (Mφ)(Mφ)ᵀ is dense over the DOFs with mass) is factorised by LAPACK's dense
-  LU and D + σM applied as a dense product instead (linalg.DenseLU).
-  Campbell diagrams factorise narrowly banded matrices (rotors numbered node by node) with
-  LAPACK's band LU instead of SuperLU (linalg.BandLU), and the operator applies one sparse
-  product [D + σM, ω0 M] z per step.
-  σ starts at −1 rad/s and adapts once: to −max(0.3 |λ₁|, 1e-4 ω_s) when rigid-body modes
-  are present (λ₁ the lowest flexible eigenvalue, ω_s = sqrt(max K_ii/M_ii) the top of the FE
-  spectrum: K + σ²M is singular at σ = 0 and its condition ~ (ω_s/σ)² limits the accuracy),
-  to −0.05 |λ₁| when σ is too large for the lowest modes to come first.
-  Rigid-body modes: |λ| < rigid_tol · max(ω_ref, ω_s), as in the dense solver (they come out
-  at ~sqrt(ε) ω_s from any solver, far above rigid_tol times the largest |λ| a shift-invert
-  solve finds: the free-free rig_shaft_collets_reference then gave 40.8, 42.6, 97.2 … Hz).
-  Every sparse result is checked before it is returned (_Solver._verify): relative residuals
-  (normwise backward errors ≤ 1e-8) and completeness of the window by a Sylvester-inertia
-  count of the conservative part K_s + iμD_s − μ²M (exact for undamped gyroscopic systems);
-  a failure is retried once, then solved dense with a warning (≤ 2000 DOFs) or raised as
-  ConvergenceError. Eigenvalues of conservative problems are polished by the quadratic
-  Rayleigh functional. Dense results have their residuals checked too.
-* uncoupled components (e.g. rotor and stator without contact) are solved separately, so that
-  a mode of one is exactly zero on the other.
-
-Mode selection. Modes with Im λ > 0 (one of each conjugate pair): the ``n_modes`` of lowest
-|λ| (undamped natural frequency; so heavily damped high modes with a small Im λ do not crowd
-out the lower ones, and dense and sparse solvers select alike), listed by Im λ; overdamped
-(real) modes only with ``include_overdamped`` (competing for the same places, listed last);
-rigid-body modes |λ| < rigid_tol · ω_ref are dropped and counted (ω_ref: the largest |λ|
-computed, at least |σ|), ``n_rigid`` = their number of eigenvalues / 2.
-
-Whirl. At nodes carrying both uy and uz: S_f = Σ|φ_uy + iφ_uz|², S_b = Σ|φ_uy − iφ_uz|² (the
-squared forward / backward circular amplitudes, i.e. weighted by magnitude²); whirl index
-w = (S_f − S_b)/(S_f + S_b); "forward" if w > whirl_tol, "backward" if w < −whirl_tol, else
-"none" (planar, or no lateral motion). ``whirl_tol`` = 1e-3 by default: an elliptic orbit with
-semi-axes a ≥ b has w = 2ab/(a² + b²), so only orbits flatter than b/a ≈ 5e-4 count as planar.
-Modes without lateral translation (pure disc tilting) use the slopes (rz, −ry) instead.
-Degenerate modes (|Δλ| ≤ 1e-8 |λ|, e.g. an isotropic rotor at standstill) are rotated within
-their eigenspace into pure forward / backward circular modes (backward first), so that shapes
-and whirl are well defined and Campbell tracking can start at Ω = 0.
-
-Normalisation. Largest |translational component| = 1 and that component real positive (first
-one within 1e-6 of the maximum, so that ties break by DOF order); rotations only if the mode
-has no translation (translations below 1e-6 of the largest component).
+"""The eigen-solver of the linear analyses (:class:`EigenSolver`): damped modes of one system at
+many speeds — dense or shift-invert Krylov–Schur, verified (residuals, Sylvester-inertia
+completeness), uncoupled components apart, modes selected, circularised, normalised and
+classified by whirl. The methods are described in :mod:`windmill_fe.linear`.
 """
 from __future__ import annotations
 
@@ -75,13 +11,13 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
-from scipy.optimize import linear_sum_assignment
 
-from windmill_fe.system.linalg import (BAND_MAX, EigenPairs, SpeedMatrices, SingularMatrixError, backward_errors, dense_qep,
-                           factor_general, krylov_schur, massless_static_sparse,
-                           negative_count, rayleigh_polish, one_blas_thread)
 from windmill_fe.errors import ConvergenceError
-from windmill_fe.results import FRF, Campbell, Modes, UnbalanceResponse
+from windmill_fe.results import Modes
+from windmill_fe.system.linalg import (BAND_MAX, EigenPairs, SingularMatrixError, SpeedMatrices,
+                                       backward_errors, dense_qep, factor_general, krylov_schur,
+                                       negative_count, one_blas_thread, rayleigh_polish)
+
 
 DENSE_MAX_DOFS = 600  # modal / FRF: dense QZ up to this many DOFs, sparse above
 CAMPBELL_DENSE_MAX_DOFS = 150  # Campbell: one solve per speed (+ refinements), so lower
@@ -92,11 +28,10 @@ BACKWARD_ERROR_TOL = 1e-8  # largest accepted relative residual of a returned ei
                            # models), an unconverged or spurious one 1e-6 and more
 SPARSE_FALLBACK_DENSE_MAX_DOFS = 2000  # an unverifiable sparse solution is redone dense up to
                                        # here (2000 DOFs: a 4000 × 4000 eig, ~10 s), else an error
-_KINDS = ("receptance", "mobility", "accelerance")
 
 
 @dataclass
-class _Geometry:
+class DofGeometry:
     """Where the lateral DOF pairs are, which DOFs translate, axial position of each DOF."""
 
     iy: np.ndarray
@@ -130,9 +65,9 @@ class _Geometry:
         return cls(iy, iz, iry, irz, trans, node_x)
 
 
-class _SubSystem:
+class SubSystem:
     """The rows/columns ``idx`` of a system, with the interface :class:`SpeedMatrices` and
-    :class:`_Geometry` use (an uncoupled component)."""
+    :class:`DofGeometry` use (an uncoupled component)."""
 
     def __init__(self, system, idx):
         self.parent, self.idx = system, np.asarray(idx)
@@ -162,7 +97,7 @@ class _SumOp:
         return self.C @ X + self.speed * (self.G @ X) if self.speed else self.C @ X
 
 
-class _Solver:
+class EigenSolver:
     """Eigen-solutions of one system at many speeds (keeps the pattern and the shift)."""
 
     def __init__(self, system, *, sparse=None, rigid_tol=1e-6, sigma=None, tol=0.0,
@@ -183,7 +118,7 @@ class _Solver:
         self.tol = float(tol)
         self.whirl_tol = float(whirl_tol)
         self.ops = SpeedMatrices(system)
-        self.geom = _Geometry.of(system)
+        self.geom = DofGeometry.of(system)
         self._rng = np.random.default_rng(12345)
         self.omega0 = None  # state scaling of the sparse solver (set on first use)
         self._kw = dict(sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
@@ -237,7 +172,7 @@ class _Solver:
 
     def _eig_parts(self, speed, n_want, want_left, v0, comps):
         if self._parts is None:
-            self._parts = [_Solver(_SubSystem(self.system, idx), **self._kw) for idx in comps]
+            self._parts = [EigenSolver(SubSystem(self.system, idx), **self._kw) for idx in comps]
         lams, Qs, Us, wref, methods = [], [], [], 0.0, set()
         n = self.n
         for idx, sub in zip(comps, self._parts):
@@ -771,551 +706,3 @@ def mac(A, B) -> np.ndarray:
     den = np.outer(np.sum(np.abs(A) ** 2, 0), np.sum(np.abs(B) ** 2, 0))
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
-
-
-# ============================================================================ argument checks
-
-def _speeds(speeds, what="speeds") -> np.ndarray:
-    s = np.atleast_1d(np.asarray(speeds, dtype=float))
-    if s.ndim != 1 or s.size == 0:
-        raise ValueError(f"{what} must be a non-empty 1-D sequence of speeds [rad/s]")
-    if not np.all(np.isfinite(s)):
-        raise ValueError(f"{what} must be finite, got {s}")
-    return s
-
-
-def _positive_int(v, what):
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-        raise ValueError(f"{what} must be a positive integer, got {v!r}")
-    return int(v)
-
-
-def _dof_list(system, items, what) -> tuple[np.ndarray, list]:
-    """Indices and (node, DOF) labels of ``items``: (node, dof) pairs, global indices, or names
-    of ``system.outputs`` (expanded to their DOFs)."""
-    if isinstance(items, (str, int, np.integer)) or (
-            isinstance(items, tuple) and len(items) == 2 and isinstance(items[1], str)):
-        items = [items]
-    idx = []
-    dofs = system.dofs
-    for it in items:
-        if isinstance(it, str):
-            if it not in system.outputs:
-                raise ValueError(f"unknown {what} {it!r}; named outputs: "
-                                 f"{', '.join(system.outputs) or 'none'}")
-            idx.extend(system.outputs[it])
-        elif isinstance(it, (int, np.integer)) and not isinstance(it, bool):
-            if not 0 <= int(it) < system.n:
-                raise ValueError(f"{what} index {it} out of range 0..{system.n - 1}")
-            idx.append(int(it))
-        elif isinstance(it, (tuple, list)) and len(it) == 2:
-            try:
-                idx.append(system.dof_map.index(int(it[0]), str(it[1])))
-            except KeyError as exc:
-                raise ValueError(f"{what} {tuple(it)}: {exc.args[0]}") from None
-        else:
-            raise ValueError(f"{what} {it!r}: expected a (node, dof) pair, a DOF index or an "
-                             "output name")
-    if not idx:
-        raise ValueError(f"no {what} given")
-    idx = np.array(idx, dtype=int)
-    return idx, [(int(dofs[i][0]), str(dofs[i][1])) for i in idx]
-
-
-# ============================================================================ modal
-
-def modal(system, speed: float = 0.0, n_modes: int = 10, *, sparse: bool | None = None,
-          rigid_tol: float = 1e-6, include_overdamped: bool = False,
-          sigma: float | None = None, whirl_tol: float = 1e-3, tol: float = 0.0) -> Modes:
-    """Damped modes of ``system`` at reference speed ``speed`` [rad/s].
-
-    Parameters
-    ----------
-    n_modes : the number of modes with Im λ > 0 to return (lowest damped frequency first);
-        fewer if the system has fewer.
-    sparse : force the sparse shift-invert (True) or dense QZ (False) solver; default: sparse
-        above 600 DOFs.
-    rigid_tol : rigid-body threshold, relative to the largest |λ| computed (see module doc).
-    include_overdamped : let overdamped (real λ) modes compete for the ``n_modes`` places
-        (lowest |λ| first); they are listed after the oscillating ones.
-    sigma : real shift [rad/s] for the sparse solver (default: automatic, negative).
-    whirl_tol : whirl-index threshold between forward/backward and "none".
-    tol : relative residual tolerance of the sparse eigen-solver (0: 1e-13).
-
-    Raises ConvergenceError if the sparse eigen-solver fails (with the speed and why),
-    ValueError for bad arguments.
-
-    Examples
-    --------
-    >>> modes = modal(system, speed=100.0, n_modes=6)       # doctest: +SKIP
-    >>> modes.frequency_hz, modes.log_dec, modes.whirl      # doctest: +SKIP
-    """
-    speed = float(_speeds(speed, "speed")[0])
-    n_modes = _positive_int(n_modes, "n_modes")
-    s = _Solver(system, sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
-                whirl_tol=whirl_tol)
-    with s.threads():
-        return s.modes(speed, n_modes, include_overdamped)
-
-
-# ============================================================================ Campbell
-
-def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
-             sparse: bool | None = None, n_extra: int | None = None, refine: int = 2,
-             rigid_tol: float = 1e-6, whirl_tol: float = 1e-3, sigma: float | None = None,
-             tol: float = 1e-12) -> Campbell:
-    """Campbell diagram over ``speeds`` [rad/s] with MAC mode tracking and critical speeds.
-
-    The ``n_modes`` lowest modes (by |λ|) at EVERY speed are shown, each column of the result
-    one tracked mode: the modes are followed from speed to speed by the MAC of their shapes
-    against ``n_modes + n_extra`` candidates computed at the next speed (optimal one-to-one
-    assignment, ``scipy.optimize.linear_sum_assignment``, on 1 − MAC + 1e-3 |Δf|/f_max: the
-    small frequency term only breaks ties between equal MACs), not by sorting, so crossing
-    modes keep their identity. A tracked mode whose match is no longer among the n_modes
-    lowest leaves (its column is NaN from there on); one of the n_modes lowest that no tracked
-    mode matched (e.g. a backward mode falling into the window as the speed rises) enters as
-    a new column (NaN before). So every row holds exactly the n_modes lowest modes at its
-    speed and there may be more than n_modes columns. ``n_extra`` (default
-    max(4, n_modes // 2)) keeps a tracked mode among the candidates when it leaves the
-    window, so that it is not mistaken for another.
-
-    Critical speeds: for every tracked mode k and engine order e, each sign change of
-    f_k(Ω) − e Ω / 2π between neighbouring speeds is bracketed there and its root found by
-    Brent's method (``scipy.optimize.brentq``, to 1e-10 relative), each evaluation a modal
-    solve at the current estimate (the tracked mode found again by MAC; sparse systems: block
-    inverse iteration at the interpolated eigenvalue, one complex LU); independent of the
-    speed grid to ~1e-10. ``refine`` = 0: linear interpolation only (any positive value: the
-    root finder; the number of steps it takes is its own). ``tol`` is the
-    sparse solver's residual tolerance (1e-12: far below plotting or critical-speed accuracy).
-    Dense solves up to 150 DOFs (:data:`CAMPBELL_DENSE_MAX_DOFS`), sparse above.
-
-    Returns a :class:`~windmill_fe.results.Campbell`; ``mac`` holds the MAC of each tracked
-    shape with its predecessor (low values flag uncertain tracking, e.g. at veering; 1 where
-    a track starts, NaN where it is absent, like its eigenvalues and whirl "none").
-    """
-    speeds = _speeds(speeds)
-    n_modes = _positive_int(n_modes, "n_modes")
-    orders = [float(e) for e in np.atleast_1d(np.asarray(engine_orders, dtype=float))]
-    if n_extra is None:
-        n_extra = max(4, n_modes // 2)
-    if isinstance(n_extra, bool) or int(n_extra) < 0:
-        raise ValueError(f"n_extra must be ≥ 0, got {n_extra!r}")
-    if int(refine) < 0:
-        raise ValueError(f"refine must be ≥ 0, got {refine!r}")
-    n_cand = n_modes + int(n_extra)
-    s = _Solver(system, sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
-                whirl_tol=whirl_tol, dense_max=CAMPBELL_DENSE_MAX_DOFS, band=True)
-    with s.threads():
-        return _campbell(s, speeds, n_modes, n_cand, orders, int(refine))
-
-
-def _campbell(s, speeds, n_modes, n_cand, orders, refine):
-    """Tracks (columns) of the ``n_modes`` lowest modes at every speed: a tracked mode goes on
-    by the MAC assignment among ``n_cand`` candidates as long as its match is among the
-    n_modes lowest there; it leaves (NaN from then on) when its match is not, and every one of
-    the n_modes lowest that no tracked mode matched starts a new track (NaN before)."""
-    def candidates(speed, v0=None):
-        e = s.eig(speed, n_cand, v0=v0)
-        lam, Q, _, real, _ = s.select(e, n_cand)
-        lam, Q, wh = s.finish(lam, Q, real)[:3]
-        # the n_modes lowest |λ| (select's ranking) form the window, listed by Im λ
-        low = np.sort(np.argsort(np.abs(lam), kind="stable")[:n_modes])
-        return lam, Q, wh, low
-
-    ns = len(speeds)
-    lam0, Q0, w0, win0 = candidates(speeds[0])
-    if win0.size == 0:
-        raise ValueError(f"the system has no oscillating modes at {speeds[0]:g} rad/s")
-    cols_lam, cols_wh, cols_mac = [], [], []
-    SH = [dict() for _ in range(ns)]  # speed index → {column: shape}
-
-    def new_track(i, lam, Q, wh, c):
-        k = len(cols_lam)
-        cols_lam.append(np.full(ns, complex(np.nan, np.nan)))
-        cols_wh.append(np.full(ns, "none", dtype="<U8"))
-        cols_mac.append(np.full(ns, np.nan))
-        cols_lam[k][i], cols_wh[k][i], cols_mac[k][i] = lam[c], wh[c], 1.0
-        SH[i][k] = Q[:, c]
-        return k
-
-    active = [new_track(0, lam0, Q0, w0, c) for c in win0]
-    for i in range(1, ns):
-        prev = np.column_stack([SH[i - 1][k] for k in active])
-        lam_prev = np.array([cols_lam[k][i - 1] for k in active])
-        v0 = _start_vector(prev, lam_prev) if s.sparse else None
-        lam, Q, wh, win = candidates(speeds[i], v0)
-        in_win = np.zeros(len(lam), bool)
-        in_win[win] = True
-        rows, cols, macs = _assign(prev, lam_prev, Q, lam)
-        taken, still = set(), []
-        for r, c, mv in zip(rows, cols, macs):
-            if in_win[c]:  # the tracked mode is still among the n lowest
-                k = active[r]
-                cols_lam[k][i], cols_wh[k][i], cols_mac[k][i] = lam[c], wh[c], mv
-                SH[i][k] = Q[:, c]
-                taken.add(int(c))
-                still.append(k)
-        entering = [new_track(i, lam, Q, wh, c) for c in win if int(c) not in taken]
-        active = sorted(still) + entering
-    LAM = np.column_stack(cols_lam)
-    WH = np.column_stack(cols_wh)
-    MAC = np.column_stack(cols_mac)
-
-    crit = []
-    f = LAM.imag / (2 * np.pi)
-    for e in orders:
-        g = f - e * speeds[:, None] / (2 * np.pi)
-        for k in range(LAM.shape[1]):
-            for i in range(ns):
-                gi = g[i, k]
-                if not np.isfinite(gi):
-                    continue
-                if gi == 0.0:
-                    crit.append(_crit(k, e, speeds[i], f[i, k], WH[i, k]))
-                    continue
-                if i + 1 < ns and np.isfinite(g[i + 1, k]) and gi * g[i + 1, k] < 0:
-                    crit.append(_refine_critical(s, k, e, speeds[i], speeds[i + 1], gi,
-                                                 g[i + 1, k], SH[i][k], SH[i + 1][k],
-                                                 LAM[i, k], LAM[i + 1, k], WH[i, k],
-                                                 WH[i + 1, k], n_cand, refine))
-    crit.sort(key=lambda c: (c["speed_rad_s"], c["mode"]))
-    return Campbell(speeds=speeds, eigenvalues=LAM, whirl=WH, mac=MAC, engine_orders=orders,
-                    critical_speeds=crit)
-
-
-def _start_vector(Q, lam):
-    """Real Krylov start vector in the span of the previous speed's modes z = [φ; λφ]."""
-    ok = np.isfinite(lam)
-    z = np.vstack([Q[:, ok], Q[:, ok] * lam[ok][None, :]])
-    scale = np.linalg.norm(z, axis=0)
-    v = (z / np.where(scale > 0, scale, 1)).sum(1)
-    v = v.real + v.imag
-    return v if np.linalg.norm(v) > 0 else None
-
-
-def _assign(prev, lam_prev, Q, lam):
-    """Rows (tracked modes), columns (candidates) and MACs of the optimal assignment."""
-    M = mac(prev, Q)
-    fp = np.abs(lam_prev.imag)[:, None]
-    fc = np.abs(lam.imag)[None, :]
-    scale = max(np.nanmax(np.abs(lam.imag)) if lam.size else 1.0, 1e-300)
-    cost = 1.0 - M + 1e-3 * np.abs(np.nan_to_num(fp, nan=0.0) - fc) / scale
-    rows, cols = linear_sum_assignment(cost)
-    return rows, cols, M[rows, cols]
-
-
-def _crit(k, e, speed, f, whirl):
-    return {"mode": int(k), "engine_order": float(e), "speed_rad_s": float(speed),
-            "speed_rpm": float(speed * 30 / np.pi), "frequency_hz": float(f),
-            "whirl": str(whirl)}
-
-
-class _LostMode(Exception):
-    """The tracked mode was not found again during critical-speed refinement."""
-
-
-class _Converged(Exception):
-    """A critical-speed evaluation landed on the root (within the tolerance)."""
-
-
-CRITICAL_XTOL = 1e-10  # relative tolerance on a critical speed (Brent's method): far below
-                       # any use (the 1e-6 acceptance), ~2-3 solves per critical speed (5 at
-                       # 1e-12, the eigen-solver's own limit ~1e-11)
-
-
-def _refine_critical(s, k, e, a, b, ga, gb, sha, shb, la, lb, wa, wb, n_cand, refine):
-    """Critical speed of tracked mode k on engine order e in [a, b], g(a) g(b) < 0 with
-    g(Ω) = f_k(Ω) − eΩ/2π [Hz]: the root of g by Brent's method (scipy.optimize.brentq, a
-    bracketing root finder: it cannot leave [a, b] nor stall on coincident points), each
-    evaluation a modal solve at Ω (sparse: block inverse iteration at the eigenvalue
-    interpolated from the nearest evaluated speeds, :meth:`_Solver.near`) with the tracked
-    mode found again by its MAC with the shapes at the bracket ends and at the last evaluated
-    speed. ``refine`` = 0: linear interpolation of g only. If the mode is lost (MAC < 0.5),
-    the secant root of the tightest bracket evaluated so far. The search stops early where
-    the Newton step |g/g'| (g' from the bracket around the evaluation) is below 100 times
-    the tolerance, at the end of that step."""
-    from scipy.optimize import brentq
-    two_pi = 2 * np.pi
-    pts = {a: (ga, la, sha, wa), b: (gb, lb, shb, wb)}  # Ω → (g, λ, shape, whirl)
-    xtol = CRITICAL_XTOL * max(abs(a), abs(b))
-    refs = [sha, shb]
-
-    def evaluate(c):
-        if c in pts:
-            return pts[c][0]
-        lo = max((x for x in pts if x < c), default=a)
-        hi = min((x for x in pts if x > c), default=b)
-        t = (c - lo) / (hi - lo)
-        target = (1 - t) * pts[lo][1] + t * pts[hi][1]
-        if s.sparse:
-            lam, Q, _, real, _ = s.select(
-                s.near(c, target, starts=[(pts[lo][2], pts[lo][1]), (pts[hi][2], pts[hi][1])]),
-                None)
-        else:
-            lam, Q, _, real, _ = s.select(s.eig(c, n_cand), n_cand)
-        lam, Q, wh = s.finish(lam, Q, real)[:3]
-        if lam.size == 0:
-            raise _LostMode
-        M = np.max(mac(np.column_stack(refs), Q), axis=0)
-        df = np.abs(lam - target) / max(abs(target), 1e-300)
-        j = int(np.argmax(M - 0.1 * df))
-        if M[j] < 0.5:
-            raise _LostMode
-        g = float(lam[j].imag / two_pi - e * c / two_pi)
-        pts[c] = (g, lam[j], Q[:, j], wh[j])
-        refs[2:] = [Q[:, j]]
-        # the Newton step from c with the slope of the bracket around it: when it is small
-        # (≤ 100 xtol) its end is the root to ~xtol (the slope's error, ≲ 1 %, times the
-        # step), which saves the bracket-closing evaluations
-        slope = (pts[hi][0] - pts[lo][0]) / (hi - lo)
-        if slope != 0 and abs(g / slope) <= 100 * xtol:
-            raise _Converged(c - g / slope)
-        return g
-
-    def secant_of_tightest():
-        xs = sorted(pts)
-        pairs = [(x0, x1) for x0, x1 in zip(xs[:-1], xs[1:]) if pts[x0][0] * pts[x1][0] <= 0]
-        x0, x1 = min(pairs, key=lambda p: p[1] - p[0])
-        g0, g1 = pts[x0][0], pts[x1][0]
-        return (x0 * g1 - x1 * g0) / (g1 - g0) if g1 != g0 else 0.5 * (x0 + x1)
-
-    lo_, hi_ = (a, b) if a < b else (b, a)
-    if refine <= 0:
-        c = (a * gb - b * ga) / (gb - ga)
-    else:
-        try:
-            c = brentq(evaluate, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps, maxiter=60)
-        except _Converged as done:
-            c = done.args[0]
-        except (_LostMode, RuntimeError):
-            c = secant_of_tightest()
-    c = float(min(max(c, lo_), hi_))
-    near = min(pts, key=lambda x: abs(x - c))
-    whirl = pts[near][3]
-    if e != 0:
-        fc = e * c / two_pi  # on the engine-order line (= the mode at the crossing)
-    else:
-        t = (c - a) / (b - a)
-        fc = ((1 - t) * la.imag + t * lb.imag) / two_pi
-    return _crit(k, e, c, fc, whirl)
-
-
-# ============================================================================ unbalance
-
-def unbalance_response(system, speeds, outputs=None, spool: str | None = None
-                       ) -> UnbalanceResponse:
-    """Steady-state unbalance response over ``speeds`` [rad/s].
-
-    At every speed Ω solves Z(ω, Ω) X = F(Ω) with Z = K − ω²M + iω(C + ΩG)
-    (:meth:`LinearSystem.dynamic_stiffness`), ω = ratio · Ω the excitation frequency of the
-    unbalances' spool, and F from :meth:`LinearSystem.unbalance_amplitude` (forward rotating,
-    F_y = m e ω² e^{iθ}, F_z = −i F_y). ``spool`` restricts to one spool's unbalances; without
-    it all unbalances must share one speed ratio.
-
-    ``outputs``: names of ``system.outputs``, node ids (their uy, uz pair) or (node, dof)
-    pairs; default: every named output, else every node with uy and uz.
-    """
-    speeds = _speeds(speeds)
-    if spool is not None and spool not in system.spool_ratio:
-        raise ValueError(f"unknown spool {spool!r}; spools: {', '.join(system.spool_ratio) or 'none'}")
-    ubs = [u for u in system.unbalances if spool is None or u.spool == spool]
-    if not ubs:
-        raise ValueError("the system has no unbalance" + (f" on spool {spool!r}" if spool else ""))
-    ratios = sorted({float(u.ratio) for u in ubs})
-    if len(ratios) > 1:
-        raise ValueError(f"unbalances on spools with different speed ratios {ratios}: pass "
-                         f"spool= (one of {', '.join(sorted({u.spool for u in ubs}))})")
-    ratio = ratios[0]
-    names, groups, idx = _response_outputs(system, outputs)
-    ops = SpeedMatrices(system)
-    X = np.zeros((len(speeds), len(idx)), complex)
-    F = np.stack([system.unbalance_amplitude(float(S), spool) for S in speeds])
-    for i, S in enumerate(speeds):
-        if not np.any(F[i]):
-            continue
-        w = ratio * S
-        pat, dm, dd, dk = ops.parts(S)
-        try:
-            lu = factor_general(pat, dk - w * w * dm + 1j * w * dd, f"speed {S:g}")
-        except SingularMatrixError:
-            raise ConvergenceError("the dynamic stiffness is singular (undamped resonance or "
-                                   "an unsupported rigid-body motion)",
-                                   where=f"unbalance response at {S:g} rad/s") from None
-        X[i] = lu.solve(F[i])[idx]
-    pos = 0
-    Y = np.zeros((len(speeds), len(groups)), complex)
-    Zc = np.full((len(speeds), len(groups)), np.nan + 1j * np.nan)
-    for j, g in enumerate(groups):
-        Y[:, j] = X[:, pos]
-        if len(g) == 2:
-            Zc[:, j] = X[:, pos + 1]
-        pos += len(g)
-    return UnbalanceResponse(speeds=speeds, Y=Y, Z=Zc, output_names=names, output_dofs=groups,
-                             ratio=ratio, spool=spool)
-
-
-def _response_outputs(system, outputs):
-    dofs = system.dofs
-    if outputs is None:
-        if system.outputs:
-            outputs = list(system.outputs)
-        else:
-            g = _Geometry.of(system)
-            outputs = [int(dofs[i][0]) for i in g.iy]
-            if not outputs:
-                raise ValueError("the system has no named outputs and no node with uy and uz; "
-                                 "pass outputs=")
-    elif isinstance(outputs, (str, int, np.integer)) or (
-            isinstance(outputs, tuple) and len(outputs) == 2 and isinstance(outputs[1], str)):
-        outputs = [outputs]
-    names, groups, idx = [], [], []
-    for o in outputs:
-        if isinstance(o, str):
-            if o not in system.outputs:
-                raise ValueError(f"unknown output {o!r}; named outputs: "
-                                 f"{', '.join(system.outputs) or 'none'}")
-            ii = list(system.outputs[o])
-            name = o
-        elif isinstance(o, (int, np.integer)) and not isinstance(o, bool):
-            try:
-                ii = [system.dof_map.index(int(o), "uy"), system.dof_map.index(int(o), "uz")]
-            except KeyError as exc:
-                raise ValueError(f"output node {o}: {exc.args[0]} (a node output needs uy and "
-                                 "uz)") from None
-            name = f"node {int(o)}"
-        elif isinstance(o, (tuple, list)) and len(o) == 2:
-            try:
-                ii = [system.dof_map.index(int(o[0]), str(o[1]))]
-            except KeyError as exc:
-                raise ValueError(f"output {tuple(o)}: {exc.args[0]}") from None
-            name = f"{int(o[0])}.{o[1]}"
-        else:
-            raise ValueError(f"output {o!r}: expected an output name, a node id or a "
-                             "(node, dof) pair")
-        if len(ii) not in (1, 2):
-            raise ValueError(f"output {name!r} has {len(ii)} DOFs; expected 1 or a (uy, uz) pair")
-        names.append(name)
-        groups.append([(int(dofs[i][0]), str(dofs[i][1])) for i in ii])
-        idx.extend(ii)
-    return names, groups, np.array(idx, dtype=int)
-
-
-# ============================================================================ FRF
-
-def frf(system, inputs, outputs, frequencies_hz, speed: float = 0.0, kind: str = "receptance",
-        method: str = "direct", n_modes: int | None = None, *, sparse: bool | None = None,
-        rigid_tol: float = 1e-6) -> FRF:
-    """Frequency response functions H[f, out, in] at ``frequencies_hz`` [Hz], rotor speed
-    ``speed`` [rad/s].
-
-    ``inputs`` / ``outputs``: (node, dof) pairs, global DOF indices or output names.
-    ``kind``: receptance (m/N), mobility (iω H) or accelerance (−ω² H).
-
-    * ``method="direct"``: Z(ω) = K − ω²M + iω(C + ΩG) factorised (sparse LU) per frequency,
-      solved for the input columns only.
-    * ``method="modal"``: H(ω) = Σ_k x_k y_k^H [0; f] / (iω − λ_k) over λ_k and conj(λ_k)
-      (plus real modes), right/left eigenvectors of the first-order pencil biorthonormalised
-      (Y^H B X = I, degenerate clusters included), truncated to the lowest ``n_modes`` modes
-      (default: all with the dense solver, 20 with the sparse one). DOFs with neither mass nor
-      damping add their static compliance (the infinite-eigenvalue part) exactly. Rigid-body
-      modes are not included (use the direct method for free-free systems). Vectorised over
-      frequencies.
-    """
-    if kind not in _KINDS:
-        raise ValueError(f"unknown FRF kind {kind!r}; expected one of {', '.join(_KINDS)}")
-    if method not in ("direct", "modal"):
-        raise ValueError(f"unknown FRF method {method!r}; expected 'direct' or 'modal'")
-    fr = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
-    if fr.ndim != 1 or fr.size == 0 or not np.all(np.isfinite(fr)):
-        raise ValueError("frequencies_hz must be a non-empty 1-D sequence of finite values [Hz]")
-    speed = float(_speeds(speed, "speed")[0])
-    ii, in_lab = _dof_list(system, inputs, "input")
-    oi, out_lab = _dof_list(system, outputs, "output")
-    w = 2 * np.pi * fr
-    if method == "direct":
-        H = _frf_direct(system, ii, oi, w, speed)
-    else:
-        if n_modes is not None:
-            n_modes = _positive_int(n_modes, "n_modes")
-        H = _frf_modal(system, ii, oi, w, speed, n_modes, sparse, rigid_tol)
-    res = FRF(frequencies=fr, H=H, kind="receptance", inputs=in_lab, outputs=out_lab,
-              method=method, speed=speed)
-    return res if kind == "receptance" else res.to(kind)
-
-
-def _frf_direct(system, ii, oi, w, speed):
-    ops = SpeedMatrices(system)
-    pat, dm, dd, dk = ops.parts(speed)
-    n = system.n
-    E = np.zeros((n, len(ii)), complex)
-    E[ii, np.arange(len(ii))] = 1.0
-    H = np.empty((len(w), len(oi), len(ii)), complex)
-    if n <= 64:  # batched dense solves
-        Mm, Dm, Km = (pat.csc(x).toarray() for x in (dm, dd, dk))
-        for s0 in range(0, len(w), 256):
-            ww = w[s0:s0 + 256][:, None, None]
-            Z = Km[None] - ww ** 2 * Mm[None] + 1j * ww * Dm[None]
-            try:
-                X = np.linalg.solve(Z, np.broadcast_to(E, (len(ww), n, len(ii))))
-            except np.linalg.LinAlgError:
-                raise ConvergenceError("the dynamic stiffness is singular at some frequency "
-                                       "(free-free system at 0 Hz, or an undamped resonance)",
-                                       where="FRF (direct)") from None
-            H[s0:s0 + 256] = X[:, oi, :]
-        return H
-    for j, wj in enumerate(w):
-        try:
-            lu = factor_general(pat, dk - wj * wj * dm + 1j * wj * dd, f"{wj / 2 / np.pi:g} Hz")
-        except SingularMatrixError:
-            raise ConvergenceError("the dynamic stiffness is singular (free-free system at 0 Hz, "
-                                   "or an undamped resonance)",
-                                   where=f"FRF (direct) at {wj / 2 / np.pi:g} Hz") from None
-        H[j] = lu.solve(E)[oi]
-    return H
-
-
-def _frf_modal(system, ii, oi, w, speed, n_modes, sparse, rigid_tol):
-    s = _Solver(system, sparse=sparse, rigid_tol=rigid_tol)
-    if n_modes is None and s.sparse:
-        n_modes = 20
-    with s.threads():
-        e = s.eig(speed, n_modes or 0, want_left=True)
-    lam, Q, n_rigid, real, sel = s.select(e, n_modes, include_overdamped=True)
-    U = e.U[:, sel]
-    if n_rigid:
-        warnings.warn(f"modal FRF: {n_rigid} rigid-body mode(s) are not included; use "
-                      "method='direct' for free-free systems", RuntimeWarning, stacklevel=3)
-    M, D, K = s.ops.matrices(speed)
-    # biorthonormalisation: P_jk = y_j^H B x_k = −u_j^H K q_k / λ_j + λ_k u_j^H M q_k
-    Uh = U.conj().T
-    P = -(Uh @ (K @ Q)) / lam[:, None] + (Uh @ (M @ Q)) * lam[None, :]
-    try:
-        Wm = np.linalg.solve(P, Uh[:, ii])  # (m, n_in): P⁻¹ U^H [unit forces]
-    except np.linalg.LinAlgError:
-        raise ConvergenceError("left and right eigenvectors could not be biorthonormalised "
-                               "(defective eigenvalue?)", where=f"modal FRF at {speed:g} rad/s") \
-            from None
-    Qo = Q[oi]
-    s_ = 1j * w[:, None]
-    R = 1.0 / (s_ - lam[None, :])
-    H = np.einsum("ok,fk,ki->foi", Qo, R, Wm)
-    cx = ~real
-    if cx.any():
-        Rc = 1.0 / (s_ - np.conj(lam[cx])[None, :])
-        H += np.einsum("ok,fk,ki->foi", np.conj(Qo[:, cx]), Rc, np.conj(Wm[cx]))
-    # static compliance of DOFs with neither mass nor damping (the infinite eigenvalues)
-    b0 = massless_static_sparse(M, D)
-    if b0.any():
-        bi = np.flatnonzero(b0)
-        Kbb = K.tocsr()[bi][:, bi].toarray()
-        Cbb = np.linalg.inv(Kbb)
-        pos = {g: j for j, g in enumerate(bi)}
-        for a, o in enumerate(oi):
-            for c, i in enumerate(ii):
-                if o in pos and i in pos:
-                    H[:, a, c] += Cbb[pos[o], pos[i]]
-    return H
-
-
-__all__ = ["modal", "campbell", "unbalance_response", "frf", "mac", "DENSE_MAX_DOFS",
-           "CAMPBELL_DENSE_MAX_DOFS"]
