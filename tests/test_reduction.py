@@ -338,15 +338,30 @@ def _fd_jacobian(f, x, h=1e-7):
     return J
 
 
-def test_full_coordinates_equal_nonlinear_problem_rhs():
+def test_full_coordinates_rhs_is_the_equation_of_motion():
+    """The one first-order form (full_coordinates; NonlinearProblem.rhs calls it) against the
+    equation of motion written out densely: x' = [v; M⁻¹(f_u + f_0 − (C + ΩG) v − K q + f_nl)],
+    its Jacobian against central differences."""
     p = jeffcott(law="smooth_linear", c_c=0.3, rotor_offset=0.2)
     f = full_coordinates(p)
+    n = p.n
+    M, C, K, G = (A.toarray() for A in p.system.matrices_at(0.0))
     for _ in range(5):
-        x = RNG.normal(size=2 * p.n) * 2
+        x = RNG.normal(size=2 * n) * 2
         t = RNG.uniform(0, 10)
-        np.testing.assert_allclose(f.rhs(t, x), p.rhs(t, x), rtol=1e-13, atol=1e-13)
-        np.testing.assert_allclose(f.rhs_jacobian(t, x), p.rhs_jacobian(t, x).toarray(),
-                                   rtol=1e-13, atol=1e-13)
+        q, v = x[:n], x[n:]
+        speed = float(p.speed_law.omega(np.array([t]))[0])
+        r = (p.external_force(t)[:, 0] - (C + speed * G) @ v - K @ q
+             + p.force(q, v, p.speed_law.phi(np.array([t])), speed=speed)[:, 0])
+        expect = np.concatenate([v, np.linalg.solve(M, r)])
+        # round-off of a 4-DOF solve with entries O(10)
+        np.testing.assert_allclose(f.rhs(t, x), expect, rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(p.rhs(t, x), expect, rtol=1e-13, atol=1e-13)
+        # central differences (h = 1e-7 relative): truncation ~1e-7 of the smooth contact law
+        Jfd = _fd_jacobian(lambda y: f.rhs(t, y), x)
+        np.testing.assert_allclose(f.rhs_jacobian(t, x), Jfd, rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(p.rhs_jacobian(t, x).toarray(), f.rhs_jacobian(t, x),
+                                   rtol=0, atol=0)
 
 
 @pytest.mark.parametrize("gm", [0.5, 0.0])

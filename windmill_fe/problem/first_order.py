@@ -14,7 +14,7 @@ import numpy as np
 from windmill_fe.errors import ConvergenceError, ModelError, Problem
 from windmill_fe.system.linalg import as_dense
 
-__all__ = ["StateSpace", "evaluate_batch"]
+__all__ = ["StateSpace", "evaluate_batch", "first_order_jacobian"]
 
 
 class StateSpace:
@@ -90,13 +90,8 @@ class StateSpace:
         self._harm = None
         if unb is None:
             return
-        n_phys = base.n if hasattr(base, "n") else self.n
-        harm: dict[float, np.ndarray] = {}
-        for u in unb:
-            F = harm.setdefault(float(u.ratio), np.zeros(n_phys, complex))
-            a = u.me * (u.ratio * self.speed) ** 2 * np.exp(1j * u.phase)
-            F[u.iy] += a
-            F[u.iz] += -1j * a
+        harm = {r: np.asarray(base.unbalance_amplitude(self.speed, ratio=r))
+                for r in dict.fromkeys(float(u.ratio) for u in unb)}
         if base is not sysm:  # project onto the generalized coordinates
             harm = {r: np.asarray(sysm.project(F.real)) + 1j * np.asarray(sysm.project(F.imag))
                     for r, F in harm.items()}
@@ -237,7 +232,7 @@ def evaluate_batch(kernels: Sequence[StateSpace], kidx: np.ndarray, phi: np.ndar
     if not n_jac:
         return g, None
     # Jacobian of the first n_jac columns
-    N, na = k0.N, k0.na
+    N = k0.N
     J = np.zeros((n_jac, N, N))
     for kern, sl in groups:
         lo, hi = sl.start, min(sl.stop, n_jac)
@@ -250,20 +245,35 @@ def evaluate_batch(kernels: Sequence[StateSpace], kidx: np.ndarray, phi: np.ndar
         else:
             Aqq = Jq[c] - kern.K[None]
             Aqv = Jv[c] - kern.D[None]
-        Jc = J[c]
-        if nb:
-            Jc[:, a, n:] = np.eye(na)[None]
-            S = -Aqv[:, b][:, :, b]  # D_bb − Jv_bb
-            dvb_dq = np.linalg.solve(S, Aqq[:, b, :])
-            dvb_dva = np.linalg.solve(S, Aqv[:, b][:, :, a])
-            Jc[:, b, :n] = dvb_dq
-            Jc[:, b, n:] = dvb_dva
-            Aab = Aqv[:, a][:, :, b]
-            dFa_dq = Aqq[:, a, :] + Aab @ dvb_dq
-            dFa_dva = Aqv[:, a][:, :, a] + Aab @ dvb_dva
-        else:
-            Jc[:, :n, n:] = np.eye(n)[None]
-            dFa_dq, dFa_dva = Aqq, Aqv
-        Jc[:, n:, :n] = kern.Minv[None] @ dFa_dq
-        Jc[:, n:, n:] = kern.Minv[None] @ dFa_dva
+        first_order_jacobian(Aqq, Aqv, a, b, lambda X, Mi=kern.Minv: Mi[None] @ X, J[c])
     return g, J
+
+
+def first_order_jacobian(Aqq, Aqv, a, b, mass_apply, J=None) -> np.ndarray:
+    """∂x'/∂x (k, N, N) of the first-order form x = [q; v_a], x' = [v; M_aa⁻¹ r_a], from the
+    derivatives of the net force r(q, v) (external − linear + nonlinear) Aqq = ∂r/∂q and
+    Aqv = ∂r/∂v (k, n, n), for DOFs with mass ``a`` and massless damped DOFs ``b`` (whose
+    velocities solve r_b = 0: ∂v_b = −(∂r_b/∂v_b)⁻¹ (∂r_b/∂q ∂q + ∂r_b/∂v_a ∂v_a)).
+    ``mass_apply(X)`` = M_aa⁻¹ X for X (k, n_a, ·); ``J`` (k, N, N) zeros to fill, or None.
+    The one block elimination of the first-order Jacobian (:func:`evaluate_batch` and
+    :meth:`ReducedProblem.rhs_jacobian <windmill_fe.problem.reduced.ReducedProblem.rhs_jacobian>`)."""
+    k, n = Aqq.shape[0], Aqq.shape[1]
+    na = len(a)
+    if J is None:
+        J = np.zeros((k, n + na, n + na))
+    if len(b):
+        J[:, a, n:] = np.eye(na)[None]
+        S = -Aqv[:, b][:, :, b]  # D_bb − Jv_bb
+        dvb_dq = np.linalg.solve(S, Aqq[:, b, :])
+        dvb_dva = np.linalg.solve(S, Aqv[:, b][:, :, a])
+        J[:, b, :n] = dvb_dq
+        J[:, b, n:] = dvb_dva
+        Aab = Aqv[:, a][:, :, b]
+        dFa_dq = Aqq[:, a, :] + Aab @ dvb_dq
+        dFa_dva = Aqv[:, a][:, :, a] + Aab @ dvb_dva
+    else:
+        J[:, :n, n:] = np.eye(n)[None]
+        dFa_dq, dFa_dva = Aqq, Aqv
+    J[:, n:, :n] = mass_apply(dFa_dq)
+    J[:, n:, n:] = mass_apply(dFa_dva)
+    return J

@@ -14,7 +14,6 @@ from typing import Callable, Sequence
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from windmill_fe.system.assembly import LinearSystem, dof_keys
 from windmill_fe.element import AssemblyContext, is_nonlinear
@@ -104,8 +103,6 @@ class NonlinearProblem:
         # one element whose DOFs are exactly the nonlinear DOFs in order: no gather/scatter
         self._single = (len(self._pos) == 1 and
                         np.array_equal(self._pos[0], np.arange(len(self.nl_index))))
-        self._mass_lu = None
-        self._lin_cache: dict = {}  # speed -> (C + Ω G, K) as CSR (a few entries at most)
 
     @classmethod
     def from_model(cls, model, speed=None) -> "NonlinearProblem":
@@ -183,55 +180,33 @@ class NonlinearProblem:
         return f
 
     # --- first-order form for ODE solvers ------------------------------------------------
-    def _mass_solve(self, b):
-        if self._mass_lu is None:
-            M = self.system.M.tocsc()
-            if np.any(np.abs(M.diagonal()) == 0):
+    def first_order(self):
+        """The first-order form of this problem: :func:`~windmill_fe.problem.reduced.
+        full_coordinates` (the unreduced problem behind the ReducedProblem interface, identity
+        basis), built once and following this problem's speed law. Needs a regular mass
+        matrix (x = [q, q'])."""
+        form = self.__dict__.get("_first_order")
+        if form is None:
+            if np.any(np.abs(self.system.M.diagonal()) == 0):
                 raise ModelError([Problem("the mass matrix is singular (massless DOFs): the "
                                           "first-order form needs a reduction that condenses "
                                           "them (windmill_fe.system.reduction)", path="elements")])
-            self._mass_lu = spla.splu(M)
-        return self._mass_lu.solve(b)
+            from windmill_fe.problem.reduced import full_coordinates
+            form = self._first_order = full_coordinates(self)
+        form.speed_law = self.speed_law
+        return form
 
-    def _linear_at(self, t: float):
-        speed = float(self.speed_law.omega(np.array([t]))[0])
-        hit = self._lin_cache.get(speed)
-        if hit is None:  # cached per speed: a constant-speed run assembles C + Ω G once
-            M, C, K, G = self.system.matrices_at(speed) if self.system.speed_dependent else \
-                (self.system.M, self.system.C, self.system.K, self.system.G_total())
-            hit = (sp.csr_matrix(C + speed * G), sp.csr_matrix(K))
-            if len(self._lin_cache) > 8:
-                self._lin_cache.clear()
-            self._lin_cache[speed] = hit
-        return speed, hit[0], hit[1]
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop("_first_order", None)  # a cache (factorisations): rebuilt on demand
+        return state
 
     def rhs(self, t: float, x: np.ndarray) -> np.ndarray:
-        """x' for x = [q, q'] (2n,), SciPy's ``fun(t, y)``."""
-        n = self.n
-        q, v = x[:n], x[n:]
-        speed, D, K = self._linear_at(t)
-        phi = self.speed_law.phi(np.array([t]))
-        f = self.external_force(t)[:, 0] - D @ v - K @ q
-        if self.n_nl:
-            f[self.nl_index] += self.evaluate_nl(q[self.nl_index, None], v[self.nl_index, None],
-                                                 phi, jacobian=False, speed=speed)[0][:, 0]
-        return np.concatenate([v, self._mass_solve(f)])
+        """x' for x = [q, q'] (2n,), SciPy's ``fun(t, y)``: the one first-order form
+        (:meth:`ReducedProblem.rhs <windmill_fe.problem.reduced.ReducedProblem.rhs>` on the
+        identity basis, :meth:`first_order`)."""
+        return self.first_order().rhs(t, x)
 
     def rhs_jacobian(self, t: float, x: np.ndarray) -> sp.csr_matrix:
-        """∂x'/∂x as a sparse (2n, 2n) matrix (SciPy's ``jac``)."""
-        n = self.n
-        q, v = x[:n], x[n:]
-        speed, D, K = self._linear_at(t)
-        Kt, Dt = -K.tocsc(), -D.tocsc()
-        if self.n_nl:
-            phi = self.speed_law.phi(np.array([t]))
-            _, ju, jv = self.evaluate_nl(q[self.nl_index, None], v[self.nl_index, None], phi,
-                                         speed=speed)
-            P = sp.csr_matrix((np.ones(self.n_nl), (self.nl_index, np.arange(self.n_nl))),
-                              shape=(n, self.n_nl))
-            Kt = Kt + P @ sp.csr_matrix(ju[:, :, 0]) @ P.T
-            Dt = Dt + P @ sp.csr_matrix(jv[:, :, 0]) @ P.T
-        # M⁻¹[∂f/∂q, ∂f/∂v]: dense columns (first-order form is for small or reduced systems)
-        lower = sp.csc_matrix(self._mass_solve(sp.hstack([Kt, Dt]).toarray()))
-        upper = sp.hstack([sp.csr_matrix((n, n)), sp.identity(n, format="csr")])
-        return sp.vstack([upper, lower]).tocsr()
+        """∂x'/∂x as a sparse (2n, 2n) matrix (SciPy's ``jac``), of :meth:`rhs`."""
+        return sp.csr_matrix(self.first_order().rhs_jacobian(t, x))

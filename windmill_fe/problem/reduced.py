@@ -14,7 +14,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from windmill_fe.errors import ConvergenceError
-from windmill_fe.problem.nonlinear import SpoolState
+from windmill_fe.element.motion import SpoolState
+from windmill_fe.problem.first_order import first_order_jacobian
+from windmill_fe.system.assembly import unbalance_components
 from windmill_fe.system.linalg import LU, as_dense, massless_dofs
 from windmill_fe.system.reduction import ReducedSystem, guyan, identity
 
@@ -127,7 +129,7 @@ class ReducedProblem:
         """Φᵀ (f_u(t) + f_0), (n, n_t), along this problem's speed law.
 
         Per unbalance on spool s (ratio r, angle θ = r φ + phase): F_y + i F_z =
-        m e (Ω_s² − i Ω̇_s) e^{iθ} (LinearSystem.unbalance_force), applied through the
+        m e (Ω_s² − i Ω̇_s) e^{iθ} (system.assembly.unbalance_components), applied through the
         precomputed rows Φ_y, Φ_z of the basis (no full-length vector per call)."""
         t = np.atleast_1d(np.asarray(t, float))
         law = self.speed_law
@@ -135,11 +137,9 @@ class ReducedProblem:
             self._setup_unbalance()
         phi, om, od = law.phi(t), law.omega(t), law.omega_dot(t)
         f = np.zeros((self.n, t.size)) + self._f0[:, None]
-        for (ratio, phase, me), Py, Pz in zip(*self._unb):
-            th = ratio * phi + phase
-            w2, wd = (ratio * om) ** 2, ratio * od
-            c, s_ = np.cos(th), np.sin(th)
-            f += np.outer(Py, me * (w2 * c + wd * s_)) + np.outer(Pz, me * (w2 * s_ - wd * c))
+        for u, Py, Pz in zip(*self._unb):
+            fy, fz = unbalance_components(u, phi, om, od)
+            f += np.outer(Py, fy) + np.outer(Pz, fz)
         return f
 
     def _setup_unbalance(self):
@@ -147,8 +147,7 @@ class ReducedProblem:
         P = self.reduced.basis
         rows = lambda i: np.asarray(as_dense(P[[i]])).ravel()  # noqa: E731
         unb = getattr(sysm, "unbalances", [])
-        self._unb = ([(u.ratio, u.phase, u.me) for u in unb], [rows(u.iy) for u in unb],
-                     [rows(u.iz) for u in unb])
+        self._unb = (list(unb), [rows(u.iy) for u in unb], [rows(u.iz) for u in unb])
         f0 = getattr(sysm, "f0", None)
         self._f0 = np.zeros(self.n) if f0 is None else np.asarray(self.reduced.project(f0)).ravel()
 
@@ -355,24 +354,10 @@ class ReducedProblem:
                 lower = sp.hstack([Minv @ Kt, Minv @ Dt])
                 upper = sp.hstack([sp.csr_matrix((n, n)), sp.identity(n, format="csr")])
                 return sp.vstack([upper, lower]).tocsr()
-            lower = self.mass_solve(np.hstack([as_dense(Kt), as_dense(Dt)]))
-            J = np.zeros((2 * n, 2 * n))
-            J[:n, n:] = np.eye(n)
-            J[n:] = lower
-            return J
-        # massless damped coordinates: v_b = V(q, v_a) with E ∂v_b = ∂(rhs_b)
-        Ktd, Dtd = as_dense(Kt), as_dense(Dt)
-        E = -Dtd[np.ix_(b, b)]  # = D_bb − Jv_bb
-        Vq = np.linalg.solve(E, Ktd[b])              # ∂v_b/∂q
-        Vva = np.linalg.solve(E, Dtd[np.ix_(b, a)])  # ∂v_b/∂v_a
-        na = len(a)
-        J = np.zeros((n + na, n + na))
-        J[a, n:] = np.eye(na)
-        J[b, :n] = Vq
-        J[b, n:] = Vva
-        J[n:, :n] = self.mass_solve(Ktd[a] + Dtd[np.ix_(a, b)] @ Vq)
-        J[n:, n:] = self.mass_solve(Dtd[np.ix_(a, a)] + Dtd[np.ix_(a, b)] @ Vva)
-        return J
+        # dense: the block elimination of the first-order form (massless damped coordinates:
+        # v_b = V(q, v_a) from their rows), one state
+        return first_order_jacobian(as_dense(Kt)[None], as_dense(Dt)[None], a, b,
+                                    lambda X: self.mass_solve(X[0])[None])[0]
 
     def state(self, q, v) -> np.ndarray:
         """First-order state [q; v_a] from generalized q, v."""

@@ -74,6 +74,18 @@ class UnbalanceDofs:
     ratio: float
 
 
+def unbalance_components(u: UnbalanceDofs, phi, omega, omega_dot):
+    """(F_y, F_z) [N] of the unbalance ``u`` (m e [kg m] on a spool at speed ratio r) for
+    reference angle φ [rad], speed Ω [rad/s] and acceleration Ω̇ [rad/s²] (arrays alike): with
+    θ = r φ + phase, Ω_s = r Ω, (seed eq. 2.12 generalised to Ω̇ ≠ 0)
+    F_y + i F_z = m e (Ω_s² − i Ω̇_s) e^{iθ}. The one time-domain unbalance formula
+    (:meth:`LinearSystem.unbalance_force`, the reduced problems' external force)."""
+    th = u.ratio * phi + u.phase
+    w2, wd = (u.ratio * omega) ** 2, u.ratio * omega_dot
+    c, s = np.cos(th), np.sin(th)
+    return u.me * (w2 * c + wd * s), u.me * (w2 * s - wd * c)
+
+
 @dataclass
 class LinearSystem:
     """Assembled linear system.
@@ -162,19 +174,22 @@ class LinearSystem:
         for u in self.unbalances:
             if spool is not None and u.spool != spool:
                 continue
-            th = u.ratio * phi + u.phase
-            w2, wd = (u.ratio * omega) ** 2, u.ratio * omega_dot
-            f[u.iy] += u.me * (w2 * np.cos(th) + wd * np.sin(th))
-            f[u.iz] += u.me * (w2 * np.sin(th) - wd * np.cos(th))
+            fy, fz = unbalance_components(u, phi, omega, omega_dot)
+            f[u.iy] += fy
+            f[u.iz] += fz
         return f
 
-    def unbalance_amplitude(self, speed: float, spool: str | None = None) -> np.ndarray:
+    def unbalance_amplitude(self, speed: float, spool: str | None = None,
+                            ratio: float | None = None) -> np.ndarray:
         """Complex amplitude F with f_u(t) = Re(F e^{iΩ_s t}) at constant reference speed
         ``speed`` (φ = Ω t) for the unbalances of one spool (default: all, assumed to share
-        one ratio). F_y = m e Ω_s² e^{iθ}, F_z = −i m e Ω_s² e^{iθ}."""
+        one ratio) or of the spools turning at speed ratio ``ratio``.
+        F_y = m e Ω_s² e^{iθ}, F_z = −i m e Ω_s² e^{iθ}: :func:`unbalance_components` at
+        Ω̇ = 0 as a phasor."""
         F = np.zeros(self.n, complex)
         for u in self.unbalances:
-            if spool is not None and u.spool != spool:
+            if (spool is not None and u.spool != spool) or (
+                    ratio is not None and float(u.ratio) != ratio):
                 continue
             a = u.me * (u.ratio * speed) ** 2 * np.exp(1j * u.phase)
             F[u.iy] += a
