@@ -40,7 +40,7 @@ from windmill_fe.errors import ConvergenceError
 from windmill_fe.solvers.exponents import (ADAPTIVE_H, DEFAULT_MIN_H, all_exponents_result,
                                            craig_bampton_of, is_time_invariant,
                                            time_invariant_result)
-from windmill_fe.system.linalg import single_blas
+from windmill_fe.system.linalg import all_undamped_modes, single_blas
 
 __all__ = ["reduced_monodromy_stability", "default_mode_count", "critical_multipliers",
            "REDUCED_MONODROMY_MIN_SIZE"]
@@ -70,12 +70,9 @@ def default_mode_count(M, K, nl_index, highest_frequency: float) -> int:
         return 0
     K = sp.csr_matrix(K)
     M = sp.csr_matrix(M)
-    Kss, Mss = K[s][:, s].toarray(), M[s][:, s].toarray()
-    # eigenvalues of (M_ss, K_ss) = 1/ω² (a massless DOF gives 0, ω = ∞)
-    mu = sla.eigh(Mss, Kss, eigvals_only=True)
-    with np.errstate(divide="ignore"):
-        w = np.where(mu > 0, 1.0 / np.sqrt(np.abs(mu)), np.inf)
-    k = int(np.count_nonzero(w <= MODE_CUTOFF * highest_frequency))
+    # the fixed-interface ω² (massless DOFs condensed statically: they have no mode)
+    w2 = all_undamped_modes(K[s][:, s], M[s][:, s], vectors=False)[0]
+    k = int(np.count_nonzero(np.sqrt(np.maximum(w2, 0.0)) <= MODE_CUTOFF * highest_frequency))
     return int(min(max(k, MIN_MODES), s.size))
 
 

@@ -10,12 +10,12 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 
 from windmill_fe.element import AssemblyContext, BatchMatrices, LinearElement, is_nonlinear
 from windmill_fe.errors import ModelError
 from windmill_fe.model import DOF_NAMES, Dof, Model
+from windmill_fe.system.linalg import UndampedModesError, all_undamped_modes, lowest_undamped_modes
 
 _CODE = {n: i for i, n in enumerate(DOF_NAMES)}
 
@@ -437,69 +437,6 @@ def _md_error(model: Model, message: str) -> ModelError:
     return ModelError([model.problem(model.modal_damping.path, "modal damping: " + message)])
 
 
-def _dense_modes(Kc, Mc, mass, model):
-    """All modes of one component, dense: (λ, M φ on the DOFs with mass ``mass``)."""
-    m, s = np.flatnonzero(mass), np.flatnonzero(~mass)
-    Kmm = Kc[m][:, m].toarray()
-    if s.size:  # static condensation of the DOFs without mass
-        Ksm = Kc[s][:, m].toarray()
-        try:
-            Kss = sla.cho_factor(Kc[s][:, s].toarray())
-        except np.linalg.LinAlgError:
-            raise _md_error(model, "some DOFs without mass have no stiffness either (the "
-                            "static condensation K_ss is singular); constrain them") from None
-        Kmm = Kmm - Ksm.T @ sla.cho_solve(Kss, Ksm)
-    Mmm = Mc[m][:, m].toarray()
-    try:
-        lam, Phi = sla.eigh(0.5 * (Kmm + Kmm.T), 0.5 * (Mmm + Mmm.T))
-    except np.linalg.LinAlgError:
-        raise _md_error(model, "the mass matrix of the DOFs with mass is not positive "
-                        "definite (eigh failed)") from None
-    return lam, Mmm @ Phi
-
-
-def _subspace_modes(Kc, Mc, mass, k, shift, model, tol=1e-14, max_iter=500):
-    """The ``k`` lowest modes of one component by block subspace iteration with the shifted
-    inverse (K + s M)⁻¹ M (sparse LU; DOFs without mass are condensed implicitly) and
-    Rayleigh–Ritz on a block of q = max(2k, k + 8) vectors (Bathe). A block method, unlike a
-    single-vector Krylov method, finds every copy of a repeated frequency. Converged: backward
-    error ‖Kφ − λMφ‖ / ((‖K‖₁ + λ‖M‖₁) ‖φ‖) < ``tol`` (what the dense solver attains; the
-    C_modal couplings between modes are first order in the vectors' error). Returns (λ (k,),
-    M φ on ``mass``)."""
-    from scipy.sparse.linalg import splu
-    n = Kc.shape[0]
-    q = min(max(2 * k, k + 8), int(mass.sum()))
-    try:
-        lu = splu(sp.csc_matrix(Kc + shift * Mc))
-    except RuntimeError:
-        raise _md_error(model, "K + s M is singular (DOFs with neither mass nor stiffness); "
-                        "constrain them") from None
-    nK, nM = sp.linalg.norm(Kc, 1), sp.linalg.norm(Mc, 1)
-    rng = np.random.default_rng(20260)
-    Y = Mc @ rng.standard_normal((n, q))
-    best, since, res = np.inf, 0, np.ones(q)
-    for _ in range(max_iter):
-        # orthonormal basis first: the rigid-body directions (amplified by 1/s) would make
-        # the projected mass matrix numerically singular
-        X = np.linalg.qr(lu.solve(Y))[0]
-        KX, MX = Kc @ X, Mc @ X
-        Kr, Mr = X.T @ KX, X.T @ MX
-        lam, Q = sla.eigh(0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T))
-        X, KX, MX = X @ Q, KX @ Q, MX @ Q
-        res = np.linalg.norm(KX - MX * lam, axis=0) / (
-            (nK + np.abs(lam) * nM) * np.linalg.norm(X, axis=0))
-        worst = float(res[:k].max())
-        if worst < best / 2:
-            best, since = worst, 0
-        since += 1
-        # converged, or stagnating at a backward error still far below what matters
-        if worst < tol or (since > 20 and worst < 1e-11):
-            return lam[:k], MX[mass][:, :k]
-        Y = MX
-    raise _md_error(model, f"the subspace iteration for the {k} lowest modes did not converge "
-                    f"in {max_iter} iterations (largest residual {res[:k].max():.2g})")
-
-
 def _undamped_modes(M: sp.spmatrix, K: sp.spmatrix, model: Model, n_need: int,
                     w_need: float):
     """Undamped modes of (K, M) at speed 0, φ mass-normalised (φᵀ M φ = 1): at least the
@@ -509,9 +446,9 @@ def _undamped_modes(M: sp.spmatrix, K: sp.spmatrix, model: Model, n_need: int,
 
     Each connected component of |M| + |K| is solved apart, so that a mode of one is exactly
     zero on the others (as in :mod:`windmill_fe.linear`): dense ``scipy.linalg.eigh`` of all
-    its modes up to MODAL_DENSE_MAX_DOFS DOFs with mass (DOFs without mass condensed
-    statically: exact, their rows of M are zero and so is M φ there), else the lowest ones by
-    :func:`_subspace_modes`, doubling their number until the wanted clusters are complete
+    its modes up to MODAL_DENSE_MAX_DOFS DOFs with mass (:func:`~windmill_fe.system.linalg.
+    all_undamped_modes`, DOFs without mass condensed statically), else the lowest ones by
+    :func:`~windmill_fe.system.linalg.lowest_undamped_modes`, doubling their number until the wanted clusters are complete
     in every component. ARPACK (eigsh) is not used: a single-vector Krylov method can return
     one copy only of an exactly repeated frequency (the y/z pair of an isotropic rotor),
     which would leave half the pair undamped."""
@@ -539,9 +476,15 @@ def _undamped_modes(M: sp.spmatrix, K: sp.spmatrix, model: Model, n_need: int,
         """[λ, M φ, complete] of component ``idx``: all modes, or the k lowest."""
         Kc, Mc, mass = K[idx][:, idx], M[idx][:, idx], massy[idx]
         if mass.sum() <= MODAL_DENSE_MAX_DOFS or 2 * k >= mass.sum():
-            return [*_dense_modes(Kc, Mc, mass, model), True]
+            try:
+                return [*all_undamped_modes(Kc, Mc, mass), True]
+            except UndampedModesError as exc:
+                raise _md_error(model, str(exc)) from None
         # shift s = (1e-4 ω_ref)²: K + sM regular with rigid-body modes, condition ~1e8
-        return [*_subspace_modes(Kc, Mc, mass, k, (1e-4 * w_ref) ** 2, model), False]
+        try:
+            return [*lowest_undamped_modes(Kc, Mc, mass, k, (1e-4 * w_ref) ** 2), False]
+        except UndampedModesError as exc:
+            raise _md_error(model, str(exc)) from None
 
     k = 2 * n_need + 4
     parts = [solve(idx, k) for idx in comps]

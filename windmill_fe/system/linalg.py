@@ -796,3 +796,82 @@ def lowest_modes(K, M, n_modes: int, shift: float | None = None):
     mn = np.sqrt(np.einsum("ij,ij->j", V, Mr @ V))
     V = V / mn
     return np.maximum(w2, 0.0), np.asarray(T @ V)
+
+
+class UndampedModesError(ValueError):
+    """An undamped eigen-solution failed (indefinite matrices, singular shift, no convergence);
+    the message says why (the caller adds where)."""
+
+
+def all_undamped_modes(Kc, Mc, mass=None, vectors: bool = True):
+    """All undamped modes of (K, M) (sparse, symmetric), dense: (λ = ω², M φ on the DOFs with
+    mass ``mass``), φ mass-normalised; the DOFs without mass condensed statically (exact: their
+    rows of M are zero and so is M φ there); ``mass`` (bool per DOF) defaults to the DOFs whose
+    row of M is not zero; ``vectors=False``: (λ, None). UndampedModesError if K_ss or M is not
+    definite."""
+    Kc, Mc = sp.csr_matrix(Kc), sp.csr_matrix(Mc)
+    if mass is None:
+        mass = np.ones(Mc.shape[0], bool)
+        mass[massless_dofs(Mc)] = False
+    m, s = np.flatnonzero(mass), np.flatnonzero(~mass)
+    Kmm = Kc[m][:, m].toarray()
+    if s.size:  # static condensation of the DOFs without mass
+        Ksm = Kc[s][:, m].toarray()
+        try:
+            Kss = sla.cho_factor(Kc[s][:, s].toarray())
+        except np.linalg.LinAlgError:
+            raise UndampedModesError("some DOFs without mass have no stiffness either (the "
+                                     "static condensation K_ss is singular); constrain "
+                                     "them") from None
+        Kmm = Kmm - Ksm.T @ sla.cho_solve(Kss, Ksm)
+    Mmm = Mc[m][:, m].toarray()
+    try:
+        if not vectors:
+            return sla.eigh(0.5 * (Kmm + Kmm.T), 0.5 * (Mmm + Mmm.T), eigvals_only=True), None
+        lam, Phi = sla.eigh(0.5 * (Kmm + Kmm.T), 0.5 * (Mmm + Mmm.T))
+    except np.linalg.LinAlgError:
+        raise UndampedModesError("the mass matrix of the DOFs with mass is not positive "
+                                 "definite (eigh failed)") from None
+    return lam, Mmm @ Phi
+
+
+def lowest_undamped_modes(Kc, Mc, mass, k, shift, tol=1e-14, max_iter=500):
+    """The ``k`` lowest modes of one component by block subspace iteration with the shifted
+    inverse (K + s M)⁻¹ M (sparse LU; DOFs without mass are condensed implicitly) and
+    Rayleigh–Ritz on a block of q = max(2k, k + 8) vectors (Bathe). A block method, unlike a
+    single-vector Krylov method, finds every copy of a repeated frequency. Converged: backward
+    error ‖Kφ − λMφ‖ / ((‖K‖₁ + λ‖M‖₁) ‖φ‖) < ``tol`` (what the dense solver attains; the
+    C_modal couplings between modes are first order in the vectors' error). Returns (λ (k,),
+    M φ on ``mass``). UndampedModesError if it fails (singular shift, no convergence)."""
+    n = Kc.shape[0]
+    q = min(max(2 * k, k + 8), int(mass.sum()))
+    try:
+        lu = spla.splu(sp.csc_matrix(Kc + shift * Mc))
+    except RuntimeError:
+        raise UndampedModesError("K + s M is singular (DOFs with neither mass nor "
+                                 "stiffness); constrain them") from None
+    nK, nM = spla.norm(Kc, 1), spla.norm(Mc, 1)
+    rng = np.random.default_rng(20260)
+    Y = Mc @ rng.standard_normal((n, q))
+    best, since, res = np.inf, 0, np.ones(q)
+    for _ in range(max_iter):
+        # orthonormal basis first: the rigid-body directions (amplified by 1/s) would make
+        # the projected mass matrix numerically singular
+        X = np.linalg.qr(lu.solve(Y))[0]
+        KX, MX = Kc @ X, Mc @ X
+        Kr, Mr = X.T @ KX, X.T @ MX
+        lam, Q = sla.eigh(0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T))
+        X, KX, MX = X @ Q, KX @ Q, MX @ Q
+        res = np.linalg.norm(KX - MX * lam, axis=0) / (
+            (nK + np.abs(lam) * nM) * np.linalg.norm(X, axis=0))
+        worst = float(res[:k].max())
+        if worst < best / 2:
+            best, since = worst, 0
+        since += 1
+        # converged, or stagnating at a backward error still far below what matters
+        if worst < tol or (since > 20 and worst < 1e-11):
+            return lam[:k], MX[mass][:, :k]
+        Y = MX
+    raise UndampedModesError(f"the subspace iteration for the {k} lowest modes did not "
+                             f"converge in {max_iter} iterations (largest residual "
+                             f"{res[:k].max():.2g})")
