@@ -302,18 +302,18 @@ def _old_subsystem_init(self, system, idx):
 def old_paths(pattern=False, dense_lu=False, subsystem=False):
     """Run the code as it was before 2026-12-13 (monkeypatched, restored on exit)."""
     from windmill_fe.system import linalg as eigensolvers
-    saved = (eigensolvers.Pattern.__init__, eigensolvers.DENSE_LU_MIN_DOFS,
+    saved = (eigensolvers.Pattern.__init__, eigensolvers.lu.DENSE_LU_MIN_DOFS,
              linear.SubSystem.__init__)
     try:
         if pattern:
             eigensolvers.Pattern.__init__ = _old_pattern_init
         if dense_lu:
-            eigensolvers.DENSE_LU_MIN_DOFS = 10 ** 12  # never: SuperLU everywhere
+            eigensolvers.lu.DENSE_LU_MIN_DOFS = 10 ** 12  # never: SuperLU everywhere
         if subsystem:
             linear.SubSystem.__init__ = _old_subsystem_init
         yield
     finally:
-        (eigensolvers.Pattern.__init__, eigensolvers.DENSE_LU_MIN_DOFS,
+        (eigensolvers.Pattern.__init__, eigensolvers.lu.DENSE_LU_MIN_DOFS,
          linear.SubSystem.__init__) = saved
 
 

@@ -276,7 +276,7 @@ def test_a_missing_mode_is_detected_and_solved_dense(monkeypatch):
 def test_a_missing_mode_above_the_dense_limit_is_an_error(monkeypatch):
     system = free_free_shaft(150)
     _drop_one_pair(monkeypatch, 1)
-    monkeypatch.setattr(linear, "SPARSE_FALLBACK_DENSE_MAX_DOFS", 100)
+    monkeypatch.setattr(linear.eigensolver, "SPARSE_FALLBACK_DENSE_MAX_DOFS", 100)
     with pytest.raises(ConvergenceError, match="failed its check.*inertia count"):
         linear.modal(system, 0.0, 8, sparse=True)
 
@@ -292,6 +292,6 @@ def test_a_wrong_eigenpair_is_detected(monkeypatch):
         return lam, Q + 1e-3 * np.abs(Q).max(0) * rng.standard_normal(Q.shape)
 
     monkeypatch.setattr(linear.EigenSolver, "_arnoldi", bad)
-    monkeypatch.setattr(linear, "SPARSE_FALLBACK_DENSE_MAX_DOFS", 100)
+    monkeypatch.setattr(linear.eigensolver, "SPARSE_FALLBACK_DENSE_MAX_DOFS", 100)
     with pytest.raises(ConvergenceError, match="relative residuals"):
         linear.modal(free_free_shaft(150), 0.0, 8, sparse=True)

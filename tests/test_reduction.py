@@ -112,7 +112,7 @@ def test_sparse_shift_invert_handles_free_free(monkeypatch):
     LAPACK on the flexible modes."""
     s = assemble(load_model("rig_shaft_free_free"))
     w_ref = np.sqrt(np.abs(sla.eigh(s.K.toarray(), s.M.toarray(), eigvals_only=True)[:10]))
-    monkeypatch.setattr(system_linalg, "DENSE_EIG_MAX", 10)
+    monkeypatch.setattr(system_linalg.undamped, "DENSE_EIG_MAX", 10)
     w2, Phi = lowest_modes(s.K, s.M, 10)
     w = np.sqrt(w2)
     assert np.all(w[:6] < 1e-5 * w[6])

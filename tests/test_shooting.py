@@ -361,7 +361,6 @@ def test_custom_parameter_derivative_by_finite_differences():
         for i in (2, 3):
             problem.system.C[i, i] = value
         problem.system.C = problem.system.C.tocsr()
-        problem._lin_cache.clear()
 
     par = Parameter("stator_damping", "custom", set_cs)
     sh = Shooting(prob, parameter=par, speed=speed, method="radau_iia", segments=4)

@@ -183,16 +183,21 @@ class NonlinearProblem:
     def first_order(self):
         """The first-order form of this problem: :func:`~windmill_fe.problem.reduced.
         full_coordinates` (the unreduced problem behind the ReducedProblem interface, identity
-        basis), built once and following this problem's speed law. Needs a regular mass
-        matrix (x = [q, q'])."""
-        form = self.__dict__.get("_first_order")
-        if form is None:
+        basis), built once per set of system matrices (a matrix of ``system`` replaced, e.g. by
+        a parameter, builds it anew) and following this problem's speed law. Needs a regular
+        mass matrix (x = [q, q'])."""
+        sysm = self.system
+        key = (sysm, sysm.M, sysm.C, sysm.K, sysm.f0, *sysm.G.values())  # held: ids stay unique
+        form, built_for = self.__dict__.get("_first_order", (None, ()))
+        if form is None or len(built_for) != len(key) or any(
+                a is not b for a, b in zip(built_for, key)):
             if np.any(np.abs(self.system.M.diagonal()) == 0):
                 raise ModelError([Problem("the mass matrix is singular (massless DOFs): the "
                                           "first-order form needs a reduction that condenses "
                                           "them (windmill_fe.system.reduction)", path="elements")])
             from windmill_fe.problem.reduced import full_coordinates
-            form = self._first_order = full_coordinates(self)
+            form = full_coordinates(self)
+            self._first_order = (form, key)
         form.speed_law = self.speed_law
         return form
 
