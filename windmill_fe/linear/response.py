@@ -50,12 +50,10 @@ def unbalance_response(system, speeds, outputs=None, spool: str | None = None
             continue
         w = ratio * S
         pat, dm, dd, dk = ops.parts(S)
-        try:
-            lu = factor_general(pat, dk - w * w * dm + 1j * w * dd, f"speed {S:g}")
-        except SingularMatrixError:
-            raise ConvergenceError("the dynamic stiffness is singular (undamped resonance or "
-                                   "an unsupported rigid-body motion)",
-                                   where=f"unbalance response at {S:g} rad/s") from None
+        lu = _factor_dynamic_stiffness(pat, dm, dd, dk, w, f"speed {S:g}",
+                                       "the dynamic stiffness is singular (undamped resonance "
+                                       "or an unsupported rigid-body motion)",
+                                       f"unbalance response at {S:g} rad/s")
         X[i] = lu.solve(F[i])[idx]
     pos = 0
     Y = np.zeros((len(speeds), len(groups)), complex)
@@ -177,14 +175,21 @@ def _frf_direct(system, ii, oi, w, speed):
             H[s0:s0 + 256] = X[:, oi, :]
         return H
     for j, wj in enumerate(w):
-        try:
-            lu = factor_general(pat, dk - wj * wj * dm + 1j * wj * dd, f"{wj / 2 / np.pi:g} Hz")
-        except SingularMatrixError:
-            raise ConvergenceError("the dynamic stiffness is singular (free-free system at 0 Hz, "
-                                   "or an undamped resonance)",
-                                   where=f"FRF (direct) at {wj / 2 / np.pi:g} Hz") from None
+        lu = _factor_dynamic_stiffness(pat, dm, dd, dk, wj, f"{wj / 2 / np.pi:g} Hz",
+                                       "the dynamic stiffness is singular (free-free system at "
+                                       "0 Hz, or an undamped resonance)",
+                                       f"FRF (direct) at {wj / 2 / np.pi:g} Hz")
         H[j] = lu.solve(E)[oi]
     return H
+
+
+def _factor_dynamic_stiffness(pat, dm, dd, dk, w, label, why, where):
+    """LU of Z(ω) = K − ω²M + iωD (data on the pattern ``pat``) at ω = ``w`` [rad/s];
+    ConvergenceError(``why``, ``where``) if it is singular."""
+    try:
+        return factor_general(pat, dk - w * w * dm + 1j * w * dd, label)
+    except SingularMatrixError:
+        raise ConvergenceError(why, where=where) from None
 
 
 def _frf_modal(system, ii, oi, w, speed, n_modes, sparse, rigid_tol):

@@ -137,8 +137,8 @@ class ReducedProblem:
             self._setup_unbalance()
         phi, om, od = law.phi(t), law.omega(t), law.omega_dot(t)
         f = np.zeros((self.n, t.size)) + self._f0[:, None]
-        for u, Py, Pz in zip(*self._unb):
-            fy, fz = unbalance_components(u, phi, om, od)
+        for (ratio, phase, me), Py, Pz in zip(*self._unb):
+            fy, fz = unbalance_components(me, ratio, phase, phi, om, od)
             f += np.outer(Py, fy) + np.outer(Pz, fz)
         return f
 
@@ -147,7 +147,8 @@ class ReducedProblem:
         P = self.reduced.basis
         rows = lambda i: np.asarray(as_dense(P[[i]])).ravel()  # noqa: E731
         unb = getattr(sysm, "unbalances", [])
-        self._unb = (list(unb), [rows(u.iy) for u in unb], [rows(u.iz) for u in unb])
+        self._unb = ([(u.ratio, u.phase, u.me) for u in unb], [rows(u.iy) for u in unb],
+                     [rows(u.iz) for u in unb])
         f0 = getattr(sysm, "f0", None)
         self._f0 = np.zeros(self.n) if f0 is None else np.asarray(self.reduced.project(f0)).ravel()
 

@@ -32,9 +32,14 @@ def craig_bampton_of(lin: dict, n_modes: int) -> np.ndarray:
     dict of ``formulation.linearization``) with the nonlinear DOFs as masters — static
     constraint modes of K(Ω) and the lowest fixed-interface modes of (K_ss, M_ss), at most as
     many as the interior has DOFs with mass (:func:`~windmill_fe.system.reduction.
-    craig_bampton_basis`)."""
+    craig_bampton_basis`), stiffness-normalised (φᵀ K_ss φ = 1, i.e. the mass-normalised modes
+    divided by ω): Hill's copy selection ranks eigenvectors by the norms of their harmonic
+    blocks, which depend on the scaling of the coordinates, and this is the scaling its rule
+    was verified with (tests/test_hill.py, tests/test_contact_scale.py)."""
     nl = np.asarray(lin["nl_index"], np.int64)
-    return craig_bampton_basis(lin["K"], lin["M"], nl, n_modes, clip=True)[0]
+    T, w = craig_bampton_basis(lin["K"], lin["M"], nl, n_modes, clip=True)
+    T[:, nl.size:] /= w[None, :]
+    return T
 
 
 def finite_mask(alpha, beta, scale):

@@ -74,16 +74,16 @@ class UnbalanceDofs:
     ratio: float
 
 
-def unbalance_components(u: UnbalanceDofs, phi, omega, omega_dot):
-    """(F_y, F_z) [N] of the unbalance ``u`` (m e [kg m] on a spool at speed ratio r) for
-    reference angle φ [rad], speed Ω [rad/s] and acceleration Ω̇ [rad/s²] (arrays alike): with
-    θ = r φ + phase, Ω_s = r Ω, (seed eq. 2.12 generalised to Ω̇ ≠ 0)
-    F_y + i F_z = m e (Ω_s² − i Ω̇_s) e^{iθ}. The one time-domain unbalance formula
+def unbalance_components(me: float, ratio: float, phase: float, phi, omega, omega_dot):
+    """(F_y, F_z) [N] of an unbalance m e = ``me`` [kg m] at angle ``phase`` [rad] on a spool at
+    speed ratio r = ``ratio``, for reference angle φ [rad], speed Ω [rad/s] and acceleration
+    Ω̇ [rad/s²] (arrays alike): with θ = r φ + phase, Ω_s = r Ω, (seed eq. 2.12 generalised to
+    Ω̇ ≠ 0)  F_y + i F_z = m e (Ω_s² − i Ω̇_s) e^{iθ}. The one time-domain unbalance formula
     (:meth:`LinearSystem.unbalance_force`, the reduced problems' external force)."""
-    th = u.ratio * phi + u.phase
-    w2, wd = (u.ratio * omega) ** 2, u.ratio * omega_dot
+    th = ratio * phi + phase
+    w2, wd = (ratio * omega) ** 2, ratio * omega_dot
     c, s = np.cos(th), np.sin(th)
-    return u.me * (w2 * c + wd * s), u.me * (w2 * s - wd * c)
+    return me * (w2 * c + wd * s), me * (w2 * s - wd * c)
 
 
 @dataclass
@@ -174,7 +174,7 @@ class LinearSystem:
         for u in self.unbalances:
             if spool is not None and u.spool != spool:
                 continue
-            fy, fz = unbalance_components(u, phi, omega, omega_dot)
+            fy, fz = unbalance_components(u.me, u.ratio, u.phase, phi, omega, omega_dot)
             f[u.iy] += fy
             f[u.iz] += fz
         return f
