@@ -102,6 +102,26 @@ def test_ramp_speed_law_passes_the_current_speed():
     np.testing.assert_allclose(law.omega_of_phi(law.phi(np.array([t]))), law.omega(np.array([t])))
 
 
+def test_rhs_follows_a_replaced_system_matrix():
+    """A parameter that replaces a matrix of the system (as the shooting and updating
+    parameters do: ``system.C = ...``) is seen by the first-order form at once. The old
+    NonlinearProblem.rhs cached C + ΩG per speed and kept integrating the old damping."""
+    model, el = jeffcott(c_c=0.5, rotor_offset=0.4)
+    prob = NonlinearProblem(assemble(model), speed=0.5)
+    n, t = prob.n, 3.0
+    x = RNG.normal(size=2 * n)
+    prob.rhs(t, x)  # builds (and caches) the first-order form
+    prob.system.C = (3.0 * prob.system.C).tocsr()
+    ph = SpoolState.make(prob.speed_law.phi(np.array([t])), 0.5, {"shaft": 1.0})
+    loc = dof_index(prob, 1) + dof_index(prob, 2)
+    M, C, K, G = prob.system.matrices_at(0.5)
+    f = prob.external_force(t)[:, 0] - (C + 0.5 * G) @ x[n:] - K @ x[:n]
+    f[loc] += el.force(x[:n][loc, None], x[n:][loc, None], ph)[:, 0]
+    acc = np.linalg.solve(M.toarray(), f)
+    # round-off of a 4-DOF dense solve; the stale damping differs by O(1)
+    np.testing.assert_allclose(prob.rhs(t, x)[n:], acc, rtol=1e-13, atol=1e-13)
+
+
 # ------------------------------------------------------------------------------ rhs Jacobian
 
 @pytest.mark.parametrize("law", ["linear", "smooth_linear", "hunt_crossley"])
