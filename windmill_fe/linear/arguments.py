@@ -4,7 +4,6 @@ from __future__ import annotations
 import numpy as np
 
 
-
 def check_speeds(speeds, what="speeds") -> np.ndarray:
     s = np.atleast_1d(np.asarray(speeds, dtype=float))
     if s.ndim != 1 or s.size == 0:

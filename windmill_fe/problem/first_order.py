@@ -3,7 +3,12 @@ x = [q; v_a] (all displacements and the velocities of the DOFs with mass), x' = 
 the velocities of damped massless DOFs (the seed's γ_m = 0 stator) solved from their first-order
 equations. :class:`StateSpace` holds one constant speed's matrices; :func:`evaluate_batch` gives g
 and ∂g/∂x on a batch of states spread over several such kernels in one element evaluation —
-the right-hand side of :mod:`windmill_fe.solvers.shooting`'s batched integrators.
+the right-hand side of :mod:`windmill_fe.solvers.shooting`'s batched integrators and of the
+monodromy route of :mod:`windmill_fe.solvers.stability`. :func:`first_order_jacobian` is the
+block elimination of ∂g/∂x shared with the time-domain form of one state along a speed law
+(:meth:`ReducedProblem.rhs <windmill_fe.problem.reduced.ReducedProblem.rhs>`, which
+:meth:`NonlinearProblem.rhs <windmill_fe.problem.nonlinear.NonlinearProblem.rhs>` calls on the
+identity basis).
 """
 from __future__ import annotations
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 import contextlib
 import functools
 
-
-
 _BLAS_CONTROLLER: list = []   # one threadpoolctl controller per process (its library scan
                               # costs ~1 ms, too much for a per-call context)
 

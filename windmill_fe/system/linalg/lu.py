@@ -151,11 +151,7 @@ class SpeedMatrices:
 
 
 DENSE_LU_MIN_DOFS = 500  # dense LAPACK LU instead of SuperLU from this many DOFs …
-
-
 DENSE_LU_FILL = 0.1  # … when at least this fraction of the n² entries is stored …
-
-
 DENSE_LU_MAX_DOFS = 8000  # … and the dense factor fits comfortably (≤ 1 GB complex)
 
 
