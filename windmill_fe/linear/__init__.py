@@ -75,6 +75,8 @@ has no translation (translations below 1e-6 of the largest component).
 """
 from __future__ import annotations
 
+# the thresholds (DENSE_MAX_DOFS, ...) are read by the submodule that defines them: set them
+# there (e.g. windmill_fe.linear.eigensolver.SPARSE_FALLBACK_DENSE_MAX_DOFS)
 from windmill_fe.linear.eigensolver import (BACKWARD_ERROR_TOL, CAMPBELL_DENSE_MAX_DOFS,  # noqa: F401
                                             DENSE_MAX_DOFS, SPARSE_FALLBACK_DENSE_MAX_DOFS,
                                             DofGeometry, EigenSolver, SubSystem, mac)
