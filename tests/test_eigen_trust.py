@@ -33,7 +33,7 @@ import scipy.sparse as sp
 
 import windmill_fe as wf
 from windmill_fe import ConvergenceError, linear
-from windmill_fe.system.linalg import _backward_errors, _negative_count
+from windmill_fe.system.linalg import backward_errors, negative_count
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted((ROOT / "models").glob("*.yaml"))
@@ -59,7 +59,7 @@ def _compare(system, speed, n_modes=8):
     d = linear.modal(system, speed, n_modes, sparse=False)
     assert s.method == "sparse" or system.n <= 4 * n_modes + 8  # tiny: dense by design
     assert s.n_modes == d.n_modes and s.n_rigid == d.n_rigid
-    w_s = linear._Solver(system).spectral_scale(speed)
+    w_s = linear.EigenSolver(system).spectral_scale(speed)
     a = np.abs(d.eigenvalues)
     allowed = RTOL_SPARSE_DENSE + 100 * np.finfo(float).eps * (w_s / a) ** 2
     rel = np.maximum(np.abs(s.eigenvalues - d.eigenvalues) / a,
@@ -214,7 +214,7 @@ def test_residuals_of_returned_modes_are_round_off():
     M, C, K, G = system.matrices_at(300.0)
     for sparse in (True, False):
         m = linear.modal(system, 300.0, 8, sparse=sparse)
-        be = _backward_errors(M, C + 300.0 * G, K, m.eigenvalues, m.shapes)
+        be = backward_errors(M, C + 300.0 * G, K, m.eigenvalues, m.shapes)
         assert np.all(be < 1e-11), (sparse, be)
 
 
@@ -234,15 +234,15 @@ def test_negative_count_is_the_inertia(cplx):
     for mu in (0.0, 0.5 * ev.min(), np.median(ev), 2 * ev.max()):
         A = (K - mu * Mm).tocsc()
         expect = int(np.sum(np.linalg.eigvalsh(A.toarray()) < 0))
-        assert _negative_count(A) == expect
+        assert negative_count(A) == expect
     J = sp.csc_matrix(np.array([[0.0, 1.0], [1.0, 0.0]]))  # needs a 2 × 2 pivot
-    assert _negative_count(J) == 1
+    assert negative_count(J) == 1
 
 
 def _drop_one_pair(monkeypatch, which):
     """Make the Krylov solver lose the conjugate pair of its ``which``-th lowest flexible
     eigenvalue (what a failed convergence looks like from outside)."""
-    orig = linear._Solver._arnoldi
+    orig = linear.EigenSolver._arnoldi
     calls = []
 
     def lossy(self, speed, sigma, k, v0=None, which_="LM"):
@@ -255,7 +255,7 @@ def _drop_one_pair(monkeypatch, which):
         keep &= np.abs(lam - np.conj(lam[j])) > 1e-9 * a[j]
         return lam[keep], Q[:, keep]
 
-    monkeypatch.setattr(linear._Solver, "_arnoldi", lossy)
+    monkeypatch.setattr(linear.EigenSolver, "_arnoldi", lossy)
     return calls
 
 
@@ -276,7 +276,7 @@ def test_a_missing_mode_is_detected_and_solved_dense(monkeypatch):
 def test_a_missing_mode_above_the_dense_limit_is_an_error(monkeypatch):
     system = free_free_shaft(150)
     _drop_one_pair(monkeypatch, 1)
-    monkeypatch.setattr(linear, "SPARSE_FALLBACK_DENSE_MAX_DOFS", 100)
+    monkeypatch.setattr(linear.eigensolver, "SPARSE_FALLBACK_DENSE_MAX_DOFS", 100)
     with pytest.raises(ConvergenceError, match="failed its check.*inertia count"):
         linear.modal(system, 0.0, 8, sparse=True)
 
@@ -284,14 +284,14 @@ def test_a_missing_mode_above_the_dense_limit_is_an_error(monkeypatch):
 def test_a_wrong_eigenpair_is_detected(monkeypatch):
     """Returned vectors off by 1e-3 (what an unconverged solve looks like) fail the residual
     check; with no dense fallback allowed, a ConvergenceError says so."""
-    orig = linear._Solver._arnoldi
+    orig = linear.EigenSolver._arnoldi
     rng = np.random.default_rng(7)
 
     def bad(self, speed, sigma, k, v0=None, which="LM"):
         lam, Q = orig(self, speed, sigma, k, v0, which)
         return lam, Q + 1e-3 * np.abs(Q).max(0) * rng.standard_normal(Q.shape)
 
-    monkeypatch.setattr(linear._Solver, "_arnoldi", bad)
-    monkeypatch.setattr(linear, "SPARSE_FALLBACK_DENSE_MAX_DOFS", 100)
+    monkeypatch.setattr(linear.EigenSolver, "_arnoldi", bad)
+    monkeypatch.setattr(linear.eigensolver, "SPARSE_FALLBACK_DENSE_MAX_DOFS", 100)
     with pytest.raises(ConvergenceError, match="relative residuals"):
         linear.modal(free_free_shaft(150), 0.0, 8, sparse=True)

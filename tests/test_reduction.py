@@ -13,14 +13,14 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-import windmill_fe.system.reduction as red
+import windmill_fe.system.linalg as system_linalg
 from windmill_fe import load_model
 from windmill_fe.system.assembly import DofMap, LinearSystem, assemble
 from windmill_fe.model import Model, Node, Spool, Unbalance
 from windmill_fe.problem.nonlinear import NonlinearProblem
-from windmill_fe.system.reduction import (HarmonicCondensation, ReducedProblem, condense,
-                                   craig_bampton, full_coordinates, guyan, lowest_modes,
-                                   modal_truncation)
+from windmill_fe.problem.reduced import ReducedProblem, full_coordinates
+from windmill_fe.system.reduction import (HarmonicCondensation, condense, craig_bampton, guyan,
+                                          lowest_modes, modal_truncation)
 from windmill_fe_elements.bearing import Bearing
 from windmill_fe_elements.point_mass import PointMass
 from windmill_fe_elements.ring_contact import RingContact
@@ -112,7 +112,7 @@ def test_sparse_shift_invert_handles_free_free(monkeypatch):
     LAPACK on the flexible modes."""
     s = assemble(load_model("rig_shaft_free_free"))
     w_ref = np.sqrt(np.abs(sla.eigh(s.K.toarray(), s.M.toarray(), eigvals_only=True)[:10]))
-    monkeypatch.setattr(red, "_DENSE_EIG_MAX", 10)
+    monkeypatch.setattr(system_linalg.undamped, "DENSE_EIG_MAX", 10)
     w2, Phi = lowest_modes(s.K, s.M, 10)
     w = np.sqrt(w2)
     assert np.all(w[:6] < 1e-5 * w[6])
@@ -338,15 +338,30 @@ def _fd_jacobian(f, x, h=1e-7):
     return J
 
 
-def test_full_coordinates_equal_nonlinear_problem_rhs():
+def test_full_coordinates_rhs_is_the_equation_of_motion():
+    """The one first-order form (full_coordinates; NonlinearProblem.rhs calls it) against the
+    equation of motion written out densely: x' = [v; M⁻¹(f_u + f_0 − (C + ΩG) v − K q + f_nl)],
+    its Jacobian against central differences."""
     p = jeffcott(law="smooth_linear", c_c=0.3, rotor_offset=0.2)
     f = full_coordinates(p)
+    n = p.n
+    M, C, K, G = (A.toarray() for A in p.system.matrices_at(0.0))
     for _ in range(5):
-        x = RNG.normal(size=2 * p.n) * 2
+        x = RNG.normal(size=2 * n) * 2
         t = RNG.uniform(0, 10)
-        np.testing.assert_allclose(f.rhs(t, x), p.rhs(t, x), rtol=1e-13, atol=1e-13)
-        np.testing.assert_allclose(f.rhs_jacobian(t, x), p.rhs_jacobian(t, x).toarray(),
-                                   rtol=1e-13, atol=1e-13)
+        q, v = x[:n], x[n:]
+        speed = float(p.speed_law.omega(np.array([t]))[0])
+        r = (p.external_force(t)[:, 0] - (C + speed * G) @ v - K @ q
+             + p.force(q, v, p.speed_law.phi(np.array([t])), speed=speed)[:, 0])
+        expect = np.concatenate([v, np.linalg.solve(M, r)])
+        # round-off of a 4-DOF solve with entries O(10)
+        np.testing.assert_allclose(f.rhs(t, x), expect, rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(p.rhs(t, x), expect, rtol=1e-13, atol=1e-13)
+        # central differences (h = 1e-7 relative): truncation ~1e-7 of the smooth contact law
+        Jfd = _fd_jacobian(lambda y: f.rhs(t, y), x)
+        np.testing.assert_allclose(f.rhs_jacobian(t, x), Jfd, rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(p.rhs_jacobian(t, x).toarray(), f.rhs_jacobian(t, x),
+                                   rtol=0, atol=0)
 
 
 @pytest.mark.parametrize("gm", [0.5, 0.0])

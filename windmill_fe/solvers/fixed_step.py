@@ -24,14 +24,14 @@ import numpy as np
 import scipy.sparse as sp
 
 from windmill_fe.errors import ConvergenceError
-from windmill_fe.problem.reduced import _dense
+from windmill_fe.system.linalg import as_dense
 from windmill_fe.progress import Progress
 from windmill_fe.solvers import marching
 from windmill_fe.solvers.integration_common import (balance_residual,
                                                     generalized_alpha_parameters,
                                                     hermite_samples, initial_acceleration,
                                                     interrupted_stats)
-from windmill_fe.system.reduction import _LU
+from windmill_fe.system.linalg import LU
 
 __all__ = ["FIXED_STEP_METHODS", "run_newmark", "run_fixed", "run_fixed_compiled", "run_rk4",
            "output_buffers"]
@@ -89,12 +89,12 @@ class _IterationMatrix:
             form.reduced.matrices_at(speed)[0]
         cm, cd, ck = (1 - am) / (b * h * h), (1 - af) * g / (b * h), (1 - af)
         S = cm * M + cd * D + ck * K
-        self.lu = _LU(sp.csc_matrix(S) if sp.issparse(S) else S,
+        self.lu = LU(sp.csc_matrix(S) if sp.issparse(S) else S,
                       f"Newmark iteration matrix (h = {h:.3g})")
         form.nlu += 1
         B = form.nl_basis
         if form.n_nl:
-            Bt = _dense(B.T) if sp.issparse(B) else B.T
+            Bt = as_dense(B.T) if sp.issparse(B) else B.T
             self.W = self.lu.solve(Bt)                   # S⁻¹ Φ_nlᵀ  (n × n_nl)
             self.BW = np.asarray(B @ self.W)             # Φ_nl S⁻¹ Φ_nlᵀ
         self.cu, self.cv = ck, cd  # J_eff = c_k Ju + c_d Jv

@@ -19,8 +19,9 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from windmill_fe.problem.nonlinear import SpeedLaw
-from windmill_fe.problem.reduced import ReducedProblem, _dense, full_coordinates
-from windmill_fe.system.reduction import ReducedSystem, _LU, modal_truncation
+from windmill_fe.problem.reduced import ReducedProblem, full_coordinates
+from windmill_fe.system.linalg import LU, as_dense
+from windmill_fe.system.reduction import ReducedSystem, modal_truncation
 
 __all__ = ["generalized_alpha_parameters", "integration_form", "linear_initial_state",
            "initial_state", "consistent_state", "balance_residual", "initial_acceleration",
@@ -98,7 +99,7 @@ def linear_initial_state(form: ReducedProblem, t0: float = 0.0) -> tuple[np.ndar
     if f0 is not None and np.any(f0):
         K = red.matrices_at(speed)[2]
         try:
-            q += _LU(sp.csc_matrix(K) if sp.issparse(K) else K, "K").solve(f0)
+            q += LU(sp.csc_matrix(K) if sp.issparse(K) else K, "K").solve(f0)
         except np.linalg.LinAlgError:
             pass  # free-free: no static state
     return q, v
@@ -143,7 +144,7 @@ def consistent_state(form: ReducedProblem, t: float, q, v):
     if not b.size:
         return q, v
     D, K = form.linear_at(float(form.speed_law.omega(np.array([t]))[0]))
-    Dbb = _dense(D[b][:, b]) if sp.issparse(D) else D[np.ix_(b, b)]
+    Dbb = as_dense(D[b][:, b]) if sp.issparse(D) else D[np.ix_(b, b)]
     damped = np.abs(np.diag(Dbb)) > 0
     if damped.all():
         v = form.velocities(t, q, v[form.mass_idx])
@@ -157,7 +158,7 @@ def consistent_state(form: ReducedProblem, t: float, q, v):
         r, Ju, _ = balance_residual(form, q, v, speed, phi, D, K, form.external_force(t)[:, 0],
                                     jacobian=True)
         Kt = K - form._project_jac(Ju) if form.n_nl else K
-        Kb = _dense(Kt)[np.ix_(ub, ub)]
+        Kb = as_dense(Kt)[np.ix_(ub, ub)]
         dq = np.linalg.solve(Kb, -r[ub])
         q = q.copy(); q[ub] += dq
         if np.linalg.norm(dq) <= 1e-13 * (np.linalg.norm(q[ub]) + 1e-300):

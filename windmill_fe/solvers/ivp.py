@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.integrate as _ivp
 
-from windmill_fe.problem.reduced import _dense
+from windmill_fe.system.linalg import as_dense
 from windmill_fe.progress import Progress
 from windmill_fe.solvers import marching
 
@@ -48,7 +48,7 @@ def run_ivp(form, t0, t1, q0, v0, t_eval, method, rtol, atol, max_step, first_st
         kw["first_step"] = first_step
     if method in IMPLICIT_METHODS:
         if method == "LSODA":
-            kw["jac"] = lambda t, y: _dense(rhs_jacobian(t, y))
+            kw["jac"] = lambda t, y: as_dense(rhs_jacobian(t, y))
         else:
             kw["jac"] = rhs_jacobian
     ts, Y, stats = march_ivp(fun, t0, t1, y0, method, np.asarray(t_eval, float), kw)

@@ -10,17 +10,17 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 
 from windmill_fe.element import AssemblyContext, BatchMatrices, LinearElement, is_nonlinear
 from windmill_fe.errors import ModelError
 from windmill_fe.model import DOF_NAMES, Dof, Model
+from windmill_fe.system.linalg import UndampedModesError, all_undamped_modes, lowest_undamped_modes
 
 _CODE = {n: i for i, n in enumerate(DOF_NAMES)}
 
 
-def _dof_keys(dofs) -> np.ndarray:
+def dof_keys(dofs) -> np.ndarray:
     """Integer key node*8 + code of DOF tuples (vectorized lookups)."""
     return np.fromiter((n * 8 + _CODE[d] for n, d in dofs), dtype=np.int64, count=len(dofs))
 
@@ -74,6 +74,18 @@ class UnbalanceDofs:
     ratio: float
 
 
+def unbalance_components(me: float, ratio: float, phase: float, phi, omega, omega_dot):
+    """(F_y, F_z) [N] of an unbalance m e = ``me`` [kg m] at angle ``phase`` [rad] on a spool at
+    speed ratio r = ``ratio``, for reference angle φ [rad], speed Ω [rad/s] and acceleration
+    Ω̇ [rad/s²] (arrays alike): with θ = r φ + phase, Ω_s = r Ω, (seed eq. 2.12 generalised to
+    Ω̇ ≠ 0)  F_y + i F_z = m e (Ω_s² − i Ω̇_s) e^{iθ}. The one time-domain unbalance formula
+    (:meth:`LinearSystem.unbalance_force`, the reduced problems' external force)."""
+    th = ratio * phi + phase
+    w2, wd = (ratio * omega) ** 2, ratio * omega_dot
+    c, s = np.cos(th), np.sin(th)
+    return me * (w2 * c + wd * s), me * (w2 * s - wd * c)
+
+
 @dataclass
 class LinearSystem:
     """Assembled linear system.
@@ -115,7 +127,7 @@ class LinearSystem:
         if not self._speed_elements:
             return None
         ctx = AssemblyContext(self._ctx.coords, self._ctx.spool_ratio, float(speed))
-        parts = _assemble_elements(self._speed_elements, ctx, self.dof_map, self.spool_ratio,
+        parts = assemble_elements(self._speed_elements, ctx, self.dof_map, self.spool_ratio,
                                    self.model)
         return parts
 
@@ -162,19 +174,22 @@ class LinearSystem:
         for u in self.unbalances:
             if spool is not None and u.spool != spool:
                 continue
-            th = u.ratio * phi + u.phase
-            w2, wd = (u.ratio * omega) ** 2, u.ratio * omega_dot
-            f[u.iy] += u.me * (w2 * np.cos(th) + wd * np.sin(th))
-            f[u.iz] += u.me * (w2 * np.sin(th) - wd * np.cos(th))
+            fy, fz = unbalance_components(u.me, u.ratio, u.phase, phi, omega, omega_dot)
+            f[u.iy] += fy
+            f[u.iz] += fz
         return f
 
-    def unbalance_amplitude(self, speed: float, spool: str | None = None) -> np.ndarray:
+    def unbalance_amplitude(self, speed: float, spool: str | None = None,
+                            ratio: float | None = None) -> np.ndarray:
         """Complex amplitude F with f_u(t) = Re(F e^{iΩ_s t}) at constant reference speed
         ``speed`` (φ = Ω t) for the unbalances of one spool (default: all, assumed to share
-        one ratio). F_y = m e Ω_s² e^{iθ}, F_z = −i m e Ω_s² e^{iθ}."""
+        one ratio) or of the spools turning at speed ratio ``ratio``.
+        F_y = m e Ω_s² e^{iθ}, F_z = −i m e Ω_s² e^{iθ}: :func:`unbalance_components` at
+        Ω̇ = 0 as a phasor."""
         F = np.zeros(self.n, complex)
         for u in self.unbalances:
-            if spool is not None and u.spool != spool:
+            if (spool is not None and u.spool != spool) or (
+                    ratio is not None and float(u.ratio) != ratio):
                 continue
             a = u.me * (u.ratio * speed) ** 2 * np.exp(1j * u.phase)
             F[u.iy] += a
@@ -227,7 +242,7 @@ def _check_batches(cls, els, bms, ctx, model) -> None:
     raise ModelError(problems or [f"{cls.__name__} matrices are not finite or out of range"])
 
 
-def _assemble_elements(elements, ctx, dof_map: DofMap, spool_ratio, model=None) -> dict:
+def assemble_elements(elements, ctx, dof_map: DofMap, spool_ratio, model=None) -> dict:
     """Sum the matrices of ``elements`` into sparse (n, n) matrices: one COO pass per kind.
     Matrices with non-finite or out-of-range entries (:data:`MATRIX_ENTRY_RANGE`) raise a
     ModelError located at the element (via ``model``)."""
@@ -259,7 +274,7 @@ def _scatter(bm: BatchMatrices, dof_map: DofMap, spool, rows, cols, vals) -> Non
     if n_el == 0:
         return
     nloc = len(bm.dofs[0])
-    keys = _dof_keys([d for dd in bm.dofs for d in dd]).reshape(n_el, nloc)
+    keys = dof_keys([d for dd in bm.dofs for d in dd]).reshape(n_el, nloc)
     idx = dof_map.lookup(keys)  # (n_el, nloc), -1 = constrained
     R = np.broadcast_to(idx[:, :, None], (n_el, nloc, nloc))
     Cc = np.broadcast_to(idx[:, None, :], (n_el, nloc, nloc))
@@ -289,8 +304,8 @@ def assemble(model: Model) -> LinearSystem:
     all_dofs = set()
     for el in model.elements:
         all_dofs.update(el.dofs())
-    used = np.unique(_dof_keys(list(all_dofs)))
-    constrained = _dof_keys([(int(n), d) for n, d in model.constraints]) if model.constraints \
+    used = np.unique(dof_keys(list(all_dofs)))
+    constrained = dof_keys([(int(n), d) for n, d in model.constraints]) if model.constraints \
         else np.zeros(0, np.int64)
     kept = np.setdiff1d(used, constrained)
     if kept.size == 0:
@@ -301,7 +316,7 @@ def assemble(model: Model) -> LinearSystem:
     linear = [e for e in model.elements if not is_nonlinear(e)]  # contact elements add forces
     const = [e for e in linear if not getattr(e, "speed_dependent", False)]
     speedy = [e for e in linear if getattr(e, "speed_dependent", False)]
-    parts = _assemble_elements(const, ctx, dof_map, spool_ratio, model)
+    parts = assemble_elements(const, ctx, dof_map, spool_ratio, model)
     G = {key[1]: mat for key, mat in parts.items() if isinstance(key, tuple)}
     system = LinearSystem(dof_map, parts["M"], parts["C"], parts["K"], G, spool_ratio,
                           model=model, _speed_elements=speedy, _ctx=ctx)
@@ -422,69 +437,6 @@ def _md_error(model: Model, message: str) -> ModelError:
     return ModelError([model.problem(model.modal_damping.path, "modal damping: " + message)])
 
 
-def _dense_modes(Kc, Mc, mass, model):
-    """All modes of one component, dense: (λ, M φ on the DOFs with mass ``mass``)."""
-    m, s = np.flatnonzero(mass), np.flatnonzero(~mass)
-    Kmm = Kc[m][:, m].toarray()
-    if s.size:  # static condensation of the DOFs without mass
-        Ksm = Kc[s][:, m].toarray()
-        try:
-            Kss = sla.cho_factor(Kc[s][:, s].toarray())
-        except np.linalg.LinAlgError:
-            raise _md_error(model, "some DOFs without mass have no stiffness either (the "
-                            "static condensation K_ss is singular); constrain them") from None
-        Kmm = Kmm - Ksm.T @ sla.cho_solve(Kss, Ksm)
-    Mmm = Mc[m][:, m].toarray()
-    try:
-        lam, Phi = sla.eigh(0.5 * (Kmm + Kmm.T), 0.5 * (Mmm + Mmm.T))
-    except np.linalg.LinAlgError:
-        raise _md_error(model, "the mass matrix of the DOFs with mass is not positive "
-                        "definite (eigh failed)") from None
-    return lam, Mmm @ Phi
-
-
-def _subspace_modes(Kc, Mc, mass, k, shift, model, tol=1e-14, max_iter=500):
-    """The ``k`` lowest modes of one component by block subspace iteration with the shifted
-    inverse (K + s M)⁻¹ M (sparse LU; DOFs without mass are condensed implicitly) and
-    Rayleigh–Ritz on a block of q = max(2k, k + 8) vectors (Bathe). A block method, unlike a
-    single-vector Krylov method, finds every copy of a repeated frequency. Converged: backward
-    error ‖Kφ − λMφ‖ / ((‖K‖₁ + λ‖M‖₁) ‖φ‖) < ``tol`` (what the dense solver attains; the
-    C_modal couplings between modes are first order in the vectors' error). Returns (λ (k,),
-    M φ on ``mass``)."""
-    from scipy.sparse.linalg import splu
-    n = Kc.shape[0]
-    q = min(max(2 * k, k + 8), int(mass.sum()))
-    try:
-        lu = splu(sp.csc_matrix(Kc + shift * Mc))
-    except RuntimeError:
-        raise _md_error(model, "K + s M is singular (DOFs with neither mass nor stiffness); "
-                        "constrain them") from None
-    nK, nM = sp.linalg.norm(Kc, 1), sp.linalg.norm(Mc, 1)
-    rng = np.random.default_rng(20260)
-    Y = Mc @ rng.standard_normal((n, q))
-    best, since, res = np.inf, 0, np.ones(q)
-    for _ in range(max_iter):
-        # orthonormal basis first: the rigid-body directions (amplified by 1/s) would make
-        # the projected mass matrix numerically singular
-        X = np.linalg.qr(lu.solve(Y))[0]
-        KX, MX = Kc @ X, Mc @ X
-        Kr, Mr = X.T @ KX, X.T @ MX
-        lam, Q = sla.eigh(0.5 * (Kr + Kr.T), 0.5 * (Mr + Mr.T))
-        X, KX, MX = X @ Q, KX @ Q, MX @ Q
-        res = np.linalg.norm(KX - MX * lam, axis=0) / (
-            (nK + np.abs(lam) * nM) * np.linalg.norm(X, axis=0))
-        worst = float(res[:k].max())
-        if worst < best / 2:
-            best, since = worst, 0
-        since += 1
-        # converged, or stagnating at a backward error still far below what matters
-        if worst < tol or (since > 20 and worst < 1e-11):
-            return lam[:k], MX[mass][:, :k]
-        Y = MX
-    raise _md_error(model, f"the subspace iteration for the {k} lowest modes did not converge "
-                    f"in {max_iter} iterations (largest residual {res[:k].max():.2g})")
-
-
 def _undamped_modes(M: sp.spmatrix, K: sp.spmatrix, model: Model, n_need: int,
                     w_need: float):
     """Undamped modes of (K, M) at speed 0, φ mass-normalised (φᵀ M φ = 1): at least the
@@ -494,9 +446,9 @@ def _undamped_modes(M: sp.spmatrix, K: sp.spmatrix, model: Model, n_need: int,
 
     Each connected component of |M| + |K| is solved apart, so that a mode of one is exactly
     zero on the others (as in :mod:`windmill_fe.linear`): dense ``scipy.linalg.eigh`` of all
-    its modes up to MODAL_DENSE_MAX_DOFS DOFs with mass (DOFs without mass condensed
-    statically: exact, their rows of M are zero and so is M φ there), else the lowest ones by
-    :func:`_subspace_modes`, doubling their number until the wanted clusters are complete
+    its modes up to MODAL_DENSE_MAX_DOFS DOFs with mass (:func:`~windmill_fe.system.linalg.
+    all_undamped_modes`, DOFs without mass condensed statically), else the lowest ones by
+    :func:`~windmill_fe.system.linalg.lowest_undamped_modes`, doubling their number until the wanted clusters are complete
     in every component. ARPACK (eigsh) is not used: a single-vector Krylov method can return
     one copy only of an exactly repeated frequency (the y/z pair of an isotropic rotor),
     which would leave half the pair undamped."""
@@ -524,9 +476,15 @@ def _undamped_modes(M: sp.spmatrix, K: sp.spmatrix, model: Model, n_need: int,
         """[λ, M φ, complete] of component ``idx``: all modes, or the k lowest."""
         Kc, Mc, mass = K[idx][:, idx], M[idx][:, idx], massy[idx]
         if mass.sum() <= MODAL_DENSE_MAX_DOFS or 2 * k >= mass.sum():
-            return [*_dense_modes(Kc, Mc, mass, model), True]
+            try:
+                return [*all_undamped_modes(Kc, Mc, mass), True]
+            except UndampedModesError as exc:
+                raise _md_error(model, str(exc)) from None
         # shift s = (1e-4 ω_ref)²: K + sM regular with rigid-body modes, condition ~1e8
-        return [*_subspace_modes(Kc, Mc, mass, k, (1e-4 * w_ref) ** 2, model), False]
+        try:
+            return [*lowest_undamped_modes(Kc, Mc, mass, k, (1e-4 * w_ref) ** 2), False]
+        except UndampedModesError as exc:
+            raise _md_error(model, str(exc)) from None
 
     k = 2 * n_need + 4
     parts = [solve(idx, k) for idx in comps]

@@ -1,12 +1,8 @@
-"""Numerical kernels of the linear analyses (windmill_fe/linear.py): the union sparsity pattern
-of M, C, G, K and the shifted operators, sparse and band LU factorisations with located
-failures, the dense quadratic eigen-solver (equilibrated, massless DOFs condensed) and the
-Krylov–Schur shift-invert eigen-solver. linear.py's module docstring describes the methods.
-"""
+"""Eigen-solvers of the damped quadratic problem λ²M + λD + K: the dense equilibrated solver
+(massless DOFs condensed), Krylov–Schur shift-invert, and the checks of a result (normwise
+backward errors, Rayleigh polish, Sylvester-inertia counts)."""
 from __future__ import annotations
 
-import contextlib
-import functools
 import warnings
 from dataclasses import dataclass
 
@@ -17,284 +13,12 @@ import scipy.sparse.linalg as spla
 
 from windmill_fe.errors import ConvergenceError
 
-_BLAS_CONTROLLER: list = []   # one threadpoolctl controller per process (its library scan
-                              # costs ~1 ms, too much for a per-call context)
-
-
-def one_blas_thread():
-    """Context limiting BLAS to one thread (threadpoolctl, if installed). Every solver of this
-    package is single-threaded at heart (SuperLU, LAPACK band LU, many small dense
-    factorizations and products), which a multi-threaded OpenBLAS only slows down on a busy
-    machine: measured on the shared 2-core machine, a 332 × 332 complex LU took 200 ms with two
-    threads and 6.5 ms with one, a 168 × 168 complex Hill eigen-solution 6 s vs 0.06 s."""
-    if not _BLAS_CONTROLLER:
-        try:
-            from threadpoolctl import ThreadpoolController
-        except ImportError:  # optional
-            _BLAS_CONTROLLER.append(None)
-        else:
-            _BLAS_CONTROLLER.append(ThreadpoolController())
-    ctl = _BLAS_CONTROLLER[0]
-    if ctl is None:
-        return contextlib.nullcontext()
-    return ctl.limit(limits=1, user_api="blas")
-
-
-def single_blas(fn):
-    """Decorator: ``fn`` runs under :func:`one_blas_thread`."""
-    @functools.wraps(fn)
-    def wrapper(*a, **kw):
-        with one_blas_thread():
-            return fn(*a, **kw)
-    return wrapper
-
 
 _INF_CUT = 1e8  # |λ / ω_s| above this is an infinite eigenvalue of the equilibrated pencil
 
 
-# ============================================================================ matrices
-
-class _Pattern:
-    """Union sparsity pattern (CSC) of several n × n matrices with their values aligned to it,
-    so that any linear combination is one vector operation plus a CSC constructor.
-
-    Built with SciPy's sparse kernels, linear in the number of stored entries: the union is
-    the structure of Σ_i S_i + I (S_i = A_i's structure with ones, explicit zeros included;
-    the diagonal is always kept, for shifts and regularisation), and A_i's entries are placed
-    by the elementwise product of S_i with the union numbered 1…nnz, which lists the union
-    position of every entry of A_i in A_i's canonical order. (Measured: at 2 404 DOFs with a
-    dense modal damping matrix, 2.9 M entries, np.unique on coordinate keys took 6.5 s.)"""
-
-    def __init__(self, mats: dict, n: int):
-        self.n = n
-        canon, ones = {}, []
-        for name, A in mats.items():
-            A = sp.csc_matrix(A)
-            if not A.has_canonical_format:
-                A = A.copy()  # sum_duplicates works in place: not on the caller's arrays
-                A.sum_duplicates()
-            canon[name] = A
-            ones.append(sp.csc_matrix((np.ones(A.nnz), A.indices, A.indptr), shape=(n, n)))
-        union = sp.identity(n, format="csc")
-        for S in ones:
-            union = union + S  # all entries ≥ 1: no cancellation, the exact union
-        union = sp.csc_matrix(union)
-        union.sum_duplicates()
-        nnz = union.nnz
-        self.indices = union.indices.astype(np.int32)
-        self.indptr = union.indptr.astype(np.int32)
-        numbered = sp.csc_matrix((np.arange(1, nnz + 1, dtype=float), union.indices,
-                                  union.indptr), shape=(n, n))
-        self.data = {}
-        for (name, A), S in zip(canon.items(), ones):
-            d = np.zeros(nnz, dtype=A.dtype if A.nnz else float)
-            if A.nnz == nnz and np.array_equal(A.indices, union.indices):
-                d[:] = A.data  # A has the union's structure (a dense C_modal): same order
-            elif A.nnz:
-                pos = sp.csc_matrix(numbered.multiply(S))
-                pos.sum_duplicates()
-                if pos.nnz != A.nnz:  # cannot happen: S ⊆ union, numbers > 0
-                    raise AssertionError("sparsity pattern merge lost entries")
-                d[pos.data.astype(np.int64) - 1] = A.data
-            self.data[name] = d
-
-    @property
-    def nnz(self) -> int:
-        return len(self.indices)
-
-    @property
-    def rows_cols(self):
-        """(row, column) int64 arrays of every stored entry, in storage order."""
-        if not hasattr(self, "_rows_cols"):
-            self._rows_cols = (self.indices.astype(np.int64),
-                               np.repeat(np.arange(self.n), np.diff(self.indptr)))
-        return self._rows_cols
-
-    @property
-    def mostly_full(self) -> bool:
-        """True if dense LAPACK beats SuperLU on this pattern (see :class:`_DenseLU`)."""
-        n = self.n
-        return DENSE_LU_MIN_DOFS <= n <= DENSE_LU_MAX_DOFS and self.nnz >= DENSE_LU_FILL * n * n
-
-    def dense(self, data) -> np.ndarray:
-        """The n × n array with ``data`` on the pattern, Fortran order (LAPACK's, no copy in
-        the LU): written in storage order, i.e. sequentially (measured at 4 804 DOFs, 50 %
-        full: 0.09 s, against 0.17-0.28 s for a[rows, cols] = data and 0.37 s for toarray)."""
-        if not hasattr(self, "_flat"):
-            rows, cols = self.rows_cols
-            self._flat = cols * self.n + rows  # position in the column-major array, increasing
-        at = np.zeros((self.n, self.n), dtype=data.dtype)
-        at.reshape(-1)[self._flat] = data
-        return at.T
-
-    @property
-    def band(self):
-        """(kl, ku, row index in LAPACK band storage, column) of every stored entry."""
-        if not hasattr(self, "_band"):
-            rows, cols = self.rows_cols
-            kl = int(max((rows - cols).max(initial=0), 0))
-            ku = int(max((cols - rows).max(initial=0), 0))
-            self._band = (kl, ku, kl + ku + rows - cols, cols)
-        return self._band
-
-    @property
-    def transpose_perm(self):
-        """Index array p with data[p] the data of Aᵀ on this pattern (A with ``data``), or
-        None if the pattern is not structurally symmetric."""
-        if not hasattr(self, "_tperm"):
-            nnz = self.nnz
-            numbered = sp.csc_matrix((np.arange(1, nnz + 1, dtype=float), self.indices,
-                                      self.indptr), shape=(self.n, self.n))
-            T = sp.csc_matrix(numbered.T)
-            T.sort_indices()
-            same = (T.nnz == nnz and np.array_equal(T.indices, self.indices)
-                    and np.array_equal(T.indptr, self.indptr))
-            self._tperm = T.data.astype(np.int64) - 1 if same else None
-        return self._tperm
-
-    def norm1(self, data) -> float:
-        """‖A‖₁ (largest absolute column sum) of the matrix with ``data`` on the pattern
-        (every column holds its diagonal entry, so no column is empty)."""
-        if self.n == 0:
-            return 0.0
-        return float(np.add.reduceat(np.abs(data), self.indptr[:-1].astype(np.int64)).max())
-
-    def csc(self, data) -> sp.csc_matrix:
-        # own copies of the index arrays: consumers may compact a matrix in place
-        A = sp.csc_matrix((data, self.indices.copy(), self.indptr.copy()),
-                          shape=(self.n, self.n), copy=False)
-        A.has_sorted_indices = True
-        return A
-
-
-class _Ops:
-    """Matrices of a system at a speed: aligned data of M, D = C + ΩG, K on one pattern."""
-
-    def __init__(self, system):
-        self.system = system
-        self.n = system.n
-        self._fixed = None
-        if not system.speed_dependent:
-            M, C, K, G = system.matrices_at(0.0)
-            self._fixed = _Pattern({"M": M, "C": C, "K": K, "G": G}, self.n)
-
-    def parts(self, speed: float):
-        """(pattern, M data, D data, K data) at reference speed ``speed``."""
-        if self._fixed is not None:
-            p = self._fixed
-            return p, p.data["M"], p.data["C"] + speed * p.data["G"], p.data["K"]
-        M, C, K, G = self.system.matrices_at(speed)
-        p = _Pattern({"M": M, "D": C + speed * G, "K": K}, self.n)
-        return p, p.data["M"], p.data["D"], p.data["K"]
-
-    def matrices(self, speed: float):
-        p, m, d, k = self.parts(speed)
-        return p.csc(m), p.csc(d), p.csc(k)
-
-
-DENSE_LU_MIN_DOFS = 500  # dense LAPACK LU instead of SuperLU from this many DOFs …
-DENSE_LU_FILL = 0.1  # … when at least this fraction of the n² entries is stored …
-DENSE_LU_MAX_DOFS = 8000  # … and the dense factor fits comfortably (≤ 1 GB complex)
-
-
-class _DenseLU:
-    """LU with partial pivoting of a matrix that is stored sparse but mostly full (LAPACK
-    ?getrf/?getrs), the interface of SuperLU's ``solve``. A modal damping matrix
-    C_modal = Σ 2ζω (Mφ)(Mφ)ᵀ fills K + σD + σ²M over the DOFs with mass; there SuperLU is
-    a slow dense solver: measured at 2 404 DOFs (2.9 M entries) 0.94 s to factor and 6.4 ms
-    per solve, against 0.21 s and 2.0 ms here (one BLAS thread)."""
-
-    def __init__(self, A, where):
-        a = A.toarray() if sp.issparse(A) else A
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", sla.LinAlgWarning)
-            self._lu = sla.lu_factor(a, overwrite_a=True, check_finite=False)
-        u = np.diagonal(self._lu[0])
-        if not (np.all(np.isfinite(u)) and np.all(u != 0)):
-            raise _Singular(f"{where}: singular matrix (dense LU: a zero pivot)")
-
-    def solve(self, b, trans="N"):
-        """A⁻¹ b (``trans`` "T": A⁻ᵀ b, "H": A⁻ᴴ b); b (n,) or (n, m)."""
-        b = np.asarray(b)
-        if np.iscomplexobj(b) and not np.iscomplexobj(self._lu[0]):
-            # real factor: real and imaginary parts apart (no complex copy of the factor)
-            return self.solve(b.real, trans) + 1j * self.solve(b.imag, trans)
-        return sla.lu_solve(self._lu, b, trans={"N": 0, "T": 1, "H": 2}[trans],
-                            check_finite=False)
-
-
-def _splu(A, where: str):
-    try:
-        return spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1,
-                         options={"SymmetricMode": True})
-    except RuntimeError as exc:
-        raise _Singular(f"{where}: {exc}") from None
-
-
-class _Singular(RuntimeError):
-    pass
-
-
-BAND_MAX = 64  # LAPACK band LU when kl + ku ≤ this (and the band is < 1/4 of the matrix)
-
-
-class _BandLU:
-    """LU factorisation with partial pivoting of a banded matrix (LAPACK ?gbtrf/?gbtrs),
-    the interface of SuperLU's ``solve`` (vector or matrix right-hand sides, ``trans``).
-    Rotor models numbered node by node are banded (kl = ku = 7 for 4 DOFs per node). Used by
-    the Campbell solver only (``_Solver(band=True)``): measured at 2 004 DOFs the factor is
-    ~0.9 ms instead of SuperLU's ~2.2 ms and a solve ~0.15 ms instead of ~0.22 ms. Not used by
-    :func:`modal`: the clustered 10k-DOF line shaft (~1 000 solves per call) measured 6.4 s
-    with it against 4.1 s with SuperLU (one run, loaded machine), so modal keeps SuperLU."""
-
-    def __init__(self, pat, data, where):
-        from scipy.linalg import lapack
-        kl, ku, brow, bcol = pat.band
-        cplx = np.iscomplexobj(data)
-        ab = np.zeros((2 * kl + ku + 1, pat.n), complex if cplx else float, order="F")
-        ab[brow, bcol] = data
-        trf = lapack.zgbtrf if cplx else lapack.dgbtrf
-        self._trs = lapack.zgbtrs if cplx else lapack.dgbtrs
-        lu, ipiv, info = trf(ab, kl, ku, overwrite_ab=1)
-        if info != 0 or not np.all(np.isfinite(lu[kl + ku])):
-            raise _Singular(f"{where}: singular matrix (band LU, info {info})")
-        self._lu, self._ipiv, self._kl, self._ku, self._cplx = lu, ipiv, kl, ku, cplx
-
-    def solve(self, b, trans="N"):
-        b = np.asarray(b)
-        if np.iscomplexobj(b) and not self._cplx:
-            return self.solve(b.real, trans) + 1j * self.solve(b.imag, trans)
-        t = {"N": 0, "T": 1, "H": 2}[trans]
-        if not self._cplx and t == 2:
-            t = 1
-        x, info = self._trs(self._lu, self._kl, self._ku, b.reshape(len(b), -1), self._ipiv,
-                            trans=t)
-        return x.reshape(b.shape)
-
-
-def _factor(pat, data, where: str):
-    """LU of the matrix with ``data`` on pattern ``pat``: band LU if the pattern is
-    narrowly banded, else SuperLU (:func:`_splu`; solvers/hbm.py relies on the SuperLU
-    object)."""
-    kl, ku = pat.band[:2]
-    if kl + ku <= BAND_MAX and 4 * (2 * kl + ku + 1) <= pat.n:
-        return _BandLU(pat, data, where)
-    return _splu(pat.csc(data), where)
-
-
-def _factor_general(pat, data, where: str, band: bool = False):
-    """LU of the matrix with ``data`` on pattern ``pat`` for the linear analyses: dense
-    LAPACK (:class:`_DenseLU`, built straight from the pattern) if the pattern is mostly
-    full, else :func:`_factor` (``band``) or SuperLU."""
-    if pat.mostly_full:
-        return _DenseLU(pat.dense(data), where)
-    return _factor(pat, data, where) if band else _splu(pat.csc(data), where)
-
-
-# ============================================================================ eigen-solvers
-
 @dataclass
-class _Eig:
+class EigenPairs:
     """Raw finite eigenpairs: λ (m,), right displacement vectors Q (n, m), left vectors U of
     the quadratic problem (u^H (λ²M + λD + K) = 0) or None; ω_ref for the rigid-body test."""
 
@@ -306,14 +30,14 @@ class _Eig:
     sigma: float | complex | None = None
 
 
-def _massless_static(M, D):
+def massless_static(M, D):
     """Boolean mask of DOFs whose rows and columns of M and D are all zero."""
     nz = lambda A: (np.abs(A) > 0)
     return ~(nz(M).any(0) | nz(M).any(1) | nz(D).any(0) | nz(D).any(1))
 
 
-def _massless_static_sparse(M, D):
-    """:func:`_massless_static` for sparse matrices (explicit zeros do not count)."""
+def massless_static_sparse(M, D):
+    """:func:`massless_static` for sparse matrices (explicit zeros do not count)."""
     tot = np.zeros(M.shape[0])
     for A in (M, D):
         a = abs(sp.csr_matrix(A))
@@ -321,11 +45,11 @@ def _massless_static_sparse(M, D):
     return tot == 0
 
 
-def _dense_qep(M, D, K, want_left: bool) -> tuple:
+def dense_qep(M, D, K, want_left: bool) -> tuple:
     """All finite eigenpairs of λ²M + λD + K (dense arrays). Returns (λ, Q, U or None, ω_ref,
     static) where ``static`` = (mask, K_bb LU) of the statically condensed massless DOFs."""
     n = M.shape[0]
-    b0 = _massless_static(M, D)
+    b0 = massless_static(M, D)
     r = ~b0
     lu_bb = None
     if b0.any():
@@ -419,7 +143,7 @@ def _dense_qep(M, D, K, want_left: bool) -> tuple:
     return lam, Q, U, omega_ref, (b0, lu_bb)
 
 
-def _krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=None):
+def krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=None):
     """The ``k`` eigenpairs of largest modulus of the linear map ``apply`` (N-vectors), by
     Krylov–Schur restarted Arnoldi (Stewart 2002), classical Gram–Schmidt with DGKS
     re-orthogonalisation.
@@ -589,16 +313,14 @@ def _krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=
                            where=where)
 
 
-# ============================================================================ checks
-
-def _norm1(A) -> float:
+def norm1(A) -> float:
     """‖A‖₁ (largest absolute column sum) of a sparse or dense matrix."""
     if sp.issparse(A):
         return float(abs(A).sum(axis=0).max()) if A.nnz else 0.0
     return float(np.abs(A).sum(axis=0).max()) if A.size else 0.0
 
 
-def _backward_errors(M, D, K, lam, Q, norms=None) -> np.ndarray:
+def backward_errors(M, D, K, lam, Q, norms=None) -> np.ndarray:
     """Relative residuals (normwise backward errors, Tisseur 2000) of eigenpairs (λ_j, φ_j) of
     λ²M + λD + K: ‖(λ²M + λD + K)φ‖₁ / ((|λ|²‖M‖₁ + |λ|‖D‖₁ + ‖K‖₁)‖φ‖₁). Round-off level
     (~1e-15 n) for an exact pair, whatever the conditioning of λ; sparse or dense M, D, K
@@ -607,12 +329,12 @@ def _backward_errors(M, D, K, lam, Q, norms=None) -> np.ndarray:
     if lam.size == 0:
         return np.zeros(0)
     if norms is None:
-        norms = (_norm1(M), _norm1(D), _norm1(K))
-    return _backward_errors_of(M @ Q, D @ Q, K @ Q, lam, np.abs(Q).sum(0), norms)
+        norms = (norm1(M), norm1(D), norm1(K))
+    return backward_errors_of(M @ Q, D @ Q, K @ Q, lam, np.abs(Q).sum(0), norms)
 
 
-def _backward_errors_of(MQ, DQ, KQ, lam, q1, norms) -> np.ndarray:
-    """:func:`_backward_errors` from the products MQ, DQ, KQ and the ‖φ_j‖₁ ``q1``."""
+def backward_errors_of(MQ, DQ, KQ, lam, q1, norms) -> np.ndarray:
+    """:func:`backward_errors` from the products MQ, DQ, KQ and the ‖φ_j‖₁ ``q1``."""
     R = MQ * (lam * lam)[None, :] + DQ * lam[None, :] + KQ
     a = np.abs(lam)
     nM, nD, nK = norms
@@ -621,8 +343,8 @@ def _backward_errors_of(MQ, DQ, KQ, lam, q1, norms) -> np.ndarray:
         return np.where(den > 0, np.abs(R).sum(0) / np.where(den > 0, den, 1.0), np.inf)
 
 
-def _rayleigh_polish(M, D, K, lam, Q, norms, conservative: bool):
-    """(λ, backward errors (:func:`_backward_errors`)) of the pairs (λ_j, φ_j), each λ_j of a
+def rayleigh_polish(M, D, K, lam, Q, norms, conservative: bool):
+    """(λ, backward errors (:func:`backward_errors`)) of the pairs (λ_j, φ_j), each λ_j of a
     ``conservative`` problem (M, K symmetric, D skew) replaced by the root nearest it of the
     quadratic Rayleigh functional φ_j^H (λ²M + λD + K) φ_j = 0. There the functional is
     stationary at an eigenvector (Q(ω) = K + iωD − ω²M is Hermitian), so the eigenvalue error
@@ -643,10 +365,10 @@ def _rayleigh_polish(M, D, K, lam, Q, norms, conservative: bool):
             r1, r2 = (-b + disc) / (2 * a), (-b - disc) / (2 * a)
         lr = np.where(np.abs(r1 - lam) <= np.abs(r2 - lam), r1, r2)
         lam = np.where(np.isfinite(lr), lr, lam)
-    return lam, _backward_errors_of(MQ, DQ, KQ, lam, np.abs(Q).sum(0), norms)
+    return lam, backward_errors_of(MQ, DQ, KQ, lam, np.abs(Q).sum(0), norms)
 
 
-def _negative_count(A, dense_max: int = 1500, banded: bool = False) -> int | None:
+def negative_count(A, dense_max: int = 1500, banded: bool = False) -> int | None:
     """Number of negative eigenvalues of the Hermitian (real symmetric or complex Hermitian)
     sparse matrix A by Sylvester's law of inertia: A = P L U Pᵀ factorised with symmetric
     pivoting only (SuperLU, diagonal pivots, fill-reducing ordering of A + Aᵀ), so that
