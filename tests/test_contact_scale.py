@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import windmill_fe as wf
-import windmill_fe.solvers.continuation as continuation
+import windmill_fe.solvers.arclength as arclength
 import windmill_fe.solvers.hbm as hbm
 from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.hbm import HarmonicBalance
@@ -37,12 +37,12 @@ def h2_point():
 
 def count_homotopy_steps(monkeypatch):
     steps = [0]
-    orig = continuation._Tracer.correct
+    orig = arclength.Tracer.correct
 
     def counted(self, *a):
         steps[0] += 1
         return orig(self, *a)
-    monkeypatch.setattr(continuation._Tracer, "correct", counted)
+    monkeypatch.setattr(arclength.Tracer, "correct", counted)
     return steps
 
 

@@ -24,7 +24,7 @@ from windmill_fe.io import load_model
 from windmill_fe.model import Unbalance
 from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.results import load_result
-from windmill_fe.solvers.base import Parameter, PeriodicSolution
+from windmill_fe.solvers.base import Parameter, PeriodicFormulation, PeriodicSolution
 from windmill_fe.solvers.continuation import (Branch, ContinuationWarning, continue_branch,
                                               solve_point)
 from windmill_fe.solvers.shooting import Shooting
@@ -229,7 +229,7 @@ def test_custom_parameter_continuation_in_the_cubic_stiffness():
 
 # ============================================================================ toy formulations
 
-class Toy:
+class Toy(PeriodicFormulation):
     """F(y, λ) = f(y, λ) for a scalar or small y, as a PeriodicFormulation."""
 
     method_name = "toy"

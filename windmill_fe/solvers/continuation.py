@@ -1,8 +1,11 @@
-"""Pseudo-arclength continuation of periodic solutions F(y, λ) = 0 (seed 3.18–3.23).
+"""Pseudo-arclength continuation of periodic solutions F(y, λ) = 0 (seed 3.18–3.23): the driver,
+:func:`continue_branch`.
 
-Works on any :class:`~windmill_fe.solvers.base.PeriodicFormulation` — harmonic balance or
-shooting alike — and any :class:`~windmill_fe.solvers.base.Parameter` λ (the reference speed, a
-friction coefficient, a gap, …).
+Works on any :class:`~windmill_fe.solvers.base.PeriodicFormulation` subclass — harmonic balance
+or shooting alike — through the methods and hooks that class declares, and any
+:class:`~windmill_fe.solvers.base.Parameter` λ (the reference speed, a friction coefficient, a
+gap, …). The tangent, the corrector and the corner step are :mod:`.arclength`'s; Newton at fixed
+λ (the first point, restarts, landing on a bound) is :func:`.newton.solve_point`.
 
 Algorithm (Seydel; Allgower & Georg). Variables are scaled, u = y / ``y_scale``,
 μ = λ / ``lam_scale``, and the arclength s is measured in (u, μ).
@@ -68,223 +71,28 @@ off with ``progress=False``, ``--quiet`` or WINDMILL_QUIET=1).
 """
 from __future__ import annotations
 
-import json
 import math
-import sys
 import time
 import warnings
-from dataclasses import dataclass, field
-from typing import Any, Callable, ClassVar
+from dataclasses import dataclass
+from typing import Any, Callable
 
 import numpy as np
 
-from windmill_fe.results.periodic import Branch
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
-
 from windmill_fe.errors import ConvergenceError
-from windmill_fe.results import Result
-from windmill_fe.solvers.branch_events import (confirm_folds, critical_multiplier, detect_events, multipliers,
-                            spectral_radius)
-from windmill_fe.solvers.newton import damped_newton, first_converged
+from windmill_fe.results.periodic import Branch
+from windmill_fe.solvers.arclength import Tracer, cross_corner, det_sign
+from windmill_fe.solvers.base import PeriodicFormulation
+from windmill_fe.solvers.branch_events import (confirm_folds, critical_multiplier, detect_events,
+                                               multipliers, spectral_radius)
+# solve_point and newton_homotopy are part of this module's public API (they live in .newton)
+from windmill_fe.solvers.newton import newton_homotopy, solve_point
 
 __all__ = ["continue_branch", "solve_point", "newton_homotopy", "Branch",
            "ContinuationWarning"]
 
-#: newton_homotopy: largest number of arclength steps, smallest step, largest step (in s)
-HOMOTOPY_MAX_STEPS, HOMOTOPY_DS_MIN, HOMOTOPY_DS_MAX = 400, 1e-7, 0.25
-
-
 class ContinuationWarning(UserWarning):
     """The continuation stopped before reaching its target (e.g. the step fell below ds_min)."""
-
-
-# ============================================================================ linear algebra
-
-def _solve(A, b):
-    """A x = b for dense or sparse A (b may be 2-D)."""
-    if sp.issparse(A):
-        lu = spla.splu(sp.csc_matrix(A))
-        return lu.solve(np.asarray(b, float))
-    try:
-        return np.linalg.solve(A, b)
-    except np.linalg.LinAlgError:
-        return np.linalg.lstsq(A, b, rcond=None)[0]
-
-
-def _det_sign(A) -> float:
-    """sign(det A) (0 if singular), dense or sparse."""
-    if sp.issparse(A):
-        try:
-            lu = spla.splu(sp.csc_matrix(A), permc_spec="NATURAL", diag_pivot_thresh=1.0,
-                           options={"SymmetricMode": False})
-        except RuntimeError:
-            return 0.0
-        d = lu.U.diagonal()
-        s = np.prod(np.sign(d))
-        s *= _perm_sign(lu.perm_r) * _perm_sign(lu.perm_c)
-        return float(s)
-    s, _ = np.linalg.slogdet(A)
-    return float(s)
-
-
-def _perm_sign(p) -> int:
-    p = np.asarray(p)
-    seen = np.zeros(len(p), bool)
-    sign = 1
-    for i in range(len(p)):
-        if seen[i]:
-            continue
-        j, L = i, 0
-        while not seen[j]:
-            seen[j] = True
-            j = p[j]
-            L += 1
-        if L % 2 == 0:
-            sign = -sign
-    return sign
-
-
-def _evaluate(form, y, lam, jacobian=True, dlam=True):
-    """(R, ∂R/∂y, ∂R/∂λ) — one call when the formulation offers
-    ``residual_and_jacobian(y, lam, dlam=True)`` (HBM and shooting do). ``dlam=False``:
-    (R, ∂R/∂y) only (a corrector at fixed λ; shooting then integrates no speed-perturbed
-    trajectories)."""
-    if not jacobian:
-        return np.asarray(form.residual(y, lam), float), None, None
-    rj = getattr(form, "residual_and_jacobian", None)
-    if rj is not None:
-        try:
-            out = rj(y, lam, dlam=dlam)
-        except TypeError:  # an implementation without the dlam keyword
-            out = rj(y, lam)
-        if len(out) == 3 and dlam:
-            R, Jy, Jl = out
-            return np.asarray(R, float), Jy, np.asarray(Jl, float).ravel()
-        if not dlam:
-            return np.asarray(out[0], float), out[1]
-    R = form.residual(y, lam)
-    Jy, Jl = form.jacobian(y, lam)
-    if not dlam:
-        return np.asarray(R, float), Jy
-    return np.asarray(R, float), Jy, np.asarray(Jl, float).ravel()
-
-
-def _default_tol(form) -> float:
-    return float(getattr(form, "default_tol", 1e-8))
-
-
-# ============================================================================ Newton at fixed λ
-
-def solve_point(formulation, lam: float, y0=None, *, tol: float | None = None,
-                max_iter: int = 40, max_forced: int = 3):
-    """Damped Newton (:func:`windmill_fe.solvers.newton.damped_newton`: backtracking Armijo
-    line search, at most ``max_forced`` non-monotone full steps) on F(y, λ) = 0 at fixed λ,
-    from ``y0`` or else from the formulation's two starts: ``initial_guess(λ)`` and, when that
-    fails and the formulation has one, its ``fallback_guess(λ)`` — in the opposite order when
-    the formulation sets ``fallback_first`` (shooting: the HBM orbit, exact out of contact
-    too and cheaper than one shooting integration). The first of two starts gets at most the
-    formulation's ``first_start_iterations`` when it sets them. Returns (y, info) with
-    info = {iterations, residual_norm}; raises :class:`~windmill_fe.errors.ConvergenceError`
-    (with λ and the residual norm) when ‖F‖₂ does not fall below ``tol`` (default: the
-    formulation's ``default_tol`` or 1e-8)."""
-    tol = _default_tol(formulation) if tol is None else float(tol)
-    where = (f"{getattr(getattr(formulation, 'parameter', None), 'name', 'λ')} = "
-             f"{float(lam):.8g}")
-
-    def newton(start, iterations=max_iter):
-        y, it, r = damped_newton(lambda u: _evaluate(formulation, u, lam, dlam=False),
-                                 lambda u: formulation.residual(u, lam), start, tol=tol,
-                                 max_iter=iterations, max_forced=max_forced, where=where)
-        return y, {"iterations": it, "residual_norm": r}
-
-    if y0 is not None:
-        return newton(y0)
-    fallback = getattr(formulation, "fallback_guess", None)
-    if fallback is None:
-        return first_converged([("the initial guess", lambda: formulation.initial_guess(lam),
-                                 max_iter, False)], newton, where)
-    cap = getattr(formulation, "first_start_iterations", None)
-    first_budget = max_iter if cap is None else min(max_iter, cap)
-    fallback_first = getattr(formulation, "fallback_first", False)
-    starts = [("the initial guess", lambda: formulation.initial_guess(lam),
-               max_iter if fallback_first else first_budget, False),
-              ("the fallback guess", lambda: fallback(lam),
-               first_budget if fallback_first else max_iter, True)]
-    return first_converged(starts[::-1] if fallback_first else starts, newton, where)
-
-
-class _NewtonHomotopy:
-    """H(y, s) = F(y, λ) − (1 − s) F(y₀, λ) at fixed λ, in the shape of a formulation with the
-    homotopy parameter s in place of λ: ∂H/∂y = ∂F/∂y, ∂H/∂s = F(y₀, λ)."""
-
-    def __init__(self, form, lam, y0):
-        self.form, self.lam = form, float(lam)
-        self.R0 = np.asarray(_evaluate(form, y0, self.lam, jacobian=False)[0], float)
-
-    def residual(self, y, s):
-        return np.asarray(self.form.residual(y, self.lam), float) - (1.0 - s) * self.R0
-
-    def residual_and_jacobian(self, y, s, dlam=True):
-        R, J = _evaluate(self.form, y, self.lam, dlam=False)
-        R = R - (1.0 - s) * self.R0
-        return (R, J, self.R0) if dlam else (R, J)
-
-
-def newton_homotopy(formulation, lam: float, y0=None, *, tol: float | None = None,
-                    max_steps: int = HOMOTOPY_MAX_STEPS,
-                    y_scale: float | None = None) -> np.ndarray:
-    """A start for Newton at fixed λ when Newton from ``y0`` (default: the formulation's
-    ``initial_guess(λ)``, e.g. the linear response) fails: the Newton (global) homotopy
-    H(y, s) = F(y, λ) − (1 − s) F(y₀, λ) = 0, whose s = 0 solution is y₀ and whose s = 1
-    solution solves F = 0, followed from s = 0 to s = 1 by pseudo-arclength in (y/c, s)
-    (c the RMS of y₀; tangent predictor, the continuation's corrector, step doubled after ≤ 3
-    corrector iterations and halved on failure). Turning points in s are passed like folds;
-    the path is the one through y₀, so the solution found is the one connected to the start
-    (deep in a contact range: the orbit the linear response leads to as the contact force
-    is phased in). Returns y on s = 1 (interpolated between the two points around it — the
-    caller's Newton polishes it); raises ConvergenceError (at λ, with the s reached) when the
-    step falls below HOMOTOPY_DS_MIN or ``max_steps`` pass. ``y_scale``: the scale c of y
-    in the arclength (default: the RMS of y₀; the 2-norm of y₀ makes the path O(1) long
-    whatever the number of unknowns — HBM of many contact DOFs)."""
-    lam = float(lam)
-    tol = _default_tol(formulation) if tol is None else float(tol)
-    pname = getattr(getattr(formulation, "parameter", None), "name", "λ")
-    where = f"{pname} = {lam:.8g} (Newton homotopy from the initial guess)"
-    y0 = np.asarray(formulation.initial_guess(lam) if y0 is None else y0, float)
-    hom = _NewtonHomotopy(formulation, lam, y0)
-    scale = (float(np.linalg.norm(y0)) / math.sqrt(max(y0.size, 1)) if y_scale is None
-             else float(y_scale))
-    tr = _Tracer(hom, scale if scale > 0 else 1.0, 1.0, tol, 10)
-    z = np.append(y0 / tr.ys, 0.0)
-    _, A = tr.eval(z)
-    ahead = np.zeros(z.size)
-    ahead[-1] = 1.0
-    t, _ = tr.tangent(A, ahead)
-    ds = 0.05
-    for _ in range(int(max_steps)):
-        res = tr.correct(z + ds * t, t)
-        if res is None:
-            ds *= 0.5
-            if ds < HOMOTOPY_DS_MIN:
-                raise ConvergenceError(f"the homotopy path stalled at s = {z[-1]:.4g} (step "
-                                       f"below {HOMOTOPY_DS_MIN:g})", where)
-            continue
-        z_new, _, it, A = res
-        if z_new[-1] >= 1.0:
-            w = (1.0 - z[-1]) / (z_new[-1] - z[-1])
-            return tr.y(z + w * (z_new - z))
-        t, _ = tr.tangent(A, t)
-        z = z_new
-        ds = min(ds * (2.0 if it <= 3 else 1.0 if it <= 6 else 0.5), HOMOTOPY_DS_MAX)
-    raise ConvergenceError(f"the homotopy path did not reach s = 1 in {int(max_steps)} steps "
-                           f"(s = {z[-1]:.4g})", where)
-
-
-# ============================================================================ Branch
-
-
-
 
 
 # ============================================================================ progress
@@ -317,93 +125,6 @@ class _Point:
     sol: Any = None
 
 
-class _Tracer:
-    """The pieces of the continuation that work in scaled variables."""
-
-    def __init__(self, form, ys, ls, tol, max_it):
-        self.form = form
-        self.ys = ys  # scalar or (n,)
-        self.ls = ls
-        self.tol = tol
-        self.max_it = max_it
-        self.min_it = 1  # at least one Newton update per point (accuracy beyond tol)
-        self.nev = 0
-
-    def y(self, z):
-        return z[:-1] * self.ys
-
-    def lam(self, z):
-        return float(z[-1] * self.ls)
-
-    def eval(self, z):
-        self.nev += 1
-        R, Jy, Jl = _evaluate(self.form, self.y(z), self.lam(z))
-        if sp.issparse(Jy):
-            Au = Jy @ sp.diags(np.broadcast_to(self.ys, (Jy.shape[1],)).astype(float))
-            A = sp.hstack([Au, sp.csr_matrix((Jl * self.ls)[:, None])]).tocsr()
-        else:
-            Au = np.asarray(Jy) * np.broadcast_to(self.ys, (Jy.shape[1],))[None, :]
-            A = np.hstack([Au, (Jl * self.ls)[:, None]])
-        return R, A
-
-    @staticmethod
-    def bordered(A, t):
-        if sp.issparse(A):
-            return sp.vstack([A, sp.csr_matrix(t[None, :])]).tocsc()
-        return np.vstack([A, t[None, :]])
-
-    def tangent(self, A, t_prev):
-        """Unit null vector of A oriented along t_prev, and sign det [[A], [tᵀ]]."""
-        n = A.shape[0]
-        rhs = np.zeros(n + 1)
-        rhs[-1] = 1.0
-        Bm = self.bordered(A, t_prev)
-        t = _solve(Bm, rhs)
-        if not np.all(np.isfinite(t)) or np.linalg.norm(t) == 0:
-            Ad = A.toarray() if sp.issparse(A) else A
-            t = np.linalg.svd(Ad)[2][-1]
-        t = t / np.linalg.norm(t)
-        if t @ t_prev < 0:
-            t = -t
-        return t, _det_sign(self.bordered(A, t))
-
-    def correct(self, z_pred, t):
-        """Newton on [F; t·(z − z_pred)] = 0. Returns (z, R_norm, iterations, A) or None."""
-        z = z_pred.copy()
-        prev = np.inf
-        grow = 0
-        within = None   # an iterate already within tol before the update min_it asks for
-        for it in range(self.max_it + 1):
-            try:
-                R, A = self.eval(z)
-            except ConvergenceError:
-                return within
-            r = float(np.linalg.norm(R))
-            if not np.isfinite(r):
-                return within
-            if r <= self.tol:
-                if it >= self.min_it:
-                    return z, r, it, A
-                within = (z, r, it, A)
-            elif within is not None:
-                # the extra update left tol (Newton cycling at a residual floor near tol, e.g.
-                # a kinked law near a bifurcation): the iterate within tol is the point
-                return within
-            if it == self.max_it:
-                return None
-            if r > prev:
-                grow += 1
-                if grow >= 2 or r > 1e3 * prev:
-                    return None
-            prev = r
-            G = np.append(R, t @ (z - z_pred))
-            dz = -_solve(self.bordered(A, t), G)
-            if not np.all(np.isfinite(dz)):
-                return None
-            z = z + dz
-        return None
-
-
 def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float | None = None,
                     ds_min: float | None = None, ds_max: float | None = None,
                     target_iterations: int = 5, max_iterations: int | None = None,
@@ -417,7 +138,7 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     Parameters
     ----------
     formulation
-        A PeriodicFormulation (HBM, shooting, …).
+        A :class:`~windmill_fe.solvers.base.PeriodicFormulation` (HBM, shooting, …).
     lam0, lam1
         Start and target values of λ; the branch is followed from λ0 in the direction of λ1 and
         stops on leaving [min, max] of the two (or ``lam_bounds``).
@@ -456,6 +177,9 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
         dλ/ds go to ``Branch.minor_events`` and the message says how many.
     """
     t_start = time.perf_counter()
+    if not isinstance(formulation, PeriodicFormulation):
+        raise TypeError(f"continue_branch needs a PeriodicFormulation subclass "
+                        f"(windmill_fe.solvers.base), got {type(formulation).__name__}")
     lam0, lam1 = _finite("lam0", lam0), _finite("lam1", lam1)
     if lam0 == lam1:
         raise ValueError(f"lam0 and lam1 must differ (both {lam0:g})")
@@ -482,7 +206,8 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     target_iterations = _count("target_iterations", target_iterations, 1)
     max_it = 2 * target_iterations + 2 if max_iterations is None else _count(
         "max_iterations", max_iterations, 1)
-    tol = _default_tol(formulation) if tol is None else _finite("tol", tol, positive=True)
+    tol = float(formulation.default_tol) if tol is None else _finite("tol", tol,
+                                                                     positive=True)
     max_angle = _finite("max_angle", max_angle, positive=True)
     if max_angle > 180:
         raise ValueError(f"max_angle must be in (0, 180] degrees, got {max_angle:g}")
@@ -490,18 +215,16 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
         raise ValueError(f"fold_tol must be finite and >= 0, got {fold_tol!r}")
     n_y = formulation.n_unknowns
     if y_scale is None:
-        y_scale = getattr(formulation, "default_y_scale", 1.0)
+        y_scale = formulation.default_y_scale
     ys = np.asarray(y_scale, float) if np.ndim(y_scale) else float(y_scale)
-    tr = _Tracer(formulation, ys, float(lam_scale), tol, max_it)
+    tr = Tracer(formulation, ys, float(lam_scale), tol, max_it)
     cos_max = math.cos(math.radians(max_angle))
-    pname = getattr(formulation.parameter, "name", "λ")
+    pname = formulation.parameter.name
     prog = _Progress(progress, lam0, lam1, pname)
-    hook = getattr(formulation, "update_reference", None)
 
     # ---------------------------------------------------------------- first point
     y, info = solve_point(formulation, lam0, y0, tol=tol, max_iter=max(40, max_it))
-    if hook is not None:
-        hook(y, lam0)
+    formulation.update_reference(y, lam0)
     z = np.append(y / ys, lam0 / lam_scale)
     R, A = tr.eval(z)
     t_prev = np.zeros(n_y + 1)
@@ -509,7 +232,7 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     t, det = tr.tangent(A, t_prev)
     if t[-1] * direction < 0:
         t = -t
-        det = _det_sign(tr.bordered(A, t))
+        det = det_sign(tr.bordered(A, t))
     if not ds_max_given:
         # ~10 points along the branch's length, estimated from the first tangent as
         # span / |dμ/ds| (a steep start, e.g. deep in contact, needs more arclength than the
@@ -524,9 +247,8 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
         lam = tr.lam(p.z)
         sol = formulation.solution(tr.y(p.z), lam, stability)
         p.sol = sol
-        amps = sol.amplitudes() if hasattr(sol, "amplitudes") else {}
-        rec = {"parameter": lam, "speed": float(getattr(sol, "speed", lam)), "y": tr.y(p.z),
-               "amplitudes": amps, "stable": sol.stable, "rho": spectral_radius(sol),
+        rec = {"parameter": lam, "speed": float(sol.speed), "y": tr.y(p.z),
+               "amplitudes": sol.amplitudes(), "stable": sol.stable, "rho": spectral_radius(sol),
                "mu": critical_multiplier(sol), "mults": multipliers(sol),
                "residual_norm": p.R, "iterations": p.it,
                "s": p.s, "dlam": p.t[-1]}
@@ -541,7 +263,6 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
 
     turn_probe = None  # (point count, turn angle) of the last step cut for a sharp turn
     corner_tried = None  # the point from which a corner crossing was last tried
-    restart = getattr(formulation, "restart_guess", None)
     # every pass either accepts a point or halves ds (at most log2(ds_max/ds_min) times
     # in a row): the bound below is never reached by a working continuation
     attempts, max_attempts = 0, max_points * (int(math.log2(ds_max / ds_min)) + 3)
@@ -551,9 +272,9 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
             p = pts[-1]
             z_pred = p.z + ds * p.t
             res = tr.correct(z_pred, p.t)
-            restarted = res is None and restart is not None
-            if restarted:
-                res = _restart(tr, formulation, restart, z_pred, ds, tol, max_it)
+            restarted = False
+            if res is None:
+                res, restarted = _restart(tr, formulation, z_pred, ds, tol, max_it)
             ok = res is not None
             corner_crossed = False
             if ok:
@@ -583,7 +304,7 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
                     # (a kink-fold: a circular orbit grazing a kinked law turns back in λ):
                     # step onto the branch's other smooth piece instead
                     corner_tried = p
-                    res = _cross_corner(tr, p, ds_min)
+                    res = cross_corner(tr, p, ds_min)
                     if res is not None:
                         z_new, rn, it, A_new, t_new, det_new = res
                         ds = max(float(np.linalg.norm(z_new - p.z)), ds_min)
@@ -608,19 +329,18 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
                 if landed is not None:
                     q = landed
                     lam_new = tr.lam(q.z)
-            if hook is not None:
-                hook(tr.y(q.z), lam_new)
+            formulation.update_reference(tr.y(q.z), lam_new)
             # ------------------------------------------------------------ events
             rec = record(q)
             n_events = len(events)
             detect_events(tr, formulation, pts[-1], q, recs, events, len(pts), refine_events,
-                          stability, hook)
+                          stability, formulation.update_reference)
             if corner_crossed:
                 for e in events[n_events:]:
                     if e["kind"] == "fold":
                         e["corner"] = True
-            if hook is not None:  # events refinement may have moved the reference
-                hook(tr.y(q.z), lam_new)
+            # (the events' refinement may have moved the reference)
+            formulation.update_reference(tr.y(q.z), lam_new)
             pts.append(q)
             prog.update(lam_new, len(pts), ds)
             if crossed is not None:
@@ -668,7 +388,7 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
         message += (f"; {n_minor} sign change(s) of dλ/ds where {pname} does not turn back by "
                     f"fold_tol = {fold_tol:.3g} ignored as ripples of the discretization "
                     f"(Branch.minor_events)")
-    gap_v = gap if gap is not None else _clearance(formulation)
+    gap_v = gap if gap is not None else formulation.clearance()
     names = list(recs[0]["amplitudes"].keys()) if recs else []
     return Branch(
         parameter_name=pname,
@@ -687,9 +407,8 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
         arclength=np.array([r["s"] for r in recs], float),
         dlam_ds=np.array([r["dlam"] for r in recs], float),
         events=events,
-        method=str(getattr(formulation, "method_name", None) or getattr(
-            formulation, "method", None) or type(formulation).__name__),
-        nu=int(getattr(formulation, "nu", 1)),
+        method=str(formulation.method_name or type(formulation).__name__),
+        nu=int(formulation.nu),
         gap=None if gap_v is None else float(gap_v),
         status=status, message=message, elapsed=time.perf_counter() - t_start,
         n_evaluations=tr.nev, minor_events=minor)
@@ -724,98 +443,28 @@ def _public(rec):
             "stable": rec["stable"], "residual_norm": rec["residual_norm"]}
 
 
-def _clearance(form):
-    prob = getattr(form, "problem", None)
-    hs = []
-    for el in getattr(prob, "elements", []) or []:
-        c = getattr(el, "params", {}).get("clearance") if hasattr(el, "params") else None
-        if c is not None:
-            hs.append(float(c))
-    return hs[0] if len(set(hs)) == 1 else None
-
-
-def _restart(tr, form, restart_guess, z_pred, ds, tol, max_it):
-    """The corrector's second chance, for formulations with a ``restart_guess(λ)`` (shooting:
-    the HBM solution): Newton at fixed λ = λ_pred from that guess, accepted when it lands
-    within ``ds`` of the predicted point (the branch the predictor aimed at, not another).
-    Where the shooting map is only piecewise smooth — a circular orbit grazing a kinked
-    contact law, every revolution at the kink at once — Newton from the predictor cycles
-    between the contact states while the HBM solution, whose unknowns stay on circular
-    orbits, is exact to a Newton step. Returns the corrector's (z, ‖F‖, iterations, A) or
-    None."""
+def _restart(tr, form, z_pred, ds, tol, max_it):
+    """The corrector's second chance, for formulations whose ``restart_guess(λ)`` offers one
+    (shooting: the HBM solution): Newton at fixed λ = λ_pred from that guess, accepted when it
+    lands within ``ds`` of the predicted point (the branch the predictor aimed at, not
+    another). Where the shooting map is only piecewise smooth — a circular orbit grazing a
+    kinked contact law, every revolution at the kink at once — Newton from the predictor
+    cycles between the contact states while the HBM solution, whose unknowns stay on circular
+    orbits, is exact to a Newton step. Returns (the corrector's (z, ‖F‖, iterations, A) or
+    None, whether a restart was tried)."""
     lam = tr.lam(z_pred)
     try:
-        y, info = solve_point(form, lam, restart_guess(lam), tol=tol, max_iter=max_it)
+        guess = form.restart_guess(lam)
+        if guess is None:
+            return None, False
+        y, info = solve_point(form, lam, guess, tol=tol, max_iter=max_it)
     except ConvergenceError:
-        return None
+        return None, True
     z = np.append(y / tr.ys, lam / tr.ls)
     if not np.linalg.norm(z - z_pred) <= ds:
-        return None
+        return None, True
     R, A = tr.eval(z)
-    return z, float(np.linalg.norm(R)), info["iterations"], A
-
-
-def _cross_corner(tr, p, ds_min, max_tries=3):
-    """:func:`_corner_step`, None when an evaluation on the way fails (an iterate outside the
-    formulation's domain, e.g. a negative speed, or a singular factorization)."""
-    try:
-        return _corner_step(tr, p, ds_min, max_tries)
-    except (RuntimeError, ArithmeticError, ValueError, np.linalg.LinAlgError):
-        return None
-
-
-def _corner_step(tr, p, ds_min, max_tries):
-    """Step across a corner of the branch that the pseudo-arclength corrector cannot turn:
-    where the residual is only piecewise smooth (a kinked contact law) and the branch's two
-    smooth pieces meet at a large angle — at worst turning back in λ (a kink-fold: a circular
-    orbit grazing the linear law), where the hyperplane through the predictor meets no
-    solution beyond the corner, Newton cycles between the two pieces' Jacobians and the step
-    falls to ``ds_min`` at the corner p.
-
-    The other piece's tangent t₂: the null vector of the Jacobian least aligned with p's
-    tangent among those of the plain corrector's iterates from p + 16 ds_min t (the cycle
-    visits both pieces) and of the residual just beyond the corner (8 ds_min ahead). Both
-    orientations ±t₂ are tried with steps h = 16, 64, 256 ds_min; a point is accepted when
-    the corrector converges within h/2 of its predictor p + h(±t₂), at least h/2 from p, and
-    is not the incoming branch's own point at that distance (farther than 1e-3 h from the
-    corrector's point from p − h t: the incoming branch's curvature moves that point by
-    O(κh²), a second piece by h times the angle between the pieces). Returns
-    (z, ‖F‖, iterations, A, t, det) with t oriented along the step taken, or None."""
-    t2, best = None, 1.0
-    h0 = 16.0 * ds_min
-    z_pred = p.z + h0 * p.t
-    z = z_pred.copy()
-    Js = [tr.eval(p.z + 8.0 * ds_min * p.t)[1]]
-    for _ in range(4):   # a few plain corrector iterates: they visit both pieces
-        R, A = tr.eval(z)
-        Js.append(A)
-        dz = -_solve(tr.bordered(A, p.t), np.append(R, p.t @ (z - z_pred)))
-        if not np.all(np.isfinite(dz)):
-            break
-        z = z + dz
-    for A in Js:
-        t, _ = tr.tangent(A, p.t)
-        c = abs(float(t @ p.t))
-        if c < best:
-            t2, best = t, c
-    if t2 is None or best > 1.0 - 1e-10:   # no corner: the same piece on both sides
-        return None
-    for k in range(max_tries):
-        h = 16.0 * 4.0 ** k * ds_min
-        back = tr.correct(p.z - h * p.t, -p.t)   # the incoming branch at distance h
-        for d in (t2, -t2):
-            z_pred = p.z + h * d
-            res = tr.correct(z_pred, d)
-            if res is None:
-                continue
-            z, rn, it, A = res
-            if np.linalg.norm(z - z_pred) > 0.5 * h or np.linalg.norm(z - p.z) < 0.5 * h:
-                continue
-            if back is not None and np.linalg.norm(z - back[0]) < 1e-3 * h:
-                continue   # back on the incoming piece
-            t, det = tr.tangent(A, d)
-            return z, rn, it, A, t, det
-    return None
+    return (z, float(np.linalg.norm(R)), info["iterations"], A), True
 
 
 def _land(tr, form, p, q, lam_b, tol, max_it):

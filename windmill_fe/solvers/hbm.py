@@ -90,6 +90,7 @@ harmonic forces Re(F e^{ikθ}) (a shaker, the peer benchmark's cosine force).
 from __future__ import annotations
 
 import math
+import threading
 from collections import OrderedDict
 from fractions import Fraction
 from typing import Sequence
@@ -101,8 +102,9 @@ import scipy.sparse.linalg as spla
 from windmill_fe.system.condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
                             partition_all)
 from windmill_fe.errors import ConvergenceError
-from windmill_fe.solvers.base import Parameter, PeriodicSolution
-from windmill_fe.solvers.newton import damped_newton, first_converged, linear_algebra_stage, newton_step
+from windmill_fe.solvers.base import Parameter, PeriodicFormulation, PeriodicSolution
+from windmill_fe.solvers.newton import (damped_newton, first_converged, linear_algebra_stage,
+                                        newton_homotopy, newton_step)
 
 __all__ = ["HarmonicBalance"]
 
@@ -122,10 +124,19 @@ FIRST_START_ITERATIONS = 8
 #: while its operator W holds at most this many values (32 MB); the FFT + gather otherwise
 GEMM_MIN_NL = 8
 GEMM_MAX_W_VALUES = 4_000_000
+#: held while the linear DOFs are put in band order (once per formulation, whichever thread
+#: comes first): the order must not change under another thread's partition
+_ORDERING = threading.Lock()
 
-class HarmonicBalance:
-    """HBM–AFT formulation of a :class:`~windmill_fe.problem.nonlinear.NonlinearProblem` (implements
+
+class HarmonicBalance(PeriodicFormulation):
+    """HBM–AFT formulation of a :class:`~windmill_fe.problem.nonlinear.NonlinearProblem` (a
     :class:`~windmill_fe.solvers.base.PeriodicFormulation`).
+
+    Threads: the per-speed linear data (factorizations), the last residual and the last AFT
+    Jacobians are per thread (:meth:`thread_state`); what is built once and then only read
+    (the band order of the linear DOFs, the constant partitions and matrices, the AFT weights)
+    is shared.
 
     Parameters
     ----------
@@ -160,6 +171,7 @@ class HarmonicBalance:
     """
 
     method = "hbm"
+    method_name = "hbm"
 
     def __init__(self, problem, harmonics: int | Sequence[int] = 5, nu: int = 1, *,
                  engine_orders: Sequence[float] | None = None, n_time: int | None = None,
@@ -208,7 +220,6 @@ class HarmonicBalance:
         th = 2 * np.pi * np.arange(self.n_time) / self.n_time
         self.theta = th
         self._synthesis = None      # [cos kθ; −sin kθ] of solution(), built on first use
-        self._last_residual = None  # (λ, y, R) of the last evaluation, for residual_norm
         kt = self._bk[None, :] * th[:, None]
         self._Gi = np.where(self._bsin, np.sin(kt), np.cos(kt))               # (N, n_b)
         self._Gd = np.where(self._bsin, self._bk * np.cos(kt), -self._bk * np.sin(kt))
@@ -238,7 +249,7 @@ class HarmonicBalance:
         self._dpartner = partner
         # d/dθ: cos kθ -> −k sin kθ, sin kθ -> k cos kθ
         self._dfactor = np.where(self._bsin, ka, -ka).astype(float)
-        self._W_q = self._W_v = None    # AFT Jacobian projection weights (_aft_jacobian)
+        self._W = None    # (W_q, W_v): AFT Jacobian projection weights (_aft_jacobian)
         # DOFs
         self.n = self.system.n
         self.nl_index = np.asarray(problem.nl_index, np.int64)
@@ -256,14 +267,11 @@ class HarmonicBalance:
         self.speed = float(speed)
         self.tol = float(tol)
         self.max_iter = int(max_iter)
-        self._cache: OrderedDict = OrderedDict()
-        self._last_jac = None   # (λ, Ω, Y_nl, ∂f/∂q, ∂f/∂v) of the last AFT Jacobian
         self._parts = None
         self._slave_ordered = False   # linear DOFs put in band (RCM) order on first use
         self._mats = None
         self._spools = self._unbalance_spools()
         self.hill_options = dict(hill or {})
-        self.homotopy_steps = 0     # steps of the last contact_homotopy
         self._hforces = {}
         for k, F in (harmonic_forces or {}).items():
             F = np.asarray(F, complex).ravel()
@@ -276,6 +284,47 @@ class HarmonicBalance:
             self._hforces[int(k)] = F
         self.length_scale, self.stiffness_scale = self._scales(scaling)
         self.force_scale = self.length_scale * self.stiffness_scale
+
+    # ------------------------------------------------------------------ per-thread state
+    def new_thread_state(self):
+        """The base state plus ``linear`` (per-speed linear data, the last _CACHE_SPEEDS
+        speeds), ``last_jac`` ((λ, Ω, Y_nl, ∂f/∂q, ∂f/∂v) of the last AFT Jacobian, reused by
+        :meth:`linearization`), ``last_residual`` ((λ, y, R), reused by
+        :meth:`residual_norm`) and ``homotopy_steps`` (of the last :meth:`contact_homotopy`)."""
+        ns = super().new_thread_state()
+        ns.linear = OrderedDict()
+        ns.last_jac = ns.last_residual = None
+        ns.homotopy_steps = 0
+        return ns
+
+    @property
+    def _cache(self) -> OrderedDict:
+        return self.thread_state().linear
+
+    @property
+    def _last_jac(self):
+        return self.thread_state().last_jac
+
+    @_last_jac.setter
+    def _last_jac(self, value):
+        self.thread_state().last_jac = value
+
+    @property
+    def _last_residual(self):
+        return self.thread_state().last_residual
+
+    @_last_residual.setter
+    def _last_residual(self, value):
+        self.thread_state().last_residual = value
+
+    @property
+    def homotopy_steps(self) -> int:
+        """Steps taken by the last :meth:`contact_homotopy` in this thread."""
+        return self.thread_state().homotopy_steps
+
+    @homotopy_steps.setter
+    def homotopy_steps(self, value: int):
+        self.thread_state().homotopy_steps = int(value)
 
     # ------------------------------------------------------------------ descriptors
     @property
@@ -387,9 +436,11 @@ class HarmonicBalance:
         if speedy or self._parts is None:
             mats = self.system.matrices_at(speed)
             if not dense and not self._slave_ordered:
-                # the linear DOFs in band order, once (condensation.band_order)
-                self._slave = band_order(mats, self._slave)
-                self._slave_ordered = True
+                with _ORDERING:
+                    if not self._slave_ordered:
+                        # the linear DOFs in band order, once (condensation.band_order)
+                        self._slave = band_order(mats, self._slave)
+                        self._slave_ordered = True
             parts = partition_all(mats, self.nl_index, self._slave, dense)
             if not speedy:
                 self._parts = parts
@@ -594,12 +645,13 @@ class HarmonicBalance:
                 Tv = self._harmonic_operator(Jv)
                 E = E + (w * self._dfactor) * Tv[:, :, :, self._dpartner]
             return E.transpose(2, 0, 3, 1).reshape(nb * nl, nb * nl)
-        if self._W_q is None:
-            self._W_q = np.einsum("at,tb->abt", self._Gf, self._Gi).reshape(nb * nb, N)
-            self._W_v = np.einsum("at,tb->abt", self._Gf, self._Gd).reshape(nb * nb, N)
-        E = self._W_q @ Ju.reshape(nl * nl, N).T
+        if self._W is None:
+            self._W = (np.einsum("at,tb->abt", self._Gf, self._Gi).reshape(nb * nb, N),
+                       np.einsum("at,tb->abt", self._Gf, self._Gd).reshape(nb * nb, N))
+        W_q, W_v = self._W
+        E = W_q @ Ju.reshape(nl * nl, N).T
         if np.any(Jv):
-            E += w * (self._W_v @ Jv.reshape(nl * nl, N).T)
+            E += w * (W_v @ Jv.reshape(nl * nl, N).T)
         return E.reshape(nb, nb, nl, nl).transpose(0, 2, 1, 3).reshape(nb * nl, nb * nl)
 
     # ------------------------------------------------------------------ protocol
@@ -777,7 +829,7 @@ class HarmonicBalance:
         N = self.n_time if n_time is None else int(n_time)
         th = 2 * np.pi * np.arange(N) / N
         if self.n_nl:
-            last = getattr(self, "_last_jac", None)
+            last = self._last_jac
             if N == self.n_time and last is not None and last[0] == float(lam) and \
                     last[1] == speed and np.array_equal(last[2], Y[:, self._nl_u]):
                 # the Jacobians of the last AFT evaluation at this very point (continuation's
@@ -861,19 +913,18 @@ class HarmonicBalance:
         FIRST_START_ITERATIONS with more than HOMOTOPY_MANY_UNKNOWNS unknowns (where Newton
         from the linear response either converges in a few iterations or stagnates: 34
         iterations at ‖R‖∞ ~ 3e-4 on bladed_disc_casing at 150 rad/s), else no cap (also read
-        by :func:`~windmill_fe.solvers.continuation.solve_point`)."""
+        by :func:`~windmill_fe.solvers.newton.solve_point`)."""
         return FIRST_START_ITERATIONS if self.n_unknowns > HOMOTOPY_MANY_UNKNOWNS else None
 
     def fallback_guess(self, lam) -> np.ndarray:
         """The start tried when Newton from the linear response fails (deep in a contact
         range, where the linear orbit penetrates the stator by a multiple of the gap): the
         end of the Newton homotopy from the linear response
-        (:func:`windmill_fe.solvers.continuation.newton_homotopy`), i.e. the solution that
+        (:func:`windmill_fe.solvers.newton.newton_homotopy`), i.e. the solution that
         the linear response leads to (~0.03 s on the 4-DOF model). With more than
         HOMOTOPY_MANY_UNKNOWNS unknowns the arclength measures y in units of
         HOMOTOPY_Y_SCALE ‖y₀‖₂ instead of the RMS of y₀ (whose path length grows as
         √n_unknowns): bladed_disc_casing at 150 rad/s, H = 5, 31 steps instead of 246."""
-        from windmill_fe.solvers.continuation import newton_homotopy
         if self.n_unknowns <= HOMOTOPY_MANY_UNKNOWNS:
             return newton_homotopy(self, float(lam))
         try:

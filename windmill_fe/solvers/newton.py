@@ -1,6 +1,9 @@
 """Damped Newton on R(y) = 0 at a fixed parameter: the one corrector behind
 ``HarmonicBalance.newton`` / ``solve``, ``Shooting.solve``, the start point of a continuation and
-every start of the multi-start search (:func:`windmill_fe.solvers.continuation.solve_point`).
+every start of the multi-start search (:func:`solve_point`), and the Newton homotopy that gives a
+start where Newton from the formulation's guess fails (:func:`newton_homotopy`). This module
+sits below both the formulations and the continuation driver: a formulation may use it (its
+``fallback_guess``), it never calls a driver.
 
 Step: J dy = −R (SuperLU for a sparse J; LAPACK for a dense one, least squares when it is
 singular — the iteration goes on, and a failure then says the Jacobian was singular). Line
@@ -23,6 +26,7 @@ as a bare ``LinAlgError``.
 from __future__ import annotations
 
 import contextlib
+import math
 from typing import Callable
 
 import numpy as np
@@ -31,9 +35,14 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from windmill_fe.errors import ConvergenceError
+from windmill_fe.solvers.arclength import NewtonHomotopy, Tracer
+from windmill_fe.solvers.base import SolveStatus
 
 __all__ = ["damped_newton", "newton_step", "first_converged", "is_linear_algebra_failure",
-           "linear_algebra_stage"]
+           "linear_algebra_stage", "solve_point", "newton_homotopy"]
+
+#: newton_homotopy: largest number of arclength steps, smallest step, largest step (in s)
+HOMOTOPY_MAX_STEPS, HOMOTOPY_DS_MIN, HOMOTOPY_DS_MAX = 400, 1e-7, 0.25
 
 
 def is_linear_algebra_failure(exc: BaseException) -> bool:
@@ -174,6 +183,8 @@ def first_converged(starts, run: Callable, where: str):
         try:
             with linear_algebra_stage(f"building the start from {name}"):
                 y0 = build()
+        except _NoStart:   # the formulation offers no such start
+            continue
         except ConvergenceError as exc:
             failures.append(f"no start from {name} ({exc.why})")
             continue
@@ -188,3 +199,111 @@ def first_converged(starts, run: Callable, where: str):
         except ConvergenceError as exc:
             failures.append(f"from {name}: {exc.why}")
     raise ConvergenceError("; ".join(failures), where)
+
+
+def solve_point(formulation, lam: float, y0=None, *, tol: float | None = None,
+                max_iter: int = 40, max_forced: int = 3):
+    """Damped Newton (:func:`damped_newton`: backtracking Armijo line search, at most
+    ``max_forced`` non-monotone full steps) on F(y, λ) = 0 at fixed λ of a
+    :class:`~windmill_fe.solvers.base.PeriodicFormulation`, from ``y0`` or else from the
+    formulation's two starts: ``initial_guess(λ)`` and, when that fails and the formulation
+    offers one, its ``fallback_guess(λ)`` — in the opposite order when the formulation sets
+    ``fallback_first`` (shooting: the HBM orbit, exact out of contact too and cheaper than one
+    shooting integration). The first of two starts gets at most the formulation's
+    ``first_start_iterations`` when it sets them. Returns (y, info) with
+    info = {iterations, residual_norm}; raises :class:`~windmill_fe.errors.ConvergenceError`
+    (with λ and the residual norm) when ‖F‖₂ does not fall below ``tol`` (default: the
+    formulation's ``default_tol``). The outcome is left in ``formulation.last_status``."""
+    tol = float(formulation.default_tol) if tol is None else float(tol)
+    where = f"{formulation.parameter.name} = {float(lam):.8g}"
+
+    def newton(start, iterations=max_iter):
+        y, it, r = damped_newton(lambda u: formulation.evaluate(u, lam, dlam=False),
+                                 lambda u: formulation.evaluate(u, lam, jacobian=False)[0],
+                                 start, tol=tol, max_iter=iterations, max_forced=max_forced,
+                                 where=where)
+        return y, {"iterations": it, "residual_norm": r}
+
+    try:
+        if y0 is not None:
+            out = newton(y0)
+        else:
+            out = first_converged(_starts(formulation, lam, max_iter), newton, where)
+    except ConvergenceError as exc:
+        formulation.last_status = SolveStatus(False, "failed", str(exc))
+        raise
+    formulation.last_status = SolveStatus(
+        True, "converged", f"converged at {where} in {out[1]['iterations']} iterations, "
+                           f"‖F‖₂ = {out[1]['residual_norm']:.3e} ≤ {tol:.1e}")
+    return out
+
+
+class _NoStart(Exception):
+    """The formulation offers no fallback start (its ``fallback_guess`` returned None)."""
+
+
+def _starts(formulation, lam, max_iter):
+    """The [(name, build, budget, best_effort)] of :func:`solve_point` without ``y0``."""
+    cap = formulation.first_start_iterations
+    first_budget = max_iter if cap is None else min(max_iter, cap)
+    first = formulation.fallback_first
+
+    def fallback():
+        y = formulation.fallback_guess(lam)
+        if y is None:
+            raise _NoStart
+        return y
+    starts = [("the initial guess", lambda: formulation.initial_guess(lam),
+               max_iter if first else first_budget, False),
+              ("the fallback guess", fallback, first_budget if first else max_iter, True)]
+    return starts[::-1] if first else starts
+
+
+def newton_homotopy(formulation, lam: float, y0=None, *, tol: float | None = None,
+                    max_steps: int = HOMOTOPY_MAX_STEPS,
+                    y_scale: float | None = None) -> np.ndarray:
+    """A start for Newton at fixed λ when Newton from ``y0`` (default: the formulation's
+    ``initial_guess(λ)``, e.g. the linear response) fails: the Newton (global) homotopy
+    H(y, s) = F(y, λ) − (1 − s) F(y₀, λ) = 0 (:class:`~.arclength.NewtonHomotopy`), whose s = 0
+    solution is y₀ and whose s = 1 solution solves F = 0, followed from s = 0 to s = 1 by
+    pseudo-arclength in (y/c, s) (c the RMS of y₀; :class:`~.arclength.Tracer`'s tangent
+    predictor and corrector, step doubled after ≤ 3 corrector iterations and halved on
+    failure). Turning points in s are passed like folds; the path is the one through y₀, so
+    the solution found is the one connected to the start (deep in a contact range: the orbit
+    the linear response leads to as the contact force is phased in). Returns y on s = 1
+    (interpolated between the two points around it — the caller's Newton polishes it); raises
+    ConvergenceError (at λ, with the s reached) when the step falls below HOMOTOPY_DS_MIN or
+    ``max_steps`` pass. ``y_scale``: the scale c of y in the arclength (default: the RMS of
+    y₀; the 2-norm of y₀ makes the path O(1) long whatever the number of unknowns — HBM of
+    many contact DOFs)."""
+    lam = float(lam)
+    tol = float(formulation.default_tol) if tol is None else float(tol)
+    where = f"{formulation.parameter.name} = {lam:.8g} (Newton homotopy from the initial guess)"
+    y0 = np.asarray(formulation.initial_guess(lam) if y0 is None else y0, float)
+    hom = NewtonHomotopy(formulation, lam, y0)
+    scale = (float(np.linalg.norm(y0)) / math.sqrt(max(y0.size, 1)) if y_scale is None
+             else float(y_scale))
+    tr = Tracer(hom, scale if scale > 0 else 1.0, 1.0, tol, 10)
+    z = np.append(y0 / tr.ys, 0.0)
+    _, A = tr.eval(z)
+    ahead = np.zeros(z.size)
+    ahead[-1] = 1.0
+    t, _ = tr.tangent(A, ahead)
+    ds = 0.05
+    for _ in range(int(max_steps)):
+        res = tr.correct(z + ds * t, t)
+        if res is None:
+            ds *= 0.5
+            if ds < HOMOTOPY_DS_MIN:
+                raise ConvergenceError(f"the homotopy path stalled at s = {z[-1]:.4g} (step "
+                                       f"below {HOMOTOPY_DS_MIN:g})", where)
+            continue
+        z_new, _, it, A = res
+        if z_new[-1] >= 1.0:
+            w = (1.0 - z[-1]) / (z_new[-1] - z[-1])
+            return tr.y(z + w * (z_new - z))
+        t, _ = tr.tangent(A, t)
+        z = z_new
+        ds = min(ds * (2.0 if it <= 3 else 1.0 if it <= 6 else 0.5), HOMOTOPY_DS_MAX)
+    raise ConvergenceError(f"the homotopy path did not reach s = 1 in {int(max_steps)} steps "
+                           f"(s = {z[-1]:.4g})", where)

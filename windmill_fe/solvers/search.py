@@ -19,13 +19,13 @@ Newton from many physically meaningful guesses and keeping the distinct converge
     the linear response.
   HBM takes these as its unknowns (``pack`` of the harmonics); shooting takes the arc start
   states of the same orbits (``state_from_solution``, orbits built by a harmonic balance of
-  its physical problem); other formulations take ``random_guess`` or normal perturbations of
-  the linear guess (``spread`` · max(‖y‖∞, 1)). ``guesses=`` / ``sampler=`` replace the
+  its physical problem); other formulations take their ``random_guess`` (the base class's:
+  normal perturbations of the linear guess, ``spread`` · max(‖y‖∞, 1)). ``guesses=`` / ``sampler=`` replace the
   random starts (and switch the seeds off unless ``seeded=True``).
 * Each start (:func:`solve_start`) gets the robust start of ``continue``: damped Newton from the
   guess and, when that fails, Newton from the end of the Newton homotopy
   H(y, s) = F(y) − (1 − s) F(y₀) from the guess itself
-  (:func:`~windmill_fe.solvers.continuation.newton_homotopy`: the solution the guess is
+  (:func:`~windmill_fe.solvers.newton.newton_homotopy`: the solution the guess is
   connected to).
 * Tasks. The starts are solved in chunks by the module-level :func:`solve_starts` (picklable),
   so any executor with ``submit`` — ``concurrent.futures`` thread or *process* pools, a Dask
@@ -53,8 +53,7 @@ import numpy as np
 from windmill_fe.results.periodic import Solutions
 
 from windmill_fe.errors import ConvergenceError
-from windmill_fe.solvers.continuation import newton_homotopy, solve_point
-from windmill_fe.solvers.newton import is_linear_algebra_failure
+from windmill_fe.solvers.newton import is_linear_algebra_failure, newton_homotopy, solve_point
 
 __all__ = ["multi_start", "solve_start", "solve_starts", "start_guesses", "Solutions",
            "GAP_FACTORS", "RANDOM_RANGE", "BACKWARD_SHARE"]
@@ -298,16 +297,10 @@ def _hbm_orbits(hb, lam, n_random, rng, spread, scale, seeded):
     return out
 
 
-def _generic_guess(formulation, lam, rng, spread, scale):
-    y = np.asarray(formulation.initial_guess(lam), float)
-    s = scale if scale is not None else max(float(np.max(np.abs(y))) if y.size else 0.0, 1.0)
-    return y + spread * s * rng.normal(size=y.shape)
-
-
 def _shooting_orbit_hbm(formulation):
     """The harmonic balance of a shooting formulation's physical problem (harmonics 0..5ν) that
     builds its seeded and random orbits, or None (autonomous systems)."""
-    if getattr(formulation, "autonomous", False):
+    if formulation.autonomous:
         return None
     from windmill_fe.solvers.hbm import HarmonicBalance
     kw = {} if formulation.parameter.kind == "speed" else {"speed": formulation.fixed_speed}
@@ -341,10 +334,8 @@ def start_guesses(formulation, lam: float, n_random: int, *, rng=None, spread: f
             orbit = hb.solution(hb.pack(X), lam, stability=False, _residual_norm=float("nan"))
             out.append((name, np.asarray(formulation.state_from_solution(orbit, lam), float)))
         return out
-    rg = getattr(formulation, "random_guess", None)
     for j in range(int(n_random)):
-        y = (rg(lam, rng, spread, scale) if rg is not None else
-             _generic_guess(formulation, lam, rng, spread, scale))
+        y = formulation.random_guess(lam, rng, spread, scale)
         out.append((f"random start {j + 1}", np.asarray(y, float)))
     return out
 
@@ -420,7 +411,7 @@ def multi_start(formulation, lam: float, n_starts: int, *, seed=None, spread: fl
         chunk = max(1, math.ceil(len(starts) / (TASKS_PER_WORKER * _n_workers(executor))))
     results, interrupted = _run_chunks(executor, _solve_chunk,
                                        (portable, lam, tol, max_iter, homotopy), starts, chunk)
-    tol_accept = float(getattr(formulation, "default_tol", 1e-8)) if tol is None else float(tol)
+    tol_accept = float(formulation.default_tol) if tol is None else float(tol)
     distinct, counts, its, found, failures = [], [], [], [], []
     n_done = 0
     for name, r in zip(names, results):
@@ -459,7 +450,7 @@ def multi_start(formulation, lam: float, n_starts: int, *, seed=None, spread: fl
     if sols and sols[0].outputs:
         first = next(iter(sols[0].outputs))
         order.sort(key=lambda i: sols[i].amplitude(first))
-    pname = getattr(getattr(formulation, "parameter", None), "name", "λ")
+    pname = formulation.parameter.name
     if interrupted:
         status = "interrupted"
         message = (f"interrupted at {pname} = {lam:.8g} after {n_done} of {len(starts)} "

@@ -74,7 +74,8 @@ import scipy.sparse as sp
 from scipy.integrate import solve_ivp
 
 from windmill_fe.errors import ConvergenceError
-from windmill_fe.solvers.base import Parameter, PeriodicSolution
+from windmill_fe.solvers.base import Parameter, PeriodicFormulation, PeriodicSolution
+from windmill_fe.solvers.newton import solve_point
 from windmill_fe.problem.first_order import StateSpace, evaluate_batch
 
 __all__ = ["Shooting", "StateSpace", "floquet_stable", "SCIPY_METHODS"]
@@ -133,7 +134,7 @@ class NonPositiveSpeed(ConvergenceError, ValueError):
     branch), which then cuts its step instead of crashing."""
 
 
-class Shooting:
+class Shooting(PeriodicFormulation):
     """Shooting formulation F(y, λ) = 0 of periodic solutions (implements PeriodicFormulation).
 
     Parameters
@@ -182,7 +183,7 @@ class Shooting:
     #: ... and at most this many halvings per step of the integration on average (a bound on
     #: the cost of one trajectory: ≤ ~3× the unsplit work; beyond it a ConvergenceError)
     MAX_SPLITS_PER_STEP = 1
-    #: Newton budget of the first of the two starts (:func:`continuation.solve_point`)
+    #: Newton budget of the first of the two starts (:func:`newton.solve_point`)
     first_start_iterations = 8
 
     def __init__(self, problem, nu: int = 1, parameter: Parameter | None = None, *,
@@ -356,7 +357,7 @@ class Shooting:
                              **kw)
         return self.state_from_solution(hb.solve(lam, stability=False), lam)
 
-    #: the continuation corrector's second start (:func:`continuation._restart`): the HBM orbit
+    #: the continuation corrector's second start (the base class' restart_guess): the HBM orbit
     restart_guess = fallback_guess
 
     def _warmup(self, kern, X, T):
@@ -801,7 +802,6 @@ class Shooting:
     def solve(self, lam: float, y0=None, *, tol: float | None = None, max_iter: int = 40,
               stability: bool = True) -> PeriodicSolution:
         """Newton (with backtracking) on R(y, λ) = 0 at fixed λ; raises ConvergenceError."""
-        from windmill_fe.solvers.continuation import solve_point
         y, info = solve_point(self, lam, y0, tol=tol, max_iter=max_iter)
         sol = self.solution(y, lam, stability, iterations=info["iterations"])
         sol.residual_norm = info["residual_norm"]
