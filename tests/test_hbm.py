@@ -1,6 +1,8 @@
 """Harmonic balance (seed 3.9–3.17): against the algebraic forward-whirl equilibrium, analytic vs
 finite-difference Jacobians, exact condensation on an FE model, the ½-EO case D (seed 4.5.1,
 4.7.3), errors, and the PeriodicFormulation contract."""
+import sys
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -210,6 +212,40 @@ def test_condensed_equals_full_on_an_fe_model():
     assert worst < 1e-10
     assert worst_r < 1e-11
     assert hi > 1e-3  # the comparison is not trivial: higher harmonics are present
+
+
+def test_two_threads_continuing_one_fe_model_at_once_give_the_serial_branches_bit_for_bit():
+    """Issue 16: one formulation used by two threads at once (a thread pool of ``multi_start``,
+    or two branches of one model) shares no mutable cache. On the rig FE model (162 linear DOFs:
+    the banded operator of the linear DOFs, whose band storage and work arrays are written in
+    place at every factorization) two continuations over 15.5 → 16 Hz and back, run on
+    threads with a 1 µs switch interval, give the states of the same branches run one after
+    the other on another formulation — bit for bit (deterministic arithmetic: nothing but the
+    interleaving differs). Before, the shared operator mixed the two threads' speeds: other
+    points, other point counts."""
+    from concurrent.futures import ThreadPoolExecutor
+    from windmill_fe.solvers.continuation import continue_branch
+    prob = rig_with_contact()
+    ranges = [(2 * np.pi * 15.5, 2 * np.pi * 16.0), (2 * np.pi * 16.0, 2 * np.pi * 15.5)]
+
+    def run(form, lams):
+        return continue_branch(form, *lams, progress=False, stability=False, max_points=40)
+    serial = HarmonicBalance(prob, 8)
+    ref = [run(serial, r) for r in ranges]
+    shared = HarmonicBalance(prob, 8)
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        with ThreadPoolExecutor(2) as pool:
+            got = list(pool.map(lambda r: run(shared, r), ranges))
+    finally:
+        sys.setswitchinterval(interval)
+    for a, b in zip(got, ref):
+        assert b.status == "complete" and b.n_points > 10
+        assert a.states.shape == b.states.shape and np.array_equal(a.states, b.states)
+        assert np.array_equal(a.parameters, b.parameters)
+    # each thread counted its own evaluations
+    assert shared.counters == {"residuals": 0, "jacobians": 0}
 
 
 # ------------------------------------------------------------------------------ case D

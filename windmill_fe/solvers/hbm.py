@@ -133,10 +133,10 @@ class HarmonicBalance(PeriodicFormulation):
     """HBM–AFT formulation of a :class:`~windmill_fe.problem.nonlinear.NonlinearProblem` (a
     :class:`~windmill_fe.solvers.base.PeriodicFormulation`).
 
-    Threads: the per-speed linear data (factorizations), the last residual and the last AFT
-    Jacobians are per thread (:meth:`thread_state`); what is built once and then only read
-    (the band order of the linear DOFs, the constant partitions and matrices, the AFT weights)
-    is shared.
+    Threads: the per-speed linear data (factorizations), the partitions of the matrices (with
+    the band operator of the linear DOFs and its work arrays), the last residual and the last
+    AFT Jacobians are per thread (:meth:`thread_state`); what is built once and then only read
+    (the band order of the linear DOFs, the constant matrices, the AFT weights) is shared.
 
     Parameters
     ----------
@@ -267,7 +267,6 @@ class HarmonicBalance(PeriodicFormulation):
         self.speed = float(speed)
         self.tol = float(tol)
         self.max_iter = int(max_iter)
-        self._parts = None
         self._slave_ordered = False   # linear DOFs put in band (RCM) order on first use
         self._mats = None
         self._spools = self._unbalance_spools()
@@ -288,11 +287,13 @@ class HarmonicBalance(PeriodicFormulation):
     # ------------------------------------------------------------------ per-thread state
     def new_thread_state(self):
         """The base state plus ``linear`` (per-speed linear data, the last _CACHE_SPEEDS
-        speeds), ``last_jac`` ((λ, Ω, Y_nl, ∂f/∂q, ∂f/∂v) of the last AFT Jacobian, reused by
+        speeds), ``parts`` (the constant partitions of the matrices, with the linear DOFs'
+        operator and its work arrays), ``last_jac`` ((λ, Ω, Y_nl, ∂f/∂q, ∂f/∂v) of the last AFT Jacobian, reused by
         :meth:`linearization`), ``last_residual`` ((λ, y, R), reused by
         :meth:`residual_norm`) and ``homotopy_steps`` (of the last :meth:`contact_homotopy`)."""
         ns = super().new_thread_state()
         ns.linear = OrderedDict()
+        ns.parts = None
         ns.last_jac = ns.last_residual = None
         ns.homotopy_steps = 0
         return ns
@@ -431,9 +432,12 @@ class HarmonicBalance(PeriodicFormulation):
 
     # ------------------------------------------------------------------ linear part
     def _blocks(self, speed, speedy):
-        """Partitions (m/s) of M, D = C + ΩG, K at ``speed``; the constant ones partitioned once."""
+        """Partitions (m/s) of M, D = C + ΩG, K at ``speed``; the constant ones partitioned once
+        per thread (they carry the band storage and work arrays of the linear DOFs' operator,
+        written in place at every factorization)."""
         dense = self._slave.size <= DENSE_SLAVES
-        if speedy or self._parts is None:
+        state = self.thread_state()
+        if speedy or state.parts is None:
             mats = self.system.matrices_at(speed)
             if not dense and not self._slave_ordered:
                 with _ORDERING:
@@ -443,9 +447,9 @@ class HarmonicBalance(PeriodicFormulation):
                         self._slave_ordered = True
             parts = partition_all(mats, self.nl_index, self._slave, dense)
             if not speedy:
-                self._parts = parts
+                state.parts = parts
         else:
-            parts = self._parts
+            parts = state.parts
         return condensation_blocks(parts, speed, dense)
 
     def _matrices(self, speed):
