@@ -28,13 +28,20 @@ __all__ = ["OneHarmonicBalance"]
 
 
 class OneHarmonicBalance(PeriodicFormulation):
-    """One-harmonic balance of a NonlinearProblem in the speed, N AFT samples (and Magnus
-    steps) per period."""
+    """One-harmonic balance of a NonlinearProblem, continued in the speed: ``n_time`` AFT
+    samples and ``n_steps`` Magnus steps per period. Built like the shipped formulations,
+    ``OneHarmonicBalance(problem, nu=1, parameter=None, **options)``; only ν = 1 and the speed
+    as λ."""
 
     method_name = "one_harmonic"
     default_tol = 1e-9          # ‖R‖₂ [N]: the residual is in physical units
 
-    def __init__(self, problem, n_time: int = 64, n_steps: int = 256):
+    def __init__(self, problem, nu: int = 1, parameter: Parameter | None = None, *,
+                 n_time: int = 64, n_steps: int = 256):
+        if nu != 1:
+            raise ValueError(f"one_harmonic: only nu = 1 (the synchronous harmonic), got {nu}")
+        if parameter is not None and parameter.kind != "speed":
+            raise ValueError(f"one_harmonic: only the speed as parameter, got {parameter.name}")
         self.problem = problem
         self.parameter = Parameter.speed()
         self.system = problem.system
