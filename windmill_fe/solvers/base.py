@@ -29,7 +29,8 @@ import numpy as np
 
 from windmill_fe.results.periodic import PeriodicSolution  # noqa: F401 (re-exported)
 
-__all__ = ["Parameter", "PeriodicFormulation", "PeriodicSolution", "SolveStatus"]
+__all__ = ["Parameter", "PeriodicFormulation", "PeriodicSolution", "SolveStatus",
+           "per_thread_attribute"]
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,14 @@ class _ThreadStates(threading.local):
 
     def __deepcopy__(self, memo):
         return _ThreadStates()
+
+
+def per_thread_attribute(name: str, doc: str | None = None) -> property:
+    """A property reading and writing ``name`` of :meth:`PeriodicFormulation.thread_state`
+    (e.g. ``_last_jac = per_thread_attribute("last_jac")`` in a subclass whose
+    :meth:`~PeriodicFormulation.new_thread_state` sets ``last_jac``)."""
+    return property(lambda self: getattr(self.thread_state(), name),
+                    lambda self, value: setattr(self.thread_state(), name, value), doc=doc)
 
 
 class PeriodicFormulation:

@@ -102,7 +102,8 @@ import scipy.sparse.linalg as spla
 from windmill_fe.system.condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
                             partition_all)
 from windmill_fe.errors import ConvergenceError
-from windmill_fe.solvers.base import Parameter, PeriodicFormulation, PeriodicSolution
+from windmill_fe.solvers.base import (Parameter, PeriodicFormulation, PeriodicSolution,
+                                      per_thread_attribute)
 from windmill_fe.solvers.newton import (damped_newton, first_converged, linear_algebra_stage,
                                         newton_homotopy, newton_step)
 
@@ -288,9 +289,10 @@ class HarmonicBalance(PeriodicFormulation):
     def new_thread_state(self):
         """The base state plus ``linear`` (per-speed linear data, the last _CACHE_SPEEDS
         speeds), ``parts`` (the constant partitions of the matrices, with the linear DOFs'
-        operator and its work arrays), ``last_jac`` ((λ, Ω, Y_nl, ∂f/∂q, ∂f/∂v) of the last AFT Jacobian, reused by
-        :meth:`linearization`), ``last_residual`` ((λ, y, R), reused by
-        :meth:`residual_norm`) and ``homotopy_steps`` (of the last :meth:`contact_homotopy`)."""
+        operator and its work arrays), ``last_jac`` ((λ, Ω, Y_nl, ∂f/∂q, ∂f/∂v) of the last
+        AFT Jacobian, reused by :meth:`linearization`), ``last_residual`` ((λ, y, R), reused
+        by :meth:`residual_norm`) and ``homotopy_steps`` (of the last
+        :meth:`contact_homotopy`)."""
         ns = super().new_thread_state()
         ns.linear = OrderedDict()
         ns.parts = None
@@ -298,40 +300,23 @@ class HarmonicBalance(PeriodicFormulation):
         ns.homotopy_steps = 0
         return ns
 
-    @property
-    def _cache(self) -> OrderedDict:
-        return self.thread_state().linear
-
-    @property
-    def _last_jac(self):
-        return self.thread_state().last_jac
-
-    @_last_jac.setter
-    def _last_jac(self, value):
-        self.thread_state().last_jac = value
-
-    @property
-    def _last_residual(self):
-        return self.thread_state().last_residual
-
-    @_last_residual.setter
-    def _last_residual(self, value):
-        self.thread_state().last_residual = value
-
-    @property
-    def homotopy_steps(self) -> int:
-        """Steps taken by the last :meth:`contact_homotopy` in this thread."""
-        return self.thread_state().homotopy_steps
-
-    @homotopy_steps.setter
-    def homotopy_steps(self, value: int):
-        self.thread_state().homotopy_steps = int(value)
+    _cache = per_thread_attribute("linear")
+    _last_jac = per_thread_attribute("last_jac")
+    _last_residual = per_thread_attribute("last_residual")
+    homotopy_steps = per_thread_attribute(
+        "homotopy_steps", "Steps taken by the last :meth:`contact_homotopy` in this thread.")
 
     # ------------------------------------------------------------------ descriptors
     @property
     def engine_orders(self) -> np.ndarray:
         """The retained frequencies in engine orders, k/ν."""
         return self.harmonics / self.nu
+
+    @property
+    def unbalance_harmonics(self) -> list[int]:
+        """The harmonics k = ν |ratio| the unbalanced spools excite (sorted; [] without
+        unbalance)."""
+        return sorted({k for _, k, _ in self._spools})
 
     def frequencies(self, speed: float) -> np.ndarray:
         """Retained frequencies kΩ/ν [rad/s]."""

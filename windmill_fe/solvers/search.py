@@ -264,7 +264,7 @@ def _hbm_orbits(hb, lam, n_random, rng, spread, scale, seeded):
     y_lin = np.asarray(hb.initial_guess(lam), float)
     X_lin = np.asarray(hb.harmonics_of(y_lin, lam))
     ks = list(np.asarray(hb.harmonics).tolist())
-    sync = sorted({k for _, k, _ in getattr(hb, "_spools", [])} or {hb.nu})
+    sync = hb.unbalance_harmonics or [hb.nu]
     cols = [ks.index(k) for k in sync if k in ks]
     if not cols:
         return []
