@@ -9,7 +9,10 @@ The main entry points are re-exported here and imported lazily on first use (PEP
 time marching              integrate, sweep, TimeHistory
 harmonic balance           HarmonicBalance
 shooting                   Shooting, floquet_stable
-continuation               continue_branch, solve_point, Branch, ContinuationWarning
+formulation contract       PeriodicFormulation, Parameter, SolveStatus (solvers.base);
+                           formulation(name) (solvers.methods: entry-point plugins)
+Newton at fixed λ          solve_point, newton_homotopy
+continuation               continue_branch, Branch, ContinuationWarning
 stability (Hill)           hill_stability, HillResult
 multiple solutions         multi_start, Solutions
 algebraic equilibria       JeffcottParameters, forward_whirl, forward_whirl_branch,
@@ -18,14 +21,15 @@ algebraic equilibria       JeffcottParameters, forward_whirl, forward_whirl_bran
 """
 from importlib import import_module
 
-from windmill_fe.solvers.base import Parameter, PeriodicFormulation, PeriodicSolution
+from windmill_fe.solvers.base import Parameter, PeriodicFormulation, PeriodicSolution, SolveStatus
 
 #: public name -> submodule that defines it
 _LAZY = {
     "integrate": "time", "sweep": "time", "TimeHistory": "time",
     "HarmonicBalance": "hbm",
     "Shooting": "shooting", "floquet_stable": "shooting",
-    "continue_branch": "continuation", "solve_point": "continuation", "Branch": "continuation",
+    "continue_branch": "continuation", "Branch": "continuation",
+    "solve_point": "newton", "newton_homotopy": "newton",
     "ContinuationWarning": "continuation",
     "hill_stability": "stability", "HillResult": "stability",
     "multi_start": "search", "Solutions": "search",
@@ -34,7 +38,7 @@ _LAZY = {
     "backward_whirl_at": "equilibria",
 }
 
-__all__ = ["Parameter", "PeriodicFormulation", "PeriodicSolution", *_LAZY]
+__all__ = ["Parameter", "PeriodicFormulation", "PeriodicSolution", "SolveStatus", *_LAZY]
 
 
 def __getattr__(name: str):
