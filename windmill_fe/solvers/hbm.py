@@ -250,7 +250,7 @@ class HarmonicBalance(PeriodicFormulation):
         self._dpartner = partner
         # d/dθ: cos kθ -> −k sin kθ, sin kθ -> k cos kθ
         self._dfactor = np.where(self._bsin, ka, -ka).astype(float)
-        self._W = None    # (W_q, W_v): AFT Jacobian projection weights (_aft_jacobian)
+        self._W_q = self._W_v = None    # AFT Jacobian projection weights (_aft_jacobian)
         # DOFs
         self.n = self.system.n
         self.nl_index = np.asarray(problem.nl_index, np.int64)
@@ -634,13 +634,13 @@ class HarmonicBalance(PeriodicFormulation):
                 Tv = self._harmonic_operator(Jv)
                 E = E + (w * self._dfactor) * Tv[:, :, :, self._dpartner]
             return E.transpose(2, 0, 3, 1).reshape(nb * nl, nb * nl)
-        if self._W is None:
-            self._W = (np.einsum("at,tb->abt", self._Gf, self._Gi).reshape(nb * nb, N),
-                       np.einsum("at,tb->abt", self._Gf, self._Gd).reshape(nb * nb, N))
-        W_q, W_v = self._W
-        E = W_q @ Ju.reshape(nl * nl, N).T
+        if self._W_q is None:   # (W_v set first: another thread may test W_q meanwhile)
+            W_q = np.einsum("at,tb->abt", self._Gf, self._Gi).reshape(nb * nb, N)
+            self._W_v = np.einsum("at,tb->abt", self._Gf, self._Gd).reshape(nb * nb, N)
+            self._W_q = W_q
+        E = self._W_q @ Ju.reshape(nl * nl, N).T
         if np.any(Jv):
-            E += w * (W_v @ Jv.reshape(nl * nl, N).T)
+            E += w * (self._W_v @ Jv.reshape(nl * nl, N).T)
         return E.reshape(nb, nb, nl, nl).transpose(0, 2, 1, 3).reshape(nb * nl, nb * nl)
 
     # ------------------------------------------------------------------ protocol
