@@ -362,6 +362,18 @@ def ends_at_half():
     return Toy(f, lambda y, l: (np.ones(1), -np.ones(1)), guess=lambda l: [l])
 
 
+def test_an_object_that_is_no_formulation_is_refused_by_name():
+    """The drivers call the hooks PeriodicFormulation declares: a duck-typed object is refused
+    up front with a TypeError naming the driver and the base class, not an AttributeError from
+    somewhere inside."""
+    class Duck:
+        n_unknowns = 1
+    for driver, call in (("continue_branch", lambda d: continue_branch(d, 0.0, 1.0)),
+                         ("solve_point", lambda d: solve_point(d, 0.0))):
+        with pytest.raises(TypeError, match=f"{driver} needs a PeriodicFormulation"):
+            call(Duck())
+
+
 def test_failing_corrector_stops_at_ds_min_with_a_warning():
     toy = ends_at_half()
     with pytest.warns(ContinuationWarning, match="ds_min"):

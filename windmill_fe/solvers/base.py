@@ -30,7 +30,7 @@ import numpy as np
 from windmill_fe.results.periodic import PeriodicSolution  # noqa: F401 (re-exported)
 
 __all__ = ["Parameter", "PeriodicFormulation", "PeriodicSolution", "SolveStatus",
-           "per_thread_attribute"]
+           "per_thread_attribute", "require_formulation"]
 
 
 @dataclass(frozen=True)
@@ -87,6 +87,14 @@ class _ThreadStates(threading.local):
 
     def __deepcopy__(self, memo):
         return _ThreadStates()
+
+
+def require_formulation(obj, caller: str) -> None:
+    """TypeError naming ``caller`` unless ``obj`` is a :class:`PeriodicFormulation` (the drivers
+    call its declared hooks; a duck-typed object would fail later, somewhere inside)."""
+    if not isinstance(obj, PeriodicFormulation):
+        raise TypeError(f"{caller} needs a PeriodicFormulation subclass "
+                        f"(windmill_fe.solvers.base), got {type(obj).__name__}")
 
 
 def per_thread_attribute(name: str, doc: str | None = None) -> property:

@@ -82,7 +82,7 @@ import numpy as np
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.results.periodic import Branch
 from windmill_fe.solvers.arclength import Tracer, cross_corner, det_sign
-from windmill_fe.solvers.base import PeriodicFormulation
+from windmill_fe.solvers.base import require_formulation
 from windmill_fe.solvers.branch_events import (confirm_folds, critical_multiplier, detect_events,
                                                multipliers, spectral_radius)
 # solve_point and newton_homotopy are part of this module's public API (they live in .newton)
@@ -177,9 +177,7 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
         dλ/ds go to ``Branch.minor_events`` and the message says how many.
     """
     t_start = time.perf_counter()
-    if not isinstance(formulation, PeriodicFormulation):
-        raise TypeError(f"continue_branch needs a PeriodicFormulation subclass "
-                        f"(windmill_fe.solvers.base), got {type(formulation).__name__}")
+    require_formulation(formulation, "continue_branch")
     lam0, lam1 = _finite("lam0", lam0), _finite("lam1", lam1)
     if lam0 == lam1:
         raise ValueError(f"lam0 and lam1 must differ (both {lam0:g})")

@@ -36,7 +36,7 @@ import scipy.sparse.linalg as spla
 
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.solvers.arclength import NewtonHomotopy, Tracer
-from windmill_fe.solvers.base import SolveStatus
+from windmill_fe.solvers.base import SolveStatus, require_formulation
 
 __all__ = ["damped_newton", "newton_step", "first_converged", "is_linear_algebra_failure",
            "linear_algebra_stage", "solve_point", "newton_homotopy"]
@@ -214,6 +214,7 @@ def solve_point(formulation, lam: float, y0=None, *, tol: float | None = None,
     info = {iterations, residual_norm}; raises :class:`~windmill_fe.errors.ConvergenceError`
     (with λ and the residual norm) when ‖F‖₂ does not fall below ``tol`` (default: the
     formulation's ``default_tol``). The outcome is left in ``formulation.last_status``."""
+    require_formulation(formulation, "solve_point")
     tol = float(formulation.default_tol) if tol is None else float(tol)
     where = f"{formulation.parameter.name} = {float(lam):.8g}"
 

@@ -53,6 +53,7 @@ import numpy as np
 from windmill_fe.results.periodic import Solutions
 
 from windmill_fe.errors import ConvergenceError
+from windmill_fe.solvers.base import require_formulation
 from windmill_fe.solvers.newton import is_linear_algebra_failure, newton_homotopy, solve_point
 
 __all__ = ["multi_start", "solve_start", "solve_starts", "start_guesses", "Solutions",
@@ -387,6 +388,7 @@ def multi_start(formulation, lam: float, n_starts: int, *, seed=None, spread: fl
     homotopy
         Follow the Newton homotopy from a start whose Newton run fails.
     """
+    require_formulation(formulation, "multi_start")
     rng = np.random.default_rng(seed)
     lam = float(lam)
     if seeded is None:
