@@ -374,6 +374,27 @@ def test_an_object_that_is_no_formulation_is_refused_by_name():
             call(Duck())
 
 
+def test_solve_point_leaves_its_outcome_and_counts_in_the_formulation():
+    """The status triple and the counters of PeriodicFormulation: a converged solve says so
+    with its iterations and residual; a failed one carries the ConvergenceError's message; the
+    evaluations are counted (each Newton iteration one residual + Jacobian, line-search trials
+    residuals only)."""
+    toy = circle()
+    assert toy.last_status.status == "not run" and not toy.last_status.success
+    y, info = solve_point(toy, 0.6)
+    st = toy.last_status
+    assert st.success and st.status == "converged"
+    assert f"{info['iterations']} iterations" in st.message and "lam = 0.6" in st.message
+    assert y[0] == pytest.approx(0.8, abs=1e-12)
+    assert toy.counters["jacobians"] == info["iterations"] + 1   # the start + each iterate
+    nothing = Toy(lambda y, l: y ** 2 + 1, lambda y, l: (2 * y, np.zeros(1)),
+                  guess=lambda l: [1.0])
+    with pytest.raises(ConvergenceError) as err:
+        solve_point(nothing, 0.0)
+    st = nothing.last_status
+    assert not st.success and st.status == "failed" and st.message == str(err.value)
+
+
 def test_failing_corrector_stops_at_ds_min_with_a_warning():
     toy = ends_at_half()
     with pytest.warns(ContinuationWarning, match="ds_min"):

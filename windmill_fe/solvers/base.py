@@ -281,8 +281,9 @@ class PeriodicFormulation:
 
     @property
     def counters(self) -> dict:
-        """Work requested by the drivers in this thread: {'residuals': evaluations of F,
-        'jacobians': of which with ∂F/∂y} (through :meth:`evaluate`); reset with
+        """Work done in this thread through :meth:`evaluate` (by the drivers, and by a
+        formulation's own Newton when it goes through it, as HBM's does): {'residuals':
+        evaluations of F, 'jacobians': of which with ∂F/∂y}; reset with
         :meth:`reset_counters`."""
         return self.thread_state().counters
 

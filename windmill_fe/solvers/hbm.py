@@ -881,7 +881,8 @@ class HarmonicBalance(PeriodicFormulation):
 
         def run(start, budget):
             return damped_newton(
-                lambda u: self.residual_and_jacobian(u, lam), lambda u: self.residual(u, lam),
+                lambda u: self.evaluate(u, lam, dlam=False),
+                lambda u: self.evaluate(u, lam, jacobian=False)[0],
                 start, tol=self.tol if tol is None else float(tol), max_iter=budget,
                 norm=np.inf, roundoff_floor=lambda u: self.roundoff_floor(u, lam), where=where,
                 hint="a non-smooth contact law near grazing (use law smooth_linear), too few "
@@ -954,7 +955,7 @@ class HarmonicBalance(PeriodicFormulation):
             target = min(1.0, s + ds)
             z, ok, prev = y.copy(), False, np.inf
             for it in range(9):
-                R, J = self.residual_and_jacobian(z, lam)
+                R, J = self.evaluate(z, lam, dlam=False)
                 Hs = (1.0 - target) * (L @ z - F) + target * R
                 r = float(np.abs(Hs).max())
                 if not np.isfinite(r) or r > 0.5 * prev:
