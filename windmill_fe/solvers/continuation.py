@@ -34,8 +34,8 @@ Algorithm (Seydel; Allgower & Georg). Variables are scaled, u = y / ``y_scale``,
 * Step control aims at ``target_iterations`` corrector iterations (seed 3.23: α_{k+1} = α_k + p/q
   with q ≈ 4–6; here as ratio control ds_{k+1} = ds_k · q_target/q_k, the ratio clipped to
   [1/2, 2], ds within [ds_min, ds_max]); a failed corrector halves the step. When the step
-  falls below ``ds_min`` at a point, a corner crossing is tried once (:func:`_corner_step`:
-  at a kink-fold of a kinked contact law — a circular orbit grazing the linear law turns the
+  falls below ``ds_min`` at a point, a corner crossing is tried once
+  (:func:`.arclength.corner_step`: at a kink-fold of a kinked contact law — a circular orbit grazing the linear law turns the
   branch back in λ — no hyperplane corrector converges beyond the corner; the other smooth
   piece's tangent is taken from the Jacobians the cycling corrector visits); if it fails
   the continuation stops with status ``'ds_min'``, a message naming the parameter value,
