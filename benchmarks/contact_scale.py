@@ -122,7 +122,7 @@ class old_code:
 
 def point(hb, speed=150.0, old=False):
     """Figures of one HBM point (module doc)."""
-    from windmill_fe.solvers import arclength as cont
+    from windmill_fe.solvers import arclength
     from windmill_fe.solvers.stability import hill_stability
     from windmill_fe.solvers.stability_reduced import critical_multipliers
     row = dict(unknowns=hb.n_unknowns, n_nl=hb.n_nl)
@@ -139,12 +139,12 @@ def point(hb, speed=150.0, old=False):
     row["t_rj"] = t_rj
     row["t_solve"] = best(lambda: np.linalg.solve(J, R))[0]
     steps = [0]
-    orig = cont.Tracer.correct
+    orig = arclength.Tracer.correct
 
     def counted(self, *a):
         steps[0] += 1
         return orig(self, *a)
-    cont.Tracer.correct = counted
+    arclength.Tracer.correct = counted
     try:
         if ctx:
             ctx.__enter__()
@@ -158,7 +158,7 @@ def point(hb, speed=150.0, old=False):
         row["t_point"] = time.perf_counter() - t0
         row["c_point"] = time.process_time() - c0
     finally:
-        cont.Tracer.correct = orig
+        arclength.Tracer.correct = orig
     row["iterations"] = it
     row["homotopy_steps"] = f"{hb.homotopy_steps}+{steps[0]}"
     t0, c0 = time.perf_counter(), time.process_time()
