@@ -278,7 +278,8 @@ def test_reduced_fe_model_in_contact_starts_from_the_physical_hbm_orbit():
 
 
 class _NoRestart(Shooting):
-    restart_guess = None    # the continuation's corrector gets no second start
+    def restart_guess(self, lam):   # the continuation's corrector gets no second start
+        return None
 
 
 def test_continuation_passes_grazing_of_the_kinked_law_by_the_hbm_restart():
