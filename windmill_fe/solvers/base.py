@@ -135,7 +135,14 @@ class PeriodicFormulation:
     ========================  ==========================================================
 
     The multi-start search also uses :attr:`autonomous` and :meth:`random_guess`. Work done is
-    counted in :attr:`counters`, the last solve's outcome is :attr:`last_status`.
+    counted in :attr:`counters`, the last solve's outcome is :attr:`last_status`. A hook is
+    switched off by its default's answer (``fallback_guess`` / ``restart_guess`` returning
+    None), not by replacing the method with None.
+
+    Construction: a formulation registered by name (:mod:`windmill_fe.solvers.methods`, entry
+    point group ``windmill_fe.formulations``) takes the problem first and the shipped
+    formulations' keywords, ``cls(problem, nu=1, parameter=None, **options)``, refusing with a
+    ValueError what it does not support.
     """
 
     #: number of unknowns n (the length of y and of F)
