@@ -1,1 +1,2 @@
-"""A tiny third-party package for windmill_fe's tests: extensions registered through entry points."""
+"""A third-party plugin of windmill_fe, written against the documented protocols only
+(docs/extending.md): a point-on-plane unilateral contact element."""
