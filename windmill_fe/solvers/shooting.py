@@ -183,7 +183,7 @@ class Shooting(PeriodicFormulation):
     #: ... and at most this many halvings per step of the integration on average (a bound on
     #: the cost of one trajectory: ≤ ~3× the unsplit work; beyond it a ConvergenceError)
     MAX_SPLITS_PER_STEP = 1
-    #: Newton budget of the first of the two starts (:func:`newton.solve_point`)
+    #: Newton budget of the first of the two starts (:func:`continuation.solve_point`)
     first_start_iterations = 8
 
     def __init__(self, problem, nu: int = 1, parameter: Parameter | None = None, *,
@@ -357,7 +357,7 @@ class Shooting(PeriodicFormulation):
                              **kw)
         return self.state_from_solution(hb.solve(lam, stability=False), lam)
 
-    #: the continuation corrector's second start (the base class' restart_guess): the HBM orbit
+    #: the continuation corrector's second start (:func:`continuation._restart`): the HBM orbit
     restart_guess = fallback_guess
 
     def _warmup(self, kern, X, T):
