@@ -24,7 +24,7 @@ from windmill_fe.io import load_model
 from windmill_fe.model import Unbalance
 from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.results import load_result
-from windmill_fe.solvers.base import Parameter, PeriodicSolution
+from windmill_fe.solvers.base import Parameter, PeriodicFormulation, PeriodicSolution
 from windmill_fe.solvers.continuation import (Branch, ContinuationWarning, continue_branch,
                                               solve_point)
 from windmill_fe.solvers.shooting import Shooting
@@ -229,7 +229,7 @@ def test_custom_parameter_continuation_in_the_cubic_stiffness():
 
 # ============================================================================ toy formulations
 
-class Toy:
+class Toy(PeriodicFormulation):
     """F(y, λ) = f(y, λ) for a scalar or small y, as a PeriodicFormulation."""
 
     method_name = "toy"
@@ -360,6 +360,39 @@ def ends_at_half():
             raise ConvergenceError("no solution beyond 0.5", f"lam = {l}")
         return y - l
     return Toy(f, lambda y, l: (np.ones(1), -np.ones(1)), guess=lambda l: [l])
+
+
+def test_an_object_that_is_no_formulation_is_refused_by_name():
+    """The drivers call the hooks PeriodicFormulation declares: a duck-typed object is refused
+    up front with a TypeError naming the driver and the base class, not an AttributeError from
+    somewhere inside."""
+    class Duck:
+        n_unknowns = 1
+    for driver, call in (("continue_branch", lambda d: continue_branch(d, 0.0, 1.0)),
+                         ("solve_point", lambda d: solve_point(d, 0.0))):
+        with pytest.raises(TypeError, match=f"{driver} needs a PeriodicFormulation"):
+            call(Duck())
+
+
+def test_solve_point_leaves_its_outcome_and_counts_in_the_formulation():
+    """The status triple and the counters of PeriodicFormulation: a converged solve says so
+    with its iterations and residual; a failed one carries the ConvergenceError's message; the
+    evaluations are counted (each Newton iteration one residual + Jacobian, line-search trials
+    residuals only)."""
+    toy = circle()
+    assert toy.last_status.status == "not run" and not toy.last_status.success
+    y, info = solve_point(toy, 0.6)
+    st = toy.last_status
+    assert st.success and st.status == "converged"
+    assert f"{info['iterations']} iterations" in st.message and "lam = 0.6" in st.message
+    assert y[0] == pytest.approx(0.8, abs=1e-12)
+    assert toy.counters["jacobians"] == info["iterations"] + 1   # the start + each iterate
+    nothing = Toy(lambda y, l: y ** 2 + 1, lambda y, l: (2 * y, np.zeros(1)),
+                  guess=lambda l: [1.0])
+    with pytest.raises(ConvergenceError) as err:
+        solve_point(nothing, 0.0)
+    st = nothing.last_status
+    assert not st.success and st.status == "failed" and st.message == str(err.value)
 
 
 def test_failing_corrector_stops_at_ds_min_with_a_warning():

@@ -90,6 +90,7 @@ harmonic forces Re(F e^{ikθ}) (a shaker, the peer benchmark's cosine force).
 from __future__ import annotations
 
 import math
+import threading
 from collections import OrderedDict
 from fractions import Fraction
 from typing import Sequence
@@ -102,8 +103,10 @@ from windmill_fe.system.condensation import (DENSE_SLAVES, Condensation, band_or
                             partition_all)
 from windmill_fe.element import problem_clearance
 from windmill_fe.errors import ConvergenceError
-from windmill_fe.solvers.base import Parameter, PeriodicSolution
-from windmill_fe.solvers.newton import damped_newton, first_converged, linear_algebra_stage, newton_step
+from windmill_fe.solvers.base import (Parameter, PeriodicFormulation, PeriodicSolution,
+                                      per_thread_attribute)
+from windmill_fe.solvers.newton import (damped_newton, first_converged, linear_algebra_stage,
+                                        newton_homotopy, newton_step)
 
 __all__ = ["HarmonicBalance"]
 
@@ -123,10 +126,19 @@ FIRST_START_ITERATIONS = 8
 #: while its operator W holds at most this many values (32 MB); the FFT + gather otherwise
 GEMM_MIN_NL = 8
 GEMM_MAX_W_VALUES = 4_000_000
+#: held while the linear DOFs are put in band order (once per formulation, whichever thread
+#: comes first): the order must not change under another thread's partition
+_ORDERING = threading.Lock()
 
-class HarmonicBalance:
-    """HBM–AFT formulation of a :class:`~windmill_fe.problem.nonlinear.NonlinearProblem` (implements
+
+class HarmonicBalance(PeriodicFormulation):
+    """HBM–AFT formulation of a :class:`~windmill_fe.problem.nonlinear.NonlinearProblem` (a
     :class:`~windmill_fe.solvers.base.PeriodicFormulation`).
+
+    Threads: the per-speed linear data (factorizations), the partitions of the matrices (with
+    the band operator of the linear DOFs and its work arrays), the last residual and the last
+    AFT Jacobians are per thread (:meth:`thread_state`); what is built once and then only read
+    (the band order of the linear DOFs, the constant matrices, the AFT weights) is shared.
 
     Parameters
     ----------
@@ -161,6 +173,7 @@ class HarmonicBalance:
     """
 
     method = "hbm"
+    method_name = "hbm"
 
     def __init__(self, problem, harmonics: int | Sequence[int] = 5, nu: int = 1, *,
                  engine_orders: Sequence[float] | None = None, n_time: int | None = None,
@@ -209,7 +222,6 @@ class HarmonicBalance:
         th = 2 * np.pi * np.arange(self.n_time) / self.n_time
         self.theta = th
         self._synthesis = None      # [cos kθ; −sin kθ] of solution(), built on first use
-        self._last_residual = None  # (λ, y, R) of the last evaluation, for residual_norm
         kt = self._bk[None, :] * th[:, None]
         self._Gi = np.where(self._bsin, np.sin(kt), np.cos(kt))               # (N, n_b)
         self._Gd = np.where(self._bsin, self._bk * np.cos(kt), -self._bk * np.sin(kt))
@@ -257,14 +269,10 @@ class HarmonicBalance:
         self.speed = float(speed)
         self.tol = float(tol)
         self.max_iter = int(max_iter)
-        self._cache: OrderedDict = OrderedDict()
-        self._last_jac = None   # (λ, Ω, Y_nl, ∂f/∂q, ∂f/∂v) of the last AFT Jacobian
-        self._parts = None
         self._slave_ordered = False   # linear DOFs put in band (RCM) order on first use
         self._mats = None
         self._spools = self._unbalance_spools()
         self.hill_options = dict(hill or {})
-        self.homotopy_steps = 0     # steps of the last contact_homotopy
         self._hforces = {}
         for k, F in (harmonic_forces or {}).items():
             F = np.asarray(F, complex).ravel()
@@ -278,11 +286,38 @@ class HarmonicBalance:
         self.length_scale, self.stiffness_scale = self._scales(scaling)
         self.force_scale = self.length_scale * self.stiffness_scale
 
+    # ------------------------------------------------------------------ per-thread state
+    def new_thread_state(self):
+        """The base state plus ``linear`` (per-speed linear data, the last _CACHE_SPEEDS
+        speeds), ``parts`` (the constant partitions of the matrices, with the linear DOFs'
+        operator and its work arrays), ``last_jac`` ((λ, Ω, Y_nl, ∂f/∂q, ∂f/∂v) of the last
+        AFT Jacobian, reused by :meth:`linearization`), ``last_residual`` ((λ, y, R), reused
+        by :meth:`residual_norm`) and ``homotopy_steps`` (of the last
+        :meth:`contact_homotopy`)."""
+        ns = super().new_thread_state()
+        ns.linear = OrderedDict()
+        ns.parts = None
+        ns.last_jac = ns.last_residual = None
+        ns.homotopy_steps = 0
+        return ns
+
+    _cache = per_thread_attribute("linear")
+    _last_jac = per_thread_attribute("last_jac")
+    _last_residual = per_thread_attribute("last_residual")
+    homotopy_steps = per_thread_attribute(
+        "homotopy_steps", "Steps taken by the last :meth:`contact_homotopy` in this thread.")
+
     # ------------------------------------------------------------------ descriptors
     @property
     def engine_orders(self) -> np.ndarray:
         """The retained frequencies in engine orders, k/ν."""
         return self.harmonics / self.nu
+
+    @property
+    def unbalance_harmonics(self) -> list[int]:
+        """The harmonics k = ν |ratio| the unbalanced spools excite (sorted; [] without
+        unbalance)."""
+        return sorted({k for _, k, _ in self._spools})
 
     def frequencies(self, speed: float) -> np.ndarray:
         """Retained frequencies kΩ/ν [rad/s]."""
@@ -373,19 +408,24 @@ class HarmonicBalance:
 
     # ------------------------------------------------------------------ linear part
     def _blocks(self, speed, speedy):
-        """Partitions (m/s) of M, D = C + ΩG, K at ``speed``; the constant ones partitioned once."""
+        """Partitions (m/s) of M, D = C + ΩG, K at ``speed``; the constant ones partitioned once
+        per thread (they carry the band storage and work arrays of the linear DOFs' operator,
+        written in place at every factorization)."""
         dense = self._slave.size <= DENSE_SLAVES
-        if speedy or self._parts is None:
+        state = self.thread_state()
+        if speedy or state.parts is None:
             mats = self.system.matrices_at(speed)
             if not dense and not self._slave_ordered:
-                # the linear DOFs in band order, once (condensation.band_order)
-                self._slave = band_order(mats, self._slave)
-                self._slave_ordered = True
+                with _ORDERING:
+                    if not self._slave_ordered:
+                        # the linear DOFs in band order, once (condensation.band_order)
+                        self._slave = band_order(mats, self._slave)
+                        self._slave_ordered = True
             parts = partition_all(mats, self.nl_index, self._slave, dense)
             if not speedy:
-                self._parts = parts
+                state.parts = parts
         else:
-            parts = self._parts
+            parts = state.parts
         return condensation_blocks(parts, speed, dense)
 
     def _matrices(self, speed):
@@ -585,9 +625,10 @@ class HarmonicBalance:
                 Tv = self._harmonic_operator(Jv)
                 E = E + (w * self._dfactor) * Tv[:, :, :, self._dpartner]
             return E.transpose(2, 0, 3, 1).reshape(nb * nl, nb * nl)
-        if self._W_q is None:
-            self._W_q = np.einsum("at,tb->abt", self._Gf, self._Gi).reshape(nb * nb, N)
+        if self._W_q is None:   # (W_v set first: another thread may test W_q meanwhile)
+            W_q = np.einsum("at,tb->abt", self._Gf, self._Gi).reshape(nb * nb, N)
             self._W_v = np.einsum("at,tb->abt", self._Gf, self._Gd).reshape(nb * nb, N)
+            self._W_q = W_q
         E = self._W_q @ Ju.reshape(nl * nl, N).T
         if np.any(Jv):
             E += w * (self._W_v @ Jv.reshape(nl * nl, N).T)
@@ -768,7 +809,7 @@ class HarmonicBalance:
         N = self.n_time if n_time is None else int(n_time)
         th = 2 * np.pi * np.arange(N) / N
         if self.n_nl:
-            last = getattr(self, "_last_jac", None)
+            last = self._last_jac
             if N == self.n_time and last is not None and last[0] == float(lam) and \
                     last[1] == speed and np.array_equal(last[2], Y[:, self._nl_u]):
                 # the Jacobians of the last AFT evaluation at this very point (continuation's
@@ -831,7 +872,8 @@ class HarmonicBalance:
 
         def run(start, budget):
             return damped_newton(
-                lambda u: self.residual_and_jacobian(u, lam), lambda u: self.residual(u, lam),
+                lambda u: self.evaluate(u, lam, dlam=False),
+                lambda u: self.evaluate(u, lam, jacobian=False)[0],
                 start, tol=self.tol if tol is None else float(tol), max_iter=budget,
                 norm=np.inf, roundoff_floor=lambda u: self.roundoff_floor(u, lam), where=where,
                 hint="a non-smooth contact law near grazing (use law smooth_linear), too few "
@@ -852,19 +894,18 @@ class HarmonicBalance:
         FIRST_START_ITERATIONS with more than HOMOTOPY_MANY_UNKNOWNS unknowns (where Newton
         from the linear response either converges in a few iterations or stagnates: 34
         iterations at ‖R‖∞ ~ 3e-4 on bladed_disc_casing at 150 rad/s), else no cap (also read
-        by :func:`~windmill_fe.solvers.continuation.solve_point`)."""
+        by :func:`~windmill_fe.solvers.newton.solve_point`)."""
         return FIRST_START_ITERATIONS if self.n_unknowns > HOMOTOPY_MANY_UNKNOWNS else None
 
     def fallback_guess(self, lam) -> np.ndarray:
         """The start tried when Newton from the linear response fails (deep in a contact
         range, where the linear orbit penetrates the stator by a multiple of the gap): the
         end of the Newton homotopy from the linear response
-        (:func:`windmill_fe.solvers.continuation.newton_homotopy`), i.e. the solution that
+        (:func:`windmill_fe.solvers.newton.newton_homotopy`), i.e. the solution that
         the linear response leads to (~0.03 s on the 4-DOF model). With more than
         HOMOTOPY_MANY_UNKNOWNS unknowns the arclength measures y in units of
         HOMOTOPY_Y_SCALE ‖y₀‖₂ instead of the RMS of y₀ (whose path length grows as
         √n_unknowns): bladed_disc_casing at 150 rad/s, H = 5, 31 steps instead of 246."""
-        from windmill_fe.solvers.continuation import newton_homotopy
         if self.n_unknowns <= HOMOTOPY_MANY_UNKNOWNS:
             return newton_homotopy(self, float(lam))
         try:
@@ -905,7 +946,7 @@ class HarmonicBalance:
             target = min(1.0, s + ds)
             z, ok, prev = y.copy(), False, np.inf
             for it in range(9):
-                R, J = self.residual_and_jacobian(z, lam)
+                R, J = self.evaluate(z, lam, dlam=False)
                 Hs = (1.0 - target) * (L @ z - F) + target * R
                 r = float(np.abs(Hs).max())
                 if not np.isfinite(r) or r > 0.5 * prev:

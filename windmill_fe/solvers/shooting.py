@@ -74,7 +74,8 @@ import numpy as np
 
 from windmill_fe.element import problem_clearance
 from windmill_fe.errors import ConvergenceError
-from windmill_fe.solvers.base import Parameter, PeriodicSolution
+from windmill_fe.solvers.base import Parameter, PeriodicFormulation, PeriodicSolution
+from windmill_fe.solvers.newton import solve_point
 from windmill_fe.problem.first_order import StateSpace, evaluate_batch
 from windmill_fe.solvers.shooting_integrators import (FIXED_METHODS, SCIPY_METHODS,
                                                       integrate_adaptive, integrate_radau_iia)
@@ -112,7 +113,7 @@ class NonPositiveSpeed(ConvergenceError, ValueError):
     branch), which then cuts its step instead of crashing."""
 
 
-class Shooting:
+class Shooting(PeriodicFormulation):
     """Shooting formulation F(y, λ) = 0 of periodic solutions (implements PeriodicFormulation).
 
     Parameters
@@ -652,7 +653,6 @@ class Shooting:
     def solve(self, lam: float, y0=None, *, tol: float | None = None, max_iter: int = 40,
               stability: bool = True) -> PeriodicSolution:
         """Newton (with backtracking) on R(y, λ) = 0 at fixed λ; raises ConvergenceError."""
-        from windmill_fe.solvers.continuation import solve_point
         y, info = solve_point(self, lam, y0, tol=tol, max_iter=max_iter)
         sol = self.solution(y, lam, stability, iterations=info["iterations"])
         sol.residual_norm = info["residual_norm"]
