@@ -11,8 +11,8 @@ def test_element_reference_in_readme_is_current():
     text = (ROOT / "README.md").read_text()
     start, end = "<!-- element-reference:start -->\n", "<!-- element-reference:end -->"
     block = text[text.index(start) + len(start):text.index(end)]
-    assert block == element_reference_markdown(), \
-        "README element reference is stale: regenerate with `windmill types --markdown`"
+    assert block == element_reference_markdown(builtin_only=True), \
+        "README element reference is stale: regenerate with `windmill types --markdown --builtin`"
 
 
 def test_ci_runs_the_readme_test_command():

@@ -125,7 +125,7 @@ def test_real_basis_hill_matrices_are_the_exponential_ones_transformed():
         Mt, Ct, Et, Md = st.hill_matrices(lin, H)
         T, Ti = st._real_basis(H)
         ref = [st._to_real_basis(A, T, Ti, nb, Md.shape[0]) for A in (Ct, Et)]
-        new = st._real_hill_matrices(lin, H, st._block_matrices(lin, "full", 0))
+        new = st._real_hill_matrices(lin, H, st.block_matrices(lin, "full", 0))
         for a, b in zip(new, ref):
             assert np.abs(a - b).max() < 1e-13 * np.abs(b).max()
 

@@ -116,14 +116,22 @@ def cmd_response(args):
     emit(args, payload, lines)
 
 
-def element_reference_markdown() -> str:
-    """The element-type section of the YAML reference, generated from the registered schemas."""
+#: the package of the element types windmill_fe ships (the README documents these)
+BUILTIN_ELEMENTS_PACKAGE = "windmill_fe_elements"
+
+
+def element_reference_markdown(builtin_only: bool = False) -> str:
+    """The element-type section of the YAML reference, generated from the registered schemas:
+    every installed type, or with ``builtin_only`` those of the package's own
+    :data:`BUILTIN_ELEMENTS_PACKAGE` (the README's tables; plugins document themselves)."""
     from windmill_fe import registry
     from windmill_fe.element import COMMON_FIELDS
     out = ["Common keys of every element: " + ", ".join(f"`{k}` ({f.doc})"
                                                          for k, f in COMMON_FIELDS.items()) + "."]
     for name in registry.installed():
         cls = registry.get(name)
+        if builtin_only and cls.__module__.split(".")[0] != BUILTIN_ELEMENTS_PACKAGE:
+            continue
         out += ["", f"**`{name}`** — {cls.summary}", "", "| key | kind | default | meaning |",
                 "|---|---|---|---|"]
         for key, f in cls.fields.items():
@@ -137,7 +145,7 @@ def cmd_types(args):
     from windmill_fe import registry
     from windmill_fe.element import COMMON_FIELDS
     if args.markdown:
-        print(element_reference_markdown(), end="")
+        print(element_reference_markdown(builtin_only=args.builtin), end="")
         return
     for name in registry.available():
         cls = registry.get(name)
@@ -185,4 +193,6 @@ def add_types_command(subparsers) -> None:
     """Add the ``types`` sub-command."""
     sp = subparsers.add_parser("types", help="list the registered element types and their keys")
     sp.add_argument("--markdown", action="store_true", help="as the README's reference tables")
+    sp.add_argument("--builtin", action="store_true",
+                    help="only the element types windmill_fe ships (not those of plugins)")
     sp.set_defaults(func=cmd_types)
