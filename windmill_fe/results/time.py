@@ -11,6 +11,78 @@ import numpy as np
 
 from windmill_fe.results.base import Result, _dofs_from_json, plotting
 
+__all__ = ["TimeHistory", "revolution_envelopes", "stored_rows"]
+
+
+def stored_rows(system, nl_index, dofs="all"):
+    """Which physical DOFs a time history stores: (rows (global indices, ascending), outputs
+    name -> positions in rows, labels [(node, dof)] of rows). ``dofs``: 'all', 'outputs' (the
+    model's outputs and the nonlinear DOFs ``nl_index``) or a list of global indices. The
+    outputs are the model's (``system.outputs``), else one per node of the nonlinear DOFs
+    (``node<id>``: its (uy, uz) pair, or ``node<id>.<dof>`` per single DOF); those not among
+    the stored rows are dropped."""
+    outputs_global = {k: list(v) for k, v in getattr(system, "outputs", {}).items()}
+    if not outputs_global:
+        pairs: dict = {}
+        for i in np.asarray(nl_index, np.int64):
+            node, d = system.dofs[i]
+            pairs.setdefault(node, {})[d] = int(i)
+        for node, dd in pairs.items():
+            if "uy" in dd and "uz" in dd:
+                outputs_global[f"node{node}"] = [dd["uy"], dd["uz"]]
+            else:
+                for d, i in dd.items():
+                    outputs_global[f"node{node}.{d}"] = [i]
+    n_phys = len(system.dofs)
+    if isinstance(dofs, str):
+        if dofs == "all":
+            rows = np.arange(n_phys)
+        elif dofs == "outputs":
+            rows = np.unique(np.concatenate([np.asarray(v, np.int64) for v in
+                                             outputs_global.values()]
+                                            + [np.asarray(nl_index, np.int64)]))
+        else:
+            raise ValueError(f"dofs must be 'all', 'outputs' or a list of indices (got {dofs!r})")
+    else:
+        rows = np.unique(np.asarray(dofs, np.int64))
+        if rows.size and (rows[0] < 0 or rows[-1] >= n_phys):
+            raise ValueError(f"dofs: indices must lie in 0..{n_phys - 1}")
+    outs = {}
+    for k, g in outputs_global.items():
+        pos = np.searchsorted(rows, g)
+        if np.all(pos < rows.size) and np.all(rows[np.minimum(pos, rows.size - 1)] == g):
+            outs[k] = [int(p) for p in pos]
+    labels = [(int(system.dofs[i][0]), str(system.dofs[i][1])) for i in rows]
+    return rows, outs, labels
+
+
+def revolution_envelopes(t, phi, outputs: dict, q):
+    """Per-revolution envelopes of sampled outputs: (names, mean speed of each complete
+    revolution [rad/s] = 2π / its duration, its start time [s], max radial amplitude
+    |uy + i uz| (single row: |q|) over it (n_outputs, n_rev)). ``t``, ``phi`` (n_t,) [s], [rad];
+    ``outputs`` name -> rows of ``q`` (n_rows, n_t). Revolution boundaries are where φ − φ(t0)
+    crosses multiples of 2π (either sense of rotation); vectorized over revolutions."""
+    names = list(outputs)
+    t, phi = np.asarray(t, float), np.asarray(phi, float)
+    if t.size < 2:
+        return names, np.zeros(0), np.zeros(0), np.zeros((len(names), 0))
+    s = 1.0 if phi[-1] >= phi[0] else -1.0
+    rev = np.floor(s * (phi - phi[0]) / (2 * np.pi) + 1e-9).astype(np.int64)
+    n_full = int(rev[-1])  # revolutions 0..n_full-1 are complete
+    if n_full < 1:
+        return names, np.zeros(0), np.zeros(0), np.zeros((len(names), 0))
+    keep = rev < n_full
+    starts = np.searchsorted(rev[keep], np.arange(n_full))
+    bounds = phi[0] + s * 2 * np.pi * np.arange(n_full + 1)
+    tb = np.interp(s * bounds, s * phi, t)
+    speed = s * 2 * np.pi / np.diff(tb)
+    amp = np.zeros((len(names), n_full))
+    for j, nme in enumerate(names):
+        r = outputs[nme]
+        x = np.hypot(q[r[0]], q[r[1]]) if len(r) == 2 else np.abs(q[r[0]])
+        amp[j] = np.maximum.reduceat(x[keep], starts)
+    return names, speed, tb[:-1], amp
+
 
 @dataclass(eq=False)
 class TimeHistory(Result):
@@ -56,6 +128,59 @@ class TimeHistory(Result):
                          "env_amplitude", "v")
     _decode: ClassVar = {"dof_labels": _dofs_from_json,
                          "outputs": lambda d: {k: [int(i) for i in v] for k, v in d.items()}}
+
+    @classmethod
+    def from_samples(cls, t, q, phi, omega, *, dof_index, dof_labels, outputs: dict, v=None,
+                     method: str = "", stats: dict | None = None, success: bool = True,
+                     message: str = "", reduction: str = "physical", rtol: float = float("nan"),
+                     atol: float = float("nan"), step: float = float("nan"),
+                     wall_time: float = float("nan"), envelopes=None) -> "TimeHistory":
+        """A TimeHistory from sampled physical states — what every integrator (native or a
+        backend such as Exudyn) hands back. ``t`` (n_t,) increasing [s]; ``q`` (and ``v``)
+        (n_rows, n_t) displacements (velocities) of the DOFs ``dof_index`` with labels
+        ``dof_labels`` [(node, dof)]; ``phi``, ``omega`` (n_t,) reference angle [rad] and
+        speed [rad/s]; ``outputs`` name -> rows of ``q``; ``stats`` the solver statistics
+        (keys nfev, njev, nlu, n_steps; missing ones 0); ``envelopes`` (names, speed, time,
+        amplitude) as :func:`revolution_envelopes` returns, computed from the samples when None.
+        Shapes are checked (ValueError naming the offending argument); non-finite samples are
+        refused (a diverged march is a failure, never a result)."""
+        t = np.asarray(t, float)
+        q = np.atleast_2d(np.asarray(q, float))
+        phi, omega = np.asarray(phi, float), np.asarray(omega, float)
+        dof_index = np.asarray(dof_index, np.int64)
+        if t.ndim != 1 or (t.size > 1 and np.any(np.diff(t) <= 0)):
+            raise ValueError("t must be a one-dimensional increasing array of sample times")
+        if q.shape != (dof_index.size, t.size):
+            raise ValueError(f"q must be (len(dof_index), len(t)) = ({dof_index.size}, "
+                             f"{t.size}); got {q.shape}")
+        if v is not None:
+            v = np.atleast_2d(np.asarray(v, float))
+            if v.shape != q.shape:
+                raise ValueError(f"v must have the shape of q {q.shape}; got {v.shape}")
+        for name, a in (("phi", phi), ("omega", omega)):
+            if a.shape != t.shape:
+                raise ValueError(f"{name} must be (len(t),) = ({t.size},); got {a.shape}")
+        if len(dof_labels) != dof_index.size:
+            raise ValueError(f"dof_labels must have {dof_index.size} entries; got "
+                             f"{len(dof_labels)}")
+        outputs = {str(k): [int(i) for i in r] for k, r in outputs.items()}
+        for k, r in outputs.items():
+            if not r or len(r) > 2 or min(r) < 0 or max(r) >= dof_index.size:
+                raise ValueError(f"output {k!r}: rows {r} must be 1 or 2 rows of q "
+                                 f"(0..{dof_index.size - 1})")
+        if not (np.isfinite(q).all() and (v is None or np.isfinite(v).all())):
+            raise ValueError("non-finite samples (a diverged march): not a time history")
+        names, es, et, ea = revolution_envelopes(t, phi, outputs, q) if envelopes is None \
+            else envelopes
+        st = {"nfev": 0, "njev": 0, "nlu": 0, "n_steps": 0, **(stats or {})}
+        return cls(t=t, q=q, phi=phi, omega=omega, dof_index=dof_index,
+                   dof_labels=[(int(a), str(b)) for a, b in dof_labels], outputs=outputs,
+                   env_names=list(names), env_speed=np.asarray(es, float),
+                   env_time=np.asarray(et, float), env_amplitude=np.asarray(ea, float), v=v,
+                   method=str(method), nfev=int(st["nfev"]), njev=int(st["njev"]),
+                   nlu=int(st["nlu"]), n_steps=int(st["n_steps"]), success=bool(success),
+                   message=str(message), reduction=str(reduction), rtol=float(rtol),
+                   atol=float(atol), step=float(step), wall_time=float(wall_time))
 
     # ------------------------------------------------------------------ access
     def rows(self, name: str) -> list:
