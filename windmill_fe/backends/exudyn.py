@@ -162,10 +162,11 @@ class _quiet_console:
         self.exu = exu
 
     def __enter__(self):
-        self.exu.SetWriteToConsole(False)
+        self.before = self.exu.config.printToConsole
+        self.exu.config.printToConsole = False
 
     def __exit__(self, *exc):
-        self.exu.SetWriteToConsole(True)
+        self.exu.config.printToConsole = self.before
 
 
 class _Forcing:

@@ -1,0 +1,189 @@
+"""The Exudyn backend (issue 21, windmill_fe.backends.exudyn) against the native integrators and
+closed-form references: the same problem, the same TimeHistory."""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+import windmill_fe as wf
+from windmill_fe.backends import exudyn as xb
+from windmill_fe.linear import modal
+from windmill_fe.problem.nonlinear import NonlinearProblem, SpeedLaw
+from windmill_fe.results.time import TimeHistory
+from windmill_fe.solvers import methods
+from windmill_fe.solvers.time import integrate, sweep
+from windmill_fe.system.reduction import ReducedSystem, craig_bampton
+
+SPEED = 1.2   # Table 4.1, in the full-annular-rub range
+
+
+def jeffcott(gamma_m=0.5, speed=SPEED):
+    """models/jeffcott_4dof.yaml (Table 4.1: γ_c = 20, μ = 0.1, h = 2) with stator mass γ_m."""
+    model = wf.load_model("jeffcott_4dof")
+    for i, e in enumerate(model.elements):
+        if e.name == "stator":
+            prm = dict(e.params)
+            prm["mass"] = gamma_m
+            model.elements[i] = type(e)(prm, name="stator")
+    return NonlinearProblem(wf.assemble(model), speed=speed)
+
+
+def contact_force(problem, th):
+    """Ring-contact force history (n_nl, n_t) from the stored states (vectorized evaluate)."""
+    rows = list(th.dof_index)
+    pos = [rows.index(i) for i in problem.nl_index]
+    f, _, _ = problem.evaluate_nl(th.q[pos], th.v[pos], th.phi, jacobian=False, speed=th.omega)
+    return f
+
+
+def rig():
+    """rig_setup_A with its ring contact (gap 2 mm, k_c = 7.6e5 N/m, μ = 0.1, smooth law)."""
+    s = wf.assemble(wf.load_model("rig_setup_A"))
+    (c,) = [e for e in s.model.elements if e.name == "rub"]
+    c.params.update(rotor_node=19, stator_node=101, clearance=2e-3, law="smooth_linear",
+                    k_c=7.6e5, mu=0.1)
+    c.refresh()
+    return NonlinearProblem(s, [c], speed=s.model.reference_speed)
+
+
+# ------------------------------------------------------------------------------ 4-DOF rub
+
+@pytest.mark.parametrize("name, native, exu", [
+    # the same algorithm at the same step: RK4 vs Exudyn's RK44 (512 steps/rev)
+    ("exudyn-rk44", dict(method="rk4", steps_per_rev=512), dict(steps_per_rev=512)),
+    # adaptive both: DOP853 vs Exudyn's DOPRI5 at tight tolerances
+    ("exudyn-dopri5", dict(method="DOP853", rtol=1e-10, atol=1e-12),
+     dict(rtol=1e-9, atol=1e-11)),
+    # generalized-α ρ∞ = 0.8 (Chung–Hulbert) both, at 512 steps/rev
+    ("exudyn-genalpha", dict(method="generalized_alpha", steps_per_rev=512),
+     dict(steps_per_rev=512)),
+])
+def test_4dof_rub_orbit_and_contact_force_agree_with_native(name, native, exu):
+    """Table 4.1 at Ω = 1.2 (full annular rub), 20 revolutions from the linear steady state:
+    the orbit amplitude of the last revolution within 1e-4 relative (acceptance), the contact
+    force history (same φ-uniform samples: phase-aligned) within 1e-3 of its peak
+    (acceptance). Measured: rk44 ~1e-11 (same algorithm), dopri5 ~1e-9, genalpha ~1e-9 (same
+    scheme). Called through the registry (entry point) as integrate will."""
+    p = jeffcott()
+    kw = dict(n_revolutions=20, progress=False, store_velocity=True)
+    ref = integrate(p, None, "linear", **kw, **native)
+    th = methods.integrator(name)(p, None, "linear", method=name, **kw, **exu)
+    assert isinstance(th, TimeHistory) and th.success and th.method == name
+    assert th.amplitude("rotor") > 2.0 + 0.1     # in contact (gap h = 2)
+    assert abs(th.amplitude("rotor") / ref.amplitude("rotor") - 1) < 1e-4
+    last = th.phi >= th.phi[-1] - 2 * np.pi
+    f_ref, f = contact_force(p, ref)[:, last], contact_force(p, th)[:, last]
+    assert np.abs(f_ref).max() > 1.0                # the contact force acts
+    assert np.abs(f - f_ref).max() < 1e-3 * np.abs(f_ref).max()
+    np.testing.assert_array_equal(th.t, ref.t)     # the native sample times
+    assert th.env_amplitude.shape == ref.env_amplitude.shape
+
+
+def test_kernel_and_evaluate_routes_give_the_same_history():
+    """The compiled-kernel route and the vectorized-evaluate route compute the same force
+    (to round-off: 1e-12 relative after 3 revolutions of RK44, the chaos-free rub orbit)."""
+    p = jeffcott()
+    kw = dict(n_revolutions=3, x0="linear", progress=False, steps_per_rev=256)
+    a = xb.integrate_exudyn(p, force_route="kernel", **kw)
+    b = xb.integrate_exudyn(p, force_route="evaluate", **kw)
+    assert np.abs(a.q - b.q).max() < 1e-12 * np.abs(b.q).max()
+
+
+def test_run_up_through_the_jump_jumps_at_the_native_speed():
+    """A run-up 1.2 → 1.8 at Ω̇ = 0.002 of the 4-DOF model with a light stator (γ_m = 0.05,
+    case A's jump-down past the fold at ≈ 1.64): Exudyn RK44 (256 steps/rev at the end speed)
+    jumps at the speed of the native LSODA (rtol 1e-8) within 0.5 % (acceptance; measured
+    ~1e-4, the envelope's revolution spacing is 0.6 %·… of the speed)."""
+    p = jeffcott(0.05, speed=1.2)
+    ref = sweep(p, 1.2, 1.8, 0.002, progress=False, method="LSODA", rtol=1e-8, atol=1e-10)
+    law = SpeedLaw.ramp(1.2, 0.002)
+    th = xb.integrate_exudyn(p, (0.0, 300.0), "linear", speed_law=law, method="exudyn-rk44",
+                             steps_per_rev=256, dofs="outputs", progress=False)
+    (j_ref,) = ref.jump_speeds("rotor")
+    (j,) = th.jump_speeds("rotor")
+    assert 1.6 < j_ref < 1.7
+    assert abs(j / j_ref - 1) < 5e-3
+
+
+def test_massless_stator_is_refused_with_a_clear_message():
+    """Case A (γ_m = 0): the massless stator DOFs make Exudyn's mass matrix singular: a
+    ValueError naming them and the native alternative, before anything runs."""
+    with pytest.raises(ValueError, match="massless.*generalized_alpha"):
+        xb.integrate_exudyn(jeffcott(0.0), n_revolutions=1, progress=False)
+
+
+def test_native_only_options_and_unknown_names_are_refused():
+    p = jeffcott()
+    with pytest.raises(ValueError, match="native integrators only"):
+        xb.integrate_exudyn(p, n_revolutions=1, compiled=True, progress=False)
+    with pytest.raises(ValueError, match="unknown Exudyn method"):
+        xb.integrate_exudyn(p, n_revolutions=1, method="exudyn-euler", progress=False)
+    with pytest.raises(ValueError, match="max_step"):
+        xb.integrate_exudyn(p, n_revolutions=1, max_step=0.1, progress=False)
+    with pytest.raises(TypeError, match="unexpected keyword"):
+        xb.integrate_exudyn(p, n_revolutions=1, bogus=1, progress=False)
+
+
+# ------------------------------------------------------------------------------ CB rig
+
+def test_craig_bampton_rig_run_up_envelope_agrees_with_native():
+    """rig_setup_A by Craig–Bampton (8 modes + 4 boundary DOFs), one ring contact, a run-up
+    15 → 20 Hz at 4 Hz/s from the linear state (in contact): the per-revolution envelope of
+    Exudyn RK44 (256 steps/rev) and of its generalized-α (512/rev) agree with the native DOP853
+    (rtol 1e-9) within 1e-3 of its peak (acceptance). Measured: RK44 8e-7, generalized-α 8e-5
+    (its O(h²) error: the native generalized-α at 512/rev has the same 7.7e-5)."""
+    p = rig()
+    cb = craig_bampton(p.system, 8, p.nl_index)
+    law = SpeedLaw.ramp(2 * np.pi * 15, 2 * np.pi * 4.0)
+    kw = dict(x0="linear", dofs="outputs", reduced=cb, speed_law=law, progress=False)
+    ref = integrate(p, (0.0, 1.25), method="DOP853", rtol=1e-9, atol=1e-12, **kw)
+    assert ref.env_amplitude[1].max() > 1e-4                 # the stator moves: contact
+    assert ref.env_speed[-1] / (2 * np.pi) > 19.5
+    for name, extra in (("exudyn-rk44", dict(steps_per_rev=256)),
+                        ("exudyn-genalpha", dict(steps_per_rev=512))):
+        th = xb.integrate_exudyn(p, (0.0, 1.25), method=name, **kw, **extra)
+        assert th.env_amplitude.shape == ref.env_amplitude.shape
+        err = np.abs(th.env_amplitude - ref.env_amplitude).max() / ref.env_amplitude.max()
+        assert err < 1e-3, (name, err)
+        assert th.reduction == ref.reduction
+
+
+# ------------------------------------------------------------------------------ gyroscopic
+
+def test_gyroscopic_sign_forward_whirl_mode_is_an_exact_free_response():
+    """rig_setup_A at 500 Hz without unbalance: the free response from the forward-whirl mode
+    φ (linear.modal, λ = σ + iω) is Re(φ e^{λt}) exactly, and a Galerkin basis spanning the
+    forward and backward modes' Re/Im parts keeps it exactly. Exudyn RK44 (400 steps per
+    period, 8 periods) reproduces it within 1e-5 of its amplitude (measured ~1e-9); with G
+    transposed (what a CSC matrix gives) the same run is off by > 1e-3 — the split between
+    forward and backward whirl (asserted first) makes the test able to fail."""
+    s = copy.copy(wf.assemble(wf.load_model("rig_setup_A")))
+    s.unbalances = []
+    speed = 2 * np.pi * 500
+    m = modal(s, speed, n_modes=4)
+    fw = m.whirl.index("forward")
+    bw = m.whirl.index("backward")
+    lam, phi = m.eigenvalues[fw], m.shapes[:, fw]
+    assert abs(lam.imag - m.eigenvalues[bw].imag) > 1e-3 * lam.imag
+    T = np.column_stack([phi.real, phi.imag, m.shapes[:, bw].real, m.shapes[:, bw].imag])
+    T /= np.linalg.norm(T, axis=0)
+
+    def basis(sign):
+        proj = lambda A: T.T @ (A.toarray() if hasattr(A, "toarray") else A) @ T  # noqa: E731
+        return ReducedSystem(s, T, proj(s.M), proj(s.C), proj(s.K), sign * proj(s.G_total()),
+                             "modal")
+
+    p = NonlinearProblem(s, [], speed=speed)
+    period = 2 * np.pi / lam.imag
+    x0 = np.concatenate([phi.real, (lam * phi).real])
+    t_end = 8 * period
+    exact = (phi * np.exp(lam * t_end)).real
+    errs = []
+    for sign in (1.0, -1.0):
+        th = xb.integrate_exudyn(p, (0.0, t_end), x0, method="exudyn-rk44", reduced=basis(sign),
+                                 dt=period / 400, progress=False, t_eval=[0.0, t_end])
+        errs.append(np.abs(th.q[:, -1] - exact).max() / np.abs(phi).max())
+    assert errs[0] < 1e-5, errs
+    assert errs[1] > 1e-3, errs
