@@ -185,5 +185,6 @@ def test_gyroscopic_sign_forward_whirl_mode_is_an_exact_free_response():
         th = xb.integrate_exudyn(p, (0.0, t_end), x0, method="exudyn-rk44", reduced=basis(sign),
                                  dt=period / 400, progress=False, t_eval=[0.0, t_end])
         errs.append(np.abs(th.q[:, -1] - exact).max() / np.abs(phi).max())
+    print('gyroscopic sign test errors (G, G transposed):', errs)
     assert errs[0] < 1e-5, errs
     assert errs[1] > 1e-3, errs

@@ -61,7 +61,8 @@ def revolution_envelopes(t, phi, outputs: dict, q):
     revolution [rad/s] = 2π / its duration, its start time [s], max radial amplitude
     |uy + i uz| (single row: |q|) over it (n_outputs, n_rev)). ``t``, ``phi`` (n_t,) [s], [rad];
     ``outputs`` name -> rows of ``q`` (n_rows, n_t). Revolution boundaries are where φ − φ(t0)
-    crosses multiples of 2π (either sense of rotation); vectorized over revolutions."""
+    crosses multiples of 2π (either sense of rotation); a revolution without samples has a NaN
+    amplitude. Vectorized over revolutions."""
     names = list(outputs)
     t, phi = np.asarray(t, float), np.asarray(phi, float)
     if t.size < 2:
@@ -72,7 +73,8 @@ def revolution_envelopes(t, phi, outputs: dict, q):
     if n_full < 1:
         return names, np.zeros(0), np.zeros(0), np.zeros((len(names), 0))
     keep = rev < n_full
-    starts = np.searchsorted(rev[keep], np.arange(n_full))
+    filled = np.zeros(n_full, bool)
+    filled[rev[keep]] = True
     bounds = phi[0] + s * 2 * np.pi * np.arange(n_full + 1)
     tb = np.interp(s * bounds, s * phi, t)
     speed = s * 2 * np.pi / np.diff(tb)
@@ -80,7 +82,12 @@ def revolution_envelopes(t, phi, outputs: dict, q):
     for j, nme in enumerate(names):
         r = outputs[nme]
         x = np.hypot(q[r[0]], q[r[1]]) if len(r) == 2 else np.abs(q[r[0]])
-        amp[j] = np.maximum.reduceat(x[keep], starts)
+        if filled.all():
+            amp[j] = np.maximum.reduceat(x[keep], np.searchsorted(rev[keep], np.arange(n_full)))
+        else:
+            a = np.full(n_full, -np.inf)
+            np.maximum.at(a, rev[keep], x[keep])
+            amp[j] = np.where(filled, a, np.nan)
     return names, speed, tb[:-1], amp
 
 
