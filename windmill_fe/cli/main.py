@@ -338,6 +338,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_update.add_commands(sub)     # update (FE model updating against measured FRFs)
     from windmill_fe.cli import study as cli_study
     cli_study.add_commands(sub)      # study (parameter studies on Dask)
+    from windmill_fe.cli import simulate as cli_simulate; cli_simulate.add_commands(sub)  # noqa: E702
 
     def model_cmd(name, help_, default=None):
         sp = sub.add_parser(name, help=help_)
