@@ -188,3 +188,46 @@ def test_gyroscopic_sign_forward_whirl_mode_is_an_exact_free_response():
     print('gyroscopic sign test errors (G, G transposed):', errs)
     assert errs[0] < 1e-5, errs
     assert errs[1] > 1e-3, errs
+
+
+# ------------------------------------------------------------------------------ CLI, quiet
+
+def test_simulate_command_exudyn_equals_native_rk4_and_writes_nothing(tmp_path, monkeypatch,
+                                                                       capsys):
+    """``windmill simulate`` (JSON): Exudyn RK44 and native rk4 at 256 steps/rev give the same
+    per-revolution envelope (1e-9 relative: the same algorithm) and final state; nothing is
+    written into the working directory (no solution or sensor files); exit 0."""
+    from windmill_fe.cli.main import main
+    import json
+    monkeypatch.chdir(tmp_path)
+    out = {}
+    for m in ("exudyn-rk44", "rk4"):
+        rc = main(["simulate", "jeffcott_4dof", "--speed", "1.2", "--revolutions", "4",
+                   "--method", m, "--steps-per-rev", "256", "--json"])
+        assert rc == 0
+        out[m] = json.loads(capsys.readouterr().out)
+    a, b = out["exudyn-rk44"], out["rk4"]
+    assert a["method"] == "exudyn-rk44" and a["success"] and set(a["envelope"]) == {"rotor",
+                                                                                   "stator"}
+    for name in a["envelope"]:
+        ea, eb = (np.array(x["envelope"][name]["amplitude"]) for x in (a, b))
+        assert ea.size == 4 and np.abs(ea - eb).max() < 1e-9 * eb.max()
+    assert np.abs(np.subtract(a["final_state"]["q"], b["final_state"]["q"])).max() < 1e-9
+    assert a["statistics"]["n_steps"] == b["statistics"]["n_steps"] == 1024
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_simulate_command_refuses_bad_input_with_exit_2(capsys):
+    from windmill_fe.cli.main import main
+    base = ["simulate", "jeffcott_4dof", "--speed", "1.2", "--revolutions", "2"]
+    assert main(base + ["--method", "nope"]) == 2
+    assert "plugins: exudyn-dopri5" in capsys.readouterr().err
+    assert main(base + ["--method", "exudyn-rk44", "--set", "elements[2].mass=0"]) == 2
+    assert "massless" in capsys.readouterr().err
+
+
+def test_missing_exudyn_says_how_to_install(monkeypatch):
+    import sys
+    monkeypatch.setitem(sys.modules, "exudyn", None)   # import exudyn -> ImportError
+    with pytest.raises(ImportError, match=r"pip install -e '\.\[exudyn\]'"):
+        xb.require_exudyn()
