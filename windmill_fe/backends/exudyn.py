@@ -380,9 +380,11 @@ def _selection(B):
     return np.ascontiguousarray(np.argmax(Bd, axis=1))
 
 
-def build_exudyn(form, t0, q0, v0, route="auto"):
+def build_exudyn(form, t0, q0, v0, route="auto", jacobian=True):
     """The Exudyn system (:class:`ExudynModel`) of a problem form (a
-    :class:`~windmill_fe.problem.reduced.ReducedProblem`) with initial state (q0, v0) at t0."""
+    :class:`~windmill_fe.problem.reduced.ReducedProblem`) with initial state (q0, v0) at t0.
+    ``jacobian`` False leaves out the jacobianUserFunction (Exudyn then differentiates the whole
+    object numerically, constant matrices included: for comparisons only)."""
     exu = require_exudyn()
     from exudyn.itemInterface import NodeGenericODE2, ObjectGenericODE2, SensorNode
 
@@ -416,7 +418,7 @@ def build_exudyn(form, t0, q0, v0, route="auto"):
     obj = mbs.AddObject(ObjectGenericODE2(
         nodeNumbers=[node], massMatrix=matrix(M), stiffnessMatrix=matrix(forcing.K),
         dampingMatrix=matrix(forcing.D_ref), forceUserFunction=forcing.force,
-        jacobianUserFunction=forcing.jacobian,
+        jacobianUserFunction=forcing.jacobian if jacobian else 0,
         visualization={"show": False, "color": [-1.0] * 4, "triangleMesh": [],
                        "showNodes": False, "graphicsDataUserFunction": 0}))
     sensors = [mbs.AddSensor(SensorNode(nodeNumber=node, storeInternal=True, writeToFile=False,
@@ -436,8 +438,8 @@ def integrate_exudyn(problem, t_span=None, x0=None, *, method: str = "exudyn-rk4
                      dt: float | None = None, steps_per_rev: int = 128, rho_inf: float = 0.8,
                      reduced=None, dofs="all", store_velocity: bool = False,
                      progress: bool | None = None, raise_on_failure: bool = False,
-                     force_route: str = "auto", settings: dict | None = None,
-                     **native) -> TimeHistory:
+                     force_route: str = "auto", jacobian: bool = True,
+                     settings: dict | None = None, **native) -> TimeHistory:
     """Integrate ``problem`` (a NonlinearProblem or ReducedProblem) with Exudyn — the
     arguments and the result of :func:`windmill_fe.solvers.time.integrate`.
 
@@ -445,7 +447,8 @@ def integrate_exudyn(problem, t_span=None, x0=None, *, method: str = "exudyn-rk4
     generalized-α (2π / (|Ω|max · steps_per_rev)); for DOPRI5 ``rtol``, ``atol`` control the
     step, its largest step is ``max_step`` (default that fixed step) and its first
     ``first_step``. ``rho_inf`` the spectral radius of generalized-α. ``force_route``
-    'auto' | 'kernel' | 'evaluate' (see the module doc). ``settings`` extra Exudyn
+    'auto' | 'kernel' | 'evaluate' (see the module doc); ``jacobian`` False: no
+    jacobianUserFunction (Exudyn's numerical Jacobian; comparisons only). ``settings`` extra Exudyn
     SimulationSettings by dotted name. The native-only keywords (``compiled``,
     ``newton_tol``, ``max_newton``, ``max_cuts``) are accepted at their defaults and refused
     otherwise. Failure: ``success=False`` with the samples up to there (``raise_on_failure``:
@@ -487,7 +490,7 @@ def integrate_exudyn(problem, t_span=None, x0=None, *, method: str = "exudyn-rk4
     steps = max(int(round((t1 - t0) / h)), 1)
 
     from windmill_fe.progress import Progress
-    model = build_exudyn(form, t0, q0, v0, force_route)
+    model = build_exudyn(form, t0, q0, v0, force_route, jacobian)
     with Progress(f"integrate ({method})", enabled=progress, heartbeat=True):
         success, message, stats, ts, Qs, Vs = model.solve(
             method, t0, t1, steps=steps, rho_inf=rho_inf, rtol=rtol, atol=atol,
