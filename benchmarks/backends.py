@@ -7,8 +7,9 @@ Cases (each from the linear steady state, at the model's speed):
 * ``100``   rig_setup_A with its ring contact (gap 2 mm, k_c = 7.6e5 N/m, μ = 0.1), reduced by
             Craig–Bampton to 100 coordinates (96 fixed-interface modes + 4 boundary DOFs),
             3 revolutions;
-* ``1000``  models/engine/two_spool_engine.yaml (5 794 DOFs) with one of its contacts, reduced by
-            Craig–Bampton to 1 000 coordinates, ½ revolution.
+* ``1000``  models/engine/two_spool_engine.yaml (5 794 DOFs) with its smallest contact (256
+            DOFs), reduced by Craig–Bampton to 1 000 coordinates, ½ revolution (implicit
+            methods only: explicit steps would be far below the step of the stiffest mode).
 
 Runs: native generalized-α ρ∞ = 0.8 and rk4 (the compiled step loops where they apply), native
 SciPy Radau and DOP853 (through ``integrate``: analytic / compiled right-hand side), and each
@@ -24,7 +25,7 @@ scheme and step: the errors agree) and native implicit / SciPy DOP853. BLAS thre
 
     python benchmarks/backends.py                    # ~5-10 min on a quiet machine
     python benchmarks/backends.py --cases 4dof 100 --repeat 3
-    python benchmarks/backends.py --cases 4dof --profile "native gen-α"
+    python benchmarks/backends.py --cases 4dof --profile "Exudyn RK44 [kernel] 128/rev"
 """
 from __future__ import annotations
 
@@ -47,8 +48,9 @@ from windmill_fe.system.reduction import craig_bampton
 def case_4dof():
     p = NonlinearProblem(wf.assemble(wf.load_model("jeffcott_4dof")), speed=1.2)
     return dict(title="4-DOF rub (Table 4.1), Ω = 1.2", problem=p, reduced=None, n_rev=50,
-                steps=128, tight=dict(method="rk4", steps_per_rev=4096),
-                coarse=dict(method="rk4", steps_per_rev=2048), routes=("kernel", "evaluate"))
+                steps=128, tight=dict(method="DOP853", rtol=1e-13, atol=1e-15),
+                coarse=dict(method="DOP853", rtol=1e-12, atol=1e-14),
+                routes=("kernel", "evaluate"))
 
 
 def case_100():
@@ -84,28 +86,57 @@ CASES = {"4dof": case_4dof, "100": case_100, "1000": case_1000}
 # ------------------------------------------------------------------ runs
 
 def runs_of(case):
-    """{label: keywords of integrate} (method names starting 'exudyn-' go to the backend)."""
+    """{label: (family, keywords of integrate)}; a family is one scheme at several steps /
+    tolerances (its time-vs-error curve), method names 'exudyn-…' go to the backend."""
     st = case["steps"]
-    runs = {"native gen-α": dict(method="generalized_alpha", steps_per_rev=st),
-            "native rk4": dict(method="rk4", steps_per_rev=st),
-            "native Radau": dict(method="Radau", rtol=1e-6, atol=1e-9),
-            "native DOP853": dict(method="DOP853", rtol=1e-7, atol=1e-10)}
-    for route in case["routes"]:
+    ladder = [st, 4 * st, 16 * st][:case.get("ladder", 3)]
+    tols = [1e-5, 1e-7, 1e-9]
+    runs = {}
+    for k in ladder:
+        runs[f"native gen-α {k}/rev"] = ("native gen-α", dict(method="generalized_alpha",
+                                                              steps_per_rev=k))
+        runs[f"native rk4 {k}/rev"] = ("native rk4", dict(method="rk4", steps_per_rev=k))
+    for tol in tols[:2]:
+        runs[f"native Radau rtol {tol:g}"] = ("native Radau", dict(method="Radau", rtol=tol,
+                                                                  atol=tol * 1e-3))
+    for tol in tols:
+        runs[f"native DOP853 rtol {tol:g}"] = ("native DOP853", dict(method="DOP853", rtol=tol,
+                                                                    atol=tol * 1e-3))
+    for i, route in enumerate(case["routes"]):
         r = dict(force_route=route)
-        runs[f"Exudyn RK44 [{route}]"] = dict(method="exudyn-rk44", steps_per_rev=st, **r)
-        runs[f"Exudyn gen-α +jac [{route}]"] = dict(method="exudyn-genalpha",
-                                                    steps_per_rev=st, **r)
-        runs[f"Exudyn gen-α +jac modified Newton [{route}]"] = dict(
-            method="exudyn-genalpha", steps_per_rev=st,
-            settings={"timeIntegration.newton.useModifiedNewton": True}, **r)
-        runs[f"Exudyn gen-α no jac [{route}]"] = dict(method="exudyn-genalpha",
-                                                      steps_per_rev=st, jacobian=False, **r)
-        runs[f"Exudyn DOPRI5 [{route}]"] = dict(method="exudyn-dopri5", rtol=1e-7, atol=1e-10,
-                                                **r)
-    if case.get("skip_explicit"):   # stiff 1 000 modes: explicit steps would be ~µs
+        steps = ladder if i == 0 else ladder[:1]     # other routes: at the first step only
+        for k in steps:
+            runs[f"Exudyn RK44 [{route}] {k}/rev"] = (f"Exudyn RK44 [{route}]", dict(
+                method="exudyn-rk44", steps_per_rev=k, **r))
+            runs[f"Exudyn gen-α +jac [{route}] {k}/rev"] = (f"Exudyn gen-α +jac [{route}]", dict(
+                method="exudyn-genalpha", steps_per_rev=k, **r))
+        runs[f"Exudyn gen-α +jac mod. Newton [{route}] {st}/rev"] = (
+            f"Exudyn gen-α +jac mod. Newton [{route}]", dict(
+                method="exudyn-genalpha", steps_per_rev=st,
+                settings={"timeIntegration.newton.useModifiedNewton": True}, **r))
+        runs[f"Exudyn gen-α no jac [{route}] {st}/rev"] = (f"Exudyn gen-α no jac [{route}]", dict(
+            method="exudyn-genalpha", steps_per_rev=st, jacobian=False, **r))
+        for tol in (tols if i == 0 else tols[:1]):
+            runs[f"Exudyn DOPRI5 [{route}] rtol {tol:g}"] = (f"Exudyn DOPRI5 [{route}]", dict(
+                method="exudyn-dopri5", rtol=tol, atol=tol * 1e-3, **r))
+    if case.get("skip_explicit"):   # stiff 1 000 coordinates: explicit steps would be ~µs
         runs = {k: v for k, v in runs.items()
                 if not any(m in k for m in ("rk4", "RK44", "DOP853", "DOPRI5"))}
     return runs
+
+
+def time_at(curve, err):
+    """Time of a family at accuracy ``err``: log-log interpolation between its (error, time)
+    points that bracket ``err``, else the fastest of its runs at least that accurate (None if
+    none is)."""
+    pts = sorted((e, t) for e, t in curve if np.isfinite(e) and e > 0)
+    good = [t for e, t in pts if e <= err * (1 + 1e-9)]
+    if not good:
+        return None
+    e, t = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
+    if e[0] <= np.log(err) <= e[-1] and len(pts) > 1:
+        return float(min(np.exp(np.interp(np.log(err), e, t)), min(good)))
+    return float(min(good))
 
 
 def run(case, kw):
@@ -136,59 +167,64 @@ def bench(name, repeat, profile=None):
           f"{error(ref2, ref):.1e}")
     runs = runs_of(case)
     results, times = {}, {k: [] for k in runs}
-    for label, kw in runs.items():   # first call: accuracy (and numba / Exudyn warm-up)
+    for label, (_, kw) in runs.items():   # first call: accuracy (and numba / Exudyn warm-up)
         try:
             results[label] = run(case, kw)
         except Exception as e:  # noqa: BLE001 - reported, the others still run
             results[label] = e
     for _ in range(repeat):
-        for label, kw in runs.items():
+        for label, (_, kw) in runs.items():
             if isinstance(results[label], Exception):
                 continue
             t = time.perf_counter()
             run(case, kw)
             times[label].append(time.perf_counter() - t)
-    rows = {}
+    curves: dict = {}
     w = max(len(k) for k in runs)
     print(f"  {'run':{w}s}  {'s / rev':>10s}  {'error':>9s}  {'evaluations':>11s}  "
           f"{'Jacobians':>9s}")
-    for label in runs:
+    for label, (family, _) in runs.items():
         th = results[label]
         if isinstance(th, Exception):
             print(f"  {label:{w}s}  failed: {type(th).__name__}: {str(th)[:100]}")
             continue
         per_rev = min(times[label]) / case["n_rev"]
         err = error(th, ref)
-        rows[label] = (per_rev, err)
+        curves.setdefault(family, []).append((err, per_rev))
         print(f"  {label:{w}s}  {per_rev:10.4g}  {err:9.2e}  {th.nfev:11d}  {th.njev:9d}"
               + ("" if th.success else f"  ({th.message[:60]})"))
-    print("  ratios (time native / time Exudyn; < 1: native faster) at equal accuracy:")
-    pairs = [("native gen-α", "Exudyn gen-α +jac"), ("native rk4", "Exudyn RK44"),
-             ("native DOP853", "Exudyn DOPRI5")]
-    for nat, exu_prefix in pairs:
-        if nat not in rows:
-            continue
-        for label in rows:
-            if label.startswith(exu_prefix + " [") or label.startswith(exu_prefix + " modified"):
-                (tn, en), (tx, ex) = rows[nat], rows[label]
-                print(f"    {nat} / {label}: {tn / tx:.3g}  (errors {en:.1e} vs {ex:.1e})")
-    exu_rows = {k: v for k, v in rows.items() if k.startswith("Exudyn")}
-    if "native gen-α" in rows and exu_rows:
-        tn, en = rows["native gen-α"]
-        ok = {k: v for k, v in exu_rows.items() if v[1] <= 2 * en}
-        if ok:
-            best = min(ok, key=lambda k: ok[k][0])
-            print(f"    native gen-α / Exudyn's best at its accuracy or better ({best}): "
-                  f"{tn / ok[best][0]:.3g}  (target ≤ 3)")
-    if "native gen-α" in rows and "native DOP853" in rows:
-        print(f"    native DOP853 / native gen-α: {rows['native DOP853'][0] / rows['native gen-α'][0]:.3g}"
-              f"  (errors {rows['native DOP853'][1]:.1e} vs {rows['native gen-α'][1]:.1e}; "
-              "target ≥ 10)")
+    print("  equal accuracy: time per revolution of each family at the errors the native "
+          "fixed-step methods reach (log-log interpolation; ratio native / other, < 1: native "
+          "faster)")
+    for nat in ("native gen-α", "native rk4"):
+        for err, tn in sorted(curves.get(nat, [])):
+            if not np.isfinite(err):
+                continue
+            cells = []
+            for fam, curve in curves.items():
+                if fam == nat:
+                    continue
+                tx = time_at(curve, err)
+                if tx is not None:   # only the families that reached this accuracy
+                    cells.append(f"{fam}: {tn / tx:.3g}")
+            print(f"    {nat} at error {err:.1e} ({tn:.3g} s/rev) / " + "; ".join(cells or ["—"]))
+    exu_fams = [f for f in curves if f.startswith("Exudyn")]
+    for nat in ("native gen-α",):
+        for err, tn in sorted(curves.get(nat, [])):
+            best = [(time_at(curves[f], err), f) for f in exu_fams]
+            best = [b for b in best if b[0] is not None]
+            if best:
+                tx, f = min(best)
+                print(f"    {nat} at {err:.1e} / Exudyn's best there ({f}): {tn / tx:.3g} "
+                      "(target: ≤ 3)")
+            td = time_at(curves.get("native DOP853", []), err)
+            if td is not None:
+                print(f"    native DOP853 / {nat} at {err:.1e}: {td / tn:.3g} (target: ≥ 10)")
     if profile and profile in runs:
         print(f"\n  profile of {profile!r}:")
         pr = cProfile.Profile()
         pr.enable()
-        run(case, runs[profile])
+        run(case, runs[profile][1])
         pr.disable()
         pstats.Stats(pr).sort_stats("cumulative").print_stats(18)
 

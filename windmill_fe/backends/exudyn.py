@@ -90,10 +90,9 @@ class ExudynModel:
         self.sensors, self.forcing, self.route = sensors, forcing, route
 
     def solve(self, method, t0, t1, *, steps=None, rho_inf=0.8, rtol=1e-4, atol=1e-6,
-              max_step=None, first_step=None, settings=None):
+              first_step=None, settings=None):
         """Integrate from t0 to t1 [s]: ``steps`` fixed steps (RK44, generalized-α) or, for
-        DOPRI5, rtol/atol with the largest step (t1 − t0)/steps (``max_step``) and
-        ``first_step``. ``settings``: extra SimulationSettings as {'timeIntegration.newton.
+        DOPRI5, rtol/atol with the largest step (t1 − t0)/steps and ``first_step``. ``settings``: extra SimulationSettings as {'timeIntegration.newton.
         relativeTolerance': 1e-10, ...}. Returns (success, message, stats, t, q, v) with the
         sensor's time and state at every step."""
         exu = self.exu
@@ -151,7 +150,8 @@ class ExudynModel:
         t = dq[:, 0]
         if success and not message:
             message = (f"Exudyn {METHODS[method]}: {stats['n_steps']} steps to t = "
-                       f"{t[-1]:.6g} s" if t.size else "Exudyn: no steps")
+                       f"{t[-1]:.6g} s, {stats['newton_steps']} Newton iterations, "
+                       f"{stats['rejected']} rejected steps" if t.size else "Exudyn: no steps")
         return success, message, stats, t, dq[:, 1:].T, dv[:, 1:].T
 
 
