@@ -114,6 +114,24 @@ def test_massless_stator_is_refused_with_a_clear_message():
         xb.integrate_exudyn(jeffcott(0.0), n_revolutions=1, progress=False)
 
 
+def test_a_diverged_march_is_a_failure_never_a_result():
+    """RK44 at 3 steps per revolution is unstable on the contact stiffness (ω h ≈ 7 > 2.8):
+    success False with the finite samples before the blow-up and a message saying so;
+    with raise_on_failure a ConvergenceError naming the method and the time. A generalized-α
+    whose Newton may not converge (1 iteration, no step reduction) fails in Exudyn: the same."""
+    from windmill_fe.errors import ConvergenceError
+    p = jeffcott()
+    kw = dict(n_revolutions=20, x0="linear", steps_per_rev=3, progress=False)
+    th = xb.integrate_exudyn(p, **kw)
+    assert not th.success and "non-finite" in th.message
+    assert 0 < th.t.size < 20 * 64 and np.isfinite(th.q).all()
+    with pytest.raises(ConvergenceError, match="exudyn-rk44"):
+        xb.integrate_exudyn(p, raise_on_failure=True, **kw)
+    th = xb.integrate_exudyn(p, method="exudyn-genalpha", settings={
+        "timeIntegration.newton.maxIterations": 1, "timeIntegration.adaptiveStep": False}, **kw)
+    assert not th.success and "GeneralizedAlpha failed" in th.message
+
+
 def test_native_only_options_and_unknown_names_are_refused():
     p = jeffcott()
     with pytest.raises(ValueError, match="native integrators only"):

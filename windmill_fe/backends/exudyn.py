@@ -148,6 +148,8 @@ class ExudynModel:
         dq = self.mbs.GetSensorStoredData(self.sensors[0])
         dv = self.mbs.GetSensorStoredData(self.sensors[1])
         t = dq[:, 0]
+        if not success and t.size:
+            message += f" (last step completed at t = {t[-1]:.6g} s)"
         if success and not message:
             message = (f"Exudyn {METHODS[method]}: {stats['n_steps']} steps to t = "
                        f"{t[-1]:.6g} s, {stats['newton_steps']} Newton iterations, "
