@@ -249,3 +249,37 @@ def test_missing_exudyn_says_how_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "exudyn", None)   # import exudyn -> ImportError
     with pytest.raises(ImportError, match=r"pip install -e '\.\[exudyn\]'"):
         xb.require_exudyn()
+
+
+# ------------------------------------------------------------------------------ from_samples
+
+def test_time_history_from_samples_envelopes_and_checks():
+    """TimeHistory.from_samples (what every integrator hands back): at Ω = 2 rad/s the radial
+    output r(t) = 1 + t/10 sampled 64 times per revolution has per-revolution envelope
+    max r over each revolution = 1 + (k+1)·π/10 − (one sample) and mean speed 2 (closed
+    form); a revolution without samples has a NaN amplitude; bad shapes and non-finite samples
+    are ValueErrors."""
+    w = 2.0
+    t = np.arange(3 * 64 + 1) * (2 * np.pi / w) / 64
+    phi = w * t
+    r = 1 + t / 10
+    q = np.vstack([r * np.cos(phi), r * np.sin(phi)])
+    kw = dict(dof_index=[0, 1], dof_labels=[(1, "uy"), (1, "uz")], outputs={"disc": [0, 1]})
+    th = TimeHistory.from_samples(t, q, phi, np.full_like(t, w), stats={"nfev": 7}, **kw)
+    s, a = th.envelope("disc")
+    T = 2 * np.pi / w
+    np.testing.assert_allclose(s, w, rtol=1e-12)
+    np.testing.assert_allclose(a, 1 + (np.arange(1, 4) * T - T / 64) / 10, rtol=1e-12)
+    assert th.nfev == 7 and th.njev == 0 and th.amplitude("disc") == pytest.approx(a[-1])
+    sparse = TimeHistory.from_samples(t[[0, 10, -1]], q[:, [0, 10, -1]], phi[[0, 10, -1]],
+                                      np.full(3, w), **kw)
+    assert np.isnan(sparse.env_amplitude[0, 1:]).all() and np.isfinite(sparse.env_amplitude[0, 0])
+    with pytest.raises(ValueError, match="q must be"):
+        TimeHistory.from_samples(t, q[:, :-1], phi, np.full_like(t, w), **kw)
+    bad = q.copy()
+    bad[0, 5] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        TimeHistory.from_samples(t, bad, phi, np.full_like(t, w), **kw)
+    with pytest.raises(ValueError, match="output 'x'"):
+        TimeHistory.from_samples(t, q, phi, np.full_like(t, w),
+                                 **{**kw, "outputs": {"x": [0, 2]}})
