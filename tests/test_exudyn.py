@@ -132,6 +132,17 @@ def test_a_diverged_march_is_a_failure_never_a_result():
     assert not th.success and "GeneralizedAlpha failed" in th.message
 
 
+def test_every_keyword_of_integrate_at_its_default_is_accepted():
+    """The delegation contract (solvers.methods): integrate passes every other keyword of its
+    own signature, at its default unless given, to the plugin."""
+    import inspect
+    kw = {k: v.default for k, v in inspect.signature(integrate).parameters.items()
+          if v.kind is inspect.Parameter.KEYWORD_ONLY}
+    kw.update(method="exudyn-rk44", n_revolutions=1, progress=False)
+    th = methods.integrator("exudyn-rk44")(jeffcott(), None, None, **kw)
+    assert th.success and th.n_steps == 128
+
+
 def test_native_only_options_and_unknown_names_are_refused():
     p = jeffcott()
     with pytest.raises(ValueError, match="native integrators only"):
