@@ -179,6 +179,23 @@ def test_craig_bampton_rig_run_up_envelope_agrees_with_native():
         assert th.reduction == ref.reduction
 
 
+def test_sparse_physical_rig_generalized_alpha_equals_native():
+    """The sparse route (CSR MatrixContainers for M, K, C + ΩG and the Jacobian): the physical
+    rig (166 DOFs, sparse identity basis, gyroscopic at its reference speed, one ring contact)
+    by Exudyn's generalized-α equals the native generalized-α at the same 128 steps/rev to
+    1e-9 relative over a revolution in contact (same scheme; measured 7e-12)."""
+    from windmill_fe.system.reduction import identity
+    p = rig()
+    red = identity(p.system, p.nl_index, dense=False)
+    assert red.sparse
+    kw = dict(n_revolutions=1, x0="linear", dofs="outputs", progress=False, steps_per_rev=128,
+              reduced=red)
+    ref = integrate(p, method="generalized_alpha", **kw)
+    th = xb.integrate_exudyn(p, method="exudyn-genalpha", **kw)
+    assert ref.env_amplitude[0, 0] > 2e-3                      # beyond the gap: in contact
+    assert np.abs(th.q - ref.q).max() < 1e-9 * np.abs(ref.q).max()
+
+
 # ------------------------------------------------------------------------------ gyroscopic
 
 def test_gyroscopic_sign_forward_whirl_mode_is_an_exact_free_response():
