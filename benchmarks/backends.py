@@ -33,6 +33,7 @@ import argparse
 import cProfile
 import os
 import pstats
+import sys
 import time
 
 import numpy as np
@@ -235,6 +236,7 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--profile", help="cProfile one run by its label (e.g. 'native gen-α')")
     args = ap.parse_args(argv)
+    sys.stdout.reconfigure(line_buffering=True)   # progress visible when redirected
     from threadpoolctl import threadpool_limits
     threadpool_limits(limits=1)
     import exudyn
