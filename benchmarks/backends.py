@@ -9,7 +9,8 @@ Cases (each from the linear steady state, at the model's speed):
             3 revolutions;
 * ``1000``  models/engine/two_spool_engine.yaml (5 794 DOFs) with its smallest contact (256
             DOFs), reduced by Craig–Bampton to 1 000 coordinates, ½ revolution (implicit
-            methods only: explicit steps would be far below the step of the stiffest mode).
+            methods only: explicit steps would be far below the step of the stiffest mode,
+            ω_max ≈ 8.8e4 rad/s; no numerical-Jacobian route: 2 000 force calls per Jacobian).
 
 Runs: native generalized-α ρ∞ = 0.8 and rk4 (the compiled step loops where they apply), native
 SciPy Radau and DOP853 (through ``integrate``: analytic / compiled right-hand side), and each
@@ -76,9 +77,11 @@ def case_1000():
     cb = craig_bampton(s, 1000 - p.n_nl, p.nl_index)
     return dict(title=f"two_spool_engine ({s.n} DOFs), contact {el.name}, Craig–Bampton "
                 f"{cb.n} coordinates", problem=p, reduced=cb, n_rev=0.5, steps=256,
-                tight=dict(method="generalized_alpha", steps_per_rev=4096),
-                coarse=dict(method="generalized_alpha", steps_per_rev=2048),
-                routes=("kernel",), skip_explicit=True)
+                tight=dict(method="generalized_alpha", steps_per_rev=8192),
+                coarse=dict(method="generalized_alpha", steps_per_rev=4096),
+                routes=("kernel",), skip_explicit=True, ladder=2, radau=1,
+                # Exudyn's numerical Jacobian of 1 000 coordinates: 2 000 force calls each
+                skip_numerical_jacobian=True)
 
 
 CASES = {"4dof": case_4dof, "100": case_100, "1000": case_1000}
@@ -97,7 +100,7 @@ def runs_of(case):
         runs[f"native gen-α {k}/rev"] = ("native gen-α", dict(method="generalized_alpha",
                                                               steps_per_rev=k))
         runs[f"native rk4 {k}/rev"] = ("native rk4", dict(method="rk4", steps_per_rev=k))
-    for tol in tols[:2]:
+    for tol in tols[:case.get("radau", 2)]:
         runs[f"native Radau rtol {tol:g}"] = ("native Radau", dict(method="Radau", rtol=tol,
                                                                   atol=tol * 1e-3))
     for tol in tols:
@@ -115,8 +118,10 @@ def runs_of(case):
             f"Exudyn gen-α +jac mod. Newton [{route}]", dict(
                 method="exudyn-genalpha", steps_per_rev=st,
                 settings={"timeIntegration.newton.useModifiedNewton": True}, **r))
-        runs[f"Exudyn gen-α no jac [{route}] {st}/rev"] = (f"Exudyn gen-α no jac [{route}]", dict(
-            method="exudyn-genalpha", steps_per_rev=st, jacobian=False, **r))
+        if not case.get("skip_numerical_jacobian"):
+            runs[f"Exudyn gen-α no jac [{route}] {st}/rev"] = (
+                f"Exudyn gen-α no jac [{route}]", dict(method="exudyn-genalpha",
+                                                       steps_per_rev=st, jacobian=False, **r))
         for tol in (tols if i == 0 else tols[:1]):
             runs[f"Exudyn DOPRI5 [{route}] rtol {tol:g}"] = (f"Exudyn DOPRI5 [{route}]", dict(
                 method="exudyn-dopri5", rtol=tol, atol=tol * 1e-3, **r))
@@ -169,10 +174,13 @@ def bench(name, repeat, profile=None):
     runs = runs_of(case)
     results, times = {}, {k: [] for k in runs}
     for label, (_, kw) in runs.items():   # first call: accuracy (and numba / Exudyn warm-up)
+        t = time.perf_counter()
         try:
             results[label] = run(case, kw)
         except Exception as e:  # noqa: BLE001 - reported, the others still run
             results[label] = e
+        print(f"  (first run of {label}: {time.perf_counter() - t:.1f} s)", file=sys.stderr,
+              flush=True)
     for _ in range(repeat):
         for label, (_, kw) in runs.items():
             if isinstance(results[label], Exception):
