@@ -133,10 +133,10 @@ def runs_of(case):
 
 def time_at(curve, err):
     """Time of a family at accuracy ``err``: log-log interpolation between its (error, time)
-    points that bracket ``err``, else the fastest of its runs at least that accurate (None if
-    none is)."""
+    points that bracket ``err``, else the fastest of its runs at least that accurate, within
+    1 % (the same scheme at the same step differs by round-off; None if none is)."""
     pts = sorted((e, t) for e, t in curve if np.isfinite(e) and e > 0)
-    good = [t for e, t in pts if e <= err * (1 + 1e-9)]
+    good = [t for e, t in pts if e <= err * 1.01]
     if not good:
         return None
     e, t = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
