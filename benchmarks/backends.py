@@ -8,9 +8,11 @@ Cases (each from the linear steady state, at the model's speed):
             Craig–Bampton to 100 coordinates (96 fixed-interface modes + 4 boundary DOFs),
             3 revolutions;
 * ``1000``  models/engine/two_spool_engine.yaml (5 794 DOFs) with its smallest contact (256
-            DOFs), reduced by Craig–Bampton to 1 000 coordinates, ½ revolution (implicit
+            DOFs), reduced by Craig–Bampton to 1 000 coordinates, 1/20 revolution (implicit
             methods only: explicit steps would be far below the step of the stiffest mode,
-            ω_max ≈ 8.8e4 rad/s; no numerical-Jacobian route: 2 000 force calls per Jacobian).
+            ω_max ≈ 8.8e4 rad/s; no numerical-Jacobian route: 2 000 force calls per Jacobian;
+            no Radau: dense 2 000 × 2 000 factorisations; ~7 Newton iterations per step of
+            ~0.17 s each in ours).
 
 Runs: native generalized-α ρ∞ = 0.8 and rk4 (the compiled step loops where they apply), native
 SciPy Radau and DOP853 (through ``integrate``: analytic / compiled right-hand side), and each
@@ -76,10 +78,13 @@ def case_1000():
     p = NonlinearProblem(s, [el])
     cb = craig_bampton(s, 1000 - p.n_nl, p.nl_index)
     return dict(title=f"two_spool_engine ({s.n} DOFs), contact {el.name}, Craig–Bampton "
-                f"{cb.n} coordinates", problem=p, reduced=cb, n_rev=0.5, steps=256,
-                tight=dict(method="generalized_alpha", steps_per_rev=8192),
-                coarse=dict(method="generalized_alpha", steps_per_rev=4096),
-                routes=("kernel",), skip_explicit=True, ladder=2, radau=1,
+                f"{cb.n} coordinates", problem=p, reduced=cb, n_rev=0.05, steps=256,
+                tight=dict(method="generalized_alpha", steps_per_rev=4096),
+                coarse=dict(method="generalized_alpha", steps_per_rev=2048),
+                routes=("kernel",), skip_explicit=True, ladder=2, radau=0,
+                # Exudyn's full Newton: a dense 1 000 × 1 000 Jacobian from Python per iteration
+                # (measured 6.9 s per step, and its Newton failed within 51 steps)
+                skip_full_newton=True,
                 # Exudyn's numerical Jacobian of 1 000 coordinates: 2 000 force calls each
                 skip_numerical_jacobian=True)
 
@@ -114,10 +119,11 @@ def runs_of(case):
                 method="exudyn-rk44", steps_per_rev=k, **r))
             runs[f"Exudyn gen-α +jac [{route}] {k}/rev"] = (f"Exudyn gen-α +jac [{route}]", dict(
                 method="exudyn-genalpha", steps_per_rev=k, **r))
-        runs[f"Exudyn gen-α +jac mod. Newton [{route}] {st}/rev"] = (
-            f"Exudyn gen-α +jac mod. Newton [{route}]", dict(
-                method="exudyn-genalpha", steps_per_rev=st,
-                settings={"timeIntegration.newton.useModifiedNewton": True}, **r))
+        if not case.get("skip_full_newton"):
+            runs[f"Exudyn gen-α +jac full Newton [{route}] {st}/rev"] = (
+                f"Exudyn gen-α +jac full Newton [{route}]", dict(
+                    method="exudyn-genalpha", steps_per_rev=st,
+                    settings={"timeIntegration.newton.useModifiedNewton": False}, **r))
         if not case.get("skip_numerical_jacobian"):
             runs[f"Exudyn gen-α no jac [{route}] {st}/rev"] = (
                 f"Exudyn gen-α no jac [{route}]", dict(method="exudyn-genalpha",

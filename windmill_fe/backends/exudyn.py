@@ -114,7 +114,10 @@ class ExudynModel:
         else:
             ti.automaticStepSize = False
         if method == "exudyn-genalpha":
-            ti.newton.useModifiedNewton = False       # our Jacobian is exact and cheap
+            # Exudyn's modified Newton (its default): our analytic Jacobian, recomputed only
+            # when the convergence slows — 4.5× faster than a full Newton on 100 coordinates
+            # (benchmarks/backends.py), the same steps to the Newton tolerance
+            ti.newton.useModifiedNewton = True
             ti.newton.relativeTolerance = 1e-10
             ti.newton.absoluteTolerance = 1e-12
         for key, value in (settings or {}).items():
