@@ -64,8 +64,9 @@ def test_4dof_rub_orbit_and_contact_force_agree_with_native(name, native, exu):
     """Table 4.1 at Ω = 1.2 (full annular rub), 20 revolutions from the linear steady state:
     the orbit amplitude of the last revolution within 1e-4 relative (acceptance), the contact
     force history (same φ-uniform samples: phase-aligned) within 1e-3 of its peak
-    (acceptance). Measured: rk44 ~1e-11 (same algorithm), dopri5 ~1e-9, genalpha ~1e-9 (same
-    scheme). Called through the registry (entry point) as integrate will."""
+    (acceptance). Measured (amplitude, force): rk44 2e-12, 3e-11 (same algorithm); dopri5 9e-9,
+    2e-6; genalpha 2e-11, 8e-9 (same scheme). Called through the registry (entry point) as
+    integrate will."""
     p = jeffcott()
     kw = dict(n_revolutions=20, progress=False, store_velocity=True)
     ref = integrate(p, None, "linear", **kw, **native)
@@ -94,8 +95,8 @@ def test_kernel_and_evaluate_routes_give_the_same_history():
 def test_run_up_through_the_jump_jumps_at_the_native_speed():
     """A run-up 1.2 → 1.8 at Ω̇ = 0.002 of the 4-DOF model with a light stator (γ_m = 0.05,
     case A's jump-down past the fold at ≈ 1.64): Exudyn RK44 (256 steps/rev at the end speed)
-    jumps at the speed of the native LSODA (rtol 1e-8) within 0.5 % (acceptance; measured
-    ~1e-4, the envelope's revolution spacing is 0.6 %·… of the speed)."""
+    jumps at the speed of the native LSODA (rtol 1e-8) within 0.5 % (acceptance; measured: the
+    same revolution boundary, 1.6421, to 1e-14 — the jump speed is located per revolution)."""
     p = jeffcott(0.05, speed=1.2)
     ref = sweep(p, 1.2, 1.8, 0.002, progress=False, method="LSODA", rtol=1e-8, atol=1e-10)
     law = SpeedLaw.ramp(1.2, 0.002)
