@@ -28,6 +28,7 @@ from windmill_fe.cli import nonlinear as cli_nonlinear
 from windmill_fe.cli import plot as cli_plot
 from windmill_fe.cli import render as cli_render
 from windmill_fe.cli import run as cli_run
+from windmill_fe.cli import simulate as cli_simulate
 from windmill_fe.cli import study as cli_study
 from windmill_fe.cli import update as cli_update
 # public names of this module before the sub-commands had their own (kept importable from here)
@@ -56,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_linear.add_commands(sub)     # modal, campbell, response
     cli_run.add_commands(sub)        # run (the main job), check
     cli_linear.add_types_command(sub)  # types (the registered element types)
+    cli_simulate.add_commands(sub)   # simulate (time marching, native or a plugin backend)
     finish_parser(sub)               # --quiet, --debug after the sub-command too
     return p
 

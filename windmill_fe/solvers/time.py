@@ -82,7 +82,7 @@ import numpy as np
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.problem.nonlinear import SpeedLaw
 from windmill_fe.progress import Progress
-from windmill_fe.results.time import TimeHistory
+from windmill_fe.results.time import TimeHistory, stored_rows
 from windmill_fe.solvers import methods
 from windmill_fe.solvers.fixed_step import FIXED_STEP_METHODS, run_newmark, run_rk4
 from windmill_fe.solvers.integration_common import (consistent_state,
@@ -98,7 +98,7 @@ __all__ = ["integrate", "sweep", "TimeHistory", "IVP_METHODS", "FIXED_STEP_METHO
 
 # ============================================================================ sampling
 
-def _t_end_for_revolutions(law: SpeedLaw, t0: float, n_rev: float) -> float:
+def end_time_for_revolutions(law: SpeedLaw, t0: float, n_rev: float) -> float:
     target = law.phi(np.array([t0]))[0] + 2 * np.pi * float(n_rev)
     w0 = abs(float(law.omega(np.array([t0]))[0]))
     if w0 == 0 and float(law.omega_dot(np.array([t0]))[0]) == 0:
@@ -124,7 +124,7 @@ def _t_end_for_revolutions(law: SpeedLaw, t0: float, n_rev: float) -> float:
     return hi
 
 
-def _sample_times(law: SpeedLaw, t0, t1, samples_per_rev, max_samples=5_000_000):
+def sample_times(law: SpeedLaw, t0, t1, samples_per_rev, max_samples=5_000_000):
     """Times uniform in φ (``samples_per_rev`` per revolution) in [t0, t1], or uniform in t
     where the shaft does not turn."""
     tf = np.linspace(t0, t1, 4097)
@@ -150,47 +150,6 @@ def _sample_times(law: SpeedLaw, t0, t1, samples_per_rev, max_samples=5_000_000)
     if t1 - t[-1] > 1e-9 * max(abs(t1), 1.0):
         t = np.append(t, t1)
     return t
-
-
-def _default_outputs(system, nl_index) -> dict:
-    outs = {k: list(v) for k, v in getattr(system, "outputs", {}).items()}
-    if outs:
-        return outs
-    dofs = system.dofs
-    pairs = {}
-    for i in nl_index:
-        node, d = dofs[i]
-        pairs.setdefault(node, {})[d] = int(i)
-    for node, dd in pairs.items():
-        if "uy" in dd and "uz" in dd:
-            outs[f"node{node}"] = [dd["uy"], dd["uz"]]
-        else:
-            for d, i in dd.items():
-                outs[f"node{node}.{d}"] = [i]
-    return outs
-
-
-def _envelopes(t, phi, q_rows: dict, q):
-    """Per-revolution max radial amplitude and mean speed (vectorized over revolutions)."""
-    names = list(q_rows)
-    if t.size < 2:
-        return names, np.zeros(0), np.zeros(0), np.zeros((len(names), 0))
-    s = 1.0 if phi[-1] >= phi[0] else -1.0
-    rev = np.floor(s * (phi - phi[0]) / (2 * np.pi) + 1e-9).astype(np.int64)
-    n_full = int(rev[-1])  # revolutions 0..n_full-1 are complete
-    if n_full < 1:
-        return names, np.zeros(0), np.zeros(0), np.zeros((len(names), 0))
-    keep = rev < n_full
-    starts = np.searchsorted(rev[keep], np.arange(n_full))
-    bounds = phi[0] + s * 2 * np.pi * np.arange(n_full + 1)
-    tb = np.interp(s * bounds, s * phi, t)
-    speed = s * 2 * np.pi / np.diff(tb)
-    amp = np.zeros((len(names), n_full))
-    for j, nme in enumerate(names):
-        r = q_rows[nme]
-        x = np.hypot(q[r[0]], q[r[1]]) if len(r) == 2 else np.abs(q[r[0]])
-        amp[j] = np.maximum.reduceat(x[keep], starts)
-    return names, speed, tb[:-1], amp
 
 
 # ============================================================================ integrate
@@ -252,7 +211,7 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
         if n_revolutions is None:
             raise ValueError("give t_span or n_revolutions")
         t0 = 0.0
-        t1 = _t_end_for_revolutions(law, t0, n_revolutions)
+        t1 = end_time_for_revolutions(law, t0, n_revolutions)
     else:
         if n_revolutions is not None:
             raise ValueError("give t_span or n_revolutions, not both")
@@ -260,7 +219,7 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
     if not t1 > t0:
         raise ValueError(f"t_span must be increasing (got {t0}, {t1})")
     if t_eval is None:
-        t_eval = _sample_times(law, t0, t1, int(samples_per_rev))
+        t_eval = sample_times(law, t0, t1, int(samples_per_rev))
     else:
         t_eval = np.asarray(t_eval, float)
         if t_eval.ndim != 1 or np.any(np.diff(t_eval) <= 0) or t_eval[0] < t0 or t_eval[-1] > t1:
@@ -269,22 +228,7 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
     q0, v0 = consistent_state(form, t0, q0, v0)
 
     system = form.reduced.system
-    outputs_global = _default_outputs(system, form.nl_index)
-    if isinstance(dofs, str):
-        if dofs == "all":
-            rows = np.arange(form.reduced.n_phys)
-        elif dofs == "outputs":
-            rows = np.unique(np.concatenate([np.asarray(v, np.int64) for v in
-                                             outputs_global.values()] + [form.nl_index]))
-        else:
-            raise ValueError(f"dofs must be 'all', 'outputs' or a list of indices (got {dofs!r})")
-    else:
-        rows = np.unique(np.asarray(dofs, np.int64))
-    outs = {}
-    for k, g in outputs_global.items():
-        pos = np.searchsorted(rows, g)
-        if np.all(pos < rows.size) and np.all(rows[np.minimum(pos, rows.size - 1)] == g):
-            outs[k] = [int(p) for p in pos]
+    rows, outs, labels = stored_rows(system, form.nl_index, dofs)
 
     bar = Progress(f"integrate ({method})", total=float(t1), start=float(t0), unit="t [s]",
                    enabled=progress)
@@ -294,10 +238,10 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
                                   first_step, bar, store_velocity, compiled)
             step = float("nan")
         elif method == "rk4":
-            step = _fixed_step(law, t0, t1, dt, steps_per_rev)
+            step = fixed_step_size(law, t0, t1, dt, steps_per_rev)
             Q, V, stats = run_rk4(form, t0, t1, q0, v0, t_eval, step, bar, compiled)
         else:
-            step = _fixed_step(law, t0, t1, dt, steps_per_rev)
+            step = fixed_step_size(law, t0, t1, dt, steps_per_rev)
             Q, V, stats = run_newmark(form, t0, t1, q0, v0, t_eval, step, method, rho_inf, rtol,
                                       atol, newton_tol, max_newton, max_cuts, bar, compiled)
     finally:
@@ -325,21 +269,15 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
     v_phys = form.reduced.expand(V, rows) if (store_velocity and V is not None) else None
     phi = law.phi(te)
     omega = law.omega(te)
-    names, es, et, ea = _envelopes(te, phi, outs, q_phys)
-    labels = [tuple(d) for d in np.asarray(system.dofs, dtype=object)[rows].tolist()] \
-        if hasattr(system, "dofs") else [(int(i), "?") for i in rows]
-    return TimeHistory(t=te, q=q_phys, phi=phi, omega=omega, dof_index=rows,
-                       dof_labels=[(int(a), str(b)) for a, b in labels], outputs=outs,
-                       env_names=names, env_speed=es, env_time=et, env_amplitude=ea,
-                       v=v_phys, method=method, nfev=int(stats["nfev"]),
-                       njev=int(stats["njev"]), nlu=int(stats["nlu"]),
-                       n_steps=int(stats["n_steps"]), success=bool(success),
-                       message=str(message), reduction=form.reduced.describe(),
-                       rtol=float(rtol), atol=float(atol), step=float(step),
-                       wall_time=_time.perf_counter() - wall0)
+    return TimeHistory.from_samples(te, q_phys, phi, omega, dof_index=rows, dof_labels=labels,
+                                    outputs=outs, v=v_phys, method=method, stats=stats,
+                                    success=bool(success), message=str(message),
+                                    reduction=form.reduced.describe(), rtol=float(rtol),
+                                    atol=float(atol), step=float(step),
+                                    wall_time=_time.perf_counter() - wall0)
 
 
-def _fixed_step(law, t0, t1, dt, steps_per_rev) -> float:
+def fixed_step_size(law, t0, t1, dt, steps_per_rev) -> float:
     """The step [s] of a fixed-step method: ``dt``, or 2π / (|Ω|max · steps_per_rev), rounded
     down to a whole number of steps in [t0, t1]."""
     if dt is not None:

@@ -1,0 +1,263 @@
+"""Native integrators vs the Exudyn backend side by side, in one process (not a test; issue 21).
+
+Cases (each from the linear steady state, at the model's speed):
+
+* ``4dof``  the seed's 4-DOF rotor/stator in full annular rub (models/jeffcott_4dof.yaml,
+            Table 4.1, Ω = 1.2), 50 revolutions;
+* ``100``   rig_setup_A with its ring contact (gap 2 mm, k_c = 7.6e5 N/m, μ = 0.1), reduced by
+            Craig–Bampton to 100 coordinates (96 fixed-interface modes + 4 boundary DOFs),
+            3 revolutions;
+* ``1000``  models/engine/two_spool_engine.yaml (5 794 DOFs) with its smallest contact (256
+            DOFs), reduced by Craig–Bampton to 1 000 coordinates, 1/20 revolution (implicit
+            methods only: explicit steps would be far below the step of the stiffest mode,
+            ω_max ≈ 8.8e4 rad/s; no numerical-Jacobian route: 2 000 force calls per Jacobian;
+            no Radau: dense 2 000 × 2 000 factorisations; ~7 Newton iterations per step of
+            ~0.17 s each in ours).
+
+Runs: native generalized-α ρ∞ = 0.8 and rk4 (the compiled step loops where they apply), native
+SciPy Radau and DOP853 (through ``integrate``: analytic / compiled right-hand side), and each
+Exudyn route — RK44, generalized-α with our analytic Jacobian (full and modified Newton), with
+Exudyn's numerical Jacobian (no jacobianUserFunction), DOPRI5 — with the compiled-kernel force
+route (and the vectorized-evaluate route on the 4-DOF case). Per run: wall time per simulated
+revolution (min over ``--repeat`` interleaved rounds), its accuracy (largest error of the
+stored output samples relative to their peak) against a tight reference (native rk4 / DOP853
+at a much finer step / tolerance, its own error estimated by its distance to a coarser
+reference), the force evaluations. Then the ratios native / Exudyn at equal accuracy (same
+scheme and step: the errors agree) and native implicit / SciPy DOP853. BLAS threads pinned to
+1 (threadpoolctl) for all; numba compilation is done before any timing.
+
+    python benchmarks/backends.py                    # ~5-10 min on a quiet machine
+    python benchmarks/backends.py --cases 4dof 100 --repeat 3
+    python benchmarks/backends.py --cases 4dof --profile "Exudyn RK44 [kernel] 128/rev"
+"""
+from __future__ import annotations
+
+import argparse
+import cProfile
+import os
+import pstats
+import sys
+import time
+
+import numpy as np
+
+import windmill_fe as wf
+from windmill_fe.problem.nonlinear import NonlinearProblem
+from windmill_fe.solvers.time import integrate
+from windmill_fe.system.reduction import craig_bampton
+
+
+# ------------------------------------------------------------------ cases
+
+def case_4dof():
+    p = NonlinearProblem(wf.assemble(wf.load_model("jeffcott_4dof")), speed=1.2)
+    return dict(title="4-DOF rub (Table 4.1), Ω = 1.2", problem=p, reduced=None, n_rev=50,
+                steps=128, tight=dict(method="DOP853", rtol=1e-13, atol=1e-15),
+                coarse=dict(method="DOP853", rtol=1e-12, atol=1e-14),
+                routes=("kernel", "evaluate"))
+
+
+def case_100():
+    s = wf.assemble(wf.load_model("rig_setup_A"))
+    (c,) = [e for e in s.model.elements if e.name == "rub"]
+    c.params.update(rotor_node=19, stator_node=101, clearance=2e-3, law="smooth_linear",
+                    k_c=7.6e5, mu=0.1)
+    c.refresh()
+    p = NonlinearProblem(s, [c], speed=s.model.reference_speed)
+    cb = craig_bampton(s, 100 - p.n_nl, p.nl_index)
+    return dict(title=f"rig_setup_A, Craig–Bampton {cb.n} coordinates, one ring contact",
+                problem=p, reduced=cb, n_rev=3, steps=256,
+                tight=dict(method="DOP853", rtol=1e-11, atol=1e-14),
+                coarse=dict(method="DOP853", rtol=1e-10, atol=1e-13), routes=("kernel",))
+
+
+def case_1000():
+    s = wf.assemble(wf.load_model("models/engine/two_spool_engine.yaml"))
+    full = NonlinearProblem(s)
+    el = min(full.elements, key=lambda e: len(list(e.dofs())))
+    p = NonlinearProblem(s, [el])
+    cb = craig_bampton(s, 1000 - p.n_nl, p.nl_index)
+    return dict(title=f"two_spool_engine ({s.n} DOFs), contact {el.name}, Craig–Bampton "
+                f"{cb.n} coordinates", problem=p, reduced=cb, n_rev=0.05, steps=256,
+                tight=dict(method="generalized_alpha", steps_per_rev=4096),
+                coarse=dict(method="generalized_alpha", steps_per_rev=2048),
+                routes=("kernel",), skip_explicit=True, ladder=2, radau=0,
+                # Exudyn's full Newton: a dense 1 000 × 1 000 Jacobian from Python per iteration
+                # (measured 6.9 s per step, and its Newton failed within 51 steps)
+                skip_full_newton=True,
+                # Exudyn's numerical Jacobian of 1 000 coordinates: 2 000 force calls each
+                skip_numerical_jacobian=True)
+
+
+CASES = {"4dof": case_4dof, "100": case_100, "1000": case_1000}
+
+
+# ------------------------------------------------------------------ runs
+
+def runs_of(case):
+    """{label: (family, keywords of integrate)}; a family is one scheme at several steps /
+    tolerances (its time-vs-error curve), method names 'exudyn-…' go to the backend."""
+    st = case["steps"]
+    ladder = [st, 4 * st, 16 * st][:case.get("ladder", 3)]
+    tols = [1e-5, 1e-7, 1e-9]
+    runs = {}
+    for k in ladder:
+        runs[f"native gen-α {k}/rev"] = ("native gen-α", dict(method="generalized_alpha",
+                                                              steps_per_rev=k))
+        runs[f"native rk4 {k}/rev"] = ("native rk4", dict(method="rk4", steps_per_rev=k))
+    for tol in tols[:case.get("radau", 2)]:
+        runs[f"native Radau rtol {tol:g}"] = ("native Radau", dict(method="Radau", rtol=tol,
+                                                                  atol=tol * 1e-3))
+    for tol in tols:
+        runs[f"native DOP853 rtol {tol:g}"] = ("native DOP853", dict(method="DOP853", rtol=tol,
+                                                                    atol=tol * 1e-3))
+    for i, route in enumerate(case["routes"]):
+        r = dict(force_route=route)
+        steps = ladder if i == 0 else ladder[:1]     # other routes: at the first step only
+        for k in steps:
+            runs[f"Exudyn RK44 [{route}] {k}/rev"] = (f"Exudyn RK44 [{route}]", dict(
+                method="exudyn-rk44", steps_per_rev=k, **r))
+            runs[f"Exudyn gen-α +jac [{route}] {k}/rev"] = (f"Exudyn gen-α +jac [{route}]", dict(
+                method="exudyn-genalpha", steps_per_rev=k, **r))
+        if not case.get("skip_full_newton"):
+            runs[f"Exudyn gen-α +jac full Newton [{route}] {st}/rev"] = (
+                f"Exudyn gen-α +jac full Newton [{route}]", dict(
+                    method="exudyn-genalpha", steps_per_rev=st,
+                    settings={"timeIntegration.newton.useModifiedNewton": False}, **r))
+        if not case.get("skip_numerical_jacobian"):
+            runs[f"Exudyn gen-α no jac [{route}] {st}/rev"] = (
+                f"Exudyn gen-α no jac [{route}]", dict(method="exudyn-genalpha",
+                                                       steps_per_rev=st, jacobian=False, **r))
+        for tol in (tols if i == 0 else tols[:1]):
+            runs[f"Exudyn DOPRI5 [{route}] rtol {tol:g}"] = (f"Exudyn DOPRI5 [{route}]", dict(
+                method="exudyn-dopri5", rtol=tol, atol=tol * 1e-3, **r))
+    if case.get("skip_explicit"):   # stiff 1 000 coordinates: explicit steps would be ~µs
+        runs = {k: v for k, v in runs.items()
+                if not any(m in k for m in ("rk4", "RK44", "DOP853", "DOPRI5"))}
+    return runs
+
+
+def time_at(curve, err):
+    """Time of a family at accuracy ``err``: log-log interpolation between its (error, time)
+    points that bracket ``err``, else the fastest of its runs at least that accurate, within
+    1 % (the same scheme at the same step differs by round-off; None if none is)."""
+    pts = sorted((e, t) for e, t in curve if np.isfinite(e) and e > 0)
+    good = [t for e, t in pts if e <= err * 1.01]
+    if not good:
+        return None
+    e, t = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
+    if e[0] <= np.log(err) <= e[-1] and len(pts) > 1:
+        return float(min(np.exp(np.interp(np.log(err), e, t)), min(good)))
+    return float(min(good))
+
+
+def run(case, kw):
+    p = case["problem"]
+    common = dict(n_revolutions=case["n_rev"], x0="linear", dofs="outputs", progress=False,
+                  reduced=case["reduced"])
+    m = kw["method"]
+    if m.startswith("exudyn-"):
+        from windmill_fe.backends.exudyn import integrate_exudyn
+        return integrate_exudyn(p, **common, **kw)
+    return integrate(p, **common, **kw)
+
+
+def error(th, ref):
+    if th.q.shape != ref.q.shape or not th.success:
+        return float("inf")
+    return float(np.abs(th.q - ref.q).max() / np.abs(ref.q).max())
+
+
+def bench(name, repeat, profile=None):
+    t = time.perf_counter()
+    case = CASES[name]()
+    print(f"\n=== {case['title']} — {case['n_rev']:g} revolutions "
+          f"(set-up {time.perf_counter() - t:.1f} s; load average {os.getloadavg()[0]:.1f})")
+    ref = run(case, case["tight"])
+    ref2 = run(case, case["coarse"])
+    print(f"reference {case['tight']}: its distance to {case['coarse']} "
+          f"{error(ref2, ref):.1e}")
+    runs = runs_of(case)
+    results, times = {}, {k: [] for k in runs}
+    for label, (_, kw) in runs.items():   # first call: accuracy (and numba / Exudyn warm-up)
+        t = time.perf_counter()
+        try:
+            results[label] = run(case, kw)
+        except Exception as e:  # noqa: BLE001 - reported, the others still run
+            results[label] = e
+        print(f"  (first run of {label}: {time.perf_counter() - t:.1f} s)", file=sys.stderr,
+              flush=True)
+    for _ in range(repeat):
+        for label, (_, kw) in runs.items():
+            if isinstance(results[label], Exception):
+                continue
+            t = time.perf_counter()
+            run(case, kw)
+            times[label].append(time.perf_counter() - t)
+    curves: dict = {}
+    w = max(len(k) for k in runs)
+    print(f"  {'run':{w}s}  {'s / rev':>10s}  {'error':>9s}  {'evaluations':>11s}  "
+          f"{'Jacobians':>9s}")
+    for label, (family, _) in runs.items():
+        th = results[label]
+        if isinstance(th, Exception):
+            print(f"  {label:{w}s}  failed: {type(th).__name__}: {str(th)[:100]}")
+            continue
+        per_rev = min(times[label]) / case["n_rev"]
+        err = error(th, ref)
+        curves.setdefault(family, []).append((err, per_rev))
+        print(f"  {label:{w}s}  {per_rev:10.4g}  {err:9.2e}  {th.nfev:11d}  {th.njev:9d}"
+              + ("" if th.success else f"  ({th.message[:60]})"))
+    print("  equal accuracy: time per revolution of each family at the errors the native "
+          "fixed-step methods reach (log-log interpolation; ratio native / other, < 1: native "
+          "faster)")
+    for nat in ("native gen-α", "native rk4"):
+        for err, tn in sorted(curves.get(nat, [])):
+            if not np.isfinite(err):
+                continue
+            cells = []
+            for fam, curve in curves.items():
+                if fam == nat:
+                    continue
+                tx = time_at(curve, err)
+                if tx is not None:   # only the families that reached this accuracy
+                    cells.append(f"{fam}: {tn / tx:.3g}")
+            print(f"    {nat} at error {err:.1e} ({tn:.3g} s/rev) / " + "; ".join(cells or ["—"]))
+    exu_fams = [f for f in curves if f.startswith("Exudyn")]
+    for nat in ("native gen-α",):
+        for err, tn in sorted(curves.get(nat, [])):
+            best = [(time_at(curves[f], err), f) for f in exu_fams]
+            best = [b for b in best if b[0] is not None]
+            if best:
+                tx, f = min(best)
+                print(f"    {nat} at {err:.1e} / Exudyn's best there ({f}): {tn / tx:.3g} "
+                      "(target: ≤ 3)")
+            td = time_at(curves.get("native DOP853", []), err)
+            if td is not None:
+                print(f"    native DOP853 / {nat} at {err:.1e}: {td / tn:.3g} (target: ≥ 10)")
+    if profile and profile in runs:
+        print(f"\n  profile of {profile!r}:")
+        pr = cProfile.Profile()
+        pr.enable()
+        run(case, runs[profile][1])
+        pr.disable()
+        pstats.Stats(pr).sort_stats("cumulative").print_stats(18)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
+    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--profile", help="cProfile one run by its label (e.g. 'native gen-α')")
+    args = ap.parse_args(argv)
+    sys.stdout.reconfigure(line_buffering=True)   # progress visible when redirected
+    from threadpoolctl import threadpool_limits
+    threadpool_limits(limits=1)
+    import exudyn
+    print(f"Exudyn {exudyn.__version__}; BLAS threads pinned to 1")
+    for name in args.cases:
+        bench(name, args.repeat, args.profile)
+
+
+if __name__ == "__main__":
+    main()
