@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import math
 
-from windmill_fe.cli.common import UsageError, check_output_file, float_in, int_in, save_result, \
-    speed_arg
+from windmill_fe.cli.common import (UsageError, check_output_file, emit, float_in, int_in,
+                                    parse_speed, save_result, speed_arg)
 
 __all__ = ["add_commands", "cmd_simulate"]
 
@@ -28,16 +28,6 @@ def _method_names():
     from windmill_fe.solvers import methods
     from windmill_fe.solvers.time import FIXED_STEP_METHODS, IVP_METHODS
     return list(IVP_METHODS + FIXED_STEP_METHODS), methods.integrator_names()
-
-
-def _integrator(name):
-    """The integrate function of ``name``: native, or the plugin's (KeyError: unknown)."""
-    from windmill_fe.solvers import methods
-    from windmill_fe.solvers.time import integrate
-    native, _ = _method_names()
-    run = integrate if name in native else methods.integrator(name)
-    return lambda problem, t_span=None, x0=None, **kw: run(problem, t_span, x0, method=name,
-                                                           **kw)
 
 
 def cmd_simulate(args):
@@ -55,7 +45,6 @@ def cmd_simulate(args):
     if not any(is_nonlinear(e) for e in model.elements):
         raise UsageError(f"simulate: model {model.name} has no nonlinear element (use `windmill "
                          "response` for its linear unbalance response)")
-    from windmill_fe.cli.main import parse_speed
     speed, n_rev = parse_speed(args.speed), float(args.revolutions)
     to = None if args.to is None else parse_speed(args.to)
     if speed == 0:
@@ -75,7 +64,8 @@ def cmd_simulate(args):
         if getattr(args, key) is not None:
             kw[key] = getattr(args, key)
     try:
-        th = _integrator(args.method)(problem, None, "linear", **kw)
+        from windmill_fe.solvers.time import integrate  # native, or a plugin's by its name
+        th = integrate(problem, None, "linear", method=args.method, **kw)
     except (ValueError, ImportError, TypeError) as exc:   # refused before any step: bad input
         raise UsageError(f"simulate --method {args.method}: {exc}") from None
     if out is not None:
@@ -102,8 +92,7 @@ def cmd_simulate(args):
         a = th.envelope(name)[1]
         if a.size:
             lines.append(f"  {name}: amplitude of the last revolution {a[-1]:.6g}")
-    from windmill_fe.cli.main import _emit
-    _emit(args, payload, lines)
+    emit(args, payload, lines)
     return 0 if th.success else 3
 
 
