@@ -339,13 +339,7 @@ class BladeCasingContact(CoordinateBoundContact):
                              self._order])
         return ElementKernel(blade_casing_kernel, fp, np.array(ip, np.int64))
 
-    def evaluate(self, u, v, phase, jacobian: bool = True):
-        u = np.asarray(u, float)
-        v = np.asarray(v, float)
-        if u.ndim == 1:
-            out = self.evaluate(u[:, None], v[:, None], phase, jacobian)
-            return tuple(None if x is None else x[..., 0] for x in out)
-        self._require_bound()
+    def evaluate_bound(self, u, v, phase, jacobian: bool):
         nt = u.shape[1]
         phi, om = self._spin(phase, nt)
         n = u.shape[0]

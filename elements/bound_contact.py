@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from windmill_fe.element import NonlinearElement
+from windmill_fe.element import NonlinearElement, first_sample, time_last_states
 
 from .contact_laws import with_defaults
 
@@ -45,6 +45,19 @@ class CoordinateBoundContact(NonlinearElement):
             problems = self.bind(self._coords)
             if problems:
                 raise ValueError(f"{self.name}: " + "; ".join(f"{k}: {m}" for k, m in problems))
+
+    def evaluate(self, u, v, phase, jacobian: bool = True):
+        """(f, ∂f/∂u, ∂f/∂v) of states (n_loc, n_t) or one sample (n_loc,): checks the element
+        is bound to its node coordinates, then :meth:`evaluate_bound` (the subclass's)."""
+        u, v, single = time_last_states(u, v)
+        if single:
+            return first_sample(self.evaluate(u, v, phase, jacobian))
+        self._require_bound()
+        return self.evaluate_bound(u, v, phase, jacobian)
+
+    def evaluate_bound(self, u, v, phase, jacobian: bool):
+        """(f, ∂f/∂u, ∂f/∂v) of float states (n_loc, n_t), time last (the element's forces)."""
+        raise NotImplementedError
 
     def _require_bound(self):
         if not self._bound:

@@ -351,13 +351,7 @@ class FlexibleRingContact(CoordinateBoundContact):
                               int(self._same_S)], offs])
         return ElementKernel(flexible_ring_kernel, fp, np.array(ip, np.int64))
 
-    def evaluate(self, u, v, phase, jacobian: bool = True):
-        u = np.asarray(u, float)
-        v = np.asarray(v, float)
-        if u.ndim == 1:
-            out = self.evaluate(u[:, None], v[:, None], phase, jacobian)
-            return tuple(None if x is None else x[..., 0] for x in out)
-        self._require_bound()
+    def evaluate_bound(self, u, v, phase, jacobian: bool):
         nt = u.shape[1]
         spins = self._spins(phase, nt)
         block = int(self.params["block"])

@@ -52,7 +52,7 @@ import math
 
 import numpy as np
 
-from windmill_fe.element import Field, NonlinearElement
+from windmill_fe.element import Field, NonlinearElement, first_sample, time_last_states
 from windmill_fe.element.glyphs import ContactMarkers, ContactRing
 from windmill_fe.element.motion import cos_sin, phase_slice, spool_motion
 
@@ -267,11 +267,9 @@ class RingContact(NonlinearElement):
                               np.atleast_2d(np.asarray(v, float)), phase, False, True)
 
     def evaluate(self, u, v, phase, jacobian: bool = True):
-        u = np.asarray(u, float)
-        v = np.asarray(v, float)
-        if u.ndim == 1:
-            out = self._evaluate(u[:, None], v[:, None], phase, jacobian)
-            return tuple(None if x is None else x[..., 0] for x in out)
+        u, v, single = time_last_states(u, v)
+        if single:
+            return first_sample(self._evaluate(u, v, phase, jacobian))
         nt = u.shape[1]
         if nt <= 2 * _CHUNK:
             return self._evaluate(u, v, phase, jacobian)

@@ -51,7 +51,7 @@ from scipy.interpolate import CubicHermiteSpline
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.results.time import TimeHistory, stored_rows
 from windmill_fe.solvers.integration_common import initial_state, integration_form
-from windmill_fe.solvers.time import end_time_for_revolutions, fixed_step_size, sample_times
+from windmill_fe.solvers.time import fixed_step_size, resolve_span
 
 __all__ = ["METHODS", "integrate_exudyn", "build_exudyn", "ExudynModel", "require_exudyn",
            "rk44", "dopri5", "genalpha"]
@@ -472,22 +472,7 @@ def integrate_exudyn(problem, t_span=None, x0=None, *, method: str = "exudyn-rk4
         raise ValueError(f"max_step applies to adaptive methods, not to {method!r} (give dt)")
     form = integration_form(problem, reduced, speed_law)
     law = form.speed_law
-    if t_span is None:
-        if n_revolutions is None:
-            raise ValueError("give t_span or n_revolutions")
-        t0, t1 = 0.0, end_time_for_revolutions(law, 0.0, n_revolutions)
-    else:
-        if n_revolutions is not None:
-            raise ValueError("give t_span or n_revolutions, not both")
-        t0, t1 = map(float, t_span)
-    if not t1 > t0:
-        raise ValueError(f"t_span must be increasing (got {t0}, {t1})")
-    if t_eval is None:
-        t_eval = sample_times(law, t0, t1, int(samples_per_rev))
-    else:
-        t_eval = np.asarray(t_eval, float)
-        if t_eval.ndim != 1 or np.any(np.diff(t_eval) <= 0) or t_eval[0] < t0 or t_eval[-1] > t1:
-            raise ValueError("t_eval must be increasing and lie within t_span")
+    t0, t1, t_eval = resolve_span(law, t_span, n_revolutions, t_eval, samples_per_rev)
     q0, v0 = initial_state(form, x0, t0)
     rows, outs, labels = stored_rows(form.reduced.system, form.nl_index, dofs)
     # the fixed step (RK44, generalized-α), or DOPRI5's largest step

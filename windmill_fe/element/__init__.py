@@ -223,7 +223,7 @@ def node_dofs(node: int, names: Sequence[str] = DOF_NAMES) -> tuple[Dof, ...]:
     return tuple((int(node), n) for n in names)
 
 
-__all__ = ["line_frames", "Field", "FIELD_KINDS", "COMMON_FIELDS", "ElementMatrices", "BatchMatrices",
+__all__ = ["time_last_states", "first_sample", "line_frames", "Field", "FIELD_KINDS", "COMMON_FIELDS", "ElementMatrices", "BatchMatrices",
            "AssemblyContext", "ElementBase", "LinearElement", "NonlinearElement", "is_nonlinear",
            "node_dofs", "Material", "problem_clearance"]
 
@@ -309,6 +309,21 @@ class NonlinearElement(ElementBase):
         sq = np.zeros((len(uniq),) + f.shape[1:])
         np.add.at(sq, row, f * f)
         return ContactMarkers(np.sqrt(sq))
+
+
+def time_last_states(u, v):
+    """(u, v, single): the states of an ``evaluate`` call as float arrays (n_loc, n_t), and
+    whether one sample (n_loc,) was given — then wrap the element's answer for (n_loc, 1) in
+    :func:`first_sample` to return it without the time axis."""
+    u, v = np.asarray(u, float), np.asarray(v, float)
+    if u.ndim == 1:
+        return u[:, None], v[:, None], True
+    return u, v, False
+
+
+def first_sample(out):
+    """An ``evaluate`` answer (f, ∂f/∂u, ∂f/∂v) for one sample: the time axis dropped."""
+    return tuple(None if x is None else x[..., 0] for x in out)
 
 
 def problem_clearance(elements, combine=min) -> float | None:

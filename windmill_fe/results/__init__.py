@@ -11,8 +11,7 @@ time                   TimeHistory
 """
 from windmill_fe.results.base import (FORMAT, FORMAT_VERSION, MAX_COMPRESSION_RATIO,  # noqa: F401
                                       MAX_META_BYTES, MAX_RESULT_BYTES, WHIRL_COLORS, Result,
-                                      _dofs_from_json, _figure, _to_json, dofs_from_json,
-                                      load_result, new_figure, plotting)
+                                      dofs_from_json, load_result, new_figure, plotting)
 from windmill_fe.results.linear import (FRF, Campbell, EigenvalueMixin, Modes,  # noqa: F401
                                         UnbalanceResponse, FRF_KIND_POWER, damping_ratio,
                                         frequency_hz, log_dec, natural_frequency_hz)

@@ -24,9 +24,9 @@ from __future__ import annotations
 import json
 import zipfile
 import zlib
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import MISSING, fields
 from pathlib import Path
-from typing import Any, ClassVar, Sequence
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -60,7 +60,6 @@ def dofs_from_json(v):
     return [(int(n), str(d)) for n, d in v]
 
 
-_dofs_from_json = dofs_from_json  # the former private name (importers not yet moved)
 
 
 def _eq(a, b) -> bool:
@@ -399,7 +398,6 @@ def new_figure(ax, nrows=1, sharex=True, figsize=(7.0, 4.5)):
     return fig, list(axs)
 
 
-_figure = new_figure  # the former private name (importers not yet moved)
 
 
 #: the module holding the plotting functions ``Result.plot`` methods draw with

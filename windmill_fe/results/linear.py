@@ -8,11 +8,11 @@ q(t) = Re(φ e^{λt}). A harmonic amplitude X means x(t) = Re(X e^{iωt}).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Sequence
+from typing import ClassVar, Sequence
 
 import numpy as np
 
-from windmill_fe.results.base import WHIRL_COLORS, Result, _dofs_from_json, _figure, _to_json, plotting  # noqa: F401
+from windmill_fe.results.base import Result, dofs_from_json, plotting
 
 # ============================================================================ modal quantities
 
@@ -101,7 +101,7 @@ class Modes(EigenvalueMixin, Result):
     method: str = "dense"
 
     _arrays: ClassVar = ("eigenvalues", "shapes", "whirl_index", "node_x")
-    _decode: ClassVar = {"dofs": _dofs_from_json}
+    _decode: ClassVar = {"dofs": dofs_from_json}
 
 
     def to_dict(self) -> dict:
@@ -131,7 +131,7 @@ class Modes(EigenvalueMixin, Result):
 # ============================================================================ Campbell
 
 @dataclass(eq=False)
-class Campbell(Result):
+class Campbell(EigenvalueMixin, Result):
     """Campbell diagram: modes tracked over speed by MAC.
 
     ``eigenvalues`` (n_speeds, n_modes): column k follows one mode (tracked, not sorted);
@@ -156,24 +156,11 @@ class Campbell(Result):
     def n_modes(self) -> int:
         return self.eigenvalues.shape[1]
 
-    @property
-    def frequencies(self) -> np.ndarray:
-        """Damped natural frequencies [Hz], (n_speeds, n_modes)."""
-        return frequency_hz(self.eigenvalues)
-
-    frequency_hz = frequencies
-
-    @property
-    def natural_frequencies(self) -> np.ndarray:
-        return natural_frequency_hz(self.eigenvalues)
-
-    @property
-    def damping_ratios(self) -> np.ndarray:
-        return damping_ratio(self.eigenvalues)
-
-    @property
-    def log_decs(self) -> np.ndarray:
-        return log_dec(self.eigenvalues)
+    # the modal quantities of EigenvalueMixin, (n_speeds, n_modes), also under plural names
+    frequencies = EigenvalueMixin.frequency_hz
+    natural_frequencies = EigenvalueMixin.natural_frequency_hz
+    damping_ratios = EigenvalueMixin.damping_ratio
+    log_decs = EigenvalueMixin.log_dec
 
     @property
     def speeds_rpm(self) -> np.ndarray:
@@ -332,7 +319,7 @@ class FRF(Result):
     speed: float = 0.0
 
     _arrays: ClassVar = ("frequencies", "H")
-    _decode: ClassVar = {"inputs": _dofs_from_json, "outputs": _dofs_from_json}
+    _decode: ClassVar = {"inputs": dofs_from_json, "outputs": dofs_from_json}
 
     @property
     def omega(self) -> np.ndarray:

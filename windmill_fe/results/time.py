@@ -9,7 +9,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from windmill_fe.results.base import Result, _dofs_from_json, plotting
+from windmill_fe.results.base import Result, dofs_from_json, plotting
 
 __all__ = ["TimeHistory", "revolution_envelopes", "stored_rows"]
 
@@ -133,7 +133,7 @@ class TimeHistory(Result):
 
     _arrays: ClassVar = ("t", "q", "phi", "omega", "dof_index", "env_speed", "env_time",
                          "env_amplitude", "v")
-    _decode: ClassVar = {"dof_labels": _dofs_from_json,
+    _decode: ClassVar = {"dof_labels": dofs_from_json,
                          "outputs": lambda d: {k: [int(i) for i in v] for k, v in d.items()}}
 
     @classmethod

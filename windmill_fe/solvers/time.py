@@ -152,6 +152,29 @@ def sample_times(law: SpeedLaw, t0, t1, samples_per_rev, max_samples=5_000_000):
     return t
 
 
+def resolve_span(law: SpeedLaw, t_span, n_revolutions, t_eval, samples_per_rev: int):
+    """(t0, t1, t_eval) of a march [s]: ``t_span`` = (t0, t1), or ``n_revolutions`` from
+    t0 = 0 (one of the two); ``t_eval`` checked to increase within the span, or by default
+    ``samples_per_rev`` samples per revolution uniform in φ (:func:`sample_times`)."""
+    if t_span is None:
+        if n_revolutions is None:
+            raise ValueError("give t_span or n_revolutions")
+        t0 = 0.0
+        t1 = end_time_for_revolutions(law, t0, n_revolutions)
+    else:
+        if n_revolutions is not None:
+            raise ValueError("give t_span or n_revolutions, not both")
+        t0, t1 = map(float, t_span)
+    if not t1 > t0:
+        raise ValueError(f"t_span must be increasing (got {t0}, {t1})")
+    if t_eval is None:
+        return t0, t1, sample_times(law, t0, t1, int(samples_per_rev))
+    t_eval = np.asarray(t_eval, float)
+    if t_eval.ndim != 1 or np.any(np.diff(t_eval) <= 0) or t_eval[0] < t0 or t_eval[-1] > t1:
+        raise ValueError("t_eval must be increasing and lie within t_span")
+    return t0, t1, t_eval
+
+
 # ============================================================================ integrate
 
 @single_blas
@@ -207,23 +230,7 @@ def integrate(problem, t_span=None, x0=None, *, n_revolutions: float | None = No
     wall0 = _time.perf_counter()
     form = integration_form(problem, reduced, speed_law)
     law = form.speed_law
-    if t_span is None:
-        if n_revolutions is None:
-            raise ValueError("give t_span or n_revolutions")
-        t0 = 0.0
-        t1 = end_time_for_revolutions(law, t0, n_revolutions)
-    else:
-        if n_revolutions is not None:
-            raise ValueError("give t_span or n_revolutions, not both")
-        t0, t1 = map(float, t_span)
-    if not t1 > t0:
-        raise ValueError(f"t_span must be increasing (got {t0}, {t1})")
-    if t_eval is None:
-        t_eval = sample_times(law, t0, t1, int(samples_per_rev))
-    else:
-        t_eval = np.asarray(t_eval, float)
-        if t_eval.ndim != 1 or np.any(np.diff(t_eval) <= 0) or t_eval[0] < t0 or t_eval[-1] > t1:
-            raise ValueError("t_eval must be increasing and lie within t_span")
+    t0, t1, t_eval = resolve_span(law, t_span, n_revolutions, t_eval, samples_per_rev)
     q0, v0 = initial_state(form, x0, t0)
     q0, v0 = consistent_state(form, t0, q0, v0)
 

@@ -109,6 +109,12 @@ def _select_matches(el, sel: dict) -> bool:
     return True
 
 
+def _parameter_column(attr: str) -> property:
+    """A ParameterSet property: its parameters' ``attr`` as one float array (n_params,)."""
+    return property(lambda self: np.array([getattr(p, attr) for p in self.params], float),
+                    doc=f"the parameters' {attr} values, (n_params,)")
+
+
 class ParameterSet:
     """Parameters bound to a model: which elements each sets, current values, apply, write-back.
 
@@ -196,21 +202,10 @@ class ParameterSet:
     def names(self) -> list[str]:
         return [p.name for p in self.params]
 
-    @property
-    def initial(self) -> np.ndarray:
-        return np.array([p.initial for p in self.params], float)
-
-    @property
-    def lower(self) -> np.ndarray:
-        return np.array([p.lower for p in self.params], float)
-
-    @property
-    def upper(self) -> np.ndarray:
-        return np.array([p.upper for p in self.params], float)
-
-    @property
-    def scale(self) -> np.ndarray:
-        return np.array([p.scale for p in self.params], float)
+    initial = _parameter_column("initial")
+    lower = _parameter_column("lower")
+    upper = _parameter_column("upper")
+    scale = _parameter_column("scale")
 
     def __len__(self) -> int:
         return len(self.params)
