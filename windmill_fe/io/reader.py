@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from windmill_fe.errors import Problem
+from windmill_fe.io.analysis import WINDMILLING_LISTS, check_windmilling
 from windmill_fe.io.element_entries import ElementSectionReader
 from windmill_fe.io.mesh import MeshError, read_mesh
 from windmill_fe.io.schema import (ANALYSIS_FIELDS, CONSTRAINT_FIELDS, EXCITATION_KEYS,
@@ -374,10 +375,11 @@ class ModelReader(ElementSectionReader):
                 self.model.outputs[name] = Output(name, conv["node"], dofs)
 
     def analysis(self, path, value) -> None:
-        conv = self.fields(path, value, ANALYSIS_FIELDS, "analysis")
+        conv = self.fields(path, value, ANALYSIS_FIELDS, "analysis", extra=WINDMILLING_LISTS)
         if conv is None:
             return
-        self.model.analysis = {k: v for k, v in conv.items()
+        names = check_windmilling(self, path, value, conv)
+        self.model.analysis = {k: v for k, v in {**conv, **names}.items()
                                if v is not None and v is not INVALID}
 
     def modal_damping(self, path, value) -> None:

@@ -25,7 +25,10 @@ MANIFEST = "manifest.json"
 MANIFEST_FORMAT = "windmill_fe.run"
 #: the files ``windmill run`` may write (besides the manifest); glob patterns
 RUN_OUTPUTS = ("summary.txt", "modes_0.npz", "campbell.npz", "campbell.png", "unbalance.npz",
-               "unbalance.png", "mode_*.png", "contact_time.npz", "contact.gif")
+               "unbalance.png", "mode_*.png", "contact_time.npz", "contact.gif",
+               # the windmilling job (windmill_fe/jobs/report.py)
+               "index.html", "branch.csv", "critical_speeds.csv", "branch.png", "contact.png",
+               "orbit_*.png", "spectrum_*.png", "results/*.npz")
 STATUSES = ("running", "complete", "interrupted", "failed")
 
 
@@ -39,6 +42,13 @@ def _sha256(path: Path) -> str:
         for block in iter(lambda: fh.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
+
+
+def _inside(name: str) -> bool:
+    """A manifest file name that stays inside the run folder (a name or sub/name)."""
+    parts = Path(name).parts
+    return bool(parts) and not Path(name).is_absolute() and ".." not in parts and \
+        len(parts) <= 2
 
 
 def read_manifest(folder) -> dict | None:
@@ -88,10 +98,11 @@ class RunFolder:
         if old is not None:
             for entry in old.get("files", []) or []:
                 name = entry.get("name") if isinstance(entry, dict) else None
-                if isinstance(name, str) and Path(name).name == name and name != MANIFEST:
+                if isinstance(name, str) and _inside(name) and name != MANIFEST:
                     names.add(name)
         for pattern in RUN_OUTPUTS:
-            names.update(p.name for p in self.folder.glob(pattern))
+            names.update(p.relative_to(self.folder).as_posix()
+                         for p in self.folder.glob(pattern))
         for name in sorted(names):
             p = self.folder / name
             if p.is_file() or p.is_symlink():
@@ -102,7 +113,8 @@ class RunFolder:
         """The files written by this run so far (the :data:`RUN_OUTPUTS` present: the old ones
         were removed on start): name, bytes, sha256."""
         found = {p for pattern in RUN_OUTPUTS for p in self.folder.glob(pattern)}
-        return [{"name": p.name, "bytes": p.stat().st_size, "sha256": _sha256(p)}
+        return [{"name": p.relative_to(self.folder).as_posix(), "bytes": p.stat().st_size,
+                 "sha256": _sha256(p)}
                 for p in sorted(found) if p.is_file() and not is_partial(p)]
 
     def write(self, status: str, message: str = "") -> Path:

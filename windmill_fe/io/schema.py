@@ -6,6 +6,7 @@ default). Element entries take their class's ``fields`` plus
 from __future__ import annotations
 
 from windmill_fe.element import Field
+from windmill_fe.io.analysis import WINDMILLING_FIELDS
 from windmill_fe.model import DOF_NAMES
 
 TOP_KEYS = ("name", "description", "reference_speed", "speed_range", "materials", "nodes",
@@ -57,6 +58,7 @@ ANALYSIS_FIELDS = {
     "speeds": Field("floats", unit="speed", check="nonnegative", doc="speeds [rad/s]"),
     "frequencies": Field("floats", unit="frequency", check="nonnegative",
                          doc="excitation frequencies [rad/s]"),
+    **WINDMILLING_FIELDS,   # the windmilling job's keys (windmill_fe/io/analysis.py)
 }
 MODAL_DAMPING_FIELDS = {
     "default": Field("float", check="nonnegative",

@@ -13,11 +13,25 @@ from windmill_fe.io.yamlnodes import LocatedProblem
 
 def shipped_models() -> list[str]:
     """Names of the models shipped in ``windmill_fe.models`` (load them by bare name)."""
+    return sorted(_shipped_files())
+
+
+#: sub-folders of ``windmill_fe.models`` whose models are shipped by bare name too
+SHIPPED_SUBFOLDERS = ("engine",)
+
+
+def _shipped_files() -> dict:
+    """{name: resource} of the shipped models (models/*.yaml and models/engine/*.yaml)."""
     try:
         root = resources.files("windmill_fe.models")
-        return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".yaml"))
+        found = {}
+        for folder in (root, *(root / sub for sub in SHIPPED_SUBFOLDERS)):
+            if folder.is_dir():
+                found.update({p.name[:-5]: p for p in folder.iterdir()
+                              if p.name.endswith(".yaml") and p.name[:-5] not in found})
+        return found
     except (ModuleNotFoundError, FileNotFoundError, NotADirectoryError):
-        return []
+        return {}
 
 
 def shipped_model_path(name: str) -> Path | None:
@@ -25,9 +39,8 @@ def shipped_model_path(name: str) -> Path | None:
     if not name or "/" in name or "\\" in name:
         return None
     stem = name[:-5] if name.endswith(".yaml") else name
-    if stem not in shipped_models():
-        return None
-    return Path(str(resources.files("windmill_fe.models") / f"{stem}.yaml"))
+    found = _shipped_files().get(stem)
+    return None if found is None else Path(str(found))
 
 
 def read_source(path_or_text, text) -> tuple[str, str, Path, str | None, str]:
