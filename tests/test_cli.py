@@ -65,7 +65,7 @@ def test_campbell_json_has_critical_speeds(capsys):
 
 
 def test_run_writes_outputs(tmp_path, capsys):
-    code, out, _ = run_cli(capsys, "run", "-o", str(tmp_path))
+    code, out, _ = run_cli(capsys, "run", "rig_setup_A", "-o", str(tmp_path))
     assert code == 0
     for name in ("summary.txt", "campbell.png", "unbalance.png", "campbell.npz", "modes_0.npz"):
         assert (tmp_path / name).stat().st_size > 0, name

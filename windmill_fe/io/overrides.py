@@ -59,6 +59,11 @@ def _count(n: int, key) -> str:
     return f"{n} {'entries' if n != 1 else 'entry'}"
 
 
+#: optional top-level sections (mappings) that ``--set SECTION.key=value`` creates when the
+#: model has none (``--set analysis.harmonics=5`` on a model without ``analysis:``)
+CREATED_SECTIONS = ("analysis",)
+
+
 def _apply_one(tree: Any, path: tuple, value: Any) -> str | None:
     """Set ``value`` at ``path`` in ``tree``; the reason if the path does not fit the tree."""
     node = tree
@@ -78,6 +83,8 @@ def _apply_one(tree: Any, path: tuple, value: Any) -> str | None:
                 return f"{prefix} is a list: give an index, e.g. {format_path(path[:depth])}[0]"
             if not isinstance(node, dict):
                 return f"{prefix} is {describe(node)}, it has no key {comp!r}"
+            if comp not in node and not last and depth == 0 and comp in CREATED_SECTIONS:
+                node[comp] = {}
             if comp not in node and not last:
                 close = difflib.get_close_matches(comp, [str(k) for k in node], n=1)
                 hint = f" (did you mean {close[0]!r}?)" if close else ""

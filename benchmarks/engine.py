@@ -1,0 +1,111 @@
+"""Stage times of the windmilling job on the engine models (issue 19 item 4; not a test).
+
+    python benchmarks/engine.py                       # engine_demo and two_spool_engine
+    python benchmarks/engine.py engine_demo           # one model
+    python benchmarks/engine.py two_spool_engine --harmonics 1 --points 3 --no-stability
+
+Per model: DOFs, contact DOFs and HBM unknowns; wall times of load, assembly, modal (12 modes at
+standstill), Campbell (20 speeds, engine orders 1 and ½ of each spool), the reduction (the
+condensation of the harmonic balance onto the contact DOFs: the first residual and Jacobian at
+the windmill speed, factorizations included), the first HBM point (k = 0, 1 from the linear
+response, then k = 0..H from it), the continuation over the windmill range (per point, with
+or without stability) and generalized-α time marching of the full model (per revolution, 256
+steps a revolution, numba compilation excluded by a first short run). Targets (issue 19, on
+two_spool_engine): assembly < 5 s, Campbell of 20 speeds < 10 s, HBM continuation over the
+windmill range < 10 min. BLAS is limited to one thread (the machine is shared).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+RPM = 30.0 / np.pi
+
+
+def _timed(fn):
+    t0 = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t0
+
+
+def bench(name: str, harmonics: int, points: int, stability: bool, march_revs: int) -> dict:
+    from windmill_fe import io, linear
+    from windmill_fe.jobs.windmilling import STABILITY_OPTIONS, spool_engine_orders
+    from windmill_fe.problem.nonlinear import NonlinearProblem
+    from windmill_fe.solvers.continuation import continue_branch
+    from windmill_fe.solvers.hbm import HarmonicBalance
+    from windmill_fe.solvers.time import integrate
+    from windmill_fe.system.assembly import assemble
+    row: dict = {"model": name}
+    model, row["load_s"] = _timed(lambda: io.load_model(name))
+    system, row["assembly_s"] = _timed(lambda: assemble(model))
+    row["dofs"] = int(system.n)
+    w = float(model.reference_speed)
+    _, row["modal_s"] = _timed(lambda: linear.modal(system, speed=0.0, n_modes=12))
+    lo, hi = model.speed_range if model.speed_range is not None else (0.0, 1.5 * w)
+    eo = tuple(spool_engine_orders(model))
+    _, row["campbell_20_s"] = _timed(lambda: linear.campbell(
+        system, np.linspace(lo, hi, 20).tolist(), n_modes=6, engine_orders=eo))
+    lam0, lam1 = 0.9 * w, 1.1 * w
+    problem = NonlinearProblem(system, speed=lam0)
+    hb = HarmonicBalance(problem, harmonics, hill=STABILITY_OPTIONS["hill"])
+    row["contact_dofs"], row["unknowns"] = int(hb.n_nl), int(hb.n_unknowns)
+    y_lin = hb.initial_guess(lam0)
+    _, row["reduction_s"] = _timed(lambda: hb.residual_and_jacobian(y_lin, lam0))
+
+    def first():
+        h1 = HarmonicBalance(problem, 1)
+        p1 = h1.solve(lam0, stability=False)
+        if harmonics == 1:
+            return p1
+        X = np.zeros((system.n, hb.harmonics.size), complex)
+        X[:, :2] = p1.harmonics
+        return hb.solve(lam0, hb.pack(X), stability=False)
+    sol, row["first_point_s"] = _timed(first)
+    row["first_point_residual"] = float(sol.residual_norm)
+    span = lam1 - lam0
+    br, t_br = _timed(lambda: continue_branch(
+        hb, lam0, lam1, hb.pack(sol.harmonics), ds=span / points, ds_max=2 * span / points,
+        stability=stability, refine_events=False, progress=False))
+    row.update(branch_points=int(br.n_points), branch_status=br.status, continuation_s=t_br,
+               continuation_per_point_s=t_br / max(br.n_points, 1), stability=stability,
+               branch_max_residual=float(np.max(br.residual_norms)),
+               branch_tol=float(hb.default_tol))
+    q0, v0 = sol.state_at(np.array([0.0]))
+    x0 = np.concatenate([q0[:, 0], v0[:, 0]])
+    march = NonlinearProblem(system, speed=lam0)
+    integrate(march, n_revolutions=0.05, x0=x0, method="generalized_alpha", steps_per_rev=256,
+              progress=False)                                 # compile / warm up
+    _, t_m = _timed(lambda: integrate(march, n_revolutions=march_revs, x0=x0,
+                                      method="generalized_alpha", steps_per_rev=256,
+                                      progress=False))
+    row["march_per_rev_s"] = t_m / march_revs
+    return row
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("models", nargs="*", default=["engine_demo", "two_spool_engine"])
+    ap.add_argument("--harmonics", type=int, default=3, help="HBM harmonics H (default 3)")
+    ap.add_argument("--points", type=int, default=8, help="branch points aimed at (8)")
+    ap.add_argument("--no-stability", action="store_true", help="branch without stability")
+    ap.add_argument("--march-revs", type=int, default=2, help="revolutions marched (2)")
+    args = ap.parse_args(argv)
+    for name in args.models:
+        row = bench(name, args.harmonics, args.points, not args.no_stability, args.march_revs)
+        print(f"== {name}: {row['dofs']} DOFs, {row['contact_dofs']} contact DOFs, "
+              f"{row['unknowns']} HBM unknowns (H = {args.harmonics})")
+        for k, v in row.items():
+            if k not in ("model", "dofs", "contact_dofs", "unknowns"):
+                print(f"   {k:28s} {v:.4g}" if isinstance(v, float) else f"   {k:28s} {v}")
+        print(flush=True)
+
+
+if __name__ == "__main__":
+    main()
