@@ -23,14 +23,20 @@ import numpy as np
 
 from windmill_fe.io.atomic import save_figure, write_text
 
-__all__ = ["write_run", "branch_csv", "critical_speeds_csv", "index_html"]
+__all__ = ["write_run", "branch_csv", "critical_speeds_csv", "index_html", "output_whirl"]
 
 RPM = 30.0 / np.pi
 
 
-def write_run(res, log=None) -> None:
-    """Write everything of ``res`` (a WindmillingResult) into ``res.out_dir`` (which exists)."""
-    from windmill_fe.jobs.windmilling import summary_lines
+def output_whirl(th, dofs) -> np.ndarray:
+    """The complex whirl y + i z of an output (two DOF rows) of a TimeHistory."""
+    rows = [int(np.nonzero(np.asarray(th.dof_index) == g)[0][0]) for g in dofs[:2]]
+    return th.q[rows[0]] + 1j * th.q[rows[1]]
+
+
+def write_run(res) -> None:
+    """Write everything of ``res`` (a WindmillingResult, its summary ``lines`` made) into
+    ``res.out_dir`` (which exists)."""
     out = res.out_dir
     figures = {}
     model = res.model
@@ -69,7 +75,6 @@ def write_run(res, log=None) -> None:
     if res.branch_rows:
         write_text(out / "branch.csv", branch_csv(res))
     write_text(out / "critical_speeds.csv", critical_speeds_csv(res))
-    res.lines = summary_lines(res)
     write_text(out / "summary.txt", "\n".join(res.lines) + "\n")
     write_text(out / "index.html", index_html(res, figures, saved))
     _close_figures()
@@ -137,7 +142,6 @@ def _contact_figure(res):
 
 def _orbit_figure(th, sol, rec):
     import matplotlib.pyplot as plt
-    from windmill_fe.jobs.windmilling import output_whirl
     fig, ax = plt.subplots(figsize=(5.0, 5.0))
     name = rec["output"]
     r = output_whirl(th, th.outputs[name])

@@ -49,7 +49,7 @@ from windmill_fe.errors import ConvergenceError, ModelError
 __all__ = ["run_windmilling", "WindmillingResult", "WindmillingSettings", "is_windmilling_model",
            "spool_engine_orders", "contact_state", "subharmonic_content", "WINDMILLING_STAGES",
            "STABILITY_OPTIONS", "MARCH_STEPS_PER_REV", "march_check", "march_speeds",
-           "output_whirl", "summary_lines"]
+           "summary_lines"]
 
 RPM = 30.0 / np.pi          # rad/s -> rpm
 #: every stage of the job, in order (those of ``analysis: skip:`` are optional)
@@ -365,8 +365,12 @@ def run_windmilling(model, out_dir=None, *, overrides=None, n_modes: int = 6,
             _nonlinear_stages(res, st)
             (res.out_dir / "results").mkdir(exist_ok=True)
             t1 = time.perf_counter()
-            write_run(res, log)
+            n = len(WINDMILLING_STAGES)
+            log(f"windmill: [{n}/{n}] report: writing {res.out_dir}")
+            res.lines = summary_lines(res)
+            write_run(res)
             res.stage_times["report"] = time.perf_counter() - t1
+            log(f"windmill: [{n}/{n}] report: done in {res.stage_times['report']:.1f} s")
             folder.settings["stage_times_s"] = dict(res.stage_times)
             if res.failed_stage is not None:
                 raise ConvergenceError(res.failure, f"stage {res.failed_stage}")
@@ -550,6 +554,7 @@ def march_check(hb, branch, i: int, revolutions: int) -> dict:
     orbit at the contact DOFs over the last period, relative to the orbit's amplitude there
     (``agreement``), and the order spectrum of the first output over the last revolutions
     (sub-harmonic content)."""
+    from windmill_fe.jobs.report import output_whirl
     from windmill_fe.post.signals import order_spectrum
     from windmill_fe.problem.nonlinear import NonlinearProblem
     from windmill_fe.solvers.time import integrate
@@ -590,12 +595,6 @@ def march_check(hb, branch, i: int, revolutions: int) -> dict:
     out["seconds"] = time.perf_counter() - t0
     out["history"], out["solution"] = th, sol
     return out
-
-
-def output_whirl(th, dofs) -> np.ndarray:
-    """The complex whirl y + i z of an output (two DOF rows) of a TimeHistory."""
-    rows = [int(np.nonzero(np.asarray(th.dof_index) == g)[0][0]) for g in dofs[:2]]
-    return th.q[rows[0]] + 1j * th.q[rows[1]]
 
 
 def _renders(res: WindmillingResult, st: _Stages) -> None:
