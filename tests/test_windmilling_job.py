@@ -115,7 +115,7 @@ def test_windmill_run_default_engine_demo(tmp_path, capsys):
         float(rows[-1]["speed_rpm"]) == pytest.approx(1100.0)
     crit = list(csv.DictReader((out / "critical_speeds.csv").open()))
     assert {r["spool"] for r in crit} == {"lp", "hp"}
-    assert {"1", "0.5"} <= {r["spool_engine_order"] for r in crit}
+    assert {1.0, 0.5} <= {float(r["spool_engine_order"]) for r in crit}
     man = json.loads((out / "manifest.json").read_text())
     assert man["status"] == "complete" and man["model"]["hash"]
     assert set(man["settings"]["stage_times_s"]) >= {"modal", "campbell", "reduction", "hbm",
