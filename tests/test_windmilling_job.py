@@ -10,7 +10,6 @@ import math
 from html.parser import HTMLParser
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from windmill_fe.errors import ModelError

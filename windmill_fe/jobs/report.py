@@ -17,7 +17,6 @@ import csv
 import html
 import io as _io
 import json
-from pathlib import Path
 
 import numpy as np
 

@@ -626,7 +626,7 @@ def _renders(res: WindmillingResult, st: _Stages) -> None:
 
 def summary_lines(res: WindmillingResult) -> list[str]:
     """The terminal summary of the windmilling job."""
-    m, s = res.model, res.settings
+    m = res.model
     lines = [f"windmill_fe run (windmilling job): model {m.name} ({m.source})"]
     if res.system is not None:
         lines.append(f"  {len(m.nodes)} nodes, {len(m.elements)} elements, {res.system.n} DOFs")
