@@ -499,6 +499,8 @@ def _continuation(res: WindmillingResult, log) -> None:
                          f"{np.nanmin(br.spectral_radius):.3g}-"
                          f"{np.nanmax(br.spectral_radius):.3g}): the periodic windmilling "
                          "orbit is not what the engine does; see the time-marching checks")
+    if br.stability_known and br.n_points and not np.all(br.stable):
+        res.notes.append(_instability_note(hb, br))
     bad = [r for r in res.branch_rows if not r["residual"] <= tol]
     if br.status != "complete":
         raise ConvergenceError(f"the branch is incomplete ({br.status}): {br.message}",
@@ -508,6 +510,23 @@ def _continuation(res: WindmillingResult, log) -> None:
                                "hbm continuation")
     log(f"windmill: branch of {br.n_points} points, max residual "
         f"{max(r['residual'] for r in res.branch_rows):.2e} (tol {tol:g})")
+
+
+def _instability_note(hb, br) -> str:
+    """What the critical Floquet multiplier of the unstable point of largest response is
+    (fold / period doubling / Neimark-Sacker type), from its stability recomputed."""
+    from windmill_fe.solvers.branch_events import (classify_multiplier, critical_multiplier,
+                                                   multipliers)
+    amp = np.max(br.amplitudes, axis=1) if br.amplitudes.size else np.zeros(br.n_points)
+    i = int(np.argmax(np.where(br.stable, -np.inf, amp)))
+    sol = hb.solution(br.states[i], br.parameters[i], stability=True)
+    mu = critical_multiplier(sol)
+    if mu is None:
+        return f"unstable at {br.speeds[i] * RPM:.1f} rpm"
+    kind = classify_multiplier(mu, multipliers(sol))
+    return (f"at {br.speeds[i] * RPM:.1f} rpm (unstable, largest response) the critical "
+            f"multiplier is {mu.real:.3g}{mu.imag:+.3g}i (|mu| = {abs(mu):.3g}): "
+            + _note_of(kind))
 
 
 def march_speeds(res: WindmillingResult) -> list[tuple[int, str]]:
