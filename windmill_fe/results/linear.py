@@ -44,6 +44,11 @@ def log_dec(lam) -> np.ndarray:
 
 # ============================================================================ Modes
 
+def _of_eigenvalues(quantity, doc: str) -> property:
+    """A property: ``quantity`` (one of the functions above) of the result's eigenvalues."""
+    return property(lambda self: quantity(self.eigenvalues), doc=doc)
+
+
 class EigenvalueMixin:
     """Modal quantities of a result holding complex ``eigenvalues`` λ_k [rad/s] (Im λ > 0)."""
 
@@ -56,25 +61,11 @@ class EigenvalueMixin:
     def __len__(self) -> int:
         return self.n_modes
 
-    @property
-    def frequency_hz(self) -> np.ndarray:
-        """Damped natural frequencies Im λ / 2π [Hz]."""
-        return frequency_hz(self.eigenvalues)
-
-    @property
-    def natural_frequency_hz(self) -> np.ndarray:
-        """Undamped natural frequencies |λ| / 2π [Hz]."""
-        return natural_frequency_hz(self.eigenvalues)
-
-    @property
-    def damping_ratio(self) -> np.ndarray:
-        """ζ = −Re λ / |λ|."""
-        return damping_ratio(self.eigenvalues)
-
-    @property
-    def log_dec(self) -> np.ndarray:
-        """Logarithmic decrement 2π ζ / sqrt(1 − ζ²)."""
-        return log_dec(self.eigenvalues)
+    frequency_hz = _of_eigenvalues(frequency_hz, "Damped natural frequencies Im λ / 2π [Hz].")
+    natural_frequency_hz = _of_eigenvalues(natural_frequency_hz,
+                                           "Undamped natural frequencies |λ| / 2π [Hz].")
+    damping_ratio = _of_eigenvalues(damping_ratio, "ζ = −Re λ / |λ|.")
+    log_dec = _of_eigenvalues(log_dec, "Logarithmic decrement 2π ζ / sqrt(1 − ζ²).")
 
 
 @dataclass(eq=False)

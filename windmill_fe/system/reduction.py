@@ -123,13 +123,9 @@ class ReducedSystem:
     def speed_dependent(self) -> bool:
         return bool(getattr(self.system, "speed_dependent", False))
 
-    @property
-    def spool_ratio(self) -> dict:
-        return self.system.spool_ratio
-
-    @property
-    def outputs(self) -> dict:
-        return self.system.outputs
+    #: the full system's spool speed ratios and named outputs (global DOF indices)
+    spool_ratio = property(lambda self: self.system.spool_ratio)
+    outputs = property(lambda self: self.system.outputs)
 
     @property
     def f0(self):
