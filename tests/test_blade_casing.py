@@ -524,7 +524,6 @@ def test_clearance_hook_is_the_gap_solvers_and_plots_read():
     import windmill_fe as wf
     from windmill_fe.element import problem_clearance
     from windmill_fe.problem.nonlinear import NonlinearProblem
-    from windmill_fe.solvers.continuation import _clearance
     from windmill_fe.solvers.hbm import HarmonicBalance
     from windmill_fe.viz.plots_base import _contact_gap
     model = wf.load_model("bladed_disc_casing")
@@ -538,4 +537,4 @@ def test_clearance_hook_is_the_gap_solvers_and_plots_read():
     assert problem_clearance(problem.elements) == el.clearance() > 0
     hb = HarmonicBalance(problem, 1)
     assert hb.length_scale == el.clearance()
-    assert _clearance(hb) == el.clearance() == _contact_gap(problem)
+    assert hb.clearance() == el.clearance() == _contact_gap(problem)

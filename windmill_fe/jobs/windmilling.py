@@ -432,8 +432,10 @@ def _nonlinear_stages(res: WindmillingResult, st: _Stages) -> None:
 def _formulation(problem, settings, H=None):
     from windmill_fe.solvers.hbm import HarmonicBalance
     hill = STABILITY_OPTIONS.get(settings.stability)
+    # length scale of the unknowns (and of the arclength): the linear response (~10 mm at the
+    # fan), not the smallest declared gap (0.5 mm at C), which would make the branch crawl
     return HarmonicBalance(problem, settings.harmonics if H is None else H,
-                           nu=settings.subharmonic, hill=hill)
+                           nu=settings.subharmonic, hill=hill, scaling="response")
 
 
 def _reduction(res: WindmillingResult) -> None:

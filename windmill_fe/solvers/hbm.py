@@ -69,9 +69,11 @@ parameter (``Parameter.element``) it is a central finite difference of the resid
 
 Scaling. ``y = Y / L`` and ``R = R_phys / (L k_ref)`` with a length L and a stiffness k_ref, so
 that unknowns and residual are O(1) and tolerances are relative: ``scaling='auto'`` takes L =
-the smallest clearance of the nonlinear elements (attribute ``h`` or parameter
-``clearance``/``gap``), else the largest linear response on the nonlinear DOFs at the reference
-speed, else 1; k_ref = the largest diagonal entry of the static stiffness condensed onto the
+the smallest clearance the nonlinear elements declare (their ``clearance()`` hook,
+:func:`windmill_fe.element.problem_clearance`), else the largest linear response on the nonlinear
+DOFs at the reference speed, else 1; ``scaling='response'`` takes that response amplitude even
+where clearances are declared (a rub far deeper than its gap, as at a fan case, is better
+scaled by the response: the arclength then weighs amplitude and speed alike); k_ref = the largest diagonal entry of the static stiffness condensed onto the
 nonlinear DOFs (K on them if that fails). ``scaling=None``
 works in physical units (L = k_ref = 1); a float sets L; a pair sets (L, k_ref).
 
@@ -159,7 +161,7 @@ class HarmonicBalance(PeriodicFormulation):
         The continuation parameter λ (default: the reference speed).
     speed : float, optional
         The speed [rad/s] for a non-speed parameter (default: the problem's speed law at t = 0).
-    scaling : 'auto', None, float or (float, float)
+    scaling : 'auto', 'response', None, float or (float, float)
         See the module doc.
     tol, max_iter :
         Newton tolerance on ‖R‖∞ (scaled) and iteration limit of :meth:`solve`.
@@ -391,10 +393,10 @@ class HarmonicBalance(PeriodicFormulation):
         kref = self._stiffness_scale()
         if isinstance(scaling, (int, float)) and not isinstance(scaling, bool):
             return float(scaling), kref
-        if scaling != "auto":
-            raise ValueError(f"scaling must be 'auto', None, a length or (length, stiffness), "
-                             f"got {scaling!r}")
-        gap = problem_clearance(self.problem.elements)
+        if scaling not in ("auto", "response"):
+            raise ValueError(f"scaling must be 'auto', 'response', None, a length or (length, "
+                             f"stiffness), got {scaling!r}")
+        gap = problem_clearance(self.problem.elements) if scaling == "auto" else None
         if gap is not None:
             return gap, kref
         self.length_scale, self.stiffness_scale = 1.0, kref

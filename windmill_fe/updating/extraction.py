@@ -151,6 +151,14 @@ class StabilizationDiagram:
     fmin: float
     fmax: float
 
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        return frequency_hz(self.eigenvalues)
+
+    @property
+    def damping_ratio(self) -> np.ndarray:
+        return damping_ratio(self.eigenvalues)
+
     def plot(self, ax=None, **kw):
         """Stabilisation diagram: model order against pole frequency [Hz] (markers by
         status), the selected modes as vertical lines, the mode indicator (log, right axis).
