@@ -195,9 +195,10 @@ def test_sigkill_of_run_over_another_models_folder(tmp_path):
     man = _check_run_folder(out, old_model)
     assert man["status"] == "complete" and man["model"]["name"] == "rig_shaft_free_free"
     cmd = [sys.executable, "-m", "windmill_fe.cli", "run", "jeffcott_4dof", "-o", str(out)]
+    assert _kill_after(cmd, 300, tmp_path) == 0   # warm-up: a cold numba cache compiles here
     t0 = time.perf_counter()
     assert _kill_after(cmd, 300, tmp_path) == 0
-    full = time.perf_counter() - t0
+    full = time.perf_counter() - t0   # a warm run: the kills below land inside the next ones
     man = _check_run_folder(out, new_model)
     assert man["status"] == "complete" and man["model"]["hash"] == model_hash(new_model)
     # back to the other model's output, then kill runs of the new one part-way
