@@ -16,18 +16,14 @@ from windmill_fe.solvers import methods
 from windmill_fe.solvers.time import integrate, sweep
 from windmill_fe.system.reduction import ReducedSystem, craig_bampton
 
+from shipped_contact_models import jeffcott_problem
+
 SPEED = 1.2   # Table 4.1, in the full-annular-rub range
 
 
 def jeffcott(gamma_m=0.5, speed=SPEED):
     """models/jeffcott_4dof.yaml (Table 4.1: γ_c = 20, μ = 0.1, h = 2) with stator mass γ_m."""
-    model = wf.load_model("jeffcott_4dof")
-    for i, e in enumerate(model.elements):
-        if e.name == "stator":
-            prm = dict(e.params)
-            prm["mass"] = gamma_m
-            model.elements[i] = type(e)(prm, name="stator")
-    return NonlinearProblem(wf.assemble(model), speed=speed)
+    return jeffcott_problem(gamma_m, speed=speed)
 
 
 def contact_force(problem, th):

@@ -24,6 +24,8 @@ from windmill_fe.solvers import HarmonicBalance, continue_branch, hill_stability
 from windmill_fe.solvers import stability as st
 from windmill_fe_elements.ring_contact import RingContact
 
+from shipped_contact_models import set_stator_mass
+
 
 def with_ring(model, **ring):
     """``model`` with its shipped ring contacts replaced by one RingContact(``ring``)."""
@@ -36,11 +38,7 @@ def jeffcott(gamma_m=0.5, h=2.0, law="smooth_linear", **extra):
     """models/jeffcott_4dof.yaml (Table 4.1) with stator mass γ_m and the ring contact of
     Table 4.1 (γ_c = 20, μ = 0.1, gap h)."""
     model = wf.load_model("jeffcott_4dof")
-    for i, e in enumerate(model.elements):
-        if e.name == "stator":
-            prm = dict(e.params)
-            prm["mass"] = gamma_m
-            model.elements[i] = type(e)(prm, name="stator")
+    set_stator_mass(model, gamma_m)
     with_ring(model, rotor_node=1, stator_node=2, clearance=h, law=law, k_c=20.0, mu=0.1,
               **extra)
     return NonlinearProblem(wf.assemble(model), speed=1.0)
