@@ -9,7 +9,8 @@ continuation over 0.5-2.0 rad/s, 3 harmonics) widened to N x N cases (default 4)
   * by run_study on a LocalCluster of 1 and of 2 worker processes (cluster start-up included
     and also reported without it),
 each into a fresh folder, and prints the wall time, the throughput in cases/min, the speed-up
-of 2 workers over 1 and Dask's overhead per case against the plain loop. The CPU time of this
+of 2 workers over 1, the CPU time per case inside the workers and Dask's overhead per case
+against the plain loop. The CPU time of this
 process and of its children (getrusage) shows how much of the wall time a loaded machine took.
 """
 from __future__ import annotations
@@ -97,9 +98,12 @@ def main():
             [v for v in b["values"].values() if isinstance(v, float)], rtol=1e-12,
             equal_nan=True) for a, b in zip(res.records, loop))
         rates[w] = (cases / max(t_w - t_start, 1e-9), cases / t_w)
+        worker_cpu = sum(r["cpu"] for r in res.records) / cases
         print(f"  LocalCluster {w} wkr  {t_w:7.1f} s  {60 * cases / t_w:6.1f} cases/min "
               f"incl. start-up ({t_start:.1f} s), {60 * rates[w][0]:6.1f} without; "
               f"children CPU {c1[1] - c0[1]:.1f} s; numbers equal to the loop: {same}")
+        print(f"    CPU per case in the worker {worker_cpu * 1e3:.0f} ms "
+              f"(plain loop {cpu_loop / cases * 1e3:.0f} ms)")
         if w == 1:
             over = (t_w - t_start - t_loop) / cases
             cpu_over = (c1[0] - c0[0] + c1[1] - c0[1] - cpu_loop) / cases

@@ -44,6 +44,23 @@ def test_local_cluster_two_workers_same_numbers(serial_grid, tmp_path):
     res = run_study(GRID, tmp_path / "local", workers=2, progress=False)
     _compare(res, serial_grid)
     assert len({r["pid"] for r in res.records} - {os.getpid()}) == 2  # ran on both workers
+    # each record carries the case's CPU time in its worker (> 0: the HBM branch is real work)
+    assert all(0 < r["cpu"] < 60 for r in res.records)
+
+
+def test_local_cluster_workers_inherit_the_study_worker_config():
+    """The workers of the study's LocalCluster run without Dask's statistical profiler (it
+    cost 15-20 % of their CPU on the 4-DOF grid): the setting must reach the worker processes."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    from windmill_fe.studies.runner import WORKER_CONFIG
+    assert WORKER_CONFIG == {"distributed.worker.profile.enabled": False}
+    with dask.config.set(WORKER_CONFIG), \
+            LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                         dashboard_address=":0") as cluster, Client(cluster) as client:
+        seen = client.run(dask.config.get, "distributed.worker.profile.enabled")
+    assert list(seen.values()) == [False]
 
 
 @pytest.mark.slow

@@ -231,8 +231,9 @@ def extract_search(per_speed, which) -> dict:
 def run_case(spec: dict) -> dict:
     """Run one case (:meth:`Study.case_spec`) and return its record: ``key``, ``index``,
     ``parameters``, ``status`` ('done' | 'failed'), ``message``, ``values`` (extracted),
-    ``elapsed`` [s], ``host``, ``pid``. Numerical failures are recorded, not raised."""
-    t0 = time.perf_counter()
+    ``elapsed`` [s, wall], ``cpu`` [s, this process's CPU time: on a loaded machine the wall
+    time says little], ``host``, ``pid``. Numerical failures are recorded, not raised."""
+    t0, c0 = time.perf_counter(), time.process_time()
     rec = {"key": spec["key"], "index": spec["index"], "parameters": spec["parameters"],
            "status": "done", "message": "", "values": {}, "host": socket.gethostname(),
            "pid": os.getpid()}
@@ -283,6 +284,7 @@ def run_case(spec: dict) -> dict:
         rec["status"] = "failed"
         rec["message"] = "; ".join(failures)
     rec["elapsed"] = time.perf_counter() - t0
+    rec["cpu"] = time.process_time() - c0
     return rec
 
 

@@ -36,6 +36,12 @@ from windmill_fe.studies.spec import Study, load_study
 STUDY_FILE = "study.json"
 SUMMARY_FILE = "summary.csv"
 CASES_DIR = "cases"
+# The worker's statistical profiler samples the task thread's Python stack every 10 ms: on
+# these Python-heavy cases it cost 15-20 % of the worker's CPU time (4-DOF HBM grid, measured
+# 2026-12-24 by benchmarks/study.py). A LocalCluster's workers inherit this setting; workers
+# started by hand (``--scheduler``) take it from their environment:
+# DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False.
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 BLAS_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
             "NUMBA_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
 
@@ -264,7 +270,8 @@ def _dask(specs, workers, scheduler, retries):
     from distributed import Client, LocalCluster, as_completed
     cluster = None
     with dask.config.set({"distributed.scheduler.allowed-failures": int(retries),
-                          "distributed.worker.daemon": False}):
+                          "distributed.worker.daemon": False,
+                          **WORKER_CONFIG}):
         if scheduler:
             try:
                 client = Client(scheduler, timeout="20s")
@@ -293,7 +300,8 @@ def _dask(specs, workers, scheduler, retries):
                            "parameters": spec["parameters"], "status": "failed",
                            "message": f"task failed after {retries} retries: "
                                       f"{type(exc).__name__}: {exc}",
-                           "values": {}, "elapsed": float("nan"), "host": "", "pid": 0}
+                           "values": {}, "elapsed": float("nan"), "cpu": float("nan"),
+                           "host": "", "pid": 0}
                 fut.release()
                 yield rec, min(pending, nthreads)
         finally:
