@@ -7,6 +7,7 @@ base                   Result, load_result, plotting
 linear                 Modes, Campbell, UnbalanceResponse, FRF (and modal quantities)
 periodic               PeriodicSolution, HillResult, Branch, Solutions
 time                   TimeHistory
+torus                  TorusSolution, TorusBranch (two-frequency HBM)
 =====================  ==============================================================
 """
 from windmill_fe.results.base import (FORMAT, FORMAT_VERSION, MAX_COMPRESSION_RATIO,  # noqa: F401
@@ -17,3 +18,4 @@ from windmill_fe.results.linear import (FRF, Campbell, EigenvalueMixin, Modes,  
                                         frequency_hz, log_dec, natural_frequency_hz)
 from windmill_fe.results.periodic import Branch, HillResult, PeriodicSolution, Solutions  # noqa: F401
 from windmill_fe.results.time import TimeHistory  # noqa: F401
+from windmill_fe.results.torus import TorusBranch, TorusSolution  # noqa: F401

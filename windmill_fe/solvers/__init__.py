@@ -15,6 +15,8 @@ Newton at fixed λ          solve_point, newton_homotopy
 continuation               continue_branch, Branch, ContinuationWarning
 stability (Hill)           hill_stability, HillResult
 multiple solutions         multi_start, Solutions
+quasi-periodic (tori)      QuasiPeriodicBalance, quasi_periodic_from_neimark_sacker,
+                           continue_torus
 algebraic equilibria       JeffcottParameters, forward_whirl, forward_whirl_branch,
                            backward_whirl, backward_whirl_at
 =========================  ==========================================================
@@ -36,6 +38,9 @@ _LAZY = {
     "JeffcottParameters": "equilibria", "forward_whirl": "equilibria",
     "forward_whirl_branch": "equilibria", "backward_whirl": "equilibria",
     "backward_whirl_at": "equilibria",
+    "QuasiPeriodicBalance": "quasi_periodic",
+    "quasi_periodic_from_neimark_sacker": "torus_continuation",
+    "continue_torus": "torus_continuation",
 }
 
 __all__ = ["Parameter", "PeriodicFormulation", "PeriodicSolution", "SolveStatus", *_LAZY]

@@ -26,17 +26,24 @@ Phase condition. q(θ₁, θ₂ + c) solves the balance for every c: ω₂ is fi
 anchor coefficient (the sin block of pair (k₁*, 1) on DOF j*, the largest entry of the critical
 eigenvector), i.e. the θ₂-origin is where that line has zero phase.
 
-Start at a Neimark–Sacker point (:func:`quasi_periodic_from_neimark_sacker`). ω₂ from the
-critical Hill exponent η = σ + iω_F of the periodic orbit: the multiplier μ = e^{ηT} fixes ω₂
-only modulo ω₁ (ω₂ = ω₁(arg μ/2π + m)); the ambiguity is resolved as in Hill's method (Lanza,
-von Groll & Ewins 2001; Peletan et al. 2013): the exponent whose eigenvector is centred on the
-fundamental harmonic block ('centre' selection of :func:`~windmill_fe.solvers.stability.
-hill_stability`), ω₂ = |ω_F| — with it the perturbation's lines k₁ω₁ + ω₂ have their weight at
-small |k₁|, which the truncated index set I holds best. The critical eigenvector is the null
-vector of the k₂ = 1 block of the torus Jacobian at the periodic orbit (it is Hill's matrix at
-η = iω₂ in the torus's own basis); the torus is started at a small amplitude ε of it with λ
-an unknown (amplitude pinned: the anchor's cos coefficient = ε), then continued in λ by
-pseudo-arclength (:func:`continue_torus`, :class:`~windmill_fe.solvers.arclength.Tracer`).
+Start at a Neimark–Sacker point (:func:`~windmill_fe.solvers.torus_continuation.
+quasi_periodic_from_neimark_sacker`). The critical Floquet multiplier μ = e^{ηT} fixes ω₂ only
+modulo ω₁ (ω₂ = ω₁(arg μ/2π + m)): every ω₂ + jω₁ describes the same torus with k₁ shifted by
+−jk₂, but a truncated index set holds one of them best. First guess, as in Hill's method (Lanza,
+von Groll & Ewins 2001; Peletan et al. 2013): the critical exponent η = σ + iω_F whose
+eigenvector is centred on the fundamental harmonic block ('centre' selection of
+:func:`~windmill_fe.solvers.stability.hill_stability`), ω₂ = |ω_F|. Then the critical
+eigenvector is taken in the torus's own basis — the null vector of the k₂ = 1 block of the
+torus Jacobian at the periodic orbit (Hill's matrix at η = iω₂) — and ω₂ is moved by jω₁ so
+that the k₁ range of its lines (k₁, 1) is centred on k₁ = 0 (midpoint of the support, entries
+above 1e-6 of the largest; then the null vector again). For the isotropic 4-DOF rub model
+Hill's centre gives ω₂ = 7.04 rad/s with lines at k₁ ∈ {0, 2}; the centred representative is
+8.24 rad/s, lines at k₁ = ±1 — the torus's frequency in the frame whirling with the rotor,
+where every higher k₂ stays at k₁ = ±1 (with 7.04 it drifts to k₁ = k₂ ± 1 and needs
+H₁ > H₂). The torus is started at a small amplitude ε of that eigenvector with λ an unknown
+(amplitude pinned: the anchor's cos coefficient = ε), then continued in λ by pseudo-arclength
+(:func:`~windmill_fe.solvers.torus_continuation.continue_torus`,
+:class:`~windmill_fe.solvers.arclength.Tracer`).
 """
 from __future__ import annotations
 
@@ -53,7 +60,7 @@ from windmill_fe.solvers.newton import damped_newton
 from windmill_fe.system.condensation import (DENSE_SLAVES, Condensation, band_order,
                                              condensation_blocks, partition_all)
 
-__all__ = ["QuasiPeriodicBalance", "quasi_periodic_from_neimark_sacker", "continue_torus"]
+__all__ = ["QuasiPeriodicBalance"]
 
 _CACHE = 4          # linear data (factorizations) kept for this many (Ω, ω₂)
 

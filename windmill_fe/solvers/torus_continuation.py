@@ -148,10 +148,12 @@ def continue_torus(formulation: QuasiPeriodicBalance, start: TorusSolution, targ
     status, message = "max_points", f"{max_points} points reached"
     side0 = np.sign(lam0 - target)
     e_lam = np.zeros(x.size)
+    force_land = False
     e_lam[-1] = 1.0
     while len(points) < max_points:
         x_pred = x + ds * t
-        landing = side0 != 0 and np.sign(tr.lam(x_pred) - target) != side0
+        landing = force_land or (side0 != 0 and np.sign(tr.lam(x_pred) - target) != side0)
+        force_land = False
         if landing:
             # the step crosses the target: predict onto λ = target, correct at fixed λ
             x_pred = x + (target / ls - x[-1]) / t[-1] * t
@@ -170,7 +172,7 @@ def continue_torus(formulation: QuasiPeriodicBalance, start: TorusSolution, targ
         zn, lam_n = tr.y(xn), tr.lam(xn)
         if not landing and side0 != 0 and np.sign(lam_n - target) != side0:
             # the corrector (not the predictor) crossed the target: land from x instead
-            ds = 0.999 * (target / ls - x[-1]) / t[-1]
+            force_land = True
             continue
         if qp.torus_content(zn) < COLLAPSE_SHARE * content0:
             if landing:     # fell onto the periodic orbit: a shorter step

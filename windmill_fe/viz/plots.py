@@ -26,6 +26,7 @@ from windmill_fe.viz.plots_base import (  # noqa: F401 (colours re-exported for 
     WHIRL_COLORS, _FALLBACK, _LINESTYLES, _axes, _contact_gap, _drop_unused, _grid, _legend,
     _length_unit, _lighter, _radial_outputs, _speed_unit, _type, body_color, figure)
 from windmill_fe.viz.plots_linear import campbell, frf, frf_overlay, mode_shapes, unbalance_response
+from windmill_fe.viz.plots_torus import torus_branch, torus_poincare, torus_spectrum  # noqa: F401
 
 __all__ = ["figure", "envelope", "campbell", "orbits", "spectrum", "waterfall", "compass",
            "contact_depth", "frf_overlay", "mode_shapes", "unbalance_response", "frf",
@@ -725,6 +726,7 @@ _KINDS = {
     "HillResult": ("multipliers",),
     "ForceBalance": ("compass",),
     "FullSpectrum": ("spectrum",),
+    "TorusSolution": ("poincare", "spectrum"), "TorusBranch": ("envelope",),
 }
 _NEEDS_PROBLEM = ("compass", "depth")
 
@@ -763,6 +765,9 @@ def plot(result, kind: str = "auto", *, output=None, problem=None, ax=None, **kw
         raise ValueError(f"plot kind {kind!r} needs the model the result belongs to "
                          f"(problem=, or --model on the command line)")
     outs = None if output is None else ([output] if isinstance(output, str) else list(output))
+    if name.startswith("Torus"):
+        draw = {"poincare": torus_poincare, "spectrum": torus_spectrum}.get(kind, torus_branch)
+        return draw(result, outs, ax=ax, **kw)
     if kind == "envelope":
         return envelope(result, outs, ax=ax, **kw)
     if kind == "campbell":
