@@ -61,7 +61,7 @@ def torus_branch(neimark_sacker):
     return qp, start, branch
 
 
-def _time_reference(mu, n_transient=500, n_analysed=2000, steps_per_rev=512):
+def _time_reference(mu, speed=SPEED, n_transient=500, n_analysed=2000, steps_per_rev=512):
     """The independent reference: the rotor's whirl r = uy + i uz of a time integration of the
     4-DOF model at μ (windmill_fe.solvers.time.integrate, native compiled RK4, 512 steps per
     revolution, from the linear steady state), n_transient revolutions dropped, the next
@@ -75,12 +75,12 @@ def _time_reference(mu, n_transient=500, n_analysed=2000, steps_per_rev=512):
     below it. Integration error: the same lines from 256 / 512 / 1024 steps per revolution
     differ by 7.8e-5 / 1.3e-5 relative in ω₂ (RK4, kinks at contact loss), so 512 steps are
     converged to ~1.3e-5, well inside 1e-4."""
-    problem = jeffcott_problem(speed=SPEED, mu=mu)
+    problem = jeffcott_problem(speed=speed, mu=mu)
     h = integrate(problem, n_revolutions=n_transient + n_analysed, x0="linear", method="rk4",
                   steps_per_rev=steps_per_rev, samples_per_rev=64, compiled=True,
                   progress=False)
     assert h.success
-    period = 2 * np.pi / SPEED
+    period = 2 * np.pi / speed
     keep = h.t >= n_transient * period - 1e-9
     t, r = h.t[keep], h.q[0, keep] + 1j * h.q[1, keep]
     assert t[-1] - t[0] >= 2000 * period * (1 - 1e-9)
@@ -273,3 +273,36 @@ def test_torus_results_round_trip_and_plot(tmp_path, neimark_sacker):
     for kind in ("poincare", "spectrum"):
         assert start.plot(kind).axes
     assert branch.plot().axes
+
+
+@pytest.mark.slow
+def test_torus_continued_in_speed_matches_long_time_integration(neimark_sacker):
+    """A torus of the μ family (μ = 0.126) taken over by a speed formulation (same index set
+    and anchor) and continued in Ω from 1.2 to 1.22 rad/s: every point below tolerance, and the
+    last one's ω₂ and largest amplitude equal those of a 2000-revolution time integration at
+    Ω = 1.22 (the same reference as above) to 1e-4 and 1e-3 (measured: 7.8e-6 and 1.8e-5).
+    (Marching from the torus's own state is no sharper test: a quasi-periodic trajectory's
+    phase along θ₂ is neutral, so a relative ω₂ error of 1e-5 — the integrator's own at 512
+    steps — already drifts it off the synthesized torus by ~1e-3 in ten revolutions.)"""
+    hbm, sol, ev = neimark_sacker
+    qp, start = quasi_periodic_from_neimark_sacker(hbm, sol, **TORUS)
+    mu = 0.126
+    t_mu = continue_torus(qp, start, mu)
+    assert t_mu.status == "complete", t_mu.message
+    problem = jeffcott_problem(speed=SPEED, mu=mu)
+    qs = QuasiPeriodicBalance(HarmonicBalance(problem, 3), TORUS["harmonics"],
+                              TORUS["torus_harmonics"], n_grid=TORUS["n_grid"])
+    qs.set_anchor(*qp.anchor)
+    t0 = qs.solve(SPEED, qs.pack(t_mu.torus(len(t_mu) - 1)))
+    branch = continue_torus(qs, t0, 1.22, direction=1)
+    assert branch.status == "complete", branch.message
+    assert branch.parameter_name == "speed" and branch.parameters[-1] == 1.22
+    assert np.array_equal(branch.speeds, branch.parameters)
+    for i in range(len(branch)):
+        assert qs.residual_norm(qs.pack(branch.torus(i)), branch.parameters[i]) <= qs.tol
+    torus = branch.torus(len(branch) - 1)
+    (line1, line2), r_max, _ = _time_reference(mu, speed=1.22)
+    assert line1 == pytest.approx(1.22, rel=1e-8)
+    assert torus.spectrum("rotor")[0][1] == pytest.approx(line2, rel=1e-4)
+    assert torus.omega2 == pytest.approx(abs(line2 - 1.22), rel=1e-4)
+    assert torus.amplitude("rotor") == pytest.approx(r_max, rel=1e-3)

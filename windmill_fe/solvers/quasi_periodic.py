@@ -183,6 +183,13 @@ class QuasiPeriodicBalance(PeriodicFormulation):
         self.amp_index = cos_block * self.n_nl + dof
         self.phase_index = (cos_block + 1) * self.n_nl + dof
 
+    @property
+    def anchor(self) -> tuple[int, int]:
+        """(cos block, nonlinear DOF) of the phase condition (:meth:`set_anchor`): give it to
+        another formulation of the same index set (e.g. in another parameter) to reuse its
+        tori as starts."""
+        return self.amp_index // self.n_nl, self.amp_index % self.n_nl
+
     def _forcing_pairs(self):
         """[(pair, spool, conj)] of the unbalance (pair (ν|ratio|, 0)) and f0 at (0, 0)."""
         ratios = {u.spool: u.ratio for u in self.system.unbalances}
