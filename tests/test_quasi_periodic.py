@@ -180,9 +180,10 @@ def _qp_and_state(seed=0):
 
 
 def test_analytic_jacobian_equals_finite_differences():
-    """∂R/∂(y, ω₂) of the 2-D AFT against central differences of the residual (step 1e-6;
-    the contact here stays smooth: every sample in contact, so the differences are
-    accurate to ~h² · ‖R'''‖ ~ 1e-9 relative)."""
+    """∂R/∂(y, ω₂) of the 2-D AFT against central differences of the residual (step 1e-6).
+    The random state is in and out of contact (|r_r − r_s| 0.50…3.53 against the gap 2), but
+    no grid sample lies within a step of the contact law's kink, so the differences are
+    accurate to ~h² |R'''| + ε|R|/h ~ 1e-9 of |J|; 1e-7 leaves room for round-off."""
     qp, z = _qp_and_state()
     lam = 0.1237551
     R, J, dR = qp.evaluate(z, lam)
