@@ -35,7 +35,9 @@ def torus_poincare(torus, outputs=None, *, ax=None, n: int = 512, orbit: bool = 
     names = _names(torus, outputs)
     fig, axes = _target(ax, len(names))
     sec = torus.poincare(n)
-    q = torus.sample(n, 8)[:, :, 0] if orbit else None
+    kmax = np.abs(np.asarray(torus.pairs)).reshape(-1, 2).max(axis=0, initial=0)
+    q = (torus.sample(max(n, 2 * int(kmax[0]) + 2), 2 * int(kmax[1]) + 2)[:, :, 0]
+         if orbit else None)      # the orbit θ₁ ∈ [0, 2π) at θ₂ = 0
     for i, (name, a) in enumerate(zip(names, axes)):
         idx = torus.outputs[name]
         c = body_color(name, i)
