@@ -242,6 +242,21 @@ def test_a_torus_that_does_not_converge_raises():
         qp.solve(0.05, z, max_iter=3)
 
 
+def test_index_sets():
+    """'box': k₂ = 0 with 0 ≤ k₁ ≤ H₁, then |k₁| ≤ H₁ for 1 ≤ k₂ ≤ H₂; 'diamond' also
+    |k₁| + k₂ ≤ H₁; (0, 0) first, no pair twice, a half plane (no pair and its negative)."""
+    hbm = _periodic_hbm()
+    box = QuasiPeriodicBalance(hbm, 3, 2).pairs
+    diamond = QuasiPeriodicBalance(hbm, 3, 2, index_set="diamond").pairs
+    assert len(box) == 4 + 2 * 7 and len(diamond) == 4 + 5 + 3
+    for pairs in (box, diamond):
+        assert tuple(pairs[0]) == (0, 0)
+        keys = {tuple(p) for p in pairs}
+        assert len(keys) == len(pairs)
+        assert not any((-a, -b) in keys for a, b in keys if (a, b) != (0, 0))
+    assert np.all(np.abs(diamond[:, 0]) + diamond[:, 1] <= 3)
+
+
 def test_bad_arguments_are_refused():
     hbm = _periodic_hbm()
     with pytest.raises(ValueError, match="index_set"):
