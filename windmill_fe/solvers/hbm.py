@@ -31,12 +31,10 @@ factorized once per speed (FE-sized: LAPACK band LU in a reverse Cuthill–McKee
 linear DOFs, SuperLU if the band is wide; dense or batched for a few linear DOFs; cached for the
 last few speeds; the static harmonic's K_ss once for all speeds) and reused by every residual,
 Jacobian and Newton iteration at that speed; Z_ss⁻¹ [Z_sm | F_s] is solved once per speed, so
-F̂ and the expansion of the linear DOFs X_s = Z_ss⁻¹ F_s − (Z_ss⁻¹ Z_sm) X_m need no further
-solve. (In a pseudo-arclength
-corrector the speed changes every iteration, and so does the factorization.) The condensation
-is :class:`windmill_fe.system.condensation.Condensation` (vectorized over harmonics, matrices
-partitioned once per model), the same one ``windmill_fe.system.reduction.HarmonicCondensation``
-wraps.
+F̂ and X_s = Z_ss⁻¹ F_s − (Z_ss⁻¹ Z_sm) X_m need no further solve (in a pseudo-arclength corrector
+the speed changes every iteration, and so does the factorization): :class:`windmill_fe.system.
+condensation.Condensation` (also behind ``HarmonicCondensation``); small models (constant
+matrices, ≤ 64 DOFs) take the dense Ω-polynomial path of :mod:`windmill_fe.solvers.hbm_small`.
 
 AFT. q_nl(θ_j), v_nl(θ_j) = ω dq/dθ on N equally spaced angles (inverse real DFT as a matrix
 product Γ⁻¹ Y), the element forces and Jacobians on the whole batch in one call of
@@ -107,6 +105,7 @@ from windmill_fe.element import problem_clearance
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.solvers.base import (Parameter, PeriodicFormulation, PeriodicSolution,
                                       per_thread_attribute)
+from windmill_fe.solvers.hbm_small import real_block_operator, small_dense_linear
 from windmill_fe.solvers.newton import (damped_newton, first_converged, linear_algebra_stage,
                                         newton_homotopy, newton_step)
 
@@ -285,6 +284,7 @@ class HarmonicBalance(PeriodicFormulation):
                 raise ValueError(f"harmonic_forces[{k}] must have {self.n} entries, got "
                                  f"{F.shape}")
             self._hforces[int(k)] = F
+        self._small = small_dense_linear(self)   # the dense path of small models, or None
         self.length_scale, self.stiffness_scale = self._scales(scaling)
         self.force_scale = self.length_scale * self.stiffness_scale
 
@@ -450,22 +450,24 @@ class HarmonicBalance(PeriodicFormulation):
         return ((Mp - Mm) / (2 * h)).tocsr(), ((Cp - Cm) / (2 * h)).tocsr(), \
             ((Kp - Km) / (2 * h)).tocsr()
 
-    def _external(self, speed):
-        """Complex F_k (n_h, n) and dF_k/dΩ at the retained harmonics."""
-        F = np.zeros((len(self.harmonics), self.n), complex)
-        dF = np.zeros_like(F)
+    def _external_parts(self):
+        """(F0, F2) complex (n_h, n): F_k(Ω) = F0_k + Ω² F2_k at the retained harmonics (the
+        unbalance ∝ Ω²; f0 and the fixed harmonic forces constant)."""
+        F0, F2 = np.zeros((2, len(self.harmonics), self.n), complex)
         kpos = {int(k): i for i, k in enumerate(self.harmonics)}
         for spool, k, conj in self._spools:
             a1 = self.system.unbalance_amplitude(1.0, spool=spool)  # F(Ω) = Ω² F(1)
-            if conj:
-                a1 = a1.conj()
-            F[kpos[k]] += speed ** 2 * a1
-            dF[kpos[k]] += 2 * speed * a1
+            F2[kpos[k]] += a1.conj() if conj else a1
         if self.system.f0 is not None and 0 in kpos:
-            F[kpos[0]] += self.system.f0
+            F0[kpos[0]] += self.system.f0
         for k, Fk in self._hforces.items():
-            F[kpos[k]] += Fk
-        return F, dF
+            F0[kpos[k]] += Fk
+        return F0, F2
+
+    def _external(self, speed):
+        """Complex F_k (n_h, n) and dF_k/dΩ at the retained harmonics."""
+        F0, F2 = self._external_parts()
+        return F0 + speed ** 2 * F2, 2 * speed * F2
 
     def _to_real(self, Fc):
         """Complex per-harmonic (n_h, m) -> real blocks (n_b, m): cos = Re, sin = −Im."""
@@ -489,6 +491,14 @@ class HarmonicBalance(PeriodicFormulation):
         if hit is not None:
             self._cache.move_to_end(key)
             return hit
+        self._cache[key] = data = (self._small.data(key) if self._small is not None
+                                   else self._linear_data(speed))
+        while len(self._cache) > _CACHE_SPEEDS:
+            self._cache.popitem(last=False)
+        return data
+
+    def _linear_data(self, speed):
+        """:meth:`_linear`'s data at one speed, the general (sparse / FE) path."""
         M, D, K, G = self._matrices(speed)
         dmat = self._matrix_speed_derivative(speed)
         Fc, dFc = self._external(speed)
@@ -526,24 +536,12 @@ class HarmonicBalance(PeriodicFormulation):
             data.update(hc=hc, Zhat=hc.Z, Fhat=Fhat)
             data["L"] = self._real_operator(hc.Z)
             data["F"] = self._to_real(Fhat).ravel()
-        self._cache[key] = data
-        while len(self._cache) > _CACHE_SPEEDS:
-            self._cache.popitem(last=False)
         return data
 
     def _real_operator(self, Zc):
-        """Dense real block operator (n_b m, n_b m) from complex per-harmonic (n_h, m, m):
-        [[P, Q], [−Q, P]] on (a_k, b_k) with P = Re Ẑ_k, Q = Im Ẑ_k (k = 0: P)."""
-        m = Zc.shape[1]
-        nb = self.n_blocks
-        hi = np.searchsorted(self.harmonics, self._bk)              # harmonic of each block
-        L = np.zeros((nb, m, nb, m))
-        b = np.arange(nb)
-        L[b, :, b, :] = Zc[hi].real                                 # P on the diagonal
-        c = np.nonzero(~self._bsin & (self._bk > 0))[0]             # cos blocks, k > 0
-        L[c, :, c + 1, :] = Zc[hi[c]].imag                          # Q
-        L[c + 1, :, c, :] = -Zc[hi[c]].imag                         # −Q
-        return L.reshape(nb * m, nb * m)
+        """Dense real block operator (n_b m, n_b m) of complex per-harmonic Ẑ (n_h, m, m)
+        (:func:`~windmill_fe.solvers.hbm_small.real_block_operator`)."""
+        return real_block_operator(Zc, np.searchsorted(self.harmonics, self._bk), self._bsin)
 
     def _linear_response(self, speed):
         """Physical coefficient blocks (n_b, n_u) of the response without nonlinear forces."""
@@ -688,6 +686,8 @@ class HarmonicBalance(PeriodicFormulation):
         nb = self.n_blocks
         if not self.condensed:
             out = (d["dL"] @ Y.ravel() - d["dF"]).reshape(nb, self.n)
+        elif "small" in d:   # the dense polynomial path (solvers/hbm_small.py)
+            out = self._to_real(self._small.dR_dspeed(d, self._to_complex(Y), speed))
         else:
             # r' = ∂_Ω(Z X − F) on the expanded solution, condensed: r'_m − Z_ms Z_ss⁻¹ r'_s
             hc = d["hc"]

@@ -1,0 +1,186 @@
+"""The per-speed linear data of a small condensed harmonic balance, dense and polynomial in Ω
+(issue 17 item 3): the fast path of :meth:`windmill_fe.solvers.hbm.HarmonicBalance._linear` for
+models with few DOFs (≤ SMALL_DENSE_MAX_DOFS, ≤ ``SMALL_SLAVES`` linear DOFs, constant matrices).
+
+With D = C + ΩG and ω_k = (k/ν) Ω the dynamic stiffness of every retained harmonic is a
+quadratic polynomial in the speed (seed 3.10–3.11)::
+
+    Z_k(Ω) = K − ω_k² M + iω_k D = Z0_k + Ω Z1_k + Ω² Z2_k,
+    Z0 = K,  Z1 = i (k/ν) C,  Z2 = −(k/ν)² M + i (k/ν) G          dZ/dΩ = Z1 + 2Ω Z2
+
+(all harmonics and DOFs as one complex (n_h, n, n) array, rows and columns in [nonlinear,
+linear] order), and the external force F_k(Ω) = F0_k + Ω² F2_k (unbalance ∝ Ω², f0 and the
+fixed harmonic forces constant). Per speed the exact condensation (3.14–3.17) is then three
+batched dense solves over all harmonics — Z_ss⁻¹ [Z_sm | F_s] and (Z_ms Z_ss⁻¹)ᵀ = Z_ssᵀ⁻¹ Z_msᵀ
+— with no sparse matrix, partition or factorization object per speed; the speed derivative of
+the condensed residual, r'_m − Z_ms Z_ss⁻¹ r'_s with r' = (dZ/dΩ) X − dF/dΩ on the expanded
+solution (the general path's formula), is two batched products. The same numbers as the
+general path (:class:`~windmill_fe.system.condensation.Condensation`) to round-off
+(tests/test_hbm_small.py: 1e-13 relative; the branches equal to 1e-10).
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from windmill_fe.errors import ConvergenceError
+from windmill_fe.system.condensation import SMALL_SLAVES
+
+__all__ = ["SMALL_DENSE_MAX_DOFS", "SmallDenseLinear", "small_dense_linear",
+           "real_block_operator"]
+
+#: the dense polynomial path is taken up to this many DOFs (Z of all harmonics held dense:
+#: n_h n² complex values; FE models keep the banded condensation)
+SMALL_DENSE_MAX_DOFS = 64
+
+
+def real_block_operator(Zc, hi, bsin) -> np.ndarray:
+    """Dense real block operator (n_b m, n_b m) from complex per-harmonic Ẑ (n_h, m, m):
+    [[P, Q], [−Q, P]] on (a_k, b_k) with P = Re Ẑ_k, Q = Im Ẑ_k (k = 0: P); ``hi`` the
+    harmonic of each real block, ``bsin`` whether it is a sine block (HarmonicBalance order:
+    a cosine block k > 0 is followed by its sine block)."""
+    m, nb = Zc.shape[1], hi.size
+    Zb = Zc[hi]
+    L = np.zeros((nb, m, nb, m))
+    b = np.arange(nb)
+    L[b, :, b, :] = Zb.real                                     # P on the diagonal
+    c = np.flatnonzero(~bsin[:-1] & bsin[1:])                   # cos blocks followed by sin
+    Q = Zb[c].imag
+    L[c, :, c + 1, :] = Q
+    L[c + 1, :, c, :] = -Q
+    return L.reshape(nb * m, nb * m)
+
+
+def small_dense_linear(hb) -> "SmallDenseLinear | None":
+    """The fast path for HarmonicBalance ``hb`` when it applies (condensed, constant matrices,
+    at most SMALL_DENSE_MAX_DOFS DOFs and SMALL_SLAVES linear DOFs), else None."""
+    if not hb.condensed or hb.n > SMALL_DENSE_MAX_DOFS or hb._slave.size > SMALL_SLAVES \
+            or hb.system.speed_dependent:
+        return None
+    return SmallDenseLinear(hb)
+
+
+class _SpeedData(dict):
+    """One speed's linear data (the keys of the general path); the sparse M, D = C + ΩG, K, G
+    only when asked for (Hill's linearization, the full-DOF consumers)."""
+
+    def __init__(self, hb, speed, **kw):
+        super().__init__(**kw)
+        self._hb, self._speed = hb, speed
+
+    def __missing__(self, key):
+        if key not in ("M", "D", "K", "G"):
+            raise KeyError(key)
+        self.update(zip("MDKG", self._hb._matrices(self._speed)))
+        return self[key]
+
+
+class SmallCondensation:
+    """The one-speed condensation of :class:`SmallDenseLinear` with the interface of
+    :class:`~windmill_fe.system.condensation.Condensation` that the HBM uses (``Z``,
+    :meth:`recover`, :meth:`condense_rows`, :meth:`force`, ``slave_solution``, :meth:`Zms`)."""
+
+    def __init__(self, m, s, Zhat, Xsm, yF, P, Zms, Zss, F):
+        self.m, self.s, self.Z = m, s, Zhat
+        self._Xsm, self._yF, self._P, self._Zms, self._Zss, self._F = Xsm, yF, P, Zms, Zss, F
+        self.dense = self.small = True
+
+    @property
+    def slave_solution(self):
+        """Z_ss⁻¹ Z_sm, (n_h, n_s, n_m)."""
+        return self._Xsm
+
+    def Zms(self):
+        return self._Zms
+
+    def condense_rows(self, r):
+        """r_m − Z_ms Z_ss⁻¹ r_s for full complex rows r (n_h, n) → (n_h, n_m)."""
+        out = np.array(r[:, self.m], complex)
+        if self.s.size:
+            out -= np.einsum("kms,ks->km", self._P, r[:, self.s])
+        return out
+
+    def force(self, F):
+        """F̂ = F_m − Z_ms Z_ss⁻¹ F_s (3.16)."""
+        return self.condense_rows(F)
+
+    def recover(self, Xm, F=None):
+        """All DOFs' amplitudes (n_h, n) from the masters', X_s = Z_ss⁻¹ (F_s − Z_sm X_m)."""
+        X = np.zeros((Xm.shape[0], self.m.size + self.s.size), complex)
+        X[:, self.m] = Xm
+        if self.s.size:
+            Xs = -np.einsum("ksm,km->ks", self._Xsm, Xm)
+            if F is self._F:
+                Xs += self._yF
+            elif F is not None:
+                Xs += np.linalg.solve(self._Zss, F[:, self.s, None])[..., 0]
+            X[:, self.s] = Xs
+        return X
+
+
+class SmallDenseLinear:
+    """Z0, Z1, Z2 and F0, F2 of a small condensed HBM (module doc), built once from the
+    formulation ``hb``; :meth:`data` gives one speed's linear data, :meth:`dR_dspeed` the
+    linear part of the condensed residual's speed derivative."""
+
+    def __init__(self, hb):
+        self.hb = hb
+        M, C, K, G = (np.asarray(A.toarray() if sp.issparse(A) else A, float)
+                      for A in hb.system.matrices_at(hb.speed))
+        m, s = hb.nl_index, hb._slave
+        self.m, self.s, self.nm = m, s, m.size
+        p = np.concatenate([m, s])
+        M, C, K, G = (A[np.ix_(p, p)] for A in (M, C, K, G))
+        kn = (hb.harmonics / hb.nu)[:, None, None]
+        self.Z0 = np.broadcast_to(K.astype(complex), (kn.shape[0],) + K.shape).copy()
+        self.Z1 = 1j * kn * C[None]
+        self.Z2 = -(kn ** 2) * M[None] + 1j * kn * G[None]
+        self.perm = p
+        F0, F2 = hb._external_parts()
+        self.F0, self.F2 = F0, F2
+
+    def data(self, speed: float) -> dict:
+        """The per-speed linear data of the general path (L, F, Fc, dFc, hc, Zhat, Fhat, dmat
+        and, on demand, the sparse M, D, K, G), built densely."""
+        hb, nm, s = self.hb, self.nm, self.s
+        Z = self.Z0 + speed * self.Z1 + (speed * speed) * self.Z2
+        Fc = self.F0 + (speed * speed) * self.F2
+        Fp = Fc[:, self.perm]
+        Zmm = Z[:, :nm, :nm]
+        if s.size:
+            Zms, Zsm, Zss = Z[:, :nm, nm:], Z[:, nm:, :nm], Z[:, nm:, nm:]
+            try:
+                X = np.linalg.solve(Zss, np.concatenate([Zsm, Fp[:, nm:, None]], axis=2))
+                P = np.linalg.solve(Zss.transpose(0, 2, 1), Zms.transpose(0, 2, 1))
+            except np.linalg.LinAlgError as exc:
+                raise ConvergenceError(
+                    f"the slave-DOF dynamic stiffness Z_ss is singular at a frequency among "
+                    f"{np.round(hb.frequencies(speed), 6).tolist()} rad/s ({exc}): the exact "
+                    f"condensation needs no undamped resonance of the structure with the master "
+                    f"DOFs held fixed; use condensed=False", f"speed {speed:.6g} rad/s") from exc
+            if not (np.all(np.isfinite(X)) and np.all(np.isfinite(P))):
+                raise ConvergenceError("the slave-DOF dynamic stiffness Z_ss is singular (a "
+                                       "non-finite solve); use condensed=False",
+                                       f"speed {speed:.6g} rad/s")
+            P = P.transpose(0, 2, 1)                                  # Z_ms Z_ss⁻¹
+            Xsm, yF = X[:, :, :nm], X[:, :, nm]
+            Zhat = Zmm - Zms @ Xsm
+            Fhat = Fp[:, :nm] - np.einsum("kms,ks->km", Zms, yF)
+        else:
+            nh = Z.shape[0]
+            Zms = P = np.zeros((nh, nm, 0), complex)
+            Xsm, Zss, yF = np.zeros((nh, 0, nm), complex), None, np.zeros((nh, 0), complex)
+            Zhat, Fhat = np.array(Zmm), np.array(Fp[:, :nm])
+        hc = SmallCondensation(self.m, s, Zhat, Xsm, yF, P, Zms, Zss, Fc)
+        return _SpeedData(hb, speed, dmat=None, Fc=Fc, dFc=(2.0 * speed) * self.F2, hc=hc,
+                          Zhat=Zhat, Fhat=Fhat, L=hb._real_operator(Zhat),
+                          F=hb._to_real(Fhat).ravel(), small=(Z, Xsm, yF, P))
+
+    def dR_dspeed(self, d, Xm, speed: float) -> np.ndarray:
+        """∂_Ω of the condensed linear residual, complex (n_h, n_m): r'_m − Z_ms Z_ss⁻¹ r'_s
+        with r' = (Z1 + 2Ω Z2) X − dF/dΩ on the expanded solution X (master amplitudes Xm)."""
+        _, Xsm, yF, P = d["small"]
+        X = np.concatenate([Xm, yF - np.einsum("ksm,km->ks", Xsm, Xm)], axis=1)
+        r = np.einsum("kij,kj->ki", self.Z1 + (2.0 * speed) * self.Z2, X) - \
+            d["dFc"][:, self.perm]
+        return r[:, :self.nm] - np.einsum("kms,ks->km", P, r[:, self.nm:])
