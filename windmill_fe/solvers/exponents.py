@@ -17,7 +17,7 @@ from windmill_fe.system.reduction import craig_bampton_basis
 
 __all__ = ["DEFAULT_MIN_H", "ADAPTIVE_H", "craig_bampton_of", "block_matrices", "solve_qep",
            "finite_mask", "stability_tol", "all_exponents_result", "is_time_invariant",
-           "time_invariant_result"]
+           "time_invariant_result", "coupling_step"]
 
 #: smallest Hill truncation used by default (see the module doc of solvers/stability.py: H = 1
 #: is too small even for the exact single-harmonic rub orbit, whose linearization couples n
@@ -110,10 +110,38 @@ def is_time_invariant(lin) -> bool:
     Ju, Jv = lin["Ju"], lin["Jv"]
     if Ju.size == 0:
         return True
+    floor = _round_off_floor(lin, Ju)
+    return all(float(np.ptp(J, axis=-1).max()) <= floor for J in (Ju, Jv) if J.size)
+
+
+def _round_off_floor(lin, J) -> float:
+    """64 ε max(max |K|, max |J|): the level below which a variation of an element Jacobian
+    along the orbit is round-off (:func:`is_time_invariant`, :func:`coupling_step`)."""
     K = lin["K"]
     kmax = float(abs(K).max()) if sp.issparse(K) else float(np.abs(K).max())
-    floor = 64 * np.finfo(float).eps * max(kmax, float(np.abs(Ju).max()), 1e-300)
-    return all(float(np.ptp(J, axis=-1).max()) <= floor for J in (Ju, Jv) if J.size)
+    return 64 * np.finfo(float).eps * max(kmax, float(np.abs(J).max()), 1e-300)
+
+
+def coupling_step(lin) -> int:
+    """The step d of the harmonics that the element Jacobians along the orbit couple: their
+    Fourier coefficients Ĵ_l (N-point DFT, 0 < l ≤ N/2, ∂f/∂q and ∂f/∂v) vanish to the
+    round-off floor of :func:`is_time_invariant` unless d divides l. Hill's matrix then couples
+    harmonic n only with n ± d, n ± 2d, … and is, up to that round-off, the direct sum of the
+    chains n ≡ r (mod d) — d = 2 for a circular rub orbit of an isotropic rotor (J has the
+    harmonics 0 and ±2 only), ν for a ν-sub-harmonic formulation of a T-periodic orbit.
+    1: no such structure; 0: every Ĵ_l with l ≠ 0 vanishes (a time-invariant linearization)."""
+    Ju, Jv = lin["Ju"], lin["Jv"]
+    if Ju.size == 0:
+        return 0
+    floor = _round_off_floor(lin, Ju)
+    N = Ju.shape[-1]
+    mag = np.zeros(N // 2)
+    for J in (Ju, Jv):
+        if J.size and np.any(J):
+            c = np.abs(np.fft.rfft(J.reshape(-1, N), axis=-1) / N)[:, 1:N // 2 + 1]
+            mag = np.maximum(mag, c.max(axis=0)[:N // 2])
+    nz = np.flatnonzero(mag > floor) + 1
+    return int(np.gcd.reduce(nz)) if nz.size else 0
 
 
 def time_invariant_result(lin, method, n_modes, w, tol) -> HillResult:

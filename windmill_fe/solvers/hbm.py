@@ -563,15 +563,16 @@ class HarmonicBalance(PeriodicFormulation):
         return q, v, self.nu * self.theta
 
     def _aft(self, Ynl, speed, jacobian: bool, dspeed: bool = False):
-        q, v, phi = self._nl_time(Ynl, speed)
+        dq = (self._Gd @ Ynl).T                                  # dq/dθ (n_nl, N)
+        q, v, phi = (self._Gi @ Ynl).T, (speed / self.nu) * dq, self.nu * self.theta
         N = self.n_time
         if dspeed:
             # the explicit speed dependence by a central difference at frozen q, v, φ: the
             # samples at Ω ± h ride along in the same (vectorized) element call, 3N samples
             h = 1e-6 * max(1.0, abs(speed))
             sp3 = np.repeat(np.array([speed, speed + h, speed - h]), N)
-            f3, Ju, Jv = self.problem.evaluate_nl(np.tile(q, 3), np.tile(v, 3),
-                                                  np.tile(phi, 3), jacobian=True, speed=sp3)
+            f3, Ju, Jv = self.problem.evaluate_nl(np.concatenate((q, q, q), 1), np.concatenate(
+                (v, v, v), 1), np.concatenate((phi, phi, phi)), jacobian=True, speed=sp3)
             f, fp, fm = f3[:, :N], f3[:, N:2 * N], f3[:, 2 * N:]
             Ju, Jv = Ju[..., :N], Jv[..., :N]
         else:
@@ -584,8 +585,7 @@ class HarmonicBalance(PeriodicFormulation):
         dF = None
         if dspeed:
             # velocity dependence: v = (Ω/ν) dq/dθ  ->  ∂v/∂Ω = v/Ω = (1/ν) dq/dθ
-            dvdw = (self._Gd @ Ynl).T / self.nu
-            g = np.einsum("ijt,jt->it", Jv, dvdw)
+            g = np.einsum("ijt,jt->it", Jv, dq / self.nu)
             g = g + (fp - fm) / (2 * h)
             dF = (g @ self._Gf.T).T
         return F, E, dF

@@ -110,14 +110,15 @@ import scipy.sparse as sp
 
 from windmill_fe.results.periodic import HillResult
 from windmill_fe.solvers.exponents import (ADAPTIVE_H, DEFAULT_MIN_H, all_exponents_result,  # noqa: F401
-                                           block_matrices, craig_bampton_of, is_time_invariant,
-                                           solve_qep, stability_tol, time_invariant_result)
+                                           block_matrices, coupling_step, craig_bampton_of,
+                                           is_time_invariant, solve_qep, stability_tol,
+                                           time_invariant_result)
 from windmill_fe.solvers.stability_reduced import (reduced_monodromy_pays,
                                                    reduced_monodromy_stability)
 from windmill_fe.system.linalg import one_blas_thread, single_blas
 
 __all__ = ["HillResult", "hill_stability", "hill_matrices", "select_exponents",
-           "monodromy_stability"]
+           "monodromy_stability", "harmonic_chains"]
 
 
 #: method='auto' integrates the monodromy matrix instead of solving Hill's eigenproblem from
@@ -575,6 +576,39 @@ def _real_hill_matrices(lin, H, blocks):
     return Cr, Er
 
 
+def harmonic_chains(H: int, step: int) -> list[np.ndarray]:
+    """The real-basis blocks [a_0, a_1, b_1, …, a_H, b_H] of Hill's independent harmonic chains
+    when the Jacobians couple harmonics in steps of ``step`` (:func:`~windmill_fe.solvers.
+    exponents.coupling_step`): the exponential chains n ≡ ±r (mod step) share the real blocks
+    of k ≡ ±r, one chain per r = 0 … ⌊step/2⌋ (step 0: one chain per k; 1: one chain)."""
+    ka = np.concatenate([[0], np.repeat(np.arange(1, H + 1), 2)])
+    cls = ka if step == 0 else np.minimum(ka % max(step, 1), max(step, 1) - ka % max(step, 1))
+    return [np.flatnonzero(cls == c) for c in np.unique(cls)]
+
+
+def _chain_qep(Cr, Er, scale, Md, H, step, vectors):
+    """(eigenvalues, S-part of the eigenvectors or None) of Hill's real QEP (M̃ = I ⊗ Md),
+    solved chain by chain (:func:`harmonic_chains`): the eigen-solution costs ~(2H+1)³, so two
+    chains of half the blocks are ~4× cheaper; each chain's eigenvectors are zero on the other
+    chains' blocks (what the undivided solve gives, to the round-off of the couplings left
+    out). The eigenvalues come chain after chain."""
+    nd, nb = Md.shape[0], 2 * H + 1
+    chains = harmonic_chains(H, step)
+    if len(chains) == 1:
+        return solve_qep(None, Cr, Er, scale, Md, vectors)[:2]
+    lams, Ss = [], []
+    for blocks in chains:   # ⌊step/2⌋ + 1 chains (a few): one eigen-solution each
+        rows = (blocks[:, None] * nd + np.arange(nd)[None, :]).ravel()
+        ix = np.ix_(rows, rows)
+        lam, S, _ = solve_qep(None, Cr[ix], Er[ix], scale, Md, vectors)
+        lams.append(lam)
+        if vectors:
+            Sf = np.zeros((nb * nd, lam.size), complex)
+            Sf[rows] = S
+            Ss.append(Sf)
+    return np.concatenate(lams), (np.concatenate(Ss, axis=1) if vectors else None)
+
+
 def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=True):
     """The HillResult in the basis −H..H (``vectors=False``: only the finite eigenvalues)."""
     blocks = block_matrices(lin, method, n_modes, basis)
@@ -590,7 +624,7 @@ def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=Tr
     # one), eigenvectors mapped back to the exponential basis for the selection
     T, _ = _real_basis(H)
     nd = Md.shape[0]
-    lam_all, Sr, _ = solve_qep(None, Cr, Er, scale, np.asarray(Md), vectors)
+    lam_all, Sr = _chain_qep(Cr, Er, scale, np.asarray(Md), H, coupling_step(lin), vectors)
     if not vectors:
         return lam_all
     S = np.einsum("nm,mik->nik", T, Sr.reshape(nb, nd, -1)).reshape(nb * nd, -1)
