@@ -118,7 +118,8 @@ def _round_off_floor(lin, J) -> float:
     """64 ε max(max |K|, max |J|): the level below which a variation of an element Jacobian
     along the orbit is round-off (:func:`is_time_invariant`, :func:`coupling_step`)."""
     K = lin["K"]
-    kmax = float(abs(K).max()) if sp.issparse(K) else float(np.abs(K).max())
+    Kv = K.tocoo().data if sp.issparse(K) else np.asarray(K)   # max |K| (0 for no entries)
+    kmax = float(np.abs(Kv).max()) if Kv.size else 0.0
     return 64 * np.finfo(float).eps * max(kmax, float(np.abs(J).max()), 1e-300)
 
 

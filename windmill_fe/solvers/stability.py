@@ -355,15 +355,17 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
             T = None    # one Craig–Bampton basis for both truncations
             if method == "craig_bampton" and nl.size:
                 T = craig_bampton_of(lin, n_modes)
+            step = coupling_step(lin)   # the same Jacobians for both bases
             small = _hill(lin, h_small, 2 * h_small + 1, w, method, n_modes, selection, tol,
-                          basis=T)
+                          basis=T, step=step)
             check = _hill(lin, h_check, 2 * h_check + 1, w, method, n_modes, selection, tol,
-                          basis=T, vectors=False)
+                          basis=T, vectors=False, step=step)
             if _confirmed(small, check, 2 * h_check + 1, convergence_tol):
                 return small
             unconverged = not (_multiplier_distance(small, check, 2 * h_check + 1)[0]
                                <= NEAR_UNIT_CONVERGENCE)
-        result = _hill(lin, H, nb, w, method, n_modes, selection, tol)
+        result = _hill(lin, H, nb, w, method, n_modes, selection, tol,
+                       step=step if adaptive else None)
         if adaptive and unconverged and _near_unit_circle(result):
             # not converged in the small bases (a kinked law: the Jacobian's Fourier series
             # converges slowly) and the verdict is near the unit circle: settle it
@@ -609,8 +611,9 @@ def _chain_qep(Cr, Er, scale, Md, H, step, vectors):
     return np.concatenate(lams), (np.concatenate(Ss, axis=1) if vectors else None)
 
 
-def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=True):
-    """The HillResult in the basis −H..H (``vectors=False``: only the finite eigenvalues)."""
+def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=True, step=None):
+    """The HillResult in the basis −H..H (``vectors=False``: only the finite eigenvalues);
+    ``step``: the :func:`~windmill_fe.solvers.exponents.coupling_step` of ``lin`` if known."""
     blocks = block_matrices(lin, method, n_modes, basis)
     Md = blocks[0]
     Cr, Er = _real_hill_matrices(lin, H, blocks)
@@ -624,7 +627,9 @@ def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=Tr
     # one), eigenvectors mapped back to the exponential basis for the selection
     T, _ = _real_basis(H)
     nd = Md.shape[0]
-    lam_all, Sr = _chain_qep(Cr, Er, scale, np.asarray(Md), H, coupling_step(lin), vectors)
+    if step is None:
+        step = coupling_step(lin)
+    lam_all, Sr = _chain_qep(Cr, Er, scale, np.asarray(Md), H, step, vectors)
     if not vectors:
         return lam_all
     S = np.einsum("nm,mik->nik", T, Sr.reshape(nb, nd, -1)).reshape(nb * nd, -1)
