@@ -63,7 +63,7 @@ def solve_qep(Mt, Ct, Et, scale, Md, vectors: bool = True):
         nb = sz // nd
 
         def apply(X):   # (I ⊗ Md⁻¹) X
-            return np.einsum("ab,nbc->nac", Mi, X.reshape(nb, nd, sz)).reshape(sz, sz)
+            return np.matmul(Mi, X.reshape(nb, nd, sz)).reshape(sz, sz)
         A = np.block([[Z, I], [-apply(Et), -apply(Ct)]])
         if not vectors:
             lam = sla.eigvals(A, check_finite=False, overwrite_a=True)

@@ -104,6 +104,8 @@ in the round-off of the product, so their real parts are not resolved by this ro
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
@@ -193,6 +195,7 @@ def hill_matrices(lin: dict, H: int, method: str = "full", n_modes: int = 30, ba
     return Mt.reshape(sz, sz), Ct.reshape(sz, sz), Et.reshape(sz, sz), Md
 
 
+@functools.lru_cache(maxsize=64)
 def _real_basis(H):
     """T (nb, nb): exponential-basis coefficients c_n (n = −H..H) from real ones
     [a_0, a_1, b_1, …, a_H, b_H] of s = a_0 + Σ a_k cos kθ + b_k sin kθ (c_0 = a_0,
@@ -203,7 +206,9 @@ def _real_basis(H):
     for k in range(1, H + 1):  # set-up of a (2H+1)² matrix
         T[H + k, 2 * k - 1], T[H + k, 2 * k] = 0.5, -0.5j
         T[H - k, 2 * k - 1], T[H - k, 2 * k] = 0.5, 0.5j
-    return T, np.linalg.inv(T)
+    Ti = np.linalg.inv(T)
+    T.flags.writeable = Ti.flags.writeable = False   # cached (lru_cache): shared, read-only
+    return T, Ti
 
 
 def _to_real_basis(A, T, Ti, nb, nd):
@@ -522,6 +527,27 @@ def _multiplier_distance(small: HillResult, lam_big: np.ndarray, nb_big: int):
 
 
 
+@functools.lru_cache(maxsize=64)
+def _real_gathers(H: int, N: int):
+    """The real harmonic operator T(J) of :func:`_real_hill_matrices` as two signed gathers
+    from [Re Ĵ, Im Ĵ] (length 2N; Ĵ_l the N-point DFT coefficients): with d = k − j, s = k + j
+    (mod N), cos/cos Re(Ĵ_d + Ĵ_s), cos/sin Im(Ĵ_d − Ĵ_s), sin/cos −Im(Ĵ_d + Ĵ_s), sin/sin
+    Re(Ĵ_d − Ĵ_s), the k = 0 row halved (exact: the halving is a power of 2). Returns
+    (gather_d, gather_s, sign_d, sign_s), each (nb, nb), read-only."""
+    nb = 2 * H + 1
+    ka = np.concatenate([[0], np.repeat(np.arange(1, H + 1), 2)])
+    bsin = np.zeros(nb, bool)
+    bsin[2::2] = True
+    case = bsin[:, None].astype(int) * 2 + bsin[None, :].astype(int)   # cc, cs, sc, ss
+    off = np.where((case == 1) | (case == 2), N, 0)
+    half = np.where(ka == 0, 0.5, 1.0)[:, None]
+    out = ((ka[:, None] - ka[None, :]) % N + off, (ka[:, None] + ka[None, :]) % N + off,
+           np.where(case == 2, -1.0, 1.0) * half, np.where(case == 0, 1.0, -1.0) * half)
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
 def _real_hill_matrices(lin, H, blocks):
     """(C̃, Ẽ) of Hill's QEP (3.30) built directly in the real basis s = a_0 + Σ a_k cos kθ +
     b_k sin kθ, blocks [a_0, a_1, b_1, …, a_H, b_H] (M̃ = I ⊗ M): with ∂ the θ-derivative on
@@ -558,17 +584,12 @@ def _real_hill_matrices(lin, H, blocks):
     Ju, Jv = lin["Ju"], lin["Jv"]
     if len(pos):
         N = Ju.shape[-1]
-        idx_d = (ka[:, None] - ka[None, :]) % N
-        idx_s = (ka[:, None] + ka[None, :]) % N
-        case = bsin[:, None].astype(int) * 2 + bsin[None, :].astype(int)  # cc, cs, sc, ss
-        half = np.where(ka == 0, 0.5, 1.0)[:, None]
+        gd, gs, sd, ss = _real_gathers(H, N)
 
         def T(J):   # (nb, n_nl, nb, n_nl)
             Jh = np.fft.fft(J, axis=-1) / N
-            P, Q = Jh[:, :, idx_d] + Jh[:, :, idx_s], Jh[:, :, idx_d] - Jh[:, :, idx_s]
-            op = np.where(case == 0, P.real, np.where(case == 2, -P.imag,
-                                                      np.where(case == 1, Q.imag, Q.real)))
-            return (op * half).transpose(2, 0, 3, 1)
+            R = np.concatenate([Jh.real, Jh.imag], axis=-1)
+            return (R[:, :, gd] * sd + R[:, :, gs] * ss).transpose(2, 0, 3, 1)
         sel = np.ix_(ii, pos, ii, pos)
         E4[sel] -= T(Ju)
         if np.any(Jv):
@@ -578,14 +599,18 @@ def _real_hill_matrices(lin, H, blocks):
     return Cr, Er
 
 
-def harmonic_chains(H: int, step: int) -> list[np.ndarray]:
+@functools.lru_cache(maxsize=64)
+def harmonic_chains(H: int, step: int) -> tuple[np.ndarray, ...]:
     """The real-basis blocks [a_0, a_1, b_1, …, a_H, b_H] of Hill's independent harmonic chains
     when the Jacobians couple harmonics in steps of ``step`` (:func:`~windmill_fe.solvers.
     exponents.coupling_step`): the exponential chains n ≡ ±r (mod step) share the real blocks
     of k ≡ ±r, one chain per r = 0 … ⌊step/2⌋ (step 0: one chain per k; 1: one chain)."""
     ka = np.concatenate([[0], np.repeat(np.arange(1, H + 1), 2)])
     cls = ka if step == 0 else np.minimum(ka % max(step, 1), max(step, 1) - ka % max(step, 1))
-    return [np.flatnonzero(cls == c) for c in np.unique(cls)]
+    chains = tuple(np.flatnonzero(cls == c) for c in np.unique(cls))
+    for c in chains:
+        c.flags.writeable = False    # cached (lru_cache): shared, read-only
+    return chains
 
 
 def _chain_qep(Cr, Er, scale, Md, H, step, vectors):
@@ -632,7 +657,7 @@ def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=Tr
     lam_all, Sr = _chain_qep(Cr, Er, scale, np.asarray(Md), H, step, vectors)
     if not vectors:
         return lam_all
-    S = np.einsum("nm,mik->nik", T, Sr.reshape(nb, nd, -1)).reshape(nb * nd, -1)
+    S = (T @ Sr.reshape(nb, -1)).reshape(nb * nd, -1)
     n_phys = int(round(lam_all.size / nb))
     idx, centroid, w0 = select_exponents(lam_all, S, n_phys, nb, w, selection)
     ex = lam_all[idx]
