@@ -33,7 +33,9 @@ Cases (issue 17, item 4; ``pip install -e '.[bench]'`` installs the peers):
             in a fresh process) with the process start-up alone (``import windmill_fe.cli.main``)
             measured beside it. Target: < 0.3 s of work.
 
-Timing: wall clock; BLAS/OpenMP threads pinned to 1 (threadpoolctl) for every code; each
+Timing: wall clock (the ``pyharm`` and ``hill`` cases also CPU time: this process's plus its
+children's user + system time, steadier on a loaded machine); BLAS/OpenMP threads pinned to 1
+(threadpoolctl) for every code; each
 case's runs interleaved (A B A B …, ``--repeat`` rounds) after a warm-up run of each (ROSS's
 numba compilation, pyHarm's first call, our numba cache load); min and median printed, every
 ratio computed from the measurements of this run only. The load average is printed before and
@@ -46,6 +48,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import statistics
 import subprocess
 import sys
@@ -75,28 +78,43 @@ PEER_RANGE = (0.8, 0.5)                    # Ω from 0.8 down to 0.5 [rad/s]
 
 # ------------------------------------------------------------------ harness
 
-def interleaved(runs: dict, repeat: int) -> dict:
+def interleaved(runs: dict, repeat: int, cpu: dict | None = None) -> dict:
     """{name: [wall times]}, one run of each per round (A B A B …). A run is a callable, or a
-    pair (setup, fn): ``setup()`` untimed, its result passed to the timed ``fn``."""
+    pair (setup, fn): ``setup()`` untimed, its result passed to the timed ``fn``. ``cpu``: a
+    dict filled with {name: [CPU times]} of the same runs (this process's plus its finished
+    children's user + system time: steadier than wall on a loaded machine)."""
     times = {k: [] for k in runs}
+    if cpu is not None:
+        cpu.update({k: [] for k in runs})
     for _ in range(repeat):
         for name, run in runs.items():
             setup, fn = run if isinstance(run, tuple) else (None, run)
             arg = setup() if setup else None
+            c = _cpu_now()
             t = time.perf_counter()
             fn(arg) if setup else fn()
             times[name].append(time.perf_counter() - t)
+            if cpu is not None:
+                cpu[name].append(_cpu_now() - c)
     return times
 
 
-def ratios(times: dict, ours: str, peer: str, target: float | None = None) -> tuple:
-    """Print peer/ours by the min and by the median (this run's measurements) → (min, median)."""
+def _cpu_now() -> float:
+    """CPU time [s] of this process and of its waited-for children (user + system)."""
+    ch = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + ch.ru_utime + ch.ru_stime
+
+
+def ratios(times: dict, ours: str, peer: str, target: float | None = None,
+           what: str = "wall") -> tuple:
+    """Print peer/ours by the min and by the median (this run's measurements, ``what``: the
+    clock they were taken with) → (min, median)."""
     lo = min(times[peer]) / min(times[ours])
     med = statistics.median(times[peer]) / statistics.median(times[ours])
     verdict = ""
     if target is not None:
         verdict = f"  target ≥ {target:g}×: {'met' if lo >= target else 'NOT met'} (by the min)"
-    print(f"  {peer} / {ours}: {lo:.3g}× (min), {med:.3g}× (median){verdict}")
+    print(f"  {peer} / {ours} ({what}): {lo:.3g}× (min), {med:.3g}× (median){verdict}")
     return lo, med
 
 
@@ -287,9 +305,14 @@ def case_pyharm(args):
           f"points median {ck['residual_median']:.1e}")
     runs = {"ours HBM branch": lambda: ours_peer_branch(),
             "pyHarm scipyroot ds 0.05": lambda: pyharm_branch()}
-    times = interleaved(runs, args.repeat)
+    cpu = {}
+    times = interleaved(runs, args.repeat, cpu)
+    print("  wall:")
     _print_times(times)
+    print("  CPU:")
+    _print_times(cpu)
     out = ratios(times, "ours HBM branch", "pyHarm scipyroot ds 0.05", 5)
+    ratios(cpu, "ours HBM branch", "pyHarm scipyroot ds 0.05", 5, what="CPU")
     print(f"  ({load()})")
     return out
 
@@ -365,15 +388,19 @@ def case_hill(args):
                 "command: windmill continue": lambda: subprocess.run(cmd, capture_output=True),
                 "start-up: python -c 'import windmill_fe.cli.main'":
                     lambda: subprocess.run(startup, capture_output=True)}
-        times = interleaved(runs, args.repeat)
-    _print_times(times)
-    w = min(times["work (in process)"])
-    print(f"  work {w:.3f} s (min; median {statistics.median(times['work (in process)']):.3f} s): "
-          f"target < 0.3 s {'met' if w < 0.3 else 'NOT met'}; as a command "
-          f"{min(times['command: windmill continue']):.3f} s of which start-up ≈ "
-          f"{min(times[next(k for k in times if k.startswith('start-up'))]):.3f} s (min)")
+        cpu = {}
+        times = interleaved(runs, args.repeat, cpu)
+    for clock, tt in (("wall", times), ("CPU", cpu)):
+        print(f"  {clock}:")
+        _print_times(tt)
+        w = min(tt["work (in process)"])
+        print(f"  work {w:.3f} s {clock} (min; median "
+              f"{statistics.median(tt['work (in process)']):.3f} s): target < 0.3 s "
+              f"{'met' if w < 0.3 else 'NOT met'}; as a command "
+              f"{min(tt['command: windmill continue']):.3f} s of which start-up ≈ "
+              f"{min(tt[next(k for k in tt if k.startswith('start-up'))]):.3f} s (min)")
     print(f"  ({load()})")
-    return w
+    return min(cpu["work (in process)"])
 
 
 # ------------------------------------------------------------------ main

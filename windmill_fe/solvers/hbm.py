@@ -491,7 +491,7 @@ class HarmonicBalance(PeriodicFormulation):
         if hit is not None:
             self._cache.move_to_end(key)
             return hit
-        self._cache[key] = data = (self._small.data(key) if self._small is not None
+        self._cache[key] = data = (self._small.data(self, key) if self._small is not None
                                    else self._linear_data(speed))
         while len(self._cache) > _CACHE_SPEEDS:
             self._cache.popitem(last=False)

@@ -120,11 +120,11 @@ class SmallCondensation:
 
 class SmallDenseLinear:
     """Z0, Z1, Z2 and F0, F2 of a small condensed HBM (module doc), built once from the
-    formulation ``hb``; :meth:`data` gives one speed's linear data, :meth:`dR_dspeed` the
-    linear part of the condensed residual's speed derivative."""
+    formulation ``hb`` (only arrays are kept: copies and pickles of the formulation share or
+    carry them); :meth:`data` gives one speed's linear data, :meth:`dR_dspeed` the linear part
+    of the condensed residual's speed derivative."""
 
     def __init__(self, hb):
-        self.hb = hb
         M, C, K, G = (np.asarray(A.toarray() if sp.issparse(A) else A, float)
                       for A in hb.system.matrices_at(hb.speed))
         m, s = hb.nl_index, hb._slave
@@ -139,10 +139,10 @@ class SmallDenseLinear:
         F0, F2 = hb._external_parts()
         self.F0, self.F2 = F0, F2
 
-    def data(self, speed: float) -> dict:
+    def data(self, hb, speed: float) -> dict:
         """The per-speed linear data of the general path (L, F, Fc, dFc, hc, Zhat, Fhat, dmat
-        and, on demand, the sparse M, D, K, G), built densely."""
-        hb, nm, s = self.hb, self.nm, self.s
+        and, on demand, the sparse M, D, K, G) of formulation ``hb``, built densely."""
+        nm, s = self.nm, self.s
         Z = self.Z0 + speed * self.Z1 + (speed * speed) * self.Z2
         Fc = self.F0 + (speed * speed) * self.F2
         Fp = Fc[:, self.perm]
