@@ -17,7 +17,7 @@ from windmill_fe.system.reduction import craig_bampton_basis
 
 __all__ = ["DEFAULT_MIN_H", "ADAPTIVE_H", "craig_bampton_of", "block_matrices", "solve_qep",
            "finite_mask", "stability_tol", "all_exponents_result", "is_time_invariant",
-           "time_invariant_result", "coupling_step"]
+           "time_invariant_result", "coupling_step", "mass_inverse"]
 
 #: smallest Hill truncation used by default (see the module doc of solvers/stability.py: H = 1
 #: is too small even for the exact single-harmonic rub orbit, whose linearization couples n
@@ -46,31 +46,42 @@ def finite_mask(alpha, beta, scale):
     return np.isfinite(alpha) & (np.abs(alpha) <= 1e8 * scale * np.abs(beta))
 
 
-def solve_qep(Mt, Ct, Et, scale, Md, vectors: bool = True):
-    """Eigenvalues and the S-part of the eigenvectors of λ²M + λC + E (finite ones only);
-    M̃ = I ⊗ Md (``Mt`` may be None: formed from Md when needed). ``vectors=False``: the
-    eigenvalues only (None for the vectors; ~40 % cheaper)."""
-    sz = Et.shape[0]
-    nd = Md.shape[0]
-    I = np.eye(sz)
-    Z = np.zeros((sz, sz))
+def mass_inverse(Md):
+    """Md⁻¹ of one block's mass matrix when it is well conditioned (cond < 1e12: the companion
+    form of :func:`solve_qep`), else None (a singular M, e.g. a massless stator: the
+    generalized form)."""
     try:
         cM = np.linalg.cond(Md)
     except np.linalg.LinAlgError:
         cM = np.inf
-    if cM < 1e12:
-        Mi = np.linalg.inv(Md)
+    return np.linalg.inv(Md) if cM < 1e12 else None
+
+
+def solve_qep(Mt, Ct, Et, scale, Md, vectors: bool = True, Mi="auto"):
+    """Eigenvalues and the S-part of the eigenvectors of λ²M + λC + E (finite ones only);
+    M̃ = I ⊗ Md (``Mt`` may be None: formed from Md when needed). ``vectors=False``: the
+    eigenvalues only (None for the vectors; ~40 % cheaper). ``Mi``: :func:`mass_inverse` of
+    Md if already known (the same Md for every chain and basis of one orbit)."""
+    sz = Et.shape[0]
+    nd = Md.shape[0]
+    if isinstance(Mi, str):
+        Mi = mass_inverse(Md)
+    if Mi is not None:
         nb = sz // nd
 
         def apply(X):   # (I ⊗ Md⁻¹) X
             return np.matmul(Mi, X.reshape(nb, nd, sz)).reshape(sz, sz)
-        A = np.block([[Z, I], [-apply(Et), -apply(Ct)]])
+        A = np.zeros((2 * sz, 2 * sz))                 # [[0, I], [−M̃⁻¹Ẽ, −M̃⁻¹C̃]]
+        A[np.arange(sz), sz + np.arange(sz)] = 1.0
+        A[sz:, :sz] = -apply(Et)
+        A[sz:, sz:] = -apply(Ct)
         if not vectors:
             lam = sla.eigvals(A, check_finite=False, overwrite_a=True)
             return lam[np.isfinite(lam)], None, None
         lam, V = sla.eig(A, check_finite=False)
         keep = np.isfinite(lam)
     else:
+        I, Z = np.eye(sz), np.zeros((sz, sz))
         if Mt is None:
             Mt = np.kron(np.eye(sz // nd), Md)
         A = np.block([[Z, I], [-Et, -Ct]])

@@ -138,6 +138,16 @@ class SmallDenseLinear:
         self.perm = p
         F0, F2 = hb._external_parts()
         self.F0, self.F2 = F0, F2
+        self.eye_s = np.broadcast_to(np.eye(s.size, dtype=complex), (kn.shape[0], s.size, s.size))
+        # the real operator of Ẑ (HarmonicBalance._real_operator) as one signed gather from
+        # [Re Ẑ, Im Ẑ]: its entries located once by a probe whose entries are their own indices
+        nh, nm = kn.shape[0], m.size
+        code = np.arange(1.0, 2 * nh * nm * nm + 1).reshape(2, nh, nm, nm)
+        probe = hb._real_operator(code[0] + 1j * code[1]).ravel()
+        self.L_at = np.flatnonzero(probe)
+        self.L_from = np.abs(probe[self.L_at]).astype(np.int64) - 1
+        self.L_sign = np.sign(probe[self.L_at])
+        self.L_size = probe.size
 
     def data(self, hb, speed: float) -> dict:
         """The per-speed linear data of the general path (L, F, Fc, dFc, hc, Zhat, Fhat, dmat
@@ -149,21 +159,21 @@ class SmallDenseLinear:
         Zmm = Z[:, :nm, :nm]
         if s.size:
             Zms, Zsm, Zss = Z[:, :nm, nm:], Z[:, nm:, :nm], Z[:, nm:, nm:]
-            try:
-                X = np.linalg.solve(Zss, np.concatenate([Zsm, Fp[:, nm:, None]], axis=2))
-                P = np.linalg.solve(Zss.transpose(0, 2, 1), Zms.transpose(0, 2, 1))
+            try:   # Z_ss⁻¹ [Z_sm | F_s | I]: one batched solve over the harmonics
+                X = np.linalg.solve(Zss, np.concatenate([Zsm, Fp[:, nm:, None], self.eye_s],
+                                                        axis=2))
             except np.linalg.LinAlgError as exc:
                 raise ConvergenceError(
                     f"the slave-DOF dynamic stiffness Z_ss is singular at a frequency among "
                     f"{np.round(hb.frequencies(speed), 6).tolist()} rad/s ({exc}): the exact "
                     f"condensation needs no undamped resonance of the structure with the master "
                     f"DOFs held fixed; use condensed=False", f"speed {speed:.6g} rad/s") from exc
-            if not (np.all(np.isfinite(X)) and np.all(np.isfinite(P))):
+            if not np.all(np.isfinite(X)):
                 raise ConvergenceError("the slave-DOF dynamic stiffness Z_ss is singular (a "
                                        "non-finite solve); use condensed=False",
                                        f"speed {speed:.6g} rad/s")
-            P = P.transpose(0, 2, 1)                                  # Z_ms Z_ss⁻¹
             Xsm, yF = X[:, :, :nm], X[:, :, nm]
+            P = Zms @ X[:, :, nm + 1:]                                 # Z_ms Z_ss⁻¹
             Zhat = Zmm - Zms @ Xsm
             Fhat = Fp[:, :nm] - np.einsum("kms,ks->km", Zms, yF)
         else:
@@ -173,8 +183,16 @@ class SmallDenseLinear:
             Zhat, Fhat = np.array(Zmm), np.array(Fp[:, :nm])
         hc = SmallCondensation(self.m, s, Zhat, Xsm, yF, P, Zms, Zss, Fc)
         return _SpeedData(hb, speed, dmat=None, Fc=Fc, dFc=(2.0 * speed) * self.F2, hc=hc,
-                          Zhat=Zhat, Fhat=Fhat, L=hb._real_operator(Zhat),
+                          Zhat=Zhat, Fhat=Fhat, L=self.real_operator(Zhat),
                           F=hb._to_real(Fhat).ravel(), small=(Z, Xsm, yF, P))
+
+    def real_operator(self, Zhat) -> np.ndarray:
+        """HarmonicBalance._real_operator(Ẑ) (the same entries) by the gather located at set-up."""
+        L = np.zeros(self.L_size)
+        L[self.L_at] = np.concatenate([Zhat.real.ravel(), Zhat.imag.ravel()])[self.L_from] * \
+            self.L_sign
+        n = int(round(np.sqrt(self.L_size)))
+        return L.reshape(n, n)
 
     def dR_dspeed(self, d, Xm, speed: float) -> np.ndarray:
         """∂_Ω of the condensed linear residual, complex (n_h, n_m): r'_m − Z_ms Z_ss⁻¹ r'_s

@@ -113,8 +113,8 @@ import scipy.sparse as sp
 from windmill_fe.results.periodic import HillResult
 from windmill_fe.solvers.exponents import (ADAPTIVE_H, DEFAULT_MIN_H, all_exponents_result,  # noqa: F401
                                            block_matrices, coupling_step, craig_bampton_of,
-                                           is_time_invariant, solve_qep, stability_tol,
-                                           time_invariant_result)
+                                           is_time_invariant, mass_inverse, solve_qep,
+                                           stability_tol, time_invariant_result)
 from windmill_fe.solvers.stability_reduced import (reduced_monodromy_pays,
                                                    reduced_monodromy_stability)
 from windmill_fe.system.linalg import one_blas_thread, single_blas
@@ -360,11 +360,13 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
             T = None    # one Craig–Bampton basis for both truncations
             if method == "craig_bampton" and nl.size:
                 T = craig_bampton_of(lin, n_modes)
-            step = coupling_step(lin)   # the same Jacobians for both bases
+            # the same Jacobians, block matrices and mass inverse for both bases
+            step, blocks = coupling_step(lin), block_matrices(lin, method, n_modes, T)
+            kw = dict(basis=T, step=step, blocks=blocks, mass_inv=mass_inverse(blocks[0]))
             small = _hill(lin, h_small, 2 * h_small + 1, w, method, n_modes, selection, tol,
-                          basis=T, step=step)
+                          **kw)
             check = _hill(lin, h_check, 2 * h_check + 1, w, method, n_modes, selection, tol,
-                          basis=T, vectors=False, step=step)
+                          vectors=False, **kw)
             if _confirmed(small, check, 2 * h_check + 1, convergence_tol):
                 return small
             unconverged = not (_multiplier_distance(small, check, 2 * h_check + 1)[0]
@@ -613,7 +615,7 @@ def harmonic_chains(H: int, step: int) -> tuple[np.ndarray, ...]:
     return chains
 
 
-def _chain_qep(Cr, Er, scale, Md, H, step, vectors):
+def _chain_qep(Cr, Er, scale, Md, H, step, vectors, mass_inv="auto"):
     """(eigenvalues, S-part of the eigenvectors or None) of Hill's real QEP (M̃ = I ⊗ Md),
     solved chain by chain (:func:`harmonic_chains`): the eigen-solution costs ~(2H+1)³, so two
     chains of half the blocks are ~4× cheaper; each chain's eigenvectors are zero on the other
@@ -622,12 +624,14 @@ def _chain_qep(Cr, Er, scale, Md, H, step, vectors):
     nd, nb = Md.shape[0], 2 * H + 1
     chains = harmonic_chains(H, step)
     if len(chains) == 1:
-        return solve_qep(None, Cr, Er, scale, Md, vectors)[:2]
+        return solve_qep(None, Cr, Er, scale, Md, vectors, mass_inv)[:2]
+    if isinstance(mass_inv, str):
+        mass_inv = mass_inverse(Md)
     lams, Ss = [], []
     for blocks in chains:   # ⌊step/2⌋ + 1 chains (a few): one eigen-solution each
         rows = (blocks[:, None] * nd + np.arange(nd)[None, :]).ravel()
         ix = np.ix_(rows, rows)
-        lam, S, _ = solve_qep(None, Cr[ix], Er[ix], scale, Md, vectors)
+        lam, S, _ = solve_qep(None, Cr[ix], Er[ix], scale, Md, vectors, mass_inv)
         lams.append(lam)
         if vectors:
             Sf = np.zeros((nb * nd, lam.size), complex)
@@ -636,10 +640,14 @@ def _chain_qep(Cr, Er, scale, Md, H, step, vectors):
     return np.concatenate(lams), (np.concatenate(Ss, axis=1) if vectors else None)
 
 
-def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=True, step=None):
+def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=True, step=None,
+          blocks=None, mass_inv="auto"):
     """The HillResult in the basis −H..H (``vectors=False``: only the finite eigenvalues);
-    ``step``: the :func:`~windmill_fe.solvers.exponents.coupling_step` of ``lin`` if known."""
-    blocks = block_matrices(lin, method, n_modes, basis)
+    ``step``, ``blocks``, ``mass_inv``: the :func:`~windmill_fe.solvers.exponents.
+    coupling_step`, :func:`~windmill_fe.solvers.exponents.block_matrices` and
+    :func:`~windmill_fe.solvers.exponents.mass_inverse` of ``lin`` if known."""
+    if blocks is None:
+        blocks = block_matrices(lin, method, n_modes, basis)
     Md = blocks[0]
     Cr, Er = _real_hill_matrices(lin, H, blocks)
     # a magnitude bound for physical eigenvalues (to drop the infinite ones of a singular M)
@@ -654,7 +662,7 @@ def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=Tr
     nd = Md.shape[0]
     if step is None:
         step = coupling_step(lin)
-    lam_all, Sr = _chain_qep(Cr, Er, scale, np.asarray(Md), H, step, vectors)
+    lam_all, Sr = _chain_qep(Cr, Er, scale, np.asarray(Md), H, step, vectors, mass_inv)
     if not vectors:
         return lam_all
     S = (T @ Sr.reshape(nb, -1)).reshape(nb * nd, -1)
