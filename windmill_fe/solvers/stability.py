@@ -73,6 +73,19 @@ within ``max_size``; beyond it, e.g. on FE models, the default basis's verdict s
 case D's period-1 orbit at Ω = 2.64 (HBM H = 5) was "stable" at the default basis (|μ| =
 0.89) where the monodromy of the same orbit gives −1.009 and shooting's Floquet −1.075.
 
+Harmonic chains. Where the element Jacobians couple the harmonics only in steps of d — their
+Fourier coefficients Ĵ_l vanish to round-off unless d divides l (:func:`~windmill_fe.solvers.
+exponents.coupling_step`, the floor of the time-invariant test below) — Hill's matrix couples
+block n only with n ± d, n ± 2d, … and is the direct sum of the chains n ≡ r (mod d); in the
+real cos/sin basis the chains r and −r share their blocks (:func:`harmonic_chains`). The
+eigenvalues and eigenvectors are then solved chain by chain (``_chain_qep``): a circular rub
+orbit of an isotropic rotor (J has the harmonics 0 and ±2Ω only: d = 2) costs two eigen-
+solutions of about half the size, ~4× less than the undivided one (~(2H+1)³); a ν-sub-harmonic
+formulation of a T-periodic orbit has d ≥ ν. Exact up to the round-off couplings left out
+(tests/test_stability_chains.py: the eigenvalues of the undivided matrix to 1e-9 relative,
+the exponents along the Table 4.1 branch to 1e-10, the same bases and verdicts); the order of
+``HillResult.eigenvalues`` is then chain after chain.
+
 Time-invariant linearizations. Where the element Jacobians are constant over the orbit to
 round-off (out of contact they are zero: most of a run-up), Hill's matrix is block diagonal and
 its centre copies are the eigenvalues of the single n-DOF QEP λ²M + λ(D − J̄_v) + (K − J̄_q):
@@ -354,14 +367,16 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
     adaptive = (not explicit and convergence_tol and w > 0 and h_check < H
                 and selection != "imag")
     with one_blas_thread():
-        if not explicit and selection != "imag" and is_time_invariant(lin):
+        # (a time-invariant linearization has no Ĵ_l above the floor: step 0 — tested first)
+        step = coupling_step(lin)
+        if not explicit and selection != "imag" and step == 0 and is_time_invariant(lin):
             return time_invariant_result(lin, method, n_modes, w, tol)
         if adaptive:
             T = None    # one Craig–Bampton basis for both truncations
             if method == "craig_bampton" and nl.size:
                 T = craig_bampton_of(lin, n_modes)
             # the same Jacobians, block matrices and mass inverse for both bases
-            step, blocks = coupling_step(lin), block_matrices(lin, method, n_modes, T)
+            blocks = block_matrices(lin, method, n_modes, T)
             kw = dict(basis=T, step=step, blocks=blocks, mass_inv=mass_inverse(blocks[0]))
             small = _hill(lin, h_small, 2 * h_small + 1, w, method, n_modes, selection, tol,
                           **kw)
@@ -371,8 +386,7 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
                 return small
             unconverged = not (_multiplier_distance(small, check, 2 * h_check + 1)[0]
                                <= NEAR_UNIT_CONVERGENCE)
-        result = _hill(lin, H, nb, w, method, n_modes, selection, tol,
-                       step=step if adaptive else None)
+        result = _hill(lin, H, nb, w, method, n_modes, selection, tol, step=step)
         if adaptive and unconverged and _near_unit_circle(result):
             # not converged in the small bases (a kinked law: the Jacobian's Fourier series
             # converges slowly) and the verdict is near the unit circle: settle it
