@@ -107,3 +107,18 @@ def test_hill_along_the_table41_branch_equals_the_undivided_route(monkeypatch):
         assert np.abs(sorted_c(a.exponents) - sorted_c(b.exponents)).max() <= 1e-10
         n_split += a.H > 0
     assert n_split >= 40      # the chains were used (in contact), not only the shortcut
+
+
+@pytest.mark.parametrize("gamma_m", [0.5, 0.0])
+def test_small_basis_matrices_are_the_leading_block_of_the_check_basis(gamma_m):
+    """Entry (k, j) of the real-basis Hill matrices does not depend on the truncation, so the
+    H = 3 matrices are the leading 7·n rows and columns of the H = 5 ones, bit for bit — what
+    hill_stability builds once per point (also with a massless stator, γ_m = 0)."""
+    hb = HarmonicBalance(periodic_bench.jeffcott(gamma_m=gamma_m), harmonics=10)
+    y = hb.newton(CONTACT)[0]
+    lin = hb.linearization(y, CONTACT)
+    blocks = stability.block_matrices(lin, "full", 30)
+    C3, E3 = stability._real_hill_matrices(lin, 3, blocks)
+    C5, E5 = stability._real_hill_matrices(lin, 5, blocks)
+    assert np.abs(lin["Ju"]).max() > 0
+    assert np.array_equal(C3, C5[:28, :28]) and np.array_equal(E3, E5[:28, :28])

@@ -377,7 +377,8 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
                 T = craig_bampton_of(lin, n_modes)
             # the same Jacobians, block matrices and mass inverse for both bases
             blocks = block_matrices(lin, method, n_modes, T)
-            kw = dict(basis=T, step=step, blocks=blocks, mass_inv=mass_inverse(blocks[0]))
+            kw = dict(basis=T, step=step, blocks=blocks, mass_inv=mass_inverse(blocks[0]),
+                      matrices=_real_hill_matrices(lin, h_check, blocks))
             small = _hill(lin, h_small, 2 * h_small + 1, w, method, n_modes, selection, tol,
                           **kw)
             check = _hill(lin, h_check, 2 * h_check + 1, w, method, n_modes, selection, tol,
@@ -655,15 +656,21 @@ def _chain_qep(Cr, Er, scale, Md, H, step, vectors, mass_inv="auto"):
 
 
 def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=True, step=None,
-          blocks=None, mass_inv="auto"):
+          blocks=None, mass_inv="auto", matrices=None):
     """The HillResult in the basis −H..H (``vectors=False``: only the finite eigenvalues);
     ``step``, ``blocks``, ``mass_inv``: the :func:`~windmill_fe.solvers.exponents.
     coupling_step`, :func:`~windmill_fe.solvers.exponents.block_matrices` and
-    :func:`~windmill_fe.solvers.exponents.mass_inverse` of ``lin`` if known."""
+    :func:`~windmill_fe.solvers.exponents.mass_inverse` of ``lin`` if known; ``matrices``:
+    (C̃, Ẽ) of :func:`_real_hill_matrices` in a basis H' ≥ H (entry (k, j) does not depend on
+    the basis: the leading (2H+1)·n rows and columns are this basis's)."""
     if blocks is None:
         blocks = block_matrices(lin, method, n_modes, basis)
     Md = blocks[0]
-    Cr, Er = _real_hill_matrices(lin, H, blocks)
+    if matrices is None:
+        Cr, Er = _real_hill_matrices(lin, H, blocks)
+    else:
+        sz = nb * Md.shape[0]
+        Cr, Er = (np.ascontiguousarray(A[:sz, :sz]) for A in matrices)
     # a magnitude bound for physical eigenvalues (to drop the infinite ones of a singular M)
     dMd = np.abs(np.diag(Md))
     pos = dMd[dMd > 0]
