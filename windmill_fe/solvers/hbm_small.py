@@ -10,13 +10,15 @@ quadratic polynomial in the speed (seed 3.10–3.11)::
 
 (all harmonics and DOFs as one complex (n_h, n, n) array, rows and columns in [nonlinear,
 linear] order), and the external force F_k(Ω) = F0_k + Ω² F2_k (unbalance ∝ Ω², f0 and the
-fixed harmonic forces constant). Per speed the exact condensation (3.14–3.17) is then three
-batched dense solves over all harmonics — Z_ss⁻¹ [Z_sm | F_s] and (Z_ms Z_ss⁻¹)ᵀ = Z_ssᵀ⁻¹ Z_msᵀ
-— with no sparse matrix, partition or factorization object per speed; the speed derivative of
+fixed harmonic forces constant). Per speed the exact condensation (3.14–3.17) is then one
+batched dense solve over all harmonics, Z_ss⁻¹ [Z_sm | F_s | I] (Z_ms Z_ss⁻¹ from its last
+block), with no sparse matrix, partition or factorization object per speed; the real operator
+of Ẑ is one signed gather located at set-up. The speed derivative of
 the condensed residual, r'_m − Z_ms Z_ss⁻¹ r'_s with r' = (dZ/dΩ) X − dF/dΩ on the expanded
 solution (the general path's formula), is two batched products. The same numbers as the
 general path (:class:`~windmill_fe.system.condensation.Condensation`) to round-off
-(tests/test_hbm_small.py: 1e-13 relative; the branches equal to 1e-10).
+(tests/test_hbm_small.py: 1e-12 relative; the peer branches equal point for point to 1e-10,
+measured 1e-14).
 """
 from __future__ import annotations
 
