@@ -129,7 +129,10 @@ def _round_off_floor(lin, J) -> float:
     """64 ε max(max |K|, max |J|): the level below which a variation of an element Jacobian
     along the orbit is round-off (:func:`is_time_invariant`, :func:`coupling_step`)."""
     K = lin["K"]
-    Kv = K.tocoo().data if sp.issparse(K) else np.asarray(K)   # max |K| (0 for no entries)
+    if sp.issparse(K):   # max |K| over the stored entries (0 for none)
+        Kv = K.data if K.format in ("csr", "csc", "coo", "bsr") else K.tocsr().data
+    else:
+        Kv = np.asarray(K)
     kmax = float(np.abs(Kv).max()) if Kv.size else 0.0
     return 64 * np.finfo(float).eps * max(kmax, float(np.abs(J).max()), 1e-300)
 

@@ -89,6 +89,7 @@ harmonic forces Re(F e^{ikθ}) (a shaker, the peer benchmark's cosine force).
 """
 from __future__ import annotations
 
+import functools
 import math
 import threading
 from collections import OrderedDict
@@ -469,18 +470,20 @@ class HarmonicBalance(PeriodicFormulation):
         F0, F2 = self._external_parts()
         return F0 + speed ** 2 * F2, 2 * speed * F2
 
+    @functools.cached_property
+    def _block_harmonic(self) -> np.ndarray:   # the index in ``harmonics`` of each real block
+        return np.searchsorted(self.harmonics, self._bk)
+
     def _to_real(self, Fc):
         """Complex per-harmonic (n_h, m) -> real blocks (n_b, m): cos = Re, sin = −Im."""
-        idx = np.searchsorted(self.harmonics, self._bk)
+        idx = self._block_harmonic
         return np.where(self._bsin[:, None], -Fc[idx].imag, Fc[idx].real)
 
     def _to_complex(self, Yr):
         """Real blocks (n_b, m) -> complex X_k = a_k − i b_k, (n_h, m)."""
         X = np.zeros((len(self.harmonics), Yr.shape[1]), complex)
-        idx = np.searchsorted(self.harmonics, self._bk)
-        cos = ~self._bsin
-        X[idx[cos]] += Yr[cos]
-        X[idx[self._bsin]] -= 1j * Yr[self._bsin]
+        X.real[self._block_harmonic[~self._bsin]] = Yr[~self._bsin]
+        X.imag[self._block_harmonic[self._bsin]] = -Yr[self._bsin]
         return X
 
     def _linear(self, speed):
@@ -541,7 +544,7 @@ class HarmonicBalance(PeriodicFormulation):
     def _real_operator(self, Zc):
         """Dense real block operator (n_b m, n_b m) of complex per-harmonic Ẑ (n_h, m, m)
         (:func:`~windmill_fe.solvers.hbm_small.real_block_operator`)."""
-        return real_block_operator(Zc, np.searchsorted(self.harmonics, self._bk), self._bsin)
+        return real_block_operator(Zc, self._block_harmonic, self._bsin)
 
     def _linear_response(self, speed):
         """Physical coefficient blocks (n_b, n_u) of the response without nonlinear forces."""
@@ -557,10 +560,7 @@ class HarmonicBalance(PeriodicFormulation):
     # ------------------------------------------------------------------ AFT
     def _nl_time(self, Ynl, speed):
         """q_nl, v_nl (n_nl, N) and φ (N,) for physical nonlinear-DOF blocks (n_b, n_nl)."""
-        w = speed / self.nu
-        q = (self._Gi @ Ynl).T
-        v = w * (self._Gd @ Ynl).T
-        return q, v, self.nu * self.theta
+        return (self._Gi @ Ynl).T, (speed / self.nu) * (self._Gd @ Ynl).T, self.nu * self.theta
 
     def _aft(self, Ynl, speed, jacobian: bool, dspeed: bool = False):
         dq = (self._Gd @ Ynl).T                                  # dq/dθ (n_nl, N)
