@@ -93,12 +93,14 @@ def test_chain_eigenvalues_equal_the_undivided_matrix(nu, H):
 
 def test_hill_along_the_table41_branch_equals_the_undivided_route(monkeypatch):
     """Every point of peers.py's hill branch (Ω 0.2 → 3, H = 10, 69 points, 54 in contact):
-    the exponents chain by chain equal the undivided solve's (coupling_step forced to 1) to
+    the exponents chain by chain equal the undivided solve's (coupling_step forced to ≤ 1) to
     1e-10, with the same basis H, selection and verdict."""
     hb = HarmonicBalance(periodic_bench.jeffcott(), harmonics=10)
     br = continue_branch(hb, 0.2, 3.0, progress=False, stability=False)
     fast = [hill_stability(hb, y, lam) for lam, y in zip(br.parameters, br.states)]
-    monkeypatch.setattr(stability, "coupling_step", lambda lin: 1)
+    # the undivided solve: step 1 wherever the Jacobians vary (0 keeps the time-invariant
+    # shortcut, taken on both routes)
+    monkeypatch.setattr(stability, "coupling_step", lambda lin: min(coupling_step(lin), 1))
     slow = [hill_stability(hb, y, lam) for lam, y in zip(br.parameters, br.states)]
     n_split = 0
     for a, b in zip(fast, slow):
