@@ -73,6 +73,19 @@ within ``max_size``; beyond it, e.g. on FE models, the default basis's verdict s
 case D's period-1 orbit at Ω = 2.64 (HBM H = 5) was "stable" at the default basis (|μ| =
 0.89) where the monodromy of the same orbit gives −1.009 and shooting's Floquet −1.075.
 
+Harmonic chains. Where the element Jacobians couple the harmonics only in steps of d — their
+Fourier coefficients Ĵ_l vanish to round-off unless d divides l (:func:`~windmill_fe.solvers.
+exponents.coupling_step`, the floor of the time-invariant test below) — Hill's matrix couples
+block n only with n ± d, n ± 2d, … and is the direct sum of the chains n ≡ r (mod d); in the
+real cos/sin basis the chains r and −r share their blocks (:func:`harmonic_chains`). The
+eigenvalues and eigenvectors are then solved chain by chain (``_chain_qep``): a circular rub
+orbit of an isotropic rotor (J has the harmonics 0 and ±2Ω only: d = 2) costs two eigen-
+solutions of about half the size, ~4× less than the undivided one (~(2H+1)³); a ν-sub-harmonic
+formulation of a T-periodic orbit has d ≥ ν. Exact up to the round-off couplings left out
+(tests/test_stability_chains.py: the eigenvalues of the undivided matrix to 1e-9 relative,
+the exponents along the Table 4.1 branch to 1e-10, the same bases and verdicts); the order of
+``HillResult.eigenvalues`` is then chain after chain.
+
 Time-invariant linearizations. Where the element Jacobians are constant over the orbit to
 round-off (out of contact they are zero: most of a run-up), Hill's matrix is block diagonal and
 its centre copies are the eigenvalues of the single n-DOF QEP λ²M + λ(D − J̄_v) + (K − J̄_q):
@@ -104,20 +117,23 @@ in the round-off of the product, so their real parts are not resolved by this ro
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
 from windmill_fe.results.periodic import HillResult
 from windmill_fe.solvers.exponents import (ADAPTIVE_H, DEFAULT_MIN_H, all_exponents_result,  # noqa: F401
-                                           block_matrices, craig_bampton_of, is_time_invariant,
-                                           solve_qep, stability_tol, time_invariant_result)
+                                           block_matrices, coupling_step, craig_bampton_of,
+                                           is_time_invariant, mass_inverse, solve_qep,
+                                           stability_tol, time_invariant_result)
 from windmill_fe.solvers.stability_reduced import (reduced_monodromy_pays,
                                                    reduced_monodromy_stability)
 from windmill_fe.system.linalg import one_blas_thread, single_blas
 
 __all__ = ["HillResult", "hill_stability", "hill_matrices", "select_exponents",
-           "monodromy_stability"]
+           "monodromy_stability", "harmonic_chains"]
 
 
 #: method='auto' integrates the monodromy matrix instead of solving Hill's eigenproblem from
@@ -192,6 +208,7 @@ def hill_matrices(lin: dict, H: int, method: str = "full", n_modes: int = 30, ba
     return Mt.reshape(sz, sz), Ct.reshape(sz, sz), Et.reshape(sz, sz), Md
 
 
+@functools.lru_cache(maxsize=64)
 def _real_basis(H):
     """T (nb, nb): exponential-basis coefficients c_n (n = −H..H) from real ones
     [a_0, a_1, b_1, …, a_H, b_H] of s = a_0 + Σ a_k cos kθ + b_k sin kθ (c_0 = a_0,
@@ -202,7 +219,9 @@ def _real_basis(H):
     for k in range(1, H + 1):  # set-up of a (2H+1)² matrix
         T[H + k, 2 * k - 1], T[H + k, 2 * k] = 0.5, -0.5j
         T[H - k, 2 * k - 1], T[H - k, 2 * k] = 0.5, 0.5j
-    return T, np.linalg.inv(T)
+    Ti = np.linalg.inv(T)
+    T.flags.writeable = Ti.flags.writeable = False   # cached (lru_cache): shared, read-only
+    return T, Ti
 
 
 def _to_real_basis(A, T, Ti, nb, nd):
@@ -348,21 +367,27 @@ def hill_stability(formulation, y, lam, *, harmonics: int | None = None,
     adaptive = (not explicit and convergence_tol and w > 0 and h_check < H
                 and selection != "imag")
     with one_blas_thread():
-        if not explicit and selection != "imag" and is_time_invariant(lin):
+        # (a time-invariant linearization has no Ĵ_l above the floor: step 0 — tested first)
+        step = coupling_step(lin)
+        if not explicit and selection != "imag" and step == 0 and is_time_invariant(lin):
             return time_invariant_result(lin, method, n_modes, w, tol)
         if adaptive:
             T = None    # one Craig–Bampton basis for both truncations
             if method == "craig_bampton" and nl.size:
                 T = craig_bampton_of(lin, n_modes)
+            # the same Jacobians, block matrices and mass inverse for both bases
+            blocks = block_matrices(lin, method, n_modes, T)
+            kw = dict(basis=T, step=step, blocks=blocks, mass_inv=mass_inverse(blocks[0]),
+                      matrices=_real_hill_matrices(lin, h_check, blocks))
             small = _hill(lin, h_small, 2 * h_small + 1, w, method, n_modes, selection, tol,
-                          basis=T)
+                          **kw)
             check = _hill(lin, h_check, 2 * h_check + 1, w, method, n_modes, selection, tol,
-                          basis=T, vectors=False)
+                          vectors=False, **kw)
             if _confirmed(small, check, 2 * h_check + 1, convergence_tol):
                 return small
             unconverged = not (_multiplier_distance(small, check, 2 * h_check + 1)[0]
                                <= NEAR_UNIT_CONVERGENCE)
-        result = _hill(lin, H, nb, w, method, n_modes, selection, tol)
+        result = _hill(lin, H, nb, w, method, n_modes, selection, tol, step=step)
         if adaptive and unconverged and _near_unit_circle(result):
             # not converged in the small bases (a kinked law: the Jacobian's Fourier series
             # converges slowly) and the verdict is near the unit circle: settle it
@@ -519,6 +544,27 @@ def _multiplier_distance(small: HillResult, lam_big: np.ndarray, nb_big: int):
 
 
 
+@functools.lru_cache(maxsize=64)
+def _real_gathers(H: int, N: int):
+    """The real harmonic operator T(J) of :func:`_real_hill_matrices` as two signed gathers
+    from [Re Ĵ, Im Ĵ] (length 2N; Ĵ_l the N-point DFT coefficients): with d = k − j, s = k + j
+    (mod N), cos/cos Re(Ĵ_d + Ĵ_s), cos/sin Im(Ĵ_d − Ĵ_s), sin/cos −Im(Ĵ_d + Ĵ_s), sin/sin
+    Re(Ĵ_d − Ĵ_s), the k = 0 row halved (exact: the halving is a power of 2). Returns
+    (gather_d, gather_s, sign_d, sign_s), each (nb, nb), read-only."""
+    nb = 2 * H + 1
+    ka = np.concatenate([[0], np.repeat(np.arange(1, H + 1), 2)])
+    bsin = np.zeros(nb, bool)
+    bsin[2::2] = True
+    case = bsin[:, None].astype(int) * 2 + bsin[None, :].astype(int)   # cc, cs, sc, ss
+    off = np.where((case == 1) | (case == 2), N, 0)
+    half = np.where(ka == 0, 0.5, 1.0)[:, None]
+    out = ((ka[:, None] - ka[None, :]) % N + off, (ka[:, None] + ka[None, :]) % N + off,
+           np.where(case == 2, -1.0, 1.0) * half, np.where(case == 0, 1.0, -1.0) * half)
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
 def _real_hill_matrices(lin, H, blocks):
     """(C̃, Ẽ) of Hill's QEP (3.30) built directly in the real basis s = a_0 + Σ a_k cos kθ +
     b_k sin kθ, blocks [a_0, a_1, b_1, …, a_H, b_H] (M̃ = I ⊗ M): with ∂ the θ-derivative on
@@ -555,17 +601,12 @@ def _real_hill_matrices(lin, H, blocks):
     Ju, Jv = lin["Ju"], lin["Jv"]
     if len(pos):
         N = Ju.shape[-1]
-        idx_d = (ka[:, None] - ka[None, :]) % N
-        idx_s = (ka[:, None] + ka[None, :]) % N
-        case = bsin[:, None].astype(int) * 2 + bsin[None, :].astype(int)  # cc, cs, sc, ss
-        half = np.where(ka == 0, 0.5, 1.0)[:, None]
+        gd, gs, sd, ss = _real_gathers(H, N)
 
         def T(J):   # (nb, n_nl, nb, n_nl)
             Jh = np.fft.fft(J, axis=-1) / N
-            P, Q = Jh[:, :, idx_d] + Jh[:, :, idx_s], Jh[:, :, idx_d] - Jh[:, :, idx_s]
-            op = np.where(case == 0, P.real, np.where(case == 2, -P.imag,
-                                                      np.where(case == 1, Q.imag, Q.real)))
-            return (op * half).transpose(2, 0, 3, 1)
+            R = np.concatenate([Jh.real, Jh.imag], axis=-1)
+            return (R[:, :, gd] * sd + R[:, :, gs] * ss).transpose(2, 0, 3, 1)
         sel = np.ix_(ii, pos, ii, pos)
         E4[sel] -= T(Ju)
         if np.any(Jv):
@@ -575,11 +616,61 @@ def _real_hill_matrices(lin, H, blocks):
     return Cr, Er
 
 
-def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=True):
-    """The HillResult in the basis −H..H (``vectors=False``: only the finite eigenvalues)."""
-    blocks = block_matrices(lin, method, n_modes, basis)
+@functools.lru_cache(maxsize=64)
+def harmonic_chains(H: int, step: int) -> tuple[np.ndarray, ...]:
+    """The real-basis blocks [a_0, a_1, b_1, …, a_H, b_H] of Hill's independent harmonic chains
+    when the Jacobians couple harmonics in steps of ``step`` (:func:`~windmill_fe.solvers.
+    exponents.coupling_step`): the exponential chains n ≡ ±r (mod step) share the real blocks
+    of k ≡ ±r, one chain per r = 0 … ⌊step/2⌋ (step 0: one chain per k; 1: one chain)."""
+    ka = np.concatenate([[0], np.repeat(np.arange(1, H + 1), 2)])
+    cls = ka if step == 0 else np.minimum(ka % max(step, 1), max(step, 1) - ka % max(step, 1))
+    chains = tuple(np.flatnonzero(cls == c) for c in np.unique(cls))
+    for c in chains:
+        c.flags.writeable = False    # cached (lru_cache): shared, read-only
+    return chains
+
+
+def _chain_qep(Cr, Er, scale, Md, H, step, vectors, mass_inv="auto"):
+    """(eigenvalues, S-part of the eigenvectors or None) of Hill's real QEP (M̃ = I ⊗ Md),
+    solved chain by chain (:func:`harmonic_chains`): the eigen-solution costs ~(2H+1)³, so two
+    chains of half the blocks are ~4× cheaper; each chain's eigenvectors are zero on the other
+    chains' blocks (what the undivided solve gives, to the round-off of the couplings left
+    out). The eigenvalues come chain after chain."""
+    nd, nb = Md.shape[0], 2 * H + 1
+    chains = harmonic_chains(H, step)
+    if len(chains) == 1:
+        return solve_qep(None, Cr, Er, scale, Md, vectors, mass_inv)[:2]
+    if isinstance(mass_inv, str):
+        mass_inv = mass_inverse(Md)
+    lams, Ss = [], []
+    for blocks in chains:   # ⌊step/2⌋ + 1 chains (a few): one eigen-solution each
+        rows = (blocks[:, None] * nd + np.arange(nd)[None, :]).ravel()
+        ix = np.ix_(rows, rows)
+        lam, S, _ = solve_qep(None, Cr[ix], Er[ix], scale, Md, vectors, mass_inv)
+        lams.append(lam)
+        if vectors:
+            Sf = np.zeros((nb * nd, lam.size), complex)
+            Sf[rows] = S
+            Ss.append(Sf)
+    return np.concatenate(lams), (np.concatenate(Ss, axis=1) if vectors else None)
+
+
+def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=True, step=None,
+          blocks=None, mass_inv="auto", matrices=None):
+    """The HillResult in the basis −H..H (``vectors=False``: only the finite eigenvalues);
+    ``step``, ``blocks``, ``mass_inv``: the :func:`~windmill_fe.solvers.exponents.
+    coupling_step`, :func:`~windmill_fe.solvers.exponents.block_matrices` and
+    :func:`~windmill_fe.solvers.exponents.mass_inverse` of ``lin`` if known; ``matrices``:
+    (C̃, Ẽ) of :func:`_real_hill_matrices` in a basis H' ≥ H (entry (k, j) does not depend on
+    the basis: the leading (2H+1)·n rows and columns are this basis's)."""
+    if blocks is None:
+        blocks = block_matrices(lin, method, n_modes, basis)
     Md = blocks[0]
-    Cr, Er = _real_hill_matrices(lin, H, blocks)
+    if matrices is None:
+        Cr, Er = _real_hill_matrices(lin, H, blocks)
+    else:
+        sz = nb * Md.shape[0]
+        Cr, Er = (np.ascontiguousarray(A[:sz, :sz]) for A in matrices)
     # a magnitude bound for physical eigenvalues (to drop the infinite ones of a singular M)
     dMd = np.abs(np.diag(Md))
     pos = dMd[dMd > 0]
@@ -590,10 +681,12 @@ def _hill(lin, H, nb, w, method, n_modes, selection, tol, basis=None, vectors=Tr
     # one), eigenvectors mapped back to the exponential basis for the selection
     T, _ = _real_basis(H)
     nd = Md.shape[0]
-    lam_all, Sr, _ = solve_qep(None, Cr, Er, scale, np.asarray(Md), vectors)
+    if step is None:
+        step = coupling_step(lin)
+    lam_all, Sr = _chain_qep(Cr, Er, scale, np.asarray(Md), H, step, vectors, mass_inv)
     if not vectors:
         return lam_all
-    S = np.einsum("nm,mik->nik", T, Sr.reshape(nb, nd, -1)).reshape(nb * nd, -1)
+    S = (T @ Sr.reshape(nb, -1)).reshape(nb * nd, -1)
     n_phys = int(round(lam_all.size / nb))
     idx, centroid, w0 = select_exponents(lam_all, S, n_phys, nb, w, selection)
     ex = lam_all[idx]
