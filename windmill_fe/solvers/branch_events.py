@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-__all__ = ["detect_events", "refine_fold", "hermite_fold", "split_minor_folds",
+__all__ = ["detect_events", "refine_fold", "refine_deferred_folds", "hermite_fold", "split_minor_folds",
            "turning_points", "confirm_folds", "mark_grazing", "classify_multiplier",
            "refine_stability_change",
            "spectral_radius", "critical_multiplier", "multipliers"]
@@ -247,9 +247,83 @@ def refine_fold(tr, p, q, max_iter=8):
     return best, None
 
 
-def detect_events(tr, form, p, q, recs, events, index, refine, stability, hook):
+def _refine_fold_event(tr, form, ev, p, q):
+    """Locate the fold event ``ev`` between the accepted points p and q by :func:`refine_fold`
+    (in place: parameter, arclength, located, residual_norm, amplitudes); it keeps its
+    Hermite location when the search does not settle."""
+    best, how = refine_fold(tr, p, q)
+    if best is not None and (how == "kink" or abs(best[1][-1]) < 0.1 * max(
+            abs(p.t[-1]), abs(q.t[-1]))):
+        z, t, det, rn, it = best
+        ev["parameter"] = tr.lam(z)
+        ev["arclength"] = float(p.s + np.linalg.norm(z - p.z))
+        ev["located"] = "kink" if how == "kink" else "secant"
+        ev["residual_norm"] = rn
+        try:
+            sol = form.solution(tr.y(z), tr.lam(z), False)
+            ev["amplitudes"] = sol.amplitudes()
+        except Exception:  # amplitudes are a convenience
+            pass
+
+
+def refine_deferred_folds(tr, form, events, deferred, lam, fold_tol, hook=None) -> int:
+    """Locate (:func:`refine_fold`) only those deferred fold candidates that
+    :func:`confirm_folds` can keep — on a kinked law most sign changes of dλ/ds are not turns
+    of the branch (issue 17: 20 of 22 on the NLvib case), and each search costs ~14
+    evaluations. ``deferred``: [(event, p, q, y_q, λ_q)] as :func:`detect_events` left them
+    (Hermite-located); ``lam``: the accepted points' λ.
+
+    Per turning point (the windows of :func:`confirm_folds`, in its order and with its
+    exclusion of already kept folds) the candidate with the most extreme λ is wanted. A
+    deferred one is bounded by the most extreme of λ_p, λ_q and its Hermite estimate plus
+    ``fold_tol`` (the located fold lies on the branch between p and q; a bulge beyond both
+    ends and the cubic by more than the hysteresis is not resolved by the steps anyway):
+    candidates are located in the order of that bound until the best located one beats the
+    bounds of all others — then :func:`confirm_folds` keeps the same fold as if every
+    candidate had been located, and the rest stay Hermite-located (they go to
+    ``Branch.minor_events``). ``hook(y, λ)`` (the formulation's ``update_reference``) is called
+    with each candidate's q before its search, as at detection. Returns how many were
+    located."""
+    pend = {id(d[0]): d for d in deferred}
+    if not pend:
+        return 0
+    folds = [e for e in events if e["kind"] == "fold"]
+    keep_ids, n = set(), 0
+    for k, direction, first, confirm in turning_points(lam, fold_tol):
+        cands = [e for e in folds if first < e["index"] <= confirm and id(e) not in keep_ids]
+        best = None
+        while cands:
+            def key(e):
+                d = pend.get(id(e))
+                if d is None:
+                    return direction * e["parameter"]
+                _, p, q, _, lq = d
+                return max(direction * tr.lam(p.z), direction * lq,
+                           direction * e["parameter"]) + fold_tol
+            best = max(cands, key=key)
+            d = pend.pop(id(best), None)
+            if d is None:
+                break
+            ev, p, q, yq, lq = d
+            if hook is not None:
+                hook(yq, lq)
+            try:
+                _refine_fold_event(tr, form, ev, p, q)
+            except (RuntimeError, ArithmeticError, ValueError, np.linalg.LinAlgError):
+                pass   # (a failed search: the Hermite location stays, as when it does not settle)
+            n += 1
+        if best is not None:
+            keep_ids.add(id(best))
+    return n
+
+
+def detect_events(tr, form, p, q, recs, events, index, refine, stability, hook,
+                  deferred=None):
     """Append to ``events`` the fold, branch point and stability change between the accepted
-    points p and q (records ``recs[-2:]``), with ``tr`` the continuation's tracer."""
+    points p and q (records ``recs[-2:]``), with ``tr`` the continuation's tracer.
+    ``deferred``: a list to which fold candidates are appended unlocated (with their points)
+    for :func:`refine_deferred_folds` — except where the stability changes in the same step
+    (the stability change is placed at the located fold); None: locate every fold now."""
     rp, rq = recs[-2], recs[-1]
     lp, lq = tr.lam(p.z), tr.lam(q.z)
     # ---------------------------------------------------------------- fold
@@ -259,20 +333,13 @@ def detect_events(tr, form, p, q, recs, events, index, refine, stability, hook):
         ev["parameter"] = float(lam_h * tr.ls)
         ev["arclength"] = float(p.s + w * (q.s - p.s))
         ev["located"] = "hermite"
-        if refine:
-            best, how = refine_fold(tr, p, q)
-            if best is not None and (how == "kink" or abs(best[1][-1]) < 0.1 * max(
-                    abs(p.t[-1]), abs(q.t[-1]))):
-                z, t, det, rn, it = best
-                ev["parameter"] = tr.lam(z)
-                ev["arclength"] = float(p.s + np.linalg.norm(z - p.z))
-                ev["located"] = "kink" if how == "kink" else "secant"
-                ev["residual_norm"] = rn
-                try:
-                    sol = form.solution(tr.y(z), tr.lam(z), False)
-                    ev["amplitudes"] = sol.amplitudes()
-                except Exception:  # amplitudes are a convenience
-                    pass
+        stability_flips = (stability and rp["stable"] is not None and rq["stable"] is not None
+                           and bool(rp["stable"]) != bool(rq["stable"]))
+        if refine and deferred is not None and not stability_flips:
+            # located later, and only if it can be a reported fold (refine_deferred_folds)
+            deferred.append((ev, p, q, tr.y(q.z), lq))
+        elif refine:
+            _refine_fold_event(tr, form, ev, p, q)
         events.append(ev)
     # ---------------------------------------------------------------- branch point
     if p.det != 0 and q.det != 0 and p.det != q.det:

@@ -84,7 +84,8 @@ from windmill_fe.results.periodic import Branch
 from windmill_fe.solvers.arclength import Tracer, cross_corner, det_sign
 from windmill_fe.solvers.base import require_formulation
 from windmill_fe.solvers.branch_events import (confirm_folds, critical_multiplier, detect_events,
-                                               multipliers, spectral_radius)
+                                               multipliers, refine_deferred_folds,
+                                               spectral_radius)
 # solve_point and newton_homotopy are part of this module's public API (they live in .newton)
 from windmill_fe.solvers.newton import newton_homotopy, solve_point
 
@@ -240,6 +241,7 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
 
     recs: list[dict] = []
     events: list[dict] = []
+    deferred_folds: list = []   # fold candidates located at the end, only where they count
 
     def record(p: _Point):
         lam = tr.lam(p.z)
@@ -332,7 +334,7 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
             rec = record(q)
             n_events = len(events)
             detect_events(tr, formulation, pts[-1], q, recs, events, len(pts), refine_events,
-                          stability, formulation.update_reference)
+                          stability, formulation.update_reference, deferred=deferred_folds)
             if corner_crossed:
                 for e in events[n_events:]:
                     if e["kind"] == "fold":
@@ -379,6 +381,7 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     prog.close()
 
     fold_tol = 1e-4 * abs(lam1 - lam0) if fold_tol is None else float(fold_tol)
+    _locate_deferred_folds(tr, formulation, events, deferred_folds, recs, pts, fold_tol)
     events, minor = confirm_folds(events, [r["parameter"] for r in recs],
                                   [r["dlam"] for r in recs], fold_tol)
     n_minor = sum(e["kind"] == "fold" for e in minor)
@@ -439,6 +442,21 @@ def _count(name, value, least) -> int:
 def _public(rec):
     return {"parameter": rec["parameter"], "amplitudes": rec["amplitudes"],
             "stable": rec["stable"], "residual_norm": rec["residual_norm"]}
+
+
+def _locate_deferred_folds(tr, form, events, deferred, recs, pts, fold_tol):
+    """Locate the deferred fold candidates that can be reported
+    (:func:`.branch_events.refine_deferred_folds`), then re-anchor the formulation's reference
+    at the last accepted point (the searches move it)."""
+    if not deferred:
+        return
+    try:
+        refine_deferred_folds(tr, form, events, deferred, [r["parameter"] for r in recs],
+                              fold_tol, form.update_reference)
+    except KeyboardInterrupt:
+        pass   # the folds not located yet keep their Hermite estimate
+    finally:
+        form.update_reference(tr.y(pts[-1].z), tr.lam(pts[-1].z))
 
 
 def _restart(tr, form, z_pred, ds, tol, max_it):
