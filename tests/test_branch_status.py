@@ -187,6 +187,32 @@ def test_peer_case_kinked_law_has_exactly_the_two_physical_folds():
     assert [e.get("grazing") for e in doc["events"] if e["kind"] == "fold"] == [True, False]
 
 
+def test_fold_candidates_are_located_only_where_they_can_be_reported(monkeypatch):
+    """Issue 17: on the kinked peer case 20 of the 22 sign flips of dλ/ds are no turn of the
+    branch; locating each by refine_fold cost ~290 of the 1 047 evaluations. Deferred to the
+    end and located only where confirm_folds can keep them, the reported folds are the same
+    to the last digit (index, parameter, how located, grazing) as when every candidate is
+    located at once (the old behaviour, forced here by detect_events without its deferred
+    list), with at least 200 evaluations fewer (measured 1 047 → 758; old code: equal)."""
+    from windmill_fe.solvers import continuation
+    lazy = _peer(0.0)
+    eager_detect = continuation.detect_events
+
+    def detect_now(*args, **kw):
+        kw.pop("deferred", None)
+        return eager_detect(*args, **kw)
+    monkeypatch.setattr(continuation, "detect_events", detect_now)
+    eager = _peer(0.0)
+
+    def key(br):
+        return [(f["index"], f["parameter"], f["located"], f["grazing"]) for f in br.folds]
+    assert key(lazy) == key(eager) and len(key(lazy)) == 2
+    np.testing.assert_array_equal(lazy.parameters, eager.parameters)   # the same points
+    assert len(lazy.minor_events) == len(eager.minor_events) and lazy.message == eager.message
+    assert lazy.n_evaluations <= eager.n_evaluations - 200, (lazy.n_evaluations,
+                                                             eager.n_evaluations)
+
+
 def test_smooth_law_peer_case_keeps_two_smooth_folds():
     br = _peer(1e-3)
     assert len(br.folds) == 2 and not any(f["grazing"] for f in br.folds)
