@@ -98,8 +98,13 @@ class Tracer:
             Au = Jy @ sp.diags(np.broadcast_to(self.ys, (Jy.shape[1],)).astype(float))
             A = sp.hstack([Au, sp.csr_matrix((Jl * self.ls)[:, None])]).tocsr()
         else:
-            Au = np.asarray(Jy) * np.broadcast_to(self.ys, (Jy.shape[1],))[None, :]
-            A = np.hstack([Au, (Jl * self.ls)[:, None]])
+            Jy = np.asarray(Jy)
+            n = Jy.shape[1]
+            A = np.empty((Jy.shape[0], n + 1), np.result_type(Jy, Jl, float))
+            # (the same products as Jy · ys and Jl · ls, written in place: no broadcast views
+            # and no stacking copy per evaluation)
+            np.multiply(Jy, self.ys, out=A[:, :n])
+            np.multiply(Jl, self.ls, out=A[:, n])
         return R, A
 
     @staticmethod
