@@ -150,6 +150,18 @@ class SmallDenseLinear:
         self.L_from = np.abs(probe[self.L_at]).astype(np.int64) - 1
         self.L_sign = np.sign(probe[self.L_at])
         self.L_size = probe.size
+        # the same gather from the interleaved (re, im) float view of Ẑ (no concatenation):
+        # entry j of [Re Ẑ.ravel(), Im Ẑ.ravel()] is entry 2j (re) or 2(j − n) + 1 (im) there
+        n_re = nh * nm * nm
+        self.L_from_view = np.where(self.L_from < n_re, 2 * self.L_from,
+                                    2 * (self.L_from - n_re) + 1)
+        self.L_n = int(round(np.sqrt(self.L_size)))
+        # HarmonicBalance._to_real of the master-DOF force (n_h, nm): block b takes Re (cosine
+        # block, + sign) or −Im (sine block) of harmonic hi[b], as a signed gather from the view
+        hi, bsin = hb._block_harmonic, hb._bsin
+        col = np.arange(nm)
+        self.F_from = (2 * (hi[:, None] * nm + col[None, :]) + bsin[:, None]).ravel()
+        self.F_sign = np.where(bsin, -1.0, 1.0).repeat(nm)
 
     def data(self, hb, speed: float) -> dict:
         """The per-speed linear data of the general path (L, F, Fc, dFc, hc, Zhat, Fhat, dmat
@@ -162,8 +174,13 @@ class SmallDenseLinear:
         if s.size:
             Zms, Zsm, Zss = Z[:, :nm, nm:], Z[:, nm:, :nm], Z[:, nm:, nm:]
             try:   # Z_ss⁻¹ [Z_sm | F_s | I]: one batched solve over the harmonics
-                X = np.linalg.solve(Zss, np.concatenate([Zsm, Fp[:, nm:, None], self.eye_s],
-                                                        axis=2))
+                rhs = np.concatenate([Zsm, Fp[:, nm:, None], self.eye_s], axis=2)
+                if s.size == 1:   # one slave DOF: the 1 × 1 solves are divisions
+                    if not np.all(Zss):
+                        raise np.linalg.LinAlgError("Singular matrix")
+                    X = rhs / Zss
+                else:
+                    X = np.linalg.solve(Zss, rhs)
             except np.linalg.LinAlgError as exc:
                 raise ConvergenceError(
                     f"the slave-DOF dynamic stiffness Z_ss is singular at a frequency among "
@@ -186,15 +203,18 @@ class SmallDenseLinear:
         hc = SmallCondensation(self.m, s, Zhat, Xsm, yF, P, Zms, Zss, Fc)
         return _SpeedData(hb, speed, dmat=None, Fc=Fc, dFc=(2.0 * speed) * self.F2, hc=hc,
                           Zhat=Zhat, Fhat=Fhat, L=self.real_operator(Zhat),
-                          F=hb._to_real(Fhat).ravel(), small=(Z, Xsm, yF, P))
+                          F=self.real_force(Fhat), small=(Z, Xsm, yF, P))
 
     def real_operator(self, Zhat) -> np.ndarray:
         """HarmonicBalance._real_operator(Ẑ) (the same entries) by the gather located at set-up."""
         L = np.zeros(self.L_size)
-        L[self.L_at] = np.concatenate([Zhat.real.ravel(), Zhat.imag.ravel()])[self.L_from] * \
+        L[self.L_at] = np.ascontiguousarray(Zhat).view(float).ravel()[self.L_from_view] * \
             self.L_sign
-        n = int(round(np.sqrt(self.L_size)))
-        return L.reshape(n, n)
+        return L.reshape(self.L_n, self.L_n)
+
+    def real_force(self, Fhat) -> np.ndarray:
+        """HarmonicBalance._to_real(F̂).ravel() (the same entries) by a signed gather."""
+        return np.ascontiguousarray(Fhat).view(float).ravel()[self.F_from] * self.F_sign
 
     def dR_dspeed(self, d, Xm, speed: float) -> np.ndarray:
         """∂_Ω of the condensed linear residual, complex (n_h, n_m): r'_m − Z_ms Z_ss⁻¹ r'_s
