@@ -261,6 +261,29 @@ def pyharm_branch(H: int = PEER_H, N: int = PEER_N):
     return om, coef
 
 
+def pyharm_work() -> dict:
+    """pyHarm's work on the case, counted in one untimed run: calls of its system's
+    ``Residual`` and ``Jacobian`` (pyHarm.Systems.System), for the side-by-side count of
+    evaluations (ours: ``Branch.n_evaluations``, each a residual + Jacobian)."""
+    from pyHarm.Systems.System import System
+    counts = {"Residual": 0, "Jacobian": 0}
+    saved = {k: getattr(System, k) for k in counts}
+
+    def counting(name):
+        def call(self, *a, **kw):
+            counts[name] += 1
+            return saved[name](self, *a, **kw)
+        return call
+    try:
+        for k in counts:
+            setattr(System, k, counting(k))
+        om, _ = pyharm_branch()
+    finally:
+        for k, f in saved.items():
+            setattr(System, k, f)
+    return dict(counts, points=len(om))
+
+
 def peer_curve_check(hb, om, coef) -> dict:
     """Re-solve every pyHarm point by our Newton at its Ω from its own coefficients: the
     distance |X_ours − X_pyHarm|∞ over both DOFs' harmonics (units of the gap, 1) and our
@@ -299,6 +322,13 @@ def case_pyharm(args):
     print(f"  ours: {br.n_points} points, Ω {br.parameters[0]:.4f} → {br.parameters[-1]:.4f} "
           f"({br.status}), max |q1| {br.amplitude('q1').max():.6f}; pyHarm: {len(om)} accepted "
           f"points, Ω {om[0]:.4f} → {om[-1]:.4f}")
+    work = pyharm_work()
+    folds = ", ".join(f"{e['parameter']:.7f} ({e['located']}"
+                      f"{', grazing' if e.get('grazing') else ''})" for e in br.folds)
+    print(f"  work: ours {br.n_evaluations} residual + Jacobian evaluations for {br.n_points} "
+          f"points, folds at Ω = {folds}, {len(br.minor_events)} minor sign flips of dλ/ds; "
+          f"pyHarm {work['Residual']} residual and {work['Jacobian']} Jacobian calls for "
+          f"{work['points']} accepted points")
     print(f"  same curve: {ck['n']} pyHarm points re-solved by our Newton at their Ω "
           f"({ck['failed']} not settled): distance of the harmonic coefficients median "
           f"{ck['median']:.1e}, max {ck['max']:.1e} (gap = 1); our residual at pyHarm's "
