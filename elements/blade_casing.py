@@ -599,6 +599,35 @@ class BladeCasingContact(CoordinateBoundContact):
             J[:, nd:, nd:] += np.matmul(P2T, np.matmul(Kgg, Pc).reshape(T, B * 4, n2))
         return J
 
+    def shared_directions(self) -> np.ndarray:
+        """(n_loc, r): the shared coordinates q·u the force depends on besides the local ones
+        — the casing's rigid translation U_c (y, z; −C on the casing y / z entries), none for a
+        rigid casing. Solvers make them unknowns to keep the Jacobian sparse
+        (windmill_fe/solvers/hbm_sparse.py)."""
+        self._require_bound()
+        nd = 3 if self.torsion else 2
+        return self._shared_directions(nd)[:, 3:5] if self.nc else np.zeros((nd, 0))
+
+    def local_pattern(self) -> np.ndarray:
+        """(n_loc, n_loc) bool: the DOF pairs the Jacobian couples besides the shared
+        coordinates' terms q aᵀ + b qᵀ — the disc rows and columns, and with linear shape
+        functions each casing node with itself and its two neighbours (a blade touches the two
+        nodes of its interval); all pairs with Fourier ones."""
+        self._require_bound()
+        nd = 3 if self.torsion else 2
+        n = nd + 2 * self.nc
+        if not self.nc or self.params["interpolation"] != "linear":
+            return np.ones((n, n), bool)
+        P = np.zeros((n, n), bool)
+        P[:nd, :] = P[:, :nd] = True
+        o = self._order
+        for shift in (-1, 0, 1):
+            a, b = o, np.roll(o, shift)
+            for ca in (0, 1):
+                for cb in (0, 1):
+                    P[nd + 2 * a + ca, nd + 2 * b + cb] = True
+        return P
+
     def _shared_directions(self, nd):
         """D (n_loc, 5): disc uy, uz, ψ (rx with torsion; dropped without), and the casing rigid
         translation y, z (−C on the casing y / z entries)."""

@@ -105,6 +105,8 @@ from windmill_fe.system.condensation import (DENSE_SLAVES, Condensation, band_or
                             partition_all)
 from windmill_fe.element import problem_clearance
 from windmill_fe.errors import ConvergenceError
+from windmill_fe.solvers.hbm_sparse import (SparseHarmonicJacobian, SparseHarmonicPlan,
+                                            full_real_operator, sparse_pays)
 from windmill_fe.solvers.base import (Parameter, PeriodicFormulation, PeriodicSolution,
                                       per_thread_attribute)
 from windmill_fe.solvers.newton import (damped_newton, first_converged, linear_algebra_stage,
@@ -254,6 +256,7 @@ class HarmonicBalance(PeriodicFormulation):
         # d/dθ: cos kθ -> −k sin kθ, sin kθ -> k cos kθ
         self._dfactor = np.where(self._bsin, ka, -ka).astype(float)
         self._W_q = self._W_v = None    # AFT Jacobian projection weights (_aft_jacobian)
+        self._sparse_plan = None        # the sparse Newton step's data (solvers/hbm_sparse)
         # DOFs
         self.n = self.system.n
         self.nl_index = np.asarray(problem.nl_index, np.int64)
@@ -496,24 +499,7 @@ class HarmonicBalance(PeriodicFormulation):
         kn = self.harmonics / self.nu
         data = dict(M=M, D=D, K=K, G=G, dmat=dmat, Fc=Fc, dFc=dFc)
         if not self.condensed:
-            blocks, dblocks = [], []
-            for k, w, dw in zip(self.harmonics, ws, kn):
-                P = (K - w * w * M).tocsr()
-                dP = -2 * w * dw * M
-                dQ = dw * D + w * G
-                if dmat is not None:
-                    dP = dP + dmat[2] - w * w * dmat[0]
-                    dQ = dQ + w * dmat[1]
-                if k == 0:
-                    blocks.append(P)
-                    dblocks.append(sp.csr_matrix(dP) if dmat is not None else
-                                   sp.csr_matrix(P.shape))
-                else:
-                    Q = w * D
-                    blocks.append(sp.bmat([[P, Q], [-Q, P]]))
-                    dblocks.append(sp.bmat([[dP, dQ], [-dQ, dP]]))
-            data["L"] = sp.block_diag(blocks, format="csr")
-            data["dL"] = sp.block_diag(dblocks, format="csr")
+            data["L"], data["dL"] = full_real_operator(self.harmonics, ws, kn, M, D, K, G, dmat)
             data["F"] = self._to_real(Fc).ravel()
             data["dF"] = self._to_real(dFc).ravel()
         else:
@@ -564,7 +550,7 @@ class HarmonicBalance(PeriodicFormulation):
         v = w * (self._Gd @ Ynl).T
         return q, v, self.nu * self.theta
 
-    def _aft(self, Ynl, speed, jacobian: bool, dspeed: bool = False):
+    def _aft(self, Ynl, speed, jacobian: bool, dspeed: bool = False, sparse: bool = False):
         q, v, phi = self._nl_time(Ynl, speed)
         N = self.n_time
         if dspeed:
@@ -580,8 +566,8 @@ class HarmonicBalance(PeriodicFormulation):
             f, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=jacobian, speed=speed)
         F = (f @ self._Gf.T).T                                   # (n_b, n_nl)
         E = None
-        if jacobian:
-            E = self._aft_jacobian(Ju, Jv, speed / self.nu)
+        if jacobian:   # sparse: the samples only (hbm_sparse assembles E)
+            E = None if sparse else self._aft_jacobian(Ju, Jv, speed / self.nu)
             self._last_jac = (None, speed, Ynl.copy(), Ju, Jv)   # for linearization()
         dF = None
         if dspeed:
@@ -612,10 +598,7 @@ class HarmonicBalance(PeriodicFormulation):
         Jacobian: W_q (n_b², N) with W_q[(a, b), j] = Γ_aj Γ⁻¹_jb times the samples (N, n_nl²)
         (W_v alike with Γ'⁻¹), then one transpose to (block, DOF) order. The same numbers as the
         FFT + gather of :meth:`_harmonic_operator` to round-off (tests/test_hbm.py), 7× faster
-        on bladed_disc_casing (66 contact DOFs, H = 5: 14 ms against 102 ms under load): the
-        gather's strided fancy indexing is memory-bound, the GEMM is not.
-
-        The GEMM costs n_b² N n_nl² flops and holds W (n_b² N values); the FFT + gather
+        on bladed_disc_casing (14 ms against 102 ms: the gather is memory-bound). The GEMM costs n_b² N n_nl² flops and holds W (n_b² N values); the FFT + gather
         n_nl² (N log N + n_b²). So the GEMM is taken only for many contact DOFs
         (n_nl ≥ :data:`GEMM_MIN_NL`) with W below :data:`GEMM_MAX_W_VALUES` (32 MB): with few
         contact DOFs, or many harmonics (case D with 400 half orders: W would be 19.6 GiB), the
@@ -627,14 +610,19 @@ class HarmonicBalance(PeriodicFormulation):
                 Tv = self._harmonic_operator(Jv)
                 E = E + (w * self._dfactor) * Tv[:, :, :, self._dpartner]
             return E.transpose(2, 0, 3, 1).reshape(nb * nl, nb * nl)
-        if self._W_q is None:   # (W_v set first: another thread may test W_q meanwhile)
-            W_q = np.einsum("at,tb->abt", self._Gf, self._Gi).reshape(nb * nb, N)
-            self._W_v = np.einsum("at,tb->abt", self._Gf, self._Gd).reshape(nb * nb, N)
-            self._W_q = W_q
-        E = self._W_q @ Ju.reshape(nl * nl, N).T
+        W_q, W_v = self.aft_weights()
+        E = W_q @ Ju.reshape(nl * nl, N).T
         if np.any(Jv):
-            E += w * (self._W_v @ Jv.reshape(nl * nl, N).T)
+            E += w * (W_v @ Jv.reshape(nl * nl, N).T)
         return E.reshape(nb, nb, nl, nl).transpose(0, 2, 1, 3).reshape(nb * nl, nb * nl)
+
+    def aft_weights(self):
+        """(W_q, W_v) (n_b², N): W_q[(a, b), j] = Γ_aj Γ⁻¹_jb, W_v with Γ'⁻¹ (built once)."""
+        if self._W_q is None:   # (W_v set first: another thread may test W_q meanwhile)
+            shape = (self.n_blocks ** 2, self.n_time)
+            self._W_v = np.einsum("at,tb->abt", self._Gf, self._Gd).reshape(shape)
+            self._W_q = np.einsum("at,tb->abt", self._Gf, self._Gi).reshape(shape)
+        return self._W_q, self._W_v
 
     # ------------------------------------------------------------------ protocol
     def _phys(self, y):
@@ -643,8 +631,9 @@ class HarmonicBalance(PeriodicFormulation):
             raise ValueError(f"y must have shape ({self.n_unknowns},), got {y.shape}")
         return (y * self.length_scale).reshape(self.n_blocks, self.n_u)
 
-    def _evaluate(self, y, lam, jacobian: bool, dlam: bool):
-        """Scaled residual and, if asked, dR/dy and dR/dλ."""
+    def _evaluate(self, y, lam, jacobian: bool, dlam: bool, sparse: bool = False):
+        """Scaled residual and, if asked, dR/dy (``sparse``: a SparseHarmonicJacobian) and
+        dR/dλ."""
         self._apply(lam)
         speed = self._speed_of(lam)
         Y = self._phys(y)
@@ -653,7 +642,7 @@ class HarmonicBalance(PeriodicFormulation):
         want_ds = dlam and self.parameter.kind == "speed"
         if self.n_nl:
             self._last_jac = None
-            Fnl, E, dFnl = self._aft(Ynl, speed, jacobian, want_ds)
+            Fnl, E, dFnl = self._aft(Ynl, speed, jacobian, want_ds, sparse)
             if self._last_jac is not None:   # keyed by λ too (a non-speed parameter)
                 self._last_jac = (float(lam),) + self._last_jac[1:]
         else:
@@ -664,7 +653,14 @@ class HarmonicBalance(PeriodicFormulation):
         R = Rb.ravel() / self.force_scale
         self._last_residual = (float(lam), np.array(y, float), R)
         J = dR = None
-        if jacobian:
+        if jacobian and sparse and self.n_nl:
+            if self._sparse_plan is None:
+                self._sparse_plan = SparseHarmonicPlan(self)
+            Ju, Jv, w, c = *self._last_jac[3:5], speed / self.nu, self.length_scale / \
+                self.force_scale
+            J = SparseHarmonicJacobian(self._sparse_plan, speed, d, Ju, Jv, w, c, lambda: (
+                self._jacobian_matrix(d, self._aft_jacobian(Ju, Jv, w)) * c))
+        elif jacobian:
             J = self._jacobian_matrix(d, E) * (self.length_scale / self.force_scale)
         if dlam:
             if self.parameter.kind == "speed":
@@ -672,6 +668,11 @@ class HarmonicBalance(PeriodicFormulation):
             else:
                 dR = self._dR_dparam_fd(y, lam)
         return R, J, dR
+
+    def newton_evaluate(self, y, lam):
+        """(R, ∂R/∂y) of a Newton step at fixed λ; ∂R/∂y a SparseHarmonicJacobian where
+        :func:`~windmill_fe.solvers.hbm_sparse.sparse_pays`."""
+        return self._evaluate(y, lam, True, False, sparse=sparse_pays(self))[:2]
 
     def _jacobian_matrix(self, d, E):
         if self.condensed:
@@ -874,7 +875,7 @@ class HarmonicBalance(PeriodicFormulation):
 
         def run(start, budget):
             return damped_newton(
-                lambda u: self.evaluate(u, lam, dlam=False),
+                lambda u: self.newton_evaluate(u, lam),
                 lambda u: self.evaluate(u, lam, jacobian=False)[0],
                 start, tol=self.tol if tol is None else float(tol), max_iter=budget,
                 norm=np.inf, roundoff_floor=lambda u: self.roundoff_floor(u, lam), where=where,
@@ -925,14 +926,11 @@ class HarmonicBalance(PeriodicFormulation):
         from y₀ (default: the linear response, the s = 0 solution) to s = 1 in natural steps
         of s (first 0.25, doubled after ≤ 3 Newton iterations, at most 0.5, halved when Newton
         does not halve ‖H‖∞ every iteration or needs more than 8), each step's Newton from
-        the last solution, to CONTACT_HOMOTOPY_TOL on the way and to ``tol`` at s = 1; ∂H/∂y = (1 − s) Λ + s ∂R/∂y with Λ the (cached) linear operator.
-        Returns y with ‖R(y, λ)‖∞ ≤ ``tol`` (default the solver's); raises ConvergenceError
-        when the step falls below 1e-4 (a turning point of the path in s — the caller then
-        follows the Newton homotopy by arclength) or after ``max_steps`` steps. On
-        bladed_disc_casing at 150 rad/s, H = 5: 11 steps, 40 evaluations, the same solution as
-        the Newton homotopy (246 arclength steps with the RMS scale, 31 with the
-        HOMOTOPY_Y_SCALE scale). The steps taken (accepted or not) are left in
-        ``homotopy_steps``."""
+        the last solution, to CONTACT_HOMOTOPY_TOL on the way and to ``tol`` at s = 1;
+        ∂H/∂y = Λ − s ∂F_nl/∂Y (sparse with :meth:`newton_evaluate`). Returns y with
+        ‖R(y, λ)‖∞ ≤ ``tol``; raises ConvergenceError when the step falls below 1e-4 (a turning
+        point in s: the caller follows the Newton homotopy by arclength) or after ``max_steps``
+        steps; the steps taken are left in ``homotopy_steps`` (docs/contact-scale.md)."""
         lam = float(lam)
         tol = self.tol if tol is None else float(tol)
         where = f"{self.parameter.name} = {lam:.10g} (contact homotopy from the linear response)"
@@ -948,7 +946,7 @@ class HarmonicBalance(PeriodicFormulation):
             target = min(1.0, s + ds)
             z, ok, prev = y.copy(), False, np.inf
             for it in range(9):
-                R, J = self.evaluate(z, lam, dlam=False)
+                R, J = self.newton_evaluate(z, lam)
                 Hs = (1.0 - target) * (L @ z - F) + target * R
                 r = float(np.abs(Hs).max())
                 if not np.isfinite(r) or r > 0.5 * prev:
@@ -957,7 +955,8 @@ class HarmonicBalance(PeriodicFormulation):
                     ok = True
                     break
                 prev = r
-                dz, _ = newton_step((1.0 - target) * L + target * J, Hs)
+                dz, _ = newton_step(J.contact_weighted(target) if hasattr(
+                    J, "contact_weighted") else (1.0 - target) * L + target * J, Hs)
                 z = z + dz
             if ok:
                 y, s = z, target

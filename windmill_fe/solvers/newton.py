@@ -70,7 +70,13 @@ def linear_algebra_stage(stage: str, where: str = ""):
 
 
 def newton_step(J, R) -> tuple[np.ndarray, bool]:
-    """(dy, singular) with J dy = −R; least squares when the dense J is singular."""
+    """(dy, singular) with J dy = −R; least squares when the dense J is singular. J may be a
+    factorized Jacobian with ``solve`` and ``toarray`` (solvers/hbm_sparse.py)."""
+    if hasattr(J, "solve") and hasattr(J, "toarray"):
+        try:
+            return J.solve(-np.asarray(R, float)), False
+        except RuntimeError:   # exactly singular: least squares on the dense matrix
+            J = J.toarray()
     if sp.issparse(J):
         try:
             return spla.splu(sp.csc_matrix(J)).solve(-np.asarray(R, float)), False

@@ -1,0 +1,329 @@
+"""Sparse harmonic Jacobian for many contact DOFs (issue 18, item 2).
+
+The condensed HBM Jacobian J_c = Ẑ − E (:class:`~windmill_fe.solvers.hbm.HarmonicBalance`,
+unknowns on the n_nl contact DOFs × n_b real harmonic blocks) is dense: the exact condensation
+Ẑ_k = Z_mm − Z_ms Z_ss⁻¹ Z_sm couples every contact DOF through the linear DOFs, and an element
+whose force depends on a *shared coordinate* of many DOFs (blade_casing_contact: the casing's
+mean translation U_c = Σ_k C_k u_k, ``shared_directions``) adds a rank-r coupling of all of them
+per sample. Its dense LU costs (n_nl n_b)³/3.
+
+Here the Newton step J_c x = b is solved through the UNcondensed form, whose Schur complement on
+the contact DOFs is J_c exactly (seed 3.14–3.17):
+
+    [Z_mm − E   Z_ms] [x_m]   [b]
+    [Z_sm       Z_ss] [x_s] = [0],       Z = blockdiag_k [[K − (kω)²M, kω D], [−kω D, K − (kω)²M]]
+
+— the linear part block-diagonal in the harmonics with the sparse FE matrices, E sparse in
+space: a (n_b × n_b) block per DOF pair (i, j) that some sample couples. The shared coordinates
+are made unknowns by the congruence T (x = T x'; x'_p = q·x at one pivot DOF p per shared
+direction q, every other entry unchanged): Tᵀ J T keeps the element's spatial sparsity plus r
+pivot rows / columns, where J itself has the dense q aᵀ + b qᵀ terms. The transformed sample
+Jacobians are exact but for round-off; entries below ``DROP_RELATIVE`` of the largest are
+structural zeros (cancelled q-terms) and dropped. SuperLU (:func:`scipy.sparse.linalg.splu`,
+COLAMD) factorizes; the factorization is computed once per Jacobian, on the first solve (a
+Jacobian of a rejected line-search trial is never factorized).
+
+:func:`sparse_pays` is the measured switch-over (benchmarks/contact_scale.py).
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+from windmill_fe.system.assembly import dof_keys
+
+__all__ = ["SparseHarmonicJacobian", "SparseHarmonicPlan", "sparse_pays", "full_real_operator",
+           "contact_structure", "SPARSE_MIN_NL", "SPARSE_MIN_UNKNOWNS", "SPLIT_TOL"]
+
+#: the sparse Newton step from this many condensed unknowns n_nl n_b on (and at least
+#: SPARSE_MIN_NL contact DOFs): below, the dense LU of the condensed Jacobian is faster.
+#: Measured on the bladed family (H = 5, one BLAS thread, CPU): one point 0.65 s dense /
+#: 0.89 s sparse at 726 unknowns (24 blades), 2.9 s / 2.2 s at 1 430 (48 blades)
+SPARSE_MIN_UNKNOWNS = 1000
+SPARSE_MIN_NL = 48
+#: the split J = S + Q A + B Qᵀ is accepted when S off the pattern is below this fraction of
+#: max |J| (round-off: ~1e-15 on the bladed family); else the dense step
+SPLIT_TOL = 1e-11
+#: SuperLU's threshold partial pivoting (1 = classical partial pivoting): 0.01 keeps the
+#: bandwidth of the RCM order (2× faster on the bladed family, the same step to 1e-12); a
+#: solve whose backward error exceeds RESIDUAL_CHECK is refactorized with 1.0
+PIVOT_THRESHOLD = 0.01
+RESIDUAL_CHECK = 1e-12
+
+
+def full_real_operator(harmonics, ws, kn, M, D, K, G, dmat):
+    """(L, dL/dΩ): the real HBM operator of the full (uncondensed) DOFs as CSR, block-diagonal
+    in the harmonics, [[P, Q], [−Q, P]] with P = K − (kω)²M, Q = kω D on (a_k, b_k) (k = 0: P),
+    and its speed derivative (``kn`` = k/ν, ``dmat`` the speed derivatives of M, C, K or None)."""
+    blocks, dblocks = [], []
+    for k, w, dw in zip(harmonics, ws, kn):
+        P = (K - w * w * M).tocsr()
+        dP = -2 * w * dw * M
+        dQ = dw * D + w * G
+        if dmat is not None:
+            dP = dP + dmat[2] - w * w * dmat[0]
+            dQ = dQ + w * dmat[1]
+        if k == 0:
+            blocks.append(P)
+            dblocks.append(sp.csr_matrix(dP) if dmat is not None else sp.csr_matrix(P.shape))
+        else:
+            Q = w * D
+            blocks.append(sp.bmat([[P, Q], [-Q, P]]))
+            dblocks.append(sp.bmat([[dP, dQ], [-dQ, dP]]))
+    return sp.block_diag(blocks, format="csr"), sp.block_diag(dblocks, format="csr")
+
+
+def contact_structure(problem):
+    """(Q, pattern): the shared directions Q (n_nl, r) of the problem's elements (their optional
+    ``shared_directions()``, local DOFs × r) and the pairs their Jacobians couple besides the
+    shared terms (optional ``local_pattern()``; all pairs of an element's DOFs without it),
+    both scattered onto the nonlinear DOFs."""
+    nl = np.asarray(problem.nl_index)
+    system = getattr(problem, "system", None)
+    pattern = np.zeros((len(nl), len(nl)), bool)
+    cols = []
+    for el in getattr(problem, "elements", None) or ():
+        g = system.dof_map.lookup(dof_keys(list(el.dofs())))
+        ok = g >= 0
+        pos = np.searchsorted(nl, g[ok])
+        lp = getattr(el, "local_pattern", None)
+        local = np.ones((ok.size, ok.size), bool) if lp is None else np.asarray(lp(), bool)
+        pattern[np.ix_(pos, pos)] |= local[np.ix_(ok, ok)]
+        sd = getattr(el, "shared_directions", None)
+        Ql = np.zeros((ok.size, 0)) if sd is None else np.asarray(sd(), float)
+        if Ql.shape[1]:
+            Q = np.zeros((len(nl), Ql.shape[1]))
+            Q[pos] = Ql[ok]
+            cols.append(Q)
+    Q = np.hstack(cols) if cols else np.zeros((len(nl), 0))
+    return Q, pattern
+
+
+def sparse_pays(hb) -> bool:
+    """True where the sparse Newton step is taken: the condensed form with at least
+    SPARSE_MIN_NL contact DOFs and SPARSE_MIN_UNKNOWNS unknowns, sparse FE matrices and a
+    problem with elements."""
+    return bool(hb.condensed and hb.n_nl >= SPARSE_MIN_NL and sp.issparse(hb.system.K)
+                and hb.n_unknowns >= SPARSE_MIN_UNKNOWNS
+                and getattr(hb.problem, "elements", None) is not None
+                and hasattr(hb.system, "dof_map"))
+
+
+class SparseHarmonicPlan:
+    """Per-formulation data of the sparse step: the shared directions (disjoint supports),
+    the local pattern, the least-squares operators that split the sample Jacobians, and per
+    speed the full real operator Z (``operator``)."""
+
+    def __init__(self, hb):
+        self.hb = hb
+        Q, pattern = contact_structure(hb.problem)
+        sup = np.abs(Q) > 0
+        if Q.shape[1] and (sup.sum(axis=1) > 1).any():   # overlapping supports: no split
+            Q = Q[:, :0]
+        self.Q, self.pattern = Q, pattern
+        self.support = [np.nonzero(np.abs(q) > 0)[0] for q in Q.T]
+        self.fits = {}
+        for a, Ia in enumerate(self.support):
+            for b, Ib in enumerate(self.support):
+                far = ~pattern[np.ix_(Ia, Ib)]
+                # normal equations of min Σ_far (α_j + β_i − G_ij)², gauge by the pseudo-inverse
+                Nm = np.block([[np.diag(far.sum(axis=0)).astype(float), far.T.astype(float)],
+                               [far.astype(float), np.diag(far.sum(axis=1)).astype(float)]])
+                self.fits[a, b] = (far, np.linalg.pinv(Nm, rcond=1e-12))
+        self._ops = {}
+        self._perm = None
+
+    def ordering(self, d, size):
+        """Permutation of the bordered matrix (cached): the DOFs in reverse Cuthill–McKee order
+        of the FE + contact graph (a ring stays banded), each DOF's n_b harmonic blocks
+        together, then the border — the contact DOFs coupled to most others (a disc centre)
+        and the U, V rows. SuperLU then factorizes in this order (permc NATURAL): measured
+        2.4× less time than COLAMD on the 48-blade model, 7× less than dense LU on 96 blades."""
+        if self._perm is not None and self._perm.size == size:
+            return self._perm
+        hb = self.hb
+        n, nb, g = hb.n, hb.n_blocks, hb.nl_index
+        graph = (abs(d["K"]) + abs(d["M"]) + abs(d["D"])).tocoo()
+        pi, pj = np.nonzero(self.pattern)
+        graph = sp.coo_matrix((np.ones(graph.nnz + pi.size), (np.concatenate(
+            [graph.row, g[pi]]), np.concatenate([graph.col, g[pj]]))), shape=(n, n)).tocsr()
+        dense_rows = g[self.pattern.sum(axis=1) > max(16, self.pattern.shape[0] // 4)]
+        keep = np.setdiff1d(np.arange(n), dense_rows)
+        sub = graph[keep][:, keep]
+        order = keep[reverse_cuthill_mckee((sub + sub.T).tocsr(), symmetric_mode=True)]
+        blk = np.arange(nb)
+        self._perm = np.concatenate([(order[:, None] + blk[None, :] * n).ravel(),
+                                     (dense_rows[:, None] + blk[None, :] * n).ravel(),
+                                     np.arange(nb * n, size)])
+        return self._perm
+
+    def operator(self, d, speed):
+        """Z (CSR, full DOFs, real blocks) for the linear data ``d`` at ``speed`` (cached)."""
+        hit = self._ops.get(id(d))
+        if hit is not None and hit[0] is d:
+            return hit[1]
+        hb = self.hb
+        L, _ = full_real_operator(hb.harmonics, hb.frequencies(speed), hb.harmonics / hb.nu,
+                                  d["M"], d["D"], d["K"], d["G"], d["dmat"])
+        if len(self._ops) >= 4:
+            self._ops.clear()
+        self._ops[id(d)] = (d, L)
+        return L
+
+    def split(self, J):
+        """(S, A, B) with J(t) = S(t) + Q A(t) + B(t) Qᵀ, S zero off the pattern: A (r, n_nl,
+        N), B (n_nl, r, N) fitted on the pairs off the pattern (exact for an element with this
+        structure); None when the fit leaves more than round-off there (then the dense step)."""
+        Q = self.Q
+        nl, N = J.shape[0], J.shape[2]
+        r = Q.shape[1]
+        A = np.zeros((r, nl, N))
+        B = np.zeros((nl, r, N))
+        for (a, b), (far, Pinv) in self.fits.items():
+            Ia, Ib = self.support[a], self.support[b]
+            qa, qb = Q[Ia, a], Q[Ib, b]
+            G = J[np.ix_(Ia, Ib)] / (qa[:, None, None] * qb[None, :, None])
+            Gf = G * far[:, :, None]
+            sol = Pinv @ np.concatenate([Gf.sum(axis=0), Gf.sum(axis=1)])   # (α; β)
+            A[a, Ib] = qb[:, None] * sol[:len(Ib)]
+            B[Ia, b] = qa[:, None] * sol[len(Ib):]
+        S = J - np.einsum("ir,rjt->ijt", Q, A) - np.einsum("irt,jr->ijt", B, Q)
+        top = float(np.abs(J).max()) if J.size else 0.0
+        if top and float(np.abs(S[~self.pattern]).max(initial=0.0)) > SPLIT_TOL * top:
+            return None
+        return S, A, B
+
+
+class SparseHarmonicJacobian:
+    """The condensed Jacobian c (Ẑ − s E) of one evaluation (c = length/force scale, s the
+    contact weight of the homotopy, 1 for Newton), solved through the bordered uncondensed
+    sparse form (module doc). ``solve(b)`` returns x with J x = b; ``toarray()`` the dense
+    matrix; ``contact_weighted(s)`` the homotopy's (1 − s) c Ẑ + s J."""
+
+    def __init__(self, plan, speed, d, Ju, Jv, w, scale, dense, weight=1.0):
+        self.plan, self.speed, self.d = plan, float(speed), d
+        self.Ju, self.Jv, self.w = Ju, Jv, float(w)
+        self.scale, self.weight = float(scale), float(weight)
+        self._dense = dense          # () -> dense c (Ẑ − E)
+        self._lu = None
+        self.shape = (plan.hb.n_unknowns, plan.hb.n_unknowns)
+        self.nnz = None              # of the bordered sparse matrix, once factorized
+
+    def contact_weighted(self, s):
+        return SparseHarmonicJacobian(self.plan, self.speed, self.d, self.Ju, self.Jv, self.w,
+                                      self.scale, self._dense, self.weight * float(s))
+
+    def toarray(self):
+        J = self._dense()
+        if self.weight != 1.0:   # c (Ẑ − s E) = s J + (1 − s) c Ẑ
+            J = self.weight * J + (1.0 - self.weight) * self.scale * self.d["L"]
+        return J
+
+    def matrix(self):
+        """The bordered sparse matrix (CSC, unscaled) on (x (n_b, n), U (n_b, r), V (n_b, r)):
+
+            [Z − s Ê_S   −s B̂   −Q̂] [x]   [b]
+            [Q̂ᵀ          −I      0 ] [U] = [0]      (U = Q̂ᵀ x, V = s Â x)
+            [s Â          0     −I ] [V]   [0]
+
+        with Ê_S, Â, B̂ the AFT of the split S, A, B (:meth:`SparseHarmonicPlan.split`) and
+        Q̂ = I_b ⊗ Q; its Schur complement on x is Z − s E, on the contact DOFs Ẑ − s E.
+        None when the split fails (then the dense matrix is solved)."""
+        plan, hb = self.plan, self.plan.hb
+        nb, n, g = hb.n_blocks, hb.n, hb.nl_index
+        r = plan.Q.shape[1]
+        has_v = self.Jv is not None and bool(np.any(self.Jv))
+        su = plan.split(self.Ju)
+        sv = plan.split(self.Jv) if has_v else None
+        if su is None or (has_v and sv is None):
+            return None
+        Wq, Wv = hb.aft_weights()
+
+        def aft(pu, pv):   # (n_b², m) harmonic blocks of sample rows pu, pv (m, N)
+            E = Wq @ pu.T
+            if pv is not None:
+                E += self.w * (Wv @ pv.T)
+            return E.reshape(nb, nb, -1)
+
+        Su, Au, Bu = su
+        Sv, Av, Bv = sv if has_v else (None,) * 3
+        mag = np.abs(Su).max(axis=2) + (np.abs(Sv).max(axis=2) if has_v else 0.0)
+        I, J = np.nonzero((mag > 0) & plan.pattern)     # off the pattern: round-off, dropped
+        s = self.weight
+        blk = np.arange(nb)
+        nx = nb * n
+        rows, cols, vals = [], [], []
+
+        def put(R, C, V):
+            R, C, V = np.broadcast_arrays(R, C, V)
+            rows.append(R.ravel()); cols.append(C.ravel()); vals.append(V.ravel())
+
+        E = aft(Su[I, J], Sv[I, J] if has_v else None)                       # (a, b, pair)
+        put(blk[:, None, None] * n + g[I], blk[None, :, None] * n + g[J], -s * E)
+        if r:
+            u0, v0 = nx, nx + nb * r
+            iB = np.nonzero(np.abs(Bu).max(axis=(1, 2)) + (np.abs(Bv).max(axis=(1, 2))
+                                                             if has_v else 0.0) > 0)[0]
+            Bh = aft(Bu[iB].reshape(-1, Bu.shape[2]),
+                     Bv[iB].reshape(-1, Bv.shape[2]) if has_v else None).reshape(
+                nb, nb, iB.size, r)                                           # (a, b, i, r)
+            put(blk[:, None, None, None] * n + g[iB][None, None, :, None],
+                u0 + blk[None, :, None, None] * r + np.arange(r), -s * Bh)
+            iq, rq = np.nonzero(plan.Q)
+            put(blk[:, None] * n + g[iq], v0 + blk[:, None] * r + rq, -plan.Q[iq, rq])
+            put(u0 + blk[:, None] * r + rq, blk[:, None] * n + g[iq], plan.Q[iq, rq])
+            diag = np.arange(nx, nx + 2 * nb * r)
+            put(diag, diag, -1.0)
+            jA = np.nonzero(np.abs(Au).max(axis=(0, 2)) + (np.abs(Av).max(axis=(0, 2))
+                                                            if has_v else 0.0) > 0)[0]
+            Ah = aft(np.moveaxis(Au[:, jA], 0, 1).reshape(-1, Au.shape[2]),
+                     np.moveaxis(Av[:, jA], 0, 1).reshape(-1, Av.shape[2]) if has_v else None
+                     ).reshape(nb, nb, jA.size, r)                            # (a, b, j, r)
+            put(v0 + blk[:, None, None, None] * r + np.arange(r),
+                blk[None, :, None, None] * n + g[jA][None, None, :, None], s * Ah)
+        size = nx + 2 * nb * r
+        Lt = plan.operator(self.d, self.speed)
+        E = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                          shape=(size, size))
+        return (E + sp.block_diag([Lt, sp.csr_matrix((2 * nb * r, 2 * nb * r))])).tocsc()
+
+    def solve(self, b):
+        """x with J x = b (b of n_unknowns, scaled units)."""
+        hb = self.plan.hb
+        nb, n, nl = hb.n_blocks, hb.n, hb.n_nl
+        if self._lu is None:
+            A = self.matrix()
+            if A is None:
+                self._lu = False
+            else:
+                p = self.plan.ordering(self.d, A.shape[0])
+                self._A = A.tocsr()[p][:, p].tocsc()
+                self._p, self.nnz = p, A.nnz
+                self._lu = splu_checked(self._A, PIVOT_THRESHOLD)
+        if self._lu is False:
+            return np.linalg.solve(self.toarray(), b)
+        rhs = np.zeros(self._lu.shape[0])
+        rhs[:nb * n].reshape(nb, n)[:, hb.nl_index] = np.asarray(b, float).reshape(nb, nl)
+        rp = rhs[self._p]
+        xp = self._lu.solve(rp)
+        if not residual_small(self._A, xp, rp):   # threshold pivoting too weak: full pivoting
+            self._lu = splu_checked(self._A, 1.0)
+            xp = self._lu.solve(rp)
+        x = np.empty_like(xp)
+        x[self._p] = xp
+        x = x[:nb * n].reshape(nb, n)
+        return x[:, hb.nl_index].ravel() / self.scale
+
+
+def splu_checked(A, thresh):
+    """SuperLU of A (CSC, already ordered: permc NATURAL) with threshold partial pivoting."""
+    return spla.splu(A, permc_spec="NATURAL", diag_pivot_thresh=thresh)
+
+
+def residual_small(A, x, b) -> bool:
+    """‖A x − b‖∞ ≤ RESIDUAL_CHECK (‖A‖∞ ‖x‖∞ + ‖b‖∞): the sparse solve is backward stable."""
+    r = float(np.abs(A @ x - b).max())
+    scale = float(abs(A).sum(axis=1).max()) * float(np.abs(x).max()) + float(np.abs(b).max())
+    return bool(np.isfinite(r) and r <= RESIDUAL_CHECK * scale)
