@@ -105,8 +105,8 @@ from windmill_fe.system.condensation import (DENSE_SLAVES, Condensation, band_or
                             partition_all)
 from windmill_fe.element import problem_clearance
 from windmill_fe.errors import ConvergenceError
-from windmill_fe.solvers.hbm_sparse import (SparseHarmonicJacobian, SparseHarmonicPlan,
-                                            full_real_operator, sparse_pays)
+from windmill_fe.solvers.hbm_sparse import (SparseHarmonicJacobian, full_real_operator,
+                                            plan_of, sparse_pays)
 from windmill_fe.solvers.base import (Parameter, PeriodicFormulation, PeriodicSolution,
                                       per_thread_attribute)
 from windmill_fe.solvers.newton import (damped_newton, first_converged, linear_algebra_stage,
@@ -256,7 +256,7 @@ class HarmonicBalance(PeriodicFormulation):
         # d/dθ: cos kθ -> −k sin kθ, sin kθ -> k cos kθ
         self._dfactor = np.where(self._bsin, ka, -ka).astype(float)
         self._W_q = self._W_v = None    # AFT Jacobian projection weights (_aft_jacobian)
-        self._sparse_plan = None        # the sparse Newton step's data (solvers/hbm_sparse)
+        self.sparse_plan = None         # the sparse Newton step's data (hbm_sparse.plan_of)
         # DOFs
         self.n = self.system.n
         self.nl_index = np.asarray(problem.nl_index, np.int64)
@@ -536,7 +536,9 @@ class HarmonicBalance(PeriodicFormulation):
         d = self._linear(speed)
         with linear_algebra_stage("the linear response (nonlinear forces left out, the start "
                                   "of Newton)", f"speed {speed:.6g} rad/s"):
-            if self.condensed:
+            if self.condensed and sparse_pays(self):    # the sparse LU of the full operator
+                Y = plan_of(self).linear_response(d, speed, self._to_real(d["Fc"]))
+            elif self.condensed:
                 Y = np.linalg.solve(d["L"], d["F"])
             else:
                 Y = spla.splu(d["L"].tocsc()).solve(d["F"])
@@ -654,11 +656,9 @@ class HarmonicBalance(PeriodicFormulation):
         self._last_residual = (float(lam), np.array(y, float), R)
         J = dR = None
         if jacobian and sparse and self.n_nl:
-            if self._sparse_plan is None:
-                self._sparse_plan = SparseHarmonicPlan(self)
             Ju, Jv, w, c = *self._last_jac[3:5], speed / self.nu, self.length_scale / \
                 self.force_scale
-            J = SparseHarmonicJacobian(self._sparse_plan, speed, d, Ju, Jv, w, c, lambda: (
+            J = SparseHarmonicJacobian(plan_of(self), speed, d, Ju, Jv, w, c, lambda: (
                 self._jacobian_matrix(d, self._aft_jacobian(Ju, Jv, w)) * c))
         elif jacobian:
             J = self._jacobian_matrix(d, E) * (self.length_scale / self.force_scale)
@@ -902,13 +902,11 @@ class HarmonicBalance(PeriodicFormulation):
 
     def fallback_guess(self, lam) -> np.ndarray:
         """The start tried when Newton from the linear response fails (deep in a contact
-        range, where the linear orbit penetrates the stator by a multiple of the gap): the
-        end of the Newton homotopy from the linear response
-        (:func:`windmill_fe.solvers.newton.newton_homotopy`), i.e. the solution that
-        the linear response leads to (~0.03 s on the 4-DOF model). With more than
-        HOMOTOPY_MANY_UNKNOWNS unknowns the arclength measures y in units of
-        HOMOTOPY_Y_SCALE ‖y₀‖₂ instead of the RMS of y₀ (whose path length grows as
-        √n_unknowns): bladed_disc_casing at 150 rad/s, H = 5, 31 steps instead of 246."""
+        range): the end of the Newton homotopy from the linear response
+        (:func:`windmill_fe.solvers.newton.newton_homotopy`); with more than
+        HOMOTOPY_MANY_UNKNOWNS unknowns :meth:`contact_homotopy` first, then the arclength
+        homotopy measuring y in HOMOTOPY_Y_SCALE ‖y₀‖₂ (not the RMS of y₀, whose path length
+        grows as √n_unknowns: 31 steps instead of 246 on bladed_disc_casing)."""
         if self.n_unknowns <= HOMOTOPY_MANY_UNKNOWNS:
             return newton_homotopy(self, float(lam))
         try:

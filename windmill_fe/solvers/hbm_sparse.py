@@ -35,7 +35,7 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 from windmill_fe.system.assembly import dof_keys
 
 __all__ = ["SparseHarmonicJacobian", "SparseHarmonicPlan", "sparse_pays", "full_real_operator",
-           "contact_structure", "SPARSE_MIN_NL", "SPARSE_MIN_UNKNOWNS", "SPLIT_TOL"]
+           "contact_structure", "plan_of", "SPARSE_MIN_NL", "SPARSE_MIN_UNKNOWNS", "SPLIT_TOL"]
 
 #: the sparse Newton step from this many condensed unknowns n_nl n_b on (and at least
 #: SPARSE_MIN_NL contact DOFs): below, the dense LU of the condensed Jacobian is faster.
@@ -111,6 +111,13 @@ def sparse_pays(hb) -> bool:
                 and hasattr(hb.system, "dof_map"))
 
 
+def plan_of(hb) -> "SparseHarmonicPlan":
+    """The formulation's SparseHarmonicPlan (``hb.sparse_plan``), built on first use."""
+    if hb.sparse_plan is None:
+        hb.sparse_plan = SparseHarmonicPlan(hb)
+    return hb.sparse_plan
+
+
 class SparseHarmonicPlan:
     """Per-formulation data of the sparse step: the shared directions (disjoint supports),
     the local pattern, the least-squares operators that split the sample Jacobians, and per
@@ -124,6 +131,7 @@ class SparseHarmonicPlan:
             Q = Q[:, :0]
         self.Q, self.pattern = Q, pattern
         self.support = [np.nonzero(np.abs(q) > 0)[0] for q in Q.T]
+        self.pairs = np.nonzero(pattern)
         self.fits = {}
         for a, Ia in enumerate(self.support):
             for b, Ib in enumerate(self.support):
@@ -133,7 +141,7 @@ class SparseHarmonicPlan:
                                [far.astype(float), np.diag(far.sum(axis=1)).astype(float)]])
                 self.fits[a, b] = (far, np.linalg.pinv(Nm, rcond=1e-12))
         self._ops = {}
-        self._perm = None
+        self._perm = {}
 
     def ordering(self, d, size):
         """Permutation of the bordered matrix (cached): the DOFs in reverse Cuthill–McKee order
@@ -141,8 +149,8 @@ class SparseHarmonicPlan:
         together, then the border — the contact DOFs coupled to most others (a disc centre)
         and the U, V rows. SuperLU then factorizes in this order (permc NATURAL): measured
         2.4× less time than COLAMD on the 48-blade model, 7× less than dense LU on 96 blades."""
-        if self._perm is not None and self._perm.size == size:
-            return self._perm
+        if size in self._perm:
+            return self._perm[size]
         hb = self.hb
         n, nb, g = hb.n, hb.n_blocks, hb.nl_index
         graph = (abs(d["K"]) + abs(d["M"]) + abs(d["D"])).tocoo()
@@ -154,10 +162,26 @@ class SparseHarmonicPlan:
         sub = graph[keep][:, keep]
         order = keep[reverse_cuthill_mckee((sub + sub.T).tocsr(), symmetric_mode=True)]
         blk = np.arange(nb)
-        self._perm = np.concatenate([(order[:, None] + blk[None, :] * n).ravel(),
-                                     (dense_rows[:, None] + blk[None, :] * n).ravel(),
-                                     np.arange(nb * n, size)])
-        return self._perm
+        self._perm[size] = np.concatenate([(order[:, None] + blk[None, :] * n).ravel(),
+                                           (dense_rows[:, None] + blk[None, :] * n).ravel(),
+                                           np.arange(nb * n, size)])
+        return self._perm[size]
+
+    def linear_response(self, d, speed, F):
+        """Z⁻¹ F on the contact DOFs, (n_b, n_nl), for the real force blocks F (n_b, n) — the
+        condensed linear response Ẑ⁻¹ F̂ by the sparse LU of the full operator."""
+        hb = self.hb
+        Z = self.operator(d, speed)
+        p = self.ordering(d, Z.shape[0])
+        Zp = Z.tocsr()[p][:, p].tocsc()
+        b = np.asarray(F, float).ravel()[p]
+        lu = splu_checked(Zp, PIVOT_THRESHOLD)
+        xp = lu.solve(b)
+        if not residual_small(Zp, xp, b):
+            xp = splu_checked(Zp, 1.0).solve(b)
+        x = np.empty_like(xp)
+        x[p] = xp
+        return x.reshape(hb.n_blocks, hb.n)[:, hb.nl_index]
 
     def operator(self, d, speed):
         """Z (CSR, full DOFs, real blocks) for the linear data ``d`` at ``speed`` (cached)."""
@@ -173,27 +197,50 @@ class SparseHarmonicPlan:
         return L
 
     def split(self, J):
-        """(S, A, B) with J(t) = S(t) + Q A(t) + B(t) Qᵀ, S zero off the pattern: A (r, n_nl,
-        N), B (n_nl, r, N) fitted on the pairs off the pattern (exact for an element with this
-        structure); None when the fit leaves more than round-off there (then the dense step)."""
+        """(S, A, B) with J(t) = S(t) + Q A(t) + B(t) Qᵀ and S zero off the pattern, for sample
+        Jacobians J (n_nl, n_nl, N): S (N, n_pairs) on the pattern pairs (``pairs``), A (N, r,
+        n_nl), B (N, n_nl, r), fitted on the pairs off the pattern — per direction pair (a, b)
+        the two-way additive fit J_ij/(q_i q_j) = α_j + β_i by least squares (exact for an
+        element of this structure; the full sums by one batched GEMV each, less the few
+        pattern entries). None when the fit leaves more than SPLIT_TOL max |J| off the pattern
+        (then the dense step)."""
         Q = self.Q
-        nl, N = J.shape[0], J.shape[2]
+        Jt = np.moveaxis(J, -1, 0)            # (N, n, n): the elements' native sample layout
+        N, n = Jt.shape[0], Jt.shape[1]
         r = Q.shape[1]
-        A = np.zeros((r, nl, N))
-        B = np.zeros((nl, r, N))
+        A = np.zeros((N, r, n))
+        B = np.zeros((N, n, r))
+        pi, pj = self.pairs
+        vals = Jt[:, pi, pj]                                      # (N, n_pairs)
         for (a, b), (far, Pinv) in self.fits.items():
             Ia, Ib = self.support[a], self.support[b]
-            qa, qb = Q[Ia, a], Q[Ib, b]
-            G = J[np.ix_(Ia, Ib)] / (qa[:, None, None] * qb[None, :, None])
-            Gf = G * far[:, :, None]
-            sol = Pinv @ np.concatenate([Gf.sum(axis=0), Gf.sum(axis=1)])   # (α; β)
-            A[a, Ib] = qb[:, None] * sol[:len(Ib)]
-            B[Ia, b] = qa[:, None] * sol[len(Ib):]
-        S = J - np.einsum("ir,rjt->ijt", Q, A) - np.einsum("irt,jr->ijt", B, Q)
-        top = float(np.abs(J).max()) if J.size else 0.0
-        if top and float(np.abs(S[~self.pattern]).max(initial=0.0)) > SPLIT_TOL * top:
+            wa, wb = np.zeros(n), np.zeros(n)
+            wa[Ia], wb[Ib] = 1.0 / Q[Ia, a], 1.0 / Q[Ib, b]
+            cs = (wa @ Jt) * wb                                   # Σ_i G_ij, (N, n)
+            rs = (Jt @ wb) * wa                                   # Σ_j G_ij
+            near = np.nonzero(wa[pi] * wb[pj])[0]
+            g = vals[:, near] * (wa[pi[near]] * wb[pj[near]])
+            cs -= (_incidence(pj[near], n) @ g.T).T               # less the pattern pairs
+            rs -= (_incidence(pi[near], n) @ g.T).T
+            sol = np.concatenate([cs[:, Ib], rs[:, Ia]], axis=1) @ Pinv.T   # (α, β) per sample
+            A[:, a, Ib] = sol[:, :len(Ib)] * Q[Ib, b]
+            B[:, Ia, b] = sol[:, len(Ib):] * Q[Ia, a]
+        # R = J − [Q, B] [A; Qᵀ] by one batched GEMM; S its pattern entries, the rest round-off
+        R = np.matmul(np.concatenate([np.broadcast_to(Q, (N, n, r)), B], axis=2),
+                      np.concatenate([A, np.broadcast_to(Q.T, (N, r, n))], axis=1))
+        np.subtract(Jt, R, out=R)
+        S = R[:, pi, pj]
+        R[:, pi, pj] = 0.0
+        top = max(float(Jt.max()), -float(Jt.min())) if Jt.size else 0.0
+        if top and max(float(R.max()), -float(R.min())) > SPLIT_TOL * top:
             return None
         return S, A, B
+
+
+def _incidence(index, n):
+    """(n, m) sparse 0/1 matrix summing m rows into the ``index`` rows of n."""
+    return sp.csr_matrix((np.ones(index.size), (index, np.arange(index.size))),
+                         shape=(n, index.size))
 
 
 class SparseHarmonicJacobian:
@@ -241,16 +288,19 @@ class SparseHarmonicJacobian:
             return None
         Wq, Wv = hb.aft_weights()
 
-        def aft(pu, pv):   # (n_b², m) harmonic blocks of sample rows pu, pv (m, N)
-            E = Wq @ pu.T
+        def aft(pu, pv):   # (n_b, n_b, m) harmonic blocks of sample columns pu, pv (N, m)
+            E = Wq @ pu
             if pv is not None:
-                E += self.w * (Wv @ pv.T)
+                E += self.w * (Wv @ pv)
             return E.reshape(nb, nb, -1)
 
         Su, Au, Bu = su
         Sv, Av, Bv = sv if has_v else (None,) * 3
-        mag = np.abs(Su).max(axis=2) + (np.abs(Sv).max(axis=2) if has_v else 0.0)
-        I, J = np.nonzero((mag > 0) & plan.pattern)     # off the pattern: round-off, dropped
+        mag = np.abs(Su).max(axis=0) + (np.abs(Sv).max(axis=0) if has_v else 0.0)
+        keep = np.nonzero(mag > 0)[0]                   # pattern pairs coupled at some sample
+        I, J = plan.pairs[0][keep], plan.pairs[1][keep]
+        Su = Su[:, keep]
+        Sv = Sv[:, keep] if has_v else None
         s = self.weight
         blk = np.arange(nb)
         nx = nb * n
@@ -260,15 +310,15 @@ class SparseHarmonicJacobian:
             R, C, V = np.broadcast_arrays(R, C, V)
             rows.append(R.ravel()); cols.append(C.ravel()); vals.append(V.ravel())
 
-        E = aft(Su[I, J], Sv[I, J] if has_v else None)                       # (a, b, pair)
+        E = aft(Su, Sv)                                                      # (a, b, pair)
         put(blk[:, None, None] * n + g[I], blk[None, :, None] * n + g[J], -s * E)
         if r:
             u0, v0 = nx, nx + nb * r
-            iB = np.nonzero(np.abs(Bu).max(axis=(1, 2)) + (np.abs(Bv).max(axis=(1, 2))
+            N = Bu.shape[0]
+            iB = np.nonzero(np.abs(Bu).max(axis=(0, 2)) + (np.abs(Bv).max(axis=(0, 2))
                                                              if has_v else 0.0) > 0)[0]
-            Bh = aft(Bu[iB].reshape(-1, Bu.shape[2]),
-                     Bv[iB].reshape(-1, Bv.shape[2]) if has_v else None).reshape(
-                nb, nb, iB.size, r)                                           # (a, b, i, r)
+            Bh = aft(Bu[:, iB].reshape(N, -1), Bv[:, iB].reshape(N, -1) if has_v else None
+                     ).reshape(nb, nb, iB.size, r)                            # (a, b, i, r)
             put(blk[:, None, None, None] * n + g[iB][None, None, :, None],
                 u0 + blk[None, :, None, None] * r + np.arange(r), -s * Bh)
             iq, rq = np.nonzero(plan.Q)
@@ -276,10 +326,10 @@ class SparseHarmonicJacobian:
             put(u0 + blk[:, None] * r + rq, blk[:, None] * n + g[iq], plan.Q[iq, rq])
             diag = np.arange(nx, nx + 2 * nb * r)
             put(diag, diag, -1.0)
-            jA = np.nonzero(np.abs(Au).max(axis=(0, 2)) + (np.abs(Av).max(axis=(0, 2))
+            jA = np.nonzero(np.abs(Au).max(axis=(0, 1)) + (np.abs(Av).max(axis=(0, 1))
                                                             if has_v else 0.0) > 0)[0]
-            Ah = aft(np.moveaxis(Au[:, jA], 0, 1).reshape(-1, Au.shape[2]),
-                     np.moveaxis(Av[:, jA], 0, 1).reshape(-1, Av.shape[2]) if has_v else None
+            Ah = aft(Au[:, :, jA].transpose(0, 2, 1).reshape(N, -1),
+                     Av[:, :, jA].transpose(0, 2, 1).reshape(N, -1) if has_v else None
                      ).reshape(nb, nb, jA.size, r)                            # (a, b, j, r)
             put(v0 + blk[:, None, None, None] * r + np.arange(r),
                 blk[None, :, None, None] * n + g[jA][None, None, :, None], s * Ah)
