@@ -120,24 +120,50 @@ class old_code:
         self.hbm.HOMOTOPY_MANY_UNKNOWNS, self.hbm.HarmonicBalance._aft_jacobian = self.saved
 
 
-def point(hb, speed=150.0, old=False):
-    """Figures of one HBM point (module doc)."""
+class dense_step:
+    """Today's code before the sparse step (the session's start): the dense LU of the
+    condensed Jacobian everywhere (hbm_sparse.sparse_pays never true)."""
+
+    def __enter__(self):
+        import windmill_fe.solvers.hbm_sparse as hs
+        self.hs, self.saved = hs, hs.SPARSE_MIN_NL
+        hs.SPARSE_MIN_NL = 1 << 60
+        return self
+
+    def __exit__(self, *exc):
+        self.hs.SPARSE_MIN_NL = self.saved
+
+
+def point(hb, speed=150.0, old=False, dense=False, stability=True):
+    """Figures of one HBM point (module doc); ``dense``: today's dense step (dense_step)."""
     from windmill_fe.solvers import arclength
+    from windmill_fe.solvers.hbm_sparse import sparse_pays
     from windmill_fe.solvers.stability import hill_stability
     from windmill_fe.solvers.stability_reduced import critical_multipliers
     row = dict(unknowns=hb.n_unknowns, n_nl=hb.n_nl)
-    y0 = hb.initial_guess(speed)
-    ctx = old_code() if old else None
+    ctx = old_code() if old else dense_step() if dense else None
     if ctx:
         ctx.__enter__()
     try:
-        t_rj, (R, J) = best(lambda: hb.residual_and_jacobian(y0, speed))
+        y0 = hb.initial_guess(speed)
+        row["path"] = "sparse" if sparse_pays(hb) else "dense"
+        if row["path"] == "sparse":   # evaluation; then assembly + SuperLU + solve, fresh
+            t_rj, (R, J) = best(lambda: hb.newton_evaluate(y0, speed))
+            fresh = [None]
+
+            def solve():
+                fresh[0] = J.contact_weighted(1.0)
+                return fresh[0].solve(R)
+            row["t_solve"] = best(solve)[0]
+            row["nnz"] = int(fresh[0].nnz)
+        else:
+            t_rj, (R, J) = best(lambda: hb.residual_and_jacobian(y0, speed))
+            row["nnz"] = int(np.count_nonzero(J))
+            row["t_solve"] = best(lambda: np.linalg.solve(J, R))[0]
     finally:
         if ctx:
             ctx.__exit__()
-    row["nnz"] = int(np.count_nonzero(J))
     row["t_rj"] = t_rj
-    row["t_solve"] = best(lambda: np.linalg.solve(J, R))[0]
     steps = [0]
     orig = arclength.Tracer.correct
 
@@ -161,6 +187,10 @@ def point(hb, speed=150.0, old=False):
         arclength.Tracer.correct = orig
     row["iterations"] = it
     row["homotopy_steps"] = f"{hb.homotopy_steps}+{steps[0]}"
+    row["y"] = y
+    if not stability:
+        row.update(t_stab=0.0, c_stab=0.0, method="-", mu_crit=float("nan"), stable="-")
+        return row
     t0, c0 = time.perf_counter(), time.process_time()
     hr = hill_stability(hb, y, speed, method="craig_bampton" if old else "auto")
     row["t_stab"] = time.perf_counter() - t0
@@ -172,10 +202,10 @@ def point(hb, speed=150.0, old=False):
     return row
 
 
-HEAD = ("blades", "casing", "H", "unknowns", "J nnz", "R+J [s]", "solve [s]", "Newton it",
+HEAD = ("blades", "casing", "H", "path", "unknowns", "J nnz", "R+J [s]", "solve [s]", "Newton it",
         "hom. steps", "point [s]", "(CPU)", "stab [s]", "(CPU)", "method/modes", "|mu|max",
         "stable")
-W = (6, 6, 5, 8, 9, 8, 9, 9, 10, 9, 7, 8, 7, 20, 9, 6)
+W = (6, 6, 7, 6, 8, 9, 8, 9, 9, 10, 9, 7, 8, 7, 20, 9, 6)
 
 
 def show(cells):
@@ -183,7 +213,7 @@ def show(cells):
 
 
 def fmt(row, blades, casing, H):
-    return (blades, casing, H, row["unknowns"], row["nnz"], f"{row['t_rj']:.3f}",
+    return (blades, casing, H, row["path"], row["unknowns"], row["nnz"], f"{row['t_rj']:.3f}",
             f"{row['t_solve']:.4f}", row["iterations"], row["homotopy_steps"],
             f"{row['t_point']:.2f}", f"{row['c_point']:.2f}", f"{row['t_stab']:.2f}",
             f"{row['c_stab']:.2f}", row["method"],
@@ -229,6 +259,10 @@ def main():
     ap.add_argument("--old", action="store_true", help="the previous code on the smallest sizes")
     ap.add_argument("--verify", action="store_true", help="Hill vs monodromy on the branch")
     ap.add_argument("--no-branch", action="store_true")
+    ap.add_argument("--dense", type=int, nargs="*", default=[24, 48],
+                    help="blade counts also run with today's dense step, interleaved in the "
+                         "same run (the same point checked identical first)")
+    ap.add_argument("--no-stability", action="store_true")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     print(f"load average {os.getloadavg()[0]:.1f} (2 cores shared)")
@@ -237,18 +271,33 @@ def main():
     for H in args.harmonics:
         for B in args.sizes:
             C = SIZES[B]
-            hb = formulation(B, C, H)
-            row = point(hb)
-            times[(H, B)] = (hb.n_nl, row["c_point"] + row["c_stab"])
-            show(fmt(row, B, C, H))
+            runs = [False] + ([True] if B in args.dense else [])
+            rows = {}
+            for rep in range(2 if len(runs) > 1 else 1):    # interleaved: new, today, new, ...
+                for dense in runs:
+                    row = point(formulation(B, C, H), dense=dense,
+                                stability=not args.no_stability)
+                    old = rows.get(dense)
+                    if old is None or row["c_point"] < old["c_point"]:
+                        rows[dense] = row
+            for dense, row in rows.items():
+                show(fmt(row, B, C, f"{H}{' today' if dense else ''}"))
+            if len(rows) > 1:
+                a, b = rows[False]["y"], rows[True]["y"]
+                print(f"    same point: max |y_new - y_today| / max |y| = "
+                      f"{np.abs(a - b).max() / np.abs(b).max():.1e}", flush=True)
+            times[(H, B)] = (rows[False]["n_nl"], rows[False]["c_point"],
+                             rows[False]["c_point"] + rows[False]["c_stab"])
             if args.old and B == min(args.sizes) and H == 5:
                 show(fmt(point(formulation(B, C, H), old=True), B, C, f"{H} old"))
     for H in args.harmonics:
         pts = [times[(H, B)] for B in (24, 48, 96) if (H, B) in times]
         if len(pts) >= 2:
-            n, t = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
-            print(f"H = {H}: CPU cost per point (solve + stability) ~ n_contact^"
-                  f"{np.polyfit(n, t, 1)[0]:.2f} from 24 to 96 blades")
+            n = np.log([p[0] for p in pts])
+            e1 = np.polyfit(n, np.log([p[1] for p in pts]), 1)[0]
+            e2 = np.polyfit(n, np.log([p[2] for p in pts]), 1)[0]
+            print(f"H = {H}: CPU cost per point ~ n_contact^{e1:.2f} (HBM solve), "
+                  f"^{e2:.2f} (solve + stability) from 24 to 96 blades")
     if args.old:
         hb = formulation()
         show(fmt(point(hb), "model", 32, 5))

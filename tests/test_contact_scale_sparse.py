@@ -109,7 +109,7 @@ def test_sparse_point_is_the_dense_point(forced, monkeypatch):
     (H = 3, from the linear response through the contact homotopy) by the sparse path and by
     the dense path (switch off) — the same amplitudes to 1e-8 (both Newton-converged to
     ‖R‖∞ ≤ 1e-10: the difference is the conditioning times the tolerance), the same linear
-    response to 1e-10, and the homotopy in a bounded number of steps (≤ 12, measured 7)."""
+    response to 1e-10, and the homotopy in a bounded number of steps (≤ 12, measured 9)."""
     hb = bladed(3)
     assert sparse_pays(hb)
     lin_s = hb.initial_guess(SPEED)
