@@ -127,6 +127,49 @@ def test_hill_and_reduced_monodromy_agree_on_smooth_contact():
     assert mono.stable == hill.stable
 
 
+@pytest.mark.parametrize("speed", [140.0, 150.0, 160.0])
+def test_hill_and_reduced_monodromy_agree_on_three_branch_points(speed):
+    """The acceptance on its corrected form (docs/contact-scale.md, "Hill and Floquet"): on a
+    regularized law (smooth_linear, ε = 0.1 mm, no friction) Hill on the Craig–Bampton basis
+    (10 modes, H = 4) and the reduced monodromy (128 Magnus steps, 2 panels) — an eigenproblem
+    in the frequency domain and a product of exponentials in time — give the same critical
+    multipliers at three points of the 140–160 rad/s branch to 1e-8 (measured 5e-13–9e-13:
+    both converged on a smooth Jacobian)."""
+    hb = HarmonicBalance(NonlinearProblem(wf.assemble(_smooth_model()), speed=speed),
+                         harmonics=3)
+    y, _, _ = hb.newton(speed)
+    mono = reduced_monodromy_stability(hb, y, speed, n_modes=10, steps=128, substeps=2)
+    hill = hill_stability(hb, y, speed, method="craig_bampton", n_modes=10, harmonics=4,
+                          convergence_tol=None)
+    a, b = critical_multipliers(mono, 2), critical_multipliers(hill, 2)
+    assert np.max(np.abs(a - b)) < 1e-8
+    assert mono.stable == hill.stable
+
+
+def _smooth_model():
+    model = wf.load_model("bladed_disc_casing")
+    el = next(e for e in model.elements if e.name == "blade_rub")
+    el.params.update(law="smooth_linear", epsilon=1e-4, mu=0.0)
+    el.refresh()
+    return model
+
+
+def test_kinked_contact_jacobian_decays_as_one_over_l(h2_point):
+    """Why Hill does not converge on the shipped (kinked, penalty with max()) law: the contact
+    Jacobian jumps at every blade's contact onset, so its Fourier coefficients decay as 1/l
+    (fitted exponent −0.98 on 64 ≤ l < 2048 at the H = 5 orbit, 8 192 samples) and a Hill
+    basis of H harmonics drops couplings of order 1/(2H) — the critical multiplier converges
+    algebraically, not spectrally. Fitted here at the H = 2 orbit on 64 ≤ l < 1024 (4 096
+    samples): between −1.3 and −0.7."""
+    hb, y = h2_point
+    lin = hb.linearization(y, SPEED, n_time=4096)
+    Jh = np.fft.rfft(lin["Ju"], axis=-1)
+    norm = np.sqrt((np.abs(Jh) ** 2).sum(axis=(0, 1)))
+    ls = np.arange(64, 1024)
+    slope = np.polyfit(np.log(ls), np.log(norm[ls]), 1)[0]
+    assert -1.3 < slope < -0.7
+
+
 def test_aft_jacobian_gemm_equals_the_fft_gather(monkeypatch):
     """The GEMM assembly of the AFT Jacobian equals the FFT + Toeplitz/Hankel gather of
     ``_harmonic_operator`` (the previous assembly, kept) including the velocity term
