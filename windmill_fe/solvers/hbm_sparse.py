@@ -132,6 +132,7 @@ class SparseHarmonicPlan:
         self.Q, self.pattern = Q, pattern
         self.support = [np.nonzero(np.abs(q) > 0)[0] for q in Q.T]
         self.pairs = np.nonzero(pattern)
+        self._probe = np.random.default_rng(18).standard_normal((len(pattern), 2))
         self.fits = {}
         for a, Ia in enumerate(self.support):
             for b, Ib in enumerate(self.support):
@@ -211,28 +212,36 @@ class SparseHarmonicPlan:
         A = np.zeros((N, r, n))
         B = np.zeros((N, n, r))
         pi, pj = self.pairs
-        vals = Jt[:, pi, pj]                                      # (N, n_pairs)
+        S = Jt[:, pi, pj]                                         # (N, n_pairs)
+        W = np.zeros((n, r))                                      # 1/q on each support
+        for a, Ia in enumerate(self.support):
+            W[Ia, a] = 1.0 / Q[Ia, a]
+        CS = np.matmul(W.T, Jt) if r else None                    # Σ_i J_ij / q_i, (N, r, n)
+        RS = np.matmul(Jt, W) if r else None                      # Σ_j J_ij / q_j, (N, n, r)
         for (a, b), (far, Pinv) in self.fits.items():
             Ia, Ib = self.support[a], self.support[b]
-            wa, wb = np.zeros(n), np.zeros(n)
-            wa[Ia], wb[Ib] = 1.0 / Q[Ia, a], 1.0 / Q[Ib, b]
-            cs = (wa @ Jt) * wb                                   # Σ_i G_ij, (N, n)
-            rs = (Jt @ wb) * wa                                   # Σ_j G_ij
+            wa, wb = W[:, a], W[:, b]
+            cs = CS[:, a] * wb                                    # Σ_i G_ij
+            rs = RS[:, :, b] * wa                                 # Σ_j G_ij
             near = np.nonzero(wa[pi] * wb[pj])[0]
-            g = vals[:, near] * (wa[pi[near]] * wb[pj[near]])
+            g = S[:, near] * (wa[pi[near]] * wb[pj[near]])
             cs -= (_incidence(pj[near], n) @ g.T).T               # less the pattern pairs
             rs -= (_incidence(pi[near], n) @ g.T).T
             sol = np.concatenate([cs[:, Ib], rs[:, Ia]], axis=1) @ Pinv.T   # (α, β) per sample
             A[:, a, Ib] = sol[:, :len(Ib)] * Q[Ib, b]
             B[:, Ia, b] = sol[:, len(Ib):] * Q[Ia, a]
-        # R = J − [Q, B] [A; Qᵀ] by one batched GEMM; S its pattern entries, the rest round-off
-        R = np.matmul(np.concatenate([np.broadcast_to(Q, (N, n, r)), B], axis=2),
-                      np.concatenate([A, np.broadcast_to(Q.T, (N, r, n))], axis=1))
-        np.subtract(Jt, R, out=R)
-        S = R[:, pi, pj]
-        R[:, pi, pj] = 0.0
-        top = max(float(Jt.max()), -float(Jt.min())) if Jt.size else 0.0
-        if top and max(float(R.max()), -float(R.min())) > SPLIT_TOL * top:
+        # S = J − Q A − B Qᵀ on the pattern; the fit is checked off it by two random probes:
+        # J z = S z + Q (A z) + B (Qᵀ z) for every sample (one batched GEMM over J)
+        for a, Ia in enumerate(self.support):
+            S -= Q[pi, a] * A[:, a, pj] + B[:, pi, a] * Q[pj, a]
+        z = self._probe
+        Sz = np.zeros((N, n, z.shape[1]))
+        np.add.at(Sz, (slice(None), pi), S[:, :, None] * z[pj][None])
+        Sz += Q @ (A @ z) + B @ (Q.T @ z)
+        top = float(np.abs(S).max(initial=0.0))
+        top = max(top, float(np.abs(RS).max(initial=0.0) * np.abs(Q).max(initial=0.0)))
+        scale = max(top, 1e-300) * float(np.abs(z).sum(axis=0).max())
+        if float(np.abs(np.matmul(Jt, z) - Sz).max()) > SPLIT_TOL * scale:
             return None
         return S, A, B
 
