@@ -6,9 +6,11 @@ it prints.
 
 Per model and H, at 150 rad/s, from the linear response (Newton, then the Newton homotopy when
 it fails, as ``HarmonicBalance.solve``):
-  unknowns, nnz of the HBM Jacobian (dense: the condensed dynamic stiffness and the casing's
-  rigid-translation coupling of the element fill it), time of one residual + Jacobian, of one
-  linear solve, of the point (Newton + homotopy: iterations, homotopy steps "contact +
+  the path of the Newton step (``dense``: LU of the condensed Jacobian; ``sparse``: the
+  bordered uncondensed form of solvers/hbm_sparse.py, chosen by ``sparse_pays``), unknowns,
+  nnz of the dense condensed Jacobian or of the bordered sparse matrix, time of one residual +
+  Jacobian, of one linear solve (sparse: split + assembly + SuperLU + solve), of the point
+  (Newton + homotopy: iterations, homotopy steps "contact +
   arclength"), wall clock and CPU time of this process, of the stability
   check (``hill_stability(method='auto')``: the Craig–Bampton monodromy route for these
   models), its method and critical multiplier.
@@ -17,15 +19,19 @@ Then the branch time over 140 → 160 rad/s with stability at every point (the C
 ``--old`` adds the previous code in the same run on the smallest sizes: the homotopy with the RMS
 arclength scale and Hill on the Craig–Bampton basis (30 modes, adaptive H = 3/5/6) — the path
 ``hill_stability(method='craig_bampton')`` keeps callable.
-``--verify`` compares Hill (Craig–Bampton, the same modes) with the reduced monodromy on three
+``--dense 24 48`` (default) also runs those blade counts with today's dense step (the code of
+the session's start: ``dense_step``), interleaved with the new path in the same process (best
+of two each; the two points are compared first). ``--verify`` compares Hill (Craig–Bampton, the
+same modes) with the reduced monodromy on three
 points of the shipped model's branch (critical multipliers).
 
     python benchmarks/contact_scale.py                 # family at H = 5 and 10, the branch
     python benchmarks/contact_scale.py --sizes 12 24   # a subset (blade counts)
     python benchmarks/contact_scale.py --old --verify  # with the old-code baseline / Hill check
 
-The cost exponent per point is fitted on log(CPU time) against log(n_contact DOFs) from 24 to
-96 blades and printed. Timings: wall clock and CPU time of this process (BLAS on one thread:
+The cost exponents per point (HBM solve; solve + stability) are fitted on log(CPU time)
+against log(n_contact DOFs) over the sizes run among 24, 48, 96 blades and printed. Timings:
+wall clock and CPU time of this process (BLAS on one thread:
 the CPU time is the steadier figure on a shared machine; the load is printed).
 """
 from __future__ import annotations
@@ -297,7 +303,8 @@ def main():
             e1 = np.polyfit(n, np.log([p[1] for p in pts]), 1)[0]
             e2 = np.polyfit(n, np.log([p[2] for p in pts]), 1)[0]
             print(f"H = {H}: CPU cost per point ~ n_contact^{e1:.2f} (HBM solve), "
-                  f"^{e2:.2f} (solve + stability) from 24 to 96 blades")
+                  f"^{e2:.2f} (solve + stability) over blades "
+                  f"{[B for B in (24, 48, 96) if (H, B) in times]}")
     if args.old:
         hb = formulation()
         show(fmt(point(hb), "model", 32, 5))

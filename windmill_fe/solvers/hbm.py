@@ -600,7 +600,8 @@ class HarmonicBalance(PeriodicFormulation):
         Jacobian: W_q (n_b², N) with W_q[(a, b), j] = Γ_aj Γ⁻¹_jb times the samples (N, n_nl²)
         (W_v alike with Γ'⁻¹), then one transpose to (block, DOF) order. The same numbers as the
         FFT + gather of :meth:`_harmonic_operator` to round-off (tests/test_hbm.py), 7× faster
-        on bladed_disc_casing (14 ms against 102 ms: the gather is memory-bound). The GEMM costs n_b² N n_nl² flops and holds W (n_b² N values); the FFT + gather
+        on bladed_disc_casing (14 ms against 102 ms: the gather is memory-bound). The GEMM costs
+        n_b² N n_nl² flops and holds W (n_b² N values); the FFT + gather
         n_nl² (N log N + n_b²). So the GEMM is taken only for many contact DOFs
         (n_nl ≥ :data:`GEMM_MIN_NL`) with W below :data:`GEMM_MAX_W_VALUES` (32 MB): with few
         contact DOFs, or many harmonics (case D with 400 half orders: W would be 19.6 GiB), the
