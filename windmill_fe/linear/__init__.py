@@ -13,7 +13,8 @@ M q'' + (C(Ω) + Ω G_Ω) q' + K(Ω) q = f, with D = C + Ω G_Ω the velocity ma
 Eigenproblem. λ² M φ + λ D φ + K φ = 0 is solved as the first-order pencil A z = λ B z with
 z = [φ; λφ], A = [[0, I], [−K, −D]], B = blkdiag(I, M).
 
-* dense (n ≤ 600 DOFs by default; Campbell: n ≤ 150): DOFs with neither mass nor damping (a
+* dense (by default modal: n ≤ 25 √n_modes DOFs; Campbell: n ≤ 48; FRF by modal
+  superposition: n ≤ 600 — the first two the crossovers measured by benchmarks/linear.py): DOFs with neither mass nor damping (a
   stator DOF with only a spring) are condensed statically first (exact: their rows of M and D
   are zero), the rest is diagonally equilibrated (M_ii → 1) and the spectrum scaled by
   ω_s = sqrt(max K_ii / M_ii). With M regular, the standard eigenproblem of B⁻¹A
@@ -28,7 +29,11 @@ z = [φ; λφ], A = [[0, I], [−K, −D]], B = blkdiag(I, M).
   silently return only one copy of an exactly repeated eigenvalue (every y/z pair of an
   isotropic rotor at standstill); ours verifies the converged set from a fresh direction. The
   state is scaled as [q; v/ω0] (ω0 ~ the wanted |λ|) to keep the operator far from
-  non-normal. Infinite eigenvalues are ν = 0 and never found. For a speed-independent system
+  non-normal. Infinite eigenvalues are ν = 0 and never found. Campbell diagrams start every
+  speed after the first from the previous speed's modes, and there ARPACK
+  (``scipy.sparse.linalg.eigs``, compiled bookkeeping: half the time of ours on a few hundred
+  DOFs) is used: the warm result is checked as any other (below) and a failure is redone by
+  the verified Krylov–Schur from a fresh start. For a speed-independent system
   the sparsity pattern of K, C, G, M is merged once and only the numbers change with speed.
   A mostly full pattern (≥ 10 % of n², from 500 DOFs: a modal damping matrix
   C_modal = Σ 2ζω (Mφ)(Mφ)ᵀ is dense over the DOFs with mass) is factorised by LAPACK's dense
@@ -79,6 +84,7 @@ from __future__ import annotations
 # there (e.g. windmill_fe.linear.eigensolver.SPARSE_FALLBACK_DENSE_MAX_DOFS)
 from windmill_fe.linear.eigensolver import (BACKWARD_ERROR_TOL, CAMPBELL_DENSE_MAX_DOFS,  # noqa: F401
                                             DENSE_MAX_DOFS, SPARSE_FALLBACK_DENSE_MAX_DOFS,
+                                            MODAL_DENSE_DOFS_PER_SQRT_MODE, modal_dense_max,
                                             DofGeometry, EigenSolver, SubSystem, mac)
 from windmill_fe.linear.modes import modal
 from windmill_fe.linear.response import frf, unbalance_response

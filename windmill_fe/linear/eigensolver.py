@@ -15,12 +15,28 @@ import scipy.sparse as sp
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.results import Modes
 from windmill_fe.system.linalg import (BAND_MAX, EigenPairs, SingularMatrixError, SpeedMatrices,
-                                       backward_errors, dense_qep, factor_general, krylov_schur,
+                                       arpack_eigs, backward_errors, dense_qep, factor_general,
+                                       krylov_schur,
                                        negative_count, one_blas_thread, rayleigh_polish)
 
 
-DENSE_MAX_DOFS = 600  # modal / FRF: dense QZ up to this many DOFs, sparse above
-CAMPBELL_DENSE_MAX_DOFS = 150  # Campbell: one solve per speed (+ refinements), so lower
+DENSE_MAX_DOFS = 600  # FRF by modal superposition (all modes): dense up to this many DOFs
+# The dense/sparse switch of modal and campbell, from the crossover MEASURED on rotors of
+# 16 … 204 DOFs (benchmarks/linear.py, section "crossover"; one BLAS thread, CPU time): the
+# dense solve grows like n^2.5 whatever the number of modes m, the sparse one like m (its
+# subspace) and hardly with n, so that they cross at n* ≈ 25 √m DOFs (measured: m = 6 → ~50,
+# 10 → ~75, 20 → ~105, 40 → ~160); a Campbell diagram (warm-started sparse solves, ~3 ms a
+# speed at any of these sizes) crosses at ~45 DOFs for 6 and for 12 modes.
+MODAL_DENSE_DOFS_PER_SQRT_MODE = 25.0  # modal: dense QZ up to 25 √n_modes DOFs, sparse above
+CAMPBELL_DENSE_MAX_DOFS = 48  # Campbell: dense up to this many DOFs, sparse above
+CAMPBELL_PART_DENSE_MAX_DOFS = 150  # Campbell: an uncoupled component dense up to here (as
+                                    # before; see EigenSolver's part_dense_max)
+
+
+def modal_dense_max(n_modes: int) -> int:
+    """The number of DOFs up to which :func:`~windmill_fe.linear.modal` solves ``n_modes``
+    modes dense by default (the measured crossover, :data:`MODAL_DENSE_DOFS_PER_SQRT_MODE`)."""
+    return int(MODAL_DENSE_DOFS_PER_SQRT_MODE * np.sqrt(max(int(n_modes), 1)))
 _CLUSTER_RTOL = 1e-8
 _REAL_RTOL = 1e-10  # |Im λ| ≤ this · |λ|: a real (overdamped) eigenvalue
 BACKWARD_ERROR_TOL = 1e-8  # largest accepted relative residual of a returned eigenpair: a
@@ -101,7 +117,7 @@ class EigenSolver:
     """Eigen-solutions of one system at many speeds (keeps the pattern and the shift)."""
 
     def __init__(self, system, *, sparse=None, rigid_tol=1e-6, sigma=None, tol=0.0,
-                 whirl_tol=1e-3, dense_max=DENSE_MAX_DOFS, band=False):
+                 whirl_tol=1e-3, dense_max=DENSE_MAX_DOFS, band=False, part_dense_max=None):
         n = system.n
         if n == 0:
             raise ValueError("the system has no DOFs")
@@ -121,14 +137,24 @@ class EigenSolver:
         self.geom = DofGeometry.of(system)
         self._rng = np.random.default_rng(12345)
         self.omega0 = None  # state scaling of the sparse solver (set on first use)
+        # uncoupled components (see eig) choose their solver by their own size against
+        # ``part_dense_max`` (default ``dense_max``): the modal and Campbell defaults keep the
+        # limits of before the measured crossovers there (600, 150 DOFs), because the
+        # rigid-body threshold of the whole is relative to the largest ω_ref of its parts
+        # (a dense part's is the top of its spectrum, a sparse part's ~ω_s): a smaller part
+        # turning sparse would change which borderline modes count as rigid (the 0.25 Hz
+        # nutation of rig_shaft_collets_reference at 3000 rad/s)
+        pdm = dense_max if part_dense_max is None else part_dense_max
         self._kw = dict(sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
-                        whirl_tol=whirl_tol, dense_max=dense_max, band=band)
+                        whirl_tol=whirl_tol, dense_max=pdm, band=band)
         self.band = bool(band)  # band LU (linalg.factor) for the shift-invert factors
         self._parts = None  # sub-solvers of uncoupled components (see eig)
         self._comps = None
         self._scale = None  # spectral_scale of a speed-independent system
         self._mk = None  # M, C, G, K (CSR) for the residual checks (speed-independent)
         self._k_negatives = None  # (inertia count of K_s,) of a speed-independent system
+        self._km_symmetric = None  # (K_s data, K and M symmetric) of a speed-independent system
+        self._md_structure = None  # CSR structure of [D + σM, ω0 M] (see _state_product)
 
     def components(self, speed: float = 0.0):
         """Index arrays of the uncoupled parts of the system (connected components of the
@@ -210,15 +236,17 @@ class EigenSolver:
         with a block of vectors); M, C, G, K converted once for a speed-independent system,
         D = C + ΩG applied as C and G apart."""
         pat, dm, dd, dk = self.ops.parts(speed)
-        norms = (pat.norm1(dm), pat.norm1(dd), pat.norm1(dk))
         csr = lambda d: pat.csc(d).tocsr()
         fixed = self.ops._fixed
         if fixed is None:
+            norms = (pat.norm1(dm), pat.norm1(dd), pat.norm1(dk))
             return rayleigh_polish(csr(dm), csr(dd), csr(dk), lam, Q, norms, conservative)
-        if self._mk is None:  # without the union pattern's explicit zeros
-            self._mk = tuple(_compact(csr(fixed.data[x])) for x in "MCGK")
-        Mr, Cr, Gr, Kr = self._mk
-        return rayleigh_polish(Mr, _SumOp(Cr, Gr, speed), Kr, lam, Q, norms, conservative)
+        if self._mk is None:  # without the union pattern's explicit zeros; ‖M‖₁, ‖K‖₁
+            self._mk = tuple(_compact(csr(fixed.data[x])) for x in "MCGK") + (
+                pat.norm1(dm), pat.norm1(dk))
+        Mr, Cr, Gr, Kr, nm, nk = self._mk
+        return rayleigh_polish(Mr, _SumOp(Cr, Gr, speed), Kr, lam, Q, (nm, pat.norm1(dd), nk),
+                               conservative)
 
     def _check_residuals(self, speed, lam, be, method):
         """ConvergenceError if an eigenpair's relative residual ``be`` (normwise backward
@@ -355,11 +383,17 @@ class EigenSolver:
                                            - (mu * mu) * Ms)
                 return negative_count(Ksym - (mu * mu) * Ms)
             return negatives, bool(exact)
-        ks = 0.5 * (dk + dk[p])
+        fixed = self.ops._fixed is not None
+        if fixed and self._km_symmetric is not None:
+            ks, km_exact = self._km_symmetric  # K_s and the K, M symmetry: speed-independent
+        else:
+            ks = 0.5 * (dk + dk[p])
+            km_exact = (pat.norm1(dk - ks) <= 1e-12 * pat.norm1(dk)
+                        and pat.norm1(dm - dm[p]) <= 2e-12 * pat.norm1(dm))
+            if fixed:
+                self._km_symmetric = (ks, km_exact)
         ds = 0.5 * (dd - dd[p])
-        exact = (pat.norm1(dk - ks) <= 1e-12 * pat.norm1(dk)
-                 and pat.norm1(dd - ds) <= 1e-12 * max(pat.norm1(dd), 1e-300)
-                 and pat.norm1(dm - dm[p]) <= 2e-12 * pat.norm1(dm))
+        exact = km_exact and pat.norm1(dd - ds) <= 1e-12 * max(pat.norm1(dd), 1e-300)
         skew = bool(np.any(ds != 0))
         kl, ku = pat.band[:2]
         banded = kl + ku <= BAND_MAX and 4 * (2 * kl + ku + 1) <= pat.n
@@ -428,13 +462,13 @@ class EigenSolver:
             raise ConvergenceError("K + σD + σ²M is singular for every shift tried",
                                    where=f"modal at speed {speed:g} rad/s")
         full = pat.mostly_full  # a dense modal damping matrix: dense products, no CSC copies
-        if full:
-            rows, cols = pat.rows_cols
-            on_m = dm != 0
-            Mm = sp.csr_matrix((dm[on_m], (rows[on_m], cols[on_m])), shape=(n, n))
-        else:
-            Mm, Dm = pat.csc(dm).tocsr(), pat.csc(dd).tocsr()
         if self.omega0 is None:
+            if full:
+                rows, cols = pat.rows_cols
+                on_m = dm != 0
+                Mm = sp.csr_matrix((dm[on_m], (rows[on_m], cols[on_m])), shape=(n, n))
+            else:
+                Mm = pat.csc(dm).tocsr()
             # state scaling z = [q; v/ω0] with ω0 ~ the wanted |λ|, from the Rayleigh
             # quotient of two inverse iterates (it keeps the operator far less non-normal
             # than [q; v] with v ~ λq)
@@ -453,11 +487,13 @@ class EigenSolver:
 
         # M(v + σq) + Dq = [D + σM, ω0 M] z for z = [q; v/ω0]: one sparse product per step
         if full:
+            rows, cols = pat.rows_cols
+            on_m = dm != 0
             DsM = pat.dense(dd + sigma * dm)
-            Mw0 = w0 * Mm
+            Mw0 = sp.csr_matrix((w0 * dm[on_m], (rows[on_m], cols[on_m])), shape=(n, n))
             MDz = lambda z: DsM @ z[:n] + Mw0 @ z[n:]
         else:
-            MD = sp.hstack([Dm + sigma * Mm, w0 * Mm], format="csr")
+            MD = self._state_product(pat, dd + sigma * dm, w0 * dm)
             MDz = lambda z: MD @ z
         out = np.empty(2 * n, dtype=complex if cplx else float)
 
@@ -468,13 +504,23 @@ class EigenSolver:
             return out
 
         dtype = complex if cplx else float
+        warm = v0 is not None
         if v0 is None:
             v0 = self._rng.standard_normal(2 * n)
         else:
             v0 = np.concatenate([v0[:n], v0[n:] / w0])
         where = f"modal at speed {speed:g} rad/s"
-        nu, Z = krylov_schur(mv, 2 * n, k, dtype, np.asarray(v0), max(self.tol, 1e-13),
-                              where=where, rng=self._rng)
+        nu = None
+        if warm and not cplx and np.any(v0 != 0):
+            # a warm start (the previous speed's vectors): ARPACK, checked by _verify, whose
+            # failure is retried cold by Krylov–Schur (see _eig_sparse)
+            try:
+                nu, Z = arpack_eigs(mv, 2 * n, k, v0, max(self.tol, 1e-13), where=where)
+            except ConvergenceError:
+                v0 = self._rng.standard_normal(2 * n)  # Krylov–Schur from a fresh start
+        if nu is None:
+            nu, Z = krylov_schur(mv, 2 * n, k, dtype, np.asarray(v0), max(self.tol, 1e-13),
+                                 where=where, rng=self._rng)
         ok = np.abs(nu) > 1e-12 * np.abs(nu).max()  # ν ≈ 0: infinite eigenvalues
         nu, Z = nu[ok], Z[:, ok]
         lam = sigma + 1.0 / nu
@@ -485,6 +531,22 @@ class EigenSolver:
         if flex.size:
             self.omega0 = float(np.sqrt(flex.min() * flex.max()))
         return lam, Q
+
+    def _state_product(self, pat, a, b):
+        """The n × 2n CSR matrix [A, B] (``a``, ``b``: data on the pattern ``pat``), its
+        structure computed once per pattern (only the numbers change with speed and shift)."""
+        n = pat.n
+        if self._md_structure is None or self._md_structure[0] is not pat:
+            rows, cols = pat.rows_cols
+            r2, c2 = np.concatenate([rows, rows]), np.concatenate([cols, cols + n])
+            order = np.lexsort((c2, r2))  # CSR order: by row, then by column
+            indptr = np.zeros(n + 1, np.int32)
+            indptr[1:] = np.cumsum(np.bincount(r2, minlength=n))
+            self._md_structure = (pat, order, c2[order].astype(np.int32), indptr)
+        _, order, indices, indptr = self._md_structure
+        A = sp.csr_matrix((np.concatenate([a, b])[order], indices, indptr), shape=(n, 2 * n))
+        A.has_sorted_indices = True
+        return A
 
     def near(self, speed: float, target: complex, starts=()) -> EigenPairs:
         """Eigenpairs nearest the complex ``target`` at ``speed``, for critical-speed

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 
 from windmill_fe.linear.arguments import check_positive_int, check_speeds
-from windmill_fe.linear.eigensolver import EigenSolver
+from windmill_fe.linear.eigensolver import DENSE_MAX_DOFS, EigenSolver, modal_dense_max
 from windmill_fe.results import Modes
 
 
@@ -17,7 +17,8 @@ def modal(system, speed: float = 0.0, n_modes: int = 10, *, sparse: bool | None 
     n_modes : the number of modes with Im λ > 0 to return (lowest damped frequency first);
         fewer if the system has fewer.
     sparse : force the sparse shift-invert (True) or dense QZ (False) solver; default: sparse
-        above 600 DOFs.
+        above 25 √n_modes DOFs (61 for 6 modes, 79 for 10: the measured crossover,
+        :func:`~windmill_fe.linear.eigensolver.modal_dense_max`).
     rigid_tol : rigid-body threshold, relative to the largest |λ| computed (see module doc).
     include_overdamped : let overdamped (real λ) modes compete for the ``n_modes`` places
         (lowest |λ| first); they are listed after the oscillating ones.
@@ -36,6 +37,7 @@ def modal(system, speed: float = 0.0, n_modes: int = 10, *, sparse: bool | None 
     speed = float(check_speeds(speed, "speed")[0])
     n_modes = check_positive_int(n_modes, "n_modes")
     s = EigenSolver(system, sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
-                whirl_tol=whirl_tol)
+                    whirl_tol=whirl_tol, dense_max=modal_dense_max(n_modes),
+                    part_dense_max=DENSE_MAX_DOFS)
     with s.threads():
         return s.modes(speed, n_modes, include_overdamped)

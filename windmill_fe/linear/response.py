@@ -8,7 +8,7 @@ import numpy as np
 
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.linear.arguments import check_dofs, check_positive_int, check_speeds
-from windmill_fe.linear.eigensolver import DofGeometry, EigenSolver
+from windmill_fe.linear.eigensolver import DENSE_MAX_DOFS, DofGeometry, EigenSolver
 from windmill_fe.results import FRF, UnbalanceResponse
 from windmill_fe.system.linalg import (SingularMatrixError, SpeedMatrices, factor_general,
                                        massless_static_sparse)
@@ -193,7 +193,7 @@ def _factor_dynamic_stiffness(pat, dm, dd, dk, w, label, why, where):
 
 
 def _frf_modal(system, ii, oi, w, speed, n_modes, sparse, rigid_tol):
-    s = EigenSolver(system, sparse=sparse, rigid_tol=rigid_tol)
+    s = EigenSolver(system, sparse=sparse, rigid_tol=rigid_tol, dense_max=DENSE_MAX_DOFS)
     if n_modes is None and s.sparse:
         n_modes = 20
     with s.threads():

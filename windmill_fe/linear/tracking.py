@@ -6,7 +6,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from windmill_fe.linear.arguments import check_positive_int, check_speeds
-from windmill_fe.linear.eigensolver import CAMPBELL_DENSE_MAX_DOFS, EigenSolver, mac
+from windmill_fe.linear.eigensolver import (CAMPBELL_DENSE_MAX_DOFS, CAMPBELL_PART_DENSE_MAX_DOFS,
+                                            EigenSolver, mac)
 from windmill_fe.results import Campbell
 
 
@@ -37,7 +38,10 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
     speed grid to ~1e-10. ``refine`` = 0: linear interpolation only (any positive value: the
     root finder; the number of steps it takes is its own). ``tol`` is the
     sparse solver's residual tolerance (1e-12: far below plotting or critical-speed accuracy).
-    Dense solves up to 150 DOFs (:data:`CAMPBELL_DENSE_MAX_DOFS`), sparse above.
+    Dense solves up to 48 DOFs (:data:`CAMPBELL_DENSE_MAX_DOFS`, the measured crossover),
+    sparse above: every speed after the first started from the previous speed's modes
+    (ARPACK, :func:`~windmill_fe.system.linalg.arpack_eigs`), each result checked as a cold
+    solve's (residuals, inertia count of the window) and redone cold if it fails.
 
     Returns a :class:`~windmill_fe.results.Campbell`; ``mac`` holds the MAC of each tracked
     shape with its predecessor (low values flag uncertain tracking, e.g. at veering; 1 where
@@ -54,7 +58,8 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
         raise ValueError(f"refine must be ≥ 0, got {refine!r}")
     n_cand = n_modes + int(n_extra)
     s = EigenSolver(system, sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
-                whirl_tol=whirl_tol, dense_max=CAMPBELL_DENSE_MAX_DOFS, band=True)
+                    whirl_tol=whirl_tol, dense_max=CAMPBELL_DENSE_MAX_DOFS, band=True,
+                    part_dense_max=CAMPBELL_PART_DENSE_MAX_DOFS)
     with s.threads():
         return _campbell(s, speeds, n_modes, n_cand, orders, int(refine))
 

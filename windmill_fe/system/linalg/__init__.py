@@ -20,7 +20,8 @@ from windmill_fe.system.linalg.lu import (Pattern, SpeedMatrices, DENSE_LU_MIN_D
                                           SingularMatrixError, BAND_MAX, BandLU, factor,
                                           factor_general, as_dense, symmetric_part, LU)
 from windmill_fe.system.linalg.eigen import (EigenPairs, massless_static, massless_static_sparse,
-                                             dense_qep, krylov_schur, norm1, backward_errors,
+                                             dense_qep, krylov_schur, arpack_eigs, norm1,
+                                             backward_errors,
                                              backward_errors_of, rayleigh_polish, negative_count)
 from windmill_fe.system.linalg.undamped import (DENSE_EIG_MAX, massless_dofs, static_condensation,
                                                 lowest_modes, UndampedModesError,
@@ -30,6 +31,7 @@ __all__ = ["one_blas_thread", "single_blas", "Pattern", "SpeedMatrices", "DENSE_
            "DENSE_LU_FILL", "DENSE_LU_MAX_DOFS", "DenseLU", "splu_factor", "SingularMatrixError",
            "BAND_MAX", "BandLU", "factor", "factor_general", "as_dense", "symmetric_part", "LU",
            "EigenPairs", "massless_static", "massless_static_sparse", "dense_qep", "krylov_schur",
-           "norm1", "backward_errors", "backward_errors_of", "rayleigh_polish", "negative_count",
+           "arpack_eigs", "norm1", "backward_errors", "backward_errors_of", "rayleigh_polish",
+           "negative_count",
            "DENSE_EIG_MAX", "massless_dofs", "static_condensation", "lowest_modes",
            "UndampedModesError", "all_undamped_modes", "lowest_undamped_modes"]

@@ -313,6 +313,29 @@ def krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=N
                            where=where)
 
 
+def arpack_eigs(apply, N, k, v0, tol, where=""):
+    """The ``k`` eigenpairs of largest modulus of the real linear map ``apply`` (N-vectors) by
+    ARPACK's implicitly restarted Arnoldi (``scipy.sparse.linalg.eigs``, ncv = 2k + 1), started
+    from ``v0``: (θ (k,), X (N, k)) complex, as :func:`krylov_schur`. Its bookkeeping is
+    compiled, so on a few hundred DOFs it takes about half the time of :func:`krylov_schur`
+    (measured on the 204-DOF rotor of benchmarks/linear.py, 24 pairs to 1e-12: 1.9 ms against
+    3.7 ms CPU), but a single-vector Krylov method may return one copy only of a repeated
+    eigenvalue and it has no verification pass: it is meant for WARM starts (v0 in the span
+    of the wanted vectors, e.g. the previous speed's of a Campbell diagram) whose result is
+    checked by the caller (residuals, inertia count), with :func:`krylov_schur` as the retry.
+    ConvergenceError if ARPACK does not converge or fails (e.g. ``v0`` = 0)."""
+    op = spla.LinearOperator((N, N), matvec=lambda z: np.array(apply(z), copy=True),
+                             dtype=float)
+    try:
+        theta, X = spla.eigs(op, k=int(k), ncv=int(min(N, 2 * k + 1)), tol=float(tol),
+                             v0=np.asarray(v0, float), which="LM", maxiter=50 * N)
+    except (spla.ArpackNoConvergence, spla.ArpackError) as exc:
+        raise ConvergenceError(f"ARPACK did not converge {k} eigenpairs ({exc})",
+                               where=where) from None
+    X = X / np.linalg.norm(X, axis=0)
+    return theta, X
+
+
 def norm1(A) -> float:
     """‖A‖₁ (largest absolute column sum) of a sparse or dense matrix."""
     if sp.issparse(A):
