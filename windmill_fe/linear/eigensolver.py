@@ -14,8 +14,9 @@ import scipy.sparse as sp
 
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.results import Modes
-from windmill_fe.system.linalg import (BAND_MAX, EigenPairs, SingularMatrixError, SpeedMatrices,
-                                       arpack_eigs, backward_errors, dense_qep, factor_general,
+from windmill_fe.system.linalg import (BAND_MAX, BandLU, EigenPairs, SingularMatrixError, SpeedMatrices,
+                                       arpack_eigs, backward_errors, band_arnoldi_expander,
+                                       dense_qep, factor_general,
                                        krylov_schur,
                                        negative_count, one_blas_thread, rayleigh_polish)
 
@@ -511,16 +512,22 @@ class EigenSolver:
             v0 = np.concatenate([v0[:n], v0[n:] / w0])
         where = f"modal at speed {speed:g} rad/s"
         nu = None
-        if warm and not cplx and np.any(v0 != 0):
-            # a warm start (the previous speed's vectors): ARPACK, checked by _verify, whose
-            # failure is retried cold by Krylov–Schur (see _eig_sparse)
+        warm = warm and np.any(v0 != 0)
+        # a band LU (Campbell): the compiled Arnoldi expansion (numba), else the Python loop
+        expand = (band_arnoldi_expander(lu, MD, sigma, w0)
+                  if isinstance(lu, BandLU) and not full and not cplx else None)
+        if warm and not cplx and expand is None:
+            # a warm start (the previous speed's vectors) without the compiled expansion:
+            # ARPACK, checked by _verify, whose failure is retried cold (see _eig_sparse)
             try:
                 nu, Z = arpack_eigs(mv, 2 * n, k, v0, max(self.tol, 1e-13), where=where)
             except ConvergenceError:
-                v0 = self._rng.standard_normal(2 * n)  # Krylov–Schur from a fresh start
+                v0, warm = self._rng.standard_normal(2 * n), False  # Krylov–Schur, fresh start
         if nu is None:
+            # warm starts skip Krylov–Schur's verification pass: _verify's inertia count
+            # checks the window, and a failure is retried cold, verified (see _eig_sparse)
             nu, Z = krylov_schur(mv, 2 * n, k, dtype, np.asarray(v0), max(self.tol, 1e-13),
-                                 where=where, rng=self._rng)
+                                 where=where, rng=self._rng, expand=expand, verify=not warm)
         ok = np.abs(nu) > 1e-12 * np.abs(nu).max()  # ν ≈ 0: infinite eigenvalues
         nu, Z = nu[ok], Z[:, ok]
         lam = sigma + 1.0 / nu

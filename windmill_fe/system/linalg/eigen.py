@@ -143,7 +143,8 @@ def dense_qep(M, D, K, want_left: bool) -> tuple:
     return lam, Q, U, omega_ref, (b0, lu_bb)
 
 
-def krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=None):
+def krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=None,
+                 expand=None, verify=True):
     """The ``k`` eigenpairs of largest modulus of the linear map ``apply`` (N-vectors), by
     Krylov–Schur restarted Arnoldi (Stewart 2002), classical Gram–Schmidt with DGKS
     re-orthogonalisation.
@@ -157,9 +158,17 @@ def krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=N
     applications of the map, then ConvergenceError. Real maps run in
     real arithmetic with the real Schur form (conjugate pairs stay together). Returns
     (θ (k,), X (N, k)) complex.
+
+    ``expand(Vt, H, p, stop)``: a compiled Arnoldi expansion of the same map (columns p … stop
+    − 1 of the relation written in place, returns −1 or the column of a breakdown; e.g.
+    :func:`~windmill_fe.system.linalg.arnoldi.band_arnoldi_expander`) instead of the Python
+    loop; real maps only. ``verify=False`` skips the verification pass (for warm starts whose
+    result the caller checks for completeness, as the linear analyses do by inertia counts).
     """
     rng = np.random.default_rng(0) if rng is None else rng
     real = np.dtype(dtype).kind == "f"
+    if not real:
+        expand = None
     k = int(min(k, N))
     m = int(min(N, max(2 * k + 10, 24) if m is None else max(m, k + 2)))
     m_cap = int(min(N, max(4 * k + 40, 2 * m)))
@@ -210,7 +219,15 @@ def krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=N
     for it in range(maxit):
         if applied > max_applied:
             break
-        for j in range(p, stop):
+        j = p
+        while expand is not None and j < stop:
+            jb = expand(Vt, H, j, stop)
+            applied += (stop if jb < 0 else jb + 1) - j
+            if jb < 0:
+                break
+            Vt[jb + 1] = random_orthogonal(Vt[:jb + 1])  # invariant subspace: a new direction
+            j = jb + 1
+        for j in range(p, stop if expand is None else p):
             applied += 1
             w = np.asarray(apply(Vt[j]), dtype)
             B = Vt[:j + 1]
@@ -253,7 +270,7 @@ def krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=N
                 p, stop = mm, m
                 continue
         if converged:
-            if mm >= N or n_verify >= 4:
+            if mm >= N or n_verify >= 4 or not verify:
                 return tw, Vt[:mm].T @ Y[:, want]
             # verify: lock the wanted Schur vectors, then a short run from a random vector
             # orthogonal to them; a missed copy of a wanted eigenvalue dominates there

@@ -218,6 +218,15 @@ class BandLU:
             raise SingularMatrixError(f"{where}: singular matrix (band LU, info {info})")
         self._lu, self._ipiv, self._kl, self._ku, self._cplx = lu, ipiv, kl, ku, cplx
 
+    @property
+    def is_complex(self) -> bool:
+        return self._cplx
+
+    @property
+    def factors(self):
+        """(LAPACK band LU array, 0-based pivots, kl, ku): what ?gbtrs takes."""
+        return self._lu, self._ipiv, self._kl, self._ku
+
     def solve(self, b, trans="N"):
         b = np.asarray(b)
         if np.iscomplexobj(b) and not self._cplx:

@@ -1,0 +1,173 @@
+"""The fast paths of the small linear models (issue 17, item 2): Campbell speeds after the first
+warm-started from the previous speed's modes (compiled Arnoldi expansion on the band LU, or
+ARPACK), each warm result checked as a cold one (residuals, inertia count) and redone cold,
+verified, when it fails; the dense/sparse switch of modal and campbell from the measured
+crossover (25 √n_modes DOFs, 48 DOFs).
+
+The rotor: tests/test_linear.py's ``rotor_system`` (1.5 m × Ø50 mm shaft, two gyroscopic discs,
+damped anisotropic bearings with cross-coupled stiffness): a general damped gyroscopic
+problem (no symmetry the solvers could lean on). References: per-speed solves computed
+independently (dense QZ, and the cold verified sparse solve of ``modal``).
+
+Tolerances: 1e-10 relative between two sparse solves converged to Krylov residuals ≤ 1e-12
+(warm and cold; measured ≤ 1e-13), 1e-9 against the dense solver (the brief's criterion; the
+dense eigenvalues of this 164-DOF rotor carry ~1e-11 of their own round-off).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from windmill_fe import linear
+from windmill_fe.linear import eigensolver
+from windmill_fe.system import linalg
+from windmill_fe.system.linalg import BandLU, band_arnoldi_expander
+from test_linear import rotor_system
+
+SPEEDS = np.linspace(0.0, 1500.0, 10)
+N_MODES = 6
+
+
+@pytest.fixture(scope="module")
+def rotor():
+    return rotor_system(40)  # 164 DOFs
+
+
+def _by_frequency(lam):
+    return lam[np.argsort(lam.imag, kind="stable")]
+
+
+def _window(c, i):
+    present = np.isfinite(c.eigenvalues[i])
+    return _by_frequency(c.eigenvalues[i, present])
+
+
+def _spy(monkeypatch, module, name):
+    orig = getattr(module, name)
+    calls = []
+
+    def spy(*a, **kw):
+        calls.append(kw)
+        return orig(*a, **kw)
+    monkeypatch.setattr(module, name, spy)
+    return calls
+
+
+def test_warm_started_campbell_equals_cold_solves(rotor, monkeypatch):
+    """Every speed after the first is a warm, compiled solve without the Krylov–Schur
+    verification pass; the diagram equals cold verified sparse solves (1e-10) and dense
+    solves (1e-9) at every speed, whirl included."""
+    calls = _spy(monkeypatch, eigensolver, "krylov_schur")
+    c = linear.campbell(rotor, SPEEDS, N_MODES, refine=0)
+    warm = [kw for kw in calls if kw.get("expand") is not None and kw.get("verify") is False]
+    assert len(warm) >= len(SPEEDS) - 1
+    monkeypatch.undo()
+    for i, w in enumerate(SPEEDS):
+        cold = linear.modal(rotor, w, N_MODES, sparse=True, tol=1e-12)
+        dense = linear.modal(rotor, w, N_MODES, sparse=False)
+        np.testing.assert_allclose(_window(c, i), _by_frequency(cold.eigenvalues), rtol=1e-10)
+        np.testing.assert_allclose(_window(c, i), _by_frequency(dense.eigenvalues), rtol=1e-9)
+        present = np.isfinite(c.eigenvalues[i])
+        got = dict(zip(np.round(c.frequencies[i, present], 6), c.whirl[i, present]))
+        assert got == dict(zip(np.round(dense.frequency_hz, 6), dense.whirl)), w
+
+
+def test_compiled_arnoldi_expansion_is_an_arnoldi_relation(rotor):
+    """The compiled expansion on the band LU builds S V_m = V_{m+1} H_m with V orthonormal,
+    S applied here in Python (LAPACK ?gbtrs and the sparse product), to round-off."""
+    s = eigensolver.EigenSolver(rotor, sparse=True, band=True)
+    pat, dm, dd, dk = s.ops.parts(700.0)
+    sigma, w0 = -30.0, 400.0
+    lu = BandLU(pat, dk + sigma * dd + sigma ** 2 * dm, "test")
+    MD = s._state_product(pat, dd + sigma * dm, w0 * dm)
+    n, m = rotor.n, 40
+    expand = band_arnoldi_expander(lu, MD, sigma, w0)
+    assert expand is not None
+    Vt, H = np.zeros((m + 1, 2 * n)), np.zeros((m + 1, m))
+    v = np.random.default_rng(3).standard_normal(2 * n)
+    Vt[0] = v / np.linalg.norm(v)
+    assert expand(Vt, H, 0, m) == -1
+    wq = lu.solve(MD @ Vt[:m].T)
+    SV = np.vstack([-wq, (Vt[:m, :n].T - sigma * wq) / w0])
+    scale = np.abs(H).max()
+    assert np.abs(SV - Vt.T @ H).max() <= 1e-12 * scale  # round-off of 2n-vectors, |H| ~ 1/|σ|
+    assert np.abs(Vt @ Vt.T - np.eye(m + 1)).max() <= 1e-13  # DGKS keeps it orthonormal
+    # the explicit pattern of [D + σM, ω0 M] is that of the hstack
+    ref = sp.hstack([pat.csc(dd + sigma * dm), w0 * pat.csc(dm)]).toarray()
+    np.testing.assert_array_equal(MD.toarray(), ref)
+
+
+def test_warm_start_without_a_band_factor_uses_arpack(rotor, monkeypatch):
+    """A warm start on a SuperLU factor (band=False) is solved by ARPACK; a zero start vector
+    (a component without the previous modes) falls back to Krylov–Schur; both equal a cold
+    solve."""
+    cold = eigensolver.EigenSolver(rotor, sparse=True, tol=1e-12)
+    ref = cold.modes(900.0, 10)
+    s = eigensolver.EigenSolver(rotor, sparse=True, tol=1e-12)
+    e0 = s.eig(800.0, 10)
+    lam0, Q0, _, real, _ = s.select(e0, 10)
+    from windmill_fe.linear.tracking import _start_vector
+    v0 = _start_vector(Q0, lam0)
+    calls = _spy(monkeypatch, eigensolver, "arpack_eigs")
+    warm = s.modes(900.0, 10, e=s.eig(900.0, 10, v0=v0))
+    assert len(calls) == 1
+    np.testing.assert_allclose(_by_frequency(warm.eigenvalues), _by_frequency(ref.eigenvalues),
+                               rtol=1e-10)
+    zero = s.modes(900.0, 10, e=s.eig(900.0, 10, v0=np.zeros_like(v0)))
+    np.testing.assert_allclose(_by_frequency(zero.eigenvalues), _by_frequency(ref.eigenvalues),
+                               rtol=1e-10)
+
+
+def test_a_warm_solve_missing_a_mode_is_redone_cold(rotor, monkeypatch):
+    """A warm solve that loses the pair of its 2nd lowest mode (what a missed copy looks like)
+    fails the inertia count of the window and is redone by the verified cold Krylov–Schur:
+    the diagram is still the dense one at every speed."""
+    orig = eigensolver.krylov_schur
+    cold_calls = []
+
+    def lossy(*a, **kw):
+        nu, Z = orig(*a, **kw)
+        if kw.get("verify", True):
+            cold_calls.append(1)
+            return nu, Z
+        j = np.argsort(-np.abs(nu))[2]  # ν = 1/(λ − σ): the second pair (ν, ν̄ consecutive)
+        tol = 1e-9 * abs(nu[j])
+        keep = (np.abs(nu - nu[j]) > tol) & (np.abs(nu - np.conj(nu[j])) > tol)
+        return nu[keep], Z[:, keep]
+
+    monkeypatch.setattr(eigensolver, "krylov_schur", lossy)
+    c = linear.campbell(rotor, SPEEDS[:4], N_MODES, refine=0)
+    assert len(cold_calls) >= 4  # the first speed, then every warm solve redone cold
+    monkeypatch.undo()
+    for i, w in enumerate(SPEEDS[:4]):
+        dense = linear.modal(rotor, w, N_MODES, sparse=False)
+        np.testing.assert_allclose(_window(c, i), _by_frequency(dense.eigenvalues), rtol=1e-9)
+
+
+def test_the_automatic_switch_is_the_measured_crossover(rotor):
+    """modal: sparse above 25 √n_modes DOFs (61 for 6 modes), the same modes as both solvers;
+    dense below. campbell: sparse above 48 DOFs (a 104-DOF rotor was dense before)."""
+    assert eigensolver.modal_dense_max(6) == 61 and eigensolver.modal_dense_max(40) == 158
+    auto = linear.modal(rotor, 1000.0, N_MODES)
+    sparse = linear.modal(rotor, 1000.0, N_MODES, sparse=True)
+    dense = linear.modal(rotor, 1000.0, N_MODES, sparse=False)
+    assert auto.method == "sparse"
+    np.testing.assert_array_equal(auto.eigenvalues, sparse.eigenvalues)
+    np.testing.assert_allclose(auto.eigenvalues, dense.eigenvalues, rtol=1e-9)
+    np.testing.assert_allclose(auto.shapes, dense.shapes, atol=1e-6)  # normalised shapes
+    assert auto.whirl == dense.whirl
+    small = rotor_system(10)  # 44 DOFs
+    assert linear.modal(small, 1000.0, N_MODES).method == "dense"
+    assert linear.modal(small, 1000.0, 1).method == "sparse"  # 1 mode: crossover 25 DOFs
+    mid = rotor_system(25)  # 104 DOFs
+    s = eigensolver.EigenSolver(mid, dense_max=linear.CAMPBELL_DENSE_MAX_DOFS)
+    assert s.sparse
+    c = linear.campbell(mid, SPEEDS[:3], N_MODES, refine=0)
+    cd = linear.campbell(mid, SPEEDS[:3], N_MODES, refine=0, sparse=False)
+    np.testing.assert_allclose(c.eigenvalues, cd.eigenvalues, rtol=1e-9)
+
+
+def test_linalg_exports_the_fast_paths():
+    assert linalg.arpack_eigs is eigensolver.arpack_eigs
+    assert linalg.band_arnoldi_expander is band_arnoldi_expander

@@ -1,0 +1,104 @@
+"""Compiled Arnoldi expansion of the shift-invert operator of λ²M + λD + K on a band LU
+(:func:`band_arnoldi_expander`): the inner loop of :func:`~windmill_fe.system.linalg.krylov_schur`
+for the Campbell diagrams of banded rotors, where in Python the bookkeeping of each step
+(~12 NumPy calls on vectors of a few hundred entries) costs more than its arithmetic.
+
+The operator (state z = [q; v/ω0], shift σ real, ω0 the state scaling; the same as
+:meth:`windmill_fe.linear.EigenSolver._arnoldi` applies in Python):
+
+    w_q = (K + σD + σ²M)⁻¹ ([D + σM, ω0 M] z),   S z = [−w_q; (q − σ w_q)/ω0],
+
+with the band LU of LAPACK's ?gbtrf (:class:`~windmill_fe.system.linalg.BandLU`) and the n × 2n
+CSR product; each new vector orthogonalised by classical Gram–Schmidt with one DGKS
+re-orthogonalisation when cancellation occurred (the same rule as the Python loop). Compiled by
+numba on first use (``cache=True``); without numba the caller keeps its Python loop.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from windmill_fe.element.kernels import have_numba, jitted
+
+
+@jitted
+def _band_arnoldi_expand(Vt, H, p, stop, ab, ipiv, kl, ku, md_data, md_indices, md_indptr,
+                         sigma, w0):
+    """Columns p … stop − 1 of the Arnoldi relation S V = V H (basis by rows in Vt, H upper
+    Hessenberg), written in place. Returns −1, or the column j whose new vector vanished
+    (an invariant subspace: H[:j+1, j] written, the caller supplies Vt[j+1])."""
+    n = ab.shape[1]
+    kv = kl + ku
+    N = 2 * n
+    y = np.empty(n)
+    w = np.empty(N)
+    for j in range(p, stop):
+        z = Vt[j]
+        # y = [D + σM, ω0 M] z (CSR, n × 2n)
+        for r in range(n):
+            acc = 0.0
+            for t in range(md_indptr[r], md_indptr[r + 1]):
+                acc += md_data[t] * z[md_indices[t]]
+            y[r] = acc
+        # y ← (K + σD + σ²M)⁻¹ y: LAPACK ?gbtrs, no transpose (L with row interchanges, then
+        # the band U with kl + ku superdiagonals); ipiv 0-based (SciPy's ?gbtrf wrapper)
+        for c in range(n - 1):
+            lm = min(kl, n - c - 1)
+            piv = ipiv[c]
+            if piv != c:
+                tmp = y[piv]
+                y[piv] = y[c]
+                y[c] = tmp
+            yc = y[c]
+            if yc != 0.0:
+                for i in range(1, lm + 1):
+                    y[c + i] -= ab[kv + i, c] * yc
+        for c in range(n - 1, -1, -1):
+            if y[c] != 0.0:
+                y[c] /= ab[kv, c]
+                yc = y[c]
+                for i in range(max(0, c - kv), c):
+                    y[i] -= ab[kv + i - c, c] * yc
+        inv_w0 = 1.0 / w0
+        for i in range(n):
+            w[i] = -y[i]
+            w[n + i] = (z[i] - sigma * y[i]) * inv_w0
+        B = Vt[:j + 1]
+        n0 = np.sqrt(np.dot(w, w))
+        h = np.dot(B, w)
+        w -= np.dot(h, B)
+        beta = np.sqrt(np.dot(w, w))
+        if beta < 0.7071 * n0:  # DGKS: a second pass only when cancellation occurred
+            h2 = np.dot(B, w)
+            w -= np.dot(h2, B)
+            h += h2
+            beta = np.sqrt(np.dot(w, w))
+        H[:j + 1, j] = h
+        if beta <= 1e-13 * max(np.sqrt(np.dot(h, h)), 1e-300):
+            H[j + 1, j] = 0.0
+            return j
+        H[j + 1, j] = beta
+        Vt[j + 1] = w / beta
+    return -1
+
+
+def band_arnoldi_expander(lu, md, sigma: float, w0: float):
+    """``expand(Vt, H, p, stop) → −1 or the breakdown column`` for
+    :func:`~windmill_fe.system.linalg.krylov_schur` (real arithmetic), the operator given by the
+    band factor ``lu`` (:class:`~windmill_fe.system.linalg.BandLU`, real) of K + σD + σ²M and
+    the CSR matrix ``md`` = [D + σM, ω0 M]; None if the compiled path does not apply (numba
+    missing, a complex factor)."""
+    if not have_numba() or lu.is_complex:
+        return None
+    kernel = _band_arnoldi_expand.dispatcher
+    ab, ipiv, kl, ku = lu.factors
+    data = np.ascontiguousarray(md.data, dtype=float)
+    indices = np.ascontiguousarray(md.indices, dtype=np.int64)
+    indptr = np.ascontiguousarray(md.indptr, dtype=np.int64)
+    ipiv = np.ascontiguousarray(ipiv, dtype=np.int64)
+    ab = np.ascontiguousarray(ab)
+    s, w = float(sigma), float(w0)
+
+    def expand(Vt, H, p, stop):
+        return int(kernel(Vt, H, int(p), int(stop), ab, ipiv, int(kl), int(ku), data, indices,
+                          indptr, s, w))
+    return expand
