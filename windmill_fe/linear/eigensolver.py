@@ -525,9 +525,13 @@ class EigenSolver:
                 v0, warm = self._rng.standard_normal(2 * n), False  # Krylov–Schur, fresh start
         if nu is None:
             # warm starts skip Krylov–Schur's verification pass: _verify's inertia count
-            # checks the window, and a failure is retried cold, verified (see _eig_sparse)
+            # checks the window, and a failure is retried cold, verified (see _eig_sparse);
+            # from every pair of the previous speed they converge in one pass of a subspace of
+            # 2k (measured on the 204-DOF rotor of benchmarks/linear.py, k = 24: 48
+            # applications at every speed, where 2k + 10 takes 58 and k + 12 … k + 20 restart)
             nu, Z = krylov_schur(mv, 2 * n, k, dtype, np.asarray(v0), max(self.tol, 1e-13),
-                                 where=where, rng=self._rng, expand=expand, verify=not warm)
+                                 where=where, rng=self._rng, expand=expand, verify=not warm,
+                                 m=2 * k if warm else None)
         ok = np.abs(nu) > 1e-12 * np.abs(nu).max()  # ν ≈ 0: infinite eigenvalues
         nu, Z = nu[ok], Z[:, ok]
         lam = sigma + 1.0 / nu

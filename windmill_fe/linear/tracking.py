@@ -69,8 +69,11 @@ def _campbell(s, speeds, n_modes, n_cand, orders, refine):
     by the MAC assignment among ``n_cand`` candidates as long as its match is among the
     n_modes lowest there; it leaves (NaN from then on) when its match is not, and every one of
     the n_modes lowest that no tracked mode matched starts a new track (NaN before)."""
+    found = []  # the last eigen-solution (every pair found: the next speed's Krylov start)
+
     def candidates(speed, v0=None):
         e = s.eig(speed, n_cand, v0=v0)
+        found[:] = [e]
         lam, Q, _, real, _ = s.select(e, n_cand)
         lam, Q, wh = s.finish(lam, Q, real)[:3]
         # the n_modes lowest |λ| (select's ranking) form the window, listed by Im λ
@@ -97,7 +100,8 @@ def _campbell(s, speeds, n_modes, n_cand, orders, refine):
     for i in range(1, ns):
         prev = np.column_stack([SH[i - 1][k] for k in active])
         lam_prev = np.array([cols_lam[k][i - 1] for k in active])
-        v0 = _start_vector(prev, lam_prev) if s.sparse else None
+        # the Krylov start: every pair found at the previous speed (the subspace wanted now)
+        v0 = _start_vector(found[0].Q, found[0].lam) if s.sparse else None
         lam, Q, wh, win = candidates(speeds[i], v0)
         in_win = np.zeros(len(lam), bool)
         in_win[win] = True
