@@ -171,3 +171,22 @@ def test_the_automatic_switch_is_the_measured_crossover(rotor):
 def test_linalg_exports_the_fast_paths():
     assert linalg.arpack_eigs is eigensolver.arpack_eigs
     assert linalg.band_arnoldi_expander is band_arnoldi_expander
+
+
+def test_band_inertia_count_is_the_inertia(rotor):
+    """The compiled LDLᴴ count of negative eigenvalues of K_s + iμD_s − μ²M on the rotor's
+    band equals the count of numpy's eigvalsh (and SuperLU's), over μ crossing 18 modes; an
+    undecidable matrix (a zero leading pivot) is left to SuperLU (None)."""
+    from windmill_fe.system.linalg import band_negative_count, negative_count
+    s = eigensolver.EigenSolver(rotor, sparse=True, band=True)
+    pat, dm, dd, dk = s.ops.parts(700.0)
+    p = pat.transpose_perm
+    ks, ds = 0.5 * (dk + dk[p]), 0.5 * (dd - dd[p])
+    for mu in (0.0, 300.0, 1000.0, 3000.0, 10000.0):
+        data = ks - mu * mu * dm + 1j * mu * ds
+        expect = int(np.sum(np.linalg.eigvalsh(pat.csc(data).toarray()) < 0))
+        assert band_negative_count(pat, data) == expect == negative_count(pat.csc(data))
+    J = np.zeros(pat.nnz)
+    rows, cols = pat.rows_cols
+    J[(rows == cols) & (rows > 0)] = 1.0  # A[0, 0] = 0: no LDLᴴ without pivoting
+    assert band_negative_count(pat, J) is None

@@ -16,6 +16,7 @@ from windmill_fe.errors import ConvergenceError
 from windmill_fe.results import Modes
 from windmill_fe.system.linalg import (BAND_MAX, BandLU, EigenPairs, SingularMatrixError, SpeedMatrices,
                                        arpack_eigs, backward_errors, band_arnoldi_expander,
+                                       band_negative_count,
                                        dense_qep, factor_general,
                                        krylov_schur,
                                        negative_count, one_blas_thread, rayleigh_polish)
@@ -408,6 +409,10 @@ class EigenSolver:
             data = ks - (mu * mu) * dm if mu else ks
             if skew and mu:
                 data = data + (1j * mu) * ds
+            if banded:  # compiled LDLᴴ on the band (None: undecided, SuperLU decides)
+                count = band_negative_count(pat, data)
+                if count is not None:
+                    return count
             return negative_count(pat.csc(data), banded=banded)
         return negatives, bool(exact)
 

@@ -9,7 +9,7 @@ describes the methods of the linear analyses.
 
 Modules: :mod:`~windmill_fe.system.linalg.lu`, :mod:`~windmill_fe.system.linalg.eigen`,
 :mod:`~windmill_fe.system.linalg.undamped`, :mod:`~windmill_fe.system.linalg.blas`,
-:mod:`~windmill_fe.system.linalg.arnoldi` (the compiled Arnoldi expansion); every
+:mod:`~windmill_fe.system.linalg.compiled` (numba kernels on band matrices); every
 public name is importable from here. (Module constants such as ``DENSE_LU_MIN_DOFS`` are read
 by the submodule that defines them: set them there.)
 """
@@ -24,7 +24,7 @@ from windmill_fe.system.linalg.eigen import (EigenPairs, massless_static, massle
                                              dense_qep, krylov_schur, arpack_eigs, norm1,
                                              backward_errors,
                                              backward_errors_of, rayleigh_polish, negative_count)
-from windmill_fe.system.linalg.arnoldi import band_arnoldi_expander
+from windmill_fe.system.linalg.compiled import band_arnoldi_expander, band_negative_count
 from windmill_fe.system.linalg.undamped import (DENSE_EIG_MAX, massless_dofs, static_condensation,
                                                 lowest_modes, UndampedModesError,
                                                 all_undamped_modes, lowest_undamped_modes)
@@ -34,6 +34,6 @@ __all__ = ["one_blas_thread", "single_blas", "Pattern", "SpeedMatrices", "DENSE_
            "BAND_MAX", "BandLU", "factor", "factor_general", "as_dense", "symmetric_part", "LU",
            "EigenPairs", "massless_static", "massless_static_sparse", "dense_qep", "krylov_schur",
            "arpack_eigs", "norm1", "backward_errors", "backward_errors_of", "rayleigh_polish",
-           "negative_count", "band_arnoldi_expander",
+           "negative_count", "band_arnoldi_expander", "band_negative_count",
            "DENSE_EIG_MAX", "massless_dofs", "static_condensation", "lowest_modes",
            "UndampedModesError", "all_undamped_modes", "lowest_undamped_modes"]

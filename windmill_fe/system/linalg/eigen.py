@@ -161,7 +161,7 @@ def krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=N
 
     ``expand(Vt, H, p, stop)``: a compiled Arnoldi expansion of the same map (columns p … stop
     − 1 of the relation written in place, returns −1 or the column of a breakdown; e.g.
-    :func:`~windmill_fe.system.linalg.arnoldi.band_arnoldi_expander`) instead of the Python
+    :func:`~windmill_fe.system.linalg.compiled.band_arnoldi_expander`) instead of the Python
     loop; real maps only. ``verify=False`` skips the verification pass (for warm starts whose
     result the caller checks for completeness, as the linear analyses do by inertia counts).
     """

@@ -96,6 +96,17 @@ class Pattern:
         return self._band
 
     @property
+    def lower_band(self):
+        """(mask of the stored entries with row ≥ column, their i − j, their column, the
+        lower bandwidth): where the lower triangle goes in a band array L[i − j, j]."""
+        if not hasattr(self, "_lower_band"):
+            rows, cols = self.rows_cols
+            low = rows >= cols
+            self._lower_band = (low, rows[low] - cols[low], cols[low],
+                                int((rows - cols).max(initial=0)))
+        return self._lower_band
+
+    @property
     def transpose_perm(self):
         """Index array p with data[p] the data of Aᵀ on this pattern (A with ``data``), or
         None if the pattern is not structurally symmetric."""

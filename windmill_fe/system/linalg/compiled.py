@@ -1,7 +1,9 @@
-"""Compiled Arnoldi expansion of the shift-invert operator of λ²M + λD + K on a band LU
-(:func:`band_arnoldi_expander`): the inner loop of :func:`~windmill_fe.system.linalg.krylov_schur`
-for the Campbell diagrams of banded rotors, where in Python the bookkeeping of each step
-(~12 NumPy calls on vectors of a few hundred entries) costs more than its arithmetic.
+"""Compiled kernels (numba) of the linear analyses on banded matrices, where in Python the
+bookkeeping (~12 NumPy calls on vectors of a few hundred entries a step) costs more than the
+arithmetic: the Arnoldi expansion of the shift-invert operator of λ²M + λD + K on a band LU
+(:func:`band_arnoldi_expander`, the inner loop of
+:func:`~windmill_fe.system.linalg.krylov_schur` for Campbell diagrams of banded rotors) and the
+inertia of a banded Hermitian matrix by LDLᴴ (:func:`band_negative_count`).
 
 The operator (state z = [q; v/ω0], shift σ real, ω0 the state scaling; the same as
 :meth:`windmill_fe.linear.EigenSolver._arnoldi` applies in Python):
@@ -102,3 +104,48 @@ def band_arnoldi_expander(lu, md, sigma: float, w0: float):
         return int(kernel(Vt, H, int(p), int(stop), ab, ipiv, int(kl), int(ku), data, indices,
                           indptr, s, w))
     return expand
+
+
+@jitted
+def _band_ldl_diagonal(L, b):
+    """D of A = L D Lᴴ without pivoting for the Hermitian band matrix whose lower band is
+    ``L`` (L[i − j, j] = A[i, j], 0 ≤ i − j ≤ b; overwritten by the factor L): returns D
+    (real, n)."""
+    n = L.shape[1]
+    d = np.empty(n)
+    for k in range(n):
+        j0 = max(0, k - b)
+        dk = L[0, k].real
+        for j in range(j0, k):
+            lkj = L[k - j, j]
+            dk -= (lkj.real * lkj.real + lkj.imag * lkj.imag) * d[j]
+        d[k] = dk
+        if dk == 0.0 or not np.isfinite(dk):
+            return d[:k + 1]
+        for i in range(k + 1, min(n, k + b + 1)):
+            acc = L[i - k, k]
+            for j in range(max(0, i - b), k):
+                acc -= L[i - j, j] * np.conj(L[k - j, j]) * d[j]
+            L[i - k, k] = acc / dk
+    return d
+
+
+def band_negative_count(pat, data) -> int | None:
+    """The number of negative eigenvalues of the Hermitian matrix with ``data`` on the banded
+    pattern ``pat`` (:class:`~windmill_fe.system.linalg.Pattern`) by Sylvester's law of
+    inertia on A = L D Lᴴ without pivoting (the diagonal pivots SuperLU takes in
+    :func:`~windmill_fe.system.linalg.negative_count`, at ~1/10 of its cost on 204 DOFs).
+    None if it does not apply (numba missing) or is not decided (a pivot |d| ≤ 1e-13 max|A_ii|
+    or not finite): the caller then uses :func:`~windmill_fe.system.linalg.negative_count`."""
+    if not have_numba():
+        return None
+    n = pat.n
+    low, br, bc, b = pat.lower_band
+    L = np.zeros((b + 1, n), complex)
+    L[br, bc] = data[low]
+    diag = np.abs(L[0].real)
+    d = _band_ldl_diagonal.dispatcher(L, b)
+    if len(d) < n or not np.all(np.isfinite(d)) or \
+            np.abs(d).min() <= 1e-13 * max(diag.max(initial=0.0), 1e-300):
+        return None
+    return int(np.sum(d < 0))
