@@ -7,6 +7,7 @@
     python benchmarks/linear.py --quick          # 1k and 10k DOF only, 1 repeat
     python benchmarks/linear.py --blas-threads 1 # limit OpenBLAS threads (shared machines)
     python benchmarks/linear.py --large-only     # part 4 only (~2 min with the old baselines)
+    python benchmarks/linear.py --crossover-only # part 5 only (~1 min)
 
 Parts, all in one process:
 
@@ -34,6 +35,10 @@ Parts, all in one process:
    over them), plus that model's union-pattern merge and LU alone. Each is also run with the
    code as it was before 2026-12-13 (old functions monkeypatched back in this process) and
    the ratio printed, with the largest difference of the eigenvalues as a check.
+5. the dense/sparse crossover (``--crossover-only`` runs only this part): modal (1, 6, 10, 20,
+   40 modes) and Campbell (6 modes) of the Campbell rotor at 44 … 204 DOFs with each solver
+   forced, CPU time, the largest size where dense wins printed beside the default switch
+   (windmill_fe.linear.eigensolver: modal 25 √n_modes DOFs, Campbell 48 DOFs, set from this).
 
 Timings: wall clock (time.perf_counter), best of ``--repeat`` runs for ours (default 3; a run
 over 5 s is not repeated), best of 2 for ROSS's 50-element runs, one run for ROSS's
@@ -59,6 +64,7 @@ import numpy as np
 
 from windmill_fe import assemble, load_model
 from windmill_fe import linear
+from windmill_fe.system.linalg import one_blas_thread
 
 # ROSS's steel (ross.materials.steel): E, G_s given; Poisson = E / (2 G_s) - 1
 STEEL = {"E": 2.11e11, "G": 8.12e10, "rho": 7810.0}
@@ -394,6 +400,53 @@ def _superlu(A):
 
 # ------------------------------------------------------------------------- main
 
+CROSSOVER_ELEMENTS = (10, 20, 30, 40, 50)  # the Campbell rotor: 44, 84, 124, 164, 204 DOFs
+CROSSOVER_MODES = (1, 6, 10, 20, 40)
+
+
+def cpu_best(fn, repeat):
+    """Smallest CPU time (time.process_time) of ``repeat`` calls: the load of a shared machine
+    inflates it less than the wall clock."""
+    best = np.inf
+    for _ in range(repeat):
+        t = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t)
+    return best
+
+
+def crossover(tmp, repeat):
+    """The dense/sparse crossover of modal (per number of modes) and Campbell (6 modes): both
+    solvers forced on the Campbell rotor at 44 … 204 DOFs, CPU time, one BLAS thread (as the
+    solvers run), printed beside the defaults of windmill_fe.linear.eigensolver."""
+    from windmill_fe.linear import eigensolver
+    systems = [assemble(load_model(load_yaml_text(campbell_rotor_yaml(n), tmp, f"x{n}")))
+               for n in CROSSOVER_ELEMENTS]
+    print(f"\n5. Dense/sparse crossover (CPU time, best of {repeat}; defaults: modal dense up to "
+          f"{eigensolver.MODAL_DENSE_DOFS_PER_SQRT_MODE:g} √n_modes DOFs, Campbell up to "
+          f"{eigensolver.CAMPBELL_DENSE_MAX_DOFS} DOFs)")
+    print(f"   {'analysis':<22}" + "".join(f"{f'{s.n} DOFs':>17}" for s in systems)
+          + "   crossover")
+
+    def row(label, dense, sparse, default_max):
+        td = [cpu_best(lambda: dense(s), repeat) for s in systems]
+        ts = [cpu_best(lambda: sparse(s), repeat) for s in systems]
+        cells = "".join(f"{fmt_t(a) + ' / ' + fmt_t(b):>17}" for a, b in zip(td, ts))
+        dense_wins = [s.n for s, a, b in zip(systems, td, ts) if a <= b]
+        print(f"   {label:<22}{cells}   dense wins up to {max(dense_wins, default=0)} DOFs "
+              f"(default {default_max})")
+
+    with one_blas_thread():
+        for m in CROSSOVER_MODES:
+            row(f"modal, {m} modes", lambda s: linear.modal(s, 1000.0, m, sparse=False),
+                lambda s: linear.modal(s, 1000.0, m, sparse=True), eigensolver.modal_dense_max(m))
+        row(f"Campbell, {CAMPBELL_MODES} modes",
+            lambda s: linear.campbell(s, CAMPBELL_SPEEDS, CAMPBELL_MODES, (1.0,), sparse=False),
+            lambda s: linear.campbell(s, CAMPBELL_SPEEDS, CAMPBELL_MODES, (1.0,), sparse=True),
+            eigensolver.CAMPBELL_DENSE_MAX_DOFS)
+    print("   (cells: dense / sparse)")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--skip-ross", action="store_true", help="ours only")
@@ -409,6 +462,8 @@ def main(argv=None):
                     help="only part 4 (10k-DOF engine-like model, 4 804-DOF modal damping)")
     ap.add_argument("--no-old", action="store_true",
                     help="part 4 without the old-code baselines (they take ~2 min)")
+    ap.add_argument("--crossover-only", action="store_true",
+                    help="only part 5 (the dense/sparse crossover of modal and Campbell)")
     ap.add_argument("--blas-threads", type=int, default=None,
                     help="limit BLAS/OpenMP threads (threadpoolctl) for both codes")
     args = ap.parse_args(argv)
@@ -421,6 +476,12 @@ def main(argv=None):
           f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}, NumPy {np.__version__}, "
           f"BLAS threads {args.blas_threads or 'default'}; {load_avg()}")
+
+    if args.crossover_only:
+        with tempfile.TemporaryDirectory() as tmp:
+            crossover(tmp, max(repeat, 3))
+        print(f"({load_avg()})")
+        return 0
 
     if args.large_only:
         with tempfile.TemporaryDirectory() as tmp:
@@ -545,6 +606,7 @@ def main(argv=None):
             print("   ROSS: skipped (--skip-ross-500)")
 
         large_models(tmp, repeat, not args.no_old)
+        crossover(tmp, max(repeat, 3))
 
     print(f"\nSummary ({load_avg()})")
     print(f"   {'case':<28} {'ours':>10} {'ROSS':>10} {'ratio':>8}")

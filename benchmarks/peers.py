@@ -9,13 +9,14 @@ Cases (issue 17, item 4; ``pip install -e '.[bench]'`` installs the peers):
 
 ``rotor``   the 50-element rotor of benchmarks/linear.py (1.5 m × Ø50 mm, two discs, two
             anisotropic cross-coupled damped bearings; ours 204 lateral DOFs, ROSS 306 DOFs)
-            and its ROSS 2.3.0 twin: one modal at 1000 rad/s (6 modes; ours default solver
-            and ``sparse=True``, ROSS ``run_modal`` default ARPACK) and a Campbell diagram of
+            and its ROSS 2.3.0 twin: one modal at 1000 rad/s (6 modes; ours default solver,
+            sparse at this size, and ``sparse=True``, ROSS ``run_modal`` default ARPACK) and a Campbell diagram of
             20 speeds 0…1000 rad/s × 6 modes (ours with critical speeds refined, ROSS none).
             Check: the 6 lowest damped frequencies at 1000 rad/s (ROSS ``sparse=False``, its
             dense reference, for the modal; its Campbell for the Campbell) at every speed.
             ROSS caches ``run_modal`` per rotor instance: every timed ROSS run gets a fresh
-            rotor, built outside the timed region. Targets: Campbell ≥ 50×, modal ≥ 5× ROSS.
+            rotor, built outside the timed region. Wall and CPU time of the same runs.
+            Targets: Campbell ≥ 50×, modal ≥ 5× ROSS.
 ``pyharm``  the NLvib 2-DOF unilateral case (ground–m1–m2–ground, K = [[1, −1], [−1, 2]],
             D = 0.03 K, 0.1 cos Ωt on DOF 2, spring k = 100 beyond the gap 1 on DOF 1, the
             kinked law max(q − g, 0) in both codes), H = 21, N = 1024, Ω 0.8 → 0.5: ours
@@ -75,17 +76,20 @@ PEER_RANGE = (0.8, 0.5)                    # Ω from 0.8 down to 0.5 [rad/s]
 
 # ------------------------------------------------------------------ harness
 
-def interleaved(runs: dict, repeat: int) -> dict:
+def interleaved(runs: dict, repeat: int, cpu: dict | None = None) -> dict:
     """{name: [wall times]}, one run of each per round (A B A B …). A run is a callable, or a
-    pair (setup, fn): ``setup()`` untimed, its result passed to the timed ``fn``."""
+    pair (setup, fn): ``setup()`` untimed, its result passed to the timed ``fn``. ``cpu``: a
+    dict filled with the CPU times (time.process_time) of the same runs."""
     times = {k: [] for k in runs}
     for _ in range(repeat):
         for name, run in runs.items():
             setup, fn = run if isinstance(run, tuple) else (None, run)
             arg = setup() if setup else None
-            t = time.perf_counter()
+            c, t = time.process_time(), time.perf_counter()
             fn(arg) if setup else fn()
             times[name].append(time.perf_counter() - t)
+            if cpu is not None:
+                cpu.setdefault(name, []).append(time.process_time() - c)
     return times
 
 
@@ -182,12 +186,18 @@ def case_rotor(args):
                 "ROSS Campbell": (ross_rotor, ross_campbell)}
         for name, run in runs.items():  # warm-up of each path
             interleaved({name: run}, 1)
+        cpu = {}
         with linear_bench.quiet_fd():
-            times = interleaved(runs, args.repeat)
+            times = interleaved(runs, args.repeat, cpu)
+    print("  wall clock:")
     _print_times(times)
     out = {"modal": ratios(times, "ours modal", "ROSS modal", 5),
            "modal sparse": ratios(times, "ours modal sparse=True", "ROSS modal", 5),
            "campbell": ratios(times, "ours Campbell", "ROSS Campbell", 50)}
+    print("  CPU time (time.process_time, the same runs: less sensitive to the load):")
+    _print_times(cpu)
+    out.update({"modal cpu": ratios(cpu, "ours modal", "ROSS modal", 5),
+                "campbell cpu": ratios(cpu, "ours Campbell", "ROSS Campbell", 50)})
     print(f"  ({load()})")
     return out
 
