@@ -38,7 +38,7 @@ Parts, all in one process:
 5. the dense/sparse crossover (``--crossover-only`` runs only this part): modal (1, 6, 10, 20,
    40 modes) and Campbell (6 modes) of the Campbell rotor at 44 … 204 DOFs with each solver
    forced, CPU time, the largest size where dense wins printed beside the default switch
-   (windmill_fe.linear.eigensolver: modal 25 √n_modes DOFs, Campbell 48 DOFs, set from this).
+   (windmill_fe.linear.eigensolver: modal 25 √n_modes DOFs, Campbell 40 DOFs, set from this).
 
 Timings: wall clock (time.perf_counter), best of ``--repeat`` runs for ours (default 3; a run
 over 5 s is not repeated), best of 2 for ROSS's 50-element runs, one run for ROSS's

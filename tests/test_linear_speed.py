@@ -2,7 +2,7 @@
 warm-started from the previous speed's modes (compiled Arnoldi expansion on the band LU, or
 ARPACK), each warm result checked as a cold one (residuals, inertia count) and redone cold,
 verified, when it fails; the dense/sparse switch of modal and campbell from the measured
-crossover (25 √n_modes DOFs, 48 DOFs).
+crossover (25 √n_modes DOFs, 40 DOFs).
 
 The rotor: tests/test_linear.py's ``rotor_system`` (1.5 m × Ø50 mm shaft, two gyroscopic discs,
 damped anisotropic bearings with cross-coupled stiffness): a general damped gyroscopic
@@ -147,7 +147,7 @@ def test_a_warm_solve_missing_a_mode_is_redone_cold(rotor, monkeypatch):
 
 def test_the_automatic_switch_is_the_measured_crossover(rotor):
     """modal: sparse above 25 √n_modes DOFs (61 for 6 modes), the same modes as both solvers;
-    dense below. campbell: sparse above 48 DOFs (a 104-DOF rotor was dense before)."""
+    dense below. campbell: sparse above 40 DOFs (a 104-DOF rotor was dense before)."""
     assert eigensolver.modal_dense_max(6) == 61 and eigensolver.modal_dense_max(40) == 158
     auto = linear.modal(rotor, 1000.0, N_MODES)
     sparse = linear.modal(rotor, 1000.0, N_MODES, sparse=True)

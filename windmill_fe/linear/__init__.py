@@ -13,7 +13,7 @@ M q'' + (C(Ω) + Ω G_Ω) q' + K(Ω) q = f, with D = C + Ω G_Ω the velocity ma
 Eigenproblem. λ² M φ + λ D φ + K φ = 0 is solved as the first-order pencil A z = λ B z with
 z = [φ; λφ], A = [[0, I], [−K, −D]], B = blkdiag(I, M).
 
-* dense (by default modal: n ≤ 25 √n_modes DOFs; Campbell: n ≤ 48; FRF by modal
+* dense (by default modal: n ≤ 25 √n_modes DOFs; Campbell: n ≤ 40; FRF by modal
   superposition: n ≤ 600 — the first two the crossovers measured by benchmarks/linear.py): DOFs with neither mass nor damping (a
   stator DOF with only a spring) are condensed statically first (exact: their rows of M and D
   are zero), the rest is diagonally equilibrated (M_ii → 1) and the spectrum scaled by

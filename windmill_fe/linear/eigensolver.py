@@ -24,13 +24,14 @@ from windmill_fe.system.linalg import (BAND_MAX, BandLU, EigenPairs, SingularMat
 
 DENSE_MAX_DOFS = 600  # FRF by modal superposition (all modes): dense up to this many DOFs
 # The dense/sparse switch of modal and campbell, from the crossover MEASURED on rotors of
-# 16 … 204 DOFs (benchmarks/linear.py, section "crossover"; one BLAS thread, CPU time): the
+# 16 … 204 DOFs (benchmarks/linear.py, part 5 "crossover"; one BLAS thread, CPU time): the
 # dense solve grows like n^2.5 whatever the number of modes m, the sparse one like m (its
 # subspace) and hardly with n, so that they cross at n* ≈ 25 √m DOFs (measured: m = 6 → ~50,
 # 10 → ~75, 20 → ~105, 40 → ~160); a Campbell diagram (warm-started sparse solves, ~3 ms a
-# speed at any of these sizes) crosses at ~45 DOFs for 6 and for 12 modes.
+# speed at any of these sizes with the compiled Arnoldi expansion; load ~11) crosses at ~40 DOFs
+# (measured: 36 DOFs dense 61 ms, sparse 80 ms; 44 DOFs 122 ms and 88 ms; 6 modes).
 MODAL_DENSE_DOFS_PER_SQRT_MODE = 25.0  # modal: dense QZ up to 25 √n_modes DOFs, sparse above
-CAMPBELL_DENSE_MAX_DOFS = 48  # Campbell: dense up to this many DOFs, sparse above
+CAMPBELL_DENSE_MAX_DOFS = 40  # Campbell: dense up to this many DOFs, sparse above
 CAMPBELL_PART_DENSE_MAX_DOFS = 150  # Campbell: an uncoupled component dense up to here (as
                                     # before; see EigenSolver's part_dense_max)
 

@@ -38,7 +38,7 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
     speed grid to ~1e-10. ``refine`` = 0: linear interpolation only (any positive value: the
     root finder; the number of steps it takes is its own). ``tol`` is the
     sparse solver's residual tolerance (1e-12: far below plotting or critical-speed accuracy).
-    Dense solves up to 48 DOFs (:data:`CAMPBELL_DENSE_MAX_DOFS`, the measured crossover),
+    Dense solves up to 40 DOFs (:data:`CAMPBELL_DENSE_MAX_DOFS`, the measured crossover),
     sparse above: every speed after the first started from the previous speed's modes
     (ARPACK, :func:`~windmill_fe.system.linalg.arpack_eigs`), each result checked as a cold
     solve's (residuals, inertia count of the window) and redone cold if it fails.
