@@ -32,15 +32,19 @@ z = [φ; λφ], A = [[0, I], [−K, −D]], B = blkdiag(I, M).
   non-normal. Infinite eigenvalues are ν = 0 and never found. Campbell diagrams start every
   speed after the first from the previous speed's modes, and there ARPACK
   (``scipy.sparse.linalg.eigs``, compiled bookkeeping: half the time of ours on a few hundred
-  DOFs) is used: the warm result is checked as any other (below) and a failure is redone by
-  the verified Krylov–Schur from a fresh start. For a speed-independent system
+  DOFs) is used where the Arnoldi expansion is not compiled, else Krylov–Schur in a subspace
+  of 2k without its verification pass: the warm result is checked as any other (below) and a
+  failure is redone by the verified Krylov–Schur from a fresh start. For a speed-independent system
   the sparsity pattern of K, C, G, M is merged once and only the numbers change with speed.
   A mostly full pattern (≥ 10 % of n², from 500 DOFs: a modal damping matrix
   C_modal = Σ 2ζω (Mφ)(Mφ)ᵀ is dense over the DOFs with mass) is factorised by LAPACK's dense
   LU and D + σM applied as a dense product instead (linalg.DenseLU).
-  Campbell diagrams factorise narrowly banded matrices (rotors numbered node by node) with
-  LAPACK's band LU instead of SuperLU (linalg.BandLU), and the operator applies one sparse
-  product [D + σM, ω0 M] z per step.
+  Campbell diagrams (and modal up to 2 000 DOFs) factorise narrowly banded matrices (rotors
+  numbered node by node) with LAPACK's band LU instead of SuperLU (linalg.BandLU), and the
+  operator applies one sparse product [D + σM, ω0 M] z per step; on a band LU the Arnoldi
+  expansion (operator and Gram–Schmidt) is compiled by numba
+  (linalg.compiled.band_arnoldi_expander), and so is the inertia count of the window check
+  (LDLᴴ on the band, linalg.compiled.band_negative_count; SuperLU where it is undecided).
   σ starts at −1 rad/s and adapts once: to −max(0.3 |λ₁|, 1e-4 ω_s) when rigid-body modes
   are present (λ₁ the lowest flexible eigenvalue, ω_s = sqrt(max K_ii/M_ii) the top of the FE
   spectrum: K + σ²M is singular at σ = 0 and its condition ~ (ω_s/σ)² limits the accuracy),

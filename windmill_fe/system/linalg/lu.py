@@ -212,9 +212,11 @@ class BandLU:
     the interface of SuperLU's ``solve`` (vector or matrix right-hand sides, ``trans``).
     Rotor models numbered node by node are banded (kl = ku = 7 for 4 DOFs per node). Used by
     the Campbell solver only (``EigenSolver(band=True)``): measured at 2 004 DOFs the factor is
-    ~0.9 ms instead of SuperLU's ~2.2 ms and a solve ~0.15 ms instead of ~0.22 ms. Not used by
-    :func:`modal`: the clustered 10k-DOF line shaft (~1 000 solves per call) measured 6.4 s
-    with it against 4.1 s with SuperLU (one run, loaded machine), so modal keeps SuperLU."""
+    ~0.9 ms instead of SuperLU's ~2.2 ms and a solve ~0.15 ms instead of ~0.22 ms. Used by
+    :func:`modal` only up to 2 000 DOFs (linear.eigensolver.MODAL_BAND_MAX_DOFS, where its
+    compiled Arnoldi expansion wins): the clustered 10k-DOF line shaft (~1 000 solves per call)
+    measured 6.4 s with it against 4.1 s with SuperLU (one run, loaded machine, before the
+    compiled expansion), so larger modal solves keep SuperLU."""
 
     def __init__(self, pat, data, where):
         from scipy.linalg import lapack
