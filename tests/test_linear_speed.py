@@ -22,7 +22,7 @@ import scipy.sparse as sp
 from windmill_fe import linear
 from windmill_fe.linear import eigensolver
 from windmill_fe.system import linalg
-from windmill_fe.system.linalg import BandLU, band_arnoldi_expander
+from windmill_fe.system.linalg import BandLU, band_arnoldi_expander, compiled
 from test_linear import rotor_system
 
 SPEEDS = np.linspace(0.0, 1500.0, 10)
@@ -32,6 +32,13 @@ N_MODES = 6
 @pytest.fixture(scope="module")
 def rotor():
     return rotor_system(40)  # 164 DOFs
+
+
+@pytest.fixture
+def compiled_on(monkeypatch):
+    """The compiled kernels in use whatever was imported before (default: only once numba is
+    imported in the process)."""
+    monkeypatch.setattr(compiled, "USE_COMPILED", True)
 
 
 def _by_frequency(lam):
@@ -54,7 +61,7 @@ def _spy(monkeypatch, module, name):
     return calls
 
 
-def test_warm_started_campbell_equals_cold_solves(rotor, monkeypatch):
+def test_warm_started_campbell_equals_cold_solves(rotor, monkeypatch, compiled_on):
     """Every speed after the first is a warm, compiled solve without the Krylov–Schur
     verification pass; the diagram equals cold verified sparse solves (1e-10) and dense
     solves (1e-9) at every speed, whirl included."""
@@ -62,7 +69,7 @@ def test_warm_started_campbell_equals_cold_solves(rotor, monkeypatch):
     c = linear.campbell(rotor, SPEEDS, N_MODES, refine=0)
     warm = [kw for kw in calls if kw.get("expand") is not None and kw.get("verify") is False]
     assert len(warm) >= len(SPEEDS) - 1
-    monkeypatch.undo()
+    monkeypatch.setattr(eigensolver, "krylov_schur", linalg.krylov_schur)
     for i, w in enumerate(SPEEDS):
         cold = linear.modal(rotor, w, N_MODES, sparse=True, tol=1e-12)
         dense = linear.modal(rotor, w, N_MODES, sparse=False)
@@ -73,7 +80,7 @@ def test_warm_started_campbell_equals_cold_solves(rotor, monkeypatch):
         assert got == dict(zip(np.round(dense.frequency_hz, 6), dense.whirl)), w
 
 
-def test_compiled_arnoldi_expansion_is_an_arnoldi_relation(rotor):
+def test_compiled_arnoldi_expansion_is_an_arnoldi_relation(rotor, compiled_on):
     """The compiled expansion on the band LU builds S V_m = V_{m+1} H_m with V orthonormal,
     S applied here in Python (LAPACK ?gbtrs and the sparse product), to round-off."""
     s = eigensolver.EigenSolver(rotor, sparse=True, band=True)
@@ -119,7 +126,7 @@ def test_warm_start_without_a_band_factor_uses_arpack(rotor, monkeypatch):
                                rtol=1e-10)
 
 
-def test_a_warm_solve_missing_a_mode_is_redone_cold(rotor, monkeypatch):
+def test_a_warm_solve_missing_a_mode_is_redone_cold(rotor, monkeypatch, compiled_on):
     """A warm solve that loses the pair of its 2nd lowest mode (what a missed copy looks like)
     fails the inertia count of the window and is redone by the verified cold Krylov–Schur:
     the diagram is still the dense one at every speed."""
@@ -139,7 +146,7 @@ def test_a_warm_solve_missing_a_mode_is_redone_cold(rotor, monkeypatch):
     monkeypatch.setattr(eigensolver, "krylov_schur", lossy)
     c = linear.campbell(rotor, SPEEDS[:4], N_MODES, refine=0)
     assert len(cold_calls) >= 4  # the first speed, then every warm solve redone cold
-    monkeypatch.undo()
+    monkeypatch.setattr(eigensolver, "krylov_schur", orig)
     for i, w in enumerate(SPEEDS[:4]):
         dense = linear.modal(rotor, w, N_MODES, sparse=False)
         np.testing.assert_allclose(_window(c, i), _by_frequency(dense.eigenvalues), rtol=1e-9)
@@ -171,9 +178,10 @@ def test_the_automatic_switch_is_the_measured_crossover(rotor):
 def test_linalg_exports_the_fast_paths():
     assert linalg.arpack_eigs is eigensolver.arpack_eigs
     assert linalg.band_arnoldi_expander is band_arnoldi_expander
+    assert linalg.use_compiled is compiled.use_compiled
 
 
-def test_band_inertia_count_is_the_inertia(rotor):
+def test_band_inertia_count_is_the_inertia(rotor, compiled_on):
     """The compiled LDLᴴ count of negative eigenvalues of K_s + iμD_s − μ²M on the rotor's
     band equals the count of numpy's eigvalsh (and SuperLU's), over μ crossing 18 modes; an
     undecidable matrix (a zero leading pivot) is left to SuperLU (None)."""
@@ -190,3 +198,22 @@ def test_band_inertia_count_is_the_inertia(rotor):
     rows, cols = pat.rows_cols
     J[(rows == cols) & (rows > 0)] = 1.0  # A[0, 0] = 0: no LDLᴴ without pivoting
     assert band_negative_count(pat, J) is None
+
+
+def test_compiled_kernels_only_once_numba_is_imported(rotor, monkeypatch):
+    """By default the kernels are used only in a process that imported numba already (a fresh
+    command keeps its quick start); without them the warm Campbell speeds are ARPACK's, and
+    the diagram is the compiled one to 1e-10."""
+    import sys
+    monkeypatch.setattr(compiled, "USE_COMPILED", None)
+    import numba  # noqa: F401
+    assert compiled.use_compiled()
+    with_kernels = linear.campbell(rotor, SPEEDS, N_MODES, refine=0)
+    monkeypatch.delitem(sys.modules, "numba")
+    assert not compiled.use_compiled()
+    calls = _spy(monkeypatch, eigensolver, "arpack_eigs")
+    without = linear.campbell(rotor, SPEEDS, N_MODES, refine=0)
+    assert len(calls) == len(SPEEDS) - 1
+    np.testing.assert_allclose(without.eigenvalues, with_kernels.eigenvalues, rtol=1e-10)
+    monkeypatch.setattr(compiled, "USE_COMPILED", False)
+    assert not compiled.use_compiled()

@@ -32,7 +32,8 @@ DENSE_MAX_DOFS = 600  # FRF by modal superposition (all modes): dense up to this
 # (measured: 36 DOFs dense 61 ms, sparse 80 ms; 44 DOFs 122 ms and 88 ms; 6 modes).
 MODAL_DENSE_DOFS_PER_SQRT_MODE = 25.0  # modal: dense QZ up to 25 √n_modes DOFs, sparse above
 CAMPBELL_DENSE_MAX_DOFS = 40  # Campbell: dense up to this many DOFs, sparse above
-MODAL_BAND_MAX_DOFS = 2000  # modal: band LU (+ the compiled Arnoldi expansion) up to here;
+MODAL_BAND_MAX_DOFS = 2000  # modal: band LU (+ the compiled Arnoldi expansion, when used:
+                            # linalg.compiled.USE_COMPILED) up to here;
                             # measured on the 204-DOF rotor 6.4 ms against 8.7 ms with SuperLU
                             # (CPU, 6 modes); above, SuperLU (see BandLU's note on the 10k-DOF
                             # line shaft)

@@ -6,6 +6,7 @@ from windmill_fe.linear.arguments import check_positive_int, check_speeds
 from windmill_fe.linear.eigensolver import (DENSE_MAX_DOFS, MODAL_BAND_MAX_DOFS, EigenSolver,
                                             modal_dense_max)
 from windmill_fe.results import Modes
+from windmill_fe.system.linalg import use_compiled
 
 
 def modal(system, speed: float = 0.0, n_modes: int = 10, *, sparse: bool | None = None,
@@ -39,6 +40,7 @@ def modal(system, speed: float = 0.0, n_modes: int = 10, *, sparse: bool | None 
     n_modes = check_positive_int(n_modes, "n_modes")
     s = EigenSolver(system, sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
                     whirl_tol=whirl_tol, dense_max=modal_dense_max(n_modes),
-                    part_dense_max=DENSE_MAX_DOFS, band=system.n <= MODAL_BAND_MAX_DOFS)
+                    part_dense_max=DENSE_MAX_DOFS,
+                    band=system.n <= MODAL_BAND_MAX_DOFS and use_compiled())
     with s.threads():
         return s.modes(speed, n_modes, include_overdamped)

@@ -24,7 +24,8 @@ from windmill_fe.system.linalg.eigen import (EigenPairs, massless_static, massle
                                              dense_qep, krylov_schur, arpack_eigs, norm1,
                                              backward_errors,
                                              backward_errors_of, rayleigh_polish, negative_count)
-from windmill_fe.system.linalg.compiled import band_arnoldi_expander, band_negative_count
+from windmill_fe.system.linalg.compiled import (band_arnoldi_expander, band_negative_count,
+                                                use_compiled)
 from windmill_fe.system.linalg.undamped import (DENSE_EIG_MAX, massless_dofs, static_condensation,
                                                 lowest_modes, UndampedModesError,
                                                 all_undamped_modes, lowest_undamped_modes)
@@ -35,5 +36,6 @@ __all__ = ["one_blas_thread", "single_blas", "Pattern", "SpeedMatrices", "DENSE_
            "EigenPairs", "massless_static", "massless_static_sparse", "dense_qep", "krylov_schur",
            "arpack_eigs", "norm1", "backward_errors", "backward_errors_of", "rayleigh_polish",
            "negative_count", "band_arnoldi_expander", "band_negative_count",
+           "use_compiled",
            "DENSE_EIG_MAX", "massless_dofs", "static_condensation", "lowest_modes",
            "UndampedModesError", "all_undamped_modes", "lowest_undamped_modes"]

@@ -14,12 +14,31 @@ with the band LU of LAPACK's ?gbtrf (:class:`~windmill_fe.system.linalg.BandLU`)
 CSR product; each new vector orthogonalised by classical Gram–Schmidt with one DGKS
 re-orthogonalisation when cancellation occurred (the same rule as the Python loop). Compiled by
 numba on first use (``cache=True``); without numba the caller keeps its Python loop.
+
+When they are used (:data:`USE_COMPILED`): by default only in a process that has imported
+numba already (the compiled time integrators, a peer code): importing numba and loading the
+two cached kernels cost ~0.3 + 0.5 s (measured, loaded 2-core machine), more than they save
+a one-off modal or Campbell of a small model (~1 ms a speed), so a fresh ``windmill modal`` /
+``windmill campbell`` keeps its quick start. The results are the same either way (to
+round-off: the same operations in the same order).
 """
 from __future__ import annotations
+
+import sys
 
 import numpy as np
 
 from windmill_fe.element.kernels import have_numba, jitted
+
+USE_COMPILED = None  # None: when numba is already imported in the process; True: whenever
+                     # numba is installed; False: never
+
+
+def use_compiled() -> bool:
+    """Whether the linear analyses use the compiled kernels now (see :data:`USE_COMPILED`)."""
+    if USE_COMPILED is None:
+        return "numba" in sys.modules and have_numba()
+    return bool(USE_COMPILED) and have_numba()
 
 
 @jitted
@@ -87,9 +106,9 @@ def band_arnoldi_expander(lu, md, sigma: float, w0: float):
     """``expand(Vt, H, p, stop) → −1 or the breakdown column`` for
     :func:`~windmill_fe.system.linalg.krylov_schur` (real arithmetic), the operator given by the
     band factor ``lu`` (:class:`~windmill_fe.system.linalg.BandLU`, real) of K + σD + σ²M and
-    the CSR matrix ``md`` = [D + σM, ω0 M]; None if the compiled path does not apply (numba
-    missing, a complex factor)."""
-    if not have_numba() or lu.is_complex:
+    the CSR matrix ``md`` = [D + σM, ω0 M]; None if the compiled path does not apply
+    (:func:`use_compiled` false, a complex factor)."""
+    if not use_compiled() or lu.is_complex:
         return None
     kernel = _band_arnoldi_expand.dispatcher
     ab, ipiv, kl, ku = lu.factors
@@ -135,9 +154,9 @@ def band_negative_count(pat, data) -> int | None:
     pattern ``pat`` (:class:`~windmill_fe.system.linalg.Pattern`) by Sylvester's law of
     inertia on A = L D Lᴴ without pivoting (the diagonal pivots SuperLU takes in
     :func:`~windmill_fe.system.linalg.negative_count`, at ~1/10 of its cost on 204 DOFs).
-    None if it does not apply (numba missing) or is not decided (a pivot |d| ≤ 1e-13 max|A_ii|
+    None if it does not apply (:func:`use_compiled` false) or is not decided (a pivot |d| ≤ 1e-13 max|A_ii|
     or not finite): the caller then uses :func:`~windmill_fe.system.linalg.negative_count`."""
-    if not have_numba():
+    if not use_compiled():
         return None
     n = pat.n
     low, br, bc, b = pat.lower_band
