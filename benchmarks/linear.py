@@ -422,7 +422,10 @@ def crossover(tmp, repeat):
     from windmill_fe.linear import eigensolver
     systems = [assemble(load_model(load_yaml_text(campbell_rotor_yaml(n), tmp, f"x{n}")))
                for n in CROSSOVER_ELEMENTS]
-    print(f"\n5. Dense/sparse crossover (CPU time, best of {repeat}; defaults: modal dense up to "
+    from windmill_fe.system.linalg import compiled
+    saved, compiled.USE_COMPILED = compiled.USE_COMPILED, True  # the defaults' measurement
+    print(f"\n5. Dense/sparse crossover (CPU time, best of {repeat}, compiled kernels on; "
+          "defaults: modal dense up to "
           f"{eigensolver.MODAL_DENSE_DOFS_PER_SQRT_MODE:g} √n_modes DOFs, Campbell up to "
           f"{eigensolver.CAMPBELL_DENSE_MAX_DOFS} DOFs)")
     print(f"   {'analysis':<22}" + "".join(f"{f'{s.n} DOFs':>17}" for s in systems)
@@ -444,6 +447,7 @@ def crossover(tmp, repeat):
             lambda s: linear.campbell(s, CAMPBELL_SPEEDS, CAMPBELL_MODES, (1.0,), sparse=False),
             lambda s: linear.campbell(s, CAMPBELL_SPEEDS, CAMPBELL_MODES, (1.0,), sparse=True),
             eigensolver.CAMPBELL_DENSE_MAX_DOFS)
+    compiled.USE_COMPILED = saved
     print("   (cells: dense / sparse)")
 
 

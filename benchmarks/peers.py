@@ -15,7 +15,9 @@ Cases (issue 17, item 4; ``pip install -e '.[bench]'`` installs the peers):
             Check: the 6 lowest damped frequencies at 1000 rad/s (ROSS ``sparse=False``, its
             dense reference, for the modal; its Campbell for the Campbell) at every speed.
             ROSS caches ``run_modal`` per rotor instance: every timed ROSS run gets a fresh
-            rotor, built outside the timed region. Wall and CPU time of the same runs.
+            rotor, built outside the timed region. Wall and CPU time of the same runs; ours
+            also without the compiled kernels (what a process without numba runs: ROSS
+            imports numba, which turns them on, windmill_fe.system.linalg.compiled).
             Targets: Campbell ≥ 50×, modal ≥ 5× ROSS.
 ``pyharm``  the NLvib 2-DOF unilateral case (ground–m1–m2–ground, K = [[1, −1], [−1, 2]],
             D = 0.03 K, 0.1 cos Ωt on DOF 2, spring k = 100 beyond the gap 1 on DOF 1, the
@@ -144,6 +146,20 @@ def rotor_check(rs, system, ross_rotor, speed: float = float(SPEEDS[-1])) -> dic
                 campbell_diff=float(d_camp))
 
 
+def without_kernels(fn):
+    """``fn`` run with the compiled kernels of the linear analyses off (USE_COMPILED = False:
+    the path of a process that has not imported numba; ROSS imports it here)."""
+    from windmill_fe.system.linalg import compiled
+
+    def run():
+        saved, compiled.USE_COMPILED = compiled.USE_COMPILED, False
+        try:
+            return fn()
+        finally:
+            compiled.USE_COMPILED = saved
+    return run
+
+
 def warm_ross(rs):
     """ROSS's first run_modal / run_campbell compile numba kernels (~9 s): not counted."""
     with linear_bench.quiet_fd():
@@ -183,7 +199,12 @@ def case_rotor(args):
                                                                sparse=True),
                 "ROSS modal": (ross_rotor, ross_modal),
                 "ours Campbell": lambda: linear.campbell(system, SPEEDS, N_MODES, (1.0,)),
-                "ROSS Campbell": (ross_rotor, ross_campbell)}
+                "ROSS Campbell": (ross_rotor, ross_campbell),
+                # what a fresh process without numba gets (windmill_fe.system.linalg.compiled)
+                "ours modal, no kernels": without_kernels(
+                    lambda: linear.modal(system, SPEEDS[-1], N_MODES)),
+                "ours Campbell, no kernels": without_kernels(
+                    lambda: linear.campbell(system, SPEEDS, N_MODES, (1.0,)))}
         for name, run in runs.items():  # warm-up of each path
             interleaved({name: run}, 1)
         cpu = {}
@@ -193,11 +214,16 @@ def case_rotor(args):
     _print_times(times)
     out = {"modal": ratios(times, "ours modal", "ROSS modal", 5),
            "modal sparse": ratios(times, "ours modal sparse=True", "ROSS modal", 5),
-           "campbell": ratios(times, "ours Campbell", "ROSS Campbell", 50)}
+           "campbell": ratios(times, "ours Campbell", "ROSS Campbell", 50),
+           "modal no kernels": ratios(times, "ours modal, no kernels", "ROSS modal", 5),
+           "campbell no kernels": ratios(times, "ours Campbell, no kernels", "ROSS Campbell",
+                                         50)}
     print("  CPU time (time.process_time, the same runs: less sensitive to the load):")
     _print_times(cpu)
     out.update({"modal cpu": ratios(cpu, "ours modal", "ROSS modal", 5),
-                "campbell cpu": ratios(cpu, "ours Campbell", "ROSS Campbell", 50)})
+                "campbell cpu": ratios(cpu, "ours Campbell", "ROSS Campbell", 50),
+                "campbell no kernels cpu": ratios(cpu, "ours Campbell, no kernels",
+                                                  "ROSS Campbell", 50)})
     print(f"  ({load()})")
     return out
 
