@@ -14,12 +14,11 @@ import scipy.sparse as sp
 
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.results import Modes
-from windmill_fe.system.linalg import (BAND_MAX, BandLU, EigenPairs, SingularMatrixError, SpeedMatrices,
-                                       arpack_eigs, backward_errors, band_arnoldi_expander,
-                                       band_negative_count,
-                                       dense_qep, factor_general,
-                                       krylov_schur,
-                                       negative_count, one_blas_thread, rayleigh_polish)
+from windmill_fe.system.linalg import (BAND_MAX, BandLU, EigenPairs, SingularMatrixError,
+                                       SpeedMatrices, arpack_eigs, backward_errors,
+                                       band_arnoldi_expander, band_negative_count, dense_qep,
+                                       factor_general, krylov_schur, negative_count,
+                                       one_blas_thread, rayleigh_polish)
 
 
 DENSE_MAX_DOFS = 600  # FRF by modal superposition (all modes): dense up to this many DOFs
@@ -45,6 +44,8 @@ def modal_dense_max(n_modes: int) -> int:
     """The number of DOFs up to which :func:`~windmill_fe.linear.modal` solves ``n_modes``
     modes dense by default (the measured crossover, :data:`MODAL_DENSE_DOFS_PER_SQRT_MODE`)."""
     return int(MODAL_DENSE_DOFS_PER_SQRT_MODE * np.sqrt(max(int(n_modes), 1)))
+
+
 _CLUSTER_RTOL = 1e-8
 _REAL_RTOL = 1e-10  # |Im λ| ≤ this · |λ|: a real (overdamped) eigenvalue
 BACKWARD_ERROR_TOL = 1e-8  # largest accepted relative residual of a returned eigenpair: a

@@ -39,9 +39,10 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
     root finder; the number of steps it takes is its own). ``tol`` is the
     sparse solver's residual tolerance (1e-12: far below plotting or critical-speed accuracy).
     Dense solves up to 40 DOFs (:data:`CAMPBELL_DENSE_MAX_DOFS`, the measured crossover),
-    sparse above: every speed after the first started from the previous speed's modes
-    (ARPACK, :func:`~windmill_fe.system.linalg.arpack_eigs`), each result checked as a cold
-    solve's (residuals, inertia count of the window) and redone cold if it fails.
+    sparse above: every speed after the first started from every pair found at the previous
+    speed (Krylov–Schur with the compiled Arnoldi expansion on the band LU, else ARPACK,
+    :func:`~windmill_fe.system.linalg.arpack_eigs`), each result checked as a cold solve's
+    (residuals, inertia count of the window) and redone cold, verified, if it fails.
 
     Returns a :class:`~windmill_fe.results.Campbell`; ``mac`` holds the MAC of each tracked
     shape with its predecessor (low values flag uncertain tracking, e.g. at veering; 1 where
