@@ -6,7 +6,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from windmill_fe.linear.arguments import check_positive_int, check_speeds
-from windmill_fe.linear.eigensolver import CAMPBELL_DENSE_MAX_DOFS, EigenSolver, mac
+from windmill_fe.linear.eigensolver import (CAMPBELL_DENSE_MAX_DOFS, CAMPBELL_PART_DENSE_MAX_DOFS,
+                                            EigenSolver, mac)
 from windmill_fe.results import Campbell
 
 
@@ -37,7 +38,11 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
     speed grid to ~1e-10. ``refine`` = 0: linear interpolation only (any positive value: the
     root finder; the number of steps it takes is its own). ``tol`` is the
     sparse solver's residual tolerance (1e-12: far below plotting or critical-speed accuracy).
-    Dense solves up to 150 DOFs (:data:`CAMPBELL_DENSE_MAX_DOFS`), sparse above.
+    Dense solves up to 40 DOFs (:data:`CAMPBELL_DENSE_MAX_DOFS`, the measured crossover),
+    sparse above: every speed after the first started from every pair found at the previous
+    speed (Krylov–Schur with the compiled Arnoldi expansion on the band LU, else ARPACK,
+    :func:`~windmill_fe.system.linalg.arpack_eigs`), each result checked as a cold solve's
+    (residuals, inertia count of the window) and redone cold, verified, if it fails.
 
     Returns a :class:`~windmill_fe.results.Campbell`; ``mac`` holds the MAC of each tracked
     shape with its predecessor (low values flag uncertain tracking, e.g. at veering; 1 where
@@ -54,7 +59,8 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
         raise ValueError(f"refine must be ≥ 0, got {refine!r}")
     n_cand = n_modes + int(n_extra)
     s = EigenSolver(system, sparse=sparse, rigid_tol=rigid_tol, sigma=sigma, tol=tol,
-                whirl_tol=whirl_tol, dense_max=CAMPBELL_DENSE_MAX_DOFS, band=True)
+                    whirl_tol=whirl_tol, dense_max=CAMPBELL_DENSE_MAX_DOFS, band=True,
+                    part_dense_max=CAMPBELL_PART_DENSE_MAX_DOFS)
     with s.threads():
         return _campbell(s, speeds, n_modes, n_cand, orders, int(refine))
 
@@ -64,8 +70,11 @@ def _campbell(s, speeds, n_modes, n_cand, orders, refine):
     by the MAC assignment among ``n_cand`` candidates as long as its match is among the
     n_modes lowest there; it leaves (NaN from then on) when its match is not, and every one of
     the n_modes lowest that no tracked mode matched starts a new track (NaN before)."""
+    found = []  # the last eigen-solution (every pair found: the next speed's Krylov start)
+
     def candidates(speed, v0=None):
         e = s.eig(speed, n_cand, v0=v0)
+        found[:] = [e]
         lam, Q, _, real, _ = s.select(e, n_cand)
         lam, Q, wh = s.finish(lam, Q, real)[:3]
         # the n_modes lowest |λ| (select's ranking) form the window, listed by Im λ
@@ -92,7 +101,8 @@ def _campbell(s, speeds, n_modes, n_cand, orders, refine):
     for i in range(1, ns):
         prev = np.column_stack([SH[i - 1][k] for k in active])
         lam_prev = np.array([cols_lam[k][i - 1] for k in active])
-        v0 = _start_vector(prev, lam_prev) if s.sparse else None
+        # the Krylov start: every pair found at the previous speed (the subspace wanted now)
+        v0 = _start_vector(found[0].Q, found[0].lam) if s.sparse else None
         lam, Q, wh, win = candidates(speeds[i], v0)
         in_win = np.zeros(len(lam), bool)
         in_win[win] = True

@@ -96,6 +96,17 @@ class Pattern:
         return self._band
 
     @property
+    def lower_band(self):
+        """(mask of the stored entries with row ≥ column, their i − j, their column, the
+        lower bandwidth): where the lower triangle goes in a band array L[i − j, j]."""
+        if not hasattr(self, "_lower_band"):
+            rows, cols = self.rows_cols
+            low = rows >= cols
+            self._lower_band = (low, rows[low] - cols[low], cols[low],
+                                int((rows - cols).max(initial=0)))
+        return self._lower_band
+
+    @property
     def transpose_perm(self):
         """Index array p with data[p] the data of Aᵀ on this pattern (A with ``data``), or
         None if the pattern is not structurally symmetric."""
@@ -201,9 +212,11 @@ class BandLU:
     the interface of SuperLU's ``solve`` (vector or matrix right-hand sides, ``trans``).
     Rotor models numbered node by node are banded (kl = ku = 7 for 4 DOFs per node). Used by
     the Campbell solver only (``EigenSolver(band=True)``): measured at 2 004 DOFs the factor is
-    ~0.9 ms instead of SuperLU's ~2.2 ms and a solve ~0.15 ms instead of ~0.22 ms. Not used by
-    :func:`modal`: the clustered 10k-DOF line shaft (~1 000 solves per call) measured 6.4 s
-    with it against 4.1 s with SuperLU (one run, loaded machine), so modal keeps SuperLU."""
+    ~0.9 ms instead of SuperLU's ~2.2 ms and a solve ~0.15 ms instead of ~0.22 ms. Used by
+    :func:`modal` only up to 2 000 DOFs (linear.eigensolver.MODAL_BAND_MAX_DOFS, where its
+    compiled Arnoldi expansion wins): the clustered 10k-DOF line shaft (~1 000 solves per call)
+    measured 6.4 s with it against 4.1 s with SuperLU (one run, loaded machine, before the
+    compiled expansion), so larger modal solves keep SuperLU."""
 
     def __init__(self, pat, data, where):
         from scipy.linalg import lapack
@@ -217,6 +230,15 @@ class BandLU:
         if info != 0 or not np.all(np.isfinite(lu[kl + ku])):
             raise SingularMatrixError(f"{where}: singular matrix (band LU, info {info})")
         self._lu, self._ipiv, self._kl, self._ku, self._cplx = lu, ipiv, kl, ku, cplx
+
+    @property
+    def is_complex(self) -> bool:
+        return self._cplx
+
+    @property
+    def factors(self):
+        """(LAPACK band LU array, 0-based pivots, kl, ku): what ?gbtrs takes."""
+        return self._lu, self._ipiv, self._kl, self._ku
 
     def solve(self, b, trans="N"):
         b = np.asarray(b)
