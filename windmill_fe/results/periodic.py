@@ -164,6 +164,11 @@ class Branch(Result):
     ``gaps`` the [a, b] intervals of λ no arc reached — then ``status`` is 'gap' (incomplete:
     the CLI exits 3) and ``stop_reason`` 'gap'; covered by several arcs, 'complete' with
     ``stop_reason`` 'covered'. Events carry the ``arc`` they were found on.
+    Adaptive H (:func:`windmill_fe.solvers.adaptive_harmonics.continue_adaptive`):
+    ``harmonics_per_point`` the truncation H of each point (``states`` padded with NaN to the
+    largest size: :meth:`state_of`), ``truncation_error`` the estimated relative orbit error
+    of each point; both None for a fixed harmonic set (and in older files), in the JSON as
+    per-point ``H`` / ``truncation_error`` and ``H_range``.
     ``gap``: the contact clearance if the problem has one (for plots). ``minor_events``: sign
     changes of dλ/ds where λ does not turn back by ``fold_tol`` (ripples of the discretized
     problem, e.g. the AFT of a kinked contact law) and the stability changes at them, kept
@@ -196,6 +201,8 @@ class Branch(Result):
     arc: np.ndarray | None = None
     arcs: list = field(default_factory=list)
     gaps: list = field(default_factory=list)
+    harmonics_per_point: np.ndarray | None = None
+    truncation_error: np.ndarray | None = None
 
     #: every value of ``status``; the CLI exits 3 on the INCOMPLETE ones, 130 on 'interrupted'
     STATUSES: ClassVar = ("complete", "ds_min", "max_points", "interrupted", "failed", "gap")
@@ -205,7 +212,7 @@ class Branch(Result):
 
     _arrays: ClassVar = ("parameters", "speeds", "states", "amplitudes", "stable",
                          "spectral_radius", "residual_norms", "iterations", "arclength",
-                         "dlam_ds", "arc")
+                         "dlam_ds", "arc", "harmonics_per_point", "truncation_error")
 
     def __post_init__(self):
         status = str(self.status or "complete")
@@ -224,8 +231,24 @@ class Branch(Result):
         if self.arc.shape != (n,):
             raise ValueError(f"Branch.arc must hold one arc index per point ({n}), got "
                              f"{self.arc.shape}")
+        if self.harmonics_per_point is not None:
+            self.harmonics_per_point = np.asarray(self.harmonics_per_point, int).reshape(-1)
+        if self.truncation_error is not None:
+            self.truncation_error = np.asarray(self.truncation_error, float).reshape(-1)
         self.arcs = [dict(a) for a in (self.arcs or [])]
         self.gaps = [[float(a), float(b)] for a, b in (self.gaps or [])]
+
+    def state_of(self, i: int) -> np.ndarray:
+        """The unknowns y of point i (without the NaN padding of an adaptive-H branch, whose
+        points have different sizes)."""
+        y = np.asarray(self.states[i], float)
+        return y[~np.isnan(y)] if self.harmonics_per_point is not None else y
+
+    @property
+    def harmonics_range(self) -> tuple[int, int] | None:
+        """(smallest, largest) H along an adaptive-H branch, None for a fixed set."""
+        h = self.harmonics_per_point
+        return None if h is None or not len(h) else (int(np.min(h)), int(np.max(h)))
 
     def arc_slices(self) -> list[slice]:
         """The points of each arc (consecutive in path order), one slice per arc."""
@@ -294,6 +317,10 @@ class Branch(Result):
                 "iterations": int(self.iterations[i]),
                 "arc": int(self.arc[i]),
             })
+            if self.harmonics_per_point is not None:   # adaptive H (solvers.adaptive_harmonics)
+                pts[-1]["H"] = int(self.harmonics_per_point[i])
+                pts[-1]["truncation_error"] = _num(self.truncation_error[i]) if (
+                    self.truncation_error is not None) else None
         evs = []
         for e in self.events:
             d = {"kind": e["kind"], "parameter": float(e["parameter"]),
@@ -306,7 +333,10 @@ class Branch(Result):
             if e.get("amplitudes"):
                 d["amplitudes"] = {k: float(v) for k, v in e["amplitudes"].items()}
             evs.append(d)
+        extra = {} if self.harmonics_per_point is None else {
+            "H_range": list(self.harmonics_range or ())}
         return {"parameter_name": self.parameter_name, "method": self.method, "nu": self.nu,
+                **extra,
                 "status": self.status, "message": self.message,
                 "stop_reason": self.stop_reason, "gap": self.gap,
                 "arcs": self.arc_summary(), "gaps": [list(g) for g in self.gaps],
@@ -322,6 +352,152 @@ class Branch(Result):
         (:func:`windmill_fe.viz.plots.envelope`)."""
         envelope = plotting('envelope')
         return envelope(self, output, ax=ax, **kw)
+
+
+@dataclass(eq=False)
+class BranchPicture(Result):
+    """Every periodic branch of a range and the events linking them
+    (:func:`windmill_fe.solvers.branch_switching.follow_picture`: ``windmill continue
+    --subharmonic auto``).
+
+    Stored flat, one row per point of every branch: ``branch_of_point`` (the branch index),
+    ``parameters``, ``speeds``, ``amplitudes`` (n, n_outputs), ``stable``, ``residual_norms``,
+    ``spectral_radius``, ``harmonics_per_point`` (H of each point), ``states`` (padded with
+    NaN to the largest size); ``branches`` one dict per branch {nu, method, status,
+    stop_reason, message, stability_known, H_range, events (the branch's own, indices within
+    it)}; ``events`` the picture's: {kind: fold | period_doubling | neimark_sacker |
+    branch_point, parameter, links (the branch indices: [parent] or [parent, child]), …}.
+    :meth:`branch` rebuilds one :class:`Branch`.
+    """
+
+    parameter_name: str
+    output_names: list
+    branch_of_point: np.ndarray
+    parameters: np.ndarray
+    speeds: np.ndarray
+    amplitudes: np.ndarray
+    stable: np.ndarray
+    residual_norms: np.ndarray
+    spectral_radius: np.ndarray
+    harmonics_per_point: np.ndarray
+    states: np.ndarray
+    branches: list = field(default_factory=list)
+    events: list = field(default_factory=list)
+    status: str = "complete"
+    message: str = ""
+    elapsed: float = float("nan")
+    gap: float | None = None
+
+    _arrays: ClassVar = ("branch_of_point", "parameters", "speeds", "amplitudes", "stable",
+                         "residual_norms", "spectral_radius", "harmonics_per_point", "states")
+
+    @classmethod
+    def from_branches(cls, branches, events, status="complete", message="", elapsed=0.0,
+                      harmonics=None):
+        """The picture of ``branches`` (Branch list, the first the root) and ``events``.
+        ``harmonics``: H of each branch with a fixed set (default: its states' size)."""
+        n_max = max(b.states.shape[1] for b in branches)
+        names = list(branches[0].output_names)
+
+        def hs(k, b):
+            if b.harmonics_per_point is not None:
+                return np.asarray(b.harmonics_per_point, int)
+            h = -1 if harmonics is None else int(harmonics[k])
+            return np.full(b.n_points, h, int)
+
+        st = []
+        for b in branches:
+            a = np.full((b.n_points, n_max), np.nan)
+            a[:, :b.states.shape[1]] = b.states
+            st.append(a)
+        metas = []
+        for k, b in enumerate(branches):
+            h = hs(k, b)
+            metas.append({"nu": int(b.nu), "method": b.method, "status": b.status,
+                          "stop_reason": b.stop_reason, "message": b.message,
+                          "stability_known": bool(b.stability_known),
+                          "H_range": [int(h.min()), int(h.max())] if len(h) else [],
+                          "events": [{k2: v for k2, v in e.items() if k2 != "amplitudes"}
+                                     for e in b.events]})
+        cat = np.concatenate
+        return cls(parameter_name=branches[0].parameter_name, output_names=names,
+                   branch_of_point=cat([np.full(b.n_points, k, int)
+                                        for k, b in enumerate(branches)]),
+                   parameters=cat([b.parameters for b in branches]),
+                   speeds=cat([b.speeds for b in branches]),
+                   amplitudes=np.vstack([b.amplitudes for b in branches]),
+                   stable=cat([b.stable for b in branches]),
+                   residual_norms=cat([b.residual_norms for b in branches]),
+                   spectral_radius=cat([b.spectral_radius for b in branches]),
+                   harmonics_per_point=cat([hs(k, b) for k, b in enumerate(branches)]),
+                   states=np.vstack(st), branches=metas, events=list(events),
+                   status=status, message=message, elapsed=float(elapsed),
+                   gap=branches[0].gap)
+
+    @property
+    def n_branches(self) -> int:
+        return len(self.branches)
+
+    def points_of(self, k: int) -> np.ndarray:
+        """Row indices of branch k's points."""
+        return np.flatnonzero(self.branch_of_point == k)
+
+    def branch(self, k: int) -> Branch:
+        """Branch k as a :class:`Branch` (the per-point fields the picture keeps; arclength,
+        iterations and tangents are not kept: zeros)."""
+        i = self.points_of(k)
+        m = self.branches[k]
+        n = len(i)
+        h = self.harmonics_per_point[i]
+        return Branch(parameter_name=self.parameter_name, parameters=self.parameters[i],
+                      speeds=self.speeds[i], states=self.states[i],
+                      output_names=list(self.output_names), amplitudes=self.amplitudes[i],
+                      stable=self.stable[i], stability_known=bool(m["stability_known"]),
+                      spectral_radius=self.spectral_radius[i],
+                      residual_norms=self.residual_norms[i], iterations=np.zeros(n, int),
+                      arclength=np.zeros(n), dlam_ds=np.zeros(n), events=list(m["events"]),
+                      method=m["method"], nu=int(m["nu"]), gap=self.gap,
+                      status=m["status"], message=m["message"], stop_reason=m["stop_reason"],
+                      harmonics_per_point=h if np.all(h >= 0) else None)
+
+    @property
+    def complete(self) -> bool:
+        return self.status == "complete"
+
+    def to_dict(self) -> dict:
+        """JSON: {"parameter_name", "status", "message", "branches": [{"nu", "H_range",
+        "status", "message", "points": [{parameter, speed, amplitudes, stable,
+        residual_norm, H}]}], "events": [{kind, parameter, links, …}]}."""
+        out = []
+        for k, m in enumerate(self.branches):
+            pts = []
+            for i in self.points_of(k):
+                pts.append({"parameter": float(self.parameters[i]),
+                            "speed": float(self.speeds[i]),
+                            "amplitudes": {name: float(self.amplitudes[i, j])
+                                           for j, name in enumerate(self.output_names)},
+                            "stable": bool(self.stable[i]) if m["stability_known"] else None,
+                            "residual_norm": float(self.residual_norms[i]),
+                            "spectral_radius": _num(self.spectral_radius[i]),
+                            "H": int(self.harmonics_per_point[i])})
+            out.append({"index": k, "nu": m["nu"], "H_range": m["H_range"],
+                        "method": m["method"], "status": m["status"],
+                        "stop_reason": m["stop_reason"], "message": m["message"],
+                        "points": pts})
+        return {"parameter_name": self.parameter_name, "status": self.status,
+                "message": self.message, "gap": self.gap, "branches": out,
+                "events": [dict(e) for e in self.events]}
+
+    def to_json(self, **kw) -> str:
+        return json.dumps(self.to_dict(), **kw)
+
+    def plot(self, output: str | None = None, ax=None, **kw):
+        """Every branch's amplitude against λ on one axes (Branch.plot of each)."""
+        for k in range(self.n_branches):
+            fig = self.branch(k).plot(output, ax=ax, **kw)
+            if ax is None:
+                ax = fig.axes[0] if hasattr(fig, "axes") else ax
+        return fig
 
 
 def _num(x):

@@ -167,7 +167,8 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     refine_events
         Locate folds by a secant search on the branch (else by interpolation).
     stop
-        ``stop(point) -> bool`` with point = {parameter, amplitudes, stable, residual_norm}:
+        ``stop(point) -> bool`` with point = {parameter, amplitudes, stable, residual_norm,
+        y (the unknowns), dlam (dλ/ds)}:
         stop after a point for which it returns True.
     gap
         Clearance drawn by ``Branch.plot`` (default: the problem's contact clearance, if any).
@@ -437,8 +438,11 @@ def _count(name, value, least) -> int:
 
 
 def _public(rec):
+    # "y" (the unknowns) and "dlam": for drivers that decide on the solution itself
+    # (solvers.adaptive_harmonics: the truncation error of the point)
     return {"parameter": rec["parameter"], "amplitudes": rec["amplitudes"],
-            "stable": rec["stable"], "residual_norm": rec["residual_norm"]}
+            "stable": rec["stable"], "residual_norm": rec["residual_norm"],
+            "y": rec["y"], "dlam": rec["dlam"]}
 
 
 def _restart(tr, form, z_pred, ds, tol, max_it):

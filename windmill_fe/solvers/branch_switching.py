@@ -1,0 +1,347 @@
+"""Branch switching at period doubling and at sub-harmonic resonances (issue 22.2), and the
+whole picture over a range, :func:`follow_picture` (issue 22.4).
+
+Period doubling (multiplier −1 on a ν branch). Written in the ν' = 2ν harmonic balance (the
+same problem, harmonics 0..2H of Ω/2ν: the ν orbit's harmonic k becomes 2k), the ν orbit is a
+solution whose odd harmonics vanish; the Jacobian J' of that balance at it is block diagonal
+in even / odd harmonics (the orbit's time-varying stiffness has only even ones), and its odd
+block J'_odd is the harmonic balance of the linearised flow over anti-periodic perturbations:
+det J'_odd = 0 exactly where a Floquet multiplier of the truncated problem is −1 (the Hill
+exponent iω/2). So
+
+* the point is located by Brent's method on g(λ) = sign(det J'_odd) σ_min(J'_odd) along the ν
+  branch (each λ solved by Newton on the ν balance; ``xtol`` 1e-10 relative), bracketed by the
+  continuation's stability change (:mod:`.branch_events`);
+* the critical direction φ is the right singular vector of σ_min (the critical eigenvector
+  of the 2ν balance, odd harmonics only, unit norm in scaled units);
+* the bifurcated branch is reached by the corrector on [R'(y, λ) = 0, φ·(y − y*) = δ] from
+  (y* + δφ, λ*) (Newton on the bordered system: the trivial branch never satisfies the
+  second equation, its odd part being zero) with δ = ``delta`` (scaled units);
+* it is continued (:func:`~windmill_fe.solvers.continuation.continue_branch`) away from λ*
+  until it merges back into the ν branch (its odd part changes sign between two points: a
+  second period doubling) or leaves the range.
+
+Sub-harmonic resonance of a Neimark–Sacker pair μ = e^{±2πi p/q}, q ≤ ``q_max`` (32): the same
+construction with ν' = qν and the harmonics not multiple of q as the "odd" block (its null
+space is where the resonant multipliers live); the ν' = qν branch is tried from there
+(``subharmonic='auto'``) or only offered (the event names p/q).
+A Neimark–Sacker point is otherwise reported as such: the quasi-periodic (two-frequency)
+continuation of the torus is :mod:`windmill_fe.solvers.quasi_periodic` when that module is
+available (:func:`_torus_from`), else the event says that no torus was computed.
+"""
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from fractions import Fraction
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.optimize import brentq
+
+from windmill_fe.errors import ConvergenceError
+from windmill_fe.results.periodic import Branch, BranchPicture
+from windmill_fe.solvers.adaptive_harmonics import continue_adaptive, hbm_variant, transfer
+from windmill_fe.solvers.continuation import ContinuationWarning, continue_branch
+from windmill_fe.solvers.newton import solve_point
+
+__all__ = ["multiplied_formulation", "new_harmonics_blocks", "critical_direction",
+           "locate_period_doubling", "switch_branch", "follow_picture", "Q_MAX"]
+
+#: largest q of a sub-harmonic resonance μ = e^{2πi p/q} that is followed (issue 22.2)
+Q_MAX = 32
+#: |arg μ / 2π − p/q| below which a Neimark–Sacker multiplier is resonant with p/q
+RESONANCE_TOL = 2e-3
+
+
+def multiplied_formulation(form, ratio: int):
+    """The HBM of ``form``'s problem with ν' = ratio·ν and harmonics 0..ratio·k_max (the ν
+    orbit's harmonic k is harmonic ratio·k there)."""
+    return hbm_variant(form, ratio * int(form.harmonics.max()), nu=ratio * form.nu)
+
+
+def new_harmonics_blocks(form2, ratio: int) -> np.ndarray:
+    """Indices of the unknowns of ``form2`` at harmonics k' not multiple of ``ratio`` (the
+    frequencies the ν orbit does not have)."""
+    blocks = [k for k in form2.harmonics for _ in ((0,) if k == 0 else (0, 1))]
+    blocks = np.asarray(blocks, int)
+    new = np.repeat(blocks % ratio != 0, form2.n_u)
+    return np.flatnonzero(new)
+
+
+def _dense(J):
+    return J.toarray() if sp.issparse(J) else np.asarray(J)
+
+
+def critical_direction(form2, y2, lam, ratio: int = 2):
+    """(g, φ): g = sign(det J'_new) σ_min(J'_new) of the Jacobian block on the new harmonics
+    (zero at the bifurcation) and φ (n_unknowns,) its right singular vector, unit norm."""
+    idx = new_harmonics_blocks(form2, ratio)
+    J = _dense(form2.jacobian(y2, lam)[0])[np.ix_(idx, idx)]
+    _, s, vt = np.linalg.svd(J)
+    sign, _ = np.linalg.slogdet(J)
+    phi = np.zeros(form2.n_unknowns)
+    phi[idx] = vt[-1]
+    return float(sign * s[-1]), phi
+
+
+def locate_period_doubling(form, lam_a, y_a, lam_b, y_b, ratio: int = 2, xtol=1e-10):
+    """(λ*, y*, form2, φ) of the bifurcation between two points (λ_a, y_a), (λ_b, y_b) of the
+    ν branch: Brent on g(λ) (module doc); None when g does not change sign there."""
+    form2 = multiplied_formulation(form, ratio)
+    cache = {}
+
+    def solve(lam):
+        w = (lam - lam_a) / (lam_b - lam_a) if lam_b != lam_a else 0.0
+        y, _ = solve_point(form, lam, (1 - w) * y_a + w * y_b)
+        g, phi = critical_direction(form2, transfer(y, lam, form, form2), lam, ratio)
+        cache[lam] = (y, phi)
+        return g
+
+    ga, gb = solve(lam_a), solve(lam_b)
+    if not ga * gb < 0:
+        return None
+    lam_s = brentq(solve, lam_a, lam_b, xtol=xtol * max(1.0, abs(lam_a)), rtol=1e-12)
+    solve(lam_s)
+    y, phi = cache[lam_s]
+    return lam_s, y, form2, phi
+
+
+def _bordered_newton(form2, y0, lam0, phi, y_ref, delta, tol, max_iter=30):
+    """Newton on [R'(y, λ); φ·(y − y_ref) − δ] = 0 from (y0, λ0): (y, λ) or None."""
+    y, lam = np.array(y0, float), float(lam0)
+    for _ in range(max_iter):
+        R, J, dR = form2.residual_and_jacobian(y, lam, dlam=True)
+        c = float(phi @ (y - y_ref) - delta)
+        if np.linalg.norm(R) <= tol and abs(c) <= tol:
+            return y, lam
+        if sp.issparse(J):
+            A = sp.bmat([[J, dR[:, None]], [phi[None, :], None]], format="csc")
+            step = spla.spsolve(A, -np.r_[R, c])
+        else:
+            A = np.block([[J, dR[:, None]], [phi[None, :], np.zeros((1, 1))]])
+            try:
+                step = sla.solve(A, -np.r_[R, c])
+            except (sla.LinAlgError, ValueError):
+                return None
+        if not np.all(np.isfinite(step)):
+            return None
+        y, lam = y + step[:-1], lam + float(step[-1])
+    return None
+
+
+def _new_part(form2, y, ratio):
+    return np.asarray(y)[new_harmonics_blocks(form2, ratio)]
+
+
+def switch_branch(form, lam_s, y_s, lo, hi, *, ratio: int = 2, form2=None, phi=None,
+                  delta: float | None = None, adaptive: dict | None = None, **continue_kw):
+    """The bifurcated ν' = ratio·ν branch from the bifurcation point (λ*, y*) of ``form``'s
+    branch, continued within [lo, hi] away from λ* until it merges back (module doc).
+    ``adaptive``: options of :func:`continue_adaptive` (adaptive H on the new branch).
+    Returns (Branch, info) or (None, reason)."""
+    if form2 is None:
+        form2 = multiplied_formulation(form, ratio)
+    y2 = transfer(y_s, lam_s, form, form2)
+    if phi is None:
+        _, phi = critical_direction(form2, y2, lam_s, ratio)
+    tol = float(form2.default_tol)
+    scale = max(1.0, float(np.abs(y2).max()))
+    found = None
+    for d in ((delta,) if delta is not None else (1e-2 * scale, 3e-3 * scale, 3e-2 * scale)):
+        got = _bordered_newton(form2, y2 + d * phi, lam_s, phi, y2, d, tol)
+        if got is not None and np.abs(_new_part(form2, got[0], ratio)).max() > 0.25 * d \
+                and lo <= got[1] <= hi:
+            found = (got, d)
+            break
+    if found is None:
+        return None, (f"no {ratio}ν solution near {form.parameter.name} = {lam_s:.8g} "
+                      f"from the critical direction")
+    (y_new, lam_new), d = found
+    side = math.copysign(1.0, lam_new - lam_s) if lam_new != lam_s else 1.0
+    target = hi if side > 0 else lo
+    if target == lam_new:
+        return None, "the bifurcated branch starts on the bound of the range"
+    prev = {"odd": _new_part(form2, y_new, ratio)}
+    merged = {}
+
+    def stop(point):
+        odd = _new_part(form2, point["y"], ratio)
+        s = float(odd @ prev["odd"])
+        small = np.abs(odd).max() < 1e-8 * max(1.0, float(np.abs(point["y"]).max()))
+        prev["odd"] = odd
+        if s < 0 or small:
+            merged["parameter"] = point["parameter"]
+            return True
+        return False
+
+    kw = dict(continue_kw)
+    kw["lam_bounds"] = (lo, hi)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ContinuationWarning)
+        if adaptive:
+            br = continue_adaptive(form2, lam_new, target, y_new, stop=stop,
+                                   **{**adaptive, **kw})
+        else:
+            br = continue_branch(form2, lam_new, target, y_new, stop=stop, **kw)
+    info = {"delta": d, "start": float(lam_new)}
+    if merged:
+        # the last point crossed back through the ν branch: drop it, report the merge
+        info["merge"] = float(merged["parameter"])
+        if br.n_points > 1:
+            import dataclasses
+            n = br.n_points - 1
+            br = dataclasses.replace(
+                br, events=[e for e in br.events if int(e.get("index", 0)) < n],
+                status="complete", stop_reason="stopped",
+                message=f"merged back into the {form.nu}ν branch near "
+                        f"{form.parameter.name} = {merged['parameter']:.8g}",
+                **{f: getattr(br, f)[:n] for f in br._arrays if getattr(br, f) is not None})
+    return br, info
+
+
+# ============================================================================ the picture
+
+def _torus_from(form, branch, event):
+    """The quasi-periodic continuation from a Neimark–Sacker point (issue 22.3, module
+    :mod:`windmill_fe.solvers.quasi_periodic`): its result, or None while that module is not
+    available (the event then says so)."""
+    try:
+        from windmill_fe.solvers import quasi_periodic  # noqa: F401  (item 3, another module)
+    except ImportError:
+        return None
+    start = getattr(quasi_periodic, "torus_from_neimark_sacker", None)
+    if start is None:
+        return None
+    return start(form, branch, event)
+
+
+def _resonance(mu):
+    """(p, q) when arg μ / 2π is within RESONANCE_TOL of p/q with q ≤ Q_MAX, else None."""
+    if mu is None:
+        return None
+    frac = abs(math.atan2(float(np.imag(mu)), float(np.real(mu)))) / (2 * math.pi)
+    f = Fraction(frac).limit_denominator(Q_MAX)
+    if f.denominator > 1 and abs(frac - float(f)) < RESONANCE_TOL:
+        return f.numerator, f.denominator
+    return None
+
+
+def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | None = None,
+                   subharmonic: str | None = "auto", max_branches: int = 8,
+                   nu_max: int = 64, progress: bool | None = False,
+                   **continue_kw) -> BranchPicture:
+    """Every periodic branch from the ν branch of ``form`` over [λ0, λ1]: the branch itself
+    (adaptive H with ``adaptive`` = options of :func:`continue_adaptive`, else ``form``'s
+    set), then from every period doubling on it the 2ν branch (located, switched and
+    continued: :func:`switch_branch`), recursively (a cascade) up to ``max_branches``
+    branches and ν ≤ ``nu_max``; at a Neimark–Sacker multiplier e^{2πi p/q} (q ≤ Q_MAX) the
+    qν branch is tried too (``subharmonic='auto'``; else the event only names p/q). Returns a
+    :class:`~windmill_fe.results.periodic.BranchPicture` (branches and linking events)."""
+    t0 = time.perf_counter()
+    lo, hi = min(lam0, lam1), max(lam0, lam1)
+    kw = dict(continue_kw, progress=progress)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ContinuationWarning)
+        root = (continue_adaptive(form, lam0, lam1, y0, **{**adaptive, **kw}) if adaptive
+                else continue_branch(form, lam0, lam1, y0, **kw))
+    branches = [root]
+    forms = [form]
+    events = []
+    todo = [0]
+    while todo:
+        b = todo.pop(0)
+        br, f = branches[b], forms[b]
+        for ev in _branch_events(br, b):
+            events.append(ev)
+        for e in br.events:
+            if e["kind"] != "stability_change":
+                continue
+            kind = e.get("bifurcation")
+            i = int(e.get("index", 0))
+            if kind == "period_doubling":
+                ratio, label = 2, "period_doubling"
+            elif kind == "neimark_sacker":
+                res = _resonance(complex(*e.get("multiplier", [0.0, 0.0])))
+                ev = {"kind": "neimark_sacker", "parameter": float(e["parameter"]),
+                      "links": [b], "detail": e.get("detail", "")}
+                torus = _torus_from(f, br, e)
+                ev["torus"] = None if torus is None else torus.to_dict()
+                if torus is None:
+                    ev["detail"] += "; no torus computed (two-frequency HBM not available)"
+                if res is not None:
+                    ev["resonance"] = {"p": res[0], "q": res[1]}
+                events.append(ev)
+                if res is None or subharmonic != "auto":
+                    continue
+                ratio, label = res[1], "subharmonic_resonance"
+            else:
+                continue
+            if len(branches) >= max_branches or ratio * f.nu > nu_max or not 1 <= i < br.n_points:
+                if label == "period_doubling":
+                    events.append({"kind": "period_doubling", "parameter": float(e["parameter"]),
+                                   "links": [b], "detail": "not followed (limits)"})
+                continue
+            ev = {"kind": "period_doubling" if label == "period_doubling" else "branch_point",
+                  "parameter": float(e["parameter"]), "links": [b], "nu": [f.nu, ratio * f.nu]}
+            if label != "period_doubling":
+                ev["detail"] = f"sub-harmonic resonance p/q = {res[0]}/{res[1]}"
+            try:
+                fb = _fixed(f, br, i - 1)
+                fa = _fixed(f, br, i)
+                loc = locate_period_doubling(
+                    fb, br.parameters[i - 1], br.state_of(i - 1), br.parameters[i],
+                    transfer(br.state_of(i), br.parameters[i], fa, fb), ratio)
+            except (ConvergenceError, ValueError, np.linalg.LinAlgError) as exc:
+                loc = None
+                ev["detail"] = f"not located: {exc}"
+            if loc is None:
+                ev.setdefault("detail", "the critical block does not change sign between the "
+                              "points: not switched")
+                events.append(ev)
+                continue
+            lam_s, y_s, form2, phi = loc
+            ev["parameter"] = float(lam_s)
+            ev["located"] = "critical_block"
+            child, info = switch_branch(fb, lam_s, y_s, lo, hi, ratio=ratio, form2=form2,
+                                        phi=phi, adaptive=adaptive, **kw)
+            if child is None:
+                ev["detail"] = (ev.get("detail", "") + "; " + info).strip("; ")
+                events.append(ev)
+                continue
+            branches.append(child)
+            forms.append(form2)
+            ev["links"] = [b, len(branches) - 1]
+            if "merge" in info:
+                ev["merge"] = info["merge"]
+            events.append(ev)
+            todo.append(len(branches) - 1)
+    status = ("complete" if all(x.status == "complete" for x in branches) else
+              next(x.status for x in branches if x.status != "complete"))
+    msgs = [f"branch {k} (ν = {x.nu}): {x.status}, {x.message}" for k, x in enumerate(branches)]
+    return BranchPicture.from_branches(branches, events, status=status,
+                                       message="; ".join(msgs),
+                                       elapsed=time.perf_counter() - t0)
+
+
+def _fixed(form, br, i):
+    """The formulation of point i of a branch (its own H on an adaptive branch)."""
+    if br.harmonics_per_point is None or int(br.harmonics_per_point[i]) == int(
+            form.harmonics.max()):
+        return form
+    return hbm_variant(form, int(br.harmonics_per_point[i]))
+
+
+def _branch_events(br: Branch, b: int) -> list:
+    """The picture's events of one branch: folds and branch points (linked to it)."""
+    out = []
+    for e in br.events:
+        if e["kind"] in ("fold", "branch_point"):
+            d = {"kind": e["kind"], "parameter": float(e["parameter"]), "links": [b]}
+            if e.get("grazing") is not None:
+                d["grazing"] = bool(e["grazing"])
+            out.append(d)
+    return out
