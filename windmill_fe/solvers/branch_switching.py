@@ -251,6 +251,7 @@ def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | 
     branches = [root]
     forms = [form]
     events = []
+    children = {}      # branch index -> (parent, ratio, λ where it merged back or None)
     todo = [0]
     while todo:
         b = todo.pop(0)
@@ -287,6 +288,14 @@ def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | 
                 continue
             ev = {"kind": "period_doubling" if label == "period_doubling" else "branch_point",
                   "parameter": float(e["parameter"]), "links": [b], "nu": [f.nu, ratio * f.nu]}
+            # the far end of a branch switched already (it merged back into b here)
+            lam_e = float(e["parameter"])
+            twin = next((c for c, (pa, r, m) in children.items() if pa == b and r == ratio
+                         and m is not None and abs(m - lam_e) <= 0.02 * (hi - lo)), None)
+            if twin is not None:
+                ev.update(links=[b, twin], detail=f"where branch {twin} merges back")
+                events.append(ev)
+                continue
             if label != "period_doubling":
                 ev["detail"] = f"sub-harmonic resonance p/q = {res[0]}/{res[1]}"
             try:
@@ -314,6 +323,7 @@ def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | 
                 continue
             branches.append(child)
             forms.append(form2)
+            children[len(branches) - 1] = (b, ratio, info.get("merge"))
             ev["links"] = [b, len(branches) - 1]
             if "merge" in info:
                 ev["merge"] = info["merge"]
