@@ -188,3 +188,49 @@ def test_picture_json_and_file_round_trip(oscillator, tmp_path):
     assert all("links" in e and "parameter" in e for e in doc["events"])
     back = BranchPicture.load(pic.save(tmp_path / "p.npz"))
     assert back == pic
+
+
+# ------------------------------------------------------------------ (b) case D from the CLI
+
+@pytest.mark.slow
+def test_case_d_half_order_branch_found_from_nu_1_by_the_cli(tmp_path, capsys):
+    """``windmill continue`` on case D (stator offset 1, γ_m = 0) from ν = 1, H = 10 with
+    ``--subharmonic auto``: the ν = 1 branch's period doubling (shooting's Floquet bracket
+    2.66–2.68, tests/test_branch_status.py; here the 2ν balance's critical block at ≈ 2.6755)
+    is switched to a ν = 2 branch without naming ν; its orbits at Ω = 2.5 and 2.6 are
+    followed by the exact flow (DOP853, rtol 1e-11) over the period 2T to 1e-2 of their
+    amplitude — the kinked linear law's truncation error at H = 20 half orders (seed 4.7.3;
+    tests/test_hbm.py measured 2.9e-3 with 8 EO): the 1e-4 of the issue needs a smooth law
+    or H far above what this test can afford."""
+    from test_hbm import flow_case_d
+    from shipped_contact_models import jeffcott_problem
+    from windmill_fe.cli.main import main
+    out = tmp_path / "picture.npz"
+    rc = main(["continue", "jeffcott_4dof", "--set", "elements[2].mass=0", "--set",
+               "elements[3].stator_offset=1.0", "--from", "2.4", "--to", "2.9",
+               "--harmonics", "10", "--subharmonic", "auto", "--json", "-o", str(out)])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 0 and doc["status"] == "complete"
+    nus = [b["nu"] for b in doc["branches"]]
+    assert nus[0] == 1 and 2 in nus
+    (pd,) = [e for e in doc["events"] if e["kind"] == "period_doubling"]
+    assert 2.66 < pd["parameter"] < 2.68 and pd["links"] == [0, nus.index(2)]
+    pic = BranchPicture.load(out)
+    br = pic.branch(nus.index(2))
+    assert br.parameters.min() <= 2.4 + 1e-9
+    prob = jeffcott_problem(gamma_m=0.0, speed=2.5, stator_offset=1.0)
+    h2 = multiplied_formulation(HarmonicBalance(prob, 10), 2)
+    for W in (2.5, 2.6):
+        j = int(np.argmin(np.abs(br.parameters - W)))
+        y, _ = solve_point(h2, W, br.state_of(j))
+        sol = h2.solution(y, W, stability=False)
+        assert np.abs(sol.harmonics[:, 1::2]).max() > 0.05     # a ½-EO response (ν = 1: 0)
+        X = sol.harmonics
+        q0 = sol.q[:, 0]
+        v0 = (X @ (1j * h2.harmonics * W / 2)).real
+        x0 = np.r_[q0[0:2], v0[0:2], q0[2:4]]
+        Y = flow_case_d(prob, x0, W, sol.period, 129)
+        th = np.linspace(0, 2 * np.pi, 129)
+        qh = (X @ np.exp(1j * np.outer(h2.harmonics, th))).real
+        err = np.abs(np.vstack([Y[0:2], Y[4:6]]) - qh).max() / np.abs(qh).max()
+        assert err < 1e-2, (W, err)

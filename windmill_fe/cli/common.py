@@ -171,6 +171,38 @@ def int_in(lo: int | None = None, hi: int | None = None, what: str = "an integer
     return parse
 
 
+def harmonics_arg(text):
+    """argparse type of ``--harmonics``: H (an integer in [0, 100000]) or adaptive H, 'auto'
+    or 'auto:HMIN:HMAX[:TOL]' -> {"h_min", "h_max", "tol"} (None: the defaults of
+    windmill_fe.solvers.adaptive_harmonics); HMIN <= HMAX, 0 < TOL < 1."""
+    t = str(text).strip().lower()
+    if not t.startswith("auto"):
+        return int_in(0, 100_000)(t)
+    parts = t.split(":")
+    if parts[0] != "auto" or len(parts) not in (1, 3, 4):
+        raise argparse.ArgumentTypeError(f"not a harmonic spec: {text!r} (H, 'auto' or "
+                                         "'auto:HMIN:HMAX[:TOL]', e.g. auto:3:41:1e-3)")
+    out = {"h_min": None, "h_max": None, "tol": None}
+    if len(parts) >= 3:
+        out["h_min"] = int_in(1, 100_000)(parts[1])
+        out["h_max"] = int_in(1, 100_000)(parts[2])
+        if out["h_min"] > out["h_max"]:
+            raise argparse.ArgumentTypeError(f"{text!r}: HMIN = {out['h_min']} > HMAX = "
+                                             f"{out['h_max']}")
+    if len(parts) == 4:
+        out["tol"] = float_in(0.0, 1.0, lo_open=True)(parts[3])
+        if out["tol"] >= 1.0:
+            raise argparse.ArgumentTypeError(f"{text!r}: TOL must be below 1")
+    return out
+
+
+def subharmonic_arg(text):
+    """argparse type of ``--subharmonic``: ν (an integer in [1, 1000]) or 'auto' (start at
+    ν = 1 and follow the period doublings and sub-harmonic resonances)."""
+    t = str(text).strip().lower()
+    return "auto" if t == "auto" else int_in(1, 1000)(t)
+
+
 def float_in(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
              what: str = "a number"):
     """argparse type: a finite number in [lo, hi] (or (lo, hi] with ``lo_open``)."""

@@ -34,8 +34,8 @@ import warnings
 import numpy as np
 
 from windmill_fe.cli.common import (MAX_SPEED, UsageError, check_hbm_size, check_output_file,
-                                    check_shooting_size, emit, float_in, int_in, parse_speed,
-                                    save_result, speed_arg)
+                                    check_shooting_size, emit, float_in, harmonics_arg, int_in,
+                                    parse_speed, save_result, speed_arg, subharmonic_arg)
 from windmill_fe.errors import ModelError
 from windmill_fe.io.atomic import save_figure
 from windmill_fe.progress import reported
@@ -150,8 +150,11 @@ def _coordinates(form) -> str:
 def _formulation(args, problem, parameter, speed=None):
     """The HBM or shooting formulation the options ask for; an inconsistent choice (e.g. a
     harmonic set without the unbalance's k = ν) is a ModelError naming the options."""
-    nu = int(args.subharmonic)
+    auto_h = _auto_harmonics(args)
+    nu = 1 if args.subharmonic == "auto" else int(args.subharmonic)
     kw = {} if speed is None else {"speed": speed}
+    if (auto_h is not None or args.subharmonic == "auto") and args.method != "hbm":
+        raise UsageError("--harmonics auto / --subharmonic auto need --method hbm")
     if args.method == "hbm" and args.modes is not None:
         raise ModelError("--modes applies to --method shooting (HBM condenses the linear part "
                          "onto the contact DOFs exactly)")
@@ -159,8 +162,13 @@ def _formulation(args, problem, parameter, speed=None):
     try:
         if args.method == "hbm":
             from windmill_fe.solvers.hbm import HarmonicBalance
-            H = 5 * nu if args.harmonics is None else int(args.harmonics)
-            check_hbm_size(problem.n, len(problem.nl_index), H, nu, stability)
+            if auto_h is not None:
+                H = auto_h["h_min"]
+                check_hbm_size(problem.n, len(problem.nl_index), 2 * auto_h["h_max"], nu,
+                               stability)   # (the error estimate solves with 2 H_max)
+            else:
+                H = 5 * nu if args.harmonics is None else int(args.harmonics)
+                check_hbm_size(problem.n, len(problem.nl_index), H, nu, stability)
             return HarmonicBalance(problem, harmonics=H, nu=nu, parameter=parameter, **kw)
         from windmill_fe.solvers.shooting import Shooting
         problem = shooting_problem(problem, args.modes)
@@ -172,6 +180,25 @@ def _formulation(args, problem, parameter, speed=None):
         opts = ("--harmonics/--subharmonic" if args.method == "hbm" else
                 "--subharmonic/--integrator/--segments/--steps/--warmup")
         raise ModelError(f"{opts}: {exc}") from None
+
+
+def _auto_harmonics(args):
+    """The adaptive-H options of ``--harmonics auto[:HMIN:HMAX[:TOL]]`` and
+    ``--harmonics-tol`` (defaults: H within [3ν, 41ν], tolerance 1e-3 on the relative orbit
+    error), or None for a fixed H."""
+    from windmill_fe.solvers.adaptive_harmonics import AUTO_H_MAX, AUTO_H_MIN, AUTO_TOL
+    spec = args.harmonics
+    tol_opt = getattr(args, "harmonics_tol", None)
+    if not isinstance(spec, dict):
+        if tol_opt is not None:
+            raise UsageError("--harmonics-tol applies to --harmonics auto")
+        return None
+    nu = 1 if args.subharmonic == "auto" else int(args.subharmonic)
+    if spec["tol"] is not None and tol_opt is not None:
+        raise UsageError("give the tolerance once: --harmonics auto:HMIN:HMAX:TOL or "
+                         "--harmonics-tol")
+    return {"h_min": spec["h_min"] or AUTO_H_MIN * nu, "h_max": spec["h_max"] or AUTO_H_MAX * nu,
+            "tol": spec["tol"] or tol_opt or AUTO_TOL}
 
 
 def _amp_text(amps):
@@ -198,9 +225,17 @@ def cmd_continue(args):
         kw["ds"] = float(args.ds)
     if args.ds_max is not None:
         kw["ds_max"] = float(args.ds_max)
+    auto_h = _auto_harmonics(args)
+    if args.subharmonic == "auto":
+        return _continue_picture(args, model, problem, form, lam0, lam1, auto_h, kw)
     with warnings.catch_warnings():  # the CLI reports why a branch ended itself (below)
         warnings.simplefilter("ignore", ContinuationWarning)
-        br = cover_range(form, lam0, lam1, stability=not args.no_stability, **kw)
+        if auto_h is not None:
+            from windmill_fe.solvers.adaptive_harmonics import continue_adaptive
+            br = continue_adaptive(form, lam0, lam1, stability=not args.no_stability,
+                                   **auto_h, **kw)
+        else:
+            br = cover_range(form, lam0, lam1, stability=not args.no_stability, **kw)
     status = br.status
     if args.output:
         save_result(br, args.output, model)  # with the model's hash (animate/export check it)
@@ -240,6 +275,45 @@ def cmd_continue(args):
     return 0
 
 
+def _continue_picture(args, model, problem, form, lam0, lam1, auto_h, kw):
+    """``continue --subharmonic auto``: the picture (every branch and event) as JSON
+    ``branches[]`` / ``events[]``; exit 3 when a branch did not reach its end."""
+    from windmill_fe.solvers.branch_switching import follow_picture
+    if args.no_stability:
+        raise UsageError("--subharmonic auto finds the other branches from the stability "
+                         "changes: drop --no-stability")
+    pic = follow_picture(form, lam0, lam1, adaptive=auto_h, stability=True, **kw)
+    if args.output:
+        save_result(pic, args.output, model)
+    payload = {"model": model.name, "coordinates": _coordinates(form), **pic.to_dict()}
+    lines = [f"model {model.name}: {pic.n_branches} branch(es) in {pic.parameter_name} from "
+             f"{lam0:.6g} to {lam1:.6g} in {pic.elapsed:.2f} s, status {pic.status}"]
+    for b in payload["branches"]:
+        p = b["points"]
+        span = (f"{min(q['parameter'] for q in p):.6g} .. {max(q['parameter'] for q in p):.6g}"
+                if p else "-")
+        lines.append(f"  branch {b['index']}: ν = {b['nu']}, H {b['H_range']}, {len(p)} points "
+                     f"over {span}, {b['status']} ({b['message']})")
+    for e in payload["events"]:
+        lines.append(f"  {e['kind']:16s} at {pic.parameter_name} = {e['parameter']:.8g}  "
+                     f"branches {e.get('links')}" + (f"  {e['detail']}" if e.get("detail")
+                                                    else ""))
+    if args.plot:
+        out = args.plot_output or (pic.output_names[0] if pic.output_names else None)
+        save_figure(pic.plot(out), args.plot, dpi=120)
+        lines.append(f"plot written to {args.plot}")
+    if args.output:
+        lines.append(f"picture saved to {args.output}")
+    emit(args, payload, lines)
+    if pic.status == "interrupted":
+        return 130
+    if pic.status != "complete":
+        print(f"windmill: a branch of the picture did not reach its end (status "
+              f"{pic.status}): {pic.message}", file=sys.stderr)
+        return 3
+    return 0
+
+
 def cmd_search(args):
     """Multi-start search at one speed. Exit 3 (ConvergenceError, after the output) when no
     start converged; on Ctrl-C the solutions found so far are printed and saved, then the
@@ -247,6 +321,9 @@ def cmd_search(args):
     from windmill_fe.errors import ConvergenceError
     from windmill_fe.solvers.base import Parameter
     from windmill_fe.solvers.search import multi_start
+    if args.subharmonic == "auto" or isinstance(args.harmonics, dict):
+        raise UsageError("search: --harmonics auto / --subharmonic auto apply to `continue` "
+                         "only")
     model, problem = _problem(args)
     speed = parse_speed(args.speed)
     form = _formulation(args, problem, Parameter.speed())
@@ -311,10 +388,16 @@ def _common(sp):
                     help="override a YAML value by its path, e.g. elements[3].mu=0.2")
     sp.add_argument("--method", choices=("hbm", "shooting"), default="hbm",
                     help="harmonic balance (default) or shooting")
-    sp.add_argument("--harmonics", type=int_in(0, 100_000), default=None,
-                    help="HBM: harmonics k = 0..H of Ω/ν (default 5ν: up to 5 engine orders)")
-    sp.add_argument("--subharmonic", type=int_in(1, 1000), default=1, metavar="NU",
-                    help="sub-harmonic index ν: period 2πν/Ω (default 1)")
+    sp.add_argument("--harmonics", type=harmonics_arg, default=None,
+                    metavar="H|auto[:HMIN:HMAX[:TOL]]",
+                    help="HBM: harmonics k = 0..H of Ω/ν (default 5ν: up to 5 engine orders); "
+                    "continue: 'auto' chooses H at every point within [HMIN, HMAX] (default "
+                    "[3ν, 41ν]) for a relative orbit error below TOL (default 1e-3; "
+                    "docs/auto-harmonics.md)")
+    sp.add_argument("--subharmonic", type=subharmonic_arg, default=1, metavar="NU|auto",
+                    help="sub-harmonic index ν: period 2πν/Ω (default 1); continue: 'auto' "
+                    "starts at ν = 1 and follows the period doublings (2ν branches) and "
+                    "sub-harmonic resonances (JSON branches[] and events[])")
     sp.add_argument("--integrator", default="radau_iia",
                     help="shooting: 'radau_iia' (fixed-step, default) or a SciPy method "
                     "(DOP853, Radau, BDF, ...)")
@@ -345,6 +428,9 @@ def add_commands(subparsers) -> None:
     _common(sp)
     sp.add_argument("--param", default="speed",
                     help="continuation parameter: 'speed' (default) or ELEMENT.KEY")
+    sp.add_argument("--harmonics-tol", type=float_in(0.0, 1.0, lo_open=True), default=None,
+                    metavar="TOL", help="with --harmonics auto: the tolerance on the relative "
+                    "orbit error (default 1e-3)")
     sp.add_argument("--from", dest="start", required=True, type=_value_arg,
                     help="start value (speeds: rad/s, or '3000rpm', '50Hz')")
     sp.add_argument("--to", dest="stop", required=True, type=_value_arg,

@@ -298,15 +298,24 @@ def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | 
                 continue
             if label != "period_doubling":
                 ev["detail"] = f"sub-harmonic resonance p/q = {res[0]}/{res[1]}"
-            try:
-                fb = _fixed(f, br, i - 1)
-                fa = _fixed(f, br, i)
-                loc = locate_period_doubling(
-                    fb, br.parameters[i - 1], br.state_of(i - 1), br.parameters[i],
-                    transfer(br.state_of(i), br.parameters[i], fa, fb), ratio)
-            except (ConvergenceError, ValueError, np.linalg.LinAlgError) as exc:
-                loc = None
-                ev["detail"] = f"not located: {exc}"
+            # the critical block's zero (this truncation's own bifurcation) may lie a step
+            # away from the stability change located on Hill's multipliers: the bracket
+            # around the event first, then its neighbours
+            loc = None
+            for j in (i, i + 1, i - 1, i + 2, i - 2):
+                if not 1 <= j < br.n_points:
+                    continue
+                try:
+                    fb = _fixed(f, br, j - 1)
+                    fa = _fixed(f, br, j)
+                    loc = locate_period_doubling(
+                        fb, br.parameters[j - 1], br.state_of(j - 1), br.parameters[j],
+                        transfer(br.state_of(j), br.parameters[j], fa, fb), ratio)
+                except (ConvergenceError, ValueError, np.linalg.LinAlgError) as exc:
+                    ev["detail"] = f"not located: {exc}"
+                if loc is not None:
+                    ev.pop("detail", None) if label == "period_doubling" else None
+                    break
             if loc is None:
                 ev.setdefault("detail", "the critical block does not change sign between the "
                               "points: not switched")
