@@ -257,13 +257,7 @@ def cmd_continue(args):
             st = {True: "stable", False: "unstable", None: "stability not computed"}[d["stable"]]
             lines.append(f"  point {i}: {br.parameter_name} = {d['parameter']:.6g}: "
                          f"{_amp_text(d['amplitudes'])}, {st}, |R| = {d['residual_norm']:.1e}")
-    if args.plot:
-        out = args.plot_output or (br.output_names[0] if br.output_names else None)
-        save_figure(br.plot(out), args.plot, dpi=120)
-        lines.append(f"plot written to {args.plot}")
-    if args.output:
-        lines.append(f"branch saved to {args.output}")
-    emit(args, payload, lines)
+    _plot_and_emit(args, br, payload, lines, "branch")
     kept = f" (the partial branch is in {args.output})" if args.output else ""
     if status == "interrupted":
         print(f"windmill: interrupted: {getattr(br, 'message', '')}{kept}", file=sys.stderr)
@@ -273,6 +267,18 @@ def cmd_continue(args):
               f"{getattr(br, 'message', '')}{kept}", file=sys.stderr)
         return 3
     return 0
+
+
+def _plot_and_emit(args, result, payload, lines, noun):
+    """--plot (the result's plot of --plot-output, default its first output), the saved-file
+    line, then the text or JSON report."""
+    if args.plot:
+        out = args.plot_output or (result.output_names[0] if result.output_names else None)
+        save_figure(result.plot(out), args.plot, dpi=120)
+        lines.append(f"plot written to {args.plot}")
+    if args.output:
+        lines.append(f"{noun} saved to {args.output}")
+    emit(args, payload, lines)
 
 
 def _continue_picture(args, model, problem, form, lam0, lam1, auto_h, kw):
@@ -298,13 +304,7 @@ def _continue_picture(args, model, problem, form, lam0, lam1, auto_h, kw):
         lines.append(f"  {e['kind']:16s} at {pic.parameter_name} = {e['parameter']:.8g}  "
                      f"branches {e.get('links')}" + (f"  {e['detail']}" if e.get("detail")
                                                     else ""))
-    if args.plot:
-        out = args.plot_output or (pic.output_names[0] if pic.output_names else None)
-        save_figure(pic.plot(out), args.plot, dpi=120)
-        lines.append(f"plot written to {args.plot}")
-    if args.output:
-        lines.append(f"picture saved to {args.output}")
-    emit(args, payload, lines)
+    _plot_and_emit(args, pic, payload, lines, "picture")
     if pic.status == "interrupted":
         return 130
     if pic.status != "complete":
