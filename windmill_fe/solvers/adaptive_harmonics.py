@@ -247,6 +247,9 @@ def continue_adaptive(form: HarmonicBalance, lam0: float, lam1: float, y0=None, 
             br = _drop_last(br)
             decision.update(lam=float(br.parameters[-1]), y=br.states[-1],
                             dlam=float(br.dlam_ds[-1]))
+        # (the point landed on the end of the range is not shown to the stop rule)
+        seg_err += [truncation_error(cur, br.states[i], br.parameters[i], big_of(H))
+                    for i in range(len(seg_err), br.n_points)]
         segments.append((H, br))
         errors.append(np.asarray(seg_err[:br.n_points], float))
         if not decision:
