@@ -18,6 +18,7 @@ from windmill_fe.results.periodic import Branch
 from windmill_fe.solvers.adaptive_harmonics import continue_adaptive, hbm_variant, transfer
 from windmill_fe.solvers.continuation import continue_branch
 from windmill_fe.solvers.hbm import HarmonicBalance
+from windmill_fe.solvers.newton import solve_point
 
 from shipped_contact_models import jeffcott_problem
 from test_branch_status import REPO
@@ -52,12 +53,20 @@ def test_table_4_1_branch_agrees_with_h41_with_a_fraction_of_the_unknowns(tmp_pa
     against 4 × 83 unknowns); the branch round-trips through its file with H per point."""
     prob = jeffcott_problem(speed=0.5)
     tol = 1e-3
-    br = continue_adaptive(HarmonicBalance(prob, 5), 0.5, 3.0, tol=tol, stability=False)
-    ref = continue_branch(HarmonicBalance(prob, 41), 0.5, 3.0, stability=False,
-                          progress=False, ds_max=0.05)
-    assert br.complete and ref.complete
-    assert np.all(_compare(br, ref, tol) <= tol)
+    base = HarmonicBalance(prob, 5)
+    br = continue_adaptive(base, 0.5, 3.0, tol=tol, stability=False)
+    assert br.complete
     H = br.harmonics_per_point
+    # H = 41 at every point (Newton from the point's own orbit: the circular orbits of this
+    # branch are the same at any H, no sheet to jump to)
+    h41 = HarmonicBalance(prob, 41)
+    for i in range(br.n_points):
+        lam = br.parameters[i]
+        y41, _ = solve_point(h41, lam, transfer(br.state_of(i), lam,
+                                                 hbm_variant(base, int(H[i])), h41))
+        a41 = h41.solution(y41, lam, stability=False).amplitudes()
+        for j, name in enumerate(br.output_names):
+            assert abs(br.amplitudes[i, j] - a41[name]) <= tol * max(a41[name], 1e-2)
     assert H.shape == (br.n_points,) and H.min() >= 3
     ratio = np.mean(2 * H + 1) / 83                  # unknowns per point against H = 41
     assert ratio < 0.2
