@@ -31,6 +31,7 @@ from windmill_fe.element import NonlinearElement
 from windmill_fe.io import load_model
 from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.results.periodic import BranchPicture
+from windmill_fe.solvers.adaptive_harmonics import hbm_variant, transfer
 from windmill_fe.solvers.branch_switching import (follow_picture, multiplied_formulation,
                                                   new_harmonics_blocks)
 from windmill_fe.solvers.hbm import HarmonicBalance
@@ -197,11 +198,11 @@ def test_case_d_half_order_branch_found_from_nu_1_by_the_cli(tmp_path, capsys):
     """``windmill continue`` on case D (stator offset 1, γ_m = 0) from ν = 1, H = 10 with
     ``--subharmonic auto``: the ν = 1 branch's period doubling (shooting's Floquet bracket
     2.66–2.68, tests/test_branch_status.py; here the 2ν balance's critical block at ≈ 2.6755)
-    is switched to a ν = 2 branch without naming ν; its orbits at Ω = 2.5 and 2.6 are
-    followed by the exact flow (DOP853, rtol 1e-11) over the period 2T to 1e-2 of their
-    amplitude — the kinked linear law's truncation error at H = 20 half orders (seed 4.7.3;
-    tests/test_hbm.py measured 2.9e-3 with 8 EO): the 1e-4 of the issue needs a smooth law
-    or H far above what this test can afford."""
+    is switched to a ν = 2 branch without naming ν. Its orbits at Ω = 2.5 and 2.6, refined by
+    Newton at H = 320 half orders from the branch's points, are followed by the exact flow
+    (DOP853, rtol 1e-11) over the period 2T to 1e-4 of their amplitude (measured 4.0e-5 and
+    3.8e-5; the kinked linear law converges algebraically, ~H^-2: 6.3e-4 / 8.3e-4 at H = 80,
+    ~7e-3 at the branch's own H = 20, asserted below 1e-2)."""
     from test_hbm import flow_case_d
     from shipped_contact_models import jeffcott_problem
     from windmill_fe.cli.main import main
@@ -220,17 +221,25 @@ def test_case_d_half_order_branch_found_from_nu_1_by_the_cli(tmp_path, capsys):
     assert br.parameters.min() <= 2.4 + 1e-9
     prob = jeffcott_problem(gamma_m=0.0, speed=2.5, stator_offset=1.0)
     h2 = multiplied_formulation(HarmonicBalance(prob, 10), 2)
+    h320 = hbm_variant(h2, 320)
+
+    def flow_error(f, y, W):
+        sol = f.solution(y, W, stability=False)
+        X = sol.harmonics
+        q0 = sol.q[:, 0]
+        v0 = (X @ (1j * f.harmonics * W / 2)).real
+        x0 = np.r_[q0[0:2], v0[0:2], q0[2:4]]
+        Y = flow_case_d(prob, x0, W, sol.period, 257)
+        th = np.linspace(0, 2 * np.pi, 257)
+        qh = (X @ np.exp(1j * np.outer(f.harmonics, th))).real
+        return np.abs(np.vstack([Y[0:2], Y[4:6]]) - qh).max() / np.abs(qh).max(), X
+
     for W in (2.5, 2.6):
         j = int(np.argmin(np.abs(br.parameters - W)))
         y, _ = solve_point(h2, W, br.state_of(j))
-        sol = h2.solution(y, W, stability=False)
-        assert np.abs(sol.harmonics[:, 1::2]).max() > 0.05     # a ½-EO response (ν = 1: 0)
-        X = sol.harmonics
-        q0 = sol.q[:, 0]
-        v0 = (X @ (1j * h2.harmonics * W / 2)).real
-        x0 = np.r_[q0[0:2], v0[0:2], q0[2:4]]
-        Y = flow_case_d(prob, x0, W, sol.period, 129)
-        th = np.linspace(0, 2 * np.pi, 129)
-        qh = (X @ np.exp(1j * np.outer(h2.harmonics, th))).real
-        err = np.abs(np.vstack([Y[0:2], Y[4:6]]) - qh).max() / np.abs(qh).max()
-        assert err < 1e-2, (W, err)
+        err20, X = flow_error(h2, y, W)
+        assert np.abs(X[:, 1::2]).max() > 0.05     # a ½-EO response (the ν = 1 orbit: 0)
+        assert err20 < 1e-2, (W, err20)
+        y, _ = solve_point(h320, W, transfer(y, W, h2, h320))
+        err, _ = flow_error(h320, y, W)
+        assert err < 1e-4, (W, err)
