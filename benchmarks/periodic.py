@@ -25,6 +25,8 @@ Sections here:
   DOFs (target: condensation ≥ 10× faster at ≥ 1000 DOFs).
 * ``bench_subharmonic_stability``: Hill vs the monodromy route on sub-harmonic (ν = 8, 16,
   32) formulations of one orbit.
+* ``bench_auto_picture`` (issue 22): the whole ``--subharmonic auto`` picture on case D against
+  the fixed-set runs by hand; adaptive H against H = 41 on the peer case.
 """
 from __future__ import annotations
 
@@ -515,6 +517,78 @@ def _solved(hb, speed):
     """(formulation, converged unknowns) at ``speed``."""
     y, _, _ = hb.newton(speed)
     return hb, y
+
+# ------------------------------------------------------------------ auto picture (issue 22)
+
+def _timed(fn):
+    """(result, CPU s, wall s) of one call."""
+    c, w = time.process_time(), time.perf_counter()
+    out = fn()
+    return out, time.process_time() - c, time.perf_counter() - w
+
+
+def _min_median(xs):
+    return f"min {np.min(xs):.2f} / median {np.median(xs):.2f}"
+
+
+def bench_auto_picture(args):
+    """Issue 22: the whole picture by ``follow_picture`` (ν = 1, H = 10, --subharmonic auto)
+    on the seed's case D (stator offset 1, γ_m = 0) over Ω 2.4 -> 2.9, against the fixed-set
+    runs a user would do by hand (ν = 1, H = 10 and ν = 2, H = 20 from the linear response —
+    which, started off the ½-EO orbit, follows the ν = 1 orbit embedded in the ν = 2 set);
+    and adaptive H (tol 1e-3) against H = 41 on the NLvib peer case (softplus ε = 1e-2).
+    Interleaved repeats, one BLAS thread for all; CPU and wall, min / median."""
+    sys.path.insert(0, "tests")
+    from shipped_contact_models import jeffcott_problem
+    from windmill_fe.solvers.adaptive_harmonics import continue_adaptive, hbm_variant
+    from windmill_fe.solvers.branch_switching import follow_picture, new_harmonics_blocks
+    from windmill_fe.solvers.hbm import HarmonicBalance
+    prob = jeffcott_problem(gamma_m=0.0, speed=2.5, stator_offset=1.0)
+    reps = 1 if args.quick else 3
+    t_pic, t_hand = {"cpu": [], "wall": []}, {"cpu": [], "wall": []}
+    with one_blas_thread(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for _ in range(reps):
+            pic, c, w = _timed(lambda: follow_picture(HarmonicBalance(prob, 10), 2.4, 2.9))
+            t_pic["cpu"].append(c)
+            t_pic["wall"].append(w)
+
+            def by_hand():
+                b1 = continue_branch(HarmonicBalance(prob, 10), 2.4, 2.9, progress=False)
+                h2 = HarmonicBalance(prob, 20, nu=2)
+                b2 = continue_branch(h2, 2.4, 2.9, progress=False)
+                return b1, b2, h2
+            (b1, b2, h2), c, w = _timed(by_hand)
+            t_hand["cpu"].append(c)
+            t_hand["wall"].append(w)
+    odd = np.abs(b2.states[:, new_harmonics_blocks(h2, 2)]).max()
+    print(f"case D picture: {pic.n_branches} branches (ν = {[b['nu'] for b in pic.branches]}), "
+          f"{len(pic.events)} events; CPU {_min_median(t_pic['cpu'])} s, wall "
+          f"{_min_median(t_pic['wall'])} s")
+    print(f"case D by hand (ν = 1 H = 10, ν = 2 H = 20): CPU {_min_median(t_hand['cpu'])} s, "
+          f"wall {_min_median(t_hand['wall'])} s; the ν = 2 run's largest ½-EO unknown "
+          f"{odd:.1e} (0: it never left the ν = 1 orbit)")
+    prob_p, F = _peer_linear_force(1e-2)
+    hb = HarmonicBalance(prob_p, 5, n_time=256, harmonic_forces={1: F})
+    ta, tf = {"cpu": [], "wall": []}, {"cpu": [], "wall": []}
+    with one_blas_thread(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for _ in range(reps):
+            ad, c, w = _timed(lambda: continue_adaptive(hb, 0.8, 0.5, tol=1e-3,
+                                                        stability=False))
+            ta["cpu"].append(c)
+            ta["wall"].append(w)
+            fx, c, w = _timed(lambda: continue_branch(hbm_variant(hb, 41), 0.8, 0.5,
+                                                      stability=False, progress=False))
+            tf["cpu"].append(c)
+            tf["wall"].append(w)
+    H = ad.harmonics_per_point
+    print(f"peer case adaptive H (tol 1e-3): {ad.n_points} points, H {H.min()}..{H.max()}, "
+          f"mean unknowns {np.mean(2 * H + 1):.1f} vs 83 (ratio {np.mean(2 * H + 1) / 83:.2f}); "
+          f"CPU {_min_median(ta['cpu'])} s, wall {_min_median(ta['wall'])} s")
+    print(f"peer case fixed H = 41: {fx.n_points} points; CPU {_min_median(tf['cpu'])} s, "
+          f"wall {_min_median(tf['wall'])} s")
+
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])

@@ -129,14 +129,13 @@ def _pd_speed(W_a, W_b, x_start):
 
 # ------------------------------------------------------------------ (a)
 
-@pytest.mark.slow
 def test_period_doubling_located_switched_and_equal_to_time_marching(oscillator):
     """The picture from ν = 1 over Ω 2.6 -> 1.6: two period doublings on the ν = 1 branch,
-    each within 1e-3 (relative) of the Floquet reference (measured: HBM H = 12 agrees to
-    ~1e-7: the polynomial law's harmonics decay geometrically); one ν = 2 branch between them,
-    linked to the ν = 1 branch by both events; its orbit at Ω = 2.0 (solved from the nearest
-    branch point) equals the time-marched one to 1e-4 of its amplitude (the measured gap is
-    ~1e-8: the H = 24 truncation and the integration tolerance)."""
+    each within 1e-3 (relative) of the Floquet reference (measured: 2.1e-8 at Ω = 1.8534 and
+    5e-12 at 2.1051 with H = 12: the polynomial law's harmonics decay geometrically); one ν = 2
+    branch between them, linked to the ν = 1 branch by both events; its orbit at Ω = 2.0
+    (solved from the nearest branch point) equals the time-marched one to 1e-4 of its
+    amplitude (measured 5e-12 at H = 24)."""
     pic = follow_picture(oscillator, 2.6, 1.6, stability=True)
     assert pic.status == "complete"
     pds = sorted((e for e in pic.events if e["kind"] == "period_doubling"),

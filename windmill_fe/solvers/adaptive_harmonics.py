@@ -109,8 +109,11 @@ def _watched(form) -> np.ndarray:
 
 
 def _orbit(X, ks, n_t):
-    th = 2 * np.pi * np.arange(n_t) / n_t
-    return (X @ np.exp(1j * np.outer(ks, th))).real
+    """q(θ_j) = Re Σ_k X_k e^{ikθ_j} on n_t equally spaced angles (rows of X: DOFs), by one
+    inverse FFT (n_t > max k)."""
+    Z = np.zeros((X.shape[0], n_t), complex)
+    Z[:, np.asarray(ks, int)] = X
+    return (np.fft.ifft(Z, axis=1) * n_t).real
 
 
 def truncation_error(form: HarmonicBalance, y, lam, big: HarmonicBalance | None = None
@@ -127,7 +130,7 @@ def truncation_error(form: HarmonicBalance, y, lam, big: HarmonicBalance | None 
     if not np.all(np.isfinite(dy)):
         return float("inf")
     idx = _watched(form)
-    n_t = 8 * int(big.harmonics.max()) + 8
+    n_t = 1 << math.ceil(math.log2(8 * int(big.harmonics.max()) + 8))
     Xs = big.harmonics_of(yb, lam)[idx]
     Xb = big.harmonics_of(yb + dy, lam)[idx]
     q = _orbit(Xs, big.harmonics, n_t)
@@ -141,7 +144,7 @@ def tail_share(form: HarmonicBalance, y, lam, h_low: int) -> float:
     what dropping the harmonics above ``h_low`` changes in the orbit."""
     idx = _watched(form)
     X = form.harmonics_of(y, float(lam))[idx]
-    q = _orbit(X, form.harmonics, 8 * int(form.harmonics.max()) + 8)
+    q = _orbit(X, form.harmonics, 1 << math.ceil(math.log2(8 * int(form.harmonics.max()) + 8)))
     scale = float(np.abs(q).max())
     tail = np.abs(X[:, form.harmonics > h_low]).sum(axis=1).max() if X.size else 0.0
     return float(tail / scale) if scale > 0 else 0.0
@@ -272,6 +275,9 @@ def continue_adaptive(form: HarmonicBalance, lam0: float, lam1: float, y0=None, 
             segments.pop()
             errors.pop()
         changes.append((lam_c, H, H_new))
+        if br.n_points >= 2:     # go on with the step the last segment had reached
+            continue_kw["ds"] = max(float(br.arclength[-1] - br.arclength[-2]),
+                                    continue_kw["ds_min"])
         cur, H, lam_a = nxt, H_new, lam_c
         target = hi if decision["dlam"] >= 0 else lo   # on in the direction it was going
         if target == lam_a:
