@@ -127,9 +127,17 @@ def _pd_speed(W_a, W_b, x_start):
     return brentq(g, W_a, W_b, xtol=1e-10)
 
 
+@pytest.fixture(scope="module")
+def pd_references():
+    """(Ω_low, Ω_high): the two period doublings of the period-1 orbit (Floquet, above)."""
+    return (_pd_speed(1.7, 1.95, _period_one(1.7, [0.1, 0.0])[0]),
+            _pd_speed(2.3, 2.0, _period_one(2.3, [0.1, 0.0])[0]))
+
+
 # ------------------------------------------------------------------ (a)
 
-def test_period_doubling_located_switched_and_equal_to_time_marching(oscillator):
+def test_period_doubling_located_switched_and_equal_to_time_marching(oscillator,
+                                                                     pd_references):
     """The picture from ν = 1 over Ω 2.6 -> 1.6: two period doublings on the ν = 1 branch,
     each within 1e-3 (relative) of the Floquet reference (measured: 2.1e-8 at Ω = 1.8534 and
     5e-12 at 2.1051 with H = 12: the polynomial law's harmonics decay geometrically); one ν = 2
@@ -142,9 +150,7 @@ def test_period_doubling_located_switched_and_equal_to_time_marching(oscillator)
                  key=lambda e: e["parameter"])
     assert len(pds) == 2
     # references: the ν = 1 orbit's multiplier through −1 by the variational equations
-    x_hi = _period_one(2.3, [0.1, 0.0])[0]
-    ref_hi = _pd_speed(2.3, 2.0, x_hi)
-    ref_lo = _pd_speed(1.7, 1.95, _period_one(1.7, [0.1, 0.0])[0])
+    ref_lo, ref_hi = pd_references
     assert abs(pds[1]["parameter"] / ref_hi - 1) < 1e-3
     assert abs(pds[0]["parameter"] / ref_lo - 1) < 1e-3
     nu2 = [k for k, b in enumerate(pic.branches) if b["nu"] == 2]
@@ -174,6 +180,27 @@ def test_period_doubling_located_switched_and_equal_to_time_marching(oscillator)
     amp = np.abs(x_hb).max()
     err = min(np.abs(x_tm - x_hb).max(), np.abs(x_tm - x_hb_shift).max()) / amp
     assert err < 1e-4
+
+
+def test_adaptive_picture_finds_both_period_doublings_across_changes_of_h(oscillator,
+                                                                          pd_references):
+    """The picture with adaptive H (tol 1e-6, H from 3): H rises along the ν = 1 branch; the
+    stability change that falls between two segments of different H (no single continuation
+    saw both points) is still found; both period doublings within 1e-6 of the Floquet
+    references (measured ~1e-10: located on the critical block at the point's own H), the
+    second linked to the ν = 2 branch the first one started (which merges back there)."""
+    hb3 = hbm_variant(oscillator, 3)
+    pic = follow_picture(hb3, 2.6, 1.6, adaptive={"tol": 1e-6, "h_min": 3, "h_max": 20},
+                         stability=True)
+    assert pic.status == "complete" and [b["nu"] for b in pic.branches] == [1, 2]
+    root = pic.branch(0)
+    assert root.harmonics_per_point.max() > 3
+    pds = sorted((e for e in pic.events if e["kind"] == "period_doubling"),
+                 key=lambda e: e["parameter"])
+    assert len(pds) == 2 and all(e["links"] == [0, 1] for e in pds)
+    for e, ref in zip(pds, pd_references):
+        assert abs(e["parameter"] / ref - 1) < 1e-6
+    assert pic.branch(1).harmonics_per_point.min() >= 6        # ν = 2: 2 × h_min
 
 
 def test_picture_json_and_file_round_trip(oscillator, tmp_path):

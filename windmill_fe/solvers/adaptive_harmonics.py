@@ -168,7 +168,9 @@ def continue_adaptive(form: HarmonicBalance, lam0: float, lam1: float, y0=None, 
     orbit error, H within [``h_min``, ``h_max``]). ``continue_kw`` go to
     :func:`~windmill_fe.solvers.continuation.continue_branch` (ds, ds_max, stability, …).
     Returns one Branch over every segment of constant H (``harmonics_per_point``,
-    ``truncation_error``; ``message`` lists the changes of H)."""
+    ``truncation_error``; ``message`` lists the changes of H). A ``stop`` rule in
+    ``continue_kw`` is asked about every point kept, with its formulation in
+    ``point["formulation"]`` (the points' unknowns differ in size between segments)."""
     t0 = time.perf_counter()
     tol = float(tol)
     if not (math.isfinite(tol) and tol > 0):
@@ -190,6 +192,8 @@ def continue_adaptive(form: HarmonicBalance, lam0: float, lam1: float, y0=None, 
     continue_kw.setdefault("ds_min", 1e-6 * span)
     continue_kw.setdefault("ds_max", 0.1 * span)
     forms: dict[int, HarmonicBalance] = {}
+    # the caller's stop rule sees each kept point with its formulation ("formulation")
+    user_stop = continue_kw.pop("stop", None)
 
     def variant(h):
         if h not in forms:
@@ -228,6 +232,8 @@ def continue_adaptive(form: HarmonicBalance, lam0: float, lam1: float, y0=None, 
                 decision.update(kind="raise", e=e, y=point["y"], lam=lam, dlam=point["dlam"])
                 return True
             seg_err.append(e)
+            if user_stop is not None and user_stop({**point, "formulation": cur}):
+                return True     # the caller's end (no decision: the branch ends here)
             h_low = max(h_min, int(H / 1.5))
             if h_low < H and tail_share(cur, point["y"], lam, h_low) < tol / 8:
                 low_run[0] += 1
@@ -283,11 +289,48 @@ def continue_adaptive(form: HarmonicBalance, lam0: float, lam1: float, y0=None, 
         if target == lam_a:
             break
     out = merge_segments(segments, errors)
+    _junction_events(out, [b.n_points for _, b in segments], variant)
     if changes:
         out.message += "; H changed " + ", ".join(
             f"{a} -> {b} at {form.parameter.name} = {lam:.6g}" for lam, a, b in changes)
     out.elapsed = time.perf_counter() - t0
     return out
+
+
+def _junction_events(br: Branch, sizes, variant) -> None:
+    """The events between the last point of a segment and the first of the next (no single
+    continuation saw both): a fold where dλ/ds changes sign, a stability change where the
+    stable flag does (interpolated on log ρ; classified on the unstable side's multipliers,
+    :func:`.branch_events.classify_multiplier`); appended to ``br.events`` in path order."""
+    from windmill_fe.solvers.branch_events import (classify_multiplier, critical_multiplier,
+                                                   multipliers)
+    starts = np.cumsum(sizes)[:-1]
+    pname = br.parameter_name
+    for k in (int(i) for i in starts if 0 < i < br.n_points):
+        la, lb = float(br.parameters[k - 1]), float(br.parameters[k])
+        if np.sign(br.dlam_ds[k - 1]) != np.sign(br.dlam_ds[k]) and br.dlam_ds[k - 1] != 0:
+            da, db = br.dlam_ds[k - 1], br.dlam_ds[k]
+            w = da / (da - db)
+            br.events.append({"kind": "fold", "index": k, "parameter": la + w * (lb - la),
+                              "detail": "dλ/ds changes sign (across a change of H)",
+                              "located": "interpolated"})
+        if br.stability_known and bool(br.stable[k - 1]) != bool(br.stable[k]):
+            ra, rb = float(br.spectral_radius[k - 1]), float(br.spectral_radius[k])
+            w = 0.5
+            if ra > 0 and rb > 0 and np.isfinite(ra) and np.isfinite(rb) and ra != rb:
+                w = min(max(-math.log(ra) / (math.log(rb) - math.log(ra)), 0.0), 1.0)
+            u = k if not br.stable[k] else k - 1
+            form = variant(int(br.harmonics_per_point[u]))
+            sol = form.solution(br.state_of(u), float(br.parameters[u]), True)
+            mu = critical_multiplier(sol)
+            ev = {"kind": "stability_change", "index": k, "parameter": la + w * (lb - la),
+                  "to": "stable" if br.stable[k] else "unstable", "located": "interpolated",
+                  "detail": f"across a change of H at {pname} ≈ {lb:.6g}"}
+            if mu is not None:
+                ev["bifurcation"] = classify_multiplier(mu, multipliers(sol))
+                ev["multiplier"] = [float(mu.real), float(mu.imag)]
+            br.events.append(ev)
+    br.events.sort(key=lambda e: int(e.get("index", 0)))
 
 
 def _raised(H, e, tol, h_max):

@@ -169,8 +169,11 @@ def switch_branch(form, lam_s, y_s, lo, hi, *, ratio: int = 2, form2=None, phi=N
     merged = {}
 
     def stop(point):
-        odd = _new_part(form2, point["y"], ratio)
-        s = float(odd @ prev["odd"])
+        # (an adaptive-H segment's own formulation; the harmonic-major unknowns of two H
+        # share their leading entries, compared over the common ones)
+        odd = _new_part(point.get("formulation", form2), point["y"], ratio)
+        m = min(odd.size, prev["odd"].size)
+        s = float(odd[:m] @ prev["odd"][:m])
         small = np.abs(odd).max() < 1e-8 * max(1.0, float(np.abs(point["y"]).max()))
         prev["odd"] = odd
         if s < 0 or small:
@@ -288,14 +291,6 @@ def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | 
                 continue
             ev = {"kind": "period_doubling" if label == "period_doubling" else "branch_point",
                   "parameter": float(e["parameter"]), "links": [b], "nu": [f.nu, ratio * f.nu]}
-            # the far end of a branch switched already (it merged back into b here)
-            lam_e = float(e["parameter"])
-            twin = next((c for c, (pa, r, m) in children.items() if pa == b and r == ratio
-                         and m is not None and abs(m - lam_e) <= 0.02 * (hi - lo)), None)
-            if twin is not None:
-                ev.update(links=[b, twin], detail=f"where branch {twin} merges back")
-                events.append(ev)
-                continue
             if label != "period_doubling":
                 ev["detail"] = f"sub-harmonic resonance p/q = {res[0]}/{res[1]}"
             # the critical block's zero (this truncation's own bifurcation) may lie a step
@@ -324,8 +319,15 @@ def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | 
             lam_s, y_s, form2, phi = loc
             ev["parameter"] = float(lam_s)
             ev["located"] = "critical_block"
+            # the far end of a branch switched already (it merged back into b here)
+            twin = next((c for c, (pa, r, m) in children.items() if pa == b and r == ratio
+                         and m is not None and abs(m - lam_s) <= 0.02 * (hi - lo)), None)
+            if twin is not None:
+                ev.update(links=[b, twin], detail=f"where branch {twin} merges back")
+                events.append(ev)
+                continue
             child, info = switch_branch(fb, lam_s, y_s, lo, hi, ratio=ratio, form2=form2,
-                                        phi=phi, adaptive=adaptive, **kw)
+                                        phi=phi, adaptive=_scaled(adaptive, ratio), **kw)
             if child is None:
                 ev["detail"] = (ev.get("detail", "") + "; " + info).strip("; ")
                 events.append(ev)
@@ -344,6 +346,18 @@ def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | 
     return BranchPicture.from_branches(branches, events, status=status,
                                        message="; ".join(msgs),
                                        elapsed=time.perf_counter() - t0)
+
+
+def _scaled(adaptive, ratio):
+    """The adaptive-H bounds of a ν' = ratio·ν branch: the same engine orders (H in
+    harmonics of Ω/ν', so ratio times as many)."""
+    if not adaptive:
+        return adaptive
+    out = dict(adaptive)
+    for key in ("h_min", "h_max"):
+        if out.get(key) is not None:
+            out[key] = int(out[key]) * ratio
+    return out
 
 
 def _fixed(form, br, i):
