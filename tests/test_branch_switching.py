@@ -269,3 +269,32 @@ def test_case_d_half_order_branch_found_from_nu_1_by_the_cli(tmp_path, capsys):
         y, _ = solve_point(h320, W, transfer(y, W, h2, h320))
         err, _ = flow_error(h320, y, W)
         assert err < 1e-4, (W, err)
+
+
+# ------------------------------------------------------------------ Neimark–Sacker
+
+def test_resonance_of_names_p_over_q_only_close_to_it():
+    """e^{2πi p/q} with q ≤ 32 is resonant; an angle 1e-3 off 3/22 is not (the fractions of
+    denominator ≤ 32 are ~1e-3 apart)."""
+    from windmill_fe.solvers.branch_switching import resonance_of
+    assert resonance_of(np.exp(2j * np.pi * 3 / 22)) == (3, 22)
+    assert resonance_of(np.exp(-2j * np.pi / 3)) == (1, 3)
+    assert resonance_of(np.exp(2j * np.pi * (3 / 22 - 1e-3))) is None
+    assert resonance_of(-1.0 + 0j) is None            # −1 is a period doubling, not q = 2 here
+    assert resonance_of(None) is None
+
+
+@pytest.mark.slow
+def test_neimark_sacker_in_mu_is_reported_with_no_torus_until_item_3(capsys):
+    """Table 4.1 at Ω = 1.2 continued in the friction coefficient μ from 0.10 to 0.15 with
+    --subharmonic auto: the Neimark–Sacker point near μ ≈ 0.124 (issue 22) is an event of the
+    picture (a complex pair at angle 0.848 rad, not resonant), with ``torus`` null while the
+    two-frequency HBM (solvers/quasi_periodic.py) is not there; the exit code is 0."""
+    from windmill_fe.cli.main import main
+    rc = main(["continue", "jeffcott_4dof", "--param", "rub.mu", "--from", "0.10", "--to",
+               "0.15", "--speed", "1.2", "--subharmonic", "auto", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 0 and len(doc["branches"]) == 1 and doc["branches"][0]["H_range"] == [5, 5]
+    (ns,) = [e for e in doc["events"] if e["kind"] == "neimark_sacker"]
+    assert abs(ns["parameter"] - 0.124) < 1e-3 and ns["links"] == [0]
+    assert "torus" in ns and "resonance" not in ns

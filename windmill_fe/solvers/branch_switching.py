@@ -49,12 +49,15 @@ from windmill_fe.solvers.continuation import ContinuationWarning, continue_branc
 from windmill_fe.solvers.newton import solve_point
 
 __all__ = ["multiplied_formulation", "new_harmonics_blocks", "critical_direction",
+           "resonance_of",
            "locate_period_doubling", "switch_branch", "follow_picture", "Q_MAX"]
 
 #: largest q of a sub-harmonic resonance μ = e^{2πi p/q} that is followed (issue 22.2)
 Q_MAX = 32
-#: |arg μ / 2π − p/q| below which a Neimark–Sacker multiplier is resonant with p/q
-RESONANCE_TOL = 2e-3
+#: |arg μ / 2π − p/q| below which a Neimark–Sacker multiplier is resonant with p/q (the
+#: fractions of denominator ≤ 32 are ~1e-3 apart: a looser bound would call every angle
+#: resonant)
+RESONANCE_TOL = 1e-4
 
 
 def multiplied_formulation(form, ratio: int):
@@ -222,13 +225,14 @@ def _torus_from(form, branch, event):
     return start(form, branch, event)
 
 
-def _resonance(mu):
-    """(p, q) when arg μ / 2π is within RESONANCE_TOL of p/q with q ≤ Q_MAX, else None."""
+def resonance_of(mu):
+    """(p, q) when |arg μ| / 2π is within RESONANCE_TOL of p/q with 3 ≤ q ≤ Q_MAX, else None
+    (μ = ±1 are the fold and the period doubling)."""
     if mu is None:
         return None
     frac = abs(math.atan2(float(np.imag(mu)), float(np.real(mu)))) / (2 * math.pi)
     f = Fraction(frac).limit_denominator(Q_MAX)
-    if f.denominator > 1 and abs(frac - float(f)) < RESONANCE_TOL:
+    if f.denominator > 2 and abs(frac - float(f)) < RESONANCE_TOL:   # (q = 1, 2: ±1)
         return f.numerator, f.denominator
     return None
 
@@ -269,7 +273,7 @@ def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | 
             if kind == "period_doubling":
                 ratio, label = 2, "period_doubling"
             elif kind == "neimark_sacker":
-                res = _resonance(complex(*e.get("multiplier", [0.0, 0.0])))
+                res = resonance_of(complex(*e.get("multiplier", [0.0, 0.0])))
                 ev = {"kind": "neimark_sacker", "parameter": float(e["parameter"]),
                       "links": [b], "detail": e.get("detail", "")}
                 torus = _torus_from(f, br, e)
@@ -345,7 +349,8 @@ def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | 
     msgs = [f"branch {k} (ν = {x.nu}): {x.status}, {x.message}" for k, x in enumerate(branches)]
     return BranchPicture.from_branches(branches, events, status=status,
                                        message="; ".join(msgs),
-                                       elapsed=time.perf_counter() - t0)
+                                       elapsed=time.perf_counter() - t0,
+                                       harmonics=[int(x.harmonics.max()) for x in forms])
 
 
 def _scaled(adaptive, ratio):
