@@ -7,7 +7,8 @@ runs them standalone (same arguments, same exit codes: 0 success, 2 bad model or
 partial branch is written first, ``status`` 'interrupted').
 
     windmill continue MODEL --method hbm|shooting --param speed --from A --to B
-                      [--harmonics H] [--subharmonic NU] [--set PATH=VALUE ...] [--json]
+                      [--harmonics H|auto[:HMIN:HMAX[:TOL]]] [--harmonics-tol TOL]
+                      [--subharmonic NU|auto] [--set PATH=VALUE ...] [--json]
     windmill search MODEL --speed S --starts N [--workers P] [-o FILE.npz] [--json]
 
 ``continue`` traces the periodic-response branch by pseudo-arclength continuation
@@ -18,7 +19,14 @@ partial branch is written first, ``status`` 'interrupted').
 models with more than SHOOTING_REDUCE_ABOVE_DOFS DOFs (``--modes``). ``--json`` prints
 :meth:`Branch.to_dict` plus the model name and ``coordinates``: stable keys ``points``
 [{parameter, amplitudes {output: max radial amplitude}, stable, residual_norm, …}] and
-``events`` [{kind: fold | branch_point | stability_change, parameter, …}]. ``search`` runs
+``events`` [{kind: fold | branch_point | stability_change, parameter, …}]. With
+``--harmonics auto`` (HBM) H is chosen at every point
+(:func:`windmill_fe.solvers.adaptive_harmonics.continue_adaptive`: per-point ``H`` and
+``truncation_error`` in the JSON, ``H_range``); with ``--subharmonic auto`` the whole picture
+from ν = 1 (:func:`windmill_fe.solvers.branch_switching.follow_picture`: the 2ν branches from
+every period doubling, …): JSON ``branches[]`` {nu, H_range, points} and ``events[]`` {kind:
+fold | period_doubling | neimark_sacker | branch_point, parameter, links}; see
+docs/auto-harmonics.md. ``search`` runs
 :func:`windmill_fe.solvers.search.multi_start` at one speed (the linear response, the seeds and
 N random starts, each with the Newton homotopy of ``continue`` as its fallback; ``--workers P``
 processes) and prints the distinct solutions (JSON: ``status``, ``message``, ``solutions``
