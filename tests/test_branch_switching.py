@@ -141,7 +141,8 @@ def test_period_doubling_located_switched_and_equal_to_time_marching(oscillator,
     """The picture from ν = 1 over Ω 2.6 -> 1.6: two period doublings on the ν = 1 branch,
     each within 1e-3 (relative) of the Floquet reference (measured: 2.1e-8 at Ω = 1.8534 and
     5e-12 at 2.1051 with H = 12: the polynomial law's harmonics decay geometrically); one ν = 2
-    branch between them, linked to the ν = 1 branch by both events; its orbit at Ω = 2.0
+    branch between them, linked to the ν = 1 branch by both events, ending on the located
+    merge (the second period doubling, ~2e-8 from the reference); its orbit at Ω = 2.0
     (solved from the nearest branch point) equals the time-marched one to 1e-4 of its
     amplitude (measured 5e-12 at H = 24)."""
     pic = follow_picture(oscillator, 2.6, 1.6, stability=True)
@@ -158,7 +159,9 @@ def test_period_doubling_located_switched_and_equal_to_time_marching(oscillator,
     (child,) = nu2
     assert all(e["links"] == [0, child] for e in pds)
     br = pic.branch(child)
-    assert br.parameters.min() < 1.9 and br.parameters.max() > 2.09
+    # from one period doubling to the other: it ends on the located merge (odd part zero)
+    assert abs(br.parameters.min() / ref_lo - 1) < 1e-6 and br.parameters.max() > 2.09
+    assert "merged back" in br.message
     # every reported point is converged
     assert np.all(pic.residual_norms <= oscillator.default_tol * 2 * np.sqrt(2))
     # the ν = 2 orbit at Ω = 2.0 against time marching

@@ -492,11 +492,17 @@ class BranchPicture(Result):
         return json.dumps(self.to_dict(), **kw)
 
     def plot(self, output: str | None = None, ax=None, **kw):
-        """Every branch's amplitude against λ on one axes (Branch.plot of each)."""
+        """Every branch's amplitude against λ on one axes (Branch.plot of each), the amplitude
+        axis spanning all of them."""
+        fig = None
         for k in range(self.n_branches):
             fig = self.branch(k).plot(output, ax=ax, **kw)
             if ax is None:
-                ax = fig.axes[0] if hasattr(fig, "axes") else ax
+                ax = fig.axes[0]
+        j = 0 if output is None else self.output_names.index(output)
+        top = float(np.nanmax(self.amplitudes[:, j])) if self.amplitudes.size else 0.0
+        if ax is not None and top > 0:
+            ax.set_ylim(0.0, max(1.05 * top, ax.get_ylim()[1]))
         return fig
 
 

@@ -174,14 +174,16 @@ def switch_branch(form, lam_s, y_s, lo, hi, *, ratio: int = 2, form2=None, phi=N
     def stop(point):
         # (an adaptive-H segment's own formulation; the harmonic-major unknowns of two H
         # share their leading entries, compared over the common ones)
-        odd = _new_part(point.get("formulation", form2), point["y"], ratio)
+        f_pt = point.get("formulation", form2)
+        odd = _new_part(f_pt, point["y"], ratio)
         m = min(odd.size, prev["odd"].size)
         s = float(odd[:m] @ prev["odd"][:m])
         small = np.abs(odd).max() < 1e-8 * max(1.0, float(np.abs(point["y"]).max()))
-        prev["odd"] = odd
         if s < 0 or small:
-            merged["parameter"] = point["parameter"]
+            merged.update(parameter=point["parameter"], a=prev.get("point"))
             return True
+        prev["odd"] = odd
+        prev["point"] = (float(point["parameter"]), np.array(point["y"]), f_pt)
         return False
 
     kw = dict(continue_kw)
@@ -195,18 +197,83 @@ def switch_branch(form, lam_s, y_s, lo, hi, *, ratio: int = 2, form2=None, phi=N
             br = continue_branch(form2, lam_new, target, y_new, stop=stop, **kw)
     info = {"delta": d, "start": float(lam_new)}
     if merged:
-        # the last point crossed back through the ν branch: drop it, report the merge
+        # the last point crossed back through the ν branch: drop it, locate the merge (the
+        # ν branch's other bifurcation) and end the branch on it
         info["merge"] = float(merged["parameter"])
         if br.n_points > 1:
-            import dataclasses
             n = br.n_points - 1
-            br = dataclasses.replace(
+            where = merged["parameter"]
+            br = _replace(
                 br, events=[e for e in br.events if int(e.get("index", 0)) < n],
                 status="complete", stop_reason="stopped",
-                message=f"merged back into the {form.nu}ν branch near "
-                        f"{form.parameter.name} = {merged['parameter']:.8g}",
                 **{f: getattr(br, f)[:n] for f in br._arrays if getattr(br, f) is not None})
+            end = _merge_point(form, merged, ratio, lo, hi) if merged.get("a") else None
+            if end is not None:
+                lam_m, y_m = end
+                f_a = merged["a"][2]
+                br = _append_point(br, f_a, transfer(y_m, lam_m, form, f_a), lam_m,
+                                   continue_kw.get("stability", True))
+                info["merge"] = where = float(lam_m)
+                info["merge_located"] = True
+            br.message = (f"merged back into the {form.nu}ν branch at {form.parameter.name} "
+                          f"{'=' if end is not None else '≈'} {where:.8g}")
     return br, info
+
+
+def _replace(br, **kw):
+    import dataclasses
+    return dataclasses.replace(br, **kw)
+
+
+def _merge_point(form, merged, ratio, lo, hi):
+    """(λ*, y*) of the ν branch where the bifurcated branch merged back, between its last
+    point a and the point past the merge (the path turns through the pitchfork, so λ* may lie
+    a step beyond either): the critical block's zero (:func:`locate_period_doubling`) in
+    the bracket between them, else in the steps beyond; None if not found."""
+    lam_a, y_a, f_a = merged["a"]
+    lam_b = float(merged["parameter"])
+    y_nu = transfer(y_a, lam_a, f_a, form)          # the ν part (even harmonics)
+    span = lam_b - lam_a
+    for a, b in ((lam_a, lam_b), (lam_b, lam_b + span), (lam_b + span, lam_b + 2 * span),
+                 (lam_a - span, lam_a)):
+        a, b = min(max(a, lo), hi), min(max(b, lo), hi)
+        if a == b:
+            continue
+        try:
+            ya, _ = solve_point(form, a, y_nu)
+            yb, _ = solve_point(form, b, ya)
+            loc = locate_period_doubling(form, a, ya, b, yb, ratio)
+        except (ConvergenceError, ValueError, np.linalg.LinAlgError):
+            continue
+        if loc is not None:
+            return loc[0], loc[1]
+    return None
+
+
+def _append_point(br, form, y, lam, stability):
+    """The branch with one more point (y, λ) of ``form`` at its end (the merge point)."""
+    from windmill_fe.solvers.branch_events import spectral_radius
+    sol = form.solution(y, lam, bool(stability))
+    amps = sol.amplitudes()
+    n_y = br.states.shape[1]
+    st = np.full((1, max(n_y, y.size)), np.nan)
+    st[0, :y.size] = y
+    states = br.states
+    if y.size > n_y:
+        states = np.hstack([states, np.full((br.n_points, y.size - n_y), np.nan)])
+    kw = dict(
+        parameters=np.r_[br.parameters, lam], speeds=np.r_[br.speeds, sol.speed],
+        states=np.vstack([states, st]),
+        amplitudes=np.vstack([br.amplitudes, [[amps.get(k, np.nan) for k in br.output_names]]]),
+        stable=np.r_[br.stable, bool(sol.stable) if sol.stable is not None else False],
+        spectral_radius=np.r_[br.spectral_radius, spectral_radius(sol)],
+        residual_norms=np.r_[br.residual_norms, float(np.linalg.norm(form.residual(y, lam)))],
+        iterations=np.r_[br.iterations, 0], arclength=np.r_[br.arclength, br.arclength[-1]],
+        dlam_ds=np.r_[br.dlam_ds, br.dlam_ds[-1]], arc=np.r_[br.arc, br.arc[-1]])
+    if br.harmonics_per_point is not None:
+        kw["harmonics_per_point"] = np.r_[br.harmonics_per_point, int(form.harmonics.max())]
+        kw["truncation_error"] = np.r_[br.truncation_error, np.nan]
+    return _replace(br, **kw)
 
 
 # ============================================================================ the picture
