@@ -82,7 +82,8 @@ def merge_arcs(arcs: list[Branch], reports: list[dict], lam0: float, lam1: float
     gaps = uncovered(spans, lo, hi, slack)
     first = arcs[0]
     cat = {name: np.concatenate([getattr(a, name) for a in arcs])
-           for name in Branch._arrays if name != "arc"}
+           for name in Branch._arrays if name != "arc"
+           and all(getattr(a, name) is not None for a in arcs)}   # (optional fields: None)
     cat["arc"] = np.concatenate([np.full(a.n_points, k, int) for k, a in enumerate(arcs)])
     events, minor, offset = [], [], 0
     for k, a in enumerate(arcs):
@@ -159,7 +160,8 @@ def _two_way(formulation, lam_mid, y0, lo, hi, gap, margin, kw):
                             **dict(kw, stop=stopper()))
     rev = slice(None, None, -1)
     cat = {name: np.concatenate([getattr(back, name)[rev][:-1], getattr(ahead, name)])
-           for name in Branch._arrays if name not in ("arc", "arclength")}
+           for name in Branch._arrays if name not in ("arc", "arclength")
+           and getattr(back, name) is not None and getattr(ahead, name) is not None}
     s_back = back.arclength[-1] - back.arclength[rev]
     cat["arclength"] = np.concatenate([s_back[:-1], s_back[-1] + ahead.arclength])
     cat["dlam_ds"] = np.concatenate([-back.dlam_ds[rev][:-1], ahead.dlam_ds])
