@@ -330,6 +330,8 @@ def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | 
     while todo:
         b = todo.pop(0)
         br, f = branches[b], forms[b]
+        if any(x.status == "interrupted" for x in branches):
+            break       # Ctrl-C: the branches so far, nothing more
         for ev in _branch_events(br, b):
             events.append(ev)
         for e in br.events:
@@ -412,6 +414,7 @@ def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | 
             events.append(ev)
             todo.append(len(branches) - 1)
     status = ("complete" if all(x.status == "complete" for x in branches) else
+              "interrupted" if any(x.status == "interrupted" for x in branches) else
               next(x.status for x in branches if x.status != "complete"))
     msgs = [f"branch {k} (ν = {x.nu}): {x.status}, {x.message}" for k, x in enumerate(branches)]
     return BranchPicture.from_branches(branches, events, status=status,
