@@ -363,8 +363,9 @@ def _with_status(br, status, message):
 def merge_segments(segments, errors=None) -> Branch:
     """One Branch from consecutive segments [(H, Branch)] of one path: the points in order
     (states padded with NaN to the largest size), the arclength continued, the events' indices
-    shifted, ``harmonics_per_point`` and ``truncation_error``; status and message of the
-    last segment."""
+    shifted, ``harmonics_per_point`` (a segment's own when it has them, else its H) and
+    ``truncation_error`` (``errors`` per segment, else the segments' own or NaN); status and
+    message of the last segment."""
     brs = [b for _, b in segments]
     n_max = max(b.states.shape[1] for b in brs)
     states, s_off, events, minor = [], 0.0, [], []
@@ -386,7 +387,8 @@ def merge_segments(segments, errors=None) -> Branch:
     last = brs[-1]
     cat = np.concatenate
     err = (cat([np.asarray(e, float) for e in errors]) if errors is not None
-           else np.full(off, np.nan))
+           else cat([np.full(b.n_points, np.nan) if b.truncation_error is None
+                     else b.truncation_error for b in brs]))
     return Branch(
         parameter_name=last.parameter_name, parameters=cat([b.parameters for b in brs]),
         speeds=cat([b.speeds for b in brs]), states=np.vstack(states),
@@ -401,5 +403,6 @@ def merge_segments(segments, errors=None) -> Branch:
         stop_reason=last.stop_reason,
         elapsed=sum(b.elapsed for b in brs), n_evaluations=sum(b.n_evaluations for b in brs),
         minor_events=minor,
-        harmonics_per_point=cat([np.full(b.n_points, H, int) for H, b in segments]),
+        harmonics_per_point=cat([np.full(b.n_points, H, int) if b.harmonics_per_point is None
+                                 else b.harmonics_per_point for H, b in segments]),
         truncation_error=err)

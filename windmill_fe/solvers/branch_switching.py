@@ -44,7 +44,8 @@ from scipy.optimize import brentq
 
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.results.periodic import Branch, BranchPicture
-from windmill_fe.solvers.adaptive_harmonics import continue_adaptive, hbm_variant, transfer
+from windmill_fe.solvers.adaptive_harmonics import (continue_adaptive, hbm_variant,
+                                                    merge_segments, transfer)
 from windmill_fe.solvers.continuation import ContinuationWarning, continue_branch
 from windmill_fe.solvers.newton import solve_point
 
@@ -191,8 +192,8 @@ def switch_branch(form, lam_s, y_s, lo, hi, *, ratio: int = 2, form2=None, phi=N
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ContinuationWarning)
         if adaptive:
-            br = continue_adaptive(form2, lam_new, target, y_new, stop=stop,
-                                   **{**adaptive, **kw})
+            br = _adaptive_from_bifurcation(form2, lam_new, target, y_new, stop, merged,
+                                            ratio, adaptive, kw)
         else:
             br = continue_branch(form2, lam_new, target, y_new, stop=stop, **kw)
     info = {"delta": d, "start": float(lam_new)}
@@ -218,6 +219,39 @@ def switch_branch(form, lam_s, y_s, lo, hi, *, ratio: int = 2, form2=None, phi=N
             br.message = (f"merged back into the {form.nu}ν branch at {form.parameter.name} "
                           f"{'=' if end is not None else '≈'} {where:.8g}")
     return br, info
+
+
+def _adaptive_from_bifurcation(form2, lam_new, target, y_new, stop, merged, ratio, adaptive,
+                               kw):
+    """Adaptive H on a switched branch: first at the switching H until its new harmonics are
+    well away from zero (≥ 5 % of the orbit's largest unknown: a re-solve by Newton at fixed λ
+    next to the pitchfork could fall back onto the ν branch or its mirror), then
+    :func:`continue_adaptive` from there; one Branch of both."""
+    def away(point):
+        if stop(point):
+            return True
+        odd = _new_part(form2, point["y"], ratio)
+        return bool(np.abs(odd).max() >= 0.05 * np.abs(point["y"]).max())
+
+    pre = continue_branch(form2, lam_new, target, y_new, stop=away, **kw)
+    if merged or pre.stop_reason != "stopped" or pre.n_points < 2:
+        return _with_h(pre, form2)
+    lam_a, y_a = float(pre.parameters[-1]), pre.states[-1]
+    lo, hi = kw["lam_bounds"]
+    tgt = hi if pre.dlam_ds[-1] >= 0 else lo
+    if tgt == lam_a:
+        return _with_h(pre, form2)
+    rest = continue_adaptive(form2, lam_a, tgt, y_a, stop=stop, **{**adaptive, **kw})
+    head = _replace(pre, **{f: getattr(pre, f)[:-1] for f in pre._arrays
+                            if getattr(pre, f) is not None},
+                    events=[e for e in pre.events if int(e.get("index", 0)) < pre.n_points - 1])
+    return merge_segments([(int(form2.harmonics.max()), head), (None, rest)])
+
+
+def _with_h(br, form):
+    """An adaptive-H branch of one segment (H of ``form`` at every point)."""
+    return _replace(br, harmonics_per_point=np.full(br.n_points, int(form.harmonics.max())),
+                    truncation_error=np.full(br.n_points, np.nan))
 
 
 def _replace(br, **kw):
