@@ -25,8 +25,9 @@ Sections here:
   DOFs (target: condensation ≥ 10× faster at ≥ 1000 DOFs).
 * ``bench_subharmonic_stability``: Hill vs the monodromy route on sub-harmonic (ν = 8, 16,
   32) formulations of one orbit.
-* ``bench_auto_picture`` (issue 22): the whole ``--subharmonic auto`` picture on case D against
-  the fixed-set runs by hand; adaptive H against H = 41 on the peer case.
+* ``bench_auto_picture`` / ``bench_auto_picture_rig`` (issue 22): the whole ``--subharmonic
+  auto`` picture on case D and on rig_setup_A against the fixed-set runs by hand; adaptive H
+  against H = 41 on the peer case.
 """
 from __future__ import annotations
 
@@ -588,6 +589,35 @@ def bench_auto_picture(args):
           f"CPU {_min_median(ta['cpu'])} s, wall {_min_median(ta['wall'])} s")
     print(f"peer case fixed H = 41: {fx.n_points} points; CPU {_min_median(tf['cpu'])} s, "
           f"wall {_min_median(tf['wall'])} s")
+
+
+def bench_auto_picture_rig(args):
+    """Issue 22 on the rig (rig_setup_A, HBM H = 5, 12 -> 25 Hz): the --subharmonic auto
+    picture against the one fixed-set run (ν = 1, H = 5) — the picture adds the event analysis
+    (here folds and a Neimark–Sacker point, no period doubling: one branch). Interleaved, one
+    BLAS thread; CPU and wall, min / median (one repeat with --quick)."""
+    import windmill_fe as wf
+    from windmill_fe.solvers.branch_switching import follow_picture
+    from windmill_fe.solvers.hbm import HarmonicBalance
+    model = wf.load_model("rig_setup_A")
+    prob = NonlinearProblem(wf.assemble(model), speed=model.reference_speed)
+    a, b = 2 * np.pi * 12.0, 2 * np.pi * 25.0
+    tp, tf = {"cpu": [], "wall": []}, {"cpu": [], "wall": []}
+    with one_blas_thread(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for _ in range(1 if args.quick else 2):
+            pic, c, w = _timed(lambda: follow_picture(HarmonicBalance(prob, 5), a, b))
+            tp["cpu"].append(c)
+            tp["wall"].append(w)
+            br, c, w = _timed(lambda: continue_branch(HarmonicBalance(prob, 5), a, b,
+                                                      progress=False))
+            tf["cpu"].append(c)
+            tf["wall"].append(w)
+    kinds = [e["kind"] for e in pic.events]
+    print(f"rig_setup_A picture: {pic.n_branches} branch(es), events {kinds}; CPU "
+          f"{_min_median(tp['cpu'])} s, wall {_min_median(tp['wall'])} s")
+    print(f"rig_setup_A fixed ν = 1, H = 5: {br.n_points} points; CPU {_min_median(tf['cpu'])} "
+          f"s, wall {_min_median(tf['wall'])} s")
 
 
 def main(argv=None) -> int:
