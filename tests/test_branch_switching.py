@@ -218,6 +218,11 @@ def test_picture_json_and_file_round_trip(oscillator, tmp_path):
     assert all("links" in e and "parameter" in e for e in doc["events"])
     back = BranchPicture.load(pic.save(tmp_path / "p.npz"))
     assert back == pic
+    # `windmill plot` draws it: every branch on one axes, the amplitude axis spanning all
+    from windmill_fe.viz.plots import plot
+    fig = plot(back)
+    (ax,) = fig.axes
+    assert ax.get_ylim()[1] >= np.nanmax(pic.amplitudes)
 
 
 # ------------------------------------------------------------------ (b) case D from the CLI

@@ -15,5 +15,6 @@ from windmill_fe.results.base import (FORMAT, FORMAT_VERSION, MAX_COMPRESSION_RA
 from windmill_fe.results.linear import (FRF, Campbell, EigenvalueMixin, Modes,  # noqa: F401
                                         UnbalanceResponse, FRF_KIND_POWER, damping_ratio,
                                         frequency_hz, log_dec, natural_frequency_hz)
-from windmill_fe.results.periodic import Branch, HillResult, PeriodicSolution, Solutions  # noqa: F401
+from windmill_fe.results.periodic import (Branch, BranchPicture, HillResult,  # noqa: F401
+                                          PeriodicSolution, Solutions)
 from windmill_fe.results.time import TimeHistory  # noqa: F401

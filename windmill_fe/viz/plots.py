@@ -721,6 +721,7 @@ _KINDS = {
     "TimeHistory": ("envelope", "orbit", "spectrum", "waterfall", "depth", "time"),
     "PeriodicSolution": ("orbit", "spectrum", "compass", "depth", "multipliers"),
     "Branch": ("envelope",),
+    "BranchPicture": ("envelope",),
     "Solutions": ("orbit", "multipliers"),
     "HillResult": ("multipliers",),
     "ForceBalance": ("compass",),
@@ -763,6 +764,8 @@ def plot(result, kind: str = "auto", *, output=None, problem=None, ax=None, **kw
         raise ValueError(f"plot kind {kind!r} needs the model the result belongs to "
                          f"(problem=, or --model on the command line)")
     outs = None if output is None else ([output] if isinstance(output, str) else list(output))
+    if kind == "envelope" and name == "BranchPicture":   # every branch on one axes
+        return result.plot(None if outs is None else outs[0], ax=ax, **kw)
     if kind == "envelope":
         return envelope(result, outs, ax=ax, **kw)
     if kind == "campbell":
