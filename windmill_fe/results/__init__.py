@@ -7,6 +7,7 @@ base                   Result, load_result, plotting
 linear                 Modes, Campbell, UnbalanceResponse, FRF (and modal quantities)
 periodic               PeriodicSolution, HillResult, Branch, Solutions
 time                   TimeHistory
+torus                  TorusSolution, TorusBranch (two-frequency HBM)
 =====================  ==============================================================
 """
 from windmill_fe.results.base import (FORMAT, FORMAT_VERSION, MAX_COMPRESSION_RATIO,  # noqa: F401
@@ -18,3 +19,4 @@ from windmill_fe.results.linear import (FRF, Campbell, EigenvalueMixin, Modes,  
 from windmill_fe.results.periodic import (Branch, BranchPicture, HillResult,  # noqa: F401
                                           PeriodicSolution, Solutions)
 from windmill_fe.results.time import TimeHistory  # noqa: F401
+from windmill_fe.results.torus import TorusBranch, TorusSolution  # noqa: F401

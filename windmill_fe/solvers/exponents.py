@@ -17,7 +17,7 @@ from windmill_fe.system.reduction import craig_bampton_basis
 
 __all__ = ["DEFAULT_MIN_H", "ADAPTIVE_H", "craig_bampton_of", "block_matrices", "solve_qep",
            "finite_mask", "stability_tol", "all_exponents_result", "is_time_invariant",
-           "time_invariant_result"]
+           "time_invariant_result", "coupling_step", "mass_inverse"]
 
 #: smallest Hill truncation used by default (see the module doc of solvers/stability.py: H = 1
 #: is too small even for the exact single-harmonic rub orbit, whose linearization couples n
@@ -46,31 +46,42 @@ def finite_mask(alpha, beta, scale):
     return np.isfinite(alpha) & (np.abs(alpha) <= 1e8 * scale * np.abs(beta))
 
 
-def solve_qep(Mt, Ct, Et, scale, Md, vectors: bool = True):
-    """Eigenvalues and the S-part of the eigenvectors of λ²M + λC + E (finite ones only);
-    M̃ = I ⊗ Md (``Mt`` may be None: formed from Md when needed). ``vectors=False``: the
-    eigenvalues only (None for the vectors; ~40 % cheaper)."""
-    sz = Et.shape[0]
-    nd = Md.shape[0]
-    I = np.eye(sz)
-    Z = np.zeros((sz, sz))
+def mass_inverse(Md):
+    """Md⁻¹ of one block's mass matrix when it is well conditioned (cond < 1e12: the companion
+    form of :func:`solve_qep`), else None (a singular M, e.g. a massless stator: the
+    generalized form)."""
     try:
         cM = np.linalg.cond(Md)
     except np.linalg.LinAlgError:
         cM = np.inf
-    if cM < 1e12:
-        Mi = np.linalg.inv(Md)
+    return np.linalg.inv(Md) if cM < 1e12 else None
+
+
+def solve_qep(Mt, Ct, Et, scale, Md, vectors: bool = True, Mi="auto"):
+    """Eigenvalues and the S-part of the eigenvectors of λ²M + λC + E (finite ones only);
+    M̃ = I ⊗ Md (``Mt`` may be None: formed from Md when needed). ``vectors=False``: the
+    eigenvalues only (None for the vectors; ~40 % cheaper). ``Mi``: :func:`mass_inverse` of
+    Md if already known (the same Md for every chain and basis of one orbit)."""
+    sz = Et.shape[0]
+    nd = Md.shape[0]
+    if isinstance(Mi, str):
+        Mi = mass_inverse(Md)
+    if Mi is not None:
         nb = sz // nd
 
         def apply(X):   # (I ⊗ Md⁻¹) X
-            return np.einsum("ab,nbc->nac", Mi, X.reshape(nb, nd, sz)).reshape(sz, sz)
-        A = np.block([[Z, I], [-apply(Et), -apply(Ct)]])
+            return np.matmul(Mi, X.reshape(nb, nd, sz)).reshape(sz, sz)
+        A = np.zeros((2 * sz, 2 * sz))                 # [[0, I], [−M̃⁻¹Ẽ, −M̃⁻¹C̃]]
+        A[np.arange(sz), sz + np.arange(sz)] = 1.0
+        A[sz:, :sz] = -apply(Et)
+        A[sz:, sz:] = -apply(Ct)
         if not vectors:
             lam = sla.eigvals(A, check_finite=False, overwrite_a=True)
             return lam[np.isfinite(lam)], None, None
         lam, V = sla.eig(A, check_finite=False)
         keep = np.isfinite(lam)
     else:
+        I, Z = np.eye(sz), np.zeros((sz, sz))
         if Mt is None:
             Mt = np.kron(np.eye(sz // nd), Md)
         A = np.block([[Z, I], [-Et, -Ct]])
@@ -110,10 +121,42 @@ def is_time_invariant(lin) -> bool:
     Ju, Jv = lin["Ju"], lin["Jv"]
     if Ju.size == 0:
         return True
-    K = lin["K"]
-    kmax = float(abs(K).max()) if sp.issparse(K) else float(np.abs(K).max())
-    floor = 64 * np.finfo(float).eps * max(kmax, float(np.abs(Ju).max()), 1e-300)
+    floor = _round_off_floor(lin, Ju)
     return all(float(np.ptp(J, axis=-1).max()) <= floor for J in (Ju, Jv) if J.size)
+
+
+def _round_off_floor(lin, J) -> float:
+    """64 ε max(max |K|, max |J|): the level below which a variation of an element Jacobian
+    along the orbit is round-off (:func:`is_time_invariant`, :func:`coupling_step`)."""
+    K = lin["K"]
+    if sp.issparse(K):   # max |K| over the stored entries (0 for none)
+        Kv = K.data if K.format in ("csr", "csc", "coo", "bsr") else K.tocsr().data
+    else:
+        Kv = np.asarray(K)
+    kmax = float(np.abs(Kv).max()) if Kv.size else 0.0
+    return 64 * np.finfo(float).eps * max(kmax, float(np.abs(J).max()), 1e-300)
+
+
+def coupling_step(lin) -> int:
+    """The step d of the harmonics that the element Jacobians along the orbit couple: their
+    Fourier coefficients Ĵ_l (N-point DFT, 0 < l ≤ N/2, ∂f/∂q and ∂f/∂v) vanish to the
+    round-off floor of :func:`is_time_invariant` unless d divides l. Hill's matrix then couples
+    harmonic n only with n ± d, n ± 2d, … and is, up to that round-off, the direct sum of the
+    chains n ≡ r (mod d) — d = 2 for a circular rub orbit of an isotropic rotor (J has the
+    harmonics 0 and ±2 only), ν for a ν-sub-harmonic formulation of a T-periodic orbit.
+    1: no such structure; 0: every Ĵ_l with l ≠ 0 vanishes (a time-invariant linearization)."""
+    Ju, Jv = lin["Ju"], lin["Jv"]
+    if Ju.size == 0:
+        return 0
+    floor = _round_off_floor(lin, Ju)
+    N = Ju.shape[-1]
+    mag = np.zeros(N // 2)
+    for J in (Ju, Jv):
+        if J.size and np.any(J):
+            c = np.abs(np.fft.rfft(J.reshape(-1, N), axis=-1) / N)[:, 1:N // 2 + 1]
+            mag = np.maximum(mag, c.max(axis=0)[:N // 2])
+    nz = np.flatnonzero(mag > floor) + 1
+    return int(np.gcd.reduce(nz)) if nz.size else 0
 
 
 def time_invariant_result(lin, method, n_modes, w, tol) -> HillResult:

@@ -31,12 +31,10 @@ factorized once per speed (FE-sized: LAPACK band LU in a reverse Cuthill–McKee
 linear DOFs, SuperLU if the band is wide; dense or batched for a few linear DOFs; cached for the
 last few speeds; the static harmonic's K_ss once for all speeds) and reused by every residual,
 Jacobian and Newton iteration at that speed; Z_ss⁻¹ [Z_sm | F_s] is solved once per speed, so
-F̂ and the expansion of the linear DOFs X_s = Z_ss⁻¹ F_s − (Z_ss⁻¹ Z_sm) X_m need no further
-solve. (In a pseudo-arclength
-corrector the speed changes every iteration, and so does the factorization.) The condensation
-is :class:`windmill_fe.system.condensation.Condensation` (vectorized over harmonics, matrices
-partitioned once per model), the same one ``windmill_fe.system.reduction.HarmonicCondensation``
-wraps.
+F̂ and X_s = Z_ss⁻¹ F_s − (Z_ss⁻¹ Z_sm) X_m need no further solve (in a pseudo-arclength corrector
+the speed changes every iteration, and so does the factorization): :class:`windmill_fe.system.
+condensation.Condensation` (also behind ``HarmonicCondensation``); small models (constant
+matrices, ≤ 64 DOFs) take the dense Ω-polynomial path of :mod:`windmill_fe.solvers.hbm_small`.
 
 AFT. q_nl(θ_j), v_nl(θ_j) = ω dq/dθ on N equally spaced angles (inverse real DFT as a matrix
 product Γ⁻¹ Y), the element forces and Jacobians on the whole batch in one call of
@@ -91,6 +89,7 @@ harmonic forces Re(F e^{ikθ}) (a shaker, the peer benchmark's cosine force).
 """
 from __future__ import annotations
 
+import functools
 import math
 import threading
 from collections import OrderedDict
@@ -105,8 +104,11 @@ from windmill_fe.system.condensation import (DENSE_SLAVES, Condensation, band_or
                             partition_all)
 from windmill_fe.element import problem_clearance
 from windmill_fe.errors import ConvergenceError
+from windmill_fe.solvers.hbm_sparse import (SparseHarmonicJacobian, full_real_operator,
+                                            plan_of, sparse_pays)
 from windmill_fe.solvers.base import (Parameter, PeriodicFormulation, PeriodicSolution,
                                       per_thread_attribute)
+from windmill_fe.solvers.hbm_small import real_block_operator, small_dense_linear
 from windmill_fe.solvers.newton import (damped_newton, first_converged, linear_algebra_stage,
                                         newton_homotopy, newton_step)
 
@@ -254,6 +256,7 @@ class HarmonicBalance(PeriodicFormulation):
         # d/dθ: cos kθ -> −k sin kθ, sin kθ -> k cos kθ
         self._dfactor = np.where(self._bsin, ka, -ka).astype(float)
         self._W_q = self._W_v = None    # AFT Jacobian projection weights (_aft_jacobian)
+        self.sparse_plan = None         # the sparse Newton step's data (hbm_sparse.plan_of)
         # DOFs
         self.n = self.system.n
         self.nl_index = np.asarray(problem.nl_index, np.int64)
@@ -285,6 +288,7 @@ class HarmonicBalance(PeriodicFormulation):
                 raise ValueError(f"harmonic_forces[{k}] must have {self.n} entries, got "
                                  f"{F.shape}")
             self._hforces[int(k)] = F
+        self._small = small_dense_linear(self)   # the dense path of small models, or None
         self.length_scale, self.stiffness_scale = self._scales(scaling)
         self.force_scale = self.length_scale * self.stiffness_scale
 
@@ -450,35 +454,39 @@ class HarmonicBalance(PeriodicFormulation):
         return ((Mp - Mm) / (2 * h)).tocsr(), ((Cp - Cm) / (2 * h)).tocsr(), \
             ((Kp - Km) / (2 * h)).tocsr()
 
-    def _external(self, speed):
-        """Complex F_k (n_h, n) and dF_k/dΩ at the retained harmonics."""
-        F = np.zeros((len(self.harmonics), self.n), complex)
-        dF = np.zeros_like(F)
+    def _external_parts(self):
+        """(F0, F2) complex (n_h, n): F_k(Ω) = F0_k + Ω² F2_k at the retained harmonics (the
+        unbalance ∝ Ω²; f0 and the fixed harmonic forces constant)."""
+        F0, F2 = np.zeros((2, len(self.harmonics), self.n), complex)
         kpos = {int(k): i for i, k in enumerate(self.harmonics)}
         for spool, k, conj in self._spools:
             a1 = self.system.unbalance_amplitude(1.0, spool=spool)  # F(Ω) = Ω² F(1)
-            if conj:
-                a1 = a1.conj()
-            F[kpos[k]] += speed ** 2 * a1
-            dF[kpos[k]] += 2 * speed * a1
+            F2[kpos[k]] += a1.conj() if conj else a1
         if self.system.f0 is not None and 0 in kpos:
-            F[kpos[0]] += self.system.f0
+            F0[kpos[0]] += self.system.f0
         for k, Fk in self._hforces.items():
-            F[kpos[k]] += Fk
-        return F, dF
+            F0[kpos[k]] += Fk
+        return F0, F2
+
+    def _external(self, speed):
+        """Complex F_k (n_h, n) and dF_k/dΩ at the retained harmonics."""
+        F0, F2 = self._external_parts()
+        return F0 + speed ** 2 * F2, 2 * speed * F2
+
+    @functools.cached_property
+    def _block_harmonic(self) -> np.ndarray:   # the index in ``harmonics`` of each real block
+        return np.searchsorted(self.harmonics, self._bk)
 
     def _to_real(self, Fc):
         """Complex per-harmonic (n_h, m) -> real blocks (n_b, m): cos = Re, sin = −Im."""
-        idx = np.searchsorted(self.harmonics, self._bk)
+        idx = self._block_harmonic
         return np.where(self._bsin[:, None], -Fc[idx].imag, Fc[idx].real)
 
     def _to_complex(self, Yr):
         """Real blocks (n_b, m) -> complex X_k = a_k − i b_k, (n_h, m)."""
         X = np.zeros((len(self.harmonics), Yr.shape[1]), complex)
-        idx = np.searchsorted(self.harmonics, self._bk)
-        cos = ~self._bsin
-        X[idx[cos]] += Yr[cos]
-        X[idx[self._bsin]] -= 1j * Yr[self._bsin]
+        X.real[self._block_harmonic[~self._bsin]] = Yr[~self._bsin]
+        X.imag[self._block_harmonic[self._bsin]] = -Yr[self._bsin]
         return X
 
     def _linear(self, speed):
@@ -489,6 +497,14 @@ class HarmonicBalance(PeriodicFormulation):
         if hit is not None:
             self._cache.move_to_end(key)
             return hit
+        self._cache[key] = data = (self._small.data(self, key) if self._small is not None
+                                   else self._linear_data(speed))
+        while len(self._cache) > _CACHE_SPEEDS:
+            self._cache.popitem(last=False)
+        return data
+
+    def _linear_data(self, speed):
+        """:meth:`_linear`'s data at one speed, the general (sparse / FE) path."""
         M, D, K, G = self._matrices(speed)
         dmat = self._matrix_speed_derivative(speed)
         Fc, dFc = self._external(speed)
@@ -496,24 +512,7 @@ class HarmonicBalance(PeriodicFormulation):
         kn = self.harmonics / self.nu
         data = dict(M=M, D=D, K=K, G=G, dmat=dmat, Fc=Fc, dFc=dFc)
         if not self.condensed:
-            blocks, dblocks = [], []
-            for k, w, dw in zip(self.harmonics, ws, kn):
-                P = (K - w * w * M).tocsr()
-                dP = -2 * w * dw * M
-                dQ = dw * D + w * G
-                if dmat is not None:
-                    dP = dP + dmat[2] - w * w * dmat[0]
-                    dQ = dQ + w * dmat[1]
-                if k == 0:
-                    blocks.append(P)
-                    dblocks.append(sp.csr_matrix(dP) if dmat is not None else
-                                   sp.csr_matrix(P.shape))
-                else:
-                    Q = w * D
-                    blocks.append(sp.bmat([[P, Q], [-Q, P]]))
-                    dblocks.append(sp.bmat([[dP, dQ], [-dQ, dP]]))
-            data["L"] = sp.block_diag(blocks, format="csr")
-            data["dL"] = sp.block_diag(dblocks, format="csr")
+            data["L"], data["dL"] = full_real_operator(self.harmonics, ws, kn, M, D, K, G, dmat)
             data["F"] = self._to_real(Fc).ravel()
             data["dF"] = self._to_real(dFc).ravel()
         else:
@@ -526,31 +525,21 @@ class HarmonicBalance(PeriodicFormulation):
             data.update(hc=hc, Zhat=hc.Z, Fhat=Fhat)
             data["L"] = self._real_operator(hc.Z)
             data["F"] = self._to_real(Fhat).ravel()
-        self._cache[key] = data
-        while len(self._cache) > _CACHE_SPEEDS:
-            self._cache.popitem(last=False)
         return data
 
     def _real_operator(self, Zc):
-        """Dense real block operator (n_b m, n_b m) from complex per-harmonic (n_h, m, m):
-        [[P, Q], [−Q, P]] on (a_k, b_k) with P = Re Ẑ_k, Q = Im Ẑ_k (k = 0: P)."""
-        m = Zc.shape[1]
-        nb = self.n_blocks
-        hi = np.searchsorted(self.harmonics, self._bk)              # harmonic of each block
-        L = np.zeros((nb, m, nb, m))
-        b = np.arange(nb)
-        L[b, :, b, :] = Zc[hi].real                                 # P on the diagonal
-        c = np.nonzero(~self._bsin & (self._bk > 0))[0]             # cos blocks, k > 0
-        L[c, :, c + 1, :] = Zc[hi[c]].imag                          # Q
-        L[c + 1, :, c, :] = -Zc[hi[c]].imag                         # −Q
-        return L.reshape(nb * m, nb * m)
+        """Dense real block operator (n_b m, n_b m) of complex per-harmonic Ẑ (n_h, m, m)
+        (:func:`~windmill_fe.solvers.hbm_small.real_block_operator`)."""
+        return real_block_operator(Zc, self._block_harmonic, self._bsin)
 
     def _linear_response(self, speed):
         """Physical coefficient blocks (n_b, n_u) of the response without nonlinear forces."""
         d = self._linear(speed)
         with linear_algebra_stage("the linear response (nonlinear forces left out, the start "
                                   "of Newton)", f"speed {speed:.6g} rad/s"):
-            if self.condensed:
+            if self.condensed and sparse_pays(self):    # the sparse LU of the full operator
+                Y = plan_of(self).linear_response(d, speed, self._to_real(d["Fc"]))
+            elif self.condensed:
                 Y = np.linalg.solve(d["L"], d["F"])
             else:
                 Y = spla.splu(d["L"].tocsc()).solve(d["F"])
@@ -559,35 +548,32 @@ class HarmonicBalance(PeriodicFormulation):
     # ------------------------------------------------------------------ AFT
     def _nl_time(self, Ynl, speed):
         """q_nl, v_nl (n_nl, N) and φ (N,) for physical nonlinear-DOF blocks (n_b, n_nl)."""
-        w = speed / self.nu
-        q = (self._Gi @ Ynl).T
-        v = w * (self._Gd @ Ynl).T
-        return q, v, self.nu * self.theta
+        return (self._Gi @ Ynl).T, (speed / self.nu) * (self._Gd @ Ynl).T, self.nu * self.theta
 
-    def _aft(self, Ynl, speed, jacobian: bool, dspeed: bool = False):
-        q, v, phi = self._nl_time(Ynl, speed)
+    def _aft(self, Ynl, speed, jacobian: bool, dspeed: bool = False, sparse: bool = False):
+        dq = (self._Gd @ Ynl).T                                  # dq/dθ (n_nl, N)
+        q, v, phi = (self._Gi @ Ynl).T, (speed / self.nu) * dq, self.nu * self.theta
         N = self.n_time
         if dspeed:
             # the explicit speed dependence by a central difference at frozen q, v, φ: the
             # samples at Ω ± h ride along in the same (vectorized) element call, 3N samples
             h = 1e-6 * max(1.0, abs(speed))
             sp3 = np.repeat(np.array([speed, speed + h, speed - h]), N)
-            f3, Ju, Jv = self.problem.evaluate_nl(np.tile(q, 3), np.tile(v, 3),
-                                                  np.tile(phi, 3), jacobian=True, speed=sp3)
+            f3, Ju, Jv = self.problem.evaluate_nl(np.concatenate((q, q, q), 1), np.concatenate(
+                (v, v, v), 1), np.concatenate((phi, phi, phi)), jacobian=True, speed=sp3)
             f, fp, fm = f3[:, :N], f3[:, N:2 * N], f3[:, 2 * N:]
             Ju, Jv = Ju[..., :N], Jv[..., :N]
         else:
             f, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=jacobian, speed=speed)
         F = (f @ self._Gf.T).T                                   # (n_b, n_nl)
         E = None
-        if jacobian:
-            E = self._aft_jacobian(Ju, Jv, speed / self.nu)
+        if jacobian:   # sparse: the samples only (hbm_sparse assembles E)
+            E = None if sparse else self._aft_jacobian(Ju, Jv, speed / self.nu)
             self._last_jac = (None, speed, Ynl.copy(), Ju, Jv)   # for linearization()
         dF = None
         if dspeed:
             # velocity dependence: v = (Ω/ν) dq/dθ  ->  ∂v/∂Ω = v/Ω = (1/ν) dq/dθ
-            dvdw = (self._Gd @ Ynl).T / self.nu
-            g = np.einsum("ijt,jt->it", Jv, dvdw)
+            g = np.einsum("ijt,jt->it", Jv, dq / self.nu)
             g = g + (fp - fm) / (2 * h)
             dF = (g @ self._Gf.T).T
         return F, E, dF
@@ -612,10 +598,8 @@ class HarmonicBalance(PeriodicFormulation):
         Jacobian: W_q (n_b², N) with W_q[(a, b), j] = Γ_aj Γ⁻¹_jb times the samples (N, n_nl²)
         (W_v alike with Γ'⁻¹), then one transpose to (block, DOF) order. The same numbers as the
         FFT + gather of :meth:`_harmonic_operator` to round-off (tests/test_hbm.py), 7× faster
-        on bladed_disc_casing (66 contact DOFs, H = 5: 14 ms against 102 ms under load): the
-        gather's strided fancy indexing is memory-bound, the GEMM is not.
-
-        The GEMM costs n_b² N n_nl² flops and holds W (n_b² N values); the FFT + gather
+        on bladed_disc_casing (14 ms against 102 ms: the gather is memory-bound). The GEMM costs
+        n_b² N n_nl² flops and holds W (n_b² N values); the FFT + gather
         n_nl² (N log N + n_b²). So the GEMM is taken only for many contact DOFs
         (n_nl ≥ :data:`GEMM_MIN_NL`) with W below :data:`GEMM_MAX_W_VALUES` (32 MB): with few
         contact DOFs, or many harmonics (case D with 400 half orders: W would be 19.6 GiB), the
@@ -627,14 +611,19 @@ class HarmonicBalance(PeriodicFormulation):
                 Tv = self._harmonic_operator(Jv)
                 E = E + (w * self._dfactor) * Tv[:, :, :, self._dpartner]
             return E.transpose(2, 0, 3, 1).reshape(nb * nl, nb * nl)
-        if self._W_q is None:   # (W_v set first: another thread may test W_q meanwhile)
-            W_q = np.einsum("at,tb->abt", self._Gf, self._Gi).reshape(nb * nb, N)
-            self._W_v = np.einsum("at,tb->abt", self._Gf, self._Gd).reshape(nb * nb, N)
-            self._W_q = W_q
-        E = self._W_q @ Ju.reshape(nl * nl, N).T
+        W_q, W_v = self.aft_weights()
+        E = W_q @ Ju.reshape(nl * nl, N).T
         if np.any(Jv):
-            E += w * (self._W_v @ Jv.reshape(nl * nl, N).T)
+            E += w * (W_v @ Jv.reshape(nl * nl, N).T)
         return E.reshape(nb, nb, nl, nl).transpose(0, 2, 1, 3).reshape(nb * nl, nb * nl)
+
+    def aft_weights(self):
+        """(W_q, W_v) (n_b², N): W_q[(a, b), j] = Γ_aj Γ⁻¹_jb, W_v with Γ'⁻¹ (built once)."""
+        if self._W_q is None:   # (W_v set first: another thread may test W_q meanwhile)
+            shape = (self.n_blocks ** 2, self.n_time)
+            self._W_v = np.einsum("at,tb->abt", self._Gf, self._Gd).reshape(shape)
+            self._W_q = np.einsum("at,tb->abt", self._Gf, self._Gi).reshape(shape)
+        return self._W_q, self._W_v
 
     # ------------------------------------------------------------------ protocol
     def _phys(self, y):
@@ -643,8 +632,9 @@ class HarmonicBalance(PeriodicFormulation):
             raise ValueError(f"y must have shape ({self.n_unknowns},), got {y.shape}")
         return (y * self.length_scale).reshape(self.n_blocks, self.n_u)
 
-    def _evaluate(self, y, lam, jacobian: bool, dlam: bool):
-        """Scaled residual and, if asked, dR/dy and dR/dλ."""
+    def _evaluate(self, y, lam, jacobian: bool, dlam: bool, sparse: bool = False):
+        """Scaled residual and, if asked, dR/dy (``sparse``: a SparseHarmonicJacobian) and
+        dR/dλ."""
         self._apply(lam)
         speed = self._speed_of(lam)
         Y = self._phys(y)
@@ -653,7 +643,7 @@ class HarmonicBalance(PeriodicFormulation):
         want_ds = dlam and self.parameter.kind == "speed"
         if self.n_nl:
             self._last_jac = None
-            Fnl, E, dFnl = self._aft(Ynl, speed, jacobian, want_ds)
+            Fnl, E, dFnl = self._aft(Ynl, speed, jacobian, want_ds, sparse)
             if self._last_jac is not None:   # keyed by λ too (a non-speed parameter)
                 self._last_jac = (float(lam),) + self._last_jac[1:]
         else:
@@ -664,7 +654,12 @@ class HarmonicBalance(PeriodicFormulation):
         R = Rb.ravel() / self.force_scale
         self._last_residual = (float(lam), np.array(y, float), R)
         J = dR = None
-        if jacobian:
+        if jacobian and sparse and self.n_nl:
+            Ju, Jv, w, c = *self._last_jac[3:5], speed / self.nu, self.length_scale / \
+                self.force_scale
+            J = SparseHarmonicJacobian(plan_of(self), speed, d, Ju, Jv, w, c, lambda: (
+                self._jacobian_matrix(d, self._aft_jacobian(Ju, Jv, w)) * c))
+        elif jacobian:
             J = self._jacobian_matrix(d, E) * (self.length_scale / self.force_scale)
         if dlam:
             if self.parameter.kind == "speed":
@@ -672,6 +667,11 @@ class HarmonicBalance(PeriodicFormulation):
             else:
                 dR = self._dR_dparam_fd(y, lam)
         return R, J, dR
+
+    def newton_evaluate(self, y, lam):
+        """(R, ∂R/∂y) of a Newton step at fixed λ; ∂R/∂y a SparseHarmonicJacobian where
+        :func:`~windmill_fe.solvers.hbm_sparse.sparse_pays`."""
+        return self._evaluate(y, lam, True, False, sparse=sparse_pays(self))[:2]
 
     def _jacobian_matrix(self, d, E):
         if self.condensed:
@@ -688,6 +688,8 @@ class HarmonicBalance(PeriodicFormulation):
         nb = self.n_blocks
         if not self.condensed:
             out = (d["dL"] @ Y.ravel() - d["dF"]).reshape(nb, self.n)
+        elif "small" in d:   # the dense polynomial path (solvers/hbm_small.py)
+            out = self._to_real(self._small.dR_dspeed(d, self._to_complex(Y), speed))
         else:
             # r' = ∂_Ω(Z X − F) on the expanded solution, condensed: r'_m − Z_ms Z_ss⁻¹ r'_s
             hc = d["hc"]
@@ -874,7 +876,7 @@ class HarmonicBalance(PeriodicFormulation):
 
         def run(start, budget):
             return damped_newton(
-                lambda u: self.evaluate(u, lam, dlam=False),
+                lambda u: self.newton_evaluate(u, lam),
                 lambda u: self.evaluate(u, lam, jacobian=False)[0],
                 start, tol=self.tol if tol is None else float(tol), max_iter=budget,
                 norm=np.inf, roundoff_floor=lambda u: self.roundoff_floor(u, lam), where=where,
@@ -901,13 +903,11 @@ class HarmonicBalance(PeriodicFormulation):
 
     def fallback_guess(self, lam) -> np.ndarray:
         """The start tried when Newton from the linear response fails (deep in a contact
-        range, where the linear orbit penetrates the stator by a multiple of the gap): the
-        end of the Newton homotopy from the linear response
-        (:func:`windmill_fe.solvers.newton.newton_homotopy`), i.e. the solution that
-        the linear response leads to (~0.03 s on the 4-DOF model). With more than
-        HOMOTOPY_MANY_UNKNOWNS unknowns the arclength measures y in units of
-        HOMOTOPY_Y_SCALE ‖y₀‖₂ instead of the RMS of y₀ (whose path length grows as
-        √n_unknowns): bladed_disc_casing at 150 rad/s, H = 5, 31 steps instead of 246."""
+        range): the end of the Newton homotopy from the linear response
+        (:func:`windmill_fe.solvers.newton.newton_homotopy`); with more than
+        HOMOTOPY_MANY_UNKNOWNS unknowns :meth:`contact_homotopy` first, then the arclength
+        homotopy measuring y in HOMOTOPY_Y_SCALE ‖y₀‖₂ (not the RMS of y₀, whose path length
+        grows as √n_unknowns: 31 steps instead of 246 on bladed_disc_casing)."""
         if self.n_unknowns <= HOMOTOPY_MANY_UNKNOWNS:
             return newton_homotopy(self, float(lam))
         try:
@@ -925,14 +925,11 @@ class HarmonicBalance(PeriodicFormulation):
         from y₀ (default: the linear response, the s = 0 solution) to s = 1 in natural steps
         of s (first 0.25, doubled after ≤ 3 Newton iterations, at most 0.5, halved when Newton
         does not halve ‖H‖∞ every iteration or needs more than 8), each step's Newton from
-        the last solution, to CONTACT_HOMOTOPY_TOL on the way and to ``tol`` at s = 1; ∂H/∂y = (1 − s) Λ + s ∂R/∂y with Λ the (cached) linear operator.
-        Returns y with ‖R(y, λ)‖∞ ≤ ``tol`` (default the solver's); raises ConvergenceError
-        when the step falls below 1e-4 (a turning point of the path in s — the caller then
-        follows the Newton homotopy by arclength) or after ``max_steps`` steps. On
-        bladed_disc_casing at 150 rad/s, H = 5: 11 steps, 40 evaluations, the same solution as
-        the Newton homotopy (246 arclength steps with the RMS scale, 31 with the
-        HOMOTOPY_Y_SCALE scale). The steps taken (accepted or not) are left in
-        ``homotopy_steps``."""
+        the last solution, to CONTACT_HOMOTOPY_TOL on the way and to ``tol`` at s = 1;
+        ∂H/∂y = Λ − s ∂F_nl/∂Y (sparse with :meth:`newton_evaluate`). Returns y with
+        ‖R(y, λ)‖∞ ≤ ``tol``; raises ConvergenceError when the step falls below 1e-4 (a turning
+        point in s: the caller follows the Newton homotopy by arclength) or after ``max_steps``
+        steps; the steps taken are left in ``homotopy_steps`` (docs/contact-scale.md)."""
         lam = float(lam)
         tol = self.tol if tol is None else float(tol)
         where = f"{self.parameter.name} = {lam:.10g} (contact homotopy from the linear response)"
@@ -948,7 +945,7 @@ class HarmonicBalance(PeriodicFormulation):
             target = min(1.0, s + ds)
             z, ok, prev = y.copy(), False, np.inf
             for it in range(9):
-                R, J = self.evaluate(z, lam, dlam=False)
+                R, J = self.newton_evaluate(z, lam)
                 Hs = (1.0 - target) * (L @ z - F) + target * R
                 r = float(np.abs(Hs).max())
                 if not np.isfinite(r) or r > 0.5 * prev:
@@ -957,7 +954,8 @@ class HarmonicBalance(PeriodicFormulation):
                     ok = True
                     break
                 prev = r
-                dz, _ = newton_step((1.0 - target) * L + target * J, Hs)
+                dz, _ = newton_step(J.contact_weighted(target) if hasattr(
+                    J, "contact_weighted") else (1.0 - target) * L + target * J, Hs)
                 z = z + dz
             if ok:
                 y, s = z, target
