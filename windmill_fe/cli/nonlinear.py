@@ -312,6 +312,12 @@ def _continue_picture(args, model, problem, form, lam0, lam1, auto_h, kw):
         lines.append(f"  {e['kind']:16s} at {pic.parameter_name} = {e['parameter']:.8g}  "
                      f"branches {e.get('links')}" + (f"  {e['detail']}" if e.get("detail")
                                                     else ""))
+        t = e.get("torus")
+        if t:
+            lines.append(f"    torus: {t['n_points']} tori over {pic.parameter_name} "
+                         f"{t['parameter'][0]:.6g} .. {t['parameter'][1]:.6g}, rotation number "
+                         f"ω₂/Ω {t['rotation_number'][0]:.6g} .. {t['rotation_number'][1]:.6g}, "
+                         f"{t['status']}")
     _plot_and_emit(args, pic, payload, lines, "picture")
     if pic.status == "interrupted":
         return 130

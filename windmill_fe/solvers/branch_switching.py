@@ -25,9 +25,8 @@ Sub-harmonic resonance of a Neimark–Sacker pair μ = e^{±2πi p/q}, q ≤ ``q
 construction with ν' = qν and the harmonics not multiple of q as the "odd" block (its null
 space is where the resonant multipliers live); the ν' = qν branch is tried from there
 (``subharmonic='auto'``) or only offered (the event names p/q).
-A Neimark–Sacker point is otherwise reported as such: the quasi-periodic (two-frequency)
-continuation of the torus is :mod:`windmill_fe.solvers.quasi_periodic` when that module is
-available (:func:`_torus_from`), else the event says that no torus was computed.
+A Neimark–Sacker point is reported as such, with the torus born there continued by the
+two-frequency HBM (:mod:`windmill_fe.solvers.quasi_periodic`, :func:`_torus_from`).
 """
 from __future__ import annotations
 
@@ -53,6 +52,8 @@ __all__ = ["multiplied_formulation", "new_harmonics_blocks", "critical_direction
            "resonance_of",
            "locate_period_doubling", "switch_branch", "follow_picture", "Q_MAX"]
 
+#: tori continued from one Neimark–Sacker point, at most
+TORUS_MAX_POINTS = 40
 #: largest q of a sub-harmonic resonance μ = e^{2πi p/q} that is followed (issue 22.2)
 Q_MAX = 32
 #: |arg μ / 2π − p/q| below which a Neimark–Sacker multiplier is resonant with p/q (the
@@ -312,18 +313,46 @@ def _append_point(br, form, y, lam, stability):
 
 # ============================================================================ the picture
 
-def _torus_from(form, branch, event):
-    """The quasi-periodic continuation from a Neimark–Sacker point (issue 22.3, module
-    :mod:`windmill_fe.solvers.quasi_periodic`): its result, or None while that module is not
-    available (the event then says so)."""
+def _torus_from(form, branch, event, lo, hi, max_points=TORUS_MAX_POINTS):
+    """The torus born at a Neimark–Sacker event of ``branch`` (issue 22.3: the two-frequency
+    HBM of :mod:`windmill_fe.solvers.quasi_periodic`, started from the branch point nearest
+    the event by :func:`~windmill_fe.solvers.torus_continuation.quasi_periodic_from_neimark_sacker`
+    and continued by :func:`~windmill_fe.solvers.torus_continuation.continue_torus` towards
+    the end of the range on the side where the periodic orbit is unstable, at most
+    ``max_points`` tori). Returns (TorusBranch or None, a note)."""
     try:
-        from windmill_fe.solvers import quasi_periodic  # noqa: F401  (item 3, another module)
+        from windmill_fe.solvers.torus_continuation import (continue_torus,
+                                                            quasi_periodic_from_neimark_sacker)
     except ImportError:
-        return None
-    start = getattr(quasi_periodic, "torus_from_neimark_sacker", None)
-    if start is None:
-        return None
-    return start(form, branch, event)
+        return None, "no torus computed (two-frequency HBM not available)"
+    i = int(event.get("index", 0))
+    if not 1 <= i < branch.n_points:
+        return None, "no torus computed (the event is at the end of the branch)"
+    lam_e = float(event["parameter"])
+    j = min((i - 1, i), key=lambda k: abs(float(branch.parameters[k]) - lam_e))
+    unstable = i if not branch.stable[i] else i - 1
+    target = hi if float(branch.parameters[unstable]) > lam_e else lo
+    try:
+        qp, start = quasi_periodic_from_neimark_sacker(_fixed(form, branch, j),
+                                                       branch.state_of(j),
+                                                       float(branch.parameters[j]))
+        tb = continue_torus(qp, start, target, max_points=max_points)
+    except (ConvergenceError, ValueError, np.linalg.LinAlgError) as exc:
+        return None, f"no torus found: {exc}"
+    return tb, f"torus continued ({len(tb)} tori, {tb.status})"
+
+
+def _torus_summary(tb) -> dict:
+    """JSON of a TorusBranch for the picture's event: its extent, rotation numbers ω₂/Ω and
+    largest amplitudes."""
+    lam = np.asarray(tb.parameters, float)
+    rho = tb.rotation_numbers
+    amps = np.asarray(tb.amplitudes, float)
+    return {"n_points": len(tb), "status": tb.status, "message": tb.message,
+            "parameter": [float(lam.min()), float(lam.max())],
+            "rotation_number": [float(rho.min()), float(rho.max())],
+            "max_amplitudes": {name: float(amps[:, k].max())
+                               for k, name in enumerate(tb.output_names)}}
 
 
 def resonance_of(mu):
@@ -340,15 +369,17 @@ def resonance_of(mu):
 
 def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | None = None,
                    subharmonic: str | None = "auto", max_branches: int = 8,
-                   nu_max: int = 64, progress: bool | None = False,
+                   nu_max: int = 64, tori: bool = True, progress: bool | None = False,
                    **continue_kw) -> BranchPicture:
     """Every periodic branch from the ν branch of ``form`` over [λ0, λ1]: the branch itself
     (adaptive H with ``adaptive`` = options of :func:`continue_adaptive`, else ``form``'s
     set), then from every period doubling on it the 2ν branch (located, switched and
     continued: :func:`switch_branch`), recursively (a cascade) up to ``max_branches``
     branches and ν ≤ ``nu_max``; at a Neimark–Sacker multiplier e^{2πi p/q} (q ≤ Q_MAX) the
-    qν branch is tried too (``subharmonic='auto'``; else the event only names p/q). Returns a
-    :class:`~windmill_fe.results.periodic.BranchPicture` (branches and linking events)."""
+    qν branch is tried too (``subharmonic='auto'``; else the event only names p/q); from every
+    Neimark–Sacker point the torus is continued (``tori``; :func:`_torus_from`: its summary in
+    the event's ``torus``, the TorusBranch in ``picture.tori[event['torus_index']]``). Returns
+    a :class:`~windmill_fe.results.periodic.BranchPicture` (branches and linking events)."""
     t0 = time.perf_counter()
     lo, hi = min(lam0, lam1), max(lam0, lam1)
     kw = dict(continue_kw, progress=progress)
@@ -360,6 +391,7 @@ def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | 
     forms = [form]
     events = []
     children = {}      # branch index -> (parent, ratio, λ where it merged back or None)
+    torus_branches = []
     todo = [0]
     while todo:
         b = todo.pop(0)
@@ -379,10 +411,13 @@ def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | 
                 res = resonance_of(complex(*e.get("multiplier", [0.0, 0.0])))
                 ev = {"kind": "neimark_sacker", "parameter": float(e["parameter"]),
                       "links": [b], "detail": e.get("detail", "")}
-                torus = _torus_from(f, br, e)
-                ev["torus"] = None if torus is None else torus.to_dict()
-                if torus is None:
-                    ev["detail"] += "; no torus computed (two-frequency HBM not available)"
+                torus, note = ((None, "tori not followed (tori=False)") if not tori else
+                               _torus_from(f, br, e, lo, hi))
+                ev["torus"] = None if torus is None else _torus_summary(torus)
+                ev["detail"] += "; " + note
+                if torus is not None:
+                    ev["torus_index"] = len(torus_branches)
+                    torus_branches.append(torus)
                 if res is not None:
                     ev["resonance"] = {"p": res[0], "q": res[1]}
                 events.append(ev)
@@ -451,10 +486,12 @@ def follow_picture(form, lam0: float, lam1: float, y0=None, *, adaptive: dict | 
               "interrupted" if any(x.status == "interrupted" for x in branches) else
               next(x.status for x in branches if x.status != "complete"))
     msgs = [f"branch {k} (ν = {x.nu}): {x.status}, {x.message}" for k, x in enumerate(branches)]
-    return BranchPicture.from_branches(branches, events, status=status,
-                                       message="; ".join(msgs),
-                                       elapsed=time.perf_counter() - t0,
-                                       harmonics=[int(x.harmonics.max()) for x in forms])
+    pic = BranchPicture.from_branches(branches, events, status=status,
+                                      message="; ".join(msgs),
+                                      elapsed=time.perf_counter() - t0,
+                                      harmonics=[int(x.harmonics.max()) for x in forms])
+    pic.tori = torus_branches     # the TorusBranch of each event's ``torus_index`` (not saved)
+    return pic
 
 
 def _scaled(adaptive, ratio):
