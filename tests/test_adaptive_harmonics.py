@@ -96,7 +96,7 @@ def test_nlvib_peer_case_agrees_with_h41_to_the_tolerance():
     """The NLvib / pyHarm peer case (2-DOF chain, unilateral spring k = 100, gap 1, softplus
     law ε = 1e-2; Ω 0.8 -> 0.5), tol 1e-3: every point within 1e-3 of the H = 41 curve
     (measured 3.6e-4 at the worst point), H from 3 off contact to 41 at the deepest contact,
-    on average ~0.7 of H = 41's unknowns (measured 0.68; the estimate's 2H step costs ~4× the
+    on average ~0.7 of H = 41's unknowns (measured 0.68; the estimate's 2H step costs ~3× the
     fixed run's time on this 1-contact-DOF case: benchmarks/periodic.py ``auto``)."""
     prob, F = _peer()
     tol = 1e-3
