@@ -311,3 +311,24 @@ def test_neimark_sacker_in_mu_starts_the_torus(capsys):
     assert torus["parameter"][0] == pytest.approx(ns["parameter"], abs=2e-3)
     assert torus["parameter"][1] == pytest.approx(0.15, abs=1e-9)
     assert 0 < torus["rotation_number"][0] <= torus["rotation_number"][1] < 10
+
+
+@pytest.mark.slow
+def test_case_d_auto_harmonics_and_auto_subharmonic_together(capsys):
+    """``--harmonics auto:5:15:1e-2 --subharmonic auto`` on case D over Ω 2.6 -> 2.75: H rises
+    on the ν = 1 branch, the period doubling is switched, and the ν = 2 branch (bounds ×2:
+    H in [10, 30] half orders) leaves the pitchfork at the switching H before its own H
+    adapts (a re-solve at fixed λ next to the pitchfork fell back onto the ν = 1 orbit: the
+    branch had one point)."""
+    from windmill_fe.cli.main import main
+    rc = main(["continue", "jeffcott_4dof", "--set", "elements[2].mass=0", "--set",
+               "elements[3].stator_offset=1.0", "--from", "2.6", "--to", "2.75",
+               "--harmonics", "auto:5:15:1e-2", "--subharmonic", "auto", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 0 and doc["status"] == "complete"
+    root, child = doc["branches"]
+    assert root["nu"] == 1 and 5 <= root["H_range"][0] <= root["H_range"][1] <= 15
+    assert child["nu"] == 2 and 10 <= child["H_range"][0] <= child["H_range"][1] <= 30
+    assert len(child["points"]) > 5
+    assert min(p["parameter"] for p in child["points"]) <= 2.6 + 1e-9
+    assert all(p["H"] >= 10 for p in child["points"])
