@@ -90,7 +90,7 @@ def _rhs(t, s, W):
 
 
 def _rhs_var(t, s, W):
-    x, v = s[0], s[1]
+    x = s[0]
     k = 1 + 2 * A2 * x + 3 * A3 * x * x
     Phi = s[2:].reshape(2, 2)
     A = np.array([[0.0, 1.0], [-k, -C]])
