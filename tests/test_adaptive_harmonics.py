@@ -156,12 +156,14 @@ def test_cli_harmonics_auto_gives_h_per_point_and_keeps_the_old_keys(capsys):
     (["--harmonics", "auto:9:3"], "HMIN"),
     (["--harmonics", "auto:3:9:2"], "TOL"),
     (["--harmonics", "auto:x"], "harmonic spec"),
-    (["--harmonics", "5", "--harmonics-tol", "1e-3"], "--harmonics-tol"),
+    (["--harmonics", "5", "--harmonics-tol", "1e-3"], "applies to --harmonics auto"),
     (["--harmonics", "auto:3:9:1e-3", "--harmonics-tol", "1e-3"], "once"),
-    (["--subharmonic", "auto", "--method", "shooting"], "--method hbm"),
-    (["--subharmonic", "auto", "--no-stability"], "--no-stability"),
+    (["--subharmonic", "auto", "--method", "shooting"], "need --method hbm"),
+    (["--subharmonic", "auto", "--no-stability"], "drop --no-stability"),
 ])
 def test_cli_refuses_bad_auto_options_with_exit_2(argv, why, capsys):
+    """Each refusal names what is wrong (the old parser refused 'auto' as "not an integer",
+    without these reasons)."""
     rc, _, err = _cli(["continue", "jeffcott_4dof", "--from", "0.5", "--to", "1.5", *argv],
                       capsys)
     assert rc == 2 and why in err
