@@ -8,7 +8,8 @@ truncation and every Craig–Bampton basis. windmill_fe/linear/__init__.py's mod
 describes the methods of the linear analyses.
 
 Modules: :mod:`~windmill_fe.system.linalg.lu`, :mod:`~windmill_fe.system.linalg.eigen`,
-:mod:`~windmill_fe.system.linalg.undamped`, :mod:`~windmill_fe.system.linalg.blas`; every
+:mod:`~windmill_fe.system.linalg.undamped`, :mod:`~windmill_fe.system.linalg.blas`,
+:mod:`~windmill_fe.system.linalg.compiled` (numba kernels on band matrices); every
 public name is importable from here. (Module constants such as ``DENSE_LU_MIN_DOFS`` are read
 by the submodule that defines them: set them there.)
 """
@@ -20,8 +21,11 @@ from windmill_fe.system.linalg.lu import (Pattern, SpeedMatrices, DENSE_LU_MIN_D
                                           SingularMatrixError, BAND_MAX, BandLU, factor,
                                           factor_general, as_dense, symmetric_part, LU)
 from windmill_fe.system.linalg.eigen import (EigenPairs, massless_static, massless_static_sparse,
-                                             dense_qep, krylov_schur, norm1, backward_errors,
+                                             dense_qep, krylov_schur, arpack_eigs, norm1,
+                                             backward_errors,
                                              backward_errors_of, rayleigh_polish, negative_count)
+from windmill_fe.system.linalg.compiled import (band_arnoldi_expander, band_negative_count,
+                                                use_compiled)
 from windmill_fe.system.linalg.undamped import (DENSE_EIG_MAX, massless_dofs, static_condensation,
                                                 lowest_modes, UndampedModesError,
                                                 all_undamped_modes, lowest_undamped_modes)
@@ -30,6 +34,8 @@ __all__ = ["one_blas_thread", "single_blas", "Pattern", "SpeedMatrices", "DENSE_
            "DENSE_LU_FILL", "DENSE_LU_MAX_DOFS", "DenseLU", "splu_factor", "SingularMatrixError",
            "BAND_MAX", "BandLU", "factor", "factor_general", "as_dense", "symmetric_part", "LU",
            "EigenPairs", "massless_static", "massless_static_sparse", "dense_qep", "krylov_schur",
-           "norm1", "backward_errors", "backward_errors_of", "rayleigh_polish", "negative_count",
+           "arpack_eigs", "norm1", "backward_errors", "backward_errors_of", "rayleigh_polish",
+           "negative_count", "band_arnoldi_expander", "band_negative_count",
+           "use_compiled",
            "DENSE_EIG_MAX", "massless_dofs", "static_condensation", "lowest_modes",
            "UndampedModesError", "all_undamped_modes", "lowest_undamped_modes"]
