@@ -47,7 +47,11 @@ Algorithm (Seydel; Allgower & Georg). Variables are scaled, u = y / ``y_scale``,
     folds where λ really turns back are kept (:func:`.branch_events.confirm_folds`: turning
     points of the accepted points' λ with hysteresis ``fold_tol``, one fold each — on a
     kinked law dλ/ds flips sign where the Jacobian jumps, not only at turns); the others go
-    to ``Branch.minor_events``. A fold at a corner is marked ``grazing``;
+    to ``Branch.minor_events``. The secant search is deferred to the end and made only for
+    the candidates that can be kept (:func:`.branch_events.refine_deferred_folds`: the same
+    kept folds as searching every candidate, the minor ones keep their Hermite estimate;
+    a candidate in a step where the stability also changes is searched at once, since the
+    stability change is placed at it). A fold at a corner is marked ``grazing``;
   - ``branch_point``: sign change of det [[F_u F_μ], [tᵀ]] with the oriented tangent (constant
     along regular branches and through folds, it changes sign at simple bifurcation points);
     located by linear interpolation;
@@ -166,7 +170,8 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     max_angle
         Largest turn of the tangent between accepted points [degrees]; larger turns cut the step.
     refine_events
-        Locate folds by a secant search on the branch (else by interpolation).
+        Locate folds by a secant search on the branch (else by interpolation); only the
+        folds that are reported are searched (the minor ones stay interpolated).
     stop
         ``stop(point) -> bool`` with point = {parameter, amplitudes, stable, residual_norm,
         y (the unknowns), dlam (dλ/ds)}:
