@@ -6,7 +6,7 @@
 
 The result is read with :func:`windmill_fe.results.load_result` (any type ``.save`` wrote) and
 drawn by :func:`windmill_fe.viz.plots.plot`. ``--kind``: envelope | campbell | orbit | spectrum
-| waterfall | compass | depth | frf | modes | response | time | multipliers | auto (default:
+| waterfall | compass | depth | frf | modes | response | time | multipliers | poincare | auto (default:
 the natural plot of the result type). ``compass`` (force phasors of a PeriodicSolution, seed
 Figs 4.11–4.16) and ``depth`` (contact penetration) need the model the result was computed
 with (``--model``). A kind that does not fit the result type, an unknown output or a missing
@@ -24,7 +24,7 @@ from windmill_fe.io.atomic import save_figure
 __all__ = ["add_commands", "cmd_plot", "cmd_plot_study", "KINDS", "PlotUsageError"]
 
 KINDS = ("auto", "envelope", "campbell", "orbit", "spectrum", "waterfall", "compass", "depth",
-         "frf", "modes", "response", "time", "multipliers", "study")
+         "frf", "modes", "response", "time", "multipliers", "poincare", "study")
 
 
 class PlotUsageError(UsageError):

@@ -747,7 +747,8 @@ def kinds_for(result) -> tuple:
 def plot(result, kind: str = "auto", *, output=None, problem=None, ax=None, **kw):
     """Draw ``result`` as ``kind`` (see :func:`kinds_for`): 'envelope', 'campbell', 'orbit',
     'spectrum', 'waterfall', 'compass', 'depth', 'frf', 'modes', 'response', 'time',
-    'multipliers', or 'auto'. ``output``: an output name or a list of them (default all;
+    'multipliers', 'poincare' (a torus), or 'auto'. ``output``: an output name or a list of
+    them (default all;
     the waterfall takes the first); 'compass' and 'depth' need the
     ``problem`` (a NonlinearProblem) the result belongs to. A kind that does not fit the result
     type raises ValueError naming the kinds that do."""
