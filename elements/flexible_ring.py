@@ -70,7 +70,7 @@ from windmill_fe.element.motion import spool_motion
 from .bound_contact import CoordinateBoundContact, coords_callable
 from .contact_laws import (build_law, contact_law_fields, friction_direction, law_cross_check,
                            law_kernel_parameters, law_tangential, with_defaults)
-from .flexible_ring_kernel import flexible_ring_kernel
+from .flexible_ring_kernel import flexible_ring_kernel, flexible_ring_kernel_general
 from .fourier_ring import FourierRing, UniformGram, polar_basis, ring_geometry
 
 _BLOCK = 256
@@ -324,12 +324,13 @@ class FlexibleRingContact(CoordinateBoundContact):
 
     # --- evaluation ---------------------------------------------------------------------
     def compiled_kernel(self, spool_ratio):
-        """The compiled per-sample kernel (:func:`flexible_ring_kernel`, windmill_fe.element.kernels)
-        for coaxial rings (the Grams K(w) by a direct DFT of the J + 1 frequencies they need);
-        None for non-coaxial rings (then the solvers use :meth:`evaluate`)."""
+        """The compiled per-sample kernel (windmill_fe.element.kernels): for coaxial rings
+        :func:`flexible_ring_kernel` (the Grams K(w) by a direct DFT of the J + 1 frequencies
+        they need), otherwise :func:`flexible_ring_kernel_general` (the full pair rows L_n,
+        L_t)."""
         self._require_bound()
         if not self.coaxial:
-            return None
+            return self._general_kernel(spool_ratio)
         ri, ro = self.ring_i, self.ring_o
         big = self._big
         J = 2 * big.F.M
@@ -350,6 +351,22 @@ class FlexibleRingContact(CoordinateBoundContact):
                               int(ri.inertial), int(ro.inertial), int(self.velocity_dependent),
                               int(self._same_S)], offs])
         return ElementKernel(flexible_ring_kernel, fp, np.array(ip, np.int64))
+
+    def _general_kernel(self, spool_ratio):
+        """:class:`ElementKernel` of :func:`flexible_ring_kernel_general` (non-coaxial rings)."""
+        ri, ro = self.ring_i, self.ring_o
+        (k, c, eps), (kind, safe) = law_kernel_parameters(self.law)
+        ratio = lambda sp: 0.0 if sp is None else float(spool_ratio(sp))  # noqa: E731
+        arrays = [self.g0c, self.ell, self.Ln.ravel(), self.Lt.ravel(), ri.F.A.ravel(),
+                  ri.geo.angles, ri.qR, ri.dqR, ro.F.A.ravel(), ro.geo.angles, ro.qR, ro.dqR]
+        offs = np.cumsum([9] + [a.size for a in arrays])[:-1]
+        fp = np.concatenate([[k, c, eps, self.mu, self.c_t, self.v_reg, ratio(ri.spool),
+                              ratio(ro.spool), 0.0]] + arrays)
+        ip = np.concatenate([[kind, safe, self.K, ri.n, ro.n, ri.nq, ro.nq,
+                              int(ri.spool is not None), int(ro.spool is not None),
+                              int(ri.inertial), int(ro.inertial), int(self.velocity_dependent)],
+                             offs])
+        return ElementKernel(flexible_ring_kernel_general, fp, np.array(ip, np.int64))
 
     def evaluate_bound(self, u, v, phase, jacobian: bool):
         nt = u.shape[1]

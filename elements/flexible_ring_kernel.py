@@ -330,3 +330,153 @@ def flexible_ring_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
                 s2 += D0[p, i] * Rv[p, j] + D1[p, i] * Rv[nq + p, j]
             Ju[i, j] = s1
             Jv[i, j] = s2
+
+
+# --------------------------------------------------------------------------- non-coaxial rings
+# ip: [law kind, safeguard, K, n_i, n_o, nq_i, nq_o, spins_i, spins_o, inertial_i, inertial_o,
+# rates, offsets of the 10 arrays of fp]; fp: [k, c, eps, μ, c_t, v_reg, ratio_i, ratio_o, 0,
+# g0c, ell, L_n (K × nQ), L_t (K × nQ), A_i, α_i, qR_i, dqR_i, A_o, α_o, qR_o, dqR_o].
+
+@jitted.inline
+def _lrow_times(fp, oL, nQ, kk, X, ni2, nqi2, Xi, Xo):
+    """(L row kk) · blockdiag(Xi, Xo) into X (n_loc,): the pair's row of L M (or L Ω M_φ …)
+    on the local DOFs, Σ_p summed in order."""
+    for j in range(ni2):
+        s = 0.0
+        for p in range(nqi2):
+            s += fp[oL + kk * nQ + p] * Xi[p, j]
+        X[j] = s
+    for j in range(X.shape[0] - ni2):
+        s = 0.0
+        for p in range(nQ - nqi2):
+            s += fp[oL + kk * nQ + nqi2 + p] * Xo[p, j]
+        X[ni2 + j] = s
+
+
+@jitted
+def flexible_ring_kernel_general(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
+    """One sample of :meth:`FlexibleRingContact.evaluate` for rings that are not coaxial (the
+    general pairing of ``_block``: g = g0 + L_n Q, v_s = L_t Q_mat with the full (K, nQ) pair
+    rows, f = Mᵀ (L_nᵀ f_n + L_tᵀ F_t), and the Jacobians Mᵀ G M of the Grams
+    G_xy(w) = L_xᵀ diag(w) L_y taken pair by pair on the rows L M — pairs with all weights
+    zero (out of contact) skipped)."""
+    k_, c_, eps, mu, ct, v_reg, r_i, r_o = fp[0], fp[1], fp[2], fp[3], fp[4], fp[5], fp[6], fp[7]
+    kind, safe, K, ni, no, nqi, nqo = ip[0], ip[1], ip[2], ip[3], ip[4], ip[5], ip[6]
+    sp_i, sp_o, in_i, in_o, rates = ip[7], ip[8], ip[9], ip[10], ip[11]
+    o = ip[12:22]
+    og0, oell, oLn, oLt = o[0], o[1], o[2], o[3]
+    oAi, oangi, oqRi, odqRi, oAo, oango, oqRo, odqRo = o[4], o[5], o[6], o[7], o[8], o[9], \
+        o[10], o[11]
+    ni2 = 2 * ni
+    n_loc = ni2 + 2 * no
+    nqi2 = 2 * nqi
+    nQ = nqi2 + 2 * nqo
+    phi_i, om_i = (r_i * phi, r_i * omega) if sp_i else (0.0, 0.0)
+    phi_o, om_o = (r_o * phi, r_o * omega) if sp_o else (0.0, 0.0)
+    Mi = np.zeros((nqi2, ni2)); Mpi = np.zeros((nqi2, ni2)); Nmi = np.zeros((nqi2, ni2))
+    Mo = np.zeros((2 * nqo, 2 * no)); Mpo = np.zeros((2 * nqo, 2 * no))
+    Nmo = np.zeros((2 * nqo, 2 * no))
+    Qa = np.empty(nQ); Qd = np.empty(nQ); Qm = np.empty(nQ)
+    mpi, nmi = _ring_coefficients(fp, oAi, oangi, oqRi, odqRi, nqi, ni, phi_i, om_i, sp_i, in_i,
+                                  rates, u[:ni2], v[:ni2], Mi, Mpi, Nmi, Qa[:nqi2], Qd[:nqi2],
+                                  Qm[:nqi2])
+    mpo, nmo = _ring_coefficients(fp, oAo, oango, oqRo, odqRo, nqo, no, phi_o, om_o, sp_o, in_o,
+                                  rates, u[ni2:], v[ni2:], Mo, Mpo, Nmo, Qa[nqi2:], Qd[nqi2:],
+                                  Qm[nqi2:])
+    a_w = np.zeros(K); b_w = np.zeros(K); tg_w = np.zeros(K); tgd_w = np.zeros(K)
+    e_w = np.zeros(K)
+    Fh = np.zeros(nQ)
+    has_t = mu > 0 or ct > 0
+    for kk in range(K):
+        lr = ld = lt = 0.0
+        for p in range(nQ):
+            ln = fp[oLn + kk * nQ + p]
+            lr += ln * Qa[p]
+            ld += ln * Qd[p]
+        if has_t:
+            for p in range(nQ):
+                lt += fp[oLt + kk * nQ + p] * Qm[p]
+        delta = -lr - fp[og0 + kk]
+        ddot = -ld
+        ell = fp[oell + kk]
+        lf, ldf, ldv = normal_law_scalar(kind, k_, c_, eps, safe, delta, ddot)
+        fn = ell * lf
+        Ft = 0.0
+        dft_dfn = dft_dv = 0.0
+        tdd = tdv = 0.0
+        if mu > 0:
+            sg, dsg = friction_direction_scalar(lt, v_reg)
+            Ft = -mu * fn * sg
+            dft_dfn = -mu * sg
+            dft_dv = -mu * fn * dsg if v_reg else 0.0
+        if ct > 0:
+            g, dg = gate_scalar(kind, k_, eps, delta)
+            td, tdd, tdv = -(ct * g * lt), -(ct * dg * lt), -(ct * g + 0.0 * lt)
+            Ft = ell * td if not mu > 0 else Ft + ell * td
+        for p in range(nQ):   # L_nᵀ f_n + L_tᵀ F_t
+            Fh[p] += fn * fp[oLn + kk * nQ + p]
+        if has_t:
+            for p in range(nQ):
+                Fh[p] += Ft * fp[oLt + kk * nQ + p]
+        a_w[kk] = -ell * ldf
+        b_w[kk] = -ell * ldv
+        if mu > 0:
+            tg_w[kk] = dft_dfn * a_w[kk]
+            tgd_w[kk] = dft_dfn * b_w[kk]
+            e_w[kk] = dft_dv
+        if ct > 0:
+            tg_w[kk] = -ell * tdd if not mu > 0 else tg_w[kk] - ell * tdd
+            e_w[kk] = ell * tdv if not (mu > 0 and v_reg) else e_w[kk] + ell * tdv
+    for j in range(ni2):
+        s = 0.0
+        for p in range(nqi2):
+            s += Fh[p] * Mi[p, j]
+        f[j] = s
+    for j in range(2 * no):
+        s = 0.0
+        for p in range(2 * nqo):
+            s += Fh[nqi2 + p] * Mo[p, j]
+        f[ni2 + j] = s
+    if not jac:
+        return
+    # rate maps Ω M_φ and Ω N of the spinning rings
+    want_p = rates and (mpi or mpo)
+    want_n = want_p and (nmi or nmo)
+    for p in range(nqi2):
+        for j in range(ni2):
+            Mpi[p, j] = om_i * Mpi[p, j] if mpi else 0.0
+            Nmi[p, j] = om_i * Nmi[p, j] if nmi else 0.0
+    for p in range(2 * nqo):
+        for j in range(2 * no):
+            Mpo[p, j] = om_o * Mpo[p, j] if mpo else 0.0
+            Nmo[p, j] = om_o * Nmo[p, j] if nmo else 0.0
+    for i in range(n_loc):
+        for j in range(n_loc):
+            Ju[i, j] = 0.0
+            Jv[i, j] = 0.0
+    xn = np.empty(n_loc); xt = np.empty(n_loc); xnp = np.zeros(n_loc); xtn = np.zeros(n_loc)
+    for kk in range(K):
+        a, b = a_w[kk], b_w[kk]
+        tg, tgd, e = tg_w[kk], tgd_w[kk], e_w[kk]
+        if a == 0.0 and b == 0.0 and tg == 0.0 and tgd == 0.0 and e == 0.0:
+            continue   # no contribution of this pair
+        _lrow_times(fp, oLn, nQ, kk, xn, ni2, nqi2, Mi, Mo)
+        if want_p:
+            _lrow_times(fp, oLn, nQ, kk, xnp, ni2, nqi2, Mpi, Mpo)
+        if has_t:
+            _lrow_times(fp, oLt, nQ, kk, xt, ni2, nqi2, Mi, Mo)
+            if want_n:
+                _lrow_times(fp, oLt, nQ, kk, xtn, ni2, nqi2, Nmi, Nmo)
+        for j in range(n_loc):
+            # right factors: ∂(f_n, F_t)/∂u and /∂v of the pair on the local DOFs
+            rn_u = a * xn[j] + b * xnp[j]
+            rn_v = b * xn[j]
+            rt_u = tg * xn[j] + tgd * xnp[j] + e * xtn[j]
+            rt_v = tgd * xn[j] + e * xt[j]
+            for i in range(n_loc):
+                if has_t:
+                    Ju[i, j] += xn[i] * rn_u + xt[i] * rt_u
+                    Jv[i, j] += xn[i] * rn_v + xt[i] * rt_v
+                else:
+                    Ju[i, j] += xn[i] * rn_u
+                    Jv[i, j] += xn[i] * rn_v
