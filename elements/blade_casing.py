@@ -320,8 +320,8 @@ class BladeCasingContact(CoordinateBoundContact):
     # --- evaluation ---------------------------------------------------------------------
     def compiled_kernel(self, spool_ratio):
         """The compiled per-sample kernel (:func:`blade_casing_kernel`, windmill_fe.element.kernels) for a
-        rigid casing or a casing ring with linear shape functions; None with Fourier
-        interpolation (then the solvers use :meth:`evaluate`)."""
+        rigid casing or a casing ring with linear shape functions or Fourier interpolation
+        (the shape functions N⁽ᵏ⁾ = S⁽ᵏ⁾(θ) A per blade; ``points``: θ snapped to the grid)."""
         self._require_bound()
         ratio = 1.0 if self.spool is None else float(spool_ratio(self.spool))
         (k, c, eps), (kind, safe) = law_kernel_parameters(self.law)
@@ -330,14 +330,22 @@ class BladeCasingContact(CoordinateBoundContact):
             fp = np.concatenate([head, self.rho, self.beta])
             ip = [kind, safe, int(self.torsion), len(self.rho), 0, 1, 1]
             return ElementKernel(blade_casing_kernel, fp, np.array(ip, np.int64))
-        if self.params["interpolation"] != "linear":
-            return None
+        fourier = self.params["interpolation"] == "fourier"
         fp = np.concatenate([head, self.rho, self.beta, self.Cw, self.ca, self.sa, self.Rn,
-                             self._sorted])
+                             self._sorted] + (self._fourier_kernel_parameters() if fourier
+                                              else []))
         ip = np.concatenate([[kind, safe, int(self.torsion), len(self.rho), self.nc,
                               int(self.geo.uniform), int(bool(self.params["friction_on_casing"]))],
-                             self._order])
+                             self._order, [int(fourier), self.F.n_q if fourier else 0,
+                                           int(self.params.get("points") or 0) if fourier
+                                           else 0]])
         return ElementKernel(blade_casing_kernel, fp, np.array(ip, np.int64))
+
+    def _fourier_kernel_parameters(self):
+        """The kernel's Fourier-casing parameters: A (n_q × n_c), α_0 and the snapping step
+        2π/N of ``points`` (0 without)."""
+        K = self.params.get("points")
+        return [self.F.A.ravel(), [float(self.geo.angles[0]), 2 * np.pi / int(K) if K else 0.0]]
 
     def evaluate_bound(self, u, v, phase, jacobian: bool):
         nt = u.shape[1]

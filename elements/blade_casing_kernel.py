@@ -15,8 +15,12 @@ from .contact_laws import friction_direction_scalar, gate_scalar, normal_law_sca
 
 # --------------------------------------------------------------------------- compiled kernel
 # fp: [c0y, c0z, R_c, k, c, eps, μ, c_t, v_reg, spool ratio, ρ_b…, β_b…, and for a casing ring
-# C_w, cos α, sin α, R_n, sorted angles]; ip: [law kind, safeguard, torsion, B, n_c (0: rigid),
-# uniform spacing, friction on casing, node order…]. Compact 9-vectors per blade as in _block.
+# C_w, cos α, sin α, R_n, sorted angles, then with Fourier interpolation A (n_q × n_c), α_0 and
+# the snapping step 2π/N]; ip: [law kind, safeguard, torsion, B, n_c (0: rigid), uniform
+# spacing, friction on casing, node order…, and for a casing ring: Fourier (0: linear shape
+# functions), n_q, snapped to N points (0: no)]. Compact 9-vectors per blade as in _block; the
+# casing shape functions of a blade as m entries (node, N, N', N''): the two neighbouring nodes
+# (linear) or every node (Fourier, N⁽ᵏ⁾ = S⁽ᵏ⁾(θ) A).
 
 @jitted
 def _cv9(out, rho, mtp0, mtp1, x0, x1, p, c, E, unmasked):
@@ -51,10 +55,10 @@ def _outer9(K, a, w, b):
 @jitted
 def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
     """One sample of :meth:`BladeCasingContact.evaluate` for a rigid casing (n_c = 0) or a
-    casing ring with linear shape functions (same formulas as ``_block``: per blade the force
-    −f_n ∇δ + F_t ∇v_s with the reaction on the two neighbouring casing nodes and the rigid
-    translation a_0 row, and the Jacobian Σ_b (D s + P γ)(D s' + P γ')ᵀ of compact 9 × 9
-    blocks)."""
+    casing ring with linear shape functions or Fourier interpolation (same formulas as
+    ``_block``: per blade the force −f_n ∇δ + F_t ∇v_s with the reaction on the blade's casing
+    entries — the two neighbouring nodes, or every node — and the rigid translation a_0 row,
+    and the Jacobian Σ_b (D s + P γ)(D s' + P γ')ᵀ of compact 9 × 9 blocks)."""
     c0y, c0z, Rc, k, c, eps = fp[0], fp[1], fp[2], fp[3], fp[4], fp[5]
     mu, ct, v_reg, ratio = fp[6], fp[7], fp[8], fp[9]
     kind, safe, torsion, nb, nc, uniform, on_c = ip[0], ip[1], ip[2], ip[3], ip[4], ip[5], ip[6]
@@ -65,6 +69,19 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
     Rn, srt = fp[o + 3 * nc:o + 4 * nc], fp[o + 4 * nc:o + 5 * nc]
     order = ip[7:7 + nc]
     cas = nc > 0
+    fourier = ip[7 + nc] if cas else 0
+    nq = ip[8 + nc] if cas else 0
+    snap = ip[9 + nc] if cas else 0
+    oA = o + 5 * nc
+    a0, step_snap = (fp[oA + nq * nc], fp[oA + nq * nc + 1]) if fourier else (0.0, 0.0)
+    # the blade's casing entries: nodes and N, N', N'' (m = 2 linear, n_c Fourier)
+    m_ent = nc if fourier else 2
+    nidx = np.zeros(m_ent, np.int64)
+    W0 = np.zeros(m_ent); W1 = np.zeros(m_ent); W2 = np.zeros(m_ent)
+    Sb = np.zeros((3, max(nq, 1)))
+    if fourier:
+        for e_ in range(nc):
+            nidx[e_] = e_
     nd = 3 if torsion else 2
     n_loc = nd + 2 * nc
     ph, om = ratio * phi, ratio * omega
@@ -95,7 +112,9 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
     Jl = np.empty(9); Anl = np.empty(9); dFn = np.empty(9); r9 = np.empty(9)
     Kn = np.empty(9); Ke = np.empty(9)
     Ku = np.empty((9, 9)); Kv = np.empty((9, 9))
-    P4 = np.empty((4, 4))
+    P4 = np.empty((2 * m_ent, 4))
+    T4 = np.empty((2 * m_ent, 4))
+    ent = np.empty(2 * m_ent, np.int64)
     Ks_u = np.zeros((5, 5)); Ks_v = np.zeros((5, 5))
     SP_u = np.zeros((5, n_loc)); SP_v = np.zeros((5, n_loc))
     PS_u = np.zeros((n_loc, 5)); PS_v = np.zeros((n_loc, 5))
@@ -115,10 +134,32 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
         ny, nz = ay / d, az / d
         ty, tz = -nz, ny
         j0 = j1 = 0
-        w00 = w01 = w10 = w11 = 0.0
         xi, width = 0.0, 1.0
+        hpp = 0.0
         if not cas:   # rigid circle
             h, hp, Nwr, Nwt = Rc, 0.0, 0.0, 0.0
+        elif fourier:   # N⁽ᵏ⁾ = S⁽ᵏ⁾(θ) A at the contact angle (snapped to the grid of N points)
+            theta = math.atan2(az, ay)
+            if snap:
+                theta = a0 + round((theta - a0) / step_snap) * step_snap
+            Sb[0, 0], Sb[1, 0], Sb[2, 0] = 1.0, 0.0, 0.0
+            for mm in range(1, (nq - 1) // 2 + 1):
+                fm = float(mm)
+                cm, sm = math.cos(fm * theta), math.sin(fm * theta)
+                Sb[0, 2 * mm - 1], Sb[0, 2 * mm] = cm, sm
+                if snap:
+                    Sb[1, 2 * mm - 1] = Sb[1, 2 * mm] = Sb[2, 2 * mm - 1] = Sb[2, 2 * mm] = 0.0
+                else:
+                    Sb[1, 2 * mm - 1], Sb[1, 2 * mm] = -fm * sm, fm * cm
+                    Sb[2, 2 * mm - 1], Sb[2, 2 * mm] = -fm * fm * cm, -fm * fm * sm
+            for e_ in range(nc):
+                s0 = s1 = s2 = 0.0
+                for q in range(nq):
+                    aq = fp[oA + q * nc + e_]
+                    s0 += Sb[0, q] * aq
+                    s1 += Sb[1, q] * aq
+                    s2 += Sb[2, q] * aq
+                W0[e_], W1[e_], W2[e_] = s0, s1, s2
         # linear shape functions: nodes j0, j1, N = (1 − ξ, ξ), N' = (−1, 1)/width
         elif uniform:
             theta = math.atan2(az, ay)
@@ -138,14 +179,20 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
             xi = (th - lo) / width
             j0, j1 = order[ks], order[k1]
         if cas:
-            w00, w01 = 1.0 - xi, xi
-            w10, w11 = -1.0 / width, 1.0 / width
-            rv0, rv1 = Rn[j0] + wr[j0], Rn[j1] + wr[j1]
-            h = w00 * rv0 + w01 * rv1
-            hp = w10 * rv0 + w11 * rv1
-            Nwr = w00 * wrd[j0] + w01 * wrd[j1]
-            Nwt = w00 * wtd[j0] + w01 * wtd[j1]
-        hpp = 0.0
+            if not fourier:
+                nidx[0], nidx[1] = j0, j1
+                W0[0], W0[1] = 1.0 - xi, xi
+                W1[0], W1[1] = -1.0 / width, 1.0 / width
+            h = hp = Nwr = Nwt = 0.0
+            for e_ in range(m_ent):
+                jn = nidx[e_]
+                rvj = Rn[jn] + wr[jn]
+                h += W0[e_] * rvj
+                hp += W1[e_] * rvj
+                if fourier:
+                    hpp += W2[e_] * rvj
+                Nwr += W0[e_] * wrd[jn]
+                Nwt += W0[e_] * wtd[jn]
         delta = d - h
         gay, gaz = ny - hp / d * ty, nz - hp / d * tz
         adn = ady * ny + adz * nz
@@ -172,17 +219,20 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
         cy_sum += -fn * gay + Ft_cas * ty
         cz_sum += -fn * gaz + Ft_cas * tz
         if cas:
-            yr[j0] += fn * w00
-            yr[j1] += fn * w01
-            yt[j0] += -Ft_cas * w00
-            yt[j1] += -Ft_cas * w01
+            for e_ in range(m_ent):
+                yr[nidx[e_]] += fn * W0[e_]
+                yt[nidx[e_]] += -Ft_cas * W0[e_]
         if not jac:
             continue
         # projections Σ_k e_r(α_k) N_k, … of the blade's casing fields
         pc = ps = pcp = psp = 0.0
         if cas:
-            pc, ps = w00 * ca[j0] + w01 * ca[j1], w00 * sa[j0] + w01 * sa[j1]
-            pcp, psp = w10 * ca[j0] + w11 * ca[j1], w10 * sa[j0] + w11 * sa[j1]
+            for e_ in range(m_ent):
+                jn = nidx[e_]
+                pc += W0[e_] * ca[jn]
+                ps += W0[e_] * sa[jn]
+                pcp += W1[e_] * ca[jn]
+                psp += W1[e_] * sa[jn]
         E[0, 0], E[0, 1] = pc, ps
         E[1, 0], E[1, 1] = pcp, psp
         E[2, 0], E[2, 1] = -ps, pc
@@ -203,8 +253,9 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
         Hz = c1 * adt * tz + c2 * (adt * nz + adn * tz)
         Npwr = Npwt = 0.0
         if cas:
-            Npwr = w10 * wrd[j0] + w11 * wrd[j1]
-            Npwt = w10 * wtd[j0] + w11 * wtd[j1]
+            for e_ in range(m_ent):
+                Npwr += W1[e_] * wrd[nidx[e_]]
+                Npwt += W1[e_] * wtd[nidx[e_]]
         Hy = Hy - ty * Npwr / d
         Hz = Hz - tz * Npwr / d
         cc[:] = nan; cc[1] = -adt / d
@@ -263,27 +314,28 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
         _outer9(Ku, An, 1.0, Kn)
         _outer9(Ku, Ep, 1.0, Ke)
         # J += (D s + P γ)(D s' + P γ')ᵀ: the shared block Σ_b K_ss is expanded once after the
-        # blade loop; the blade's fields P (4 casing entries j0 y, j0 z, j1 y, j1 z) here
+        # blade loop; the blade's fields P (2m casing entries: y, z of each node entry) here
         if not cas:   # rigid: the shared block only
             for a_ in range(5):
                 for b_ in range(5):
                     Ks_u[a_, b_] += Ku[a_, b_]
                     Ks_v[a_, b_] += Kv[a_, b_]
             continue
-        ent = (nd + 2 * j0, nd + 2 * j0 + 1, nd + 2 * j1, nd + 2 * j1 + 1)
-        for kf in range(4):
-            w0, w1 = (w00, w01) if kf % 2 == 0 else (w10, w11)
-            if kf < 2:   # radial fields E_rᵀ N
-                P4[0, kf], P4[1, kf] = w0 * ca[j0], w0 * sa[j0]
-                P4[2, kf], P4[3, kf] = w1 * ca[j1], w1 * sa[j1]
-            else:        # tangential fields E_tᵀ N
-                P4[0, kf], P4[1, kf] = -w0 * sa[j0], w0 * ca[j0]
-                P4[2, kf], P4[3, kf] = -w1 * sa[j1], w1 * ca[j1]
+        for e_ in range(m_ent):
+            jn = nidx[e_]
+            ent[2 * e_], ent[2 * e_ + 1] = nd + 2 * jn, nd + 2 * jn + 1
+            for kf in range(4):
+                wk = W0[e_] if kf % 2 == 0 else W1[e_]
+                if kf < 2:   # radial fields E_rᵀ N
+                    P4[2 * e_, kf], P4[2 * e_ + 1, kf] = wk * ca[jn], wk * sa[jn]
+                else:        # tangential fields E_tᵀ N
+                    P4[2 * e_, kf], P4[2 * e_ + 1, kf] = -wk * sa[jn], wk * ca[jn]
+        n_e = 2 * m_ent
         for KK, Ks, SP, PS, JJ in ((Ku, Ks_u, SP_u, PS_u, Ju), (Kv, Ks_v, SP_v, PS_v, Jv)):
             for a_ in range(5):
                 for b_ in range(5):
                     Ks[a_, b_] += KK[a_, b_]
-            for e_ in range(4):       # SP[:, e] += K_sγ P4[e]ᵀ, PS[e, :] += P4[e] K_γs
+            for e_ in range(n_e):     # SP[:, e] += K_sγ P[e]ᵀ, PS[e, :] += P[e] K_γs
                 r_ = ent[e_]
                 for a_ in range(5):
                     s1 = 0.0
@@ -293,14 +345,17 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
                         s2 += P4[e_, g_] * KK[5 + g_, a_]
                     SP[a_, r_] += s1
                     PS[r_, a_] += s2
-            for e_ in range(4):       # CC = P4 K_γγ P4ᵀ on the 4 entries
-                for e2 in range(4):
+            for e2 in range(n_e):     # CC = P K_γγ Pᵀ on the blade's entries
+                for g_ in range(4):
+                    t_ = 0.0
+                    for g2 in range(4):
+                        t_ += KK[5 + g_, 5 + g2] * P4[e2, g2]
+                    T4[e2, g_] = t_
+            for e_ in range(n_e):
+                for e2 in range(n_e):
                     s3 = 0.0
                     for g_ in range(4):
-                        t_ = 0.0
-                        for g2 in range(4):
-                            t_ += KK[5 + g_, 5 + g2] * P4[e2, g2]
-                        s3 += P4[e_, g_] * t_
+                        s3 += P4[e_, g_] * T4[e2, g_]
                     JJ[ent[e_], ent[e2]] += s3
     if jac:   # J += D (Ks Dᵀ + SP) + PS Dᵀ with the shared directions D (n_loc × 5)
         D5 = np.zeros((n_loc, 5))

@@ -375,10 +375,7 @@ def test_blade_casing_ring_kernel_matches_evaluate_on_random_states():
             err, f = _kernel_error(bc, kern, u, v, phi, om, ratios)
             assert np.any(f[2:])          # the casing nodes are loaded
             worst = max(worst, err)
-    assert worst < 1e-12, worst
-    bc.params["interpolation"] = "fourier"
-    bc.refresh()
-    assert bc.compiled_kernel(ratios.__getitem__) is None   # Fourier casing: evaluate
+    assert worst < 1e-12, worst   # Fourier casing: test_element_kernels_general
 
 
 def test_compiled_march_of_the_shipped_bladed_disc_in_its_casing_ring():
@@ -418,7 +415,7 @@ def test_flexible_ring_kernel_matches_evaluate_on_random_states():
     points) and rings of 12 and 16 nodes, each ring spinning or not, inertial or rotating
     frame, friction (sign, tanh), normal and tangential damping: kernel = ``evaluate`` per
     sample to 1e-12 of (1 + max |entry|) (measured 8e-15; the Grams by a direct DFT instead of
-    the FFT). Non-coaxial rings have no kernel (None: evaluate)."""
+    the FFT). Non-coaxial rings: test_element_kernels_general."""
     m = load_model("two_rings")
     (shipped,) = [e for e in m.elements if e.type_name == "flexible_ring_contact"]
     ratios = {"lp": 1.0}
@@ -441,7 +438,6 @@ def test_flexible_ring_kernel_matches_evaluate_on_random_states():
         phi, om = RNG.uniform(-5, 5, 2), RNG.normal(size=2) * 50
         worst = max(worst, _kernel_error(el, kern, u, v, phi, om, ratios)[0])
     assert worst < 1e-12, worst
-    assert _ring_pair(12, 16, shift=1e-3).compiled_kernel(ratios.__getitem__) is None
 
 
 def test_compiled_march_of_the_shipped_two_rings():
