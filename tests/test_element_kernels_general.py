@@ -13,7 +13,7 @@ import yaml
 
 from windmill_fe import load_model
 from windmill_fe.io.sources import shipped_model_path
-from windmill_fe.problem.nonlinear import NonlinearProblem
+from windmill_fe.problem.nonlinear import NonlinearProblem, SpoolState
 from windmill_fe.solvers.time import integrate
 from windmill_fe.system.assembly import assemble
 
@@ -179,6 +179,10 @@ def test_compiled_march_of_the_bladed_disc_in_a_fourier_casing():
               dofs="outputs")
     fast = integrate(p, compiled=True, **kw)
     ref = integrate(p, compiled=False, **kw)
-    assert fast.njev > 0 and np.abs(ref.q).max() > 0
+    (bc,) = p.elements
+    rows = [list(ref.dof_labels).index(d) for d in bc.dofs()]
+    st = bc.kinematics(ref.q[rows], ref.v[rows] if ref.v is not None else 0 * ref.q[rows],
+                       SpoolState.make(ref.phi, ref.omega, {"rotor": 1.0}))
+    assert np.mean(np.any(st["f_n"] > 0, axis=0)) > 0.5     # blades rub most of the time
     assert _same(fast, ref, 1e-10) < 1e-10
     assert fast.njev == ref.njev
