@@ -253,6 +253,164 @@ def bench_blade_casing(args) -> dict:
     return out
 
 
+# ------------------------------------------------------------------------------ compiled kernels
+
+def _kernel_loop():
+    """A numba loop calling an element kernel on every sample (as the compiled time integrators
+    do, no Python call per sample); compiled on first use (not cached: it takes the kernel
+    dispatcher as an argument)."""
+    import numba
+
+    @numba.njit
+    def loop(kern, U, V, phi, om, fp, ip, f, Ju, Jv, jac):
+        for j in range(U.shape[1]):
+            kern(U[:, j], V[:, j], phi[j], om[j], fp, ip, f, Ju, Jv, jac)
+    return loop
+
+
+def _kernel_cases():
+    """(label, element, spool ratios, state maker) of every shipped contact kernel; the new ones
+    (issue 17 item 1): non-coaxial flexible rings and the Fourier-interpolated casing."""
+    from windmill_fe_elements.blade_casing import BladeCasingContact
+    from windmill_fe_elements.flexible_ring import FlexibleRingContact
+    from windmill_fe_elements.ring_contact import RingContact
+
+    cases = []
+    el = RingContact(dict(rotor_node=1, stator_node=2, clearance=2.0, law="linear", k_c=20.0,
+                          c_c=0.05, c_t=0.02, mu=0.1, rotor_radius=10.0, rotor_offset=0.1,
+                          stator_offset=0.05), name="bench", spool="shaft")
+
+    def ring_state(rng, nt):
+        psi = rng.uniform(0, 2 * np.pi, nt)
+        rs = rng.normal(size=nt) + 1j * rng.normal(size=nt)
+        rr = rs + (2.0 + rng.uniform(-0.3, 0.5, nt)) * np.exp(1j * psi)
+        return np.stack([rr.real, rr.imag, rs.real, rs.imag]), rng.normal(size=(4, nt))
+    cases.append(("ring_contact (every feature on)", el, {"shaft": 1.0}, ring_state, 1.0))
+    for shift, label in ((0.0, "coaxial"), (1e-4, "NON-coaxial (outer centre 0.1 mm off)")):
+        xyz = {}
+        for j in range(16):
+            a = 2 * np.pi * j / 16
+            xyz[1 + j] = (0.0, 0.05 * np.cos(a), 0.05 * np.sin(a))
+            xyz[101 + j] = (0.0, shift + 0.0502 * np.cos(a + 0.1), 0.0502 * np.sin(a + 0.1))
+        el = FlexibleRingContact(dict(inner=list(range(1, 17)), outer=list(range(101, 117)),
+                                      points=1024, law="linear", k_c=1e9, c_c=2e3, mu=0.1),
+                                 name="bench", spool="lp")
+        assert el.bind(xyz) == [] and el.coaxial == (shift == 0.0)
+
+        def rings_state(rng, nt):
+            return rng.normal(size=(64, nt)) * 1.2e-4, rng.normal(size=(64, nt)) * 0.05
+        cases.append((f"flexible_ring_contact 16 + 16 nodes, 1024 points, {label}", el,
+                      {"lp": 1.0}, rings_state, 100.0))
+    xyz = {1: (0.5, 0.0, 0.0)}
+    for j in range(32):
+        a = 2 * np.pi * j / 32
+        xyz[10 + j] = (0.5, 0.2 * np.cos(a), 0.2 * np.sin(a))
+    for interp in ("linear", "fourier"):
+        el = BladeCasingContact(dict(disc_node=1, blades=24, missing=[7], blade_length=0.1995,
+                                     casing=list(range(10, 42)), interpolation=interp,
+                                     law="linear", k_c=1e6, c_c=30.0, mu=0.15),
+                                name="bench", spool="rotor")
+        assert el.bind(xyz) == []
+
+        def blade_state(rng, nt):
+            return rng.normal(size=(66, nt)) * 4.5e-4, rng.normal(size=(66, nt)) * 0.05
+        cases.append((f"blade_casing_contact 23 blades, 32-node casing, {interp}"
+                      + (" (NEW)" if interp == "fourier" else ""), el, {"rotor": 1.0},
+                      blade_state, 100.0))
+    return cases
+
+
+def bench_kernels(args) -> dict:
+    """The elements' compiled per-sample kernels (windmill_fe.element.kernels) against their
+    vectorized ``evaluate``: µs per sample of force + Jacobians (and force only) — the kernel
+    called from a numba loop over 64 samples (how the compiled time integrators call it), and
+    ``evaluate`` called with one sample (what a Python step loop pays per step) and with the
+    64 samples at once. Same states for both; the kernel's answers are checked against
+    ``evaluate``'s first (largest difference relative to 1 + max |entry|). Interleaved
+    repeats, BLAS single-threaded, CPU time and wall clock, min / median."""
+    from windmill_fe.element.kernels import compile_kernel, have_numba
+
+    if not have_numba():
+        print("\n== compiled kernels: numba is not installed, skipped ==")
+        return {}
+    loop = _kernel_loop()
+    rounds = 3 if args.quick else 7
+    nt = 64
+    out = {}
+    print("\n== compiled element kernels: µs per sample, kernel (numba loop over 64 samples) "
+          "vs evaluate (1 sample per call, and 64 at once); min / median of "
+          f"{rounds} interleaved rounds, CPU time | wall ==")
+    for label, el, ratios, make_state, speed in _kernel_cases():
+        rng = np.random.default_rng(7)
+        u, v = make_state(rng, nt)
+        phi, om = rng.uniform(0, 2 * np.pi, nt), np.full(nt, speed)
+        ph = SpoolState.make(phi, om, ratios)
+        ek = el.compiled_kernel(ratios.__getitem__)
+        fn = compile_kernel(ek.function)
+        n = u.shape[0]
+        f, Ju, Jv = np.zeros(n), np.zeros((n, n)), np.zeros((n, n))
+        U, V = np.asfortranarray(u), np.asfortranarray(v)
+        # same answers first
+        fe, Jue, Jve = el.evaluate(u, v, ph, jacobian=True)
+        err = 0.0
+        for j in range(nt):
+            fk, Juk, Jvk = ek(u[:, j], v[:, j], phi[j], om[j])
+            for a, b in ((fk, fe[:, j]), (Juk, Jue[..., j]), (Jvk, Jve[..., j])):
+                err = max(err, np.abs(a - b).max() / (1.0 + np.abs(b).max()))
+        singles = [(u[:, j:j + 1], v[:, j:j + 1], SpoolState.make(phi[j], om[j], ratios))
+                   for j in range(nt)]
+
+        def kern(jac):
+            return lambda: loop(fn, U, V, phi, om, ek.fp, ek.ip, f, Ju, Jv, jac)
+
+        def ev_one(jac):
+            def run():
+                for uj, vj, pj in singles:
+                    el.evaluate(uj, vj, pj, jacobian=jac)
+            return run
+
+        def ev_all(jac):
+            return lambda: el.evaluate(u, v, ph, jacobian=jac)
+        runs = {"kernel f+J": kern(True), "evaluate(1) f+J": ev_one(True),
+                "evaluate(64) f+J": ev_all(True), "kernel f": kern(False),
+                "evaluate(1) f": ev_one(False), "evaluate(64) f": ev_all(False)}
+        cpu = {k: [] for k in runs}
+        wall = {k: [] for k in runs}
+        with _blas_one_thread():
+            for fn_ in runs.values():
+                fn_()                                   # warm-up (compiles the loop)
+            for _ in range(rounds):
+                for key, fn_ in runs.items():
+                    reps = 1
+                    while True:                         # a run of ≥ 20 ms CPU
+                        c0, w0 = time.process_time(), time.perf_counter()
+                        for _ in range(reps):
+                            fn_()
+                        dc, dw = time.process_time() - c0, time.perf_counter() - w0
+                        if dc >= 0.02 or reps >= 1 << 16:
+                            break
+                        reps *= 2
+                    cpu[key].append(dc / reps / nt * 1e6)
+                    wall[key].append(dw / reps / nt * 1e6)
+        res = {k: dict(cpu_min=min(cpu[k]), cpu_median=float(np.median(cpu[k])),
+                       wall_min=min(wall[k]), wall_median=float(np.median(wall[k])))
+               for k in runs}
+        res["max_difference"] = err
+        out[label] = res
+        print(f"\n{label}: kernel vs evaluate, largest difference {err:.1e} of (1 + max|entry|)")
+        for kind in ("f+J", "f"):
+            k0 = res[f"kernel {kind}"]
+            cells = [f"kernel {k0['cpu_min']:9.2f} / {k0['cpu_median']:9.2f} | "
+                     f"{k0['wall_min']:9.2f} / {k0['wall_median']:9.2f}"]
+            for other in ("evaluate(1)", "evaluate(64)"):
+                r = res[f"{other} {kind}"]
+                cells.append(f"{other} {r['cpu_min']:9.2f} / {r['cpu_median']:9.2f} "
+                             f"({r['cpu_min'] / k0['cpu_min']:.1f}× / "
+                             f"{r['cpu_median'] / k0['cpu_median']:.1f}×)")
+            print(f"  {kind:4s} " + "   ".join(cells))
+    return out
+
+
 # ------------------------------------------------------------------------------ main
 
 def main(argv=None) -> int:
