@@ -77,7 +77,7 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
     # the blade's casing entries: nodes and N, N', N'' (m = 2 linear, n_c Fourier)
     m_ent = nc if fourier else 2
     nidx = np.zeros(m_ent, np.int64)
-    W0 = np.zeros(m_ent); W1 = np.zeros(m_ent); W2 = np.zeros(m_ent)
+    W0 = np.zeros(m_ent); W1 = np.zeros(m_ent)
     Sb = np.zeros((3, max(nq, 1)))
     if fourier:
         for e_ in range(nc):
@@ -100,6 +100,21 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
         dvy, dvz = v[nd + 2 * j] - Vy, v[nd + 2 * j + 1] - Vz
         wrd[j] = ca[j] * dvy + sa[j] * dvz
         wtd[j] = -sa[j] * dvy + ca[j] * dvz
+    # Fourier: the fields' coefficients A(R + w_r), A ẇ_r, A ẇ_t, A cos α, A sin α (sums against
+    # them per blade in coefficient space, as FourierShape), blade loads gathered as coefficients
+    nqf = nq if fourier else 0
+    qrv = np.zeros(nqf); qwrd = np.zeros(nqf); qwtd = np.zeros(nqf)
+    qca = np.zeros(nqf); qsa = np.zeros(nqf); yrq = np.zeros(nqf); ytq = np.zeros(nqf)
+    for q in range(nqf):
+        s0 = s1 = s2 = s3 = s4 = 0.0
+        for j in range(nc):
+            aq = fp[oA + q * nc + j]
+            s0 += aq * (Rn[j] + wr[j])
+            s1 += aq * wrd[j]
+            s2 += aq * wtd[j]
+            s3 += aq * ca[j]
+            s4 += aq * sa[j]
+        qrv[q], qwrd[q], qwtd[q], qca[q], qsa[q] = s0, s1, s2, s3, s4
     f[:n_loc] = 0.0
     if jac:
         Ju[:n_loc, :n_loc] = 0.0
@@ -113,7 +128,7 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
     Kn = np.empty(9); Ke = np.empty(9)
     Ku = np.empty((9, 9)); Kv = np.empty((9, 9))
     P4 = np.empty((2 * m_ent, 4))
-    T4 = np.empty((2 * m_ent, 4))
+    T4 = np.empty((4, 2 * m_ent))
     ent = np.empty(2 * m_ent, np.int64)
     Ks_u = np.zeros((5, 5)); Ks_v = np.zeros((5, 5))
     SP_u = np.zeros((5, n_loc)); SP_v = np.zeros((5, n_loc))
@@ -152,14 +167,13 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
                 else:
                     Sb[1, 2 * mm - 1], Sb[1, 2 * mm] = -fm * sm, fm * cm
                     Sb[2, 2 * mm - 1], Sb[2, 2 * mm] = -fm * fm * cm, -fm * fm * sm
-            for e_ in range(nc):
-                s0 = s1 = s2 = 0.0
-                for q in range(nq):
-                    aq = fp[oA + q * nc + e_]
-                    s0 += Sb[0, q] * aq
-                    s1 += Sb[1, q] * aq
-                    s2 += Sb[2, q] * aq
-                W0[e_], W1[e_], W2[e_] = s0, s1, s2
+            h = hp = Nwr = Nwt = 0.0
+            for q in range(nq):
+                h += Sb[0, q] * qrv[q]
+                hp += Sb[1, q] * qrv[q]
+                hpp += Sb[2, q] * qrv[q]
+                Nwr += Sb[0, q] * qwrd[q]
+                Nwt += Sb[0, q] * qwtd[q]
         # linear shape functions: nodes j0, j1, N = (1 − ξ, ξ), N' = (−1, 1)/width
         elif uniform:
             theta = math.atan2(az, ay)
@@ -178,19 +192,16 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
             width = hi - lo
             xi = (th - lo) / width
             j0, j1 = order[ks], order[k1]
-        if cas:
-            if not fourier:
-                nidx[0], nidx[1] = j0, j1
-                W0[0], W0[1] = 1.0 - xi, xi
-                W1[0], W1[1] = -1.0 / width, 1.0 / width
+        if cas and not fourier:
+            nidx[0], nidx[1] = j0, j1
+            W0[0], W0[1] = 1.0 - xi, xi
+            W1[0], W1[1] = -1.0 / width, 1.0 / width
             h = hp = Nwr = Nwt = 0.0
-            for e_ in range(m_ent):
+            for e_ in range(2):
                 jn = nidx[e_]
                 rvj = Rn[jn] + wr[jn]
                 h += W0[e_] * rvj
                 hp += W1[e_] * rvj
-                if fourier:
-                    hpp += W2[e_] * rvj
                 Nwr += W0[e_] * wrd[jn]
                 Nwt += W0[e_] * wtd[jn]
         delta = d - h
@@ -218,16 +229,26 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
             f[2] += rho * (-sp * x2y + cp * x2z)
         cy_sum += -fn * gay + Ft_cas * ty
         cz_sum += -fn * gaz + Ft_cas * tz
-        if cas:
-            for e_ in range(m_ent):
+        if fourier:
+            for q in range(nq):
+                yrq[q] += fn * Sb[0, q]
+                ytq[q] += -Ft_cas * Sb[0, q]
+        elif cas:
+            for e_ in range(2):
                 yr[nidx[e_]] += fn * W0[e_]
                 yt[nidx[e_]] += -Ft_cas * W0[e_]
         if not jac:
             continue
         # projections Σ_k e_r(α_k) N_k, … of the blade's casing fields
         pc = ps = pcp = psp = 0.0
-        if cas:
-            for e_ in range(m_ent):
+        if fourier:
+            for q in range(nq):
+                pc += Sb[0, q] * qca[q]
+                ps += Sb[0, q] * qsa[q]
+                pcp += Sb[1, q] * qca[q]
+                psp += Sb[1, q] * qsa[q]
+        elif cas:
+            for e_ in range(2):
                 jn = nidx[e_]
                 pc += W0[e_] * ca[jn]
                 ps += W0[e_] * sa[jn]
@@ -252,8 +273,12 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
         Hy = c1 * adt * ty + c2 * (adt * ny + adn * ty)
         Hz = c1 * adt * tz + c2 * (adt * nz + adn * tz)
         Npwr = Npwt = 0.0
-        if cas:
-            for e_ in range(m_ent):
+        if fourier:
+            for q in range(nq):
+                Npwr += Sb[1, q] * qwrd[q]
+                Npwt += Sb[1, q] * qwtd[q]
+        elif cas:
+            for e_ in range(2):
                 Npwr += W1[e_] * wrd[nidx[e_]]
                 Npwt += W1[e_] * wtd[nidx[e_]]
         Hy = Hy - ty * Npwr / d
@@ -321,6 +346,14 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
                     Ks_u[a_, b_] += Ku[a_, b_]
                     Ks_v[a_, b_] += Kv[a_, b_]
             continue
+        if fourier:   # the nodal shape functions N = S A, N' = S' A of the blade's fields
+            for e_ in range(nc):
+                s0 = s1 = 0.0
+                for q in range(nq):
+                    aq = fp[oA + q * nc + e_]
+                    s0 += Sb[0, q] * aq
+                    s1 += Sb[1, q] * aq
+                W0[e_], W1[e_] = s0, s1
         for e_ in range(m_ent):
             jn = nidx[e_]
             ent[2 * e_], ent[2 * e_ + 1] = nd + 2 * jn, nd + 2 * jn + 1
@@ -350,13 +383,21 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
                     t_ = 0.0
                     for g2 in range(4):
                         t_ += KK[5 + g_, 5 + g2] * P4[e2, g2]
-                    T4[e2, g_] = t_
-            for e_ in range(n_e):
-                for e2 in range(n_e):
-                    s3 = 0.0
-                    for g_ in range(4):
-                        s3 += P4[e_, g_] * T4[e2, g_]
-                    JJ[ent[e_], ent[e2]] += s3
+                    T4[g_, e2] = t_
+            if fourier:               # every casing entry: contiguous rows (vectorized)
+                for e_ in range(n_e):
+                    p0, p1, p2, p3 = P4[e_, 0], P4[e_, 1], P4[e_, 2], P4[e_, 3]
+                    row = JJ[nd + e_]
+                    for e2 in range(n_e):
+                        row[nd + e2] += (p0 * T4[0, e2] + p1 * T4[1, e2] + p2 * T4[2, e2]
+                                         + p3 * T4[3, e2])
+            else:
+                for e_ in range(n_e):
+                    for e2 in range(n_e):
+                        s3 = 0.0
+                        for g_ in range(4):
+                            s3 += P4[e_, g_] * T4[g_, e2]
+                        JJ[ent[e_], ent[e2]] += s3
     if jac:   # J += D (Ks Dᵀ + SP) + PS Dᵀ with the shared directions D (n_loc × 5)
         D5 = np.zeros((n_loc, 5))
         D5[0, 0] = D5[1, 1] = 1.0
@@ -379,6 +420,13 @@ def blade_casing_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
                     for a_ in range(5):
                         s5 += D5[i, a_] * Y[a_, j] + PS[i, a_] * D5[j, a_]
                     JJ[i, j] += s5
+    for j in range(nc if fourier else 0):   # coefficient loads to the nodes: Aᵀ
+        s0 = s1 = 0.0
+        for q in range(nq):
+            aq = fp[oA + q * nc + j]
+            s0 += aq * yrq[q]
+            s1 += aq * ytq[q]
+        yr[j], yt[j] = s0, s1
     # casing nodal forces (as _casing_part)
     Xy, Xz = cy_sum, cz_sum
     for j in range(nc):

@@ -341,16 +341,18 @@ def flexible_ring_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
 def _lrow_times(fp, oL, nQ, kk, X, ni2, nqi2, Xi, Xo):
     """(L row kk) · blockdiag(Xi, Xo) into X (n_loc,): the pair's row of L M (or L Ω M_φ …)
     on the local DOFs, Σ_p summed in order."""
-    for j in range(ni2):
-        s = 0.0
-        for p in range(nqi2):
-            s += fp[oL + kk * nQ + p] * Xi[p, j]
-        X[j] = s
-    for j in range(X.shape[0] - ni2):
-        s = 0.0
-        for p in range(nQ - nqi2):
-            s += fp[oL + kk * nQ + nqi2 + p] * Xo[p, j]
-        X[ni2 + j] = s
+    X[:] = 0.0
+    for p in range(nqi2):          # rows of Xi, Xo contiguous (each X[j] summed over p in order)
+        lp = fp[oL + kk * nQ + p]
+        if lp != 0.0:
+            for j in range(ni2):
+                X[j] += lp * Xi[p, j]
+    no2 = X.shape[0] - ni2
+    for p in range(nQ - nqi2):
+        lp = fp[oL + kk * nQ + nqi2 + p]
+        if lp != 0.0:
+            for j in range(no2):
+                X[ni2 + j] += lp * Xo[p, j]
 
 
 @jitted
@@ -393,14 +395,15 @@ def flexible_ring_kernel_general(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
             ln = fp[oLn + kk * nQ + p]
             lr += ln * Qa[p]
             ld += ln * Qd[p]
-        if has_t:
-            for p in range(nQ):
-                lt += fp[oLt + kk * nQ + p] * Qm[p]
         delta = -lr - fp[og0 + kk]
         ddot = -ld
         ell = fp[oell + kk]
         lf, ldf, ldv = normal_law_scalar(kind, k_, c_, eps, safe, delta, ddot)
         fn = ell * lf
+        if ct > 0 or (mu > 0 and (fn != 0.0 or ldf != 0.0 or ldv != 0.0)):
+            # the slip only matters then (F_t = −μ f_n s(v_s) and its derivatives)
+            for p in range(nQ):
+                lt += fp[oLt + kk * nQ + p] * Qm[p]
         Ft = 0.0
         dft_dfn = dft_dv = 0.0
         tdd = tdv = 0.0
@@ -413,9 +416,10 @@ def flexible_ring_kernel_general(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
             g, dg = gate_scalar(kind, k_, eps, delta)
             td, tdd, tdv = -(ct * g * lt), -(ct * dg * lt), -(ct * g + 0.0 * lt)
             Ft = ell * td if not mu > 0 else Ft + ell * td
-        for p in range(nQ):   # L_nᵀ f_n + L_tᵀ F_t
-            Fh[p] += fn * fp[oLn + kk * nQ + p]
-        if has_t:
+        if fn != 0.0:         # L_nᵀ f_n + L_tᵀ F_t (pairs out of contact add zeros)
+            for p in range(nQ):
+                Fh[p] += fn * fp[oLn + kk * nQ + p]
+        if has_t and Ft != 0.0:
             for p in range(nQ):
                 Fh[p] += Ft * fp[oLt + kk * nQ + p]
         a_w[kk] = -ell * ldf
@@ -454,7 +458,9 @@ def flexible_ring_kernel_general(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
         for j in range(n_loc):
             Ju[i, j] = 0.0
             Jv[i, j] = 0.0
-    xn = np.empty(n_loc); xt = np.empty(n_loc); xnp = np.zeros(n_loc); xtn = np.zeros(n_loc)
+    xn = np.empty(n_loc); xt = np.zeros(n_loc); xnp = np.zeros(n_loc); xtn = np.zeros(n_loc)
+    rn_u = np.empty(n_loc); rn_v = np.empty(n_loc); rt_u = np.empty(n_loc)
+    rt_v = np.empty(n_loc)
     for kk in range(K):
         a, b = a_w[kk], b_w[kk]
         tg, tgd, e = tg_w[kk], tgd_w[kk], e_w[kk]
@@ -469,14 +475,19 @@ def flexible_ring_kernel_general(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
                 _lrow_times(fp, oLt, nQ, kk, xtn, ni2, nqi2, Nmi, Nmo)
         for j in range(n_loc):
             # right factors: ∂(f_n, F_t)/∂u and /∂v of the pair on the local DOFs
-            rn_u = a * xn[j] + b * xnp[j]
-            rn_v = b * xn[j]
-            rt_u = tg * xn[j] + tgd * xnp[j] + e * xtn[j]
-            rt_v = tgd * xn[j] + e * xt[j]
-            for i in range(n_loc):
-                if has_t:
-                    Ju[i, j] += xn[i] * rn_u + xt[i] * rt_u
-                    Jv[i, j] += xn[i] * rn_v + xt[i] * rt_v
-                else:
-                    Ju[i, j] += xn[i] * rn_u
-                    Jv[i, j] += xn[i] * rn_v
+            rn_u[j] = a * xn[j] + b * xnp[j]
+            rn_v[j] = b * xn[j]
+            rt_u[j] = tg * xn[j] + tgd * xnp[j] + e * xtn[j]
+            rt_v[j] = tgd * xn[j] + e * xt[j]
+        for i in range(n_loc):   # rank-2 updates, contiguous rows (vectorized)
+            xi = xn[i]
+            Jui, Jvi = Ju[i], Jv[i]
+            if has_t:
+                ti = xt[i]
+                for j in range(n_loc):
+                    Jui[j] += xi * rn_u[j] + ti * rt_u[j]
+                    Jvi[j] += xi * rn_v[j] + ti * rt_v[j]
+            else:
+                for j in range(n_loc):
+                    Jui[j] += xi * rn_u[j]
+                    Jvi[j] += xi * rn_v[j]
