@@ -196,20 +196,26 @@ def _contact_table(title, el, make_state, n_points, spools, args, ref_samples):
     return out
 
 
+def _bench_rings(cls, shift=0.0):
+    """Two 16-node rings (r = 50 and 50.2 mm, the outer turned by 0.1 rad and its centre moved
+    by ``shift`` [m] along y), 1024 points, linear law with damping, friction; bound."""
+    xyz = {}
+    for j in range(16):
+        a = 2 * np.pi * j / 16
+        xyz[1 + j] = (0.0, 0.05 * np.cos(a), 0.05 * np.sin(a))
+        xyz[101 + j] = (0.0, shift + 0.0502 * np.cos(a + 0.1), 0.0502 * np.sin(a + 0.1))
+    el = cls(dict(inner=list(range(1, 17)), outer=list(range(101, 117)), points=1024,
+                  law="linear", k_c=1e9, c_c=2e3, mu=0.1), name="bench", spool="lp")
+    assert el.bind(xyz) == []
+    return el
+
+
 def bench_flexible_ring(args) -> dict:
     """flexible_ring_contact with 1024 contact points: two coaxial 16-node rings, the inner
     one spinning, linear law with normal damping, Coulomb friction (surface slip velocity)."""
     from windmill_fe_elements.flexible_ring import FlexibleRingContact
 
-    xyz = {}
-    for j in range(16):
-        a = 2 * np.pi * j / 16
-        xyz[1 + j] = (0.0, 0.05 * np.cos(a), 0.05 * np.sin(a))
-        xyz[101 + j] = (0.0, 0.0502 * np.cos(a + 0.1), 0.0502 * np.sin(a + 0.1))
-    el = FlexibleRingContact(dict(inner=list(range(1, 17)), outer=list(range(101, 117)),
-                                  points=1024, law="linear", k_c=1e9, c_c=2e3, mu=0.1),
-                             name="bench", spool="lp")
-    assert el.bind(xyz) == []
+    el = _bench_rings(FlexibleRingContact)
     rng = np.random.default_rng(0)
 
     def make_state(nt):
@@ -222,22 +228,28 @@ def bench_flexible_ring(args) -> dict:
                               ("lp",), args, 2)
 
 
+def _bench_blades(cls, interp):
+    """24 blade slots (one missing) on a disc in a 32-node casing ring of radius 0.2 m (tips
+    0.5 mm inside), ``interp`` interpolation, linear law with damping, friction; bound."""
+    xyz = {1: (0.5, 0.0, 0.0)}
+    for j in range(32):
+        a = 2 * np.pi * j / 32
+        xyz[10 + j] = (0.5, 0.2 * np.cos(a), 0.2 * np.sin(a))
+    el = cls(dict(disc_node=1, blades=24, missing=[7], blade_length=0.1995,
+                  casing=list(range(10, 42)), interpolation=interp, law="linear", k_c=1e6,
+                  c_c=30.0, mu=0.15), name="bench", spool="rotor")
+    assert el.bind(xyz) == []
+    return el
+
+
 def bench_blade_casing(args) -> dict:
     """blade_casing_contact: 24 blade slots (one missing: 23 contact points) on a disc in a
     32-node casing ring, linear shape functions, linear law with damping, friction."""
     from windmill_fe_elements.blade_casing import BladeCasingContact
 
-    xyz = {1: (0.5, 0.0, 0.0)}
-    for j in range(32):
-        a = 2 * np.pi * j / 32
-        xyz[10 + j] = (0.5, 0.2 * np.cos(a), 0.2 * np.sin(a))
     out = {}
     for interp in ("linear", "fourier"):
-        el = BladeCasingContact(dict(disc_node=1, blades=24, missing=[7], blade_length=0.1995,
-                                     casing=list(range(10, 42)), interpolation=interp,
-                                     law="linear", k_c=1e6, c_c=30.0, mu=0.15),
-                                name="bench", spool="rotor")
-        assert el.bind(xyz) == []
+        el = _bench_blades(BladeCasingContact, interp)
         rng = np.random.default_rng(1)
 
         def make_state(nt):
@@ -287,30 +299,15 @@ def _kernel_cases():
         return np.stack([rr.real, rr.imag, rs.real, rs.imag]), rng.normal(size=(4, nt))
     cases.append(("ring_contact (every feature on)", el, {"shaft": 1.0}, ring_state, 1.0))
     for shift, label in ((0.0, "coaxial"), (1e-4, "NON-coaxial (outer centre 0.1 mm off)")):
-        xyz = {}
-        for j in range(16):
-            a = 2 * np.pi * j / 16
-            xyz[1 + j] = (0.0, 0.05 * np.cos(a), 0.05 * np.sin(a))
-            xyz[101 + j] = (0.0, shift + 0.0502 * np.cos(a + 0.1), 0.0502 * np.sin(a + 0.1))
-        el = FlexibleRingContact(dict(inner=list(range(1, 17)), outer=list(range(101, 117)),
-                                      points=1024, law="linear", k_c=1e9, c_c=2e3, mu=0.1),
-                                 name="bench", spool="lp")
-        assert el.bind(xyz) == [] and el.coaxial == (shift == 0.0)
+        el = _bench_rings(FlexibleRingContact, shift)
+        assert el.coaxial == (shift == 0.0)
 
         def rings_state(rng, nt):
             return rng.normal(size=(64, nt)) * 1.2e-4, rng.normal(size=(64, nt)) * 0.05
         cases.append((f"flexible_ring_contact 16 + 16 nodes, 1024 points, {label}", el,
                       {"lp": 1.0}, rings_state, 100.0))
-    xyz = {1: (0.5, 0.0, 0.0)}
-    for j in range(32):
-        a = 2 * np.pi * j / 32
-        xyz[10 + j] = (0.5, 0.2 * np.cos(a), 0.2 * np.sin(a))
     for interp in ("linear", "fourier"):
-        el = BladeCasingContact(dict(disc_node=1, blades=24, missing=[7], blade_length=0.1995,
-                                     casing=list(range(10, 42)), interpolation=interp,
-                                     law="linear", k_c=1e6, c_c=30.0, mu=0.15),
-                                name="bench", spool="rotor")
-        assert el.bind(xyz) == []
+        el = _bench_blades(BladeCasingContact, interp)
 
         def blade_state(rng, nt):
             return rng.normal(size=(66, nt)) * 4.5e-4, rng.normal(size=(66, nt)) * 0.05

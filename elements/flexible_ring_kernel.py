@@ -146,6 +146,36 @@ def _ring_coefficients(fp, oA, oang, oqR, odqR, nq, n, phi, om, spins, inertial,
     return has_mp, has_nm
 
 
+@jitted.inline
+def _pair_tangential(kind, k_, eps, mu, ct, v_reg, ell, fn, ldf, ldv, delta, lt, kk, a_w, b_w,
+                     tg_w, tgd_w, e_w):
+    """A pair's tangential force F_t = −μ f_n s(v_s) − ℓ c_t g(δ) v_s (slip v_s = ``lt``) and
+    its derivative weights written at ``kk``: a = ∂f_n/∂g, b = ∂f_n/∂ġ, ∂F_t/∂g, ∂F_t/∂ġ,
+    ∂F_t/∂v_s (as ``_block``)."""
+    Ft = 0.0
+    dft_dfn = dft_dv = 0.0
+    tdd = tdv = 0.0
+    if mu > 0:
+        sg, dsg = friction_direction_scalar(lt, v_reg)
+        Ft = -mu * fn * sg
+        dft_dfn = -mu * sg
+        dft_dv = -mu * fn * dsg if v_reg else 0.0
+    if ct > 0:
+        g, dg = gate_scalar(kind, k_, eps, delta)
+        td, tdd, tdv = -(ct * g * lt), -(ct * dg * lt), -(ct * g + 0.0 * lt)
+        Ft = ell * td if not mu > 0 else Ft + ell * td
+    a_w[kk] = -ell * ldf
+    b_w[kk] = -ell * ldv
+    if mu > 0:
+        tg_w[kk] = dft_dfn * a_w[kk]
+        tgd_w[kk] = dft_dfn * b_w[kk]
+        e_w[kk] = dft_dv
+    if ct > 0:
+        tg_w[kk] = -ell * tdd if not mu > 0 else tg_w[kk] - ell * tdd
+        e_w[kk] = ell * tdv if not (mu > 0 and v_reg) else e_w[kk] + ell * tdv
+    return Ft
+
+
 @jitted
 def _uniform_gram(fp, oG, ocos, osin, K, J, nq, w, out):
     """Σ_k w_k S(θ_k)ᵀ S(θ_k) (nq × nq) as :class:`fourier_ring.UniformGram` (a direct DFT of
@@ -214,18 +244,8 @@ def flexible_ring_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
         ell = fp[oell + kk]
         lf, ldf, ldv = normal_law_scalar(kind, k_, c_, eps, safe, delta, ddot)
         fn = ell * lf
-        Ft = 0.0
-        dft_dfn = dft_dv = 0.0
-        tdd = tdv = 0.0
-        if mu > 0:
-            sg, dsg = friction_direction_scalar(lt, v_reg)
-            Ft = -mu * fn * sg
-            dft_dfn = -mu * sg
-            dft_dv = -mu * fn * dsg if v_reg else 0.0
-        if ct > 0:
-            g, dg = gate_scalar(kind, k_, eps, delta)
-            td, tdd, tdv = -(ct * g * lt), -(ct * dg * lt), -(ct * g + 0.0 * lt)
-            Ft = ell * td if not mu > 0 else Ft + ell * td
+        Ft = _pair_tangential(kind, k_, eps, mu, ct, v_reg, ell, fn, ldf, ldv, delta, lt, kk,
+                              a_w, b_w, tg_w, tgd_w, e_w)
         # L_nᵀ f_n + L_tᵀ F_t on the rings' coefficients
         for p in range(nqo):
             sk = fp[oSo + kk * nqo + p]
@@ -237,15 +257,6 @@ def flexible_ring_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
             Fi[p] -= fn * sk
             if has_t:
                 Fi[nqi + p] -= Ft * sk
-        a_w[kk] = -ell * ldf
-        b_w[kk] = -ell * ldv
-        if mu > 0:
-            tg_w[kk] = dft_dfn * a_w[kk]
-            tgd_w[kk] = dft_dfn * b_w[kk]
-            e_w[kk] = dft_dv
-        if ct > 0:
-            tg_w[kk] = -ell * tdd if not mu > 0 else tg_w[kk] - ell * tdd
-            e_w[kk] = ell * tdv if not (mu > 0 and v_reg) else e_w[kk] + ell * tdv
     for j in range(ni2):
         s = 0.0
         for p in range(2 * nqi):
@@ -404,33 +415,14 @@ def flexible_ring_kernel_general(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
             # the slip only matters then (F_t = −μ f_n s(v_s) and its derivatives)
             for p in range(nQ):
                 lt += fp[oLt + kk * nQ + p] * Qm[p]
-        Ft = 0.0
-        dft_dfn = dft_dv = 0.0
-        tdd = tdv = 0.0
-        if mu > 0:
-            sg, dsg = friction_direction_scalar(lt, v_reg)
-            Ft = -mu * fn * sg
-            dft_dfn = -mu * sg
-            dft_dv = -mu * fn * dsg if v_reg else 0.0
-        if ct > 0:
-            g, dg = gate_scalar(kind, k_, eps, delta)
-            td, tdd, tdv = -(ct * g * lt), -(ct * dg * lt), -(ct * g + 0.0 * lt)
-            Ft = ell * td if not mu > 0 else Ft + ell * td
+        Ft = _pair_tangential(kind, k_, eps, mu, ct, v_reg, ell, fn, ldf, ldv, delta, lt, kk,
+                              a_w, b_w, tg_w, tgd_w, e_w)
         if fn != 0.0:         # L_nᵀ f_n + L_tᵀ F_t (pairs out of contact add zeros)
             for p in range(nQ):
                 Fh[p] += fn * fp[oLn + kk * nQ + p]
         if has_t and Ft != 0.0:
             for p in range(nQ):
                 Fh[p] += Ft * fp[oLt + kk * nQ + p]
-        a_w[kk] = -ell * ldf
-        b_w[kk] = -ell * ldv
-        if mu > 0:
-            tg_w[kk] = dft_dfn * a_w[kk]
-            tgd_w[kk] = dft_dfn * b_w[kk]
-            e_w[kk] = dft_dv
-        if ct > 0:
-            tg_w[kk] = -ell * tdd if not mu > 0 else tg_w[kk] - ell * tdd
-            e_w[kk] = ell * tdv if not (mu > 0 and v_reg) else e_w[kk] + ell * tdv
     for j in range(ni2):
         s = 0.0
         for p in range(nqi2):

@@ -5,8 +5,6 @@ functions N⁽ᵏ⁾ = S⁽ᵏ⁾(θ) A, with and without ``points`` snapping) �
 vectorized ``evaluate`` on random states (force, ∂f/∂u, ∂f/∂v), and a time march through the
 compiled loop against the vectorized path on a shipped model turned into each case.
 """
-import itertools
-
 import numpy as np
 import pytest
 import yaml
@@ -17,7 +15,8 @@ from windmill_fe.problem.nonlinear import NonlinearProblem, SpoolState
 from windmill_fe.solvers.time import integrate
 from windmill_fe.system.assembly import assemble
 
-from test_time_compiled import _kernel_error, _ring_pair, _same
+from test_time_compiled import (_ring_pair, _same, casing_kernel_error, march_two_rings,
+                                ring_kernel_error)
 
 RNG = np.random.default_rng(1717)
 
@@ -50,12 +49,7 @@ def test_flexible_ring_kernel_of_non_coaxial_rings_matches_evaluate(law):
     for variant in RING_VARIANTS:
         el = _ring_pair(12, 16, shift=1e-3, law=law, **variant)
         assert not el.coaxial
-        kern = el.compiled_kernel(ratios.__getitem__)
-        n = len(el.dofs())
-        sc = 2 * abs(el.clearance())
-        u, v = RNG.normal(size=(n, 3)) * sc, RNG.normal(size=(n, 3)) * 100 * sc
-        phi, om = RNG.uniform(-5, 5, 3), RNG.normal(size=3) * 50
-        worst = max(worst, _kernel_error(el, kern, u, v, phi, om, ratios)[0])
+        worst = max(worst, ring_kernel_error(el, ratios, 3, RNG))
     assert worst < 1e-12, worst
 
 
@@ -81,12 +75,7 @@ def test_flexible_ring_kernel_of_the_shifted_shipped_rings_matches_evaluate():
     for variant in (dict(), dict(c_t=50.0, c_c=20.0, frame="rotating", slip_regularization=5.0)):
         el.params.update(variant)
         el.refresh()
-        kern = el.compiled_kernel(ratios.__getitem__)
-        n = len(el.dofs())
-        sc = 2 * abs(el.clearance())
-        u, v = RNG.normal(size=(n, 2)) * sc, RNG.normal(size=(n, 2)) * 100 * sc
-        phi, om = RNG.uniform(-5, 5, 2), RNG.normal(size=2) * 50
-        worst = max(worst, _kernel_error(el, kern, u, v, phi, om, ratios)[0])
+        worst = max(worst, ring_kernel_error(el, ratios, 2, RNG))
     assert worst < 1e-12, worst
 
 
@@ -95,15 +84,10 @@ def test_compiled_march_of_non_coaxial_rings():
     0.8 mm along y (in contact), generalized-α 64/rev: ``compiled=True`` (which needs a kernel
     for every element) reproduces the vectorized path to 1e-10 relative, same Newton
     evaluations (the same algorithm; round-off only)."""
-    s = assemble(_shifted_two_rings())
-    p = NonlinearProblem(s)
-    x0 = np.zeros(2 * s.n)
-    x0[[s.index(node, "uy") for node in range(1, 17)]] = 8e-4
-    kw = dict(n_revolutions=1, x0=x0, method="generalized_alpha", reduced=10,
-              steps_per_rev=64, dofs="outputs")
-    fast = integrate(p, compiled=True, **kw)
-    ref = integrate(p, compiled=False, **kw)
-    assert np.abs(ref.q).max() > 1e-4
+    m = _shifted_two_rings()
+    (el,) = [e for e in m.elements if e.type_name == "flexible_ring_contact"]
+    assert not el.coaxial
+    fast, ref = march_two_rings(m)
     assert _same(fast, ref, 1e-10) < 1e-10
     assert fast.njev == ref.njev
 
@@ -120,20 +104,6 @@ def _fourier_bladed_disc(points=None):
     return load_model(text=yaml.safe_dump(data))
 
 
-def _uneven(bc, m):
-    """The casing nodes of ``bc`` moved round their circle (uneven spacing): coordinates."""
-    ids = [int(i) for i in bc.params["casing"]]
-    xyz = m.coords(ids)
-    centre = bc.geo.centre
-    ang = np.arctan2(xyz[:, 2] - centre[1], xyz[:, 1] - centre[0])
-    ang = ang + 0.3 * (2 * np.pi / len(ids)) * np.sin(np.arange(len(ids)))
-    r = np.hypot(xyz[:, 1] - centre[0], xyz[:, 2] - centre[1])
-    out = {int(bc.params["disc_node"]): tuple(m.coords([bc.params["disc_node"]])[0])}
-    out.update({i: (xyz[k, 0], centre[0] + r[k] * np.cos(ang[k]),
-                    centre[1] + r[k] * np.sin(ang[k])) for k, i in enumerate(ids)})
-    return out
-
-
 @pytest.mark.parametrize("points", [None, 256])
 def test_blade_casing_fourier_kernel_matches_evaluate(points):
     """The shipped bladed disc (23 blades) on its 32-node casing ring with Fourier
@@ -146,28 +116,8 @@ def test_blade_casing_fourier_kernel_matches_evaluate(points):
     test_time_compiled)."""
     m = _fourier_bladed_disc(points)
     (bc,) = [e for e in m.elements if e.type_name == "blade_casing_contact"]
-    ratios = {s: m.spool_ratio(s) for s in m.spools}
-    sc = 3 * abs(bc.clearance())
-    worst = 0.0
-    for geometry in ("uniform", "uneven"):
-        if geometry == "uneven":
-            assert bc.bind(_uneven(bc, m)) == [] and not bc.geo.uniform
-        for mu, ct, c, torsion, vreg, onc in itertools.product(
-                [0, 0.3], [0, 0.2], [0, 0.001], [False, True], [0, 20.0], [True, False]):
-            if onc is False and not mu:
-                continue
-            bc.params.update(mu=mu, c_t=ct, c_c=c, torsion=torsion, slip_regularization=vreg,
-                             friction_on_casing=onc)
-            bc.refresh()
-            assert bc.params["interpolation"] == "fourier"
-            kern = bc.compiled_kernel(ratios.__getitem__)
-            n = len(bc.dofs())
-            u, v = RNG.normal(size=(n, 3)) * sc, RNG.normal(size=(n, 3)) * 50 * sc
-            phi, om = RNG.uniform(-5, 5, 3), RNG.normal(size=3) * 100
-            err, f = _kernel_error(bc, kern, u, v, phi, om, ratios)
-            assert np.any(f[3:])          # the casing nodes are loaded
-            worst = max(worst, err)
-    assert worst < 1e-12, worst
+    assert bc.params["interpolation"] == "fourier"
+    assert casing_kernel_error(m, bc) < 1e-12
 
 
 def test_compiled_march_of_the_bladed_disc_in_a_fourier_casing():

@@ -346,6 +346,13 @@ def test_blade_casing_ring_kernel_matches_evaluate_on_random_states():
     m = load_model("bladed_disc_casing")
     (bc,) = [e for e in m.elements if e.type_name == "blade_casing_contact"]
     assert bc.params["interpolation"] == "linear" and bc.geo.uniform
+    assert casing_kernel_error(m, bc) < 1e-12   # Fourier casing: test_element_kernels_general
+
+
+def casing_kernel_error(m, bc):
+    """Largest ``_kernel_error`` of the blade_casing_contact ``bc`` of model ``m`` over every
+    friction / damping / torsion / friction-on-casing variant, on its casing ring and on the
+    same ring with unevenly spaced nodes (``bc`` is left bound to the uneven ring)."""
     ratios = {s: m.spool_ratio(s) for s in m.spools}
     ids = [int(i) for i in bc.params["casing"]]
     xyz = m.coords(ids)
@@ -375,7 +382,9 @@ def test_blade_casing_ring_kernel_matches_evaluate_on_random_states():
             err, f = _kernel_error(bc, kern, u, v, phi, om, ratios)
             assert np.any(f[2:])          # the casing nodes are loaded
             worst = max(worst, err)
-    assert worst < 1e-12, worst   # Fourier casing: test_element_kernels_general
+    return worst
+
+
 
 
 def test_compiled_march_of_the_shipped_bladed_disc_in_its_casing_ring():
@@ -431,20 +440,26 @@ def test_flexible_ring_kernel_matches_evaluate_on_random_states():
         el.params.update(dict(mu=0.0, c_t=0.0, c_c=0.0, slip_regularization=0.0,
                               frame="inertial", rotating="inner", other_spool=None), **variant)
         el.refresh()
-        kern = el.compiled_kernel(ratios.__getitem__)
-        n = len(el.dofs())
-        sc = 2 * abs(el.clearance())
-        u, v = RNG.normal(size=(n, 2)) * sc, RNG.normal(size=(n, 2)) * 100 * sc
-        phi, om = RNG.uniform(-5, 5, 2), RNG.normal(size=2) * 50
-        worst = max(worst, _kernel_error(el, kern, u, v, phi, om, ratios)[0])
+        worst = max(worst, ring_kernel_error(el, ratios, 2))
     assert worst < 1e-12, worst
 
 
-def test_compiled_march_of_the_shipped_two_rings():
-    """models/two_rings.yaml (two flexible tubes in line contact, the inner one spinning) in
-    10 modes, one revolution released from the inner ring pushed 0.8 mm along y (gap
-    0.5 mm: in contact), generalized-α 64/rev: compiled vs vectorized to 1e-10 relative."""
-    s = assemble(load_model("two_rings"))
+def ring_kernel_error(el, ratios, nt, rng=RNG):
+    """``_kernel_error`` of a flexible_ring_contact on ``nt`` random states: displacements of
+    twice the clearance, velocities 100 times that per second, random angles and speeds."""
+    kern = el.compiled_kernel(ratios.__getitem__)
+    n = len(el.dofs())
+    sc = 2 * abs(el.clearance())
+    u, v = rng.normal(size=(n, nt)) * sc, rng.normal(size=(n, nt)) * 100 * sc
+    phi, om = rng.uniform(-5, 5, nt), rng.normal(size=nt) * 50
+    return _kernel_error(el, kern, u, v, phi, om, ratios)[0]
+
+
+def march_two_rings(model):
+    """(compiled, vectorized) time histories of a two_rings-like model in 10 modes, one
+    revolution released from the inner ring (nodes 1–16) pushed 0.8 mm along y, generalized-α
+    64/rev; the inner ring checked to move (> 0.1 mm)."""
+    s = assemble(model)
     p = NonlinearProblem(s)
     x0 = np.zeros(2 * s.n)
     x0[[s.index(node, "uy") for node in range(1, 17)]] = 8e-4
@@ -453,6 +468,14 @@ def test_compiled_march_of_the_shipped_two_rings():
     fast = integrate(p, compiled=True, **kw)
     ref = integrate(p, compiled=False, **kw)
     assert np.abs(ref.q).max() > 1e-4
+    return fast, ref
+
+
+def test_compiled_march_of_the_shipped_two_rings():
+    """models/two_rings.yaml (two flexible tubes in line contact, the inner one spinning) in
+    10 modes, one revolution released from the inner ring pushed 0.8 mm along y (gap
+    0.5 mm: in contact), generalized-α 64/rev: compiled vs vectorized to 1e-10 relative."""
+    fast, ref = march_two_rings(load_model("two_rings"))
     assert _same(fast, ref, 1e-10) < 1e-10
     assert fast.njev == ref.njev
 
