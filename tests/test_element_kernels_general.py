@@ -41,7 +41,7 @@ def test_flexible_ring_kernel_of_non_coaxial_rings_matches_evaluate(law):
     2.5 mm: an eccentric pairing, n_k ≠ e_r of the inner ring), every spin / frame /
     friction / damping / safeguard variant: kernel = ``evaluate`` per sample (with and without
     Jacobians) to 1e-12 of (1 + max |entry|). Round-off only: the same sums in another order
-    (the Grams L_xᵀ diag(w) L_y pair by pair instead of batched products; measured ≤ 3e-14).
+    (the Grams L_xᵀ diag(w) L_y pair by pair instead of batched products; measured ≤ 1e-14).
     The regularized friction at v_reg = 5 m/s (slip ≲ 3 m/s: tanh not saturated — at deep
     saturation (1 − s²)/v_reg carries no significant digit, see test_time_compiled)."""
     ratios = {"lp": 1.0, "hp": -0.6}
@@ -66,7 +66,7 @@ def _shifted_two_rings(shift=3e-4):
 def test_flexible_ring_kernel_of_the_shifted_shipped_rings_matches_evaluate():
     """The shipped two_rings (16 + 16 nodes, 1024 points) with the outer ring 0.3 mm off
     centre, inner ring spinning, friction and damping: kernel = ``evaluate`` to 1e-12 of
-    (1 + max |entry|) (round-off, as above)."""
+    (1 + max |entry|) (round-off, as above; measured 2e-15)."""
     m = _shifted_two_rings()
     (el,) = [e for e in m.elements if e.type_name == "flexible_ring_contact"]
     assert not el.coaxial
@@ -83,7 +83,7 @@ def test_compiled_march_of_non_coaxial_rings():
     """The shifted two_rings in 10 modes, one revolution released from the inner ring pushed
     0.8 mm along y (in contact), generalized-α 64/rev: ``compiled=True`` (which needs a kernel
     for every element) reproduces the vectorized path to 1e-10 relative, same Newton
-    evaluations (the same algorithm; round-off only)."""
+    evaluations (the same algorithm; round-off only, measured 3e-15)."""
     m = _shifted_two_rings()
     (el,) = [e for e in m.elements if e.type_name == "flexible_ring_contact"]
     assert not el.coaxial
@@ -109,11 +109,12 @@ def test_blade_casing_fourier_kernel_matches_evaluate(points):
     """The shipped bladed disc (23 blades) on its 32-node casing ring with Fourier
     interpolation (exact contact angle, or snapped to 256 points) — equally and unevenly
     spaced nodes — every friction / damping / torsion / friction-on-casing variant: kernel =
-    ``evaluate`` per sample to 1e-12 of (1 + max |entry|). Round-off only: ``evaluate`` sums
-    against the fields in coefficient space (S (A w)), the kernel with the nodal shape
-    functions ((S A) w), and builds the harmonics by repeated products (error ~ m ε; measured
-    ≤ 4e-13). Regularized friction at v_reg = 20 m/s (tanh not saturated, as in
-    test_time_compiled)."""
+    ``evaluate`` per sample to 1e-12 of (1 + max |entry|). Round-off only: both sum against
+    the fields in coefficient space (S (A w)), but ``evaluate`` builds the harmonics by
+    repeated products (error ~ m ε) and sums in another order; the penetration
+    δ = |a| − ρ_c(θ) is a difference of two radii, so the force carries an absolute round-off
+    of ~k_c R ε per blade (measured ≤ 3e-13). Regularized friction at v_reg = 20 m/s (tanh
+    not saturated, as in test_time_compiled)."""
     m = _fourier_bladed_disc(points)
     (bc,) = [e for e in m.elements if e.type_name == "blade_casing_contact"]
     assert bc.params["interpolation"] == "fourier"
@@ -123,7 +124,8 @@ def test_blade_casing_fourier_kernel_matches_evaluate(points):
 def test_compiled_march_of_the_bladed_disc_in_a_fourier_casing():
     """bladed_disc_casing with the casing ring Fourier-interpolated, 12 modes, one revolution
     from the linear state, generalized-α 128/rev: ``compiled=True`` vs the vectorized path to
-    1e-10 relative, same Newton evaluations (round-off only)."""
+    1e-10 relative, same Newton evaluations (round-off only, measured 2e-12); the blades rub
+    at most samples."""
     p = NonlinearProblem(assemble(_fourier_bladed_disc()))
     kw = dict(n_revolutions=1, x0="linear", method="generalized_alpha", reduced=12,
               dofs="outputs")
