@@ -319,9 +319,10 @@ class BladeCasingContact(CoordinateBoundContact):
 
     # --- evaluation ---------------------------------------------------------------------
     def compiled_kernel(self, spool_ratio):
-        """The compiled per-sample kernel (:func:`blade_casing_kernel`, windmill_fe.element.kernels) for a
-        rigid casing or a casing ring with linear shape functions or Fourier interpolation
-        (the shape functions N⁽ᵏ⁾ = S⁽ᵏ⁾(θ) A per blade; ``points``: θ snapped to the grid)."""
+        """The compiled per-sample kernel (:func:`blade_casing_kernel`,
+        windmill_fe.element.kernels) for a rigid casing or a casing ring with linear shape
+        functions or Fourier interpolation (the shape functions N⁽ᵏ⁾ = S⁽ᵏ⁾(θ) A per blade;
+        ``points``: θ snapped to the grid)."""
         self._require_bound()
         ratio = 1.0 if self.spool is None else float(spool_ratio(self.spool))
         (k, c, eps), (kind, safe) = law_kernel_parameters(self.law)
