@@ -345,7 +345,7 @@ def flexible_ring_kernel(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
 
 # --------------------------------------------------------------------------- non-coaxial rings
 # ip: [law kind, safeguard, K, n_i, n_o, nq_i, nq_o, spins_i, spins_o, inertial_i, inertial_o,
-# rates, offsets of the 10 arrays of fp]; fp: [k, c, eps, μ, c_t, v_reg, ratio_i, ratio_o, 0,
+# rates, offsets of the 12 arrays of fp]; fp: [k, c, eps, μ, c_t, v_reg, ratio_i, ratio_o, 0,
 # g0c, ell, L_n (K × nQ), L_t (K × nQ), A_i, α_i, qR_i, dqR_i, A_o, α_o, qR_o, dqR_o].
 
 @jitted.inline
@@ -376,7 +376,7 @@ def flexible_ring_kernel_general(u, v, phi, omega, fp, ip, f, Ju, Jv, jac):
     k_, c_, eps, mu, ct, v_reg, r_i, r_o = fp[0], fp[1], fp[2], fp[3], fp[4], fp[5], fp[6], fp[7]
     kind, safe, K, ni, no, nqi, nqo = ip[0], ip[1], ip[2], ip[3], ip[4], ip[5], ip[6]
     sp_i, sp_o, in_i, in_o, rates = ip[7], ip[8], ip[9], ip[10], ip[11]
-    o = ip[12:22]
+    o = ip[12:24]
     og0, oell, oLn, oLt = o[0], o[1], o[2], o[3]
     oAi, oangi, oqRi, odqRi, oAo, oango, oqRo, odqRo = o[4], o[5], o[6], o[7], o[8], o[9], \
         o[10], o[11]

@@ -15,8 +15,8 @@ from windmill_fe.problem.nonlinear import NonlinearProblem, SpoolState
 from windmill_fe.solvers.time import integrate
 from windmill_fe.system.assembly import assemble
 
-from test_time_compiled import (_ring_pair, _same, casing_kernel_error, march_two_rings,
-                                ring_kernel_error)
+from test_time_compiled import (_kernel_error, _ring_pair, _same, casing_kernel_error,
+                                march_two_rings, ring_kernel_error)
 
 RNG = np.random.default_rng(1717)
 
@@ -138,3 +138,26 @@ def test_compiled_march_of_the_bladed_disc_in_a_fourier_casing():
     assert np.mean(np.any(st["f_n"] > 0, axis=0)) > 0.5     # blades rub most of the time
     assert _same(fast, ref, 1e-10) < 1e-10
     assert fast.njev == ref.njev
+
+
+def test_without_numba_the_new_kernels_run_as_plain_python(monkeypatch):
+    """numba missing (simulated): the non-coaxial ring kernel and the Fourier-casing kernel run
+    as plain Python with the same numbers (1e-12 of (1 + max |entry|), round-off as above) —
+    the packing of their parameters is read in full (an offset past the packed list fails
+    here, where numba would read past it silently)."""
+    from windmill_fe.element import kernels
+    monkeypatch.setattr(kernels, "_NUMBA", False)
+    el = _ring_pair(6, 8, shift=5e-4, points=32, mu=0.2, c_t=10.0, c_c=5.0,
+                    slip_regularization=5.0, frame="rotating")
+    assert ring_kernel_error(el, {"lp": 1.0}, 1, RNG) < 1e-12
+    m = _fourier_bladed_disc(64)
+    (bc,) = [e for e in m.elements if e.type_name == "blade_casing_contact"]
+    bc.params.update(mu=0.3, c_c=0.001, c_t=0.2, torsion=True)
+    bc.refresh()
+    ratios = {s: m.spool_ratio(s) for s in m.spools}
+    n = len(bc.dofs())
+    sc = 3 * abs(bc.clearance())
+    u, v = RNG.normal(size=(n, 1)) * sc, RNG.normal(size=(n, 1)) * 50 * sc
+    kern = bc.compiled_kernel(ratios.__getitem__)
+    assert _kernel_error(bc, kern, u, v, RNG.uniform(-5, 5, 1), RNG.normal(size=1) * 100,
+                         ratios)[0] < 1e-12
