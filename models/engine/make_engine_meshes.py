@@ -50,6 +50,11 @@ class Variant:
     lpt_blades: int
     ring_points: int             # Fourier points of the flexible ring contacts B, C
     description: str
+    # contact nodes (a model choice, docs/engine-model.md): every (ring nodes / count)-th ring
+    # node is a contact DOF of A, D, B and C; 0 = every ring node
+    contact_fan_case: int = 0
+    contact_lpt_case: int = 0
+    contact_shaft_ring: int = 0
 
 
 FULL = Variant("two_spool_engine", shaft_h=0.010, casing_h=0.010, n_fan_case=256,
@@ -58,7 +63,8 @@ FULL = Variant("two_spool_engine", shaft_h=0.010, casing_h=0.010, n_fan_case=256
                description="Two-spool high-bypass turbofan (3 m fan) after a fan-blade-off, "
                            "front bearings failed (soft), windmilling; beams from a Gmsh mesh; "
                            "contacts A (fan tips/fan case), B, C (LP/HP inter-shaft), "
-                           "D (LPT tips/LPT case).")
+                           "D (LPT tips/LPT case).",
+               contact_fan_case=32, contact_lpt_case=32, contact_shaft_ring=8)
 DEMO = Variant("engine_demo", shaft_h=0.100, casing_h=0.150, n_fan_case=16, n_lpt_case=16,
                n_shaft_ring=8, spokes_fan_case=8, spokes_lpt_case=8, spokes_shaft_ring=4,
                fan_blades=10, lpt_blades=12, ring_points=256,
@@ -224,6 +230,16 @@ class _MeshIndex:
         return sorted({FIRST_ID + int(i) for g in groups for i in self.group_nodes(g)})
 
 
+def contact_nodes(ring: list[int], count: int, what: str) -> list[int]:
+    """The contact nodes of a ring: every len(ring)/count-th node from angle 0 (all: 0)."""
+    if count in (0, len(ring)):
+        return list(ring)
+    if count < 0 or len(ring) % count:
+        raise ValueError(f"{what}: {count} contact nodes do not divide the ring's "
+                         f"{len(ring)} nodes")
+    return list(ring[::len(ring) // count])
+
+
 def _ids(ids) -> str:
     return "[" + ", ".join(str(int(i)) for i in ids) + "]"
 
@@ -238,10 +254,14 @@ def model_yaml(v: Variant, mesh_path: Path) -> str:
     lp = lambda x: m.axis_node(("fan_shaft", "lp_shaft"), x)   # noqa: E731
     hp = lambda x: m.axis_node("hp_shaft", x)                   # noqa: E731
     cs = lambda x: m.axis_node("casing", x)                     # noqa: E731
-    ring_a = m.ring_nodes("ring_fan_case", X_FAN, FAN_TIP + CLEAR_A, v.n_fan_case)
-    ring_d = m.ring_nodes("ring_lpt_case", X_LPT, LPT_TIP + CLEAR_D, v.n_lpt_case)
-    rings = {(s, x): m.ring_nodes(f"ring_{s}", x, R_LP_RING if s == "lp" else R_HP_RING,
-                                  v.n_shaft_ring) for s in ("lp", "hp") for x in (X_B, X_C)}
+    ring_a = contact_nodes(m.ring_nodes("ring_fan_case", X_FAN, FAN_TIP + CLEAR_A,
+                                        v.n_fan_case), v.contact_fan_case, "contact A")
+    ring_d = contact_nodes(m.ring_nodes("ring_lpt_case", X_LPT, LPT_TIP + CLEAR_D,
+                                        v.n_lpt_case), v.contact_lpt_case, "contact D")
+    rings = {(s, x): contact_nodes(m.ring_nodes(f"ring_{s}", x, R_LP_RING if s == "lp"
+                                                else R_HP_RING, v.n_shaft_ring),
+                                   v.contact_shaft_ring, "contacts B, C")
+             for s in ("lp", "hp") for x in (X_B, X_C)}
     axis_nodes = m.lateral_nodes(("fan_shaft", "lp_shaft", "hp_shaft", "casing"))
     ring_nodes = m.lateral_nodes(("ring_fan_case", "ring_lpt_case", "ring_lp", "ring_hp"))
     mesh_file = mesh_path.name
