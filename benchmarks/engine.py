@@ -28,10 +28,14 @@ import numpy as np  # noqa: E402
 RPM = 30.0 / np.pi
 
 
-def _timed(fn):
-    t0 = time.perf_counter()
+def _timed(row: dict, key: str, fn):
+    """fn(); its wall time in row[key + "_s"] and its CPU time (time.process_time: the figure
+    that depends least on the other jobs of the shared machine) in row[key + "_cpu_s"]."""
+    t0, c0 = time.perf_counter(), time.process_time()
     out = fn()
-    return out, time.perf_counter() - t0
+    row[key + "_s"] = time.perf_counter() - t0
+    row[key + "_cpu_s"] = time.process_time() - c0
+    return out
 
 
 def bench(name: str, harmonics: int, points: int, stability: bool, march_revs: int) -> dict:
@@ -43,49 +47,55 @@ def bench(name: str, harmonics: int, points: int, stability: bool, march_revs: i
     from windmill_fe.solvers.time import integrate
     from windmill_fe.system.assembly import assemble
     row: dict = {"model": name}
-    model, row["load_s"] = _timed(lambda: io.load_model(name))
-    system, row["assembly_s"] = _timed(lambda: assemble(model))
+    model = _timed(row, "load", lambda: io.load_model(name))
+    system = _timed(row, "assembly", lambda: assemble(model))
     row["dofs"] = int(system.n)
     w = float(model.reference_speed)
-    _, row["modal_s"] = _timed(lambda: linear.modal(system, speed=0.0, n_modes=12))
+    _timed(row, "modal", lambda: linear.modal(system, speed=0.0, n_modes=12))
     lo, hi = model.speed_range if model.speed_range is not None else (0.0, 1.5 * w)
     eo = tuple(spool_engine_orders(model))
-    _, row["campbell_20_s"] = _timed(lambda: linear.campbell(
+    _timed(row, "campbell_20", lambda: linear.campbell(
         system, np.linspace(lo, hi, 20).tolist(), n_modes=6, engine_orders=eo))
     lam0, lam1 = 0.9 * w, 1.1 * w
     problem = NonlinearProblem(system, speed=lam0)
-    hb = HarmonicBalance(problem, harmonics, hill=STABILITY_OPTIONS["hill"])
+    # as the job (windmilling._formulation): Hill on a Craig-Bampton basis, the linear
+    # response as the length scale
+    hb = HarmonicBalance(problem, harmonics, hill=STABILITY_OPTIONS["hill"], scaling="response")
     row["contact_dofs"], row["unknowns"] = int(hb.n_nl), int(hb.n_unknowns)
     y_lin = hb.initial_guess(lam0)
-    _, row["reduction_s"] = _timed(lambda: hb.residual_and_jacobian(y_lin, lam0))
+    _timed(row, "reduction", lambda: hb.residual_and_jacobian(y_lin, lam0))
 
     def first():
-        h1 = HarmonicBalance(problem, 1)
+        h1 = HarmonicBalance(problem, 1, scaling="response")
         p1 = h1.solve(lam0, stability=False)
         if harmonics == 1:
             return p1
         X = np.zeros((system.n, hb.harmonics.size), complex)
         X[:, :2] = p1.harmonics
         return hb.solve(lam0, hb.pack(X), stability=False)
-    sol, row["first_point_s"] = _timed(first)
+    sol = _timed(row, "first_point", first)
     row["first_point_residual"] = float(sol.residual_norm)
     span = lam1 - lam0
-    br, t_br = _timed(lambda: continue_branch(
+    br = _timed(row, "continuation", lambda: continue_branch(
         hb, lam0, lam1, hb.pack(sol.harmonics), ds=span / points, ds_max=2 * span / points,
         stability=stability, refine_events=False, progress=False))
-    row.update(branch_points=int(br.n_points), branch_status=br.status, continuation_s=t_br,
+    t_br = row["continuation_s"]
+    row.update(branch_points=int(br.n_points), branch_status=br.status,
                continuation_per_point_s=t_br / max(br.n_points, 1), stability=stability,
                branch_max_residual=float(np.max(br.residual_norms)),
-               branch_tol=float(hb.default_tol))
+               branch_tol=float(hb.default_tol),
+               hbm_total_s=row["first_point_s"] + t_br,
+               hbm_total_cpu_s=row["first_point_cpu_s"] + row["continuation_cpu_s"])
     q0, v0 = sol.state_at(np.array([0.0]))
     x0 = np.concatenate([q0[:, 0], v0[:, 0]])
     march = NonlinearProblem(system, speed=lam0)
     integrate(march, n_revolutions=0.05, x0=x0, method="generalized_alpha", steps_per_rev=256,
               progress=False)                                 # compile / warm up
-    _, t_m = _timed(lambda: integrate(march, n_revolutions=march_revs, x0=x0,
-                                      method="generalized_alpha", steps_per_rev=256,
-                                      progress=False))
-    row["march_per_rev_s"] = t_m / march_revs
+    _timed(row, "march", lambda: integrate(march, n_revolutions=march_revs, x0=x0,
+                                           method="generalized_alpha", steps_per_rev=256,
+                                           progress=False))
+    row["march_per_rev_s"] = row.pop("march_s") / march_revs
+    row["march_per_rev_cpu_s"] = row.pop("march_cpu_s") / march_revs
     return row
 
 

@@ -51,6 +51,10 @@ def test_analysis_section_is_si_and_set_reaches_it(tmp_path):
     assert m.analysis["windmill_speeds"] == pytest.approx([900 / RPM, 1100 / RPM], rel=1e-15)
     assert m.analysis["harmonics"] == 2 and m.analysis["subharmonic"] == 2
     assert m.analysis["skip"] == ["renders"]
+    from windmill_fe.jobs.windmilling import MARCH_STEPS_PER_REV, WindmillingSettings
+    assert WindmillingSettings.from_model(m).march_steps_per_rev == MARCH_STEPS_PER_REV == 256
+    m = load_model(f, overrides=["analysis.march_steps_per_rev=512"])
+    assert WindmillingSettings.from_model(m).march_steps_per_rev == 512
     # --set creates the section on a model without one (as the CLI's --set on engine_demo)
     g = tmp_path / "n.yaml"
     g.write_text(BASE)
@@ -140,25 +144,44 @@ def test_failed_stage_exits_3_and_keeps_what_finished(tmp_path, capsys):
     assert "FAILED at stage hbm" in (out / "index.html").read_text()
 
 
-@pytest.mark.slow   # continuation with stability + three time marches: ~2-7 min
-def test_hbm_orbit_agrees_with_time_marching_at_two_stable_speeds():
-    """Below the fan's rub the branch is stable up to a Neimark-Sacker bifurcation near
-    207 rpm (measured over 180-260 rpm). At 160 and 180 rpm, marched from the HBM orbit for
-    12 revolutions, the full model's orbit over the last revolution matches the HBM orbit at
-    the 132 contact DOFs to 1e-3 of its amplitude. (There every contact is open or in the
-    regularized zone of its law, f_n < 1e-5 N; where contact C closes, at 150 rpm, the two
-    differ by 5.0e-3 with k = 0..3 and 2.6e-3 with k = 0..5, steady over 24 revolutions: the
-    HBM truncation of the contact, measured in the session of issue 19.)"""
-    from windmill_fe.jobs import run_windmilling
-    res = run_windmilling("engine_demo", None, overrides=[
-        "analysis.windmill_speeds=[150 rpm, 190 rpm]",
-        "analysis.skip=[campbell, unbalance, renders]",
-        "analysis.march_speeds=[160 rpm, 180 rpm]"], log=lambda m: None)
-    assert res.complete, res.failure
-    assert all(r["residual"] <= r["tol"] for r in res.branch_rows)
-    checks = [m for m in res.marching if m["why"] == "analysis.march_speeds"]
-    assert len(checks) == 2
-    for m in checks:
-        assert m["stable"] is True and m["success"]
-        # 1e-3: the acceptance of issue 19 (generalized-α at 256 steps/rev: phase error 5e-5)
-        assert m["agreement"] < 1e-3, m
+#: engine_demo speeds where the HBM branch is stable AND contact C (LP/HP inter-shaft, gap
+#: 0.5 mm) is closed (measured, k = 0..9: 104 N at 135 rpm, 414 N at 150 rpm; below ~130 rpm
+#: every contact is open, above ~207 rpm the branch loses stability, Neimark-Sacker)
+LOADED_STABLE_RPM = (135.0, 150.0)
+
+
+@pytest.mark.slow   # two HBM points with stability + two time marches of 6 revolutions
+@pytest.mark.parametrize("rpm", LOADED_STABLE_RPM)
+def test_hbm_orbit_agrees_with_time_marching_where_contact_c_is_loaded(rpm):
+    """Issue 19 acceptance: at a stable speed with contact C closed, the full model marched
+    (generalized-α, 512 steps a revolution) from the HBM orbit (k = 0..9, the job's
+    formulation) stays within 1e-3 of the orbit's amplitude at the 132 contact DOFs, period by
+    period, and has settled. The job's defaults (k = 0..3, 256 steps) give 5.0e-3 at 150 rpm:
+    the HBM truncation (k = 0..3 / 5 / 9 / 15: 4.2e-3 / 1.4e-3 / 2.8e-4 / 1.7e-4 from the
+    k = 0..21 orbit) plus the march's time step (256 / 512 / 1024 steps: 1.2e-3 / 3.9e-4 /
+    1.8e-4 from it), docs/windmilling-job.md."""
+    import numpy as np
+    from windmill_fe.jobs.windmilling import STABILITY_OPTIONS, contact_state, march_orbit
+    from windmill_fe.problem.nonlinear import NonlinearProblem
+    from windmill_fe.solvers.hbm import HarmonicBalance
+    from windmill_fe.system.assembly import assemble
+    lam = rpm / RPM
+    problem = NonlinearProblem(assemble(load_model("engine_demo")), speed=lam)
+    p1 = HarmonicBalance(problem, 1, scaling="response").solve(lam, stability=False)
+    hb = HarmonicBalance(problem, 9, scaling="response", hill=STABILITY_OPTIONS["hill"])
+    X = np.zeros((problem.system.n, hb.harmonics.size), complex)
+    X[:, :2] = p1.harmonics
+    sol = hb.solve(lam, hb.pack(X), stability=True)
+    assert sol.residual_norm <= hb.tol and sol.stable
+    assert contact_state(problem, sol)["contact_C"]["f_n_max_N"] > 50.0    # C is loaded
+    rec = march_orbit(hb, sol, 6, steps_per_rev=512, stable=sol.stable)
+    assert rec["success"], rec
+    per = np.array(rec["agreement_per_period"])
+    assert per.size == 6 and rec["agreement"] == per[-1]
+    # 1e-3: the acceptance; every period, transients included (the march starts on the orbit)
+    assert per.max() < 1e-3, per
+    # settled: the deviation grows by less than 1e-4 a period over the last two (the
+    # transient decays by e^{-αT/2} = 0.67-0.64 a period, α = 2 s⁻¹, 135-150 rpm), so its
+    # limit, last + growth · 0.67 / 0.33, stays below 1e-3 too
+    growth = max(per[-1] - per[-2], 0.0)
+    assert growth < 1e-4 and per[-1] + 2.0 * growth < 1e-3, per

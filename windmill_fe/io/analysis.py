@@ -12,6 +12,7 @@ so that they are validated like any key (units, signs, unknown keys with a sugge
       subharmonic: 1                         # ν: period 2πν/Ω (2: ½-EO terms)
       march_speeds: [1000 rpm]               # time-marching checks besides the automatic ones
       march_revolutions: 12
+      march_steps_per_rev: 256               # time steps a revolution of those checks
       stability: hill                        # hill | reduced_monodromy | none
       skip: [renders]                        # stages left out
       outputs: [fan]                         # outputs reported (default: all)
@@ -46,6 +47,8 @@ WINDMILLING_FIELDS = {
     "march_speeds": Field("floats", unit="speed", check="positive",
                           doc="extra speeds of the time-marching checks [rad/s]"),
     "march_revolutions": Field("int", check="positive", doc="revolutions marched per check"),
+    "march_steps_per_rev": Field("int", check="positive", doc="generalized-α steps per "
+                                 "revolution of the time-marching checks (default 256)"),
     "stability": Field("choice", choices=STABILITY_METHODS, doc="stability method of the "
                        "branch points"),
     "max_points": Field("int", check="positive", doc="largest number of branch points"),

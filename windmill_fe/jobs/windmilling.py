@@ -49,7 +49,7 @@ from windmill_fe.errors import ConvergenceError, ModelError
 __all__ = ["run_windmilling", "WindmillingResult", "WindmillingSettings", "is_windmilling_model",
            "spool_engine_orders", "contact_state", "subharmonic_content", "WINDMILLING_STAGES",
            "STABILITY_OPTIONS", "MARCH_STEPS_PER_REV", "march_check", "march_speeds",
-           "summary_lines"]
+           "summary_lines", "march_orbit"]
 
 RPM = 30.0 / np.pi          # rad/s -> rpm
 #: every stage of the job, in order (those of ``analysis: skip:`` are optional)
@@ -60,8 +60,11 @@ WINDMILLING_STAGES = ("load", "assemble", "modal", "campbell", "unbalance", "red
 #: monodromy: 10-20 s a point)
 STABILITY_OPTIONS = {"hill": {"method": "craig_bampton", "harmonics": 2, "n_modes": 20},
                      "reduced_monodromy": {"method": "reduced_monodromy"}}
-#: generalized-α steps per revolution of the time-marching checks (phase error
-#: ~ (2π/steps)²/12 = 5e-5 per period of 1 EO; the 3 EO content 9x that)
+#: default generalized-α steps per revolution of the time-marching checks
+#: (``analysis.march_steps_per_rev``; phase error ~ (2π/steps)²/12 = 5e-5 per period of 1 EO,
+#: k² times that at k EO). Where a contact is closed the orbit's higher harmonics matter: on
+#: engine_demo at 150 rpm (contact C loaded) the marched orbit is 1.2e-3 / 3.9e-4 / 1.8e-4 of
+#: its amplitude away from a k = 0..21 HBM orbit at 256 / 512 / 1024 steps (docs/windmilling-job.md)
 MARCH_STEPS_PER_REV = 256
 #: output samples per revolution of the time-marching checks (order spectrum up to ±32 EO)
 MARCH_SAMPLES_PER_REV = 64
@@ -105,6 +108,7 @@ class WindmillingSettings:
     subharmonic: int = 1
     march_speeds: tuple = ()
     march_revolutions: int = 12
+    march_steps_per_rev: int = MARCH_STEPS_PER_REV
     stability: str = "hill"
     max_points: int = 60
     skip: tuple = ()
@@ -143,6 +147,7 @@ class WindmillingSettings:
                    harmonics=int(a.get("harmonics", 3)), subharmonic=int(a.get("subharmonic", 1)),
                    march_speeds=tuple(float(v) for v in a.get("march_speeds", ())),
                    march_revolutions=int(a.get("march_revolutions", 12)),
+                   march_steps_per_rev=int(a.get("march_steps_per_rev", MARCH_STEPS_PER_REV)),
                    stability=str(a.get("stability", "hill")),
                    max_points=int(a.get("max_points", 60)), skip=tuple(a.get("skip", ())),
                    outputs=outputs, n_modes=int(a.get("modes", n_modes)))
@@ -162,7 +167,7 @@ class WindmillingSettings:
                 "stability_options": STABILITY_OPTIONS.get(self.stability, {}),
                 "max_points": self.max_points, "skip": list(self.skip),
                 "outputs": list(self.outputs), "modes": self.n_modes,
-                "march_steps_per_rev": MARCH_STEPS_PER_REV}
+                "march_steps_per_rev": self.march_steps_per_rev}
 
 
 @dataclass
@@ -559,7 +564,8 @@ def march_speeds(res: WindmillingResult) -> list[tuple[int, str]]:
 
 def _time_marching(res: WindmillingResult, log) -> None:
     for i, why in march_speeds(res):
-        rec = march_check(res.formulation, res.branch, i, res.settings.march_revolutions)
+        rec = march_check(res.formulation, res.branch, i, res.settings.march_revolutions,
+                          res.settings.march_steps_per_rev)
         rec["why"] = why
         res.histories[f"march_{i}"] = rec.pop("history")
         res.solutions[f"hbm_{i}"] = rec.pop("solution")
@@ -569,38 +575,52 @@ def _time_marching(res: WindmillingResult, log) -> None:
             f"{rec['subharmonic_percent_of_1eo']:.3g} % of 1 EO, {rec['seconds']:.1f} s")
 
 
-def march_check(hb, branch, i: int, revolutions: int) -> dict:
-    """Generalized-α marching of the full model at branch point ``i`` from the HBM orbit's
-    state at t = 0 for ``revolutions`` (× ν) revolutions: the largest difference from the HBM
-    orbit at the contact DOFs over the last period, relative to the orbit's amplitude there
-    (``agreement``), and the order spectrum of the first output over the last revolutions
-    (sub-harmonic content)."""
+def march_check(hb, branch, i: int, revolutions: int,
+                steps_per_rev: int = MARCH_STEPS_PER_REV) -> dict:
+    """:func:`march_orbit` at branch point ``i`` (its stability from the branch)."""
+    sol = hb.solution(branch.states[i], float(branch.parameters[i]), stability=False)
+    out = march_orbit(hb, sol, revolutions, steps_per_rev,
+                      stable=bool(branch.stable[i]) if branch.stability_known else None)
+    out["index"] = int(i)
+    return out
+
+
+def march_orbit(hb, sol, revolutions: int, steps_per_rev: int = MARCH_STEPS_PER_REV,
+                stable: bool | None = None) -> dict:
+    """Generalized-α marching of the full model at the speed of the HBM solution ``sol`` of
+    ``hb`` from the HBM orbit's state at t = 0 for ``revolutions`` (× ν) revolutions of
+    ``steps_per_rev`` steps: the largest difference from the HBM orbit at the contact DOFs
+    over the last period, relative to the orbit's amplitude there (``agreement``), the same
+    over every period (``agreement_per_period``: the transient's decay, period by period),
+    and the order spectrum of the first output over the last revolutions (sub-harmonic
+    content)."""
     from windmill_fe.jobs.report import output_whirl
     from windmill_fe.post.signals import order_spectrum
     from windmill_fe.problem.nonlinear import NonlinearProblem
     from windmill_fe.solvers.time import integrate
     t0 = time.perf_counter()
-    lam = float(branch.parameters[i])
-    sol = hb.solution(branch.states[i], lam, stability=False)
     speed = float(sol.speed)
     problem = NonlinearProblem(hb.system, hb.problem.elements, speed=speed)
     q0, v0 = sol.state_at(np.array([0.0]))
     n_rev = int(revolutions) * int(hb.nu)
     th = integrate(problem, n_revolutions=n_rev, x0=np.concatenate([q0[:, 0], v0[:, 0]]),
-                   method="generalized_alpha", steps_per_rev=MARCH_STEPS_PER_REV,
+                   method="generalized_alpha", steps_per_rev=int(steps_per_rev),
                    samples_per_rev=MARCH_SAMPLES_PER_REV, progress=False)
     nl = hb.nl_index
     period = 2 * np.pi * hb.nu / speed
-    last = th.t >= th.t[-1] - period * (1 - 1e-9)
-    q_hbm, _ = sol.state_at(th.t[last])
-    rows = th.q[nl][:, last] if th.q.shape[0] == hb.system.n else th.q[:, last]
+    q_hbm, _ = sol.state_at(th.t)
+    rows = th.q[nl] if th.q.shape[0] == hb.system.n else th.q
     scale = float(np.max(np.abs(q_hbm[nl]))) or 1.0
-    agreement = float(np.max(np.abs(rows - q_hbm[nl]))) / scale
-    out = {"index": int(i), "speed_rad_s": speed, "speed_rpm": speed * RPM,
+    dev = np.max(np.abs(rows - q_hbm[nl]), axis=0) / scale              # per sample
+    # back = b: the samples of (t_end − (b + 1) T, t_end − b T]; b = 0 the last period
+    back = np.floor((th.t[-1] - th.t) / period * (1 + 1e-9)).astype(np.int64)
+    per_period = [float(np.max(dev[back == b])) for b in range(int(revolutions) - 1, -1, -1)
+                  if np.any(back == b)]                                  # oldest first
+    out = {"speed_rad_s": speed, "speed_rpm": speed * RPM,
            "revolutions": n_rev, "method": "generalized_alpha",
-           "steps_per_rev": MARCH_STEPS_PER_REV, "success": bool(th.success),
-           "stable": bool(branch.stable[i]) if branch.stability_known else None,
-           "agreement": agreement}
+           "steps_per_rev": int(steps_per_rev), "success": bool(th.success), "stable": stable,
+           "agreement": per_period[-1] if per_period else float("nan"),
+           "agreement_per_period": per_period}
     names = list(th.outputs) if isinstance(th.outputs, dict) else []
     if names:
         name = names[0]
