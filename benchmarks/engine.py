@@ -3,6 +3,7 @@
     python benchmarks/engine.py                       # engine_demo and two_spool_engine
     python benchmarks/engine.py engine_demo           # one model
     python benchmarks/engine.py two_spool_engine --harmonics 1 --points 3 --no-stability
+    python benchmarks/engine.py two_spool_engine --march-revs 1   # the figures of the docs
 
 Per model: DOFs, contact DOFs and HBM unknowns; wall times of load, assembly, modal (12 modes at
 standstill), Campbell (20 speeds, engine orders 1 and ½ of each spool), the reduction (the
@@ -12,7 +13,9 @@ response, then k = 0..H from it), the continuation over the windmill range (per 
 or without stability) and generalized-α time marching of the full model (per revolution, 256
 steps a revolution, numba compilation excluded by a first short run). Targets (issue 19, on
 two_spool_engine): assembly < 5 s, Campbell of 20 speeds < 10 s, HBM continuation over the
-windmill range < 10 min. BLAS is limited to one thread (the machine is shared).
+windmill range < 10 min (``hbm_total``: first point + continuation with Hill stability at every
+point, the job's formulation). BLAS is limited to one thread (the machine is shared); every
+stage prints its wall and its CPU time (``*_cpu_s``, time.process_time).
 """
 from __future__ import annotations
 
@@ -83,6 +86,9 @@ def bench(name: str, harmonics: int, points: int, stability: bool, march_revs: i
     row.update(branch_points=int(br.n_points), branch_status=br.status,
                continuation_per_point_s=t_br / max(br.n_points, 1), stability=stability,
                branch_max_residual=float(np.max(br.residual_norms)),
+               branch_stable_points=int(np.sum(br.stable)) if br.stability_known else -1,
+               branch_max_spectral_radius=float(np.nanmax(br.spectral_radius))
+               if br.stability_known else float("nan"),
                branch_tol=float(hb.default_tol),
                hbm_total_s=row["first_point_s"] + t_br,
                hbm_total_cpu_s=row["first_point_cpu_s"] + row["continuation_cpu_s"])

@@ -180,8 +180,9 @@ def test_hbm_orbit_agrees_with_time_marching_where_contact_c_is_loaded(rpm):
     assert per.size == 6 and rec["agreement"] == per[-1]
     # 1e-3: the acceptance; every period, transients included (the march starts on the orbit)
     assert per.max() < 1e-3, per
-    # settled: the deviation grows by less than 1e-4 a period over the last two (the
-    # transient decays by e^{-αT/2} = 0.67-0.64 a period, α = 2 s⁻¹, 135-150 rpm), so its
-    # limit, last + growth · 0.67 / 0.33, stays below 1e-3 too
+    # settled: the deviation changes by < 1e-4 over the last period; if that growth went on
+    # and decayed at the model's slowest transient rate (the wing/pylon mode, ζ = 3 % at
+    # 2.5 Hz: ζω = 0.47 s⁻¹, a factor 0.81-0.83 a period at 135-150 rpm, sum r/(1 - r) < 5),
+    # the limit would still be below 1e-3
     growth = max(per[-1] - per[-2], 0.0)
-    assert growth < 1e-4 and per[-1] + 2.0 * growth < 1e-3, per
+    assert growth < 1e-4 and per[-1] + 5.0 * growth < 1e-3, per
