@@ -8,7 +8,9 @@
   (LP) pair's split follows the LP speed;
 - ``cells: {cell_set: ...}`` (Gmsh physical groups) selects cells, bad names are located errors;
 - on ``engine_demo`` at the windmill speed one condensed HBM point with contacts A-D all in
-  contact converges (~1 s).
+  contact converges (~1 s);
+- two_spool_engine's contact nodes (a subset of the ring nodes) are converged: twice as many
+  give the same response.
 """
 from __future__ import annotations
 
@@ -260,3 +262,38 @@ def test_engine_demo_hbm_point_with_contacts_a_to_d_active_converges():
     # measured: δ = 13.1, 0.11, 0.036, 7.3 mm and f_n = 257, 2.2, 0.7, 72 kN for A, B, C, D
     assert all(delta > 0 for delta, _ in state.values()), state
     assert all(f_n > 100.0 for _, f_n in state.values()), state
+
+
+def test_two_spool_engine_contact_nodes_are_converged(tmp_path):
+    """two_spool_engine puts every 8th / 4th / 8th ring node in contact at A / D / B, C (32 / 32
+    / 8 nodes, 196 contact DOFs: a model choice, docs/engine-model.md). The same model with
+    twice as many contact nodes everywhere (64 / 64 / 16, written by the script on the same
+    mesh: 388 contact DOFs) gives the same k = 0, 1 response at 900 rpm: fan amplitude to
+    1e-3, contact A's largest normal force to 5e-3 (measured at k = 0..3 against 644 contact
+    DOFs: 2e-4 and 5e-4)."""
+    from dataclasses import replace
+    from windmill_fe.jobs.windmilling import contact_state
+    from windmill_fe.problem.nonlinear import NonlinearProblem
+    from windmill_fe.solvers.hbm import HarmonicBalance
+    gen = _script()
+    assert (gen.FULL.contact_fan_case, gen.FULL.contact_lpt_case,
+            gen.FULL.contact_shaft_ring) == (32, 32, 8)
+    fine = replace(gen.FULL, contact_fan_case=64, contact_lpt_case=64, contact_shaft_ring=16)
+    shutil.copy(ENGINE / "two_spool_engine.msh", tmp_path / "two_spool_engine.msh")
+    (tmp_path / "fine.yaml").write_text(gen.model_yaml(fine, tmp_path / "two_spool_engine.msh"))
+    lam = 900 * 2 * math.pi / 60
+    out = {}
+    for name, path in (("shipped", ENGINE / "two_spool_engine.yaml"),
+                       ("fine", tmp_path / "fine.yaml")):
+        system = assemble(load_model(path))
+        problem = NonlinearProblem(system, speed=lam)
+        hb = HarmonicBalance(problem, 1, scaling="response")
+        sol = hb.solve(lam, stability=False)
+        fan = [system.dof_map.index(2, d) for d in ("uy", "uz")]     # the fan disc node
+        out[name] = (hb.n_nl, float(np.linalg.norm(sol.harmonics[fan, 1])),
+                     contact_state(problem, sol)["contact_A"]["f_n_max_N"])
+    assert out["shipped"][0] == 196 and out["fine"][0] == 388
+    (_, a0, f0), (_, a1, f1) = out["shipped"], out["fine"]
+    assert abs(a0 - a1) <= 1e-3 * a1 and abs(f0 - f1) <= 5e-3 * f1, out
+    with pytest.raises(ValueError, match="do not divide"):
+        gen.contact_nodes(list(range(256)), 30, "contact A")
