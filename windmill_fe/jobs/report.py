@@ -260,10 +260,13 @@ def index_html(res, figures: dict, saved: list) -> str:
                                                 for n in res.notes))
     if res.marching:
         parts.append("<h2>Time-marching checks</h2>" + _table(
-            ["rpm", "why", "stable (HBM)", "revolutions", "max |q − q_HBM| / max |q_HBM|",
+            ["rpm", "why", "stable (HBM)", "revolutions", "steps / rev",
+             "max |q − q_HBM| / max |q_HBM|, last period (first)",
              "sub-harmonic [% of 1 EO]", "at order", "wall [s]"],
             [[f"{r['speed_rpm']:.1f}", r["why"], r["stable"], r["revolutions"],
-              f"{r['agreement']:.2e}", f"{r['subharmonic_percent_of_1eo']:.3g}",
+              r["steps_per_rev"],
+              f"{r['agreement']:.2e} ({(r['agreement_per_period'] or [np.nan])[0]:.2e})",
+              f"{r['subharmonic_percent_of_1eo']:.3g}",
               "" if r["subharmonic_order"] is None else f"{r['subharmonic_order']:.3g}",
               f"{r['seconds']:.1f}"] for r in res.marching]))
         parts.append("<p>The agreement is a check of the HBM orbit where the point is stable; "

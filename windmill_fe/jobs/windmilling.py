@@ -119,7 +119,7 @@ class WindmillingSettings:
     def from_model(cls, model, n_modes: int = 6) -> "WindmillingSettings":
         """Defaults: the windmill range ±10 % around ``reference_speed`` (the windmill speed of
         the first spool), the Campbell range ``speed_range`` (else 0 to 1.5 × the reference
-        speed), k = 0..3 EO, ν = 1, 12 marched revolutions, Hill stability."""
+        speed), k = 0..3 EO, ν = 1, 12 marched revolutions of 256 steps, Hill stability."""
         a = dict(model.analysis or {})
         w = float(model.reference_speed or 0.0)
         if "windmill_speeds" in a:
