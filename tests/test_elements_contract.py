@@ -529,8 +529,8 @@ def test_speed_table_interpolates_and_holds(name, index):
 # either sense), spool angles uniform.
 
 #: local DOFs above which a shipped instance is left to the same type's smaller instances
-#: (two_spool_engine's 256- and 514-DOF contacts are engine_demo's 32- and 34-DOF ones refined:
-#: the same code, ~15 s per instance)
+#: (the engine models' contacts have 32-66 local DOFs since two_spool_engine puts a subset of
+#: its ring nodes in contact; a larger instance is the same code, ~15 s per instance)
 NL_MAX_DOFS = 128
 #: states per instance and random directions of the directional-derivative checks per state
 NL_SAMPLES, NL_DIRECTIONS = 30, 2
