@@ -269,8 +269,8 @@ def test_two_spool_engine_contact_nodes_are_converged(tmp_path):
     / 8 nodes, 196 contact DOFs: a model choice, docs/engine-model.md). The same model with
     twice as many contact nodes everywhere (64 / 64 / 16, written by the script on the same
     mesh: 388 contact DOFs) gives the same k = 0, 1 response at 900 rpm: fan amplitude to
-    1e-3, contact A's largest normal force to 5e-3 (measured at k = 0..3 against 644 contact
-    DOFs: 2e-4 and 5e-4)."""
+    1e-3, contact A's largest normal force to 5e-3 (measured here: 1.2e-4 and 6.6e-4; at
+    k = 0..3 against 644 contact DOFs: 2e-4 and 5e-4)."""
     from dataclasses import replace
     from windmill_fe.jobs.windmilling import contact_state
     from windmill_fe.problem.nonlinear import NonlinearProblem
