@@ -90,8 +90,42 @@ def _reduced_matrices(lin, n_modes):
     return tuple(T.T @ (sp.csr_matrix(A) @ T) for A in (lin["M"], lin["D"], lin["K"]))
 
 
+def _time_first(J):
+    """(N, nl, nl) samples-first view of an element Jacobian (nl, nl, N) (a copy only when
+    the samples are not contiguous blocks)."""
+    Jt = np.moveaxis(J, -1, 0)
+    return Jt if Jt.flags.c_contiguous else np.ascontiguousarray(Jt)
+
+
+def _active_steps(Jts, steps_total, q):
+    """Steps whose q + 1 samples (its ends included; sample N = sample 0) hold a nonzero
+    Jacobian entry: the steps with contact. ``Jts``: samples-first Jacobians (N, nl, nl)."""
+    ns = steps_total * q
+    nz = np.zeros(ns, bool)
+    for Jt in Jts:
+        nz |= (Jt.reshape(ns, -1) != 0).any(axis=1)
+    per = nz.reshape(steps_total, q)
+    return per.any(axis=1) | np.roll(per[:, 0], -1)
+
+
+def _apply_power(P, E0_powers, k):
+    """E0^k P by the binary powers E0^(2^j) in ``E0_powers`` (extended on demand)."""
+    j = 0
+    while k:
+        if j == len(E0_powers):
+            E0_powers.append(E0_powers[-1] @ E0_powers[-1])
+        if k & 1:
+            P = E0_powers[j] @ P
+        k >>= 1
+        j += 1
+    return P
+
+
 def _monodromy(lin, n_modes, steps_total, substeps):
-    """Φ (2 n_r, 2 n_r) of the reduced linearization over one period (module doc)."""
+    """Φ (2 n_r, 2 n_r) of the reduced linearization over one period (module doc): the step
+    exponentials of the steps with contact (batched), runs of steps without contact as binary
+    powers of exp(h A_0), multiplied in time order. The Jacobian samples are read once per
+    contact step (no copy of the (nl, nl, N) arrays)."""
     Mr, Dr, Kr = _reduced_matrices(lin, n_modes)
     r = Mr.shape[0]
     nl = len(lin["nl_index"])
@@ -109,44 +143,54 @@ def _monodromy(lin, n_modes, steps_total, substeps):
     w = float(lin["omega"])
     h = 2 * np.pi / w / steps_total
     q = 2 * int(substeps)                                    # samples per step
-    Ju, Jv = lin["Ju"], lin["Jv"]                           # (nl, nl, q steps)
-    ns = Ju.shape[-1]
-    Ju = np.concatenate([Ju, Ju[..., :1]], axis=-1)         # sample q steps = sample 0
-    Jv = np.concatenate([Jv, Jv[..., :1]], axis=-1)
+    Jut, Jvt = _time_first(lin["Ju"]), _time_first(lin["Jv"])   # (q steps, nl, nl)
+    ns = Jut.shape[0]
     # ∫ A over each step by composite Simpson on its q + 1 samples (weights in units of h)
     wS = np.ones(q + 1)
     wS[1:-1:2], wS[2:-1:2] = 4.0, 2.0
     wS /= 3.0 * q
-    Iu = sum(wS[k] * Ju[..., k:k + ns:q] for k in range(q + 1))   # (nl, nl, steps) ∫J/h
-    Iv = sum(wS[k] * Jv[..., k:k + ns:q] for k in range(q + 1))
-    Ju0, Jv0 = Ju[..., 0:ns + 1:q], Jv[..., 0:ns + 1:q]       # step ends (steps + 1)
-    act = (np.abs(Iu).reshape(-1, steps_total).max(axis=0) > 0) | \
-          (np.abs(Iv).reshape(-1, steps_total).max(axis=0) > 0) | \
-          (np.abs(Ju0[..., :-1]).reshape(-1, steps_total).max(axis=0) > 0) | \
-          (np.abs(Ju0[..., 1:]).reshape(-1, steps_total).max(axis=0) > 0)
+    act = _active_steps((Jut, Jvt), steps_total, q)
     Mnl = Mi[:, :nl]
-    E0 = sla.expm(h * A0)
-    E = np.broadcast_to(E0, (steps_total, N, N)).copy()
+    E0_powers = [sla.expm(h * A0)]
     idx = np.nonzero(act)[0]
     chunk = max(1, CHUNK_ENTRIES // (4 * N * N))
 
     def A_of(Jq, Jd):                                       # A0 + the contact part (b, N, N)
-        A = np.broadcast_to(A0, (Jq.shape[-1], N, N)).copy()
-        A[:, r:, :nl] += np.einsum("ra,abj->jrb", Mnl, Jq, optimize=True)
-        A[:, r:, r:r + nl] += np.einsum("ra,abj->jrb", Mnl, Jd, optimize=True)
+        A = np.broadcast_to(A0, (Jq.shape[0], N, N)).copy()
+        A[:, r:, :nl] += Mnl @ Jq
+        A[:, r:, r:r + nl] += Mnl @ Jd
         return A
+    Phi = np.eye(N)
+    done = 0                                                # steps multiplied into Φ
     for first in range(0, idx.size, chunk):
         i = idx[first:first + chunk]
-        Aa, Ab = A_of(Ju0[..., i], Jv0[..., i]), A_of(Ju0[..., i + 1], Jv0[..., i + 1])
-        Om = h * A_of(Iu[..., i], Iv[..., i]) + (h * h / 12) * (Ab @ Aa - Aa @ Ab)
-        E[i] = sla.expm(Om)
-    P = E
-    eye = np.eye(N)[None]
-    while P.shape[0] > 1:                                   # E_{n−1} ⋯ E_1 E_0
-        if P.shape[0] % 2:
-            P = np.concatenate([P, eye])
-        P = P[1::2] @ P[0::2]
-    return P[0], r - nl
+        samples = (i[:, None] * q + np.arange(q + 1)) % ns  # (b, q + 1)
+        Su, Sv = Jut[samples], Jvt[samples]                 # (b, q + 1, nl, nl)
+        Iu, Iv = np.einsum("k,bkij->bij", wS, Su), np.einsum("k,bkij->bij", wS, Sv)
+        Aa, Ab = A_of(Su[:, 0], Sv[:, 0]), A_of(Su[:, -1], Sv[:, -1])
+        Om = h * A_of(Iu, Iv) + (h * h / 12) * (Ab @ Aa - Aa @ Ab)
+        E = sla.expm(Om)
+        for j, step in enumerate(i):
+            Phi = _apply_power(Phi, E0_powers, int(step) - done)
+            Phi = E[j] @ Phi
+            done = int(step) + 1
+    Phi = _apply_power(Phi, E0_powers, steps_total - done)
+    return Phi, r - nl
+
+
+def _time_invariant(lin) -> bool:
+    """:func:`~windmill_fe.solvers.exponents.is_time_invariant`, deciding first on two
+    samples of ∂f/∂q (its zero-most and largest): their spread already exceeds the round-off
+    floor for any orbit that leaves contact (the floor is the same: it takes the largest
+    sample), so the full (nl, nl, N) scan runs only when they do not tell."""
+    Ju = lin["Ju"]
+    if Ju.size == 0:
+        return True
+    peak = np.abs(_time_first(Ju).reshape(Ju.shape[-1], -1)).max(axis=1)
+    two = [int(np.argmin(peak)), int(np.argmax(peak))]
+    if not is_time_invariant(dict(lin, Ju=Ju[..., two], Jv=lin["Jv"][..., two])):
+        return False
+    return is_time_invariant(lin)
 
 
 @single_blas
@@ -174,7 +218,7 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
         kmax = float(np.max(getattr(formulation, "harmonics", [1])))
         n_modes = default_mode_count(lin["M"], lin["K"], nl, max(kmax, 1.0) * w)
     n_modes = int(min(n_modes, n - nl.size))
-    if is_time_invariant(lin):
+    if _time_invariant(lin):
         res = time_invariant_result(lin, "craig_bampton", n_modes, w, tol)
         res.method = "reduced_monodromy"
         return res
