@@ -126,18 +126,88 @@ class old_code:
         self.hbm.HOMOTOPY_MANY_UNKNOWNS, self.hbm.HarmonicBalance._aft_jacobian = self.saved
 
 
+def _old_monodromy(lin, n_modes, steps_total, substeps):
+    """The reduced monodromy of the session's start: every step exponential stored,
+    the (nl, nl, N) Jacobians copied (sample N appended, Simpson sums over strided
+    slices), the product by pairwise reduction."""
+    import scipy.linalg as sla
+    from windmill_fe.errors import ConvergenceError
+    from windmill_fe.solvers.stability_reduced import CHUNK_ENTRIES, _reduced_matrices
+    Mr, Dr, Kr = _reduced_matrices(lin, n_modes)
+    r = Mr.shape[0]
+    nl = len(lin["nl_index"])
+    try:
+        Mi = np.linalg.inv(Mr)
+    except np.linalg.LinAlgError:
+        raise ConvergenceError("the Craig–Bampton mass matrix is singular (massless DOFs): "
+                               "use hill_stability(method='craig_bampton')",
+                               "reduced monodromy") from None
+    N = 2 * r
+    A0 = np.zeros((N, N))
+    A0[:r, r:] = np.eye(r)
+    A0[r:, :r] = -Mi @ Kr
+    A0[r:, r:] = -Mi @ Dr
+    w = float(lin["omega"])
+    h = 2 * np.pi / w / steps_total
+    q = 2 * int(substeps)                                    # samples per step
+    Ju, Jv = lin["Ju"], lin["Jv"]                           # (nl, nl, q steps)
+    ns = Ju.shape[-1]
+    Ju = np.concatenate([Ju, Ju[..., :1]], axis=-1)         # sample q steps = sample 0
+    Jv = np.concatenate([Jv, Jv[..., :1]], axis=-1)
+    # ∫ A over each step by composite Simpson on its q + 1 samples (weights in units of h)
+    wS = np.ones(q + 1)
+    wS[1:-1:2], wS[2:-1:2] = 4.0, 2.0
+    wS /= 3.0 * q
+    Iu = sum(wS[k] * Ju[..., k:k + ns:q] for k in range(q + 1))   # (nl, nl, steps) ∫J/h
+    Iv = sum(wS[k] * Jv[..., k:k + ns:q] for k in range(q + 1))
+    Ju0, Jv0 = Ju[..., 0:ns + 1:q], Jv[..., 0:ns + 1:q]       # step ends (steps + 1)
+    act = (np.abs(Iu).reshape(-1, steps_total).max(axis=0) > 0) | \
+          (np.abs(Iv).reshape(-1, steps_total).max(axis=0) > 0) | \
+          (np.abs(Ju0[..., :-1]).reshape(-1, steps_total).max(axis=0) > 0) | \
+          (np.abs(Ju0[..., 1:]).reshape(-1, steps_total).max(axis=0) > 0)
+    Mnl = Mi[:, :nl]
+    E0 = sla.expm(h * A0)
+    E = np.broadcast_to(E0, (steps_total, N, N)).copy()
+    idx = np.nonzero(act)[0]
+    chunk = max(1, CHUNK_ENTRIES // (4 * N * N))
+
+    def A_of(Jq, Jd):                                       # A0 + the contact part (b, N, N)
+        A = np.broadcast_to(A0, (Jq.shape[-1], N, N)).copy()
+        A[:, r:, :nl] += np.einsum("ra,abj->jrb", Mnl, Jq, optimize=True)
+        A[:, r:, r:r + nl] += np.einsum("ra,abj->jrb", Mnl, Jd, optimize=True)
+        return A
+    for first in range(0, idx.size, chunk):
+        i = idx[first:first + chunk]
+        Aa, Ab = A_of(Ju0[..., i], Jv0[..., i]), A_of(Ju0[..., i + 1], Jv0[..., i + 1])
+        Om = h * A_of(Iu[..., i], Iv[..., i]) + (h * h / 12) * (Ab @ Aa - Aa @ Ab)
+        E[i] = sla.expm(Om)
+    P = E
+    eye = np.eye(N)[None]
+    while P.shape[0] > 1:                                   # E_{n−1} ⋯ E_1 E_0
+        if P.shape[0] % 2:
+            P = np.concatenate([P, eye])
+        P = P[1::2] @ P[0::2]
+    return P[0], r - nl
+
+
 class dense_step:
     """Today's code before the sparse step (the session's start): the dense LU of the
-    condensed Jacobian everywhere (hbm_sparse.sparse_pays never true)."""
+    condensed Jacobian everywhere (hbm_sparse.sparse_pays never true), and the reduced
+    monodromy of the session's start (``_old_monodromy``, the full time-invariance scan)."""
 
     def __enter__(self):
         import windmill_fe.solvers.hbm_sparse as hs
+        import windmill_fe.solvers.stability_reduced as sr
+        from windmill_fe.solvers.exponents import is_time_invariant
         self.hs, self.saved = hs, hs.SPARSE_MIN_NL
+        self.sr, self.saved_sr = sr, (sr._monodromy, sr._time_invariant)
         hs.SPARSE_MIN_NL = 1 << 60
+        sr._monodromy, sr._time_invariant = _old_monodromy, is_time_invariant
         return self
 
     def __exit__(self, *exc):
         self.hs.SPARSE_MIN_NL = self.saved
+        self.sr._monodromy, self.sr._time_invariant = self.saved_sr
 
 
 def point(hb, speed=150.0, old=False, dense=False, stability=True):
@@ -197,10 +267,17 @@ def point(hb, speed=150.0, old=False, dense=False, stability=True):
     if not stability:
         row.update(t_stab=0.0, c_stab=0.0, method="-", mu_crit=float("nan"), stable="-")
         return row
-    t0, c0 = time.perf_counter(), time.process_time()
-    hr = hill_stability(hb, y, speed, method="craig_bampton" if old else "auto")
-    row["t_stab"] = time.perf_counter() - t0
-    row["c_stab"] = time.process_time() - c0
+    if ctx:   # today's reduced monodromy with today's dense step
+        ctx.__enter__()
+    try:
+        t0, c0 = time.perf_counter(), time.process_time()
+        hr = hill_stability(hb, y, speed, method="craig_bampton" if old else "auto")
+        row["t_stab"] = time.perf_counter() - t0
+        row["c_stab"] = time.process_time() - c0
+    finally:
+        if ctx:
+            ctx.__exit__()
+    row["mu"] = critical_multipliers(hr, 2)
     row["method"] = hr.method + (f"/{hr.n_modes}" if hr.n_modes else "")
     row["mu_crit"] = float(np.abs(critical_multipliers(hr, 1)).max())
     row["stable"] = hr.stable
@@ -292,6 +369,10 @@ def main():
                 a, b = rows[False]["y"], rows[True]["y"]
                 print(f"    same point: max |y_new - y_today| / max |y| = "
                       f"{np.abs(a - b).max() / np.abs(b).max():.1e}", flush=True)
+                if "mu" in rows[False] and "mu" in rows[True]:
+                    print(f"    same critical multipliers: max |mu_new - mu_today| = "
+                          f"{np.abs(rows[False]['mu'] - rows[True]['mu']).max():.1e}",
+                          flush=True)
             times[(H, B)] = (rows[False]["n_nl"], rows[False]["c_point"],
                              rows[False]["c_point"] + rows[False]["c_stab"])
             if args.old and B == min(args.sizes) and H == 5:

@@ -216,8 +216,11 @@ class SparseHarmonicPlan:
         W = np.zeros((n, r))                                      # 1/q on each support
         for a, Ia in enumerate(self.support):
             W[Ia, a] = 1.0 / Q[Ia, a]
+        z = self._probe
         CS = np.matmul(W.T, Jt) if r else None                    # Σ_i J_ij / q_i, (N, r, n)
-        RS = np.matmul(Jt, W) if r else None                      # Σ_j J_ij / q_j, (N, n, r)
+        # Σ_j J_ij / q_j (N, n, r) and the probes J z (below) in one pass over J
+        RSz = np.matmul(Jt, np.concatenate([W, z], axis=1))
+        RS, Jz = RSz[:, :, :r], RSz[:, :, r:]
         for (a, b), (far, Pinv) in self.fits.items():
             Ia, Ib = self.support[a], self.support[b]
             wa, wb = W[:, a], W[:, b]
@@ -234,14 +237,13 @@ class SparseHarmonicPlan:
         # J z = S z + Q (A z) + B (Qᵀ z) for every sample (one batched GEMM over J)
         for a, Ia in enumerate(self.support):
             S -= Q[pi, a] * A[:, a, pj] + B[:, pi, a] * Q[pj, a]
-        z = self._probe
         Sz = np.zeros((N, n, z.shape[1]))
         np.add.at(Sz, (slice(None), pi), S[:, :, None] * z[pj][None])
         Sz += Q @ (A @ z) + B @ (Q.T @ z)
         top = float(np.abs(S).max(initial=0.0))
         top = max(top, float(np.abs(RS).max(initial=0.0) * np.abs(Q).max(initial=0.0)))
         scale = max(top, 1e-300) * float(np.abs(z).sum(axis=0).max())
-        if float(np.abs(np.matmul(Jt, z) - Sz).max()) > SPLIT_TOL * scale:
+        if float(np.abs(Jz - Sz).max()) > SPLIT_TOL * scale:
             return None
         return S, A, B
 
@@ -277,7 +279,7 @@ class SparseHarmonicJacobian:
             J = self.weight * J + (1.0 - self.weight) * self.scale * self.d["L"]
         return J
 
-    def matrix(self):
+    def matrix(self, perm=None):
         """The bordered sparse matrix (CSC, unscaled) on (x (n_b, n), U (n_b, r), V (n_b, r)):
 
             [Z − s Ê_S   −s B̂   −Q̂] [x]   [b]
@@ -286,7 +288,8 @@ class SparseHarmonicJacobian:
 
         with Ê_S, Â, B̂ the AFT of the split S, A, B (:meth:`SparseHarmonicPlan.split`) and
         Q̂ = I_b ⊗ Q; its Schur complement on x is Z − s E, on the contact DOFs Ẑ − s E.
-        None when the split fails (then the dense matrix is solved)."""
+        None when the split fails (then the dense matrix is solved). ``perm``: the matrix
+        A[perm][:, perm], assembled in that order directly (no permutation of the matrix)."""
         plan, hb = self.plan, self.plan.hb
         nb, n, g = hb.n_blocks, hb.n, hb.nl_index
         r = plan.Q.shape[1]
@@ -343,23 +346,29 @@ class SparseHarmonicJacobian:
             put(v0 + blk[:, None, None, None] * r + np.arange(r),
                 blk[None, :, None, None] * n + g[jA][None, None, :, None], s * Ah)
         size = nx + 2 * nb * r
-        Lt = plan.operator(self.d, self.speed)
-        E = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                          shape=(size, size))
-        return (E + sp.block_diag([Lt, sp.csr_matrix((2 * nb * r, 2 * nb * r))])).tocsc()
+        Lt = plan.operator(self.d, self.speed).tocoo()
+        rows, cols = np.concatenate(rows + [Lt.row]), np.concatenate(cols + [Lt.col])
+        vals = np.concatenate(vals + [Lt.data])
+        if perm is not None:      # entry (i, j) of A is entry (pinv_i, pinv_j) of A[p][:, p]
+            pinv = np.empty(size, np.int64)
+            pinv[perm] = np.arange(size)
+            rows, cols = pinv[rows], pinv[cols]
+        A = sp.csc_matrix((vals, (rows, cols)), shape=(size, size))
+        A.eliminate_zeros()      # as the sum of sparse matrices did (s = 0: no E pattern)
+        return A
 
     def solve(self, b):
         """x with J x = b (b of n_unknowns, scaled units)."""
         hb = self.plan.hb
         nb, n, nl = hb.n_blocks, hb.n, hb.n_nl
         if self._lu is None:
-            A = self.matrix()
+            r = self.plan.Q.shape[1]
+            p = self.plan.ordering(self.d, nb * n + 2 * nb * r)
+            A = self.matrix(perm=p)
             if A is None:
                 self._lu = False
             else:
-                p = self.plan.ordering(self.d, A.shape[0])
-                self._A = A.tocsr()[p][:, p].tocsc()
-                self._p, self.nnz = p, A.nnz
+                self._A, self._p, self.nnz = A, p, A.nnz
                 self._lu = splu_checked(self._A, PIVOT_THRESHOLD)
         if self._lu is False:
             return np.linalg.solve(self.toarray(), b)
