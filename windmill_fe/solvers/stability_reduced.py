@@ -121,6 +121,19 @@ def _apply_power(P, E0_powers, k):
     return P
 
 
+def _commutator_of_first_order(Ab, Aa, r):
+    """[A_b, A_a] = A_b A_a − A_a A_b of first-order matrices A = [[0, I], [X, Y]] (batched,
+    (b, 2r, 2r)) by blocks — four r × r products instead of two 2r × 2r ones:
+    [[X_a − X_b, Y_a − Y_b], [Y_b X_a − Y_a X_b, X_b − X_a + Y_b Y_a − Y_a Y_b]]."""
+    Xa, Ya, Xb, Yb = Aa[:, r:, :r], Aa[:, r:, r:], Ab[:, r:, :r], Ab[:, r:, r:]
+    C = np.empty_like(Aa)
+    C[:, :r, :r] = Xa - Xb
+    C[:, :r, r:] = Ya - Yb
+    C[:, r:, :r] = Yb @ Xa - Ya @ Xb
+    C[:, r:, r:] = Xb - Xa + Yb @ Ya - Ya @ Yb
+    return C
+
+
 def _monodromy(lin, n_modes, steps_total, substeps):
     """Φ (2 n_r, 2 n_r) of the reduced linearization over one period (module doc): the step
     exponentials of the steps with contact (batched), runs of steps without contact as binary
@@ -168,7 +181,8 @@ def _monodromy(lin, n_modes, steps_total, substeps):
         Su, Sv = Jut[samples], Jvt[samples]                 # (b, q + 1, nl, nl)
         Iu, Iv = np.einsum("k,bkij->bij", wS, Su), np.einsum("k,bkij->bij", wS, Sv)
         Aa, Ab = A_of(Su[:, 0], Sv[:, 0]), A_of(Su[:, -1], Sv[:, -1])
-        Om = h * A_of(Iu, Iv) + (h * h / 12) * (Ab @ Aa - Aa @ Ab)
+        Om = h * A_of(Iu, Iv)
+        Om += (h * h / 12) * _commutator_of_first_order(Ab, Aa, r)
         E = sla.expm(Om)
         for j, step in enumerate(i):
             Phi = _apply_power(Phi, E0_powers, int(step) - done)
