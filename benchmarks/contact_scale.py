@@ -131,24 +131,10 @@ def _old_monodromy(lin, n_modes, steps_total, substeps):
     the (nl, nl, N) Jacobians copied (sample N appended, Simpson sums over strided
     slices), the product by pairwise reduction."""
     import scipy.linalg as sla
-    from windmill_fe.errors import ConvergenceError
-    from windmill_fe.solvers.stability_reduced import CHUNK_ENTRIES, _reduced_matrices
-    Mr, Dr, Kr = _reduced_matrices(lin, n_modes)
-    r = Mr.shape[0]
-    nl = len(lin["nl_index"])
-    try:
-        Mi = np.linalg.inv(Mr)
-    except np.linalg.LinAlgError:
-        raise ConvergenceError("the Craig–Bampton mass matrix is singular (massless DOFs): "
-                               "use hill_stability(method='craig_bampton')",
-                               "reduced monodromy") from None
+    from windmill_fe.solvers.stability_reduced import CHUNK_ENTRIES, _first_order_system
+    A0, Mi, r, nl = _first_order_system(lin, n_modes)
     N = 2 * r
-    A0 = np.zeros((N, N))
-    A0[:r, r:] = np.eye(r)
-    A0[r:, :r] = -Mi @ Kr
-    A0[r:, r:] = -Mi @ Dr
-    w = float(lin["omega"])
-    h = 2 * np.pi / w / steps_total
+    h = 2 * np.pi / float(lin["omega"]) / steps_total
     q = 2 * int(substeps)                                    # samples per step
     Ju, Jv = lin["Ju"], lin["Jv"]                           # (nl, nl, q steps)
     ns = Ju.shape[-1]

@@ -121,6 +121,25 @@ def _apply_power(P, E0_powers, k):
     return P
 
 
+def _first_order_system(lin, n_modes):
+    """(A₀, M_r⁻¹, n_r, n_nl): the first-order matrix A₀ = [[0, I], [−M_r⁻¹ K_r, −M_r⁻¹ D_r]]
+    of the reduced linear part (module doc)."""
+    Mr, Dr, Kr = _reduced_matrices(lin, n_modes)
+    r = Mr.shape[0]
+    nl = len(lin["nl_index"])
+    try:
+        Mi = np.linalg.inv(Mr)
+    except np.linalg.LinAlgError:
+        raise ConvergenceError("the Craig–Bampton mass matrix is singular (massless DOFs): "
+                               "use hill_stability(method='craig_bampton')",
+                               "reduced monodromy") from None
+    A0 = np.zeros((2 * r, 2 * r))
+    A0[:r, r:] = np.eye(r)
+    A0[r:, :r] = -Mi @ Kr
+    A0[r:, r:] = -Mi @ Dr
+    return A0, Mi, r, nl
+
+
 def _commutator_of_first_order(Ab, Aa, r):
     """[A_b, A_a] = A_b A_a − A_a A_b of first-order matrices A = [[0, I], [X, Y]] (batched,
     (b, 2r, 2r)) by blocks — four r × r products instead of two 2r × 2r ones:
@@ -139,22 +158,9 @@ def _monodromy(lin, n_modes, steps_total, substeps):
     exponentials of the steps with contact (batched), runs of steps without contact as binary
     powers of exp(h A_0), multiplied in time order. The Jacobian samples are read once per
     contact step (no copy of the (nl, nl, N) arrays)."""
-    Mr, Dr, Kr = _reduced_matrices(lin, n_modes)
-    r = Mr.shape[0]
-    nl = len(lin["nl_index"])
-    try:
-        Mi = np.linalg.inv(Mr)
-    except np.linalg.LinAlgError:
-        raise ConvergenceError("the Craig–Bampton mass matrix is singular (massless DOFs): "
-                               "use hill_stability(method='craig_bampton')",
-                               "reduced monodromy") from None
+    A0, Mi, r, nl = _first_order_system(lin, n_modes)
     N = 2 * r
-    A0 = np.zeros((N, N))
-    A0[:r, r:] = np.eye(r)
-    A0[r:, :r] = -Mi @ Kr
-    A0[r:, r:] = -Mi @ Dr
-    w = float(lin["omega"])
-    h = 2 * np.pi / w / steps_total
+    h = 2 * np.pi / float(lin["omega"]) / steps_total
     q = 2 * int(substeps)                                    # samples per step
     Jut, Jvt = _time_first(lin["Ju"]), _time_first(lin["Jv"])   # (q steps, nl, nl)
     ns = Jut.shape[0]
