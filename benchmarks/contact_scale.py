@@ -19,9 +19,10 @@ Then the branch time over 140 → 160 rad/s with stability at every point (the C
 ``--old`` adds the previous code in the same run on the smallest sizes: the homotopy with the RMS
 arclength scale and Hill on the Craig–Bampton basis (30 modes, adaptive H = 3/5/6) — the path
 ``hill_stability(method='craig_bampton')`` keeps callable.
-``--dense 24 48`` (default) also runs those blade counts with today's dense step (the code of
-the session's start: ``dense_step``), interleaved with the new path in the same process (best
-of two each; the two points are compared first). ``--verify`` compares Hill (Craig–Bampton, the
+``--dense 24 48`` (default) also runs those blade counts with today's dense step and today's
+reduced monodromy (the code of the session's start: ``dense_step``, ``_old_monodromy``),
+interleaved with the new path in the same process (best of two each; the two points and their
+critical multipliers are compared first). ``--verify`` compares Hill (Craig–Bampton, the
 same modes) with the reduced monodromy on three
 points of the shipped model's branch (critical multipliers).
 
