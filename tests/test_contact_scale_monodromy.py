@@ -1,7 +1,8 @@
 """The reduced monodromy at scale (issue 18): the contact steps read in place, the runs of
 steps without contact as binary powers of exp(h A₀), the product in time order, and the
 cheap time-invariance decision — checked against a straightforward step-by-step product of
-the same Magnus scheme written here, on the shipped bladed_disc_casing at H = 5 (at H = 2 some blade touches at every sample)."""
+the same Magnus scheme written here, on the shipped bladed_disc_casing at H = 5 (at H = 2
+some blade touches at every sample)."""
 from __future__ import annotations
 
 import numpy as np
