@@ -6,8 +6,8 @@
 
 The result is read with :func:`windmill_fe.results.load_result` (any type ``.save`` wrote) and
 drawn by :func:`windmill_fe.viz.plots.plot`. ``--kind``: envelope | campbell | orbit | spectrum
-| waterfall | compass | depth | frf | modes | response | time | multipliers | poincare | auto (default:
-the natural plot of the result type). ``compass`` (force phasors of a PeriodicSolution, seed
+| waterfall | compass | depth | frf | modes | response | time | multipliers | poincare | auto
+(default: the natural plot of the result type). ``compass`` (force phasors of a PeriodicSolution, seed
 Figs 4.11–4.16) and ``depth`` (contact penetration) need the model the result was computed
 with (``--model``). A kind that does not fit the result type, an unknown output or a missing
 model is a usage error (exit code 2, message on stderr naming what fits).

@@ -14,9 +14,8 @@ a TimeHistory sweep's per-revolution envelopes, an UnbalanceResponse; gap line),
 with an EO grid; negative frequencies = backward whirl), :func:`waterfall` (Z-mod over speed),
 :func:`compass` (force phasors, seed Figs 4.11–4.16), :func:`contact_depth` (penetration),
 :func:`frf_overlay` (measured vs model), :func:`mode_shapes`, :func:`unbalance_response`,
-:func:`frf`, :func:`time_series`, :func:`multipliers`; :func:`plot` picks one by kind.
-Spectra, strobes and waterfalls come from :mod:`windmill_fe.post.signals`.
-"""
+:func:`frf`, :func:`time_series`, :func:`multipliers` (tori: :mod:`.plots_torus`); :func:`plot`
+picks one by kind. Spectra, strobes and waterfalls come from :mod:`windmill_fe.post.signals`."""
 from __future__ import annotations
 
 import numpy as np
@@ -748,8 +747,7 @@ def plot(result, kind: str = "auto", *, output=None, problem=None, ax=None, **kw
     """Draw ``result`` as ``kind`` (see :func:`kinds_for`): 'envelope', 'campbell', 'orbit',
     'spectrum', 'waterfall', 'compass', 'depth', 'frf', 'modes', 'response', 'time',
     'multipliers', 'poincare' (a torus), or 'auto'. ``output``: an output name or a list of
-    them (default all;
-    the waterfall takes the first); 'compass' and 'depth' need the
+    them (default all; the waterfall takes the first); 'compass' and 'depth' need the
     ``problem`` (a NonlinearProblem) the result belongs to. A kind that does not fit the result
     type raises ValueError naming the kinds that do."""
     fits = kinds_for(result)
