@@ -162,6 +162,9 @@ class _OneDof(NonlinearElement):
     def dofs(self):
         return ((self.node, "uy"),)
 
+    #: the benchmark springs read no spin speed (no explicit ∂f/∂Ω)
+    explicitly_speed_dependent = False
+
 
 class _UnilateralSpring(_OneDof):
     """f = −k p(u − g) on one DOF against ground, p the softplus-regularized penetration

@@ -249,6 +249,7 @@ class NonlinearElement(ElementBase):
     - :meth:`clearance`: the radial gap [m] this contact closes (HBM length scale, the
       clearance line of plots, branch ``gap``); default None (no gap);
     - :attr:`velocity_dependent`: default True;
+    - :attr:`explicitly_speed_dependent`: default True;
     - :meth:`glyphs` (base): what the viewer draws; default nothing;
     - :meth:`contact_markers`: contact points and normal forces for renders; default the
       element's nodes with the magnitude of its nodal forces;
@@ -273,6 +274,14 @@ class NonlinearElement(ElementBase):
         """False promises f(u, v, φ) = f(u, 0, φ) for every v (no contact damping, no
         slip-dependent friction), so solvers may skip velocity iterations (massless DOFs).
         Default True: safe for any element."""
+        return True
+
+    @property
+    def explicitly_speed_dependent(self) -> bool:
+        """False promises that the forces do not read the spin speeds of ``phase``
+        (``phase.speed``, ``reference_speed``): f(u, v, φ) at fixed u, v, φ is the same at
+        every Ω (no rotating offsets, no friction direction from the spin), so the HBM skips
+        the finite difference of ∂f/∂Ω at frozen states. Default True: safe for any element."""
         return True
 
     def force(self, u: np.ndarray, v: np.ndarray, phase: dict[str, np.ndarray]) -> np.ndarray:

@@ -117,6 +117,12 @@ class NonlinearProblem:
     def n_nl(self) -> int:
         return len(self.nl_index)
 
+    @property
+    def explicitly_speed_dependent(self) -> bool:
+        """Whether any element's forces read the spin speeds at frozen states
+        (:attr:`NonlinearElement.explicitly_speed_dependent`, default True)."""
+        return any(getattr(el, "explicitly_speed_dependent", True) for el in self.elements)
+
     def speed_at(self, phi) -> np.ndarray:
         """Reference speed Ω at reference angle(s) φ, from the speed law."""
         law = self.speed_law
@@ -140,9 +146,18 @@ class NonlinearProblem:
         q_nl = np.atleast_2d(np.asarray(q_nl, float))
         v_nl = np.atleast_2d(np.asarray(v_nl, float))
         nt = q_nl.shape[1]
-        phase = self.phases(np.broadcast_to(np.asarray(phi, float), (nt,)),
-                            None if speed is None else np.broadcast_to(
-                                np.asarray(speed, float), (nt,)))
+        if speed is not None and np.ndim(speed) == 0 and np.shape(phi) == (nt,):
+            # one speed for all samples (the HBM): SpoolState.make's result without its
+            # broadcasting (a third of an HBM evaluation's element call on one contact DOF)
+            phi = np.array(phi, float)
+            omega = np.full(nt, float(speed))
+            ratios = self.system.spool_ratio or {}
+            phase = SpoolState({s: r * phi for s, r in ratios.items()},
+                               {s: r * omega for s, r in ratios.items()}, phi, omega)
+        else:
+            phase = self.phases(np.broadcast_to(np.asarray(phi, float), (nt,)),
+                                None if speed is None else np.broadcast_to(
+                                    np.asarray(speed, float), (nt,)))
         if self._single:
             return self.elements[0].evaluate(q_nl, v_nl, phase, jacobian=jacobian)
         f = np.zeros((self.n_nl, nt))

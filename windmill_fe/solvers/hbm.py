@@ -108,6 +108,7 @@ from windmill_fe.solvers.hbm_sparse import (SparseHarmonicJacobian, full_real_op
                                             plan_of, sparse_pays)
 from windmill_fe.solvers.base import (Parameter, PeriodicFormulation, PeriodicSolution,
                                       per_thread_attribute)
+from windmill_fe.solvers.hbm_aft import RfftGather
 from windmill_fe.solvers.hbm_small import real_block_operator, small_dense_linear
 from windmill_fe.solvers.newton import (damped_newton, first_converged, linear_algebra_stage,
                                         newton_homotopy, newton_step)
@@ -231,24 +232,11 @@ class HarmonicBalance(PeriodicFormulation):
         self._Gd = np.where(self._bsin, self._bk * np.cos(kt), -self._bk * np.sin(kt))
         w = np.where(self._bk == 0, 1.0, 2.0) / self.n_time
         self._Gf = np.ascontiguousarray((self._Gi * w).T)                     # (n_b, N)
-        # gather maps of the harmonic (Toeplitz + Hankel) operator of a time-varying matrix,
-        # see _harmonic_operator; and the derivative map d/dθ on the input coefficients
+        self._Gid = np.concatenate([self._Gi, self._Gd])   # one synthesis of q and dq/dθ
+        # the harmonic (Toeplitz + Hankel) operator's signed gathers from the rfft (see
+        # _harmonic_operator); and the derivative map d/dθ on the input coefficients
         ka = self._bk
-        self._idx_d = (ka[:, None] - ka[None, :]) % self.n_time
-        self._idx_s = (ka[:, None] + ka[None, :]) % self.n_time
-        so, si = self._bsin[:, None], self._bsin[None, :]
-        self._row_half = np.where(ka == 0, 0.5, 1.0)[:, None]
-        self._case = (so.astype(int) * 2 + si.astype(int))          # 0 cc, 1 cs, 2 sc, 3 ss
-        # the four cases as two signed gathers from [Re Ĵ, Im Ĵ] (length 2N): cc Re(d + s),
-        # cs Im(d − s), sc −Im(d + s), ss Re(d − s); the k = 0 row halved
-        imag = (self._case == 1) | (self._case == 2)
-        off = np.where(imag, self.n_time, 0)
-        self._gather_d = self._idx_d + off
-        self._gather_s = self._idx_s + off
-        sgn_d = np.where(self._case == 2, -1.0, 1.0)
-        sgn_s = np.where(self._case == 0, 1.0, -1.0)
-        self._sign_d = sgn_d * self._row_half
-        self._sign_s = sgn_s * self._row_half
+        self._rfft_gather = RfftGather(ka, self._bsin, self.n_time)
         partner = np.arange(self.n_blocks)
         partner[~self._bsin & (ka > 0)] += 1    # cos_k -> sin_k
         partner[self._bsin] -= 1                # sin_k -> cos_k
@@ -551,10 +539,12 @@ class HarmonicBalance(PeriodicFormulation):
         return (self._Gi @ Ynl).T, (speed / self.nu) * (self._Gd @ Ynl).T, self.nu * self.theta
 
     def _aft(self, Ynl, speed, jacobian: bool, dspeed: bool = False, sparse: bool = False):
-        dq = (self._Gd @ Ynl).T                                  # dq/dθ (n_nl, N)
-        q, v, phi = (self._Gi @ Ynl).T, (speed / self.nu) * dq, self.nu * self.theta
         N = self.n_time
-        if dspeed:
+        qdq = (self._Gid @ Ynl).T                                # [q | dq/dθ] (n_nl, 2N)
+        q, dq = qdq[:, :N], qdq[:, N:]
+        v, phi = (speed / self.nu) * dq, self.nu * self.theta
+        explicit = dspeed and getattr(self.problem, "explicitly_speed_dependent", True)
+        if explicit:
             # the explicit speed dependence by a central difference at frozen q, v, φ: the
             # samples at Ω ± h ride along in the same (vectorized) element call, 3N samples
             h = 1e-6 * max(1.0, abs(speed))
@@ -564,34 +554,38 @@ class HarmonicBalance(PeriodicFormulation):
             f, fp, fm = f3[:, :N], f3[:, N:2 * N], f3[:, 2 * N:]
             Ju, Jv = Ju[..., :N], Jv[..., :N]
         else:
-            f, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=jacobian, speed=speed)
+            f, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=jacobian or dspeed,
+                                                 speed=speed)   # no element reads Ω: no ±h
         F = (f @ self._Gf.T).T                                   # (n_b, n_nl)
         E = None
+        jv = Jv is not None and Jv.any()
         if jacobian:   # sparse: the samples only (hbm_sparse assembles E)
-            E = None if sparse else self._aft_jacobian(Ju, Jv, speed / self.nu)
+            E = None if sparse else self._aft_jacobian(Ju, Jv, speed / self.nu, jv)
             self._last_jac = (None, speed, Ynl.copy(), Ju, Jv)   # for linearization()
         dF = None
-        if dspeed:
+        if dspeed and not (jv or explicit):   # f depends on Ω neither through v nor itself
+            dF = np.zeros_like(F)
+        elif dspeed:
             # velocity dependence: v = (Ω/ν) dq/dθ  ->  ∂v/∂Ω = v/Ω = (1/ν) dq/dθ
             g = np.einsum("ijt,jt->it", Jv, dq / self.nu)
-            g = g + (fp - fm) / (2 * h)
+            if explicit:
+                g = g + (fp - fm) / (2 * h)
             dF = (g @ self._Gf.T).T
         return F, E, dF
 
     def _harmonic_operator(self, J):
         """Real harmonic operator of a time-varying matrix J(θ_j) (n_nl, n_nl, N): the exact
         AFT product Γ J Γ⁻¹ as (n_nl, n_nl, n_b, n_b), assembled from the DFT coefficients
-        Ĵ_l = (1/N) Σ_j J(θ_j) e^{−ilθ_j} (one FFT, then a gather: O(n_nl² (N log N + n_b²))).
+        Ĵ_l = (1/N) Σ_j J(θ_j) e^{−ilθ_j} (one real FFT, then a signed gather:
+        O(n_nl² (N log N + n_b²)); :class:`~windmill_fe.solvers.hbm_aft.RfftGather`).
 
         With J = Σ_l Ĵ_l e^{ilθ}: J cos jθ has cos-kθ coefficient Re(Ĵ_{k−j} + Ĵ_{k+j}) and
         sin-kθ coefficient −Im(Ĵ_{k−j} + Ĵ_{k+j}); J sin jθ has Im(Ĵ_{k−j} − Ĵ_{k+j}) and
         Re(Ĵ_{k−j} − Ĵ_{k+j}); the k = 0 row takes half of these (indices mod N: the same
         aliasing as the matrix form Σ_j Γ_aj J(θ_j) Γ⁻¹_jb, to round-off)."""
-        Jh = np.fft.fft(J, axis=-1) / self.n_time
-        R = np.concatenate([Jh.real, Jh.imag], axis=-1)          # (n_nl, n_nl, 2N)
-        return R[:, :, self._gather_d] * self._sign_d + R[:, :, self._gather_s] * self._sign_s
+        return self._rfft_gather.operator(J)
 
-    def _aft_jacobian(self, Ju, Jv, w):
+    def _aft_jacobian(self, Ju, Jv, w, jv=None):
         """∂F/∂Y as a dense (n_b n_nl, n_b n_nl) matrix, ordered (block, DOF):
         T(∂f/∂q) + ω T(∂f/∂v) ∇ with ∇ the θ-derivative on the input coefficients — the
         matrix form Σ_j Γ_aj [∂f/∂q(θ_j) Γ⁻¹_jb + ω ∂f/∂v(θ_j) Γ'⁻¹_jb] as one GEMM per
@@ -607,7 +601,7 @@ class HarmonicBalance(PeriodicFormulation):
         nl, nb, N = self.n_nl, self.n_blocks, self.n_time
         if nl < GEMM_MIN_NL or nb * nb * N > GEMM_MAX_W_VALUES:
             E = self._harmonic_operator(Ju)
-            if np.any(Jv):
+            if np.any(Jv) if jv is None else jv:
                 Tv = self._harmonic_operator(Jv)
                 E = E + (w * self._dfactor) * Tv[:, :, :, self._dpartner]
             return E.transpose(2, 0, 3, 1).reshape(nb * nl, nb * nl)
@@ -689,7 +683,7 @@ class HarmonicBalance(PeriodicFormulation):
         if not self.condensed:
             out = (d["dL"] @ Y.ravel() - d["dF"]).reshape(nb, self.n)
         elif "small" in d:   # the dense polynomial path (solvers/hbm_small.py)
-            out = self._to_real(self._small.dR_dspeed(d, self._to_complex(Y), speed))
+            out = self._small.dR_dspeed_real(d, Y, speed)
         else:
             # r' = ∂_Ω(Z X − F) on the expanded solution, condensed: r'_m − Z_ms Z_ss⁻¹ r'_s
             hc = d["hc"]

@@ -216,11 +216,23 @@ class SmallDenseLinear:
         """HarmonicBalance._to_real(F̂).ravel() (the same entries) by a signed gather."""
         return np.ascontiguousarray(Fhat).view(float).ravel()[self.F_from] * self.F_sign
 
+    def real_amplitudes(self, Y) -> np.ndarray:
+        """HarmonicBalance._to_complex(Y) of real master blocks Y (n_b, n_m): the inverse
+        signed gather of :meth:`real_force` (X_k = a_k − i b_k)."""
+        X = np.zeros((self.Z0.shape[0], self.nm), complex)
+        X.view(float).reshape(-1)[self.F_from] = np.ravel(Y) * self.F_sign
+        return X
+
+    def dR_dspeed_real(self, d, Y, speed: float) -> np.ndarray:
+        """:meth:`dR_dspeed` in real blocks (n_b, n_m) from real master blocks Y (n_b, n_m)."""
+        r = self.dR_dspeed(d, self.real_amplitudes(Y), speed)
+        return self.real_force(r).reshape(-1, self.nm)
+
     def dR_dspeed(self, d, Xm, speed: float) -> np.ndarray:
         """∂_Ω of the condensed linear residual, complex (n_h, n_m): r'_m − Z_ms Z_ss⁻¹ r'_s
         with r' = (Z1 + 2Ω Z2) X − dF/dΩ on the expanded solution X (master amplitudes Xm)."""
         _, Xsm, yF, P = d["small"]
-        X = np.concatenate([Xm, yF - np.einsum("ksm,km->ks", Xsm, Xm)], axis=1)
-        r = np.einsum("kij,kj->ki", self.Z1 + (2.0 * speed) * self.Z2, X) - \
+        X = np.concatenate([Xm, yF - (Xsm @ Xm[:, :, None])[:, :, 0]], axis=1)
+        r = ((self.Z1 + (2.0 * speed) * self.Z2) @ X[:, :, None])[:, :, 0] - \
             d["dFc"][:, self.perm]
-        return r[:, :self.nm] - np.einsum("kms,ks->km", P, r[:, self.nm:])
+        return r[:, :self.nm] - (P @ r[:, self.nm:, None])[:, :, 0]

@@ -1,0 +1,53 @@
+"""The harmonic (Toeplitz + Hankel) operator of a time-varying matrix for the AFT Jacobian of
+:class:`~windmill_fe.solvers.hbm.HarmonicBalance` with few contact DOFs (issue 17 item 3).
+
+For real samples J(θ_j), j = 0..N−1, the DFT coefficients Ĵ_l = (1/N) Σ_j J(θ_j) e^{−ilθ_j}
+satisfy Ĵ_{N−l} = conj(Ĵ_l), so the N//2 + 1 coefficients of one real FFT (``rfft``, half the
+work of the complex FFT) carry all of them. The harmonic operator (seed 3.11, the exact AFT
+product Γ J Γ⁻¹) takes Re(Ĵ_{k−j} ± Ĵ_{k+j}) and Im(Ĵ_{k−j} ± Ĵ_{k+j}) (indices mod N, the k = 0
+row halved; :meth:`HarmonicBalance._harmonic_operator`'s doc): here each entry is one signed
+gather from the interleaved (re, im) float view of the rfft — index 2l' (+1 for Im) with
+l' = min(l, N − l) and the sign of Im flipped where l > N/2 — located once at set-up, with no
+concatenation per call. The same numbers as the complex FFT + gather to round-off
+(tests/test_hbm_aft.py: 1e-15 relative).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["RfftGather"]
+
+
+class RfftGather:
+    """The signed gathers of the harmonic operator from the rfft of N real samples, for real
+    blocks of harmonics ``bk`` (n_b,) with sine flags ``bsin`` (n_b,) (HarmonicBalance order)."""
+
+    def __init__(self, bk, bsin, n_time: int):
+        N = int(n_time)
+        ka = np.asarray(bk, np.int64)
+        so, si = np.asarray(bsin, bool)[:, None], np.asarray(bsin, bool)[None, :]
+        case = so.astype(int) * 2 + si.astype(int)                 # 0 cc, 1 cs, 2 sc, 3 ss
+        imag = (case == 1) | (case == 2)                           # cs Im(d − s), sc −Im(d + s)
+        half = np.where(ka == 0, 0.5, 1.0)[:, None]                # the k = 0 row halved
+        sgn_d = np.where(case == 2, -1.0, 1.0) * half              # cc Re(d + s), ss Re(d − s)
+        sgn_s = np.where(case == 0, 1.0, -1.0) * half
+        self.n_time = N
+        self.index_d, self.sign_d = self._located((ka[:, None] - ka[None, :]) % N, imag, sgn_d)
+        self.index_s, self.sign_s = self._located((ka[:, None] + ka[None, :]) % N, imag, sgn_s)
+
+    def _located(self, l, imag, sign):
+        """Index into the (re, im) view of the rfft of coefficient l (mod N) and its sign."""
+        N = self.n_time
+        fold = l > N // 2                                          # Ĵ_l = conj(Ĵ_{N−l})
+        index = 2 * np.where(fold, N - l, l) + imag
+        return index, sign * np.where(imag & fold, -1.0, 1.0)
+
+    def operator(self, J) -> np.ndarray:
+        """The real harmonic operator (n_nl, n_nl, n_b, n_b) of samples J (n_nl, n_nl, N)."""
+        R = (np.fft.rfft(J, axis=-1) / self.n_time).view(float)   # (n_nl, n_nl, 2(N//2 + 1))
+        if R.shape[0] == 1 and R.shape[1] == 1:                   # one contact DOF: flat takes
+            r = R.reshape(-1)
+            return (r.take(self.index_d) * self.sign_d + r.take(self.index_s) *
+                    self.sign_s)[None, None]
+        return np.take(R, self.index_d, axis=-1) * self.sign_d + \
+            np.take(R, self.index_s, axis=-1) * self.sign_s
