@@ -635,21 +635,22 @@ class HarmonicBalance(PeriodicFormulation):
         d = self._linear(speed)
         Ynl = Y[:, self._nl_u]
         want_ds = dlam and self.parameter.kind == "speed"
+        ts = self.thread_state()   # (the per-thread attributes read once)
         if self.n_nl:
-            self._last_jac = None
+            ts.last_jac = None
             Fnl, E, dFnl = self._aft(Ynl, speed, jacobian, want_ds, sparse)
-            if self._last_jac is not None:   # keyed by λ too (a non-speed parameter)
-                self._last_jac = (float(lam),) + self._last_jac[1:]
+            if ts.last_jac is not None:   # keyed by λ too (a non-speed parameter)
+                ts.last_jac = (float(lam),) + ts.last_jac[1:]
         else:
             Fnl, E, dFnl = np.zeros((self.n_blocks, 0)), None, None
         yv = Y.ravel()
         Rb = (d["L"] @ yv - d["F"]).reshape(self.n_blocks, self.n_u)
         Rb[:, self._nl_u] -= Fnl
         R = Rb.ravel() / self.force_scale
-        self._last_residual = (float(lam), np.array(y, float), R)
+        ts.last_residual = (float(lam), np.array(y, float), R)
         J = dR = None
         if jacobian and sparse and self.n_nl:
-            Ju, Jv, w, c = *self._last_jac[3:5], speed / self.nu, self.length_scale / \
+            Ju, Jv, w, c = *ts.last_jac[3:5], speed / self.nu, self.length_scale / \
                 self.force_scale
             J = SparseHarmonicJacobian(plan_of(self), speed, d, Ju, Jv, w, c, lambda: (
                 self._jacobian_matrix(d, self._aft_jacobian(Ju, Jv, w)) * c))

@@ -140,6 +140,7 @@ class SmallDenseLinear:
         self.perm = p
         F0, F2 = hb._external_parts()
         self.F0, self.F2 = F0, F2
+        self.F2p = F2[:, p]
         self.eye_s = np.broadcast_to(np.eye(s.size, dtype=complex), (kn.shape[0], s.size, s.size))
         # the real operator of Ẑ (HarmonicBalance._real_operator) as one signed gather from
         # [Re Ẑ, Im Ẑ]: its entries located once by a probe whose entries are their own indices
@@ -176,7 +177,7 @@ class SmallDenseLinear:
             try:   # Z_ss⁻¹ [Z_sm | F_s | I]: one batched solve over the harmonics
                 rhs = np.concatenate([Zsm, Fp[:, nm:, None], self.eye_s], axis=2)
                 if s.size == 1:   # one slave DOF: the 1 × 1 solves are divisions
-                    if not np.all(Zss):
+                    if not Zss.all():
                         raise np.linalg.LinAlgError("Singular matrix")
                     X = rhs / Zss
                 else:
@@ -187,14 +188,14 @@ class SmallDenseLinear:
                     f"{np.round(hb.frequencies(speed), 6).tolist()} rad/s ({exc}): the exact "
                     f"condensation needs no undamped resonance of the structure with the master "
                     f"DOFs held fixed; use condensed=False", f"speed {speed:.6g} rad/s") from exc
-            if not np.all(np.isfinite(X)):
+            if not np.isfinite(X).all():
                 raise ConvergenceError("the slave-DOF dynamic stiffness Z_ss is singular (a "
                                        "non-finite solve); use condensed=False",
                                        f"speed {speed:.6g} rad/s")
             Xsm, yF = X[:, :, :nm], X[:, :, nm]
             P = Zms @ X[:, :, nm + 1:]                                 # Z_ms Z_ss⁻¹
             Zhat = Zmm - Zms @ Xsm
-            Fhat = Fp[:, :nm] - np.einsum("kms,ks->km", Zms, yF)
+            Fhat = Fp[:, :nm] - (Zms @ yF[:, :, None])[:, :, 0]
         else:
             nh = Z.shape[0]
             Zms = P = np.zeros((nh, nm, 0), complex)
@@ -234,5 +235,5 @@ class SmallDenseLinear:
         _, Xsm, yF, P = d["small"]
         X = np.concatenate([Xm, yF - (Xsm @ Xm[:, :, None])[:, :, 0]], axis=1)
         r = ((self.Z1 + (2.0 * speed) * self.Z2) @ X[:, :, None])[:, :, 0] - \
-            d["dFc"][:, self.perm]
+            (2.0 * speed) * self.F2p    # dF/dΩ = 2Ω F2 (d["dFc"]), in [master, slave] order
         return r[:, :self.nm] - (P @ r[:, self.nm:, None])[:, :, 0]
