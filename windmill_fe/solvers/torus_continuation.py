@@ -169,7 +169,7 @@ def continue_torus(formulation: QuasiPeriodicBalance, start: TorusSolution, targ
                 break
             continue
         xn, _, it, A = res
-        zn, lam_n = tr.y(xn), tr.lam(xn)
+        zn, lam_n = tr.y(xn), (float(target) if landing else tr.lam(xn))  # landed: exactly
         if not landing and side0 != 0 and np.sign(lam_n - target) != side0:
             # the corrector (not the predictor) crossed the target: land from x instead
             force_land = True
