@@ -7,8 +7,8 @@ work of the complex FFT) carry all of them. The harmonic operator (seed 3.11, th
 product Γ J Γ⁻¹) takes Re(Ĵ_{k−j} ± Ĵ_{k+j}) and Im(Ĵ_{k−j} ± Ĵ_{k+j}) (indices mod N, the k = 0
 row halved; :meth:`HarmonicBalance._harmonic_operator`'s doc): here each entry is one signed
 gather from the interleaved (re, im) float view of the rfft — index 2l' (+1 for Im) with
-l' = min(l, N − l) and the sign of Im flipped where l > N/2 — located once at set-up, with no
-concatenation per call. The same numbers as the complex FFT + gather to round-off
+l' = min(l, N − l) and the sign of Im flipped where l > N/2 (the 1/N folded into the signs:
+exact for N a power of 2) — located once at set-up, with no concatenation per call. The same numbers as the complex FFT + gather to round-off
 (tests/test_hbm_aft.py: 1e-15 relative).
 """
 from __future__ import annotations
@@ -40,11 +40,11 @@ class RfftGather:
         N = self.n_time
         fold = l > N // 2                                          # Ĵ_l = conj(Ĵ_{N−l})
         index = 2 * np.where(fold, N - l, l) + imag
-        return index, sign * np.where(imag & fold, -1.0, 1.0)
+        return index, sign * np.where(imag & fold, -1.0, 1.0) / N   # Ĵ = rfft / N folded in
 
     def operator(self, J) -> np.ndarray:
         """The real harmonic operator (n_nl, n_nl, n_b, n_b) of samples J (n_nl, n_nl, N)."""
-        R = (np.fft.rfft(J, axis=-1) / self.n_time).view(float)   # (n_nl, n_nl, 2(N//2 + 1))
+        R = np.fft.rfft(J, axis=-1).view(float)                   # (n_nl, n_nl, 2(N//2 + 1))
         if R.shape[0] == 1 and R.shape[1] == 1:                   # one contact DOF: flat takes
             r = R.reshape(-1)
             return (r.take(self.index_d) * self.sign_d + r.take(self.index_s) *
