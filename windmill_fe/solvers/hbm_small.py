@@ -140,6 +140,7 @@ class SmallDenseLinear:
         self.perm = p
         F0, F2 = hb._external_parts()
         self.F0, self.F2 = F0, F2
+        self.F2p = F2[:, p]
         self.eye_s = np.broadcast_to(np.eye(s.size, dtype=complex), (kn.shape[0], s.size, s.size))
         # the real operator of Ẑ (HarmonicBalance._real_operator) as one signed gather from
         # [Re Ẑ, Im Ẑ]: its entries located once by a probe whose entries are their own indices
@@ -176,7 +177,7 @@ class SmallDenseLinear:
             try:   # Z_ss⁻¹ [Z_sm | F_s | I]: one batched solve over the harmonics
                 rhs = np.concatenate([Zsm, Fp[:, nm:, None], self.eye_s], axis=2)
                 if s.size == 1:   # one slave DOF: the 1 × 1 solves are divisions
-                    if not np.all(Zss):
+                    if not Zss.all():
                         raise np.linalg.LinAlgError("Singular matrix")
                     X = rhs / Zss
                 else:
@@ -187,14 +188,14 @@ class SmallDenseLinear:
                     f"{np.round(hb.frequencies(speed), 6).tolist()} rad/s ({exc}): the exact "
                     f"condensation needs no undamped resonance of the structure with the master "
                     f"DOFs held fixed; use condensed=False", f"speed {speed:.6g} rad/s") from exc
-            if not np.all(np.isfinite(X)):
+            if not np.isfinite(X).all():
                 raise ConvergenceError("the slave-DOF dynamic stiffness Z_ss is singular (a "
                                        "non-finite solve); use condensed=False",
                                        f"speed {speed:.6g} rad/s")
             Xsm, yF = X[:, :, :nm], X[:, :, nm]
             P = Zms @ X[:, :, nm + 1:]                                 # Z_ms Z_ss⁻¹
             Zhat = Zmm - Zms @ Xsm
-            Fhat = Fp[:, :nm] - np.einsum("kms,ks->km", Zms, yF)
+            Fhat = Fp[:, :nm] - (Zms @ yF[:, :, None])[:, :, 0]
         else:
             nh = Z.shape[0]
             Zms = P = np.zeros((nh, nm, 0), complex)
@@ -216,11 +217,23 @@ class SmallDenseLinear:
         """HarmonicBalance._to_real(F̂).ravel() (the same entries) by a signed gather."""
         return np.ascontiguousarray(Fhat).view(float).ravel()[self.F_from] * self.F_sign
 
+    def real_amplitudes(self, Y) -> np.ndarray:
+        """HarmonicBalance._to_complex(Y) of real master blocks Y (n_b, n_m): the inverse
+        signed gather of :meth:`real_force` (X_k = a_k − i b_k)."""
+        X = np.zeros((self.Z0.shape[0], self.nm), complex)
+        X.view(float).reshape(-1)[self.F_from] = np.ravel(Y) * self.F_sign
+        return X
+
+    def dR_dspeed_real(self, d, Y, speed: float) -> np.ndarray:
+        """:meth:`dR_dspeed` in real blocks (n_b, n_m) from real master blocks Y (n_b, n_m)."""
+        r = self.dR_dspeed(d, self.real_amplitudes(Y), speed)
+        return self.real_force(r).reshape(-1, self.nm)
+
     def dR_dspeed(self, d, Xm, speed: float) -> np.ndarray:
         """∂_Ω of the condensed linear residual, complex (n_h, n_m): r'_m − Z_ms Z_ss⁻¹ r'_s
         with r' = (Z1 + 2Ω Z2) X − dF/dΩ on the expanded solution X (master amplitudes Xm)."""
         _, Xsm, yF, P = d["small"]
-        X = np.concatenate([Xm, yF - np.einsum("ksm,km->ks", Xsm, Xm)], axis=1)
-        r = np.einsum("kij,kj->ki", self.Z1 + (2.0 * speed) * self.Z2, X) - \
-            d["dFc"][:, self.perm]
-        return r[:, :self.nm] - np.einsum("kms,ks->km", P, r[:, self.nm:])
+        X = np.concatenate([Xm, yF - (Xsm @ Xm[:, :, None])[:, :, 0]], axis=1)
+        r = ((self.Z1 + (2.0 * speed) * self.Z2) @ X[:, :, None])[:, :, 0] - \
+            (2.0 * speed) * self.F2p    # dF/dΩ = 2Ω F2 (d["dFc"]), in [master, slave] order
+        return r[:, :self.nm] - (P @ r[:, self.nm:, None])[:, :, 0]
