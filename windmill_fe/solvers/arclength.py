@@ -18,9 +18,12 @@ through its :meth:`~windmill_fe.solvers.base.PeriodicFormulation.evaluate`; the 
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.linalg.lapack import dgetrf as _getrf, dgetrs as _getrs
 
 from windmill_fe.errors import ConvergenceError
 
@@ -72,6 +75,17 @@ def _perm_sign(p) -> int:
     return sign
 
 
+_ARANGE: dict = {}
+
+
+def _arange(n: int) -> np.ndarray:
+    """0, 1, …, n − 1 (cached: the identity pivot sequence of an n × n LU)."""
+    a = _ARANGE.get(n)
+    if a is None:
+        a = _ARANGE[n] = np.arange(n, dtype=np.int32)
+    return a
+
+
 class Tracer:
     """The pieces of a pseudo-arclength path that work in scaled variables z = (y/ys, λ/ls):
     ``eval`` (F and A = [F_u F_μ]), ``tangent``, ``correct``; ``nev`` counts evaluations."""
@@ -114,7 +128,39 @@ class Tracer:
         return np.vstack([A, t[None, :]])
 
     def tangent(self, A, t_prev):
-        """Unit null vector of A oriented along t_prev, and sign det [[A], [tᵀ]]."""
+        """Unit null vector of A oriented along t_prev, and sign det [[A], [tᵀ]].
+
+        Dense A: one LU factorization B = [[A], [t_prevᵀ]] = P L U (LAPACK getrf, no
+        argument checks) gives both the solution t̃ = B⁻¹ eₙ and sign det B; with t = σ t̃/‖t̃‖
+        (σ = ±1 orienting t along t_prev), [[A], [tᵀ]] = B + eₙ (t − t_prev)ᵀ and the matrix
+        determinant lemma gives det [[A], [tᵀ]] = det B (1 + (t − t_prev)·t̃) = det B · σ‖t̃‖
+        (t_prev·t̃ = 1 is B's last row): its sign is σ sign det B, with no second
+        factorization. A singular B or a non-finite t̃ takes the general path below."""
+        if not sp.issparse(A) and A.dtype == np.float64:
+            n = A.shape[0]
+            B = np.empty((n + 1, A.shape[1]))
+            B[:n] = A
+            B[n] = t_prev
+            lu, piv, info = _getrf(B, overwrite_a=True)
+            if info == 0 and lu.shape[0] == lu.shape[1]:
+                d = lu.diagonal()
+                rhs = np.zeros(n + 1)
+                rhs[-1] = 1.0
+                t, info = _getrs(lu, piv, rhs)
+                nt = math.sqrt(float(t @ t))
+                if info == 0 and math.isfinite(nt) and nt != 0 and np.all(d != 0):
+                    t = t / nt
+                    sign = -1.0 if np.count_nonzero(np.sign(d) < 0) % 2 else 1.0
+                    if np.count_nonzero(piv != _arange(n + 1)) % 2:
+                        sign = -sign
+                    if t @ t_prev < 0:
+                        t = -t
+                        sign = -sign
+                    return t, sign
+        return self._tangent_general(A, t_prev)
+
+    def _tangent_general(self, A, t_prev):
+        """:meth:`tangent` by a bordered solve and a separate sign det (sparse or singular)."""
         n = A.shape[0]
         rhs = np.zeros(n + 1)
         rhs[-1] = 1.0
