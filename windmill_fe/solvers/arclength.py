@@ -75,6 +75,14 @@ def _perm_sign(p) -> int:
     return sign
 
 
+def _norm(x) -> float:
+    """‖x‖₂ of a real 1-D array: √(x·x), what ``np.linalg.norm`` computes for one, without
+    its dispatch (complex or other shapes go through it)."""
+    if x.ndim == 1 and x.dtype == np.float64:
+        return math.sqrt(float(x @ x))
+    return float(np.linalg.norm(x))
+
+
 _ARANGE: dict = {}
 
 
@@ -126,6 +134,21 @@ class Tracer:
         if sp.issparse(A):
             return sp.vstack([A, sp.csr_matrix(t[None, :])]).tocsc()
         return np.vstack([A, t[None, :]])
+
+    def newton_step(self, R, A, t, offset):
+        """The bordered Newton step δ with [[A], [tᵀ]] δ = [R; t·offset] (the update is
+        z − δ): for a dense A the bordered matrix and right-hand side are written once into
+        fresh arrays (the same values as ``bordered`` and ``np.append``)."""
+        if sp.issparse(A):
+            return solve_linear(self.bordered(A, t), np.append(R, t @ offset))
+        n = A.shape[0]
+        B = np.empty((n + 1, A.shape[1]), np.result_type(A, t))
+        B[:n] = A
+        B[n] = t
+        G = np.empty(n + 1, np.result_type(R, t))
+        G[:n] = R
+        G[n] = t @ offset
+        return solve_linear(B, G)
 
     def tangent(self, A, t_prev):
         """Unit null vector of A oriented along t_prev, and sign det [[A], [tᵀ]].
@@ -185,8 +208,8 @@ class Tracer:
                 R, A = self.eval(z)
             except ConvergenceError:
                 return within
-            r = float(np.linalg.norm(R))
-            if not np.isfinite(r):
+            r = _norm(R)
+            if not math.isfinite(r):
                 return within
             if r <= self.tol:
                 if it >= self.min_it:
@@ -203,11 +226,10 @@ class Tracer:
                 if grow >= 2 or r > 1e3 * prev:
                     return None
             prev = r
-            G = np.append(R, t @ (z - z_pred))
-            dz = -solve_linear(self.bordered(A, t), G)
-            if not np.all(np.isfinite(dz)):
+            dz = self.newton_step(R, A, t, z - z_pred)
+            if not np.isfinite(dz).all():
                 return None
-            z = z + dz
+            z = z - dz
         return None
 
 
