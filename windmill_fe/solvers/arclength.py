@@ -138,7 +138,8 @@ class Tracer:
     def newton_step(self, R, A, t, offset):
         """The bordered Newton step δ with [[A], [tᵀ]] δ = [R; t·offset] (the update is
         z − δ): for a dense A the bordered matrix and right-hand side are written once into
-        fresh arrays (the same values as ``bordered`` and ``np.append``)."""
+        fresh arrays (the same values as ``bordered`` and ``np.append``) and solved by one
+        LU without argument checks."""
         if sp.issparse(A):
             return solve_linear(self.bordered(A, t), np.append(R, t @ offset))
         n = A.shape[0]
@@ -148,6 +149,16 @@ class Tracer:
         G = np.empty(n + 1, np.result_type(R, t))
         G[:n] = R
         G[n] = t @ offset
+        if B.dtype == np.float64 and G.dtype == np.float64 and B.shape[0] == B.shape[1]:
+            # LAPACK getrf + getrs on the fresh B, what np.linalg.solve runs, without its
+            # dispatch; an exactly singular B (info > 0) goes to solve_linear's least squares
+            lu, piv, info = _getrf(B, overwrite_a=True)
+            if info == 0:
+                x, info = _getrs(lu, piv, G)
+                if info == 0:
+                    return x
+            B[:n] = A
+            B[n] = t
         return solve_linear(B, G)
 
     def tangent(self, A, t_prev):
@@ -288,10 +299,10 @@ def corner_step(tr, p, ds_min, max_tries):
     for _ in range(4):   # a few plain corrector iterates: they visit both pieces
         R, A = tr.eval(z)
         Js.append(A)
-        dz = -solve_linear(tr.bordered(A, p.t), np.append(R, p.t @ (z - z_pred)))
-        if not np.all(np.isfinite(dz)):
+        dz = tr.newton_step(R, A, p.t, z - z_pred)
+        if not np.isfinite(dz).all():
             break
-        z = z + dz
+        z = z - dz
     for A in Js:
         t, _ = tr.tangent(A, p.t)
         c = abs(float(t @ p.t))
