@@ -250,10 +250,10 @@ def continue_branch(formulation, lam0: float, lam1: float, y0=None, *, ds: float
     deferred_folds: list = []   # fold candidates located at the end, only where they count
 
     def record(p: _Point):
-        lam = tr.lam(p.z)
-        sol = formulation.solution(tr.y(p.z), lam, stability)
+        lam, y = tr.lam(p.z), tr.y(p.z)   # (y: one fresh array, read only by both)
+        sol = formulation.solution(y, lam, stability)
         p.sol = sol
-        rec = {"parameter": lam, "speed": float(sol.speed), "y": tr.y(p.z),
+        rec = {"parameter": lam, "speed": float(sol.speed), "y": y,
                "amplitudes": sol.amplitudes(), "stable": sol.stable, "rho": spectral_radius(sol),
                "mu": critical_multiplier(sol), "mults": multipliers(sol),
                "residual_norm": p.R, "iterations": p.it,
