@@ -60,6 +60,9 @@ __all__ = ["METHODS", "integrate_exudyn", "build_exudyn", "ExudynModel", "requir
 METHODS = {"exudyn-rk44": "RK44", "exudyn-dopri5": "DOPRI5",
            "exudyn-genalpha": "GeneralizedAlpha"}
 ROUTES = ("auto", "kernel", "evaluate")
+#: how f_user reaches Exudyn: a Python callback, or Exudyn's symbolic user function
+#: (:mod:`windmill_fe.backends.exudyn_symbolic`, evaluated in C++; ring contacts only)
+USER_FUNCTIONS = ("python", "symbolic")
 
 #: keywords of windmill_fe.solvers.time.integrate that only the native integrators use; given a
 #: value other than their default they are refused (ValueError), never silently ignored
@@ -385,11 +388,16 @@ def _selection(B):
     return np.ascontiguousarray(np.argmax(Bd, axis=1))
 
 
-def build_exudyn(form, t0, q0, v0, route="auto", jacobian=True):
+def build_exudyn(form, t0, q0, v0, route="auto", jacobian=True, user_functions="python"):
     """The Exudyn system (:class:`ExudynModel`) of a problem form (a
     :class:`~windmill_fe.problem.reduced.ReducedProblem`) with initial state (q0, v0) at t0.
     ``jacobian`` False leaves out the jacobianUserFunction (Exudyn then differentiates the whole
-    object numerically, constant matrices included: for comparisons only)."""
+    object numerically, constant matrices included: for comparisons only). ``user_functions``
+    'python' (a callback per force evaluation) or 'symbolic' (Exudyn's symbolic user function,
+    :mod:`~windmill_fe.backends.exudyn_symbolic`; ValueError where it does not apply)."""
+    if user_functions not in USER_FUNCTIONS:
+        raise ValueError(f"user_functions must be one of {', '.join(USER_FUNCTIONS)} "
+                         f"(got {user_functions!r})")
     exu = require_exudyn()
     from exudyn.itemInterface import NodeGenericODE2, ObjectGenericODE2, SensorNode
 
@@ -420,9 +428,14 @@ def build_exudyn(form, t0, q0, v0, route="auto", jacobian=True):
                                        initialCoordinates=[float(x) for x in q0],
                                        initialCoordinates_t=[float(x) for x in v0],
                                        numberOfODE2Coordinates=n))
+    keep = None
+    force = forcing.force
+    if user_functions == "symbolic":
+        from windmill_fe.backends.exudyn_symbolic import symbolic_force
+        force, keep = symbolic_force(exu, mbs, forcing)
     obj = mbs.AddObject(ObjectGenericODE2(
         nodeNumbers=[node], massMatrix=matrix(M), stiffnessMatrix=matrix(forcing.K),
-        dampingMatrix=matrix(forcing.D_ref), forceUserFunction=forcing.force,
+        dampingMatrix=matrix(forcing.D_ref), forceUserFunction=force,
         jacobianUserFunction=forcing.jacobian if jacobian else 0,
         visualization={"show": False, "color": [-1.0] * 4, "triangleMesh": [],
                        "showNodes": False, "graphicsDataUserFunction": 0}))
@@ -431,7 +444,9 @@ def build_exudyn(form, t0, q0, v0, route="auto", jacobian=True):
                for kind in (exu.OutputVariableType.Coordinates,
                             exu.OutputVariableType.Coordinates_t)]
     mbs.Assemble()
-    return ExudynModel(exu, SC, mbs, node, obj, sensors, forcing, forcing.route)
+    model = ExudynModel(exu, SC, mbs, node, obj, sensors, forcing, forcing.route)
+    model.user_functions, model.symbolic = user_functions, (force, keep)
+    return model
 
 
 # ============================================================================ integrate
@@ -444,7 +459,8 @@ def integrate_exudyn(problem, t_span=None, x0=None, *, method: str = "exudyn-rk4
                      reduced=None, dofs="all", store_velocity: bool = False,
                      progress: bool | None = None, raise_on_failure: bool = False,
                      force_route: str = "auto", jacobian: bool = True,
-                     settings: dict | None = None, **native) -> TimeHistory:
+                     user_functions: str = "python", settings: dict | None = None,
+                     **native) -> TimeHistory:
     """Integrate ``problem`` (a NonlinearProblem or ReducedProblem) with Exudyn — the
     arguments and the result of :func:`windmill_fe.solvers.time.integrate`.
 
@@ -453,7 +469,10 @@ def integrate_exudyn(problem, t_span=None, x0=None, *, method: str = "exudyn-rk4
     step, its largest step is ``max_step`` (default that fixed step) and its first
     ``first_step``. ``rho_inf`` the spectral radius of generalized-α. ``force_route``
     'auto' | 'kernel' | 'evaluate' (see the module doc); ``jacobian`` False: no
-    jacobianUserFunction (Exudyn's numerical Jacobian; comparisons only). ``settings`` extra Exudyn
+    jacobianUserFunction (Exudyn's numerical Jacobian; comparisons only). ``user_functions``
+    'python' | 'symbolic': the force as a Python callback or as Exudyn's symbolic user function
+    (ring contacts, constant / ramp speed; the Jacobian stays Python; stats 'nfev' then counts
+    the Python calls only). ``settings`` extra Exudyn
     SimulationSettings by dotted name. The native-only keywords (``compiled``,
     ``newton_tol``, ``max_newton``, ``max_cuts``) are accepted at their defaults and refused
     otherwise. Failure: ``success=False`` with the samples up to there (``raise_on_failure``:
@@ -480,7 +499,7 @@ def integrate_exudyn(problem, t_span=None, x0=None, *, method: str = "exudyn-rk4
     steps = max(int(round((t1 - t0) / h)), 1)
 
     from windmill_fe.progress import Progress
-    model = build_exudyn(form, t0, q0, v0, force_route, jacobian)
+    model = build_exudyn(form, t0, q0, v0, force_route, jacobian, user_functions)
     with Progress(f"integrate ({method})", enabled=progress, heartbeat=True):
         success, message, stats, ts, Qs, Vs = model.solve(
             method, t0, t1, steps=steps, rho_inf=rho_inf, rtol=rtol, atol=atol,
