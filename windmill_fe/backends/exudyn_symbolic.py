@@ -3,14 +3,20 @@
 
 The force user function f_user(t, q, q') of :mod:`windmill_fe.backends.exudyn` (seed 3.1)
 
-    f_user = Φᵀ(f_u(φ, Ω, Ω̇) + f_0) − (Ω(t) − Ω_ref) G q' + Φ_nlᵀ f_nl(Φ_nl q, Φ_nl q')
+    f_user = Φᵀ(f_u(φ, Ω, Ω̇) + f_0) + Φ_nlᵀ f_nl(Φ_nl q, Φ_nl q')
 
 is recorded once as an Exudyn expression tree (sin, cos, sqrt, max, IfThenElse of the
 coordinates ``q[i]``, ``q_t[i]`` and the time ``t``), which Exudyn then evaluates in C++ with
 no Python call per step. What the expression language can hold, and therefore what this route
 takes (else ValueError saying which part does not fit; use ``user_functions="python"``):
 
-* the speed law constant or a ramp (φ = φ0 + Ω0 t + ½Ω̇t² in closed form);
+* at most 7 coordinates: in Exudyn 1.13.6 a ``symbolic.Vector`` of 8 or more entries corrupts
+  the heap when it is freed (``free(): invalid pointer``, the process aborts — checked for 8,
+  9, 10, 11, 12, 16, 32, 100 entries, with and without a name or recording; 1–7 are fine), and
+  q, q_t and the returned force are such vectors — so the reduced rig and engine models cannot
+  take this route at all;
+* the speed law constant or a ramp (φ = φ0 + Ω0 t + ½Ω̇t² in closed form), without a
+  gyroscopic term when the speed varies;
 * Φ_nl a selection of coordinates (physical coordinates, Craig–Bampton boundary DOFs);
 * every nonlinear element a rigid-ring rub (``ring_contact``, seed 2.1–2.10: penalty normal
   law ``linear`` 2.2, ``hunt_crossley`` 2.3 or ``smooth_linear``, the safeguard 4.7, Coulomb
@@ -31,7 +37,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["symbolic_force", "SUPPORTED_ELEMENT"]
+__all__ = ["symbolic_force", "SUPPORTED_ELEMENT", "MAX_COORDINATES"]
+
+#: the largest symbolic.Vector Exudyn 1.13.6 frees without corrupting the heap
+MAX_COORDINATES = 7
 
 SUPPORTED_ELEMENT = "ring_contact"
 _LAWS = ("linear", "hunt_crossley", "smooth_linear")
@@ -57,6 +66,12 @@ def _unsupported(el):
 def _check_applies(forcing):
     """The reasons the symbolic route does not apply (empty list: it applies)."""
     why = []
+    if forcing.n > MAX_COORDINATES:
+        why.append(f"{forcing.n} coordinates: Exudyn 1.13.6's symbolic.Vector of more than "
+                   f"{MAX_COORDINATES} entries aborts the process when freed ('free(): invalid "
+                   "pointer')")
+    if forcing.G is not None:
+        why.append("a gyroscopic term at a varying speed")
     if forcing.ramp is None:
         why.append("the speed law is neither constant nor a ramp")
     if forcing.n_nl and forcing.select is None:
@@ -119,12 +134,6 @@ def symbolic_force(exu, mbs, forcing):
                 a = forcing.AB[:, col]
                 for i in np.flatnonzero(a):
                     f[i] = f[i] + float(a[i]) * zc
-        if forcing.G is not None:   # −(Ω − Ω_ref) G q'
-            G = forcing.G.toarray() if hasattr(forcing.G, "toarray") else forcing.G
-            dw = om - forcing.w_ref
-            for i, row in enumerate(G):
-                for jj in np.flatnonzero(row):
-                    f[i] = f[i] - float(row[jj]) * dw * q_t[int(jj)]
         if forcing.n_nl:
             from windmill_fe.solvers.marching import compiled_kernels
             ratio = form.problem.system.spool_ratio
