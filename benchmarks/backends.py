@@ -38,6 +38,7 @@ import os
 import pstats
 import sys
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -54,7 +55,7 @@ def case_4dof():
     return dict(title="4-DOF rub (Table 4.1), Ω = 1.2", problem=p, reduced=None, n_rev=50,
                 steps=128, tight=dict(method="DOP853", rtol=1e-13, atol=1e-15),
                 coarse=dict(method="DOP853", rtol=1e-12, atol=1e-14),
-                routes=("kernel", "evaluate"))
+                routes=("kernel", "evaluate", "symbolic"))
 
 
 def case_100():
@@ -77,11 +78,27 @@ def case_1000():
     el = min(full.elements, key=lambda e: len(list(e.dofs())))
     p = NonlinearProblem(s, [el])
     cb = craig_bampton(s, 1000 - p.n_nl, p.nl_index)
+    # a FIXED short window (1/100 revolution = 0.6 ms at 104.7 rad/s) from the linear state:
+    # that state penetrates the ring (initial contact force 1.3e6 N, 45x the unbalance), and
+    # the impact excites the Craig–Bampton modes up to omega_max = 2.34e6 rad/s, which no
+    # step of 1 024-8 192 /rev resolves (omega_max h = 17-140): there generalized-α halvings
+    # differ by 4-5 % and do not converge. The reference resolves them: rk4 at 2^16, 2^17,
+    # 2^18 steps/rev (omega_max h = 2.1, 1.1, 0.54), its order observed from the three (4),
+    # extrapolated (Richardson).
     return dict(title=f"two_spool_engine ({s.n} DOFs), contact {el.name}, Craig–Bampton "
-                f"{cb.n} coordinates", problem=p, reduced=cb, n_rev=0.05, steps=256,
-                tight=dict(method="generalized_alpha", steps_per_rev=4096),
-                coarse=dict(method="generalized_alpha", steps_per_rev=2048),
-                routes=("kernel",), skip_explicit=True, ladder=2, radau=0,
+                f"{cb.n} coordinates", problem=p, reduced=cb, n_rev=0.01, steps=1024,
+                samples=4096,
+                tight=dict(method="rk4", steps_per_rev=2 ** 18),
+                coarse=dict(method="rk4", steps_per_rev=2 ** 17),
+                coarser=dict(method="rk4", steps_per_rev=2 ** 16),
+                # explicit steps only within the stability limit omega_max h < 2.8 (2^16: 2.1)
+                explicit_steps=[2 ** 16, 2 ** 17], tols=[1e-5, 1e-7],
+                # Exudyn's RK44 / DOPRI5 at one step / tolerance (~30 ms per RK44 step)
+                exudyn_explicit_steps=[2 ** 16], exudyn_tols=[1e-5],
+                routes=("kernel",), ladder=3,
+                # Radau: one tolerance; its Jacobian is dense (the Craig–Bampton mass matrix
+                # is dense: 2 000 x 2 000 real + complex factorisations)
+                radau=1,
                 # Exudyn's full Newton: a dense 1 000 × 1 000 Jacobian from Python per iteration
                 # (measured 6.9 s per step, and its Newton failed within 51 steps)
                 skip_full_newton=True,
@@ -96,14 +113,18 @@ CASES = {"4dof": case_4dof, "100": case_100, "1000": case_1000}
 
 def runs_of(case):
     """{label: (family, keywords of integrate)}; a family is one scheme at several steps /
-    tolerances (its time-vs-error curve), method names 'exudyn-…' go to the backend."""
+    tolerances (its time-vs-error curve), method names 'exudyn-…' go to the backend. A route
+    'kernel' / 'evaluate' is the Python callback's force route, 'symbolic' Exudyn's symbolic
+    user function."""
     st = case["steps"]
     ladder = [st, 4 * st, 16 * st][:case.get("ladder", 3)]
-    tols = [1e-5, 1e-7, 1e-9]
+    explicit = case.get("explicit_steps", ladder)
+    tols = case.get("tols", [1e-5, 1e-7, 1e-9])
     runs = {}
     for k in ladder:
         runs[f"native gen-α {k}/rev"] = ("native gen-α", dict(method="generalized_alpha",
                                                               steps_per_rev=k))
+    for k in explicit:
         runs[f"native rk4 {k}/rev"] = ("native rk4", dict(method="rk4", steps_per_rev=k))
     for tol in tols[:case.get("radau", 2)]:
         runs[f"native Radau rtol {tol:g}"] = ("native Radau", dict(method="Radau", rtol=tol,
@@ -112,28 +133,26 @@ def runs_of(case):
         runs[f"native DOP853 rtol {tol:g}"] = ("native DOP853", dict(method="DOP853", rtol=tol,
                                                                     atol=tol * 1e-3))
     for i, route in enumerate(case["routes"]):
-        r = dict(force_route=route)
-        steps = ladder if i == 0 else ladder[:1]     # other routes: at the first step only
-        for k in steps:
+        r = dict(user_functions="symbolic") if route == "symbolic" else dict(force_route=route)
+        first = i == 0 or route == "symbolic"   # the full ladders
+        for k in (case.get("exudyn_explicit_steps", explicit) if first else explicit[:1]):
             runs[f"Exudyn RK44 [{route}] {k}/rev"] = (f"Exudyn RK44 [{route}]", dict(
                 method="exudyn-rk44", steps_per_rev=k, **r))
+        for k in (ladder if first else ladder[:1]):
             runs[f"Exudyn gen-α +jac [{route}] {k}/rev"] = (f"Exudyn gen-α +jac [{route}]", dict(
                 method="exudyn-genalpha", steps_per_rev=k, **r))
-        if not case.get("skip_full_newton"):
+        if not case.get("skip_full_newton") and first:
             runs[f"Exudyn gen-α +jac full Newton [{route}] {st}/rev"] = (
                 f"Exudyn gen-α +jac full Newton [{route}]", dict(
                     method="exudyn-genalpha", steps_per_rev=st,
                     settings={"timeIntegration.newton.useModifiedNewton": False}, **r))
-        if not case.get("skip_numerical_jacobian"):
+        if not case.get("skip_numerical_jacobian") and first:
             runs[f"Exudyn gen-α no jac [{route}] {st}/rev"] = (
                 f"Exudyn gen-α no jac [{route}]", dict(method="exudyn-genalpha",
                                                        steps_per_rev=st, jacobian=False, **r))
-        for tol in (tols if i == 0 else tols[:1]):
+        for tol in (case.get("exudyn_tols", tols) if first else tols[:1]):
             runs[f"Exudyn DOPRI5 [{route}] rtol {tol:g}"] = (f"Exudyn DOPRI5 [{route}]", dict(
                 method="exudyn-dopri5", rtol=tol, atol=tol * 1e-3, **r))
-    if case.get("skip_explicit"):   # stiff 1 000 coordinates: explicit steps would be ~µs
-        runs = {k: v for k, v in runs.items()
-                if not any(m in k for m in ("rk4", "RK44", "DOP853", "DOPRI5"))}
     return runs
 
 
@@ -151,15 +170,23 @@ def time_at(curve, err):
     return float(min(good))
 
 
-def run(case, kw):
+def run(case, kw, n_rev=None):
     p = case["problem"]
-    common = dict(n_revolutions=case["n_rev"], x0="linear", dofs="outputs", progress=False,
-                  reduced=case["reduced"])
+    common = dict(n_revolutions=case["n_rev"] if n_rev is None else n_rev, x0="linear",
+                  dofs="outputs", progress=False, reduced=case["reduced"],
+                  samples_per_rev=case.get("samples", 64))
     m = kw["method"]
     if m.startswith("exudyn-"):
         from windmill_fe.backends.exudyn import integrate_exudyn
         return integrate_exudyn(p, **common, **kw)
     return integrate(p, **common, **kw)
+
+
+def timed(case, kw):
+    """(result, CPU seconds, wall seconds) of one run."""
+    c, w = time.process_time(), time.perf_counter()
+    th = run(case, kw)
+    return th, time.process_time() - c, time.perf_counter() - w
 
 
 def error(th, ref):
@@ -168,47 +195,81 @@ def error(th, ref):
     return float(np.abs(th.q - ref.q).max() / np.abs(ref.q).max())
 
 
+def reference(case, done):
+    """The tight reference of the case (a TimeHistory; with ``coarser``: the Richardson
+    extrapolation of the rk4 sequence, its order observed from the three runs); the runs go
+    into ``done`` (kw repr -> (result, cpu, wall)) for reuse."""
+    for key in ("tight", "coarse", "coarser"):
+        if key in case:
+            done[repr(case[key])] = timed(case, case[key])
+    ref, ref2 = done[repr(case["tight"])][0], done[repr(case["coarse"])][0]
+    d = error(ref2, ref)
+    print(f"reference {case['tight']}: its distance to {case['coarse']} {d:.1e}")
+    if "coarser" not in case:
+        return ref
+    d2 = error(done[repr(case["coarser"])][0], ref2)
+    order = float(np.log2(d2 / d))
+    # Richardson: R = q_h + (q_h − q_2h)/(2^p − 1) with the theoretical order p = 4, valid as
+    # the observed order is 4; its error is far below the distance d/15 of q_h to it
+    extra = SimpleNamespace(q=ref.q + (ref.q - ref2.q) / 15.0, success=True)
+    print(f"  distance {case['coarser']} to {case['coarse']} {d2:.1e}: observed order "
+          f"{order:.2f} (rk4: 4); the reference is their Richardson extrapolation; "
+          f"{case['tight']} is {error(ref, extra):.1e} from it")
+    return extra
+
+
 def bench(name, repeat, profile=None):
     t = time.perf_counter()
     case = CASES[name]()
     print(f"\n=== {case['title']} — {case['n_rev']:g} revolutions "
           f"(set-up {time.perf_counter() - t:.1f} s; load average {os.getloadavg()[0]:.1f})")
-    ref = run(case, case["tight"])
-    ref2 = run(case, case["coarse"])
-    print(f"reference {case['tight']}: its distance to {case['coarse']} "
-          f"{error(ref2, ref):.1e}")
+    done: dict = {}
+    ref = reference(case, done)
     runs = runs_of(case)
-    results, times = {}, {k: [] for k in runs}
+    results, cpu, wall = {}, {k: [] for k in runs}, {k: [] for k in runs}
     for label, (_, kw) in runs.items():   # first call: accuracy (and numba / Exudyn warm-up)
         t = time.perf_counter()
+        if repeat == 0 and repr(kw) not in done:   # warm up on a short span, then time this
+            try:
+                run(case, kw, n_rev=case["n_rev"] / 64)
+            except Exception:  # noqa: BLE001 - the timed run reports it
+                pass
         try:
-            results[label] = run(case, kw)
+            th, c, w = done[repr(kw)] if repr(kw) in done else timed(case, kw)
+            results[label] = th
+            if repeat == 0:
+                cpu[label].append(c)
+                wall[label].append(w)
         except Exception as e:  # noqa: BLE001 - reported, the others still run
             results[label] = e
         print(f"  (first run of {label}: {time.perf_counter() - t:.1f} s)", file=sys.stderr,
               flush=True)
-    for _ in range(repeat):
+    for _ in range(repeat):   # interleaved rounds
         for label, (_, kw) in runs.items():
             if isinstance(results[label], Exception):
                 continue
-            t = time.perf_counter()
-            run(case, kw)
-            times[label].append(time.perf_counter() - t)
+            _, c, w = timed(case, kw)
+            cpu[label].append(c)
+            wall[label].append(w)
     curves: dict = {}
     w = max(len(k) for k in runs)
-    print(f"  {'run':{w}s}  {'s / rev':>10s}  {'error':>9s}  {'evaluations':>11s}  "
-          f"{'Jacobians':>9s}")
+    print(f"  {'run':{w}s}  {'CPU s/rev min / med':>21s}  {'wall s/rev min / med':>21s}  "
+          f"{'error':>9s}  {'evaluations':>11s}  {'Jacobians':>9s}")
     for label, (family, _) in runs.items():
         th = results[label]
         if isinstance(th, Exception):
             print(f"  {label:{w}s}  failed: {type(th).__name__}: {str(th)[:100]}")
             continue
-        per_rev = min(times[label]) / case["n_rev"]
+        per_rev = min(cpu[label]) / case["n_rev"]
+        med = float(np.median(cpu[label])) / case["n_rev"]
+        wmin, wmed = (min(wall[label]) / case["n_rev"],
+                      float(np.median(wall[label])) / case["n_rev"])
         err = error(th, ref)
         curves.setdefault(family, []).append((err, per_rev))
-        print(f"  {label:{w}s}  {per_rev:10.4g}  {err:9.2e}  {th.nfev:11d}  {th.njev:9d}"
+        print(f"  {label:{w}s}  {per_rev:10.4g} / {med:<8.4g}  {wmin:10.4g} / {wmed:<8.4g}  "
+              f"{err:9.2e}  {th.nfev:11d}  {th.njev:9d}"
               + ("" if th.success else f"  ({th.message[:60]})"))
-    print("  equal accuracy: time per revolution of each family at the errors the native "
+    print("  equal accuracy: CPU time per revolution (min) of each family at the errors the native "
           "fixed-step methods reach (log-log interpolation; ratio native / other, < 1: native "
           "faster)")
     for nat in ("native gen-α", "native rk4"):
@@ -247,7 +308,9 @@ def bench(name, repeat, profile=None):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=2,
+                    help="interleaved timed rounds after the accuracy run (0: time the accuracy "
+                         "run itself, after a warm-up on 1/64 of the span)")
     ap.add_argument("--profile", help="cProfile one run by its label (e.g. 'native gen-α')")
     args = ap.parse_args(argv)
     sys.stdout.reconfigure(line_buffering=True)   # progress visible when redirected
