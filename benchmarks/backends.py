@@ -8,18 +8,27 @@ Cases (each from the linear steady state, at the model's speed):
             Craig–Bampton to 100 coordinates (96 fixed-interface modes + 4 boundary DOFs),
             3 revolutions;
 * ``1000``  models/engine/two_spool_engine.yaml (5 794 DOFs) with its smallest contact (256
-            DOFs), reduced by Craig–Bampton to 1 000 coordinates, 1/20 revolution (implicit
-            methods only: explicit steps would be far below the step of the stiffest mode,
-            ω_max ≈ 8.8e4 rad/s; no numerical-Jacobian route: 2 000 force calls per Jacobian;
-            no Radau: dense 2 000 × 2 000 factorisations; ~7 Newton iterations per step of
-            ~0.17 s each in ours).
+            DOFs, 1 024 points, k_c = 1e10), reduced by Craig–Bampton to 1 000 coordinates,
+            a FIXED window of 1/100 revolution from the linear state. Why a short window and
+            this reference: the linear state penetrates the ring (initial contact force
+            1.3e6 N, 45x the unbalance force), the impact excites the Craig–Bampton modes up
+            to ω_max = 2.34e6 rad/s, and at 1 024-8 192 steps/rev (ω_max h = 140-17) no
+            generalized-α run resolves them — halvings differ by 4-5 % without converging
+            (the old 4 096 vs 2 048 /rev: 3.8e-2). The reference is an rk4 sequence within
+            its stability limit (2^16, 2^17, 2^18 steps/rev, ω_max h = 2.1, 1.1, 0.54), its
+            order observed from the three (measured 1.1, not 4: the stiffest modes are still
+            outside rk4's asymptotic range), its error estimated from it (≈ 1e-4). Explicit runs only
+            within ω_max h < 2.8; Radau at one tolerance (its Jacobian is dense: the
+            Craig–Bampton mass matrix is dense, 2 000 × 2 000 factorisations).
 
 Runs: native generalized-α ρ∞ = 0.8 and rk4 (the compiled step loops where they apply), native
 SciPy Radau and DOP853 (through ``integrate``: analytic / compiled right-hand side), and each
 Exudyn route — RK44, generalized-α with our analytic Jacobian (full and modified Newton), with
 Exudyn's numerical Jacobian (no jacobianUserFunction), DOPRI5 — with the compiled-kernel force
-route (and the vectorized-evaluate route on the 4-DOF case). Per run: wall time per simulated
-revolution (min over ``--repeat`` interleaved rounds), its accuracy (largest error of the
+route (and, on the 4-DOF case, the vectorized-evaluate route and Exudyn's symbolic user
+function, ``user_functions="symbolic"``). Per run: CPU and wall time per
+simulated revolution (min / median over ``--repeat`` interleaved rounds; ``--repeat 0``: the
+accuracy run itself, after a warm-up on 1/64 of the span), its accuracy (largest error of the
 stored output samples relative to their peak) against a tight reference (native rk4 / DOP853
 at a much finer step / tolerance, its own error estimated by its distance to a coarser
 reference), the force evaluations. Then the ratios native / Exudyn at equal accuracy (same
@@ -29,6 +38,7 @@ scheme and step: the errors agree) and native implicit / SciPy DOP853. BLAS thre
     python benchmarks/backends.py                    # ~5-10 min on a quiet machine
     python benchmarks/backends.py --cases 4dof 100 --repeat 3
     python benchmarks/backends.py --cases 4dof --profile "Exudyn RK44 [kernel] 128/rev"
+    python benchmarks/backends.py --cases 1000 --repeat 0 --only "native gen" "Exudyn gen"
 """
 from __future__ import annotations
 
@@ -83,8 +93,8 @@ def case_1000():
     # the impact excites the Craig–Bampton modes up to omega_max = 2.34e6 rad/s, which no
     # step of 1 024-8 192 /rev resolves (omega_max h = 17-140): there generalized-α halvings
     # differ by 4-5 % and do not converge. The reference resolves them: rk4 at 2^16, 2^17,
-    # 2^18 steps/rev (omega_max h = 2.1, 1.1, 0.54), its order observed from the three (4),
-    # extrapolated (Richardson).
+    # 2^18 steps/rev (omega_max h = 2.1, 1.1, 0.54), its order observed from the three and
+    # its error estimated from it (measured: order 1.1, error ≈ 1e-4).
     return dict(title=f"two_spool_engine ({s.n} DOFs), contact {el.name}, Craig–Bampton "
                 f"{cb.n} coordinates", problem=p, reduced=cb, n_rev=0.01, steps=1024,
                 samples=4096,
@@ -196,9 +206,10 @@ def error(th, ref):
 
 
 def reference(case, done):
-    """The tight reference of the case (a TimeHistory; with ``coarser``: the Richardson
-    extrapolation of the rk4 sequence, its order observed from the three runs); the runs go
-    into ``done`` (kw repr -> (result, cpu, wall)) for reuse."""
+    """The tight reference of the case (a TimeHistory; with ``coarser``: the order of the rk4
+    sequence observed from the three runs and the reference's error estimated from it, the
+    Richardson extrapolation where the order is 4); the runs go into ``done`` (kw repr ->
+    (result, cpu, wall)) for reuse."""
     for key in ("tight", "coarse", "coarser"):
         if key in case:
             done[repr(case[key])] = timed(case, case[key])
@@ -209,16 +220,16 @@ def reference(case, done):
         return ref
     d2 = error(done[repr(case["coarser"])][0], ref2)
     order = float(np.log2(d2 / d))
-    # Richardson: R = q_h + (q_h − q_2h)/(2^p − 1) with the theoretical order p = 4, valid as
-    # the observed order is 4; its error is far below the distance d/15 of q_h to it
-    extra = SimpleNamespace(q=ref.q + (ref.q - ref2.q) / 15.0, success=True)
     print(f"  distance {case['coarser']} to {case['coarse']} {d2:.1e}: observed order "
-          f"{order:.2f} (rk4: 4); the reference is their Richardson extrapolation; "
-          f"{case['tight']} is {error(ref, extra):.1e} from it")
-    return extra
+          f"{order:.2f} (rk4: 4); the reference's error ≈ {d / (2 ** order - 1):.1e}")
+    if abs(order - 4.0) > 0.5:   # not in rk4's asymptotic range: no extrapolation
+        return ref
+    # Richardson: R = q_h + (q_h − q_2h)/15, valid as the observed order is rk4's 4
+    print("  the reference is their Richardson extrapolation")
+    return SimpleNamespace(q=ref.q + (ref.q - ref2.q) / 15.0, success=True)
 
 
-def bench(name, repeat, profile=None):
+def bench(name, repeat, profile=None, only=None):
     t = time.perf_counter()
     case = CASES[name]()
     print(f"\n=== {case['title']} — {case['n_rev']:g} revolutions "
@@ -226,6 +237,8 @@ def bench(name, repeat, profile=None):
     done: dict = {}
     ref = reference(case, done)
     runs = runs_of(case)
+    if only:   # a subset of the runs by label
+        runs = {k: v for k, v in runs.items() if any(o in k for o in only)}
     results, cpu, wall = {}, {k: [] for k in runs}, {k: [] for k in runs}
     for label, (_, kw) in runs.items():   # first call: accuracy (and numba / Exudyn warm-up)
         t = time.perf_counter()
@@ -312,6 +325,7 @@ def main(argv=None):
                     help="interleaved timed rounds after the accuracy run (0: time the accuracy "
                          "run itself, after a warm-up on 1/64 of the span)")
     ap.add_argument("--profile", help="cProfile one run by its label (e.g. 'native gen-α')")
+    ap.add_argument("--only", nargs="+", help="only the runs whose label contains one of these")
     args = ap.parse_args(argv)
     sys.stdout.reconfigure(line_buffering=True)   # progress visible when redirected
     from threadpoolctl import threadpool_limits
@@ -319,7 +333,7 @@ def main(argv=None):
     import exudyn
     print(f"Exudyn {exudyn.__version__}; BLAS threads pinned to 1")
     for name in args.cases:
-        bench(name, args.repeat, args.profile)
+        bench(name, args.repeat, args.profile, args.only)
 
 
 if __name__ == "__main__":
