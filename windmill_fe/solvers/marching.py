@@ -152,8 +152,26 @@ def _entry(dispatcher, functions, args):
     return dispatcher.overloads[sig.args].entry_point
 
 
+#: compiled entry points by (dispatcher, kernels' container and count, argument kinds): the
+#: numba signature of a call (typeof of ~25 arguments) costs more than a chunk of 4-DOF steps
+_ENTRIES: dict = {}
+
+
+def _argument_kind(a):
+    """What numba's typeof of ``a`` depends on, cheaply (arrays: dtype, ndim, layout, flags)."""
+    if isinstance(a, np.ndarray):
+        f = a.flags
+        return (a.dtype.str, a.ndim, f.c_contiguous, f.f_contiguous, f.writeable, f.aligned)
+    return type(a)
+
+
 def call_compiled(dispatcher, functions, *args):
-    return _entry(dispatcher, functions, args)(functions, *args)
+    key = (id(dispatcher), type(functions), len(functions),
+           tuple(_argument_kind(a) for a in args))
+    entry = _ENTRIES.get(key)
+    if entry is None:
+        entry = _ENTRIES[key] = _entry(dispatcher, functions, args)
+    return entry(functions, *args)
 
 
 # ============================================================================ compiled pieces
