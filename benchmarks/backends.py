@@ -255,8 +255,10 @@ def bench(name, repeat, profile=None, only=None):
                 wall[label].append(w)
         except Exception as e:  # noqa: BLE001 - reported, the others still run
             results[label] = e
-        print(f"  (first run of {label}: {time.perf_counter() - t:.1f} s)", file=sys.stderr,
-              flush=True)
+        th = results[label]
+        got = "failed" if isinstance(th, Exception) else f"error {error(th, ref):.2e}"
+        print(f"  (first run of {label}: {time.perf_counter() - t:.1f} s wall, {got})",
+              file=sys.stderr, flush=True)
     for _ in range(repeat):   # interleaved rounds
         for label, (_, kw) in runs.items():
             if isinstance(results[label], Exception):
