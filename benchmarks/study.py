@@ -3,7 +3,8 @@
     python benchmarks/study.py [--grid N] [--workers 1 2]
 
 The study is the 4-DOF friction x gap grid (examples/studies/friction_gap_4dof.yaml: HBM
-continuation over 0.5-2.0 rad/s, 3 harmonics) widened to N x N cases (default 6: 36 cases, 18 a worker). It is run
+continuation over 0.5-2.0 rad/s, 3 harmonics) widened to N x N cases (default 6: 36 cases, 18 a
+worker). It is run
   * as a plain loop of run_case in this process (the reference: no Dask, no storage),
   * by run_study in-process (workers=0: storage, hashing, summary),
   * by run_study on a LocalCluster of 1 and of 2 worker processes (cluster start-up included
