@@ -30,8 +30,8 @@ import numpy as np
 from windmill_fe.element import problem_clearance
 from windmill_fe.results.periodic import PeriodicSolution  # noqa: F401 (re-exported)
 
-__all__ = ["Parameter", "PeriodicFormulation", "PeriodicSolution", "SolveStatus",
-           "per_thread_attribute", "require_formulation"]
+__all__ = ["Parameter", "PeriodicFormulation", "OnePassFormulation", "PeriodicSolution",
+           "SolveStatus", "per_thread_attribute", "require_formulation"]
 
 
 @dataclass(frozen=True)
@@ -303,3 +303,37 @@ class PeriodicFormulation:
     @last_status.setter
     def last_status(self, value: SolveStatus) -> None:
         self.thread_state().status = value
+
+
+class OnePassFormulation(PeriodicFormulation):
+    """A formulation whose residual F, ∂F/∂y and ∂F/∂λ come from one pass
+    ``_evaluate(y, lam, jacobian, dlam) -> (F, ∂F/∂y or None, ∂F/∂λ or None)`` (HBM's AFT, the
+    two-frequency AFT of the torus): residual, jacobian and residual_and_jacobian from it."""
+
+    def _evaluate(self, y, lam, jacobian: bool, dlam: bool):
+        raise NotImplementedError(f"{type(self).__name__} must implement _evaluate")
+
+    def residual(self, y, lam) -> np.ndarray:
+        """The scaled residual F(y, λ), shape (n_unknowns,)."""
+        return self._evaluate(y, lam, False, False)[0]
+
+    def jacobian(self, y, lam):
+        """(∂F/∂y dense or sparse, ∂F/∂λ (n_unknowns,))."""
+        _, J, dR = self._evaluate(y, lam, True, True)
+        return J, dR
+
+    def residual_and_jacobian(self, y, lam, dlam: bool = False):
+        """(F, ∂F/∂y[, ∂F/∂λ]) from one pass."""
+        R, J, dR = self._evaluate(y, lam, True, dlam)
+        return (R, J, dR) if dlam else (R, J)
+
+    def _central_dlam(self, y, lam) -> np.ndarray:
+        """∂F/∂λ by a central difference, step 1e-6 max(1, |λ|), for parameters the pass does
+        not differentiate; ``_apply(lam)`` puts the parameter back afterwards."""
+        h = 1e-6 * max(1.0, abs(float(lam)))
+        try:
+            Rp = self._evaluate(y, lam + h, False, False)[0]
+            Rm = self._evaluate(y, lam - h, False, False)[0]
+        finally:
+            self._apply(lam)
+        return (Rp - Rm) / (2 * h)

@@ -106,7 +106,7 @@ from windmill_fe.element import problem_clearance
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.solvers.hbm_sparse import (SparseHarmonicJacobian, full_real_operator,
                                             plan_of, sparse_pays)
-from windmill_fe.solvers.base import (Parameter, PeriodicFormulation, PeriodicSolution,
+from windmill_fe.solvers.base import (OnePassFormulation, Parameter, PeriodicSolution,
                                       per_thread_attribute)
 from windmill_fe.solvers.hbm_aft import RfftGather
 from windmill_fe.solvers.hbm_small import real_block_operator, small_dense_linear
@@ -136,7 +136,7 @@ GEMM_MAX_W_VALUES = 4_000_000
 _ORDERING = threading.Lock()
 
 
-class HarmonicBalance(PeriodicFormulation):
+class HarmonicBalance(OnePassFormulation):
     """HBM–AFT formulation of a :class:`~windmill_fe.problem.nonlinear.NonlinearProblem` (a
     :class:`~windmill_fe.solvers.base.PeriodicFormulation`).
 
@@ -660,7 +660,7 @@ class HarmonicBalance(PeriodicFormulation):
             if self.parameter.kind == "speed":
                 dR = self._dR_dspeed(d, Y, dFnl, speed) / self.force_scale
             else:
-                dR = self._dR_dparam_fd(y, lam)
+                dR = self._central_dlam(y, lam)
         return R, J, dR
 
     def newton_evaluate(self, y, lam):
@@ -702,34 +702,11 @@ class HarmonicBalance(PeriodicFormulation):
             out[:, self._nl_u] -= dFnl
         return out.ravel()
 
-    def _dR_dparam_fd(self, y, lam):
-        h = 1e-6 * max(1.0, abs(lam))
-        try:
-            Rp = self._evaluate(y, lam + h, False, False)[0]
-            Rm = self._evaluate(y, lam - h, False, False)[0]
-        finally:
-            self._apply(lam)
-        return (Rp - Rm) / (2 * h)
-
     @property
     def default_tol(self) -> float:
         """Acceptance threshold on ‖R‖₂ for drivers that use the 2-norm (continuation):
         ``tol`` · √n_unknowns, the 2-norm of a residual at ``tol`` in every entry."""
         return self.tol * math.sqrt(max(self.n_unknowns, 1))
-
-    def residual(self, y, lam) -> np.ndarray:
-        """Scaled HBM residual R(y, λ) (3.11), shape (n_unknowns,)."""
-        return self._evaluate(y, lam, False, False)[0]
-
-    def jacobian(self, y, lam):
-        """(∂R/∂y, ∂R/∂λ): dense (condensed) or sparse CSR (full), and (n_unknowns,)."""
-        _, J, dR = self._evaluate(y, lam, True, True)
-        return J, dR
-
-    def residual_and_jacobian(self, y, lam, dlam: bool = False):
-        """(R, ∂R/∂y[, ∂R/∂λ]) from one AFT pass."""
-        R, J, dR = self._evaluate(y, lam, True, dlam)
-        return (R, J, dR) if dlam else (R, J)
 
     def initial_guess(self, lam) -> np.ndarray:
         """The linear response (nonlinear forces left out), scaled."""

@@ -55,7 +55,8 @@ import scipy.sparse as sp
 
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.results.torus import TorusBranch, TorusSolution
-from windmill_fe.solvers.base import PeriodicFormulation, per_thread_attribute
+from windmill_fe.solvers.base import (OnePassFormulation, PeriodicFormulation,
+                                      per_thread_attribute)
 from windmill_fe.solvers.newton import damped_newton
 from windmill_fe.system.condensation import (DENSE_SLAVES, Condensation, band_order,
                                              condensation_blocks, partition_all)
@@ -65,7 +66,7 @@ __all__ = ["QuasiPeriodicBalance"]
 _CACHE = 4          # linear data (factorizations) kept for this many (Ω, ω₂)
 
 
-class QuasiPeriodicBalance(PeriodicFormulation):
+class QuasiPeriodicBalance(OnePassFormulation):
     """Two-frequency HBM–AFT of the problem behind a periodic formulation ``hbm`` (a
     :class:`~windmill_fe.solvers.hbm.HarmonicBalance`: its problem, parameter λ, fixed speed,
     sub-harmonic index ν and scaling are taken over). Unknowns z = [y, ω₂] (n_unknowns), the
@@ -336,29 +337,8 @@ class QuasiPeriodicBalance(PeriodicFormulation):
         r = (-2 * ws * k2)[:, None] * (d["M"] @ Xf.T).T + 1j * k2[:, None] * (d["D"] @ Xf.T).T
         J[:-1, -1] = (self._to_real(hc.condense_rows(r)) - dFnl).ravel() / self.force_scale
         J[-1, self.phase_index] = 1.0
-        dR = self._dlam(z, lam) if dlam else None
+        dR = self._central_dlam(z, lam) if dlam else None
         return R, J, dR
-
-    def _dlam(self, z, lam):
-        h = 1e-6 * max(1.0, abs(float(lam)))
-        try:
-            Rp = self._evaluate(z, lam + h, False, False)[0]
-            Rm = self._evaluate(z, lam - h, False, False)[0]
-        finally:
-            self._apply(lam)
-        return (Rp - Rm) / (2 * h)
-
-    def residual(self, z, lam):
-        """[R(y, ω₂, λ) (scaled), phase condition], (n_unknowns,)."""
-        return self._evaluate(z, lam, False, False)[0]
-
-    def jacobian(self, z, lam):
-        _, J, dR = self._evaluate(z, lam, True, True)
-        return J, dR
-
-    def residual_and_jacobian(self, z, lam, dlam: bool = False):
-        R, J, dR = self._evaluate(z, lam, True, dlam)
-        return (R, J, dR) if dlam else (R, J)
 
     @property
     def default_tol(self) -> float:
