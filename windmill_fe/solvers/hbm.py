@@ -109,6 +109,8 @@ from windmill_fe.solvers.hbm_sparse import (SparseHarmonicJacobian, full_real_op
 from windmill_fe.solvers.base import (OnePassFormulation, Parameter, PeriodicSolution,
                                       per_thread_attribute)
 from windmill_fe.solvers.hbm_aft import RfftGather
+from windmill_fe.solvers.hbm_homotopy import (CONTACT_HOMOTOPY_MAX_STEPS,  # noqa: F401 (public)
+                                              CONTACT_HOMOTOPY_TOL, contact_homotopy)
 from windmill_fe.solvers.hbm_small import real_block_operator, small_dense_linear
 from windmill_fe.solvers.newton import (damped_newton, first_converged, linear_algebra_stage,
                                         newton_homotopy, newton_step)
@@ -122,10 +124,8 @@ _CACHE_SPEEDS = 4           # linear operators / factorizations kept for this ma
 #: s = 0.98 and ends off the path); below it the RMS of y₀ as before
 HOMOTOPY_MANY_UNKNOWNS = 200
 HOMOTOPY_Y_SCALE = 0.3
-#: ... where the contact homotopy (HarmonicBalance.contact_homotopy, at most this many steps)
-#: is tried first, and Newton from the linear response gets this many iterations
-CONTACT_HOMOTOPY_MAX_STEPS = 40
-CONTACT_HOMOTOPY_TOL = 1e-6     # ‖H‖∞ (scaled) accepted at the intermediate steps
+#: ... where the contact homotopy (solvers/hbm_homotopy.py) is tried first, and Newton from
+#: the linear response gets this many iterations
 FIRST_START_ITERATIONS = 8
 #: the AFT Jacobian by one GEMM (HarmonicBalance._aft_jacobian) from this many contact DOFs on,
 #: while its operator W holds at most this many values (32 MB); the FFT + gather otherwise
@@ -292,7 +292,7 @@ class HarmonicBalance(OnePassFormulation):
         ns.linear = OrderedDict()
         ns.parts = None
         ns.last_jac = ns.last_residual = None
-        ns.homotopy_steps = 0
+        ns.homotopy_steps = ns.homotopy_factorizations = 0
         return ns
 
     _cache = per_thread_attribute("linear")
@@ -300,6 +300,8 @@ class HarmonicBalance(OnePassFormulation):
     _last_residual = per_thread_attribute("last_residual")
     homotopy_steps = per_thread_attribute(
         "homotopy_steps", "Steps taken by the last :meth:`contact_homotopy` in this thread.")
+    homotopy_factorizations = per_thread_attribute(
+        "homotopy_factorizations", "Factorizations of the last :meth:`contact_homotopy`.")
 
     # ------------------------------------------------------------------ descriptors
     @property
@@ -889,58 +891,13 @@ class HarmonicBalance(OnePassFormulation):
             return newton_homotopy(self, float(lam), y_scale=y_scale)
 
     def contact_homotopy(self, lam, y0=None, *, max_steps: int = CONTACT_HOMOTOPY_MAX_STEPS,
-                         tol: float | None = None) -> np.ndarray:
-        """The nonlinear forces phased in from the linear response: the convex homotopy
-
-            H(y, s) = (1 − s) R_lin(y) + s R(y, λ) = Λ Y − F − s F_nl(Y)      (scaled)
-
-        from y₀ (default: the linear response, the s = 0 solution) to s = 1 in natural steps
-        of s (first 0.25, doubled after ≤ 3 Newton iterations, at most 0.5, halved when Newton
-        does not halve ‖H‖∞ every iteration or needs more than 8), each step's Newton from
-        the last solution, to CONTACT_HOMOTOPY_TOL on the way and to ``tol`` at s = 1;
-        ∂H/∂y = Λ − s ∂F_nl/∂Y (sparse with :meth:`newton_evaluate`). Returns y with
-        ‖R(y, λ)‖∞ ≤ ``tol``; raises ConvergenceError when the step falls below 1e-4 (a turning
-        point in s: the caller follows the Newton homotopy by arclength) or after ``max_steps``
-        steps; the steps taken are left in ``homotopy_steps`` (docs/contact-scale.md)."""
-        lam = float(lam)
-        tol = self.tol if tol is None else float(tol)
-        where = f"{self.parameter.name} = {lam:.10g} (contact homotopy from the linear response)"
-        self._apply(lam)
-        d = self._linear(self._speed_of(lam))
-        c = self.length_scale / self.force_scale
-        L = d["L"] * c
-        F = d["F"] / self.force_scale
-        y = np.array(self.initial_guess(lam) if y0 is None else y0, float)
-        s, ds = 0.0, 0.25
-        for step in range(int(max_steps)):
-            self.homotopy_steps = step + 1
-            target = min(1.0, s + ds)
-            z, ok, prev = y.copy(), False, np.inf
-            for it in range(9):
-                R, J = self.newton_evaluate(z, lam)
-                Hs = (1.0 - target) * (L @ z - F) + target * R
-                r = float(np.abs(Hs).max())
-                if not np.isfinite(r) or r > 0.5 * prev:
-                    break
-                if r <= (tol if target >= 1.0 else max(tol, CONTACT_HOMOTOPY_TOL)):
-                    ok = True
-                    break
-                prev = r
-                dz, _ = newton_step(J.contact_weighted(target) if hasattr(
-                    J, "contact_weighted") else (1.0 - target) * L + target * J, Hs)
-                z = z + dz
-            if ok:
-                y, s = z, target
-                if s >= 1.0:
-                    return y
-                ds = min(2.0 * ds if it <= 3 else ds, 0.5)
-            else:
-                ds *= 0.5
-                if ds < 1e-4:
-                    raise ConvergenceError(f"the contact homotopy stalled at s = {s:.4g} (step "
-                                           f"below 1e-4: a turning point in s)", where)
-        raise ConvergenceError(f"the contact homotopy did not reach s = 1 in {int(max_steps)} "
-                               f"steps (s = {s:.4g})", where)
+                         tol: float | None = None, reuse: bool = True) -> np.ndarray:
+        """The nonlinear forces phased in from the linear response, H(y, s) = Λ Y − F −
+        s F_nl(Y), by chord Newton steps in s reusing the last factorization
+        (:func:`windmill_fe.solvers.hbm_homotopy.contact_homotopy`; ``reuse`` = False: plain
+        Newton). Returns y with ‖R(y, λ)‖∞ ≤ ``tol``; raises ConvergenceError at a turning
+        point in s; leaves ``homotopy_steps`` and ``homotopy_factorizations``."""
+        return contact_homotopy(self, lam, y0, max_steps=max_steps, tol=tol, reuse=reuse)
 
     def solve(self, lam, y0=None, *, stability: bool = True, tol: float | None = None,
               max_iter: int | None = None, **hill_options) -> PeriodicSolution:
