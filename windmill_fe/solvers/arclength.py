@@ -115,6 +115,10 @@ class Tracer:
 
     def eval(self, z):
         self.nev += 1
+        own = getattr(self.form, "arclength_operator", None)   # A solving its own bordered
+        out = None if own is None else own(self.y(z), self.lam(z), self.ys, self.ls)
+        if out is not None:   # systems (sparse HBM: solvers/hbm_sparse_branch.py)
+            return out
         R, Jy, Jl = self.form.evaluate(self.y(z), self.lam(z))
         if sp.issparse(Jy):
             Au = Jy @ sp.diags(np.broadcast_to(self.ys, (Jy.shape[1],)).astype(float))
@@ -142,6 +146,8 @@ class Tracer:
         LU without argument checks."""
         if sp.issparse(A):
             return solve_linear(self.bordered(A, t), np.append(R, t @ offset))
+        if hasattr(A, "bordered_solve"):
+            return A.bordered_solve(R, t, t @ offset)
         n = A.shape[0]
         B = np.empty((n + 1, A.shape[1]), np.result_type(A, t))
         B[:n] = A
@@ -170,6 +176,8 @@ class Tracer:
         determinant lemma gives det [[A], [tᵀ]] = det B (1 + (t − t_prev)·t̃) = det B · σ‖t̃‖
         (t_prev·t̃ = 1 is B's last row): its sign is σ sign det B, with no second
         factorization. A singular B or a non-finite t̃ takes the general path below."""
+        if hasattr(A, "tangent"):
+            return A.tangent(t_prev)
         if not sp.issparse(A) and A.dtype == np.float64:
             n = A.shape[0]
             B = np.empty((n + 1, A.shape[1]))

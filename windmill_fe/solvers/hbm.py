@@ -111,6 +111,7 @@ from windmill_fe.solvers.base import (OnePassFormulation, Parameter, PeriodicSol
 from windmill_fe.solvers.hbm_aft import RfftGather
 from windmill_fe.solvers.hbm_homotopy import (CONTACT_HOMOTOPY_MAX_STEPS,  # noqa: F401 (public)
                                               CONTACT_HOMOTOPY_TOL, contact_homotopy)
+from windmill_fe.solvers.hbm_sparse_branch import SparseBorderedOperator
 from windmill_fe.solvers.hbm_small import real_block_operator, small_dense_linear
 from windmill_fe.solvers.newton import (damped_newton, first_converged, linear_algebra_stage,
                                         newton_homotopy, newton_step)
@@ -669,6 +670,16 @@ class HarmonicBalance(OnePassFormulation):
         """(R, ∂R/∂y) of a Newton step at fixed λ; ∂R/∂y a SparseHarmonicJacobian where
         :func:`~windmill_fe.solvers.hbm_sparse.sparse_pays`."""
         return self._evaluate(y, lam, True, False, sparse=sparse_pays(self))[:2]
+
+    def arclength_operator(self, y, lam, ys, ls):
+        """(R, A) for the pseudo-arclength corrector where the sparse step pays
+        (:func:`~windmill_fe.solvers.hbm_sparse.sparse_pays`): A = [∂R/∂y ys, ∂R/∂λ ls] as a
+        :class:`~windmill_fe.solvers.hbm_sparse_branch.SparseBorderedOperator` (the bordered
+        systems by the sparse LU); None elsewhere (the Tracer's dense path)."""
+        if not sparse_pays(self):
+            return None
+        R, J, dR = self._evaluate(y, lam, True, True, sparse=True)
+        return R, SparseBorderedOperator(J, dR, ys, ls)
 
     def _jacobian_matrix(self, d, E):
         if self.condensed:

@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.sparse.csgraph import reverse_cuthill_mckee
+from scipy.sparse.csgraph import connected_components, reverse_cuthill_mckee
 
 from windmill_fe.system.assembly import dof_keys
 
@@ -143,6 +143,7 @@ class SparseHarmonicPlan:
                 self.fits[a, b] = (far, np.linalg.pinv(Nm, rcond=1e-12))
         self._ops = {}
         self._perm = {}
+        self._signs = {}
 
     def ordering(self, d, size):
         """Permutation of the bordered matrix (cached): the DOFs in reverse Cuthill–McKee order
@@ -183,6 +184,29 @@ class SparseHarmonicPlan:
         x = np.empty_like(xp)
         x[p] = xp
         return x.reshape(hb.n_blocks, hb.n)[:, hb.nl_index]
+
+    def static_slave_sign(self, d) -> float:
+        """sign det K_ss: the static (k = 0) block of the linear DOFs' operator (1 without a
+        k = 0 harmonic or linear DOFs; cached per linear data ``d``)."""
+        hb = self.hb
+        if not np.any(np.asarray(hb.harmonics) == 0):
+            return 1.0
+        hit = self._signs.get(id(d))
+        if hit is not None and hit[0] is d:
+            return hit[1]
+        slaves = np.setdiff1d(np.arange(hb.n), hb.nl_index)
+        sign = 1.0
+        if slaves.size:
+            lu = spla.splu(sp.csc_matrix(d["K"])[slaves][:, slaves].tocsc(),
+                           diag_pivot_thresh=1.0)
+            diag = lu.U.diagonal()
+            sign = 0.0 if not np.all(diag != 0) else (
+                (-1.0 if np.count_nonzero(diag < 0) % 2 else 1.0)
+                * permutation_sign(lu.perm_r) * permutation_sign(lu.perm_c))
+        if len(self._signs) >= 4:
+            self._signs.clear()
+        self._signs[id(d)] = (d, sign)
+        return sign
 
     def operator(self, d, speed):
         """Z (CSR, full DOFs, real blocks) for the linear data ``d`` at ``speed`` (cached)."""
@@ -358,22 +382,17 @@ class SparseHarmonicJacobian:
         return A
 
     def solve(self, b):
-        """x with J x = b (b of n_unknowns, scaled units)."""
+        """x with J x = b (b of n_unknowns, or (n_unknowns, k) for k right-hand sides with
+        one factorization; scaled units)."""
         hb = self.plan.hb
         nb, n, nl = hb.n_blocks, hb.n, hb.n_nl
-        if self._lu is None:
-            r = self.plan.Q.shape[1]
-            p = self.plan.ordering(self.d, nb * n + 2 * nb * r)
-            A = self.matrix(perm=p)
-            if A is None:
-                self._lu = False
-            else:
-                self._A, self._p, self.nnz = A, p, A.nnz
-                self._lu = splu_checked(self._A, PIVOT_THRESHOLD)
+        self._factorize()
+        b = np.asarray(b, float)
         if self._lu is False:
             return np.linalg.solve(self.toarray(), b)
-        rhs = np.zeros(self._lu.shape[0])
-        rhs[:nb * n].reshape(nb, n)[:, hb.nl_index] = np.asarray(b, float).reshape(nb, nl)
+        k = b.shape[1:]
+        rhs = np.zeros((self._lu.shape[0],) + k)
+        rhs[:nb * n].reshape((nb, n) + k)[:, hb.nl_index] = b.reshape((nb, nl) + k)
         rp = rhs[self._p]
         xp = self._lu.solve(rp)
         if not residual_small(self._A, xp, rp):   # threshold pivoting too weak: full pivoting
@@ -381,8 +400,45 @@ class SparseHarmonicJacobian:
             xp = self._lu.solve(rp)
         x = np.empty_like(xp)
         x[self._p] = xp
-        x = x[:nb * n].reshape(nb, n)
-        return x[:, hb.nl_index].ravel() / self.scale
+        x = x[:nb * n].reshape((nb, n) + k)
+        return x[:, hb.nl_index].reshape(b.shape) / self.scale
+
+    def _factorize(self):
+        """The SuperLU of the bordered matrix (once; False when the split fails)."""
+        if self._lu is None:
+            r = self.plan.Q.shape[1]
+            hb = self.plan.hb
+            p = self.plan.ordering(self.d, hb.n_blocks * hb.n + 2 * hb.n_blocks * r)
+            A = self.matrix(perm=p)
+            if A is None:
+                self._lu = False
+            else:
+                self._A, self._p, self.nnz = A, p, A.nnz
+                self._lu = splu_checked(self._A, PIVOT_THRESHOLD)
+
+    def det_sign(self) -> float:
+        """sign det J (0 if singular) from the factorization of the bordered matrix M: by the
+        Schur complement det M = det M₂₂ det(Ẑ − s E), M₂₂ = blockdiag(Z_ss, −I, −I) (the
+        linear DOFs and the 2 n_b r border unknowns); det Z_ss = det K_ss (the k = 0 block)
+        Π_k |det(P_k + i Q_k)|², so sign det J = sign det M · sign det K_ss (c > 0)."""
+        self._factorize()
+        if self._lu is False:
+            sign, _ = np.linalg.slogdet(self.toarray())
+            return float(sign)
+        diag = self._lu.U.diagonal()
+        if not np.all(diag != 0):
+            return 0.0
+        sign = (-1.0 if np.count_nonzero(diag < 0) % 2 else 1.0) * permutation_sign(
+            self._lu.perm_r) * permutation_sign(self._lu.perm_c)
+        return sign * self.plan.static_slave_sign(self.d)
+
+def permutation_sign(p) -> float:
+    """The parity (±1) of the permutation p: (−1)^(n − number of cycles)."""
+    p = np.asarray(p)
+    n = p.size
+    graph = sp.csr_matrix((np.ones(n), (np.arange(n), p)), shape=(n, n))
+    cycles = connected_components(graph, directed=True, connection="weak")[0]
+    return -1.0 if (n - cycles) % 2 else 1.0
 
 
 def splu_checked(A, thresh):
