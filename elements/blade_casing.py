@@ -52,11 +52,13 @@ import math
 
 import numpy as np
 
-from windmill_fe.element import Field
+from windmill_fe.element import Field, time_last_states
+from windmill_fe.element.compact import CompactJacobian
 from windmill_fe.element.glyphs import Blades, ContactMarkers, GapNodes, NodeBand
 from windmill_fe.element.kernels import ElementKernel
 from windmill_fe.element.motion import spool_motion
 
+from .blade_casing_jacobian import compact, expand
 from .blade_casing_kernel import blade_casing_kernel
 from .bound_contact import CoordinateBoundContact, coords_callable
 from .casing_shapes import FourierShape, LinearShape
@@ -366,6 +368,45 @@ class BladeCasingContact(CoordinateBoundContact):
             return f.T, None, None
         return f.T, np.moveaxis(Ju, 0, -1), np.moveaxis(Jv, 0, -1)
 
+    def evaluate_compact(self, u, v, phase):
+        """(f, ∂f/∂u, ∂f/∂v) with the Jacobians as
+        :class:`~windmill_fe.element.compact.CompactJacobian` (S on :meth:`local_pattern`,
+        Q = :meth:`shared_directions`): linear shape functions on a flexible casing; None
+        otherwise (Fourier or rigid casing: every pair is coupled, the dense arrays)."""
+        if not self.nc or self.params["interpolation"] != "linear":
+            return None
+        u, v, single = time_last_states(u, v)
+        if single:
+            return None
+        self._require_bound()
+        nt = u.shape[1]
+        phi, om = self._spin(phase, nt)
+        n = u.shape[0]
+        slot, rows, cols = self._pattern_slots()
+        ut, vt = np.ascontiguousarray(u.T), np.ascontiguousarray(v.T)
+        f = np.empty((nt, n))
+        parts = [(np.empty((nt, rows.size)), np.empty((nt, 2, n)), np.empty((nt, n, 2)))
+                 for _ in range(2)]
+        block = int(self.params["block"])
+        for s0 in range(0, nt, block):   # blocks of samples bound the memory, not a sample loop
+            sl = slice(s0, min(nt, s0 + block))
+            f[sl] = self._block(ut[sl], vt[sl], phi[sl], om[sl], True, out=tuple(
+                tuple(x[sl] for x in p) for p in parts), slot=slot)[0]
+        Q = self.shared_directions()
+        return (f.T,) + tuple(CompactJacobian(rows, cols, S, Q, A, B) for S, A, B in parts)
+
+    def _pattern_slots(self):
+        """(slot (n_loc, n_loc) column of each local-pattern pair, −1 off it; rows, cols of
+        the pairs in row-major order), cached."""
+        P = self.local_pattern()
+        if getattr(self, "_slots_for", None) is None or self._slots_for[0].shape != P.shape \
+                or not np.array_equal(self._slots_for[0], P):
+            rows, cols = np.nonzero(P)
+            slot = np.full(P.shape, -1, np.int64)
+            slot[rows, cols] = np.arange(rows.size)
+            self._slots_for = (P, slot, rows, cols)
+        return self._slots_for[1:]
+
     def kinematics(self, u, v, phase):
         """Per-blade state, each (B_present, n_t): ``delta`` (penetration), ``delta_dot``,
         ``slip`` (v_s), ``f_n``, ``f_t`` (tangential force on the blade along t), ``theta``
@@ -381,7 +422,7 @@ class BladeCasingContact(CoordinateBoundContact):
         out["blade"] = self.blade_index
         return out
 
-    def _block(self, u, v, phi, om, jacobian, state=False, out=None):
+    def _block(self, u, v, phi, om, jacobian, state=False, out=None, slot=None):
         T = u.shape[0]
         nd = 3 if self.torsion else 2
         nc = self.nc
@@ -545,6 +586,11 @@ class BladeCasingContact(CoordinateBoundContact):
                              np.stack([r_ for _, r_ in pairs]), optimize=True)
         Ku, Kv = outer_sum(ku), outer_sum(kv)
         Pc = S.fields() if nc else None
+        if slot is not None:     # the compact form (evaluate_compact): out = ((S, A, B),) × 2
+            D = self._shared_directions(nd)
+            for Kx, o in ((Ku, out[0]), (Kv, out[1])):
+                compact(Kx, Pc, D, nc, nd, slot, *o)
+            return f, out[0], out[1]
         if out is None:
             out = (np.empty((T, f.shape[1], f.shape[1])), np.empty((T, f.shape[1], f.shape[1])))
         self._expand(Ku, Pc, out[0])
@@ -552,61 +598,10 @@ class BladeCasingContact(CoordinateBoundContact):
         return f, out[0], out[1]
 
     def _expand(self, K, Pc, J):
-        """Local-DOF matrix Σ_b (D s + P γ)(D s' + P γ')ᵀ from per-blade compact K (T, B, 9, 9),
-        written into J (T, n_loc, n_loc). Shared directions D (n_loc, 5): disc uy, uz, ψ (= rx
-        with torsion, else dropped), casing rigid translation y, z (−C on the casing y / z
-        entries); P: the blades' casing fields. With the blade sums Ks = Σ_b K_ss,
-        SP = Σ_b K_sγ Pᵀ, PS = Σ_b P K_γs and CC = Σ_b P K_γγ Pᵀ (scattered for linear shape
-        functions, dense products for Fourier ones):
-
-            J = CC + D (Ks Dᵀ + SP) + PS Dᵀ,
-
-        the D products as single GEMMs over all samples (D is constant)."""
-        nc = self.nc
+        """Local-DOF matrix (T, n_loc, n_loc) from the per-blade compact K (T, B, 9, 9)
+        (:func:`.blade_casing_jacobian.expand`), written into J."""
         nd = 3 if self.torsion else 2
-        T, B = K.shape[:2]
-        Ks = K[:, :, :5, :5].sum(axis=1)
-        if not nc:
-            J[...] = Ks[:, :nd, :nd]
-            return J
-        n2 = 2 * nc
-        nl = nd + n2
-        Ksg, Kgs, Kgg = K[:, :, :5, 5:], K[:, :, 5:, :5], K[:, :, 5:, 5:]
-        D = self._shared_directions(nd)                           # (n_loc, 5)
-        linear = isinstance(Pc, tuple)
-        SP = np.zeros((T, 5, nl))
-        PS = np.zeros((T, nl, 5))
-        if linear:                     # linear shape functions: 2 nodes per blade (scatter)
-            vals, idx = Pc                                        # (T, B, 4, 4), (T, B, 4)
-            SPb = np.matmul(Ksg, vals)                            # (T, B, 5, 4 entries)
-            PSb = np.matmul(np.swapaxes(vals, 2, 3), Kgs)         # (T, B, 4 entries, 5)
-            CCb = np.matmul(np.swapaxes(vals, 2, 3), np.matmul(Kgg, vals))
-            tt = np.arange(T)[:, None, None, None]
-            cols = nd + idx[:, :, None, :]                        # (T, B, 1, 4)
-            five = np.arange(5)[:, None]
-            np.add.at(SP.reshape(-1), ((tt * 5 + five) * nl + cols).ravel(), SPb.ravel())
-            np.add.at(PS.reshape(-1), ((tt * nl + np.swapaxes(cols, 2, 3)) * 5
-                                       + five.T).ravel(), PSb.ravel())
-        else:
-            P2 = Pc.reshape(T, B * 4, n2)
-            P2T = np.ascontiguousarray(np.swapaxes(P2, 1, 2))
-            SP[:, :, nd:] = np.matmul(
-                np.ascontiguousarray(np.moveaxis(Ksg, 2, 1).reshape(T, 5, B * 4)), P2)
-            PS[:, nd:] = np.matmul(P2T, Kgs.reshape(T, B * 4, 5))
-        SP += (Ks.reshape(T * 5, 5) @ D.T).reshape(T, 5, nl)      # Y = Ks Dᵀ + SP
-        # J = [D, PS] [Y; Dᵀ] (one batched GEMM writing J) + CC
-        Lm = np.concatenate([np.broadcast_to(D, (T, nl, 5)), PS], axis=2)
-        Rm = np.concatenate([SP, np.broadcast_to(D.T, (T, 5, nl))], axis=1)
-        np.matmul(Lm, Rm, out=J)
-        if linear:
-            rows = (nd + idx) * nl + (np.arange(T) * nl * nl)[:, None, None]
-            flat = J.reshape(-1)           # a view: J is a C-contiguous block of samples
-            assert np.shares_memory(flat, J)
-            np.add.at(flat, (rows[:, :, :, None] + nd + idx[:, :, None, :]).ravel(),
-                      CCb.ravel())
-        else:
-            J[:, nd:, nd:] += np.matmul(P2T, np.matmul(Kgg, Pc).reshape(T, B * 4, n2))
-        return J
+        return expand(K, Pc, self._shared_directions(nd) if self.nc else None, self.nc, nd, J)
 
     def shared_directions(self) -> np.ndarray:
         """(n_loc, r): the shared coordinates q·u the force depends on besides the local ones

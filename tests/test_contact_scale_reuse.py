@@ -32,13 +32,17 @@ def _bench():
     return mod
 
 
-def bladed(H, blades=None):
+def bladed(H, blades=None, **rub):
     """The shipped model (24 blades, 32 casing nodes) or the benchmark's family member with
-    ``blades`` blades on 4/3 as many casing nodes."""
+    ``blades`` blades on 4/3 as many casing nodes; ``rub``: changed contact parameters."""
     if blades is None:
         model = wf.load_model("bladed_disc_casing")
     else:
         model = wf.load_model(text=_bench().bladed_model_text(blades, blades * 4 // 3))
+    if rub:
+        el = next(e for e in model.elements if e.name == "blade_rub")
+        el.params.update(rub)
+        el.refresh()
     return HarmonicBalance(NonlinearProblem(wf.assemble(model), speed=SPEED), harmonics=H)
 
 
@@ -139,3 +143,68 @@ def test_sparse_branch_is_the_dense_branch(forced, monkeypatch):
     assert np.abs(bs.states - bd.states).max() <= 1e-10 * np.abs(bd.states).max()
     assert bs.n_evaluations == bd.n_evaluations and bs.status == bd.status
     assert bs.parameters[-1] > 141.0
+
+
+# ------------------------------------------------------------------ 3. compact Jacobians
+@pytest.fixture(scope="module")
+def contact_state_48():
+    """The 48-blade model at H = 3, half a Newton step from the linear response into
+    contact (many blades touching)."""
+    hb = bladed(3, 48)
+    y0 = hb.initial_guess(SPEED)
+    R, J = hb.residual_and_jacobian(y0, SPEED)
+    return hb, y0 - 0.5 * np.linalg.solve(J, R)
+
+
+@pytest.mark.parametrize("blades", [None, "damped", 48])
+def test_compact_sample_jacobians_are_the_dense_ones(blades, contact_state_48):
+    """The blade/casing element's compact Jacobians S + Q A + B Qᵀ (evaluate_compact) rebuild
+    its dense (n, n, N) arrays to 1e-14 of max |J| (sums of a few O(max |J|) products in
+    another order), S only on the local pattern (< 30 % of the pairs; 48 blades: < 10 %),
+    the same forces bit for bit, and matvec equals the dense product."""
+    if blades in (None, "damped"):   # damped: tangential contact damping, ∂f/∂v ≠ 0
+        hb = bladed(3, **({"c_t": 300.0} if blades else {}))
+        y0 = hb.initial_guess(SPEED)
+        R, J = hb.residual_and_jacobian(y0, SPEED)
+        y = y0 - 0.5 * np.linalg.solve(J, R)
+    else:
+        hb, y = contact_state_48
+    q, v, phi = hb._nl_time(hb._phys(y)[:, hb._nl_u], SPEED)
+    f1, Ju1, Jv1 = hb.problem.evaluate_nl(q, v, phi, jacobian=True, speed=SPEED)
+    f2, Ju2, Jv2 = hb.problem.evaluate_nl(q, v, phi, jacobian=True, speed=SPEED, compact=True)
+    assert type(Ju2).__name__ == "CompactJacobian" and np.array_equal(f1, f2)
+    assert np.abs(Ju1).max() > 0        # (∂f/∂v: zero where the friction is saturated)
+    assert blades != "damped" or np.abs(Jv1).max() > 0
+    for dense, comp in ((Ju1, Ju2), (Jv1, Jv2)):
+        top = np.abs(dense).max()
+        assert np.abs(np.asarray(comp) - dense).max() <= 1e-14 * top
+        x = np.random.default_rng(5).standard_normal(q.shape)
+        ref = np.einsum("ijt,jt->it", dense, x)
+        assert np.abs(comp.matvec(x) - ref).max() <= 1e-13 * np.abs(ref).max(initial=0.0)
+    n = hb.n_nl
+    assert Ju2.S.shape[1] < (0.1 if blades == 48 else 0.3) * n * n
+    assert np.abs(Ju2[..., :4].S - Ju2.S[:4]).max() == 0.0
+
+
+def test_compact_path_gives_the_dense_path_step_and_point(contact_state_48, monkeypatch):
+    """The sparse Newton step and ∂R/∂Ω from the compact Jacobians equal those from the dense
+    sample arrays (the element's evaluate_compact switched off) to 1e-12 (the split's fit
+    against the element's exact parts: round-off), the residual bit for bit; the point
+    reached from the linear response is the same to 1e-10."""
+    from windmill_fe_elements.blade_casing import BladeCasingContact
+    hb, y = contact_state_48
+    monkeypatch.setattr(hbm_sparse, "SPARSE_MIN_UNKNOWNS", 0)
+    assert hbm_sparse.sparse_pays(hb)
+    R1, J1, d1 = hb._evaluate(y, SPEED, True, True, sparse=True)
+    assert type(J1.Ju).__name__ == "CompactJacobian"
+    x1 = J1.solve(R1)
+    y1, _, _ = hb.newton(SPEED)
+    monkeypatch.setattr(BladeCasingContact, "evaluate_compact", None)
+    R0, J0, d0 = hb._evaluate(y, SPEED, True, True, sparse=True)
+    assert isinstance(J0.Ju, np.ndarray)
+    x0 = J0.solve(R0)
+    y0, _, _ = hb.newton(SPEED)
+    assert np.array_equal(R1, R0)
+    assert np.abs(d1 - d0).max() <= 1e-12 * np.abs(d0).max()
+    assert np.abs(x1 - x0).max() <= 1e-12 * np.abs(x0).max()
+    assert np.abs(y1 - y0).max() <= 1e-10 * np.abs(y0).max()

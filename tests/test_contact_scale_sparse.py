@@ -81,7 +81,9 @@ def test_sparse_newton_step_is_the_dense_step(in_contact, forced):
     ref_s = np.linalg.solve((1 - s) * L + s * Jd, R)
     xs = Js.contact_weighted(s).solve(R)
     assert np.abs(xs - ref_s).max() <= 1e-10 * np.abs(ref_s).max()
-    assert np.abs(Js.toarray() - Jd).max() == 0.0
+    # (the sample Jacobians come from the element's compact form here, the dense arrays for
+    # Jd: the same matrix to round-off of the expansion, 1e-14 of max |J|)
+    assert np.abs(Js.toarray() - Jd).max() <= 1e-14 * np.abs(Jd).max()
 
 
 def test_wrong_pattern_falls_back_to_the_dense_step(in_contact, forced):

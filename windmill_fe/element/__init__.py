@@ -256,7 +256,10 @@ class NonlinearElement(ElementBase):
     - ``kinematics(u, v, phase) -> dict``: the contact state per contact point, at least
       ``delta`` (signed penetration [m], > 0 in contact) and ``f_n`` (normal force [N]), each
       (n_c, n_t) or (n_t,); the contact-depth plots use it; default absent (no such plot);
-    - ``compiled_kernel``: a numba kernel for the compiled time integrators; default None.
+    - ``compiled_kernel``: a numba kernel for the compiled time integrators; default None;
+    - ``evaluate_compact(u, v, phase)``: the Jacobians in the compact form
+      S + Q A + B Qᵀ (:class:`~windmill_fe.element.compact.CompactJacobian`), or None; default
+      None (the dense arrays of :meth:`evaluate`).
     """
 
     nonlinear: ClassVar[bool] = True
@@ -268,6 +271,13 @@ class NonlinearElement(ElementBase):
     #: compiled time integrators call it in their step loop; without one (or when it returns
     #: None for a configuration) every solver uses :meth:`evaluate`.
     compiled_kernel: ClassVar[Any] = None
+
+    #: Optional compact Jacobians (:mod:`windmill_fe.element.compact`, issue 18): None, or a
+    #: method ``evaluate_compact(u, v, phase) -> (f, CompactJacobian, CompactJacobian) | None``
+    #: with the numbers of :meth:`evaluate` to round-off, for an element whose sample
+    #: Jacobians are sparse but for a few shared coordinates (blade tips on a casing). The
+    #: sparse HBM step uses it; without it (or when it returns None) :meth:`evaluate`.
+    evaluate_compact: ClassVar[Any] = None
 
     @property
     def velocity_dependent(self) -> bool:

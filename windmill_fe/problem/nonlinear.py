@@ -139,10 +139,13 @@ class NonlinearProblem:
         return SpoolState.make(phi, omega, self.system.spool_ratio)
 
     # --- nonlinear forces ---------------------------------------------------------------
-    def evaluate_nl(self, q_nl, v_nl, phi, jacobian: bool = True, speed=None):
+    def evaluate_nl(self, q_nl, v_nl, phi, jacobian: bool = True, speed=None,
+                    compact: bool = False):
         """Forces on the nonlinear DOFs: f (n_nl, n_t) and, if asked, ∂f/∂q, ∂f/∂v
         (n_nl, n_nl, n_t), for states on the nonlinear DOFs (n_nl, n_t), reference angle φ and
-        reference speed Ω (scalar or (n_t,); default: Ω(φ) of the speed law)."""
+        reference speed Ω (scalar or (n_t,); default: Ω(φ) of the speed law). ``compact``:
+        the Jacobians as the one element's CompactJacobian where it offers them
+        (``evaluate_compact``, windmill_fe/element/compact.py), else the dense arrays."""
         q_nl = np.atleast_2d(np.asarray(q_nl, float))
         v_nl = np.atleast_2d(np.asarray(v_nl, float))
         nt = q_nl.shape[1]
@@ -159,7 +162,10 @@ class NonlinearProblem:
                                 None if speed is None else np.broadcast_to(
                                     np.asarray(speed, float), (nt,)))
         if self._single:
-            return self.elements[0].evaluate(q_nl, v_nl, phase, jacobian=jacobian)
+            el = self.elements[0]
+            out = (el.evaluate_compact(q_nl, v_nl, phase) if compact and jacobian
+                   and el.evaluate_compact is not None else None)
+            return out if out is not None else el.evaluate(q_nl, v_nl, phase, jacobian=jacobian)
         f = np.zeros((self.n_nl, nt))
         Ju = np.zeros((self.n_nl, self.n_nl, nt)) if jacobian else None
         Jv = np.zeros((self.n_nl, self.n_nl, nt)) if jacobian else None

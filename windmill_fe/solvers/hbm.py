@@ -553,12 +553,13 @@ class HarmonicBalance(OnePassFormulation):
             h = 1e-6 * max(1.0, abs(speed))
             sp3 = np.repeat(np.array([speed, speed + h, speed - h]), N)
             f3, Ju, Jv = self.problem.evaluate_nl(np.concatenate((q, q, q), 1), np.concatenate(
-                (v, v, v), 1), np.concatenate((phi, phi, phi)), jacobian=True, speed=sp3)
+                (v, v, v), 1), np.concatenate((phi, phi, phi)), jacobian=True, speed=sp3,
+                compact=sparse and jacobian)
             f, fp, fm = f3[:, :N], f3[:, N:2 * N], f3[:, 2 * N:]
             Ju, Jv = Ju[..., :N], Jv[..., :N]
         else:
             f, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=jacobian or dspeed,
-                                                 speed=speed)   # no element reads Ω: no ±h
+                                                 speed=speed, compact=sparse and jacobian)
         F = (f @ self._Gf.T).T                                   # (n_b, n_nl)
         E = None
         jv = Jv is not None and Jv.any()
@@ -570,7 +571,8 @@ class HarmonicBalance(OnePassFormulation):
             dF = np.zeros_like(F)
         elif dspeed:
             # velocity dependence: v = (Ω/ν) dq/dθ  ->  ∂v/∂Ω = v/Ω = (1/ν) dq/dθ
-            g = np.einsum("ijt,jt->it", Jv, dq / self.nu)
+            g = Jv.matvec(dq / self.nu) if hasattr(Jv, "matvec") else np.einsum(
+                "ijt,jt->it", Jv, dq / self.nu)
             if explicit:
                 g = g + (fp - fm) / (2 * h)
             dF = (g @ self._Gf.T).T
@@ -656,7 +658,8 @@ class HarmonicBalance(OnePassFormulation):
             Ju, Jv, w, c = *ts.last_jac[3:5], speed / self.nu, self.length_scale / \
                 self.force_scale
             J = SparseHarmonicJacobian(plan_of(self), speed, d, Ju, Jv, w, c, lambda: (
-                self._jacobian_matrix(d, self._aft_jacobian(Ju, Jv, w)) * c))
+                self._jacobian_matrix(d, self._aft_jacobian(np.asarray(Ju), np.asarray(Jv),
+                                                            w)) * c))
         elif jacobian:
             J = self._jacobian_matrix(d, E) * (self.length_scale / self.force_scale)
         if dlam:
@@ -803,7 +806,7 @@ class HarmonicBalance(OnePassFormulation):
                     last[1] == speed and np.array_equal(last[2], Y[:, self._nl_u]):
                 # the Jacobians of the last AFT evaluation at this very point (continuation's
                 # accepted corrector iterate)
-                Ju, Jv = last[3], last[4]
+                Ju, Jv = np.asarray(last[3]), np.asarray(last[4])   # (compact: expanded)
                 return dict(speed=speed, omega=speed / self.nu, theta=th, Ju=Ju, Jv=Jv,
                             nl_index=self.nl_index, M=d["M"], D=d["D"], K=d["K"], nu=self.nu)
             if N == self.n_time:

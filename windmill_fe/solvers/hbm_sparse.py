@@ -144,6 +144,7 @@ class SparseHarmonicPlan:
         self._ops = {}
         self._perm = {}
         self._signs = {}
+        self._slot = None
 
     def ordering(self, d, size):
         """Permutation of the bordered matrix (cached): the DOFs in reverse Cuthill–McKee order
@@ -228,7 +229,14 @@ class SparseHarmonicPlan:
         the two-way additive fit J_ij/(q_i q_j) = α_j + β_i by least squares (exact for an
         element of this structure; the full sums by one batched GEMV each, less the few
         pattern entries). None when the fit leaves more than SPLIT_TOL max |J| off the pattern
-        (then the dense step)."""
+        (then the dense step). An element's compact Jacobian
+        (:class:`~windmill_fe.element.compact.CompactJacobian`, the same Q and pattern) is
+        taken as it is (:meth:`from_compact`), no dense array formed."""
+        if hasattr(J, "samples_first"):
+            parts = self.from_compact(J)
+            if parts is not None:
+                return parts
+            J = np.asarray(J)
         Q = self.Q
         Jt = np.moveaxis(J, -1, 0)            # (N, n, n): the elements' native sample layout
         N, n = Jt.shape[0], Jt.shape[1]
@@ -270,6 +278,28 @@ class SparseHarmonicPlan:
         if float(np.abs(Jz - Sz).max()) > SPLIT_TOL * scale:
             return None
         return S, A, B
+
+
+    def from_compact(self, J):
+        """(S, A, B) of a CompactJacobian J on the nonlinear DOFs (a problem of one element):
+        its S scattered onto this plan's pattern pairs; None when its shared directions are
+        not this plan's or a pair is off the pattern (then the dense split)."""
+        Q = self.Q
+        if J.Q.shape != Q.shape or not np.array_equal(J.Q, Q):
+            return None
+        if self._slot is None or self._slot[0] is not self.pairs:   # (cached per pairs)
+            slot = np.full(self.pattern.shape, -1, np.int64)
+            slot[self.pairs] = np.arange(self.pairs[0].size)
+            self._slot = (self.pairs, slot)
+        idx = self._slot[1][J.rows, J.cols]
+        if idx.size and idx.min() < 0:
+            return None
+        if idx.size == self.pairs[0].size and np.array_equal(idx, np.arange(idx.size)):
+            S = J.S                                  # the same pairs in the same order
+        else:
+            S = np.zeros((J.n_time, self.pairs[0].size))
+            np.add.at(S, (slice(None), idx), J.S)
+        return S, J.A, J.B
 
 
 def _incidence(index, n):
