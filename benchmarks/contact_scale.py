@@ -237,7 +237,7 @@ def point(hb, speed=150.0, old=False, dense=False, stability=True):
     try:
         if ctx:
             ctx.__enter__()
-        hb.homotopy_steps = 0
+        hb.homotopy_steps = hb.homotopy_factorizations = 0
         t0, c0 = time.perf_counter(), time.process_time()
         try:
             y, it, _ = hb.newton(speed)
@@ -250,6 +250,7 @@ def point(hb, speed=150.0, old=False, dense=False, stability=True):
         arclength.Tracer.correct = orig
     row["iterations"] = it
     row["homotopy_steps"] = f"{hb.homotopy_steps}+{steps[0]}"
+    row["factorizations"] = hb.homotopy_factorizations
     row["y"] = y
     if not stability:
         row.update(t_stab=0.0, c_stab=0.0, method="-", mu_crit=float("nan"), stable="-")
@@ -273,9 +274,9 @@ def point(hb, speed=150.0, old=False, dense=False, stability=True):
 
 
 HEAD = ("blades", "casing", "H", "path", "unknowns", "J nnz", "R+J [s]", "solve [s]", "Newton it",
-        "hom. steps", "point [s]", "(CPU)", "stab [s]", "(CPU)", "method/modes", "|mu|max",
-        "stable")
-W = (6, 6, 7, 6, 8, 9, 8, 9, 9, 10, 9, 7, 8, 7, 20, 9, 6)
+        "hom. steps", "hom. LUs", "point [s]", "(CPU)", "stab [s]", "(CPU)", "method/modes",
+        "|mu|max", "stable")
+W = (6, 6, 7, 6, 8, 9, 8, 9, 9, 10, 8, 9, 7, 8, 7, 20, 9, 6)
 
 
 def show(cells):
@@ -285,6 +286,7 @@ def show(cells):
 def fmt(row, blades, casing, H):
     return (blades, casing, H, row["path"], row["unknowns"], row["nnz"], f"{row['t_rj']:.3f}",
             f"{row['t_solve']:.4f}", row["iterations"], row["homotopy_steps"],
+            row.get("factorizations", "-"),
             f"{row['t_point']:.2f}", f"{row['c_point']:.2f}", f"{row['t_stab']:.2f}",
             f"{row['c_stab']:.2f}", row["method"],
             f"{row['mu_crit']:.6f}", row["stable"])
@@ -322,6 +324,103 @@ def verify():
                   f"({hi.stable})  |diff| {np.abs(a[0] - b[0]):.2e}", flush=True)
 
 
+def _pinned_cpu(fn):
+    """(result, CPU s, wall s) of fn()."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    out = fn()
+    return out, time.process_time() - c0, time.perf_counter() - t0
+
+
+def homotopy_reuse(blades, H, speed=150.0, repeat=2):
+    """The contact homotopy with the chord Newton that reuses factorizations
+    (solvers/hbm_homotopy.py) against plain Newton (``reuse=False``, the previous code's
+    iteration), interleaved, best CPU of ``repeat``: steps, factorizations, CPU / wall; both
+    ends polished by Newton to 1e-14 and compared with each other."""
+    hb = formulation(blades, SIZES.get(blades), H) if blades != 24 else formulation(H=H)
+    hb.initial_guess(speed)
+    best = {}
+    for _ in range(repeat):
+        for reuse in (False, True):
+            y, c, w = _pinned_cpu(lambda: hb.contact_homotopy(speed, reuse=reuse))
+            if reuse not in best or c < best[reuse][1]:
+                best[reuse] = (y, c, w, hb.homotopy_steps, hb.homotopy_factorizations)
+    ref, _, _ = hb.newton(speed, y0=best[False][0], tol=1e-14)
+    for reuse in (False, True):
+        y, c, w, st, fa = best[reuse]
+        pol, _, _ = hb.newton(speed, y0=y, tol=1e-14)
+        print(f"  {blades:3d} blades H = {H:2d} ({hb.n_unknowns:5d} unknowns, "
+              f"{'sparse' if sparse_path(hb) else 'dense '}) {'chord' if reuse else 'plain'}: "
+              f"{st:2d} steps, {fa:3d} factorizations, {c:6.2f} s CPU ({w:6.2f} wall); "
+              f"end - polished root {np.abs(y - ref).max() / np.abs(ref).max():.1e}, "
+              f"polished ends {np.abs(pol - ref).max() / np.abs(ref).max():.1e}", flush=True)
+
+
+def sparse_path(hb):
+    from windmill_fe.solvers.hbm_sparse import sparse_pays
+    return sparse_pays(hb)
+
+
+def branch_corrector(blades, H, points=5, repeat=2):
+    """A short branch from 140 rad/s (``points`` points, no stability) with the sparse bordered
+    corrector (solvers/hbm_sparse_branch.py) and with the dense one (the formulation's
+    ``arclength_operator`` switched off), interleaved, best CPU of ``repeat``; the same
+    speeds and states compared."""
+    import warnings
+    from windmill_fe.solvers.continuation import continue_branch
+    out = {}
+    for _ in range(repeat):
+        for sparse in (False, True):
+            hb = formulation(blades, SIZES.get(blades), H) if blades != 24 else \
+                formulation(H=H)
+            y0, _, _ = hb.newton(140.0)
+            if not sparse:
+                hb.arclength_operator = lambda *a: None
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                br, c, w = _pinned_cpu(lambda: continue_branch(
+                    hb, 140.0, 160.0, y0=y0, max_points=points, stability=False))
+            if sparse not in out or c < out[sparse][1]:
+                out[sparse] = (br, c, w)
+    (bd, cd, wd), (bs, cs, ws) = out[False], out[True]
+    same = (len(bd.parameters) == len(bs.parameters)
+            and f"speeds {np.abs(bd.parameters - bs.parameters).max():.1e}, states "
+                f"{np.abs(bd.states - bs.states).max() / np.abs(bd.states).max():.1e}")
+    print(f"  {blades:3d} blades H = {H:2d}, {len(bs.parameters)} points: corrector dense "
+          f"{cd:6.2f} s CPU ({wd:6.2f} wall), sparse {cs:6.2f} s CPU ({ws:6.2f} wall), "
+          f"{bs.n_evaluations} / {bd.n_evaluations} evaluations; same points: {same}",
+          flush=True)
+
+
+def compact_jacobians(blades, H, speed=150.0, repeat=2):
+    """One evaluation (R + the lazy sparse J; + split, assembly, SuperLU, solve) and one
+    point from the linear response with the element's compact Jacobians and without
+    (``BladeCasingContact.evaluate_compact`` switched off: the dense (N, n, n) arrays),
+    interleaved, best CPU of ``repeat``."""
+    from windmill_fe_elements.blade_casing import BladeCasingContact as El
+    hb = formulation(blades, SIZES.get(blades), H) if blades != 24 else formulation(H=H)
+    own = El.evaluate_compact
+    best = {}
+    try:
+        for _ in range(repeat):
+            for on in (False, True):
+                El.evaluate_compact = own if on else None
+                y0 = hb.initial_guess(speed)
+                (R, J), ce, _ = _pinned_cpu(lambda: hb.newton_evaluate(y0, speed))
+                _, cs, _ = _pinned_cpu(lambda: J.solve(R))
+                (y, _, _), cp, wp = _pinned_cpu(lambda: hb.newton(speed))
+                if on not in best or cp < best[on][2]:
+                    best[on] = (ce, cs, cp, wp, y)
+    finally:
+        El.evaluate_compact = own
+    for on in (False, True):
+        ce, cs, cp, wp, _ = best[on]
+        print(f"  {blades:3d} blades H = {H:2d} {'compact' if on else 'dense  '}: evaluation "
+              f"{1e3 * ce:6.1f} ms, split + assembly + SuperLU + solve {1e3 * cs:6.1f} ms, "
+              f"point {cp:6.2f} s CPU ({wp:6.2f} wall)", flush=True)
+    a, b = best[True][4], best[False][4]
+    print(f"    same point: {np.abs(a - b).max() / np.abs(b).max():.1e}", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", type=int, nargs="*", default=list(SIZES))
@@ -333,9 +432,31 @@ def main():
                     help="blade counts also run with today's dense step, interleaved in the "
                          "same run (the same point checked identical first)")
     ap.add_argument("--no-stability", action="store_true")
+    ap.add_argument("--homotopy", type=int, nargs="*", default=[24, 48, 96],
+                    help="blade counts: chord vs plain Newton in the contact homotopy (H = 5)")
+    ap.add_argument("--corrector", type=int, nargs="*", default=[48, 96],
+                    help="blade counts: a 5-point branch, sparse vs dense corrector (H = 5)")
+    ap.add_argument("--compact", type=int, nargs="*", default=[96],
+                    help="blade counts: compact vs dense sample Jacobians (H = 5)")
+    ap.add_argument("--only-extras", action="store_true",
+                    help="only the homotopy / corrector / compact sections")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     print(f"load average {os.getloadavg()[0]:.1f} (2 cores shared)")
+    if args.homotopy:
+        print("contact homotopy, chord Newton (factorizations reused) vs plain Newton:")
+        for B in args.homotopy:
+            homotopy_reuse(B, 5)
+    if args.corrector:
+        print("branch corrector, sparse bordered solve vs dense:")
+        for B in args.corrector:
+            branch_corrector(B, 5)
+    if args.compact:
+        print("compact vs dense per-sample contact Jacobians:")
+        for B in args.compact:
+            compact_jacobians(B, 5)
+    if args.only_extras:
+        return
     show(HEAD)
     times = {}
     for H in args.harmonics:
