@@ -378,7 +378,8 @@ def branch_corrector(blades, H, points=5, repeat=2):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 br, c, w = _pinned_cpu(lambda: continue_branch(
-                    hb, 140.0, 160.0, y0=y0, max_points=points, stability=False))
+                    hb, 140.0, 160.0, y0=y0, max_points=points, stability=False,
+                    progress=False))
             if sparse not in out or c < out[sparse][1]:
                 out[sparse] = (br, c, w)
     (bd, cd, wd), (bs, cs, ws) = out[False], out[True]
@@ -405,8 +406,11 @@ def compact_jacobians(blades, H, speed=150.0, repeat=2):
             for on in (False, True):
                 El.evaluate_compact = own if on else None
                 y0 = hb.initial_guess(speed)
-                (R, J), ce, _ = _pinned_cpu(lambda: hb.newton_evaluate(y0, speed))
-                _, cs, _ = _pinned_cpu(lambda: J.solve(R))
+                ce = cs = np.inf
+                for _ in range(3):   # (min of 3: single calls of ~20-60 ms under load)
+                    (R, J), c, _ = _pinned_cpu(lambda: hb.newton_evaluate(y0, speed))
+                    ce = min(ce, c)
+                    cs = min(cs, _pinned_cpu(lambda: J.solve(R))[1])
                 (y, _, _), cp, wp = _pinned_cpu(lambda: hb.newton(speed))
                 if on not in best or cp < best[on][2]:
                     best[on] = (ce, cs, cp, wp, y)
