@@ -7,7 +7,7 @@ contact force weighted by s), ∂H/∂y = Λ − s ∂F_nl/∂Y.
 
 Chord Newton: the iterate z ← z − K⁻¹ H(z, s) with K the last factorized ∂H/∂y (formed at an
 earlier iterate, possibly at an earlier s). Its contraction ρ = ‖H_new‖∞ / ‖H_old‖∞ is tested
-every iteration: ρ > :data:`CHORD_RATE` (or growth) refactorizes at the better iterate — ∂H/∂y
+every iteration: ρ > :data:`CHORD_RATE` = 0.5 (or growth) refactorizes at the better iterate — ∂H/∂y
 there, a full Newton step; a full Newton step that does not halve ‖H‖∞ fails the homotopy step
 (the step in s is halved), as the plain Newton of the previous code did. A chord iteration costs
 one residual evaluation (no AFT Jacobian, no LU): on the bladed family the LU of the condensed
@@ -30,8 +30,10 @@ __all__ = ["contact_homotopy", "Factorized", "CHORD_RATE", "CONTACT_HOMOTOPY_MAX
 CONTACT_HOMOTOPY_MAX_STEPS = 40
 CONTACT_HOMOTOPY_TOL = 1e-6     # ‖H‖∞ (scaled) accepted at the intermediate steps
 #: a chord iteration whose ‖H‖∞ does not fall below this fraction of the last refactorizes
-#: (at the better iterate); measured on the bladed family (benchmarks/contact_scale.py)
-CHORD_RATE = 0.25
+#: (at the better iterate) — the halving a full Newton step must reach. Measured on the bladed
+#: family (H = 5, factorizations / CPU s): 0.1: 17 / 0.71 (48 blades); 0.25: 13 / 0.23,
+#: 15 / 0.72, 21 / 2.3; 0.35: 13, –, 18; 0.5: 8 / 0.17, 13 / 0.61, 14 / 1.7 (24, 48, 96 blades)
+CHORD_RATE = 0.5
 #: residual evaluations per homotopy step at most (chord + full iterations); factorizations
 #: per step at most (the previous code's 9 full Newton iterations)
 MAX_EVALUATIONS, MAX_FACTORIZATIONS = 24, 9
