@@ -58,10 +58,11 @@ def forced(monkeypatch):
 def test_chord_homotopy_reaches_the_newton_point_with_fewer_factorizations(case, monkeypatch):
     """The chord contact homotopy (the last LU reused across iterations and steps) ends on the
     point plain Newton converges to: both polished to ‖R‖∞ ≤ 1e-14 by Newton they agree to
-    1e-10 (conditioning ~1e3 × round-off), and the chord end itself is within 1e-9 of it
-    (its polish at s = 1 reaches 1e-3 tol = 1e-13; plain Newton stops at ‖R‖∞ ≤ tol, ~3e-9
-    off). It takes fewer factorizations than plain Newton (measured 13 vs 24 on the shipped
-    model, 15 vs 26 at 48 blades H = 5) in at most 12 steps."""
+    1e-10 (conditioning ~1e3 × round-off), and the chord end itself is within 1e-10 of it
+    (its chord polish at s = 1 to 1e-3 tol = 1e-13, times the conditioning; measured 2e-11
+    and 1.5e-13, 1.7e-10 without the polish; plain Newton stops at ‖R‖∞ ≤ tol, 3e-9 / 1e-9
+    off). It takes fewer factorizations than plain Newton (measured 8 vs 24 on the shipped
+    model at H = 5; 12 at 48 blades H = 3) in at most 12 steps."""
     if "sparse" in case:
         monkeypatch.setattr(hbm_sparse, "SPARSE_MIN_UNKNOWNS", 0)
         hb = bladed(3, 48)
@@ -78,7 +79,7 @@ def test_chord_homotopy_reaches_the_newton_point_with_fewer_factorizations(case,
     pol, _, _ = hb.newton(SPEED, y0=y_chord, tol=1e-14)
     scale = np.abs(ref).max()
     assert np.abs(pol - ref).max() <= 1e-10 * scale
-    assert np.abs(y_chord - ref).max() <= 1e-9 * scale
+    assert np.abs(y_chord - ref).max() <= 1e-10 * scale
     assert np.abs(hb.evaluate(y_chord, SPEED, jacobian=False)[0]).max() <= hb.tol
 
 
