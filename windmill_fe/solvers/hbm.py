@@ -773,27 +773,27 @@ class HarmonicBalance(OnePassFormulation):
         t = th / w if w else th * np.nan
         return t, q
 
-    def linearization(self, y, lam, n_time: int | None = None) -> dict:
+    def linearization(self, y, lam, n_time: int | None = None, samples=None) -> dict:
         """What Hill's method needs at a solution: speed, base frequency ω = Ω/ν, the angles θ,
         the element Jacobians ∂f/∂q, ∂f/∂v on the nonlinear DOFs (n_nl, n_nl, N) along the
         orbit, ``nl_index`` and the linear matrices M, D = C + ΩG, K at that speed (sparse).
-        ``n_time``: sample the orbit on N = n_time angles (default: the AFT grid)."""
+        ``n_time``: N angles (default: the AFT grid); ``samples``: only these indices of them."""
         self._apply(lam)
         speed = self._speed_of(lam)
         Y = self._phys(y)
         d = self._linear(speed)
         N = self.n_time if n_time is None else int(n_time)
-        th = 2 * np.pi * np.arange(N) / N
+        th = 2 * np.pi * (np.arange(N) if samples is None else np.asarray(samples)) / N
         if self.n_nl:
             last = self._last_jac
-            if N == self.n_time and last is not None and last[0] == float(lam) and \
-                    last[1] == speed and np.array_equal(last[2], Y[:, self._nl_u]):
+            if N == self.n_time and samples is None and last is not None and last[0] == float(lam) \
+                    and last[1] == speed and np.array_equal(last[2], Y[:, self._nl_u]):
                 # the Jacobians of the last AFT evaluation at this very point (continuation's
                 # accepted corrector iterate)
                 Ju, Jv = last[3], last[4]
                 return dict(speed=speed, omega=speed / self.nu, theta=th, Ju=Ju, Jv=Jv,
                             nl_index=self.nl_index, M=d["M"], D=d["D"], K=d["K"], nu=self.nu)
-            if N == self.n_time:
+            if N == self.n_time and samples is None:
                 q, v, phi = self._nl_time(Y[:, self._nl_u], speed)
             else:
                 X = self._to_complex(Y[:, self._nl_u])            # (n_h, n_nl)
@@ -803,7 +803,7 @@ class HarmonicBalance(OnePassFormulation):
                 phi = self.nu * th
             _, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=True, speed=speed)
         else:
-            Ju = Jv = np.zeros((0, 0, N))
+            Ju = Jv = np.zeros((0, 0, th.size))
         return dict(speed=speed, omega=speed / self.nu, theta=th, Ju=Ju, Jv=Jv,
                     nl_index=self.nl_index, M=d["M"], D=d["D"], K=d["K"], nu=self.nu)
 

@@ -32,6 +32,8 @@ raises the count until the critical multipliers (the largest |μ|) agree within
 """
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
@@ -59,6 +61,8 @@ MODE_CUTOFF = 20.0
 MIN_MODES = 8
 #: exponentials evaluated in batches of at most this many matrix entries (32 MB)
 CHUNK_ENTRIES = 4_000_000
+#: the element Jacobians sampled in parts of at most this many entries each (128 MB)
+STREAM_ENTRIES = 16_000_000
 
 
 def default_mode_count(M, K, nl_index, highest_frequency: float) -> int:
@@ -153,26 +157,42 @@ def _commutator_of_first_order(Ab, Aa, r):
     return C
 
 
-def _monodromy(lin, n_modes, steps_total, substeps):
+def _simpson_weights(q):
+    """Composite Simpson weights (units of the step h) on a step's q + 1 samples."""
+    wS = np.ones(q + 1)
+    wS[1:-1:2], wS[2:-1:2] = 4.0, 2.0
+    return wS / (3.0 * q)
+
+
+def _array_steps(lin, steps_total, q, batch):
+    """The contact steps of a linearization holding the whole period (nl, nl, N): batches of
+    (step indices in time order, their q + 1 samples (b, q + 1, nl, nl) of ∂f/∂q and ∂f/∂v),
+    read in place (sample N = sample 0)."""
+    Jut, Jvt = _time_first(lin["Ju"]), _time_first(lin["Jv"])   # (q steps, nl, nl)
+    ns = Jut.shape[0]
+    idx = np.nonzero(_active_steps((Jut, Jvt), steps_total, q))[0]
+    for first in range(0, idx.size, batch):
+        i = idx[first:first + batch]
+        samples = (i[:, None] * q + np.arange(q + 1)) % ns  # (b, q + 1)
+        yield i, Jut[samples], Jvt[samples]
+
+
+def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None):
     """Φ (2 n_r, 2 n_r) of the reduced linearization over one period (module doc): the step
     exponentials of the steps with contact (batched), runs of steps without contact as binary
-    powers of exp(h A_0), multiplied in time order. The Jacobian samples are read once per
-    contact step (no copy of the (nl, nl, N) arrays)."""
+    powers of exp(h A_0), multiplied in time order. ``contact_steps``: an iterable of (steps,
+    their samples) in time order (:class:`_StreamedSteps`); default: read from ``lin``'s
+    whole-period Jacobians in place (no copy of the (nl, nl, N) arrays)."""
     A0, Mi, r, nl = _first_order_system(lin, n_modes)
     N = 2 * r
     h = 2 * np.pi / float(lin["omega"]) / steps_total
     q = 2 * int(substeps)                                    # samples per step
-    Jut, Jvt = _time_first(lin["Ju"]), _time_first(lin["Jv"])   # (q steps, nl, nl)
-    ns = Jut.shape[0]
-    # ∫ A over each step by composite Simpson on its q + 1 samples (weights in units of h)
-    wS = np.ones(q + 1)
-    wS[1:-1:2], wS[2:-1:2] = 4.0, 2.0
-    wS /= 3.0 * q
-    act = _active_steps((Jut, Jvt), steps_total, q)
+    wS = _simpson_weights(q)                                 # ∫ A over each step by Simpson
     Mnl = Mi[:, :nl]
     E0_powers = [sla.expm(h * A0)]
-    idx = np.nonzero(act)[0]
     chunk = max(1, CHUNK_ENTRIES // (4 * N * N))
+    if contact_steps is None:
+        contact_steps = _array_steps(lin, steps_total, q, chunk)
 
     def A_of(Jq, Jd):                                       # A0 + the contact part (b, N, N)
         A = np.broadcast_to(A0, (Jq.shape[0], N, N)).copy()
@@ -181,21 +201,76 @@ def _monodromy(lin, n_modes, steps_total, substeps):
         return A
     Phi = np.eye(N)
     done = 0                                                # steps multiplied into Φ
-    for first in range(0, idx.size, chunk):
-        i = idx[first:first + chunk]
-        samples = (i[:, None] * q + np.arange(q + 1)) % ns  # (b, q + 1)
-        Su, Sv = Jut[samples], Jvt[samples]                 # (b, q + 1, nl, nl)
-        Iu, Iv = np.einsum("k,bkij->bij", wS, Su), np.einsum("k,bkij->bij", wS, Sv)
-        Aa, Ab = A_of(Su[:, 0], Sv[:, 0]), A_of(Su[:, -1], Sv[:, -1])
-        Om = h * A_of(Iu, Iv)
-        Om += (h * h / 12) * _commutator_of_first_order(Ab, Aa, r)
-        E = sla.expm(Om)
-        for j, step in enumerate(i):
-            Phi = _apply_power(Phi, E0_powers, int(step) - done)
-            Phi = E[j] @ Phi
-            done = int(step) + 1
+    for steps, S_u, S_v in contact_steps:
+        for first in range(0, steps.size, chunk):
+            i, Su, Sv = (a[first:first + chunk] for a in (steps, S_u, S_v))  # (b, q + 1, ..)
+            Iu, Iv = np.einsum("k,bkij->bij", wS, Su), np.einsum("k,bkij->bij", wS, Sv)
+            Aa, Ab = A_of(Su[:, 0], Sv[:, 0]), A_of(Su[:, -1], Sv[:, -1])
+            Om = h * A_of(Iu, Iv)
+            Om += (h * h / 12) * _commutator_of_first_order(Ab, Aa, r)
+            E = sla.expm(Om)
+            for j, step in enumerate(i):
+                Phi = _apply_power(Phi, E0_powers, int(step) - done)
+                Phi = E[j] @ Phi
+                done = int(step) + 1
     Phi = _apply_power(Phi, E0_powers, steps_total - done)
     return Phi, r - nl
+
+
+class _StreamedSteps:
+    """The contact steps of the orbit with the element Jacobians evaluated a part of the period
+    at a time (``formulation.linearization(…, samples=…)``, at most ``STREAM_ENTRIES`` entries
+    per Jacobian and part): iterating yields (steps, samples) as :func:`_array_steps`, and
+    accumulates the per-entry min, max and sum of ∂f/∂q and ∂f/∂v over the N samples (each
+    sample once) for the time-invariance decision and the period mean. Why: at 96 blades the
+    two whole-period (N, 258, 258) arrays are 2.2 GB, and writing them (fresh pages) cost
+    4.7 of the 5.7 s CPU of the linearization; parts of ~250 samples take 1.0 s."""
+
+    def __init__(self, formulation, y, lam, n_time, steps_total, q, nl):
+        self.args = (formulation, y, lam, int(n_time))
+        self.steps_total, self.q = int(steps_total), int(q)
+        self.per = max(1, STREAM_ENTRIES // (self.q * max(nl, 1) ** 2))   # steps per part
+        self.lo = self.hi = self.total = None
+
+    def _accumulate(self, Jts):
+        lo = [J.min(axis=0) for J in Jts]
+        hi = [J.max(axis=0) for J in Jts]
+        tot = [J.sum(axis=0) for J in Jts]
+        if self.lo is None:
+            self.lo, self.hi, self.total = lo, hi, tot
+            return
+        self.lo = [np.minimum(a, b) for a, b in zip(self.lo, lo)]
+        self.hi = [np.maximum(a, b) for a, b in zip(self.hi, hi)]
+        self.total = [a + b for a, b in zip(self.total, tot)]
+
+    def __iter__(self):
+        formulation, y, lam, n_time = self.args
+        q = self.q
+        self.lo = self.hi = self.total = None
+        for s0 in range(0, self.steps_total, self.per):
+            c = min(self.steps_total, s0 + self.per) - s0
+            part = formulation.linearization(y, lam, n_time=n_time,
+                                             samples=np.arange(s0 * q, (s0 + c) * q + 1) % n_time)
+            Jts = (_time_first(part["Ju"]), _time_first(part["Jv"]))   # (c q + 1, nl, nl)
+            self._accumulate([J[:-1] for J in Jts])   # the last sample is the next part's first
+            nz = np.zeros(c * q + 1, bool)
+            for J in Jts:
+                nz |= (J.reshape(c * q + 1, -1) != 0).any(axis=1)
+            act = np.nonzero(nz[:-1].reshape(c, q).any(axis=1) | nz[q::q])[0]
+            if act.size:
+                samples = act[:, None] * q + np.arange(q + 1)
+                yield s0 + act, Jts[0][samples], Jts[1][samples]
+
+    def invariance_lin(self, lin):
+        """``lin`` with the two 'samples' min and max of each Jacobian: is_time_invariant of
+        it is that of the whole period (the spread max − min per entry, the largest |J|)."""
+        return dict(lin, Ju=np.stack([self.lo[0], self.hi[0]], axis=-1),
+                    Jv=np.stack([self.lo[1], self.hi[1]], axis=-1))
+
+    def mean_lin(self, lin):
+        """``lin`` with the period-mean Jacobians as its one sample."""
+        n = self.args[3]
+        return dict(lin, Ju=(self.total[0] / n)[..., None], Jv=(self.total[1] / n)[..., None])
 
 
 def _time_invariant(lin) -> bool:
@@ -206,7 +281,8 @@ def _time_invariant(lin) -> bool:
     Ju = lin["Ju"]
     if Ju.size == 0:
         return True
-    peak = np.abs(_time_first(Ju).reshape(Ju.shape[-1], -1)).max(axis=1)
+    Jt = _time_first(Ju).reshape(Ju.shape[-1], -1)
+    peak = np.maximum(Jt.max(axis=1), -Jt.min(axis=1))   # max |J| per sample, no |J| copy
     two = [int(np.argmin(peak)), int(np.argmax(peak))]
     if not is_time_invariant(dict(lin, Ju=Ju[..., two], Jv=lin["Jv"][..., two])):
         return False
@@ -227,8 +303,14 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     over the orbit) is solved exactly as one QEP on the same basis."""
     nu = max(int(getattr(formulation, "nu", 1) or 1), 1)
     steps_total = int(steps) * nu
-    if lin is None:
-        lin = formulation.linearization(y, lam, n_time=2 * int(substeps) * steps_total)
+    n_time = 2 * int(substeps) * steps_total
+    stream = None
+    if lin is None and _samples_by_part(formulation):
+        lin = formulation.linearization(y, lam, n_time=n_time, samples=[0])   # the linear part
+        stream = _StreamedSteps(formulation, y, lam, n_time, steps_total, 2 * int(substeps),
+                                len(lin["nl_index"]))
+    elif lin is None:
+        lin = formulation.linearization(y, lam, n_time=n_time)
     w = float(lin["omega"])
     if w <= 0:
         raise ValueError("the monodromy route needs a nonzero speed")
@@ -238,19 +320,25 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
         kmax = float(np.max(getattr(formulation, "harmonics", [1])))
         n_modes = default_mode_count(lin["M"], lin["K"], nl, max(kmax, 1.0) * w)
     n_modes = int(min(n_modes, n - nl.size))
-    if _time_invariant(lin):
-        res = time_invariant_result(lin, "craig_bampton", n_modes, w, tol)
+
+    def invariant(lin_mean):
+        res = time_invariant_result(lin_mean, "craig_bampton", n_modes, w, tol)
         res.method = "reduced_monodromy"
         return res
+    if stream is None and _time_invariant(lin):
+        return invariant(lin)
     Tp = 2 * np.pi / w
 
     def result(m):
-        Phi, m = _monodromy(lin, m, steps_total, substeps)
+        Phi, m = _monodromy(lin, m, steps_total, substeps, stream)
         mu = np.linalg.eigvals(Phi)
         with np.errstate(divide="ignore"):
             ex = np.log(mu.astype(complex)) / Tp
         return all_exponents_result(ex, w, tol, "reduced_monodromy", "none", n_modes=m)
     res = result(n_modes)
+    # streamed: the period's min / max per entry decide as is_time_invariant's full scan
+    if stream is not None and is_time_invariant(stream.invariance_lin(lin)):
+        return invariant(stream.mean_lin(lin))
     if not check_modes:
         return res
     while True:
@@ -263,6 +351,14 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
                 1.0, float(np.abs(b).max())):
             return big
         res = big
+
+
+def _samples_by_part(formulation) -> bool:
+    """Does ``formulation.linearization`` sample a part of the period (``samples=``)?"""
+    try:
+        return "samples" in inspect.signature(formulation.linearization).parameters
+    except (TypeError, ValueError):
+        return False
 
 
 def reduced_monodromy_pays(formulation, lam, max_size: int = 800) -> bool:
