@@ -220,57 +220,81 @@ def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None):
 class _StreamedSteps:
     """The contact steps of the orbit with the element Jacobians evaluated a part of the period
     at a time (``formulation.linearization(…, samples=…)``, at most ``STREAM_ENTRIES`` entries
-    per Jacobian and part): iterating yields (steps, samples) as :func:`_array_steps`, and
-    accumulates the per-entry min, max and sum of ∂f/∂q and ∂f/∂v over the N samples (each
-    sample once) for the time-invariance decision and the period mean. Why: at 96 blades the
-    two whole-period (N, 258, 258) arrays are 2.2 GB, and writing them (fresh pages) cost
-    4.7 of the 5.7 s CPU of the linearization; parts of ~250 samples take 1.0 s."""
+    per Jacobian and part): iterating yields (steps, samples) as :func:`_array_steps`. Why: at
+    96 blades the two whole-period (N, 258, 258) arrays are 2.2 GB, and writing them into
+    fresh pages cost more than evaluating them (5.0 s CPU against 2.6 s in parts).
 
-    def __init__(self, formulation, y, lam, n_time, steps_total, q, nl):
+    The time-invariance decision on the way, as is_time_invariant's full scan: once a sample
+    with both Jacobians zero and one with max |J| above the round-off floor have been seen,
+    the two-sample test says 'varying' (the spread of the period is at least that max |J|, and
+    the floor 64 ε max(max |K|, max |J|) is below it as soon as the two-sample one is); until
+    then the per-entry min, max and sum over the samples (each once) are kept for the scan
+    of the whole period and its mean."""
+
+    def __init__(self, formulation, y, lam, n_time, steps_total, q, lin):
         self.args = (formulation, y, lam, int(n_time))
+        self.lin = lin                                       # its linear part (K: the floor)
         self.steps_total, self.q = int(steps_total), int(q)
-        self.per = max(1, STREAM_ENTRIES // (self.q * max(nl, 1) ** 2))   # steps per part
-        self.lo = self.hi = self.total = None
+        nl = max(len(lin["nl_index"]), 1)
+        self.per = max(1, STREAM_ENTRIES // (self.q * nl * nl))   # steps per part
+        self.varying = False
+        self.stats = None
 
     def _accumulate(self, Jts):
-        lo = [J.min(axis=0) for J in Jts]
-        hi = [J.max(axis=0) for J in Jts]
-        tot = [J.sum(axis=0) for J in Jts]
-        if self.lo is None:
-            self.lo, self.hi, self.total = lo, hi, tot
+        new = [(J.min(axis=0), J.max(axis=0), J.sum(axis=0)) for J in Jts]
+        if self.stats is None:
+            self.stats = new
             return
-        self.lo = [np.minimum(a, b) for a, b in zip(self.lo, lo)]
-        self.hi = [np.maximum(a, b) for a, b in zip(self.hi, hi)]
-        self.total = [a + b for a, b in zip(self.total, tot)]
+        self.stats = [(np.minimum(a[0], b[0]), np.maximum(a[1], b[1]), a[2] + b[2])
+                      for a, b in zip(self.stats, new)]
+
+    def _decide(self, Jts, peaks, zero_seen):
+        """Set ``varying`` by the two-sample test (class doc) on this part."""
+        k = int(np.argmax(np.maximum(*peaks)))
+        if not zero_seen or max(p[k] for p in peaks) == 0:
+            return
+        two = [np.stack([np.zeros_like(J[k]), J[k]], axis=-1) for J in Jts]
+        self.varying = not is_time_invariant(dict(self.lin, Ju=two[0], Jv=two[1]))
+        if self.varying:
+            self.stats = None
 
     def __iter__(self):
         formulation, y, lam, n_time = self.args
         q = self.q
-        self.lo = self.hi = self.total = None
+        self.varying, self.stats = False, None
+        zero_seen = False
         for s0 in range(0, self.steps_total, self.per):
             c = min(self.steps_total, s0 + self.per) - s0
             part = formulation.linearization(y, lam, n_time=n_time,
                                              samples=np.arange(s0 * q, (s0 + c) * q + 1) % n_time)
             Jts = (_time_first(part["Ju"]), _time_first(part["Jv"]))   # (c q + 1, nl, nl)
-            self._accumulate([J[:-1] for J in Jts])   # the last sample is the next part's first
-            nz = np.zeros(c * q + 1, bool)
-            for J in Jts:
-                nz |= (J.reshape(c * q + 1, -1) != 0).any(axis=1)
+            flat = [J.reshape(c * q + 1, -1) for J in Jts]
+            peaks = [np.maximum(F.max(axis=1), -F.min(axis=1)) if F.shape[1]   # max |J|
+                     else np.zeros(c * q + 1) for F in flat]
+            nz = (peaks[0] > 0) | (peaks[1] > 0)
+            if not self.varying:
+                zero_seen = zero_seen or not nz[:-1].all()
+                self._decide(Jts, peaks, zero_seen)
+            if not self.varying:      # the last sample is the next part's first: each once
+                self._accumulate([J[:-1] for J in Jts])
             act = np.nonzero(nz[:-1].reshape(c, q).any(axis=1) | nz[q::q])[0]
             if act.size:
                 samples = act[:, None] * q + np.arange(q + 1)
                 yield s0 + act, Jts[0][samples], Jts[1][samples]
 
-    def invariance_lin(self, lin):
-        """``lin`` with the two 'samples' min and max of each Jacobian: is_time_invariant of
-        it is that of the whole period (the spread max − min per entry, the largest |J|)."""
-        return dict(lin, Ju=np.stack([self.lo[0], self.hi[0]], axis=-1),
-                    Jv=np.stack([self.lo[1], self.hi[1]], axis=-1))
+    def time_invariant(self) -> bool:
+        """is_time_invariant of the whole period (after an iteration)."""
+        if self.varying:
+            return False
+        (lo_u, hi_u, _), (lo_v, hi_v, _) = self.stats
+        return is_time_invariant(dict(self.lin, Ju=np.stack([lo_u, hi_u], axis=-1),
+                                      Jv=np.stack([lo_v, hi_v], axis=-1)))
 
-    def mean_lin(self, lin):
-        """``lin`` with the period-mean Jacobians as its one sample."""
+    def mean_lin(self):
+        """The linearization with the period-mean Jacobians as its one sample (invariant)."""
         n = self.args[3]
-        return dict(lin, Ju=(self.total[0] / n)[..., None], Jv=(self.total[1] / n)[..., None])
+        return dict(self.lin, Ju=(self.stats[0][2] / n)[..., None],
+                    Jv=(self.stats[1][2] / n)[..., None])
 
 
 def _time_invariant(lin) -> bool:
@@ -307,8 +331,7 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     stream = None
     if lin is None and _samples_by_part(formulation):
         lin = formulation.linearization(y, lam, n_time=n_time, samples=[0])   # the linear part
-        stream = _StreamedSteps(formulation, y, lam, n_time, steps_total, 2 * int(substeps),
-                                len(lin["nl_index"]))
+        stream = _StreamedSteps(formulation, y, lam, n_time, steps_total, 2 * int(substeps), lin)
     elif lin is None:
         lin = formulation.linearization(y, lam, n_time=n_time)
     w = float(lin["omega"])
@@ -337,8 +360,8 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
         return all_exponents_result(ex, w, tol, "reduced_monodromy", "none", n_modes=m)
     res = result(n_modes)
     # streamed: the period's min / max per entry decide as is_time_invariant's full scan
-    if stream is not None and is_time_invariant(stream.invariance_lin(lin)):
-        return invariant(stream.mean_lin(lin))
+    if stream is not None and stream.time_invariant():
+        return invariant(stream.mean_lin())
     if not check_modes:
         return res
     while True:
