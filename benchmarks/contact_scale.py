@@ -22,7 +22,10 @@ arclength scale and Hill on the Craig–Bampton basis (30 modes, adaptive H = 3/
 ``--dense 24 48`` (default) also runs those blade counts with today's dense step and today's
 reduced monodromy (the code of the session's start: ``dense_step``, ``_old_monodromy``),
 interleaved with the new path in the same process (best of two each; the two points and their
-critical multipliers are compared first). ``--verify`` compares Hill (Craig–Bampton, the
+critical multipliers are compared first). ``--stability-today 24 48 96`` (default) runs the stability check of those points also with
+today's whole-period route (the Jacobians of the whole period in one linearization: the route
+before the streamed one), interleaved, 3 repeats each: CPU / wall min and median, the critical
+multipliers compared, and the exponents with either. ``--verify`` compares Hill (Craig–Bampton, the
 same modes) with the reduced monodromy on three
 points of the shipped model's branch (critical multipliers).
 
@@ -127,7 +130,7 @@ class old_code:
         self.hbm.HOMOTOPY_MANY_UNKNOWNS, self.hbm.HarmonicBalance._aft_jacobian = self.saved
 
 
-def _old_monodromy(lin, n_modes, steps_total, substeps):
+def _old_monodromy(lin, n_modes, steps_total, substeps, contact_steps=None):
     """The reduced monodromy of the session's start: every step exponential stored,
     the (nl, nl, N) Jacobians copied (sample N appended, Simpson sums over strided
     slices), the product by pairwise reduction."""
@@ -187,14 +190,78 @@ class dense_step:
         import windmill_fe.solvers.stability_reduced as sr
         from windmill_fe.solvers.exponents import is_time_invariant
         self.hs, self.saved = hs, hs.SPARSE_MIN_NL
-        self.sr, self.saved_sr = sr, (sr._monodromy, sr._time_invariant)
+        self.sr = sr
+        self.saved_sr = (sr._monodromy, sr._time_invariant, sr._samples_by_part)
         hs.SPARSE_MIN_NL = 1 << 60
         sr._monodromy, sr._time_invariant = _old_monodromy, is_time_invariant
+        sr._samples_by_part = lambda formulation: False          # the whole period at once
         return self
 
     def __exit__(self, *exc):
         self.hs.SPARSE_MIN_NL = self.saved
-        self.sr._monodromy, self.sr._time_invariant = self.saved_sr
+        self.sr._monodromy, self.sr._time_invariant, self.sr._samples_by_part = self.saved_sr
+
+
+def _branch_start_time_invariant(lin) -> bool:
+    """stability_reduced._time_invariant before the streamed route: the per-sample peak from
+    a |J| copy of the whole period (1.1 GB at 96 blades)."""
+    from windmill_fe.solvers.exponents import is_time_invariant
+    from windmill_fe.solvers.stability_reduced import _time_first
+    Ju = lin["Ju"]
+    if Ju.size == 0:
+        return True
+    peak = np.abs(_time_first(Ju).reshape(Ju.shape[-1], -1)).max(axis=1)
+    two = [int(np.argmin(peak)), int(np.argmax(peak))]
+    if not is_time_invariant(dict(lin, Ju=Ju[..., two], Jv=lin["Jv"][..., two])):
+        return False
+    return is_time_invariant(lin)
+
+
+class whole_period:
+    """Today's stability route before issue 18's streamed one (the stability-at-scale change):
+    the element Jacobians of the whole period in one linearization (two (N, n_nl, n_nl)
+    arrays), the time-invariance peak from a |J| copy; the same reduced monodromy."""
+
+    def __enter__(self):
+        import windmill_fe.solvers.stability_reduced as sr
+        self.sr, self.saved = sr, (sr._samples_by_part, sr._time_invariant)
+        sr._samples_by_part = lambda formulation: False
+        sr._time_invariant = _branch_start_time_invariant
+        return self
+
+    def __exit__(self, *exc):
+        self.sr._samples_by_part, self.sr._time_invariant = self.saved
+
+
+def stability_same_run(hb, y, speed=150.0, repeats=3):
+    """hill_stability(method='auto') of one point, the streamed route against today's
+    whole-period route (``whole_period``), interleaved ``repeats`` times in this process (BLAS
+    on one thread for both): CPU and wall min / median of each, the critical multipliers
+    (4 largest |μ|) compared and the verdicts."""
+    from windmill_fe.solvers.stability import hill_stability
+    from windmill_fe.solvers.stability_reduced import critical_multipliers
+    out = {"new": [], "today": []}
+    res = {}
+    for _ in range(repeats):
+        for name in ("new", "today"):
+            ctx = whole_period() if name == "today" else None
+            if ctx:
+                ctx.__enter__()
+            try:
+                t0, c0 = time.perf_counter(), time.process_time()
+                res[name] = hill_stability(hb, y, speed, method="auto")
+                out[name].append((time.process_time() - c0, time.perf_counter() - t0))
+            finally:
+                if ctx:
+                    ctx.__exit__()
+    a, b = critical_multipliers(res["new"], 4), critical_multipliers(res["today"], 4)
+    row = {k: (min(c for c, _ in v), float(np.median([c for c, _ in v])),
+               min(w for _, w in v), float(np.median([w for _, w in v])))
+           for k, v in out.items()}
+    row["rel"] = float(np.abs(a - b).max() / np.abs(b).max())
+    row["stable"] = (res["new"].stable, res["today"].stable)
+    row["mu"] = float(np.abs(a[0]))
+    return row
 
 
 def point(hb, speed=150.0, old=False, dense=False, stability=True):
@@ -333,6 +400,9 @@ def main():
                     help="blade counts also run with today's dense step, interleaved in the "
                          "same run (the same point checked identical first)")
     ap.add_argument("--no-stability", action="store_true")
+    ap.add_argument("--stability-today", type=int, nargs="*", default=[24, 48, 96],
+                    help="blade counts whose stability check is also run with today's "
+                         "whole-period route, interleaved (3 repeats each, same point)")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     print(f"load average {os.getloadavg()[0]:.1f} (2 cores shared)")
@@ -362,6 +432,16 @@ def main():
                           flush=True)
             times[(H, B)] = (rows[False]["n_nl"], rows[False]["c_point"],
                              rows[False]["c_point"] + rows[False]["c_stab"])
+            if B in args.stability_today and not args.no_stability:
+                st = stability_same_run(formulation(B, C, H), rows[False]["y"])
+                print(f"    stability, same run (CPU min / median, wall min / median [s]): "
+                      f"streamed {st['new'][0]:.2f} / {st['new'][1]:.2f}, "
+                      f"{st['new'][2]:.2f} / {st['new'][3]:.2f}; today (whole period) "
+                      f"{st['today'][0]:.2f} / {st['today'][1]:.2f}, {st['today'][2]:.2f} / "
+                      f"{st['today'][3]:.2f}; |mu|max {st['mu']:.6f}, critical multipliers "
+                      f"equal to {st['rel']:.1e} (relative), stable {st['stable']}", flush=True)
+                times[(H, B)] += (rows[False]["c_point"] + st["new"][0],
+                                  rows[False]["c_point"] + st["today"][0])
             if args.old and B == min(args.sizes) and H == 5:
                 show(fmt(point(formulation(B, C, H), old=True), B, C, f"{H} old"))
     for H in args.harmonics:
@@ -373,6 +453,11 @@ def main():
             print(f"H = {H}: CPU cost per point ~ n_contact^{e1:.2f} (HBM solve), "
                   f"^{e2:.2f} (solve + stability) over blades "
                   f"{[B for B in (24, 48, 96) if (H, B) in times]}")
+            if all(len(p) == 5 for p in pts):   # stability min of the same-run repeats
+                e3 = np.polyfit(n, np.log([p[3] for p in pts]), 1)[0]
+                e4 = np.polyfit(n, np.log([p[4] for p in pts]), 1)[0]
+                print(f"        with the same-run stability minima: ^{e3:.2f} (streamed), "
+                      f"^{e4:.2f} (today's whole-period route)")
     if args.old:
         hb = formulation()
         show(fmt(point(hb), "model", 32, 5))
