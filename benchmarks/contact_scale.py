@@ -22,11 +22,12 @@ arclength scale and Hill on the Craig–Bampton basis (30 modes, adaptive H = 3/
 ``--dense 24 48`` (default) also runs those blade counts with today's dense step and today's
 reduced monodromy (the code of the session's start: ``dense_step``, ``_old_monodromy``),
 interleaved with the new path in the same process (best of two each; the two points and their
-critical multipliers are compared first). ``--stability-today 24 48 96`` (default) runs the stability check of those points also with
-today's whole-period route (the Jacobians of the whole period in one linearization: the route
-before the streamed one), interleaved, 3 repeats each: CPU / wall min and median, the critical
-multipliers compared, and the exponents with either. ``--verify`` compares Hill (Craig–Bampton, the
-same modes) with the reduced monodromy on three
+critical multipliers are compared first). ``--stability-today 24 48 96`` (default) runs the
+stability check of those points also with today's whole-period route (the Jacobians of the
+whole period in one linearization: the route before the streamed one), interleaved, 3 repeats
+each: CPU / wall min and median, the critical multipliers compared, and the exponents with
+either. ``--verify`` compares Hill (Craig–Bampton, the same modes) with the reduced monodromy
+on three
 points of the shipped model's branch (critical multipliers).
 
     python benchmarks/contact_scale.py                 # family at H = 5 and 10, the branch

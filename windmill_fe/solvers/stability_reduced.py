@@ -21,7 +21,11 @@ integrated over the period T_p = 2πν/Ω by 4th-order Magnus steps (the scheme 
 h²/12 [A_1, A_0], Φ = Π exp(Ω_i), the exponentials batched, the product by pairwise reduction.
 Steps on which every sampled Jacobian is zero (no contact) share one exponential exp(h A_0).
 The Jacobians are sampled by the formulation's ``linearization`` on the 2·steps·ν angles
-t_j = j h / 2. Exponents λ = log(μ)/T_p (principal branch: equal to Hill's modulo iω).
+t_j = j h / 2 — a part of the period at a time when it takes ``samples=`` (at most
+``STREAM_ENTRIES`` entries per part, consumed by that part's steps: :class:`_StreamedSteps`;
+the whole period is never held), else in one call; ``lin=`` given: that whole-period
+linearization (today's route, the reference of tests/test_stability_streamed.py). Exponents
+λ = log(μ)/T_p (principal branch: equal to Hill's modulo iω).
 
 Mode count. Default: every fixed-interface mode whose frequency is below
 ``MODE_CUTOFF`` × the highest retained HBM frequency (at least ``MIN_MODES``): the modes above
