@@ -168,25 +168,22 @@ def _simpson_weights(q):
     return wS / (3.0 * q)
 
 
-def _array_steps(lin, steps_total, q, batch):
-    """The contact steps of a linearization holding the whole period (nl, nl, N): batches of
-    (step indices in time order, their q + 1 samples (b, q + 1, nl, nl) of ∂f/∂q and ∂f/∂v),
-    read in place (sample N = sample 0)."""
+def _array_steps(lin, steps_total, q):
+    """The contact steps of a linearization holding the whole period (nl, nl, N), as one
+    (step indices in time order, their first samples, ∂f/∂q and ∂f/∂v samples-first (N, nl,
+    nl)): read in place, sample N = sample 0."""
     Jut, Jvt = _time_first(lin["Ju"]), _time_first(lin["Jv"])   # (q steps, nl, nl)
-    ns = Jut.shape[0]
     idx = np.nonzero(_active_steps((Jut, Jvt), steps_total, q))[0]
-    for first in range(0, idx.size, batch):
-        i = idx[first:first + batch]
-        samples = (i[:, None] * q + np.arange(q + 1)) % ns  # (b, q + 1)
-        yield i, Jut[samples], Jvt[samples]
+    yield idx, idx * q, Jut, Jvt
 
 
 def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None):
     """Φ (2 n_r, 2 n_r) of the reduced linearization over one period (module doc): the step
     exponentials of the steps with contact (batched), runs of steps without contact as binary
     powers of exp(h A_0), multiplied in time order. ``contact_steps``: an iterable of (steps,
-    their samples) in time order (:class:`_StreamedSteps`); default: read from ``lin``'s
-    whole-period Jacobians in place (no copy of the (nl, nl, N) arrays)."""
+    the index of their first samples, ∂f/∂q and ∂f/∂v samples-first) in time order, a step's
+    q + 1 samples from its first on, modulo the samples held (:class:`_StreamedSteps`);
+    default: ``lin``'s whole-period Jacobians in place (no copy of the (nl, nl, N) arrays)."""
     A0, Mi, r, nl = _first_order_system(lin, n_modes)
     N = 2 * r
     h = 2 * np.pi / float(lin["omega"]) / steps_total
@@ -196,7 +193,7 @@ def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None):
     E0_powers = [sla.expm(h * A0)]
     chunk = max(1, CHUNK_ENTRIES // (4 * N * N))
     if contact_steps is None:
-        contact_steps = _array_steps(lin, steps_total, q, chunk)
+        contact_steps = _array_steps(lin, steps_total, q)
 
     def A_of(Jq, Jd):                                       # A0 + the contact part (b, N, N)
         A = np.broadcast_to(A0, (Jq.shape[0], N, N)).copy()
@@ -205,9 +202,11 @@ def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None):
         return A
     Phi = np.eye(N)
     done = 0                                                # steps multiplied into Φ
-    for steps, S_u, S_v in contact_steps:
+    for steps, starts, Jut, Jvt in contact_steps:
         for first in range(0, steps.size, chunk):
-            i, Su, Sv = (a[first:first + chunk] for a in (steps, S_u, S_v))  # (b, q + 1, ..)
+            i = steps[first:first + chunk]
+            samples = (starts[first:first + chunk, None] + np.arange(q + 1)) % Jut.shape[0]
+            Su, Sv = Jut[samples], Jvt[samples]             # (b, q + 1, nl, nl)
             Iu, Iv = np.einsum("k,bkij->bij", wS, Su), np.einsum("k,bkij->bij", wS, Sv)
             Aa, Ab = A_of(Su[:, 0], Sv[:, 0]), A_of(Su[:, -1], Sv[:, -1])
             Om = h * A_of(Iu, Iv)
@@ -224,7 +223,7 @@ def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None):
 class _StreamedSteps:
     """The contact steps of the orbit with the element Jacobians evaluated a part of the period
     at a time (``formulation.linearization(…, samples=…)``, at most ``STREAM_ENTRIES`` entries
-    per Jacobian and part): iterating yields (steps, samples) as :func:`_array_steps`. Why: at
+    per Jacobian and part): iterating yields each part as :func:`_array_steps`. Why: at
     96 blades the two whole-period (N, 258, 258) arrays are 2.2 GB, and writing them into
     fresh pages cost more than evaluating them (5.0 s CPU against 2.6 s in parts).
 
@@ -283,8 +282,7 @@ class _StreamedSteps:
                 self._accumulate([J[:-1] for J in Jts])
             act = np.nonzero(nz[:-1].reshape(c, q).any(axis=1) | nz[q::q])[0]
             if act.size:
-                samples = act[:, None] * q + np.arange(q + 1)
-                yield s0 + act, Jts[0][samples], Jts[1][samples]
+                yield s0 + act, act * q, Jts[0], Jts[1]
 
     def time_invariant(self) -> bool:
         """is_time_invariant of the whole period (after an iteration)."""
