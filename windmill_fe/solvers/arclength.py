@@ -115,9 +115,11 @@ class Tracer:
 
     def eval(self, z):
         self.nev += 1
-        own = getattr(self.form, "arclength_operator", None)   # A solving its own bordered
+        # a formulation's own bordered systems (PeriodicFormulation.arclength_operator; the
+        # Newton homotopy's object of solvers/newton.py has no hooks, hence the default)
+        own = getattr(self.form, "arclength_operator", None)
         out = None if own is None else own(self.y(z), self.lam(z), self.ys, self.ls)
-        if out is not None:   # systems (sparse HBM: solvers/hbm_sparse_branch.py)
+        if out is not None:
             return out
         R, Jy, Jl = self.form.evaluate(self.y(z), self.lam(z))
         if sp.issparse(Jy):

@@ -133,6 +133,8 @@ class PeriodicFormulation:
     nu                        sub-harmonic index ν recorded in ``Branch.nu`` (default 1)
     problem                   the NonlinearProblem behind it (default None)
     clearance                 the contact gap drawn by ``Branch.plot`` (default: from problem)
+    arclength_operator        (F, A) of the corrector's bordered systems solved by the
+                              formulation itself (default: None, the Tracer's dense/sparse A)
     ========================  ==========================================================
 
     The multi-start search also uses :attr:`autonomous` and :meth:`random_guess`. Work done is
@@ -211,6 +213,13 @@ class PeriodicFormulation:
         (HBM: the end of the Newton homotopy from the linear response; shooting: the HBM
         orbit) but never calls a driver. A ConvergenceError (or any error) counts as that
         start's failure. Default: None, no second start."""
+        return None
+
+    def arclength_operator(self, y, lam, ys, ls):
+        """(F, A) for the pseudo-arclength corrector when the formulation solves the bordered
+        systems itself (A has ``bordered_solve`` and ``tangent``: the sparse HBM step,
+        :class:`~windmill_fe.solvers.hbm_sparse_branch.SparseBorderedOperator`); y, λ unscaled,
+        ys, ls the Tracer's scales. Default: None, the Tracer builds A = [∂F/∂y ys, ∂F/∂λ ls]."""
         return None
 
     def restart_guess(self, lam: float) -> np.ndarray | None:
