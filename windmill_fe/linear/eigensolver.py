@@ -18,7 +18,8 @@ from windmill_fe.system.linalg import (BAND_MAX, BandLU, EigenPairs, SingularMat
                                        SpeedMatrices, arpack_eigs, backward_errors,
                                        band_arnoldi_expander, band_negative_count, dense_qep,
                                        factor_general, krylov_schur, negative_count,
-                                       one_blas_thread, rayleigh_polish)
+                                       one_blas_thread, rayleigh_polish,
+                                       rayleigh_polish_of, real_times_complex)
 
 
 DENSE_MAX_DOFS = 600  # FRF by modal superposition (all modes): dense up to this many DOFs
@@ -110,16 +111,6 @@ class SubSystem:
 def _compact(A):
     A.eliminate_zeros()
     return A
-
-
-class _SumOp:
-    """C + Ω G as an operator for products with a block of vectors (no matrix sum formed)."""
-
-    def __init__(self, C, G, speed):
-        self.C, self.G, self.speed = C, G, float(speed)
-
-    def __matmul__(self, X):
-        return self.C @ X + self.speed * (self.G @ X) if self.speed else self.C @ X
 
 
 class EigenSolver:
@@ -250,12 +241,15 @@ class EigenSolver:
         if fixed is None:
             norms = (pat.norm1(dm), pat.norm1(dd), pat.norm1(dk))
             return rayleigh_polish(csr(dm), csr(dd), csr(dk), lam, Q, norms, conservative)
-        if self._mk is None:  # without the union pattern's explicit zeros; ‖M‖₁, ‖K‖₁
-            self._mk = tuple(_compact(csr(fixed.data[x])) for x in "MCGK") + (
-                pat.norm1(dm), pat.norm1(dk))
-        Mr, Cr, Gr, Kr, nm, nk = self._mk
-        return rayleigh_polish(Mr, _SumOp(Cr, Gr, speed), Kr, lam, Q, (nm, pat.norm1(dd), nk),
-                               conservative)
+        if self._mk is None:  # [M; C; G; K] without the union pattern's explicit zeros
+            self._mk = (_compact(sp.vstack([csr(fixed.data[x]) for x in "MCGK"], format="csr")),
+                        pat.norm1(dm), pat.norm1(dk))
+        MCGK, nm, nk = self._mk
+        n = self.n
+        Y = real_times_complex(MCGK, Q)  # one product for the four matrices
+        DQ = Y[n:2 * n] + speed * Y[2 * n:3 * n] if speed else Y[n:2 * n]
+        return rayleigh_polish_of(Y[:n], DQ, Y[3 * n:], lam, Q, (nm, pat.norm1(dd), nk),
+                                  conservative)
 
     def _check_residuals(self, speed, lam, be, method):
         """ConvergenceError if an eigenpair's relative residual ``be`` (normwise backward
@@ -563,9 +557,10 @@ class EigenSolver:
             rows, cols = pat.rows_cols
             r2, c2 = np.concatenate([rows, rows]), np.concatenate([cols, cols + n])
             order = np.lexsort((c2, r2))  # CSR order: by row, then by column
-            indptr = np.zeros(n + 1, np.int32)
+            # int64 indices: what the compiled expansion takes (no conversion per speed)
+            indptr = np.zeros(n + 1, np.int64)
             indptr[1:] = np.cumsum(np.bincount(r2, minlength=n))
-            self._md_structure = (pat, order, c2[order].astype(np.int32), indptr)
+            self._md_structure = (pat, order, c2[order].astype(np.int64), indptr)
         _, order, indices, indptr = self._md_structure
         A = sp.csr_matrix((np.concatenate([a, b])[order], indices, indptr), shape=(n, 2 * n))
         A.has_sorted_indices = True

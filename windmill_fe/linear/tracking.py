@@ -146,9 +146,12 @@ def _campbell(s, speeds, n_modes, n_cand, orders, refine):
 def _start_vector(Q, lam):
     """Real Krylov start vector in the span of the previous speed's modes z = [φ; λφ]."""
     ok = np.isfinite(lam)
-    z = np.vstack([Q[:, ok], Q[:, ok] * lam[ok][None, :]])
-    scale = np.linalg.norm(z, axis=0)
-    v = (z / np.where(scale > 0, scale, 1)).sum(1)
+    if not ok.all():
+        Q, lam = Q[:, ok], lam[ok]
+    # Σ_j z_j / ‖z_j‖ with z_j = [φ_j; λ_j φ_j], ‖z_j‖ = ‖φ_j‖ (1 + |λ_j|²)^½: two products
+    scale = np.linalg.norm(Q, axis=0) * np.sqrt(1.0 + np.abs(lam) ** 2)
+    c = 1.0 / np.where(scale > 0, scale, np.inf)
+    v = np.concatenate([Q @ c, Q @ (lam * c)])
     v = v.real + v.imag
     return v if np.linalg.norm(v) > 0 else None
 

@@ -23,7 +23,8 @@ from windmill_fe.system.linalg.lu import (Pattern, SpeedMatrices, DENSE_LU_MIN_D
 from windmill_fe.system.linalg.eigen import (EigenPairs, massless_static, massless_static_sparse,
                                              dense_qep, krylov_schur, arpack_eigs, norm1,
                                              backward_errors,
-                                             backward_errors_of, rayleigh_polish, negative_count)
+                                             backward_errors_of, rayleigh_polish, rayleigh_polish_of,
+                                             real_times_complex, negative_count)
 from windmill_fe.system.linalg.compiled import (band_arnoldi_expander, band_negative_count,
                                                 use_compiled)
 from windmill_fe.system.linalg.undamped import (DENSE_EIG_MAX, massless_dofs, static_condensation,
@@ -35,6 +36,7 @@ __all__ = ["one_blas_thread", "single_blas", "Pattern", "SpeedMatrices", "DENSE_
            "BAND_MAX", "BandLU", "factor", "factor_general", "as_dense", "symmetric_part", "LU",
            "EigenPairs", "massless_static", "massless_static_sparse", "dense_qep", "krylov_schur",
            "arpack_eigs", "norm1", "backward_errors", "backward_errors_of", "rayleigh_polish",
+           "rayleigh_polish_of", "real_times_complex",
            "negative_count", "band_arnoldi_expander", "band_negative_count",
            "use_compiled",
            "DENSE_EIG_MAX", "massless_dofs", "static_condensation", "lowest_modes",

@@ -271,13 +271,13 @@ def krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=N
                 continue
         if converged:
             if mm >= N or n_verify >= 4 or not verify:
-                return tw, Vt[:mm].T @ Y[:, want]
+                return tw, ritz_vectors(Vt[:mm], Y[:, want])
             # verify: lock the wanted Schur vectors, then a short run from a random vector
             # orthogonal to them; a missed copy of a wanted eigenvalue dominates there
             r = reorder(Hm, np.abs(tw).min() * (1 - 1e-10))
             if r is None or r[2] >= m - 2:
-                return tw, Vt[:mm].T @ Y[:, want]
-            saved = (tw, Vt[:mm].T @ Y[:, want])
+                return tw, ritz_vectors(Vt[:mm], Y[:, want])
+            saved = (tw, ritz_vectors(Vt[:mm], Y[:, want]))
             T, Zs, p = r
             Vt[:p] = Zs[:, :p].T @ Vt[:mm]
             H[:] = 0
@@ -330,6 +330,17 @@ def krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=N
                            where=where)
 
 
+def ritz_vectors(Vt, Y) -> np.ndarray:
+    """Vtᵀ Y: the Ritz vectors of the basis ``Vt`` (by rows) and the coordinates ``Y``; a real
+    basis times complex coordinates as one real product with Y's interleaved (real,
+    imaginary) view (no complex copy of the basis)."""
+    if np.iscomplexobj(Vt) or not np.iscomplexobj(Y):
+        return Vt.T @ Y
+    Y = np.ascontiguousarray(Y)
+    X = Vt.T @ Y.view(float).reshape(Y.shape[0], 2 * Y.shape[1])
+    return np.ascontiguousarray(X).view(complex)
+
+
 def arpack_eigs(apply, N, k, v0, tol, where=""):
     """The ``k`` eigenpairs of largest modulus of the real linear map ``apply`` (N-vectors) by
     ARPACK's implicitly restarted Arnoldi (``scipy.sparse.linalg.eigs``, ncv = 2k + 1), started
@@ -373,6 +384,17 @@ def backward_errors(M, D, K, lam, Q, norms=None) -> np.ndarray:
     return backward_errors_of(M @ Q, D @ Q, K @ Q, lam, np.abs(Q).sum(0), norms)
 
 
+def real_times_complex(A, Q) -> np.ndarray:
+    """A @ Q for a real sparse (CSR) or dense A and a complex Q, as ONE real product with the
+    interleaved (real, imaginary) view of Q: no complex copy of A (SciPy upcasts a real sparse
+    matrix to complex for a complex operand; measured on 204 DOFs × 24 vectors, 52 µs for
+    M @ Q alone against 68 µs for [M; C; G; K] @ Q stacked this way)."""
+    Q = np.ascontiguousarray(Q, dtype=complex)
+    m = Q.shape[1]
+    Y = A @ Q.view(float).reshape(Q.shape[0], 2 * m)
+    return np.ascontiguousarray(Y).view(complex).reshape(Y.shape[0], m)
+
+
 def backward_errors_of(MQ, DQ, KQ, lam, q1, norms) -> np.ndarray:
     """:func:`backward_errors` from the products MQ, DQ, KQ and the ‖φ_j‖₁ ``q1``."""
     R = MQ * (lam * lam)[None, :] + DQ * lam[None, :] + KQ
@@ -396,7 +418,12 @@ def rayleigh_polish(M, D, K, lam, Q, norms, conservative: bool):
     lam = np.asarray(lam)
     if lam.size == 0:
         return lam, np.zeros(0)
-    MQ, DQ, KQ = M @ Q, D @ Q, K @ Q
+    return rayleigh_polish_of(M @ Q, D @ Q, K @ Q, lam, Q, norms, conservative)
+
+
+def rayleigh_polish_of(MQ, DQ, KQ, lam, Q, norms, conservative: bool):
+    """:func:`rayleigh_polish` from the products MQ, DQ, KQ."""
+    lam = np.asarray(lam)
     if conservative:
         Qc = np.conj(Q)
         a, b, c = ((Qc * X).sum(0) for X in (MQ, DQ, KQ))
