@@ -15,11 +15,14 @@ dense eigenvalues of this 164-DOF rotor carry ~1e-11 of their own round-off).
 """
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from windmill_fe import linear
+from windmill_fe import assemble, linear, load_model
 from windmill_fe.linear import eigensolver
 from windmill_fe.system import linalg
 from windmill_fe.system.linalg import BandLU, band_arnoldi_expander, compiled
@@ -217,3 +220,82 @@ def test_compiled_kernels_only_once_numba_is_imported(rotor, monkeypatch):
     np.testing.assert_allclose(without.eigenvalues, with_kernels.eigenvalues, rtol=1e-10)
     monkeypatch.setattr(compiled, "USE_COMPILED", False)
     assert not compiled.use_compiled()
+
+
+# ------------------------------------------------------------------ the benchmark's rotor
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def bench_rotor(tmp_path_factory):
+    """The 50-element Campbell rotor of benchmarks/linear.py (204 DOFs; the one timed against
+    ROSS by benchmarks/peers.py), and its 20 Campbell speeds."""
+    spec = importlib.util.spec_from_file_location("bench_linear", REPO / "benchmarks" / "linear.py")
+    lb = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(lb)
+    path = lb.load_yaml_text(lb.campbell_rotor_yaml(50), str(tmp_path_factory.mktemp("r")), "r50")
+    return assemble(load_model(path)), np.asarray(lb.CAMPBELL_SPEEDS, float)
+
+
+@pytest.mark.parametrize("kernels", [True, False], ids=["compiled", "no-kernels"])
+def test_benchmark_rotor_campbell_is_the_dense_one(bench_rotor, monkeypatch, kernels):
+    """The timed Campbell (20 speeds × 6 modes, warm-started fast path, with and without the
+    compiled kernels) gives the dense QZ frequencies at every speed to 1e-9 (the brief's
+    criterion; both converge far below: Krylov residuals ≤ 1e-12, dense round-off ~1e-11)."""
+    system, speeds = bench_rotor
+    assert system.n == 204 and len(speeds) == 20
+    monkeypatch.setattr(compiled, "USE_COMPILED", kernels)
+    c = linear.campbell(system, speeds, N_MODES, refine=0)
+    for i, w in enumerate(speeds):
+        dense = linear.modal(system, w, N_MODES, sparse=False)
+        assert dense.method == "dense"
+        np.testing.assert_allclose(_window(c, i), _by_frequency(dense.eigenvalues), rtol=1e-9)
+
+
+def _plane_only_start(s, speed, n_want):
+    """A bad warm start: the Krylov start vector of the modes of an isotropic rotor with every
+    uz / ry entry set to zero — the modes of a planar (x–y) model of it. At standstill the
+    x–y and x–z planes are uncoupled exactly, so a Krylov space started there stays in the
+    x–y plane to the last bit and finds one copy of each y/z pair only."""
+    from windmill_fe.linear.tracking import _start_vector
+    e = s.eig(speed, n_want)
+    lam, Q, _, real, _ = s.select(e, n_want)
+    z_plane = np.array([d in ("uz", "ry") for _, d in s.system.dofs])
+    Q = Q.copy()
+    Q[z_plane] = 0.0
+    return _start_vector(np.hstack([Q, Q.conj()]), np.concatenate([lam, lam.conj()]))
+
+
+@pytest.mark.parametrize("kernels", [True, False], ids=["compiled", "no-kernels"])
+def test_a_bad_warm_start_is_detected_and_redone(monkeypatch, kernels):
+    """A warm start that cannot see half of the spectrum (the modes of one plane of an
+    isotropic rotor at standstill, every pair a double eigenvalue) makes the unverified warm
+    solve return one copy of each pair; the inertia count of the window sees the missing
+    copies and the speed is redone by the verified cold Krylov–Schur: both copies of every
+    pair, the dense frequencies to 1e-9. Without the check (``_verify`` passing everything)
+    the same start returns the wrong window — the control that the start is really bad."""
+    monkeypatch.setattr(compiled, "USE_COMPILED", kernels)
+    iso = rotor_system(40, anisotropy=1.0, cross=0.0)  # damped isotropic bearings
+    n_want = 10
+    dense = eigensolver.EigenSolver(iso, sparse=False).modes(0.0, n_want)
+    assert np.allclose(dense.eigenvalues[0::2], dense.eigenvalues[1::2], rtol=1e-9)
+
+    s = eigensolver.EigenSolver(iso, sparse=True, band=True, tol=1e-12)
+    v0 = _plane_only_start(s, 0.0, n_want)
+    calls = _spy(monkeypatch, eigensolver, "krylov_schur")
+    arpack = _spy(monkeypatch, eigensolver, "arpack_eigs")
+    good = s.modes(0.0, n_want, e=s.eig(0.0, n_want, v0=v0))
+    warm = [kw for kw in calls if kw.get("verify") is False] + arpack
+    cold = [kw for kw in calls if kw.get("verify", True)]
+    assert len(warm) == 1 and len(cold) == 1  # the warm solve, then the verified redo
+    np.testing.assert_allclose(_by_frequency(good.eigenvalues), _by_frequency(dense.eigenvalues),
+                               rtol=1e-9)
+
+    monkeypatch.setattr(eigensolver.EigenSolver, "_verify", lambda self, *a: (None, True))
+    s2 = eigensolver.EigenSolver(iso, sparse=True, band=True, tol=1e-12)
+    v0 = _plane_only_start(s2, 0.0, n_want)
+    bad = s2.modes(0.0, n_want, e=s2.eig(0.0, n_want, v0=v0))
+    f_bad = np.sort(bad.frequency_hz)
+    f_ref = np.sort(dense.frequency_hz)
+    assert len(f_bad) != len(f_ref) or np.max(np.abs(f_bad / f_ref - 1)) > 1e-3
