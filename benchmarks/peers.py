@@ -11,7 +11,8 @@ Cases (issue 17, item 4; ``pip install -e '.[bench]'`` installs the peers):
             anisotropic cross-coupled damped bearings; ours 204 lateral DOFs, ROSS 306 DOFs)
             and its ROSS 2.3.0 twin: one modal at 1000 rad/s (6 modes; ours default solver,
             sparse at this size, and ``sparse=True``, ROSS ``run_modal`` default ARPACK) and a Campbell diagram of
-            20 speeds 0…1000 rad/s × 6 modes (ours with critical speeds refined, ROSS none).
+            20 speeds 0…1000 rad/s × 6 modes (ours with critical speeds refined, ROSS none;
+            and ours ``refine=0``, no refinement: the like-for-like work, the headline ratio).
             Check: the 6 lowest damped frequencies at 1000 rad/s (ROSS ``sparse=False``, its
             dense reference, for the modal; its Campbell for the Campbell) at every speed.
             ROSS caches ``run_modal`` per rotor instance: every timed ROSS run gets a fresh
@@ -214,6 +215,9 @@ def case_rotor(args):
                                                                sparse=True),
                 "ROSS modal": (ross_rotor, ross_modal),
                 "ours Campbell": lambda: linear.campbell(system, SPEEDS, N_MODES, (1.0,)),
+                # the like-for-like work: ROSS's run_campbell computes no critical speeds
+                "ours Campbell refine=0": lambda: linear.campbell(system, SPEEDS, N_MODES,
+                                                                  (1.0,), refine=0),
                 "ROSS Campbell": (ross_rotor, ross_campbell),
                 # what a fresh process without numba gets (windmill_fe.system.linalg.compiled)
                 "ours modal, no kernels": without_kernels(
@@ -230,6 +234,7 @@ def case_rotor(args):
     out = {"modal": ratios(times, "ours modal", "ROSS modal", 5),
            "modal sparse": ratios(times, "ours modal sparse=True", "ROSS modal", 5),
            "campbell": ratios(times, "ours Campbell", "ROSS Campbell", 50),
+           "campbell refine=0": ratios(times, "ours Campbell refine=0", "ROSS Campbell", 50),
            "modal no kernels": ratios(times, "ours modal, no kernels", "ROSS modal", 5),
            "campbell no kernels": ratios(times, "ours Campbell, no kernels", "ROSS Campbell",
                                          50)}
@@ -237,6 +242,8 @@ def case_rotor(args):
     _print_times(cpu)
     out.update({"modal cpu": ratios(cpu, "ours modal", "ROSS modal", 5),
                 "campbell cpu": ratios(cpu, "ours Campbell", "ROSS Campbell", 50),
+                "campbell refine=0 cpu": ratios(cpu, "ours Campbell refine=0", "ROSS Campbell",
+                                                50),
                 "campbell no kernels cpu": ratios(cpu, "ours Campbell, no kernels",
                                                   "ROSS Campbell", 50)})
     print(f"  ({load()})")

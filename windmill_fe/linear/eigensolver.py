@@ -162,9 +162,17 @@ class EigenSolver:
         speed-dependent system the graph is that of the matrices at ``speed``."""
         if self._comps is None or self.system.speed_dependent:
             from scipy.sparse.csgraph import connected_components
-            M, C, K, G = self.system.matrices_at(speed)
-            A = sp.csr_matrix(abs(sp.csr_matrix(M)) + abs(sp.csr_matrix(C))
-                              + abs(sp.csr_matrix(K)) + abs(sp.csr_matrix(G)))
+            fixed = self.ops._fixed
+            if fixed is not None:
+                # the same graph from the merged pattern (no new assembly): the entries where
+                # any of M, C, G, K is not zero
+                d = fixed.data
+                on = (d["M"] != 0) | (d["C"] != 0) | (d["G"] != 0) | (d["K"] != 0)
+                A = fixed.csc(on.astype(float))
+            else:
+                M, C, K, G = self.system.matrices_at(speed)
+                A = sp.csr_matrix(abs(sp.csr_matrix(M)) + abs(sp.csr_matrix(C))
+                                  + abs(sp.csr_matrix(K)) + abs(sp.csr_matrix(G)))
             A.eliminate_zeros()
             nc, lab = connected_components(A, directed=False)
             comps = [np.flatnonzero(lab == c) for c in range(nc)]
@@ -405,7 +413,10 @@ class EigenSolver:
             if mu == 0.0 and not self.system.speed_dependent:
                 # the inertia of K_s alone: once for a speed-independent system
                 if self._k_negatives is None:
-                    self._k_negatives = (negative_count(pat.csc(ks), banded=banded),)
+                    count = band_negative_count(pat, ks) if banded else None
+                    if count is None:
+                        count = negative_count(pat.csc(ks), banded=banded)
+                    self._k_negatives = (count,)
                 return self._k_negatives[0]
             data = ks - (mu * mu) * dm if mu else ks
             if skew and mu:
