@@ -240,12 +240,12 @@ def case_rotor(args):
                                          50)}
     print("  CPU time (time.process_time, the same runs: less sensitive to the load):")
     _print_times(cpu)
-    out.update({"modal cpu": ratios(cpu, "ours modal", "ROSS modal", 5),
-                "campbell cpu": ratios(cpu, "ours Campbell", "ROSS Campbell", 50),
+    out.update({"modal cpu": ratios(cpu, "ours modal", "ROSS modal", 5, what="CPU"),
+                "campbell cpu": ratios(cpu, "ours Campbell", "ROSS Campbell", 50, what="CPU"),
                 "campbell refine=0 cpu": ratios(cpu, "ours Campbell refine=0", "ROSS Campbell",
-                                                50),
+                                                50, what="CPU"),
                 "campbell no kernels cpu": ratios(cpu, "ours Campbell, no kernels",
-                                                  "ROSS Campbell", 50)})
+                                                  "ROSS Campbell", 50, what="CPU")})
     print(f"  ({load()})")
     return out
 

@@ -715,15 +715,18 @@ class EigenSolver:
     def _whirl_index(self, Q, rot_only):
         m = Q.shape[1]
         out = np.full(m, np.nan)
+        ref = None
         for rot in (False, True):
             pairs = self.geom.iry if rot else self.geom.iy
-            if pairs.size == 0:
+            use = rot_only == rot  # the columns this pass may write
+            if pairs.size == 0 or not use.any():
                 continue
             F, B = self._fb(Q, rot)
             sf, sb = np.sum(np.abs(F) ** 2, 0), np.sum(np.abs(B) ** 2, 0)
             tot = sf + sb
-            ref = np.sum(np.abs(Q) ** 2, 0)
-            ok = (tot > 1e-12 * ref) & (rot_only == rot)
+            if ref is None:
+                ref = np.sum(np.abs(Q) ** 2, 0)
+            ok = (tot > 1e-12 * ref) & use
             out[ok] = ((sf - sb) / np.where(tot > 0, tot, 1.0))[ok]
         return out
 
@@ -744,15 +747,13 @@ def _clusters(lam, rtol=_CLUSTER_RTOL):
     if lam.size == 0:
         return []
     o = np.lexsort((lam.real, lam.imag))
-    groups, cur = [], [o[0]]
-    for i, j in zip(o[:-1], o[1:]):
-        if abs(lam[j] - lam[i]) <= rtol * max(abs(lam[i]), abs(lam[j]), 1e-300):
-            cur.append(j)
-        else:
-            groups.append(np.sort(cur))
-            cur = [j]
-    groups.append(np.sort(cur))
-    return groups
+    ls = lam[o]
+    a = np.abs(ls)
+    # neighbours in that order closer than rtol·max(|λ_i|, |λ_j|) chain into one group
+    close = np.abs(ls[1:] - ls[:-1]) <= rtol * np.maximum(np.maximum(a[:-1], a[1:]), 1e-300)
+    if not close.any():
+        return [o[i:i + 1] for i in range(len(o))]
+    return [np.sort(g) for g in np.split(o, np.flatnonzero(~close) + 1)]
 
 
 def _same_window(e1: EigenPairs, e2: EigenPairs, n_want: int, rigid_tol: float) -> bool:
