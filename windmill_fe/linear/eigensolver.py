@@ -562,7 +562,10 @@ class EigenSolver:
 
     def _state_product(self, pat, a, b):
         """The n × 2n CSR matrix [A, B] (``a``, ``b``: data on the pattern ``pat``), its
-        structure computed once per pattern (only the numbers change with speed and shift)."""
+        structure computed once per pattern (only the numbers change with speed and shift):
+        the SAME matrix object is refilled in place by the next call with data of the same
+        type (SciPy's constructor checks cost ~0.1 ms a speed, more than the refill), so it
+        is valid until then — what :meth:`_arnoldi` needs within one solve."""
         n = pat.n
         if self._md_structure is None or self._md_structure[0] is not pat:
             rows, cols = pat.rows_cols
@@ -571,10 +574,15 @@ class EigenSolver:
             # int64 indices: what the compiled expansion takes (no conversion per speed)
             indptr = np.zeros(n + 1, np.int64)
             indptr[1:] = np.cumsum(np.bincount(r2, minlength=n))
-            self._md_structure = (pat, order, c2[order].astype(np.int64), indptr)
-        _, order, indices, indptr = self._md_structure
-        A = sp.csr_matrix((np.concatenate([a, b])[order], indices, indptr), shape=(n, 2 * n))
+            self._md_structure = [pat, order, c2[order].astype(np.int64), indptr, None]
+        _, order, indices, indptr, A = self._md_structure
+        ab = np.concatenate([a, b])
+        if A is not None and A.dtype == ab.dtype:
+            np.take(ab, order, out=A.data)
+            return A
+        A = sp.csr_matrix((ab[order], indices, indptr), shape=(n, 2 * n))
         A.has_sorted_indices = True
+        self._md_structure[4] = A
         return A
 
     def near(self, speed: float, target: complex, starts=()) -> EigenPairs:
@@ -668,8 +676,7 @@ class EigenSolver:
         ci = ci[np.argsort(lam.imag[ci], kind="stable")]
         ri = pool[~cplx[pool]]
         ri = ri[np.argsort(a[ri], kind="stable")]
-        idx = list(ci) + list(ri)
-        idx = np.array(idx, dtype=int)
+        idx = np.concatenate([ci, ri]).astype(int, copy=False)
         return lam[idx], e.Q[:, idx], n_rigid, real[idx], idx
 
     def finish(self, lam, Q, is_real):
@@ -677,17 +684,16 @@ class EigenSolver:
         Q = Q.astype(complex, copy=True)
         lam = lam.copy()
         cx = np.flatnonzero(~is_real)
-        for c in _clusters(lam[cx]):
-            if len(c) > 1:
-                cols = cx[c]
-                Q[:, cols] = self._circularise(Q[:, cols])
+        for c in _clusters(lam[cx], multiple_only=True):
+            cols = cx[c]
+            Q[:, cols] = self._circularise(Q[:, cols])
         Q, rot_only = _normalise(Q, self.geom.trans)
         windex = self._whirl_index(Q, rot_only)
-        whirl = ["forward" if w > self.whirl_tol else "backward" if w < -self.whirl_tol
-                 else "none" for w in np.nan_to_num(windex, nan=0.0)]
-        for i in np.flatnonzero(is_real):
-            whirl[i] = "none"
-        return lam, Q, whirl, windex
+        w = np.nan_to_num(windex, nan=0.0)
+        whirl = np.where(w > self.whirl_tol, "forward",
+                         np.where(w < -self.whirl_tol, "backward", "none"))
+        whirl[np.asarray(is_real, bool)] = "none"
+        return lam, Q, whirl.tolist(), windex
 
     def _fb(self, Q, rotations=False):
         g = self.geom
@@ -741,8 +747,9 @@ class EigenSolver:
                      method=e.method)
 
 
-def _clusters(lam, rtol=_CLUSTER_RTOL):
-    """Groups (index arrays) of eigenvalues equal within rtol·|λ| (chained)."""
+def _clusters(lam, rtol=_CLUSTER_RTOL, multiple_only=False):
+    """Groups (index arrays) of eigenvalues equal within rtol·|λ| (chained); only those of
+    two or more if ``multiple_only``."""
     lam = np.asarray(lam)
     if lam.size == 0:
         return []
@@ -752,8 +759,9 @@ def _clusters(lam, rtol=_CLUSTER_RTOL):
     # neighbours in that order closer than rtol·max(|λ_i|, |λ_j|) chain into one group
     close = np.abs(ls[1:] - ls[:-1]) <= rtol * np.maximum(np.maximum(a[:-1], a[1:]), 1e-300)
     if not close.any():
-        return [o[i:i + 1] for i in range(len(o))]
-    return [np.sort(g) for g in np.split(o, np.flatnonzero(~close) + 1)]
+        return [] if multiple_only else [o[i:i + 1] for i in range(len(o))]
+    groups = [np.sort(g) for g in np.split(o, np.flatnonzero(~close) + 1)]
+    return [g for g in groups if len(g) > 1] if multiple_only else groups
 
 
 def _same_window(e1: EigenPairs, e2: EigenPairs, n_want: int, rigid_tol: float) -> bool:
