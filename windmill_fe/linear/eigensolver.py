@@ -163,9 +163,7 @@ class EigenSolver:
         if self._comps is None or self.system.speed_dependent:
             from scipy.sparse.csgraph import connected_components
             fixed = self.ops._fixed
-            if fixed is not None:
-                # the same graph from the merged pattern (no new assembly): the entries where
-                # any of M, C, G, K is not zero
+            if fixed is not None:  # the same graph from the merged pattern (no assembly)
                 d = fixed.data
                 on = (d["M"] != 0) | (d["C"] != 0) | (d["G"] != 0) | (d["K"] != 0)
                 A = fixed.csc(on.astype(float))
@@ -252,8 +250,7 @@ class EigenSolver:
         if self._mk is None:  # [M; C; G; K] without the union pattern's explicit zeros
             self._mk = (_compact(sp.vstack([csr(fixed.data[x]) for x in "MCGK"], format="csr")),
                         pat.norm1(dm), pat.norm1(dk))
-        MCGK, nm, nk = self._mk
-        n = self.n
+        (MCGK, nm, nk), n = self._mk, self.n
         Y = real_times_complex(MCGK, Q)  # one product for the four matrices
         DQ = Y[n:2 * n] + speed * Y[2 * n:3 * n] if speed else Y[n:2 * n]
         return rayleigh_polish_of(Y[:n], DQ, Y[3 * n:], lam, Q, (nm, pat.norm1(dd), nk),
@@ -562,17 +559,14 @@ class EigenSolver:
 
     def _state_product(self, pat, a, b):
         """The n × 2n CSR matrix [A, B] (``a``, ``b``: data on the pattern ``pat``), its
-        structure computed once per pattern (only the numbers change with speed and shift):
-        the SAME matrix object is refilled in place by the next call with data of the same
-        type (SciPy's constructor checks cost ~0.1 ms a speed, more than the refill), so it
-        is valid until then — what :meth:`_arnoldi` needs within one solve."""
+        structure computed once per pattern; the SAME object is refilled in place by the next
+        call (no SciPy constructor checks per speed): valid until then, as _arnoldi needs."""
         n = pat.n
         if self._md_structure is None or self._md_structure[0] is not pat:
             rows, cols = pat.rows_cols
             r2, c2 = np.concatenate([rows, rows]), np.concatenate([cols, cols + n])
             order = np.lexsort((c2, r2))  # CSR order: by row, then by column
-            # int64 indices: what the compiled expansion takes (no conversion per speed)
-            indptr = np.zeros(n + 1, np.int64)
+            indptr = np.zeros(n + 1, np.int64)  # int64: what the compiled expansion takes
             indptr[1:] = np.cumsum(np.bincount(r2, minlength=n))
             self._md_structure = [pat, order, c2[order].astype(np.int64), indptr, None]
         _, order, indices, indptr, A = self._md_structure
@@ -689,9 +683,8 @@ class EigenSolver:
             Q[:, cols] = self._circularise(Q[:, cols])
         Q, rot_only = _normalise(Q, self.geom.trans)
         windex = self._whirl_index(Q, rot_only)
-        w = np.nan_to_num(windex, nan=0.0)
-        whirl = np.where(w > self.whirl_tol, "forward",
-                         np.where(w < -self.whirl_tol, "backward", "none"))
+        w, tol = np.nan_to_num(windex, nan=0.0), self.whirl_tol
+        whirl = np.where(w > tol, "forward", np.where(w < -tol, "backward", "none"))
         whirl[np.asarray(is_real, bool)] = "none"
         return lam, Q, whirl.tolist(), windex
 
@@ -748,15 +741,13 @@ class EigenSolver:
 
 
 def _clusters(lam, rtol=_CLUSTER_RTOL, multiple_only=False):
-    """Groups (index arrays) of eigenvalues equal within rtol·|λ| (chained); only those of
-    two or more if ``multiple_only``."""
+    """Groups (index arrays) of eigenvalues equal within rtol·|λ| (chained); ``multiple_only``:
+    only those of two or more."""
     lam = np.asarray(lam)
     if lam.size == 0:
         return []
     o = np.lexsort((lam.real, lam.imag))
-    ls = lam[o]
-    a = np.abs(ls)
-    # neighbours in that order closer than rtol·max(|λ_i|, |λ_j|) chain into one group
+    ls, a = lam[o], np.abs(lam[o])  # neighbours closer than rtol·max(|λ_i|, |λ_j|) chain
     close = np.abs(ls[1:] - ls[:-1]) <= rtol * np.maximum(np.maximum(a[:-1], a[1:]), 1e-300)
     if not close.any():
         return [] if multiple_only else [o[i:i + 1] for i in range(len(o))]
