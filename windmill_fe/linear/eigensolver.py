@@ -13,6 +13,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from windmill_fe.errors import ConvergenceError
+from windmill_fe.linear.shapes import eigenvalue_clusters, mac, normalise_shapes  # noqa: F401
 from windmill_fe.results import Modes
 from windmill_fe.system.linalg import (BAND_MAX, BandLU, EigenPairs, SingularMatrixError,
                                        SpeedMatrices, arpack_eigs, backward_errors,
@@ -47,7 +48,6 @@ def modal_dense_max(n_modes: int) -> int:
     return int(MODAL_DENSE_DOFS_PER_SQRT_MODE * np.sqrt(max(int(n_modes), 1)))
 
 
-_CLUSTER_RTOL = 1e-8
 _REAL_RTOL = 1e-10  # |Im λ| ≤ this · |λ|: a real (overdamped) eigenvalue
 BACKWARD_ERROR_TOL = 1e-8  # largest accepted relative residual of a returned eigenpair: a
                            # converged pair has ~1e-15 – 1e-12 (measured on the shipped
@@ -247,14 +247,37 @@ class EigenSolver:
         if fixed is None:
             norms = (pat.norm1(dm), pat.norm1(dd), pat.norm1(dk))
             return rayleigh_polish(csr(dm), csr(dd), csr(dk), lam, Q, norms, conservative)
-        if self._mk is None:  # [M; C; G; K] without the union pattern's explicit zeros
-            self._mk = (_compact(sp.vstack([csr(fixed.data[x]) for x in "MCGK"], format="csr")),
-                        pat.norm1(dm), pat.norm1(dk))
-        (MCGK, nm, nk), n = self._mk, self.n
+        (MCGK, nm, nk), n = self._stacked_mcgk(), self.n
         Y = real_times_complex(MCGK, Q)  # one product for the four matrices
         DQ = Y[n:2 * n] + speed * Y[2 * n:3 * n] if speed else Y[n:2 * n]
         return rayleigh_polish_of(Y[:n], DQ, Y[3 * n:], lam, Q, (nm, pat.norm1(dd), nk),
                                   conservative)
+
+    def _stacked_mcgk(self):
+        """([M; C; G; K] (4n × n CSR, without the union pattern's explicit zeros), ‖M‖₁, ‖K‖₁)
+        of a speed-independent system, built once."""
+        if self._mk is None:
+            fixed = self.ops._fixed
+            csr = lambda d: fixed.csc(d).tocsr()
+            self._mk = (_compact(sp.vstack([csr(fixed.data[x]) for x in "MCGK"], format="csr")),
+                        fixed.norm1(fixed.data["M"]), fixed.norm1(fixed.data["K"]))
+        return self._mk
+
+    def _mass_damping_product(self, speed):
+        """f(A, B) = M A + D B at ``speed`` for complex blocks A, B (n × k): one real product
+        with the stacked [M; C; G; K] of a speed-independent system (no complex copies of
+        the matrices), else CSR products."""
+        pat, dm, dd, _ = self.ops.parts(speed)
+        if self.ops._fixed is None:
+            Mm, Dm = pat.csc(dm).tocsr(), pat.csc(dd).tocsr()
+            return lambda A, B: Mm @ A + Dm @ B
+        MCGK, n = self._stacked_mcgk()[0], self.n
+
+        def product(A, B):
+            k = A.shape[1]
+            Y = real_times_complex(MCGK, np.hstack([A, B]))
+            return Y[:n, :k] + Y[n:2 * n, k:] + speed * Y[2 * n:3 * n, k:]
+        return product
 
     def _check_residuals(self, speed, lam, be, method):
         """ConvergenceError if an eigenpair's relative residual ``be`` (normwise backward
@@ -600,13 +623,12 @@ class EigenSolver:
         else:
             raise ConvergenceError("K + σD + σ²M is singular near the target eigenvalue",
                                    where=f"critical-speed refinement at {speed:g} rad/s")
-        Mm, Dm = pat.csc(dm).tocsr(), pat.csc(dd).tocsr()
-
+        md = self._mass_damping_product(speed)
         w0 = max(abs(sigma), 1e-12)  # state scaling [q; v/ω0] (see _arnoldi)
 
         def S(Z):
             q, v = Z[:n], w0 * Z[n:]
-            wq = -lu.solve(np.asarray(Mm @ (v + sigma * q) + Dm @ q))
+            wq = -lu.solve(np.asarray(md(v + sigma * q, q)))
             return np.vstack([wq, (q + sigma * wq) / w0])
 
         cols = [np.concatenate([phi, lam * phi / w0]) for phi, lam in starts]
@@ -640,7 +662,7 @@ class EigenSolver:
         (λ²M + λD + K)^T, one LU per cluster of equal λ (a cluster gets a basis)."""
         pat, dm, dd, dk = self.ops.parts(speed)
         U = np.zeros((self.n, len(lam)), complex)
-        for c in _clusters(lam):
+        for c in eigenvalue_clusters(lam):
             lc = lam[c].mean()
             shift = lc + 1e-9 * abs(lc) * (1 + 1j) + (1e-12 if lc == 0 else 0)
             lu = factor_general(pat, dk + shift * dd + shift * shift * dm, f"speed {speed:g}")
@@ -678,10 +700,10 @@ class EigenSolver:
         Q = Q.astype(complex, copy=True)
         lam = lam.copy()
         cx = np.flatnonzero(~is_real)
-        for c in _clusters(lam[cx], multiple_only=True):
+        for c in eigenvalue_clusters(lam[cx], multiple_only=True):
             cols = cx[c]
             Q[:, cols] = self._circularise(Q[:, cols])
-        Q, rot_only = _normalise(Q, self.geom.trans)
+        Q, rot_only = normalise_shapes(Q, self.geom.trans)
         windex = self._whirl_index(Q, rot_only)
         w, tol = np.nan_to_num(windex, nan=0.0), self.whirl_tol
         whirl = np.where(w > tol, "forward", np.where(w < -tol, "backward", "none"))
@@ -740,21 +762,6 @@ class EigenSolver:
                      method=e.method)
 
 
-def _clusters(lam, rtol=_CLUSTER_RTOL, multiple_only=False):
-    """Groups (index arrays) of eigenvalues equal within rtol·|λ| (chained); ``multiple_only``:
-    only those of two or more."""
-    lam = np.asarray(lam)
-    if lam.size == 0:
-        return []
-    o = np.lexsort((lam.real, lam.imag))
-    ls, a = lam[o], np.abs(lam[o])  # neighbours closer than rtol·max(|λ_i|, |λ_j|) chain
-    close = np.abs(ls[1:] - ls[:-1]) <= rtol * np.maximum(np.maximum(a[:-1], a[1:]), 1e-300)
-    if not close.any():
-        return [] if multiple_only else [o[i:i + 1] for i in range(len(o))]
-    groups = [np.sort(g) for g in np.split(o, np.flatnonzero(~close) + 1)]
-    return [g for g in groups if len(g) > 1] if multiple_only else groups
-
-
 def _same_window(e1: EigenPairs, e2: EigenPairs, n_want: int, rigid_tol: float) -> bool:
     """True if two eigen-solutions hold the same ``n_want`` lowest oscillating eigenvalues
     (relative 1e-8: far above the solver's accuracy, far below any physical distinction)."""
@@ -768,32 +775,3 @@ def _same_window(e1: EigenPairs, e2: EigenPairs, n_want: int, rigid_tol: float) 
         return False
     w1, w2 = np.sort_complex(w1), np.sort_complex(w2)
     return bool(np.all(np.abs(w1 - w2) <= 1e-8 * np.abs(w2)))
-
-
-def _normalise(Q, trans):
-    """Scale each column: largest translational |component| = 1 and real positive (rotations
-    if the mode has no translation). Returns (Q, rotation-only mask)."""
-    if Q.shape[1] == 0:
-        return Q, np.zeros(0, bool)
-    A = np.abs(Q)
-    at = A[trans].max(0) if trans.any() else np.zeros(Q.shape[1])
-    aa = A.max(0)
-    rot_only = ~(at > 1e-6 * aa)
-    mask = trans[:, None] | rot_only[None, :]
-    Am = np.where(mask, A, 0.0)
-    mx = Am.max(0)
-    mx = np.where(mx > 0, mx, 1.0)
-    p = np.argmax(Am >= (1 - 1e-6) * mx[None, :], axis=0)
-    qp = Q[p, np.arange(Q.shape[1])]
-    ph = np.where(np.abs(qp) > 0, np.conj(qp) / np.where(np.abs(qp) > 0, np.abs(qp), 1), 1)
-    return Q * (ph / mx)[None, :], rot_only
-
-
-def mac(A, B) -> np.ndarray:
-    """Modal assurance criterion |a^H b|² / (|a|² |b|²) between the columns of A and B."""
-    A = np.asarray(A)
-    B = np.asarray(B)
-    num = np.abs(A.conj().T @ B) ** 2
-    den = np.outer(np.sum(np.abs(A) ** 2, 0), np.sum(np.abs(B) ** 2, 0))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)

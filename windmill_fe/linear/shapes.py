@@ -1,0 +1,52 @@
+"""Helpers of the eigen-solutions' shapes and eigenvalues: the modal assurance criterion
+(:func:`mac`), the normalisation of mode shapes (:func:`normalise_shapes`) and the groups of
+equal eigenvalues (:func:`eigenvalue_clusters`)."""
+from __future__ import annotations
+
+import numpy as np
+
+CLUSTER_RTOL = 1e-8  # eigenvalues equal within this · |λ|: one degenerate cluster
+
+
+def eigenvalue_clusters(lam, rtol=CLUSTER_RTOL, multiple_only=False):
+    """Groups (index arrays) of eigenvalues equal within rtol·|λ| (chained); ``multiple_only``:
+    only those of two or more."""
+    lam = np.asarray(lam)
+    if lam.size == 0:
+        return []
+    o = np.lexsort((lam.real, lam.imag))
+    ls, a = lam[o], np.abs(lam[o])  # neighbours closer than rtol·max(|λ_i|, |λ_j|) chain
+    close = np.abs(ls[1:] - ls[:-1]) <= rtol * np.maximum(np.maximum(a[:-1], a[1:]), 1e-300)
+    if not close.any():
+        return [] if multiple_only else [o[i:i + 1] for i in range(len(o))]
+    groups = [np.sort(g) for g in np.split(o, np.flatnonzero(~close) + 1)]
+    return [g for g in groups if len(g) > 1] if multiple_only else groups
+
+
+def normalise_shapes(Q, trans):
+    """Scale each column: largest translational |component| = 1 and real positive (rotations
+    if the mode has no translation). Returns (Q, rotation-only mask)."""
+    if Q.shape[1] == 0:
+        return Q, np.zeros(0, bool)
+    A = np.abs(Q)
+    at = A[trans].max(0) if trans.any() else np.zeros(Q.shape[1])
+    aa = A.max(0)
+    rot_only = ~(at > 1e-6 * aa)
+    mask = trans[:, None] | rot_only[None, :]
+    Am = np.where(mask, A, 0.0)
+    mx = Am.max(0)
+    mx = np.where(mx > 0, mx, 1.0)
+    p = np.argmax(Am >= (1 - 1e-6) * mx[None, :], axis=0)
+    qp = Q[p, np.arange(Q.shape[1])]
+    ph = np.where(np.abs(qp) > 0, np.conj(qp) / np.where(np.abs(qp) > 0, np.abs(qp), 1), 1)
+    return Q * (ph / mx)[None, :], rot_only
+
+
+def mac(A, B) -> np.ndarray:
+    """Modal assurance criterion |a^H b|² / (|a|² |b|²) between the columns of A and B."""
+    A = np.asarray(A)
+    B = np.asarray(B)
+    num = np.abs(A.conj().T @ B) ** 2
+    den = np.outer(np.sum(np.abs(A) ** 2, 0), np.sum(np.abs(B) ** 2, 0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
