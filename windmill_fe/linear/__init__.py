@@ -4,7 +4,8 @@ diagrams with MAC tracking and critical speeds, unbalance response and FRFs.
 Modules: :mod:`~windmill_fe.linear.eigensolver` (the verified eigen-solver, mode selection,
 whirl), :mod:`~windmill_fe.linear.modes` (:func:`modal`), :mod:`~windmill_fe.linear.tracking`
 (:func:`campbell`, critical speeds), :mod:`~windmill_fe.linear.response`
-(:func:`unbalance_response`, :func:`frf`), :mod:`~windmill_fe.linear.arguments`; the numerical
+(:func:`unbalance_response`, :func:`frf`), :mod:`~windmill_fe.linear.shapes` (MAC, shape
+normalisation, eigenvalue clusters), :mod:`~windmill_fe.linear.arguments`; the numerical
 kernels (LU, Krylov–Schur, dense QEP, inertia counts) are in :mod:`windmill_fe.system.linalg`.
 
 Equation of motion at reference speed Ω [rad/s] (ARCHITECTURE.md):
