@@ -563,12 +563,15 @@ class EigenSolver:
         if nu is None:
             # warm starts skip Krylov–Schur's verification pass: _verify's inertia count
             # checks the window, and a failure is retried cold, verified (see _eig_sparse);
-            # from every pair of the previous speed they converge in one pass of a subspace of
-            # 2k (measured on the 204-DOF rotor of benchmarks/linear.py, k = 24: 48
-            # applications at every speed, where 2k + 10 takes 58 and k + 12 … k + 20 restart)
+            # from every pair of the previous speed they converge in one pass of 2k − 2 steps
+            # when the 4 guard values (k = 2 n_want + 4) need only 1e-10 (they serve the
+            # window's gap and the next start; every pair still passes _verify's 1e-8) —
+            # measured on the 204-DOF rotor of benchmarks/linear.py, k = 24: 46 applications
+            # a speed; all k to 1e-12 take 2k = 48 (0.1 ms more), 2k − 4 restarts
             nu, Z = krylov_schur(mv, 2 * n, k, dtype, np.asarray(v0), max(self.tol, 1e-13),
                                  where=where, rng=self._rng, expand=expand, verify=not warm,
-                                 m=2 * k if warm else None)
+                                 m=2 * k - 2 if warm else None,
+                                 n_tight=k - 4 if warm else None)
         ok = np.abs(nu) > 1e-12 * np.abs(nu).max()  # ν ≈ 0: infinite eigenvalues
         nu, Z = nu[ok], Z[:, ok]
         lam = sigma + 1.0 / nu

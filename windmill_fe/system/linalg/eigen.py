@@ -144,7 +144,7 @@ def dense_qep(M, D, K, want_left: bool) -> tuple:
 
 
 def krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=None,
-                 expand=None, verify=True):
+                 expand=None, verify=True, n_tight=None):
     """The ``k`` eigenpairs of largest modulus of the linear map ``apply`` (N-vectors), by
     Krylov–Schur restarted Arnoldi (Stewart 2002), classical Gram–Schmidt with DGKS
     re-orthogonalisation.
@@ -164,8 +164,12 @@ def krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=N
     :func:`~windmill_fe.system.linalg.compiled.band_arnoldi_expander`) instead of the Python
     loop; real maps only. ``verify=False`` skips the verification pass (for warm starts whose
     result the caller checks for completeness, as the linear analyses do by inertia counts).
+    ``n_tight``: only the ``n_tight`` largest of the k wanted must meet ``tol``, the others
+    max(tol, 1e-10) (guard values whose accuracy the caller does not need).
     """
     rng = np.random.default_rng(0) if rng is None else rng
+    n_tight = k if n_tight is None else int(n_tight)
+    loose = tol if n_tight >= k else max(tol, 1e-10)
     real = np.dtype(dtype).kind == "f"
     if not real:
         expand = None
@@ -256,7 +260,9 @@ def krylov_schur(apply, N, k, dtype, v0, tol, where="", rng=None, maxit=300, m=N
         want = order[:k]
         tw = theta[want]
         floor = 64 * np.finfo(float).eps * np.abs(theta[order[0]])
-        converged = not np.any(res[want] > tol * np.abs(tw) + floor) or mm >= N
+        tight = want[:n_tight]
+        converged = (not np.any(res[tight] > tol * np.abs(theta[tight]) + floor)
+                     and not np.any(res[want] > loose * np.abs(tw) + floor)) or mm >= N
         if verifying:
             verifying = False
             # new: not a locked value, and clearly inside the wanted set (not the edge of it,
