@@ -54,8 +54,17 @@ import numpy as np
 
 import windmill_fe as wf
 from windmill_fe.problem.nonlinear import NonlinearProblem
+from windmill_fe.solvers.integration_common import integration_form, linear_initial_state
 from windmill_fe.solvers.time import integrate
 from windmill_fe.system.reduction import craig_bampton
+
+#: the 1 000-coordinate case's set-up (module docstring): Rayleigh beta of the beams [s],
+#: contact B's stiffness [N/m per metre of circumference], its clearance as a fraction of the
+#: linear LP-HP orbit radius there, and the wall-time budget of one run [s]
+ENGINE_BETA = 2e-6
+ENGINE_KC = 1e8
+ENGINE_GAP_FRACTION = 0.96
+ENGINE_BUDGET = 240.0
 
 
 # ------------------------------------------------------------------ cases
@@ -82,38 +91,45 @@ def case_100():
                 coarse=dict(method="DOP853", rtol=1e-10, atol=1e-13), routes=("kernel",))
 
 
-def case_1000():
-    s = wf.assemble(wf.load_model("models/engine/two_spool_engine.yaml"))
-    full = NonlinearProblem(s)
-    el = min(full.elements, key=lambda e: len(list(e.dofs())))
+def case_1000(n_rev=0.25):
+    """two_spool_engine with contact B set up as a light rub: see the module docstring."""
+    model = wf.load_model("models/engine/two_spool_engine.yaml")
+    for e in model.elements:
+        if e.type_name == "timoshenko_beam":
+            # Rayleigh stiffness damping beside the model's alpha = 2 /s: zeta = beta omega / 2
+            # = 1 % at 1e4 rad/s, 10-19 % for the stiffest Craig–Bampton modes (1e5-1.9e5)
+            e.params["beta"] = ENGINE_BETA
+        if e.name == "contact_B":
+            # a ring-type contact stiffness (per metre of circumference) instead of 1e10
+            e.params["k_c"] = ENGINE_KC
+    s = wf.assemble(model)
+    (el,) = [e for e in NonlinearProblem(s).elements if e.name == "contact_B"]
     p = NonlinearProblem(s, [el])
     cb = craig_bampton(s, 1000 - p.n_nl, p.nl_index)
-    # a FIXED short window (1/100 revolution = 0.6 ms at 104.7 rad/s) from the linear state:
-    # that state penetrates the ring (initial contact force 1.3e6 N, 45x the unbalance), and
-    # the impact excites the Craig–Bampton modes up to omega_max = 2.34e6 rad/s, which no
-    # step of 1 024-8 192 /rev resolves (omega_max h = 17-140): there generalized-α halvings
-    # differ by 4-5 % and do not converge. The reference resolves them: rk4 at 2^16, 2^17,
-    # 2^18 steps/rev (omega_max h = 2.1, 1.1, 0.54), its order observed from the three and
-    # its error estimated from it (measured: order 1.1, error ≈ 1e-4).
-    return dict(title=f"two_spool_engine ({s.n} DOFs), contact {el.name}, Craig–Bampton "
-                f"{cb.n} coordinates", problem=p, reduced=cb, n_rev=0.01, steps=1024,
-                samples=4096,
-                tight=dict(method="rk4", steps_per_rev=2 ** 18),
-                coarse=dict(method="rk4", steps_per_rev=2 ** 17),
-                coarser=dict(method="rk4", steps_per_rev=2 ** 16),
-                # explicit steps only within the stability limit omega_max h < 2.8 (2^16: 2.1)
-                explicit_steps=[2 ** 16, 2 ** 17], tols=[1e-5, 1e-7],
-                # Exudyn's RK44 / DOPRI5 at one step / tolerance (~30 ms per RK44 step)
-                exudyn_explicit_steps=[2 ** 16], exudyn_tols=[1e-5],
-                routes=("kernel",), ladder=3,
-                # Radau: one tolerance; its Jacobian is dense (the Craig–Bampton mass matrix
-                # is dense: 2 000 x 2 000 real + complex factorisations)
-                radau=1,
-                # Exudyn's full Newton: a dense 1 000 × 1 000 Jacobian from Python per iteration
-                # (measured 6.9 s per step, and its Newton failed within 51 steps)
-                skip_full_newton=True,
-                # Exudyn's numerical Jacobian of 1 000 coordinates: 2 000 force calls each
-                skip_numerical_jacobian=True)
+    # the clearance: a fraction of the linear steady state's largest LP-HP relative radius at
+    # contact B, so that the linear start touches lightly (see the module docstring)
+    form = integration_form(p, cb)
+    period = 2 * np.pi / s.model.reference_speed
+    (lp_y, lp_z), (hp_y, hp_z) = s.outputs["lp_at_B"], s.outputs["hp_at_B"]
+    rel = 0.0
+    for t0 in np.linspace(0.0, period, 17)[:-1]:
+        qp = cb.expand(linear_initial_state(form, t0)[0])
+        rel = max(rel, float(np.hypot(qp[lp_y] - qp[hp_y], qp[lp_z] - qp[hp_z])))
+    gap0 = float(np.min(el.clearance()))
+    el.params["offset"] = float(el.params["offset"]) + gap0 - ENGINE_GAP_FRACTION * rel
+    el.refresh()
+    p = NonlinearProblem(s, [el])
+    return dict(title=f"two_spool_engine ({s.n} DOFs), contact {el.name} ({len(list(el.dofs()))} "
+                f"DOFs, k_c {ENGINE_KC:g} N/m², clearance {1e3 * np.min(el.clearance()):.2f} mm "
+                f"= {ENGINE_GAP_FRACTION:g} x the linear LP-HP orbit {1e3 * rel:.2f} mm), "
+                f"Craig–Bampton {cb.n} coordinates", problem=p, reduced=cb, n_rev=n_rev,
+                steps=256, samples=256,
+                tight=dict(method="rk4", steps_per_rev=2 ** 16),
+                coarse=dict(method="rk4", steps_per_rev=2 ** 15),
+                coarser=dict(method="rk4", steps_per_rev=2 ** 14),
+                explicit_steps=[8192, 16384], tols=[1e-5, 1e-7],
+                exudyn_explicit_steps=[8192], exudyn_tols=[1e-5],
+                routes=("kernel",), ladder=3, radau=1, budget=ENGINE_BUDGET)
 
 
 CASES = {"4dof": case_4dof, "100": case_100, "1000": case_1000}
@@ -199,6 +215,79 @@ def timed(case, kw):
     return th, time.process_time() - c, time.perf_counter() - w
 
 
+class OverBudget(Exception):
+    """A run stopped at its wall-time budget (did not finish)."""
+
+
+def timed_with_budget(case, kw, budget, warm_up=True):
+    """:func:`timed` in a forked child process with ``budget`` seconds of wall time for the
+    timed run: at the budget the child interrupts it (SIGALRM -> KeyboardInterrupt, which the
+    integrators answer with the samples so far) and reports how far it got; a child that does
+    not answer within a grace of 60 s more is killed. Over budget: :class:`OverBudget` with
+    the fraction of the span done and the CPU time used. With ``warm_up`` the child first runs
+    1/64 of the span (numba cache, Exudyn set-up) untimed. The child returns the output
+    samples and counters (not the whole TimeHistory) through a pipe."""
+    import multiprocessing as mp
+    import resource
+    import signal
+
+    ctx = mp.get_context("fork")   # the case (its Craig–Bampton basis) is inherited, not rebuilt
+    recv, send = ctx.Pipe(duplex=False)
+    span = case["n_rev"] * 2 * np.pi / case["problem"].speed_law.omega(np.array([0.0]))[0]
+
+    def child():
+        fired = []
+
+        def stop(*_):
+            fired.append(True)
+            raise KeyboardInterrupt("budget")
+
+        try:
+            if warm_up:
+                try:
+                    run(case, kw, n_rev=case["n_rev"] / 64)
+                except Exception:  # noqa: BLE001 - the timed run reports it
+                    pass
+            signal.signal(signal.SIGALRM, stop)
+            signal.setitimer(signal.ITIMER_REAL, budget)
+            c, w = time.process_time(), time.perf_counter()
+            try:
+                th = run(case, kw)
+                c, w = time.process_time() - c, time.perf_counter() - w
+            finally:
+                signal.setitimer(signal.ITIMER_REAL, 0)
+            if fired or not th.success and th.message.startswith("interrupted"):
+                reached = float(th.t[-1]) if len(th.t) else 0.0
+                send.send(("over", (reached / span, c, th.nfev, th.njev)))
+            else:
+                send.send(("ok", (SimpleNamespace(q=th.q, success=th.success, nfev=th.nfev,
+                                                  njev=th.njev, message=th.message), c, w)))
+        except BaseException as e:  # noqa: BLE001 - reported by the parent
+            send.send(("over", (None,)) if fired else
+                      ("error", f"{type(e).__name__}: {e}"))
+
+    used0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    proc = ctx.Process(target=child, daemon=True)
+    proc.start()
+    send.close()
+    limit = budget + (case["n_rev"] / 64 > 0) * budget + 60.0   # warm-up, run, grace
+    got = recv.recv() if recv.poll(limit) else None
+    if got is None:
+        proc.kill()   # this benchmark's own child, by its process id
+    proc.join()
+    used1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (used1.ru_utime + used1.ru_stime) - (used0.ru_utime + used0.ru_stime)
+    if got is None or got[0] == "over":
+        done = "" if got is None or got[1][0] is None else \
+            f", {100 * got[1][0]:.2g} % of the span done ({got[1][2]} evaluations, " \
+            f"{got[1][3]} Jacobians)"
+        raise OverBudget(f"> {budget:g} s wall budget, did not finish{done} ({cpu:.0f} s CPU "
+                         f"used by the child, warm-up included)")
+    if got[0] == "error":
+        raise RuntimeError(got[1])
+    return got[1]
+
+
 def error(th, ref):
     if th.q.shape != ref.q.shape or not th.success:
         return float("inf")
@@ -229,9 +318,11 @@ def reference(case, done):
     return SimpleNamespace(q=ref.q + (ref.q - ref2.q) / 15.0, success=True)
 
 
-def bench(name, repeat, profile=None, only=None):
+def bench(name, repeat, profile=None, only=None, window=None, budget=None):
     t = time.perf_counter()
-    case = CASES[name]()
+    case = CASES[name]() if window is None else CASES[name](n_rev=window)
+    if budget is not None:
+        case["budget"] = budget
     print(f"\n=== {case['title']} — {case['n_rev']:g} revolutions "
           f"(set-up {time.perf_counter() - t:.1f} s; load average {os.getloadavg()[0]:.1f})")
     done: dict = {}
@@ -242,13 +333,19 @@ def bench(name, repeat, profile=None, only=None):
     results, cpu, wall = {}, {k: [] for k in runs}, {k: [] for k in runs}
     for label, (_, kw) in runs.items():   # first call: accuracy (and numba / Exudyn warm-up)
         t = time.perf_counter()
-        if repeat == 0 and repr(kw) not in done:   # warm up on a short span, then time this
+        if repeat == 0 and repr(kw) not in done and not case.get("budget"):
+            # warm up on a short span, then time this (with a budget: in the child)
             try:
                 run(case, kw, n_rev=case["n_rev"] / 64)
             except Exception:  # noqa: BLE001 - the timed run reports it
                 pass
         try:
-            th, c, w = done[repr(kw)] if repr(kw) in done else timed(case, kw)
+            if repr(kw) in done:
+                th, c, w = done[repr(kw)]
+            elif case.get("budget"):
+                th, c, w = timed_with_budget(case, kw, case["budget"], warm_up=repeat == 0)
+            else:
+                th, c, w = timed(case, kw)
             results[label] = th
             if repeat == 0:
                 cpu[label].append(c)
@@ -256,14 +353,16 @@ def bench(name, repeat, profile=None, only=None):
         except Exception as e:  # noqa: BLE001 - reported, the others still run
             results[label] = e
         th = results[label]
-        got = "failed" if isinstance(th, Exception) else f"error {error(th, ref):.2e}"
+        got = (str(th) if isinstance(th, OverBudget) else "failed" if isinstance(th, Exception)
+               else f"error {error(th, ref):.2e}")
         print(f"  (first run of {label}: {time.perf_counter() - t:.1f} s wall, {got})",
               file=sys.stderr, flush=True)
     for _ in range(repeat):   # interleaved rounds
         for label, (_, kw) in runs.items():
             if isinstance(results[label], Exception):
                 continue
-            _, c, w = timed(case, kw)
+            _, c, w = (timed_with_budget(case, kw, case["budget"], warm_up=False)
+                       if case.get("budget") else timed(case, kw))
             cpu[label].append(c)
             wall[label].append(w)
     curves: dict = {}
@@ -272,6 +371,9 @@ def bench(name, repeat, profile=None, only=None):
           f"{'error':>9s}  {'evaluations':>11s}  {'Jacobians':>9s}")
     for label, (family, _) in runs.items():
         th = results[label]
+        if isinstance(th, OverBudget):
+            print(f"  {label:{w}s}  {th}")
+            continue
         if isinstance(th, Exception):
             print(f"  {label:{w}s}  failed: {type(th).__name__}: {str(th)[:100]}")
             continue
@@ -328,6 +430,11 @@ def main(argv=None):
                          "run itself, after a warm-up on 1/64 of the span)")
     ap.add_argument("--profile", help="cProfile one run by its label (e.g. 'native gen-α')")
     ap.add_argument("--only", nargs="+", help="only the runs whose label contains one of these")
+    ap.add_argument("--window", type=float,
+                    help="revolutions of the 1000 case (default 0.25; smoke tests: 0.01)")
+    ap.add_argument("--budget", type=float,
+                    help="wall-time budget of one run [s] (a forked child per run; the 1000 "
+                         f"case: {ENGINE_BUDGET:g})")
     args = ap.parse_args(argv)
     sys.stdout.reconfigure(line_buffering=True)   # progress visible when redirected
     from threadpoolctl import threadpool_limits
@@ -335,7 +442,8 @@ def main(argv=None):
     import exudyn
     print(f"Exudyn {exudyn.__version__}; BLAS threads pinned to 1")
     for name in args.cases:
-        bench(name, args.repeat, args.profile, args.only)
+        bench(name, args.repeat, args.profile, args.only,
+              args.window if name == "1000" else None, args.budget)
 
 
 if __name__ == "__main__":
