@@ -7,19 +7,36 @@ Cases (each from the linear steady state, at the model's speed):
 * ``100``   rig_setup_A with its ring contact (gap 2 mm, k_c = 7.6e5 N/m, μ = 0.1), reduced by
             Craig–Bampton to 100 coordinates (96 fixed-interface modes + 4 boundary DOFs),
             3 revolutions;
-* ``1000``  models/engine/two_spool_engine.yaml (5 794 DOFs) with its smallest contact (256
-            DOFs, 1 024 points, k_c = 1e10), reduced by Craig–Bampton to 1 000 coordinates,
-            a FIXED window of 1/100 revolution from the linear state. Why a short window and
-            this reference: the linear state penetrates the ring (initial contact force
-            1.3e6 N, 45x the unbalance force), the impact excites the Craig–Bampton modes up
-            to ω_max = 2.34e6 rad/s, and at 1 024-8 192 steps/rev (ω_max h = 140-17) no
-            generalized-α run resolves them — halvings differ by 4-5 % without converging
-            (the old 4 096 vs 2 048 /rev: 3.8e-2). The reference is an rk4 sequence within
-            its stability limit (2^16, 2^17, 2^18 steps/rev, ω_max h = 2.1, 1.1, 0.54), its
-            order observed from the three (measured 1.1, not 4: the stiffest modes are still
-            outside rk4's asymptotic range), its error estimated from it (≈ 1e-4). Explicit runs only
-            within ω_max h < 2.8; Radau at one tolerance (its Jacobian is dense: the
-            Craig–Bampton mass matrix is dense, 2 000 × 2 000 factorisations).
+* ``1000``  models/engine/two_spool_engine.yaml (5 794 DOFs) with its smallest contact,
+            ``contact_B`` (LP tube inside the HP tube: 32 DOFs, 1 024 points, smooth law,
+            μ = 0.1), reduced by Craig–Bampton to 1 000 coordinates (968 fixed-interface
+            modes + 32 boundary DOFs), 1/4 revolution from the linear steady state at
+            1 000 rpm. Set up as a light rub an engineer would accept (the model as shipped
+            starts deeply penetrated — linear LP-HP orbit 19.8 mm against a 3 mm gap: an
+            impact at k_c = 1e10 that excites unresolvable stiff modes):
+            - contact stiffness ``ENGINE_KC`` = 1e8 N/m per metre of circumference (a
+              ring / casing value; 4.8e4 N/m per contact point);
+            - clearance ``ENGINE_GAP_FRACTION`` = 0.96 of the linear LP-HP orbit radius at B
+              (18.98 mm): the linear start touches over ~±16° with 5.4e3 N (Σ|f|), against
+              the 2.9e4 N unbalance — a light rub, not an impact;
+            - Rayleigh stiffness damping ``ENGINE_BETA`` = 2e-6 s on every beam beside the
+              model's α = 2 /s: ζ = βω/2 = 1e-4 at 100 rad/s, 1 % at 1e4 rad/s, 10–19 % for
+              the stiffest Craig–Bampton modes (1e5 to ω_max = 1.89e5 rad/s) — so the modes
+              no production step resolves are physically damped, and a step study converges.
+            Window: 1/4 revolution, because the explicit methods are held by the stability
+            limit of ω_max (rk4: h ω_max < 2.8, ≥ 4 100 steps/rev; DOP853 ~2.6e4 evaluations
+            per revolution at any tolerance) at ~2.5 ms a 1 000-coordinate evaluation, so that
+            the whole run stays near 20 min; the reference alone is 2^14 + 2^15 + 2^16 rk4
+            steps. Reference: rk4 at 2^16 steps/rev (ω_max h = 0.17), its order observed from
+            2^14, 2^15, 2^16 (measured 4.1: in rk4's asymptotic range) and hence their
+            Richardson extrapolation, its error estimated from the sequence (≈ 7e-12). Each
+            run gets a wall budget ``ENGINE_BUDGET`` (240 s) in a forked child: over it, the
+            run is interrupted and reported "> budget, did not finish" with the fraction of
+            the span it did (measured 16:49 UTC 2026-12-24: every run finished; SciPy Radau,
+            the slowest, in 56 s CPU — its Jacobian of the first-order form is dense 2 000 ×
+            2 000 in any basis, the spools' gyroscopic matrix and Φ_nl being dense in modal
+            and Craig–Bampton coordinates, so it factorises dense real and complex 2 000 ×
+            2 000 matrices at every step-size change). Figures: benchmarks/README.md.
 
 Runs: native generalized-α ρ∞ = 0.8 and rk4 (the compiled step loops where they apply), native
 SciPy Radau and DOP853 (through ``integrate``: analytic / compiled right-hand side), and each
@@ -35,10 +52,11 @@ reference), the force evaluations. Then the ratios native / Exudyn at equal accu
 scheme and step: the errors agree) and native implicit / SciPy DOP853. BLAS threads pinned to
 1 (threadpoolctl) for all; numba compilation is done before any timing.
 
-    python benchmarks/backends.py                    # ~5-10 min on a quiet machine
+    python benchmarks/backends.py                    # every case (the 1000 one: use --repeat 0)
     python benchmarks/backends.py --cases 4dof 100 --repeat 3
     python benchmarks/backends.py --cases 4dof --profile "Exudyn RK44 [kernel] 128/rev"
-    python benchmarks/backends.py --cases 1000 --repeat 0 --only "native gen" "Exudyn gen"
+    python benchmarks/backends.py --cases 1000 --repeat 0       # ~20 min on a quiet machine
+    python benchmarks/backends.py --cases 1000 --repeat 0 --window 0.01 --budget 30  # smoke
 """
 from __future__ import annotations
 
