@@ -297,6 +297,7 @@ def timed_with_budget(case, kw, budget, warm_up=True):
     cpu = (used1.ru_utime + used1.ru_stime) - (used0.ru_utime + used0.ru_stime)
     if got is None or got[0] == "over":
         done = "" if got is None or got[1][0] is None else \
+            ", interrupted before its first stored sample" if got[1][0] == 0 else \
             f", {100 * got[1][0]:.2g} % of the span done ({got[1][2]} evaluations, " \
             f"{got[1][3]} Jacobians)"
         raise OverBudget(f"> {budget:g} s wall budget, did not finish{done} ({cpu:.0f} s CPU "
