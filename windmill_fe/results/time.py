@@ -24,8 +24,9 @@ def stored_rows(system, nl_index, dofs="all"):
     outputs_global = {k: list(v) for k, v in getattr(system, "outputs", {}).items()}
     if not outputs_global:
         pairs: dict = {}
+        all_dofs = system.dofs
         for i in np.asarray(nl_index, np.int64):
-            node, d = system.dofs[i]
+            node, d = all_dofs[i]
             pairs.setdefault(node, {})[d] = int(i)
         for node, dd in pairs.items():
             if "uy" in dd and "uz" in dd:
@@ -52,7 +53,8 @@ def stored_rows(system, nl_index, dofs="all"):
         pos = np.searchsorted(rows, g)
         if np.all(pos < rows.size) and np.all(rows[np.minimum(pos, rows.size - 1)] == g):
             outs[k] = [int(p) for p in pos]
-    labels = [(int(system.dofs[i][0]), str(system.dofs[i][1])) for i in rows]
+    dofs = system.dofs  # a property that builds the whole list: read it once
+    labels = [(int(dofs[i][0]), str(dofs[i][1])) for i in rows]
     return rows, outs, labels
 
 

@@ -112,7 +112,8 @@ def block_modes(system, index: np.ndarray, rigid_tol: float = 1e-5) -> BlockMode
     n_rigid = int(np.sum(lam < rigid_tol ** 2 * lam[-1]))
     lam = lam.copy()
     lam[:n_rigid] = 0.0
-    labels = [system.dofs[i] for i in index]
+    all_dofs = system.dofs  # a property that builds the whole list: read it once
+    labels = [all_dofs[i] for i in index]
     return BlockModes(lam, Phi, n_rigid, labels, index)
 
 
