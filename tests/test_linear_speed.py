@@ -24,6 +24,7 @@ import scipy.sparse as sp
 
 from windmill_fe import assemble, linear, load_model
 from windmill_fe.linear import eigensolver
+from windmill_fe.linear import warm as newton_warm
 from windmill_fe.system import linalg
 from windmill_fe.system.linalg import BandLU, band_arnoldi_expander, compiled
 from test_linear import rotor_system
@@ -66,8 +67,10 @@ def _spy(monkeypatch, module, name):
 
 def test_warm_started_campbell_equals_cold_solves(rotor, monkeypatch, compiled_on):
     """Every speed after the first is a warm, compiled solve without the Krylov–Schur
-    verification pass; the diagram equals cold verified sparse solves (1e-10) and dense
+    verification pass (the Newton warm path, tests/test_linear_newton.py, switched off: this
+    is its fallback); the diagram equals cold verified sparse solves (1e-10) and dense
     solves (1e-9) at every speed, whirl included."""
+    monkeypatch.setattr(newton_warm.NewtonWarmStart, "solve", lambda self, solver, speed: None)
     calls = _spy(monkeypatch, eigensolver, "krylov_schur")
     c = linear.campbell(rotor, SPEEDS, N_MODES, refine=0)
     warm = [kw for kw in calls if kw.get("expand") is not None and kw.get("verify") is False]

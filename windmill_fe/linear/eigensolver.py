@@ -13,13 +13,14 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from windmill_fe.errors import ConvergenceError
+from windmill_fe.linear.warm import NewtonWarmStart
 from windmill_fe.linear.shapes import eigenvalue_clusters, mac, normalise_shapes  # noqa: F401
 from windmill_fe.results import Modes
 from windmill_fe.system.linalg import (BAND_MAX, BandLU, EigenPairs, SingularMatrixError,
                                        SpeedMatrices, arpack_eigs, backward_errors,
                                        band_arnoldi_expander, band_negative_count, dense_qep,
                                        factor_general, krylov_schur, negative_count,
-                                       one_blas_thread, rayleigh_polish,
+                                       one_blas_thread,
                                        rayleigh_polish_of, real_times_complex)
 
 
@@ -155,6 +156,7 @@ class EigenSolver:
         self._k_negatives = None  # (inertia count of K_s,) of a speed-independent system
         self._km_symmetric = None  # (K_s data, K and M symmetric) of a speed-independent system
         self._md_structure = None  # CSR structure of [D + σM, ω0 M] (see _state_product)
+        self.newton = NewtonWarmStart()  # the warm path of warm-started band solves
 
     def components(self, speed: float = 0.0):
         """Index arrays of the uncoupled parts of the system (connected components of the
@@ -197,7 +199,16 @@ class EigenSolver:
             return self._eig_parts(speed, n_want, want_left, v0, comps)
         if not self.sparse:
             return self._eig_dense(speed, n_want, want_left)
-        e = self._eig_sparse(speed, n_want, v0)
+        e = None
+        if v0 is not None and self.band:
+            e = self.newton.solve(self, speed)  # checked there and by _verify, else Krylov
+            if e is not None and self._verify(speed, e, n_want)[0] is not None:
+                e = self.newton.refuse("the verification (residuals, window) failed")
+            self.newton.taken += e is not None
+        by_newton = e is not None
+        e = e if by_newton else self._eig_sparse(speed, n_want, v0)
+        if self.band:
+            self.newton.record(speed, e, by_newton, self.rigid_tol * e.omega_ref)
         if want_left:
             e.U = self.left_vectors(speed, e.lam)
         return e
@@ -238,22 +249,28 @@ class EigenSolver:
 
     def _polish(self, speed, lam, Q, conservative):
         """(λ polished by the quadratic Rayleigh functional if ``conservative``, backward
-        errors): linalg.rayleigh_polish with this system's matrices in CSR (the fast product
-        with a block of vectors); M, C, G, K converted once for a speed-independent system,
-        D = C + ΩG applied as C and G apart."""
+        errors): linalg.rayleigh_polish_of with the products of :meth:`qep_products`."""
         pat, dm, dd, dk = self.ops.parts(speed)
-        csr = lambda d: pat.csc(d).tocsr()
-        fixed = self.ops._fixed
-        if fixed is None:
-            norms = (pat.norm1(dm), pat.norm1(dd), pat.norm1(dk))
-            return rayleigh_polish(csr(dm), csr(dd), csr(dk), lam, Q, norms, conservative)
-        (MCGK, nm, nk), n = self._stacked_mcgk(), self.n
-        Y = real_times_complex(MCGK, Q)  # one product for the four matrices
-        DQ = Y[n:2 * n] + speed * Y[2 * n:3 * n] if speed else Y[n:2 * n]
-        return rayleigh_polish_of(Y[:n], DQ, Y[3 * n:], lam, Q, (nm, pat.norm1(dd), nk),
-                                  conservative)
+        norms = (pat.norm1(dm), pat.norm1(dd), pat.norm1(dk))
+        return rayleigh_polish_of(*self.qep_products(speed)(Q), lam, Q, norms, conservative)
 
-    def _stacked_mcgk(self):
+    def qep_products(self, speed):
+        """f(Q) = (MQ, DQ, KQ) at ``speed`` for a complex block Q: CSR products (the fast
+        product with a block of vectors); M, C, G, K of a speed-independent system stacked
+        once and applied as ONE real product, D = C + ΩG applied as C and G apart."""
+        if self.ops._fixed is None:
+            pat, dm, dd, dk = self.ops.parts(speed)
+            Mm, Dm, Km = (pat.csc(d).tocsr() for d in (dm, dd, dk))
+            return lambda Q: (Mm @ Q, Dm @ Q, Km @ Q)
+        MCGK, n = self.stacked_mcgk()[0], self.n
+
+        def products(Q):
+            Y = real_times_complex(MCGK, Q)  # one product for the four matrices
+            DQ = Y[n:2 * n] + speed * Y[2 * n:3 * n] if speed else Y[n:2 * n]
+            return Y[:n], DQ, Y[3 * n:]
+        return products
+
+    def stacked_mcgk(self):
         """([M; C; G; K] (4n × n CSR, without the union pattern's explicit zeros), ‖M‖₁, ‖K‖₁)
         of a speed-independent system, built once."""
         if self._mk is None:
@@ -271,7 +288,7 @@ class EigenSolver:
         if self.ops._fixed is None:
             Mm, Dm = pat.csc(dm).tocsr(), pat.csc(dd).tocsr()
             return lambda A, B: Mm @ A + Dm @ B
-        MCGK, n = self._stacked_mcgk()[0], self.n
+        MCGK, n = self.stacked_mcgk()[0], self.n
 
         def product(A, B):
             k = A.shape[1]

@@ -9,7 +9,8 @@ describes the methods of the linear analyses.
 
 Modules: :mod:`~windmill_fe.system.linalg.lu`, :mod:`~windmill_fe.system.linalg.eigen`,
 :mod:`~windmill_fe.system.linalg.undamped`, :mod:`~windmill_fe.system.linalg.blas`,
-:mod:`~windmill_fe.system.linalg.compiled` (numba kernels on band matrices); every
+:mod:`~windmill_fe.system.linalg.compiled` (numba kernels on band matrices),
+:mod:`~windmill_fe.system.linalg.newton` (per-pair residual inverse iteration on the quadratic problem, compiled); every
 public name is importable from here. (Module constants such as ``DENSE_LU_MIN_DOFS`` are read
 by the submodule that defines them: set them there.)
 """
@@ -27,6 +28,7 @@ from windmill_fe.system.linalg.eigen import (EigenPairs, massless_static, massle
                                              real_times_complex, negative_count)
 from windmill_fe.system.linalg.compiled import (band_arnoldi_expander, band_negative_count,
                                                 use_compiled)
+from windmill_fe.system.linalg.newton import REFINE_MAXIT, REFINE_TOL, qep_refine
 from windmill_fe.system.linalg.undamped import (DENSE_EIG_MAX, massless_dofs, static_condensation,
                                                 lowest_modes, UndampedModesError,
                                                 all_undamped_modes, lowest_undamped_modes)
@@ -38,6 +40,6 @@ __all__ = ["one_blas_thread", "single_blas", "Pattern", "SpeedMatrices", "DENSE_
            "arpack_eigs", "norm1", "backward_errors", "backward_errors_of", "rayleigh_polish",
            "rayleigh_polish_of", "real_times_complex",
            "negative_count", "band_arnoldi_expander", "band_negative_count",
-           "use_compiled",
+           "use_compiled", "REFINE_MAXIT", "REFINE_TOL", "qep_refine",
            "DENSE_EIG_MAX", "massless_dofs", "static_condensation", "lowest_modes",
            "UndampedModesError", "all_undamped_modes", "lowest_undamped_modes"]

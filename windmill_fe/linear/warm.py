@@ -1,0 +1,105 @@
+"""The Newton warm path of the Campbell diagram (:class:`NewtonWarmStart`): every eigenpair
+found at the previous speed predicts its successor (λ extrapolated linearly in Ω from the two
+previous speeds when they were tracked one from the other, else kept; x the previous vector),
+refined by nonlinear inverse iteration (:func:`~windmill_fe.system.linalg.qep_newton`, one
+complex band LU per mode and step; only the upper half plane: the matrices are real, the
+conjugates follow). Before it is used, what comes out is checked here (every pair converged,
+each to the eigenvalue nearest its own prediction, none twice, none conjugated) and then by
+the solver's own verification (residuals, inertia count of the window); any failure and
+:class:`~windmill_fe.linear.EigenSolver` solves by Krylov–Schur as before. Predictions that
+are close to each other compared with how far they moved (veering, crossing) are not tried.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from windmill_fe.system.linalg import BAND_MAX, REFINE_TOL, EigenPairs, qep_refine
+
+PREDICTION_SEPARATION = 4.0  # try Newton only where every prediction is at least this many
+                             # times its own move |λ_pred − λ_prev| from every other one:
+                             # then the basin of each pair (about half the distance to its
+                             # neighbour) holds its prediction with room for the extrapolation
+                             # error (measured: ≲ 1 % of the move on the benchmark rotor)
+ACCEPT_TOL = REFINE_TOL  # largest last relative change of λ of a pair passed on (one
+                         # stopped after REFINE_MAXIT steps above it: not converged)
+
+
+class NewtonWarmStart:
+    """History (the last two solutions at one system) and the Newton refinement of the next
+    speed's eigenpairs (module doc). ``taken`` / ``refused`` count the speeds solved by
+    Newton / handed back to Krylov–Schur (``why`` holds the last reason)."""
+
+    def __init__(self):
+        self.prev = None  # (speed, λ (upper half plane), X) of the last solution
+        self.slope = None  # dλ/dΩ of the same pairs (order kept), when tracked by Newton
+        self.taken, self.refused, self.why = 0, 0, None
+
+    def record(self, speed, e: EigenPairs, by_newton: bool, thr: float):
+        """Remember the solution ``e`` at ``speed`` (``thr``: the rigid-body threshold).
+        Only a solution of oscillating flexible pairs predicts (no real or rigid-body
+        eigenvalues, whose window bookkeeping Newton does not follow)."""
+        lam = e.lam
+        a = np.abs(lam)
+        up = lam.imag > 1e-10 * a
+        if np.any(a < thr) or np.any(~up & (lam.imag >= -1e-10 * a)):
+            self.prev, self.slope = None, None
+            return
+        lam_up, X = lam[up], e.Q[:, up]
+        self.slope = None
+        if self.prev is not None and speed != self.prev[0]:
+            l0 = self.prev[1]
+            if by_newton:
+                self.slope = (lam_up - l0) / (speed - self.prev[0])  # the same order
+            elif l0.size == lam_up.size:
+                # a Krylov–Schur solution: its pairs matched to the previous ones when each is
+                # the nearest of the other (one to one), else no slope
+                d = np.abs(lam_up[:, None] - l0[None, :])
+                j, i = np.argmin(d, axis=1), np.argmin(d, axis=0)
+                if np.array_equal(i[j], np.arange(lam_up.size)):
+                    self.slope = (lam_up - l0[j]) / (speed - self.prev[0])
+        self.prev = (float(speed), lam_up, X)
+
+    def refuse(self, why):
+        self.refused += 1
+        self.why = why
+        return None
+
+    def solve(self, solver, speed) -> EigenPairs | None:
+        """The eigenpairs at ``speed`` refined from the history, checked (module doc), or
+        None (with the reason in ``why``)."""
+        if self.prev is None:
+            return None
+        s0, lam0, X0 = self.prev
+        if speed == s0 or lam0.size == 0:
+            return None
+        step = speed - s0
+        pred = lam0 + self.slope * step if self.slope is not None else lam0.copy()
+        move = np.abs(pred - lam0)  # 0 without a slope: only the checks after Newton
+        dist = np.abs(pred[:, None] - pred[None, :])
+        np.fill_diagonal(dist, np.inf)
+        near = dist.min(axis=1)
+        if np.any(near <= PREDICTION_SEPARATION * move):
+            return self.refuse("predictions too close for their move (veering or crossing)")
+        pat, dm, dd, dk = solver.ops.parts(speed)
+        kl, ku = pat.band[:2]
+        if pat.mostly_full or kl + ku > BAND_MAX or 4 * (2 * kl + ku + 1) > pat.n:
+            return None  # not a narrow band: the band LU of each step would not pay
+        if solver.system.speed_dependent:
+            return None  # speed-dependent matrices: no stacked [M; C; G; K] (Krylov–Schur)
+        out = qep_refine(pat, (dm, dd, dk), solver.stacked_mcgk()[0], speed, pred, X0)
+        if out is None:
+            return None  # no compiled kernel: Krylov–Schur (the Python loop does not pay)
+        lam, X, corr, self.steps = out
+        if not np.all(corr <= ACCEPT_TOL):
+            return self.refuse(f"not converged (relative change of λ {np.nanmax(corr):.1e})")
+        # each to its own eigenvalue: nearer its prediction than half the distance to any
+        # other prediction (so that no two coincide and none jumped to a neighbour)
+        if np.any(np.abs(lam - pred) >= 0.5 * near) or np.any(lam.imag <= 0):
+            return self.refuse("a prediction converged to another eigenvalue")
+        d = np.abs(lam[:, None] - lam[None, :])
+        np.fill_diagonal(d, np.inf)
+        if np.any(d.min(axis=1) <= 1e-8 * np.abs(lam)):
+            return self.refuse("two predictions converged to the same eigenvalue")
+        wref = max(float(np.abs(lam).max()), abs(solver.sigma), solver.spectral_scale(speed))
+        return EigenPairs(np.concatenate([lam, lam.conj()]), np.hstack([X, X.conj()]), None,
+                          wref, "sparse", solver.sigma)

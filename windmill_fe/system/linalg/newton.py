@@ -1,0 +1,157 @@
+"""Refinement of predicted eigenpairs of the quadratic eigenproblem
+P(λ) x = (λ²M + λD + K) x = 0 on a banded pattern (:func:`qep_refine`): the warm path of the
+Campbell diagram, where the previous speeds predict every wanted pair to a few digits.
+
+Residual inverse iteration (Neumaier 1985) with the one-sided Rayleigh functional, per pair j,
+σ_j its prediction (ONE complex band LU of P(σ_j), partial pivoting as LAPACK ?gbtf2):
+
+    λ ← the root nearest λ of xᴴ P(λ) x = 0,   x ← x − P(σ_j)⁻¹ P(λ) x,   x ← x/‖x‖,
+
+linearly convergent at a rate ~ |λ_j − σ_j| / (distance of σ_j to the other eigenvalues),
+i.e. a few steps from a good prediction. It stops when λ changes by ≤ ``tol`` relative from
+one step to the next (measured on the 204-DOF rotor from linearly extrapolated predictions,
+5 rad/s steps: 2e-5 → 7e-8 → 1e-11 → 1e-12, then round-off ~1e-12; the correction
+‖P(σ)⁻¹P(λ)x‖ is no measure there: its round-off grows like 1/|λ − σ| as the prediction
+improves). A numba kernel (:func:`~windmill_fe.system.linalg.use_compiled`),
+one call for all pairs: in Python the ~10 LAPACK/NumPy calls per pair and step cost more than
+the Krylov–Schur solve they would replace (measured on the 204-DOF rotor: 2.1 ms a speed
+against 1.6 ms). The caller checks what comes out (residuals, distinct eigenvalues, the
+inertia count of the window) and falls back otherwise.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from windmill_fe.element.kernels import jitted
+from windmill_fe.system.linalg.compiled import use_compiled
+
+REFINE_TOL = 1e-11  # stop when λ changes by at most this, relative, in a step: with the
+                    # rate ≲ 1e-2 measured, λ is then within ~1e-13 of its limit (round-off
+                    # ~1e-12): far below the 1e-9 the Campbell is judged by
+REFINE_MAXIT = 12  # steps per pair at most; a prediction needing more is outside its basin
+
+
+@jitted
+def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_ptr, speed,
+              lam, X, tol, maxit, corr, steps):
+    """Residual inverse iteration of every pair (module doc), in place on ``lam`` (m,) and
+    the rows of ``X`` (m, n); ``corr`` / ``steps``: the last relative change of λ (inf:
+    singular factor) and steps of each pair. [M; C; G; K] stacked CSR (4n × n), D = C + ΩG."""
+    m, n = X.shape
+    kv = kl + ku
+    ldab = 2 * kl + ku + 1
+    abt = np.empty((n, ldab), np.complex128)  # the band transposed: abt[j, kv + i − j]
+    ipiv = np.empty(n, np.int64)
+    y = np.empty((4, n), np.complex128)
+    r = np.empty(n, np.complex128)
+    for p in range(m):
+        s = lam[p]
+        # P(σ) on the band, factorised in place (?gbtf2, 0-based: A[i, j] = abt[j, kv + i - j])
+        abt[:, :] = 0.0
+        for t in range(ab_rows.size):
+            abt[ab_cols[t], ab_rows[t]] = dk[t] + s * dd[t] + s * s * dm[t]
+        ju = 0
+        singular = False
+        for j in range(n):
+            km = min(kl, n - 1 - j)
+            jp, big = 0, -1.0
+            for i in range(km + 1):
+                a = abs(abt[j, kv + i])
+                if a > big:
+                    jp, big = i, a
+            ipiv[j] = j + jp
+            if big == 0.0:
+                singular = True
+                break
+            ju = max(ju, min(j + ku + jp, n - 1))
+            if jp != 0:
+                for c in range(j, ju + 1):
+                    tmp = abt[c, kv + jp + j - c]
+                    abt[c, kv + jp + j - c] = abt[c, kv + j - c]
+                    abt[c, kv + j - c] = tmp
+            inv = 1.0 / abt[j, kv]
+            for i in range(1, km + 1):
+                abt[j, kv + i] *= inv
+            for c in range(j + 1, ju + 1):
+                t_ = abt[c, kv + j - c]
+                if t_ != 0.0:
+                    for i in range(1, km + 1):
+                        abt[c, kv + j + i - c] -= abt[j, kv + i] * t_
+        if singular:
+            corr[p] = np.inf
+            steps[p] = 0
+            continue
+        x = X[p]
+        x /= np.sqrt(np.sum(x.real ** 2 + x.imag ** 2))
+        for it in range(maxit + 1):
+            # M x, C x, G x, K x
+            for b in range(4):
+                for i in range(n):
+                    acc = 0.0 + 0.0j
+                    row = b * n + i
+                    for t in range(mcgk_ptr[row], mcgk_ptr[row + 1]):
+                        acc += mcgk_data[t] * x[mcgk_ind[t]]
+                    y[b, i] = acc
+            qa, qb, qc = 0.0 + 0.0j, 0.0 + 0.0j, 0.0 + 0.0j
+            for i in range(n):
+                xc = np.conj(x[i])
+                qa += xc * y[0, i]
+                qb += xc * (y[1, i] + speed * y[2, i])
+                qc += xc * y[3, i]
+            disc = np.sqrt(qb * qb - 4.0 * qa * qc)
+            r1 = (-qb + disc) / (2.0 * qa)
+            r2 = (-qb - disc) / (2.0 * qa)
+            lp = lam[p]
+            lp = r1 if abs(r1 - lp) <= abs(r2 - lp) else r2
+            if it > 0:
+                corr[p] = abs(lp - lam[p]) / abs(lp)
+            lam[p] = lp
+            steps[p] = it
+            if it == maxit or (it > 0 and corr[p] <= tol):
+                break
+            for i in range(n):
+                r[i] = lp * lp * y[0, i] + lp * (y[1, i] + speed * y[2, i]) + y[3, i]
+            # r ← P(σ)⁻¹ r (?gbtrs, no transpose)
+            for c in range(n - 1):
+                lm = min(kl, n - c - 1)
+                piv = ipiv[c]
+                if piv != c:
+                    tmp = r[piv]
+                    r[piv] = r[c]
+                    r[c] = tmp
+                rc = r[c]
+                if rc != 0.0:
+                    for i in range(1, lm + 1):
+                        r[c + i] -= abt[c, kv + i] * rc
+            for c in range(n - 1, -1, -1):
+                if r[c] != 0.0:
+                    r[c] /= abt[c, kv]
+                    rc = r[c]
+                    for i in range(max(0, c - kv), c):
+                        r[i] -= abt[c, kv + i - c] * rc
+            for i in range(n):
+                x[i] -= r[i]
+            x /= np.sqrt(np.sum(x.real ** 2 + x.imag ** 2))
+
+
+def qep_refine(pat, data, mcgk, speed, lam, X, tol: float = REFINE_TOL,
+               maxit: int = REFINE_MAXIT):
+    """(λ, X, relative corrections, steps) of the pairs refined from the predictions
+    (``lam`` (m,), ``X`` (n, m)) by residual inverse iteration (module doc); None when the
+    compiled kernel is not available (:func:`use_compiled` false: the caller keeps its
+    Krylov–Schur path). ``pat``: the banded union pattern, ``data`` = (M, D, K data on it) at
+    ``speed``, ``mcgk``: [M; C; G; K] stacked (4n × n CSR, speed-independent)."""
+    if not use_compiled():
+        return None
+    dm, dd, dk = data
+    kl, ku, brow, bcol = pat.band
+    lam = np.array(lam, dtype=np.complex128)
+    Xt = np.array(np.asarray(X).T, dtype=np.complex128, order="C")
+    corr = np.full(lam.size, np.inf)
+    steps = np.zeros(lam.size, np.int64)
+    _band_rii.dispatcher(np.asarray(brow, np.int64), np.asarray(bcol, np.int64),
+                         np.asarray(dm, float), np.asarray(dd, float), np.asarray(dk, float),
+                         int(kl), int(ku), np.asarray(mcgk.data, float),
+                         np.asarray(mcgk.indices, np.int64), np.asarray(mcgk.indptr, np.int64),
+                         float(speed), lam, Xt, float(tol), int(maxit), corr, steps)
+    return lam, Xt.T, corr, steps
