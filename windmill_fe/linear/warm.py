@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from windmill_fe.system.linalg import BAND_MAX, REFINE_TOL, EigenPairs, qep_refine
+from windmill_fe.system.linalg import BAND_MAX, REFINE_TOL, EigenPairs, qep_refine, use_compiled
 
 PREDICTION_SEPARATION = 4.0  # try Newton only where every prediction is at least this many
                              # times its own move |λ_pred − λ_prev| from every other one:
@@ -59,6 +59,21 @@ class NewtonWarmStart:
                     self.slope = (lam_up - l0[j]) / (speed - self.prev[0])
         self.prev = (float(speed), lam_up, X)
 
+    @staticmethod
+    def check(lam, pred, near) -> str | None:
+        """Why the refined ``lam`` cannot be used (None: it can): each must be its own
+        prediction's eigenvalue — nearer it than half the distance ``near`` to any other
+        prediction, in the upper half plane — and no two the same (relative 1e-8). (Two
+        predictions converged to one eigenvalue hide a missed one from the window's
+        inertia count: the count matches with the duplicate counted twice.)"""
+        if np.any(np.abs(lam - pred) >= 0.5 * near) or np.any(lam.imag <= 0):
+            return "a prediction converged to another eigenvalue"
+        d = np.abs(lam[:, None] - lam[None, :])
+        np.fill_diagonal(d, np.inf)
+        if np.any(d.min(axis=1) <= 1e-8 * np.abs(lam)):
+            return "two predictions converged to the same eigenvalue"
+        return None
+
     def refuse(self, why):
         self.refused += 1
         self.why = why
@@ -67,7 +82,9 @@ class NewtonWarmStart:
     def solve(self, solver, speed) -> EigenPairs | None:
         """The eigenpairs at ``speed`` refined from the history, checked (module doc), or
         None (with the reason in ``why``)."""
-        if self.prev is None:
+        if self.prev is None or solver.system.speed_dependent or not use_compiled():
+            # no compiled kernel: Krylov–Schur (the Python loop does not pay); speed-dependent
+            # matrices: no stacked [M; C; G; K]
             return None
         s0, lam0, X0 = self.prev
         if speed == s0 or lam0.size == 0:
@@ -84,22 +101,13 @@ class NewtonWarmStart:
         kl, ku = pat.band[:2]
         if pat.mostly_full or kl + ku > BAND_MAX or 4 * (2 * kl + ku + 1) > pat.n:
             return None  # not a narrow band: the band LU of each step would not pay
-        if solver.system.speed_dependent:
-            return None  # speed-dependent matrices: no stacked [M; C; G; K] (Krylov–Schur)
         out = qep_refine(pat, (dm, dd, dk), solver.stacked_mcgk()[0], speed, pred, X0)
-        if out is None:
-            return None  # no compiled kernel: Krylov–Schur (the Python loop does not pay)
         lam, X, corr, self.steps = out
         if not np.all(corr <= ACCEPT_TOL):
             return self.refuse(f"not converged (relative change of λ {np.nanmax(corr):.1e})")
-        # each to its own eigenvalue: nearer its prediction than half the distance to any
-        # other prediction (so that no two coincide and none jumped to a neighbour)
-        if np.any(np.abs(lam - pred) >= 0.5 * near) or np.any(lam.imag <= 0):
-            return self.refuse("a prediction converged to another eigenvalue")
-        d = np.abs(lam[:, None] - lam[None, :])
-        np.fill_diagonal(d, np.inf)
-        if np.any(d.min(axis=1) <= 1e-8 * np.abs(lam)):
-            return self.refuse("two predictions converged to the same eigenvalue")
+        why = self.check(lam, pred, near)
+        if why is not None:
+            return self.refuse(why)
         wref = max(float(np.abs(lam).max()), abs(solver.sigma), solver.spectral_scale(speed))
         return EigenPairs(np.concatenate([lam, lam.conj()]), np.hstack([X, X.conj()]), None,
                           wref, "sparse", solver.sigma)
