@@ -18,7 +18,9 @@ Cases (issue 17, item 4; ``pip install -e '.[bench]'`` installs the peers):
             ROSS caches ``run_modal`` per rotor instance: every timed ROSS run gets a fresh
             rotor, built outside the timed region. Wall and CPU time of the same runs; ours
             also without the compiled kernels (what a process without numba runs: ROSS
-            imports numba, which turns them on, windmill_fe.system.linalg.compiled).
+            imports numba, which turns them on, windmill_fe.system.linalg.compiled), and
+            the Campbell ``refine=0`` without its Newton warm path (windmill_fe/linear/warm.py;
+            every warm speed by Krylov–Schur, as before it), side by side.
             Targets: Campbell ≥ 50×, modal ≥ 5× ROSS.
 ``pyharm``  the NLvib 2-DOF unilateral case (ground–m1–m2–ground, K = [[1, −1], [−1, 2]],
             D = 0.03 K, 0.1 cos Ωt on DOF 2, spring k = 100 beyond the gap 1 on DOF 1, the
@@ -176,6 +178,21 @@ def without_kernels(fn):
     return run
 
 
+def krylov_warm_only(fn):
+    """``fn`` run with the Newton warm path of the Campbell off (windmill_fe/linear/warm.py:
+    every warm speed by Krylov–Schur, the path before it), to measure it side by side."""
+    from windmill_fe.linear import warm
+
+    def run():
+        saved = warm.NewtonWarmStart.solve
+        warm.NewtonWarmStart.solve = lambda self, solver, speed: None
+        try:
+            return fn()
+        finally:
+            warm.NewtonWarmStart.solve = saved
+    return run
+
+
 def warm_ross(rs):
     """ROSS's first run_modal / run_campbell compile numba kernels (~9 s): not counted."""
     with linear_bench.quiet_fd():
@@ -219,6 +236,9 @@ def case_rotor(args):
                 "ours Campbell refine=0": lambda: linear.campbell(system, SPEEDS, N_MODES,
                                                                   (1.0,), refine=0),
                 "ROSS Campbell": (ross_rotor, ross_campbell),
+                # the same without the Newton warm path (every warm speed by Krylov–Schur)
+                "ours Campbell refine=0, Krylov warm": krylov_warm_only(
+                    lambda: linear.campbell(system, SPEEDS, N_MODES, (1.0,), refine=0)),
                 # what a fresh process without numba gets (windmill_fe.system.linalg.compiled)
                 "ours modal, no kernels": without_kernels(
                     lambda: linear.modal(system, SPEEDS[-1], N_MODES)),
@@ -235,6 +255,10 @@ def case_rotor(args):
            "modal sparse": ratios(times, "ours modal sparse=True", "ROSS modal", 5),
            "campbell": ratios(times, "ours Campbell", "ROSS Campbell", 50),
            "campbell refine=0": ratios(times, "ours Campbell refine=0", "ROSS Campbell", 50),
+           "campbell refine=0 Krylov warm": ratios(times, "ours Campbell refine=0, Krylov warm",
+                                                   "ROSS Campbell", 50),
+           "newton vs krylov warm": ratios(times, "ours Campbell refine=0",
+                                           "ours Campbell refine=0, Krylov warm"),
            "modal no kernels": ratios(times, "ours modal, no kernels", "ROSS modal", 5),
            "campbell no kernels": ratios(times, "ours Campbell, no kernels", "ROSS Campbell",
                                          50)}
@@ -244,6 +268,11 @@ def case_rotor(args):
                 "campbell cpu": ratios(cpu, "ours Campbell", "ROSS Campbell", 50, what="CPU"),
                 "campbell refine=0 cpu": ratios(cpu, "ours Campbell refine=0", "ROSS Campbell",
                                                 50, what="CPU"),
+                "campbell refine=0 Krylov warm cpu": ratios(
+                    cpu, "ours Campbell refine=0, Krylov warm", "ROSS Campbell", 50, what="CPU"),
+                "newton vs krylov warm cpu": ratios(cpu, "ours Campbell refine=0",
+                                                    "ours Campbell refine=0, Krylov warm",
+                                                    what="CPU"),
                 "campbell no kernels cpu": ratios(cpu, "ours Campbell, no kernels",
                                                   "ROSS Campbell", 50, what="CPU")})
     print(f"  ({load()})")

@@ -9,7 +9,7 @@ Residual inverse iteration (Neumaier 1985) with the one-sided Rayleigh functiona
 
 linearly convergent at a rate ~ |λ_j − σ_j| / (distance of σ_j to the other eigenvalues),
 i.e. a few steps from a good prediction. It stops when λ changes by ≤ ``tol`` relative from
-one step to the next (measured on the 204-DOF rotor from linearly extrapolated predictions,
+one step to the next, 10× less than the step before (measured on the 204-DOF rotor from linearly extrapolated predictions,
 5 rad/s steps: 2e-5 → 7e-8 → 1e-11 → 1e-12, then round-off ~1e-12; the correction
 ‖P(σ)⁻¹P(λ)x‖ is no measure there: its round-off grows like 1/|λ − σ| as the prediction
 improves). A numba kernel (:func:`~windmill_fe.system.linalg.use_compiled`),
@@ -25,9 +25,9 @@ import numpy as np
 from windmill_fe.element.kernels import jitted
 from windmill_fe.system.linalg.compiled import use_compiled
 
-REFINE_TOL = 1e-11  # stop when λ changes by at most this, relative, in a step: with the
-                    # rate ≲ 1e-2 measured, λ is then within ~1e-13 of its limit (round-off
-                    # ~1e-12): far below the 1e-9 the Campbell is judged by
+REFINE_TOL = 1e-10  # stop when λ changes by at most this, relative, in a step that
+                    # contracted ≥ 10× (see _band_rii): λ is then within ~1e-11 of its limit
+                    # (round-off ~1e-12), far below the 1e-9 the Campbell is judged by
 REFINE_MAXIT = 12  # steps per pair at most; a prediction needing more is outside its basin
 
 
@@ -44,6 +44,8 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
     ipiv = np.empty(n, np.int64)
     y = np.empty((4, n), np.complex128)
     r = np.empty(n, np.complex128)
+    xr = np.empty(n)
+    xi = np.empty(n)
     for p in range(m):
         s = lam[p]
         # P(σ) on the band, factorised in place (?gbtf2, 0-based: A[i, j] = abt[j, kv + i - j])
@@ -56,7 +58,8 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
             km = min(kl, n - 1 - j)
             jp, big = 0, -1.0
             for i in range(km + 1):
-                a = abs(abt[j, kv + i])
+                v = abt[j, kv + i]
+                a = abs(v.real) + abs(v.imag)  # LAPACK's izamax measure (no hypot)
                 if a > big:
                     jp, big = i, a
             ipiv[j] = j + jp
@@ -84,14 +87,20 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
         x = X[p]
         x /= np.sqrt(np.sum(x.real ** 2 + x.imag ** 2))
         for it in range(maxit + 1):
-            # M x, C x, G x, K x
+            # M x, C x, G x, K x (real matrices: real and imaginary parts apart)
+            for i in range(n):
+                xr[i] = x[i].real
+                xi[i] = x[i].imag
             for b in range(4):
                 for i in range(n):
-                    acc = 0.0 + 0.0j
+                    ar, ai = 0.0, 0.0
                     row = b * n + i
                     for t in range(mcgk_ptr[row], mcgk_ptr[row + 1]):
-                        acc += mcgk_data[t] * x[mcgk_ind[t]]
-                    y[b, i] = acc
+                        v = mcgk_data[t]
+                        k = mcgk_ind[t]
+                        ar += v * xr[k]
+                        ai += v * xi[k]
+                    y[b, i] = complex(ar, ai)
             qa, qb, qc = 0.0 + 0.0j, 0.0 + 0.0j, 0.0 + 0.0j
             for i in range(n):
                 xc = np.conj(x[i])
@@ -104,10 +113,13 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
             lp = lam[p]
             lp = r1 if abs(r1 - lp) <= abs(r2 - lp) else r2
             if it > 0:
+                last = corr[p]
                 corr[p] = abs(lp - lam[p]) / abs(lp)
             lam[p] = lp
             steps[p] = it
-            if it == maxit or (it > 0 and corr[p] <= tol):
+            # converged: a change ≤ tol that contracted ≥ 10× on the step before (linear
+            # convergence: what is left is ≤ change · ρ/(1 − ρ) ≤ tol/9)
+            if it == maxit or (it > 1 and corr[p] <= tol and corr[p] <= 0.1 * last):
                 break
             for i in range(n):
                 r[i] = lp * lp * y[0, i] + lp * (y[1, i] + speed * y[2, i]) + y[3, i]
