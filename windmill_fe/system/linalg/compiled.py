@@ -41,6 +41,33 @@ def use_compiled() -> bool:
     return bool(USE_COMPILED) and have_numba()
 
 
+@jitted.inline
+def band_lu_solve(ab, ipiv, kl, ku, y):
+    """y ← A⁻¹ y in place (real or complex) from the band LU of A in LAPACK's layout
+    (?gbtrf: A[i, j] = ab[kl + ku + i − j, j] before factoring; ipiv 0-based as SciPy's
+    wrapper returns it): ?gbtrs without transpose — L with the row interchanges, then the
+    band U with kl + ku superdiagonals."""
+    n = ab.shape[1]
+    kv = kl + ku
+    for c in range(n - 1):
+        lm = min(kl, n - c - 1)
+        piv = ipiv[c]
+        if piv != c:
+            tmp = y[piv]
+            y[piv] = y[c]
+            y[c] = tmp
+        yc = y[c]
+        if yc != 0.0:
+            for i in range(1, lm + 1):
+                y[c + i] -= ab[kv + i, c] * yc
+    for c in range(n - 1, -1, -1):
+        if y[c] != 0.0:
+            y[c] /= ab[kv, c]
+            yc = y[c]
+            for i in range(max(0, c - kv), c):
+                y[i] -= ab[kv + i - c, c] * yc
+
+
 @jitted
 def _band_arnoldi_expand(Vt, H, p, stop, ab, ipiv, kl, ku, md_data, md_indices, md_indptr,
                          sigma, w0):
@@ -48,7 +75,6 @@ def _band_arnoldi_expand(Vt, H, p, stop, ab, ipiv, kl, ku, md_data, md_indices, 
     Hessenberg), written in place. Returns −1, or the column j whose new vector vanished
     (an invariant subspace: H[:j+1, j] written, the caller supplies Vt[j+1])."""
     n = ab.shape[1]
-    kv = kl + ku
     N = 2 * n
     y = np.empty(n)
     w = np.empty(N)
@@ -60,25 +86,7 @@ def _band_arnoldi_expand(Vt, H, p, stop, ab, ipiv, kl, ku, md_data, md_indices, 
             for t in range(md_indptr[r], md_indptr[r + 1]):
                 acc += md_data[t] * z[md_indices[t]]
             y[r] = acc
-        # y ← (K + σD + σ²M)⁻¹ y: LAPACK ?gbtrs, no transpose (L with row interchanges, then
-        # the band U with kl + ku superdiagonals); ipiv 0-based (SciPy's ?gbtrf wrapper)
-        for c in range(n - 1):
-            lm = min(kl, n - c - 1)
-            piv = ipiv[c]
-            if piv != c:
-                tmp = y[piv]
-                y[piv] = y[c]
-                y[c] = tmp
-            yc = y[c]
-            if yc != 0.0:
-                for i in range(1, lm + 1):
-                    y[c + i] -= ab[kv + i, c] * yc
-        for c in range(n - 1, -1, -1):
-            if y[c] != 0.0:
-                y[c] /= ab[kv, c]
-                yc = y[c]
-                for i in range(max(0, c - kv), c):
-                    y[i] -= ab[kv + i - c, c] * yc
+        band_lu_solve(ab, ipiv, kl, ku, y)  # y ← (K + σD + σ²M)⁻¹ y
         inv_w0 = 1.0 / w0
         for i in range(n):
             w[i] = -y[i]

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from windmill_fe.element.kernels import jitted
-from windmill_fe.system.linalg.compiled import use_compiled
+from windmill_fe.system.linalg.compiled import band_lu_solve, use_compiled
 
 REFINE_TOL = 1e-10  # stop when λ changes by at most this, relative, in a step that
                     # contracted ≥ 10× (see _band_rii): λ is then within ~1e-11 of its limit
@@ -40,7 +40,7 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
     m, n = X.shape
     kv = kl + ku
     ldab = 2 * kl + ku + 1
-    abt = np.empty((n, ldab), np.complex128)  # the band transposed: abt[j, kv + i − j]
+    ab = np.empty((ldab, n), np.complex128)
     ipiv = np.empty(n, np.int64)
     y = np.empty((4, n), np.complex128)
     r = np.empty(n, np.complex128)
@@ -48,17 +48,17 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
     xi = np.empty(n)
     for p in range(m):
         s = lam[p]
-        # P(σ) on the band, factorised in place (?gbtf2, 0-based: A[i, j] = abt[j, kv + i - j])
-        abt[:, :] = 0.0
+        # P(σ) on the band, factorised in place (?gbtf2, 0-based: A[i, j] = ab[kv + i - j, j])
+        ab[:, :] = 0.0
         for t in range(ab_rows.size):
-            abt[ab_cols[t], ab_rows[t]] = dk[t] + s * dd[t] + s * s * dm[t]
+            ab[ab_rows[t], ab_cols[t]] = dk[t] + s * dd[t] + s * s * dm[t]
         ju = 0
         singular = False
         for j in range(n):
             km = min(kl, n - 1 - j)
             jp, big = 0, -1.0
             for i in range(km + 1):
-                v = abt[j, kv + i]
+                v = ab[kv + i, j]
                 a = abs(v.real) + abs(v.imag)  # LAPACK's izamax measure (no hypot)
                 if a > big:
                     jp, big = i, a
@@ -69,17 +69,17 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
             ju = max(ju, min(j + ku + jp, n - 1))
             if jp != 0:
                 for c in range(j, ju + 1):
-                    tmp = abt[c, kv + jp + j - c]
-                    abt[c, kv + jp + j - c] = abt[c, kv + j - c]
-                    abt[c, kv + j - c] = tmp
-            inv = 1.0 / abt[j, kv]
+                    tmp = ab[kv + jp + j - c, c]
+                    ab[kv + jp + j - c, c] = ab[kv + j - c, c]
+                    ab[kv + j - c, c] = tmp
+            inv = 1.0 / ab[kv, j]
             for i in range(1, km + 1):
-                abt[j, kv + i] *= inv
+                ab[kv + i, j] *= inv
             for c in range(j + 1, ju + 1):
-                t_ = abt[c, kv + j - c]
+                t_ = ab[kv + j - c, c]
                 if t_ != 0.0:
                     for i in range(1, km + 1):
-                        abt[c, kv + j + i - c] -= abt[j, kv + i] * t_
+                        ab[kv + j + i - c, c] -= ab[kv + i, j] * t_
         if singular:
             corr[p] = np.inf
             steps[p] = 0
@@ -123,24 +123,7 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
                 break
             for i in range(n):
                 r[i] = lp * lp * y[0, i] + lp * (y[1, i] + speed * y[2, i]) + y[3, i]
-            # r ← P(σ)⁻¹ r (?gbtrs, no transpose)
-            for c in range(n - 1):
-                lm = min(kl, n - c - 1)
-                piv = ipiv[c]
-                if piv != c:
-                    tmp = r[piv]
-                    r[piv] = r[c]
-                    r[c] = tmp
-                rc = r[c]
-                if rc != 0.0:
-                    for i in range(1, lm + 1):
-                        r[c + i] -= abt[c, kv + i] * rc
-            for c in range(n - 1, -1, -1):
-                if r[c] != 0.0:
-                    r[c] /= abt[c, kv]
-                    rc = r[c]
-                    for i in range(max(0, c - kv), c):
-                        r[i] -= abt[c, kv + i - c] * rc
+            band_lu_solve(ab, ipiv, kl, ku, r)  # r ← P(σ)⁻¹ r
             for i in range(n):
                 x[i] -= r[i]
             x /= np.sqrt(np.sum(x.real ** 2 + x.imag ** 2))
