@@ -88,7 +88,7 @@ def _tampered(rotor, speed, edit):
     e = s.eig(speed, 10)
     s0, lam, X = s.newton.prev
     s.newton.prev = (s0, *edit(lam.copy(), X.copy()))
-    s.newton.slope = None
+    s.newton.trail = []
     return s, _start_vector(e.Q, e.lam)
 
 
@@ -151,7 +151,8 @@ def test_veering_predictions_are_not_tried(compiled_on):
     # the two lowest predicted to meet half-way at the next speed
     slope[o[0]], slope[o[1]] = ((lam[o[1]] - lam[o[0]]) / 2 / (SPEED1 - SPEED0),
                                 (lam[o[0]] - lam[o[1]]) / 2 / (SPEED1 - SPEED0))
-    s.newton.slope = slope
+    h = SPEED1 - SPEED0
+    s.newton.trail = [(SPEED0 - h, lam - slope * h)]  # the linear prediction λ + slope h
     dense = _lowest(eigensolver.EigenSolver(rotor, sparse=False).eig(SPEED1, 0), N_WANT)
     e = s.eig(SPEED1, N_WANT, v0=_start_vector(e.Q, e.lam))
     assert s.newton.taken == 0 and "veering" in s.newton.why

@@ -1,11 +1,13 @@
 """The Newton warm path of the Campbell diagram (:class:`NewtonWarmStart`): every eigenpair
-found at the previous speed predicts its successor (λ extrapolated linearly in Ω from the two
-previous speeds when they were tracked one from the other, else kept; x the previous vector),
-refined by nonlinear inverse iteration (:func:`~windmill_fe.system.linalg.qep_newton`, one
-complex band LU per mode and step; only the upper half plane: the matrices are real, the
-conjugates follow). Before it is used, what comes out is checked here (every pair converged,
-each to the eigenvalue nearest its own prediction, none twice, none conjugated) and then by
-the solver's own verification (residuals, inertia count of the window); any failure and
+found at the previous speed predicts its successor (λ extrapolated in Ω by the polynomial
+through the last three speeds where the pairs were tracked one from the other — fewer if
+fewer; x the previous vector), refined by compiled residual inverse iteration on the band
+(:func:`~windmill_fe.system.linalg.qep_refine`, one complex band LU per pair; only the upper
+half plane: the matrices are real, the conjugates follow and are not returned — every
+consumer of the pairs reads the upper half plane only, and their residuals are the same).
+Before it is used, what comes out is checked here (every pair converged, each to the
+eigenvalue nearest its own prediction, none twice, none conjugated) and then by the solver's
+own verification (residuals, inertia count of the window); any failure and
 :class:`~windmill_fe.linear.EigenSolver` solves by Krylov–Schur as before. Predictions that
 are close to each other compared with how far they moved (veering, crossing) are not tried.
 """
@@ -15,6 +17,8 @@ import numpy as np
 
 from windmill_fe.system.linalg import BAND_MAX, REFINE_TOL, EigenPairs, qep_refine, use_compiled
 
+EXTRAPOLATION_ORDER = 3  # points of the polynomial predicting λ(Ω): quadratic (measured on the
+                         # benchmark rotor: 3.6 steps a pair against 4.0 with linear)
 PREDICTION_SEPARATION = 4.0  # try Newton only where every prediction is at least this many
                              # times its own move |λ_pred − λ_prev| from every other one:
                              # then the basin of each pair (about half the distance to its
@@ -31,7 +35,7 @@ class NewtonWarmStart:
 
     def __init__(self):
         self.prev = None  # (speed, λ (upper half plane), X) of the last solution
-        self.slope = None  # dλ/dΩ of the same pairs (order kept), when tracked by Newton
+        self.trail = []  # [(speed, λ)] before it, the same pairs in the same order
         self.taken, self.refused, self.why = 0, 0, None
 
     def record(self, speed, e: EigenPairs, by_newton: bool, thr: float):
@@ -42,22 +46,35 @@ class NewtonWarmStart:
         a = np.abs(lam)
         up = lam.imag > 1e-10 * a
         if np.any(a < thr) or np.any(~up & (lam.imag >= -1e-10 * a)):
-            self.prev, self.slope = None, None
+            self.prev, self.trail = None, []
             return
         lam_up, X = lam[up], e.Q[:, up]
-        self.slope = None
+        trail = []
         if self.prev is not None and speed != self.prev[0]:
             l0 = self.prev[1]
-            if by_newton:
-                self.slope = (lam_up - l0) / (speed - self.prev[0])  # the same order
+            if by_newton:  # the same order as the predictions
+                trail = (self.trail + [self.prev[:2]])[-(EXTRAPOLATION_ORDER - 1):]
             elif l0.size == lam_up.size:
                 # a Krylov–Schur solution: its pairs matched to the previous ones when each is
-                # the nearest of the other (one to one), else no slope
+                # the nearest of the other (one to one), else no history
                 d = np.abs(lam_up[:, None] - l0[None, :])
                 j, i = np.argmin(d, axis=1), np.argmin(d, axis=0)
                 if np.array_equal(i[j], np.arange(lam_up.size)):
-                    self.slope = (lam_up - l0[j]) / (speed - self.prev[0])
-        self.prev = (float(speed), lam_up, X)
+                    trail = [(self.prev[0], l0[j])]
+        self.prev, self.trail = (float(speed), lam_up, X), trail
+
+    def predict(self, speed):
+        """(λ predicted at ``speed``: the polynomial in Ω through the recorded speeds, each
+        pair's |move| from the last one)."""
+        pts = self.trail + [self.prev[:2]]
+        pred = np.zeros_like(self.prev[1])
+        for i, (si, li) in enumerate(pts):  # Lagrange form (≤ 3 points)
+            w = 1.0
+            for k, (sk, _) in enumerate(pts):
+                if k != i:
+                    w *= (speed - sk) / (si - sk)
+            pred = pred + w * li
+        return pred, np.abs(pred - self.prev[1])
 
     @staticmethod
     def check(lam, pred, near) -> str | None:
@@ -89,9 +106,7 @@ class NewtonWarmStart:
         s0, lam0, X0 = self.prev
         if speed == s0 or lam0.size == 0:
             return None
-        step = speed - s0
-        pred = lam0 + self.slope * step if self.slope is not None else lam0.copy()
-        move = np.abs(pred - lam0)  # 0 without a slope: only the checks after Newton
+        pred, move = self.predict(speed)  # move 0 without history: only the checks after
         dist = np.abs(pred[:, None] - pred[None, :])
         np.fill_diagonal(dist, np.inf)
         near = dist.min(axis=1)
@@ -109,5 +124,4 @@ class NewtonWarmStart:
         if why is not None:
             return self.refuse(why)
         wref = max(float(np.abs(lam).max()), abs(solver.sigma), solver.spectral_scale(speed))
-        return EigenPairs(np.concatenate([lam, lam.conj()]), np.hstack([X, X.conj()]), None,
-                          wref, "sparse", solver.sigma)
+        return EigenPairs(lam, X, None, wref, "sparse", solver.sigma)
