@@ -35,7 +35,13 @@ z = [φ; λφ], A = [[0, I], [−K, −D]], B = blkdiag(I, M).
   (``scipy.sparse.linalg.eigs``, compiled bookkeeping: half the time of ours on a few hundred
   DOFs) is used where the Arnoldi expansion is not compiled, else Krylov–Schur in a subspace
   of 2k without its verification pass: the warm result is checked as any other (below) and a
-  failure is redone by the verified Krylov–Schur from a fresh start. For a speed-independent system
+  failure is redone by the verified Krylov–Schur from a fresh start. Before that, with the
+  compiled kernels on a band (speed-independent system): the Newton warm path
+  (:mod:`windmill_fe.linear.warm`) — each pair of the previous speed extrapolated in Ω and
+  refined by compiled residual inverse iteration on its own complex band LU, checked (each to
+  its own eigenvalue, none twice) and verified as any other; any failure goes on to the warm
+  Krylov–Schur solve (measured on the 204-DOF rotor: 1.3–1.6× the diagram's speed, CPU).
+  For a speed-independent system
   the sparsity pattern of K, C, G, M is merged once and only the numbers change with speed.
   A mostly full pattern (≥ 10 % of n², from 500 DOFs: a modal damping matrix
   C_modal = Σ 2ζω (Mφ)(Mφ)ᵀ is dense over the DOFs with mass) is factorised by LAPACK's dense

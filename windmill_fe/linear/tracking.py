@@ -40,7 +40,10 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
     sparse solver's residual tolerance (1e-12: far below plotting or critical-speed accuracy).
     Dense solves up to 40 DOFs (:data:`CAMPBELL_DENSE_MAX_DOFS`, the measured crossover),
     sparse above: every speed after the first started from every pair found at the previous
-    speed (Krylov–Schur with the compiled Arnoldi expansion on the band LU, else ARPACK,
+    speed (compiled kernels on a band: first the Newton warm path of
+    :mod:`windmill_fe.linear.warm`, each pair refined from its extrapolated prediction and
+    checked; else, or if that fails, Krylov–Schur with the compiled Arnoldi expansion on the
+    band LU, else ARPACK,
     :func:`~windmill_fe.system.linalg.arpack_eigs`), each result checked as a cold solve's
     (residuals, inertia count of the window) and redone cold, verified, if it fails.
 
