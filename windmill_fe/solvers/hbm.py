@@ -558,7 +558,7 @@ class HarmonicBalance(OnePassFormulation):
                                                  speed=speed)   # no element reads Ω: no ±h
         F = (f @ self._Gf.T).T                                   # (n_b, n_nl)
         E = None
-        jv = Jv is not None and Jv.any()
+        jv = Jv is not None and np.count_nonzero(Jv) > 0
         if jacobian:   # sparse: the samples only (hbm_sparse assembles E)
             E = None if sparse else self._aft_jacobian(Ju, Jv, speed / self.nu, jv)
             self._last_jac = (None, speed, Ynl.copy(), Ju, Jv)   # for linearization()
@@ -633,7 +633,7 @@ class HarmonicBalance(OnePassFormulation):
         speed = self._speed_of(lam)
         Y = self._phys(y)
         d = self._linear(speed)
-        Ynl = Y[:, self._nl_u]
+        Ynl = Y if self.condensed else Y[:, self._nl_u]   # (condensed: the unknowns ARE those)
         want_ds = dlam and self.parameter.kind == "speed"
         ts = self.thread_state()   # (the per-thread attributes read once)
         if self.n_nl:
@@ -645,7 +645,10 @@ class HarmonicBalance(OnePassFormulation):
             Fnl, E, dFnl = np.zeros((self.n_blocks, 0)), None, None
         yv = Y.ravel()
         Rb = (d["L"] @ yv - d["F"]).reshape(self.n_blocks, self.n_u)
-        Rb[:, self._nl_u] -= Fnl
+        if self.condensed:
+            Rb -= Fnl
+        else:
+            Rb[:, self._nl_u] -= Fnl
         R = Rb.ravel() / self.force_scale
         ts.last_residual = (float(lam), np.array(y, float), R)
         J = dR = None
@@ -698,7 +701,9 @@ class HarmonicBalance(OnePassFormulation):
                 r = r + (dmat[2] @ X.T).T - (ws ** 2)[:, None] * (dmat[0] @ X.T).T + \
                     1j * ws[:, None] * (dmat[1] @ X.T).T
             out = self._to_real(hc.condense_rows(r - d["dFc"]))
-        if dFnl is not None:
+        if dFnl is not None and self.condensed:
+            out -= dFnl
+        elif dFnl is not None:
             out[:, self._nl_u] -= dFnl
         return out.ravel()
 

@@ -44,10 +44,14 @@ class RfftGather:
 
     def operator(self, J) -> np.ndarray:
         """The real harmonic operator (n_nl, n_nl, n_b, n_b) of samples J (n_nl, n_nl, N)."""
+        if J.shape[0] == 1 and J.shape[1] == 1:                   # one contact DOF: a 1-D
+            r = np.fft.rfft(J.reshape(-1)).view(float)            # rfft (half the call's
+            out = r.take(self.index_d)                            # cost of an axis=-1 one)
+            out *= self.sign_d                                    # and flat takes, in place
+            s = r.take(self.index_s)
+            s *= self.sign_s
+            out += s
+            return out[None, None]
         R = np.fft.rfft(J, axis=-1).view(float)                   # (n_nl, n_nl, 2(N//2 + 1))
-        if R.shape[0] == 1 and R.shape[1] == 1:                   # one contact DOF: flat takes
-            r = R.reshape(-1)
-            return (r.take(self.index_d) * self.sign_d + r.take(self.index_s) *
-                    self.sign_s)[None, None]
         return np.take(R, self.index_d, axis=-1) * self.sign_d + \
             np.take(R, self.index_s, axis=-1) * self.sign_s

@@ -163,14 +163,26 @@ class SmallDenseLinear:
         col = np.arange(nm)
         self.F_from = (2 * (hi[:, None] * nm + col[None, :]) + bsin[:, None]).ravel()
         self.F_sign = np.where(bsin, -1.0, 1.0).repeat(nm)
+        # the same gather of L as one take from [view of Ẑ, 0] (zero entries take the 0)
+        take = np.full(self.L_size, 2 * n_re)
+        take[self.L_at] = self.L_from_view
+        sign = np.zeros(self.L_size)
+        sign[self.L_at] = self.L_sign
+        self.L_take, self.L_take_sign = take, sign
+        # Z, F (permuted) and F (model order) of one speed as one product [1, Ω, Ω²] · C, and
+        # their Ω-derivatives as [0, 1, 2Ω] · C (coefficient rows Z0 | F0, Z1 | 0, Z2 | F2)
+        n, F0p = p.size, F0[:, p]
+        zero = np.zeros_like(F0)
+        self.C = np.stack([np.concatenate([Z.reshape(nh, n * n), Fp, Fc], axis=1) for Z, Fp, Fc
+                           in ((self.Z0, F0p, F0), (self.Z1, zero, zero),
+                               (self.Z2, self.F2p, F2))]).reshape(3, -1)
+        self.n_perm = n
 
     def data(self, hb, speed: float) -> dict:
         """The per-speed linear data of the general path (L, F, Fc, dFc, hc, Zhat, Fhat, dmat
         and, on demand, the sparse M, D, K, G) of formulation ``hb``, built densely."""
         nm, s = self.nm, self.s
-        Z = self.Z0 + speed * self.Z1 + (speed * speed) * self.Z2
-        Fc = self.F0 + (speed * speed) * self.F2
-        Fp = Fc[:, self.perm]
+        Z, Fp, Fc = self.polynomial(np.array([1.0, speed, speed * speed]))
         Zmm = Z[:, :nm, :nm]
         if s.size:
             Zms, Zsm, Zss = Z[:, :nm, nm:], Z[:, nm:, :nm], Z[:, nm:, nm:]
@@ -193,9 +205,10 @@ class SmallDenseLinear:
                                        "non-finite solve); use condensed=False",
                                        f"speed {speed:.6g} rad/s")
             Xsm, yF = X[:, :, :nm], X[:, :, nm]
-            P = Zms @ X[:, :, nm + 1:]                                 # Z_ms Z_ss⁻¹
-            Zhat = Zmm - Zms @ Xsm
-            Fhat = Fp[:, :nm] - (Zms @ yF[:, :, None])[:, :, 0]
+            W = Zms @ X                      # [Z_ms Z_ss⁻¹ Z_sm | Z_ms Z_ss⁻¹ F_s | Z_ms Z_ss⁻¹]
+            P = W[:, :, nm + 1:]                                       # Z_ms Z_ss⁻¹
+            Zhat = Zmm - W[:, :, :nm]
+            Fhat = Fp[:, :nm] - W[:, :, nm]
         else:
             nh = Z.shape[0]
             Zms = P = np.zeros((nh, nm, 0), complex)
@@ -208,10 +221,19 @@ class SmallDenseLinear:
 
     def real_operator(self, Zhat) -> np.ndarray:
         """HarmonicBalance._real_operator(Ẑ) (the same entries) by the gather located at set-up."""
-        L = np.zeros(self.L_size)
-        L[self.L_at] = np.ascontiguousarray(Zhat).view(float).ravel()[self.L_from_view] * \
-            self.L_sign
+        src = np.empty(2 * Zhat.size + 1)
+        src[:-1] = np.ascontiguousarray(Zhat).view(float).ravel()
+        src[-1] = 0.0
+        L = src.take(self.L_take)
+        L *= self.L_take_sign
         return L.reshape(self.L_n, self.L_n)
+
+    def polynomial(self, powers):
+        """(Z (n_h, n, n) and F (n_h, n) in [master, slave] order, F (n_h, n) in model order)
+        of Σ_j powers_j (Z_j, F_j): [1, Ω, Ω²] the values at Ω, [0, 1, 2Ω] the Ω-derivatives."""
+        nh, n = self.Z0.shape[0], self.n_perm
+        V = (powers.astype(complex) @ self.C).reshape(nh, n * n + 2 * n)
+        return V[:, :n * n].reshape(nh, n, n), V[:, n * n:n * n + n], V[:, n * n + n:]
 
     def real_force(self, Fhat) -> np.ndarray:
         """HarmonicBalance._to_real(F̂).ravel() (the same entries) by a signed gather."""
@@ -234,6 +256,6 @@ class SmallDenseLinear:
         with r' = (Z1 + 2Ω Z2) X − dF/dΩ on the expanded solution X (master amplitudes Xm)."""
         _, Xsm, yF, P = d["small"]
         X = np.concatenate([Xm, yF - (Xsm @ Xm[:, :, None])[:, :, 0]], axis=1)
-        r = ((self.Z1 + (2.0 * speed) * self.Z2) @ X[:, :, None])[:, :, 0] - \
-            (2.0 * speed) * self.F2p    # dF/dΩ = 2Ω F2 (d["dFc"]), in [master, slave] order
+        dZ, dF, _ = self.polynomial(np.array([0.0, 1.0, 2.0 * speed]))  # (dF/dΩ = 2Ω F2)
+        r = (dZ @ X[:, :, None])[:, :, 0] - dF
         return r[:, :self.nm] - (P @ r[:, self.nm:, None])[:, :, 0]
