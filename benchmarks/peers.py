@@ -24,7 +24,9 @@ Cases (issue 17, item 4; ``pip install -e '.[bench]'`` installs the peers):
             kinked law max(q − g, 0) in both codes), H = 21, N = 1024, Ω 0.8 → 0.5: ours
             ``continue_branch`` (condensed HBM, default steps, no stability) against pyHarm
             1.2.2 (PyPI ``pyharm-os``; ``frf`` study, its ``scipyroot`` solver, ds0 = ds_max =
-            0.05), model building included on both sides. Check: every accepted pyHarm point
+            0.05), model building included on both sides; ours with the compiled small-HBM
+            kernels (numba, imported by pyHarm) and without them (a process without numba).
+            Check: every accepted pyHarm point
             re-solved by our Newton at its Ω from its own coefficients; the median and max
             distance of the harmonic coefficients (both DOFs, units of the gap) printed.
             Target ≥ 5×.
@@ -366,7 +368,11 @@ def case_pyharm(args):
           f"({ck['failed']} not settled): distance of the harmonic coefficients median "
           f"{ck['median']:.1e}, max {ck['max']:.1e} (gap = 1); our residual at pyHarm's "
           f"points median {ck['residual_median']:.1e}")
+    # pyHarm imported numba: our small-HBM kernels (solvers/hbm_small_compiled.py) are on from
+    # here (system.linalg.compiled.use_compiled); their cache load is paid in this warm-up run
+    ours_peer_branch()
     runs = {"ours HBM branch": lambda: ours_peer_branch(),
+            "ours HBM branch, no kernels": without_kernels(ours_peer_branch),
             "pyHarm scipyroot ds 0.05": lambda: pyharm_branch()}
     cpu = {}
     times = interleaved(runs, args.repeat, cpu)
@@ -376,6 +382,8 @@ def case_pyharm(args):
     _print_times(cpu)
     out = ratios(times, "ours HBM branch", "pyHarm scipyroot ds 0.05", 5)
     ratios(cpu, "ours HBM branch", "pyHarm scipyroot ds 0.05", 5, what="CPU")
+    ratios(times, "ours HBM branch, no kernels", "pyHarm scipyroot ds 0.05", 5)
+    ratios(cpu, "ours HBM branch, no kernels", "pyHarm scipyroot ds 0.05", 5, what="CPU")
     print(f"  ({load()})")
     return out
 

@@ -149,3 +149,84 @@ def test_small_path_without_linear_dofs_and_at_rest(speed):
     d, r = hb._linear(speed / 350.0), ref._linear(speed / 350.0)
     assert np.abs(d["L"] - r["L"]).max() <= 1e-13 * np.abs(r["L"]).max()
     assert np.abs(d["F"] - r["F"]).max() <= 1e-13 * max(np.abs(r["F"]).max(), 1e-300)
+
+
+# ============================================================================ compiled kernels
+
+def _both_paths(monkeypatch, build):
+    """``build()`` run on the NumPy path and on the compiled kernels
+    (windmill_fe/solvers/hbm_small_compiled.py, forced on through USE_COMPILED)."""
+    from windmill_fe.system.linalg import compiled
+    out = []
+    for flag in (False, True):
+        monkeypatch.setattr(compiled, "USE_COMPILED", flag)
+        out.append(build())
+    return out
+
+
+def test_compiled_speed_data_equals_the_numpy_path(tmp_path, monkeypatch):
+    """Small rotor (18 linear DOFs: the kernel's pivoted elimination on 18 × 18 complex Z_ss,
+    gyroscopic, unbalance ∝ Ω²) at 2 speeds, H = 4: L, F, Ẑ, F̂, Fc, the recovered linear DOFs
+    and ∂R/∂Ω of the compiled kernels equal NumPy's (LAPACK's getrf/getrs) to 1e-12 relative
+    (two backward-stable eliminations of the same well-conditioned matrices: they differ in
+    rounding, ~1e-15 measured). The compiled path is really taken (no ``small`` NumPy call)."""
+    from windmill_fe.solvers import hbm_small
+    prob = small_rotor(tmp_path)
+    hb = HarmonicBalance(prob, 4)
+    rng = np.random.default_rng(3)
+    y = rng.standard_normal(hb.n_unknowns)
+    Y = hb._phys(y)
+    calls = []
+    monkeypatch.setattr(hb._small, "polynomial", lambda *a: calls.append(a) or
+                        hbm_small.SmallDenseLinear.polynomial(hb._small, *a))
+    for speed in (250.0, 420.0):
+        def build():
+            d = hb._small.data(hb, speed)
+            return d, hb._small.dR_dspeed_real(d, Y, speed), d["hc"].recover(
+                hb._to_complex(Y), d["Fc"])
+        n0 = len(calls)
+        (d0, r0, x0), (d1, r1, x1) = _both_paths(monkeypatch, build)
+        assert len(calls) == n0 + 2     # only the NumPy path (data, ∂R/∂Ω) called polynomial
+        for key in ("L", "F", "Zhat", "Fhat", "Fc"):
+            assert np.abs(d1[key] - d0[key]).max() <= 1e-12 * np.abs(d0[key]).max(), key
+        assert np.abs(r1 - r0).max() <= 1e-12 * np.abs(r0).max()
+        assert np.abs(x1 - x0).max() <= 1e-12 * np.abs(x0).max()
+
+
+def test_compiled_nlvib_branch_equals_the_numpy_path(monkeypatch):
+    """peers.py's pyHarm case on both paths: the same points, evaluations and folds, every
+    point within 1e-10 (the issue's bound; measured 1e-14: rounding only)."""
+    prob, F = periodic_bench._peer_linear_force(0.0)
+
+    def build():
+        hb = HarmonicBalance(prob, harmonics=21, n_time=1024, harmonic_forces={1: F})
+        return continue_branch(hb, 0.8, 0.5, progress=False, stability=False)
+    a, b = _both_paths(monkeypatch, build)
+    assert a.n_points == b.n_points and a.n_evaluations == b.n_evaluations
+    assert np.abs(_points(a) - _points(b)).max() <= 1e-10
+    assert [e["kind"] for e in a.folds] == [e["kind"] for e in b.folds] and len(a.folds) == 2
+    assert np.allclose([e["parameter"] for e in a.folds], [e["parameter"] for e in b.folds],
+                       rtol=0, atol=1e-10)
+
+
+def test_compiled_speed_data_refuses_a_singular_slave_stiffness(monkeypatch):
+    """The NLvib chain condensed onto DOF 1, made undamped with K22 = 1: the free DOF 2's
+    Z_ss = 1 − (kΩ)² is exactly 0 for k = 1 at Ω = 1. The compiled kernel reports it as the
+    NumPy path does: a ConvergenceError naming the speed, no data."""
+    from windmill_fe.errors import ConvergenceError
+    from windmill_fe.solvers.hbm_small import SmallDenseLinear
+    prob, F = periodic_bench._peer_linear_force(0.0)
+    hb = HarmonicBalance(prob, harmonics=1, n_time=16, harmonic_forces={1: F})
+    for flag in (False, True):
+        sm = SmallDenseLinear(hb)
+        for Z in (sm.Z0, sm.Z1):
+            Z[...] = 0.0
+        sm.Z0[:, 0, 0] = sm.Z0[:, 1, 1] = 1.0    # [master, slave] order: K = diag(1, 1)
+        sm.C = np.stack([np.concatenate([Z.reshape(Z.shape[0], -1), Fp, Fc], axis=1) for
+                         Z, Fp, Fc in ((sm.Z0, sm.F0p, sm.F0), (sm.Z1, 0 * sm.F0, 0 * sm.F0),
+                                       (sm.Z2, sm.F2p, sm.F2))]).reshape(3, -1)
+        from windmill_fe.system.linalg import compiled
+        monkeypatch.setattr(compiled, "USE_COMPILED", flag)
+        with pytest.raises(ConvergenceError, match=r"^speed 1 rad/s: .*Z_ss is singular"):
+            sm.data(hb, 1.0)
+        sm.data(hb, 0.9)                          # (regular elsewhere)

@@ -226,7 +226,6 @@ class HarmonicBalance(OnePassFormulation):
         self.n_time = int(n_time)
         th = 2 * np.pi * np.arange(self.n_time) / self.n_time
         self.theta = th
-        self._synthesis = None      # [cos kθ; −sin kθ] of solution(), built on first use
         kt = self._bk[None, :] * th[:, None]
         self._Gi = np.where(self._bsin, np.sin(kt), np.cos(kt))               # (N, n_b)
         self._Gd = np.where(self._bsin, self._bk * np.cos(kt), -self._bk * np.sin(kt))
@@ -645,10 +644,7 @@ class HarmonicBalance(OnePassFormulation):
             Fnl, E, dFnl = np.zeros((self.n_blocks, 0)), None, None
         yv = Y.ravel()
         Rb = (d["L"] @ yv - d["F"]).reshape(self.n_blocks, self.n_u)
-        if self.condensed:
-            Rb -= Fnl
-        else:
-            Rb[:, self._nl_u] -= Fnl
+        Rb[:, slice(None) if self.condensed else self._nl_u] -= Fnl   # (no fancy index)
         R = Rb.ravel() / self.force_scale
         ts.last_residual = (float(lam), np.array(y, float), R)
         J = dR = None
@@ -701,10 +697,8 @@ class HarmonicBalance(OnePassFormulation):
                 r = r + (dmat[2] @ X.T).T - (ws ** 2)[:, None] * (dmat[0] @ X.T).T + \
                     1j * ws[:, None] * (dmat[1] @ X.T).T
             out = self._to_real(hc.condense_rows(r - d["dFc"]))
-        if dFnl is not None and self.condensed:
-            out -= dFnl
-        elif dFnl is not None:
-            out[:, self._nl_u] -= dFnl
+        if dFnl is not None:
+            out[:, slice(None) if self.condensed else self._nl_u] -= dFnl
         return out.ravel()
 
     @property
@@ -745,7 +739,7 @@ class HarmonicBalance(OnePassFormulation):
     # ------------------------------------------------------------------ coordinates
     def _expand_complex(self, d, Y):
         """Complex harmonics X_k (n_h, n) on all DOFs from physical blocks (n_b, n_u)."""
-        Xu = self._to_complex(Y)
+        Xu = self._small.real_amplitudes(Y) if "small" in d else self._to_complex(Y)
         if not self.condensed:
             return Xu
         return d["hc"].recover(Xu, d["Fc"])
@@ -820,12 +814,11 @@ class HarmonicBalance(OnePassFormulation):
         lam = float(lam)
         speed = self._speed_of(lam)
         X = self.harmonics_of(y, lam)
-        th = self.theta
-        if self._synthesis is None:
-            kt = np.outer(self.harmonics, th)
-            self._synthesis = np.vstack([np.cos(kt), -np.sin(kt)])
-        # Re Σ X_k e^{ikθ} = [Re X, Im X] [cos kθ; −sin kθ]: one real product, one output
-        q = np.hstack([X.real, X.imag]) @ self._synthesis
+        th, N = self.theta, self.n_time
+        c = np.zeros((X.shape[0], N // 2 + 1), complex)   # Re Σ X_k e^{ikθ_j}, θ_j = 2πj/N,
+        c[:, self.harmonics] = X * (0.5 * N)                # as one inverse real FFT (k < N/2;
+        c[:, 0] *= 2.0                                      # irfft drops Im of the k = 0 term)
+        q = np.fft.irfft(c, N, axis=1)
         w = speed / self.nu
         t = th / w if w else th * np.nan
         stable = exps = None

@@ -26,7 +26,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from windmill_fe.errors import ConvergenceError
+from windmill_fe.solvers.hbm_small_compiled import dR_dspeed as dR_dspeed_compiled
+from windmill_fe.solvers.hbm_small_compiled import speed_data
 from windmill_fe.system.condensation import SMALL_SLAVES
+from windmill_fe.system.linalg.compiled import use_compiled
 
 __all__ = ["SMALL_DENSE_MAX_DOFS", "SmallDenseLinear", "small_dense_linear",
            "real_block_operator"]
@@ -51,6 +54,19 @@ def real_block_operator(Zc, hi, bsin) -> np.ndarray:
     L[c, :, c + 1, :] = Q
     L[c + 1, :, c, :] = -Q
     return L.reshape(nb * m, nb * m)
+
+
+def _singular(hb, speed, exc) -> ConvergenceError:
+    """The error of a singular Z_ss (``exc``: the solver's, None for a non-finite solve)."""
+    if exc is None:
+        return ConvergenceError("the slave-DOF dynamic stiffness Z_ss is singular (a "
+                                "non-finite solve); use condensed=False",
+                                f"speed {speed:.6g} rad/s")
+    return ConvergenceError(
+        f"the slave-DOF dynamic stiffness Z_ss is singular at a frequency among "
+        f"{np.round(hb.frequencies(speed), 6).tolist()} rad/s ({exc}): the exact "
+        f"condensation needs no undamped resonance of the structure with the master "
+        f"DOFs held fixed; use condensed=False", f"speed {speed:.6g} rad/s")
 
 
 def small_dense_linear(hb) -> "SmallDenseLinear | None":
@@ -111,7 +127,7 @@ class SmallCondensation:
         X = np.zeros((Xm.shape[0], self.m.size + self.s.size), complex)
         X[:, self.m] = Xm
         if self.s.size:
-            Xs = -np.einsum("ksm,km->ks", self._Xsm, Xm)
+            Xs = -(self._Xsm @ Xm[:, :, None])[:, :, 0]
             if F is self._F:
                 Xs += self._yF
             elif F is not None:
@@ -139,8 +155,8 @@ class SmallDenseLinear:
         self.Z2 = -(kn ** 2) * M[None] + 1j * kn * G[None]
         self.perm = p
         F0, F2 = hb._external_parts()
-        self.F0, self.F2 = F0, F2
-        self.F2p = F2[:, p]
+        self.F0, self.F2 = (np.ascontiguousarray(F, complex) for F in (F0, F2))
+        self.F2p = np.ascontiguousarray(F2[:, p], complex)
         self.eye_s = np.broadcast_to(np.eye(s.size, dtype=complex), (kn.shape[0], s.size, s.size))
         # the real operator of Ẑ (HarmonicBalance._real_operator) as one signed gather from
         # [Re Ẑ, Im Ẑ]: its entries located once by a probe whose entries are their own indices
@@ -172,6 +188,7 @@ class SmallDenseLinear:
         # Z, F (permuted) and F (model order) of one speed as one product [1, Ω, Ω²] · C, and
         # their Ω-derivatives as [0, 1, 2Ω] · C (coefficient rows Z0 | F0, Z1 | 0, Z2 | F2)
         n, F0p = p.size, F0[:, p]
+        self.F0p = np.ascontiguousarray(F0p, complex)
         zero = np.zeros_like(F0)
         self.C = np.stack([np.concatenate([Z.reshape(nh, n * n), Fp, Fc], axis=1) for Z, Fp, Fc
                            in ((self.Z0, F0p, F0), (self.Z1, zero, zero),
@@ -182,6 +199,8 @@ class SmallDenseLinear:
         """The per-speed linear data of the general path (L, F, Fc, dFc, hc, Zhat, Fhat, dmat
         and, on demand, the sparse M, D, K, G) of formulation ``hb``, built densely."""
         nm, s = self.nm, self.s
+        if use_compiled():
+            return self._data_compiled(hb, float(speed))
         Z, Fp, Fc = self.polynomial(np.array([1.0, speed, speed * speed]))
         Zmm = Z[:, :nm, :nm]
         if s.size:
@@ -195,15 +214,9 @@ class SmallDenseLinear:
                 else:
                     X = np.linalg.solve(Zss, rhs)
             except np.linalg.LinAlgError as exc:
-                raise ConvergenceError(
-                    f"the slave-DOF dynamic stiffness Z_ss is singular at a frequency among "
-                    f"{np.round(hb.frequencies(speed), 6).tolist()} rad/s ({exc}): the exact "
-                    f"condensation needs no undamped resonance of the structure with the master "
-                    f"DOFs held fixed; use condensed=False", f"speed {speed:.6g} rad/s") from exc
+                raise _singular(hb, speed, exc) from exc
             if not np.isfinite(X).all():
-                raise ConvergenceError("the slave-DOF dynamic stiffness Z_ss is singular (a "
-                                       "non-finite solve); use condensed=False",
-                                       f"speed {speed:.6g} rad/s")
+                raise _singular(hb, speed, None)
             Xsm, yF = X[:, :, :nm], X[:, :, nm]
             W = Zms @ X                      # [Z_ms Z_ss⁻¹ Z_sm | Z_ms Z_ss⁻¹ F_s | Z_ms Z_ss⁻¹]
             P = W[:, :, nm + 1:]                                       # Z_ms Z_ss⁻¹
@@ -214,10 +227,26 @@ class SmallDenseLinear:
             Zms = P = np.zeros((nh, nm, 0), complex)
             Xsm, Zss, yF = np.zeros((nh, 0, nm), complex), None, np.zeros((nh, 0), complex)
             Zhat, Fhat = np.array(Zmm), np.array(Fp[:, :nm])
-        hc = SmallCondensation(self.m, s, Zhat, Xsm, yF, P, Zms, Zss, Fc)
+        return self._speed_data(hb, speed, Z, Fc, Zhat, Fhat, Xsm, yF, P, Zms, Zss,
+                                self.real_operator(Zhat), self.real_force(Fhat))
+
+    def _speed_data(self, hb, speed, Z, Fc, Zhat, Fhat, Xsm, yF, P, Zms, Zss, L, F):
+        hc = SmallCondensation(self.m, self.s, Zhat, Xsm, yF, P, Zms, Zss, Fc)
         return _SpeedData(hb, speed, dmat=None, Fc=Fc, dFc=(2.0 * speed) * self.F2, hc=hc,
-                          Zhat=Zhat, Fhat=Fhat, L=self.real_operator(Zhat),
-                          F=self.real_force(Fhat), small=(Z, Xsm, yF, P))
+                          Zhat=Zhat, Fhat=Fhat, L=L, F=F, small=(Z, Xsm, yF, P))
+
+    def _data_compiled(self, hb, speed: float) -> dict:
+        """:meth:`data` by the compiled kernel (:func:`.hbm_small_compiled.speed_data`)."""
+        nm = self.nm
+        Z, _, Fc, X, Zhat, Fhat, P, L, F, status = speed_data.dispatcher(
+            self.Z0, self.Z1, self.Z2, self.F0p, self.F2p, self.F0, self.F2, speed, nm,
+            self.L_take, self.L_take_sign, self.F_from, self.F_sign)
+        if status:
+            raise _singular(hb, speed, np.linalg.LinAlgError("Singular matrix") if status == 1
+                            else None)
+        Zss = Z[:, nm:, nm:] if self.s.size else None
+        return self._speed_data(hb, speed, Z, Fc, Zhat, Fhat, X[:, :, :nm], X[:, :, nm], P,
+                                Z[:, :nm, nm:], Zss, L.reshape(self.L_n, self.L_n), F)
 
     def real_operator(self, Zhat) -> np.ndarray:
         """HarmonicBalance._real_operator(Ẑ) (the same entries) by the gather located at set-up."""
@@ -248,6 +277,11 @@ class SmallDenseLinear:
 
     def dR_dspeed_real(self, d, Y, speed: float) -> np.ndarray:
         """:meth:`dR_dspeed` in real blocks (n_b, n_m) from real master blocks Y (n_b, n_m)."""
+        if use_compiled():
+            _, Xsm, yF, P = d["small"]
+            return dR_dspeed_compiled.dispatcher(
+                np.ascontiguousarray(Y, float).ravel(), Xsm, yF, P, self.Z1, self.Z2,
+                self.F2p, float(speed), self.F_from, self.F_sign).reshape(-1, self.nm)
         r = self.dR_dspeed(d, self.real_amplitudes(Y), speed)
         return self.real_force(r).reshape(-1, self.nm)
 
