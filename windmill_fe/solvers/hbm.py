@@ -227,8 +227,9 @@ class HarmonicBalance(OnePassFormulation):
         th = 2 * np.pi * np.arange(self.n_time) / self.n_time
         self.theta = th
         kt = self._bk[None, :] * th[:, None]
-        self._Gi = np.where(self._bsin, np.sin(kt), np.cos(kt))               # (N, n_b)
-        self._Gd = np.where(self._bsin, self._bk * np.cos(kt), -self._bk * np.sin(kt))
+        ckt, skt = np.cos(kt), np.sin(kt)   # (each once: the AFT set-up's trigonometry)
+        self._Gi, self._Gd = np.where(self._bsin, skt, ckt), np.where(     # (N, n_b) each
+            self._bsin, self._bk * ckt, -self._bk * skt)
         w = np.where(self._bk == 0, 1.0, 2.0) / self.n_time
         self._Gf = np.ascontiguousarray((self._Gi * w).T)                     # (n_b, N)
         self._Gid = np.concatenate([self._Gi, self._Gd])   # one synthesis of q and dq/dθ
