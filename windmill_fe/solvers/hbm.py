@@ -226,6 +226,7 @@ class HarmonicBalance(OnePassFormulation):
         self.n_time = int(n_time)
         th = 2 * np.pi * np.arange(self.n_time) / self.n_time
         self.theta = th
+        self._phi = self.nu * th    # the reference angles of the AFT samples (the elements')
         kt = self._bk[None, :] * th[:, None]
         ckt, skt = np.cos(kt), np.sin(kt)   # (each once: the AFT set-up's trigonometry)
         self._Gi, self._Gd = np.where(self._bsin, skt, ckt), np.where(     # (N, n_b) each
@@ -542,7 +543,7 @@ class HarmonicBalance(OnePassFormulation):
         N = self.n_time
         qdq = (self._Gid @ Ynl).T                                # [q | dq/dθ] (n_nl, 2N)
         q, dq = qdq[:, :N], qdq[:, N:]
-        v, phi = (speed / self.nu) * dq, self.nu * self.theta
+        v, phi = (speed / self.nu) * dq, self._phi
         explicit = dspeed and getattr(self.problem, "explicitly_speed_dependent", True)
         if explicit:
             # the explicit speed dependence by a central difference at frozen q, v, φ: the

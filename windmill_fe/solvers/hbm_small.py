@@ -80,17 +80,25 @@ def small_dense_linear(hb) -> "SmallDenseLinear | None":
 
 class _SpeedData(dict):
     """One speed's linear data (the keys of the general path); the sparse M, D = C + ΩG, K, G
-    only when asked for (Hill's linearization, the full-DOF consumers)."""
+    only when asked for (Hill's linearization, the full-DOF consumers), and the condensation
+    ``hc`` and ``dFc`` = dF/dΩ built on first access (``lazy``: their builders; a residual and
+    Jacobian read neither)."""
 
-    def __init__(self, hb, speed, **kw):
+    def __init__(self, hb, speed, lazy=None, **kw):
         super().__init__(**kw)
-        self._hb, self._speed = hb, speed
+        self._hb, self._speed, self._lazy = hb, speed, lazy or {}
 
     def __missing__(self, key):
+        if key in self._lazy:
+            self[key] = value = self._lazy.pop(key)()
+            return value
         if key not in ("M", "D", "K", "G"):
             raise KeyError(key)
         self.update(zip("MDKG", self._hb._matrices(self._speed)))
         return self[key]
+
+    def __contains__(self, key):
+        return dict.__contains__(self, key) or key in self._lazy
 
 
 class SmallCondensation:
@@ -231,9 +239,10 @@ class SmallDenseLinear:
                                 self.real_operator(Zhat), self.real_force(Fhat))
 
     def _speed_data(self, hb, speed, Z, Fc, Zhat, Fhat, Xsm, yF, P, Zms, Zss, L, F):
-        hc = SmallCondensation(self.m, self.s, Zhat, Xsm, yF, P, Zms, Zss, Fc)
-        return _SpeedData(hb, speed, dmat=None, Fc=Fc, dFc=(2.0 * speed) * self.F2, hc=hc,
-                          Zhat=Zhat, Fhat=Fhat, L=L, F=F, small=(Z, Xsm, yF, P))
+        lazy = {"hc": lambda: SmallCondensation(self.m, self.s, Zhat, Xsm, yF, P, Zms, Zss, Fc),
+                "dFc": lambda: (2.0 * speed) * self.F2}
+        return _SpeedData(hb, speed, lazy, dmat=None, Fc=Fc, Zhat=Zhat, Fhat=Fhat, L=L, F=F,
+                          small=(Z, Xsm, yF, P))
 
     def _data_compiled(self, hb, speed: float) -> dict:
         """:meth:`data` by the compiled kernel (:func:`.hbm_small_compiled.speed_data`)."""
