@@ -22,12 +22,14 @@ measured 1e-14).
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.sparse as sp
 
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.solvers.hbm_small_compiled import dR_dspeed as dR_dspeed_compiled
-from windmill_fe.solvers.hbm_small_compiled import speed_data
+from windmill_fe.solvers.hbm_small_compiled import layout, speed_data
 from windmill_fe.system.condensation import SMALL_SLAVES
 from windmill_fe.system.linalg.compiled import use_compiled
 
@@ -246,16 +248,34 @@ class SmallDenseLinear:
 
     def _data_compiled(self, hb, speed: float) -> dict:
         """:meth:`data` by the compiled kernel (:func:`.hbm_small_compiled.speed_data`)."""
-        nm = self.nm
-        Z, _, Fc, X, Zhat, Fhat, P, L, F, status = speed_data.dispatcher(
-            self.Z0, self.Z1, self.Z2, self.F0p, self.F2p, self.F0, self.F2, speed, nm,
-            self.L_take, self.L_take_sign, self.F_from, self.F_sign)
+        nm, k = self.nm, self._kernel
+        cbuf, rbuf = np.empty(k["n_complex"], complex), np.empty(k["index"].size)
+        status = speed_data.dispatcher(k["kc"], k["kf"], speed, nm, k["index"], k["sign"],
+                                       self.L_size, cbuf, rbuf)
         if status:
             raise _singular(hb, speed, np.linalg.LinAlgError("Singular matrix") if status == 1
                             else None)
+        Z, Fc, X, Zhat, Fhat, P = (cbuf[a:b].reshape(shape) for a, b, shape in k["views"])
         Zss = Z[:, nm:, nm:] if self.s.size else None
         return self._speed_data(hb, speed, Z, Fc, Zhat, Fhat, X[:, :, :nm], X[:, :, nm], P,
-                                Z[:, :nm, nm:], Zss, L.reshape(self.L_n, self.L_n), F)
+                                Z[:, :nm, nm:], Zss, rbuf[:self.L_size].reshape(
+                                    self.L_n, self.L_n), rbuf[self.L_size:])
+
+    @functools.cached_property
+    def _kernel(self) -> dict:
+        """The compiled kernel's packed coefficients, gathers and output layout."""
+        nh, n = self.Z0.shape[0], self.n_perm
+        views, o = [], 0
+        for _, shape in layout(nh, n, self.nm):
+            size = int(np.prod(shape))
+            views.append((o, o + size, shape))
+            o += size
+        return dict(kc=np.ascontiguousarray(np.stack([self.Z0, self.Z1, self.Z2]), complex),
+                    kf=np.ascontiguousarray(np.stack([self.F0p, self.F2p, self.F0, self.F2]),
+                                            complex),
+                    index=np.concatenate([self.L_take, self.F_from]).astype(np.int64),
+                    sign=np.concatenate([self.L_take_sign, self.F_sign]).astype(float),
+                    views=views, n_complex=o)
 
     def real_operator(self, Zhat) -> np.ndarray:
         """HarmonicBalance._real_operator(Ẑ) (the same entries) by the gather located at set-up."""

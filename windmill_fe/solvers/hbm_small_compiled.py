@@ -22,26 +22,49 @@ import numpy as np
 
 from windmill_fe.element.kernels import jitted
 
-__all__ = ["speed_data", "dR_dspeed"]
+__all__ = ["speed_data", "dR_dspeed", "layout"]
+
+
+def layout(nh: int, n: int, nm: int) -> list:
+    """[(name, shape)] of :func:`speed_data`'s complex output buffer, in order."""
+    ns = n - nm
+    return [("Z", (nh, n, n)), ("Fc", (nh, n)), ("X", (nh, ns, nm + 1 + ns)),
+            ("Zhat", (nh, nm, nm)), ("Fhat", (nh, nm)), ("P", (nh, nm, ns))]
 
 
 @jitted
-def speed_data(Z0, Z1, Z2, F0p, F2p, F0, F2, speed, nm, L_take, L_take_sign, F_from, F_sign):
-    """(Z, Fp, Fc, X, Zhat, Fhat, P, L (flat), F real, status) of one speed; status 0, or 1 for
-    an exactly singular Z_ss, 2 for a non-finite solve (the caller raises)."""
-    nh, n = Z0.shape[0], Z0.shape[1]
+def speed_data(kc, kf, speed, nm, index, sign, n_L, cbuf, rbuf):
+    """One speed's data written into ``cbuf`` (complex, :func:`layout`: Z, Fc, X, Ẑ, F̂, P) and
+    ``rbuf`` (real: L (n_L,) then the real F̂) from the coefficients kc = [Z0, Z1, Z2]
+    (3, n_h, n, n) and kf = [F0, F2 in [master, slave] order, F0, F2 in model order]
+    (4, n_h, n), the gathers ``index``/``sign`` (L's then F's). Returns 0, or 1 for an exactly
+    singular Z_ss, 2 for a non-finite solve (the caller raises). (Outputs in the caller's
+    buffers: numba boxes each returned array at ~1 µs.)"""
+    nh, n = kc.shape[1], kc.shape[2]
     ns = n - nm
     nc = nm + 1 + ns
     s2 = speed * speed
-    Z = Z0 + speed * Z1 + s2 * Z2
-    Fp = F0p + s2 * F2p
-    Fc = F0 + s2 * F2
-    X = np.zeros((nh, ns, nc), np.complex128)
-    Zhat = np.empty((nh, nm, nm), np.complex128)
-    Fhat = np.empty((nh, nm), np.complex128)
-    P = np.empty((nh, nm, ns), np.complex128)
+    o = 0
+    Z = cbuf[o:o + nh * n * n].reshape((nh, n, n))
+    o += nh * n * n
+    Fc = cbuf[o:o + nh * n].reshape((nh, n))
+    o += nh * n
+    X = cbuf[o:o + nh * ns * nc].reshape((nh, ns, nc))
+    o += nh * ns * nc
+    Zhat = cbuf[o:o + nh * nm * nm].reshape((nh, nm, nm))
+    o += nh * nm * nm
+    Fhat = cbuf[o:o + nh * nm].reshape((nh, nm))
+    o += nh * nm
+    P = cbuf[o:o + nh * nm * ns].reshape((nh, nm, ns))
+    Fp = np.empty((nh, n), np.complex128)
+    for k in range(nh):
+        for i in range(n):
+            for j in range(n):
+                Z[k, i, j] = kc[0, k, i, j] + speed * kc[1, k, i, j] + s2 * kc[2, k, i, j]
+            Fp[k, i] = kf[0, k, i] + s2 * kf[1, k, i]
+            Fc[k, i] = kf[2, k, i] + s2 * kf[3, k, i]
+    X[...] = 0.0
     A = np.empty((ns, ns), np.complex128)
-    status = 0
     for k in range(nh):
         for a in range(ns):
             for b in range(ns):
@@ -57,8 +80,7 @@ def speed_data(Z0, Z1, Z2, F0p, F2p, F0, F2, speed, nm, L_take, L_take_sign, F_f
                 if abs(A[r, c]) > big:
                     piv, big = r, abs(A[r, c])
             if big == 0.0:
-                status = 1
-                return Z, Fp, Fc, X, Zhat, Fhat, P, np.zeros(0), np.zeros(0), status
+                return 1
             if piv != c:
                 for b in range(ns):
                     A[c, b], A[piv, b] = A[piv, b], A[c, b]
@@ -90,22 +112,20 @@ def speed_data(Z0, Z1, Z2, F0p, F2p, F0, F2, speed, nm, L_take, L_take_sign, F_f
                     P[k, i, j - nm - 1] = acc
     for v in X.ravel():
         if not (np.isfinite(v.real) and np.isfinite(v.imag)):
-            status = 2
-    zr = np.empty(2 * Zhat.size + 1)
+            return 2
     zf = Zhat.ravel()
-    for i in range(zf.size):
-        zr[2 * i] = zf[i].real
-        zr[2 * i + 1] = zf[i].imag
-    zr[-1] = 0.0
-    L = np.empty(L_take.size)
-    for i in range(L_take.size):
-        L[i] = zr[L_take[i]] * L_take_sign[i]
+    n_re = 2 * zf.size
+    for i in range(n_L):              # L: the signed gather from [Re/Im view of Ẑ, 0]
+        j = index[i]
+        if j < n_re:
+            rbuf[i] = (zf[j // 2].real if j % 2 == 0 else zf[j // 2].imag) * sign[i]
+        else:
+            rbuf[i] = 0.0
     ff = Fhat.ravel()
-    Fr = np.empty(F_from.size)
-    for i in range(F_from.size):
-        j = F_from[i]
-        Fr[i] = (ff[j // 2].real if j % 2 == 0 else ff[j // 2].imag) * F_sign[i]
-    return Z, Fp, Fc, X, Zhat, Fhat, P, L, Fr, status
+    for i in range(n_L, index.size):  # the real force: the signed gather from F̂'s view
+        j = index[i]
+        rbuf[i] = (ff[j // 2].real if j % 2 == 0 else ff[j // 2].imag) * sign[i]
+    return 0
 
 
 @jitted
