@@ -76,6 +76,34 @@ def _state(hb, lam):
     return hb.initial_guess(lam) * 1.3 + 0.01   # any state with all harmonics present
 
 
+@pytest.mark.parametrize("harmonics, n_time, n_nl", [(21, 1024, 1), ([0, 1, 3, 4], 17, 1),
+                                                     ([1, 2, 5], 32, 2), (4, 15, 3)])
+def test_rfft_synthesis_equals_the_matrix_products(harmonics, n_time, n_nl):
+    """The AFT's synthesis (q and dq/dθ) and analysis by real FFTs (hbm_aft.RfftSynthesis)
+    against the products with the cos/sin matrices Γ⁻¹, its θ-derivative and Γ built
+    independently here from their definitions (even and odd N, gaps in the harmonics, no
+    k = 0, one to three DOFs): equal to 1e-13 of the largest entry (sums of N ≤ 1024 terms in
+    a different order: ~N ε)."""
+    prob, _ = periodic_bench._peer_linear_force(0.0)
+    hb = HarmonicBalance(prob, harmonics=harmonics, n_time=n_time, harmonic_forces={})
+    rng = np.random.default_rng(11)
+    Y = rng.standard_normal((hb.n_blocks, n_nl))
+    f = rng.standard_normal((n_nl, n_time))
+    th = 2 * np.pi * np.arange(n_time) / n_time
+    k, sin = hb._bk, hb._bsin
+    Gi = np.where(sin, np.sin(np.outer(th, k)), np.cos(np.outer(th, k)))          # (N, n_b)
+    Gd = np.where(sin, k * np.cos(np.outer(th, k)), -k * np.sin(np.outer(th, k)))
+    Gf = Gi.T * np.where(k == 0, 1.0, 2.0)[:, None] / n_time                       # (n_b, N)
+    syn = hb._rfft_synthesis
+    qdq = syn.samples(Y)
+    for got, ref in ((qdq[:n_nl], (Gi @ Y).T), (qdq[n_nl:], (Gd @ Y).T),
+                     (syn.coefficients(f), Gf @ f.T)):
+        assert got.shape == ref.shape
+        assert np.abs(got - ref).max() <= 1e-13 * np.abs(ref).max()
+    # analysis after synthesis returns the coefficients (the grid resolves every harmonic)
+    assert np.abs(syn.coefficients(qdq[:n_nl]) - Y).max() <= 1e-13 * np.abs(Y).max()
+
+
 def test_default_hook_is_safe_and_keeps_the_explicit_speed_term():
     """A third-party element without the hook depends on Ω (default True); an element reading
     Ω gets its ∂f/∂Ω: the analytic dR/dΩ equals a central difference of the residual to 1e-7

@@ -108,7 +108,7 @@ from windmill_fe.solvers.hbm_sparse import (SparseHarmonicJacobian, full_real_op
                                             plan_of, sparse_pays)
 from windmill_fe.solvers.base import (OnePassFormulation, Parameter, PeriodicSolution,
                                       per_thread_attribute)
-from windmill_fe.solvers.hbm_aft import RfftGather
+from windmill_fe.solvers.hbm_aft import RfftGather, RfftSynthesis
 from windmill_fe.solvers.hbm_small import real_block_operator, small_dense_linear
 from windmill_fe.solvers.newton import (damped_newton, first_converged, linear_algebra_stage,
                                         newton_homotopy, newton_step)
@@ -233,7 +233,7 @@ class HarmonicBalance(OnePassFormulation):
             self._bsin, self._bk * ckt, -self._bk * skt)
         w = np.where(self._bk == 0, 1.0, 2.0) / self.n_time
         self._Gf = np.ascontiguousarray((self._Gi * w).T)                     # (n_b, N)
-        self._Gid = np.concatenate([self._Gi, self._Gd])   # one synthesis of q and dq/dθ
+        self._rfft_synthesis = RfftSynthesis(self._bk, self._bsin, self.n_time)  # (the same)
         # the harmonic (Toeplitz + Hankel) operator's signed gathers from the rfft (see
         # _harmonic_operator); and the derivative map d/dθ on the input coefficients
         ka = self._bk
@@ -541,8 +541,8 @@ class HarmonicBalance(OnePassFormulation):
 
     def _aft(self, Ynl, speed, jacobian: bool, dspeed: bool = False, sparse: bool = False):
         N = self.n_time
-        qdq = (self._Gid @ Ynl).T                                # [q | dq/dθ] (n_nl, 2N)
-        q, dq = qdq[:, :N], qdq[:, N:]
+        qdq = self._rfft_synthesis.samples(Ynl)                  # [q; dq/dθ] (2 n_nl, N)
+        q, dq = qdq[:self.n_nl], qdq[self.n_nl:]
         v, phi = (speed / self.nu) * dq, self._phi
         explicit = dspeed and getattr(self.problem, "explicitly_speed_dependent", True)
         if explicit:
@@ -557,7 +557,7 @@ class HarmonicBalance(OnePassFormulation):
         else:
             f, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=jacobian or dspeed,
                                                  speed=speed)   # no element reads Ω: no ±h
-        F = (f @ self._Gf.T).T                                   # (n_b, n_nl)
+        F = self._rfft_synthesis.coefficients(f)                 # (n_b, n_nl)
         E = None
         jv = Jv is not None and np.count_nonzero(Jv) > 0
         if jacobian:   # sparse: the samples only (hbm_sparse assembles E)
@@ -571,7 +571,7 @@ class HarmonicBalance(OnePassFormulation):
             g = np.einsum("ijt,jt->it", Jv, dq / self.nu)
             if explicit:
                 g = g + (fp - fm) / (2 * h)
-            dF = (g @ self._Gf.T).T
+            dF = self._rfft_synthesis.coefficients(g)
         return F, E, dF
 
     def _harmonic_operator(self, J):

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["RfftGather"]
+__all__ = ["RfftGather", "RfftSynthesis"]
 
 
 class RfftGather:
@@ -55,3 +55,42 @@ class RfftGather:
         R = np.fft.rfft(J, axis=-1).view(float)                   # (n_nl, n_nl, 2(N//2 + 1))
         return np.take(R, self.index_d, axis=-1) * self.sign_d + \
             np.take(R, self.index_s, axis=-1) * self.sign_s
+
+
+class RfftSynthesis:
+    """The AFT's synthesis and analysis on the grid θ_j = 2πj/N by real FFTs, for real blocks
+    of harmonics ``bk`` (n_b,) with sine flags ``bsin`` (HarmonicBalance order: q = a₀ +
+    Σ a_k cos kθ + b_k sin kθ): the same numbers as the products with the N × n_b matrices
+    Γ⁻¹ (cos kθ_j | sin kθ_j), its θ-derivative and Γ (HarmonicBalance's ``_Gi``, ``_Gd``,
+    ``_Gf``) to round-off, without streaming those matrices (2 × 1024 × 43 doubles, 1 MB per
+    evaluation on the NLvib case: memory-bound, and the first to suffer on a loaded machine).
+
+    With X_k = a_k − i b_k: q(θ_j) = Re Σ X_k e^{ikθ_j} is the ``irfft`` of the spectrum
+    c_k = (N/2) X_k (c₀ = N a₀), dq/dθ that of i k c_k; and the coefficients of samples f are
+    a₀ = Re f̂₀ / N, a_k = 2 Re f̂_k / N, b_k = −2 Im f̂_k / N with f̂ = rfft(f) (k < N/2,
+    which n_time ≥ 2 k_max + 1 guarantees)."""
+
+    def __init__(self, bk, bsin, n_time: int):
+        N = int(n_time)
+        bk, bsin = np.asarray(bk, np.int64), np.asarray(bsin, bool)
+        self.n_time, self.n_freq = N, N // 2 + 1
+        # into the interleaved (re, im) float view of one DOF's spectrum: a_k → Re c_k,
+        # b_k → Im c_k (sign −); for dq/dθ: a_k → Im(ik c_k) = k Re c_k, b_k → Re(ik c_k)
+        self.index_q = 2 * bk + bsin
+        self.scale_q = np.where(bk == 0, float(N), np.where(bsin, -0.5 * N, 0.5 * N))
+        self.index_dq = 2 * bk + ~bsin
+        self.scale_dq = 0.5 * N * bk.astype(float)
+        self.scale_f = np.where(bk == 0, 1.0 / N, np.where(bsin, -2.0 / N, 2.0 / N))
+
+    def samples(self, Y) -> np.ndarray:
+        """[q; dq/dθ] (2 n_nl, N) on the grid of coefficient blocks Y (n_b, n_nl)."""
+        nl = Y.shape[1]
+        S = np.zeros((2 * nl, 2 * self.n_freq))
+        S[:nl, self.index_q] = (Y * self.scale_q[:, None]).T
+        S[nl:, self.index_dq] = (Y * self.scale_dq[:, None]).T
+        return np.fft.irfft(S.view(complex), self.n_time, axis=1)
+
+    def coefficients(self, f) -> np.ndarray:
+        """Real coefficient blocks (n_b, m) of samples f (m, N)."""
+        R = np.fft.rfft(f, axis=1).view(float)
+        return (R[:, self.index_q] * self.scale_f).T
