@@ -95,13 +95,15 @@ def test_rfft_synthesis_equals_the_matrix_products(harmonics, n_time, n_nl):
     Gd = np.where(sin, k * np.cos(np.outer(th, k)), -k * np.sin(np.outer(th, k)))
     Gf = Gi.T * np.where(k == 0, 1.0, 2.0)[:, None] / n_time                       # (n_b, N)
     syn = hb._rfft_synthesis
-    qdq = syn.samples(Y)
-    for got, ref in ((qdq[:n_nl], (Gi @ Y).T), (qdq[n_nl:], (Gd @ Y).T),
+    q, dq = syn.samples(Y)
+    for got, ref in ((q, (Gi @ Y).T), (dq, (Gd @ Y).T),
                      (syn.coefficients(f), Gf @ f.T)):
         assert got.shape == ref.shape
         assert np.abs(got - ref).max() <= 1e-13 * np.abs(ref).max()
     # analysis after synthesis returns the coefficients (the grid resolves every harmonic)
-    assert np.abs(syn.coefficients(qdq[:n_nl]) - Y).max() <= 1e-13 * np.abs(Y).max()
+    assert np.abs(syn.coefficients(q) - Y).max() <= 1e-13 * np.abs(Y).max()
+    # F-ordered samples (an element may return a transposed array) give the same coefficients
+    assert np.array_equal(syn.coefficients(np.asfortranarray(f)), syn.coefficients(f))
 
 
 def test_default_hook_is_safe_and_keeps_the_explicit_speed_term():

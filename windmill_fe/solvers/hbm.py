@@ -537,12 +537,12 @@ class HarmonicBalance(OnePassFormulation):
     # ------------------------------------------------------------------ AFT
     def _nl_time(self, Ynl, speed):
         """q_nl, v_nl (n_nl, N) and φ (N,) for physical nonlinear-DOF blocks (n_b, n_nl)."""
-        return (self._Gi @ Ynl).T, (speed / self.nu) * (self._Gd @ Ynl).T, self.nu * self.theta
+        q, dq = self._rfft_synthesis.samples(Ynl)    # (the AFT's synthesis: the same samples)
+        return q, (speed / self.nu) * dq, self._phi
 
     def _aft(self, Ynl, speed, jacobian: bool, dspeed: bool = False, sparse: bool = False):
         N = self.n_time
-        qdq = self._rfft_synthesis.samples(Ynl)                  # [q; dq/dθ] (2 n_nl, N)
-        q, dq = qdq[:self.n_nl], qdq[self.n_nl:]
+        q, dq = self._rfft_synthesis.samples(Ynl)                # (n_nl, N) each
         v, phi = (speed / self.nu) * dq, self._phi
         explicit = dspeed and getattr(self.problem, "explicitly_speed_dependent", True)
         if explicit:

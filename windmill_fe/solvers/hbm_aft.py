@@ -82,15 +82,16 @@ class RfftSynthesis:
         self.scale_dq = 0.5 * N * bk.astype(float)
         self.scale_f = np.where(bk == 0, 1.0 / N, np.where(bsin, -2.0 / N, 2.0 / N))
 
-    def samples(self, Y) -> np.ndarray:
-        """[q; dq/dθ] (2 n_nl, N) on the grid of coefficient blocks Y (n_b, n_nl)."""
+    def samples(self, Y) -> tuple[np.ndarray, np.ndarray]:
+        """(q, dq/dθ), (n_nl, N) each, on the grid, of coefficient blocks Y (n_b, n_nl)."""
         nl = Y.shape[1]
         S = np.zeros((2 * nl, 2 * self.n_freq))
         S[:nl, self.index_q] = (Y * self.scale_q[:, None]).T
         S[nl:, self.index_dq] = (Y * self.scale_dq[:, None]).T
-        return np.fft.irfft(S.view(complex), self.n_time, axis=1)
+        qdq = np.fft.irfft(S.view(complex), self.n_time, axis=1)
+        return qdq[:nl], qdq[nl:]
 
     def coefficients(self, f) -> np.ndarray:
         """Real coefficient blocks (n_b, m) of samples f (m, N)."""
-        R = np.fft.rfft(f, axis=1).view(float)
+        R = np.ascontiguousarray(np.fft.rfft(f, axis=1)).view(float)  # (f may be F-ordered)
         return (R[:, self.index_q] * self.scale_f).T
