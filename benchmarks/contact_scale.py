@@ -22,8 +22,12 @@ arclength scale and Hill on the Craig–Bampton basis (30 modes, adaptive H = 3/
 ``--dense 24 48`` (default) also runs those blade counts with today's dense step and today's
 reduced monodromy (the code of the session's start: ``dense_step``, ``_old_monodromy``),
 interleaved with the new path in the same process (best of two each; the two points and their
-critical multipliers are compared first). ``--verify`` compares Hill (Craig–Bampton, the
-same modes) with the reduced monodromy on three
+critical multipliers are compared first). ``--stability-today 24 48 96`` (default) runs the
+stability check of those points also with today's whole-period route (the Jacobians of the
+whole period in one linearization: the route before the streamed one), interleaved, 3 repeats
+each: CPU / wall min and median, the critical multipliers compared, and the exponents with
+either. ``--verify`` compares Hill (Craig–Bampton, the same modes) with the reduced monodromy
+on three
 points of the shipped model's branch (critical multipliers).
 
     python benchmarks/contact_scale.py                 # family at H = 5 and 10, the branch
@@ -127,7 +131,7 @@ class old_code:
         self.hbm.HOMOTOPY_MANY_UNKNOWNS, self.hbm.HarmonicBalance._aft_jacobian = self.saved
 
 
-def _old_monodromy(lin, n_modes, steps_total, substeps):
+def _old_monodromy(lin, n_modes, steps_total, substeps, contact_steps=None):
     """The reduced monodromy of the session's start: every step exponential stored,
     the (nl, nl, N) Jacobians copied (sample N appended, Simpson sums over strided
     slices), the product by pairwise reduction."""
@@ -187,14 +191,78 @@ class dense_step:
         import windmill_fe.solvers.stability_reduced as sr
         from windmill_fe.solvers.exponents import is_time_invariant
         self.hs, self.saved = hs, hs.SPARSE_MIN_NL
-        self.sr, self.saved_sr = sr, (sr._monodromy, sr._time_invariant)
+        self.sr = sr
+        self.saved_sr = (sr._monodromy, sr._time_invariant, sr._samples_by_part)
         hs.SPARSE_MIN_NL = 1 << 60
         sr._monodromy, sr._time_invariant = _old_monodromy, is_time_invariant
+        sr._samples_by_part = lambda formulation: False          # the whole period at once
         return self
 
     def __exit__(self, *exc):
         self.hs.SPARSE_MIN_NL = self.saved
-        self.sr._monodromy, self.sr._time_invariant = self.saved_sr
+        self.sr._monodromy, self.sr._time_invariant, self.sr._samples_by_part = self.saved_sr
+
+
+def _branch_start_time_invariant(lin) -> bool:
+    """stability_reduced._time_invariant before the streamed route: the per-sample peak from
+    a |J| copy of the whole period (1.1 GB at 96 blades)."""
+    from windmill_fe.solvers.exponents import is_time_invariant
+    from windmill_fe.solvers.stability_reduced import _time_first
+    Ju = lin["Ju"]
+    if Ju.size == 0:
+        return True
+    peak = np.abs(_time_first(Ju).reshape(Ju.shape[-1], -1)).max(axis=1)
+    two = [int(np.argmin(peak)), int(np.argmax(peak))]
+    if not is_time_invariant(dict(lin, Ju=Ju[..., two], Jv=lin["Jv"][..., two])):
+        return False
+    return is_time_invariant(lin)
+
+
+class whole_period:
+    """Today's stability route before issue 18's streamed one (the stability-at-scale change):
+    the element Jacobians of the whole period in one linearization (two (N, n_nl, n_nl)
+    arrays), the time-invariance peak from a |J| copy; the same reduced monodromy."""
+
+    def __enter__(self):
+        import windmill_fe.solvers.stability_reduced as sr
+        self.sr, self.saved = sr, (sr._samples_by_part, sr._time_invariant)
+        sr._samples_by_part = lambda formulation: False
+        sr._time_invariant = _branch_start_time_invariant
+        return self
+
+    def __exit__(self, *exc):
+        self.sr._samples_by_part, self.sr._time_invariant = self.saved
+
+
+def stability_same_run(hb, y, speed=150.0, repeats=3):
+    """hill_stability(method='auto') of one point, the streamed route against today's
+    whole-period route (``whole_period``), interleaved ``repeats`` times in this process (BLAS
+    on one thread for both): CPU and wall min / median of each, the critical multipliers
+    (4 largest |μ|) compared and the verdicts."""
+    from windmill_fe.solvers.stability import hill_stability
+    from windmill_fe.solvers.stability_reduced import critical_multipliers
+    out = {"new": [], "today": []}
+    res = {}
+    for _ in range(repeats):
+        for name in ("new", "today"):
+            ctx = whole_period() if name == "today" else None
+            if ctx:
+                ctx.__enter__()
+            try:
+                t0, c0 = time.perf_counter(), time.process_time()
+                res[name] = hill_stability(hb, y, speed, method="auto")
+                out[name].append((time.process_time() - c0, time.perf_counter() - t0))
+            finally:
+                if ctx:
+                    ctx.__exit__()
+    a, b = critical_multipliers(res["new"], 4), critical_multipliers(res["today"], 4)
+    row = {k: (min(c for c, _ in v), float(np.median([c for c, _ in v])),
+               min(w for _, w in v), float(np.median([w for _, w in v])))
+           for k, v in out.items()}
+    row["rel"] = float(np.abs(a - b).max() / np.abs(b).max())
+    row["stable"] = (res["new"].stable, res["today"].stable)
+    row["mu"] = float(np.abs(a[0]))
+    return row
 
 
 def point(hb, speed=150.0, old=False, dense=False, stability=True):
@@ -237,7 +305,7 @@ def point(hb, speed=150.0, old=False, dense=False, stability=True):
     try:
         if ctx:
             ctx.__enter__()
-        hb.homotopy_steps = 0
+        hb.homotopy_steps = hb.homotopy_factorizations = 0
         t0, c0 = time.perf_counter(), time.process_time()
         try:
             y, it, _ = hb.newton(speed)
@@ -250,6 +318,7 @@ def point(hb, speed=150.0, old=False, dense=False, stability=True):
         arclength.Tracer.correct = orig
     row["iterations"] = it
     row["homotopy_steps"] = f"{hb.homotopy_steps}+{steps[0]}"
+    row["factorizations"] = hb.homotopy_factorizations
     row["y"] = y
     if not stability:
         row.update(t_stab=0.0, c_stab=0.0, method="-", mu_crit=float("nan"), stable="-")
@@ -273,9 +342,9 @@ def point(hb, speed=150.0, old=False, dense=False, stability=True):
 
 
 HEAD = ("blades", "casing", "H", "path", "unknowns", "J nnz", "R+J [s]", "solve [s]", "Newton it",
-        "hom. steps", "point [s]", "(CPU)", "stab [s]", "(CPU)", "method/modes", "|mu|max",
-        "stable")
-W = (6, 6, 7, 6, 8, 9, 8, 9, 9, 10, 9, 7, 8, 7, 20, 9, 6)
+        "hom. steps", "hom. LUs", "point [s]", "(CPU)", "stab [s]", "(CPU)", "method/modes",
+        "|mu|max", "stable")
+W = (6, 6, 7, 6, 8, 9, 8, 9, 9, 10, 8, 9, 7, 8, 7, 20, 9, 6)
 
 
 def show(cells):
@@ -285,6 +354,7 @@ def show(cells):
 def fmt(row, blades, casing, H):
     return (blades, casing, H, row["path"], row["unknowns"], row["nnz"], f"{row['t_rj']:.3f}",
             f"{row['t_solve']:.4f}", row["iterations"], row["homotopy_steps"],
+            row.get("factorizations", "-"),
             f"{row['t_point']:.2f}", f"{row['c_point']:.2f}", f"{row['t_stab']:.2f}",
             f"{row['c_stab']:.2f}", row["method"],
             f"{row['mu_crit']:.6f}", row["stable"])
@@ -322,6 +392,107 @@ def verify():
                   f"({hi.stable})  |diff| {np.abs(a[0] - b[0]):.2e}", flush=True)
 
 
+def _pinned_cpu(fn):
+    """(result, CPU s, wall s) of fn()."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    out = fn()
+    return out, time.process_time() - c0, time.perf_counter() - t0
+
+
+def homotopy_reuse(blades, H, speed=150.0, repeat=2):
+    """The contact homotopy with the chord Newton that reuses factorizations
+    (solvers/hbm_homotopy.py) against plain Newton (``reuse=False``, the previous code's
+    iteration), interleaved, best CPU of ``repeat``: steps, factorizations, CPU / wall; both
+    ends polished by Newton to 1e-14 and compared with each other."""
+    hb = formulation(blades, SIZES.get(blades), H) if blades != 24 else formulation(H=H)
+    hb.initial_guess(speed)
+    best = {}
+    for _ in range(repeat):
+        for reuse in (False, True):
+            y, c, w = _pinned_cpu(lambda: hb.contact_homotopy(speed, reuse=reuse))
+            if reuse not in best or c < best[reuse][1]:
+                best[reuse] = (y, c, w, hb.homotopy_steps, hb.homotopy_factorizations)
+    ref, _, _ = hb.newton(speed, y0=best[False][0], tol=1e-14)
+    for reuse in (False, True):
+        y, c, w, st, fa = best[reuse]
+        pol, _, _ = hb.newton(speed, y0=y, tol=1e-14)
+        print(f"  {blades:3d} blades H = {H:2d} ({hb.n_unknowns:5d} unknowns, "
+              f"{'sparse' if sparse_path(hb) else 'dense '}) {'chord' if reuse else 'plain'}: "
+              f"{st:2d} steps, {fa:3d} factorizations, {c:6.2f} s CPU ({w:6.2f} wall); "
+              f"end - polished root {np.abs(y - ref).max() / np.abs(ref).max():.1e}, "
+              f"polished ends {np.abs(pol - ref).max() / np.abs(ref).max():.1e}", flush=True)
+
+
+def sparse_path(hb):
+    from windmill_fe.solvers.hbm_sparse import sparse_pays
+    return sparse_pays(hb)
+
+
+def branch_corrector(blades, H, points=5, repeat=2):
+    """A short branch from 140 rad/s (``points`` points, no stability) with the sparse bordered
+    corrector (solvers/hbm_sparse_branch.py) and with the dense one (the formulation's
+    ``arclength_operator`` switched off), interleaved, best CPU of ``repeat``; the same
+    speeds and states compared."""
+    import warnings
+    from windmill_fe.solvers.continuation import continue_branch
+    out = {}
+    for _ in range(repeat):
+        for sparse in (False, True):
+            hb = formulation(blades, SIZES.get(blades), H) if blades != 24 else \
+                formulation(H=H)
+            y0, _, _ = hb.newton(140.0)
+            if not sparse:
+                hb.arclength_operator = lambda *a: None
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                br, c, w = _pinned_cpu(lambda: continue_branch(
+                    hb, 140.0, 160.0, y0=y0, max_points=points, stability=False,
+                    progress=False))
+            if sparse not in out or c < out[sparse][1]:
+                out[sparse] = (br, c, w)
+    (bd, cd, wd), (bs, cs, ws) = out[False], out[True]
+    same = (len(bd.parameters) == len(bs.parameters)
+            and f"speeds {np.abs(bd.parameters - bs.parameters).max():.1e}, states "
+                f"{np.abs(bd.states - bs.states).max() / np.abs(bd.states).max():.1e}")
+    print(f"  {blades:3d} blades H = {H:2d}, {len(bs.parameters)} points: corrector dense "
+          f"{cd:6.2f} s CPU ({wd:6.2f} wall), sparse {cs:6.2f} s CPU ({ws:6.2f} wall), "
+          f"{bs.n_evaluations} / {bd.n_evaluations} evaluations; same points: {same}",
+          flush=True)
+
+
+def compact_jacobians(blades, H, speed=150.0, repeat=2):
+    """One evaluation (R + the lazy sparse J; + split, assembly, SuperLU, solve) and one
+    point from the linear response with the element's compact Jacobians and without
+    (``BladeCasingContact.evaluate_compact`` switched off: the dense (N, n, n) arrays),
+    interleaved, best CPU of ``repeat``."""
+    from windmill_fe_elements.blade_casing import BladeCasingContact as El
+    hb = formulation(blades, SIZES.get(blades), H) if blades != 24 else formulation(H=H)
+    own = El.evaluate_compact
+    best = {}
+    try:
+        for _ in range(repeat):
+            for on in (False, True):
+                El.evaluate_compact = own if on else None
+                y0 = hb.initial_guess(speed)
+                ce = cs = np.inf
+                for _ in range(3):   # (min of 3: single calls of ~20-60 ms under load)
+                    (R, J), c, _ = _pinned_cpu(lambda: hb.newton_evaluate(y0, speed))
+                    ce = min(ce, c)
+                    cs = min(cs, _pinned_cpu(lambda: J.solve(R))[1])
+                (y, _, _), cp, wp = _pinned_cpu(lambda: hb.newton(speed))
+                if on not in best or cp < best[on][2]:
+                    best[on] = (ce, cs, cp, wp, y)
+    finally:
+        El.evaluate_compact = own
+    for on in (False, True):
+        ce, cs, cp, wp, _ = best[on]
+        print(f"  {blades:3d} blades H = {H:2d} {'compact' if on else 'dense  '}: evaluation "
+              f"{1e3 * ce:6.1f} ms, split + assembly + SuperLU + solve {1e3 * cs:6.1f} ms, "
+              f"point {cp:6.2f} s CPU ({wp:6.2f} wall)", flush=True)
+    a, b = best[True][4], best[False][4]
+    print(f"    same point: {np.abs(a - b).max() / np.abs(b).max():.1e}", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", type=int, nargs="*", default=list(SIZES))
@@ -333,9 +504,34 @@ def main():
                     help="blade counts also run with today's dense step, interleaved in the "
                          "same run (the same point checked identical first)")
     ap.add_argument("--no-stability", action="store_true")
+    ap.add_argument("--homotopy", type=int, nargs="*", default=[24, 48, 96],
+                    help="blade counts: chord vs plain Newton in the contact homotopy (H = 5)")
+    ap.add_argument("--corrector", type=int, nargs="*", default=[48, 96],
+                    help="blade counts: a 5-point branch, sparse vs dense corrector (H = 5)")
+    ap.add_argument("--compact", type=int, nargs="*", default=[96],
+                    help="blade counts: compact vs dense sample Jacobians (H = 5)")
+    ap.add_argument("--only-extras", action="store_true",
+                    help="only the homotopy / corrector / compact sections")
+    ap.add_argument("--stability-today", type=int, nargs="*", default=[24, 48, 96],
+                    help="blade counts whose stability check is also run with today's "
+                         "whole-period route, interleaved (3 repeats each, same point)")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     print(f"load average {os.getloadavg()[0]:.1f} (2 cores shared)")
+    if args.homotopy:
+        print("contact homotopy, chord Newton (factorizations reused) vs plain Newton:")
+        for B in args.homotopy:
+            homotopy_reuse(B, 5)
+    if args.corrector:
+        print("branch corrector, sparse bordered solve vs dense:")
+        for B in args.corrector:
+            branch_corrector(B, 5)
+    if args.compact:
+        print("compact vs dense per-sample contact Jacobians:")
+        for B in args.compact:
+            compact_jacobians(B, 5)
+    if args.only_extras:
+        return
     show(HEAD)
     times = {}
     for H in args.harmonics:
@@ -362,6 +558,16 @@ def main():
                           flush=True)
             times[(H, B)] = (rows[False]["n_nl"], rows[False]["c_point"],
                              rows[False]["c_point"] + rows[False]["c_stab"])
+            if B in args.stability_today and not args.no_stability:
+                st = stability_same_run(formulation(B, C, H), rows[False]["y"])
+                print(f"    stability, same run (CPU min / median, wall min / median [s]): "
+                      f"streamed {st['new'][0]:.2f} / {st['new'][1]:.2f}, "
+                      f"{st['new'][2]:.2f} / {st['new'][3]:.2f}; today (whole period) "
+                      f"{st['today'][0]:.2f} / {st['today'][1]:.2f}, {st['today'][2]:.2f} / "
+                      f"{st['today'][3]:.2f}; |mu|max {st['mu']:.6f}, critical multipliers "
+                      f"equal to {st['rel']:.1e} (relative), stable {st['stable']}", flush=True)
+                times[(H, B)] += (rows[False]["c_point"] + st["new"][0],
+                                  rows[False]["c_point"] + st["today"][0])
             if args.old and B == min(args.sizes) and H == 5:
                 show(fmt(point(formulation(B, C, H), old=True), B, C, f"{H} old"))
     for H in args.harmonics:
@@ -373,6 +579,11 @@ def main():
             print(f"H = {H}: CPU cost per point ~ n_contact^{e1:.2f} (HBM solve), "
                   f"^{e2:.2f} (solve + stability) over blades "
                   f"{[B for B in (24, 48, 96) if (H, B) in times]}")
+            if all(len(p) == 5 for p in pts):   # stability min of the same-run repeats
+                e3 = np.polyfit(n, np.log([p[3] for p in pts]), 1)[0]
+                e4 = np.polyfit(n, np.log([p[4] for p in pts]), 1)[0]
+                print(f"        with the same-run stability minima: ^{e3:.2f} (streamed), "
+                      f"^{e4:.2f} (today's whole-period route)")
     if args.old:
         hb = formulation()
         show(fmt(point(hb), "model", 32, 5))

@@ -13,12 +13,14 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from windmill_fe.errors import ConvergenceError
+from windmill_fe.linear.shapes import eigenvalue_clusters, mac, normalise_shapes  # noqa: F401
 from windmill_fe.results import Modes
 from windmill_fe.system.linalg import (BAND_MAX, BandLU, EigenPairs, SingularMatrixError,
                                        SpeedMatrices, arpack_eigs, backward_errors,
                                        band_arnoldi_expander, band_negative_count, dense_qep,
                                        factor_general, krylov_schur, negative_count,
-                                       one_blas_thread, rayleigh_polish)
+                                       one_blas_thread, rayleigh_polish,
+                                       rayleigh_polish_of, real_times_complex)
 
 
 DENSE_MAX_DOFS = 600  # FRF by modal superposition (all modes): dense up to this many DOFs
@@ -46,7 +48,6 @@ def modal_dense_max(n_modes: int) -> int:
     return int(MODAL_DENSE_DOFS_PER_SQRT_MODE * np.sqrt(max(int(n_modes), 1)))
 
 
-_CLUSTER_RTOL = 1e-8
 _REAL_RTOL = 1e-10  # |Im λ| ≤ this · |λ|: a real (overdamped) eigenvalue
 BACKWARD_ERROR_TOL = 1e-8  # largest accepted relative residual of a returned eigenpair: a
                            # converged pair has ~1e-15 – 1e-12 (measured on the shipped
@@ -112,16 +113,6 @@ def _compact(A):
     return A
 
 
-class _SumOp:
-    """C + Ω G as an operator for products with a block of vectors (no matrix sum formed)."""
-
-    def __init__(self, C, G, speed):
-        self.C, self.G, self.speed = C, G, float(speed)
-
-    def __matmul__(self, X):
-        return self.C @ X + self.speed * (self.G @ X) if self.speed else self.C @ X
-
-
 class EigenSolver:
     """Eigen-solutions of one system at many speeds (keeps the pattern and the shift)."""
 
@@ -171,9 +162,15 @@ class EigenSolver:
         speed-dependent system the graph is that of the matrices at ``speed``."""
         if self._comps is None or self.system.speed_dependent:
             from scipy.sparse.csgraph import connected_components
-            M, C, K, G = self.system.matrices_at(speed)
-            A = sp.csr_matrix(abs(sp.csr_matrix(M)) + abs(sp.csr_matrix(C))
-                              + abs(sp.csr_matrix(K)) + abs(sp.csr_matrix(G)))
+            fixed = self.ops._fixed
+            if fixed is not None:  # the same graph from the merged pattern (no assembly)
+                d = fixed.data
+                on = (d["M"] != 0) | (d["C"] != 0) | (d["G"] != 0) | (d["K"] != 0)
+                A = fixed.csc(on.astype(float))
+            else:
+                M, C, K, G = self.system.matrices_at(speed)
+                A = sp.csr_matrix(abs(sp.csr_matrix(M)) + abs(sp.csr_matrix(C))
+                                  + abs(sp.csr_matrix(K)) + abs(sp.csr_matrix(G)))
             A.eliminate_zeros()
             nc, lab = connected_components(A, directed=False)
             comps = [np.flatnonzero(lab == c) for c in range(nc)]
@@ -250,12 +247,37 @@ class EigenSolver:
         if fixed is None:
             norms = (pat.norm1(dm), pat.norm1(dd), pat.norm1(dk))
             return rayleigh_polish(csr(dm), csr(dd), csr(dk), lam, Q, norms, conservative)
-        if self._mk is None:  # without the union pattern's explicit zeros; ‖M‖₁, ‖K‖₁
-            self._mk = tuple(_compact(csr(fixed.data[x])) for x in "MCGK") + (
-                pat.norm1(dm), pat.norm1(dk))
-        Mr, Cr, Gr, Kr, nm, nk = self._mk
-        return rayleigh_polish(Mr, _SumOp(Cr, Gr, speed), Kr, lam, Q, (nm, pat.norm1(dd), nk),
-                               conservative)
+        (MCGK, nm, nk), n = self._stacked_mcgk(), self.n
+        Y = real_times_complex(MCGK, Q)  # one product for the four matrices
+        DQ = Y[n:2 * n] + speed * Y[2 * n:3 * n] if speed else Y[n:2 * n]
+        return rayleigh_polish_of(Y[:n], DQ, Y[3 * n:], lam, Q, (nm, pat.norm1(dd), nk),
+                                  conservative)
+
+    def _stacked_mcgk(self):
+        """([M; C; G; K] (4n × n CSR, without the union pattern's explicit zeros), ‖M‖₁, ‖K‖₁)
+        of a speed-independent system, built once."""
+        if self._mk is None:
+            fixed = self.ops._fixed
+            csr = lambda d: fixed.csc(d).tocsr()
+            self._mk = (_compact(sp.vstack([csr(fixed.data[x]) for x in "MCGK"], format="csr")),
+                        fixed.norm1(fixed.data["M"]), fixed.norm1(fixed.data["K"]))
+        return self._mk
+
+    def _mass_damping_product(self, speed):
+        """f(A, B) = M A + D B at ``speed`` for complex blocks A, B (n × k): one real product
+        with the stacked [M; C; G; K] of a speed-independent system (no complex copies of
+        the matrices), else CSR products."""
+        pat, dm, dd, _ = self.ops.parts(speed)
+        if self.ops._fixed is None:
+            Mm, Dm = pat.csc(dm).tocsr(), pat.csc(dd).tocsr()
+            return lambda A, B: Mm @ A + Dm @ B
+        MCGK, n = self._stacked_mcgk()[0], self.n
+
+        def product(A, B):
+            k = A.shape[1]
+            Y = real_times_complex(MCGK, np.hstack([A, B]))
+            return Y[:n, :k] + Y[n:2 * n, k:] + speed * Y[2 * n:3 * n, k:]
+        return product
 
     def _check_residuals(self, speed, lam, be, method):
         """ConvergenceError if an eigenpair's relative residual ``be`` (normwise backward
@@ -411,7 +433,10 @@ class EigenSolver:
             if mu == 0.0 and not self.system.speed_dependent:
                 # the inertia of K_s alone: once for a speed-independent system
                 if self._k_negatives is None:
-                    self._k_negatives = (negative_count(pat.csc(ks), banded=banded),)
+                    count = band_negative_count(pat, ks) if banded else None
+                    if count is None:
+                        count = negative_count(pat.csc(ks), banded=banded)
+                    self._k_negatives = (count,)
                 return self._k_negatives[0]
             data = ks - (mu * mu) * dm if mu else ks
             if skew and mu:
@@ -538,12 +563,15 @@ class EigenSolver:
         if nu is None:
             # warm starts skip Krylov–Schur's verification pass: _verify's inertia count
             # checks the window, and a failure is retried cold, verified (see _eig_sparse);
-            # from every pair of the previous speed they converge in one pass of a subspace of
-            # 2k (measured on the 204-DOF rotor of benchmarks/linear.py, k = 24: 48
-            # applications at every speed, where 2k + 10 takes 58 and k + 12 … k + 20 restart)
+            # from every pair of the previous speed they converge in one pass of 2k − 2 steps
+            # when the 4 guard values (k = 2 n_want + 4) need only 1e-10 (they serve the
+            # window's gap and the next start; every pair still passes _verify's 1e-8) —
+            # measured on the 204-DOF rotor of benchmarks/linear.py, k = 24: 46 applications
+            # a speed; all k to 1e-12 take 2k = 48 (0.1 ms more), 2k − 4 restarts
             nu, Z = krylov_schur(mv, 2 * n, k, dtype, np.asarray(v0), max(self.tol, 1e-13),
                                  where=where, rng=self._rng, expand=expand, verify=not warm,
-                                 m=2 * k if warm else None)
+                                 m=2 * k - 2 if warm else None,
+                                 n_tight=k - 4 if warm else None)
         ok = np.abs(nu) > 1e-12 * np.abs(nu).max()  # ν ≈ 0: infinite eigenvalues
         nu, Z = nu[ok], Z[:, ok]
         lam = sigma + 1.0 / nu
@@ -557,18 +585,24 @@ class EigenSolver:
 
     def _state_product(self, pat, a, b):
         """The n × 2n CSR matrix [A, B] (``a``, ``b``: data on the pattern ``pat``), its
-        structure computed once per pattern (only the numbers change with speed and shift)."""
+        structure computed once per pattern; the SAME object is refilled in place by the next
+        call (no SciPy constructor checks per speed): valid until then, as _arnoldi needs."""
         n = pat.n
         if self._md_structure is None or self._md_structure[0] is not pat:
             rows, cols = pat.rows_cols
             r2, c2 = np.concatenate([rows, rows]), np.concatenate([cols, cols + n])
             order = np.lexsort((c2, r2))  # CSR order: by row, then by column
-            indptr = np.zeros(n + 1, np.int32)
+            indptr = np.zeros(n + 1, np.int64)  # int64: what the compiled expansion takes
             indptr[1:] = np.cumsum(np.bincount(r2, minlength=n))
-            self._md_structure = (pat, order, c2[order].astype(np.int32), indptr)
-        _, order, indices, indptr = self._md_structure
-        A = sp.csr_matrix((np.concatenate([a, b])[order], indices, indptr), shape=(n, 2 * n))
+            self._md_structure = [pat, order, c2[order].astype(np.int64), indptr, None]
+        _, order, indices, indptr, A = self._md_structure
+        ab = np.concatenate([a, b])
+        if A is not None and A.dtype == ab.dtype:
+            np.take(ab, order, out=A.data)
+            return A
+        A = sp.csr_matrix((ab[order], indices, indptr), shape=(n, 2 * n))
         A.has_sorted_indices = True
+        self._md_structure[4] = A
         return A
 
     def near(self, speed: float, target: complex, starts=()) -> EigenPairs:
@@ -592,13 +626,12 @@ class EigenSolver:
         else:
             raise ConvergenceError("K + σD + σ²M is singular near the target eigenvalue",
                                    where=f"critical-speed refinement at {speed:g} rad/s")
-        Mm, Dm = pat.csc(dm).tocsr(), pat.csc(dd).tocsr()
-
+        md = self._mass_damping_product(speed)
         w0 = max(abs(sigma), 1e-12)  # state scaling [q; v/ω0] (see _arnoldi)
 
         def S(Z):
             q, v = Z[:n], w0 * Z[n:]
-            wq = -lu.solve(np.asarray(Mm @ (v + sigma * q) + Dm @ q))
+            wq = -lu.solve(np.asarray(md(v + sigma * q, q)))
             return np.vstack([wq, (q + sigma * wq) / w0])
 
         cols = [np.concatenate([phi, lam * phi / w0]) for phi, lam in starts]
@@ -632,7 +665,7 @@ class EigenSolver:
         (λ²M + λD + K)^T, one LU per cluster of equal λ (a cluster gets a basis)."""
         pat, dm, dd, dk = self.ops.parts(speed)
         U = np.zeros((self.n, len(lam)), complex)
-        for c in _clusters(lam):
+        for c in eigenvalue_clusters(lam):
             lc = lam[c].mean()
             shift = lc + 1e-9 * abs(lc) * (1 + 1j) + (1e-12 if lc == 0 else 0)
             lu = factor_general(pat, dk + shift * dd + shift * shift * dm, f"speed {speed:g}")
@@ -662,8 +695,7 @@ class EigenSolver:
         ci = ci[np.argsort(lam.imag[ci], kind="stable")]
         ri = pool[~cplx[pool]]
         ri = ri[np.argsort(a[ri], kind="stable")]
-        idx = list(ci) + list(ri)
-        idx = np.array(idx, dtype=int)
+        idx = np.concatenate([ci, ri]).astype(int, copy=False)
         return lam[idx], e.Q[:, idx], n_rigid, real[idx], idx
 
     def finish(self, lam, Q, is_real):
@@ -671,17 +703,15 @@ class EigenSolver:
         Q = Q.astype(complex, copy=True)
         lam = lam.copy()
         cx = np.flatnonzero(~is_real)
-        for c in _clusters(lam[cx]):
-            if len(c) > 1:
-                cols = cx[c]
-                Q[:, cols] = self._circularise(Q[:, cols])
-        Q, rot_only = _normalise(Q, self.geom.trans)
+        for c in eigenvalue_clusters(lam[cx], multiple_only=True):
+            cols = cx[c]
+            Q[:, cols] = self._circularise(Q[:, cols])
+        Q, rot_only = normalise_shapes(Q, self.geom.trans)
         windex = self._whirl_index(Q, rot_only)
-        whirl = ["forward" if w > self.whirl_tol else "backward" if w < -self.whirl_tol
-                 else "none" for w in np.nan_to_num(windex, nan=0.0)]
-        for i in np.flatnonzero(is_real):
-            whirl[i] = "none"
-        return lam, Q, whirl, windex
+        w, tol = np.nan_to_num(windex, nan=0.0), self.whirl_tol
+        whirl = np.where(w > tol, "forward", np.where(w < -tol, "backward", "none"))
+        whirl[np.asarray(is_real, bool)] = "none"
+        return lam, Q, whirl.tolist(), windex
 
     def _fb(self, Q, rotations=False):
         g = self.geom
@@ -709,15 +739,18 @@ class EigenSolver:
     def _whirl_index(self, Q, rot_only):
         m = Q.shape[1]
         out = np.full(m, np.nan)
+        ref = None
         for rot in (False, True):
             pairs = self.geom.iry if rot else self.geom.iy
-            if pairs.size == 0:
+            use = rot_only == rot  # the columns this pass may write
+            if pairs.size == 0 or not use.any():
                 continue
             F, B = self._fb(Q, rot)
             sf, sb = np.sum(np.abs(F) ** 2, 0), np.sum(np.abs(B) ** 2, 0)
             tot = sf + sb
-            ref = np.sum(np.abs(Q) ** 2, 0)
-            ok = (tot > 1e-12 * ref) & (rot_only == rot)
+            if ref is None:
+                ref = np.sum(np.abs(Q) ** 2, 0)
+            ok = (tot > 1e-12 * ref) & use
             out[ok] = ((sf - sb) / np.where(tot > 0, tot, 1.0))[ok]
         return out
 
@@ -730,23 +763,6 @@ class EigenSolver:
                      dofs=[(int(a), str(b)) for a, b in self.system.dofs], whirl=whirl,
                      whirl_index=windex, n_rigid=n_rigid, node_x=self.geom.node_x,
                      method=e.method)
-
-
-def _clusters(lam, rtol=_CLUSTER_RTOL):
-    """Groups (index arrays) of eigenvalues equal within rtol·|λ| (chained)."""
-    lam = np.asarray(lam)
-    if lam.size == 0:
-        return []
-    o = np.lexsort((lam.real, lam.imag))
-    groups, cur = [], [o[0]]
-    for i, j in zip(o[:-1], o[1:]):
-        if abs(lam[j] - lam[i]) <= rtol * max(abs(lam[i]), abs(lam[j]), 1e-300):
-            cur.append(j)
-        else:
-            groups.append(np.sort(cur))
-            cur = [j]
-    groups.append(np.sort(cur))
-    return groups
 
 
 def _same_window(e1: EigenPairs, e2: EigenPairs, n_want: int, rigid_tol: float) -> bool:
@@ -762,32 +778,3 @@ def _same_window(e1: EigenPairs, e2: EigenPairs, n_want: int, rigid_tol: float) 
         return False
     w1, w2 = np.sort_complex(w1), np.sort_complex(w2)
     return bool(np.all(np.abs(w1 - w2) <= 1e-8 * np.abs(w2)))
-
-
-def _normalise(Q, trans):
-    """Scale each column: largest translational |component| = 1 and real positive (rotations
-    if the mode has no translation). Returns (Q, rotation-only mask)."""
-    if Q.shape[1] == 0:
-        return Q, np.zeros(0, bool)
-    A = np.abs(Q)
-    at = A[trans].max(0) if trans.any() else np.zeros(Q.shape[1])
-    aa = A.max(0)
-    rot_only = ~(at > 1e-6 * aa)
-    mask = trans[:, None] | rot_only[None, :]
-    Am = np.where(mask, A, 0.0)
-    mx = Am.max(0)
-    mx = np.where(mx > 0, mx, 1.0)
-    p = np.argmax(Am >= (1 - 1e-6) * mx[None, :], axis=0)
-    qp = Q[p, np.arange(Q.shape[1])]
-    ph = np.where(np.abs(qp) > 0, np.conj(qp) / np.where(np.abs(qp) > 0, np.abs(qp), 1), 1)
-    return Q * (ph / mx)[None, :], rot_only
-
-
-def mac(A, B) -> np.ndarray:
-    """Modal assurance criterion |a^H b|² / (|a|² |b|²) between the columns of A and B."""
-    A = np.asarray(A)
-    B = np.asarray(B)
-    num = np.abs(A.conj().T @ B) ** 2
-    den = np.outer(np.sum(np.abs(A) ** 2, 0), np.sum(np.abs(B) ** 2, 0))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)

@@ -21,7 +21,11 @@ integrated over the period T_p = 2πν/Ω by 4th-order Magnus steps (the scheme 
 h²/12 [A_1, A_0], Φ = Π exp(Ω_i), the exponentials batched, the product by pairwise reduction.
 Steps on which every sampled Jacobian is zero (no contact) share one exponential exp(h A_0).
 The Jacobians are sampled by the formulation's ``linearization`` on the 2·steps·ν angles
-t_j = j h / 2. Exponents λ = log(μ)/T_p (principal branch: equal to Hill's modulo iω).
+t_j = j h / 2 — a part of the period at a time when it takes ``samples=`` (at most
+``STREAM_ENTRIES`` entries per part, consumed by that part's steps: :class:`_StreamedSteps`;
+the whole period is never held), else in one call; ``lin=`` given: that whole-period
+linearization (today's route, the reference of tests/test_stability_streamed.py). Exponents
+λ = log(μ)/T_p (principal branch: equal to Hill's modulo iω).
 
 Mode count. Default: every fixed-interface mode whose frequency is below
 ``MODE_CUTOFF`` × the highest retained HBM frequency (at least ``MIN_MODES``): the modes above
@@ -31,6 +35,8 @@ raises the count until the critical multipliers (the largest |μ|) agree within
 ``convergence_tol`` — used by the benchmark and the tests to verify the default.
 """
 from __future__ import annotations
+
+import inspect
 
 import numpy as np
 import scipy.linalg as sla
@@ -59,6 +65,8 @@ MODE_CUTOFF = 20.0
 MIN_MODES = 8
 #: exponentials evaluated in batches of at most this many matrix entries (32 MB)
 CHUNK_ENTRIES = 4_000_000
+#: the element Jacobians sampled in parts of at most this many entries each (128 MB)
+STREAM_ENTRIES = 16_000_000
 
 
 def default_mode_count(M, K, nl_index, highest_frequency: float) -> int:
@@ -153,26 +161,39 @@ def _commutator_of_first_order(Ab, Aa, r):
     return C
 
 
-def _monodromy(lin, n_modes, steps_total, substeps):
+def _simpson_weights(q):
+    """Composite Simpson weights (units of the step h) on a step's q + 1 samples."""
+    wS = np.ones(q + 1)
+    wS[1:-1:2], wS[2:-1:2] = 4.0, 2.0
+    return wS / (3.0 * q)
+
+
+def _array_steps(lin, steps_total, q):
+    """The contact steps of a linearization holding the whole period (nl, nl, N), as one
+    (step indices in time order, their first samples, ∂f/∂q and ∂f/∂v samples-first (N, nl,
+    nl)): read in place, sample N = sample 0."""
+    Jut, Jvt = _time_first(lin["Ju"]), _time_first(lin["Jv"])   # (q steps, nl, nl)
+    idx = np.nonzero(_active_steps((Jut, Jvt), steps_total, q))[0]
+    yield idx, idx * q, Jut, Jvt
+
+
+def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None):
     """Φ (2 n_r, 2 n_r) of the reduced linearization over one period (module doc): the step
     exponentials of the steps with contact (batched), runs of steps without contact as binary
-    powers of exp(h A_0), multiplied in time order. The Jacobian samples are read once per
-    contact step (no copy of the (nl, nl, N) arrays)."""
+    powers of exp(h A_0), multiplied in time order. ``contact_steps``: an iterable of (steps,
+    the index of their first samples, ∂f/∂q and ∂f/∂v samples-first) in time order, a step's
+    q + 1 samples from its first on, modulo the samples held (:class:`_StreamedSteps`);
+    default: ``lin``'s whole-period Jacobians in place (no copy of the (nl, nl, N) arrays)."""
     A0, Mi, r, nl = _first_order_system(lin, n_modes)
     N = 2 * r
     h = 2 * np.pi / float(lin["omega"]) / steps_total
     q = 2 * int(substeps)                                    # samples per step
-    Jut, Jvt = _time_first(lin["Ju"]), _time_first(lin["Jv"])   # (q steps, nl, nl)
-    ns = Jut.shape[0]
-    # ∫ A over each step by composite Simpson on its q + 1 samples (weights in units of h)
-    wS = np.ones(q + 1)
-    wS[1:-1:2], wS[2:-1:2] = 4.0, 2.0
-    wS /= 3.0 * q
-    act = _active_steps((Jut, Jvt), steps_total, q)
+    wS = _simpson_weights(q)                                 # ∫ A over each step by Simpson
     Mnl = Mi[:, :nl]
     E0_powers = [sla.expm(h * A0)]
-    idx = np.nonzero(act)[0]
     chunk = max(1, CHUNK_ENTRIES // (4 * N * N))
+    if contact_steps is None:
+        contact_steps = _array_steps(lin, steps_total, q)
 
     def A_of(Jq, Jd):                                       # A0 + the contact part (b, N, N)
         A = np.broadcast_to(A0, (Jq.shape[0], N, N)).copy()
@@ -181,21 +202,101 @@ def _monodromy(lin, n_modes, steps_total, substeps):
         return A
     Phi = np.eye(N)
     done = 0                                                # steps multiplied into Φ
-    for first in range(0, idx.size, chunk):
-        i = idx[first:first + chunk]
-        samples = (i[:, None] * q + np.arange(q + 1)) % ns  # (b, q + 1)
-        Su, Sv = Jut[samples], Jvt[samples]                 # (b, q + 1, nl, nl)
-        Iu, Iv = np.einsum("k,bkij->bij", wS, Su), np.einsum("k,bkij->bij", wS, Sv)
-        Aa, Ab = A_of(Su[:, 0], Sv[:, 0]), A_of(Su[:, -1], Sv[:, -1])
-        Om = h * A_of(Iu, Iv)
-        Om += (h * h / 12) * _commutator_of_first_order(Ab, Aa, r)
-        E = sla.expm(Om)
-        for j, step in enumerate(i):
-            Phi = _apply_power(Phi, E0_powers, int(step) - done)
-            Phi = E[j] @ Phi
-            done = int(step) + 1
+    for steps, starts, Jut, Jvt in contact_steps:
+        for first in range(0, steps.size, chunk):
+            i = steps[first:first + chunk]
+            samples = (starts[first:first + chunk, None] + np.arange(q + 1)) % Jut.shape[0]
+            Su, Sv = Jut[samples], Jvt[samples]             # (b, q + 1, nl, nl)
+            Iu, Iv = np.einsum("k,bkij->bij", wS, Su), np.einsum("k,bkij->bij", wS, Sv)
+            Aa, Ab = A_of(Su[:, 0], Sv[:, 0]), A_of(Su[:, -1], Sv[:, -1])
+            Om = h * A_of(Iu, Iv)
+            Om += (h * h / 12) * _commutator_of_first_order(Ab, Aa, r)
+            E = sla.expm(Om)
+            for j, step in enumerate(i):
+                Phi = _apply_power(Phi, E0_powers, int(step) - done)
+                Phi = E[j] @ Phi
+                done = int(step) + 1
     Phi = _apply_power(Phi, E0_powers, steps_total - done)
     return Phi, r - nl
+
+
+class _StreamedSteps:
+    """The contact steps of the orbit with the element Jacobians evaluated a part of the period
+    at a time (``formulation.linearization(…, samples=…)``, at most ``STREAM_ENTRIES`` entries
+    per Jacobian and part): iterating yields each part as :func:`_array_steps`. Why: at
+    96 blades the two whole-period (N, 258, 258) arrays are 2.2 GB, and writing them into
+    fresh pages cost more than evaluating them (5.0 s CPU against 2.6 s in parts).
+
+    The time-invariance decision on the way, as is_time_invariant's full scan: once a sample
+    with both Jacobians zero and one with max |J| above the round-off floor have been seen,
+    the two-sample test says 'varying' (the spread of the period is at least that max |J|, and
+    the floor 64 ε max(max |K|, max |J|) is below it as soon as the two-sample one is); until
+    then the per-entry min, max and sum over the samples (each once) are kept for the scan
+    of the whole period and its mean."""
+
+    def __init__(self, formulation, y, lam, n_time, steps_total, q, lin):
+        self.args = (formulation, y, lam, int(n_time))
+        self.lin = lin                                       # its linear part (K: the floor)
+        self.steps_total, self.q = int(steps_total), int(q)
+        nl = max(len(lin["nl_index"]), 1)
+        self.per = max(1, STREAM_ENTRIES // (self.q * nl * nl))   # steps per part
+        self.varying = False
+        self.stats = None
+
+    def _accumulate(self, Jts):
+        new = [(J.min(axis=0), J.max(axis=0), J.sum(axis=0)) for J in Jts]
+        if self.stats is None:
+            self.stats = new
+            return
+        self.stats = [(np.minimum(a[0], b[0]), np.maximum(a[1], b[1]), a[2] + b[2])
+                      for a, b in zip(self.stats, new)]
+
+    def _decide(self, Jts, peaks, zero_seen):
+        """Set ``varying`` by the two-sample test (class doc) on this part."""
+        k = int(np.argmax(np.maximum(*peaks)))
+        if not zero_seen or max(p[k] for p in peaks) == 0:
+            return
+        two = [np.stack([np.zeros_like(J[k]), J[k]], axis=-1) for J in Jts]
+        self.varying = not is_time_invariant(dict(self.lin, Ju=two[0], Jv=two[1]))
+        if self.varying:
+            self.stats = None
+
+    def __iter__(self):
+        formulation, y, lam, n_time = self.args
+        q = self.q
+        self.varying, self.stats = False, None
+        zero_seen = False
+        for s0 in range(0, self.steps_total, self.per):
+            c = min(self.steps_total, s0 + self.per) - s0
+            part = formulation.linearization(y, lam, n_time=n_time,
+                                             samples=np.arange(s0 * q, (s0 + c) * q + 1) % n_time)
+            Jts = (_time_first(part["Ju"]), _time_first(part["Jv"]))   # (c q + 1, nl, nl)
+            flat = [J.reshape(c * q + 1, -1) for J in Jts]
+            peaks = [np.maximum(F.max(axis=1), -F.min(axis=1)) if F.shape[1]   # max |J|
+                     else np.zeros(c * q + 1) for F in flat]
+            nz = (peaks[0] > 0) | (peaks[1] > 0)
+            if not self.varying:
+                zero_seen = zero_seen or not nz[:-1].all()
+                self._decide(Jts, peaks, zero_seen)
+            if not self.varying:      # the last sample is the next part's first: each once
+                self._accumulate([J[:-1] for J in Jts])
+            act = np.nonzero(nz[:-1].reshape(c, q).any(axis=1) | nz[q::q])[0]
+            if act.size:
+                yield s0 + act, act * q, Jts[0], Jts[1]
+
+    def time_invariant(self) -> bool:
+        """is_time_invariant of the whole period (after an iteration)."""
+        if self.varying:
+            return False
+        (lo_u, hi_u, _), (lo_v, hi_v, _) = self.stats
+        return is_time_invariant(dict(self.lin, Ju=np.stack([lo_u, hi_u], axis=-1),
+                                      Jv=np.stack([lo_v, hi_v], axis=-1)))
+
+    def mean_lin(self):
+        """The linearization with the period-mean Jacobians as its one sample (invariant)."""
+        n = self.args[3]
+        return dict(self.lin, Ju=(self.stats[0][2] / n)[..., None],
+                    Jv=(self.stats[1][2] / n)[..., None])
 
 
 def _time_invariant(lin) -> bool:
@@ -206,7 +307,8 @@ def _time_invariant(lin) -> bool:
     Ju = lin["Ju"]
     if Ju.size == 0:
         return True
-    peak = np.abs(_time_first(Ju).reshape(Ju.shape[-1], -1)).max(axis=1)
+    Jt = _time_first(Ju).reshape(Ju.shape[-1], -1)
+    peak = np.maximum(Jt.max(axis=1), -Jt.min(axis=1))   # max |J| per sample, no |J| copy
     two = [int(np.argmin(peak)), int(np.argmax(peak))]
     if not is_time_invariant(dict(lin, Ju=Ju[..., two], Jv=lin["Jv"][..., two])):
         return False
@@ -227,8 +329,13 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     over the orbit) is solved exactly as one QEP on the same basis."""
     nu = max(int(getattr(formulation, "nu", 1) or 1), 1)
     steps_total = int(steps) * nu
-    if lin is None:
-        lin = formulation.linearization(y, lam, n_time=2 * int(substeps) * steps_total)
+    n_time = 2 * int(substeps) * steps_total
+    stream = None
+    if lin is None and _samples_by_part(formulation):
+        lin = formulation.linearization(y, lam, n_time=n_time, samples=[0])   # the linear part
+        stream = _StreamedSteps(formulation, y, lam, n_time, steps_total, 2 * int(substeps), lin)
+    elif lin is None:
+        lin = formulation.linearization(y, lam, n_time=n_time)
     w = float(lin["omega"])
     if w <= 0:
         raise ValueError("the monodromy route needs a nonzero speed")
@@ -238,19 +345,25 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
         kmax = float(np.max(getattr(formulation, "harmonics", [1])))
         n_modes = default_mode_count(lin["M"], lin["K"], nl, max(kmax, 1.0) * w)
     n_modes = int(min(n_modes, n - nl.size))
-    if _time_invariant(lin):
-        res = time_invariant_result(lin, "craig_bampton", n_modes, w, tol)
+
+    def invariant(lin_mean):
+        res = time_invariant_result(lin_mean, "craig_bampton", n_modes, w, tol)
         res.method = "reduced_monodromy"
         return res
+    if stream is None and _time_invariant(lin):
+        return invariant(lin)
     Tp = 2 * np.pi / w
 
     def result(m):
-        Phi, m = _monodromy(lin, m, steps_total, substeps)
+        Phi, m = _monodromy(lin, m, steps_total, substeps, stream)
         mu = np.linalg.eigvals(Phi)
         with np.errstate(divide="ignore"):
             ex = np.log(mu.astype(complex)) / Tp
         return all_exponents_result(ex, w, tol, "reduced_monodromy", "none", n_modes=m)
     res = result(n_modes)
+    # streamed: the period's min / max per entry decide as is_time_invariant's full scan
+    if stream is not None and stream.time_invariant():
+        return invariant(stream.mean_lin())
     if not check_modes:
         return res
     while True:
@@ -263,6 +376,14 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
                 1.0, float(np.abs(b).max())):
             return big
         res = big
+
+
+def _samples_by_part(formulation) -> bool:
+    """Does ``formulation.linearization`` sample a part of the period (``samples=``)?"""
+    try:
+        return "samples" in inspect.signature(formulation.linearization).parameters
+    except (TypeError, ValueError):
+        return False
 
 
 def reduced_monodromy_pays(formulation, lam, max_size: int = 800) -> bool:
