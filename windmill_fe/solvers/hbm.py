@@ -108,7 +108,7 @@ from windmill_fe.solvers.hbm_sparse import (SparseHarmonicJacobian, full_real_op
                                             plan_of, sparse_pays)
 from windmill_fe.solvers.base import (OnePassFormulation, Parameter, PeriodicSolution,
                                       per_thread_attribute)
-from windmill_fe.solvers.hbm_aft import RfftGather
+from windmill_fe.solvers.hbm_aft import RfftGather, RfftSynthesis
 from windmill_fe.solvers.hbm_homotopy import (CONTACT_HOMOTOPY_MAX_STEPS,  # noqa: F401 (public)
                                               CONTACT_HOMOTOPY_TOL, contact_homotopy)
 from windmill_fe.solvers.hbm_sparse_branch import SparseBorderedOperator
@@ -227,13 +227,14 @@ class HarmonicBalance(OnePassFormulation):
         self.n_time = int(n_time)
         th = 2 * np.pi * np.arange(self.n_time) / self.n_time
         self.theta = th
-        self._synthesis = None      # [cos kθ; −sin kθ] of solution(), built on first use
+        self._phi = self.nu * th    # the reference angles of the AFT samples (the elements')
         kt = self._bk[None, :] * th[:, None]
-        self._Gi = np.where(self._bsin, np.sin(kt), np.cos(kt))               # (N, n_b)
-        self._Gd = np.where(self._bsin, self._bk * np.cos(kt), -self._bk * np.sin(kt))
+        ckt, skt = np.cos(kt), np.sin(kt)   # (each once: the AFT set-up's trigonometry)
+        self._Gi, self._Gd = np.where(self._bsin, skt, ckt), np.where(     # (N, n_b) each
+            self._bsin, self._bk * ckt, -self._bk * skt)
         w = np.where(self._bk == 0, 1.0, 2.0) / self.n_time
         self._Gf = np.ascontiguousarray((self._Gi * w).T)                     # (n_b, N)
-        self._Gid = np.concatenate([self._Gi, self._Gd])   # one synthesis of q and dq/dθ
+        self._rfft_synthesis = RfftSynthesis(self._bk, self._bsin, self.n_time)  # (the same)
         # the harmonic (Toeplitz + Hankel) operator's signed gathers from the rfft (see
         # _harmonic_operator); and the derivative map d/dθ on the input coefficients
         ka = self._bk
@@ -539,13 +540,13 @@ class HarmonicBalance(OnePassFormulation):
     # ------------------------------------------------------------------ AFT
     def _nl_time(self, Ynl, speed):
         """q_nl, v_nl (n_nl, N) and φ (N,) for physical nonlinear-DOF blocks (n_b, n_nl)."""
-        return (self._Gi @ Ynl).T, (speed / self.nu) * (self._Gd @ Ynl).T, self.nu * self.theta
+        q, dq = self._rfft_synthesis.samples(Ynl)    # (the AFT's synthesis: the same samples)
+        return q, (speed / self.nu) * dq, self._phi
 
     def _aft(self, Ynl, speed, jacobian: bool, dspeed: bool = False, sparse: bool = False):
         N = self.n_time
-        qdq = (self._Gid @ Ynl).T                                # [q | dq/dθ] (n_nl, 2N)
-        q, dq = qdq[:, :N], qdq[:, N:]
-        v, phi = (speed / self.nu) * dq, self.nu * self.theta
+        q, dq = self._rfft_synthesis.samples(Ynl)                # (n_nl, N) each
+        v, phi = (speed / self.nu) * dq, self._phi
         explicit = dspeed and getattr(self.problem, "explicitly_speed_dependent", True)
         if explicit:
             # the explicit speed dependence by a central difference at frozen q, v, φ: the
@@ -560,7 +561,7 @@ class HarmonicBalance(OnePassFormulation):
         else:
             f, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=jacobian or dspeed,
                                                  speed=speed, compact=sparse and jacobian)
-        F = (f @ self._Gf.T).T                                   # (n_b, n_nl)
+        F = self._rfft_synthesis.coefficients(f)                 # (n_b, n_nl)
         E = None
         jv = Jv is not None and Jv.any()
         if jacobian:   # sparse: the samples only (hbm_sparse assembles E)
@@ -575,7 +576,7 @@ class HarmonicBalance(OnePassFormulation):
                 "ijt,jt->it", Jv, dq / self.nu)
             if explicit:
                 g = g + (fp - fm) / (2 * h)
-            dF = (g @ self._Gf.T).T
+            dF = self._rfft_synthesis.coefficients(g)
         return F, E, dF
 
     def _harmonic_operator(self, J):
@@ -638,7 +639,7 @@ class HarmonicBalance(OnePassFormulation):
         speed = self._speed_of(lam)
         Y = self._phys(y)
         d = self._linear(speed)
-        Ynl = Y[:, self._nl_u]
+        Ynl = Y if self.condensed else Y[:, self._nl_u]   # (condensed: the unknowns ARE those)
         want_ds = dlam and self.parameter.kind == "speed"
         ts = self.thread_state()   # (the per-thread attributes read once)
         if self.n_nl:
@@ -650,7 +651,7 @@ class HarmonicBalance(OnePassFormulation):
             Fnl, E, dFnl = np.zeros((self.n_blocks, 0)), None, None
         yv = Y.ravel()
         Rb = (d["L"] @ yv - d["F"]).reshape(self.n_blocks, self.n_u)
-        Rb[:, self._nl_u] -= Fnl
+        Rb[:, slice(None) if self.condensed else self._nl_u] -= Fnl   # (no fancy index)
         R = Rb.ravel() / self.force_scale
         ts.last_residual = (float(lam), np.array(y, float), R)
         J = dR = None
@@ -715,7 +716,7 @@ class HarmonicBalance(OnePassFormulation):
                     1j * ws[:, None] * (dmat[1] @ X.T).T
             out = self._to_real(hc.condense_rows(r - d["dFc"]))
         if dFnl is not None:
-            out[:, self._nl_u] -= dFnl
+            out[:, slice(None) if self.condensed else self._nl_u] -= dFnl
         return out.ravel()
 
     @property
@@ -756,7 +757,7 @@ class HarmonicBalance(OnePassFormulation):
     # ------------------------------------------------------------------ coordinates
     def _expand_complex(self, d, Y):
         """Complex harmonics X_k (n_h, n) on all DOFs from physical blocks (n_b, n_u)."""
-        Xu = self._to_complex(Y)
+        Xu = self._small.real_amplitudes(Y) if "small" in d else self._to_complex(Y)
         if not self.condensed:
             return Xu
         return d["hc"].recover(Xu, d["Fc"])
@@ -831,12 +832,11 @@ class HarmonicBalance(OnePassFormulation):
         lam = float(lam)
         speed = self._speed_of(lam)
         X = self.harmonics_of(y, lam)
-        th = self.theta
-        if self._synthesis is None:
-            kt = np.outer(self.harmonics, th)
-            self._synthesis = np.vstack([np.cos(kt), -np.sin(kt)])
-        # Re Σ X_k e^{ikθ} = [Re X, Im X] [cos kθ; −sin kθ]: one real product, one output
-        q = np.hstack([X.real, X.imag]) @ self._synthesis
+        th, N = self.theta, self.n_time
+        c = np.zeros((X.shape[0], N // 2 + 1), complex)   # Re Σ X_k e^{ikθ_j}, θ_j = 2πj/N,
+        c[:, self.harmonics] = X * (0.5 * N)                # as one inverse real FFT (k < N/2;
+        c[:, 0] *= 2.0                                      # irfft drops Im of the k = 0 term)
+        q = np.fft.irfft(c, N, axis=1)
         w = speed / self.nu
         t = th / w if w else th * np.nan
         stable = exps = None

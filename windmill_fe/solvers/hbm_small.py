@@ -22,11 +22,16 @@ measured 1e-14).
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.sparse as sp
 
 from windmill_fe.errors import ConvergenceError
+from windmill_fe.solvers.hbm_small_compiled import dR_dspeed as dR_dspeed_compiled
+from windmill_fe.solvers.hbm_small_compiled import layout, speed_data
 from windmill_fe.system.condensation import SMALL_SLAVES
+from windmill_fe.system.linalg.compiled import use_compiled
 
 __all__ = ["SMALL_DENSE_MAX_DOFS", "SmallDenseLinear", "small_dense_linear",
            "real_block_operator"]
@@ -53,6 +58,19 @@ def real_block_operator(Zc, hi, bsin) -> np.ndarray:
     return L.reshape(nb * m, nb * m)
 
 
+def _singular(hb, speed, exc) -> ConvergenceError:
+    """The error of a singular Z_ss (``exc``: the solver's, None for a non-finite solve)."""
+    if exc is None:
+        return ConvergenceError("the slave-DOF dynamic stiffness Z_ss is singular (a "
+                                "non-finite solve); use condensed=False",
+                                f"speed {speed:.6g} rad/s")
+    return ConvergenceError(
+        f"the slave-DOF dynamic stiffness Z_ss is singular at a frequency among "
+        f"{np.round(hb.frequencies(speed), 6).tolist()} rad/s ({exc}): the exact "
+        f"condensation needs no undamped resonance of the structure with the master "
+        f"DOFs held fixed; use condensed=False", f"speed {speed:.6g} rad/s")
+
+
 def small_dense_linear(hb) -> "SmallDenseLinear | None":
     """The fast path for HarmonicBalance ``hb`` when it applies (condensed, constant matrices,
     at most SMALL_DENSE_MAX_DOFS DOFs and SMALL_SLAVES linear DOFs), else None."""
@@ -64,17 +82,25 @@ def small_dense_linear(hb) -> "SmallDenseLinear | None":
 
 class _SpeedData(dict):
     """One speed's linear data (the keys of the general path); the sparse M, D = C + ΩG, K, G
-    only when asked for (Hill's linearization, the full-DOF consumers)."""
+    only when asked for (Hill's linearization, the full-DOF consumers), and the condensation
+    ``hc`` and ``dFc`` = dF/dΩ built on first access (``lazy``: their builders; a residual and
+    Jacobian read neither)."""
 
-    def __init__(self, hb, speed, **kw):
+    def __init__(self, hb, speed, lazy=None, **kw):
         super().__init__(**kw)
-        self._hb, self._speed = hb, speed
+        self._hb, self._speed, self._lazy = hb, speed, lazy or {}
 
     def __missing__(self, key):
+        if key in self._lazy:
+            self[key] = value = self._lazy.pop(key)()
+            return value
         if key not in ("M", "D", "K", "G"):
             raise KeyError(key)
         self.update(zip("MDKG", self._hb._matrices(self._speed)))
         return self[key]
+
+    def __contains__(self, key):
+        return dict.__contains__(self, key) or key in self._lazy
 
 
 class SmallCondensation:
@@ -111,7 +137,7 @@ class SmallCondensation:
         X = np.zeros((Xm.shape[0], self.m.size + self.s.size), complex)
         X[:, self.m] = Xm
         if self.s.size:
-            Xs = -np.einsum("ksm,km->ks", self._Xsm, Xm)
+            Xs = -(self._Xsm @ Xm[:, :, None])[:, :, 0]
             if F is self._F:
                 Xs += self._yF
             elif F is not None:
@@ -139,8 +165,8 @@ class SmallDenseLinear:
         self.Z2 = -(kn ** 2) * M[None] + 1j * kn * G[None]
         self.perm = p
         F0, F2 = hb._external_parts()
-        self.F0, self.F2 = F0, F2
-        self.F2p = F2[:, p]
+        self.F0, self.F2 = (np.ascontiguousarray(F, complex) for F in (F0, F2))
+        self.F2p = np.ascontiguousarray(F2[:, p], complex)
         self.eye_s = np.broadcast_to(np.eye(s.size, dtype=complex), (kn.shape[0], s.size, s.size))
         # the real operator of Ẑ (HarmonicBalance._real_operator) as one signed gather from
         # [Re Ẑ, Im Ẑ]: its entries located once by a probe whose entries are their own indices
@@ -163,14 +189,29 @@ class SmallDenseLinear:
         col = np.arange(nm)
         self.F_from = (2 * (hi[:, None] * nm + col[None, :]) + bsin[:, None]).ravel()
         self.F_sign = np.where(bsin, -1.0, 1.0).repeat(nm)
+        # the same gather of L as one take from [view of Ẑ, 0] (zero entries take the 0)
+        take = np.full(self.L_size, 2 * n_re)
+        take[self.L_at] = self.L_from_view
+        sign = np.zeros(self.L_size)
+        sign[self.L_at] = self.L_sign
+        self.L_take, self.L_take_sign = take, sign
+        # Z, F (permuted) and F (model order) of one speed as one product [1, Ω, Ω²] · C, and
+        # their Ω-derivatives as [0, 1, 2Ω] · C (coefficient rows Z0 | F0, Z1 | 0, Z2 | F2)
+        n, F0p = p.size, F0[:, p]
+        self.F0p = np.ascontiguousarray(F0p, complex)
+        zero = np.zeros_like(F0)
+        self.C = np.stack([np.concatenate([Z.reshape(nh, n * n), Fp, Fc], axis=1) for Z, Fp, Fc
+                           in ((self.Z0, F0p, F0), (self.Z1, zero, zero),
+                               (self.Z2, self.F2p, F2))]).reshape(3, -1)
+        self.n_perm = n
 
     def data(self, hb, speed: float) -> dict:
         """The per-speed linear data of the general path (L, F, Fc, dFc, hc, Zhat, Fhat, dmat
         and, on demand, the sparse M, D, K, G) of formulation ``hb``, built densely."""
         nm, s = self.nm, self.s
-        Z = self.Z0 + speed * self.Z1 + (speed * speed) * self.Z2
-        Fc = self.F0 + (speed * speed) * self.F2
-        Fp = Fc[:, self.perm]
+        if use_compiled():
+            return self._data_compiled(hb, float(speed))
+        Z, Fp, Fc = self.polynomial(np.array([1.0, speed, speed * speed]))
         Zmm = Z[:, :nm, :nm]
         if s.size:
             Zms, Zsm, Zss = Z[:, :nm, nm:], Z[:, nm:, :nm], Z[:, nm:, nm:]
@@ -183,35 +224,74 @@ class SmallDenseLinear:
                 else:
                     X = np.linalg.solve(Zss, rhs)
             except np.linalg.LinAlgError as exc:
-                raise ConvergenceError(
-                    f"the slave-DOF dynamic stiffness Z_ss is singular at a frequency among "
-                    f"{np.round(hb.frequencies(speed), 6).tolist()} rad/s ({exc}): the exact "
-                    f"condensation needs no undamped resonance of the structure with the master "
-                    f"DOFs held fixed; use condensed=False", f"speed {speed:.6g} rad/s") from exc
+                raise _singular(hb, speed, exc) from exc
             if not np.isfinite(X).all():
-                raise ConvergenceError("the slave-DOF dynamic stiffness Z_ss is singular (a "
-                                       "non-finite solve); use condensed=False",
-                                       f"speed {speed:.6g} rad/s")
+                raise _singular(hb, speed, None)
             Xsm, yF = X[:, :, :nm], X[:, :, nm]
-            P = Zms @ X[:, :, nm + 1:]                                 # Z_ms Z_ss⁻¹
-            Zhat = Zmm - Zms @ Xsm
-            Fhat = Fp[:, :nm] - (Zms @ yF[:, :, None])[:, :, 0]
+            W = Zms @ X                      # [Z_ms Z_ss⁻¹ Z_sm | Z_ms Z_ss⁻¹ F_s | Z_ms Z_ss⁻¹]
+            P = W[:, :, nm + 1:]                                       # Z_ms Z_ss⁻¹
+            Zhat = Zmm - W[:, :, :nm]
+            Fhat = Fp[:, :nm] - W[:, :, nm]
         else:
             nh = Z.shape[0]
             Zms = P = np.zeros((nh, nm, 0), complex)
             Xsm, Zss, yF = np.zeros((nh, 0, nm), complex), None, np.zeros((nh, 0), complex)
             Zhat, Fhat = np.array(Zmm), np.array(Fp[:, :nm])
-        hc = SmallCondensation(self.m, s, Zhat, Xsm, yF, P, Zms, Zss, Fc)
-        return _SpeedData(hb, speed, dmat=None, Fc=Fc, dFc=(2.0 * speed) * self.F2, hc=hc,
-                          Zhat=Zhat, Fhat=Fhat, L=self.real_operator(Zhat),
-                          F=self.real_force(Fhat), small=(Z, Xsm, yF, P))
+        return self._speed_data(hb, speed, Z, Fc, Zhat, Fhat, Xsm, yF, P, Zms, Zss,
+                                self.real_operator(Zhat), self.real_force(Fhat))
+
+    def _speed_data(self, hb, speed, Z, Fc, Zhat, Fhat, Xsm, yF, P, Zms, Zss, L, F):
+        lazy = {"hc": lambda: SmallCondensation(self.m, self.s, Zhat, Xsm, yF, P, Zms, Zss, Fc),
+                "dFc": lambda: (2.0 * speed) * self.F2}
+        return _SpeedData(hb, speed, lazy, dmat=None, Fc=Fc, Zhat=Zhat, Fhat=Fhat, L=L, F=F,
+                          small=(Z, Xsm, yF, P))
+
+    def _data_compiled(self, hb, speed: float) -> dict:
+        """:meth:`data` by the compiled kernel (:func:`.hbm_small_compiled.speed_data`)."""
+        nm, k = self.nm, self._kernel
+        cbuf, rbuf = np.empty(k["n_complex"], complex), np.empty(k["index"].size)
+        status = speed_data.dispatcher(k["kc"], k["kf"], speed, nm, k["index"], k["sign"],
+                                       self.L_size, cbuf, rbuf)
+        if status:
+            raise _singular(hb, speed, np.linalg.LinAlgError("Singular matrix") if status == 1
+                            else None)
+        Z, Fc, X, Zhat, Fhat, P = (cbuf[a:b].reshape(shape) for a, b, shape in k["views"])
+        Zss = Z[:, nm:, nm:] if self.s.size else None
+        return self._speed_data(hb, speed, Z, Fc, Zhat, Fhat, X[:, :, :nm], X[:, :, nm], P,
+                                Z[:, :nm, nm:], Zss, rbuf[:self.L_size].reshape(
+                                    self.L_n, self.L_n), rbuf[self.L_size:])
+
+    @functools.cached_property
+    def _kernel(self) -> dict:
+        """The compiled kernel's packed coefficients, gathers and output layout."""
+        nh, n = self.Z0.shape[0], self.n_perm
+        views, o = [], 0
+        for _, shape in layout(nh, n, self.nm):
+            size = int(np.prod(shape))
+            views.append((o, o + size, shape))
+            o += size
+        return dict(kc=np.ascontiguousarray(np.stack([self.Z0, self.Z1, self.Z2]), complex),
+                    kf=np.ascontiguousarray(np.stack([self.F0p, self.F2p, self.F0, self.F2]),
+                                            complex),
+                    index=np.concatenate([self.L_take, self.F_from]).astype(np.int64),
+                    sign=np.concatenate([self.L_take_sign, self.F_sign]).astype(float),
+                    views=views, n_complex=o)
 
     def real_operator(self, Zhat) -> np.ndarray:
         """HarmonicBalance._real_operator(Ẑ) (the same entries) by the gather located at set-up."""
-        L = np.zeros(self.L_size)
-        L[self.L_at] = np.ascontiguousarray(Zhat).view(float).ravel()[self.L_from_view] * \
-            self.L_sign
+        src = np.empty(2 * Zhat.size + 1)
+        src[:-1] = np.ascontiguousarray(Zhat).view(float).ravel()
+        src[-1] = 0.0
+        L = src.take(self.L_take)
+        L *= self.L_take_sign
         return L.reshape(self.L_n, self.L_n)
+
+    def polynomial(self, powers):
+        """(Z (n_h, n, n) and F (n_h, n) in [master, slave] order, F (n_h, n) in model order)
+        of Σ_j powers_j (Z_j, F_j): [1, Ω, Ω²] the values at Ω, [0, 1, 2Ω] the Ω-derivatives."""
+        nh, n = self.Z0.shape[0], self.n_perm
+        V = (powers.astype(complex) @ self.C).reshape(nh, n * n + 2 * n)
+        return V[:, :n * n].reshape(nh, n, n), V[:, n * n:n * n + n], V[:, n * n + n:]
 
     def real_force(self, Fhat) -> np.ndarray:
         """HarmonicBalance._to_real(F̂).ravel() (the same entries) by a signed gather."""
@@ -226,6 +306,11 @@ class SmallDenseLinear:
 
     def dR_dspeed_real(self, d, Y, speed: float) -> np.ndarray:
         """:meth:`dR_dspeed` in real blocks (n_b, n_m) from real master blocks Y (n_b, n_m)."""
+        if use_compiled():
+            _, Xsm, yF, P = d["small"]
+            return dR_dspeed_compiled.dispatcher(
+                np.ascontiguousarray(Y, float).ravel(), Xsm, yF, P, self.Z1, self.Z2,
+                self.F2p, float(speed), self.F_from, self.F_sign).reshape(-1, self.nm)
         r = self.dR_dspeed(d, self.real_amplitudes(Y), speed)
         return self.real_force(r).reshape(-1, self.nm)
 
@@ -234,6 +319,6 @@ class SmallDenseLinear:
         with r' = (Z1 + 2Ω Z2) X − dF/dΩ on the expanded solution X (master amplitudes Xm)."""
         _, Xsm, yF, P = d["small"]
         X = np.concatenate([Xm, yF - (Xsm @ Xm[:, :, None])[:, :, 0]], axis=1)
-        r = ((self.Z1 + (2.0 * speed) * self.Z2) @ X[:, :, None])[:, :, 0] - \
-            (2.0 * speed) * self.F2p    # dF/dΩ = 2Ω F2 (d["dFc"]), in [master, slave] order
+        dZ, dF, _ = self.polynomial(np.array([0.0, 1.0, 2.0 * speed]))  # (dF/dΩ = 2Ω F2)
+        r = (dZ @ X[:, :, None])[:, :, 0] - dF
         return r[:, :self.nm] - (P @ r[:, self.nm:, None])[:, :, 0]
