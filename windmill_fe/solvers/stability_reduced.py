@@ -65,6 +65,10 @@ MODE_CUTOFF = 20.0
 MIN_MODES = 8
 #: exponentials evaluated in batches of at most this many matrix entries (32 MB)
 CHUNK_ENTRIES = 4_000_000
+#: the scaled Padé (3,3) step propagator: scale Ω until its spectral radius is at most this
+PADE_THETA = 16.0
+#: ... the spectral radius estimated by this many power iterations
+PADE_POWER_ITERATIONS = 32
 #: the element Jacobians sampled in parts of at most this many entries each (128 MB)
 STREAM_ENTRIES = 16_000_000
 
@@ -177,13 +181,61 @@ def _array_steps(lin, steps_total, q):
     yield idx, idx * q, Jut, Jvt
 
 
-def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None):
+def _spectral_radius_estimate(Om, iterations=PADE_POWER_ITERATIONS):
+    """max over the batch of ρ(Ω_j) estimated by power iteration, ‖Ω^k v‖^(1/k) (k =
+    ``iterations``, one fixed start vector, normalized on the way): b k N² flops instead of
+    an eigen-decomposition; within a few 10 % of ρ for k = 32 (a conjugate pair of the
+    largest modulus makes the plain ratio oscillate, the k-th root does not)."""
+    v = np.broadcast_to(np.random.default_rng(0).standard_normal(Om.shape[-1]),
+                        Om.shape[:-1]).copy()
+    log_growth = np.zeros(Om.shape[0])
+    for _ in range(iterations):
+        v = np.einsum("bij,bj->bi", Om, v)
+        n = np.linalg.norm(v, axis=1)
+        n[n == 0] = 1.0
+        log_growth += np.log(n)
+        v /= n[:, None]
+    return float(np.exp(log_growth / iterations).max())
+
+
+def _pade33(Om):
+    """exp(Ω) by the diagonal Padé (3,3) approximant with scaling and squaring, batched
+    (b, N, N): X = Ω / 2^s, R(X) = Q(X)⁻¹ P(X), P(X) = I + X/2 + X²/10 + X³/120, Q(X) = P(−X),
+    then s squarings; s the least with ρ(X) ≤ PADE_THETA (ρ estimated by power iteration).
+    2 + s products and one LU solve against ~12 products and one solve for scipy's
+    expm (Padé 13, ~6 squarings at ρ(h A₀) = 238). R is A-stable (|R(z)| ≤ 1 for Re z ≤ 0),
+    error exp(z) − R(z) ≈ z⁷/100 800 per scaled step; the step's stiff constraint modes
+    (ρ(Ω) up to ~240) need the scaling — unscaled (s = 0) the critical |μ| moved by 5e-3
+    (the 2,2 approximant by 1.7e-2), the size of the scheme's own discretization error."""
+    rho = _spectral_radius_estimate(Om)
+    s = max(0, int(np.ceil(np.log2(max(rho, 1e-300) / PADE_THETA))))
+    X = Om * (0.5 ** s)
+    X2 = X @ X
+    even = X2 * 0.1
+    even[:] += np.eye(X.shape[-1])                        # I + X²/10
+    odd = X @ (X2 * (1.0 / 120.0))
+    odd += 0.5 * X                                        # X/2 + X³/120
+    E = np.linalg.solve(even - odd, even + odd)
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+#: the step propagators of the contact steps (``propagator=``): scipy's exponential (the
+#: reference) and the scaled diagonal Padé (3,3) approximant
+PROPAGATORS = {"expm": sla.expm, "pade": _pade33}
+
+
+def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None, propagator="expm"):
     """Φ (2 n_r, 2 n_r) of the reduced linearization over one period (module doc): the step
     exponentials of the steps with contact (batched), runs of steps without contact as binary
     powers of exp(h A_0), multiplied in time order. ``contact_steps``: an iterable of (steps,
     the index of their first samples, ∂f/∂q and ∂f/∂v samples-first) in time order, a step's
     q + 1 samples from its first on, modulo the samples held (:class:`_StreamedSteps`);
-    default: ``lin``'s whole-period Jacobians in place (no copy of the (nl, nl, N) arrays)."""
+    default: ``lin``'s whole-period Jacobians in place (no copy of the (nl, nl, N) arrays).
+    ``propagator``: a key of PROPAGATORS, the map Ω_i ↦ E_i of the contact steps (the
+    contact-free steps always take the exact exp(h A₀))."""
+    step_map = PROPAGATORS[propagator]
     A0, Mi, r, nl = _first_order_system(lin, n_modes)
     N = 2 * r
     h = 2 * np.pi / float(lin["omega"]) / steps_total
@@ -211,7 +263,7 @@ def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None):
             Aa, Ab = A_of(Su[:, 0], Sv[:, 0]), A_of(Su[:, -1], Sv[:, -1])
             Om = h * A_of(Iu, Iv)
             Om += (h * h / 12) * _commutator_of_first_order(Ab, Aa, r)
-            E = sla.expm(Om)
+            E = step_map(Om)
             for j, step in enumerate(i):
                 Phi = _apply_power(Phi, E0_powers, int(step) - done)
                 Phi = E[j] @ Phi
@@ -320,7 +372,8 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
                                 steps: int = STEPS, substeps: int = SUBSTEPS,
                                 tol: float | None = None,
                                 check_modes: bool = False,
-                                convergence_tol: float = 1e-6, lin: dict | None = None):
+                                convergence_tol: float = 1e-6, lin: dict | None = None,
+                                propagator: str = "expm"):
     """Floquet stability of the harmonic-balance solution y at λ from the monodromy matrix of
     its Craig–Bampton-reduced linearization (module doc). Returns a
     :class:`~windmill_fe.solvers.stability.HillResult` with ``method='reduced_monodromy'``,
@@ -355,7 +408,7 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     Tp = 2 * np.pi / w
 
     def result(m):
-        Phi, m = _monodromy(lin, m, steps_total, substeps, stream)
+        Phi, m = _monodromy(lin, m, steps_total, substeps, stream, propagator)
         mu = np.linalg.eigvals(Phi)
         with np.errstate(divide="ignore"):
             ex = np.log(mu.astype(complex)) / Tp
