@@ -65,8 +65,10 @@ MODE_CUTOFF = 20.0
 MIN_MODES = 8
 #: exponentials evaluated in batches of at most this many matrix entries (32 MB)
 CHUNK_ENTRIES = 4_000_000
+#: propagator='auto' takes the scaled Padé (3,3) step map from this many states 2 n_r on
+PADE_MIN_STATES = 400
 #: the scaled Padé (3,3) step propagator: scale Ω until its spectral radius is at most this
-PADE_THETA = 16.0
+PADE_THETA = 4.0
 #: ... the spectral radius estimated by this many power iterations
 PADE_POWER_ITERATIONS = 32
 #: the element Jacobians sampled in parts of at most this many entries each (128 MB)
@@ -202,17 +204,23 @@ def _pade33(Om):
     """exp(Ω) by the diagonal Padé (3,3) approximant with scaling and squaring, batched
     (b, N, N): X = Ω / 2^s, R(X) = Q(X)⁻¹ P(X), P(X) = I + X/2 + X²/10 + X³/120, Q(X) = P(−X),
     then s squarings; s the least with ρ(X) ≤ PADE_THETA (ρ estimated by power iteration).
-    2 + s products and one LU solve against ~12 products and one solve for scipy's
-    expm (Padé 13, ~6 squarings at ρ(h A₀) = 238). R is A-stable (|R(z)| ≤ 1 for Re z ≤ 0),
-    error exp(z) − R(z) ≈ z⁷/100 800 per scaled step; the step's stiff constraint modes
-    (ρ(Ω) up to ~240) need the scaling — unscaled (s = 0) the critical |μ| moved by 5e-3
-    (the 2,2 approximant by 1.7e-2), the size of the scheme's own discretization error."""
+    2 + s products and one LU solve, against ~12 products and one solve for scipy's expm
+    (Padé 13; 85–116 ms against 60–80 ms at N = 544, s = 7). R is A-stable (|R(z)| ≤ 1 for
+    Re z ≤ 0), error ≈ z⁷/100 800 per scaled step: the low modes that decide stability
+    (ω h ≲ 2) exact to ~1e-10, the stiff constraint modes (ρ(Ω) up to ~240) only bounded
+    (|R| = |exp| to ~1e-12, their phase off by up to ~7 %), which moves the critical μ by
+    ~1e-8 (tests/test_stability_propagator.py, docs/contact-scale.md). Unscaled (s = 0, one
+    LU) the critical |μ| moved by 5e-3 (the (2,2) approximant by 1.7e-2): as large as the
+    scheme's own discretization error, hence the scaling."""
     rho = _spectral_radius_estimate(Om)
-    s = max(0, int(np.ceil(np.log2(max(rho, 1e-300) / PADE_THETA))))
+    if not np.isfinite(rho):
+        raise ConvergenceError("a Magnus step matrix is not finite (the linearization "
+                               "holds inf or NaN)", "reduced monodromy, Padé step")
+    s = int(np.ceil(np.log2(rho / PADE_THETA))) if rho > PADE_THETA else 0
     X = Om * (0.5 ** s)
     X2 = X @ X
     even = X2 * 0.1
-    even[:] += np.eye(X.shape[-1])                        # I + X²/10
+    even += np.eye(X.shape[-1])                           # I + X²/10
     odd = X @ (X2 * (1.0 / 120.0))
     odd += 0.5 * X                                        # X/2 + X³/120
     E = np.linalg.solve(even - odd, even + odd)
@@ -373,13 +381,19 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
                                 tol: float | None = None,
                                 check_modes: bool = False,
                                 convergence_tol: float = 1e-6, lin: dict | None = None,
-                                propagator: str = "expm"):
+                                propagator: str = "auto"):
     """Floquet stability of the harmonic-balance solution y at λ from the monodromy matrix of
     its Craig–Bampton-reduced linearization (module doc). Returns a
     :class:`~windmill_fe.solvers.stability.HillResult` with ``method='reduced_monodromy'``,
     ``n_modes`` the fixed-interface modes kept, every exponent λ = log(μ)/T (H = 0); stable iff
     max Re λ < ``tol`` (default 1e-7 ω, as Hill). A time-invariant linearization (no contact
-    over the orbit) is solved exactly as one QEP on the same basis."""
+    over the orbit) is solved exactly as one QEP on the same basis. ``propagator``: the step
+    map of the contact steps — 'expm' (scipy's exponential: the reference), 'pade' (the
+    scaled Padé (3,3) approximant, :func:`_pade33`) or 'auto' (default: 'pade' from
+    PADE_MIN_STATES states 2 n_r on, where it pays, else 'expm')."""
+    if propagator not in PROPAGATORS and propagator != "auto":
+        raise ValueError(f"propagator must be 'auto' or one of {sorted(PROPAGATORS)}, "
+                         f"not {propagator!r}")
     nu = max(int(getattr(formulation, "nu", 1) or 1), 1)
     steps_total = int(steps) * nu
     n_time = 2 * int(substeps) * steps_total
@@ -408,7 +422,10 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     Tp = 2 * np.pi / w
 
     def result(m):
-        Phi, m = _monodromy(lin, m, steps_total, substeps, stream, propagator)
+        step_map = propagator
+        if step_map == "auto":
+            step_map = "pade" if 2 * (nl.size + m) >= PADE_MIN_STATES else "expm"
+        Phi, m = _monodromy(lin, m, steps_total, substeps, stream, step_map)
         mu = np.linalg.eigvals(Phi)
         with np.errstate(divide="ignore"):
             ex = np.log(mu.astype(complex)) / Tp
