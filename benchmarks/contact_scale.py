@@ -26,7 +26,9 @@ critical multipliers are compared first). ``--stability-today 24 48 96`` (defaul
 stability check of those points also with today's whole-period route (the Jacobians of the
 whole period in one linearization: the route before the streamed one), interleaved, 3 repeats
 each: CPU / wall min and median, the critical multipliers compared, and the exponents with
-either. ``--verify`` compares Hill (Craig–Bampton, the same modes) with the reduced monodromy
+either. ``--stability-expm 24 48 96`` (default) does the same against the expm step
+propagator (``expm_steps``: scipy's expm on every contact step, the reference; the default
+'auto' takes the scaled Padé (3,3) from 400 states on). ``--verify`` compares Hill (Craig–Bampton, the same modes) with the reduced monodromy
 on three
 points of the shipped model's branch (critical multipliers).
 
@@ -131,7 +133,8 @@ class old_code:
         self.hbm.HOMOTOPY_MANY_UNKNOWNS, self.hbm.HarmonicBalance._aft_jacobian = self.saved
 
 
-def _old_monodromy(lin, n_modes, steps_total, substeps, contact_steps=None):
+def _old_monodromy(lin, n_modes, steps_total, substeps, contact_steps=None,
+                   propagator="expm"):
     """The reduced monodromy of the session's start: every step exponential stored,
     the (nl, nl, N) Jacobians copied (sample N appended, Simpson sums over strided
     slices), the product by pairwise reduction."""
@@ -234,18 +237,34 @@ class whole_period:
         self.sr._samples_by_part, self.sr._time_invariant = self.saved
 
 
-def stability_same_run(hb, y, speed=150.0, repeats=3):
+class expm_steps:
+    """Today's step propagator before the Padé one: scipy's expm on every contact step
+    (propagator='auto' never takes 'pade'); everything else as now."""
+
+    def __enter__(self):
+        import windmill_fe.solvers.stability_reduced as sr
+        self.sr, self.saved = sr, sr.PADE_MIN_STATES
+        sr.PADE_MIN_STATES = 1 << 60
+        return self
+
+    def __exit__(self, *exc):
+        self.sr.PADE_MIN_STATES = self.saved
+
+
+def stability_same_run(hb, y, speed=150.0, repeats=3, reference=None):
     """hill_stability(method='auto') of one point, the streamed route against today's
-    whole-period route (``whole_period``), interleaved ``repeats`` times in this process (BLAS
-    on one thread for both): CPU and wall min / median of each, the critical multipliers
-    (4 largest |μ|) compared and the verdicts."""
+    whole-period route (``reference``: a context, default ``whole_period``; ``expm_steps``:
+    the expm step propagator), interleaved ``repeats`` times in this process (BLAS on one
+    thread for both): CPU and wall min / median of each, the critical multipliers (4 largest
+    |μ|) compared and the verdicts."""
+    reference = whole_period if reference is None else reference
     from windmill_fe.solvers.stability import hill_stability
     from windmill_fe.solvers.stability_reduced import critical_multipliers
     out = {"new": [], "today": []}
     res = {}
     for _ in range(repeats):
         for name in ("new", "today"):
-            ctx = whole_period() if name == "today" else None
+            ctx = reference() if name == "today" else None
             if ctx:
                 ctx.__enter__()
             try:
@@ -515,6 +534,10 @@ def main():
     ap.add_argument("--stability-today", type=int, nargs="*", default=[24, 48, 96],
                     help="blade counts whose stability check is also run with today's "
                          "whole-period route, interleaved (3 repeats each, same point)")
+    ap.add_argument("--stability-expm", type=int, nargs="*", default=[24, 48, 96],
+                    help="blade counts whose stability check is also run with the expm step "
+                         "propagator (the reference route), interleaved (3 repeats each, same "
+                         "point)")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     print(f"load average {os.getloadavg()[0]:.1f} (2 cores shared)")
@@ -533,7 +556,7 @@ def main():
     if args.only_extras:
         return
     show(HEAD)
-    times = {}
+    times, expm_times = {}, {}
     for H in args.harmonics:
         for B in args.sizes:
             C = SIZES[B]
@@ -568,6 +591,17 @@ def main():
                       f"equal to {st['rel']:.1e} (relative), stable {st['stable']}", flush=True)
                 times[(H, B)] += (rows[False]["c_point"] + st["new"][0],
                                   rows[False]["c_point"] + st["today"][0])
+            if B in args.stability_expm and not args.no_stability:
+                st = stability_same_run(formulation(B, C, H), rows[False]["y"],
+                                        reference=expm_steps)
+                print(f"    stability, same run (CPU min / median, wall min / median [s]): "
+                      f"auto propagator {st['new'][0]:.2f} / {st['new'][1]:.2f}, "
+                      f"{st['new'][2]:.2f} / {st['new'][3]:.2f}; expm steps "
+                      f"{st['today'][0]:.2f} / {st['today'][1]:.2f}, {st['today'][2]:.2f} / "
+                      f"{st['today'][3]:.2f}; |mu|max {st['mu']:.6f}, critical multipliers "
+                      f"equal to {st['rel']:.1e} (relative), stable {st['stable']}", flush=True)
+                expm_times[(H, B)] = (rows[False]["c_point"] + st["new"][0],
+                                      rows[False]["c_point"] + st["today"][0])
             if args.old and B == min(args.sizes) and H == 5:
                 show(fmt(point(formulation(B, C, H), old=True), B, C, f"{H} old"))
     for H in args.harmonics:
@@ -584,6 +618,13 @@ def main():
                 e4 = np.polyfit(n, np.log([p[4] for p in pts]), 1)[0]
                 print(f"        with the same-run stability minima: ^{e3:.2f} (streamed), "
                       f"^{e4:.2f} (today's whole-period route)")
+        sizes = [B for B in (24, 48, 96) if (H, B) in expm_times and (H, B) in times]
+        if len(sizes) >= 2:
+            n = np.log([times[(H, B)][0] for B in sizes])
+            e5 = np.polyfit(n, np.log([expm_times[(H, B)][0] for B in sizes]), 1)[0]
+            e6 = np.polyfit(n, np.log([expm_times[(H, B)][1] for B in sizes]), 1)[0]
+            print(f"        point + stability (same-run minima): ^{e5:.2f} (auto propagator), "
+                  f"^{e6:.2f} (expm steps) over blades {sizes}")
     if args.old:
         hb = formulation()
         show(fmt(point(hb), "model", 32, 5))
