@@ -28,7 +28,7 @@ whole period in one linearization: the route before the streamed one), interleav
 each: CPU / wall min and median, the critical multipliers compared, and the exponents with
 either. ``--stability-expm 24 48 96`` (default) does the same against the expm step
 propagator (``expm_steps``: scipy's expm on every contact step, the reference; the default
-'auto' takes the scaled Padé (3,3) from 400 states on). ``--verify`` compares Hill (Craig–Bampton, the same modes) with the reduced monodromy
+'auto' takes the scaled Padé (3,3) from 256 states on). ``--verify`` compares Hill (Craig–Bampton, the same modes) with the reduced monodromy
 on three
 points of the shipped model's branch (critical multipliers).
 

@@ -66,7 +66,7 @@ MIN_MODES = 8
 #: exponentials evaluated in batches of at most this many matrix entries (32 MB)
 CHUNK_ENTRIES = 4_000_000
 #: propagator='auto' takes the scaled Padé (3,3) step map from this many states 2 n_r on
-PADE_MIN_STATES = 400
+PADE_MIN_STATES = 256
 #: the scaled Padé (3,3) step propagator: scale Ω until its spectral radius is at most this
 PADE_THETA = 4.0
 #: ... the spectral radius estimated by this many power iterations
