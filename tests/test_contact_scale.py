@@ -55,7 +55,7 @@ def test_reduced_monodromy_with_every_mode_is_the_full_monodromy(h2_point):
     hb, y = h2_point
     full = monodromy_stability(hb, y, SPEED, steps=64)
     red = reduced_monodromy_stability(hb, y, SPEED, n_modes=hb.n - hb.n_nl, steps=64,
-                                      substeps=1)
+                                      substeps=1, propagator="expm")   # the exact steps
     assert red.n_modes == hb.n - hb.n_nl == 74
     a, b = critical_multipliers(red, 6), critical_multipliers(full, 6)
     assert np.max(np.abs(a - b)) < 1e-8 * np.abs(b).max()
