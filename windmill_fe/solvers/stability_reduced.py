@@ -20,6 +20,9 @@ integrated over the period T_p = 2πν/Ω by 4th-order Magnus steps (the scheme 
 :func:`~windmill_fe.solvers.stability.monodromy_stability`): Ω_i = h/6 (A_0 + 4 A_½ + A_1) +
 h²/12 [A_1, A_0], Φ = Π exp(Ω_i), the exponentials batched, the product by pairwise reduction.
 Steps on which every sampled Jacobian is zero (no contact) share one exponential exp(h A_0).
+The contact steps' exponentials exp(Ω_i): scipy's expm (``propagator='expm'``, the
+reference) or the scaled Padé (3,3) approximant (``'pade'``: fewer products, the critical
+multipliers to ~1e-8; ``'auto'``, the default, takes it from PADE_MIN_STATES states on).
 The Jacobians are sampled by the formulation's ``linearization`` on the 2·steps·ν angles
 t_j = j h / 2 — a part of the period at a time when it takes ``samples=`` (at most
 ``STREAM_ENTRIES`` entries per part, consumed by that part's steps: :class:`_StreamedSteps`;
