@@ -28,9 +28,9 @@ whole period in one linearization: the route before the streamed one), interleav
 each: CPU / wall min and median, the critical multipliers compared, and the exponents with
 either. ``--stability-expm 24 48 96`` (default) does the same against the expm step
 propagator (``expm_steps``: scipy's expm on every contact step, the reference; the default
-'auto' takes the scaled Padé (3,3) from 256 states on). ``--verify`` compares Hill (Craig–Bampton, the same modes) with the reduced monodromy
-on three
-points of the shipped model's branch (critical multipliers).
+'auto' takes the scaled Padé (3,3) from 256 states on). ``--verify`` compares Hill
+(Craig–Bampton, the same modes) with the reduced monodromy on three points of the shipped
+model's branch (critical multipliers).
 
     python benchmarks/contact_scale.py                 # family at H = 5 and 10, the branch
     python benchmarks/contact_scale.py --sizes 12 24   # a subset (blade counts)
