@@ -20,6 +20,9 @@ integrated over the period T_p = 2πν/Ω by 4th-order Magnus steps (the scheme 
 :func:`~windmill_fe.solvers.stability.monodromy_stability`): Ω_i = h/6 (A_0 + 4 A_½ + A_1) +
 h²/12 [A_1, A_0], Φ = Π exp(Ω_i), the exponentials batched, the product by pairwise reduction.
 Steps on which every sampled Jacobian is zero (no contact) share one exponential exp(h A_0).
+The contact steps' exponentials exp(Ω_i): scipy's expm (``propagator='expm'``, the
+reference) or the scaled Padé (3,3) approximant (``'pade'``: fewer products, the critical
+multipliers to ~1e-8; ``'auto'``, the default, takes it from PADE_MIN_STATES states on).
 The Jacobians are sampled by the formulation's ``linearization`` on the 2·steps·ν angles
 t_j = j h / 2 — a part of the period at a time when it takes ``samples=`` (at most
 ``STREAM_ENTRIES`` entries per part, consumed by that part's steps: :class:`_StreamedSteps`;
@@ -65,6 +68,12 @@ MODE_CUTOFF = 20.0
 MIN_MODES = 8
 #: exponentials evaluated in batches of at most this many matrix entries (32 MB)
 CHUNK_ENTRIES = 4_000_000
+#: propagator='auto' takes the scaled Padé (3,3) step map from this many states 2 n_r on
+PADE_MIN_STATES = 256
+#: the scaled Padé (3,3) step propagator: scale Ω until its spectral radius is at most this
+PADE_THETA = 4.0
+#: ... the spectral radius estimated by this many power iterations
+PADE_POWER_ITERATIONS = 32
 #: the element Jacobians sampled in parts of at most this many entries each (128 MB)
 STREAM_ENTRIES = 16_000_000
 
@@ -177,13 +186,67 @@ def _array_steps(lin, steps_total, q):
     yield idx, idx * q, Jut, Jvt
 
 
-def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None):
+def _spectral_radius_estimate(Om, iterations=PADE_POWER_ITERATIONS):
+    """max over the batch of ρ(Ω_j) estimated by power iteration, ‖Ω^k v‖^(1/k) (k =
+    ``iterations``, one fixed start vector, normalized on the way): b k N² flops instead of
+    an eigen-decomposition; within a few 10 % of ρ for k = 32 (a conjugate pair of the
+    largest modulus makes the plain ratio oscillate, the k-th root does not)."""
+    v = np.broadcast_to(np.random.default_rng(0).standard_normal(Om.shape[-1]),
+                        Om.shape[:-1]).copy()
+    log_growth = np.zeros(Om.shape[0])
+    for _ in range(iterations):
+        v = np.einsum("bij,bj->bi", Om, v)
+        n = np.linalg.norm(v, axis=1)
+        n[n == 0] = 1.0
+        log_growth += np.log(n)
+        v /= n[:, None]
+    return float(np.exp(log_growth / iterations).max())
+
+
+def _pade33(Om):
+    """exp(Ω) by the diagonal Padé (3,3) approximant with scaling and squaring, batched
+    (b, N, N): X = Ω / 2^s, R(X) = Q(X)⁻¹ P(X), P(X) = I + X/2 + X²/10 + X³/120, Q(X) = P(−X),
+    then s squarings; s the least with ρ(X) ≤ PADE_THETA (ρ estimated by power iteration).
+    2 + s products and one LU solve, against ~12 products and one solve for scipy's expm
+    (Padé 13; 85–116 ms against 60–80 ms at N = 544, s = 7). R is A-stable (|R(z)| ≤ 1 for
+    Re z ≤ 0), error ≈ z⁷/100 800 per scaled step: the low modes that decide stability
+    (ω h ≲ 2) exact to ~1e-10, the stiff constraint modes (ρ(Ω) up to ~240) only bounded
+    (|R| = |exp| to ~1e-12, their phase off by up to ~7 %), which moves the critical μ by
+    ~1e-8 (tests/test_stability_propagator.py, docs/contact-scale.md). Unscaled (s = 0, one
+    LU) the critical |μ| moved by 5e-3 (the (2,2) approximant by 1.7e-2): as large as the
+    scheme's own discretization error, hence the scaling."""
+    rho = _spectral_radius_estimate(Om)
+    if not np.isfinite(rho):
+        raise ConvergenceError("a Magnus step matrix is not finite (the linearization "
+                               "holds inf or NaN)", "reduced monodromy, Padé step")
+    s = int(np.ceil(np.log2(rho / PADE_THETA))) if rho > PADE_THETA else 0
+    X = Om * (0.5 ** s)
+    X2 = X @ X
+    even = X2 * 0.1
+    even += np.eye(X.shape[-1])                           # I + X²/10
+    odd = X @ (X2 * (1.0 / 120.0))
+    odd += 0.5 * X                                        # X/2 + X³/120
+    E = np.linalg.solve(even - odd, even + odd)
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+#: the step propagators of the contact steps (``propagator=``): scipy's exponential (the
+#: reference) and the scaled diagonal Padé (3,3) approximant
+PROPAGATORS = {"expm": sla.expm, "pade": _pade33}
+
+
+def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None, propagator="expm"):
     """Φ (2 n_r, 2 n_r) of the reduced linearization over one period (module doc): the step
     exponentials of the steps with contact (batched), runs of steps without contact as binary
     powers of exp(h A_0), multiplied in time order. ``contact_steps``: an iterable of (steps,
     the index of their first samples, ∂f/∂q and ∂f/∂v samples-first) in time order, a step's
     q + 1 samples from its first on, modulo the samples held (:class:`_StreamedSteps`);
-    default: ``lin``'s whole-period Jacobians in place (no copy of the (nl, nl, N) arrays)."""
+    default: ``lin``'s whole-period Jacobians in place (no copy of the (nl, nl, N) arrays).
+    ``propagator``: a key of PROPAGATORS, the map Ω_i ↦ E_i of the contact steps (the
+    contact-free steps always take the exact exp(h A₀))."""
+    step_map = PROPAGATORS[propagator]
     A0, Mi, r, nl = _first_order_system(lin, n_modes)
     N = 2 * r
     h = 2 * np.pi / float(lin["omega"]) / steps_total
@@ -211,7 +274,7 @@ def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None):
             Aa, Ab = A_of(Su[:, 0], Sv[:, 0]), A_of(Su[:, -1], Sv[:, -1])
             Om = h * A_of(Iu, Iv)
             Om += (h * h / 12) * _commutator_of_first_order(Ab, Aa, r)
-            E = sla.expm(Om)
+            E = step_map(Om)
             for j, step in enumerate(i):
                 Phi = _apply_power(Phi, E0_powers, int(step) - done)
                 Phi = E[j] @ Phi
@@ -320,13 +383,20 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
                                 steps: int = STEPS, substeps: int = SUBSTEPS,
                                 tol: float | None = None,
                                 check_modes: bool = False,
-                                convergence_tol: float = 1e-6, lin: dict | None = None):
+                                convergence_tol: float = 1e-6, lin: dict | None = None,
+                                propagator: str = "auto"):
     """Floquet stability of the harmonic-balance solution y at λ from the monodromy matrix of
     its Craig–Bampton-reduced linearization (module doc). Returns a
     :class:`~windmill_fe.solvers.stability.HillResult` with ``method='reduced_monodromy'``,
     ``n_modes`` the fixed-interface modes kept, every exponent λ = log(μ)/T (H = 0); stable iff
     max Re λ < ``tol`` (default 1e-7 ω, as Hill). A time-invariant linearization (no contact
-    over the orbit) is solved exactly as one QEP on the same basis."""
+    over the orbit) is solved exactly as one QEP on the same basis. ``propagator``: the step
+    map of the contact steps — 'expm' (scipy's exponential: the reference), 'pade' (the
+    scaled Padé (3,3) approximant, :func:`_pade33`) or 'auto' (default: 'pade' from
+    PADE_MIN_STATES states 2 n_r on, where it pays, else 'expm')."""
+    if propagator not in PROPAGATORS and propagator != "auto":
+        raise ValueError(f"propagator must be 'auto' or one of {sorted(PROPAGATORS)}, "
+                         f"not {propagator!r}")
     nu = max(int(getattr(formulation, "nu", 1) or 1), 1)
     steps_total = int(steps) * nu
     n_time = 2 * int(substeps) * steps_total
@@ -355,7 +425,10 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     Tp = 2 * np.pi / w
 
     def result(m):
-        Phi, m = _monodromy(lin, m, steps_total, substeps, stream)
+        step_map = propagator
+        if step_map == "auto":
+            step_map = "pade" if 2 * (nl.size + m) >= PADE_MIN_STATES else "expm"
+        Phi, m = _monodromy(lin, m, steps_total, substeps, stream, step_map)
         mu = np.linalg.eigvals(Phi)
         with np.errstate(divide="ignore"):
             ex = np.log(mu.astype(complex)) / Tp
