@@ -40,6 +40,7 @@ raises the count until the critical multipliers (the largest |μ|) agree within
 from __future__ import annotations
 
 import inspect
+import warnings
 
 import numpy as np
 import scipy.linalg as sla
@@ -52,13 +53,19 @@ from windmill_fe.solvers.exponents import (ADAPTIVE_H, DEFAULT_MIN_H, all_expone
 from windmill_fe.system.linalg import all_undamped_modes, single_blas
 
 __all__ = ["reduced_monodromy_stability", "default_mode_count", "critical_multipliers",
-           "REDUCED_MONODROMY_MIN_SIZE"]
+           "REDUCED_MONODROMY_MIN_SIZE", "StepConvergenceWarning"]
 
 #: hill_stability(method='auto') takes this route when the Craig–Bampton Hill eigenproblem of
 #: the small adaptive basis (H = 3ν) would have more real unknowns than this (2 (2H+1) n_r)
 REDUCED_MONODROMY_MIN_SIZE = 800
 #: Magnus steps per revolution ...
 STEPS = 256
+#: a verdict is re-checked at doubled steps when |max Re λ − tol| · T is below this (the
+#: critical multiplier within ~5 % of the stability boundary): on a kinked contact law the
+#: 256-step monodromy's own error in |μ| is ~1e-3..2e-2 (docs/contact-scale.md)
+STEP_CHECK_MARGIN = 0.05
+#: ... doubling the steps at most this many times
+STEP_CHECK_DOUBLINGS = 2
 #: ... and Simpson panels per step for ∫A (the contact Jacobian jumps at every contact onset;
 #: short contacts of near-grazing blades must be seen by the quadrature)
 SUBSTEPS = 4
@@ -384,7 +391,7 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
                                 tol: float | None = None,
                                 check_modes: bool = False,
                                 convergence_tol: float = 1e-6, lin: dict | None = None,
-                                propagator: str = "auto"):
+                                propagator: str = "auto", step_check: bool = True):
     """Floquet stability of the harmonic-balance solution y at λ from the monodromy matrix of
     its Craig–Bampton-reduced linearization (module doc). Returns a
     :class:`~windmill_fe.solvers.stability.HillResult` with ``method='reduced_monodromy'``,
@@ -393,7 +400,10 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     over the orbit) is solved exactly as one QEP on the same basis. ``propagator``: the step
     map of the contact steps — 'expm' (scipy's exponential: the reference), 'pade' (the
     scaled Padé (3,3) approximant, :func:`_pade33`) or 'auto' (default: 'pade' from
-    PADE_MIN_STATES states 2 n_r on, where it pays, else 'expm')."""
+    PADE_MIN_STATES states 2 n_r on, where it pays, else 'expm'). ``step_check``: a verdict
+    near the boundary (|max Re λ − tol| T < STEP_CHECK_MARGIN) is recomputed at doubled steps
+    until two successive step counts agree (at most STEP_CHECK_DOUBLINGS doublings; the finest
+    result is returned, with a :class:`StepConvergenceWarning` when they still disagree)."""
     if propagator not in PROPAGATORS and propagator != "auto":
         raise ValueError(f"propagator must be 'auto' or one of {sorted(PROPAGATORS)}, "
                          f"not {propagator!r}")
@@ -401,6 +411,7 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     steps_total = int(steps) * nu
     n_time = 2 * int(substeps) * steps_total
     stream = None
+    lin_given = lin
     if lin is None and _samples_by_part(formulation):
         lin = formulation.linearization(y, lam, n_time=n_time, samples=[0])   # the linear part
         stream = _StreamedSteps(formulation, y, lam, n_time, steps_total, 2 * int(substeps), lin)
@@ -437,10 +448,43 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     # streamed: the period's min / max per entry decide as is_time_invariant's full scan
     if stream is not None and stream.time_invariant():
         return invariant(stream.mean_lin())
-    if not check_modes:
-        return res
+    if check_modes:
+        res = _modes_converged(res, result, n - nl.size, convergence_tol)
+    if step_check and lin_given is None:
+        res = _steps_converged(res, Tp, lambda k: reduced_monodromy_stability(
+            formulation, y, lam, n_modes=res.n_modes, steps=k * int(steps), substeps=substeps,
+            tol=tol, propagator=propagator, step_check=False))
+    return res
+
+
+class StepConvergenceWarning(UserWarning):
+    """The monodromy's stability verdict changed between the finest two step counts tried."""
+
+
+def _steps_converged(res, Tp, at_steps):
+    """``res`` or, near the stability boundary, the first of the results at 2, 4, … times the
+    steps whose verdict equals the previous one's (module constants STEP_CHECK_*)."""
+    k = 1
+    while abs(res.max_real - res.tol) * Tp < STEP_CHECK_MARGIN and k < 2 ** STEP_CHECK_DOUBLINGS:
+        k *= 2
+        finer = at_steps(k)
+        if finer.stable == res.stable:
+            return finer
+        res = finer
+    else:
+        if k > 1:
+            warnings.warn(f"reduced monodromy: the stability verdict changed between {k // 2}x "
+                          f"and {k}x the default steps (max Re λ {res.max_real:.3e} 1/s, "
+                          f"tol {res.tol:.1e}); the finest is returned", StepConvergenceWarning,
+                          stacklevel=3)
+    return res
+
+
+def _modes_converged(res, result, n_max, convergence_tol):
+    """Double the fixed-interface modes until the critical multipliers change by at most
+    ``convergence_tol`` (relative)."""
     while True:
-        more = min(2 * max(res.n_modes, 1), n - nl.size)
+        more = min(2 * max(res.n_modes, 1), n_max)
         if more <= res.n_modes:
             return res
         big = result(more)
