@@ -372,7 +372,8 @@ class EigenSolver:
           stiffness it checks the nearby conservative problem (hence the second solve of
           :meth:`_eig_sparse` before a mismatch counts)."""
         negatives, exact = self._conservative_count(speed)
-        lam, be = self._polish(speed, e.lam, e.Q, exact)
+        lam, be = (e.lam, e.backward) if e.backward is not None else \
+            self._polish(speed, e.lam, e.Q, exact)  # the Newton path's own (λ: its RQ root)
         e.lam = lam
         if not np.all(be <= BACKWARD_ERROR_TOL):
             fin = be[np.isfinite(be)]

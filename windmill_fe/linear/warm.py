@@ -116,12 +116,27 @@ class NewtonWarmStart:
         kl, ku = pat.band[:2]
         if pat.mostly_full or kl + ku > BAND_MAX or 4 * (2 * kl + ku + 1) > pat.n:
             return None  # not a narrow band: the band LU of each step would not pay
-        out = qep_refine(pat, (dm, dd, dk), solver.stacked_mcgk()[0], speed, pred, X0)
-        lam, X, corr, self.steps = out
+        out = qep_refine(pat, (dm, dd, dk), solver.stacked_mcgk()[0], speed, pred, X0,
+                         residuals=True)
+        lam, X, corr, self.steps, res1, x1 = out
         if not np.all(corr <= ACCEPT_TOL):
             return self.refuse(f"not converged (relative change of λ {np.nanmax(corr):.1e})")
         why = self.check(lam, pred, near)
         if why is not None:
             return self.refuse(why)
         wref = max(float(np.abs(lam).max()), abs(solver.sigma), solver.spectral_scale(speed))
-        return EigenPairs(lam, X, None, wref, "sparse", solver.sigma)
+        return EigenPairs(lam, X, None, wref, "sparse", solver.sigma,
+                          self.backward_errors(pat, (dm, dd, dk), lam, res1, x1))
+
+    @staticmethod
+    def backward_errors(pat, data, lam, res1, x1):
+        """The backward errors of :func:`~windmill_fe.system.linalg.backward_errors` (the
+        same definition: ‖P(λ)x‖₁ / ((|λ|²‖M‖₁ + |λ|‖D‖₁ + ‖K‖₁) ‖x‖₁)) from the kernel's
+        final ‖P(λ)x‖₁ = ``res1`` and ‖x‖₁ = ``x1`` (no second pass over the pairs); λ there
+        is the Rayleigh-functional root of the returned x, i.e. what the verification's
+        polish would give."""
+        a = np.abs(lam)
+        nM, nD, nK = (pat.norm1(d) for d in data)
+        den = (a * a * nM + a * nD + nK) * x1
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(den > 0, res1 / np.where(den > 0, den, 1.0), np.inf)

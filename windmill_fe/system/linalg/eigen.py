@@ -20,7 +20,9 @@ _INF_CUT = 1e8  # |λ / ω_s| above this is an infinite eigenvalue of the equili
 @dataclass
 class EigenPairs:
     """Raw finite eigenpairs: λ (m,), right displacement vectors Q (n, m), left vectors U of
-    the quadratic problem (u^H (λ²M + λD + K) = 0) or None; ω_ref for the rigid-body test."""
+    the quadratic problem (u^H (λ²M + λD + K) = 0) or None; ω_ref for the rigid-body test;
+    ``backward``: the pairs' backward errors (:func:`backward_errors`) when the solver that
+    made them computed them already (the Newton warm path), else None."""
 
     lam: np.ndarray
     Q: np.ndarray
@@ -28,6 +30,7 @@ class EigenPairs:
     omega_ref: float
     method: str
     sigma: float | complex | None = None
+    backward: np.ndarray | None = None
 
 
 def massless_static(M, D):

@@ -33,10 +33,12 @@ REFINE_MAXIT = 12  # steps per pair at most; a prediction needing more is outsid
 
 @jitted
 def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_ptr, speed,
-              lam, X, tol, maxit, corr, steps):
+              lam, X, tol, maxit, corr, steps, res1, x1):
     """Residual inverse iteration of every pair (module doc), in place on ``lam`` (m,) and
     the rows of ``X`` (m, n); ``corr`` / ``steps``: the last relative change of λ (inf:
-    singular factor) and steps of each pair. [M; C; G; K] stacked CSR (4n × n), D = C + ΩG."""
+    singular factor) and steps of each pair; ``res1`` / ``x1``: ‖P(λ)x‖₁ and ‖x‖₁ of the
+    returned pair (the numerator and vector norm of its backward error, from the products
+    its last step computed anyway). [M; C; G; K] stacked CSR (4n × n), D = C + ΩG."""
     m, n = X.shape
     kv = kl + ku
     ldab = 2 * kl + ku + 1
@@ -83,6 +85,8 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
         if singular:
             corr[p] = np.inf
             steps[p] = 0
+            res1[p] = np.inf
+            x1[p] = 0.0
             continue
         x = X[p]
         x /= np.sqrt(np.sum(x.real ** 2 + x.imag ** 2))
@@ -120,6 +124,13 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
             # converged: a change ≤ tol that contracted ≥ 10× on the step before (linear
             # convergence: what is left is ≤ change · ρ/(1 − ρ) ≤ tol/9)
             if it == maxit or (it > 1 and corr[p] <= tol and corr[p] <= 0.1 * last):
+                # ‖P(λ)x‖₁, ‖x‖₁ of the returned pair (|z| as sqrt(re² + im²): no hypot)
+                sr, sx = 0.0, 0.0
+                for i in range(n):
+                    ri = lp * lp * y[0, i] + lp * (y[1, i] + speed * y[2, i]) + y[3, i]
+                    sr += np.sqrt(ri.real * ri.real + ri.imag * ri.imag)
+                    sx += np.sqrt(x[i].real * x[i].real + x[i].imag * x[i].imag)
+                res1[p], x1[p] = sr, sx
                 break
             for i in range(n):
                 r[i] = lp * lp * y[0, i] + lp * (y[1, i] + speed * y[2, i]) + y[3, i]
@@ -130,12 +141,14 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
 
 
 def qep_refine(pat, data, mcgk, speed, lam, X, tol: float = REFINE_TOL,
-               maxit: int = REFINE_MAXIT):
+               maxit: int = REFINE_MAXIT, residuals: bool = False):
     """(λ, X, relative corrections, steps) of the pairs refined from the predictions
     (``lam`` (m,), ``X`` (n, m)) by residual inverse iteration (module doc); None when the
     compiled kernel is not available (:func:`use_compiled` false: the caller keeps its
     Krylov–Schur path). ``pat``: the banded union pattern, ``data`` = (M, D, K data on it) at
-    ``speed``, ``mcgk``: [M; C; G; K] stacked (4n × n CSR, speed-independent)."""
+    ``speed``, ``mcgk``: [M; C; G; K] stacked (4n × n CSR, speed-independent). ``residuals``:
+    also (‖P(λ_j)x_j‖₁, ‖x_j‖₁) of each returned pair from the kernel's last step (the
+    numerator and vector norm of :func:`~windmill_fe.system.linalg.backward_errors`)."""
     if not use_compiled():
         return None
     dm, dd, dk = data
@@ -144,9 +157,12 @@ def qep_refine(pat, data, mcgk, speed, lam, X, tol: float = REFINE_TOL,
     Xt = np.array(np.asarray(X).T, dtype=np.complex128, order="C")
     corr = np.full(lam.size, np.inf)
     steps = np.zeros(lam.size, np.int64)
+    res1, x1 = np.empty(lam.size), np.empty(lam.size)
     _band_rii.dispatcher(np.asarray(brow, np.int64), np.asarray(bcol, np.int64),
                          np.asarray(dm, float), np.asarray(dd, float), np.asarray(dk, float),
                          int(kl), int(ku), np.asarray(mcgk.data, float),
                          np.asarray(mcgk.indices, np.int64), np.asarray(mcgk.indptr, np.int64),
-                         float(speed), lam, Xt, float(tol), int(maxit), corr, steps)
+                         float(speed), lam, Xt, float(tol), int(maxit), corr, steps, res1, x1)
+    if residuals:
+        return lam, Xt.T, corr, steps, res1, x1
     return lam, Xt.T, corr, steps
