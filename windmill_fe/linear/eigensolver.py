@@ -456,13 +456,13 @@ class EigenSolver:
                         count = negative_count(pat.csc(ks), banded=banded)
                     self._k_negatives = (count,)
                 return self._k_negatives[0]
+            if banded:  # compiled LDLᴴ of K_s − μ²M + iμD_s (None: undecided, SuperLU decides)
+                count = band_negative_count(pat, None, (ks, dm, ds, mu))
+                if count is not None:
+                    return count
             data = ks - (mu * mu) * dm if mu else ks
             if skew and mu:
                 data = data + (1j * mu) * ds
-            if banded:  # compiled LDLᴴ on the band (None: undecided, SuperLU decides)
-                count = band_negative_count(pat, data)
-                if count is not None:
-                    return count
             return negative_count(pat.csc(data), banded=banded)
         return negatives, bool(exact)
 
@@ -726,7 +726,7 @@ class EigenSolver:
             Q[:, cols] = self._circularise(Q[:, cols])
         Q, rot_only = normalise_shapes(Q, self.geom.trans)
         windex = self._whirl_index(Q, rot_only)
-        w, tol = np.nan_to_num(windex, nan=0.0), self.whirl_tol
+        w, tol = np.where(np.isnan(windex), 0.0, windex), self.whirl_tol  # |w| ≤ 1 or NaN
         whirl = np.where(w > tol, "forward", np.where(w < -tol, "backward", "none"))
         whirl[np.asarray(is_real, bool)] = "none"
         return lam, Q, whirl.tolist(), windex

@@ -10,6 +10,8 @@ from windmill_fe.linear.eigensolver import (CAMPBELL_DENSE_MAX_DOFS, CAMPBELL_PA
                                             EigenSolver, mac)
 from windmill_fe.results import Campbell
 
+_FLOAT_MAX = float(np.finfo(float).max)  # what np.nan_to_num maps +inf to
+
 
 def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
              sparse: bool | None = None, n_extra: int | None = None, refine: int = 2,
@@ -165,7 +167,8 @@ def _assign(prev, lam_prev, Q, lam):
     fp = np.abs(lam_prev.imag)[:, None]
     fc = np.abs(lam.imag)[None, :]
     scale = max(np.nanmax(np.abs(lam.imag)) if lam.size else 1.0, 1e-300)
-    cost = 1.0 - M + 1e-3 * np.abs(np.nan_to_num(fp, nan=0.0) - fc) / scale
+    fp = np.where(np.isnan(fp), 0.0, np.minimum(fp, _FLOAT_MAX))  # np.nan_to_num, cheaper
+    cost = 1.0 - M + 1e-3 * np.abs(fp - fc) / scale
     rows, cols = linear_sum_assignment(cost)
     return rows, cols, M[rows, cols]
 

@@ -37,6 +37,7 @@ class NewtonWarmStart:
         self.prev = None  # (speed, λ (upper half plane), X) of the last solution
         self.trail = []  # [(speed, λ)] before it, the same pairs in the same order
         self.taken, self.refused, self.why = 0, 0, None
+        self._mk_norms = None  # (pattern, ‖M‖₁, ‖K‖₁) of the backward errors
 
     def record(self, speed, e: EigenPairs, by_newton: bool, thr: float):
         """Remember the solution ``e`` at ``speed`` (``thr``: the rigid-body threshold).
@@ -125,18 +126,21 @@ class NewtonWarmStart:
         if why is not None:
             return self.refuse(why)
         wref = max(float(np.abs(lam).max()), abs(solver.sigma), solver.spectral_scale(speed))
+        if self._mk_norms is None or self._mk_norms[0] is not pat:
+            self._mk_norms = (pat, pat.norm1(dm), pat.norm1(dk))  # speed-independent
+        norms = (self._mk_norms[1], pat.norm1(dd), self._mk_norms[2])
         return EigenPairs(lam, X, None, wref, "sparse", solver.sigma,
-                          self.backward_errors(pat, (dm, dd, dk), lam, res1, x1))
+                          self.backward_errors(norms, lam, res1, x1))
 
     @staticmethod
-    def backward_errors(pat, data, lam, res1, x1):
+    def backward_errors(norms, lam, res1, x1):
         """The backward errors of :func:`~windmill_fe.system.linalg.backward_errors` (the
-        same definition: ‖P(λ)x‖₁ / ((|λ|²‖M‖₁ + |λ|‖D‖₁ + ‖K‖₁) ‖x‖₁)) from the kernel's
-        final ‖P(λ)x‖₁ = ``res1`` and ‖x‖₁ = ``x1`` (no second pass over the pairs); λ there
-        is the Rayleigh-functional root of the returned x, i.e. what the verification's
-        polish would give."""
+        same definition: ‖P(λ)x‖₁ / ((|λ|²‖M‖₁ + |λ|‖D‖₁ + ‖K‖₁) ‖x‖₁), ``norms`` = (‖M‖₁,
+        ‖D‖₁, ‖K‖₁)) from the kernel's final ‖P(λ)x‖₁ = ``res1`` and ‖x‖₁ = ``x1`` (no second
+        pass over the pairs); λ there is the Rayleigh-functional root of the returned x, i.e.
+        what the verification's polish would give."""
         a = np.abs(lam)
-        nM, nD, nK = (pat.norm1(d) for d in data)
+        nM, nD, nK = norms
         den = (a * a * nM + a * nD + nK) * x1
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(den > 0, res1 / np.where(den > 0, den, 1.0), np.inf)

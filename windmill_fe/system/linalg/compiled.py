@@ -133,7 +133,7 @@ def band_arnoldi_expander(lu, md, sigma: float, w0: float):
     return expand
 
 
-@jitted
+@jitted.inline
 def _band_ldl_diagonal(L, b):
     """D of A = L D Lᴴ without pivoting for the Hermitian band matrix whose lower band is
     ``L`` (L[i − j, j] = A[i, j], 0 ≤ i − j ≤ b; overwritten by the factor L): returns D
@@ -157,17 +157,51 @@ def _band_ldl_diagonal(L, b):
     return d
 
 
-def band_negative_count(pat, data) -> int | None:
+@jitted
+def _band_shifted_negatives(ks, dm, ds, mu, low_idx, br, bc, b, n):
+    """The number of negative pivots of L D Lᴴ (:func:`_band_ldl_diagonal`) of the Hermitian
+    band matrix with lower-triangle entries ks − μ² dm + iμ ds at ``low_idx`` (band rows
+    ``br`` = i − j, columns ``bc``), built here; −1 if undecided (a pivot |d| ≤ 1e-13 max|A_ii|
+    or not finite, or the factorisation stopped)."""
+    L = np.zeros((b + 1, n), np.complex128)
+    mu2 = mu * mu
+    for t in range(low_idx.size):
+        k = low_idx[t]
+        L[br[t], bc[t]] = complex(ks[k] - mu2 * dm[k], mu * ds[k])
+    dmax = 0.0
+    for j in range(n):
+        dmax = max(dmax, abs(L[0, j].real))
+    d = _band_ldl_diagonal(L, b)
+    if d.size < n:
+        return -1
+    tiny = 1e-13 * max(dmax, 1e-300)
+    count = 0
+    for j in range(n):
+        if not np.isfinite(d[j]) or abs(d[j]) <= tiny:
+            return -1
+        count += d[j] < 0
+    return count
+
+
+def band_negative_count(pat, data, shifted=None) -> int | None:
     """The number of negative eigenvalues of the Hermitian matrix with ``data`` on the banded
     pattern ``pat`` (:class:`~windmill_fe.system.linalg.Pattern`) by Sylvester's law of
     inertia on A = L D Lᴴ without pivoting (the diagonal pivots SuperLU takes in
     :func:`~windmill_fe.system.linalg.negative_count`, at ~1/10 of its cost on 204 DOFs).
     None if it does not apply (:func:`use_compiled` false) or is not decided (a pivot |d| ≤ 1e-13 max|A_ii|
-    or not finite): the caller then uses :func:`~windmill_fe.system.linalg.negative_count`."""
+    or not finite): the caller then uses :func:`~windmill_fe.system.linalg.negative_count`.
+    ``shifted`` = (K_s, M, D_s data, μ): the matrix K_s − μ²M + iμD_s, built in the compiled
+    kernel (the same entries and the same decision as ``data`` = that sum; no NumPy
+    temporaries; ``data`` is then unused)."""
     if not use_compiled():
         return None
     n = pat.n
     low, br, bc, b = pat.lower_band
+    if shifted is not None:
+        li, bri, bci = pat.lower_index
+        ks, dm, ds, mu = shifted
+        count = _band_shifted_negatives.dispatcher(ks, dm, ds, float(mu), li, bri, bci, b, n)
+        return None if count < 0 else int(count)
     L = np.zeros((b + 1, n), complex)
     L[br, bc] = data[low]
     diag = np.abs(L[0].real)

@@ -107,6 +107,16 @@ class Pattern:
         return self._lower_band
 
     @property
+    def lower_index(self):
+        """:attr:`lower_band` as int64 arrays for compiled kernels: (indices of the stored
+        entries with row ≥ column, their i − j, their column)."""
+        if not hasattr(self, "_lower_index"):
+            low, br, bc, _ = self.lower_band
+            self._lower_index = (np.flatnonzero(low).astype(np.int64), br.astype(np.int64),
+                                 bc.astype(np.int64))
+        return self._lower_index
+
+    @property
     def transpose_perm(self):
         """Index array p with data[p] the data of Aᵀ on this pattern (A with ``data``), or
         None if the pattern is not structurally symmetric."""
