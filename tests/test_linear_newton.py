@@ -20,7 +20,7 @@ from windmill_fe import assemble, linear, load_model
 from windmill_fe.linear import eigensolver, tracking
 from windmill_fe.linear import warm as newton_warm
 from windmill_fe.linear.tracking import _start_vector
-from windmill_fe.system.linalg import compiled
+from windmill_fe.system.linalg import backward_errors, compiled, negative_count, newton
 from test_linear import rotor_system
 
 REPO = Path(__file__).resolve().parents[1]
@@ -157,3 +157,88 @@ def test_veering_predictions_are_not_tried(compiled_on):
     e = s.eig(SPEED1, N_WANT, v0=_start_vector(e.Q, e.lam))
     assert s.newton.taken == 0 and "veering" in s.newton.why
     np.testing.assert_allclose(_lowest(e, N_WANT), dense, rtol=1e-9)
+
+
+# ------------------------------------------------- the checks around the solves (issue 17)
+def _newton_inputs(rotor):
+    """A band solver solved cold at SPEED0 and the arguments of qep_refine at SPEED1 (the
+    previous pairs as predictions)."""
+    s = eigensolver.EigenSolver(rotor, sparse=True, band=True, tol=1e-12)
+    s.eig(SPEED0, N_WANT)
+    _, lam, X = s.newton.prev
+    pat, dm, dd, dk = s.ops.parts(SPEED1)
+    return s, (pat, (dm, dd, dk), s.stacked_mcgk()[0], SPEED1, lam, X)
+
+
+@pytest.mark.parametrize("maxit", [newton.REFINE_MAXIT, 0], ids=["converged", "no step"])
+def test_the_kernel_residuals_are_the_verification_ones(compiled_on, maxit):
+    """The backward errors the Newton path hands to the verification (from the kernel's own
+    last P(λ)x) are linalg.backward_errors of the returned pairs (SciPy products, the same
+    norms). Converged pairs (~1e-15, pure round-off: the two sums differ by round-off of
+    the terms, so compared absolutely to 1e-12 of the normwise scale); no step (the
+    predictions' Rayleigh roots with the previous speed's vectors, 1e-9 – 1e-6: far from
+    round-off, 1e-10 relative); the accept/reject decision the same."""
+    s, args = _newton_inputs(rotor_system(40))
+    pat, (dm, dd, dk) = args[0], args[1]
+    lam, X, _, _, res1, x1 = newton.qep_refine(*args, maxit=maxit, residuals=True)
+    norms = (pat.norm1(dm), pat.norm1(dd), pat.norm1(dk))
+    got = newton_warm.NewtonWarmStart.backward_errors(norms, lam, res1, x1)
+    ref = backward_errors(*(pat.csc(d) for d in (dm, dd, dk)), lam, X, norms)
+    if maxit == 0:
+        assert ref.min() > 1e-9 and ref.max() > 1e-8  # unconverged: the check rejects some
+        np.testing.assert_allclose(got, ref, rtol=1e-10)
+    else:
+        assert ref.max() < 1e-13
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(got <= eigensolver.BACKWARD_ERROR_TOL,
+                                  ref <= eigensolver.BACKWARD_ERROR_TOL)
+
+
+def test_an_unconverged_newton_pair_is_rejected_by_its_residual(monkeypatch, compiled_on):
+    """Pairs not refined at all (the predictions' Rayleigh roots with the previous speed's
+    vectors; the convergence test switched off) pass every check of the warm path but the
+    residual one (backward errors > 1e-8): refused, solved by Krylov–Schur, the dense window
+    to 1e-9. Control: the kernel's residuals replaced by 0, the same pairs are taken and
+    come out wrong (> 1e-10 off the dense ones)."""
+    rotor = rotor_system(40)
+    dense = _lowest(eigensolver.EigenSolver(rotor, sparse=False).eig(SPEED1, 0), N_WANT)
+    no_step = lambda *a, **kw: newton.qep_refine(*a, **{**kw, "maxit": 0})
+    monkeypatch.setattr(newton_warm, "qep_refine", no_step)
+    monkeypatch.setattr(newton_warm, "ACCEPT_TOL", np.inf)
+
+    s, v0 = _tampered(rotor, SPEED0, lambda lam, X: (lam, X))
+    e = s.eig(SPEED1, N_WANT, v0=v0)
+    assert s.newton.taken == 0 and "verification" in s.newton.why, s.newton.why
+    np.testing.assert_allclose(_lowest(e, N_WANT), dense, rtol=1e-9)
+
+    monkeypatch.setattr(newton_warm.NewtonWarmStart, "backward_errors",
+                        staticmethod(lambda norms, lam, res1, x1: np.zeros(lam.size)))
+    s, v0 = _tampered(rotor, SPEED0, lambda lam, X: (lam, X))
+    e = s.eig(SPEED1, N_WANT, v0=v0)
+    assert s.newton.taken == 1
+    assert not np.allclose(_lowest(e, N_WANT), dense, rtol=1e-10, atol=0)
+
+
+def test_compiled_window_counts_are_the_superlu_ones(bench_rotor, compiled_on):
+    """The inertia count of the window built in the compiled kernel (K_s − μ²M + iμD_s from
+    its parts) equals the count of the same matrix assembled in NumPy (the path before) and
+    SuperLU's (linalg.negative_count) at 20 speeds × 8 shifts μ across the Campbell's
+    window (0.3 … 1.2 × the 10th |λ|, and the two μ the verification used): integers, so
+    exactly equal."""
+    system, speeds = bench_rotor
+    s = eigensolver.EigenSolver(system, sparse=True, band=True, tol=1e-12)
+    checked = 0
+    for w in speeds:
+        lam = s.eig(w, N_WANT).lam
+        top = np.sort(np.abs(lam[lam.imag > 0]))[N_WANT - 1]
+        pat, dm, dd, dk = s.ops.parts(w)
+        p = pat.transpose_perm
+        ks, ds = 0.5 * (dk + dk[p]), 0.5 * (dd - dd[p])
+        for mu in top * np.array([0.3, 0.5, 0.7, 0.9, 0.97, 1.03, 1.1, 1.2]):
+            data = ks - mu * mu * dm + 1j * mu * ds
+            new = compiled.band_negative_count(pat, None, (ks, dm, ds, mu))
+            assert new is not None
+            assert new == compiled.band_negative_count(pat, data) == negative_count(
+                pat.csc(data), banded=True)
+            checked += 1
+    assert checked == 160
