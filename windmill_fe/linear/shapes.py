@@ -29,12 +29,12 @@ def normalise_shapes(Q, trans):
     if Q.shape[1] == 0:
         return Q, np.zeros(0, bool)
     A = np.abs(Q)
-    at = A[trans].max(0) if trans.any() else np.zeros(Q.shape[1])
-    aa = A.max(0)
-    rot_only = ~(at > 1e-6 * aa)
-    mask = trans[:, None] | rot_only[None, :]
-    Am = np.where(mask, A, 0.0)
-    mx = Am.max(0)
+    Am = np.where(trans[:, None], A, 0.0)  # the translations' magnitudes
+    at = Am.max(0)
+    rot_only = ~(at > 1e-6 * A.max(0))
+    if rot_only.any():  # those columns by all their components
+        Am = np.where(trans[:, None] | rot_only[None, :], A, 0.0)
+    mx = Am.max(0) if rot_only.any() else at
     mx = np.where(mx > 0, mx, 1.0)
     p = np.argmax(Am >= (1 - 1e-6) * mx[None, :], axis=0)
     qp = Q[p, np.arange(Q.shape[1])]

@@ -44,6 +44,7 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
     ldab = 2 * kl + ku + 1
     ab = np.empty((ldab, n), np.complex128)
     ipiv = np.empty(n, np.int64)
+    lcol = np.empty(kl + 1, np.complex128)
     y = np.empty((4, n), np.complex128)
     r = np.empty(n, np.complex128)
     xr = np.empty(n)
@@ -77,11 +78,12 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
             inv = 1.0 / ab[kv, j]
             for i in range(1, km + 1):
                 ab[kv + i, j] *= inv
+                lcol[i] = ab[kv + i, j]  # the multipliers, contiguous for the update
             for c in range(j + 1, ju + 1):
                 t_ = ab[kv + j - c, c]
                 if t_ != 0.0:
                     for i in range(1, km + 1):
-                        ab[kv + j + i - c, c] -= ab[kv + i, j] * t_
+                        ab[kv + j + i - c, c] -= lcol[i] * t_
         if singular:
             corr[p] = np.inf
             steps[p] = 0
