@@ -7,7 +7,9 @@ half plane: the matrices are real, the conjugates follow and are not returned �
 consumer of the pairs reads the upper half plane only, and their residuals are the same).
 Before it is used, what comes out is checked here (every pair converged, each to the
 eigenvalue nearest its own prediction, none twice, none conjugated) and then by the solver's
-own verification (residuals, inertia count of the window); any failure and
+own verification (residuals — the backward errors from the kernel's own last P(λ)x, the same
+definition and tolerance as every sparse solution's, without a second product pass —, inertia
+count of the window); any failure and
 :class:`~windmill_fe.linear.EigenSolver` solves by Krylov–Schur as before. Predictions that
 are close to each other compared with how far they moved (veering, crossing) are not tried.
 """
