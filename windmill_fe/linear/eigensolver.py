@@ -193,10 +193,11 @@ class EigenSolver:
     def eig(self, speed: float, n_want: int, want_left: bool = False, v0=None) -> EigenPairs:
         """Finite eigenpairs at ``speed``: all (dense) or at least the ``n_want`` lowest
         oscillating ones (sparse). Uncoupled components are solved separately, so that their
-        shapes are exactly zero on each other (and dense solves are smaller)."""
+        shapes are exactly zero on each other (and dense solves are smaller). ``v0``: the
+        Krylov start, or a function giving it (called only if a Krylov solve needs it)."""
         comps = self.components(speed)
         if len(comps) > 1:
-            return self._eig_parts(speed, n_want, want_left, v0, comps)
+            return self._eig_parts(speed, n_want, want_left, v0() if callable(v0) else v0, comps)
         if not self.sparse:
             return self._eig_dense(speed, n_want, want_left)
         e = None
@@ -206,7 +207,7 @@ class EigenSolver:
                 e = self.newton.refuse("the verification (residuals, window) failed")
             self.newton.taken += e is not None
         by_newton = e is not None
-        e = e if by_newton else self._eig_sparse(speed, n_want, v0)
+        e = e if by_newton else self._eig_sparse(speed, n_want, v0() if callable(v0) else v0)
         if self.band:
             self.newton.record(speed, e, by_newton, self.rigid_tol * e.omega_ref)
         if want_left:

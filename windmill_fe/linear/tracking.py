@@ -106,8 +106,9 @@ def _campbell(s, speeds, n_modes, n_cand, orders, refine):
     for i in range(1, ns):
         prev = np.column_stack([SH[i - 1][k] for k in active])
         lam_prev = np.array([cols_lam[k][i - 1] for k in active])
-        # the Krylov start: every pair found at the previous speed (the subspace wanted now)
-        v0 = _start_vector(found[0].Q, found[0].lam) if s.sparse else None
+        # the Krylov start: every pair found at the previous speed (the subspace wanted now),
+        # built only if a Krylov solve needs it (not when the Newton warm path succeeds)
+        v0 = (lambda e=found[0]: _start_vector(e.Q, e.lam)) if s.sparse else None
         lam, Q, wh, win = candidates(speeds[i], v0)
         in_win = np.zeros(len(lam), bool)
         in_win[win] = True
