@@ -31,6 +31,16 @@ REFINE_TOL = 1e-10  # stop when λ changes by at most this, relative, in a step 
 REFINE_MAXIT = 12  # steps per pair at most; a prediction needing more is outside its basin
 
 
+@jitted.inline
+def _normalise(x):
+    """x ← x/‖x‖₂ in place (complex), the sum in index order (as np.sum in numba) without
+    the temporary arrays of x.real ** 2 + x.imag ** 2."""
+    acc = 0.0
+    for i in range(x.size):
+        acc += x[i].real ** 2 + x[i].imag ** 2
+    x /= np.sqrt(acc)
+
+
 @jitted
 def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_ptr, speed,
               lam, X, tol, maxit, corr, steps, res1, x1):
@@ -91,7 +101,7 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
             x1[p] = 0.0
             continue
         x = X[p]
-        x /= np.sqrt(np.sum(x.real ** 2 + x.imag ** 2))
+        _normalise(x)
         for it in range(maxit + 1):
             # M x, C x, G x, K x (real matrices: real and imaginary parts apart)
             for i in range(n):
@@ -139,7 +149,7 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
             band_lu_solve(ab, ipiv, kl, ku, r)  # r ← P(σ)⁻¹ r
             for i in range(n):
                 x[i] -= r[i]
-            x /= np.sqrt(np.sum(x.real ** 2 + x.imag ** 2))
+            _normalise(x)
 
 
 def qep_refine(pat, data, mcgk, speed, lam, X, tol: float = REFINE_TOL,
