@@ -47,6 +47,14 @@ def band_lu_solve(ab, ipiv, kl, ku, y):
     (?gbtrf: A[i, j] = ab[kl + ku + i − j, j] before factoring; ipiv 0-based as SciPy's
     wrapper returns it): ?gbtrs without transpose — L with the row interchanges, then the
     band U with kl + ku superdiagonals."""
+    band_lu_solve_upper(ab, ipiv, kl, ku, kl + ku, y)
+
+
+@jitted.inline
+def band_lu_solve_upper(ab, ipiv, kl, ku, kuu, y):
+    """:func:`band_lu_solve` when U is known to have only ``kuu`` ≤ kl + ku nonzero
+    superdiagonals (fewer row interchanges than the worst case: the back-substitution skips
+    the zeros, the same result — subtracting exact zeros changes nothing)."""
     n = ab.shape[1]
     kv = kl + ku
     for c in range(n - 1):
@@ -64,7 +72,7 @@ def band_lu_solve(ab, ipiv, kl, ku, y):
         if y[c] != 0.0:
             y[c] /= ab[kv, c]
             yc = y[c]
-            for i in range(max(0, c - kv), c):
+            for i in range(max(0, c - kuu), c):
                 y[i] -= ab[kv + i - c, c] * yc
 
 

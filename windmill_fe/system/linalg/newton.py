@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from windmill_fe.element.kernels import jitted
-from windmill_fe.system.linalg.compiled import band_lu_solve, use_compiled
+from windmill_fe.system.linalg.compiled import band_lu_solve_upper, use_compiled
 
 REFINE_TOL = 1e-10  # stop when λ changes by at most this, relative, in a step that
                     # contracted ≥ 10× (see _band_rii): λ is then within ~1e-11 of its limit
@@ -66,6 +66,7 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
         for t in range(ab_rows.size):
             ab[ab_rows[t], ab_cols[t]] = dk[t] + s * dd[t] + s * s * dm[t]
         ju = 0
+        kuu = ku  # the superdiagonals of U: ku, more where row interchanges filled in
         singular = False
         for j in range(n):
             km = min(kl, n - 1 - j)
@@ -80,6 +81,7 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
                 singular = True
                 break
             ju = max(ju, min(j + ku + jp, n - 1))
+            kuu = max(kuu, ju - j)
             if jp != 0:
                 for c in range(j, ju + 1):
                     tmp = ab[kv + jp + j - c, c]
@@ -146,7 +148,7 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
                 break
             for i in range(n):
                 r[i] = lp * lp * y[0, i] + lp * (y[1, i] + speed * y[2, i]) + y[3, i]
-            band_lu_solve(ab, ipiv, kl, ku, r)  # r ← P(σ)⁻¹ r
+            band_lu_solve_upper(ab, ipiv, kl, ku, kuu, r)  # r ← P(σ)⁻¹ r
             for i in range(n):
                 x[i] -= r[i]
             _normalise(x)
