@@ -242,3 +242,17 @@ def test_compiled_window_counts_are_the_superlu_ones(bench_rotor, compiled_on):
                 pat.csc(data), banded=True)
             checked += 1
     assert checked == 160
+
+
+def test_compiled_window_count_of_complex_parts(bench_rotor, compiled_on):
+    """Complex K_s parts (not built by the shipped elements, but allowed by the pattern) take
+    the general path: the same count as the matrix assembled in NumPy."""
+    system, _ = bench_rotor
+    s = eigensolver.EigenSolver(system, sparse=True, band=True, tol=1e-12)
+    pat, dm, dd, dk = s.ops.parts(300.0)
+    p = pat.transpose_perm
+    ks, ds = 0.5 * (dk + dk[p]) + 0j, 0.5 * (dd - dd[p])
+    mu = 2 * np.pi * 100.0
+    data = ks - mu * mu * dm + 1j * mu * ds
+    assert compiled.band_negative_count(pat, None, (ks, dm, ds, mu)) == \
+        compiled.band_negative_count(pat, data) == negative_count(pat.csc(data), banded=True)

@@ -205,6 +205,9 @@ def band_negative_count(pat, data, shifted=None) -> int | None:
         return None
     n = pat.n
     low, br, bc, b = pat.lower_band
+    if shifted is not None and not all(np.asarray(v).dtype == np.float64 for v in shifted[:3]):
+        ks, dm, ds, mu = shifted  # complex parts: assembled here, the general kernel
+        data, shifted = ks - (mu * mu) * dm + (1j * mu) * ds, None
     if shifted is not None:
         li, bri, bci = pat.lower_index
         ks, dm, ds, mu = shifted
