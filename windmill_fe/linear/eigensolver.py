@@ -193,10 +193,11 @@ class EigenSolver:
     def eig(self, speed: float, n_want: int, want_left: bool = False, v0=None) -> EigenPairs:
         """Finite eigenpairs at ``speed``: all (dense) or at least the ``n_want`` lowest
         oscillating ones (sparse). Uncoupled components are solved separately, so that their
-        shapes are exactly zero on each other (and dense solves are smaller)."""
+        shapes are exactly zero on each other (and dense solves are smaller). ``v0``: the
+        Krylov start, or a function giving it (called only if a Krylov solve needs it)."""
         comps = self.components(speed)
         if len(comps) > 1:
-            return self._eig_parts(speed, n_want, want_left, v0, comps)
+            return self._eig_parts(speed, n_want, want_left, v0() if callable(v0) else v0, comps)
         if not self.sparse:
             return self._eig_dense(speed, n_want, want_left)
         e = None
@@ -206,7 +207,7 @@ class EigenSolver:
                 e = self.newton.refuse("the verification (residuals, window) failed")
             self.newton.taken += e is not None
         by_newton = e is not None
-        e = e if by_newton else self._eig_sparse(speed, n_want, v0)
+        e = e if by_newton else self._eig_sparse(speed, n_want, v0() if callable(v0) else v0)
         if self.band:
             self.newton.record(speed, e, by_newton, self.rigid_tol * e.omega_ref)
         if want_left:
@@ -372,7 +373,8 @@ class EigenSolver:
           stiffness it checks the nearby conservative problem (hence the second solve of
           :meth:`_eig_sparse` before a mismatch counts)."""
         negatives, exact = self._conservative_count(speed)
-        lam, be = self._polish(speed, e.lam, e.Q, exact)
+        lam, be = (e.lam, e.backward) if e.backward is not None else \
+            self._polish(speed, e.lam, e.Q, exact)  # the Newton path's own (λ: its RQ root)
         e.lam = lam
         if not np.all(be <= BACKWARD_ERROR_TOL):
             fin = be[np.isfinite(be)]
@@ -455,13 +457,13 @@ class EigenSolver:
                         count = negative_count(pat.csc(ks), banded=banded)
                     self._k_negatives = (count,)
                 return self._k_negatives[0]
+            if banded:  # compiled LDLᴴ of K_s − μ²M + iμD_s (None: undecided, SuperLU decides)
+                count = band_negative_count(pat, None, (ks, dm, ds, mu))
+                if count is not None:
+                    return count
             data = ks - (mu * mu) * dm if mu else ks
             if skew and mu:
                 data = data + (1j * mu) * ds
-            if banded:  # compiled LDLᴴ on the band (None: undecided, SuperLU decides)
-                count = band_negative_count(pat, data)
-                if count is not None:
-                    return count
             return negative_count(pat.csc(data), banded=banded)
         return negatives, bool(exact)
 
@@ -725,7 +727,7 @@ class EigenSolver:
             Q[:, cols] = self._circularise(Q[:, cols])
         Q, rot_only = normalise_shapes(Q, self.geom.trans)
         windex = self._whirl_index(Q, rot_only)
-        w, tol = np.nan_to_num(windex, nan=0.0), self.whirl_tol
+        w, tol = np.where(np.isnan(windex), 0.0, windex), self.whirl_tol  # |w| ≤ 1 or NaN
         whirl = np.where(w > tol, "forward", np.where(w < -tol, "backward", "none"))
         whirl[np.asarray(is_real, bool)] = "none"
         return lam, Q, whirl.tolist(), windex

@@ -7,7 +7,9 @@ half plane: the matrices are real, the conjugates follow and are not returned �
 consumer of the pairs reads the upper half plane only, and their residuals are the same).
 Before it is used, what comes out is checked here (every pair converged, each to the
 eigenvalue nearest its own prediction, none twice, none conjugated) and then by the solver's
-own verification (residuals, inertia count of the window); any failure and
+own verification (residuals — the backward errors from the kernel's own last P(λ)x, the same
+definition and tolerance as every sparse solution's, without a second product pass —, inertia
+count of the window); any failure and
 :class:`~windmill_fe.linear.EigenSolver` solves by Krylov–Schur as before. Predictions that
 are close to each other compared with how far they moved (veering, crossing) are not tried.
 """
@@ -37,6 +39,7 @@ class NewtonWarmStart:
         self.prev = None  # (speed, λ (upper half plane), X) of the last solution
         self.trail = []  # [(speed, λ)] before it, the same pairs in the same order
         self.taken, self.refused, self.why = 0, 0, None
+        self._mk_norms = None  # (pattern, ‖M‖₁, ‖K‖₁) of the backward errors
 
     def record(self, speed, e: EigenPairs, by_newton: bool, thr: float):
         """Remember the solution ``e`` at ``speed`` (``thr``: the rigid-body threshold).
@@ -116,12 +119,30 @@ class NewtonWarmStart:
         kl, ku = pat.band[:2]
         if pat.mostly_full or kl + ku > BAND_MAX or 4 * (2 * kl + ku + 1) > pat.n:
             return None  # not a narrow band: the band LU of each step would not pay
-        out = qep_refine(pat, (dm, dd, dk), solver.stacked_mcgk()[0], speed, pred, X0)
-        lam, X, corr, self.steps = out
+        out = qep_refine(pat, (dm, dd, dk), solver.stacked_mcgk()[0], speed, pred, X0,
+                         residuals=True)
+        lam, X, corr, self.steps, res1, x1 = out
         if not np.all(corr <= ACCEPT_TOL):
             return self.refuse(f"not converged (relative change of λ {np.nanmax(corr):.1e})")
         why = self.check(lam, pred, near)
         if why is not None:
             return self.refuse(why)
         wref = max(float(np.abs(lam).max()), abs(solver.sigma), solver.spectral_scale(speed))
-        return EigenPairs(lam, X, None, wref, "sparse", solver.sigma)
+        if self._mk_norms is None or self._mk_norms[0] is not pat:
+            self._mk_norms = (pat, pat.norm1(dm), pat.norm1(dk))  # speed-independent
+        norms = (self._mk_norms[1], pat.norm1(dd), self._mk_norms[2])
+        return EigenPairs(lam, X, None, wref, "sparse", solver.sigma,
+                          self.backward_errors(norms, lam, res1, x1))
+
+    @staticmethod
+    def backward_errors(norms, lam, res1, x1):
+        """The backward errors of :func:`~windmill_fe.system.linalg.backward_errors` (the
+        same definition: ‖P(λ)x‖₁ / ((|λ|²‖M‖₁ + |λ|‖D‖₁ + ‖K‖₁) ‖x‖₁), ``norms`` = (‖M‖₁,
+        ‖D‖₁, ‖K‖₁)) from the kernel's final ‖P(λ)x‖₁ = ``res1`` and ‖x‖₁ = ``x1`` (no second
+        pass over the pairs); λ there is the Rayleigh-functional root of the returned x, i.e.
+        what the verification's polish would give."""
+        a = np.abs(lam)
+        nM, nD, nK = norms
+        den = (a * a * nM + a * nD + nK) * x1
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(den > 0, res1 / np.where(den > 0, den, 1.0), np.inf)
