@@ -116,6 +116,28 @@ def test_sparse_bordered_solve_and_tangent_are_the_dense_ones(blades, forced):
     assert np.abs(ts - td).max() <= 1e-10 and sgs == sgd
 
 
+def test_a_declined_sparse_bordered_solve_takes_the_dense_path(forced, monkeypatch):
+    """Near a fold the elimination declines (None) and the Tracer solves the dense bordered
+    matrix: forced here by FOLD_CHECK above any |t_λ| ≤ 1, the step and the tangent must be
+    the dense path's to round-off (the same LAPACK calls on the same matrix: 1e-12)."""
+    import windmill_fe.solvers.hbm_sparse_branch as sb
+    hb = bladed(3, 48)
+    y0 = hb.initial_guess(SPEED)
+    tr = Tracer(hb, 1.0, 10.0, hb.default_tol, 10)
+    z = np.append(y0, SPEED / 10.0)
+    Rs, As = tr.eval(z)
+    assert isinstance(As, SparseBorderedOperator)
+    Rd, Ad = Tracer(_NoOperator(hb), 1.0, 10.0, hb.default_tol, 10).eval(z)
+    monkeypatch.setattr(sb, "FOLD_CHECK", 2.0)
+    t = np.zeros(z.size)
+    t[-1] = 1.0
+    assert As.bordered_solve(Rs, t, 0.0) is None and As.tangent(t) is None
+    ds, dd = tr.newton_step(Rs, As, t, 0 * z), tr.newton_step(Rd, Ad, t, 0 * z)
+    assert np.abs(ds - dd).max() <= 1e-12 * np.abs(dd).max()
+    (ts, sgs), (td, sgd) = tr.tangent(As, t), tr.tangent(Ad, t)
+    assert np.abs(ts - td).max() <= 1e-12 and sgs == sgd != 0
+
+
 class _NoOperator:
     """The formulation without its sparse bordered operator (the Tracer's dense path)."""
 

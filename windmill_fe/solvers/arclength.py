@@ -148,8 +148,11 @@ class Tracer:
         LU without argument checks."""
         if sp.issparse(A):
             return solve_linear(self.bordered(A, t), np.append(R, t @ offset))
-        if hasattr(A, "bordered_solve"):
-            return A.bordered_solve(R, t, t @ offset)
+        if hasattr(A, "bordered_solve"):   # an operator solving its own bordered systems
+            x = A.bordered_solve(R, t, t @ offset)
+            if x is not None:
+                return x
+            A = np.asarray(A)            # ... or declining (near a fold): the dense path
         n = A.shape[0]
         B = np.empty((n + 1, A.shape[1]), np.result_type(A, t))
         B[:n] = A
@@ -178,8 +181,11 @@ class Tracer:
         determinant lemma gives det [[A], [tᵀ]] = det B (1 + (t − t_prev)·t̃) = det B · σ‖t̃‖
         (t_prev·t̃ = 1 is B's last row): its sign is σ sign det B, with no second
         factorization. A singular B or a non-finite t̃ takes the general path below."""
-        if hasattr(A, "tangent"):
-            return A.tangent(t_prev)
+        if hasattr(A, "tangent"):   # an operator with its own tangent (None: declined)
+            out = A.tangent(t_prev)
+            if out is not None:
+                return out
+            A = np.asarray(A)
         if not sp.issparse(A) and A.dtype == np.float64:
             n = A.shape[0]
             B = np.empty((n + 1, A.shape[1]))

@@ -12,8 +12,8 @@ t = σ (−b, 1)/‖(−b, 1)‖ the bordered determinant is det [[A], [tᵀ]] =
 det J_u · σ ‖(−b, 1)‖, so its sign is σ sign det J_u (:meth:`SparseHarmonicJacobian.det_sign`).
 Block elimination needs J_u regular: at a fold in λ it is singular (t_λ = 0) and the
 elimination loses accuracy — there (a non-finite or inaccurate result, checked on the bordered
-row: |t_λ| of the null vector below FOLD_CHECK) the dense bordered matrix is solved instead
-(``__array__``).
+row: |t_λ| of the null vector below FOLD_CHECK) the methods return None and the Tracer solves
+the dense bordered matrix (``__array__``) by its own dense path.
 """
 from __future__ import annotations
 
@@ -40,7 +40,6 @@ class SparseBorderedOperator:
         self.ys = np.broadcast_to(np.asarray(ys, float), (n,))
         self.c = np.asarray(dR, float) * float(ls)
         self.shape = (n, n + 1)
-        self._b = None
 
     def __array__(self, dtype=None, copy=None):
         A = np.empty(self.shape)
@@ -53,47 +52,29 @@ class SparseBorderedOperator:
         X = self.J.solve(B)
         return X / (self.ys if X.ndim == 1 else self.ys[:, None])
 
-    def _dense(self, t, rhs):
-        B = np.vstack([np.asarray(self), t[None, :]])
-        try:
-            return np.linalg.solve(B, rhs)
-        except np.linalg.LinAlgError:
-            return np.linalg.lstsq(B, rhs, rcond=None)[0]
-
     def bordered_solve(self, R, t, g):
-        """δ with [[A], [tᵀ]] δ = [R; g] (module doc)."""
+        """δ with [[A], [tᵀ]] δ = [R; g] (module doc); None where the elimination is not
+        accurate (the Tracer then solves the dense bordered matrix)."""
         X = self._solve_u(np.column_stack([np.asarray(R, float), self.c]))
         a, b = X[:, 0], X[:, 1]
-        self._b = b
         tu, tl = t[:-1], float(t[-1])
         den = tl - float(tu @ b)
         nb = float(np.sqrt(1.0 + b @ b))
         if not (np.all(np.isfinite(X)) and 1.0 / nb >= FOLD_CHECK
                 and abs(den) >= BORDER_CHECK * float(np.linalg.norm(t)) * nb):
-            return self._dense(t, np.append(R, g))
+            return None
         dl = (g - float(tu @ a)) / den
         return np.append(a - b * dl, dl)
 
     def tangent(self, t_prev):
-        """(t, sign det [[A], [tᵀ]]): the unit null vector of A along t_prev (module doc)."""
+        """(t, sign det [[A], [tᵀ]]): the unit null vector of A along t_prev (module doc);
+        None near a fold in λ (the Tracer then takes the dense bordered matrix)."""
         b = self._solve_u(self.c)
         nt = float(np.sqrt(1.0 + b @ b))
         t = np.append(-b, 1.0) / nt
         if not (np.all(np.isfinite(t)) and abs(t[-1]) >= FOLD_CHECK):
-            return self._dense_tangent(t_prev)
+            return None
         sigma = 1.0
         if t @ t_prev < 0:
             t, sigma = -t, -1.0
         return t, sigma * self.J.det_sign() * float(np.prod(np.sign(self.ys)))
-
-    def _dense_tangent(self, t_prev):
-        """The tangent from the dense bordered matrix (J_u near singular: a fold in λ)."""
-        A = np.asarray(self)
-        rhs = np.zeros(A.shape[0] + 1)
-        rhs[-1] = 1.0
-        t = self._dense(t_prev, rhs)
-        t = t / np.linalg.norm(t)
-        if t @ t_prev < 0:
-            t = -t
-        sign, _ = np.linalg.slogdet(np.vstack([A, t[None, :]]))
-        return t, float(sign)
