@@ -45,10 +45,11 @@ def _normalise(x):
 def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_ptr, speed,
               lam, X, tol, maxit, corr, steps, res1, x1):
     """Residual inverse iteration of every pair (module doc), in place on ``lam`` (m,) and
-    the rows of ``X`` (m, n); ``corr`` / ``steps``: the last relative change of λ (inf:
-    singular factor) and steps of each pair; ``res1`` / ``x1``: ‖P(λ)x‖₁ and ‖x‖₁ of the
-    returned pair (the numerator and vector norm of its backward error, from the products
-    its last step computed anyway). [M; C; G; K] stacked CSR (4n × n), D = C + ΩG."""
+    the rows of ``X`` (m, n), pair p to the tolerance ``tol[p]``; ``corr`` / ``steps``: the
+    last relative change of λ (inf: singular factor) and steps of each pair; ``res1`` /
+    ``x1``: ‖P(λ)x‖₁ and ‖x‖₁ of the returned pair (the numerator and vector norm of its
+    backward error, from the products its last step computed anyway). [M; C; G; K] stacked
+    CSR (4n × n), D = C + ΩG."""
     m, n = X.shape
     kv = kl + ku
     ldab = 2 * kl + ku + 1
@@ -137,7 +138,8 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
             steps[p] = it
             # converged: a change ≤ tol that contracted ≥ 10× on the step before (linear
             # convergence: what is left is ≤ change · ρ/(1 − ρ) ≤ tol/9)
-            if it == maxit or (it > 1 and corr[p] <= tol and corr[p] <= 0.1 * last):
+            if it == maxit or (it > 1 and corr[p] <= tol[p]
+                               and corr[p] <= 0.1 * last):
                 # ‖P(λ)x‖₁, ‖x‖₁ of the returned pair (|z| as sqrt(re² + im²): no hypot)
                 sr, sx = 0.0, 0.0
                 for i in range(n):
@@ -154,21 +156,23 @@ def _band_rii(ab_rows, ab_cols, dm, dd, dk, kl, ku, mcgk_data, mcgk_ind, mcgk_pt
             _normalise(x)
 
 
-def qep_refine(pat, data, mcgk, speed, lam, X, tol: float = REFINE_TOL,
+def qep_refine(pat, data, mcgk, speed, lam, X, tol=REFINE_TOL,
                maxit: int = REFINE_MAXIT, residuals: bool = False):
     """(λ, X, relative corrections, steps) of the pairs refined from the predictions
     (``lam`` (m,), ``X`` (n, m)) by residual inverse iteration (module doc); None when the
     compiled kernel is not available (:func:`use_compiled` false: the caller keeps its
-    Krylov–Schur path). ``pat``: the banded union pattern, ``data`` = (M, D, K data on it) at
-    ``speed``, ``mcgk``: [M; C; G; K] stacked (4n × n CSR, speed-independent). ``residuals``:
-    also (‖P(λ_j)x_j‖₁, ‖x_j‖₁) of each returned pair from the kernel's last step (the
-    numerator and vector norm of :func:`~windmill_fe.system.linalg.backward_errors`)."""
+    Krylov–Schur path). ``tol``: the stopping tolerance (see :data:`REFINE_TOL`), one for all
+    pairs or one per pair (m,). ``pat``: the banded union pattern, ``data`` = (M, D, K data on
+    it) at ``speed``, ``mcgk``: [M; C; G; K] stacked (4n × n CSR, speed-independent).
+    ``residuals``: also (‖P(λ_j)x_j‖₁, ‖x_j‖₁) of each returned pair from the kernel's last
+    step (the numerator and vector norm of :func:`~windmill_fe.system.linalg.backward_errors`)."""
     if not use_compiled():
         return None
     dm, dd, dk = data
     kl, ku, brow, bcol = pat.band
     lam = np.array(lam, dtype=np.complex128)
     Xt = np.array(np.asarray(X).T, dtype=np.complex128, order="C")
+    tols = np.broadcast_to(np.asarray(tol, float), lam.shape).copy()
     corr = np.full(lam.size, np.inf)
     steps = np.zeros(lam.size, np.int64)
     res1, x1 = np.empty(lam.size), np.empty(lam.size)
@@ -176,7 +180,7 @@ def qep_refine(pat, data, mcgk, speed, lam, X, tol: float = REFINE_TOL,
                          np.asarray(dm, float), np.asarray(dd, float), np.asarray(dk, float),
                          int(kl), int(ku), np.asarray(mcgk.data, float),
                          np.asarray(mcgk.indices, np.int64), np.asarray(mcgk.indptr, np.int64),
-                         float(speed), lam, Xt, float(tol), int(maxit), corr, steps, res1, x1)
+                         float(speed), lam, Xt, tols, int(maxit), corr, steps, res1, x1)
     if residuals:
         return lam, Xt.T, corr, steps, res1, x1
     return lam, Xt.T, corr, steps
