@@ -9,10 +9,10 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 
 from windmill_fe.errors import ConvergenceError
+from windmill_fe.linear.processing import REAL_RTOL as _REAL_RTOL, ModeProcessing
 from windmill_fe.linear.warm import NewtonWarmStart
 from windmill_fe.linear.shapes import eigenvalue_clusters, mac, normalise_shapes  # noqa: F401
 from windmill_fe.results import Modes
@@ -49,7 +49,6 @@ def modal_dense_max(n_modes: int) -> int:
     return int(MODAL_DENSE_DOFS_PER_SQRT_MODE * np.sqrt(max(int(n_modes), 1)))
 
 
-_REAL_RTOL = 1e-10  # |Im λ| ≤ this · |λ|: a real (overdamped) eigenvalue
 BACKWARD_ERROR_TOL = 1e-8  # largest accepted relative residual of a returned eigenpair: a
                            # converged pair has ~1e-15 – 1e-12 (measured on the shipped
                            # models), an unconverged or spurious one 1e-6 and more
@@ -114,7 +113,7 @@ def _compact(A):
     return A
 
 
-class EigenSolver:
+class EigenSolver(ModeProcessing):
     """Eigen-solutions of one system at many speeds (keeps the pattern and the shift)."""
 
     def __init__(self, system, *, sparse=None, rigid_tol=1e-6, sigma=None, tol=0.0,
@@ -696,83 +695,6 @@ class EigenSolver:
         return U
 
     # ---------------------------------------------------------------- processed modes
-    def select(self, e: EigenPairs, n_modes: int | None, include_overdamped: bool = False):
-        """(λ, Q, n_rigid, is_real mask) of the kept modes, raw shapes."""
-        lam = e.lam
-        a = np.abs(lam)
-        rigid = a < self.rigid_tol * e.omega_ref
-        n_rigid = int(round(rigid.sum() / 2))
-        real = np.abs(lam.imag) <= _REAL_RTOL * a
-        cplx = ~rigid & ~real & (lam.imag > 0)
-        pool = np.flatnonzero(cplx | (~rigid & real)) if include_overdamped \
-            else np.flatnonzero(cplx)
-        if n_modes is not None:
-            # the n_modes of lowest |λ| (what shift-invert finds first; excludes heavily
-            # damped high modes whose Im λ is small), then listed by damped frequency
-            pool = pool[np.argsort(a[pool], kind="stable")][:n_modes]
-        ci = pool[cplx[pool]]
-        ci = ci[np.argsort(lam.imag[ci], kind="stable")]
-        ri = pool[~cplx[pool]]
-        ri = ri[np.argsort(a[ri], kind="stable")]
-        idx = np.concatenate([ci, ri]).astype(int, copy=False)
-        return lam[idx], e.Q[:, idx], n_rigid, real[idx], idx
-
-    def finish(self, lam, Q, is_real):
-        """Circularise degenerate complex clusters, normalise, classify whirl."""
-        Q = Q.astype(complex, copy=True)
-        lam = lam.copy()
-        cx = np.flatnonzero(~is_real)
-        for c in eigenvalue_clusters(lam[cx], multiple_only=True):
-            cols = cx[c]
-            Q[:, cols] = self._circularise(Q[:, cols])
-        Q, rot_only = normalise_shapes(Q, self.geom.trans)
-        windex = self._whirl_index(Q, rot_only)
-        w, tol = np.where(np.isnan(windex), 0.0, windex), self.whirl_tol  # |w| ≤ 1 or NaN
-        whirl = np.where(w > tol, "forward", np.where(w < -tol, "backward", "none"))
-        whirl[np.asarray(is_real, bool)] = "none"
-        return lam, Q, whirl.tolist(), windex
-
-    def _fb(self, Q, rotations=False):
-        g = self.geom
-        if rotations:
-            a, b = Q[g.irz], -Q[g.iry]  # slopes (duy/dx, duz/dx) = (rz, −ry)
-        else:
-            a, b = Q[g.iy], Q[g.iz]
-        return a + 1j * b, a - 1j * b
-
-    def _circularise(self, Phi):
-        for rot in (False, True):
-            if (self.geom.iry.size if rot else self.geom.iy.size) == 0:
-                continue
-            F, B = self._fb(Phi, rot)
-            W = F.conj().T @ F - B.conj().T @ B
-            G = F.conj().T @ F + B.conj().T @ B
-            ev = np.linalg.eigvalsh(G)
-            # every combination must move the pairs (not just solver noise, 1e-6 in amplitude)
-            if ev.min() <= 1e-12 * np.linalg.norm(Phi, 2) ** 2:
-                continue
-            _, V = sla.eigh(W, G)
-            return Phi @ V
-        return Phi
-
-    def _whirl_index(self, Q, rot_only):
-        m = Q.shape[1]
-        out = np.full(m, np.nan)
-        ref = None
-        for rot in (False, True):
-            pairs = self.geom.iry if rot else self.geom.iy
-            use = rot_only == rot  # the columns this pass may write
-            if pairs.size == 0 or not use.any():
-                continue
-            F, B = self._fb(Q, rot)
-            sf, sb = np.sum(np.abs(F) ** 2, 0), np.sum(np.abs(B) ** 2, 0)
-            tot = sf + sb
-            if ref is None:
-                ref = np.sum(np.abs(Q) ** 2, 0)
-            ok = (tot > 1e-12 * ref) & use
-            out[ok] = ((sf - sb) / np.where(tot > 0, tot, 1.0))[ok]
-        return out
-
     def modes(self, speed, n_modes, include_overdamped=False, e: EigenPairs | None = None) -> Modes:
         if e is None:
             e = self.eig(speed, n_modes)

@@ -26,20 +26,27 @@ def eigenvalue_clusters(lam, rtol=CLUSTER_RTOL, multiple_only=False):
 def normalise_shapes(Q, trans):
     """Scale each column: largest translational |component| = 1 and real positive (rotations
     if the mode has no translation). Returns (Q, rotation-only mask)."""
-    if Q.shape[1] == 0:
+    m = Q.shape[1]
+    if m == 0:
         return Q, np.zeros(0, bool)
     A = np.abs(Q)
-    Am = np.where(trans[:, None], A, 0.0)  # the translations' magnitudes
-    at = Am.max(0)
+    ti = np.flatnonzero(trans)  # the translations' rows
+    At = A[ti]
+    at = At.max(0) if ti.size else np.zeros(m)
     rot_only = ~(at > 1e-6 * A.max(0))
+    mx = np.where(at > 0, at, 1.0)
+    # the first row reaching (1 − 1e-6) of the largest |component| (over the translations)
+    p = ti[np.argmax(At >= (1 - 1e-6) * mx, axis=0)] if ti.size else np.zeros(m, np.intp)
     if rot_only.any():  # those columns by all their components
-        Am = np.where(trans[:, None] | rot_only[None, :], A, 0.0)
-    mx = Am.max(0) if rot_only.any() else at
-    mx = np.where(mx > 0, mx, 1.0)
-    p = np.argmax(Am >= (1 - 1e-6) * mx[None, :], axis=0)
-    qp = Q[p, np.arange(Q.shape[1])]
-    ph = np.where(np.abs(qp) > 0, np.conj(qp) / np.where(np.abs(qp) > 0, np.abs(qp), 1), 1)
-    return Q * (ph / mx)[None, :], rot_only
+        r = np.flatnonzero(rot_only)
+        Ar = A[:, r]
+        mr = Ar.max(0)
+        mx[r] = np.where(mr > 0, mr, 1.0)
+        p[r] = np.argmax(Ar >= (1 - 1e-6) * mx[r], axis=0)
+    cols = np.arange(m)
+    qp, aq = Q[p, cols], A[p, cols]
+    ph = np.where(aq > 0, np.conj(qp) / np.where(aq > 0, aq, 1), 1)
+    return Q * (ph / mx), rot_only
 
 
 def mac(A, B) -> np.ndarray:
