@@ -12,27 +12,66 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 
+PATTERN_KEYS_MAX_NNZ = 20000  # Pattern: the union by sorted NumPy keys up to this many entries in
+                             # all (measured: 0.18 ms against 0.38 ms by sparse sums at 8.8 k
+                             # entries, 0.87 ms against 0.54 ms at 45 k; 204-DOF rotor
+                             # 0.12 ms against 0.54 ms), by SciPy sparse sums above (linear)
+
+
 class Pattern:
     """Union sparsity pattern (CSC) of several n × n matrices with their values aligned to it,
     so that any linear combination is one vector operation plus a CSC constructor.
 
-    Built with SciPy's sparse kernels, linear in the number of stored entries: the union is
-    the structure of Σ_i S_i + I (S_i = A_i's structure with ones, explicit zeros included;
-    the diagonal is always kept, for shifts and regularisation), and A_i's entries are placed
+    The union holds every stored entry (explicit zeros included) and the diagonal (always
+    kept, for shifts and regularisation). Small patterns (≤ :data:`PATTERN_KEYS_MAX_NNZ`
+    entries in all; the per-call cost of SciPy's constructors dominates there) are merged by
+    NumPy on the column-major keys j·n + i (CSR or CSC input read as it is): the union is
+    the sorted keys without repeats, each entry's position a binary search. Larger ones with
+    SciPy's sparse kernels, linear in the number of stored entries: the union is the
+    structure of Σ_i S_i + I (S_i = A_i's structure with ones), and A_i's entries are placed
     by the elementwise product of S_i with the union numbered 1…nnz, which lists the union
     position of every entry of A_i in A_i's canonical order. (Measured: at 2 404 DOFs with a
     dense modal damping matrix, 2.9 M entries, np.unique on coordinate keys took 6.5 s.)"""
 
     def __init__(self, mats: dict, n: int):
         self.n = n
-        canon, ones = {}, []
+        canon = {}
         for name, A in mats.items():
-            A = sp.csc_matrix(A)
-            if not A.has_canonical_format:
-                A = A.copy()  # sum_duplicates works in place: not on the caller's arrays
-                A.sum_duplicates()
+            if not (sp.issparse(A) and A.format in ("csr", "csc") and A.has_canonical_format):
+                A = sp.csc_matrix(A)
+                if not A.has_canonical_format:
+                    A = A.copy()  # sum_duplicates works in place: not on the caller's arrays
+                    A.sum_duplicates()
             canon[name] = A
-            ones.append(sp.csc_matrix((np.ones(A.nnz), A.indices, A.indptr), shape=(n, n)))
+        if sum(A.nnz for A in canon.values()) <= PATTERN_KEYS_MAX_NNZ:
+            self._merge_keys(canon, n)
+        else:
+            self._merge_sparse({k: sp.csc_matrix(A) for k, A in canon.items()}, n)
+
+    def _merge_keys(self, canon, n):
+        runs = [np.arange(n, dtype=np.int64) * (n + 1)]  # the diagonal
+        for A in canon.values():
+            major = np.repeat(np.arange(n, dtype=np.int64), np.diff(A.indptr))
+            minor = A.indices.astype(np.int64)
+            runs.append(major * n + minor if A.format == "csc" else minor * n + major)
+        keys = np.sort(np.concatenate(runs))
+        keys = keys[np.concatenate([[True], keys[1:] != keys[:-1]])]
+        cols = keys // n
+        self.indices = (keys - cols * n).astype(np.int32)
+        self.indptr = np.searchsorted(cols, np.arange(n + 1)).astype(np.int32)
+        self.data = {}
+        for (name, A), run in zip(canon.items(), runs[1:]):
+            d = np.zeros(keys.size, dtype=A.dtype if A.nnz else float)
+            if A.nnz:
+                pos = np.searchsorted(keys, run)
+                if not np.array_equal(keys[pos], run):  # cannot happen: A ⊆ union
+                    raise AssertionError("sparsity pattern merge lost entries")
+                d[pos] = A.data
+            self.data[name] = d
+
+    def _merge_sparse(self, canon, n):
+        ones = [sp.csc_matrix((np.ones(A.nnz), A.indices, A.indptr), shape=(n, n))
+                for A in canon.values()]
         union = sp.identity(n, format="csc")
         for S in ones:
             union = union + S  # all entries ≥ 1: no cancellation, the exact union
