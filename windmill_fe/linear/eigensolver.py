@@ -108,11 +108,6 @@ class SubSystem:
         return tuple(sp.csr_matrix(A)[ix][:, ix] for A in self.parent.matrices_at(speed))
 
 
-def _compact(A):
-    A.eliminate_zeros()
-    return A
-
-
 class EigenSolver(ModeProcessing):
     """Eigen-solutions of one system at many speeds (keeps the pattern and the shift)."""
 
@@ -275,8 +270,7 @@ class EigenSolver(ModeProcessing):
         of a speed-independent system, built once."""
         if self._mk is None:
             fixed = self.ops._fixed
-            csr = lambda d: fixed.csc(d).tocsr()
-            self._mk = (_compact(sp.vstack([csr(fixed.data[x]) for x in "MCGK"], format="csr")),
+            self._mk = (fixed.csr_stack([fixed.data[x] for x in "MCGK"]),
                         fixed.norm1(fixed.data["M"]), fixed.norm1(fixed.data["K"]))
         return self._mk
 
@@ -316,8 +310,8 @@ class EigenSolver(ModeProcessing):
         if self._scale is not None and not self.system.speed_dependent:
             return self._scale
         pat, dm, _, dk = self.ops.parts(speed)
-        m = pat.csc(dm).diagonal().real
-        k = np.abs(pat.csc(dk).diagonal())
+        m = pat.diagonal(dm).real
+        k = np.abs(pat.diagonal(dk))
         w2 = k[m > 0] / m[m > 0]
         self._scale = float(np.sqrt(w2.max())) if w2.size and w2.max() > 0 else 0.0
         return self._scale
@@ -524,7 +518,7 @@ class EigenSolver(ModeProcessing):
                 on_m = dm != 0
                 Mm = sp.csr_matrix((dm[on_m], (rows[on_m], cols[on_m])), shape=(n, n))
             else:
-                Mm = pat.csc(dm).tocsr()
+                Mm = pat.csr_stack([dm])
             # state scaling z = [q; v/ω0] with ω0 ~ the wanted |λ|, from the Rayleigh
             # quotient of two inverse iterates (it keeps the operator far less non-normal
             # than [q; v] with v ~ λq)

@@ -170,6 +170,38 @@ class Pattern:
             self._tperm = T.data.astype(np.int64) - 1 if same else None
         return self._tperm
 
+    def diagonal(self, data) -> np.ndarray:
+        """The diagonal of the matrix with ``data`` (every column stores its diagonal entry)."""
+        if not hasattr(self, "_diag_pos"):
+            rows, cols = self.rows_cols
+            self._diag_pos = np.flatnonzero(rows == cols)  # one per column, in column order
+        return data[self._diag_pos]
+
+    def csr_stack(self, datas) -> sp.csr_matrix:
+        """[A_1; A_2; …] (len(datas)·n × n CSR, canonical, int32 indices, without explicit
+        zeros: what ``sp.vstack`` of the CSR forms then ``eliminate_zeros`` give) of the
+        matrices with ``datas`` on the pattern: one SciPy constructor."""
+        n = self.n
+        if not hasattr(self, "_csr_order"):
+            rows, cols = self.rows_cols
+            o = np.argsort(rows, kind="stable")  # storage order is by column: by row, column
+            self._csr_order = (o, rows[o], cols[o].astype(np.int32))
+        o, r_o, c_o = self._csr_order
+        vals, ind, counts = [], [], []
+        for d in datas:
+            do = d[o]
+            nz = do != 0
+            vals.append(do[nz])
+            ind.append(c_o[nz])
+            counts.append(np.bincount(r_o[nz], minlength=n))
+        indptr = np.zeros(len(datas) * n + 1, np.int32)
+        np.cumsum(np.concatenate(counts), out=indptr[1:])
+        A = sp.csr_matrix((np.concatenate(vals), np.concatenate(ind), indptr),
+                          shape=(len(datas) * n, n))
+        A.has_sorted_indices = True
+        A.has_canonical_format = True
+        return A
+
     def norm1(self, data) -> float:
         """‖A‖₁ (largest absolute column sum) of the matrix with ``data`` on the pattern
         (every column holds its diagonal entry, so no column is empty)."""
