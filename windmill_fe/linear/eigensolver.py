@@ -369,7 +369,7 @@ class EigenSolver(ModeProcessing):
         lam, be = (e.lam, e.backward) if e.backward is not None else \
             self._polish(speed, e.lam, e.Q, exact)  # the Newton path's own (λ: its RQ root)
         e.lam = lam
-        if not np.all(be <= BACKWARD_ERROR_TOL):
+        if not (be <= BACKWARD_ERROR_TOL).all():
             fin = be[np.isfinite(be)]
             return (f"relative residuals up to {fin.max():.1e}" if fin.size
                     else "non-finite eigenpairs"), True
@@ -389,12 +389,12 @@ class EigenSolver(ModeProcessing):
             g = int(np.argmax(above[1:] / above[:-1]))
             if above[g + 1] > above[g] * (1 + 1e-6):
                 mu_hi, top_cut = float(np.sqrt(above[g] * above[g + 1])), above[g]
-        mu_lo = float(np.sqrt(thr * fa[0])) if np.any(a < thr) else 0.0
+        mu_lo = float(np.sqrt(thr * fa[0])) if (a < thr).any() else 0.0
 
         n_lo, n_hi = negatives(mu_lo), negatives(mu_hi)
         if n_lo is None or n_hi is None:
             return None, exact  # undetermined (singular shifted matrix): residuals only
-        found = int(np.sum(osc & (a > mu_lo) & (a <= top_cut)))
+        found = int(np.count_nonzero(osc & (a > mu_lo) & (a <= top_cut)))
         if n_hi - n_lo != found:
             return (f"window: {found} eigenvalues found between {mu_lo / (2 * np.pi):.4g} and "
                     f"{mu_hi / (2 * np.pi):.4g} Hz, where the inertia count of the "
@@ -437,7 +437,7 @@ class EigenSolver(ModeProcessing):
                 self._km_symmetric = (ks, km_exact)
         ds = 0.5 * (dd - dd[p])
         exact = km_exact and pat.norm1(dd - ds) <= 1e-12 * max(pat.norm1(dd), 1e-300)
-        skew = bool(np.any(ds != 0))
+        skew = bool((ds != 0).any())
         kl, ku = pat.band[:2]
         banded = kl + ku <= BAND_MAX and 4 * (2 * kl + ku + 1) <= pat.n
 

@@ -54,6 +54,6 @@ def mac(A, B) -> np.ndarray:
     A = np.asarray(A)
     B = np.asarray(B)
     num = np.abs(A.conj().T @ B) ** 2
-    den = np.outer(np.sum(np.abs(A) ** 2, 0), np.sum(np.abs(B) ** 2, 0))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+    den = (np.abs(A) ** 2).sum(0)[:, None] * (np.abs(B) ** 2).sum(0)[None, :]
+    pos = den > 0  # (no 0/0 nor x/0 below: no floating-point warnings to silence)
+    return np.where(pos, num / np.where(pos, den, 1.0), 0.0)

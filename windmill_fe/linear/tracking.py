@@ -91,37 +91,42 @@ def _campbell(s, speeds, n_modes, n_cand, orders, refine):
     if win0.size == 0:
         raise ValueError(f"the system has no oscillating modes at {speeds[0]:g} rad/s")
     cols_lam, cols_wh, cols_mac = [], [], []
-    SH = [dict() for _ in range(ns)]  # speed index → {column: shape}
+    SQ = [None] * ns  # speed index → the candidates' shapes there
+    SC = [dict() for _ in range(ns)]  # speed index → {track: its candidate's column}
 
-    def new_track(i, lam, Q, wh, c):
+    def new_track(i, lam, wh, c):
         k = len(cols_lam)
         cols_lam.append(np.full(ns, complex(np.nan, np.nan)))
         cols_wh.append(np.full(ns, "none", dtype="<U8"))
         cols_mac.append(np.full(ns, np.nan))
         cols_lam[k][i], cols_wh[k][i], cols_mac[k][i] = lam[c], wh[c], 1.0
-        SH[i][k] = Q[:, c]
+        SC[i][k] = int(c)
         return k
 
-    active = [new_track(0, lam0, Q0, w0, c) for c in win0]
+    SQ[0] = Q0
+    lams = [lam0]
+    active = [new_track(0, lam0, w0, c) for c in win0]
     for i in range(1, ns):
-        prev = np.column_stack([SH[i - 1][k] for k in active])
-        lam_prev = np.array([cols_lam[k][i - 1] for k in active])
+        at = [SC[i - 1][k] for k in active]
+        prev, lam_prev = SQ[i - 1][:, at], lams[i - 1][at]
         # the Krylov start: every pair found at the previous speed (the subspace wanted now),
         # built only if a Krylov solve needs it (not when the Newton warm path succeeds)
         v0 = (lambda e=found[0]: _start_vector(e.Q, e.lam)) if s.sparse else None
         lam, Q, wh, win = candidates(speeds[i], v0)
+        SQ[i] = Q
+        lams.append(lam)
         in_win = np.zeros(len(lam), bool)
         in_win[win] = True
         rows, cols, macs = _assign(prev, lam_prev, Q, lam)
         taken, still = set(), []
-        for r, c, mv in zip(rows, cols, macs):
+        for r, c, mv in zip(rows.tolist(), cols.tolist(), macs.tolist()):
             if in_win[c]:  # the tracked mode is still among the n lowest
                 k = active[r]
                 cols_lam[k][i], cols_wh[k][i], cols_mac[k][i] = lam[c], wh[c], mv
-                SH[i][k] = Q[:, c]
-                taken.add(int(c))
+                SC[i][k] = c
+                taken.add(c)
                 still.append(k)
-        entering = [new_track(i, lam, Q, wh, c) for c in win if int(c) not in taken]
+        entering = [new_track(i, lam, wh, c) for c in win.tolist() if c not in taken]
         active = sorted(still) + entering
     LAM = np.column_stack(cols_lam)
     WH = np.column_stack(cols_wh)
@@ -141,7 +146,8 @@ def _campbell(s, speeds, n_modes, n_cand, orders, refine):
                     continue
                 if i + 1 < ns and np.isfinite(g[i + 1, k]) and gi * g[i + 1, k] < 0:
                     crit.append(_refine_critical(s, k, e, speeds[i], speeds[i + 1], gi,
-                                                 g[i + 1, k], SH[i][k], SH[i + 1][k],
+                                                 g[i + 1, k], SQ[i][:, SC[i][k]],
+                                                 SQ[i + 1][:, SC[i + 1][k]],
                                                  LAM[i, k], LAM[i + 1, k], WH[i, k],
                                                  WH[i + 1, k], n_cand, refine))
     crit.sort(key=lambda c: (c["speed_rad_s"], c["mode"]))
@@ -167,7 +173,12 @@ def _assign(prev, lam_prev, Q, lam):
     M = mac(prev, Q)
     fp = np.abs(lam_prev.imag)[:, None]
     fc = np.abs(lam.imag)[None, :]
-    scale = max(np.nanmax(np.abs(lam.imag)) if lam.size else 1.0, 1e-300)
+    top = 1.0
+    if lam.size:
+        fa = np.abs(lam.imag)
+        top = fa.max()
+        top = np.nanmax(fa) if top != top else top  # NaN among them: the largest other one
+    scale = max(top, 1e-300)
     fp = np.where(np.isnan(fp), 0.0, np.minimum(fp, _FLOAT_MAX))  # np.nan_to_num, cheaper
     cost = 1.0 - M + 1e-3 * np.abs(fp - fc) / scale
     rows, cols = linear_sum_assignment(cost)

@@ -48,7 +48,7 @@ class NewtonWarmStart:
         lam = e.lam
         a = np.abs(lam)
         up = lam.imag > 1e-10 * a
-        if np.any(a < thr) or np.any(~up & (lam.imag >= -1e-10 * a)):
+        if (a < thr).any() or (~up & (lam.imag >= -1e-10 * a)).any():
             self.prev, self.trail = None, []
             return
         lam_up, X = lam[up], e.Q[:, up]
@@ -86,11 +86,11 @@ class NewtonWarmStart:
         prediction, in the upper half plane — and no two the same (relative 1e-8). (Two
         predictions converged to one eigenvalue hide a missed one from the window's
         inertia count: the count matches with the duplicate counted twice.)"""
-        if np.any(np.abs(lam - pred) >= 0.5 * near) or np.any(lam.imag <= 0):
+        if (np.abs(lam - pred) >= 0.5 * near).any() or (lam.imag <= 0).any():
             return "a prediction converged to another eigenvalue"
         d = np.abs(lam[:, None] - lam[None, :])
         np.fill_diagonal(d, np.inf)
-        if np.any(d.min(axis=1) <= 1e-8 * np.abs(lam)):
+        if (d.min(axis=1) <= 1e-8 * np.abs(lam)).any():
             return "two predictions converged to the same eigenvalue"
         return None
 
@@ -113,7 +113,7 @@ class NewtonWarmStart:
         dist = np.abs(pred[:, None] - pred[None, :])
         np.fill_diagonal(dist, np.inf)
         near = dist.min(axis=1)
-        if np.any(near <= PREDICTION_SEPARATION * move):
+        if (near <= PREDICTION_SEPARATION * move).any():
             return self.refuse("predictions too close for their move (veering or crossing)")
         pat, dm, dd, dk = solver.ops.parts(speed)
         kl, ku = pat.band[:2]
@@ -122,7 +122,7 @@ class NewtonWarmStart:
         out = qep_refine(pat, (dm, dd, dk), solver.stacked_mcgk()[0], speed, pred, X0,
                          residuals=True)
         lam, X, corr, self.steps, res1, x1 = out
-        if not np.all(corr <= ACCEPT_TOL):
+        if not (corr <= ACCEPT_TOL).all():
             return self.refuse(f"not converged (relative change of λ {np.nanmax(corr):.1e})")
         why = self.check(lam, pred, near)
         if why is not None:
@@ -144,5 +144,5 @@ class NewtonWarmStart:
         a = np.abs(lam)
         nM, nD, nK = norms
         den = (a * a * nM + a * nD + nK) * x1
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(den > 0, res1 / np.where(den > 0, den, 1.0), np.inf)
+        pos = den > 0  # (no 0/0 nor x/0 below: no floating-point warnings to silence)
+        return np.where(pos, res1 / np.where(pos, den, 1.0), np.inf)

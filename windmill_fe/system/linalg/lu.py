@@ -224,15 +224,22 @@ class SpeedMatrices:
         self.system = system
         self.n = system.n
         self._fixed = None
+        self._last = None  # (speed, parts) of the last speed (speed-independent systems)
         if not system.speed_dependent:
             M, C, K, G = system.matrices_at(0.0)
             self._fixed = Pattern({"M": M, "C": C, "K": K, "G": G}, self.n)
 
     def parts(self, speed: float):
-        """(pattern, M data, D data, K data) at reference speed ``speed``."""
+        """(pattern, M data, D data, K data) at reference speed ``speed`` (shared arrays: not
+        to be written to; a speed-independent system's of the last speed asked are kept)."""
         if self._fixed is not None:
+            last = self._last
+            if last is not None and last[0] == speed:
+                return last[1]
             p = self._fixed
-            return p, p.data["M"], p.data["C"] + speed * p.data["G"], p.data["K"]
+            out = (p, p.data["M"], p.data["C"] + speed * p.data["G"], p.data["K"])
+            self._last = (speed, out)
+            return out
         M, C, K, G = self.system.matrices_at(speed)
         p = Pattern({"M": M, "D": C + speed * G, "K": K}, self.n)
         return p, p.data["M"], p.data["D"], p.data["K"]
