@@ -7,7 +7,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
+from windmill_fe.element.kernels import jitted
 from windmill_fe.linear.shapes import eigenvalue_clusters, normalise_shapes
+from windmill_fe.system.linalg import use_compiled
 
 REAL_RTOL = 1e-10  # |Im λ| ≤ this · |λ|: a real (overdamped) eigenvalue
 _WHIRL_LABELS = np.array(["none", "forward", "backward"])  # by code 0, 1, 2 (see finish)
@@ -55,13 +57,28 @@ class ModeProcessing:
         for c in clusters:
             cols = cx[c]
             Q[:, cols] = self._circularise(Q[:, cols])
-        Q, rot_only = normalise_shapes(Q, self.geom.trans)
-        windex = self._whirl_index(Q, rot_only)
+        if use_compiled() and Q.shape[1]:
+            Q, rot_only, windex = self._normalise_whirl_compiled(Q)
+        else:
+            Q, rot_only = normalise_shapes(Q, self.geom.trans)
+            windex = self._whirl_index(Q, rot_only)
         tol = self.whirl_tol  # |w| ≤ 1 or NaN (NaN compares False: "none")
         code = (windex > tol).astype(np.intp)
         code[windex < -tol] = 2
         code[is_real] = 0
         return lam, Q, _WHIRL_LABELS[code].tolist(), windex
+
+    def _normalise_whirl_compiled(self, Q):
+        """:func:`normalise_shapes` then :meth:`_whirl_index` in one compiled call (the same
+        operations; sums in index order: the whirl index to ~1e-16)."""
+        g = self.geom
+        n, m = Q.shape
+        out = np.empty((n, m), complex, order="F")
+        rot_only = np.empty(m, np.bool_)
+        windex = np.empty(m)
+        _normalise_whirl.dispatcher(np.asfortranarray(Q), g.trans, g.iy, g.iz, g.iry, g.irz,
+                                    out, rot_only, windex)
+        return out, rot_only, windex
 
     def _fb(self, Q, rotations=False):
         g = self.geom
@@ -107,3 +124,51 @@ class ModeProcessing:
             ok = (2.0 * half > 1e-12 * ref) & use
             out[ok] = -2.0 * cross[ok] / half[ok]
         return out
+
+
+@jitted
+def _normalise_whirl(Q, trans, iy, iz, iry, irz, out, rot_only, windex):
+    """Compiled :func:`~windmill_fe.linear.shapes.normalise_shapes` of the columns of ``Q``
+    into ``out`` / ``rot_only``, then :meth:`ModeProcessing._whirl_index` of ``out`` into
+    ``windex`` (NaN where undefined)."""
+    n, m = Q.shape
+    for j in range(m):
+        at, amax = 0.0, 0.0
+        for i in range(n):
+            a = abs(Q[i, j])
+            amax = max(amax, a)
+            if trans[i]:
+                at = max(at, a)
+        ro = not at > 1e-6 * amax
+        mx = amax if ro else at
+        if not mx > 0:
+            mx = 1.0
+        thr = (1 - 1e-6) * mx
+        p = 0  # the first row reaching thr (row 0 if none, as argmax of all False)
+        for i in range(n):
+            if (ro or trans[i]) and abs(Q[i, j]) >= thr:
+                p = i
+                break
+        qp = Q[p, j]
+        aq = abs(qp)
+        ph = np.conj(qp) / aq if aq > 0 else 1.0 + 0.0j
+        sc = ph / mx
+        for i in range(n):
+            out[i, j] = Q[i, j] * sc
+        rot_only[j] = ro
+        windex[j] = np.nan
+        ref = 0.0
+        for i in range(n):
+            ref += out[i, j].real ** 2 + out[i, j].imag ** 2
+        ia, ib = (irz, iry) if ro else (iy, iz)
+        if ia.size == 0:
+            continue
+        sign = -1.0 if ro else 1.0  # rotations: (a, b) = (rz, −ry)
+        half, cross = 0.0, 0.0
+        for t in range(ia.size):
+            a = out[ia[t], j]
+            b = sign * out[ib[t], j]
+            half += a.real ** 2 + a.imag ** 2 + b.real ** 2 + b.imag ** 2
+            cross += a.real * b.imag - a.imag * b.real
+        if 2.0 * half > 1e-12 * ref:
+            windex[j] = -2.0 * cross / half
