@@ -5,7 +5,9 @@ Modules: :mod:`~windmill_fe.linear.eigensolver` (the verified eigen-solver, mode
 whirl), :mod:`~windmill_fe.linear.modes` (:func:`modal`), :mod:`~windmill_fe.linear.tracking`
 (:func:`campbell`, critical speeds), :mod:`~windmill_fe.linear.response`
 (:func:`unbalance_response`, :func:`frf`), :mod:`~windmill_fe.linear.shapes` (MAC, shape
-normalisation, eigenvalue clusters), :mod:`~windmill_fe.linear.arguments`; the numerical
+normalisation, eigenvalue clusters), :mod:`~windmill_fe.linear.processing` (selection,
+normalisation and whirl of the modes; compiled with the other kernels),
+:mod:`~windmill_fe.linear.arguments`; the numerical
 kernels (LU, Krylov–Schur, dense QEP, inertia counts) are in :mod:`windmill_fe.system.linalg`.
 
 Equation of motion at reference speed Ω [rad/s] (ARCHITECTURE.md):
