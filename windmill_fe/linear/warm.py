@@ -89,7 +89,7 @@ class NewtonWarmStart:
         if (np.abs(lam - pred) >= 0.5 * near).any() or (lam.imag <= 0).any():
             return "a prediction converged to another eigenvalue"
         d = np.abs(lam[:, None] - lam[None, :])
-        np.fill_diagonal(d, np.inf)
+        d.flat[::d.shape[0] + 1] = np.inf  # the diagonal (np.fill_diagonal, cheaper)
         if (d.min(axis=1) <= 1e-8 * np.abs(lam)).any():
             return "two predictions converged to the same eigenvalue"
         return None
@@ -111,7 +111,7 @@ class NewtonWarmStart:
             return None
         pred, move = self.predict(speed)  # move 0 without history: only the checks after
         dist = np.abs(pred[:, None] - pred[None, :])
-        np.fill_diagonal(dist, np.inf)
+        dist.flat[::dist.shape[0] + 1] = np.inf  # the diagonal (np.fill_diagonal, cheaper)
         near = dist.min(axis=1)
         if (near <= PREDICTION_SEPARATION * move).any():
             return self.refuse("predictions too close for their move (veering or crossing)")
