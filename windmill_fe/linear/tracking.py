@@ -136,20 +136,22 @@ def _campbell(s, speeds, n_modes, n_cand, orders, refine):
     f = LAM.imag / (2 * np.pi)
     for e in orders:
         g = f - e * speeds[:, None] / (2 * np.pi)
-        for k in range(LAM.shape[1]):
-            for i in range(ns):
-                gi = g[i, k]
-                if not np.isfinite(gi):
-                    continue
-                if gi == 0.0:
-                    crit.append(_crit(k, e, speeds[i], f[i, k], WH[i, k]))
-                    continue
-                if i + 1 < ns and np.isfinite(g[i + 1, k]) and gi * g[i + 1, k] < 0:
-                    crit.append(_refine_critical(s, k, e, speeds[i], speeds[i + 1], gi,
-                                                 g[i + 1, k], SQ[i][:, SC[i][k]],
-                                                 SQ[i + 1][:, SC[i + 1][k]],
-                                                 LAM[i, k], LAM[i + 1, k], WH[i, k],
-                                                 WH[i + 1, k], n_cand, refine))
+        # each finite g = 0 (a critical speed on the grid) and each sign change between
+        # neighbouring finite values (refined), mode by mode then by speed
+        fin = np.isfinite(g)
+        on_grid = fin & (g == 0.0)
+        change = np.zeros_like(fin)
+        change[:-1] = fin[:-1] & fin[1:] & (g[:-1] * g[1:] < 0)
+        for k, i in zip(*np.nonzero((on_grid | change).T)):
+            k, i = int(k), int(i)
+            if on_grid[i, k]:
+                crit.append(_crit(k, e, speeds[i], f[i, k], WH[i, k]))
+            else:
+                crit.append(_refine_critical(s, k, e, speeds[i], speeds[i + 1], g[i, k],
+                                             g[i + 1, k], SQ[i][:, SC[i][k]],
+                                             SQ[i + 1][:, SC[i + 1][k]],
+                                             LAM[i, k], LAM[i + 1, k], WH[i, k],
+                                             WH[i + 1, k], n_cand, refine))
     crit.sort(key=lambda c: (c["speed_rad_s"], c["mode"]))
     return Campbell(speeds=speeds, eigenvalues=LAM, whirl=WH, mac=MAC, engine_orders=orders,
                     critical_speeds=crit)
