@@ -12,27 +12,66 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 
+PATTERN_KEYS_MAX_NNZ = 20000  # Pattern: the union by sorted NumPy keys up to this many entries in
+                             # all (measured: 0.18 ms against 0.38 ms by sparse sums at 8.8 k
+                             # entries, 0.87 ms against 0.54 ms at 45 k; 204-DOF rotor
+                             # 0.12 ms against 0.54 ms), by SciPy sparse sums above (linear)
+
+
 class Pattern:
     """Union sparsity pattern (CSC) of several n × n matrices with their values aligned to it,
     so that any linear combination is one vector operation plus a CSC constructor.
 
-    Built with SciPy's sparse kernels, linear in the number of stored entries: the union is
-    the structure of Σ_i S_i + I (S_i = A_i's structure with ones, explicit zeros included;
-    the diagonal is always kept, for shifts and regularisation), and A_i's entries are placed
+    The union holds every stored entry (explicit zeros included) and the diagonal (always
+    kept, for shifts and regularisation). Small patterns (≤ :data:`PATTERN_KEYS_MAX_NNZ`
+    entries in all; the per-call cost of SciPy's constructors dominates there) are merged by
+    NumPy on the column-major keys j·n + i (CSR or CSC input read as it is): the union is
+    the sorted keys without repeats, each entry's position a binary search. Larger ones with
+    SciPy's sparse kernels, linear in the number of stored entries: the union is the
+    structure of Σ_i S_i + I (S_i = A_i's structure with ones), and A_i's entries are placed
     by the elementwise product of S_i with the union numbered 1…nnz, which lists the union
     position of every entry of A_i in A_i's canonical order. (Measured: at 2 404 DOFs with a
     dense modal damping matrix, 2.9 M entries, np.unique on coordinate keys took 6.5 s.)"""
 
     def __init__(self, mats: dict, n: int):
         self.n = n
-        canon, ones = {}, []
+        canon = {}
         for name, A in mats.items():
-            A = sp.csc_matrix(A)
-            if not A.has_canonical_format:
-                A = A.copy()  # sum_duplicates works in place: not on the caller's arrays
-                A.sum_duplicates()
+            if not (sp.issparse(A) and A.format in ("csr", "csc") and A.has_canonical_format):
+                A = sp.csc_matrix(A)
+                if not A.has_canonical_format:
+                    A = A.copy()  # sum_duplicates works in place: not on the caller's arrays
+                    A.sum_duplicates()
             canon[name] = A
-            ones.append(sp.csc_matrix((np.ones(A.nnz), A.indices, A.indptr), shape=(n, n)))
+        if sum(A.nnz for A in canon.values()) <= PATTERN_KEYS_MAX_NNZ:
+            self._merge_keys(canon, n)
+        else:
+            self._merge_sparse({k: sp.csc_matrix(A) for k, A in canon.items()}, n)
+
+    def _merge_keys(self, canon, n):
+        runs = [np.arange(n, dtype=np.int64) * (n + 1)]  # the diagonal
+        for A in canon.values():
+            major = np.repeat(np.arange(n, dtype=np.int64), np.diff(A.indptr))
+            minor = A.indices.astype(np.int64)
+            runs.append(major * n + minor if A.format == "csc" else minor * n + major)
+        keys = np.sort(np.concatenate(runs))
+        keys = keys[np.concatenate([[True], keys[1:] != keys[:-1]])]
+        cols = keys // n
+        self.indices = (keys - cols * n).astype(np.int32)
+        self.indptr = np.searchsorted(cols, np.arange(n + 1)).astype(np.int32)
+        self.data = {}
+        for (name, A), run in zip(canon.items(), runs[1:]):
+            d = np.zeros(keys.size, dtype=A.dtype if A.nnz else float)
+            if A.nnz:
+                pos = np.searchsorted(keys, run)
+                if not np.array_equal(keys[pos], run):  # cannot happen: A ⊆ union
+                    raise AssertionError("sparsity pattern merge lost entries")
+                d[pos] = A.data
+            self.data[name] = d
+
+    def _merge_sparse(self, canon, n):
+        ones = [sp.csc_matrix((np.ones(A.nnz), A.indices, A.indptr), shape=(n, n))
+                for A in canon.values()]
         union = sp.identity(n, format="csc")
         for S in ones:
             union = union + S  # all entries ≥ 1: no cancellation, the exact union
@@ -131,6 +170,38 @@ class Pattern:
             self._tperm = T.data.astype(np.int64) - 1 if same else None
         return self._tperm
 
+    def diagonal(self, data) -> np.ndarray:
+        """The diagonal of the matrix with ``data`` (every column stores its diagonal entry)."""
+        if not hasattr(self, "_diag_pos"):
+            rows, cols = self.rows_cols
+            self._diag_pos = np.flatnonzero(rows == cols)  # one per column, in column order
+        return data[self._diag_pos]
+
+    def csr_stack(self, datas) -> sp.csr_matrix:
+        """[A_1; A_2; …] (len(datas)·n × n CSR, canonical, int32 indices, without explicit
+        zeros: what ``sp.vstack`` of the CSR forms then ``eliminate_zeros`` give) of the
+        matrices with ``datas`` on the pattern: one SciPy constructor."""
+        n = self.n
+        if not hasattr(self, "_csr_order"):
+            rows, cols = self.rows_cols
+            o = np.argsort(rows, kind="stable")  # storage order is by column: by row, column
+            self._csr_order = (o, rows[o], cols[o].astype(np.int32))
+        o, r_o, c_o = self._csr_order
+        vals, ind, counts = [], [], []
+        for d in datas:
+            do = d[o]
+            nz = do != 0
+            vals.append(do[nz])
+            ind.append(c_o[nz])
+            counts.append(np.bincount(r_o[nz], minlength=n))
+        indptr = np.zeros(len(datas) * n + 1, np.int32)
+        np.cumsum(np.concatenate(counts), out=indptr[1:])
+        A = sp.csr_matrix((np.concatenate(vals), np.concatenate(ind), indptr),
+                          shape=(len(datas) * n, n))
+        A.has_sorted_indices = True
+        A.has_canonical_format = True
+        return A
+
     def norm1(self, data) -> float:
         """‖A‖₁ (largest absolute column sum) of the matrix with ``data`` on the pattern
         (every column holds its diagonal entry, so no column is empty)."""
@@ -153,15 +224,22 @@ class SpeedMatrices:
         self.system = system
         self.n = system.n
         self._fixed = None
+        self._last = None  # (speed, parts) of the last speed (speed-independent systems)
         if not system.speed_dependent:
             M, C, K, G = system.matrices_at(0.0)
             self._fixed = Pattern({"M": M, "C": C, "K": K, "G": G}, self.n)
 
     def parts(self, speed: float):
-        """(pattern, M data, D data, K data) at reference speed ``speed``."""
+        """(pattern, M data, D data, K data) at reference speed ``speed`` (shared arrays: not
+        to be written to; a speed-independent system's of the last speed asked are kept)."""
         if self._fixed is not None:
+            last = self._last
+            if last is not None and last[0] == speed:
+                return last[1]
             p = self._fixed
-            return p, p.data["M"], p.data["C"] + speed * p.data["G"], p.data["K"]
+            out = (p, p.data["M"], p.data["C"] + speed * p.data["G"], p.data["K"])
+            self._last = (speed, out)
+            return out
         M, C, K, G = self.system.matrices_at(speed)
         p = Pattern({"M": M, "D": C + speed * G, "K": K}, self.n)
         return p, p.data["M"], p.data["D"], p.data["K"]
