@@ -187,7 +187,7 @@ def krylov_warm_only(fn):
 
     def run():
         saved = warm.NewtonWarmStart.solve
-        warm.NewtonWarmStart.solve = lambda self, solver, speed: None
+        warm.NewtonWarmStart.solve = lambda self, solver, speed, *a: None
         try:
             return fn()
         finally:

@@ -70,7 +70,7 @@ def test_warm_started_campbell_equals_cold_solves(rotor, monkeypatch, compiled_o
     verification pass (the Newton warm path, tests/test_linear_newton.py, switched off: this
     is its fallback); the diagram equals cold verified sparse solves (1e-10) and dense
     solves (1e-9) at every speed, whirl included."""
-    monkeypatch.setattr(newton_warm.NewtonWarmStart, "solve", lambda self, solver, speed: None)
+    monkeypatch.setattr(newton_warm.NewtonWarmStart, "solve", lambda self, solver, speed, *a: None)
     calls = _spy(monkeypatch, eigensolver, "krylov_schur")
     c = linear.campbell(rotor, SPEEDS, N_MODES, refine=0)
     warm = [kw for kw in calls if kw.get("expand") is not None and kw.get("verify") is False]

@@ -184,11 +184,14 @@ class EigenSolver(ModeProcessing):
         return one_blas_thread()
 
     # ---------------------------------------------------------------- raw eigenpairs
-    def eig(self, speed: float, n_want: int, want_left: bool = False, v0=None) -> EigenPairs:
+    def eig(self, speed: float, n_want: int, want_left: bool = False, v0=None,
+            n_accurate: int | None = None) -> EigenPairs:
         """Finite eigenpairs at ``speed``: all (dense) or at least the ``n_want`` lowest
         oscillating ones (sparse). Uncoupled components are solved separately, so that their
         shapes are exactly zero on each other (and dense solves are smaller). ``v0``: the
-        Krylov start, or a function giving it (called only if a Krylov solve needs it)."""
+        Krylov start, or a function giving it (called only if a Krylov solve needs it).
+        ``n_accurate``: the Newton warm path refines only that many lowest pairs to full
+        accuracy, the rest (read only for tracking and the window) to ~1e-9 (warm.py)."""
         comps = self.components(speed)
         if len(comps) > 1:
             return self._eig_parts(speed, n_want, want_left, v0() if callable(v0) else v0, comps)
@@ -196,7 +199,7 @@ class EigenSolver(ModeProcessing):
             return self._eig_dense(speed, n_want, want_left)
         e = None
         if v0 is not None and self.band:
-            e = self.newton.solve(self, speed)  # checked there and by _verify, else Krylov
+            e = self.newton.solve(self, speed, n_accurate)  # checked there, by _verify, or Krylov
             if e is not None and self._verify(speed, e, n_want)[0] is not None:
                 e = self.newton.refuse("the verification (residuals, window) failed")
             self.newton.taken += e is not None

@@ -78,7 +78,7 @@ def _campbell(s, speeds, n_modes, n_cand, orders, refine):
     found = []  # the last eigen-solution (every pair found: the next speed's Krylov start)
 
     def candidates(speed, v0=None):
-        e = s.eig(speed, n_cand, v0=v0)
+        e = s.eig(speed, n_cand, v0=v0, n_accurate=n_modes)  # the extras: tracking only
         found[:] = [e]
         lam, Q, _, real, _ = s.select(e, n_cand)
         lam, Q, wh = s.finish(lam, Q, real)[:3]

@@ -1,6 +1,6 @@
 """The Newton warm path of the Campbell diagram (:class:`NewtonWarmStart`): every eigenpair
 found at the previous speed predicts its successor (λ extrapolated in Ω by the polynomial
-through the last three speeds where the pairs were tracked one from the other — fewer if
+through the last four speeds where the pairs were tracked one from the other — fewer if
 fewer; x the previous vector), refined by compiled residual inverse iteration on the band
 (:func:`~windmill_fe.system.linalg.qep_refine`, one complex band LU per pair; only the upper
 half plane: the matrices are real, the conjugates follow and are not returned — every
@@ -19,8 +19,9 @@ import numpy as np
 
 from windmill_fe.system.linalg import BAND_MAX, REFINE_TOL, EigenPairs, qep_refine, use_compiled
 
-EXTRAPOLATION_ORDER = 3  # points of the polynomial predicting λ(Ω): quadratic (measured on the
-                         # benchmark rotor: 3.6 steps a pair against 4.0 with linear)
+EXTRAPOLATION_ORDER = 4  # points of the polynomial predicting λ(Ω): cubic (measured on the
+                         # benchmark rotor, mean solves a pair with 2 / 3 / 4 / 5 points:
+                         # 3.96 / 3.58 / 3.43 / 3.31; the same frequencies to 2e-12)
 PREDICTION_SEPARATION = 4.0  # try Newton only where every prediction is at least this many
                              # times its own move |λ_pred − λ_prev| from every other one:
                              # then the basin of each pair (about half the distance to its
@@ -28,6 +29,11 @@ PREDICTION_SEPARATION = 4.0  # try Newton only where every prediction is at leas
                              # error (measured: ≲ 1 % of the move on the benchmark rotor)
 ACCEPT_TOL = REFINE_TOL  # largest last relative change of λ of a pair passed on (one
                          # stopped after REFINE_MAXIT steps above it: not converged)
+TRACKING_TOL = 1e-7  # the stopping tolerance of the pairs beyond the ``n_accurate`` lowest
+                     # (tracking candidates and window guards: never shown, read only by the
+                     # MAC assignment and the window count): λ then within ~1e-9 of its limit
+                     # (measured on the benchmark rotor: 1.1e-9 at most, from 3.8 to 2.8
+                     # solves a pair), its backward error checked as every other's
 
 
 class NewtonWarmStart:
@@ -99,9 +105,12 @@ class NewtonWarmStart:
         self.why = why
         return None
 
-    def solve(self, solver, speed) -> EigenPairs | None:
+    def solve(self, solver, speed, n_accurate: int | None = None) -> EigenPairs | None:
         """The eigenpairs at ``speed`` refined from the history, checked (module doc), or
-        None (with the reason in ``why``)."""
+        None (with the reason in ``why``). ``n_accurate``: only the pairs predicted lowest in
+        |λ| (that many) are refined to :data:`REFINE_TOL`, the others to :data:`TRACKING_TOL`;
+        if the refined order differs, the loose ones that came among the lowest are refined
+        again (None: every pair to REFINE_TOL)."""
         if self.prev is None or solver.system.speed_dependent or not use_compiled():
             # no compiled kernel: Krylov–Schur (the Python loop does not pay); speed-dependent
             # matrices: no stacked [M; C; G; K]
@@ -119,10 +128,21 @@ class NewtonWarmStart:
         kl, ku = pat.band[:2]
         if pat.mostly_full or kl + ku > BAND_MAX or 4 * (2 * kl + ku + 1) > pat.n:
             return None  # not a narrow band: the band LU of each step would not pay
-        out = qep_refine(pat, (dm, dd, dk), solver.stacked_mcgk()[0], speed, pred, X0,
-                         residuals=True)
+        tol = np.where(self.loose_pairs(pred, n_accurate), TRACKING_TOL, REFINE_TOL)
+        mcgk = solver.stacked_mcgk()[0]
+        out = qep_refine(pat, (dm, dd, dk), mcgk, speed, pred, X0, tol=tol, residuals=True)
         lam, X, corr, self.steps, res1, x1 = out
-        if not (corr <= ACCEPT_TOL).all():
+        if (tol > REFINE_TOL).any():
+            low = np.argsort(np.abs(lam), kind="stable")[:n_accurate]
+            again = low[tol[low] > REFINE_TOL]
+            if again.size:  # the order changed: those lowest now to the full tolerance
+                more = qep_refine(pat, (dm, dd, dk), mcgk, speed, lam[again], X[:, again],
+                                  residuals=True)
+                lam[again], X[:, again], corr[again] = more[:3]
+                self.steps[again] += more[3]
+                res1[again], x1[again] = more[4:]
+                tol[again] = REFINE_TOL
+        if not (corr <= np.maximum(tol, ACCEPT_TOL)).all():
             return self.refuse(f"not converged (relative change of λ {np.nanmax(corr):.1e})")
         why = self.check(lam, pred, near)
         if why is not None:
@@ -133,6 +153,15 @@ class NewtonWarmStart:
         norms = (self._mk_norms[1], pat.norm1(dd), self._mk_norms[2])
         return EigenPairs(lam, X, None, wref, "sparse", solver.sigma,
                           self.backward_errors(norms, lam, res1, x1))
+
+    @staticmethod
+    def loose_pairs(pred, n_accurate):
+        """Which pairs are refined to :data:`TRACKING_TOL` only: all but the ``n_accurate``
+        lowest predictions in |λ| (none if ``n_accurate`` is None)."""
+        loose = np.zeros(pred.size, bool)
+        if n_accurate is not None:
+            loose[np.argsort(np.abs(pred), kind="stable")[n_accurate:]] = True
+        return loose
 
     @staticmethod
     def backward_errors(norms, lam, res1, x1):
