@@ -1,7 +1,9 @@
-"""The Campbell's tracking-only pairs refined to a looser tolerance (issue 17, item 2;
-windmill_fe/linear/warm.py ``TRACKING_TOL``, windmill_fe/system/linalg/newton.py per-pair
-``tol``): the n_modes lowest pairs at every speed (the ones shown) stop at
-``REFINE_TOL`` = 1e-10 as before, the extra tracking candidates and window guards at 1e-7.
+"""The Campbell's tracking-only pairs (issue 17, item 2; windmill_fe/linear/warm.py
+``TRACKING_TOL``, windmill_fe/system/linalg/newton.py per-pair ``tol``): the n_modes lowest
+pairs at every speed (the ones shown) stop at ``REFINE_TOL`` = 1e-10 as before, the extra
+tracking candidates at 1e-7; the Krylov solution's two guard pairs beyond the candidates are
+not refined at warm speeds, and the window count there ends in the widest gap above the
+shown modes (among the candidates).
 
 References: the same kernel with one tolerance for all pairs (the pairs are refined
 independently, so the tight ones must be bit-identical) and dense QZ at every speed.
@@ -11,11 +13,13 @@ from __future__ import annotations
 import numpy as np
 
 from windmill_fe import linear
+from windmill_fe.linear import eigensolver
 from windmill_fe.linear import warm as newton_warm
 from windmill_fe.system.linalg import newton
 from test_linear import rotor_system
-from test_linear_newton import (N_MODES, N_WANT, SPEED1, _by_frequency,  # noqa: F401
-                                _newton_inputs, _solvers, bench_rotor, compiled_on)
+from test_linear_newton import (N_MODES, N_WANT, SPEED0, SPEED1, _by_frequency,  # noqa: F401
+                                _drop_lowest, _lowest, _newton_inputs, _solvers, _tampered,
+                                bench_rotor, compiled_on)
 
 
 def test_loose_pairs_stop_earlier_and_the_tight_ones_do_not_change(compiled_on):
@@ -69,20 +73,22 @@ def test_campbell_with_loose_tracking_pairs_is_the_dense_one(bench_rotor, monkey
     """The timed Campbell (benchmark rotor, 20 speeds × 6 modes): every shown frequency
     identical to the run with every pair at REFINE_TOL (the shown pairs are refined exactly as
     before), to the dense QZ at every speed to 1e-9, fewer kernel solves in all, every warm
-    speed still by Newton."""
+    speed still by Newton and with the 10 candidates only (no guards)."""
     system, speeds = bench_rotor
-    steps = []
+    steps, sizes = [], []
     orig = newton_warm.qep_refine
 
     def spy(*a, **kw):
         out = orig(*a, **kw)
         steps.append(int(out[3].sum()))
+        sizes.append(out[0].size)
         return out
     monkeypatch.setattr(newton_warm, "qep_refine", spy)
     made = _solvers(monkeypatch)
     c = linear.campbell(system, speeds, N_MODES, refine=0)
     loose_steps = sum(steps)
     assert made[-1].newton.taken == speeds.size - 1, made[-1].newton.why
+    assert sizes == [N_MODES + 4] * (speeds.size - 1)   # n_cand = 6 + n_extra 4
     steps.clear()
     monkeypatch.setattr(newton_warm, "TRACKING_TOL", newton.REFINE_TOL)
     c_tight = linear.campbell(system, speeds, N_MODES, refine=0)
@@ -93,3 +99,23 @@ def test_campbell_with_loose_tracking_pairs_is_the_dense_one(bench_rotor, monkey
         present = np.isfinite(c.eigenvalues[i])
         np.testing.assert_allclose(_by_frequency(c.eigenvalues[i, present]),
                                    _by_frequency(dense.eigenvalues), rtol=1e-9)
+
+
+def test_a_missed_pair_is_caught_by_the_shown_window(monkeypatch, compiled_on):
+    """With the Campbell's window (n_accurate = 6 of the 10 candidates, no guards), predictions
+    that miss the lowest pair are still refused by the inertia count of the window (up to the
+    widest gap above the 6th) and the speed solved by Krylov–Schur: the dense 10 lowest to
+    1e-9. Control: with the verification off the lowest pair is missing from the result."""
+    rotor = rotor_system(40)
+    dense = _lowest(eigensolver.EigenSolver(rotor, sparse=False).eig(SPEED1, 0), N_WANT)
+    s, v0 = _tampered(rotor, SPEED0, _drop_lowest)
+    e = s.eig(SPEED1, N_WANT, v0=v0, n_accurate=6)
+    assert s.newton.taken == 0 and s.newton.refused == 1, s.newton.why
+    np.testing.assert_allclose(_lowest(e, N_WANT), dense, rtol=1e-9)
+
+    monkeypatch.setattr(eigensolver.EigenSolver, "_verify", lambda self, *a: (None, True))
+    s, v0 = _tampered(rotor, SPEED0, _drop_lowest)
+    e = s.eig(SPEED1, N_WANT, v0=v0, n_accurate=6)
+    assert s.newton.taken == 1
+    assert not np.isclose(np.abs(_lowest(e, 1)), np.abs(dense[np.argmin(np.abs(dense))]),
+                          rtol=1e-6).any()

@@ -199,8 +199,10 @@ class EigenSolver(ModeProcessing):
             return self._eig_dense(speed, n_want, want_left)
         e = None
         if v0 is not None and self.band:
-            e = self.newton.solve(self, speed, n_accurate)  # checked there, by _verify, or Krylov
-            if e is not None and self._verify(speed, e, n_want)[0] is not None:
+            # checked there and by _verify, else Krylov; with n_accurate (a Campbell) only the
+            # n_want candidates are refined and the window counted up to the shown ones'
+            e = self.newton.solve(self, speed, n_accurate, n_want if n_accurate else None)
+            if e is not None and self._verify(speed, e, n_accurate or n_want)[0] is not None:
                 e = self.newton.refuse("the verification (residuals, window) failed")
             self.newton.taken += e is not None
         by_newton = e is not None

@@ -47,7 +47,10 @@ def campbell(system, speeds, n_modes: int = 8, engine_orders=(1.0,), *,
     checked; else, or if that fails, Krylov–Schur with the compiled Arnoldi expansion on the
     band LU, else ARPACK,
     :func:`~windmill_fe.system.linalg.arpack_eigs`), each result checked as a cold solve's
-    (residuals, inertia count of the window) and redone cold, verified, if it fails.
+    (residuals, inertia count of the window) and redone cold, verified, if it fails. On the
+    Newton path only the shown ``n_modes`` pairs are refined to full accuracy, the other
+    candidates (read only by the MAC assignment) to ~1e-9, and the window count covers the
+    shown modes up to the widest gap above them among the candidates.
 
     Returns a :class:`~windmill_fe.results.Campbell`; ``mac`` holds the MAC of each tracked
     shape with its predecessor (low values flag uncertain tracking, e.g. at veering; 1 where

@@ -105,12 +105,15 @@ class NewtonWarmStart:
         self.why = why
         return None
 
-    def solve(self, solver, speed, n_accurate: int | None = None) -> EigenPairs | None:
+    def solve(self, solver, speed, n_accurate: int | None = None,
+              n_keep: int | None = None) -> EigenPairs | None:
         """The eigenpairs at ``speed`` refined from the history, checked (module doc), or
         None (with the reason in ``why``). ``n_accurate``: only the pairs predicted lowest in
         |λ| (that many) are refined to :data:`REFINE_TOL`, the others to :data:`TRACKING_TOL`;
         if the refined order differs, the loose ones that came among the lowest are refined
-        again (None: every pair to REFINE_TOL)."""
+        again (None: every pair to REFINE_TOL). ``n_keep``: only the pairs predicted lowest
+        (that many) are refined at all (the Krylov solution's guard values beyond them are
+        dropped; the caller's window count then ends below them)."""
         if self.prev is None or solver.system.speed_dependent or not use_compiled():
             # no compiled kernel: Krylov–Schur (the Python loop does not pay); speed-dependent
             # matrices: no stacked [M; C; G; K]
@@ -119,6 +122,11 @@ class NewtonWarmStart:
         if speed == s0 or lam0.size == 0:
             return None
         pred, move = self.predict(speed)  # move 0 without history: only the checks after
+        if n_keep is not None and pred.size > n_keep:
+            keep = np.sort(np.argsort(np.abs(pred), kind="stable")[:n_keep])
+            pred, move, X0 = pred[keep], move[keep], X0[:, keep]
+            self.prev = (s0, lam0[keep], X0)
+            self.trail = [(si, li[keep]) for si, li in self.trail]
         dist = np.abs(pred[:, None] - pred[None, :])
         dist.flat[::dist.shape[0] + 1] = np.inf  # the diagonal (np.fill_diagonal, cheaper)
         near = dist.min(axis=1)
