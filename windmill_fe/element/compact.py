@@ -83,3 +83,52 @@ class CompactJacobian:
                             shape=(self.n, self.rows.size))
         out += (inc @ (self.S * xt[:, self.cols]).T).T
         return out.T
+
+    # --- the few samples and products a sampled-Jacobian consumer needs (issue 18: the
+    # --- reduced monodromy's streamed step matrices), no dense (N, n_loc, n_loc) array formed
+    def take(self, idx) -> "CompactJacobian":
+        """The samples ``idx`` (an integer array; its flat order) as a CompactJacobian."""
+        idx = np.asarray(idx, np.int64).ravel()
+        return CompactJacobian(self.rows, self.cols, self.S[idx], self.Q, self.A[idx],
+                               self.B[idx])
+
+    def windowed_sum(self, windows, weights) -> "CompactJacobian":
+        """Σ_k w_k J(t_windows[b, k]) for each row b of ``windows`` (b, k) sample indices and
+        ``weights`` (k,) (e.g. Simpson's rule over a step): b samples. Linear in S, A, B: the
+        compact blocks weighted and summed."""
+        w = np.asarray(weights, float)
+        idx = np.asarray(windows, np.int64)
+        return CompactJacobian(self.rows, self.cols, np.einsum("k,bkp->bp", w, self.S[idx]),
+                               self.Q, np.einsum("k,bkij->bij", w, self.A[idx]),
+                               np.einsum("k,bkij->bij", w, self.B[idx]))
+
+    def sample_peaks(self) -> np.ndarray:
+        """(N,) an upper bound of max_ij |J_ij(t)| per sample (zero exactly where S, A and B
+        are): max |S| + max_i Σ_r |Q_ir| max_j |A_rj| + max_j Σ_r |Q_jr| max_i |B_ir|."""
+        N = self.n_time
+        q = np.abs(self.Q).sum(axis=1).max(initial=0.0)
+        peak = np.abs(self.S).reshape(N, -1).max(axis=1, initial=0.0)
+        peak += q * np.abs(self.A).reshape(N, -1).max(axis=1, initial=0.0)
+        peak += q * np.abs(self.B).reshape(N, -1).max(axis=1, initial=0.0)
+        return peak
+
+    def nonzero_samples(self) -> np.ndarray:
+        """(N,) bool: the samples with a nonzero compact block (a nonzero Jacobian)."""
+        N = self.n_time
+        return (self.S.reshape(N, -1).any(axis=1) | self.A.reshape(N, -1).any(axis=1)
+                | self.B.reshape(N, -1).any(axis=1))
+
+    def left_product(self, M) -> np.ndarray:
+        """M J(t) for every sample, (N, m, n_loc), for a dense M (m, n_loc): (M Q) A + (M B) Qᵀ
+        + M S with S as one sparse (N n_loc, n_loc) block column (m · n_pairs flops per sample
+        for S instead of m n_loc² for the dense product)."""
+        M = np.asarray(M, float)
+        N, n = self.n_time, self.n
+        out = np.matmul(M @ self.Q, self.A)                   # (N, m, n)
+        out += np.matmul(np.matmul(M, self.B), self.Q.T)
+        if self.rows.size:
+            St = sp.csr_matrix((self.S.ravel(), (
+                (np.arange(N)[:, None] * n + self.cols).ravel(), np.tile(self.rows, N))),
+                shape=(N * n, n))                             # row t n + j: S(t)ᵀ row j
+            out += np.swapaxes((St @ M.T).reshape(N, n, -1), 1, 2)
+        return out

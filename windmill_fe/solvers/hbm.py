@@ -790,14 +790,14 @@ class HarmonicBalance(OnePassFormulation):
         t = th / w if w else th * np.nan
         return t, q
 
-    def linearization(self, y, lam, n_time: int | None = None, samples=None) -> dict:
+    def linearization(self, y, lam, n_time: int | None = None, samples=None,
+                      compact: bool = False) -> dict:
         """What Hill's method needs at a solution: speed, base frequency ω = Ω/ν, the angles θ,
-        the element Jacobians ∂f/∂q, ∂f/∂v on the nonlinear DOFs (n_nl, n_nl, N) along the
-        orbit, ``nl_index`` and the linear matrices M, D = C + ΩG, K at that speed (sparse).
-        ``n_time``: N angles (default: the AFT grid); ``samples``: only these indices of them."""
+        the element Jacobians ∂f/∂q, ∂f/∂v on the nonlinear DOFs (n_nl, n_nl, N; ``compact``
+        with ``samples``: CompactJacobians where the element has them), ``nl_index``, M, D =
+        C + ΩG, K (sparse). ``n_time``: N angles (default: the AFT grid); ``samples``: these."""
         self._apply(lam)
-        speed = self._speed_of(lam)
-        Y = self._phys(y)
+        speed, Y = self._speed_of(lam), self._phys(y)
         d = self._linear(speed)
         N = self.n_time if n_time is None else int(n_time)
         th = 2 * np.pi * (np.arange(N) if samples is None else np.asarray(samples)) / N
@@ -818,7 +818,7 @@ class HarmonicBalance(OnePassFormulation):
                 q = (X.T @ E).real
                 v = (X.T @ (1j * (speed / self.nu) * self.harmonics[:, None] * E)).real
                 phi = self.nu * th
-            _, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=True, speed=speed)
+            _, Ju, Jv = self.problem.evaluate_nl(q, v, phi, True, speed, compact)
         else:
             Ju = Jv = np.zeros((0, 0, th.size))
         return dict(speed=speed, omega=speed / self.nu, theta=th, Ju=Ju, Jv=Jv,

@@ -83,6 +83,9 @@ PADE_THETA = 4.0
 PADE_POWER_ITERATIONS = 32
 #: the element Jacobians sampled in parts of at most this many entries each (128 MB)
 STREAM_ENTRIES = 16_000_000
+#: the streamed parts in the element's compact form (J = S + Q A + B Qᵀ, CompactJacobian)
+#: where the formulation and the element offer it; False: the dense samples (the reference)
+COMPACT_STREAM = True
 
 
 def default_mode_count(M, K, nl_index, highest_frequency: float) -> int:
@@ -265,21 +268,27 @@ def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None, propagat
     if contact_steps is None:
         contact_steps = _array_steps(lin, steps_total, q)
 
-    def A_of(Jq, Jd):                                       # A0 + the contact part (b, N, N)
-        A = np.broadcast_to(A0, (Jq.shape[0], N, N)).copy()
-        A[:, r:, :nl] += Mnl @ Jq
-        A[:, r:, r:r + nl] += Mnl @ Jd
+    def A_of(Pq, Pd):                                       # A0 + the contact part (b, N, N)
+        A = np.broadcast_to(A0, (Pq.shape[0], N, N)).copy()   # from P = M_r⁻¹[:, :nl] J
+        A[:, r:, :nl] += Pq
+        A[:, r:, r:r + nl] += Pd
         return A
     Phi = np.eye(N)
     done = 0                                                # steps multiplied into Φ
     for steps, starts, Jut, Jvt in contact_steps:
+        compact = hasattr(Jut, "left_product")              # CompactJacobian samples
+        n_held = Jut.n_time if compact else Jut.shape[0]
         for first in range(0, steps.size, chunk):
             i = steps[first:first + chunk]
-            samples = (starts[first:first + chunk, None] + np.arange(q + 1)) % Jut.shape[0]
-            Su, Sv = Jut[samples], Jvt[samples]             # (b, q + 1, nl, nl)
-            Iu, Iv = np.einsum("k,bkij->bij", wS, Su), np.einsum("k,bkij->bij", wS, Sv)
-            Aa, Ab = A_of(Su[:, 0], Sv[:, 0]), A_of(Su[:, -1], Sv[:, -1])
-            Om = h * A_of(Iu, Iv)
+            samples = (starts[first:first + chunk, None] + np.arange(q + 1)) % n_held
+            if compact:      # M_r⁻¹ J from the compact blocks; the end samples each once
+                Aa, Ab, Om = _compact_step_matrices(A_of, Mnl, Jut, Jvt, samples, wS, h)
+            else:
+                Su, Sv = Jut[samples], Jvt[samples]         # (b, q + 1, nl, nl)
+                Iu, Iv = np.einsum("k,bkij->bij", wS, Su), np.einsum("k,bkij->bij", wS, Sv)
+                Aa = A_of(Mnl @ Su[:, 0], Mnl @ Sv[:, 0])
+                Ab = A_of(Mnl @ Su[:, -1], Mnl @ Sv[:, -1])
+                Om = h * A_of(Mnl @ Iu, Mnl @ Iv)
             Om += (h * h / 12) * _commutator_of_first_order(Ab, Aa, r)
             E = step_map(Om)
             for j, step in enumerate(i):
@@ -288,6 +297,21 @@ def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None, propagat
                 done = int(step) + 1
     Phi = _apply_power(Phi, E0_powers, steps_total - done)
     return Phi, r - nl
+
+
+def _compact_step_matrices(A_of, Mnl, Ju, Jv, samples, wS, h):
+    """(A at the steps' first samples, A at their last, h A of the Simpson integral) of steps
+    whose samples are ``samples`` (b, q + 1), from CompactJacobian samples Ju, Jv
+    (:meth:`~windmill_fe.element.compact.CompactJacobian.left_product`: M_r⁻¹[:, :nl] J
+    without the dense J; ∫J = the compact blocks weighted, :meth:`windowed_sum`); a step's
+    last sample is the next one's first: each end sample's A formed once."""
+    ends, inv = np.unique(samples[:, [0, -1]], return_inverse=True)
+    inv = inv.reshape(-1, 2)
+    Ae = A_of(Ju.take(ends).left_product(Mnl), Jv.take(ends).left_product(Mnl))
+    Om = A_of(Ju.windowed_sum(samples, wS).left_product(Mnl),
+              Jv.windowed_sum(samples, wS).left_product(Mnl))
+    Om *= h
+    return Ae[inv[:, 0]], Ae[inv[:, 1]], Om
 
 
 class _StreamedSteps:
@@ -304,10 +328,11 @@ class _StreamedSteps:
     then the per-entry min, max and sum over the samples (each once) are kept for the scan
     of the whole period and its mean."""
 
-    def __init__(self, formulation, y, lam, n_time, steps_total, q, lin):
+    def __init__(self, formulation, y, lam, n_time, steps_total, q, lin, compact=False):
         self.args = (formulation, y, lam, int(n_time))
         self.lin = lin                                       # its linear part (K: the floor)
         self.steps_total, self.q = int(steps_total), int(q)
+        self.compact = bool(compact)                         # linearization(…, compact=True)
         nl = max(len(lin["nl_index"]), 1)
         self.per = max(1, STREAM_ENTRIES // (self.q * nl * nl))   # steps per part
         self.varying = False
@@ -322,34 +347,46 @@ class _StreamedSteps:
                       for a, b in zip(self.stats, new)]
 
     def _decide(self, Jts, peaks, zero_seen):
-        """Set ``varying`` by the two-sample test (class doc) on this part."""
+        """Set ``varying`` by the two-sample test (class doc) on this part (compact samples:
+        the sample of the largest peak bound, made dense)."""
         k = int(np.argmax(np.maximum(*peaks)))
         if not zero_seen or max(p[k] for p in peaks) == 0:
             return
-        two = [np.stack([np.zeros_like(J[k]), J[k]], axis=-1) for J in Jts]
+        two = [np.stack([np.zeros_like(Jk), Jk], axis=-1)
+               for Jk in (_dense_sample(J, k) for J in Jts)]
         self.varying = not is_time_invariant(dict(self.lin, Ju=two[0], Jv=two[1]))
         if self.varying:
             self.stats = None
 
-    def __iter__(self):
+    def _part(self, samples):
+        """The Jacobians of these samples: samples-first dense arrays or CompactJacobians,
+        with their max |J| (compact: an upper bound) and nonzero flag per sample."""
         formulation, y, lam, n_time = self.args
+        kw = {"compact": True} if self.compact else {}
+        part = formulation.linearization(y, lam, n_time=n_time, samples=samples, **kw)
+        Ju, Jv = part["Ju"], part["Jv"]
+        if hasattr(Ju, "left_product") and hasattr(Jv, "left_product"):
+            return (Ju, Jv), [J.sample_peaks() for J in (Ju, Jv)], \
+                Ju.nonzero_samples() | Jv.nonzero_samples()
+        Jts = (_time_first(np.asarray(Ju)), _time_first(np.asarray(Jv)))   # (n_s, nl, nl)
+        flat = [J.reshape(len(samples), -1) for J in Jts]
+        peaks = [np.maximum(F.max(axis=1), -F.min(axis=1)) if F.shape[1]   # max |J|
+                 else np.zeros(len(samples)) for F in flat]
+        return Jts, peaks, (peaks[0] > 0) | (peaks[1] > 0)
+
+    def __iter__(self):
+        n_time = self.args[3]
         q = self.q
         self.varying, self.stats = False, None
         zero_seen = False
         for s0 in range(0, self.steps_total, self.per):
             c = min(self.steps_total, s0 + self.per) - s0
-            part = formulation.linearization(y, lam, n_time=n_time,
-                                             samples=np.arange(s0 * q, (s0 + c) * q + 1) % n_time)
-            Jts = (_time_first(part["Ju"]), _time_first(part["Jv"]))   # (c q + 1, nl, nl)
-            flat = [J.reshape(c * q + 1, -1) for J in Jts]
-            peaks = [np.maximum(F.max(axis=1), -F.min(axis=1)) if F.shape[1]   # max |J|
-                     else np.zeros(c * q + 1) for F in flat]
-            nz = (peaks[0] > 0) | (peaks[1] > 0)
+            Jts, peaks, nz = self._part(np.arange(s0 * q, (s0 + c) * q + 1) % n_time)
             if not self.varying:
                 zero_seen = zero_seen or not nz[:-1].all()
                 self._decide(Jts, peaks, zero_seen)
             if not self.varying:      # the last sample is the next part's first: each once
-                self._accumulate([J[:-1] for J in Jts])
+                self._accumulate([_time_first(np.asarray(J))[:-1] for J in Jts])
             act = np.nonzero(nz[:-1].reshape(c, q).any(axis=1) | nz[q::q])[0]
             if act.size:
                 yield s0 + act, act * q, Jts[0], Jts[1]
@@ -367,6 +404,11 @@ class _StreamedSteps:
         n = self.args[3]
         return dict(self.lin, Ju=(self.stats[0][2] / n)[..., None],
                     Jv=(self.stats[1][2] / n)[..., None])
+
+
+def _dense_sample(J, k):
+    """Sample k (n, n) of samples-first Jacobians: a dense array or a CompactJacobian."""
+    return J.take([k]).samples_first()[0] if hasattr(J, "left_product") else J[k]
 
 
 def _time_invariant(lin) -> bool:
@@ -414,7 +456,8 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     lin_given = lin
     if lin is None and _samples_by_part(formulation):
         lin = formulation.linearization(y, lam, n_time=n_time, samples=[0])   # the linear part
-        stream = _StreamedSteps(formulation, y, lam, n_time, steps_total, 2 * int(substeps), lin)
+        stream = _StreamedSteps(formulation, y, lam, n_time, steps_total, 2 * int(substeps), lin,
+                                compact=COMPACT_STREAM and _takes(formulation, "compact"))
     elif lin is None:
         lin = formulation.linearization(y, lam, n_time=n_time)
     w = float(lin["omega"])
@@ -497,8 +540,13 @@ def _modes_converged(res, result, n_max, convergence_tol):
 
 def _samples_by_part(formulation) -> bool:
     """Does ``formulation.linearization`` sample a part of the period (``samples=``)?"""
+    return _takes(formulation, "samples")
+
+
+def _takes(formulation, keyword) -> bool:
+    """Does ``formulation.linearization`` take ``keyword``?"""
     try:
-        return "samples" in inspect.signature(formulation.linearization).parameters
+        return keyword in inspect.signature(formulation.linearization).parameters
     except (TypeError, ValueError):
         return False
 
