@@ -386,7 +386,7 @@ class _StreamedSteps:
                 zero_seen = zero_seen or not nz[:-1].all()
                 self._decide(Jts, peaks, zero_seen)
             if not self.varying:      # the last sample is the next part's first: each once
-                self._accumulate([_time_first(np.asarray(J))[:-1] for J in Jts])
+                self._accumulate([_dense_samples(J)[:-1] for J in Jts])
             act = np.nonzero(nz[:-1].reshape(c, q).any(axis=1) | nz[q::q])[0]
             if act.size:
                 yield s0 + act, act * q, Jts[0], Jts[1]
@@ -409,6 +409,11 @@ class _StreamedSteps:
 def _dense_sample(J, k):
     """Sample k (n, n) of samples-first Jacobians: a dense array or a CompactJacobian."""
     return J.take([k]).samples_first()[0] if hasattr(J, "left_product") else J[k]
+
+
+def _dense_samples(J):
+    """The dense samples-first (N, n, n) of a dense array or a CompactJacobian."""
+    return J.samples_first() if hasattr(J, "left_product") else J
 
 
 def _time_invariant(lin) -> bool:
