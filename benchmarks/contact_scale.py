@@ -26,7 +26,9 @@ critical multipliers are compared first). ``--stability-today 24 48 96`` (defaul
 stability check of those points also with today's whole-period route (the Jacobians of the
 whole period in one linearization: the route before the streamed one), interleaved, 3 repeats
 each: CPU / wall min and median, the critical multipliers compared, and the exponents with
-either. ``--stability-expm 24 48 96`` (default) does the same against the expm step
+either. ``--stability-dense 24 48 96`` (default) the same against the dense streamed
+samples (``dense_stream``: the route before the compact one, COMPACT_STREAM off).
+``--stability-expm 24 48 96`` (default) does the same against the expm step
 propagator (``expm_steps``: scipy's expm on every contact step, the reference; the default
 'auto' takes the scaled Padé (3,3) from 256 states on). ``--verify`` compares Hill
 (Craig–Bampton, the same modes) with the reduced monodromy on three points of the shipped
@@ -249,6 +251,20 @@ class expm_steps:
 
     def __exit__(self, *exc):
         self.sr.PADE_MIN_STATES = self.saved
+
+
+class dense_stream:
+    """The streamed stability route before the compact one: the element Jacobians of each part
+    as dense (N, n_nl, n_nl) samples (``COMPACT_STREAM`` off); everything else as now."""
+
+    def __enter__(self):
+        import windmill_fe.solvers.stability_reduced as sr
+        self.sr, self.saved = sr, sr.COMPACT_STREAM
+        sr.COMPACT_STREAM = False
+        return self
+
+    def __exit__(self, *exc):
+        self.sr.COMPACT_STREAM = self.saved
 
 
 def stability_same_run(hb, y, speed=150.0, repeats=3, reference=None):
@@ -538,6 +554,10 @@ def main():
                     help="blade counts whose stability check is also run with the expm step "
                          "propagator (the reference route), interleaved (3 repeats each, same "
                          "point)")
+    ap.add_argument("--stability-dense", type=int, nargs="*", default=[24, 48, 96],
+                    help="blade counts whose stability check is also run with the dense "
+                         "streamed samples (the route before the compact one), interleaved "
+                         "(3 repeats each, same point)")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     print(f"load average {os.getloadavg()[0]:.1f} (2 cores shared)")
@@ -556,7 +576,7 @@ def main():
     if args.only_extras:
         return
     show(HEAD)
-    times, expm_times = {}, {}
+    times, expm_times, dense_times = {}, {}, {}
     for H in args.harmonics:
         for B in args.sizes:
             C = SIZES[B]
@@ -602,6 +622,18 @@ def main():
                       f"equal to {st['rel']:.1e} (relative), stable {st['stable']}", flush=True)
                 expm_times[(H, B)] = (rows[False]["c_point"] + st["new"][0],
                                       rows[False]["c_point"] + st["today"][0])
+            if B in args.stability_dense and not args.no_stability:
+                st = stability_same_run(formulation(B, C, H), rows[False]["y"],
+                                        reference=dense_stream)
+                print(f"    stability, same run (CPU min / median, wall min / median [s]): "
+                      f"compact stream {st['new'][0]:.2f} / {st['new'][1]:.2f}, "
+                      f"{st['new'][2]:.2f} / {st['new'][3]:.2f}; dense stream "
+                      f"{st['today'][0]:.2f} / {st['today'][1]:.2f}, {st['today'][2]:.2f} / "
+                      f"{st['today'][3]:.2f}; |mu|max {st['mu']:.6f}, critical multipliers "
+                      f"equal to {st['rel']:.1e} (relative), stable {st['stable']}, load "
+                      f"{os.getloadavg()[0]:.1f}", flush=True)
+                dense_times[(H, B)] = (rows[False]["c_point"] + st["new"][0],
+                                       rows[False]["c_point"] + st["today"][0])
             if args.old and B == min(args.sizes) and H == 5:
                 show(fmt(point(formulation(B, C, H), old=True), B, C, f"{H} old"))
     for H in args.harmonics:
@@ -625,6 +657,13 @@ def main():
             e6 = np.polyfit(n, np.log([expm_times[(H, B)][1] for B in sizes]), 1)[0]
             print(f"        point + stability (same-run minima): ^{e5:.2f} (auto propagator), "
                   f"^{e6:.2f} (expm steps) over blades {sizes}")
+        sizes = [B for B in (24, 48, 96) if (H, B) in dense_times and (H, B) in times]
+        if len(sizes) >= 2:
+            n = np.log([times[(H, B)][0] for B in sizes])
+            e7 = np.polyfit(n, np.log([dense_times[(H, B)][0] for B in sizes]), 1)[0]
+            e8 = np.polyfit(n, np.log([dense_times[(H, B)][1] for B in sizes]), 1)[0]
+            print(f"        point + stability (same-run minima): ^{e7:.2f} (compact stream), "
+                  f"^{e8:.2f} (dense stream) over blades {sizes}")
     if args.old:
         hb = formulation()
         show(fmt(point(hb), "model", 32, 5))

@@ -205,7 +205,7 @@ def _spectral_radius_estimate(Om, iterations=PADE_POWER_ITERATIONS):
                         Om.shape[:-1]).copy()
     log_growth = np.zeros(Om.shape[0])
     for _ in range(iterations):
-        v = np.einsum("bij,bj->bi", Om, v)
+        v = np.matmul(Om, v[:, :, None])[:, :, 0]           # batched GEMV (BLAS)
         n = np.linalg.norm(v, axis=1)
         n[n == 0] = 1.0
         log_growth += np.log(n)
