@@ -300,6 +300,16 @@ def stability_same_run(hb, y, speed=150.0, repeats=3, reference=None):
     return row
 
 
+def print_same_run(st, new, ref):
+    """One line of a stability_same_run row: ``new`` vs ``ref`` (labels)."""
+    print(f"    stability, same run (CPU min / median, wall min / median [s]): {new} "
+          f"{st['new'][0]:.2f} / {st['new'][1]:.2f}, {st['new'][2]:.2f} / {st['new'][3]:.2f}; "
+          f"{ref} {st['today'][0]:.2f} / {st['today'][1]:.2f}, {st['today'][2]:.2f} / "
+          f"{st['today'][3]:.2f}; |mu|max {st['mu']:.6f}, critical multipliers equal to "
+          f"{st['rel']:.1e} (relative), stable {st['stable']}, load {os.getloadavg()[0]:.1f}",
+          flush=True)
+
+
 def point(hb, speed=150.0, old=False, dense=False, stability=True):
     """Figures of one HBM point (module doc); ``dense``: today's dense step (dense_step)."""
     from windmill_fe.solvers import arclength
@@ -601,39 +611,24 @@ def main():
                           flush=True)
             times[(H, B)] = (rows[False]["n_nl"], rows[False]["c_point"],
                              rows[False]["c_point"] + rows[False]["c_stab"])
-            if B in args.stability_today and not args.no_stability:
-                st = stability_same_run(formulation(B, C, H), rows[False]["y"])
-                print(f"    stability, same run (CPU min / median, wall min / median [s]): "
-                      f"streamed {st['new'][0]:.2f} / {st['new'][1]:.2f}, "
-                      f"{st['new'][2]:.2f} / {st['new'][3]:.2f}; today (whole period) "
-                      f"{st['today'][0]:.2f} / {st['today'][1]:.2f}, {st['today'][2]:.2f} / "
-                      f"{st['today'][3]:.2f}; |mu|max {st['mu']:.6f}, critical multipliers "
-                      f"equal to {st['rel']:.1e} (relative), stable {st['stable']}", flush=True)
-                times[(H, B)] += (rows[False]["c_point"] + st["new"][0],
-                                  rows[False]["c_point"] + st["today"][0])
-            if B in args.stability_expm and not args.no_stability:
+            for chosen, reference, labels, store in (   # each interleaved 3 times
+                    (args.stability_today, whole_period, ("streamed", "today (whole period)"),
+                     None),
+                    (args.stability_expm, expm_steps, ("auto propagator", "expm steps"),
+                     expm_times),
+                    (args.stability_dense, dense_stream, ("compact stream", "dense stream"),
+                     dense_times)):
+                if B not in chosen or args.no_stability:
+                    continue
                 st = stability_same_run(formulation(B, C, H), rows[False]["y"],
-                                        reference=expm_steps)
-                print(f"    stability, same run (CPU min / median, wall min / median [s]): "
-                      f"auto propagator {st['new'][0]:.2f} / {st['new'][1]:.2f}, "
-                      f"{st['new'][2]:.2f} / {st['new'][3]:.2f}; expm steps "
-                      f"{st['today'][0]:.2f} / {st['today'][1]:.2f}, {st['today'][2]:.2f} / "
-                      f"{st['today'][3]:.2f}; |mu|max {st['mu']:.6f}, critical multipliers "
-                      f"equal to {st['rel']:.1e} (relative), stable {st['stable']}", flush=True)
-                expm_times[(H, B)] = (rows[False]["c_point"] + st["new"][0],
-                                      rows[False]["c_point"] + st["today"][0])
-            if B in args.stability_dense and not args.no_stability:
-                st = stability_same_run(formulation(B, C, H), rows[False]["y"],
-                                        reference=dense_stream)
-                print(f"    stability, same run (CPU min / median, wall min / median [s]): "
-                      f"compact stream {st['new'][0]:.2f} / {st['new'][1]:.2f}, "
-                      f"{st['new'][2]:.2f} / {st['new'][3]:.2f}; dense stream "
-                      f"{st['today'][0]:.2f} / {st['today'][1]:.2f}, {st['today'][2]:.2f} / "
-                      f"{st['today'][3]:.2f}; |mu|max {st['mu']:.6f}, critical multipliers "
-                      f"equal to {st['rel']:.1e} (relative), stable {st['stable']}, load "
-                      f"{os.getloadavg()[0]:.1f}", flush=True)
-                dense_times[(H, B)] = (rows[False]["c_point"] + st["new"][0],
-                                       rows[False]["c_point"] + st["today"][0])
+                                        reference=reference)
+                print_same_run(st, *labels)
+                pair = (rows[False]["c_point"] + st["new"][0],
+                        rows[False]["c_point"] + st["today"][0])
+                if store is None:
+                    times[(H, B)] += pair
+                else:
+                    store[(H, B)] = pair
             if args.old and B == min(args.sizes) and H == 5:
                 show(fmt(point(formulation(B, C, H), old=True), B, C, f"{H} old"))
     for H in args.harmonics:
@@ -650,20 +645,15 @@ def main():
                 e4 = np.polyfit(n, np.log([p[4] for p in pts]), 1)[0]
                 print(f"        with the same-run stability minima: ^{e3:.2f} (streamed), "
                       f"^{e4:.2f} (today's whole-period route)")
-        sizes = [B for B in (24, 48, 96) if (H, B) in expm_times and (H, B) in times]
-        if len(sizes) >= 2:
-            n = np.log([times[(H, B)][0] for B in sizes])
-            e5 = np.polyfit(n, np.log([expm_times[(H, B)][0] for B in sizes]), 1)[0]
-            e6 = np.polyfit(n, np.log([expm_times[(H, B)][1] for B in sizes]), 1)[0]
-            print(f"        point + stability (same-run minima): ^{e5:.2f} (auto propagator), "
-                  f"^{e6:.2f} (expm steps) over blades {sizes}")
-        sizes = [B for B in (24, 48, 96) if (H, B) in dense_times and (H, B) in times]
-        if len(sizes) >= 2:
-            n = np.log([times[(H, B)][0] for B in sizes])
-            e7 = np.polyfit(n, np.log([dense_times[(H, B)][0] for B in sizes]), 1)[0]
-            e8 = np.polyfit(n, np.log([dense_times[(H, B)][1] for B in sizes]), 1)[0]
-            print(f"        point + stability (same-run minima): ^{e7:.2f} (compact stream), "
-                  f"^{e8:.2f} (dense stream) over blades {sizes}")
+        for same_run, labels in ((expm_times, ("auto propagator", "expm steps")),
+                                 (dense_times, ("compact stream", "dense stream"))):
+            sizes = [B for B in (24, 48, 96) if (H, B) in same_run and (H, B) in times]
+            if len(sizes) >= 2:
+                n = np.log([times[(H, B)][0] for B in sizes])
+                e = [np.polyfit(n, np.log([same_run[(H, B)][k] for B in sizes]), 1)[0]
+                     for k in (0, 1)]
+                print(f"        point + stability (same-run minima): ^{e[0]:.2f} "
+                      f"({labels[0]}), ^{e[1]:.2f} ({labels[1]}) over blades {sizes}")
     if args.old:
         hb = formulation()
         show(fmt(point(hb), "model", 32, 5))

@@ -8,46 +8,22 @@ without a compact form keeps the dense stream; the time-invariance decision on c
 equals the dense one."""
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-import windmill_fe as wf
 import windmill_fe.solvers.stability_reduced as sr
 from windmill_fe.element.compact import CompactJacobian
-from windmill_fe.problem.nonlinear import NonlinearProblem
-from windmill_fe.solvers.hbm import HarmonicBalance
 from windmill_fe.solvers.stability import hill_stability
 from windmill_fe.solvers.stability_reduced import (critical_multipliers,
                                                    reduced_monodromy_stability)
-
-ROOT = Path(__file__).resolve().parents[1]
-SPEED = 150.0
+from test_stability_streamed import SPEED, bladed   # the shipped / 48-blade HBM points
 #: compact vs dense stream: the same step matrices up to the order of the sums in M_r⁻¹ J
 #: (S, Q A, B Qᵀ summed after the product instead of before): ~1e-15 relative on the step
 #: matrices, then 100–200 products of exponentials (|μ| ≈ 2.2 … 6.5); measured 2.7e-15 on
-#: the shipped model. 1e-10 leaves room for BLAS-order differences and nothing else (a wrong
-#: Simpson weight moves μ by ≳ 1e-4, below)
+#: the shipped model, 1.4e-11 at 48 blades (where a 1e-15 relative change of ∂f/∂q alone
+#: moves μ by 1.3e-10: the problem's own round-off sensitivity). 1 % off one Simpson weight
+#: of the compact sum moves μ of the shipped model by 2.6e-3
 REL = 1e-10
-
-
-def bladed(blades=None, H=5):
-    """The shipped model or the benchmark family's ``blades``-blade variant
-    (benchmarks/contact_scale.py's generator) and its HBM point at 150 rad/s."""
-    if blades is None:
-        model = wf.load_model("bladed_disc_casing")
-    else:
-        sys.path.insert(0, str(ROOT / "benchmarks"))
-        try:
-            from contact_scale import SIZES, bladed_model_text
-        finally:
-            sys.path.pop(0)
-        model = wf.load_model(text=bladed_model_text(blades, SIZES[blades]))
-    hb = HarmonicBalance(NonlinearProblem(wf.assemble(model), speed=SPEED), harmonics=H)
-    y, _, _ = hb.newton(SPEED)
-    return hb, y
 
 
 @pytest.fixture(scope="module")
