@@ -201,11 +201,36 @@ def test_invariance_decided_on_compact_parts_is_the_dense_decision(shipped, monk
     assert_same(new, ref)
 
 
+class Perturbed:
+    """A formulation whose dense sample Jacobians ∂f/∂q are scaled by 1 + ``rel`` (no
+    ``compact`` keyword: the dense stream): the route's own response to round-off in J."""
+
+    def __init__(self, hb, rel):
+        self.hb, self.rel = hb, rel
+
+    def __getattr__(self, name):
+        return getattr(self.hb, name)
+
+    def linearization(self, y, lam, n_time=None, samples=None):
+        lin = self.hb.linearization(y, lam, n_time=n_time, samples=samples)
+        return dict(lin, Ju=lin["Ju"] * (1.0 + self.rel)) if lin["Ju"].shape[-1] > 1 else lin
+
+
 @pytest.mark.slow
 def test_compact_stream_is_the_dense_stream_at_48_blades(monkeypatch):
     """The 48-blade member of the benchmark family (130 contact DOFs, H = 5, 128 steps): the
-    same critical multipliers (REL) and verdict as the dense stream."""
+    same verdict as the dense stream and the same critical multipliers within the dense
+    route's own round-off response — 10 × the change of μ when the dense ∂f/∂q is scaled by
+    1 + 4ε (measured: compact vs dense 1.6e-10 relative on the critical pair 6.46 ± 1.03i,
+    1e-16 on the others; the 4ε scaling moves it by 8.5e-11: the critical pair of this Φ is
+    that ill-conditioned), at least REL."""
     hb, y = bladed(48)
     new = reduced_monodromy_stability(hb, y, SPEED, steps=128)
-    assert_same(new, dense_stream(hb, y, monkeypatch, steps=128))
-    assert not new.stable
+    ref = dense_stream(hb, y, monkeypatch, steps=128)
+    assert new.stable == ref.stable and new.n_modes == ref.n_modes and not new.stable
+    a, b = critical_multipliers(new, 6), critical_multipliers(ref, 6)
+    c = critical_multipliers(reduced_monodromy_stability(
+        Perturbed(hb, 4 * np.finfo(float).eps), y, SPEED, steps=128), 6)
+    sensitivity = np.max(np.abs(c - b))
+    assert 0 < sensitivity < 1e-6 * np.abs(b).max()           # round-off, not a change
+    assert np.max(np.abs(a - b)) <= max(REL * np.abs(b).max(), 10 * sensitivity)
