@@ -27,7 +27,12 @@ The Jacobians are sampled by the formulation's ``linearization`` on the 2·steps
 t_j = j h / 2 — a part of the period at a time when it takes ``samples=`` (at most
 ``STREAM_ENTRIES`` entries per part, consumed by that part's steps: :class:`_StreamedSteps`;
 the whole period is never held), else in one call; ``lin=`` given: that whole-period
-linearization (today's route, the reference of tests/test_stability_streamed.py). Exponents
+linearization (today's route, the reference of tests/test_stability_streamed.py). The parts
+come in the element's compact form J = S + Q A + B Qᵀ where the formulation
+(``linearization(…, compact=True)``) and the element (``evaluate_compact``) offer it
+(``COMPACT_STREAM``): activity, the invariance decision, the Simpson integral of each step and
+M_r⁻¹ J are then formed on the compact blocks, no dense (samples, n_nl, n_nl) array
+(tests/test_stability_compact.py; else the dense samples, as before). Exponents
 λ = log(μ)/T_p (principal branch: equal to Hill's modulo iω).
 
 Mode count. Default: every fixed-interface mode whose frequency is below
