@@ -86,6 +86,24 @@ def test_compact_windows_sums_and_products_are_the_dense_ones():
     assert np.array_equal(J.nonzero_samples(), peaks > 0)
 
 
+@pytest.mark.parametrize("same_y", [True, False])
+def test_block_commutator_is_the_plain_one(same_y):
+    """[A_b, A_a] of first-order matrices [[0, I], [X, Y]] by blocks equals A_b A_a − A_a A_b:
+    the general four-product form and the one-product form of equal Y blocks (∂f/∂v zero at
+    both ends, the frictionless blade tips). 1e-12 of max |A|²: sums of 2 r products of O(1)
+    numbers, r = 30."""
+    rng = np.random.default_rng(7)
+    r = 30
+    A = np.zeros((2, 3, 2 * r, 2 * r))
+    A[:, :, :r, r:] = np.eye(r)
+    A[:, :, r:] = rng.standard_normal((2, 3, r, 2 * r))
+    if same_y:
+        A[1, :, r:, r:] = A[0, :, r:, r:]
+    Aa, Ab = A
+    C = sr._commutator_of_first_order(Ab, Aa, r)
+    np.testing.assert_allclose(C, Ab @ Aa - Aa @ Ab, rtol=0, atol=1e-12 * np.abs(A).max() ** 2)
+
+
 def test_compact_step_matrices_are_the_dense_ones(shipped):
     """The Magnus step matrices (A at both ends, h A of the Simpson integral) of 12 steps of
     the shipped orbit from the element's compact samples equal those formed from the dense

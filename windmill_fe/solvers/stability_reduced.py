@@ -175,9 +175,17 @@ def _first_order_system(lin, n_modes):
 def _commutator_of_first_order(Ab, Aa, r):
     """[A_b, A_a] = A_b A_a − A_a A_b of first-order matrices A = [[0, I], [X, Y]] (batched,
     (b, 2r, 2r)) by blocks — four r × r products instead of two 2r × 2r ones:
-    [[X_a − X_b, Y_a − Y_b], [Y_b X_a − Y_a X_b, X_b − X_a + Y_b Y_a − Y_a Y_b]]."""
+    [[X_a − X_b, Y_a − Y_b], [Y_b X_a − Y_a X_b, X_b − X_a + Y_b Y_a − Y_a Y_b]]; with equal
+    Y blocks (∂f/∂v zero on both samples: frictionless contact) [[X_a − X_b, 0], [Y (X_a − X_b),
+    X_b − X_a]]: one product."""
     Xa, Ya, Xb, Yb = Aa[:, r:, :r], Aa[:, r:, r:], Ab[:, r:, :r], Ab[:, r:, r:]
     C = np.empty_like(Aa)
+    if np.array_equal(Ya, Yb):
+        C[:, :r, :r] = Xa - Xb
+        C[:, :r, r:] = 0.0
+        np.matmul(Ya, C[:, :r, :r], out=C[:, r:, :r])
+        np.negative(C[:, :r, :r], out=C[:, r:, r:])
+        return C
     C[:, :r, :r] = Xa - Xb
     C[:, :r, r:] = Ya - Yb
     C[:, r:, :r] = Yb @ Xa - Ya @ Xb
