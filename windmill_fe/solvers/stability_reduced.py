@@ -339,7 +339,9 @@ class _StreamedSteps:
     the two-sample test says 'varying' (the spread of the period is at least that max |J|, and
     the floor 64 ε max(max |K|, max |J|) is below it as soon as the two-sample one is); until
     then the per-entry min, max and sum over the samples (each once) are kept for the scan
-    of the whole period and its mean."""
+    of the whole period and its mean. ``compact``: the parts requested as CompactJacobians
+    (yielded as such; max |J| by their upper bound ``sample_peaks``, a part made dense only
+    for the min / max / sum while the orbit has not been seen to vary)."""
 
     def __init__(self, formulation, y, lam, n_time, steps_total, q, lin, compact=False):
         self.args = (formulation, y, lam, int(n_time))
