@@ -202,15 +202,25 @@ def nothing(J, idx):
     return CompactJacobian(J.rows, J.cols, 0 * J.S, J.Q, 0 * J.A, 0 * J.B)
 
 
-@pytest.mark.parametrize("kind", ["contact-free last", "none"])
+def constant(J, idx):
+    """One constant nonzero Jacobian at every sample: ∂f/∂q = −1e5 N/m on the diagonal (a
+    stiffening spring on every contact DOF)."""
+    S = np.broadcast_to(np.where(J.rows == J.cols, -1.0e5, 0.0), J.S.shape).copy()
+    return CompactJacobian(J.rows, J.cols, S, J.Q, 0 * J.A, 0 * J.B)
+
+
+@pytest.mark.parametrize("kind", ["contact-free last", "constant", "none"])
 def test_invariance_decided_on_compact_parts_is_the_dense_decision(shipped, monkeypatch, kind):
     """The time-invariance decision on compact parts (peak bounds, the largest sample made
-    dense for the two-sample test) equals the dense stream's on the same samples: contact
-    everywhere but at the end (varying, decided in the last part) and no contact (invariant:
-    the QEP of the mean). 64 steps, 10 modes, 4 parts; REL as above."""
+    dense for the two-sample test; before a contact-free sample, the first sample against the
+    one of the largest variation bound) equals the dense stream's on the same samples: contact
+    everywhere but at the end (varying, decided in the first part by the variation), a
+    constant nonzero Jacobian and no contact (invariant: the QEP of the mean). 64 steps,
+    10 modes, 4 parts; REL as above."""
     hb, y = shipped
     monkeypatch.setattr(sr, "STREAM_ENTRIES", 4 * 66 * 66 * 20)        # 20 steps a part
-    spy = CompactSpy(hb, {"contact-free last": zero_from(4 * 60 - 2), "none": nothing}[kind])
+    spy = CompactSpy(hb, {"contact-free last": zero_from(4 * 60 - 2), "constant": constant,
+                          "none": nothing}[kind])
     kw = dict(steps=64, substeps=2, n_modes=10)
     new = reduced_monodromy_stability(spy, y, SPEED, **kw)
     assert all(c == (True, "CompactJacobian") for c in spy.calls[1:])

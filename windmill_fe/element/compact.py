@@ -132,3 +132,9 @@ class CompactJacobian:
                 shape=(N * n, n))                             # row t n + j: S(t)ᵀ row j
             out += np.swapaxes((St @ M.T).reshape(N, n, -1), 1, 2)
         return out
+
+    def variation_peaks(self) -> np.ndarray:
+        """(N,) an upper bound of max_ij |J_ij(t) − J_ij(t_0)| per sample (:meth:`sample_peaks`
+        of the blocks less their first sample)."""
+        return CompactJacobian(self.rows, self.cols, self.S - self.S[:1], self.Q,
+                               self.A - self.A[:1], self.B - self.B[:1]).sample_peaks()

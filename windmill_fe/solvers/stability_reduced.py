@@ -365,11 +365,18 @@ class _StreamedSteps:
         """Set ``varying`` by the two-sample test (class doc) on this part (compact samples:
         the sample of the largest peak bound, made dense)."""
         k = int(np.argmax(np.maximum(*peaks)))
-        if not zero_seen or max(p[k] for p in peaks) == 0:
-            return
-        two = [np.stack([np.zeros_like(Jk), Jk], axis=-1)
-               for Jk in (_dense_sample(J, k) for J in Jts)]
-        self.varying = not is_time_invariant(dict(self.lin, Ju=two[0], Jv=two[1]))
+        if zero_seen and max(p[k] for p in peaks) > 0:
+            two = [np.stack([np.zeros_like(Jk), Jk], axis=-1)
+                   for Jk in (_dense_sample(J, k) for J in Jts)]
+            self.varying = not is_time_invariant(dict(self.lin, Ju=two[0], Jv=two[1]))
+        if not self.varying and hasattr(Jts[0], "variation_peaks"):
+            # compact, no contact-free sample yet: the part's first sample against the one
+            # of the largest variation bound, as a two-sample test (its spread is a lower
+            # bound of the period's); spares densifying the part for the min / max / sum
+            k = int(np.argmax(np.maximum(*[J.variation_peaks() for J in Jts])))
+            if k:
+                two = [np.moveaxis(J.take([0, k]).samples_first(), 0, -1) for J in Jts]
+                self.varying = not is_time_invariant(dict(self.lin, Ju=two[0], Jv=two[1]))
         if self.varying:
             self.stats = None
 
