@@ -113,13 +113,14 @@ def test_streamed_never_holds_the_whole_period(shipped, monkeypatch):
 
 
 @pytest.mark.slow
-def test_streamed_is_todays_route_at_48_blades():
+def test_streamed_is_todays_route_at_48_blades(monkeypatch):
     """The 48-blade member of the benchmark family (130 contact DOFs, 1 430 unknowns, H = 5):
     the same critical multipliers (1e-12, as above: 288 × 288 exponentials, |μ| ≈ 6.5) and
     verdict as today's route, 128 steps (the scheme's default 256 costs twice as much and
     exercises nothing more)."""
     hb, y = bladed(48)
-    new = reduced_monodromy_stability(hb, y, SPEED, steps=128)
+    monkeypatch.setattr(sr, "COMPACT_STREAM", False)   # the dense samples: the same arithmetic
+    new = reduced_monodromy_stability(hb, y, SPEED, steps=128)   # (compact: test_stability_compact)
     assert_same(new, today(hb, y, steps=128), 1e-12)
     assert not new.stable
 
