@@ -27,7 +27,12 @@ The Jacobians are sampled by the formulation's ``linearization`` on the 2·steps
 t_j = j h / 2 — a part of the period at a time when it takes ``samples=`` (at most
 ``STREAM_ENTRIES`` entries per part, consumed by that part's steps: :class:`_StreamedSteps`;
 the whole period is never held), else in one call; ``lin=`` given: that whole-period
-linearization (today's route, the reference of tests/test_stability_streamed.py). Exponents
+linearization (today's route, the reference of tests/test_stability_streamed.py). The parts
+come in the element's compact form J = S + Q A + B Qᵀ where the formulation
+(``linearization(…, compact=True)``) and the element (``evaluate_compact``) offer it
+(``COMPACT_STREAM``): activity, the invariance decision, the Simpson integral of each step and
+M_r⁻¹ J are then formed on the compact blocks, no dense (samples, n_nl, n_nl) array
+(tests/test_stability_compact.py; else the dense samples, as before). Exponents
 λ = log(μ)/T_p (principal branch: equal to Hill's modulo iω).
 
 Mode count. Default: every fixed-interface mode whose frequency is below
@@ -83,6 +88,9 @@ PADE_THETA = 4.0
 PADE_POWER_ITERATIONS = 32
 #: the element Jacobians sampled in parts of at most this many entries each (128 MB)
 STREAM_ENTRIES = 16_000_000
+#: the streamed parts in the element's compact form (J = S + Q A + B Qᵀ, CompactJacobian)
+#: where the formulation and the element offer it; False: the dense samples (the reference)
+COMPACT_STREAM = True
 
 
 def default_mode_count(M, K, nl_index, highest_frequency: float) -> int:
@@ -167,9 +175,17 @@ def _first_order_system(lin, n_modes):
 def _commutator_of_first_order(Ab, Aa, r):
     """[A_b, A_a] = A_b A_a − A_a A_b of first-order matrices A = [[0, I], [X, Y]] (batched,
     (b, 2r, 2r)) by blocks — four r × r products instead of two 2r × 2r ones:
-    [[X_a − X_b, Y_a − Y_b], [Y_b X_a − Y_a X_b, X_b − X_a + Y_b Y_a − Y_a Y_b]]."""
+    [[X_a − X_b, Y_a − Y_b], [Y_b X_a − Y_a X_b, X_b − X_a + Y_b Y_a − Y_a Y_b]]; with equal
+    Y blocks (∂f/∂v zero on both samples: frictionless contact) [[X_a − X_b, 0], [Y (X_a − X_b),
+    X_b − X_a]]: one product."""
     Xa, Ya, Xb, Yb = Aa[:, r:, :r], Aa[:, r:, r:], Ab[:, r:, :r], Ab[:, r:, r:]
     C = np.empty_like(Aa)
+    if np.array_equal(Ya, Yb):
+        C[:, :r, :r] = Xa - Xb
+        C[:, :r, r:] = 0.0
+        np.matmul(Ya, C[:, :r, :r], out=C[:, r:, :r])
+        np.negative(C[:, :r, :r], out=C[:, r:, r:])
+        return C
     C[:, :r, :r] = Xa - Xb
     C[:, :r, r:] = Ya - Yb
     C[:, r:, :r] = Yb @ Xa - Ya @ Xb
@@ -202,7 +218,7 @@ def _spectral_radius_estimate(Om, iterations=PADE_POWER_ITERATIONS):
                         Om.shape[:-1]).copy()
     log_growth = np.zeros(Om.shape[0])
     for _ in range(iterations):
-        v = np.einsum("bij,bj->bi", Om, v)
+        v = np.matmul(Om, v[:, :, None])[:, :, 0]           # batched GEMV (BLAS)
         n = np.linalg.norm(v, axis=1)
         n[n == 0] = 1.0
         log_growth += np.log(n)
@@ -265,21 +281,27 @@ def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None, propagat
     if contact_steps is None:
         contact_steps = _array_steps(lin, steps_total, q)
 
-    def A_of(Jq, Jd):                                       # A0 + the contact part (b, N, N)
-        A = np.broadcast_to(A0, (Jq.shape[0], N, N)).copy()
-        A[:, r:, :nl] += Mnl @ Jq
-        A[:, r:, r:r + nl] += Mnl @ Jd
+    def A_of(Pq, Pd):                                       # A0 + the contact part (b, N, N)
+        A = np.broadcast_to(A0, (Pq.shape[0], N, N)).copy()   # from P = M_r⁻¹[:, :nl] J
+        A[:, r:, :nl] += Pq
+        A[:, r:, r:r + nl] += Pd
         return A
     Phi = np.eye(N)
     done = 0                                                # steps multiplied into Φ
     for steps, starts, Jut, Jvt in contact_steps:
+        compact = hasattr(Jut, "left_product")              # CompactJacobian samples
+        n_held = Jut.n_time if compact else Jut.shape[0]
         for first in range(0, steps.size, chunk):
             i = steps[first:first + chunk]
-            samples = (starts[first:first + chunk, None] + np.arange(q + 1)) % Jut.shape[0]
-            Su, Sv = Jut[samples], Jvt[samples]             # (b, q + 1, nl, nl)
-            Iu, Iv = np.einsum("k,bkij->bij", wS, Su), np.einsum("k,bkij->bij", wS, Sv)
-            Aa, Ab = A_of(Su[:, 0], Sv[:, 0]), A_of(Su[:, -1], Sv[:, -1])
-            Om = h * A_of(Iu, Iv)
+            samples = (starts[first:first + chunk, None] + np.arange(q + 1)) % n_held
+            if compact:      # M_r⁻¹ J from the compact blocks; the end samples each once
+                Aa, Ab, Om = _compact_step_matrices(A_of, Mnl, Jut, Jvt, samples, wS, h)
+            else:
+                Su, Sv = Jut[samples], Jvt[samples]         # (b, q + 1, nl, nl)
+                Iu, Iv = np.einsum("k,bkij->bij", wS, Su), np.einsum("k,bkij->bij", wS, Sv)
+                Aa = A_of(Mnl @ Su[:, 0], Mnl @ Sv[:, 0])
+                Ab = A_of(Mnl @ Su[:, -1], Mnl @ Sv[:, -1])
+                Om = h * A_of(Mnl @ Iu, Mnl @ Iv)
             Om += (h * h / 12) * _commutator_of_first_order(Ab, Aa, r)
             E = step_map(Om)
             for j, step in enumerate(i):
@@ -288,6 +310,21 @@ def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None, propagat
                 done = int(step) + 1
     Phi = _apply_power(Phi, E0_powers, steps_total - done)
     return Phi, r - nl
+
+
+def _compact_step_matrices(A_of, Mnl, Ju, Jv, samples, wS, h):
+    """(A at the steps' first samples, A at their last, h A of the Simpson integral) of steps
+    whose samples are ``samples`` (b, q + 1), from CompactJacobian samples Ju, Jv
+    (:meth:`~windmill_fe.element.compact.CompactJacobian.left_product`: M_r⁻¹[:, :nl] J
+    without the dense J; ∫J = the compact blocks weighted, :meth:`windowed_sum`); a step's
+    last sample is the next one's first: each end sample's A formed once."""
+    ends, inv = np.unique(samples[:, [0, -1]], return_inverse=True)
+    inv = inv.reshape(-1, 2)
+    Ae = A_of(Ju.take(ends).left_product(Mnl), Jv.take(ends).left_product(Mnl))
+    Om = A_of(Ju.windowed_sum(samples, wS).left_product(Mnl),
+              Jv.windowed_sum(samples, wS).left_product(Mnl))
+    Om *= h
+    return Ae[inv[:, 0]], Ae[inv[:, 1]], Om
 
 
 class _StreamedSteps:
@@ -302,12 +339,15 @@ class _StreamedSteps:
     the two-sample test says 'varying' (the spread of the period is at least that max |J|, and
     the floor 64 ε max(max |K|, max |J|) is below it as soon as the two-sample one is); until
     then the per-entry min, max and sum over the samples (each once) are kept for the scan
-    of the whole period and its mean."""
+    of the whole period and its mean. ``compact``: the parts requested as CompactJacobians
+    (yielded as such; max |J| by their upper bound ``sample_peaks``, a part made dense only
+    for the min / max / sum while the orbit has not been seen to vary)."""
 
-    def __init__(self, formulation, y, lam, n_time, steps_total, q, lin):
+    def __init__(self, formulation, y, lam, n_time, steps_total, q, lin, compact=False):
         self.args = (formulation, y, lam, int(n_time))
         self.lin = lin                                       # its linear part (K: the floor)
         self.steps_total, self.q = int(steps_total), int(q)
+        self.compact = bool(compact)                         # linearization(…, compact=True)
         nl = max(len(lin["nl_index"]), 1)
         self.per = max(1, STREAM_ENTRIES // (self.q * nl * nl))   # steps per part
         self.varying = False
@@ -322,34 +362,53 @@ class _StreamedSteps:
                       for a, b in zip(self.stats, new)]
 
     def _decide(self, Jts, peaks, zero_seen):
-        """Set ``varying`` by the two-sample test (class doc) on this part."""
+        """Set ``varying`` by the two-sample test (class doc) on this part (compact samples:
+        the sample of the largest peak bound, made dense)."""
         k = int(np.argmax(np.maximum(*peaks)))
-        if not zero_seen or max(p[k] for p in peaks) == 0:
-            return
-        two = [np.stack([np.zeros_like(J[k]), J[k]], axis=-1) for J in Jts]
-        self.varying = not is_time_invariant(dict(self.lin, Ju=two[0], Jv=two[1]))
+        if zero_seen and max(p[k] for p in peaks) > 0:
+            two = [np.stack([np.zeros_like(Jk), Jk], axis=-1)
+                   for Jk in (_dense_sample(J, k) for J in Jts)]
+            self.varying = not is_time_invariant(dict(self.lin, Ju=two[0], Jv=two[1]))
+        if not self.varying and hasattr(Jts[0], "variation_peaks"):
+            # compact, no contact-free sample yet: the part's first sample against the one
+            # of the largest variation bound, as a two-sample test (its spread is a lower
+            # bound of the period's); spares densifying the part for the min / max / sum
+            k = int(np.argmax(np.maximum(*[J.variation_peaks() for J in Jts])))
+            if k:
+                two = [np.moveaxis(J.take([0, k]).samples_first(), 0, -1) for J in Jts]
+                self.varying = not is_time_invariant(dict(self.lin, Ju=two[0], Jv=two[1]))
         if self.varying:
             self.stats = None
 
-    def __iter__(self):
+    def _part(self, samples):
+        """The Jacobians of these samples: samples-first dense arrays or CompactJacobians,
+        with their max |J| (compact: an upper bound) and nonzero flag per sample."""
         formulation, y, lam, n_time = self.args
+        kw = {"compact": True} if self.compact else {}
+        part = formulation.linearization(y, lam, n_time=n_time, samples=samples, **kw)
+        Ju, Jv = part["Ju"], part["Jv"]
+        if hasattr(Ju, "left_product") and hasattr(Jv, "left_product"):
+            return (Ju, Jv), [J.sample_peaks() for J in (Ju, Jv)], \
+                Ju.nonzero_samples() | Jv.nonzero_samples()
+        Jts = (_time_first(np.asarray(Ju)), _time_first(np.asarray(Jv)))   # (n_s, nl, nl)
+        flat = [J.reshape(len(samples), -1) for J in Jts]
+        peaks = [np.maximum(F.max(axis=1), -F.min(axis=1)) if F.shape[1]   # max |J|
+                 else np.zeros(len(samples)) for F in flat]
+        return Jts, peaks, (peaks[0] > 0) | (peaks[1] > 0)
+
+    def __iter__(self):
+        n_time = self.args[3]
         q = self.q
         self.varying, self.stats = False, None
         zero_seen = False
         for s0 in range(0, self.steps_total, self.per):
             c = min(self.steps_total, s0 + self.per) - s0
-            part = formulation.linearization(y, lam, n_time=n_time,
-                                             samples=np.arange(s0 * q, (s0 + c) * q + 1) % n_time)
-            Jts = (_time_first(part["Ju"]), _time_first(part["Jv"]))   # (c q + 1, nl, nl)
-            flat = [J.reshape(c * q + 1, -1) for J in Jts]
-            peaks = [np.maximum(F.max(axis=1), -F.min(axis=1)) if F.shape[1]   # max |J|
-                     else np.zeros(c * q + 1) for F in flat]
-            nz = (peaks[0] > 0) | (peaks[1] > 0)
+            Jts, peaks, nz = self._part(np.arange(s0 * q, (s0 + c) * q + 1) % n_time)
             if not self.varying:
                 zero_seen = zero_seen or not nz[:-1].all()
                 self._decide(Jts, peaks, zero_seen)
             if not self.varying:      # the last sample is the next part's first: each once
-                self._accumulate([J[:-1] for J in Jts])
+                self._accumulate([_dense_samples(J)[:-1] for J in Jts])
             act = np.nonzero(nz[:-1].reshape(c, q).any(axis=1) | nz[q::q])[0]
             if act.size:
                 yield s0 + act, act * q, Jts[0], Jts[1]
@@ -367,6 +426,16 @@ class _StreamedSteps:
         n = self.args[3]
         return dict(self.lin, Ju=(self.stats[0][2] / n)[..., None],
                     Jv=(self.stats[1][2] / n)[..., None])
+
+
+def _dense_sample(J, k):
+    """Sample k (n, n) of samples-first Jacobians: a dense array or a CompactJacobian."""
+    return J.take([k]).samples_first()[0] if hasattr(J, "left_product") else J[k]
+
+
+def _dense_samples(J):
+    """The dense samples-first (N, n, n) of a dense array or a CompactJacobian."""
+    return J.samples_first() if hasattr(J, "left_product") else J
 
 
 def _time_invariant(lin) -> bool:
@@ -414,7 +483,8 @@ def reduced_monodromy_stability(formulation, y, lam, *, n_modes: int | None = No
     lin_given = lin
     if lin is None and _samples_by_part(formulation):
         lin = formulation.linearization(y, lam, n_time=n_time, samples=[0])   # the linear part
-        stream = _StreamedSteps(formulation, y, lam, n_time, steps_total, 2 * int(substeps), lin)
+        stream = _StreamedSteps(formulation, y, lam, n_time, steps_total, 2 * int(substeps), lin,
+                                compact=COMPACT_STREAM and _takes(formulation, "compact"))
     elif lin is None:
         lin = formulation.linearization(y, lam, n_time=n_time)
     w = float(lin["omega"])
@@ -497,8 +567,13 @@ def _modes_converged(res, result, n_max, convergence_tol):
 
 def _samples_by_part(formulation) -> bool:
     """Does ``formulation.linearization`` sample a part of the period (``samples=``)?"""
+    return _takes(formulation, "samples")
+
+
+def _takes(formulation, keyword) -> bool:
+    """Does ``formulation.linearization`` take ``keyword``?"""
     try:
-        return "samples" in inspect.signature(formulation.linearization).parameters
+        return keyword in inspect.signature(formulation.linearization).parameters
     except (TypeError, ValueError):
         return False
 
