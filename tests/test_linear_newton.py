@@ -152,7 +152,7 @@ def test_veering_predictions_are_not_tried(compiled_on):
     slope[o[0]], slope[o[1]] = ((lam[o[1]] - lam[o[0]]) / 2 / (SPEED1 - SPEED0),
                                 (lam[o[0]] - lam[o[1]]) / 2 / (SPEED1 - SPEED0))
     h = SPEED1 - SPEED0
-    s.newton.trail = [(SPEED0 - h, lam - slope * h)]  # the linear prediction λ + slope h
+    s.newton.trail = [(SPEED0 - h, lam - slope * h, X)]  # the linear prediction λ + slope h
     dense = _lowest(eigensolver.EigenSolver(rotor, sparse=False).eig(SPEED1, 0), N_WANT)
     e = s.eig(SPEED1, N_WANT, v0=_start_vector(e.Q, e.lam))
     assert s.newton.taken == 0 and "veering" in s.newton.why

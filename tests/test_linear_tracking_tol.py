@@ -119,3 +119,31 @@ def test_a_missed_pair_is_caught_by_the_shown_window(monkeypatch, compiled_on):
     assert s.newton.taken == 1
     assert not np.isclose(np.abs(_lowest(e, 1)), np.abs(dense[np.argmin(np.abs(dense))]),
                           rtol=1e-6).any()
+
+
+def test_predicted_vectors_save_solves_and_change_nothing(bench_rotor, monkeypatch, compiled_on):
+    """The vectors predicted on the straight line through the last two speeds (phase-aligned)
+    take fewer kernel solves over the benchmark Campbell than the last vectors alone
+    (measured 2.71 against 2.99 a pair), and the shown frequencies agree to 1e-11 (both
+    converged to REFINE_TOL = 1e-10 with a contraction ≥ 10×: within ~1e-11 of the limit)."""
+    system, speeds = bench_rotor
+    steps = []
+    orig = newton_warm.qep_refine
+
+    def spy(*a, **kw):
+        out = orig(*a, **kw)
+        steps.append(int(out[3].sum()))
+        return out
+    monkeypatch.setattr(newton_warm, "qep_refine", spy)
+    c = linear.campbell(system, speeds, N_MODES, refine=0)
+    with_vectors = sum(steps)
+    steps.clear()
+    predict = newton_warm.NewtonWarmStart.predict
+
+    def last_vectors(self, speed):
+        pred, move, _ = predict(self, speed)
+        return pred, move, self.prev[2]
+    monkeypatch.setattr(newton_warm.NewtonWarmStart, "predict", last_vectors)
+    c_last = linear.campbell(system, speeds, N_MODES, refine=0)
+    assert with_vectors < 0.95 * sum(steps), (with_vectors, sum(steps))
+    np.testing.assert_allclose(c.eigenvalues, c_last.eigenvalues, rtol=1e-11)

@@ -1,8 +1,9 @@
 """The Newton warm path of the Campbell diagram (:class:`NewtonWarmStart`): every eigenpair
 found at the previous speed predicts its successor (λ extrapolated in Ω by the polynomial
 through the last four speeds where the pairs were tracked one from the other — fewer if
-fewer; x the previous vector), refined by compiled residual inverse iteration on the band
-(:func:`~windmill_fe.system.linalg.qep_refine`, one complex band LU per pair; only the upper
+fewer; x on the straight line through the last two vectors), refined by compiled residual
+inverse iteration on the band (:func:`~windmill_fe.system.linalg.qep_refine`, one complex
+band LU per pair; only the upper
 half plane: the matrices are real, the conjugates follow and are not returned — every
 consumer of the pairs reads the upper half plane only, and their residuals are the same).
 Before it is used, what comes out is checked here (every pair converged, each to the
@@ -43,7 +44,7 @@ class NewtonWarmStart:
 
     def __init__(self):
         self.prev = None  # (speed, λ (upper half plane), X) of the last solution
-        self.trail = []  # [(speed, λ)] before it, the same pairs in the same order
+        self.trail = []  # [(speed, λ, X)] before it, the same pairs in the same order
         self.taken, self.refused, self.why = 0, 0, None
         self._mk_norms = None  # (pattern, ‖M‖₁, ‖K‖₁) of the backward errors
 
@@ -62,28 +63,36 @@ class NewtonWarmStart:
         if self.prev is not None and speed != self.prev[0]:
             l0 = self.prev[1]
             if by_newton:  # the same order as the predictions
-                trail = (self.trail + [self.prev[:2]])[-(EXTRAPOLATION_ORDER - 1):]
+                trail = (self.trail + [self.prev])[-(EXTRAPOLATION_ORDER - 1):]
             elif l0.size == lam_up.size:
                 # a Krylov–Schur solution: its pairs matched to the previous ones when each is
                 # the nearest of the other (one to one), else no history
                 d = np.abs(lam_up[:, None] - l0[None, :])
                 j, i = np.argmin(d, axis=1), np.argmin(d, axis=0)
                 if np.array_equal(i[j], np.arange(lam_up.size)):
-                    trail = [(self.prev[0], l0[j])]
+                    trail = [(self.prev[0], l0[j], self.prev[2][:, j])]
         self.prev, self.trail = (float(speed), lam_up, X), trail
 
     def predict(self, speed):
         """(λ predicted at ``speed``: the polynomial in Ω through the recorded speeds, each
-        pair's |move| from the last one)."""
-        pts = self.trail + [self.prev[:2]]
+        pair's |move| from the last one, the vectors predicted: the straight line through the
+        last two, the older one turned to the newer one's phase; the last ones alone without
+        history)."""
+        pts = self.trail + [self.prev]
         pred = np.zeros_like(self.prev[1])
-        for i, (si, li) in enumerate(pts):  # Lagrange form (≤ 3 points)
+        for i, (si, li, _) in enumerate(pts):  # Lagrange form (≤ EXTRAPOLATION_ORDER points)
             w = 1.0
-            for k, (sk, _) in enumerate(pts):
+            for k, (sk, _, _) in enumerate(pts):
                 if k != i:
                     w *= (speed - sk) / (si - sk)
             pred = pred + w * li
-        return pred, np.abs(pred - self.prev[1])
+        s0, _, X0 = self.prev
+        if self.trail:   # measured on the benchmark rotor: 2.99 → 2.71 solves a pair
+            s1, _, X1 = self.trail[-1]
+            inner = np.einsum("ij,ij->j", X1.conj(), X0)
+            X1 = X1 * (inner / np.where(inner != 0, np.abs(inner), 1.0))
+            X0 = X0 + ((speed - s0) / (s0 - s1)) * (X0 - X1)
+        return pred, np.abs(pred - self.prev[1]), X0
 
     @staticmethod
     def check(lam, pred, near) -> str | None:
@@ -121,12 +130,12 @@ class NewtonWarmStart:
         s0, lam0, X0 = self.prev
         if speed == s0 or lam0.size == 0:
             return None
-        pred, move = self.predict(speed)  # move 0 without history: only the checks after
+        pred, move, Xp = self.predict(speed)  # move 0 without history: only the checks after
         if n_keep is not None and pred.size > n_keep:
             keep = np.sort(np.argsort(np.abs(pred), kind="stable")[:n_keep])
-            pred, move, X0 = pred[keep], move[keep], X0[:, keep]
-            self.prev = (s0, lam0[keep], X0)
-            self.trail = [(si, li[keep]) for si, li in self.trail]
+            pred, move, Xp = pred[keep], move[keep], Xp[:, keep]
+            self.prev = (s0, lam0[keep], X0[:, keep])
+            self.trail = [(si, li[keep], Xi[:, keep]) for si, li, Xi in self.trail]
         dist = np.abs(pred[:, None] - pred[None, :])
         dist.flat[::dist.shape[0] + 1] = np.inf  # the diagonal (np.fill_diagonal, cheaper)
         near = dist.min(axis=1)
@@ -138,7 +147,7 @@ class NewtonWarmStart:
             return None  # not a narrow band: the band LU of each step would not pay
         tol = np.where(self.loose_pairs(pred, n_accurate), TRACKING_TOL, REFINE_TOL)
         mcgk = solver.stacked_mcgk()[0]
-        out = qep_refine(pat, (dm, dd, dk), mcgk, speed, pred, X0, tol=tol, residuals=True)
+        out = qep_refine(pat, (dm, dd, dk), mcgk, speed, pred, Xp, tol=tol, residuals=True)
         lam, X, corr, self.steps, res1, x1 = out
         if (tol > REFINE_TOL).any():
             low = np.argsort(np.abs(lam), kind="stable")[:n_accurate]
