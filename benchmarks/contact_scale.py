@@ -39,7 +39,9 @@ model's branch (critical multipliers).
     python benchmarks/contact_scale.py --old --verify  # with the old-code baseline / Hill check
 
 The cost exponents per point (HBM solve; solve + stability) are fitted on log(CPU time)
-against log(n_contact DOFs) over the sizes run among 24, 48, 96 blades and printed. Timings:
+against log(n_contact DOFs) over the sizes run among 24, 48, 96 blades and printed, each point
+the minimum of ``--repeat`` runs, after an uncounted warm-up on 12 blades (kernels compiled,
+caches filled: the first point of a process pays for them). Timings:
 wall clock and CPU time of this process (BLAS on one thread:
 the CPU time is the steadier figure on a shared machine; the load is printed).
 """
@@ -568,9 +570,15 @@ def main():
                     help="blade counts whose stability check is also run with the dense "
                          "streamed samples (the route before the compact one), interleaved "
                          "(3 repeats each, same point)")
+    ap.add_argument("--repeat", type=int, default=2,
+                    help="runs of each point (its minimum CPU time is the one fitted) [2]")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     print(f"load average {os.getloadavg()[0]:.1f} (2 cores shared)")
+    if not args.only_extras:   # compiled kernels, imports and caches before anything is timed
+        t = time.process_time()
+        point(formulation(12, SIZES[12], 5), stability=not args.no_stability)
+        print(f"warm-up (12 blades, not counted): {time.process_time() - t:.2f} s CPU")
     if args.homotopy:
         print("contact homotopy, chord Newton (factorizations reused) vs plain Newton:")
         for B in args.homotopy:
@@ -592,7 +600,7 @@ def main():
             C = SIZES[B]
             runs = [False] + ([True] if B in args.dense else [])
             rows = {}
-            for rep in range(2 if len(runs) > 1 else 1):    # interleaved: new, today, new, ...
+            for rep in range(max(args.repeat, 2 if len(runs) > 1 else 1)):  # new, today, new…
                 for dense in runs:
                     row = point(formulation(B, C, H), dense=dense,
                                 stability=not args.no_stability)

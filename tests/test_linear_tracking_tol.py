@@ -17,7 +17,7 @@ from windmill_fe.linear import eigensolver
 from windmill_fe.linear import warm as newton_warm
 from windmill_fe.system.linalg import newton
 from test_linear import rotor_system
-from test_linear_newton import (N_MODES, N_WANT, SPEED0, SPEED1, _by_frequency,  # noqa: F401
+from test_linear_newton import (N_MODES, N_WANT, SPEED0, SPEED1,  # noqa: F401
                                 _drop_lowest, _lowest, _newton_inputs, _solvers, _tampered,
                                 bench_rotor, compiled_on)
 
@@ -72,8 +72,9 @@ def test_campbell_with_loose_tracking_pairs_is_the_dense_one(bench_rotor, monkey
                                                              compiled_on):
     """The timed Campbell (benchmark rotor, 20 speeds × 6 modes): every shown frequency
     identical to the run with every pair at REFINE_TOL (the shown pairs are refined exactly as
-    before), to the dense QZ at every speed to 1e-9, fewer kernel solves in all, every warm
-    speed still by Newton and with the 10 candidates only (no guards)."""
+    before), fewer kernel solves in all, every warm speed still by Newton and with the 10
+    candidates only (no guards). (The same Campbell against dense QZ at every speed to 1e-9:
+    tests/test_linear_newton.py::test_benchmark_rotor_campbell_through_newton_is_the_dense_one.)"""
     system, speeds = bench_rotor
     steps, sizes = [], []
     orig = newton_warm.qep_refine
@@ -94,11 +95,6 @@ def test_campbell_with_loose_tracking_pairs_is_the_dense_one(bench_rotor, monkey
     c_tight = linear.campbell(system, speeds, N_MODES, refine=0)
     assert loose_steps < sum(steps)
     np.testing.assert_array_equal(c.eigenvalues, c_tight.eigenvalues)
-    for i, w in enumerate(speeds):
-        dense = linear.modal(system, w, N_MODES, sparse=False)
-        present = np.isfinite(c.eigenvalues[i])
-        np.testing.assert_allclose(_by_frequency(c.eigenvalues[i, present]),
-                                   _by_frequency(dense.eigenvalues), rtol=1e-9)
 
 
 def test_a_missed_pair_is_caught_by_the_shown_window(monkeypatch, compiled_on):
