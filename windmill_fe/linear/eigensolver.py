@@ -190,8 +190,10 @@ class EigenSolver(ModeProcessing):
         oscillating ones (sparse). Uncoupled components are solved separately, so that their
         shapes are exactly zero on each other (and dense solves are smaller). ``v0``: the
         Krylov start, or a function giving it (called only if a Krylov solve needs it).
-        ``n_accurate``: the Newton warm path refines only that many lowest pairs to full
-        accuracy, the rest (read only for tracking and the window) to ~1e-9 (warm.py)."""
+        ``n_accurate`` (a Campbell): the Newton warm path refines the ``n_want`` candidates
+        only (no guard pairs), that many lowest to full accuracy and the rest (read only by
+        the tracking) to ~1e-9 (warm.py), and counts the window up to the widest gap above
+        the ``n_accurate`` lowest."""
         comps = self.components(speed)
         if len(comps) > 1:
             return self._eig_parts(speed, n_want, want_left, v0() if callable(v0) else v0, comps)

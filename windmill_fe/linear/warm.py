@@ -3,9 +3,9 @@ found at the previous speed predicts its successor (λ extrapolated in Ω by the
 through the last four speeds where the pairs were tracked one from the other — fewer if
 fewer; x on the straight line through the last two vectors), refined by compiled residual
 inverse iteration on the band (:func:`~windmill_fe.system.linalg.qep_refine`, one complex
-band LU per pair; only the upper
-half plane: the matrices are real, the conjugates follow and are not returned — every
-consumer of the pairs reads the upper half plane only, and their residuals are the same).
+band LU per pair; only the upper half plane: the matrices are real, the conjugates follow and
+are not returned — every consumer of the pairs reads the upper half plane only, and their
+residuals are the same).
 Before it is used, what comes out is checked here (every pair converged, each to the
 eigenvalue nearest its own prediction, none twice, none conjugated) and then by the solver's
 own verification (residuals — the backward errors from the kernel's own last P(λ)x, the same
@@ -31,10 +31,10 @@ PREDICTION_SEPARATION = 4.0  # try Newton only where every prediction is at leas
 ACCEPT_TOL = REFINE_TOL  # largest last relative change of λ of a pair passed on (one
                          # stopped after REFINE_MAXIT steps above it: not converged)
 TRACKING_TOL = 1e-7  # the stopping tolerance of the pairs beyond the ``n_accurate`` lowest
-                     # (tracking candidates and window guards: never shown, read only by the
-                     # MAC assignment and the window count): λ then within ~1e-9 of its limit
-                     # (measured on the benchmark rotor: 1.1e-9 at most, from 3.8 to 2.8
-                     # solves a pair), its backward error checked as every other's
+                     # (the extra tracking candidates: never shown, read only by the MAC
+                     # assignment and for the window's gap): λ then within ~1e-9 of its limit
+                     # (measured on the benchmark rotor: 1.1e-9 at most, those pairs from 3.8
+                     # to 2.8 solves), its backward error checked as every other's
 
 
 class NewtonWarmStart:
