@@ -156,14 +156,19 @@ def rotor_check(rs, system, ross_rotor, speed: float = float(SPEEDS[-1])) -> dic
     f_ours = np.sort(np.asarray(m_ours.frequency_hz))[:N_MODES]
     f_ross = np.sort(np.asarray(m_ross.wd))[:N_MODES + 2] / (2 * np.pi)
     d_modal, extra = _nearest_rel(f_ours, f_ross)
-    camp = linear.campbell(system, SPEEDS, N_MODES, (1.0,))
+    camp = linear.campbell(system, SPEEDS, N_MODES, (1.0,), refine=0)   # the timed one
     with linear_bench.quiet_fd():
         rc = ross_rotor().run_campbell(SPEEDS, frequencies=N_MODES + 2)
+        # ROSS's dense solution at every speed: its reference, free of ARPACK's random start
+        rd = [np.sort(np.asarray(ross_rotor().run_modal(w, num_modes=2 * (N_MODES + 4),
+                                                         sparse=False).wd))[:N_MODES + 2]
+              for w in SPEEDS]
     c_ours = np.sort(linear_bench.campbell_frequencies_hz(camp), axis=1)[:, :N_MODES]
     c_ross = np.sort(np.asarray(rc.wd), axis=1) / (2 * np.pi)
     d_camp = max(_nearest_rel(a, b)[0].max() for a, b in zip(c_ours, c_ross))
+    d_dense = max(_nearest_rel(a, b / (2 * np.pi))[0].max() for a, b in zip(c_ours, rd))
     return dict(f_ours=f_ours, f_ross=f_ross, extra=extra, modal_diff=float(d_modal.max()),
-                campbell_diff=float(d_camp))
+                campbell_diff=float(d_camp), campbell_dense_diff=float(d_dense))
 
 
 def without_kernels(fn):
@@ -221,7 +226,9 @@ def case_rotor(args):
         print(f"    ROSS {np.array2string(ck['f_ross'], precision=6)} (sparse=False; not "
               f"lateral, no match in ours: {np.array2string(ck['extra'], precision=3)})")
         print(f"    max relative difference: modal {ck['modal_diff']:.1e}, Campbell (all "
-              f"{len(SPEEDS)} speeds × {N_MODES} modes) {ck['campbell_diff']:.1e}")
+              f"{len(SPEEDS)} speeds × {N_MODES} modes) {ck['campbell_dense_diff']:.1e} "
+              f"against ROSS's dense run_modal at every speed, {ck['campbell_diff']:.1e} "
+              f"against its run_campbell (ARPACK, random start)")
 
         def ross_modal(r):
             r.run_modal(SPEEDS[-1], num_modes=2 * (N_MODES + 2))

@@ -39,6 +39,8 @@ def test_rotor_same_model_as_ross(peers, tmp_path):
     ck = peers.rotor_check(rs, system, ross_rotor)
     assert ck["modal_diff"] < 1e-7
     assert ck["campbell_diff"] < 1e-7
+    # against ROSS's dense solution at every speed (no ARPACK start): the 1e-9
+    assert ck["campbell_dense_diff"] < 1e-9, ck["campbell_dense_diff"]
     # ROSS's extra (torsional / axial) modes are the only unmatched ones
     assert ck["extra"].size == 2
 
