@@ -793,9 +793,9 @@ class HarmonicBalance(OnePassFormulation):
     def linearization(self, y, lam, n_time: int | None = None, samples=None,
                       compact: bool = False) -> dict:
         """What Hill's method needs at a solution: speed, base frequency ω = Ω/ν, the angles θ,
-        the element Jacobians ∂f/∂q, ∂f/∂v on the nonlinear DOFs (n_nl, n_nl, N; ``compact``
-        with ``samples``: CompactJacobians where the element has them), ``nl_index``, M, D =
-        C + ΩG, K (sparse). ``n_time``: N angles (default: the AFT grid); ``samples``: these."""
+        the element Jacobians ∂f/∂q, ∂f/∂v on the nonlinear DOFs (n_nl, n_nl, N), ``nl_index``,
+        M, D = C + ΩG, K (sparse). ``n_time``: N angles (default: the AFT grid); ``samples``:
+        only these; ``compact`` (with ``samples``): CompactJacobians where the element has them."""
         self._apply(lam)
         speed, Y = self._speed_of(lam), self._phys(y)
         d = self._linear(speed)
@@ -805,8 +805,7 @@ class HarmonicBalance(OnePassFormulation):
             last = self._last_jac
             if N == self.n_time and samples is None and last is not None and last[0] == float(lam) \
                     and last[1] == speed and np.array_equal(last[2], Y[:, self._nl_u]):
-                # the Jacobians of the last AFT evaluation at this very point (continuation's
-                # accepted corrector iterate)
+                # the Jacobians of the last AFT evaluation here (continuation's accepted iterate)
                 Ju, Jv = np.asarray(last[3]), np.asarray(last[4])   # (compact: expanded)
                 return dict(speed=speed, omega=speed / self.nu, theta=th, Ju=Ju, Jv=Jv,
                             nl_index=self.nl_index, M=d["M"], D=d["D"], K=d["K"], nu=self.nu)
@@ -818,7 +817,8 @@ class HarmonicBalance(OnePassFormulation):
                 q = (X.T @ E).real
                 v = (X.T @ (1j * (speed / self.nu) * self.harmonics[:, None] * E)).real
                 phi = self.nu * th
-            _, Ju, Jv = self.problem.evaluate_nl(q, v, phi, True, speed, compact)
+            _, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=True, speed=speed,
+                                                 compact=compact)
         else:
             Ju = Jv = np.zeros((0, 0, th.size))
         return dict(speed=speed, omega=speed / self.nu, theta=th, Ju=Ju, Jv=Jv,

@@ -51,6 +51,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from windmill_fe.element.compact import CompactJacobian
 from windmill_fe.errors import ConvergenceError
 from windmill_fe.solvers.exponents import (ADAPTIVE_H, DEFAULT_MIN_H, all_exponents_result,
                                            craig_bampton_of, is_time_invariant,
@@ -289,7 +290,7 @@ def _monodromy(lin, n_modes, steps_total, substeps, contact_steps=None, propagat
     Phi = np.eye(N)
     done = 0                                                # steps multiplied into Φ
     for steps, starts, Jut, Jvt in contact_steps:
-        compact = hasattr(Jut, "left_product")              # CompactJacobian samples
+        compact = isinstance(Jut, CompactJacobian)
         n_held = Jut.n_time if compact else Jut.shape[0]
         for first in range(0, steps.size, chunk):
             i = steps[first:first + chunk]
@@ -369,7 +370,7 @@ class _StreamedSteps:
             two = [np.stack([np.zeros_like(Jk), Jk], axis=-1)
                    for Jk in (_dense_sample(J, k) for J in Jts)]
             self.varying = not is_time_invariant(dict(self.lin, Ju=two[0], Jv=two[1]))
-        if not self.varying and hasattr(Jts[0], "variation_peaks"):
+        if not self.varying and isinstance(Jts[0], CompactJacobian):
             # compact, no contact-free sample yet: the part's first sample against the one
             # of the largest variation bound, as a two-sample test (its spread is a lower
             # bound of the period's); spares densifying the part for the min / max / sum
@@ -387,7 +388,7 @@ class _StreamedSteps:
         kw = {"compact": True} if self.compact else {}
         part = formulation.linearization(y, lam, n_time=n_time, samples=samples, **kw)
         Ju, Jv = part["Ju"], part["Jv"]
-        if hasattr(Ju, "left_product") and hasattr(Jv, "left_product"):
+        if isinstance(Ju, CompactJacobian) and isinstance(Jv, CompactJacobian):
             return (Ju, Jv), [J.sample_peaks() for J in (Ju, Jv)], \
                 Ju.nonzero_samples() | Jv.nonzero_samples()
         Jts = (_time_first(np.asarray(Ju)), _time_first(np.asarray(Jv)))   # (n_s, nl, nl)
@@ -430,12 +431,12 @@ class _StreamedSteps:
 
 def _dense_sample(J, k):
     """Sample k (n, n) of samples-first Jacobians: a dense array or a CompactJacobian."""
-    return J.take([k]).samples_first()[0] if hasattr(J, "left_product") else J[k]
+    return J.take([k]).samples_first()[0] if isinstance(J, CompactJacobian) else J[k]
 
 
 def _dense_samples(J):
     """The dense samples-first (N, n, n) of a dense array or a CompactJacobian."""
-    return J.samples_first() if hasattr(J, "left_product") else J
+    return J.samples_first() if isinstance(J, CompactJacobian) else J
 
 
 def _time_invariant(lin) -> bool:
