@@ -38,12 +38,15 @@ model's branch (critical multipliers).
     python benchmarks/contact_scale.py --sizes 12 24   # a subset (blade counts)
     python benchmarks/contact_scale.py --old --verify  # with the old-code baseline / Hill check
 
-The cost exponents per point (HBM solve; solve + stability) are fitted on log(CPU time)
-against log(n_contact DOFs) over the sizes run among 24, 48, 96 blades and printed, each point
+The cost exponents per point (HBM solve; solve + stability; the stability check alone) are
+fitted on log(CPU time) against log(n_contact DOFs) over the sizes run among 24, 48, 96 blades
+and printed, with the exponent of the check's arithmetic floor: the contact steps K_c of the
+reduced monodromy (counted through its step propagators) times 2 N³ flops, the one dense
+N × N × N product that multiplies each step's map into the N-state monodromy. Each point is
 the minimum of ``--repeat`` runs, after an uncounted warm-up on 12 blades (kernels compiled,
-caches filled: the first point of a process pays for them). Timings:
-wall clock and CPU time of this process (BLAS on one thread:
-the CPU time is the steadier figure on a shared machine; the load is printed).
+caches filled: the first point of a process pays for them). Timings: wall clock and CPU time
+of this process (BLAS on one thread: the CPU time is the steadier figure on a shared machine;
+the load is printed).
 """
 from __future__ import annotations
 
@@ -312,6 +315,30 @@ def print_same_run(st, new, ref):
           flush=True)
 
 
+class counted_contact_steps:
+    """Counts the contact steps whose step map (``stability_reduced.PROPAGATORS``) the
+    reduced monodromy evaluates, and its states N: each such step is multiplied into the dense
+    N × N monodromy by one N × N × N product (2 N³ flops), the arithmetic floor of any route
+    that forms the monodromy (printed with the exponents)."""
+
+    def __enter__(self):
+        from windmill_fe.solvers import stability_reduced as sr
+        self.saved, self.work = dict(sr.PROPAGATORS), {"steps": 0, "states": 0}
+
+        def counting(step_map):
+            def counted(Om):
+                self.work["steps"] += Om.shape[0]
+                self.work["states"] = Om.shape[-1]
+                return step_map(Om)
+            return counted
+        sr.PROPAGATORS.update({k: counting(f) for k, f in self.saved.items()})
+        return self.work
+
+    def __exit__(self, *exc):
+        from windmill_fe.solvers import stability_reduced as sr
+        sr.PROPAGATORS.update(self.saved)
+
+
 def point(hb, speed=150.0, old=False, dense=False, stability=True):
     """Figures of one HBM point (module doc); ``dense``: today's dense step (dense_step)."""
     from windmill_fe.solvers import arclength
@@ -373,13 +400,15 @@ def point(hb, speed=150.0, old=False, dense=False, stability=True):
     if ctx:   # today's reduced monodromy with today's dense step
         ctx.__enter__()
     try:
-        t0, c0 = time.perf_counter(), time.process_time()
-        hr = hill_stability(hb, y, speed, method="craig_bampton" if old else "auto")
-        row["t_stab"] = time.perf_counter() - t0
-        row["c_stab"] = time.process_time() - c0
+        with counted_contact_steps() as work:
+            t0, c0 = time.perf_counter(), time.process_time()
+            hr = hill_stability(hb, y, speed, method="craig_bampton" if old else "auto")
+            row["t_stab"] = time.perf_counter() - t0
+            row["c_stab"] = time.process_time() - c0
     finally:
         if ctx:
             ctx.__exit__()
+    row["contact_steps"], row["states"] = work["steps"], work["states"]
     row["mu"] = critical_multipliers(hr, 2)
     row["method"] = hr.method + (f"/{hr.n_modes}" if hr.n_modes else "")
     row["mu_crit"] = float(np.abs(critical_multipliers(hr, 1)).max())
@@ -594,7 +623,7 @@ def main():
     if args.only_extras:
         return
     show(HEAD)
-    times, expm_times, dense_times = {}, {}, {}
+    times, expm_times, dense_times, floors = {}, {}, {}, {}
     for H in args.harmonics:
         for B in args.sizes:
             C = SIZES[B]
@@ -619,6 +648,9 @@ def main():
                           flush=True)
             times[(H, B)] = (rows[False]["n_nl"], rows[False]["c_point"],
                              rows[False]["c_point"] + rows[False]["c_stab"])
+            if rows[False].get("contact_steps"):
+                floors[(H, B)] = (rows[False]["contact_steps"], rows[False]["states"],
+                                  rows[False]["c_stab"])
             for chosen, reference, labels, store in (   # each interleaved 3 times
                     (args.stability_today, whole_period, ("streamed", "today (whole period)"),
                      None),
@@ -653,6 +685,17 @@ def main():
                 e4 = np.polyfit(n, np.log([p[4] for p in pts]), 1)[0]
                 print(f"        with the same-run stability minima: ^{e3:.2f} (streamed), "
                       f"^{e4:.2f} (today's whole-period route)")
+        sizes = [B for B in (24, 48, 96) if (H, B) in floors and (H, B) in times]
+        if len(sizes) >= 2:   # 2 N^3 flops per contact step: Phi <- E_k Phi
+            n = np.log([times[(H, B)][0] for B in sizes])
+            flops = [2.0 * floors[(H, B)][0] * floors[(H, B)][1] ** 3 for B in sizes]
+            e = np.polyfit(n, np.log(flops), 1)[0]
+            e_stab = np.polyfit(n, np.log([floors[(H, B)][2] for B in sizes]), 1)[0]
+            cells = ", ".join(f"{B} blades: {floors[(H, B)][0]} steps x N = {floors[(H, B)][1]}"
+                              f" -> {f / 1e9:.2f} GFlop" for B, f in zip(sizes, flops))
+            print(f"        stability check alone ^{e_stab:.2f}; its arithmetic floor (one "
+                  f"N x N x N product per contact step into the dense monodromy) ^{e:.2f}: "
+                  f"{cells}")
         for same_run, labels in ((expm_times, ("auto propagator", "expm steps")),
                                  (dense_times, ("compact stream", "dense stream"))):
             sizes = [B for B in (24, 48, 96) if (H, B) in same_run and (H, B) in times]

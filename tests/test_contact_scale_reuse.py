@@ -231,3 +231,25 @@ def test_compact_path_gives_the_dense_path_step_and_point(contact_state_48, monk
     assert np.abs(d1 - d0).max() <= 1e-12 * np.abs(d0).max()
     assert np.abs(x1 - x0).max() <= 1e-12 * np.abs(x0).max()
     assert np.abs(y1 - y0).max() <= 1e-10 * np.abs(y0).max()
+
+
+# ------------------------------------------------------------------ 4. the benchmark's count
+def test_the_benchmark_counts_the_contact_steps_the_monodromy_multiplies():
+    """benchmarks/contact_scale.py reports the stability check's arithmetic floor from the
+    contact steps it counts through the step propagators: that count is the number of steps
+    whose samples hold contact (``_active_steps`` of the whole period, counted independently),
+    N the reduced monodromy's states 2 (n_nl + modes), and the propagators are restored."""
+    from windmill_fe.solvers import stability_reduced as sr
+    cs = _bench()
+    hb = bladed(3)
+    y, _, _ = hb.newton(SPEED)
+    before = dict(sr.PROPAGATORS)
+    with cs.counted_contact_steps() as work:
+        res = sr.reduced_monodromy_stability(hb, y, SPEED, step_check=False)
+    assert sr.PROPAGATORS == before
+    q = 2 * sr.SUBSTEPS
+    lin = hb.linearization(y, SPEED, n_time=q * sr.STEPS)
+    active = sr._active_steps((sr._time_first(lin["Ju"]), sr._time_first(lin["Jv"])),
+                              sr.STEPS, q)
+    assert 0 < work["steps"] == int(active.sum()) < sr.STEPS   # contact over part of the period
+    assert work["states"] == 2 * (hb.n_nl + res.n_modes)
