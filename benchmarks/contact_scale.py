@@ -130,14 +130,16 @@ class old_code:
 
     def __enter__(self):
         import windmill_fe.solvers.hbm as hbm
-        self.hbm, self.saved = hbm, (hbm.HOMOTOPY_MANY_UNKNOWNS,
-                                     hbm.HarmonicBalance._aft_jacobian)
-        hbm.HOMOTOPY_MANY_UNKNOWNS = 1 << 60
+        import windmill_fe.solvers.hbm_homotopy as starts
+        self.modules = hbm, starts
+        self.saved = (starts.HOMOTOPY_MANY_UNKNOWNS, hbm.HarmonicBalance._aft_jacobian)
+        starts.HOMOTOPY_MANY_UNKNOWNS = 1 << 60
         hbm.HarmonicBalance._aft_jacobian = _old_aft_jacobian
         return self
 
     def __exit__(self, *exc):
-        self.hbm.HOMOTOPY_MANY_UNKNOWNS, self.hbm.HarmonicBalance._aft_jacobian = self.saved
+        hbm, starts = self.modules
+        starts.HOMOTOPY_MANY_UNKNOWNS, hbm.HarmonicBalance._aft_jacobian = self.saved
 
 
 def _old_monodromy(lin, n_modes, steps_total, substeps, contact_steps=None,

@@ -8,7 +8,7 @@ import pytest
 
 import windmill_fe as wf
 import windmill_fe.solvers.arclength as arclength
-import windmill_fe.solvers.hbm as hbm
+import windmill_fe.solvers.hbm_homotopy as hbm_homotopy
 from windmill_fe.problem.nonlinear import NonlinearProblem
 from windmill_fe.solvers.hbm import HarmonicBalance
 from windmill_fe.solvers.stability import hill_stability, monodromy_stability
@@ -102,7 +102,7 @@ def test_homotopy_start_finds_the_old_solution(monkeypatch):
     hb = bladed(3)
     y_new, _, _ = hb.newton(SPEED)
     y_new, _, _ = hb.newton(SPEED, y_new, tol=1e-12)
-    monkeypatch.setattr(hbm, "HOMOTOPY_MANY_UNKNOWNS", 1 << 60)
+    monkeypatch.setattr(hbm_homotopy, "HOMOTOPY_MANY_UNKNOWNS", 1 << 60)
     steps = count_homotopy_steps(monkeypatch)
     y_old, _, _ = hb.newton(SPEED)
     assert steps[0] > 100          # the old path (158 steps) really ran
@@ -185,8 +185,8 @@ def test_aft_jacobian_gemm_equals_the_fft_gather(monkeypatch):
     Tq, Tv = hb._harmonic_operator(Ju), hb._harmonic_operator(Jv)
     ref = (Tq + (w * hb._dfactor) * Tv[:, :, :, hb._dpartner]).transpose(2, 0, 3, 1)
     ref = ref.reshape(nb * nl, nb * nl)
-    import windmill_fe.solvers.hbm as hbm_module
-    monkeypatch.setattr(hbm_module, "GEMM_MIN_NL", 1)   # this model's 2 contact DOFs: the GEMM
+    import windmill_fe.solvers.hbm_aft as hbm_aft
+    monkeypatch.setattr(hbm_aft, "GEMM_MIN_NL", 1)   # this model's 2 contact DOFs: the GEMM
     E = hb._aft_jacobian(Ju, Jv, w)
     assert hb._W_q is not None                          # (the GEMM route was taken)
     assert np.abs(E - ref).max() < 1e-13 * np.abs(ref).max()

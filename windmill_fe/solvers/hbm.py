@@ -103,41 +103,25 @@ import scipy.sparse.linalg as spla
 from windmill_fe.system.condensation import (DENSE_SLAVES, Condensation, band_order, condensation_blocks,
                             partition_all)
 from windmill_fe.element import problem_clearance
-from windmill_fe.errors import ConvergenceError
 from windmill_fe.solvers.hbm_sparse import (SparseHarmonicJacobian, full_real_operator,
                                             plan_of, sparse_pays)
 from windmill_fe.solvers.base import (OnePassFormulation, Parameter, PeriodicSolution,
                                       per_thread_attribute)
-from windmill_fe.solvers.hbm_aft import RfftGather, RfftSynthesis
-from windmill_fe.solvers.hbm_homotopy import (CONTACT_HOMOTOPY_MAX_STEPS,  # noqa: F401 (public)
-                                              CONTACT_HOMOTOPY_TOL, contact_homotopy)
+from windmill_fe.solvers.hbm_aft import AftEvaluation, RfftGather, RfftSynthesis
+from windmill_fe.solvers.hbm_homotopy import NewtonStarts
 from windmill_fe.solvers.hbm_sparse_branch import SparseBorderedOperator
 from windmill_fe.solvers.hbm_small import real_block_operator, small_dense_linear
-from windmill_fe.solvers.newton import (damped_newton, first_converged, linear_algebra_stage,
-                                        newton_homotopy, newton_step)
+from windmill_fe.solvers.newton import linear_algebra_stage
 
 __all__ = ["HarmonicBalance"]
 
 _CACHE_SPEEDS = 4           # linear operators / factorizations kept for this many speeds
-#: fallback_guess: above this many unknowns the homotopy's arclength scale of y is
-#: HOMOTOPY_Y_SCALE ‖y₀‖₂ (measured on bladed_disc_casing, 726 unknowns, to the same solution:
-#: RMS of y₀ 246 steps, 0.1 ‖y₀‖ 92, 0.3 ‖y₀‖ 31; ‖y₀‖ itself steps over the fold pair near
-#: s = 0.98 and ends off the path); below it the RMS of y₀ as before
-HOMOTOPY_MANY_UNKNOWNS = 200
-HOMOTOPY_Y_SCALE = 0.3
-#: ... where the contact homotopy (solvers/hbm_homotopy.py) is tried first, and Newton from
-#: the linear response gets this many iterations
-FIRST_START_ITERATIONS = 8
-#: the AFT Jacobian by one GEMM (HarmonicBalance._aft_jacobian) from this many contact DOFs on,
-#: while its operator W holds at most this many values (32 MB); the FFT + gather otherwise
-GEMM_MIN_NL = 8
-GEMM_MAX_W_VALUES = 4_000_000
 #: held while the linear DOFs are put in band order (once per formulation, whichever thread
 #: comes first): the order must not change under another thread's partition
 _ORDERING = threading.Lock()
 
 
-class HarmonicBalance(OnePassFormulation):
+class HarmonicBalance(AftEvaluation, NewtonStarts, OnePassFormulation):
     """HBM–AFT formulation of a :class:`~windmill_fe.problem.nonlinear.NonlinearProblem` (a
     :class:`~windmill_fe.solvers.base.PeriodicFormulation`).
 
@@ -537,94 +521,6 @@ class HarmonicBalance(OnePassFormulation):
                 Y = spla.splu(d["L"].tocsc()).solve(d["F"])
         return Y.reshape(self.n_blocks, self.n_u)
 
-    # ------------------------------------------------------------------ AFT
-    def _nl_time(self, Ynl, speed):
-        """q_nl, v_nl (n_nl, N) and φ (N,) for physical nonlinear-DOF blocks (n_b, n_nl)."""
-        q, dq = self._rfft_synthesis.samples(Ynl)    # (the AFT's synthesis: the same samples)
-        return q, (speed / self.nu) * dq, self._phi
-
-    def _aft(self, Ynl, speed, jacobian: bool, dspeed: bool = False, sparse: bool = False):
-        N = self.n_time
-        q, dq = self._rfft_synthesis.samples(Ynl)                # (n_nl, N) each
-        v, phi = (speed / self.nu) * dq, self._phi
-        explicit = dspeed and getattr(self.problem, "explicitly_speed_dependent", True)
-        if explicit:
-            # the explicit speed dependence by a central difference at frozen q, v, φ: the
-            # samples at Ω ± h ride along in the same (vectorized) element call, 3N samples
-            h = 1e-6 * max(1.0, abs(speed))
-            sp3 = np.repeat(np.array([speed, speed + h, speed - h]), N)
-            f3, Ju, Jv = self.problem.evaluate_nl(np.concatenate((q, q, q), 1), np.concatenate(
-                (v, v, v), 1), np.concatenate((phi, phi, phi)), jacobian=True, speed=sp3,
-                compact=sparse and jacobian)
-            f, fp, fm = f3[:, :N], f3[:, N:2 * N], f3[:, 2 * N:]
-            Ju, Jv = Ju[..., :N], Jv[..., :N]
-        else:
-            f, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=jacobian or dspeed,
-                                                 speed=speed, compact=sparse and jacobian)
-        F = self._rfft_synthesis.coefficients(f)                 # (n_b, n_nl)
-        E = None
-        jv = Jv is not None and Jv.any()
-        if jacobian:   # sparse: the samples only (hbm_sparse assembles E)
-            E = None if sparse else self._aft_jacobian(Ju, Jv, speed / self.nu, jv)
-            self._last_jac = (None, speed, Ynl.copy(), Ju, Jv)   # for linearization()
-        dF = None
-        if dspeed and not (jv or explicit):   # f depends on Ω neither through v nor itself
-            dF = np.zeros_like(F)
-        elif dspeed:
-            # velocity dependence: v = (Ω/ν) dq/dθ  ->  ∂v/∂Ω = v/Ω = (1/ν) dq/dθ
-            g = Jv.matvec(dq / self.nu) if hasattr(Jv, "matvec") else np.einsum(
-                "ijt,jt->it", Jv, dq / self.nu)
-            if explicit:
-                g = g + (fp - fm) / (2 * h)
-            dF = self._rfft_synthesis.coefficients(g)
-        return F, E, dF
-
-    def _harmonic_operator(self, J):
-        """Real harmonic operator of a time-varying matrix J(θ_j) (n_nl, n_nl, N): the exact
-        AFT product Γ J Γ⁻¹ as (n_nl, n_nl, n_b, n_b), assembled from the DFT coefficients
-        Ĵ_l = (1/N) Σ_j J(θ_j) e^{−ilθ_j} (one real FFT, then a signed gather:
-        O(n_nl² (N log N + n_b²)); :class:`~windmill_fe.solvers.hbm_aft.RfftGather`).
-
-        With J = Σ_l Ĵ_l e^{ilθ}: J cos jθ has cos-kθ coefficient Re(Ĵ_{k−j} + Ĵ_{k+j}) and
-        sin-kθ coefficient −Im(Ĵ_{k−j} + Ĵ_{k+j}); J sin jθ has Im(Ĵ_{k−j} − Ĵ_{k+j}) and
-        Re(Ĵ_{k−j} − Ĵ_{k+j}); the k = 0 row takes half of these (indices mod N: the same
-        aliasing as the matrix form Σ_j Γ_aj J(θ_j) Γ⁻¹_jb, to round-off)."""
-        return self._rfft_gather.operator(J)
-
-    def _aft_jacobian(self, Ju, Jv, w, jv=None):
-        """∂F/∂Y as a dense (n_b n_nl, n_b n_nl) matrix, ordered (block, DOF):
-        T(∂f/∂q) + ω T(∂f/∂v) ∇ with ∇ the θ-derivative on the input coefficients — the
-        matrix form Σ_j Γ_aj [∂f/∂q(θ_j) Γ⁻¹_jb + ω ∂f/∂v(θ_j) Γ'⁻¹_jb] as one GEMM per
-        Jacobian: W_q (n_b², N) with W_q[(a, b), j] = Γ_aj Γ⁻¹_jb times the samples (N, n_nl²)
-        (W_v alike with Γ'⁻¹), then one transpose to (block, DOF) order. The same numbers as the
-        FFT + gather of :meth:`_harmonic_operator` to round-off (tests/test_hbm.py), 7× faster
-        on bladed_disc_casing (14 ms against 102 ms: the gather is memory-bound). The GEMM costs
-        n_b² N n_nl² flops and holds W (n_b² N values); the FFT + gather
-        n_nl² (N log N + n_b²). So the GEMM is taken only for many contact DOFs
-        (n_nl ≥ :data:`GEMM_MIN_NL`) with W below :data:`GEMM_MAX_W_VALUES` (32 MB): with few
-        contact DOFs, or many harmonics (case D with 400 half orders: W would be 19.6 GiB), the
-        FFT + gather is both cheaper and bounded in memory."""
-        nl, nb, N = self.n_nl, self.n_blocks, self.n_time
-        if nl < GEMM_MIN_NL or nb * nb * N > GEMM_MAX_W_VALUES:
-            E = self._harmonic_operator(Ju)
-            if np.any(Jv) if jv is None else jv:
-                Tv = self._harmonic_operator(Jv)
-                E = E + (w * self._dfactor) * Tv[:, :, :, self._dpartner]
-            return E.transpose(2, 0, 3, 1).reshape(nb * nl, nb * nl)
-        W_q, W_v = self.aft_weights()
-        E = W_q @ Ju.reshape(nl * nl, N).T
-        if np.any(Jv):
-            E += w * (W_v @ Jv.reshape(nl * nl, N).T)
-        return E.reshape(nb, nb, nl, nl).transpose(0, 2, 1, 3).reshape(nb * nl, nb * nl)
-
-    def aft_weights(self):
-        """(W_q, W_v) (n_b², N): W_q[(a, b), j] = Γ_aj Γ⁻¹_jb, W_v with Γ'⁻¹ (built once)."""
-        if self._W_q is None:   # (W_v set first: another thread may test W_q meanwhile)
-            shape = (self.n_blocks ** 2, self.n_time)
-            self._W_v = np.einsum("at,tb->abt", self._Gf, self._Gd).reshape(shape)
-            self._W_q = np.einsum("at,tb->abt", self._Gf, self._Gi).reshape(shape)
-        return self._W_q, self._W_v
-
     # ------------------------------------------------------------------ protocol
     def _phys(self, y):
         y = np.asarray(y, float)
@@ -852,66 +748,6 @@ class HarmonicBalance(OnePassFormulation):
                                                           else float(_residual_norm)),
                                 iterations=int(iterations), outputs=outputs,
                                 parameter_name=self.parameter.name)
-
-    def newton(self, lam, y0=None, tol: float | None = None, max_iter: int | None = None):
-        """Damped Newton (:func:`windmill_fe.solvers.newton.damped_newton`) at fixed λ:
-        (y, iterations, ‖R‖∞), from ``y0`` or else from the linear response and, when that
-        fails, from :meth:`fallback_guess` (the end of a Newton homotopy). Converged when
-        ‖R‖∞ ≤ tol (scaled units), or within 100 tol at the residual's rounding floor; raises
-        ConvergenceError otherwise."""
-        lam = float(lam)
-        where = f"{self.parameter.name} = {lam:.10g}"
-
-        def run(start, budget):
-            return damped_newton(
-                lambda u: self.newton_evaluate(u, lam),
-                lambda u: self.evaluate(u, lam, jacobian=False)[0],
-                start, tol=self.tol if tol is None else float(tol), max_iter=budget,
-                norm=np.inf, roundoff_floor=lambda u: self.roundoff_floor(u, lam), where=where,
-                hint="a non-smooth contact law near grazing (use law smooth_linear), too few "
-                     "AFT samples, or no solution nearby")
-        budget = self.max_iter if max_iter is None else int(max_iter)
-        if y0 is not None:
-            return run(np.array(y0, float), budget)
-        cap = self.first_start_iterations
-        first = budget if cap is None else min(budget, cap)
-        return first_converged(
-            [("the linear response", lambda: self.initial_guess(lam), first, False),
-             ("the homotopy's end", lambda: self.fallback_guess(lam), budget, False)],
-            run, where)
-
-    @property
-    def first_start_iterations(self) -> int | None:
-        """Newton iterations granted to the linear response before the homotopy takes over:
-        FIRST_START_ITERATIONS with more than HOMOTOPY_MANY_UNKNOWNS unknowns (where Newton
-        from the linear response either converges in a few iterations or stagnates: 34
-        iterations at ‖R‖∞ ~ 3e-4 on bladed_disc_casing at 150 rad/s), else no cap (also read
-        by :func:`~windmill_fe.solvers.newton.solve_point`)."""
-        return FIRST_START_ITERATIONS if self.n_unknowns > HOMOTOPY_MANY_UNKNOWNS else None
-
-    def fallback_guess(self, lam) -> np.ndarray:
-        """The start tried when Newton from the linear response fails (deep in a contact
-        range): the end of the Newton homotopy from the linear response
-        (:func:`windmill_fe.solvers.newton.newton_homotopy`); with more than
-        HOMOTOPY_MANY_UNKNOWNS unknowns :meth:`contact_homotopy` first, then the arclength
-        homotopy measuring y in HOMOTOPY_Y_SCALE ‖y₀‖₂ (not the RMS of y₀, whose path length
-        grows as √n_unknowns: 31 steps instead of 246 on bladed_disc_casing)."""
-        if self.n_unknowns <= HOMOTOPY_MANY_UNKNOWNS:
-            return newton_homotopy(self, float(lam))
-        try:
-            return self.contact_homotopy(lam)
-        except ConvergenceError:   # a fold in s: the arclength-following Newton homotopy
-            y_scale = HOMOTOPY_Y_SCALE * float(np.linalg.norm(self.initial_guess(lam)))
-            return newton_homotopy(self, float(lam), y_scale=y_scale)
-
-    def contact_homotopy(self, lam, y0=None, *, max_steps: int = CONTACT_HOMOTOPY_MAX_STEPS,
-                         tol: float | None = None, reuse: bool = True) -> np.ndarray:
-        """The nonlinear forces phased in from the linear response, H(y, s) = Λ Y − F −
-        s F_nl(Y), by chord Newton steps in s reusing the last factorization
-        (:func:`windmill_fe.solvers.hbm_homotopy.contact_homotopy`; ``reuse`` = False: plain
-        Newton). Returns y with ‖R(y, λ)‖∞ ≤ ``tol``; raises ConvergenceError at a turning
-        point in s; leaves ``homotopy_steps`` and ``homotopy_factorizations``."""
-        return contact_homotopy(self, lam, y0, max_steps=max_steps, tol=tol, reuse=reuse)
 
     def solve(self, lam, y0=None, *, stability: bool = True, tol: float | None = None,
               max_iter: int | None = None, **hill_options) -> PeriodicSolution:

@@ -10,12 +10,20 @@ gather from the interleaved (re, im) float view of the rfft — index 2l' (+1 fo
 l' = min(l, N − l) and the sign of Im flipped where l > N/2 (the 1/N folded into the signs:
 exact for N a power of 2) — located once at set-up, with no concatenation per call. The same numbers as the complex FFT + gather to round-off
 (tests/test_hbm_aft.py: 1e-15 relative).
+
+:class:`AftEvaluation` is the AFT part of the formulation itself (forces, ∂F/∂Y by a GEMM or
+the gather above, ∂F/∂Ω), mixed into HarmonicBalance.
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["RfftGather", "RfftSynthesis"]
+__all__ = ["RfftGather", "RfftSynthesis", "AftEvaluation", "GEMM_MIN_NL", "GEMM_MAX_W_VALUES"]
+
+#: the AFT Jacobian by one GEMM (HarmonicBalance._aft_jacobian) from this many contact DOFs on,
+#: while its operator W holds at most this many values (32 MB); the FFT + gather otherwise
+GEMM_MIN_NL = 8
+GEMM_MAX_W_VALUES = 4_000_000
 
 
 class RfftGather:
@@ -95,3 +103,99 @@ class RfftSynthesis:
         """Real coefficient blocks (n_b, m) of samples f (m, N)."""
         R = np.ascontiguousarray(np.fft.rfft(f, axis=1)).view(float)  # (f may be F-ordered)
         return (R[:, self.index_q] * self.scale_f).T
+
+
+class AftEvaluation:
+    """The alternating frequency/time (AFT) part of
+    :class:`~windmill_fe.solvers.hbm.HarmonicBalance` (seed 3.14): the nonlinear forces of the
+    harmonics of the contact DOFs by synthesis, element evaluation and analysis, with ∂F/∂Y and
+    ∂F/∂Ω. A mixin: it reads the formulation's AFT set-up (``_rfft_synthesis``,
+    ``_rfft_gather``, ``_Gf`` / ``_Gi`` / ``_Gd``, ``_dfactor`` / ``_dpartner``, ``problem``,
+    ``n_time``, ``n_blocks``, ``n_nl``, ``nu``) and writes ``_last_jac`` and the GEMM weights."""
+
+    def _nl_time(self, Ynl, speed):
+        """q_nl, v_nl (n_nl, N) and φ (N,) for physical nonlinear-DOF blocks (n_b, n_nl)."""
+        q, dq = self._rfft_synthesis.samples(Ynl)    # (the AFT's synthesis: the same samples)
+        return q, (speed / self.nu) * dq, self._phi
+
+    def _aft(self, Ynl, speed, jacobian: bool, dspeed: bool = False, sparse: bool = False):
+        N = self.n_time
+        q, dq = self._rfft_synthesis.samples(Ynl)                # (n_nl, N) each
+        v, phi = (speed / self.nu) * dq, self._phi
+        explicit = dspeed and getattr(self.problem, "explicitly_speed_dependent", True)
+        if explicit:
+            # the explicit speed dependence by a central difference at frozen q, v, φ: the
+            # samples at Ω ± h ride along in the same (vectorized) element call, 3N samples
+            h = 1e-6 * max(1.0, abs(speed))
+            sp3 = np.repeat(np.array([speed, speed + h, speed - h]), N)
+            f3, Ju, Jv = self.problem.evaluate_nl(np.concatenate((q, q, q), 1), np.concatenate(
+                (v, v, v), 1), np.concatenate((phi, phi, phi)), jacobian=True, speed=sp3,
+                compact=sparse and jacobian)
+            f, fp, fm = f3[:, :N], f3[:, N:2 * N], f3[:, 2 * N:]
+            Ju, Jv = Ju[..., :N], Jv[..., :N]
+        else:
+            f, Ju, Jv = self.problem.evaluate_nl(q, v, phi, jacobian=jacobian or dspeed,
+                                                 speed=speed, compact=sparse and jacobian)
+        F = self._rfft_synthesis.coefficients(f)                 # (n_b, n_nl)
+        E = None
+        jv = Jv is not None and Jv.any()
+        if jacobian:   # sparse: the samples only (hbm_sparse assembles E)
+            E = None if sparse else self._aft_jacobian(Ju, Jv, speed / self.nu, jv)
+            self._last_jac = (None, speed, Ynl.copy(), Ju, Jv)   # for linearization()
+        dF = None
+        if dspeed and not (jv or explicit):   # f depends on Ω neither through v nor itself
+            dF = np.zeros_like(F)
+        elif dspeed:
+            # velocity dependence: v = (Ω/ν) dq/dθ  ->  ∂v/∂Ω = v/Ω = (1/ν) dq/dθ
+            g = Jv.matvec(dq / self.nu) if hasattr(Jv, "matvec") else np.einsum(
+                "ijt,jt->it", Jv, dq / self.nu)
+            if explicit:
+                g = g + (fp - fm) / (2 * h)
+            dF = self._rfft_synthesis.coefficients(g)
+        return F, E, dF
+
+    def _harmonic_operator(self, J):
+        """Real harmonic operator of a time-varying matrix J(θ_j) (n_nl, n_nl, N): the exact
+        AFT product Γ J Γ⁻¹ as (n_nl, n_nl, n_b, n_b), assembled from the DFT coefficients
+        Ĵ_l = (1/N) Σ_j J(θ_j) e^{−ilθ_j} (one real FFT, then a signed gather:
+        O(n_nl² (N log N + n_b²)); :class:`~windmill_fe.solvers.hbm_aft.RfftGather`).
+
+        With J = Σ_l Ĵ_l e^{ilθ}: J cos jθ has cos-kθ coefficient Re(Ĵ_{k−j} + Ĵ_{k+j}) and
+        sin-kθ coefficient −Im(Ĵ_{k−j} + Ĵ_{k+j}); J sin jθ has Im(Ĵ_{k−j} − Ĵ_{k+j}) and
+        Re(Ĵ_{k−j} − Ĵ_{k+j}); the k = 0 row takes half of these (indices mod N: the same
+        aliasing as the matrix form Σ_j Γ_aj J(θ_j) Γ⁻¹_jb, to round-off)."""
+        return self._rfft_gather.operator(J)
+
+    def _aft_jacobian(self, Ju, Jv, w, jv=None):
+        """∂F/∂Y as a dense (n_b n_nl, n_b n_nl) matrix, ordered (block, DOF):
+        T(∂f/∂q) + ω T(∂f/∂v) ∇ with ∇ the θ-derivative on the input coefficients — the
+        matrix form Σ_j Γ_aj [∂f/∂q(θ_j) Γ⁻¹_jb + ω ∂f/∂v(θ_j) Γ'⁻¹_jb] as one GEMM per
+        Jacobian: W_q (n_b², N) with W_q[(a, b), j] = Γ_aj Γ⁻¹_jb times the samples (N, n_nl²)
+        (W_v alike with Γ'⁻¹), then one transpose to (block, DOF) order. The same numbers as the
+        FFT + gather of :meth:`_harmonic_operator` to round-off (tests/test_hbm.py), 7× faster
+        on bladed_disc_casing (14 ms against 102 ms: the gather is memory-bound). The GEMM costs
+        n_b² N n_nl² flops and holds W (n_b² N values); the FFT + gather
+        n_nl² (N log N + n_b²). So the GEMM is taken only for many contact DOFs
+        (n_nl ≥ :data:`GEMM_MIN_NL`) with W below :data:`GEMM_MAX_W_VALUES` (32 MB): with few
+        contact DOFs, or many harmonics (case D with 400 half orders: W would be 19.6 GiB), the
+        FFT + gather is both cheaper and bounded in memory."""
+        nl, nb, N = self.n_nl, self.n_blocks, self.n_time
+        if nl < GEMM_MIN_NL or nb * nb * N > GEMM_MAX_W_VALUES:
+            E = self._harmonic_operator(Ju)
+            if np.any(Jv) if jv is None else jv:
+                Tv = self._harmonic_operator(Jv)
+                E = E + (w * self._dfactor) * Tv[:, :, :, self._dpartner]
+            return E.transpose(2, 0, 3, 1).reshape(nb * nl, nb * nl)
+        W_q, W_v = self.aft_weights()
+        E = W_q @ Ju.reshape(nl * nl, N).T
+        if np.any(Jv):
+            E += w * (W_v @ Jv.reshape(nl * nl, N).T)
+        return E.reshape(nb, nb, nl, nl).transpose(0, 2, 1, 3).reshape(nb * nl, nb * nl)
+
+    def aft_weights(self):
+        """(W_q, W_v) (n_b², N): W_q[(a, b), j] = Γ_aj Γ⁻¹_jb, W_v with Γ'⁻¹ (built once)."""
+        if self._W_q is None:   # (W_v set first: another thread may test W_q meanwhile)
+            shape = (self.n_blocks ** 2, self.n_time)
+            self._W_v = np.einsum("at,tb->abt", self._Gf, self._Gd).reshape(shape)
+            self._W_q = np.einsum("at,tb->abt", self._Gf, self._Gi).reshape(shape)
+        return self._W_q, self._W_v

@@ -14,6 +14,9 @@ one residual evaluation (no AFT Jacobian, no LU): on the bladed family the LU of
 Jacobian (dense) or of the bordered sparse form (SuperLU) and the AFT Jacobian are 2–5 × one
 residual. Factorizations: dense ``scipy.linalg.lu_factor``; the sparse Jacobian object
 (:class:`~windmill_fe.solvers.hbm_sparse.SparseHarmonicJacobian`) keeps its own SuperLU.
+
+:class:`NewtonStarts`, mixed into HarmonicBalance: its Newton at fixed λ from the linear
+response and, when that fails, from the end of this homotopy (or of the arclength one).
 """
 from __future__ import annotations
 
@@ -21,10 +24,12 @@ import numpy as np
 import scipy.linalg as sla
 
 from windmill_fe.errors import ConvergenceError
-from windmill_fe.solvers.newton import newton_step
+from windmill_fe.solvers.newton import (damped_newton, first_converged, newton_homotopy,
+                                        newton_step)
 
-__all__ = ["contact_homotopy", "Factorized", "CHORD_RATE", "CONTACT_HOMOTOPY_MAX_STEPS",
-           "CONTACT_HOMOTOPY_TOL"]
+__all__ = ["contact_homotopy", "Factorized", "NewtonStarts", "CHORD_RATE",
+           "CONTACT_HOMOTOPY_MAX_STEPS", "CONTACT_HOMOTOPY_TOL", "HOMOTOPY_MANY_UNKNOWNS",
+           "HOMOTOPY_Y_SCALE", "FIRST_START_ITERATIONS"]
 
 #: at most this many steps in s
 CONTACT_HOMOTOPY_MAX_STEPS = 40
@@ -39,6 +44,15 @@ CHORD_RATE = 0.5
 MAX_EVALUATIONS, MAX_FACTORIZATIONS = 24, 9
 #: at s = 1 a point reached by a chord step is polished by chord steps to POLISH · tol
 POLISH = 1e-3
+#: HarmonicBalance.fallback_guess: above this many unknowns the homotopy's arclength scale of y is
+#: HOMOTOPY_Y_SCALE ‖y₀‖₂ (measured on bladed_disc_casing, 726 unknowns, to the same solution:
+#: RMS of y₀ 246 steps, 0.1 ‖y₀‖ 92, 0.3 ‖y₀‖ 31; ‖y₀‖ itself steps over the fold pair near
+#: s = 0.98 and ends off the path); below it the RMS of y₀ as before
+HOMOTOPY_MANY_UNKNOWNS = 200
+HOMOTOPY_Y_SCALE = 0.3
+#: ... where the contact homotopy (solvers/hbm_homotopy.py) is tried first, and Newton from
+#: the linear response gets this many iterations
+FIRST_START_ITERATIONS = 8
 
 
 class Factorized:
@@ -140,3 +154,70 @@ def contact_homotopy(hb, lam, y0=None, *, max_steps: int = CONTACT_HOMOTOPY_MAX_
                                        f"below 1e-4: a turning point in s)", where)
     raise ConvergenceError(f"the contact homotopy did not reach s = 1 in {int(max_steps)} "
                            f"steps (s = {s:.4g})", where)
+
+
+class NewtonStarts:
+    """Newton at fixed λ of :class:`~windmill_fe.solvers.hbm.HarmonicBalance` from its starts:
+    the linear response, then the end of a homotopy from it (the contact homotopy above with
+    many unknowns, else the arclength Newton homotopy). A mixin: it calls the formulation's
+    ``newton_evaluate``, ``evaluate``, ``initial_guess`` and ``roundoff_floor``."""
+
+    def newton(self, lam, y0=None, tol: float | None = None, max_iter: int | None = None):
+        """Damped Newton (:func:`windmill_fe.solvers.newton.damped_newton`) at fixed λ:
+        (y, iterations, ‖R‖∞), from ``y0`` or else from the linear response and, when that
+        fails, from :meth:`fallback_guess` (the end of a Newton homotopy). Converged when
+        ‖R‖∞ ≤ tol (scaled units), or within 100 tol at the residual's rounding floor; raises
+        ConvergenceError otherwise."""
+        lam = float(lam)
+        where = f"{self.parameter.name} = {lam:.10g}"
+
+        def run(start, budget):
+            return damped_newton(
+                lambda u: self.newton_evaluate(u, lam),
+                lambda u: self.evaluate(u, lam, jacobian=False)[0],
+                start, tol=self.tol if tol is None else float(tol), max_iter=budget,
+                norm=np.inf, roundoff_floor=lambda u: self.roundoff_floor(u, lam), where=where,
+                hint="a non-smooth contact law near grazing (use law smooth_linear), too few "
+                     "AFT samples, or no solution nearby")
+        budget = self.max_iter if max_iter is None else int(max_iter)
+        if y0 is not None:
+            return run(np.array(y0, float), budget)
+        cap = self.first_start_iterations
+        first = budget if cap is None else min(budget, cap)
+        return first_converged(
+            [("the linear response", lambda: self.initial_guess(lam), first, False),
+             ("the homotopy's end", lambda: self.fallback_guess(lam), budget, False)],
+            run, where)
+
+    @property
+    def first_start_iterations(self) -> int | None:
+        """Newton iterations granted to the linear response before the homotopy takes over:
+        FIRST_START_ITERATIONS with more than HOMOTOPY_MANY_UNKNOWNS unknowns (where Newton
+        from the linear response either converges in a few iterations or stagnates: 34
+        iterations at ‖R‖∞ ~ 3e-4 on bladed_disc_casing at 150 rad/s), else no cap (also read
+        by :func:`~windmill_fe.solvers.newton.solve_point`)."""
+        return FIRST_START_ITERATIONS if self.n_unknowns > HOMOTOPY_MANY_UNKNOWNS else None
+
+    def fallback_guess(self, lam) -> np.ndarray:
+        """The start tried when Newton from the linear response fails (deep in a contact
+        range): the end of the Newton homotopy from the linear response
+        (:func:`windmill_fe.solvers.newton.newton_homotopy`); with more than
+        HOMOTOPY_MANY_UNKNOWNS unknowns :meth:`contact_homotopy` first, then the arclength
+        homotopy measuring y in HOMOTOPY_Y_SCALE ‖y₀‖₂ (not the RMS of y₀, whose path length
+        grows as √n_unknowns: 31 steps instead of 246 on bladed_disc_casing)."""
+        if self.n_unknowns <= HOMOTOPY_MANY_UNKNOWNS:
+            return newton_homotopy(self, float(lam))
+        try:
+            return self.contact_homotopy(lam)
+        except ConvergenceError:   # a fold in s: the arclength-following Newton homotopy
+            y_scale = HOMOTOPY_Y_SCALE * float(np.linalg.norm(self.initial_guess(lam)))
+            return newton_homotopy(self, float(lam), y_scale=y_scale)
+
+    def contact_homotopy(self, lam, y0=None, *, max_steps: int = CONTACT_HOMOTOPY_MAX_STEPS,
+                         tol: float | None = None, reuse: bool = True) -> np.ndarray:
+        """The nonlinear forces phased in from the linear response, H(y, s) = Λ Y − F −
+        s F_nl(Y), by chord Newton steps in s reusing the last factorization
+        (:func:`windmill_fe.solvers.hbm_homotopy.contact_homotopy`; ``reuse`` = False: plain
+        Newton). Returns y with ‖R(y, λ)‖∞ ≤ ``tol``; raises ConvergenceError at a turning
+        point in s; leaves ``homotopy_steps`` and ``homotopy_factorizations``."""
+        return contact_homotopy(self, lam, y0, max_steps=max_steps, tol=tol, reuse=reuse)
